@@ -1,0 +1,32 @@
+"""The bench under PID: driver (mock by default), bench_pid, reference generator, recorder.
+
+    ros2 launch tentacle_bringup bench_pid.launch.py driver:=mock_driver reference:=steps:0.9:1.5:0.1
+
+Parameters come from config/bench_pid.yaml (the file the demo uses too).
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def generate_launch_description():
+    params = os.path.join(get_package_share_directory("tentacle_bringup"), "config", "bench_pid.yaml")
+    driver = LaunchConfiguration("driver")
+    reference = LaunchConfiguration("reference")
+    bag = LaunchConfiguration("bag")
+    return LaunchDescription([
+        DeclareLaunchArgument("driver", default_value="mock_driver", description="mock_driver or serial_driver"),
+        DeclareLaunchArgument("reference", default_value="step:1.0:1.5", description="reference spec"),
+        DeclareLaunchArgument("bag", default_value="bench_pid_bag", description="bag directory to create"),
+        Node(package="tentacle_driver", executable=driver, name="mock_driver", parameters=[params]),
+        Node(package="tentacle_control", executable="bench_pid", name="bench_pid", parameters=[params]),
+        Node(package="tentacle_control", executable="reference_generator", name="reference_generator",
+             parameters=[params, {"reference": reference}]),
+        Node(package="tentacle_bringup", executable="recorder", name="recorder",
+             parameters=[params, {"output": bag}]),
+    ])

@@ -1,0 +1,28 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>tentacle_bringup</name>
+  <version>0.1.0</version>
+  <description>Launch files, parameter files, experiment runner, MCAP recorder and reports of the tentacle SMA stack.</description>
+  <maintainer email="maintainers@tentacle.invalid">tentacle maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>tentacle_msgs</exec_depend>
+  <exec_depend>tentacle_model</exec_depend>
+  <exec_depend>tentacle_control</exec_depend>
+  <exec_depend>tentacle_driver</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <!-- rosbags comes from PyPI (pip install rosbags) -->
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

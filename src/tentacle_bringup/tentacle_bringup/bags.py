@@ -1,0 +1,143 @@
+"""rosbag2/MCAP bags of tentacle experiments: the type store, writing, reading back.
+
+Bags are rosbag2 directories (metadata.yaml + one .mcap) written with rosbags, so that
+``ros2 bag``, Foxglove and rosbags all read them; a bare .mcap recorded elsewhere reads
+too. No rclpy: recording nodes hand raw CDR bytes to ``BagWriter``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys.store import Typestore
+
+MSG_DIR_IN_SOURCE = Path(__file__).resolve().parents[2] / "tentacle_msgs" / "msg"
+
+# topic -> ROS type name, for every topic of DESIGN.md's bench graph.
+BENCH_TOPICS: dict[str, str] = {
+    "/bench/strain": "tentacle_msgs/msg/Strain",
+    "/bench/temperature": "sensor_msgs/msg/Temperature",
+    "/bench/power": "sensor_msgs/msg/BatteryState",
+    "/bench/encoder": "sensor_msgs/msg/JointState",
+    "/bench/strain_reference": "std_msgs/msg/Float64",
+    "/bench/load_torque": "std_msgs/msg/Float64",
+    "/duty_cycle": "tentacle_msgs/msg/DutyCycle",
+    "/duty_cycle/applied": "tentacle_msgs/msg/DutyCycle",
+    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+}
+
+
+class BagError(ValueError):
+    """A bag that cannot be read as asked; the message names the bag and the topic."""
+
+
+def _msg_dir() -> Path:
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return Path(get_package_share_directory("tentacle_msgs")) / "msg"
+    except Exception:  # no ROS environment: the source tree's definitions
+        return MSG_DIR_IN_SOURCE
+
+
+def typestore() -> Typestore:
+    """Jazzy's types plus tentacle_msgs."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types = {}
+    for path in sorted(_msg_dir().glob("*.msg")):
+        types.update(get_types_from_msg(path.read_text(encoding="utf-8"), f"tentacle_msgs/msg/{path.stem}"))
+    store.register(types)
+    return store
+
+
+def rosbags_qos(*, reliable: bool, depth: int, transient_local: bool = False) -> Qos:
+    """The offered QoS a recorder stores for a topic (rosbag2 replays with it)."""
+    never = QosTime(sec=2147483647, nsec=4294967295)
+    return Qos(history=QosHistory.KEEP_LAST, depth=depth,
+               reliability=QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,
+               durability=QosDurability.TRANSIENT_LOCAL if transient_local else QosDurability.VOLATILE,
+               deadline=never, lifespan=never, liveliness=QosLiveliness.AUTOMATIC,
+               liveliness_lease_duration=never, avoid_ros_namespace_conventions=False)
+
+
+class BagWriter:
+    """A rosbag2 (MCAP storage) bag being written; ``close`` finalises it."""
+
+    def __init__(self, path: str | Path, topics: dict[str, tuple[str, Qos]]):
+        path = Path(path)
+        if path.exists():
+            raise BagError(f"{path}: already exists; a bag is never overwritten")
+        if not path.parent.is_dir():
+            raise BagError(f"{path.parent}: the bag's parent directory does not exist")
+        self.path = path
+        self._store = typestore()
+        self._writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self._writer.open()
+        self.connections = {
+            topic: self._writer.add_connection(topic, msgtype, typestore=self._store, offered_qos_profiles=[qos])
+            for topic, (msgtype, qos) in topics.items()
+        }
+        self.counts = dict.fromkeys(topics, 0)
+        self._open = True
+
+    def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
+        self._writer.write(self.connections[topic], timestamp_ns, data)
+        self.counts[topic] += 1
+
+    def close(self) -> None:
+        if self._open:
+            self._open = False
+            self._writer.close()
+
+
+@dataclass
+class Series:
+    """One topic's messages: log times (s), header stamps (s, NaN without header), messages."""
+
+    log_time_s: np.ndarray
+    stamp_s: np.ndarray
+    messages: list
+
+    @property
+    def time_s(self) -> np.ndarray:
+        """Header stamps where the type has them, else log times."""
+        return np.where(np.isfinite(self.stamp_s), self.stamp_s, self.log_time_s)
+
+
+def read_bag(path: str | Path, topics: list[str] | None = None, *, required: list[str] = ()) -> dict[str, Series]:
+    """Read a bag directory or a bare .mcap; every topic in ``required`` must be present."""
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f"{path}: no such bag")
+    store = typestore()
+    try:
+        reader = AnyReader([path], default_typestore=store)
+        reader.open()
+    except Exception as error:
+        raise BagError(f"{path}: not a readable rosbag2/MCAP bag ({error})") from None
+    try:
+        available = {c.topic for c in reader.connections}
+        missing = [t for t in required if t not in available]
+        if missing:
+            raise BagError(f"{path}: missing topic(s) {', '.join(missing)} (has {', '.join(sorted(available))})")
+        wanted = [c for c in reader.connections if topics is None or c.topic in topics]
+        raw: dict[str, tuple[list, list, list]] = {}
+        for connection, timestamp, data in reader.messages(connections=wanted):
+            try:
+                message = reader.deserialize(data, connection.msgtype)
+            except Exception as error:
+                raise BagError(f"{path}: topic {connection.topic}: a message does not decode ({error})") from None
+            header = getattr(message, "header", None)
+            stamp = header.stamp.sec + header.stamp.nanosec * 1e-9 if header is not None else np.nan
+            logs, stamps, msgs = raw.setdefault(connection.topic, ([], [], []))
+            logs.append(timestamp * 1e-9)
+            stamps.append(stamp)
+            msgs.append(message)
+    finally:
+        reader.close()
+    return {topic: Series(np.array(l), np.array(s), m) for topic, (l, s, m) in raw.items()}

@@ -1,0 +1,172 @@
+"""One bench experiment through the real node graph, and its report from the bag.
+
+mock_driver (faster than real time) + a controller + reference_generator + recorder run
+as processes over DDS; when the reference has played out in sim time the graph is
+stopped, the bag is read back, and metrics.json and a time–strain plot (fig. 3.10
+style) are written from it. Everything goes to ``<dir>.partial`` first and is renamed
+to ``<dir>`` only when complete.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tentacle_control.metrics import tracking_metrics
+from tentacle_control.references import Reference
+
+from .bags import read_bag
+from .graph import Graph, GraphError, NodeSpec, SimClock, free_domain_id, progress
+
+REQUIRED_TOPICS = ["/bench/strain", "/bench/temperature", "/bench/strain_reference", "/duty_cycle"]
+
+
+def share_config(name: str) -> Path:
+    """A parameter file of tentacle_bringup (installed share, else the source tree)."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        path = Path(get_package_share_directory("tentacle_bringup")) / "config" / name
+        if path.is_file():
+            return path
+    except Exception:
+        pass
+    return Path(__file__).resolve().parents[1] / "config" / name
+
+
+@dataclass(frozen=True)
+class BenchRun:
+    name: str
+    reference: Reference
+    controller: str = "pid"
+    load_n: float = 2.5
+    ambient_c: float | None = None
+    rate_factor: float = 20.0
+    plant_params: Path | None = None
+    overheat_c: float = 80.0
+
+
+CONTROLLER_EXECUTABLES = {"pid": ("tentacle_control", "bench_pid", "bench_pid.yaml")}
+
+
+def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> dict:
+    """Run ``run`` into ``out_dir`` (must not exist); returns the metrics dict."""
+    if run.controller not in CONTROLLER_EXECUTABLES:
+        raise GraphError(f"unknown controller '{run.controller}' (have {', '.join(CONTROLLER_EXECUTABLES)})")
+    package, executable, config = CONTROLLER_EXECUTABLES[run.controller]
+    params_file = share_config(config)
+    partial = out_dir.with_name(out_dir.name + ".partial")
+    if partial.exists():
+        shutil.rmtree(partial)
+    partial.mkdir(parents=True)
+    domain_id = free_domain_id() if domain_id is None else domain_id
+    graph = Graph(partial / "logs", domain_id)
+    bag_dir = partial / "bag"
+    driver_params = {"rate_factor": run.rate_factor, "load_n": run.load_n, "start_delay_s": 2.0,
+                     "overheat_c": run.overheat_c}
+    if run.ambient_c is not None:
+        driver_params["ambient_c"] = run.ambient_c
+    if run.plant_params is not None:
+        driver_params["params_file"] = str(run.plant_params)
+    sim = {"use_sim_time": True}
+    clock = SimClock(domain_id)
+    try:
+        graph.start(NodeSpec("tentacle_bringup", "recorder", "recorder", [params_file],
+                             {**sim, "output": str(bag_dir)}))
+        graph.start(NodeSpec(package, executable, executable, [params_file], sim))
+        graph.start(NodeSpec("tentacle_control", "reference_generator", "reference_generator", [params_file],
+                             {**sim, "reference": run.reference.spec, "lead_s": run.reference.lead_s,
+                              "hold_s": run.reference.hold_s}))
+        graph.start(NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [params_file], driver_params))
+        duration = run.reference.duration_s
+        wall_budget = 30.0 + 5.0 * duration / run.rate_factor
+        waited = 0.0
+        while clock.elapsed_s < duration + 0.5:
+            clock.spin(0.2)
+            waited += 0.2
+            graph.check()
+            progress(run.name, clock.elapsed_s / duration)
+            if waited > wall_budget:
+                raise GraphError(f"{run.name}: sim time reached only {clock.elapsed_s:.1f} of {duration:.1f} s "
+                                 f"in {waited:.0f} s of wall time (is the mock driver running?)")
+        progress(run.name, 1.0)
+    finally:
+        killed = graph.stop()
+        clock.close()
+    if killed:
+        raise GraphError(f"{run.name}: node(s) {', '.join(killed)} did not stop on SIGINT")
+    metrics = bench_metrics(bag_dir, run.reference.duration_s, run.overheat_c)
+    (partial / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    plot_bench(bag_dir, partial / f"{run.name}.png", f"{run.name}: {run.controller}, {run.reference.spec}, "
+               f"{run.load_n:g} N")
+    if out_dir.exists():
+        shutil.rmtree(out_dir)
+    partial.rename(out_dir)
+    return metrics
+
+
+def bench_series(bag_dir: Path) -> dict[str, np.ndarray]:
+    """The time series an experiment report needs, from its bag (times in s)."""
+    series = read_bag(bag_dir, REQUIRED_TOPICS + ["/duty_cycle/applied"], required=REQUIRED_TOPICS)
+    strain = series["/bench/strain"]
+    temperature = series["/bench/temperature"]
+    reference = series["/bench/strain_reference"]
+    applied = series.get("/duty_cycle/applied")
+    out = {
+        "strain_t": strain.time_s, "strain": np.array([m.strain for m in strain.messages]),
+        "temperature_t": temperature.time_s,
+        "temperature": np.array([m.temperature for m in temperature.messages]),
+        "reference_t": reference.log_time_s, "reference": np.array([m.data for m in reference.messages]),
+    }
+    if applied is not None:
+        out["duty_t"] = applied.time_s
+        out["duty"] = np.array([m.duty[0] if len(m.duty) else math.nan for m in applied.messages])
+    return out
+
+
+def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0) -> dict:
+    """Foundation metrics of a bench run, computed from its bag over the reference's span."""
+    s = bench_series(bag_dir)
+    t0 = s["reference_t"][0]
+    window = (s["strain_t"] >= t0) & (s["strain_t"] <= t0 + duration_s)
+    t_window = (s["temperature_t"] >= t0) & (s["temperature_t"] <= t0 + duration_s)
+    metrics = tracking_metrics(s["strain_t"][window], s["strain"][window], s["reference_t"], s["reference"],
+                               temperature_t=s["temperature_t"][t_window],
+                               temperature_c=s["temperature"][t_window], overheat_c=overheat_c)
+    result = metrics.to_json()
+    result["strain_samples"] = int(window.sum())
+    return result
+
+
+def plot_bench(bag_dir: Path, png: Path, title: str) -> None:
+    """Time–strain (measured vs reference), temperature and duty, like fig. 3.10."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s = bench_series(bag_dir)
+    t0 = s["reference_t"][0]
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True, height_ratios=[3, 1.4, 1])
+    axes[0].plot(s["strain_t"] - t0, s["strain"], color="tab:blue", label="measured strain")
+    axes[0].step(s["reference_t"] - t0, s["reference"], where="post", color="tab:orange", linestyle="--",
+                 label="reference")
+    axes[0].set_ylabel("strain (eq. 2.18)")
+    axes[0].legend(loc="best")
+    axes[0].set_title(title)
+    axes[0].grid(alpha=0.3)
+    axes[1].plot(s["temperature_t"] - t0, s["temperature"], color="tab:red")
+    axes[1].set_ylabel("thermocouple (°C)")
+    axes[1].grid(alpha=0.3)
+    if "duty" in s:
+        axes[2].plot(s["duty_t"] - t0, 100.0 * s["duty"], color="tab:gray")
+    axes[2].set_ylabel("duty (%)")
+    axes[2].set_xlabel("time (s)")
+    axes[2].grid(alpha=0.3)
+    axes[2].set_xlim(left=0.0)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,173 @@
+"""Run a node graph as separate processes, as ``ros2 launch`` would, and wait on sim time.
+
+Each node is the installed executable (``install/PKG/lib/PKG/EXE``, the file
+``ros2 run`` starts) with ``--ros-args`` parameters; its output goes to a log file.
+The graph gets its own ROS_DOMAIN_ID and localhost-only discovery, so concurrent runs
+on one machine never hear each other.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+
+class GraphError(RuntimeError):
+    """A node of the graph failed; the message names it and points at its log."""
+
+
+def executable_path(package: str, executable: str) -> Path:
+    """Where ``ros2 run PKG EXE`` finds the executable, from AMENT_PREFIX_PATH."""
+    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        candidate = Path(prefix) / "lib" / package / executable
+        if candidate.is_file():
+            return candidate
+    raise GraphError(f"executable '{executable}' of package '{package}' not found on AMENT_PREFIX_PATH "
+                     "(run through ./tentacle, or source install/setup.bash)")
+
+
+def ros_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return value if value else "''"
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(ros_value(v) for v in value) + "]"
+    return repr(float(value)) if isinstance(value, float) else str(value)
+
+
+def isolated_environment(domain_id: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def free_domain_id() -> int:
+    """A domain id unlikely to be in use by another run: derived from the process id."""
+    return 1 + os.getpid() % 100
+
+
+@dataclass
+class NodeSpec:
+    package: str
+    executable: str
+    name: str
+    params_files: list[Path] = field(default_factory=list)
+    parameters: dict[str, Any] = field(default_factory=dict)
+
+    def command(self) -> list[str]:
+        cmd = [str(executable_path(self.package, self.executable)), "--ros-args", "-r", f"__node:={self.name}"]
+        for path in self.params_files:
+            cmd += ["--params-file", str(path)]
+        for key, value in self.parameters.items():
+            cmd += ["-p", f"{key}:={ros_value(value)}"]
+        return cmd
+
+
+class Graph:
+    """Processes of one graph; ``stop`` ends them in reverse start order with SIGINT."""
+
+    def __init__(self, log_dir: Path, domain_id: int):
+        self.log_dir = log_dir
+        self.env = isolated_environment(domain_id)
+        self.processes: list[tuple[NodeSpec, subprocess.Popen, Path]] = []
+
+    def start(self, spec: NodeSpec) -> None:
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        log_path = self.log_dir / f"{spec.name}.log"
+        log = log_path.open("w")
+        process = subprocess.Popen(spec.command(), stdout=log, stderr=subprocess.STDOUT, env=self.env,
+                                   start_new_session=True)
+        self.processes.append((spec, process, log_path))
+
+    def check(self) -> None:
+        for spec, process, log_path in self.processes:
+            code = process.poll()
+            if code is not None:
+                tail = log_path.read_text(errors="replace").strip().splitlines()[-5:]
+                raise GraphError(f"node {spec.name} exited with code {code}; its log {log_path} ends:\n  "
+                                 + "\n  ".join(tail))
+
+    def stop(self, timeout_s: float = 10.0) -> list[str]:
+        """SIGINT every node (last started first); returns the names that needed SIGKILL."""
+        killed = []
+        for spec, process, _ in reversed(self.processes):
+            if process.poll() is None:
+                process.send_signal(signal.SIGINT)
+                try:
+                    process.wait(timeout=timeout_s)
+                except subprocess.TimeoutExpired:
+                    process.kill()
+                    process.wait()
+                    killed.append(spec.name)
+        return killed
+
+
+class SimClock:
+    """Follows /clock (or the system clock in real time) from the runner's own process."""
+
+    def __init__(self, domain_id: int):
+        os.environ.update(isolated_environment(domain_id))
+        import rclpy
+        from rclpy.qos import QoSProfile
+        from rosgraph_msgs.msg import Clock
+
+        self._rclpy = rclpy
+        self._context = rclpy.Context()
+        rclpy.init(context=self._context)
+        self._node = rclpy.create_node("experiment_runner", context=self._context)
+        self._executor = rclpy.executors.SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self._node)
+        self.first_ns: int | None = None
+        self.now_ns = 0
+        self._node.create_subscription(Clock, "/clock", self._on_clock, QoSProfile(depth=10))
+
+    def _on_clock(self, msg) -> None:
+        ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        if self.first_ns is None:
+            self.first_ns = ns
+        self.now_ns = ns
+
+    @property
+    def elapsed_s(self) -> float:
+        return 0.0 if self.first_ns is None else (self.now_ns - self.first_ns) * 1e-9
+
+    def spin(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self._executor.spin_once(timeout_sec=max(0.0, min(0.05, end - time.monotonic())))
+
+    def close(self) -> None:
+        self._executor.shutdown()
+        self._node.destroy_node()
+        self._rclpy.shutdown(context=self._context)
+
+
+_last_progress: dict[str, int] = {}
+
+
+def progress(label: str, fraction: float, width: int = 30) -> None:
+    """Progress bar on stderr: redrawn in place on a terminal, a line per 25 % in a log."""
+    fraction = min(max(fraction, 0.0), 1.0)
+    percent = int(100 * fraction)
+    if sys.stderr.isatty():
+        filled = int(round(width * fraction))
+        sys.stderr.write(f"\r  {label:<14} [{'#' * filled}{'.' * (width - filled)}] {percent:3d} %")
+        if fraction >= 1.0:
+            sys.stderr.write("\n")
+    else:
+        quarter = percent // 25
+        if _last_progress.get(label) == quarter:
+            return
+        _last_progress[label] = quarter
+        sys.stderr.write(f"  {label:<14} {25 * quarter:3d} %\n")
+    sys.stderr.flush()

@@ -1,0 +1,85 @@
+"""recorder: every topic of the bench graph -> a rosbag2 bag with MCAP storage.
+
+Raw subscriptions hand the CDR bytes as they came off the wire to rosbags (rclpy's
+serialize_message pads its output, which rosbags rejects). Each message is logged at
+its receive time on the node's clock (sim time under use_sim_time). The bag is closed
+cleanly on SIGINT/SIGTERM; until then it lives under ``<output>.partial`` and is
+renamed into place when complete, so an interrupted recording never looks finished.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+from pathlib import Path
+
+from rclpy.node import Node
+from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
+
+from tentacle_model import node_support as ns
+
+from .bags import BENCH_TOPICS, BagError, BagWriter, rosbags_qos
+
+REFERENCE_TOPICS = {ns.BENCH_STRAIN_REFERENCE}
+RECORDER_SENSOR_QOS = QoSProfile(depth=500, reliability=QoSReliabilityPolicy.BEST_EFFORT,
+                                 history=QoSHistoryPolicy.KEEP_LAST)
+COMMAND_TOPICS = {ns.DUTY_CYCLE, ns.BENCH_LOAD_TORQUE}
+
+
+def message_class(msgtype: str):
+    package, _, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), name)
+
+
+class Recorder(Node):
+    def __init__(self) -> None:
+        super().__init__("recorder")
+        output = ns.declare(self, "output", "", "bag directory to create (must not exist)", read_only=True)
+        topics = ns.declare(self, "topics", list(BENCH_TOPICS), "topics to record", read_only=True)
+        if not output:
+            raise ValueError("recorder: parameter 'output' (the bag directory) is required")
+        unknown = [t for t in topics if t not in BENCH_TOPICS]
+        if unknown:
+            raise ValueError(f"recorder: no known type for topic(s) {', '.join(unknown)}")
+        self.final_path = Path(output)
+        if self.final_path.exists():
+            raise ValueError(f"recorder: {self.final_path} already exists; a bag is never overwritten")
+        partial = self.final_path.with_name(self.final_path.name + ".partial")
+        plan = {}
+        for topic in topics:
+            if topic in REFERENCE_TOPICS:
+                qos, stored = ns.REFERENCE_QOS, rosbags_qos(reliable=True, depth=1, transient_local=True)
+            elif topic in COMMAND_TOPICS:
+                qos, stored = ns.COMMAND_QOS, rosbags_qos(reliable=True, depth=1)
+            elif topic == ns.DIAGNOSTICS:
+                qos, stored = 10, rosbags_qos(reliable=True, depth=10)
+            else:  # a deep queue: faster than real time, samples arrive in bursts
+                qos, stored = RECORDER_SENSOR_QOS, rosbags_qos(reliable=False, depth=5)
+            plan[topic] = (BENCH_TOPICS[topic], qos, stored)
+        try:
+            self.writer = BagWriter(partial, {t: (mt, stored) for t, (mt, _, stored) in plan.items()})
+        except BagError as error:
+            raise ValueError(str(error)) from None
+        for topic, (msgtype, qos, _) in plan.items():
+            self.create_subscription(message_class(msgtype), topic, self._writer_for(topic), qos, raw=True)
+        self.get_logger().info(f"recording {len(plan)} topics to {self.final_path}")
+
+    def _writer_for(self, topic: str):
+        def write(data: bytes) -> None:
+            self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+        return write
+
+    def close(self) -> None:
+        """Finalise the bag and move it into place (called on shutdown)."""
+        self.writer.close()
+        os.replace(self.writer.path, self.final_path)
+        counts = ", ".join(f"{t} {n}" for t, n in self.writer.counts.items())
+        self.get_logger().info(f"bag closed: {self.final_path} ({counts})")
+
+
+def main(args: list[str] | None = None) -> int:
+    return ns.spin_node(Recorder, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,27 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "tentacle_control"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/tentacle_control"]),
+        ("share/tentacle_control", ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="tentacle maintainers",
+    maintainer_email="maintainers@tentacle.invalid",
+    description="Control laws (PID with anti-windup), reference trajectories, tracking metrics and the controller nodes.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "bench_pid = tentacle_control.bench_pid:main",
+            "reference_generator = tentacle_control.reference_generator:main"
+        ],
+    },
+)

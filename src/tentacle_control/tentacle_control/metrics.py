@@ -1,0 +1,115 @@
+"""Tracking metrics of one experiment, computed from recorded time series.
+
+Conventions (thesis §3.4.2): the error at a sample is measured minus the reference
+held at that sample (the newest reference at or before it); a step settles when the
+output enters the ±2 % band of the new setpoint and stays there until the next step
+(or the end); overshoot is the excursion past the new setpoint in the step's
+direction, in % of the step size.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+SETTLING_BAND = 0.02
+
+
+@dataclass(frozen=True)
+class TrackingMetrics:
+    rmse: float
+    max_abs_error: float
+    settling_time_s: list[float | None]
+    overshoot_pct: list[float]
+    duration_s: float
+    peak_temperature_c: float | None
+    overheat_events: int
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+
+def held_reference(sample_t: np.ndarray, reference_t: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Zero-order hold of the reference at each sample time (NaN before the first one)."""
+    index = np.searchsorted(reference_t, sample_t, side="right") - 1
+    held = np.where(index >= 0, reference[np.clip(index, 0, None)], np.nan)
+    return held
+
+
+def reference_steps(reference_t: np.ndarray, reference: np.ndarray,
+                    tolerance: float = 1e-9) -> list[tuple[float, float, float]]:
+    """(time, from, to) of every jump of a piecewise-constant reference."""
+    if reference.size < 2:
+        return []
+    jumps = np.flatnonzero(np.abs(np.diff(reference)) > tolerance) + 1
+    # A sampled sine changes every sample: it has no steps.
+    if jumps.size > 0.2 * reference.size:
+        return []
+    return [(float(reference_t[k]), float(reference[k - 1]), float(reference[k])) for k in jumps]
+
+
+def count_excursions(values: np.ndarray, threshold: float) -> int:
+    """Number of separate intervals in which ``values`` reach ``threshold``."""
+    above = np.asarray(values) >= threshold
+    if above.size == 0:
+        return 0
+    return int(above[0]) + int(np.count_nonzero(above[1:] & ~above[:-1]))
+
+
+def tracking_metrics(sample_t: np.ndarray, measured: np.ndarray, reference_t: np.ndarray,
+                     reference: np.ndarray, *, temperature_t: np.ndarray | None = None,
+                     temperature_c: np.ndarray | None = None,
+                     overheat_c: float = 80.0, band: float = SETTLING_BAND) -> TrackingMetrics:
+    """All metrics of one run; times in s (any common origin), arrays sorted by time."""
+    sample_t = np.asarray(sample_t, dtype=float)
+    measured = np.asarray(measured, dtype=float)
+    reference_t = np.asarray(reference_t, dtype=float)
+    reference = np.asarray(reference, dtype=float)
+    if sample_t.size == 0 or reference_t.size == 0:
+        raise ValueError("tracking_metrics: no samples or no reference")
+    held = held_reference(sample_t, reference_t, reference)
+    valid = np.isfinite(held) & np.isfinite(measured)
+    if not valid.any():
+        raise ValueError("tracking_metrics: no sample lies after the first reference")
+    error = measured[valid] - held[valid]
+    t = sample_t[valid]
+    y = measured[valid]
+    settling: list[float | None] = []
+    overshoot: list[float] = []
+    steps = reference_steps(reference_t, reference)
+    for k, (t_step, before, after) in enumerate(steps):
+        t_end = steps[k + 1][0] if k + 1 < len(steps) else math.inf
+        window = (t >= t_step) & (t < t_end)
+        if not window.any():
+            settling.append(None)
+            overshoot.append(0.0)
+            continue
+        tw, yw = t[window], y[window]
+        outside = np.abs(yw - after) > band * abs(after)
+        if outside[-1]:
+            settling.append(None)
+        elif not outside.any():
+            settling.append(0.0)
+        else:
+            last_out = int(np.flatnonzero(outside)[-1])
+            settling.append(float(tw[last_out + 1] - t_step))
+        size = after - before
+        excursion = (np.max(yw) - after) if size > 0 else (after - np.min(yw))
+        overshoot.append(float(max(0.0, excursion) / abs(size) * 100.0) if size != 0 else 0.0)
+    peak = None
+    events = 0
+    if temperature_c is not None and np.asarray(temperature_c).size:
+        temperature_c = np.asarray(temperature_c, dtype=float)
+        peak = float(np.nanmax(temperature_c))
+        events = count_excursions(temperature_c, overheat_c)
+    return TrackingMetrics(
+        rmse=float(np.sqrt(np.mean(error**2))),
+        max_abs_error=float(np.max(np.abs(error))),
+        settling_time_s=settling,
+        overshoot_pct=overshoot,
+        duration_s=float(sample_t[-1] - sample_t[0]),
+        peak_temperature_c=peak,
+        overheat_events=events,
+    )

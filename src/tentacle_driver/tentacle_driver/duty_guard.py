@@ -1,0 +1,96 @@
+"""Per-channel duty safety shared by every driver: clamp, command timeout, overheat cut.
+
+No ROS here: the driver nodes feed it commands and sample times (s, on the node's
+clock) and apply what ``applied(now)`` returns.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+
+@dataclass
+class GuardCounters:
+    commands: int = 0
+    clamped: int = 0
+    rejected: int = 0
+    timeouts: int = 0
+    overheat_cuts: int = 0
+
+
+@dataclass
+class DutyGuard:
+    """Newest duty per channel, clamped to ``duty_max[ch]``, zeroed when stale or hot."""
+
+    duty_max: dict[int, float]
+    timeout_s: float
+    overheat_c: float
+    overheat_release_c: float
+    counters: GuardCounters = field(default_factory=GuardCounters)
+
+    def __post_init__(self) -> None:
+        for channel, limit in self.duty_max.items():
+            if not 0.0 <= limit <= 1.0:
+                raise ValueError(f"duty_max for channel {channel} must lie in 0..1, got {limit}")
+        if not self.timeout_s > 0.0:
+            raise ValueError(f"command timeout must be > 0 s, got {self.timeout_s}")
+        if not self.overheat_release_c < self.overheat_c:
+            raise ValueError("overheat release temperature must be below the cut temperature")
+        self._duty = {ch: 0.0 for ch in self.duty_max}
+        self._stamp = {ch: -math.inf for ch in self.duty_max}
+        self._timed_out = {ch: True for ch in self.duty_max}
+        self.overheated = False
+        self.last_problem = ""
+
+    def command(self, channels: list[int], duties: list[float], now_s: float) -> list[str]:
+        """Take one command message; returns the problems found (empty when clean)."""
+        problems: list[str] = []
+        if len(channels) != len(duties):
+            self.counters.rejected += 1
+            problems.append(f"{len(channels)} channels but {len(duties)} duties: command rejected")
+            self.last_problem = problems[-1]
+            return problems
+        self.counters.commands += 1
+        for channel, duty in zip(channels, duties):
+            if channel not in self.duty_max:
+                self.counters.rejected += 1
+                problems.append(f"channel {channel} does not exist (have {sorted(self.duty_max)})")
+                continue
+            if not math.isfinite(duty):
+                self.counters.rejected += 1
+                problems.append(f"channel {channel}: non-finite duty {duty} rejected")
+                continue
+            limit = self.duty_max[channel]
+            clamped = min(max(duty, 0.0), limit)
+            if clamped != duty:
+                self.counters.clamped += 1
+                problems.append(f"channel {channel}: duty {duty:.3f} clamped to {clamped:.3f}")
+            self._duty[channel] = clamped
+            self._stamp[channel] = now_s
+            self._timed_out[channel] = False
+        if problems:
+            self.last_problem = problems[-1]
+        return problems
+
+    def observe_temperature(self, temperature_c: float) -> None:
+        """Latch the overheat cut at ``overheat_c``; release below ``overheat_release_c``."""
+        if not self.overheated and temperature_c >= self.overheat_c:
+            self.overheated = True
+            self.counters.overheat_cuts += 1
+            self.last_problem = f"overheat: {temperature_c:.1f} degC >= {self.overheat_c:.1f} degC, heaters off"
+        elif self.overheated and temperature_c < self.overheat_release_c:
+            self.overheated = False
+
+    def applied(self, now_s: float) -> dict[int, float]:
+        """Duty each channel gets now (0 when stale or overheated)."""
+        out: dict[int, float] = {}
+        for channel, duty in self._duty.items():
+            if now_s - self._stamp[channel] > self.timeout_s:
+                if not self._timed_out[channel]:
+                    self._timed_out[channel] = True
+                    self.counters.timeouts += 1
+                    self.last_problem = f"channel {channel}: no command for {self.timeout_s:.2f} s, duty 0"
+                duty = 0.0
+            out[channel] = 0.0 if self.overheated else duty
+        return out

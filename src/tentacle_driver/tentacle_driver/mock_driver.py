@@ -1,0 +1,217 @@
+"""mock_driver: the serial driver's interface with the virtual plant behind it.
+
+Steps the bench plant at the firmware's sample rate and publishes what the real
+driver publishes (DESIGN.md), applying the same duty safety (clamp per channel,
+command timeout, overheat cut). ``rate_factor`` > 1 runs faster than real time on a
+steady-clock timer and publishes /clock, so nodes with use_sim_time follow it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import BatteryState, JointState, Temperature
+from std_msgs.msg import Float64
+from tentacle_msgs.msg import DutyCycle, Strain
+
+from tentacle_model import node_support as ns
+from tentacle_model.bench import BenchPlant, load_bench_params
+from tentacle_model.parameters import ParameterError
+
+from .duty_guard import DutyGuard
+
+BENCH_CHANNEL = 0
+
+
+class MockDriver(Node):
+    def __init__(self) -> None:
+        super().__init__("mock_driver")
+        profile = ns.declare(self, "profile", "bench", "plant profile: bench", read_only=True)
+        params_file = ns.declare(self, "params_file", "", "plant parameter YAML ('' = shipped bench.yaml)",
+                                 read_only=True)
+        load_n = ns.declare(self, "load_n", math.nan, "load override, N (NaN = the file's)", read_only=True)
+        ambient_c = ns.declare(self, "ambient_c", math.nan, "ambient override, degC (NaN = the file's)",
+                               read_only=True)
+        self.rate_factor = ns.declare(self, "rate_factor", 1.0, "simulated seconds per wall second",
+                                      read_only=True, low=0.01, high=1000.0)
+        duty_max = ns.declare(self, "duty_max", [0.5], "maximum duty per channel, 0..1", read_only=True)
+        timeout_s = ns.declare(self, "command_timeout_s", 0.5, "a channel without a command this long gets 0",
+                               read_only=True, low=0.01, high=60.0)
+        overheat_c = ns.declare(self, "overheat_c", 80.0, "thermocouple temperature that cuts all heaters",
+                                read_only=True, low=30.0, high=200.0)
+        self.clock_period_s = ns.declare(self, "clock_period_s", 0.1,
+                                         "sim-time period of /clock messages when rate_factor != 1, s",
+                                         read_only=True, low=0.001, high=1.0)
+        self.diagnostics_period_s = ns.declare(self, "diagnostics_period_s", 1.0, "diagnostics period, s",
+                                               read_only=True, low=0.05, high=60.0)
+        self.start_delay_s = ns.declare(self, "start_delay_s", 0.0,
+                                        "wall time to wait before the first sample (lets the graph connect)",
+                                        read_only=True, low=0.0, high=600.0)
+        if profile != "bench":
+            raise ValueError(f"profile '{profile}' is not available (bench)")
+        try:
+            params = load_bench_params(params_file or None,
+                                       load_n=None if math.isnan(load_n) else load_n,
+                                       ambient_c=None if math.isnan(ambient_c) else ambient_c)
+        except ParameterError as error:
+            raise ValueError(str(error)) from None
+        if len(duty_max) != 1:
+            raise ValueError(f"duty_max: the bench has 1 channel, got {len(duty_max)} limits")
+        self.plant = BenchPlant(params)
+        self.guard = DutyGuard({BENCH_CHANNEL: float(duty_max[0])}, timeout_s, overheat_c, overheat_c - 5.0)
+        self.sample_period_s = 1.0 / params.sensors.sample_rate_hz
+        self.fast = self.rate_factor != 1.0
+        if self.fast and self.get_parameter("use_sim_time").value:
+            raise ValueError("mock_driver publishes /clock when rate_factor != 1: do not set use_sim_time on it")
+        # Device time 0 maps to the ROS time at start-up.
+        self.origin_ns = self.get_clock().now().nanoseconds
+        self.sim_time_s = 0.0
+        self.samples = 0
+        self._next_diagnostics_s = 0.0
+        self._next_clock_s = 0.0
+        self._run_start_wall_s = 0.0
+        self.pub_strain = self.create_publisher(Strain, ns.BENCH_STRAIN, ns.SENSOR_QOS)
+        self.pub_temperature = self.create_publisher(Temperature, ns.BENCH_TEMPERATURE, ns.SENSOR_QOS)
+        self.pub_power = self.create_publisher(BatteryState, ns.BENCH_POWER, ns.SENSOR_QOS)
+        self.pub_encoder = self.create_publisher(JointState, ns.BENCH_ENCODER, ns.SENSOR_QOS)
+        self.pub_applied = self.create_publisher(DutyCycle, ns.DUTY_CYCLE_APPLIED, ns.SENSOR_QOS)
+        self.pub_diagnostics = self.create_publisher(DiagnosticArray, ns.DIAGNOSTICS, 10)
+        self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10) if self.fast else None
+        self.create_subscription(DutyCycle, ns.DUTY_CYCLE, self.on_duty, ns.COMMAND_QOS)
+        self.create_subscription(Float64, ns.BENCH_LOAD_TORQUE, self.on_load_torque, ns.COMMAND_QOS)
+        timer_clock = Clock(clock_type=ClockType.STEADY_TIME) if self.fast else self.get_clock()
+        self._start_wall_ns = Clock(clock_type=ClockType.STEADY_TIME).now().nanoseconds
+        self.timer = self.create_timer(self.sample_period_s / self.rate_factor, self.on_tick, clock=timer_clock)
+        self.get_logger().info(
+            f"bench plant at {params.load.force_n:.2f} N, ambient {params.environment.ambient_c:.1f} degC, "
+            f"{1.0 / self.sample_period_s:.0f} Hz, {self.rate_factor:g}x real time")
+
+    # --- time -------------------------------------------------------------------------
+    def device_time(self) -> Time:
+        return Time(nanoseconds=self.origin_ns + int(round(self.sim_time_s * 1e9)))
+
+    # --- commands -----------------------------------------------------------------------
+    def on_duty(self, msg: DutyCycle) -> None:
+        problems = self.guard.command(list(msg.channels), list(msg.duty), self.sim_time_s)
+        for problem in problems:
+            self.get_logger().warning(problem, throttle_duration_sec=5.0)
+
+    def on_load_torque(self, msg: Float64) -> None:
+        if self.plant.params.load.mode != "motor":
+            self.get_logger().warning("load torque ignored: the plant's load.mode is 'mass'",
+                                      throttle_duration_sec=10.0)
+            return
+        applied = self.plant.set_motor_torque(msg.data)
+        if applied != msg.data:
+            self.get_logger().warning(f"load torque {msg.data:.3f} N m clamped to {applied:.3f}",
+                                      throttle_duration_sec=5.0)
+
+    # --- the sample loop ----------------------------------------------------------------------
+    def on_tick(self) -> None:
+        """Run the samples that are due; faster than real time, catch up at most 3 per tick."""
+        wall_s = (Clock(clock_type=ClockType.STEADY_TIME).now().nanoseconds - self._start_wall_ns) * 1e-9
+        if wall_s < self.start_delay_s:
+            return
+        if self.samples == 0:
+            self.origin_ns = self.get_clock().now().nanoseconds
+            self._run_start_wall_s = wall_s
+        if not self.fast:
+            self.step_sample()
+            return
+        due = int((wall_s - self._run_start_wall_s) * self.rate_factor / self.sample_period_s) + 1 - self.samples
+        for _ in range(min(max(due, 0), 3)):
+            self.step_sample()
+
+    def step_sample(self) -> None:
+        duties = self.guard.applied(self.sim_time_s)
+        self.plant.set_duty(duties[BENCH_CHANNEL])
+        self.plant.advance(self.sample_period_s)
+        self.sim_time_s += self.sample_period_s
+        self.samples += 1
+        sample = self.plant.sample()
+        self.guard.observe_temperature(sample.thermocouple_c)
+        stamp = self.device_time().to_msg()
+        if self.pub_clock is not None and self.sim_time_s + 1e-9 >= self._next_clock_s:
+            self._next_clock_s += self.clock_period_s
+            self.pub_clock.publish(ClockMsg(clock=stamp))
+        geometry = self.plant.geometry
+        strain = Strain()
+        strain.header.stamp = stamp
+        strain.header.frame_id = "bench"
+        strain.strain = geometry.strain(sample.encoder_counts)
+        strain.displacement_m = geometry.displacement_m(sample.encoder_counts)
+        self.pub_strain.publish(strain)
+        temperature = Temperature()
+        temperature.header.stamp = stamp
+        temperature.header.frame_id = "thermocouple"
+        temperature.temperature = sample.thermocouple_c
+        temperature.variance = self.plant.params.sensors.thermocouple_noise_c ** 2
+        self.pub_temperature.publish(temperature)
+        power = BatteryState()
+        power.header.stamp = stamp
+        power.voltage = sample.battery_v
+        power.current = sample.current_a
+        power.present = True
+        power.power_supply_technology = BatteryState.POWER_SUPPLY_TECHNOLOGY_LION
+        power.percentage = math.nan
+        power.charge = math.nan
+        power.capacity = math.nan
+        power.design_capacity = math.nan
+        power.temperature = math.nan
+        self.pub_power.publish(power)
+        encoder = JointState()
+        encoder.header.stamp = stamp
+        encoder.name = ["spool"]
+        encoder.position = [geometry.spool_angle_rad(sample.encoder_counts)]
+        self.pub_encoder.publish(encoder)
+        applied = DutyCycle()
+        applied.header.stamp = stamp
+        applied.channels = [BENCH_CHANNEL]
+        applied.duty = [sample.duty]
+        self.pub_applied.publish(applied)
+        if self.sim_time_s >= self._next_diagnostics_s:
+            self._next_diagnostics_s += self.diagnostics_period_s
+            self.publish_diagnostics(stamp)
+
+    def _wall_elapsed_s(self) -> float:
+        now_s = (Clock(clock_type=ClockType.STEADY_TIME).now().nanoseconds - self._start_wall_ns) * 1e-9
+        return now_s - self._run_start_wall_s
+
+    def publish_diagnostics(self, stamp) -> None:
+        c = self.guard.counters
+        status = DiagnosticStatus()
+        status.name = "mock_driver: bench"
+        status.hardware_id = "virtual bench"
+        if self.guard.overheated:
+            status.level, status.message = DiagnosticStatus.ERROR, self.guard.last_problem
+        elif c.clamped or c.rejected or c.timeouts:
+            status.level, status.message = DiagnosticStatus.WARN, self.guard.last_problem or "ok"
+        else:
+            status.level, status.message = DiagnosticStatus.OK, "ok"
+        values = {
+            "samples": self.samples, "commands": c.commands, "clamped": c.clamped,
+            "rejected": c.rejected, "timeouts": c.timeouts, "overheat_cuts": c.overheat_cuts,
+            "rate_factor": self.rate_factor, "sim_time_s": round(self.sim_time_s, 3),
+            "achieved_rate_factor": round(self.sim_time_s / max(self._wall_elapsed_s(), 1e-9), 2),
+            "plant_temperature_c": round(self.plant.temperature_c, 2),
+            "martensite_fraction": round(self.plant.martensite_fraction, 4),
+        }
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        array = DiagnosticArray()
+        array.header.stamp = stamp
+        array.status = [status]
+        self.pub_diagnostics.publish(array)
+
+
+def main(args: list[str] | None = None) -> int:
+    return ns.spin_node(MockDriver, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,402 @@
+"""The virtual single-actuator test bench (thesis §2.4): physics and sensors.
+
+One nitinol spring hangs from the frame; a rope from its lower end runs over the
+encoder wheel to a hanging mass (``load.mode: mass``) or to the ODrive spool
+(``load.mode: motor``, torque commanded at run time). A PWM MOSFET connects it to a
+1S3P Li-ion pack.
+
+Per substep (``simulation.substep_s``):
+- electrical: I_on = V_oc(SOC) / (R_int + R_circuit + R_sma(xi)); P = D I_on^2 R_sma,
+  the pack's terminal voltage sags by I R_int;
+- thermal (eq. E.5): (C + m dH |dxi/dT|) dT/dt = P - hA(L) (T - Te), the latent heat as
+  an apparent heat capacity along the current branch, hA(L) = hA0 (1 + k_L delta)
+  (the coils open up as the spring extends, eq. E.7);
+- phase: ``sma.PhaseKinetics``; mechanics: m_eff x'' = F_load - F_spring(x, xi) - c x',
+  backward Euler (stable at any step).
+
+Sensors, as the firmware reports them at its sample rate: the encoder's counts
+(quantised), the K-type thermocouple (junction lag, KMeter update rate, noise, drift
+while PWM is on, 0.25 degC steps, the firmware's running average), the ACS712 average
+current (noise, ADC steps) and the battery voltage through the divider.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+import random
+from collections import deque
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+from .parameters import ParameterError, bounded, from_mapping, read_yaml, with_overrides
+from .sma import PhaseKinetics, SpringMechanics, SpringParams, TransformationParams
+
+GRAVITY_M_S2 = 9.80665
+DEFAULT_BENCH_PARAMETERS = Path(__file__).with_name("config") / "bench.yaml"
+
+
+@dataclass(frozen=True)
+class EnvironmentParams:
+    ambient_c: float = bounded(low=-40.0, high=80.0)
+
+
+@dataclass(frozen=True)
+class ThermalParams:
+    convection_w_m2k: float = bounded(low=0.1, high=10000.0, doc="h of the bare wire")
+    convection_extension_gain_per_m: float = bounded(low=0.0, high=1000.0, doc="k_L in hA0 (1 + k_L delta)")
+    convection_exponent: float = bounded(low=0.0, high=1.0, doc="n: h ~ (dT / dT_ref)^n, 0.25 natural convection")
+    convection_reference_delta_k: float = bounded(low=0.1, high=500.0, doc="dT_ref at which h = convection_w_m2k")
+    extra_heat_capacity_j_k: float = bounded(low=0.0, high=100.0, doc="crimps, thermocouple bead")
+
+
+@dataclass(frozen=True)
+class ElectricalParams:
+    cells_parallel: int = bounded(low=1, high=100)
+    cell_capacity_ah: float = bounded(low=0.01, high=100.0)
+    cell_internal_resistance_ohm: float = bounded(low=0.0, high=10.0)
+    state_of_charge: float = bounded(low=0.0, high=1.0, doc="at start")
+    circuit_resistance_ohm: float = bounded(low=0.0, high=100.0, doc="wiring, contacts, MOSFET R_on")
+    open_circuit_voltage: tuple[tuple[float, ...], ...] = bounded(doc="[[SOC, V], ...] rising in SOC")
+
+    def __post_init__(self) -> None:
+        soc = [row[0] for row in self.open_circuit_voltage]
+        if len(soc) < 2 or any(len(row) != 2 for row in self.open_circuit_voltage) or soc != sorted(soc):
+            raise ParameterError("electrical.open_circuit_voltage: need >= 2 [SOC, V] rows with rising SOC")
+
+
+@dataclass(frozen=True)
+class MechanicsParams:
+    wheel_radius_m: float = bounded(low=1e-3, high=1.0, doc="encoder wheel (eq. 2.23)")
+    wheel_inertia_kg_m2: float = bounded(low=0.0, high=1.0)
+    damping_n_s_m: float = bounded(low=0.0, high=1e4, doc="viscous: bearings, rope, spring")
+
+
+@dataclass(frozen=True)
+class LoadParams:
+    mode: Literal["mass", "motor"]
+    force_n: float = bounded(low=0.0, high=100.0, doc="hanging weight, or the motor's initial pull")
+    motor_spool_radius_m: float = bounded(low=1e-3, high=1.0)
+    motor_inertia_kg_m2: float = bounded(low=0.0, high=1.0)
+    motor_torque_limit_nm: float = bounded(low=0.0, high=100.0)
+
+
+@dataclass(frozen=True)
+class StrainParams:
+    """Eq. 2.18: strain = (max_extension - u) / L0, u = 0 at saturated austenite."""
+
+    l0_m: float = bounded(low=1e-4, high=1.0, doc="spring length at saturated austenite")
+    max_extension_m: float = bounded(low=0.0, high=1.0)
+    calibration_load_n: float = bounded(low=0.0, high=100.0, doc="load at which u = 0 was set")
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    sample_rate_hz: float = bounded(low=1.0, high=10000.0, doc="firmware report rate")
+    encoder_counts_per_rev: int = bounded(low=4, high=10_000_000)
+    thermocouple_time_constant_s: float = bounded(low=0.0, high=100.0, doc="junction lag")
+    thermocouple_rate_hz: float = bounded(low=0.1, high=1000.0, doc="KMeter update rate")
+    thermocouple_resolution_c: float = bounded(low=0.0, high=10.0)
+    thermocouple_noise_c: float = bounded(low=0.0, high=10.0)
+    thermocouple_drift_bias_c_per_a: float = bounded(low=0.0, high=100.0, doc="EMI offset per A of PWM current")
+    thermocouple_drift_swing_c: float = bounded(low=0.0, high=100.0, doc="amplitude of the slow wander")
+    thermocouple_drift_period_s: float = bounded(low=1.0, high=10000.0)
+    thermocouple_drift_time_constant_s: float = bounded(low=0.01, high=10000.0)
+    thermocouple_average_samples: int = bounded(low=1, high=10000, doc="firmware running average")
+    current_noise_a: float = bounded(low=0.0, high=10.0)
+    current_resolution_a: float = bounded(low=0.0, high=1.0)
+    battery_noise_v: float = bounded(low=0.0, high=1.0)
+    battery_resolution_v: float = bounded(low=0.0, high=1.0)
+
+
+@dataclass(frozen=True)
+class SimulationParams:
+    substep_s: float = bounded(low=1e-5, high=0.1)
+    seed: int = bounded(low=0, high=2**31)
+
+
+@dataclass(frozen=True)
+class BenchParams:
+    """Everything the bench plant needs; one YAML file (``config/bench.yaml``)."""
+
+    version: int = bounded(low=1, high=1, doc="parameter file format")
+    environment: EnvironmentParams
+    spring: SpringParams
+    transformation: TransformationParams
+    thermal: ThermalParams
+    electrical: ElectricalParams
+    mechanics: MechanicsParams
+    load: LoadParams
+    strain: StrainParams
+    sensors: SensorParams
+    simulation: SimulationParams
+
+
+def load_bench_params(path: str | Path | None = None, *, load_n: float | None = None,
+                      ambient_c: float | None = None) -> BenchParams:
+    """Read and validate a bench parameter file (default: the shipped one).
+
+    ``load_n`` and ``ambient_c`` override the two constants users change most.
+    """
+    path = Path(path) if path is not None else DEFAULT_BENCH_PARAMETERS
+    try:
+        params = from_mapping(BenchParams, read_yaml(path), f"{path}:")
+    except ParameterError:
+        raise
+    except ValueError as error:  # cross-field checks in __post_init__
+        raise ParameterError(f"{path}: {error}") from None
+    overrides = {}
+    if load_n is not None:
+        overrides["load.force_n"] = load_n
+    if ambient_c is not None:
+        overrides["environment.ambient_c"] = ambient_c
+    return with_overrides(params, **overrides)
+
+
+class RunningAverage:
+    """Mean of the last N values, O(1) per value (the firmware's eq. 2.27 filter)."""
+
+    __slots__ = ("_values", "_sum")
+
+    def __init__(self, window: int):
+        self._values: deque[float] = deque(maxlen=window)
+        self._sum = 0.0
+
+    def push(self, value: float) -> float:
+        if len(self._values) == self._values.maxlen:
+            self._sum -= self._values[0]
+        self._values.append(value)
+        self._sum += value
+        return self._sum / len(self._values)
+
+    @property
+    def value(self) -> float:
+        return self._sum / len(self._values) if self._values else math.nan
+
+
+def quantise(value: float, step: float) -> float:
+    return round(value / step) * step if step > 0.0 else value
+
+
+@dataclass(frozen=True)
+class BenchSample:
+    """One report of the bench firmware: what the driver receives."""
+
+    time_s: float
+    encoder_counts: int
+    thermocouple_c: float
+    current_a: float
+    battery_v: float
+    duty: float
+
+
+@dataclass(frozen=True)
+class BenchGeometry:
+    """Encoder counts -> displacement -> strain (eq. 2.18, 2.23); shared by the drivers."""
+
+    wheel_radius_m: float
+    counts_per_rev: int
+    l0_m: float
+    max_extension_m: float
+
+    @classmethod
+    def from_params(cls, params: BenchParams) -> "BenchGeometry":
+        return cls(params.mechanics.wheel_radius_m, params.sensors.encoder_counts_per_rev,
+                   params.strain.l0_m, params.strain.max_extension_m)
+
+    def displacement_m(self, counts: int | float) -> float:
+        return self.wheel_radius_m * 2.0 * math.pi * counts / self.counts_per_rev
+
+    def strain(self, counts: int | float) -> float:
+        return (self.max_extension_m - self.displacement_m(counts)) / self.l0_m
+
+    def spool_angle_rad(self, counts: int | float) -> float:
+        return 2.0 * math.pi * counts / self.counts_per_rev
+
+
+class BenchPlant:
+    """Lumped physics of the bench; ``advance`` steps it, ``sample`` reads its sensors."""
+
+    def __init__(self, params: BenchParams):
+        self.params = params
+        p = params
+        self._spring = SpringMechanics(p.spring)
+        self._rng = random.Random(p.simulation.seed)
+        self.geometry = BenchGeometry.from_params(p)
+        self._dt = p.simulation.substep_s
+        self._ambient = p.environment.ambient_c
+        self._heat_capacity = p.spring.mass_kg * p.spring.specific_heat_j_kg_k + p.thermal.extra_heat_capacity_j_k
+        self._latent_j = p.spring.mass_kg * p.spring.latent_heat_j_kg
+        self._hA0 = p.thermal.convection_w_m2k * p.spring.surface_m2
+        e = p.electrical
+        self._ocv_soc = [row[0] for row in e.open_circuit_voltage]
+        self._ocv_v = [row[1] for row in e.open_circuit_voltage]
+        self._r_internal = e.cell_internal_resistance_ohm / e.cells_parallel
+        self._capacity_c = e.cell_capacity_ah * e.cells_parallel * 3600.0
+        self.state_of_charge = e.state_of_charge
+        self.motor_torque_nm = p.load.force_n * p.load.motor_spool_radius_m
+        self.time_s = 0.0
+        self.duty = 0.0
+        self.temperature_c = self._ambient
+        self.energy_in_j = 0.0
+        self.energy_convected_j = 0.0
+        force = self.load_force_n
+        self._kinetics = PhaseKinetics(p.transformation, self.temperature_c, p.spring.shear_stress_pa(force))
+        self.extension_m = self._spring.extension_m(force, self._kinetics.xi)
+        self.velocity_m_s = 0.0
+        self.spring_force_n = force
+        # Encoder zero: saturated austenite at the calibration load (u = 0, eq. 2.18).
+        self._zero_extension_m = p.strain.calibration_load_n * self._spring.compliance_m_n(0.0)
+        self.current_on_a = 0.0
+        self.current_avg_a = 0.0
+        self.battery_terminal_v = self.open_circuit_v
+        # Sensor states.
+        self._junction_c = self.temperature_c
+        self._drift_c = 0.0
+        self._drift_phase = self._rng.uniform(0.0, 2.0 * math.pi)
+        s = p.sensors
+        self._tc_period = 1.0 / s.thermocouple_rate_hz
+        tau_j = s.thermocouple_time_constant_s
+        self._junction_gain = 1.0 - math.exp(-self._dt / tau_j) if tau_j > 0.0 else 1.0
+        self._drift_gain = 1.0 - math.exp(-self._dt / s.thermocouple_drift_time_constant_s)
+        self._tc_next = 0.0
+        self._tc_average = RunningAverage(s.thermocouple_average_samples)
+        self._tc_reported = self._read_thermocouple()
+
+    # --- inputs -------------------------------------------------------------------
+    def set_duty(self, duty: float) -> float:
+        """Apply a PWM duty (clamped to 0..1; NaN -> 0); returns what was applied."""
+        self.duty = 0.0 if not math.isfinite(duty) else min(1.0, max(0.0, duty))
+        return self.duty
+
+    def set_motor_torque(self, torque_nm: float) -> float:
+        """ODrive torque mode (load.mode: motor); clamped to the motor limit."""
+        limit = self.params.load.motor_torque_limit_nm
+        self.motor_torque_nm = 0.0 if not math.isfinite(torque_nm) else min(limit, max(0.0, torque_nm))
+        return self.motor_torque_nm
+
+    # --- derived state ------------------------------------------------------------
+    @property
+    def load_force_n(self) -> float:
+        p = self.params.load
+        if p.mode == "mass":
+            return p.force_n
+        return self.motor_torque_nm / p.motor_spool_radius_m
+
+    @property
+    def _moving_mass_kg(self) -> float:
+        p = self.params
+        wheel = p.mechanics.wheel_inertia_kg_m2 / p.mechanics.wheel_radius_m**2
+        if p.load.mode == "mass":
+            return p.load.force_n / GRAVITY_M_S2 + wheel
+        return wheel + p.load.motor_inertia_kg_m2 / p.load.motor_spool_radius_m**2
+
+    @property
+    def martensite_fraction(self) -> float:
+        return self._kinetics.xi
+
+    @property
+    def open_circuit_v(self) -> float:
+        soc, volts = self._ocv_soc, self._ocv_v
+        i = min(max(bisect.bisect_right(soc, self.state_of_charge), 1), len(soc) - 1)
+        w = (self.state_of_charge - soc[i - 1]) / (soc[i] - soc[i - 1])
+        return volts[i - 1] + w * (volts[i] - volts[i - 1])
+
+    @property
+    def displacement_m(self) -> float:
+        """u(x): extension beyond the saturated-austenite reference."""
+        return self.extension_m - self._zero_extension_m
+
+    @property
+    def strain(self) -> float:
+        """True strain (eq. 2.18), before encoder quantisation."""
+        return (self.params.strain.max_extension_m - self.displacement_m) / self.params.strain.l0_m
+
+    def convection_w_per_k(self) -> float:
+        """hA(L, dT) = hA0 (1 + k_L delta) (|dT| / dT_ref)^n (eq. E.7 with natural convection)."""
+        th = self.params.thermal
+        rise = abs(self.temperature_c - self._ambient) / th.convection_reference_delta_k
+        return (self._hA0 * (1.0 + th.convection_extension_gain_per_m * self.extension_m)
+                * rise**th.convection_exponent)
+
+    # --- dynamics -----------------------------------------------------------------
+    def advance(self, duration_s: float) -> None:
+        """Integrate the physics over ``duration_s`` (whole substeps; the rest is carried)."""
+        steps = max(1, int(round(duration_s / self._dt)))
+        for _ in range(steps):
+            self._substep(self._dt)
+            self._update_thermocouple(self._dt)
+
+    def _substep(self, dt: float) -> None:
+        p = self.params
+        xi = self._kinetics.xi
+        # Electrical.
+        r_sma = p.spring.resistance_ohm(xi)
+        v_oc = self.open_circuit_v
+        self.current_on_a = v_oc / (self._r_internal + p.electrical.circuit_resistance_ohm + r_sma)
+        self.current_avg_a = self.duty * self.current_on_a
+        self.battery_terminal_v = v_oc - self.current_avg_a * self._r_internal
+        power_w = self.duty * self.current_on_a**2 * r_sma
+        self.state_of_charge = max(0.0, self.state_of_charge - self.current_avg_a * dt / self._capacity_c)
+        # Thermal with latent heat as apparent heat capacity along the branch taken.
+        # Quasi-static stress from the load: the rope's ringing does not drive transformation.
+        tau = p.spring.shear_stress_pa(self.load_force_n)
+        hA = self.convection_w_per_k()
+        net_w = power_w - hA * (self.temperature_c - self._ambient)
+        probe = 0.05 if net_w >= 0.0 else -0.05
+        slope = abs(self._kinetics.fraction_at(self.temperature_c + probe, tau) - xi) / 0.05
+        capacity = self._heat_capacity + self._latent_j * slope
+        self.temperature_c += dt * net_w / capacity
+        xi_new = self._kinetics.update(self.temperature_c, tau)
+        self.energy_in_j += power_w * dt
+        self.energy_convected_j += hA * (self.temperature_c - self._ambient) * dt
+        # Mechanics, backward Euler on the linearised spring.
+        compliance = self._spring.compliance_m_n(xi_new)
+        free = self._spring.free_extension_m(xi_new, tau)
+        mass = self._moving_mass_kg
+        k = 1.0 / compliance
+        c = p.mechanics.damping_n_s_m
+        force_load = self.load_force_n
+        v = (self.velocity_m_s + dt / mass * (force_load - k * (self.extension_m - free))) / (
+            1.0 + dt * c / mass + dt * dt * k / mass)
+        self.velocity_m_s = v
+        self.extension_m += dt * v
+        self.spring_force_n = k * (self.extension_m - free)
+        self.time_s += dt
+
+    # --- sensors ------------------------------------------------------------------
+    def _update_thermocouple(self, dt: float) -> None:
+        s = self.params.sensors
+        self._junction_c += (self.temperature_c - self._junction_c) * self._junction_gain
+        # PWM interference: a bias with the PWM current plus a slow wander, present only
+        # while the heater switches, relaxing to zero when it stops (Appendix D, §3.3.2).
+        if self.duty > 0.0:
+            wander = s.thermocouple_drift_swing_c * math.sin(
+                2.0 * math.pi * self.time_s / s.thermocouple_drift_period_s + self._drift_phase)
+            target = s.thermocouple_drift_bias_c_per_a * self.current_on_a + wander
+        else:
+            target = 0.0
+        self._drift_c += (target - self._drift_c) * self._drift_gain
+        if self.time_s + 1e-12 >= self._tc_next:
+            self._tc_next += self._tc_period
+            self._tc_reported = self._read_thermocouple()
+
+    def _read_thermocouple(self) -> float:
+        s = self.params.sensors
+        raw = self._junction_c + self._drift_c + self._rng.gauss(0.0, s.thermocouple_noise_c)
+        return self._tc_average.push(quantise(raw, s.thermocouple_resolution_c))
+
+    @property
+    def thermocouple_junction_c(self) -> float:
+        """The junction's true temperature (lags the wire)."""
+        return self._junction_c
+
+    def sample(self) -> BenchSample:
+        """The firmware's report now: sensor readings with their imperfections."""
+        s = self.params.sensors
+        g = self.geometry
+        counts = round(self.displacement_m / (2.0 * math.pi * g.wheel_radius_m) * g.counts_per_rev)
+        current = quantise(self.current_avg_a + self._rng.gauss(0.0, s.current_noise_a), s.current_resolution_a)
+        battery = quantise(self.battery_terminal_v + self._rng.gauss(0.0, s.battery_noise_v), s.battery_resolution_v)
+        return BenchSample(self.time_s, counts, self._tc_reported, current, battery, self.duty)

@@ -1,0 +1,105 @@
+"""ROS adapter helpers shared by every tentacle node: topic names, QoS, parameters, time.
+
+The only module outside the node files that imports rclpy; the numerical packages
+never import it.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
+
+# DESIGN.md's topic names.
+JOINT_STATES = "/tentacle/joint_states"
+BENCH_STRAIN = "/bench/strain"
+BENCH_TEMPERATURE = "/bench/temperature"
+BENCH_POWER = "/bench/power"
+BENCH_ENCODER = "/bench/encoder"
+BENCH_STRAIN_REFERENCE = "/bench/strain_reference"
+BENCH_LOAD_TORQUE = "/bench/load_torque"
+DUTY_CYCLE = "/duty_cycle"
+DUTY_CYCLE_APPLIED = "/duty_cycle/applied"
+DIAGNOSTICS = "/diagnostics"
+
+SENSOR_QOS = qos_profile_sensor_data
+COMMAND_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=QoSReliabilityPolicy.RELIABLE,
+                         durability=QoSDurabilityPolicy.VOLATILE)
+# References are commands too, but a late joiner should still get the current one.
+REFERENCE_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=1,
+                           reliability=QoSReliabilityPolicy.RELIABLE,
+                           durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def declare(node: Node, name: str, default: Any, description: str, *, read_only: bool = False,
+            low: float | None = None, high: float | None = None) -> Any:
+    """Declare a parameter with a descriptor (range for numbers) and return its value."""
+    descriptor = ParameterDescriptor(description=description, read_only=read_only)
+    if low is not None or high is not None:
+        if isinstance(default, int) and not isinstance(default, bool):
+            descriptor.integer_range = [IntegerRange(from_value=int(low if low is not None else -2**31),
+                                                     to_value=int(high if high is not None else 2**31 - 1), step=0)]
+        else:
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=float(low if low is not None else -sys.float_info.max),
+                to_value=float(high if high is not None else sys.float_info.max), step=0.0)]
+    return node.declare_parameter(name, default, descriptor).value
+
+
+def reject_changes_to(node: Node, names: Sequence[str],
+                      validate: Callable[[str, Any], str | None] | None = None) -> None:
+    """Refuse run-time changes of ``names`` and run ``validate`` (message or None) on the rest."""
+    frozen = set(names)
+
+    def on_set(params: list) -> SetParametersResult:
+        for param in params:
+            if param.name in frozen:
+                return SetParametersResult(successful=False,
+                                           reason=f"'{param.name}' cannot change while the node runs")
+            if validate is not None:
+                reason = validate(param.name, param.value)
+                if reason:
+                    return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+
+
+def stamp_seconds(stamp: Any) -> float:
+    """builtin_interfaces/Time -> float seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def finite_or_none(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def spin_node(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
+    """main() of every node: init, spin, clean exit on Ctrl-C, SIGTERM or a bad parameter."""
+    rclpy.init(args=args)
+    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    node = None
+    try:
+        node = node_factory()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    except ValueError as error:
+        print(f"[{getattr(node, 'get_name', lambda: 'node')()}] error: {error}", file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            shutdown = getattr(node, "close", None)
+            if shutdown is not None:
+                shutdown()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
