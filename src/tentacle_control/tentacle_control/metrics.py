@@ -45,7 +45,7 @@ def reference_steps(reference_t: np.ndarray, reference: np.ndarray,
         return []
     jumps = np.flatnonzero(np.abs(np.diff(reference)) > tolerance) + 1
     # A sampled sine changes every sample: it has no steps.
-    if jumps.size > 0.2 * reference.size:
+    if reference.size >= 20 and jumps.size > 0.2 * reference.size:
         return []
     return [(float(reference_t[k]), float(reference[k - 1]), float(reference[k])) for k in jumps]
 

@@ -25,7 +25,7 @@ spring:                               # nitinol coil spring
   resistivity_martensite_ohm_m: 0.8e-6
 
 transformation:                       # at zero stress; shifted by tau / stress_rate
-  austenite_start_c: 12.0
+  austenite_start_c: 14.0
   austenite_finish_c: 42.0
   martensite_start_c: 31.0
   martensite_finish_c: 14.0

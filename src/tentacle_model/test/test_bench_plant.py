@@ -1,0 +1,167 @@
+"""Physics of the virtual bench: energy, saturation, loops, load shift, sensors, parameters."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from tentacle_model.bench import BenchPlant, load_bench_params
+from tentacle_model.parameters import ParameterError, with_overrides
+from tentacle_model.sma import PhaseKinetics
+
+
+def plant(**kwargs):
+    return BenchPlant(load_bench_params(**kwargs))
+
+
+def settle(p, duty, seconds):
+    p.set_duty(duty)
+    p.advance(seconds)
+    return p
+
+
+def test_energy_balance_closes():
+    p = plant()
+    xi0, t0 = p.martensite_fraction, p.temperature_c
+    for duty in (0.3, 0.08, 0.0, 0.12):
+        settle(p, duty, 40.0)
+    heat_capacity = p._heat_capacity
+    stored = heat_capacity * (p.temperature_c - t0)
+    latent = p._latent_j * (xi0 - p.martensite_fraction)  # M -> A absorbs
+    balance = p.energy_in_j - p.energy_convected_j - stored - latent
+    assert abs(balance) < 0.03 * p.energy_in_j
+
+
+def test_saturation_at_zero_and_fifteen_percent_duty_at_2_5_n():
+    cold = settle(plant(), 0.0, 60.0)
+    assert cold.martensite_fraction == pytest.approx(1.0)
+    hot = settle(plant(), 0.15, 300.0)
+    assert hot.martensite_fraction == pytest.approx(0.0, abs=1e-6)
+    assert 60.0 < hot.temperature_c < 70.0
+    assert 0.85 < cold.strain < 0.95 and 1.55 < hot.strain < 1.65
+
+
+def test_thermal_settling_is_tens_of_seconds():
+    p = settle(plant(), 0.10, 300.0)
+    final = p.temperature_c
+    p = plant()
+    p.set_duty(0.10)
+    times = []
+    for k in range(1200):
+        p.advance(0.25)
+        times.append((p.time_s, p.temperature_c))
+    t95 = next(t for t, temp in times if abs(temp - final) < 0.05 * (final - 22.0))
+    assert 20.0 < t95 < 60.0
+
+
+def heating_then_cooling(p, duties, seconds=25.0):
+    out = []
+    for duty in duties:
+        p.set_duty(duty)
+        for _ in range(int(seconds / 0.5)):
+            p.advance(0.5)
+            out.append((p.temperature_c, p.strain))
+    return np.array(out)
+
+
+def test_minor_loop_lies_inside_the_major_loop_and_strain_rises_with_temperature():
+    kinetics = PhaseKinetics(load_bench_params().transformation, 22.0, 150e6)
+    temps = np.linspace(22.0, 80.0, 300)
+    heating = [kinetics.update(t, 150e6) for t in temps]
+    cooling = [kinetics.update(t, 150e6) for t in temps[::-1]][::-1]
+    major_heat = np.interp(np.linspace(22, 80, 100), temps, heating)
+    major_cool = np.interp(np.linspace(22, 80, 100), temps, cooling)
+    assert np.all(major_heat >= major_cool - 1e-9)           # heating branch keeps more martensite
+    assert np.all(np.diff(heating) <= 1e-12)                  # monotone in each direction
+    minor = PhaseKinetics(load_bench_params().transformation, 22.0, 150e6)
+    path = np.concatenate([np.linspace(22, 40, 50), np.linspace(40, 30, 30), np.linspace(30, 45, 40)])
+    xi = np.array([minor.update(t, 150e6) for t in path])
+    grid = np.linspace(22, 80, 100)
+    upper = np.interp(path, grid, major_heat)
+    lower = np.interp(path, grid, major_cool)
+    assert np.all(xi <= upper + 1e-3) and np.all(xi >= lower - 1e-3)  # grid interpolation error
+    assert np.all(np.abs(np.diff(xi)) < 0.05)                  # continuous: no jump at reversals
+
+
+def test_a_full_cycle_returns_to_the_start():
+    p = plant()
+    start = p.strain
+    heating_then_cooling(p, [0.2, 0.0], seconds=150.0)
+    assert p.martensite_fraction == pytest.approx(1.0, abs=1e-3)
+    assert p.strain == pytest.approx(start, abs=2e-3)
+
+
+def test_higher_load_extends_the_spring_and_shifts_the_loop_to_higher_temperature():
+    cold = {load: settle(plant(load_n=load), 0.0, 30.0).strain for load in (1.5, 2.5, 3.0)}
+    assert cold[1.5] > cold[2.5] > cold[3.0]
+    assert cold[1.5] <= 1.0  # 1.0-1.5 stays reachable at 1.5 N
+    hot = {load: settle(plant(load_n=load), 0.2, 200.0).strain for load in (1.5, 3.0)}
+    assert hot[1.5] >= 1.5 and hot[3.0] >= 1.5
+    # At the same temperature, the loaded spring has transformed less.
+    params = load_bench_params()
+    light = PhaseKinetics(params.transformation, 22.0, params.spring.shear_stress_pa(1.5))
+    heavy = PhaseKinetics(params.transformation, 22.0, params.spring.shear_stress_pa(3.0))
+    for t in np.linspace(22, 45, 50):
+        light.update(t, params.spring.shear_stress_pa(1.5))
+        heavy.update(t, params.spring.shear_stress_pa(3.0))
+    assert heavy.xi > light.xi + 0.1
+
+
+def test_fast_heating_reads_lower_on_the_thermocouple_than_slow_heating():
+    """Fig. 3.15: at 3.0 A the thermocouple lags the wire more than at 0.5 A."""
+    def strain_at_reading(current_a, reading_c):
+        p = plant()
+        duty = current_a / p.current_on_a if p.current_on_a else 0.0
+        p.set_duty(0.01)
+        p.advance(0.05)
+        duty = min(1.0, current_a / p.current_on_a)
+        p.set_duty(duty)
+        while p.sample().thermocouple_c < reading_c:
+            p.advance(0.025)
+        return p.strain
+    assert strain_at_reading(3.0, 38.0) > strain_at_reading(0.5, 38.0) + 0.05
+
+
+def test_sensor_imperfections():
+    p = settle(plant(), 0.0, 5.0)
+    currents = []
+    temps = []
+    for _ in range(400):
+        p.advance(0.025)
+        s = p.sample()
+        currents.append(s.current_a)
+        temps.append(s.thermocouple_c)
+    assert np.std(currents) == pytest.approx(0.047, rel=0.25)
+    raw_step = load_bench_params().sensors.thermocouple_resolution_c
+    assert raw_step == 0.25
+    # encoder: 8192 counts on a 25 mm wheel -> 0.0192 mm per count
+    g = p.geometry
+    assert g.displacement_m(1) == pytest.approx(0.025 * 2 * np.pi / 8192)
+    # battery sags under load
+    idle = p.sample().battery_v
+    settle(p, 0.5, 0.5)
+    assert p.sample().battery_v < idle - 0.01
+
+
+def test_parameter_file_errors_name_file_and_key(tmp_path):
+    with pytest.raises(ParameterError, match="not found"):
+        load_bench_params(tmp_path / "missing.yaml")
+    text = (load_bench_params.__globals__["DEFAULT_BENCH_PARAMETERS"]).read_text()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace("wire_diameter_m: 0.5e-3", "wire_diameter_m: -1"))
+    with pytest.raises(ParameterError, match=r"bad.yaml: spring.wire_diameter_m: -1.0 is below"):
+        load_bench_params(bad)
+    bad.write_text(text.replace("ambient_c: 22.0", "ambient_c: 22.0\n  humidity: 3"))
+    with pytest.raises(ParameterError, match="unknown key"):
+        load_bench_params(bad)
+    bad.write_text("version: [")
+    with pytest.raises(ParameterError, match="not valid YAML"):
+        load_bench_params(bad)
+    with pytest.raises(ParameterError, match="load.force_n"):
+        load_bench_params(load_n=-3.0)
+
+
+def test_overrides_replace_nested_values():
+    params = with_overrides(load_bench_params(), **{"load.force_n": 3.0, "environment.ambient_c": 30})
+    assert params.load.force_n == 3.0 and params.environment.ambient_c == 30.0
+    assert dataclasses.is_dataclass(params)

@@ -1,0 +1,68 @@
+"""The closed loop through the real graph (driver, bench_pid, reference, recorder) and its bag."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from tentacle_bringup.bags import read_bag
+from tentacle_bringup.bench_experiment import BenchRun, bench_metrics, run_bench
+from tentacle_control.references import parse_reference
+
+pytestmark = pytest.mark.graph
+
+
+@pytest.fixture(scope="module")
+def experiment(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench") / "step-up"
+    run = BenchRun("step-up", parse_reference("step:1.0:1.3", lead_s=15.0, hold_s=15.0), rate_factor=20.0)
+    metrics = run_bench(run, out, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
+    return out, run, metrics
+
+
+def test_pid_tracks_the_step_through_dds(experiment):
+    out, run, metrics = experiment
+    assert metrics["settling_time_s"][0] is not None and metrics["settling_time_s"][0] < 6.0
+    assert metrics["overheat_events"] == 0
+    assert not out.with_name(out.name + ".partial").exists()
+    assert (out / "step-up.png").stat().st_size > 10_000
+
+
+def test_bag_is_rosbag2_mcap_with_statistics_and_40_hz_strain(experiment):
+    out, run, _ = experiment
+    bag = out / "bag"
+    assert (bag / "metadata.yaml").is_file()
+    mcap_files = list(bag.glob("*.mcap"))
+    assert len(mcap_files) == 1
+    with mcap_files[0].open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None and summary.statistics is not None and summary.statistics.message_count > 0
+    series = read_bag(bag)
+    for topic in ("/bench/strain", "/bench/temperature", "/bench/strain_reference", "/duty_cycle"):
+        assert topic in series and len(series[topic].messages) > 10, topic
+    stamps = series["/bench/strain"].stamp_s
+    steps = np.diff(stamps)
+    assert np.median(steps) == pytest.approx(0.025, abs=1e-6)
+    # Over the experiment (from the first reference on, when the graph is connected).
+    t0 = series["/bench/strain_reference"].log_time_s[0]
+    window = stamps[(stamps >= t0) & (stamps <= t0 + run.reference.duration_s)]
+    expected = run.reference.duration_s * 40.0
+    assert len(window) >= 0.97 * expected, f"{len(window)} of {expected:.0f} samples recorded"
+
+
+def test_metrics_recomputed_from_the_bag_agree_with_metrics_json(experiment):
+    out, run, _ = experiment
+    stored = json.loads((out / "metrics.json").read_text())
+    assert bench_metrics(out / "bag", run.reference.duration_s) == stored
+
+
+def test_corrupt_bag_is_refused_with_its_path(tmp_path):
+    from tentacle_bringup.bags import BagError
+    bad = tmp_path / "broken.mcap"
+    bad.write_bytes(b"\x89MCAP0\r\n garbage")
+    with pytest.raises(BagError, match="broken.mcap"):
+        read_bag(bad)

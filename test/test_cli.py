@@ -1,0 +1,45 @@
+"""Bad input to ./tentacle demo: a clear message, exit 2, nothing that looks complete."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def demo(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "tentacle_bringup.cli", "demo", *args], capture_output=True,
+                          text=True, timeout=60, cwd=cwd)
+
+
+def test_unknown_experiment(tmp_path):
+    result = demo("--out", str(tmp_path / "o"), "--experiments", "step-up,backflip")
+    assert result.returncode == 2 and "unknown experiment(s) backflip" in result.stderr
+    assert not (tmp_path / "o" / "summary.json").exists()
+
+
+def test_missing_and_invalid_parameter_file(tmp_path):
+    result = demo("--out", str(tmp_path / "o"), "--params", str(tmp_path / "nope.yaml"))
+    assert result.returncode == 2 and "nope.yaml: parameter file not found" in result.stderr
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("version: 1\nenvironment: {ambient_c: 500}\n")
+    result = demo("--out", str(tmp_path / "o"), "--params", str(bad))
+    assert result.returncode == 2 and "ambient_c: 500.0 is above its maximum" in result.stderr
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root can write anywhere; covered by the file case below")
+def test_non_writable_out_directory(tmp_path):
+    locked = tmp_path / "locked"
+    locked.mkdir(mode=0o500)
+    result = demo("--out", str(locked / "o"))
+    assert result.returncode == 2 and "not writable" in result.stderr
+
+
+def test_out_that_is_a_file(tmp_path):
+    target = tmp_path / "file"
+    target.write_text("x")
+    result = demo("--out", str(target))
+    assert result.returncode == 2 and "not writable" in result.stderr

@@ -1,0 +1,54 @@
+"""Every launch file names executables that the packages install and parameter files that exist.
+
+``launch`` is not installable here, so the files are read as Python source (AST) instead.
+"""
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+import yaml
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+LAUNCH_FILES = sorted((SRC / "tentacle_bringup" / "launch").glob("*.launch.py"))
+
+
+def entry_points(package: str) -> set[str]:
+    text = (SRC / package / "setup.py").read_text()
+    return set(re.findall(r'"(\w+) = ' + package + r"\.", text))
+
+
+def launched_nodes(path: Path):
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "Node":
+            yield {kw.arg: kw.value for kw in node.keywords}
+
+
+def test_there_are_launch_files():
+    assert LAUNCH_FILES
+
+
+@pytest.mark.parametrize("path", LAUNCH_FILES, ids=lambda p: p.name)
+def test_launch_file_executables_and_parameters_exist(path):
+    yaml_names = {m for m in re.findall(r'"(\w+\.yaml)"', path.read_text())}
+    for name in yaml_names:
+        config = SRC / "tentacle_bringup" / "config" / name
+        assert config.is_file(), f"{path.name}: {name} missing"
+        assert isinstance(yaml.safe_load(config.read_text()), dict)
+    nodes = list(launched_nodes(path))
+    assert nodes
+    params = {}
+    for name in yaml_names:
+        params.update(yaml.safe_load((SRC / "tentacle_bringup" / "config" / name).read_text()))
+    for node in nodes:
+        package = node["package"].value
+        executable = node["executable"]
+        if isinstance(executable, ast.Constant):
+            assert executable.value in entry_points(package), f"{package} has no {executable.value}"
+        name = node["name"].value
+        assert name in params, f"{path.name}: no parameters for node {name}"
+    # The driver argument's default is a real executable too.
+    default = re.search(r'"driver", default_value="(\w+)"', path.read_text())
+    if default:
+        assert default.group(1) in entry_points("tentacle_driver")

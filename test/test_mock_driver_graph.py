@@ -1,0 +1,86 @@
+"""The mock driver over DDS: topics flow, duty clamps and the command timeout hold, sim time."""
+
+import math
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import BatteryState, JointState, Temperature
+from tentacle_msgs.msg import DutyCycle, Strain
+
+from graph_helpers import Probe, start_graph
+from tentacle_bringup.graph import NodeSpec
+from tentacle_model import node_support as ns
+
+pytestmark = pytest.mark.graph
+
+
+@pytest.fixture
+def driver(tmp_path):
+    graph = start_graph(tmp_path, NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [],
+                                           {"rate_factor": 10.0, "command_timeout_s": 0.5,
+                                            "diagnostics_period_s": 0.25}))
+    probe = Probe("probe")
+    yield probe
+    probe.close()
+    assert graph.stop() == []
+
+
+def test_topics_flow_clamp_and_timeout_hold(driver):
+    node = driver.node
+    received = {name: [] for name in ("strain", "temperature", "power", "encoder", "applied", "diag", "clock")}
+    node.create_subscription(Strain, ns.BENCH_STRAIN, received["strain"].append, ns.SENSOR_QOS)
+    node.create_subscription(Temperature, ns.BENCH_TEMPERATURE, received["temperature"].append, ns.SENSOR_QOS)
+    node.create_subscription(BatteryState, ns.BENCH_POWER, received["power"].append, ns.SENSOR_QOS)
+    node.create_subscription(JointState, ns.BENCH_ENCODER, received["encoder"].append, ns.SENSOR_QOS)
+    node.create_subscription(DutyCycle, ns.DUTY_CYCLE_APPLIED, received["applied"].append, ns.SENSOR_QOS)
+    node.create_subscription(DiagnosticArray, ns.DIAGNOSTICS, received["diag"].append, 10)
+    node.create_subscription(Clock, "/clock", received["clock"].append, 10)
+    assert driver.spin_until(lambda: all(len(v) >= 3 for v in received.values()), 15.0), \
+        {k: len(v) for k, v in received.items()}
+    first = received["strain"][-1]
+    assert 0.85 < first.strain < 0.95  # cold martensite at 2.5 N
+    assert received["temperature"][-1].temperature == pytest.approx(22.0, abs=1.5)
+    assert received["power"][-1].voltage > 3.0
+
+    pub = node.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.COMMAND_QOS)
+    command = DutyCycle(channels=[0], duty=[0.9])
+
+    def applied_now():
+        return received["applied"][-1].duty[0] if received["applied"] else None
+
+    def keep_commanding():
+        pub.publish(command)
+        return applied_now() is not None and applied_now() == pytest.approx(0.5)
+    assert driver.spin_until(keep_commanding, 10.0), "duty 0.9 was not clamped to the 0.5 limit"
+    # Heating for a while raises the strain.
+    driver.spin_until(lambda: (pub.publish(command), False)[1], 1.0)
+    assert received["strain"][-1].strain > first.strain + 0.05
+    # A bad channel and a NaN duty are rejected, not applied.
+    pub.publish(DutyCycle(channels=[7], duty=[0.3]))
+    driver.spin_for(0.3)  # depth-1 commands: the newest wins, so give each time to arrive
+    pub.publish(DutyCycle(channels=[0], duty=[math.nan]))
+    # Silence: the timeout (0.5 s of sim time) drives the channel to 0.
+    assert driver.spin_until(lambda: applied_now() == 0.0, 5.0)
+    received["diag"].clear()
+    assert driver.spin_until(lambda: len(received["diag"]) >= 2, 5.0)
+    values = {kv.key: kv.value for kv in received["diag"][-1].status[0].values}
+    assert int(values["clamped"]) >= 1 and int(values["rejected"]) >= 2 and int(values["timeouts"]) >= 1
+    level = received["diag"][-1].status[0].level
+    # Heating at 50 % for seconds of sim time may reach the overheat cut: then ERROR, else WARN.
+    assert level == (b"\x02" if int(values["overheat_cuts"]) else b"\x01")
+    assert max(t.temperature for t in received["temperature"]) < 90.0
+
+
+def test_sim_time_runs_at_the_rate_factor(driver):
+    stamps = []
+    driver.node.create_subscription(Strain, ns.BENCH_STRAIN, lambda m: stamps.append(ns.stamp_seconds(m.header.stamp)),
+                                    ns.SENSOR_QOS)
+    assert driver.spin_until(lambda: len(stamps) > 5, 15.0)
+    import time
+    wall0, sim0 = time.monotonic(), stamps[-1]
+    driver.spin_for(2.0)
+    ratio = (stamps[-1] - sim0) / (time.monotonic() - wall0)
+    assert 6.0 < ratio < 12.0
+    steps = [b - a for a, b in zip(stamps, stamps[1:])]
+    assert min(steps) == pytest.approx(0.025, abs=1e-6)  # 40 Hz device stamps
