@@ -78,7 +78,7 @@ class Recorder(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return ns.spin_node(Recorder, args)
+    return ns.spin_node(Recorder, "recorder", args)
 
 
 if __name__ == "__main__":

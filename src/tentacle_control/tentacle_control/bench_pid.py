@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from std_msgs.msg import Float64
 from tentacle_msgs.msg import DutyCycle, Strain
@@ -67,7 +68,6 @@ class BenchPid(Node):
         self.create_timer(0.1, self.check_stale)
 
     def on_set_parameters(self, params):
-        from rcl_interfaces.msg import SetParametersResult
         changes = {p.name: p.value for p in params if p.name in GAIN_NAMES}
         for p in params:
             if p.name in ("rate_hz", "channel", "stale_after_s"):
@@ -123,7 +123,7 @@ class BenchPid(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return ns.spin_node(BenchPid, args)
+    return ns.spin_node(BenchPid, "bench_pid", args)
 
 
 if __name__ == "__main__":

@@ -49,7 +49,7 @@ class ReferenceGenerator(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return ns.spin_node(ReferenceGenerator, args)
+    return ns.spin_node(ReferenceGenerator, "reference_generator", args)
 
 
 if __name__ == "__main__":

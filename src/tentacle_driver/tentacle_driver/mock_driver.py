@@ -210,7 +210,7 @@ class MockDriver(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return ns.spin_node(MockDriver, args)
+    return ns.spin_node(MockDriver, "mock_driver", args)
 
 
 if __name__ == "__main__":

@@ -6,14 +6,13 @@ never import it.
 
 from __future__ import annotations
 
-import math
 import signal
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any
 
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
 
@@ -54,35 +53,12 @@ def declare(node: Node, name: str, default: Any, description: str, *, read_only:
     return node.declare_parameter(name, default, descriptor).value
 
 
-def reject_changes_to(node: Node, names: Sequence[str],
-                      validate: Callable[[str, Any], str | None] | None = None) -> None:
-    """Refuse run-time changes of ``names`` and run ``validate`` (message or None) on the rest."""
-    frozen = set(names)
-
-    def on_set(params: list) -> SetParametersResult:
-        for param in params:
-            if param.name in frozen:
-                return SetParametersResult(successful=False,
-                                           reason=f"'{param.name}' cannot change while the node runs")
-            if validate is not None:
-                reason = validate(param.name, param.value)
-                if reason:
-                    return SetParametersResult(successful=False, reason=reason)
-        return SetParametersResult(successful=True)
-
-    node.add_on_set_parameters_callback(on_set)
-
-
 def stamp_seconds(stamp: Any) -> float:
     """builtin_interfaces/Time -> float seconds."""
     return stamp.sec + stamp.nanosec * 1e-9
 
 
-def finite_or_none(value: float) -> float | None:
-    return value if math.isfinite(value) else None
-
-
-def spin_node(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
+def spin_node(node_factory: Callable[[], Node], name: str, args: list[str] | None = None) -> int:
     """main() of every node: init, spin, clean exit on Ctrl-C, SIGTERM or a bad parameter."""
     rclpy.init(args=args)
     signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
@@ -93,7 +69,7 @@ def spin_node(node_factory: Callable[[], Node], args: list[str] | None = None) -
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     except ValueError as error:
-        print(f"[{getattr(node, 'get_name', lambda: 'node')()}] error: {error}", file=sys.stderr)
+        print(f"[{name}] error: {error}", file=sys.stderr)
         return 2
     finally:
         if node is not None:
