@@ -66,8 +66,12 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> 
     domain_id = free_domain_id() if domain_id is None else domain_id
     graph = Graph(partial / "logs", domain_id)
     bag_dir = partial / "bag"
+    # Faster than real time a controller process that the OS parks for 25 ms of wall time
+    # misses 0.5 s of sim time: the timeout scales with the rate so that scheduling
+    # jitter does not zero the heater, while a dead controller is still caught.
     driver_params = {"rate_factor": run.rate_factor, "load_n": run.load_n, "start_delay_s": 2.0,
-                     "overheat_c": run.overheat_c}
+                     "overheat_c": run.overheat_c,
+                     "command_timeout_s": min(60.0, 0.5 * max(1.0, run.rate_factor / 5.0))}
     if run.ambient_c is not None:
         driver_params["ambient_c"] = run.ambient_c
     if run.plant_params is not None:
