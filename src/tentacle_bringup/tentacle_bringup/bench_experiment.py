@@ -21,7 +21,8 @@ from tentacle_control.metrics import tracking_metrics
 from tentacle_control.references import Reference
 
 from .bags import read_bag
-from .graph import Graph, GraphError, NodeSpec, SimClock, free_domain_id, progress
+from .graph import Graph, GraphError, NodeSpec, free_domain_id, progress
+from .sim_clock import SimClock
 
 REQUIRED_TOPICS = ["/bench/strain", "/bench/temperature", "/bench/strain_reference", "/duty_cycle"]
 
@@ -103,9 +104,10 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> 
         clock.close()
     if killed:
         raise GraphError(f"{run.name}: node(s) {', '.join(killed)} did not stop on SIGINT")
-    metrics = bench_metrics(bag_dir, run.reference.duration_s, run.overheat_c)
+    series = bench_series(bag_dir)
+    metrics = bench_metrics(bag_dir, run.reference.duration_s, run.overheat_c, series=series)
     (partial / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-    plot_bench(bag_dir, partial / f"{run.name}.png", f"{run.name}: {run.controller}, {run.reference.spec}, "
+    plot_bench(series, partial / f"{run.name}.png", f"{run.name}: {run.controller}, {run.reference.spec}, "
                f"{run.load_n:g} N")
     if out_dir.exists():
         shutil.rmtree(out_dir)
@@ -132,9 +134,13 @@ def bench_series(bag_dir: Path) -> dict[str, np.ndarray]:
     return out
 
 
-def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0) -> dict:
-    """Foundation metrics of a bench run, computed from its bag over the reference's span."""
-    s = bench_series(bag_dir)
+def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
+                  series: dict[str, np.ndarray] | None = None) -> dict:
+    """Foundation metrics of a bench run, computed from its bag over the reference's span.
+
+    ``series``: the bag's ``bench_series`` when the caller has already read it.
+    """
+    s = bench_series(bag_dir) if series is None else series
     t0 = s["reference_t"][0]
     window = (s["strain_t"] >= t0) & (s["strain_t"] <= t0 + duration_s)
     t_window = (s["temperature_t"] >= t0) & (s["temperature_t"] <= t0 + duration_s)
@@ -146,13 +152,12 @@ def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0) ->
     return result
 
 
-def plot_bench(bag_dir: Path, png: Path, title: str) -> None:
-    """Time–strain (measured vs reference), temperature and duty, like fig. 3.10."""
+def plot_bench(s: dict[str, np.ndarray], png: Path, title: str) -> None:
+    """Time–strain (measured vs reference), temperature and duty of ``bench_series``, like fig. 3.10."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    s = bench_series(bag_dir)
     t0 = s["reference_t"][0]
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True, height_ratios=[3, 1.4, 1])
     axes[0].plot(s["strain_t"] - t0, s["strain"], color="tab:blue", label="measured strain")

@@ -1,4 +1,4 @@
-"""Run a node graph as separate processes, as ``ros2 launch`` would, and wait on sim time.
+"""Run a node graph as separate processes, as ``ros2 launch`` would.
 
 Each node is the installed executable (``install/PKG/lib/PKG/EXE``, the file
 ``ros2 run`` starts) with ``--ros-args`` parameters; its output goes to a log file.
@@ -12,7 +12,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -110,46 +109,6 @@ class Graph:
                     process.wait()
                     killed.append(spec.name)
         return killed
-
-
-class SimClock:
-    """Follows /clock (or the system clock in real time) from the runner's own process."""
-
-    def __init__(self, domain_id: int):
-        os.environ.update(isolated_environment(domain_id))
-        import rclpy
-        from rclpy.qos import QoSProfile
-        from rosgraph_msgs.msg import Clock
-
-        self._rclpy = rclpy
-        self._context = rclpy.Context()
-        rclpy.init(context=self._context)
-        self._node = rclpy.create_node("experiment_runner", context=self._context)
-        self._executor = rclpy.executors.SingleThreadedExecutor(context=self._context)
-        self._executor.add_node(self._node)
-        self.first_ns: int | None = None
-        self.now_ns = 0
-        self._node.create_subscription(Clock, "/clock", self._on_clock, QoSProfile(depth=10))
-
-    def _on_clock(self, msg) -> None:
-        ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
-        if self.first_ns is None:
-            self.first_ns = ns
-        self.now_ns = ns
-
-    @property
-    def elapsed_s(self) -> float:
-        return 0.0 if self.first_ns is None else (self.now_ns - self.first_ns) * 1e-9
-
-    def spin(self, seconds: float) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self._executor.spin_once(timeout_sec=max(0.0, min(0.05, end - time.monotonic())))
-
-    def close(self) -> None:
-        self._executor.shutdown()
-        self._node.destroy_node()
-        self._rclpy.shutdown(context=self._context)
 
 
 _last_progress: dict[str, int] = {}

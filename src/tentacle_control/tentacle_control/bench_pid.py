@@ -23,6 +23,13 @@ GAIN_NAMES = ("p", "i", "d", "u_clamp_max", "u_clamp_min", "i_clamp_max", "i_cla
               "antiwindup_strategy", "tracking_time_constant", "error_deadband")
 
 
+def gains_from(values: dict) -> PidGains:
+    """A validated PidGains from parameter values (numbers as float); raises ValueError."""
+    gains = PidGains(**{k: (v if k == "antiwindup_strategy" else float(v)) for k, v in values.items()})
+    gains.validate()
+    return gains
+
+
 def declare_pid_parameters(node: Node, defaults: PidGains) -> PidGains:
     """Declare the PID parameters (same names as Pid's arguments) and return the set."""
     values = {
@@ -40,9 +47,7 @@ def declare_pid_parameters(node: Node, defaults: PidGains) -> PidGains:
         "error_deadband": ns.declare(node, "error_deadband", defaults.error_deadband,
                                      "no integration while |error| <= this", low=0.0),
     }
-    gains = PidGains(**{k: (v if k == "antiwindup_strategy" else float(v)) for k, v in values.items()})
-    gains.validate()
-    return gains
+    return gains_from(values)
 
 
 class BenchPid(Node):
@@ -77,8 +82,7 @@ class BenchPid(Node):
         current = self.pid.gains
         merged = {name: changes.get(name, getattr(current, name)) for name in GAIN_NAMES}
         try:
-            candidate = PidGains(**{k: (v if k == "antiwindup_strategy" else float(v)) for k, v in merged.items()})
-            candidate.validate()
+            candidate = gains_from(merged)
         except (TypeError, ValueError) as error:
             return SetParametersResult(successful=False, reason=str(error))
         self.pid.set_gains(candidate)

@@ -85,9 +85,10 @@ class MockDriver(Node):
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10) if self.fast else None
         self.create_subscription(DutyCycle, ns.DUTY_CYCLE, self.on_duty, ns.COMMAND_QOS)
         self.create_subscription(Float64, ns.BENCH_LOAD_TORQUE, self.on_load_torque, ns.COMMAND_QOS)
-        timer_clock = Clock(clock_type=ClockType.STEADY_TIME) if self.fast else self.get_clock()
-        self._start_wall_ns = Clock(clock_type=ClockType.STEADY_TIME).now().nanoseconds
-        self.timer = self.create_timer(self.sample_period_s / self.rate_factor, self.on_tick, clock=timer_clock)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._start_wall_ns = self._steady.now().nanoseconds
+        self.timer = self.create_timer(self.sample_period_s / self.rate_factor, self.on_tick,
+                                       clock=self._steady if self.fast else self.get_clock())
         self.get_logger().info(
             f"bench plant at {params.load.force_n:.2f} N, ambient {params.environment.ambient_c:.1f} degC, "
             f"{1.0 / self.sample_period_s:.0f} Hz, {self.rate_factor:g}x real time")
@@ -115,7 +116,7 @@ class MockDriver(Node):
     # --- the sample loop ----------------------------------------------------------------------
     def on_tick(self) -> None:
         """Run the samples that are due; faster than real time, catch up at most 3 per tick."""
-        wall_s = (Clock(clock_type=ClockType.STEADY_TIME).now().nanoseconds - self._start_wall_ns) * 1e-9
+        wall_s = self._wall_s()
         if wall_s < self.start_delay_s:
             return
         if self.samples == 0:
@@ -179,9 +180,13 @@ class MockDriver(Node):
             self._next_diagnostics_s += self.diagnostics_period_s
             self.publish_diagnostics(stamp)
 
+    def _wall_s(self) -> float:
+        """Steady wall time since the node started, s."""
+        return (self._steady.now().nanoseconds - self._start_wall_ns) * 1e-9
+
     def _wall_elapsed_s(self) -> float:
-        now_s = (Clock(clock_type=ClockType.STEADY_TIME).now().nanoseconds - self._start_wall_ns) * 1e-9
-        return now_s - self._run_start_wall_s
+        """Steady wall time since the first sample, s."""
+        return self._wall_s() - self._run_start_wall_s
 
     def publish_diagnostics(self, stamp) -> None:
         c = self.guard.counters

@@ -326,7 +326,7 @@ class BenchPlant:
         steps = max(1, int(round(duration_s / self._dt)))
         for _ in range(steps):
             self._substep(self._dt)
-            self._update_thermocouple(self._dt)
+            self._update_thermocouple()
 
     def _substep(self, dt: float) -> None:
         p = self.params
@@ -366,7 +366,7 @@ class BenchPlant:
         self.time_s += dt
 
     # --- sensors ------------------------------------------------------------------
-    def _update_thermocouple(self, dt: float) -> None:
+    def _update_thermocouple(self) -> None:
         s = self.params.sensors
         self._junction_c += (self.temperature_c - self._junction_c) * self._junction_gain
         # PWM interference: a bias with the PWM current plus a slow wander, present only
