@@ -1,0 +1,708 @@
+"""Discrete Preisach hysteresis models of SMA strain vs temperature (thesis §2.3, §3.2–3.5).
+
+``PreisachModel`` sums FORC increments over the staircase of alternating extrema
+(eq. 2.15/2.17), with the wiping-out rule applied to every input, repeated and
+out-of-range ones included (inputs are clamped to the grid [beta0, alpha0]: below beta0
+everything is martensite, above alpha0 everything is austenite). The staircase keeps
+prefix sums of its closed trapezoids, so an update costs O(1) surface evaluations.
+
+FORC surface F(alpha, beta) = f_alpha - f_alpha,beta (eq. 2.10) on a triangular grid
+whose alpha and beta nodes coincide (F = 0 on the diagonal). Three interpolations:
+- ``bilinear`` (eq. 3.1, the thesis's): four nodes per cell, the three valid ones in
+  cells on the diagonal;
+- ``density``: F as the exact integral of a density constant on each grid cell (the
+  densities follow from the nodes' second differences): exact for a grid-cell
+  (hysteron-grid) model such as a least-squares identification;
+- ``bicubic`` (default): an interpolating bicubic spline of F mirrored across the
+  diagonal (F is even in alpha - beta to second order there, so the mirror keeps it
+  smooth), stored as one bicubic polynomial per cell. On a smooth synthetic density
+  with the thesis's 3 K grid its worst error is ~0.2 % of the stroke against ~1.6 % for
+  the other two (tests/test_hysteresis.py measures it).
+
+MISO (§2.3): several surfaces at loads ``loads_n``; the strain is interpolated linearly
+in load between the two bracketing surfaces (clamped outside).
+
+``DualPreisachModel`` (eq. 3.2–3.4): a cooling surface used while cooling, a heating
+surface used while heating; the heating surface is evaluated as the classical model of
+the reflected input -T, so that its increments are those measured on heating FORCs.
+"""
+
+from __future__ import annotations
+
+import bisect
+import copy as _copy
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+FILE_FORMAT = "tentacle-preisach"
+FILE_VERSION = 1
+INTERPOLATIONS = ("bicubic", "density", "bilinear")
+
+
+class ModelError(ValueError):
+    """A surface, grid or model file that cannot be used; the message says what and where."""
+
+
+# --------------------------------------------------------------------------------------
+# Surfaces
+# --------------------------------------------------------------------------------------
+class ForcSurface:
+    """F(alpha, beta) on nodes t_0 < ... < t_N (alpha and beta share the nodes)."""
+
+    def __init__(self, nodes: Sequence[float], forc: np.ndarray, interpolation: str = "bicubic",
+                 where: str = "FORC surface"):
+        t = np.asarray(nodes, dtype=float)
+        f = np.array(forc, dtype=float)
+        n = t.size
+        if n < 2 or np.any(np.diff(t) <= 0.0):
+            raise ModelError(f"{where}: nodes must be >= 2 strictly increasing temperatures")
+        if f.shape != (n, n):
+            raise ModelError(f"{where}: forc must be {n} x {n} (alpha x beta), got {f.shape}")
+        if interpolation not in INTERPOLATIONS:
+            raise ModelError(f"{where}: interpolation '{interpolation}' is not one of {INTERPOLATIONS}")
+        for i in range(n):
+            for j in range(i):
+                if not math.isfinite(f[i, j]):
+                    raise ModelError(f"{where}: hole at alpha={t[i]:g}, beta={t[j]:g} (F is {f[i, j]})")
+            f[i, i] = 0.0
+            f[i, i + 1:] = np.nan
+        self.nodes = t
+        self.forc = f
+        self.interpolation = interpolation
+        self._t = t.tolist()
+        self._h = np.diff(t).tolist()
+        self._n = n
+        self._uniform = bool(np.allclose(np.diff(t), t[1] - t[0]))
+        self._step = float(t[1] - t[0])
+        self._f = [[float(v) for v in row] for row in np.nan_to_num(f)]
+        if interpolation == "density":
+            self._prepare_density()
+        elif interpolation == "bicubic":
+            self._prepare_bicubic()
+
+    # One bicubic polynomial per cell, from the mirrored interpolating spline.
+    _HERMITE = np.array([[1, 0, 0, 0], [0, 0, 1, 0], [-3, 3, -2, -1], [2, -2, 1, 1]], dtype=float)
+
+    def _prepare_bicubic(self) -> None:
+        from scipy.interpolate import RectBivariateSpline
+
+        t = self.nodes
+        if t.size < 4:
+            raise ModelError("bicubic interpolation needs at least 4 nodes")
+        full = np.where(np.isnan(self.forc), self.forc.T, self.forc)
+        spline = RectBivariateSpline(t, t, full, kx=3, ky=3, s=0)
+        m = self._HERMITE
+        coeffs = []
+        for i in range(t.size - 1):
+            row = []
+            for j in range(i + 1):
+                x = np.array([t[i], t[i], t[i + 1], t[i + 1]])
+                y = np.array([t[j], t[j + 1], t[j], t[j + 1]])
+                hx, hy = t[i + 1] - t[i], t[j + 1] - t[j]
+                f, fx, fy, fxy = (spline(x, y, dx=dx, dy=dy, grid=False) for dx, dy in
+                                  ((0, 0), (1, 0), (0, 1), (1, 1)))
+                fx, fy, fxy = fx * hx, fy * hy, fxy * hx * hy
+                k = np.array([[f[0], f[1], fy[0], fy[1]], [f[2], f[3], fy[2], fy[3]],
+                              [fx[0], fx[1], fxy[0], fxy[1]], [fx[2], fx[3], fxy[2], fxy[3]]])
+                a = m @ k @ m.T  # a[p][q]: coefficient of x^p y^q
+                row.append([[float(v) for v in r] for r in a])
+            coeffs.append(row)
+        self._bicubic = coeffs
+
+    # The cell densities of the 'density' interpolation and their partial sums.
+    def _prepare_density(self) -> None:
+        n, f, h = self._n, self._f, self._h
+        m = n - 1  # cells per axis
+        nu = [2.0 * f[p + 1][p] / h[p] ** 2 for p in range(m)]
+        mu = [[0.0] * m for _ in range(m)]
+        for p in range(m):
+            for q in range(p):
+                mu[p][q] = (f[p + 1][q] - f[p][q] - f[p + 1][q + 1] + f[p][q + 1]) / (h[p] * h[q])
+        col = [[0.0] * m for _ in range(m)]  # col[i][j] = sum_{q=j+1}^{i-1} mu[i][q] h_q
+        row = [[0.0] * m for _ in range(m)]  # row[i][j] = sum_{p=j+1}^{i-1} mu[p][j] h_p
+        for i in range(m):
+            for j in range(i):
+                col[i][j] = sum(mu[i][q] * h[q] for q in range(j + 1, i))
+                row[i][j] = sum(mu[p][j] * h[p] for p in range(j + 1, i))
+        self._nu, self._mu, self._col, self._row = nu, mu, col, row
+
+    @property
+    def density(self) -> tuple[np.ndarray, np.ndarray]:
+        """(mu[p, q] of the rectangular cells, nu[p] of the diagonal triangles), 1/K^2."""
+        if self.interpolation != "density":
+            self._prepare_density()
+        return np.array(self._mu), np.array(self._nu)
+
+    def _cell(self, x: float) -> int:
+        if self._uniform:
+            i = int((x - self._t[0]) / self._step)
+        else:
+            i = bisect.bisect_right(self._t, x) - 1
+        return min(max(i, 0), self._n - 2)
+
+    def __call__(self, alpha: float, beta: float) -> float:
+        """F(alpha, beta) for beta <= alpha inside the grid (callers clamp)."""
+        if alpha <= beta:
+            return 0.0
+        i, j = self._cell(alpha), self._cell(beta)
+        t, h, f = self._t, self._h, self._f
+        if self.interpolation == "bicubic":
+            x = (alpha - t[i]) / h[i]
+            y = (beta - t[j]) / h[j]
+            c0, c1, c2, c3 = self._bicubic[i][j]
+            return ((((c3[3] * y + c3[2]) * y + c3[1]) * y + c3[0]) * x
+                    + (((c2[3] * y + c2[2]) * y + c2[1]) * y + c2[0])) * x * x + \
+                (((c1[3] * y + c1[2]) * y + c1[1]) * y + c1[0]) * x + (((c0[3] * y + c0[2]) * y + c0[1]) * y + c0[0])
+        if self.interpolation == "density":
+            if i == j:
+                d = alpha - beta
+                return self._nu[i] * d * d * 0.5
+            a = alpha - t[i]
+            b = t[j + 1] - beta
+            return (f[i][j + 1] + a * self._col[i][j] + 0.5 * self._nu[i] * a * a
+                    + b * self._row[i][j] + 0.5 * self._nu[j] * b * b + self._mu[i][j] * a * b)
+        if i == j:
+            return f[i + 1][i] * (alpha - beta) / h[i]
+        x = (alpha - t[i]) / h[i]
+        y = (beta - t[j]) / h[j]
+        return (f[i][j] * (1 - x) * (1 - y) + f[i + 1][j] * x * (1 - y)
+                + f[i][j + 1] * (1 - x) * y + f[i + 1][j + 1] * x * y)
+
+
+def forc_from_density(nodes: Sequence[float], density) -> np.ndarray:
+    """FORC nodes F(t_a, t_b) of a density mu(alpha, beta) (callable), by 2-D quadrature.
+
+    For synthetic models and tests: the integral over the triangle {t_b <= beta <=
+    alpha <= t_a}, with a 40-point Gauss rule per cell.
+    """
+    t = np.asarray(nodes, dtype=float)
+    n = t.size
+    g, w = np.polynomial.legendre.leggauss(40)
+    cell = np.zeros((n - 1, n - 1))
+    for p in range(n - 1):
+        a_pts = t[p] + (g + 1) / 2 * (t[p + 1] - t[p])
+        a_w = w / 2 * (t[p + 1] - t[p])
+        for q in range(p + 1):
+            b_pts = t[q] + (g + 1) / 2 * (t[q + 1] - t[q])
+            b_w = w / 2 * (t[q + 1] - t[q])
+            A, B = np.meshgrid(a_pts, b_pts, indexing="ij")
+            values = density(A, B) * (A >= B)
+            cell[p, q] = np.einsum("i,j,ij->", a_w, b_w, values)
+    forc = np.full((n, n), np.nan)
+    for a in range(n):
+        for b in range(a + 1):
+            forc[a, b] = cell[b:a, b:a][np.tril_indices(a - b)].sum() if a > b else 0.0
+    return forc
+
+
+# --------------------------------------------------------------------------------------
+# The staircase (hysteresis state)
+# --------------------------------------------------------------------------------------
+class _Staircase:
+    """Alternating extrema [m0, M1, m1, M2, ...]; the last element is the current input.
+
+    m0 is the grid's lower bound (saturated martensite). Odd length: the input is at (or
+    falling towards) a minimum; even length: rising towards a maximum. ``prefix[s][k]``
+    is the strain of the first k closed trapezoids of surface s (eq. 2.13); ``base[s]``
+    is everything but the one term that moves with the current input, so that an update
+    that wipes nothing costs one surface evaluation.
+    """
+
+    __slots__ = ("low", "high", "points", "prefix", "surfaces", "base")
+
+    def __init__(self, surfaces: list[ForcSurface], low: float, high: float):
+        self.surfaces = surfaces
+        self.low, self.high = low, high
+        self.points = [low]
+        self.prefix = [[0.0] for _ in surfaces]
+        self.base = [0.0 for _ in surfaces]
+
+    def copy(self) -> "_Staircase":
+        new = _Staircase.__new__(_Staircase)
+        new.surfaces, new.low, new.high = self.surfaces, self.low, self.high
+        new.points = list(self.points)
+        new.prefix = [list(p) for p in self.prefix]
+        new.base = list(self.base)
+        return new
+
+    def reset(self, temperature: float) -> None:
+        """Saturate: cooled below beta0, then heated monotonically to ``temperature``."""
+        self.points = [self.low]
+        self.prefix = [[0.0] for _ in self.surfaces]
+        self.base = [0.0 for _ in self.surfaces]
+        self.push(temperature)
+
+    def _rebase(self) -> None:
+        s = self.points
+        if len(s) % 2 == 0 or len(s) == 1:
+            self.base = [p[-1] for p in self.prefix]
+        else:
+            self.base = [p[-1] + f(s[-2], s[-3]) for f, p in zip(self.surfaces, self.prefix)]
+
+    def _pop_pair(self) -> None:
+        del self.points[-3:-1]
+        for p in self.prefix:
+            p.pop()
+
+    def push(self, value: float) -> None:
+        """Apply input ``value`` with the wiping-out rule (Alg. 1, lines 7–16)."""
+        x = min(max(value, self.low), self.high)
+        s = self.points
+        if len(s) % 2 == 0:  # rising
+            if x >= s[-1]:
+                s[-1] = x
+                if len(s) >= 4 and x >= s[-3]:
+                    while len(s) >= 4 and s[-1] >= s[-3]:
+                        self._pop_pair()
+                    self._rebase()
+                return
+            s.append(x)  # reversal at the maximum s[-2]
+        else:  # falling (or at m0)
+            if x <= s[-1]:
+                if len(s) == 1:
+                    return
+                s[-1] = x
+                if not ((len(s) >= 5 and x <= s[-3]) or (len(s) == 3 and x <= s[0])):
+                    return
+            else:
+                if len(s) >= 3:  # the minimum s[-1] closes the trapezoid of max s[-2]
+                    for surface, p in zip(self.surfaces, self.prefix):
+                        p.append(p[-1] + surface(s[-2], s[-3]) - surface(s[-2], s[-1]))
+                s.append(x)
+                while len(s) >= 4 and s[-1] >= s[-3]:
+                    self._pop_pair()
+                self._rebase()
+                return
+        while len(s) >= 5 and s[-1] <= s[-3]:
+            self._pop_pair()
+        if len(s) == 3 and s[-1] <= s[0]:
+            self.points = [self.low]
+            for p in self.prefix:
+                del p[1:]
+        self._rebase()
+
+    def value(self, k: int) -> float:
+        """Sum of FORC increments (eq. 2.15/2.17) of surface k over the staircase."""
+        s = self.points
+        if len(s) == 1:
+            return 0.0
+        if len(s) % 2 == 0:
+            return self.base[k] + self.surfaces[k](s[-1], s[-2])
+        return self.base[k] - self.surfaces[k](s[-2], s[-1])
+
+    @property
+    def rising(self) -> bool:
+        return len(self.points) % 2 == 0
+
+    def path_segments(self, upward: bool):
+        """Monotone continuation from the current input, one segment per wiping event.
+
+        Yields (t_start, t_end, f) where f(k, T) is surface k's staircase sum after
+        moving monotonically to T between t_start and t_end.
+        """
+        s = list(self.points)
+        prefix = [list(p) for p in self.prefix]
+        surfaces = self.surfaces
+        current = s[-1]
+        if upward:
+            if len(s) % 2 == 1:  # close the running minimum, start a new maximum
+                if len(s) >= 3:
+                    for surface, p in zip(surfaces, prefix):
+                        p.append(p[-1] + surface(s[-2], s[-3]) - surface(s[-2], s[-1]))
+                s.append(current)
+            while True:
+                m_prev = s[-2]
+                limit = s[-3] if len(s) >= 4 else self.high
+                pk = [p[-1] for p in prefix]
+                yield current, limit, (lambda k, T, m=m_prev, pk=pk: pk[k] + surfaces[k](T, m))
+                if len(s) < 4:
+                    return
+                current = limit
+                del s[-3:-1]
+                for p in prefix:
+                    p.pop()
+        else:
+            if len(s) == 1:
+                return
+            if len(s) % 2 == 0:  # reversal at the running maximum
+                s.append(current)
+            while True:
+                top, m_before = s[-2], s[-3]
+                limit = s[-3] if len(s) >= 5 else self.low
+                pk = [p[-1] + f(top, m_before) for f, p in zip(surfaces, prefix)]
+                yield current, limit, (lambda k, T, M=top, pk=pk: pk[k] - surfaces[k](M, T))
+                if len(s) < 5:
+                    return
+                current = limit
+                del s[-3:-1]
+                for p in prefix:
+                    p.pop()
+
+
+# --------------------------------------------------------------------------------------
+# Models
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class InverseResult:
+    temperature_c: float
+    predicted_strain: float
+    clamped: bool
+    reachable_min: float
+    reachable_max: float
+
+
+def _illinois(g, a: float, ga: float, b: float, gb: float, tolerance: float) -> float:
+    """Root of monotone g on [a, b] with g(a), g(b) of opposite signs (Illinois regula falsi)."""
+    side = 0
+    for _ in range(60):
+        if gb == ga:
+            break
+        c = b - gb * (b - a) / (gb - ga)
+        gc = g(c)
+        if abs(gc) <= tolerance or abs(b - a) < 1e-9:
+            return c
+        if (gc > 0) == (gb > 0):
+            b, gb = c, gc
+            if side == -1:
+                ga *= 0.5
+            side = -1
+        else:
+            a, ga = c, gc
+            if side == 1:
+                gb *= 0.5
+            side = 1
+    return 0.5 * (a + b)
+
+
+def _load_weights(loads: list[float], load_n: float | None) -> tuple[int, int, float]:
+    """Indices and weight of the two surfaces bracketing ``load_n`` (clamped)."""
+    if len(loads) == 1 or load_n is None or not math.isfinite(load_n):
+        return 0, 0, 0.0
+    if load_n <= loads[0]:
+        return 0, 0, 0.0
+    if load_n >= loads[-1]:
+        last = len(loads) - 1
+        return last, last, 0.0
+    k = bisect.bisect_right(loads, load_n) - 1
+    return k, k + 1, (load_n - loads[k]) / (loads[k + 1] - loads[k])
+
+
+@dataclass
+class Provenance:
+    """Where a model came from: recorded in its file."""
+
+    method: str = "synthetic"
+    bags: list[str] = field(default_factory=list)
+    notes: dict[str, Any] = field(default_factory=dict)
+
+
+class PreisachModel:
+    """Classical (MISO) discrete Preisach model; see the module docstring."""
+
+    kind = "preisach"
+
+    def __init__(self, surfaces: list[ForcSurface], loads_n: list[float] | None, offsets: list[float],
+                 provenance: Provenance | None = None):
+        self.surfaces = surfaces
+        self.loads_n = [float(x) for x in (loads_n if loads_n is not None else [math.nan])]
+        self.offsets = [float(o) for o in offsets]
+        self.provenance = provenance or Provenance()
+        if len(self.loads_n) != len(surfaces) or len(self.offsets) != len(surfaces):
+            raise ModelError("one surface, load and offset per load level")
+        if len(surfaces) > 1 and any(b <= a for a, b in zip(self.loads_n, self.loads_n[1:])):
+            raise ModelError(f"loads_n must increase, got {self.loads_n}")
+        nodes = surfaces[0].nodes
+        if any(not np.array_equal(s.nodes, nodes) for s in surfaces):
+            raise ModelError("all load levels must share one grid")
+        self.nodes = nodes
+        self.load_n: float | None = None if len(surfaces) == 1 else self.loads_n[0]
+        self._state = _Staircase(surfaces, float(nodes[0]), float(nodes[-1]))
+        self.last_temperature_c = float(nodes[0])
+
+    # --- construction -------------------------------------------------------------------
+    @classmethod
+    def from_forc(cls, alpha: Sequence[float], beta: Sequence[float], forc, loads_n=None,
+                  offset: float | Sequence[float] = 0.0, *, interpolation: str = "bicubic",
+                  provenance: Provenance | None = None) -> "PreisachModel":
+        """Model from FORC increments ``forc[i, j] = F(alpha[i], beta[j])`` (NaN above the diagonal),
+        or ``forc[k, i, j]`` at ``loads_n[k]``."""
+        alpha = np.asarray(alpha, dtype=float)
+        beta = np.asarray(beta, dtype=float)
+        if alpha.shape != beta.shape or not np.allclose(alpha, beta):
+            raise ModelError("alpha and beta must be the same nodes (the grid is triangular)")
+        forc = np.asarray(forc, dtype=float)
+        stacks = forc[None] if forc.ndim == 2 else forc
+        if loads_n is None and stacks.shape[0] != 1:
+            raise ModelError("several surfaces need loads_n")
+        loads = [math.nan] if loads_n is None else [float(x) for x in loads_n]
+        if len(loads) != stacks.shape[0]:
+            raise ModelError(f"{len(loads)} loads for {stacks.shape[0]} surfaces")
+        offsets = [float(offset)] * len(loads) if np.ndim(offset) == 0 else [float(o) for o in offset]
+        surfaces = [ForcSurface(alpha, s, interpolation, where=f"surface at {load:g} N" if math.isfinite(load)
+                                else "surface") for s, load in zip(stacks, loads)]
+        return cls(surfaces, loads, offsets, provenance)
+
+    def copy(self) -> "PreisachModel":
+        new = _copy.copy(self)
+        new._state = self._state.copy()
+        return new
+
+    # --- state -----------------------------------------------------------------------------
+    @property
+    def extrema(self) -> list[float]:
+        """The stored alternating extrema (temperatures, degC), the current input last."""
+        return list(self._state.points)
+
+    def reset(self, temperature_c: float) -> float:
+        """Forget the history: saturated martensite, then heated to ``temperature_c``."""
+        self._state.reset(temperature_c)
+        self.last_temperature_c = temperature_c
+        return self.strain()
+
+    def _weights(self, load_n: float | None):
+        return _load_weights(self.loads_n, self.load_n if load_n is None else load_n)
+
+    def strain(self, load_n: float | None = None) -> float:
+        """Strain of the current state at ``load_n`` (default: the last update's load)."""
+        if len(self.surfaces) == 1:
+            return self.offsets[0] + self._state.value(0)
+        k0, k1, w = self._weights(load_n)
+        state = self._state
+        e0 = self.offsets[k0] + state.value(k0)
+        if w == 0.0:
+            return e0
+        return (1.0 - w) * e0 + w * (self.offsets[k1] + state.value(k1))
+
+    def update(self, temperature_c: float, load_n: float | None = None) -> float:
+        """Apply one temperature sample (NaN is ignored) and return the strain."""
+        if load_n is not None:
+            self.load_n = load_n
+        if temperature_c == temperature_c:  # not NaN
+            self._state.push(temperature_c)
+            self.last_temperature_c = temperature_c
+        return self.strain()
+
+    def predict(self, temperatures_c: np.ndarray, loads_n: np.ndarray | None = None) -> np.ndarray:
+        """Strain along a temperature history (updates the state)."""
+        out = np.empty(len(temperatures_c))
+        for k, temp in enumerate(np.asarray(temperatures_c, dtype=float)):
+            out[k] = self.update(float(temp), None if loads_n is None else float(loads_n[k]))
+        return out
+
+    # --- inverse ------------------------------------------------------------------------------
+    def _segment_strain(self, f, load_n, T):
+        k0, k1, w = self._weights(load_n)
+        e0 = self.offsets[k0] + f(k0, T)
+        return e0 if w == 0.0 else (1.0 - w) * e0 + w * (self.offsets[k1] + f(k1, T))
+
+    def saturation_strains(self, load_n: float | None = None) -> tuple[float, float]:
+        """Strain at saturated martensite and austenite: the ends of any monotone path."""
+        k0, k1, w = self._weights(load_n)
+        top, bottom = float(self.nodes[-1]), float(self.nodes[0])
+        lo = [self.offsets[k] for k in (k0, k1)]
+        hi = [self.offsets[k] + self.surfaces[k](top, bottom) for k in (k0, k1)]
+        return (1 - w) * lo[0] + w * lo[1], (1 - w) * hi[0] + w * hi[1]
+
+    def inverse_detail(self, strain_ref: float, load_n: float | None = None, *,
+                       tolerance: float = 1e-7) -> InverseResult:
+        """Temperature that takes the current state to ``strain_ref`` by monotone heating or
+        cooling (whichever the target needs); the state is not changed."""
+        if not math.isfinite(strain_ref):
+            raise ModelError(f"inverse: strain reference {strain_ref} is not finite")
+        state = self._state
+        current = self.strain(load_n)
+        low, high = self.saturation_strains(load_n)
+        if strain_ref == current:
+            return InverseResult(state.points[-1], current, False, low, high)
+        upward = strain_ref > current
+        if upward and strain_ref >= high:
+            return InverseResult(state.high, high, strain_ref > high + tolerance, low, high)
+        if not upward and strain_ref <= low:
+            return InverseResult(state.low, low, strain_ref < low - tolerance, low, high)
+        e_start = current
+        for t0, t1, f in state.path_segments(upward):
+            e1 = self._segment_strain(f, load_n, t1)
+            if (e1 >= strain_ref) if upward else (e1 <= strain_ref):
+                t = _illinois(lambda T: self._segment_strain(f, load_n, T) - strain_ref,
+                              t0, e_start - strain_ref, t1, e1 - strain_ref, tolerance)
+                return InverseResult(t, self._segment_strain(f, load_n, t), False, low, high)
+            e_start = e1
+        end = state.high if upward else state.low  # pragma: no cover - saturation handled above
+        return InverseResult(end, high if upward else low, True, low, high)
+
+    def inverse(self, strain_ref: float, load_n: float | None = None) -> float:
+        """Temperature (degC) that reaches ``strain_ref`` from the current state (state untouched)."""
+        return self.inverse_detail(strain_ref, load_n).temperature_c
+
+    def slope(self, load_n: float | None = None, delta_c: float = 0.25) -> float:
+        """d(strain)/dT at the current state in the current direction (for gain scheduling)."""
+        upward = self._state.rising or len(self._state.points) == 1
+        probe = self.copy()
+        here = probe.strain(load_n)
+        t = self._state.points[-1] + (delta_c if upward else -delta_c)
+        return (probe.update(t, load_n) - here) / (t - self._state.points[-1])
+
+    # --- files ---------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        return {
+            "format": FILE_FORMAT, "version": FILE_VERSION, "kind": self.kind,
+            "interpolation": self.surfaces[0].interpolation,
+            "nodes_c": self.nodes.tolist(),
+            "loads_n": [None if not math.isfinite(x) else x for x in self.loads_n],
+            "surfaces": [_surface_json(s) for s in self.surfaces],
+            "offsets": self.offsets,
+            "provenance": {"method": self.provenance.method, "bags": self.provenance.bags,
+                           "notes": self.provenance.notes},
+        }
+
+    def save(self, path: str | Path) -> None:
+        """Write the model file (JSON, format ``tentacle-preisach`` version 1; see docs)."""
+        Path(path).write_text(json.dumps(self.to_dict(), indent=1) + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path) -> "PreisachModel":
+        return load_model(path)
+
+
+def _surface_json(surface: ForcSurface) -> list[list[float | None]]:
+    return [[None if not math.isfinite(v) else float(v) for v in row] for row in surface.forc]
+
+
+class DualPreisachModel(PreisachModel):
+    """Cooling surface while cooling, heating surface while heating (eq. 3.4).
+
+    The heating surface holds heating FORC increments G(beta', alpha') = f_beta',alpha' -
+    f_beta' (strain entering on heating from beta' after cooling from saturated
+    austenite), stored on the same grid as ``heating[i, j] = G(beta=t_j, alpha=t_i)``.
+    The jump at each reversal (fig. 3.7) is the difference of the two predictions.
+    """
+
+    kind = "dual"
+
+    def __init__(self, cooling: PreisachModel, heating_forc: list[np.ndarray], heating_top: list[float],
+                 provenance: Provenance | None = None):
+        super().__init__(cooling.surfaces, cooling.loads_n, cooling.offsets, provenance or cooling.provenance)
+        nodes = cooling.nodes
+        self.heating_forc = [np.asarray(h, dtype=float) for h in heating_forc]
+        self.heating_top = [float(x) for x in heating_top]  # strain at saturated austenite per load
+        # Reflected problem: input u = -T, nodes -t reversed; F'(a', b') = G(beta=-a', alpha=-b').
+        reflected_nodes = (-nodes[::-1]).tolist()
+        surfaces = []
+        for h in self.heating_forc:
+            n = len(nodes)
+            g = np.full((n, n), np.nan)
+            for i in range(n):
+                for j in range(i + 1):
+                    g[i, j] = h[n - 1 - j, n - 1 - i]  # a' = -t_{n-1-i}, b' = -t_{n-1-j}
+            surfaces.append(ForcSurface(reflected_nodes, g, cooling.surfaces[0].interpolation,
+                                        where="heating surface"))
+        self._heating_surfaces = surfaces
+        self._reflected = _Staircase(surfaces, reflected_nodes[0], reflected_nodes[-1])
+        self._reflected.reset(-float(nodes[0]))  # cold: the reflected input is at its top
+        self.heating = True
+
+    def copy(self) -> "DualPreisachModel":
+        new = super().copy()
+        new._reflected = self._reflected.copy()
+        return new
+
+    def reset(self, temperature_c: float) -> float:
+        self._state.reset(temperature_c)
+        self._reflected.reset(-float(self.nodes[0]))
+        self._reflected.push(-temperature_c)
+        self.last_temperature_c = temperature_c
+        self.heating = True
+        return self.strain()
+
+    def _heating_strain(self, load_n):
+        k0, k1, w = self._weights(load_n)
+        e0 = self.heating_top[k0] - self._reflected.value(k0)
+        return e0 if w == 0.0 else (1 - w) * e0 + w * (self.heating_top[k1] - self._reflected.value(k1))
+
+    def strain(self, load_n: float | None = None) -> float:
+        if self.heating:
+            return self._heating_strain(load_n)
+        return super().strain(load_n)
+
+    def update(self, temperature_c: float, load_n: float | None = None) -> float:
+        if load_n is not None:
+            self.load_n = load_n
+        if temperature_c == temperature_c:
+            if temperature_c != self.last_temperature_c:
+                self.heating = temperature_c > self.last_temperature_c
+            self._state.push(temperature_c)
+            self._reflected.push(-temperature_c)
+            self.last_temperature_c = temperature_c
+        return self.strain()
+
+    def inverse_detail(self, strain_ref: float, load_n: float | None = None, *, tolerance: float = 1e-6):
+        """Bisection on a copy (the dual model has no single monotone staircase sum)."""
+        current = self.strain(load_n)
+        upward = strain_ref > current
+        lo_t = self.last_temperature_c
+        hi_t = float(self.nodes[-1] if upward else self.nodes[0])
+
+        def at(T):
+            probe = self.copy()
+            return probe.update(T, load_n)
+
+        end = at(hi_t)
+        low, high = (at(float(self.nodes[0])), at(float(self.nodes[-1])))
+        if (upward and end <= strain_ref) or (not upward and end >= strain_ref):
+            return InverseResult(hi_t, end, True, low, high)
+        a, b = lo_t, hi_t
+        for _ in range(40):
+            mid = 0.5 * (a + b)
+            if (at(mid) < strain_ref) == upward:
+                a = mid
+            else:
+                b = mid
+        t = 0.5 * (a + b)
+        return InverseResult(t, at(t), False, low, high)
+
+    def to_dict(self) -> dict:
+        data = super().to_dict()
+        data["heating_surfaces"] = [[[None if not math.isfinite(v) else float(v) for v in row] for row in h]
+                                    for h in self.heating_forc]
+        data["heating_top"] = self.heating_top
+        return data
+
+
+def load_model(path: str | Path) -> PreisachModel:
+    """Read a model file; refuses other formats and versions with a message naming the file."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ModelError(f"{path}: model file not found") from None
+    except (OSError, json.JSONDecodeError) as error:
+        raise ModelError(f"{path}: not a model file ({error})") from None
+    if not isinstance(data, dict) or data.get("format") != FILE_FORMAT:
+        raise ModelError(f"{path}: not a {FILE_FORMAT} file")
+    if data.get("version") != FILE_VERSION:
+        raise ModelError(f"{path}: model file version {data.get('version')} is not supported "
+                         f"(this tentacle reads version {FILE_VERSION})")
+    try:
+        nodes = data["nodes_c"]
+        loads = [math.nan if x is None else x for x in data["loads_n"]]
+        forc = np.array([[[np.nan if v is None else v for v in row] for row in s] for s in data["surfaces"]])
+        prov = data.get("provenance", {})
+        provenance = Provenance(prov.get("method", "?"), list(prov.get("bags", [])), dict(prov.get("notes", {})))
+        model = PreisachModel.from_forc(nodes, nodes, forc, None if len(loads) == 1 and math.isnan(loads[0])
+                                        else loads, data["offsets"], interpolation=data["interpolation"],
+                                        provenance=provenance)
+        if data.get("kind") == "dual":
+            heating = [np.array([[np.nan if v is None else v for v in row] for row in h])
+                       for h in data["heating_surfaces"]]
+            return DualPreisachModel(model, heating, data["heating_top"], provenance)
+        if data.get("kind") != "preisach":
+            raise ModelError(f"{path}: unknown model kind {data.get('kind')!r}")
+        return model
+    except KeyError as error:
+        raise ModelError(f"{path}: missing field {error}") from None
