@@ -13,6 +13,9 @@ from tentacle_control.references import ReferenceError, parse_reference
 from tentacle_model.bench import load_bench_params
 from tentacle_model.parameters import ParameterError
 
+from tentacle_model.hysteresis import ModelError, load_model
+from tentacle_model.identification import IdentificationError
+
 from .bags import BagError
 from .bench_experiment import BenchRun, run_bench
 from .graph import GraphError
@@ -77,6 +80,72 @@ def command_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def command_experiment(args: argparse.Namespace) -> int:
+    from .identification_experiments import EXPERIMENTS, run_experiment
+
+    if args.kind not in EXPERIMENTS:
+        raise UsageError(f"unknown experiment '{args.kind}' (known: {', '.join(EXPERIMENTS)})")
+    params = load_bench_params(args.params, load_n=args.load, ambient_c=args.ambient)
+    out = Path(args.out)
+    if out.exists():
+        raise UsageError(f"--out {out}: already exists; a bag is never overwritten")
+    writable_output(out.parent if str(out.parent) else Path("."))
+    started = time.monotonic()
+    result = run_experiment(args.kind, params, out)
+    print(f"{args.kind} at {params.load.force_n:g} N, ambient {params.environment.ambient_c:g} degC: "
+          f"{result.duration_s:.0f} s of bench time in {time.monotonic() - started:.0f} s -> {out}", file=sys.stderr)
+    for key, value in result.notes.items():
+        print(f"  {key}: {value}", file=sys.stderr)
+    return 0
+
+
+def command_identify(args: argparse.Namespace) -> int:
+    from .identification import identify
+
+    started = time.monotonic()
+    model = identify(args.bags, args.method, load_n=args.load, grid_step_c=args.grid_step,
+                     beta0_c=args.beta0, alpha0_c=args.alpha0, interpolation=args.interpolation)
+    out = Path(args.out)
+    writable_output(out.parent if str(out.parent) else Path("."))
+    model.save(out)
+    loads = ", ".join("-" if x != x else f"{x:g} N" for x in model.loads_n)
+    print(f"{args.method} model from {len(model.provenance.bags)} bag(s) at {loads} on "
+          f"{len(model.nodes)} nodes ({model.nodes[0]:g}..{model.nodes[-1]:g} degC) in "
+          f"{time.monotonic() - started:.0f} s -> {out}", file=sys.stderr)
+    return 0
+
+
+def command_identify_thermal(args: argparse.Namespace) -> int:
+    from .identification import find_bags, identify_thermal, save_thermal
+
+    model = identify_thermal(args.bags, ambient_c=args.ambient, l0_m=args.l0)
+    out = Path(args.out)
+    save_thermal(model, out, [str(b) for b in find_bags(args.bags)])
+    print(f"thermal model (eq. E.8): a = {model.a_w_per_k_m:.4f} W/(K m), b = {model.b_w_per_k:.5f} W/K, "
+          f"Te = {model.ambient_c:.2f} degC, rmse {model.rmse_c:.2f} degC over {model.points} steady states "
+          f"-> {out}", file=sys.stderr)
+    return 0
+
+
+def command_evaluate_model(args: argparse.Namespace) -> int:
+    from .model_evaluation import evaluate, plot_evaluation
+
+    model = load_model(args.model)
+    params = load_bench_params(args.params, load_n=args.load, ambient_c=args.ambient)
+    result, traces = evaluate(model, params)
+    if args.plots:
+        plots = plot_evaluation(model, traces, Path(args.plots))
+        result["plots"] = [str(p) for p in plots]
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(f"{args.model} ({result['model']}) at {result['load_n']:g} N, ambient {result['ambient_c']:g} degC; "
+              f"errors in % of the {result['stroke']:.3f} major-loop stroke:")
+        for name, row in result["trajectories"].items():
+            print(f"  {name:<13} rmse {row['rmse_pct']:6.2f} %   max {row['max_pct']:6.1f} %")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="./tentacle", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -88,6 +157,41 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--params", default=None, help="plant parameter YAML (default: the shipped bench.yaml)")
     demo.add_argument("--rate-factor", type=float, default=20.0, help="sim seconds per wall second (default 20)")
     demo.set_defaults(func=command_demo)
+
+    exp = sub.add_parser("experiment", help="an identification experiment on the virtual bench, to a bag")
+    exp.add_argument("kind", help="forc | pwm-grid | excitation | forc-temperature")
+    exp.add_argument("--load", type=float, default=2.5, help="hanging load, N (default 2.5)")
+    exp.add_argument("--ambient", type=float, default=None, help="ambient temperature, degC")
+    exp.add_argument("--params", default=None, help="plant parameter YAML")
+    exp.add_argument("--out", required=True, help="bag directory to create")
+    exp.set_defaults(func=command_experiment)
+
+    ident = sub.add_parser("identify", help="a hysteresis model from bags")
+    ident.add_argument("bags", nargs="+", help="bag directories, .mcap files or folders of them")
+    ident.add_argument("--method", default="dual", help="dual (default, measured best) | forc | least-squares")
+    ident.add_argument("--load", type=float, default=None, help="load of bags without /experiment/info, N")
+    ident.add_argument("--grid-step", type=float, default=3.0, help="grid step, K (default 3)")
+    ident.add_argument("--beta0", type=float, default=25.0, help="martensite saturation, degC (default 25)")
+    ident.add_argument("--alpha0", type=float, default=64.0, help="austenite saturation, degC (default 64)")
+    ident.add_argument("--interpolation", default=None, help="bicubic | density | bilinear (eq. 3.1)")
+    ident.add_argument("--out", required=True, help="model file to write (JSON)")
+    ident.set_defaults(func=command_identify)
+
+    thermal = sub.add_parser("identify-thermal", help="the thermal model of eq. E.8 from PWM-grid bags")
+    thermal.add_argument("bags", nargs="+")
+    thermal.add_argument("--ambient", type=float, default=None, help="Te, degC (default: from the cold holds)")
+    thermal.add_argument("--l0", type=float, default=0.040, help="spring length at saturated austenite, m")
+    thermal.add_argument("--out", required=True)
+    thermal.set_defaults(func=command_identify_thermal)
+
+    evaluate = sub.add_parser("evaluate-model", help="a model against held-out trajectories on the plant")
+    evaluate.add_argument("model")
+    evaluate.add_argument("--load", type=float, default=None, help="load, N (default: the plant file's)")
+    evaluate.add_argument("--ambient", type=float, default=None, help="ambient, degC")
+    evaluate.add_argument("--params", default=None, help="plant parameter YAML")
+    evaluate.add_argument("--plots", default=None, help="folder for the PNG plots")
+    evaluate.add_argument("--json", action="store_true", help="print the result as JSON")
+    evaluate.set_defaults(func=command_evaluate_model)
     return parser
 
 
@@ -96,7 +200,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (UsageError, ParameterError, ReferenceError, BagError, GraphError) as error:
+    except (UsageError, ParameterError, ReferenceError, BagError, GraphError, ModelError,
+            IdentificationError) as error:
         print(f"\n[tentacle] error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -586,8 +586,12 @@ class DualPreisachModel(PreisachModel):
     kind = "dual"
 
     def __init__(self, cooling: PreisachModel, heating_forc: list[np.ndarray], heating_top: list[float],
-                 provenance: Provenance | None = None):
+                 provenance: Provenance | None = None, direction_threshold_c: float = 0.5):
         super().__init__(cooling.surfaces, cooling.loads_n, cooling.offsets, provenance or cooling.provenance)
+        # The surface in use changes only after the input has retreated this far from its
+        # last extreme: a 0.25 degC thermocouple step must not flip heating/cooling.
+        self.direction_threshold_c = float(direction_threshold_c)
+        self._turn_from = float(cooling.nodes[0])
         nodes = cooling.nodes
         self.heating_forc = [np.asarray(h, dtype=float) for h in heating_forc]
         self.heating_top = [float(x) for x in heating_top]  # strain at saturated austenite per load
@@ -618,6 +622,7 @@ class DualPreisachModel(PreisachModel):
         self._reflected.push(-temperature_c)
         self.last_temperature_c = temperature_c
         self.heating = True
+        self._turn_from = temperature_c
         return self.strain()
 
     def _heating_strain(self, load_n):
@@ -634,8 +639,14 @@ class DualPreisachModel(PreisachModel):
         if load_n is not None:
             self.load_n = load_n
         if temperature_c == temperature_c:
-            if temperature_c != self.last_temperature_c:
-                self.heating = temperature_c > self.last_temperature_c
+            if self.heating:
+                self._turn_from = max(self._turn_from, temperature_c)
+                if temperature_c < self._turn_from - self.direction_threshold_c:
+                    self.heating, self._turn_from = False, temperature_c
+            else:
+                self._turn_from = min(self._turn_from, temperature_c)
+                if temperature_c > self._turn_from + self.direction_threshold_c:
+                    self.heating, self._turn_from = True, temperature_c
             self._state.push(temperature_c)
             self._reflected.push(-temperature_c)
             self.last_temperature_c = temperature_c
@@ -671,6 +682,7 @@ class DualPreisachModel(PreisachModel):
         data["heating_surfaces"] = [[[None if not math.isfinite(v) else float(v) for v in row] for row in h]
                                     for h in self.heating_forc]
         data["heating_top"] = self.heating_top
+        data["direction_threshold_c"] = self.direction_threshold_c
         return data
 
 
@@ -700,7 +712,8 @@ def load_model(path: str | Path) -> PreisachModel:
         if data.get("kind") == "dual":
             heating = [np.array([[np.nan if v is None else v for v in row] for row in h])
                        for h in data["heating_surfaces"]]
-            return DualPreisachModel(model, heating, data["heating_top"], provenance)
+            return DualPreisachModel(model, heating, data["heating_top"], provenance,
+                                     data.get("direction_threshold_c", 0.5))
         if data.get("kind") != "preisach":
             raise ModelError(f"{path}: unknown model kind {data.get('kind')!r}")
         return model

@@ -1,0 +1,155 @@
+"""From bags to model files: hysteresis (FORC, dual, least squares) and thermal (eq. E.8).
+
+Accepts rosbag2 directories written here or by ``ros2 bag record -s mcap``, bare .mcap
+files, and folders holding several of them. The load of each bag comes from its
+``/experiment/info`` message, or from ``--load`` for bags recorded elsewhere.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from tentacle_model.hysteresis import PreisachModel
+from tentacle_model.identification import (IdentificationError, LoadData, ThermalModel, constant_holds,
+                                           fit_thermal_model, identify_forc, identify_least_squares)
+
+from .bags import BagError, read_bag
+
+METHODS = ("forc", "dual", "least-squares")
+DEFAULT_METHOD = "dual"  # measured best on the virtual bench (see the issue 3 note)
+INFO_TOPIC = "/experiment/info"
+NEEDED = ["/bench/strain", "/bench/temperature", "/duty_cycle/applied"]
+
+
+def find_bags(paths: list[str]) -> list[Path]:
+    """Bag directories and bare .mcap files named by ``paths`` (folders are searched)."""
+    found: list[Path] = []
+    for raw in paths:
+        path = Path(raw)
+        if not path.exists():
+            raise BagError(f"{path}: no such bag or folder")
+        if path.is_file() or (path / "metadata.yaml").is_file():
+            found.append(path)
+            continue
+        inner = sorted({p.parent for p in path.rglob("metadata.yaml")})
+        loose = sorted(p for p in path.rglob("*.mcap") if not (p.parent / "metadata.yaml").is_file())
+        if not inner and not loose:
+            raise BagError(f"{path}: holds no rosbag2 directory or .mcap file")
+        found += inner + loose
+    return found
+
+
+def bag_info(series: dict) -> dict:
+    info = series.get(INFO_TOPIC)
+    if info is None or not info.messages:
+        return {}
+    try:
+        return json.loads(info.messages[-1].data)
+    except json.JSONDecodeError:
+        return {}
+
+
+def load_data(bag: Path, load_n: float | None, extra: list[str] = ()) -> tuple[LoadData, dict]:
+    """The aligned series of one bag (on the strain samples' stamps)."""
+    series = read_bag(bag, NEEDED + [INFO_TOPIC] + list(extra), required=NEEDED)
+    info = bag_info(series)
+    load = load_n if load_n is not None else info.get("load_n")
+    if load is None:
+        raise BagError(f"{bag}: no /experiment/info with the load; pass --load N")
+    strain = series["/bench/strain"]
+    t = strain.time_s
+    order = np.argsort(t)
+    t = t[order]
+    eps = np.array([m.strain for m in strain.messages])[order]
+    temp_series = series["/bench/temperature"]
+    temperature = np.interp(t, temp_series.time_s, [m.temperature for m in temp_series.messages])
+    duty_series = series["/duty_cycle/applied"]
+    duty_values = np.array([m.duty[0] if len(m.duty) else 0.0 for m in duty_series.messages], dtype=float)
+    index = np.clip(np.searchsorted(duty_series.time_s, t, side="right") - 1, 0, None)
+    data = LoadData(float(load), t, temperature, eps, duty_values[index], str(bag))
+    return data, {"series": series, "info": info}
+
+
+def identify(paths: list[str], method: str = DEFAULT_METHOD, *, load_n: float | None = None,
+             grid_step_c: float = 3.0, beta0_c: float = 25.0, alpha0_c: float = 64.0,
+             interpolation: str | None = None) -> PreisachModel:
+    """One (MISO) model from every bag in ``paths`` on the grid beta0..alpha0 (thesis: 25..64 degC)."""
+    if method not in METHODS:
+        raise IdentificationError(f"unknown method '{method}' (known: {', '.join(METHODS)})")
+    bags = find_bags(paths)
+    by_load: dict[float, list[LoadData]] = {}
+    for bag in bags:
+        data, _ = load_data(bag, load_n)
+        by_load.setdefault(data.load_n, []).append(data)
+    if not alpha0_c - beta0_c >= 3 * grid_step_c:
+        raise IdentificationError(f"grid {beta0_c:g}..{alpha0_c:g} degC is too narrow for {grid_step_c:g} K steps")
+    steps = max(3, int(round((alpha0_c - beta0_c) / grid_step_c)))
+    nodes = beta0_c + (alpha0_c - beta0_c) * np.arange(steps + 1) / steps
+    data = []
+    for load, items in sorted(by_load.items()):
+        if len(items) == 1:
+            data.append(items[0])
+        else:  # histories of one load, one after the other (each starts cold)
+            data.extend(items)
+    names = [str(b) for b in bags]
+    if method == "least-squares":
+        merged = []
+        for load, items in sorted(by_load.items()):
+            if len(items) > 1:
+                raise IdentificationError(f"least squares takes one history per load; {len(items)} bags at {load:g} N")
+            merged.append(items[0])
+        return identify_least_squares(merged, nodes, bags=names)
+    for load, items in by_load.items():
+        if len(items) > 1:
+            raise IdentificationError(f"FORC identification takes one bag per load; {len(items)} at {load:g} N")
+    return identify_forc(data, nodes, dual=(method == "dual"), interpolation=interpolation or "bicubic",
+                         bags=names)
+
+
+def steady_states(data: LoadData, power_series, min_hold_s: float = 30.0, tail_s: float = 8.0):
+    """(U, I, displacement, T) means over the last ``tail_s`` of every hold of constant duty."""
+    t = data.t
+    u_t = power_series.time_s
+    voltage = np.array([m.voltage for m in power_series.messages])
+    current = np.array([m.current for m in power_series.messages])
+    rows = []
+    for a, b, duty in constant_holds(data.duty):
+        if t[b - 1] - t[a] < min_hold_s:
+            continue
+        window = (t >= t[b - 1] - tail_s) & (t <= t[b - 1])
+        p_window = (u_t >= t[b - 1] - tail_s) & (u_t <= t[b - 1])
+        rows.append((float(np.mean(voltage[p_window])), float(np.mean(current[p_window])),
+                     float(np.mean(data.strain[window])), float(np.mean(data.temperature_c[window])), duty))
+    return np.array(rows)
+
+
+def identify_thermal(paths: list[str], *, ambient_c: float | None = None, l0_m: float = 0.040,
+                     max_extension_m: float = 0.064) -> ThermalModel:
+    """Eq. E.8 from the steady states of PWM-grid bags (length L = L0 + u, u from the strain)."""
+    rows, ambients = [], []
+    for bag in find_bags(paths):
+        data, extra = load_data(bag, 0.0, extra=["/bench/power"])
+        if "/bench/power" not in extra["series"]:
+            raise BagError(f"{bag}: missing topic /bench/power (battery voltage and current)")
+        states = steady_states(data, extra["series"]["/bench/power"])
+        if states.size:
+            rows.append(states)
+        cold = data.duty == 0.0
+        if cold.any():
+            ambients.append(float(np.min(data.temperature_c[cold])))
+    if not rows:
+        raise IdentificationError("thermal model: no steady states (holds of constant duty >= 30 s) in the bags")
+    states = np.vstack(rows)
+    ambient = ambient_c if ambient_c is not None else float(np.median(ambients))
+    u = max_extension_m - states[:, 2] * l0_m  # eq. 2.18 solved for the displacement
+    return fit_thermal_model(states[:, 0], states[:, 1], l0_m + u, states[:, 3], ambient)
+
+
+def save_thermal(model: ThermalModel, path: Path, bags: list[str]) -> None:
+    data = {"format": "tentacle-thermal", "version": 1, "equation": "E.8: T = Te + U I / (a L + b)",
+            "a_w_per_k_m": model.a_w_per_k_m, "b_w_per_k": model.b_w_per_k, "ambient_c": model.ambient_c,
+            "rmse_c": model.rmse_c, "points": model.points, "bags": bags}
+    path.write_text(json.dumps(data, indent=2) + "\n")

@@ -1,0 +1,231 @@
+"""The thesis's identification experiments on the virtual bench, recorded to bags.
+
+Each experiment is a duty program (a list of ``(duty, seconds)`` holds, or a closed loop
+for Appendix D) played on ``tentacle_model.bench.BenchPlant`` at the firmware's sample
+rate; the bag has the topics and types the driver publishes, stamped in device time,
+plus ``/experiment/info`` (std_msgs/String, JSON: experiment, load, ambient) so that
+identification knows the load. The plant runs in this process (the same plant the mock
+driver steps), which is what makes a 2-hour FORC campaign take seconds.
+
+- ``forc``: §3.2.2. Cooling FORCs: from martensite, heat by a duty to alpha', then duty 0
+  down to beta0 (2 Hz is enough; the bag keeps the driver's 40 Hz). Heating FORCs: from
+  austenite (15 %), cool by a duty to beta', then heat at 15 %.
+- ``pwm-grid``: Appendix E. Steady states on the duty grid 0..15 % in 0.75 % steps,
+  45 s each: from martensite to alpha', then down through every beta' < alpha'.
+- ``excitation``: random duty holds (for least squares) with a major loop first.
+- ``forc-temperature``: Appendix D. A PI temperature loop on the thermocouple drives
+  the grid 25..64 degC (3 K): with the PWM-induced drift it tracks a moving reading,
+  so the wire's true temperature leaves the intended monotone path (reported).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tentacle_control.pid import Pid
+from tentacle_model.bench import BenchParams, BenchPlant
+
+from .bags import BENCH_TOPICS, BagWriter, rosbags_qos, typestore
+from .graph import progress
+
+EXPERIMENTS = ("forc", "pwm-grid", "excitation", "forc-temperature")
+INFO_TOPIC = "/experiment/info"
+SATURATION_DUTY = 0.15
+RECORDED = ["/bench/strain", "/bench/temperature", "/bench/power", "/bench/encoder", "/duty_cycle/applied"]
+
+
+Program = list[tuple[float, float]]
+
+
+def ramp(start: float, end: float, seconds: float, step_s: float = 5.0) -> Program:
+    """A duty ramp as short holds (the firmware takes one duty per command)."""
+    count = max(1, int(round(seconds / step_s)))
+    return [(start + (end - start) * (k + 1) / count, step_s) for k in range(count)]
+
+
+def forc_program(curves: int = 14, heating_ramp_s: float = 240.0) -> tuple[Program, Program]:
+    """(cooling FORCs, heating FORCs) as duty holds.
+
+    Cooling curves step the duty to 0 as the thesis did (no PWM, so no thermocouple
+    drift). Heating curves ramp the duty to saturation over ``heating_ramp_s`` instead of
+    stepping it, so that the wire heats slowly enough for the lagging thermocouple to
+    follow (measured: dual-model major-loop error 10 % with a step, 3 % with the ramp).
+    """
+    duties = [SATURATION_DUTY * (k + 1) / curves for k in range(curves)]
+    cooling: Program = [(0.0, 30.0)]
+    for d in duties:
+        cooling += [(d, 70.0), (0.0, 200.0)]
+    heating: Program = [(SATURATION_DUTY, 90.0)]
+    for d in reversed([0.0] + duties[:-1]):
+        up = ramp(d, SATURATION_DUTY, heating_ramp_s) if heating_ramp_s > 0 else [(SATURATION_DUTY, 1.0)]
+        heating += [(d, 150.0)] + up[:-1] + [(SATURATION_DUTY, 60.0)]
+    return cooling, heating
+
+
+def pwm_grid_program(step: float = 0.0075, dwell_s: float = 45.0) -> Program:
+    levels = [round(k * step, 6) for k in range(int(round(SATURATION_DUTY / step)) + 1)]
+    program: Program = []
+    for i, alpha in enumerate(levels):
+        program += [(0.0, 120.0), (alpha, dwell_s)]
+        program += [(beta, dwell_s) for beta in reversed(levels[:i])]
+    return program
+
+
+def excitation_program(seconds: float = 3000.0, seed: int = 7) -> Program:
+    rng = np.random.default_rng(seed)
+    program: Program = [(0.0, 30.0), (SATURATION_DUTY, 90.0), (0.0, 200.0)]
+    total = sum(d for _, d in program)
+    while total < seconds:
+        hold = float(rng.uniform(8.0, 45.0))
+        program.append((float(rng.uniform(0.0, SATURATION_DUTY)), hold))
+        total += hold
+    return program
+
+
+@dataclass
+class ExperimentResult:
+    bag: Path
+    duration_s: float
+    notes: dict
+
+
+class _Recorder:
+    """Writes the driver's topics of one plant sample into a bag (rosbags, CDR)."""
+
+    def __init__(self, bag: Path, info: dict):
+        self.store = typestore()
+        topics = {t: (BENCH_TOPICS[t], rosbags_qos(reliable=False, depth=5)) for t in RECORDED}
+        topics["/duty_cycle"] = (BENCH_TOPICS["/duty_cycle"], rosbags_qos(reliable=True, depth=1))
+        topics[INFO_TOPIC] = ("std_msgs/msg/String", rosbags_qos(reliable=True, depth=1, transient_local=True))
+        self.writer = BagWriter(bag, topics)
+        t = self.store.types
+        self.Header, self.Time = t["std_msgs/msg/Header"], t["builtin_interfaces/msg/Time"]
+        self.Strain, self.Temperature = t["tentacle_msgs/msg/Strain"], t["sensor_msgs/msg/Temperature"]
+        self.Battery, self.Joint = t["sensor_msgs/msg/BatteryState"], t["sensor_msgs/msg/JointState"]
+        self.Duty, self.String = t["tentacle_msgs/msg/DutyCycle"], t["std_msgs/msg/String"]
+        self._write(INFO_TOPIC, 0, self.String(data=json.dumps(info)), "std_msgs/msg/String")
+
+    def _write(self, topic, ns, msg, msgtype):
+        self.writer.write(topic, ns, self.store.serialize_cdr(msg, msgtype))
+
+    def sample(self, plant: BenchPlant, command: float | None) -> None:
+        s = plant.sample()
+        ns = int(round(s.time_s * 1e9))
+        header = self.Header(stamp=self.Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id="bench")
+        g = plant.geometry
+        self._write("/bench/strain", ns, self.Strain(header=header, strain=g.strain(s.encoder_counts),
+                                                     displacement_m=g.displacement_m(s.encoder_counts)),
+                    BENCH_TOPICS["/bench/strain"])
+        self._write("/bench/temperature", ns, self.Temperature(header=header, temperature=s.thermocouple_c,
+                                                               variance=0.0625), BENCH_TOPICS["/bench/temperature"])
+        nan = math.nan
+        battery = self.Battery(header=header, voltage=s.battery_v, temperature=nan, current=s.current_a, charge=nan,
+                               capacity=nan, design_capacity=nan, percentage=nan, power_supply_status=0,
+                               power_supply_health=0, power_supply_technology=2, present=True,
+                               cell_voltage=np.array([], dtype=np.float32),
+                               cell_temperature=np.array([], dtype=np.float32), location="", serial_number="")
+        self._write("/bench/power", ns, battery, BENCH_TOPICS["/bench/power"])
+        self._write("/bench/encoder", ns, self.Joint(header=header, name=["spool"],
+                                                     position=np.array([g.spool_angle_rad(s.encoder_counts)]),
+                                                     velocity=np.array([], dtype=np.float64),
+                                                     effort=np.array([], dtype=np.float64)),
+                    BENCH_TOPICS["/bench/encoder"])
+        duty = self.Duty(header=header, channels=np.array([0], dtype=np.uint8), duty=np.array([s.duty], dtype=np.float32))
+        self._write("/duty_cycle/applied", ns, duty, BENCH_TOPICS["/duty_cycle/applied"])
+        if command is not None:
+            self._write("/duty_cycle", ns, self.Duty(header=header, channels=np.array([0], dtype=np.uint8),
+                                                     duty=np.array([command], dtype=np.float32)),
+                        BENCH_TOPICS["/duty_cycle"])
+
+    def close(self) -> None:
+        self.writer.close()
+
+
+def run_program(plant: BenchPlant, program: Program, recorder: _Recorder, label: str,
+                on_sample: Callable[[BenchPlant], None] | None = None) -> None:
+    period = 1.0 / plant.params.sensors.sample_rate_hz
+    total = sum(d for _, d in program)
+    elapsed = 0.0
+    for duty, seconds in program:
+        plant.set_duty(duty)
+        recorder.sample(plant, duty)
+        for _ in range(int(round(seconds / period))):
+            plant.advance(period)
+            recorder.sample(plant, None)
+            if on_sample is not None:
+                on_sample(plant)
+        elapsed += seconds
+        progress(label, elapsed / total)
+
+
+def run_temperature_grid(plant: BenchPlant, recorder: _Recorder, label: str, step_c: float = 3.0,
+                         dwell_s: float = 45.0) -> dict:
+    """Appendix D: PI on the (drifting) thermocouple to each grid temperature."""
+    grid = np.arange(25.0, 64.0 + 1e-9, step_c)
+    pid = Pid(0.02, 0.002, 0.0, u_clamp_max=0.5, u_clamp_min=0.0, antiwindup_strategy="conditional_integration")
+    period = 1.0 / plant.params.sensors.sample_rate_hz
+    true_t: list[float] = []
+    setpoints: list[float] = []
+    total = sum((i + 1) * dwell_s + 120.0 for i in range(len(grid)))
+    elapsed = 0.0
+    for i, alpha in enumerate(grid):
+        for target, seconds in [(None, 120.0)] + [(float(t), dwell_s) for t in [alpha] + list(grid[:i][::-1])]:
+            for _ in range(int(round(seconds / period))):
+                if target is None:
+                    duty = 0.0
+                    pid.reset()
+                else:
+                    duty = pid.compute(target - plant.sample().thermocouple_c, period)
+                plant.set_duty(duty)
+                plant.advance(period)
+                recorder.sample(plant, duty)
+                if target is not None:
+                    true_t.append(plant.temperature_c)
+                    setpoints.append(target)
+            elapsed += seconds
+            progress(label, elapsed / total)
+    true_arr, set_arr = np.array(true_t), np.array(setpoints)
+    # Unintended reversals: the true temperature turning while the setpoint is held.
+    d = np.diff(true_arr)
+    held = np.diff(set_arr) == 0
+    turns = np.count_nonzero((np.sign(d[1:]) * np.sign(d[:-1]) < 0) & held[1:] & (np.abs(d[1:]) > 1e-4))
+    settled = np.abs(true_arr - set_arr)
+    return {"max_setpoint_error_true_c": float(np.max(settled[-int(10 / period):])) if settled.size else 0.0,
+            "true_temperature_reversals_while_holding": int(turns)}
+
+
+def run_experiment(name: str, params: BenchParams, out: Path) -> ExperimentResult:
+    """Run experiment ``name`` into the bag directory ``out`` (created; must not exist)."""
+    if name not in EXPERIMENTS:
+        raise ValueError(f"unknown experiment '{name}' (known: {', '.join(EXPERIMENTS)})")
+    partial = out.with_name(out.name + ".partial")
+    if partial.exists():
+        shutil.rmtree(partial)
+    info = {"experiment": name, "load_n": params.load.force_n, "ambient_c": params.environment.ambient_c,
+            "source": "virtual bench (tentacle_model.bench)"}
+    plant = BenchPlant(params)
+    recorder = _Recorder(partial, info)
+    notes: dict = {}
+    try:
+        if name == "forc":
+            cooling, heating = forc_program()
+            run_program(plant, cooling + heating, recorder, "forc")
+        elif name == "pwm-grid":
+            run_program(plant, pwm_grid_program(), recorder, "pwm-grid")
+        elif name == "excitation":
+            run_program(plant, excitation_program(), recorder, "excitation")
+        else:
+            notes = run_temperature_grid(plant, recorder, "forc-temperature")
+    finally:
+        recorder.close()
+    if out.exists():
+        raise ValueError(f"{out}: already exists; a bag is never overwritten")
+    partial.rename(out)
+    return ExperimentResult(out, plant.time_s, notes)

@@ -1,0 +1,136 @@
+"""Held-out evaluation of a hysteresis model on the virtual bench (figs. 3.5, 3.7, 3.8, 3.15).
+
+Each trajectory is a duty program the identification experiments never played; the
+model is fed the thermocouple reading (what a controller has) and compared with the
+encoder's strain. Errors are in % of the plant's major-loop stroke at that load.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tentacle_model.bench import BenchParams, BenchPlant
+from tentacle_model.hysteresis import PreisachModel
+
+SATURATION_DUTY = 0.16
+
+
+def _duty_for(plant_params: BenchParams, temperature_c: float) -> float:
+    """Steady duty that holds ``temperature_c`` (bisection on a fresh plant's steady state)."""
+    lo, hi = 0.0, 0.3
+    for _ in range(14):
+        mid = 0.5 * (lo + hi)
+        plant = BenchPlant(plant_params)
+        plant.set_duty(mid)
+        plant.advance(200.0)
+        if plant.temperature_c < temperature_c:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def trajectories(params: BenchParams, seed: int = 11) -> dict[str, list[tuple[float, float]]]:
+    """Duty programs: name -> [(duty, seconds), ...]; all start from cold martensite."""
+    ramp = [(SATURATION_DUTY * k / 30, 10.0) for k in range(31)]
+    major = [(0.0, 30.0)] + ramp + [(SATURATION_DUTY, 30.0)] + ramp[::-1] + [(0.0, 150.0)]
+    d = {t: _duty_for(params, t) for t in (26.0, 28.0, 32.0, 40.0, 42.0, 56.0)}
+    minor = [(0.0, 30.0),
+             (d[40.0], 120.0), (d[32.0], 150.0),                     # fig. 3.7: heat to 40, cool to 32
+             (SATURATION_DUTY, 90.0), (d[26.0], 200.0), (d[42.0], 150.0), (0.0, 200.0),  # fig. 3.8a
+             (d[40.0], 120.0), (d[28.0], 150.0), (d[56.0], 150.0), (0.0, 200.0)]         # fig. 3.8b
+    rng = np.random.default_rng(seed)
+    random = [(0.0, 30.0)] + [(float(rng.uniform(0.0, 0.15)), float(rng.uniform(10.0, 40.0))) for _ in range(40)]
+    probe = BenchPlant(params)
+    probe.advance(0.1)
+    on_current = probe.current_on_a
+    fast = [(0.0, 30.0), (min(1.0, 3.0 / on_current), 6.0), (0.0, 150.0)]
+    slow = [(0.0, 30.0), (min(1.0, 0.5 / on_current), 200.0), (0.0, 150.0)]
+    return {"major": major, "minor": minor, "random": random, "fast_heating": fast, "slow_heating": slow}
+
+
+@dataclass
+class Trace:
+    t: np.ndarray
+    temperature_c: np.ndarray
+    measured: np.ndarray
+    predicted: np.ndarray
+
+
+def run_trajectory(model: PreisachModel, params: BenchParams, program) -> Trace:
+    plant = BenchPlant(params)
+    probe = model.copy()
+    period = 1.0 / params.sensors.sample_rate_hz
+    load = params.load.force_n
+    first = plant.sample()
+    probe.reset(first.thermocouple_c)
+    rows = []
+    for duty, seconds in program:
+        plant.set_duty(duty)
+        for _ in range(int(round(seconds / period))):
+            plant.advance(period)
+            s = plant.sample()
+            rows.append((s.time_s, s.thermocouple_c, plant.geometry.strain(s.encoder_counts),
+                         probe.update(s.thermocouple_c, load)))
+    a = np.array(rows)
+    return Trace(a[:, 0], a[:, 1], a[:, 2], a[:, 3])
+
+
+def evaluate(model: PreisachModel, params: BenchParams) -> tuple[dict, dict[str, Trace]]:
+    """RMSE and max error per trajectory in % of the plant's major-loop stroke."""
+    traces = {name: run_trajectory(model, params, program) for name, program in trajectories(params).items()}
+    major = traces["major"].measured
+    stroke = float(np.max(major) - np.min(major))
+    result = {}
+    for name, trace in traces.items():
+        error = trace.predicted - trace.measured
+        result[name] = {"rmse_pct": float(100 * np.sqrt(np.mean(error**2)) / stroke),
+                        "max_pct": float(100 * np.max(np.abs(error)) / stroke)}
+    return {"trajectories": result, "stroke": stroke, "load_n": params.load.force_n,
+            "ambient_c": params.environment.ambient_c, "model": model.provenance.method}, traces
+
+
+def plot_evaluation(model: PreisachModel, traces: dict[str, Trace], out_dir: Path) -> list[Path]:
+    """Model vs plant loops (figs. 3.5, 3.8), time series, and the FORC surface (fig. 3.1b)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, trace in traces.items():
+        fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
+        left.plot(trace.temperature_c, trace.measured, color="black", lw=1, label="plant (encoder)")
+        left.plot(trace.temperature_c, trace.predicted, color="tab:red", lw=1, label="model")
+        left.set_xlabel("thermocouple (°C)")
+        left.set_ylabel("strain")
+        left.legend()
+        left.grid(alpha=0.3)
+        right.plot(trace.t, trace.measured, color="black", lw=1)
+        right.plot(trace.t, trace.predicted, color="tab:red", lw=1)
+        right.set_xlabel("time (s)")
+        right.grid(alpha=0.3)
+        fig.suptitle(f"{name}: {model.provenance.method} model vs virtual bench")
+        fig.tight_layout()
+        path = out_dir / f"{name}.png"
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        written.append(path)
+    nodes = model.nodes
+    forc = model.surfaces[0].forc
+    a, b = np.meshgrid(nodes, nodes, indexing="ij")
+    fig = plt.figure(figsize=(6, 5))
+    ax = fig.add_subplot(projection="3d")
+    ax.plot_surface(a, b, np.where(np.isnan(forc), np.nan, forc), cmap="viridis")
+    ax.set_xlabel("alpha (°C)")
+    ax.set_ylabel("beta (°C)")
+    ax.set_zlabel("F")
+    ax.set_title("FORC surface")
+    path = out_dir / "forc_surface.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    written.append(path)
+    return written

@@ -1,0 +1,365 @@
+"""Identify hysteresis and thermal models from recorded time series (no ROS, no bags).
+
+- FORC identification (§3.2.2): reversal curves are cut from the recorded duty; each
+  curve's FORC increments against temperature are fitted with a 5th-degree polynomial
+  (fig. 3.2) and the grid nodes are interpolated between neighbouring curves in the
+  reversal temperature. Cooling curves give the classical surface; heating curves the
+  second surface of the dual model (eq. 3.2–3.4).
+- Least squares ([34] in the thesis, never built there): one relay per grid cell, its
+  state along the recorded temperature history, non-negative weights by NNLS with a
+  smoothness penalty between neighbouring cells, one offset per load.
+- Thermal model (eq. E.8): T = Te + U I / (a L + b) fitted to steady states.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import curve_fit, nnls
+
+from .hysteresis import DualPreisachModel, PreisachModel, Provenance
+
+
+class IdentificationError(ValueError):
+    """Data that cannot be identified from; the message says what and where."""
+
+
+def grid_nodes(beta0: float = 25.0, alpha0: float = 64.0, step: float = 3.0) -> np.ndarray:
+    """The thesis's Preisach grid: beta0..alpha0 in ``step`` (14 nodes by default)."""
+    count = int(round((alpha0 - beta0) / step)) + 1
+    return beta0 + step * np.arange(count)
+
+
+def constant_holds(duty: np.ndarray, tolerance: float = 1e-6) -> list[tuple[int, int, float]]:
+    """(first, last+1, duty) of every run of constant applied duty."""
+    duty = np.asarray(duty, dtype=float)
+    if duty.size == 0:
+        return []
+    edges = np.flatnonzero(np.abs(np.diff(duty)) > tolerance) + 1
+    starts = np.concatenate([[0], edges])
+    ends = np.concatenate([edges, [duty.size]])
+    return [(int(a), int(b), float(duty[a])) for a, b in zip(starts, ends)]
+
+
+@dataclass
+class ReversalCurve:
+    """One first-order reversal curve: reversal at ``reversal_c`` with strain ``reversal_strain``."""
+
+    reversal_c: float
+    reversal_strain: float
+    temperature_c: np.ndarray
+    increment: np.ndarray  # FORC increment at each temperature (>= 0 by convention)
+    where: str
+    cooling: bool = True
+    polynomial: np.poly1d | None = None
+    table: tuple[np.ndarray, np.ndarray] | None = None  # monotone fit, ascending temperature
+
+
+def reversal_curves(t: np.ndarray, temperature: np.ndarray, strain: np.ndarray, duty: np.ndarray, *,
+                    cooling: bool, where: str, sample_rate_hz: float = 2.0, min_hold_s: float = 30.0,
+                    min_span_c: float = 3.0, saturation_duty: float | None = None) -> list[ReversalCurve]:
+    """Cut first-order reversal curves out of a recorded duty program.
+
+    Cooling curve (§3.2.2): a hold at duty > 0 reached from martensite (the hold before
+    it at duty 0) or at saturation, then duty 0. Heating curve (eq. 3.2): a hold below
+    saturation reached from saturated austenite, then a saturating hold. Saturation is
+    ``saturation_duty`` (default: 95 % of the largest duty recorded).
+    The reversal strain is the first sample of the second hold (the thesis's choice); the
+    reversal temperature is the extreme reading of the curve, which the lagging
+    thermocouple reaches a moment after the duty changed. Samples are thinned to
+    ``sample_rate_hz`` as on the real bench.
+    """
+    t = np.asarray(t, float)
+    holds = constant_holds(duty)
+    if saturation_duty is None:
+        saturation_duty = 0.95 * float(np.max(duty)) if np.size(duty) else 1.0
+    out = []
+    for k in range(1, len(holds)):
+        dp = holds[k - 2][2] if k >= 2 else 0.0
+        a0, a1, d0 = holds[k - 1]
+        if t[a1 - 1] - t[a0] < min_hold_s:
+            continue
+        if cooling and not (d0 > 0.0 and (dp == 0.0 or d0 >= saturation_duty)):
+            continue
+        if not cooling and not (d0 < saturation_duty and dp >= saturation_duty):
+            continue
+        # The curve: every following hold while the duty moves one way (a step, or a slow
+        # ramp), up to and including the hold that ends it (0 / saturation).
+        last, previous = None, d0
+        for m in range(k, len(holds)):
+            d = holds[m][2]
+            if (d > previous) if cooling else (d < previous):
+                break
+            previous = d
+            long_enough = t[holds[m][1] - 1] - t[holds[m][0]] >= min_hold_s
+            if long_enough and ((d == 0.0) if cooling else (d >= saturation_duty)):
+                last = m
+                break
+        if last is None:
+            continue
+        b0, b1 = holds[k][0], holds[last][1]
+        step = max(1, int(round((1.0 / sample_rate_hz) / max(np.median(np.diff(t[b0:b1])), 1e-9))))
+        idx = np.arange(b0, b1, step)
+        temp, eps = np.asarray(temperature)[idx], np.asarray(strain)[idx]
+        rev_t = float(temp.max() if cooling else temp.min())
+        rev_e = float(eps[0])
+        increment = rev_e - eps if cooling else eps - rev_e
+        if float(np.ptp(temp)) < min_span_c:
+            continue
+        out.append(ReversalCurve(rev_t, rev_e, temp, increment,
+                                 f"{where}: {'cooling' if cooling else 'heating'} curve at t={t[b0]:.1f} s "
+                                 f"(reversal {rev_t:.2f} degC)", cooling))
+    return out
+
+
+def _run_back(values: np.ndarray) -> float:
+    """Largest retreat of ``values`` below its running maximum."""
+    return float(np.max(np.maximum.accumulate(values) - values)) if values.size else 0.0
+
+
+def fit_curve(curve: ReversalCurve, degree: int = 5, monotone_tolerance: float = 0.10,
+              absolute_tolerance: float = 0.005) -> ReversalCurve:
+    """Polynomial of the FORC increment vs temperature (fig. 3.2), through 0 at the reversal.
+
+    The increment must grow away from the reversal. A curve whose data (smoothed over 5
+    samples) runs back by more than ``monotone_tolerance`` of its range and more than
+    ``absolute_tolerance`` (a few encoder counts) is refused. The fit is then made
+    monotone (running maximum) and kept as a table: a degree-5 fit of a curve that
+    saturates early overshoots.
+    """
+    x = curve.temperature_c - curve.reversal_c
+    y = curve.increment
+    if x.size < degree + 2:
+        raise IdentificationError(f"{curve.where}: {x.size} samples are too few for a degree-{degree} fit")
+    outwards = y[np.argsort(np.abs(x), kind="stable")]
+    smooth = np.convolve(outwards, np.ones(5) / 5, mode="valid") if outwards.size >= 5 else outwards
+    back = _run_back(smooth)
+    span = max(float(np.ptp(y)), 1e-12)
+    if back > max(monotone_tolerance * span, absolute_tolerance):
+        raise IdentificationError(f"{curve.where}: the reversal curve is not monotone (its increment runs "
+                                  f"back by {back:.4f}, {100 * back / span:.0f} % of its range)")
+    # Fit on temperature bins (0.5 K means): cooling slows near ambient, so raw samples
+    # crowd the cold end and would leave the polynomial free to swing near the reversal.
+    edges = np.arange(x.min(), x.max() + 0.5, 0.5)
+    which = np.clip(np.digitize(x, edges) - 1, 0, max(len(edges) - 2, 0))
+    bins = [k for k in range(max(len(edges) - 1, 1)) if np.any(which == k)]
+    xb = np.array([x[which == k].mean() for k in bins])
+    yb = np.array([y[which == k].mean() for k in bins])
+    degree = min(degree, max(1, len(xb) - 2))
+    scale = max(float(np.max(np.abs(xb))), 1e-9)
+    basis = np.vstack([(xb / scale) ** k for k in range(1, degree + 1)]).T
+    coeffs, *_ = np.linalg.lstsq(basis, yb, rcond=None)
+    scaled = coeffs / scale ** np.arange(1, degree + 1)
+    curve.polynomial = np.poly1d(np.concatenate([scaled[::-1], [0.0]]))
+    lo, hi = float(curve.temperature_c.min()), float(curve.temperature_c.max())
+    temps = np.linspace(lo, hi, 200)
+    values = np.maximum(curve.polynomial(temps - curve.reversal_c), 0.0)
+    if curve.cooling:  # the increment grows as the temperature falls
+        values = np.maximum.accumulate(values[::-1])[::-1]
+    else:
+        values = np.maximum.accumulate(values)
+    curve.table = (temps, values)
+    return curve
+
+
+def _curve_value(curve: ReversalCurve, temperature: float) -> float:
+    temps, values = curve.table
+    return float(np.interp(temperature, temps, values))
+
+
+def forc_surface(curves: list[ReversalCurve], nodes: np.ndarray, *, cooling: bool, where: str,
+                 max_gap_steps: float = 2.0) -> np.ndarray:
+    """FORC nodes from fitted reversal curves, interpolated in the reversal temperature.
+
+    Cooling: ``F[i, j] = F(alpha=t_i, beta=t_j)`` from curves reversing at alpha.
+    Heating: ``G[i, j] = G(beta=t_j, alpha=t_i)`` from curves reversing at beta.
+    A node farther than ``max_gap_steps`` grid steps from any curve is a hole: refused.
+    """
+    if not curves:
+        raise IdentificationError(f"{where}: no {'cooling' if cooling else 'heating'} reversal curves found")
+    curves = sorted(curves, key=lambda c: c.reversal_c)
+    reversals = ", ".join(f"{c.reversal_c:.1f}" for c in curves)
+    step = float(nodes[1] - nodes[0])
+    n = len(nodes)
+    out = np.full((n, n), np.nan)
+    for i in range(n):
+        out[i, i] = 0.0
+        for j in range(i):
+            # Interpolate in the reversal temperature; the diagonal (a curve that reverses
+            # where it ends) contributes the known value 0.
+            if cooling:
+                at, end = nodes[i], nodes[j]
+                points = [(end, 0.0)] + [(c.reversal_c, _curve_value(c, end)) for c in curves if c.reversal_c > end]
+            else:
+                at, end = nodes[j], nodes[i]
+                points = [(c.reversal_c, _curve_value(c, end)) for c in curves if c.reversal_c < end] + [(end, 0.0)]
+            xs = np.array([x for x, _ in points])
+            vs = np.array([v for _, v in points])
+            gap = float(np.min(np.abs(xs - at)))
+            if gap > max_gap_steps * step:
+                raise IdentificationError(
+                    f"{where}: hole in the grid at alpha={nodes[i]:g}, beta={nodes[j]:g} degC: the nearest "
+                    f"{'cooling' if cooling else 'heating'} reversal is {gap:.1f} K away (recorded: {reversals})")
+            out[i, j] = max(0.0, float(np.interp(at, xs, vs)))
+    return consistent_surface(out)
+
+
+def consistent_surface(forc: np.ndarray) -> np.ndarray:
+    """Nearest-by-construction surface with a non-negative density.
+
+    F(alpha, beta) of any Preisach model grows with alpha and shrinks with beta; noise and
+    interpolation between curves break that, and a reversal then yields strain spikes.
+    Running maxima along alpha (rising) and along beta (falling) restore it.
+    """
+    out = forc.copy()
+    n = out.shape[0]
+    for j in range(n):  # along alpha for each beta
+        out[j:, j] = np.maximum.accumulate(out[j:, j])
+    for i in range(n):  # along beta (downwards) for each alpha
+        out[i, : i + 1] = np.maximum.accumulate(out[i, : i + 1][::-1])[::-1]
+    return out
+
+
+@dataclass
+class LoadData:
+    """One load level's recording: times (s), thermocouple (degC), strain, applied duty."""
+
+    load_n: float
+    t: np.ndarray
+    temperature_c: np.ndarray
+    strain: np.ndarray
+    duty: np.ndarray
+    where: str
+
+
+def identify_forc(data: list[LoadData], nodes: np.ndarray, *, dual: bool, interpolation: str = "bicubic",
+                  degree: int = 5, bags: list[str] | None = None) -> PreisachModel:
+    """Classical (cooling FORCs) or dual (cooling + heating FORCs) model, one surface per load."""
+    data = sorted(data, key=lambda d: d.load_n)
+    cooling_surfaces, heating_surfaces, offsets, tops = [], [], [], []
+    for d in data:
+        cool = [fit_curve(c, degree) for c in reversal_curves(d.t, d.temperature_c, d.strain, d.duty,
+                                                               cooling=True, where=d.where)]
+        cooling_surfaces.append(forc_surface(cool, nodes, cooling=True, where=d.where))
+        # Saturated martensite: the strain at the cold end of the hottest curves, i.e. the
+        # reversal strain (saturated austenite) minus the whole FORC increment.
+        hottest = sorted(cool, key=lambda c: c.reversal_c)[-3:]
+        austenite = float(np.median([c.reversal_strain for c in hottest]))
+        offsets.append(austenite - float(cooling_surfaces[-1][-1, 0]))
+        if dual:
+            heat = [fit_curve(c, degree) for c in reversal_curves(d.t, d.temperature_c, d.strain, d.duty,
+                                                                   cooling=False, where=d.where)]
+            heating_surfaces.append(forc_surface(heat, nodes, cooling=False, where=d.where))
+            # Saturated austenite on the heating side: martensite plus the whole heating increment.
+            tops.append(offsets[-1] + float(heating_surfaces[-1][-1, 0]))
+    loads = [d.load_n for d in data]
+    provenance = Provenance("dual-forc" if dual else "forc", list(bags or []),
+                            {"degree": degree, "grid_step_c": float(nodes[1] - nodes[0]),
+                             "loads_n": [d.load_n for d in data]})
+    cooling = PreisachModel.from_forc(nodes, nodes, np.stack(cooling_surfaces), loads, offsets,
+                                      interpolation=interpolation, provenance=provenance)
+    if not dual:
+        return cooling
+    return DualPreisachModel(cooling, heating_surfaces, tops, provenance)
+
+
+def relay_states(temperature: np.ndarray, alphas: np.ndarray, betas: np.ndarray) -> np.ndarray:
+    """State (0/1) of relays (alpha_r > beta_r) along a history that starts all off.
+
+    Vectorised: a relay is on when its last up-crossing (T >= alpha) came after its last
+    down-crossing (T <= beta). Returns (samples, relays) float array.
+    """
+    temperature = np.asarray(temperature, dtype=float)[:, None]
+    index = np.arange(temperature.shape[0])[:, None]
+    up = np.maximum.accumulate(np.where(temperature >= alphas[None, :], index, -1), axis=0)
+    down = np.maximum.accumulate(np.where(temperature <= betas[None, :], index, -1), axis=0)
+    return (up > down).astype(float)
+
+
+def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *, regularization: float = 3e-3,
+                           sample_rate_hz: float = 2.0, bags: list[str] | None = None) -> PreisachModel:
+    """Hysteron weights by NNLS from arbitrary heating/cooling histories, per load.
+
+    One relay per grid cell at (alpha = upper node, beta = lower node), so the identified
+    grid model is the 'density' surface of those cell weights; ``regularization``
+    penalises differences between neighbouring cells (relative to the data's scale).
+    """
+    n = len(nodes)
+    cells = [(p, q) for p in range(n - 1) for q in range(p + 1)]
+    alphas = np.array([nodes[p + 1] for p, q in cells])
+    betas = np.array([nodes[q] for p, q in cells])
+    index = {cell: k for k, cell in enumerate(cells)}
+    pairs = [(index[(p, q)], index[(p + 1, q)]) for p, q in cells if (p + 1, q) in index]
+    pairs += [(index[(p, q)], index[(p, q + 1)]) for p, q in cells if (p, q + 1) in index]
+    difference = np.zeros((len(pairs), len(cells) + 1))
+    for row, (a, b) in enumerate(pairs):
+        difference[row, a], difference[row, b] = 1.0, -1.0
+    surfaces, offsets, residuals = [], [], []
+    for d in sorted(data, key=lambda d: d.load_n):
+        dt = float(np.median(np.diff(d.t)))
+        step = max(1, int(round(1.0 / (sample_rate_hz * dt))))
+        temp, eps = d.temperature_c[::step], d.strain[::step]
+        if temp[0] > nodes[0] + 3.0:
+            raise IdentificationError(f"{d.where}: the history must start near martensite saturation "
+                                      f"(first temperature {temp[0]:.1f} degC > beta0 + 3 K)")
+        states = relay_states(temp, alphas, betas)
+        design = np.hstack([states, np.ones((len(temp), 1))])
+        scale = math.sqrt(len(temp))
+        lam = regularization * scale
+        weights, _ = nnls(np.vstack([design, lam * difference]), np.concatenate([eps, np.zeros(len(pairs))]),
+                          maxiter=50 * design.shape[1])
+        w, offset = weights[:-1], float(weights[-1])
+        residuals.append(float(np.sqrt(np.mean((design @ weights - eps) ** 2))))
+        forc = np.full((n, n), np.nan)
+        for a in range(n):
+            for b in range(a + 1):
+                forc[a, b] = float(sum(w[index[(p, q)]] for p in range(b, a) for q in range(b, p + 1)))
+        surfaces.append(forc)
+        offsets.append(offset)
+    loads = [d.load_n for d in sorted(data, key=lambda d: d.load_n)]
+    provenance = Provenance("least-squares", list(bags or []),
+                            {"regularization": regularization, "sample_rate_hz": sample_rate_hz,
+                             "fit_rmse": residuals, "grid_step_c": float(nodes[1] - nodes[0]), "loads_n": loads})
+    return PreisachModel.from_forc(nodes, nodes, np.stack(surfaces), loads, offsets,
+                                   interpolation="density", provenance=provenance)
+
+
+@dataclass(frozen=True)
+class ThermalModel:
+    """Eq. E.8: T = Te + U I / (a L + b); L in m, a in W/(K m), b in W/K."""
+
+    a_w_per_k_m: float
+    b_w_per_k: float
+    ambient_c: float
+    rmse_c: float
+    points: int
+
+    def temperature_c(self, voltage_v, current_a, length_m, ambient_c: float | None = None):
+        te = self.ambient_c if ambient_c is None else ambient_c
+        return te + np.asarray(voltage_v) * np.asarray(current_a) / (self.a_w_per_k_m * np.asarray(length_m)
+                                                                       + self.b_w_per_k)
+
+
+def fit_thermal_model(voltage_v: np.ndarray, current_a: np.ndarray, length_m: np.ndarray,
+                      temperature_c: np.ndarray, ambient_c: float) -> ThermalModel:
+    """Least-squares fit of eq. E.8 (scipy curve_fit) to steady-state points."""
+    voltage_v, current_a, length_m, temperature_c = (np.asarray(x, float) for x in
+                                                     (voltage_v, current_a, length_m, temperature_c))
+    if voltage_v.size < 3:
+        raise IdentificationError(f"thermal model: {voltage_v.size} steady states are too few (need >= 3)")
+    power = voltage_v * current_a
+
+    def model(x, a, b):
+        p, length = x
+        return ambient_c + p / (a * length + b)
+
+    heated = power > 0.05
+    if np.count_nonzero(heated) < 3:
+        raise IdentificationError("thermal model: fewer than 3 steady states with heating power")
+    guess_b = float(np.median(power[heated] / np.maximum(temperature_c[heated] - ambient_c, 0.5)))
+    (a, b), _ = curve_fit(model, (power[heated], length_m[heated]), temperature_c[heated], p0=(0.0, guess_b))
+    predicted = model((power, length_m), a, b)
+    return ThermalModel(float(a), float(b), float(ambient_c), float(np.sqrt(np.mean((predicted - temperature_c) ** 2))),
+                        int(power.size))
