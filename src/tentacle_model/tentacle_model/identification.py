@@ -243,11 +243,9 @@ def identify_forc(data: list[LoadData], nodes: np.ndarray, *, dual: bool, interp
         cool = [fit_curve(c, degree) for c in reversal_curves(d.t, d.temperature_c, d.strain, d.duty,
                                                                cooling=True, where=d.where)]
         cooling_surfaces.append(forc_surface(cool, nodes, cooling=True, where=d.where))
-        # Saturated martensite: the strain at the cold end of the hottest curves, i.e. the
-        # reversal strain (saturated austenite) minus the whole FORC increment.
+        # Saturated martensite: the strain where the hottest curves end, cold.
         hottest = sorted(cool, key=lambda c: c.reversal_c)[-3:]
-        austenite = float(np.median([c.reversal_strain for c in hottest]))
-        offsets.append(austenite - float(cooling_surfaces[-1][-1, 0]))
+        offsets.append(float(np.median([c.reversal_strain - c.increment[-1] for c in hottest])))
         if dual:
             heat = [fit_curve(c, degree) for c in reversal_curves(d.t, d.temperature_c, d.strain, d.duty,
                                                                    cooling=False, where=d.where)]
@@ -278,24 +276,46 @@ def relay_states(temperature: np.ndarray, alphas: np.ndarray, betas: np.ndarray)
     return (up > down).astype(float)
 
 
-def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *, regularization: float = 3e-3,
-                           sample_rate_hz: float = 2.0, bags: list[str] | None = None) -> PreisachModel:
-    """Hysteron weights by NNLS from arbitrary heating/cooling histories, per load.
+def cell_fractions(temperature: np.ndarray, nodes: np.ndarray, subdivisions: int = 4) -> tuple[np.ndarray, list]:
+    """Share of each grid cell's hysterons that are on, along a history starting all off.
 
-    One relay per grid cell at (alpha = upper node, beta = lower node), so the identified
-    grid model is the 'density' surface of those cell weights; ``regularization``
-    penalises differences between neighbouring cells (relative to the data's scale).
+    Each cell (rectangles below the diagonal and the triangles on it) is sampled by
+    ``subdivisions``^2 relays at sub-cell centres (those with alpha > beta on the diagonal):
+    the regressors of a density that is constant per cell, the 'density' surface.
+    Returns (samples x cells array, [(p, q) per cell]).
     """
     n = len(nodes)
     cells = [(p, q) for p in range(n - 1) for q in range(p + 1)]
-    alphas = np.array([nodes[p + 1] for p, q in cells])
-    betas = np.array([nodes[q] for p, q in cells])
-    index = {cell: k for k, cell in enumerate(cells)}
-    pairs = [(index[(p, q)], index[(p + 1, q)]) for p, q in cells if (p + 1, q) in index]
-    pairs += [(index[(p, q)], index[(p, q + 1)]) for p, q in cells if (p, q + 1) in index]
-    difference = np.zeros((len(pairs), len(cells) + 1))
-    for row, (a, b) in enumerate(pairs):
-        difference[row, a], difference[row, b] = 1.0, -1.0
+    offsets = (np.arange(subdivisions) + 0.5) / subdivisions
+    alphas, betas, owner = [], [], []
+    for k, (p, q) in enumerate(cells):
+        for u in offsets:
+            for v in offsets:
+                a = nodes[p] + u * (nodes[p + 1] - nodes[p])
+                b = nodes[q] + v * (nodes[q + 1] - nodes[q])
+                if p == q and not a > b:
+                    continue
+                alphas.append(a)
+                betas.append(b)
+                owner.append(k)
+    states = relay_states(temperature, np.array(alphas), np.array(betas))
+    owner = np.array(owner)
+    counts = np.bincount(owner, minlength=len(cells))
+    fractions = np.zeros((states.shape[0], len(cells)))
+    np.add.at(fractions.T, owner, states.T)
+    return fractions / counts, cells
+
+
+def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *, regularization: float = 3e-3,
+                           sample_rate_hz: float = 2.0, bags: list[str] | None = None) -> PreisachModel:
+    """Cell densities by NNLS from arbitrary heating/cooling histories, per load.
+
+    The strain is linear in the weights of a density constant on each grid cell (the
+    'density' surface); the regressors are the cells' switched-on shares along the
+    recorded temperature (``cell_fractions``); ``regularization`` penalises differences
+    between neighbouring cells, relative to the data's size.
+    """
+    n = len(nodes)
     surfaces, offsets, residuals = [], [], []
     for d in sorted(data, key=lambda d: d.load_n):
         dt = float(np.median(np.diff(d.t)))
@@ -304,18 +324,26 @@ def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *, regulariz
         if temp[0] > nodes[0] + 3.0:
             raise IdentificationError(f"{d.where}: the history must start near martensite saturation "
                                       f"(first temperature {temp[0]:.1f} degC > beta0 + 3 K)")
-        states = relay_states(temp, alphas, betas)
-        design = np.hstack([states, np.ones((len(temp), 1))])
-        scale = math.sqrt(len(temp))
-        lam = regularization * scale
+        fractions, cells = cell_fractions(temp, nodes)
+        index = {cell: k for k, cell in enumerate(cells)}
+        pairs = [(index[(p, q)], index[(p + 1, q)]) for p, q in cells if (p + 1, q) in index]
+        pairs += [(index[(p, q)], index[(p, q + 1)]) for p, q in cells if (p, q + 1) in index]
+        difference = np.zeros((len(pairs), len(cells) + 1))
+        for row, (a, b) in enumerate(pairs):
+            difference[row, a], difference[row, b] = 1.0, -1.0
+        design = np.hstack([fractions, np.ones((len(temp), 1))])
+        lam = regularization * np.sqrt(len(temp))
         weights, _ = nnls(np.vstack([design, lam * difference]), np.concatenate([eps, np.zeros(len(pairs))]),
                           maxiter=50 * design.shape[1])
         w, offset = weights[:-1], float(weights[-1])
         residuals.append(float(np.sqrt(np.mean((design @ weights - eps) ** 2))))
+        cell_w = np.zeros((n - 1, n - 1))
+        for (p, q), value in zip(cells, w):
+            cell_w[p, q] = value
         forc = np.full((n, n), np.nan)
         for a in range(n):
             for b in range(a + 1):
-                forc[a, b] = float(sum(w[index[(p, q)]] for p in range(b, a) for q in range(b, p + 1)))
+                forc[a, b] = float(np.tril(cell_w[b:a, b:a]).sum())
         surfaces.append(forc)
         offsets.append(offset)
     loads = [d.load_n for d in sorted(data, key=lambda d: d.load_n)]

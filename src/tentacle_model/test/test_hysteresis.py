@@ -198,7 +198,8 @@ def test_dual_with_identical_surfaces_is_the_classical_model_and_jumps_otherwise
     skewed.reset(25.0)
     for t in np.linspace(25, 40, 30):
         e_heat = skewed.update(t)
-    e_cool = skewed.update(39.99)
+    assert skewed.update(39.8) == pytest.approx(e_heat, abs=0.02 * STROKE)  # inside the 0.5 K turn band
+    e_cool = skewed.update(39.4)
     assert abs(e_heat - e_cool) > 0.02 * STROKE  # the reversal jump of fig. 3.7
 
 
