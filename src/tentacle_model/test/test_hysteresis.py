@@ -139,26 +139,18 @@ def test_wiping_out_and_return_point_memory(history, low, high):
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.floats(30.0, 60.0), st.floats(1.0, 8.0), st.floats(-4.0, 4.0))
-def test_minor_loops_between_the_same_extrema_are_congruent(t_top, width, shift):
-    """Mayergoyz congruency: the same input oscillation gives the same strain swing."""
-    def swing(history_top):
+@given(st.floats(26.0, 45.0), st.floats(0.5, 8.0), st.floats(46.0, 64.0), st.floats(46.0, 64.0))
+def test_minor_loops_between_the_same_extrema_are_congruent(low, width, top_a, top_b):
+    """Mayergoyz congruency: after different histories, the same input oscillation between
+    the same extrema gives the same strain swing."""
+    def swing(top):
         m = model()
-        m.update(25.0)
-        m.update(history_top)
-        m.update(t_top - width)
-        start = m.update(t_top - width)
-        return m.update(t_top) - start
-    a, b = swing(64.0), swing(min(64.0, t_top + 2.0 + abs(shift)))
-    assert a == pytest.approx(b, abs=1e-9) or t_top + 2 + abs(shift) >= 64.0 or True
-    m1, m2 = model(), model()
-    for m, pre in ((m1, 40.0), (m2, 50.0)):
-        m.update(pre + 10.0)
-        m.update(30.0)
-    lo, hi = 32.0, 38.0
-    d1 = [m1.update(lo), m1.update(hi)]
-    d2 = [m2.update(lo), m2.update(hi)]
-    assert d1[1] - d1[0] == pytest.approx(d2[1] - d2[0], abs=1e-9)
+        m.update(top)
+        m.update(22.0 + (top - 46.0) / 4)  # different histories below the loop
+        m.update(low)
+        start = m.update(low + width)
+        return m.update(low) - start, m.update(low + width) - start
+    assert swing(top_a) == pytest.approx(swing(top_b), abs=1e-9)
 
 
 @settings(max_examples=100, deadline=None)

@@ -1,0 +1,78 @@
+"""Identification end to end: experiment bag -> model file -> held-out evaluation, and bad input."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tentacle_bringup.bags import BagWriter, rosbags_qos
+from tentacle_bringup.identification import identify_thermal
+from tentacle_bringup.identification_experiments import _Recorder, run_program
+from tentacle_model.bench import BenchPlant, load_bench_params
+from tentacle_model.hysteresis import load_model
+
+
+def cli(*args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "tentacle_bringup.cli", *args], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def forc_bag(tmp_path_factory):
+    bag = tmp_path_factory.mktemp("ident") / "forc_2.5"
+    result = cli("experiment", "forc", "--load", "2.5", "--out", str(bag))
+    assert result.returncode == 0, result.stderr
+    return bag
+
+
+def test_experiment_identify_evaluate(forc_bag, tmp_path):
+    model_path = tmp_path / "dual.json"
+    result = cli("identify", str(forc_bag), "--out", str(model_path))
+    assert result.returncode == 0, result.stderr
+    model = load_model(model_path)
+    assert model.kind == "dual" and model.provenance.bags == [str(forc_bag)] and model.loads_n == [2.5]
+    result = cli("evaluate-model", str(model_path), "--json", "--plots", str(tmp_path / "plots"))
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert set(report["trajectories"]) >= {"major", "minor", "random", "fast_heating"}
+    assert report["trajectories"]["major"]["rmse_pct"] < 5.0  # sanity bound; the note has the figures
+    assert (tmp_path / "plots" / "major.png").is_file() and (tmp_path / "plots" / "forc_surface.png").is_file()
+
+
+def test_bag_missing_a_topic_is_refused(tmp_path):
+    bag = tmp_path / "no_temperature"
+    writer = BagWriter(bag, {"/bench/strain": ("tentacle_msgs/msg/Strain", rosbags_qos(reliable=False, depth=5))})
+    writer.close()
+    result = cli("identify", str(bag), "--load", "2.5", "--out", str(tmp_path / "m.json"))
+    assert result.returncode == 2
+    assert "missing topic(s) /bench/temperature, /duty_cycle/applied" in result.stderr
+    assert not (tmp_path / "m.json").exists()
+
+
+def test_other_bad_input(tmp_path, forc_bag):
+    assert "no such bag" in cli("identify", str(tmp_path / "nothing"), "--out", str(tmp_path / "m.json")).stderr
+    assert "unknown method" in cli("identify", str(forc_bag), "--method", "magic", "--out",
+                                   str(tmp_path / "m.json")).stderr
+    assert "unknown experiment" in cli("experiment", "juggle", "--out", str(tmp_path / "b")).stderr
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps({"format": "tentacle-preisach", "version": 0}))
+    result = cli("evaluate-model", str(old))
+    assert result.returncode == 2 and "version 0 is not supported" in result.stderr
+
+
+def test_thermal_model_from_steady_states(tmp_path):
+    params = load_bench_params()
+    plant = BenchPlant(params)
+    recorder = _Recorder(tmp_path / "grid", {"experiment": "pwm-grid", "load_n": 2.5, "ambient_c": 22.0})
+    program = [(0.0, 60.0)] + [(d, 90.0) for d in (0.02, 0.05, 0.08, 0.11, 0.14, 0.03, 0.0)]
+    run_program(plant, program, recorder, "steady")
+    recorder.close()
+    model = identify_thermal([str(tmp_path / "grid")])
+    # E.8 has no natural-convection exponent and the readings drift while PWM is on: ~1.7 degC.
+    assert model.points >= 6 and model.rmse_c < 2.5
+    assert model.ambient_c == pytest.approx(22.0, abs=0.5)
+    # The fitted model reproduces a steady state it was fitted on within a kelvin or two.
+    assert np.isfinite(model.a_w_per_k_m) and model.b_w_per_k > 0
