@@ -19,7 +19,8 @@ pytestmark = pytest.mark.graph
 @pytest.fixture(scope="module")
 def experiment(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench") / "step-up"
-    run = BenchRun("step-up", parse_reference("step:1.0:1.3", lead_s=15.0, hold_s=15.0), rate_factor=20.0)
+    # 10x leaves CPU headroom on 2 cores: the bag check below counts lost samples.
+    run = BenchRun("step-up", parse_reference("step:1.0:1.3", lead_s=15.0, hold_s=15.0), rate_factor=10.0)
     metrics = run_bench(run, out, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
     return out, run, metrics
 
