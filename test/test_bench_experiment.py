@@ -67,3 +67,9 @@ def test_corrupt_bag_is_refused_with_its_path(tmp_path):
     bad.write_bytes(b"\x89MCAP0\r\n garbage")
     with pytest.raises(BagError, match="broken.mcap"):
         read_bag(bad)
+
+
+def test_a_bare_mcap_reads_like_its_bag_directory(experiment):
+    out, _, _ = experiment
+    bare = next((out / "bag").glob("*.mcap"))
+    assert len(read_bag(bare)["/bench/strain"].messages) == len(read_bag(out / "bag")["/bench/strain"].messages)

@@ -17,6 +17,7 @@ from tentacle_model.identification import (IdentificationError, LoadData, Therma
                                            fit_thermal_model, identify_forc, identify_least_squares)
 
 from .bags import BagError, read_bag
+from .graph import progress
 
 METHODS = ("forc", "dual", "least-squares")
 DEFAULT_METHOD = "dual"  # measured best on the virtual bench (see the issue 3 note)
@@ -81,9 +82,11 @@ def identify(paths: list[str], method: str = DEFAULT_METHOD, *, load_n: float | 
         raise IdentificationError(f"unknown method '{method}' (known: {', '.join(METHODS)})")
     bags = find_bags(paths)
     by_load: dict[float, list[LoadData]] = {}
-    for bag in bags:
+    for k, bag in enumerate(bags):
+        progress("reading bags", k / len(bags))
         data, _ = load_data(bag, load_n)
         by_load.setdefault(data.load_n, []).append(data)
+    progress("reading bags", 1.0)
     if not alpha0_c - beta0_c >= 3 * grid_step_c:
         raise IdentificationError(f"grid {beta0_c:g}..{alpha0_c:g} degC is too narrow for {grid_step_c:g} K steps")
     steps = max(3, int(round((alpha0_c - beta0_c) / grid_step_c)))
