@@ -21,7 +21,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-
+            "preisach_server = tentacle_model.preisach_server:main"
         ],
     },
 )
