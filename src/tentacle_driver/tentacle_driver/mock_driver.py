@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.time import Time
@@ -190,15 +190,12 @@ class MockDriver(Node):
 
     def publish_diagnostics(self, stamp) -> None:
         c = self.guard.counters
-        status = DiagnosticStatus()
-        status.name = "mock_driver: bench"
-        status.hardware_id = "virtual bench"
         if self.guard.overheated:
-            status.level, status.message = DiagnosticStatus.ERROR, self.guard.last_problem
+            level, message = DiagnosticStatus.ERROR, self.guard.last_problem
         elif c.clamped or c.rejected or c.timeouts:
-            status.level, status.message = DiagnosticStatus.WARN, self.guard.last_problem or "ok"
+            level, message = DiagnosticStatus.WARN, self.guard.last_problem or "ok"
         else:
-            status.level, status.message = DiagnosticStatus.OK, "ok"
+            level, message = DiagnosticStatus.OK, "ok"
         values = {
             "samples": self.samples, "commands": c.commands, "clamped": c.clamped,
             "rejected": c.rejected, "timeouts": c.timeouts, "overheat_cuts": c.overheat_cuts,
@@ -207,11 +204,8 @@ class MockDriver(Node):
             "plant_temperature_c": round(self.plant.temperature_c, 2),
             "martensite_fraction": round(self.plant.martensite_fraction, 4),
         }
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        array = DiagnosticArray()
-        array.header.stamp = stamp
-        array.status = [status]
-        self.pub_diagnostics.publish(array)
+        self.pub_diagnostics.publish(ns.diagnostic_array(stamp, "mock_driver: bench", level, message, values,
+                                                         "virtual bench"))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -12,6 +12,7 @@ from collections.abc import Callable
 from typing import Any
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
@@ -51,6 +52,17 @@ def declare(node: Node, name: str, default: Any, description: str, *, read_only:
                 from_value=float(low if low is not None else -sys.float_info.max),
                 to_value=float(high if high is not None else sys.float_info.max), step=0.0)]
     return node.declare_parameter(name, default, descriptor).value
+
+
+def diagnostic_array(stamp: Any, name: str, level: bytes, message: str, values: dict[str, Any],
+                     hardware_id: str = "") -> DiagnosticArray:
+    """One DiagnosticStatus (values as strings) in a DiagnosticArray stamped ``stamp``."""
+    status = DiagnosticStatus(name=name, level=level, message=message, hardware_id=hardware_id)
+    status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+    array = DiagnosticArray()
+    array.header.stamp = stamp
+    array.status = [status]
+    return array
 
 
 def stamp_seconds(stamp: Any) -> float:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from sensor_msgs.msg import Temperature
 from std_msgs.msg import Float64
@@ -97,15 +97,11 @@ class PreisachServer(Node):
         return response
 
     def publish_diagnostics(self) -> None:
-        status = DiagnosticStatus(name="preisach_server", level=DiagnosticStatus.OK, message="ok")
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in {
-            "samples": self.samples, "queries": self.queries, "load_n": self.load_n,
-            "stored_extrema": len(self.model.extrema), "last_temperature_c": self.model.last_temperature_c,
-            "strain": round(self.model.strain(), 5)}.items()]
-        array = DiagnosticArray()
-        array.header.stamp = self.get_clock().now().to_msg()
-        array.status = [status]
-        self.pub_diagnostics.publish(array)
+        values = {"samples": self.samples, "queries": self.queries, "load_n": self.load_n,
+                  "stored_extrema": len(self.model.extrema), "last_temperature_c": self.model.last_temperature_c,
+                  "strain": round(self.model.strain(), 5)}
+        self.pub_diagnostics.publish(ns.diagnostic_array(self.get_clock().now().to_msg(), "preisach_server",
+                                                         DiagnosticStatus.OK, "ok", values))
 
 
 def main(args: list[str] | None = None) -> int:
