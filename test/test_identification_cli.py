@@ -10,7 +10,7 @@ import pytest
 
 from tentacle_bringup.bags import BagWriter, rosbags_qos
 from tentacle_bringup.identification import identify_thermal
-from tentacle_bringup.identification_experiments import _Recorder, run_program
+from tentacle_bringup.identification_experiments import BagRecorder, run_program
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.hysteresis import load_model
 
@@ -66,7 +66,7 @@ def test_other_bad_input(tmp_path, forc_bag):
 def test_thermal_model_from_steady_states(tmp_path):
     params = load_bench_params()
     plant = BenchPlant(params)
-    recorder = _Recorder(tmp_path / "grid", {"experiment": "pwm-grid", "load_n": 2.5, "ambient_c": 22.0})
+    recorder = BagRecorder(tmp_path / "grid", {"experiment": "pwm-grid", "load_n": 2.5, "ambient_c": 22.0})
     program = [(0.0, 60.0)] + [(d, 90.0) for d in (0.02, 0.05, 0.08, 0.11, 0.14, 0.03, 0.0)]
     run_program(plant, program, recorder, "steady")
     recorder.close()

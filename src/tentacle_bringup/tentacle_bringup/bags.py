@@ -26,6 +26,7 @@ BENCH_TOPICS: dict[str, str] = {
     "/bench/power": "sensor_msgs/msg/BatteryState",
     "/bench/encoder": "sensor_msgs/msg/JointState",
     "/bench/strain_reference": "std_msgs/msg/Float64",
+    "/bench/strain_model": "tentacle_msgs/msg/Strain",
     "/bench/load_torque": "std_msgs/msg/Float64",
     "/duty_cycle": "tentacle_msgs/msg/DutyCycle",
     "/duty_cycle/applied": "tentacle_msgs/msg/DutyCycle",

@@ -96,7 +96,7 @@ class ExperimentResult:
     notes: dict
 
 
-class _Recorder:
+class BagRecorder:
     """Writes the driver's topics of one plant sample into a bag (rosbags, CDR)."""
 
     def __init__(self, bag: Path, info: dict):
@@ -148,7 +148,7 @@ class _Recorder:
         self.writer.close()
 
 
-def run_program(plant: BenchPlant, program: Program, recorder: _Recorder, label: str,
+def run_program(plant: BenchPlant, program: Program, recorder: BagRecorder, label: str,
                 on_sample: Callable[[BenchPlant], None] | None = None) -> None:
     period = 1.0 / plant.params.sensors.sample_rate_hz
     total = sum(d for _, d in program)
@@ -165,7 +165,7 @@ def run_program(plant: BenchPlant, program: Program, recorder: _Recorder, label:
         progress(label, elapsed / total)
 
 
-def run_temperature_grid(plant: BenchPlant, recorder: _Recorder, label: str, step_c: float = 3.0,
+def run_temperature_grid(plant: BenchPlant, recorder: BagRecorder, label: str, step_c: float = 3.0,
                          dwell_s: float = 45.0) -> dict:
     """Appendix D: PI on the (drifting) thermocouple to each grid temperature."""
     grid = np.arange(25.0, 64.0 + 1e-9, step_c)
@@ -211,7 +211,7 @@ def run_experiment(name: str, params: BenchParams, out: Path) -> ExperimentResul
     info = {"experiment": name, "load_n": params.load.force_n, "ambient_c": params.environment.ambient_c,
             "source": "virtual bench (tentacle_model.bench)"}
     plant = BenchPlant(params)
-    recorder = _Recorder(partial, info)
+    recorder = BagRecorder(partial, info)
     notes: dict = {}
     try:
         if name == "forc":
