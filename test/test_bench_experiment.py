@@ -58,6 +58,7 @@ def test_bag_is_rosbag2_mcap_with_statistics_and_40_hz_strain(experiment):
 def test_metrics_recomputed_from_the_bag_agree_with_metrics_json(experiment):
     out, run, _ = experiment
     stored = json.loads((out / "metrics.json").read_text())
+    assert stored.pop("cooling_bound_s") == [None]  # an upward step has no cooling bound
     assert bench_metrics(out / "bag", run.reference.duration_s) == stored
 
 
@@ -73,3 +74,17 @@ def test_a_bare_mcap_reads_like_its_bag_directory(experiment):
     out, _, _ = experiment
     bare = next((out / "bag").glob("*.mcap"))
     assert len(read_bag(bare)["/bench/strain"].messages) == len(read_bag(out / "bag")["/bench/strain"].messages)
+
+
+def test_gain_scheduled_pid_through_the_graph(tmp_path):
+    import numpy as np
+    from tentacle_model.hysteresis import PreisachModel, forc_from_density
+    nodes = np.arange(25.0, 64.0 + 1e-9, 3.0)
+    forc = forc_from_density(nodes, lambda a, b: 0.0045 * np.exp(-((a - 44.0) ** 2 + (b - 34.0) ** 2) / 60.0))
+    model = tmp_path / "model.json"
+    PreisachModel.from_forc(nodes, nodes, forc, loads_n=[2.5], offset=0.9).save(model)
+    run = BenchRun("gs", parse_reference("steps:1.0:1.2:0.1", lead_s=15.0, hold_s=12.0), controller="gs",
+                   rate_factor=10.0, model_file=model)
+    metrics = run_bench(run, tmp_path / "gs", domain_id=int(os.environ["ROS_DOMAIN_ID"]))
+    assert all(s is not None and s < 8.0 for s in metrics["settling_time_s"])
+    assert metrics["cooling_bound_s"] == [None, None]

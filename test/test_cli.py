@@ -43,3 +43,19 @@ def test_out_that_is_a_file(tmp_path):
     target.write_text("x")
     result = demo("--out", str(target))
     assert result.returncode == 2 and "not writable" in result.stderr
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "tentacle_bringup.cli", *args], capture_output=True, text=True,
+                          timeout=120)
+
+
+def test_bench_experiment_bad_input(tmp_path):
+    result = run_cli("experiment", "bench", "--controller", "bangbang", "--out", str(tmp_path / "x"))
+    assert result.returncode == 2 and "unknown controller 'bangbang'" in result.stderr
+    result = run_cli("experiment", "bench", "--controller", "gs", "--model", str(tmp_path / "none.json"),
+                     "--out", str(tmp_path / "x"))
+    assert result.returncode == 2 and "model file not found" in result.stderr
+    result = run_cli("experiment", "bench", "--reference", "ramp:1:2", "--out", str(tmp_path / "x"))
+    assert result.returncode == 2 and "unknown kind 'ramp'" in result.stderr
+    assert not (tmp_path / "x").exists()

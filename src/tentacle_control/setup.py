@@ -21,6 +21,7 @@ setup(
     entry_points={
         "console_scripts": [
             "bench_pid = tentacle_control.bench_pid:main",
+            "bench_gs = tentacle_control.bench_gs:main",
             "reference_generator = tentacle_control.reference_generator:main"
         ],
     },

@@ -49,9 +49,12 @@ class BenchRun:
     rate_factor: float = 20.0
     plant_params: Path | None = None
     overheat_c: float = 80.0
+    model_file: Path | None = None
 
 
-CONTROLLER_EXECUTABLES = {"pid": ("tentacle_control", "bench_pid", "bench_pid.yaml")}
+CONTROLLER_EXECUTABLES = {"pid": ("tentacle_control", "bench_pid", "bench_pid.yaml"),
+                          "gs": ("tentacle_control", "bench_gs", "bench_gs.yaml")}
+NEEDS_MODEL = {"gs"}
 
 
 def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> dict:
@@ -59,6 +62,8 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> 
     if run.controller not in CONTROLLER_EXECUTABLES:
         raise GraphError(f"unknown controller '{run.controller}' (have {', '.join(CONTROLLER_EXECUTABLES)})")
     package, executable, config = CONTROLLER_EXECUTABLES[run.controller]
+    if run.controller in NEEDS_MODEL and run.model_file is None:
+        raise GraphError(f"controller '{run.controller}' needs a model file (--model MODEL)")
     params_file = share_config(config)
     partial = out_dir.with_name(out_dir.name + ".partial")
     if partial.exists():
@@ -82,7 +87,10 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> 
     try:
         graph.start(NodeSpec("tentacle_bringup", "recorder", "recorder", [params_file],
                              {**sim, "output": str(bag_dir)}))
-        graph.start(NodeSpec(package, executable, executable, [params_file], sim))
+        controller_params = dict(sim)
+        if run.controller in NEEDS_MODEL:
+            controller_params.update(model_file=str(run.model_file), load_n=run.load_n)
+        graph.start(NodeSpec(package, executable, executable, [params_file], controller_params))
         graph.start(NodeSpec("tentacle_control", "reference_generator", "reference_generator", [params_file],
                              {**sim, "reference": run.reference.spec, "lead_s": run.reference.lead_s,
                               "hold_s": run.reference.hold_s}))
@@ -106,6 +114,7 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> 
         raise GraphError(f"{run.name}: node(s) {', '.join(killed)} did not stop on SIGINT")
     series = bench_series(bag_dir)
     metrics = bench_metrics(bag_dir, run.reference.duration_s, run.overheat_c, series=series)
+    metrics["cooling_bound_s"] = cooling_bounds(series, run)
     (partial / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     plot_bench(series, partial / f"{run.name}.png", f"{run.name}: {run.controller}, {run.reference.spec}, "
                f"{run.load_n:g} N")
@@ -150,6 +159,38 @@ def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
     result = metrics.to_json()
     result["strain_samples"] = int(window.sum())
     return result
+
+
+def cooling_bounds(s: dict[str, np.ndarray], run: BenchRun) -> list[float | None]:
+    """For each downward step: how long the plant needs at duty 0 to enter the target's band.
+
+    The plant (same parameters) replays the applied duty of the bag up to the step, then
+    cools with the heater off until the strain is within 2 % above the target: the
+    physical limit a controller's settling time is compared with (None for upward steps).
+    """
+    from tentacle_control.metrics import SETTLING_BAND, reference_steps
+    from tentacle_model.bench import BenchPlant, load_bench_params
+
+    params = load_bench_params(run.plant_params, load_n=run.load_n, ambient_c=run.ambient_c)
+    period = 1.0 / params.sensors.sample_rate_hz
+    duty_t, duty = s["duty_t"], s["duty"]
+    bounds: list[float | None] = []
+    for t_step, before, after in reference_steps(s["reference_t"], s["reference"]):
+        if after >= before:
+            bounds.append(None)
+            continue
+        plant = BenchPlant(params)
+        for value in duty[duty_t < t_step]:
+            plant.set_duty(float(value))
+            plant.advance(period)
+        plant.set_duty(0.0)
+        limit = after * (1.0 + SETTLING_BAND)
+        elapsed = 0.0
+        while plant.strain > limit and elapsed < 600.0:
+            plant.advance(period)
+            elapsed += period
+        bounds.append(elapsed if plant.strain <= limit else None)
+    return bounds
 
 
 def plot_bench(s: dict[str, np.ndarray], png: Path, title: str) -> None:

@@ -80,11 +80,38 @@ def command_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def command_bench_experiment(args: argparse.Namespace) -> int:
+    from .bench_experiment import CONTROLLER_EXECUTABLES
+
+    if args.controller not in CONTROLLER_EXECUTABLES:
+        raise UsageError(f"unknown controller '{args.controller}' (known: {', '.join(CONTROLLER_EXECUTABLES)})")
+    if args.model is not None:
+        load_model(args.model)  # refuse a bad model file before anything starts
+    load_bench_params(args.params, load_n=args.load, ambient_c=args.ambient)
+    lead = min(20.0, 0.25 * args.duration)
+    reference = parse_reference(args.reference, lead_s=lead, hold_s=max(args.duration - lead, 1.0)
+                                if args.reference.startswith("sine") else
+                                max((args.duration - lead) / max(len(parse_reference(args.reference).levels) - 1, 1), 1.0))
+    out = Path(args.out)
+    writable_output(out.parent if str(out.parent) else Path("."))
+    run = BenchRun(out.name, reference, args.controller, args.load, args.ambient, args.rate_factor,
+                   Path(args.params) if args.params else None, model_file=Path(args.model) if args.model else None)
+    metrics = run_bench(run, out)
+    if args.json:
+        print(json.dumps(metrics, indent=2))
+    else:
+        print(f"{args.controller} on {args.reference} at {args.load:g} N: rmse {metrics['rmse']:.4f}, settling "
+              f"{metrics['settling_time_s']}, cooling bound {metrics['cooling_bound_s']} -> {out}", file=sys.stderr)
+    return 0
+
+
 def command_experiment(args: argparse.Namespace) -> int:
     from .identification_experiments import EXPERIMENTS, run_experiment
 
+    if args.kind == "bench":
+        return command_bench_experiment(args)
     if args.kind not in EXPERIMENTS:
-        raise UsageError(f"unknown experiment '{args.kind}' (known: {', '.join(EXPERIMENTS)})")
+        raise UsageError(f"unknown experiment '{args.kind}' (known: bench, {', '.join(EXPERIMENTS)})")
     params = load_bench_params(args.params, load_n=args.load, ambient_c=args.ambient)
     out = Path(args.out)
     if out.exists():
@@ -159,11 +186,17 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=command_demo)
 
     exp = sub.add_parser("experiment", help="an identification experiment on the virtual bench, to a bag")
-    exp.add_argument("kind", help="forc | pwm-grid | excitation | forc-temperature")
+    exp.add_argument("kind", help="bench | forc | pwm-grid | excitation | forc-temperature")
     exp.add_argument("--load", type=float, default=2.5, help="hanging load, N (default 2.5)")
     exp.add_argument("--ambient", type=float, default=None, help="ambient temperature, degC")
     exp.add_argument("--params", default=None, help="plant parameter YAML")
-    exp.add_argument("--out", required=True, help="bag directory to create")
+    exp.add_argument("--out", required=True, help="bag directory (bench: experiment folder) to create")
+    exp.add_argument("--controller", default="pid", help="bench: pid | gs")
+    exp.add_argument("--model", default=None, help="bench: hysteresis model file (gs needs one)")
+    exp.add_argument("--reference", default="step:1.0:1.5", help="bench: step:A:B | steps:A:B:STEP | sine:C:AMP:PERIOD_S")
+    exp.add_argument("--duration", type=float, default=120.0, help="bench: experiment length, s")
+    exp.add_argument("--rate-factor", type=float, default=20.0, help="bench: sim seconds per wall second")
+    exp.add_argument("--json", action="store_true", help="bench: print the metrics as JSON")
     exp.set_defaults(func=command_experiment)
 
     ident = sub.add_parser("identify", help="a hysteresis model from bags")

@@ -51,8 +51,8 @@ def declare_pid_parameters(node: Node, defaults: PidGains) -> PidGains:
 
 
 class BenchPid(Node):
-    def __init__(self) -> None:
-        super().__init__("bench_pid")
+    def __init__(self, node_name: str = "bench_pid") -> None:
+        super().__init__(node_name)
         defaults = PidGains(3.0, 0.5, 0.3, u_clamp_max=0.5, u_clamp_min=0.0, i_clamp_max=0.5, i_clamp_min=-0.5,
                             antiwindup_strategy="conditional_integration")
         gains = declare_pid_parameters(self, defaults)
@@ -62,6 +62,7 @@ class BenchPid(Node):
         self.stale_after_s = ns.declare(self, "stale_after_s", 0.5, "no sample this long: command 0",
                                         read_only=True, low=0.01, high=60.0)
         self.pid = Pid(**{name: getattr(gains, name) for name in GAIN_NAMES})
+        self.controller = self.pid  # anything with Pid.compute's signature
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.reference: float | None = None
         self.last_stamp_s: float | None = None
@@ -74,9 +75,6 @@ class BenchPid(Node):
 
     def on_set_parameters(self, params):
         changes = {p.name: p.value for p in params if p.name in GAIN_NAMES}
-        for p in params:
-            if p.name in ("rate_hz", "channel", "stale_after_s"):
-                return SetParametersResult(successful=False, reason=f"'{p.name}' is read-only")
         if not changes:
             return SetParametersResult(successful=True)
         current = self.pid.gains
@@ -107,7 +105,7 @@ class BenchPid(Node):
             return  # faster than the configured rate (or a duplicate/out-of-order sample)
         strain_rate = (msg.strain - self.last_strain) / dt
         self.last_stamp_s, self.last_strain = stamp_s, msg.strain
-        duty = self.pid.compute(self.reference - msg.strain, dt, error_dot=-strain_rate)
+        duty = self.controller.compute(self.reference - msg.strain, dt, error_dot=-strain_rate)
         self.publish(duty, msg.header.stamp)
 
     def publish(self, duty: float, stamp) -> None:

@@ -540,13 +540,16 @@ class PreisachModel:
         """Temperature (degC) that reaches ``strain_ref`` from the current state (state untouched)."""
         return self.inverse_detail(strain_ref, load_n).temperature_c
 
-    def slope(self, load_n: float | None = None, delta_c: float = 0.25) -> float:
-        """d(strain)/dT at the current state in the current direction (for gain scheduling)."""
-        upward = self._state.rising or len(self._state.points) == 1
+    def slope(self, load_n: float | None = None, delta_c: float = 0.25, upward: bool | None = None) -> float:
+        """d(strain)/dT from the current state, 1/K, heating (``upward``) or cooling;
+        default: the current direction. The state is not changed (gain scheduling)."""
+        if upward is None:
+            upward = self._state.rising or len(self._state.points) == 1
         probe = self.copy()
         here = probe.strain(load_n)
-        t = self._state.points[-1] + (delta_c if upward else -delta_c)
-        return (probe.update(t, load_n) - here) / (t - self._state.points[-1])
+        t0 = self.last_temperature_c
+        t = t0 + (delta_c if upward else -delta_c)
+        return (probe.update(t, load_n) - here) / (t - t0)
 
     # --- files ---------------------------------------------------------------------------
     def to_dict(self) -> dict:

@@ -1,0 +1,40 @@
+# The bench under the gain-scheduled PID (thesis §3.6): the bench_pid graph with bench_gs,
+# whose gains apply where the model's d(strain)/dT equals slope_reference.
+mock_driver:
+  ros__parameters:
+    profile: bench
+    params_file: ""          # plant parameter YAML; "" = tentacle_model's config/bench.yaml
+    rate_factor: 1.0         # 1.0 = real time; > 1 publishes /clock (others: use_sim_time)
+    duty_max: [0.5]
+    command_timeout_s: 0.5
+    overheat_c: 80.0
+
+bench_gs:
+  ros__parameters:
+    model_file: ""          # ./tentacle identify … --out MODEL
+    slope_reference: 0.04
+    gain_min: 0.3
+    gain_max: 4.0
+    p: 3.0
+    i: 0.5
+    d: 0.3
+    u_clamp_max: 0.5
+    u_clamp_min: 0.0
+    i_clamp_max: 0.5
+    i_clamp_min: -0.5
+    antiwindup_strategy: conditional_integration
+    tracking_time_constant: 0.0
+    error_deadband: 0.0
+    rate_hz: 40.0
+    channel: 0
+
+reference_generator:
+  ros__parameters:
+    reference: "step:1.0:1.5"
+    lead_s: 30.0
+    hold_s: 30.0
+    rate_hz: 10.0            # piecewise-constant references need no more
+
+recorder:
+  ros__parameters:
+    output: "bench_gs_bag"

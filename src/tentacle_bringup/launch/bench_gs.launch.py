@@ -1,0 +1,34 @@
+"""The bench under the gain-scheduled PID: driver (mock by default), bench_gs, reference generator, recorder.
+
+    ros2 launch tentacle_bringup bench_gs.launch.py model:=dual.json reference:=steps:0.9:1.5:0.1
+
+Parameters come from config/bench_gs.yaml (the file `./tentacle experiment bench --controller gs` uses).
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def generate_launch_description():
+    params = os.path.join(get_package_share_directory("tentacle_bringup"), "config", "bench_gs.yaml")
+    driver = LaunchConfiguration("driver")
+    reference = LaunchConfiguration("reference")
+    bag = LaunchConfiguration("bag")
+    return LaunchDescription([
+        DeclareLaunchArgument("driver", default_value="mock_driver", description="mock_driver or serial_driver"),
+        DeclareLaunchArgument("reference", default_value="step:1.0:1.5", description="reference spec"),
+        DeclareLaunchArgument("model", description="hysteresis model file (./tentacle identify)"),
+        DeclareLaunchArgument("bag", default_value="bench_gs_bag", description="bag directory to create"),
+        Node(package="tentacle_driver", executable=driver, name="mock_driver", parameters=[params]),
+        Node(package="tentacle_control", executable="bench_gs", name="bench_gs",
+             parameters=[params, {"model_file": LaunchConfiguration("model")}]),
+        Node(package="tentacle_control", executable="reference_generator", name="reference_generator",
+             parameters=[params, {"reference": reference}]),
+        Node(package="tentacle_bringup", executable="recorder", name="recorder",
+             parameters=[params, {"output": bag}]),
+    ])
