@@ -77,7 +77,10 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> 
     # jitter does not zero the heater, while a dead controller is still caught.
     driver_params = {"rate_factor": run.rate_factor, "load_n": run.load_n, "start_delay_s": 2.0,
                      "overheat_c": run.overheat_c,
-                     "command_timeout_s": min(60.0, 0.5 * max(1.0, run.rate_factor / 5.0))}
+                     "command_timeout_s": min(60.0, 0.5 * max(1.0, run.rate_factor / 5.0)),
+                     # Each sample waits (up to 50 ms) for the controller's answer to it, so
+                     # a starved process slows the run instead of changing its result.
+                     "lockstep_wait_s": 0.05}
     if run.ambient_c is not None:
         driver_params["ambient_c"] = run.ambient_c
     if run.plant_params is not None:

@@ -57,7 +57,7 @@ def command_demo(args: argparse.Namespace) -> int:
     if summary_path.exists():
         summary_path.unlink()  # a stale summary must not describe this run
     print(f"tentacle demo: {len(names)} bench PID experiment(s) at {args.load:g} N, "
-          f"{args.rate_factor:g}x real time -> {out}", file=sys.stderr)
+          f"up to {args.rate_factor:g}x real time -> {out}", file=sys.stderr)
     experiments = []
     started = time.monotonic()
     for name in names:
@@ -182,7 +182,9 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--load", type=float, default=2.5, help="hanging load, N (default 2.5)")
     demo.add_argument("--ambient", type=float, default=None, help="ambient temperature, degC")
     demo.add_argument("--params", default=None, help="plant parameter YAML (default: the shipped bench.yaml)")
-    demo.add_argument("--rate-factor", type=float, default=20.0, help="sim seconds per wall second (default 20)")
+    demo.add_argument("--rate-factor", type=float, default=30.0,
+                      help="at most this many sim seconds per wall second (default 30; in lockstep with the "
+                           "controller about 20 are reached on 2 cores)")
     demo.set_defaults(func=command_demo)
 
     exp = sub.add_parser("experiment", help="an identification experiment on the virtual bench, to a bag")
@@ -195,7 +197,7 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--model", default=None, help="bench: hysteresis model file (gs needs one)")
     exp.add_argument("--reference", default="step:1.0:1.5", help="bench: step:A:B | steps:A:B:STEP | sine:C:AMP:PERIOD_S")
     exp.add_argument("--duration", type=float, default=120.0, help="bench: experiment length, s")
-    exp.add_argument("--rate-factor", type=float, default=20.0, help="bench: sim seconds per wall second")
+    exp.add_argument("--rate-factor", type=float, default=30.0, help="bench: at most this many sim seconds per wall second")
     exp.add_argument("--json", action="store_true", help="bench: print the metrics as JSON")
     exp.set_defaults(func=command_experiment)
 

@@ -48,6 +48,10 @@ class MockDriver(Node):
         self.clock_period_s = ns.declare(self, "clock_period_s", 0.1,
                                          "sim-time period of /clock messages when rate_factor != 1, s",
                                          read_only=True, low=0.001, high=1.0)
+        self.lockstep_wait_s = ns.declare(
+            self, "lockstep_wait_s", 0.0,
+            "faster than real time: wait up to this much wall time for the command answering each sample "
+            "(stamped with it) before the next one; 0 = free-running", read_only=True, low=0.0, high=1.0)
         self.diagnostics_period_s = ns.declare(self, "diagnostics_period_s", 1.0, "diagnostics period, s",
                                                read_only=True, low=0.05, high=60.0)
         self.start_delay_s = ns.declare(self, "start_delay_s", 0.0,
@@ -75,6 +79,9 @@ class MockDriver(Node):
         self.samples = 0
         self._next_diagnostics_s = 0.0
         self._next_clock_s = 0.0
+        self._awaiting_ns: int | None = None  # lockstep: stamp of the sample awaiting its command
+        self._awaiting_since_s = 0.0
+        self.lockstep_misses = 0
         self._run_start_wall_s = 0.0
         self.pub_strain = self.create_publisher(Strain, ns.BENCH_STRAIN, ns.SENSOR_QOS)
         self.pub_temperature = self.create_publisher(Temperature, ns.BENCH_TEMPERATURE, ns.SENSOR_QOS)
@@ -99,9 +106,14 @@ class MockDriver(Node):
 
     # --- commands -----------------------------------------------------------------------
     def on_duty(self, msg: DutyCycle) -> None:
+        answered = self._awaiting_ns is not None and \
+            msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec >= self._awaiting_ns
         problems = self.guard.command(list(msg.channels), list(msg.duty), self.sim_time_s)
         for problem in problems:
             self.get_logger().warning(problem, throttle_duration_sec=5.0)
+        if answered:  # lockstep: the next sample may go now, not at the next timer tick
+            self._awaiting_ns = None
+            self.on_tick()
 
     def on_load_torque(self, msg: Float64) -> None:
         if self.plant.params.load.mode != "motor":
@@ -126,6 +138,16 @@ class MockDriver(Node):
             self.step_sample()
             return
         due = int((wall_s - self._run_start_wall_s) * self.rate_factor / self.sample_period_s) + 1 - self.samples
+        if self.lockstep_wait_s > 0.0:
+            if self._awaiting_ns is not None:
+                if wall_s - self._awaiting_since_s < self.lockstep_wait_s:
+                    return
+                self.lockstep_misses += 1
+            if due > 0:
+                self.step_sample()
+                self._awaiting_ns = self.origin_ns + int(round(self.sim_time_s * 1e9))
+                self._awaiting_since_s = wall_s
+            return
         for _ in range(min(max(due, 0), 3)):
             self.step_sample()
 
@@ -201,6 +223,7 @@ class MockDriver(Node):
             "rejected": c.rejected, "timeouts": c.timeouts, "overheat_cuts": c.overheat_cuts,
             "rate_factor": self.rate_factor, "sim_time_s": round(self.sim_time_s, 3),
             "achieved_rate_factor": round(self.sim_time_s / max(self._wall_elapsed_s(), 1e-9), 2),
+            "lockstep_misses": self.lockstep_misses,
             "plant_temperature_c": round(self.plant.temperature_c, 2),
             "martensite_fraction": round(self.plant.martensite_fraction, 4),
         }
