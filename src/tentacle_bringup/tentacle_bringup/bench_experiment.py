@@ -50,6 +50,7 @@ class BenchRun:
     plant_params: Path | None = None
     overheat_c: float = 80.0
     model_file: Path | None = None
+    lockstep_wait_s: float = 0.05  # 0: free-running (see mock_driver's lockstep_wait_s)
 
 
 CONTROLLER_EXECUTABLES = {"pid": ("tentacle_control", "bench_pid", "bench_pid.yaml"),
@@ -80,7 +81,7 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> 
                      "command_timeout_s": min(60.0, 0.5 * max(1.0, run.rate_factor / 5.0)),
                      # Each sample waits (up to 50 ms) for the controller's answer to it, so
                      # a starved process slows the run instead of changing its result.
-                     "lockstep_wait_s": 0.05}
+                     "lockstep_wait_s": run.lockstep_wait_s}
     if run.ambient_c is not None:
         driver_params["ambient_c"] = run.ambient_c
     if run.plant_params is not None:

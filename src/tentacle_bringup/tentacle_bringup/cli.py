@@ -64,7 +64,8 @@ def command_demo(args: argparse.Namespace) -> int:
         spec, lead_s, hold_s = DEMO_EXPERIMENTS[name]
         reference = parse_reference(spec, lead_s=lead_s, hold_s=hold_s)
         run = BenchRun(name, reference, "pid", args.load, args.ambient, args.rate_factor,
-                       Path(args.params) if args.params else None)
+                       Path(args.params) if args.params else None,
+                       lockstep_wait_s=0.0 if args.free_running else 0.05)
         metrics = run_bench(run, out / name)
         experiments.append({"name": name, "dir": name, "controller": "pid", "reference": spec,
                             "load_n": args.load, "metrics": metrics})
@@ -185,6 +186,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--rate-factor", type=float, default=30.0,
                       help="at most this many sim seconds per wall second (default 30; in lockstep with the "
                            "controller about 20 are reached on 2 cores)")
+    demo.add_argument("--free-running", action="store_true",
+                      help="do not wait for the controller's answer to each sample (faster, less faithful)")
     demo.set_defaults(func=command_demo)
 
     exp = sub.add_parser("experiment", help="an identification experiment on the virtual bench, to a bag")
