@@ -57,6 +57,11 @@ class MockDriver(Node):
         self.start_delay_s = ns.declare(self, "start_delay_s", 0.0,
                                         "wall time to wait before the first sample (lets the graph connect)",
                                         read_only=True, low=0.0, high=600.0)
+        self.wait_for_subscribers = ns.declare(
+            self, "wait_for_subscribers", 0,
+            "start only once /bench/strain has this many subscribers (then 0.5 s for their side of the "
+            "match), so that a recorder or controller started just before does not miss the first samples",
+            read_only=True, low=0, high=100)
         if profile != "bench":
             raise ValueError(f"profile '{profile}' is not available (bench)")
         try:
@@ -83,6 +88,7 @@ class MockDriver(Node):
         self._awaiting_since_s = 0.0
         self.lockstep_misses = 0
         self._run_start_wall_s = 0.0
+        self._subscribers_seen_s: float | None = None if self.wait_for_subscribers else 0.0
         self.pub_strain = self.create_publisher(Strain, ns.BENCH_STRAIN, ns.SENSOR_QOS)
         self.pub_temperature = self.create_publisher(Temperature, ns.BENCH_TEMPERATURE, ns.SENSOR_QOS)
         self.pub_power = self.create_publisher(BatteryState, ns.BENCH_POWER, ns.SENSOR_QOS)
@@ -129,7 +135,7 @@ class MockDriver(Node):
     def on_tick(self) -> None:
         """Run the samples that are due; faster than real time, catch up at most 3 per tick."""
         wall_s = self._wall_s()
-        if wall_s < self.start_delay_s:
+        if self.samples == 0 and not self._ready_to_start(wall_s):
             return
         if self.samples == 0:
             self.origin_ns = self.get_clock().now().nanoseconds
@@ -150,6 +156,19 @@ class MockDriver(Node):
             return
         for _ in range(min(max(due, 0), 3)):
             self.step_sample()
+
+    SUBSCRIBER_SETTLE_S = 0.5
+
+    def _ready_to_start(self, wall_s: float) -> bool:
+        """start_delay_s has passed and the awaited subscribers have matched (and settled)."""
+        if self._subscribers_seen_s is None:
+            if self.pub_strain.get_subscription_count() < self.wait_for_subscribers:
+                self.get_logger().info(
+                    f"waiting for {self.wait_for_subscribers} subscriber(s) on {ns.BENCH_STRAIN} "
+                    f"(have {self.pub_strain.get_subscription_count()})", throttle_duration_sec=5.0)
+                return False
+            self._subscribers_seen_s = wall_s + self.SUBSCRIBER_SETTLE_S
+        return wall_s >= max(self.start_delay_s, self._subscribers_seen_s)
 
     def step_sample(self) -> None:
         duties = self.guard.applied(self.sim_time_s)
