@@ -54,9 +54,9 @@ def test_bag_is_rosbag2_mcap_with_statistics_and_40_hz_strain(experiment):
     expected = run.reference.duration_s * 40.0
     gaps = [(round(float(a - t0), 2), round(float(b - a), 3)) for a, b in zip(window[:-1], window[1:])
             if b - a > 0.03]
-    assert len(window) >= 0.97 * expected, \
+    assert len(window) >= 0.97 * expected, (
         f"{len(window)} of {expected:.0f} samples recorded; first {window[0] - t0:.3f} s after "
-        f"the first reference; gaps (s after the first reference, length): {gaps[:10]}"
+        f"the first reference; gaps (s after the first reference, length): {gaps[:10]}")
 
 
 def test_metrics_recomputed_from_the_bag_agree_with_metrics_json(experiment):
