@@ -63,7 +63,7 @@ def test_metrics_recomputed_from_the_bag_agree_with_metrics_json(experiment):
     out, run, _ = experiment
     stored = json.loads((out / "metrics.json").read_text())
     assert stored.pop("cooling_bound_s") == [None]  # an upward step has no cooling bound
-    assert bench_metrics(out / "bag", run.reference.duration_s) == stored
+    assert bench_metrics(out / "bag", run.reference.duration_s, lead_s=run.reference.lead_s) == stored
 
 
 def test_corrupt_bag_is_refused_with_its_path(tmp_path):

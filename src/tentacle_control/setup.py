@@ -22,6 +22,7 @@ setup(
         "console_scripts": [
             "bench_pid = tentacle_control.bench_pid:main",
             "bench_gs = tentacle_control.bench_gs:main",
+            "bench_ffb = tentacle_control.bench_ffb:main",
             "reference_generator = tentacle_control.reference_generator:main"
         ],
     },

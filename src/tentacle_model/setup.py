@@ -8,7 +8,7 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    package_data={PACKAGE: ["config/*.yaml"]},
+    package_data={PACKAGE: ["config/*.yaml", "config/*.json"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/tentacle_model"]),
         ("share/tentacle_model", ["package.xml"]),

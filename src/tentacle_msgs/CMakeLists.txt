@@ -9,6 +9,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DutyCycle.msg"
   "msg/Strain.msg"
   "msg/AxisStatus.msg"
+  "msg/BenchStatus.msg"
   "srv/InverseHysteresis.srv"
   DEPENDENCIES std_msgs
 )

@@ -27,6 +27,8 @@ BENCH_TOPICS: dict[str, str] = {
     "/bench/encoder": "sensor_msgs/msg/JointState",
     "/bench/strain_reference": "std_msgs/msg/Float64",
     "/bench/strain_model": "tentacle_msgs/msg/Strain",
+    "/bench/temperature_estimate": "sensor_msgs/msg/Temperature",
+    "/bench/controller_status": "tentacle_msgs/msg/BenchStatus",
     "/bench/load_torque": "std_msgs/msg/Float64",
     "/duty_cycle": "tentacle_msgs/msg/DutyCycle",
     "/duty_cycle/applied": "tentacle_msgs/msg/DutyCycle",

@@ -25,6 +25,8 @@ from .graph import Graph, GraphError, NodeSpec, free_domain_id, progress
 from .sim_clock import SimClock
 
 REQUIRED_TOPICS = ["/bench/strain", "/bench/temperature", "/bench/strain_reference", "/duty_cycle"]
+STATUS_TOPIC = "/bench/controller_status"
+OPTIONAL_TOPICS = ["/duty_cycle/applied", STATUS_TOPIC]
 
 
 def share_config(name: str) -> Path:
@@ -54,8 +56,16 @@ class BenchRun:
 
 
 CONTROLLER_EXECUTABLES = {"pid": ("tentacle_control", "bench_pid", "bench_pid.yaml"),
-                          "gs": ("tentacle_control", "bench_gs", "bench_gs.yaml")}
-NEEDS_MODEL = {"gs"}
+                          "gs": ("tentacle_control", "bench_gs", "bench_gs.yaml"),
+                          "ffb": ("tentacle_control", "bench_ffb", "bench_ffb.yaml")}
+NEEDS_MODEL = {"gs", "ffb"}
+NEEDS_SERVER = {"ffb"}
+# Faster than real time the machine is the limit. The driver and the controller run in
+# lockstep (each sample waits for its answer), so slowing them changes nothing but the
+# speed; the reference generator and the recorder are outside that loop and get the CPU
+# first, so that the reference the controller sees and the bag keep sim time.
+LOOP_NICENESS = 5
+DRIVER_NICENESS = 10
 
 
 def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> dict:
@@ -95,13 +105,22 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> 
         graph.start(NodeSpec("tentacle_bringup", "recorder", "recorder", [params_file],
                              {**sim, "output": str(bag_dir)}))
         controller_params = dict(sim)
-        if run.controller in NEEDS_MODEL:
+        if run.ambient_c is not None:
+            controller_params["ambient_c"] = run.ambient_c  # the thermal observer's Te
+        if run.controller in NEEDS_SERVER:
+            graph.start(NodeSpec("tentacle_model", "preisach_server", "preisach_server", [params_file],
+                                 {**sim, "model_file": str(run.model_file), "load_n": run.load_n},
+                                 niceness=LOOP_NICENESS))
+            controller_params.update(load_n=run.load_n)
+        elif run.controller in NEEDS_MODEL:
             controller_params.update(model_file=str(run.model_file), load_n=run.load_n)
-        graph.start(NodeSpec(package, executable, executable, [params_file], controller_params))
+        graph.start(NodeSpec(package, executable, executable, [params_file], controller_params,
+                             niceness=LOOP_NICENESS))
         graph.start(NodeSpec("tentacle_control", "reference_generator", "reference_generator", [params_file],
                              {**sim, "reference": run.reference.spec, "lead_s": run.reference.lead_s,
                               "hold_s": run.reference.hold_s}))
-        graph.start(NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [params_file], driver_params))
+        graph.start(NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [params_file], driver_params,
+                             niceness=DRIVER_NICENESS))
         duration = run.reference.duration_s
         wall_budget = 30.0 + 5.0 * duration / run.rate_factor
         waited = 0.0
@@ -120,7 +139,8 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> 
     if killed:
         raise GraphError(f"{run.name}: node(s) {', '.join(killed)} did not stop on SIGINT")
     series = bench_series(bag_dir)
-    metrics = bench_metrics(bag_dir, run.reference.duration_s, run.overheat_c, series=series)
+    metrics = bench_metrics(bag_dir, run.reference.duration_s, run.overheat_c, series=series,
+                            lead_s=run.reference.lead_s)
     metrics["cooling_bound_s"] = cooling_bounds(series, run)
     (partial / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     plot_bench(series, partial / f"{run.name}.png", f"{run.name}: {run.controller}, {run.reference.spec}, "
@@ -132,18 +152,34 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> 
 
 
 def bench_series(bag_dir: Path) -> dict[str, np.ndarray]:
-    """The time series an experiment report needs, from its bag (times in s)."""
-    series = read_bag(bag_dir, REQUIRED_TOPICS + ["/duty_cycle/applied"], required=REQUIRED_TOPICS)
+    """The time series an experiment report needs, from its bag (times in s).
+
+    The reference comes from /bench/controller_status when the bag has it: the reference
+    each control step used, on the samples' device time. A bag without it (another
+    controller, ``ros2 bag record``) falls back to /bench/strain_reference at its log
+    times, which lag by whatever the recorder lagged.
+    """
+    series = read_bag(bag_dir, REQUIRED_TOPICS + OPTIONAL_TOPICS, required=REQUIRED_TOPICS)
     strain = series["/bench/strain"]
     temperature = series["/bench/temperature"]
-    reference = series["/bench/strain_reference"]
+    status = series.get(STATUS_TOPIC)
     applied = series.get("/duty_cycle/applied")
     out = {
         "strain_t": strain.time_s, "strain": np.array([m.strain for m in strain.messages]),
         "temperature_t": temperature.time_s,
         "temperature": np.array([m.temperature for m in temperature.messages]),
-        "reference_t": reference.log_time_s, "reference": np.array([m.data for m in reference.messages]),
     }
+    if status is not None and status.messages:
+        out["reference_t"] = status.time_s
+        out["reference"] = np.array([m.reference for m in status.messages])
+        out["estimate_t"] = status.time_s
+        out["estimate"] = np.array([m.temperature_estimate_c for m in status.messages])
+        out["setpoint"] = np.array([m.setpoint_c for m in status.messages])
+        out["capped"] = np.array([m.capped for m in status.messages])
+    else:
+        reference = series["/bench/strain_reference"]
+        out["reference_t"] = reference.log_time_s
+        out["reference"] = np.array([m.data for m in reference.messages])
     if applied is not None:
         out["duty_t"] = applied.time_s
         out["duty"] = np.array([m.duty[0] if len(m.duty) else math.nan for m in applied.messages])
@@ -151,8 +187,9 @@ def bench_series(bag_dir: Path) -> dict[str, np.ndarray]:
 
 
 def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
-                  series: dict[str, np.ndarray] | None = None) -> dict:
-    """Foundation metrics of a bench run, computed from its bag over the reference's span.
+                  series: dict[str, np.ndarray] | None = None, lead_s: float = 0.0) -> dict:
+    """Foundation metrics of a bench run, computed from its bag over the reference's span;
+    rmse and max_abs_error from ``lead_s`` after the first reference on.
 
     ``series``: the bag's ``bench_series`` when the caller has already read it.
     """
@@ -162,7 +199,8 @@ def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
     t_window = (s["temperature_t"] >= t0) & (s["temperature_t"] <= t0 + duration_s)
     metrics = tracking_metrics(s["strain_t"][window], s["strain"][window], s["reference_t"], s["reference"],
                                temperature_t=s["temperature_t"][t_window],
-                               temperature_c=s["temperature"][t_window], overheat_c=overheat_c)
+                               temperature_c=s["temperature"][t_window], overheat_c=overheat_c,
+                               score_from=t0 + lead_s)
     result = metrics.to_json()
     result["strain_samples"] = int(window.sum())
     return result
@@ -215,8 +253,15 @@ def plot_bench(s: dict[str, np.ndarray], png: Path, title: str) -> None:
     axes[0].legend(loc="best")
     axes[0].set_title(title)
     axes[0].grid(alpha=0.3)
-    axes[1].plot(s["temperature_t"] - t0, s["temperature"], color="tab:red")
-    axes[1].set_ylabel("thermocouple (°C)")
+    axes[1].plot(s["temperature_t"] - t0, s["temperature"], color="tab:red", label="thermocouple")
+    if "estimate" in s and np.isfinite(s["estimate"]).any():
+        axes[1].plot(s["estimate_t"] - t0, s["estimate"], color="tab:purple", linewidth=0.9,
+                     label="observer (wire)")
+    if "setpoint" in s and np.isfinite(s["setpoint"]).any():
+        axes[1].plot(s["estimate_t"] - t0, s["setpoint"], color="tab:green", linewidth=0.8, linestyle="--",
+                     label="T_ff + T_fb")
+    axes[1].set_ylabel("temperature (°C)")
+    axes[1].legend(loc="best", fontsize=7)
     axes[1].grid(alpha=0.3)
     if "duty" in s:
         axes[2].plot(s["duty_t"] - t0, 100.0 * s["duty"], color="tab:gray")

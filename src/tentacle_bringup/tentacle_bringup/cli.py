@@ -144,14 +144,17 @@ def command_identify(args: argparse.Namespace) -> int:
 
 
 def command_identify_thermal(args: argparse.Namespace) -> int:
-    from .identification import find_bags, identify_thermal, save_thermal
+    from .identification import find_bags, identify_thermal
 
-    model = identify_thermal(args.bags, ambient_c=args.ambient, l0_m=args.l0)
+    model = identify_thermal(args.bags, ambient_c=args.ambient, l0_m=args.l0, sensor_average_s=args.sensor_average)
     out = Path(args.out)
-    save_thermal(model, out, [str(b) for b in find_bags(args.bags)])
+    model.save(out, [str(b) for b in find_bags(args.bags)])
     print(f"thermal model (eq. E.8): a = {model.a_w_per_k_m:.4f} W/(K m), b = {model.b_w_per_k:.5f} W/K, "
-          f"Te = {model.ambient_c:.2f} degC, rmse {model.rmse_c:.2f} degC over {model.points} steady states "
-          f"-> {out}", file=sys.stderr)
+          f"Te = {model.ambient_c:.2f} degC, rmse {model.rmse_c:.2f} degC over {model.points} steady states; "
+          f"C = {model.heat_capacity_j_k:.3f} J/K (+{model.latent_heat_capacity_j_k:.3f} latent in "
+          f"{model.transformation_low_c:g}..{model.transformation_high_c:g} degC), "
+          f"sensor lag {model.sensor_time_constant_s:.2f} s, "
+          f"dynamic rmse {model.dynamic_rmse_c:.2f} degC -> {out}", file=sys.stderr)
     return 0
 
 
@@ -191,12 +194,12 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=command_demo)
 
     exp = sub.add_parser("experiment", help="an identification experiment on the virtual bench, to a bag")
-    exp.add_argument("kind", help="bench | forc | pwm-grid | excitation | forc-temperature")
+    exp.add_argument("kind", help="bench | forc | pwm-grid | excitation | forc-temperature | thermal-pulses")
     exp.add_argument("--load", type=float, default=2.5, help="hanging load, N (default 2.5)")
     exp.add_argument("--ambient", type=float, default=None, help="ambient temperature, degC")
     exp.add_argument("--params", default=None, help="plant parameter YAML")
     exp.add_argument("--out", required=True, help="bag directory (bench: experiment folder) to create")
-    exp.add_argument("--controller", default="pid", help="bench: pid | gs")
+    exp.add_argument("--controller", default="pid", help="bench: pid | gs | ffb")
     exp.add_argument("--model", default=None, help="bench: hysteresis model file (gs needs one)")
     exp.add_argument("--reference", default="step:1.0:1.5", help="bench: step:A:B | steps:A:B:STEP | sine:C:AMP:PERIOD_S")
     exp.add_argument("--duration", type=float, default=120.0, help="bench: experiment length, s")
@@ -219,6 +222,9 @@ def build_parser() -> argparse.ArgumentParser:
     thermal.add_argument("bags", nargs="+")
     thermal.add_argument("--ambient", type=float, default=None, help="Te, degC (default: from the cold holds)")
     thermal.add_argument("--l0", type=float, default=0.040, help="spring length at saturated austenite, m")
+    thermal.add_argument("--sensor-average", type=float, default=2.5,
+                         help="the firmware's running mean over the thermocouple, s (default 2.5: "
+                              "25 readings of the 10 Hz KMeter, eq. 2.27)")
     thermal.add_argument("--out", required=True)
     thermal.set_defaults(func=command_identify_thermal)
 

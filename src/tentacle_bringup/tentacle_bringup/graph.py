@@ -62,6 +62,7 @@ class NodeSpec:
     name: str
     params_files: list[Path] = field(default_factory=list)
     parameters: dict[str, Any] = field(default_factory=dict)
+    niceness: int = 0  # > 0: yields the CPU to the graph's other nodes (os.nice)
 
     def command(self) -> list[str]:
         cmd = [str(executable_path(self.package, self.executable)), "--ros-args", "-r", f"__node:={self.name}"]
@@ -84,8 +85,10 @@ class Graph:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         log_path = self.log_dir / f"{spec.name}.log"
         log = log_path.open("w")
+        niceness = spec.niceness
         process = subprocess.Popen(spec.command(), stdout=log, stderr=subprocess.STDOUT, env=self.env,
-                                   start_new_session=True)
+                                   start_new_session=True,
+                                   preexec_fn=(lambda: os.nice(niceness)) if niceness > 0 else None)
         self.processes.append((spec, process, log_path))
 
     def check(self) -> None:

@@ -8,13 +8,17 @@ files, and folders holding several of them. The load of each bag comes from its
 from __future__ import annotations
 
 import json
+import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from tentacle_model.hysteresis import PreisachModel
-from tentacle_model.identification import (IdentificationError, LoadData, ThermalModel, constant_holds,
-                                           fit_thermal_model, identify_forc, identify_least_squares)
+from tentacle_model.identification import (IdentificationError, LoadData, ThermalRecord, constant_holds,
+                                           fit_thermal_dynamics, fit_thermal_model, identify_forc,
+                                           identify_least_squares)
+from tentacle_model.thermal import ThermalModel
 
 from .bags import BagError, read_bag
 from .graph import progress
@@ -130,29 +134,29 @@ def steady_states(data: LoadData, power_series, min_hold_s: float = 30.0, tail_s
 
 
 def identify_thermal(paths: list[str], *, ambient_c: float | None = None, l0_m: float = 0.040,
-                     max_extension_m: float = 0.064) -> ThermalModel:
-    """Eq. E.8 from the steady states of PWM-grid bags (length L = L0 + u, u from the strain)."""
-    rows, ambients = [], []
+                     max_extension_m: float = 0.064, sensor_average_s: float = 2.5) -> ThermalModel:
+    """Eq. E.8 from the steady states of PWM-grid bags (length L = L0 + u, u from the strain),
+    then its heat capacity and the thermocouple's lag from the same bags' whole series."""
+    rows, ambients, records = [], [], []
+    geometry = ThermalModel(math.nan, math.nan, math.nan, math.nan, 0, l0_m=l0_m, max_extension_m=max_extension_m)
     for bag in find_bags(paths):
         data, extra = load_data(bag, 0.0, extra=["/bench/power"])
         if "/bench/power" not in extra["series"]:
             raise BagError(f"{bag}: missing topic /bench/power (battery voltage and current)")
-        states = steady_states(data, extra["series"]["/bench/power"])
+        power = extra["series"]["/bench/power"]
+        states = steady_states(data, power)
         if states.size:
             rows.append(states)
         cold = data.duty == 0.0
         if cold.any():
             ambients.append(float(np.min(data.temperature_c[cold])))
+        watts = np.array([m.voltage * m.current for m in power.messages])
+        records.append(ThermalRecord(data.t, np.interp(data.t, power.time_s, watts),
+                                     geometry.length_m(data.strain), data.temperature_c))
     if not rows:
         raise IdentificationError("thermal model: no steady states (holds of constant duty >= 30 s) in the bags")
     states = np.vstack(rows)
     ambient = ambient_c if ambient_c is not None else float(np.median(ambients))
-    u = max_extension_m - states[:, 2] * l0_m  # eq. 2.18 solved for the displacement
-    return fit_thermal_model(states[:, 0], states[:, 1], l0_m + u, states[:, 3], ambient)
-
-
-def save_thermal(model: ThermalModel, path: Path, bags: list[str]) -> None:
-    data = {"format": "tentacle-thermal", "version": 1, "equation": "E.8: T = Te + U I / (a L + b)",
-            "a_w_per_k_m": model.a_w_per_k_m, "b_w_per_k": model.b_w_per_k, "ambient_c": model.ambient_c,
-            "rmse_c": model.rmse_c, "points": model.points, "bags": bags}
-    path.write_text(json.dumps(data, indent=2) + "\n")
+    steady = fit_thermal_model(states[:, 0], states[:, 1], geometry.length_m(states[:, 2]), states[:, 3], ambient)
+    steady = replace(steady, l0_m=l0_m, max_extension_m=max_extension_m)
+    return fit_thermal_dynamics(steady, records, sensor_average_s)

@@ -13,6 +13,8 @@ driver steps), which is what makes a 2-hour FORC campaign take seconds.
 - ``pwm-grid``: Appendix E. Steady states on the duty grid 0..15 % in 0.75 % steps,
   45 s each: from martensite to alpha', then down through every beta' < alpha'.
 - ``excitation``: random duty holds (for least squares) with a major loop first.
+- ``thermal-pulses``: 1-3 s pulses of 30-50 % duty from holds at 0, 6 and 12 %: the fast
+  heating that the thermal model's heat capacities and the sensor lag are fitted on.
 - ``forc-temperature``: Appendix D. A PI temperature loop on the thermocouple drives
   the grid 25..64 degC (3 K): with the PWM-induced drift it tracks a moving reading,
   so the wire's true temperature leaves the intended monotone path (reported).
@@ -35,7 +37,7 @@ from tentacle_model.bench import BenchParams, BenchPlant
 from .bags import BENCH_TOPICS, BagWriter, rosbags_qos, typestore
 from .graph import progress
 
-EXPERIMENTS = ("forc", "pwm-grid", "excitation", "forc-temperature")
+EXPERIMENTS = ("forc", "pwm-grid", "excitation", "forc-temperature", "thermal-pulses")
 INFO_TOPIC = "/experiment/info"
 SATURATION_DUTY = 0.15
 RECORDED = ["/bench/strain", "/bench/temperature", "/bench/power", "/bench/encoder", "/duty_cycle/applied"]
@@ -76,6 +78,16 @@ def pwm_grid_program(step: float = 0.0075, dwell_s: float = 45.0) -> Program:
         program += [(0.0, 120.0), (alpha, dwell_s)]
         program += [(beta, dwell_s) for beta in reversed(levels[:i])]
     return program
+
+
+def thermal_pulses_program() -> Program:
+    """Short high-duty pulses from cold, warm and hot holds: the fast heating the grid never shows."""
+    program: Program = [(0.0, 30.0)]
+    for hold in (0.0, 0.06, 0.12):
+        program.append((hold, 90.0))
+        for duty, seconds in ((0.5, 1.0), (0.5, 2.0), (0.3, 3.0)):
+            program += [(duty, seconds), (hold, 45.0)]
+    return program + [(0.0, 120.0)]
 
 
 def excitation_program(seconds: float = 3000.0, seed: int = 7) -> Program:
@@ -221,6 +233,11 @@ def run_experiment(name: str, params: BenchParams, out: Path) -> ExperimentResul
             run_program(plant, pwm_grid_program(), recorder, "pwm-grid")
         elif name == "excitation":
             run_program(plant, excitation_program(), recorder, "excitation")
+        elif name == "thermal-pulses":
+            peak = [plant.temperature_c]
+            run_program(plant, thermal_pulses_program(), recorder, "thermal-pulses",
+                        on_sample=lambda p: peak.append(p.temperature_c) if p.temperature_c > peak[-1] else None)
+            notes = {"peak_true_temperature_c": round(max(peak), 2)}
         else:
             notes = run_temperature_grid(plant, recorder, "forc-temperature")
     finally:

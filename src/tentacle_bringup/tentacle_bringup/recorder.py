@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 
 from rclpy.node import Node
-from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
+from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 
 from tentacle_model import node_support as ns
 
@@ -23,6 +23,13 @@ from .bags import BENCH_TOPICS, BagError, BagWriter, rosbags_qos
 REFERENCE_TOPICS = {ns.BENCH_STRAIN_REFERENCE}
 RECORDER_SENSOR_QOS = QoSProfile(depth=500, reliability=QoSReliabilityPolicy.BEST_EFFORT,
                                  history=QoSHistoryPolicy.KEEP_LAST)
+# The publishers keep one reference/command; the recorder keeps a queue of them, so that
+# a burst it takes late is still recorded whole (compatible: depth is the reader's own).
+RECORDER_REFERENCE_QOS = QoSProfile(depth=200, reliability=QoSReliabilityPolicy.RELIABLE,
+                                    history=QoSHistoryPolicy.KEEP_LAST,
+                                    durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+RECORDER_COMMAND_QOS = QoSProfile(depth=200, reliability=QoSReliabilityPolicy.RELIABLE,
+                                  history=QoSHistoryPolicy.KEEP_LAST)
 COMMAND_TOPICS = {ns.DUTY_CYCLE, ns.BENCH_LOAD_TORQUE}
 
 
@@ -48,9 +55,9 @@ class Recorder(Node):
         plan = {}
         for topic in topics:
             if topic in REFERENCE_TOPICS:
-                qos, stored = ns.REFERENCE_QOS, rosbags_qos(reliable=True, depth=1, transient_local=True)
+                qos, stored = RECORDER_REFERENCE_QOS, rosbags_qos(reliable=True, depth=1, transient_local=True)
             elif topic in COMMAND_TOPICS:
-                qos, stored = ns.COMMAND_QOS, rosbags_qos(reliable=True, depth=1)
+                qos, stored = RECORDER_COMMAND_QOS, rosbags_qos(reliable=True, depth=1)
             elif topic == ns.DIAGNOSTICS:
                 qos, stored = 10, rosbags_qos(reliable=True, depth=10)
             else:  # a deep queue: faster than real time, samples arrive in bursts
@@ -78,7 +85,9 @@ class Recorder(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return ns.spin_node(Recorder, "recorder", args)
+    # Faster than real time the recorder takes thousands of messages a second: the events
+    # executor halves its CPU per message, which keeps its log times close to the stamps.
+    return ns.spin_node(Recorder, "recorder", args, events_executor=True)
 
 
 if __name__ == "__main__":

@@ -1,15 +1,13 @@
 """bench_gs: bench_pid with the loop gain scheduled on the model's dε/dT (thesis §3.6).
 
 Same parameters as bench_pid, plus the model file and the schedule; the node keeps its
-own copy of the hysteresis state from /bench/temperature (what preisach_server does), so
+own copy of the hysteresis state from the thermocouple (what preisach_server does), so
 each control step needs no service round trip.
 """
 
 from __future__ import annotations
 
 import math
-
-from sensor_msgs.msg import Temperature
 
 from tentacle_model import node_support as ns
 from tentacle_model.hysteresis import ModelError, load_model
@@ -37,8 +35,14 @@ class BenchGs(BenchPid):
             raise ValueError(str(error)) from None
         load = load_n if math.isfinite(load_n) else next((x for x in model.loads_n if math.isfinite(x)), None)
         self.controller = GainScheduledPid(self.pid, model, schedule, load)
-        self.create_subscription(Temperature, ns.BENCH_TEMPERATURE,
-                                 lambda msg: self.controller.observe_temperature(msg.temperature), ns.SENSOR_QOS)
+
+    STATUS_NAME = "gs"
+
+    def observe_temperature(self, temperature_c: float) -> None:
+        self.controller.observe_temperature(temperature_c)
+
+    def status_extras(self) -> tuple[float, float, float]:
+        return math.nan, math.nan, self.controller.factor
 
 
 def main(args: list[str] | None = None) -> int:

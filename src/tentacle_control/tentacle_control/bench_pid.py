@@ -4,21 +4,35 @@ Runs on each strain sample's arrival (no extra timer latency), at most ``rate_hz
 on the node's clock; dt comes from the samples' stamps. Gains are parameters with
 the names of ``tentacle_control.pid.Pid``; a new gain set is validated whole before it
 is swapped in. Without a fresh sample for ``stale_after_s`` the node commands 0.
+
+Thermal protection (on by default, every bench controller inherits it, thesis §4.4):
+a ``ThermalObserver`` estimates the wire's temperature from the measured power
+(/bench/power), the strain and the identified thermal model, corrected by the
+thermocouple; a ``HeatingCap`` limits the duty so that the estimate settles at
+``temperature_limit_c`` (austenite saturation + margin) however hard the controller
+pushes. The estimate goes out on /bench/temperature_estimate; its state and every cap
+event on /diagnostics.
 """
 
 from __future__ import annotations
 
 import math
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
+from sensor_msgs.msg import BatteryState, Temperature
 from std_msgs.msg import Float64
-from tentacle_msgs.msg import DutyCycle, Strain
+from tentacle_msgs.msg import BenchStatus, DutyCycle, Strain
 
 from tentacle_model import node_support as ns
+from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, HeatingCap, ThermalModel, ThermalModelError, ThermalObserver
 
 from .pid import ANTIWINDUP_STRATEGIES, Pid, PidGains
 
+TEMPERATURE_ESTIMATE = "/bench/temperature_estimate"
+CONTROLLER_STATUS = "/bench/controller_status"
+DISAGREEMENT_WARN_C = 5.0  # |thermocouple - expected reading| that flags the thermal model as off
 GAIN_NAMES = ("p", "i", "d", "u_clamp_max", "u_clamp_min", "i_clamp_max", "i_clamp_min",
               "antiwindup_strategy", "tracking_time_constant", "error_deadband")
 
@@ -62,16 +76,108 @@ class BenchPid(Node):
         self.stale_after_s = ns.declare(self, "stale_after_s", 0.5, "no sample this long: command 0",
                                         read_only=True, low=0.01, high=60.0)
         self.pid = Pid(**{name: getattr(gains, name) for name in GAIN_NAMES})
-        self.controller = self.pid  # anything with Pid.compute's signature
+        self.controller = self.pid  # anything with Pid's compute(error, dt, error_dot) and reset()
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.reference: float | None = None
         self.last_stamp_s: float | None = None
         self.last_strain: float | None = None
         self.last_arrival_s = -math.inf
         self.pub_duty = self.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.COMMAND_QOS)
+        self.pub_status = self.create_publisher(BenchStatus, CONTROLLER_STATUS, ns.SENSOR_QOS)
         self.create_subscription(Strain, ns.BENCH_STRAIN, self.on_strain, ns.SENSOR_QOS)
         self.create_subscription(Float64, ns.BENCH_STRAIN_REFERENCE, self.on_reference, ns.REFERENCE_QOS)
         self.create_timer(0.1, self.check_stale)
+        self._setup_thermal_protection()
+
+    # --- thermal protection -------------------------------------------------------------
+    def _setup_thermal_protection(self) -> None:
+        self.protect = ns.declare(self, "thermal_protection", True,
+                                  "cap the duty on the thermal observer's estimate (leave on)", read_only=True)
+        model_file = ns.declare(self, "thermal_model_file", "",
+                                "./tentacle identify-thermal output ('' = the shipped virtual-bench model)",
+                                read_only=True)
+        ambient_c = ns.declare(self, "ambient_c", math.nan, "ambient temperature, degC (NaN = the model's)",
+                               read_only=True)
+        self.temperature_limit_c = ns.declare(
+            self, "temperature_limit_c", 69.0,
+            "the cap holds the estimated wire temperature here: austenite saturation (thesis: 64) + 5 K",
+            read_only=True, low=30.0, high=150.0)
+        settle_s = ns.declare(self, "cap_settle_s", 1.0, "the cap lets the estimate reach the limit in this time, s",
+                              read_only=True, low=0.05, high=60.0)
+        correction_s = ns.declare(self, "observer_correction_s", 3.0,
+                                  "time constant of the thermocouple correction, s", read_only=True,
+                                  low=0.05, high=600.0)
+        path = model_file or str(DEFAULT_THERMAL_MODEL)
+        try:
+            model = ThermalModel.load(path)
+        except ThermalModelError as error:
+            raise ValueError(str(error)) from None
+        self.observer = ThermalObserver(model, correction_s, None if math.isnan(ambient_c) else ambient_c)
+        self.cap = HeatingCap(self.observer, self.temperature_limit_c, settle_s)
+        self.length_m = math.nan
+        self.applied_duty = 0.0
+        self._last_power_s: float | None = None
+        self._last_tc_s: float | None = None
+        self.pub_estimate = self.create_publisher(Temperature, TEMPERATURE_ESTIMATE, ns.SENSOR_QOS)
+        self.pub_diagnostics = self.create_publisher(DiagnosticArray, ns.DIAGNOSTICS, 10)
+        self.create_subscription(BatteryState, ns.BENCH_POWER, self.on_power, ns.SENSOR_QOS)
+        self.create_subscription(Temperature, ns.BENCH_TEMPERATURE, self.on_thermocouple, ns.SENSOR_QOS)
+        self.create_subscription(DutyCycle, ns.DUTY_CYCLE_APPLIED, self.on_applied, ns.SENSOR_QOS)
+        self.create_timer(1.0, self.publish_diagnostics)
+        if not self.protect:
+            self.get_logger().warning("thermal_protection is off: only the driver's overheat cut is left")
+
+    def on_applied(self, msg: DutyCycle) -> None:
+        if self.channel in msg.channels:
+            self.applied_duty = float(msg.duty[list(msg.channels).index(self.channel)])
+
+    def on_power(self, msg: BatteryState) -> None:
+        stamp_s = ns.stamp_seconds(msg.header.stamp)
+        power_w = msg.voltage * msg.current
+        if self._last_power_s is not None and stamp_s > self._last_power_s:
+            self.observer.predict(power_w, self.length_m, stamp_s - self._last_power_s)
+        self._last_power_s = stamp_s
+        self.cap.observe_power(power_w, self.applied_duty)
+
+    def on_thermocouple(self, msg: Temperature) -> None:
+        stamp_s = ns.stamp_seconds(msg.header.stamp)
+        dt = 0.0 if self._last_tc_s is None else max(stamp_s - self._last_tc_s, 0.0)
+        self._last_tc_s = stamp_s
+        self.observe_temperature(msg.temperature)
+        self.observer.correct(msg.temperature, dt)
+        if self.observer.initialised:
+            out = Temperature()
+            out.header = msg.header
+            out.header.frame_id = "actuator_estimate"
+            out.temperature = self.observer.estimate_c
+            out.variance = math.nan
+            self.pub_estimate.publish(out)
+
+    def observe_temperature(self, temperature_c: float) -> None:
+        """Subclasses that use the thermocouple hook in here."""
+
+    def limit_duty(self, duty: float) -> float:
+        """The controller's duty under the heating cap."""
+        return self.cap.apply(duty, self.length_m) if self.protect else duty
+
+    def publish_diagnostics(self) -> None:
+        observer, cap = self.observer, self.cap
+        disagree = abs(observer.innovation_c) > DISAGREEMENT_WARN_C
+        if cap.active:
+            level, message = DiagnosticStatus.WARN, f"heating capped at {cap.limit_c:g} degC (estimated)"
+        elif disagree:
+            level, message = DiagnosticStatus.WARN, (f"thermocouple and thermal model disagree by "
+                                                     f"{observer.innovation_c:+.1f} degC")
+        else:
+            level, message = DiagnosticStatus.OK, "ok" if self.protect else "thermal protection off"
+        values = {"protection": self.protect, "estimate_c": round(observer.estimate_c, 2),
+                  "expected_reading_c": round(observer.sensor_estimate_c, 2),
+                  "innovation_c": round(observer.innovation_c, 2), "limit_c": cap.limit_c,
+                  "ceiling": round(cap.ceiling(self.length_m), 3), "cap_active": cap.active,
+                  "cap_events": cap.events, "full_power_w": round(cap.full_power_w, 2)}
+        self.pub_diagnostics.publish(ns.diagnostic_array(self.get_clock().now().to_msg(),
+                                                         f"{self.get_name()}: thermal protection", level,
+                                                         message, values))
 
     def on_set_parameters(self, params):
         changes = {p.name: p.value for p in params if p.name in GAIN_NAMES}
@@ -95,6 +201,7 @@ class BenchPid(Node):
     def on_strain(self, msg: Strain) -> None:
         stamp_s = ns.stamp_seconds(msg.header.stamp)
         self.last_arrival_s = self.get_clock().now().nanoseconds * 1e-9
+        self.length_m = float(self.observer.model.length_m(msg.strain))
         if self.reference is None:
             return
         if self.last_stamp_s is None:
@@ -105,8 +212,24 @@ class BenchPid(Node):
             return  # faster than the configured rate (or a duplicate/out-of-order sample)
         strain_rate = (msg.strain - self.last_strain) / dt
         self.last_stamp_s, self.last_strain = stamp_s, msg.strain
-        duty = self.controller.compute(self.reference - msg.strain, dt, error_dot=-strain_rate)
+        requested = self.controller.compute(self.reference - msg.strain, dt, error_dot=-strain_rate)
+        duty = self.limit_duty(requested)
         self.publish(duty, msg.header.stamp)
+        self.publish_status(msg, requested, duty)
+
+    STATUS_NAME = "pid"
+
+    def publish_status(self, sample: Strain, requested: float, duty: float) -> None:
+        status = BenchStatus(header=sample.header, controller=self.STATUS_NAME, reference=float(self.reference),
+                             strain=sample.strain, duty_requested=float(requested), duty=float(duty),
+                             capped=duty < requested,
+                             temperature_estimate_c=self.observer.estimate_c if self.protect else math.nan)
+        status.feedforward_c, status.setpoint_c, status.gain_factor = self.status_extras()
+        self.pub_status.publish(status)
+
+    def status_extras(self) -> tuple[float, float, float]:
+        """(feedforward_c, setpoint_c, gain_factor) of this controller; NaN where it has none."""
+        return math.nan, math.nan, math.nan
 
     def publish(self, duty: float, stamp) -> None:
         out = DutyCycle()
@@ -120,7 +243,7 @@ class BenchPid(Node):
         if self.reference is not None and now_s - self.last_arrival_s > self.stale_after_s and self.last_stamp_s:
             self.get_logger().warning("no strain sample: commanding duty 0", throttle_duration_sec=5.0)
             self.publish(0.0, self.get_clock().now().to_msg())
-            self.pid.reset()
+            self.controller.reset()
             self.last_stamp_s = None
 
 

@@ -47,6 +47,9 @@ class GainScheduledPid:
         slope = self.model.slope(self.load_n, upward=error >= 0.0)
         return min(max(s.slope_reference / max(abs(slope), s.slope_floor), s.gain_min), s.gain_max)
 
+    def reset(self) -> None:
+        self.pid.reset()
+
     def compute(self, error: float, dt: float, error_dot: float | None = None) -> float:
         if math.isfinite(error):
             self.factor = self.gain(error)

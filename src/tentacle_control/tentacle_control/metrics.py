@@ -61,8 +61,13 @@ def count_excursions(values: np.ndarray, threshold: float) -> int:
 def tracking_metrics(sample_t: np.ndarray, measured: np.ndarray, reference_t: np.ndarray,
                      reference: np.ndarray, *, temperature_t: np.ndarray | None = None,
                      temperature_c: np.ndarray | None = None,
-                     overheat_c: float = 80.0, band: float = SETTLING_BAND) -> TrackingMetrics:
-    """All metrics of one run; times in s (any common origin), arrays sorted by time."""
+                     overheat_c: float = 80.0, band: float = SETTLING_BAND,
+                     score_from: float = -math.inf) -> TrackingMetrics:
+    """All metrics of one run; times in s (any common origin), arrays sorted by time.
+
+    rmse and max_abs_error count the samples from ``score_from`` on (a run's lead, which
+    brings the plant from cold to the first level, is not tracking).
+    """
     sample_t = np.asarray(sample_t, dtype=float)
     measured = np.asarray(measured, dtype=float)
     reference_t = np.asarray(reference_t, dtype=float)
@@ -104,9 +109,12 @@ def tracking_metrics(sample_t: np.ndarray, measured: np.ndarray, reference_t: np
         temperature_c = np.asarray(temperature_c, dtype=float)
         peak = float(np.nanmax(temperature_c))
         events = count_excursions(temperature_c, overheat_c)
+    scored = error[t >= score_from]
+    if scored.size == 0:
+        raise ValueError(f"tracking_metrics: no sample after score_from = {score_from}")
     return TrackingMetrics(
-        rmse=float(np.sqrt(np.mean(error**2))),
-        max_abs_error=float(np.max(np.abs(error))),
+        rmse=float(np.sqrt(np.mean(scored**2))),
+        max_abs_error=float(np.max(np.abs(scored))),
         settling_time_s=settling,
         overshoot_pct=overshoot,
         duration_s=float(sample_t[-1] - sample_t[0]),

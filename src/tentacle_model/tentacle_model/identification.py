@@ -14,12 +14,13 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.optimize import curve_fit, nnls
+from scipy.optimize import curve_fit, least_squares, nnls
 
 from .hysteresis import DualPreisachModel, PreisachModel, Provenance
+from .thermal import ThermalModel, simulate_temperature
 
 
 class IdentificationError(ValueError):
@@ -354,22 +355,6 @@ def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *, regulariz
                                    interpolation="density", provenance=provenance)
 
 
-@dataclass(frozen=True)
-class ThermalModel:
-    """Eq. E.8: T = Te + U I / (a L + b); L in m, a in W/(K m), b in W/K."""
-
-    a_w_per_k_m: float
-    b_w_per_k: float
-    ambient_c: float
-    rmse_c: float
-    points: int
-
-    def temperature_c(self, voltage_v, current_a, length_m, ambient_c: float | None = None):
-        te = self.ambient_c if ambient_c is None else ambient_c
-        return te + np.asarray(voltage_v) * np.asarray(current_a) / (self.a_w_per_k_m * np.asarray(length_m)
-                                                                       + self.b_w_per_k)
-
-
 def fit_thermal_model(voltage_v: np.ndarray, current_a: np.ndarray, length_m: np.ndarray,
                       temperature_c: np.ndarray, ambient_c: float) -> ThermalModel:
     """Least-squares fit of eq. E.8 (scipy curve_fit) to steady-state points."""
@@ -391,3 +376,52 @@ def fit_thermal_model(voltage_v: np.ndarray, current_a: np.ndarray, length_m: np
     predicted = model((power, length_m), a, b)
     return ThermalModel(float(a), float(b), float(ambient_c), float(np.sqrt(np.mean((predicted - temperature_c) ** 2))),
                         int(power.size))
+
+
+@dataclass(frozen=True)
+class ThermalRecord:
+    """One bag's series for the dynamic fit, on the sample times t_s."""
+
+    t_s: np.ndarray
+    power_w: np.ndarray  # U I
+    length_m: np.ndarray
+    thermocouple_c: np.ndarray
+
+
+def fit_thermal_dynamics(model: ThermalModel, records: list[ThermalRecord], sensor_average_s: float = 0.0,
+                         transformation_c: tuple[float, float] = (25.0, 64.0)) -> ThermalModel:
+    """Sensible and latent heat capacities and the sensor lag, by least squares on the thermocouple
+    series, with G(L) from E.8. ``sensor_average_s`` (the firmware's running mean) and the
+    transformation range (the Preisach plane's, thesis: 25..64 degC) are known, not fitted."""
+    if not records:
+        raise IdentificationError("thermal dynamics: no series to fit")
+    prepared = []
+    for record in records:
+        # The thermocouple reports at 10 Hz: fit on 0.1 s blocks (mean power per block).
+        stride = max(1, int(round(0.1 / float(np.median(np.diff(record.t_s))))))
+        n = record.t_s.size // stride * stride
+        if n < 2 * stride:
+            continue
+        block = ThermalRecord(record.t_s[stride - 1:n:stride],
+                              record.power_w[:n].reshape(-1, stride).mean(axis=1),
+                              record.length_m[:n].reshape(-1, stride).mean(axis=1),
+                              record.thermocouple_c[stride - 1:n:stride])
+        prepared.append((block, np.diff(block.t_s, prepend=block.t_s[0] - (block.t_s[1] - block.t_s[0]))))
+    if not prepared:
+        raise IdentificationError("thermal dynamics: the series are too short")
+    base = replace(model, sensor_average_s=sensor_average_s, transformation_low_c=transformation_c[0],
+                   transformation_high_c=transformation_c[1])
+
+    def candidate(x) -> ThermalModel:
+        sensible, latent, lag = np.exp(x)
+        return replace(base, heat_capacity_j_k=float(sensible), latent_heat_capacity_j_k=float(latent),
+                       sensor_time_constant_s=float(lag))
+
+    def residuals(x):
+        trial = candidate(x)
+        return np.concatenate([simulate_temperature(trial, r.power_w, r.length_m, dt, float(r.thermocouple_c[0]))[1]
+                               - r.thermocouple_c for r, dt in prepared])
+
+    fit = least_squares(residuals, np.log([0.5, 0.3, 1.0]), bounds=(np.log([1e-3, 1e-4, 1e-3]),
+                                                                       np.log([100.0, 100.0, 60.0])))
+    return replace(candidate(fit.x), dynamic_rmse_c=float(np.sqrt(np.mean(fit.fun ** 2))))

@@ -70,8 +70,17 @@ def stamp_seconds(stamp: Any) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
-def spin_node(node_factory: Callable[[], Node], name: str, args: list[str] | None = None) -> int:
-    """main() of every node: init, spin, clean exit on Ctrl-C, SIGTERM or a bad parameter."""
+def spin_node(node_factory: Callable[[], Node], name: str, args: list[str] | None = None, *,
+              events_executor: bool = False) -> int:
+    """main() of every node: init, spin, clean exit on Ctrl-C, SIGTERM or a bad parameter.
+
+    ``events_executor``: rclpy's experimental EventsExecutor, about half the CPU per
+    message, for a node that takes thousands of messages per second and has no timers
+    (it has no sim-time timers). It does not return from ``spin`` on SIGINT, so this
+    loop handles the signals itself.
+    """
+    if events_executor:
+        return _spin_events(node_factory, name, args)
     rclpy.init(args=args)
     signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
     node = None
@@ -84,10 +93,42 @@ def spin_node(node_factory: Callable[[], Node], name: str, args: list[str] | Non
         print(f"[{name}] error: {error}", file=sys.stderr)
         return 2
     finally:
-        if node is not None:
-            shutdown = getattr(node, "close", None)
-            if shutdown is not None:
-                shutdown()
-            node.destroy_node()
+        _close(node)
+        rclpy.try_shutdown()
+    return 0
+
+
+def _close(node: Node | None) -> None:
+    if node is not None:
+        shutdown = getattr(node, "close", None)
+        if shutdown is not None:
+            shutdown()
+        node.destroy_node()
+
+
+def _spin_events(node_factory: Callable[[], Node], name: str, args: list[str] | None) -> int:
+    from rclpy.experimental import EventsExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = []
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.append(True))
+    node = executor = None
+    try:
+        node = node_factory()
+        executor = EventsExecutor()
+        executor.add_node(node)
+        while not stop:
+            executor.spin_once(timeout_sec=0.1)
+    except ValueError as error:
+        print(f"[{name}] error: {error}", file=sys.stderr)
+        return 2
+    finally:
+        if executor is not None and node is not None:
+            executor.remove_node(node)
+        _close(node)
+        if executor is not None:
+            executor.shutdown()
         rclpy.try_shutdown()
     return 0

@@ -1,0 +1,63 @@
+# The bench under the feedforward-feedback cascade (thesis §3.5, fig. 3.13): the
+# bench_pid graph plus preisach_server, with bench_ffb in place of bench_pid.
+mock_driver:
+  ros__parameters:
+    profile: bench
+    params_file: ""          # plant parameter YAML; "" = tentacle_model's config/bench.yaml
+    rate_factor: 1.0         # 1.0 = real time; > 1 publishes /clock (others: use_sim_time)
+    duty_max: [0.5]
+    command_timeout_s: 0.5
+    overheat_c: 80.0
+
+preisach_server:
+  ros__parameters:
+    model_file: ""           # ./tentacle identify … --out MODEL
+    # load_n: 2.5            # default: the model's first load
+
+bench_ffb:
+  ros__parameters:
+    # strain loop -> T_fb (K)
+    strain_p: 30.0
+    strain_i: 15.0
+    strain_d: 0.0
+    strain_limit_c: 15.0
+    strain_i_limit_c: 10.0
+    # temperature loop -> duty (Appendix C)
+    temperature_p: 0.05
+    temperature_i: 0.02
+    duty_max: 0.5
+    temperature_source: observer   # or thermocouple (the thesis's)
+    # feedforward rules
+    feedback_window_c: 1.0
+    rearm_step: 0.02
+    conditional_update: false
+    bias_time_constant_s: 2.0
+    preview_s: 2.0
+    preview_max_rate: 0.05
+    service_timeout_s: 0.5
+    # fallback PID while the model service is missing (bench_pid's gains)
+    p: 3.0
+    i: 0.5
+    d: 0.3
+    u_clamp_max: 0.5
+    u_clamp_min: 0.0
+    i_clamp_max: 0.5
+    i_clamp_min: -0.5
+    antiwindup_strategy: conditional_integration
+    rate_hz: 40.0
+    channel: 0
+    # thermal protection (every bench controller has it)
+    thermal_protection: true
+    thermal_model_file: ""   # "" = the shipped virtual-bench thermal model
+    temperature_limit_c: 69.0
+
+reference_generator:
+  ros__parameters:
+    reference: "sine:1.25:0.25:120"
+    lead_s: 30.0
+    hold_s: 240.0
+    rate_hz: 10.0
+
+recorder:
+  ros__parameters:
+    output: "bench_ffb_bag"

@@ -1,0 +1,36 @@
+"""The bench under the feedforward-feedback cascade: driver (mock by default), preisach_server,
+bench_ffb, reference generator, recorder.
+
+    ros2 launch tentacle_bringup bench_ffb.launch.py model:=dual.json reference:=sine:1.25:0.25:120
+
+Parameters come from config/bench_ffb.yaml (the file `./tentacle experiment bench --controller ffb` uses).
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def generate_launch_description():
+    params = os.path.join(get_package_share_directory("tentacle_bringup"), "config", "bench_ffb.yaml")
+    driver = LaunchConfiguration("driver")
+    reference = LaunchConfiguration("reference")
+    bag = LaunchConfiguration("bag")
+    return LaunchDescription([
+        DeclareLaunchArgument("driver", default_value="mock_driver", description="mock_driver or serial_driver"),
+        DeclareLaunchArgument("reference", default_value="step:1.0:1.5", description="reference spec"),
+        DeclareLaunchArgument("model", description="hysteresis model file (./tentacle identify)"),
+        DeclareLaunchArgument("bag", default_value="bench_ffb_bag", description="bag directory to create"),
+        Node(package="tentacle_driver", executable=driver, name="mock_driver", parameters=[params]),
+        Node(package="tentacle_model", executable="preisach_server", name="preisach_server",
+             parameters=[params, {"model_file": LaunchConfiguration("model")}]),
+        Node(package="tentacle_control", executable="bench_ffb", name="bench_ffb", parameters=[params]),
+        Node(package="tentacle_control", executable="reference_generator", name="reference_generator",
+             parameters=[params, {"reference": reference}]),
+        Node(package="tentacle_bringup", executable="recorder", name="recorder",
+             parameters=[params, {"output": bag}]),
+    ])

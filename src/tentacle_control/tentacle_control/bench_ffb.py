@@ -1,0 +1,205 @@
+"""bench_ffb: the feedforward-feedback cascade of thesis fig. 3.13 on the bench (§3.5).
+
+T_ff comes from preisach_server's InverseHysteresis service (``call_async``, one query in
+flight, never waited for); T_fb from a PID on the strain error; a PI on the temperature
+error gives the duty. The temperature is the thermal observer's estimate by default
+(the thermocouple lags the wire by seconds, which the thesis blamed for the cascade's
+slow settling), or the thermocouple itself. ``tentacle_control.cascade`` has the rules.
+
+Bad input is handled visibly: a reference out of the model's reach is clamped by the
+server and warned about; a service that is missing or does not answer within
+``service_timeout_s`` drops the cascade to the plain strain PID (bench_pid's gains)
+until it answers again. All of it is counted on /diagnostics.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from tentacle_msgs.msg import Strain
+from tentacle_msgs.srv import InverseHysteresis
+
+from tentacle_model import node_support as ns
+
+from .bench_pid import BenchPid
+from .cascade import CascadeConfig, FfFbCascade
+from .pid import Pid
+
+STRAIN_MODEL = "/bench/strain_model"
+INVERSE_SERVICE = "/bench/inverse_hysteresis"
+TEMPERATURE_SOURCES = ("observer", "thermocouple")
+
+
+class BenchFfb(BenchPid):
+    def __init__(self) -> None:
+        super().__init__("bench_ffb")
+        fixed = functools.partial(ns.declare, self, read_only=True)
+        self.load_n = fixed("load_n", math.nan, "load sent with each query, N (NaN: the server's)")
+        strain_limit = fixed("strain_limit_c", 15.0, "|T_fb| limit, K", low=0.0, high=100.0)
+        strain_i_limit = fixed("strain_i_limit_c", 10.0, "|integral part of T_fb| limit, K", low=0.0, high=100.0)
+        strain_pid = Pid(fixed("strain_p", 30.0, "T_fb per unit strain error, K"),
+                         fixed("strain_i", 15.0, "T_fb per strain-error second, K/s"),
+                         fixed("strain_d", 0.0, "T_fb per strain/s, K s"),
+                         u_clamp_max=strain_limit, u_clamp_min=-strain_limit,
+                         i_clamp_max=strain_i_limit, i_clamp_min=-strain_i_limit,
+                         antiwindup_strategy="conditional_integration")
+        temperature_pi = Pid(fixed("temperature_p", 0.05, "duty per K of temperature error", low=0.0),
+                             fixed("temperature_i", 0.02, "duty per K s", low=0.0), 0.0,
+                             u_clamp_max=fixed("duty_max", 0.5, "highest duty the PI commands", low=0.0, high=1.0),
+                             u_clamp_min=0.0, antiwindup_strategy="back_calculation")
+        config = CascadeConfig(
+            feedback_window_c=fixed("feedback_window_c", 1.0, "|T - T_ff| that wakes the strain PID, K", low=1e-3),
+            rearm_step=fixed("rearm_step", 0.02, "a reference change this large is a new step", low=1e-6),
+            conditional_update=fixed("conditional_update", False,
+                                     "thesis §3.5.3: refuse a T_ff that points the wrong way"),
+            bias_time_constant_s=fixed("bias_time_constant_s", 2.0,
+                                       "low-pass of the model's output error, s (0 = off)", low=0.0),
+            preview_s=fixed("preview_s", 2.0, "query the model this far ahead along a slow reference, s (0 = off)",
+                            low=0.0),
+            preview_max_rate=fixed("preview_max_rate", 0.05,
+                                   "reference slope above which there is no preview, 1/s", low=1e-6))
+        self.temperature_source = fixed("temperature_source", "observer",
+                                        f"one of {', '.join(TEMPERATURE_SOURCES)}")
+        self.service_timeout_s = fixed("service_timeout_s", 0.5, "no answer this long (node clock): feedback only",
+                                       low=0.01, high=60.0)
+        self.query_period_s = 1.0 / fixed("feedforward_rate_hz", 10.0, "T_ff queries per second (node clock)",
+                                          low=0.1, high=1000.0)
+        if self.temperature_source not in TEMPERATURE_SOURCES:
+            raise ValueError(f"temperature_source '{self.temperature_source}': use one of "
+                             f"{', '.join(TEMPERATURE_SOURCES)}")
+        self.cascade = FfFbCascade(strain_pid, temperature_pi, self.pid, config)
+        self.controller = self.cascade
+        self.client = self.create_client(InverseHysteresis, INVERSE_SERVICE)
+        self._pending = None
+        self._pending_since_s = 0.0
+        self._pending_reference = math.nan
+        self._last_query_s = -math.inf
+        self._last_answer_s: float | None = None
+        self._last_model_stamp_s: float | None = None
+        self._reference_time_s: float | None = None
+        self.queries = self.timeouts = self.clamped = self.failures = 0
+        self.fallback_reason = "waiting for the model service"
+        self.create_subscription(Strain, STRAIN_MODEL, self.on_model_strain, ns.SENSOR_QOS)
+        self.create_timer(0.05, self.check_service)
+
+    STATUS_NAME = "ffb"
+
+    def status_extras(self) -> tuple[float, float, float]:
+        c = self.cascade
+        return (math.nan if c.feedforward_c is None else c.feedforward_c), c.setpoint_c, math.nan
+
+    # --- inputs -------------------------------------------------------------------------
+    def observe_temperature(self, temperature_c: float) -> None:
+        if self.temperature_source == "thermocouple":
+            self.cascade.observe_temperature(temperature_c)
+
+    def on_power(self, msg) -> None:
+        super().on_power(msg)
+        if self.temperature_source == "observer" and self.observer.initialised:
+            self.cascade.observe_temperature(self.observer.estimate_c)
+
+    def on_reference(self, msg) -> None:
+        previous_s = self._reference_time_s
+        now_s = self.get_clock().now().nanoseconds * 1e-9
+        super().on_reference(msg)
+        if self.reference is not None and math.isfinite(msg.data):
+            self.cascade.set_reference(self.reference, 0.0 if previous_s is None else now_s - previous_s)
+            self._reference_time_s = now_s
+
+    def on_model_strain(self, msg: Strain) -> None:
+        stamp_s = ns.stamp_seconds(msg.header.stamp)
+        dt = 0.0 if self._last_model_stamp_s is None else stamp_s - self._last_model_stamp_s
+        self._last_model_stamp_s = stamp_s
+        if self.last_strain is not None:
+            self.cascade.observe_model_strain(msg.strain, self.last_strain, dt)
+        self.query()
+
+    # --- the service --------------------------------------------------------------------
+    def query(self) -> None:
+        """Ask for T_ff of the current target: at most feedforward_rate_hz, one query in flight."""
+        target = self.cascade.model_target()
+        now_s = self.get_clock().now().nanoseconds * 1e-9
+        if target is None or self._pending is not None or now_s - self._last_query_s < self.query_period_s - 1e-9:
+            return
+        if not self.client.service_is_ready():
+            self._fall_back(f"service {INVERSE_SERVICE} is not available")
+            return
+        request = InverseHysteresis.Request(strain_reference=float(target),
+                                            load_n=float(self.load_n))
+        self._pending = self.client.call_async(request)
+        self._pending_since_s = self._last_query_s = now_s
+        self._pending_reference = self.reference
+        self._pending.add_done_callback(self.on_answer)
+        self.queries += 1
+
+    def on_answer(self, future) -> None:
+        """Take an answer; a failed one is counted, and only a lasting silence drops the feedforward."""
+        if future is not self._pending:
+            return  # an answer that timed out earlier
+        self._pending = None
+        try:
+            response = future.result()
+        except Exception as error:  # noqa: BLE001 - rclpy raises whatever the middleware gives
+            response, reason = None, f"service call failed: {error}"
+        else:
+            reason = "no response" if response is None else response.message
+        if response is None or not response.success:
+            self.failures += 1
+            self.get_logger().warning(f"model query failed ({reason})", throttle_duration_sec=10.0)
+            return
+        self._last_answer_s = self.get_clock().now().nanoseconds * 1e-9
+        if response.clamped:
+            self.clamped += 1
+            self.get_logger().warning(
+                f"strain target outside the model's reach {response.reachable_min:.3f}..{response.reachable_max:.3f}"
+                f" from its state: T_ff clamped to {response.temperature_c:.1f} degC", throttle_duration_sec=10.0)
+        if self.cascade.feedforward_c is None and self.fallback_reason:
+            self.get_logger().info(f"feedforward available (T_ff {response.temperature_c:.1f} degC)")
+            self.fallback_reason = ""
+        strain = self.last_strain if self.last_strain is not None else self._pending_reference
+        self.cascade.offer_feedforward(response.temperature_c, self._pending_reference, strain)
+
+    def check_service(self) -> None:
+        """Cancel a query that is overdue; without a good answer for service_timeout_s, feedback only."""
+        now_s = self.get_clock().now().nanoseconds * 1e-9
+        if self._pending is not None and now_s - self._pending_since_s > self.service_timeout_s:
+            self._pending.cancel()
+            self.client.remove_pending_request(self._pending)
+            self._pending = None
+            self.timeouts += 1
+        if self._last_answer_s is not None and now_s - self._last_answer_s > self.service_timeout_s \
+                and self.cascade.feedforward_c is not None:
+            self._fall_back(f"no answer from {INVERSE_SERVICE} for {self.service_timeout_s:g} s")
+
+    def _fall_back(self, reason: str) -> None:
+        if self.cascade.feedforward_c is not None or reason != self.fallback_reason:
+            self.get_logger().warning(f"{reason}: strain PID only", throttle_duration_sec=10.0)
+        if self.cascade.feedforward_c is not None:
+            self.cascade.drop_feedforward()
+        self.fallback_reason = reason
+
+    # --- health -------------------------------------------------------------------------
+    def publish_diagnostics(self) -> None:
+        super().publish_diagnostics()
+        c = self.cascade
+        if c.feedforward_c is None:
+            level, message = DiagnosticStatus.WARN, f"feedback only: {self.fallback_reason}"
+        else:
+            level, message = DiagnosticStatus.OK, "ok"
+        values = {"feedforward_c": c.feedforward_c, "feedback_c": round(c.feedback_c, 3),
+                  "setpoint_c": round(c.setpoint_c, 3), "feedback_active": c.feedback_active,
+                  "bias": round(c.bias, 4), "queries": self.queries, "timeouts": self.timeouts,
+                  "failures": self.failures, "clamped": self.clamped, "rejected_updates": c.rejected_updates,
+                  "temperature_source": self.temperature_source}
+        self.pub_diagnostics.publish(ns.diagnostic_array(self.get_clock().now().to_msg(), "bench_ffb: cascade",
+                                                         level, message, values))
+
+
+def main(args: list[str] | None = None) -> int:
+    return ns.spin_node(BenchFfb, "bench_ffb", args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
