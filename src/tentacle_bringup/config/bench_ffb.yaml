@@ -5,7 +5,7 @@ mock_driver:
     profile: bench
     params_file: ""          # plant parameter YAML; "" = tentacle_model's config/bench.yaml
     rate_factor: 1.0         # 1.0 = real time; > 1 publishes /clock (others: use_sim_time)
-    duty_max: [0.5]
+    duty_max: [1.0]          # the controller's heating cap (thermal observer) is the limit below
     command_timeout_s: 0.5
     overheat_c: 80.0
 
@@ -25,7 +25,7 @@ bench_ffb:
     # temperature loop -> duty (Appendix C)
     temperature_p: 0.05
     temperature_i: 0.02
-    duty_max: 0.5
+    duty_max: 1.0            # brief full duty: the thermal observer's cap keeps the wire below 69 degC
     temperature_source: observer   # or thermocouple (the thesis's)
     # feedforward rules
     feedback_window_c: 1.0

@@ -5,7 +5,7 @@ mock_driver:
     profile: bench
     params_file: ""          # plant parameter YAML; "" = tentacle_model's config/bench.yaml
     rate_factor: 1.0         # 1.0 = real time; > 1 publishes /clock (others: use_sim_time)
-    duty_max: [0.5]
+    duty_max: [1.0]          # the controller's heating cap (thermal observer) is the limit below
     command_timeout_s: 0.5
     overheat_c: 80.0
 
@@ -15,10 +15,10 @@ bench_gs:
     slope_reference: 0.04
     gain_min: 0.3
     gain_max: 4.0
-    p: 3.0
-    i: 0.5
-    d: 0.3
-    u_clamp_max: 0.5
+    p: 6.0
+    i: 1.0
+    d: 0.5
+    u_clamp_max: 1.0          # brief full duty: the thermal observer's cap keeps the wire below 69 degC
     u_clamp_min: 0.0
     i_clamp_max: 0.5
     i_clamp_min: -0.5

@@ -17,8 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from tentacle_control.metrics import tracking_metrics
-from tentacle_control.references import Reference
+from tentacle_control.metrics import held_reference, recovery_metrics, tracking_metrics
+from tentacle_control.references import Reference, parse_reference
+from tentacle_model.bench import load_bench_params
 
 from .bags import read_bag
 from .graph import Graph, GraphError, NodeSpec, free_domain_id, progress
@@ -53,6 +54,17 @@ class BenchRun:
     overheat_c: float = 80.0
     model_file: Path | None = None
     lockstep_wait_s: float = 0.05  # 0: free-running (see mock_driver's lockstep_wait_s)
+    # Disturbance: the load in N over the run (``levels:2.5:3.0:2.5``, same lead as the
+    # reference, the rest split evenly), applied through the ODrive torque path.
+    load_profile: str | None = None
+
+    def load_reference(self) -> Reference | None:
+        if self.load_profile is None:
+            return None
+        levels = parse_reference(self.load_profile).levels
+        lead = self.reference.lead_s
+        hold = (self.reference.duration_s - lead) / max(len(levels) - 1, 1)
+        return parse_reference(self.load_profile, lead_s=lead, hold_s=hold)
 
 
 CONTROLLER_EXECUTABLES = {"pid": ("tentacle_control", "bench_pid", "bench_pid.yaml"),
@@ -97,6 +109,9 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> 
                      "lockstep_wait_s": run.lockstep_wait_s}
     if run.ambient_c is not None:
         driver_params["ambient_c"] = run.ambient_c
+    load_reference = run.load_reference()
+    if load_reference is not None:
+        driver_params["load_mode"] = "motor"
     if run.plant_params is not None:
         driver_params["params_file"] = str(run.plant_params)
     sim = {"use_sim_time": True}
@@ -119,6 +134,11 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> 
         graph.start(NodeSpec("tentacle_control", "reference_generator", "reference_generator", [params_file],
                              {**sim, "reference": run.reference.spec, "lead_s": run.reference.lead_s,
                               "hold_s": run.reference.hold_s}))
+        if load_reference is not None:
+            graph.start(NodeSpec("tentacle_control", "reference_generator", "load_generator", [],
+                                 {**sim, "reference": torque_spec(load_reference, run), "topic": "/bench/load_torque",
+                                  "lead_s": load_reference.lead_s, "hold_s": load_reference.hold_s,
+                                  "rate_hz": 10.0}))
         graph.start(NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [params_file], driver_params,
                              niceness=DRIVER_NICENESS))
         duration = run.reference.duration_s
@@ -142,6 +162,8 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> 
     metrics = bench_metrics(bag_dir, run.reference.duration_s, run.overheat_c, series=series,
                             lead_s=run.reference.lead_s)
     metrics["cooling_bound_s"] = cooling_bounds(series, run)
+    if load_reference is not None:
+        metrics["disturbance"] = disturbance_metrics(series, load_reference)
     (partial / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     plot_bench(series, partial / f"{run.name}.png", f"{run.name}: {run.controller}, {run.reference.spec}, "
                f"{run.load_n:g} N")
@@ -149,6 +171,24 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> 
         shutil.rmtree(out_dir)
     partial.rename(out_dir)
     return metrics
+
+
+def torque_spec(load: Reference, run: BenchRun) -> str:
+    """The load profile in N as the ODrive torque profile in N m (F r on the spool)."""
+    radius = load_bench_params(run.plant_params).load.motor_spool_radius_m
+    return "levels:" + ":".join(f"{force * radius:.6g}" for force in load.levels)
+
+
+def disturbance_metrics(s: dict[str, np.ndarray], load: Reference) -> list[dict]:
+    """Peak error and recovery time after each load step (from the first reference on)."""
+    t0 = s["reference_t"][0]
+    held = held_reference(s["strain_t"], s["reference_t"], s["reference"])
+    valid = np.isfinite(held)
+    events = [t0 + t for t in load.step_times_s]
+    results = recovery_metrics(s["strain_t"][valid], s["strain"][valid], held[valid], events)
+    for result, (before, after) in zip(results, zip(load.levels[:-1], load.levels[1:])):
+        result.update(time_s=round(result["time_s"] - t0, 3), load_from_n=before, load_to_n=after)
+    return results
 
 
 def bench_series(bag_dir: Path) -> dict[str, np.ndarray]:
@@ -176,6 +216,7 @@ def bench_series(bag_dir: Path) -> dict[str, np.ndarray]:
         out["estimate"] = np.array([m.temperature_estimate_c for m in status.messages])
         out["setpoint"] = np.array([m.setpoint_c for m in status.messages])
         out["capped"] = np.array([m.capped for m in status.messages])
+        out["compute_time_s"] = np.array([m.compute_time_s for m in status.messages])
     else:
         reference = series["/bench/strain_reference"]
         out["reference_t"] = reference.log_time_s
@@ -203,6 +244,9 @@ def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
                                score_from=t0 + lead_s)
     result = metrics.to_json()
     result["strain_samples"] = int(window.sum())
+    if "compute_time_s" in s:
+        result["compute_time_us_median"] = float(np.median(s["compute_time_s"]) * 1e6)
+        result["cap_events"] = int(np.count_nonzero(s["capped"][1:] & ~s["capped"][:-1]) + int(s["capped"][0]))
     return result
 
 

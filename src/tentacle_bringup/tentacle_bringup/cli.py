@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from pathlib import Path
@@ -19,15 +18,6 @@ from tentacle_model.identification import IdentificationError
 from .bags import BagError
 from .bench_experiment import BenchRun, run_bench
 from .graph import GraphError
-
-# The thesis's bench PID experiments at 2.5 N (§3.4.2): name -> (spec, lead_s, hold_s).
-DEMO_EXPERIMENTS: dict[str, tuple[str, float, float]] = {
-    "step-up": ("step:1.0:1.5", 30.0, 30.0),
-    "step-down": ("step:1.5:1.0", 30.0, 120.0),
-    "incremental": ("steps:0.9:1.5:0.1", 20.0, 25.0),
-    "sine-120": ("sine:1.25:0.25:120", 20.0, 240.0),
-}
-
 
 class UsageError(Exception):
     pass
@@ -46,38 +36,42 @@ def writable_output(path: Path) -> Path:
 
 
 def command_demo(args: argparse.Namespace) -> int:
-    names = list(DEMO_EXPERIMENTS) if not args.experiments else [n.strip() for n in args.experiments.split(",")]
-    unknown = [n for n in names if n not in DEMO_EXPERIMENTS]
+    from .controller_comparison import CONTROLLERS, EXPERIMENTS, run_demo
+
+    known = {e.name: e for e in EXPERIMENTS}
+    names = list(known) if not args.experiments else [n.strip() for n in args.experiments.split(",")]
+    unknown = [n for n in names if n not in known]
     if unknown:
-        raise UsageError(f"unknown experiment(s) {', '.join(unknown)} (known: {', '.join(DEMO_EXPERIMENTS)})")
-    # Validate the plant parameters before anything starts.
-    load_bench_params(args.params, load_n=args.load, ambient_c=args.ambient)
+        raise UsageError(f"unknown experiment(s) {', '.join(unknown)} (known: {', '.join(known)})")
+    controllers = list(CONTROLLERS) if not args.controllers else [c.strip() for c in args.controllers.split(",")]
+    bad = [c for c in controllers if c not in CONTROLLERS]
+    if bad:
+        raise UsageError(f"unknown controller(s) {', '.join(bad)} (known: {', '.join(CONTROLLERS)})")
+    # Validate the inputs before anything starts.
+    load_bench_params(args.params, load_n=2.5, ambient_c=args.ambient)
+    if args.model is not None:
+        load_model(args.model)
     out = writable_output(Path(args.out))
-    summary_path = out / "summary.json"
-    if summary_path.exists():
-        summary_path.unlink()  # a stale summary must not describe this run
-    print(f"tentacle demo: {len(names)} bench PID experiment(s) at {args.load:g} N, "
-          f"up to {args.rate_factor:g}x real time -> {out}", file=sys.stderr)
-    experiments = []
+    for stale in ("summary.json", "report.md"):
+        if (out / stale).exists():
+            (out / stale).unlink()  # a stale report must not describe this run
+    experiments = [known[n] for n in names]
+    print(f"tentacle demo: {'the model from FORC experiments, then ' if args.model is None else ''}"
+          f"{len(controllers)} controller(s) x {len(experiments)} experiment(s), up to {args.rate_factor:g}x "
+          f"real time -> {out}", file=sys.stderr)
     started = time.monotonic()
-    for name in names:
-        spec, lead_s, hold_s = DEMO_EXPERIMENTS[name]
-        reference = parse_reference(spec, lead_s=lead_s, hold_s=hold_s)
-        run = BenchRun(name, reference, "pid", args.load, args.ambient, args.rate_factor,
-                       Path(args.params) if args.params else None,
-                       lockstep_wait_s=0.0 if args.free_running else 0.05)
-        metrics = run_bench(run, out / name)
-        experiments.append({"name": name, "dir": name, "controller": "pid", "reference": spec,
-                            "load_n": args.load, "metrics": metrics})
-        settle = ", ".join("-" if s is None else f"{s:.1f}" for s in metrics["settling_time_s"]) or "-"
-        print(f"  {name:<12} rmse {metrics['rmse']:.4f}  max |e| {metrics['max_abs_error']:.3f}  "
-              f"settling [s] {settle}  peak {metrics['peak_temperature_c']:.1f} degC  "
-              f"overheat events {metrics['overheat_events']}", file=sys.stderr)
-    temporary = summary_path.with_suffix(".json.partial")
-    temporary.write_text(json.dumps({"experiments": experiments}, indent=2) + "\n")
-    os.replace(temporary, summary_path)
-    print(f"done in {time.monotonic() - started:.0f} s: {summary_path} and one folder per experiment "
-          "(bag/, metrics.json, plot)", file=sys.stderr)
+    report = run_demo(out, controllers=controllers, experiments=experiments,
+                      model_file=Path(args.model) if args.model else None, rate_factor=args.rate_factor,
+                      params_file=Path(args.params) if args.params else None, ambient_c=args.ambient,
+                      lockstep_wait_s=0.0 if args.free_running else 0.05)
+    summary = json.loads((out / "summary.json").read_text())
+    for run in summary["runs"]:
+        m = run["metrics"]
+        settle = ", ".join("-" if x is None else f"{x:.1f}" for x in m["settling_time_s"]) or "-"
+        print(f"  {run['experiment']:<14} {run['controller']:<4} rmse {m['rmse']:.4f}  settling [s] {settle}  "
+              f"peak {m['peak_temperature_c']:.1f} degC  overheat events {m['overheat_events']}", file=sys.stderr)
+    print(f"done in {time.monotonic() - started:.0f} s: {report} (tables, bars, plots), summary.json, "
+          "one folder per run (bag/, metrics.json, plot)", file=sys.stderr)
     return 0
 
 
@@ -95,8 +89,11 @@ def command_bench_experiment(args: argparse.Namespace) -> int:
                                 max((args.duration - lead) / max(len(parse_reference(args.reference).levels) - 1, 1), 1.0))
     out = Path(args.out)
     writable_output(out.parent if str(out.parent) else Path("."))
+    if args.load_profile is not None:
+        parse_reference(args.load_profile)  # refuse a malformed profile before anything starts
     run = BenchRun(out.name, reference, args.controller, args.load, args.ambient, args.rate_factor,
-                   Path(args.params) if args.params else None, model_file=Path(args.model) if args.model else None)
+                   Path(args.params) if args.params else None, model_file=Path(args.model) if args.model else None,
+                   load_profile=args.load_profile)
     metrics = run_bench(run, out)
     if args.json:
         print(json.dumps(metrics, indent=2))
@@ -180,10 +177,13 @@ def command_evaluate_model(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="./tentacle", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="the thesis's bench PID experiments on the virtual bench")
+    demo = sub.add_parser("demo", help="thesis chapter 3 on the virtual bench: model, every controller, report.md")
     demo.add_argument("--out", default="demo_out", help="output directory (default: demo_out)")
-    demo.add_argument("--experiments", default="", help=f"comma-separated subset of {', '.join(DEMO_EXPERIMENTS)}")
-    demo.add_argument("--load", type=float, default=2.5, help="hanging load, N (default 2.5)")
+    demo.add_argument("--experiments", default="",
+                      help="comma-separated subset of step-up, step-down, incremental, sine-120, sine-240, "
+                           "sine-120-2.0N, sine-120-3.0N, disturbance")
+    demo.add_argument("--controllers", default="", help="comma-separated subset of pid,gs,ffb")
+    demo.add_argument("--model", default=None, help="use this model file instead of identifying one")
     demo.add_argument("--ambient", type=float, default=None, help="ambient temperature, degC")
     demo.add_argument("--params", default=None, help="plant parameter YAML (default: the shipped bench.yaml)")
     demo.add_argument("--rate-factor", type=float, default=30.0,
@@ -201,10 +201,13 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--out", required=True, help="bag directory (bench: experiment folder) to create")
     exp.add_argument("--controller", default="pid", help="bench: pid | gs | ffb")
     exp.add_argument("--model", default=None, help="bench: hysteresis model file (gs needs one)")
-    exp.add_argument("--reference", default="step:1.0:1.5", help="bench: step:A:B | steps:A:B:STEP | sine:C:AMP:PERIOD_S")
+    exp.add_argument("--reference", default="step:1.0:1.5", help="bench: step:A:B | steps:A:B:STEP | levels:V1:V2:... | sine:C:AMP:PERIOD_S")
     exp.add_argument("--duration", type=float, default=120.0, help="bench: experiment length, s")
     exp.add_argument("--rate-factor", type=float, default=30.0, help="bench: at most this many sim seconds per wall second")
     exp.add_argument("--json", action="store_true", help="bench: print the metrics as JSON")
+    exp.add_argument("--load-profile", default=None,
+                     help="bench: load in N over the run through the ODrive torque path, e.g. levels:2.5:3.0:2.5 "
+                          "(the reference's lead, then equal holds)")
     exp.set_defaults(func=command_experiment)
 
     ident = sub.add_parser("identify", help="a hysteresis model from bags")

@@ -17,6 +17,7 @@ event on /diagnostics.
 from __future__ import annotations
 
 import math
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
@@ -117,6 +118,7 @@ class BenchPid(Node):
         self.length_m = math.nan
         self.applied_duty = 0.0
         self._last_power_s: float | None = None
+        self._last_power_w = math.nan
         self._last_tc_s: float | None = None
         self.pub_estimate = self.create_publisher(Temperature, TEMPERATURE_ESTIMATE, ns.SENSOR_QOS)
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, ns.DIAGNOSTICS, 10)
@@ -128,16 +130,20 @@ class BenchPid(Node):
             self.get_logger().warning("thermal_protection is off: only the driver's overheat cut is left")
 
     def on_applied(self, msg: DutyCycle) -> None:
-        if self.channel in msg.channels:
-            self.applied_duty = float(msg.duty[list(msg.channels).index(self.channel)])
+        """The duty of the sample whose power came just before (same stamp): the pair teaches
+        the cap the power at full duty."""
+        if self.channel not in msg.channels:
+            return
+        self.applied_duty = float(msg.duty[list(msg.channels).index(self.channel)])
+        if self._last_power_s is not None and ns.stamp_seconds(msg.header.stamp) == self._last_power_s:
+            self.cap.observe_power(self._last_power_w, self.applied_duty)
 
     def on_power(self, msg: BatteryState) -> None:
         stamp_s = ns.stamp_seconds(msg.header.stamp)
         power_w = msg.voltage * msg.current
         if self._last_power_s is not None and stamp_s > self._last_power_s:
             self.observer.predict(power_w, self.length_m, stamp_s - self._last_power_s)
-        self._last_power_s = stamp_s
-        self.cap.observe_power(power_w, self.applied_duty)
+        self._last_power_s, self._last_power_w = stamp_s, power_w
 
     def on_thermocouple(self, msg: Temperature) -> None:
         stamp_s = ns.stamp_seconds(msg.header.stamp)
@@ -212,17 +218,19 @@ class BenchPid(Node):
             return  # faster than the configured rate (or a duplicate/out-of-order sample)
         strain_rate = (msg.strain - self.last_strain) / dt
         self.last_stamp_s, self.last_strain = stamp_s, msg.strain
+        started = time.perf_counter()
         requested = self.controller.compute(self.reference - msg.strain, dt, error_dot=-strain_rate)
         duty = self.limit_duty(requested)
+        compute_time_s = time.perf_counter() - started
         self.publish(duty, msg.header.stamp)
-        self.publish_status(msg, requested, duty)
+        self.publish_status(msg, requested, duty, compute_time_s)
 
     STATUS_NAME = "pid"
 
-    def publish_status(self, sample: Strain, requested: float, duty: float) -> None:
+    def publish_status(self, sample: Strain, requested: float, duty: float, compute_time_s: float) -> None:
         status = BenchStatus(header=sample.header, controller=self.STATUS_NAME, reference=float(self.reference),
                              strain=sample.strain, duty_requested=float(requested), duty=float(duty),
-                             capped=duty < requested,
+                             capped=duty < requested, compute_time_s=compute_time_s,
                              temperature_estimate_c=self.observer.estimate_c if self.protect else math.nan)
         status.feedforward_c, status.setpoint_c, status.gain_factor = self.status_extras()
         self.pub_status.publish(status)

@@ -10,7 +10,7 @@ direction, in % of the step size.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
@@ -26,6 +26,7 @@ class TrackingMetrics:
     duration_s: float
     peak_temperature_c: float | None
     overheat_events: int
+    steady_state_error: list[float | None] = field(default_factory=list)  # per step: mean |e| over its last 20 %
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -48,6 +49,32 @@ def reference_steps(reference_t: np.ndarray, reference: np.ndarray,
     if reference.size >= 20 and jumps.size > 0.2 * reference.size:
         return []
     return [(float(reference_t[k]), float(reference[k - 1]), float(reference[k])) for k in jumps]
+
+
+def recovery_metrics(sample_t: np.ndarray, measured: np.ndarray, reference: np.ndarray,
+                     event_times: list[float], band: float = SETTLING_BAND) -> list[dict]:
+    """For each disturbance at ``event_times`` (a load step while holding a reference): the
+    largest |error| until the next event, and the time until the strain is back within
+    ``band`` x reference for good (None if it never is)."""
+    t = np.asarray(sample_t, dtype=float)
+    error = np.asarray(measured, dtype=float) - np.asarray(reference, dtype=float)
+    out = []
+    for k, t_event in enumerate(event_times):
+        t_end = event_times[k + 1] if k + 1 < len(event_times) else math.inf
+        window = (t >= t_event) & (t < t_end)
+        if not window.any():
+            out.append({"time_s": t_event, "peak_error": None, "recovery_s": None})
+            continue
+        tw, ew = t[window], error[window]
+        outside = np.abs(ew) > band * np.abs(np.asarray(reference, dtype=float)[window])
+        if outside[-1]:
+            recovery = None
+        elif not outside.any():
+            recovery = 0.0
+        else:
+            recovery = float(tw[int(np.flatnonzero(outside)[-1]) + 1] - t_event)
+        out.append({"time_s": float(t_event), "peak_error": float(np.max(np.abs(ew))), "recovery_s": recovery})
+    return out
 
 
 def count_excursions(values: np.ndarray, threshold: float) -> int:
@@ -83,6 +110,7 @@ def tracking_metrics(sample_t: np.ndarray, measured: np.ndarray, reference_t: np
     y = measured[valid]
     settling: list[float | None] = []
     overshoot: list[float] = []
+    steady: list[float | None] = []
     steps = reference_steps(reference_t, reference)
     for k, (t_step, before, after) in enumerate(steps):
         t_end = steps[k + 1][0] if k + 1 < len(steps) else math.inf
@@ -90,8 +118,11 @@ def tracking_metrics(sample_t: np.ndarray, measured: np.ndarray, reference_t: np
         if not window.any():
             settling.append(None)
             overshoot.append(0.0)
+            steady.append(None)
             continue
         tw, yw = t[window], y[window]
+        tail = tw >= tw[0] + 0.8 * (tw[-1] - tw[0])
+        steady.append(float(np.mean(np.abs(yw[tail] - after))))
         outside = np.abs(yw - after) > band * abs(after)
         if outside[-1]:
             settling.append(None)
@@ -120,4 +151,5 @@ def tracking_metrics(sample_t: np.ndarray, measured: np.ndarray, reference_t: np
         duration_s=float(sample_t[-1] - sample_t[0]),
         peak_temperature_c=peak,
         overheat_events=events,
+        steady_state_error=steady,
     )

@@ -3,6 +3,8 @@
 Specs (values in the reference's own unit: strain for the bench, rad for the tentacle):
 - ``step:A:B``           A for ``lead_s``, then B for ``hold_s``;
 - ``steps:A:B:STEP``     A, A+STEP, …, B (incremental), ``lead_s`` at A, ``hold_s`` per step;
+- ``levels:V1:V2:…``     V1 for ``lead_s``, then each further value for ``hold_s``
+  (any order: a load profile such as ``levels:2.5:3.0:2.5``);
 - ``sine:CENTER:AMPLITUDE:PERIOD_S``  CENTER for ``lead_s``, then
   CENTER + AMPLITUDE sin(2 pi (t - lead_s) / PERIOD_S) for ``hold_s``.
 """
@@ -25,7 +27,7 @@ class Reference:
 
     spec: str
     kind: str
-    levels: tuple[float, ...]  # step / steps: the held values in order
+    levels: tuple[float, ...]  # step / steps / levels: the held values in order
     center: float = 0.0
     amplitude: float = 0.0
     period_s: float = 0.0
@@ -89,9 +91,13 @@ def parse_reference(spec: str, *, lead_s: float = 20.0, hold_s: float = 60.0) ->
         if abs(levels[-1] - b) > 1e-9:
             levels = levels + (b,)
         return Reference(spec, kind, levels, lead_s=lead_s, hold_s=hold_s)
+    if kind == "levels":
+        if len(parts) < 2:
+            raise ReferenceError(f"reference '{spec}': levels needs at least 2 values")
+        return Reference(spec, kind, tuple(_numbers(spec, parts, len(parts))), lead_s=lead_s, hold_s=hold_s)
     if kind == "sine":
         center, amplitude, period = _numbers(spec, parts, 3)
         if period <= 0.0:
             raise ReferenceError(f"reference '{spec}': PERIOD_S must be > 0")
         return Reference(spec, kind, (), center, amplitude, period, lead_s=lead_s, hold_s=hold_s)
-    raise ReferenceError(f"reference '{spec}': unknown kind '{kind}' (step, steps, sine)")
+    raise ReferenceError(f"reference '{spec}': unknown kind '{kind}' (step, steps, levels, sine)")

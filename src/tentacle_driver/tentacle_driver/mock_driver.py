@@ -22,7 +22,7 @@ from tentacle_msgs.msg import DutyCycle, Strain
 
 from tentacle_model import node_support as ns
 from tentacle_model.bench import BenchPlant, load_bench_params
-from tentacle_model.parameters import ParameterError
+from tentacle_model.parameters import ParameterError, with_overrides
 
 from .duty_guard import DutyGuard
 
@@ -38,6 +38,8 @@ class MockDriver(Node):
         load_n = ns.declare(self, "load_n", math.nan, "load override, N (NaN = the file's)", read_only=True)
         ambient_c = ns.declare(self, "ambient_c", math.nan, "ambient override, degC (NaN = the file's)",
                                read_only=True)
+        load_mode = ns.declare(self, "load_mode", "", "load override: mass | motor (ODrive torque on "
+                               "/bench/load_torque); '' = the file's", read_only=True)
         self.rate_factor = ns.declare(self, "rate_factor", 1.0, "simulated seconds per wall second",
                                       read_only=True, low=0.01, high=1000.0)
         duty_max = ns.declare(self, "duty_max", [0.5], "maximum duty per channel, 0..1", read_only=True)
@@ -68,6 +70,8 @@ class MockDriver(Node):
             params = load_bench_params(params_file or None,
                                        load_n=None if math.isnan(load_n) else load_n,
                                        ambient_c=None if math.isnan(ambient_c) else ambient_c)
+            if load_mode:
+                params = with_overrides(params, **{"load.mode": load_mode})
         except ParameterError as error:
             raise ValueError(str(error)) from None
         if len(duty_max) != 1:

@@ -217,9 +217,11 @@ class HeatingCap:
         self.events = 0
         self.active = False
 
+    MIN_LEARNING_DUTY = 0.1  # below, the current sensor's noise dominates U I / duty
+
     def observe_power(self, power_w: float, duty: float) -> None:
-        """Learn the power at full duty from a sample taken at ``duty`` (ignored below 2 %)."""
-        if duty > 0.02 and math.isfinite(power_w) and power_w > 0.0:
+        """Learn the power at full duty from a sample's U I and the duty applied in that sample."""
+        if duty >= self.MIN_LEARNING_DUTY and math.isfinite(power_w) and power_w > 0.0:
             full = power_w / duty
             self.full_power_w = full if not math.isfinite(self.full_power_w) else \
                 0.9 * self.full_power_w + 0.1 * full

@@ -18,3 +18,5 @@ float64 feedforward_c
 float64 setpoint_c
 # bench_gs: the gain schedule's factor (NaN otherwise)
 float64 gain_factor
+# wall time of this step's computation (control law + heating cap), s
+float64 compute_time_s

@@ -1,0 +1,294 @@
+"""Thesis chapter 3 end to end: identify the model, run every controller, write report.md.
+
+1. FORC experiments at each identification load on the virtual bench -> bags ->
+   the dual Preisach model (``identification.identify``), as §3.2-3.3;
+2. every controller (pid, gs, ffb) on the thesis's experiments (§3.4.2: step-up,
+   step-down, incremental steps, sines of 120 s and 240 s at 2.5 N), the 120 s sine at
+   the other loads with the same gains, and a load step through the ODrive torque path
+   while holding a strain, each through the node graph (``run_bench``);
+3. ``report.md``: a table like Table 3.1 with numbers (RMSE, settling, overshoot,
+   steady-state error, peak temperature, tuning parameters, compute time per step),
+   the issue's bars checked, and one overlay plot per experiment.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tentacle_control.references import parse_reference
+from tentacle_model.bench import load_bench_params
+
+from .bench_experiment import BenchRun, bench_series, run_bench
+from .graph import progress
+
+IDENTIFICATION_LOADS = (2.0, 2.5, 3.0)
+CONTROLLERS = ("pid", "gs", "ffb")
+# Every parameter a user tunes (the thesis's Table 3.1 counts them as effort).
+TUNING_PARAMETERS = {
+    "pid": ["p", "i", "d"],
+    "gs": ["p", "i", "d", "slope_reference", "gain_min", "gain_max"],
+    "ffb": ["strain_p", "strain_i", "temperature_p", "temperature_i", "feedback_window_c",
+            "bias_time_constant_s", "preview_s"],
+}
+
+
+@dataclass(frozen=True)
+class Experiment:
+    name: str
+    spec: str
+    lead_s: float
+    hold_s: float
+    load_n: float = 2.5
+    load_profile: str | None = None
+    title: str = ""
+
+
+EXPERIMENTS = (
+    Experiment("step-up", "step:1.0:1.5", 30.0, 30.0, title="step-up 1.0 -> 1.5"),
+    Experiment("step-down", "step:1.5:1.0", 30.0, 90.0, title="step-down 1.5 -> 1.0"),
+    Experiment("incremental", "steps:0.9:1.5:0.1", 20.0, 25.0, title="incremental steps 0.9 -> 1.5"),
+    Experiment("sine-120", "sine:1.25:0.25:120", 20.0, 240.0, title="sine 1/120 Hz"),
+    Experiment("sine-240", "sine:1.25:0.25:240", 20.0, 480.0, title="sine 1/240 Hz"),
+    Experiment("sine-120-2.0N", "sine:1.25:0.25:120", 20.0, 240.0, load_n=2.0, title="sine 1/120 Hz at 2.0 N"),
+    Experiment("sine-120-3.0N", "sine:1.25:0.25:120", 20.0, 240.0, load_n=3.0, title="sine 1/120 Hz at 3.0 N"),
+    Experiment("disturbance", "levels:1.25:1.25:1.25", 20.0, 60.0, load_profile="levels:2.5:3.0:2.5",
+               title="hold 1.25, load 2.5 -> 3.0 -> 2.5 N (ODrive torque)"),
+)
+
+
+def identify_model(out: Path, params_file: Path | None, ambient_c: float | None) -> tuple[Path, dict]:
+    """FORC bags at every identification load, then the dual model -> out/model.json."""
+    from .identification import identify
+    from .identification_experiments import run_experiment
+
+    bags = []
+    started = time.monotonic()
+    for load in IDENTIFICATION_LOADS:
+        bag = out / f"forc_{load:g}N"
+        if bag.exists():
+            shutil.rmtree(bag)
+        run_experiment("forc", load_bench_params(params_file, load_n=load, ambient_c=ambient_c), bag)
+        bags.append(str(bag))
+    model = identify(bags, "dual")
+    path = out / "model.json"
+    model.save(path)
+    return path, {"bags": bags, "loads_n": list(IDENTIFICATION_LOADS), "seconds": round(time.monotonic() - started, 1),
+                  "method": "dual"}
+
+
+def run_all(out: Path, *, controllers: list[str], experiments: list[Experiment], model_file: Path,
+            rate_factor: float, params_file: Path | None, ambient_c: float | None,
+            lockstep_wait_s: float) -> list[dict]:
+    results = []
+    for experiment in experiments:
+        reference = parse_reference(experiment.spec, lead_s=experiment.lead_s, hold_s=experiment.hold_s)
+        for controller in controllers:
+            name = f"{experiment.name}_{controller}"
+            run = BenchRun(name, reference, controller, experiment.load_n, ambient_c, rate_factor, params_file,
+                           model_file=model_file if controller != "pid" else None,
+                           lockstep_wait_s=lockstep_wait_s, load_profile=experiment.load_profile)
+            started = time.monotonic()
+            metrics = run_bench(run, out / experiment.name / controller)
+            results.append({"experiment": experiment.name, "controller": controller, "spec": experiment.spec,
+                            "load_n": experiment.load_n, "load_profile": experiment.load_profile,
+                            "wall_s": round(time.monotonic() - started, 1), "metrics": metrics})
+    return results
+
+
+# --- the report -----------------------------------------------------------------------------
+def _fmt(value, digits: int = 4) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "–"
+    return f"{value:.{digits}f}" if isinstance(value, float) else str(value)
+
+
+def _settling_summary(settling: list[float | None]) -> tuple[str, str]:
+    """('mean [max]' text, spread text) of a run's settling times."""
+    if not settling:
+        return "–", "–"
+    done = [s for s in settling if s is not None]
+    missing = len(settling) - len(done)
+    if not done:
+        return f"never ({missing})", "–"
+    text = f"{np.mean(done):.2f} [{max(done):.2f}]" + (f", {missing} never" if missing else "")
+    spread = f"{max(done) / max(min(done), 1e-3):.2f}x" if len(done) > 1 and not missing else \
+        ("–" if len(done) == 1 else "∞")
+    return text, spread
+
+
+def overlay_plot(out: Path, experiment: Experiment, controllers: list[str]) -> str | None:
+    """All controllers of one experiment on one time-strain plot (like fig. 3.10-3.12)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax, ax_t) = plt.subplots(2, 1, figsize=(9, 6), sharex=True, height_ratios=[3, 1.3])
+    reference_drawn = False
+    for controller in controllers:
+        bag = out / experiment.name / controller / "bag"
+        if not bag.exists():
+            continue
+        s = bench_series(bag)
+        t0 = s["reference_t"][0]
+        if not reference_drawn:
+            ax.plot(s["reference_t"] - t0, s["reference"], color="black", linestyle="--", linewidth=1.0,
+                    label="reference")
+            reference_drawn = True
+        ax.plot(s["strain_t"] - t0, s["strain"], linewidth=1.1, label=controller)
+        ax_t.plot(s["temperature_t"] - t0, s["temperature"], linewidth=0.9, label=controller)
+    if not reference_drawn:
+        plt.close(fig)
+        return None
+    ax.set_ylabel("strain (eq. 2.18)")
+    ax.set_title(experiment.title or experiment.name)
+    ax.legend(loc="best")
+    ax.grid(alpha=0.3)
+    ax_t.set_ylabel("thermocouple (°C)")
+    ax_t.set_xlabel("time (s)")
+    ax_t.grid(alpha=0.3)
+    ax_t.set_xlim(left=0.0)
+    fig.tight_layout()
+    name = f"{experiment.name}.png"
+    fig.savefig(out / name, dpi=100)
+    plt.close(fig)
+    return name
+
+
+def bar_checks(results: list[dict]) -> list[str]:
+    """The issue's bars, each with the numbers it was decided on."""
+    by = {(r["experiment"], r["controller"]): r["metrics"] for r in results}
+    lines = []
+    for experiment in ("sine-120", "sine-120-2.0N", "sine-120-3.0N"):
+        pid = by.get((experiment, "pid"))
+        for controller in ("gs", "ffb"):
+            other = by.get((experiment, controller))
+            if pid is None or other is None:
+                continue
+            ratio = other["rmse"] / pid["rmse"]
+            lines.append(f"- {experiment}: {controller} RMSE {other['rmse']:.4f} / PID {pid['rmse']:.4f} = "
+                         f"**{ratio:.2f}x** (bar <= 0.7x: {'met' if ratio <= 0.7 else 'missed'})")
+    gs = by.get(("incremental", "gs"))
+    if gs is not None:
+        done = [s for s in gs["settling_time_s"] if s is not None]
+        if done and len(done) == len(gs["settling_time_s"]):
+            spread = max(done) / max(min(done), 1e-3)
+            lines.append(f"- incremental: gs settling spread {spread:.2f}x "
+                         f"({', '.join(f'{s:.2f}' for s in gs['settling_time_s'])} s; bar <= 2x: "
+                         f"{'met' if spread <= 2.0 else 'missed'})")
+        else:
+            lines.append(f"- incremental: gs did not settle on every step ({gs['settling_time_s']}); bar missed")
+    for controller in CONTROLLERS:
+        down = by.get(("step-down", controller))
+        if down is None or not down.get("cooling_bound_s"):
+            continue
+        settle, bound = down["settling_time_s"][0], down["cooling_bound_s"][0]
+        if settle is None or bound is None:
+            lines.append(f"- step-down: {controller} settling {settle}, cooling bound {bound}: bar missed")
+            continue
+        ratio = settle / bound
+        lines.append(f"- step-down: {controller} settles in {settle:.1f} s = **{ratio:.3f}x** the cooling bound "
+                     f"{bound:.1f} s (bar <= 1.15x: {'met' if ratio <= 1.15 else 'missed'})")
+    overheats = sum(r["metrics"]["overheat_events"] for r in results)
+    lines.append(f"- overheat events over all {len(results)} runs: **{overheats}** (bar: 0)")
+    return lines
+
+
+def write_report(out: Path, results: list[dict], identification: dict | None, experiments: list[Experiment],
+                 controllers: list[str], seconds: float) -> Path:
+    lines = ["# Controller comparison on the virtual bench (thesis chapter 3, measured)", "",
+             f"Generated by `./tentacle demo` in {seconds:.0f} s. Every run went through the node graph "
+             "(mock_driver faster than real time in lockstep with the controller, recorder, reference "
+             "generator; preisach_server for ffb); every number below is recomputed from that run's bag.", ""]
+    if identification is not None:
+        lines += [f"Model: dual Preisach from FORC experiments at {', '.join(f'{x:g}' for x in identification['loads_n'])}"
+                  f" N ({identification['seconds']:.0f} s of experiments and identification) -> `model.json`.", ""]
+    lines += ["RMSE and max |e| are scored after each run's lead (the lead brings the plant from cold to the "
+              "first level); settling is the time to stay within 2 % of the new level; steady-state error is "
+              "the mean |e| over the last 20 % of each hold; compute time is the controller's wall time per "
+              "control step (control law + heating cap; ffb's model query runs in preisach_server).", ""]
+    lines += ["## The bars", ""] + bar_checks(results) + [""]
+    lines += ["## Summary (like Table 3.1, with numbers)", "",
+              "| controller | tuning parameters | RMSE step-up | RMSE incremental | RMSE sine 120 s | "
+              "RMSE sine 240 s | settling spread (incremental) | peak °C (all runs) | compute / step |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    by = {(r["experiment"], r["controller"]): r for r in results}
+    for controller in controllers:
+        runs = [r for r in results if r["controller"] == controller]
+        if not runs:
+            continue
+
+        def rmse(name: str) -> str:
+            r = by.get((name, controller))
+            return _fmt(r["metrics"]["rmse"]) if r else "–"
+
+        incremental = by.get(("incremental", controller))
+        spread = _settling_summary(incremental["metrics"]["settling_time_s"])[1] if incremental else "–"
+        peak = max((r["metrics"]["peak_temperature_c"] or -math.inf) for r in runs)
+        compute = [r["metrics"]["compute_time_us_median"] for r in runs if "compute_time_us_median" in r["metrics"]]
+        compute_text = f"{np.median(compute):.0f} µs" if compute else "–"
+        parameters = TUNING_PARAMETERS[controller]
+        lines.append(f"| {controller} | {len(parameters)} ({', '.join(parameters)}) | {rmse('step-up')} | "
+                     f"{rmse('incremental')} | {rmse('sine-120')} | {rmse('sine-240')} | {spread} | {peak:.1f} | "
+                     f"{compute_text} |")
+    lines.append("")
+    for experiment in experiments:
+        runs = [by[(experiment.name, c)] for c in controllers if (experiment.name, c) in by]
+        if not runs:
+            continue
+        lines += [f"## {experiment.title or experiment.name}", "",
+                  f"`{experiment.spec}` at {experiment.load_n:g} N"
+                  + (f", load profile `{experiment.load_profile}`" if experiment.load_profile else "") + ".", ""]
+        if experiment.load_profile:
+            lines += ["| controller | RMSE | load step | peak error | recovery (s) | peak °C |", "|---|---|---|---|---|---|"]
+            for r in runs:
+                m = r["metrics"]
+                for event in m.get("disturbance", []):
+                    lines.append(f"| {r['controller']} | {_fmt(m['rmse'])} | {event['load_from_n']:g} -> "
+                                 f"{event['load_to_n']:g} N at {event['time_s']:.0f} s | {_fmt(event['peak_error'])} | "
+                                 f"{_fmt(event['recovery_s'], 2)} | {_fmt(m['peak_temperature_c'], 1)} |")
+        else:
+            lines += ["| controller | RMSE | max abs e | settling mean [max] (s) | spread | overshoot max (%) | "
+                      "steady-state e | cooling bound (s) | peak °C | cap events | wall (s) |",
+                      "|---|---|---|---|---|---|---|---|---|---|---|"]
+            for r in runs:
+                m = r["metrics"]
+                settle, spread = _settling_summary(m["settling_time_s"])
+                overshoot = max(m["overshoot_pct"]) if m["overshoot_pct"] else None
+                steady = [x for x in m.get("steady_state_error", []) if x is not None]
+                bounds = [b for b in m.get("cooling_bound_s", []) if b is not None]
+                lines.append(f"| {r['controller']} | {_fmt(m['rmse'])} | {_fmt(m['max_abs_error'], 3)} | {settle} | "
+                             f"{spread} | {_fmt(overshoot, 1)} | {_fmt(float(np.mean(steady)) if steady else None)} | "
+                             f"{', '.join(f'{b:.1f}' for b in bounds) or '–'} | {_fmt(m['peak_temperature_c'], 1)} | "
+                             f"{m.get('cap_events', '–')} | {r['wall_s']:.0f} |")
+        plot = overlay_plot(out, experiment, controllers)
+        if plot:
+            lines += ["", f"![{experiment.name}]({plot})"]
+        lines.append("")
+    path = out / "report.md"
+    temporary = path.with_suffix(".md.partial")
+    temporary.write_text("\n".join(lines) + "\n")
+    os.replace(temporary, path)
+    (out / "summary.json").write_text(json.dumps({"identification": identification, "runs": results}, indent=2) + "\n")
+    return path
+
+
+def run_demo(out: Path, *, controllers: list[str], experiments: list[Experiment], model_file: Path | None,
+             rate_factor: float, params_file: Path | None, ambient_c: float | None, lockstep_wait_s: float) -> Path:
+    started = time.monotonic()
+    identification = None
+    if model_file is None and any(c != "pid" for c in controllers):
+        progress("identification", 0.0)
+        model_file, identification = identify_model(out, params_file, ambient_c)
+        progress("identification", 1.0)
+    results = run_all(out, controllers=controllers, experiments=experiments, model_file=model_file,
+                      rate_factor=rate_factor, params_file=params_file, ambient_c=ambient_c,
+                      lockstep_wait_s=lockstep_wait_s)
+    return write_report(out, results, identification, experiments, controllers, time.monotonic() - started)
