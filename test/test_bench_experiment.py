@@ -81,14 +81,70 @@ def test_a_bare_mcap_reads_like_its_bag_directory(experiment):
 
 
 def test_gain_scheduled_pid_through_the_graph(tmp_path):
-    import numpy as np
-    from tentacle_model.hysteresis import PreisachModel, forc_from_density
-    nodes = np.arange(25.0, 64.0 + 1e-9, 3.0)
-    forc = forc_from_density(nodes, lambda a, b: 0.0045 * np.exp(-((a - 44.0) ** 2 + (b - 34.0) ** 2) / 60.0))
-    model = tmp_path / "model.json"
-    PreisachModel.from_forc(nodes, nodes, forc, loads_n=[2.5], offset=0.9).save(model)
+    model = synthetic_model(tmp_path / "model.json")
     run = BenchRun("gs", parse_reference("steps:1.0:1.2:0.1", lead_s=15.0, hold_s=12.0), controller="gs",
                    rate_factor=10.0, model_file=model)
     metrics = run_bench(run, tmp_path / "gs", domain_id=int(os.environ["ROS_DOMAIN_ID"]))
     assert all(s is not None and s < 8.0 for s in metrics["settling_time_s"])
     assert metrics["cooling_bound_s"] == [None, None]
+
+
+def synthetic_model(path):
+    """A smooth single-surface model of the virtual bench's band (enough to steer by)."""
+    import numpy as np
+    from tentacle_model.hysteresis import PreisachModel, forc_from_density
+    nodes = np.arange(25.0, 64.0 + 1e-9, 3.0)
+    forc = forc_from_density(nodes, lambda a, b: 0.0045 * np.exp(-((a - 44.0) ** 2 + (b - 34.0) ** 2) / 60.0))
+    PreisachModel.from_forc(nodes, nodes, forc, loads_n=[2.5], offset=0.9).save(path)
+    return path
+
+
+def test_feedforward_feedback_cascade_through_the_graph(tmp_path):
+    """bench_ffb with preisach_server: the feedforward is in use, the loop settles, nothing overheats."""
+    import numpy as np
+    model = synthetic_model(tmp_path / "model.json")
+    run = BenchRun("ffb", parse_reference("steps:1.0:1.3:0.15", lead_s=15.0, hold_s=15.0), controller="ffb",
+                   rate_factor=10.0, model_file=model)
+    metrics = run_bench(run, tmp_path / "ffb", domain_id=int(os.environ["ROS_DOMAIN_ID"]))
+    assert all(s is not None and s < 12.0 for s in metrics["settling_time_s"]), metrics["settling_time_s"]
+    assert metrics["overheat_events"] == 0 and metrics["compute_time_us_median"] > 0.0
+    status = read_bag(tmp_path / "ffb" / "bag", ["/bench/controller_status"])["/bench/controller_status"]
+    feedforward = np.array([m.feedforward_c for m in status.messages])
+    assert {m.controller for m in status.messages} == {"ffb"}
+    assert np.isfinite(feedforward).mean() > 0.9  # the model answered nearly all the time
+    estimate = np.array([m.temperature_estimate_c for m in status.messages])
+    assert np.isfinite(estimate).all() and 15.0 < estimate.min() and estimate.max() < 70.0
+
+
+def test_ffb_without_its_model_service_falls_back_to_feedback_and_says_so(tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from graph_helpers import Probe, start_graph
+
+    from tentacle_bringup.bench_experiment import share_config
+    from tentacle_bringup.graph import NodeSpec
+
+    params = share_config("bench_ffb.yaml")
+    graph = start_graph(
+        tmp_path,
+        NodeSpec("tentacle_control", "bench_ffb", "bench_ffb", [params], {}),
+        NodeSpec("tentacle_control", "reference_generator", "reference_generator", [params],
+                 {"reference": "step:1.0:1.2", "lead_s": 1.0, "hold_s": 60.0}),
+        NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [params], {"wait_for_subscribers": 1}))
+    probe = Probe("ffb_probe")
+    warnings, strains = [], []
+    probe.node.create_subscription(
+        DiagnosticArray, "/diagnostics",
+        lambda m: warnings.extend(s.message for s in m.status
+                                  if s.name == "bench_ffb: cascade" and s.level == DiagnosticStatus.WARN), 10)
+    from tentacle_model.node_support import SENSOR_QOS
+    from tentacle_msgs.msg import Strain
+    probe.node.create_subscription(Strain, "/bench/strain", lambda m: strains.append(m.strain), SENSOR_QOS)
+    try:
+        assert probe.spin_until(lambda: any("feedback only" in w for w in warnings), 20.0), warnings
+        probe.spin_until(lambda: len(strains) > 40 * 12, 30.0)  # 12 s of real time under the fallback PID
+        graph.check()
+    finally:
+        probe.close()
+        graph.stop()
+    assert "not available" in " ".join(warnings)
+    assert max(strains) > 1.05  # the fallback PID heats toward the reference instead of hanging

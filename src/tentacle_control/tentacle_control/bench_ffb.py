@@ -162,7 +162,9 @@ class BenchFfb(BenchPid):
         self.cascade.offer_feedforward(response.temperature_c, self._pending_reference, strain)
 
     def check_service(self) -> None:
-        """Cancel a query that is overdue; without a good answer for service_timeout_s, feedback only."""
+        """Cancel a query that is overdue; without a good answer for service_timeout_s, feedback only.
+        Also queries on its own, so that a missing server (no model strain) is noticed."""
+        self.query()
         now_s = self.get_clock().now().nanoseconds * 1e-9
         if self._pending is not None and now_s - self._pending_since_s > self.service_timeout_s:
             self._pending.cancel()
