@@ -63,6 +63,8 @@ def test_metrics_recomputed_from_the_bag_agree_with_metrics_json(experiment):
     out, run, _ = experiment
     stored = json.loads((out / "metrics.json").read_text())
     assert stored.pop("cooling_bound_s") == [None]  # an upward step has no cooling bound
+    heating = stored.pop("heating_bound_s")  # but a heating one (full duty), which PID at 50 % cannot beat
+    assert heating[0] is not None and 0.0 < heating[0] < stored["settling_time_s"][0]
     assert bench_metrics(out / "bag", run.reference.duration_s, lead_s=run.reference.lead_s) == stored
 
 
@@ -86,7 +88,7 @@ def test_gain_scheduled_pid_through_the_graph(tmp_path):
                    rate_factor=10.0, model_file=model)
     metrics = run_bench(run, tmp_path / "gs", domain_id=int(os.environ["ROS_DOMAIN_ID"]))
     assert all(s is not None and s < 8.0 for s in metrics["settling_time_s"])
-    assert metrics["cooling_bound_s"] == [None, None]
+    assert metrics["cooling_bound_s"] == [None, None] and all(b is not None for b in metrics["heating_bound_s"])
 
 
 def synthetic_model(path):

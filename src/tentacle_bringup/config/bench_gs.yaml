@@ -15,6 +15,8 @@ bench_gs:
     slope_reference: 0.04
     gain_min: 0.3
     gain_max: 4.0
+    standby_margin_c: 2.0    # pre-heat below the heating onset while fully martensite (0 = off)
+    standby_gain: 0.1
     p: 6.0
     i: 1.0
     d: 0.5

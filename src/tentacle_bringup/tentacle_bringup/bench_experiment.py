@@ -161,7 +161,7 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> 
     series = bench_series(bag_dir)
     metrics = bench_metrics(bag_dir, run.reference.duration_s, run.overheat_c, series=series,
                             lead_s=run.reference.lead_s)
-    metrics["cooling_bound_s"] = cooling_bounds(series, run)
+    metrics["cooling_bound_s"], metrics["heating_bound_s"] = step_bounds(series, run)
     if load_reference is not None:
         metrics["disturbance"] = disturbance_metrics(series, load_reference)
     (partial / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
@@ -250,36 +250,38 @@ def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
     return result
 
 
-def cooling_bounds(s: dict[str, np.ndarray], run: BenchRun) -> list[float | None]:
-    """For each downward step: how long the plant needs at duty 0 to enter the target's band.
+def step_bounds(s: dict[str, np.ndarray], run: BenchRun) -> tuple[list[float | None], list[float | None]]:
+    """Physical limits of each step: (cooling, heating) bound lists, None where not applicable.
 
     The plant (same parameters) replays the applied duty of the bag up to the step, then
-    cools with the heater off until the strain is within 2 % above the target: the
-    physical limit a controller's settling time is compared with (None for upward steps).
+    runs with the heater off (a downward step) or at full duty (an upward step) until the
+    strain enters the target's 2 % band: no controller can settle faster than that.
     """
     from tentacle_control.metrics import SETTLING_BAND, reference_steps
-    from tentacle_model.bench import BenchPlant, load_bench_params
+    from tentacle_model.bench import BenchPlant
 
     params = load_bench_params(run.plant_params, load_n=run.load_n, ambient_c=run.ambient_c)
     period = 1.0 / params.sensors.sample_rate_hz
     duty_t, duty = s["duty_t"], s["duty"]
-    bounds: list[float | None] = []
+    cooling: list[float | None] = []
+    heating: list[float | None] = []
     for t_step, before, after in reference_steps(s["reference_t"], s["reference"]):
-        if after >= before:
-            bounds.append(None)
-            continue
         plant = BenchPlant(params)
         for value in duty[duty_t < t_step]:
             plant.set_duty(float(value))
             plant.advance(period)
-        plant.set_duty(0.0)
-        limit = after * (1.0 + SETTLING_BAND)
+        down = after < before
+        plant.set_duty(0.0 if down else 1.0)
+        outside = (lambda: plant.strain > after * (1.0 + SETTLING_BAND)) if down else \
+            (lambda: plant.strain < after * (1.0 - SETTLING_BAND))
         elapsed = 0.0
-        while plant.strain > limit and elapsed < 600.0:
+        while outside() and elapsed < 600.0:
             plant.advance(period)
             elapsed += period
-        bounds.append(elapsed if plant.strain <= limit else None)
-    return bounds
+        bound = None if outside() else elapsed
+        (cooling if down else heating).append(bound)
+        (heating if down else cooling).append(None)
+    return cooling, heating
 
 
 def plot_bench(s: dict[str, np.ndarray], png: Path, title: str) -> None:

@@ -34,7 +34,7 @@ CONTROLLERS = ("pid", "gs", "ffb")
 # Every parameter a user tunes (the thesis's Table 3.1 counts them as effort).
 TUNING_PARAMETERS = {
     "pid": ["p", "i", "d"],
-    "gs": ["p", "i", "d", "slope_reference", "gain_min", "gain_max"],
+    "gs": ["p", "i", "d", "slope_reference", "gain_min", "gain_max", "standby_margin_c", "standby_gain"],
     "ffb": ["strain_p", "strain_i", "temperature_p", "temperature_i", "feedback_window_c",
             "bias_time_constant_s", "preview_s"],
 }
@@ -53,10 +53,10 @@ class Experiment:
 
 EXPERIMENTS = (
     Experiment("step-up", "step:1.0:1.5", 30.0, 30.0, title="step-up 1.0 -> 1.5"),
-    Experiment("step-down", "step:1.5:1.0", 30.0, 90.0, title="step-down 1.5 -> 1.0"),
+    Experiment("step-down", "step:1.5:1.0", 30.0, 60.0, title="step-down 1.5 -> 1.0"),
     Experiment("incremental", "steps:0.9:1.5:0.1", 20.0, 25.0, title="incremental steps 0.9 -> 1.5"),
     Experiment("sine-120", "sine:1.25:0.25:120", 20.0, 240.0, title="sine 1/120 Hz"),
-    Experiment("sine-240", "sine:1.25:0.25:240", 20.0, 480.0, title="sine 1/240 Hz"),
+    Experiment("sine-240", "sine:1.25:0.25:240", 20.0, 240.0, title="sine 1/240 Hz (one period)"),
     Experiment("sine-120-2.0N", "sine:1.25:0.25:120", 20.0, 240.0, load_n=2.0, title="sine 1/120 Hz at 2.0 N"),
     Experiment("sine-120-3.0N", "sine:1.25:0.25:120", 20.0, 240.0, load_n=3.0, title="sine 1/120 Hz at 3.0 N"),
     Experiment("disturbance", "levels:1.25:1.25:1.25", 20.0, 60.0, load_profile="levels:2.5:3.0:2.5",
@@ -64,19 +64,26 @@ EXPERIMENTS = (
 )
 
 
-def identify_model(out: Path, params_file: Path | None, ambient_c: float | None) -> tuple[Path, dict]:
-    """FORC bags at every identification load, then the dual model -> out/model.json."""
-    from .identification import identify
+def _forc_bag(bag: Path, params_file: Path | None, load: float, ambient_c: float | None) -> str:
     from .identification_experiments import run_experiment
 
-    bags = []
+    if bag.exists():
+        shutil.rmtree(bag)
+    run_experiment("forc", load_bench_params(params_file, load_n=load, ambient_c=ambient_c), bag)
+    return str(bag)
+
+
+def identify_model(out: Path, params_file: Path | None, ambient_c: float | None) -> tuple[Path, dict]:
+    """FORC bags at every identification load (two at a time), then the dual model -> out/model.json."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from .identification import identify
+
     started = time.monotonic()
-    for load in IDENTIFICATION_LOADS:
-        bag = out / f"forc_{load:g}N"
-        if bag.exists():
-            shutil.rmtree(bag)
-        run_experiment("forc", load_bench_params(params_file, load_n=load, ambient_c=ambient_c), bag)
-        bags.append(str(bag))
+    with ProcessPoolExecutor(max_workers=max(1, min(2, os.cpu_count() or 1))) as pool:
+        jobs = [pool.submit(_forc_bag, out / f"forc_{load:g}N", params_file, load, ambient_c)
+                for load in IDENTIFICATION_LOADS]
+        bags = [job.result() for job in jobs]
     model = identify(bags, "dual")
     path = out / "model.json"
     model.save(path)
@@ -183,6 +190,11 @@ def bar_checks(results: list[dict]) -> list[str]:
             lines.append(f"- incremental: gs settling spread {spread:.2f}x "
                          f"({', '.join(f'{s:.2f}' for s in gs['settling_time_s'])} s; bar <= 2x: "
                          f"{'met' if spread <= 2.0 else 'missed'})")
+            heating = gs.get("heating_bound_s") or []
+            if heating and heating[0] is not None:
+                lines.append(f"  - its first step leaves saturated martensite: at full duty the plant needs "
+                             f"{heating[0]:.2f} s to reach the band from where gs held it (the heating bound; gs "
+                             f"takes {gs['settling_time_s'][0] / heating[0]:.2f}x that)")
         else:
             lines.append(f"- incremental: gs did not settle on every step ({gs['settling_time_s']}); bar missed")
     for controller in CONTROLLERS:
@@ -256,17 +268,19 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
                                  f"{_fmt(event['recovery_s'], 2)} | {_fmt(m['peak_temperature_c'], 1)} |")
         else:
             lines += ["| controller | RMSE | max abs e | settling mean [max] (s) | spread | overshoot max (%) | "
-                      "steady-state e | cooling bound (s) | peak °C | cap events | wall (s) |",
-                      "|---|---|---|---|---|---|---|---|---|---|---|"]
+                      "steady-state e | cooling bound (s) | heating bound (s) | peak °C | cap events | wall (s) |",
+                      "|---|---|---|---|---|---|---|---|---|---|---|---|"]
             for r in runs:
                 m = r["metrics"]
                 settle, spread = _settling_summary(m["settling_time_s"])
                 overshoot = max(m["overshoot_pct"]) if m["overshoot_pct"] else None
                 steady = [x for x in m.get("steady_state_error", []) if x is not None]
                 bounds = [b for b in m.get("cooling_bound_s", []) if b is not None]
+                heating = [b for b in m.get("heating_bound_s", []) if b is not None]
                 lines.append(f"| {r['controller']} | {_fmt(m['rmse'])} | {_fmt(m['max_abs_error'], 3)} | {settle} | "
                              f"{spread} | {_fmt(overshoot, 1)} | {_fmt(float(np.mean(steady)) if steady else None)} | "
-                             f"{', '.join(f'{b:.1f}' for b in bounds) or '–'} | {_fmt(m['peak_temperature_c'], 1)} | "
+                             f"{', '.join(f'{b:.1f}' for b in bounds) or '–'} | "
+                             f"{', '.join(f'{b:.2f}' for b in heating) or '–'} | {_fmt(m['peak_temperature_c'], 1)} | "
                              f"{m.get('cap_events', '–')} | {r['wall_s']:.0f} |")
         plot = overlay_plot(out, experiment, controllers)
         if plot:

@@ -34,7 +34,12 @@ class BenchGs(BenchPid):
         except ModelError as error:
             raise ValueError(str(error)) from None
         load = load_n if math.isfinite(load_n) else next((x for x in model.loads_n if math.isfinite(x)), None)
-        self.controller = GainScheduledPid(self.pid, model, schedule, load)
+        standby_margin_c = ns.declare(self, "standby_margin_c", 2.0,
+                                      "pre-heat to this far below the model's heating onset while the wire is "
+                                      "fully martensite, K (0 = off)", read_only=True, low=0.0, high=30.0)
+        standby_gain = ns.declare(self, "standby_gain", 0.1, "pre-heating duty per K below the standby "
+                                  "temperature (thermal observer's estimate)", read_only=True, low=0.0, high=10.0)
+        self.controller = GainScheduledPid(self.pid, model, schedule, load, standby_margin_c, standby_gain)
 
     STATUS_NAME = "gs"
 
@@ -43,6 +48,9 @@ class BenchGs(BenchPid):
 
     def status_extras(self) -> tuple[float, float, float]:
         return math.nan, math.nan, self.controller.factor
+
+    def duty_floor(self) -> float:
+        return self.controller.standby_duty(self.observer.estimate_c)
 
 
 def main(args: list[str] | None = None) -> int:

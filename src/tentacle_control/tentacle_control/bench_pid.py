@@ -219,7 +219,8 @@ class BenchPid(Node):
         strain_rate = (msg.strain - self.last_strain) / dt
         self.last_stamp_s, self.last_strain = stamp_s, msg.strain
         started = time.perf_counter()
-        requested = self.controller.compute(self.reference - msg.strain, dt, error_dot=-strain_rate)
+        requested = max(self.controller.compute(self.reference - msg.strain, dt, error_dot=-strain_rate),
+                        self.duty_floor())
         duty = self.limit_duty(requested)
         compute_time_s = time.perf_counter() - started
         self.publish(duty, msg.header.stamp)
@@ -238,6 +239,10 @@ class BenchPid(Node):
     def status_extras(self) -> tuple[float, float, float]:
         """(feedforward_c, setpoint_c, gain_factor) of this controller; NaN where it has none."""
         return math.nan, math.nan, math.nan
+
+    def duty_floor(self) -> float:
+        """A duty the controller holds at least (bench_gs's pre-heating); 0 here."""
+        return 0.0
 
     def publish(self, duty: float, stamp) -> None:
         out = DutyCycle()

@@ -33,10 +33,15 @@ class Schedule:
 class GainScheduledPid:
     """``Pid`` with the scheduled error; ``observe_temperature`` keeps the model's state."""
 
-    def __init__(self, pid: Pid, model: PreisachModel, schedule: Schedule, load_n: float | None = None):
+    def __init__(self, pid: Pid, model: PreisachModel, schedule: Schedule, load_n: float | None = None,
+                 standby_margin_c: float = 0.0, standby_gain: float = 0.1):
         schedule.validate()
+        if standby_margin_c < 0.0 or standby_gain < 0.0:
+            raise ValueError("standby_margin_c and standby_gain must be >= 0")
         self.pid, self.model, self.schedule, self.load_n = pid, model, schedule, load_n
         self.factor = 1.0
+        self.standby_margin_c, self.standby_gain = standby_margin_c, standby_gain
+        self._onset_c: float | None = None
 
     def observe_temperature(self, temperature_c: float) -> None:
         if math.isfinite(temperature_c):
@@ -49,6 +54,24 @@ class GainScheduledPid:
 
     def reset(self) -> None:
         self.pid.reset()
+
+    ONSET_STRAIN = 0.01  # what counts as the strain starting to move off cold saturation
+
+    def standby_duty(self, temperature_c: float) -> float:
+        """Pre-heating while the model says the wire is fully martensite: a P loop holds the
+        temperature ``standby_margin_c`` below where heating starts to move the strain, so that
+        the next upward step does not first spend a second warming the wire from ambient.
+        0 when off, when the material has left cold saturation, or without a temperature."""
+        if self.standby_margin_c <= 0.0 or not math.isfinite(temperature_c):
+            return 0.0
+        cold = self.model.saturation_strains(self.load_n)[0]
+        strain = self.model.strain(self.load_n)
+        if strain > cold + self.ONSET_STRAIN:
+            self._onset_c = None
+            return 0.0
+        if self._onset_c is None:  # the state is frozen while saturated: once per visit
+            self._onset_c = self.model.inverse_detail(strain + self.ONSET_STRAIN, self.load_n).temperature_c
+        return min(max(self.standby_gain * (self._onset_c - self.standby_margin_c - temperature_c), 0.0), 1.0)
 
     def compute(self, error: float, dt: float, error_dot: float | None = None) -> float:
         if math.isfinite(error):

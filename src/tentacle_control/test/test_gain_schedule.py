@@ -41,3 +41,23 @@ def test_invalid_schedule_is_refused():
         Schedule(0.0).validate()
     with pytest.raises(ValueError):
         Schedule(0.02, gain_min=2.0, gain_max=1.0).validate()
+
+
+def test_standby_preheats_only_while_the_wire_is_fully_martensite():
+    model = PreisachModel.from_forc(NODES, NODES, FORC, offset=0.9)
+    gs = GainScheduledPid(Pid(1.0, 0.0, 0.0), model, Schedule(0.02), standby_margin_c=2.0, standby_gain=0.1)
+    gs.observe_temperature(22.0)
+    onset = model.inverse_detail(model.strain() + gs.ONSET_STRAIN).temperature_c
+    assert 25.0 < onset < 50.0
+    # Cold and fully martensite: heat toward onset - margin, proportionally, never past it.
+    assert gs.standby_duty(22.0) == pytest.approx(min(0.1 * (onset - 2.0 - 22.0), 1.0))
+    assert gs.standby_duty(onset - 1.0) == 0.0
+    # Transformed (heated into the loop): no pre-heating, the PID alone decides.
+    for t in np.linspace(22.0, 50.0, 30):
+        gs.observe_temperature(t)
+    gs.observe_temperature(40.0)
+    assert gs.standby_duty(30.0) == 0.0
+    off = GainScheduledPid(Pid(1.0, 0.0, 0.0), PreisachModel.from_forc(NODES, NODES, FORC, offset=0.9),
+                           Schedule(0.02))
+    off.observe_temperature(22.0)
+    assert off.standby_duty(22.0) == 0.0
