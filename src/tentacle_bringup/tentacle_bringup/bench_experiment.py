@@ -229,8 +229,8 @@ def bench_series(bag_dir: Path) -> dict[str, np.ndarray]:
 
 def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
                   series: dict[str, np.ndarray] | None = None, lead_s: float = 0.0) -> dict:
-    """Foundation metrics of a bench run, computed from its bag over the reference's span;
-    rmse and max_abs_error from ``lead_s`` after the first reference on.
+    """Foundation metrics of a bench run, computed from its bag over the reference's span,
+    plus rmse / max_abs_error from ``lead_s`` after the first reference on.
 
     ``series``: the bag's ``bench_series`` when the caller has already read it.
     """
@@ -241,7 +241,7 @@ def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
     metrics = tracking_metrics(s["strain_t"][window], s["strain"][window], s["reference_t"], s["reference"],
                                temperature_t=s["temperature_t"][t_window],
                                temperature_c=s["temperature"][t_window], overheat_c=overheat_c,
-                               score_from=t0 + lead_s)
+                               lead_end=t0 + lead_s)
     result = metrics.to_json()
     result["strain_samples"] = int(window.sum())
     if "compute_time_s" in s:

@@ -65,10 +65,11 @@ def command_demo(args: argparse.Namespace) -> int:
                       params_file=Path(args.params) if args.params else None, ambient_c=args.ambient,
                       lockstep_wait_s=0.0 if args.free_running else 0.05)
     summary = json.loads((out / "summary.json").read_text())
-    for run in summary["runs"]:
+    for run in summary["experiments"]:
         m = run["metrics"]
         settle = ", ".join("-" if x is None else f"{x:.1f}" for x in m["settling_time_s"]) or "-"
-        print(f"  {run['experiment']:<14} {run['controller']:<4} rmse {m['rmse']:.4f}  settling [s] {settle}  "
+        print(f"  {run['name']:<14} {run['controller']:<4} rmse {m['rmse']:.4f} (after the lead "
+              f"{m['rmse_after_lead']:.4f})  settling [s] {settle}  "
               f"peak {m['peak_temperature_c']:.1f} degC  overheat events {m['overheat_events']}", file=sys.stderr)
     print(f"done in {time.monotonic() - started:.0f} s: {report} (tables, bars, plots), summary.json, "
           "one folder per run (bag/, metrics.json, plot)", file=sys.stderr)

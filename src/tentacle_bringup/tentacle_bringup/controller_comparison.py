@@ -31,6 +31,7 @@ from .graph import progress
 
 IDENTIFICATION_LOADS = (2.0, 2.5, 3.0)
 CONTROLLERS = ("pid", "gs", "ffb")
+SCORE = "rmse_after_lead"  # the comparison's RMSE: tracking, not the warm-up from cold (see metrics)
 # Every parameter a user tunes (the thesis's Table 3.1 counts them as effort).
 TUNING_PARAMETERS = {
     "pid": ["p", "i", "d"],
@@ -104,8 +105,10 @@ def run_all(out: Path, *, controllers: list[str], experiments: list[Experiment],
                            lockstep_wait_s=lockstep_wait_s, load_profile=experiment.load_profile)
             started = time.monotonic()
             metrics = run_bench(run, out / experiment.name / controller)
-            results.append({"experiment": experiment.name, "controller": controller, "spec": experiment.spec,
-                            "load_n": experiment.load_n, "load_profile": experiment.load_profile,
+            # The foundation's summary entry (name, dir, controller, reference, load_n, metrics) + more.
+            results.append({"name": experiment.name, "dir": f"{experiment.name}/{controller}",
+                            "controller": controller, "reference": experiment.spec, "load_n": experiment.load_n,
+                            "load_profile": experiment.load_profile,
                             "wall_s": round(time.monotonic() - started, 1), "metrics": metrics})
     return results
 
@@ -171,7 +174,7 @@ def overlay_plot(out: Path, experiment: Experiment, controllers: list[str]) -> s
 
 def bar_checks(results: list[dict]) -> list[str]:
     """The issue's bars, each with the numbers it was decided on."""
-    by = {(r["experiment"], r["controller"]): r["metrics"] for r in results}
+    by = {(r["name"], r["controller"]): r["metrics"] for r in results}
     lines = []
     for experiment in ("sine-120", "sine-120-2.0N", "sine-120-3.0N"):
         pid = by.get((experiment, "pid"))
@@ -179,9 +182,11 @@ def bar_checks(results: list[dict]) -> list[str]:
             other = by.get((experiment, controller))
             if pid is None or other is None:
                 continue
-            ratio = other["rmse"] / pid["rmse"]
-            lines.append(f"- {experiment}: {controller} RMSE {other['rmse']:.4f} / PID {pid['rmse']:.4f} = "
-                         f"**{ratio:.2f}x** (bar <= 0.7x: {'met' if ratio <= 0.7 else 'missed'})")
+            ratio = other[SCORE] / pid[SCORE]
+            whole = other["rmse"] / pid["rmse"]
+            lines.append(f"- {experiment}: {controller} RMSE {other[SCORE]:.4f} / PID {pid[SCORE]:.4f} = "
+                         f"**{ratio:.2f}x** (bar <= 0.7x: {'met' if ratio <= 0.7 else 'missed'}; over the whole run "
+                         f"with the warm-up: {other['rmse']:.4f} / {pid['rmse']:.4f} = {whole:.2f}x)")
     gs = by.get(("incremental", "gs"))
     if gs is not None:
         done = [s for s in gs["settling_time_s"] if s is not None]
@@ -220,18 +225,22 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
              "(mock_driver faster than real time in lockstep with the controller, recorder, reference "
              "generator; preisach_server for ffb); every number below is recomputed from that run's bag.", ""]
     if identification is not None:
-        lines += [f"Model: dual Preisach from FORC experiments at {', '.join(f'{x:g}' for x in identification['loads_n'])}"
+        loads = ", ".join(f"{x:g}" for x in identification["loads_n"])
+        lines += [f"Model: dual Preisach from FORC experiments at {loads}"
                   f" N ({identification['seconds']:.0f} s of experiments and identification) -> `model.json`.", ""]
     lines += ["RMSE and max |e| are scored after each run's lead (the lead brings the plant from cold to the "
-              "first level); settling is the time to stay within 2 % of the new level; steady-state error is "
-              "the mean |e| over the last 20 % of each hold; compute time is the controller's wall time per "
-              "control step (control law + heating cap; ffb's model query runs in preisach_server).", ""]
+              "first level; metrics.json has the whole-run `rmse` too); settling is the time to stay within 2 % "
+              "of the new level; steady-state error is the mean |e| over the last 20 % of each hold; the cooling "
+              "and heating bounds are how fast the plant itself gets there at duty 0 or 100 %; compute time is "
+              "the controller's wall time per control step (control law + heating cap; ffb's model query runs "
+              "in preisach_server).", ""]
     lines += ["## The bars", ""] + bar_checks(results) + [""]
     lines += ["## Summary (like Table 3.1, with numbers)", "",
+              "RMSE after the lead, at 2.5 N.", "",
               "| controller | tuning parameters | RMSE step-up | RMSE incremental | RMSE sine 120 s | "
               "RMSE sine 240 s | settling spread (incremental) | peak °C (all runs) | compute / step |",
               "|---|---|---|---|---|---|---|---|---|"]
-    by = {(r["experiment"], r["controller"]): r for r in results}
+    by = {(r["name"], r["controller"]): r for r in results}
     for controller in controllers:
         runs = [r for r in results if r["controller"] == controller]
         if not runs:
@@ -239,7 +248,7 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
 
         def rmse(name: str) -> str:
             r = by.get((name, controller))
-            return _fmt(r["metrics"]["rmse"]) if r else "–"
+            return _fmt(r["metrics"][SCORE]) if r else "–"
 
         incremental = by.get(("incremental", controller))
         spread = _settling_summary(incremental["metrics"]["settling_time_s"])[1] if incremental else "–"
@@ -259,15 +268,17 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
                   f"`{experiment.spec}` at {experiment.load_n:g} N"
                   + (f", load profile `{experiment.load_profile}`" if experiment.load_profile else "") + ".", ""]
         if experiment.load_profile:
-            lines += ["| controller | RMSE | load step | peak error | recovery (s) | peak °C |", "|---|---|---|---|---|---|"]
+            lines += ["| controller | RMSE after lead | load step | peak error | recovery (s) | peak °C |",
+                      "|---|---|---|---|---|---|"]
             for r in runs:
                 m = r["metrics"]
                 for event in m.get("disturbance", []):
-                    lines.append(f"| {r['controller']} | {_fmt(m['rmse'])} | {event['load_from_n']:g} -> "
+                    lines.append(f"| {r['controller']} | {_fmt(m[SCORE])} | {event['load_from_n']:g} -> "
                                  f"{event['load_to_n']:g} N at {event['time_s']:.0f} s | {_fmt(event['peak_error'])} | "
                                  f"{_fmt(event['recovery_s'], 2)} | {_fmt(m['peak_temperature_c'], 1)} |")
         else:
-            lines += ["| controller | RMSE | max abs e | settling mean [max] (s) | spread | overshoot max (%) | "
+            lines += ["| controller | RMSE after lead [whole run] | max abs e after lead | settling mean [max] (s) | "
+                      "spread | overshoot max (%) | "
                       "steady-state e | cooling bound (s) | heating bound (s) | peak °C | cap events | wall (s) |",
                       "|---|---|---|---|---|---|---|---|---|---|---|---|"]
             for r in runs:
@@ -277,10 +288,12 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
                 steady = [x for x in m.get("steady_state_error", []) if x is not None]
                 bounds = [b for b in m.get("cooling_bound_s", []) if b is not None]
                 heating = [b for b in m.get("heating_bound_s", []) if b is not None]
-                lines.append(f"| {r['controller']} | {_fmt(m['rmse'])} | {_fmt(m['max_abs_error'], 3)} | {settle} | "
+                lines.append(f"| {r['controller']} | {_fmt(m[SCORE])} [{_fmt(m['rmse'])}] | "
+                             f"{_fmt(m['max_abs_error_after_lead'], 3)} | {settle} | "
                              f"{spread} | {_fmt(overshoot, 1)} | {_fmt(float(np.mean(steady)) if steady else None)} | "
                              f"{', '.join(f'{b:.1f}' for b in bounds) or '–'} | "
-                             f"{', '.join(f'{b:.2f}' for b in heating) or '–'} | {_fmt(m['peak_temperature_c'], 1)} | "
+                             f"{', '.join(f'{b:.2f}' for b in heating) or '–'} | "
+                             f"{_fmt(m['peak_temperature_c'], 1)} | "
                              f"{m.get('cap_events', '–')} | {r['wall_s']:.0f} |")
         plot = overlay_plot(out, experiment, controllers)
         if plot:
@@ -290,7 +303,8 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
     temporary = path.with_suffix(".md.partial")
     temporary.write_text("\n".join(lines) + "\n")
     os.replace(temporary, path)
-    (out / "summary.json").write_text(json.dumps({"identification": identification, "runs": results}, indent=2) + "\n")
+    summary = {"experiments": results, "identification": identification}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return path
 
 

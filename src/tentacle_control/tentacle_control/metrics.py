@@ -27,6 +27,10 @@ class TrackingMetrics:
     peak_temperature_c: float | None
     overheat_events: int
     steady_state_error: list[float | None] = field(default_factory=list)  # per step: mean |e| over its last 20 %
+    # The same two errors after the run's lead (which brings the plant from cold to the first
+    # level): what compares controllers on tracking rather than on warming up.
+    rmse_after_lead: float | None = None
+    max_abs_error_after_lead: float | None = None
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -89,11 +93,11 @@ def tracking_metrics(sample_t: np.ndarray, measured: np.ndarray, reference_t: np
                      reference: np.ndarray, *, temperature_t: np.ndarray | None = None,
                      temperature_c: np.ndarray | None = None,
                      overheat_c: float = 80.0, band: float = SETTLING_BAND,
-                     score_from: float = -math.inf) -> TrackingMetrics:
+                     lead_end: float | None = None) -> TrackingMetrics:
     """All metrics of one run; times in s (any common origin), arrays sorted by time.
 
-    rmse and max_abs_error count the samples from ``score_from`` on (a run's lead, which
-    brings the plant from cold to the first level, is not tracking).
+    rmse and max_abs_error count every sample after the first reference; the ``_after_lead``
+    pair only those from ``lead_end`` on (None without one).
     """
     sample_t = np.asarray(sample_t, dtype=float)
     measured = np.asarray(measured, dtype=float)
@@ -140,16 +144,16 @@ def tracking_metrics(sample_t: np.ndarray, measured: np.ndarray, reference_t: np
         temperature_c = np.asarray(temperature_c, dtype=float)
         peak = float(np.nanmax(temperature_c))
         events = count_excursions(temperature_c, overheat_c)
-    scored = error[t >= score_from]
-    if scored.size == 0:
-        raise ValueError(f"tracking_metrics: no sample after score_from = {score_from}")
+    after = error[t >= lead_end] if lead_end is not None else np.array([])
     return TrackingMetrics(
-        rmse=float(np.sqrt(np.mean(scored**2))),
-        max_abs_error=float(np.max(np.abs(scored))),
+        rmse=float(np.sqrt(np.mean(error**2))),
+        max_abs_error=float(np.max(np.abs(error))),
         settling_time_s=settling,
         overshoot_pct=overshoot,
         duration_s=float(sample_t[-1] - sample_t[0]),
         peak_temperature_c=peak,
         overheat_events=events,
         steady_state_error=steady,
+        rmse_after_lead=float(np.sqrt(np.mean(after**2))) if after.size else None,
+        max_abs_error_after_lead=float(np.max(np.abs(after))) if after.size else None,
     )

@@ -1,0 +1,40 @@
+"""report.md and summary.json of the chapter-3 demo, from given run results (no graph here)."""
+
+import json
+
+from tentacle_bringup.controller_comparison import EXPERIMENTS, write_report
+
+
+def metrics(rmse, settling=(), cooling=(), heating=(), after=None):
+    return {"rmse": rmse, "rmse_after_lead": rmse if after is None else after, "max_abs_error": 0.1,
+            "max_abs_error_after_lead": 0.05, "settling_time_s": list(settling), "overshoot_pct": [1.0] * len(settling),
+            "duration_s": 100.0, "peak_temperature_c": 48.0, "overheat_events": 0,
+            "steady_state_error": [0.001] * len(settling), "cooling_bound_s": list(cooling),
+            "heating_bound_s": list(heating), "compute_time_us_median": 12.0, "cap_events": 0}
+
+
+def run(name, controller, m):
+    spec = next(e.spec for e in EXPERIMENTS if e.name == name)
+    return {"name": name, "dir": f"{name}/{controller}", "controller": controller, "reference": spec,
+            "load_n": 2.5, "load_profile": None, "wall_s": 10.0, "metrics": m}
+
+
+def test_report_checks_the_bars_with_their_numbers(tmp_path):
+    results = [
+        run("sine-120", "pid", metrics(0.03, after=0.0080)),
+        run("sine-120", "gs", metrics(0.02, after=0.0040)),
+        run("sine-120", "ffb", metrics(0.02, after=0.0064)),
+        run("incremental", "gs", metrics(0.01, settling=[0.5, 0.3, 0.4], heating=[0.4, 0.1, 0.1])),
+        run("step-down", "pid", metrics(0.2, settling=[36.0], cooling=[30.0])),
+    ]
+    path = write_report(tmp_path, results, None, list(EXPERIMENTS), ["pid", "gs", "ffb"], 12.0)
+    text = path.read_text()
+    assert "gs RMSE 0.0040 / PID 0.0080 = **0.50x** (bar <= 0.7x: met" in text
+    assert "ffb RMSE 0.0064 / PID 0.0080 = **0.80x** (bar <= 0.7x: missed" in text
+    assert "gs settling spread 1.67x" in text and "bar <= 2x: met" in text
+    assert "36.0 s = **1.200x** the cooling bound 30.0 s (bar <= 1.15x: missed)" in text
+    assert "overheat events over all 5 runs: **0**" in text
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    entry = summary["experiments"][0]
+    assert {"name", "dir", "controller", "reference", "load_n", "metrics"} <= set(entry)
+    assert entry["reference"] == "sine:1.25:0.25:120" and entry["dir"] == "sine-120/pid"
