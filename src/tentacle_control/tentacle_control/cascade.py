@@ -4,9 +4,11 @@ T_sp = T_ff + T_fb: the inverse hysteresis model gives T_ff when the strain refe
 changes; a PID on the strain error gives T_fb; a PI on the temperature error gives the
 duty (Appendix C). The thesis's problems and what this class does about them:
 
-- windup (the undershoot of fig. 3.14a): both loops use ``Pid``'s anti-windup, and the
+- windup (the undershoot of fig. 3.14a): both loops use ``Pid``'s anti-windup; the
   strain PID is idle (no integration) until the temperature is within
-  ``feedback_window_c`` of T_ff after a reference jump;
+  ``feedback_window_c`` of T_ff after a reference jump, and holds T_fb while the heater is
+  saturated the way the strain error pushes (duty 0 and still too long: cooling is the
+  limit, so integrating would only wind up);
 - the model contradicting the feedback after a minor loop (fig. 3.17): with
   ``conditional_update`` a T_ff that points the wrong way (reference above the strain
   but T_ff below the temperature, or the reverse) is not taken;
@@ -66,6 +68,7 @@ class FfFbCascade:
         self.bias = 0.0  # measured - modelled strain, low-passed
         self._bias_started = False
         self.rejected_updates = 0
+        self.duty = 0.0  # the last output, for the cascade's anti-windup
 
     # --- inputs -------------------------------------------------------------------------
     def observe_temperature(self, temperature_c: float) -> None:
@@ -132,10 +135,14 @@ class FfFbCascade:
             return self.fallback.compute(strain_error, dt, error_dot=error_dot)
         if not self.feedback_active and abs(self.temperature_c - self.feedforward_c) <= self.config.feedback_window_c:
             self.feedback_active = True
-        if self.feedback_active:
+        pi = self.temperature_pi.gains
+        heater_saturated = (strain_error < 0.0 and self.duty <= pi.u_clamp_min) or \
+            (strain_error > 0.0 and self.duty >= pi.u_clamp_max)
+        if self.feedback_active and not heater_saturated:
             self.feedback_c = self.strain_pid.compute(strain_error, dt, error_dot=error_dot)
         self.setpoint_c = self.feedforward_c + self.feedback_c
-        return self.temperature_pi.compute(self.setpoint_c - self.temperature_c, dt)
+        self.duty = self.temperature_pi.compute(self.setpoint_c - self.temperature_c, dt)
+        return self.duty
 
     def reset(self) -> None:
         for pid in (self.strain_pid, self.temperature_pi, self.fallback):
