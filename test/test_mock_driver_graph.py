@@ -84,3 +84,24 @@ def test_sim_time_runs_at_the_rate_factor(driver):
     assert 6.0 < ratio < 12.0
     steps = [b - a for a, b in zip(stamps, stamps[1:])]
     assert min(steps) == pytest.approx(0.025, abs=1e-6)  # 40 Hz device stamps
+
+
+def test_motor_load_follows_the_torque_topic(tmp_path):
+    """load_mode motor: a higher ODrive torque pulls the cold spring longer (lower strain)."""
+    from std_msgs.msg import Float64
+    graph = start_graph(tmp_path, NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [],
+                                           {"rate_factor": 10.0, "load_mode": "motor"}))
+    probe = Probe("motor_probe")
+    strains = []
+    probe.node.create_subscription(Strain, ns.BENCH_STRAIN, lambda m: strains.append(m.strain), ns.SENSOR_QOS)
+    torque = probe.node.create_publisher(Float64, ns.BENCH_LOAD_TORQUE, ns.COMMAND_QOS)
+    try:
+        assert probe.spin_until(lambda: len(strains) > 40, 15.0)
+        light = strains[-1]
+        # 3.5 N on the 20 mm spool (the shipped bench.yaml), held for 2 s of sim time.
+        probe.spin_until(lambda: (torque.publish(Float64(data=3.5 * 0.02)), False)[1], 2.0)
+        heavy = strains[-1]
+    finally:
+        probe.close()
+        assert graph.stop() == []
+    assert heavy < light - 0.02, (light, heavy)
