@@ -100,7 +100,7 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> 
     # jitter does not zero the heater, while a dead controller is still caught.
     # The driver starts last and waits for the recorder and the controller to match its
     # strain publisher, so that the bag and the loop have the run from its first sample.
-    driver_params = {"rate_factor": run.rate_factor, "load_n": run.load_n, "start_delay_s": 2.0,
+    driver_params = {"rate_factor": run.rate_factor, "load_n": run.load_n, "start_delay_s": 1.0,
                      "wait_for_subscribers": 2,
                      "overheat_c": run.overheat_c,
                      "command_timeout_s": min(60.0, 0.5 * max(1.0, run.rate_factor / 5.0)),

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
@@ -78,6 +80,11 @@ def load_data(bag: Path, load_n: float | None, extra: list[str] = ()) -> tuple[L
     return data, {"series": series, "info": info}
 
 
+def _series_of(bag: Path, load_n: float | None) -> LoadData:
+    """load_data without the raw series (what a worker process sends back)."""
+    return load_data(bag, load_n)[0]
+
+
 def identify(paths: list[str], method: str = DEFAULT_METHOD, *, load_n: float | None = None,
              grid_step_c: float = 3.0, beta0_c: float = 25.0, alpha0_c: float = 64.0,
              interpolation: str | None = None) -> PreisachModel:
@@ -86,11 +93,12 @@ def identify(paths: list[str], method: str = DEFAULT_METHOD, *, load_n: float | 
         raise IdentificationError(f"unknown method '{method}' (known: {', '.join(METHODS)})")
     bags = find_bags(paths)
     by_load: dict[float, list[LoadData]] = {}
-    for k, bag in enumerate(bags):
-        progress("reading bags", k / len(bags))
-        data, _ = load_data(bag, load_n)
-        by_load.setdefault(data.load_n, []).append(data)
-    progress("reading bags", 1.0)
+    progress("reading bags", 0.0)
+    # Deserialising is most of the time (about 13 s for a 2-hour FORC bag): two at a time.
+    with ProcessPoolExecutor(max_workers=max(1, min(2, len(bags), os.cpu_count() or 1))) as pool:
+        for k, data in enumerate(pool.map(_series_of, bags, [load_n] * len(bags))):
+            by_load.setdefault(data.load_n, []).append(data)
+            progress("reading bags", (k + 1) / len(bags))
     if not alpha0_c - beta0_c >= 3 * grid_step_c:
         raise IdentificationError(f"grid {beta0_c:g}..{alpha0_c:g} degC is too narrow for {grid_step_c:g} K steps")
     steps = max(3, int(round((alpha0_c - beta0_c) / grid_step_c)))
