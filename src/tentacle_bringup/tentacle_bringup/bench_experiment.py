@@ -9,6 +9,7 @@ to ``<dir>`` only when complete.
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import shutil
@@ -17,16 +18,18 @@ from pathlib import Path
 
 import numpy as np
 
-from tentacle_control.metrics import held_reference, recovery_metrics, tracking_metrics
+from tentacle_control.metrics import (SETTLING_BAND, held_reference, recovery_metrics, reference_steps,
+                                      tracking_metrics)
 from tentacle_control.references import Reference, parse_reference
-from tentacle_model.bench import load_bench_params
+from tentacle_model import node_support as ns
+from tentacle_model.bench import BenchPlant, load_bench_params
 
 from .bags import read_bag
 from .graph import Graph, GraphError, NodeSpec, free_domain_id, progress
 from .sim_clock import SimClock
 
 REQUIRED_TOPICS = ["/bench/strain", "/bench/temperature", "/bench/strain_reference", "/duty_cycle"]
-STATUS_TOPIC = "/bench/controller_status"
+STATUS_TOPIC = ns.BENCH_CONTROLLER_STATUS
 OPTIONAL_TOPICS = ["/duty_cycle/applied", STATUS_TOPIC]
 
 
@@ -80,8 +83,12 @@ LOOP_NICENESS = 5
 DRIVER_NICENESS = 10
 
 
-def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> dict:
-    """Run ``run`` into ``out_dir`` (must not exist); returns the metrics dict."""
+def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
+              series_out: dict | None = None) -> dict:
+    """Run ``run`` into ``out_dir`` (must not exist); returns the metrics dict.
+
+    ``series_out``: filled with the run's ``bench_series``, for a caller that plots it again.
+    """
     if run.controller not in CONTROLLER_EXECUTABLES:
         raise GraphError(f"unknown controller '{run.controller}' (have {', '.join(CONTROLLER_EXECUTABLES)})")
     package, executable, config = CONTROLLER_EXECUTABLES[run.controller]
@@ -160,6 +167,8 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None) -> 
     if killed:
         raise GraphError(f"{run.name}: node(s) {', '.join(killed)} did not stop on SIGINT")
     series = bench_series(bag_dir)
+    if series_out is not None:
+        series_out.update(series)
     metrics = bench_metrics(bag_dir, run.reference.duration_s, run.overheat_c, series=series,
                             lead_s=run.reference.lead_s)
     metrics["cooling_bound_s"], metrics["heating_bound_s"] = step_bounds(series, run)
@@ -254,34 +263,36 @@ def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
 def step_bounds(s: dict[str, np.ndarray], run: BenchRun) -> tuple[list[float | None], list[float | None]]:
     """Physical limits of each step: (cooling, heating) bound lists, None where not applicable.
 
-    The plant (same parameters) replays the applied duty of the bag up to the step, then
+    One plant (same parameters) replays the applied duty of the bag; at each step a copy
     runs with the heater off (a downward step) or at full duty (an upward step) until the
     strain enters the target's 2 % band: no controller can settle faster than that.
     """
-    from tentacle_control.metrics import SETTLING_BAND, reference_steps
-    from tentacle_model.bench import BenchPlant
-
     params = load_bench_params(run.plant_params, load_n=run.load_n, ambient_c=run.ambient_c)
     period = 1.0 / params.sensors.sample_rate_hz
     duty_t, duty = s["duty_t"], s["duty"]
+    plant = BenchPlant(params)
+    replayed = 0
     cooling: list[float | None] = []
     heating: list[float | None] = []
     for t_step, before, after in reference_steps(s["reference_t"], s["reference"]):
-        plant = BenchPlant(params)
-        for value in duty[duty_t < t_step]:
+        for value in duty[replayed:np.searchsorted(duty_t, t_step)]:
             plant.set_duty(float(value))
             plant.advance(period)
+        replayed = max(replayed, int(np.searchsorted(duty_t, t_step)))
+        branch = copy.deepcopy(plant)
         down = after < before
-        plant.set_duty(0.0 if down else 1.0)
-        outside = (lambda: plant.strain > after * (1.0 + SETTLING_BAND)) if down else \
-            (lambda: plant.strain < after * (1.0 - SETTLING_BAND))
+        branch.set_duty(0.0 if down else 1.0)
+        limit = after * (1.0 + SETTLING_BAND) if down else after * (1.0 - SETTLING_BAND)
+
+        def outside() -> bool:
+            return branch.strain > limit if down else branch.strain < limit
         elapsed = 0.0
         while outside() and elapsed < 600.0:
-            plant.advance(period)
+            branch.advance(period)
             elapsed += period
         bound = None if outside() else elapsed
-        (cooling if down else heating).append(bound)
-        (heating if down else cooling).append(None)
+        cooling.append(bound if down else None)
+        heating.append(None if down else bound)
     return cooling, heating
 
 

@@ -94,7 +94,8 @@ def identify_model(out: Path, params_file: Path | None, ambient_c: float | None)
 
 def run_all(out: Path, *, controllers: list[str], experiments: list[Experiment], model_file: Path,
             rate_factor: float, params_file: Path | None, ambient_c: float | None,
-            lockstep_wait_s: float) -> list[dict]:
+            lockstep_wait_s: float, series: dict | None = None) -> list[dict]:
+    """Every controller on every experiment; ``series`` gets each run's series by (name, controller)."""
     results = []
     for experiment in experiments:
         reference = parse_reference(experiment.spec, lead_s=experiment.lead_s, hold_s=experiment.hold_s)
@@ -104,7 +105,10 @@ def run_all(out: Path, *, controllers: list[str], experiments: list[Experiment],
                            model_file=model_file if controller != "pid" else None,
                            lockstep_wait_s=lockstep_wait_s, load_profile=experiment.load_profile)
             started = time.monotonic()
-            metrics = run_bench(run, out / experiment.name / controller)
+            run_series: dict = {}
+            metrics = run_bench(run, out / experiment.name / controller, series_out=run_series)
+            if series is not None:
+                series[(experiment.name, controller)] = run_series
             # The foundation's summary entry (name, dir, controller, reference, load_n, metrics) + more.
             results.append({"name": experiment.name, "dir": f"{experiment.name}/{controller}",
                             "controller": controller, "reference": experiment.spec, "load_n": experiment.load_n,
@@ -120,6 +124,13 @@ def _fmt(value, digits: int = 4) -> str:
     return f"{value:.{digits}f}" if isinstance(value, float) else str(value)
 
 
+def settling_spread(settling: list[float | None]) -> float | None:
+    """max/min of a run's settling times; None unless at least two steps settled and none failed."""
+    if len(settling) < 2 or any(s is None for s in settling):
+        return None
+    return max(settling) / max(min(settling), 1e-3)
+
+
 def _settling_summary(settling: list[float | None]) -> tuple[str, str]:
     """('mean [max]' text, spread text) of a run's settling times."""
     if not settling:
@@ -129,13 +140,14 @@ def _settling_summary(settling: list[float | None]) -> tuple[str, str]:
     if not done:
         return f"never ({missing})", "–"
     text = f"{np.mean(done):.2f} [{max(done):.2f}]" + (f", {missing} never" if missing else "")
-    spread = f"{max(done) / max(min(done), 1e-3):.2f}x" if len(done) > 1 and not missing else \
-        ("–" if len(done) == 1 else "∞")
-    return text, spread
+    spread = settling_spread(settling)
+    return text, (f"{spread:.2f}x" if spread is not None else ("–" if len(done) == 1 else "∞"))
 
 
-def overlay_plot(out: Path, experiment: Experiment, controllers: list[str]) -> str | None:
-    """All controllers of one experiment on one time-strain plot (like fig. 3.10-3.12)."""
+def overlay_plot(out: Path, experiment: Experiment, controllers: list[str],
+                 series: dict | None = None) -> str | None:
+    """All controllers of one experiment on one time-strain plot (like fig. 3.10-3.12); the runs'
+    series from ``series`` where given, else read from their bags."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -143,10 +155,12 @@ def overlay_plot(out: Path, experiment: Experiment, controllers: list[str]) -> s
     fig, (ax, ax_t) = plt.subplots(2, 1, figsize=(9, 6), sharex=True, height_ratios=[3, 1.3])
     reference_drawn = False
     for controller in controllers:
-        bag = out / experiment.name / controller / "bag"
-        if not bag.exists():
-            continue
-        s = bench_series(bag)
+        s = (series or {}).get((experiment.name, controller))
+        if s is None:
+            bag = out / experiment.name / controller / "bag"
+            if not bag.exists():
+                continue
+            s = bench_series(bag)
         t0 = s["reference_t"][0]
         if not reference_drawn:
             ax.plot(s["reference_t"] - t0, s["reference"], color="black", linestyle="--", linewidth=1.0,
@@ -189,9 +203,8 @@ def bar_checks(results: list[dict]) -> list[str]:
                          f"with the warm-up: {other['rmse']:.4f} / {pid['rmse']:.4f} = {whole:.2f}x)")
     gs = by.get(("incremental", "gs"))
     if gs is not None:
-        done = [s for s in gs["settling_time_s"] if s is not None]
-        if done and len(done) == len(gs["settling_time_s"]):
-            spread = max(done) / max(min(done), 1e-3)
+        spread = settling_spread(gs["settling_time_s"])
+        if spread is not None:
             lines.append(f"- incremental: gs settling spread {spread:.2f}x "
                          f"({', '.join(f'{s:.2f}' for s in gs['settling_time_s'])} s; bar <= 2x: "
                          f"{'met' if spread <= 2.0 else 'missed'})")
@@ -219,7 +232,7 @@ def bar_checks(results: list[dict]) -> list[str]:
 
 
 def write_report(out: Path, results: list[dict], identification: dict | None, experiments: list[Experiment],
-                 controllers: list[str], seconds: float) -> Path:
+                 controllers: list[str], seconds: float, series: dict | None = None) -> Path:
     lines = ["# Controller comparison on the virtual bench (thesis chapter 3, measured)", "",
              f"Generated by `./tentacle demo` in {seconds:.0f} s. Every run went through the node graph "
              "(mock_driver faster than real time in lockstep with the controller, recorder, reference "
@@ -295,7 +308,7 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
                              f"{', '.join(f'{b:.2f}' for b in heating) or '–'} | "
                              f"{_fmt(m['peak_temperature_c'], 1)} | "
                              f"{m.get('cap_events', '–')} | {r['wall_s']:.0f} |")
-        plot = overlay_plot(out, experiment, controllers)
+        plot = overlay_plot(out, experiment, controllers, series)
         if plot:
             lines += ["", f"![{experiment.name}]({plot})"]
         lines.append("")
@@ -316,7 +329,9 @@ def run_demo(out: Path, *, controllers: list[str], experiments: list[Experiment]
         progress("identification", 0.0)
         model_file, identification = identify_model(out, params_file, ambient_c)
         progress("identification", 1.0)
+    series: dict = {}
     results = run_all(out, controllers=controllers, experiments=experiments, model_file=model_file,
                       rate_factor=rate_factor, params_file=params_file, ambient_c=ambient_c,
-                      lockstep_wait_s=lockstep_wait_s)
-    return write_report(out, results, identification, experiments, controllers, time.monotonic() - started)
+                      lockstep_wait_s=lockstep_wait_s, series=series)
+    return write_report(out, results, identification, experiments, controllers, time.monotonic() - started,
+                        series)

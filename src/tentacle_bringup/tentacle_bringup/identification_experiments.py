@@ -235,9 +235,11 @@ def run_experiment(name: str, params: BenchParams, out: Path) -> ExperimentResul
             run_program(plant, excitation_program(), recorder, "excitation")
         elif name == "thermal-pulses":
             peak = [plant.temperature_c]
-            run_program(plant, thermal_pulses_program(), recorder, "thermal-pulses",
-                        on_sample=lambda p: peak.append(p.temperature_c) if p.temperature_c > peak[-1] else None)
-            notes = {"peak_true_temperature_c": round(max(peak), 2)}
+
+            def track_peak(p: BenchPlant) -> None:
+                peak[0] = max(peak[0], p.temperature_c)
+            run_program(plant, thermal_pulses_program(), recorder, "thermal-pulses", on_sample=track_peak)
+            notes = {"peak_true_temperature_c": round(peak[0], 2)}
         else:
             notes = run_temperature_grid(plant, recorder, "forc-temperature")
     finally:

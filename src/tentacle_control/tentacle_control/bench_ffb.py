@@ -27,8 +27,8 @@ from .bench_pid import BenchPid
 from .cascade import CascadeConfig, FfFbCascade
 from .pid import Pid
 
-STRAIN_MODEL = "/bench/strain_model"
-INVERSE_SERVICE = "/bench/inverse_hysteresis"
+STRAIN_MODEL = ns.BENCH_STRAIN_MODEL
+INVERSE_SERVICE = ns.INVERSE_HYSTERESIS
 TEMPERATURE_SOURCES = ("observer", "thermocouple")
 
 

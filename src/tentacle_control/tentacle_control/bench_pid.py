@@ -31,8 +31,6 @@ from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, HeatingCap, ThermalMod
 
 from .pid import ANTIWINDUP_STRATEGIES, Pid, PidGains
 
-TEMPERATURE_ESTIMATE = "/bench/temperature_estimate"
-CONTROLLER_STATUS = "/bench/controller_status"
 DISAGREEMENT_WARN_C = 5.0  # |thermocouple - expected reading| that flags the thermal model as off
 GAIN_NAMES = ("p", "i", "d", "u_clamp_max", "u_clamp_min", "i_clamp_max", "i_clamp_min",
               "antiwindup_strategy", "tracking_time_constant", "error_deadband")
@@ -84,7 +82,7 @@ class BenchPid(Node):
         self.last_strain: float | None = None
         self.last_arrival_s = -math.inf
         self.pub_duty = self.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.COMMAND_QOS)
-        self.pub_status = self.create_publisher(BenchStatus, CONTROLLER_STATUS, ns.SENSOR_QOS)
+        self.pub_status = self.create_publisher(BenchStatus, ns.BENCH_CONTROLLER_STATUS, ns.SENSOR_QOS)
         self.create_subscription(Strain, ns.BENCH_STRAIN, self.on_strain, ns.SENSOR_QOS)
         self.create_subscription(Float64, ns.BENCH_STRAIN_REFERENCE, self.on_reference, ns.REFERENCE_QOS)
         self.create_timer(0.1, self.check_stale)
@@ -116,11 +114,10 @@ class BenchPid(Node):
         self.observer = ThermalObserver(model, correction_s, None if math.isnan(ambient_c) else ambient_c)
         self.cap = HeatingCap(self.observer, self.temperature_limit_c, settle_s)
         self.length_m = math.nan
-        self.applied_duty = 0.0
         self._last_power_s: float | None = None
         self._last_power_w = math.nan
         self._last_tc_s: float | None = None
-        self.pub_estimate = self.create_publisher(Temperature, TEMPERATURE_ESTIMATE, ns.SENSOR_QOS)
+        self.pub_estimate = self.create_publisher(Temperature, ns.BENCH_TEMPERATURE_ESTIMATE, ns.SENSOR_QOS)
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, ns.DIAGNOSTICS, 10)
         self.create_subscription(BatteryState, ns.BENCH_POWER, self.on_power, ns.SENSOR_QOS)
         self.create_subscription(Temperature, ns.BENCH_TEMPERATURE, self.on_thermocouple, ns.SENSOR_QOS)
@@ -134,9 +131,8 @@ class BenchPid(Node):
         the cap the power at full duty."""
         if self.channel not in msg.channels:
             return
-        self.applied_duty = float(msg.duty[list(msg.channels).index(self.channel)])
         if self._last_power_s is not None and ns.stamp_seconds(msg.header.stamp) == self._last_power_s:
-            self.cap.observe_power(self._last_power_w, self.applied_duty)
+            self.cap.observe_power(self._last_power_w, float(msg.duty[list(msg.channels).index(self.channel)]))
 
     def on_power(self, msg: BatteryState) -> None:
         stamp_s = ns.stamp_seconds(msg.header.stamp)

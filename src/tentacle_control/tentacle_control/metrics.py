@@ -55,6 +55,16 @@ def reference_steps(reference_t: np.ndarray, reference: np.ndarray,
     return [(float(reference_t[k]), float(reference[k - 1]), float(reference[k])) for k in jumps]
 
 
+def time_to_stay_inside(t: np.ndarray, outside: np.ndarray, t_start: float) -> float | None:
+    """Time from ``t_start`` until the samples stay inside the band for good (the first sample
+    after the last one ``outside``); 0 if none is outside, None if the last one still is."""
+    if outside[-1]:
+        return None
+    if not outside.any():
+        return 0.0
+    return float(t[int(np.flatnonzero(outside)[-1]) + 1] - t_start)
+
+
 def recovery_metrics(sample_t: np.ndarray, measured: np.ndarray, reference: np.ndarray,
                      event_times: list[float], band: float = SETTLING_BAND) -> list[dict]:
     """For each disturbance at ``event_times`` (a load step while holding a reference): the
@@ -71,12 +81,7 @@ def recovery_metrics(sample_t: np.ndarray, measured: np.ndarray, reference: np.n
             continue
         tw, ew = t[window], error[window]
         outside = np.abs(ew) > band * np.abs(np.asarray(reference, dtype=float)[window])
-        if outside[-1]:
-            recovery = None
-        elif not outside.any():
-            recovery = 0.0
-        else:
-            recovery = float(tw[int(np.flatnonzero(outside)[-1]) + 1] - t_event)
+        recovery = time_to_stay_inside(tw, outside, t_event)
         out.append({"time_s": float(t_event), "peak_error": float(np.max(np.abs(ew))), "recovery_s": recovery})
     return out
 
@@ -127,14 +132,7 @@ def tracking_metrics(sample_t: np.ndarray, measured: np.ndarray, reference_t: np
         tw, yw = t[window], y[window]
         tail = tw >= tw[0] + 0.8 * (tw[-1] - tw[0])
         steady.append(float(np.mean(np.abs(yw[tail] - after))))
-        outside = np.abs(yw - after) > band * abs(after)
-        if outside[-1]:
-            settling.append(None)
-        elif not outside.any():
-            settling.append(0.0)
-        else:
-            last_out = int(np.flatnonzero(outside)[-1])
-            settling.append(float(tw[last_out + 1] - t_step))
+        settling.append(time_to_stay_inside(tw, np.abs(yw - after) > band * abs(after), t_step))
         size = after - before
         excursion = (np.max(yw) - after) if size > 0 else (after - np.min(yw))
         overshoot.append(float(max(0.0, excursion) / abs(size) * 100.0) if size != 0 else 0.0)

@@ -28,6 +28,11 @@ BENCH_LOAD_TORQUE = "/bench/load_torque"
 DUTY_CYCLE = "/duty_cycle"
 DUTY_CYCLE_APPLIED = "/duty_cycle/applied"
 DIAGNOSTICS = "/diagnostics"
+# Beyond DESIGN.md's list: the model-based bench controllers' topics and service.
+BENCH_STRAIN_MODEL = "/bench/strain_model"  # preisach_server's predicted strain
+INVERSE_HYSTERESIS = "/bench/inverse_hysteresis"  # preisach_server's service
+BENCH_TEMPERATURE_ESTIMATE = "/bench/temperature_estimate"  # the thermal observer's wire temperature
+BENCH_CONTROLLER_STATUS = "/bench/controller_status"  # tentacle_msgs/BenchStatus, one per control step
 
 SENSOR_QOS = qos_profile_sensor_data
 COMMAND_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=1,

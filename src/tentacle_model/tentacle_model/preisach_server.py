@@ -21,8 +21,8 @@ from tentacle_msgs.srv import InverseHysteresis
 from . import node_support as ns
 from .hysteresis import ModelError, load_model
 
-STRAIN_MODEL = "/bench/strain_model"
-INVERSE_SERVICE = "/bench/inverse_hysteresis"
+STRAIN_MODEL = ns.BENCH_STRAIN_MODEL
+INVERSE_SERVICE = ns.INVERSE_HYSTERESIS
 
 
 class PreisachServer(Node):

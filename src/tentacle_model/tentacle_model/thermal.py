@@ -64,6 +64,12 @@ class ThermalModel:
         """G(L) = a L + b, floored so that a fit extrapolated off its range stays physical."""
         return np.maximum(self.a_w_per_k_m * np.asarray(length_m) + self.b_w_per_k, MIN_CONDUCTANCE_W_K)
 
+    def relax_c(self, temperature_c: float, power_w: float, conductance_w_k: float, dt_s: float,
+                ambient_c: float) -> float:
+        """One step of C(T) dT/dt = P - G (T - Te): exact for P, G and C constant over dt_s."""
+        target = ambient_c + power_w / conductance_w_k
+        return target + (temperature_c - target) * math.exp(-conductance_w_k * dt_s / self.capacity_j_k(temperature_c))
+
     def temperature_c(self, voltage_v, current_a, length_m, ambient_c: float | None = None):
         """Steady-state temperature (eq. E.8)."""
         te = self.ambient_c if ambient_c is None else ambient_c
@@ -127,17 +133,12 @@ def simulate_temperature(model: ThermalModel, power_w: np.ndarray, length_m: np.
     and capacity; the sensor is a first-order lag, then the firmware's running mean."""
     te = model.ambient_c if ambient_c is None else ambient_c
     g = model.conductance_w_k(length_m)
-    target = te + power_w / g
     sensor_decay = np.exp(-dt_s / max(model.sensor_time_constant_s, 1e-6))
-    low, high = model.transformation_low_c, model.transformation_high_c
-    sensible, latent = model.heat_capacity_j_k, model.latent_heat_capacity_j_k
-    rate = g * dt_s
     actual = np.empty_like(power_w)
     lagged = np.empty_like(power_w)
     t, s = start_c, start_c
     for k in range(power_w.size):
-        capacity = sensible + latent if low <= t <= high else sensible
-        t = target[k] + (t - target[k]) * math.exp(-rate[k] / capacity)
+        t = model.relax_c(t, float(power_w[k]), float(g[k]), float(dt_s[k]), te)
         s = t + (s - t) * sensor_decay[k]
         actual[k], lagged[k] = t, s
     step = float(np.median(dt_s)) if dt_s.size else 1.0
@@ -180,9 +181,7 @@ class ThermalObserver:
         if not self.initialised or not (dt_s > 0.0 and math.isfinite(power_w) and math.isfinite(length_m)):
             return
         g = float(self.model.conductance_w_k(length_m))
-        target = self.ambient_c + max(power_w, 0.0) / g
-        capacity = self.model.capacity_j_k(self.estimate_c)
-        self.estimate_c = target + (self.estimate_c - target) * math.exp(-g * dt_s / capacity)
+        self.estimate_c = self.model.relax_c(self.estimate_c, max(power_w, 0.0), g, dt_s, self.ambient_c)
         lag = max(self.model.sensor_time_constant_s, 1e-6)
         self.lagged_c = self.estimate_c + (self.lagged_c - self.estimate_c) * math.exp(-dt_s / lag)
         if self._window is None:
