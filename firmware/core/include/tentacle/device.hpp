@@ -1,0 +1,163 @@
+// The firmware's portable core: sensor filters, PWM duty management, the watchdog,
+// current and temperature loops, FORC automation and the protocol endpoint, behind a
+// small HAL. The Teensy build (firmware/src) and the host build (host_api.cpp, used by
+// tentacle_driver's virtual_device) run this same code.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "tentacle/protocol.hpp"
+
+namespace tentacle {
+
+constexpr uint8_t FW_MAJOR = 0, FW_MINOR = 1, FW_PATCH = 0;
+constexpr uint16_t WATCHDOG_MS = 150;
+constexpr uint16_t PWM_HZ = 1000;
+constexpr uint16_t DUTY_FULL = 0xFFFF;
+constexpr uint16_t DUTY_MAX_HARD = DUTY_FULL;   // compiled ceiling (1.0)
+constexpr uint16_t DUTY_MAX_BOOT = 0x8000;      // 0.5 until the host sets LIMITS
+constexpr int16_t OVERHEAT_BOOT_CC = 8000;      // 80 degC
+constexpr int16_t OVERHEAT_RELEASE_CC = 500;    // released 5 K below the cut
+constexpr uint32_t THERMOCOUPLE_PERIOD_MS = 100;  // KMeter 10 Hz
+constexpr uint32_t LOOP_PERIOD_MS = 10;         // current/temperature loops at 100 Hz
+constexpr uint32_t STATUS_PERIOD_MS = 1000;
+
+// Running average of the last N samples (thesis eq. 2.27), O(1) per sample.
+template <typename T, size_t N>
+class RunningAverage {
+ public:
+  void push(T value) {
+    if (count_ == N) sum_ -= buf_[head_]; else ++count_;
+    buf_[head_] = value;
+    sum_ += value;
+    head_ = (head_ + 1) % N;
+  }
+  double mean() const { return count_ ? sum_ / static_cast<double>(count_) : 0.0; }
+  size_t count() const { return count_; }
+  void clear() { count_ = 0; head_ = 0; sum_ = 0; }
+
+ private:
+  T buf_[N] = {};
+  size_t head_ = 0, count_ = 0;
+  double sum_ = 0;
+};
+
+// PI/PID with the integral clamped so the output never winds past its limits.
+struct ControlLoop {
+  float kp = 0, ki = 0, kd = 0;
+  float integral = 0, previous_error = 0;
+  bool primed = false;
+  float step(float error, float dt_s, float out_max);
+  void reset() { integral = 0; previous_error = 0; primed = false; }
+};
+
+// ADC scaling of the bench electronics (Teensy 4.0: 12-bit, 3.3 V).
+struct Calibration {
+  float adc_volts_per_count = 3.3f / 4095.0f;
+  float current_zero_v = 1.65f;        // ACS712 output at 0 A behind its divider
+  float current_v_per_a = 0.185f * 0.66f;
+  float battery_divider = (83.5f + 309.0f) / 83.5f;
+};
+
+class Hal {
+ public:
+  virtual ~Hal() = default;
+  virtual int32_t read_encoder() = 0;               // quadrature counts
+  virtual bool read_thermocouple(float& celsius) = 0;  // false: I2C error, no reading
+  virtual uint16_t read_current_adc() = 0;          // instantaneous (PWM-modulated)
+  virtual uint16_t read_battery_adc() = 0;
+  virtual uint16_t read_hall_adc(uint8_t sensor) = 0;
+  virtual void write_pwm(uint8_t channel, uint16_t duty) = 0;
+  virtual void write_torque(float newton_metres) = 0;
+  virtual void write_serial(const uint8_t* data, size_t size) = 0;
+};
+
+struct Counters {
+  uint32_t rx_type = 0, rx_length = 0;
+  uint16_t watchdog_trips = 0;
+  uint32_t clamped = 0, rejected = 0;
+};
+
+class Device {
+ public:
+  Device(Hal& hal, Profile profile, const Calibration& calibration = Calibration());
+
+  // Bytes from the host (any chunking); `now_us` is the device clock.
+  void receive(const uint8_t* data, size_t size, uint64_t now_us);
+  // The fast loop: one ADC sample of the current and every Hall sensor.
+  void sample_fast();
+  // The 1 ms tick: thermocouple, watchdog, loops, FORC, PWM outputs, reports.
+  void tick(uint64_t now_us);
+
+  uint16_t applied_duty(uint8_t channel) const { return channel < channels_ ? applied_[channel] : 0; }
+  uint16_t state() const;
+  uint8_t channels() const { return channels_; }
+  float filtered_temperature_c() const { return static_cast<float>(temperature_.mean()); }
+  float filtered_current_a() const;
+  const RxCounters& rx() const { return decoder_.counters(); }
+  const SeqTracker& seq() const { return seq_; }
+  const Counters& counters() const { return counters_; }
+
+ private:
+  template <typename Message>
+  void send(const Message& message);
+  void handle(const Frame& frame, uint64_t now_us);
+  void event(EventCode code, uint8_t channel, int32_t arg);
+  void set_duty(uint8_t channel, uint16_t duty, uint16_t seq);
+  void zero_outputs();
+  void run_loops(float dt_s);
+  void run_forc();
+  void forc_start(const Forc& forc);
+  void forc_abort();
+  bool forc_point(uint32_t index, int16_t& alpha, int16_t& beta, bool& report) const;
+  void report(uint64_t now_us);
+  void status();
+
+  Hal& hal_;
+  Profile profile_;
+  Calibration cal_;
+  uint8_t channels_;
+  uint32_t sample_period_ms_;
+  FrameDecoder decoder_;
+  SeqTracker seq_;
+  Counters counters_;
+  uint16_t tx_seq_ = 0;
+  uint64_t now_us_ = 0;
+  uint64_t tick_count_ = 0;
+
+  // Outputs.
+  uint16_t commanded_[MAX_CHANNELS] = {};
+  uint16_t applied_[MAX_CHANNELS] = {};
+  uint16_t duty_max_[MAX_CHANNELS];
+  int16_t overheat_cc_ = OVERHEAT_BOOT_CC;
+  bool overheated_ = false;
+  float torque_nm_ = 0;
+
+  // Link.
+  bool host_alive_ = false;
+  bool watchdog_tripped_ = false;
+  uint64_t last_host_us_ = 0;
+  uint16_t reported_state_ = 0;
+
+  // Sensors.
+  RunningAverage<float, 25> temperature_;
+  RunningAverage<uint16_t, 2000> current_;
+  RunningAverage<uint16_t, 100> battery_;
+  RunningAverage<uint16_t, 500> hall_[HALL_SENSORS];
+
+  // Loops on channel 0.
+  ChannelMode mode_ = ChannelMode::Duty;
+  int32_t setpoint_ = 0;
+  ControlLoop current_loop_{0.05f, 2.0f, 0.0f};
+  ControlLoop temperature_loop_{0.01f, 0.0005f, 0.0f};
+
+  // FORC automation.
+  bool forc_running_ = false;
+  Forc forc_{};
+  uint32_t forc_index_ = 0;
+  uint64_t forc_hold_until_us_ = 0;
+  uint16_t forc_reported_ = 0;
+};
+
+}  // namespace tentacle

@@ -1,0 +1,387 @@
+// The firmware core (see device.hpp and firmware/PROTOCOL.md).
+#include "tentacle/device.hpp"
+
+#include <cmath>
+
+namespace tentacle {
+
+namespace {
+int16_t to_cc(double celsius) {
+  const double v = std::round(celsius * 100.0);
+  return static_cast<int16_t>(v > 32767 ? 32767 : v < -32768 ? -32768 : v);
+}
+uint16_t duty_raw(float fraction) {
+  if (!(fraction > 0.0f)) return 0;
+  if (fraction >= 1.0f) return DUTY_FULL;
+  return static_cast<uint16_t>(std::lround(fraction * DUTY_FULL));
+}
+// Decodes once to check the layout; the handler decodes again to use it.
+template <typename Message>
+bool layout_ok(const Frame& frame) {
+  Message m;
+  Reader r(frame.payload, frame.size);
+  return get(r, m);
+}
+bool known_layout(const Frame& frame, bool& known) {
+  known = true;
+  switch (static_cast<Type>(frame.type)) {
+    case Type::Hello: return layout_ok<Hello>(frame);
+    case Type::Duty: return layout_ok<Duty>(frame);
+    case Type::Torque: return layout_ok<Torque>(frame);
+    case Type::Mode: return layout_ok<Mode>(frame);
+    case Type::Gains: return layout_ok<Gains>(frame);
+    case Type::Limits: return layout_ok<Limits>(frame);
+    case Type::Heartbeat: return layout_ok<Heartbeat>(frame);
+    case Type::Forc: return layout_ok<Forc>(frame);
+    default: known = false; return false;
+  }
+}
+template <typename Message>
+Message decoded(const Frame& frame) {
+  Message m{};
+  Reader r(frame.payload, frame.size);
+  get(r, m);
+  return m;
+}
+}  // namespace
+
+float ControlLoop::step(float error, float dt_s, float out_max) {
+  if (!std::isfinite(error) || !(dt_s > 0.0f)) return 0.0f;
+  const float derivative = primed ? (error - previous_error) / dt_s : 0.0f;
+  previous_error = error;
+  primed = true;
+  const float trial = integral + error * dt_s;
+  const float out = kp * error + ki * trial + kd * derivative;
+  // Conditional integration: keep the new integral only if it does not push further
+  // into the limit the output already sits at (anti-windup).
+  if (!((out > out_max && error > 0.0f) || (out < 0.0f && error < 0.0f))) integral = trial;
+  const float u = kp * error + ki * integral + kd * derivative;
+  return u < 0.0f ? 0.0f : (u > out_max ? out_max : u);
+}
+
+Device::Device(Hal& hal, Profile profile, const Calibration& calibration)
+    : hal_(hal),
+      profile_(profile),
+      cal_(calibration),
+      channels_(profile == Profile::Bench ? 1 : MAX_CHANNELS),
+      sample_period_ms_(profile == Profile::Bench ? 25 : 10) {
+  for (uint16_t& limit : duty_max_) limit = DUTY_MAX_BOOT;
+  for (uint8_t ch = 0; ch < channels_; ++ch) hal_.write_pwm(ch, 0);
+}
+
+template <typename Message>
+void Device::send(const Message& message) {
+  uint8_t wire[MAX_WIRE];
+  const size_t n = encode_message(message, tx_seq_++, wire);
+  if (n) hal_.write_serial(wire, n);
+}
+
+void Device::event(EventCode code, uint8_t channel, int32_t arg) {
+  send(Event{now_us_, static_cast<uint8_t>(code), channel, arg});
+}
+
+uint16_t Device::state() const {
+  uint16_t s = 0;
+  if (watchdog_tripped_) s |= STATE_WATCHDOG;
+  if (overheated_) s |= STATE_OVERHEAT;
+  if (forc_running_) s |= STATE_FORC;
+  if (host_alive_) s |= STATE_HOST;
+  if (mode_ != ChannelMode::Duty) s |= STATE_LOOP;
+  return s;
+}
+
+float Device::filtered_current_a() const {
+  return static_cast<float>((current_.mean() * cal_.adc_volts_per_count - cal_.current_zero_v) /
+                            cal_.current_v_per_a);
+}
+
+void Device::receive(const uint8_t* data, size_t size, uint64_t now_us) {
+  now_us_ = now_us;
+  Frame frame;
+  for (size_t i = 0; i < size; ++i) {
+    switch (decoder_.push(data[i], frame)) {
+      case Decoded::Frame: handle(frame, now_us); break;
+      case Decoded::WrongVersion:
+        if (frame.type == static_cast<uint8_t>(Type::Hello)) {
+          send(HelloReply{PROTOCOL_VERSION, FW_MAJOR, FW_MINOR, FW_PATCH, static_cast<uint8_t>(profile_), channels_,
+                          static_cast<uint16_t>(1000 / sample_period_ms_), WATCHDOG_MS, PWM_HZ});
+          event(EventCode::Version, 0xFF, frame.version);
+        }
+        break;
+      default: break;
+    }
+  }
+}
+
+void Device::handle(const Frame& frame, uint64_t now_us) {
+  bool known = false;
+  if (!known_layout(frame, known)) {
+    if (known) ++counters_.rx_length; else ++counters_.rx_type;
+    ++counters_.rejected;
+    event(EventCode::Rejected, 0xFF, frame.seq);
+    return;
+  }
+  const Type type = static_cast<Type>(frame.type);
+  if (type == Type::Hello) {
+    seq_.reset();
+  }
+  const SeqVerdict verdict = seq_.check(frame.seq);
+  if (verdict == SeqVerdict::Duplicate || verdict == SeqVerdict::Stale) return;
+  last_host_us_ = now_us;
+  host_alive_ = true;
+  switch (type) {
+    case Type::Hello: {
+      const Hello hello = decoded<Hello>(frame);
+      send(HelloReply{PROTOCOL_VERSION, FW_MAJOR, FW_MINOR, FW_PATCH, static_cast<uint8_t>(profile_), channels_,
+                      static_cast<uint16_t>(1000 / sample_period_ms_), WATCHDOG_MS, PWM_HZ});
+      if (hello.protocol != PROTOCOL_VERSION) event(EventCode::Version, 0xFF, hello.protocol);
+      break;
+    }
+    case Type::Duty: {
+      const Duty duty = decoded<Duty>(frame);
+      watchdog_tripped_ = false;
+      for (uint8_t i = 0; i < duty.count; ++i) set_duty(duty.items[i].channel, duty.items[i].value, frame.seq);
+      break;
+    }
+    case Type::Torque: {
+      if (profile_ != Profile::Bench) { ++counters_.rejected; event(EventCode::Rejected, 0xFF, frame.seq); break; }
+      float nm = static_cast<float>(decoded<Torque>(frame).torque_unm * 1e-6);
+      nm = nm > 1.0f ? 1.0f : (nm < -1.0f ? -1.0f : nm);
+      if (nm != torque_nm_) { torque_nm_ = nm; hal_.write_torque(nm); }
+      break;
+    }
+    case Type::Mode: {
+      const Mode m = decoded<Mode>(frame);
+      if (profile_ != Profile::Bench || m.channel != 0 || m.mode > static_cast<uint8_t>(ChannelMode::Temperature)) {
+        ++counters_.rejected;
+        event(EventCode::Rejected, m.channel, frame.seq);
+        break;
+      }
+      if (forc_running_) forc_abort();
+      mode_ = static_cast<ChannelMode>(m.mode);
+      setpoint_ = m.setpoint;
+      current_loop_.reset();
+      temperature_loop_.reset();
+      if (mode_ == ChannelMode::Duty) commanded_[0] = 0;
+      watchdog_tripped_ = false;
+      break;
+    }
+    case Type::Gains: {
+      const Gains g = decoded<Gains>(frame);
+      const bool valid = std::isfinite(g.kp) && std::isfinite(g.ki) && std::isfinite(g.kd) && g.kp >= 0 &&
+                         g.ki >= 0 && g.kd >= 0 && (g.loop == 1 || g.loop == 2);
+      if (!valid) { ++counters_.rejected; event(EventCode::Rejected, 0xFF, frame.seq); break; }
+      ControlLoop& loop = g.loop == 1 ? current_loop_ : temperature_loop_;
+      loop.kp = g.kp;
+      loop.ki = g.ki;
+      loop.kd = g.kd;
+      loop.reset();
+      break;
+    }
+    case Type::Limits: {
+      const Limits l = decoded<Limits>(frame);
+      if (l.overheat_cc <= 0 || l.overheat_cc > 15000) {
+        ++counters_.rejected;
+        event(EventCode::Rejected, 0xFF, frame.seq);
+        break;
+      }
+      overheat_cc_ = l.overheat_cc;
+      for (uint8_t i = 0; i < l.count; ++i) {
+        const ChannelValue& item = l.items[i];
+        if (item.channel >= channels_) { ++counters_.rejected; event(EventCode::Rejected, item.channel, frame.seq); continue; }
+        duty_max_[item.channel] = item.value > DUTY_MAX_HARD ? DUTY_MAX_HARD : item.value;
+        if (commanded_[item.channel] > duty_max_[item.channel]) commanded_[item.channel] = duty_max_[item.channel];
+      }
+      break;
+    }
+    case Type::Heartbeat: break;
+    case Type::Forc: {
+      const Forc f = decoded<Forc>(frame);
+      if (f.hold_ms == 0) { if (forc_running_) forc_abort(); break; }
+      if (profile_ != Profile::Bench || f.step_cc <= 0 || f.alpha0_cc <= f.beta0_cc || f.alpha0_cc > overheat_cc_) {
+        ++counters_.rejected;
+        event(EventCode::Rejected, 0, frame.seq);
+        break;
+      }
+      forc_start(f);
+      break;
+    }
+    default: break;
+  }
+}
+
+void Device::set_duty(uint8_t channel, uint16_t duty, uint16_t seq) {
+  if (channel >= channels_) {
+    ++counters_.rejected;
+    event(EventCode::Rejected, channel, seq);
+    return;
+  }
+  if (channel == 0 && forc_running_) forc_abort();
+  if (channel == 0) mode_ = ChannelMode::Duty;
+  if (duty > duty_max_[channel]) {
+    ++counters_.clamped;
+    event(EventCode::Clamped, channel, duty);
+    duty = duty_max_[channel];
+  }
+  commanded_[channel] = duty;
+}
+
+void Device::zero_outputs() {
+  for (uint16_t& duty : commanded_) duty = 0;
+  if (forc_running_) forc_abort();
+  mode_ = ChannelMode::Duty;
+}
+
+void Device::sample_fast() {
+  if (profile_ == Profile::Bench) {
+    current_.push(hal_.read_current_adc());
+  } else {
+    for (uint8_t i = 0; i < HALL_SENSORS; ++i) hall_[i].push(hal_.read_hall_adc(i));
+  }
+}
+
+void Device::run_loops(float dt_s) {
+  const float out_max = duty_max_[0] / static_cast<float>(DUTY_FULL);
+  float u = 0.0f;
+  if (mode_ == ChannelMode::Current) {
+    u = current_loop_.step(static_cast<float>(setpoint_ * 1e-3) - filtered_current_a(), dt_s, out_max);
+  } else if (mode_ == ChannelMode::Temperature && temperature_.count() > 0) {
+    u = temperature_loop_.step(static_cast<float>(setpoint_ * 1e-3) - filtered_temperature_c(), dt_s, out_max);
+  }
+  commanded_[0] = duty_raw(u);
+}
+
+// The n-th point of Appendix D's sequence: first a cool to beta0 (unreported), then per
+// reversal alpha' = beta0 + k step: heat to alpha' (reported with beta = alpha'), then cool
+// through alpha' - step ... beta0 (each reported).
+bool Device::forc_point(uint32_t index, int16_t& alpha, int16_t& beta, bool& report) const {
+  if (index == 0) {
+    alpha = beta = forc_.beta0_cc;
+    report = false;
+    return true;
+  }
+  uint32_t n = index - 1;
+  for (int32_t k = 1;; ++k) {
+    const int32_t a = forc_.beta0_cc + k * forc_.step_cc;
+    if (a > forc_.alpha0_cc) return false;
+    const uint32_t points = static_cast<uint32_t>(k) + 1;
+    if (n < points) {
+      alpha = static_cast<int16_t>(a);
+      beta = static_cast<int16_t>(a - static_cast<int32_t>(n) * forc_.step_cc);
+      report = true;
+      return true;
+    }
+    n -= points;
+  }
+}
+
+void Device::forc_start(const Forc& forc) {
+  forc_ = forc;
+  forc_running_ = true;
+  forc_index_ = 0;
+  forc_reported_ = 0;
+  mode_ = ChannelMode::Temperature;
+  temperature_loop_.reset();
+  setpoint_ = forc.beta0_cc * 10;
+  forc_hold_until_us_ = now_us_ + static_cast<uint64_t>(forc.hold_ms) * 1000u;
+  watchdog_tripped_ = false;
+}
+
+void Device::forc_abort() {
+  forc_running_ = false;
+  mode_ = ChannelMode::Duty;
+  commanded_[0] = 0;
+  event(EventCode::ForcAborted, 0, forc_reported_);
+}
+
+void Device::run_forc() {
+  if (now_us_ < forc_hold_until_us_) return;
+  int16_t alpha, beta;
+  bool report;
+  if (forc_point(forc_index_, alpha, beta, report) && report) {
+    send(ForcPoint{now_us_, forc_reported_++, alpha, beta, to_cc(filtered_temperature_c()), hal_.read_encoder()});
+  }
+  ++forc_index_;
+  if (!forc_point(forc_index_, alpha, beta, report)) {
+    forc_running_ = false;
+    mode_ = ChannelMode::Duty;
+    commanded_[0] = 0;
+    event(EventCode::ForcDone, 0, forc_reported_);
+    return;
+  }
+  setpoint_ = beta * 10;  // 0.01 degC -> m degC
+  forc_hold_until_us_ = now_us_ + static_cast<uint64_t>(forc_.hold_ms) * 1000u;
+}
+
+void Device::tick(uint64_t now_us) {
+  now_us_ = now_us;
+  const uint64_t tick = tick_count_++;
+  if (profile_ == Profile::Bench) {
+    if (tick % THERMOCOUPLE_PERIOD_MS == 0) {
+      float celsius;
+      if (hal_.read_thermocouple(celsius) && std::isfinite(celsius)) temperature_.push(celsius);
+    }
+    battery_.push(hal_.read_battery_adc());
+    if (temperature_.count() > 0) {
+      const int16_t cc = to_cc(filtered_temperature_c());
+      if (!overheated_ && cc >= overheat_cc_) {
+        overheated_ = true;
+        zero_outputs();
+        event(EventCode::Overheat, 0, cc);
+      } else if (overheated_ && cc < overheat_cc_ - OVERHEAT_RELEASE_CC) {
+        overheated_ = false;
+      }
+    }
+  }
+  if (host_alive_ && now_us - last_host_us_ >= WATCHDOG_MS * 1000u) {
+    host_alive_ = false;
+    watchdog_tripped_ = true;
+    ++counters_.watchdog_trips;
+    zero_outputs();
+    event(EventCode::Watchdog, 0xFF, static_cast<int32_t>((now_us - last_host_us_) / 1000u));
+  }
+  if (forc_running_) run_forc();
+  if (mode_ != ChannelMode::Duty && tick % LOOP_PERIOD_MS == 0) run_loops(LOOP_PERIOD_MS * 1e-3f);
+  for (uint8_t ch = 0; ch < channels_; ++ch) {
+    const uint16_t want = (overheated_ || watchdog_tripped_) ? 0
+                          : (commanded_[ch] > duty_max_[ch] ? duty_max_[ch] : commanded_[ch]);
+    if (want != applied_[ch]) {
+      applied_[ch] = want;
+      hal_.write_pwm(ch, want);
+    }
+  }
+  if (tick % sample_period_ms_ == 0) report(now_us);
+  const uint16_t s = state();
+  if (tick % STATUS_PERIOD_MS == 0 || s != reported_state_) status();
+}
+
+void Device::report(uint64_t now_us) {
+  if (profile_ == Profile::Bench) {
+    const double battery_v = battery_.mean() * cal_.adc_volts_per_count * cal_.battery_divider;
+    const double current_ma = std::round(filtered_current_a() * 1000.0);
+    send(BenchSample{now_us, hal_.read_encoder(), to_cc(filtered_temperature_c()),
+                     static_cast<int16_t>(current_ma > 32767 ? 32767 : current_ma < -32768 ? -32768 : current_ma),
+                     static_cast<uint16_t>(std::lround(battery_v * 1000.0)), applied_[0],
+                     static_cast<uint8_t>(mode_), static_cast<uint8_t>(state() & 0xFF)});
+  } else {
+    TentacleSample sample{};
+    sample.t_us = now_us;
+    for (size_t i = 0; i < HALL_SENSORS; ++i) {
+      const long v = std::lround(hall_[i].mean() * 16.0);
+      sample.hall[i] = static_cast<uint16_t>(v > 0xFFFF ? 0xFFFF : v);
+    }
+    for (size_t ch = 0; ch < MAX_CHANNELS; ++ch) sample.duty[ch] = applied_[ch];
+    sample.state = static_cast<uint8_t>(state() & 0xFF);
+    send(sample);
+  }
+}
+
+void Device::status() {
+  reported_state_ = state();
+  const RxCounters& rx = decoder_.counters();
+  send(Status{now_us_, reported_state_, rx.ok, rx.crc,
+              rx.cobs + rx.short_frame + rx.overflow + rx.version + counters_.rx_type + counters_.rx_length,
+              seq_.lost, seq_.duplicate, seq_.stale, counters_.watchdog_trips});
+}
+
+}  // namespace tentacle

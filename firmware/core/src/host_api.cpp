@@ -1,0 +1,131 @@
+// A C API over the firmware core for host programs (tentacle_driver's virtual_device
+// loads it with ctypes): a simulated HAL whose sensor inputs the caller sets from the
+// virtual plant, and whose outputs (PWM, torque, serial bytes) the caller collects.
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <new>
+#include <vector>
+
+#include "tentacle/device.hpp"
+
+using namespace tentacle;
+
+extern "C" {
+struct tfw_inputs {
+  int32_t encoder;
+  float thermocouple_c;    // NaN: the I2C read fails
+  float current_on_a;      // actuator current while the PWM is high
+  float current_noise_a;   // std of the ADC noise per fast sample
+  float battery_v;
+  float hall_v[HALL_SENSORS];
+  float hall_noise_v;
+};
+}
+
+namespace {
+
+class SimHal : public Hal {
+ public:
+  tfw_inputs in{};
+  float pwm[MAX_CHANNELS] = {};
+  float torque = 0.0f;
+  std::vector<uint8_t> tx;
+
+  int32_t read_encoder() override { return in.encoder; }
+  bool read_thermocouple(float& celsius) override {
+    celsius = in.thermocouple_c;
+    return std::isfinite(celsius);
+  }
+  uint16_t read_current_adc() override {
+    // The fast loop is not synchronised to the PWM timer (thesis §2.4.4): each sample
+    // lands at an irrational phase step, high with probability = duty.
+    phase_ += 0.6180339887498949;
+    phase_ -= std::floor(phase_);
+    const float amps = phase_ < pwm[0] ? in.current_on_a : 0.0f;
+    return adc(cal.current_zero_v + cal.current_v_per_a * (amps + in.current_noise_a * gauss()));
+  }
+  uint16_t read_battery_adc() override { return adc(in.battery_v / cal.battery_divider); }
+  uint16_t read_hall_adc(uint8_t sensor) override { return adc(in.hall_v[sensor] + in.hall_noise_v * gauss()); }
+  void write_pwm(uint8_t channel, uint16_t duty) override {
+    if (channel < MAX_CHANNELS) pwm[channel] = duty / static_cast<float>(DUTY_FULL);
+  }
+  void write_torque(float newton_metres) override { torque = newton_metres; }
+  void write_serial(const uint8_t* data, size_t size) override { tx.insert(tx.end(), data, data + size); }
+
+  Calibration cal;
+
+ private:
+  uint16_t adc(float volts) const {
+    const float counts = std::round(volts / cal.adc_volts_per_count);
+    return static_cast<uint16_t>(counts < 0 ? 0 : (counts > 4095 ? 4095 : counts));
+  }
+  // Irwin-Hall approximation of a unit normal from a xorshift generator.
+  float gauss() {
+    float sum = 0.0f;
+    for (int i = 0; i < 4; ++i) {
+      rng_ ^= rng_ << 13;
+      rng_ ^= rng_ >> 17;
+      rng_ ^= rng_ << 5;
+      sum += static_cast<float>(rng_ >> 8) * (1.0f / 16777216.0f);
+    }
+    return (sum - 2.0f) * 1.7320508f;
+  }
+  double phase_ = 0.0;
+  uint32_t rng_ = 2463534242u;
+};
+
+struct Instance {
+  SimHal hal;
+  Device device;
+  explicit Instance(Profile profile) : hal(), device(hal, profile, hal.cal) {}
+};
+
+}  // namespace
+
+extern "C" {
+
+void* tfw_create(uint8_t profile) {
+  if (profile != static_cast<uint8_t>(Profile::Bench) && profile != static_cast<uint8_t>(Profile::Tentacle)) {
+    return nullptr;
+  }
+  return new (std::nothrow) Instance(static_cast<Profile>(profile));
+}
+
+void tfw_destroy(void* handle) { delete static_cast<Instance*>(handle); }
+
+void tfw_set_inputs(void* handle, const tfw_inputs* inputs) { static_cast<Instance*>(handle)->hal.in = *inputs; }
+
+void tfw_receive(void* handle, const uint8_t* data, size_t size, uint64_t now_us) {
+  static_cast<Instance*>(handle)->device.receive(data, size, now_us);
+}
+
+// Runs `ticks` 1 ms ticks from `start_us`, each after `fast_per_tick` fast-loop samples.
+void tfw_run(void* handle, uint64_t start_us, uint32_t ticks, uint32_t fast_per_tick) {
+  Instance* self = static_cast<Instance*>(handle);
+  for (uint32_t t = 0; t < ticks; ++t) {
+    for (uint32_t f = 0; f < fast_per_tick; ++f) self->device.sample_fast();
+    self->device.tick(start_us + 1000ull * t);
+  }
+}
+
+// Moves up to `capacity` bytes the device has written to its serial port into `out`.
+size_t tfw_take_output(void* handle, uint8_t* out, size_t capacity) {
+  std::vector<uint8_t>& tx = static_cast<Instance*>(handle)->hal.tx;
+  const size_t n = tx.size() < capacity ? tx.size() : capacity;
+  std::memcpy(out, tx.data(), n);
+  tx.erase(tx.begin(), tx.begin() + static_cast<std::ptrdiff_t>(n));
+  return n;
+}
+
+// The PWM outputs (fractions 0..1) of all 12 channels, and the ODrive torque (N m).
+void tfw_outputs(void* handle, float* pwm12, float* torque_nm) {
+  const SimHal& hal = static_cast<Instance*>(handle)->hal;
+  std::memcpy(pwm12, hal.pwm, sizeof hal.pwm);
+  *torque_nm = hal.torque;
+}
+
+uint16_t tfw_state(void* handle) { return static_cast<Instance*>(handle)->device.state(); }
+
+uint32_t tfw_protocol_version(void) { return PROTOCOL_VERSION; }
+}

@@ -1,0 +1,381 @@
+// The firmware core against a test HAL: watchdog, clamps, sequence rule, report rates,
+// filters, overheat cut, temperature loop and FORC automation.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "tentacle/device.hpp"
+
+using namespace tentacle;
+
+namespace {
+
+struct TestHal : Hal {
+  int32_t encoder = 0;
+  float thermocouple = 22.0f;
+  float current_on_a = 2.0f;
+  float battery_v = 3.9f;
+  uint16_t hall = 2000;
+  uint16_t pwm[MAX_CHANNELS] = {};
+  float torque = 0;
+  std::vector<uint8_t> tx;
+  double phase = 0;
+  Calibration cal;
+
+  int32_t read_encoder() override { return encoder; }
+  bool read_thermocouple(float& c) override { c = thermocouple; return true; }
+  uint16_t read_current_adc() override {
+    phase += 0.6180339887498949;
+    phase -= std::floor(phase);
+    const float amps = phase < pwm[0] / 65535.0 ? current_on_a : 0.0f;
+    return static_cast<uint16_t>(std::lround((cal.current_zero_v + cal.current_v_per_a * amps) / cal.adc_volts_per_count));
+  }
+  uint16_t read_battery_adc() override {
+    return static_cast<uint16_t>(std::lround(battery_v / cal.battery_divider / cal.adc_volts_per_count));
+  }
+  uint16_t read_hall_adc(uint8_t sensor) override { return static_cast<uint16_t>(hall + sensor); }
+  void write_pwm(uint8_t ch, uint16_t duty) override { pwm[ch] = duty; }
+  void write_torque(float nm) override { torque = nm; }
+  void write_serial(const uint8_t* data, size_t n) override { tx.insert(tx.end(), data, data + n); }
+};
+
+struct Bench {
+  TestHal hal;
+  Device device;
+  uint64_t now_us = 0;
+  uint16_t seq = 0;
+  explicit Bench(Profile profile = Profile::Bench) : device(hal, profile) {}
+
+  template <typename Message>
+  void send(const Message& m, int seq_override = -1) {
+    uint8_t wire[MAX_WIRE];
+    const size_t n = encode_message(m, seq_override >= 0 ? static_cast<uint16_t>(seq_override) : seq++, wire);
+    device.receive(wire, n, now_us);
+  }
+  void duty(uint8_t channel, float fraction, int seq_override = -1) {
+    Duty d{};
+    d.count = 1;
+    d.items[0] = {channel, static_cast<uint16_t>(std::lround(fraction * 65535.0f))};
+    send(d, seq_override);
+  }
+  void run_ms(uint32_t ms, uint32_t fast = 10) {
+    for (uint32_t i = 0; i < ms; ++i) {
+      for (uint32_t f = 0; f < fast; ++f) device.sample_fast();
+      device.tick(now_us);
+      now_us += 1000;
+    }
+  }
+  // Frames the device sent since the last call.
+  std::vector<Frame> output() {
+    FrameDecoder decoder;
+    std::vector<Frame> frames;
+    Frame frame;
+    for (uint8_t b : hal.tx) {
+      if (decoder.push(b, frame) == Decoded::Frame) frames.push_back(frame);
+    }
+    hal.tx.clear();
+    return frames;
+  }
+  std::vector<Event> events() {
+    std::vector<Event> out;
+    for (const Frame& f : output()) {
+      if (f.type != static_cast<uint8_t>(Type::Event)) continue;
+      Event e{};
+      Reader r(f.payload, f.size);
+      REQUIRE(get(r, e));
+      out.push_back(e);
+    }
+    return out;
+  }
+};
+
+size_t count_type(const std::vector<Frame>& frames, Type type) {
+  size_t n = 0;
+  for (const Frame& f : frames) n += f.type == static_cast<uint8_t>(type);
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("HELLO is answered with the device's capabilities") {
+  Bench b(Profile::Tentacle);
+  b.send(Hello{PROTOCOL_VERSION});
+  const std::vector<Frame> frames = b.output();
+  REQUIRE(count_type(frames, Type::HelloReply) == 1);
+  HelloReply reply{};
+  for (const Frame& f : frames) {
+    if (f.type == static_cast<uint8_t>(Type::HelloReply)) {
+      Reader r(f.payload, f.size);
+      REQUIRE(get(r, reply));
+    }
+  }
+  CHECK(reply.protocol == 1);
+  CHECK(reply.profile == 2);
+  CHECK(reply.channels == 12);
+  CHECK(reply.sample_hz == 100);
+  CHECK(reply.watchdog_ms == WATCHDOG_MS);
+}
+
+TEST_CASE("the watchdog zeroes every output within 150 ms + one tick of host silence") {
+  Bench b(Profile::Tentacle);
+  b.send(Hello{PROTOCOL_VERSION});
+  for (uint8_t ch = 0; ch < 12; ++ch) b.duty(ch, 0.25f);
+  b.run_ms(5);
+  for (uint8_t ch = 0; ch < 12; ++ch) CHECK(b.hal.pwm[ch] == 16384);
+  b.output();
+  uint32_t elapsed = 0;
+  while (b.hal.pwm[0] != 0 && elapsed < 1000) {
+    b.run_ms(1);
+    ++elapsed;
+  }
+  CHECK(elapsed >= WATCHDOG_MS - 5);  // 5 ms already ran after the last frame
+  CHECK(elapsed <= WATCHDOG_MS - 5 + 1);
+  for (uint8_t ch = 0; ch < 12; ++ch) CHECK(b.hal.pwm[ch] == 0);
+  const std::vector<Event> events = b.events();
+  REQUIRE(events.size() == 1);
+  CHECK(events[0].code == static_cast<uint8_t>(EventCode::Watchdog));
+  CHECK(events[0].arg >= WATCHDOG_MS);
+  CHECK((b.device.state() & STATE_WATCHDOG) != 0);
+  // A heartbeat alone does not re-arm the outputs; a DUTY does.
+  b.send(Heartbeat{});
+  b.run_ms(2);
+  CHECK(b.hal.pwm[3] == 0);
+  b.duty(3, 0.1f);
+  b.run_ms(1);
+  CHECK(b.hal.pwm[3] == 6554);
+  CHECK((b.device.state() & STATE_WATCHDOG) == 0);
+}
+
+TEST_CASE("heartbeats keep a live host's outputs on") {
+  Bench b;
+  b.send(Hello{PROTOCOL_VERSION});
+  b.duty(0, 0.2f);
+  for (int i = 0; i < 40; ++i) {
+    b.run_ms(50);
+    b.send(Heartbeat{});
+  }
+  CHECK(b.hal.pwm[0] == 13107);
+  CHECK(b.device.counters().watchdog_trips == 0);
+}
+
+TEST_CASE("duties are clamped to the channel ceiling, and LIMITS moves it") {
+  Bench b;
+  b.send(Hello{PROTOCOL_VERSION});
+  b.output();
+  b.duty(0, 0.9f);
+  b.run_ms(1);
+  CHECK(b.hal.pwm[0] == DUTY_MAX_BOOT);
+  std::vector<Event> events = b.events();
+  REQUIRE(events.size() >= 1);
+  CHECK(events[0].code == static_cast<uint8_t>(EventCode::Clamped));
+  CHECK(events[0].arg == 58982);
+  Limits limits{};
+  limits.overheat_cc = 7000;
+  limits.count = 1;
+  limits.items[0] = {0, 52428};  // 0.8
+  b.send(limits);
+  b.duty(0, 0.9f);
+  b.run_ms(1);
+  CHECK(b.hal.pwm[0] == 52428);
+  b.duty(5, 0.1f);  // the bench has one channel
+  events = b.events();
+  bool rejected = false;
+  for (const Event& e : events) rejected |= e.code == static_cast<uint8_t>(EventCode::Rejected) && e.channel == 5;
+  CHECK(rejected);
+}
+
+TEST_CASE("duplicate and stale frames are dropped, gaps counted") {
+  Bench b;
+  b.send(Hello{PROTOCOL_VERSION}, 10);
+  b.duty(0, 0.10f, 11);
+  b.duty(0, 0.30f, 11);  // duplicate
+  b.duty(0, 0.40f, 9);   // stale
+  b.run_ms(1);
+  CHECK(b.hal.pwm[0] == 6554);
+  b.duty(0, 0.20f, 15);  // 3 lost
+  b.run_ms(1);
+  CHECK(b.hal.pwm[0] == 13107);
+  CHECK(b.device.seq().duplicate == 1);
+  CHECK(b.device.seq().stale == 1);
+  CHECK(b.device.seq().lost == 3);
+  // A restarted host starts again at 0: its HELLO is accepted and resets the rule.
+  b.send(Hello{PROTOCOL_VERSION}, 0);
+  b.duty(0, 0.05f, 1);
+  b.run_ms(1);
+  CHECK(b.hal.pwm[0] == 3277);
+}
+
+TEST_CASE("a peer of another version is answered but never obeyed") {
+  Bench b;
+  // Version 2 frames, CRC-valid: built by hand.
+  uint8_t body[16] = {2, static_cast<uint8_t>(Type::Hello), 0, 0, 2};
+  uint16_t crc = crc16(body, 5);
+  body[5] = static_cast<uint8_t>(crc & 0xFF);
+  body[6] = static_cast<uint8_t>(crc >> 8);
+  uint8_t wire[32];
+  size_t n = cobs_encode(body, 7, wire);
+  wire[n++] = 0;
+  b.device.receive(wire, n, b.now_us);
+  const std::vector<Frame> frames = b.output();
+  CHECK(count_type(frames, Type::HelloReply) == 1);
+  bool version_event = false;
+  for (const Frame& f : frames) {
+    if (f.type != static_cast<uint8_t>(Type::Event)) continue;
+    Event e{};
+    Reader r(f.payload, f.size);
+    REQUIRE(get(r, e));
+    version_event |= e.code == static_cast<uint8_t>(EventCode::Version) && e.arg == 2;
+  }
+  CHECK(version_event);
+  CHECK((b.device.state() & STATE_HOST) == 0);
+  CHECK(b.device.rx().version == 1);
+}
+
+TEST_CASE("samples at 40 Hz (bench) and 100 Hz (tentacle), status at 1 Hz") {
+  Bench bench;
+  bench.run_ms(1000);
+  std::vector<Frame> frames = bench.output();
+  CHECK(count_type(frames, Type::BenchSample) == 40);
+  CHECK(count_type(frames, Type::Status) >= 1);
+  Bench tentacle(Profile::Tentacle);
+  tentacle.run_ms(1000);
+  frames = tentacle.output();
+  CHECK(count_type(frames, Type::TentacleSample) == 100);
+  // Sequence numbers run without gaps.
+  for (size_t i = 1; i < frames.size(); ++i) CHECK(static_cast<uint16_t>(frames[i].seq - frames[i - 1].seq) == 1);
+}
+
+TEST_CASE("the running averages: PWM-modulated current, battery divider, Hall x16") {
+  Bench b;
+  b.send(Hello{PROTOCOL_VERSION});
+  b.duty(0, 0.25f);
+  for (int i = 0; i < 10; ++i) { b.run_ms(50); b.send(Heartbeat{}); }
+  CHECK(b.device.filtered_current_a() == doctest::Approx(0.25 * 2.0).epsilon(0.03));
+  b.output();
+  b.run_ms(25);
+  BenchSample s{};
+  for (const Frame& f : b.output()) {
+    if (f.type == static_cast<uint8_t>(Type::BenchSample)) { Reader r(f.payload, f.size); REQUIRE(get(r, s)); }
+  }
+  CHECK(s.current_ma == doctest::Approx(500).epsilon(0.03));
+  CHECK(s.battery_mv == doctest::Approx(3900).epsilon(0.002));
+  CHECK(s.temperature_cc == 2200);
+  Bench t(Profile::Tentacle);
+  t.run_ms(100);
+  TentacleSample ts{};
+  for (const Frame& f : t.output()) {
+    if (f.type == static_cast<uint8_t>(Type::TentacleSample)) { Reader r(f.payload, f.size); REQUIRE(get(r, ts)); }
+  }
+  CHECK(ts.hall[0] == 2000 * 16);
+  CHECK(ts.hall[5] == 2005 * 16);
+}
+
+TEST_CASE("the thermocouple average cuts every output at the overheat limit and releases 5 K below") {
+  Bench b;
+  b.send(Hello{PROTOCOL_VERSION});
+  b.duty(0, 0.3f);
+  b.run_ms(1);
+  REQUIRE(b.hal.pwm[0] != 0);
+  b.hal.thermocouple = 95.0f;
+  uint32_t ms = 0;
+  while (b.hal.pwm[0] != 0 && ms < 5000) { b.run_ms(10); ms += 10; b.send(Heartbeat{}); }
+  CHECK(b.hal.pwm[0] == 0);
+  CHECK((b.device.state() & STATE_OVERHEAT) != 0);
+  CHECK(b.device.filtered_temperature_c() >= 80.0f);
+  b.hal.thermocouple = 20.0f;
+  for (int i = 0; i < 60; ++i) { b.run_ms(50); b.send(Heartbeat{}); }
+  CHECK((b.device.state() & STATE_OVERHEAT) == 0);
+  b.duty(0, 0.3f);
+  b.run_ms(1);
+  CHECK(b.hal.pwm[0] == 19661);
+}
+
+namespace {
+// First-order wire: C dT/dt = P_max * duty - G (T - 22).
+void thermal_step(TestHal& hal, double& temperature, double dt) {
+  const double duty = hal.pwm[0] / 65535.0;
+  temperature += dt * (4.0 * duty - 0.02 * (temperature - 22.0)) / 0.8;
+  hal.thermocouple = static_cast<float>(std::round(temperature * 4.0) / 4.0);
+}
+}  // namespace
+
+TEST_CASE("the temperature loop holds a setpoint without winding up") {
+  Bench b;
+  b.send(Hello{PROTOCOL_VERSION});
+  Gains gains{2, 0.05f, 0.004f, 0.0f};
+  b.send(gains);
+  b.send(Mode{0, static_cast<uint8_t>(ChannelMode::Temperature), 45000});
+  double temperature = 22.0, peak = 0.0;
+  for (int ms = 0; ms < 300000; ms += 10) {
+    b.run_ms(10);
+    thermal_step(b.hal, temperature, 0.01);
+    peak = std::max(peak, temperature);
+    if (ms % 50 == 0) b.send(Heartbeat{});
+  }
+  CHECK(temperature == doctest::Approx(45.0).epsilon(0.02));
+  CHECK(peak < 48.0);
+  CHECK((b.device.state() & STATE_LOOP) != 0);
+}
+
+TEST_CASE("FORC automation visits Appendix D's points in order and then stops") {
+  Bench b;
+  b.send(Hello{PROTOCOL_VERSION});
+  b.send(Gains{2, 0.05f, 0.004f, 0.0f});
+  b.send(Forc{2500, 3100, 300, 60000});
+  double temperature = 22.0;
+  std::vector<ForcPoint> points;
+  bool done = false;
+  for (int ms = 0; ms < 1200000 && !done; ms += 10) {
+    b.run_ms(10);
+    thermal_step(b.hal, temperature, 0.01);
+    if (ms % 50 == 0) b.send(Heartbeat{});
+    for (const Frame& f : b.output()) {
+      Reader r(f.payload, f.size);
+      if (f.type == static_cast<uint8_t>(Type::ForcPoint)) {
+        ForcPoint p{};
+        REQUIRE(get(r, p));
+        points.push_back(p);
+      } else if (f.type == static_cast<uint8_t>(Type::Event)) {
+        Event e{};
+        REQUIRE(get(r, e));
+        if (e.code == static_cast<uint8_t>(EventCode::ForcDone)) { done = true; CHECK(e.arg == 5); }
+        CHECK(e.code != static_cast<uint8_t>(EventCode::ForcAborted));
+      }
+    }
+  }
+  REQUIRE(done);
+  const int16_t expected[5][2] = {{2800, 2800}, {2800, 2500}, {3100, 3100}, {3100, 2800}, {3100, 2500}};
+  REQUIRE(points.size() == 5);
+  for (size_t i = 0; i < 5; ++i) {
+    CHECK(points[i].index == i);
+    CHECK(points[i].alpha_cc == expected[i][0]);
+    CHECK(points[i].beta_cc == expected[i][1]);
+    CHECK(std::abs(points[i].temperature_cc - points[i].beta_cc) < 100);  // held within 1 K
+  }
+  CHECK(b.hal.pwm[0] == 0);
+  CHECK((b.device.state() & STATE_FORC) == 0);
+}
+
+TEST_CASE("host silence aborts a FORC sequence") {
+  Bench b;
+  b.send(Hello{PROTOCOL_VERSION});
+  b.send(Forc{2500, 3100, 300, 1000});
+  b.run_ms(300);
+  bool aborted = false;
+  for (const Event& e : b.events()) aborted |= e.code == static_cast<uint8_t>(EventCode::ForcAborted);
+  CHECK(aborted);
+  CHECK((b.device.state() & STATE_FORC) == 0);
+  CHECK(b.hal.pwm[0] == 0);
+}
+
+TEST_CASE("bad gains are refused and the old ones kept") {
+  Bench b;
+  b.send(Hello{PROTOCOL_VERSION});
+  b.output();
+  b.send(Gains{2, NAN, 0.1f, 0.0f});
+  b.send(Gains{7, 0.1f, 0.1f, 0.0f});
+  size_t rejected = 0;
+  for (const Event& e : b.events()) rejected += e.code == static_cast<uint8_t>(EventCode::Rejected);
+  CHECK(rejected == 2);
+}

@@ -1,0 +1,293 @@
+"""The wire protocol's host side (firmware/PROTOCOL.md): COBS framing, CRC-16, layouts.
+
+Pure Python, no ROS. Messages are plain dicts of the fields PROTOCOL.md names; the
+layouts below are the single Python description of them, checked against the
+firmware's C++ by ``firmware/golden_frames.txt``.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections import Counter
+from dataclasses import dataclass
+from typing import Any, Iterator
+
+PROTOCOL_VERSION = 1
+HEADER = struct.Struct("<BBH")
+MAX_BODY = 250
+MAX_PAYLOAD = MAX_BODY - HEADER.size - 2
+MAX_CHANNELS = 12
+HALL_SENSORS = 6
+DUTY_FULL = 0xFFFF
+SEQ_MOD = 1 << 16
+
+# name -> (type code, struct layout of fixed fields, field names); "items" marks the
+# variable part of DUTY/LIMITS: count:u8 then count x (channel:u8, value:u16).
+_ITEMS = "items"
+LAYOUTS: dict[str, tuple[int, str, tuple[str, ...]]] = {
+    "hello": (0x01, "B", ("protocol",)),
+    "duty": (0x02, "", (_ITEMS,)),
+    "torque": (0x03, "i", ("torque_unm",)),
+    "mode": (0x04, "BBi", ("channel", "mode", "setpoint")),
+    "gains": (0x05, "Bfff", ("loop", "kp", "ki", "kd")),
+    "limits": (0x06, "h", ("overheat_cc", _ITEMS)),
+    "heartbeat": (0x07, "", ()),
+    "forc": (0x08, "hhhI", ("beta0_cc", "alpha0_cc", "step_cc", "hold_ms")),
+    "hello_reply": (0x80, "BBBBBBHHH", ("protocol", "fw_major", "fw_minor", "fw_patch", "profile", "channels",
+                                         "sample_hz", "watchdog_ms", "pwm_hz")),
+    "bench_sample": (0x81, "QihhHHBB", ("t_us", "encoder", "temperature_cc", "current_ma", "battery_mv", "duty",
+                                          "mode", "state")),
+    "tentacle_sample": (0x82, "Q6H12HB", ("t_us", "hall", "duty", "state")),
+    "status": (0x83, "QHIIIIIIH", ("t_us", "state", "rx_ok", "rx_crc", "rx_malformed", "rx_lost", "rx_duplicate",
+                                     "rx_stale", "watchdog_trips")),
+    "event": (0x84, "QBBi", ("t_us", "code", "channel", "arg")),
+    "forc_point": (0x85, "QHhhhi", ("t_us", "index", "alpha_cc", "beta_cc", "temperature_cc", "encoder")),
+}
+TYPE_NAMES = {code: name for name, (code, _, _) in LAYOUTS.items()}
+_ARRAYS = {("tentacle_sample", "hall"): HALL_SENSORS, ("tentacle_sample", "duty"): MAX_CHANNELS}
+
+STATE_BITS = {"watchdog": 1 << 0, "overheat": 1 << 1, "forc": 1 << 2, "host": 1 << 3, "loop": 1 << 4}
+EVENT_CODES = {1: "watchdog", 2: "overheat", 3: "clamped", 4: "rejected", 5: "forc_done", 6: "forc_aborted",
+               7: "version"}
+PROFILES = {"bench": 1, "tentacle": 2}
+MODES = {"duty": 0, "current": 1, "temperature": 2}
+
+
+class ProtocolError(ValueError):
+    """A payload that does not match its type's layout (or an unknown type)."""
+
+
+def crc16(data: bytes) -> int:
+    """CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF (check value of b'123456789': 0x29B1)."""
+    crc = 0xFFFF
+    for byte in data:
+        crc ^= byte << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
+    return crc
+
+
+def cobs_encode(data: bytes) -> bytes:
+    out = bytearray()
+    block = bytearray()
+    for byte in data:
+        if byte == 0:
+            out.append(len(block) + 1)
+            out += block
+            block.clear()
+            continue
+        block.append(byte)
+        if len(block) == 254:
+            out.append(255)
+            out += block
+            block.clear()
+    out.append(len(block) + 1)
+    out += block
+    return bytes(out)
+
+
+def cobs_decode(data: bytes) -> bytes | None:
+    """The decoded block, or None when ``data`` is not valid COBS."""
+    out = bytearray()
+    i, n = 0, len(data)
+    while i < n:
+        code = data[i]
+        i += 1
+        if code == 0 or i + code - 1 > n:
+            return None
+        chunk = data[i:i + code - 1]
+        if 0 in chunk:
+            return None
+        out += chunk
+        i += code - 1
+        if code != 0xFF and i < n:
+            out.append(0)
+    return bytes(out)
+
+
+def _fixed(name: str) -> struct.Struct:
+    return struct.Struct("<" + LAYOUTS[name][1])
+
+
+_STRUCTS = {name: _fixed(name) for name in LAYOUTS}
+
+
+def encode_payload(name: str, fields: dict[str, Any]) -> bytes:
+    """The payload bytes of message ``name`` from its fields."""
+    if name not in LAYOUTS:
+        raise ProtocolError(f"unknown message '{name}'")
+    _, _, names = LAYOUTS[name]
+    values: list[Any] = []
+    for field in names:
+        if field == _ITEMS:
+            continue
+        value = fields[field]
+        if (name, field) in _ARRAYS:
+            if len(value) != _ARRAYS[name, field]:
+                raise ProtocolError(f"{name}.{field}: {_ARRAYS[name, field]} values expected, got {len(value)}")
+            values.extend(int(v) for v in value)
+        else:
+            values.append(value)
+    try:
+        payload = _STRUCTS[name].pack(*values)
+    except struct.error as error:
+        raise ProtocolError(f"{name}: {error}") from None
+    if _ITEMS in names:
+        items = list(fields[_ITEMS])
+        if len(items) > MAX_CHANNELS:
+            raise ProtocolError(f"{name}: at most {MAX_CHANNELS} items, got {len(items)}")
+        payload += struct.pack("<B", len(items)) + b"".join(struct.pack("<BH", ch, v) for ch, v in items)
+    return payload
+
+
+def decode_payload(type_code: int, payload: bytes) -> tuple[str, dict[str, Any]]:
+    """(name, fields) of a payload; ProtocolError unless its length is exactly its layout's."""
+    name = TYPE_NAMES.get(type_code)
+    if name is None:
+        raise ProtocolError(f"unknown type 0x{type_code:02x}")
+    layout = _STRUCTS[name]
+    _, _, names = LAYOUTS[name]
+    has_items = _ITEMS in names
+    if (len(payload) < layout.size + (1 if has_items else 0)) or (not has_items and len(payload) != layout.size):
+        raise ProtocolError(f"{name}: payload of {len(payload)} bytes, layout needs {layout.size}")
+    values = list(layout.unpack_from(payload))
+    fields: dict[str, Any] = {}
+    for field in names:
+        if field == _ITEMS:
+            continue
+        if (name, field) in _ARRAYS:
+            count = _ARRAYS[name, field]
+            fields[field], values = values[:count], values[count:]
+        else:
+            fields[field] = values.pop(0)
+    if has_items:
+        count = payload[layout.size]
+        rest = payload[layout.size + 1:]
+        if count > MAX_CHANNELS or len(rest) != 3 * count:
+            raise ProtocolError(f"{name}: {count} items need {3 * count} bytes, got {len(rest)}")
+        fields[_ITEMS] = [struct.unpack_from("<BH", rest, 3 * i) for i in range(count)]
+    return name, fields
+
+
+def encode_frame(name: str, seq: int, fields: dict[str, Any] | None = None, *,
+                 version: int = PROTOCOL_VERSION) -> bytes:
+    """One wire frame: COBS(header payload crc) followed by the 0x00 delimiter."""
+    payload = encode_payload(name, fields or {})
+    if len(payload) > MAX_PAYLOAD:
+        raise ProtocolError(f"{name}: payload of {len(payload)} bytes exceeds {MAX_PAYLOAD}")
+    body = HEADER.pack(version, LAYOUTS[name][0], seq % SEQ_MOD) + payload
+    body += struct.pack("<H", crc16(body))
+    return cobs_encode(body) + b"\x00"
+
+
+@dataclass(frozen=True)
+class Frame:
+    """A frame that passed COBS, length, CRC and version checks."""
+
+    version: int
+    type: int
+    seq: int
+    payload: bytes
+
+    def decode(self) -> tuple[str, dict[str, Any]]:
+        return decode_payload(self.type, self.payload)
+
+
+@dataclass(frozen=True)
+class Rejected:
+    """A delimited run that was not a frame, and why (one of REJECT_REASONS)."""
+
+    reason: str
+    size: int
+    version: int | None = None
+    type: int | None = None
+
+
+REJECT_REASONS = ("cobs", "short", "crc", "version", "overflow")
+
+
+class FrameDecoder:
+    """Byte stream -> frames and rejections, resynchronising at every 0x00."""
+
+    def __init__(self) -> None:
+        self._buffer = bytearray()
+        self._overflowed = False
+        self.counters: Counter[str] = Counter()
+
+    def feed(self, data: bytes) -> Iterator[Frame | Rejected]:
+        start = 0
+        while True:
+            end = data.find(b"\x00", start)
+            if end < 0:
+                self._append(data[start:])
+                return
+            self._append(data[start:end])
+            start = end + 1
+            run, overflowed = bytes(self._buffer), self._overflowed
+            self._buffer.clear()
+            self._overflowed = False
+            if overflowed:
+                yield self._reject("overflow", len(run))
+            elif run:
+                yield self._frame(run)
+
+    def _append(self, chunk: bytes) -> None:
+        room = MAX_BODY + 2 - len(self._buffer)  # COBS of a full body, as the firmware
+        if len(chunk) > room:
+            self._overflowed = True
+            chunk = chunk[:max(room, 0)]
+        self._buffer += chunk
+
+    def _reject(self, reason: str, size: int, **extra: int) -> Rejected:
+        self.counters[reason] += 1
+        return Rejected(reason, size, **extra)
+
+    def _frame(self, run: bytes) -> Frame | Rejected:
+        body = cobs_decode(run)
+        if body is None or len(body) > MAX_BODY:
+            return self._reject("cobs", len(run))
+        if len(body) < HEADER.size + 2:
+            return self._reject("short", len(run))
+        if crc16(body[:-2]) != struct.unpack_from("<H", body, len(body) - 2)[0]:
+            return self._reject("crc", len(run))
+        version, type_code, seq = HEADER.unpack_from(body)
+        if version != PROTOCOL_VERSION:
+            return self._reject("version", len(run), version=version, type=type_code)
+        self.counters["ok"] += 1
+        return Frame(version, type_code, seq, body[HEADER.size:-2])
+
+
+class SeqTracker:
+    """PROTOCOL.md's sequence rule: accept newer, count gaps, drop duplicates and stale."""
+
+    def __init__(self) -> None:
+        self._last: int | None = None
+        self.lost = 0
+        self.duplicate = 0
+        self.stale = 0
+
+    def reset(self) -> None:
+        self._last = None
+
+    def check(self, seq: int) -> str:
+        """'in_order', 'gap', 'duplicate' or 'stale'; the first two are accepted."""
+        if self._last is None:
+            self._last = seq
+            return "in_order"
+        d = (seq - self._last) % SEQ_MOD
+        if d == 0:
+            self.duplicate += 1
+            return "duplicate"
+        if d >= SEQ_MOD // 2:
+            self.stale += 1
+            return "stale"
+        self._last = seq
+        if d > 1:
+            self.lost += d - 1
+            return "gap"
+        return "in_order"
+
+
+def duty_raw(fraction: float) -> int:
+    """0..1 -> the u16 duty of the wire (rounded, clamped)."""
+    return int(round(min(max(fraction, 0.0), 1.0) * DUTY_FULL))
