@@ -3,7 +3,7 @@
 <package format="3">
   <name>tentacle_driver</name>
   <version>0.1.0</version>
-  <description>Drivers of the tentacle SMA hardware: the mock driver with the virtual plant inside (the serial driver follows).</description>
+  <description>Drivers of the tentacle SMA hardware: the serial driver for the Teensy firmware (wire protocol in firmware/PROTOCOL.md), the mock driver with the virtual plant inside, and the virtual serial device that runs the firmware core on a pty.</description>
   <maintainer email="maintainers@tentacle.invalid">tentacle maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -15,6 +15,7 @@
   <exec_depend>tentacle_msgs</exec_depend>
   <exec_depend>tentacle_model</exec_depend>
   <exec_depend>python3-serial</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

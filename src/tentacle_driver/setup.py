@@ -16,11 +16,13 @@ setup(
     zip_safe=True,
     maintainer="tentacle maintainers",
     maintainer_email="maintainers@tentacle.invalid",
-    description="Drivers of the tentacle SMA hardware: the mock driver with the virtual plant inside (the serial driver follows).",
+    description="Drivers of the tentacle SMA hardware: the mock driver with the virtual plant inside the serial driver for the Teensy firmware, and the virtual serial device that runs the firmware's core.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "mock_driver = tentacle_driver.mock_driver:main"
+            "mock_driver = tentacle_driver.mock_driver:main",
+            "serial_driver = tentacle_driver.serial_driver:main",
+            "virtual_device = tentacle_driver.virtual_device:main",
         ],
     },
 )

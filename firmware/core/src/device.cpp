@@ -333,12 +333,14 @@ void Device::tick(uint64_t now_us) {
       }
     }
   }
-  if (host_alive_ && now_us - last_host_us_ >= WATCHDOG_MS * 1000u) {
+  // A frame may carry a receive time just after this tick's (bytes arrive between ticks).
+  const uint64_t silent_us = now_us > last_host_us_ ? now_us - last_host_us_ : 0;
+  if (host_alive_ && silent_us >= WATCHDOG_MS * 1000u) {
     host_alive_ = false;
     watchdog_tripped_ = true;
     ++counters_.watchdog_trips;
     zero_outputs();
-    event(EventCode::Watchdog, 0xFF, static_cast<int32_t>((now_us - last_host_us_) / 1000u));
+    event(EventCode::Watchdog, 0xFF, static_cast<int32_t>(silent_us / 1000u));
   }
   if (forc_running_) run_forc();
   if (mode_ != ChannelMode::Duty && tick % LOOP_PERIOD_MS == 0) run_loops(LOOP_PERIOD_MS * 1e-3f);

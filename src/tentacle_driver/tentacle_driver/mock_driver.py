@@ -10,21 +10,20 @@ from __future__ import annotations
 
 import math
 
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import BatteryState, JointState, Temperature
 from std_msgs.msg import Float64
-from tentacle_msgs.msg import DutyCycle, Strain
+from tentacle_msgs.msg import DutyCycle
 
 from tentacle_model import node_support as ns
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.parameters import ParameterError, with_overrides
 
 from .duty_guard import DutyGuard
+from .publishers import BenchPublishers, diagnostics_publisher
 
 BENCH_CHANNEL = 0
 
@@ -93,12 +92,8 @@ class MockDriver(Node):
         self.lockstep_misses = 0
         self._run_start_wall_s = 0.0
         self._subscribers_seen_s: float | None = None if self.wait_for_subscribers else 0.0
-        self.pub_strain = self.create_publisher(Strain, ns.BENCH_STRAIN, ns.SENSOR_QOS)
-        self.pub_temperature = self.create_publisher(Temperature, ns.BENCH_TEMPERATURE, ns.SENSOR_QOS)
-        self.pub_power = self.create_publisher(BatteryState, ns.BENCH_POWER, ns.SENSOR_QOS)
-        self.pub_encoder = self.create_publisher(JointState, ns.BENCH_ENCODER, ns.SENSOR_QOS)
-        self.pub_applied = self.create_publisher(DutyCycle, ns.DUTY_CYCLE_APPLIED, ns.SENSOR_QOS)
-        self.pub_diagnostics = self.create_publisher(DiagnosticArray, ns.DIAGNOSTICS, 10)
+        self.publishers = BenchPublishers(self, self.plant.geometry, params.sensors.thermocouple_noise_c ** 2)
+        self.pub_diagnostics = diagnostics_publisher(self)
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10) if self.fast else None
         self.create_subscription(DutyCycle, ns.DUTY_CYCLE, self.on_duty, ns.COMMAND_QOS)
         self.create_subscription(Float64, ns.BENCH_LOAD_TORQUE, self.on_load_torque, ns.COMMAND_QOS)
@@ -166,10 +161,10 @@ class MockDriver(Node):
     def _ready_to_start(self, wall_s: float) -> bool:
         """start_delay_s has passed and the awaited subscribers have matched (and settled)."""
         if self._subscribers_seen_s is None:
-            if self.pub_strain.get_subscription_count() < self.wait_for_subscribers:
+            if self.publishers.strain.get_subscription_count() < self.wait_for_subscribers:
                 self.get_logger().info(
                     f"waiting for {self.wait_for_subscribers} subscriber(s) on {ns.BENCH_STRAIN} "
-                    f"(have {self.pub_strain.get_subscription_count()})", throttle_duration_sec=5.0)
+                    f"(have {self.publishers.strain.get_subscription_count()})", throttle_duration_sec=5.0)
                 return False
             self._subscribers_seen_s = wall_s + self.SUBSCRIBER_SETTLE_S
         return wall_s >= max(self.start_delay_s, self._subscribers_seen_s)
@@ -186,41 +181,8 @@ class MockDriver(Node):
         if self.pub_clock is not None and self.sim_time_s + 1e-9 >= self._next_clock_s:
             self._next_clock_s += self.clock_period_s
             self.pub_clock.publish(ClockMsg(clock=stamp))
-        geometry = self.plant.geometry
-        strain = Strain()
-        strain.header.stamp = stamp
-        strain.header.frame_id = "bench"
-        strain.strain = geometry.strain(sample.encoder_counts)
-        strain.displacement_m = geometry.displacement_m(sample.encoder_counts)
-        self.pub_strain.publish(strain)
-        temperature = Temperature()
-        temperature.header.stamp = stamp
-        temperature.header.frame_id = "thermocouple"
-        temperature.temperature = sample.thermocouple_c
-        temperature.variance = self.plant.params.sensors.thermocouple_noise_c ** 2
-        self.pub_temperature.publish(temperature)
-        power = BatteryState()
-        power.header.stamp = stamp
-        power.voltage = sample.battery_v
-        power.current = sample.current_a
-        power.present = True
-        power.power_supply_technology = BatteryState.POWER_SUPPLY_TECHNOLOGY_LION
-        power.percentage = math.nan
-        power.charge = math.nan
-        power.capacity = math.nan
-        power.design_capacity = math.nan
-        power.temperature = math.nan
-        self.pub_power.publish(power)
-        encoder = JointState()
-        encoder.header.stamp = stamp
-        encoder.name = ["spool"]
-        encoder.position = [geometry.spool_angle_rad(sample.encoder_counts)]
-        self.pub_encoder.publish(encoder)
-        applied = DutyCycle()
-        applied.header.stamp = stamp
-        applied.channels = [BENCH_CHANNEL]
-        applied.duty = [sample.duty]
-        self.pub_applied.publish(applied)
+        self.publishers.publish(stamp, sample.encoder_counts, sample.thermocouple_c, sample.battery_v,
+                                sample.current_a, sample.duty, BENCH_CHANNEL)
         if self.sim_time_s >= self._next_diagnostics_s:
             self._next_diagnostics_s += self.diagnostics_period_s
             self.publish_diagnostics(stamp)

@@ -214,6 +214,11 @@ class FrameDecoder:
         self._overflowed = False
         self.counters: Counter[str] = Counter()
 
+    def reset(self) -> None:
+        """Forget a partial frame (after a reconnect); the counters stay."""
+        self._buffer.clear()
+        self._overflowed = False
+
     def feed(self, data: bytes) -> Iterator[Frame | Rejected]:
         start = 0
         while True:

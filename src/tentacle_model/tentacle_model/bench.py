@@ -262,6 +262,7 @@ class BenchPlant:
         self._drift_gain = 1.0 - math.exp(-self._dt / s.thermocouple_drift_time_constant_s)
         self._tc_next = 0.0
         self._tc_average = RunningAverage(s.thermocouple_average_samples)
+        self.thermocouple_raw_c = self.temperature_c  # the KMeter's last reading, before any filter
         self._tc_reported = self._read_thermocouple()
 
     # --- inputs -------------------------------------------------------------------
@@ -385,18 +386,24 @@ class BenchPlant:
     def _read_thermocouple(self) -> float:
         s = self.params.sensors
         raw = self._junction_c + self._drift_c + self._rng.gauss(0.0, s.thermocouple_noise_c)
-        return self._tc_average.push(quantise(raw, s.thermocouple_resolution_c))
+        self.thermocouple_raw_c = quantise(raw, s.thermocouple_resolution_c)
+        return self._tc_average.push(self.thermocouple_raw_c)
 
     @property
     def thermocouple_junction_c(self) -> float:
         """The junction's true temperature (lags the wire)."""
         return self._junction_c
 
+    @property
+    def encoder_counts(self) -> int:
+        """What the quadrature encoder counts now (quantised displacement, eq. 2.25)."""
+        g = self.geometry
+        return round(self.displacement_m / (2.0 * math.pi * g.wheel_radius_m) * g.counts_per_rev)
+
     def sample(self) -> BenchSample:
         """The firmware's report now: sensor readings with their imperfections."""
         s = self.params.sensors
-        g = self.geometry
-        counts = round(self.displacement_m / (2.0 * math.pi * g.wheel_radius_m) * g.counts_per_rev)
+        counts = self.encoder_counts
         current = quantise(self.current_avg_a + self._rng.gauss(0.0, s.current_noise_a), s.current_resolution_a)
         battery = quantise(self.battery_terminal_v + self._rng.gauss(0.0, s.battery_noise_v), s.battery_resolution_v)
         return BenchSample(self.time_s, counts, self._tc_reported, current, battery, self.duty)

@@ -1,0 +1,91 @@
+"""The driver's outgoing messages (DESIGN.md), built in one place for every driver.
+
+mock_driver and serial_driver publish the same topics with the same types, frames and
+QoS; these classes own those publishers and turn a sample into its messages.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Sequence
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from sensor_msgs.msg import BatteryState, JointState, Temperature
+from tentacle_msgs.msg import DutyCycle, Strain
+
+from tentacle_model import node_support as ns
+from tentacle_model.bench import BenchGeometry
+from tentacle_model.hall import JOINT_NAMES
+
+
+def _applied(stamp: Any, channels: Sequence[int], duties: Sequence[float]) -> DutyCycle:
+    msg = DutyCycle()
+    msg.header.stamp = stamp
+    msg.channels = list(channels)
+    msg.duty = [float(d) for d in duties]
+    return msg
+
+
+class BenchPublishers:
+    """/bench/strain, /bench/temperature, /bench/power, /bench/encoder, /duty_cycle/applied."""
+
+    def __init__(self, node: Node, geometry: BenchGeometry, temperature_variance: float):
+        self.geometry = geometry
+        self.temperature_variance = temperature_variance
+        self.strain = node.create_publisher(Strain, ns.BENCH_STRAIN, ns.SENSOR_QOS)
+        self.temperature = node.create_publisher(Temperature, ns.BENCH_TEMPERATURE, ns.SENSOR_QOS)
+        self.power = node.create_publisher(BatteryState, ns.BENCH_POWER, ns.SENSOR_QOS)
+        self.encoder = node.create_publisher(JointState, ns.BENCH_ENCODER, ns.SENSOR_QOS)
+        self.applied = node.create_publisher(DutyCycle, ns.DUTY_CYCLE_APPLIED, ns.SENSOR_QOS)
+
+    def publish(self, stamp: Any, encoder_counts: int, temperature_c: float, battery_v: float,
+                current_a: float, duty: float, channel: int = 0) -> None:
+        g = self.geometry
+        strain = Strain()
+        strain.header.stamp = stamp
+        strain.header.frame_id = "bench"
+        strain.strain = g.strain(encoder_counts)
+        strain.displacement_m = g.displacement_m(encoder_counts)
+        self.strain.publish(strain)
+        temperature = Temperature()
+        temperature.header.stamp = stamp
+        temperature.header.frame_id = "thermocouple"
+        temperature.temperature = float(temperature_c)
+        temperature.variance = self.temperature_variance
+        self.temperature.publish(temperature)
+        power = BatteryState()
+        power.header.stamp = stamp
+        power.voltage = float(battery_v)
+        power.current = float(current_a)
+        power.present = True
+        power.power_supply_technology = BatteryState.POWER_SUPPLY_TECHNOLOGY_LION
+        power.percentage = power.charge = power.capacity = power.design_capacity = power.temperature = math.nan
+        self.power.publish(power)
+        encoder = JointState()
+        encoder.header.stamp = stamp
+        encoder.name = ["spool"]
+        encoder.position = [g.spool_angle_rad(encoder_counts)]
+        self.encoder.publish(encoder)
+        self.applied.publish(_applied(stamp, [channel], [duty]))
+
+
+class TentaclePublishers:
+    """/tentacle/joint_states (x1 y1 x2 y2 x3 y3, rad) and /duty_cycle/applied (12 channels)."""
+
+    def __init__(self, node: Node):
+        self.joint_states = node.create_publisher(JointState, ns.JOINT_STATES, ns.SENSOR_QOS)
+        self.applied = node.create_publisher(DutyCycle, ns.DUTY_CYCLE_APPLIED, ns.SENSOR_QOS)
+
+    def publish(self, stamp: Any, angles_rad: Sequence[float], duties: Sequence[float]) -> None:
+        joints = JointState()
+        joints.header.stamp = stamp
+        joints.header.frame_id = "tentacle_base"
+        joints.name = list(JOINT_NAMES)
+        joints.position = [float(a) for a in angles_rad]
+        self.joint_states.publish(joints)
+        self.applied.publish(_applied(stamp, range(len(duties)), duties))
+
+
+def diagnostics_publisher(node: Node):
+    return node.create_publisher(DiagnosticArray, ns.DIAGNOSTICS, 10)

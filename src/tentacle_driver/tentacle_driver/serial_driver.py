@@ -1,0 +1,271 @@
+"""serial_driver: the Teensy over USB serial, with DESIGN.md's topics on the ROS side.
+
+A thin node around ``SerialLink`` (port, reader thread, handshake, reconnect): samples
+arrive on the reader thread and are published from there at once, so the executor never
+blocks on the port and no timer period is added to the latency. Commands go the other
+way: /duty_cycle (clamped and timed out by the same ``DutyGuard`` as the mock driver,
+then forwarded at most ``max_command_rate_hz``), /bench/load_torque (ODrive), and the
+firmware's current and temperature loops through /bench/current_setpoint and
+/bench/temperature_setpoint (a duty command returns the channel to duty mode).
+/diagnostics carries the link state and every counter of both ends.
+"""
+
+from __future__ import annotations
+
+import glob
+import math
+import threading
+import time
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.node import Node
+from rclpy.time import Time
+from std_msgs.msg import Float64
+from tentacle_msgs.msg import DutyCycle
+
+from tentacle_model import node_support as ns
+from tentacle_model.bench import BenchGeometry, load_bench_params
+from tentacle_model.hall import JOINT_NAMES, HallCalibration
+from tentacle_model.parameters import ParameterError
+
+from .duty_guard import DutyGuard
+from .protocol import DUTY_FULL, EVENT_CODES, MAX_CHANNELS, MODES, STATE_BITS, duty_raw
+from .publishers import BenchPublishers, TentaclePublishers, diagnostics_publisher
+from .serial_link import Receipt, SerialLink
+
+TEENSY_BY_ID = "/dev/serial/by-id/usb-Teensyduino_*"
+ADC_VOLTS_PER_COUNT = 3.3 / 4095.0
+HALL_SCALE = 16.0  # the sample's Hall values are in 1/16 ADC count
+CHANNELS = {"bench": 1, "tentacle": MAX_CHANNELS}
+LATENCY_WINDOW = 4096
+BENCH_TEMPERATURE_SETPOINT = "/bench/temperature_setpoint"  # std_msgs/Float64, degC: firmware PI/PID
+BENCH_CURRENT_SETPOINT = "/bench/current_setpoint"  # std_msgs/Float64, A: firmware current PI
+
+
+def resolve_port(port: str) -> str:
+    """'auto' -> the first Teensy under /dev/serial/by-id (stable across replugs)."""
+    if port != "auto":
+        return port
+    found = sorted(glob.glob(TEENSY_BY_ID))
+    return found[0] if found else TEENSY_BY_ID
+
+
+class SerialDriver(Node):
+    def __init__(self) -> None:
+        super().__init__("serial_driver")
+        port = ns.declare(self, "port", "auto", "serial device; 'auto' = the first Teensy in /dev/serial/by-id",
+                          read_only=True)
+        self.profile = ns.declare(self, "profile", "bench", "bench | tentacle (must match the firmware's)",
+                                  read_only=True)
+        if self.profile not in CHANNELS:
+            raise ValueError(f"profile '{self.profile}' is not one of {sorted(CHANNELS)}")
+        channels = CHANNELS[self.profile]
+        duty_max = ns.declare(self, "duty_max", [0.5] * channels, "maximum duty per channel, 0..1 (also sent "
+                              "to the firmware as its ceiling)", read_only=True)
+        timeout_s = ns.declare(self, "command_timeout_s", 0.5, "a channel without a command this long gets 0",
+                               read_only=True, low=0.01, high=60.0)
+        overheat_c = ns.declare(self, "overheat_c", 80.0, "thermocouple temperature that cuts every heater "
+                                "(host and firmware)", read_only=True, low=30.0, high=150.0)
+        self.max_rate_hz = ns.declare(self, "max_command_rate_hz", 200.0, "duty frames per second at most",
+                                      read_only=True, low=1.0, high=1000.0)
+        heartbeat_s = ns.declare(self, "heartbeat_period_s", 0.05, "HEARTBEAT when idle this long (firmware "
+                                 "watchdog: 150 ms)", read_only=True, low=0.005, high=0.12)
+        link_timeout_s = ns.declare(self, "link_timeout_s", 0.5, "reopen the port after this long without data",
+                                    read_only=True, low=0.05, high=60.0)
+        calibration_file = ns.declare(self, "hall_calibration_file", "", "tentacle: Hall calibration JSON "
+                                      "('' = the shipped one)", read_only=True)
+        bench_params_file = ns.declare(self, "bench_params_file", "", "bench: geometry (wheel, encoder, L0) "
+                                       "from this plant file ('' = the shipped bench.yaml)", read_only=True)
+        self.temperature_gains = ns.declare(self, "temperature_gains", [0.01, 0.0005, 0.0],
+                                            "firmware temperature loop kp, ki, kd (duty per K, K s, K/s)",
+                                            read_only=True)
+        self.current_gains = ns.declare(self, "current_gains", [0.05, 2.0, 0.0],
+                                        "firmware current loop kp, ki, kd (duty per A, A s, A/s)", read_only=True)
+        diagnostics_period_s = ns.declare(self, "diagnostics_period_s", 1.0, "diagnostics period, s",
+                                          read_only=True, low=0.05, high=60.0)
+        if len(duty_max) != channels:
+            raise ValueError(f"duty_max: the {self.profile} has {channels} channel(s), got {len(duty_max)} limits")
+        for name, gains in (("temperature_gains", self.temperature_gains), ("current_gains", self.current_gains)):
+            if len(gains) != 3 or not all(math.isfinite(g) and g >= 0.0 for g in gains):
+                raise ValueError(f"{name}: three finite gains >= 0 expected, got {list(gains)}")
+        self.overheat_c = overheat_c
+        self.duty_max = [float(d) for d in duty_max]
+        self.guard = DutyGuard(dict(enumerate(self.duty_max)), timeout_s, overheat_c, overheat_c - 5.0)
+        self._guard_lock = threading.Lock()
+        try:
+            if self.profile == "bench":
+                bench = load_bench_params(bench_params_file or None)
+                self.bench = BenchPublishers(self, BenchGeometry.from_params(bench),
+                                             bench.sensors.thermocouple_noise_c ** 2)
+            else:
+                self.calibration = HallCalibration.load(calibration_file or None)
+                self.tentacle = TentaclePublishers(self)
+        except ParameterError as error:
+            raise ValueError(str(error)) from None
+        self.pub_diagnostics = diagnostics_publisher(self)
+        self.create_subscription(DutyCycle, ns.DUTY_CYCLE, self.on_duty, ns.COMMAND_QOS)
+        if self.profile == "bench":
+            self.create_subscription(Float64, ns.BENCH_LOAD_TORQUE, self.on_load_torque, ns.COMMAND_QOS)
+            self.create_subscription(Float64, BENCH_TEMPERATURE_SETPOINT,
+                                     lambda m: self.on_setpoint("temperature", m.data, 1e3), ns.COMMAND_QOS)
+            self.create_subscription(Float64, BENCH_CURRENT_SETPOINT,
+                                     lambda m: self.on_setpoint("current", m.data, 1e3), ns.COMMAND_QOS)
+        self.samples = 0
+        self.firmware_status: dict[str, Any] = {}
+        self.firmware_events: dict[str, int] = {}
+        self._latency_s = np.full(LATENCY_WINDOW, np.nan)
+        self._latency_index = 0
+        self._last_forward_s = 0.0
+        self._forward_pending = False
+        self._forwarded: list[float] = [0.0] * channels
+        self.link = SerialLink(resolve_port(port), self.profile, on_message=self.on_message,
+                               on_event=self.on_link_event, host_clock_ns=self._host_ns,
+                               heartbeat_s=heartbeat_s, link_timeout_s=link_timeout_s)
+        self.create_timer(1.0 / self.max_rate_hz, self.on_command_timer)
+        self.create_timer(diagnostics_period_s, self.publish_diagnostics)
+        self.link.start()
+        self.get_logger().info(f"{self.profile} on {self.link.port_name}, duty_max {self.duty_max}")
+
+    def _host_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def destroy_node(self) -> None:
+        self.link.stop()
+        super().destroy_node()
+
+    # --- device -> ROS (reader thread) ----------------------------------------------------
+    def on_message(self, name: str, fields: dict[str, Any], receipt: Receipt) -> None:
+        if name == "bench_sample" and self.profile == "bench":
+            temperature_c = fields["temperature_cc"] / 100.0
+            with self._guard_lock:
+                self.guard.observe_temperature(temperature_c)
+            self.bench.publish(Time(nanoseconds=receipt.stamp_ns).to_msg(), fields["encoder"], temperature_c,
+                               fields["battery_mv"] / 1000.0, fields["current_ma"] / 1000.0,
+                               fields["duty"] / DUTY_FULL)
+        elif name == "tentacle_sample" and self.profile == "tentacle":
+            volts = np.asarray(fields["hall"], float) / HALL_SCALE * ADC_VOLTS_PER_COUNT
+            angles = [float(self.calibration.angle_rad(joint, v)) for joint, v in zip(JOINT_NAMES, volts)]
+            self.tentacle.publish(Time(nanoseconds=receipt.stamp_ns).to_msg(), angles,
+                                  [d / DUTY_FULL for d in fields["duty"]])
+        elif name == "status":
+            self.firmware_status = fields
+            return
+        elif name == "event":
+            self.on_firmware_event(fields)
+            return
+        else:
+            return
+        self.samples += 1
+        self._latency_s[self._latency_index % LATENCY_WINDOW] = time.monotonic() - receipt.read_monotonic_s
+        self._latency_index += 1
+
+    def on_firmware_event(self, fields: dict[str, Any]) -> None:
+        code = EVENT_CODES.get(fields["code"], f"code_{fields['code']}")
+        self.firmware_events[code] = self.firmware_events.get(code, 0) + 1
+        text = f"firmware: {code} (channel {fields['channel']}, arg {fields['arg']})"
+        if code in ("watchdog", "overheat", "rejected", "version"):
+            self.get_logger().warning(text, throttle_duration_sec=1.0)
+        else:
+            self.get_logger().info(text, throttle_duration_sec=5.0)
+
+    def on_link_event(self, kind: str, text: str) -> None:
+        if kind == "connected":
+            self.get_logger().info(text)
+            self.configure_device()
+        else:
+            self.get_logger().warning(text, throttle_duration_sec=2.0)
+
+    def configure_device(self) -> None:
+        """After every (re)connect: the ceilings, the overheat cut, the loop gains, the duties."""
+        self.link.send("limits", {"overheat_cc": int(round(self.overheat_c * 100)),
+                                  "items": [(ch, duty_raw(d)) for ch, d in enumerate(self.duty_max)]})
+        if self.profile == "bench":
+            for loop, gains in ((1, self.current_gains), (2, self.temperature_gains)):
+                self.link.send("gains", {"loop": loop, "kp": gains[0], "ki": gains[1], "kd": gains[2]})
+        self._forward_pending = True
+
+    # --- ROS -> device ------------------------------------------------------------------------
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def on_duty(self, msg: DutyCycle) -> None:
+        with self._guard_lock:
+            problems = self.guard.command(list(msg.channels), list(msg.duty), self._now_s())
+        for problem in problems:
+            self.get_logger().warning(problem, throttle_duration_sec=5.0)
+        self._forward_pending = True
+        self.on_command_timer()
+
+    def on_command_timer(self) -> None:
+        """Forward the guard's duties when new ones wait (rate-limited) or a channel timed out."""
+        now = time.monotonic()
+        with self._guard_lock:
+            applied = self.guard.applied(self._now_s())
+        duties = [applied[ch] for ch in range(len(self._forwarded))]
+        if duties != self._forwarded:
+            self._forward_pending = True
+        if not self._forward_pending or now - self._last_forward_s < 1.0 / self.max_rate_hz:
+            return
+        if self.link.send("duty", {"items": [(ch, duty_raw(d)) for ch, d in enumerate(duties)]}):
+            self._forwarded = duties
+            self._forward_pending = False
+            self._last_forward_s = now
+
+    def on_load_torque(self, msg: Float64) -> None:
+        if not math.isfinite(msg.data):
+            self.get_logger().warning(f"load torque {msg.data} rejected (not finite)")
+            return
+        self.link.send("torque", {"torque_unm": int(round(min(max(msg.data, -1.0), 1.0) * 1e6))})
+
+    def on_setpoint(self, mode: str, value: float, scale: float) -> None:
+        """Hand channel 0 to the firmware's current (A) or temperature (degC) loop."""
+        limit = self.overheat_c - 5.0 if mode == "temperature" else 10.0
+        if not math.isfinite(value) or not 0.0 <= value <= limit:
+            self.get_logger().warning(f"{mode} setpoint {value} refused (0..{limit:g})")
+            return
+        self.link.send("mode", {"channel": 0, "mode": MODES[mode], "setpoint": int(round(value * scale))})
+
+    # --- health ----------------------------------------------------------------------------------
+    def latency_ms(self) -> dict[str, float]:
+        window = self._latency_s[~np.isnan(self._latency_s)]
+        if window.size == 0:
+            return {}
+        p50, p99, worst = np.percentile(window, [50, 99, 100]) * 1e3
+        return {"driver_latency_ms_p50": round(float(p50), 4), "driver_latency_ms_p99": round(float(p99), 4),
+                "driver_latency_ms_max": round(float(worst), 4)}
+
+    def publish_diagnostics(self) -> None:
+        link = self.link
+        state_bits = self.firmware_status.get("state", 0)
+        firmware_state = [name for name, bit in STATE_BITS.items() if state_bits & bit]
+        c = self.guard.counters
+        if link.state in ("disconnected", "incompatible") or self.guard.overheated or "overheat" in firmware_state:
+            level = DiagnosticStatus.ERROR
+            message = link.last_problem if link.state != "connected" else self.guard.last_problem or "overheat"
+        elif "watchdog" in firmware_state or c.clamped or c.rejected or c.timeouts:
+            level, message = DiagnosticStatus.WARN, self.guard.last_problem or "firmware watchdog tripped"
+        else:
+            level, message = DiagnosticStatus.OK, f"{link.state}"
+        values: dict[str, Any] = {"link_state": link.state, "port": link.port_name, "samples": self.samples,
+                                  "firmware_flags": ",".join(firmware_state) or "-"}
+        values.update({f"device_{k}": v for k, v in link.device_info.items()})
+        values.update({f"rx_{k}": v for k, v in link.rx_counts.items()})
+        values.update({f"link_{k}": v for k, v in link.counters.items()})
+        values.update({f"firmware_{k}": v for k, v in self.firmware_status.items() if k != "t_us"})
+        values.update({f"firmware_event_{k}": v for k, v in self.firmware_events.items()})
+        values.update(commands=c.commands, clamped=c.clamped, rejected=c.rejected, timeouts=c.timeouts,
+                      overheat_cuts=c.overheat_cuts, clock_offset_ns=link.clock.offset_ns)
+        values.update(self.latency_ms())
+        self.pub_diagnostics.publish(ns.diagnostic_array(self.get_clock().now().to_msg(),
+                                                         f"serial_driver: {self.profile}", level, message,
+                                                         values, link.port_name))
+
+
+def main(args: list[str] | None = None) -> int:
+    return ns.spin_node(SerialDriver, "serial_driver", args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

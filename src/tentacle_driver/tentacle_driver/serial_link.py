@@ -1,0 +1,266 @@
+"""The host end of the serial link: port, reader thread, handshake, reconnect, counters.
+
+No ROS here. ``SerialLink`` owns a pyserial port on a reader thread that never touches
+an executor: it opens the port (retrying with backoff while it is missing), says HELLO,
+checks the device's HELLO_REPLY (protocol and profile), decodes every frame, applies the
+sequence rule, maps device time to host time, keeps the firmware's watchdog fed with
+HEARTBEATs, and reopens the port after an unplug or a silent device. What it receives
+goes to ``on_message(name, fields, receipt)``; what it finds goes to ``on_event``.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import Counter, deque
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import serial
+
+from .protocol import PROFILES, PROTOCOL_VERSION, Frame, FrameDecoder, ProtocolError, Rejected, SeqTracker, \
+    encode_frame
+
+CLOCK_WINDOW_S = 10.0
+
+
+@dataclass(frozen=True)
+class Receipt:
+    """When a frame arrived: host clock (ns, the stamp's clock) and monotonic read time (s)."""
+
+    host_ns: int
+    read_monotonic_s: float
+    stamp_ns: int | None  # device time mapped to the host clock (frames with t_us)
+
+
+class ClockMap:
+    """Device µs -> host ns by the minimum-delay offset over a sliding window."""
+
+    def __init__(self, window_s: float = CLOCK_WINDOW_S):
+        self.window_ns = int(window_s * 1e9)
+        self._candidates: deque[tuple[int, int]] = deque()  # (host_ns, offset_ns), offsets increasing
+
+    def reset(self) -> None:
+        self._candidates.clear()
+
+    def observe(self, device_us: int, host_ns: int) -> int:
+        """Feed one (device, host) pair; returns the device time mapped to host ns."""
+        offset = host_ns - device_us * 1000
+        while self._candidates and self._candidates[-1][1] >= offset:
+            self._candidates.pop()
+        self._candidates.append((host_ns, offset))
+        while self._candidates[0][0] < host_ns - self.window_ns:
+            self._candidates.popleft()
+        return device_us * 1000 + self._candidates[0][1]
+
+    @property
+    def offset_ns(self) -> int | None:
+        return self._candidates[0][1] if self._candidates else None
+
+
+class SerialLink:
+    """See the module docstring. States: disconnected, handshake, connected, incompatible."""
+
+    def __init__(self, port: str, profile: str, *,
+                 on_message: Callable[[str, dict[str, Any], Receipt], None],
+                 on_event: Callable[[str, str], None] = lambda kind, text: None,
+                 host_clock_ns: Callable[[], int] = time.time_ns,
+                 heartbeat_s: float = 0.05, link_timeout_s: float = 0.5,
+                 reconnect_min_s: float = 0.02, reconnect_max_s: float = 0.25,
+                 handshake_timeout_s: float = 0.3, baudrate: int = 115200):
+        if profile not in PROFILES:
+            raise ValueError(f"profile '{profile}' is not one of {sorted(PROFILES)}")
+        self.port_name = port
+        self.profile = profile
+        self.on_message = on_message
+        self.on_event = on_event
+        self.host_clock_ns = host_clock_ns
+        self.heartbeat_s = heartbeat_s
+        self.link_timeout_s = link_timeout_s
+        self.reconnect_min_s = reconnect_min_s
+        self.reconnect_max_s = reconnect_max_s
+        self.handshake_timeout_s = handshake_timeout_s
+        self.baudrate = baudrate
+        self.state = "disconnected"
+        self.device_info: dict[str, Any] = {}
+        self.counters: Counter[str] = Counter()
+        self.last_problem = ""
+        self.clock = ClockMap()
+        self._decoder = FrameDecoder()
+        self._seq_in = SeqTracker()
+        self._seq_out = 0
+        self._port: serial.Serial | None = None
+        self._write_lock = threading.Lock()
+        self._last_tx_s = 0.0
+        self._last_rx_s = 0.0
+        self._handshake_sent_s = 0.0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=f"serial:{port}", daemon=True)
+
+    # --- public ----------------------------------------------------------------------------
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self, timeout_s: float = 1.0) -> None:
+        """Stop the reader; the firmware's watchdog zeroes the outputs once HEARTBEATs stop."""
+        self._stop.set()
+        self._thread.join(timeout_s)
+        self._close()
+
+    def send(self, name: str, fields: dict[str, Any] | None = None) -> bool:
+        """Frame and write one message; False (and counted) when the link is not up."""
+        with self._write_lock:
+            port = self._port
+            if port is None or self.state not in ("connected", "handshake") and name != "hello":
+                self.counters["tx_not_connected"] += 1
+                return False
+            frame = encode_frame(name, self._seq_out, fields)
+            try:
+                port.write(frame)
+            except (serial.SerialException, OSError) as error:
+                self.counters["tx_errors"] += 1
+                self._problem("link", f"write failed: {error}")
+                return False
+            self._seq_out = (self._seq_out + 1) % 65536
+            self._last_tx_s = time.monotonic()
+            self.counters["tx_frames"] += 1
+            return True
+
+    @property
+    def rx_counts(self) -> dict[str, int]:
+        counts = dict(self._decoder.counters)
+        counts.update(lost=self._seq_in.lost, duplicate=self._seq_in.duplicate, stale=self._seq_in.stale)
+        for key in ("length", "type", "unexpected_profile"):
+            counts[key] = self.counters[key]
+        return counts
+
+    # --- the reader thread ---------------------------------------------------------------
+    def _problem(self, kind: str, text: str) -> None:
+        self.last_problem = text
+        self.on_event(kind, text)
+
+    def _open(self) -> bool:
+        try:
+            port = serial.Serial(self.port_name, self.baudrate, timeout=0.002, write_timeout=0.1, exclusive=True)
+        except (serial.SerialException, OSError, ValueError) as error:
+            self.counters["open_failures"] += 1
+            if self.counters["open_failures"] == 1 or self.state != "disconnected":
+                self._problem("link", f"cannot open {self.port_name}: {error}")
+            return False
+        self._decoder.reset()
+        self._seq_in.reset()
+        self.clock.reset()
+        with self._write_lock:
+            self._port = port
+            self.state = "handshake"
+        self.counters["connects"] += 1
+        self._last_rx_s = time.monotonic()
+        self._say_hello()
+        return True
+
+    def _say_hello(self) -> None:
+        self._handshake_sent_s = time.monotonic()
+        self.send("hello", {"protocol": PROTOCOL_VERSION})
+
+    def _close(self) -> None:
+        with self._write_lock:
+            port, self._port = self._port, None
+            if self.state != "incompatible":
+                self.state = "disconnected"
+        if port is not None:
+            try:
+                port.close()
+            except (serial.SerialException, OSError):
+                pass
+
+    def _run(self) -> None:
+        backoff = self.reconnect_min_s
+        while not self._stop.is_set():
+            if self._port is None:
+                if self._open():
+                    backoff = self.reconnect_min_s
+                else:
+                    self._stop.wait(backoff)
+                    backoff = min(backoff * 2.0, self.reconnect_max_s)
+                continue
+            try:
+                data = self._port.read(1)
+                if data:
+                    waiting = self._port.in_waiting
+                    if waiting:
+                        data += self._port.read(waiting)
+            except (serial.SerialException, OSError, TypeError) as error:
+                # TypeError: pyserial's read on a port closed under it.
+                self.counters["disconnects"] += 1
+                self._problem("link", f"{self.port_name} lost: {error}")
+                self._close()
+                continue
+            now = time.monotonic()
+            if data:
+                self._last_rx_s = now
+                self._receive(data, now)
+            self._keep_alive(now)
+
+    def _keep_alive(self, now: float) -> None:
+        if self.state == "handshake" and now - self._handshake_sent_s > self.handshake_timeout_s:
+            self.counters["handshake_retries"] += 1
+            self._say_hello()
+        elif self.state == "connected" and now - self._last_tx_s >= self.heartbeat_s:
+            self.send("heartbeat")
+        if self._port is not None and now - self._last_rx_s > self.link_timeout_s:
+            self.counters["rx_timeouts"] += 1
+            self._problem("link", f"nothing from {self.port_name} for {self.link_timeout_s:.2f} s: reopening it")
+            self._close()
+
+    def _receive(self, data: bytes, read_monotonic_s: float) -> None:
+        host_ns = self.host_clock_ns()
+        for item in self._decoder.feed(data):
+            if isinstance(item, Rejected):
+                if item.reason == "version":
+                    self._problem("protocol", f"a frame of protocol version {item.version} (this host speaks "
+                                              f"{PROTOCOL_VERSION}) was dropped")
+                continue
+            self._frame(item, host_ns, read_monotonic_s)
+
+    def _frame(self, frame: Frame, host_ns: int, read_monotonic_s: float) -> None:
+        try:
+            name, fields = frame.decode()
+        except ProtocolError as error:
+            self.counters["type" if "unknown type" in str(error) else "length"] += 1
+            self._problem("protocol", f"dropped a frame: {error}")
+            return
+        if name == "hello_reply":
+            self._seq_in.reset()
+            self._seq_in.check(frame.seq)
+            self._handshake(fields)
+            return
+        verdict = self._seq_in.check(frame.seq)
+        if verdict in ("duplicate", "stale"):
+            return
+        if self.state != "connected":
+            self.counters["before_handshake"] += 1
+            return
+        stamp_ns = self.clock.observe(fields["t_us"], host_ns) if "t_us" in fields else None
+        self.on_message(name, fields, Receipt(host_ns, read_monotonic_s, stamp_ns))
+
+    def _handshake(self, fields: dict[str, Any]) -> None:
+        self.device_info = dict(fields)
+        wanted = PROFILES[self.profile]
+        if fields["protocol"] != PROTOCOL_VERSION:
+            self.state = "incompatible"
+            self._problem("protocol", f"the device speaks protocol {fields['protocol']}, this host "
+                                      f"{PROTOCOL_VERSION}: not driving it")
+            return
+        if fields["profile"] != wanted:
+            self.state = "incompatible"
+            self.counters["unexpected_profile"] += 1
+            names = {v: k for k, v in PROFILES.items()}
+            self._problem("protocol", f"the device runs the {names.get(fields['profile'], fields['profile'])} "
+                                      f"profile, this driver was started for {self.profile}")
+            return
+        self.clock.reset()
+        was = self.state
+        self.state = "connected"
+        self.on_event("connected", f"{self.port_name}: firmware {fields['fw_major']}.{fields['fw_minor']}."
+                                   f"{fields['fw_patch']}, {self.profile}, {fields['sample_hz']} Hz"
+                                   + ("" if was == "handshake" else f" (was {was})"))

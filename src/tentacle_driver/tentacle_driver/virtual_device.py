@@ -1,0 +1,291 @@
+"""virtual_device: a Teensy on a pty, running the firmware's own core over the virtual plant.
+
+    virtual_device --profile bench|tentacle --link PATH [--params FILE] [--load-n N] [--ambient-c C]
+
+Creates a pseudo-terminal, symlinks its slave side at PATH (where serial_driver opens
+it), and runs in real time: the host's bytes go into the firmware core (C++, through
+ctypes), the core's 1 ms ticks run on schedule, its PWM duties drive the virtual plant
+(stepped every 10 ms), the plant's sensors feed the core's HAL, and the core's frames
+go back out. It prints one JSON object per line on stdout for what happens, e.g.
+``{"event": "watchdog", "after_ms": 150}`` when host silence zeroes the PWM.
+
+SIGUSR1 simulates a pulled cable: the pty is closed and removed, and a new one appears
+at the same PATH after ``--unplug-s`` (the firmware keeps running, as on a powered
+board). SIGINT/SIGTERM end it and remove PATH.
+"""
+
+from __future__ import annotations
+
+import argparse
+import errno
+import json
+import math
+import os
+import select
+import signal
+import sys
+import time
+import tty
+from pathlib import Path
+from typing import Any
+
+from tentacle_model.bench import BenchPlant, load_bench_params
+from tentacle_model.parameters import ParameterError, with_overrides
+from tentacle_model.tentacle import KinematicTentacle, load_tentacle_params
+
+from .firmware_core import FirmwareBuildError, FirmwareCore
+from .protocol import EVENT_CODES, FrameDecoder, Rejected
+
+PLANT_STEP_S = 0.01       # the plant's substep
+CURRENT_NOISE_A = 0.1     # ACS712 noise per ADC sample
+
+
+class Pty:
+    """A pty whose slave side is symlinked at ``link``."""
+
+    def __init__(self, link: Path):
+        self.link = link
+        self.master, self.slave = os.openpty()
+        tty.setraw(self.slave)
+        tty.setraw(self.master)
+        os.set_blocking(self.master, False)
+        target = os.ttyname(self.slave)
+        tmp = link.with_name(link.name + ".tmp")
+        if tmp.is_symlink() or tmp.exists():
+            tmp.unlink()
+        os.symlink(target, tmp)
+        os.replace(tmp, link)  # atomic: a driver never sees a half-made link
+        self.target = target
+
+    def close(self) -> None:
+        try:
+            if self.link.is_symlink() and os.readlink(self.link) == self.target:
+                self.link.unlink()
+        except OSError:
+            pass
+        for fd in (self.master, self.slave):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+
+
+class VirtualDevice:
+    def __init__(self, profile: str, link: Path, plant: Any, *, unplug_s: float = 0.5, out=sys.stdout):
+        self.profile = profile
+        self.link = link
+        self.plant = plant
+        self.core = FirmwareCore(profile)
+        self.unplug_s = unplug_s
+        self.out = out
+        self.boot_ns = time.monotonic_ns()
+        self._decoder = FrameDecoder()
+        self._core_us = 0
+        self._next_plant_us = 0
+        self._replug_requested = False
+        self._running = True
+        self.pty: Pty | None = None
+        self.tx_dropped = 0
+        self._pending = b""
+        self._feed_inputs()
+
+    # --- plant <-> HAL -----------------------------------------------------------------
+    def _feed_inputs(self) -> None:
+        inputs = self.core.inputs
+        if self.profile == "bench":
+            plant: BenchPlant = self.plant
+            inputs.encoder = plant.encoder_counts
+            inputs.thermocouple_c = plant.thermocouple_raw_c
+            inputs.current_on_a = plant.current_on_a
+            inputs.current_noise_a = CURRENT_NOISE_A
+            inputs.battery_v = plant.battery_terminal_v
+        else:
+            tentacle: KinematicTentacle = self.plant
+            for i, volts in enumerate(tentacle.hall_voltages()):
+                inputs.hall_v[i] = float(volts)
+            inputs.hall_noise_v = tentacle.params.hall.noise_v
+        self.core.set_inputs()
+
+    def _step_plant(self) -> None:
+        pwm, torque = self.core.outputs()
+        if self.profile == "bench":
+            self.plant.set_duty(pwm[0])
+            if self.plant.params.load.mode == "motor":
+                self.plant.set_motor_torque(torque)
+        else:
+            self.plant.set_duties(pwm)
+        self.plant.advance(PLANT_STEP_S)
+        self._feed_inputs()
+
+    # --- events --------------------------------------------------------------------------
+    def emit(self, event: str, **fields: Any) -> None:
+        record = {"event": event, "t_s": round(self.device_us() * 1e-6, 6), **fields}
+        self.out.write(json.dumps(record) + "\n")
+        self.out.flush()
+
+    def _watch_output(self, data: bytes) -> None:
+        """Report what the firmware says (its EVENT and HELLO_REPLY frames) as JSON lines."""
+        for item in self._decoder.feed(data):
+            if isinstance(item, Rejected):
+                self.emit("internal_error", reason=f"the core sent a bad frame ({item.reason})")
+                continue
+            name, fields = item.decode()
+            if name == "event":
+                code = EVENT_CODES.get(fields["code"], f"code_{fields['code']}")
+                extra: dict[str, Any] = {"channel": fields["channel"]} if fields["channel"] != 0xFF else {}
+                if code == "watchdog":
+                    extra["after_ms"] = fields["arg"]
+                elif code == "overheat":
+                    extra["temperature_c"] = fields["arg"] / 100.0
+                elif code == "clamped":
+                    extra["requested_duty"] = round(fields["arg"] / 65535.0, 4)
+                elif code == "rejected":
+                    extra["seq"] = fields["arg"]
+                elif code == "version":
+                    extra["host_protocol"] = fields["arg"]
+                else:
+                    extra["points"] = fields["arg"]
+                self.emit(code, **extra)
+            elif name == "hello_reply":
+                self.emit("hello", protocol=fields["protocol"], profile=self.profile)
+
+    # --- the real-time loop ----------------------------------------------------------------
+    def device_us(self) -> int:
+        return (time.monotonic_ns() - self.boot_ns) // 1000
+
+    def request_replug(self, *_: Any) -> None:
+        self._replug_requested = True
+
+    def stop(self, *_: Any) -> None:
+        self._running = False
+
+    def _plug(self) -> None:
+        self.pty = Pty(self.link)
+        self.emit("plugged", link=str(self.link), tty=self.pty.target)
+
+    def _unplug(self) -> None:
+        if self.pty is not None:
+            self.pty.close()
+            self.pty = None
+        self._pending = b""
+        self.emit("unplugged", link=str(self.link))
+
+    def _write(self, data: bytes) -> None:
+        """To the host; what a full pty buffer refuses is dropped (a USB host not reading)."""
+        if self.pty is None:
+            return
+        data = self._pending + data
+        self._pending = b""
+        try:
+            n = os.write(self.pty.master, data)
+        except BlockingIOError:
+            n = 0
+        except OSError as error:
+            if error.errno != errno.EIO:
+                raise
+            n = 0
+        if n < len(data):
+            rest = data[n:]
+            if len(rest) > 8192:
+                self.tx_dropped += len(rest)
+                rest = b""
+            self._pending = rest
+
+    def run(self) -> None:
+        self.emit("boot", profile=self.profile, monotonic_boot_ns=self.boot_ns, pid=os.getpid())
+        self._plug()
+        replug_at: float | None = None
+        while self._running:
+            if self._replug_requested and self.pty is not None:
+                self._replug_requested = False
+                self._unplug()
+                replug_at = time.monotonic() + self.unplug_s
+            if self.pty is None and replug_at is not None and time.monotonic() >= replug_at:
+                replug_at = None
+                self._plug()
+            now_us = self.device_us()
+            wait_s = max(0.0, (self._core_us + 1000 - now_us) * 1e-6)
+            readable: list[int] = []
+            if self.pty is not None:
+                try:
+                    readable, _, _ = select.select([self.pty.master], [], [], wait_s)
+                except InterruptedError:
+                    continue
+            else:
+                time.sleep(min(wait_s, 0.001))
+            if readable and self.pty is not None:
+                try:
+                    data = os.read(self.pty.master, 65536)
+                except (BlockingIOError, InterruptedError):
+                    data = b""
+                except OSError as error:  # EIO: nobody has the slave open (host gone)
+                    if error.errno != errno.EIO:
+                        raise
+                    data = b""
+                    time.sleep(0.0005)
+                if data:
+                    self.core.receive(data, self._core_us)  # the core's clock: its last tick
+            now_us = self.device_us()
+            due = (now_us - self._core_us) // 1000
+            if due > 0:
+                ticks = min(due, 1000)
+                while ticks:
+                    # Step the plant on its own 10 ms grid between ticks.
+                    before_plant = max(1, min(ticks, (self._next_plant_us - self._core_us) // 1000 + 1))
+                    self.core.run(self._core_us, before_plant)
+                    self._core_us += before_plant * 1000
+                    ticks -= before_plant
+                    if self._core_us > self._next_plant_us:
+                        self._step_plant()
+                        self._next_plant_us += int(PLANT_STEP_S * 1e6)
+                if due > 1000:  # fell far behind (suspended): skip, do not replay seconds of ticks
+                    self._core_us = now_us - now_us % 1000
+                    self._next_plant_us = self._core_us
+            out = self.core.take_output()
+            if out:
+                self._watch_output(out)
+                self._write(out)
+        self._unplug()
+        self.emit("stopped", tx_dropped_bytes=self.tx_dropped)
+
+
+def build_plant(profile: str, params: str | None, load_n: float | None, ambient_c: float | None) -> Any:
+    if profile == "bench":
+        bench = load_bench_params(params, load_n=load_n, ambient_c=ambient_c)
+        return BenchPlant(bench)
+    if load_n is not None or ambient_c is not None:
+        raise ParameterError("--load-n and --ambient-c apply to the bench profile only")
+    return KinematicTentacle(load_tentacle_params(params))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="virtual_device", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--profile", choices=("bench", "tentacle"), required=True)
+    parser.add_argument("--link", required=True, help="path of the serial device to create (a symlink)")
+    parser.add_argument("--params", help="plant parameter YAML (default: the shipped one of the profile)")
+    parser.add_argument("--load-n", type=float, help="bench load override, N")
+    parser.add_argument("--ambient-c", type=float, help="bench ambient override, degC")
+    parser.add_argument("--unplug-s", type=float, default=0.5, help="how long SIGUSR1 keeps the cable out, s")
+    args = parser.parse_args(argv)
+    link = Path(args.link)
+    if not link.parent.is_dir():
+        parser.error(f"--link {link}: the folder {link.parent} does not exist")
+    if link.exists() and not link.is_symlink():
+        parser.error(f"--link {link}: a file that is not a symlink is there; not replacing it")
+    if not (math.isfinite(args.unplug_s) and 0.0 <= args.unplug_s <= 60.0):
+        parser.error("--unplug-s must lie in 0..60 s")
+    try:
+        plant = build_plant(args.profile, args.params, args.load_n, args.ambient_c)
+        device = VirtualDevice(args.profile, link, plant, unplug_s=args.unplug_s)
+    except (ParameterError, FirmwareBuildError) as error:
+        print(f"virtual_device: {error}", file=sys.stderr)
+        return 2
+    signal.signal(signal.SIGUSR1, device.request_replug)
+    signal.signal(signal.SIGINT, device.stop)
+    signal.signal(signal.SIGTERM, device.stop)
+    device.run()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,100 @@
+"""Hall-effect angle sensing of the tentacle's joints (thesis §4.1, Appendix H).
+
+``HallSensor`` is the physics the virtual plant uses: a magnet on the moving section,
+a ratiometric Hall IC on the base, field ~ 1/d³ in the magnet distance d(θ), so the
+output is strongly non-linear in the angle. ``HallCalibration`` is the driver's side:
+a polynomial from the (filtered) sensor voltage to the joint angle, fitted by least
+squares to calibration points — the thesis's cubic through four points is the special
+case of four points and degree 3.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .parameters import ParameterError, bounded
+
+DEFAULT_HALL_CALIBRATION = Path(__file__).with_name("config") / "hall_calibration.json"
+CALIBRATION_FORMAT = "tentacle-hall-calibration"
+JOINT_NAMES = ("x1", "y1", "x2", "y2", "x3", "y3")
+
+
+@dataclass(frozen=True)
+class HallParams:
+    quiescent_v: float = bounded(low=0.0, high=5.0, doc="output at zero field")
+    sensitivity_v_per_mt: float = bounded(low=0.0, high=1.0)
+    field_at_reference_mt: float = bounded(low=0.0, high=1000.0, doc="field at the reference distance")
+    reference_distance_m: float = bounded(low=1e-4, high=0.1)
+    gap_m: float = bounded(low=1e-4, high=0.1, doc="magnet distance at 0 rad")
+    lever_m: float = bounded(low=0.0, high=0.1, doc="d(θ) = gap − lever·sin θ")
+    noise_v: float = bounded(low=0.0, high=1.0, doc="per ADC sample, before the 500-sample average")
+    supply_v: float = bounded(low=0.0, high=5.0, doc="output saturates at 0 and this")
+
+
+class HallSensor:
+    """Sensor voltage as a function of the joint angle (rad), noise-free."""
+
+    def __init__(self, params: HallParams):
+        if params.lever_m >= params.gap_m:
+            raise ParameterError("hall: lever_m must be smaller than gap_m (the magnet would touch the sensor)")
+        self.params = params
+
+    def voltage(self, angle_rad: float | np.ndarray) -> float | np.ndarray:
+        p = self.params
+        distance = p.gap_m - p.lever_m * np.sin(angle_rad)
+        field = p.field_at_reference_mt * (p.reference_distance_m / distance) ** 3
+        return np.clip(p.quiescent_v + p.sensitivity_v_per_mt * field, 0.0, p.supply_v)
+
+
+@dataclass(frozen=True)
+class HallCalibration:
+    """angle = Σ c_k v^k per sensor (coefficients highest power first, numpy.polyval)."""
+
+    coefficients: dict[str, tuple[float, ...]]
+    source: str = ""
+
+    @classmethod
+    def fit(cls, name: str, voltages: np.ndarray, angles_rad: np.ndarray, degree: int = 3) -> tuple[float, ...]:
+        """Least-squares polynomial through calibration points (at least degree + 1 of them)."""
+        v, a = np.asarray(voltages, float), np.asarray(angles_rad, float)
+        if v.shape != a.shape or v.size < degree + 1:
+            raise ValueError(f"{name}: {v.size} calibration points cannot fix a degree-{degree} polynomial")
+        if np.ptp(v) <= 0.0:
+            raise ValueError(f"{name}: the calibration voltages do not vary")
+        return tuple(float(c) for c in np.polyfit(v, a, degree))
+
+    def angle_rad(self, name: str, voltage: float | np.ndarray) -> float | np.ndarray:
+        return np.polyval(self.coefficients[name], voltage)
+
+    def save(self, path: str | Path) -> None:
+        data = {"format": CALIBRATION_FORMAT, "version": 1, "source": self.source,
+                "unit": "angle rad = polyval(coefficients, sensor volts)",
+                "sensors": {name: list(c) for name, c in self.coefficients.items()}}
+        Path(path).write_text(json.dumps(data, indent=2) + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path | None = None) -> "HallCalibration":
+        path = Path(path) if path else DEFAULT_HALL_CALIBRATION
+        try:
+            data = json.loads(Path(path).read_text())
+        except (OSError, json.JSONDecodeError) as error:
+            raise ParameterError(f"{path}: cannot read the Hall calibration ({error})") from None
+        if not isinstance(data, dict) or data.get("format") != CALIBRATION_FORMAT or data.get("version") != 1:
+            raise ParameterError(f"{path}: not a {CALIBRATION_FORMAT} file of version 1")
+        sensors = data.get("sensors", {})
+        missing = [name for name in JOINT_NAMES if name not in sensors]
+        if missing:
+            raise ParameterError(f"{path}: no calibration for {', '.join(missing)}")
+        coefficients = {}
+        for name in JOINT_NAMES:
+            values = sensors[name]
+            if (not isinstance(values, list) or not values
+                    or not all(isinstance(c, (int, float)) and math.isfinite(c) for c in values)):
+                raise ParameterError(f"{path}: sensors.{name} must be a list of finite numbers")
+            coefficients[name] = tuple(float(c) for c in values)
+        return cls(coefficients, str(data.get("source", "")))
