@@ -379,3 +379,15 @@ TEST_CASE("bad gains are refused and the old ones kept") {
   for (const Event& e : b.events()) rejected += e.code == static_cast<uint8_t>(EventCode::Rejected);
   CHECK(rejected == 2);
 }
+
+TEST_CASE("a frame received just after a tick's timestamp does not trip the watchdog") {
+  Bench b;
+  b.run_ms(10);
+  b.now_us += 500;  // bytes arrive between ticks: the next tick carries an older time
+  b.send(Hello{PROTOCOL_VERSION});
+  b.duty(0, 0.1f);
+  b.now_us -= 1500;
+  b.run_ms(20);
+  CHECK(b.device.counters().watchdog_trips == 0);
+  CHECK(b.hal.pwm[0] == 6554);
+}

@@ -152,16 +152,6 @@ bool decode_by_type(const Golden& g, const Frame& frame) {
   return false;
 }
 
-// Layout check without the field comparison (for the 'length' and 'type' rejects).
-bool layout_valid(const Frame& frame) {
-  Golden none;
-  switch (static_cast<Type>(frame.type)) {
-    case Type::Torque: { Torque m; Reader r(frame.payload, frame.size); return get(r, m); }
-    case Type::Heartbeat: { Heartbeat m; Reader r(frame.payload, frame.size); return get(r, m); }
-    default: return false;
-  }
-}
-
 }  // namespace
 
 TEST_CASE("every golden frame decodes to its fields and re-encodes to its bytes") {
@@ -199,7 +189,9 @@ TEST_CASE("every golden reject is refused for its reason") {
     else if (reason == "version") CHECK((last == Decoded::WrongVersion && c.version == 1));
     else if (reason == "length" || reason == "type") {
       REQUIRE(last == Decoded::Frame);
-      CHECK_FALSE(layout_valid(frame));
+      bool known = false;
+      CHECK_FALSE(payload_valid(frame.type, frame.payload, frame.size, known));
+      CHECK(known == (reason == "length"));
     } else FAIL("unknown reason " << reason);
     ++checked;
   }

@@ -2,6 +2,7 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <random>
 #include <cstring>
 #include <vector>
 
@@ -132,4 +133,104 @@ TEST_CASE("sequence rule: gaps counted, duplicates and stale dropped, wrap-aroun
   CHECK(s.stale == 1);
   s.reset();
   CHECK(s.check(100) == SeqVerdict::InOrder);
+}
+
+namespace {
+// One random frame of a random type, seq = index (so an accepted frame names its original).
+std::vector<uint8_t> random_frame(std::mt19937& rng, uint16_t seq) {
+  uint8_t wire[MAX_WIRE];
+  size_t n = 0;
+  std::uniform_int_distribution<int> kind(0, 4);
+  std::uniform_int_distribution<uint32_t> any;
+  switch (kind(rng)) {
+    case 0: n = encode_message(Heartbeat{}, seq, wire); break;
+    case 1: {
+      Duty d{};
+      d.count = static_cast<uint8_t>(any(rng) % (MAX_CHANNELS + 1));
+      for (uint8_t i = 0; i < d.count; ++i) d.items[i] = {i, static_cast<uint16_t>(any(rng))};
+      n = encode_message(d, seq, wire);
+      break;
+    }
+    case 2: n = encode_message(Torque{static_cast<int32_t>(any(rng))}, seq, wire); break;
+    case 3: {
+      BenchSample s{any(rng), static_cast<int32_t>(any(rng)), static_cast<int16_t>(any(rng)),
+                    static_cast<int16_t>(any(rng)), static_cast<uint16_t>(any(rng)), 0, 0, 8};
+      n = encode_message(s, seq, wire);
+      break;
+    }
+    default: {
+      TentacleSample s{};
+      s.t_us = any(rng);
+      for (uint16_t& h : s.hall) h = static_cast<uint16_t>(any(rng) & 0xFFFF);
+      for (uint16_t& d : s.duty) d = static_cast<uint16_t>(any(rng) % 3 == 0 ? 0 : any(rng));
+      n = encode_message(s, seq, wire);
+    }
+  }
+  return std::vector<uint8_t>(wire, wire + n);
+}
+}  // namespace
+
+TEST_CASE("1e5 frames at a bit-error rate of 1e-3 with garbage and truncation: no corrupt frame "
+          "accepted, no intact one lost") {
+  std::mt19937 rng(20261213);
+  std::bernoulli_distribution flip(1e-3), garbage(0.01), truncate(0.01);
+  std::uniform_int_distribution<int> bit(0, 7), garbage_len(1, 40), byte(0, 255);
+  const size_t frames = 100000;
+  std::vector<std::vector<uint8_t>> originals;
+  std::vector<bool> intact(frames, false);
+  std::vector<uint8_t> stream;
+  bool previous_delimiter_ok = true;
+  for (size_t i = 0; i < frames; ++i) {
+    std::vector<uint8_t> wire = random_frame(rng, static_cast<uint16_t>(i));
+    originals.push_back(wire);
+    bool clean = previous_delimiter_ok;
+    if (garbage(rng)) {
+      for (int g = garbage_len(rng); g > 0; --g) stream.push_back(static_cast<uint8_t>(byte(rng)));
+      clean = false;
+    }
+    std::vector<uint8_t> sent = wire;
+    for (uint8_t& b : sent) {
+      if (flip(rng)) { b ^= static_cast<uint8_t>(1u << bit(rng)); clean = false; }
+    }
+    if (truncate(rng)) {
+      sent.resize(std::uniform_int_distribution<size_t>(0, sent.size() - 1)(rng));
+      clean = false;
+    }
+    previous_delimiter_ok = !sent.empty() && sent.back() == 0 && sent.size() == wire.size();
+    intact[i] = clean;
+    stream.insert(stream.end(), sent.begin(), sent.end());
+  }
+  stream.push_back(0);
+  FrameDecoder decoder;
+  Frame frame;
+  std::vector<bool> accepted(frames, false);
+  size_t corrupt_accepted = 0, accepted_count = 0;
+  // Frames 65536.. reuse seq numbers: identify an accepted frame by its position in the stream.
+  size_t next_index = 0;
+  for (uint8_t b : stream) {
+    if (decoder.push(b, frame) != Decoded::Frame) continue;
+    bool known = false;
+    if (!payload_valid(frame.type, frame.payload, frame.size, known)) continue;
+    ++accepted_count;
+    // The original is the next one (mod 2^16) with this seq at or after next_index.
+    size_t index = next_index;
+    while (index < frames && static_cast<uint16_t>(index) != frame.seq) ++index;
+    uint8_t wire[MAX_WIRE];
+    const size_t n = index < frames ? encode_frame(static_cast<Type>(frame.type), frame.seq, frame.payload, frame.size, wire) : 0;
+    if (index >= frames || std::vector<uint8_t>(wire, wire + n) != originals[index]) {
+      ++corrupt_accepted;
+      continue;
+    }
+    accepted[index] = true;
+    next_index = index + 1;
+  }
+  size_t intact_count = 0, intact_lost = 0;
+  for (size_t i = 0; i < frames; ++i) {
+    intact_count += intact[i];
+    intact_lost += intact[i] && !accepted[i];
+  }
+  MESSAGE("frames " << frames << ", intact " << intact_count << ", accepted " << accepted_count);
+  CHECK(corrupt_accepted == 0);
+  CHECK(intact_lost == 0);
+  CHECK(intact_count > frames / 2);
 }

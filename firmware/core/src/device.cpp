@@ -15,27 +15,6 @@ uint16_t duty_raw(float fraction) {
   if (fraction >= 1.0f) return DUTY_FULL;
   return static_cast<uint16_t>(std::lround(fraction * DUTY_FULL));
 }
-// Decodes once to check the layout; the handler decodes again to use it.
-template <typename Message>
-bool layout_ok(const Frame& frame) {
-  Message m;
-  Reader r(frame.payload, frame.size);
-  return get(r, m);
-}
-bool known_layout(const Frame& frame, bool& known) {
-  known = true;
-  switch (static_cast<Type>(frame.type)) {
-    case Type::Hello: return layout_ok<Hello>(frame);
-    case Type::Duty: return layout_ok<Duty>(frame);
-    case Type::Torque: return layout_ok<Torque>(frame);
-    case Type::Mode: return layout_ok<Mode>(frame);
-    case Type::Gains: return layout_ok<Gains>(frame);
-    case Type::Limits: return layout_ok<Limits>(frame);
-    case Type::Heartbeat: return layout_ok<Heartbeat>(frame);
-    case Type::Forc: return layout_ok<Forc>(frame);
-    default: known = false; return false;
-  }
-}
 template <typename Message>
 Message decoded(const Frame& frame) {
   Message m{};
@@ -115,7 +94,9 @@ void Device::receive(const uint8_t* data, size_t size, uint64_t now_us) {
 
 void Device::handle(const Frame& frame, uint64_t now_us) {
   bool known = false;
-  if (!known_layout(frame, known)) {
+  // Host frames only: a device frame type arriving here is as wrong as an unknown one.
+  if (!payload_valid(frame.type, frame.payload, frame.size, known) || frame.type >= 0x80) {
+    known = known && frame.type < 0x80;
     if (known) ++counters_.rx_length; else ++counters_.rx_type;
     ++counters_.rejected;
     event(EventCode::Rejected, 0xFF, frame.seq);

@@ -128,4 +128,30 @@ void tfw_outputs(void* handle, float* pwm12, float* torque_nm) {
 uint16_t tfw_state(void* handle) { return static_cast<Instance*>(handle)->device.state(); }
 
 uint32_t tfw_protocol_version(void) { return PROTOCOL_VERSION; }
+
+// The bare stream decoder, for differential fuzzing against the host's Python decoder.
+void* tfw_decoder_new(void) { return new (std::nothrow) FrameDecoder(); }
+void tfw_decoder_free(void* decoder) { delete static_cast<FrameDecoder*>(decoder); }
+
+// Feeds `size` bytes; every frame that passes framing, CRC, version AND its type's layout
+// is written to `out` as type:u8 seq:u16le size:u8 payload. Returns the bytes written, or
+// -1 if `capacity` was too small (the caller passes room for everything).
+long tfw_decoder_feed(void* handle, const uint8_t* data, size_t size, uint8_t* out, size_t capacity) {
+  FrameDecoder* decoder = static_cast<FrameDecoder*>(handle);
+  Frame frame;
+  size_t used = 0;
+  for (size_t i = 0; i < size; ++i) {
+    if (decoder->push(data[i], frame) != Decoded::Frame) continue;
+    bool known = false;
+    if (!payload_valid(frame.type, frame.payload, frame.size, known)) continue;
+    if (used + 4 + frame.size > capacity) return -1;
+    out[used++] = frame.type;
+    out[used++] = static_cast<uint8_t>(frame.seq & 0xFF);
+    out[used++] = static_cast<uint8_t>(frame.seq >> 8);
+    out[used++] = static_cast<uint8_t>(frame.size);
+    std::memcpy(out + used, frame.payload, frame.size);
+    used += frame.size;
+  }
+  return static_cast<long>(used);
+}
 }

@@ -205,6 +205,37 @@ bool get(Reader& r, ForcPoint& m) {
   return r.done();
 }
 
+namespace {
+template <typename Message>
+bool layout_ok(const uint8_t* payload, size_t size) {
+  Message m;
+  Reader r(payload, size);
+  return get(r, m);
+}
+}  // namespace
+
+bool payload_valid(uint8_t type, const uint8_t* payload, size_t size, bool& known) {
+  known = true;
+  switch (static_cast<Type>(type)) {
+    case Type::Hello: return layout_ok<Hello>(payload, size);
+    case Type::Duty: return layout_ok<Duty>(payload, size);
+    case Type::Torque: return layout_ok<Torque>(payload, size);
+    case Type::Mode: return layout_ok<Mode>(payload, size);
+    case Type::Gains: return layout_ok<Gains>(payload, size);
+    case Type::Limits: return layout_ok<Limits>(payload, size);
+    case Type::Heartbeat: return layout_ok<Heartbeat>(payload, size);
+    case Type::Forc: return layout_ok<Forc>(payload, size);
+    case Type::HelloReply: return layout_ok<HelloReply>(payload, size);
+    case Type::BenchSample: return layout_ok<BenchSample>(payload, size);
+    case Type::TentacleSample: return layout_ok<TentacleSample>(payload, size);
+    case Type::Status: return layout_ok<Status>(payload, size);
+    case Type::Event: return layout_ok<Event>(payload, size);
+    case Type::ForcPoint: return layout_ok<ForcPoint>(payload, size);
+  }
+  known = false;
+  return false;
+}
+
 // --- frames ------------------------------------------------------------------------
 size_t encode_frame(Type type, uint16_t seq, const uint8_t* payload, size_t size, uint8_t* out) {
   if (size > MAX_PAYLOAD) return 0;

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import ctypes
 import fcntl
+import functools
 import os
 import subprocess
 from pathlib import Path
@@ -76,7 +77,9 @@ def build_library(source: Path | None = None, build_dir: Path | None = None) -> 
     return library
 
 
+@functools.lru_cache(maxsize=1)
 def load_library() -> ctypes.CDLL:
+    """The host library, built (or brought up to date) once per process."""
     path = os.environ.get("TENTACLE_FIRMWARE_LIB") or str(build_library())
     lib = ctypes.CDLL(path)
     lib.tfw_create.restype = ctypes.c_void_p
@@ -91,7 +94,37 @@ def load_library() -> ctypes.CDLL:
     lib.tfw_state.restype = ctypes.c_uint16
     lib.tfw_state.argtypes = [ctypes.c_void_p]
     lib.tfw_protocol_version.restype = ctypes.c_uint32
+    lib.tfw_decoder_new.restype = ctypes.c_void_p
+    lib.tfw_decoder_free.argtypes = [ctypes.c_void_p]
+    lib.tfw_decoder_feed.restype = ctypes.c_long
+    lib.tfw_decoder_feed.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_size_t, ctypes.c_char_p,
+                                     ctypes.c_size_t]
     return lib
+
+
+class FirmwareDecoder:
+    """The firmware's stream decoder alone: bytes in, accepted (type, seq, payload) out."""
+
+    def __init__(self, library: ctypes.CDLL | None = None):
+        self._lib = library or load_library()
+        self._handle = self._lib.tfw_decoder_new()
+
+    def __del__(self) -> None:
+        if getattr(self, "_handle", None):
+            self._lib.tfw_decoder_free(self._handle)
+            self._handle = None
+
+    def feed(self, data: bytes) -> list[tuple[int, int, bytes]]:
+        out = ctypes.create_string_buffer(len(data) + 16)
+        used = self._lib.tfw_decoder_feed(self._handle, data, len(data), out, len(out))
+        if used < 0:
+            raise RuntimeError("tfw_decoder_feed: output buffer too small")
+        raw, frames, i = out.raw[:used], [], 0
+        while i < used:
+            size = raw[i + 3]
+            frames.append((raw[i], raw[i + 1] | raw[i + 2] << 8, raw[i + 4:i + 4 + size]))
+            i += 4 + size
+        return frames
 
 
 class FirmwareCore:

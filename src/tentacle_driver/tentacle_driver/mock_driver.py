@@ -92,7 +92,7 @@ class MockDriver(Node):
         self.lockstep_misses = 0
         self._run_start_wall_s = 0.0
         self._subscribers_seen_s: float | None = None if self.wait_for_subscribers else 0.0
-        self.publishers = BenchPublishers(self, self.plant.geometry, params.sensors.thermocouple_noise_c ** 2)
+        self.bench_out = BenchPublishers(self, self.plant.geometry, params.sensors.thermocouple_noise_c ** 2)
         self.pub_diagnostics = diagnostics_publisher(self)
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10) if self.fast else None
         self.create_subscription(DutyCycle, ns.DUTY_CYCLE, self.on_duty, ns.COMMAND_QOS)
@@ -161,10 +161,10 @@ class MockDriver(Node):
     def _ready_to_start(self, wall_s: float) -> bool:
         """start_delay_s has passed and the awaited subscribers have matched (and settled)."""
         if self._subscribers_seen_s is None:
-            if self.publishers.strain.get_subscription_count() < self.wait_for_subscribers:
+            if self.bench_out.strain.get_subscription_count() < self.wait_for_subscribers:
                 self.get_logger().info(
                     f"waiting for {self.wait_for_subscribers} subscriber(s) on {ns.BENCH_STRAIN} "
-                    f"(have {self.publishers.strain.get_subscription_count()})", throttle_duration_sec=5.0)
+                    f"(have {self.bench_out.strain.get_subscription_count()})", throttle_duration_sec=5.0)
                 return False
             self._subscribers_seen_s = wall_s + self.SUBSCRIBER_SETTLE_S
         return wall_s >= max(self.start_delay_s, self._subscribers_seen_s)
@@ -181,7 +181,7 @@ class MockDriver(Node):
         if self.pub_clock is not None and self.sim_time_s + 1e-9 >= self._next_clock_s:
             self._next_clock_s += self.clock_period_s
             self.pub_clock.publish(ClockMsg(clock=stamp))
-        self.publishers.publish(stamp, sample.encoder_counts, sample.thermocouple_c, sample.battery_v,
+        self.bench_out.publish(stamp, sample.encoder_counts, sample.thermocouple_c, sample.battery_v,
                                 sample.current_a, sample.duty, BENCH_CHANNEL)
         if self.sim_time_s >= self._next_diagnostics_s:
             self._next_diagnostics_s += self.diagnostics_period_s

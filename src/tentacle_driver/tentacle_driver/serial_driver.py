@@ -40,8 +40,6 @@ ADC_VOLTS_PER_COUNT = 3.3 / 4095.0
 HALL_SCALE = 16.0  # the sample's Hall values are in 1/16 ADC count
 CHANNELS = {"bench": 1, "tentacle": MAX_CHANNELS}
 LATENCY_WINDOW = 4096
-BENCH_TEMPERATURE_SETPOINT = "/bench/temperature_setpoint"  # std_msgs/Float64, degC: firmware PI/PID
-BENCH_CURRENT_SETPOINT = "/bench/current_setpoint"  # std_msgs/Float64, A: firmware current PI
 
 
 def resolve_port(port: str) -> str:
@@ -108,9 +106,9 @@ class SerialDriver(Node):
         self.create_subscription(DutyCycle, ns.DUTY_CYCLE, self.on_duty, ns.COMMAND_QOS)
         if self.profile == "bench":
             self.create_subscription(Float64, ns.BENCH_LOAD_TORQUE, self.on_load_torque, ns.COMMAND_QOS)
-            self.create_subscription(Float64, BENCH_TEMPERATURE_SETPOINT,
+            self.create_subscription(Float64, ns.BENCH_TEMPERATURE_SETPOINT,
                                      lambda m: self.on_setpoint("temperature", m.data, 1e3), ns.COMMAND_QOS)
-            self.create_subscription(Float64, BENCH_CURRENT_SETPOINT,
+            self.create_subscription(Float64, ns.BENCH_CURRENT_SETPOINT,
                                      lambda m: self.on_setpoint("current", m.data, 1e3), ns.COMMAND_QOS)
         self.samples = 0
         self.firmware_status: dict[str, Any] = {}
@@ -120,7 +118,7 @@ class SerialDriver(Node):
         self._last_forward_s = 0.0
         self._forward_pending = False
         self._forwarded: list[float] = [0.0] * channels
-        self.link = SerialLink(resolve_port(port), self.profile, on_message=self.on_message,
+        self.link = SerialLink((lambda: resolve_port(port)) if port == "auto" else port, self.profile, on_message=self.on_message,
                                on_event=self.on_link_event, host_clock_ns=self._host_ns,
                                heartbeat_s=heartbeat_s, link_timeout_s=link_timeout_s)
         self.create_timer(1.0 / self.max_rate_hz, self.on_command_timer)
@@ -241,13 +239,15 @@ class SerialDriver(Node):
         state_bits = self.firmware_status.get("state", 0)
         firmware_state = [name for name, bit in STATE_BITS.items() if state_bits & bit]
         c = self.guard.counters
-        if link.state in ("disconnected", "incompatible") or self.guard.overheated or "overheat" in firmware_state:
-            level = DiagnosticStatus.ERROR
-            message = link.last_problem if link.state != "connected" else self.guard.last_problem or "overheat"
+        if link.state != "connected":
+            level = DiagnosticStatus.WARN if link.state == "handshake" else DiagnosticStatus.ERROR
+            message = f"{link.state}: {link.last_problem}" if link.last_problem else link.state
+        elif self.guard.overheated or "overheat" in firmware_state:
+            level, message = DiagnosticStatus.ERROR, self.guard.last_problem or "firmware overheat cut"
         elif "watchdog" in firmware_state or c.clamped or c.rejected or c.timeouts:
             level, message = DiagnosticStatus.WARN, self.guard.last_problem or "firmware watchdog tripped"
         else:
-            level, message = DiagnosticStatus.OK, f"{link.state}"
+            level, message = DiagnosticStatus.OK, "connected"
         values: dict[str, Any] = {"link_state": link.state, "port": link.port_name, "samples": self.samples,
                                   "firmware_flags": ",".join(firmware_state) or "-"}
         values.update({f"device_{k}": v for k, v in link.device_info.items()})

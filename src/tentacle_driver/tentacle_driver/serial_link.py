@@ -18,8 +18,8 @@ from typing import Any, Callable
 
 import serial
 
-from .protocol import PROFILES, PROTOCOL_VERSION, Frame, FrameDecoder, ProtocolError, Rejected, SeqTracker, \
-    encode_frame
+from .protocol import PROFILES, PROTOCOL_VERSION, REJECT_REASONS, Frame, FrameDecoder, ProtocolError, Rejected, \
+    SeqTracker, encode_frame
 
 CLOCK_WINDOW_S = 10.0
 
@@ -61,7 +61,7 @@ class ClockMap:
 class SerialLink:
     """See the module docstring. States: disconnected, handshake, connected, incompatible."""
 
-    def __init__(self, port: str, profile: str, *,
+    def __init__(self, port: str | Callable[[], str], profile: str, *,
                  on_message: Callable[[str, dict[str, Any], Receipt], None],
                  on_event: Callable[[str, str], None] = lambda kind, text: None,
                  host_clock_ns: Callable[[], int] = time.time_ns,
@@ -70,7 +70,8 @@ class SerialLink:
                  handshake_timeout_s: float = 0.3, baudrate: int = 115200):
         if profile not in PROFILES:
             raise ValueError(f"profile '{profile}' is not one of {sorted(PROFILES)}")
-        self.port_name = port
+        self._port_source = port  # a callable is asked again before every open (by-id lookups)
+        self.port_name = port() if callable(port) else port
         self.profile = profile
         self.on_message = on_message
         self.on_event = on_event
@@ -95,7 +96,7 @@ class SerialLink:
         self._last_rx_s = 0.0
         self._handshake_sent_s = 0.0
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name=f"serial:{port}", daemon=True)
+        self._thread = threading.Thread(target=self._run, name=f"serial:{self.port_name}", daemon=True)
 
     # --- public ----------------------------------------------------------------------------
     def start(self) -> None:
@@ -128,7 +129,8 @@ class SerialLink:
 
     @property
     def rx_counts(self) -> dict[str, int]:
-        counts = dict(self._decoder.counters)
+        counts = {reason: 0 for reason in ("ok", *REJECT_REASONS)}
+        counts.update(self._decoder.counters)
         counts.update(lost=self._seq_in.lost, duplicate=self._seq_in.duplicate, stale=self._seq_in.stale)
         for key in ("length", "type", "unexpected_profile"):
             counts[key] = self.counters[key]
@@ -140,6 +142,8 @@ class SerialLink:
         self.on_event(kind, text)
 
     def _open(self) -> bool:
+        if callable(self._port_source):
+            self.port_name = self._port_source()
         try:
             port = serial.Serial(self.port_name, self.baudrate, timeout=0.002, write_timeout=0.1, exclusive=True)
         except (serial.SerialException, OSError, ValueError) as error:

@@ -9,6 +9,9 @@ ctypes), the core's 1 ms ticks run on schedule, its PWM duties drive the virtual
 go back out. It prints one JSON object per line on stdout for what happens, e.g.
 ``{"event": "watchdog", "after_ms": 150}`` when host silence zeroes the PWM.
 
+``--ber`` flips each bit on the wire (both directions) with that probability, for fault
+tests of both decoders on the real path.
+
 SIGUSR1 simulates a pulled cable: the pty is closed and removed, and a new one appears
 at the same PATH after ``--unplug-s`` (the firmware keeps running, as on a powered
 board). SIGINT/SIGTERM end it and remove PATH.
@@ -23,17 +26,22 @@ import math
 import os
 import select
 import signal
+import subprocess
 import sys
+import threading
 import time
 import tty
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from tentacle_model.bench import BenchPlant, load_bench_params
-from tentacle_model.parameters import ParameterError, with_overrides
+from tentacle_model.parameters import ParameterError
 from tentacle_model.tentacle import KinematicTentacle, load_tentacle_params
 
 from .firmware_core import FirmwareBuildError, FirmwareCore
+from .line_noise import flip_bits
 from .protocol import EVENT_CODES, FrameDecoder, Rejected
 
 PLANT_STEP_S = 0.01       # the plant's substep
@@ -71,7 +79,8 @@ class Pty:
 
 
 class VirtualDevice:
-    def __init__(self, profile: str, link: Path, plant: Any, *, unplug_s: float = 0.5, out=sys.stdout):
+    def __init__(self, profile: str, link: Path, plant: Any, *, unplug_s: float = 0.5, ber: float = 0.0,
+                 seed: int = 1, out=sys.stdout):
         self.profile = profile
         self.link = link
         self.plant = plant
@@ -86,6 +95,9 @@ class VirtualDevice:
         self._running = True
         self.pty: Pty | None = None
         self.tx_dropped = 0
+        self.ber = ber
+        self.bits_flipped = 0
+        self._rng = np.random.default_rng(seed)
         self._pending = b""
         self._feed_inputs()
 
@@ -170,6 +182,12 @@ class VirtualDevice:
         self._pending = b""
         self.emit("unplugged", link=str(self.link))
 
+    def _noise(self, data: bytes) -> bytes:
+        """The line's bit errors (``--ber``)."""
+        noisy, flipped = flip_bits(data, self.ber, self._rng)
+        self.bits_flipped += flipped
+        return noisy
+
     def _write(self, data: bytes) -> None:
         """To the host; what a full pty buffer refuses is dropped (a USB host not reading)."""
         if self.pty is None:
@@ -224,7 +242,7 @@ class VirtualDevice:
                     data = b""
                     time.sleep(0.0005)
                 if data:
-                    self.core.receive(data, self._core_us)  # the core's clock: its last tick
+                    self.core.receive(self._noise(data), self._core_us)  # the core's clock: its last tick
             now_us = self.device_us()
             due = (now_us - self._core_us) // 1000
             if due > 0:
@@ -244,9 +262,9 @@ class VirtualDevice:
             out = self.core.take_output()
             if out:
                 self._watch_output(out)
-                self._write(out)
+                self._write(self._noise(out))
         self._unplug()
-        self.emit("stopped", tx_dropped_bytes=self.tx_dropped)
+        self.emit("stopped", tx_dropped_bytes=self.tx_dropped, bits_flipped=self.bits_flipped)
 
 
 def build_plant(profile: str, params: str | None, load_n: float | None, ambient_c: float | None) -> Any:
@@ -266,6 +284,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--load-n", type=float, help="bench load override, N")
     parser.add_argument("--ambient-c", type=float, help="bench ambient override, degC")
     parser.add_argument("--unplug-s", type=float, default=0.5, help="how long SIGUSR1 keeps the cable out, s")
+    parser.add_argument("--ber", type=float, default=0.0, help="bit-error rate of the line, both directions")
+    parser.add_argument("--seed", type=int, default=1, help="seed of the line noise")
     args = parser.parse_args(argv)
     link = Path(args.link)
     if not link.parent.is_dir():
@@ -274,9 +294,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--link {link}: a file that is not a symlink is there; not replacing it")
     if not (math.isfinite(args.unplug_s) and 0.0 <= args.unplug_s <= 60.0):
         parser.error("--unplug-s must lie in 0..60 s")
+    if not (math.isfinite(args.ber) and 0.0 <= args.ber <= 0.1):
+        parser.error("--ber must lie in 0..0.1")
     try:
         plant = build_plant(args.profile, args.params, args.load_n, args.ambient_c)
-        device = VirtualDevice(args.profile, link, plant, unplug_s=args.unplug_s)
+        device = VirtualDevice(args.profile, link, plant, unplug_s=args.unplug_s, ber=args.ber, seed=args.seed)
     except (ParameterError, FirmwareBuildError) as error:
         print(f"virtual_device: {error}", file=sys.stderr)
         return 2
@@ -289,3 +311,59 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     raise SystemExit(main())
+
+
+class DeviceProcess:
+    """virtual_device in a child process with its JSON events collected (tests, benchmarks)."""
+
+    def __init__(self, profile: str, link: Path | str, *extra: str, env: dict[str, str] | None = None):
+        self.link = Path(link)
+        self.events: list[dict[str, Any]] = []
+        self._lock = threading.Lock()
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "tentacle_driver.virtual_device", "--profile", profile, "--link", str(link),
+             *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        assert self.process.stdout is not None
+        for line in self.process.stdout:
+            try:
+                event = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            event["received_monotonic_s"] = time.monotonic()
+            with self._lock:
+                self.events.append(event)
+
+    def named(self, name: str) -> list[dict[str, Any]]:
+        with self._lock:
+            return [e for e in self.events if e["event"] == name]
+
+    def wait_for(self, name: str, timeout_s: float, count: int = 1) -> dict[str, Any] | None:
+        """The ``count``-th event called ``name``, waiting up to ``timeout_s``."""
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            found = self.named(name)
+            if len(found) >= count:
+                return found[count - 1]
+            if self.process.poll() is not None:
+                break
+            time.sleep(0.005)
+        return None
+
+    def replug(self) -> None:
+        self.process.send_signal(signal.SIGUSR1)
+
+    def stop(self, timeout_s: float = 5.0) -> str:
+        """End it (SIGINT); returns its stderr."""
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGINT)
+            try:
+                self.process.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+        self._reader.join(1.0)
+        return self.process.stderr.read() if self.process.stderr else ""

@@ -33,6 +33,8 @@ BENCH_STRAIN_MODEL = "/bench/strain_model"  # preisach_server's predicted strain
 INVERSE_HYSTERESIS = "/bench/inverse_hysteresis"  # preisach_server's service
 BENCH_TEMPERATURE_ESTIMATE = "/bench/temperature_estimate"  # the thermal observer's wire temperature
 BENCH_CONTROLLER_STATUS = "/bench/controller_status"  # tentacle_msgs/BenchStatus, one per control step
+BENCH_TEMPERATURE_SETPOINT = "/bench/temperature_setpoint"  # std_msgs/Float64 degC: the firmware's PI/PID loop
+BENCH_CURRENT_SETPOINT = "/bench/current_setpoint"  # std_msgs/Float64 A: the firmware's current PI loop
 
 SENSOR_QOS = qos_profile_sensor_data
 COMMAND_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=1,

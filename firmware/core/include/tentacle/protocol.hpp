@@ -256,6 +256,10 @@ class FrameDecoder {
   RxCounters counters_;
 };
 
+// True when `payload` is exactly the layout of message type `type`; `known` tells whether
+// the type exists at all (so a receiver can count 'type' and 'length' separately).
+bool payload_valid(uint8_t type, const uint8_t* payload, size_t size, bool& known);
+
 // Sequence rule of PROTOCOL.md: d = seq - last (mod 2^16).
 enum class SeqVerdict : uint8_t { InOrder, Gap, Duplicate, Stale };
 class SeqTracker {

@@ -1,0 +1,112 @@
+// Teensy 4.0 layer of the tentacle firmware: the HAL over the board's peripherals and the
+// Arduino loop. Everything else (protocol, filters, watchdog, loops, FORC) is the portable
+// core in ../core, tested on the host. Build with PlatformIO: `pio run -e bench` or
+// `pio run -e tentacle` (platformio.ini), then `pio run -e bench -t upload`.
+#include <Arduino.h>
+#include <Encoder.h>
+#include <Wire.h>
+
+#include "tentacle/device.hpp"
+
+using namespace tentacle;
+
+namespace {
+
+#if defined(TENTACLE_PROFILE_TENTACLE)
+constexpr Profile PROFILE = Profile::Tentacle;
+#else
+constexpr Profile PROFILE = Profile::Bench;
+#endif
+
+// Wiring (thesis fig. 2.15 and ch. 4); change here for another board layout.
+constexpr uint8_t PWM_PINS[MAX_CHANNELS] = {2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 14};
+constexpr uint8_t CURRENT_PIN = A0;   // ACS712 output behind its divider
+constexpr uint8_t BATTERY_PIN = A1;   // 83.5k/309k divider
+constexpr uint8_t HALL_PINS[HALL_SENSORS] = {A2, A3, A4, A5, A6, A7};
+constexpr uint8_t ENCODER_A = 22, ENCODER_B = 23;  // CUI AMT102-V quadrature
+constexpr uint8_t KMETER_ADDRESS = 0x66;           // M5Stack KMeterISO: int32 0.01 degC at register 0
+constexpr uint8_t KMETER_TEMPERATURE_REGISTER = 0x00;
+constexpr uint32_t PWM_BITS = 12;
+
+Encoder encoder(ENCODER_A, ENCODER_B);
+
+class TeensyHal : public Hal {
+ public:
+  int32_t read_encoder() override { return encoder.read(); }
+
+  bool read_thermocouple(float& celsius) override {
+    Wire.beginTransmission(KMETER_ADDRESS);
+    Wire.write(KMETER_TEMPERATURE_REGISTER);
+    if (Wire.endTransmission(false) != 0) return false;
+    if (Wire.requestFrom(KMETER_ADDRESS, static_cast<uint8_t>(4)) != 4) return false;
+    uint32_t raw = 0;
+    for (int i = 0; i < 4; ++i) raw |= static_cast<uint32_t>(Wire.read()) << (8 * i);
+    celsius = static_cast<int32_t>(raw) * 0.01f;
+    return true;
+  }
+
+  uint16_t read_current_adc() override { return static_cast<uint16_t>(analogRead(CURRENT_PIN)); }
+  uint16_t read_battery_adc() override { return static_cast<uint16_t>(analogRead(BATTERY_PIN)); }
+  uint16_t read_hall_adc(uint8_t sensor) override { return static_cast<uint16_t>(analogRead(HALL_PINS[sensor])); }
+
+  void write_pwm(uint8_t channel, uint16_t duty) override {
+    if (channel < MAX_CHANNELS) analogWrite(PWM_PINS[channel], duty >> (16 - PWM_BITS));
+  }
+
+  // ODrive S1, ASCII protocol on Serial1: "c <axis> <torque Nm>" (torque control mode).
+  void write_torque(float newton_metres) override {
+    Serial1.print("c 0 ");
+    Serial1.println(newton_metres, 4);
+  }
+
+  void write_serial(const uint8_t* data, size_t size) override { Serial.write(data, size); }
+};
+
+TeensyHal hal;
+Device* device = nullptr;
+uint32_t next_tick_us = 0;
+
+// micros() wraps every 71.6 min; the core's clock must not (its watchdog compares times).
+uint64_t micros64() {
+  static uint32_t last = 0;
+  static uint64_t high = 0;
+  const uint32_t now = micros();
+  if (now < last) high += 1ull << 32;
+  last = now;
+  return high | now;
+}
+
+}  // namespace
+
+void setup() {
+  Serial.begin(115200);  // USB CDC: the baud rate is ignored
+  Serial1.begin(115200); // ODrive
+  Wire.begin();
+  Wire.setClock(100000);
+  analogReadResolution(12);
+  analogWriteResolution(PWM_BITS);
+  for (uint8_t pin : PWM_PINS) {
+    pinMode(pin, OUTPUT);
+    analogWriteFrequency(pin, PWM_HZ);
+    analogWrite(pin, 0);
+  }
+  static Device instance(hal, PROFILE);
+  device = &instance;
+  next_tick_us = micros();
+}
+
+void loop() {
+  uint8_t buffer[64];
+  int available = Serial.available();
+  while (available > 0) {
+    const int n = Serial.readBytes(reinterpret_cast<char*>(buffer), available < 64 ? available : 64);
+    device->receive(buffer, static_cast<size_t>(n), micros64());
+    available -= n;
+  }
+  device->sample_fast();  // as often as the loop runs: the running averages see the PWM phases
+  const uint32_t now = micros();
+  if (static_cast<int32_t>(now - next_tick_us) >= 0) {
+    next_tick_us += 1000;
+    device->tick(micros64());
+  }
+}
