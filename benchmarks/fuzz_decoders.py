@@ -17,41 +17,7 @@ import numpy as np
 
 from tentacle_driver import protocol as p
 from tentacle_driver.firmware_core import FirmwareCore, FirmwareDecoder
-from tentacle_driver.line_noise import corrupt_frames
-
-
-def python_accepts(data: bytes) -> list[tuple[int, int, bytes]]:
-    out = []
-    for item in p.FrameDecoder().feed(data):
-        if isinstance(item, p.Frame):
-            try:
-                item.decode()
-            except p.ProtocolError:
-                continue
-            out.append((item.type, item.seq, item.payload))
-    return out
-
-
-def random_frames(rng: np.random.Generator, count: int) -> list[bytes]:
-    frames = []
-    for seq in range(count):
-        kind = int(rng.integers(0, 4))
-        if kind == 0:
-            frames.append(p.encode_frame("heartbeat", seq))
-        elif kind == 1:
-            n = int(rng.integers(0, 13))
-            frames.append(p.encode_frame("duty", seq, {"items": [(c, int(rng.integers(0, 65536))) for c in range(n)]}))
-        elif kind == 2:
-            frames.append(p.encode_frame("bench_sample", seq, {
-                "t_us": int(rng.integers(0, 2**62)), "encoder": int(rng.integers(-2**31, 2**31)),
-                "temperature_cc": int(rng.integers(-3000, 15000)), "current_ma": int(rng.integers(0, 6000)),
-                "battery_mv": int(rng.integers(3000, 4200)), "duty": int(rng.integers(0, 65536)), "mode": 0,
-                "state": 8}))
-        else:
-            frames.append(p.encode_frame("tentacle_sample", seq, {
-                "t_us": int(rng.integers(0, 2**62)), "hall": rng.integers(0, 65536, 6).tolist(),
-                "duty": rng.integers(0, 65536, 12).tolist(), "state": 8}))
-    return frames
+from tentacle_driver.line_noise import corrupt_frames, random_frames
 
 
 def main() -> int:
@@ -65,7 +31,7 @@ def main() -> int:
     # seq repeats every 65536 frames: identify originals by position, walking forward.
     originals = [next(iter(p.FrameDecoder().feed(w))) for w in frames]
     start = time.perf_counter()
-    py = python_accepts(stream.data)
+    py = p.accepted_frames(stream.data)
     py_s = time.perf_counter() - start
     start = time.perf_counter()
     cpp = FirmwareDecoder().feed(stream.data)
@@ -86,7 +52,7 @@ def main() -> int:
     print(f"firmware decoder (C++ via ctypes): {len(cpp)} accepted in {cpp_s:.3f} s; "
           f"same frames as python: {cpp == py}")
     noise = rng.integers(0, 256, 20_000_000, dtype=np.uint8).tobytes()
-    py_noise, cpp_noise = python_accepts(noise), FirmwareDecoder().feed(noise)
+    py_noise, cpp_noise = p.accepted_frames(noise), FirmwareDecoder().feed(noise)
     print(f"20 MB of random bytes: python accepted {len(py_noise)} frames, firmware {len(cpp_noise)}, "
           f"agree: {py_noise == cpp_noise}")
     core = FirmwareCore("bench")

@@ -10,6 +10,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .protocol import encode_frame
+
 
 def flip_bits(data: bytes, ber: float, rng: np.random.Generator) -> tuple[bytes, int]:
     """``data`` with each bit flipped with probability ``ber``; (bytes, bits flipped)."""
@@ -55,3 +57,27 @@ def corrupt_frames(frames: list[bytes], rng: np.random.Generator, *, ber: float 
         out += sent
     out += b"\x00"
     return CorruptedStream(bytes(out), intact)
+
+
+def random_frames(rng: np.random.Generator, count: int) -> list[bytes]:
+    """``count`` wire frames (seq = index mod 2^16) of every size class: HEARTBEAT, DUTY with
+    0-12 items, BENCH_SAMPLE and TENTACLE_SAMPLE with random fields."""
+    frames = []
+    for seq in range(count):
+        kind = int(rng.integers(0, 4))
+        if kind == 0:
+            frames.append(encode_frame("heartbeat", seq))
+        elif kind == 1:
+            n = int(rng.integers(0, 13))
+            frames.append(encode_frame("duty", seq, {"items": [(c, int(rng.integers(0, 65536))) for c in range(n)]}))
+        elif kind == 2:
+            frames.append(encode_frame("bench_sample", seq, {
+                "t_us": int(rng.integers(0, 2**62)), "encoder": int(rng.integers(-2**31, 2**31)),
+                "temperature_cc": int(rng.integers(-3000, 15000)), "current_ma": int(rng.integers(0, 6000)),
+                "battery_mv": int(rng.integers(3000, 4200)), "duty": int(rng.integers(0, 65536)), "mode": 0,
+                "state": 8}))
+        else:
+            frames.append(encode_frame("tentacle_sample", seq, {
+                "t_us": int(rng.integers(0, 2**62)), "hall": rng.integers(0, 65536, 6).tolist(),
+                "duty": rng.integers(0, 65536, 12).tolist(), "state": 8}))
+    return frames

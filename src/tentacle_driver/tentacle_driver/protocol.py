@@ -293,6 +293,20 @@ class SeqTracker:
         return "in_order"
 
 
+def accepted_frames(data: bytes) -> list[tuple[int, int, bytes]]:
+    """(type, seq, payload) of every frame in ``data`` that passes framing, CRC, version and
+    its layout: what a receiver acts on (the firmware decoder's contract as well)."""
+    accepted = []
+    for item in FrameDecoder().feed(data):
+        if isinstance(item, Frame):
+            try:
+                item.decode()
+            except ProtocolError:
+                continue
+            accepted.append((item.type, item.seq, item.payload))
+    return accepted
+
+
 def duty_raw(fraction: float) -> int:
     """0..1 -> the u16 duty of the wire (rounded, clamped)."""
     return int(round(min(max(fraction, 0.0), 1.0) * DUTY_FULL))

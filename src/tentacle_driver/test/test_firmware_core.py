@@ -9,9 +9,7 @@ from hypothesis import strategies as st
 
 from tentacle_driver import protocol as p
 from tentacle_driver.firmware_core import FirmwareCore, FirmwareDecoder
-from tentacle_driver.line_noise import corrupt_frames
-
-from test_protocol import accepted_by_python, random_wire_frames
+from tentacle_driver.line_noise import corrupt_frames, random_frames
 
 
 def frames_of(core: FirmwareCore) -> list[tuple[str, dict]]:
@@ -66,9 +64,9 @@ def test_bench_core_filters_the_plant_inputs():
 
 def test_both_decoders_accept_the_same_frames_of_a_corrupted_stream():
     rng = np.random.default_rng(11)
-    frames = random_wire_frames(rng, 3000)
+    frames = random_frames(rng, 3000)
     stream = corrupt_frames(frames, rng, ber=1e-3, garbage_probability=0.02, truncate_probability=0.02)
-    assert FirmwareDecoder().feed(stream.data) == accepted_by_python(stream.data)
+    assert FirmwareDecoder().feed(stream.data) == p.accepted_frames(stream.data)
 
 
 @settings(max_examples=300, deadline=None)
@@ -78,7 +76,7 @@ def test_both_decoders_accept_the_same_frames_of_a_corrupted_stream():
                                        "battery_mv": 5, "duty": 6, "mode": 0, "state": 8})])), max_size=12))
 def test_decoders_agree_on_arbitrary_bytes(chunks):
     data = b"".join(chunks)
-    assert FirmwareDecoder().feed(data) == accepted_by_python(data)
+    assert FirmwareDecoder().feed(data) == p.accepted_frames(data)
 
 
 @settings(max_examples=200, deadline=None)

@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tentacle_driver import protocol as p
-from tentacle_driver.line_noise import corrupt_frames
+from tentacle_driver.line_noise import corrupt_frames, random_frames
 
 GOLDEN = Path(__file__).resolve().parents[3] / "firmware" / "golden_frames.txt"
 
@@ -111,13 +111,11 @@ def test_encoder_refuses_what_does_not_fit_its_layout():
 
 @settings(max_examples=300, deadline=None)
 @given(st.binary(max_size=600))
-def test_random_bytes_never_crash_and_never_pass_unchecked(data):
-    for item in p.FrameDecoder().feed(data):
-        if isinstance(item, p.Frame):
-            try:
-                item.decode()
-            except p.ProtocolError:
-                pass
+def test_random_bytes_never_crash_the_decoder_and_only_real_frames_come_out(data):
+    for frame_type, seq, payload in p.accepted_frames(data):
+        body = p.HEADER.pack(p.PROTOCOL_VERSION, frame_type, seq) + payload
+        wire = p.cobs_encode(body + struct.pack("<H", p.crc16(body)))
+        assert wire in data  # an accepted frame was on the line, byte for byte
 
 
 @settings(max_examples=200, deadline=None)
@@ -133,43 +131,15 @@ def test_duty_and_sample_frames_round_trip(seq, items, t_us):
         assert decoded == {k: [tuple(i) for i in v] if k == "items" else v for k, v in fields.items()}
 
 
-def random_wire_frames(rng: np.random.Generator, count: int) -> list[bytes]:
-    frames = []
-    for seq in range(count):
-        kind = rng.integers(0, 3)
-        if kind == 0:
-            frames.append(p.encode_frame("heartbeat", seq))
-        elif kind == 1:
-            n = int(rng.integers(0, 13))
-            frames.append(p.encode_frame("duty", seq, {"items": [(ch, int(rng.integers(0, 65536))) for ch in range(n)]}))
-        else:
-            frames.append(p.encode_frame("tentacle_sample", seq, {
-                "t_us": int(rng.integers(0, 2**62)), "hall": rng.integers(0, 65536, 6).tolist(),
-                "duty": rng.integers(0, 65536, 12).tolist(), "state": 8}))
-    return frames
-
-
-def accepted_by_python(data: bytes) -> list[tuple[int, int, bytes]]:
-    accepted = []
-    for item in p.FrameDecoder().feed(data):
-        if isinstance(item, p.Frame):
-            try:
-                item.decode()
-            except p.ProtocolError:
-                continue
-            accepted.append((item.type, item.seq, item.payload))
-    return accepted
-
-
 def test_corrupted_stream_at_ber_1e3_accepts_every_intact_frame_and_nothing_else():
     rng = np.random.default_rng(7)
-    frames = random_wire_frames(rng, 5000)
+    frames = random_frames(rng, 5000)
     stream = corrupt_frames(frames, rng, ber=1e-3)
     originals = {}
     for wire in frames:
         frame = next(iter(p.FrameDecoder().feed(wire)))
         originals[frame.seq] = (frame.type, frame.seq, frame.payload)
-    accepted = accepted_by_python(stream.data)
+    accepted = p.accepted_frames(stream.data)
     assert all(originals.get(a[1]) == a for a in accepted), "a corrupted frame was accepted"
     accepted_seqs = {a[1] for a in accepted}
     lost = [seq for seq, ok in enumerate(stream.intact) if ok and seq not in accepted_seqs]
