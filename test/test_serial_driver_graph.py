@@ -304,3 +304,28 @@ def test_a_peer_of_another_protocol_version_is_refused_and_said_so(tmp_path):
         sub.probe.close()
         graph.stop()
         peer.close()
+
+
+def test_bench_pid_closes_its_loop_through_the_serial_path(tmp_path):
+    """The graph that runs on the mock driver, with serial_driver + firmware core instead."""
+    link = tmp_path / "ttyBenchLoop"
+    device = DeviceProcess("bench", link)
+    assert device.wait_for("plugged", 20.0), device.stop()
+    config = Path(__file__).resolve().parents[1] / "src" / "tentacle_bringup" / "config" / "bench_pid.yaml"
+    graph = start_graph(tmp_path, driver_spec(link, "bench"),
+                        NodeSpec("tentacle_control", "bench_pid", "bench_pid", [config], {}))
+    probe = Probe("probe")
+    strain: list[Strain] = []
+    probe.node.create_subscription(Strain, ns.BENCH_STRAIN, strain.append, ns.SENSOR_QOS)
+    reference = probe.node.create_publisher(Float64, ns.BENCH_STRAIN_REFERENCE, ns.REFERENCE_QOS)
+    try:
+        assert probe.spin_until(lambda: len(strain) > 40, 20.0)
+        reference.publish(Float64(data=1.3))
+        probe.spin_for(12.0)  # thesis-like step-up settles in ~3 s on this plant
+        tail = np.array([m.strain for m in strain[-80:]])  # the last 2 s
+        assert abs(tail.mean() - 1.3) < 0.03, tail.mean()
+        graph.check()
+    finally:
+        probe.close()
+        graph.stop()
+        device.stop()

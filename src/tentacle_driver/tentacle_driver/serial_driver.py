@@ -118,6 +118,8 @@ class SerialDriver(Node):
         self._last_forward_s = 0.0
         self._forward_pending = False
         self._forwarded: list[float] = [0.0] * channels
+        self._pending_frames: dict[str, dict[str, Any]] = {}  # torque / mode: the newest waits its turn
+        self._last_sent_s: dict[str, float] = {}
         self.link = SerialLink((lambda: resolve_port(port)) if port == "auto" else port, self.profile, on_message=self.on_message,
                                on_event=self.on_link_event, host_clock_ns=self._host_ns,
                                heartbeat_s=heartbeat_s, link_timeout_s=link_timeout_s)
@@ -130,6 +132,8 @@ class SerialDriver(Node):
         return self.get_clock().now().nanoseconds
 
     def destroy_node(self) -> None:
+        # Heaters off before letting go (the firmware's watchdog would do it 150 ms later).
+        self.link.send("duty", {"items": [(ch, 0) for ch in range(len(self._forwarded))]})
         self.link.stop()
         super().destroy_node()
 
@@ -196,8 +200,20 @@ class SerialDriver(Node):
         self._forward_pending = True
         self.on_command_timer()
 
+    def _send_limited(self, name: str, fields: dict[str, Any] | None = None) -> None:
+        """Send now, or keep it as the newest of its kind until max_command_rate_hz allows."""
+        if fields is not None:
+            self._pending_frames[name] = fields
+        now = time.monotonic()
+        if name in self._pending_frames and now - self._last_sent_s.get(name, -math.inf) >= 1.0 / self.max_rate_hz:
+            if self.link.send(name, self._pending_frames[name]):
+                del self._pending_frames[name]
+                self._last_sent_s[name] = now
+
     def on_command_timer(self) -> None:
         """Forward the guard's duties when new ones wait (rate-limited) or a channel timed out."""
+        for name in list(self._pending_frames):
+            self._send_limited(name)
         now = time.monotonic()
         with self._guard_lock:
             applied = self.guard.applied(self._now_s())
@@ -215,7 +231,10 @@ class SerialDriver(Node):
         if not math.isfinite(msg.data):
             self.get_logger().warning(f"load torque {msg.data} rejected (not finite)")
             return
-        self.link.send("torque", {"torque_unm": int(round(min(max(msg.data, -1.0), 1.0) * 1e6))})
+        torque = min(max(msg.data, -1.0), 1.0)
+        if torque != msg.data:
+            self.get_logger().warning(f"load torque {msg.data:.3f} N m clamped to {torque:.3f}", throttle_duration_sec=5.0)
+        self._send_limited("torque", {"torque_unm": int(round(torque * 1e6))})
 
     def on_setpoint(self, mode: str, value: float, scale: float) -> None:
         """Hand channel 0 to the firmware's current (A) or temperature (degC) loop."""
@@ -223,7 +242,7 @@ class SerialDriver(Node):
         if not math.isfinite(value) or not 0.0 <= value <= limit:
             self.get_logger().warning(f"{mode} setpoint {value} refused (0..{limit:g})")
             return
-        self.link.send("mode", {"channel": 0, "mode": MODES[mode], "setpoint": int(round(value * scale))})
+        self._send_limited("mode", {"channel": 0, "mode": MODES[mode], "setpoint": int(round(value * scale))})
 
     # --- health ----------------------------------------------------------------------------------
     def latency_ms(self) -> dict[str, float]:
