@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Literal
 
 from .parameters import ParameterError, bounded, from_mapping, read_yaml, with_overrides
-from .sma import PhaseKinetics, SpringMechanics, SpringParams, TransformationParams
+from .sma import SmaWire, SpringMechanics, SpringParams, ThermalParams, TransformationParams
 
 GRAVITY_M_S2 = 9.80665
 DEFAULT_BENCH_PARAMETERS = Path(__file__).with_name("config") / "bench.yaml"
@@ -40,15 +40,6 @@ DEFAULT_BENCH_PARAMETERS = Path(__file__).with_name("config") / "bench.yaml"
 @dataclass(frozen=True)
 class EnvironmentParams:
     ambient_c: float = bounded(low=-40.0, high=80.0)
-
-
-@dataclass(frozen=True)
-class ThermalParams:
-    convection_w_m2k: float = bounded(low=0.1, high=10000.0, doc="h of the bare wire")
-    convection_extension_gain_per_m: float = bounded(low=0.0, high=1000.0, doc="k_L in hA0 (1 + k_L delta)")
-    convection_exponent: float = bounded(low=0.0, high=1.0, doc="n: h ~ (dT / dT_ref)^n, 0.25 natural convection")
-    convection_reference_delta_k: float = bounded(low=0.1, high=500.0, doc="dT_ref at which h = convection_w_m2k")
-    extra_heat_capacity_j_k: float = bounded(low=0.0, high=100.0, doc="crimps, thermocouple bead")
 
 
 @dataclass(frozen=True)
@@ -226,9 +217,6 @@ class BenchPlant:
         self.geometry = BenchGeometry.from_params(p)
         self._dt = p.simulation.substep_s
         self._ambient = p.environment.ambient_c
-        self._heat_capacity = p.spring.mass_kg * p.spring.specific_heat_j_kg_k + p.thermal.extra_heat_capacity_j_k
-        self._latent_j = p.spring.mass_kg * p.spring.latent_heat_j_kg
-        self._hA0 = p.thermal.convection_w_m2k * p.spring.surface_m2
         e = p.electrical
         self._ocv_soc = [row[0] for row in e.open_circuit_voltage]
         self._ocv_v = [row[1] for row in e.open_circuit_voltage]
@@ -238,12 +226,9 @@ class BenchPlant:
         self.motor_torque_nm = p.load.force_n * p.load.motor_spool_radius_m
         self.time_s = 0.0
         self.duty = 0.0
-        self.temperature_c = self._ambient
-        self.energy_in_j = 0.0
-        self.energy_convected_j = 0.0
         force = self.load_force_n
-        self._kinetics = PhaseKinetics(p.transformation, self.temperature_c, p.spring.shear_stress_pa(force))
-        self.extension_m = self._spring.extension_m(force, self._kinetics.xi)
+        self.wire = SmaWire(p.spring, p.transformation, p.thermal, self._ambient, p.spring.shear_stress_pa(force))
+        self.extension_m = self._spring.extension_m(force, self.wire.xi)
         self.velocity_m_s = 0.0
         self.spring_force_n = force
         # Encoder zero: saturated austenite at the calibration load (u = 0, eq. 2.18).
@@ -295,7 +280,19 @@ class BenchPlant:
 
     @property
     def martensite_fraction(self) -> float:
-        return self._kinetics.xi
+        return self.wire.xi
+
+    @property
+    def temperature_c(self) -> float:
+        return self.wire.temperature_c
+
+    @property
+    def energy_in_j(self) -> float:
+        return self.wire.energy_in_j
+
+    @property
+    def energy_convected_j(self) -> float:
+        return self.wire.energy_convected_j
 
     @property
     def open_circuit_v(self) -> float:
@@ -315,11 +312,8 @@ class BenchPlant:
         return (self.params.strain.max_extension_m - self.displacement_m) / self.params.strain.l0_m
 
     def convection_w_per_k(self) -> float:
-        """hA(L, dT) = hA0 (1 + k_L delta) (|dT| / dT_ref)^n (eq. E.7 with natural convection)."""
-        th = self.params.thermal
-        rise = abs(self.temperature_c - self._ambient) / th.convection_reference_delta_k
-        return (self._hA0 * (1.0 + th.convection_extension_gain_per_m * self.extension_m)
-                * rise**th.convection_exponent)
+        """hA of the wire now (eq. E.7 with natural convection)."""
+        return self.wire.convection_w_per_k(self.extension_m)
 
     # --- dynamics -----------------------------------------------------------------
     def advance(self, duration_s: float) -> None:
@@ -331,7 +325,7 @@ class BenchPlant:
 
     def _substep(self, dt: float) -> None:
         p = self.params
-        xi = self._kinetics.xi
+        xi = self.wire.xi
         # Electrical.
         r_sma = p.spring.resistance_ohm(xi)
         v_oc = self.open_circuit_v
@@ -340,18 +334,9 @@ class BenchPlant:
         self.battery_terminal_v = v_oc - self.current_avg_a * self._r_internal
         power_w = self.duty * self.current_on_a**2 * r_sma
         self.state_of_charge = max(0.0, self.state_of_charge - self.current_avg_a * dt / self._capacity_c)
-        # Thermal with latent heat as apparent heat capacity along the branch taken.
         # Quasi-static stress from the load: the rope's ringing does not drive transformation.
         tau = p.spring.shear_stress_pa(self.load_force_n)
-        hA = self.convection_w_per_k()
-        net_w = power_w - hA * (self.temperature_c - self._ambient)
-        probe = 0.05 if net_w >= 0.0 else -0.05
-        slope = abs(self._kinetics.fraction_at(self.temperature_c + probe, tau) - xi) / 0.05
-        capacity = self._heat_capacity + self._latent_j * slope
-        self.temperature_c += dt * net_w / capacity
-        xi_new = self._kinetics.update(self.temperature_c, tau)
-        self.energy_in_j += power_w * dt
-        self.energy_convected_j += hA * (self.temperature_c - self._ambient) * dt
+        xi_new = self.wire.step(dt, power_w, tau, self.extension_m)
         # Mechanics, backward Euler on the linearised spring.
         compliance = self._spring.compliance_m_n(xi_new)
         free = self._spring.free_extension_m(xi_new, tau)

@@ -193,6 +193,59 @@ class PhaseKinetics:
         return self.xi
 
 
+@dataclass(frozen=True)
+class ThermalParams:
+    convection_w_m2k: float = bounded(low=0.1, high=10000.0, doc="h of the bare wire")
+    convection_extension_gain_per_m: float = bounded(low=0.0, high=1000.0, doc="k_L in hA0 (1 + k_L delta)")
+    convection_exponent: float = bounded(low=0.0, high=1.0, doc="n: h ~ (dT / dT_ref)^n, 0.25 natural convection")
+    convection_reference_delta_k: float = bounded(low=0.1, high=500.0, doc="dT_ref at which h = convection_w_m2k")
+    extra_heat_capacity_j_k: float = bounded(low=0.0, high=100.0, doc="crimps, thermocouple bead")
+
+
+class SmaWire:
+    """The heated wire of one spring: lumped temperature and martensite fraction.
+
+    Joule power in, natural convection out (hA0 (1 + k_L delta) (|dT| / dT_ref)^n, eq. E.7),
+    latent heat as an apparent heat capacity along the branch being taken, then the phase
+    kinetics at the new temperature. The bench and the tentacle step their springs with it.
+    """
+
+    def __init__(self, spring: SpringParams, transformation: TransformationParams, thermal: ThermalParams,
+                 ambient_c: float, shear_stress_pa: float):
+        self.thermal = thermal
+        self.ambient_c = ambient_c
+        self.heat_capacity_j_k = spring.mass_kg * spring.specific_heat_j_kg_k + thermal.extra_heat_capacity_j_k
+        self.latent_j = spring.mass_kg * spring.latent_heat_j_kg
+        self._hA0 = thermal.convection_w_m2k * spring.surface_m2
+        self.temperature_c = ambient_c
+        self.kinetics = PhaseKinetics(transformation, ambient_c, shear_stress_pa)
+        self.energy_in_j = 0.0
+        self.energy_convected_j = 0.0
+
+    @property
+    def xi(self) -> float:
+        return self.kinetics.xi
+
+    def convection_w_per_k(self, extension_m: float) -> float:
+        th = self.thermal
+        rise = abs(self.temperature_c - self.ambient_c) / th.convection_reference_delta_k
+        return self._hA0 * (1.0 + th.convection_extension_gain_per_m * extension_m) * rise**th.convection_exponent
+
+    def step(self, dt: float, power_w: float, shear_stress_pa: float, extension_m: float) -> float:
+        """Advance ``dt`` s with ``power_w`` W of Joule heat; returns the new martensite fraction."""
+        xi = self.kinetics.xi
+        hA = self.convection_w_per_k(extension_m)
+        net_w = power_w - hA * (self.temperature_c - self.ambient_c)
+        probe = 0.05 if net_w >= 0.0 else -0.05
+        slope = abs(self.kinetics.fraction_at(self.temperature_c + probe, shear_stress_pa) - xi) / 0.05
+        capacity = self.heat_capacity_j_k + self.latent_j * slope
+        self.temperature_c += dt * net_w / capacity
+        xi_new = self.kinetics.update(self.temperature_c, shear_stress_pa)
+        self.energy_in_j += power_w * dt
+        self.energy_convected_j += hA * (self.temperature_c - self.ambient_c) * dt
+        return xi_new
+
+
 def detwinned_share(spring: SpringParams, shear_stress_pa: float) -> float:
     """g(tau): 0 below the detwinning start stress, 1 above its finish, cosine between."""
     start, finish = spring.detwinning_start_pa, spring.detwinning_finish_pa
