@@ -25,9 +25,9 @@ def test_energy_balance_closes():
     xi0, t0 = p.martensite_fraction, p.temperature_c
     for duty in (0.3, 0.08, 0.0, 0.12):
         settle(p, duty, 40.0)
-    heat_capacity = p._heat_capacity
+    heat_capacity = p.wire.heat_capacity_j_k
     stored = heat_capacity * (p.temperature_c - t0)
-    latent = p._latent_j * (xi0 - p.martensite_fraction)  # M -> A absorbs
+    latent = p.wire.latent_j * (xi0 - p.martensite_fraction)  # M -> A absorbs
     balance = p.energy_in_j - p.energy_convected_j - stored - latent
     assert abs(balance) < 0.03 * p.energy_in_j
 
