@@ -38,7 +38,7 @@ import numpy as np
 
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.parameters import ParameterError
-from tentacle_model.tentacle import KinematicTentacle, load_tentacle_params
+from tentacle_model.tentacle import TentaclePlant, load_tentacle_params
 
 from .firmware_core import FirmwareBuildError, FirmwareCore
 from .line_noise import flip_bits
@@ -112,7 +112,7 @@ class VirtualDevice:
             inputs.current_noise_a = CURRENT_NOISE_A
             inputs.battery_v = plant.battery_terminal_v
         else:
-            tentacle: KinematicTentacle = self.plant
+            tentacle: TentaclePlant = self.plant
             for i, volts in enumerate(tentacle.hall_voltages()):
                 inputs.hall_v[i] = float(volts)
             inputs.hall_noise_v = tentacle.params.hall.noise_v
@@ -273,7 +273,7 @@ def build_plant(profile: str, params: str | None, load_n: float | None, ambient_
         return BenchPlant(bench)
     if load_n is not None or ambient_c is not None:
         raise ParameterError("--load-n and --ambient-c apply to the bench profile only")
-    return KinematicTentacle(load_tentacle_params(params))
+    return TentaclePlant(load_tentacle_params(params))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,16 +1,21 @@
-"""The virtual tentacle, first cut: twelve bench springs in six antagonistic pairs.
+"""The virtual tentacle (thesis ch. 4): three sections on Hooke joints, twelve SMA springs.
 
-Each joint axis (x1 y1 x2 y2 x3 y3) is driven by two SMA springs (channels 2i and 2i+1)
-whose physics is the bench plant's (``BenchPlant``: Joule heating, convection, latent
-heat, phase kinetics, spring mechanics, battery), each under a constant preload. The
-axis angle follows the pair's length difference over the attachment arm,
-θ = (u_B − u_A) / (2·arm), within ±joint_limit, and a Hall sensor per axis turns the
-angle into a non-linear voltage (``hall.HallSensor``).
+Each section tilts about two axes (x and y) on a Hooke joint; each axis has an
+antagonistic pair of springs (channels 2i and 2i+1 for axis i of x1 y1 x2 y2 x3 y3)
+attached ``spring_arm_m`` off the joint. Every spring's wire is the bench's physics
+(``sma.SmaWire``: Joule heating, convection, latent heat, phase kinetics) and its force
+the bench's coil law (``sma.SpringMechanics``) at the extension the joint angle sets:
+x_A = x0 − r sin θ, x_B = x0 + r sin θ. The axis obeys
 
-What this first cut leaves out, on purpose: section inertia, gravity, the coupling
-between axes and the MOSFET heating of the thesis's chapter 4 (the tentacle issue's
-plant). It is what the serial link needs behind the firmware core: twelve heaters that
-move six Hall readings the way real springs would.
+    I θ'' = r cos θ (F_A − F_B) + τ_gravity − c θ' + τ_coupling,
+
+with the sections' weight on an upright chain (0° is an unstable equilibrium once the
+cold springs sit on their detwinning plateau), the orthogonal pair's springs lengthened
+by r (1 − cos θ) and pulling the axis back (a cold pair loads it less than a hot one,
+§4.3.1), stops at ±joint_limit, and planar kinematics per bending plane (the x and y
+chains are coupled only through those springs). The PWM MOSFETs at a 3.3 V gate have a
+high on-resistance that heats them (§4.3.2): each has a thermal lump, and crossing its
+limit is counted as a MOSFET-limit event. Hall sensors per axis (``hall.HallSensor``).
 """
 
 from __future__ import annotations
@@ -21,22 +26,63 @@ from pathlib import Path
 
 import numpy as np
 
-from .bench import BenchPlant, load_bench_params
+from .bench import GRAVITY_M_S2, EnvironmentParams
 from .hall import JOINT_NAMES, HallCalibration, HallParams, HallSensor
 from .parameters import ParameterError, bounded, from_mapping, read_yaml
+from .sma import SmaWire, SpringMechanics, SpringParams, ThermalParams, TransformationParams
 
 DEFAULT_TENTACLE_PARAMETERS = Path(__file__).with_name("config") / "tentacle.yaml"
 CHANNELS = 12
+AXES = 6
+STRESS_TIME_CONSTANT_S = 0.05
+
+
+@dataclass(frozen=True)
+class SupplyParams:
+    supply_v: float = bounded(low=0.5, high=48.0, doc="battery open-circuit voltage")
+    internal_resistance_ohm: float = bounded(low=0.0, high=10.0, doc="shared by all twelve channels")
+    circuit_resistance_ohm: float = bounded(low=0.0, high=10.0, doc="wiring and contacts per channel")
+
+
+@dataclass(frozen=True)
+class MosfetParams:
+    on_resistance_ohm: float = bounded(low=0.0, high=10.0, doc="R_ds(on) at the 3.3 V gate drive")
+    heat_capacity_j_k: float = bounded(low=1e-3, high=100.0)
+    conductance_w_k: float = bounded(low=1e-4, high=100.0, doc="to ambient")
+    limit_c: float = bounded(low=30.0, high=200.0, doc="a MOSFET-limit event above this")
+
+
+@dataclass(frozen=True)
+class SectionParams:
+    length_m: float = bounded(low=0.005, high=1.0, doc="joint to joint")
+    mass_kg: float = bounded(low=0.0, high=10.0, doc="each section, centre of mass at mid-length")
+    spring_arm_m: float = bounded(low=1e-3, high=0.2, doc="spring attachment radius about the joint")
+    preload_extension_m: float = bounded(low=0.0, high=0.2, doc="each spring's extension at 0 rad")
+    joint_damping_nms: float = bounded(low=0.0, high=10.0, doc="viscous, N m s/rad")
+    joint_limit_deg: float = bounded(low=1.0, high=90.0)
+    coupling_arm_m: float = bounded(low=0.0, high=0.2, doc="lever of the orthogonal pair's pull")
+
+
+@dataclass(frozen=True)
+class SimulationParams:
+    thermal_step_s: float = bounded(low=1e-4, high=0.1)
+    mechanics_substeps: int = bounded(low=1, high=100)
+    seed: int = bounded(low=0, high=2**31)
 
 
 @dataclass(frozen=True)
 class TentacleParams:
-    version: int = bounded(low=1, high=1)
-    arm_m: float = bounded(low=1e-3, high=0.2, doc="spring attachment radius about the joint")
-    joint_limit_deg: float = bounded(low=1.0, high=90.0)
-    spring_preload_n: float = bounded(low=0.0, high=100.0, doc="load each spring works against")
+    version: int = bounded(low=1, high=1, doc="parameter file format")
     sample_rate_hz: float = bounded(low=1.0, high=10000.0, doc="firmware report rate (tentacle)")
+    environment: EnvironmentParams
+    spring: SpringParams
+    transformation: TransformationParams
+    thermal: ThermalParams
+    supply: SupplyParams
+    mosfet: MosfetParams
+    sections: SectionParams
     hall: HallParams
+    simulation: SimulationParams
 
 
 def load_tentacle_params(path: str | Path | None = None) -> TentacleParams:
@@ -49,46 +95,155 @@ def load_tentacle_params(path: str | Path | None = None) -> TentacleParams:
         raise ParameterError(f"{path}: {error}") from None
 
 
-class KinematicTentacle:
-    """Six axes, twelve springs; ``set_duties`` / ``advance`` / ``hall_voltages``."""
+class TentaclePlant:
+    """``set_duties`` (12 channels) / ``advance`` / ``angles_rad`` / ``hall_voltages``."""
 
-    def __init__(self, params: TentacleParams | None = None, spring_params_file: str | Path | None = None):
-        self.params = params or load_tentacle_params()
-        spring = load_bench_params(spring_params_file, load_n=self.params.spring_preload_n)
-        self.springs = [BenchPlant(spring) for _ in range(CHANNELS)]
-        self.hall = HallSensor(self.params.hall)
-        self._limit = math.radians(self.params.joint_limit_deg)
-        self._rest = np.array([s.displacement_m for s in self.springs])
+    def __init__(self, params: TentacleParams | None = None):
+        self.params = p = params or load_tentacle_params()
+        s = p.sections
+        self._mechanics = SpringMechanics(p.spring)
+        self._limit = math.radians(s.joint_limit_deg)
+        self._ambient = p.environment.ambient_c
+        # Spring forces at the preload set the initial stress.
+        force0 = max(0.0, self._mechanics.force_n(s.preload_extension_m, 1.0,
+                                                  p.spring.shear_stress_pa(1.0)))
+        self.wires = [SmaWire(p.spring, p.transformation, p.thermal, self._ambient,
+                              p.spring.shear_stress_pa(force0)) for _ in range(CHANNELS)]
+        self.force_n = np.full(CHANNELS, force0)
+        # The stress the phase and the detwinning see: the spring force low-passed over
+        # STRESS_TIME_CONSTANT_S. Displacement-driven springs close a loop force -> stress ->
+        # phase -> force that an instantaneous coupling would make chatter step to step.
+        self.stress_force_n = self.force_n.copy()
+        self.theta = np.zeros(AXES)
+        self.omega = np.zeros(AXES)
+        self.duty = np.zeros(CHANNELS)
+        self.mosfet_c = np.full(CHANNELS, self._ambient)
+        self.current_on_a = np.zeros(CHANNELS)
+        self.mosfet_limit_events = 0
+        self._mosfet_over = np.zeros(CHANNELS, bool)
+        self.time_s = 0.0
+        self.hall = HallSensor(p.hall)
+        # Inertia of joint i about its axis: the sections above it, straight (constant).
+        n = 3
+        lever = np.array([[(j - i) * s.length_m + s.length_m / 2 if j >= i else 0.0 for j in range(n)]
+                          for i in range(n)])
+        self._inertia = (s.mass_kg * (lever**2).sum(axis=1) + n * s.mass_kg * s.length_m**2 / 12.0)
+        self.inertia_kg_m2 = np.repeat(self._inertia, 2)  # x1 y1 x2 y2 x3 y3
+        self._assemble()
 
-    @property
-    def time_s(self) -> float:
-        return self.springs[0].time_s
+    def _assemble(self, seconds: float = 1.0) -> None:
+        """Relax force, stress and phase at 0 rad with the joints held (the springs as mounted)."""
+        h = self.params.simulation.thermal_step_s / self.params.simulation.mechanics_substeps
+        for _ in range(int(seconds / h)):
+            self._mechanics_step(h)
+            self.theta[:] = 0.0
+            self.omega[:] = 0.0
 
-    def set_duties(self, duties: list[float] | np.ndarray) -> None:
-        for spring, duty in zip(self.springs, duties):
-            spring.set_duty(float(duty))
+    # --- inputs -----------------------------------------------------------------------
+    def set_duties(self, duties) -> np.ndarray:
+        d = np.nan_to_num(np.asarray(duties, float)[:CHANNELS], nan=0.0)
+        self.duty = np.clip(d, 0.0, 1.0)
+        return self.duty
 
+    # --- geometry ---------------------------------------------------------------------
+    def extensions_m(self) -> np.ndarray:
+        """Each spring's extension: its own axis's lever plus the orthogonal axis's bend."""
+        s = self.params.sections
+        r = s.spring_arm_m
+        sin = np.sin(self.theta)
+        ortho = r * (1.0 - np.cos(self.theta.reshape(3, 2)[:, ::-1].reshape(AXES)))
+        ext = np.empty(CHANNELS)
+        ext[0::2] = s.preload_extension_m - r * sin + ortho
+        ext[1::2] = s.preload_extension_m + r * sin + ortho
+        return ext
+
+    def gravity_torque_nm(self) -> np.ndarray:
+        """Upright chain per bending plane: the weight of every section above joint i."""
+        s = self.params.sections
+        torque = np.zeros(AXES)
+        for plane in (0, 1):
+            phi = np.cumsum(self.theta[plane::2])
+            for i in range(3):
+                acc = 0.0
+                for j in range(i, 3):
+                    acc += s.mass_kg * (s.length_m * np.sin(phi[i:j]).sum() + 0.5 * s.length_m * np.sin(phi[j]))
+                torque[plane + 2 * i] = GRAVITY_M_S2 * acc
+        return torque
+
+    # --- dynamics ---------------------------------------------------------------------
     def advance(self, duration_s: float) -> None:
-        for spring in self.springs:
-            spring.advance(duration_s)
+        """Integrate ``duration_s`` (whole thermal steps)."""
+        sim = self.params.simulation
+        for _ in range(max(1, int(round(duration_s / sim.thermal_step_s)))):
+            self._thermal_step(sim.thermal_step_s)
+            h = sim.thermal_step_s / sim.mechanics_substeps
+            for _ in range(sim.mechanics_substeps):
+                self._mechanics_step(h)
+            self.time_s += sim.thermal_step_s
 
+    def _thermal_step(self, dt: float) -> None:
+        p = self.params
+        r_wire = np.array([p.spring.resistance_ohm(w.xi) for w in self.wires])
+        r_fixed = p.supply.circuit_resistance_ohm + p.mosfet.on_resistance_ohm
+        # Shared supply: solve V = V_oc - R_int * sum(duty * I_on) with I_on = V / R_k.
+        conductance = 1.0 / (r_wire + r_fixed)
+        v = p.supply.supply_v / (1.0 + p.supply.internal_resistance_ohm * float(np.sum(self.duty * conductance)))
+        self.current_on_a = v * conductance
+        power = self.duty * self.current_on_a**2 * r_wire
+        extension = self.extensions_m()
+        for k, wire in enumerate(self.wires):
+            wire.step(dt, float(power[k]), p.spring.shear_stress_pa(float(self.stress_force_n[k])),
+                      float(extension[k]))
+        m = p.mosfet
+        heat = self.duty * self.current_on_a**2 * m.on_resistance_ohm
+        self.mosfet_c += dt * (heat - m.conductance_w_k * (self.mosfet_c - self._ambient)) / m.heat_capacity_j_k
+        over = self.mosfet_c > m.limit_c
+        self.mosfet_limit_events += int(np.sum(over & ~self._mosfet_over))
+        self._mosfet_over = over
+
+    def _mechanics_step(self, h: float) -> None:
+        p = self.params
+        s = p.sections
+        extension = self.extensions_m()
+        xi = np.array([w.xi for w in self.wires])
+        force = np.empty(CHANNELS)
+        for k in range(CHANNELS):
+            tau = p.spring.shear_stress_pa(float(self.stress_force_n[k]))
+            force[k] = max(0.0, self._mechanics.force_n(float(extension[k]), float(xi[k]), tau))
+        self.force_n = force
+        self.stress_force_n += (force - self.stress_force_n) * (h / (STRESS_TIME_CONSTANT_S + h))
+        r = s.spring_arm_m
+        spring_torque = r * np.cos(self.theta) * (force[0::2] - force[1::2])
+        pair_pull = force[0::2] + force[1::2]
+        coupling = -s.coupling_arm_m * pair_pull.reshape(3, 2)[:, ::-1].reshape(AXES) * np.sin(self.theta)
+        torque = spring_torque + self.gravity_torque_nm() + coupling - s.joint_damping_nms * self.omega
+        # Semi-implicit Euler (damping implicit); h * sqrt(k_rot / I) stays well below 1.
+        torque += s.joint_damping_nms * self.omega
+        self.omega = (self.omega + h * torque / self.inertia_kg_m2) / (1.0 + h * s.joint_damping_nms / self.inertia_kg_m2)
+        self.theta = self.theta + h * self.omega
+        hit = np.abs(self.theta) > self._limit
+        self.theta = np.clip(self.theta, -self._limit, self._limit)
+        self.omega[hit] = 0.0
+
+    # --- sensors ------------------------------------------------------------------------
     def angles_rad(self) -> np.ndarray:
         """Joint angles x1 y1 x2 y2 x3 y3 (rad)."""
-        u = np.array([s.displacement_m for s in self.springs]) - self._rest
-        theta = (u[1::2] - u[0::2]) / (2.0 * self.params.arm_m)
-        return np.clip(theta, -self._limit, self._limit)
+        return self.theta.copy()
 
     def hall_voltages(self) -> np.ndarray:
-        return np.asarray(self.hall.voltage(self.angles_rad()))
+        return np.asarray(self.hall.voltage(self.theta))
 
     def currents_on_a(self) -> np.ndarray:
-        return np.array([s.current_on_a for s in self.springs])
+        return self.current_on_a.copy()
 
-    def reference_calibration(self, points: int = 13, degree: int = 3) -> HallCalibration:
+    def wire_temperatures_c(self) -> np.ndarray:
+        return np.array([w.temperature_c for w in self.wires])
+
+    def reference_calibration(self, points: int = 13, degree: int = 5) -> HallCalibration:
         """The calibration a careful user would measure: ``points`` angles over the joint range."""
         angles = np.linspace(-self._limit, self._limit, points)
         volts = np.asarray(self.hall.voltage(angles))
         fit = HallCalibration.fit("hall", volts, angles, degree)
         return HallCalibration({name: fit for name in JOINT_NAMES},
-                               source=f"virtual tentacle, {points} points over ±{self.params.joint_limit_deg}°, "
+                               source=f"virtual tentacle, {points} points over ±{self.params.sections.joint_limit_deg}°, "
                                       f"degree {degree}")

@@ -1,0 +1,70 @@
+"""The virtual tentacle: stability with and without the K_ff offset, actuation, limits, MOSFETs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from tentacle_model.parameters import ParameterError
+from tentacle_model.tentacle import DEFAULT_TENTACLE_PARAMETERS, TentaclePlant, load_tentacle_params
+
+
+def run(plant: TentaclePlant, duties, seconds: float) -> TentaclePlant:
+    plant.set_duties(duties)
+    plant.advance(seconds)
+    return plant
+
+
+def test_zero_is_unstable_with_cold_springs_and_held_with_the_kff_offset():
+    cold = TentaclePlant()
+    cold.theta[0] = 0.01
+    run(cold, np.zeros(12), 3.0)
+    assert cold.angles_rad()[0] == pytest.approx(math.radians(30.0))  # falls onto its stop
+    warm = TentaclePlant()
+    warm.theta[0] = 0.01
+    run(warm, np.full(12, 0.25), 60.0)
+    assert abs(math.degrees(warm.angles_rad()[0])) < 3.0
+    assert 1.3 < 0.25 * warm.currents_on_a()[0] < 2.5  # ≈ 2 A steady (§4.1)
+
+
+def test_differential_heating_bends_toward_the_heated_spring_and_stops_at_30_degrees():
+    plant = run(TentaclePlant(), np.full(12, 0.25), 40.0)
+    duties = np.full(12, 0.25)
+    duties[0], duties[1] = 0.35, 0.15  # x1: A hotter
+    duties[2], duties[3] = 0.15, 0.35  # y1: B hotter
+    run(plant, duties, 20.0)
+    x1, y1 = np.degrees(plant.angles_rad()[:2])
+    assert 8.0 < x1 <= 30.0 and -30.0 <= y1 < -8.0
+    duties[0], duties[1] = 0.6, 0.0
+    run(plant, duties, 20.0)
+    assert np.degrees(plant.angles_rad()[0]) == pytest.approx(30.0)
+
+
+def test_bending_one_axis_lengthens_the_orthogonal_pair():
+    plant = TentaclePlant()
+    before = plant.extensions_m()
+    plant.theta[1] = math.radians(20.0)  # y1
+    after = plant.extensions_m()
+    assert after[0] > before[0] and after[1] > before[1]  # x1's springs
+    assert after[0] - before[0] == pytest.approx(after[1] - before[1])
+
+
+def test_mosfets_heat_and_their_limit_is_counted():
+    plant = TentaclePlant()
+    run(plant, np.full(12, 0.9), 60.0)
+    assert plant.mosfet_c.max() > plant.params.mosfet.limit_c
+    assert plant.mosfet_limit_events == 12
+    run(plant, np.zeros(12), 5.0)
+    assert plant.mosfet_limit_events == 12  # an event per crossing, not per step
+
+
+def test_a_bad_parameter_file_names_the_key(tmp_path):
+    data = yaml.safe_load(DEFAULT_TENTACLE_PARAMETERS.read_text())
+    data["sections"]["spring_arm_m"] = -1.0
+    path = tmp_path / "t.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ParameterError, match="spring_arm_m"):
+        load_tentacle_params(path)
