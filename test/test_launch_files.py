@@ -46,9 +46,22 @@ def test_launch_file_executables_and_parameters_exist(path):
         executable = node["executable"]
         if isinstance(executable, ast.Constant):
             assert executable.value in entry_points(package), f"{package} has no {executable.value}"
-        name = node["name"].value
-        assert name in params, f"{path.name}: no parameters for node {name}"
+        name_node = node["name"]
+        if isinstance(name_node, ast.Constant):
+            assert name_node.value in params, f"{path.name}: no parameters for node {name_node.value}"
+        else:  # a name built per instance (the six axis controllers): their shared sections are checked below
+            assert isinstance(name_node, (ast.JoinedStr, ast.Name)), f"{path.name}: unexpected node name"
     # The driver argument's default is a real executable too.
     default = re.search(r'"driver", default_value="(\w+)"', path.read_text())
     if default:
         assert default.group(1) in entry_points("tentacle_driver")
+
+
+def test_tentacle_launch_picks_an_existing_controller_section_for_six_axes():
+    text = (SRC / "tentacle_bringup" / "launch" / "tentacle.launch.py").read_text()
+    config = yaml.safe_load((SRC / "tentacle_bringup" / "config" / "tentacle.yaml").read_text())
+    for controller in re.findall(r'chosen not in \(([^)]*)\)', text)[0].replace('"', "").split(","):
+        section = config[controller.strip()]["ros__parameters"]
+        assert section["controller"] == controller.strip()
+    assert '("x1", "y1", "x2", "y2", "x3", "y3")' in text
+    assert "mock_driver" in config and "serial_driver" in config

@@ -23,7 +23,8 @@ setup(
             "bench_pid = tentacle_control.bench_pid:main",
             "bench_gs = tentacle_control.bench_gs:main",
             "bench_ffb = tentacle_control.bench_ffb:main",
-            "reference_generator = tentacle_control.reference_generator:main"
+            "reference_generator = tentacle_control.reference_generator:main",
+            "axis_controller = tentacle_control.axis_controller:main",
         ],
     },
 )

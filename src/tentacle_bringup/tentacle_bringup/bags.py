@@ -36,6 +36,20 @@ BENCH_TOPICS: dict[str, str] = {
 }
 
 
+TENTACLE_AXES = ("x1", "y1", "x2", "y2", "x3", "y3")
+# topic -> ROS type name, for the tentacle's graph (DESIGN.md, thesis ch. 4).
+TENTACLE_TOPICS: dict[str, str] = {
+    "/tentacle/joint_states": "sensor_msgs/msg/JointState",
+    "/tentacle/hall_voltage": "sensor_msgs/msg/JointState",
+    **{f"/tentacle/{axis}/reference": "std_msgs/msg/Float64" for axis in TENTACLE_AXES},
+    **{f"/tentacle/{axis}/status": "tentacle_msgs/msg/AxisStatus" for axis in TENTACLE_AXES},
+    "/duty_cycle": "tentacle_msgs/msg/DutyCycle",
+    "/duty_cycle/applied": "tentacle_msgs/msg/DutyCycle",
+    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+}
+KNOWN_TOPICS: dict[str, str] = {**BENCH_TOPICS, **TENTACLE_TOPICS}
+
+
 class BagError(ValueError):
     """A bag that cannot be read as asked; the message names the bag and the topic."""
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -79,6 +80,7 @@ def command_demo(args: argparse.Namespace) -> int:
 def command_bench_experiment(args: argparse.Namespace) -> int:
     from .bench_experiment import CONTROLLER_EXECUTABLES
 
+    args.rate_factor = 30.0 if args.rate_factor is None else args.rate_factor
     if args.controller not in CONTROLLER_EXECUTABLES:
         raise UsageError(f"unknown controller '{args.controller}' (known: {', '.join(CONTROLLER_EXECUTABLES)})")
     if args.model is not None:
@@ -104,13 +106,51 @@ def command_bench_experiment(args: argparse.Namespace) -> int:
     return 0
 
 
+def command_tentacle_experiment(args: argparse.Namespace) -> int:
+    from tentacle_control.references import ReferenceError
+    from tentacle_control.tentacle_references import parse_tentacle_reference
+
+    from .tentacle_experiment import CONTROLLERS, TentacleRun, run_tentacle
+
+    if args.controller not in CONTROLLERS:
+        raise UsageError(f"unknown tentacle controller '{args.controller}' (known: {', '.join(CONTROLLERS)})")
+    if not (math.isfinite(args.rate_factor) and 0.5 <= args.rate_factor <= 20.0):
+        raise UsageError("--rate-factor: the tentacle runs at 0.5 .. 20x real time")
+    lead = 30.0
+    if not args.duration > lead + 1.0:
+        raise UsageError(f"--duration must exceed the {lead:g} s lead")
+    try:
+        probe = parse_tentacle_reference(args.reference)
+        steps = max(len(probe.levels_rad) - 1, 1)
+        hold = args.duration - lead if probe.kind == "conical" else (args.duration - lead) / steps
+        reference = parse_tentacle_reference(args.reference, lead_s=lead, hold_s=hold)
+    except ReferenceError as error:
+        raise UsageError(str(error)) from None
+    out = Path(args.out)
+    writable_output(out.parent if str(out.parent) else Path("."))
+    run = TentacleRun(out.name, reference, args.controller, args.rate_factor,
+                      Path(args.params) if args.params else None)
+    metrics = run_tentacle(run, out)
+    if args.json:
+        print(json.dumps(metrics, indent=2))
+    else:
+        rmse = ", ".join(f"{a} {m['rmse_deg']:.2f}" for a, m in metrics["axes"].items())
+        print(f"{args.controller} on {args.reference}: rmse deg {rmse}; latency p99 {metrics['latency_ms']['p99']} ms; "
+              f"overheat {metrics['overheat_events']}, MOSFET limit {metrics['mosfet_limit_events']} -> {out}",
+              file=sys.stderr)
+    return 0
+
+
 def command_experiment(args: argparse.Namespace) -> int:
     from .identification_experiments import EXPERIMENTS, run_experiment
 
     if args.kind == "bench":
         return command_bench_experiment(args)
+    if args.kind == "tentacle":
+        args.rate_factor = 2.0 if args.rate_factor is None else args.rate_factor
+        return command_tentacle_experiment(args)
     if args.kind not in EXPERIMENTS:
-        raise UsageError(f"unknown experiment '{args.kind}' (known: bench, {', '.join(EXPERIMENTS)})")
+        raise UsageError(f"unknown experiment '{args.kind}' (known: bench, tentacle, {', '.join(EXPERIMENTS)})")
     params = load_bench_params(args.params, load_n=args.load, ambient_c=args.ambient)
     out = Path(args.out)
     if out.exists():
@@ -175,6 +215,53 @@ def command_evaluate_model(args: argparse.Namespace) -> int:
     return 0
 
 
+def command_calibrate_hall(args: argparse.Namespace) -> int:
+    """Fit each Hall sensor's angle polynomial from calibration points (thesis §4.2.2, fig. 4.4)."""
+    import numpy as np
+
+    from tentacle_model.hall import JOINT_NAMES, HallCalibration, read_points
+    from tentacle_model.tentacle import TentaclePlant, load_tentacle_params
+
+    plant = TentaclePlant(load_tentacle_params(args.params)) if args.virtual or args.check_virtual else None
+    if args.virtual:
+        # Points as a user would take them on the virtual tentacle: angles over the range,
+        # each with the filtered sensor's noise (500-sample average).
+        limit = plant.params.sections.joint_limit_deg
+        rng = np.random.default_rng(args.seed)
+        noise = plant.params.hall.noise_v / math.sqrt(500)
+        angles = np.radians(np.linspace(-limit, limit, args.virtual))
+        points = {axis: (plant.hall.voltage(angles) + rng.normal(0.0, noise, angles.size), angles)
+                  for axis in JOINT_NAMES}
+    elif args.points:
+        points = read_points(args.points)
+    else:
+        raise UsageError("give --points CSV (axis,angle_deg,volts) or --virtual N")
+    missing = [axis for axis in JOINT_NAMES if axis not in points]
+    if missing:
+        raise UsageError(f"no calibration points for {', '.join(missing)}")
+    try:
+        coefficients = {axis: HallCalibration.fit(axis, *points[axis], args.degree) for axis in JOINT_NAMES}
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    source = (f"{args.points or f'virtual tentacle, {args.virtual} points'}, degree {args.degree} least squares")
+    calibration = HallCalibration(coefficients, source)
+    out = Path(args.out)
+    writable_output(out.parent if str(out.parent) else Path("."))
+    calibration.save(out)
+    for axis in JOINT_NAMES:
+        volts, angles = points[axis]
+        residual = np.degrees(calibration.angle_rad(axis, volts) - angles)
+        line = f"{axis}: {len(volts)} points, rms residual {np.sqrt(np.mean(residual**2)):.3f} deg"
+        if plant is not None:  # the true curve is known: the error over the whole range
+            grid = np.radians(np.linspace(-plant.params.sections.joint_limit_deg,
+                                          plant.params.sections.joint_limit_deg, 241))
+            error = np.degrees(calibration.angle_rad(axis, plant.hall.voltage(grid)) - grid)
+            line += f", max error over the range {np.max(np.abs(error)):.3f} deg"
+        print(line, file=sys.stderr)
+    print(f"-> {out} (pass it as hall_calibration_file to the driver)", file=sys.stderr)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="./tentacle", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -195,16 +282,16 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=command_demo)
 
     exp = sub.add_parser("experiment", help="an identification experiment on the virtual bench, to a bag")
-    exp.add_argument("kind", help="bench | forc | pwm-grid | excitation | forc-temperature | thermal-pulses")
+    exp.add_argument("kind", help="bench | tentacle | forc | pwm-grid | excitation | forc-temperature | thermal-pulses")
     exp.add_argument("--load", type=float, default=2.5, help="hanging load, N (default 2.5)")
     exp.add_argument("--ambient", type=float, default=None, help="ambient temperature, degC")
     exp.add_argument("--params", default=None, help="plant parameter YAML")
     exp.add_argument("--out", required=True, help="bag directory (bench: experiment folder) to create")
-    exp.add_argument("--controller", default="pid", help="bench: pid | gs | ffb")
+    exp.add_argument("--controller", default="pid", help="bench: pid | gs | ffb; tentacle: pid | recommended")
     exp.add_argument("--model", default=None, help="bench: hysteresis model file (gs needs one)")
-    exp.add_argument("--reference", default="step:1.0:1.5", help="bench: step:A:B | steps:A:B:STEP | levels:V1:V2:... | sine:C:AMP:PERIOD_S")
+    exp.add_argument("--reference", default="step:1.0:1.5", help="bench: step:A:B | steps:A:B:STEP | levels:V1:V2:... | sine:C:AMP:PERIOD_S; tentacle (degrees): steps:x:-25:25 | incremental:x:-30:30:10 | conical:CONE_DEG:PERIOD_S")
     exp.add_argument("--duration", type=float, default=120.0, help="bench: experiment length, s")
-    exp.add_argument("--rate-factor", type=float, default=30.0, help="bench: at most this many sim seconds per wall second")
+    exp.add_argument("--rate-factor", type=float, default=None, help="sim seconds per wall second (bench: at most; default 30; tentacle: default 2)")
     exp.add_argument("--json", action="store_true", help="bench: print the metrics as JSON")
     exp.add_argument("--load-profile", default=None,
                      help="bench: load in N over the run through the ODrive torque path, e.g. levels:2.5:3.0:2.5 "
@@ -231,6 +318,17 @@ def build_parser() -> argparse.ArgumentParser:
                               "25 readings of the 10 Hz KMeter, eq. 2.27)")
     thermal.add_argument("--out", required=True)
     thermal.set_defaults(func=command_identify_thermal)
+
+    hall = sub.add_parser("calibrate-hall", help="the Hall sensors' angle polynomials from calibration points")
+    hall.add_argument("--points", default=None, help="CSV of axis,angle_deg,volts rows")
+    hall.add_argument("--virtual", type=int, default=0, help="take N points from the virtual tentacle instead")
+    hall.add_argument("--check-virtual", action="store_true",
+                      help="also report the error against the virtual tentacle's true sensor curve")
+    hall.add_argument("--degree", type=int, default=5, help="polynomial degree (the thesis: 3 through 4 points)")
+    hall.add_argument("--seed", type=int, default=1, help="--virtual: noise seed")
+    hall.add_argument("--params", default=None, help="tentacle parameter YAML (--virtual, --check-virtual)")
+    hall.add_argument("--out", required=True, help="calibration JSON to write")
+    hall.set_defaults(func=command_calibrate_hall)
 
     evaluate = sub.add_parser("evaluate-model", help="a model against held-out trajectories on the plant")
     evaluate.add_argument("model")

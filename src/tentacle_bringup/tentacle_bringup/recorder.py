@@ -18,9 +18,9 @@ from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReli
 
 from tentacle_model import node_support as ns
 
-from .bags import BENCH_TOPICS, BagError, BagWriter, rosbags_qos
+from .bags import BENCH_TOPICS, KNOWN_TOPICS, TENTACLE_AXES, BagError, BagWriter, rosbags_qos
 
-REFERENCE_TOPICS = {ns.BENCH_STRAIN_REFERENCE}
+REFERENCE_TOPICS = {ns.BENCH_STRAIN_REFERENCE, *(ns.axis_reference_topic(a) for a in TENTACLE_AXES)}
 RECORDER_SENSOR_QOS = QoSProfile(depth=500, reliability=QoSReliabilityPolicy.BEST_EFFORT,
                                  history=QoSHistoryPolicy.KEEP_LAST)
 # The publishers keep one reference/command; the recorder keeps a queue of them, so that
@@ -42,10 +42,11 @@ class Recorder(Node):
     def __init__(self) -> None:
         super().__init__("recorder")
         output = ns.declare(self, "output", "", "bag directory to create (must not exist)", read_only=True)
-        topics = ns.declare(self, "topics", list(BENCH_TOPICS), "topics to record", read_only=True)
+        topics = ns.declare(self, "topics", list(BENCH_TOPICS), "topics to record (default: the bench's; the "
+                            "tentacle's are known too)", read_only=True)
         if not output:
             raise ValueError("recorder: parameter 'output' (the bag directory) is required")
-        unknown = [t for t in topics if t not in BENCH_TOPICS]
+        unknown = [t for t in topics if t not in KNOWN_TOPICS]
         if unknown:
             raise ValueError(f"recorder: no known type for topic(s) {', '.join(unknown)}")
         self.final_path = Path(output)
@@ -62,7 +63,7 @@ class Recorder(Node):
                 qos, stored = 10, rosbags_qos(reliable=True, depth=10)
             else:  # a deep queue: faster than real time, samples arrive in bursts
                 qos, stored = RECORDER_SENSOR_QOS, rosbags_qos(reliable=False, depth=5)
-            plan[topic] = (BENCH_TOPICS[topic], qos, stored)
+            plan[topic] = (KNOWN_TOPICS[topic], qos, stored)
         try:
             self.writer = BagWriter(partial, {t: (mt, stored) for t, (mt, _, stored) in plan.items()})
         except BagError as error:

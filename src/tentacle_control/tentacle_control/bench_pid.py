@@ -43,14 +43,17 @@ def gains_from(values: dict) -> PidGains:
     return gains
 
 
-def declare_pid_parameters(node: Node, defaults: PidGains) -> PidGains:
-    """Declare the PID parameters (same names as Pid's arguments) and return the set."""
+def declare_pid_parameters(node: Node, defaults: PidGains, output_low: float = 0.0) -> PidGains:
+    """Declare the PID parameters (same names as Pid's arguments) and return the set; the
+    output clamps range over ``output_low`` .. 1 (a heater: 0; an antagonistic pair: -1)."""
     values = {
         "p": ns.declare(node, "p", defaults.p, "proportional gain (duty per unit strain)"),
         "i": ns.declare(node, "i", defaults.i, "integral gain (duty per strain second)"),
         "d": ns.declare(node, "d", defaults.d, "derivative gain (duty per strain/s)"),
-        "u_clamp_max": ns.declare(node, "u_clamp_max", defaults.u_clamp_max, "output maximum", low=0.0, high=1.0),
-        "u_clamp_min": ns.declare(node, "u_clamp_min", defaults.u_clamp_min, "output minimum", low=0.0, high=1.0),
+        "u_clamp_max": ns.declare(node, "u_clamp_max", defaults.u_clamp_max, "output maximum", low=output_low,
+                                  high=1.0),
+        "u_clamp_min": ns.declare(node, "u_clamp_min", defaults.u_clamp_min, "output minimum", low=output_low,
+                                  high=1.0),
         "i_clamp_max": ns.declare(node, "i_clamp_max", defaults.i_clamp_max, "integral term maximum"),
         "i_clamp_min": ns.declare(node, "i_clamp_min", defaults.i_clamp_min, "integral term minimum"),
         "antiwindup_strategy": ns.declare(node, "antiwindup_strategy", defaults.antiwindup_strategy,

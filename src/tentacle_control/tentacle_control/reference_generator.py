@@ -1,4 +1,9 @@
-"""reference_generator: publishes a reference trajectory (``references.parse_reference``).
+"""reference_generator: publishes a reference trajectory.
+
+``target: bench`` (default): one strain reference on ``topic`` (``references.parse_reference``).
+``target: tentacle``: the six axis references /tentacle/<axis>/reference in rad
+(``tentacle_references.parse_tentacle_reference``: steps:x:A:B, incremental:x:A:B:STEP,
+conical:CONE_DEG:PERIOD_S, degrees in the spec).
 
 Time starts at the first tick of the node's clock (with use_sim_time: once /clock has
 arrived). After the trajectory ends the last value is held and ``finished`` is logged.
@@ -12,6 +17,7 @@ from std_msgs.msg import Float64
 from tentacle_model import node_support as ns
 
 from .references import ReferenceError, parse_reference
+from .tentacle_references import AXES, parse_tentacle_reference
 
 
 class ReferenceGenerator(Node):
@@ -25,11 +31,25 @@ class ReferenceGenerator(Node):
         topic = ns.declare(self, "topic", ns.BENCH_STRAIN_REFERENCE, "output topic (std_msgs/Float64)",
                            read_only=True)
         rate_hz = ns.declare(self, "rate_hz", 40.0, "publish rate, Hz", read_only=True, low=0.1, high=1000.0)
+        self.target = ns.declare(self, "target", "bench", "bench (one strain topic) | tentacle (six axes)",
+                                 read_only=True)
+        switches = ns.declare(self, "switches", 4, "tentacle steps:…: how many times the level changes",
+                              read_only=True, low=1, high=1000)
         try:
-            self.reference = parse_reference(spec, lead_s=lead_s, hold_s=hold_s)
+            if self.target == "tentacle":
+                self.reference = parse_tentacle_reference(spec, lead_s=lead_s, hold_s=hold_s, switches=switches)
+            elif self.target == "bench":
+                self.reference = parse_reference(spec, lead_s=lead_s, hold_s=hold_s)
+            else:
+                raise ReferenceError(f"target '{self.target}' is not bench or tentacle")
         except ReferenceError as error:
             raise ValueError(str(error)) from None
-        self.pub = self.create_publisher(Float64, topic, ns.REFERENCE_QOS)
+        if self.target == "tentacle":
+            self.axis_pubs = [self.create_publisher(Float64, ns.axis_reference_topic(a), ns.REFERENCE_QOS)
+                              for a in AXES]
+            topic = "/tentacle/<axis>/reference"
+        else:
+            self.pub = self.create_publisher(Float64, topic, ns.REFERENCE_QOS)
         self.start_ns: int | None = None
         self.finished = False
         self.create_timer(1.0 / rate_hz, self.on_tick)
@@ -42,7 +62,11 @@ class ReferenceGenerator(Node):
         if self.start_ns is None:
             self.start_ns = now
         t = (now - self.start_ns) * 1e-9
-        self.pub.publish(Float64(data=self.reference.value(t)))
+        if self.target == "tentacle":
+            for pub, value in zip(self.axis_pubs, self.reference.values(t)):
+                pub.publish(Float64(data=float(value)))
+        else:
+            self.pub.publish(Float64(data=self.reference.value(t)))
         if not self.finished and t >= self.reference.duration_s:
             self.finished = True
             self.get_logger().info("finished")

@@ -15,6 +15,7 @@ class GuardCounters:
     commands: int = 0
     clamped: int = 0
     rejected: int = 0
+    conflicts: int = 0
     timeouts: int = 0
     overheat_cuts: int = 0
 
@@ -40,11 +41,17 @@ class DutyGuard:
         self._duty = {ch: 0.0 for ch in self.duty_max}
         self._stamp = {ch: -math.inf for ch in self.duty_max}
         self._timed_out = {ch: True for ch in self.duty_max}
+        self._owner = {ch: "" for ch in self.duty_max}
         self.overheated = False
         self.last_problem = ""
 
-    def command(self, channels: list[int], duties: list[float], now_s: float) -> list[str]:
-        """Take one command message; returns the problems found (empty when clean)."""
+    def command(self, channels: list[int], duties: list[float], now_s: float, owner: str = "") -> list[str]:
+        """Take one command message; returns the problems found (empty when clean).
+
+        ``owner`` names the sender (a DutyCycle's header.frame_id): while one owner's
+        command on a channel is fresh, another owner's command on it is refused, so two
+        controllers never fight over one spring. An empty owner is anonymous and not checked.
+        """
         problems: list[str] = []
         if len(channels) != len(duties):
             self.counters.rejected += 1
@@ -61,6 +68,13 @@ class DutyGuard:
                 self.counters.rejected += 1
                 problems.append(f"channel {channel}: non-finite duty {duty} rejected")
                 continue
+            holder = self._owner[channel]
+            if owner and holder and holder != owner and now_s - self._stamp[channel] <= self.timeout_s:
+                self.counters.conflicts += 1
+                problems.append(f"channel {channel} is driven by '{holder}': command from '{owner}' refused")
+                continue
+            if owner:
+                self._owner[channel] = owner
             limit = self.duty_max[channel]
             clamped = min(max(duty, 0.0), limit)
             if clamped != duty:

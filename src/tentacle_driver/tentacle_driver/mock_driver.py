@@ -9,21 +9,27 @@ steady-clock timer and publishes /clock, so nodes with use_sim_time follow it.
 from __future__ import annotations
 
 import math
+from collections import deque
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from tentacle_msgs.msg import DutyCycle
 
 from tentacle_model import node_support as ns
 from tentacle_model.bench import BenchPlant, load_bench_params
+from tentacle_model.hall import JOINT_NAMES, HallCalibration
 from tentacle_model.parameters import ParameterError, with_overrides
+from tentacle_model.tentacle import CHANNELS as TENTACLE_CHANNELS
+from tentacle_model.tentacle import HallReadout, TentaclePlant, load_tentacle_params
 
 from .duty_guard import DutyGuard
-from .publishers import BenchPublishers, diagnostics_publisher
+from .publishers import BenchPublishers, TentaclePublishers, diagnostics_publisher
 
 BENCH_CHANNEL = 0
 
@@ -31,9 +37,10 @@ BENCH_CHANNEL = 0
 class MockDriver(Node):
     def __init__(self) -> None:
         super().__init__("mock_driver")
-        profile = ns.declare(self, "profile", "bench", "plant profile: bench", read_only=True)
-        params_file = ns.declare(self, "params_file", "", "plant parameter YAML ('' = shipped bench.yaml)",
-                                 read_only=True)
+        self.profile = profile = ns.declare(self, "profile", "bench", "plant profile: bench | tentacle",
+                                            read_only=True)
+        params_file = ns.declare(self, "params_file", "", "plant parameter YAML ('' = the shipped bench.yaml "
+                                 "or tentacle.yaml)", read_only=True)
         load_n = ns.declare(self, "load_n", math.nan, "load override, N (NaN = the file's)", read_only=True)
         ambient_c = ns.declare(self, "ambient_c", math.nan, "ambient override, degC (NaN = the file's)",
                                read_only=True)
@@ -41,7 +48,8 @@ class MockDriver(Node):
                                "/bench/load_torque); '' = the file's", read_only=True)
         self.rate_factor = ns.declare(self, "rate_factor", 1.0, "simulated seconds per wall second",
                                       read_only=True, low=0.01, high=1000.0)
-        duty_max = ns.declare(self, "duty_max", [0.5], "maximum duty per channel, 0..1", read_only=True)
+        duty_max = ns.declare(self, "duty_max", [0.5], "maximum duty per channel, 0..1 (one value: every "
+                              "channel)", read_only=True)
         timeout_s = ns.declare(self, "command_timeout_s", 0.5, "a channel without a command this long gets 0",
                                read_only=True, low=0.01, high=60.0)
         overheat_c = ns.declare(self, "overheat_c", 80.0, "thermocouple temperature that cuts all heaters",
@@ -60,11 +68,19 @@ class MockDriver(Node):
                                         read_only=True, low=0.0, high=600.0)
         self.wait_for_subscribers = ns.declare(
             self, "wait_for_subscribers", 0,
-            "start only once /bench/strain has this many subscribers (then 0.5 s for their side of the "
+            "start only once /bench/strain (tentacle: /tentacle/joint_states) has this many subscribers (then 0.5 s for their side of the "
             "match), so that a recorder or controller started just before does not miss the first samples",
             read_only=True, low=0, high=100)
-        if profile != "bench":
-            raise ValueError(f"profile '{profile}' is not available (bench)")
+        calibration_file = ns.declare(self, "hall_calibration_file", "", "tentacle: Hall calibration JSON "
+                                      "('' = the shipped one)", read_only=True)
+        if profile not in ("bench", "tentacle"):
+            raise ValueError(f"profile '{profile}' is not available (bench, tentacle)")
+        self._sample_wall_ns: dict[int, int] = {}
+        self._latency_s: deque[float] = deque(maxlen=4096)
+        if profile == "tentacle":
+            self._init_tentacle(params_file, duty_max, timeout_s, overheat_c, calibration_file)
+            self._init_common()
+            return
         try:
             params = load_bench_params(params_file or None,
                                        load_n=None if math.isnan(load_n) else load_n,
@@ -78,6 +94,45 @@ class MockDriver(Node):
         self.plant = BenchPlant(params)
         self.guard = DutyGuard({BENCH_CHANNEL: float(duty_max[0])}, timeout_s, overheat_c, overheat_c - 5.0)
         self.sample_period_s = 1.0 / params.sensors.sample_rate_hz
+        self.bench_out = BenchPublishers(self, self.plant.geometry, params.sensors.thermocouple_noise_c ** 2)
+        self.samples_out = self.bench_out.strain
+        self.create_subscription(Float64, ns.BENCH_LOAD_TORQUE, self.on_load_torque, ns.COMMAND_QOS)
+        self._init_common()
+        self.get_logger().info(
+            f"bench plant at {params.load.force_n:.2f} N, ambient {params.environment.ambient_c:.1f} degC, "
+            f"{1.0 / self.sample_period_s:.0f} Hz, {self.rate_factor:g}x real time")
+
+    def _init_tentacle(self, params_file: str, duty_max: list[float], timeout_s: float, overheat_c: float,
+                       calibration_file: str) -> None:
+        try:
+            params = load_tentacle_params(params_file or None)
+            self.calibration = HallCalibration.load(calibration_file or None)
+        except ParameterError as error:
+            raise ValueError(str(error)) from None
+        if len(duty_max) not in (1, TENTACLE_CHANNELS):
+            raise ValueError(f"duty_max: the tentacle has {TENTACLE_CHANNELS} channels, give 1 or "
+                             f"{TENTACLE_CHANNELS} limits, got {len(duty_max)}")
+        limits = list(duty_max) * (TENTACLE_CHANNELS if len(duty_max) == 1 else 1)
+        if self.lockstep_wait_s > 0.0:
+            raise ValueError("lockstep_wait_s: the tentacle's six controllers do not answer every sample; "
+                             "run it free (0)")
+        self.plant = TentaclePlant(params)
+        # No thermocouple on the tentacle: the overheat cut never trips here (the controllers'
+        # thermal protection is what limits the springs).
+        self.guard = DutyGuard({ch: float(d) for ch, d in enumerate(limits)}, timeout_s, overheat_c,
+                               overheat_c - 5.0)
+        self.sample_period_s = 1.0 / params.sample_rate_hz
+        self.tentacle_out = TentaclePublishers(self)
+        self.overheat_c = overheat_c
+        self.overheat_events = 0
+        self._overheated = np.zeros(TENTACLE_CHANNELS, bool)
+        self.pub_hall = self.create_publisher(JointState, ns.TENTACLE_HALL_VOLTAGE, ns.SENSOR_QOS)
+        self.samples_out = self.tentacle_out.joint_states
+        self.readout = HallReadout(params, self.calibration, self.sample_period_s)
+        self.get_logger().info(f"tentacle plant, {TENTACLE_CHANNELS} channels, duty_max {limits[0]:g}…, "
+                               f"{1.0 / self.sample_period_s:.0f} Hz, {self.rate_factor:g}x real time")
+
+    def _init_common(self) -> None:
         self.fast = self.rate_factor != 1.0
         if self.fast and self.get_parameter("use_sim_time").value:
             raise ValueError("mock_driver publishes /clock when rate_factor != 1: do not set use_sim_time on it")
@@ -92,18 +147,13 @@ class MockDriver(Node):
         self.lockstep_misses = 0
         self._run_start_wall_s = 0.0
         self._subscribers_seen_s: float | None = None if self.wait_for_subscribers else 0.0
-        self.bench_out = BenchPublishers(self, self.plant.geometry, params.sensors.thermocouple_noise_c ** 2)
         self.pub_diagnostics = diagnostics_publisher(self)
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10) if self.fast else None
         self.create_subscription(DutyCycle, ns.DUTY_CYCLE, self.on_duty, ns.COMMAND_QOS)
-        self.create_subscription(Float64, ns.BENCH_LOAD_TORQUE, self.on_load_torque, ns.COMMAND_QOS)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._start_wall_ns = self._steady.now().nanoseconds
         self.timer = self.create_timer(self.sample_period_s / self.rate_factor, self.on_tick,
                                        clock=self._steady if self.fast else self.get_clock())
-        self.get_logger().info(
-            f"bench plant at {params.load.force_n:.2f} N, ambient {params.environment.ambient_c:.1f} degC, "
-            f"{1.0 / self.sample_period_s:.0f} Hz, {self.rate_factor:g}x real time")
 
     # --- time -------------------------------------------------------------------------
     def device_time(self) -> Time:
@@ -113,7 +163,11 @@ class MockDriver(Node):
     def on_duty(self, msg: DutyCycle) -> None:
         answered = self._awaiting_ns is not None and \
             msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec >= self._awaiting_ns
-        problems = self.guard.command(list(msg.channels), list(msg.duty), self.sim_time_s)
+        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        published_ns = self._sample_wall_ns.pop(stamp_ns, None)
+        if published_ns is not None:  # the first command answering that sample: the loop's latency
+            self._latency_s.append((self._steady.now().nanoseconds - published_ns) * 1e-9)
+        problems = self.guard.command(list(msg.channels), list(msg.duty), self.sim_time_s, msg.header.frame_id)
         for problem in problems:
             self.get_logger().warning(problem, throttle_duration_sec=5.0)
         if answered:  # lockstep: the next sample may go now, not at the next timer tick
@@ -161,15 +215,18 @@ class MockDriver(Node):
     def _ready_to_start(self, wall_s: float) -> bool:
         """start_delay_s has passed and the awaited subscribers have matched (and settled)."""
         if self._subscribers_seen_s is None:
-            if self.bench_out.strain.get_subscription_count() < self.wait_for_subscribers:
+            if self.samples_out.get_subscription_count() < self.wait_for_subscribers:
                 self.get_logger().info(
-                    f"waiting for {self.wait_for_subscribers} subscriber(s) on {ns.BENCH_STRAIN} "
-                    f"(have {self.bench_out.strain.get_subscription_count()})", throttle_duration_sec=5.0)
+                    f"waiting for {self.wait_for_subscribers} subscriber(s) on {self.samples_out.topic_name} "
+                    f"(have {self.samples_out.get_subscription_count()})", throttle_duration_sec=5.0)
                 return False
             self._subscribers_seen_s = wall_s + self.SUBSCRIBER_SETTLE_S
         return wall_s >= max(self.start_delay_s, self._subscribers_seen_s)
 
     def step_sample(self) -> None:
+        if self.profile == "tentacle":
+            self.step_tentacle()
+            return
         duties = self.guard.applied(self.sim_time_s)
         self.plant.set_duty(duties[BENCH_CHANNEL])
         self.plant.advance(self.sample_period_s)
@@ -178,11 +235,41 @@ class MockDriver(Node):
         sample = self.plant.sample()
         self.guard.observe_temperature(sample.thermocouple_c)
         stamp = self.device_time().to_msg()
+        self._publish_clock(stamp)
+        self.bench_out.publish(stamp, sample.encoder_counts, sample.thermocouple_c, sample.battery_v,
+                                sample.current_a, sample.duty, BENCH_CHANNEL)
+        if self.sim_time_s >= self._next_diagnostics_s:
+            self._next_diagnostics_s += self.diagnostics_period_s
+            self.publish_diagnostics(stamp)
+
+    def _publish_clock(self, stamp) -> None:
         if self.pub_clock is not None and self.sim_time_s + 1e-9 >= self._next_clock_s:
             self._next_clock_s += self.clock_period_s
             self.pub_clock.publish(ClockMsg(clock=stamp))
-        self.bench_out.publish(stamp, sample.encoder_counts, sample.thermocouple_c, sample.battery_v,
-                                sample.current_a, sample.duty, BENCH_CHANNEL)
+
+    def step_tentacle(self) -> None:
+        duties = self.guard.applied(self.sim_time_s)
+        applied = self.plant.set_duties([duties[ch] for ch in range(TENTACLE_CHANNELS)])
+        self.plant.advance(self.sample_period_s)
+        self.sim_time_s += self.sample_period_s
+        self.samples += 1
+        volts, angles = self.readout.read(self.plant.hall_voltages())
+        # The virtual plant knows its wires' temperatures: each crossing of overheat_c counts.
+        hot = self.plant.wire_temperatures_c() >= self.overheat_c
+        self.overheat_events += int(np.sum(hot & ~self._overheated))
+        self._overheated = hot
+        stamp = self.device_time().to_msg()
+        self._publish_clock(stamp)
+        self._sample_wall_ns[stamp.sec * 1_000_000_000 + stamp.nanosec] = self._steady.now().nanoseconds
+        if len(self._sample_wall_ns) > 64:
+            self._sample_wall_ns.pop(next(iter(self._sample_wall_ns)))
+        self.tentacle_out.publish(stamp, angles, applied)
+        raw = JointState()
+        raw.header.stamp = stamp
+        raw.header.frame_id = "hall_volts"
+        raw.name = list(JOINT_NAMES)
+        raw.position = [float(v) for v in volts]
+        self.pub_hall.publish(raw)
         if self.sim_time_s >= self._next_diagnostics_s:
             self._next_diagnostics_s += self.diagnostics_period_s
             self.publish_diagnostics(stamp)
@@ -199,21 +286,34 @@ class MockDriver(Node):
         c = self.guard.counters
         if self.guard.overheated:
             level, message = DiagnosticStatus.ERROR, self.guard.last_problem
-        elif c.clamped or c.rejected or c.timeouts:
+        elif c.clamped or c.rejected or c.conflicts or c.timeouts:
             level, message = DiagnosticStatus.WARN, self.guard.last_problem or "ok"
         else:
             level, message = DiagnosticStatus.OK, "ok"
         values = {
             "samples": self.samples, "commands": c.commands, "clamped": c.clamped,
-            "rejected": c.rejected, "timeouts": c.timeouts, "overheat_cuts": c.overheat_cuts,
+            "rejected": c.rejected, "conflicts": c.conflicts, "timeouts": c.timeouts,
+            "overheat_cuts": c.overheat_cuts,
             "rate_factor": self.rate_factor, "sim_time_s": round(self.sim_time_s, 3),
             "achieved_rate_factor": round(self.sim_time_s / max(self._wall_elapsed_s(), 1e-9), 2),
             "lockstep_misses": self.lockstep_misses,
-            "plant_temperature_c": round(self.plant.temperature_c, 2),
-            "martensite_fraction": round(self.plant.martensite_fraction, 4),
         }
-        self.pub_diagnostics.publish(ns.diagnostic_array(stamp, "mock_driver: bench", level, message, values,
-                                                         "virtual bench"))
+        if self.profile == "tentacle":
+            temperatures = self.plant.wire_temperatures_c()
+            values.update(max_wire_temperature_c=round(float(temperatures.max()), 2),
+                          max_mosfet_temperature_c=round(float(self.plant.mosfet_c.max()), 2),
+                          mosfet_limit_events=self.plant.mosfet_limit_events, overheat_events=self.overheat_events)
+            if self.plant.mosfet_limit_events and level == DiagnosticStatus.OK:
+                level, message = DiagnosticStatus.WARN, "a MOSFET went past its limit"
+            if self._latency_s:
+                p50, p99 = np.percentile(np.array(self._latency_s), [50, 99]) * 1e3
+                values.update(loop_latency_ms_p50=round(float(p50), 3), loop_latency_ms_p99=round(float(p99), 3),
+                              loop_latency_samples=len(self._latency_s))
+        else:
+            values.update(plant_temperature_c=round(self.plant.temperature_c, 2),
+                          martensite_fraction=round(self.plant.martensite_fraction, 4))
+        self.pub_diagnostics.publish(ns.diagnostic_array(stamp, f"mock_driver: {self.profile}", level, message,
+                                                         values, f"virtual {self.profile}"))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -98,3 +98,33 @@ class HallCalibration:
                 raise ParameterError(f"{path}: sensors.{name} must be a list of finite numbers")
             coefficients[name] = tuple(float(c) for c in values)
         return cls(coefficients, str(data.get("source", "")))
+
+
+def read_points(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Calibration points from a CSV of ``axis,angle_deg,volts`` rows (a header line is
+    allowed): axis -> (volts, angles rad). Errors name the file and the line."""
+    import csv
+    points: dict[str, tuple[list[float], list[float]]] = {}
+    path = Path(path)
+    try:
+        rows = list(csv.reader(path.read_text().splitlines()))
+    except OSError as error:
+        raise ParameterError(f"{path}: {error}") from None
+    for number, row in enumerate(rows, 1):
+        if not row or row[0].strip().startswith("#") or row[0].strip() == "axis":
+            continue
+        if len(row) != 3:
+            raise ParameterError(f"{path}:{number}: expected axis,angle_deg,volts, got {len(row)} fields")
+        axis = row[0].strip()
+        if axis not in JOINT_NAMES:
+            raise ParameterError(f"{path}:{number}: unknown axis '{axis}' ({' '.join(JOINT_NAMES)})")
+        try:
+            angle, volts = float(row[1]), float(row[2])
+        except ValueError:
+            raise ParameterError(f"{path}:{number}: angle and volts must be numbers") from None
+        if not (math.isfinite(angle) and math.isfinite(volts)):
+            raise ParameterError(f"{path}:{number}: angle and volts must be finite")
+        v, a = points.setdefault(axis, ([], []))
+        v.append(volts)
+        a.append(math.radians(angle))
+    return {axis: (np.array(v), np.array(a)) for axis, (v, a) in points.items()}

@@ -33,8 +33,21 @@ BENCH_STRAIN_MODEL = "/bench/strain_model"  # preisach_server's predicted strain
 INVERSE_HYSTERESIS = "/bench/inverse_hysteresis"  # preisach_server's service
 BENCH_TEMPERATURE_ESTIMATE = "/bench/temperature_estimate"  # the thermal observer's wire temperature
 BENCH_CONTROLLER_STATUS = "/bench/controller_status"  # tentacle_msgs/BenchStatus, one per control step
+TENTACLE_HALL_VOLTAGE = "/tentacle/hall_voltage"  # sensor_msgs/JointState, position = filtered Hall output, V
 BENCH_TEMPERATURE_SETPOINT = "/bench/temperature_setpoint"  # std_msgs/Float64 degC: the firmware's PI/PID loop
 BENCH_CURRENT_SETPOINT = "/bench/current_setpoint"  # std_msgs/Float64 A: the firmware's current PI loop
+
+
+
+def axis_reference_topic(axis: str) -> str:
+    """/tentacle/<axis>/reference (std_msgs/Float64, rad)."""
+    return f"/tentacle/{axis}/reference"
+
+
+def axis_status_topic(axis: str) -> str:
+    """/tentacle/<axis>/status (tentacle_msgs/AxisStatus)."""
+    return f"/tentacle/{axis}/status"
+
 
 SENSOR_QOS = qos_profile_sensor_data
 COMMAND_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=1,

@@ -35,6 +35,9 @@ DEFAULT_TENTACLE_PARAMETERS = Path(__file__).with_name("config") / "tentacle.yam
 CHANNELS = 12
 AXES = 6
 STRESS_TIME_CONSTANT_S = 0.05
+HALL_AVERAGE_SAMPLES = 500        # the firmware's running average (thesis §4.2.2) ...
+HALL_WINDOW_S = 0.05              # ... spans ~50 ms of its fast loop
+HALL_VOLTS_PER_STEP = 3.3 / 4095 / 16  # the sample's resolution: 1/16 of a 12-bit count
 
 
 @dataclass(frozen=True)
@@ -247,3 +250,71 @@ class TentaclePlant:
         return HallCalibration({name: fit for name in JOINT_NAMES},
                                source=f"virtual tentacle, {points} points over ±{self.params.sections.joint_limit_deg}°, "
                                       f"degree {degree}")
+
+
+class HallReadout:
+    """The joint angles a driver reports from the plant's Hall voltages: the firmware's
+    500-sample running average (a ~50 ms window, noise averaged down), 1/16-count
+    resolution, then the calibration polynomial. The mock driver and offline simulations
+    read the tentacle through this."""
+
+    def __init__(self, params: TentacleParams, calibration: HallCalibration, step_s: float):
+        from collections import deque
+        self.params = params
+        self.calibration = calibration
+        self._window: "deque[np.ndarray]" = deque(maxlen=max(1, int(round(HALL_WINDOW_S / step_s))))
+        self._rng = np.random.default_rng(params.simulation.seed)
+
+    def read(self, volts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(filtered volts, angles rad) after one more plant step with these true volts."""
+        self._window.append(np.asarray(volts, float))
+        noise = self.params.hall.noise_v / math.sqrt(HALL_AVERAGE_SAMPLES)
+        filtered = np.mean(self._window, axis=0) + self._rng.normal(0.0, noise, len(volts))
+        filtered = np.round(filtered / HALL_VOLTS_PER_STEP) * HALL_VOLTS_PER_STEP
+        angles = np.array([float(self.calibration.angle_rad(joint, v)) for joint, v in zip(JOINT_NAMES, filtered)])
+        return filtered, angles
+
+
+@dataclass(frozen=True)
+class ChannelThermalModel:
+    """One channel as a controller's thermal guard sees it: first-order lumps of the wire and
+    the MOSFET, and the heat each gets at full on-time (nominal: cold wire, full supply)."""
+
+    ambient_c: float
+    wire_full_power_w: float
+    wire_heat_capacity_j_k: float
+    wire_conductance_w_k: float
+    mosfet_full_power_w: float
+    mosfet_heat_capacity_j_k: float
+    mosfet_conductance_w_k: float
+
+    @classmethod
+    def from_params(cls, params: TentacleParams) -> "ChannelThermalModel":
+        p = params
+        r_wire = p.spring.resistance_ohm(1.0)
+        current = p.supply.supply_v / (r_wire + p.supply.circuit_resistance_ohm + p.mosfet.on_resistance_ohm)
+        return cls(p.environment.ambient_c, current**2 * r_wire,
+                   p.spring.mass_kg * p.spring.specific_heat_j_kg_k + p.thermal.extra_heat_capacity_j_k,
+                   p.thermal.convection_w_m2k * p.spring.surface_m2,
+                   current**2 * p.mosfet.on_resistance_ohm, p.mosfet.heat_capacity_j_k, p.mosfet.conductance_w_k)
+
+
+def tip_positions_m(angles_rad: np.ndarray, section_length_m: float) -> np.ndarray:
+    """Forward kinematics of the three Hooke joints (eq. 4.3 per section, chained):
+    angles (N, 6) as x1 y1 x2 y2 x3 y3 -> tip positions (N, 3), base at the origin, z up."""
+    a = np.atleast_2d(np.asarray(angles_rad, float))
+    n = a.shape[0]
+    rotation = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
+    tip = np.zeros((n, 3))
+    for k in range(3):
+        x, y = a[:, 2 * k], a[:, 2 * k + 1]
+        cx, sx, cy, sy = np.cos(x), np.sin(x), np.cos(y), np.sin(y)
+        rx = np.zeros((n, 3, 3))
+        rx[:, 0, 0] = 1.0
+        rx[:, 1, 1], rx[:, 1, 2], rx[:, 2, 1], rx[:, 2, 2] = cx, -sx, sx, cx
+        ry = np.zeros((n, 3, 3))
+        ry[:, 1, 1] = 1.0
+        ry[:, 0, 0], ry[:, 0, 2], ry[:, 2, 0], ry[:, 2, 2] = cy, sy, -sy, cy
+        rotation = rotation @ rx @ ry
+        tip += rotation[:, :, 2] * section_length_m
+    return tip

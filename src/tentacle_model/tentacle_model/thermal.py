@@ -244,3 +244,50 @@ class HeatingCap:
             self.events += 1
         self.active = capped
         return min(duty, ceiling)
+
+
+class LumpedHeater:
+    """A first-order thermal estimate, C dT/dt = P − G (T − Tₑ), and the duty that keeps it
+    at or below ``limit_c``: the tentacle controllers' guard for each spring's wire and
+    each PWM MOSFET (thesis §4.3.2, §4.4), from the duty they command and the power that
+    duty delivers at full on-time (no sensor needed)."""
+
+    def __init__(self, heat_capacity_j_k: float, conductance_w_k: float, ambient_c: float, limit_c: float,
+                 settle_s: float = 2.0):
+        if not (heat_capacity_j_k > 0.0 and conductance_w_k > 0.0 and settle_s > 0.0):
+            raise ValueError("heat capacity, conductance and settle time must be > 0")
+        if not limit_c > ambient_c:
+            raise ValueError(f"limit {limit_c} degC must lie above ambient {ambient_c} degC")
+        self.heat_capacity_j_k = heat_capacity_j_k
+        self.conductance_w_k = conductance_w_k
+        self.ambient_c = ambient_c
+        self.limit_c = limit_c
+        self.settle_s = settle_s
+        self.temperature_c = ambient_c
+        self.events = 0
+        self.active = False
+
+    def predict(self, power_w: float, dt_s: float) -> float:
+        """Advance the estimate by ``dt_s`` s of ``power_w`` W (exact for a constant power)."""
+        if dt_s > 0.0 and math.isfinite(power_w):
+            steady = self.ambient_c + power_w / self.conductance_w_k
+            self.temperature_c = steady + (self.temperature_c - steady) * math.exp(
+                -dt_s * self.conductance_w_k / self.heat_capacity_j_k)
+        return self.temperature_c
+
+    def ceiling(self, full_power_w: float) -> float:
+        """Largest duty (0..1) that brings the estimate to the limit no sooner than ``settle_s``."""
+        if not full_power_w > 0.0:
+            return 1.0
+        allowed_w = (self.conductance_w_k * (self.limit_c - self.ambient_c)
+                     + self.heat_capacity_j_k * (self.limit_c - self.temperature_c) / self.settle_s)
+        return min(max(allowed_w / full_power_w, 0.0), 1.0)
+
+    def apply(self, duty: float, full_power_w: float) -> float:
+        """``duty`` under the ceiling; counts an event each time the cap starts biting."""
+        capped = min(duty, self.ceiling(full_power_w))
+        biting = capped < duty - 1e-9
+        if biting and not self.active:
+            self.events += 1
+        self.active = biting
+        return capped

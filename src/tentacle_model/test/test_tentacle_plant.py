@@ -68,3 +68,13 @@ def test_a_bad_parameter_file_names_the_key(tmp_path):
     path.write_text(yaml.safe_dump(data))
     with pytest.raises(ParameterError, match="spring_arm_m"):
         load_tentacle_params(path)
+
+
+def test_tip_kinematics_straight_bent_and_opposite_sections():
+    from tentacle_model.tentacle import tip_positions_m
+    straight = tip_positions_m(np.zeros(6), 0.06)
+    assert straight[0] == pytest.approx([0.0, 0.0, 0.18])
+    bent = tip_positions_m(np.radians([0, 90, 0, 0, 0, 0]), 0.06)  # y1 = 90 deg: the chain lies along +x
+    assert bent[0] == pytest.approx([0.18, 0.0, 0.0], abs=1e-12)
+    opposite = tip_positions_m(np.radians([10, 0, -10, 0, 0, 0]), 0.06)[0]
+    assert opposite[0] == pytest.approx(0.0, abs=1e-12) and opposite[2] < 0.18

@@ -35,7 +35,7 @@ transformation:
   reversal_threshold_c: 0.02
 
 thermal:
-  convection_w_m2k: 60.0              # thicker wire inside the tentacle: weaker natural convection
+  convection_w_m2k: 90.0              # natural convection of the thicker wire
   convection_extension_gain_per_m: 3.0
   convection_exponent: 0.25
   convection_reference_delta_k: 40.0

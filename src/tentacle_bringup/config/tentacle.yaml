@@ -1,0 +1,66 @@
+# The tentacle under six axis controllers (thesis ch. 4): every node's parameters.
+# `./tentacle experiment tentacle` and tentacle.launch.py start mock_driver (or
+# serial_driver), six axis_controller processes named <axis>_controller, the reference
+# generator and the recorder from this file. Per-axis sections may override the shared
+# gains and the channel map (channel_a: spring A, driven at K_ff + u).
+mock_driver:
+  ros__parameters:
+    profile: tentacle
+    params_file: ""            # "" = tentacle_model's config/tentacle.yaml
+    duty_max: [1.0]            # the driver's per-channel ceiling (one value: all twelve)
+    command_timeout_s: 0.5
+
+serial_driver:
+  ros__parameters:
+    profile: tentacle
+    port: auto
+    duty_max: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+
+# The thesis's PID (§4.2): gains tuned like the thesis's (P and I fairly high for the
+# sines, D and K_ff low because higher values overheated the MOSFETs).
+pid:
+  ros__parameters:
+    controller: pid
+    p: 2.5                     # duty per rad
+    i: 1.0                     # duty per rad s
+    d: 0.05                    # duty per rad/s
+    k_ff: 0.2
+    duty_max: 0.8
+    u_clamp_max: 0.8
+    u_clamp_min: -0.8
+    i_clamp_max: 0.8
+    i_clamp_min: -0.8
+    antiwindup_strategy: conditional_integration
+    rate_hz: 40.0
+
+# Beyond the thesis: the same law with a thermal guard on every wire and MOSFET, which
+# lets P, I and D be ~3x and the duty reach 100 % without a MOSFET-limit event.
+recommended:
+  ros__parameters:
+    controller: recommended
+    p: 8.0
+    i: 4.0
+    d: 0.5
+    k_ff: 0.2
+    duty_max: 1.0
+    u_clamp_max: 1.0
+    u_clamp_min: -1.0
+    i_clamp_max: 1.0
+    i_clamp_min: -1.0
+    antiwindup_strategy: conditional_integration
+    rate_hz: 40.0
+    wire_limit_c: 75.0         # austenite saturation under the pair's load + margin
+    mosfet_limit_c: 65.0       # the plant counts a MOSFET-limit event at 70
+    guard_settle_s: 2.0
+
+reference_generator:
+  ros__parameters:
+    target: tentacle
+    reference: "conical:20:60"
+    lead_s: 30.0
+    hold_s: 120.0
+    rate_hz: 40.0
+
+recorder:
+  ros__parameters:
+    output: ""

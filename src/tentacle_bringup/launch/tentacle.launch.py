@@ -1,0 +1,53 @@
+"""The tentacle under six axis controllers: driver, x1…y3 controllers, references, recorder.
+
+    ros2 launch tentacle_bringup tentacle.launch.py driver:=serial_driver controller:=recommended \
+        reference:=conical:20:60
+
+Parameters come from config/tentacle.yaml: the driver's section, and the shared section of
+the chosen controller (pid | recommended) for every axis_controller instance.
+"""
+
+import os
+
+import yaml
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+AXES = ("x1", "y1", "x2", "y2", "x3", "y3")
+
+
+def controllers(context):
+    params = os.path.join(get_package_share_directory("tentacle_bringup"), "config", "tentacle.yaml")
+    with open(params) as f:
+        config = yaml.safe_load(f)
+    chosen = LaunchConfiguration("controller").perform(context)
+    if chosen not in ("pid", "recommended"):
+        raise RuntimeError(f"controller:={chosen}: pid or recommended")
+    shared = config[chosen]["ros__parameters"]
+    return [Node(package="tentacle_control", executable="axis_controller", name=f"{axis}_controller",
+                 parameters=[{**shared, "axis": axis}]) for axis in AXES]
+
+
+def generate_launch_description():
+    params = os.path.join(get_package_share_directory("tentacle_bringup"), "config", "tentacle.yaml")
+    driver = LaunchConfiguration("driver")
+    return LaunchDescription([
+        DeclareLaunchArgument("driver", default_value="mock_driver", description="mock_driver or serial_driver"),
+        DeclareLaunchArgument("controller", default_value="pid", description="pid (the thesis's) or recommended"),
+        DeclareLaunchArgument("reference", default_value="conical:20:60",
+                              description="steps:x:-25:25 | incremental:x:-30:30:10 | conical:CONE_DEG:PERIOD_S"),
+        DeclareLaunchArgument("bag", default_value="tentacle_bag", description="bag directory to create"),
+        Node(package="tentacle_driver", executable=driver, name=driver, parameters=[params]),
+        OpaqueFunction(function=controllers),
+        Node(package="tentacle_control", executable="reference_generator", name="reference_generator",
+             parameters=[params, {"reference": LaunchConfiguration("reference")}]),
+        Node(package="tentacle_bringup", executable="recorder", name="recorder",
+             parameters=[params, {"output": LaunchConfiguration("bag"),
+                                  "topics": ["/tentacle/joint_states", "/tentacle/hall_voltage", "/duty_cycle",
+                                             "/duty_cycle/applied", "/diagnostics",
+                                             *[f"/tentacle/{a}/reference" for a in AXES],
+                                             *[f"/tentacle/{a}/status" for a in AXES]]}]),
+    ])

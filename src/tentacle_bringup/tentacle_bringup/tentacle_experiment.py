@@ -1,0 +1,252 @@
+"""One tentacle experiment through the real node graph (thesis §4.3), and its report.
+
+mock_driver (tentacle profile) + six axis_controller processes + reference_generator +
+recorder run over DDS; then the bag is read back and metrics.json, a plot of every axis
+(figs. 4.5–4.9, H.1–H.3) and the tip's path from forward kinematics are written. Scores
+(RMSE, settling, overshoot) count from the end of the reference's lead, so that the
+start-up from cold springs (where 0° is unstable) is not mistaken for tracking.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from tentacle_control.tentacle_references import AXES, TentacleReference
+from tentacle_model import node_support as ns
+from tentacle_model.tentacle import load_tentacle_params, tip_positions_m
+
+from .bags import TENTACLE_TOPICS, read_bag
+from .bench_experiment import DRIVER_NICENESS, LOOP_NICENESS, share_config
+from .graph import Graph, GraphError, NodeSpec, free_domain_id, progress
+from .sim_clock import SimClock
+
+CONTROLLERS = ("pid", "recommended")
+SETTLING_BAND_DEG = 2.0
+CONFIG = "tentacle.yaml"
+
+
+@dataclass(frozen=True)
+class TentacleRun:
+    name: str
+    reference: TentacleReference
+    controller: str = "pid"
+    rate_factor: float = 2.0
+    plant_params: Path | None = None
+
+
+def controller_parameters(controller: str, config: Path) -> dict:
+    """The shared parameter set of ``controller`` in the bringup YAML."""
+    data = yaml.safe_load(config.read_text())
+    if controller not in CONTROLLERS or controller not in data:
+        raise GraphError(f"unknown controller '{controller}' (have {', '.join(CONTROLLERS)})")
+    return dict(data[controller]["ros__parameters"])
+
+
+def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = None) -> dict:
+    """Run ``run`` into ``out_dir``; returns the metrics dict."""
+    config = share_config(CONFIG)
+    params = controller_parameters(run.controller, config)
+    partial = out_dir.with_name(out_dir.name + ".partial")
+    if partial.exists():
+        shutil.rmtree(partial)
+    partial.mkdir(parents=True)
+    domain_id = free_domain_id() if domain_id is None else domain_id
+    graph = Graph(partial / "logs", domain_id)
+    bag_dir = partial / "bag"
+    fast = run.rate_factor != 1.0
+    sim = {"use_sim_time": True} if fast else {}
+    driver = {"rate_factor": run.rate_factor, "start_delay_s": 1.0, "wait_for_subscribers": 1 + len(AXES),
+              "command_timeout_s": 0.5 * max(1.0, run.rate_factor / 2.0), "diagnostics_period_s": 1.0}
+    if run.plant_params is not None:
+        driver["params_file"] = str(run.plant_params)
+    clock = SimClock(domain_id) if fast else None
+    started = time.monotonic()
+    try:
+        graph.start(NodeSpec("tentacle_bringup", "recorder", "recorder", [],
+                             {**sim, "output": str(bag_dir), "topics": list(TENTACLE_TOPICS)}))
+        for axis in AXES:
+            graph.start(NodeSpec("tentacle_control", "axis_controller", f"{axis}_controller", [],
+                                 {**sim, **params, "axis": axis}, niceness=LOOP_NICENESS))
+        graph.start(NodeSpec("tentacle_control", "reference_generator", "reference_generator", [],
+                             {**sim, "target": "tentacle", "reference": run.reference.spec,
+                              "lead_s": run.reference.lead_s, "hold_s": run.reference.hold_s}))
+        # As on the bench: the reference generator and the recorder get the CPU first, so
+        # that the references keep sim time; the loop (driver, controllers) yields to them.
+        graph.start(NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [config], driver,
+                             niceness=DRIVER_NICENESS))
+        duration = run.reference.duration_s
+        budget = 60.0 + 5.0 * duration / run.rate_factor
+        while True:
+            elapsed = clock.elapsed_s if clock else max(0.0, time.monotonic() - started - 3.0)
+            if elapsed >= duration + 0.5:
+                break
+            (clock.spin(0.2) if clock else time.sleep(0.2))
+            graph.check()
+            progress(run.name, elapsed / duration)
+            if time.monotonic() - started > budget:
+                raise GraphError(f"{run.name}: sim time reached only {elapsed:.1f} of {duration:.1f} s in "
+                                 f"{budget:.0f} s of wall time")
+        progress(run.name, 1.0)
+    finally:
+        killed = graph.stop()
+        if clock:
+            clock.close()
+    if killed:
+        raise GraphError(f"{run.name}: node(s) {', '.join(killed)} did not stop on SIGINT")
+    series = tentacle_series(bag_dir)
+    metrics = tentacle_metrics(series, run.reference)
+    metrics["controller"] = run.controller
+    metrics["reference"] = run.reference.spec
+    (partial / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    section_m = load_tentacle_params(run.plant_params).sections.length_m
+    plot_tentacle(series, run.reference, partial / f"{run.name}.png",
+                  f"{run.name}: {run.controller}, {run.reference.spec}")
+    plot_tip(series, section_m, partial / f"{run.name}_tip.png", f"{run.name}: tip path ({run.controller})")
+    if out_dir.exists():
+        shutil.rmtree(out_dir)
+    partial.rename(out_dir)
+    return metrics
+
+
+def tentacle_series(bag_dir: Path) -> dict:
+    """Joint angles, each axis's reference (from its status: what each control step used),
+    and the mock driver's last diagnostics, from a tentacle bag (times in s)."""
+    status_topics = [ns.axis_status_topic(a) for a in AXES]
+    data = read_bag(bag_dir, [ns.JOINT_STATES, ns.DIAGNOSTICS, *status_topics],
+                    required=[ns.JOINT_STATES, *status_topics])
+    joints = data[ns.JOINT_STATES]
+    out: dict = {"t": joints.time_s}
+    names = list(joints.messages[0].name) if joints.messages else list(AXES)
+    positions = np.array([list(m.position) for m in joints.messages])
+    out["angles"] = positions[:, [names.index(a) for a in AXES]] if len(positions) else np.zeros((0, 6))
+    out["status"] = {}
+    for axis, topic in zip(AXES, status_topics):
+        s = data[topic]
+        out["status"][axis] = {"t": s.time_s, "reference": np.array([m.reference for m in s.messages]),
+                               "duty_a": np.array([m.duty_a for m in s.messages]),
+                               "duty_b": np.array([m.duty_b for m in s.messages])}
+    diagnostics: dict[str, str] = {}
+    for message in data[ns.DIAGNOSTICS].messages if ns.DIAGNOSTICS in data else []:
+        for status in message.status:
+            if status.name.startswith("mock_driver"):
+                diagnostics = {kv.key: kv.value for kv in status.values}
+    out["diagnostics"] = diagnostics
+    return out
+
+
+def _held(t: np.ndarray, t_ref: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """The reference in force at each time (the last one at or before it; NaN before any)."""
+    index = np.searchsorted(t_ref, t, side="right") - 1
+    held = np.where(index >= 0, ref[np.clip(index, 0, None)], np.nan)
+    return held
+
+
+def tentacle_metrics(series: dict, reference: TentacleReference) -> dict:
+    """metrics.json of the tentacle issue: per axis rmse/max error, settling and overshoot per
+    step (deg, s), from the end of the lead; the driver's loop latency and limit events."""
+    t0 = min(float(series["status"][a]["t"][0]) for a in AXES if len(series["status"][a]["t"]))
+    start = t0 + reference.lead_s
+    t = series["t"]
+    axes = {}
+    for k, axis in enumerate(AXES):
+        st = series["status"][axis]
+        held = _held(t, st["t"], st["reference"])
+        window = (t >= start) & np.isfinite(held)
+        error_deg = np.degrees(held[window] - series["angles"][window, k])
+        entry = {"rmse_deg": float(np.sqrt(np.mean(error_deg**2))) if error_deg.size else math.nan,
+                 "max_abs_error_deg": float(np.max(np.abs(error_deg))) if error_deg.size else math.nan,
+                 "settling_time_s": [], "overshoot_deg": []}
+        levels = reference.levels_rad
+        for j, t_step in enumerate(reference.step_times_s):
+            before, after = levels[j], levels[j + 1]
+            first_k = k % 2 == (0 if reference.group == "x" else 1)
+            if not first_k:
+                break  # this axis holds 0 through the steps
+            t_abs = t0 + t_step
+            t_end = t_abs + reference.hold_s
+            seg = (t >= t_abs) & (t < t_end)
+            angle = np.degrees(series["angles"][seg, k])
+            target = math.degrees(after)
+            outside = np.abs(angle - target) > SETTLING_BAND_DEG
+            if not angle.size:
+                continue
+            last_out = np.nonzero(outside)[0]
+            settled = None if outside[-1] else float((t[seg][last_out[-1] + 1] - t_abs) if last_out.size else 0.0)
+            direction = 1.0 if after > before else -1.0
+            overshoot = max(0.0, float(np.max(direction * (angle - target))))
+            entry["settling_time_s"].append(settled)
+            entry["overshoot_deg"].append(round(overshoot, 3))
+        axes[axis] = entry
+    d = series["diagnostics"]
+
+    def number(key: str) -> float:
+        try:
+            return float(d[key])
+        except (KeyError, ValueError):
+            return math.nan
+    return {"axes": axes, "controller_nodes": len(AXES),
+            "latency_ms": {"p50": number("loop_latency_ms_p50"), "p99": number("loop_latency_ms_p99")},
+            "overheat_events": int(number("overheat_events")) if d else None,
+            "mosfet_limit_events": int(number("mosfet_limit_events")) if d else None,
+            "max_wire_temperature_c": number("max_wire_temperature_c"),
+            "max_mosfet_temperature_c": number("max_mosfet_temperature_c"),
+            "mean_rmse_deg_x1y1x2y2": float(np.mean([axes[a]["rmse_deg"] for a in AXES[:4]])),
+            "scored_from_s": reference.lead_s}
+
+
+def plot_tentacle(series: dict, reference: TentacleReference, png: Path, title: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t0 = min(float(series["status"][a]["t"][0]) for a in AXES)
+    fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
+    for k, axis in enumerate(AXES):
+        ax = axes[k // 2][k % 2]
+        st = series["status"][axis]
+        ax.step(st["t"] - t0, np.degrees(st["reference"]), where="post", color="tab:red", linestyle="--",
+                label="reference")
+        ax.plot(series["t"] - t0, np.degrees(series["angles"][:, k]), color="black", linewidth=0.9,
+                label="measured (Hall)")
+        ax.axvline(reference.lead_s, color="gray", linewidth=0.6, linestyle=":")
+        ax.set_ylabel(f"{axis} (°)")
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(loc="best", fontsize=8)
+    axes[2][0].set_xlabel("time (s)")
+    axes[2][1].set_xlabel("time (s)")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(png, dpi=100)
+    plt.close(fig)
+
+
+def plot_tip(series: dict, section_m: float, png: Path, title: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    measured = tip_positions_m(series["angles"], section_m) * 1e3
+    t = series["t"]
+    reference = np.column_stack([_held(t, series["status"][a]["t"], series["status"][a]["reference"]) for a in AXES])
+    valid = np.all(np.isfinite(reference), axis=1)
+    wanted = tip_positions_m(reference[valid], section_m) * 1e3
+    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    ax.plot(wanted[:, 0], wanted[:, 1], color="tab:red", linestyle="--", label="reference")
+    ax.plot(measured[:, 0], measured[:, 1], color="black", linewidth=0.8, label="measured")
+    ax.set_xlabel("tip x (mm)")
+    ax.set_ylabel("tip y (mm)")
+    ax.set_aspect("equal")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(png, dpi=100)
+    plt.close(fig)

@@ -1,0 +1,195 @@
+"""axis_controller: one antagonistic axis of the tentacle (thesis §4.2, eq. 4.1–4.2).
+
+``controller: pid`` is the thesis's law. ``controller: recommended`` is the same law with a
+thermal guard on each of its springs' wire and MOSFET (``GuardedAntagonisticPid``, the
+thesis's §4.4 proposal): first-order estimates from the commanded duty and the build's
+thermal constants cap each duty before a wire or a MOSFET passes its limit, which is what
+lets its gains be several times the thesis's (config/tentacle.yaml).
+
+One executable, six instances (parameter ``axis``: x1 y1 x2 y2 x3 y3). Each runs on the
+arrival of /tentacle/joint_states samples, decimated to ``rate_hz`` on their stamps (no
+timer latency on top of the driver's), reads its reference from /tentacle/<axis>/reference
+(std_msgs/Float64, rad; clamped to ±reference_limit), and publishes its two channels on
+/duty_cycle (stamped with the sample, frame_id = the node's name, so the driver can tell
+two controllers apart) and an AxisStatus on /tentacle/<axis>/status.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from tentacle_msgs.msg import AxisStatus, DutyCycle
+
+from tentacle_model import node_support as ns
+from tentacle_model.parameters import ParameterError
+from tentacle_model.tentacle import ChannelThermalModel, load_tentacle_params
+from tentacle_model.thermal import LumpedHeater
+
+from .antagonistic import AntagonisticPid, GuardedAntagonisticPid, PairCommand, PairThermals
+from .bench_pid import GAIN_NAMES, declare_pid_parameters, gains_from
+from .pid import Pid, PidGains
+from .tentacle_references import AXES
+
+CONTROLLERS = ("pid", "recommended")
+
+
+class AxisController(Node):
+    def __init__(self) -> None:
+        super().__init__("axis_controller")
+        self.axis = ns.declare(self, "axis", "x1", f"the axis this instance drives: {' '.join(AXES)}",
+                               read_only=True)
+        if self.axis not in AXES:
+            raise ValueError(f"axis '{self.axis}' is not one of {' '.join(AXES)}")
+        index = AXES.index(self.axis)
+        self.channel_a = ns.declare(self, "channel_a", 2 * index, "channel of spring A (u_A = K_ff + u)",
+                                    read_only=True, low=0, high=11)
+        self.channel_b = ns.declare(self, "channel_b", 2 * index + 1, "channel of spring B (u_B = K_ff - u)",
+                                    read_only=True, low=0, high=11)
+        if self.channel_a == self.channel_b:
+            raise ValueError(f"channel_a and channel_b are both {self.channel_a}")
+        self.controller_kind = ns.declare(self, "controller", "pid", f"control law: {', '.join(CONTROLLERS)}",
+                                          read_only=True)
+        if self.controller_kind not in CONTROLLERS:
+            raise ValueError(f"controller '{self.controller_kind}' is not one of {', '.join(CONTROLLERS)}")
+        k_ff = ns.declare(self, "k_ff", 0.25, "duty both springs get at zero error (stiffness)", read_only=True,
+                          low=0.0, high=1.0)
+        duty_max = ns.declare(self, "duty_max", 0.6, "ceiling of each spring's duty", read_only=True,
+                              low=0.0, high=1.0)
+        self.rate_hz = ns.declare(self, "rate_hz", 40.0, "control rate on the samples' stamps, Hz", read_only=True,
+                                  low=0.1, high=1000.0)
+        self.limit_rad = math.radians(ns.declare(self, "reference_limit_deg", 30.0,
+                                                 "references beyond +/- this are clamped, deg", read_only=True,
+                                                 low=0.0, high=90.0))
+        self.stale_after_s = ns.declare(self, "stale_after_s", 0.5, "no sample this long: both springs 0",
+                                        read_only=True, low=0.01, high=60.0)
+        defaults = PidGains(1.2, 0.6, 0.0, u_clamp_max=duty_max, u_clamp_min=-duty_max,
+                            i_clamp_max=duty_max, i_clamp_min=-duty_max, antiwindup_strategy="conditional_integration")
+        gains = declare_pid_parameters(self, defaults, output_low=-1.0)
+        pid = Pid(**{name: getattr(gains, name) for name in GAIN_NAMES})
+        try:
+            if self.controller_kind == "recommended":
+                self.law = self._guarded(pid, k_ff, duty_max)
+            else:
+                self.law = AntagonisticPid(pid, k_ff, duty_max)
+        except (ValueError, ParameterError) as error:
+            raise ValueError(f"{self.axis}: {error}") from None
+        self.add_on_set_parameters_callback(self.on_set_parameters)
+        self.reference: float | None = None
+        self.next_due_s: float | None = None
+        self.last_stamp_s: float | None = None
+        self.last_angle = math.nan
+        self.last_arrival_s = -math.inf
+        self.pub_duty = self.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.COMMAND_QOS)
+        self.pub_status = self.create_publisher(AxisStatus, ns.axis_status_topic(self.axis), ns.SENSOR_QOS)
+        self.create_subscription(JointState, ns.JOINT_STATES, self.on_joints, ns.SENSOR_QOS)
+        self.create_subscription(Float64, ns.axis_reference_topic(self.axis), self.on_reference, ns.REFERENCE_QOS)
+        self.create_timer(0.1, self.check_stale)
+        self.get_logger().info(f"{self.axis}: {self.controller_kind}, channels A={self.channel_a} "
+                               f"B={self.channel_b}, K_ff {k_ff:g}, duty_max {duty_max:g}")
+
+    def _guarded(self, pid: Pid, k_ff: float, duty_max: float) -> GuardedAntagonisticPid:
+        params_file = ns.declare(self, "tentacle_params_file", "", "the build's constants for the thermal guard "
+                                 "('' = the shipped tentacle.yaml)", read_only=True)
+        wire_limit_c = ns.declare(self, "wire_limit_c", 75.0, "guard: estimated wire temperature cap, degC",
+                                  read_only=True, low=30.0, high=150.0)
+        mosfet_limit_c = ns.declare(self, "mosfet_limit_c", 65.0, "guard: estimated MOSFET temperature cap, degC",
+                                    read_only=True, low=30.0, high=150.0)
+        settle_s = ns.declare(self, "guard_settle_s", 2.0, "guard: reach a cap no sooner than this, s",
+                              read_only=True, low=0.05, high=60.0)
+        m = ChannelThermalModel.from_params(load_tentacle_params(params_file or None))
+
+        def heater(capacity: float, conductance: float, limit: float) -> LumpedHeater:
+            return LumpedHeater(capacity, conductance, m.ambient_c, limit, settle_s)
+        wires = tuple(heater(m.wire_heat_capacity_j_k, m.wire_conductance_w_k, wire_limit_c) for _ in range(2))
+        mosfets = tuple(heater(m.mosfet_heat_capacity_j_k, m.mosfet_conductance_w_k, mosfet_limit_c) for _ in range(2))
+        return GuardedAntagonisticPid(pid, k_ff, duty_max, PairThermals(m.wire_full_power_w, m.mosfet_full_power_w),
+                                      wires, mosfets)
+
+    def on_set_parameters(self, params):
+        changes = {p.name: p.value for p in params if p.name in GAIN_NAMES}
+        if not changes:
+            return SetParametersResult(successful=True)
+        current = self.law.pid.gains
+        merged = {name: changes.get(name, getattr(current, name)) for name in GAIN_NAMES}
+        try:
+            self.law.pid.set_gains(gains_from(merged))
+        except (TypeError, ValueError) as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def on_reference(self, msg: Float64) -> None:
+        if not math.isfinite(msg.data):
+            self.get_logger().warning(f"{self.axis}: non-finite reference {msg.data} refused",
+                                      throttle_duration_sec=5.0)
+            return
+        clamped = min(max(msg.data, -self.limit_rad), self.limit_rad)
+        if clamped != msg.data:
+            self.get_logger().warning(f"{self.axis}: reference {math.degrees(msg.data):.1f} deg clamped to "
+                                      f"{math.degrees(clamped):.1f} deg (the joint's range)", throttle_duration_sec=5.0)
+        self.reference = clamped
+
+    def on_joints(self, msg: JointState) -> None:
+        self.last_arrival_s = self.get_clock().now().nanoseconds * 1e-9
+        try:
+            angle = msg.position[list(msg.name).index(self.axis)]
+        except (ValueError, IndexError):
+            self.get_logger().warning(f"joint_states without '{self.axis}'", throttle_duration_sec=10.0)
+            return
+        stamp_s = ns.stamp_seconds(msg.header.stamp)
+        if self.reference is None or not math.isfinite(angle):
+            return
+        period = 1.0 / self.rate_hz
+        if self.next_due_s is None or stamp_s < self.last_stamp_s or stamp_s - self.next_due_s > period:
+            self.next_due_s = stamp_s  # first sample, time went back, or a gap: restart the schedule
+        if stamp_s < self.next_due_s - 1e-6:
+            return
+        dt = 0.0 if self.last_stamp_s is None else stamp_s - self.last_stamp_s
+        rate = (angle - self.last_angle) / dt if dt > 0.0 else 0.0
+        self.next_due_s += period
+        self.last_stamp_s, self.last_angle = stamp_s, angle
+        started = time.perf_counter()
+        command = self.law.step(self.reference - angle, dt, -rate)
+        self.publish(command, msg.header.stamp, angle, time.perf_counter() - started)
+
+    def publish(self, command: PairCommand, stamp, angle: float, compute_time_s: float = 0.0) -> None:
+        duty = DutyCycle()
+        duty.header.stamp = stamp
+        duty.header.frame_id = self.get_name()
+        duty.channels = [self.channel_a, self.channel_b]
+        duty.duty = [float(command.duty_a), float(command.duty_b)]
+        self.pub_duty.publish(duty)
+        status = AxisStatus()
+        status.header.stamp = stamp
+        status.header.frame_id = self.get_name()
+        status.axis = self.axis
+        status.reference = float(self.reference if self.reference is not None else math.nan)
+        status.measured = float(angle)
+        status.error = float(status.reference - angle)
+        status.u_pid = float(command.u_pid)
+        status.channel_a, status.channel_b = self.channel_a, self.channel_b
+        status.duty_a, status.duty_b = float(command.duty_a), float(command.duty_b)
+        status.saturated = command.saturated
+        self.pub_status.publish(status)
+
+    def check_stale(self) -> None:
+        now = self.get_clock().now().nanoseconds * 1e-9
+        if self.reference is not None and now - self.last_arrival_s > self.stale_after_s \
+                and self.last_arrival_s > -math.inf:
+            self.get_logger().warning(f"{self.axis}: no joint_states for {self.stale_after_s:g} s: springs off",
+                                      throttle_duration_sec=5.0)
+            self.law.pid.reset()
+            self.publish(PairCommand(0.0, 0.0, 0.0, False), self.get_clock().now().to_msg(), math.nan)
+            self.last_arrival_s = -math.inf
+
+
+def main(args: list[str] | None = None) -> int:
+    return ns.spin_node(AxisController, "axis_controller", args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

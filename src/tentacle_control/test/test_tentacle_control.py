@@ -1,0 +1,85 @@
+"""The tentacle's control pieces without ROS: references (eq. 4.5), the antagonistic mapping
+(eq. 4.2), and the thermal guard of the recommended controller."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tentacle_control.antagonistic import AntagonisticPid, GuardedAntagonisticPid, PairThermals
+from tentacle_control.pid import Pid
+from tentacle_control.references import ReferenceError
+from tentacle_control.tentacle_references import parse_tentacle_reference
+from tentacle_model.thermal import LumpedHeater
+
+
+def test_sway_and_incremental_references_drive_one_group_and_hold_the_other_at_zero():
+    sway = parse_tentacle_reference("steps:x:-25:25", lead_s=10.0, hold_s=20.0, switches=4)
+    assert np.degrees(sway.values(5.0)).round(6).tolist() == [-25, 0, -25, 0, -25, 0]
+    assert np.degrees(sway.values(15.0))[0] == pytest.approx(25.0)
+    assert np.degrees(sway.values(35.0))[0] == pytest.approx(-25.0)
+    assert sway.duration_s == 10.0 + 4 * 20.0
+    steps = parse_tentacle_reference("incremental:y:-30:30:10", lead_s=5.0, hold_s=10.0)
+    assert np.degrees(steps.levels_rad).round(6).tolist() == [-30, -20, -10, 0, 10, 20, 30]
+    assert np.degrees(steps.values(60.0))[1::2].round(6).tolist() == [30, 30, 30]
+    assert steps.values(60.0)[0::2].tolist() == [0.0, 0.0, 0.0]
+
+
+def test_conical_reference_is_eq_4_5_with_the_middle_section_in_opposite_phase():
+    cone = parse_tentacle_reference("conical:20:60", lead_s=0.0, hold_s=60.0)
+    beta = math.radians(20.0)
+    for t in (0.0, 7.0, 15.0, 40.0):
+        wt = 2 * math.pi * t / 60.0
+        v = cone.values(t)
+        assert v[0] == pytest.approx(math.atan(-math.tan(beta) * math.sin(wt)))
+        assert v[1] == pytest.approx(math.asin(math.sin(beta) * math.cos(wt)))
+        assert v[2] == pytest.approx(-v[0]) and v[3] == pytest.approx(-v[1])
+        assert v[4] == 0.0 and v[5] == 0.0
+
+
+@pytest.mark.parametrize("spec,match", [("steps:z:-25:25", "x or y"), ("steps:x:-35:25", "beyond"),
+                                        ("conical:40:60", "beyond"), ("conical:20:0", "PERIOD"),
+                                        ("incremental:x:-30:30:-10", "STEP"), ("spiral:1", "unknown kind")])
+def test_bad_tentacle_references_are_refused_with_the_spec_quoted(spec, match):
+    with pytest.raises(ReferenceError, match=match):
+        parse_tentacle_reference(spec)
+
+
+def test_antagonistic_mapping_adds_and_subtracts_around_kff_and_clamps():
+    law = AntagonisticPid(Pid(2.0, 0.0, 0.0, u_clamp_max=1.0, u_clamp_min=-1.0), k_ff=0.2, duty_max=0.8)
+    c = law.step(0.1, 0.025)  # u = 0.2
+    assert (c.duty_a, c.duty_b, c.saturated) == (pytest.approx(0.4), pytest.approx(0.0), False)
+    c = law.step(0.5, 0.025)  # u = 1.0: A clamps at 0.8, B at 0
+    assert (c.duty_a, c.duty_b, c.saturated) == (pytest.approx(0.8), 0.0, True)
+    c = law.step(float("nan"), 0.025)  # Pid's safe command: both at K_ff
+    assert (c.duty_a, c.duty_b) == (pytest.approx(0.2), pytest.approx(0.2))
+    with pytest.raises(ValueError, match="k_ff"):
+        AntagonisticPid(Pid(1.0, 0.0, 0.0), k_ff=0.9, duty_max=0.8)
+
+
+def test_lumped_heater_is_exact_for_constant_power_and_caps_before_its_limit():
+    heater = LumpedHeater(heat_capacity_j_k=1.0, conductance_w_k=0.1, ambient_c=20.0, limit_c=60.0, settle_s=2.0)
+    heater.predict(2.0, 10.0)
+    assert heater.temperature_c == pytest.approx(20.0 + 20.0 * (1 - math.exp(-1.0)))
+    # At the limit only the steady loss is allowed: 0.1 W/K x 40 K = 4 W of 10 W.
+    heater.temperature_c = 60.0
+    assert heater.ceiling(10.0) == pytest.approx(0.4)
+    assert heater.apply(0.9, 10.0) == pytest.approx(0.4) and heater.events == 1
+    assert heater.apply(0.9, 10.0) == pytest.approx(0.4) and heater.events == 1  # one event per episode
+    with pytest.raises(ValueError):
+        LumpedHeater(1.0, 0.1, 20.0, 10.0)
+
+
+def test_guarded_pair_keeps_its_estimates_under_the_limits_however_hard_the_pid_pushes():
+    def heater(limit):
+        return LumpedHeater(2.0, 0.1, 22.0, limit, 2.0)
+    law = GuardedAntagonisticPid(Pid(50.0, 0.0, 0.0, u_clamp_max=1.0, u_clamp_min=-1.0), 0.2, 1.0,
+                                 PairThermals(wire_power_w=9.0, mosfet_power_w=3.0),
+                                 (heater(75.0), heater(75.0)), (heater(65.0), heater(65.0)))
+    for _ in range(4000):  # 100 s of full demand on spring A
+        c = law.step(1.0, 0.025)
+    assert law.wires[0].temperature_c < 75.0 + 0.5 and law.mosfets[0].temperature_c < 65.0 + 0.5
+    assert 0.0 < c.duty_a < 1.0 and c.saturated
+    assert law.cap_events >= 1

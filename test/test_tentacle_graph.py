@@ -1,0 +1,97 @@
+"""The tentacle graph over DDS: six axis_controller processes on the mock driver's tentacle,
+the experiment runner's metrics from the bag, and the bad inputs the issue names."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from std_msgs.msg import Float64
+from tentacle_msgs.msg import AxisStatus, DutyCycle
+
+from graph_helpers import Probe, start_graph
+from tentacle_bringup.graph import NodeSpec
+from tentacle_bringup.tentacle_experiment import TentacleRun, run_tentacle
+from tentacle_control.tentacle_references import AXES, parse_tentacle_reference
+from tentacle_model import node_support as ns
+
+pytestmark = pytest.mark.graph
+
+
+def test_six_controllers_track_a_short_cone_and_the_run_reports_every_axis(tmp_path):
+    reference = parse_tentacle_reference("conical:15:60", lead_s=30.0, hold_s=30.0)
+    metrics = run_tentacle(TentacleRun("cone", reference, "recommended", rate_factor=2.0), tmp_path / "cone")
+    assert set(metrics["axes"]) == set(AXES)
+    assert metrics["controller_nodes"] == 6
+    for axis in ("x1", "y1", "x2", "y2"):
+        assert metrics["axes"][axis]["rmse_deg"] < 3.0, (axis, metrics["axes"][axis])
+    assert metrics["overheat_events"] == 0 and metrics["mosfet_limit_events"] == 0
+    assert math.isfinite(metrics["latency_ms"]["p99"])
+    saved = json.loads((tmp_path / "cone" / "metrics.json").read_text())
+    assert saved["axes"]["x1"]["rmse_deg"] == metrics["axes"]["x1"]["rmse_deg"]
+    assert (tmp_path / "cone" / "cone.png").is_file() and (tmp_path / "cone" / "cone_tip.png").is_file()
+    assert (tmp_path / "cone" / "bag" / "metadata.yaml").is_file()
+
+
+@pytest.fixture
+def tentacle(tmp_path):
+    graph = start_graph(
+        tmp_path,
+        NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [],
+                 {"profile": "tentacle", "duty_max": [0.7], "diagnostics_period_s": 0.2}),
+        NodeSpec("tentacle_control", "axis_controller", "x1_controller", [], {"axis": "x1"}),
+        # A second controller wired onto x1's spring A by mistake.
+        NodeSpec("tentacle_control", "axis_controller", "rogue_controller", [],
+                 {"axis": "y1", "channel_a": 0, "channel_b": 3}))
+    probe = Probe("probe")
+    yield graph, probe
+    probe.close()
+    graph.stop()
+
+
+def test_a_reference_beyond_the_range_is_clamped_and_a_second_claim_on_a_channel_refused(tentacle):
+    graph, probe = tentacle
+    node = probe.node
+    status: list[AxisStatus] = []
+    applied: list[DutyCycle] = []
+    diagnostics: list[DiagnosticArray] = []
+    node.create_subscription(AxisStatus, ns.axis_status_topic("x1"), status.append, ns.SENSOR_QOS)
+    node.create_subscription(DutyCycle, ns.DUTY_CYCLE_APPLIED, applied.append, ns.SENSOR_QOS)
+    node.create_subscription(DiagnosticArray, ns.DIAGNOSTICS, diagnostics.append, 10)
+    x1 = node.create_publisher(Float64, ns.axis_reference_topic("x1"), ns.REFERENCE_QOS)
+    y1 = node.create_publisher(Float64, ns.axis_reference_topic("y1"), ns.REFERENCE_QOS)
+    x1.publish(Float64(data=math.radians(45.0)))  # beyond the joint's 30 deg
+    assert probe.spin_until(lambda: len(status) > 10, 20.0), "x1_controller is silent"
+    y1.publish(Float64(data=0.0))  # now the rogue starts too, on a channel x1 already drives
+    assert status[-1].reference == pytest.approx(math.radians(30.0))
+    x1.publish(Float64(data=float("nan")))
+    probe.spin_for(0.5)
+    assert status[-1].reference == pytest.approx(math.radians(30.0))  # NaN refused, the last one kept
+
+    def conflicts() -> int:
+        for message in diagnostics[::-1]:
+            values = {kv.key: kv.value for kv in message.status[0].values}
+            if "conflicts" in values:
+                return int(values["conflicts"])
+        return 0
+    assert probe.spin_until(lambda: conflicts() > 0, 10.0), "the second claim on channel 0 was not refused"
+    # Whatever the two controllers ask, no channel exceeds the driver's 0.7 ceiling.
+    probe.spin_for(2.0)
+    duties = np.array([m.duty for m in applied[-100:]])
+    assert duties.max() <= 0.7 + 1e-6
+    # Channel 0 follows x1_controller (its A spring), not the rogue one.
+    assert applied[-1].duty[0] == pytest.approx(status[-1].duty_a, abs=0.05)
+    graph.check()
+
+
+def test_an_unknown_axis_is_refused_with_a_message():
+    import subprocess
+
+    from tentacle_bringup.graph import executable_path
+    result = subprocess.run([str(executable_path("tentacle_control", "axis_controller")), "--ros-args",
+                             "-p", "axis:=z9"], capture_output=True, text=True, timeout=30)
+    assert result.returncode != 0
+    assert "axis 'z9' is not one of x1 y1 x2 y2 x3 y3" in result.stdout + result.stderr
