@@ -20,6 +20,7 @@ import math
 import time
 
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -65,7 +66,7 @@ class AxisController(Node):
         self.limit_rad = math.radians(ns.declare(self, "reference_limit_deg", 30.0,
                                                  "references beyond +/- this are clamped, deg", read_only=True,
                                                  low=0.0, high=90.0))
-        self.stale_after_s = ns.declare(self, "stale_after_s", 0.5, "no sample this long: both springs 0",
+        self.stale_after_s = ns.declare(self, "stale_after_s", 0.5, "no sample this long (wall time): both springs 0",
                                         read_only=True, low=0.01, high=60.0)
         defaults = PidGains(1.2, 0.6, 0.0, u_clamp_max=duty_max, u_clamp_min=-duty_max,
                             i_clamp_max=duty_max, i_clamp_min=-duty_max, antiwindup_strategy="conditional_integration")
@@ -88,7 +89,10 @@ class AxisController(Node):
         self.pub_status = self.create_publisher(AxisStatus, ns.axis_status_topic(self.axis), ns.SENSOR_QOS)
         self.create_subscription(JointState, ns.JOINT_STATES, self.on_joints, ns.SENSOR_QOS)
         self.create_subscription(Float64, ns.axis_reference_topic(self.axis), self.on_reference, ns.REFERENCE_QOS)
-        self.create_timer(0.1, self.check_stale)
+        # Staleness on the steady clock: a safety check in wall time, which also works on the
+        # events executor (that has no sim-time timers).
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.1, self.check_stale, clock=self._steady)
         self.get_logger().info(f"{self.axis}: {self.controller_kind}, channels A={self.channel_a} "
                                f"B={self.channel_b}, K_ff {k_ff:g}, duty_max {duty_max:g}")
 
@@ -134,7 +138,7 @@ class AxisController(Node):
         self.reference = clamped
 
     def on_joints(self, msg: JointState) -> None:
-        self.last_arrival_s = self.get_clock().now().nanoseconds * 1e-9
+        self.last_arrival_s = self._steady.now().nanoseconds * 1e-9
         try:
             angle = msg.position[list(msg.name).index(self.axis)]
         except (ValueError, IndexError):
@@ -177,7 +181,7 @@ class AxisController(Node):
         self.pub_status.publish(status)
 
     def check_stale(self) -> None:
-        now = self.get_clock().now().nanoseconds * 1e-9
+        now = self._steady.now().nanoseconds * 1e-9
         if self.reference is not None and now - self.last_arrival_s > self.stale_after_s \
                 and self.last_arrival_s > -math.inf:
             self.get_logger().warning(f"{self.axis}: no joint_states for {self.stale_after_s:g} s: springs off",
@@ -188,7 +192,8 @@ class AxisController(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return ns.spin_node(AxisController, "axis_controller", args)
+    # The events executor: a sample reaches the control law sooner than through the default one.
+    return ns.spin_node(AxisController, "axis_controller", args, events_executor=True)
 
 
 if __name__ == "__main__":
