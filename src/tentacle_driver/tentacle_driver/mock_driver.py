@@ -17,13 +17,12 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from tentacle_msgs.msg import DutyCycle
 
 from tentacle_model import node_support as ns
 from tentacle_model.bench import BenchPlant, load_bench_params
-from tentacle_model.hall import JOINT_NAMES, HallCalibration
+from tentacle_model.hall import HallCalibration
 from tentacle_model.parameters import ParameterError, with_overrides
 from tentacle_model.tentacle import CHANNELS as TENTACLE_CHANNELS
 from tentacle_model.tentacle import HallReadout, TentaclePlant, load_tentacle_params
@@ -126,7 +125,6 @@ class MockDriver(Node):
         self.overheat_c = overheat_c
         self.overheat_events = 0
         self._overheated = np.zeros(TENTACLE_CHANNELS, bool)
-        self.pub_hall = self.create_publisher(JointState, ns.TENTACLE_HALL_VOLTAGE, ns.SENSOR_QOS)
         self.samples_out = self.tentacle_out.joint_states
         self.readout = HallReadout(params, self.calibration, self.sample_period_s)
         self.get_logger().info(f"tentacle plant, {TENTACLE_CHANNELS} channels, duty_max {limits[0]:g}…, "
@@ -263,13 +261,7 @@ class MockDriver(Node):
         self._sample_wall_ns[stamp.sec * 1_000_000_000 + stamp.nanosec] = self._steady.now().nanoseconds
         if len(self._sample_wall_ns) > 64:
             self._sample_wall_ns.pop(next(iter(self._sample_wall_ns)))
-        self.tentacle_out.publish(stamp, angles, applied)
-        raw = JointState()
-        raw.header.stamp = stamp
-        raw.header.frame_id = "hall_volts"
-        raw.name = list(JOINT_NAMES)
-        raw.position = [float(v) for v in volts]
-        self.pub_hall.publish(raw)
+        self.tentacle_out.publish(stamp, angles, applied, volts)
         if self.sim_time_s >= self._next_diagnostics_s:
             self._next_diagnostics_s += self.diagnostics_period_s
             self.publish_diagnostics(stamp)

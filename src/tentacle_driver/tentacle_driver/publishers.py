@@ -70,20 +70,29 @@ class BenchPublishers:
         self.applied.publish(_applied(stamp, [channel], [duty]))
 
 
+def _joints(stamp: Any, frame_id: str, values: Sequence[float]) -> JointState:
+    msg = JointState()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.name = list(JOINT_NAMES)
+    msg.position = [float(v) for v in values]
+    return msg
+
+
 class TentaclePublishers:
-    """/tentacle/joint_states (x1 y1 x2 y2 x3 y3, rad) and /duty_cycle/applied (12 channels)."""
+    """/tentacle/joint_states (x1 y1 x2 y2 x3 y3, rad), /tentacle/hall_voltage (the filtered Hall
+    outputs, V, in JointState.position: what ./tentacle calibrate-hall needs) and
+    /duty_cycle/applied (12 channels)."""
 
     def __init__(self, node: Node):
         self.joint_states = node.create_publisher(JointState, ns.JOINT_STATES, ns.SENSOR_QOS)
+        self.hall = node.create_publisher(JointState, ns.TENTACLE_HALL_VOLTAGE, ns.SENSOR_QOS)
         self.applied = node.create_publisher(DutyCycle, ns.DUTY_CYCLE_APPLIED, ns.SENSOR_QOS)
 
-    def publish(self, stamp: Any, angles_rad: Sequence[float], duties: Sequence[float]) -> None:
-        joints = JointState()
-        joints.header.stamp = stamp
-        joints.header.frame_id = "tentacle_base"
-        joints.name = list(JOINT_NAMES)
-        joints.position = [float(a) for a in angles_rad]
-        self.joint_states.publish(joints)
+    def publish(self, stamp: Any, angles_rad: Sequence[float], duties: Sequence[float],
+                hall_volts: Sequence[float]) -> None:
+        self.joint_states.publish(_joints(stamp, "tentacle_base", angles_rad))
+        self.hall.publish(_joints(stamp, "hall_volts", hall_volts))
         self.applied.publish(_applied(stamp, range(len(duties)), duties))
 
 

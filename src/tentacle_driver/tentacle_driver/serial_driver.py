@@ -22,7 +22,6 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 from rclpy.time import Time
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from tentacle_msgs.msg import DutyCycle
 
@@ -101,7 +100,6 @@ class SerialDriver(Node):
             else:
                 self.calibration = HallCalibration.load(calibration_file or None)
                 self.tentacle = TentaclePublishers(self)
-                self.pub_hall = self.create_publisher(JointState, ns.TENTACLE_HALL_VOLTAGE, ns.SENSOR_QOS)
         except ParameterError as error:
             raise ValueError(str(error)) from None
         self.pub_diagnostics = diagnostics_publisher(self)
@@ -152,11 +150,7 @@ class SerialDriver(Node):
             volts = np.asarray(fields["hall"], float) / HALL_SCALE * ADC_VOLTS_PER_COUNT
             angles = [float(self.calibration.angle_rad(joint, v)) for joint, v in zip(JOINT_NAMES, volts)]
             stamp = Time(nanoseconds=receipt.stamp_ns).to_msg()
-            self.tentacle.publish(stamp, angles, [d / DUTY_FULL for d in fields["duty"]])
-            raw = JointState(name=list(JOINT_NAMES), position=[float(v) for v in volts])
-            raw.header.stamp = stamp
-            raw.header.frame_id = "hall_volts"
-            self.pub_hall.publish(raw)  # for ./tentacle calibrate-hall
+            self.tentacle.publish(stamp, angles, [d / DUTY_FULL for d in fields["duty"]], volts)
         elif name == "status":
             self.firmware_status = fields
             return
