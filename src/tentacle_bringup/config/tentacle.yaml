@@ -53,6 +53,12 @@ recommended:
     mosfet_limit_c: 65.0       # the plant counts a MOSFET-limit event at 70
     guard_settle_s: 2.0
 
+# Per-axis overrides go in <axis>_controller sections, for example a board wired differently:
+# x3_controller:
+#   ros__parameters:
+#     channel_a: 5
+#     channel_b: 4
+
 reference_generator:
   ros__parameters:
     target: tentacle

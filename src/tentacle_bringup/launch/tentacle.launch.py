@@ -27,8 +27,10 @@ def controllers(context):
     if chosen not in ("pid", "recommended"):
         raise RuntimeError(f"controller:={chosen}: pid or recommended")
     shared = config[chosen]["ros__parameters"]
+    # Per-axis sections (<axis>_controller) override the shared set, e.g. gains or channel_a/_b.
     return [Node(package="tentacle_control", executable="axis_controller", name=f"{axis}_controller",
-                 parameters=[{**shared, "axis": axis}]) for axis in AXES]
+                 parameters=[{**shared, **(config.get(f"{axis}_controller") or {}).get("ros__parameters", {}),
+                              "axis": axis}]) for axis in AXES]
 
 
 def generate_launch_description():

@@ -66,12 +66,23 @@ def command_demo(args: argparse.Namespace) -> int:
                       params_file=Path(args.params) if args.params else None, ambient_c=args.ambient,
                       lockstep_wait_s=0.0 if args.free_running else 0.05)
     summary = json.loads((out / "summary.json").read_text())
+    if not args.no_tentacle:
+        from .tentacle_experiment import run_tentacle_demo
+        summary["tentacle"] = run_tentacle_demo(out)
+        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     for run in summary["experiments"]:
         m = run["metrics"]
         settle = ", ".join("-" if x is None else f"{x:.1f}" for x in m["settling_time_s"]) or "-"
         print(f"  {run['name']:<14} {run['controller']:<4} rmse {m['rmse']:.4f} (after the lead "
               f"{m['rmse_after_lead']:.4f})  settling [s] {settle}  "
               f"peak {m['peak_temperature_c']:.1f} degC  overheat events {m['overheat_events']}", file=sys.stderr)
+    if "tentacle" in summary:
+        for controller, m in summary["tentacle"]["runs"].items():
+            rmse = ", ".join(f"{a} {v['rmse_deg']:.2f}" for a, v in m["axes"].items())
+            print(f"  tentacle cone  {controller:<11} rmse deg {rmse}  latency p99 {m['latency_ms']['p99']:.2f} ms  "
+                  f"overheat {m['overheat_events']}  MOSFET limit {m['mosfet_limit_events']}", file=sys.stderr)
+        print(f"  tentacle cone: recommended / pid = {summary['tentacle']['ratio_recommended_to_pid']:.2f}x",
+              file=sys.stderr)
     print(f"done in {time.monotonic() - started:.0f} s: {report} (tables, bars, plots), summary.json, "
           "one folder per run (bag/, metrics.json, plot)", file=sys.stderr)
     return 0
@@ -277,6 +288,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--rate-factor", type=float, default=30.0,
                       help="at most this many sim seconds per wall second (default 30; in lockstep with the "
                            "controller about 20 are reached on 2 cores)")
+    demo.add_argument("--no-tentacle", action="store_true",
+                      help="skip the chapter-4 part (the tentacle's cone under pid and recommended)")
     demo.add_argument("--free-running", action="store_true",
                       help="do not wait for the controller's answer to each sample (faster, less faithful)")
     demo.set_defaults(func=command_demo)

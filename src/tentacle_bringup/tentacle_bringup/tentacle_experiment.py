@@ -42,18 +42,20 @@ class TentacleRun:
     plant_params: Path | None = None
 
 
-def controller_parameters(controller: str, config: Path) -> dict:
-    """The shared parameter set of ``controller`` in the bringup YAML."""
+def controller_parameters(controller: str, config: Path, axis: str) -> dict:
+    """``axis``'s parameters: the shared set of ``controller`` in the bringup YAML, then the
+    ``<axis>_controller`` section's overrides (per-axis gains, channel map), then the axis."""
     data = yaml.safe_load(config.read_text())
     if controller not in CONTROLLERS or controller not in data:
         raise GraphError(f"unknown controller '{controller}' (have {', '.join(CONTROLLERS)})")
-    return dict(data[controller]["ros__parameters"])
+    own = (data.get(f"{axis}_controller") or {}).get("ros__parameters", {})
+    return {**data[controller]["ros__parameters"], **own, "axis": axis}
 
 
 def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = None) -> dict:
     """Run ``run`` into ``out_dir``; returns the metrics dict."""
     config = share_config(CONFIG)
-    params = controller_parameters(run.controller, config)
+    controller_parameters(run.controller, config, AXES[0])  # refuse an unknown controller before anything starts
     partial = out_dir.with_name(out_dir.name + ".partial")
     if partial.exists():
         shutil.rmtree(partial)
@@ -74,7 +76,8 @@ def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = Non
                              {**sim, "output": str(bag_dir), "topics": list(TENTACLE_TOPICS)}))
         for axis in AXES:
             graph.start(NodeSpec("tentacle_control", "axis_controller", f"{axis}_controller", [],
-                                 {**sim, **params, "axis": axis}, niceness=LOOP_NICENESS))
+                                 {**sim, **controller_parameters(run.controller, config, axis)},
+                                 niceness=LOOP_NICENESS))
         graph.start(NodeSpec("tentacle_control", "reference_generator", "reference_generator", [],
                              {**sim, "target": "tentacle", "reference": run.reference.spec,
                               "lead_s": run.reference.lead_s, "hold_s": run.reference.hold_s}))
@@ -109,7 +112,8 @@ def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = Non
     section_m = load_tentacle_params(run.plant_params).sections.length_m
     plot_tentacle(series, run.reference, partial / f"{run.name}.png",
                   f"{run.name}: {run.controller}, {run.reference.spec}")
-    plot_tip(series, section_m, partial / f"{run.name}_tip.png", f"{run.name}: tip path ({run.controller})")
+    plot_tip(series, section_m, run.reference.lead_s, partial / f"{run.name}_tip.png",
+             f"{run.name}: tip path ({run.controller})")
     if out_dir.exists():
         shutil.rmtree(out_dir)
     partial.rename(out_dir)
@@ -228,19 +232,28 @@ def plot_tentacle(series: dict, reference: TentacleReference, png: Path, title: 
     plt.close(fig)
 
 
-def plot_tip(series: dict, section_m: float, png: Path, title: str) -> None:
+def plot_tip(series: dict, section_m: float, lead_s: float, png: Path, title: str) -> None:
+    """Top view of the tip (forward kinematics) after the lead; the start-up in light grey."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     measured = tip_positions_m(series["angles"], section_m) * 1e3
     t = series["t"]
+    start = min(float(series["status"][a]["t"][0]) for a in AXES) + lead_s
+    scored = t >= start
     reference = np.column_stack([_held(t, series["status"][a]["t"], series["status"][a]["reference"]) for a in AXES])
-    valid = np.all(np.isfinite(reference), axis=1)
+    valid = np.all(np.isfinite(reference), axis=1) & scored
     wanted = tip_positions_m(reference[valid], section_m) * 1e3
     fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    ax.plot(measured[~scored, 0], measured[~scored, 1], color="0.85", linewidth=0.6, label="start-up (lead)")
     ax.plot(wanted[:, 0], wanted[:, 1], color="tab:red", linestyle="--", label="reference")
-    ax.plot(measured[:, 0], measured[:, 1], color="black", linewidth=0.8, label="measured")
+    ax.plot(measured[scored, 0], measured[scored, 1], color="black", linewidth=0.8, label="measured")
+    if scored.any():  # frame the scored motion, not the start-up's excursions
+        both = np.vstack([measured[scored, :2], wanted[:, :2]])
+        centre, half = both.mean(axis=0), max(float(np.ptp(both, axis=0).max()) * 0.65, 5.0)
+        ax.set_xlim(centre[0] - half, centre[0] + half)
+        ax.set_ylim(centre[1] - half, centre[1] + half)
     ax.set_xlabel("tip x (mm)")
     ax.set_ylabel("tip y (mm)")
     ax.set_aspect("equal")
@@ -250,3 +263,39 @@ def plot_tip(series: dict, section_m: float, png: Path, title: str) -> None:
     fig.tight_layout()
     fig.savefig(png, dpi=100)
     plt.close(fig)
+
+
+def run_tentacle_demo(out: Path, rate_factor: float = 3.0) -> dict:
+    """The demo's chapter-4 part: the cone of the bar (20°, 1/60 Hz, one period after a 30 s
+    lead) under pid and recommended; appends its section to ``out/report.md`` and returns
+    the results for summary.json."""
+    from tentacle_control.tentacle_references import parse_tentacle_reference
+
+    reference = parse_tentacle_reference("conical:20:60", lead_s=30.0, hold_s=60.0)
+    results = {}
+    for controller in CONTROLLERS:
+        name = f"tentacle-cone-{controller}"
+        results[controller] = run_tentacle(TentacleRun(name, reference, controller, rate_factor),
+                                           out / "tentacle" / name)
+    pid, recommended = results["pid"], results["recommended"]
+    ratio = recommended["mean_rmse_deg_x1y1x2y2"] / pid["mean_rmse_deg_x1y1x2y2"]
+    lines = ["", "## The tentacle (thesis chapter 4)", "",
+             f"`conical:20:60` (eq. 4.5, one period after a 30 s lead, scored after the lead) on the virtual "
+             f"tentacle: mock_driver, six axis_controller processes, reference generator and recorder over DDS, "
+             f"{rate_factor:g}x real time.", "",
+             f"- recommended / pid mean RMSE over x1 y1 x2 y2: {recommended['mean_rmse_deg_x1y1x2y2']:.3f}° / "
+             f"{pid['mean_rmse_deg_x1y1x2y2']:.3f}° = **{ratio:.2f}x** (bar <= 0.7x: {'met' if ratio <= 0.7 else 'missed'})",
+             "", "| controller | " + " | ".join(f"RMSE {a} (°)" for a in AXES) +
+             " | loop latency p50 / p99 (ms) | overheat events | MOSFET-limit events |",
+             "|---|" + "---|" * (len(AXES) + 3)]
+    for controller, m in results.items():
+        lines.append(f"| {controller} | " + " | ".join(f"{m['axes'][a]['rmse_deg']:.2f}" for a in AXES)
+                     + f" | {m['latency_ms']['p50']:.2f} / {m['latency_ms']['p99']:.2f} | {m['overheat_events']} | "
+                       f"{m['mosfet_limit_events']} |")
+    lines.append("")
+    for controller in CONTROLLERS:
+        name = f"tentacle-cone-{controller}"
+        lines += [f"![{name}](tentacle/{name}/{name}.png)", f"![{name} tip](tentacle/{name}/{name}_tip.png)", ""]
+    with (out / "report.md").open("a") as report:
+        report.write("\n".join(lines) + "\n")
+    return {"reference": reference.spec, "ratio_recommended_to_pid": ratio, "runs": results}
