@@ -21,6 +21,7 @@ limit is counted as a MOSFET-limit event. Hall sensors per axis (``hall.HallSens
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -259,10 +260,9 @@ class HallReadout:
     read the tentacle through this."""
 
     def __init__(self, params: TentacleParams, calibration: HallCalibration, step_s: float):
-        from collections import deque
         self.params = params
         self.calibration = calibration
-        self._window: "deque[np.ndarray]" = deque(maxlen=max(1, int(round(HALL_WINDOW_S / step_s))))
+        self._window: deque[np.ndarray] = deque(maxlen=max(1, int(round(HALL_WINDOW_S / step_s))))
         self._rng = np.random.default_rng(params.simulation.seed)
 
     def read(self, volts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
