@@ -45,6 +45,22 @@ def share_config(name: str) -> Path:
     return Path(__file__).resolve().parents[1] / "config" / name
 
 
+def start_partial(out_dir: Path) -> Path:
+    """A fresh ``<out_dir>.partial`` to write a run into (a stale one is removed)."""
+    partial = out_dir.with_name(out_dir.name + ".partial")
+    if partial.exists():
+        shutil.rmtree(partial)
+    partial.mkdir(parents=True)
+    return partial
+
+
+def finish_partial(partial: Path, out_dir: Path) -> None:
+    """The complete run takes the final name (replacing an older one)."""
+    if out_dir.exists():
+        shutil.rmtree(out_dir)
+    partial.rename(out_dir)
+
+
 @dataclass(frozen=True)
 class BenchRun:
     name: str
@@ -95,10 +111,7 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     if run.controller in NEEDS_MODEL and run.model_file is None:
         raise GraphError(f"controller '{run.controller}' needs a model file (--model MODEL)")
     params_file = share_config(config)
-    partial = out_dir.with_name(out_dir.name + ".partial")
-    if partial.exists():
-        shutil.rmtree(partial)
-    partial.mkdir(parents=True)
+    partial = start_partial(out_dir)
     domain_id = free_domain_id() if domain_id is None else domain_id
     graph = Graph(partial / "logs", domain_id)
     bag_dir = partial / "bag"
@@ -177,9 +190,7 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     (partial / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     plot_bench(series, partial / f"{run.name}.png", f"{run.name}: {run.controller}, {run.reference.spec}, "
                f"{run.load_n:g} N")
-    if out_dir.exists():
-        shutil.rmtree(out_dir)
-    partial.rename(out_dir)
+    finish_partial(partial, out_dir)
     return metrics
 
 

@@ -235,14 +235,8 @@ def command_calibrate_hall(args: argparse.Namespace) -> int:
 
     plant = TentaclePlant(load_tentacle_params(args.params)) if args.virtual or args.check_virtual else None
     if args.virtual:
-        # Points as a user would take them on the virtual tentacle: angles over the range,
-        # each with the filtered sensor's noise (500-sample average).
-        limit = plant.params.sections.joint_limit_deg
         rng = np.random.default_rng(args.seed)
-        noise = plant.params.hall.noise_v / math.sqrt(500)
-        angles = np.radians(np.linspace(-limit, limit, args.virtual))
-        points = {axis: (plant.hall.voltage(angles) + rng.normal(0.0, noise, angles.size), angles)
-                  for axis in JOINT_NAMES}
+        points = {axis: plant.calibration_points(args.virtual, rng) for axis in JOINT_NAMES}
     elif args.points:
         points = read_points(args.points)
     else:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +23,7 @@ from tentacle_model import node_support as ns
 from tentacle_model.tentacle import load_tentacle_params, tip_positions_m
 
 from .bags import TENTACLE_TOPICS, read_bag
-from .bench_experiment import DRIVER_NICENESS, LOOP_NICENESS, share_config
+from .bench_experiment import DRIVER_NICENESS, LOOP_NICENESS, finish_partial, share_config, start_partial
 from .graph import Graph, GraphError, NodeSpec, free_domain_id, progress
 from .sim_clock import SimClock
 
@@ -42,24 +41,21 @@ class TentacleRun:
     plant_params: Path | None = None
 
 
-def controller_parameters(controller: str, config: Path, axis: str) -> dict:
-    """``axis``'s parameters: the shared set of ``controller`` in the bringup YAML, then the
-    ``<axis>_controller`` section's overrides (per-axis gains, channel map), then the axis."""
-    data = yaml.safe_load(config.read_text())
-    if controller not in CONTROLLERS or controller not in data:
+def controller_parameters(controller: str, config: dict, axis: str) -> dict:
+    """``axis``'s parameters from the parsed bringup YAML: the shared set of ``controller``,
+    then the ``<axis>_controller`` section's overrides (per-axis gains, channel map), then the axis."""
+    if controller not in CONTROLLERS or controller not in config:
         raise GraphError(f"unknown controller '{controller}' (have {', '.join(CONTROLLERS)})")
-    own = (data.get(f"{axis}_controller") or {}).get("ros__parameters", {})
-    return {**data[controller]["ros__parameters"], **own, "axis": axis}
+    own = (config.get(f"{axis}_controller") or {}).get("ros__parameters", {})
+    return {**config[controller]["ros__parameters"], **own, "axis": axis}
 
 
 def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = None) -> dict:
     """Run ``run`` into ``out_dir``; returns the metrics dict."""
     config = share_config(CONFIG)
-    controller_parameters(run.controller, config, AXES[0])  # refuse an unknown controller before anything starts
-    partial = out_dir.with_name(out_dir.name + ".partial")
-    if partial.exists():
-        shutil.rmtree(partial)
-    partial.mkdir(parents=True)
+    sections = yaml.safe_load(config.read_text())
+    axis_params = {axis: controller_parameters(run.controller, sections, axis) for axis in AXES}
+    partial = start_partial(out_dir)
     domain_id = free_domain_id() if domain_id is None else domain_id
     graph = Graph(partial / "logs", domain_id)
     bag_dir = partial / "bag"
@@ -76,8 +72,7 @@ def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = Non
                              {**sim, "output": str(bag_dir), "topics": list(TENTACLE_TOPICS)}))
         for axis in AXES:
             graph.start(NodeSpec("tentacle_control", "axis_controller", f"{axis}_controller", [],
-                                 {**sim, **controller_parameters(run.controller, config, axis)},
-                                 niceness=LOOP_NICENESS))
+                                 {**sim, **axis_params[axis]}, niceness=LOOP_NICENESS))
         graph.start(NodeSpec("tentacle_control", "reference_generator", "reference_generator", [],
                              {**sim, "target": "tentacle", "reference": run.reference.spec,
                               "lead_s": run.reference.lead_s, "hold_s": run.reference.hold_s}))
@@ -114,9 +109,7 @@ def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = Non
                   f"{run.name}: {run.controller}, {run.reference.spec}")
     plot_tip(series, section_m, run.reference.lead_s, partial / f"{run.name}_tip.png",
              f"{run.name}: tip path ({run.controller})")
-    if out_dir.exists():
-        shutil.rmtree(out_dir)
-    partial.rename(out_dir)
+    finish_partial(partial, out_dir)
     return metrics
 
 

@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 import time
 
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -32,7 +31,7 @@ from tentacle_model.tentacle import ChannelThermalModel, load_tentacle_params
 from tentacle_model.thermal import LumpedHeater
 
 from .antagonistic import AntagonisticPid, GuardedAntagonisticPid, PairCommand, PairThermals
-from .bench_pid import GAIN_NAMES, declare_pid_parameters, gains_from
+from .bench_pid import GAIN_NAMES, declare_pid_parameters, update_gains
 from .pid import Pid, PidGains
 from .tentacle_references import AXES
 
@@ -85,6 +84,8 @@ class AxisController(Node):
         self.last_stamp_s: float | None = None
         self.last_angle = math.nan
         self.last_arrival_s = -math.inf
+        self._names: list[str] | None = None
+        self._index = 0
         self.pub_duty = self.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.COMMAND_QOS)
         self.pub_status = self.create_publisher(AxisStatus, ns.axis_status_topic(self.axis), ns.SENSOR_QOS)
         self.create_subscription(JointState, ns.JOINT_STATES, self.on_joints, ns.SENSOR_QOS)
@@ -115,16 +116,7 @@ class AxisController(Node):
                                       wires, mosfets)
 
     def on_set_parameters(self, params):
-        changes = {p.name: p.value for p in params if p.name in GAIN_NAMES}
-        if not changes:
-            return SetParametersResult(successful=True)
-        current = self.law.pid.gains
-        merged = {name: changes.get(name, getattr(current, name)) for name in GAIN_NAMES}
-        try:
-            self.law.pid.set_gains(gains_from(merged))
-        except (TypeError, ValueError) as error:
-            return SetParametersResult(successful=False, reason=str(error))
-        return SetParametersResult(successful=True)
+        return update_gains(self.law.pid, params)
 
     def on_reference(self, msg: Float64) -> None:
         if not math.isfinite(msg.data):
@@ -140,8 +132,11 @@ class AxisController(Node):
     def on_joints(self, msg: JointState) -> None:
         self.last_arrival_s = self._steady.now().nanoseconds * 1e-9
         try:
-            angle = msg.position[list(msg.name).index(self.axis)]
+            if msg.name != self._names:  # the layout rarely changes: look the axis up once per layout
+                self._names, self._index = list(msg.name), list(msg.name).index(self.axis)
+            angle = msg.position[self._index]
         except (ValueError, IndexError):
+            self._names = None
             self.get_logger().warning(f"joint_states without '{self.axis}'", throttle_duration_sec=10.0)
             return
         stamp_s = ns.stamp_seconds(msg.header.stamp)

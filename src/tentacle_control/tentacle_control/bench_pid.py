@@ -66,6 +66,21 @@ def declare_pid_parameters(node: Node, defaults: PidGains, output_low: float = 0
     return gains_from(values)
 
 
+def update_gains(pid: Pid, params) -> SetParametersResult:
+    """A set-parameters callback's body for a node's Pid: validate the whole new gain set
+    (changed names merged over the current ones) before swapping it in; keep the old on error."""
+    changes = {p.name: p.value for p in params if p.name in GAIN_NAMES}
+    if not changes:
+        return SetParametersResult(successful=True)
+    merged = {name: changes.get(name, getattr(pid.gains, name)) for name in GAIN_NAMES}
+    try:
+        candidate = gains_from(merged)
+    except (TypeError, ValueError) as error:
+        return SetParametersResult(successful=False, reason=str(error))
+    pid.set_gains(candidate)
+    return SetParametersResult(successful=True)
+
+
 class BenchPid(Node):
     def __init__(self, node_name: str = "bench_pid") -> None:
         super().__init__(node_name)
@@ -185,17 +200,7 @@ class BenchPid(Node):
                                                          message, values))
 
     def on_set_parameters(self, params):
-        changes = {p.name: p.value for p in params if p.name in GAIN_NAMES}
-        if not changes:
-            return SetParametersResult(successful=True)
-        current = self.pid.gains
-        merged = {name: changes.get(name, getattr(current, name)) for name in GAIN_NAMES}
-        try:
-            candidate = gains_from(merged)
-        except (TypeError, ValueError) as error:
-            return SetParametersResult(successful=False, reason=str(error))
-        self.pid.set_gains(candidate)
-        return SetParametersResult(successful=True)
+        return update_gains(self.pid, params)
 
     def on_reference(self, msg: Float64) -> None:
         if not math.isfinite(msg.data):

@@ -243,14 +243,15 @@ class TentaclePlant:
     def wire_temperatures_c(self) -> np.ndarray:
         return np.array([w.temperature_c for w in self.wires])
 
-    def reference_calibration(self, points: int = 13, degree: int = 5) -> HallCalibration:
-        """The calibration a careful user would measure: ``points`` angles over the joint range."""
-        angles = np.linspace(-self._limit, self._limit, points)
-        volts = np.asarray(self.hall.voltage(angles))
-        fit = HallCalibration.fit("hall", volts, angles, degree)
-        return HallCalibration({name: fit for name in JOINT_NAMES},
-                               source=f"virtual tentacle, {points} points over ±{self.params.sections.joint_limit_deg}°, "
-                                      f"degree {degree}")
+    def calibration_points(self, count: int, rng: np.random.Generator | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(volts, angles rad) at ``count`` angles over the joint range, as a user would take
+        them; with the filtered sensor's noise (500-sample average) when ``rng`` is given.
+        The shipped config/hall_calibration.json is the degree-5 fit of 13 noise-free points."""
+        angles = np.linspace(-self._limit, self._limit, count)
+        volts = np.asarray(self.hall.voltage(angles), float)
+        if rng is not None:
+            volts = volts + rng.normal(0.0, self.params.hall.noise_v / math.sqrt(HALL_AVERAGE_SAMPLES), count)
+        return volts, angles
 
 
 class HallReadout:

@@ -203,7 +203,21 @@ class ThermalObserver:
             self._window = deque((v + shift for v in self._window), maxlen=self._window.maxlen)
 
 
-class HeatingCap:
+class _BitingCap:
+    """Counts an event each time a duty cap starts to bite (not every step it holds)."""
+
+    events: int
+    active: bool
+
+    def _cap(self, duty: float, ceiling: float) -> float:
+        biting = duty > ceiling + 1e-9
+        if biting and not self.active:
+            self.events += 1
+        self.active = biting
+        return min(duty, ceiling)
+
+
+class HeatingCap(_BitingCap):
     """Duty ceiling from the observer: reach ``limit_c`` in about ``settle_s`` and hold it there."""
 
     def __init__(self, observer: ThermalObserver, limit_c: float, settle_s: float = 1.0):
@@ -238,15 +252,10 @@ class HeatingCap:
 
     def apply(self, duty: float, length_m: float) -> float:
         """``duty`` capped; counts an event each time the cap starts to bite."""
-        ceiling = self.ceiling(length_m)
-        capped = duty > ceiling
-        if capped and not self.active:
-            self.events += 1
-        self.active = capped
-        return min(duty, ceiling)
+        return self._cap(duty, self.ceiling(length_m))
 
 
-class LumpedHeater:
+class LumpedHeater(_BitingCap):
     """A first-order thermal estimate, C dT/dt = P − G (T − Tₑ), and the duty that keeps it
     at or below ``limit_c``: the tentacle controllers' guard for each spring's wire and
     each PWM MOSFET (thesis §4.3.2, §4.4), from the duty they command and the power that
@@ -285,9 +294,4 @@ class LumpedHeater:
 
     def apply(self, duty: float, full_power_w: float) -> float:
         """``duty`` under the ceiling; counts an event each time the cap starts biting."""
-        capped = min(duty, self.ceiling(full_power_w))
-        biting = capped < duty - 1e-9
-        if biting and not self.active:
-            self.events += 1
-        self.active = biting
-        return capped
+        return self._cap(duty, self.ceiling(full_power_w))
