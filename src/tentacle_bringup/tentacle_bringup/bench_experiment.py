@@ -143,11 +143,14 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
         if run.ambient_c is not None:
             controller_params["ambient_c"] = run.ambient_c  # the thermal observer's Te
         if run.controller in NEEDS_SERVER:
-            # Outside the lockstep (queried asynchronously): full priority, and a timeout in
-            # sim time that scales with the rate like the driver's command timeout.
+            # Outside the lockstep (queried asynchronously): full priority, and a timeout of
+            # half a second of wall time. In sim time that is rate_factor / 2 s: a shorter one
+            # (3 s at 30x, i.e. 0.1 s of wall time) let a busy machine's scheduling hiccup drop
+            # the feedforward mid-run (seen in the demo's 3.0 N sine).
             graph.start(NodeSpec("tentacle_model", "preisach_server", "preisach_server", [params_file],
                                  {**sim, "model_file": str(run.model_file), "load_n": run.load_n}))
-            controller_params.update(load_n=run.load_n, service_timeout_s=driver_params["command_timeout_s"])
+            controller_params.update(load_n=run.load_n,
+                                     service_timeout_s=min(60.0, max(0.5, 0.5 * run.rate_factor)))
         elif run.controller in NEEDS_MODEL:
             controller_params.update(model_file=str(run.model_file), load_n=run.load_n)
         graph.start(NodeSpec(package, executable, executable, [params_file], controller_params,
