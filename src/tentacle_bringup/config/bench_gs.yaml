@@ -17,7 +17,7 @@ bench_gs:
     gain_max: 4.0
     standby_margin_c: 2.0    # pre-heat below the heating onset while fully martensite (0 = off)
     standby_gain: 0.1
-    p: 6.0
+    p: 8.0
     i: 1.0
     d: 0.5
     u_clamp_max: 1.0          # brief full duty: the thermal observer's cap keeps the wire below 69 degC
