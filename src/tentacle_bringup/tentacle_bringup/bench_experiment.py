@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tentacle_control.metrics import (SETTLING_BAND, held_reference, recovery_metrics, reference_steps,
-                                      tracking_metrics)
+from tentacle_control.metrics import (SETTLING_BAND, cooling_limited_split, held_reference, recovery_metrics,
+                                      reference_steps, tracking_metrics)
 from tentacle_control.references import Reference, parse_reference
 from tentacle_model import node_support as ns
 from tentacle_model.bench import BenchPlant, load_bench_params
@@ -268,6 +268,10 @@ def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
                                lead_end=t0 + lead_s)
     result = metrics.to_json()
     result["strain_samples"] = int(window.sum())
+    if "duty_t" in s:
+        result["rmse_split_after_lead"] = cooling_limited_split(
+            s["strain_t"][window], s["strain"][window], s["reference_t"], s["reference"], s["duty_t"], s["duty"],
+            t_from=t0 + lead_s)
     if "compute_time_s" in s:
         result["compute_time_us_median"] = float(np.median(s["compute_time_s"]) * 1e6)
         result["cap_events"] = int(np.count_nonzero(s["capped"][1:] & ~s["capped"][:-1]) + int(s["capped"][0]))

@@ -201,6 +201,12 @@ def bar_checks(results: list[dict]) -> list[str]:
             lines.append(f"- {experiment}: {controller} RMSE {other[SCORE]:.4f} / PID {pid[SCORE]:.4f} = "
                          f"**{ratio:.2f}x** (bar <= 0.7x: {'met' if ratio <= 0.7 else 'missed'}; over the whole run "
                          f"with the warm-up: {other['rmse']:.4f} / {pid['rmse']:.4f} = {whole:.2f}x)")
+            split, pid_split = other.get("rmse_split_after_lead"), pid.get("rmse_split_after_lead")
+            if split and pid_split and split["cooling_limited"] > split["rest"]:
+                lines.append(f"  - most of it is cooling-limited (duty 0, strain still above the reference: "
+                             f"{100 * split['share']:.0f} % of the samples): {split['cooling_limited']:.4f} vs PID's "
+                             f"{pid_split['cooling_limited']:.4f}; the rest {split['rest']:.4f} vs PID's "
+                             f"{pid_split['rest']:.4f} = {split['rest'] / pid_split['rest']:.2f}x")
     gs = by.get(("incremental", "gs"))
     if gs is not None:
         spread = settling_spread(gs["settling_time_s"])

@@ -94,6 +94,29 @@ def count_excursions(values: np.ndarray, threshold: float) -> int:
     return int(above[0]) + int(np.count_nonzero(above[1:] & ~above[:-1]))
 
 
+def cooling_limited_split(sample_t: np.ndarray, measured: np.ndarray, reference_t: np.ndarray,
+                          reference: np.ndarray, duty_t: np.ndarray, duty: np.ndarray,
+                          t_from: float = -math.inf) -> dict[str, float] | None:
+    """Split the RMSE from ``t_from`` on into the part accrued while the plant was already
+    cooling as fast as it can (applied duty 0 and the strain still above the reference: no
+    controller could have done better at that moment) and the rest, each as sqrt(sum e² / N)
+    over all N samples, so that rmse² = cooling_limited² + rest². ``share`` is the fraction of
+    samples in the cooling-limited set. None without samples."""
+    t = np.asarray(sample_t, dtype=float)
+    held = held_reference(t, np.asarray(reference_t, float), np.asarray(reference, float))
+    applied = held_reference(t, np.asarray(duty_t, float), np.asarray(duty, float))
+    keep = (t >= t_from) & np.isfinite(held) & np.isfinite(applied) & np.isfinite(measured)
+    if not keep.any():
+        return None
+    error = np.asarray(measured, float)[keep] - held[keep]
+    limited = (applied[keep] <= 0.0) & (error > 0.0)
+    n = error.size
+    return {"rmse": float(np.sqrt(np.mean(error**2))),
+            "cooling_limited": float(np.sqrt(np.sum(error[limited]**2) / n)),
+            "rest": float(np.sqrt(np.sum(error[~limited]**2) / n)),
+            "share": float(np.mean(limited))}
+
+
 def tracking_metrics(sample_t: np.ndarray, measured: np.ndarray, reference_t: np.ndarray,
                      reference: np.ndarray, *, temperature_t: np.ndarray | None = None,
                      temperature_c: np.ndarray | None = None,

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from tentacle_control.metrics import count_excursions, held_reference, tracking_metrics
+from tentacle_control.metrics import cooling_limited_split, count_excursions, held_reference, tracking_metrics
 from tentacle_control.references import ReferenceError, parse_reference
 
 
@@ -52,3 +52,18 @@ def test_never_settled_is_none_and_excursions_are_counted():
     m = tracking_metrics(t, np.zeros_like(t), np.array([0.0, 2.0]), np.array([0.0, 1.0]))
     assert m.settling_time_s == [None]
     assert count_excursions(np.array([0, 90, 90, 0, 95, 0]), 80) == 2
+
+
+def test_cooling_limited_split_counts_only_duty_zero_samples_above_the_reference():
+    t = np.arange(8.0)
+    reference = np.zeros(8)
+    measured = np.array([0.0, 3.0, 4.0, -2.0, 1.0, 1.0, 0.0, 2.0])
+    duty_t = np.array([0.0, 1.0, 3.0, 5.0])
+    duty = np.array([0.5, 0.0, 0.0, 0.3])  # 0 on samples 1..4; heating again from 5
+    split = cooling_limited_split(t, measured, t, reference, duty_t, duty, t_from=1.0)
+    # From t = 1: errors 3, 4, -2, 1, 1, 0, 2 -> cooling-limited 3, 4, 1 (sample 3 is below the reference)
+    assert split["share"] == pytest.approx(3 / 7)
+    assert split["cooling_limited"] == pytest.approx(np.sqrt((9 + 16 + 1) / 7))
+    assert split["rest"] == pytest.approx(np.sqrt((4 + 1 + 0 + 4) / 7))
+    assert split["rmse"] ** 2 == pytest.approx(split["cooling_limited"] ** 2 + split["rest"] ** 2)
+    assert cooling_limited_split(t, measured, t, reference, duty_t, duty, t_from=100.0) is None
