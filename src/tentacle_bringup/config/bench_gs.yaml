@@ -17,6 +17,7 @@ bench_gs:
     gain_max: 4.0
     standby_margin_c: 2.0    # pre-heat below the heating onset while fully martensite (0 = off)
     standby_gain: 0.1
+    falling_lead_s: 0.65     # heat off early on a falling reference (tentacle_control.coasting; 0 = off)
     p: 8.0
     i: 1.0
     d: 0.5

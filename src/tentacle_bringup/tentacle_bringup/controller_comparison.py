@@ -35,7 +35,8 @@ SCORE = "rmse_after_lead"  # the comparison's RMSE: tracking, not the warm-up fr
 # Every parameter a user tunes (the thesis's Table 3.1 counts them as effort).
 TUNING_PARAMETERS = {
     "pid": ["p", "i", "d"],
-    "gs": ["p", "i", "d", "slope_reference", "gain_min", "gain_max", "standby_margin_c", "standby_gain"],
+    "gs": ["p", "i", "d", "slope_reference", "gain_min", "gain_max", "standby_margin_c", "standby_gain",
+           "falling_lead_s"],
     "ffb": ["strain_p", "strain_i", "temperature_p", "temperature_i", "feedback_window_c",
             "bias_time_constant_s", "preview_s"],
 }

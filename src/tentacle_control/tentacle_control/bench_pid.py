@@ -4,6 +4,8 @@ Runs on each strain sample's arrival (no extra timer latency), at most ``rate_hz
 on the node's clock; dt comes from the samples' stamps. Gains are parameters with
 the names of ``tentacle_control.pid.Pid``; a new gain set is validated whole before it
 is swapped in. Without a fresh sample for ``stale_after_s`` the node commands 0.
+``falling_lead_s`` (0 here, the thesis's PID; bench_gs's config sets it) cuts the heat
+early on a falling reference (``tentacle_control.coasting``).
 
 Thermal protection (on by default, every bench controller inherits it, thesis §4.4):
 a ``ThermalObserver`` estimates the wire's temperature from the measured power
@@ -29,6 +31,7 @@ from tentacle_msgs.msg import BenchStatus, DutyCycle, Strain
 from tentacle_model import node_support as ns
 from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, HeatingCap, ThermalModel, ThermalModelError, ThermalObserver
 
+from .coasting import FallingReferenceCoast
 from .pid import ANTIWINDUP_STRATEGIES, Pid, PidGains
 
 DISAGREEMENT_WARN_C = 5.0  # |thermocouple - expected reading| that flags the thermal model as off
@@ -92,6 +95,9 @@ class BenchPid(Node):
         self.channel = ns.declare(self, "channel", 0, "heater channel", read_only=True, low=0, high=255)
         self.stale_after_s = ns.declare(self, "stale_after_s", 0.5, "no sample this long: command 0",
                                         read_only=True, low=0.01, high=60.0)
+        self.coast = FallingReferenceCoast(ns.declare(
+            self, "falling_lead_s", 0.0, "on a falling reference, heat off while the strain is above reference - "
+            "this x |slope|, s (0 = off; see tentacle_control.coasting)", read_only=True, low=0.0, high=60.0))
         self.pid = Pid(**{name: getattr(gains, name) for name in GAIN_NAMES})
         self.controller = self.pid  # anything with Pid's compute(error, dt, error_dot) and reset()
         self.add_on_set_parameters_callback(self.on_set_parameters)
@@ -207,6 +213,7 @@ class BenchPid(Node):
             self.get_logger().warning(f"non-finite strain reference {msg.data} ignored", throttle_duration_sec=5.0)
             return
         self.reference = msg.data
+        self.coast.observe_reference(self.get_clock().now().nanoseconds * 1e-9, msg.data)
 
     def on_strain(self, msg: Strain) -> None:
         stamp_s = ns.stamp_seconds(msg.header.stamp)
@@ -223,8 +230,12 @@ class BenchPid(Node):
         strain_rate = (msg.strain - self.last_strain) / dt
         self.last_stamp_s, self.last_strain = stamp_s, msg.strain
         started = time.perf_counter()
-        requested = max(self.controller.compute(self.reference - msg.strain, dt, error_dot=-strain_rate),
-                        self.duty_floor())
+        error = self.reference - msg.strain
+        if self.coast.coasting(error):
+            self.controller.reset()
+            requested = 0.0
+        else:
+            requested = max(self.controller.compute(error, dt, error_dot=-strain_rate), self.duty_floor())
         duty = self.limit_duty(requested)
         compute_time_s = time.perf_counter() - started
         self.publish(duty, msg.header.stamp)
