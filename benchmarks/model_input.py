@@ -1,0 +1,113 @@
+"""What limits the hysteresis model on held-out loops: the model, or the temperature it is fed?
+
+    ./tentacle exec python benchmarks/model_input.py [--load 2.5] [--inputs thermocouple,wire,observer]
+
+Plays the FORC program of ``./tentacle experiment forc`` on the virtual bench in this
+process, identifies the dual model (the default method) from it, and scores it on
+``evaluate-model``'s held-out trajectories, feeding identification and evaluation alike
+with one of:
+
+- ``thermocouple``: the reading (what ``identify`` and ``evaluate-model`` use): lagging
+  (junction, firmware average) and offset by the PWM's interference while the heater runs;
+- ``wire``: the plant's true wire temperature, which no sensor gives: the model's own limit;
+- ``observer``: the bench controllers' thermal observer (power, strain and the shipped thermal
+  model, corrected by the thermocouple).
+
+Prints RMSE and max error per trajectory in % of the major-loop stroke (single load, so
+somewhat different from a MISO model's figures).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+
+from tentacle_bringup import model_evaluation
+from tentacle_bringup.identification_experiments import forc_program
+from tentacle_model.bench import BenchParams, BenchPlant, BenchSample, load_bench_params
+from tentacle_model.hysteresis import PreisachModel
+from tentacle_model.identification import LoadData, grid_nodes, identify_forc
+from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel, ThermalObserver
+
+Reading = Callable[[BenchPlant, BenchSample], float]
+
+
+def make_reading(kind: str, params: BenchParams) -> Callable[[], Reading]:
+    """A factory of per-run readers: each run starts its own observer."""
+    if kind == "thermocouple":
+        return lambda: (lambda plant, s: s.thermocouple_c)
+    if kind == "wire":
+        return lambda: (lambda plant, s: plant.temperature_c)
+    if kind != "observer":
+        raise SystemExit(f"unknown input '{kind}' (thermocouple, wire, observer)")
+    thermal = ThermalModel.load(DEFAULT_THERMAL_MODEL)
+
+    def observer_reading() -> Reading:
+        observer = ThermalObserver(thermal, 3.0)  # the model's ambient, as the controllers by default
+        last = [None]
+
+        def read(plant: BenchPlant, s: BenchSample) -> float:
+            length = float(thermal.length_m(plant.geometry.strain(s.encoder_counts)))
+            dt = 0.0 if last[0] is None else s.time_s - last[0]
+            if dt > 0.0:
+                observer.predict(s.battery_v * s.current_a, length, dt)
+            observer.correct(s.thermocouple_c, dt)
+            last[0] = s.time_s
+            return observer.estimate_c
+        return read
+    return observer_reading
+
+
+def play(params: BenchParams, program, read: Reading, model: PreisachModel | None = None):
+    """(t, input temperature, strain, duty, model prediction or NaN) at the firmware's rate."""
+    plant = BenchPlant(params)
+    period = 1.0 / params.sensors.sample_rate_hz
+    if model is not None:
+        model.reset(read(plant, plant.sample()))
+    rows = []
+    for duty, seconds in program:
+        plant.set_duty(duty)
+        for _ in range(int(round(seconds / period))):
+            plant.advance(period)
+            sample = plant.sample()  # one report per step, as the driver publishes it
+            temperature = read(plant, sample)
+            predicted = model.update(temperature, params.load.force_n) if model is not None else np.nan
+            rows.append((plant.time_s, temperature, plant.geometry.strain(sample.encoder_counts), duty, predicted))
+    return np.array(rows)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--load", type=float, default=2.5)
+    parser.add_argument("--inputs", default="thermocouple,wire,observer")
+    parser.add_argument("--seed", type=int, default=None, help="the plant's noise seed (default: bench.yaml's)")
+    args = parser.parse_args()
+    params = load_bench_params(None, load_n=args.load)
+    if args.seed is not None:
+        params = replace(params, simulation=replace(params.simulation, seed=args.seed))
+    cooling, heating = forc_program()
+    print(f"dual model from the FORC program at {args.load:g} N; held-out errors in % of the major-loop stroke")
+    for kind in args.inputs.split(","):
+        started = time.perf_counter()
+        reader = make_reading(kind, params)
+        a = play(params, cooling + heating, reader())
+        model = identify_forc([LoadData(args.load, a[:, 0], a[:, 1], a[:, 2], a[:, 3], f"{kind} input")],
+                              grid_nodes(), dual=True)
+        traces = {name: play(params, program, reader(), model.copy())
+                  for name, program in model_evaluation.trajectories(params).items()}
+        stroke = float(np.ptp(traces["major"][:, 2]))
+        cells = []
+        for name, t in traces.items():
+            error = t[:, 4] - t[:, 2]
+            cells.append(f"{name} {100 * np.sqrt(np.mean(error**2)) / stroke:5.2f} / "
+                         f"{100 * np.max(np.abs(error)) / stroke:5.1f}")
+        print(f"  {kind:12s} rmse / max: " + "   ".join(cells) + f"   ({time.perf_counter() - started:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
