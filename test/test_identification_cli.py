@@ -76,3 +76,52 @@ def test_thermal_model_from_steady_states(tmp_path):
     assert model.ambient_c == pytest.approx(22.0, abs=0.5)
     # The fitted model reproduces a steady state it was fitted on within a kelvin or two.
     assert np.isfinite(model.a_w_per_k_m) and model.b_w_per_k > 0
+
+
+def test_the_recorder_writes_what_rosbags_would_and_reads_back(tmp_path):
+    """BagRecorder's CDR templates: byte for byte rosbags' serialisation, and a real bag back."""
+    import math
+
+    from tentacle_bringup.bags import BENCH_TOPICS, CdrTemplate, read_bag, typestore
+    store = typestore()
+    strain_type = store.types["tentacle_msgs/msg/Strain"]
+    header, stamp = store.types["std_msgs/msg/Header"], store.types["builtin_interfaces/msg/Time"]
+
+    def build(sec, nanosec, strain, m):
+        return strain_type(header=header(stamp=stamp(sec=sec, nanosec=nanosec), frame_id="bench"), strain=strain,
+                           displacement_m=m)
+    template = CdrTemplate(store, BENCH_TOPICS["/bench/strain"], build,
+                           {"sec": "<i", "nanosec": "<I", "strain": "<d", "m": "<d"})
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        values = dict(sec=int(rng.integers(0, 2**31 - 1)), nanosec=int(rng.integers(0, 10**9)),
+                      strain=float(rng.normal()), m=float(rng.normal()) * 1e-3)
+        assert template.serialize(**values) == bytes(store.serialize_cdr(build(**values), BENCH_TOPICS["/bench/strain"]))
+
+    params = load_bench_params(None, load_n=2.5)
+    recorded, twin = BenchPlant(params), BenchPlant(params)  # same seed: the same noise, sample for sample
+    recorder = BagRecorder(tmp_path / "bag", {"experiment": "test", "load_n": 2.5})
+    expected = []
+    try:
+        for duty, seconds in [(0.12, 1.0), (0.0, 1.0)]:
+            for plant in (recorded, twin):
+                plant.set_duty(duty)
+            for _ in range(int(seconds * params.sensors.sample_rate_hz)):
+                for plant in (recorded, twin):
+                    plant.advance(1.0 / params.sensors.sample_rate_hz)
+                recorder.sample(recorded, duty)
+                s = twin.sample()
+                expected.append((s.time_s, twin.geometry.strain(s.encoder_counts), s.thermocouple_c, s.battery_v,
+                                 s.current_a, s.duty))
+    finally:
+        recorder.close()
+    series = read_bag(tmp_path / "bag", ["/bench/strain", "/bench/temperature", "/bench/power", "/duty_cycle/applied"])
+    e = np.array(expected)
+    assert np.allclose(series["/bench/strain"].time_s, e[:, 0], atol=1e-9)
+    assert np.array_equal([m.strain for m in series["/bench/strain"].messages], e[:, 1])
+    assert np.array_equal([m.temperature for m in series["/bench/temperature"].messages], e[:, 2])
+    power = series["/bench/power"].messages
+    assert np.allclose([m.voltage for m in power], e[:, 3], rtol=1e-6) and all(math.isnan(m.charge) for m in power)
+    assert np.allclose([m.current for m in power], e[:, 4], atol=1e-6)
+    assert np.allclose([m.duty[0] for m in series["/duty_cycle/applied"].messages], e[:, 5], atol=1e-7)
+    assert {m.header.frame_id for m in series["/bench/strain"].messages} == {"bench"}

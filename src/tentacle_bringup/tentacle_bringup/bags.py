@@ -7,6 +7,8 @@ too. No rclpy: recording nodes hand raw CDR bytes to ``BagWriter``.
 
 from __future__ import annotations
 
+import struct
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -110,6 +112,46 @@ class BagWriter:
         if self._open:
             self._open = False
             self._writer.close()
+
+
+class CdrTemplate:
+    """Fast CDR for a message whose layout never changes: rosbags' bytes for a prototype,
+    with the fields that vary patched in place.
+
+    ``build(**values)`` makes the message from the varying fields (every string and
+    sequence length fixed by ``build`` itself); ``formats`` gives each field's struct format
+    ('<i', '<I', '<f', '<d'). Offsets are found by serialising the prototype with marker
+    values; the template is then checked against rosbags on a second message and refused
+    if any byte differs. About ten times faster than ``serialize_cdr`` per message, which
+    is most of an in-process experiment's time.
+    """
+
+    _MARKERS = {"<i": 0x13579BDF, "<I": 0x2468ACE1, "<f": 4321.375, "<d": 1234.5678901}
+
+    def __init__(self, store: Typestore, msgtype: str, build: Callable[..., object], formats: dict[str, str]):
+        self._serialize = lambda **v: bytes(store.serialize_cdr(build(**v), msgtype))
+        markers = {}
+        for k, (name, fmt) in enumerate(formats.items()):
+            base = self._MARKERS[fmt]
+            markers[name] = base + k * (1 if fmt in ("<i", "<I") else 0.125)
+        template = self._serialize(**markers)
+        self._fields = []
+        for name, fmt in formats.items():
+            packed = struct.pack(fmt, markers[name])
+            offset = template.find(packed)
+            if offset < 0 or template.find(packed, offset + 1) >= 0:
+                raise BagError(f"{msgtype}: cannot place field '{name}' in its CDR template")
+            self._fields.append((name, struct.Struct(fmt), offset))
+        self._template = template
+        probe = {name: (7 if fmt in ("<i", "<I") else 0.5) for name, fmt in formats.items()}
+        if self.serialize(**probe) != self._serialize(**probe):
+            raise BagError(f"{msgtype}: its CDR layout depends on the values; no template")
+
+    def serialize(self, **values) -> bytes:
+        out = bytearray(self._template)
+        for name, packer, offset in self._fields:
+            packer.pack_into(out, offset, values[name])
+        return bytes(out)
 
 
 @dataclass

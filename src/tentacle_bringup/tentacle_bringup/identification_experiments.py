@@ -34,7 +34,7 @@ import numpy as np
 from tentacle_control.pid import Pid
 from tentacle_model.bench import BenchParams, BenchPlant
 
-from .bags import BENCH_TOPICS, BagWriter, rosbags_qos, typestore
+from .bags import BENCH_TOPICS, BagWriter, CdrTemplate, rosbags_qos, typestore
 from .graph import progress
 
 EXPERIMENTS = ("forc", "pwm-grid", "excitation", "forc-temperature", "thermal-pulses")
@@ -118,43 +118,60 @@ class BagRecorder:
         topics[INFO_TOPIC] = ("std_msgs/msg/String", rosbags_qos(reliable=True, depth=1, transient_local=True))
         self.writer = BagWriter(bag, topics)
         t = self.store.types
-        self.Header, self.Time = t["std_msgs/msg/Header"], t["builtin_interfaces/msg/Time"]
-        self.Strain, self.Temperature = t["tentacle_msgs/msg/Strain"], t["sensor_msgs/msg/Temperature"]
-        self.Battery, self.Joint = t["sensor_msgs/msg/BatteryState"], t["sensor_msgs/msg/JointState"]
-        self.Duty, self.String = t["tentacle_msgs/msg/DutyCycle"], t["std_msgs/msg/String"]
-        self._write(INFO_TOPIC, 0, self.String(data=json.dumps(info)), "std_msgs/msg/String")
+        header = t["std_msgs/msg/Header"]
+        time_ = t["builtin_interfaces/msg/Time"]
 
-    def _write(self, topic, ns, msg, msgtype):
-        self.writer.write(topic, ns, self.store.serialize_cdr(msg, msgtype))
+        def stamped(sec, nanosec):
+            return header(stamp=time_(sec=sec, nanosec=nanosec), frame_id="bench")
+
+        nan, empty32, empty64 = math.nan, np.array([], dtype=np.float32), np.array([], dtype=np.float64)
+        stamp = {"sec": "<i", "nanosec": "<I"}
+        # One template per topic: the fields a sample changes; everything else as the driver sends it.
+        self.templates = {
+            "/bench/strain": CdrTemplate(self.store, BENCH_TOPICS["/bench/strain"], lambda sec, nanosec, strain, m:
+                                         t["tentacle_msgs/msg/Strain"](header=stamped(sec, nanosec), strain=strain,
+                                                                       displacement_m=m),
+                                         {**stamp, "strain": "<d", "m": "<d"}),
+            "/bench/temperature": CdrTemplate(self.store, BENCH_TOPICS["/bench/temperature"],
+                                              lambda sec, nanosec, c: t["sensor_msgs/msg/Temperature"](
+                                                  header=stamped(sec, nanosec), temperature=c, variance=0.0625),
+                                              {**stamp, "c": "<d"}),
+            "/bench/power": CdrTemplate(self.store, BENCH_TOPICS["/bench/power"], lambda sec, nanosec, v, a:
+                                        t["sensor_msgs/msg/BatteryState"](
+                                            header=stamped(sec, nanosec), voltage=v, temperature=nan, current=a,
+                                            charge=nan, capacity=nan, design_capacity=nan, percentage=nan,
+                                            power_supply_status=0, power_supply_health=0, power_supply_technology=2,
+                                            present=True, cell_voltage=empty32, cell_temperature=empty32,
+                                            location="", serial_number=""),
+                                        {**stamp, "v": "<f", "a": "<f"}),
+            "/bench/encoder": CdrTemplate(self.store, BENCH_TOPICS["/bench/encoder"], lambda sec, nanosec, rad:
+                                          t["sensor_msgs/msg/JointState"](
+                                              header=stamped(sec, nanosec), name=["spool"], position=np.array([rad]),
+                                              velocity=empty64, effort=empty64),
+                                          {**stamp, "rad": "<d"}),
+            "duty": CdrTemplate(self.store, BENCH_TOPICS["/duty_cycle"], lambda sec, nanosec, duty:
+                                t["tentacle_msgs/msg/DutyCycle"](header=stamped(sec, nanosec),
+                                                                 channels=np.array([0], dtype=np.uint8),
+                                                                 duty=np.array([duty], dtype=np.float32)),
+                                {**stamp, "duty": "<f"}),
+        }
+        self.writer.write(INFO_TOPIC, 0, self.store.serialize_cdr(t["std_msgs/msg/String"](data=json.dumps(info)),
+                                                                  "std_msgs/msg/String"))
 
     def sample(self, plant: BenchPlant, command: float | None) -> None:
         s = plant.sample()
         ns = int(round(s.time_s * 1e9))
-        header = self.Header(stamp=self.Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id="bench")
-        g = plant.geometry
-        self._write("/bench/strain", ns, self.Strain(header=header, strain=g.strain(s.encoder_counts),
-                                                     displacement_m=g.displacement_m(s.encoder_counts)),
-                    BENCH_TOPICS["/bench/strain"])
-        self._write("/bench/temperature", ns, self.Temperature(header=header, temperature=s.thermocouple_c,
-                                                               variance=0.0625), BENCH_TOPICS["/bench/temperature"])
-        nan = math.nan
-        battery = self.Battery(header=header, voltage=s.battery_v, temperature=nan, current=s.current_a, charge=nan,
-                               capacity=nan, design_capacity=nan, percentage=nan, power_supply_status=0,
-                               power_supply_health=0, power_supply_technology=2, present=True,
-                               cell_voltage=np.array([], dtype=np.float32),
-                               cell_temperature=np.array([], dtype=np.float32), location="", serial_number="")
-        self._write("/bench/power", ns, battery, BENCH_TOPICS["/bench/power"])
-        self._write("/bench/encoder", ns, self.Joint(header=header, name=["spool"],
-                                                     position=np.array([g.spool_angle_rad(s.encoder_counts)]),
-                                                     velocity=np.array([], dtype=np.float64),
-                                                     effort=np.array([], dtype=np.float64)),
-                    BENCH_TOPICS["/bench/encoder"])
-        duty = self.Duty(header=header, channels=np.array([0], dtype=np.uint8), duty=np.array([s.duty], dtype=np.float32))
-        self._write("/duty_cycle/applied", ns, duty, BENCH_TOPICS["/duty_cycle/applied"])
+        sec, nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+        g, w, tpl = plant.geometry, self.writer.write, self.templates
+        w("/bench/strain", ns, tpl["/bench/strain"].serialize(
+            sec=sec, nanosec=nanosec, strain=g.strain(s.encoder_counts), m=g.displacement_m(s.encoder_counts)))
+        w("/bench/temperature", ns, tpl["/bench/temperature"].serialize(sec=sec, nanosec=nanosec, c=s.thermocouple_c))
+        w("/bench/power", ns, tpl["/bench/power"].serialize(sec=sec, nanosec=nanosec, v=s.battery_v, a=s.current_a))
+        w("/bench/encoder", ns, tpl["/bench/encoder"].serialize(sec=sec, nanosec=nanosec,
+                                                                rad=g.spool_angle_rad(s.encoder_counts)))
+        w("/duty_cycle/applied", ns, tpl["duty"].serialize(sec=sec, nanosec=nanosec, duty=s.duty))
         if command is not None:
-            self._write("/duty_cycle", ns, self.Duty(header=header, channels=np.array([0], dtype=np.uint8),
-                                                     duty=np.array([command], dtype=np.float32)),
-                        BENCH_TOPICS["/duty_cycle"])
+            w("/duty_cycle", ns, tpl["duty"].serialize(sec=sec, nanosec=nanosec, duty=command))
 
     def close(self) -> None:
         self.writer.close()
