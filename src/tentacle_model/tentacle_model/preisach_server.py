@@ -5,6 +5,9 @@ predicted strain goes out on /bench/strain_model. ``InverseHysteresis`` answers 
 current state without changing it; the call costs tens of microseconds, so it never
 holds up the executor, and clients use ``call_async``. The load comes from the
 ``load_n`` parameter, or from ``load_topic`` (std_msgs/Float64, N) when one is set.
+It spins on rclpy's EventsExecutor (about half the CPU per message: faster than real time
+it takes a thousand samples a second, and a late answer is a late feedforward), so its
+diagnostics timer runs on the steady clock.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from __future__ import annotations
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import Temperature
 from std_msgs.msg import Float64
@@ -51,7 +55,7 @@ class PreisachServer(Node):
         if load_topic:
             self.create_subscription(Float64, load_topic, self.on_load, ns.COMMAND_QOS)
         self.create_service(InverseHysteresis, INVERSE_SERVICE, self.on_inverse)
-        self.create_timer(1.0, self.publish_diagnostics)
+        self.create_timer(1.0, self.publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"{self.model.kind} model from {model_file} "
                                f"({self.model.provenance.method}, loads {finite_loads or 'none'})")
 
@@ -105,7 +109,7 @@ class PreisachServer(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return ns.spin_node(PreisachServer, "preisach_server", args)
+    return ns.spin_node(PreisachServer, "preisach_server", args, events_executor=True)
 
 
 if __name__ == "__main__":
