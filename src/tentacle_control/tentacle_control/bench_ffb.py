@@ -78,7 +78,6 @@ class BenchFfb(BenchPid):
         self._last_query_s = -math.inf
         self._last_answer_s: float | None = None
         self._last_model_stamp_s: float | None = None
-        self._reference_time_s: float | None = None
         self.queries = self.timeouts = self.clamped = self.failures = 0
         self.fallback_reason = "waiting for the model service"
         self.create_subscription(Strain, STRAIN_MODEL, self.on_model_strain, ns.SENSOR_QOS)
@@ -101,12 +100,9 @@ class BenchFfb(BenchPid):
             self.cascade.observe_temperature(self.observer.estimate_c)
 
     def on_reference(self, msg) -> None:
-        previous_s = self._reference_time_s
-        now_s = self.get_clock().now().nanoseconds * 1e-9
         super().on_reference(msg)
         if self.reference is not None and math.isfinite(msg.data):
-            self.cascade.set_reference(self.reference, 0.0 if previous_s is None else now_s - previous_s)
-            self._reference_time_s = now_s
+            self.cascade.set_reference(self.reference, self.reference_interval_s)
 
     def on_model_strain(self, msg: Strain) -> None:
         stamp_s = ns.stamp_seconds(msg.header.stamp)

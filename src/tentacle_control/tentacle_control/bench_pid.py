@@ -102,6 +102,8 @@ class BenchPid(Node):
         self.controller = self.pid  # anything with Pid's compute(error, dt, error_dot) and reset()
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.reference: float | None = None
+        self._reference_time_s: float | None = None  # node clock, of the last accepted reference
+        self.reference_interval_s = 0.0  # since the one before it (0 for the first)
         self.last_stamp_s: float | None = None
         self.last_strain: float | None = None
         self.last_arrival_s = -math.inf
@@ -212,8 +214,11 @@ class BenchPid(Node):
         if not math.isfinite(msg.data):
             self.get_logger().warning(f"non-finite strain reference {msg.data} ignored", throttle_duration_sec=5.0)
             return
+        now_s = self.get_clock().now().nanoseconds * 1e-9
+        self.reference_interval_s = 0.0 if self._reference_time_s is None else now_s - self._reference_time_s
+        self._reference_time_s = now_s
         self.reference = msg.data
-        self.coast.observe_reference(self.get_clock().now().nanoseconds * 1e-9, msg.data)
+        self.coast.observe_reference(msg.data, self.reference_interval_s)
 
     def on_strain(self, msg: Strain) -> None:
         stamp_s = ns.stamp_seconds(msg.header.stamp)

@@ -22,18 +22,18 @@ STEP_RATE = 0.05  # 1/s: a reference that moves faster between two messages is a
 class FallingReferenceCoast:
     lead_s: float = 0.0  # 0: off
     rate: float = 0.0  # the reference's slope, 1/s (0 after a step or before two references)
-    _last: tuple[float, float] | None = None  # (time s, reference) of the previous reference
+    _last: float | None = None  # the previous reference
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.lead_s) and self.lead_s >= 0.0):
             raise ValueError(f"falling_lead_s must be >= 0, got {self.lead_s}")
 
-    def observe_reference(self, time_s: float, reference: float) -> None:
-        """A reference arrived at ``time_s`` (the node's clock)."""
-        if self._last is not None and time_s > self._last[0]:
-            rate = (reference - self._last[1]) / (time_s - self._last[0])
+    def observe_reference(self, reference: float, interval_s: float) -> None:
+        """A reference arrived ``interval_s`` after the previous one (the node's clock)."""
+        if self._last is not None and interval_s > 0.0:
+            rate = (reference - self._last) / interval_s
             self.rate = rate if abs(rate) <= STEP_RATE else 0.0
-        self._last = (time_s, reference)
+        self._last = reference
 
     def coasting(self, error: float) -> bool:
         """Heat off now? ``error`` = reference - strain."""

@@ -66,15 +66,15 @@ def test_standby_preheats_only_while_the_wire_is_fully_martensite():
 def test_coasting_cuts_the_heat_only_on_a_falling_slope_and_only_above_the_lead():
     from tentacle_control.coasting import FallingReferenceCoast
     coast = FallingReferenceCoast(lead_s=1.0)
-    coast.observe_reference(0.0, 1.30)
+    coast.observe_reference(1.30, 0.0)
     assert not coast.coasting(0.0)  # one reference: no slope yet
-    coast.observe_reference(0.1, 1.299)  # falling at 0.01 /s: the lead is 0.01
+    coast.observe_reference(1.299, 0.1)  # falling at 0.01 /s: the lead is 0.01
     assert coast.rate == pytest.approx(-0.01)
     assert coast.coasting(0.005) and coast.coasting(-0.02)  # strain above reference - 0.01
     assert not coast.coasting(0.02)  # strain more than the lead below: the loop heats
-    coast.observe_reference(0.2, 1.30)  # rising: never coasts
+    coast.observe_reference(1.30, 0.1)  # rising: never coasts
     assert not coast.coasting(-0.05)
-    coast.observe_reference(0.3, 1.0)  # a step down (3 /s) is not a slope
+    coast.observe_reference(1.0, 0.1)  # a step down (3 /s) is not a slope
     assert coast.rate == 0.0 and not coast.coasting(-0.3)
     assert not FallingReferenceCoast(lead_s=0.0, rate=-0.01).coasting(-0.1)  # off
     with pytest.raises(ValueError, match="falling_lead_s"):

@@ -1,6 +1,5 @@
 """Preisach models against exact references: a synthetic density and a hysteron-grid model."""
 
-import math
 
 import numpy as np
 import pytest
@@ -8,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tentacle_model.hysteresis import (
-    DualPreisachModel, ForcSurface, ModelError, PreisachModel, forc_from_density, load_model)
+    DualPreisachModel, ModelError, PreisachModel, forc_from_density, load_model)
 
 NODES = np.arange(25.0, 64.0 + 1e-9, 3.0)  # the thesis's 14-node grid
 
