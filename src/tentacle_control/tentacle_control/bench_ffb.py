@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections import OrderedDict
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from tentacle_msgs.msg import Strain
@@ -80,8 +81,11 @@ class BenchFfb(BenchPid):
         self._last_model_stamp_s: float | None = None
         self.queries = self.timeouts = self.clamped = self.failures = 0
         self.fallback_reason = "waiting for the model service"
+        # Measured strain by sample stamp, so that the model's output error pairs the two
+        # strains of one sample however late the server's answer comes.
+        self._measured_by_stamp: OrderedDict[int, float] = OrderedDict()
         self.create_subscription(Strain, STRAIN_MODEL, self.on_model_strain, ns.SENSOR_QOS)
-        self.create_timer(0.05, self.check_service)
+        self.create_timer(0.05, self.check_service, clock=self.steady)
 
     STATUS_NAME = "ffb"
 
@@ -104,12 +108,21 @@ class BenchFfb(BenchPid):
         if self.reference is not None and math.isfinite(msg.data):
             self.cascade.set_reference(self.reference, self.reference_interval_s)
 
+    MEASURED_KEPT = 400  # samples of measured strain kept for the pairing: 10 s at 40 Hz
+
+    def on_strain(self, msg: Strain) -> None:
+        self._measured_by_stamp[ns.stamp_ns(msg.header.stamp)] = msg.strain
+        while len(self._measured_by_stamp) > self.MEASURED_KEPT:
+            self._measured_by_stamp.popitem(last=False)
+        super().on_strain(msg)
+
     def on_model_strain(self, msg: Strain) -> None:
         stamp_s = ns.stamp_seconds(msg.header.stamp)
-        dt = 0.0 if self._last_model_stamp_s is None else stamp_s - self._last_model_stamp_s
-        self._last_model_stamp_s = stamp_s
-        if self.last_strain is not None:
-            self.cascade.observe_model_strain(msg.strain, self.last_strain, dt)
+        measured = self._measured_by_stamp.get(ns.stamp_ns(msg.header.stamp))
+        if measured is not None:  # a model sample with no measured one (dropped, or too old) is skipped
+            dt = 0.0 if self._last_model_stamp_s is None else stamp_s - self._last_model_stamp_s
+            self._last_model_stamp_s = stamp_s
+            self.cascade.observe_model_strain(msg.strain, measured, dt)
         self.query()
 
     # --- the service --------------------------------------------------------------------
@@ -196,7 +209,7 @@ class BenchFfb(BenchPid):
 
 
 def main(args: list[str] | None = None) -> int:
-    return ns.spin_node(BenchFfb, "bench_ffb", args)
+    return ns.spin_node(BenchFfb, "bench_ffb", args, events_executor=True)
 
 
 if __name__ == "__main__":

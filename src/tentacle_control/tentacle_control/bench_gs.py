@@ -54,7 +54,7 @@ class BenchGs(BenchPid):
 
 
 def main(args: list[str] | None = None) -> int:
-    return ns.spin_node(BenchGs, "bench_gs", args)
+    return ns.spin_node(BenchGs, "bench_gs", args, events_executor=True)
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@
 Runs on each strain sample's arrival (no extra timer latency), at most ``rate_hz``
 on the node's clock; dt comes from the samples' stamps. Gains are parameters with
 the names of ``tentacle_control.pid.Pid``; a new gain set is validated whole before it
-is swapped in. Without a fresh sample for ``stale_after_s`` the node commands 0.
+is swapped in. Without a fresh sample for ``stale_after_s`` of wall time the node commands 0.
 ``falling_lead_s`` (0 here, the thesis's PID; bench_gs's config sets it) cuts the heat
 early on a falling reference (``tentacle_control.coasting``).
 
@@ -14,6 +14,10 @@ thermocouple; a ``HeatingCap`` limits the duty so that the estimate settles at
 ``temperature_limit_c`` (austenite saturation + margin) however hard the controller
 pushes. The estimate goes out on /bench/temperature_estimate; its state and every cap
 event on /diagnostics.
+
+The node spins on rclpy's EventsExecutor (it takes four sensor streams at 40 Hz times the
+mock driver's rate factor); its timers run on the steady clock, which that executor
+supports, so the stale check and the diagnostics are in wall time.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import BatteryState, Temperature
 from std_msgs.msg import Float64
@@ -93,7 +98,7 @@ class BenchPid(Node):
         self.rate_hz = ns.declare(self, "rate_hz", 40.0, "maximum control rate on the node's clock, Hz",
                                   read_only=True, low=0.1, high=1000.0)
         self.channel = ns.declare(self, "channel", 0, "heater channel", read_only=True, low=0, high=255)
-        self.stale_after_s = ns.declare(self, "stale_after_s", 0.5, "no sample this long: command 0",
+        self.stale_after_s = ns.declare(self, "stale_after_s", 0.5, "no sample this long (wall time): command 0",
                                         read_only=True, low=0.01, high=60.0)
         self.coast = FallingReferenceCoast(ns.declare(
             self, "falling_lead_s", 0.0, "on a falling reference, heat off while the strain is above reference - "
@@ -111,7 +116,8 @@ class BenchPid(Node):
         self.pub_status = self.create_publisher(BenchStatus, ns.BENCH_CONTROLLER_STATUS, ns.SENSOR_QOS)
         self.create_subscription(Strain, ns.BENCH_STRAIN, self.on_strain, ns.SENSOR_QOS)
         self.create_subscription(Float64, ns.BENCH_STRAIN_REFERENCE, self.on_reference, ns.REFERENCE_QOS)
-        self.create_timer(0.1, self.check_stale)
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.1, self.check_stale, clock=self.steady)
         self._setup_thermal_protection()
 
     # --- thermal protection -------------------------------------------------------------
@@ -148,7 +154,7 @@ class BenchPid(Node):
         self.create_subscription(BatteryState, ns.BENCH_POWER, self.on_power, ns.SENSOR_QOS)
         self.create_subscription(Temperature, ns.BENCH_TEMPERATURE, self.on_thermocouple, ns.SENSOR_QOS)
         self.create_subscription(DutyCycle, ns.DUTY_CYCLE_APPLIED, self.on_applied, ns.SENSOR_QOS)
-        self.create_timer(1.0, self.publish_diagnostics)
+        self.create_timer(1.0, self.publish_diagnostics, clock=self.steady)
         if not self.protect:
             self.get_logger().warning("thermal_protection is off: only the driver's overheat cut is left")
 
@@ -222,7 +228,7 @@ class BenchPid(Node):
 
     def on_strain(self, msg: Strain) -> None:
         stamp_s = ns.stamp_seconds(msg.header.stamp)
-        self.last_arrival_s = self.get_clock().now().nanoseconds * 1e-9
+        self.last_arrival_s = self.steady.now().nanoseconds * 1e-9
         self.length_m = float(self.observer.model.length_m(msg.strain))
         if self.reference is None:
             return
@@ -272,7 +278,7 @@ class BenchPid(Node):
         self.pub_duty.publish(out)
 
     def check_stale(self) -> None:
-        now_s = self.get_clock().now().nanoseconds * 1e-9
+        now_s = self.steady.now().nanoseconds * 1e-9
         if self.reference is not None and now_s - self.last_arrival_s > self.stale_after_s and self.last_stamp_s:
             self.get_logger().warning("no strain sample: commanding duty 0", throttle_duration_sec=5.0)
             self.publish(0.0, self.get_clock().now().to_msg())
@@ -281,7 +287,7 @@ class BenchPid(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return ns.spin_node(BenchPid, "bench_pid", args)
+    return ns.spin_node(BenchPid, "bench_pid", args, events_executor=True)
 
 
 if __name__ == "__main__":

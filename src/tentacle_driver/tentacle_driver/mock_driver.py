@@ -2,8 +2,11 @@
 
 Steps the bench plant at the firmware's sample rate and publishes what the real
 driver publishes (DESIGN.md), applying the same duty safety (clamp per channel,
-command timeout, overheat cut). ``rate_factor`` > 1 runs faster than real time on a
-steady-clock timer and publishes /clock, so nodes with use_sim_time follow it.
+command timeout, overheat cut). The sample timer runs on the steady clock;
+``rate_factor`` > 1 runs faster than real time and publishes /clock, so nodes with
+use_sim_time follow it. The node spins on rclpy's EventsExecutor: faster than real time
+it is the busiest process of the graph, and that executor takes about half the CPU per
+message.
 """
 
 from __future__ import annotations
@@ -150,8 +153,7 @@ class MockDriver(Node):
         self.create_subscription(DutyCycle, ns.DUTY_CYCLE, self.on_duty, ns.COMMAND_QOS)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._start_wall_ns = self._steady.now().nanoseconds
-        self.timer = self.create_timer(self.sample_period_s / self.rate_factor, self.on_tick,
-                                       clock=self._steady if self.fast else self.get_clock())
+        self.timer = self.create_timer(self.sample_period_s / self.rate_factor, self.on_tick, clock=self._steady)
 
     # --- time -------------------------------------------------------------------------
     def device_time(self) -> Time:
@@ -159,9 +161,8 @@ class MockDriver(Node):
 
     # --- commands -----------------------------------------------------------------------
     def on_duty(self, msg: DutyCycle) -> None:
-        answered = self._awaiting_ns is not None and \
-            msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec >= self._awaiting_ns
-        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        stamp_ns = ns.stamp_ns(msg.header.stamp)
+        answered = self._awaiting_ns is not None and stamp_ns >= self._awaiting_ns
         published_ns = self._sample_wall_ns.pop(stamp_ns, None)
         if published_ns is not None:  # the first command answering that sample: the loop's latency
             self._latency_s.append((self._steady.now().nanoseconds - published_ns) * 1e-9)
@@ -258,7 +259,7 @@ class MockDriver(Node):
         self._overheated = hot
         stamp = self.device_time().to_msg()
         self._publish_clock(stamp)
-        self._sample_wall_ns[stamp.sec * 1_000_000_000 + stamp.nanosec] = self._steady.now().nanoseconds
+        self._sample_wall_ns[ns.stamp_ns(stamp)] = self._steady.now().nanoseconds
         if len(self._sample_wall_ns) > 64:
             self._sample_wall_ns.pop(next(iter(self._sample_wall_ns)))
         self.tentacle_out.publish(stamp, angles, applied, volts)
@@ -309,7 +310,7 @@ class MockDriver(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return ns.spin_node(MockDriver, "mock_driver", args)
+    return ns.spin_node(MockDriver, "mock_driver", args, events_executor=True)
 
 
 if __name__ == "__main__":

@@ -90,6 +90,11 @@ def stamp_seconds(stamp: Any) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+def stamp_ns(stamp: Any) -> int:
+    """builtin_interfaces/Time -> integer nanoseconds (exact: a key for matching samples)."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
 def spin_node(node_factory: Callable[[], Node], name: str, args: list[str] | None = None, *,
               events_executor: bool = False) -> int:
     """main() of every node: init, spin, clean exit on Ctrl-C, SIGTERM or a bad parameter.
