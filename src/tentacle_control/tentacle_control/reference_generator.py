@@ -7,11 +7,21 @@ conical:CONE_DEG:PERIOD_S, degrees in the spec).
 
 Time starts at the first tick of the node's clock (with use_sim_time: once /clock has
 arrived). After the trajectory ends the last value is held and ``finished`` is logged.
+
+The node spins on rclpy's EventsExecutor. In real time it ticks on a steady-clock timer;
+with use_sim_time it ticks on /clock itself (a tick per ``1 / rate_hz`` of sim time), not
+on a sim-time timer: faster than real time the bench loop runs at up to 50x, and the
+default executor's timer and time-source machinery cost this node enough that it fell
+behind by seconds of sim time, which the controllers saw as a stalled, then jumping,
+reference.
 """
 
 from __future__ import annotations
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float64
 
 from tentacle_model import node_support as ns
@@ -52,11 +62,25 @@ class ReferenceGenerator(Node):
             self.pub = self.create_publisher(Float64, topic, ns.REFERENCE_QOS)
         self.start_ns: int | None = None
         self.finished = False
-        self.create_timer(1.0 / rate_hz, self.on_tick)
+        self.period_ns = int(round(1e9 / rate_hz))
+        self._next_tick_ns: int | None = None
+        if self.get_parameter("use_sim_time").value:
+            self.create_subscription(ClockMsg, "/clock", self.on_clock, QoSProfile(depth=10))
+        else:
+            self.create_timer(1.0 / rate_hz, lambda: self.tick(self.get_clock().now().nanoseconds),
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"reference {spec}: {self.reference.duration_s:.1f} s on {topic}")
 
-    def on_tick(self) -> None:
-        now = self.get_clock().now().nanoseconds
+    def on_clock(self, msg: ClockMsg) -> None:
+        """Sim time: tick when a period has passed since the last tick (late ticks are not replayed)."""
+        now = ns.stamp_ns(msg.clock)
+        if self._next_tick_ns is not None and now < self._next_tick_ns:
+            return
+        self._next_tick_ns = now + self.period_ns
+        self.tick(now)
+
+    def tick(self, now: int) -> None:
+        """Publish the reference at ``now`` (ns on the node's clock)."""
         if now == 0:
             return  # use_sim_time and no /clock yet
         if self.start_ns is None:
@@ -73,7 +97,7 @@ class ReferenceGenerator(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return ns.spin_node(ReferenceGenerator, "reference_generator", args)
+    return ns.spin_node(ReferenceGenerator, "reference_generator", args, events_executor=True)
 
 
 if __name__ == "__main__":

@@ -147,6 +147,7 @@ class MockDriver(Node):
         self._awaiting_since_s = 0.0
         self.lockstep_misses = 0
         self._run_start_wall_s = 0.0
+        self._schedule_origin_wall_s = 0.0  # lockstep: wall time the sample schedule counts from
         self._subscribers_seen_s: float | None = None if self.wait_for_subscribers else 0.0
         self.pub_diagnostics = diagnostics_publisher(self)
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10) if self.fast else None
@@ -185,23 +186,31 @@ class MockDriver(Node):
 
     # --- the sample loop ----------------------------------------------------------------------
     def on_tick(self) -> None:
-        """Run the samples that are due; faster than real time, catch up at most 3 per tick."""
+        """Run the samples that are due; faster than real time, catch up at most 3 per tick.
+
+        In lockstep a sample that is late is not caught up on: the schedule restarts from it,
+        so the run never goes faster than ``rate_factor``. Catching up ran it in bursts at
+        twice that, which the nodes outside the loop (reference, model server, recorder)
+        could not follow in sim time."""
         wall_s = self._wall_s()
         if self.samples == 0 and not self._ready_to_start(wall_s):
             return
         if self.samples == 0:
             self.origin_ns = self.get_clock().now().nanoseconds
-            self._run_start_wall_s = wall_s
+            self._run_start_wall_s = self._schedule_origin_wall_s = wall_s
         if not self.fast:
             self.step_sample()
             return
-        due = int((wall_s - self._run_start_wall_s) * self.rate_factor / self.sample_period_s) + 1 - self.samples
+        sample_wall_s = self.sample_period_s / self.rate_factor
+        due = int((wall_s - self._schedule_origin_wall_s) / sample_wall_s) + 1 - self.samples
         if self.lockstep_wait_s > 0.0:
             if self._awaiting_ns is not None:
                 if wall_s - self._awaiting_since_s < self.lockstep_wait_s:
                     return
                 self.lockstep_misses += 1
             if due > 0:
+                if due > 1:  # late: this sample goes now, the next one sample_wall_s after it
+                    self._schedule_origin_wall_s += (due - 1) * sample_wall_s
                 self.step_sample()
                 self._awaiting_ns = self.origin_ns + int(round(self.sim_time_s * 1e9))
                 self._awaiting_since_s = wall_s
