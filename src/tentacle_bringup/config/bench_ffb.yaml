@@ -34,6 +34,8 @@ bench_ffb:
     bias_time_constant_s: 2.0
     preview_s: 2.0
     preview_max_rate: 0.05
+    falling_lead_s: 1.0      # heat off early on a falling reference (tentacle_control.coasting; 0 = off) ...
+    falling_lead_excess_k: 4.0   # ... the full lead within 4 K of ambient, shrinking as 1/excess above
     service_timeout_s: 0.5
     # fallback PID while the model service is missing (bench_pid's gains)
     p: 3.0

@@ -38,7 +38,7 @@ TUNING_PARAMETERS = {
     "gs": ["p", "i", "d", "slope_reference", "gain_min", "gain_max", "standby_margin_c", "standby_gain",
            "falling_lead_s"],
     "ffb": ["strain_p", "strain_i", "temperature_p", "temperature_i", "feedback_window_c",
-            "bias_time_constant_s", "preview_s"],
+            "bias_time_constant_s", "preview_s", "falling_lead_s", "falling_lead_excess_k"],
 }
 
 

@@ -89,6 +89,11 @@ class BenchFfb(BenchPid):
 
     STATUS_NAME = "ffb"
 
+    def on_coast(self) -> None:
+        """Heat cut early: the cascade holds its loops (resetting them measured worse: the
+        temperature PI restarting from 0 after the coast undershoots)."""
+        self.cascade.coast()
+
     def status_extras(self) -> tuple[float, float, float]:
         c = self.cascade
         return (math.nan if c.feedforward_c is None else c.feedforward_c), c.setpoint_c, math.nan

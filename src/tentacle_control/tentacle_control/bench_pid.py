@@ -4,8 +4,8 @@ Runs on each strain sample's arrival (no extra timer latency), at most ``rate_hz
 on the node's clock; dt comes from the samples' stamps. Gains are parameters with
 the names of ``tentacle_control.pid.Pid``; a new gain set is validated whole before it
 is swapped in. Without a fresh sample for ``stale_after_s`` of wall time the node commands 0.
-``falling_lead_s`` (0 here, the thesis's PID; bench_gs's config sets it) cuts the heat
-early on a falling reference (``tentacle_control.coasting``).
+``falling_lead_s`` (0 here, the thesis's PID; bench_gs's and bench_ffb's configs set it)
+cuts the heat early on a falling reference (``tentacle_control.coasting``).
 
 Thermal protection (on by default, every bench controller inherits it, thesis §4.4):
 a ``ThermalObserver`` estimates the wire's temperature from the measured power
@@ -100,9 +100,12 @@ class BenchPid(Node):
         self.channel = ns.declare(self, "channel", 0, "heater channel", read_only=True, low=0, high=255)
         self.stale_after_s = ns.declare(self, "stale_after_s", 0.5, "no sample this long (wall time): command 0",
                                         read_only=True, low=0.01, high=60.0)
-        self.coast = FallingReferenceCoast(ns.declare(
-            self, "falling_lead_s", 0.0, "on a falling reference, heat off while the strain is above reference - "
-            "this x |slope|, s (0 = off; see tentacle_control.coasting)", read_only=True, low=0.0, high=60.0))
+        self.coast = FallingReferenceCoast(
+            ns.declare(self, "falling_lead_s", 0.0, "on a falling reference, heat off while the strain is above "
+                       "reference - this x |slope|, s (0 = off; see tentacle_control.coasting)",
+                       read_only=True, low=0.0, high=60.0),
+            ns.declare(self, "falling_lead_excess_k", 0.0, "the lead shrinks as this / (estimate - ambient) "
+                       "above this excess, K (0 = a constant lead)", read_only=True, low=0.0, high=100.0))
         self.pid = Pid(**{name: getattr(gains, name) for name in GAIN_NAMES})
         self.controller = self.pid  # anything with Pid's compute(error, dt, error_dot) and reset()
         self.add_on_set_parameters_callback(self.on_set_parameters)
@@ -242,8 +245,8 @@ class BenchPid(Node):
         self.last_stamp_s, self.last_strain = stamp_s, msg.strain
         started = time.perf_counter()
         error = self.reference - msg.strain
-        if self.coast.coasting(error):
-            self.controller.reset()
+        if self.coast.coasting(error, self.observer.estimate_c - self.observer.ambient_c):
+            self.on_coast()
             requested = 0.0
         else:
             requested = max(self.controller.compute(error, dt, error_dot=-strain_rate), self.duty_floor())
@@ -253,6 +256,10 @@ class BenchPid(Node):
         self.publish_status(msg, requested, duty, compute_time_s)
 
     STATUS_NAME = "pid"
+
+    def on_coast(self) -> None:
+        """The heat is cut early (``coasting``): here the PID's integral goes."""
+        self.controller.reset()
 
     def publish_status(self, sample: Strain, requested: float, duty: float, compute_time_s: float) -> None:
         status = BenchStatus(header=sample.header, controller=self.STATUS_NAME, reference=float(self.reference),

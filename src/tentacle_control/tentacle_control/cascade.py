@@ -144,6 +144,13 @@ class FfFbCascade:
         self.duty = self.temperature_pi.compute(self.setpoint_c - self.temperature_c, dt)
         return self.duty
 
+    def coast(self) -> None:
+        """Duty 0 this step, decided outside (``tentacle_control.coasting``): the cascade's loops
+        hold their state; the fallback PID, if it is the one in use, drops its integral."""
+        if self.feedforward_c is None:
+            self.fallback.reset()
+        self.duty = 0.0
+
     def reset(self) -> None:
         for pid in (self.strain_pid, self.temperature_pi, self.fallback):
             pid.reset()

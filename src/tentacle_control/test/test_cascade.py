@@ -82,6 +82,20 @@ def test_dropping_the_feedforward_falls_back():
     assert c.feedforward_c is None and c.compute(0.1, 0.025) > 0.0 and math.isnan(c.setpoint_c)
 
 
+def test_coasting_holds_the_loops_instead_of_resetting_them():
+    c = cascade(feedback_window_c=5.0)
+    c.set_reference(1.2)
+    c.observe_temperature(41.0)
+    c.offer_feedforward(42.0, 1.2, 1.1)
+    for _ in range(40):
+        before = c.compute(0.05, 0.025)
+    integral = c.temperature_pi.i_term
+    assert c.feedback_active and integral > 0.0
+    c.coast()
+    assert c.duty == 0.0 and c.temperature_pi.i_term == integral and c.feedback_active
+    assert c.compute(0.05, 0.025) == pytest.approx(before, rel=0.05)  # resumes where it was, not from 0
+
+
 @pytest.mark.parametrize("field, value", [("feedback_window_c", 0.0), ("preview_s", -1.0), ("rearm_step", 0.0)])
 def test_bad_configuration_is_refused(field, value):
     with pytest.raises(ValueError, match=field):

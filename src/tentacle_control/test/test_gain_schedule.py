@@ -1,5 +1,7 @@
 """The gain schedule follows the model's dε/dT and scales the PID's error."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -79,3 +81,14 @@ def test_coasting_cuts_the_heat_only_on_a_falling_slope_and_only_above_the_lead(
     assert not FallingReferenceCoast(lead_s=0.0, rate=-0.01).coasting(-0.1)  # off
     with pytest.raises(ValueError, match="falling_lead_s"):
         FallingReferenceCoast(lead_s=-1.0)
+    with pytest.raises(ValueError, match="falling_lead_excess_k"):
+        FallingReferenceCoast(lead_s=1.0, excess_k=-4.0)
+
+
+def test_a_cooling_aware_lead_shrinks_as_the_wire_gets_warmer():
+    from tentacle_control.coasting import FallingReferenceCoast
+    coast = FallingReferenceCoast(lead_s=1.0, excess_k=4.0, rate=-0.01)  # the full lead: 0.01
+    assert coast.lead(3.0) == 1.0 and coast.lead(math.nan) == 1.0  # near ambient, or unknown
+    assert coast.lead(8.0) == pytest.approx(0.5) and coast.lead(20.0) == pytest.approx(0.2)
+    assert coast.coasting(0.008, excess_c=3.0) and not coast.coasting(0.008, excess_c=8.0)
+    assert FallingReferenceCoast(lead_s=1.0, rate=-0.01).coasting(0.008, excess_c=20.0)  # constant lead
