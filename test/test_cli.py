@@ -59,3 +59,15 @@ def test_bench_experiment_bad_input(tmp_path):
     result = run_cli("experiment", "bench", "--reference", "ramp:1:2", "--out", str(tmp_path / "x"))
     assert result.returncode == 2 and "unknown kind 'ramp'" in result.stderr
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("override, message", [
+    ("falling_lead_excess_k:=6", "expecting type 'DOUBLE'"),  # an integer where a float belongs
+    ("falling_lead_excess_k:=600.0", "out of range"),
+    ("temperature_source:=thermistor", "temperature_source 'thermistor'"),  # the node's own check
+])
+def test_a_node_refuses_a_bad_parameter_in_one_line(override, message):
+    node = ROOT / "install" / "tentacle_control" / "lib" / "tentacle_control" / "bench_ffb"
+    result = subprocess.run([str(node), "--ros-args", "-p", override], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and message in result.stderr, result.stderr
+    assert result.stderr.startswith("[bench_ffb] error:") and "Traceback" not in result.stderr

@@ -14,6 +14,7 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
 
@@ -97,7 +98,8 @@ def stamp_ns(stamp: Any) -> int:
 
 def spin_node(node_factory: Callable[[], Node], name: str, args: list[str] | None = None, *,
               events_executor: bool = False) -> int:
-    """main() of every node: init, spin, clean exit on Ctrl-C, SIGTERM or a bad parameter.
+    """main() of every node: init, spin, clean exit on Ctrl-C, SIGTERM or a bad parameter
+    (a node's own check, or rclpy's: wrong type, out of its range), which exits 2 with one line.
 
     ``events_executor``: rclpy's experimental EventsExecutor, about half the CPU per
     message, for a node that takes thousands of messages per second and has no timers
@@ -114,7 +116,7 @@ def spin_node(node_factory: Callable[[], Node], name: str, args: list[str] | Non
         rclpy.spin(node)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
-    except ValueError as error:
+    except (ValueError, ParameterException) as error:
         print(f"[{name}] error: {error}", file=sys.stderr)
         return 2
     finally:
@@ -146,7 +148,7 @@ def _spin_events(node_factory: Callable[[], Node], name: str, args: list[str] | 
         executor.add_node(node)
         while not stop:
             executor.spin_once(timeout_sec=0.1)
-    except ValueError as error:
+    except (ValueError, ParameterException) as error:
         print(f"[{name}] error: {error}", file=sys.stderr)
         return 2
     finally:
