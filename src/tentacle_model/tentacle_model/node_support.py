@@ -51,6 +51,12 @@ def axis_status_topic(axis: str) -> str:
 
 
 SENSOR_QOS = qos_profile_sensor_data
+# Sensor-data QoS for a subscriber whose state depends on every sample (preisach_server's
+# hysteresis state: a dropped sample near a reversal loses an extremum): a queue deep
+# enough to ride out a scheduling hiccup of a faster-than-real-time run.
+EVERY_SAMPLE_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=100,
+                              reliability=QoSReliabilityPolicy.BEST_EFFORT,
+                              durability=QoSDurabilityPolicy.VOLATILE)
 COMMAND_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=1,
                          reliability=QoSReliabilityPolicy.RELIABLE,
                          durability=QoSDurabilityPolicy.VOLATILE)

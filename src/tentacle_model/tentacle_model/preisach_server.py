@@ -51,7 +51,7 @@ class PreisachServer(Node):
         self.queries = 0
         self.pub_strain = self.create_publisher(Strain, STRAIN_MODEL, ns.SENSOR_QOS)
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, ns.DIAGNOSTICS, 10)
-        self.create_subscription(Temperature, ns.BENCH_TEMPERATURE, self.on_temperature, ns.SENSOR_QOS)
+        self.create_subscription(Temperature, ns.BENCH_TEMPERATURE, self.on_temperature, ns.EVERY_SAMPLE_QOS)
         if load_topic:
             self.create_subscription(Float64, load_topic, self.on_load, ns.COMMAND_QOS)
         self.create_service(InverseHysteresis, INVERSE_SERVICE, self.on_inverse)
