@@ -268,13 +268,16 @@ class MockDriver(Node):
         self._overheated = hot
         stamp = self.device_time().to_msg()
         self._publish_clock(stamp)
-        self._sample_wall_ns[ns.stamp_ns(stamp)] = self._steady.now().nanoseconds
-        if len(self._sample_wall_ns) > 64:
-            self._sample_wall_ns.pop(next(iter(self._sample_wall_ns)))
-        self.tentacle_out.publish(stamp, angles, applied, volts)
+        # Everything else first, the joint states last (TentaclePublishers.publish): the loop's
+        # latency runs from their publish to the first command answering them.
         if self.sim_time_s >= self._next_diagnostics_s:
             self._next_diagnostics_s += self.diagnostics_period_s
             self.publish_diagnostics(stamp)
+        self.tentacle_out.publish_aux(stamp, applied, volts)
+        self._sample_wall_ns[ns.stamp_ns(stamp)] = self._steady.now().nanoseconds
+        if len(self._sample_wall_ns) > 64:
+            self._sample_wall_ns.pop(next(iter(self._sample_wall_ns)))
+        self.tentacle_out.publish_joints(stamp, angles)
 
     def _wall_s(self) -> float:
         """Steady wall time since the node started, s."""

@@ -91,9 +91,17 @@ class TentaclePublishers:
 
     def publish(self, stamp: Any, angles_rad: Sequence[float], duties: Sequence[float],
                 hall_volts: Sequence[float]) -> None:
-        self.joint_states.publish(_joints(stamp, "tentacle_base", angles_rad))
+        """The joint states go last: they are what the controllers answer, so the driver is
+        back in its executor, free to take the answers, as soon as they are out."""
+        self.publish_aux(stamp, duties, hall_volts)
+        self.publish_joints(stamp, angles_rad)
+
+    def publish_aux(self, stamp: Any, duties: Sequence[float], hall_volts: Sequence[float]) -> None:
         self.hall.publish(_joints(stamp, "hall_volts", hall_volts))
         self.applied.publish(_applied(stamp, range(len(duties)), duties))
+
+    def publish_joints(self, stamp: Any, angles_rad: Sequence[float]) -> None:
+        self.joint_states.publish(_joints(stamp, "tentacle_base", angles_rad))
 
 
 def diagnostics_publisher(node: Node):
