@@ -10,10 +10,9 @@ arrived). After the trajectory ends the last value is held and ``finished`` is l
 
 The node spins on rclpy's EventsExecutor. In real time it ticks on a steady-clock timer;
 with use_sim_time it ticks on /clock itself (a tick per ``1 / rate_hz`` of sim time), not
-on a sim-time timer: faster than real time the bench loop runs at up to 50x, and the
-default executor's timer and time-source machinery cost this node enough that it fell
-behind by seconds of sim time, which the controllers saw as a stalled, then jumping,
-reference.
+on a sim-time timer: at the demo's 30x the default executor's timer and time-source
+machinery cost this node enough that it fell behind by seconds of sim time, which the
+controllers saw as a stalled, then jumping, reference.
 """
 
 from __future__ import annotations
