@@ -192,7 +192,7 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
         metrics["disturbance"] = disturbance_metrics(series, load_reference)
     (partial / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     plot_bench(series, partial / f"{run.name}.png", f"{run.name}: {run.controller}, {run.reference.spec}, "
-               f"{run.load_n:g} N")
+               f"{run.load_n:g} N", run.reference.duration_s)
     finish_partial(partial, out_dir)
     return metrics
 
@@ -314,8 +314,9 @@ def step_bounds(s: dict[str, np.ndarray], run: BenchRun) -> tuple[list[float | N
     return cooling, heating
 
 
-def plot_bench(s: dict[str, np.ndarray], png: Path, title: str) -> None:
-    """Time–strain (measured vs reference), temperature and duty of ``bench_series``, like fig. 3.10."""
+def plot_bench(s: dict[str, np.ndarray], png: Path, title: str, duration_s: float | None = None) -> None:
+    """Time–strain (measured vs reference), temperature and duty of ``bench_series``, like fig. 3.10;
+    ``duration_s``: the reference's span, the time axis's end (the bag runs on while the graph stops)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -344,7 +345,7 @@ def plot_bench(s: dict[str, np.ndarray], png: Path, title: str) -> None:
     axes[2].set_ylabel("duty (%)")
     axes[2].set_xlabel("time (s)")
     axes[2].grid(alpha=0.3)
-    axes[2].set_xlim(left=0.0)
+    axes[2].set_xlim(0.0, duration_s)
     fig.tight_layout()
     fig.savefig(png, dpi=110)
     plt.close(fig)

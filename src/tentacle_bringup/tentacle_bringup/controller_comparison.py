@@ -179,7 +179,9 @@ def overlay_plot(out: Path, experiment: Experiment, controllers: list[str],
     ax_t.set_ylabel("thermocouple (°C)")
     ax_t.set_xlabel("time (s)")
     ax_t.grid(alpha=0.3)
-    ax_t.set_xlim(left=0.0)
+    # The reference's span: each bag runs on for a moment while its graph stops.
+    ax_t.set_xlim(0.0, parse_reference(experiment.spec, lead_s=experiment.lead_s,
+                                       hold_s=experiment.hold_s).duration_s)
     fig.tight_layout()
     name = f"{experiment.name}.png"
     fig.savefig(out / name, dpi=100)
