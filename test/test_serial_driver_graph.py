@@ -47,8 +47,10 @@ class Subscribed:
         self.applied: list[DutyCycle] = []
         self.diagnostics: list[DiagnosticArray] = []
         node = probe.node
+        # Best effort like the controllers, with a deep queue: the tests count the driver's
+        # samples, and on a busy machine a queue of 5 lost one to the probe itself.
         node.create_subscription(JointState, ns.JOINT_STATES, lambda m: self.joints.append((time.monotonic(), m)),
-                                 ns.SENSOR_QOS)
+                                 ns.EVERY_SAMPLE_QOS)
         node.create_subscription(DutyCycle, ns.DUTY_CYCLE_APPLIED, self.applied.append, ns.SENSOR_QOS)
         node.create_subscription(DiagnosticArray, ns.DIAGNOSTICS, self.diagnostics.append, 10)
         self.duty = node.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.COMMAND_QOS)
@@ -263,7 +265,7 @@ def test_faults_from_a_scripted_peer_drop_exactly_the_bad_frames(tmp_path):
                 peer.seq -= 1
             chunks.append(bytes(stream))
         before = len(sub.joints)
-        for chunk in chunks:  # at the device's 100 Hz, so the probe's sensor-data queue keeps up
+        for chunk in chunks:  # at the device's 100 Hz
             peer.send(chunk)
             sub.probe.spin_for(0.01)
         assert sub.probe.spin_until(lambda: len(sub.joints) - before >= 60, 5.0), len(sub.joints) - before
