@@ -93,7 +93,7 @@ class AxisController(Node):
         # Staleness on the steady clock: a safety check in wall time, which also works on the
         # events executor (that has no sim-time timers).
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(0.1, self.check_stale, clock=self._steady)
+        ns.steady_timer(self, 0.1, self.check_stale)
         self.get_logger().info(f"{self.axis}: {self.controller_kind}, channels A={self.channel_a} "
                                f"B={self.channel_b}, K_ff {k_ff:g}, duty_max {duty_max:g}")
 

@@ -85,7 +85,7 @@ class BenchFfb(BenchPid):
         # strains of one sample however late the server's answer comes.
         self._measured_by_stamp: OrderedDict[int, float] = OrderedDict()
         self.create_subscription(Strain, STRAIN_MODEL, self.on_model_strain, ns.SENSOR_QOS)
-        self.create_timer(0.05, self.check_service, clock=self.steady)
+        ns.steady_timer(self, 0.05, self.check_service)
 
     STATUS_NAME = "ffb"
 

@@ -120,7 +120,7 @@ class BenchPid(Node):
         self.create_subscription(Strain, ns.BENCH_STRAIN, self.on_strain, ns.SENSOR_QOS)
         self.create_subscription(Float64, ns.BENCH_STRAIN_REFERENCE, self.on_reference, ns.REFERENCE_QOS)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(0.1, self.check_stale, clock=self.steady)
+        ns.steady_timer(self, 0.1, self.check_stale)
         self._setup_thermal_protection()
 
     # --- thermal protection -------------------------------------------------------------
@@ -157,7 +157,7 @@ class BenchPid(Node):
         self.create_subscription(BatteryState, ns.BENCH_POWER, self.on_power, ns.SENSOR_QOS)
         self.create_subscription(Temperature, ns.BENCH_TEMPERATURE, self.on_thermocouple, ns.SENSOR_QOS)
         self.create_subscription(DutyCycle, ns.DUTY_CYCLE_APPLIED, self.on_applied, ns.SENSOR_QOS)
-        self.create_timer(1.0, self.publish_diagnostics, clock=self.steady)
+        ns.steady_timer(self, 1.0, self.publish_diagnostics)
         if not self.protect:
             self.get_logger().warning("thermal_protection is off: only the driver's overheat cut is left")
 

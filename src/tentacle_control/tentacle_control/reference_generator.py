@@ -17,7 +17,6 @@ controllers saw as a stalled, then jumping, reference.
 
 from __future__ import annotations
 
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -66,8 +65,7 @@ class ReferenceGenerator(Node):
         if self.get_parameter("use_sim_time").value:
             self.create_subscription(ClockMsg, "/clock", self.on_clock, QoSProfile(depth=10))
         else:
-            self.create_timer(1.0 / rate_hz, lambda: self.tick(self.get_clock().now().nanoseconds),
-                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+            ns.steady_timer(self, 1.0 / rate_hz, lambda: self.tick(self.get_clock().now().nanoseconds))
         self.get_logger().info(f"reference {spec}: {self.reference.duration_s:.1f} s on {topic}")
 
     def on_clock(self, msg: ClockMsg) -> None:

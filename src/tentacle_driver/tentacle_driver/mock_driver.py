@@ -154,7 +154,7 @@ class MockDriver(Node):
         self.create_subscription(DutyCycle, ns.DUTY_CYCLE, self.on_duty, ns.COMMAND_QOS)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._start_wall_ns = self._steady.now().nanoseconds
-        self.timer = self.create_timer(self.sample_period_s / self.rate_factor, self.on_tick, clock=self._steady)
+        self.timer = ns.steady_timer(self, self.sample_period_s / self.rate_factor, self.on_tick)
 
     # --- time -------------------------------------------------------------------------
     def device_time(self) -> Time:

@@ -14,6 +14,7 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
@@ -100,6 +101,12 @@ def stamp_seconds(stamp: Any) -> float:
 def stamp_ns(stamp: Any) -> int:
     """builtin_interfaces/Time -> integer nanoseconds (exact: a key for matching samples)."""
     return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def steady_timer(node: Node, period_s: float, callback: Callable[[], None]):
+    """A timer in wall time on the steady clock: for health and safety checks, and the only
+    kind the EventsExecutor (``spin_node(..., events_executor=True)``) runs."""
+    return node.create_timer(period_s, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
 def spin_node(node_factory: Callable[[], Node], name: str, args: list[str] | None = None, *,

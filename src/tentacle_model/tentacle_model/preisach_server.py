@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import Temperature
 from std_msgs.msg import Float64
@@ -55,7 +54,7 @@ class PreisachServer(Node):
         if load_topic:
             self.create_subscription(Float64, load_topic, self.on_load, ns.COMMAND_QOS)
         self.create_service(InverseHysteresis, INVERSE_SERVICE, self.on_inverse)
-        self.create_timer(1.0, self.publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        ns.steady_timer(self, 1.0, self.publish_diagnostics)
         self.get_logger().info(f"{self.model.kind} model from {model_file} "
                                f"({self.model.provenance.method}, loads {finite_loads or 'none'})")
 
