@@ -129,7 +129,8 @@ def tentacle_series(bag_dir: Path) -> dict:
         s = data[topic]
         out["status"][axis] = {"t": s.time_s, "reference": np.array([m.reference for m in s.messages]),
                                "duty_a": np.array([m.duty_a for m in s.messages]),
-                               "duty_b": np.array([m.duty_b for m in s.messages])}
+                               "duty_b": np.array([m.duty_b for m in s.messages]),
+                               "nodes": sorted({m.header.frame_id for m in s.messages})}
     diagnostics: dict[str, str] = {}
     for message in data[ns.DIAGNOSTICS].messages if ns.DIAGNOSTICS in data else []:
         for status in message.status:
@@ -189,7 +190,9 @@ def tentacle_metrics(series: dict, reference: TentacleReference) -> dict:
             return float(d[key])
         except (KeyError, ValueError):
             return math.nan
-    return {"axes": axes, "controller_nodes": len(AXES),
+    # The nodes that really published a status (each stamps its own name), not the axes asked for.
+    nodes = {name for axis in AXES for name in series["status"][axis].get("nodes", [])}
+    return {"axes": axes, "controller_nodes": len(nodes),
             "latency_ms": {"p50": number("loop_latency_ms_p50"), "p99": number("loop_latency_ms_p99")},
             "overheat_events": int(number("overheat_events")) if d else None,
             "mosfet_limit_events": int(number("mosfet_limit_events")) if d else None,
@@ -258,10 +261,14 @@ def plot_tip(series: dict, section_m: float, lead_s: float, png: Path, title: st
     plt.close(fig)
 
 
-def run_tentacle_demo(out: Path, rate_factor: float = 3.0) -> dict:
+def run_tentacle_demo(out: Path, rate_factor: float = 1.0) -> dict:
     """The demo's chapter-4 part: the cone of the bar (20°, 1/60 Hz, one period after a 30 s
     lead) under pid and recommended; appends its section to ``out/report.md`` and returns
-    the results for summary.json."""
+    the results for summary.json.
+
+    It runs in real time, as on the hardware: the loop latency is wall time, and faster than
+    real time the 2 cores carry that many times the messages (3x: p99 4.3–5.7 ms against
+    2.8–3.1 ms at 1x, benchmarks/loop_latency.py)."""
     from tentacle_control.tentacle_references import parse_tentacle_reference
 
     reference = parse_tentacle_reference("conical:20:60", lead_s=30.0, hold_s=60.0)
@@ -272,10 +279,14 @@ def run_tentacle_demo(out: Path, rate_factor: float = 3.0) -> dict:
                                            out / "tentacle" / name)
     pid, recommended = results["pid"], results["recommended"]
     ratio = recommended["mean_rmse_deg_x1y1x2y2"] / pid["mean_rmse_deg_x1y1x2y2"]
+    worst_p99 = max(m["latency_ms"]["p99"] for m in results.values())
     lines = ["", "## The tentacle (thesis chapter 4)", "",
              f"`conical:20:60` (eq. 4.5, one period after a 30 s lead, scored after the lead) on the virtual "
              f"tentacle: mock_driver, six axis_controller processes, reference generator and recorder over DDS, "
              f"{rate_factor:g}x real time.", "",
+             f"- loop latency p99 (joint_states publish -> the first command answering it, back at the driver): "
+             f"worst {worst_p99:.2f} ms (bar <= 5 ms: {'met' if worst_p99 <= 5.0 else 'missed'}"
+             f"{'' if rate_factor == 1.0 else '; measured faster than real time'})",
              f"- recommended / pid mean RMSE over x1 y1 x2 y2: {recommended['mean_rmse_deg_x1y1x2y2']:.3f}° / "
              f"{pid['mean_rmse_deg_x1y1x2y2']:.3f}° = **{ratio:.2f}x** (bar <= 0.7x: {'met' if ratio <= 0.7 else 'missed'})",
              "", "| controller | " + " | ".join(f"RMSE {a} (°)" for a in AXES) +
@@ -291,4 +302,5 @@ def run_tentacle_demo(out: Path, rate_factor: float = 3.0) -> dict:
         lines += [f"![{name}](tentacle/{name}/{name}.png)", f"![{name} tip](tentacle/{name}/{name}_tip.png)", ""]
     with (out / "report.md").open("a") as report:
         report.write("\n".join(lines) + "\n")
-    return {"reference": reference.spec, "ratio_recommended_to_pid": ratio, "runs": results}
+    return {"reference": reference.spec, "rate_factor": rate_factor, "ratio_recommended_to_pid": ratio,
+            "runs": results}
