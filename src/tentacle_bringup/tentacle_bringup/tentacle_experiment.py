@@ -191,7 +191,7 @@ def tentacle_metrics(series: dict, reference: TentacleReference) -> dict:
         except (KeyError, ValueError):
             return math.nan
     # The nodes that really published a status (each stamps its own name), not the axes asked for.
-    nodes = {name for axis in AXES for name in series["status"][axis].get("nodes", [])}
+    nodes = {name for axis in AXES for name in series["status"][axis]["nodes"]}
     return {"axes": axes, "controller_nodes": len(nodes),
             "latency_ms": {"p50": number("loop_latency_ms_p50"), "p99": number("loop_latency_ms_p99")},
             "overheat_events": int(number("overheat_events")) if d else None,
@@ -268,7 +268,7 @@ def run_tentacle_demo(out: Path, rate_factor: float = 1.0) -> dict:
 
     It runs in real time, as on the hardware: the loop latency is wall time, and faster than
     real time the 2 cores carry that many times the messages (3x: p99 4.3–5.7 ms against
-    2.8–3.1 ms at 1x, benchmarks/loop_latency.py)."""
+    2.7–3.2 ms at 1x, benchmarks/loop_latency.py)."""
     from tentacle_control.tentacle_references import parse_tentacle_reference
 
     reference = parse_tentacle_reference("conical:20:60", lead_s=30.0, hold_s=60.0)
