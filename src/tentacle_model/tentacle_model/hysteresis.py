@@ -408,13 +408,18 @@ class PreisachModel:
     kind = "preisach"
 
     def __init__(self, surfaces: list[ForcSurface], loads_n: list[float] | None, offsets: list[float],
-                 provenance: Provenance | None = None):
+                 provenance: Provenance | None = None, measured_tops: list[float] | None = None):
         self.surfaces = surfaces
         self.loads_n = [float(x) for x in (loads_n if loads_n is not None else [math.nan])]
         self.offsets = [float(o) for o in offsets]
         self.provenance = provenance or Provenance()
-        if len(self.loads_n) != len(surfaces) or len(self.offsets) != len(surfaces):
-            raise ModelError("one surface, load and offset per load level")
+        # Identified models: the saturated-austenite strain the bags measured, per load. The
+        # output never exceeds it (a fitted cooling curve overshoots its flat top; see
+        # identify_forc). None: the pure Preisach sum, as for synthetic models.
+        self.measured_tops = None if measured_tops is None else [float(x) for x in measured_tops]
+        if len(self.loads_n) != len(surfaces) or len(self.offsets) != len(surfaces) or \
+                (self.measured_tops is not None and len(self.measured_tops) != len(surfaces)):
+            raise ModelError("one surface, load and offset (and measured top) per load level")
         if len(surfaces) > 1 and any(b <= a for a, b in zip(self.loads_n, self.loads_n[1:])):
             raise ModelError(f"loads_n must increase, got {self.loads_n}")
         nodes = surfaces[0].nodes
@@ -429,7 +434,8 @@ class PreisachModel:
     @classmethod
     def from_forc(cls, alpha: Sequence[float], beta: Sequence[float], forc, loads_n=None,
                   offset: float | Sequence[float] = 0.0, *, interpolation: str = "bicubic",
-                  provenance: Provenance | None = None) -> "PreisachModel":
+                  provenance: Provenance | None = None,
+                  measured_tops: Sequence[float] | None = None) -> "PreisachModel":
         """Model from FORC increments ``forc[i, j] = F(alpha[i], beta[j])`` (NaN above the diagonal),
         or ``forc[k, i, j]`` at ``loads_n[k]``."""
         alpha = np.asarray(alpha, dtype=float)
@@ -446,7 +452,8 @@ class PreisachModel:
         offsets = [float(offset)] * len(loads) if np.ndim(offset) == 0 else [float(o) for o in offset]
         surfaces = [ForcSurface(alpha, s, interpolation, where=f"surface at {load:g} N" if math.isfinite(load)
                                 else "surface") for s, load in zip(stacks, loads)]
-        return cls(surfaces, loads, offsets, provenance)
+        return cls(surfaces, loads, offsets, provenance,
+                   None if measured_tops is None else [float(x) for x in measured_tops])
 
     def copy(self) -> "PreisachModel":
         new = _copy.copy(self)
@@ -468,16 +475,19 @@ class PreisachModel:
     def _weights(self, load_n: float | None):
         return _load_weights(self.loads_n, self.load_n if load_n is None else load_n)
 
+    def _level_strain(self, k: int) -> float:
+        value = self.offsets[k] + self._state.value(k)
+        return value if self.measured_tops is None else min(value, self.measured_tops[k])
+
     def strain(self, load_n: float | None = None) -> float:
         """Strain of the current state at ``load_n`` (default: the last update's load)."""
         if len(self.surfaces) == 1:
-            return self.offsets[0] + self._state.value(0)
+            return self._level_strain(0)
         k0, k1, w = self._weights(load_n)
-        state = self._state
-        e0 = self.offsets[k0] + state.value(k0)
+        e0 = self._level_strain(k0)
         if w == 0.0:
             return e0
-        return (1.0 - w) * e0 + w * (self.offsets[k1] + state.value(k1))
+        return (1.0 - w) * e0 + w * self._level_strain(k1)
 
     def update(self, temperature_c: float, load_n: float | None = None) -> float:
         """Apply one temperature sample (NaN is ignored) and return the strain."""
@@ -507,6 +517,8 @@ class PreisachModel:
         top, bottom = float(self.nodes[-1]), float(self.nodes[0])
         lo = [self.offsets[k] for k in (k0, k1)]
         hi = [self.offsets[k] + self.surfaces[k](top, bottom) for k in (k0, k1)]
+        if self.measured_tops is not None:
+            hi = [min(h, self.measured_tops[k]) for h, k in zip(hi, (k0, k1))]
         return (1 - w) * lo[0] + w * lo[1], (1 - w) * hi[0] + w * hi[1]
 
     def inverse_detail(self, strain_ref: float, load_n: float | None = None, *,
@@ -560,6 +572,7 @@ class PreisachModel:
             "loads_n": [None if not math.isfinite(x) else x for x in self.loads_n],
             "surfaces": [_surface_json(s) for s in self.surfaces],
             "offsets": self.offsets,
+            **({} if self.measured_tops is None else {"measured_tops": self.measured_tops}),
             "provenance": {"method": self.provenance.method, "bags": self.provenance.bags,
                            "notes": self.provenance.notes},
         }
@@ -590,7 +603,8 @@ class DualPreisachModel(PreisachModel):
 
     def __init__(self, cooling: PreisachModel, heating_forc: list[np.ndarray], heating_top: list[float],
                  provenance: Provenance | None = None, direction_threshold_c: float = 0.5):
-        super().__init__(cooling.surfaces, cooling.loads_n, cooling.offsets, provenance or cooling.provenance)
+        super().__init__(cooling.surfaces, cooling.loads_n, cooling.offsets, provenance or cooling.provenance,
+                         cooling.measured_tops)
         # The surface in use changes only after the input has retreated this far from its
         # last extreme: a 0.25 degC thermocouple step must not flip heating/cooling.
         self.direction_threshold_c = float(direction_threshold_c)
@@ -711,7 +725,7 @@ def load_model(path: str | Path) -> PreisachModel:
         provenance = Provenance(prov.get("method", "?"), list(prov.get("bags", [])), dict(prov.get("notes", {})))
         model = PreisachModel.from_forc(nodes, nodes, forc, None if len(loads) == 1 and math.isnan(loads[0])
                                         else loads, data["offsets"], interpolation=data["interpolation"],
-                                        provenance=provenance)
+                                        provenance=provenance, measured_tops=data.get("measured_tops"))
         if data.get("kind") == "dual":
             heating = [np.array([[np.nan if v is None else v for v in row] for row in h])
                        for h in data["heating_surfaces"]]

@@ -238,7 +238,7 @@ def identify_forc(data: list[LoadData], nodes: np.ndarray, *, dual: bool, interp
                   degree: int = 5, bags: list[str] | None = None) -> PreisachModel:
     """Classical (cooling FORCs) or dual (cooling + heating FORCs) model, one surface per load."""
     data = sorted(data, key=lambda d: d.load_n)
-    cooling_surfaces, heating_surfaces, offsets, tops = [], [], [], []
+    cooling_surfaces, heating_surfaces, offsets, tops, measured_tops = [], [], [], [], []
     for d in data:
         cool = [fit_curve(c, degree) for c in reversal_curves(d.t, d.temperature_c, d.strain, d.duty,
                                                                cooling=True, where=d.where)]
@@ -246,6 +246,10 @@ def identify_forc(data: list[LoadData], nodes: np.ndarray, *, dual: bool, interp
         # Saturated martensite: the strain where the hottest curves end, cold.
         hottest = sorted(cool, key=lambda c: c.reversal_c)[-3:]
         offsets.append(float(np.median([c.reversal_strain - c.increment[-1] for c in hottest])))
+        # Saturated austenite as measured: where the hottest curves start. The fitted surface's
+        # own top (offset + F(alpha0, beta0)) lies above it when the polynomial overshoots the
+        # curve's cold end, and a cooling wire would then read above full austenite.
+        measured_tops.append(float(np.median([c.reversal_strain for c in hottest])))
         if dual:
             heat = [fit_curve(c, degree) for c in reversal_curves(d.t, d.temperature_c, d.strain, d.duty,
                                                                    cooling=False, where=d.where)]
@@ -257,7 +261,8 @@ def identify_forc(data: list[LoadData], nodes: np.ndarray, *, dual: bool, interp
                             {"degree": degree, "grid_step_c": float(nodes[1] - nodes[0]),
                              "loads_n": [d.load_n for d in data]})
     cooling = PreisachModel.from_forc(nodes, nodes, np.stack(cooling_surfaces), loads, offsets,
-                                      interpolation=interpolation, provenance=provenance)
+                                      interpolation=interpolation, provenance=provenance,
+                                      measured_tops=measured_tops)
     if not dual:
         return cooling
     return DualPreisachModel(cooling, heating_surfaces, tops, provenance)

@@ -52,6 +52,30 @@ def test_forc_identification_recovers_a_classical_model():
     assert model.offsets[0] == pytest.approx(0.9, abs=0.01 * STROKE)
 
 
+def test_an_identified_model_never_predicts_above_the_saturated_strain_it_measured(tmp_path):
+    temps, duty = forc_history(np.linspace(27.0, 66.0, 14))
+    t = np.arange(temps.size) * 0.5
+    model = identify_forc([LoadData(2.5, t, temps, strain_of(temps), duty, "synthetic")], NODES, dual=False)
+    top = 0.9 + STROKE
+    assert model.measured_tops[0] == pytest.approx(top, abs=1e-3 * STROKE)
+    # A surface whose own top lies above the measurement, as an overshooting fit's does.
+    lifted = TRUE.copy()
+    lifted[-1, :] += 0.05 * STROKE * np.linspace(1.0, 0.0, len(NODES))
+    history = np.concatenate([ramp(22.0, 70.0), ramp(70.0, 50.0), ramp(50.0, 22.0)])
+    raw = PreisachModel.from_forc(NODES, NODES, lifted, offset=0.9)
+    clamped = PreisachModel.from_forc(NODES, NODES, lifted, offset=0.9, measured_tops=[top])
+    for m in (raw, clamped):
+        m.reset(22.0)
+    raw_strain = np.array([raw.update(x) for x in history])
+    clamped_strain = np.array([clamped.update(x) for x in history])
+    assert raw_strain.max() > top + 0.01 * STROKE  # the failure the clamp is for
+    assert clamped_strain.max() <= top + 1e-12
+    np.testing.assert_allclose(clamped_strain, np.minimum(raw_strain, top))
+    clamped.save(tmp_path / "m.json")
+    assert PreisachModel.load(tmp_path / "m.json").measured_tops == [top]
+    assert truth().measured_tops is None  # synthetic: the pure Preisach sum
+
+
 def test_holes_and_non_monotone_curves_are_refused():
     temps, duty = forc_history([30.0, 33.0, 36.0])  # nothing above 36 degC
     t = np.arange(temps.size) * 0.5
