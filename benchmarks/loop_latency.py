@@ -20,11 +20,9 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from tentacle_bringup.tentacle_experiment import CONTROLLERS, TentacleRun, run_tentacle
+from tentacle_bringup.tentacle_experiment import (CONTROLLERS, LATENCY_BAR_P99_MS, LEAD_S, TentacleRun,
+                                                  run_tentacle)
 from tentacle_control.tentacle_references import parse_tentacle_reference
-
-BAR_P99_MS = 5.0
-LEAD_S = 30.0
 
 
 def main() -> int:
@@ -37,7 +35,7 @@ def main() -> int:
         parser.error(f"--seconds must exceed the {LEAD_S:g} s lead")
     reference = parse_tentacle_reference("conical:20:60", lead_s=LEAD_S, hold_s=args.seconds - LEAD_S)
     print(f"loop latency, conical:20:60 for {args.seconds:g} s at {args.rate_factor:g}x real time "
-          f"(bar: p99 <= {BAR_P99_MS:g} ms)")
+          f"(bar: p99 <= {LATENCY_BAR_P99_MS:g} ms)")
     worst = 0.0
     with tempfile.TemporaryDirectory() as scratch:
         for controller in CONTROLLERS:
@@ -49,7 +47,7 @@ def main() -> int:
                 worst = max(worst, latency["p99"])
                 print(f"  {controller:<11} run {run_index + 1}: p50 {latency['p50']:.2f} ms  p99 {latency['p99']:.2f} ms"
                       f"  ({metrics['controller_nodes']} controller processes)")
-    print(f"worst p99 {worst:.2f} ms: bar {'met' if worst <= BAR_P99_MS else 'missed'}")
+    print(f"worst p99 {worst:.2f} ms: bar {'met' if worst <= LATENCY_BAR_P99_MS else 'missed'}")
     return 0
 
 

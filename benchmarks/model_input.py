@@ -68,8 +68,7 @@ def compensated_reading(stage: InputStage, params: BenchParams) -> Reading:
             slope, level = np.polyfit(t, y, 1)  # level: the fitted line at this sample
         else:
             slope, level = 0.0, s.thermocouple_c
-        on_current = s.current_a / s.duty if s.duty > 0.0 else 0.0
-        target = stage.emi_c_per_a * on_current if s.duty > 0.0 else 0.0
+        target = stage.emi_c_per_a * s.current_a / s.duty if s.duty > 0.0 else 0.0  # per A of on-current
         interference[0] += (target - interference[0]) * relax
         return float(level + stage.lag_s * slope - interference[0])
     return read

@@ -121,13 +121,13 @@ def command_tentacle_experiment(args: argparse.Namespace) -> int:
     from tentacle_control.references import ReferenceError
     from tentacle_control.tentacle_references import parse_tentacle_reference
 
-    from .tentacle_experiment import CONTROLLERS, TentacleRun, run_tentacle
+    from .tentacle_experiment import CONTROLLERS, LEAD_S, TentacleRun, run_tentacle
 
     if args.controller not in CONTROLLERS:
         raise UsageError(f"unknown tentacle controller '{args.controller}' (known: {', '.join(CONTROLLERS)})")
     if not (math.isfinite(args.rate_factor) and 0.5 <= args.rate_factor <= 20.0):
         raise UsageError("--rate-factor: the tentacle runs at 0.5 .. 20x real time")
-    lead = 30.0
+    lead = LEAD_S
     if not args.duration > lead + 1.0:
         raise UsageError(f"--duration must exceed the {lead:g} s lead")
     try:

@@ -29,6 +29,8 @@ from .sim_clock import SimClock
 
 CONTROLLERS = ("pid", "recommended")
 SETTLING_BAND_DEG = 2.0
+LEAD_S = 30.0                # every tentacle run: from cold to the first reference, not scored
+LATENCY_BAR_P99_MS = 5.0
 CONFIG = "tentacle.yaml"
 
 
@@ -271,7 +273,7 @@ def run_tentacle_demo(out: Path, rate_factor: float = 1.0) -> dict:
     2.7–3.2 ms at 1x, benchmarks/loop_latency.py)."""
     from tentacle_control.tentacle_references import parse_tentacle_reference
 
-    reference = parse_tentacle_reference("conical:20:60", lead_s=30.0, hold_s=60.0)
+    reference = parse_tentacle_reference("conical:20:60", lead_s=LEAD_S, hold_s=60.0)
     results = {}
     for controller in CONTROLLERS:
         name = f"tentacle-cone-{controller}"
@@ -285,7 +287,7 @@ def run_tentacle_demo(out: Path, rate_factor: float = 1.0) -> dict:
              f"tentacle: mock_driver, six axis_controller processes, reference generator and recorder over DDS, "
              f"{rate_factor:g}x real time.", "",
              f"- loop latency p99 (joint_states publish -> the first command answering it, back at the driver): "
-             f"worst {worst_p99:.2f} ms (bar <= 5 ms: {'met' if worst_p99 <= 5.0 else 'missed'}"
+             f"worst {worst_p99:.2f} ms (bar <= {LATENCY_BAR_P99_MS:g} ms: {'met' if worst_p99 <= LATENCY_BAR_P99_MS else 'missed'}"
              f"{'' if rate_factor == 1.0 else '; measured faster than real time'})",
              f"- recommended / pid mean RMSE over x1 y1 x2 y2: {recommended['mean_rmse_deg_x1y1x2y2']:.3f}° / "
              f"{pid['mean_rmse_deg_x1y1x2y2']:.3f}° = **{ratio:.2f}x** (bar <= 0.7x: {'met' if ratio <= 0.7 else 'missed'})",

@@ -429,6 +429,11 @@ class PreisachModel:
         self.load_n: float | None = None if len(surfaces) == 1 else self.loads_n[0]
         self._state = _Staircase(surfaces, float(nodes[0]), float(nodes[-1]))
         self.last_temperature_c = float(nodes[0])
+        # Strain at saturated martensite and austenite per load (the latter at most the measured top).
+        top, bottom = float(nodes[-1]), float(nodes[0])
+        self._saturated = [(o, o + float(s(top, bottom))) for o, s in zip(self.offsets, surfaces)]
+        if self.measured_tops is not None:
+            self._saturated = [(lo, min(hi, m)) for (lo, hi), m in zip(self._saturated, self.measured_tops)]
 
     # --- construction -------------------------------------------------------------------
     @classmethod
@@ -452,8 +457,7 @@ class PreisachModel:
         offsets = [float(offset)] * len(loads) if np.ndim(offset) == 0 else [float(o) for o in offset]
         surfaces = [ForcSurface(alpha, s, interpolation, where=f"surface at {load:g} N" if math.isfinite(load)
                                 else "surface") for s, load in zip(stacks, loads)]
-        return cls(surfaces, loads, offsets, provenance,
-                   None if measured_tops is None else [float(x) for x in measured_tops])
+        return cls(surfaces, loads, offsets, provenance, None if measured_tops is None else list(measured_tops))
 
     def copy(self) -> "PreisachModel":
         new = _copy.copy(self)
@@ -514,12 +518,8 @@ class PreisachModel:
     def saturation_strains(self, load_n: float | None = None) -> tuple[float, float]:
         """Strain at saturated martensite and austenite: the ends of any monotone path."""
         k0, k1, w = self._weights(load_n)
-        top, bottom = float(self.nodes[-1]), float(self.nodes[0])
-        lo = [self.offsets[k] for k in (k0, k1)]
-        hi = [self.offsets[k] + self.surfaces[k](top, bottom) for k in (k0, k1)]
-        if self.measured_tops is not None:
-            hi = [min(h, self.measured_tops[k]) for h, k in zip(hi, (k0, k1))]
-        return (1 - w) * lo[0] + w * lo[1], (1 - w) * hi[0] + w * hi[1]
+        (lo0, hi0), (lo1, hi1) = self._saturated[k0], self._saturated[k1]
+        return (1 - w) * lo0 + w * lo1, (1 - w) * hi0 + w * hi1
 
     def inverse_detail(self, strain_ref: float, load_n: float | None = None, *,
                        tolerance: float = 1e-7) -> InverseResult:
