@@ -28,17 +28,22 @@ def forc_bag(tmp_path_factory):
 
 
 def test_experiment_identify_evaluate(forc_bag, tmp_path):
-    model_path = tmp_path / "dual.json"
+    model_path = tmp_path / "model.json"
     result = cli("identify", str(forc_bag), "--out", str(model_path))
     assert result.returncode == 0, result.stderr
     model = load_model(model_path)
-    assert model.kind == "dual" and model.provenance.bags == [str(forc_bag)] and model.loads_n == [2.5]
+    assert model.provenance.method == "least-squares"  # the default
+    assert model.provenance.bags == [str(forc_bag)] and model.loads_n == [2.5]
     result = cli("evaluate-model", str(model_path), "--json", "--plots", str(tmp_path / "plots"))
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout)
     assert set(report["trajectories"]) >= {"major", "minor", "random", "fast_heating"}
     assert report["trajectories"]["major"]["rmse_pct"] < 5.0  # sanity bound; the note has the figures
     assert (tmp_path / "plots" / "major.png").is_file() and (tmp_path / "plots" / "forc_surface.png").is_file()
+    dual_path = tmp_path / "dual.json"
+    result = cli("identify", str(forc_bag), "--method", "dual", "--out", str(dual_path))
+    assert result.returncode == 0, result.stderr
+    assert load_model(dual_path).kind == "dual"
 
 
 def test_bag_missing_a_topic_is_refused(tmp_path):

@@ -19,6 +19,8 @@ from tentacle_model.identification import IdentificationError
 from .bags import BagError
 from .bench_experiment import BenchRun, run_bench
 from .graph import GraphError
+from .identification import DEFAULT_METHOD
+
 
 class UsageError(Exception):
     pass
@@ -307,7 +309,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     ident = sub.add_parser("identify", help="a hysteresis model from bags")
     ident.add_argument("bags", nargs="+", help="bag directories, .mcap files or folders of them")
-    ident.add_argument("--method", default="dual", help="dual (default, measured best) | forc | least-squares")
+    ident.add_argument("--method", default=DEFAULT_METHOD,
+                       help="least-squares (default, measured best) | dual (the thesis's, eq. 3.4) | forc")
     ident.add_argument("--load", type=float, default=None, help="load of bags without /experiment/info, N")
     ident.add_argument("--grid-step", type=float, default=3.0, help="grid step, K (default 3)")
     ident.add_argument("--beta0", type=float, default=25.0, help="martensite saturation, degC (default 25)")

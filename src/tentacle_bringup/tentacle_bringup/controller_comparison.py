@@ -30,6 +30,7 @@ from .bench_experiment import BenchRun, bench_series, run_bench
 from .graph import progress
 
 IDENTIFICATION_LOADS = (2.0, 2.5, 3.0)
+BENCH_LOAD_N = 2.5   # the experiments' load unless one says otherwise
 CONTROLLERS = ("pid", "gs", "ffb")
 SCORE = "rmse_after_lead"  # the comparison's RMSE: tracking, not the warm-up from cold (see metrics)
 # Every parameter a user tunes (the thesis's Table 3.1 counts them as effort).
@@ -48,7 +49,7 @@ class Experiment:
     spec: str
     lead_s: float
     hold_s: float
-    load_n: float = 2.5
+    load_n: float = BENCH_LOAD_N
     load_profile: str | None = None
     title: str = ""
 
@@ -76,21 +77,25 @@ def _forc_bag(bag: Path, params_file: Path | None, load: float, ambient_c: float
 
 
 def identify_model(out: Path, params_file: Path | None, ambient_c: float | None) -> tuple[Path, dict]:
-    """FORC bags at every identification load (two at a time), then the dual model -> out/model.json."""
+    """FORC bags at every identification load (two at a time), then the default method's model
+    -> out/model.json, scored on evaluate-model's held-out loops at the experiments' load."""
     from concurrent.futures import ProcessPoolExecutor
 
-    from .identification import identify
+    from .identification import DEFAULT_METHOD, identify
+    from .model_evaluation import evaluate
 
     started = time.monotonic()
     with ProcessPoolExecutor(max_workers=max(1, min(2, os.cpu_count() or 1))) as pool:
         jobs = [pool.submit(_forc_bag, out / f"forc_{load:g}N", params_file, load, ambient_c)
                 for load in IDENTIFICATION_LOADS]
         bags = [job.result() for job in jobs]
-    model = identify(bags, "dual")
+    model = identify(bags, DEFAULT_METHOD)
     path = out / "model.json"
     model.save(path)
-    return path, {"bags": bags, "loads_n": list(IDENTIFICATION_LOADS), "seconds": round(time.monotonic() - started, 1),
-                  "method": "dual"}
+    seconds = round(time.monotonic() - started, 1)
+    held_out, _ = evaluate(model, load_bench_params(params_file, load_n=BENCH_LOAD_N, ambient_c=ambient_c))
+    return path, {"bags": bags, "loads_n": list(IDENTIFICATION_LOADS), "seconds": seconds,
+                  "method": DEFAULT_METHOD, "held_out": held_out}
 
 
 def run_all(out: Path, *, controllers: list[str], experiments: list[Experiment], model_file: Path,
@@ -248,8 +253,15 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
              "generator; preisach_server for ffb); every number below is recomputed from that run's bag.", ""]
     if identification is not None:
         loads = ", ".join(f"{x:g}" for x in identification["loads_n"])
-        lines += [f"Model: dual Preisach from FORC experiments at {loads}"
-                  f" N ({identification['seconds']:.0f} s of experiments and identification) -> `model.json`.", ""]
+        lines += [f"Model: {identification['method']} Preisach model from FORC experiments at {loads}"
+                  f" N ({identification['seconds']:.0f} s of experiments and identification) -> `model.json`."]
+        held_out = identification.get("held_out")
+        if held_out is not None:
+            cells = ", ".join(f"{name.replace('_', ' ')} {row['rmse_pct']:.2f} %"
+                              for name, row in held_out["trajectories"].items())
+            lines += [f"On `evaluate-model`'s held-out loops at {held_out['load_n']:g} N (RMSE in % of the stroke; "
+                      f"issue 3's bars: major <= 2, minor <= 5): {cells}."]
+        lines += [""]
     lines += ["RMSE and max |e| are scored after each run's lead (the lead brings the plant from cold to the "
               "first level; metrics.json has the whole-run `rmse` too); settling is the time to stay within 2 % "
               "of the new level; steady-state error is the mean |e| over the last 20 % of each hold; the cooling "

@@ -26,7 +26,10 @@ from .bags import BagError, read_bag
 from .graph import progress
 
 METHODS = ("forc", "dual", "least-squares")
-DEFAULT_METHOD = "dual"  # measured best on the virtual bench (see the issue 3 note)
+# Measured best on evaluate-model's held-out loops from the same FORC bags (issue 3 note):
+# NNLS fits the recorded trajectories themselves, where the dual model carries the error of
+# every reversal curve's polynomial and of the interpolation between curves.
+DEFAULT_METHOD = "least-squares"
 INFO_TOPIC = "/experiment/info"
 NEEDED = ["/bench/strain", "/bench/temperature", "/duty_cycle/applied"]
 
