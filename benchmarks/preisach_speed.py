@@ -95,17 +95,25 @@ def per_call(fn, calls):
     return (time.perf_counter() - start) / len(calls) * 1e6
 
 
-def main() -> None:
-    temps = history()
-    model = PreisachModel.from_forc(NODES, NODES, FORC)
+def timed(model: PreisachModel, temps: list[float], targets: list[float]) -> tuple[float, float, list[int]]:
+    """(update us, inverse us, stored extrema along the history) for one model."""
     model.reset(25.0)
     update_us = per_call(model.update, temps)
     stored = []
     for t in temps[:400]:
         model.update(t)
         stored.append(len(model.extrema))
+    return update_us, per_call(model.inverse, targets), stored
+
+
+def main() -> None:
+    temps = history()
     targets = np.linspace(0.05, 0.55, 400).tolist()
-    inverse_us = per_call(model.inverse, targets)
+    # The hand-identified surface's default (bicubic) and a least-squares model's (density, the
+    # interpolation identify's default method writes).
+    density_update_us, density_inverse_us, _ = timed(
+        PreisachModel.from_forc(NODES, NODES, FORC, interpolation="density"), temps, targets)
+    update_us, inverse_us, stored = timed(PreisachModel.from_forc(NODES, NODES, FORC), temps, targets)
 
     state = {"T": 25.0, "alphas": [], "betas": []}
 
@@ -119,6 +127,9 @@ def main() -> None:
           f"-> {thesis_update_us / update_us:5.1f}x")
     print(f"inverse: {inverse_us:6.2f} us/call (bar <= 100)  thesis App. B: {thesis_inverse_us:7.2f} us "
           f"-> {thesis_inverse_us / inverse_us:5.1f}x")
+    print(f"density interpolation (least-squares models): update {density_update_us:6.2f} us "
+          f"({thesis_update_us / density_update_us:5.1f}x), inverse {density_inverse_us:6.2f} us "
+          f"({thesis_inverse_us / density_inverse_us:5.1f}x)")
 
 
 if __name__ == "__main__":

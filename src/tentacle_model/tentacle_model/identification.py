@@ -330,6 +330,15 @@ def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *, regulariz
             raise IdentificationError(f"{d.where}: the history must start near martensite saturation "
                                       f"(first temperature {temp[0]:.1f} degC > beta0 + 3 K)")
         fractions, cells = cell_fractions(temp, nodes)
+        unswitched = [cells[k] for k in np.flatnonzero(np.ptp(fractions, axis=0) == 0.0)]
+        if unswitched:
+            alphas = sorted({nodes[p] for p, _ in unswitched})
+            betas = sorted({nodes[q] for _, q in unswitched})
+            raise IdentificationError(
+                f"{d.where}: hole in the grid: {len(unswitched)} of {len(cells)} cells (alpha "
+                f"{alphas[0]:g}..{alphas[-1] + nodes[1] - nodes[0]:g}, beta {betas[0]:g}..{betas[-1] + nodes[1] - nodes[0]:g} "
+                f"degC) never switched along the history ({temp.min():.1f}..{temp.max():.1f} degC); "
+                f"record a wider range or narrow the grid (--beta0, --alpha0)")
         index = {cell: k for k, cell in enumerate(cells)}
         pairs = [(index[(p, q)], index[(p + 1, q)]) for p, q in cells if (p + 1, q) in index]
         pairs += [(index[(p, q)], index[(p, q + 1)]) for p, q in cells if (p, q + 1) in index]

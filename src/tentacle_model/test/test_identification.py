@@ -81,6 +81,8 @@ def test_holes_and_non_monotone_curves_are_refused():
     t = np.arange(temps.size) * 0.5
     with pytest.raises(IdentificationError, match=r"hole in the grid at alpha=4\d"):
         identify_forc([LoadData(2.5, t, temps, strain_of(temps), duty, "bag A")], NODES, dual=False)
+    with pytest.raises(IdentificationError, match=r"bag A: hole in the grid: \d+ of 91 cells \(alpha 37\.\.64"):
+        identify_least_squares([LoadData(2.5, t, temps, strain_of(temps), duty, "bag A")], NODES)
     temps, duty = forc_history(np.linspace(27.0, 66.0, 14))
     strain = strain_of(temps)
     cooling = np.flatnonzero(duty == 0)
