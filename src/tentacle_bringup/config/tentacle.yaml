@@ -17,11 +17,12 @@ serial_driver:
     duty_max: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
 
 # The thesis's PID (§4.2): gains tuned like the thesis's (P and I fairly high for the
-# sines, D and K_ff low because higher values overheated the MOSFETs).
+# sines, D and K_ff low because higher values overheated the MOSFETs). At P 2.5 the first
+# incremental step swung 18° past -20° once it left the -30° stop; at 5 it stays within 1.5°.
 pid:
   ros__parameters:
     controller: pid
-    p: 2.5                     # duty per rad
+    p: 5.0                     # duty per rad
     i: 1.0                     # duty per rad s
     d: 0.05                    # duty per rad/s
     k_ff: 0.2
@@ -34,13 +35,14 @@ pid:
     rate_hz: 40.0
 
 # Beyond the thesis: the same law with a thermal guard on every wire and MOSFET, which
-# lets P, I and D be ~3x and the duty reach 100 % without a MOSFET-limit event.
+# lets P, I and D be higher (D 30x: the damping the thesis could not afford, §4.3.2) and
+# the duty reach 100 % without a MOSFET-limit event.
 recommended:
   ros__parameters:
     controller: recommended
     p: 8.0
     i: 4.0
-    d: 0.5
+    d: 1.5
     k_ff: 0.2
     duty_max: 1.0
     u_clamp_max: 1.0
@@ -63,7 +65,7 @@ reference_generator:
   ros__parameters:
     target: tentacle
     reference: "conical:20:60"
-    lead_s: 30.0
+    lead_s: 120.0              # the springs reach K_ff's steady temperature first
     hold_s: 120.0
     rate_hz: 40.0
 

@@ -29,7 +29,10 @@ from .sim_clock import SimClock
 
 CONTROLLERS = ("pid", "recommended")
 SETTLING_BAND_DEG = 2.0
-LEAD_S = 30.0                # every tentacle run: from cold to the first reference, not scored
+# Every tentacle run holds its first reference this long, not scored: the springs heat from
+# ambient to K_ff's steady temperature (a few of the wires' ~20 s time constants). Shorter,
+# the first step starts from springs still warming, its integrators wound against the stop.
+LEAD_S = 120.0
 LATENCY_BAR_P99_MS = 5.0
 CONFIG = "tentacle.yaml"
 
@@ -283,7 +286,7 @@ def run_tentacle_demo(out: Path, rate_factor: float = 1.0) -> dict:
     ratio = recommended["mean_rmse_deg_x1y1x2y2"] / pid["mean_rmse_deg_x1y1x2y2"]
     worst_p99 = max(m["latency_ms"]["p99"] for m in results.values())
     lines = ["", "## The tentacle (thesis chapter 4)", "",
-             f"`conical:20:60` (eq. 4.5, one period after a 30 s lead, scored after the lead) on the virtual "
+             f"`conical:20:60` (eq. 4.5, one period after a {LEAD_S:g} s lead, scored after the lead) on the virtual "
              f"tentacle: mock_driver, six axis_controller processes, reference generator and recorder over DDS, "
              f"{rate_factor:g}x real time.", "",
              f"- loop latency p99 (joint_states publish -> the first command answering it, back at the driver): "

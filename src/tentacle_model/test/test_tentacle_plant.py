@@ -18,16 +18,32 @@ def run(plant: TentaclePlant, duties, seconds: float) -> TentaclePlant:
     return plant
 
 
-def test_zero_is_unstable_with_cold_springs_and_held_with_the_kff_offset():
+def warmed_at(duty: float, seconds: float = 60.0) -> TentaclePlant:
+    """Every spring heated at ``duty`` with the joints held straight, as K_ff does under control."""
+    plant = TentaclePlant()
+    plant.set_duties(np.full(12, duty))
+    for _ in range(int(seconds / 0.1)):
+        plant.advance(0.1)
+        plant.theta[:] = 0.0
+        plant.omega[:] = 0.0
+    return plant
+
+
+def test_zero_is_unstable_and_warmer_springs_resist_the_fall():
     cold = TentaclePlant()
     cold.theta[0] = 0.01
     run(cold, np.zeros(12), 3.0)
     assert cold.angles_rad()[0] == pytest.approx(math.radians(30.0))  # falls onto its stop
-    warm = TentaclePlant()
-    warm.theta[0] = 0.01
-    run(warm, np.full(12, 0.25), 60.0)
-    assert abs(math.degrees(warm.angles_rad()[0])) < 3.0
-    assert 1.3 < 0.25 * warm.currents_on_a()[0] < 2.5  # ≈ 2 A steady (§4.1)
+    # Released 0.6° off straight, a K_ff-warm pair still lets gravity win (the controller
+    # closes the loop, §4.2), and a warmer, stiffer pair lets the axis fall less far.
+    falls = []
+    for duty in (0.2, 0.3):
+        warm = warmed_at(duty)
+        warm.theta[0] = 0.01
+        run(warm, np.full(12, duty), 30.0)
+        falls.append(abs(math.degrees(warm.angles_rad()[0])))
+    assert falls[0] > 2.0 * falls[1] and falls[1] > 1.0
+    assert 1.3 < 0.25 * warm.currents_on_a()[0] < 2.5  # ≈ 2 A at a quarter duty (§4.1)
 
 
 def test_differential_heating_bends_toward_the_heated_spring_and_stops_at_30_degrees():

@@ -54,8 +54,10 @@ mosfet:                               # logic-level MOSFET driven at 3.3 V: R_ds
 
 sections:
   length_m: 0.06
-  mass_kg: 0.020                      # 3D-printed section with its magnet and crimps
-  spring_arm_m: 0.015
+  mass_kg: 0.030                      # 3D-printed section with its magnet, crimps and spring ends
+  spring_arm_m: 0.008                 # small enough that the cold pair's stiffness stays below
+                                      # gravity's near 0° (0° unstable, §4.3.1), and that at K_ff
+                                      # the side holding the weight runs hotter (§4.3.2, fig. 4.6)
   preload_extension_m: 0.023          # cold springs sit on their detwinning plateau (≈ 5 N)
   joint_damping_nms: 0.004
   joint_limit_deg: 30.0
