@@ -14,7 +14,7 @@ from tentacle_msgs.msg import AxisStatus, DutyCycle
 
 from graph_helpers import Probe, start_graph
 from tentacle_bringup.graph import NodeSpec
-from tentacle_bringup.tentacle_experiment import TentacleRun, run_tentacle
+from tentacle_bringup.tentacle_experiment import LEAD_S, TentacleRun, run_tentacle
 from tentacle_control.tentacle_references import AXES, parse_tentacle_reference
 from tentacle_model import node_support as ns
 
@@ -22,8 +22,9 @@ pytestmark = pytest.mark.graph
 
 
 def test_six_controllers_track_a_short_cone_and_the_run_reports_every_axis(tmp_path):
-    reference = parse_tentacle_reference("conical:15:60", lead_s=30.0, hold_s=30.0)
-    metrics = run_tentacle(TentacleRun("cone", reference, "recommended", rate_factor=2.0), tmp_path / "cone")
+    # The experiments' own lead: from ambient to K_ff's steady temperature before the cone starts.
+    reference = parse_tentacle_reference("conical:15:60", lead_s=LEAD_S, hold_s=30.0)
+    metrics = run_tentacle(TentacleRun("cone", reference, "recommended", rate_factor=4.0), tmp_path / "cone")
     assert set(metrics["axes"]) == set(AXES)
     assert metrics["controller_nodes"] == 6
     for axis in ("x1", "y1", "x2", "y2"):

@@ -18,14 +18,15 @@ serial_driver:
 
 # The thesis's PID (§4.2): gains tuned like the thesis's (P and I fairly high for the
 # sines, D and K_ff low because higher values overheated the MOSFETs). At P 2.5 the first
-# incremental step swung 18° past -20° once it left the -30° stop; at 5 it stays within 1.5°.
+# incremental step overshot 7° and x2, x3 had not settled by the end of its 30 s hold.
 pid:
   ros__parameters:
     controller: pid
     p: 5.0                     # duty per rad
     i: 1.0                     # duty per rad s
     d: 0.05                    # duty per rad/s
-    k_ff: 0.2
+    k_ff: 0.15                 # low (§4.3.2): the pair sits low in its transformation range
+    error_deadband: 0.0087     # rad (0.5°): no integration inside the Hall calibration's residual
     duty_max: 0.8
     u_clamp_max: 0.8
     u_clamp_min: -0.8
@@ -44,6 +45,7 @@ recommended:
     i: 4.0
     d: 1.5
     k_ff: 0.2
+    error_deadband: 0.0087
     duty_max: 1.0
     u_clamp_max: 1.0
     u_clamp_min: -1.0

@@ -9,8 +9,9 @@ x_A = x0 − r sin θ, x_B = x0 + r sin θ. The axis obeys
 
     I θ'' = r cos θ (F_A − F_B) + τ_gravity − c θ' + τ_coupling,
 
-with the sections' weight on an upright chain (0° is an unstable equilibrium once the
-cold springs sit on their detwinning plateau), the orthogonal pair's springs lengthened
+with the sections' weight on an upright chain (0° is an unstable equilibrium: near it
+gravity outweighs the pair's stiffness, cold on the detwinning plateau or warm at K_ff, so
+the side that carries the weight runs hotter, §4.3.2), the orthogonal pair's springs lengthened
 by r (1 − cos θ) and pulling the axis back (a cold pair loads it less than a hot one,
 §4.3.1), stops at ±joint_limit, and planar kinematics per bending plane (the x and y
 chains are coupled only through those springs). The PWM MOSFETs at a 3.3 V gate have a
