@@ -1,10 +1,10 @@
 """The tentacle's loop latency, measured where the bar means it: in real time, as on the hardware.
 
-    ./tentacle exec python benchmarks/loop_latency.py [--seconds 60] [--runs 2] [--rate-factor 1]
+    ./tentacle exec python benchmarks/loop_latency.py [--seconds 150] [--runs 2] [--rate-factor 1]
 
 Runs the tentacle's full graph (mock_driver, six axis_controller processes, reference
 generator, recorder over DDS) on the cone of the bar under each controller, and prints
-the mock driver's loop latency, p50 and p99: from its publish of a /tentacle/joint_states
+the mock driver's loop latency over the whole run (about 10 minutes), p50 and p99: from its publish of a /tentacle/joint_states
 sample to the first /duty_cycle command stamped with that sample arriving back at the
 driver (wall time; bar p99 <= 5 ms). That is the issue's "joint_states stamp -> the
 duty_cycle publish it caused" plus the command's own delivery, so a little stricter.
@@ -27,7 +27,8 @@ from tentacle_control.tentacle_references import parse_tentacle_reference
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=60.0, help="sim time per run, lead (30 s) included")
+    parser.add_argument("--seconds", type=float, default=LEAD_S + 30.0,
+                        help=f"sim time per run, the {LEAD_S:g} s lead included (default: lead + 30 s)")
     parser.add_argument("--runs", type=int, default=2, help="runs per controller")
     parser.add_argument("--rate-factor", type=float, default=1.0)
     args = parser.parse_args()
