@@ -16,13 +16,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from tentacle_bringup.controller_comparison import IDENTIFICATION_LOADS, _forc_bag
+from tentacle_bringup.controller_comparison import IDENTIFICATION_LOADS, record_forc_bag
 from tentacle_bringup.identification import DEFAULT_METHOD, METHODS, identify
-from tentacle_bringup.model_evaluation import evaluate
+from tentacle_bringup.model_evaluation import ACCURACY_BARS_PCT, evaluate
 from tentacle_model.bench import load_bench_params
 
 CONDITIONS = ((2.5, 22.0), (2.0, 22.0), (3.0, 22.0), (2.2, 22.0), (2.8, 22.0), (2.5, 20.0), (2.5, 25.0))
-MAJOR_BAR_PCT, MINOR_BAR_PCT = 2.0, 5.0
 
 
 def forc_bags(folder: Path) -> list[str]:
@@ -30,7 +29,7 @@ def forc_bags(folder: Path) -> list[str]:
     for bag, load in zip(bags, IDENTIFICATION_LOADS):
         if not bag.exists():
             print(f"recording {bag} ...", flush=True)
-            _forc_bag(bag, None, load, None)
+            record_forc_bag(bag, None, load, None)
     return [str(b) for b in bags]
 
 
@@ -54,8 +53,9 @@ def main() -> int:
                              ("major", "minor", "random", "fast_heating", "slow_heating"))
             verdict = ""
             if (load, ambient) == CONDITIONS[0]:
-                met = rows["major"]["rmse_pct"] <= MAJOR_BAR_PCT and rows["minor"]["rmse_pct"] <= MINOR_BAR_PCT
-                verdict = f"   bar (major <= {MAJOR_BAR_PCT:g}, minor <= {MINOR_BAR_PCT:g}): {'met' if met else 'NOT met'}"
+                met = all(rows[name]["rmse_pct"] <= bar for name, bar in ACCURACY_BARS_PCT.items())
+                bars = ", ".join(f"{name} <= {bar:g}" for name, bar in ACCURACY_BARS_PCT.items())
+                verdict = f"   bar ({bars}): {'met' if met else 'NOT met'}"
             print(f"{method:14s} {load:6.2f} {ambient:5.1f} {cells}{verdict}", flush=True)
         print(f"{method:14s} identified in {identified_s:.0f} s{' (the default)' if method == DEFAULT_METHOD else ''}")
     return 0

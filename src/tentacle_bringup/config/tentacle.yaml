@@ -25,7 +25,7 @@ pid:
     p: 5.0                     # duty per rad
     i: 1.0                     # duty per rad s
     d: 0.05                    # duty per rad/s
-    k_ff: 0.15                 # low (§4.3.2): the pair sits low in its transformation range
+    k_ff: 0.15                 # low, as the thesis's had to be (§4.3.2)
     error_deadband: 0.0087     # rad (0.5°): no integration inside the Hall calibration's residual
     duty_max: 0.8
     u_clamp_max: 0.8

@@ -28,6 +28,7 @@ from tentacle_model.bench import load_bench_params
 
 from .bench_experiment import BenchRun, bench_series, run_bench
 from .graph import progress
+from .model_evaluation import ACCURACY_BARS_PCT, evaluate
 
 IDENTIFICATION_LOADS = (2.0, 2.5, 3.0)
 BENCH_LOAD_N = 2.5   # the experiments' load unless one says otherwise
@@ -67,7 +68,8 @@ EXPERIMENTS = (
 )
 
 
-def _forc_bag(bag: Path, params_file: Path | None, load: float, ambient_c: float | None) -> str:
+def record_forc_bag(bag: Path, params_file: Path | None, load: float, ambient_c: float | None) -> str:
+    """`./tentacle experiment forc` at ``load`` into ``bag`` (replacing it); returns its path."""
     from .identification_experiments import run_experiment
 
     if bag.exists():
@@ -82,11 +84,10 @@ def identify_model(out: Path, params_file: Path | None, ambient_c: float | None)
     from concurrent.futures import ProcessPoolExecutor
 
     from .identification import DEFAULT_METHOD, identify
-    from .model_evaluation import evaluate
 
     started = time.monotonic()
     with ProcessPoolExecutor(max_workers=max(1, min(2, os.cpu_count() or 1))) as pool:
-        jobs = [pool.submit(_forc_bag, out / f"forc_{load:g}N", params_file, load, ambient_c)
+        jobs = [pool.submit(record_forc_bag, out / f"forc_{load:g}N", params_file, load, ambient_c)
                 for load in IDENTIFICATION_LOADS]
         bags = [job.result() for job in jobs]
     model = identify(bags, DEFAULT_METHOD)
@@ -259,8 +260,9 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
         if held_out is not None:
             cells = ", ".join(f"{name.replace('_', ' ')} {row['rmse_pct']:.2f} %"
                               for name, row in held_out["trajectories"].items())
+            bars = ", ".join(f"{name} <= {bar:g}" for name, bar in ACCURACY_BARS_PCT.items())
             lines += [f"On `evaluate-model`'s held-out loops at {held_out['load_n']:g} N (RMSE in % of the stroke; "
-                      f"issue 3's bars: major <= 2, minor <= 5): {cells}."]
+                      f"issue 3's bars: {bars}): {cells}."]
         lines += [""]
     lines += ["RMSE and max |e| are scored after each run's lead (the lead brings the plant from cold to the "
               "first level; metrics.json has the whole-run `rmse` too); settling is the time to stay within 2 % "

@@ -16,6 +16,8 @@ from tentacle_model.bench import BenchParams, BenchPlant
 from tentacle_model.hysteresis import PreisachModel
 
 SATURATION_DUTY = 0.16
+# Issue 3's accuracy bars at 2.5 N: RMSE in % of the major-loop stroke, per trajectory.
+ACCURACY_BARS_PCT = {"major": 2.0, "minor": 5.0}
 
 
 def _duty_for(plant_params: BenchParams, temperature_c: float) -> float:
