@@ -13,7 +13,7 @@ import copy
 import json
 import math
 import shutil
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -91,6 +91,10 @@ CONTROLLER_EXECUTABLES = {"pid": ("tentacle_control", "bench_pid", "bench_pid.ya
                           "ffb": ("tentacle_control", "bench_ffb", "bench_ffb.yaml")}
 NEEDS_MODEL = {"gs", "ffb"}
 NEEDS_SERVER = {"ffb"}
+# The model service answers outside the lockstep, after a wall-time delay that faster than
+# real time is that many times longer in bench time. ffb's RMSE on the 2.0 N sine rose with
+# the rate (0.0085 at 10x, 0.0088 at 30x, 0.0099 at 60x, one model): its runs go no faster.
+SERVED_MODEL_MAX_RATE_FACTOR = 10.0
 # Faster than real time the machine is the limit. The driver and the controller run in
 # lockstep (each sample waits for its answer), so slowing them changes nothing but the
 # speed; the reference generator and the recorder are outside that loop and get the CPU
@@ -108,6 +112,8 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     if run.controller not in CONTROLLER_EXECUTABLES:
         raise GraphError(f"unknown controller '{run.controller}' (have {', '.join(CONTROLLER_EXECUTABLES)})")
     package, executable, config = CONTROLLER_EXECUTABLES[run.controller]
+    if run.controller in NEEDS_SERVER and run.rate_factor > SERVED_MODEL_MAX_RATE_FACTOR:
+        run = replace(run, rate_factor=SERVED_MODEL_MAX_RATE_FACTOR)
     if run.controller in NEEDS_MODEL and run.model_file is None:
         raise GraphError(f"controller '{run.controller}' needs a model file (--model MODEL)")
     params_file = share_config(config)

@@ -300,7 +300,7 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--model", default=None, help="bench: hysteresis model file (gs needs one)")
     exp.add_argument("--reference", default="step:1.0:1.5", help="bench: step:A:B | steps:A:B:STEP | levels:V1:V2:... | sine:C:AMP:PERIOD_S; tentacle (degrees): steps:x:-25:25 | incremental:x:-30:30:10 | conical:CONE_DEG:PERIOD_S")
     exp.add_argument("--duration", type=float, default=120.0, help="bench: experiment length, s")
-    exp.add_argument("--rate-factor", type=float, default=None, help="sim seconds per wall second (bench: at most; default 30; tentacle: default 2)")
+    exp.add_argument("--rate-factor", type=float, default=None, help="sim seconds per wall second (bench: at most; default 30, ffb at most 10; tentacle: default 2)")
     exp.add_argument("--json", action="store_true", help="bench: print the metrics as JSON")
     exp.add_argument("--load-profile", default=None,
                      help="bench: load in N over the run through the ODrive torque path, e.g. levels:2.5:3.0:2.5 "
