@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 from tentacle_bringup.controller_comparison import IDENTIFICATION_LOADS, record_forc_bag
-from tentacle_bringup.identification import DEFAULT_METHOD, METHODS, identify
+from tentacle_bringup.identification import DEFAULT_METHOD, METHODS, identify_histories, read_histories
 from tentacle_bringup.model_evaluation import ACCURACY_BARS_PCT, evaluate
 from tentacle_model.bench import load_bench_params
 
@@ -39,12 +39,12 @@ def main() -> int:
     parser.add_argument("--methods", default=",".join(METHODS))
     args = parser.parse_args()
     folder = Path(args.bags) if args.bags else Path(tempfile.mkdtemp(prefix="forc_bags_"))
-    bags = forc_bags(folder)
+    histories = read_histories(forc_bags(folder))  # once for every method
     print(f"{'method':14s} {'load N':>6s} {'amb C':>5s} " + " ".join(f"{n:>12s}" for n in
           ("major", "minor", "random", "fast_heating", "slow_heating")))
     for method in args.methods.split(","):
         started = time.perf_counter()
-        model = identify(bags, method)
+        model = identify_histories(*histories, method)
         identified_s = time.perf_counter() - started
         for load, ambient in CONDITIONS:
             result, _ = evaluate(model, load_bench_params(load_n=load, ambient_c=ambient))

@@ -88,7 +88,7 @@ def identify_model(out: Path, params_file: Path | None, ambient_c: float | None)
     -> out/model_<method>.json; both scored on evaluate-model's held-out loops."""
     from concurrent.futures import ProcessPoolExecutor
 
-    from .identification import DEFAULT_METHOD, identify
+    from .identification import DEFAULT_METHOD, identify_histories, read_histories
 
     started = time.monotonic()
     with ProcessPoolExecutor(max_workers=max(1, min(2, os.cpu_count() or 1))) as pool:
@@ -96,9 +96,10 @@ def identify_model(out: Path, params_file: Path | None, ambient_c: float | None)
                 for load in IDENTIFICATION_LOADS]
         bags = [job.result() for job in jobs]
     plant = load_bench_params(params_file, load_n=BENCH_LOAD_N, ambient_c=ambient_c)
+    histories = read_histories(bags)  # once for both methods
     models = {}
     for method in dict.fromkeys((CONTROLLER_MODEL_METHOD, DEFAULT_METHOD)):
-        model = identify(bags, method)
+        model = identify_histories(*histories, method)
         path = out / ("model.json" if method == CONTROLLER_MODEL_METHOD else f"model_{method.replace('-', '_')}.json")
         model.save(path)
         models[method] = {"file": path.name, "held_out": evaluate(model, plant)[0]}

@@ -88,12 +88,13 @@ def _series_of(bag: Path, load_n: float | None) -> LoadData:
     return load_data(bag, load_n)[0]
 
 
-def identify(paths: list[str], method: str = DEFAULT_METHOD, *, load_n: float | None = None,
-             grid_step_c: float = 3.0, beta0_c: float = 25.0, alpha0_c: float = 64.0,
-             interpolation: str | None = None) -> PreisachModel:
-    """One (MISO) model from every bag in ``paths`` on the grid beta0..alpha0 (thesis: 25..64 degC)."""
+def check_method(method: str) -> None:
     if method not in METHODS:
         raise IdentificationError(f"unknown method '{method}' (known: {', '.join(METHODS)})")
+
+
+def read_histories(paths: list[str], load_n: float | None = None) -> tuple[dict[float, list[LoadData]], list[str]]:
+    """Every bag in ``paths`` as aligned series, by load; and the bags' names (provenance)."""
     bags = find_bags(paths)
     by_load: dict[float, list[LoadData]] = {}
     progress("reading bags", 0.0)
@@ -102,6 +103,21 @@ def identify(paths: list[str], method: str = DEFAULT_METHOD, *, load_n: float | 
         for k, data in enumerate(pool.map(_series_of, bags, [load_n] * len(bags))):
             by_load.setdefault(data.load_n, []).append(data)
             progress("reading bags", (k + 1) / len(bags))
+    return by_load, [str(b) for b in bags]
+
+
+def identify(paths: list[str], method: str = DEFAULT_METHOD, *, load_n: float | None = None,
+             **grid) -> PreisachModel:
+    """One (MISO) model from every bag in ``paths``; ``grid``: see ``identify_histories``."""
+    check_method(method)  # before reading any bag
+    return identify_histories(*read_histories(paths, load_n), method, **grid)
+
+
+def identify_histories(by_load: dict[float, list[LoadData]], names: list[str], method: str = DEFAULT_METHOD, *,
+                       grid_step_c: float = 3.0, beta0_c: float = 25.0, alpha0_c: float = 64.0,
+                       interpolation: str | None = None) -> PreisachModel:
+    """One (MISO) model from ``read_histories``' output on the grid beta0..alpha0 (thesis: 25..64 degC)."""
+    check_method(method)
     if not alpha0_c - beta0_c >= 3 * grid_step_c:
         raise IdentificationError(f"grid {beta0_c:g}..{alpha0_c:g} degC is too narrow for {grid_step_c:g} K steps")
     steps = max(3, int(round((alpha0_c - beta0_c) / grid_step_c)))
@@ -112,7 +128,6 @@ def identify(paths: list[str], method: str = DEFAULT_METHOD, *, load_n: float | 
             data.append(items[0])
         else:  # histories of one load, one after the other (each starts cold)
             data.extend(items)
-    names = [str(b) for b in bags]
     if method == "least-squares":
         merged = []
         for load, items in sorted(by_load.items()):
