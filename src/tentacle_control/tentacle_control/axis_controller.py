@@ -8,7 +8,7 @@ lets its gains be several times the thesis's (config/tentacle.yaml).
 
 One executable, six instances (parameter ``axis``: x1 y1 x2 y2 x3 y3). Each runs on the
 arrival of /tentacle/joint_states samples, decimated to ``rate_hz`` on their stamps (no
-timer latency on top of the driver's), reads its reference from /tentacle/<axis>/reference
+timer latency on top of the driver's) at its own phase of the period (schedule.py). It reads its reference from /tentacle/<axis>/reference
 (std_msgs/Float64, rad; clamped to ±reference_limit), and publishes its two channels on
 /duty_cycle (stamped with the sample, frame_id = the node's name, so the driver can tell
 two controllers apart) and an AxisStatus on /tentacle/<axis>/status.
@@ -33,6 +33,7 @@ from tentacle_model.thermal import LumpedHeater
 from .antagonistic import AntagonisticPid, GuardedAntagonisticPid, PairCommand, PairThermals
 from .bench_pid import GAIN_NAMES, declare_pid_parameters, update_gains
 from .pid import Pid, PidGains
+from .schedule import axis_phase, control_slot
 from .tentacle_references import AXES
 
 CONTROLLERS = ("pid", "recommended")
@@ -65,6 +66,12 @@ class AxisController(Node):
         self.limit_rad = math.radians(ns.declare(self, "reference_limit_deg", 30.0,
                                                  "references beyond +/- this are clamped, deg", read_only=True,
                                                  low=0.0, high=90.0))
+        self.period_ns = round(1e9 / self.rate_hz)
+        phase = ns.declare(self, "schedule_phase", axis_phase(self.axis),
+                           "where in each control period this axis steps, as a fraction of it "
+                           "(default: axis i of 6 at i/6, spreading the six over the period)",
+                           read_only=True, low=0.0, high=0.999)
+        self.phase_ns = round(phase * self.period_ns)
         self.stale_after_s = ns.declare(self, "stale_after_s", 0.5, "no sample this long (wall time): both springs 0",
                                         read_only=True, low=0.01, high=60.0)
         defaults = PidGains(1.2, 0.6, 0.0, u_clamp_max=duty_max, u_clamp_min=-duty_max,
@@ -80,7 +87,7 @@ class AxisController(Node):
             raise ValueError(f"{self.axis}: {error}") from None
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.reference: float | None = None
-        self.next_due_s: float | None = None
+        self.last_slot: int | None = None
         self.last_stamp_s: float | None = None
         self.last_angle = math.nan
         self.last_arrival_s = -math.inf
@@ -139,17 +146,15 @@ class AxisController(Node):
             self._names = None
             self.get_logger().warning(f"joint_states without '{self.axis}'", throttle_duration_sec=10.0)
             return
-        stamp_s = ns.stamp_seconds(msg.header.stamp)
         if self.reference is None or not math.isfinite(angle):
             return
-        period = 1.0 / self.rate_hz
-        if self.next_due_s is None or stamp_s < self.last_stamp_s or stamp_s - self.next_due_s > period:
-            self.next_due_s = stamp_s  # first sample, time went back, or a gap: restart the schedule
-        if stamp_s < self.next_due_s - 1e-6:
-            return
-        dt = 0.0 if self.last_stamp_s is None else stamp_s - self.last_stamp_s
+        slot = control_slot(ns.stamp_ns(msg.header.stamp), self.period_ns, self.phase_ns)
+        if slot == self.last_slot:
+            return  # this period's step is done
+        stamp_s = ns.stamp_seconds(msg.header.stamp)
+        dt = 0.0 if self.last_stamp_s is None else max(stamp_s - self.last_stamp_s, 0.0)  # < 0: time went back
         rate = (angle - self.last_angle) / dt if dt > 0.0 else 0.0
-        self.next_due_s += period
+        self.last_slot = slot
         self.last_stamp_s, self.last_angle = stamp_s, angle
         started = time.perf_counter()
         command = self.law.step(self.reference - angle, dt, -rate)

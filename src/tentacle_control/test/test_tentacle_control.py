@@ -11,7 +11,8 @@ import pytest
 from tentacle_control.antagonistic import AntagonisticPid, GuardedAntagonisticPid, PairThermals
 from tentacle_control.pid import Pid
 from tentacle_control.references import ReferenceError
-from tentacle_control.tentacle_references import parse_tentacle_reference
+from tentacle_control.schedule import axis_phase, control_slot
+from tentacle_control.tentacle_references import AXES, parse_tentacle_reference
 from tentacle_model.thermal import LumpedHeater
 
 
@@ -83,3 +84,16 @@ def test_guarded_pair_keeps_its_estimates_under_the_limits_however_hard_the_pid_
     assert law.wires[0].temperature_c < 75.0 + 0.5 and law.mosfets[0].temperature_c < 65.0 + 0.5
     assert 0.0 < c.duty_a < 1.0 and c.saturated
     assert law.cap_events >= 1
+
+
+def test_the_six_axes_step_at_40_hz_each_but_never_all_on_one_sample():
+    period_ns, sample_ns = 25_000_000, 10_000_000  # 40 Hz control on 100 Hz samples
+    stamps = 1_765_000_000_123_456_789 + sample_ns * np.arange(1000)  # 10 s from an arbitrary epoch
+    steps = np.zeros((len(AXES), len(stamps)), bool)
+    for row, axis in enumerate(AXES):
+        slots = [control_slot(int(t), period_ns, round(axis_phase(axis) * period_ns)) for t in stamps]
+        steps[row, 1:] = np.diff(slots) != 0
+    assert all(abs(count - 400) <= 1 for count in steps.sum(axis=1))  # 40 Hz over 10 s
+    assert steps.sum(axis=0).max() <= 3  # the thesis's single loop would step all six together
+    # A gap steps on the first sample after it; time going back steps at once.
+    assert control_slot(10 * period_ns, period_ns, 0) != control_slot(3 * period_ns, period_ns, 0)

@@ -1,0 +1,19 @@
+"""When each of the tentacle's axis controllers steps: on the first sample of each of its
+control periods, the six axes spread over the period so that one sample wakes two or three
+control laws, not all six at once (on two cores that burst is the loop's latency)."""
+
+from __future__ import annotations
+
+from .tentacle_references import AXES
+
+
+def axis_phase(axis: str) -> float:
+    """Default phase of ``axis`` in its control period, as a fraction of it: i/6 for axis i."""
+    return AXES.index(axis) / len(AXES)
+
+
+def control_slot(stamp_ns: int, period_ns: int, phase_ns: int) -> int:
+    """The control period a sample stamped ``stamp_ns`` falls in, on a grid shifted by
+    ``phase_ns``. A controller steps on the first sample of each new slot: after a gap on the
+    first sample, after time went back at once."""
+    return (stamp_ns - phase_ns) // period_ns
