@@ -12,7 +12,6 @@ message.
 from __future__ import annotations
 
 import math
-from collections import deque
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -34,6 +33,28 @@ from .duty_guard import DutyGuard
 from .publishers import BenchPublishers, TentaclePublishers, diagnostics_publisher
 
 BENCH_CHANNEL = 0
+
+
+class LatencyHistogram:
+    """The loop latencies of a whole run in 10 µs bins up to 100 ms (the last bin holds all
+    longer ones): O(1) per sample and a cheap percentile, where a window of samples would
+    cover only the run's end and cost a sort once a second in the loop's own process.
+    Percentiles are the bins' upper edges, so never below the true ones."""
+
+    BIN_S = 1e-5
+
+    def __init__(self, top_s: float = 0.1) -> None:
+        self.counts = np.zeros(int(round(top_s / self.BIN_S)) + 1, np.int64)
+        self.samples = 0
+
+    def add(self, latency_s: float) -> None:
+        self.counts[min(max(int(latency_s / self.BIN_S), 0), len(self.counts) - 1)] += 1
+        self.samples += 1
+
+    def percentiles_ms(self, *percents: float) -> list[float]:
+        cumulative = np.cumsum(self.counts)
+        ranks = np.maximum(np.ceil(np.asarray(percents) / 100.0 * self.samples), 1)
+        return ((np.searchsorted(cumulative, ranks) + 1) * self.BIN_S * 1e3).tolist()
 
 
 class MockDriver(Node):
@@ -78,7 +99,7 @@ class MockDriver(Node):
         if profile not in ("bench", "tentacle"):
             raise ValueError(f"profile '{profile}' is not available (bench, tentacle)")
         self._sample_wall_ns: dict[int, int] = {}
-        self._latency_s: deque[float] = deque(maxlen=4096)
+        self.latency = LatencyHistogram()
         if profile == "tentacle":
             self._init_tentacle(params_file, duty_max, timeout_s, overheat_c, calibration_file)
             self._init_common()
@@ -166,7 +187,7 @@ class MockDriver(Node):
         answered = self._awaiting_ns is not None and stamp_ns >= self._awaiting_ns
         published_ns = self._sample_wall_ns.pop(stamp_ns, None)
         if published_ns is not None:  # the first command answering that sample: the loop's latency
-            self._latency_s.append((self._steady.now().nanoseconds - published_ns) * 1e-9)
+            self.latency.add((self._steady.now().nanoseconds - published_ns) * 1e-9)
         problems = self.guard.command(list(msg.channels), list(msg.duty), self.sim_time_s, msg.header.frame_id)
         for problem in problems:
             self.get_logger().warning(problem, throttle_duration_sec=5.0)
@@ -310,10 +331,10 @@ class MockDriver(Node):
                           mosfet_limit_events=self.plant.mosfet_limit_events, overheat_events=self.overheat_events)
             if self.plant.mosfet_limit_events and level == DiagnosticStatus.OK:
                 level, message = DiagnosticStatus.WARN, "a MOSFET went past its limit"
-            if self._latency_s:
-                p50, p99 = np.percentile(np.array(self._latency_s), [50, 99]) * 1e3
-                values.update(loop_latency_ms_p50=round(float(p50), 3), loop_latency_ms_p99=round(float(p99), 3),
-                              loop_latency_samples=len(self._latency_s))
+            if self.latency.samples:
+                p50, p99 = self.latency.percentiles_ms(50, 99)
+                values.update(loop_latency_ms_p50=round(p50, 3), loop_latency_ms_p99=round(p99, 3),
+                              loop_latency_samples=self.latency.samples)
         else:
             values.update(plant_temperature_c=round(self.plant.temperature_c, 2),
                           martensite_fraction=round(self.plant.martensite_fraction, 4))
