@@ -272,8 +272,8 @@ def run_tentacle_demo(out: Path, rate_factor: float = 1.0) -> dict:
     the results for summary.json.
 
     It runs in real time, as on the hardware: the loop latency is wall time, and faster than
-    real time the 2 cores carry that many times the messages (3x: p99 4.3–5.7 ms against
-    2.7–3.2 ms at 1x, benchmarks/loop_latency.py)."""
+    real time the 2 cores carry that many times the messages (3x: p99 5.4–5.6 ms against
+    3.0–3.5 ms at 1x, benchmarks/loop_latency.py)."""
     from tentacle_control.tentacle_references import parse_tentacle_reference
 
     reference = parse_tentacle_reference("conical:20:60", lead_s=LEAD_S, hold_s=60.0)
