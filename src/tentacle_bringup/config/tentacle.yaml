@@ -57,6 +57,8 @@ recommended:
     mosfet_limit_c: 65.0       # the plant counts a MOSFET-limit event at 70
     guard_settle_s: 2.0
 
+# Each axis steps at its own phase of the 40 Hz period (schedule_phase, default i/6 for axis
+# i), so that one joint_states sample wakes two or three controllers, not all six.
 # Per-axis overrides go in <axis>_controller sections, for example a board wired differently:
 # x3_controller:
 #   ros__parameters:

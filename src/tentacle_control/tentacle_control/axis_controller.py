@@ -8,8 +8,9 @@ lets its gains be several times the thesis's (config/tentacle.yaml).
 
 One executable, six instances (parameter ``axis``: x1 y1 x2 y2 x3 y3). Each runs on the
 arrival of /tentacle/joint_states samples, decimated to ``rate_hz`` on their stamps (no
-timer latency on top of the driver's) at its own phase of the period (schedule.py). It reads its reference from /tentacle/<axis>/reference
-(std_msgs/Float64, rad; clamped to ±reference_limit), and publishes its two channels on
+timer latency on top of the driver's) at its own phase of the period (schedule.py). It
+reads its reference from /tentacle/<axis>/reference (std_msgs/Float64, rad; clamped to
+±reference_limit), and publishes its two channels on
 /duty_cycle (stamped with the sample, frame_id = the node's name, so the driver can tell
 two controllers apart) and an AxisStatus on /tentacle/<axis>/status.
 """

@@ -14,6 +14,6 @@ def axis_phase(axis: str) -> float:
 
 def control_slot(stamp_ns: int, period_ns: int, phase_ns: int) -> int:
     """The control period a sample stamped ``stamp_ns`` falls in, on a grid shifted by
-    ``phase_ns``. A controller steps on the first sample of each new slot: after a gap on the
-    first sample, after time went back at once."""
+    ``phase_ns``. A controller steps on the first sample in a slot other than its last
+    step's: after a gap, or a jump back in time, that is the first sample."""
     return (stamp_ns - phase_ns) // period_ns

@@ -95,5 +95,8 @@ def test_the_six_axes_step_at_40_hz_each_but_never_all_on_one_sample():
         steps[row, 1:] = np.diff(slots) != 0
     assert all(abs(count - 400) <= 1 for count in steps.sum(axis=1))  # 40 Hz over 10 s
     assert steps.sum(axis=0).max() <= 3  # the thesis's single loop would step all six together
-    # A gap steps on the first sample after it; time going back steps at once.
-    assert control_slot(10 * period_ns, period_ns, 0) != control_slot(3 * period_ns, period_ns, 0)
+    # After a gap, and after the driver restarts on an earlier clock, the first sample steps.
+    last = control_slot(int(stamps[-1]), period_ns, 0)
+    assert control_slot(int(stamps[-1]) + sample_ns // 2, period_ns, 0) == last  # same period: no step
+    assert control_slot(int(stamps[-1]) + 2 * period_ns, period_ns, 0) != last
+    assert control_slot(int(stamps[0]), period_ns, 0) != last
