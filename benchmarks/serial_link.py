@@ -53,7 +53,7 @@ class Probe:
         self.node.create_subscription(DutyCycle, ns.DUTY_CYCLE_APPLIED,
                                       lambda m: self.applied.append((time.monotonic(), m)), ns.SENSOR_QOS)
         self.node.create_subscription(DiagnosticArray, ns.DIAGNOSTICS, self._diag, 10)
-        self.duty = self.node.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.COMMAND_QOS)
+        self.duty = self.node.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.DUTY_QOS)
 
     def _joint(self, msg: JointState) -> None:
         self.joints.append((time.time_ns(), time.monotonic(), msg))

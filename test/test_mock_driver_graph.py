@@ -43,7 +43,7 @@ def test_topics_flow_clamp_and_timeout_hold(driver):
     assert received["temperature"][-1].temperature == pytest.approx(22.0, abs=1.5)
     assert received["power"][-1].voltage > 3.0
 
-    pub = node.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.COMMAND_QOS)
+    pub = node.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.DUTY_QOS)
     command = DutyCycle(channels=[0], duty=[0.9])
 
     def applied_now():

@@ -53,7 +53,7 @@ class Subscribed:
                                  ns.EVERY_SAMPLE_QOS)
         node.create_subscription(DutyCycle, ns.DUTY_CYCLE_APPLIED, self.applied.append, ns.SENSOR_QOS)
         node.create_subscription(DiagnosticArray, ns.DIAGNOSTICS, self.diagnostics.append, 10)
-        self.duty = node.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.COMMAND_QOS)
+        self.duty = node.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.DUTY_QOS)
 
     def diag(self) -> dict[str, str]:
         return diagnostics_values(self.diagnostics)

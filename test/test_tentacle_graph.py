@@ -14,7 +14,7 @@ from tentacle_msgs.msg import AxisStatus, DutyCycle
 
 from graph_helpers import Probe, start_graph
 from tentacle_bringup.graph import NodeSpec
-from tentacle_bringup.tentacle_experiment import LEAD_S, TentacleRun, run_tentacle
+from tentacle_bringup.tentacle_experiment import LEAD_S, TentacleRun, run_tentacle, tentacle_series
 from tentacle_control.tentacle_references import AXES, parse_tentacle_reference
 from tentacle_model import node_support as ns
 
@@ -24,13 +24,21 @@ pytestmark = pytest.mark.graph
 def test_six_controllers_track_a_short_cone_and_the_run_reports_every_axis(tmp_path):
     # The experiments' own lead: from ambient to K_ff's steady temperature before the cone starts.
     reference = parse_tentacle_reference("conical:15:60", lead_s=LEAD_S, hold_s=30.0)
-    metrics = run_tentacle(TentacleRun("cone", reference, "recommended", rate_factor=4.0), tmp_path / "cone")
+    # 2x: at 4x six controllers taking 400 samples/s each need more than the 2 cores, drop
+    # samples and let the driver's command timeouts cut the springs (the tracking then
+    # measures the machine's load).
+    metrics = run_tentacle(TentacleRun("cone", reference, "recommended", rate_factor=2.0), tmp_path / "cone")
     assert set(metrics["axes"]) == set(AXES)
     assert metrics["controller_nodes"] == 6
     for axis in ("x1", "y1", "x2", "y2"):
         assert metrics["axes"][axis]["rmse_deg"] < 3.0, (axis, metrics["axes"][axis])
     assert metrics["overheat_events"] == 0 and metrics["mosfet_limit_events"] == 0
     assert math.isfinite(metrics["latency_ms"]["p99"])
+    # Six writers share /duty_cycle: the driver takes every controller's command, not the newest
+    # of each burst (its last diagnostics, up to 1 s before the end, miss at most 1 s of them).
+    series = tentacle_series(tmp_path / "cone" / "bag")
+    sent = sum(len(series["status"][axis]["t"]) for axis in AXES)
+    assert int(series["diagnostics"]["commands"]) >= sent - 6 * 40 * 2.0 * 1.0, (series["diagnostics"], sent)
     saved = json.loads((tmp_path / "cone" / "metrics.json").read_text())
     assert saved["axes"]["x1"]["rmse_deg"] == metrics["axes"]["x1"]["rmse_deg"]
     assert (tmp_path / "cone" / "cone.png").is_file() and (tmp_path / "cone" / "cone_tip.png").is_file()

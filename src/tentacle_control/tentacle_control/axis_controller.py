@@ -94,7 +94,7 @@ class AxisController(Node):
         self.last_arrival_s = -math.inf
         self._names: list[str] | None = None
         self._index = 0
-        self.pub_duty = self.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.COMMAND_QOS)
+        self.pub_duty = self.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.DUTY_QOS)
         self.pub_status = self.create_publisher(AxisStatus, ns.axis_status_topic(self.axis), ns.SENSOR_QOS)
         self.create_subscription(JointState, ns.JOINT_STATES, self.on_joints, ns.SENSOR_QOS)
         self.create_subscription(Float64, ns.axis_reference_topic(self.axis), self.on_reference, ns.REFERENCE_QOS)

@@ -115,7 +115,7 @@ class BenchPid(Node):
         self.last_stamp_s: float | None = None
         self.last_strain: float | None = None
         self.last_arrival_s = -math.inf
-        self.pub_duty = self.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.COMMAND_QOS)
+        self.pub_duty = self.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.DUTY_QOS)
         self.pub_status = self.create_publisher(BenchStatus, ns.BENCH_CONTROLLER_STATUS, ns.SENSOR_QOS)
         self.create_subscription(Strain, ns.BENCH_STRAIN, self.on_strain, ns.SENSOR_QOS)
         self.create_subscription(Float64, ns.BENCH_STRAIN_REFERENCE, self.on_reference, ns.REFERENCE_QOS)

@@ -172,7 +172,7 @@ class MockDriver(Node):
         self._subscribers_seen_s: float | None = None if self.wait_for_subscribers else 0.0
         self.pub_diagnostics = diagnostics_publisher(self)
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10) if self.fast else None
-        self.create_subscription(DutyCycle, ns.DUTY_CYCLE, self.on_duty, ns.COMMAND_QOS)
+        self.create_subscription(DutyCycle, ns.DUTY_CYCLE, self.on_duty, ns.DUTY_QOS)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._start_wall_ns = self._steady.now().nanoseconds
         self.timer = ns.steady_timer(self, self.sample_period_s / self.rate_factor, self.on_tick)

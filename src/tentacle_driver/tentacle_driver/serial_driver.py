@@ -103,7 +103,7 @@ class SerialDriver(Node):
         except ParameterError as error:
             raise ValueError(str(error)) from None
         self.pub_diagnostics = diagnostics_publisher(self)
-        self.create_subscription(DutyCycle, ns.DUTY_CYCLE, self.on_duty, ns.COMMAND_QOS)
+        self.create_subscription(DutyCycle, ns.DUTY_CYCLE, self.on_duty, ns.DUTY_QOS)
         if self.profile == "bench":
             self.create_subscription(Float64, ns.BENCH_LOAD_TORQUE, self.on_load_torque, ns.COMMAND_QOS)
             self.create_subscription(Float64, ns.BENCH_TEMPERATURE_SETPOINT,

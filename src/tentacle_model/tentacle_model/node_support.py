@@ -61,6 +61,12 @@ EVERY_SAMPLE_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=100,
 COMMAND_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=1,
                          reliability=QoSReliabilityPolicy.RELIABLE,
                          durability=QoSDurabilityPolicy.VOLATILE)
+# /duty_cycle has a writer per controller (six on the tentacle) and one reader queue for all
+# of them: at depth 1 a command that arrived while the driver was busy was overwritten by
+# the next controller's (a quarter of them at 1x). Deep enough for two rounds of twelve.
+DUTY_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=24,
+                      reliability=QoSReliabilityPolicy.RELIABLE,
+                      durability=QoSDurabilityPolicy.VOLATILE)
 # References are commands too, but a late joiner should still get the current one.
 REFERENCE_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=1,
                            reliability=QoSReliabilityPolicy.RELIABLE,
