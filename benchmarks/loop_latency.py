@@ -3,10 +3,10 @@
     ./tentacle exec python benchmarks/loop_latency.py [--seconds 150] [--runs 2] [--rate-factor 1]
 
 Runs the tentacle's full graph (mock_driver, six axis_controller processes, reference
-generator, recorder over DDS) on the cone of the bar under each controller, and prints
-the mock driver's loop latency over the whole run (about 10 minutes), p50 and p99: from its publish of a /tentacle/joint_states
-sample to the first /duty_cycle command stamped with that sample arriving back at the
-driver (wall time; bar p99 <= 5 ms). That is the issue's "joint_states stamp -> the
+generator, recorder over DDS) on the cone of the bar under each controller (about 10
+minutes in all), and prints the mock driver's loop latency over each whole run, p50 and
+p99: from its publish of a /tentacle/joint_states sample to the first /duty_cycle command
+stamped with that sample arriving back at the driver (wall time; bar p99 <= 5 ms). That is the issue's "joint_states stamp -> the
 duty_cycle publish it caused" plus the command's own delivery, so a little stricter.
 
 ``--rate-factor`` above 1 shows what the same 2 cores do with that many times the

@@ -149,10 +149,11 @@ class AxisController(Node):
             return
         if self.reference is None or not math.isfinite(angle):
             return
-        slot = control_slot(ns.stamp_ns(msg.header.stamp), self.period_ns, self.phase_ns)
+        stamp_ns = ns.stamp_ns(msg.header.stamp)
+        slot = control_slot(stamp_ns, self.period_ns, self.phase_ns)
         if slot == self.last_slot:
             return  # this period's step is done
-        stamp_s = ns.stamp_seconds(msg.header.stamp)
+        stamp_s = stamp_ns * 1e-9
         dt = 0.0 if self.last_stamp_s is None else max(stamp_s - self.last_stamp_s, 0.0)  # < 0: time went back
         rate = (angle - self.last_angle) / dt if dt > 0.0 else 0.0
         self.last_slot = slot

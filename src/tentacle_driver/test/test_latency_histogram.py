@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tentacle_driver.mock_driver import LatencyHistogram
+from tentacle_driver.latency import LatencyHistogram
 
 
 def test_percentiles_are_within_one_bin_above_the_exact_ones_and_overflow_is_kept():
