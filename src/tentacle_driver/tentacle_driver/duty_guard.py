@@ -16,6 +16,7 @@ class GuardCounters:
     clamped: int = 0
     rejected: int = 0
     conflicts: int = 0
+    stale: int = 0
     timeouts: int = 0
     overheat_cuts: int = 0
 
@@ -45,17 +46,29 @@ class DutyGuard:
         self.overheated = False
         self.last_problem = ""
 
-    def command(self, channels: list[int], duties: list[float], now_s: float, owner: str = "") -> list[str]:
+    def command(self, channels: list[int], duties: list[float], now_s: float, owner: str = "",
+                answers_s: float | None = None) -> list[str]:
         """Take one command message; returns the problems found (empty when clean).
 
         ``owner`` names the sender (a DutyCycle's header.frame_id): while one owner's
         command on a channel is fresh, another owner's command on it is refused, so two
         controllers never fight over one spring. An empty owner is anonymous and not checked.
+
+        ``answers_s``: the stamp of the sample the command answers (its header.stamp), on
+        the clock of ``now_s``; None for an unstamped command. A command answering a sample
+        older than the timeout is refused whole: it was computed from a state that no longer
+        holds, e.g. one that reliable DDS delivers late after a network outage.
         """
         problems: list[str] = []
         if len(channels) != len(duties):
             self.counters.rejected += 1
             problems.append(f"{len(channels)} channels but {len(duties)} duties: command rejected")
+            self.last_problem = problems[-1]
+            return problems
+        if answers_s is not None and now_s - answers_s > self.timeout_s:
+            self.counters.stale += 1
+            problems.append(f"command answers a sample {now_s - answers_s:.2f} s old (timeout "
+                            f"{self.timeout_s:.2f} s): refused as stale")
             self.last_problem = problems[-1]
             return problems
         self.counters.commands += 1

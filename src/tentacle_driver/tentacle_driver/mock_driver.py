@@ -1,7 +1,7 @@
 """mock_driver: the serial driver's interface with the virtual plant behind it.
 
 Steps the bench plant at the firmware's sample rate and publishes what the real
-driver publishes (DESIGN.md), applying the same duty safety (clamp per channel,
+driver publishes (docs/architecture.md), applying the same duty safety (clamp per channel,
 command timeout, overheat cut). The sample timer runs on the steady clock;
 ``rate_factor`` > 1 runs faster than real time and publishes /clock, so nodes with
 use_sim_time follow it. The node spins on rclpy's EventsExecutor: faster than real time
@@ -167,7 +167,9 @@ class MockDriver(Node):
         published_ns = self._sample_wall_ns.pop(stamp_ns, None)
         if published_ns is not None:  # the first command answering that sample: the loop's latency
             self.latency.add((self._steady.now().nanoseconds - published_ns) * 1e-9)
-        problems = self.guard.command(list(msg.channels), list(msg.duty), self.sim_time_s, msg.header.frame_id)
+        answers_s = None if stamp_ns == 0 else (stamp_ns - self.origin_ns) * 1e-9
+        problems = self.guard.command(list(msg.channels), list(msg.duty), self.sim_time_s, msg.header.frame_id,
+                                      answers_s)
         for problem in problems:
             self.get_logger().warning(problem, throttle_duration_sec=5.0)
         if answered:  # lockstep: the next sample may go now, not at the next timer tick
@@ -244,6 +246,7 @@ class MockDriver(Node):
         self.guard.observe_temperature(sample.thermocouple_c)
         stamp = self.device_time().to_msg()
         self._publish_clock(stamp)
+        self._note_sample_publish(stamp)
         self.bench_out.publish(stamp, sample.encoder_counts, sample.thermocouple_c, sample.battery_v,
                                 sample.current_a, sample.duty, BENCH_CHANNEL)
         if self.sim_time_s >= self._next_diagnostics_s:
@@ -274,10 +277,15 @@ class MockDriver(Node):
             self._next_diagnostics_s += self.diagnostics_period_s
             self.publish_diagnostics(stamp)
         self.tentacle_out.publish_aux(stamp, applied, volts)
+        self._note_sample_publish(stamp)
+        self.tentacle_out.publish_joints(stamp, angles)
+
+    def _note_sample_publish(self, stamp) -> None:
+        """The wall time a sample goes out: the loop's latency runs from here to the first
+        command stamped with it (``on_duty``)."""
         self._sample_wall_ns[ns.stamp_ns(stamp)] = self._steady.now().nanoseconds
         if len(self._sample_wall_ns) > 64:
             self._sample_wall_ns.pop(next(iter(self._sample_wall_ns)))
-        self.tentacle_out.publish_joints(stamp, angles)
 
     def _wall_s(self) -> float:
         """Steady wall time since the node started, s."""
@@ -291,13 +299,13 @@ class MockDriver(Node):
         c = self.guard.counters
         if self.guard.overheated:
             level, message = DiagnosticStatus.ERROR, self.guard.last_problem
-        elif c.clamped or c.rejected or c.conflicts or c.timeouts:
+        elif c.clamped or c.rejected or c.conflicts or c.stale or c.timeouts:
             level, message = DiagnosticStatus.WARN, self.guard.last_problem or "ok"
         else:
             level, message = DiagnosticStatus.OK, "ok"
         values = {
             "samples": self.samples, "commands": c.commands, "clamped": c.clamped,
-            "rejected": c.rejected, "conflicts": c.conflicts, "timeouts": c.timeouts,
+            "rejected": c.rejected, "conflicts": c.conflicts, "stale": c.stale, "timeouts": c.timeouts,
             "overheat_cuts": c.overheat_cuts,
             "rate_factor": self.rate_factor, "sim_time_s": round(self.sim_time_s, 3),
             "achieved_rate_factor": round(self.sim_time_s / max(self._wall_elapsed_s(), 1e-9), 2),
@@ -310,13 +318,13 @@ class MockDriver(Node):
                           mosfet_limit_events=self.plant.mosfet_limit_events, overheat_events=self.overheat_events)
             if self.plant.mosfet_limit_events and level == DiagnosticStatus.OK:
                 level, message = DiagnosticStatus.WARN, "a MOSFET went past its limit"
-            if self.latency.samples:
-                p50, p99 = self.latency.percentiles_ms(50, 99)
-                values.update(loop_latency_ms_p50=round(p50, 3), loop_latency_ms_p99=round(p99, 3),
-                              loop_latency_samples=self.latency.samples)
         else:
             values.update(plant_temperature_c=round(self.plant.temperature_c, 2),
                           martensite_fraction=round(self.plant.martensite_fraction, 4))
+        if self.latency.samples:
+            p50, p99 = self.latency.percentiles_ms(50, 99)
+            values.update(loop_latency_ms_p50=round(p50, 3), loop_latency_ms_p99=round(p99, 3),
+                          loop_latency_samples=self.latency.samples)
         self.pub_diagnostics.publish(ns.diagnostic_array(stamp, f"mock_driver: {self.profile}", level, message,
                                                          values, f"virtual {self.profile}"))
 

@@ -1,4 +1,4 @@
-"""serial_driver: the Teensy over USB serial, with DESIGN.md's topics on the ROS side.
+"""serial_driver: the Teensy over USB serial, with the topics of docs/architecture.md on the ROS side.
 
 A thin node around ``SerialLink`` (port, reader thread, handshake, reconnect): samples
 arrive on the reader thread and are published from there at once, so the executor never
@@ -194,7 +194,9 @@ class SerialDriver(Node):
 
     def on_duty(self, msg: DutyCycle) -> None:
         with self._guard_lock:
-            problems = self.guard.command(list(msg.channels), list(msg.duty), self._now_s())
+            stamp_ns = ns.stamp_ns(msg.header.stamp)
+            problems = self.guard.command(list(msg.channels), list(msg.duty), self._now_s(),
+                                          answers_s=None if stamp_ns == 0 else stamp_ns * 1e-9)
         for problem in problems:
             self.get_logger().warning(problem, throttle_duration_sec=5.0)
         self._forward_pending = True
@@ -263,7 +265,7 @@ class SerialDriver(Node):
             message = f"{link.state}: {link.last_problem}" if link.last_problem else link.state
         elif self.guard.overheated or "overheat" in firmware_state:
             level, message = DiagnosticStatus.ERROR, self.guard.last_problem or "firmware overheat cut"
-        elif "watchdog" in firmware_state or c.clamped or c.rejected or c.timeouts:
+        elif "watchdog" in firmware_state or c.clamped or c.rejected or c.stale or c.timeouts:
             level, message = DiagnosticStatus.WARN, self.guard.last_problem or "firmware watchdog tripped"
         else:
             level, message = DiagnosticStatus.OK, "connected"
@@ -274,7 +276,8 @@ class SerialDriver(Node):
         values.update({f"link_{k}": v for k, v in link.counters.items()})
         values.update({f"firmware_{k}": v for k, v in self.firmware_status.items() if k != "t_us"})
         values.update({f"firmware_event_{k}": v for k, v in self.firmware_events.items()})
-        values.update(commands=c.commands, clamped=c.clamped, rejected=c.rejected, timeouts=c.timeouts,
+        values.update(commands=c.commands, clamped=c.clamped, rejected=c.rejected, stale=c.stale,
+                      timeouts=c.timeouts,
                       overheat_cuts=c.overheat_cuts, clock_offset_ns=link.clock.offset_ns)
         values.update(self.latency_ms())
         self.pub_diagnostics.publish(ns.diagnostic_array(self.get_clock().now().to_msg(),
