@@ -21,7 +21,7 @@ from rosbags.typesys.store import Typestore
 
 MSG_DIR_IN_SOURCE = Path(__file__).resolve().parents[2] / "tentacle_msgs" / "msg"
 
-# topic -> ROS type name, for every topic of DESIGN.md's bench graph.
+# topic -> ROS type name, for every topic of the bench graph (docs/architecture.md).
 BENCH_TOPICS: dict[str, str] = {
     "/bench/strain": "tentacle_msgs/msg/Strain",
     "/bench/temperature": "sensor_msgs/msg/Temperature",
@@ -39,7 +39,7 @@ BENCH_TOPICS: dict[str, str] = {
 
 
 TENTACLE_AXES = ("x1", "y1", "x2", "y2", "x3", "y3")
-# topic -> ROS type name, for the tentacle's graph (DESIGN.md, thesis ch. 4).
+# topic -> ROS type name, for the tentacle's graph (docs/architecture.md, thesis ch. 4).
 TENTACLE_TOPICS: dict[str, str] = {
     "/tentacle/joint_states": "sensor_msgs/msg/JointState",
     "/tentacle/hall_voltage": "sensor_msgs/msg/JointState",
@@ -112,6 +112,52 @@ class BagWriter:
         if self._open:
             self._open = False
             self._writer.close()
+
+
+def header_stamp_ns(cdr: bytes) -> int:
+    """The header stamp of a serialised message that starts with a std_msgs/Header, ns.
+
+    CDR: a 4-byte encapsulation header (byte 1 odd: little endian), then the Header's
+    builtin_interfaces/Time (int32 sec, uint32 nanosec)."""
+    sec, nanosec = struct.unpack_from("<iI" if cdr[1] & 1 else ">iI", cdr, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+@dataclass(frozen=True)
+class Gap:
+    """Samples missing from a stream: the last stamp before the silence and the first after, s."""
+
+    topic: str
+    last_s: float
+    resumed_s: float
+
+    @property
+    def length_s(self) -> float:
+        return self.resumed_s - self.last_s
+
+
+class GapDetector:
+    """Finds silences in sampled streams from their stamps (not their arrival: a network outage,
+    a driver stall and a dropped burst look the same, and it works under sim time too)."""
+
+    def __init__(self, threshold_s: float) -> None:
+        if not threshold_s > 0.0:
+            raise ValueError(f"gap threshold must be > 0 s, got {threshold_s}")
+        self.threshold_s = threshold_s
+        self._last_ns: dict[str, int] = {}
+        self.gaps: list[Gap] = []
+
+    def observe(self, topic: str, stamp_ns: int) -> Gap | None:
+        """A sample of ``topic`` stamped ``stamp_ns``; the gap it ends, if any (out-of-order ones are ignored)."""
+        last = self._last_ns.get(topic)
+        if last is not None and stamp_ns <= last:
+            return None
+        self._last_ns[topic] = stamp_ns
+        if last is None or (stamp_ns - last) * 1e-9 <= self.threshold_s:
+            return None
+        gap = Gap(topic, last * 1e-9, stamp_ns * 1e-9)
+        self.gaps.append(gap)
+        return gap
 
 
 class CdrTemplate:

@@ -5,6 +5,12 @@ serialize_message pads its output, which rosbags rejects). Each message is logge
 its receive time on the node's clock (sim time under use_sim_time). The bag is closed
 cleanly on SIGINT/SIGTERM; until then it lives under ``<output>.partial`` and is
 renamed into place when complete, so an interrupted recording never looks finished.
+
+Gaps are marked: when a sampled stream (``gap_topics``, by default the driver's sample
+topics) resumes after a silence in its stamps longer than ``gap_threshold_s`` (a network
+outage between two hosts, a stalled driver), the recorder publishes a WARN on /diagnostics
+(``recorder: gaps``, stamped with the resuming sample) that names the topic, the last stamp
+before and the first after; recording /diagnostics, the mark is in the bag at that place.
 """
 
 from __future__ import annotations
@@ -13,12 +19,16 @@ import importlib
 import os
 from pathlib import Path
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
+from rclpy.time import Time
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 
 from tentacle_model import node_support as ns
 
-from .bags import BENCH_TOPICS, KNOWN_TOPICS, TENTACLE_AXES, BagError, BagWriter, rosbags_qos
+from .bags import (BENCH_TOPICS, KNOWN_TOPICS, TENTACLE_AXES, BagError, BagWriter, Gap, GapDetector,
+                   header_stamp_ns, rosbags_qos)
+from .link_report import GAP_STATUS_NAME
 
 REFERENCE_TOPICS = {ns.BENCH_STRAIN_REFERENCE, *(ns.axis_reference_topic(a) for a in TENTACLE_AXES)}
 RECORDER_SENSOR_QOS = QoSProfile(depth=500, reliability=QoSReliabilityPolicy.BEST_EFFORT,
@@ -44,6 +54,10 @@ class Recorder(Node):
         output = ns.declare(self, "output", "", "bag directory to create (must not exist)", read_only=True)
         topics = ns.declare(self, "topics", list(BENCH_TOPICS), "topics to record (default: the bench's; the "
                             "tentacle's are known too)", read_only=True)
+        gap_topics = ns.declare(self, "gap_topics", [ns.BENCH_STRAIN, ns.JOINT_STATES],
+                                "sampled topics whose silences are marked on /diagnostics", read_only=True)
+        gap_threshold_s = ns.declare(self, "gap_threshold_s", 0.5, "a silence in a gap topic's stamps longer "
+                                     "than this is a gap, s", read_only=True, low=0.001, high=3600.0)
         if not output:
             raise ValueError("recorder: parameter 'output' (the bag directory) is required")
         unknown = [t for t in topics if t not in KNOWN_TOPICS]
@@ -68,21 +82,38 @@ class Recorder(Node):
             self.writer = BagWriter(partial, {t: (mt, stored) for t, (mt, _, stored) in plan.items()})
         except BagError as error:
             raise ValueError(str(error)) from None
+        self.gaps = GapDetector(gap_threshold_s)
+        self.pub_diagnostics = self.create_publisher(DiagnosticArray, ns.DIAGNOSTICS, 10)
         for topic, (msgtype, qos, _) in plan.items():
-            self.create_subscription(message_class(msgtype), topic, self._writer_for(topic), qos, raw=True)
+            callback = self._writer_for(topic, watch_gaps=topic in gap_topics)
+            self.create_subscription(message_class(msgtype), topic, callback, qos, raw=True)
         self.get_logger().info(f"recording {len(plan)} topics to {self.final_path}")
 
-    def _writer_for(self, topic: str):
+    def _writer_for(self, topic: str, watch_gaps: bool):
         def write(data: bytes) -> None:
             self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+            if watch_gaps:
+                stamp_ns = header_stamp_ns(data)
+                gap = self.gaps.observe(topic, stamp_ns)
+                if gap is not None:
+                    self.mark_gap(gap, stamp_ns)
         return write
+
+    def mark_gap(self, gap: Gap, resumed_ns: int) -> None:
+        message = (f"no {gap.topic} for {gap.length_s:.3f} s (stamps {gap.last_s:.3f} .. {gap.resumed_s:.3f} s)")
+        self.get_logger().warning(f"gap: {message}")
+        stamp = Time(nanoseconds=resumed_ns).to_msg()
+        self.pub_diagnostics.publish(ns.diagnostic_array(
+            stamp, GAP_STATUS_NAME, DiagnosticStatus.WARN, message,
+            {"topic": gap.topic, "last_stamp_s": f"{gap.last_s:.6f}", "resumed_stamp_s": f"{gap.resumed_s:.6f}",
+             "gap_s": f"{gap.length_s:.6f}", "gaps": len(self.gaps.gaps)}))
 
     def close(self) -> None:
         """Finalise the bag and move it into place (called on shutdown)."""
         self.writer.close()
         os.replace(self.writer.path, self.final_path)
         counts = ", ".join(f"{t} {n}" for t, n in self.writer.counts.items())
-        self.get_logger().info(f"bag closed: {self.final_path} ({counts})")
+        self.get_logger().info(f"bag closed: {self.final_path} ({counts}; {len(self.gaps.gaps)} gap(s))")
 
 
 def main(args: list[str] | None = None) -> int:

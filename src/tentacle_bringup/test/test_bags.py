@@ -1,0 +1,47 @@
+"""bags: the header stamp read straight from CDR bytes, and the gap detector the recorder uses."""
+
+import pytest
+
+from tentacle_bringup.bags import GapDetector, header_stamp_ns, typestore
+
+
+def serialised_strain(sec: int, nanosec: int, *, big_endian: bool = False) -> bytes:
+    store = typestore()
+    Strain = store.types["tentacle_msgs/msg/Strain"]
+    Header = store.types["std_msgs/msg/Header"]
+    Time = store.types["builtin_interfaces/msg/Time"]
+    message = Strain(header=Header(stamp=Time(sec=sec, nanosec=nanosec), frame_id="bench"), strain=1.2,
+                     displacement_m=0.001)
+    return bytes(store.serialize_cdr(message, "tentacle_msgs/msg/Strain", little_endian=not big_endian))
+
+
+@pytest.mark.parametrize("big_endian", [False, True])
+def test_header_stamp_is_read_from_the_cdr_bytes_in_either_byte_order(big_endian):
+    data = serialised_strain(1_797_315_626, 518_675_000, big_endian=big_endian)
+    assert header_stamp_ns(data) == 1_797_315_626_518_675_000
+
+
+def test_a_silence_longer_than_the_threshold_is_one_gap_with_its_ends():
+    gaps = GapDetector(threshold_s=0.5)
+    stamps_ns = [0, 25_000_000, 50_000_000, 2_100_000_000, 2_125_000_000]  # 40 Hz, then 2.05 s of nothing
+    found = [gaps.observe("/bench/strain", t) for t in stamps_ns]
+    assert found[:3] == [None, None, None] and found[4] is None
+    gap = found[3]
+    assert (gap.topic, gap.last_s, gap.resumed_s) == ("/bench/strain", 0.05, 2.1)
+    assert gap.length_s == pytest.approx(2.05)
+    assert gaps.gaps == [gap]
+
+
+def test_topics_are_watched_apart_and_late_or_repeated_stamps_are_not_gaps():
+    gaps = GapDetector(threshold_s=0.5)
+    assert gaps.observe("/bench/strain", 1_000_000_000) is None
+    assert gaps.observe("/tentacle/joint_states", 3_000_000_000) is None  # another topic's first sample
+    assert gaps.observe("/bench/strain", 1_000_000_000) is None  # a duplicate
+    assert gaps.observe("/bench/strain", 900_000_000) is None  # out of order
+    assert gaps.observe("/bench/strain", 1_400_000_000) is None  # 0.4 s: within the threshold
+    assert gaps.gaps == []
+
+
+def test_a_threshold_that_is_not_positive_is_refused():
+    with pytest.raises(ValueError, match="gap threshold"):
+        GapDetector(0.0)
