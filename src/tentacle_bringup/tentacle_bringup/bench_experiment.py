@@ -13,6 +13,7 @@ import copy
 import json
 import math
 import shutil
+import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -26,7 +27,9 @@ from tentacle_model.bench import BenchPlant, load_bench_params
 
 from .bags import read_bag
 from .graph import Graph, GraphError, NodeSpec, free_domain_id, progress
+from .link_report import link_metrics, loop_latency, outage_metrics
 from .sim_clock import SimClock
+from .virtual_hosts import VirtualHosts
 
 REQUIRED_TOPICS = ["/bench/strain", "/bench/temperature", "/bench/strain_reference", "/duty_cycle"]
 STATUS_TOPIC = ns.BENCH_CONTROLLER_STATUS
@@ -99,15 +102,43 @@ SERVED_MODEL_MAX_RATE_FACTOR = 10.0
 # lockstep (each sample waits for its answer), so slowing them changes nothing but the
 # speed; the reference generator and the recorder are outside that loop and get the CPU
 # first, so that the reference the controller sees and the bag keep sim time.
+# In real time there is nothing to yield to: the driver and the controller are the loop, and the
+# driver, which owns the heater's timeout, must not come last.
 LOOP_NICENESS = 5
 DRIVER_NICENESS = 10
 
 
+@dataclass(frozen=True)
+class LinkOutage:
+    """The link between the two hosts pulled for ``length_s``, ``at_s`` after the reference generator starts (wall
+    time; its reference begins a second or two later)."""
+
+    at_s: float
+    length_s: float
+
+
+# Topics the bench host records of its own: what the driver published and applied, and the
+# commands as they reached it, so that a network failure is measured where the heater is.
+BENCH_HOST_TOPICS = ["/bench/strain", "/duty_cycle", "/duty_cycle/applied", "/diagnostics"]
+# Real time: the run ends this long after the reference generator says it has finished (the
+# controller's first step, which the metrics count from, came a little after its first tick).
+REAL_TIME_END_MARGIN_S = 1.0
+REAL_TIME_START_BUDGET_S = 60.0  # for the processes to start and discover each other
+
+
 def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
-              series_out: dict | None = None) -> dict:
+              series_out: dict | None = None, hosts: VirtualHosts | None = None,
+              outage: LinkOutage | None = None, driver_side_bag: bool | None = None) -> dict:
     """Run ``run`` into ``out_dir`` (must not exist); returns the metrics dict.
 
     ``series_out``: filled with the run's ``bench_series``, for a caller that plots it again.
+    ``hosts``: the graph split as in a lab, the driver on ``hosts.bench`` (with a recorder of
+    its own, ``bag_bench/``), everything else on ``hosts.workstation``; in real time only
+    (``rate_factor`` 1: the runner, outside both hosts, cannot follow /clock). ``outage``: the
+    link between them pulled once mid-run; its effect is in ``metrics["outage"]``.
+    ``driver_side_bag``: record ``bag_bench/`` beside the driver and compare it with ``bag/``
+    in ``metrics["hosts"]`` (default: with two hosts); on one host it gives the same figures
+    for comparison. A ``rate_factor`` of 1 runs in real time without sim time, as on the hardware.
     """
     if run.controller not in CONTROLLER_EXECUTABLES:
         raise GraphError(f"unknown controller '{run.controller}' (have {', '.join(CONTROLLER_EXECUTABLES)})")
@@ -116,6 +147,15 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
         run = replace(run, rate_factor=SERVED_MODEL_MAX_RATE_FACTOR)
     if run.controller in NEEDS_MODEL and run.model_file is None:
         raise GraphError(f"controller '{run.controller}' needs a model file (--model MODEL)")
+    real_time = run.rate_factor == 1.0
+    if hosts is not None and not real_time:
+        raise GraphError(f"{run.name}: a two-host run goes in real time (rate factor 1, not {run.rate_factor:g}): "
+                         "the runner cannot follow /clock from outside both hosts")
+    if outage is not None and hosts is None:
+        raise GraphError(f"{run.name}: a link outage needs two hosts")
+    workstation = hosts.workstation if hosts is not None else None
+    bench_host = hosts.bench if hosts is not None else None
+    driver_side_bag = hosts is not None if driver_side_bag is None else driver_side_bag
     params_file = share_config(config)
     partial = start_partial(out_dir)
     domain_id = free_domain_id() if domain_id is None else domain_id
@@ -124,10 +164,10 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     # Faster than real time a controller process that the OS parks for 25 ms of wall time
     # misses 0.5 s of sim time: the timeout scales with the rate so that scheduling
     # jitter does not zero the heater, while a dead controller is still caught.
-    # The driver starts last and waits for the recorder and the controller to match its
-    # strain publisher, so that the bag and the loop have the run from its first sample.
+    # The driver waits for the recorder(s) and the controller to match its strain publisher,
+    # so that the bag and the loop have the run from its first sample.
     driver_params = {"rate_factor": run.rate_factor, "load_n": run.load_n, "start_delay_s": 1.0,
-                     "wait_for_subscribers": 2,
+                     "wait_for_subscribers": 3 if driver_side_bag else 2,
                      "overheat_c": run.overheat_c,
                      "command_timeout_s": min(60.0, 0.5 * max(1.0, run.rate_factor / 5.0)),
                      # Each sample waits (up to 50 ms) for the controller's answer to it, so
@@ -140,11 +180,17 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
         driver_params["load_mode"] = "motor"
     if run.plant_params is not None:
         driver_params["params_file"] = str(run.plant_params)
-    sim = {"use_sim_time": True}
-    clock = SimClock(domain_id)
+    sim = {} if real_time else {"use_sim_time": True}
+    clock = None if real_time else SimClock(domain_id)
+    driver = NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [params_file], driver_params,
+                      niceness=0 if real_time else DRIVER_NICENESS)
+    outage_wall_ns: list[int] = []
     try:
         graph.start(NodeSpec("tentacle_bringup", "recorder", "recorder", [params_file],
-                             {**sim, "output": str(bag_dir)}))
+                             {**sim, "output": str(bag_dir)}), workstation)
+        if driver_side_bag:
+            graph.start(NodeSpec("tentacle_bringup", "recorder", "bench_recorder", [],
+                                 {"output": str(partial / "bag_bench"), "topics": BENCH_HOST_TOPICS}), bench_host)
         controller_params = dict(sim)
         if run.ambient_c is not None:
             controller_params["ambient_c"] = run.ambient_c  # the thermal observer's Te
@@ -154,53 +200,101 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
             # (3 s at 30x, i.e. 0.1 s of wall time) let a busy machine's scheduling hiccup drop
             # the feedforward mid-run (seen in the demo's 3.0 N sine).
             graph.start(NodeSpec("tentacle_model", "preisach_server", "preisach_server", [params_file],
-                                 {**sim, "model_file": str(run.model_file), "load_n": run.load_n}))
+                                 {**sim, "model_file": str(run.model_file), "load_n": run.load_n}), workstation)
             controller_params.update(load_n=run.load_n,
                                      service_timeout_s=min(60.0, max(0.5, 0.5 * run.rate_factor)))
         elif run.controller in NEEDS_MODEL:
             controller_params.update(model_file=str(run.model_file), load_n=run.load_n)
         graph.start(NodeSpec(package, executable, executable, [params_file], controller_params,
-                             niceness=LOOP_NICENESS))
+                             niceness=0 if real_time else LOOP_NICENESS), workstation)
+        if real_time:  # the reference's clock starts with its process: the samples flow first
+            graph.start(driver, bench_host)
         graph.start(NodeSpec("tentacle_control", "reference_generator", "reference_generator", [params_file],
                              {**sim, "reference": run.reference.spec, "lead_s": run.reference.lead_s,
-                              "hold_s": run.reference.hold_s}))
+                              "hold_s": run.reference.hold_s}), workstation)
         if load_reference is not None:
             graph.start(NodeSpec("tentacle_control", "reference_generator", "load_generator", [],
                                  {**sim, "reference": torque_spec(load_reference, run), "topic": "/bench/load_torque",
                                   "lead_s": load_reference.lead_s, "hold_s": load_reference.hold_s,
-                                  "rate_hz": 10.0}))
-        graph.start(NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [params_file], driver_params,
-                             niceness=DRIVER_NICENESS))
+                                  "rate_hz": 10.0}), workstation)
+        if not real_time:
+            graph.start(driver)
         duration = run.reference.duration_s
-        wall_budget = 30.0 + 5.0 * duration / run.rate_factor
-        waited = 0.0
-        while clock.elapsed_s < duration + 0.5:
-            clock.spin(0.2)
-            waited += 0.2
-            graph.check()
-            progress(run.name, clock.elapsed_s / duration)
-            if waited > wall_budget:
-                raise GraphError(f"{run.name}: sim time reached only {clock.elapsed_s:.1f} of {duration:.1f} s "
-                                 f"in {waited:.0f} s of wall time (is the mock driver running?)")
+        if clock is not None:
+            wait_for_sim_time(clock, graph, run)
+        else:
+            wait_in_real_time(graph, run, hosts, outage, outage_wall_ns)
         progress(run.name, 1.0)
     finally:
+        if hosts is not None and len(outage_wall_ns) == 1:  # never leave the link down, whatever failed
+            hosts.link_up()
+            outage_wall_ns.append(time.time_ns())
         killed = graph.stop()
-        clock.close()
+        if clock is not None:
+            clock.close()
     if killed:
         raise GraphError(f"{run.name}: node(s) {', '.join(killed)} did not stop on SIGINT")
     series = bench_series(bag_dir)
     if series_out is not None:
         series_out.update(series)
-    metrics = bench_metrics(bag_dir, run.reference.duration_s, run.overheat_c, series=series,
-                            lead_s=run.reference.lead_s)
+    metrics = bench_metrics(bag_dir, duration, run.overheat_c, series=series, lead_s=run.reference.lead_s)
     metrics["cooling_bound_s"], metrics["heating_bound_s"] = step_bounds(series, run)
     if load_reference is not None:
         metrics["disturbance"] = disturbance_metrics(series, load_reference)
+    metrics["loop_latency"] = loop_latency(read_bag(bag_dir, ["/diagnostics"]))
+    if driver_side_bag:
+        outage_s = (outage_wall_ns[0] * 1e-9, outage_wall_ns[1] * 1e-9) if outage_wall_ns else None
+        metrics["hosts"] = {"discovery": hosts.discovery if hosts is not None else "one host",
+                            **link_metrics(partial / "bag_bench", bag_dir, outage_s)}
+    if outage_wall_ns:
+        metrics["outage"] = outage_metrics(partial / "bag_bench", bag_dir, *outage_wall_ns,
+                                           driver_params["command_timeout_s"])
     (partial / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     plot_bench(series, partial / f"{run.name}.png", f"{run.name}: {run.controller}, {run.reference.spec}, "
-               f"{run.load_n:g} N", run.reference.duration_s)
+               f"{run.load_n:g} N", duration)
     finish_partial(partial, out_dir)
     return metrics
+
+
+def wait_for_sim_time(clock: SimClock, graph: Graph, run: BenchRun) -> None:
+    """Until the reference has played out in sim time (the driver's /clock), or the wall budget ends."""
+    duration = run.reference.duration_s
+    wall_budget = 30.0 + 5.0 * duration / run.rate_factor
+    waited = 0.0
+    while clock.elapsed_s < duration + 0.5:
+        clock.spin(0.2)
+        waited += 0.2
+        graph.check()
+        progress(run.name, clock.elapsed_s / duration)
+        if waited > wall_budget:
+            raise GraphError(f"{run.name}: sim time reached only {clock.elapsed_s:.1f} of {duration:.1f} s "
+                             f"in {waited:.0f} s of wall time (is the mock driver running?)")
+
+
+def wait_in_real_time(graph: Graph, run: BenchRun, hosts: VirtualHosts | None, outage: LinkOutage | None,
+                      outage_wall_ns: list[int]) -> None:
+    """Until the reference has played out in wall time; pulls the link for ``outage`` on the way
+    (``outage_wall_ns`` gets the system-clock times it went down and came back up)."""
+    duration = run.reference.duration_s
+    started = time.monotonic()
+    finished_s: float | None = None
+    while finished_s is None or time.monotonic() - finished_s < REAL_TIME_END_MARGIN_S:
+        elapsed = time.monotonic() - started
+        if finished_s is None and graph.log_has("reference_generator", "finished"):
+            finished_s = time.monotonic()
+        if elapsed > duration + REAL_TIME_START_BUDGET_S:
+            raise GraphError(f"{run.name}: the reference generator has not finished {elapsed:.0f} s after its "
+                             f"start ({duration:.0f} s of reference); see its log in {graph.log_dir}")
+        if outage is not None and hosts is not None:
+            if not outage_wall_ns and elapsed >= outage.at_s:
+                hosts.link_down()
+                outage_wall_ns.append(time.time_ns())
+            elif len(outage_wall_ns) == 1 and elapsed >= outage.at_s + outage.length_s:
+                hosts.link_up()
+                outage_wall_ns.append(time.time_ns())
+        time.sleep(0.05)
+        graph.check()
+        progress(run.name, elapsed / duration)
 
 
 def torque_spec(load: Reference, run: BenchRun) -> str:

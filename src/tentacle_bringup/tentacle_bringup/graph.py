@@ -3,7 +3,8 @@
 Each node is the installed executable (``install/PKG/lib/PKG/EXE``, the file
 ``ros2 run`` starts) with ``--ros-args`` parameters; its output goes to a log file.
 The graph gets its own ROS_DOMAIN_ID and localhost-only discovery, so concurrent runs
-on one machine never hear each other.
+on one machine never hear each other. A node may be started on a ``virtual_hosts.Host``
+instead of this machine: inside that host's network namespace, with its discovery variables.
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from .virtual_hosts import Host
 
 
 class GraphError(RuntimeError):
@@ -81,12 +84,16 @@ class Graph:
         self.env = isolated_environment(domain_id)
         self.processes: list[tuple[NodeSpec, subprocess.Popen, Path]] = []
 
-    def start(self, spec: NodeSpec) -> None:
+    def start(self, spec: NodeSpec, host: Host | None = None) -> None:
+        """Start ``spec`` here, or on ``host`` (its namespace, its discovery environment)."""
         self.log_dir.mkdir(parents=True, exist_ok=True)
         log_path = self.log_dir / f"{spec.name}.log"
         log = log_path.open("w")
         niceness = spec.niceness
-        process = subprocess.Popen(spec.command(), stdout=log, stderr=subprocess.STDOUT, env=self.env,
+        command, env = spec.command(), self.env
+        if host is not None:
+            command, env = host.wrap(command), {**env, **host.environment}
+        process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env,
                                    start_new_session=True,
                                    preexec_fn=(lambda: os.nice(niceness)) if niceness > 0 else None)
         self.processes.append((spec, process, log_path))
@@ -98,6 +105,13 @@ class Graph:
                 tail = log_path.read_text(errors="replace").strip().splitlines()[-5:]
                 raise GraphError(f"node {spec.name} exited with code {code}; its log {log_path} ends:\n  "
                                  + "\n  ".join(tail))
+
+    def log_has(self, name: str, text: str) -> bool:
+        """Whether node ``name``'s log holds ``text`` yet (a node's own word that it got somewhere)."""
+        for spec, _, log_path in self.processes:
+            if spec.name == name:
+                return text in log_path.read_text(errors="replace")
+        raise GraphError(f"no node '{name}' in this graph")
 
     def stop(self, timeout_s: float = 10.0) -> list[str]:
         """SIGINT every node (last started first); returns the names that needed SIGKILL."""
