@@ -65,3 +65,24 @@ def test_tentacle_launch_picks_an_existing_controller_section_for_six_axes():
         assert section["controller"] == controller.strip()
     assert '("x1", "y1", "x2", "y2", "x3", "y3")' in text
     assert "mock_driver" in config and "serial_driver" in config
+
+
+@pytest.mark.parametrize("path", LAUNCH_FILES, ids=lambda p: p.name)
+def test_every_node_runs_on_one_host_of_the_split_the_driver_beside_the_bench(path):
+    text = path.read_text()
+    assert "*network_arguments()" in text, f"{path.name}: no discovery / host arguments"
+    for node in launched_nodes(path):
+        condition = node.get("condition")
+        assert isinstance(condition, ast.Call) and condition.func.id == "on_host", \
+            f"{path.name}: node {ast.unparse(node['executable'])} has no host"
+        role = condition.args[0].value
+        assert role == ("bench" if node["package"].value == "tentacle_driver" else "workstation"), \
+            f"{path.name}: {node['package'].value} on host {role}"
+
+
+def test_launch_support_defaults_to_localhost_discovery_and_the_whole_graph():
+    tree = ast.parse((SRC / "tentacle_bringup" / "tentacle_bringup" / "launch_support.py").read_text())
+    defaults = {call.args[0].value: kw.value.value for call in ast.walk(tree)
+                if isinstance(call, ast.Call) and getattr(call.func, "id", "") == "DeclareLaunchArgument"
+                for kw in call.keywords if kw.arg == "default_value"}
+    assert defaults == {"discovery_range": "LOCALHOST", "static_peers": "", "host": "all"}

@@ -4,6 +4,9 @@ bench_ffb, reference generator, recorder.
     ros2 launch tentacle_bringup bench_ffb.launch.py model:=dual.json reference:=sine:1.25:0.25:120
 
 Parameters come from config/bench_ffb.yaml (the file `./tentacle experiment bench --controller ffb` uses).
+
+Discovery (``discovery_range``, ``static_peers``) and the split across two hosts (``host:=bench``:
+the driver; ``host:=workstation``: the rest) are the arguments of ``tentacle_bringup.launch_support``.
 """
 
 import os
@@ -14,6 +17,8 @@ from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from tentacle_bringup.launch_support import network_arguments, on_host
+
 
 def generate_launch_description():
     params = os.path.join(get_package_share_directory("tentacle_bringup"), "config", "bench_ffb.yaml")
@@ -21,16 +26,22 @@ def generate_launch_description():
     reference = LaunchConfiguration("reference")
     bag = LaunchConfiguration("bag")
     return LaunchDescription([
+        *network_arguments(),
         DeclareLaunchArgument("driver", default_value="mock_driver", description="mock_driver or serial_driver"),
         DeclareLaunchArgument("reference", default_value="step:1.0:1.5", description="reference spec"),
         DeclareLaunchArgument("model", description="hysteresis model file (./tentacle identify)"),
         DeclareLaunchArgument("bag", default_value="bench_ffb_bag", description="bag directory to create"),
-        Node(package="tentacle_driver", executable=driver, name="mock_driver", parameters=[params]),
+        Node(package="tentacle_driver", executable=driver, name="mock_driver", parameters=[params],
+             condition=on_host("bench")),
         Node(package="tentacle_model", executable="preisach_server", name="preisach_server",
-             parameters=[params, {"model_file": LaunchConfiguration("model")}]),
-        Node(package="tentacle_control", executable="bench_ffb", name="bench_ffb", parameters=[params]),
+             parameters=[params, {"model_file": LaunchConfiguration("model")}],
+             condition=on_host("workstation")),
+        Node(package="tentacle_control", executable="bench_ffb", name="bench_ffb", parameters=[params],
+             condition=on_host("workstation")),
         Node(package="tentacle_control", executable="reference_generator", name="reference_generator",
-             parameters=[params, {"reference": reference}]),
+             parameters=[params, {"reference": reference}],
+             condition=on_host("workstation")),
         Node(package="tentacle_bringup", executable="recorder", name="recorder",
-             parameters=[params, {"output": bag}]),
+             parameters=[params, {"output": bag}],
+             condition=on_host("workstation")),
     ])

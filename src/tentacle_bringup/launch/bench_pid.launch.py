@@ -3,6 +3,9 @@
     ros2 launch tentacle_bringup bench_pid.launch.py driver:=mock_driver reference:=steps:0.9:1.5:0.1
 
 Parameters come from config/bench_pid.yaml (the file the demo uses too).
+
+Discovery (``discovery_range``, ``static_peers``) and the split across two hosts (``host:=bench``:
+the driver; ``host:=workstation``: the rest) are the arguments of ``tentacle_bringup.launch_support``.
 """
 
 import os
@@ -13,6 +16,8 @@ from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from tentacle_bringup.launch_support import network_arguments, on_host
+
 
 def generate_launch_description():
     params = os.path.join(get_package_share_directory("tentacle_bringup"), "config", "bench_pid.yaml")
@@ -20,13 +25,18 @@ def generate_launch_description():
     reference = LaunchConfiguration("reference")
     bag = LaunchConfiguration("bag")
     return LaunchDescription([
+        *network_arguments(),
         DeclareLaunchArgument("driver", default_value="mock_driver", description="mock_driver or serial_driver"),
         DeclareLaunchArgument("reference", default_value="step:1.0:1.5", description="reference spec"),
         DeclareLaunchArgument("bag", default_value="bench_pid_bag", description="bag directory to create"),
-        Node(package="tentacle_driver", executable=driver, name="mock_driver", parameters=[params]),
-        Node(package="tentacle_control", executable="bench_pid", name="bench_pid", parameters=[params]),
+        Node(package="tentacle_driver", executable=driver, name="mock_driver", parameters=[params],
+             condition=on_host("bench")),
+        Node(package="tentacle_control", executable="bench_pid", name="bench_pid", parameters=[params],
+             condition=on_host("workstation")),
         Node(package="tentacle_control", executable="reference_generator", name="reference_generator",
-             parameters=[params, {"reference": reference}]),
+             parameters=[params, {"reference": reference}],
+             condition=on_host("workstation")),
         Node(package="tentacle_bringup", executable="recorder", name="recorder",
-             parameters=[params, {"output": bag}]),
+             parameters=[params, {"output": bag}],
+             condition=on_host("workstation")),
     ])

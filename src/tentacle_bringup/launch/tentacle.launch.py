@@ -5,6 +5,9 @@
 
 Parameters come from config/tentacle.yaml: the driver's section, and the shared section of
 the chosen controller (pid | recommended) for every axis_controller instance.
+
+Discovery (``discovery_range``, ``static_peers``) and the split across two hosts (``host:=bench``:
+the driver; ``host:=workstation``: the rest) are the arguments of ``tentacle_bringup.launch_support``.
 """
 
 import os
@@ -15,6 +18,8 @@ from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+
+from tentacle_bringup.launch_support import network_arguments, on_host
 
 AXES = ("x1", "y1", "x2", "y2", "x3", "y3")
 
@@ -30,26 +35,31 @@ def controllers(context):
     # Per-axis sections (<axis>_controller) override the shared set, e.g. gains or channel_a/_b.
     return [Node(package="tentacle_control", executable="axis_controller", name=f"{axis}_controller",
                  parameters=[{**shared, **(config.get(f"{axis}_controller") or {}).get("ros__parameters", {}),
-                              "axis": axis}]) for axis in AXES]
+                              "axis": axis}],
+                 condition=on_host("workstation")) for axis in AXES]
 
 
 def generate_launch_description():
     params = os.path.join(get_package_share_directory("tentacle_bringup"), "config", "tentacle.yaml")
     driver = LaunchConfiguration("driver")
     return LaunchDescription([
+        *network_arguments(),
         DeclareLaunchArgument("driver", default_value="mock_driver", description="mock_driver or serial_driver"),
         DeclareLaunchArgument("controller", default_value="pid", description="pid (the thesis's) or recommended"),
         DeclareLaunchArgument("reference", default_value="conical:20:60",
                               description="steps:x:-25:25 | incremental:x:-30:30:10 | conical:CONE_DEG:PERIOD_S"),
         DeclareLaunchArgument("bag", default_value="tentacle_bag", description="bag directory to create"),
-        Node(package="tentacle_driver", executable=driver, name=driver, parameters=[params]),
+        Node(package="tentacle_driver", executable=driver, name=driver, parameters=[params],
+             condition=on_host("bench")),
         OpaqueFunction(function=controllers),
         Node(package="tentacle_control", executable="reference_generator", name="reference_generator",
-             parameters=[params, {"reference": LaunchConfiguration("reference")}]),
+             parameters=[params, {"reference": LaunchConfiguration("reference")}],
+             condition=on_host("workstation")),
         Node(package="tentacle_bringup", executable="recorder", name="recorder",
              parameters=[params, {"output": LaunchConfiguration("bag"),
                                   "topics": ["/tentacle/joint_states", "/tentacle/hall_voltage", "/duty_cycle",
                                              "/duty_cycle/applied", "/diagnostics",
                                              *[f"/tentacle/{a}/reference" for a in AXES],
-                                             *[f"/tentacle/{a}/status" for a in AXES]]}]),
+                                             *[f"/tentacle/{a}/status" for a in AXES]]}],
+             condition=on_host("workstation")),
     ])
