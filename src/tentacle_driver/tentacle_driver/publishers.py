@@ -1,4 +1,4 @@
-"""The driver's outgoing messages (DESIGN.md), built in one place for every driver.
+"""The driver's outgoing messages (docs/architecture.md), built in one place for every driver.
 
 mock_driver and serial_driver publish the same topics with the same types, frames and
 QoS; these classes own those publishers and turn a sample into its messages.

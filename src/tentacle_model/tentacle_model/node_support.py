@@ -19,7 +19,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
 
-# DESIGN.md's topic names.
+# The topic names of docs/architecture.md.
 JOINT_STATES = "/tentacle/joint_states"
 BENCH_STRAIN = "/bench/strain"
 BENCH_TEMPERATURE = "/bench/temperature"
@@ -30,7 +30,7 @@ BENCH_LOAD_TORQUE = "/bench/load_torque"
 DUTY_CYCLE = "/duty_cycle"
 DUTY_CYCLE_APPLIED = "/duty_cycle/applied"
 DIAGNOSTICS = "/diagnostics"
-# Beyond DESIGN.md's list: the model-based bench controllers' topics and service.
+# The model-based bench controllers' topics and service.
 BENCH_STRAIN_MODEL = "/bench/strain_model"  # preisach_server's predicted strain
 INVERSE_HYSTERESIS = "/bench/inverse_hysteresis"  # preisach_server's service
 BENCH_TEMPERATURE_ESTIMATE = "/bench/temperature_estimate"  # the thermal observer's wire temperature
