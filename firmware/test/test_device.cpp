@@ -1,5 +1,6 @@
-// The firmware core against a test HAL: watchdog, clamps, sequence rule, report rates,
-// filters, overheat cut, temperature loop and FORC automation.
+// The firmware core against a test HAL: watchdog, duty freshness, clamps and ceilings, sequence
+// rule, report rates, filters, thermocouple loss, overheat cut, on-time budget, torque,
+// temperature loop and FORC automation.
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -14,17 +15,19 @@ namespace {
 struct TestHal : Hal {
   int32_t encoder = 0;
   float thermocouple = 22.0f;
+  bool thermocouple_ok = true;  // false: the I2C read fails
   float current_on_a = 2.0f;
   float battery_v = 3.9f;
   uint16_t hall = 2000;
   uint16_t pwm[MAX_CHANNELS] = {};
   float torque = 0;
+  int torque_writes = 0;
   std::vector<uint8_t> tx;
   double phase = 0;
   Calibration cal;
 
   int32_t read_encoder() override { return encoder; }
-  bool read_thermocouple(float& c) override { c = thermocouple; return true; }
+  bool read_thermocouple(float& c) override { c = thermocouple; return thermocouple_ok; }
   uint16_t read_current_adc() override {
     phase += 0.6180339887498949;
     phase -= std::floor(phase);
@@ -36,7 +39,7 @@ struct TestHal : Hal {
   }
   uint16_t read_hall_adc(uint8_t sensor) override { return static_cast<uint16_t>(hall + sensor); }
   void write_pwm(uint8_t ch, uint16_t duty) override { pwm[ch] = duty; }
-  void write_torque(float nm) override { torque = nm; }
+  void write_torque(float nm) override { torque = nm; ++torque_writes; }
   void write_serial(const uint8_t* data, size_t n) override { tx.insert(tx.end(), data, data + n); }
 };
 
@@ -147,16 +150,52 @@ TEST_CASE("the watchdog zeroes every output within 150 ms + one tick of host sil
   CHECK((b.device.state() & STATE_WATCHDOG) == 0);
 }
 
-TEST_CASE("heartbeats keep a live host's outputs on") {
+TEST_CASE("a refreshed duty stays on; heartbeats alone keep the link but not the duty") {
   Bench b;
   b.send(Hello{PROTOCOL_VERSION});
-  b.duty(0, 0.2f);
-  for (int i = 0; i < 40; ++i) {
-    b.run_ms(50);
-    b.send(Heartbeat{});
+  for (int i = 0; i < 20; ++i) {  // 2 s of DUTY every 100 ms
+    b.duty(0, 0.2f);
+    b.run_ms(100);
   }
   CHECK(b.hal.pwm[0] == 13107);
+  b.output();
+  uint32_t elapsed = 0;  // now heartbeats only: the host is alive, its command path is not
+  while (b.hal.pwm[0] != 0 && elapsed < 2000) {
+    b.run_ms(1);
+    if (++elapsed % 50 == 0) b.send(Heartbeat{});
+  }
+  CHECK(elapsed == DUTY_TIMEOUT_MAX_MS - 100 + 1);  // 100 ms had run since the last DUTY
   CHECK(b.device.counters().watchdog_trips == 0);
+  CHECK(b.device.counters().duty_timeouts == 1);
+  const std::vector<Event> events = b.events();
+  REQUIRE(events.size() == 1);
+  CHECK(events[0].code == static_cast<uint8_t>(EventCode::DutyTimeout));
+  CHECK(events[0].channel == 0);
+  CHECK(events[0].arg == DUTY_TIMEOUT_MAX_MS);
+  b.duty(0, 0.2f);  // a fresh DUTY heats again
+  b.run_ms(1);
+  CHECK(b.hal.pwm[0] == 13107);
+}
+
+TEST_CASE("DUTY_TIMEOUT shortens the duty freshness, never past 300 ms") {
+  Bench b(Profile::Tentacle);
+  b.send(Hello{PROTOCOL_VERSION});
+  b.output();
+  b.send(DutyTimeoutConfig{0});
+  b.send(DutyTimeoutConfig{DUTY_TIMEOUT_MAX_MS + 1});
+  size_t rejected = 0;
+  for (const Event& e : b.events()) rejected += e.code == static_cast<uint8_t>(EventCode::Rejected);
+  CHECK(rejected == 2);
+  CHECK(b.device.duty_timeout_ms() == DUTY_TIMEOUT_MAX_MS);
+  b.send(DutyTimeoutConfig{100});
+  CHECK(b.device.duty_timeout_ms() == 100);
+  b.duty(4, 0.3f);
+  b.duty(7, 0.3f);
+  b.run_ms(60);
+  b.duty(7, 0.3f);  // channel 7 refreshed, channel 4 not
+  b.run_ms(60);
+  CHECK(b.hal.pwm[4] == 0);
+  CHECK(b.hal.pwm[7] == 19661);
 }
 
 TEST_CASE("duties are clamped to the channel ceiling, and LIMITS moves it") {
@@ -249,10 +288,10 @@ TEST_CASE("samples at 40 Hz (bench) and 100 Hz (tentacle), status at 1 Hz") {
 TEST_CASE("the running averages: PWM-modulated current, battery divider, Hall x16") {
   Bench b;
   b.send(Hello{PROTOCOL_VERSION});
-  b.duty(0, 0.25f);
-  for (int i = 0; i < 10; ++i) { b.run_ms(50); b.send(Heartbeat{}); }
+  for (int i = 0; i < 10; ++i) { b.duty(0, 0.25f); b.run_ms(50); }
   CHECK(b.device.filtered_current_a() == doctest::Approx(0.25 * 2.0).epsilon(0.03));
   b.output();
+  b.duty(0, 0.25f);
   b.run_ms(25);
   BenchSample s{};
   for (const Frame& f : b.output()) {
@@ -271,24 +310,168 @@ TEST_CASE("the running averages: PWM-modulated current, battery divider, Hall x1
   CHECK(ts.hall[5] == 2005 * 16);
 }
 
-TEST_CASE("the thermocouple average cuts every output at the overheat limit and releases 5 K below") {
+TEST_CASE("the overheat cut acts on two raw readings at the limit and releases 5 K below") {
+  for (const double ramp_k_per_s : {5.0, 10.0}) {
+    CAPTURE(ramp_k_per_s);
+    Bench b;
+    b.send(Hello{PROTOCOL_VERSION});
+    b.send(Torque{400000});  // 0.4 N m on the ODrive
+    double temperature = 60.0;
+    double cut_at = 0.0;
+    uint32_t ms = 0;
+    for (; ms < 10000 && cut_at == 0.0; ++ms) {
+      if (ms % 50 == 0) b.duty(0, 0.3f);
+      temperature += ramp_k_per_s * 1e-3;  // a wire heating at this rate, read raw at 10 Hz
+      b.hal.thermocouple = static_cast<float>(temperature);
+      b.run_ms(1);
+      if (ms > 0 && b.hal.pwm[0] == 0) cut_at = temperature;
+    }
+    CHECK((b.device.state() & STATE_OVERHEAT) != 0);
+    // The second reading at or above 80 degC lands at most two 100 ms reads after the crossing.
+    CHECK(cut_at <= 80.0 + 2 * 0.1 * ramp_k_per_s + 1e-6);
+    CHECK(b.hal.torque == 0.0f);  // the load torque goes too
+    b.hal.thermocouple = 20.0f;
+    for (int i = 0; i < 20; ++i) { b.run_ms(50); b.send(Heartbeat{}); }
+    CHECK((b.device.state() & STATE_OVERHEAT) == 0);
+    b.duty(0, 0.3f);
+    b.run_ms(1);
+    CHECK(b.hal.pwm[0] == 19661);
+  }
+}
+
+TEST_CASE("one hot reading between cool ones does not cut") {
   Bench b;
   b.send(Hello{PROTOCOL_VERSION});
-  b.duty(0, 0.3f);
-  b.run_ms(1);
-  REQUIRE(b.hal.pwm[0] != 0);
-  b.hal.thermocouple = 95.0f;
-  uint32_t ms = 0;
-  while (b.hal.pwm[0] != 0 && ms < 5000) { b.run_ms(10); ms += 10; b.send(Heartbeat{}); }
-  CHECK(b.hal.pwm[0] == 0);
-  CHECK((b.device.state() & STATE_OVERHEAT) != 0);
-  CHECK(b.device.filtered_temperature_c() >= 80.0f);
-  b.hal.thermocouple = 20.0f;
-  for (int i = 0; i < 60; ++i) { b.run_ms(50); b.send(Heartbeat{}); }
+  for (int ms = 0; ms < 1000; ms += 50) {
+    b.duty(0, 0.3f);
+    b.hal.thermocouple = (ms >= 300 && ms < 350) ? 81.0f : 60.0f;  // one 10 Hz read sees 81
+    b.run_ms(50);
+  }
   CHECK((b.device.state() & STATE_OVERHEAT) == 0);
+  CHECK(b.hal.pwm[0] == 19661);
+}
+
+TEST_CASE("no heat before the first thermocouple reading, and none once it is lost") {
+  Bench b;
+  b.hal.thermocouple_ok = false;  // the KMeter never answers from boot
+  b.send(Hello{PROTOCOL_VERSION});
+  for (int i = 0; i < 10; ++i) { b.duty(0, 0.3f); b.run_ms(100); }
+  CHECK(b.hal.pwm[0] == 0);
+  CHECK((b.device.state() & STATE_THERMOCOUPLE) != 0);
+  b.hal.thermocouple_ok = true;  // it answers: heat is allowed
+  b.run_ms(101);
   b.duty(0, 0.3f);
   b.run_ms(1);
   CHECK(b.hal.pwm[0] == 19661);
+  CHECK((b.device.state() & STATE_THERMOCOUPLE) == 0);
+  b.output();
+  b.send(Torque{200000});
+  b.hal.thermocouple_ok = false;  // lost mid-run: three failed reads later every output is 0
+  uint32_t elapsed = 0;
+  while (b.hal.pwm[0] != 0 && elapsed < 2000) {
+    b.run_ms(1);
+    if (++elapsed % 50 == 0) b.duty(0, 0.3f);
+  }
+  CHECK(elapsed <= THERMOCOUPLE_MISSES_MAX * THERMOCOUPLE_PERIOD_MS + 1);
+  CHECK((b.device.state() & STATE_THERMOCOUPLE) != 0);
+  CHECK(b.hal.torque == 0.0f);
+  CHECK(b.device.counters().thermocouple_losses == 1);
+  bool event = false;
+  for (const Event& e : b.events()) event |= e.code == static_cast<uint8_t>(EventCode::Thermocouple);
+  CHECK(event);
+  for (int i = 0; i < 10; ++i) { b.duty(0, 0.3f); b.run_ms(50); }  // commands keep coming: still 0
+  CHECK(b.hal.pwm[0] == 0);
+}
+
+TEST_CASE("LIMITS cannot raise the cut above the profile's compiled ceiling") {
+  for (const Profile profile : {Profile::Bench, Profile::Tentacle}) {
+    Bench b(profile);
+    b.send(Hello{PROTOCOL_VERSION});
+    b.output();
+    Limits limits{};
+    limits.overheat_cc = 15000;  // 150 degC
+    limits.count = 1;
+    limits.items[0] = {0, DUTY_FULL};
+    b.send(limits);
+    bool rejected = false;
+    for (const Event& e : b.events()) rejected |= e.code == static_cast<uint8_t>(EventCode::Rejected);
+    CHECK(rejected);
+    b.duty(0, 0.9f);  // the refused LIMITS left the boot ceiling in place
+    b.run_ms(1);
+    CHECK(b.hal.pwm[0] == DUTY_MAX_BOOT);
+    limits.overheat_cc = b.device.ceilings().overheat_max_cc;
+    b.send(limits);
+    b.duty(0, 0.9f);
+    b.run_ms(1);
+    CHECK(b.hal.pwm[0] == 58982);
+  }
+}
+
+TEST_CASE("the tentacle's on-time budget holds a wire at the sustained duty after its burst") {
+  Bench t(Profile::Tentacle);
+  t.send(Hello{PROTOCOL_VERSION});
+  Limits limits{};
+  limits.overheat_cc = 8000;
+  limits.count = 2;
+  limits.items[0] = {0, DUTY_FULL};
+  limits.items[1] = {1, DUTY_FULL};
+  t.send(limits);
+  t.output();
+  uint32_t full_ms = 0;
+  while (t.hal.pwm[0] == DUTY_FULL || full_ms == 0) {  // full duty on channel 0, 0.4 on channel 1
+    if (full_ms % 100 == 0) {
+      Duty d{};
+      d.count = 2;
+      d.items[0] = {0, DUTY_FULL};
+      d.items[1] = {1, 26214};
+      t.send(d);
+    }
+    t.run_ms(1);
+    if (++full_ms > 60000) break;
+  }
+  const float burst_ms = TENTACLE_CEILINGS.burst_duty_s / (1.0f - TENTACLE_CEILINGS.sustained_duty) * 1000.0f;
+  CHECK(full_ms == doctest::Approx(burst_ms).epsilon(0.01));
+  CHECK(t.hal.pwm[0] == 32768);  // held at the sustained 0.5
+  CHECK(t.hal.pwm[1] == 26214);  // a wire below the sustained duty never spends its budget
+  CHECK((t.device.state() & STATE_BUDGET) != 0);
+  bool event = false;
+  for (const Event& e : t.events()) event |= e.code == static_cast<uint8_t>(EventCode::Budget) && e.channel == 0;
+  CHECK(event);
+  // Below the sustained duty the bucket empties; at half the channel is free again.
+  uint32_t rest_ms = 0;
+  while ((t.device.state() & STATE_BUDGET) != 0 && rest_ms < 60000) {
+    if (rest_ms % 100 == 0) t.duty(0, 0.0f);
+    t.run_ms(1);
+    ++rest_ms;
+  }
+  CHECK(rest_ms == doctest::Approx(0.5f * TENTACLE_CEILINGS.burst_duty_s / TENTACLE_CEILINGS.sustained_duty * 1000.0f)
+                       .epsilon(0.01));
+  // The bench has no budget: full duty for a minute stays full.
+  Bench b;
+  b.send(Hello{PROTOCOL_VERSION});
+  Limits bench_limits{};
+  bench_limits.overheat_cc = 8000;
+  bench_limits.count = 1;
+  bench_limits.items[0] = {0, DUTY_FULL};
+  b.send(bench_limits);
+  for (int i = 0; i < 600; ++i) { b.duty(0, 1.0f); b.run_ms(100); }
+  CHECK(b.hal.pwm[0] == DUTY_FULL);
+}
+
+TEST_CASE("the ODrive torque is resent while commanded and zeroed by the watchdog") {
+  Bench b;
+  b.send(Hello{PROTOCOL_VERSION});
+  b.send(Torque{500000});
+  b.run_ms(1);
+  CHECK(b.hal.torque == doctest::Approx(0.5f));
+  const int writes = b.hal.torque_writes;
+  for (int i = 0; i < 10; ++i) { b.run_ms(50); b.send(Heartbeat{}); }
+  CHECK(b.hal.torque_writes - writes == 5);  // every 100 ms, so an ODrive watchdog can trust it
+  b.run_ms(WATCHDOG_MS + 1);  // the host goes quiet
+  CHECK(b.hal.torque == 0.0f);
+  b.duty(0, 0.1f);  // re-armed by a DUTY: the torque stays 0 until commanded again
+  b.run_ms(200);
+  CHECK(b.hal.torque == 0.0f);
 }
 
 namespace {

@@ -78,6 +78,7 @@ Fields fields_of(const Forc& m) {
   return {{"beta0_cc", num(m.beta0_cc)}, {"alpha0_cc", num(m.alpha0_cc)}, {"step_cc", num(m.step_cc)},
           {"hold_ms", num(m.hold_ms)}};
 }
+Fields fields_of(const DutyTimeoutConfig& m) { return {{"timeout_ms", num(m.timeout_ms)}}; }
 Fields fields_of(const HelloReply& m) {
   return {{"protocol", num(m.protocol)}, {"fw_major", num(m.fw_major)}, {"fw_minor", num(m.fw_minor)},
           {"fw_patch", num(m.fw_patch)}, {"profile", num(m.profile)}, {"channels", num(m.channels)},
@@ -142,6 +143,7 @@ bool decode_by_type(const Golden& g, const Frame& frame) {
     case Type::Limits: check_message<Limits>(g, frame); return true;
     case Type::Heartbeat: check_message<Heartbeat>(g, frame); return true;
     case Type::Forc: check_message<Forc>(g, frame); return true;
+    case Type::DutyTimeout: check_message<DutyTimeoutConfig>(g, frame); return true;
     case Type::HelloReply: check_message<HelloReply>(g, frame); return true;
     case Type::BenchSample: check_message<BenchSample>(g, frame); return true;
     case Type::TentacleSample: check_message<TentacleSample>(g, frame); return true;

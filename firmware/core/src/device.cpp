@@ -43,7 +43,8 @@ Device::Device(Hal& hal, Profile profile, const Calibration& calibration)
       profile_(profile),
       cal_(calibration),
       channels_(profile == Profile::Bench ? 1 : MAX_CHANNELS),
-      sample_period_ms_(profile == Profile::Bench ? 25 : 10) {
+      sample_period_ms_(profile == Profile::Bench ? 25 : 10),
+      ceilings_(profile == Profile::Bench ? BENCH_CEILINGS : TENTACLE_CEILINGS) {
   for (uint16_t& limit : duty_max_) limit = DUTY_MAX_BOOT;
   for (uint8_t ch = 0; ch < channels_; ++ch) hal_.write_pwm(ch, 0);
 }
@@ -66,7 +67,15 @@ uint16_t Device::state() const {
   if (forc_running_) s |= STATE_FORC;
   if (host_alive_) s |= STATE_HOST;
   if (mode_ != ChannelMode::Duty) s |= STATE_LOOP;
+  if (thermocouple_fault()) s |= STATE_THERMOCOUPLE;
+  for (uint8_t ch = 0; ch < channels_; ++ch) {
+    if (budget_limited_[ch]) s |= STATE_BUDGET;
+  }
   return s;
+}
+
+bool Device::thermocouple_fault() const {
+  return profile_ == Profile::Bench && (!thermocouple_valid_ || thermocouple_misses_ >= THERMOCOUPLE_MISSES_MAX);
 }
 
 float Device::filtered_current_a() const {
@@ -127,8 +136,7 @@ void Device::handle(const Frame& frame, uint64_t now_us) {
     case Type::Torque: {
       if (profile_ != Profile::Bench) { ++counters_.rejected; event(EventCode::Rejected, 0xFF, frame.seq); break; }
       float nm = static_cast<float>(decoded<Torque>(frame).torque_unm * 1e-6);
-      nm = nm > 1.0f ? 1.0f : (nm < -1.0f ? -1.0f : nm);
-      if (nm != torque_nm_) { torque_nm_ = nm; hal_.write_torque(nm); }
+      torque_nm_ = nm > 1.0f ? 1.0f : (nm < -1.0f ? -1.0f : nm);  // written (and resent) by tick()
       break;
     }
     case Type::Mode: {
@@ -161,7 +169,7 @@ void Device::handle(const Frame& frame, uint64_t now_us) {
     }
     case Type::Limits: {
       const Limits l = decoded<Limits>(frame);
-      if (l.overheat_cc <= 0 || l.overheat_cc > 15000) {
+      if (l.overheat_cc <= 0 || l.overheat_cc > ceilings_.overheat_max_cc) {
         ++counters_.rejected;
         event(EventCode::Rejected, 0xFF, frame.seq);
         break;
@@ -170,12 +178,18 @@ void Device::handle(const Frame& frame, uint64_t now_us) {
       for (uint8_t i = 0; i < l.count; ++i) {
         const ChannelValue& item = l.items[i];
         if (item.channel >= channels_) { ++counters_.rejected; event(EventCode::Rejected, item.channel, frame.seq); continue; }
-        duty_max_[item.channel] = item.value > DUTY_MAX_HARD ? DUTY_MAX_HARD : item.value;
+        duty_max_[item.channel] = item.value > ceilings_.duty_max ? ceilings_.duty_max : item.value;
         if (commanded_[item.channel] > duty_max_[item.channel]) commanded_[item.channel] = duty_max_[item.channel];
       }
       break;
     }
     case Type::Heartbeat: break;
+    case Type::DutyTimeout: {
+      const uint16_t ms = decoded<DutyTimeoutConfig>(frame).timeout_ms;
+      if (ms == 0 || ms > DUTY_TIMEOUT_MAX_MS) { ++counters_.rejected; event(EventCode::Rejected, 0xFF, frame.seq); break; }
+      duty_timeout_ms_ = ms;
+      break;
+    }
     case Type::Forc: {
       const Forc f = decoded<Forc>(frame);
       if (f.hold_ms == 0) { if (forc_running_) forc_abort(); break; }
@@ -205,12 +219,63 @@ void Device::set_duty(uint8_t channel, uint16_t duty, uint16_t seq) {
     duty = duty_max_[channel];
   }
   commanded_[channel] = duty;
+  duty_at_us_[channel] = now_us_;
 }
 
 void Device::zero_outputs() {
   for (uint16_t& duty : commanded_) duty = 0;
+  torque_nm_ = 0.0f;  // the host commands it again once the fault is gone
   if (forc_running_) forc_abort();
   mode_ = ChannelMode::Duty;
+}
+
+// One 10 Hz thermocouple read: validity, loss after THERMOCOUPLE_MISSES_MAX failures, and the
+// overheat cut on the raw reading (OVERHEAT_CONFIRM_READS in a row), released 5 K below it.
+void Device::read_thermocouple() {
+  float celsius;
+  if (!hal_.read_thermocouple(celsius) || !std::isfinite(celsius)) {
+    if (thermocouple_misses_ < 255) ++thermocouple_misses_;
+    if (thermocouple_valid_ && thermocouple_misses_ == THERMOCOUPLE_MISSES_MAX) {
+      ++counters_.thermocouple_losses;
+      zero_outputs();
+      event(EventCode::Thermocouple, 0xFF, thermocouple_misses_);
+    }
+    return;
+  }
+  temperature_.push(celsius);
+  thermocouple_valid_ = true;
+  thermocouple_misses_ = 0;
+  const int16_t cc = to_cc(celsius);
+  if (!overheated_) {
+    overheat_reads_ = cc >= overheat_cc_ ? static_cast<uint8_t>(overheat_reads_ + 1) : 0;
+    if (overheat_reads_ >= OVERHEAT_CONFIRM_READS) {
+      overheated_ = true;
+      zero_outputs();
+      event(EventCode::Overheat, 0, cc);
+    }
+  } else if (cc < overheat_cc_ - OVERHEAT_RELEASE_CC) {
+    overheated_ = false;
+    overheat_reads_ = 0;
+  }
+}
+
+// The tentacle's on-time budget for one channel over one 1 ms tick (ProfileCeilings).
+uint16_t Device::budgeted(uint8_t channel, uint16_t duty) {
+  if (!(ceilings_.sustained_duty < 1.0f)) return duty;
+  const uint16_t sustained = duty_raw(ceilings_.sustained_duty);
+  if (budget_limited_[channel] && duty > sustained) duty = sustained;
+  float& level = budget_duty_s_[channel];
+  level += (duty / static_cast<float>(DUTY_FULL) - ceilings_.sustained_duty) * 1e-3f;
+  if (level < 0.0f) level = 0.0f;
+  if (!budget_limited_[channel] && level >= ceilings_.burst_duty_s) {
+    budget_limited_[channel] = true;
+    ++counters_.budget_limits;
+    event(EventCode::Budget, channel, duty);
+    if (duty > sustained) duty = sustained;
+  } else if (budget_limited_[channel] && level <= 0.5f * ceilings_.burst_duty_s) {
+    budget_limited_[channel] = false;
+  }
+  return duty;
 }
 
 void Device::sample_fast() {
@@ -298,21 +363,8 @@ void Device::tick(uint64_t now_us) {
   now_us_ = now_us;
   const uint64_t tick = tick_count_++;
   if (profile_ == Profile::Bench) {
-    if (tick % THERMOCOUPLE_PERIOD_MS == 0) {
-      float celsius;
-      if (hal_.read_thermocouple(celsius) && std::isfinite(celsius)) temperature_.push(celsius);
-    }
+    if (tick % THERMOCOUPLE_PERIOD_MS == 0) read_thermocouple();
     battery_.push(hal_.read_battery_adc());
-    if (temperature_.count() > 0) {
-      const int16_t cc = to_cc(filtered_temperature_c());
-      if (!overheated_ && cc >= overheat_cc_) {
-        overheated_ = true;
-        zero_outputs();
-        event(EventCode::Overheat, 0, cc);
-      } else if (overheated_ && cc < overheat_cc_ - OVERHEAT_RELEASE_CC) {
-        overheated_ = false;
-      }
-    }
   }
   // A frame may carry a receive time just after this tick's (bytes arrive between ticks).
   const uint64_t silent_us = now_us > last_host_us_ ? now_us - last_host_us_ : 0;
@@ -325,12 +377,32 @@ void Device::tick(uint64_t now_us) {
   }
   if (forc_running_) run_forc();
   if (mode_ != ChannelMode::Duty && tick % LOOP_PERIOD_MS == 0) run_loops(LOOP_PERIOD_MS * 1e-3f);
+  // Duty freshness: a DUTY-mode channel not refreshed within duty_timeout_ms_ goes to 0.
   for (uint8_t ch = 0; ch < channels_; ++ch) {
-    const uint16_t want = (overheated_ || watchdog_tripped_) ? 0
-                          : (commanded_[ch] > duty_max_[ch] ? duty_max_[ch] : commanded_[ch]);
+    if (commanded_[ch] == 0 || (ch == 0 && mode_ != ChannelMode::Duty)) continue;
+    const uint64_t age_us = now_us > duty_at_us_[ch] ? now_us - duty_at_us_[ch] : 0;
+    if (age_us >= duty_timeout_ms_ * 1000ull) {
+      commanded_[ch] = 0;
+      ++counters_.duty_timeouts;
+      event(EventCode::DutyTimeout, ch, static_cast<int32_t>(age_us / 1000u));
+    }
+  }
+  const bool cut = overheated_ || watchdog_tripped_ || thermocouple_fault();
+  for (uint8_t ch = 0; ch < channels_; ++ch) {
+    const uint16_t ceiling = commanded_[ch] > duty_max_[ch] ? duty_max_[ch] : commanded_[ch];
+    const uint16_t want = budgeted(ch, cut ? 0 : ceiling);
     if (want != applied_[ch]) {
       applied_[ch] = want;
       hal_.write_pwm(ch, want);
+    }
+  }
+  if (profile_ == Profile::Bench) {
+    const float torque = cut ? 0.0f : torque_nm_;
+    const uint64_t since_us = now_us > torque_sent_us_ ? now_us - torque_sent_us_ : 0;
+    if (torque != written_torque_nm_ || (torque != 0.0f && since_us >= TORQUE_RESEND_MS * 1000ull)) {
+      written_torque_nm_ = torque;
+      torque_sent_us_ = now_us;
+      hal_.write_torque(torque);
     }
   }
   if (tick % sample_period_ms_ == 0) report(now_us);

@@ -145,6 +145,11 @@ bool get(Reader& r, Forc& m) {
   m.beta0_cc = r.i16(); m.alpha0_cc = r.i16(); m.step_cc = r.i16(); m.hold_ms = r.u32();
   return r.done();
 }
+void put(Writer& w, const DutyTimeoutConfig& m) { w.u16(m.timeout_ms); }
+bool get(Reader& r, DutyTimeoutConfig& m) {
+  m.timeout_ms = r.u16();
+  return r.done();
+}
 
 void put(Writer& w, const HelloReply& m) {
   w.u8(m.protocol); w.u8(m.fw_major); w.u8(m.fw_minor); w.u8(m.fw_patch); w.u8(m.profile); w.u8(m.channels);
@@ -225,6 +230,7 @@ bool payload_valid(uint8_t type, const uint8_t* payload, size_t size, bool& know
     case Type::Limits: return layout_ok<Limits>(payload, size);
     case Type::Heartbeat: return layout_ok<Heartbeat>(payload, size);
     case Type::Forc: return layout_ok<Forc>(payload, size);
+    case Type::DutyTimeout: return layout_ok<DutyTimeoutConfig>(payload, size);
     case Type::HelloReply: return layout_ok<HelloReply>(payload, size);
     case Type::BenchSample: return layout_ok<BenchSample>(payload, size);
     case Type::TentacleSample: return layout_ok<TentacleSample>(payload, size);

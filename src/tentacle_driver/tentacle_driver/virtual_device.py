@@ -155,6 +155,12 @@ class VirtualDevice:
                     extra["seq"] = fields["arg"]
                 elif code == "version":
                     extra["host_protocol"] = fields["arg"]
+                elif code == "duty_timeout":
+                    extra["after_ms"] = fields["arg"]
+                elif code == "thermocouple":
+                    extra["missed_reads"] = fields["arg"]
+                elif code == "budget":
+                    extra["duty"] = round(fields["arg"] / 65535.0, 4)
                 else:
                     extra["points"] = fields["arg"]
                 self.emit(code, **extra)

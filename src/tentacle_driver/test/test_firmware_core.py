@@ -49,10 +49,9 @@ def test_bench_core_filters_the_plant_inputs():
     core.inputs.encoder = -321
     core.set_inputs()
     core.receive(p.encode_frame("hello", 0, {"protocol": 1}), 0)
-    core.receive(p.encode_frame("duty", 1, {"items": [(0, p.duty_raw(0.2))]}), 0)
-    for k in range(10):  # keep the watchdog fed
+    for k in range(10):  # a DUTY every 100 ms: the firmware zeroes a duty not refreshed within 300 ms
+        core.receive(p.encode_frame("duty", 1 + k, {"items": [(0, p.duty_raw(0.2))]}), k * 100_000)
         core.run(k * 100_000, 100)
-        core.receive(p.encode_frame("heartbeat", 2 + k), (k + 1) * 100_000)
     samples = [f for name, f in frames_of(core) if name == "bench_sample"]
     last = samples[-1]
     assert last["temperature_cc"] == 4125

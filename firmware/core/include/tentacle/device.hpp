@@ -22,6 +22,33 @@ constexpr int16_t OVERHEAT_RELEASE_CC = 500;    // released 5 K below the cut
 constexpr uint32_t THERMOCOUPLE_PERIOD_MS = 100;  // KMeter 10 Hz
 constexpr uint32_t LOOP_PERIOD_MS = 10;         // current/temperature loops at 100 Hz
 constexpr uint32_t STATUS_PERIOD_MS = 1000;
+// A channel in DUTY mode whose DUTY is not refreshed within this goes to 0; heartbeats keep
+// the link alive but refresh no duty. The host may shorten it (DUTY_TIMEOUT), never lengthen it.
+constexpr uint16_t DUTY_TIMEOUT_MAX_MS = 300;
+// Thermocouple loss: this many failed 10 Hz reads in a row (300 ms), or no valid reading since
+// boot, zero every output until readings return.
+constexpr uint8_t THERMOCOUPLE_MISSES_MAX = 3;
+// The overheat cut acts on raw readings: two in a row at or above the cut (<= 200 ms at 10 Hz).
+constexpr uint8_t OVERHEAT_CONFIRM_READS = 2;
+// While commanded non-zero, the ODrive torque is resent this often, so the ODrive's own
+// watchdog (set longer than this) stops the motor if the Teensy goes quiet.
+constexpr uint32_t TORQUE_RESEND_MS = 100;
+
+// Limits compiled per profile that no LIMITS frame can exceed.
+struct ProfileCeilings {
+  uint16_t duty_max;        // per-channel ceiling
+  int16_t overheat_max_cc;  // the highest thermocouple cut LIMITS may set
+  // On-time budget per channel (leaky bucket of duty-seconds): above `sustained_duty` the
+  // bucket fills; once it holds `burst_duty_s` the channel is held at `sustained_duty` until
+  // it empties below half. sustained_duty >= 1 disables it.
+  float sustained_duty;
+  float burst_duty_s;
+};
+// Bench: the thermocouple guards the one wire (cut at most 85 degC: austenite saturation,
+// thesis 64 degC, + 21 K); no budget. Tentacle: no thermocouple, so a budget per wire: above
+// the boot ceiling (0.5), ten seconds of full duty at most before it is held there.
+constexpr ProfileCeilings BENCH_CEILINGS{DUTY_MAX_HARD, 8500, 1.0f, 0.0f};
+constexpr ProfileCeilings TENTACLE_CEILINGS{DUTY_MAX_HARD, 8500, 0.5f, 5.0f};
 
 // Running average of the last N samples (thesis eq. 2.27), O(1) per sample.
 template <typename T, size_t N>
@@ -77,6 +104,7 @@ struct Counters {
   uint32_t rx_type = 0, rx_length = 0;
   uint16_t watchdog_trips = 0;
   uint32_t clamped = 0, rejected = 0;
+  uint32_t duty_timeouts = 0, thermocouple_losses = 0, budget_limits = 0;
 };
 
 class Device {
@@ -94,6 +122,9 @@ class Device {
   uint16_t state() const;
   uint8_t channels() const { return channels_; }
   float filtered_temperature_c() const { return static_cast<float>(temperature_.mean()); }
+  const ProfileCeilings& ceilings() const { return ceilings_; }
+  uint16_t duty_timeout_ms() const { return duty_timeout_ms_; }
+  float torque_nm() const { return torque_nm_; }
   float filtered_current_a() const;
   const RxCounters& rx() const { return decoder_.counters(); }
   const SeqTracker& seq() const { return seq_; }
@@ -106,6 +137,9 @@ class Device {
   void event(EventCode code, uint8_t channel, int32_t arg);
   void set_duty(uint8_t channel, uint16_t duty, uint16_t seq);
   void zero_outputs();
+  void read_thermocouple();
+  bool thermocouple_fault() const;
+  uint16_t budgeted(uint8_t channel, uint16_t duty);
   void run_loops(float dt_s);
   void run_forc();
   void forc_start(const Forc& forc);
@@ -132,7 +166,19 @@ class Device {
   uint16_t duty_max_[MAX_CHANNELS];
   int16_t overheat_cc_ = OVERHEAT_BOOT_CC;
   bool overheated_ = false;
-  float torque_nm_ = 0;
+  float torque_nm_ = 0;          // commanded
+  float written_torque_nm_ = 0;  // last written to the ODrive
+  uint64_t torque_sent_us_ = 0;
+  const ProfileCeilings& ceilings_;
+  uint16_t duty_timeout_ms_ = DUTY_TIMEOUT_MAX_MS;
+  uint64_t duty_at_us_[MAX_CHANNELS] = {};
+  float budget_duty_s_[MAX_CHANNELS] = {};
+  bool budget_limited_[MAX_CHANNELS] = {};
+
+  // Thermocouple health (bench).
+  bool thermocouple_valid_ = false;  // a valid reading since boot
+  uint8_t thermocouple_misses_ = 0;
+  uint8_t overheat_reads_ = 0;
 
   // Link.
   bool host_alive_ = false;

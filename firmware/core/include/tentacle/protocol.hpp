@@ -25,6 +25,7 @@ enum class Type : uint8_t {
   Limits = 0x06,
   Heartbeat = 0x07,
   Forc = 0x08,
+  DutyTimeout = 0x09,
   HelloReply = 0x80,
   BenchSample = 0x81,
   TentacleSample = 0x82,
@@ -39,6 +40,8 @@ enum StateBit : uint16_t {
   STATE_FORC = 1u << 2,
   STATE_HOST = 1u << 3,
   STATE_LOOP = 1u << 4,
+  STATE_THERMOCOUPLE = 1u << 5,
+  STATE_BUDGET = 1u << 6,
 };
 
 enum class EventCode : uint8_t {
@@ -49,6 +52,9 @@ enum class EventCode : uint8_t {
   ForcDone = 5,
   ForcAborted = 6,
   Version = 7,
+  DutyTimeout = 8,
+  Thermocouple = 9,
+  Budget = 10,
 };
 
 enum class ChannelMode : uint8_t { Duty = 0, Current = 1, Temperature = 2 };
@@ -148,6 +154,10 @@ struct Forc {
   int16_t beta0_cc, alpha0_cc, step_cc;
   uint32_t hold_ms;
 };
+struct DutyTimeoutConfig {
+  static constexpr Type TYPE = Type::DutyTimeout;
+  uint16_t timeout_ms;
+};
 struct HelloReply {
   static constexpr Type TYPE = Type::HelloReply;
   uint8_t protocol, fw_major, fw_minor, fw_patch, profile, channels;
@@ -205,6 +215,7 @@ TENTACLE_MESSAGE(Gains)
 TENTACLE_MESSAGE(Limits)
 TENTACLE_MESSAGE(Heartbeat)
 TENTACLE_MESSAGE(Forc)
+TENTACLE_MESSAGE(DutyTimeoutConfig)
 TENTACLE_MESSAGE(HelloReply)
 TENTACLE_MESSAGE(BenchSample)
 TENTACLE_MESSAGE(TentacleSample)
