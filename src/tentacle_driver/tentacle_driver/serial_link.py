@@ -6,6 +6,13 @@ checks the device's HELLO_REPLY (protocol and profile), decodes every frame, app
 sequence rule, maps device time to host time, keeps the firmware's watchdog fed with
 HEARTBEATs, and reopens the port after an unplug or a silent device. What it receives
 goes to ``on_message(name, fields, receipt)``; what it finds goes to ``on_event``.
+
+The thread survives whatever one frame does: an exception while decoding or in
+``on_message`` is counted (``reader_errors``, ``callback_errors``) and that frame dropped;
+a device time that jumps by more than ``CLOCK_JUMP_S`` from the clock map's is dropped
+(``implausible_time``) unless ``CLOCK_JUMP_CONFIRM`` frames in a row agree on the new time
+(the device really restarted its clock). ``alive`` says whether the thread runs, and
+``restart`` starts a new one, for a supervisor.
 """
 
 from __future__ import annotations
@@ -22,6 +29,8 @@ from .protocol import PROFILES, PROTOCOL_VERSION, REJECT_REASONS, Frame, FrameDe
     SeqTracker, encode_frame
 
 CLOCK_WINDOW_S = 10.0
+CLOCK_JUMP_S = 1.0       # a device time this far off the map's is implausible
+CLOCK_JUMP_CONFIRM = 5   # ...unless this many frames in a row agree on it
 
 
 @dataclass(frozen=True)
@@ -56,6 +65,10 @@ class ClockMap:
     @property
     def offset_ns(self) -> int | None:
         return self._candidates[0][1] if self._candidates else None
+
+    def jump_ns(self, device_us: int, host_ns: int) -> int:
+        """How far this pair's offset lies from the map's (0 for the first pair)."""
+        return 0 if not self._candidates else (host_ns - device_us * 1000) - self._candidates[0][1]
 
 
 class SerialLink:
@@ -96,10 +109,27 @@ class SerialLink:
         self._last_rx_s = 0.0
         self._handshake_sent_s = 0.0
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name=f"serial:{self.port_name}", daemon=True)
+        self._jumped_offsets: list[int] = []  # consecutive implausible offsets, ns
+        self._thread = self._new_thread()
 
     # --- public ----------------------------------------------------------------------------
+    def _new_thread(self) -> threading.Thread:
+        return threading.Thread(target=self._run, name=f"serial:{self.port_name}", daemon=True)
+
     def start(self) -> None:
+        self._thread.start()
+
+    @property
+    def alive(self) -> bool:
+        return self._thread.is_alive()
+
+    def restart(self) -> None:
+        """A new reader thread (the supervisor's remedy for a dead one); the port is reopened."""
+        if self._thread.is_alive() or self._stop.is_set():
+            return
+        self._close()
+        self.counters["reader_restarts"] += 1
+        self._thread = self._new_thread()
         self._thread.start()
 
     def stop(self, timeout_s: float = 1.0) -> None:
@@ -200,10 +230,14 @@ class SerialLink:
                 self._close()
                 continue
             now = time.monotonic()
-            if data:
-                self._last_rx_s = now
-                self._receive(data, now)
-            self._keep_alive(now)
+            try:
+                if data:
+                    self._last_rx_s = now
+                    self._receive(data, now)
+                self._keep_alive(now)
+            except Exception as error:  # noqa: BLE001 - nothing a frame does may end the reader
+                self.counters["reader_errors"] += 1
+                self._problem("link", f"reader: {type(error).__name__}: {error} (frame dropped)")
 
     def _keep_alive(self, now: float) -> None:
         if self.state == "handshake" and now - self._handshake_sent_s > self.handshake_timeout_s:
@@ -244,8 +278,36 @@ class SerialLink:
         if self.state != "connected":
             self.counters["before_handshake"] += 1
             return
-        stamp_ns = self.clock.observe(fields["t_us"], host_ns) if "t_us" in fields else None
-        self.on_message(name, fields, Receipt(host_ns, read_monotonic_s, stamp_ns))
+        stamp_ns = None
+        if "t_us" in fields:
+            if not self._plausible_time(fields["t_us"], host_ns):
+                return
+            stamp_ns = self.clock.observe(fields["t_us"], host_ns)
+        try:
+            self.on_message(name, fields, Receipt(host_ns, read_monotonic_s, stamp_ns))
+        except Exception as error:  # noqa: BLE001 - a publishing failure drops one frame, not the link
+            self.counters["callback_errors"] += 1
+            self._problem("link", f"handling a {name} frame failed: {type(error).__name__}: {error}")
+
+    def _plausible_time(self, device_us: int, host_ns: int) -> bool:
+        """Device time consistent with the clock map, or confirmed by CLOCK_JUMP_CONFIRM frames in a row."""
+        jump = self.clock.jump_ns(device_us, host_ns)
+        if abs(jump) <= CLOCK_JUMP_S * 1e9:
+            self._jumped_offsets.clear()
+            return True
+        offset = host_ns - device_us * 1000
+        if self._jumped_offsets and abs(offset - self._jumped_offsets[-1]) > CLOCK_JUMP_S * 1e9:
+            self._jumped_offsets.clear()  # not even consistent with the last odd one
+        self._jumped_offsets.append(offset)
+        if len(self._jumped_offsets) >= CLOCK_JUMP_CONFIRM:
+            self._jumped_offsets.clear()
+            self.clock.reset()
+            self.counters["clock_resets"] += 1
+            self._problem("protocol", "the device's clock jumped and stayed: the time map starts again")
+            return True
+        self.counters["implausible_time"] += 1
+        self._problem("protocol", f"dropped a frame whose device time is {jump * 1e-9:+.3g} s off the others")
+        return False
 
     def _handshake(self, fields: dict[str, Any]) -> None:
         self.device_info = dict(fields)
