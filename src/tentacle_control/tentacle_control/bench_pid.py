@@ -13,7 +13,9 @@ a ``ThermalObserver`` estimates the wire's temperature from the measured power
 thermocouple; a ``HeatingCap`` limits the duty so that the estimate settles at
 ``temperature_limit_c`` (austenite saturation + margin) however hard the controller
 pushes. The estimate goes out on /bench/temperature_estimate; its state and every cap
-event on /diagnostics.
+event on /diagnostics. When the thermocouple and the estimate's expected reading disagree by
+more than ``disagreement_cut_c`` (a frozen or detached thermocouple reads cold while the wire
+heats), the controller commands 0 and reports ERROR until they agree within half of it.
 
 The node spins on rclpy's EventsExecutor (it takes four sensor streams at 40 Hz times the
 mock driver's rate factor); its timers run on the steady clock, which that executor
@@ -138,6 +140,11 @@ class BenchPid(Node):
             read_only=True, low=30.0, high=150.0)
         settle_s = ns.declare(self, "cap_settle_s", 1.0, "the cap lets the estimate reach the limit in this time, s",
                               read_only=True, low=0.05, high=60.0)
+        self.disagreement_cut_c = ns.declare(
+            self, "disagreement_cut_c", 10.0, "thermocouple and observer this far apart: duty 0 (normal runs stay "
+            "within a few K)", read_only=True, low=1.0, high=100.0)
+        self.disagreement_cut = False
+        self.disagreement_cuts = 0
         correction_s = ns.declare(self, "observer_correction_s", 3.0,
                                   "time constant of the thermocouple correction, s", read_only=True,
                                   low=0.05, high=600.0)
@@ -194,13 +201,27 @@ class BenchPid(Node):
         """Subclasses that use the thermocouple hook in here."""
 
     def limit_duty(self, duty: float) -> float:
-        """The controller's duty under the heating cap."""
-        return self.cap.apply(duty, self.length_m) if self.protect else duty
+        """The controller's duty under the heating cap, and 0 while the thermocouple and the
+        observer disagree beyond ``disagreement_cut_c`` (released below half of it)."""
+        if not self.protect:
+            return duty
+        disagreement = abs(self.observer.innovation_c)
+        if not self.disagreement_cut and disagreement > self.disagreement_cut_c:
+            self.disagreement_cut = True
+            self.disagreement_cuts += 1
+            self.get_logger().error(f"thermocouple and thermal model disagree by {self.observer.innovation_c:+.1f} "
+                                    "degC: heater off until they agree")
+        elif self.disagreement_cut and disagreement < 0.5 * self.disagreement_cut_c:
+            self.disagreement_cut = False
+        return 0.0 if self.disagreement_cut else self.cap.apply(duty, self.length_m)
 
     def publish_diagnostics(self) -> None:
         observer, cap = self.observer, self.cap
         disagree = abs(observer.innovation_c) > DISAGREEMENT_WARN_C
-        if cap.active:
+        if self.disagreement_cut:
+            level, message = DiagnosticStatus.ERROR, (f"heater off: thermocouple and thermal model disagree by "
+                                                      f"{observer.innovation_c:+.1f} degC")
+        elif cap.active:
             level, message = DiagnosticStatus.WARN, f"heating capped at {cap.limit_c:g} degC (estimated)"
         elif disagree:
             level, message = DiagnosticStatus.WARN, (f"thermocouple and thermal model disagree by "
@@ -211,7 +232,8 @@ class BenchPid(Node):
                   "expected_reading_c": round(observer.sensor_estimate_c, 2),
                   "innovation_c": round(observer.innovation_c, 2), "limit_c": cap.limit_c,
                   "ceiling": round(cap.ceiling(self.length_m), 3), "cap_active": cap.active,
-                  "cap_events": cap.events, "full_power_w": round(cap.full_power_w, 2)}
+                  "cap_events": cap.events, "full_power_w": round(cap.full_power_w, 2),
+                  "disagreement_cut": self.disagreement_cut, "disagreement_cuts": self.disagreement_cuts}
         self.pub_diagnostics.publish(ns.diagnostic_array(self.get_clock().now().to_msg(),
                                                          f"{self.get_name()}: thermal protection", level,
                                                          message, values))
@@ -280,6 +302,7 @@ class BenchPid(Node):
     def publish(self, duty: float, stamp) -> None:
         out = DutyCycle()
         out.header.stamp = stamp
+        out.header.frame_id = self.get_name()  # the sender: the driver's owner rule
         out.channels = [self.channel]
         out.duty = [float(duty)]
         self.pub_duty.publish(out)

@@ -1,7 +1,9 @@
 """Per-channel duty safety shared by every driver: clamp, command timeout, overheat cut.
 
-No ROS here: the driver nodes feed it commands and sample times (s, on the node's
-clock) and apply what ``applied(now)`` returns.
+No ROS here: the driver nodes feed it commands and times and apply what ``applied(now)``
+returns. ``now`` must come from a clock that never jumps: the serial driver's monotonic
+clock, the mock driver's plant time. A ROS clock can step (a -1 h correction kept a duty on
+for the hour) or stop (use_sim_time without /clock), and a safety timeout must do neither.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ class GuardCounters:
     rejected: int = 0
     conflicts: int = 0
     stale: int = 0
+    unowned: int = 0
     timeouts: int = 0
     overheat_cuts: int = 0
 
@@ -29,6 +32,7 @@ class DutyGuard:
     timeout_s: float
     overheat_c: float
     overheat_release_c: float
+    require_owner: bool = True  # refuse a command that does not name its sender
     counters: GuardCounters = field(default_factory=GuardCounters)
 
     def __post_init__(self) -> None:
@@ -47,17 +51,20 @@ class DutyGuard:
         self.last_problem = ""
 
     def command(self, channels: list[int], duties: list[float], now_s: float, owner: str = "",
-                answers_s: float | None = None) -> list[str]:
+                sample_age_s: float | None = None) -> list[str]:
         """Take one command message; returns the problems found (empty when clean).
 
         ``owner`` names the sender (a DutyCycle's header.frame_id): while one owner's
         command on a channel is fresh, another owner's command on it is refused, so two
-        controllers never fight over one spring. An empty owner is anonymous and not checked.
+        controllers never fight over one spring. A command without an owner is refused while
+        ``require_owner`` (the default: a stray publisher must not override a controller);
+        without it, an anonymous command is taken and not checked.
 
-        ``answers_s``: the stamp of the sample the command answers (its header.stamp), on
-        the clock of ``now_s``; None for an unstamped command. A command answering a sample
-        older than the timeout is refused whole: it was computed from a state that no longer
-        holds, e.g. one that reliable DDS delivers late after a network outage.
+        ``sample_age_s``: how old the sample the command answers (its header.stamp) is now,
+        measured on the driver's own clock, which stamped it; None for an unstamped command.
+        A command answering a sample older than the timeout is refused whole: it was computed
+        from a state that no longer holds, e.g. one that reliable DDS delivers late after a
+        network outage.
         """
         problems: list[str] = []
         if len(channels) != len(duties):
@@ -65,9 +72,14 @@ class DutyGuard:
             problems.append(f"{len(channels)} channels but {len(duties)} duties: command rejected")
             self.last_problem = problems[-1]
             return problems
-        if answers_s is not None and now_s - answers_s > self.timeout_s:
+        if self.require_owner and not owner:
+            self.counters.unowned += 1
+            problems.append("command without a sender (header.frame_id) refused: name the node that sends it")
+            self.last_problem = problems[-1]
+            return problems
+        if sample_age_s is not None and sample_age_s > self.timeout_s:
             self.counters.stale += 1
-            problems.append(f"command answers a sample {now_s - answers_s:.2f} s old (timeout "
+            problems.append(f"command answers a sample {sample_age_s:.2f} s old (timeout "
                             f"{self.timeout_s:.2f} s): refused as stale")
             self.last_problem = problems[-1]
             return problems

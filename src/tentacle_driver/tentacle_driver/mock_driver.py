@@ -34,6 +34,7 @@ from .latency import LatencyHistogram
 from .publishers import BenchPublishers, TentaclePublishers, diagnostics_publisher
 
 BENCH_CHANNEL = 0
+STREAMING_MESSAGE = "streaming: first sample out"  # a runner waits for this line in the log
 
 
 class MockDriver(Node):
@@ -56,6 +57,8 @@ class MockDriver(Node):
                                read_only=True, low=0.01, high=60.0)
         overheat_c = ns.declare(self, "overheat_c", 80.0, "thermocouple temperature that cuts all heaters",
                                 read_only=True, low=30.0, high=200.0)
+        self.require_owner = ns.declare(self, "require_owner", True, "refuse a /duty_cycle command whose header.frame_id "
+                                   "does not name its sender", read_only=True)
         self.clock_period_s = ns.declare(self, "clock_period_s", 0.1,
                                          "sim-time period of /clock messages when rate_factor != 1, s",
                                          read_only=True, low=0.001, high=1.0)
@@ -94,7 +97,8 @@ class MockDriver(Node):
         if len(duty_max) != 1:
             raise ValueError(f"duty_max: the bench has 1 channel, got {len(duty_max)} limits")
         self.plant = BenchPlant(params)
-        self.guard = DutyGuard({BENCH_CHANNEL: float(duty_max[0])}, timeout_s, overheat_c, overheat_c - 5.0)
+        self.guard = DutyGuard({BENCH_CHANNEL: float(duty_max[0])}, timeout_s, overheat_c, overheat_c - 5.0,
+                               self.require_owner)
         self.sample_period_s = 1.0 / params.sensors.sample_rate_hz
         self.bench_out = BenchPublishers(self, self.plant.geometry, params.sensors.thermocouple_noise_c ** 2)
         self.samples_out = self.bench_out.strain
@@ -122,7 +126,7 @@ class MockDriver(Node):
         # No thermocouple on the tentacle: the overheat cut never trips here (the controllers'
         # thermal protection is what limits the springs).
         self.guard = DutyGuard({ch: float(d) for ch, d in enumerate(limits)}, timeout_s, overheat_c,
-                               overheat_c - 5.0)
+                               overheat_c - 5.0, self.require_owner)
         self.sample_period_s = 1.0 / params.sample_rate_hz
         self.tentacle_out = TentaclePublishers(self)
         self.overheat_c = overheat_c
@@ -167,9 +171,9 @@ class MockDriver(Node):
         published_ns = self._sample_wall_ns.pop(stamp_ns, None)
         if published_ns is not None:  # the first command answering that sample: the loop's latency
             self.latency.add((self._steady.now().nanoseconds - published_ns) * 1e-9)
-        answers_s = None if stamp_ns == 0 else (stamp_ns - self.origin_ns) * 1e-9
+        age_s = None if stamp_ns == 0 else self.sim_time_s - (stamp_ns - self.origin_ns) * 1e-9
         problems = self.guard.command(list(msg.channels), list(msg.duty), self.sim_time_s, msg.header.frame_id,
-                                      answers_s)
+                                      age_s)
         for problem in problems:
             self.get_logger().warning(problem, throttle_duration_sec=5.0)
         if answered:  # lockstep: the next sample may go now, not at the next timer tick
@@ -188,7 +192,7 @@ class MockDriver(Node):
 
     # --- the sample loop ----------------------------------------------------------------------
     def on_tick(self) -> None:
-        """Run the samples that are due; faster than real time, catch up at most 3 per tick.
+        """Run the samples that are due, catching up at most 3 per tick.
 
         In lockstep a sample that is late is not caught up on: the schedule restarts from it,
         so the run never goes faster than ``rate_factor``. Catching up ran it in bursts at
@@ -200,8 +204,15 @@ class MockDriver(Node):
         if self.samples == 0:
             self.origin_ns = self.get_clock().now().nanoseconds
             self._run_start_wall_s = self._schedule_origin_wall_s = wall_s
+            self.get_logger().info(STREAMING_MESSAGE)
         if not self.fast:
-            self.step_sample()
+            # Real time: device time follows the steady clock, as the firmware's own clock does;
+            # the samples of a stall are delivered at once when it ends, as a USB buffer would
+            # (up to a second of them; half a period of timer jitter is not a stall).
+            elapsed_s = wall_s - self._schedule_origin_wall_s
+            due = int(elapsed_s / self.sample_period_s + 0.5) + 1 - self.samples
+            for _ in range(min(max(due, 0), int(round(1.0 / self.sample_period_s)))):
+                self.step_sample()
             return
         sample_wall_s = self.sample_period_s / self.rate_factor
         due = int((wall_s - self._schedule_origin_wall_s) / sample_wall_s) + 1 - self.samples
@@ -299,13 +310,14 @@ class MockDriver(Node):
         c = self.guard.counters
         if self.guard.overheated:
             level, message = DiagnosticStatus.ERROR, self.guard.last_problem
-        elif c.clamped or c.rejected or c.conflicts or c.stale or c.timeouts:
+        elif c.clamped or c.rejected or c.conflicts or c.stale or c.unowned or c.timeouts:
             level, message = DiagnosticStatus.WARN, self.guard.last_problem or "ok"
         else:
             level, message = DiagnosticStatus.OK, "ok"
         values = {
             "samples": self.samples, "commands": c.commands, "clamped": c.clamped,
-            "rejected": c.rejected, "conflicts": c.conflicts, "stale": c.stale, "timeouts": c.timeouts,
+            "rejected": c.rejected, "conflicts": c.conflicts, "stale": c.stale, "unowned": c.unowned,
+            "timeouts": c.timeouts,
             "overheat_cuts": c.overheat_cuts,
             "rate_factor": self.rate_factor, "sim_time_s": round(self.sim_time_s, 3),
             "achieved_rate_factor": round(self.sim_time_s / max(self._wall_elapsed_s(), 1e-9), 2),

@@ -39,8 +39,9 @@ class BenchPublishers:
         self.encoder = node.create_publisher(JointState, ns.BENCH_ENCODER, ns.SENSOR_QOS)
         self.applied = node.create_publisher(DutyCycle, ns.DUTY_CYCLE_APPLIED, ns.SENSOR_QOS)
 
-    def publish(self, stamp: Any, encoder_counts: int, temperature_c: float, battery_v: float,
+    def publish(self, stamp: Any, encoder_counts: int, temperature_c: float | None, battery_v: float,
                 current_a: float, duty: float, channel: int = 0) -> None:
+        """One sample's messages; ``temperature_c`` None: no valid thermocouple reading, none published."""
         g = self.geometry
         strain = Strain()
         strain.header.stamp = stamp
@@ -48,12 +49,13 @@ class BenchPublishers:
         strain.strain = g.strain(encoder_counts)
         strain.displacement_m = g.displacement_m(encoder_counts)
         self.strain.publish(strain)
-        temperature = Temperature()
-        temperature.header.stamp = stamp
-        temperature.header.frame_id = "thermocouple"
-        temperature.temperature = float(temperature_c)
-        temperature.variance = self.temperature_variance
-        self.temperature.publish(temperature)
+        if temperature_c is not None:
+            temperature = Temperature()
+            temperature.header.stamp = stamp
+            temperature.header.frame_id = "thermocouple"
+            temperature.temperature = float(temperature_c)
+            temperature.variance = self.temperature_variance
+            self.temperature.publish(temperature)
         power = BatteryState()
         power.header.stamp = stamp
         power.voltage = float(battery_v)

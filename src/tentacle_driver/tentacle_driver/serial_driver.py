@@ -31,7 +31,7 @@ from tentacle_model.hall import JOINT_NAMES, HallCalibration
 from tentacle_model.parameters import ParameterError
 
 from .duty_guard import DutyGuard
-from .protocol import DUTY_FULL, EVENT_CODES, MAX_CHANNELS, MODES, STATE_BITS, duty_raw
+from .protocol import DUTY_FULL, DUTY_TIMEOUT_MAX_MS, EVENT_CODES, MAX_CHANNELS, MODES, STATE_BITS, duty_raw
 from .publishers import BenchPublishers, TentaclePublishers, diagnostics_publisher
 from .serial_link import Receipt, SerialLink
 
@@ -66,12 +66,21 @@ class SerialDriver(Node):
                                read_only=True, low=0.01, high=60.0)
         overheat_c = ns.declare(self, "overheat_c", 80.0, "thermocouple temperature that cuts every heater "
                                 "(host and firmware)", read_only=True, low=30.0, high=150.0)
+        require_owner = ns.declare(self, "require_owner", True, "refuse a /duty_cycle command whose header.frame_id "
+                                   "does not name its sender", read_only=True)
         self.max_rate_hz = ns.declare(self, "max_command_rate_hz", 200.0, "duty frames per second at most",
                                       read_only=True, low=1.0, high=1000.0)
         heartbeat_s = ns.declare(self, "heartbeat_period_s", 0.05, "HEARTBEAT when idle this long (firmware "
                                  "watchdog: 150 ms)", read_only=True, low=0.005, high=0.12)
+        self.firmware_duty_timeout_s = ns.declare(
+            self, "firmware_duty_timeout_s", DUTY_TIMEOUT_MAX_MS / 1000.0,
+            "the firmware zeroes a channel whose DUTY is not refreshed within this; the driver refreshes "
+            "every non-zero duty three times as often", read_only=True, low=0.03, high=DUTY_TIMEOUT_MAX_MS / 1000.0)
         link_timeout_s = ns.declare(self, "link_timeout_s", 0.5, "reopen the port after this long without data",
                                     read_only=True, low=0.05, high=60.0)
+        self.samples_timeout_s = ns.declare(
+            self, "samples_timeout_s", 0.5, "no sample this long (wall time): every duty 0 and ERROR on /diagnostics",
+            read_only=True, low=0.05, high=10.0)
         calibration_file = ns.declare(self, "hall_calibration_file", "", "tentacle: Hall calibration JSON "
                                       "('' = the shipped one)", read_only=True)
         bench_params_file = ns.declare(self, "bench_params_file", "", "bench: geometry (wheel, encoder, L0) "
@@ -90,7 +99,7 @@ class SerialDriver(Node):
                 raise ValueError(f"{name}: three finite gains >= 0 expected, got {list(gains)}")
         self.overheat_c = overheat_c
         self.duty_max = [float(d) for d in duty_max]
-        self.guard = DutyGuard(dict(enumerate(self.duty_max)), timeout_s, overheat_c, overheat_c - 5.0)
+        self.guard = DutyGuard(dict(enumerate(self.duty_max)), timeout_s, overheat_c, overheat_c - 5.0, require_owner)
         self._guard_lock = threading.Lock()
         try:
             if self.profile == "bench":
@@ -117,14 +126,19 @@ class SerialDriver(Node):
         self._latency_index = 0
         self._last_forward_s = 0.0
         self._forward_pending = False
+        self._torque_fields: dict[str, Any] | None = None  # the last torque commanded, resent on connect
         self._forwarded: list[float] = [0.0] * channels
         self._pending_frames: dict[str, dict[str, Any]] = {}  # torque / mode: the newest waits its turn
         self._last_sent_s: dict[str, float] = {}
         self.link = SerialLink((lambda: resolve_port(port)) if port == "auto" else port, self.profile, on_message=self.on_message,
                                on_event=self.on_link_event, host_clock_ns=self._host_ns,
                                heartbeat_s=heartbeat_s, link_timeout_s=link_timeout_s)
-        self.create_timer(1.0 / self.max_rate_hz, self.on_command_timer)
-        self.create_timer(diagnostics_period_s, self.publish_diagnostics)
+        # Wall-time timers: no ROS time step or missing /clock may stop the duty path or the supervisor.
+        self._last_sample_s = time.monotonic()
+        self.reader_restarts = 0
+        ns.steady_timer(self, 1.0 / self.max_rate_hz, self.on_command_timer)
+        ns.steady_timer(self, 0.1, self.supervise)
+        ns.steady_timer(self, diagnostics_period_s, self.publish_diagnostics)
         self.link.start()
         self.get_logger().info(f"{self.profile} on {self.link.port_name}, duty_max {self.duty_max}")
 
@@ -140,9 +154,13 @@ class SerialDriver(Node):
     # --- device -> ROS (reader thread) ----------------------------------------------------
     def on_message(self, name: str, fields: dict[str, Any], receipt: Receipt) -> None:
         if name == "bench_sample" and self.profile == "bench":
-            temperature_c = fields["temperature_cc"] / 100.0
-            with self._guard_lock:
-                self.guard.observe_temperature(temperature_c)
+            # While the firmware flags its thermocouple as lost (or never read), the sample's
+            # temperature is the last good one: not published as a measurement.
+            lost = fields["state"] & STATE_BITS["thermocouple"]
+            temperature_c = None if lost else fields["temperature_cc"] / 100.0
+            if temperature_c is not None:
+                with self._guard_lock:
+                    self.guard.observe_temperature(temperature_c)
             self.bench.publish(Time(nanoseconds=receipt.stamp_ns).to_msg(), fields["encoder"], temperature_c,
                                fields["battery_mv"] / 1000.0, fields["current_ma"] / 1000.0,
                                fields["duty"] / DUTY_FULL)
@@ -160,14 +178,29 @@ class SerialDriver(Node):
         else:
             return
         self.samples += 1
+        self._last_sample_s = time.monotonic()
         self._latency_s[self._latency_index % LATENCY_WINDOW] = time.monotonic() - receipt.read_monotonic_s
         self._latency_index += 1
+
+    # --- supervision -------------------------------------------------------------------------
+    def samples_silent_s(self) -> float:
+        return time.monotonic() - self._last_sample_s
+
+    def supervise(self) -> None:
+        """Restart a dead reader thread; cut every duty while no sample arrives (see on_command_timer)."""
+        if not self.link.alive:
+            self.reader_restarts += 1
+            self.get_logger().error("the serial reader thread died: restarting it")
+            self.link.restart()
+        if self.samples_silent_s() > self.samples_timeout_s:
+            self.get_logger().error(f"no sample for {self.samples_silent_s():.1f} s: every duty 0",
+                                    throttle_duration_sec=5.0)
 
     def on_firmware_event(self, fields: dict[str, Any]) -> None:
         code = EVENT_CODES.get(fields["code"], f"code_{fields['code']}")
         self.firmware_events[code] = self.firmware_events.get(code, 0) + 1
         text = f"firmware: {code} (channel {fields['channel']}, arg {fields['arg']})"
-        if code in ("watchdog", "overheat", "rejected", "version"):
+        if code in ("watchdog", "overheat", "rejected", "version", "duty_timeout", "thermocouple", "budget"):
             self.get_logger().warning(text, throttle_duration_sec=1.0)
         else:
             self.get_logger().info(text, throttle_duration_sec=5.0)
@@ -183,20 +216,27 @@ class SerialDriver(Node):
         """After every (re)connect: the ceilings, the overheat cut, the loop gains, the duties."""
         self.link.send("limits", {"overheat_cc": int(round(self.overheat_c * 100)),
                                   "items": [(ch, duty_raw(d)) for ch, d in enumerate(self.duty_max)]})
+        self.link.send("duty_timeout", {"timeout_ms": int(round(self.firmware_duty_timeout_s * 1000))})
         if self.profile == "bench":
             for loop, gains in ((1, self.current_gains), (2, self.temperature_gains)):
                 self.link.send("gains", {"loop": loop, "kp": gains[0], "ki": gains[1], "kd": gains[2]})
+            if self._torque_fields is not None:  # the firmware zeroes it on a watchdog or a fault
+                self._send_limited("torque", self._torque_fields)
         self._forward_pending = True
 
     # --- ROS -> device ------------------------------------------------------------------------
-    def _now_s(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+    @staticmethod
+    def _guard_now_s() -> float:
+        """The duty guard's clock: monotonic, so no ROS time step or missing /clock moves a timeout."""
+        return time.monotonic()
 
     def on_duty(self, msg: DutyCycle) -> None:
+        stamp_ns = ns.stamp_ns(msg.header.stamp)
+        # The stamp is this host's own (the sample's device time mapped here), so its age needs no clock sync.
+        age_s = None if stamp_ns == 0 else (self._host_ns() - stamp_ns) * 1e-9
         with self._guard_lock:
-            stamp_ns = ns.stamp_ns(msg.header.stamp)
-            problems = self.guard.command(list(msg.channels), list(msg.duty), self._now_s(),
-                                          answers_s=None if stamp_ns == 0 else stamp_ns * 1e-9)
+            problems = self.guard.command(list(msg.channels), list(msg.duty), self._guard_now_s(),
+                                          msg.header.frame_id, age_s)
         for problem in problems:
             self.get_logger().warning(problem, throttle_duration_sec=5.0)
         self._forward_pending = True
@@ -213,14 +253,18 @@ class SerialDriver(Node):
                 self._last_sent_s[name] = now
 
     def on_command_timer(self) -> None:
-        """Forward the guard's duties when new ones wait (rate-limited) or a channel timed out."""
+        """Forward the guard's duties when new ones wait (rate-limited), a channel timed out, or a
+        non-zero duty is due for its refresh (the firmware zeroes one not refreshed in time)."""
         for name in list(self._pending_frames):
             self._send_limited(name)
         now = time.monotonic()
         with self._guard_lock:
-            applied = self.guard.applied(self._now_s())
+            applied = self.guard.applied(self._guard_now_s())
         duties = [applied[ch] for ch in range(len(self._forwarded))]
-        if duties != self._forwarded:
+        if self.samples_silent_s() > self.samples_timeout_s:
+            duties = [0.0] * len(duties)  # nothing is measured: nothing is heated
+        refresh_due = any(duties) and now - self._last_forward_s >= self.firmware_duty_timeout_s / 3.0
+        if duties != self._forwarded or refresh_due:
             self._forward_pending = True
         if not self._forward_pending or now - self._last_forward_s < 1.0 / self.max_rate_hz:
             return
@@ -236,7 +280,8 @@ class SerialDriver(Node):
         torque = min(max(msg.data, -1.0), 1.0)
         if torque != msg.data:
             self.get_logger().warning(f"load torque {msg.data:.3f} N m clamped to {torque:.3f}", throttle_duration_sec=5.0)
-        self._send_limited("torque", {"torque_unm": int(round(torque * 1e6))})
+        self._torque_fields = {"torque_unm": int(round(torque * 1e6))}
+        self._send_limited("torque", self._torque_fields)
 
     def on_setpoint(self, mode: str, value: float, scale: float) -> None:
         """Hand channel 0 to the firmware's current (A) or temperature (degC) loop."""
@@ -260,16 +305,24 @@ class SerialDriver(Node):
         state_bits = self.firmware_status.get("state", 0)
         firmware_state = [name for name, bit in STATE_BITS.items() if state_bits & bit]
         c = self.guard.counters
+        silent_s = self.samples_silent_s()
         if link.state != "connected":
             level = DiagnosticStatus.WARN if link.state == "handshake" else DiagnosticStatus.ERROR
             message = f"{link.state}: {link.last_problem}" if link.last_problem else link.state
+        elif silent_s > self.samples_timeout_s:
+            level, message = DiagnosticStatus.ERROR, f"no sample for {silent_s:.1f} s: every duty held at 0"
         elif self.guard.overheated or "overheat" in firmware_state:
             level, message = DiagnosticStatus.ERROR, self.guard.last_problem or "firmware overheat cut"
-        elif "watchdog" in firmware_state or c.clamped or c.rejected or c.stale or c.timeouts:
+        elif "thermocouple" in firmware_state:
+            level, message = (DiagnosticStatus.ERROR,
+                              "thermocouple lost (or not read yet): the firmware holds every output at 0")
+        elif "watchdog" in firmware_state or c.clamped or c.rejected or c.stale or c.unowned or c.timeouts:
             level, message = DiagnosticStatus.WARN, self.guard.last_problem or "firmware watchdog tripped"
         else:
             level, message = DiagnosticStatus.OK, "connected"
         values: dict[str, Any] = {"link_state": link.state, "port": link.port_name, "samples": self.samples,
+                                  "samples_silent_s": round(silent_s, 3), "reader_alive": link.alive,
+                                  "reader_restarts": self.reader_restarts,
                                   "firmware_flags": ",".join(firmware_state) or "-"}
         values.update({f"device_{k}": v for k, v in link.device_info.items()})
         values.update({f"rx_{k}": v for k, v in link.rx_counts.items()})
@@ -277,7 +330,7 @@ class SerialDriver(Node):
         values.update({f"firmware_{k}": v for k, v in self.firmware_status.items() if k != "t_us"})
         values.update({f"firmware_event_{k}": v for k, v in self.firmware_events.items()})
         values.update(commands=c.commands, clamped=c.clamped, rejected=c.rejected, stale=c.stale,
-                      timeouts=c.timeouts,
+                      unowned=c.unowned, conflicts=c.conflicts, timeouts=c.timeouts,
                       overheat_cuts=c.overheat_cuts, clock_offset_ns=link.clock.offset_ns)
         values.update(self.latency_ms())
         self.pub_diagnostics.publish(ns.diagnostic_array(self.get_clock().now().to_msg(),
