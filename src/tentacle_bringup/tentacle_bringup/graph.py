@@ -9,13 +9,15 @@ instead of this machine: inside that host's network namespace, with its discover
 
 from __future__ import annotations
 
+import fcntl
 import os
 import signal
 import subprocess
 import sys
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 from .virtual_hosts import Host
 
@@ -53,9 +55,31 @@ def isolated_environment(domain_id: int) -> dict[str, str]:
     return env
 
 
+DOMAIN_IDS = range(1, 102)  # ROS's valid ids on Linux are 0..101 (and 215..232); 0 is every user's default
+DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / "tentacle-domains"
+_held_domain: tuple[int, IO[str]] | None = None
+
+
 def free_domain_id() -> int:
-    """A domain id unlikely to be in use by another run: derived from the process id."""
-    return 1 + os.getpid() % 100
+    """This process's own ROS domain id: the first of 1..101 whose lock file no other process holds.
+
+    The lock (``DOMAIN_LOCK_DIR/<id>.lock``, fcntl) is held until the process ends, so concurrent
+    runs and test sessions on one machine never share a domain; every call returns the same id."""
+    global _held_domain
+    if _held_domain is not None:
+        return _held_domain[0]
+    DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
+    for domain_id in DOMAIN_IDS:
+        handle = open(DOMAIN_LOCK_DIR / f"{domain_id}.lock", "w")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.close()
+            continue
+        _held_domain = (domain_id, handle)
+        return domain_id
+    raise GraphError(f"every ROS domain id {DOMAIN_IDS.start}..{DOMAIN_IDS.stop - 1} is held by another run "
+                     f"(lock files in {DOMAIN_LOCK_DIR})")
 
 
 @dataclass
