@@ -45,7 +45,8 @@ def generate_launch_description():
     return LaunchDescription([
         *network_arguments(),
         DeclareLaunchArgument("driver", default_value="mock_driver", description="mock_driver or serial_driver"),
-        DeclareLaunchArgument("controller", default_value="pid", description="pid (the thesis's) or recommended"),
+        DeclareLaunchArgument("controller", default_value="recommended",
+                              description="recommended (thermal guard on every wire and MOSFET) or pid (the thesis's)"),
         DeclareLaunchArgument("reference", default_value="conical:20:60",
                               description="steps:x:-25:25 | incremental:x:-30:30:10 | conical:CONE_DEG:PERIOD_S"),
         DeclareLaunchArgument("bag", default_value="tentacle_bag", description="bag directory to create"),

@@ -94,6 +94,7 @@ def command_bench_experiment(args: argparse.Namespace) -> int:
     from .bench_experiment import CONTROLLER_EXECUTABLES
 
     args.rate_factor = 30.0 if args.rate_factor is None else args.rate_factor
+    args.controller = args.controller or "pid"
     if args.controller not in CONTROLLER_EXECUTABLES:
         raise UsageError(f"unknown controller '{args.controller}' (known: {', '.join(CONTROLLER_EXECUTABLES)})")
     if args.model is not None:
@@ -125,6 +126,7 @@ def command_tentacle_experiment(args: argparse.Namespace) -> int:
 
     from .tentacle_experiment import CONTROLLERS, LEAD_S, TentacleRun, run_tentacle
 
+    args.controller = args.controller or "recommended"  # the default carries the thermal guard
     if args.controller not in CONTROLLERS:
         raise UsageError(f"unknown tentacle controller '{args.controller}' (known: {', '.join(CONTROLLERS)})")
     if not (math.isfinite(args.rate_factor) and 0.5 <= args.rate_factor <= 20.0):
@@ -296,7 +298,8 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--ambient", type=float, default=None, help="ambient temperature, degC")
     exp.add_argument("--params", default=None, help="plant parameter YAML")
     exp.add_argument("--out", required=True, help="bag directory (bench: experiment folder) to create")
-    exp.add_argument("--controller", default="pid", help="bench: pid | gs | ffb; tentacle: pid | recommended")
+    exp.add_argument("--controller", default=None, help="bench: pid (default) | gs | ffb; tentacle: recommended "
+                     "(default: the thesis's law with a thermal guard on every wire and MOSFET) | pid")
     exp.add_argument("--model", default=None, help="bench: hysteresis model file (gs needs one)")
     exp.add_argument("--reference", default="step:1.0:1.5", help="bench: step:A:B | steps:A:B:STEP | levels:V1:V2:... | sine:C:AMP:PERIOD_S; tentacle (degrees): steps:x:-25:25 | incremental:x:-30:30:10 | conical:CONE_DEG:PERIOD_S")
     exp.add_argument("--duration", type=float, default=120.0, help="bench: experiment length, s")
