@@ -22,6 +22,7 @@ import numpy as np
 from tentacle_control.metrics import (SETTLING_BAND, cooling_limited_split, held_reference, recovery_metrics,
                                       reference_steps, tracking_metrics)
 from tentacle_control.references import Reference, parse_reference
+from tentacle_driver.mock_driver import STREAMING_MESSAGE
 from tentacle_model import node_support as ns
 from tentacle_model.bench import BenchPlant, load_bench_params
 
@@ -209,9 +210,12 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
                              niceness=0 if real_time else LOOP_NICENESS), workstation)
         if real_time:  # the reference's clock starts with its process: the samples flow first
             graph.start(driver, bench_host)
+            wait_for_log(graph, "mock_driver", STREAMING_MESSAGE, REAL_TIME_START_BUDGET_S, run.name)
+        # In real time the reference's clock waits for the controller and the recorder to hear it.
         graph.start(NodeSpec("tentacle_control", "reference_generator", "reference_generator", [params_file],
                              {**sim, "reference": run.reference.spec, "lead_s": run.reference.lead_s,
-                              "hold_s": run.reference.hold_s}), workstation)
+                              "hold_s": run.reference.hold_s, **({"wait_for_subscribers": 2} if real_time else {})}),
+                    workstation)
         if load_reference is not None:
             graph.start(NodeSpec("tentacle_control", "reference_generator", "load_generator", [],
                                  {**sim, "reference": torque_spec(load_reference, run), "topic": "/bench/load_torque",
@@ -241,7 +245,6 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     metrics["cooling_bound_s"], metrics["heating_bound_s"] = step_bounds(series, run)
     if load_reference is not None:
         metrics["disturbance"] = disturbance_metrics(series, load_reference)
-    metrics["loop_latency"] = loop_latency(read_bag(bag_dir, ["/diagnostics"]))
     if driver_side_bag:
         outage_s = (outage_wall_ns[0] * 1e-9, outage_wall_ns[1] * 1e-9) if outage_wall_ns else None
         metrics["hosts"] = {"discovery": hosts.discovery if hosts is not None else "one host",
@@ -254,6 +257,17 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
                f"{run.load_n:g} N", duration)
     finish_partial(partial, out_dir)
     return metrics
+
+
+def wait_for_log(graph: Graph, node: str, text: str, budget_s: float, run_name: str) -> None:
+    """Until ``node`` logs ``text`` (a node's own word that it got somewhere), or the budget ends."""
+    end = time.monotonic() + budget_s
+    while not graph.log_has(node, text):
+        graph.check()
+        if time.monotonic() > end:
+            raise GraphError(f"{run_name}: {node} did not log '{text}' within {budget_s:.0f} s; see its log in "
+                             f"{graph.log_dir}")
+        time.sleep(0.05)
 
 
 def wait_for_sim_time(clock: SimClock, graph: Graph, run: BenchRun) -> None:
@@ -372,6 +386,7 @@ def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
         result["rmse_split_after_lead"] = cooling_limited_split(
             s["strain_t"][window], s["strain"][window], s["reference_t"], s["reference"], s["duty_t"], s["duty"],
             t_from=t0 + lead_s)
+    result["loop_latency"] = loop_latency(read_bag(bag_dir, ["/diagnostics"]))
     if "compute_time_s" in s:
         result["compute_time_us_median"] = float(np.median(s["compute_time_s"]) * 1e6)
         result["cap_events"] = int(np.count_nonzero(s["capped"][1:] & ~s["capped"][:-1]) + int(s["capped"][0]))

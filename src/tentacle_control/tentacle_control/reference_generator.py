@@ -6,7 +6,9 @@
 conical:CONE_DEG:PERIOD_S, degrees in the spec).
 
 Time starts at the first tick of the node's clock (with use_sim_time: once /clock has
-arrived). After the trajectory ends the last value is held and ``finished`` is logged.
+arrived) at which the output has ``wait_for_subscribers`` subscribers: a reference nobody
+hears yet (discovery can take seconds, across hosts or not) would lose its start. After the
+trajectory ends the last value is held and ``finished`` is logged.
 
 The node spins on rclpy's EventsExecutor. In real time it ticks on a steady-clock timer;
 with use_sim_time it ticks on /clock itself (a tick per ``1 / rate_hz`` of sim time), not
@@ -43,6 +45,8 @@ class ReferenceGenerator(Node):
                                  read_only=True)
         switches = ns.declare(self, "switches", 4, "tentacle steps:…: how many times the level changes",
                               read_only=True, low=1, high=1000)
+        self.wait_for_subscribers = ns.declare(self, "wait_for_subscribers", 0, "start the trajectory once the "
+                                               "output has this many subscribers", read_only=True, low=0, high=100)
         try:
             if self.target == "tentacle":
                 self.reference = parse_tentacle_reference(spec, lead_s=lead_s, hold_s=hold_s, switches=switches)
@@ -81,6 +85,9 @@ class ReferenceGenerator(Node):
         if now == 0:
             return  # use_sim_time and no /clock yet
         if self.start_ns is None:
+            listeners = (self.axis_pubs[0] if self.target == "tentacle" else self.pub).get_subscription_count()
+            if listeners < self.wait_for_subscribers:
+                return
             self.start_ns = now
         t = (now - self.start_ns) * 1e-9
         if self.target == "tentacle":
