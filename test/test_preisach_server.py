@@ -42,10 +42,14 @@ def test_tracks_temperature_and_inverts_without_changing_state(server):
     probe, reference = server
     node = probe.node
     strains = []
-    node.create_subscription(Strain, STRAIN_MODEL, strains.append, ns.SENSOR_QOS)
+    sub = node.create_subscription(Strain, STRAIN_MODEL, strains.append, ns.SENSOR_QOS)
     pub = node.create_publisher(Temperature, ns.BENCH_TEMPERATURE, ns.SENSOR_QOS)
     client = node.create_client(InverseHysteresis, INVERSE_SERVICE)
-    assert probe.spin_until(lambda: client.service_is_ready() and pub.get_subscription_count() > 0, 10.0)
+    assert probe.spin_until(lambda: client.service_is_ready() and pub.get_subscription_count() > 0
+                            and sub.get_publisher_count() > 0, 10.0)
+    # Best effort: the server's side of each match may come a moment after the probe's, and a
+    # sample sent before it is lost (a lost temperature would change the hysteresis state).
+    probe.spin_for(0.5)
     history = [25.0, 35.0, 45.0, 50.0, 42.0]
     for temperature in history:
         pub.publish(Temperature(temperature=temperature))
