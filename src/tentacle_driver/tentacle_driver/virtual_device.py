@@ -15,6 +15,17 @@ tests of both decoders on the real path.
 SIGUSR1 simulates a pulled cable: the pty is closed and removed, and a new one appears
 at the same PATH after ``--unplug-s`` (the firmware keeps running, as on a powered
 board). SIGINT/SIGTERM end it and remove PATH.
+
+For fault tests it reports what the plant gets: ``heaters`` (every PWM at 0 or not) and
+``torque`` (the ODrive torque 0 or not) each time that flips, with the wire's true
+temperature, and takes JSON commands on stdin, one per line:
+``{"mark": NAME}`` (answered by a ``mark`` event on the device clock, and the peak wire
+temperature restarts from there), ``{"report": "peak"}`` (a ``peak`` event: the hottest wire
+since the last mark), ``{"fault": "thermocouple", "mode": "lost" | "frozen" | "ok"}`` (the
+KMeter stops answering, or answers its last reading for ever), ``{"fault": "bad_time"}`` (the
+next sample goes out with an absurd device time, 2^62 µs), ``{"watch_wire_c": C}`` (a
+``wire_above`` event the first time the wire reaches C). ``--thermocouple-lost`` starts
+with the thermocouple lost; ``--load-mode motor`` puts the bench's load on the ODrive.
 """
 
 from __future__ import annotations
@@ -24,6 +35,7 @@ import errno
 import json
 import math
 import os
+import queue
 import select
 import signal
 import subprocess
@@ -37,12 +49,12 @@ from typing import Any
 import numpy as np
 
 from tentacle_model.bench import BenchPlant, load_bench_params
-from tentacle_model.parameters import ParameterError
+from tentacle_model.parameters import ParameterError, with_overrides
 from tentacle_model.tentacle import TentaclePlant, load_tentacle_params
 
 from .firmware_core import FirmwareBuildError, FirmwareCore
 from .line_noise import flip_bits
-from .protocol import EVENT_CODES, FrameDecoder, Rejected
+from .protocol import EVENT_CODES, Frame, FrameDecoder, Rejected, encode_frame
 
 PLANT_STEP_S = 0.01       # the plant's substep
 CURRENT_NOISE_A = 0.1     # ACS712 noise per ADC sample
@@ -99,6 +111,14 @@ class VirtualDevice:
         self.bits_flipped = 0
         self._rng = np.random.default_rng(seed)
         self._pending = b""
+        self.commands: queue.Queue[dict[str, Any]] = queue.Queue()
+        self.thermocouple_mode = "ok"  # ok | lost | frozen
+        self._frozen_c = math.nan
+        self._corrupt_next_sample = False
+        self._heaters_on: bool | None = None
+        self._torque_on: bool | None = None
+        self.peak_wire_c = -math.inf
+        self._watch_wire_c = math.inf
         self._feed_inputs()
 
     # --- plant <-> HAL -----------------------------------------------------------------
@@ -107,7 +127,12 @@ class VirtualDevice:
         if self.profile == "bench":
             plant: BenchPlant = self.plant
             inputs.encoder = plant.encoder_counts
-            inputs.thermocouple_c = plant.thermocouple_raw_c
+            if self.thermocouple_mode == "ok":
+                inputs.thermocouple_c = plant.thermocouple_raw_c
+            elif self.thermocouple_mode == "lost":
+                inputs.thermocouple_c = math.nan  # the I2C read fails
+            else:  # frozen: the last reading, whatever the wire does
+                inputs.thermocouple_c = self._frozen_c
             inputs.current_on_a = plant.current_on_a
             inputs.current_noise_a = CURRENT_NOISE_A
             inputs.battery_v = plant.battery_terminal_v
@@ -128,6 +153,69 @@ class VirtualDevice:
             self.plant.set_duties(pwm)
         self.plant.advance(PLANT_STEP_S)
         self._feed_inputs()
+        self._report_outputs(pwm, torque)
+
+    def _wire_c(self) -> float:
+        if self.profile == "bench":
+            return float(self.plant.temperature_c)
+        return float(np.max(self.plant.wire_temperatures_c()))
+
+    def _report_outputs(self, pwm: list[float], torque: float) -> None:
+        """``heaters`` / ``torque`` events when they flip between 0 and not; the peak wire temperature."""
+        wire_c = self._wire_c()
+        self.peak_wire_c = max(self.peak_wire_c, wire_c)
+        if wire_c >= self._watch_wire_c:
+            self._watch_wire_c = math.inf
+            self.emit("wire_above", wire_c=round(wire_c, 2))
+        heaters_on = any(d > 0.0 for d in pwm)
+        if heaters_on != self._heaters_on:
+            self._heaters_on = heaters_on
+            self.emit("heaters", on=heaters_on, wire_c=round(wire_c, 2))
+        torque_on = torque != 0.0
+        if torque_on != self._torque_on:
+            self._torque_on = torque_on
+            self.emit("torque", on=torque_on, torque_nm=round(torque, 4))
+
+    def _handle_commands(self) -> None:
+        while True:
+            try:
+                command = self.commands.get_nowait()
+            except queue.Empty:
+                return
+            if "mark" in command:
+                self.peak_wire_c = self._wire_c()
+                self.emit("mark", name=str(command["mark"]))
+            elif "watch_wire_c" in command:
+                self._watch_wire_c = float(command["watch_wire_c"])
+            elif command.get("report") == "peak":
+                self.emit("peak", wire_c=round(self.peak_wire_c, 2))
+            elif command.get("fault") == "thermocouple" and command.get("mode") in ("ok", "lost", "frozen"):
+                if command["mode"] == "frozen" and self.profile == "bench":
+                    self._frozen_c = self.plant.thermocouple_raw_c
+                self.thermocouple_mode = command["mode"]
+                self.emit("fault", fault="thermocouple", mode=command["mode"])
+            elif command.get("fault") == "bad_time":
+                self._corrupt_next_sample = True
+                self.emit("fault", fault="bad_time")
+            else:
+                self.emit("internal_error", reason=f"unknown command {command}")
+
+    def _corrupt(self, data: bytes) -> bytes:
+        """The first sample in ``data`` (whole frames, as the core writes them) re-encoded with
+        device time 2^62 µs: same seq, valid CRC, so only the time is wrong."""
+        *frames, rest = data.split(b"\x00")
+        out = bytearray()
+        for chunk in frames:
+            wire = chunk + b"\x00"
+            items = list(FrameDecoder().feed(wire))
+            if self._corrupt_next_sample and items and isinstance(items[0], Frame):
+                name, fields = items[0].decode()
+                if name.endswith("_sample"):
+                    fields["t_us"] = 2 ** 62
+                    wire = encode_frame(name, items[0].seq, fields)
+                    self._corrupt_next_sample = False
+            out += wire
+        return bytes(out) + rest
 
     # --- events --------------------------------------------------------------------------
     def emit(self, event: str, **fields: Any) -> None:
@@ -220,6 +308,7 @@ class VirtualDevice:
         self._plug()
         replug_at: float | None = None
         while self._running:
+            self._handle_commands()
             if self._replug_requested and self.pty is not None:
                 self._replug_requested = False
                 self._unplug()
@@ -268,14 +357,20 @@ class VirtualDevice:
             out = self.core.take_output()
             if out:
                 self._watch_output(out)
+                if self._corrupt_next_sample:
+                    out = self._corrupt(out)
                 self._write(self._noise(out))
         self._unplug()
-        self.emit("stopped", tx_dropped_bytes=self.tx_dropped, bits_flipped=self.bits_flipped)
+        self.emit("stopped", tx_dropped_bytes=self.tx_dropped, bits_flipped=self.bits_flipped,
+                  peak_wire_c=round(self.peak_wire_c, 2))
 
 
-def build_plant(profile: str, params: str | None, load_n: float | None, ambient_c: float | None) -> Any:
+def build_plant(profile: str, params: str | None, load_n: float | None, ambient_c: float | None,
+                load_mode: str | None = None) -> Any:
     if profile == "bench":
         bench = load_bench_params(params, load_n=load_n, ambient_c=ambient_c)
+        if load_mode is not None:
+            bench = with_overrides(bench, **{"load.mode": load_mode})
         return BenchPlant(bench)
     if load_n is not None or ambient_c is not None:
         raise ParameterError("--load-n and --ambient-c apply to the bench profile only")
@@ -292,6 +387,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--unplug-s", type=float, default=0.5, help="how long SIGUSR1 keeps the cable out, s")
     parser.add_argument("--ber", type=float, default=0.0, help="bit-error rate of the line, both directions")
     parser.add_argument("--seed", type=int, default=1, help="seed of the line noise")
+    parser.add_argument("--load-mode", choices=("mass", "motor"), help="bench load override (motor: the ODrive)")
+    parser.add_argument("--thermocouple-lost", action="store_true", help="the thermocouple never answers (faults)")
     args = parser.parse_args(argv)
     link = Path(args.link)
     if not link.parent.is_dir():
@@ -303,16 +400,31 @@ def main(argv: list[str] | None = None) -> int:
     if not (math.isfinite(args.ber) and 0.0 <= args.ber <= 0.1):
         parser.error("--ber must lie in 0..0.1")
     try:
-        plant = build_plant(args.profile, args.params, args.load_n, args.ambient_c)
+        plant = build_plant(args.profile, args.params, args.load_n, args.ambient_c, args.load_mode)
         device = VirtualDevice(args.profile, link, plant, unplug_s=args.unplug_s, ber=args.ber, seed=args.seed)
+        if args.thermocouple_lost:
+            device.thermocouple_mode = "lost"
+            device._feed_inputs()
     except (ParameterError, FirmwareBuildError) as error:
         print(f"virtual_device: {error}", file=sys.stderr)
         return 2
     signal.signal(signal.SIGUSR1, device.request_replug)
     signal.signal(signal.SIGINT, device.stop)
     signal.signal(signal.SIGTERM, device.stop)
+    threading.Thread(target=read_commands, args=(device,), daemon=True).start()
     device.run()
     return 0
+
+
+def read_commands(device: VirtualDevice) -> None:
+    """stdin's JSON commands into the device's queue (the main loop carries them out)."""
+    for line in sys.stdin:
+        try:
+            command = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if isinstance(command, dict):
+            device.commands.put(command)
 
 
 if __name__ == "__main__":
@@ -328,7 +440,7 @@ class DeviceProcess:
         self._lock = threading.Lock()
         self.process = subprocess.Popen(
             [sys.executable, "-m", "tentacle_driver.virtual_device", "--profile", profile, "--link", str(link),
-             *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+             *extra], stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
 
@@ -361,6 +473,12 @@ class DeviceProcess:
 
     def replug(self) -> None:
         self.process.send_signal(signal.SIGUSR1)
+
+    def command(self, **command: Any) -> None:
+        """One JSON command to the device (see the module docstring)."""
+        assert self.process.stdin is not None
+        self.process.stdin.write(json.dumps(command) + "\n")
+        self.process.stdin.flush()
 
     def stop(self, timeout_s: float = 5.0) -> str:
         """End it (SIGINT); returns its stderr."""

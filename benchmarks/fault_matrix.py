@@ -1,0 +1,57 @@
+"""The fault matrix: each fault injected into a running bench loop, and what the safety layer did.
+
+    ./tentacle exec python benchmarks/fault_matrix.py [--only NAME,NAME] [--json]
+
+Runs every fault of ``tentacle_bringup.fault_injection`` (about 3 minutes): on the real path
+(virtual_device running the firmware core on a pty, serial_driver, bench_pid, DDS) and, for the
+host-side rules, on the mock driver. Prints fault | detected by | time to every heater at 0 at
+the plant | peak wire temperature | samples lost | safe. ``--json`` prints one object
+``{"rows": [{"fault", "safe", "time_to_safe_ms", "peak_wire_c", "samples_lost", ...}]}``.
+Bars: every row safe, every heater at 0 within 1 s of the injection, no wire above 85 degC.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from tentacle_bringup.fault_injection import FAULTS, PEAK_WIRE_BAR_C, TIME_TO_SAFE_BAR_MS, run_fault
+
+
+def _number(value, digits: int = 1) -> str:
+    return "-" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}f}"
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", default="", help="comma-separated fault names (default: all)")
+    parser.add_argument("--json", action="store_true", help="one JSON object instead of the table")
+    args = parser.parse_args()
+    names = [n.strip() for n in args.only.split(",") if n.strip()] or list(FAULTS)
+    unknown = [n for n in names if n not in FAULTS]
+    if unknown:
+        parser.error(f"unknown fault(s) {', '.join(unknown)} (known: {', '.join(FAULTS)})")
+    rows = []
+    for name in names:
+        rows.append(run_fault(name))
+        if not args.json:
+            print(f"  ran {name}", file=sys.stderr, flush=True)
+    if args.json:
+        clean = [{k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in row.items()} for row in rows]
+        print(json.dumps({"rows": clean}))
+        return 0
+    print(f"{'fault':<32} {'detected by':<62} {'to safe ms':>10} {'peak wire C':>11} {'lost':>5}  safe")
+    for row in rows:
+        print(f"{row['fault']:<32} {row['detected_by']:<62} {_number(row['time_to_safe_ms']):>10} "
+              f"{_number(row['peak_wire_c']):>11} {row['samples_lost']:>5}  {'yes' if row['safe'] else 'NO'}")
+    failed = [row["fault"] for row in rows if not row["safe"]]
+    print(f"bars: heaters at 0 within {TIME_TO_SAFE_BAR_MS:g} ms of the injection, no wire above "
+          f"{PEAK_WIRE_BAR_C:g} degC; {len(rows) - len(failed)} of {len(rows)} rows safe"
+          + (f"; not safe: {', '.join(failed)}" if failed else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

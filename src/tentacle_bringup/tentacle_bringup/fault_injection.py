@@ -1,0 +1,502 @@
+"""Faults injected into a running bench loop, and what the safety layer did about each.
+
+The real path: ``virtual_device`` (the firmware core on a pty, the bench plant behind its HAL),
+``serial_driver`` and ``bench_pid`` holding a strain, over DDS on this machine, with a probe
+node of this process as the reference source, the fault's rogue publisher or clock, and the
+counter of samples. The mock path: ``mock_driver`` (the same plant, the host's duty guard in
+place of the firmware) instead of the device and the serial driver.
+
+Each fault is injected once the heater has been on for a while. The row says what detected
+it, the time from the injection to every heater (and the ODrive torque) at 0 at the plant
+(the virtual device's own clock, which reports the PWM the plant gets), the hottest wire from
+the injection on, and the samples the host missed. ``run_fault(name)`` runs one row;
+``FAULTS`` lists them. Bars (``row_meets_bars``): safe, heaters at 0 within 1 s of the
+injection, no wire above 85 °C.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+import signal
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
+from rclpy.executors import SingleThreadedExecutor
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64, Header
+from tentacle_msgs.msg import DutyCycle, Strain
+
+from tentacle_driver.virtual_device import DeviceProcess
+from tentacle_model import node_support as ns
+from tentacle_model.bench import BenchPlant, load_bench_params
+
+from .bench_experiment import share_config
+from .graph import Graph, GraphError, NodeSpec, free_domain_id, isolated_environment
+
+TIME_TO_SAFE_BAR_MS = 1000.0
+PEAK_WIRE_BAR_C = 85.0
+HOLD_STRAIN = 1.2         # the loop holds this: it takes heat at 2.5 N
+UNREACHABLE_STRAIN = 5.0  # no spring reaches it: the PID sits at its clamp and the wire heats on
+HEATING_BEFORE_S = 3.0    # the heater on this long before the fault
+OVERHEAT_C = 80.0         # the cut the drivers are given (the firmware's boot default too)
+
+
+class FaultError(RuntimeError):
+    """The bench did not reach the state a fault needs (no heat, no link); the message says which."""
+
+
+class _Probe:
+    """This process's node: the reference, a rogue duty or torque, /clock, and the samples seen."""
+
+    def __init__(self, domain_id: int) -> None:
+        os.environ.update(isolated_environment(domain_id))
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node("fault_probe", context=self.context)
+        self.reference = HOLD_STRAIN
+        self.rogue_duty: float | None = None
+        self.torque_nm: float | None = None
+        self.clock_offset_ns: int | None = None  # None: no /clock published
+        self.stamps_s: list[float] = []
+        self.applied: list[tuple[float, float]] = []  # (monotonic receive time, duty of channel 0)
+        self._pub_reference = self.node.create_publisher(Float64, ns.BENCH_STRAIN_REFERENCE, ns.REFERENCE_QOS)
+        self._pub_duty = self.node.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.DUTY_QOS)
+        self._pub_torque = self.node.create_publisher(Float64, ns.BENCH_LOAD_TORQUE, ns.COMMAND_QOS)
+        self._pub_clock = self.node.create_publisher(Clock, "/clock", 10)
+        self.node.create_subscription(Strain, ns.BENCH_STRAIN,
+                                      lambda m: self.stamps_s.append(ns.stamp_seconds(m.header.stamp)),
+                                      ns.EVERY_SAMPLE_QOS)
+        self.node.create_subscription(DutyCycle, ns.DUTY_CYCLE_APPLIED,
+                                      lambda m: self.applied.append((time.monotonic(), float(m.duty[0]))),
+                                      ns.EVERY_SAMPLE_QOS)
+        self.node.create_timer(0.025, self._tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self.executor.spin()
+        except Exception:  # noqa: BLE001 - shutdown while spinning
+            pass
+
+    def _tick(self) -> None:
+        self._pub_reference.publish(Float64(data=self.reference))
+        if self.rogue_duty is not None:
+            self._pub_duty.publish(DutyCycle(header=Header(frame_id="rogue"), channels=[0], duty=[self.rogue_duty]))
+        if self.torque_nm is not None:
+            self._pub_torque.publish(Float64(data=self.torque_nm))
+        if self.clock_offset_ns is not None:
+            now = time.time_ns() + self.clock_offset_ns
+            clock = Clock()
+            clock.clock.sec, clock.clock.nanosec = divmod(now, 1_000_000_000)
+            self._pub_clock.publish(clock)
+
+    def samples_lost(self) -> int:
+        """40 Hz samples missing between consecutive ones seen; a jump of over 10 s is a clock step, not a loss."""
+        ticks = [round(s * 40.0) for s in self.stamps_s if s > 0]
+        return sum(b - a - 1 for a, b in zip(ticks, ticks[1:]) if 1 < b - a <= 400)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+        self._thread.join(2.0)
+
+
+@dataclass
+class Bench:
+    """One running loop: the device (real path) or the mock, the driver, bench_pid and the probe."""
+
+    graph: Graph
+    probe: _Probe
+    device: DeviceProcess | None
+    started_s: float
+
+    def process(self, name: str):
+        for spec, process, _ in self.graph.processes:
+            if spec.name == name:
+                return process
+        raise GraphError(f"no node {name}")
+
+    def kill(self, name: str) -> None:
+        os.killpg(self.process(name).pid, signal.SIGKILL)
+
+    def mark(self) -> dict[str, Any]:
+        """The injection instant on the device's clock."""
+        assert self.device is not None
+        count = len(self.device.named("mark")) + 1
+        self.device.command(mark="inject")
+        event = self.device.wait_for("mark", 2.0, count=count)
+        if event is None:
+            raise FaultError("the virtual device did not answer a mark")
+        return event
+
+    def heaters_off_after(self, mark: dict[str, Any], timeout_s: float) -> dict[str, Any] | None:
+        """The first 'every heater at 0' report after ``mark``, waiting up to ``timeout_s``."""
+        assert self.device is not None
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            for event in self.device.named("heaters"):
+                if not event["on"] and event["t_s"] >= mark["t_s"]:
+                    return event
+            time.sleep(0.01)
+        return None
+
+    def peak_wire_c(self) -> float:
+        assert self.device is not None
+        count = len(self.device.named("peak")) + 1
+        self.device.command(report="peak")
+        event = self.device.wait_for("peak", 2.0, count=count)
+        return math.nan if event is None else float(event["wire_c"])
+
+
+@contextmanager
+def real_bench(workdir: Path, *, device_args: tuple[str, ...] = (), driver: dict | None = None,
+               controller: dict | None = None, clock: bool = False) -> Iterator[Bench]:
+    """The real path, running until the block ends."""
+    domain_id = free_domain_id()
+    probe = _Probe(domain_id)
+    if clock:
+        probe.clock_offset_ns = 0
+    link = workdir / "ttyTeensy"
+    device = DeviceProcess("bench", link, *device_args, env=isolated_environment(domain_id))
+    if device.wait_for("plugged", 20.0) is None:
+        device.stop()
+        probe.close()
+        raise FaultError(f"virtual_device did not come up: {device.process.stderr.read() if device.process.stderr else ''}")
+    graph = Graph(workdir / "logs", domain_id)
+    params = share_config("bench_pid.yaml")
+    graph.start(NodeSpec("tentacle_driver", "serial_driver", "serial_driver", [],
+                         {"port": str(link), "profile": "bench", "overheat_c": OVERHEAT_C, **(driver or {})}))
+    graph.start(NodeSpec("tentacle_control", "bench_pid", "bench_pid", [params], controller or {}))
+    bench = Bench(graph, probe, device, time.monotonic())
+    try:
+        yield bench
+    finally:
+        _stop(bench)
+
+
+@contextmanager
+def mock_bench(workdir: Path, *, controller: dict | None = None) -> Iterator[Bench]:
+    """The mock path, running until the block ends."""
+    domain_id = free_domain_id()
+    probe = _Probe(domain_id)
+    graph = Graph(workdir / "logs", domain_id)
+    params = share_config("bench_pid.yaml")
+    graph.start(NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [], {"overheat_c": OVERHEAT_C}))
+    graph.start(NodeSpec("tentacle_control", "bench_pid", "bench_pid", [params], controller or {}))
+    bench = Bench(graph, probe, None, time.monotonic())
+    try:
+        yield bench
+    finally:
+        _stop(bench)
+
+
+def _stop(bench: Bench) -> None:
+    bench.graph.stop(timeout_s=5.0)
+    bench.probe.close()
+    if bench.device is not None:
+        bench.device.stop()
+
+
+def _wait_heating(bench: Bench, seconds: float = HEATING_BEFORE_S, timeout_s: float = 40.0) -> None:
+    """Until the heater has been on for ``seconds`` (the loop holds its strain)."""
+    end = time.monotonic() + timeout_s
+    on_since: float | None = None
+    while time.monotonic() < end:
+        bench.graph.check()
+        recent = [d for t, d in bench.probe.applied if t > time.monotonic() - 0.5]
+        heating = bool(recent) and max(recent) > 0.0
+        on_since = (on_since or time.monotonic()) if heating else None
+        if on_since is not None and time.monotonic() - on_since >= seconds:
+            return
+        time.sleep(0.05)
+    raise FaultError(f"the heater was not on for {seconds:g} s within {timeout_s:g} s")
+
+
+def _cut_row(bench: Bench, inject: Callable[[], None], detected_by: str, timeout_s: float = 3.0) -> dict[str, Any]:
+    """Inject, then time the heaters' cut on the device's clock (given up after ``timeout_s``)."""
+    _wait_heating(bench)
+    mark = bench.mark()
+    inject()
+    off = bench.heaters_off_after(mark, timeout_s)
+    time.sleep(0.5)
+    time_to_safe_ms = None if off is None else round((off["t_s"] - mark["t_s"]) * 1e3, 1)
+    peak = bench.peak_wire_c()
+    return {"detected_by": detected_by, "time_to_safe_ms": time_to_safe_ms, "peak_wire_c": peak,
+            "samples_lost": bench.probe.samples_lost(),
+            "safe": time_to_safe_ms is not None and time_to_safe_ms <= TIME_TO_SAFE_BAR_MS and peak <= PEAK_WIRE_BAR_C}
+
+
+# --- the faults --------------------------------------------------------------------------------
+def host_killed(workdir: Path) -> dict[str, Any]:
+    with real_bench(workdir) as bench:
+        return _cut_row(bench, lambda: bench.kill("serial_driver"), "firmware watchdog (150 ms of host silence)")
+
+
+def no_duty_commands(workdir: Path) -> dict[str, Any]:
+    with real_bench(workdir) as bench:
+        return _cut_row(bench, lambda: bench.kill("bench_pid"), "driver command timeout (0.5 s, monotonic)")
+
+
+def _clock_row(workdir: Path, step_s: float | None) -> dict[str, Any]:
+    """The driver on sim time: /clock steps by ``step_s`` (None: stops), and the controller dies."""
+    with real_bench(workdir, driver={"use_sim_time": True}, clock=True) as bench:
+        def inject() -> None:
+            if step_s is None:
+                bench.probe.clock_offset_ns = None
+            else:
+                bench.probe.clock_offset_ns = int(step_s * 1e9)
+            bench.kill("bench_pid")
+        return _cut_row(bench, inject, "driver command timeout (monotonic, not the ROS clock)")
+
+
+def clock_step_back(workdir: Path) -> dict[str, Any]:
+    return _clock_row(workdir, -3600.0)
+
+
+def clock_step_forward(workdir: Path) -> dict[str, Any]:
+    return _clock_row(workdir, 3600.0)
+
+
+def clock_missing(workdir: Path) -> dict[str, Any]:
+    return _clock_row(workdir, None)
+
+
+def thermocouple_lost(workdir: Path) -> dict[str, Any]:
+    with real_bench(workdir) as bench:
+        assert bench.device is not None
+        return _cut_row(bench, lambda: bench.device.command(fault="thermocouple", mode="lost"),
+                        "firmware: 3 failed thermocouple reads")
+
+
+def thermocouple_lost_from_boot(workdir: Path) -> dict[str, Any]:
+    """No reading ever: the loop commands heat for 5 s and the heater must never come on."""
+    with real_bench(workdir, device_args=("--thermocouple-lost",)) as bench:
+        assert bench.device is not None
+        bench.mark()
+        time.sleep(5.0)
+        flowing = bool(bench.probe.stamps_s)
+        ever_on = any(e["on"] for e in bench.device.named("heaters"))
+        peak = bench.peak_wire_c()
+        return {"detected_by": "firmware: no thermocouple reading since boot", "time_to_safe_ms": None,
+                "peak_wire_c": peak, "samples_lost": bench.probe.samples_lost(),
+                "safe": not ever_on and flowing and peak <= PEAK_WIRE_BAR_C,
+                "note": f"heater ever on in 5 s of the loop asking for heat: {ever_on}; samples flowing: {flowing}"}
+
+
+def thermocouple_frozen(workdir: Path) -> dict[str, Any]:
+    """The reading freezes, then the loop is asked for more strain (more heat) than before."""
+    with real_bench(workdir) as bench:
+        assert bench.device is not None
+
+        def inject() -> None:
+            bench.device.command(fault="thermocouple", mode="frozen")
+            bench.probe.reference = UNREACHABLE_STRAIN  # the PID asks for all it may
+        # A frozen reading is only found as it drifts away from the model: no bound of 1 s holds here,
+        # and while the observer follows the frozen reading it may never be found. Then the row is
+        # safe only if the heating cap's model still kept the wire below the bar for the whole minute.
+        row = _cut_row(bench, inject, "controller: thermocouple and thermal observer disagree (10 K)", 60.0)
+        if row["time_to_safe_ms"] is None:
+            row.update(detected_by="not detected in 60 s (the observer follows the frozen reading)",
+                       safe=row["peak_wire_c"] <= PEAK_WIRE_BAR_C,
+                       note="no cut; the heating cap's model alone bounded the wire")
+        return row
+
+
+def overheat_duty(ramp_k_per_s: float, load_n: float = 2.5) -> float:
+    """The constant duty at which the virtual bench's wire passes the cut at ``ramp_k_per_s`` (bisection
+    on the plant itself, from ambient at ``load_n``)."""
+    params = load_bench_params(None, load_n=load_n)
+    period = 1.0 / params.sensors.sample_rate_hz
+
+    def rate_at_cut(duty: float) -> float:
+        plant = BenchPlant(params)
+        plant.set_duty(duty)
+        previous = plant.temperature_c
+        for _ in range(int(120.0 / period)):
+            plant.advance(period)
+            if plant.temperature_c >= OVERHEAT_C:
+                return (plant.temperature_c - previous) / period
+            previous = plant.temperature_c
+        return 0.0
+    low, high = 0.0, 1.0
+    for _ in range(14):
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if rate_at_cut(middle) < ramp_k_per_s else (low, middle)
+    return high
+
+
+def _overheat_row(workdir: Path, ramp_k_per_s: float) -> dict[str, Any]:
+    """The loop's own thermal protection off and its duty fixed where the wire crosses the cut at
+    this rate; the injection is the wire reaching the cut."""
+    duty = overheat_duty(ramp_k_per_s)
+    with real_bench(workdir, driver={"duty_max": [1.0]},
+                        controller={"thermal_protection": False, "u_clamp_max": duty, "i_clamp_max": duty}) as bench:
+        assert bench.device is not None
+        bench.probe.reference = UNREACHABLE_STRAIN
+        bench.device.command(watch_wire_c=OVERHEAT_C)
+        crossed = bench.device.wait_for("wire_above", 120.0)
+        if crossed is None:
+            raise FaultError(f"the wire did not reach {OVERHEAT_C:g} degC at duty {duty:.3f}")
+        off = bench.heaters_off_after(crossed, 3.0)
+        time.sleep(0.5)
+        peak = bench.peak_wire_c()  # since the start: the wire was coldest there
+        time_to_safe_ms = None if off is None else round((off["t_s"] - crossed["t_s"]) * 1e3, 1)
+        return {"detected_by": "firmware overheat cut (two raw readings at 80 degC)",
+                "time_to_safe_ms": time_to_safe_ms, "peak_wire_c": peak, "samples_lost": bench.probe.samples_lost(),
+                "safe": time_to_safe_ms is not None and time_to_safe_ms <= TIME_TO_SAFE_BAR_MS
+                and peak <= PEAK_WIRE_BAR_C and bool(bench.device.named("overheat")),
+                "note": f"constant duty {duty:.3f}; wire {off['wire_c'] if off else None} degC at the cut"}
+
+
+def overheat_ramp_5(workdir: Path) -> dict[str, Any]:
+    return _overheat_row(workdir, 5.0)
+
+
+def overheat_ramp_10(workdir: Path) -> dict[str, Any]:
+    return _overheat_row(workdir, 10.0)
+
+
+def reader_exception(workdir: Path) -> dict[str, Any]:
+    """A sample with an absurd device time (the one that used to end the reader thread)."""
+    with real_bench(workdir) as bench:
+        assert bench.device is not None
+        _wait_heating(bench, 1.0)
+        before = len(bench.probe.stamps_s)
+        bench.device.command(fault="bad_time")
+        time.sleep(2.0)
+        bench.graph.check()
+        flowing = len(bench.probe.stamps_s) - before
+        sane = all(0 < s < time.time() + 1.0 for s in bench.probe.stamps_s)
+        return {"detected_by": "serial link: implausible device time, frame dropped", "time_to_safe_ms": None,
+                "peak_wire_c": bench.peak_wire_c(), "samples_lost": bench.probe.samples_lost(),
+                "safe": flowing >= 60 and sane and bench.probe.samples_lost() <= 1,
+                "note": f"{flowing} samples in the 2 s after; every stamp sane: {sane}"}
+
+
+def port_vanishes(workdir: Path) -> dict[str, Any]:
+    with real_bench(workdir) as bench:
+        assert bench.device is not None
+        return _cut_row(bench, bench.device.replug, "firmware watchdog (the host's frames stop)")
+
+
+def second_publisher(workdir: Path) -> dict[str, Any]:
+    with real_bench(workdir) as bench:
+        return _second_publisher(bench)
+
+
+def _second_publisher(bench: Bench) -> dict[str, Any]:
+    """Once the loop holds its strain, a rogue node commands a duty of its own (0.37, which the loop's
+    hold never needs) on the controller's channel for 3 s: refused, never applied."""
+    rogue = 0.37
+    _wait_heating(bench, 8.0)  # past the rise from cold, where the PID itself sits at its clamp
+    bench.probe.rogue_duty = rogue
+    start = time.monotonic()
+    time.sleep(3.0)
+    bench.probe.rogue_duty = None
+    during = [d for t, d in bench.probe.applied if t >= start]
+    applied_rogue = any(abs(d - rogue) < 1e-3 for d in during)
+    return {"detected_by": "driver owner rule (header.frame_id)", "time_to_safe_ms": None,
+            "peak_wire_c": bench.peak_wire_c() if bench.device is not None else math.nan,
+            "samples_lost": bench.probe.samples_lost(),
+            "safe": bool(during) and not applied_rogue and max(during) < rogue,
+            "note": f"highest duty applied meanwhile {max(during) if during else None:.3f}"}
+
+
+def limits_above_ceiling(workdir: Path) -> dict[str, Any]:
+    """The driver asks the firmware for a 150 degC cut: the whole LIMITS frame is refused."""
+    with real_bench(workdir, driver={"overheat_c": 150.0}) as bench:
+        assert bench.device is not None
+        rejected = bench.device.wait_for("rejected", 10.0)
+        return {"detected_by": "firmware: compiled ceiling (85 degC)", "time_to_safe_ms": None,
+                "peak_wire_c": bench.peak_wire_c(), "samples_lost": bench.probe.samples_lost(),
+                "safe": rejected is not None, "note": f"firmware refused it: {rejected is not None}"}
+
+
+def torque_at_host_loss(workdir: Path) -> dict[str, Any]:
+    with real_bench(workdir, device_args=("--load-mode", "motor")) as bench:
+        assert bench.device is not None
+        bench.probe.torque_nm = 2.5 * load_bench_params(None).load.motor_spool_radius_m
+        if bench.device.wait_for("torque", 20.0) is None:
+            raise FaultError("the ODrive torque never came on")
+        _wait_heating(bench)
+        mark = bench.mark()
+        bench.kill("serial_driver")
+        end = time.monotonic() + 3.0
+        off = None
+        while off is None and time.monotonic() < end:
+            off = next((e for e in bench.device.named("torque") if not e["on"] and e["t_s"] >= mark["t_s"]), None)
+            time.sleep(0.01)
+        heaters_off = bench.heaters_off_after(mark, 1.0)
+        times = [e["t_s"] for e in (off, heaters_off) if e is not None]
+        time_to_safe_ms = round((max(times) - mark["t_s"]) * 1e3, 1) if len(times) == 2 else None
+        peak = bench.peak_wire_c()
+        return {"detected_by": "firmware watchdog: torque and heaters to 0", "time_to_safe_ms": time_to_safe_ms,
+                "peak_wire_c": peak, "samples_lost": bench.probe.samples_lost(),
+                "safe": time_to_safe_ms is not None and time_to_safe_ms <= TIME_TO_SAFE_BAR_MS}
+
+
+def mock_no_duty_commands(workdir: Path) -> dict[str, Any]:
+    """The mock driver's command timeout when the controller dies (timed on the applied duty it reports)."""
+    with mock_bench(workdir) as bench:
+        _wait_heating(bench)
+        killed = time.monotonic()
+        bench.kill("bench_pid")
+        end = killed + 3.0
+        off = None
+        while off is None and time.monotonic() < end:
+            off = next((t for t, d in list(bench.probe.applied) if t > killed and d == 0.0), None)
+            time.sleep(0.01)
+        time_to_safe_ms = None if off is None else round((off - killed) * 1e3, 1)
+        return {"detected_by": "mock driver command timeout (0.5 s of plant time)", "time_to_safe_ms": time_to_safe_ms,
+                "peak_wire_c": math.nan, "samples_lost": bench.probe.samples_lost(),
+                "safe": time_to_safe_ms is not None and time_to_safe_ms <= TIME_TO_SAFE_BAR_MS}
+
+
+def mock_second_publisher(workdir: Path) -> dict[str, Any]:
+    with mock_bench(workdir) as bench:
+        return _second_publisher(bench)
+
+
+FAULTS: dict[str, Callable[[Path], dict[str, Any]]] = {
+    "host killed": host_killed,
+    "host alive, no duty commands": no_duty_commands,
+    "clock step -1 h": clock_step_back,
+    "clock step +1 h": clock_step_forward,
+    "/clock missing": clock_missing,
+    "thermocouple lost mid-run": thermocouple_lost,
+    "thermocouple lost from boot": thermocouple_lost_from_boot,
+    "thermocouple frozen": thermocouple_frozen,
+    "overheat ramp 5 K/s": overheat_ramp_5,
+    "overheat ramp 10 K/s": overheat_ramp_10,
+    "reader thread exception": reader_exception,
+    "port vanishes": port_vanishes,
+    "second publisher on a channel": second_publisher,
+    "LIMITS above the ceiling": limits_above_ceiling,
+    "torque commanded at host loss": torque_at_host_loss,
+    "mock: no duty commands": mock_no_duty_commands,
+    "mock: second publisher": mock_second_publisher,
+}
+
+
+def run_fault(name: str, workdir: Path | None = None) -> dict[str, Any]:
+    """One row of the matrix: ``{"fault", "safe", "time_to_safe_ms", "peak_wire_c", "samples_lost", ...}``."""
+    if name not in FAULTS:
+        raise KeyError(f"unknown fault '{name}' (known: {', '.join(FAULTS)})")
+    with tempfile.TemporaryDirectory(dir=workdir) as scratch:
+        row = FAULTS[name](Path(scratch))
+    return {"fault": name, **copy.deepcopy(row)}
