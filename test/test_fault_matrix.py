@@ -13,9 +13,9 @@ pytestmark = pytest.mark.graph
 # to be promoted): the thermocouple lags the wire, so a cut on its reading lands after the wire
 # has passed the bar; a frozen reading is caught only as the observer drifts from it.
 SHORT_OF_THE_BARS = {
-    "overheat ramp 5 K/s": "the cut lands ~1.6 s after the wire crosses 80 degC (thermocouple lag): wire ~89 degC",
-    "overheat ramp 10 K/s": "the cut lands ~1.7 s after the wire crosses 80 degC (thermocouple lag): wire ~99 degC",
-    "thermocouple frozen": "caught after ~4.4 s by the controller's disagreement cut, not within 1 s",
+    "overheat ramp 5 K/s": "the thermocouple lags the wire: the raw reading reaches the cut after the wire passes 85 degC",
+    "overheat ramp 10 K/s": "the thermocouple lags the wire: the raw reading reaches the cut after the wire passes 85 degC",
+    "thermocouple frozen": "the controller's disagreement cut finds a frozen reading only after seconds, not within 1 s",
 }
 CUT_ROWS = {"host killed", "host alive, no duty commands", "clock step -1 h", "clock step +1 h", "/clock missing",
             "thermocouple lost mid-run", "port vanishes", "torque commanded at host loss", "mock: no duty commands"}
