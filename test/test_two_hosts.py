@@ -1,7 +1,8 @@
 """The bench graph split across two hosts (network namespaces joined by a veth pair), over DDS.
 
-The driver runs on the ``bench`` host, the controller, the reference generator and the recorder
-on the ``workstation`` host, in real time as in a lab. Discovery as a lab sets it: localhost-only
+The driver (mock_driver, or serial_driver with the firmware core on a pty) runs on the ``bench``
+host, the controller, the reference generator and the recorder on the ``workstation`` host, in
+real time as in a lab. Discovery as a lab sets it: localhost-only
 (the project's default) must keep each host to itself; static peers and multicast must close
 the loop. A pulled cable must leave no heater on, and the loop must come back by itself.
 """
@@ -16,6 +17,8 @@ import pytest
 
 from graph_helpers import start_graph
 from tentacle_bringup.bags import read_bag
+from dataclasses import replace
+
 from tentacle_bringup.bench_experiment import BenchRun, LinkOutage, bench_series, run_bench
 from tentacle_bringup.graph import NodeSpec
 from tentacle_bringup.virtual_hosts import VirtualHosts, unavailable_reason
@@ -106,3 +109,19 @@ def test_a_pulled_cable_zeroes_the_heater_within_the_timeout_and_the_loop_comes_
            (series["strain_t"] <= t0 + RUN.reference.duration_s)
     assert np.abs(series["strain"][tail] - 1.3).max() < 0.02 * 1.3, series["strain"][tail]
     assert metrics["rmse"] < 1.25 * one_host["rmse"], (metrics["rmse"], one_host["rmse"])
+
+
+SERIAL_RUN = replace(RUN, reference=parse_reference("step:1.0:1.3", lead_s=8.0, hold_s=10.0), driver="serial")
+
+
+def test_the_serial_path_closes_its_loop_across_two_hosts(tmp_path):
+    """virtual_device + serial_driver on the bench host: the same loop as on one host, every sample recorded."""
+    one = run_bench(SERIAL_RUN, tmp_path / "one", domain_id=domain())
+    with VirtualHosts("static-peers") as hosts:
+        two = run_bench(SERIAL_RUN, tmp_path / "two", domain_id=domain(), hosts=hosts)
+    link = two["hosts"]
+    assert link["samples_lost"] == 0 and link["commands_lost"] == 0 and link["samples_sent"] > 600, link
+    assert two["rmse"] == pytest.approx(one["rmse"], rel=RMSE_TOLERANCE), (two["rmse"], one["rmse"])
+    assert two["settling_time_s"][0] is not None and two["settling_time_s"][0] < 6.0
+    window = samples_in_window(tmp_path / "two", SERIAL_RUN)
+    assert len(window) >= SERIAL_RUN.reference.duration_s * 40.0 and np.diff(window).max() < 0.03

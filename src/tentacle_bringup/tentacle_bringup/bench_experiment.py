@@ -22,7 +22,8 @@ import numpy as np
 from tentacle_control.metrics import (SETTLING_BAND, cooling_limited_split, held_reference, recovery_metrics,
                                       reference_steps, tracking_metrics)
 from tentacle_control.references import Reference, parse_reference
-from tentacle_driver.mock_driver import STREAMING_MESSAGE
+from tentacle_driver.publishers import STREAMING_MESSAGE
+from tentacle_driver.virtual_device import DeviceProcess
 from tentacle_model import node_support as ns
 from tentacle_model.bench import BenchPlant, load_bench_params
 
@@ -80,6 +81,9 @@ class BenchRun:
     # Disturbance: the load in N over the run (``levels:2.5:3.0:2.5``, same lead as the
     # reference, the rest split evenly), applied through the ODrive torque path.
     load_profile: str | None = None
+    # mock: mock_driver (the plant inside the driver); serial: serial_driver over a virtual_device
+    # (the firmware core on a pty with the same plant behind it), in real time only.
+    driver: str = "mock"
 
     def load_reference(self) -> Reference | None:
         if self.load_profile is None:
@@ -149,6 +153,10 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     if run.controller in NEEDS_MODEL and run.model_file is None:
         raise GraphError(f"controller '{run.controller}' needs a model file (--model MODEL)")
     real_time = run.rate_factor == 1.0
+    if run.driver not in ("mock", "serial"):
+        raise GraphError(f"{run.name}: driver '{run.driver}' is not mock or serial")
+    if run.driver == "serial" and not real_time:
+        raise GraphError(f"{run.name}: the serial driver's virtual device runs in real time (rate factor 1)")
     if hosts is not None and not real_time:
         raise GraphError(f"{run.name}: a two-host run goes in real time (rate factor 1, not {run.rate_factor:g}): "
                          "the runner cannot follow /clock from outside both hosts")
@@ -183,8 +191,12 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
         driver_params["params_file"] = str(run.plant_params)
     sim = {} if real_time else {"use_sim_time": True}
     clock = None if real_time else SimClock(domain_id)
-    driver = NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [params_file], driver_params,
-                      niceness=0 if real_time else DRIVER_NICENESS)
+    device = None
+    if run.driver == "serial":
+        device, driver = serial_driver_spec(run, partial, driver_params)
+    else:
+        driver = NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [params_file], driver_params,
+                          niceness=0 if real_time else DRIVER_NICENESS)
     outage_wall_ns: list[int] = []
     try:
         graph.start(NodeSpec("tentacle_bringup", "recorder", "recorder", [params_file],
@@ -210,7 +222,7 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
                              niceness=0 if real_time else LOOP_NICENESS), workstation)
         if real_time:  # the reference's clock starts with its process: the samples flow first
             graph.start(driver, bench_host)
-            wait_for_log(graph, "mock_driver", STREAMING_MESSAGE, REAL_TIME_START_BUDGET_S, run.name)
+            wait_for_log(graph, driver.name, STREAMING_MESSAGE, REAL_TIME_START_BUDGET_S, run.name)
         # In real time the reference's clock waits for the controller and the recorder to hear it.
         graph.start(NodeSpec("tentacle_control", "reference_generator", "reference_generator", [params_file],
                              {**sim, "reference": run.reference.spec, "lead_s": run.reference.lead_s,
@@ -236,6 +248,8 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
         killed = graph.stop()
         if clock is not None:
             clock.close()
+        if device is not None:
+            device.stop()
     if killed:
         raise GraphError(f"{run.name}: node(s) {', '.join(killed)} did not stop on SIGINT")
     series = bench_series(bag_dir)
@@ -257,6 +271,28 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
                f"{run.load_n:g} N", duration)
     finish_partial(partial, out_dir)
     return metrics
+
+
+def serial_driver_spec(run: BenchRun, partial: Path, driver_params: dict) -> tuple[DeviceProcess, NodeSpec]:
+    """A virtual Teensy (the firmware core, the plant of ``run``) on a pty in ``partial``, and the
+    serial_driver node for it, with the mock's limits."""
+    link = partial / "ttyTeensy"
+    args = ["--load-n", f"{run.load_n:g}"]
+    if run.ambient_c is not None:
+        args += ["--ambient-c", f"{run.ambient_c:g}"]
+    if run.plant_params is not None:
+        args += ["--params", str(run.plant_params)]
+    if run.load_profile is not None:
+        args += ["--load-mode", "motor"]
+    device = DeviceProcess("bench", link, *args)
+    if device.wait_for("plugged", 20.0) is None:
+        error = device.stop()
+        raise GraphError(f"{run.name}: the virtual device did not come up: {error.strip()[-500:]}")
+    params = {"port": str(link), "profile": "bench", "overheat_c": driver_params["overheat_c"],
+              "command_timeout_s": driver_params["command_timeout_s"]}
+    if run.plant_params is not None:
+        params["bench_params_file"] = str(run.plant_params)
+    return device, NodeSpec("tentacle_driver", "serial_driver", "serial_driver", [], params)
 
 
 def wait_for_log(graph: Graph, node: str, text: str, budget_s: float, run_name: str) -> None:

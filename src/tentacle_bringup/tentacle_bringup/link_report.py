@@ -16,7 +16,7 @@ import numpy as np
 
 from .bags import Series, read_bag
 
-DRIVER_STATUS_PREFIX = "mock_driver"
+DRIVER_STATUS_PREFIXES = ("mock_driver", "serial_driver")
 GAP_STATUS_NAME = "recorder: gaps"  # the recorder's gap marks (recorder.py)
 
 
@@ -43,7 +43,7 @@ def driver_values(series: dict[str, Series]) -> dict[str, str]:
     diagnostics = series.get("/diagnostics")
     for message in reversed(diagnostics.messages if diagnostics else []):
         for status in message.status:
-            if status.name.startswith(DRIVER_STATUS_PREFIX):
+            if status.name.startswith(DRIVER_STATUS_PREFIXES):
                 return {kv.key: kv.value for kv in status.values}
     return {}
 

@@ -31,10 +31,9 @@ from tentacle_model.tentacle import HallReadout, TentaclePlant, load_tentacle_pa
 
 from .duty_guard import DutyGuard
 from .latency import LatencyHistogram
-from .publishers import BenchPublishers, TentaclePublishers, diagnostics_publisher
+from .publishers import STREAMING_MESSAGE, BenchPublishers, TentaclePublishers, diagnostics_publisher
 
 BENCH_CHANNEL = 0
-STREAMING_MESSAGE = "streaming: first sample out"  # a runner waits for this line in the log
 
 
 class MockDriver(Node):

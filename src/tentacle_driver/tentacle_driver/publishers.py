@@ -19,6 +19,9 @@ from tentacle_model.bench import BenchGeometry
 from tentacle_model.hall import JOINT_NAMES
 
 
+STREAMING_MESSAGE = "streaming: first sample out"  # both drivers log it once; a runner waits for the line
+
+
 def _applied(stamp: Any, channels: Sequence[int], duties: Sequence[float]) -> DutyCycle:
     msg = DutyCycle()
     msg.header.stamp = stamp

@@ -32,7 +32,7 @@ from tentacle_model.parameters import ParameterError
 
 from .duty_guard import DutyGuard
 from .protocol import DUTY_FULL, DUTY_TIMEOUT_MAX_MS, EVENT_CODES, MAX_CHANNELS, MODES, STATE_BITS, duty_raw
-from .publishers import BenchPublishers, TentaclePublishers, diagnostics_publisher
+from .publishers import STREAMING_MESSAGE, BenchPublishers, TentaclePublishers, diagnostics_publisher
 from .serial_link import Receipt, SerialLink
 
 TEENSY_BY_ID = "/dev/serial/by-id/usb-Teensyduino_*"
@@ -177,6 +177,8 @@ class SerialDriver(Node):
             return
         else:
             return
+        if self.samples == 0:
+            self.get_logger().info(STREAMING_MESSAGE)
         self.samples += 1
         self._last_sample_s = time.monotonic()
         self._latency_s[self._latency_index % LATENCY_WINDOW] = time.monotonic() - receipt.read_monotonic_s
