@@ -244,6 +244,10 @@ def test_faults_from_a_scripted_peer_drop_exactly_the_bad_frames(tmp_path):
         # Best effort: every frame counts, so the probe must hear the driver before the first is sent.
         assert sub.probe.spin_until(lambda: sub.joint_subscription.get_publisher_count() > 0, 20.0)
         sub.probe.spin_for(0.5)  # the driver's side of the match settles
+        # This peer is silent until it is told to send, so the driver reopens the port after every
+        # link_timeout_s (0.5 s); frames sent while it reopens are lost. Send right after a handshake.
+        peer.hello.clear()
+        assert sub.probe.spin_until(lambda: peer.hello.is_set(), 5.0), "the driver did not reconnect"
         hall_cold = 2568 * 16  # ~2.07 V: near 0 rad on the shipped calibration
         rng = np.random.default_rng(3)
         chunks: list[bytes] = []

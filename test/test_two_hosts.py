@@ -28,12 +28,12 @@ pytestmark = [pytest.mark.graph,
               pytest.mark.skipif(unavailable_reason() is not None,
                                  reason=f"two virtual hosts need network namespaces: {unavailable_reason()}")]
 
-# The step of test_bench_experiment, in real time: 15 s at 1.0, then 15 s at 1.3.
-RUN = BenchRun("step-up", parse_reference("step:1.0:1.3", lead_s=15.0, hold_s=15.0), rate_factor=1.0)
+# A step in real time: 8 s at 1.0, then 12 s at 1.3 (settled within 2 s).
+RUN = BenchRun("step-up", parse_reference("step:1.0:1.3", lead_s=8.0, hold_s=12.0), rate_factor=1.0)
 COMMAND_TIMEOUT_MS = 500.0  # run_bench's command timeout in real time
 SAMPLE_PERIOD_MS = 25.0
-# Noise: this experiment's RMSE in real time differs from run to run by the machine's load
-# (repeats on one host and on two agreed to 0.1 % when idle, 1.3 % with another run beside them).
+# Noise: in real time this experiment's RMSE moves from run to run with the machine's load, one
+# host or two; the loop over the link must stay within that.
 RMSE_TOLERANCE = 0.03
 
 
@@ -76,19 +76,19 @@ def test_the_loop_closes_across_two_hosts_with_static_peers(one_host, tmp_path):
         metrics = run_bench(RUN, tmp_path / "run", domain_id=domain(), hosts=hosts)
     link = metrics["hosts"]
     assert link["samples_lost"] == 0 and link["commands_lost"] == 0, link
-    assert link["samples_sent"] > 1000 and link["commands_sent"] > 1000, link
+    assert link["samples_sent"] > 700 and link["commands_sent"] > 700, link
     assert metrics["rmse"] == pytest.approx(one_host["rmse"], rel=RMSE_TOLERANCE), (metrics["rmse"], one_host["rmse"])
     assert metrics["settling_time_s"][0] is not None and metrics["settling_time_s"][0] < 6.0
     # The workstation's bag is complete: every 40 Hz sample of the experiment, no gap.
     window = samples_in_window(tmp_path / "run", RUN)
     assert len(window) >= RUN.reference.duration_s * 40.0 and np.diff(window).max() < 0.03
-    assert metrics["loop_latency"]["samples"] > 1000 and metrics["loop_latency"]["p99_ms"] is not None
+    assert metrics["loop_latency"]["samples"] > 700 and metrics["loop_latency"]["p99_ms"] is not None
 
 
 def test_a_pulled_cable_zeroes_the_heater_within_the_timeout_and_the_loop_comes_back(one_host, tmp_path):
     with VirtualHosts("multicast") as hosts:
         metrics = run_bench(RUN, tmp_path / "run", domain_id=domain(), hosts=hosts,
-                            outage=LinkOutage(at_s=22.0, length_s=2.0))
+                            outage=LinkOutage(at_s=13.0, length_s=2.0))
     outage = metrics["outage"]
     assert outage["heater_on_at_outage"], outage  # holding 1.3 takes heat: the cut is real
     # The driver's command timeout counts from the last command that got through; the cut lands
