@@ -429,8 +429,11 @@ def torque_at_host_loss(workdir: Path) -> dict[str, Any]:
     with real_bench(workdir, device_args=("--load-mode", "motor")) as bench:
         assert bench.device is not None
         bench.probe.torque_nm = 2.5 * load_bench_params(None).load.motor_spool_radius_m
-        if bench.device.wait_for("torque", 20.0) is None:
-            raise FaultError("the ODrive torque never came on")
+        end = time.monotonic() + 20.0  # the device's first torque report is its boot state, off
+        while not any(e["on"] for e in bench.device.named("torque")):
+            if time.monotonic() > end:
+                raise FaultError("the ODrive torque never came on")
+            time.sleep(0.01)
         _wait_heating(bench)
         mark = bench.mark()
         bench.kill("serial_driver")
