@@ -223,7 +223,8 @@ class SerialDriver(Node):
             for loop, gains in ((1, self.current_gains), (2, self.temperature_gains)):
                 self.link.send("gains", {"loop": loop, "kp": gains[0], "ki": gains[1], "kd": gains[2]})
             if self._torque_fields is not None:  # the firmware zeroes it on a watchdog or a fault
-                self._send_limited("torque", self._torque_fields)
+                # Queued for the executor's command timer: this runs on the reader thread.
+                self._pending_frames["torque"] = self._torque_fields
         self._forward_pending = True
 
     # --- ROS -> device ------------------------------------------------------------------------
@@ -251,7 +252,7 @@ class SerialDriver(Node):
         now = time.monotonic()
         if name in self._pending_frames and now - self._last_sent_s.get(name, -math.inf) >= 1.0 / self.max_rate_hz:
             if self.link.send(name, self._pending_frames[name]):
-                del self._pending_frames[name]
+                self._pending_frames.pop(name, None)
                 self._last_sent_s[name] = now
 
     def on_command_timer(self) -> None:
