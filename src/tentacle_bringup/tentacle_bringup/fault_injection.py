@@ -162,6 +162,15 @@ class Bench:
 
 
 @contextmanager
+def _running(bench: Bench) -> Iterator[Bench]:
+    """``bench`` until the block ends, then every node, the probe and the device stopped."""
+    try:
+        yield bench
+    finally:
+        _stop(bench)
+
+
+@contextmanager
 def real_bench(workdir: Path, *, device_args: tuple[str, ...] = (), driver: dict | None = None,
                controller: dict | None = None, clock: bool = False) -> Iterator[Bench]:
     """The real path, running until the block ends."""
@@ -180,11 +189,8 @@ def real_bench(workdir: Path, *, device_args: tuple[str, ...] = (), driver: dict
     graph.start(NodeSpec("tentacle_driver", "serial_driver", "serial_driver", [],
                          {"port": str(link), "profile": "bench", "overheat_c": OVERHEAT_C, **(driver or {})}))
     graph.start(NodeSpec("tentacle_control", "bench_pid", "bench_pid", [params], controller or {}))
-    bench = Bench(graph, probe, device)
-    try:
+    with _running(Bench(graph, probe, device)) as bench:
         yield bench
-    finally:
-        _stop(bench)
 
 
 @contextmanager
@@ -196,11 +202,8 @@ def mock_bench(workdir: Path, *, controller: dict | None = None) -> Iterator[Ben
     params = share_config("bench_pid.yaml")
     graph.start(NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [], {"overheat_c": OVERHEAT_C}))
     graph.start(NodeSpec("tentacle_control", "bench_pid", "bench_pid", [params], controller or {}))
-    bench = Bench(graph, probe, None)
-    try:
+    with _running(Bench(graph, probe, None)) as bench:
         yield bench
-    finally:
-        _stop(bench)
 
 
 def _stop(bench: Bench) -> None:
