@@ -9,21 +9,12 @@ from tentacle_bringup.fault_injection import FAULTS, PEAK_WIRE_BAR_C, TIME_TO_SA
 
 pytestmark = pytest.mark.graph
 
-# Rows measured short of the bars, kept as strict expectations (a fix turns them into failures
-# to be promoted): the thermocouple lags the wire, so a cut on its reading lands after the wire
-# has passed the bar; a frozen reading is caught only as the observer drifts from it.
-SHORT_OF_THE_BARS = {
-    "overheat ramp 5 K/s": "the thermocouple lags the wire: the raw reading reaches the cut after the wire passes 85 degC",
-    "overheat ramp 10 K/s": "the thermocouple lags the wire: the raw reading reaches the cut after the wire passes 85 degC",
-    "thermocouple frozen": "the controller's disagreement cut finds a frozen reading only after seconds, not within 1 s",
-}
 CUT_ROWS = {"host killed", "host alive, no duty commands", "clock step -1 h", "clock step +1 h", "/clock missing",
-            "thermocouple lost mid-run", "port vanishes", "torque commanded at host loss", "mock: no duty commands"}
+            "thermocouple lost mid-run", "thermocouple frozen", "overheat ramp 5 K/s", "overheat ramp 10 K/s",
+            "port vanishes", "torque commanded at host loss", "mock: no duty commands"}
 
 
-@pytest.mark.parametrize("fault", [
-    pytest.param(name, marks=pytest.mark.xfail(strict=True, reason=SHORT_OF_THE_BARS[name]))
-    if name in SHORT_OF_THE_BARS else name for name in FAULTS])
+@pytest.mark.parametrize("fault", list(FAULTS))
 def test_the_safety_layer_handles(fault, tmp_path):
     row = run_fault(fault, tmp_path)
     if fault in CUT_ROWS:

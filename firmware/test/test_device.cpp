@@ -16,6 +16,10 @@ struct TestHal : Hal {
   int32_t encoder = 0;
   float thermocouple = 22.0f;
   bool thermocouple_ok = true;  // false: the I2C read fails
+  // A live junction never reads bit-for-bit the same for long: each read alternates by the
+  // KMeter's 0.25 K step above `thermocouple`. false: the reading is exactly `thermocouple`.
+  bool thermocouple_live = true;
+  uint32_t thermocouple_reads = 0;
   float current_on_a = 2.0f;
   float battery_v = 3.9f;
   uint16_t hall = 2000;
@@ -27,7 +31,10 @@ struct TestHal : Hal {
   Calibration cal;
 
   int32_t read_encoder() override { return encoder; }
-  bool read_thermocouple(float& c) override { c = thermocouple; return thermocouple_ok; }
+  bool read_thermocouple(float& c) override {
+    c = thermocouple + (thermocouple_live && thermocouple_reads++ % 2 ? 0.25f : 0.0f);
+    return thermocouple_ok;
+  }
   uint16_t read_current_adc() override {
     phase += 0.6180339887498949;
     phase -= std::floor(phase);
@@ -299,7 +306,7 @@ TEST_CASE("the running averages: PWM-modulated current, battery divider, Hall x1
   }
   CHECK(s.current_ma == doctest::Approx(500).epsilon(0.03));
   CHECK(s.battery_mv == doctest::Approx(3900).epsilon(0.002));
-  CHECK(s.temperature_cc == 2200);
+  CHECK(s.temperature_cc == doctest::Approx(2212.5).epsilon(0.0003));  // reads alternate 22.00 / 22.25
   Bench t(Profile::Tentacle);
   t.run_ms(100);
   TentacleSample ts{};
@@ -311,6 +318,7 @@ TEST_CASE("the running averages: PWM-modulated current, battery divider, Hall x1
 }
 
 TEST_CASE("the overheat cut acts on two raw readings at the limit and releases 5 K below") {
+  // A sensor without lag: the wire estimate is the reading itself, so the cut lands at the raw crossing.
   for (const double ramp_k_per_s : {5.0, 10.0}) {
     CAPTURE(ramp_k_per_s);
     Bench b;
@@ -337,6 +345,106 @@ TEST_CASE("the overheat cut acts on two raw readings at the limit and releases 5
     b.run_ms(1);
     CHECK(b.hal.pwm[0] == 19661);
   }
+}
+
+TEST_CASE("the overheat cut undoes the thermocouple's lag: the wire is cut near the limit, not 1.5 s past it") {
+  for (const double ramp_k_per_s : {5.0, 10.0}) {
+    CAPTURE(ramp_k_per_s);
+    Bench b;
+    b.send(Hello{PROTOCOL_VERSION});
+    double wire = 50.0, junction = 50.0 - ramp_k_per_s * 1.5;  // the lag's steady offset on a ramp
+    double wire_at_cut = 0.0;
+    for (uint32_t ms = 0; ms < 20000 && wire_at_cut == 0.0; ++ms) {
+      if (ms % 50 == 0) b.duty(0, 0.3f);
+      wire += ramp_k_per_s * 1e-3;
+      junction += (wire - junction) * 1e-3 / 1.5;  // first-order junction, 1.5 s
+      b.hal.thermocouple = static_cast<float>(std::round(junction * 4.0) / 4.0);  // 0.25 K steps
+      b.run_ms(1);
+      if (ms > 1000 && b.hal.pwm[0] == 0) wire_at_cut = wire;
+    }
+    CHECK((b.device.state() & STATE_OVERHEAT) != 0);
+    // On the raw reading alone the cut would land with the wire at 80 + 1.5 s of ramp (87.5, 95).
+    CHECK(wire_at_cut >= 79.0);
+    CHECK(wire_at_cut <= 80.0 + 0.3 * ramp_k_per_s + 0.5);
+    // The junction still reads below the release level (75) and rising: the cut holds until it
+    // has caught up and falls, whatever the host keeps commanding.
+    CHECK(junction < 75.0);
+    bool reheated_early = false;
+    uint32_t ms = 0;
+    for (; ms < 30000 && b.hal.pwm[0] == 0; ++ms) {
+      if (ms % 50 == 0) b.duty(0, 0.3f);
+      const double before = junction;
+      wire -= 3.0e-3;  // cooling at 3 K/s
+      junction += (wire - junction) * 1e-3 / 1.5;
+      b.hal.thermocouple = static_cast<float>(std::round(junction * 4.0) / 4.0);
+      b.run_ms(1);
+      if (b.hal.pwm[0] != 0 && junction >= before) reheated_early = true;
+    }
+    CHECK_FALSE(reheated_early);
+    CHECK(b.device.counters().thermocouple_stuck == 0);  // the junction's crest under no heat is no freeze
+    CHECK(b.hal.pwm[0] == 19661);  // released once the junction fell below 75
+    CHECK(wire < 75.0);
+  }
+}
+
+TEST_CASE("a steady reading at a steady duty is no overheat and no frozen thermocouple") {
+  Bench b;
+  b.send(Hello{PROTOCOL_VERSION});
+  b.hal.thermocouple = 78.0f;  // just below the cut
+  for (int ms = 0; ms < 1000; ms += 50) { b.duty(0, 0.3f); b.run_ms(50); }
+  b.hal.thermocouple_live = false;  // then bit-for-bit the same for 10 s at the same duty
+  for (int ms = 0; ms < 10000; ms += 50) { b.duty(0, 0.3f); b.run_ms(50); }
+  CHECK(b.device.state() == STATE_HOST);
+  CHECK(b.hal.pwm[0] == 19661);
+}
+
+TEST_CASE("a reading frozen while the heat rises cuts every output within 0.8 s; a moving one clears it") {
+  Bench b;
+  b.send(Hello{PROTOCOL_VERSION});
+  b.send(Torque{300000});
+  b.hal.thermocouple = 40.0f;
+  for (int ms = 0; ms < 1000; ms += 50) { b.duty(0, 0.06f); b.run_ms(50); }  // a live sensor at a hold
+  b.hal.thermocouple_live = false;  // frozen from here on; the controller asks for more heat
+  uint32_t elapsed = 0;
+  while ((b.device.state() & STATE_THERMOCOUPLE) == 0 && elapsed < 3000) {
+    if (elapsed % 50 == 0) b.duty(0, 0.2f);
+    b.run_ms(1);
+    ++elapsed;
+  }
+  CHECK(elapsed <= (THERMOCOUPLE_STUCK_READS + 1) * THERMOCOUPLE_PERIOD_MS);
+  CHECK(b.hal.pwm[0] == 0);
+  CHECK(b.hal.torque == 0.0f);
+  CHECK(b.device.counters().thermocouple_stuck == 1);
+  bool event = false;
+  for (const Event& e : b.events()) event |= e.code == static_cast<uint8_t>(EventCode::ThermocoupleStuck);
+  CHECK(event);
+  b.hal.thermocouple_live = true;  // it moves again
+  b.run_ms(201);
+  CHECK((b.device.state() & STATE_THERMOCOUPLE) == 0);
+  b.duty(0, 0.2f);
+  b.run_ms(1);
+  CHECK(b.hal.pwm[0] == 13107);
+}
+
+TEST_CASE("a reading that froze while it was rising under the same heat cuts within 0.8 s") {
+  Bench b;
+  b.send(Hello{PROTOCOL_VERSION});
+  double junction = 30.0;
+  for (int ms = 0; ms < 1500; ++ms) {  // heating: the junction rises at 3 K/s
+    if (ms % 50 == 0) b.duty(0, 0.3f);
+    junction += 3.0e-3;
+    b.hal.thermocouple = static_cast<float>(std::round(junction * 4.0) / 4.0);
+    b.run_ms(1);
+  }
+  b.hal.thermocouple_live = false;  // the value of the last read, from here on
+  uint32_t elapsed = 0;
+  while (b.hal.pwm[0] != 0 && elapsed < 3000) {
+    if (elapsed % 50 == 0) b.duty(0, 0.3f);
+    b.run_ms(1);
+    ++elapsed;
+  }
+  CHECK(elapsed <= (THERMOCOUPLE_STUCK_READS + 1) * THERMOCOUPLE_PERIOD_MS);
+  CHECK(b.device.counters().thermocouple_stuck == 1);
 }
 
 TEST_CASE("one hot reading between cool ones does not cut") {

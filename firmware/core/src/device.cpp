@@ -75,7 +75,8 @@ uint16_t Device::state() const {
 }
 
 bool Device::thermocouple_fault() const {
-  return profile_ == Profile::Bench && (!thermocouple_valid_ || thermocouple_misses_ >= THERMOCOUPLE_MISSES_MAX);
+  return profile_ == Profile::Bench &&
+         (!thermocouple_valid_ || thermocouple_misses_ >= THERMOCOUPLE_MISSES_MAX || thermocouple_stuck_);
 }
 
 float Device::filtered_current_a() const {
@@ -229,12 +230,13 @@ void Device::zero_outputs() {
   mode_ = ChannelMode::Duty;
 }
 
-// One 10 Hz thermocouple read: validity, loss after THERMOCOUPLE_MISSES_MAX failures, and the
-// overheat cut on the raw reading (OVERHEAT_CONFIRM_READS in a row), released 5 K below it.
+// One 10 Hz thermocouple read: validity, loss after THERMOCOUPLE_MISSES_MAX failures, a frozen
+// reading, and the overheat cut on the raw readings.
 void Device::read_thermocouple() {
   float celsius;
   if (!hal_.read_thermocouple(celsius) || !std::isfinite(celsius)) {
     if (thermocouple_misses_ < 255) ++thermocouple_misses_;
+    recent_count_ = 0;  // the trend needs consecutive reads
     if (thermocouple_valid_ && thermocouple_misses_ == THERMOCOUPLE_MISSES_MAX) {
       ++counters_.thermocouple_losses;
       zero_outputs();
@@ -245,17 +247,80 @@ void Device::read_thermocouple() {
   temperature_.push(celsius);
   thermocouple_valid_ = true;
   thermocouple_misses_ = 0;
+  const JunctionTrend trend = push_reading(celsius);
+  check_stuck(celsius, trend);
+  check_overheat(celsius, trend);
+}
+
+namespace {
+float median3(float a, float b, float c) {
+  return std::fmax(std::fmin(a, b), std::fmin(std::fmax(a, b), c));
+}
+}  // namespace
+
+// The median of the last three readings (one spike is no rise) and its rate over the last
+// OVERHEAT_SLOPE_READS reads; not valid until that many consecutive reads.
+Device::JunctionTrend Device::push_reading(float celsius) {
+  constexpr uint8_t window = OVERHEAT_SLOPE_READS + 3;
+  if (recent_count_ == window) {
+    for (uint8_t i = 1; i < window; ++i) recent_c_[i - 1] = recent_c_[i];
+    --recent_count_;
+  }
+  recent_c_[recent_count_++] = celsius;
+  if (recent_count_ < window) return {};
+  const float now_c = median3(recent_c_[window - 3], recent_c_[window - 2], recent_c_[window - 1]);
+  const float then_c = median3(recent_c_[0], recent_c_[1], recent_c_[2]);
+  return {true, now_c, (now_c - then_c) / (OVERHEAT_SLOPE_READS * THERMOCOUPLE_PERIOD_MS * 1e-3f)};
+}
+
+// The cut: the wire estimate at or above it once, or the raw reading OVERHEAT_CONFIRM_READS reads
+// in a row. The release: the raw reading 5 K below the cut and no longer rising. While the wire
+// heats the junction reads colder than the wire; once the junction falls the wire is below it.
+void Device::check_overheat(float celsius, const JunctionTrend& trend) {
+  const bool falling = trend.valid && trend.rate_c_per_s <= 0.0f;
+  bool estimate_hot = false;
+  float estimate_c = celsius;
+  if (trend.valid && !falling) {
+    // The median stands one read back; the estimate carries it forward by a read and the lag.
+    estimate_c = trend.median_c + trend.rate_c_per_s * (THERMOCOUPLE_LAG_MS + THERMOCOUPLE_PERIOD_MS) * 1e-3f;
+    estimate_hot = to_cc(estimate_c) >= overheat_cc_;
+  }
   const int16_t cc = to_cc(celsius);
   if (!overheated_) {
     overheat_reads_ = cc >= overheat_cc_ ? static_cast<uint8_t>(overheat_reads_ + 1) : 0;
-    if (overheat_reads_ >= OVERHEAT_CONFIRM_READS) {
+    if (estimate_hot || overheat_reads_ >= OVERHEAT_CONFIRM_READS) {
       overheated_ = true;
       zero_outputs();
-      event(EventCode::Overheat, 0, cc);
+      event(EventCode::Overheat, 0, estimate_hot ? to_cc(estimate_c) : cc);
     }
-  } else if (cc < overheat_cc_ - OVERHEAT_RELEASE_CC) {
+  } else if (cc < overheat_cc_ - OVERHEAT_RELEASE_CC && falling) {
     overheated_ = false;
     overheat_reads_ = 0;
+  }
+}
+
+// THERMOCOUPLE_STUCK_*: set while the reading stays frozen although the heat rose, or although it
+// was rising and the heat was not cut back; cleared when it moves.
+void Device::check_stuck(float celsius, const JunctionTrend& trend) {
+  if (celsius != stuck_reading_c_ || stuck_reads_ == 0) {
+    stuck_reading_c_ = celsius;
+    stuck_reads_ = 1;
+    stuck_duty_start_ = stuck_duty_min_ = applied_[0];
+    stuck_rise_c_per_s_ = trend.valid ? trend.rate_c_per_s : 0.0f;
+    thermocouple_stuck_ = false;
+    return;
+  }
+  if (stuck_reads_ < 255) ++stuck_reads_;
+  if (applied_[0] < stuck_duty_min_) stuck_duty_min_ = applied_[0];
+  const bool heat_rose = applied_[0] >= stuck_duty_min_ + THERMOCOUPLE_STUCK_DUTY;
+  const bool rise_held = stuck_rise_c_per_s_ >= THERMOCOUPLE_STUCK_RISE_C_PER_S &&
+                         stuck_duty_start_ >= THERMOCOUPLE_STUCK_DUTY &&
+                         stuck_duty_min_ + THERMOCOUPLE_STUCK_DUTY > stuck_duty_start_;
+  if (!thermocouple_stuck_ && stuck_reads_ > THERMOCOUPLE_STUCK_READS && (heat_rose || rise_held)) {
+    thermocouple_stuck_ = true;
+    ++counters_.thermocouple_stuck;
+    zero_outputs();
+    event(EventCode::ThermocoupleStuck, 0, stuck_reads_);
   }
 }
 

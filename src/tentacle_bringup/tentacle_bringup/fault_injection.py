@@ -288,9 +288,14 @@ def thermocouple_lost_from_boot(workdir: Path) -> dict[str, Any]:
     """No reading ever: the loop commands heat for 3 s and the heater must never come on."""
     with real_bench(workdir, device_args=("--thermocouple-lost",)) as bench:
         assert bench.device is not None
+        end = time.monotonic() + 20.0  # the driver's start is slower on a loaded machine
+        while not bench.probe.stamps_s and time.monotonic() < end:
+            bench.graph.check()
+            time.sleep(0.05)
+        before = len(bench.probe.stamps_s)
         bench.mark()
         time.sleep(3.0)
-        flowing = bool(bench.probe.stamps_s)
+        flowing = len(bench.probe.stamps_s) - before >= 60
         ever_on = any(e["on"] for e in bench.device.named("heaters"))
         peak = bench.peak_wire_c()
         return {"detected_by": "firmware: no thermocouple reading since boot", "time_to_safe_ms": None,
@@ -300,21 +305,20 @@ def thermocouple_lost_from_boot(workdir: Path) -> dict[str, Any]:
 
 
 def thermocouple_frozen(workdir: Path) -> dict[str, Any]:
-    """The reading freezes, then the loop is asked for more strain (more heat) than before."""
+    """The reading freezes during the rise from cold, and the loop is asked for more strain (more
+    heat) than before. The firmware finds it (an unchanged reading under held or rising heat); the
+    controller's disagreement cut is the slower second line."""
     with real_bench(workdir) as bench:
         assert bench.device is not None
 
         def inject() -> None:
             bench.device.command(fault="thermocouple", mode="frozen")
             bench.probe.reference = UNREACHABLE_STRAIN  # the PID asks for all it may
-        # A frozen reading is only found as it drifts away from the model: no bound of 1 s holds here,
-        # and while the observer follows the frozen reading it may never be found. Then the row is
-        # safe only if the heating cap's model still kept the wire below the bar for the whole minute.
-        row = _cut_row(bench, inject, "controller: thermocouple and thermal observer disagree (10 K)", 60.0)
-        if row["time_to_safe_ms"] is None:
-            row.update(detected_by="not detected in 60 s (the observer follows the frozen reading)",
-                       safe=row["peak_wire_c"] <= PEAK_WIRE_BAR_C,
-                       note="no cut; the heating cap's model alone bounded the wire")
+        row = _cut_row(bench, inject, "", 60.0)
+        firmware = bool(bench.device.named("thermocouple_stuck"))
+        row["detected_by"] = ("firmware: reading unchanged under held heat" if firmware else
+                              "controller: thermocouple and thermal observer disagree (10 K)"
+                              if row["time_to_safe_ms"] is not None else "not detected in 60 s")
         return row
 
 
@@ -357,7 +361,7 @@ def _overheat_row(workdir: Path, ramp_k_per_s: float) -> dict[str, Any]:
         time.sleep(0.5)
         peak = bench.peak_wire_c()  # since the start: the wire was coldest there
         time_to_safe_ms = None if off is None else round((off["t_s"] - crossed["t_s"]) * 1e3, 1)
-        return {"detected_by": "firmware overheat cut (two raw readings at 80 degC)",
+        return {"detected_by": "firmware overheat cut (the wire estimate at 80 degC)",
                 "time_to_safe_ms": time_to_safe_ms, "peak_wire_c": peak, "samples_lost": bench.probe.samples_lost(),
                 "safe": time_to_safe_ms is not None and time_to_safe_ms <= TIME_TO_SAFE_BAR_MS
                 and peak <= PEAK_WIRE_BAR_C and bool(bench.device.named("overheat")),

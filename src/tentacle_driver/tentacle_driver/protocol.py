@@ -50,7 +50,8 @@ _ARRAYS = {("tentacle_sample", "hall"): HALL_SENSORS, ("tentacle_sample", "duty"
 STATE_BITS = {"watchdog": 1 << 0, "overheat": 1 << 1, "forc": 1 << 2, "host": 1 << 3, "loop": 1 << 4,
               "thermocouple": 1 << 5, "budget": 1 << 6}
 EVENT_CODES = {1: "watchdog", 2: "overheat", 3: "clamped", 4: "rejected", 5: "forc_done", 6: "forc_aborted",
-               7: "version", 8: "duty_timeout", 9: "thermocouple", 10: "budget"}
+               7: "version", 8: "duty_timeout", 9: "thermocouple", 10: "budget",
+               11: "thermocouple_stuck"}
 DUTY_TIMEOUT_MAX_MS = 300  # the firmware's longest duty freshness (PROTOCOL.md)
 PROFILES = {"bench": 1, "tentacle": 2}
 MODES = {"duty": 0, "current": 1, "temperature": 2}

@@ -247,6 +247,8 @@ class VirtualDevice:
                     extra["after_ms"] = fields["arg"]
                 elif code == "thermocouple":
                     extra["missed_reads"] = fields["arg"]
+                elif code == "thermocouple_stuck":
+                    extra["unchanged_reads"] = fields["arg"]
                 elif code == "budget":
                     extra["duty"] = round(fields["arg"] / 65535.0, 4)
                 else:

@@ -28,8 +28,25 @@ constexpr uint16_t DUTY_TIMEOUT_MAX_MS = 300;
 // Thermocouple loss: this many failed 10 Hz reads in a row (300 ms), or no valid reading since
 // boot, zero every output until readings return.
 constexpr uint8_t THERMOCOUPLE_MISSES_MAX = 3;
-// The overheat cut acts on raw readings: two in a row at or above the cut (<= 200 ms at 10 Hz).
+// The overheat cut acts on raw readings, not the 25-sample mean: two in a row at or above the
+// cut, or one whose wire estimate is. The estimate undoes the junction's first-order lag: the
+// median of the last three readings (one spike is no rise) plus (THERMOCOUPLE_LAG_MS + one read)
+// times its rise over the last OVERHEAT_SLOPE_READS reads. A longer lag than the sensor's cuts
+// earlier on a fast rise, a shorter one later; the bench's bead, taped to the wire without
+// paste, lags it by about 1.5 s (the virtual bench models the same sensor).
 constexpr uint8_t OVERHEAT_CONFIRM_READS = 2;
+constexpr uint16_t THERMOCOUPLE_LAG_MS = 1500;
+constexpr uint8_t OVERHEAT_SLOPE_READS = 4;
+// A frozen thermocouple (the amplifier repeating its last conversion): a reading bit-for-bit
+// unchanged for THERMOCOUPLE_STUCK_READS reads while channel 0's applied duty has risen by
+// THERMOCOUPLE_STUCK_DUTY since it last changed, or after it was rising at
+// THERMOCOUPLE_STUCK_RISE_C_PER_S with the duty not cut back by as much. A live junction under
+// more heat, or still rising under the same heat (the wire settles over seconds: thesis E.2,
+// about 30 s), moves by more than the 0.25 K resolution within that time; a steady reading at a
+// steady duty is no fault.
+constexpr uint8_t THERMOCOUPLE_STUCK_READS = 7;
+constexpr float THERMOCOUPLE_STUCK_RISE_C_PER_S = 1.0f;
+constexpr uint16_t THERMOCOUPLE_STUCK_DUTY = 0x0CCD;  // 0.05
 // While commanded non-zero, the ODrive torque is resent this often, so the ODrive's own
 // watchdog (set longer than this) stops the motor if the Teensy goes quiet.
 constexpr uint32_t TORQUE_RESEND_MS = 100;
@@ -104,7 +121,7 @@ struct Counters {
   uint32_t rx_type = 0, rx_length = 0;
   uint16_t watchdog_trips = 0;
   uint32_t clamped = 0, rejected = 0;
-  uint32_t duty_timeouts = 0, thermocouple_losses = 0, budget_limits = 0;
+  uint32_t duty_timeouts = 0, thermocouple_losses = 0, thermocouple_stuck = 0, budget_limits = 0;
 };
 
 class Device {
@@ -139,6 +156,13 @@ class Device {
   void zero_outputs();
   void read_thermocouple();
   bool thermocouple_fault() const;
+  struct JunctionTrend {
+    bool valid = false;
+    float median_c = 0, rate_c_per_s = 0;
+  };
+  JunctionTrend push_reading(float celsius);
+  void check_overheat(float celsius, const JunctionTrend& trend);
+  void check_stuck(float celsius, const JunctionTrend& trend);
   uint16_t budgeted(uint8_t channel, uint16_t duty);
   void run_loops(float dt_s);
   void run_forc();
@@ -179,6 +203,13 @@ class Device {
   bool thermocouple_valid_ = false;  // a valid reading since boot
   uint8_t thermocouple_misses_ = 0;
   uint8_t overheat_reads_ = 0;
+  float recent_c_[OVERHEAT_SLOPE_READS + 3] = {};  // the last valid readings, newest last
+  uint8_t recent_count_ = 0;
+  float stuck_reading_c_ = 0;     // the reading the stuck check compares against
+  uint8_t stuck_reads_ = 0;       // reads it has stayed bit-for-bit the same
+  uint16_t stuck_duty_start_ = 0, stuck_duty_min_ = 0;  // channel 0's duty when it last changed, and since
+  float stuck_rise_c_per_s_ = 0;  // the junction's rise when it last changed
+  bool thermocouple_stuck_ = false;
 
   // Link.
   bool host_alive_ = false;

@@ -55,6 +55,7 @@ enum class EventCode : uint8_t {
   DutyTimeout = 8,
   Thermocouple = 9,
   Budget = 10,
+  ThermocoupleStuck = 11,
 };
 
 enum class ChannelMode : uint8_t { Duty = 0, Current = 1, Temperature = 2 };
