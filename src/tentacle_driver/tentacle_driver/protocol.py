@@ -7,6 +7,7 @@ firmware's C++ by ``firmware/golden_frames.txt``.
 
 from __future__ import annotations
 
+import binascii
 import struct
 from collections import Counter
 from dataclasses import dataclass
@@ -62,13 +63,10 @@ class ProtocolError(ValueError):
 
 
 def crc16(data: bytes) -> int:
-    """CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF (check value of b'123456789': 0x29B1)."""
-    crc = 0xFFFF
-    for byte in data:
-        crc ^= byte << 8
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
-    return crc
+    """CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF (check value of b'123456789': 0x29B1).
+
+    ``binascii.crc_hqx`` is that CRC (XMODEM's, seeded with 0xFFFF), in C."""
+    return binascii.crc_hqx(data, 0xFFFF)
 
 
 def cobs_encode(data: bytes) -> bytes:

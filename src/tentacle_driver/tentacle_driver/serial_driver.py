@@ -16,12 +16,15 @@ import glob
 import math
 import threading
 import time
+from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 from rclpy.time import Time
+from serial.tools import list_ports
+from serial.tools.list_ports_common import ListPortInfo
 from std_msgs.msg import Float64
 from tentacle_msgs.msg import DutyCycle
 
@@ -36,24 +39,31 @@ from .publishers import STREAMING_MESSAGE, BenchPublishers, TentaclePublishers, 
 from .serial_link import Receipt, SerialLink
 
 TEENSY_BY_ID = "/dev/serial/by-id/usb-Teensyduino_*"
+TEENSY_USB_ID = (0x16C0, 0x0483)  # PJRC's vendor id, the Teensy's USB-serial product id
 ADC_VOLTS_PER_COUNT = 3.3 / 4095.0
 HALL_SCALE = 16.0  # the sample's Hall values are in 1/16 ADC count
 CHANNELS = {"bench": 1, "tentacle": MAX_CHANNELS}
 LATENCY_WINDOW = 4096
 
 
-def resolve_port(port: str) -> str:
-    """'auto' -> the first Teensy under /dev/serial/by-id (stable across replugs)."""
+def resolve_port(port: str, ports: Iterable[ListPortInfo] | None = None) -> str:
+    """'auto' -> the first Teensy under /dev/serial/by-id (stable across replugs), else the first
+    port whose USB id is a Teensy's (``serial.tools.list_ports``: works without udev's by-id
+    links, as in containers); other names are used as given."""
     if port != "auto":
         return port
     found = sorted(glob.glob(TEENSY_BY_ID))
-    return found[0] if found else TEENSY_BY_ID
+    if found:
+        return found[0]
+    listed = list_ports.comports() if ports is None else ports
+    teensies = sorted(p.device for p in listed if (p.vid, p.pid) == TEENSY_USB_ID)
+    return teensies[0] if teensies else TEENSY_BY_ID
 
 
 class SerialDriver(Node):
     def __init__(self) -> None:
         super().__init__("serial_driver")
-        port = ns.declare(self, "port", "auto", "serial device; 'auto' = the first Teensy in /dev/serial/by-id",
+        port = ns.declare(self, "port", "auto", "serial device; 'auto' = the first Teensy (by-id link, else USB id 16c0:0483)",
                           read_only=True)
         self.profile = ns.declare(self, "profile", "bench", "bench | tentacle (must match the firmware's)",
                                   read_only=True)
