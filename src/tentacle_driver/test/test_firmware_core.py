@@ -50,11 +50,14 @@ def test_bench_core_filters_the_plant_inputs():
     core.set_inputs()
     core.receive(p.encode_frame("hello", 0, {"protocol": 1}), 0)
     for k in range(10):  # a DUTY every 100 ms: the firmware zeroes a duty not refreshed within 300 ms
+        # A live junction under heat: each 10 Hz read a KMeter step apart (a frozen one cuts the heat).
+        core.inputs.thermocouple_c = 41.25 + 0.25 * (k % 2)
+        core.set_inputs()
         core.receive(p.encode_frame("duty", 1 + k, {"items": [(0, p.duty_raw(0.2))]}), k * 100_000)
         core.run(k * 100_000, 100)
     samples = [f for name, f in frames_of(core) if name == "bench_sample"]
     last = samples[-1]
-    assert last["temperature_cc"] == 4125
+    assert abs(last["temperature_cc"] - 4137.5) <= 1  # the mean of the reads
     assert abs(last["current_ma"] - 600) < 30  # 0.2 x 3 A through the 2000-sample average
     assert abs(last["battery_mv"] - 3950) < 10
     assert last["encoder"] == -321
