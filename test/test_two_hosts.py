@@ -33,7 +33,8 @@ RUN = BenchRun("step-up", parse_reference("step:1.0:1.3", lead_s=8.0, hold_s=12.
 COMMAND_TIMEOUT_MS = 500.0  # run_bench's command timeout in real time
 SAMPLE_PERIOD_MS = 25.0
 # Noise: in real time this experiment's RMSE moves from run to run with the machine's load, one
-# host or two; the loop over the link must stay within that.
+# host or two (a loaded run may come out better or worse); the loop over the link must be no worse
+# than one host by more than that.
 RMSE_TOLERANCE = 0.03
 
 
@@ -77,7 +78,7 @@ def test_the_loop_closes_across_two_hosts_with_static_peers(one_host, tmp_path):
     link = metrics["hosts"]
     assert link["samples_lost"] == 0 and link["commands_lost"] == 0, link
     assert link["samples_sent"] > 700 and link["commands_sent"] > 700, link
-    assert metrics["rmse"] == pytest.approx(one_host["rmse"], rel=RMSE_TOLERANCE), (metrics["rmse"], one_host["rmse"])
+    assert metrics["rmse"] <= one_host["rmse"] * (1.0 + RMSE_TOLERANCE), (metrics["rmse"], one_host["rmse"])
     assert metrics["settling_time_s"][0] is not None and metrics["settling_time_s"][0] < 6.0
     # The workstation's bag is complete: every 40 Hz sample of the experiment, no gap.
     window = samples_in_window(tmp_path / "run", RUN)
@@ -121,7 +122,7 @@ def test_the_serial_path_closes_its_loop_across_two_hosts(tmp_path):
         two = run_bench(SERIAL_RUN, tmp_path / "two", domain_id=domain(), hosts=hosts)
     link = two["hosts"]
     assert link["samples_lost"] == 0 and link["commands_lost"] == 0 and link["samples_sent"] > 600, link
-    assert two["rmse"] == pytest.approx(one["rmse"], rel=RMSE_TOLERANCE), (two["rmse"], one["rmse"])
+    assert two["rmse"] <= one["rmse"] * (1.0 + RMSE_TOLERANCE), (two["rmse"], one["rmse"])
     assert two["settling_time_s"][0] is not None and two["settling_time_s"][0] < 6.0
     window = samples_in_window(tmp_path / "two", SERIAL_RUN)
     assert len(window) >= SERIAL_RUN.reference.duration_s * 40.0 and np.diff(window).max() < 0.03
