@@ -35,9 +35,11 @@ RECORDER_SENSOR_QOS = QoSProfile(depth=500, reliability=QoSReliabilityPolicy.BES
                                  history=QoSHistoryPolicy.KEEP_LAST)
 # The publishers keep one reference/command; the recorder keeps a queue of them, so that
 # a burst it takes late is still recorded whole (compatible: depth is the reader's own).
+# Volatile, so that a reference from any reliable publisher is recorded (a transient-local
+# subscription hears no volatile one); the bag still offers it transient-local on replay.
 RECORDER_REFERENCE_QOS = QoSProfile(depth=200, reliability=QoSReliabilityPolicy.RELIABLE,
                                     history=QoSHistoryPolicy.KEEP_LAST,
-                                    durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+                                    durability=QoSDurabilityPolicy.VOLATILE)
 RECORDER_COMMAND_QOS = QoSProfile(depth=200, reliability=QoSReliabilityPolicy.RELIABLE,
                                   history=QoSHistoryPolicy.KEEP_LAST)
 COMMAND_TOPICS = {ns.DUTY_CYCLE, ns.BENCH_LOAD_TORQUE}

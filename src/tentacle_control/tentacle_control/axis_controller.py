@@ -97,7 +97,7 @@ class AxisController(Node):
         self.pub_duty = self.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.DUTY_QOS)
         self.pub_status = self.create_publisher(AxisStatus, ns.axis_status_topic(self.axis), ns.SENSOR_QOS)
         self.create_subscription(JointState, ns.JOINT_STATES, self.on_joints, ns.SENSOR_QOS)
-        self.create_subscription(Float64, ns.axis_reference_topic(self.axis), self.on_reference, ns.REFERENCE_QOS)
+        ns.subscribe_reference(self, ns.axis_reference_topic(self.axis), self.on_reference)
         # Staleness on the steady clock: a safety check in wall time, which also works on the
         # events executor (that has no sim-time timers).
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)

@@ -120,7 +120,7 @@ class BenchPid(Node):
         self.pub_duty = self.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.DUTY_QOS)
         self.pub_status = self.create_publisher(BenchStatus, ns.BENCH_CONTROLLER_STATUS, ns.SENSOR_QOS)
         self.create_subscription(Strain, ns.BENCH_STRAIN, self.on_strain, ns.SENSOR_QOS)
-        self.create_subscription(Float64, ns.BENCH_STRAIN_REFERENCE, self.on_reference, ns.REFERENCE_QOS)
+        ns.subscribe_reference(self, ns.BENCH_STRAIN_REFERENCE, self.on_reference)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         ns.steady_timer(self, 0.1, self.check_stale)
         self._setup_thermal_protection()

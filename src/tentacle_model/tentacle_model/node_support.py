@@ -15,9 +15,12 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
-from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy, qos_policy_name_from_kind,
+                       qos_profile_sensor_data)
+from std_msgs.msg import Float64
 
 # The topic names of docs/architecture.md.
 JOINT_STATES = "/tentacle/joint_states"
@@ -67,10 +70,31 @@ COMMAND_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=1,
 DUTY_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=24,
                       reliability=QoSReliabilityPolicy.RELIABLE,
                       durability=QoSDurabilityPolicy.VOLATILE)
-# References are commands too, but a late joiner should still get the current one.
+# References are commands too, but a late joiner that asks for it should still get the current one.
 REFERENCE_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=1,
                            reliability=QoSReliabilityPolicy.RELIABLE,
                            durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+# What a controller subscribes with: reliable and volatile, which every reliable publisher
+# matches, transient-local or not (rclpy's default, `ros2 topic pub`, foxglove_bridge). A
+# transient-local subscription would hear no volatile publisher at all; the references are
+# published every tick, so a controller that starts late loses nothing it needs.
+REFERENCE_SUBSCRIPTION_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=10,
+                                        reliability=QoSReliabilityPolicy.RELIABLE,
+                                        durability=QoSDurabilityPolicy.VOLATILE)
+
+
+def subscribe_reference(node: Node, topic: str, callback: Callable[[Float64], None]):
+    """The controller's reference subscription (REFERENCE_SUBSCRIPTION_QOS); a publisher it cannot
+    match (best effort) is logged with what to change, instead of a silence."""
+    def incompatible(event: QoSRequestedIncompatibleQoSInfo) -> None:
+        policy = qos_policy_name_from_kind(event.last_policy_kind)
+        node.get_logger().error(
+            f"a publisher on {topic} is incompatible with this controller's reference subscription "
+            f"(policy {policy}; {event.total_count} so far): publish it reliable "
+            "(e.g. `ros2 topic pub --qos-reliability reliable`)")
+    return node.create_subscription(
+        Float64, topic, callback, REFERENCE_SUBSCRIPTION_QOS,
+        event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible))
 
 
 def declare(node: Node, name: str, default: Any, description: str, *, read_only: bool = False,
