@@ -36,7 +36,8 @@ def test_bag_is_rosbag2_mcap_with_statistics_and_40_hz_strain(experiment):
     bag = out / "bag"
     assert (bag / "metadata.yaml").is_file()
     mcap_files = list(bag.glob("*.mcap"))
-    assert len(mcap_files) == 1
+    assert [f.name for f in mcap_files] == ["bag.mcap"]  # a finished bag's file is not named *.partial
+    assert "partial" not in (bag / "metadata.yaml").read_text()
     with mcap_files[0].open("rb") as stream:
         summary = make_reader(stream).get_summary()
     assert summary is not None and summary.statistics is not None and summary.statistics.message_count > 0

@@ -24,6 +24,7 @@ def forc_bag(tmp_path_factory):
     bag = tmp_path_factory.mktemp("ident") / "forc_2.5"
     result = cli("experiment", "forc", "--load", "2.5", "--out", str(bag))
     assert result.returncode == 0, result.stderr
+    assert sorted(f.name for f in bag.iterdir()) == ["forc_2.5.mcap", "metadata.yaml"]  # named as finished
     return bag
 
 

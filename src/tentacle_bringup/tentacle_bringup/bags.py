@@ -7,12 +7,14 @@ too. No rclpy: recording nodes hand raw CDR bytes to ``BagWriter``.
 
 from __future__ import annotations
 
+import os
 import struct
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import yaml
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -112,6 +114,29 @@ class BagWriter:
         if self._open:
             self._open = False
             self._writer.close()
+
+
+def finish_bag(partial: Path, final: Path) -> Path:
+    """Move a closed bag from ``partial`` to ``final``, its storage files renamed after ``final``
+    (rosbags names them after the directory it wrote: a finished bag must not hold
+    ``*.partial.mcap``) and metadata.yaml pointed at them. Refuses to overwrite ``final``."""
+    if final.exists():
+        raise BagError(f"{final}: already exists; a bag is never overwritten")
+    metadata_path = partial / "metadata.yaml"
+    metadata = yaml.safe_load(metadata_path.read_text())
+    info = metadata["rosbag2_bagfile_information"]
+    renamed: dict[str, str] = {}
+    for old in info.get("relative_file_paths", []):
+        if old.startswith(partial.name):
+            renamed[old] = final.name + old[len(partial.name):]
+    for old, new in renamed.items():
+        (partial / old).rename(partial / new)
+    info["relative_file_paths"] = [renamed.get(p, p) for p in info.get("relative_file_paths", [])]
+    for entry in info.get("files", []):
+        entry["path"] = renamed.get(entry["path"], entry["path"])
+    metadata_path.write_text(yaml.safe_dump(metadata, sort_keys=False))
+    os.replace(partial, final)
+    return final
 
 
 def header_stamp_ns(cdr: bytes) -> int:

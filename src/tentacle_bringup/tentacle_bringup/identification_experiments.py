@@ -34,7 +34,7 @@ import numpy as np
 from tentacle_control.pid import Pid
 from tentacle_model.bench import BenchParams, BenchPlant
 
-from .bags import BENCH_TOPICS, BagWriter, CdrTemplate, rosbags_qos, typestore
+from .bags import BENCH_TOPICS, BagError, BagWriter, CdrTemplate, finish_bag, rosbags_qos, typestore
 from .graph import progress
 
 EXPERIMENTS = ("forc", "pwm-grid", "excitation", "forc-temperature", "thermal-pulses")
@@ -261,7 +261,8 @@ def run_experiment(name: str, params: BenchParams, out: Path) -> ExperimentResul
             notes = run_temperature_grid(plant, recorder, "forc-temperature")
     finally:
         recorder.close()
-    if out.exists():
-        raise ValueError(f"{out}: already exists; a bag is never overwritten")
-    partial.rename(out)
+    try:
+        finish_bag(partial, out)
+    except BagError as error:
+        raise ValueError(str(error)) from None
     return ExperimentResult(out, plant.time_s, notes)

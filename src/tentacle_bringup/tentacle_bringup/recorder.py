@@ -4,7 +4,8 @@ Raw subscriptions hand the CDR bytes as they came off the wire to rosbags (rclpy
 serialize_message pads its output, which rosbags rejects). Each message is logged at
 its receive time on the node's clock (sim time under use_sim_time). The bag is closed
 cleanly on SIGINT/SIGTERM; until then it lives under ``<output>.partial`` and is
-renamed into place when complete, so an interrupted recording never looks finished.
+renamed into place when complete (its storage file too), so an interrupted recording never
+looks finished and a finished one never looks interrupted.
 
 Gaps are marked: when a sampled stream (``gap_topics``, by default the driver's sample
 topics) resumes after a silence in its stamps longer than ``gap_threshold_s`` (a network
@@ -16,7 +17,6 @@ before and the first after; recording /diagnostics, the mark is in the bag at th
 from __future__ import annotations
 
 import importlib
-import os
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -27,7 +27,7 @@ from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReli
 from tentacle_model import node_support as ns
 
 from .bags import (BENCH_TOPICS, KNOWN_TOPICS, TENTACLE_AXES, BagError, BagWriter, Gap, GapDetector,
-                   header_stamp_ns, rosbags_qos)
+                   finish_bag, header_stamp_ns, rosbags_qos)
 from .link_report import GAP_STATUS_NAME
 
 REFERENCE_TOPICS = {ns.BENCH_STRAIN_REFERENCE, *(ns.axis_reference_topic(a) for a in TENTACLE_AXES)}
@@ -113,7 +113,7 @@ class Recorder(Node):
     def close(self) -> None:
         """Finalise the bag and move it into place (called on shutdown)."""
         self.writer.close()
-        os.replace(self.writer.path, self.final_path)
+        finish_bag(self.writer.path, self.final_path)
         counts = ", ".join(f"{t} {n}" for t, n in self.writer.counts.items())
         self.get_logger().info(f"bag closed: {self.final_path} ({counts}; {len(self.gaps.gaps)} gap(s))")
 
