@@ -6,12 +6,15 @@ import os
 import numpy as np
 import pytest
 from mcap.reader import make_reader
+from rosbags.highlevel import AnyReader
 
 from tentacle_bringup.bags import read_bag
 from tentacle_bringup.bench_experiment import BenchRun, bench_metrics, run_bench
 from tentacle_control.references import parse_reference
 
 pytestmark = pytest.mark.graph
+
+YEAR_2020_S = 1_577_836_800.0
 
 
 @pytest.fixture(scope="module")
@@ -41,6 +44,12 @@ def test_bag_is_rosbag2_mcap_with_statistics_and_40_hz_strain(experiment):
     with mcap_files[0].open("rb") as stream:
         summary = make_reader(stream).get_summary()
     assert summary is not None and summary.statistics is not None and summary.statistics.message_count > 0
+    # Real times: nothing logged at 0 before the first /clock (a bag starting in 1970 that "lasts"
+    # 57 years), and the bag spans the run, from the graph's start to its stop.
+    with AnyReader([bag]) as reader:
+        start_s, end_s = reader.start_time / 1e9, reader.end_time / 1e9
+    assert start_s > YEAR_2020_S, start_s
+    assert run.reference.duration_s <= end_s - start_s < 1.5 * run.reference.duration_s, (start_s, end_s)
     series = read_bag(bag)
     for topic in ("/bench/strain", "/bench/temperature", "/bench/strain_reference", "/duty_cycle"):
         assert topic in series and len(series[topic].messages) > 10, topic

@@ -7,6 +7,9 @@ cleanly on SIGINT/SIGTERM; until then it lives under ``<output>.partial`` and is
 renamed into place when complete (its storage file too), so an interrupted recording never
 looks finished and a finished one never looks interrupted.
 
+Under sim time nothing is logged before the first /clock: what arrives earlier is held and
+logged at the clock's first valid time, so a bag never starts at 0 (1970).
+
 Gaps are marked: when a sampled stream (``gap_topics``, by default the driver's sample
 topics) resumes after a silence in its stamps longer than ``gap_threshold_s`` (a network
 outage between two hosts, a stalled driver), the recorder publishes a WARN on /diagnostics
@@ -43,6 +46,9 @@ RECORDER_REFERENCE_QOS = QoSProfile(depth=200, reliability=QoSReliabilityPolicy.
 RECORDER_COMMAND_QOS = QoSProfile(depth=200, reliability=QoSReliabilityPolicy.RELIABLE,
                                   history=QoSHistoryPolicy.KEEP_LAST)
 COMMAND_TOPICS = {ns.DUTY_CYCLE, ns.BENCH_LOAD_TORQUE}
+# Messages that arrive before the node's clock has started (sim time, no /clock yet) are held
+# and logged at its first valid time, up to this many; beyond it they are counted and dropped.
+EARLY_MESSAGES_MAX = 10_000
 
 
 def message_class(msgtype: str):
@@ -85,6 +91,8 @@ class Recorder(Node):
         except BagError as error:
             raise ValueError(str(error)) from None
         self.gaps = GapDetector(gap_threshold_s)
+        self.early: list[tuple[str, bool, bytes]] = []  # received before the clock started
+        self.early_dropped = 0
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, ns.DIAGNOSTICS, 10)
         for topic, (msgtype, qos, _) in plan.items():
             callback = self._writer_for(topic, watch_gaps=topic in gap_topics)
@@ -93,13 +101,27 @@ class Recorder(Node):
 
     def _writer_for(self, topic: str, watch_gaps: bool):
         def write(data: bytes) -> None:
-            self.writer.write(topic, self.get_clock().now().nanoseconds, data)
-            if watch_gaps:
-                stamp_ns = header_stamp_ns(data)
-                gap = self.gaps.observe(topic, stamp_ns)
-                if gap is not None:
-                    self.mark_gap(gap, stamp_ns)
+            now_ns = self.get_clock().now().nanoseconds
+            if now_ns == 0:  # sim time before the first /clock: held, not logged at 1970
+                if len(self.early) < EARLY_MESSAGES_MAX:
+                    self.early.append((topic, watch_gaps, data))
+                else:
+                    self.early_dropped += 1
+                return
+            if self.early:
+                early, self.early = self.early, []
+                for item in early:
+                    self._record(*item, now_ns)
+            self._record(topic, watch_gaps, data, now_ns)
         return write
+
+    def _record(self, topic: str, watch_gaps: bool, data: bytes, log_time_ns: int) -> None:
+        self.writer.write(topic, log_time_ns, data)
+        if watch_gaps:
+            stamp_ns = header_stamp_ns(data)
+            gap = self.gaps.observe(topic, stamp_ns)
+            if gap is not None:
+                self.mark_gap(gap, stamp_ns)
 
     def mark_gap(self, gap: Gap, resumed_ns: int) -> None:
         message = (f"no {gap.topic} for {gap.length_s:.3f} s (stamps {gap.last_s:.3f} .. {gap.resumed_s:.3f} s)")
@@ -115,7 +137,9 @@ class Recorder(Node):
         self.writer.close()
         finish_bag(self.writer.path, self.final_path)
         counts = ", ".join(f"{t} {n}" for t, n in self.writer.counts.items())
-        self.get_logger().info(f"bag closed: {self.final_path} ({counts}; {len(self.gaps.gaps)} gap(s))")
+        unlogged = len(self.early) + self.early_dropped  # the clock never started, or too many before it
+        dropped = f"; {unlogged} message(s) before the clock started, not recorded" if unlogged else ""
+        self.get_logger().info(f"bag closed: {self.final_path} ({counts}; {len(self.gaps.gaps)} gap(s){dropped})")
 
 
 def main(args: list[str] | None = None) -> int:

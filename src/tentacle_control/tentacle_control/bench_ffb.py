@@ -209,8 +209,7 @@ class BenchFfb(BenchPid):
                   "bias": round(c.bias, 4), "queries": self.queries, "timeouts": self.timeouts,
                   "failures": self.failures, "clamped": self.clamped, "rejected_updates": c.rejected_updates,
                   "temperature_source": self.temperature_source}
-        self.pub_diagnostics.publish(ns.diagnostic_array(self.get_clock().now().to_msg(), "bench_ffb: cascade",
-                                                         level, message, values))
+        ns.publish_diagnostics(self, self.pub_diagnostics, "bench_ffb: cascade", level, message, values)
 
 
 def main(args: list[str] | None = None) -> int:

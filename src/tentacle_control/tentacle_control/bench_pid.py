@@ -234,9 +234,8 @@ class BenchPid(Node):
                   "ceiling": round(cap.ceiling(self.length_m), 3), "cap_active": cap.active,
                   "cap_events": cap.events, "full_power_w": round(cap.full_power_w, 2),
                   "disagreement_cut": self.disagreement_cut, "disagreement_cuts": self.disagreement_cuts}
-        self.pub_diagnostics.publish(ns.diagnostic_array(self.get_clock().now().to_msg(),
-                                                         f"{self.get_name()}: thermal protection", level,
-                                                         message, values))
+        ns.publish_diagnostics(self, self.pub_diagnostics, f"{self.get_name()}: thermal protection", level,
+                               message, values)
 
     def on_set_parameters(self, params):
         return update_gains(self.pid, params)

@@ -346,9 +346,8 @@ class SerialDriver(Node):
                       unowned=c.unowned, conflicts=c.conflicts, timeouts=c.timeouts,
                       overheat_cuts=c.overheat_cuts, clock_offset_ns=link.clock.offset_ns)
         values.update(self.latency_ms())
-        self.pub_diagnostics.publish(ns.diagnostic_array(self.get_clock().now().to_msg(),
-                                                         f"serial_driver: {self.profile}", level, message,
-                                                         values, link.port_name))
+        ns.publish_diagnostics(self, self.pub_diagnostics, f"serial_driver: {self.profile}", level, message,
+                               values, link.port_name)
 
 
 def main(args: list[str] | None = None) -> int:

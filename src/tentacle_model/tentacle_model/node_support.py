@@ -123,6 +123,18 @@ def diagnostic_array(stamp: Any, name: str, level: bytes, message: str, values: 
     return array
 
 
+def publish_diagnostics(node: Node, publisher: Any, name: str, level: bytes, message: str,
+                        values: dict[str, Any], hardware_id: str = "") -> bool:
+    """``diagnostic_array`` stamped now on ``node``'s clock, published; nothing (False) while that
+    clock has not started (sim time before the first /clock): a status stamped 0 would start a
+    bag in 1970."""
+    now = node.get_clock().now()
+    if now.nanoseconds == 0:
+        return False
+    publisher.publish(diagnostic_array(now.to_msg(), name, level, message, values, hardware_id))
+    return True
+
+
 def stamp_seconds(stamp: Any) -> float:
     """builtin_interfaces/Time -> float seconds."""
     return stamp.sec + stamp.nanosec * 1e-9

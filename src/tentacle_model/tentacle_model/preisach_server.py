@@ -103,8 +103,7 @@ class PreisachServer(Node):
         values = {"samples": self.samples, "queries": self.queries, "load_n": self.load_n,
                   "stored_extrema": len(self.model.extrema), "last_temperature_c": self.model.last_temperature_c,
                   "strain": round(self.model.strain(), 5)}
-        self.pub_diagnostics.publish(ns.diagnostic_array(self.get_clock().now().to_msg(), "preisach_server",
-                                                         DiagnosticStatus.OK, "ok", values))
+        ns.publish_diagnostics(self, self.pub_diagnostics, "preisach_server", DiagnosticStatus.OK, "ok", values)
 
 
 def main(args: list[str] | None = None) -> int:
