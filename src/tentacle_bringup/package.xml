@@ -18,9 +18,13 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
   <!-- virtual_hosts: network namespaces for the two-host tests and benchmark -->
   <exec_depend>iproute2</exec_depend>
-  <!-- rosbags comes from PyPI (pip install rosbags) -->
 
   <test_depend>python3-pytest</test_depend>
 
