@@ -71,3 +71,22 @@ def test_a_node_refuses_a_bad_parameter_in_one_line(override, message):
     result = subprocess.run([str(node), "--ros-args", "-p", override], capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and message in result.stderr, result.stderr
     assert result.stderr.startswith("[bench_ffb] error:") and "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize("args, option", [
+    (("experiment", "bench", "--rate-factor", "0"), "--rate-factor"),
+    (("experiment", "bench", "--rate-factor", "-3"), "--rate-factor"),
+    (("experiment", "bench", "--rate-factor", "NaN"), "--rate-factor"),
+    (("experiment", "bench", "--duration", "0"), "--duration"),
+    (("experiment", "bench", "--duration", "1e12"), "--duration"),
+    (("experiment", "forc", "--load", "inf"), "--load"),
+    (("calibrate-hall", "--virtual", "-4"), "--virtual"),
+    (("calibrate-hall", "--virtual", "2.5"), "--virtual"),
+    (("identify", "bag", "--grid-step", "nan"), "--grid-step"),
+])
+def test_a_numeric_option_out_of_range_is_refused_before_anything_runs(tmp_path, args, option):
+    out = tmp_path / "x"
+    result = run_cli(*args, "--out", str(out))
+    assert result.returncode == 2, result.stderr
+    assert option in result.stderr and "Traceback" not in result.stderr, result.stderr
+    assert not out.exists() and not out.with_name("x.partial").exists()

@@ -271,6 +271,28 @@ def command_calibrate_hall(args: argparse.Namespace) -> int:
     return 0
 
 
+def number(low: float, high: float, *, integer: bool = False, low_open: bool = False):
+    """An argparse type: a finite number (an integer with ``integer``) in [low, high] (``low_open``:
+    (low, high]); anything else is refused before any process starts, with the range it takes."""
+    kind = "an integer" if integer else "a number"
+    bounds = f"{'(' if low_open else '['}{low:g}, {high:g}]"
+
+    def parse(text: str) -> float | int:
+        try:
+            value = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {kind}") from None
+        if not math.isfinite(value) or value < low or value > high or (low_open and value == low):
+            raise argparse.ArgumentTypeError(f"{text} is outside {bounds}")
+        return value
+    return parse
+
+
+AMBIENT_C = number(-40.0, 80.0)
+LOAD_N = number(0.0, 100.0, low_open=True)
+RATE_FACTOR = number(0.0, 1000.0, low_open=True)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="./tentacle", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -281,9 +303,9 @@ def build_parser() -> argparse.ArgumentParser:
                            "sine-120-2.0N, sine-120-3.0N, disturbance")
     demo.add_argument("--controllers", default="", help="comma-separated subset of pid,gs,ffb")
     demo.add_argument("--model", default=None, help="use this model file instead of identifying one")
-    demo.add_argument("--ambient", type=float, default=None, help="ambient temperature, degC")
+    demo.add_argument("--ambient", type=AMBIENT_C, default=None, help="ambient temperature, degC")
     demo.add_argument("--params", default=None, help="plant parameter YAML (default: the shipped bench.yaml)")
-    demo.add_argument("--rate-factor", type=float, default=30.0,
+    demo.add_argument("--rate-factor", type=RATE_FACTOR, default=30.0,
                       help="at most this many sim seconds per wall second (default 30; in lockstep with the "
                            "controller about 20 are reached on 2 cores)")
     demo.add_argument("--no-tentacle", action="store_true",
@@ -294,16 +316,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     exp = sub.add_parser("experiment", help="an identification experiment on the virtual bench, to a bag")
     exp.add_argument("kind", help="bench | tentacle | forc | pwm-grid | excitation | forc-temperature | thermal-pulses")
-    exp.add_argument("--load", type=float, default=2.5, help="hanging load, N (default 2.5)")
-    exp.add_argument("--ambient", type=float, default=None, help="ambient temperature, degC")
+    exp.add_argument("--load", type=LOAD_N, default=2.5, help="hanging load, N (default 2.5)")
+    exp.add_argument("--ambient", type=AMBIENT_C, default=None, help="ambient temperature, degC")
     exp.add_argument("--params", default=None, help="plant parameter YAML")
     exp.add_argument("--out", required=True, help="bag directory (bench: experiment folder) to create")
     exp.add_argument("--controller", default=None, help="bench: pid (default) | gs | ffb; tentacle: recommended "
                      "(default: the thesis's law with a thermal guard on every wire and MOSFET) | pid")
     exp.add_argument("--model", default=None, help="bench: hysteresis model file (gs needs one)")
     exp.add_argument("--reference", default="step:1.0:1.5", help="bench: step:A:B | steps:A:B:STEP | levels:V1:V2:... | sine:C:AMP:PERIOD_S; tentacle (degrees): steps:x:-25:25 | incremental:x:-30:30:10 | conical:CONE_DEG:PERIOD_S")
-    exp.add_argument("--duration", type=float, default=120.0, help="bench: experiment length, s")
-    exp.add_argument("--rate-factor", type=float, default=None, help="sim seconds per wall second (bench: at most; default 30, ffb at most 10; tentacle: default 2)")
+    exp.add_argument("--duration", type=number(0.0, 86400.0, low_open=True), default=120.0, help="bench: experiment length, s")
+    exp.add_argument("--rate-factor", type=RATE_FACTOR, default=None, help="sim seconds per wall second (bench: at most; default 30, ffb at most 10; tentacle: default 2)")
     exp.add_argument("--json", action="store_true", help="bench: print the metrics as JSON")
     exp.add_argument("--load-profile", default=None,
                      help="bench: load in N over the run through the ODrive torque path, e.g. levels:2.5:3.0:2.5 "
@@ -314,19 +336,19 @@ def build_parser() -> argparse.ArgumentParser:
     ident.add_argument("bags", nargs="+", help="bag directories, .mcap files or folders of them")
     ident.add_argument("--method", default=DEFAULT_METHOD,
                        help="least-squares (default, measured best) | dual (the thesis's, eq. 3.4) | forc")
-    ident.add_argument("--load", type=float, default=None, help="load of bags without /experiment/info, N")
-    ident.add_argument("--grid-step", type=float, default=3.0, help="grid step, K (default 3)")
-    ident.add_argument("--beta0", type=float, default=25.0, help="martensite saturation, degC (default 25)")
-    ident.add_argument("--alpha0", type=float, default=64.0, help="austenite saturation, degC (default 64)")
+    ident.add_argument("--load", type=LOAD_N, default=None, help="load of bags without /experiment/info, N")
+    ident.add_argument("--grid-step", type=number(0.0, 40.0, low_open=True), default=3.0, help="grid step, K (default 3)")
+    ident.add_argument("--beta0", type=number(-40.0, 200.0), default=25.0, help="martensite saturation, degC (default 25)")
+    ident.add_argument("--alpha0", type=number(-40.0, 200.0), default=64.0, help="austenite saturation, degC (default 64)")
     ident.add_argument("--interpolation", default=None, help="bicubic | density | bilinear (eq. 3.1)")
     ident.add_argument("--out", required=True, help="model file to write (JSON)")
     ident.set_defaults(func=command_identify)
 
     thermal = sub.add_parser("identify-thermal", help="the thermal model of eq. E.8 from PWM-grid bags")
     thermal.add_argument("bags", nargs="+")
-    thermal.add_argument("--ambient", type=float, default=None, help="Te, degC (default: from the cold holds)")
-    thermal.add_argument("--l0", type=float, default=0.040, help="spring length at saturated austenite, m")
-    thermal.add_argument("--sensor-average", type=float, default=2.5,
+    thermal.add_argument("--ambient", type=AMBIENT_C, default=None, help="Te, degC (default: from the cold holds)")
+    thermal.add_argument("--l0", type=number(0.0, 1.0, low_open=True), default=0.040, help="spring length at saturated austenite, m")
+    thermal.add_argument("--sensor-average", type=number(0.0, 60.0), default=2.5,
                          help="the firmware's running mean over the thermocouple, s (default 2.5: "
                               "25 readings of the 10 Hz KMeter, eq. 2.27)")
     thermal.add_argument("--out", required=True)
@@ -334,19 +356,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     hall = sub.add_parser("calibrate-hall", help="the Hall sensors' angle polynomials from calibration points")
     hall.add_argument("--points", default=None, help="CSV of axis,angle_deg,volts rows")
-    hall.add_argument("--virtual", type=int, default=0, help="take N points from the virtual tentacle instead")
+    hall.add_argument("--virtual", type=number(0, 100_000, integer=True), default=0, help="take N points from the virtual tentacle instead")
     hall.add_argument("--check-virtual", action="store_true",
                       help="also report the error against the virtual tentacle's true sensor curve")
-    hall.add_argument("--degree", type=int, default=5, help="polynomial degree (the thesis: 3 through 4 points)")
-    hall.add_argument("--seed", type=int, default=1, help="--virtual: noise seed")
+    hall.add_argument("--degree", type=number(1, 10, integer=True), default=5, help="polynomial degree (the thesis: 3 through 4 points)")
+    hall.add_argument("--seed", type=number(0, 2**32 - 1, integer=True), default=1, help="--virtual: noise seed")
     hall.add_argument("--params", default=None, help="tentacle parameter YAML (--virtual, --check-virtual)")
     hall.add_argument("--out", required=True, help="calibration JSON to write")
     hall.set_defaults(func=command_calibrate_hall)
 
     evaluate = sub.add_parser("evaluate-model", help="a model against held-out trajectories on the plant")
     evaluate.add_argument("model")
-    evaluate.add_argument("--load", type=float, default=None, help="load, N (default: the plant file's)")
-    evaluate.add_argument("--ambient", type=float, default=None, help="ambient, degC")
+    evaluate.add_argument("--load", type=LOAD_N, default=None, help="load, N (default: the plant file's)")
+    evaluate.add_argument("--ambient", type=AMBIENT_C, default=None, help="ambient, degC")
     evaluate.add_argument("--params", default=None, help="plant parameter YAML")
     evaluate.add_argument("--plots", default=None, help="folder for the PNG plots")
     evaluate.add_argument("--json", action="store_true", help="print the result as JSON")
