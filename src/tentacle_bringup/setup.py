@@ -22,7 +22,9 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "recorder = tentacle_bringup.recorder:main"
+            "recorder = tentacle_bringup.recorder:main",
+            # The project's commands (identify, evaluate-model, experiment, bag recover, ...) on a ROS install.
+            "tentacle = tentacle_bringup.cli:main",
         ],
     },
 )

@@ -86,8 +86,15 @@ def rosbags_qos(*, reliable: bool, depth: int, transient_local: bool = False) ->
                liveliness_lease_duration=never, avoid_ros_namespace_conventions=False)
 
 
+# A recording killed (SIGKILL, a power cut of the host) loses at most this much of its log time:
+# the open MCAP chunk is closed and handed to the OS this often. rosbags' own policy is 1 MiB
+# chunks, about 35 s of bench data.
+FLUSH_PERIOD_S = 1.0
+
+
 class BagWriter:
-    """A rosbag2 (MCAP storage) bag being written; ``close`` finalises it."""
+    """A rosbag2 (MCAP storage) bag being written; ``close`` finalises it. Until then every
+    FLUSH_PERIOD_S of log time is on disk as complete chunks, which ``recover_bag`` reads back."""
 
     def __init__(self, path: str | Path, topics: dict[str, tuple[str, Qos]]):
         path = Path(path)
@@ -105,10 +112,24 @@ class BagWriter:
         }
         self.counts = dict.fromkeys(topics, 0)
         self._open = True
+        self._flushed_ns: int | None = None
 
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
         self._writer.write(self.connections[topic], timestamp_ns, data)
         self.counts[topic] += 1
+        if self._flushed_ns is None:
+            self._flushed_ns = timestamp_ns
+        elif timestamp_ns - self._flushed_ns >= FLUSH_PERIOD_S * 1e9:
+            self.flush()
+            self._flushed_ns = timestamp_ns
+
+    def flush(self) -> None:
+        """The messages so far as a complete chunk in the file, handed to the OS (rosbags' MCAP
+        storage: ``close_chunk``, then its file's buffer)."""
+        storage = self._writer.storage
+        if self._open and storage is not None and storage.chunk.bio.tell():
+            storage.close_chunk()
+            storage.bio.flush()
 
     def close(self) -> None:
         if self._open:
@@ -137,6 +158,61 @@ def finish_bag(partial: Path, final: Path) -> Path:
     metadata_path.write_text(yaml.safe_dump(metadata, sort_keys=False))
     os.replace(partial, final)
     return final
+
+
+@dataclass(frozen=True)
+class Recovered:
+    path: Path
+    messages: int
+    start_ns: int
+    end_ns: int
+    lost_tail: str  # what ended the readable part: "" (the file ended cleanly) or the damage
+
+
+def recover_bag(partial: Path, out: Path) -> Recovered:
+    """A complete rosbag2 bag at ``out`` (metadata, statistics, summary) from the MCAP file of an
+    interrupted recording in ``partial`` (killed: no footer, no metadata.yaml). Every message in
+    the complete chunks is kept, in order, with its topic, type and offered QoS; the torn end is
+    dropped and said. ``partial`` is left as it was."""
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+    from rosbags.rosbag2.metadata import parse_qos
+
+    files = sorted(partial.glob("*.mcap")) if partial.is_dir() else [partial]
+    if not files or not files[0].is_file():
+        raise BagError(f"{partial}: no MCAP file to recover")
+    if out.exists():
+        raise BagError(f"{out}: already exists; a bag is never overwritten")
+    schemas: dict[int, str] = {}
+    channels: dict[int, tuple[str, str, list]] = {}
+    messages: list[tuple[int, int, bytes]] = []
+    lost_tail = ""
+    with files[0].open("rb") as stream:
+        try:
+            for record in StreamReader(stream, skip_magic=False).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record.name
+                elif isinstance(record, Channel):
+                    qos = parse_qos(record.metadata.get("offered_qos_profiles", "")) \
+                        if record.metadata.get("offered_qos_profiles") else []
+                    channels[record.id] = (record.topic, schemas.get(record.schema_id, ""), qos)
+                elif isinstance(record, Message):
+                    messages.append((record.channel_id, record.log_time, bytes(record.data)))
+        except (McapError, EOFError, struct.error, ValueError) as error:  # the torn end of a killed write
+            lost_tail = f"{type(error).__name__}: {error}" if str(error) else type(error).__name__
+    if not channels:
+        raise BagError(f"{files[0]}: no complete chunk to recover ({lost_tail or 'empty'})")
+    writer = BagWriter(out, {topic: (msgtype, qos[0] if qos else rosbags_qos(reliable=True, depth=10))
+                             for topic, msgtype, qos in channels.values()})
+    try:
+        for channel_id, log_time, data in messages:
+            if channel_id in channels:
+                writer.write(channels[channel_id][0], log_time, data)
+    finally:
+        writer.close()
+    times = [t for _, t, _ in messages]
+    return Recovered(out, len(messages), min(times, default=0), max(times, default=0), lost_tail)
 
 
 def header_stamp_ns(cdr: bytes) -> int:

@@ -230,6 +230,20 @@ def command_evaluate_model(args: argparse.Namespace) -> int:
     return 0
 
 
+def command_bag(args: argparse.Namespace) -> int:
+    """``bag recover DIR``: a complete bag from an interrupted recording."""
+    from .bags import recover_bag
+
+    partial = Path(args.bag)
+    name = partial.name[:-len(".partial")] if partial.name.endswith(".partial") else partial.name + ".recovered"
+    out = Path(args.out) if args.out else partial.with_name(name)
+    result = recover_bag(partial, out)
+    span = (result.end_ns - result.start_ns) / 1e9
+    print(f"recovered {result.messages} messages over {span:.3f} s -> {result.path}"
+          + (f" (the torn end dropped: {result.lost_tail})" if result.lost_tail else ""), file=sys.stderr)
+    return 0
+
+
 def command_calibrate_hall(args: argparse.Namespace) -> int:
     """Fit each Hall sensor's angle polynomial from calibration points (thesis §4.2.2, fig. 4.4)."""
     import numpy as np
@@ -373,6 +387,12 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--plots", default=None, help="folder for the PNG plots")
     evaluate.add_argument("--json", action="store_true", help="print the result as JSON")
     evaluate.set_defaults(func=command_evaluate_model)
+
+    bag = sub.add_parser("bag", help="bag tools: recover an interrupted recording")
+    bag.add_argument("action", choices=["recover"])
+    bag.add_argument("bag", help="the interrupted recording (its <name>.partial directory, or the .mcap file)")
+    bag.add_argument("--out", default=None, help="bag directory to create (default: the name without .partial)")
+    bag.set_defaults(func=command_bag)
     return parser
 
 

@@ -5,7 +5,9 @@ serialize_message pads its output, which rosbags rejects). Each message is logge
 its receive time on the node's clock (sim time under use_sim_time). The bag is closed
 cleanly on SIGINT/SIGTERM; until then it lives under ``<output>.partial`` and is
 renamed into place when complete (its storage file too), so an interrupted recording never
-looks finished and a finished one never looks interrupted.
+looks finished and a finished one never looks interrupted. Killed (SIGKILL, power), it loses at
+most FLUSH_PERIOD_S of log time: ``./tentacle bag recover <output>.partial`` makes the rest a
+complete bag.
 
 Under sim time nothing is logged before the first /clock: what arrives earlier is held and
 logged at the clock's first valid time, so a bag never starts at 0 (1970).
@@ -29,8 +31,8 @@ from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReli
 
 from tentacle_model import node_support as ns
 
-from .bags import (BENCH_TOPICS, KNOWN_TOPICS, TENTACLE_AXES, BagError, BagWriter, Gap, GapDetector,
-                   finish_bag, header_stamp_ns, rosbags_qos)
+from .bags import (BENCH_TOPICS, FLUSH_PERIOD_S, KNOWN_TOPICS, TENTACLE_AXES, BagError, BagWriter, Gap,
+                   GapDetector, finish_bag, header_stamp_ns, rosbags_qos)
 from .link_report import GAP_STATUS_NAME
 
 REFERENCE_TOPICS = {ns.BENCH_STRAIN_REFERENCE, *(ns.axis_reference_topic(a) for a in TENTACLE_AXES)}
@@ -97,6 +99,8 @@ class Recorder(Node):
         for topic, (msgtype, qos, _) in plan.items():
             callback = self._writer_for(topic, watch_gaps=topic in gap_topics)
             self.create_subscription(message_class(msgtype), topic, callback, qos, raw=True)
+        # Quiet topics too reach the disk (the writer flushes by log time as messages come).
+        ns.steady_timer(self, FLUSH_PERIOD_S, self.writer.flush)
         self.get_logger().info(f"recording {len(plan)} topics to {self.final_path}")
 
     def _writer_for(self, topic: str, watch_gaps: bool):
