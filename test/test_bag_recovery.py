@@ -47,3 +47,44 @@ def test_a_killed_recording_is_recovered_but_for_its_last_second(tmp_path):
     again = subprocess.run([sys.executable, "-m", "tentacle_bringup.cli", "bag", "recover", str(partial)],
                            capture_output=True, text=True, timeout=120)
     assert again.returncode == 2 and "already exists" in again.stderr  # never overwrites
+
+
+def test_a_full_disk_stops_the_recording_with_an_error_and_a_readable_prefix(tmp_path):
+    """A file-size limit (what a full disk looks like to the writer) on the recorder: it stops
+    recording, says ERROR on /diagnostics and in its log, and what it wrote recovers."""
+    from graph_helpers import Probe
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    bag = tmp_path / "bag"
+    graph = start_graph(tmp_path, NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [],
+                                           {"rate_factor": 5.0}))
+    spec = NodeSpec("tentacle_bringup", "recorder", "recorder", [], {"output": str(bag)})
+    log_path = tmp_path / "recorder.log"
+    probe = Probe("diagnostics_watch")
+    errors: list[DiagnosticArray] = []
+    probe.node.create_subscription(
+        DiagnosticArray, ns.DIAGNOSTICS,
+        lambda m: errors.append(m) if m.status and m.status[0].name == "recorder"
+        and m.status[0].level == DiagnosticStatus.ERROR else None, 10)
+    with log_path.open("w") as log:
+        recorder = subprocess.Popen(["prlimit", "--fsize=300000", "--", *spec.command()], stdout=log,
+                                    stderr=subprocess.STDOUT, env=graph.env, start_new_session=True)
+    try:
+        assert probe.spin_until(lambda: bool(errors), 60.0), log_path.read_text()[-2000:]
+        assert recorder.poll() is None  # it stopped recording, not running
+        os.killpg(recorder.pid, signal.SIGINT)
+        recorder.wait(10.0)
+    finally:
+        if recorder.poll() is None:
+            os.killpg(recorder.pid, signal.SIGKILL)
+        probe.close()
+        graph.stop()
+    text = log_path.read_text()
+    assert "recording stopped" in text and "Traceback" not in text, text[-2000:]
+    partial = tmp_path / "bag.partial"
+    assert not bag.exists()
+    result = subprocess.run([sys.executable, "-m", "tentacle_bringup.cli", "bag", "recover", str(partial)],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    stamps = read_bag(bag, [ns.BENCH_STRAIN])[ns.BENCH_STRAIN].stamp_s
+    assert stamps.size > 100 and stamps[-1] - stamps[0] > 2.0

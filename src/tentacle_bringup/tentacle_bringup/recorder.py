@@ -95,12 +95,14 @@ class Recorder(Node):
         self.gaps = GapDetector(gap_threshold_s)
         self.early: list[tuple[str, bool, bytes]] = []  # received before the clock started
         self.early_dropped = 0
+        self.failed: OSError | None = None  # a write that failed ends the recording
+        self.unwritten = 0
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, ns.DIAGNOSTICS, 10)
         for topic, (msgtype, qos, _) in plan.items():
             callback = self._writer_for(topic, watch_gaps=topic in gap_topics)
             self.create_subscription(message_class(msgtype), topic, callback, qos, raw=True)
         # Quiet topics too reach the disk (the writer flushes by log time as messages come).
-        ns.steady_timer(self, FLUSH_PERIOD_S, self.writer.flush)
+        ns.steady_timer(self, FLUSH_PERIOD_S, self.flush)
         self.get_logger().info(f"recording {len(plan)} topics to {self.final_path}")
 
     def _writer_for(self, topic: str, watch_gaps: bool):
@@ -120,7 +122,14 @@ class Recorder(Node):
         return write
 
     def _record(self, topic: str, watch_gaps: bool, data: bytes, log_time_ns: int) -> None:
-        self.writer.write(topic, log_time_ns, data)
+        if self.failed is not None:
+            self.unwritten += 1
+            return
+        try:
+            self.writer.write(topic, log_time_ns, data)
+        except OSError as error:  # disk full, a file-size limit, the disk gone
+            self.stop_recording(error)
+            return
         if watch_gaps:
             stamp_ns = header_stamp_ns(data)
             gap = self.gaps.observe(topic, stamp_ns)
@@ -136,8 +145,29 @@ class Recorder(Node):
             {"topic": gap.topic, "last_stamp_s": f"{gap.last_s:.6f}", "resumed_stamp_s": f"{gap.resumed_s:.6f}",
              "gap_s": f"{gap.length_s:.6f}", "gaps": len(self.gaps.gaps)}))
 
+    def flush(self) -> None:
+        if self.failed is None:
+            try:
+                self.writer.flush()
+            except OSError as error:
+                self.stop_recording(error)
+
+    def stop_recording(self, error: OSError) -> None:
+        """Writing failed: record nothing more, keep what is on disk, and say so as an ERROR."""
+        self.failed = error
+        message = (f"recording stopped: {error.strerror or error}; what reached the disk is in "
+                   f"{self.writer.path} (./tentacle bag recover {self.writer.path})")
+        self.get_logger().error(message)
+        ns.publish_diagnostics(self, self.pub_diagnostics, "recorder", DiagnosticStatus.ERROR, message,
+                               {"errno": error.errno, "partial": str(self.writer.path)})
+
     def close(self) -> None:
-        """Finalise the bag and move it into place (called on shutdown)."""
+        """Finalise the bag and move it into place (called on shutdown); after a failed write the
+        partial recording stays where it is, for ``bag recover``."""
+        if self.failed is not None:
+            self.get_logger().error(f"bag not finished ({self.unwritten} message(s) not written): "
+                                    f"./tentacle bag recover {self.writer.path}")
+            return
         self.writer.close()
         finish_bag(self.writer.path, self.final_path)
         counts = ", ".join(f"{t} {n}" for t, n in self.writer.counts.items())
