@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import os
 import struct
+import sys
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -135,6 +137,21 @@ class BagWriter:
         if self._open:
             self._open = False
             self._writer.close()
+
+
+def set_aside(path: Path) -> Path:
+    """Rename a recording or run in the way (a stale ``.partial`` of an interrupted run, an older
+    run of the same name) to ``<name>.<time it was last written>``, and say so on stderr: nothing
+    the runners do deletes a recording."""
+    stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(path.stat().st_mtime))
+    aside = path.with_name(f"{path.name}.{stamp}")
+    n = 1
+    while aside.exists():
+        n += 1
+        aside = path.with_name(f"{path.name}.{stamp}-{n}")
+    path.rename(aside)
+    print(f"[tentacle] {path} was in the way: kept as {aside}", file=sys.stderr)
+    return aside
 
 
 def finish_bag(partial: Path, final: Path) -> Path:

@@ -12,7 +12,6 @@ from __future__ import annotations
 import copy
 import json
 import math
-import shutil
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -27,7 +26,7 @@ from tentacle_driver.virtual_device import DeviceProcess
 from tentacle_model import node_support as ns
 from tentacle_model.bench import BenchPlant, load_bench_params
 
-from .bags import read_bag
+from .bags import read_bag, set_aside
 from .graph import Graph, GraphError, NodeSpec, free_domain_id, progress
 from .link_report import link_metrics, loop_latency, outage_metrics
 from .sim_clock import SimClock
@@ -51,18 +50,19 @@ def share_config(name: str) -> Path:
 
 
 def start_partial(out_dir: Path) -> Path:
-    """A fresh ``<out_dir>.partial`` to write a run into (a stale one is removed)."""
+    """A fresh ``<out_dir>.partial`` to write a run into (a stale one, of an interrupted run, is set
+    aside: its bag can still be recovered)."""
     partial = out_dir.with_name(out_dir.name + ".partial")
     if partial.exists():
-        shutil.rmtree(partial)
+        set_aside(partial)
     partial.mkdir(parents=True)
     return partial
 
 
 def finish_partial(partial: Path, out_dir: Path) -> None:
-    """The complete run takes the final name (replacing an older one)."""
+    """The complete run takes the final name (an older run of that name is set aside)."""
     if out_dir.exists():
-        shutil.rmtree(out_dir)
+        set_aside(out_dir)
     partial.rename(out_dir)
 
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +25,7 @@ import numpy as np
 from tentacle_control.references import parse_reference
 from tentacle_model.bench import load_bench_params
 
+from .bags import set_aside
 from .bench_experiment import BenchRun, bench_series, run_bench
 from .graph import progress
 from .model_evaluation import ACCURACY_BARS_PCT, evaluate
@@ -73,11 +73,11 @@ EXPERIMENTS = (
 
 
 def record_forc_bag(bag: Path, params_file: Path | None, load: float, ambient_c: float | None) -> str:
-    """`./tentacle experiment forc` at ``load`` into ``bag`` (replacing it); returns its path."""
+    """`./tentacle experiment forc` at ``load`` into ``bag`` (an older one set aside); returns its path."""
     from .identification_experiments import run_experiment
 
     if bag.exists():
-        shutil.rmtree(bag)
+        set_aside(bag)
     run_experiment("forc", load_bench_params(params_file, load_n=load, ambient_c=ambient_c), bag)
     return str(bag)
 

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,7 +33,7 @@ import numpy as np
 from tentacle_control.pid import Pid
 from tentacle_model.bench import BenchParams, BenchPlant
 
-from .bags import BENCH_TOPICS, BagError, BagWriter, CdrTemplate, finish_bag, rosbags_qos, typestore
+from .bags import BENCH_TOPICS, BagError, BagWriter, CdrTemplate, finish_bag, rosbags_qos, set_aside, typestore
 from .graph import progress
 
 EXPERIMENTS = ("forc", "pwm-grid", "excitation", "forc-temperature", "thermal-pulses")
@@ -236,7 +235,7 @@ def run_experiment(name: str, params: BenchParams, out: Path) -> ExperimentResul
         raise ValueError(f"unknown experiment '{name}' (known: {', '.join(EXPERIMENTS)})")
     partial = out.with_name(out.name + ".partial")
     if partial.exists():
-        shutil.rmtree(partial)
+        set_aside(partial)
     info = {"experiment": name, "load_n": params.load.force_n, "ambient_c": params.environment.ambient_c,
             "source": "virtual bench (tentacle_model.bench)"}
     plant = BenchPlant(params)

@@ -1,4 +1,5 @@
-"""bags: the header stamp read straight from CDR bytes, and the gap detector the recorder uses."""
+"""bags: the header stamp read straight from CDR bytes, the gap detector the recorder uses, and a
+recording in the way set aside rather than deleted."""
 
 import pytest
 
@@ -45,3 +46,16 @@ def test_topics_are_watched_apart_and_late_or_repeated_stamps_are_not_gaps():
 def test_a_threshold_that_is_not_positive_is_refused():
     with pytest.raises(ValueError, match="gap threshold"):
         GapDetector(0.0)
+
+
+def test_a_recording_in_the_way_is_set_aside_not_deleted(tmp_path, capsys):
+    from tentacle_bringup.bags import set_aside
+    kept = []
+    for n in range(2):
+        stale = tmp_path / "run.partial"
+        stale.mkdir()
+        (stale / "bag.mcap").write_text(f"interrupted {n}")
+        kept.append(set_aside(stale))
+        assert not stale.exists()
+    assert kept[0] != kept[1] and [(k / "bag.mcap").read_text() for k in kept] == ["interrupted 0", "interrupted 1"]
+    assert "kept as" in capsys.readouterr().err
