@@ -127,6 +127,6 @@ def test_the_recorder_writes_what_rosbags_would_and_reads_back(tmp_path):
     assert np.array_equal([m.temperature for m in series["/bench/temperature"].messages], e[:, 2])
     power = series["/bench/power"].messages
     assert np.allclose([m.voltage for m in power], e[:, 3], rtol=1e-6) and all(math.isnan(m.charge) for m in power)
-    assert np.allclose([m.current for m in power], e[:, 4], atol=1e-6)
+    assert np.allclose([-m.current for m in power], e[:, 4], atol=1e-6)  # negative: the pack discharges
     assert np.allclose([m.duty[0] for m in series["/duty_cycle/applied"].messages], e[:, 5], atol=1e-7)
     assert {m.header.frame_id for m in series["/bench/strain"].messages} == {"bench"}

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tentacle_model.bench import heater_current_a
 from tentacle_model.hysteresis import PreisachModel
 from tentacle_model.identification import (IdentificationError, LoadData, ThermalRecord, constant_holds,
                                            fit_thermal_dynamics, fit_thermal_model, identify_forc,
@@ -147,7 +148,7 @@ def steady_states(data: LoadData, power_series, min_hold_s: float = 30.0, tail_s
     t = data.t
     u_t = power_series.time_s
     voltage = np.array([m.voltage for m in power_series.messages])
-    current = np.array([m.current for m in power_series.messages])
+    current = np.array([heater_current_a(m.current) for m in power_series.messages])
     rows = []
     for a, b, duty in constant_holds(data.duty):
         if t[b - 1] - t[a] < min_hold_s:
@@ -176,7 +177,7 @@ def identify_thermal(paths: list[str], *, ambient_c: float | None = None, l0_m: 
         cold = data.duty == 0.0
         if cold.any():
             ambients.append(float(np.min(data.temperature_c[cold])))
-        watts = np.array([m.voltage * m.current for m in power.messages])
+        watts = np.array([m.voltage * heater_current_a(m.current) for m in power.messages])
         records.append(ThermalRecord(data.t, np.interp(data.t, power.time_s, watts),
                                      geometry.length_m(data.strain), data.temperature_c))
     if not rows:

@@ -165,7 +165,7 @@ class BagRecorder:
         w("/bench/strain", ns, tpl["/bench/strain"].serialize(
             sec=sec, nanosec=nanosec, strain=g.strain(s.encoder_counts), m=g.displacement_m(s.encoder_counts)))
         w("/bench/temperature", ns, tpl["/bench/temperature"].serialize(sec=sec, nanosec=nanosec, c=s.thermocouple_c))
-        w("/bench/power", ns, tpl["/bench/power"].serialize(sec=sec, nanosec=nanosec, v=s.battery_v, a=s.current_a))
+        w("/bench/power", ns, tpl["/bench/power"].serialize(sec=sec, nanosec=nanosec, v=s.battery_v, a=-s.current_a))
         w("/bench/encoder", ns, tpl["/bench/encoder"].serialize(sec=sec, nanosec=nanosec,
                                                                 rad=g.spool_angle_rad(s.encoder_counts)))
         w("/duty_cycle/applied", ns, tpl["duty"].serialize(sec=sec, nanosec=nanosec, duty=s.duty))

@@ -36,6 +36,7 @@ from std_msgs.msg import Float64
 from tentacle_msgs.msg import BenchStatus, DutyCycle, Strain
 
 from tentacle_model import node_support as ns
+from tentacle_model.bench import heater_current_a
 from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, HeatingCap, ThermalModel, ThermalModelError, ThermalObserver
 
 from .coasting import FallingReferenceCoast
@@ -178,7 +179,7 @@ class BenchPid(Node):
 
     def on_power(self, msg: BatteryState) -> None:
         stamp_s = ns.stamp_seconds(msg.header.stamp)
-        power_w = msg.voltage * msg.current
+        power_w = msg.voltage * heater_current_a(msg.current)
         if self._last_power_s is not None and stamp_s > self._last_power_s:
             self.observer.predict(power_w, self.length_m, stamp_s - self._last_power_s)
         self._last_power_s, self._last_power_w = stamp_s, power_w

@@ -62,7 +62,7 @@ class BenchPublishers:
         power = BatteryState()
         power.header.stamp = stamp
         power.voltage = float(battery_v)
-        power.current = float(current_a)
+        power.current = -float(current_a)  # discharging: negative (sensor_msgs/BatteryState)
         power.present = True
         power.power_supply_technology = BatteryState.POWER_SUPPLY_TECHNOLOGY_LION
         power.percentage = power.charge = power.capacity = power.design_capacity = power.temperature = math.nan
