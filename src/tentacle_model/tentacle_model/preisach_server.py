@@ -33,7 +33,8 @@ class PreisachServer(Node):
         super().__init__("preisach_server")
         model_file = ns.declare(self, "model_file", "", "hysteresis model file (./tentacle identify)",
                                 read_only=True)
-        self.load_n = ns.declare(self, "load_n", math.nan, "actuator load, N (NaN: the model's first load)")
+        self.load_n = ns.declare(self, "load_n", math.nan, "actuator load, N (NaN: the model's first load); "
+                                 "at run time the load comes from load_topic", read_only=True)
         load_topic = ns.declare(self, "load_topic", "", "std_msgs/Float64 topic with the load, N ('' = none)",
                                 read_only=True)
         if not model_file:
