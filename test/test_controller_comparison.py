@@ -1,4 +1,5 @@
-"""report.md and summary.json of the chapter-3 demo, from given run results (no graph here)."""
+"""report.md, summary.json and the overlay plots of the chapter-3 demo, from given run results (no
+graph here)."""
 
 import json
 
@@ -38,3 +39,21 @@ def test_report_checks_the_bars_with_their_numbers(tmp_path):
     entry = summary["experiments"][0]
     assert {"name", "dir", "controller", "reference", "load_n", "metrics"} <= set(entry)
     assert entry["reference"] == "sine:1.25:0.25:120" and entry["dir"] == "sine-120/pid"
+
+
+def test_the_overlay_plot_draws_each_controller_with_its_error(tmp_path):
+    import numpy as np
+
+    from tentacle_bringup.controller_comparison import overlay_plot
+
+    experiment = next(e for e in EXPERIMENTS if e.name == "step-up")
+    t = np.arange(0.0, 60.0, 0.025)
+    reference_t = np.array([0.0, 20.0])
+    series = {}
+    for controller, lag_s in (("pid", 3.0), ("gs", 1.5)):
+        strain = 1.0 + 0.5 * np.clip((t - 20.0) / lag_s, 0.0, 1.0)
+        series[(experiment.name, controller)] = {
+            "reference_t": reference_t, "reference": np.array([1.0, 1.5]), "strain_t": t, "strain": strain,
+            "temperature_t": t, "temperature": 30.0 + 20.0 * (strain - 1.0)}
+    name = overlay_plot(tmp_path, experiment, ["pid", "gs"], series)
+    assert name is not None and (tmp_path / name).stat().st_size > 20_000

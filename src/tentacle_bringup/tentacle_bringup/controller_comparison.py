@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tentacle_control.metrics import held_reference
 from tentacle_control.references import parse_reference
 from tentacle_model.bench import load_bench_params
 
@@ -162,13 +163,14 @@ def _settling_summary(settling: list[float | None]) -> tuple[str, str]:
 
 def overlay_plot(out: Path, experiment: Experiment, controllers: list[str],
                  series: dict | None = None) -> str | None:
-    """All controllers of one experiment on one time-strain plot (like fig. 3.10-3.12); the runs'
-    series from ``series`` where given, else read from their bags."""
+    """All controllers of one experiment on one time-strain plot (like fig. 3.10-3.12), their
+    tracking errors under it and their thermocouples; the runs' series from ``series`` where
+    given, else read from their bags."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax, ax_t) = plt.subplots(2, 1, figsize=(9, 6), sharex=True, height_ratios=[3, 1.3])
+    fig, (ax, ax_e, ax_t) = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True, height_ratios=[3, 1.3, 1.3])
     reference_drawn = False
     for controller in controllers:
         s = (series or {}).get((experiment.name, controller))
@@ -179,10 +181,12 @@ def overlay_plot(out: Path, experiment: Experiment, controllers: list[str],
             s = bench_series(bag)
         t0 = s["reference_t"][0]
         if not reference_drawn:
-            ax.plot(s["reference_t"] - t0, s["reference"], color="black", linestyle="--", linewidth=1.0,
-                    label="reference")
+            ax.step(s["reference_t"] - t0, s["reference"], where="post", color="black", linestyle="--",
+                    linewidth=1.0, label="reference")
             reference_drawn = True
-        ax.plot(s["strain_t"] - t0, s["strain"], linewidth=1.1, label=controller)
+        line, = ax.plot(s["strain_t"] - t0, s["strain"], linewidth=1.1, label=controller)
+        error = s["strain"] - held_reference(s["strain_t"], s["reference_t"], s["reference"])
+        ax_e.plot(s["strain_t"] - t0, error, linewidth=0.9, color=line.get_color(), label=controller)
         ax_t.plot(s["temperature_t"] - t0, s["temperature"], linewidth=0.9, label=controller)
     if not reference_drawn:
         plt.close(fig)
@@ -191,6 +195,9 @@ def overlay_plot(out: Path, experiment: Experiment, controllers: list[str],
     ax.set_title(experiment.title or experiment.name)
     ax.legend(loc="best")
     ax.grid(alpha=0.3)
+    ax_e.axhline(0.0, color="black", linewidth=0.6)
+    ax_e.set_ylabel("error (strain − ref.)")
+    ax_e.grid(alpha=0.3)
     ax_t.set_ylabel("thermocouple (°C)")
     ax_t.set_xlabel("time (s)")
     ax_t.grid(alpha=0.3)
