@@ -13,6 +13,7 @@ setup(
         ("share/tentacle_bringup", ["package.xml"]),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/layouts", glob("layouts/*")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
