@@ -49,8 +49,11 @@ def test_launch_file_executables_and_parameters_exist(path):
         name_node = node["name"]
         if isinstance(name_node, ast.Constant):
             assert name_node.value in params, f"{path.name}: no parameters for node {name_node.value}"
+        elif isinstance(name_node, ast.Name) and name_node.id == "driver":  # named after its executable
+            for driver in entry_points("tentacle_driver") & {"mock_driver", "serial_driver"}:
+                assert driver in params, f"{path.name}: no parameters for driver:={driver}"
         else:  # a name built per instance (the six axis controllers): their shared sections are checked below
-            assert isinstance(name_node, (ast.JoinedStr, ast.Name)), f"{path.name}: unexpected node name"
+            assert isinstance(name_node, ast.JoinedStr), f"{path.name}: unexpected node name"
     # The driver argument's default is a real executable too.
     default = re.search(r'"driver", default_value="(\w+)"', path.read_text())
     if default:

@@ -9,6 +9,14 @@ mock_driver:
     command_timeout_s: 0.5
     overheat_c: 80.0
 
+serial_driver:             # driver:=serial_driver, the Teensy on the bench
+  ros__parameters:
+    profile: bench
+    port: auto
+    duty_max: [0.5]
+    command_timeout_s: 0.5
+    overheat_c: 80.0
+
 bench_pid:
   ros__parameters:
     p: 3.0

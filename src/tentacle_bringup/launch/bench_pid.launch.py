@@ -28,8 +28,9 @@ def generate_launch_description():
         *network_arguments(),
         DeclareLaunchArgument("driver", default_value="mock_driver", description="mock_driver or serial_driver"),
         DeclareLaunchArgument("reference", default_value="step:1.0:1.5", description="reference spec"),
-        DeclareLaunchArgument("bag", default_value="bench_pid_bag", description="bag directory to create"),
-        Node(package="tentacle_driver", executable=driver, name="mock_driver", parameters=[params],
+        DeclareLaunchArgument("bag", default_value="", description="bag directory to create "
+                              "(default: tentacle_<date>-<time>, as ros2 bag record names them)"),
+        Node(package="tentacle_driver", executable=driver, name=driver, parameters=[params],
              condition=on_host("bench")),
         Node(package="tentacle_control", executable="bench_pid", name="bench_pid", parameters=[params],
              condition=on_host("workstation")),

@@ -116,6 +116,16 @@ class BagWriter:
         self._open = True
         self._flushed_ns: int | None = None
 
+    def add_topic(self, topic: str, msgtype: str, offered: list[Qos]) -> None:
+        """One more topic, found after the bag was opened (its type must be in ``typestore``)."""
+        if topic in self.connections:
+            return
+        if msgtype not in self._store.fielddefs:
+            raise BagError(f"{topic}: no message definition for {msgtype} in this tentacle's type store")
+        self.connections[topic] = self._writer.add_connection(topic, msgtype, typestore=self._store,
+                                                              offered_qos_profiles=offered)
+        self.counts[topic] = 0
+
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
         self._writer.write(self.connections[topic], timestamp_ns, data)
         self.counts[topic] += 1

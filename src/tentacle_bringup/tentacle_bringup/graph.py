@@ -108,8 +108,8 @@ class Graph:
         self.env = isolated_environment(domain_id)
         self.processes: list[tuple[NodeSpec, subprocess.Popen, Path]] = []
 
-    def start(self, spec: NodeSpec, host: Host | None = None) -> None:
-        """Start ``spec`` here, or on ``host`` (its namespace, its discovery environment)."""
+    def start(self, spec: NodeSpec, host: Host | None = None, cwd: Path | None = None) -> None:
+        """Start ``spec`` here, or on ``host`` (its namespace, its discovery environment), in ``cwd``."""
         self.log_dir.mkdir(parents=True, exist_ok=True)
         log_path = self.log_dir / f"{spec.name}.log"
         log = log_path.open("w")
@@ -117,7 +117,7 @@ class Graph:
         command, env = spec.command(), self.env
         if host is not None:
             command, env = host.wrap(command), {**env, **host.environment}
-        process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env,
+        process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=cwd,
                                    start_new_session=True,
                                    preexec_fn=(lambda: os.nice(niceness)) if niceness > 0 else None)
         self.processes.append((spec, process, log_path))

@@ -22,10 +22,12 @@ before and the first after; recording /diagnostics, the mark is in the bag at th
 from __future__ import annotations
 
 import importlib
+import time
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
+from rosbags.interfaces import Qos
 from rclpy.time import Time
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 
@@ -48,6 +50,7 @@ RECORDER_REFERENCE_QOS = QoSProfile(depth=200, reliability=QoSReliabilityPolicy.
 RECORDER_COMMAND_QOS = QoSProfile(depth=200, reliability=QoSReliabilityPolicy.RELIABLE,
                                   history=QoSHistoryPolicy.KEEP_LAST)
 COMMAND_TOPICS = {ns.DUTY_CYCLE, ns.BENCH_LOAD_TORQUE}
+DISCOVERY_PERIOD_S = 0.5  # how often the graph is looked at for the topics still to record
 # Messages that arrive before the node's clock has started (sim time, no /clock yet) are held
 # and logged at its first valid time, up to this many; beyond it they are counted and dropped.
 EARLY_MESSAGES_MAX = 10_000
@@ -58,36 +61,60 @@ def message_class(msgtype: str):
     return getattr(importlib.import_module(f"{package}.msg"), name)
 
 
+def offered_qos(profile: QoSProfile) -> Qos:
+    """An rclpy profile as the offered QoS a bag stores (rosbag2 replays with it)."""
+    return rosbags_qos(reliable=profile.reliability == QoSReliabilityPolicy.RELIABLE, depth=profile.depth,
+                       transient_local=profile.durability == QoSDurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def published_qos(topic: str) -> QoSProfile:
+    """The profile the stack's own publishers offer on ``topic`` (node_support's constants)."""
+    if topic in REFERENCE_TOPICS:
+        return ns.REFERENCE_QOS
+    if topic == ns.DUTY_CYCLE:
+        return ns.DUTY_QOS
+    if topic in COMMAND_TOPICS:
+        return ns.COMMAND_QOS
+    if topic == ns.DIAGNOSTICS:
+        return QoSProfile(depth=10)
+    return ns.SENSOR_QOS
+
+
+def bag_name(now: float | None = None) -> str:
+    """A new bag's default name, timestamped as ``ros2 bag record`` names them."""
+    return time.strftime("tentacle_%Y_%m_%d-%H_%M_%S", time.localtime(now))
+
+
 class Recorder(Node):
     def __init__(self) -> None:
         super().__init__("recorder")
-        output = ns.declare(self, "output", "", "bag directory to create (must not exist)", read_only=True)
-        topics = ns.declare(self, "topics", list(BENCH_TOPICS), "topics to record (default: the bench's; the "
-                            "tentacle's are known too)", read_only=True)
-        gap_topics = ns.declare(self, "gap_topics", [ns.BENCH_STRAIN, ns.JOINT_STATES],
-                                "sampled topics whose silences are marked on /diagnostics", read_only=True)
+        output = ns.declare(self, "output", "", "bag directory to create (must not exist; '' = "
+                            "tentacle_<date>-<time> here, as ros2 bag record names them)", read_only=True)
+        topics = ns.declare(self, "topics", list(BENCH_TOPICS), "topics to record (default: the bench's); a "
+                            "topic the stack does not publish is recorded once a publisher shows its type",
+                            read_only=True)
+        self.all_topics = ns.declare(self, "all_topics", False, "record every topic on the graph, also those "
+                                     "that appear later", read_only=True)
+        self.watch_gaps = ns.declare(self, "gap_topics", [ns.BENCH_STRAIN, ns.JOINT_STATES],
+                                     "sampled topics whose silences are marked on /diagnostics", read_only=True)
         gap_threshold_s = ns.declare(self, "gap_threshold_s", 0.5, "a silence in a gap topic's stamps longer "
                                      "than this is a gap, s", read_only=True, low=0.001, high=3600.0)
-        if not output:
-            raise ValueError("recorder: parameter 'output' (the bag directory) is required")
-        unknown = [t for t in topics if t not in KNOWN_TOPICS]
-        if unknown:
-            raise ValueError(f"recorder: no known type for topic(s) {', '.join(unknown)}")
-        self.final_path = Path(output)
+        self.final_path = Path(output or bag_name())
         if self.final_path.exists():
             raise ValueError(f"recorder: {self.final_path} already exists; a bag is never overwritten")
         partial = self.final_path.with_name(self.final_path.name + ".partial")
         plan = {}
-        for topic in topics:
+        for topic in (t for t in topics if t in KNOWN_TOPICS):
             if topic in REFERENCE_TOPICS:
-                qos, stored = RECORDER_REFERENCE_QOS, rosbags_qos(reliable=True, depth=1, transient_local=True)
+                qos = RECORDER_REFERENCE_QOS
             elif topic in COMMAND_TOPICS:
-                qos, stored = RECORDER_COMMAND_QOS, rosbags_qos(reliable=True, depth=1)
+                qos = RECORDER_COMMAND_QOS
             elif topic == ns.DIAGNOSTICS:
-                qos, stored = 10, rosbags_qos(reliable=True, depth=10)
+                qos = 10
             else:  # a deep queue: faster than real time, samples arrive in bursts
-                qos, stored = RECORDER_SENSOR_QOS, rosbags_qos(reliable=False, depth=5)
-            plan[topic] = (KNOWN_TOPICS[topic], qos, stored)
+                qos = RECORDER_SENSOR_QOS
+            plan[topic] = (KNOWN_TOPICS[topic], qos, offered_qos(published_qos(topic)))
+        self.pending = {t for t in topics if t not in KNOWN_TOPICS}  # recorded once a publisher shows its type
         try:
             self.writer = BagWriter(partial, {t: (mt, stored) for t, (mt, _, stored) in plan.items()})
         except BagError as error:
@@ -97,13 +124,47 @@ class Recorder(Node):
         self.early_dropped = 0
         self.failed: OSError | None = None  # a write that failed ends the recording
         self.unwritten = 0
+        self.unrecordable: set[str] = set()
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, ns.DIAGNOSTICS, 10)
         for topic, (msgtype, qos, _) in plan.items():
-            callback = self._writer_for(topic, watch_gaps=topic in gap_topics)
+            callback = self._writer_for(topic, watch_gaps=topic in self.watch_gaps)
             self.create_subscription(message_class(msgtype), topic, callback, qos, raw=True)
         # Quiet topics too reach the disk (the writer flushes by log time as messages come).
         ns.steady_timer(self, FLUSH_PERIOD_S, self.flush)
-        self.get_logger().info(f"recording {len(plan)} topics to {self.final_path}")
+        if self.pending or self.all_topics:
+            ns.steady_timer(self, DISCOVERY_PERIOD_S, self.discover)
+        self.get_logger().info(f"recording {len(plan)} topics to {self.final_path}"
+                               + (f" (waiting for {', '.join(sorted(self.pending))})" if self.pending else "")
+                               + (" and every other topic that appears" if self.all_topics else ""))
+
+    def discover(self) -> None:
+        """Subscribe to the pending (or, with all_topics, every new) topic whose type a publisher shows,
+        with a QoS every publisher matches, and store their offered profiles."""
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.writer.connections or topic in self.unrecordable:
+                continue
+            if topic not in self.pending and not self.all_topics:
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers or len(types) != 1:
+                continue
+            msgtype = types[0]
+            offered = [p.qos_profile for p in publishers]  # discovery conveys no depth: stored as 0, as rosbag2 does
+            try:
+                self.writer.add_topic(topic, msgtype, [offered_qos(q) for q in offered])
+                message = message_class(msgtype)
+            except (BagError, ImportError, AttributeError, ValueError) as error:
+                self.unrecordable.add(topic)
+                self.get_logger().warning(f"not recording {topic}: {error}")
+                continue
+            best_effort = any(q.reliability != QoSReliabilityPolicy.RELIABLE for q in offered)
+            qos = QoSProfile(depth=100, history=QoSHistoryPolicy.KEEP_LAST,
+                             reliability=QoSReliabilityPolicy.BEST_EFFORT if best_effort
+                             else QoSReliabilityPolicy.RELIABLE)
+            self.create_subscription(message, topic, self._writer_for(topic, topic in self.watch_gaps), qos,
+                                     raw=True)
+            self.pending.discard(topic)
+            self.get_logger().info(f"recording {topic} ({msgtype}) as well")
 
     def _writer_for(self, topic: str, watch_gaps: bool):
         def write(data: bytes) -> None:
