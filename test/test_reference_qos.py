@@ -48,3 +48,24 @@ def test_a_controller_takes_its_reference_from_any_reliable_publisher(tmp_path):
     finally:
         probe.close()
         assert graph.stop() == []
+
+
+def test_each_reference_is_taken_once_and_a_latched_one_reaches_a_late_subscriber():
+    probe = Probe("late_controller")
+    try:
+        latched = probe.node.create_publisher(Float64, "/lab/reference", PUBLISHERS["transient-local"])
+        volatile = probe.node.create_publisher(Float64, "/lab/reference", PUBLISHERS["default"])
+        latched.publish(Float64(data=0.5))  # before anyone listens
+        probe.spin_for(0.5)
+        taken: list[float] = []
+        ns.subscribe_reference(probe.node, "/lab/reference", lambda m: taken.append(m.data))
+        assert probe.spin_until(lambda: taken == [0.5], 10.0), taken  # the latched one, once
+        for k in range(5):
+            latched.publish(Float64(data=1.0 + k))  # both subscriptions match it: still once each
+            probe.spin_for(0.1)
+            volatile.publish(Float64(data=1.0 + k))  # a genuine repeat of the same value, later: taken
+            probe.spin_for(0.1)
+        probe.spin_for(0.5)
+        assert taken[1:] == [v for k in range(5) for v in (1.0 + k, 1.0 + k)], taken
+    finally:
+        probe.close()

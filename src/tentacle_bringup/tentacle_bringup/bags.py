@@ -196,14 +196,68 @@ class Recovered:
     lost_tail: str  # what ended the readable part: "" (the file ended cleanly) or the damage
 
 
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+class _Torn(Exception):
+    """The bytes end inside a record: the torn end of a killed write."""
+
+
+class _Cursor:
+    """Little-endian reads over bytes (the MCAP format's primitives)."""
+
+    def __init__(self, data: bytes | memoryview) -> None:
+        self.data, self.at = memoryview(data), 0
+
+    def take(self, size: int) -> memoryview:
+        if self.at + size > len(self.data):
+            raise _Torn(f"{size} bytes wanted at {self.at} of {len(self.data)}")
+        self.at += size
+        return self.data[self.at - size:self.at]
+
+    def uint(self, size: int) -> int:
+        return int.from_bytes(self.take(size), "little")
+
+    def string(self) -> str:
+        return bytes(self.take(self.uint(4))).decode()
+
+    def left(self) -> bool:
+        return self.at < len(self.data)
+
+
+def _mcap_records(data: _Cursor, schemas: dict, channels: dict, messages: list) -> None:
+    """Schema (0x03), Channel (0x04) and Message (0x05) records, Chunks (0x06) opened; the rest skipped.
+    Only what a record holds whole is kept."""
+    while data.left():
+        opcode, length = data.uint(1), data.uint(8)
+        record = _Cursor(data.take(length))
+        if opcode == 0x03:
+            schema_id, name = record.uint(2), record.string()
+            schemas[schema_id] = name
+        elif opcode == 0x04:
+            channel_id, schema_id, topic, _encoding = record.uint(2), record.uint(2), record.string(), record.string()
+            entries, metadata = _Cursor(record.take(record.uint(4))), {}
+            while entries.left():
+                key = entries.string()
+                metadata[key] = entries.string()
+            channels[channel_id] = (topic, schemas.get(schema_id, ""), metadata.get("offered_qos_profiles", ""))
+        elif opcode == 0x05:
+            channel_id, _sequence, log_time, _publish = record.uint(2), record.uint(4), record.uint(8), record.uint(8)
+            messages.append((channel_id, log_time, bytes(record.take(len(record.data) - record.at))))
+        elif opcode == 0x06:
+            record.take(8 + 8 + 8 + 4)  # start, end, uncompressed size, crc
+            compression = record.string()
+            if compression:
+                raise BagError(f"a {compression}-compressed chunk: this recovery reads the recorder's "
+                               "uncompressed chunks only")
+            _mcap_records(_Cursor(record.take(record.uint(8))), schemas, channels, messages)
+
+
 def recover_bag(partial: Path, out: Path) -> Recovered:
     """A complete rosbag2 bag at ``out`` (metadata, statistics, summary) from the MCAP file of an
     interrupted recording in ``partial`` (killed: no footer, no metadata.yaml). Every message in
     the complete chunks is kept, in order, with its topic, type and offered QoS; the torn end is
     dropped and said. ``partial`` is left as it was."""
-    from mcap.exceptions import McapError
-    from mcap.records import Channel, Message, Schema
-    from mcap.stream_reader import StreamReader
     from rosbags.rosbag2.metadata import parse_qos
 
     files = sorted(partial.glob("*.mcap")) if partial.is_dir() else [partial]
@@ -211,31 +265,35 @@ def recover_bag(partial: Path, out: Path) -> Recovered:
         raise BagError(f"{partial}: no MCAP file to recover")
     if out.exists():
         raise BagError(f"{out}: already exists; a bag is never overwritten")
+    data = files[0].read_bytes()
+    if not data.startswith(MCAP_MAGIC):
+        raise BagError(f"{files[0]}: not an MCAP file (no magic)")
     schemas: dict[int, str] = {}
-    channels: dict[int, tuple[str, str, list]] = {}
+    channels: dict[int, tuple[str, str, str]] = {}
     messages: list[tuple[int, int, bytes]] = []
     lost_tail = ""
-    with files[0].open("rb") as stream:
+    cursor = _Cursor(data)
+    cursor.take(len(MCAP_MAGIC))
+    while cursor.left():
+        kept = (len(schemas), len(channels), len(messages))
         try:
-            for record in StreamReader(stream, skip_magic=False).records:
-                if isinstance(record, Schema):
-                    schemas[record.id] = record.name
-                elif isinstance(record, Channel):
-                    qos = parse_qos(record.metadata.get("offered_qos_profiles", "")) \
-                        if record.metadata.get("offered_qos_profiles") else []
-                    channels[record.id] = (record.topic, schemas.get(record.schema_id, ""), qos)
-                elif isinstance(record, Message):
-                    messages.append((record.channel_id, record.log_time, bytes(record.data)))
-        except (McapError, EOFError, struct.error, ValueError) as error:  # the torn end of a killed write
-            lost_tail = f"{type(error).__name__}: {error}" if str(error) else type(error).__name__
+            opcode, length = cursor.uint(1), cursor.uint(8)
+            if opcode in (0x0F, 0x02):  # data end, footer: the file was finished after all
+                break
+            one = bytes([opcode]) + length.to_bytes(8, "little") + bytes(cursor.take(length))
+            _mcap_records(_Cursor(one), schemas, channels, messages)
+        except _Torn as error:
+            del messages[kept[2]:]  # a record cut short keeps nothing of itself
+            lost_tail = f"the last record is cut short ({error})"
+            break
     if not channels:
         raise BagError(f"{files[0]}: no complete chunk to recover ({lost_tail or 'empty'})")
-    writer = BagWriter(out, {topic: (msgtype, qos[0] if qos else rosbags_qos(reliable=True, depth=10))
+    writer = BagWriter(out, {topic: (msgtype, (parse_qos(qos) if qos else [rosbags_qos(reliable=True, depth=10)])[0])
                              for topic, msgtype, qos in channels.values()})
     try:
-        for channel_id, log_time, data in messages:
+        for channel_id, log_time, payload in messages:
             if channel_id in channels:
-                writer.write(channels[channel_id][0], log_time, data)
+                writer.write(channels[channel_id][0], log_time, payload)
     finally:
         writer.close()
     times = [t for _, t, _ in messages]

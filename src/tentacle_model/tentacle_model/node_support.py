@@ -6,6 +6,7 @@ never import it.
 
 from __future__ import annotations
 
+import math
 import signal
 import sys
 from collections.abc import Callable
@@ -74,27 +75,50 @@ DUTY_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=24,
 REFERENCE_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=1,
                            reliability=QoSReliabilityPolicy.RELIABLE,
                            durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
-# What a controller subscribes with: reliable and volatile, which every reliable publisher
-# matches, transient-local or not (rclpy's default, `ros2 topic pub`, foxglove_bridge). A
-# transient-local subscription would hear no volatile publisher at all; the references are
-# published every tick, so a controller that starts late loses nothing it needs.
-REFERENCE_SUBSCRIPTION_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=10,
-                                        reliability=QoSReliabilityPolicy.RELIABLE,
-                                        durability=QoSDurabilityPolicy.VOLATILE)
+# What a controller subscribes with: two subscriptions, so that every reliable publisher reaches
+# it. A transient-local one takes the latched reference of a transient-local publisher that was
+# there first; a volatile one hears volatile publishers (rclpy's default, `ros2 topic pub`,
+# foxglove_bridge), which no transient-local subscription matches. A publisher both match delivers
+# each message twice, back to back: the copy that repeats the last value on the other subscription
+# within REFERENCE_COPY_WINDOW_S is dropped (the events executor passes no message info to tell
+# copies apart otherwise; a dropped genuine repeat is the same value, so nothing is lost).
+REFERENCE_LATCHED_QOS = REFERENCE_QOS
+REFERENCE_VOLATILE_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=10,
+                                    reliability=QoSReliabilityPolicy.RELIABLE,
+                                    durability=QoSDurabilityPolicy.VOLATILE)
+REFERENCE_COPY_WINDOW_S = 0.05
 
 
-def subscribe_reference(node: Node, topic: str, callback: Callable[[Float64], None]):
-    """The controller's reference subscription (REFERENCE_SUBSCRIPTION_QOS); a publisher it cannot
-    match (best effort) is logged with what to change, instead of a silence."""
+def subscribe_reference(node: Node, topic: str, callback: Callable[[Float64], None]) -> list:
+    """The controller's reference subscriptions (REFERENCE_LATCHED_QOS and REFERENCE_VOLATILE_QOS),
+    each message taken once; a publisher neither can match (best effort) is logged with what to
+    change, instead of a silence."""
+    steady = Clock(clock_type=ClockType.STEADY_TIME)
+    last: list = [None, -1, -math.inf]  # value, subscription, steady time
+
+    def taker(which: int) -> Callable[[Float64], None]:
+        def take(msg: Float64) -> None:
+            now_s = steady.now().nanoseconds * 1e-9
+            value, previous, at_s = last
+            if previous != which and msg.data == value and now_s - at_s < REFERENCE_COPY_WINDOW_S:
+                return  # the other subscription's copy of the message just taken
+            last[:] = [msg.data, which, now_s]
+            callback(msg)
+        return take
+
     def incompatible(event: QoSRequestedIncompatibleQoSInfo) -> None:
         policy = qos_policy_name_from_kind(event.last_policy_kind)
         node.get_logger().error(
             f"a publisher on {topic} is incompatible with this controller's reference subscription "
             f"(policy {policy}; {event.total_count} so far): publish it reliable "
             "(e.g. `ros2 topic pub --qos-reliability reliable`)")
-    return node.create_subscription(
-        Float64, topic, callback, REFERENCE_SUBSCRIPTION_QOS,
-        event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible))
+    return [
+        # Volatile publishers are incompatible with the latched subscription by design: not news.
+        node.create_subscription(Float64, topic, taker(0), REFERENCE_LATCHED_QOS,
+                                 event_callbacks=SubscriptionEventCallbacks(incompatible_qos=lambda event: None)),
+        node.create_subscription(Float64, topic, taker(1), REFERENCE_VOLATILE_QOS,
+                                 event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible)),
+    ]
 
 
 def declare(node: Node, name: str, default: Any, description: str, *, read_only: bool = False,
