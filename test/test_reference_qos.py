@@ -1,6 +1,6 @@
-"""A controller hears a reference from any reliable publisher (rclpy's default QoS, which
-`ros2 topic pub` uses too, and a transient-local one), and says what to change for one it
-cannot match, instead of going silent."""
+"""A controller hears a transient-local reference, also one published before it started, and says
+what to change for a publisher it cannot match (rclpy's default volatile QoS, best effort),
+instead of going silent."""
 
 from __future__ import annotations
 
@@ -23,49 +23,32 @@ PUBLISHERS = {
 }
 
 
-def test_a_controller_takes_its_reference_from_any_reliable_publisher(tmp_path):
+def test_a_controller_takes_a_latched_reference_and_names_the_publishers_it_cannot_hear(tmp_path):
+    probe = Probe("reference_source")
+    latched = probe.node.create_publisher(Float64, ns.BENCH_STRAIN_REFERENCE, PUBLISHERS["transient-local"])
+    latched.publish(Float64(data=1.05))  # before the controller exists
     graph = start_graph(tmp_path,
                         NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [], {}),
                         NodeSpec("tentacle_control", "bench_pid", "bench_pid", [share_config("bench_pid.yaml")], {}))
-    probe = Probe("reference_source")
     try:
         status: list[BenchStatus] = []
         probe.node.create_subscription(BenchStatus, ns.BENCH_CONTROLLER_STATUS, status.append, ns.SENSOR_QOS)
-        for value, (kind, qos) in zip((1.05, 1.15), PUBLISHERS.items()):
+        assert probe.spin_until(lambda: bool(status) and status[-1].reference == pytest.approx(1.05), 20.0), \
+            "bench_pid never took the latched reference"
+        for kind, qos in (("default", PUBLISHERS["default"]),
+                          ("best-effort", QoSProfile(depth=1, reliability=QoSReliabilityPolicy.BEST_EFFORT))):
+            before = graph_log(graph).count("incompatible with this controller's reference subscription")
             publisher = probe.node.create_publisher(Float64, ns.BENCH_STRAIN_REFERENCE, qos)
-
-            def heard() -> bool:
-                publisher.publish(Float64(data=value))
-                return bool(status) and status[-1].reference == pytest.approx(value)
-            assert probe.spin_until(heard, 20.0), f"bench_pid never took the reference of a {kind} publisher"
+            assert probe.spin_until(lambda: (publisher.publish(Float64(data=1.3)), graph_log(graph).count(
+                "incompatible with this controller's reference subscription") > before)[1], 15.0), \
+                f"no word about the {kind} publisher it cannot hear"
             probe.node.destroy_publisher(publisher)
-        best_effort = probe.node.create_publisher(
-            Float64, ns.BENCH_STRAIN_REFERENCE, QoSProfile(depth=1, reliability=QoSReliabilityPolicy.BEST_EFFORT))
-        assert probe.spin_until(lambda: (best_effort.publish(Float64(data=1.3)), graph.log_has(
-            "bench_pid", "incompatible with this controller's reference subscription"))[1], 15.0), \
-            "no word about the best-effort publisher it cannot hear"
-        assert status[-1].reference == pytest.approx(1.15)
+        assert "transient_local" in graph_log(graph)  # says what to change
+        assert status[-1].reference == pytest.approx(1.05)
     finally:
         probe.close()
         assert graph.stop() == []
 
 
-def test_each_reference_is_taken_once_and_a_latched_one_reaches_a_late_subscriber():
-    probe = Probe("late_controller")
-    try:
-        latched = probe.node.create_publisher(Float64, "/lab/reference", PUBLISHERS["transient-local"])
-        volatile = probe.node.create_publisher(Float64, "/lab/reference", PUBLISHERS["default"])
-        latched.publish(Float64(data=0.5))  # before anyone listens
-        probe.spin_for(0.5)
-        taken: list[float] = []
-        ns.subscribe_reference(probe.node, "/lab/reference", lambda m: taken.append(m.data))
-        assert probe.spin_until(lambda: taken == [0.5], 10.0), taken  # the latched one, once
-        for k in range(5):
-            latched.publish(Float64(data=1.0 + k))  # both subscriptions match it: still once each
-            probe.spin_for(0.1)
-            volatile.publish(Float64(data=1.0 + k))  # a genuine repeat of the same value, later: taken
-            probe.spin_for(0.1)
-        probe.spin_for(0.5)
-        assert taken[1:] == [v for k in range(5) for v in (1.0 + k, 1.0 + k)], taken
-    finally:
-        probe.close()
+def graph_log(graph) -> str:
+    return next(path for spec, _, path in graph.processes if spec.name == "bench_pid").read_text(errors="replace")

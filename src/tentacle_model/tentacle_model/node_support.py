@@ -6,7 +6,6 @@ never import it.
 
 from __future__ import annotations
 
-import math
 import signal
 import sys
 from collections.abc import Callable
@@ -75,50 +74,21 @@ DUTY_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=24,
 REFERENCE_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=1,
                            reliability=QoSReliabilityPolicy.RELIABLE,
                            durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
-# What a controller subscribes with: two subscriptions, so that every reliable publisher reaches
-# it. A transient-local one takes the latched reference of a transient-local publisher that was
-# there first; a volatile one hears volatile publishers (rclpy's default, `ros2 topic pub`,
-# foxglove_bridge), which no transient-local subscription matches. A publisher both match delivers
-# each message twice, back to back: the copy that repeats the last value on the other subscription
-# within REFERENCE_COPY_WINDOW_S is dropped (the events executor passes no message info to tell
-# copies apart otherwise; a dropped genuine repeat is the same value, so nothing is lost).
-REFERENCE_LATCHED_QOS = REFERENCE_QOS
-REFERENCE_VOLATILE_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=10,
-                                    reliability=QoSReliabilityPolicy.RELIABLE,
-                                    durability=QoSDurabilityPolicy.VOLATILE)
-REFERENCE_COPY_WINDOW_S = 0.05
-
-
-def subscribe_reference(node: Node, topic: str, callback: Callable[[Float64], None]) -> list:
-    """The controller's reference subscriptions (REFERENCE_LATCHED_QOS and REFERENCE_VOLATILE_QOS),
-    each message taken once; a publisher neither can match (best effort) is logged with what to
-    change, instead of a silence."""
-    steady = Clock(clock_type=ClockType.STEADY_TIME)
-    last: list = [None, -1, -math.inf]  # value, subscription, steady time
-
-    def taker(which: int) -> Callable[[Float64], None]:
-        def take(msg: Float64) -> None:
-            now_s = steady.now().nanoseconds * 1e-9
-            value, previous, at_s = last
-            if previous != which and msg.data == value and now_s - at_s < REFERENCE_COPY_WINDOW_S:
-                return  # the other subscription's copy of the message just taken
-            last[:] = [msg.data, which, now_s]
-            callback(msg)
-        return take
-
+def subscribe_reference(node: Node, topic: str, callback: Callable[[Float64], None]):
+    """The controller's reference subscription (REFERENCE_QOS: a reference published before the
+    controller started still arrives). A publisher it cannot match (volatile, as rclpy's default
+    and `ros2 topic pub`'s are, or best effort) is logged with what to change, instead of a silence.
+    Two subscriptions, one of each durability, would hear every publisher, but the events executor
+    gives no message info to order their copies, and an older copy arriving late moves the
+    reference backwards."""
     def incompatible(event: QoSRequestedIncompatibleQoSInfo) -> None:
         policy = qos_policy_name_from_kind(event.last_policy_kind)
         node.get_logger().error(
             f"a publisher on {topic} is incompatible with this controller's reference subscription "
-            f"(policy {policy}; {event.total_count} so far): publish it reliable "
-            "(e.g. `ros2 topic pub --qos-reliability reliable`)")
-    return [
-        # Volatile publishers are incompatible with the latched subscription by design: not news.
-        node.create_subscription(Float64, topic, taker(0), REFERENCE_LATCHED_QOS,
-                                 event_callbacks=SubscriptionEventCallbacks(incompatible_qos=lambda event: None)),
-        node.create_subscription(Float64, topic, taker(1), REFERENCE_VOLATILE_QOS,
-                                 event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible)),
-    ]
+            f"(policy {policy}; {event.total_count} so far): publish it reliable and transient local "
+            "(`ros2 topic pub --qos-reliability reliable --qos-durability transient_local`)")
+    return node.create_subscription(Float64, topic, callback, REFERENCE_QOS,
+                                    event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible))
 
 
 def declare(node: Node, name: str, default: Any, description: str, *, read_only: bool = False,
