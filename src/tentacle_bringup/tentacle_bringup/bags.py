@@ -275,7 +275,7 @@ def recover_bag(partial: Path, out: Path) -> Recovered:
     cursor = _Cursor(data)
     cursor.take(len(MCAP_MAGIC))
     while cursor.left():
-        kept = (len(schemas), len(channels), len(messages))
+        kept = len(messages)
         try:
             opcode, length = cursor.uint(1), cursor.uint(8)
             if opcode in (0x0F, 0x02):  # data end, footer: the file was finished after all
@@ -283,7 +283,7 @@ def recover_bag(partial: Path, out: Path) -> Recovered:
             one = bytes([opcode]) + length.to_bytes(8, "little") + bytes(cursor.take(length))
             _mcap_records(_Cursor(one), schemas, channels, messages)
         except _Torn as error:
-            del messages[kept[2]:]  # a record cut short keeps nothing of itself
+            del messages[kept:]  # a record cut short keeps nothing of itself
             lost_tail = f"the last record is cut short ({error})"
             break
     if not channels:

@@ -27,9 +27,9 @@ from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
-from rosbags.interfaces import Qos
-from rclpy.time import Time
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
+from rclpy.time import Time
+from rosbags.interfaces import Qos
 
 from tentacle_model import node_support as ns
 
@@ -131,8 +131,8 @@ class Recorder(Node):
             self.create_subscription(message_class(msgtype), topic, callback, qos, raw=True)
         # Quiet topics too reach the disk (the writer flushes by log time as messages come).
         ns.steady_timer(self, FLUSH_PERIOD_S, self.flush)
-        if self.pending or self.all_topics:
-            ns.steady_timer(self, DISCOVERY_PERIOD_S, self.discover)
+        self._discovery = ns.steady_timer(self, DISCOVERY_PERIOD_S, self.discover) \
+            if self.pending or self.all_topics else None
         self.get_logger().info(f"recording {len(plan)} topics to {self.final_path}"
                                + (f" (waiting for {', '.join(sorted(self.pending))})" if self.pending else "")
                                + (" and every other topic that appears" if self.all_topics else ""))
@@ -165,6 +165,8 @@ class Recorder(Node):
                                      raw=True)
             self.pending.discard(topic)
             self.get_logger().info(f"recording {topic} ({msgtype}) as well")
+        if not self.pending and not self.all_topics and self._discovery is not None:
+            self._discovery.cancel()  # every named topic found: nothing left to look for
 
     def _writer_for(self, topic: str, watch_gaps: bool):
         def write(data: bytes) -> None:
