@@ -48,10 +48,11 @@ def test_launch_file_executables_and_parameters_exist(path):
             assert executable.value in entry_points(package), f"{package} has no {executable.value}"
         name_node = node["name"]
         if isinstance(name_node, ast.Constant):
-            assert name_node.value in params, f"{path.name}: no parameters for node {name_node.value}"
+            assert f"/**/{name_node.value}" in params, f"{path.name}: no parameters for node {name_node.value} " \
+                "in any namespace (a section /**/<name>)"
         elif isinstance(name_node, ast.Name) and name_node.id == "driver":  # named after its executable
             for driver in entry_points("tentacle_driver") & {"mock_driver", "serial_driver"}:
-                assert driver in params, f"{path.name}: no parameters for driver:={driver}"
+                assert f"/**/{driver}" in params, f"{path.name}: no parameters for driver:={driver}"
         else:  # a name built per instance (the six axis controllers): their shared sections are checked below
             assert isinstance(name_node, ast.JoinedStr), f"{path.name}: unexpected node name"
     # The driver argument's default is a real executable too.
@@ -67,13 +68,14 @@ def test_tentacle_launch_picks_an_existing_controller_section_for_six_axes():
         section = config[controller.strip()]["ros__parameters"]
         assert section["controller"] == controller.strip()
     assert '("x1", "y1", "x2", "y2", "x3", "y3")' in text
-    assert "mock_driver" in config and "serial_driver" in config
+    assert "/**/mock_driver" in config and "/**/serial_driver" in config
 
 
 @pytest.mark.parametrize("path", LAUNCH_FILES, ids=lambda p: p.name)
 def test_every_node_runs_on_one_host_of_the_split_the_driver_beside_the_bench(path):
     text = path.read_text()
     assert "*network_arguments()" in text, f"{path.name}: no discovery / host arguments"
+    assert "*graph_arguments()" in text, f"{path.name}: no namespace / use_sim_time / port arguments"
     for node in launched_nodes(path):
         condition = node.get("condition")
         assert isinstance(condition, ast.Call) and condition.func.id == "on_host", \
@@ -88,4 +90,5 @@ def test_launch_support_defaults_to_localhost_discovery_and_the_whole_graph():
     defaults = {call.args[0].value: kw.value.value for call in ast.walk(tree)
                 if isinstance(call, ast.Call) and getattr(call.func, "id", "") == "DeclareLaunchArgument"
                 for kw in call.keywords if kw.arg == "default_value"}
-    assert defaults == {"discovery_range": "LOCALHOST", "static_peers": "", "host": "all"}
+    assert defaults == {"discovery_range": "LOCALHOST", "static_peers": "", "host": "all",
+                        "namespace": "", "use_sim_time": "false", "port": ""}

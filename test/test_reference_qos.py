@@ -1,6 +1,6 @@
 """A controller hears a transient-local reference, also one published before it started, and says
 what to change for a publisher it cannot match (rclpy's default volatile QoS, best effort),
-instead of going silent."""
+instead of going silent; with ROS's QoS override for durability it hears a default publisher."""
 
 from __future__ import annotations
 
@@ -43,8 +43,29 @@ def test_a_controller_takes_a_latched_reference_and_names_the_publishers_it_cann
                 "incompatible with this controller's reference subscription") > before)[1], 15.0), \
                 f"no word about the {kind} publisher it cannot hear"
             probe.node.destroy_publisher(publisher)
-        assert "transient_local" in graph_log(graph)  # says what to change
+        assert "transient_local" in graph_log(graph)  # says what to change, both ways
+        assert f"qos_overrides.{ns.BENCH_STRAIN_REFERENCE}.subscription.durability:=volatile" in graph_log(graph)
         assert status[-1].reference == pytest.approx(1.05)
+    finally:
+        probe.close()
+        assert graph.stop() == []
+
+
+def test_a_durability_override_lets_a_controller_hear_a_default_publisher(tmp_path):
+    topic = ns.BENCH_STRAIN_REFERENCE
+    graph = start_graph(tmp_path,
+                        NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [], {}),
+                        NodeSpec("tentacle_control", "bench_pid", "bench_pid", [share_config("bench_pid.yaml")],
+                                 {f"qos_overrides.{topic}.subscription.durability": "volatile"}))
+    probe = Probe("reference_source")
+    try:
+        status: list[BenchStatus] = []
+        probe.node.create_subscription(BenchStatus, ns.BENCH_CONTROLLER_STATUS, status.append, ns.SENSOR_QOS)
+        publisher = probe.node.create_publisher(Float64, topic, PUBLISHERS["default"])
+        assert probe.spin_until(lambda: (publisher.publish(Float64(data=1.2)), bool(status) and
+                                         status[-1].reference == pytest.approx(1.2))[1], 20.0), \
+            "bench_pid with a volatile override never took a default publisher's reference"
+        assert "incompatible with this controller's reference subscription" not in graph_log(graph)
     finally:
         probe.close()
         assert graph.stop() == []

@@ -1,6 +1,6 @@
 # The bench under the feedforward-feedback cascade (thesis §3.5, fig. 3.13): the
 # bench_pid graph plus preisach_server, with bench_ffb in place of bench_pid.
-mock_driver:
+/**/mock_driver:
   ros__parameters:
     profile: bench
     params_file: ""          # plant parameter YAML; "" = tentacle_model's config/bench.yaml
@@ -9,7 +9,7 @@ mock_driver:
     command_timeout_s: 0.5
     overheat_c: 80.0
 
-serial_driver:             # driver:=serial_driver, the Teensy on the bench
+/**/serial_driver:             # driver:=serial_driver, the Teensy on the bench
   ros__parameters:
     profile: bench
     port: auto
@@ -17,12 +17,12 @@ serial_driver:             # driver:=serial_driver, the Teensy on the bench
     command_timeout_s: 0.5
     overheat_c: 80.0
 
-preisach_server:
+/**/preisach_server:
   ros__parameters:
     model_file: ""           # ./tentacle identify … --out MODEL
     # load_n: 2.5            # default: the model's first load
 
-bench_ffb:
+/**/bench_ffb:
   ros__parameters:
     # strain loop -> T_fb (K)
     strain_p: 30.0
@@ -61,13 +61,13 @@ bench_ffb:
     thermal_model_file: ""   # "" = the shipped virtual-bench thermal model
     temperature_limit_c: 69.0
 
-reference_generator:
+/**/reference_generator:
   ros__parameters:
     reference: "sine:1.25:0.25:120"
     lead_s: 30.0
     hold_s: 240.0
     rate_hz: 10.0
 
-recorder:
+/**/recorder:
   ros__parameters:
     output: "bench_ffb_bag"

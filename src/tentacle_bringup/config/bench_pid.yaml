@@ -1,6 +1,6 @@
 # The bench under PID (thesis §3.4): parameters of every node the demo and
 # bench_pid.launch.py start. Gains as tuned on the virtual bench at 2.5 N.
-mock_driver:
+/**/mock_driver:
   ros__parameters:
     profile: bench
     params_file: ""          # plant parameter YAML; "" = tentacle_model's config/bench.yaml
@@ -9,7 +9,7 @@ mock_driver:
     command_timeout_s: 0.5
     overheat_c: 80.0
 
-serial_driver:             # driver:=serial_driver, the Teensy on the bench
+/**/serial_driver:             # driver:=serial_driver, the Teensy on the bench
   ros__parameters:
     profile: bench
     port: auto
@@ -17,7 +17,7 @@ serial_driver:             # driver:=serial_driver, the Teensy on the bench
     command_timeout_s: 0.5
     overheat_c: 80.0
 
-bench_pid:
+/**/bench_pid:
   ros__parameters:
     p: 3.0
     i: 0.5
@@ -32,13 +32,13 @@ bench_pid:
     rate_hz: 40.0
     channel: 0
 
-reference_generator:
+/**/reference_generator:
   ros__parameters:
     reference: "step:1.0:1.5"
     lead_s: 30.0
     hold_s: 30.0
     rate_hz: 10.0            # piecewise-constant references need no more
 
-recorder:
+/**/recorder:
   ros__parameters:
     output: "bench_pid_bag"

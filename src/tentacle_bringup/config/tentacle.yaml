@@ -3,14 +3,14 @@
 # serial_driver), six axis_controller processes named <axis>_controller, the reference
 # generator and the recorder from this file. Per-axis sections may override the shared
 # gains and the channel map (channel_a: spring A, driven at K_ff + u).
-mock_driver:
+/**/mock_driver:
   ros__parameters:
     profile: tentacle
     params_file: ""            # "" = tentacle_model's config/tentacle.yaml
     duty_max: [1.0]            # the driver's per-channel ceiling (one value: all twelve)
     command_timeout_s: 0.5
 
-serial_driver:
+/**/serial_driver:
   ros__parameters:
     profile: tentacle
     port: auto
@@ -65,7 +65,7 @@ recommended:
 #     channel_a: 5
 #     channel_b: 4
 
-reference_generator:
+/**/reference_generator:
   ros__parameters:
     target: tentacle
     reference: "conical:20:60"
@@ -73,6 +73,6 @@ reference_generator:
     hold_s: 120.0
     rate_hz: 40.0
 
-recorder:
+/**/recorder:
   ros__parameters:
     output: ""

@@ -4,8 +4,9 @@
 
 Parameters come from config/bench_pid.yaml (the file the demo uses too).
 
-Discovery (``discovery_range``, ``static_peers``) and the split across two hosts (``host:=bench``:
-the driver; ``host:=workstation``: the rest) are the arguments of ``tentacle_bringup.launch_support``.
+Discovery (``discovery_range``, ``static_peers``), the split across two hosts (``host:=bench``:
+the driver; ``host:=workstation``: the rest), ``namespace``, ``use_sim_time`` and ``port`` are the
+arguments of ``tentacle_bringup.launch_support``.
 """
 
 import os
@@ -16,7 +17,7 @@ from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from tentacle_bringup.launch_support import network_arguments, on_host
+from tentacle_bringup.launch_support import graph_arguments, network_arguments, on_host
 
 
 def generate_launch_description():
@@ -26,6 +27,7 @@ def generate_launch_description():
     bag = LaunchConfiguration("bag")
     return LaunchDescription([
         *network_arguments(),
+        *graph_arguments(),
         DeclareLaunchArgument("driver", default_value="mock_driver", description="mock_driver or serial_driver"),
         DeclareLaunchArgument("reference", default_value="step:1.0:1.5", description="reference spec"),
         DeclareLaunchArgument("bag", default_value="", description="bag directory to create "

@@ -6,8 +6,9 @@
 Parameters come from config/tentacle.yaml: the driver's section, and the shared section of
 the chosen controller (pid | recommended) for every axis_controller instance.
 
-Discovery (``discovery_range``, ``static_peers``) and the split across two hosts (``host:=bench``:
-the driver; ``host:=workstation``: the rest) are the arguments of ``tentacle_bringup.launch_support``.
+Discovery (``discovery_range``, ``static_peers``), the split across two hosts (``host:=bench``:
+the driver; ``host:=workstation``: the rest), ``namespace``, ``use_sim_time`` and ``port`` are the
+arguments of ``tentacle_bringup.launch_support``.
 """
 
 import os
@@ -19,7 +20,7 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from tentacle_bringup.launch_support import network_arguments, on_host
+from tentacle_bringup.launch_support import graph_arguments, network_arguments, on_host
 
 AXES = ("x1", "y1", "x2", "y2", "x3", "y3")
 
@@ -44,6 +45,7 @@ def generate_launch_description():
     driver = LaunchConfiguration("driver")
     return LaunchDescription([
         *network_arguments(),
+        *graph_arguments(),
         DeclareLaunchArgument("driver", default_value="mock_driver", description="mock_driver or serial_driver"),
         DeclareLaunchArgument("controller", default_value="recommended",
                               description="recommended (thermal guard on every wire and MOSFET) or pid (the thesis's)"),

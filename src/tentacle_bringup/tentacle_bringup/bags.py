@@ -11,7 +11,7 @@ import os
 import struct
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -400,8 +400,29 @@ class Series:
         return np.where(np.isfinite(self.stamp_s), self.stamp_s, self.log_time_s)
 
 
-def read_bag(path: str | Path, topics: list[str] | None = None, *, required: list[str] = ()) -> dict[str, Series]:
-    """Read a bag directory or a bare .mcap; every topic in ``required`` must be present."""
+def bag_namespace(topics: Iterable[str]) -> str:
+    """The namespace a bag's stack topics were recorded in ('' for none): the prefix before every
+    docs/architecture.md name in it. A bag of two benches (two namespaces) is refused."""
+    found = set()
+    for topic in topics:
+        for known in KNOWN_TOPICS:
+            if topic == known:
+                found.add("")
+            elif topic.endswith(known) and topic[:-len(known)].startswith("/"):
+                found.add(topic[:-len(known)])
+    if len(found) > 1:
+        raise BagError(f"the bag holds the stack's topics in {len(found)} namespaces "
+                       f"({', '.join(repr(n or '/') for n in sorted(found))}): read one with namespace=")
+    return found.pop() if found else ""
+
+
+def read_bag(path: str | Path, topics: list[str] | None = None, *, required: list[str] = (),
+             namespace: str | None = None) -> dict[str, Series]:
+    """Read a bag directory or a bare .mcap; every topic in ``required`` must be present.
+
+    Topics are keyed by their docs/architecture.md names: a bench recorded in a namespace
+    (/lab1/bench/strain) reads as one without (/bench/strain). ``namespace`` picks one when the
+    bag holds several; by default the bag's only one (``bag_namespace``)."""
     path = Path(path)
     if not path.exists():
         raise BagError(f"{path}: no such bag")
@@ -412,11 +433,21 @@ def read_bag(path: str | Path, topics: list[str] | None = None, *, required: lis
     except Exception as error:
         raise BagError(f"{path}: not a readable rosbag2/MCAP bag ({error})") from None
     try:
-        available = {c.topic for c in reader.connections}
+        if namespace is None:
+            try:
+                namespace = bag_namespace(c.topic for c in reader.connections)
+            except BagError as error:
+                raise BagError(f"{path}: {error}") from None
+        namespace = namespace.rstrip("/")
+
+        def key(topic: str) -> str:
+            return topic[len(namespace):] if namespace and topic.startswith(namespace + "/") else topic
+
+        available = {key(c.topic) for c in reader.connections}
         missing = [t for t in required if t not in available]
         if missing:
             raise BagError(f"{path}: missing topic(s) {', '.join(missing)} (has {', '.join(sorted(available))})")
-        wanted = [c for c in reader.connections if topics is None or c.topic in topics]
+        wanted = [c for c in reader.connections if topics is None or key(c.topic) in topics]
         raw: dict[str, tuple[list, list, list]] = {}
         for connection, timestamp, data in reader.messages(connections=wanted):
             try:
@@ -425,7 +456,7 @@ def read_bag(path: str | Path, topics: list[str] | None = None, *, required: lis
                 raise BagError(f"{path}: topic {connection.topic}: a message does not decode ({error})") from None
             header = getattr(message, "header", None)
             stamp = header.stamp.sec + header.stamp.nanosec * 1e-9 if header is not None else np.nan
-            logs, stamps, msgs = raw.setdefault(connection.topic, ([], [], []))
+            logs, stamps, msgs = raw.setdefault(key(connection.topic), ([], [], []))
             logs.append(timestamp * 1e-9)
             stamps.append(stamp)
             msgs.append(message)

@@ -69,14 +69,14 @@ class _Probe:
         self.clock_offset_ns: int | None = None  # None: no /clock published
         self.stamps_s: list[float] = []
         self.applied: list[tuple[float, float]] = []  # (monotonic receive time, duty of channel 0)
-        self._pub_reference = self.node.create_publisher(Float64, ns.BENCH_STRAIN_REFERENCE, ns.REFERENCE_QOS)
-        self._pub_duty = self.node.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.DUTY_QOS)
-        self._pub_torque = self.node.create_publisher(Float64, ns.BENCH_LOAD_TORQUE, ns.COMMAND_QOS)
+        self._pub_reference = self.node.create_publisher(Float64, ns.local(ns.BENCH_STRAIN_REFERENCE), ns.REFERENCE_QOS)
+        self._pub_duty = self.node.create_publisher(DutyCycle, ns.local(ns.DUTY_CYCLE), ns.DUTY_QOS)
+        self._pub_torque = self.node.create_publisher(Float64, ns.local(ns.BENCH_LOAD_TORQUE), ns.COMMAND_QOS)
         self._pub_clock = self.node.create_publisher(Clock, "/clock", 10)
-        self.node.create_subscription(Strain, ns.BENCH_STRAIN,
+        self.node.create_subscription(Strain, ns.local(ns.BENCH_STRAIN),
                                       lambda m: self.stamps_s.append(ns.stamp_seconds(m.header.stamp)),
                                       ns.EVERY_SAMPLE_QOS)
-        self.node.create_subscription(DutyCycle, ns.DUTY_CYCLE_APPLIED,
+        self.node.create_subscription(DutyCycle, ns.local(ns.DUTY_CYCLE_APPLIED),
                                       lambda m: self.applied.append((time.monotonic(), float(m.duty[0]))),
                                       ns.EVERY_SAMPLE_QOS)
         self.node.create_timer(0.025, self._tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))

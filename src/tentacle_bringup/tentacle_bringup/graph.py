@@ -90,9 +90,12 @@ class NodeSpec:
     params_files: list[Path] = field(default_factory=list)
     parameters: dict[str, Any] = field(default_factory=dict)
     niceness: int = 0  # > 0: yields the CPU to the graph's other nodes (os.nice)
+    namespace: str = ""  # e.g. /lab1: the node and its topics there ('' = the root)
 
     def command(self) -> list[str]:
         cmd = [str(executable_path(self.package, self.executable)), "--ros-args", "-r", f"__node:={self.name}"]
+        if self.namespace:
+            cmd += ["-r", f"__ns:={self.namespace}"]
         for path in self.params_files:
             cmd += ["--params-file", str(path)]
         for key, value in self.parameters.items():
@@ -111,7 +114,8 @@ class Graph:
     def start(self, spec: NodeSpec, host: Host | None = None, cwd: Path | None = None) -> None:
         """Start ``spec`` here, or on ``host`` (its namespace, its discovery environment), in ``cwd``."""
         self.log_dir.mkdir(parents=True, exist_ok=True)
-        log_path = self.log_dir / f"{spec.name}.log"
+        prefix = spec.namespace.strip("/").replace("/", "_")
+        log_path = self.log_dir / (f"{prefix}_{spec.name}.log" if prefix else f"{spec.name}.log")
         log = log_path.open("w")
         niceness = spec.niceness
         command, env = spec.command(), self.env

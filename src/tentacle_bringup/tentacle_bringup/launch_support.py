@@ -7,11 +7,15 @@ Only the launch files import this module (it needs ``launch``, which a ROS insta
   lab opts into its network with ``static_peers:=<other host>`` (or ``discovery_range:=SUBNET``).
 - ``host``: ``all`` (default) starts the whole graph here; ``bench`` only the driver (the
   computer with the Teensy's USB port); ``workstation`` everything else.
+- ``namespace`` (default none) moves every node and topic of the graph into it, so that two
+  benches share a domain (``namespace:=/lab1`` and ``namespace:=/lab2``); ``use_sim_time``
+  sets that parameter of every node; ``port`` the serial driver's port (default: the YAML's).
 """
 
 from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PythonExpression
+from launch_ros.actions import PushROSNamespace, SetParameter
 
 HOSTS = ("all", "bench", "workstation")
 DISCOVERY_RANGES = ("LOCALHOST", "SUBNET", "OFF", "SYSTEM_DEFAULT")
@@ -36,3 +40,21 @@ def on_host(role: str) -> IfCondition:
     if role not in HOSTS[1:]:
         raise ValueError(f"role '{role}' is not bench or workstation")
     return IfCondition(PythonExpression(["'", LaunchConfiguration("host"), f"' in ('all', '{role}')"]))
+
+
+def graph_arguments() -> list:
+    """The ``namespace``, ``use_sim_time`` and ``port`` arguments, and the actions that apply them to
+    every node after them in the file."""
+    def given(name: str) -> IfCondition:
+        return IfCondition(PythonExpression(["'", LaunchConfiguration(name), "' != ''"]))
+    return [
+        DeclareLaunchArgument("namespace", default_value="",
+                              description="namespace of every node and topic (one per bench on a shared domain)"),
+        DeclareLaunchArgument("use_sim_time", default_value="false", choices=["true", "false"],
+                              description="use_sim_time of every node (true: time from /clock)"),
+        DeclareLaunchArgument("port", default_value="",
+                              description="serial_driver's port, e.g. /dev/ttyACM0 or auto (default: the YAML's)"),
+        PushROSNamespace(LaunchConfiguration("namespace"), condition=given("namespace")),
+        SetParameter(name="use_sim_time", value=LaunchConfiguration("use_sim_time")),
+        SetParameter(name="port", value=LaunchConfiguration("port"), condition=given("port")),
+    ]

@@ -90,13 +90,14 @@ class Recorder(Node):
         super().__init__("recorder")
         output = ns.declare(self, "output", "", "bag directory to create (must not exist; '' = "
                             "tentacle_<date>-<time> here, as ros2 bag record names them)", read_only=True)
-        topics = ns.declare(self, "topics", list(BENCH_TOPICS), "topics to record (default: the bench's); a "
+        topics = ns.declare(self, "topics", list(BENCH_TOPICS), "topics to record (default: the bench's); the "
+                            "stack's own are those in this node's namespace, others resolve as ROS names do; a "
                             "topic the stack does not publish is recorded once a publisher shows its type",
                             read_only=True)
         self.all_topics = ns.declare(self, "all_topics", False, "record every topic on the graph, also those "
                                      "that appear later", read_only=True)
-        self.watch_gaps = ns.declare(self, "gap_topics", [ns.BENCH_STRAIN, ns.JOINT_STATES],
-                                     "sampled topics whose silences are marked on /diagnostics", read_only=True)
+        gap_topics = ns.declare(self, "gap_topics", [ns.BENCH_STRAIN, ns.JOINT_STATES],
+                                "sampled topics whose silences are marked on /diagnostics", read_only=True)
         gap_threshold_s = ns.declare(self, "gap_threshold_s", 0.5, "a silence in a gap topic's stamps longer "
                                      "than this is a gap, s", read_only=True, low=0.001, high=3600.0)
         self.final_path = Path(output or bag_name())
@@ -104,17 +105,22 @@ class Recorder(Node):
             raise ValueError(f"recorder: {self.final_path} already exists; a bag is never overwritten")
         partial = self.final_path.with_name(self.final_path.name + ".partial")
         plan = {}
-        for topic in (t for t in topics if t in KNOWN_TOPICS):
-            if topic in REFERENCE_TOPICS:
+        self.pending: set[str] = set()  # recorded once a publisher shows its type
+        for name in topics:
+            resolved, canonical = self.resolve(name)
+            if canonical is None:
+                self.pending.add(resolved)
+                continue
+            if canonical in REFERENCE_TOPICS:
                 qos = RECORDER_REFERENCE_QOS
-            elif topic in COMMAND_TOPICS:
+            elif canonical in COMMAND_TOPICS:
                 qos = RECORDER_COMMAND_QOS
-            elif topic == ns.DIAGNOSTICS:
+            elif canonical == ns.DIAGNOSTICS:
                 qos = 10
             else:  # a deep queue: faster than real time, samples arrive in bursts
                 qos = RECORDER_SENSOR_QOS
-            plan[topic] = (KNOWN_TOPICS[topic], qos, offered_qos(published_qos(topic)))
-        self.pending = {t for t in topics if t not in KNOWN_TOPICS}  # recorded once a publisher shows its type
+            plan[resolved] = (KNOWN_TOPICS[canonical], qos, offered_qos(published_qos(canonical)))
+        self.watch_gaps = {self.resolve(name)[0] for name in gap_topics}
         try:
             self.writer = BagWriter(partial, {t: (mt, stored) for t, (mt, _, stored) in plan.items()})
         except BagError as error:
@@ -125,7 +131,7 @@ class Recorder(Node):
         self.failed: OSError | None = None  # a write that failed ends the recording
         self.unwritten = 0
         self.unrecordable: set[str] = set()
-        self.pub_diagnostics = self.create_publisher(DiagnosticArray, ns.DIAGNOSTICS, 10)
+        self.pub_diagnostics = self.create_publisher(DiagnosticArray, ns.local(ns.DIAGNOSTICS), 10)
         for topic, (msgtype, qos, _) in plan.items():
             callback = self._writer_for(topic, watch_gaps=topic in self.watch_gaps)
             self.create_subscription(message_class(msgtype), topic, callback, qos, raw=True)
@@ -136,6 +142,14 @@ class Recorder(Node):
         self.get_logger().info(f"recording {len(plan)} topics to {self.final_path}"
                                + (f" (waiting for {', '.join(sorted(self.pending))})" if self.pending else "")
                                + (" and every other topic that appears" if self.all_topics else ""))
+
+    def resolve(self, name: str) -> tuple[str, str | None]:
+        """``name`` as this node resolves it, and its docs/architecture.md name if it is one of the
+        stack's topics (with or without the leading slash: the bench's in this node's namespace)."""
+        canonical = "/" + name.lstrip("/")
+        if canonical in KNOWN_TOPICS:
+            return self.resolve_topic_name(ns.local(canonical)), canonical
+        return self.resolve_topic_name(name), None
 
     def discover(self) -> None:
         """Subscribe to the pending (or, with all_topics, every new) topic whose type a publisher shows,

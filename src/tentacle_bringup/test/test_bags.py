@@ -59,3 +59,31 @@ def test_a_recording_in_the_way_is_set_aside_not_deleted(tmp_path, capsys):
         assert not stale.exists()
     assert kept[0] != kept[1] and [(k / "bag.mcap").read_text() for k in kept] == ["interrupted 0", "interrupted 1"]
     assert "kept as" in capsys.readouterr().err
+
+
+def write_strain_bag(path, topics):
+    from tentacle_bringup.bags import BagWriter, rosbags_qos
+    writer = BagWriter(path, {t: ("tentacle_msgs/msg/Strain", rosbags_qos(reliable=False, depth=10))
+                              for t in topics})
+    for k in range(3):
+        for topic in topics:
+            writer.write(topic, 1_000_000_000 + k, serialised_strain(1, k))
+    writer.close()
+
+
+def test_a_bench_recorded_in_a_namespace_reads_by_the_stack_names(tmp_path):
+    from tentacle_bringup.bags import bag_namespace, read_bag
+    write_strain_bag(tmp_path / "bag", ["/lab1/bench/strain", "/lab1/bench/strain_model", "/lab/notes"])
+    assert bag_namespace(["/lab1/bench/strain", "/lab1/duty_cycle/applied", "/lab/notes"]) == "/lab1"
+    series = read_bag(tmp_path / "bag", ["/bench/strain"], required=["/bench/strain", "/bench/strain_model"])
+    assert list(series) == ["/bench/strain"] and len(series["/bench/strain"].messages) == 3
+    assert "/lab/notes" in read_bag(tmp_path / "bag")  # a topic outside the namespace keeps its name
+
+
+def test_a_bag_of_two_benches_names_its_namespaces_and_reads_one_on_request(tmp_path):
+    from tentacle_bringup.bags import BagError, read_bag
+    write_strain_bag(tmp_path / "bag", ["/lab1/bench/strain", "/lab2/bench/strain"])
+    with pytest.raises(BagError, match=r"2 namespaces \('/lab1', '/lab2'\).*namespace="):
+        read_bag(tmp_path / "bag")
+    series = read_bag(tmp_path / "bag", namespace="/lab2")
+    assert set(series) == {"/bench/strain", "/lab1/bench/strain"}

@@ -94,9 +94,9 @@ class AxisController(Node):
         self.last_arrival_s = -math.inf
         self._names: list[str] | None = None
         self._index = 0
-        self.pub_duty = self.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.DUTY_QOS)
-        self.pub_status = self.create_publisher(AxisStatus, ns.axis_status_topic(self.axis), ns.SENSOR_QOS)
-        self.create_subscription(JointState, ns.JOINT_STATES, self.on_joints, ns.SENSOR_QOS)
+        self.pub_duty = self.create_publisher(DutyCycle, ns.local(ns.DUTY_CYCLE), ns.DUTY_QOS)
+        self.pub_status = self.create_publisher(AxisStatus, ns.local(ns.axis_status_topic(self.axis)), ns.SENSOR_QOS)
+        self.create_subscription(JointState, ns.local(ns.JOINT_STATES), self.on_joints, ns.SENSOR_QOS)
         ns.subscribe_reference(self, ns.axis_reference_topic(self.axis), self.on_reference)
         # Staleness on the steady clock: a safety check in wall time, which also works on the
         # events executor (that has no sim-time timers).

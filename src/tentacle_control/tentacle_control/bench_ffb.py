@@ -72,7 +72,7 @@ class BenchFfb(BenchPid):
                              f"{', '.join(TEMPERATURE_SOURCES)}")
         self.cascade = FfFbCascade(strain_pid, temperature_pi, self.pid, config)
         self.controller = self.cascade
-        self.client = self.create_client(InverseHysteresis, INVERSE_SERVICE)
+        self.client = self.create_client(InverseHysteresis, ns.local(INVERSE_SERVICE))
         self._pending = None
         self._pending_since_s = 0.0
         self._pending_reference = math.nan
@@ -84,7 +84,7 @@ class BenchFfb(BenchPid):
         # Measured strain by sample stamp, so that the model's output error pairs the two
         # strains of one sample however late the server's answer comes.
         self._measured_by_stamp: OrderedDict[int, float] = OrderedDict()
-        self.create_subscription(Strain, STRAIN_MODEL, self.on_model_strain, ns.SENSOR_QOS)
+        self.create_subscription(Strain, ns.local(STRAIN_MODEL), self.on_model_strain, ns.SENSOR_QOS)
         ns.steady_timer(self, 0.05, self.check_service)
 
     STATUS_NAME = "ffb"

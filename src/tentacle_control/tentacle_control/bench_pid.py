@@ -118,9 +118,9 @@ class BenchPid(Node):
         self.last_stamp_s: float | None = None
         self.last_strain: float | None = None
         self.last_arrival_s = -math.inf
-        self.pub_duty = self.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.DUTY_QOS)
-        self.pub_status = self.create_publisher(BenchStatus, ns.BENCH_CONTROLLER_STATUS, ns.SENSOR_QOS)
-        self.create_subscription(Strain, ns.BENCH_STRAIN, self.on_strain, ns.SENSOR_QOS)
+        self.pub_duty = self.create_publisher(DutyCycle, ns.local(ns.DUTY_CYCLE), ns.DUTY_QOS)
+        self.pub_status = self.create_publisher(BenchStatus, ns.local(ns.BENCH_CONTROLLER_STATUS), ns.SENSOR_QOS)
+        self.create_subscription(Strain, ns.local(ns.BENCH_STRAIN), self.on_strain, ns.SENSOR_QOS)
         ns.subscribe_reference(self, ns.BENCH_STRAIN_REFERENCE, self.on_reference)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         ns.steady_timer(self, 0.1, self.check_stale)
@@ -160,11 +160,11 @@ class BenchPid(Node):
         self._last_power_s: float | None = None
         self._last_power_w = math.nan
         self._last_tc_s: float | None = None
-        self.pub_estimate = self.create_publisher(Temperature, ns.BENCH_TEMPERATURE_ESTIMATE, ns.SENSOR_QOS)
-        self.pub_diagnostics = self.create_publisher(DiagnosticArray, ns.DIAGNOSTICS, 10)
-        self.create_subscription(BatteryState, ns.BENCH_POWER, self.on_power, ns.SENSOR_QOS)
-        self.create_subscription(Temperature, ns.BENCH_TEMPERATURE, self.on_thermocouple, ns.SENSOR_QOS)
-        self.create_subscription(DutyCycle, ns.DUTY_CYCLE_APPLIED, self.on_applied, ns.SENSOR_QOS)
+        self.pub_estimate = self.create_publisher(Temperature, ns.local(ns.BENCH_TEMPERATURE_ESTIMATE), ns.SENSOR_QOS)
+        self.pub_diagnostics = self.create_publisher(DiagnosticArray, ns.local(ns.DIAGNOSTICS), 10)
+        self.create_subscription(BatteryState, ns.local(ns.BENCH_POWER), self.on_power, ns.SENSOR_QOS)
+        self.create_subscription(Temperature, ns.local(ns.BENCH_TEMPERATURE), self.on_thermocouple, ns.SENSOR_QOS)
+        self.create_subscription(DutyCycle, ns.local(ns.DUTY_CYCLE_APPLIED), self.on_applied, ns.SENSOR_QOS)
         ns.steady_timer(self, 1.0, self.publish_diagnostics)
         if not self.protect:
             self.get_logger().warning("thermal_protection is off: only the driver's overheat cut is left")

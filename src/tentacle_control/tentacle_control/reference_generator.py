@@ -38,7 +38,8 @@ class ReferenceGenerator(Node):
         lead_s = ns.declare(self, "lead_s", 20.0, "time at the first level, s", read_only=True, low=0.0)
         hold_s = ns.declare(self, "hold_s", 60.0, "time per later level (sine: duration), s", read_only=True,
                             low=0.001)
-        topic = ns.declare(self, "topic", ns.BENCH_STRAIN_REFERENCE, "output topic (std_msgs/Float64)",
+        topic = ns.declare(self, "topic", ns.local(ns.BENCH_STRAIN_REFERENCE),
+                           "output topic (std_msgs/Float64; a relative name is in this node's namespace)",
                            read_only=True)
         rate_hz = ns.declare(self, "rate_hz", 40.0, "publish rate, Hz", read_only=True, low=0.1, high=1000.0)
         self.target = ns.declare(self, "target", "bench", "bench (one strain topic) | tentacle (six axes)",
@@ -57,9 +58,9 @@ class ReferenceGenerator(Node):
         except ReferenceError as error:
             raise ValueError(str(error)) from None
         if self.target == "tentacle":
-            self.axis_pubs = [self.create_publisher(Float64, ns.axis_reference_topic(a), ns.REFERENCE_QOS)
-                              for a in AXES]
-            topic = "/tentacle/<axis>/reference"
+            self.axis_pubs = [self.create_publisher(Float64, ns.local(ns.axis_reference_topic(a)),
+                                                    ns.REFERENCE_QOS) for a in AXES]
+            topic = self.resolve_topic_name(ns.local(ns.axis_reference_topic("<axis>")))
         else:
             self.pub = self.create_publisher(Float64, topic, ns.REFERENCE_QOS)
         self.start_ns: int | None = None

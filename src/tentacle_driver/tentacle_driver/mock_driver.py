@@ -101,7 +101,7 @@ class MockDriver(Node):
         self.sample_period_s = 1.0 / params.sensors.sample_rate_hz
         self.bench_out = BenchPublishers(self, self.plant.geometry, params.sensors.thermocouple_noise_c ** 2)
         self.samples_out = self.bench_out.strain
-        self.create_subscription(Float64, ns.BENCH_LOAD_TORQUE, self.on_load_torque, ns.COMMAND_QOS)
+        self.create_subscription(Float64, ns.local(ns.BENCH_LOAD_TORQUE), self.on_load_torque, ns.COMMAND_QOS)
         self._init_common()
         self.get_logger().info(
             f"bench plant at {params.load.force_n:.2f} N, ambient {params.environment.ambient_c:.1f} degC, "
@@ -154,7 +154,7 @@ class MockDriver(Node):
         self._subscribers_seen_s: float | None = None if self.wait_for_subscribers else 0.0
         self.pub_diagnostics = diagnostics_publisher(self)
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10) if self.fast else None
-        self.create_subscription(DutyCycle, ns.DUTY_CYCLE, self.on_duty, ns.DUTY_QOS)
+        self.create_subscription(DutyCycle, ns.local(ns.DUTY_CYCLE), self.on_duty, ns.DUTY_QOS)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._start_wall_ns = self._steady.now().nanoseconds
         self.timer = ns.steady_timer(self, self.sample_period_s / self.rate_factor, self.on_tick)

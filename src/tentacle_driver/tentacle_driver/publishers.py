@@ -36,11 +36,11 @@ class BenchPublishers:
     def __init__(self, node: Node, geometry: BenchGeometry, temperature_variance: float):
         self.geometry = geometry
         self.temperature_variance = temperature_variance
-        self.strain = node.create_publisher(Strain, ns.BENCH_STRAIN, ns.SENSOR_QOS)
-        self.temperature = node.create_publisher(Temperature, ns.BENCH_TEMPERATURE, ns.SENSOR_QOS)
-        self.power = node.create_publisher(BatteryState, ns.BENCH_POWER, ns.SENSOR_QOS)
-        self.encoder = node.create_publisher(JointState, ns.BENCH_ENCODER, ns.SENSOR_QOS)
-        self.applied = node.create_publisher(DutyCycle, ns.DUTY_CYCLE_APPLIED, ns.SENSOR_QOS)
+        self.strain = node.create_publisher(Strain, ns.local(ns.BENCH_STRAIN), ns.SENSOR_QOS)
+        self.temperature = node.create_publisher(Temperature, ns.local(ns.BENCH_TEMPERATURE), ns.SENSOR_QOS)
+        self.power = node.create_publisher(BatteryState, ns.local(ns.BENCH_POWER), ns.SENSOR_QOS)
+        self.encoder = node.create_publisher(JointState, ns.local(ns.BENCH_ENCODER), ns.SENSOR_QOS)
+        self.applied = node.create_publisher(DutyCycle, ns.local(ns.DUTY_CYCLE_APPLIED), ns.SENSOR_QOS)
 
     def publish(self, stamp: Any, encoder_counts: int, temperature_c: float | None, battery_v: float,
                 current_a: float, duty: float, channel: int = 0) -> None:
@@ -90,9 +90,9 @@ class TentaclePublishers:
     /duty_cycle/applied (12 channels)."""
 
     def __init__(self, node: Node):
-        self.joint_states = node.create_publisher(JointState, ns.JOINT_STATES, ns.SENSOR_QOS)
-        self.hall = node.create_publisher(JointState, ns.TENTACLE_HALL_VOLTAGE, ns.SENSOR_QOS)
-        self.applied = node.create_publisher(DutyCycle, ns.DUTY_CYCLE_APPLIED, ns.SENSOR_QOS)
+        self.joint_states = node.create_publisher(JointState, ns.local(ns.JOINT_STATES), ns.SENSOR_QOS)
+        self.hall = node.create_publisher(JointState, ns.local(ns.TENTACLE_HALL_VOLTAGE), ns.SENSOR_QOS)
+        self.applied = node.create_publisher(DutyCycle, ns.local(ns.DUTY_CYCLE_APPLIED), ns.SENSOR_QOS)
 
     def publish(self, stamp: Any, angles_rad: Sequence[float], duties: Sequence[float],
                 hall_volts: Sequence[float]) -> None:
@@ -110,4 +110,4 @@ class TentaclePublishers:
 
 
 def diagnostics_publisher(node: Node):
-    return node.create_publisher(DiagnosticArray, ns.DIAGNOSTICS, 10)
+    return node.create_publisher(DiagnosticArray, ns.local(ns.DIAGNOSTICS), 10)

@@ -122,12 +122,12 @@ class SerialDriver(Node):
         except ParameterError as error:
             raise ValueError(str(error)) from None
         self.pub_diagnostics = diagnostics_publisher(self)
-        self.create_subscription(DutyCycle, ns.DUTY_CYCLE, self.on_duty, ns.DUTY_QOS)
+        self.create_subscription(DutyCycle, ns.local(ns.DUTY_CYCLE), self.on_duty, ns.DUTY_QOS)
         if self.profile == "bench":
-            self.create_subscription(Float64, ns.BENCH_LOAD_TORQUE, self.on_load_torque, ns.COMMAND_QOS)
-            self.create_subscription(Float64, ns.BENCH_TEMPERATURE_SETPOINT,
+            self.create_subscription(Float64, ns.local(ns.BENCH_LOAD_TORQUE), self.on_load_torque, ns.COMMAND_QOS)
+            self.create_subscription(Float64, ns.local(ns.BENCH_TEMPERATURE_SETPOINT),
                                      lambda m: self.on_setpoint("temperature", m.data, 1e3), ns.COMMAND_QOS)
-            self.create_subscription(Float64, ns.BENCH_CURRENT_SETPOINT,
+            self.create_subscription(Float64, ns.local(ns.BENCH_CURRENT_SETPOINT),
                                      lambda m: self.on_setpoint("current", m.data, 1e3), ns.COMMAND_QOS)
         self.samples = 0
         self.firmware_status: dict[str, Any] = {}

@@ -18,11 +18,14 @@ from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
-from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy, qos_policy_name_from_kind,
-                       qos_profile_sensor_data)
+from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSPolicyKind, QoSProfile, QoSReliabilityPolicy,
+                       qos_policy_name_from_kind, qos_profile_sensor_data)
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from std_msgs.msg import Float64
 
-# The topic names of docs/architecture.md.
+# The topic names of docs/architecture.md, as they are in a graph without a namespace and in
+# every bag reader (read_bag strips a bag's namespace). Nodes create their endpoints with
+# ``local(name)``, relative, so that pushing a namespace moves a whole bench; /clock stays global.
 JOINT_STATES = "/tentacle/joint_states"
 BENCH_STRAIN = "/bench/strain"
 BENCH_TEMPERATURE = "/bench/temperature"
@@ -42,6 +45,11 @@ TENTACLE_HALL_VOLTAGE = "/tentacle/hall_voltage"  # sensor_msgs/JointState, posi
 BENCH_TEMPERATURE_SETPOINT = "/bench/temperature_setpoint"  # std_msgs/Float64 degC: the firmware's PI/PID loop
 BENCH_CURRENT_SETPOINT = "/bench/current_setpoint"  # std_msgs/Float64 A: the firmware's current PI loop
 
+
+
+def local(topic: str) -> str:
+    """``topic`` relative to the node's namespace: /bench/strain in /lab1 is /lab1/bench/strain."""
+    return topic.lstrip("/")
 
 
 def axis_reference_topic(axis: str) -> str:
@@ -74,21 +82,28 @@ DUTY_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=24,
 REFERENCE_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=1,
                            reliability=QoSReliabilityPolicy.RELIABLE,
                            durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+# The policies of a controller's reference subscription a user may override at start-up.
+REFERENCE_OVERRIDABLE = (QoSPolicyKind.RELIABILITY, QoSPolicyKind.DURABILITY)
 def subscribe_reference(node: Node, topic: str, callback: Callable[[Float64], None]):
-    """The controller's reference subscription (REFERENCE_QOS: a reference published before the
-    controller started still arrives). A publisher it cannot match (volatile, as rclpy's default
-    and `ros2 topic pub`'s are, or best effort) is logged with what to change, instead of a silence.
-    Two subscriptions, one of each durability, would hear every publisher, but the events executor
-    gives no message info to order their copies, and an older copy arriving late moves the
-    reference backwards."""
+    """The controller's reference subscription: REFERENCE_QOS by default, so that a reference
+    published before the controller started still arrives. Its reliability and durability take
+    ROS's QoS overrides (``qos_overrides.<topic>.subscription.durability:=volatile`` hears a
+    volatile publisher: rclpy's default, `ros2 topic pub`'s, foxglove_bridge's). A publisher it
+    cannot match is logged with both remedies instead of a silence. One subscription, not one per
+    durability: the events executor gives no message info to order two copies of a message, and
+    an older copy arriving late moves the reference backwards."""
+    resolved = node.resolve_topic_name(local(topic))
+
     def incompatible(event: QoSRequestedIncompatibleQoSInfo) -> None:
         policy = qos_policy_name_from_kind(event.last_policy_kind)
         node.get_logger().error(
-            f"a publisher on {topic} is incompatible with this controller's reference subscription "
+            f"a publisher on {resolved} is incompatible with this controller's reference subscription "
             f"(policy {policy}; {event.total_count} so far): publish it reliable and transient local "
-            "(`ros2 topic pub --qos-reliability reliable --qos-durability transient_local`)")
-    return node.create_subscription(Float64, topic, callback, REFERENCE_QOS,
-                                    event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible))
+            "(`ros2 topic pub --qos-reliability reliable --qos-durability transient_local`), or start the "
+            f"controller with `-p qos_overrides.{resolved}.subscription.durability:=volatile`")
+    return node.create_subscription(Float64, local(topic), callback, REFERENCE_QOS,
+                                    event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible),
+                                    qos_overriding_options=QoSOverridingOptions(REFERENCE_OVERRIDABLE))
 
 
 def declare(node: Node, name: str, default: Any, description: str, *, read_only: bool = False,

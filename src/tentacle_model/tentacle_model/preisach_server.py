@@ -49,12 +49,12 @@ class PreisachServer(Node):
         self._check_load(self.load_n)
         self.samples = 0
         self.queries = 0
-        self.pub_strain = self.create_publisher(Strain, STRAIN_MODEL, ns.SENSOR_QOS)
-        self.pub_diagnostics = self.create_publisher(DiagnosticArray, ns.DIAGNOSTICS, 10)
-        self.create_subscription(Temperature, ns.BENCH_TEMPERATURE, self.on_temperature, ns.EVERY_SAMPLE_QOS)
+        self.pub_strain = self.create_publisher(Strain, ns.local(STRAIN_MODEL), ns.SENSOR_QOS)
+        self.pub_diagnostics = self.create_publisher(DiagnosticArray, ns.local(ns.DIAGNOSTICS), 10)
+        self.create_subscription(Temperature, ns.local(ns.BENCH_TEMPERATURE), self.on_temperature, ns.EVERY_SAMPLE_QOS)
         if load_topic:
             self.create_subscription(Float64, load_topic, self.on_load, ns.COMMAND_QOS)
-        self.create_service(InverseHysteresis, INVERSE_SERVICE, self.on_inverse)
+        self.create_service(InverseHysteresis, ns.local(INVERSE_SERVICE), self.on_inverse)
         ns.steady_timer(self, 1.0, self.publish_diagnostics)
         self.get_logger().info(f"{self.model.kind} model from {model_file} "
                                f"({self.model.provenance.method}, loads {finite_loads or 'none'})")

@@ -1,0 +1,62 @@
+"""Two benches on one domain, each in its own namespace: every node and topic of a bench moves
+with it (the parameter files apply there too), and neither hears the other."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+
+from graph_helpers import start_graph
+from tentacle_bringup.bags import read_bag
+from tentacle_bringup.bench_experiment import share_config
+from tentacle_bringup.graph import NodeSpec
+from tentacle_model import node_support as ns
+
+pytestmark = pytest.mark.graph
+
+BENCHES = {"/lab1": 1.1, "/lab2": 1.4}  # namespace -> its reference after the lead
+RUN_S = 12.0
+
+
+def bench(namespace: str, level: float, out) -> list[NodeSpec]:
+    config = [share_config("bench_pid.yaml")]
+    return [
+        NodeSpec("tentacle_bringup", "recorder", "recorder", config,
+                 {"output": str(out / namespace.strip("/"))}, namespace=namespace),
+        NodeSpec("tentacle_driver", "mock_driver", "mock_driver", config, {}, namespace=namespace),
+        NodeSpec("tentacle_control", "bench_pid", "bench_pid", config, {}, namespace=namespace),
+        NodeSpec("tentacle_control", "reference_generator", "reference_generator", config,
+                 {"reference": f"step:1.0:{level}", "lead_s": 2.0, "hold_s": 60.0}, namespace=namespace),
+    ]
+
+
+def test_two_benches_in_two_namespaces_share_a_domain_without_crosstalk(tmp_path):
+    specs = [spec for namespace, level in BENCHES.items() for spec in bench(namespace, level, tmp_path)]
+    graph = start_graph(tmp_path, *specs)
+    try:
+        time.sleep(RUN_S)
+        graph.check()
+    finally:
+        assert graph.stop() == []
+    for namespace, level in BENCHES.items():
+        bag = tmp_path / namespace.strip("/")
+        with AnyReader([bag]) as reader:
+            names = {c.topic for c in reader.connections}
+        assert {f"{namespace}{ns.BENCH_STRAIN}", f"{namespace}{ns.DUTY_CYCLE}",
+                f"{namespace}{ns.DIAGNOSTICS}"} <= names, names
+        assert all(name.startswith(namespace + "/") for name in names), names  # nothing of the other bench
+        data = read_bag(bag, required=[ns.BENCH_STRAIN, ns.BENCH_STRAIN_REFERENCE, ns.DUTY_CYCLE,
+                                       ns.BENCH_CONTROLLER_STATUS])
+        references = {round(m.data, 6) for m in data[ns.BENCH_STRAIN_REFERENCE].messages}
+        assert level in references and references <= {1.0, level}, (namespace, references)
+        status_references = {round(m.reference, 6) for m in data[ns.BENCH_CONTROLLER_STATUS].messages}
+        assert status_references <= {1.0, level}, (namespace, status_references)
+        # One controller's commands: one per control step, not two benches' worth.
+        commands, steps = len(data[ns.DUTY_CYCLE].messages), len(data[ns.BENCH_CONTROLLER_STATUS].messages)
+        assert steps > 200 and abs(commands - steps) <= 0.05 * steps, (namespace, commands, steps)
+        strain = data[ns.BENCH_STRAIN]
+        rate_hz = (len(strain.messages) - 1) / float(np.ptp(strain.time_s))
+        assert 36.0 < rate_hz < 44.0, (namespace, rate_hz)  # one driver's 40 Hz, not two
