@@ -24,7 +24,6 @@ import numpy as np
 import serial
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Header
 from tentacle_msgs.msg import DutyCycle
 
 from tentacle_bringup.graph import Graph, NodeSpec, free_domain_id, isolated_environment
@@ -32,7 +31,7 @@ from tentacle_driver import protocol as p
 from tentacle_driver.virtual_device import DeviceProcess
 from tentacle_model import node_support as ns
 
-OWNER = Header(frame_id="serial_link_benchmark")  # the drivers refuse commands that name no sender
+SENDER = "serial_link_benchmark"  # the drivers refuse commands that name no sender
 
 
 def percentiles(values_s: list[float]) -> str:
@@ -159,7 +158,7 @@ def main() -> int:
         for k in range(60):
             value = 0.05 + 0.01 * (k % 5)
             sent = time.monotonic()
-            probe.duty.publish(DutyCycle(header=OWNER, channels=[0], duty=[value]))
+            probe.duty.publish(DutyCycle(sender=SENDER, channels=[0], duty=[value]))
             seen = len(probe.applied)
             probe.spin(0.15)
             back = next((t for t, m in probe.applied[seen:] if abs(m.duty[0] - value) < 1e-4), None)
@@ -182,7 +181,7 @@ def main() -> int:
             probe.spin(1.0)
         print("replug -> data flowing again: " + ", ".join(f"{g:.3f} s" for g in gaps) + f" (max {max(gaps):.3f} s)")
 
-        probe.spin(1.0, each=lambda: probe.duty.publish(DutyCycle(header=OWNER, channels=list(range(12)), duty=[0.2] * 12)))
+        probe.spin(1.0, each=lambda: probe.duty.publish(DutyCycle(sender=SENDER, channels=list(range(12)), duty=[0.2] * 12)))
         process = graph.processes[0][1]
         trips_before = len(device.named("watchdog"))  # each replug's silence tripped it too
         os.killpg(process.pid, signal.SIGKILL)

@@ -8,13 +8,12 @@ from pathlib import Path
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
-from std_msgs.msg import Header
 
 from tentacle_bringup.graph import Graph, NodeSpec
 
 
 # A probe's /duty_cycle commands name their sender, as the drivers' owner rule requires.
-OWNER = Header(frame_id="probe")
+SENDER = "probe"
 
 
 def start_graph(tmp_path: Path, *specs: NodeSpec) -> Graph:

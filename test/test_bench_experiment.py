@@ -35,7 +35,7 @@ def test_pid_tracks_the_step_through_dds(experiment):
 
 
 def test_bag_is_rosbag2_mcap_with_statistics_and_40_hz_strain(experiment):
-    out, run, _ = experiment
+    out, run, metrics = experiment
     bag = out / "bag"
     assert (bag / "metadata.yaml").is_file()
     mcap_files = list(bag.glob("*.mcap"))
@@ -49,7 +49,8 @@ def test_bag_is_rosbag2_mcap_with_statistics_and_40_hz_strain(experiment):
     with AnyReader([bag]) as reader:
         start_s, end_s = reader.start_time / 1e9, reader.end_time / 1e9
     assert start_s > YEAR_2020_S, start_s
-    assert run.reference.duration_s <= end_s - start_s < 1.5 * run.reference.duration_s, (start_s, end_s)
+    assert run.reference.duration_s <= end_s - start_s, (start_s, end_s)
+    assert metrics["bag_timeline"]["problem"] is None, metrics["bag_timeline"]  # within 1 % of the run's span
     series = read_bag(bag)
     for topic in ("/bench/strain", "/bench/temperature", "/bench/strain_reference", "/duty_cycle"):
         assert topic in series and len(series[topic].messages) > 10, topic
@@ -70,6 +71,7 @@ def test_bag_is_rosbag2_mcap_with_statistics_and_40_hz_strain(experiment):
 def test_metrics_recomputed_from_the_bag_agree_with_metrics_json(experiment):
     out, run, _ = experiment
     stored = json.loads((out / "metrics.json").read_text())
+    stored.pop("bag_timeline")  # the bag's start and span, checked in the test above
     assert stored.pop("cooling_bound_s") == [None]  # an upward step has no cooling bound
     heating = stored.pop("heating_bound_s")  # but a heating one (full duty), which PID at 50 % cannot beat
     assert heating[0] is not None and 0.0 < heating[0] < stored["settling_time_s"][0]

@@ -53,7 +53,7 @@ def test_bag_missing_a_topic_is_refused(tmp_path):
     writer.close()
     result = cli("identify", str(bag), "--load", "2.5", "--out", str(tmp_path / "m.json"))
     assert result.returncode == 2
-    assert "missing topic(s) /bench/temperature, /duty_cycle/applied" in result.stderr
+    assert "missing topic(s) /bench/temperature (has /bench/strain)" in result.stderr
     assert not (tmp_path / "m.json").exists()
 
 
@@ -122,7 +122,9 @@ def test_the_recorder_writes_what_rosbags_would_and_reads_back(tmp_path):
         recorder.close()
     series = read_bag(tmp_path / "bag", ["/bench/strain", "/bench/temperature", "/bench/power", "/duty_cycle/applied"])
     e = np.array(expected)
-    assert np.allclose(series["/bench/strain"].time_s, e[:, 0], atol=1e-9)
+    # Plant time 0 is the recorder's start: the bag's timeline is the day it was recorded.
+    assert series["/bench/strain"].time_s[0] > 1.5e9
+    assert np.allclose(series["/bench/strain"].time_s - recorder.start_ns * 1e-9, e[:, 0], atol=1e-6)
     assert np.array_equal([m.strain for m in series["/bench/strain"].messages], e[:, 1])
     assert np.array_equal([m.temperature for m in series["/bench/temperature"].messages], e[:, 2])
     power = series["/bench/power"].messages

@@ -8,7 +8,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import BatteryState, JointState, Temperature
 from tentacle_msgs.msg import DutyCycle, Strain
 
-from graph_helpers import OWNER, Probe, start_graph
+from graph_helpers import SENDER, Probe, start_graph
 from tentacle_bringup.graph import NodeSpec
 from tentacle_model import node_support as ns
 
@@ -44,7 +44,7 @@ def test_topics_flow_clamp_and_timeout_hold(driver):
     assert received["power"][-1].voltage > 3.0
 
     pub = node.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.DUTY_QOS)
-    command = DutyCycle(header=OWNER, channels=[0], duty=[0.9])
+    command = DutyCycle(sender=SENDER, channels=[0], duty=[0.9])
 
     def applied_now():
         return received["applied"][-1].duty[0] if received["applied"] else None
@@ -58,9 +58,9 @@ def test_topics_flow_clamp_and_timeout_hold(driver):
     assert received["strain"][-1].strain > first.strain + 0.05
     assert received["power"][-1].current < -0.1  # BatteryState: negative while the pack discharges
     # A bad channel and a NaN duty are rejected, not applied.
-    pub.publish(DutyCycle(header=OWNER, channels=[7], duty=[0.3]))
+    pub.publish(DutyCycle(sender=SENDER, channels=[7], duty=[0.3]))
     driver.spin_for(0.3)  # depth-1 commands: the newest wins, so give each time to arrive
-    pub.publish(DutyCycle(header=OWNER, channels=[0], duty=[math.nan]))
+    pub.publish(DutyCycle(sender=SENDER, channels=[0], duty=[math.nan]))
     # Silence: the timeout (0.5 s of sim time) drives the channel to 0.
     assert driver.spin_until(lambda: applied_now() == 0.0, 5.0)
     received["diag"].clear()

@@ -20,7 +20,7 @@ from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import Float64
 from tentacle_msgs.msg import DutyCycle, Strain
 
-from graph_helpers import OWNER, Probe, start_graph
+from graph_helpers import SENDER, Probe, start_graph
 from tentacle_bringup.graph import NodeSpec
 from tentacle_driver import protocol as p
 from tentacle_driver.virtual_device import DeviceProcess
@@ -84,7 +84,7 @@ def test_tentacle_streams_at_100_hz_and_duties_reach_the_firmware_clamped(tentac
     first = np.array(sub.joints[-1][1].position)
     assert np.all(np.abs(first) < 0.05), first  # cold springs, joints near 0
 
-    command = DutyCycle(header=OWNER, channels=[0, 3], duty=[0.9, 0.3])  # channel 0 over its 0.5 ceiling
+    command = DutyCycle(sender=SENDER, channels=[0, 3], duty=[0.9, 0.3])  # channel 0 over its 0.5 ceiling
 
     def heating():
         sub.duty.publish(command)
@@ -118,7 +118,7 @@ def test_replug_on_the_same_path_resumes_by_itself(tentacle_link):
 def test_killed_host_lets_the_firmware_watchdog_zero_every_pwm(tentacle_link):
     device, graph, sub = tentacle_link
     assert sub.probe.spin_until(lambda: len(sub.joints) > 20, 20.0)
-    sub.probe.spin_until(lambda: (sub.duty.publish(DutyCycle(header=OWNER, channels=list(range(12)),
+    sub.probe.spin_until(lambda: (sub.duty.publish(DutyCycle(sender=SENDER, channels=list(range(12)),
                                                               duty=[0.2] * 12)), False)[1],
                          1.0)
     assert sub.applied and max(sub.applied[-1].duty) > 0.1
@@ -147,7 +147,7 @@ def test_bench_profile_publishes_the_bench_topics_and_heats(tmp_path):
         cold = strain[-1].strain
         assert 0.85 < cold < 0.95
         assert temperature[-1].temperature == pytest.approx(22.0, abs=1.5)
-        probe.spin_until(lambda: (duty.publish(DutyCycle(header=OWNER, channels=[0], duty=[0.2])), False)[1], 6.0)
+        probe.spin_until(lambda: (duty.publish(DutyCycle(sender=SENDER, channels=[0], duty=[0.2])), False)[1], 6.0)
         assert strain[-1].strain > cold + 0.1, strain[-1].strain
         # The firmware's temperature loop takes over from duty mode.
         probe.spin_until(lambda: (setpoint.publish(Float64(data=35.0)), False)[1], 0.5)

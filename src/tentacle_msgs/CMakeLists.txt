@@ -10,6 +10,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Strain.msg"
   "msg/AxisStatus.msg"
   "msg/BenchStatus.msg"
+  "msg/HallVoltages.msg"
   "srv/InverseHysteresis.srv"
   DEPENDENCIES std_msgs
 )

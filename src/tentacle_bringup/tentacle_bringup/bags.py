@@ -46,7 +46,7 @@ TENTACLE_AXES = ("x1", "y1", "x2", "y2", "x3", "y3")
 # topic -> ROS type name, for the tentacle's graph (docs/architecture.md, thesis ch. 4).
 TENTACLE_TOPICS: dict[str, str] = {
     "/tentacle/joint_states": "sensor_msgs/msg/JointState",
-    "/tentacle/hall_voltage": "sensor_msgs/msg/JointState",
+    "/tentacle/hall_voltage": "tentacle_msgs/msg/HallVoltages",
     **{f"/tentacle/{axis}/reference": "std_msgs/msg/Float64" for axis in TENTACLE_AXES},
     **{f"/tentacle/{axis}/status": "tentacle_msgs/msg/AxisStatus" for axis in TENTACLE_AXES},
     "/duty_cycle": "tentacle_msgs/msg/DutyCycle",
@@ -398,6 +398,33 @@ class Series:
     def time_s(self) -> np.ndarray:
         """Header stamps where the type has them, else log times."""
         return np.where(np.isfinite(self.stamp_s), self.stamp_s, self.log_time_s)
+
+
+def bag_timeline(path: str | Path) -> tuple[float, float]:
+    """A bag's start (s since the epoch) and duration (s), from its first to its last log time."""
+    try:
+        with AnyReader([Path(path)], default_typestore=typestore()) as reader:
+            return reader.start_time * 1e-9, (reader.end_time - reader.start_time) * 1e-9
+    except Exception as error:
+        raise BagError(f"{path}: not a readable rosbag2/MCAP bag ({error})") from None
+
+
+YEAR_2020_S = 1_577_836_800.0  # a bag that starts before this was logged on a clock that had not started
+
+
+def timeline_check(path: str | Path, expected_s: float | None, tolerance: float = 0.01) -> dict:
+    """A bag's timeline against its experiment's span ``expected_s`` (None: only the start is
+    checked): ``problem`` says what is wrong, a start before 2020 (logged on a clock that had
+    not started) or a duration more than ``tolerance`` off, or is None."""
+    start_s, duration_s = bag_timeline(path)
+    problem = None
+    if start_s < YEAR_2020_S:
+        problem = f"{path}: starts at {start_s:.1f} s since the epoch (a clock that had not started)"
+    elif expected_s is not None and abs(duration_s - expected_s) > tolerance * expected_s:
+        problem = (f"{path}: lasts {duration_s:.2f} s against the experiment's {expected_s:.2f} s "
+                   f"({100 * (duration_s / expected_s - 1):+.1f} %)")
+    return {"bag": str(path), "start_s": round(start_s, 3), "duration_s": round(duration_s, 3),
+            "expected_s": expected_s, "problem": problem}
 
 
 def bag_namespace(topics: Iterable[str]) -> str:

@@ -26,7 +26,7 @@ from tentacle_driver.virtual_device import DeviceProcess
 from tentacle_model import node_support as ns
 from tentacle_model.bench import BenchPlant, load_bench_params
 
-from .bags import read_bag, set_aside
+from .bags import read_bag, set_aside, timeline_check
 from .graph import Graph, GraphError, NodeSpec, free_domain_id, progress
 from .link_report import link_metrics, loop_latency, outage_metrics
 from .sim_clock import SimClock
@@ -128,6 +128,9 @@ BENCH_HOST_TOPICS = ["/bench/strain", "/duty_cycle", "/duty_cycle/applied", "/di
 # Real time: the run ends this long after the reference generator says it has finished (the
 # controller's first step, which the metrics count from, came a little after its first tick).
 REAL_TIME_END_MARGIN_S = 1.0
+# Faster than real time the graph stops this much sim time after the reference has played out:
+# the last samples are recorded, and the bag spans the experiment to within a percent.
+END_MARGIN_S = 0.1
 REAL_TIME_START_BUDGET_S = 60.0  # for the processes to start and discover each other
 
 
@@ -256,6 +259,9 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     if series_out is not None:
         series_out.update(series)
     metrics = bench_metrics(bag_dir, duration, run.overheat_c, series=series, lead_s=run.reference.lead_s)
+    # Faster than real time the graph stops END_MARGIN_S of sim time after the reference; in real
+    # time start-up and discovery come first, so only the bag's start is checked.
+    metrics["bag_timeline"] = timeline_check(bag_dir, None if real_time else duration + END_MARGIN_S)
     metrics["cooling_bound_s"], metrics["heating_bound_s"] = step_bounds(series, run)
     if load_reference is not None:
         metrics["disturbance"] = disturbance_metrics(series, load_reference)
@@ -311,9 +317,10 @@ def wait_for_sim_time(clock: SimClock, graph: Graph, run: BenchRun) -> None:
     duration = run.reference.duration_s
     wall_budget = 30.0 + 5.0 * duration / run.rate_factor
     waited = 0.0
-    while clock.elapsed_s < duration + 0.5:
-        clock.spin(0.2)
-        waited += 0.2
+    while clock.elapsed_s < duration + END_MARGIN_S:
+        started = time.monotonic()
+        clock.spin(0.2, until_s=duration + END_MARGIN_S)
+        waited += time.monotonic() - started
         graph.check()
         progress(run.name, clock.elapsed_s / duration)
         if waited > wall_budget:

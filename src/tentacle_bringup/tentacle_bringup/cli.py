@@ -85,6 +85,18 @@ def command_demo(args: argparse.Namespace) -> int:
                   f"overheat {m['overheat_events']}  MOSFET limit {m['mosfet_limit_events']}", file=sys.stderr)
         print(f"  tentacle cone: recommended / pid = {summary['tentacle']['ratio_recommended_to_pid']:.2f}x",
               file=sys.stderr)
+    if "tentacle" in summary:  # every bag of the demo, the tentacle's too
+        from .controller_comparison import timeline_summary
+        summary["bag_timelines"] = timeline_summary(
+            [r["metrics"]["bag_timeline"] for r in summary["experiments"]]
+            + ((summary["identification"] or {}).get("bag_timelines") or [])
+            + [m["bag_timeline"] for m in summary["tentacle"]["runs"].values()])
+        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    timelines = summary["bag_timelines"]
+    print(f"  bags: {timelines['bags']}, the largest duration deviation from its experiment's span "
+          f"{timelines['max_duration_deviation_pct']} %; "
+          + ("; ".join(timelines["problems"]) if timelines["problems"] else "every one starts at a real time"),
+          file=sys.stderr)
     print(f"done in {time.monotonic() - started:.0f} s: {report} (tables, bars, plots), summary.json, "
           "one folder per run (bag/, metrics.json, plot)", file=sys.stderr)
     return 0

@@ -26,7 +26,7 @@ from tentacle_control.metrics import held_reference
 from tentacle_control.references import parse_reference
 from tentacle_model.bench import load_bench_params
 
-from .bags import set_aside
+from .bags import set_aside, timeline_check
 from .bench_experiment import BenchRun, bench_series, run_bench
 from .graph import progress
 from .model_evaluation import ACCURACY_BARS_PCT, evaluate
@@ -73,14 +73,15 @@ EXPERIMENTS = (
 )
 
 
-def record_forc_bag(bag: Path, params_file: Path | None, load: float, ambient_c: float | None) -> str:
-    """`./tentacle experiment forc` at ``load`` into ``bag`` (an older one set aside); returns its path."""
+def record_forc_bag(bag: Path, params_file: Path | None, load: float, ambient_c: float | None) -> tuple[str, dict]:
+    """`./tentacle experiment forc` at ``load`` into ``bag`` (an older one set aside); returns its
+    path and its timeline check."""
     from .identification_experiments import run_experiment
 
     if bag.exists():
         set_aside(bag)
-    run_experiment("forc", load_bench_params(params_file, load_n=load, ambient_c=ambient_c), bag)
-    return str(bag)
+    result = run_experiment("forc", load_bench_params(params_file, load_n=load, ambient_c=ambient_c), bag)
+    return str(bag), timeline_check(bag, result.duration_s)
 
 
 def identify_model(out: Path, params_file: Path | None, ambient_c: float | None) -> tuple[Path, dict]:
@@ -95,16 +96,16 @@ def identify_model(out: Path, params_file: Path | None, ambient_c: float | None)
     with ProcessPoolExecutor(max_workers=max(1, min(2, os.cpu_count() or 1))) as pool:
         jobs = [pool.submit(record_forc_bag, out / f"forc_{load:g}N", params_file, load, ambient_c)
                 for load in IDENTIFICATION_LOADS]
-        bags = [job.result() for job in jobs]
+        bags, timelines = zip(*(job.result() for job in jobs))
     plant = load_bench_params(params_file, load_n=BENCH_LOAD_N, ambient_c=ambient_c)
-    histories = read_histories(bags)  # once for both methods
+    histories = read_histories(list(bags))  # once for both methods
     models = {}
     for method in dict.fromkeys((CONTROLLER_MODEL_METHOD, DEFAULT_METHOD)):
         model = identify_histories(*histories, method)
         path = out / ("model.json" if method == CONTROLLER_MODEL_METHOD else f"model_{method.replace('-', '_')}.json")
         model.save(path)
         models[method] = {"file": path.name, "held_out": evaluate(model, plant)[0]}
-    return out / "model.json", {"bags": bags, "loads_n": list(IDENTIFICATION_LOADS),
+    return out / "model.json", {"bags": list(bags), "bag_timelines": list(timelines), "loads_n": list(IDENTIFICATION_LOADS),
                                 "seconds": round(time.monotonic() - started, 1),
                                 "method": CONTROLLER_MODEL_METHOD, "default_method": DEFAULT_METHOD, "models": models}
 
@@ -262,6 +263,25 @@ def bar_checks(results: list[dict]) -> list[str]:
     return lines
 
 
+def timeline_summary(checks: list[dict]) -> dict:
+    """Every bag's timeline check (``bags.timeline_check``) in one: how many, the largest duration
+    deviation from its experiment's span, and what is wrong."""
+    deviations = [abs(c["duration_s"] / c["expected_s"] - 1.0) * 100.0 for c in checks if c["expected_s"]]
+    return {"bags": len(checks), "earliest_start_s": min((c["start_s"] for c in checks), default=None),
+            "max_duration_deviation_pct": round(max(deviations), 2) if deviations else None,
+            "problems": [c["problem"] for c in checks if c["problem"]]}
+
+
+def timeline_lines(summary: dict) -> list[str]:
+    """The report's lines on the bags' timelines (bar: every start after 2020, durations within 1 %)."""
+    met = not summary["problems"]
+    lines = [f"- bags: {summary['bags']} read back; the earliest starts at "
+             f"{time.strftime('%Y-%m-%d %H:%M:%S', time.gmtime(summary['earliest_start_s']))} UTC; the largest "
+             f"duration deviation from its experiment's span is {summary['max_duration_deviation_pct']} % "
+             f"(bar: a real start, within 1 %: {'met' if met else 'missed'})"]
+    return lines + [f"  - {problem}" for problem in summary["problems"]]
+
+
 def write_report(out: Path, results: list[dict], identification: dict | None, experiments: list[Experiment],
                  controllers: list[str], seconds: float, series: dict | None = None) -> Path:
     lines = ["# Controller comparison on the virtual bench (thesis chapter 3, measured)", "",
@@ -288,7 +308,9 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
               "and heating bounds are how fast the plant itself gets there at duty 0 or 100 %; compute time is "
               "the controller's wall time per control step (control law + heating cap; ffb's model query runs "
               "in preisach_server).", ""]
-    lines += ["## The bars", ""] + bar_checks(results) + [""]
+    timelines = timeline_summary([r["metrics"]["bag_timeline"] for r in results]
+                                 + (identification["bag_timelines"] if identification else []))
+    lines += ["## The bars", ""] + bar_checks(results) + timeline_lines(timelines) + [""]
     lines += ["## Summary (like Table 3.1, with numbers)", "",
               "RMSE after the lead, at 2.5 N.", "",
               "| controller | tuning parameters | RMSE step-up | RMSE incremental | RMSE sine 120 s | "
@@ -357,7 +379,7 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
     temporary = path.with_suffix(".md.partial")
     temporary.write_text("\n".join(lines) + "\n")
     os.replace(temporary, path)
-    summary = {"experiments": results, "identification": identification}
+    summary = {"experiments": results, "identification": identification, "bag_timelines": timelines}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return path
 

@@ -33,7 +33,7 @@ from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64, Header
+from std_msgs.msg import Float64
 from tentacle_msgs.msg import DutyCycle, Strain
 
 from tentacle_driver.virtual_device import DeviceProcess
@@ -94,7 +94,7 @@ class _Probe:
     def _tick(self) -> None:
         self._pub_reference.publish(Float64(data=self.reference))
         if self.rogue_duty is not None:
-            self._pub_duty.publish(DutyCycle(header=Header(frame_id="rogue"), channels=[0], duty=[self.rogue_duty]))
+            self._pub_duty.publish(DutyCycle(sender="rogue", channels=[0], duty=[self.rogue_duty]))
         if self.torque_nm is not None:
             self._pub_torque.publish(Float64(data=self.torque_nm))
         if self.clock_offset_ns is not None:
@@ -415,7 +415,7 @@ def _second_publisher(bench: Bench) -> dict[str, Any]:
     bench.probe.rogue_duty = None
     during = [d for t, d in bench.probe.applied if t >= start]
     applied_rogue = any(abs(d - rogue) < 1e-3 for d in during)
-    return {"detected_by": "driver owner rule (header.frame_id)", "time_to_safe_ms": None,
+    return {"detected_by": "driver owner rule (DutyCycle.sender)", "time_to_safe_ms": None,
             "peak_wire_c": bench.peak_wire_c() if bench.device is not None else math.nan,
             "samples_lost": bench.probe.samples_lost(),
             "safe": bool(during) and not applied_rogue and max(during) < rogue,

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -110,7 +111,10 @@ class ExperimentResult:
 class BagRecorder:
     """Writes the driver's topics of one plant sample into a bag (rosbags, CDR)."""
 
-    def __init__(self, bag: Path, info: dict):
+    def __init__(self, bag: Path, info: dict, start_ns: int | None = None):
+        """``start_ns``: the ROS time of plant time 0 (default now: as a driver maps device time 0
+        to the time it started, so the bag's timeline is the day it was recorded, not 1970)."""
+        self.start_ns = time.time_ns() if start_ns is None else start_ns
         self.store = typestore()
         topics = {t: (BENCH_TOPICS[t], rosbags_qos(reliable=False, depth=5)) for t in RECORDED}
         topics["/duty_cycle"] = (BENCH_TOPICS["/duty_cycle"], rosbags_qos(reliable=True, depth=1))
@@ -148,18 +152,20 @@ class BagRecorder:
                                               header=stamped(sec, nanosec), name=["spool"], position=np.array([rad]),
                                               velocity=empty64, effort=empty64),
                                           {**stamp, "rad": "<d"}),
-            "duty": CdrTemplate(self.store, BENCH_TOPICS["/duty_cycle"], lambda sec, nanosec, duty:
-                                t["tentacle_msgs/msg/DutyCycle"](header=stamped(sec, nanosec),
-                                                                 channels=np.array([0], dtype=np.uint8),
-                                                                 duty=np.array([duty], dtype=np.float32)),
-                                {**stamp, "duty": "<f"}),
+            **{kind: CdrTemplate(self.store, BENCH_TOPICS["/duty_cycle"], lambda sec, nanosec, duty, sender=sender:
+                                 t["tentacle_msgs/msg/DutyCycle"](header=stamped(sec, nanosec),
+                                                                  channels=np.array([0], dtype=np.uint8),
+                                                                  duty=np.array([duty], dtype=np.float32),
+                                                                  sender=sender),
+                                 {**stamp, "duty": "<f"})
+               for kind, sender in (("applied", ""), ("command", "identification_experiment"))},
         }
-        self.writer.write(INFO_TOPIC, 0, self.store.serialize_cdr(t["std_msgs/msg/String"](data=json.dumps(info)),
+        self.writer.write(INFO_TOPIC, self.start_ns, self.store.serialize_cdr(t["std_msgs/msg/String"](data=json.dumps(info)),
                                                                   "std_msgs/msg/String"))
 
     def sample(self, plant: BenchPlant, command: float | None) -> None:
         s = plant.sample()
-        ns = int(round(s.time_s * 1e9))
+        ns = self.start_ns + int(round(s.time_s * 1e9))
         sec, nanosec = ns // 1_000_000_000, ns % 1_000_000_000
         g, w, tpl = plant.geometry, self.writer.write, self.templates
         w("/bench/strain", ns, tpl["/bench/strain"].serialize(
@@ -168,9 +174,9 @@ class BagRecorder:
         w("/bench/power", ns, tpl["/bench/power"].serialize(sec=sec, nanosec=nanosec, v=s.battery_v, a=-s.current_a))
         w("/bench/encoder", ns, tpl["/bench/encoder"].serialize(sec=sec, nanosec=nanosec,
                                                                 rad=g.spool_angle_rad(s.encoder_counts)))
-        w("/duty_cycle/applied", ns, tpl["duty"].serialize(sec=sec, nanosec=nanosec, duty=s.duty))
+        w("/duty_cycle/applied", ns, tpl["applied"].serialize(sec=sec, nanosec=nanosec, duty=s.duty))
         if command is not None:
-            w("/duty_cycle", ns, tpl["duty"].serialize(sec=sec, nanosec=nanosec, duty=command))
+            w("/duty_cycle", ns, tpl["command"].serialize(sec=sec, nanosec=nanosec, duty=command))
 
     def close(self) -> None:
         self.writer.close()

@@ -8,13 +8,18 @@ import time
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile
+from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 
 from .graph import isolated_environment
 
 
 class SimClock:
-    """Follows /clock from the runner's own process (the mock driver publishes it when faster than real time)."""
+    """Follows /clock from the runner's own process (the mock driver publishes it when faster than real time).
+
+    ``elapsed_s`` counts from the mock's sim time 0, learnt from its diagnostics (their stamp less
+    their ``sim_time_s``): the first /clock this process hears can come seconds of sim time after
+    it, while discovery completes, and a run timed from it would outlast its experiment."""
 
     def __init__(self, domain_id: int):
         os.environ.update(isolated_environment(domain_id))
@@ -24,8 +29,10 @@ class SimClock:
         self._executor = SingleThreadedExecutor(context=self._context)
         self._executor.add_node(self._node)
         self.first_ns: int | None = None
+        self.origin_ns: int | None = None  # the mock's sim time 0
         self.now_ns = 0
         self._node.create_subscription(Clock, "/clock", self._on_clock, QoSProfile(depth=10))
+        self._node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, QoSProfile(depth=10))
 
     def _on_clock(self, msg) -> None:
         ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
@@ -33,13 +40,25 @@ class SimClock:
             self.first_ns = ns
         self.now_ns = ns
 
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        if self.origin_ns is not None:
+            return
+        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        for status in msg.status:
+            sim_time_s = next((kv.value for kv in status.values if kv.key == "sim_time_s"), None)
+            if sim_time_s is not None and stamp_ns > 0:
+                self.origin_ns = stamp_ns - int(round(float(sim_time_s) * 1e9))
+                return
+
     @property
     def elapsed_s(self) -> float:
-        return 0.0 if self.first_ns is None else (self.now_ns - self.first_ns) * 1e-9
+        origin = self.origin_ns if self.origin_ns is not None else self.first_ns
+        return 0.0 if origin is None else max(0.0, (self.now_ns - origin) * 1e-9)
 
-    def spin(self, seconds: float) -> None:
+    def spin(self, seconds: float, until_s: float | None = None) -> None:
+        """Take messages for ``seconds`` of wall time, or until ``elapsed_s`` reaches ``until_s``."""
         end = time.monotonic() + seconds
-        while time.monotonic() < end:
+        while time.monotonic() < end and (until_s is None or self.elapsed_s < until_s):
             self._executor.spin_once(timeout_sec=max(0.0, min(0.05, end - time.monotonic())))
 
     def close(self) -> None:

@@ -22,8 +22,9 @@ from tentacle_control.tentacle_references import AXES, TentacleReference
 from tentacle_model import node_support as ns
 from tentacle_model.tentacle import load_tentacle_params, tip_positions_m
 
-from .bags import TENTACLE_TOPICS, read_bag
-from .bench_experiment import DRIVER_NICENESS, LOOP_NICENESS, finish_partial, share_config, start_partial
+from .bags import TENTACLE_TOPICS, read_bag, timeline_check
+from .bench_experiment import (DRIVER_NICENESS, END_MARGIN_S, LOOP_NICENESS, finish_partial, share_config,
+                               start_partial)
 from .graph import Graph, GraphError, NodeSpec, free_domain_id, progress
 from .sim_clock import SimClock
 
@@ -89,9 +90,9 @@ def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = Non
         budget = 60.0 + 5.0 * duration / run.rate_factor
         while True:
             elapsed = clock.elapsed_s if clock else max(0.0, time.monotonic() - started - 3.0)
-            if elapsed >= duration + 0.5:
+            if elapsed >= duration + END_MARGIN_S:
                 break
-            (clock.spin(0.2) if clock else time.sleep(0.2))
+            (clock.spin(0.2, until_s=duration + END_MARGIN_S) if clock else time.sleep(0.2))
             graph.check()
             progress(run.name, elapsed / duration)
             if time.monotonic() - started > budget:
@@ -108,6 +109,7 @@ def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = Non
     metrics = tentacle_metrics(series, run.reference)
     metrics["controller"] = run.controller
     metrics["reference"] = run.reference.spec
+    metrics["bag_timeline"] = timeline_check(bag_dir, duration + END_MARGIN_S)
     (partial / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     section_m = load_tentacle_params(run.plant_params).sections.length_m
     plot_tentacle(series, run.reference, partial / f"{run.name}.png",
@@ -119,10 +121,10 @@ def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = Non
 
 
 def tentacle_series(bag_dir: Path) -> dict:
-    """Joint angles, each axis's reference (from its status: what each control step used),
-    and the mock driver's last diagnostics, from a tentacle bag (times in s)."""
+    """Joint angles, each axis's reference (from its status: what each control step used), the
+    commands' senders and the mock driver's last diagnostics, from a tentacle bag (times in s)."""
     status_topics = [ns.axis_status_topic(a) for a in AXES]
-    data = read_bag(bag_dir, [ns.JOINT_STATES, ns.DIAGNOSTICS, *status_topics],
+    data = read_bag(bag_dir, [ns.JOINT_STATES, ns.DIAGNOSTICS, ns.DUTY_CYCLE, *status_topics],
                     required=[ns.JOINT_STATES, *status_topics])
     joints = data[ns.JOINT_STATES]
     out: dict = {"t": joints.time_s}
@@ -134,8 +136,10 @@ def tentacle_series(bag_dir: Path) -> dict:
         s = data[topic]
         out["status"][axis] = {"t": s.time_s, "reference": np.array([m.reference for m in s.messages]),
                                "duty_a": np.array([m.duty_a for m in s.messages]),
-                               "duty_b": np.array([m.duty_b for m in s.messages]),
-                               "nodes": sorted({m.header.frame_id for m in s.messages})}
+                               "duty_b": np.array([m.duty_b for m in s.messages])}
+    # Who really commanded: each controller names itself (DutyCycle.sender; bags from before it, frame_id).
+    commands = data[ns.DUTY_CYCLE].messages if ns.DUTY_CYCLE in data else []
+    out["senders"] = sorted({getattr(m, "sender", "") or m.header.frame_id for m in commands})
     diagnostics: dict[str, str] = {}
     for message in data[ns.DIAGNOSTICS].messages if ns.DIAGNOSTICS in data else []:
         for status in message.status:
@@ -195,9 +199,8 @@ def tentacle_metrics(series: dict, reference: TentacleReference) -> dict:
             return float(d[key])
         except (KeyError, ValueError):
             return math.nan
-    # The nodes that really published a status (each stamps its own name), not the axes asked for.
-    nodes = {name for axis in AXES for name in series["status"][axis]["nodes"]}
-    return {"axes": axes, "controller_nodes": len(nodes),
+    # The nodes that really commanded, not the axes asked for.
+    return {"axes": axes, "controller_nodes": len(series["senders"]),
             "latency_ms": {"p50": number("loop_latency_ms_p50"), "p99": number("loop_latency_ms_p99")},
             "overheat_events": int(number("overheat_events")) if d else None,
             "mosfet_limit_events": int(number("mosfet_limit_events")) if d else None,

@@ -11,7 +11,7 @@ arrival of /tentacle/joint_states samples, decimated to ``rate_hz`` on their sta
 timer latency on top of the driver's) at its own phase of the period (schedule.py). It
 reads its reference from /tentacle/<axis>/reference (std_msgs/Float64, rad; clamped to
 ±reference_limit), and publishes its two channels on
-/duty_cycle (stamped with the sample, frame_id = the node's name, so the driver can tell
+/duty_cycle (stamped with the sample, sender = the node's name, so the driver can tell
 two controllers apart) and an AxisStatus on /tentacle/<axis>/status.
 """
 
@@ -165,13 +165,12 @@ class AxisController(Node):
     def publish(self, command: PairCommand, stamp, angle: float, compute_time_s: float = 0.0) -> None:
         duty = DutyCycle()
         duty.header.stamp = stamp
-        duty.header.frame_id = self.get_name()
+        duty.sender = self.get_fully_qualified_name()
         duty.channels = [self.channel_a, self.channel_b]
         duty.duty = [float(command.duty_a), float(command.duty_b)]
         self.pub_duty.publish(duty)
         status = AxisStatus()
         status.header.stamp = stamp
-        status.header.frame_id = self.get_name()
         status.axis = self.axis
         status.reference = float(self.reference if self.reference is not None else math.nan)
         status.measured = float(angle)

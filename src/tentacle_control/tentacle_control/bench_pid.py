@@ -302,7 +302,7 @@ class BenchPid(Node):
     def publish(self, duty: float, stamp) -> None:
         out = DutyCycle()
         out.header.stamp = stamp
-        out.header.frame_id = self.get_name()  # the sender: the driver's owner rule
+        out.sender = self.get_fully_qualified_name()  # the driver's one-owner rule
         out.channels = [self.channel]
         out.duty = [float(duty)]
         self.pub_duty.publish(out)

@@ -60,7 +60,7 @@ class ReferenceGenerator(Node):
         if self.target == "tentacle":
             self.axis_pubs = [self.create_publisher(Float64, ns.local(ns.axis_reference_topic(a)),
                                                     ns.REFERENCE_QOS) for a in AXES]
-            topic = self.resolve_topic_name(ns.local(ns.axis_reference_topic("<axis>")))
+            topic = f"{self.get_namespace().rstrip('/')}{ns.axis_reference_topic('<axis>')}"
         else:
             self.pub = self.create_publisher(Float64, topic, ns.REFERENCE_QOS)
         self.start_ns: int | None = None

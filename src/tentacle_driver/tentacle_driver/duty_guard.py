@@ -54,7 +54,7 @@ class DutyGuard:
                 sample_age_s: float | None = None) -> list[str]:
         """Take one command message; returns the problems found (empty when clean).
 
-        ``owner`` names the sender (a DutyCycle's header.frame_id): while one owner's
+        ``owner`` names the sender (a DutyCycle's ``sender``): while one owner's
         command on a channel is fresh, another owner's command on it is refused, so two
         controllers never fight over one spring. A command without an owner is refused while
         ``require_owner`` (the default: a stray publisher must not override a controller);
@@ -74,7 +74,7 @@ class DutyGuard:
             return problems
         if self.require_owner and not owner:
             self.counters.unowned += 1
-            problems.append("command without a sender (header.frame_id) refused: name the node that sends it")
+            problems.append("command without a sender (DutyCycle.sender) refused: name the node that sends it")
             self.last_problem = problems[-1]
             return problems
         if sample_age_s is not None and sample_age_s > self.timeout_s:

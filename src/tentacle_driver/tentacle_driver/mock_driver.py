@@ -56,7 +56,7 @@ class MockDriver(Node):
                                read_only=True, low=0.01, high=60.0)
         overheat_c = ns.declare(self, "overheat_c", 80.0, "thermocouple temperature that cuts all heaters",
                                 read_only=True, low=30.0, high=200.0)
-        self.require_owner = ns.declare(self, "require_owner", True, "refuse a /duty_cycle command whose header.frame_id "
+        self.require_owner = ns.declare(self, "require_owner", True, "refuse a /duty_cycle command whose sender "
                                    "does not name its sender", read_only=True)
         self.clock_period_s = ns.declare(self, "clock_period_s", 0.1,
                                          "sim-time period of /clock messages when rate_factor != 1, s",
@@ -171,7 +171,7 @@ class MockDriver(Node):
         if published_ns is not None:  # the first command answering that sample: the loop's latency
             self.latency.add((self._steady.now().nanoseconds - published_ns) * 1e-9)
         age_s = None if stamp_ns == 0 else self.sim_time_s - (stamp_ns - self.origin_ns) * 1e-9
-        problems = self.guard.command(list(msg.channels), list(msg.duty), self.sim_time_s, msg.header.frame_id,
+        problems = self.guard.command(list(msg.channels), list(msg.duty), self.sim_time_s, msg.sender,
                                       age_s)
         for problem in problems:
             self.get_logger().warning(problem, throttle_duration_sec=5.0)

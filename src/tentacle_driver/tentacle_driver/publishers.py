@@ -12,7 +12,7 @@ from typing import Any, Sequence
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from sensor_msgs.msg import BatteryState, JointState, Temperature
-from tentacle_msgs.msg import DutyCycle, Strain
+from tentacle_msgs.msg import DutyCycle, HallVoltages, Strain
 
 from tentacle_model import node_support as ns
 from tentacle_model.bench import BenchGeometry
@@ -85,13 +85,13 @@ def _joints(stamp: Any, frame_id: str, values: Sequence[float]) -> JointState:
 
 
 class TentaclePublishers:
-    """/tentacle/joint_states (x1 y1 x2 y2 x3 y3, rad), /tentacle/hall_voltage (the filtered Hall
-    outputs, V, in JointState.position: what ./tentacle calibrate-hall needs) and
+    """/tentacle/joint_states (x1 y1 x2 y2 x3 y3, rad), /tentacle/hall_voltage (tentacle_msgs/
+    HallVoltages: the filtered Hall outputs, V, what ./tentacle calibrate-hall needs) and
     /duty_cycle/applied (12 channels)."""
 
     def __init__(self, node: Node):
         self.joint_states = node.create_publisher(JointState, ns.local(ns.JOINT_STATES), ns.SENSOR_QOS)
-        self.hall = node.create_publisher(JointState, ns.local(ns.TENTACLE_HALL_VOLTAGE), ns.SENSOR_QOS)
+        self.hall = node.create_publisher(HallVoltages, ns.local(ns.TENTACLE_HALL_VOLTAGE), ns.SENSOR_QOS)
         self.applied = node.create_publisher(DutyCycle, ns.local(ns.DUTY_CYCLE_APPLIED), ns.SENSOR_QOS)
 
     def publish(self, stamp: Any, angles_rad: Sequence[float], duties: Sequence[float],
@@ -102,7 +102,9 @@ class TentaclePublishers:
         self.publish_joints(stamp, angles_rad)
 
     def publish_aux(self, stamp: Any, duties: Sequence[float], hall_volts: Sequence[float]) -> None:
-        self.hall.publish(_joints(stamp, "hall_volts", hall_volts))
+        hall = HallVoltages(axis=list(JOINT_NAMES), voltage=[float(v) for v in hall_volts])
+        hall.header.stamp = stamp
+        self.hall.publish(hall)
         self.applied.publish(_applied(stamp, range(len(duties)), duties))
 
     def publish_joints(self, stamp: Any, angles_rad: Sequence[float]) -> None:

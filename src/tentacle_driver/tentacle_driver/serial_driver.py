@@ -76,7 +76,7 @@ class SerialDriver(Node):
                                read_only=True, low=0.01, high=60.0)
         overheat_c = ns.declare(self, "overheat_c", 80.0, "thermocouple temperature that cuts every heater "
                                 "(host and firmware)", read_only=True, low=30.0, high=150.0)
-        require_owner = ns.declare(self, "require_owner", True, "refuse a /duty_cycle command whose header.frame_id "
+        require_owner = ns.declare(self, "require_owner", True, "refuse a /duty_cycle command whose sender "
                                    "does not name its sender", read_only=True)
         self.max_rate_hz = ns.declare(self, "max_command_rate_hz", 200.0, "duty frames per second at most",
                                       read_only=True, low=1.0, high=1000.0)
@@ -249,7 +249,7 @@ class SerialDriver(Node):
         age_s = None if stamp_ns == 0 else (self._host_ns() - stamp_ns) * 1e-9
         with self._guard_lock:
             problems = self.guard.command(list(msg.channels), list(msg.duty), self._guard_now_s(),
-                                          msg.header.frame_id, age_s)
+                                          msg.sender, age_s)
         for problem in problems:
             self.get_logger().warning(problem, throttle_duration_sec=5.0)
         self._forward_pending = True

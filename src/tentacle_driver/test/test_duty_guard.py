@@ -17,7 +17,7 @@ def test_a_command_without_a_sender_is_refused_unless_anonymous_ones_are_allowed
     guard = DutyGuard({0: 1.0}, timeout_s=0.5, overheat_c=80.0, overheat_release_c=75.0)
     assert guard.command([0], [0.3], 0.0, "bench_pid") == []
     assert guard.command([0], [0.9], 0.1, "") == [
-        "command without a sender (header.frame_id) refused: name the node that sends it"]
+        "command without a sender (DutyCycle.sender) refused: name the node that sends it"]
     assert guard.applied(0.1)[0] == 0.3 and guard.counters.unowned == 1
     lenient = DutyGuard({0: 1.0}, timeout_s=0.5, overheat_c=80.0, overheat_release_c=75.0, require_owner=False)
     assert lenient.command([0], [0.2], 0.0, "") == []

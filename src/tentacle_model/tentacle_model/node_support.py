@@ -41,7 +41,7 @@ BENCH_STRAIN_MODEL = "/bench/strain_model"  # preisach_server's predicted strain
 INVERSE_HYSTERESIS = "/bench/inverse_hysteresis"  # preisach_server's service
 BENCH_TEMPERATURE_ESTIMATE = "/bench/temperature_estimate"  # the thermal observer's wire temperature
 BENCH_CONTROLLER_STATUS = "/bench/controller_status"  # tentacle_msgs/BenchStatus, one per control step
-TENTACLE_HALL_VOLTAGE = "/tentacle/hall_voltage"  # sensor_msgs/JointState, position = filtered Hall output, V
+TENTACLE_HALL_VOLTAGE = "/tentacle/hall_voltage"  # tentacle_msgs/HallVoltages: filtered Hall outputs, V
 BENCH_TEMPERATURE_SETPOINT = "/bench/temperature_setpoint"  # std_msgs/Float64 degC: the firmware's PI/PID loop
 BENCH_CURRENT_SETPOINT = "/bench/current_setpoint"  # std_msgs/Float64 A: the firmware's current PI loop
 
