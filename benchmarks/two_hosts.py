@@ -12,7 +12,12 @@ the driver's: from its publish of a sample to the first command answering it arr
 over the whole run (its /diagnostics histogram), so over the veth it includes both crossings.
 
 Bar: two-host p99 <= 1.5 x the one-host p99, nothing lost. ``--json`` prints one object
-``{"one_host": {"p50_ms", "p99_ms", "lost", "rmse"}, "two_hosts": {...}, "bar_met"}``.
+``{"one_host": {"p50_ms", "p99_ms", "lost", "rmse"}, "two_hosts": {...}, "bar_met", "outage"}``.
+
+Then, unless ``--outage-s 0``, a pulled cable: a step held at 1.3 over the two hosts with the
+veth down for that long; it prints the time from the link going down until every heater was at
+0 at the driver (its command timeout is 0.5 s), whether a late command was applied, and how soon
+the loop was back.
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from tentacle_bringup.bench_experiment import BenchRun, run_bench
+from tentacle_bringup.bench_experiment import BenchRun, LinkOutage, run_bench
 from tentacle_bringup.virtual_hosts import DISCOVERY_MODES, VirtualHosts, unavailable_reason
 from tentacle_control.references import parse_reference
 
@@ -44,9 +49,12 @@ def main() -> int:
     parser.add_argument("--discovery", choices=[m for m in DISCOVERY_MODES if m != "localhost"],
                         default="static-peers")
     parser.add_argument("--json", action="store_true", help="one JSON object instead of the table")
+    parser.add_argument("--outage-s", type=float, default=2.0, help="link down this long in a third run (0: none)")
     args = parser.parse_args()
     if not 10.0 <= args.seconds <= 3600.0:
         parser.error("--seconds must lie in 10..3600")
+    if not 0.0 <= args.outage_s <= 10.0:
+        parser.error("--outage-s must lie in 0..10")
     reason = unavailable_reason()
     if reason is not None:
         print(f"two_hosts: cannot make two virtual hosts here: {reason}", file=sys.stderr)
@@ -57,10 +65,20 @@ def main() -> int:
         one = run_bench(run, Path(scratch) / "one", driver_side_bag=True)
         with VirtualHosts(args.discovery) as hosts:
             two = run_bench(run, Path(scratch) / "two", hosts=hosts)
+        outage = None
+        if args.outage_s > 0.0:
+            step = BenchRun("pulled-cable", parse_reference("step:1.0:1.3", lead_s=8.0, hold_s=12.0), rate_factor=1.0)
+            with VirtualHosts(args.discovery) as hosts:
+                outage = run_bench(step, Path(scratch) / "outage", hosts=hosts,
+                                   outage=LinkOutage(at_s=13.0, length_s=args.outage_s))["outage"]
     result = {"one_host": summary(one), "two_hosts": summary(two)}
     ratio = result["two_hosts"]["p99_ms"] / result["one_host"]["p99_ms"]
     result["p99_ratio"] = round(ratio, 3)
     result["bar_met"] = ratio <= P99_BAR and result["one_host"]["lost"] == 0 and result["two_hosts"]["lost"] == 0
+    if outage is not None:
+        result["outage"] = {key: outage.get(key) for key in ("time_to_safe_ms", "safe_after_last_command_ms",
+                                                             "heater_on_at_outage", "late_commands", "stale_refused",
+                                                             "heater_on_from_late", "resumed_after_s")}
     if args.json:
         print(json.dumps(result))
         return 0
@@ -73,6 +91,13 @@ def main() -> int:
         print(f"  {label:<26}{result['one_host'][key]:>12}{result['two_hosts'][key]:>12}")
     print(f"p99 two hosts / one host = {ratio:.2f} (bar <= {P99_BAR:g}), lost {result['two_hosts']['lost']}: "
           f"bar {'met' if result['bar_met'] else 'missed'}")
+    if outage is not None:
+        o = result["outage"]
+        print(f"link down {args.outage_s:g} s at 13 s (heater on then: {o['heater_on_at_outage']}): every heater at 0 "
+              f"{o['time_to_safe_ms']} ms after the link went down ({o['safe_after_last_command_ms']} ms after the "
+              f"last command that got through); {o['late_commands']} late command(s), {o['stale_refused']} refused "
+              f"as stale, a heater on from them: {o['heater_on_from_late']}; loop back {o['resumed_after_s']} s "
+              "after the link")
     return 0
 
 

@@ -85,6 +85,12 @@ def link_metrics(bench_bag: Path, workstation_bag: Path, outage_s: tuple[float, 
             "loop_latency": loop_latency(bench)}
 
 
+# The bench host's recorder takes a command a little after the driver does: a command that the
+# recorder saw just past the timeout may have been fresh at the driver, and applied rightly.
+# Two sample periods apart, the two observers agree.
+RECEIPT_MARGIN_S = 0.05
+
+
 def outage_metrics(bench_bag: Path, workstation_bag: Path, down_ns: int, up_ns: int, timeout_s: float) -> dict:
     """What the driver did while the link was down (``down_ns`` .. ``up_ns``, system clock) and after.
 
@@ -95,9 +101,9 @@ def outage_metrics(bench_bag: Path, workstation_bag: Path, down_ns: int, up_ns: 
     that report was published;
     ``safe_after_last_command_ms``: the same moment from the last command that reached the bench
     host before the outage, which is where the driver's command timeout counts from;
-    ``late_commands``: commands that reached the bench host more than ``timeout_s`` after the
-    sample they answer (reliable DDS redelivers what was in flight), and ``stale_refused``, the
-    driver's count of the commands it refused as stale; ``heater_on_from_late``: applied duty
+    ``late_commands``: commands that reached the bench host more than ``timeout_s`` (plus
+    RECEIPT_MARGIN_S) after the sample they answer (reliable DDS redelivers what was in flight),
+    and ``stale_refused``, the driver's count of the commands it refused as stale; ``heater_on_from_late``: applied duty
     above zero while no fresh command had arrived since the link returned (must be False);
     ``resumed_after_s``: from the link's return to the first fresh command at the driver.
     """
@@ -127,7 +133,7 @@ def outage_metrics(bench_bag: Path, workstation_bag: Path, down_ns: int, up_ns: 
                 safe_after_last_command_ms = round(float(off_s - last_command_s) * 1e3, 1)
     age = command_log - (commands.stamp_s if commands else np.array([]))
     after = command_log >= t_down
-    late = after & (age > timeout_s)
+    late = after & (age > timeout_s + RECEIPT_MARGIN_S)
     fresh_after_up = np.flatnonzero((command_log >= t_up) & (age <= timeout_s))
     first_fresh_s = command_log[fresh_after_up[0]] if fresh_after_up.size else None
     before_fresh = (log >= t_up) & (log < (first_fresh_s if first_fresh_s is not None else np.inf))
