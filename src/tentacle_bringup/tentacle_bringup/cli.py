@@ -20,6 +20,7 @@ from .bags import BagError
 from .bench_experiment import BenchRun, run_bench
 from .graph import GraphError
 from .identification import DEFAULT_METHOD
+from .table_import import LOAD_UNITS, TableError
 
 
 class UsageError(Exception):
@@ -224,21 +225,48 @@ def command_identify_thermal(args: argparse.Namespace) -> int:
 
 
 def command_evaluate_model(args: argparse.Namespace) -> int:
-    from .model_evaluation import evaluate, plot_evaluation
+    from .model_evaluation import coverage_warnings, evaluate, evaluate_on_bag, plot_evaluation
 
     model = load_model(args.model)
+    if args.bag:
+        result = evaluate_on_bag(model, Path(args.bag), args.load)
+        for warning in result["warnings"]:
+            print(f"[tentacle] warning: {warning}", file=sys.stderr)
+        if args.json:
+            print(json.dumps(result, indent=2, allow_nan=False))
+        else:
+            print(f"{args.model} on {args.bag} at {result['load']:g} ({result['samples']} samples): rmse "
+                  f"{result['rmse_pct']:.2f} %, max {result['max_abs_pct']:.1f} %, bias {result['bias_pct']:+.2f} % "
+                  f"of the {result['stroke']:.4g} measured stroke")
+        return 0
     params = load_bench_params(args.params, load_n=args.load, ambient_c=args.ambient)
+    for warning in coverage_warnings(model, params.load.force_n, list(model.nodes)):
+        print(f"[tentacle] warning: {warning} (the virtual bench at {params.load.force_n:g} N)", file=sys.stderr)
     result, traces = evaluate(model, params)
     if args.plots:
         plots = plot_evaluation(model, traces, Path(args.plots))
         result["plots"] = [str(p) for p in plots]
     if args.json:
-        print(json.dumps(result, indent=2))
+        print(json.dumps(result, indent=2, allow_nan=False))
     else:
         print(f"{args.model} ({result['model']}) at {result['load_n']:g} N, ambient {result['ambient_c']:g} degC; "
               f"errors in % of the {result['stroke']:.3f} major-loop stroke:")
         for name, row in result["trajectories"].items():
             print(f"  {name:<13} rmse {row['rmse_pct']:6.2f} %   max {row['max_pct']:6.1f} %")
+    return 0
+
+
+def command_import_table(args: argparse.Namespace) -> int:
+    """``import-table FILE ...``: a measured table as a bag that identify and evaluate-model read."""
+    from .table_import import import_table
+
+    info = import_table(args.file, args.out, temperature=args.temperature, strain=args.strain, time_column=args.time,
+                        period_s=args.period, load=args.load, load_column=args.load_column,
+                        load_unit=args.load_unit, invert_strain=args.invert_strain)
+    print(f"{info['samples']} samples of {args.file} at {info['load']:g} {info['load_unit']} -> {args.out}",
+          file=sys.stderr)
+    for assumption in info["assumptions"]:
+        print(f"  assumed: {assumption}", file=sys.stderr)
     return 0
 
 
@@ -391,14 +419,31 @@ def build_parser() -> argparse.ArgumentParser:
     hall.add_argument("--out", required=True, help="calibration JSON to write")
     hall.set_defaults(func=command_calibrate_hall)
 
-    evaluate = sub.add_parser("evaluate-model", help="a model against held-out trajectories on the plant")
+    evaluate = sub.add_parser("evaluate-model", help="a model against held-out trajectories on the plant, "
+                              "or against a recorded bag (--bag)")
     evaluate.add_argument("model")
+    evaluate.add_argument("--bag", default=None, help="replay this bag's temperatures and score its strain instead")
     evaluate.add_argument("--load", type=LOAD_N, default=None, help="load, N (default: the plant file's)")
     evaluate.add_argument("--ambient", type=AMBIENT_C, default=None, help="ambient, degC")
     evaluate.add_argument("--params", default=None, help="plant parameter YAML")
     evaluate.add_argument("--plots", default=None, help="folder for the PNG plots")
     evaluate.add_argument("--json", action="store_true", help="print the result as JSON")
     evaluate.set_defaults(func=command_evaluate_model)
+
+    table = sub.add_parser("import-table", help="a measured table (text or .mat) as a bag identify reads")
+    table.add_argument("file", help="whitespace- or comma-separated text (a header row is optional), or .mat")
+    table.add_argument("--temperature", required=True, help="temperature column, degC: a header name or 0-based index")
+    table.add_argument("--strain", required=True, help="strain column (dimensionless)")
+    table.add_argument("--time", default=None, help="time column, s (default: one sample per --period)")
+    table.add_argument("--period", type=number(0.0, 86400.0, low_open=True), default=None,
+                       help="sample period without a time column, s (default 1)")
+    table.add_argument("--load", type=number(0.0, 1e6, low_open=True), default=None, help="the load of every sample")
+    table.add_argument("--load-column", default=None, help="a column with the load (its median is the bag's)")
+    table.add_argument("--load-unit", choices=LOAD_UNITS, default="N", help="N (a force) or MPa (a stress)")
+    table.add_argument("--invert-strain", action="store_true",
+                       help="store (column maximum - value): tensile data whose strain falls on heating")
+    table.add_argument("--out", required=True, help="bag directory to create")
+    table.set_defaults(func=command_import_table)
 
     bag = sub.add_parser("bag", help="bag tools: recover an interrupted recording")
     bag.add_argument("action", choices=["recover"])
@@ -414,7 +459,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except (UsageError, ParameterError, ReferenceError, BagError, GraphError, ModelError,
-            IdentificationError) as error:
+            IdentificationError, TableError) as error:
         print(f"\n[tentacle] error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

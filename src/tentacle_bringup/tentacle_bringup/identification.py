@@ -32,7 +32,8 @@ METHODS = ("forc", "dual", "least-squares")
 # every reversal curve's polynomial and of the interpolation between curves.
 DEFAULT_METHOD = "least-squares"
 INFO_TOPIC = "/experiment/info"
-NEEDED = ["/bench/strain", "/bench/temperature", "/duty_cycle/applied"]
+NEEDED = ["/bench/strain", "/bench/temperature"]
+DUTY_TOPIC = "/duty_cycle/applied"  # FORC and dual cut their curves from its constant holds; least squares needs none
 
 
 def find_bags(paths: list[str]) -> list[Path]:
@@ -65,9 +66,9 @@ def bag_info(series: dict) -> dict:
 
 def load_data(bag: Path, load_n: float | None, extra: list[str] = ()) -> tuple[LoadData, dict]:
     """The aligned series of one bag (on the strain samples' stamps)."""
-    series = read_bag(bag, NEEDED + [INFO_TOPIC] + list(extra), required=NEEDED)
+    series = read_bag(bag, NEEDED + [DUTY_TOPIC, INFO_TOPIC] + list(extra), required=NEEDED)
     info = bag_info(series)
-    load = load_n if load_n is not None else info.get("load_n")
+    load = load_n if load_n is not None else info.get("load_n", info.get("load"))
     if load is None:
         raise BagError(f"{bag}: no /experiment/info with the load; pass --load N")
     strain = series["/bench/strain"]
@@ -77,10 +78,13 @@ def load_data(bag: Path, load_n: float | None, extra: list[str] = ()) -> tuple[L
     eps = np.array([m.strain for m in strain.messages])[order]
     temp_series = series["/bench/temperature"]
     temperature = np.interp(t, temp_series.time_s, [m.temperature for m in temp_series.messages])
-    duty_series = series["/duty_cycle/applied"]
-    duty_values = np.array([m.duty[0] if len(m.duty) else 0.0 for m in duty_series.messages], dtype=float)
-    index = np.clip(np.searchsorted(duty_series.time_s, t, side="right") - 1, 0, None)
-    data = LoadData(float(load), t, temperature, eps, duty_values[index], str(bag))
+    if DUTY_TOPIC in series:
+        duty_series = series[DUTY_TOPIC]
+        duty_values = np.array([m.duty[0] if len(m.duty) else 0.0 for m in duty_series.messages], dtype=float)
+        duty = duty_values[np.clip(np.searchsorted(duty_series.time_s, t, side="right") - 1, 0, None)]
+    else:  # a measured table, say: no duty was recorded
+        duty = np.full(t.shape, np.nan)
+    data = LoadData(float(load), t, temperature, eps, duty, str(bag))
     return data, {"series": series, "info": info}
 
 
@@ -139,6 +143,10 @@ def identify_histories(by_load: dict[float, list[LoadData]], names: list[str], m
     for load, items in by_load.items():
         if len(items) > 1:
             raise IdentificationError(f"FORC identification takes one bag per load; {len(items)} at {load:g} N")
+    for item in data:
+        if np.isnan(item.duty).all():
+            raise IdentificationError(f"{item.where}: {method} cuts its curves from holds of constant duty "
+                                      f"(>= 30 s), and the bag has no {DUTY_TOPIC}: use --method least-squares")
     return identify_forc(data, nodes, dual=(method == "dual"), interpolation=interpolation or "bicubic",
                          bags=names)
 
@@ -170,6 +178,8 @@ def identify_thermal(paths: list[str], *, ambient_c: float | None = None, l0_m: 
         data, extra = load_data(bag, 0.0, extra=["/bench/power"])
         if "/bench/power" not in extra["series"]:
             raise BagError(f"{bag}: missing topic /bench/power (battery voltage and current)")
+        if DUTY_TOPIC not in extra["series"]:
+            raise BagError(f"{bag}: missing topic {DUTY_TOPIC} (the thermal model's steady states are its holds)")
         power = extra["series"]["/bench/power"]
         states = steady_states(data, power)
         if states.size:

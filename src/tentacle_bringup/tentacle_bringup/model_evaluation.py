@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from tentacle_model.bench import BenchParams, BenchPlant
-from tentacle_model.hysteresis import PreisachModel
+from tentacle_model.hysteresis import ModelError, PreisachModel
 
 SATURATION_DUTY = 0.16
 # Issue 3's accuracy bars at 2.5 N: RMSE in % of the major-loop stroke, per trajectory.
@@ -86,6 +86,9 @@ def evaluate(model: PreisachModel, params: BenchParams) -> tuple[dict, dict[str,
     traces = {name: run_trajectory(model, params, program) for name, program in trajectories(params).items()}
     major = traces["major"].measured
     stroke = float(np.max(major) - np.min(major))
+    if not stroke > 0.0:
+        raise ModelError(f"the plant's major loop does not move at {params.load.force_n:g} N (stroke 0): no "
+                         "score in % of it; the load is outside what the virtual spring lifts")
     result = {}
     for name, trace in traces.items():
         error = trace.predicted - trace.measured
@@ -93,6 +96,40 @@ def evaluate(model: PreisachModel, params: BenchParams) -> tuple[dict, dict[str,
                         "max_pct": float(100 * np.max(np.abs(error)) / stroke)}
     return {"trajectories": result, "stroke": stroke, "load_n": params.load.force_n,
             "ambient_c": params.environment.ambient_c, "model": model.provenance.method}, traces
+
+
+def coverage_warnings(model: PreisachModel, load: float, temperatures_c: np.ndarray) -> list[str]:
+    """What of a scoring lies outside what ``model`` was identified on: its loads, its grid."""
+    warnings = []
+    loads = [x for x in model.loads_n if x == x]
+    if loads and not min(loads) <= load <= max(loads):
+        warnings.append(f"load {load:g} is outside the model's loads ({', '.join(f'{x:g}' for x in loads)}): "
+                        "the nearest one's surface is extrapolated")
+    low, high = float(np.min(temperatures_c)), float(np.max(temperatures_c))
+    if low < model.nodes[0] - 3.0 or high > model.nodes[-1] + 3.0:
+        warnings.append(f"temperatures {low:.1f}..{high:.1f} degC reach beyond the model's grid "
+                        f"({model.nodes[0]:g}..{model.nodes[-1]:g} degC), where it is saturated")
+    return warnings
+
+
+def evaluate_on_bag(model: PreisachModel, bag: Path, load: float | None = None) -> dict:
+    """Replay a recorded temperature history through ``model`` (from saturation, as identification
+    assumes) and score it against the recorded strain, in % of that bag's measured stroke."""
+    from .identification import load_data
+
+    data, _ = load_data(bag, load)
+    replay = model.copy()
+    replay.reset(float(data.temperature_c[0]))
+    predicted = replay.predict(data.temperature_c, np.full(data.temperature_c.shape, data.load_n))
+    stroke = float(np.ptp(data.strain))
+    if not stroke > 0.0:
+        raise ModelError(f"{bag}: the recorded strain does not move (stroke 0): nothing to score against")
+    error = predicted - data.strain
+    return {"bag": str(bag), "load": data.load_n, "samples": int(data.strain.size), "stroke": stroke,
+            "rmse_pct": float(100.0 * np.sqrt(np.mean(error ** 2)) / stroke),
+            "max_abs_pct": float(100.0 * np.max(np.abs(error)) / stroke),
+            "bias_pct": float(100.0 * np.mean(error) / stroke),
+            "warnings": coverage_warnings(model, data.load_n, data.temperature_c)}
 
 
 def plot_evaluation(model: PreisachModel, traces: dict[str, Trace], out_dir: Path) -> list[Path]:

@@ -326,9 +326,13 @@ def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *, regulariz
         dt = float(np.median(np.diff(d.t)))
         step = max(1, int(round(1.0 / (sample_rate_hz * dt))))
         temp, eps = d.temperature_c[::step], d.strain[::step]
-        if temp[0] > nodes[0] + 3.0:
-            raise IdentificationError(f"{d.where}: the history must start near martensite saturation "
-                                      f"(first temperature {temp[0]:.1f} degC > beta0 + 3 K)")
+        # The regressors start every hysteron off (saturated martensite); a first sample at or above
+        # alpha0 switches them all on at once, which is saturated austenite: both are defined starts.
+        if nodes[0] + 3.0 < temp[0] < nodes[-1] - 3.0:
+            raise IdentificationError(
+                f"{d.where}: the history must start near a saturation: its first temperature {temp[0]:.1f} degC "
+                f"is neither within 3 K of martensite's (--beta0 {nodes[0]:g}) nor of austenite's "
+                f"(--alpha0 {nodes[-1]:g}); set them to the wire's, or cut the history to start cold or hot")
         fractions, cells = cell_fractions(temp, nodes)
         unswitched = [cells[k] for k in np.flatnonzero(np.ptp(fractions, axis=0) == 0.0)]
         if unswitched:
