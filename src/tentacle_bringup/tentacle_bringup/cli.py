@@ -387,7 +387,8 @@ def build_parser() -> argparse.ArgumentParser:
     exp.set_defaults(func=command_experiment)
 
     ident = sub.add_parser("identify", help="a hysteresis model from bags")
-    ident.add_argument("bags", nargs="+", help="bag directories, .mcap files or folders of them")
+    ident.add_argument("bags", nargs="+", help="bag directories, .mcap files or folders of them; BAG:LOAD gives "
+                       "that bag's load (else its /experiment/info's, else --load)")
     ident.add_argument("--method", default=DEFAULT_METHOD,
                        help="least-squares (default, measured best) | dual (the thesis's, eq. 3.4) | forc")
     ident.add_argument("--load", type=LOAD_N, default=None, help="load of bags without /experiment/info, N")

@@ -36,6 +36,27 @@ NEEDED = ["/bench/strain", "/bench/temperature"]
 DUTY_TOPIC = "/duty_cycle/applied"  # FORC and dual cut their curves from its constant holds; least squares needs none
 
 
+def split_load(raw: str) -> tuple[str, float | None]:
+    """``BAG:LOAD`` -> (BAG, LOAD): a load given with the bag on the command line (a path that
+    exists as written is a path, colon and all)."""
+    head, colon, tail = raw.rpartition(":")
+    if colon and head and not Path(raw).exists():
+        try:
+            return head, float(tail)
+        except ValueError:
+            pass
+    return raw, None
+
+
+def find_bags_with_loads(paths: list[str]) -> list[tuple[Path, float | None]]:
+    """``find_bags``, each bag with the load given as ``BAG:LOAD`` (None: its info's, or --load)."""
+    found = []
+    for raw in paths:
+        path, load = split_load(raw)
+        found += [(bag, load) for bag in find_bags([path])]
+    return found
+
+
 def find_bags(paths: list[str]) -> list[Path]:
     """Bag directories and bare .mcap files named by ``paths`` (folders are searched)."""
     found: list[Path] = []
@@ -100,12 +121,14 @@ def check_method(method: str) -> None:
 
 def read_histories(paths: list[str], load_n: float | None = None) -> tuple[dict[float, list[LoadData]], list[str]]:
     """Every bag in ``paths`` as aligned series, by load; and the bags' names (provenance)."""
-    bags = find_bags(paths)
+    pairs = find_bags_with_loads(paths)
+    bags = [bag for bag, _ in pairs]
+    loads = [load_n if load is None else load for _, load in pairs]
     by_load: dict[float, list[LoadData]] = {}
     progress("reading bags", 0.0)
     # Deserialising is most of the time (about 13 s for a 2-hour FORC bag): two at a time.
     with ProcessPoolExecutor(max_workers=max(1, min(2, len(bags), os.cpu_count() or 1))) as pool:
-        for k, data in enumerate(pool.map(_series_of, bags, [load_n] * len(bags))):
+        for k, data in enumerate(pool.map(_series_of, bags, loads)):
             by_load.setdefault(data.load_n, []).append(data)
             progress("reading bags", (k + 1) / len(bags))
     return by_load, [str(b) for b in bags]

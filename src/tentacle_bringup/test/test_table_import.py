@@ -81,8 +81,9 @@ def test_the_cli_imports_and_scores_with_valid_json(tmp_path, capsys):
     table.write_text("\n".join(f"{k * 0.5},{t},{e}" for k, (t, e, _) in enumerate(rows)) + "\n")  # no header
     assert main(["import-table", str(table), "--temperature", "1", "--strain", "2", "--time", "0",
                  "--load", "100", "--load-unit", "MPa", "--invert-strain", "--out", str(tmp_path / "bag")]) == 0
-    assert main(["identify", str(tmp_path / "bag"), "--method", "least-squares", "--beta0", "30", "--alpha0", "140",
-                 "--grid-step", "5", "--out", str(tmp_path / "m.json")]) == 0
+    assert main(["identify", f"{tmp_path / 'bag'}:120", "--method", "least-squares", "--beta0", "30", "--alpha0",
+                 "140", "--grid-step", "5", "--out", str(tmp_path / "m.json")]) == 0
+    assert json.loads((tmp_path / "m.json").read_text())["loads_n"] == [120.0]  # BAG:LOAD over the bag's 100
     capsys.readouterr()
     assert main(["evaluate-model", str(tmp_path / "m.json"), "--bag", str(tmp_path / "bag"), "--json"]) == 0
     result = json.loads(capsys.readouterr().out)

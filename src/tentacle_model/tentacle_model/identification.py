@@ -178,7 +178,12 @@ def forc_surface(curves: list[ReversalCurve], nodes: np.ndarray, *, cooling: boo
     A node farther than ``max_gap_steps`` grid steps from any curve is a hole: refused.
     """
     if not curves:
-        raise IdentificationError(f"{where}: no {'cooling' if cooling else 'heating'} reversal curves found")
+        kind, cut = (("cooling", "a hold reached from martensite, then duty 0") if cooling else
+                     ("heating", "a hold reached from austenite, then a saturating hold"))
+        raise IdentificationError(
+            f"{where}: no {kind} reversal curves found: FORC cuts them from holds of constant duty of >= 30 s "
+            f"({cut}); record `./tentacle experiment forc`, or identify arbitrary histories with "
+            "--method least-squares")
     curves = sorted(curves, key=lambda c: c.reversal_c)
     reversals = ", ".join(f"{c.reversal_c:.1f}" for c in curves)
     step = float(nodes[1] - nodes[0])
@@ -199,9 +204,14 @@ def forc_surface(curves: list[ReversalCurve], nodes: np.ndarray, *, cooling: boo
             vs = np.array([v for _, v in points])
             gap = float(np.min(np.abs(xs - at)))
             if gap > max_gap_steps * step:
+                # Said against the recorded reversals only: the diagonal point above is no reversal.
+                recorded = np.array([c.reversal_c for c in curves])
+                nearest = float(np.min(np.abs(recorded - at)))
                 raise IdentificationError(
-                    f"{where}: hole in the grid at alpha={nodes[i]:g}, beta={nodes[j]:g} degC: the nearest "
-                    f"{'cooling' if cooling else 'heating'} reversal is {gap:.1f} K away (recorded: {reversals})")
+                    f"{where}: hole in the grid at alpha={nodes[i]:g}, beta={nodes[j]:g} degC: the nearest recorded "
+                    f"{'cooling' if cooling else 'heating'} reversal is {nearest:.1f} K from {at:g} degC "
+                    f"(recorded: {reversals}); record reversals every {max_gap_steps * step:g} K or less, "
+                    "or narrow the grid (--beta0, --alpha0)")
             out[i, j] = max(0.0, float(np.interp(at, xs, vs)))
     return consistent_surface(out)
 

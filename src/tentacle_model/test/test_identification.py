@@ -79,7 +79,8 @@ def test_an_identified_model_never_predicts_above_the_saturated_strain_it_measur
 def test_holes_and_non_monotone_curves_are_refused():
     temps, duty = forc_history([30.0, 33.0, 36.0])  # nothing above 36 degC
     t = np.arange(temps.size) * 0.5
-    with pytest.raises(IdentificationError, match=r"hole in the grid at alpha=4\d"):
+    with pytest.raises(IdentificationError, match=r"hole in the grid at alpha=43, beta=25 degC: the nearest "
+                                                  r"recorded cooling reversal is 7\.0 K from 43 degC"):
         identify_forc([LoadData(2.5, t, temps, strain_of(temps), duty, "bag A")], NODES, dual=False)
     with pytest.raises(IdentificationError, match=r"bag A: hole in the grid: \d+ of 91 cells \(alpha 37\.\.64"):
         identify_least_squares([LoadData(2.5, t, temps, strain_of(temps), duty, "bag A")], NODES)

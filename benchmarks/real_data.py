@@ -1,0 +1,86 @@
+"""Models on real springs: import measured isobaric loops, identify, score on held-out loads.
+
+    ./tentacle exec python benchmarks/real_data.py --data DIR [--train 50,100,200] [--json]
+
+DIR holds ``filtered_data_<stress>MPa.txt`` tables (columns Temperature, Strain, Stress; tensile
+strain that falls on heating), e.g. the Flexinol NiTi set in the project's shared data (see its
+README for source and license; nothing of it is copied here). Each table goes through
+``import-table`` (``--invert-strain``, the load the median of its Stress column, one sample per
+second), the training loads through least-squares identification on their temperature range,
+and every load, trained or held out, through ``evaluate-model --bag``: RMSE, max |e| and bias in
+% of that loop's measured stroke.
+
+Issue 20's bar: the held-out loads (150 and 172 MPa) each <= 2 % RMSE, each training load's own
+loop <= 1 %.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+import tempfile
+from pathlib import Path
+
+from tentacle_bringup.identification import identify
+from tentacle_bringup.model_evaluation import evaluate_on_bag
+from tentacle_bringup.table_import import import_table, read_table
+
+HELD_OUT_BAR_PCT = 2.0
+OWN_BAR_PCT = 1.0
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", required=True, help="folder of filtered_data_<stress>MPa.txt tables")
+    parser.add_argument("--train", default="50,100,200", help="stresses to identify from, MPa")
+    parser.add_argument("--grid-step", type=float, default=3.0, help="identification grid step, K")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    tables = {float(m.group(1)): path for path in sorted(Path(args.data).glob("*.txt"))
+              if (m := re.search(r"_(\d+(?:\.\d+)?)MPa\.txt$", path.name))}
+    if not tables:
+        print(f"real_data: no filtered_data_<stress>MPa.txt in {args.data}", file=sys.stderr)
+        return 2
+    train = [float(x) for x in args.train.split(",")]
+    missing = [x for x in train if x not in tables]
+    if missing:
+        print(f"real_data: no table for {missing} MPa (have {sorted(tables)})", file=sys.stderr)
+        return 2
+    with tempfile.TemporaryDirectory() as scratch:
+        bags = {}
+        for stress, path in tables.items():
+            bags[stress] = Path(scratch) / f"{stress:g}MPa"
+            import_table(path, bags[stress], temperature="Temperature", strain="Strain", load_column="Stress",
+                         load_unit="MPa", invert_strain=True)
+        temperatures = [read_table(tables[s]).column("Temperature", "temperature")[1] for s in train]
+        beta0 = math.floor(min(float(t.min()) for t in temperatures))
+        alpha0 = math.ceil(max(float(t.max()) for t in temperatures))
+        model = identify([str(bags[s]) for s in train], "least-squares", beta0_c=beta0, alpha0_c=alpha0,
+                         grid_step_c=args.grid_step)
+        rows = {}
+        for stress in sorted(tables):
+            score = evaluate_on_bag(model, bags[stress])
+            rows[f"{stress:g}"] = {"role": "train" if stress in train else "held out",
+                                   **{k: round(score[k], 3) for k in ("load", "rmse_pct", "max_abs_pct", "bias_pct")}}
+    held = [r["rmse_pct"] for r in rows.values() if r["role"] == "held out"]
+    own = [r["rmse_pct"] for r in rows.values() if r["role"] == "train"]
+    result = {"method": "least-squares", "grid_c": [beta0, alpha0, args.grid_step], "loads": rows,
+              "bar_met": all(x <= HELD_OUT_BAR_PCT for x in held) and all(x <= OWN_BAR_PCT for x in own)}
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(f"least squares from {', '.join(f'{s:g}' for s in train)} MPa on {beta0}..{alpha0} degC, "
+          f"{args.grid_step:g} K grid; % of each loop's measured stroke")
+    print(f"  {'MPa':>6} {'role':<9} {'rmse':>7} {'max':>7} {'bias':>7}")
+    for stress, r in rows.items():
+        print(f"  {stress:>6} {r['role']:<9} {r['rmse_pct']:>7.2f} {r['max_abs_pct']:>7.2f} {r['bias_pct']:>+7.2f}")
+    print(f"bar (held out <= {HELD_OUT_BAR_PCT:g} %, own <= {OWN_BAR_PCT:g} %): "
+          f"{'met' if result['bar_met'] else 'missed'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
