@@ -58,27 +58,45 @@ def main() -> int:
         temperatures = [read_table(tables[s]).column("Temperature", "temperature")[1] for s in train]
         beta0 = math.floor(min(float(t.min()) for t in temperatures))
         alpha0 = math.ceil(max(float(t.max()) for t in temperatures))
-        model = identify([str(bags[s]) for s in train], "least-squares", beta0_c=beta0, alpha0_c=alpha0,
-                         grid_step_c=args.grid_step)
-        rows = {}
-        for stress in sorted(tables):
-            score = evaluate_on_bag(model, bags[stress])
-            rows[f"{stress:g}"] = {"role": "train" if stress in train else "held out",
-                                   **{k: round(score[k], 3) for k in ("load", "rmse_pct", "max_abs_pct", "bias_pct")}}
-    held = [r["rmse_pct"] for r in rows.values() if r["role"] == "held out"]
-    own = [r["rmse_pct"] for r in rows.values() if r["role"] == "train"]
-    result = {"method": "least-squares", "grid_c": [beta0, alpha0, args.grid_step], "loads": rows,
-              "bar_met": all(x <= HELD_OUT_BAR_PCT for x in held) and all(x <= OWN_BAR_PCT for x in own)}
+        result = {"method": "least-squares", "grid_c": [beta0, alpha0, args.grid_step], "variants": {}}
+        for variant in ("blend", "shift", "auto"):
+            model = identify([str(bags[s]) for s in train], "least-squares", beta0_c=beta0, alpha0_c=alpha0,
+                             grid_step_c=args.grid_step, load_interpolation=variant)
+            rows = {}
+            for stress in sorted(tables):
+                score = evaluate_on_bag(model, bags[stress])
+                rows[f"{stress:g}"] = {"role": "train" if stress in train else "held out",
+                                       **{k: round(score[k], 3) for k in ("rmse_pct", "max_abs_pct", "bias_pct")}}
+            held = [r["rmse_pct"] for r in rows.values() if r["role"] == "held out"]
+            own = [r["rmse_pct"] for r in rows.values() if r["role"] == "train"]
+            result["variants"][variant] = {
+                "loads": rows, "shift_k_per_mpa": round(model.load_shift_k, 4),
+                "held_out_choice": model.provenance.notes.get("held_out_rmse_pct"),
+                "bar_met": all(x <= HELD_OUT_BAR_PCT for x in held) and all(x <= OWN_BAR_PCT for x in own)}
     if args.json:
         print(json.dumps(result))
         return 0
     print(f"least squares from {', '.join(f'{s:g}' for s in train)} MPa on {beta0}..{alpha0} degC, "
-          f"{args.grid_step:g} K grid; % of each loop's measured stroke")
-    print(f"  {'MPa':>6} {'role':<9} {'rmse':>7} {'max':>7} {'bias':>7}")
-    for stress, r in rows.items():
-        print(f"  {stress:>6} {r['role']:<9} {r['rmse_pct']:>7.2f} {r['max_abs_pct']:>7.2f} {r['bias_pct']:>+7.2f}")
-    print(f"bar (held out <= {HELD_OUT_BAR_PCT:g} %, own <= {OWN_BAR_PCT:g} %): "
-          f"{'met' if result['bar_met'] else 'missed'}")
+          f"{args.grid_step:g} K grid; % of each loop's measured stroke (rmse / max / bias)")
+    variants = result["variants"]
+    def title(variant: str) -> str:
+        shift = variants[variant]["shift_k_per_mpa"]
+        return f"{variant} ({shift:.3f} K/MPa)" if shift else variant
+
+    print(f"  {'MPa':>6} {'role':<9}" + "".join(f" {title(v):>26}" for v in variants))
+    for stress in variants["blend"]["loads"]:
+        role = variants["blend"]["loads"][stress]["role"]
+        cells = "".join(f" {r['rmse_pct']:>8.2f} {r['max_abs_pct']:>7.2f} {r['bias_pct']:>+7.2f}     "[:27]
+                        for r in (variants[v]["loads"][stress] for v in variants))
+        print(f"  {stress:>6} {role:<9}{cells}")
+    choice = variants["auto"]["held_out_choice"]
+    if choice:
+        held_out = ", ".join(f"{x:.0f}" for x in choice["loads"])
+        print(f"auto: held out {held_out} MPa in turn: blend {choice['blend']} %, shift {choice['shift']} % "
+              f"-> {choice['chosen']}")
+    for variant, entry in variants.items():
+        print(f"bar (held out <= {HELD_OUT_BAR_PCT:g} %, own <= {OWN_BAR_PCT:g} %), {variant}: "
+              f"{'met' if entry['bar_met'] else 'missed'}")
     return 0
 
 

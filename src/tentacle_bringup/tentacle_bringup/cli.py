@@ -19,7 +19,7 @@ from tentacle_model.identification import IdentificationError
 from .bags import BagError
 from .bench_experiment import BenchRun, run_bench
 from .graph import GraphError
-from .identification import DEFAULT_METHOD
+from .identification import DEFAULT_METHOD, LOAD_INTERPOLATIONS
 from .table_import import LOAD_UNITS, TableError
 
 
@@ -198,7 +198,8 @@ def command_identify(args: argparse.Namespace) -> int:
 
     started = time.monotonic()
     model = identify(args.bags, args.method, load_n=args.load, grid_step_c=args.grid_step,
-                     beta0_c=args.beta0, alpha0_c=args.alpha0, interpolation=args.interpolation)
+                     beta0_c=args.beta0, alpha0_c=args.alpha0, interpolation=args.interpolation,
+                     load_interpolation=args.load_interpolation)
     out = Path(args.out)
     writable_output(out.parent if str(out.parent) else Path("."))
     model.save(out)
@@ -396,6 +397,9 @@ def build_parser() -> argparse.ArgumentParser:
     ident.add_argument("--beta0", type=number(-40.0, 200.0), default=25.0, help="martensite saturation, degC (default 25)")
     ident.add_argument("--alpha0", type=number(-40.0, 200.0), default=64.0, help="austenite saturation, degC (default 64)")
     ident.add_argument("--interpolation", default=None, help="bicubic | density | bilinear (eq. 3.1)")
+    ident.add_argument("--load-interpolation", choices=LOAD_INTERPOLATIONS, default="blend",
+                       help="least squares, between loads: blend the strains (default), shift the loop by the "
+                            "Clausius-Clapeyron slope of the bags, or auto (the better on each interior load held out)")
     ident.add_argument("--out", required=True, help="model file to write (JSON)")
     ident.set_defaults(func=command_identify)
 

@@ -18,9 +18,9 @@ import numpy as np
 
 from tentacle_model.bench import heater_current_a
 from tentacle_model.hysteresis import PreisachModel
-from tentacle_model.identification import (IdentificationError, LoadData, ThermalRecord, constant_holds,
-                                           fit_thermal_dynamics, fit_thermal_model, identify_forc,
-                                           identify_least_squares)
+from tentacle_model.identification import (IdentificationError, LoadData, ThermalRecord, clausius_clapeyron_shift,
+                                           constant_holds, fit_thermal_dynamics, fit_thermal_model, history_rmse_pct,
+                                           identify_forc, identify_least_squares)
 from tentacle_model.thermal import ThermalModel
 
 from .bags import BagError, read_bag
@@ -141,11 +141,23 @@ def identify(paths: list[str], method: str = DEFAULT_METHOD, *, load_n: float | 
     return identify_histories(*read_histories(paths, load_n), method, **grid)
 
 
+LOAD_INTERPOLATIONS = ("blend", "shift", "auto")
+
+
 def identify_histories(by_load: dict[float, list[LoadData]], names: list[str], method: str = DEFAULT_METHOD, *,
                        grid_step_c: float = 3.0, beta0_c: float = 25.0, alpha0_c: float = 64.0,
-                       interpolation: str | None = None) -> PreisachModel:
-    """One (MISO) model from ``read_histories``' output on the grid beta0..alpha0 (thesis: 25..64 degC)."""
+                       interpolation: str | None = None, load_interpolation: str = "blend") -> PreisachModel:
+    """One (MISO) model from ``read_histories``' output on the grid beta0..alpha0 (thesis: 25..64 degC).
+
+    ``load_interpolation`` (least squares): ``blend`` mixes neighbouring loads' strains at one
+    temperature; ``shift`` moves the loop by the Clausius-Clapeyron slope the histories show
+    (``clausius_clapeyron_shift``); ``auto`` fits both without each interior load in turn and
+    keeps the one that predicts it better (both scores in the model's provenance)."""
     check_method(method)
+    if load_interpolation not in LOAD_INTERPOLATIONS:
+        raise IdentificationError(f"load interpolation '{load_interpolation}': one of {', '.join(LOAD_INTERPOLATIONS)}")
+    if load_interpolation != "blend" and method != "least-squares":
+        raise IdentificationError(f"--load-interpolation {load_interpolation} is for --method least-squares")
     if not alpha0_c - beta0_c >= 3 * grid_step_c:
         raise IdentificationError(f"grid {beta0_c:g}..{alpha0_c:g} degC is too narrow for {grid_step_c:g} K steps")
     steps = max(3, int(round((alpha0_c - beta0_c) / grid_step_c)))
@@ -162,7 +174,9 @@ def identify_histories(by_load: dict[float, list[LoadData]], names: list[str], m
             if len(items) > 1:
                 raise IdentificationError(f"least squares takes one history per load; {len(items)} bags at {load:g} N")
             merged.append(items[0])
-        return identify_least_squares(merged, nodes, bags=names)
+        if load_interpolation == "blend" or len(merged) < 2:
+            return identify_least_squares(merged, nodes, bags=names)
+        return _least_squares_by_load_shift(merged, beta0_c, alpha0_c, grid_step_c, names, load_interpolation)
     for load, items in by_load.items():
         if len(items) > 1:
             raise IdentificationError(f"FORC identification takes one bag per load; {len(items)} at {load:g} N")
@@ -172,6 +186,45 @@ def identify_histories(by_load: dict[float, list[LoadData]], names: list[str], m
                                       f"(>= 30 s), and the bag has no {DUTY_TOPIC}: use --method least-squares")
     return identify_forc(data, nodes, dual=(method == "dual"), interpolation=interpolation or "bicubic",
                          bags=names)
+
+
+def _shifted_grid(data: list[LoadData], shift_k: float, beta0_c: float, alpha0_c: float, step_c: float) -> np.ndarray:
+    """beta0..alpha0 (real temperatures) widened to every load's effective range under ``shift_k``."""
+    reference = min(d.load_n for d in data)
+    shifts = [shift_k * (d.load_n - reference) for d in data]
+    low, high = beta0_c - max(shifts), alpha0_c - min(shifts)
+    steps = max(3, int(round((high - low) / step_c)))
+    return low + (high - low) * np.arange(steps + 1) / steps
+
+
+def _least_squares_by_load_shift(data: list[LoadData], beta0_c: float, alpha0_c: float, step_c: float,
+                                 names: list[str], mode: str) -> PreisachModel:
+    def fit(items: list[LoadData], shifted: bool) -> PreisachModel:
+        if not shifted:
+            steps = max(3, int(round((alpha0_c - beta0_c) / step_c)))
+            return identify_least_squares(items, beta0_c + (alpha0_c - beta0_c) * np.arange(steps + 1) / steps,
+                                          bags=names)
+        shift = clausius_clapeyron_shift(items)
+        return identify_least_squares(items, _shifted_grid(items, shift, beta0_c, alpha0_c, step_c), bags=names,
+                                      load_shift_k=shift)
+
+    scores = None
+    shifted = True
+    if mode == "auto":
+        if len(data) < 3:
+            raise IdentificationError("--load-interpolation auto holds each interior load out in turn: it needs "
+                                      f"three or more loads, the bags have {len(data)}")
+        scores = {"blend": [], "shift": []}
+        for k in range(1, len(data) - 1):
+            others = data[:k] + data[k + 1:]
+            for name, use_shift in (("blend", False), ("shift", True)):
+                scores[name].append(round(history_rmse_pct(fit(others, use_shift), data[k]), 3))
+        shifted = sum(scores["shift"]) < sum(scores["blend"])
+    model = fit(data, shifted)
+    if scores is not None:
+        model.provenance.notes["held_out_rmse_pct"] = {
+            "loads": [d.load_n for d in data[1:-1]], **scores, "chosen": "shift" if shifted else "blend"}
+    return model
 
 
 def steady_states(data: LoadData, power_series, min_hold_s: float = 30.0, tail_s: float = 8.0):

@@ -115,3 +115,41 @@ def test_mat_files_as_one_matrix_or_as_vectors(tmp_path):
     matrix, vectors = read_table(tmp_path / "matrix.mat"), read_table(tmp_path / "vectors.mat")
     assert matrix.names == ["0", "1", "2"] and matrix.values.shape == (50, 3)
     assert vectors.column("strain", "strain")[1] == pytest.approx(rows[:, 1])
+
+
+def test_a_load_shift_interpolates_between_loads_where_blending_mixes_two_loops(tmp_path):
+    from tentacle_model.hysteresis import load_model
+    from tentacle_model.identification import clausius_clapeyron_shift
+    from tentacle_bringup.identification import read_histories
+
+    for stress in (50.0, 125.0, 200.0):
+        write_table(tmp_path / f"t{stress:g}.txt", isobaric_loop(stress))
+        import_table(tmp_path / f"t{stress:g}.txt", tmp_path / f"b{stress:g}", temperature="0", strain="1",
+                     load_column="Stress", load_unit="MPa", invert_strain=True)
+    train = [str(tmp_path / "b50"), str(tmp_path / "b200")]
+    by_load, _ = read_histories(train)
+    # The synthetic loops move by 0.15 K/MPa (isobaric_loop).
+    assert clausius_clapeyron_shift([d for items in by_load.values() for d in items]) == pytest.approx(0.15, abs=0.02)
+    grid = {"beta0_c": 30.0, "alpha0_c": 140.0, "grid_step_c": 5.0}
+    blend = identify(train, "least-squares", load_interpolation="blend", **grid)
+    shift = identify(train, "least-squares", load_interpolation="shift", **grid)
+    held_out = {name: evaluate_on_bag(m, tmp_path / "b125")["rmse_pct"]
+                for name, m in (("blend", blend), ("shift", shift))}
+    assert held_out["shift"] < 2.0 and held_out["shift"] < 0.5 * held_out["blend"], held_out
+    for own in train:  # each training load's own loop stays as fitted
+        assert evaluate_on_bag(shift, own)["rmse_pct"] < 2.0
+    # The file keeps the shift; the inverse answers in real temperatures.
+    shift.save(tmp_path / "shift.json")
+    loaded = load_model(tmp_path / "shift.json")
+    assert loaded.load_shift_k == pytest.approx(shift.load_shift_k)
+    assert loaded.reference_load == pytest.approx(50.0, abs=1)
+    loaded.reset(30.0)
+    loaded.update(30.0, 125.0)
+    low, high = loaded.saturation_strains(125.0)
+    target = low + 0.5 * (high - low)
+    temperature = loaded.inverse(target, 125.0)
+    assert loaded.update(temperature, 125.0) == pytest.approx(target, abs=1e-4 * (high - low))
+    with pytest.raises(IdentificationError, match="three or more loads"):
+        identify(train, "least-squares", load_interpolation="auto", **grid)
+    model = identify(train + [str(tmp_path / "b125")], "least-squares", load_interpolation="auto", **grid)
+    assert model.provenance.notes["held_out_rmse_pct"]["chosen"] == "shift"

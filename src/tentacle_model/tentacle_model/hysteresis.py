@@ -34,7 +34,7 @@ import copy as _copy
 import json
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -427,6 +427,12 @@ class PreisachModel:
             raise ModelError("all load levels must share one grid")
         self.nodes = nodes
         self.load_n: float | None = None if len(surfaces) == 1 else self.loads_n[0]
+        # Load interpolation by a temperature shift (Clausius-Clapeyron): the surfaces live on an
+        # effective temperature T - load_shift_k * (load - reference_load), in which every load's
+        # transformation sits at one place, so blending neighbouring loads shifts the loop instead
+        # of mixing two. 0: the strains of neighbouring loads are blended at the same temperature.
+        self.load_shift_k = 0.0
+        self.reference_load = self.loads_n[0]
         self._state = _Staircase(surfaces, float(nodes[0]), float(nodes[-1]))
         self.last_temperature_c = float(nodes[0])
         # Strain at saturated martensite and austenite per load (the latter at most the measured top).
@@ -472,9 +478,26 @@ class PreisachModel:
 
     def reset(self, temperature_c: float) -> float:
         """Forget the history: saturated martensite, then heated to ``temperature_c``."""
-        self._state.reset(temperature_c)
+        self._state.reset(temperature_c - self._shift(None))
         self.last_temperature_c = temperature_c
         return self.strain()
+
+    def set_load_shift(self, shift_k_per_load: float, reference_load: float) -> None:
+        """Interpolate between loads by a temperature shift of ``shift_k_per_load`` K per unit of
+        load from ``reference_load`` (the surfaces must have been identified on that effective
+        temperature); 0 returns to strain blending."""
+        if not (math.isfinite(shift_k_per_load) and math.isfinite(reference_load)):
+            raise ModelError(f"load shift {shift_k_per_load} K per load from {reference_load}: not finite")
+        if shift_k_per_load != 0.0 and (self.kind != "preisach" or len(self.surfaces) < 2):
+            raise ModelError("a load shift needs a single-surface-set model of two or more loads")
+        self.load_shift_k, self.reference_load = float(shift_k_per_load), float(reference_load)
+
+    def _shift(self, load_n: float | None) -> float:
+        """Real minus effective temperature at ``load_n`` (default: the last update's load), K."""
+        load = self.load_n if load_n is None else load_n
+        if self.load_shift_k == 0.0 or load is None or not math.isfinite(load):
+            return 0.0
+        return self.load_shift_k * (load - self.reference_load)
 
     def _weights(self, load_n: float | None):
         return _load_weights(self.loads_n, self.load_n if load_n is None else load_n)
@@ -498,7 +521,7 @@ class PreisachModel:
         if load_n is not None:
             self.load_n = load_n
         if temperature_c == temperature_c:  # not NaN
-            self._state.push(temperature_c)
+            self._state.push(temperature_c - self._shift(None))
             self.last_temperature_c = temperature_c
         return self.strain()
 
@@ -525,6 +548,12 @@ class PreisachModel:
                        tolerance: float = 1e-7) -> InverseResult:
         """Temperature that takes the current state to ``strain_ref`` by monotone heating or
         cooling (whichever the target needs); the state is not changed."""
+        result = self._inverse_effective(strain_ref, load_n, tolerance)
+        shift = self._shift(load_n)
+        return result if shift == 0.0 else replace(result, temperature_c=result.temperature_c + shift)
+
+    def _inverse_effective(self, strain_ref: float, load_n: float | None, tolerance: float) -> InverseResult:
+        """``inverse_detail`` on the surfaces' own (effective) temperature."""
         if not math.isfinite(strain_ref):
             raise ModelError(f"inverse: strain reference {strain_ref} is not finite")
         state = self._state
@@ -573,6 +602,8 @@ class PreisachModel:
             "surfaces": [_surface_json(s) for s in self.surfaces],
             "offsets": self.offsets,
             **({} if self.measured_tops is None else {"measured_tops": self.measured_tops}),
+            **({} if self.load_shift_k == 0.0 else {"load_shift_k_per_load": self.load_shift_k,
+                                                   "reference_load": self.reference_load}),
             "provenance": {"method": self.provenance.method, "bags": self.provenance.bags,
                            "notes": self.provenance.notes},
         }
@@ -781,6 +812,10 @@ def load_model(path: str | Path) -> PreisachModel:
         model = PreisachModel.from_forc(nodes, nodes, np.array(forc), None if len(loads) == 1 and math.isnan(loads[0])
                                         else loads, offsets, interpolation=data["interpolation"],
                                         provenance=provenance, measured_tops=tops)
+        if "load_shift_k_per_load" in data:
+            shift = _numbers(path, "load_shift_k_per_load", [data["load_shift_k_per_load"]])[0]
+            reference = _numbers(path, "reference_load", [data.get("reference_load")])[0]
+            model.set_load_shift(shift, reference)
         if kind == "dual":
             for field in ("heating_surfaces", "heating_top"):
                 if field not in data:

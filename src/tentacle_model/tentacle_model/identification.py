@@ -321,31 +321,68 @@ def cell_fractions(temperature: np.ndarray, nodes: np.ndarray, subdivisions: int
     return fractions / counts, cells
 
 
+def transformation_temperature(d: LoadData) -> float:
+    """Where a history transforms: the mean of its heating and its cooling branch's temperatures
+    at half the strain's range (the branches: samples with the temperature rising, falling)."""
+    low, high = np.percentile(d.strain, [2.0, 98.0])
+    near = np.abs(d.strain - 0.5 * (low + high)) <= 0.1 * (high - low)
+    rising = np.gradient(d.temperature_c) > 0.0
+    branches = []
+    for branch, name in ((rising, "heating"), (~rising, "cooling")):
+        if not np.any(near & branch):
+            raise IdentificationError(f"{d.where}: its {name} branch never crosses half the strain's range: "
+                                      "no transformation temperature for a load shift")
+        branches.append(float(np.median(d.temperature_c[near & branch])))
+    return float(np.mean(branches))
+
+
+def clausius_clapeyron_shift(data: list[LoadData]) -> float:
+    """K per unit of load by which the transformation moves (Clausius-Clapeyron): the slope of
+    ``transformation_temperature`` against the load, least squares over the loads."""
+    loads = np.array([d.load_n for d in data])
+    if len(set(loads.tolist())) < 2:
+        raise IdentificationError("a load shift needs histories at two or more loads")
+    slope, _ = np.polyfit(loads, [transformation_temperature(d) for d in data], 1)
+    return float(slope)
+
+
 def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *, regularization: float = 3e-3,
-                           sample_rate_hz: float = 2.0, bags: list[str] | None = None) -> PreisachModel:
+                           sample_rate_hz: float = 2.0, bags: list[str] | None = None,
+                           load_shift_k: float = 0.0) -> PreisachModel:
     """Cell densities by NNLS from arbitrary heating/cooling histories, per load.
 
     The strain is linear in the weights of a density constant on each grid cell (the
     'density' surface); the regressors are the cells' switched-on shares along the
     recorded temperature (``cell_fractions``); ``regularization`` penalises differences
     between neighbouring cells, relative to the data's size.
+
+    ``load_shift_k`` != 0: each load's history is fitted on the effective temperature
+    T - load_shift_k * (load - lowest load) (``PreisachModel.set_load_shift``); the grid then
+    spans every load's effective range, and the cells a load's history never reaches (beyond
+    its saturation) are left to the smoothing instead of refused.
     """
     n = len(nodes)
     surfaces, offsets, residuals = [], [], []
+    reference = min(d.load_n for d in data)
+    shifts = {d.load_n: load_shift_k * (d.load_n - reference) for d in data}
     for d in sorted(data, key=lambda d: d.load_n):
         dt = float(np.median(np.diff(d.t)))
         step = max(1, int(round(1.0 / (sample_rate_hz * dt))))
-        temp, eps = d.temperature_c[::step], d.strain[::step]
+        shift = shifts[d.load_n]
+        temp, eps = d.temperature_c[::step] - shift, d.strain[::step]
         # The regressors start every hysteron off (saturated martensite); a first sample at or above
         # alpha0 switches them all on at once, which is saturated austenite: both are defined starts.
-        if nodes[0] + 3.0 < temp[0] < nodes[-1] - 3.0:
+        # Under a load shift the grid spans every load's range; this load's own is inside it.
+        low, high = nodes[0] + max(shifts.values()) - shift, nodes[-1] - (shift - min(shifts.values()))
+        if low + 3.0 < temp[0] < high - 3.0:
             raise IdentificationError(
-                f"{d.where}: the history must start near a saturation: its first temperature {temp[0]:.1f} degC "
-                f"is neither within 3 K of martensite's (--beta0 {nodes[0]:g}) nor of austenite's "
-                f"(--alpha0 {nodes[-1]:g}); set them to the wire's, or cut the history to start cold or hot")
+                f"{d.where}: the history must start near a saturation: its first temperature "
+                f"{temp[0] + shift:.1f} degC is neither within 3 K of martensite's (--beta0 {low + shift:g}) nor of "
+                f"austenite's (--alpha0 {high + shift:g}); set them to the wire's, or cut the history to start "
+                "cold or hot")
         fractions, cells = cell_fractions(temp, nodes)
         unswitched = [cells[k] for k in np.flatnonzero(np.ptp(fractions, axis=0) == 0.0)]
-        if unswitched:
+        if unswitched and load_shift_k == 0.0:
             alphas = sorted({nodes[p] for p, _ in unswitched})
             betas = sorted({nodes[q] for _, q in unswitched})
             raise IdentificationError(
@@ -377,9 +414,22 @@ def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *, regulariz
     loads = [d.load_n for d in sorted(data, key=lambda d: d.load_n)]
     provenance = Provenance("least-squares", list(bags or []),
                             {"regularization": regularization, "sample_rate_hz": sample_rate_hz,
-                             "fit_rmse": residuals, "grid_step_c": float(nodes[1] - nodes[0]), "loads_n": loads})
-    return PreisachModel.from_forc(nodes, nodes, np.stack(surfaces), loads, offsets,
-                                   interpolation="density", provenance=provenance)
+                             "fit_rmse": residuals, "grid_step_c": float(nodes[1] - nodes[0]), "loads_n": loads,
+                             "load_interpolation": "shift" if load_shift_k else "blend"})
+    model = PreisachModel.from_forc(nodes, nodes, np.stack(surfaces), loads, offsets,
+                                    interpolation="density", provenance=provenance)
+    if load_shift_k:
+        model.set_load_shift(load_shift_k, reference)
+    return model
+
+
+def history_rmse_pct(model: PreisachModel, d: LoadData) -> float:
+    """``model`` replayed along ``d``'s temperatures at its load (from saturation): RMSE in % of
+    the recorded strain's range."""
+    replay = model.copy()
+    replay.reset(float(d.temperature_c[0]))
+    predicted = replay.predict(d.temperature_c, np.full(d.temperature_c.shape, d.load_n))
+    return float(100.0 * np.sqrt(np.mean((predicted - d.strain) ** 2)) / np.ptp(d.strain))
 
 
 def fit_thermal_model(voltage_v: np.ndarray, current_a: np.ndarray, length_m: np.ndarray,

@@ -100,3 +100,20 @@ def test_random_byte_flips_are_refused_or_harmless(tmp_path):
         path = tmp_path / f"flip{trial}.json"
         path.write_bytes(bytes(spoiled))
         assert_refused_or_finite(path)
+
+
+def shifted_model_dict() -> dict:
+    model = PreisachModel.from_forc(NODES, NODES, np.stack([FORC, 1.2 * FORC]), loads_n=[2.0, 3.0], offset=[0.9, 0.85])
+    model.set_load_shift(4.0, 2.0)
+    return model.to_dict()
+
+
+@pytest.mark.parametrize("field", ["load_shift_k_per_load", "reference_load"])
+@pytest.mark.parametrize("value", BAD_VALUES + [KeyError])
+def test_a_damaged_load_shift_is_refused_or_harmless(tmp_path, field, value):
+    data = shifted_model_dict()
+    path = tmp_path / "model.json"
+    path.write_text(json.dumps(data))
+    assert load_model(path).load_shift_k == 4.0  # intact: the shift is kept
+    path.write_text(json.dumps(apply(data, (field, value))))
+    assert_refused_or_finite(path)
