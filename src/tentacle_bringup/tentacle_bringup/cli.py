@@ -89,7 +89,7 @@ def command_demo(args: argparse.Namespace) -> int:
     if "tentacle" in summary:  # every bag of the demo, the tentacle's too
         from .controller_comparison import timeline_summary
         summary["bag_timelines"] = timeline_summary(
-            [r["metrics"]["bag_timeline"] for r in summary["experiments"]]
+            [r["metrics"]["bag_timeline"] for r in summary["experiments"] if "bag_timeline" in r["metrics"]]
             + ((summary["identification"] or {}).get("bag_timelines") or [])
             + [m["bag_timeline"] for m in summary["tentacle"]["runs"].values()])
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")

@@ -274,6 +274,8 @@ def timeline_summary(checks: list[dict]) -> dict:
 
 def timeline_lines(summary: dict) -> list[str]:
     """The report's lines on the bags' timelines (bar: every start after 2020, durations within 1 %)."""
+    if not summary["bags"]:
+        return []
     met = not summary["problems"]
     lines = [f"- bags: {summary['bags']} read back; the earliest starts at "
              f"{time.strftime('%Y-%m-%d %H:%M:%S', time.gmtime(summary['earliest_start_s']))} UTC; the largest "
@@ -308,8 +310,8 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
               "and heating bounds are how fast the plant itself gets there at duty 0 or 100 %; compute time is "
               "the controller's wall time per control step (control law + heating cap; ffb's model query runs "
               "in preisach_server).", ""]
-    timelines = timeline_summary([r["metrics"]["bag_timeline"] for r in results]
-                                 + (identification["bag_timelines"] if identification else []))
+    timelines = timeline_summary([r["metrics"]["bag_timeline"] for r in results if "bag_timeline" in r["metrics"]]
+                                 + ((identification or {}).get("bag_timelines") or []))
     lines += ["## The bars", ""] + bar_checks(results) + timeline_lines(timelines) + [""]
     lines += ["## Summary (like Table 3.1, with numbers)", "",
               "RMSE after the lead, at 2.5 N.", "",
