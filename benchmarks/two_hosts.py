@@ -47,12 +47,12 @@ def summary(metrics: dict) -> dict:
 
 
 def combined(runs: list[dict]) -> dict:
-    """Several runs of one kind: the median of their p50 and p99, the sums of counts, every p99."""
-    out = dict(runs[len(runs) // 2]) if len(runs) % 2 else dict(runs[0])
-    for key in ("p50_ms", "p99_ms"):
-        out[key] = round(float(np.median([r[key] for r in runs])), 2)
-    for key in ("lost", "samples_lost", "commands_lost", "samples", "commands"):
-        out[key] = sum(r[key] for r in runs)
+    """Several runs of one kind: the medians of their p50, p99 and RMSE, the sums of their counts,
+    and every run's p99."""
+    out = {key: round(float(np.median([r[key] for r in runs])), 5 if key == "rmse" else 2)
+           for key in ("p50_ms", "p99_ms", "rmse")}
+    out.update({key: sum(r[key] for r in runs)
+                for key in ("latency_samples", "lost", "samples_lost", "commands_lost", "samples", "commands")})
     out["p99_each_ms"] = [r["p99_ms"] for r in runs]
     return out
 

@@ -87,11 +87,9 @@ def command_demo(args: argparse.Namespace) -> int:
         print(f"  tentacle cone: recommended / pid = {summary['tentacle']['ratio_recommended_to_pid']:.2f}x",
               file=sys.stderr)
     if "tentacle" in summary:  # every bag of the demo, the tentacle's too
-        from .controller_comparison import timeline_summary
-        summary["bag_timelines"] = timeline_summary(
-            [r["metrics"]["bag_timeline"] for r in summary["experiments"] if "bag_timeline" in r["metrics"]]
-            + ((summary["identification"] or {}).get("bag_timelines") or [])
-            + [m["bag_timeline"] for m in summary["tentacle"]["runs"].values()])
+        from .controller_comparison import timeline_checks, timeline_summary
+        summary["bag_timelines"] = timeline_summary(timeline_checks(
+            summary["experiments"], summary["identification"], summary["tentacle"]["runs"]))
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     timelines = summary["bag_timelines"]
     print(f"  bags: {timelines['bags']}, the largest duration deviation from its experiment's span "

@@ -105,7 +105,8 @@ def identify_model(out: Path, params_file: Path | None, ambient_c: float | None)
         path = out / ("model.json" if method == CONTROLLER_MODEL_METHOD else f"model_{method.replace('-', '_')}.json")
         model.save(path)
         models[method] = {"file": path.name, "held_out": evaluate(model, plant)[0]}
-    return out / "model.json", {"bags": list(bags), "bag_timelines": list(timelines), "loads_n": list(IDENTIFICATION_LOADS),
+    return out / "model.json", {"bags": list(bags), "bag_timelines": list(timelines),
+                                "loads_n": list(IDENTIFICATION_LOADS),
                                 "seconds": round(time.monotonic() - started, 1),
                                 "method": CONTROLLER_MODEL_METHOD, "default_method": DEFAULT_METHOD, "models": models}
 
@@ -263,6 +264,13 @@ def bar_checks(results: list[dict]) -> list[str]:
     return lines
 
 
+def timeline_checks(results: list[dict], identification: dict | None, tentacle_runs: dict | None = None) -> list[dict]:
+    """Every bag's timeline check of a demo: the bench runs, the FORC bags, the tentacle's runs."""
+    return ([r["metrics"]["bag_timeline"] for r in results if "bag_timeline" in r["metrics"]]
+            + ((identification or {}).get("bag_timelines") or [])
+            + [m["bag_timeline"] for m in (tentacle_runs or {}).values() if "bag_timeline" in m])
+
+
 def timeline_summary(checks: list[dict]) -> dict:
     """Every bag's timeline check (``bags.timeline_check``) in one: how many, the largest duration
     deviation from its experiment's span, and what is wrong."""
@@ -310,8 +318,7 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
               "and heating bounds are how fast the plant itself gets there at duty 0 or 100 %; compute time is "
               "the controller's wall time per control step (control law + heating cap; ffb's model query runs "
               "in preisach_server).", ""]
-    timelines = timeline_summary([r["metrics"]["bag_timeline"] for r in results if "bag_timeline" in r["metrics"]]
-                                 + ((identification or {}).get("bag_timelines") or []))
+    timelines = timeline_summary(timeline_checks(results, identification))
     lines += ["## The bars", ""] + bar_checks(results) + timeline_lines(timelines) + [""]
     lines += ["## Summary (like Table 3.1, with numbers)", "",
               "RMSE after the lead, at 2.5 N.", "",

@@ -160,8 +160,7 @@ def identify_histories(by_load: dict[float, list[LoadData]], names: list[str], m
         raise IdentificationError(f"--load-interpolation {load_interpolation} is for --method least-squares")
     if not alpha0_c - beta0_c >= 3 * grid_step_c:
         raise IdentificationError(f"grid {beta0_c:g}..{alpha0_c:g} degC is too narrow for {grid_step_c:g} K steps")
-    steps = max(3, int(round((alpha0_c - beta0_c) / grid_step_c)))
-    nodes = beta0_c + (alpha0_c - beta0_c) * np.arange(steps + 1) / steps
+    nodes = grid_nodes(beta0_c, alpha0_c, grid_step_c)
     data = []
     for load, items in sorted(by_load.items()):
         if len(items) == 1:
@@ -176,7 +175,7 @@ def identify_histories(by_load: dict[float, list[LoadData]], names: list[str], m
             merged.append(items[0])
         if load_interpolation == "blend" or len(merged) < 2:
             return identify_least_squares(merged, nodes, bags=names)
-        return _least_squares_by_load_shift(merged, beta0_c, alpha0_c, grid_step_c, names, load_interpolation)
+        return _least_squares_by_load_shift(merged, nodes, grid_step_c, names, load_interpolation)
     for load, items in by_load.items():
         if len(items) > 1:
             raise IdentificationError(f"FORC identification takes one bag per load; {len(items)} at {load:g} N")
@@ -188,25 +187,26 @@ def identify_histories(by_load: dict[float, list[LoadData]], names: list[str], m
                          bags=names)
 
 
-def _shifted_grid(data: list[LoadData], shift_k: float, beta0_c: float, alpha0_c: float, step_c: float) -> np.ndarray:
-    """beta0..alpha0 (real temperatures) widened to every load's effective range under ``shift_k``."""
-    reference = min(d.load_n for d in data)
-    shifts = [shift_k * (d.load_n - reference) for d in data]
-    low, high = beta0_c - max(shifts), alpha0_c - min(shifts)
-    steps = max(3, int(round((high - low) / step_c)))
-    return low + (high - low) * np.arange(steps + 1) / steps
+def grid_nodes(low_c: float, high_c: float, step_c: float) -> np.ndarray:
+    """Equally spaced nodes from ``low_c`` to ``high_c``, about ``step_c`` apart (at least 3 cells)."""
+    steps = max(3, int(round((high_c - low_c) / step_c)))
+    return low_c + (high_c - low_c) * np.arange(steps + 1) / steps
 
 
-def _least_squares_by_load_shift(data: list[LoadData], beta0_c: float, alpha0_c: float, step_c: float,
-                                 names: list[str], mode: str) -> PreisachModel:
+def _least_squares_by_load_shift(data: list[LoadData], nodes: np.ndarray, step_c: float, names: list[str],
+                                 mode: str) -> PreisachModel:
+    """Least squares with a load shift (``mode`` shift), or the better of shift and blend on each
+    interior load held out (``mode`` auto). ``nodes``: the grid in real temperatures, ``step_c`` apart."""
+
     def fit(items: list[LoadData], shifted: bool) -> PreisachModel:
         if not shifted:
-            steps = max(3, int(round((alpha0_c - beta0_c) / step_c)))
-            return identify_least_squares(items, beta0_c + (alpha0_c - beta0_c) * np.arange(steps + 1) / steps,
-                                          bags=names)
+            return identify_least_squares(items, nodes, bags=names)
         shift = clausius_clapeyron_shift(items)
-        return identify_least_squares(items, _shifted_grid(items, shift, beta0_c, alpha0_c, step_c), bags=names,
-                                      load_shift_k=shift)
+        reference = min(d.load_n for d in items)
+        shifts = [shift * (d.load_n - reference) for d in items]
+        # The grid widened to every load's effective range.
+        widened = grid_nodes(float(nodes[0]) - max(shifts), float(nodes[-1]) - min(shifts), step_c)
+        return identify_least_squares(items, widened, bags=names, load_shift_k=shift)
 
     scores = None
     shifted = True

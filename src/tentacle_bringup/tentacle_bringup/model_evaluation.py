@@ -115,12 +115,12 @@ def coverage_warnings(model: PreisachModel, load: float, temperatures_c: np.ndar
 def evaluate_on_bag(model: PreisachModel, bag: Path, load: float | None = None) -> dict:
     """Replay a recorded temperature history through ``model`` (from saturation, as identification
     assumes) and score it against the recorded strain, in % of that bag's measured stroke."""
+    from tentacle_model.identification import replay
+
     from .identification import load_data
 
     data, _ = load_data(bag, load)
-    replay = model.copy()
-    replay.reset(float(data.temperature_c[0]))
-    predicted = replay.predict(data.temperature_c, np.full(data.temperature_c.shape, data.load_n))
+    predicted = replay(model, data)
     stroke = float(np.ptp(data.strain))
     if not stroke > 0.0:
         raise ModelError(f"{bag}: the recorded strain does not move (stroke 0): nothing to score against")

@@ -423,13 +423,17 @@ def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *, regulariz
     return model
 
 
+def replay(model: PreisachModel, d: LoadData) -> np.ndarray:
+    """``model``'s strain along ``d``'s temperatures at its load, from saturation (as identification
+    assumes); ``model``'s own state is left as it was."""
+    copy = model.copy()
+    copy.reset(float(d.temperature_c[0]))
+    return copy.predict(d.temperature_c, np.full(d.temperature_c.shape, d.load_n))
+
+
 def history_rmse_pct(model: PreisachModel, d: LoadData) -> float:
-    """``model`` replayed along ``d``'s temperatures at its load (from saturation): RMSE in % of
-    the recorded strain's range."""
-    replay = model.copy()
-    replay.reset(float(d.temperature_c[0]))
-    predicted = replay.predict(d.temperature_c, np.full(d.temperature_c.shape, d.load_n))
-    return float(100.0 * np.sqrt(np.mean((predicted - d.strain) ** 2)) / np.ptp(d.strain))
+    """``replay`` against the recorded strain: RMSE in % of its range."""
+    return float(100.0 * np.sqrt(np.mean((replay(model, d) - d.strain) ** 2)) / np.ptp(d.strain))
 
 
 def fit_thermal_model(voltage_v: np.ndarray, current_a: np.ndarray, length_m: np.ndarray,
