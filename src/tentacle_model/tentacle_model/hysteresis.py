@@ -15,12 +15,16 @@ whose alpha and beta nodes coincide (F = 0 on the diagonal). Three interpolation
   (hysteron-grid) model such as a least-squares identification;
 - ``bicubic`` (default): an interpolating bicubic spline of F mirrored across the
   diagonal (F is even in alpha - beta to second order there, so the mirror keeps it
-  smooth), stored as one bicubic polynomial per cell. On a smooth synthetic density
-  with the thesis's 3 K grid its worst error is ~0.2 % of the stroke against ~1.6 % for
-  the other two (tests/test_hysteresis.py measures it).
+  smooth), stored as one bicubic polynomial per cell: the most accurate of the three
+  between the nodes while the density is no narrower than the grid step
+  (benchmarks/forc_interpolation.py measures all three against fine hysteron grids).
 
 MISO (§2.3): several surfaces at loads ``loads_n``; the strain is interpolated linearly
-in load between the two bracketing surfaces (clamped outside).
+in load between the two bracketing surfaces (clamped outside), or, with a load shift, the
+surfaces live on an effective temperature that the load moves (Clausius-Clapeyron).
+
+A reversible term (``set_reversible``) adds a strain linear in the real temperature per
+load: thermal expansion and elastic stretch, which may fall while the wire heats.
 
 ``DualPreisachModel`` (eq. 3.2–3.4): a cooling surface used while cooling, a heating
 surface used while heating; the heating surface is evaluated as the classical model of
@@ -433,6 +437,11 @@ class PreisachModel:
         # of mixing two. 0: the strains of neighbouring loads are blended at the same temperature.
         self.load_shift_k = 0.0
         self.reference_load = self.loads_n[0]
+        # Reversible strain (thermal expansion, elastic stretch with the modulus): linear in the
+        # real temperature, per load, on top of the hysteresis; it may fall while heating, which a
+        # non-negative Preisach density cannot. 0: none (set_reversible).
+        self.reversible_per_k = [0.0] * len(surfaces)
+        self.reversible_reference_c = float(nodes[0])
         self._state = _Staircase(surfaces, float(nodes[0]), float(nodes[-1]))
         self.last_temperature_c = float(nodes[0])
         # Strain at saturated martensite and austenite per load (the latter at most the measured top).
@@ -492,6 +501,20 @@ class PreisachModel:
             raise ModelError("a load shift needs a single-surface-set model of two or more loads")
         self.load_shift_k, self.reference_load = float(shift_k_per_load), float(reference_load)
 
+    def set_reversible(self, per_k: Sequence[float], reference_c: float) -> None:
+        """Add ``per_k[k]`` * (T - ``reference_c``) to load k's strain: the reversible part (1/K)."""
+        values = [float(x) for x in per_k]
+        if len(values) != len(self.surfaces) or not all(math.isfinite(x) for x in values) \
+                or not math.isfinite(reference_c):
+            raise ModelError(f"reversible term: one finite slope per load ({len(self.surfaces)}) and a finite "
+                             f"reference temperature, got {per_k} and {reference_c}")
+        if any(values) and self.kind != "preisach":
+            raise ModelError("a reversible term is for the classical (least-squares) model")
+        self.reversible_per_k, self.reversible_reference_c = values, float(reference_c)
+
+    def _reversible(self, k: int, temperature_c: float) -> float:
+        return self.reversible_per_k[k] * (temperature_c - self.reversible_reference_c)
+
     def _shift(self, load_n: float | None) -> float:
         """Real minus effective temperature at ``load_n`` (default: the last update's load), K."""
         load = self.load_n if load_n is None else load_n
@@ -504,7 +527,9 @@ class PreisachModel:
 
     def _level_strain(self, k: int) -> float:
         value = self.offsets[k] + self._state.value(k)
-        return value if self.measured_tops is None else min(value, self.measured_tops[k])
+        if self.measured_tops is not None:
+            value = min(value, self.measured_tops[k])
+        return value + self._reversible(k, self.last_temperature_c)
 
     def strain(self, load_n: float | None = None) -> float:
         """Strain of the current state at ``load_n`` (default: the last update's load)."""
@@ -534,15 +559,21 @@ class PreisachModel:
 
     # --- inverse ------------------------------------------------------------------------------
     def _segment_strain(self, f, load_n, T):
+        """Strain at effective temperature ``T`` on a path segment (``f``: its Preisach part per load)."""
         k0, k1, w = self._weights(load_n)
-        e0 = self.offsets[k0] + f(k0, T)
-        return e0 if w == 0.0 else (1.0 - w) * e0 + w * (self.offsets[k1] + f(k1, T))
+        real = T + self._shift(load_n)
+        e0 = self.offsets[k0] + f(k0, T) + self._reversible(k0, real)
+        return e0 if w == 0.0 else (1.0 - w) * e0 + w * (self.offsets[k1] + f(k1, T) + self._reversible(k1, real))
 
     def saturation_strains(self, load_n: float | None = None) -> tuple[float, float]:
-        """Strain at saturated martensite and austenite: the ends of any monotone path."""
+        """Strain at saturated martensite and austenite (the grid's ends): the ends of any monotone path."""
         k0, k1, w = self._weights(load_n)
-        (lo0, hi0), (lo1, hi1) = self._saturated[k0], self._saturated[k1]
-        return (1 - w) * lo0 + w * lo1, (1 - w) * hi0 + w * hi1
+        shift = self._shift(load_n)
+        ends = []
+        for side, t in ((0, self._state.low + shift), (1, self._state.high + shift)):
+            e0 = self._saturated[k0][side] + self._reversible(k0, t)
+            ends.append(e0 if w == 0.0 else (1 - w) * e0 + w * (self._saturated[k1][side] + self._reversible(k1, t)))
+        return ends[0], ends[1]
 
     def inverse_detail(self, strain_ref: float, load_n: float | None = None, *,
                        tolerance: float = 1e-7) -> InverseResult:
@@ -604,6 +635,8 @@ class PreisachModel:
             **({} if self.measured_tops is None else {"measured_tops": self.measured_tops}),
             **({} if self.load_shift_k == 0.0 else {"load_shift_k_per_load": self.load_shift_k,
                                                    "reference_load": self.reference_load}),
+            **({} if not any(self.reversible_per_k) else {"reversible_per_k": self.reversible_per_k,
+                                                         "reversible_reference_c": self.reversible_reference_c}),
             "provenance": {"method": self.provenance.method, "bags": self.provenance.bags,
                            "notes": self.provenance.notes},
         }
@@ -829,6 +862,10 @@ def load_model(path: str | Path) -> PreisachModel:
                     or not math.isfinite(threshold) or threshold < 0:
                 raise ModelError(f"{path}: field 'direction_threshold_c' must be a finite number >= 0")
             model = DualPreisachModel(model, [np.array(h) for h in heating], heating_top, provenance, threshold)
+        if "reversible_per_k" in data:
+            per_k = _numbers(path, "reversible_per_k", data["reversible_per_k"])
+            reference_c = _numbers(path, "reversible_reference_c", [data.get("reversible_reference_c")])[0]
+            model.set_reversible(per_k, reference_c)
     except ModelError as error:
         message = str(error)
         raise ModelError(message if message.startswith(str(path)) else f"{path}: {message}") from None

@@ -210,3 +210,49 @@ def test_bad_surfaces_and_files_are_refused(tmp_path):
         load_model(path)
     with pytest.raises(ModelError, match="not found"):
         load_model(tmp_path / "none.json")
+
+
+def test_a_reversible_term_adds_a_line_and_the_inverse_still_reaches_the_transformation():
+    plain, line = model(offset=0.9), model(offset=0.9)
+    line.set_reversible([-2e-4], 25.0)  # thermal expansion: the strain falls as the wire heats
+    history = np.array([22.0, 50.0, 38.0, 70.0, 30.0])
+    assert np.allclose(line.predict(history) - plain.predict(history), -2e-4 * (history - 25.0))
+    line.reset(25.0)
+    low, high = line.saturation_strains()
+    for target in np.linspace(low, high, 9)[1:-1]:
+        result = line.inverse_detail(float(target))
+        assert not result.clamped and result.predicted_strain == pytest.approx(target, abs=1e-6)
+        probe = line.copy()
+        assert probe.update(result.temperature_c) == pytest.approx(target, abs=1e-6)
+    with pytest.raises(ModelError, match="one finite slope per load"):
+        line.set_reversible([1e-4, 1e-4], 25.0)
+    dual = DualPreisachModel(model(), [FORC], [STROKE])
+    with pytest.raises(ModelError, match="classical"):
+        dual.set_reversible([1e-4], 25.0)
+
+
+def test_off_grid_within_one_percent_of_a_fine_hysteron_grid_of_a_narrow_niti_density():
+    """A ridge as narrow as the 3 K grid (transformation spread 3 K, hysteresis widths 15 +- 3 K),
+    against weighted relays every 0.1 K that the model knows only at its nodes."""
+    spacing = 0.1
+    centres = np.arange(NODES[0] + spacing / 2, NODES[-1], spacing)
+    a, b = np.meshgrid(centres, centres, indexing="ij")
+    keep = a > b
+    a, b = a[keep], b[keep]
+    weight = np.exp(-((a + b) / 2 - 44.0) ** 2 / 18.0 - ((a - b) - 15.0) ** 2 / 18.0) * spacing ** 2
+    forc = np.full((NODES.size, NODES.size), np.nan)
+    for i, top in enumerate(NODES):
+        for j in range(i + 1):
+            forc[i, j] = weight[(a <= top) & (b >= NODES[j])].sum()
+    m = PreisachModel.from_forc(NODES, NODES, forc)
+    rng = np.random.default_rng(2)
+    for _ in range(4):
+        history = np.concatenate([[20.0], rng.uniform(25.0, 64.0, 40)])
+        on = np.zeros(weight.size, dtype=bool)
+        exact = []
+        for t in history:
+            on |= t >= a
+            on &= ~(t <= b)
+            exact.append(weight[on].sum())
+        m.reset(20.0)
+        assert np.max(np.abs(m.predict(history) - np.array(exact))) < 0.01 * forc[-1, 0]

@@ -102,18 +102,31 @@ def test_random_byte_flips_are_refused_or_harmless(tmp_path):
         assert_refused_or_finite(path)
 
 
-def shifted_model_dict() -> dict:
-    model = PreisachModel.from_forc(NODES, NODES, np.stack([FORC, 1.2 * FORC]), loads_n=[2.0, 3.0], offset=[0.9, 0.85])
+def two_load_model() -> PreisachModel:
+    return PreisachModel.from_forc(NODES, NODES, np.stack([FORC, 1.2 * FORC]), loads_n=[2.0, 3.0], offset=[0.9, 0.85])
+
+
+def shifted(model: PreisachModel) -> PreisachModel:
     model.set_load_shift(4.0, 2.0)
-    return model.to_dict()
+    return model
 
 
-@pytest.mark.parametrize("field", ["load_shift_k_per_load", "reference_load"])
+def with_reversible(model: PreisachModel) -> PreisachModel:
+    model.set_reversible([-2e-3, -1e-3], 25.0)
+    return model
+
+
+@pytest.mark.parametrize("build, field, kept", [
+    (shifted, "load_shift_k_per_load", lambda m: m.load_shift_k == 4.0),
+    (shifted, "reference_load", lambda m: m.load_shift_k == 4.0),
+    (with_reversible, "reversible_per_k", lambda m: m.reversible_per_k == [-2e-3, -1e-3]),
+    (with_reversible, "reversible_reference_c", lambda m: m.reversible_per_k == [-2e-3, -1e-3]),
+])
 @pytest.mark.parametrize("value", BAD_VALUES + [KeyError])
-def test_a_damaged_load_shift_is_refused_or_harmless(tmp_path, field, value):
-    data = shifted_model_dict()
+def test_a_damaged_load_shift_or_reversible_term_is_refused_or_harmless(tmp_path, build, field, kept, value):
+    data = build(two_load_model()).to_dict()
     path = tmp_path / "model.json"
     path.write_text(json.dumps(data))
-    assert load_model(path).load_shift_k == 4.0  # intact: the shift is kept
+    assert kept(load_model(path))  # intact: the field is kept
     path.write_text(json.dumps(apply(data, (field, value))))
     assert_refused_or_finite(path)
