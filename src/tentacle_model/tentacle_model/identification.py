@@ -321,9 +321,9 @@ def cell_fractions(temperature: np.ndarray, nodes: np.ndarray, subdivisions: int
     return fractions / counts, cells
 
 
-def transformation_temperature(d: LoadData) -> float:
-    """Where a history transforms: the mean of its heating and its cooling branch's temperatures
-    at half the strain's range (the branches: samples with the temperature rising, falling)."""
+def branch_temperatures(d: LoadData) -> tuple[float, float]:
+    """Where a history transforms: its heating and its cooling branch's median temperature at
+    half the strain's range (the branches: samples with the temperature rising, falling)."""
     low, high = np.percentile(d.strain, [2.0, 98.0])
     near = np.abs(d.strain - 0.5 * (low + high)) <= 0.1 * (high - low)
     rising = np.gradient(d.temperature_c) > 0.0
@@ -333,22 +333,30 @@ def transformation_temperature(d: LoadData) -> float:
             raise IdentificationError(f"{d.where}: its {name} branch never crosses half the strain's range: "
                                       "no transformation temperature for a load shift")
         branches.append(float(np.median(d.temperature_c[near & branch])))
-    return float(np.mean(branches))
+    return branches[0], branches[1]
 
 
-def clausius_clapeyron_shift(data: list[LoadData]) -> float:
+def transformation_temperature(d: LoadData) -> float:
+    """The mean of ``branch_temperatures``."""
+    return float(np.mean(branch_temperatures(d)))
+
+
+def clausius_clapeyron_shift(data: list[LoadData], branch: str = "both") -> float:
     """K per unit of load by which the transformation moves (Clausius-Clapeyron): the slope of
-    ``transformation_temperature`` against the load, least squares over the loads."""
+    the transformation temperature against the load, least squares over the loads; ``branch``
+    heating or cooling: that branch's alone (a model shifts both by one slope)."""
     loads = np.array([d.load_n for d in data])
     if len(set(loads.tolist())) < 2:
         raise IdentificationError("a load shift needs histories at two or more loads")
-    slope, _ = np.polyfit(loads, [transformation_temperature(d) for d in data], 1)
+    pick = {"both": transformation_temperature, "heating": lambda d: branch_temperatures(d)[0],
+            "cooling": lambda d: branch_temperatures(d)[1]}[branch]
+    slope, _ = np.polyfit(loads, [pick(d) for d in data], 1)
     return float(slope)
 
 
 def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *, regularization: float = 3e-3,
                            sample_rate_hz: float = 2.0, bags: list[str] | None = None,
-                           load_shift_k: float = 0.0) -> PreisachModel:
+                           load_shift_k: float = 0.0, reversible: bool = False) -> PreisachModel:
     """Cell densities by NNLS from arbitrary heating/cooling histories, per load.
 
     The strain is linear in the weights of a density constant on each grid cell (the
@@ -360,9 +368,13 @@ def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *, regulariz
     T - load_shift_k * (load - lowest load) (``PreisachModel.set_load_shift``); the grid then
     spans every load's effective range, and the cells a load's history never reaches (beyond
     its saturation) are left to the smoothing instead of refused.
+
+    ``reversible``: each load also gets a strain linear in the real temperature, of either sign
+    (``PreisachModel.set_reversible``): thermal expansion and the elastic stretch, which make a
+    real wire's strain fall while it heats outside the transformation.
     """
     n = len(nodes)
-    surfaces, offsets, residuals = [], [], []
+    surfaces, offsets, residuals, slopes = [], [], [], []
     reference = min(d.load_n for d in data)
     shifts = {d.load_n: load_shift_k * (d.load_n - reference) for d in data}
     for d in sorted(data, key=lambda d: d.load_n):
@@ -396,11 +408,18 @@ def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *, regulariz
         difference = np.zeros((len(pairs), len(cells) + 1))
         for row, (a, b) in enumerate(pairs):
             difference[row, a], difference[row, b] = 1.0, -1.0
-        design = np.hstack([fractions, np.ones((len(temp), 1))])
+        columns = [fractions, np.ones((len(temp), 1))]
+        if reversible:  # a signed slope as the difference of two non-negative ones
+            rise = (temp + shift - nodes[0])[:, None]
+            columns += [rise, -rise]
+        design = np.hstack(columns)
+        extra = design.shape[1] - len(cells)
+        difference = np.hstack([difference[:, :len(cells)], np.zeros((len(pairs), extra))])
         lam = regularization * np.sqrt(len(temp))
         weights, _ = nnls(np.vstack([design, lam * difference]), np.concatenate([eps, np.zeros(len(pairs))]),
                           maxiter=50 * design.shape[1])
-        w, offset = weights[:-1], float(weights[-1])
+        w, offset = weights[:len(cells)], float(weights[len(cells)])
+        slopes.append(float(weights[len(cells) + 1] - weights[len(cells) + 2]) if reversible else 0.0)
         residuals.append(float(np.sqrt(np.mean((design @ weights - eps) ** 2))))
         cell_w = np.zeros((n - 1, n - 1))
         for (p, q), value in zip(cells, w):
@@ -420,6 +439,9 @@ def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *, regulariz
                                     interpolation="density", provenance=provenance)
     if load_shift_k:
         model.set_load_shift(load_shift_k, reference)
+    if reversible:
+        model.set_reversible(slopes, float(nodes[0]))
+        provenance.notes["reversible_per_k"] = slopes
     return model
 
 

@@ -121,3 +121,19 @@ def test_thermal_model_fit_recovers_e8():
     assert model.a_w_per_k_m == pytest.approx(0.2, rel=0.1) and model.b_w_per_k == pytest.approx(0.025, rel=0.05)
     with pytest.raises(IdentificationError, match="too few"):
         fit_thermal_model(u[:2], i[:2], length[:2], temp[:2], 22.0)
+
+
+def test_least_squares_fits_a_strain_that_falls_while_heating_with_the_reversible_term():
+    slope = -4e-4  # strain per K, about 0.6 % of the stroke per 10 K: expansion beyond the transformation
+    rng = np.random.default_rng(5)
+    # Heated well past austenite saturation (64 degC), as isobaric tests are: there the strain falls.
+    train = np.concatenate([[22.0], np.repeat(rng.uniform(22.0, 100.0, 400), 4)])
+    strain = strain_of(train) + slope * (train - NODES[0])
+    data = LoadData(2.5, np.arange(train.size) * 0.5, train, strain, np.zeros(train.size), "synthetic")
+    errors = {}
+    for reversible in (False, True):
+        fitted = identify_least_squares([data], NODES, regularization=1e-4, reversible=reversible)
+        fitted.reset(train[0])
+        errors[reversible] = np.sqrt(np.mean((fitted.predict(train) - strain) ** 2))
+    assert fitted.reversible_per_k[0] == pytest.approx(slope, rel=0.1)
+    assert errors[True] < 0.005 * STROKE and errors[True] < 0.5 * errors[False]
