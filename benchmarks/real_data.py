@@ -6,8 +6,9 @@ DIR holds ``filtered_data_<stress>MPa.txt`` tables (columns Temperature, Strain,
 strain that falls on heating), e.g. the Flexinol NiTi set in the project's shared data (see its
 README for source and license; nothing of it is copied here). Each table goes through
 ``import-table`` (``--invert-strain``, the load the median of its Stress column, one sample per
-second), the training loads through least-squares identification on their temperature range,
-and every load, trained or held out, through ``evaluate-model --bag``: RMSE, max |e| and bias in
+second), the training loads through least-squares identification (the grid: their temperature range,
+identify's default) in four variants (the load interpolations blend, shift and auto, and auto
+with the reversible term), and every load, trained or held out, through ``evaluate-model --bag``: RMSE, max |e| and bias in
 % of that loop's measured stroke.
 
 Issue 20's bar: the held-out loads (150 and 172 MPa) each <= 2 % RMSE, each training load's own
@@ -18,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import re
 import sys
 import tempfile
@@ -26,10 +26,11 @@ from pathlib import Path
 
 from tentacle_bringup.identification import identify
 from tentacle_bringup.model_evaluation import evaluate_on_bag
-from tentacle_bringup.table_import import import_table, read_table
+from tentacle_bringup.table_import import import_table
 
 HELD_OUT_BAR_PCT = 2.0
 OWN_BAR_PCT = 1.0
+VARIANTS = ("blend", "shift", "auto", "auto+reversible")
 
 
 def main() -> int:
@@ -55,13 +56,13 @@ def main() -> int:
             bags[stress] = Path(scratch) / f"{stress:g}MPa"
             import_table(path, bags[stress], temperature="Temperature", strain="Strain", load_column="Stress",
                          load_unit="MPa", invert_strain=True)
-        temperatures = [read_table(tables[s]).column("Temperature", "temperature")[1] for s in train]
-        beta0 = math.floor(min(float(t.min()) for t in temperatures))
-        alpha0 = math.ceil(max(float(t.max()) for t in temperatures))
-        result = {"method": "least-squares", "grid_c": [beta0, alpha0, args.grid_step], "variants": {}}
-        for variant in ("blend", "shift", "auto"):
-            model = identify([str(bags[s]) for s in train], "least-squares", beta0_c=beta0, alpha0_c=alpha0,
-                             grid_step_c=args.grid_step, load_interpolation=variant)
+        result = {"method": "least-squares", "variants": {}}
+        for variant in VARIANTS:
+            load_interpolation, _, reversible = variant.partition("+")
+            model = identify([str(bags[s]) for s in train], "least-squares", grid_step_c=args.grid_step,
+                             load_interpolation=load_interpolation, reversible=bool(reversible))
+            if variant == "blend":  # a shifted model's nodes are effective temperatures
+                result["grid_c"] = [round(float(model.nodes[0]), 1), round(float(model.nodes[-1]), 1), args.grid_step]
             rows = {}
             for stress in sorted(tables):
                 score = evaluate_on_bag(model, bags[stress])
@@ -71,17 +72,20 @@ def main() -> int:
             own = [r["rmse_pct"] for r in rows.values() if r["role"] == "train"]
             result["variants"][variant] = {
                 "loads": rows, "shift_k_per_mpa": round(model.load_shift_k, 4),
+                "reversible_per_k": [float(f"{x:.3g}") for x in model.reversible_per_k],
+                "load_shift_by_branch": model.provenance.notes.get("load_shift_by_branch"),
                 "held_out_choice": model.provenance.notes.get("held_out_rmse_pct"),
                 "bar_met": all(x <= HELD_OUT_BAR_PCT for x in held) and all(x <= OWN_BAR_PCT for x in own)}
     if args.json:
         print(json.dumps(result))
         return 0
-    print(f"least squares from {', '.join(f'{s:g}' for s in train)} MPa on {beta0}..{alpha0} degC, "
+    beta0, alpha0, _ = result["grid_c"]
+    print(f"least squares from {', '.join(f'{s:g}' for s in train)} MPa on {beta0:g}..{alpha0:g} degC, "
           f"{args.grid_step:g} K grid; % of each loop's measured stroke (rmse / max / bias)")
     variants = result["variants"]
     def title(variant: str) -> str:
         shift = variants[variant]["shift_k_per_mpa"]
-        return f"{variant} ({shift:.3f} K/MPa)" if shift else variant
+        return f"{variant} ({shift:.3f} K/MPa)" if shift and "+" not in variant else variant
 
     print(f"  {'MPa':>6} {'role':<9}" + "".join(f" {title(v):>26}" for v in variants))
     for stress in variants["blend"]["loads"]:
@@ -94,6 +98,11 @@ def main() -> int:
         held_out = ", ".join(f"{x:.0f}" for x in choice["loads"])
         print(f"auto: held out {held_out} MPa in turn: blend {choice['blend']} %, shift {choice['shift']} % "
               f"-> {choice['chosen']}")
+    branches = variants["shift"]["load_shift_by_branch"]
+    print(f"Clausius-Clapeyron slope by branch: heating {branches['heating']:.3f}, cooling {branches['cooling']:.3f} "
+          f"K/MPa (the model shifts both by {variants['shift']['shift_k_per_mpa']:.3f})")
+    slopes = variants["auto+reversible"]["reversible_per_k"]
+    print("reversible slope per training load, strain/K: " + ", ".join(f"{x:.3g}" for x in slopes))
     for variant, entry in variants.items():
         print(f"bar (held out <= {HELD_OUT_BAR_PCT:g} %, own <= {OWN_BAR_PCT:g} %), {variant}: "
               f"{'met' if entry['bar_met'] else 'missed'}")

@@ -197,7 +197,7 @@ def command_identify(args: argparse.Namespace) -> int:
     started = time.monotonic()
     model = identify(args.bags, args.method, load_n=args.load, grid_step_c=args.grid_step,
                      beta0_c=args.beta0, alpha0_c=args.alpha0, interpolation=args.interpolation,
-                     load_interpolation=args.load_interpolation)
+                     load_interpolation=args.load_interpolation, reversible=args.reversible)
     out = Path(args.out)
     writable_output(out.parent if str(out.parent) else Path("."))
     model.save(out)
@@ -392,12 +392,19 @@ def build_parser() -> argparse.ArgumentParser:
                        help="least-squares (default, measured best) | dual (the thesis's, eq. 3.4) | forc")
     ident.add_argument("--load", type=LOAD_N, default=None, help="load of bags without /experiment/info, N")
     ident.add_argument("--grid-step", type=number(0.0, 40.0, low_open=True), default=3.0, help="grid step, K (default 3)")
-    ident.add_argument("--beta0", type=number(-40.0, 200.0), default=25.0, help="martensite saturation, degC (default 25)")
-    ident.add_argument("--alpha0", type=number(-40.0, 200.0), default=64.0, help="austenite saturation, degC (default 64)")
+    ident.add_argument("--beta0", type=number(-40.0, 200.0), default=None,
+                       help="martensite saturation, degC (default: least squares the highest of the histories' "
+                            "minimum temperatures, forc/dual 25)")
+    ident.add_argument("--alpha0", type=number(-40.0, 200.0), default=None,
+                       help="austenite saturation, degC (default: least squares the lowest of the histories' "
+                            "maximum temperatures, forc/dual 64)")
     ident.add_argument("--interpolation", default=None, help="bicubic | density | bilinear (eq. 3.1)")
     ident.add_argument("--load-interpolation", choices=LOAD_INTERPOLATIONS, default="blend",
                        help="least squares, between loads: blend the strains (default), shift the loop by the "
                             "Clausius-Clapeyron slope of the bags, or auto (the better on each interior load held out)")
+    ident.add_argument("--reversible", action="store_true",
+                       help="least squares: fit a strain linear in temperature besides the hysteresis (thermal "
+                            "expansion, elastic stretch: a measured strain that falls while heating)")
     ident.add_argument("--out", required=True, help="model file to write (JSON)")
     ident.set_defaults(func=command_identify)
 

@@ -145,21 +145,33 @@ LOAD_INTERPOLATIONS = ("blend", "shift", "auto")
 
 
 def identify_histories(by_load: dict[float, list[LoadData]], names: list[str], method: str = DEFAULT_METHOD, *,
-                       grid_step_c: float = 3.0, beta0_c: float = 25.0, alpha0_c: float = 64.0,
-                       interpolation: str | None = None, load_interpolation: str = "blend") -> PreisachModel:
-    """One (MISO) model from ``read_histories``' output on the grid beta0..alpha0 (thesis: 25..64 degC).
+                       grid_step_c: float = 3.0, beta0_c: float | None = None, alpha0_c: float | None = None,
+                       interpolation: str | None = None, load_interpolation: str = "blend",
+                       reversible: bool = False) -> PreisachModel:
+    """One (MISO) model from ``read_histories``' output on the grid beta0..alpha0.
+
+    The grid's ends default to ``data_grid``'s: least squares fits on the temperatures every
+    history visits; FORC and dual on the FORC experiment's grid (``FORC_GRID_C``, the thesis's).
 
     ``load_interpolation`` (least squares): ``blend`` mixes neighbouring loads' strains at one
     temperature; ``shift`` moves the loop by the Clausius-Clapeyron slope the histories show
     (``clausius_clapeyron_shift``); ``auto`` fits both without each interior load in turn and
-    keeps the one that predicts it better (both scores in the model's provenance)."""
+    keeps the one that predicts it better (both scores in the model's provenance).
+    ``reversible`` (least squares): a strain linear in temperature besides the hysteresis
+    (``identify_least_squares``)."""
     check_method(method)
+    if reversible and method != "least-squares":
+        raise IdentificationError("--reversible is for --method least-squares")
+    default_low, default_high = data_grid(by_load, method)
+    beta0_c = default_low if beta0_c is None else beta0_c
+    alpha0_c = default_high if alpha0_c is None else alpha0_c
     if load_interpolation not in LOAD_INTERPOLATIONS:
         raise IdentificationError(f"load interpolation '{load_interpolation}': one of {', '.join(LOAD_INTERPOLATIONS)}")
     if load_interpolation != "blend" and method != "least-squares":
         raise IdentificationError(f"--load-interpolation {load_interpolation} is for --method least-squares")
     if not alpha0_c - beta0_c >= 3 * grid_step_c:
-        raise IdentificationError(f"grid {beta0_c:g}..{alpha0_c:g} degC is too narrow for {grid_step_c:g} K steps")
+        raise IdentificationError(f"grid {beta0_c:g}..{alpha0_c:g} degC is too narrow for {grid_step_c:g} K steps "
+                                  "(without --beta0/--alpha0 least squares takes the range every history visits)")
     nodes = grid_nodes(beta0_c, alpha0_c, grid_step_c)
     data = []
     for load, items in sorted(by_load.items()):
@@ -174,8 +186,8 @@ def identify_histories(by_load: dict[float, list[LoadData]], names: list[str], m
                 raise IdentificationError(f"least squares takes one history per load; {len(items)} bags at {load:g} N")
             merged.append(items[0])
         if load_interpolation == "blend" or len(merged) < 2:
-            return identify_least_squares(merged, nodes, bags=names)
-        return _least_squares_by_load_shift(merged, nodes, grid_step_c, names, load_interpolation)
+            return identify_least_squares(merged, nodes, bags=names, reversible=reversible)
+        return _least_squares_by_load_shift(merged, nodes, grid_step_c, names, load_interpolation, reversible)
     for load, items in by_load.items():
         if len(items) > 1:
             raise IdentificationError(f"FORC identification takes one bag per load; {len(items)} at {load:g} N")
@@ -187,6 +199,21 @@ def identify_histories(by_load: dict[float, list[LoadData]], names: list[str], m
                          bags=names)
 
 
+FORC_GRID_C = (25.0, 64.0)  # beta0, alpha0: the grid `experiment forc` records on (thesis §3.2)
+
+
+def data_grid(by_load: dict[float, list[LoadData]], method: str) -> tuple[float, float]:
+    """Default grid ends, degC. Least squares: the range every history visits (its lowest
+    maximum and highest minimum, to 0.1 K inwards), so each cell switches in every history; FORC
+    and dual: ``FORC_GRID_C``, where the FORC experiment puts its reversals."""
+    if method != "least-squares":
+        return FORC_GRID_C
+    histories = [d for items in by_load.values() for d in items]
+    low = max(float(np.min(d.temperature_c)) for d in histories)
+    high = min(float(np.max(d.temperature_c)) for d in histories)
+    return math.ceil(low * 10.0) / 10.0, math.floor(high * 10.0) / 10.0
+
+
 def grid_nodes(low_c: float, high_c: float, step_c: float) -> np.ndarray:
     """Equally spaced nodes from ``low_c`` to ``high_c``, about ``step_c`` apart (at least 3 cells)."""
     steps = max(3, int(round((high_c - low_c) / step_c)))
@@ -194,19 +221,19 @@ def grid_nodes(low_c: float, high_c: float, step_c: float) -> np.ndarray:
 
 
 def _least_squares_by_load_shift(data: list[LoadData], nodes: np.ndarray, step_c: float, names: list[str],
-                                 mode: str) -> PreisachModel:
+                                 mode: str, reversible: bool = False) -> PreisachModel:
     """Least squares with a load shift (``mode`` shift), or the better of shift and blend on each
     interior load held out (``mode`` auto). ``nodes``: the grid in real temperatures, ``step_c`` apart."""
 
     def fit(items: list[LoadData], shifted: bool) -> PreisachModel:
         if not shifted:
-            return identify_least_squares(items, nodes, bags=names)
+            return identify_least_squares(items, nodes, bags=names, reversible=reversible)
         shift = clausius_clapeyron_shift(items)
         reference = min(d.load_n for d in items)
         shifts = [shift * (d.load_n - reference) for d in items]
         # The grid widened to every load's effective range.
         widened = grid_nodes(float(nodes[0]) - max(shifts), float(nodes[-1]) - min(shifts), step_c)
-        return identify_least_squares(items, widened, bags=names, load_shift_k=shift)
+        return identify_least_squares(items, widened, bags=names, load_shift_k=shift, reversible=reversible)
 
     scores = None
     shifted = True
@@ -221,6 +248,9 @@ def _least_squares_by_load_shift(data: list[LoadData], nodes: np.ndarray, step_c
                 scores[name].append(round(history_rmse_pct(fit(others, use_shift), data[k]), 3))
         shifted = sum(scores["shift"]) < sum(scores["blend"])
     model = fit(data, shifted)
+    if shifted:  # the slope each branch shows, beside the one both share
+        model.provenance.notes["load_shift_by_branch"] = {
+            branch: round(clausius_clapeyron_shift(data, branch), 5) for branch in ("heating", "cooling")}
     if scores is not None:
         model.provenance.notes["held_out_rmse_pct"] = {
             "loads": [d.load_n for d in data[1:-1]], **scores, "chosen": "shift" if shifted else "blend"}

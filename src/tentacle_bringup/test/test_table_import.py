@@ -81,9 +81,11 @@ def test_the_cli_imports_and_scores_with_valid_json(tmp_path, capsys):
     table.write_text("\n".join(f"{k * 0.5},{t},{e}" for k, (t, e, _) in enumerate(rows)) + "\n")  # no header
     assert main(["import-table", str(table), "--temperature", "1", "--strain", "2", "--time", "0",
                  "--load", "100", "--load-unit", "MPa", "--invert-strain", "--out", str(tmp_path / "bag")]) == 0
-    assert main(["identify", f"{tmp_path / 'bag'}:120", "--method", "least-squares", "--beta0", "30", "--alpha0",
-                 "140", "--grid-step", "5", "--out", str(tmp_path / "m.json")]) == 0
-    assert json.loads((tmp_path / "m.json").read_text())["loads_n"] == [120.0]  # BAG:LOAD over the bag's 100
+    assert main(["identify", f"{tmp_path / 'bag'}:120", "--method", "least-squares", "--grid-step", "5",
+                 "--out", str(tmp_path / "m.json")]) == 0
+    written = json.loads((tmp_path / "m.json").read_text())
+    assert written["loads_n"] == [120.0]  # BAG:LOAD over the bag's 100
+    assert written["nodes_c"][0] == 30.0 and written["nodes_c"][-1] == 140.0  # the grid: the data's range
     capsys.readouterr()
     assert main(["evaluate-model", str(tmp_path / "m.json"), "--bag", str(tmp_path / "bag"), "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
@@ -136,6 +138,8 @@ def test_a_load_shift_interpolates_between_loads_where_blending_mixes_two_loops(
     held_out = {name: evaluate_on_bag(m, tmp_path / "b125")["rmse_pct"]
                 for name, m in (("blend", blend), ("shift", shift))}
     assert held_out["shift"] < 2.0 and held_out["shift"] < 0.5 * held_out["blend"], held_out
+    for branch in ("heating", "cooling"):  # both branches move by the same slope here
+        assert shift.provenance.notes["load_shift_by_branch"][branch] == pytest.approx(0.15, abs=0.03)
     for own in train:  # each training load's own loop stays as fitted
         assert evaluate_on_bag(shift, own)["rmse_pct"] < 2.0
     # The file keeps the shift; the inverse answers in real temperatures.
