@@ -37,7 +37,8 @@ from tentacle_bringup.identification_experiments import forc_program
 from tentacle_model.bench import BenchParams, BenchPlant, BenchSample, load_bench_params
 from tentacle_model.hysteresis import PreisachModel
 from tentacle_model.identification import LoadData, grid_nodes, identify_forc
-from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel, ThermalObserver
+from tentacle_control.thermal_guards import ThermalObserver
+from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel
 
 Reading = Callable[[BenchPlant, BenchSample], float]
 

@@ -29,7 +29,8 @@ from tentacle_msgs.msg import DutyCycle
 from tentacle_bringup.graph import Graph, NodeSpec, free_domain_id, isolated_environment
 from tentacle_driver import protocol as p
 from tentacle_driver.virtual_device import DeviceProcess
-from tentacle_model import node_support as ns
+from tentacle_model import topics
+from tentacle_ros import node_support as ns
 
 SENDER = "serial_link_benchmark"  # the drivers refuse commands that name no sender
 
@@ -51,11 +52,11 @@ class Probe:
         self.joints: list[tuple[int, float, JointState]] = []  # (wall ns, monotonic s, msg)
         self.applied: list[tuple[float, DutyCycle]] = []
         self.diag: dict[str, str] = {}
-        self.node.create_subscription(JointState, ns.JOINT_STATES, self._joint, ns.SENSOR_QOS)
-        self.node.create_subscription(DutyCycle, ns.DUTY_CYCLE_APPLIED,
+        self.node.create_subscription(JointState, topics.JOINT_STATES, self._joint, ns.SENSOR_QOS)
+        self.node.create_subscription(DutyCycle, topics.DUTY_CYCLE_APPLIED,
                                       lambda m: self.applied.append((time.monotonic(), m)), ns.SENSOR_QOS)
-        self.node.create_subscription(DiagnosticArray, ns.DIAGNOSTICS, self._diag, 10)
-        self.duty = self.node.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.DUTY_QOS)
+        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._diag, 10)
+        self.duty = self.node.create_publisher(DutyCycle, topics.DUTY_CYCLE, ns.DUTY_QOS)
 
     def _joint(self, msg: JointState) -> None:
         self.joints.append((time.time_ns(), time.monotonic(), msg))

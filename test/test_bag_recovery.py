@@ -14,7 +14,7 @@ import pytest
 from graph_helpers import start_graph
 from tentacle_bringup.bags import FLUSH_PERIOD_S, read_bag
 from tentacle_bringup.graph import NodeSpec
-from tentacle_model import node_support as ns
+from tentacle_model import topics
 
 pytestmark = pytest.mark.graph
 
@@ -39,7 +39,7 @@ def test_a_killed_recording_is_recovered_but_for_its_last_second(tmp_path):
     result = subprocess.run([sys.executable, "-m", "tentacle_bringup.cli", "bag", "recover", str(partial)],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
-    strain = read_bag(bag, [ns.BENCH_STRAIN])[ns.BENCH_STRAIN]
+    strain = read_bag(bag, [topics.BENCH_STRAIN])[topics.BENCH_STRAIN]
     stamps = strain.stamp_s
     assert stamps[-1] - stamps[0] >= 9.0, (stamps[0], stamps[-1])
     # Lost: at most the flush period (and the kill's own latency) before the kill.
@@ -63,7 +63,7 @@ def test_a_full_disk_stops_the_recording_with_an_error_and_a_readable_prefix(tmp
     probe = Probe("diagnostics_watch")
     errors: list[DiagnosticArray] = []
     probe.node.create_subscription(
-        DiagnosticArray, ns.DIAGNOSTICS,
+        DiagnosticArray, topics.DIAGNOSTICS,
         lambda m: errors.append(m) if m.status and m.status[0].name == "recorder"
         and m.status[0].level == DiagnosticStatus.ERROR else None, 10)
     with log_path.open("w") as log:
@@ -86,5 +86,5 @@ def test_a_full_disk_stops_the_recording_with_an_error_and_a_readable_prefix(tmp
     result = subprocess.run([sys.executable, "-m", "tentacle_bringup.cli", "bag", "recover", str(partial)],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
-    stamps = read_bag(bag, [ns.BENCH_STRAIN])[ns.BENCH_STRAIN].stamp_s
+    stamps = read_bag(bag, [topics.BENCH_STRAIN])[topics.BENCH_STRAIN].stamp_s
     assert stamps.size > 100 and stamps[-1] - stamps[0] > 2.0

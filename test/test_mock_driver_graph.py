@@ -10,7 +10,8 @@ from tentacle_msgs.msg import DutyCycle, Strain
 
 from graph_helpers import SENDER, Probe, start_graph
 from tentacle_bringup.graph import NodeSpec
-from tentacle_model import node_support as ns
+from tentacle_model import topics
+from tentacle_ros import node_support as ns
 
 pytestmark = pytest.mark.graph
 
@@ -29,12 +30,12 @@ def driver(tmp_path):
 def test_topics_flow_clamp_and_timeout_hold(driver):
     node = driver.node
     received = {name: [] for name in ("strain", "temperature", "power", "encoder", "applied", "diag", "clock")}
-    node.create_subscription(Strain, ns.BENCH_STRAIN, received["strain"].append, ns.SENSOR_QOS)
-    node.create_subscription(Temperature, ns.BENCH_TEMPERATURE, received["temperature"].append, ns.SENSOR_QOS)
-    node.create_subscription(BatteryState, ns.BENCH_POWER, received["power"].append, ns.SENSOR_QOS)
-    node.create_subscription(JointState, ns.BENCH_ENCODER, received["encoder"].append, ns.SENSOR_QOS)
-    node.create_subscription(DutyCycle, ns.DUTY_CYCLE_APPLIED, received["applied"].append, ns.SENSOR_QOS)
-    node.create_subscription(DiagnosticArray, ns.DIAGNOSTICS, received["diag"].append, 10)
+    node.create_subscription(Strain, topics.BENCH_STRAIN, received["strain"].append, ns.SENSOR_QOS)
+    node.create_subscription(Temperature, topics.BENCH_TEMPERATURE, received["temperature"].append, ns.SENSOR_QOS)
+    node.create_subscription(BatteryState, topics.BENCH_POWER, received["power"].append, ns.SENSOR_QOS)
+    node.create_subscription(JointState, topics.BENCH_ENCODER, received["encoder"].append, ns.SENSOR_QOS)
+    node.create_subscription(DutyCycle, topics.DUTY_CYCLE_APPLIED, received["applied"].append, ns.SENSOR_QOS)
+    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, received["diag"].append, 10)
     node.create_subscription(Clock, "/clock", received["clock"].append, 10)
     assert driver.spin_until(lambda: all(len(v) >= 3 for v in received.values()), 15.0), \
         {k: len(v) for k, v in received.items()}
@@ -43,7 +44,7 @@ def test_topics_flow_clamp_and_timeout_hold(driver):
     assert received["temperature"][-1].temperature == pytest.approx(22.0, abs=1.5)
     assert received["power"][-1].voltage > 3.0
 
-    pub = node.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.DUTY_QOS)
+    pub = node.create_publisher(DutyCycle, topics.DUTY_CYCLE, ns.DUTY_QOS)
     command = DutyCycle(sender=SENDER, channels=[0], duty=[0.9])
 
     def applied_now():
@@ -75,7 +76,7 @@ def test_topics_flow_clamp_and_timeout_hold(driver):
 
 def test_sim_time_runs_at_the_rate_factor(driver):
     stamps = []
-    driver.node.create_subscription(Strain, ns.BENCH_STRAIN, lambda m: stamps.append(ns.stamp_seconds(m.header.stamp)),
+    driver.node.create_subscription(Strain, topics.BENCH_STRAIN, lambda m: stamps.append(ns.stamp_seconds(m.header.stamp)),
                                     ns.SENSOR_QOS)
     assert driver.spin_until(lambda: len(stamps) > 5, 15.0)
     import time
@@ -94,8 +95,8 @@ def test_motor_load_follows_the_torque_topic(tmp_path):
                                            {"rate_factor": 10.0, "load_mode": "motor"}))
     probe = Probe("motor_probe")
     strains = []
-    probe.node.create_subscription(Strain, ns.BENCH_STRAIN, lambda m: strains.append(m.strain), ns.SENSOR_QOS)
-    torque = probe.node.create_publisher(Float64, ns.BENCH_LOAD_TORQUE, ns.COMMAND_QOS)
+    probe.node.create_subscription(Strain, topics.BENCH_STRAIN, lambda m: strains.append(m.strain), ns.SENSOR_QOS)
+    torque = probe.node.create_publisher(Float64, topics.BENCH_LOAD_TORQUE, ns.COMMAND_QOS)
     try:
         assert probe.spin_until(lambda: len(strains) > 40, 15.0)
         light = strains[-1]

@@ -13,7 +13,7 @@ from graph_helpers import start_graph
 from tentacle_bringup.bags import read_bag
 from tentacle_bringup.bench_experiment import share_config
 from tentacle_bringup.graph import NodeSpec
-from tentacle_model import node_support as ns
+from tentacle_model import topics
 
 pytestmark = pytest.mark.graph
 
@@ -45,18 +45,18 @@ def test_two_benches_in_two_namespaces_share_a_domain_without_crosstalk(tmp_path
         bag = tmp_path / namespace.strip("/")
         with AnyReader([bag]) as reader:
             names = {c.topic for c in reader.connections}
-        assert {f"{namespace}{ns.BENCH_STRAIN}", f"{namespace}{ns.DUTY_CYCLE}",
-                f"{namespace}{ns.DIAGNOSTICS}"} <= names, names
+        assert {f"{namespace}{topics.BENCH_STRAIN}", f"{namespace}{topics.DUTY_CYCLE}",
+                f"{namespace}{topics.DIAGNOSTICS}"} <= names, names
         assert all(name.startswith(namespace + "/") for name in names), names  # nothing of the other bench
-        data = read_bag(bag, required=[ns.BENCH_STRAIN, ns.BENCH_STRAIN_REFERENCE, ns.DUTY_CYCLE,
-                                       ns.BENCH_CONTROLLER_STATUS])
-        references = {round(m.data, 6) for m in data[ns.BENCH_STRAIN_REFERENCE].messages}
+        data = read_bag(bag, required=[topics.BENCH_STRAIN, topics.BENCH_STRAIN_REFERENCE, topics.DUTY_CYCLE,
+                                       topics.BENCH_CONTROLLER_STATUS])
+        references = {round(m.data, 6) for m in data[topics.BENCH_STRAIN_REFERENCE].messages}
         assert level in references and references <= {1.0, level}, (namespace, references)
-        status_references = {round(m.reference, 6) for m in data[ns.BENCH_CONTROLLER_STATUS].messages}
+        status_references = {round(m.reference, 6) for m in data[topics.BENCH_CONTROLLER_STATUS].messages}
         assert status_references <= {1.0, level}, (namespace, status_references)
         # One controller's commands: one per control step, not two benches' worth.
-        commands, steps = len(data[ns.DUTY_CYCLE].messages), len(data[ns.BENCH_CONTROLLER_STATUS].messages)
+        commands, steps = len(data[topics.DUTY_CYCLE].messages), len(data[topics.BENCH_CONTROLLER_STATUS].messages)
         assert steps > 200 and abs(commands - steps) <= 0.05 * steps, (namespace, commands, steps)
-        strain = data[ns.BENCH_STRAIN]
+        strain = data[topics.BENCH_STRAIN]
         rate_hz = (len(strain.messages) - 1) / float(np.ptp(strain.time_s))
         assert 36.0 < rate_hz < 44.0, (namespace, rate_hz)  # one driver's 40 Hz, not two

@@ -19,7 +19,7 @@ ROSDEP_KEYS = {
     "hypothesis": "python3-hypothesis",
 }
 # ROS packages whose Python module has the package's name.
-ROS_MODULES = {"rclpy", "std_msgs", "sensor_msgs", "diagnostic_msgs", "rosgraph_msgs", "rcl_interfaces",
+ROS_MODULES = {"rclpy", "builtin_interfaces", "std_msgs", "sensor_msgs", "diagnostic_msgs", "rosgraph_msgs", "rcl_interfaces",
                "ament_index_python", "launch", "launch_ros", "tentacle_msgs", *(p for p in PACKAGES)}
 
 
@@ -61,3 +61,13 @@ def test_every_import_is_a_declared_dependency(package):
 def test_the_manifests_are_format_3():
     for package in PACKAGES:
         assert ET.parse(SRC / package / "package.xml").getroot().get("format") == "3", package
+
+
+def test_the_model_package_is_plain_python():
+    """tentacle_model (plant, models, identification, topic names) runs without ROS: no rclpy and
+    no message package, in its code or its package.xml."""
+    code = list((SRC / "tentacle_model" / "tentacle_model").rglob("*.py"))
+    ros = sorted(m for m in imported_modules(code) if m in ROS_MODULES - {"tentacle_model"})
+    assert not ros, f"tentacle_model imports {', '.join(ros)}; ROS belongs in tentacle_ros or the node packages"
+    declared_ros = declared("tentacle_model", "depend", "exec_depend") & (ROS_MODULES - {"tentacle_model"})
+    assert not declared_ros, f"src/tentacle_model/package.xml depends on {', '.join(sorted(declared_ros))}"

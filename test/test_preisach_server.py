@@ -10,9 +10,10 @@ from tentacle_msgs.srv import InverseHysteresis
 
 from graph_helpers import Probe, start_graph
 from tentacle_bringup.graph import NodeSpec
-from tentacle_model import node_support as ns
+from tentacle_model import topics
 from tentacle_model.hysteresis import PreisachModel, forc_from_density
-from tentacle_model.preisach_server import INVERSE_SERVICE, STRAIN_MODEL
+from tentacle_control.preisach_server import INVERSE_SERVICE, STRAIN_MODEL
+from tentacle_ros import node_support as ns
 
 pytestmark = pytest.mark.graph
 NODES = np.arange(25.0, 64.0 + 1e-9, 3.0)
@@ -24,7 +25,7 @@ def server(tmp_path):
     model = PreisachModel.from_forc(NODES, NODES, forc, loads_n=[2.5], offset=0.9)
     path = tmp_path / "model.json"
     model.save(path)
-    graph = start_graph(tmp_path, NodeSpec("tentacle_model", "preisach_server", "preisach_server", [],
+    graph = start_graph(tmp_path, NodeSpec("tentacle_control", "preisach_server", "preisach_server", [],
                                            {"model_file": str(path)}))
     probe = Probe("probe")
     yield probe, model
@@ -43,7 +44,7 @@ def test_tracks_temperature_and_inverts_without_changing_state(server):
     node = probe.node
     strains = []
     sub = node.create_subscription(Strain, STRAIN_MODEL, strains.append, ns.SENSOR_QOS)
-    pub = node.create_publisher(Temperature, ns.BENCH_TEMPERATURE, ns.SENSOR_QOS)
+    pub = node.create_publisher(Temperature, topics.BENCH_TEMPERATURE, ns.SENSOR_QOS)
     client = node.create_client(InverseHysteresis, INVERSE_SERVICE)
     assert probe.spin_until(lambda: client.service_is_ready() and pub.get_subscription_count() > 0
                             and sub.get_publisher_count() > 0, 10.0)

@@ -13,7 +13,7 @@ from std_msgs.msg import String
 
 from graph_helpers import Probe, start_graph
 from tentacle_bringup.graph import NodeSpec
-from tentacle_model import node_support as ns
+from tentacle_model import topics
 
 pytestmark = pytest.mark.graph
 
@@ -25,7 +25,7 @@ def test_any_topic_is_recorded_with_the_qos_its_publisher_offers(tmp_path):
     notes = probe.node.create_publisher(String, "/lab/notes", offered)
     imu = probe.node.create_publisher(Imu, "/lab/imu", 10)
     graph = start_graph(tmp_path, NodeSpec("tentacle_bringup", "recorder", "recorder", [], {
-        "output": str(tmp_path / "bag"), "topics": [ns.BENCH_STRAIN, "/lab/notes"], "all_topics": False}))
+        "output": str(tmp_path / "bag"), "topics": [topics.BENCH_STRAIN, "/lab/notes"], "all_topics": False}))
     try:
         end = time.monotonic() + 30.0
         while not graph.log_has("recorder", "recording /lab/notes") and time.monotonic() < end:
@@ -50,7 +50,7 @@ def test_any_topic_is_recorded_with_the_qos_its_publisher_offers(tmp_path):
     assert qos.reliability.name == "RELIABLE" and qos.durability.name == "TRANSIENT_LOCAL"
     assert notes_read[-1] == "note 19" and len(notes_read) >= 20
     # The stack's own topics carry what its publishers offer (sensor data: best effort).
-    assert connections[ns.BENCH_STRAIN].ext.offered_qos_profiles[0].reliability.name == "BEST_EFFORT"
+    assert connections[topics.BENCH_STRAIN].ext.offered_qos_profiles[0].reliability.name == "BEST_EFFORT"
 
 
 def test_all_topics_and_a_timestamped_name(tmp_path):
@@ -62,7 +62,7 @@ def test_all_topics_and_a_timestamped_name(tmp_path):
     imu = probe.node.create_publisher(Imu, "/lab/imu", 10)
     graph = Graph(tmp_path / "logs", int(os.environ["ROS_DOMAIN_ID"]))
     graph.start(NodeSpec("tentacle_bringup", "recorder", "recorder", [],
-                         {"topics": [ns.BENCH_STRAIN], "all_topics": True}), cwd=tmp_path)
+                         {"topics": [topics.BENCH_STRAIN], "all_topics": True}), cwd=tmp_path)
     try:
         end = time.monotonic() + 30.0
         while not graph.log_has("recorder", "recording /lab/imu") and time.monotonic() < end:
@@ -78,4 +78,4 @@ def test_all_topics_and_a_timestamped_name(tmp_path):
     assert len(bags) == 1 and not bags[0].name.endswith(".partial"), sorted(p.name for p in tmp_path.iterdir())
     with AnyReader(bags) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
-    assert counts.get("/lab/imu", 0) >= 10 and ns.BENCH_STRAIN in counts, counts
+    assert counts.get("/lab/imu", 0) >= 10 and topics.BENCH_STRAIN in counts, counts

@@ -12,7 +12,8 @@ from tentacle_msgs.msg import BenchStatus
 from graph_helpers import Probe, start_graph
 from tentacle_bringup.bench_experiment import share_config
 from tentacle_bringup.graph import NodeSpec
-from tentacle_model import node_support as ns
+from tentacle_model import topics
+from tentacle_ros import node_support as ns
 
 pytestmark = pytest.mark.graph
 
@@ -25,26 +26,26 @@ PUBLISHERS = {
 
 def test_a_controller_takes_a_latched_reference_and_names_the_publishers_it_cannot_hear(tmp_path):
     probe = Probe("reference_source")
-    latched = probe.node.create_publisher(Float64, ns.BENCH_STRAIN_REFERENCE, PUBLISHERS["transient-local"])
+    latched = probe.node.create_publisher(Float64, topics.BENCH_STRAIN_REFERENCE, PUBLISHERS["transient-local"])
     latched.publish(Float64(data=1.05))  # before the controller exists
     graph = start_graph(tmp_path,
                         NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [], {}),
                         NodeSpec("tentacle_control", "bench_pid", "bench_pid", [share_config("bench_pid.yaml")], {}))
     try:
         status: list[BenchStatus] = []
-        probe.node.create_subscription(BenchStatus, ns.BENCH_CONTROLLER_STATUS, status.append, ns.SENSOR_QOS)
+        probe.node.create_subscription(BenchStatus, topics.BENCH_CONTROLLER_STATUS, status.append, ns.SENSOR_QOS)
         assert probe.spin_until(lambda: bool(status) and status[-1].reference == pytest.approx(1.05), 20.0), \
             "bench_pid never took the latched reference"
         for kind, qos in (("default", PUBLISHERS["default"]),
                           ("best-effort", QoSProfile(depth=1, reliability=QoSReliabilityPolicy.BEST_EFFORT))):
             before = graph_log(graph).count("incompatible with this controller's reference subscription")
-            publisher = probe.node.create_publisher(Float64, ns.BENCH_STRAIN_REFERENCE, qos)
+            publisher = probe.node.create_publisher(Float64, topics.BENCH_STRAIN_REFERENCE, qos)
             assert probe.spin_until(lambda: (publisher.publish(Float64(data=1.3)), graph_log(graph).count(
                 "incompatible with this controller's reference subscription") > before)[1], 15.0), \
                 f"no word about the {kind} publisher it cannot hear"
             probe.node.destroy_publisher(publisher)
         assert "transient_local" in graph_log(graph)  # says what to change, both ways
-        assert f"qos_overrides.{ns.BENCH_STRAIN_REFERENCE}.subscription.durability:=volatile" in graph_log(graph)
+        assert f"qos_overrides.{topics.BENCH_STRAIN_REFERENCE}.subscription.durability:=volatile" in graph_log(graph)
         assert status[-1].reference == pytest.approx(1.05)
     finally:
         probe.close()
@@ -52,7 +53,7 @@ def test_a_controller_takes_a_latched_reference_and_names_the_publishers_it_cann
 
 
 def test_a_durability_override_lets_a_controller_hear_a_default_publisher(tmp_path):
-    topic = ns.BENCH_STRAIN_REFERENCE
+    topic = topics.BENCH_STRAIN_REFERENCE
     graph = start_graph(tmp_path,
                         NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [], {}),
                         NodeSpec("tentacle_control", "bench_pid", "bench_pid", [share_config("bench_pid.yaml")],
@@ -60,7 +61,7 @@ def test_a_durability_override_lets_a_controller_hear_a_default_publisher(tmp_pa
     probe = Probe("reference_source")
     try:
         status: list[BenchStatus] = []
-        probe.node.create_subscription(BenchStatus, ns.BENCH_CONTROLLER_STATUS, status.append, ns.SENSOR_QOS)
+        probe.node.create_subscription(BenchStatus, topics.BENCH_CONTROLLER_STATUS, status.append, ns.SENSOR_QOS)
         publisher = probe.node.create_publisher(Float64, topic, PUBLISHERS["default"])
         assert probe.spin_until(lambda: (publisher.publish(Float64(data=1.2)), bool(status) and
                                          status[-1].reference == pytest.approx(1.2))[1], 20.0), \

@@ -24,7 +24,8 @@ from graph_helpers import SENDER, Probe, start_graph
 from tentacle_bringup.graph import NodeSpec
 from tentacle_driver import protocol as p
 from tentacle_driver.virtual_device import DeviceProcess
-from tentacle_model import node_support as ns
+from tentacle_model import topics
+from tentacle_ros import node_support as ns
 
 pytestmark = pytest.mark.graph
 
@@ -50,10 +51,10 @@ class Subscribed:
         # Best effort like the controllers, with a deep queue: the tests count the driver's
         # samples, and on a busy machine a queue of 5 lost one to the probe itself.
         self.joint_subscription = node.create_subscription(
-            JointState, ns.JOINT_STATES, lambda m: self.joints.append((time.monotonic(), m)), ns.EVERY_SAMPLE_QOS)
-        node.create_subscription(DutyCycle, ns.DUTY_CYCLE_APPLIED, self.applied.append, ns.SENSOR_QOS)
-        node.create_subscription(DiagnosticArray, ns.DIAGNOSTICS, self.diagnostics.append, 10)
-        self.duty = node.create_publisher(DutyCycle, ns.DUTY_CYCLE, ns.DUTY_QOS)
+            JointState, topics.JOINT_STATES, lambda m: self.joints.append((time.monotonic(), m)), ns.EVERY_SAMPLE_QOS)
+        node.create_subscription(DutyCycle, topics.DUTY_CYCLE_APPLIED, self.applied.append, ns.SENSOR_QOS)
+        node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self.diagnostics.append, 10)
+        self.duty = node.create_publisher(DutyCycle, topics.DUTY_CYCLE, ns.DUTY_QOS)
 
     def diag(self) -> dict[str, str]:
         return diagnostics_values(self.diagnostics)
@@ -138,10 +139,10 @@ def test_bench_profile_publishes_the_bench_topics_and_heats(tmp_path):
     probe = sub.probe
     strain: list[Strain] = []
     temperature: list[Temperature] = []
-    probe.node.create_subscription(Strain, ns.BENCH_STRAIN, strain.append, ns.SENSOR_QOS)
-    probe.node.create_subscription(Temperature, ns.BENCH_TEMPERATURE, temperature.append, ns.SENSOR_QOS)
+    probe.node.create_subscription(Strain, topics.BENCH_STRAIN, strain.append, ns.SENSOR_QOS)
+    probe.node.create_subscription(Temperature, topics.BENCH_TEMPERATURE, temperature.append, ns.SENSOR_QOS)
     duty = sub.duty
-    setpoint = probe.node.create_publisher(Float64, ns.BENCH_TEMPERATURE_SETPOINT, ns.COMMAND_QOS)
+    setpoint = probe.node.create_publisher(Float64, topics.BENCH_TEMPERATURE_SETPOINT, ns.COMMAND_QOS)
     try:
         assert probe.spin_until(lambda: len(strain) > 40 and len(temperature) > 40, 20.0)
         cold = strain[-1].strain
@@ -325,8 +326,8 @@ def test_bench_pid_closes_its_loop_through_the_serial_path(tmp_path):
                         NodeSpec("tentacle_control", "bench_pid", "bench_pid", [config], {}))
     probe = Probe("probe")
     strain: list[Strain] = []
-    probe.node.create_subscription(Strain, ns.BENCH_STRAIN, strain.append, ns.SENSOR_QOS)
-    reference = probe.node.create_publisher(Float64, ns.BENCH_STRAIN_REFERENCE, ns.REFERENCE_QOS)
+    probe.node.create_subscription(Strain, topics.BENCH_STRAIN, strain.append, ns.SENSOR_QOS)
+    reference = probe.node.create_publisher(Float64, topics.BENCH_STRAIN_REFERENCE, ns.REFERENCE_QOS)
     try:
         assert probe.spin_until(lambda: len(strain) > 40, 20.0)
         reference.publish(Float64(data=1.3))

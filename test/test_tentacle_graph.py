@@ -16,7 +16,8 @@ from graph_helpers import Probe, start_graph
 from tentacle_bringup.graph import NodeSpec
 from tentacle_bringup.tentacle_experiment import LEAD_S, TentacleRun, run_tentacle, tentacle_series
 from tentacle_control.tentacle_references import AXES, parse_tentacle_reference
-from tentacle_model import node_support as ns
+from tentacle_model import topics
+from tentacle_ros import node_support as ns
 
 pytestmark = pytest.mark.graph
 
@@ -67,11 +68,11 @@ def test_a_reference_beyond_the_range_is_clamped_and_a_second_claim_on_a_channel
     status: list[AxisStatus] = []
     applied: list[DutyCycle] = []
     diagnostics: list[DiagnosticArray] = []
-    node.create_subscription(AxisStatus, ns.axis_status_topic("x1"), status.append, ns.SENSOR_QOS)
-    node.create_subscription(DutyCycle, ns.DUTY_CYCLE_APPLIED, applied.append, ns.SENSOR_QOS)
-    node.create_subscription(DiagnosticArray, ns.DIAGNOSTICS, diagnostics.append, 10)
-    x1 = node.create_publisher(Float64, ns.axis_reference_topic("x1"), ns.REFERENCE_QOS)
-    y1 = node.create_publisher(Float64, ns.axis_reference_topic("y1"), ns.REFERENCE_QOS)
+    node.create_subscription(AxisStatus, topics.axis_status_topic("x1"), status.append, ns.SENSOR_QOS)
+    node.create_subscription(DutyCycle, topics.DUTY_CYCLE_APPLIED, applied.append, ns.SENSOR_QOS)
+    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, diagnostics.append, 10)
+    x1 = node.create_publisher(Float64, topics.axis_reference_topic("x1"), ns.REFERENCE_QOS)
+    y1 = node.create_publisher(Float64, topics.axis_reference_topic("y1"), ns.REFERENCE_QOS)
     x1.publish(Float64(data=math.radians(45.0)))  # beyond the joint's 30 deg
     assert probe.spin_until(lambda: len(status) > 10, 20.0), "x1_controller is silent"
     y1.publish(Float64(data=0.0))  # now the rogue starts too, on a channel x1 already drives

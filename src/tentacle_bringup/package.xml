@@ -13,6 +13,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>tentacle_msgs</exec_depend>
   <exec_depend>tentacle_model</exec_depend>
+  <exec_depend>tentacle_ros</exec_depend>
   <exec_depend>tentacle_control</exec_depend>
   <exec_depend>tentacle_driver</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

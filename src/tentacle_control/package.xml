@@ -16,6 +16,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>tentacle_msgs</exec_depend>
   <exec_depend>tentacle_model</exec_depend>
+  <exec_depend>tentacle_ros</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

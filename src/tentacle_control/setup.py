@@ -23,6 +23,7 @@ setup(
             "bench_ffb = tentacle_control.bench_ffb:main",
             "reference_generator = tentacle_control.reference_generator:main",
             "axis_controller = tentacle_control.axis_controller:main",
+            "preisach_server = tentacle_control.preisach_server:main",
         ],
     },
 )

@@ -14,6 +14,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>tentacle_msgs</exec_depend>
   <exec_depend>tentacle_model</exec_depend>
+  <exec_depend>tentacle_ros</exec_depend>
   <exec_depend>python3-serial</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 

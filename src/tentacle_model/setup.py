@@ -17,9 +17,4 @@ setup(
     maintainer_email="maintainers@tentacle.invalid",
     description="Hysteresis models, identification, thermal model and the physics-based virtual plant of the tentacle SMA stack.",
     license="Apache-2.0",
-    entry_points={
-        "console_scripts": [
-            "preisach_server = tentacle_model.preisach_server:main"
-        ],
-    },
 )

@@ -36,7 +36,7 @@ def generate_launch_description():
                               "(default: tentacle_<date>-<time>, as ros2 bag record names them)"),
         Node(package="tentacle_driver", executable=driver, name=driver, parameters=[params],
              condition=on_host("bench")),
-        Node(package="tentacle_model", executable="preisach_server", name="preisach_server",
+        Node(package="tentacle_control", executable="preisach_server", name="preisach_server",
              parameters=[params, {"model_file": LaunchConfiguration("model")}],
              condition=on_host("workstation")),
         Node(package="tentacle_control", executable="bench_ffb", name="bench_ffb", parameters=[params],

@@ -50,7 +50,7 @@ def generate_launch_description():
         DeclareLaunchArgument("controller", default_value="recommended",
                               description="recommended (thermal guard on every wire and MOSFET) or pid (the thesis's)"),
         DeclareLaunchArgument("reference", default_value="conical:20:60",
-                              description="steps:x:-25:25 | incremental:x:-30:30:10 | conical:CONE_DEG:PERIOD_S"),
+                              description="sway:x:-25:25 | incremental:x:-30:30:10 | conical:CONE_DEG:PERIOD_S"),
         DeclareLaunchArgument("bag", default_value="", description="bag directory to create "
                               "(default: tentacle_<date>-<time>, as ros2 bag record names them)"),
         Node(package="tentacle_driver", executable=driver, name=driver, parameters=[params],

@@ -23,7 +23,7 @@ from tentacle_control.metrics import (SETTLING_BAND, cooling_limited_split, held
 from tentacle_control.references import Reference, parse_reference
 from tentacle_driver.publishers import STREAMING_MESSAGE
 from tentacle_driver.virtual_device import DeviceProcess
-from tentacle_model import node_support as ns
+from tentacle_model import topics
 from tentacle_model.bench import BenchPlant, load_bench_params
 
 from .bags import read_bag, set_aside, timeline_check
@@ -33,7 +33,7 @@ from .sim_clock import SimClock
 from .virtual_hosts import VirtualHosts
 
 REQUIRED_TOPICS = ["/bench/strain", "/bench/temperature", "/bench/strain_reference", "/duty_cycle"]
-STATUS_TOPIC = ns.BENCH_CONTROLLER_STATUS
+STATUS_TOPIC = topics.BENCH_CONTROLLER_STATUS
 OPTIONAL_TOPICS = ["/duty_cycle/applied", STATUS_TOPIC]
 
 
@@ -100,8 +100,8 @@ CONTROLLER_EXECUTABLES = {"pid": ("tentacle_control", "bench_pid", "bench_pid.ya
 NEEDS_MODEL = {"gs", "ffb"}
 NEEDS_SERVER = {"ffb"}
 # The model service answers outside the lockstep, after a wall-time delay that faster than
-# real time is that many times longer in bench time. ffb's RMSE on the 2.0 N sine rose with
-# the rate (0.0085 at 10x, 0.0088 at 30x, 0.0099 at 60x, one model): its runs go no faster.
+# real time is that many times longer in bench time, so ffb's error grows with the rate factor:
+# its runs go no faster than this.
 SERVED_MODEL_MAX_RATE_FACTOR = 10.0
 # Faster than real time the machine is the limit. The driver and the controller run in
 # lockstep (each sample waits for its answer), so slowing them changes nothing but the
@@ -215,7 +215,7 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
             # half a second of wall time. In sim time that is rate_factor / 2 s: a shorter one
             # (3 s at 30x, i.e. 0.1 s of wall time) let a busy machine's scheduling hiccup drop
             # the feedforward mid-run (seen in the demo's 3.0 N sine).
-            graph.start(NodeSpec("tentacle_model", "preisach_server", "preisach_server", [params_file],
+            graph.start(NodeSpec("tentacle_control", "preisach_server", "preisach_server", [params_file],
                                  {**sim, "model_file": str(run.model_file), "load_n": run.load_n}), workstation)
             controller_params.update(load_n=run.load_n,
                                      service_timeout_s=min(60.0, max(0.5, 0.5 * run.rate_factor)))

@@ -33,9 +33,8 @@ from .model_evaluation import ACCURACY_BARS_PCT, evaluate
 
 IDENTIFICATION_LOADS = (2.0, 2.5, 3.0)
 BENCH_LOAD_N = 2.5   # the experiments' load unless one says otherwise
-# The bench controllers' model. gs and ffb were tuned on the dual model (issue 4); on the
-# least-squares model (identify's default, the better predictor) gs's incremental settling
-# spread measured 2.56x against 1.78x, past its 2x bar (issue 3 note).
+# The bench controllers' model: gs and ffb were tuned on the dual model; identify's default (least
+# squares, the better predictor) is identified and scored beside it, and the report says both.
 CONTROLLER_MODEL_METHOD = "dual"
 CONTROLLERS = ("pid", "gs", "ffb")
 SCORE = "rmse_after_lead"  # the comparison's RMSE: tracking, not the warm-up from cold (see metrics)
@@ -310,7 +309,7 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
                               for name, row in held_out["trajectories"].items())
             role = " (identify's default)" if method == identification["default_method"] else ""
             lines += [f"- `{entry['file']}`, {method}{role}, on `evaluate-model`'s held-out loops at "
-                      f"{held_out['load_n']:g} N (RMSE in % of the stroke; issue 3's bars: {bars}): {cells}"]
+                      f"{held_out['load_n']:g} N (RMSE in % of the stroke; bars: {bars}): {cells}"]
         lines += [""]
     lines += ["RMSE and max |e| are scored after each run's lead (the lead brings the plant from cold to the "
               "first level; metrics.json has the whole-run `rmse` too); settling is the time to stay within 2 % "

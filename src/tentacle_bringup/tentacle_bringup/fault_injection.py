@@ -37,8 +37,9 @@ from std_msgs.msg import Float64
 from tentacle_msgs.msg import DutyCycle, Strain
 
 from tentacle_driver.virtual_device import DeviceProcess
-from tentacle_model import node_support as ns
+from tentacle_model import topics
 from tentacle_model.bench import BenchPlant, load_bench_params
+from tentacle_ros import node_support as ns
 
 from .bench_experiment import share_config
 from .graph import Graph, GraphError, NodeSpec, free_domain_id, isolated_environment
@@ -69,14 +70,14 @@ class _Probe:
         self.clock_offset_ns: int | None = None  # None: no /clock published
         self.stamps_s: list[float] = []
         self.applied: list[tuple[float, float]] = []  # (monotonic receive time, duty of channel 0)
-        self._pub_reference = self.node.create_publisher(Float64, ns.local(ns.BENCH_STRAIN_REFERENCE), ns.REFERENCE_QOS)
-        self._pub_duty = self.node.create_publisher(DutyCycle, ns.local(ns.DUTY_CYCLE), ns.DUTY_QOS)
-        self._pub_torque = self.node.create_publisher(Float64, ns.local(ns.BENCH_LOAD_TORQUE), ns.COMMAND_QOS)
+        self._pub_reference = self.node.create_publisher(Float64, topics.local(topics.BENCH_STRAIN_REFERENCE), ns.REFERENCE_QOS)
+        self._pub_duty = self.node.create_publisher(DutyCycle, topics.local(topics.DUTY_CYCLE), ns.DUTY_QOS)
+        self._pub_torque = self.node.create_publisher(Float64, topics.local(topics.BENCH_LOAD_TORQUE), ns.COMMAND_QOS)
         self._pub_clock = self.node.create_publisher(Clock, "/clock", 10)
-        self.node.create_subscription(Strain, ns.local(ns.BENCH_STRAIN),
+        self.node.create_subscription(Strain, topics.local(topics.BENCH_STRAIN),
                                       lambda m: self.stamps_s.append(ns.stamp_seconds(m.header.stamp)),
                                       ns.EVERY_SAMPLE_QOS)
-        self.node.create_subscription(DutyCycle, ns.local(ns.DUTY_CYCLE_APPLIED),
+        self.node.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE_APPLIED),
                                       lambda m: self.applied.append((time.monotonic(), float(m.duty[0]))),
                                       ns.EVERY_SAMPLE_QOS)
         self.node.create_timer(0.025, self._tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))

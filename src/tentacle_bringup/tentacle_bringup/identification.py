@@ -19,15 +19,16 @@ import numpy as np
 from tentacle_model.bench import heater_current_a
 from tentacle_model.hysteresis import PreisachModel
 from tentacle_model.identification import (IdentificationError, LoadData, ThermalRecord, clausius_clapeyron_shift,
-                                           constant_holds, fit_thermal_dynamics, fit_thermal_model, history_rmse_pct,
-                                           identify_forc, identify_least_squares)
+                                           fit_thermal_dynamics, fit_thermal_model, history_rmse_pct, identify_forc,
+                                           identify_least_squares, steady_states)
 from tentacle_model.thermal import ThermalModel
 
 from .bags import BagError, read_bag
 from .graph import progress
 
 METHODS = ("forc", "dual", "least-squares")
-# Measured best on evaluate-model's held-out loops from the same FORC bags (issue 3 note):
+# The best on evaluate-model's held-out loops from the same FORC bags
+# (benchmarks/identification_methods.py measures every method):
 # NNLS fits the recorded trajectories themselves, where the dual model carries the error of
 # every reversal curve's polynomial and of the interpolation between curves.
 DEFAULT_METHOD = "least-squares"
@@ -257,23 +258,6 @@ def _least_squares_by_load_shift(data: list[LoadData], nodes: np.ndarray, step_c
     return model
 
 
-def steady_states(data: LoadData, power_series, min_hold_s: float = 30.0, tail_s: float = 8.0):
-    """(U, I, displacement, T) means over the last ``tail_s`` of every hold of constant duty."""
-    t = data.t
-    u_t = power_series.time_s
-    voltage = np.array([m.voltage for m in power_series.messages])
-    current = np.array([heater_current_a(m.current) for m in power_series.messages])
-    rows = []
-    for a, b, duty in constant_holds(data.duty):
-        if t[b - 1] - t[a] < min_hold_s:
-            continue
-        window = (t >= t[b - 1] - tail_s) & (t <= t[b - 1])
-        p_window = (u_t >= t[b - 1] - tail_s) & (u_t <= t[b - 1])
-        rows.append((float(np.mean(voltage[p_window])), float(np.mean(current[p_window])),
-                     float(np.mean(data.strain[window])), float(np.mean(data.temperature_c[window])), duty))
-    return np.array(rows)
-
-
 def identify_thermal(paths: list[str], *, ambient_c: float | None = None, l0_m: float = 0.040,
                      max_extension_m: float = 0.064, sensor_average_s: float = 2.5) -> ThermalModel:
     """Eq. E.8 from the steady states of PWM-grid bags (length L = L0 + u, u from the strain),
@@ -287,7 +271,8 @@ def identify_thermal(paths: list[str], *, ambient_c: float | None = None, l0_m: 
         if DUTY_TOPIC not in extra["series"]:
             raise BagError(f"{bag}: missing topic {DUTY_TOPIC} (the thermal model's steady states are its holds)")
         power = extra["series"]["/bench/power"]
-        states = steady_states(data, power)
+        states = steady_states(data, power.time_s, np.array([m.voltage for m in power.messages]),
+                               np.array([heater_current_a(m.current) for m in power.messages]))
         if states.size:
             rows.append(states)
         cold = data.duty == 0.0

@@ -31,13 +31,14 @@ from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReli
 from rclpy.time import Time
 from rosbags.interfaces import Qos
 
-from tentacle_model import node_support as ns
+from tentacle_model import topics
+from tentacle_ros import node_support as ns
 
 from .bags import (BENCH_TOPICS, FLUSH_PERIOD_S, KNOWN_TOPICS, TENTACLE_AXES, BagError, BagWriter, Gap,
                    GapDetector, finish_bag, header_stamp_ns, rosbags_qos)
 from .link_report import GAP_STATUS_NAME
 
-REFERENCE_TOPICS = {ns.BENCH_STRAIN_REFERENCE, *(ns.axis_reference_topic(a) for a in TENTACLE_AXES)}
+REFERENCE_TOPICS = {topics.BENCH_STRAIN_REFERENCE, *(topics.axis_reference_topic(a) for a in TENTACLE_AXES)}
 RECORDER_SENSOR_QOS = QoSProfile(depth=500, reliability=QoSReliabilityPolicy.BEST_EFFORT,
                                  history=QoSHistoryPolicy.KEEP_LAST)
 # The publishers keep one reference/command; the recorder keeps a queue of them, so that
@@ -49,7 +50,7 @@ RECORDER_REFERENCE_QOS = QoSProfile(depth=200, reliability=QoSReliabilityPolicy.
                                     durability=QoSDurabilityPolicy.VOLATILE)
 RECORDER_COMMAND_QOS = QoSProfile(depth=200, reliability=QoSReliabilityPolicy.RELIABLE,
                                   history=QoSHistoryPolicy.KEEP_LAST)
-COMMAND_TOPICS = {ns.DUTY_CYCLE, ns.BENCH_LOAD_TORQUE}
+COMMAND_TOPICS = {topics.DUTY_CYCLE, topics.BENCH_LOAD_TORQUE}
 DISCOVERY_PERIOD_S = 0.5  # how often the graph is looked at for the topics still to record
 # Messages that arrive before the node's clock has started (sim time, no /clock yet) are held
 # and logged at its first valid time, up to this many; beyond it they are counted and dropped.
@@ -71,11 +72,11 @@ def published_qos(topic: str) -> QoSProfile:
     """The profile the stack's own publishers offer on ``topic`` (node_support's constants)."""
     if topic in REFERENCE_TOPICS:
         return ns.REFERENCE_QOS
-    if topic == ns.DUTY_CYCLE:
+    if topic == topics.DUTY_CYCLE:
         return ns.DUTY_QOS
     if topic in COMMAND_TOPICS:
         return ns.COMMAND_QOS
-    if topic == ns.DIAGNOSTICS:
+    if topic == topics.DIAGNOSTICS:
         return QoSProfile(depth=10)
     return ns.SENSOR_QOS
 
@@ -90,13 +91,13 @@ class Recorder(Node):
         super().__init__("recorder")
         output = ns.declare(self, "output", "", "bag directory to create (must not exist; '' = "
                             "tentacle_<date>-<time> here, as ros2 bag record names them)", read_only=True)
-        topics = ns.declare(self, "topics", list(BENCH_TOPICS), "topics to record (default: the bench's); the "
+        wanted = ns.declare(self, "topics", list(BENCH_TOPICS), "topics to record (default: the bench's); the "
                             "stack's own are those in this node's namespace, others resolve as ROS names do; a "
                             "topic the stack does not publish is recorded once a publisher shows its type",
                             read_only=True)
         self.all_topics = ns.declare(self, "all_topics", False, "record every topic on the graph, also those "
                                      "that appear later", read_only=True)
-        gap_topics = ns.declare(self, "gap_topics", [ns.BENCH_STRAIN, ns.JOINT_STATES],
+        gap_topics = ns.declare(self, "gap_topics", [topics.BENCH_STRAIN, topics.JOINT_STATES],
                                 "sampled topics whose silences are marked on /diagnostics", read_only=True)
         gap_threshold_s = ns.declare(self, "gap_threshold_s", 0.5, "a silence in a gap topic's stamps longer "
                                      "than this is a gap, s", read_only=True, low=0.001, high=3600.0)
@@ -106,7 +107,7 @@ class Recorder(Node):
         partial = self.final_path.with_name(self.final_path.name + ".partial")
         plan = {}
         self.pending: set[str] = set()  # recorded once a publisher shows its type
-        for name in topics:
+        for name in wanted:
             resolved, canonical = self.resolve(name)
             if canonical is None:
                 self.pending.add(resolved)
@@ -115,7 +116,7 @@ class Recorder(Node):
                 qos = RECORDER_REFERENCE_QOS
             elif canonical in COMMAND_TOPICS:
                 qos = RECORDER_COMMAND_QOS
-            elif canonical == ns.DIAGNOSTICS:
+            elif canonical == topics.DIAGNOSTICS:
                 qos = 10
             else:  # a deep queue: faster than real time, samples arrive in bursts
                 qos = RECORDER_SENSOR_QOS
@@ -131,7 +132,7 @@ class Recorder(Node):
         self.failed: OSError | None = None  # a write that failed ends the recording
         self.unwritten = 0
         self.unrecordable: set[str] = set()
-        self.pub_diagnostics = self.create_publisher(DiagnosticArray, ns.local(ns.DIAGNOSTICS), 10)
+        self.pub_diagnostics = self.create_publisher(DiagnosticArray, topics.local(topics.DIAGNOSTICS), 10)
         for topic, (msgtype, qos, _) in plan.items():
             callback = self._writer_for(topic, watch_gaps=topic in self.watch_gaps)
             self.create_subscription(message_class(msgtype), topic, callback, qos, raw=True)
@@ -148,7 +149,7 @@ class Recorder(Node):
         stack's topics (with or without the leading slash: the bench's in this node's namespace)."""
         canonical = "/" + name.lstrip("/")
         if canonical in KNOWN_TOPICS:
-            return self.resolve_topic_name(ns.local(canonical)), canonical
+            return self.resolve_topic_name(topics.local(canonical)), canonical
         return self.resolve_topic_name(name), None
 
     def discover(self) -> None:

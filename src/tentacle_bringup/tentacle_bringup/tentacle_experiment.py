@@ -18,8 +18,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from tentacle_control.metrics import held_reference, tentacle_metrics
 from tentacle_control.tentacle_references import AXES, TentacleReference
-from tentacle_model import node_support as ns
+from tentacle_model import topics
 from tentacle_model.tentacle import load_tentacle_params, tip_positions_m
 
 from .bags import TENTACLE_TOPICS, read_bag, timeline_check
@@ -29,7 +30,6 @@ from .graph import Graph, GraphError, NodeSpec, free_domain_id, progress
 from .sim_clock import SimClock
 
 CONTROLLERS = ("pid", "recommended")
-SETTLING_BAND_DEG = 2.0
 # Every tentacle run holds its first reference this long, not scored: the springs heat from
 # ambient to K_ff's steady temperature (a few of the wires' ~20 s time constants). Shorter,
 # the first step starts from springs still warming, its integrators wound against the stop.
@@ -123,10 +123,10 @@ def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = Non
 def tentacle_series(bag_dir: Path) -> dict:
     """Joint angles, each axis's reference (from its status: what each control step used), the
     commands' senders and the mock driver's last diagnostics, from a tentacle bag (times in s)."""
-    status_topics = [ns.axis_status_topic(a) for a in AXES]
-    data = read_bag(bag_dir, [ns.JOINT_STATES, ns.DIAGNOSTICS, ns.DUTY_CYCLE, *status_topics],
-                    required=[ns.JOINT_STATES, *status_topics])
-    joints = data[ns.JOINT_STATES]
+    status_topics = [topics.axis_status_topic(a) for a in AXES]
+    data = read_bag(bag_dir, [topics.JOINT_STATES, topics.DIAGNOSTICS, topics.DUTY_CYCLE, *status_topics],
+                    required=[topics.JOINT_STATES, *status_topics])
+    joints = data[topics.JOINT_STATES]
     out: dict = {"t": joints.time_s}
     names = list(joints.messages[0].name) if joints.messages else list(AXES)
     positions = np.array([list(m.position) for m in joints.messages])
@@ -138,76 +138,15 @@ def tentacle_series(bag_dir: Path) -> dict:
                                "duty_a": np.array([m.duty_a for m in s.messages]),
                                "duty_b": np.array([m.duty_b for m in s.messages])}
     # Who really commanded: each controller names itself (DutyCycle.sender; bags from before it, frame_id).
-    commands = data[ns.DUTY_CYCLE].messages if ns.DUTY_CYCLE in data else []
+    commands = data[topics.DUTY_CYCLE].messages if topics.DUTY_CYCLE in data else []
     out["senders"] = sorted({getattr(m, "sender", "") or m.header.frame_id for m in commands})
     diagnostics: dict[str, str] = {}
-    for message in data[ns.DIAGNOSTICS].messages if ns.DIAGNOSTICS in data else []:
+    for message in data[topics.DIAGNOSTICS].messages if topics.DIAGNOSTICS in data else []:
         for status in message.status:
             if status.name.startswith("mock_driver"):
                 diagnostics = {kv.key: kv.value for kv in status.values}
     out["diagnostics"] = diagnostics
     return out
-
-
-def _held(t: np.ndarray, t_ref: np.ndarray, ref: np.ndarray) -> np.ndarray:
-    """The reference in force at each time (the last one at or before it; NaN before any)."""
-    index = np.searchsorted(t_ref, t, side="right") - 1
-    held = np.where(index >= 0, ref[np.clip(index, 0, None)], np.nan)
-    return held
-
-
-def tentacle_metrics(series: dict, reference: TentacleReference) -> dict:
-    """metrics.json of the tentacle issue: per axis rmse/max error, settling and overshoot per
-    step (deg, s), from the end of the lead; the driver's loop latency and limit events."""
-    t0 = min(float(series["status"][a]["t"][0]) for a in AXES if len(series["status"][a]["t"]))
-    start = t0 + reference.lead_s
-    t = series["t"]
-    axes = {}
-    for k, axis in enumerate(AXES):
-        st = series["status"][axis]
-        held = _held(t, st["t"], st["reference"])
-        window = (t >= start) & np.isfinite(held)
-        error_deg = np.degrees(held[window] - series["angles"][window, k])
-        entry = {"rmse_deg": float(np.sqrt(np.mean(error_deg**2))) if error_deg.size else math.nan,
-                 "max_abs_error_deg": float(np.max(np.abs(error_deg))) if error_deg.size else math.nan,
-                 "settling_time_s": [], "overshoot_deg": []}
-        levels = reference.levels_rad
-        for j, t_step in enumerate(reference.step_times_s):
-            before, after = levels[j], levels[j + 1]
-            first_k = k % 2 == (0 if reference.group == "x" else 1)
-            if not first_k:
-                break  # this axis holds 0 through the steps
-            t_abs = t0 + t_step
-            t_end = t_abs + reference.hold_s
-            seg = (t >= t_abs) & (t < t_end)
-            angle = np.degrees(series["angles"][seg, k])
-            target = math.degrees(after)
-            outside = np.abs(angle - target) > SETTLING_BAND_DEG
-            if not angle.size:
-                continue
-            last_out = np.nonzero(outside)[0]
-            settled = None if outside[-1] else float((t[seg][last_out[-1] + 1] - t_abs) if last_out.size else 0.0)
-            direction = 1.0 if after > before else -1.0
-            overshoot = max(0.0, float(np.max(direction * (angle - target))))
-            entry["settling_time_s"].append(settled)
-            entry["overshoot_deg"].append(round(overshoot, 3))
-        axes[axis] = entry
-    d = series["diagnostics"]
-
-    def number(key: str) -> float:
-        try:
-            return float(d[key])
-        except (KeyError, ValueError):
-            return math.nan
-    # The nodes that really commanded, not the axes asked for.
-    return {"axes": axes, "controller_nodes": len(series["senders"]),
-            "latency_ms": {"p50": number("loop_latency_ms_p50"), "p99": number("loop_latency_ms_p99")},
-            "overheat_events": int(number("overheat_events")) if d else None,
-            "mosfet_limit_events": int(number("mosfet_limit_events")) if d else None,
-            "max_wire_temperature_c": number("max_wire_temperature_c"),
-            "max_mosfet_temperature_c": number("max_mosfet_temperature_c"),
-            "mean_rmse_deg_x1y1x2y2": float(np.mean([axes[a]["rmse_deg"] for a in AXES[:4]])),
-            "scored_from_s": reference.lead_s}
 
 
 def plot_tentacle(series: dict, reference: TentacleReference, png: Path, title: str) -> None:
@@ -246,7 +185,7 @@ def plot_tip(series: dict, section_m: float, lead_s: float, png: Path, title: st
     t = series["t"]
     start = min(float(series["status"][a]["t"][0]) for a in AXES) + lead_s
     scored = t >= start
-    reference = np.column_stack([_held(t, series["status"][a]["t"], series["status"][a]["reference"]) for a in AXES])
+    reference = np.column_stack([held_reference(t, series["status"][a]["t"], series["status"][a]["reference"]) for a in AXES])
     valid = np.all(np.isfinite(reference), axis=1) & scored
     wanted = tip_positions_m(reference[valid], section_m) * 1e3
     fig, ax = plt.subplots(figsize=(5.5, 5.5))
@@ -275,8 +214,8 @@ def run_tentacle_demo(out: Path, rate_factor: float = 1.0) -> dict:
     the results for summary.json.
 
     It runs in real time, as on the hardware: the loop latency is wall time, and faster than
-    real time the 2 cores carry that many times the messages (3x: p99 5.4–5.6 ms against
-    3.0–3.5 ms at 1x, benchmarks/loop_latency.py)."""
+    real time the 2 cores carry that many times the messages, which shows in the latency
+    (benchmarks/loop_latency.py measures both)."""
     from tentacle_control.tentacle_references import parse_tentacle_reference
 
     reference = parse_tentacle_reference("conical:20:60", lead_s=LEAD_S, hold_s=60.0)

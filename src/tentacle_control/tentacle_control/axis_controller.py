@@ -18,7 +18,6 @@ two controllers apart) and an AxisStatus on /tentacle/<axis>/status.
 from __future__ import annotations
 
 import math
-import time
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -26,16 +25,18 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from tentacle_msgs.msg import AxisStatus, DutyCycle
 
-from tentacle_model import node_support as ns
+from tentacle_model import topics
 from tentacle_model.parameters import ParameterError
 from tentacle_model.tentacle import ChannelThermalModel, load_tentacle_params
-from tentacle_model.thermal import LumpedHeater
+from tentacle_ros import node_support as ns
 
 from .antagonistic import AntagonisticPid, GuardedAntagonisticPid, PairCommand, PairThermals
-from .bench_pid import GAIN_NAMES, declare_pid_parameters, update_gains
+from .axis_loop import AxisLoop
 from .pid import Pid, PidGains
-from .schedule import axis_phase, control_slot
+from .pid_parameters import GAIN_NAMES, declare_pid_parameters, update_gains
+from .schedule import axis_phase
 from .tentacle_references import AXES
+from .thermal_guards import LumpedHeater
 
 CONTROLLERS = ("pid", "recommended")
 
@@ -62,17 +63,15 @@ class AxisController(Node):
                           low=0.0, high=1.0)
         duty_max = ns.declare(self, "duty_max", 0.6, "ceiling of each spring's duty", read_only=True,
                               low=0.0, high=1.0)
-        self.rate_hz = ns.declare(self, "rate_hz", 40.0, "control rate on the samples' stamps, Hz", read_only=True,
-                                  low=0.1, high=1000.0)
-        self.limit_rad = math.radians(ns.declare(self, "reference_limit_deg", 30.0,
-                                                 "references beyond +/- this are clamped, deg", read_only=True,
-                                                 low=0.0, high=90.0))
-        self.period_ns = round(1e9 / self.rate_hz)
+        rate_hz = ns.declare(self, "rate_hz", 40.0, "control rate on the samples' stamps, Hz", read_only=True,
+                             low=0.1, high=1000.0)
+        limit_rad = math.radians(ns.declare(self, "reference_limit_deg", 30.0,
+                                            "references beyond +/- this are clamped, deg", read_only=True,
+                                            low=0.0, high=90.0))
         phase = ns.declare(self, "schedule_phase", axis_phase(self.axis),
                            "where in each control period this axis steps, as a fraction of it "
                            "(default: axis i of 6 at i/6, spreading the six over the period)",
                            read_only=True, low=0.0, high=0.999)
-        self.phase_ns = round(phase * self.period_ns)
         self.stale_after_s = ns.declare(self, "stale_after_s", 0.5, "no sample this long (wall time): both springs 0",
                                         read_only=True, low=0.01, high=60.0)
         defaults = PidGains(1.2, 0.6, 0.0, u_clamp_max=duty_max, u_clamp_min=-duty_max,
@@ -81,23 +80,20 @@ class AxisController(Node):
         pid = Pid(**{name: getattr(gains, name) for name in GAIN_NAMES})
         try:
             if self.controller_kind == "recommended":
-                self.law = self._guarded(pid, k_ff, duty_max)
+                law = self._guarded(pid, k_ff, duty_max)
             else:
-                self.law = AntagonisticPid(pid, k_ff, duty_max)
+                law = AntagonisticPid(pid, k_ff, duty_max)
         except (ValueError, ParameterError) as error:
             raise ValueError(f"{self.axis}: {error}") from None
+        self.loop = AxisLoop(law, rate_hz, phase, limit_rad)
         self.add_on_set_parameters_callback(self.on_set_parameters)
-        self.reference: float | None = None
-        self.last_slot: int | None = None
-        self.last_stamp_s: float | None = None
-        self.last_angle = math.nan
         self.last_arrival_s = -math.inf
         self._names: list[str] | None = None
         self._index = 0
-        self.pub_duty = self.create_publisher(DutyCycle, ns.local(ns.DUTY_CYCLE), ns.DUTY_QOS)
-        self.pub_status = self.create_publisher(AxisStatus, ns.local(ns.axis_status_topic(self.axis)), ns.SENSOR_QOS)
-        self.create_subscription(JointState, ns.local(ns.JOINT_STATES), self.on_joints, ns.SENSOR_QOS)
-        ns.subscribe_reference(self, ns.axis_reference_topic(self.axis), self.on_reference)
+        self.pub_duty = self.create_publisher(DutyCycle, topics.local(topics.DUTY_CYCLE), ns.DUTY_QOS)
+        self.pub_status = self.create_publisher(AxisStatus, topics.local(topics.axis_status_topic(self.axis)), ns.SENSOR_QOS)
+        self.create_subscription(JointState, topics.local(topics.JOINT_STATES), self.on_joints, ns.SENSOR_QOS)
+        ns.subscribe_reference(self, topics.axis_reference_topic(self.axis), self.on_reference)
         # Staleness on the steady clock: a safety check in wall time, which also works on the
         # events executor (that has no sim-time timers).
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -124,18 +120,17 @@ class AxisController(Node):
                                       wires, mosfets)
 
     def on_set_parameters(self, params):
-        return update_gains(self.law.pid, params)
+        return update_gains(self.loop.law.pid, params)
 
     def on_reference(self, msg: Float64) -> None:
         if not math.isfinite(msg.data):
             self.get_logger().warning(f"{self.axis}: non-finite reference {msg.data} refused",
                                       throttle_duration_sec=5.0)
             return
-        clamped = min(max(msg.data, -self.limit_rad), self.limit_rad)
+        clamped = self.loop.set_reference(msg.data)
         if clamped != msg.data:
             self.get_logger().warning(f"{self.axis}: reference {math.degrees(msg.data):.1f} deg clamped to "
                                       f"{math.degrees(clamped):.1f} deg (the joint's range)", throttle_duration_sec=5.0)
-        self.reference = clamped
 
     def on_joints(self, msg: JointState) -> None:
         self.last_arrival_s = self._steady.now().nanoseconds * 1e-9
@@ -147,20 +142,9 @@ class AxisController(Node):
             self._names = None
             self.get_logger().warning(f"joint_states without '{self.axis}'", throttle_duration_sec=10.0)
             return
-        if self.reference is None or not math.isfinite(angle):
-            return
-        stamp_ns = ns.stamp_ns(msg.header.stamp)
-        slot = control_slot(stamp_ns, self.period_ns, self.phase_ns)
-        if slot == self.last_slot:
-            return  # this period's step is done
-        stamp_s = stamp_ns * 1e-9
-        dt = 0.0 if self.last_stamp_s is None else max(stamp_s - self.last_stamp_s, 0.0)  # < 0: time went back
-        rate = (angle - self.last_angle) / dt if dt > 0.0 else 0.0
-        self.last_slot = slot
-        self.last_stamp_s, self.last_angle = stamp_s, angle
-        started = time.perf_counter()
-        command = self.law.step(self.reference - angle, dt, -rate)
-        self.publish(command, msg.header.stamp, angle, time.perf_counter() - started)
+        stepped = self.loop.step(angle, ns.stamp_ns(msg.header.stamp))
+        if stepped is not None:
+            self.publish(stepped[0], msg.header.stamp, angle, stepped[1])
 
     def publish(self, command: PairCommand, stamp, angle: float, compute_time_s: float = 0.0) -> None:
         duty = DutyCycle()
@@ -172,7 +156,7 @@ class AxisController(Node):
         status = AxisStatus()
         status.header.stamp = stamp
         status.axis = self.axis
-        status.reference = float(self.reference if self.reference is not None else math.nan)
+        status.reference = float(self.loop.reference if self.loop.reference is not None else math.nan)
         status.measured = float(angle)
         status.error = float(status.reference - angle)
         status.u_pid = float(command.u_pid)
@@ -183,11 +167,11 @@ class AxisController(Node):
 
     def check_stale(self) -> None:
         now = self._steady.now().nanoseconds * 1e-9
-        if self.reference is not None and now - self.last_arrival_s > self.stale_after_s \
+        if self.loop.reference is not None and now - self.last_arrival_s > self.stale_after_s \
                 and self.last_arrival_s > -math.inf:
             self.get_logger().warning(f"{self.axis}: no joint_states for {self.stale_after_s:g} s: springs off",
                                       throttle_duration_sec=5.0)
-            self.law.pid.reset()
+            self.loop.stale()
             self.publish(PairCommand(0.0, 0.0, 0.0, False), self.get_clock().now().to_msg(), math.nan)
             self.last_arrival_s = -math.inf
 

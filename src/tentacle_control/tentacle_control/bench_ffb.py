@@ -14,7 +14,6 @@ until it answers again. All of it is counted on /diagnostics.
 
 from __future__ import annotations
 
-import functools
 import math
 from collections import OrderedDict
 
@@ -22,57 +21,25 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from tentacle_msgs.msg import Strain
 from tentacle_msgs.srv import InverseHysteresis
 
-from tentacle_model import node_support as ns
+from tentacle_model import topics
+from tentacle_ros import node_support as ns
 
-from .bench_pid import BenchPid
-from .cascade import CascadeConfig, FfFbCascade
-from .pid import Pid
+from .bench_pid import BenchPid, declare_settings
+from .bench_settings import FFB, ffb_law
 
-STRAIN_MODEL = ns.BENCH_STRAIN_MODEL
-INVERSE_SERVICE = ns.INVERSE_HYSTERESIS
-TEMPERATURE_SOURCES = ("observer", "thermocouple")
+STRAIN_MODEL = topics.BENCH_STRAIN_MODEL
+INVERSE_SERVICE = topics.INVERSE_HYSTERESIS
 
 
 class BenchFfb(BenchPid):
     def __init__(self) -> None:
         super().__init__("bench_ffb")
-        fixed = functools.partial(ns.declare, self, read_only=True)
-        self.load_n = fixed("load_n", math.nan, "load sent with each query, N (NaN: the server's)")
-        strain_limit = fixed("strain_limit_c", 15.0, "|T_fb| limit, K", low=0.0, high=100.0)
-        strain_i_limit = fixed("strain_i_limit_c", 10.0, "|integral part of T_fb| limit, K", low=0.0, high=100.0)
-        strain_pid = Pid(fixed("strain_p", 30.0, "T_fb per unit strain error, K"),
-                         fixed("strain_i", 15.0, "T_fb per strain-error second, K/s"),
-                         fixed("strain_d", 0.0, "T_fb per strain/s, K s"),
-                         u_clamp_max=strain_limit, u_clamp_min=-strain_limit,
-                         i_clamp_max=strain_i_limit, i_clamp_min=-strain_i_limit,
-                         antiwindup_strategy="conditional_integration")
-        temperature_pi = Pid(fixed("temperature_p", 0.05, "duty per K of temperature error", low=0.0),
-                             fixed("temperature_i", 0.02, "duty per K s", low=0.0), 0.0,
-                             u_clamp_max=fixed("duty_max", 0.5, "highest duty the PI commands", low=0.0, high=1.0),
-                             u_clamp_min=0.0, antiwindup_strategy="back_calculation")
-        config = CascadeConfig(
-            feedback_window_c=fixed("feedback_window_c", 1.0, "|T - T_ff| that wakes the strain PID, K", low=1e-3),
-            rearm_step=fixed("rearm_step", 0.02, "a reference change this large is a new step", low=1e-6),
-            conditional_update=fixed("conditional_update", False,
-                                     "thesis §3.5.3: refuse a T_ff that points the wrong way"),
-            bias_time_constant_s=fixed("bias_time_constant_s", 2.0,
-                                       "low-pass of the model's output error, s (0 = off)", low=0.0),
-            preview_s=fixed("preview_s", 2.0, "query the model this far ahead along a slow reference, s (0 = off)",
-                            low=0.0),
-            preview_max_rate=fixed("preview_max_rate", 0.05,
-                                   "reference slope above which there is no preview, 1/s", low=1e-6))
-        self.temperature_source = fixed("temperature_source", "observer",
-                                        f"one of {', '.join(TEMPERATURE_SOURCES)}")
-        self.service_timeout_s = fixed("service_timeout_s", 0.5, "no answer this long (node clock): feedback only",
-                                       low=0.01, high=60.0)
-        self.query_period_s = 1.0 / fixed("feedforward_rate_hz", 10.0, "T_ff queries per second (node clock)",
-                                          low=0.1, high=1000.0)
-        if self.temperature_source not in TEMPERATURE_SOURCES:
-            raise ValueError(f"temperature_source '{self.temperature_source}': use one of "
-                             f"{', '.join(TEMPERATURE_SOURCES)}")
-        self.cascade = FfFbCascade(strain_pid, temperature_pi, self.pid, config)
-        self.controller = self.cascade
-        self.client = self.create_client(InverseHysteresis, ns.local(INVERSE_SERVICE))
+        settings = declare_settings(self, FFB)
+        self.load_n, self.service_timeout_s = settings["load_n"], settings["service_timeout_s"]
+        self.query_period_s = 1.0 / settings["feedforward_rate_hz"]
+        self.loop.law = ffb_law(self.pid, settings)
+        self.cascade = self.loop.law.cascade
+        self.client = self.create_client(InverseHysteresis, topics.local(INVERSE_SERVICE))
         self._pending = None
         self._pending_since_s = 0.0
         self._pending_reference = math.nan
@@ -84,35 +51,10 @@ class BenchFfb(BenchPid):
         # Measured strain by sample stamp, so that the model's output error pairs the two
         # strains of one sample however late the server's answer comes.
         self._measured_by_stamp: OrderedDict[int, float] = OrderedDict()
-        self.create_subscription(Strain, ns.local(STRAIN_MODEL), self.on_model_strain, ns.SENSOR_QOS)
+        self.create_subscription(Strain, topics.local(STRAIN_MODEL), self.on_model_strain, ns.SENSOR_QOS)
         ns.steady_timer(self, 0.05, self.check_service)
 
-    STATUS_NAME = "ffb"
-
-    def on_coast(self) -> None:
-        """Heat cut early: the cascade holds its loops (resetting them measured worse: the
-        temperature PI restarting from 0 after the coast undershoots)."""
-        self.cascade.coast()
-
-    def status_extras(self) -> tuple[float, float, float]:
-        c = self.cascade
-        return (math.nan if c.feedforward_c is None else c.feedforward_c), c.setpoint_c, math.nan
-
     # --- inputs -------------------------------------------------------------------------
-    def observe_temperature(self, temperature_c: float) -> None:
-        if self.temperature_source == "thermocouple":
-            self.cascade.observe_temperature(temperature_c)
-
-    def on_power(self, msg) -> None:
-        super().on_power(msg)
-        if self.temperature_source == "observer" and self.observer.initialised:
-            self.cascade.observe_temperature(self.observer.estimate_c)
-
-    def on_reference(self, msg) -> None:
-        super().on_reference(msg)
-        if self.reference is not None and math.isfinite(msg.data):
-            self.cascade.set_reference(self.reference, self.reference_interval_s)
-
     MEASURED_KEPT = 400  # samples of measured strain kept for the pairing: 10 s at 40 Hz
 
     def on_strain(self, msg: Strain) -> None:
@@ -144,7 +86,7 @@ class BenchFfb(BenchPid):
                                             load_n=float(self.load_n))
         self._pending = self.client.call_async(request)
         self._pending_since_s = self._last_query_s = now_s
-        self._pending_reference = self.reference
+        self._pending_reference = self.loop.reference
         self._pending.add_done_callback(self.on_answer)
         self.queries += 1
 
@@ -172,7 +114,7 @@ class BenchFfb(BenchPid):
         if self.cascade.feedforward_c is None and self.fallback_reason:
             self.get_logger().info(f"feedforward available (T_ff {response.temperature_c:.1f} degC)")
             self.fallback_reason = ""
-        strain = self.last_strain if self.last_strain is not None else self._pending_reference
+        strain = self.loop.last_strain if self.loop.last_strain is not None else self._pending_reference
         self.cascade.offer_feedforward(response.temperature_c, self._pending_reference, strain)
 
     def check_service(self) -> None:
@@ -208,7 +150,7 @@ class BenchFfb(BenchPid):
                   "setpoint_c": round(c.setpoint_c, 3), "feedback_active": c.feedback_active,
                   "bias": round(c.bias, 4), "queries": self.queries, "timeouts": self.timeouts,
                   "failures": self.failures, "clamped": self.clamped, "rejected_updates": c.rejected_updates,
-                  "temperature_source": self.temperature_source}
+                  "temperature_source": self.loop.law.temperature_source}
         ns.publish_diagnostics(self, self.pub_diagnostics, "bench_ffb: cascade", level, message, values)
 
 

@@ -5,7 +5,7 @@ wire crosses the hysteresis gap (several K). A feedback loop that waits for the 
 pass a falling reference starts that descent late; where cooling is slow (close to
 ambient: the trough of the 1/120 Hz sine at 2.0 N) it then lags the reference all the way
 down, at duty 0, and nothing it does later can catch up. Coasting cuts the heat (the
-node's ``on_coast``: bench_pid and bench_gs reset the PID's integral, bench_ffb's cascade
+law's ``coast`` in ``bench_loop``: pid and gs reset the PID's integral, ffb's cascade
 holds its loops) while the reference falls and the strain is above
 ``reference - lead_s * |rate|``: the loop works ``lead_s`` ahead on falling references
 only (heating is fast and needs no lead; a step is not a slope).

@@ -14,7 +14,10 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from .tentacle_references import AXES, TentacleReference
+
 SETTLING_BAND = 0.02
+SETTLING_BAND_DEG = 2.0  # the tentacle's: an axis has settled once it stays this close to its step
 
 
 @dataclass(frozen=True)
@@ -178,3 +181,59 @@ def tracking_metrics(sample_t: np.ndarray, measured: np.ndarray, reference_t: np
         rmse_after_lead=float(np.sqrt(np.mean(after**2))) if after.size else None,
         max_abs_error_after_lead=float(np.max(np.abs(after))) if after.size else None,
     )
+
+
+def tentacle_metrics(series: dict, reference: TentacleReference) -> dict:
+    """A tentacle run's metrics.json: per axis rmse/max error, settling (within
+    ``SETTLING_BAND_DEG``) and overshoot per step (deg, s), from the end of the lead; the driver's
+    loop latency and limit events from its diagnostics. ``series``: the run's aligned series
+    (t, angles per axis, each axis's status, the driver's last diagnostics, the command senders)."""
+    t0 = min(float(series["status"][a]["t"][0]) for a in AXES if len(series["status"][a]["t"]))
+    start = t0 + reference.lead_s
+    t = series["t"]
+    axes = {}
+    for k, axis in enumerate(AXES):
+        st = series["status"][axis]
+        held = held_reference(t, st["t"], st["reference"])
+        window = (t >= start) & np.isfinite(held)
+        error_deg = np.degrees(held[window] - series["angles"][window, k])
+        entry = {"rmse_deg": float(np.sqrt(np.mean(error_deg**2))) if error_deg.size else math.nan,
+                 "max_abs_error_deg": float(np.max(np.abs(error_deg))) if error_deg.size else math.nan,
+                 "settling_time_s": [], "overshoot_deg": []}
+        levels = reference.levels_rad
+        for j, t_step in enumerate(reference.step_times_s):
+            before, after = levels[j], levels[j + 1]
+            first_k = k % 2 == (0 if reference.group == "x" else 1)
+            if not first_k:
+                break  # this axis holds 0 through the steps
+            t_abs = t0 + t_step
+            t_end = t_abs + reference.hold_s
+            seg = (t >= t_abs) & (t < t_end)
+            angle = np.degrees(series["angles"][seg, k])
+            target = math.degrees(after)
+            outside = np.abs(angle - target) > SETTLING_BAND_DEG
+            if not angle.size:
+                continue
+            last_out = np.nonzero(outside)[0]
+            settled = None if outside[-1] else float((t[seg][last_out[-1] + 1] - t_abs) if last_out.size else 0.0)
+            direction = 1.0 if after > before else -1.0
+            overshoot = max(0.0, float(np.max(direction * (angle - target))))
+            entry["settling_time_s"].append(settled)
+            entry["overshoot_deg"].append(round(overshoot, 3))
+        axes[axis] = entry
+    d = series["diagnostics"]
+
+    def number(key: str) -> float:
+        try:
+            return float(d[key])
+        except (KeyError, ValueError):
+            return math.nan
+    # The nodes that really commanded, not the axes asked for.
+    return {"axes": axes, "controller_nodes": len(series["senders"]),
+            "latency_ms": {"p50": number("loop_latency_ms_p50"), "p99": number("loop_latency_ms_p99")},
+            "overheat_events": int(number("overheat_events")) if d else None,
+            "mosfet_limit_events": int(number("mosfet_limit_events")) if d else None,
+            "max_wire_temperature_c": number("max_wire_temperature_c"),
+            "max_mosfet_temperature_c": number("max_mosfet_temperature_c"),
+            "mean_rmse_deg_x1y1x2y2": float(np.mean([axes[a]["rmse_deg"] for a in AXES[:4]])),
+            "scored_from_s": reference.lead_s}

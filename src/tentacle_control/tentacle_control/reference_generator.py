@@ -2,7 +2,7 @@
 
 ``target: bench`` (default): one strain reference on ``topic`` (``references.parse_reference``).
 ``target: tentacle``: the six axis references /tentacle/<axis>/reference in rad
-(``tentacle_references.parse_tentacle_reference``: steps:x:A:B, incremental:x:A:B:STEP,
+(``tentacle_references.parse_tentacle_reference``: sway:x:A:B, incremental:x:A:B:STEP,
 conical:CONE_DEG:PERIOD_S, degrees in the spec).
 
 Time starts at the first tick of the node's clock (with use_sim_time: once /clock has
@@ -24,7 +24,8 @@ from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float64
 
-from tentacle_model import node_support as ns
+from tentacle_model import topics
+from tentacle_ros import node_support as ns
 
 from .references import ReferenceError, parse_reference
 from .tentacle_references import AXES, parse_tentacle_reference
@@ -38,7 +39,7 @@ class ReferenceGenerator(Node):
         lead_s = ns.declare(self, "lead_s", 20.0, "time at the first level, s", read_only=True, low=0.0)
         hold_s = ns.declare(self, "hold_s", 60.0, "time per later level (sine: duration), s", read_only=True,
                             low=0.001)
-        topic = ns.declare(self, "topic", ns.local(ns.BENCH_STRAIN_REFERENCE),
+        topic = ns.declare(self, "topic", topics.local(topics.BENCH_STRAIN_REFERENCE),
                            "output topic (std_msgs/Float64; a relative name is in this node's namespace)",
                            read_only=True)
         rate_hz = ns.declare(self, "rate_hz", 40.0, "publish rate, Hz", read_only=True, low=0.1, high=1000.0)
@@ -58,9 +59,9 @@ class ReferenceGenerator(Node):
         except ReferenceError as error:
             raise ValueError(str(error)) from None
         if self.target == "tentacle":
-            self.axis_pubs = [self.create_publisher(Float64, ns.local(ns.axis_reference_topic(a)),
+            self.axis_pubs = [self.create_publisher(Float64, topics.local(topics.axis_reference_topic(a)),
                                                     ns.REFERENCE_QOS) for a in AXES]
-            topic = f"{self.get_namespace().rstrip('/')}{ns.axis_reference_topic('<axis>')}"
+            topic = f"{self.get_namespace().rstrip('/')}{topics.axis_reference_topic('<axis>')}"
         else:
             self.pub = self.create_publisher(Float64, topic, ns.REFERENCE_QOS)
         self.start_ns: int | None = None

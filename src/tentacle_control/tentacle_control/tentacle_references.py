@@ -1,7 +1,7 @@
 """Reference trajectories of the tentacle's experiments (thesis §4.3.1), all six axes at once.
 
 Specs (angles in degrees at this user-facing edge; ``values`` returns rad, x1 y1 x2 y2 x3 y3):
-- ``steps:x:A:B``        the x axes (or y) at A for ``lead_s``, then B, A, B, … (``hold_s`` each,
+- ``sway:x:A:B``         the x axes (or y) at A for ``lead_s``, then B, A, B, … (``hold_s`` each,
                          ``switches`` changes), the other group at 0 — the thesis's sway, A = −25, B = 25;
 - ``incremental:x:A:B:STEP``  the x axes (or y) A, A+STEP, …, B, the other group at 0 (fig. 4.6);
 - ``conical:CONE_DEG:PERIOD_S``  eq. 4.5 for x1 y1 (cone half-angle β, ω = 2π/PERIOD_S),
@@ -75,11 +75,14 @@ def parse_tentacle_reference(spec: str, *, lead_s: float = 20.0, hold_s: float =
         if beyond:
             raise ReferenceError(f"reference '{spec}': {beyond[0]:g} deg is beyond the joints' ±{JOINT_LIMIT_DEG:g}")
 
-    if kind in ("steps", "incremental"):
+    if kind == "steps":
+        raise ReferenceError(f"reference '{spec}': the tentacle's back-and-forth is sway:{rest} (steps: is the "
+                             "bench's staircase)")
+    if kind in ("sway", "incremental"):
         if not parts or parts[0] not in ("x", "y"):
             raise ReferenceError(f"reference '{spec}': the axis group after '{kind}:' must be x or y")
         group = parts[0]
-        if kind == "steps":
+        if kind == "sway":
             a, b = _numbers(spec, parts[1:], 2)
             levels = [a] + [b if k % 2 == 0 else a for k in range(switches)]
         else:
@@ -98,5 +101,5 @@ def parse_tentacle_reference(spec: str, *, lead_s: float = 20.0, hold_s: float =
         check([cone])
         return TentacleReference(spec, kind, "", cone_rad=math.radians(cone), period_s=period,
                                  lead_s=lead_s, hold_s=hold_s)
-    raise ReferenceError(f"reference '{spec}': unknown kind '{kind}' (steps:x:A:B, incremental:x:A:B:STEP, "
+    raise ReferenceError(f"reference '{spec}': unknown kind '{kind}' (sway:x:A:B, incremental:x:A:B:STEP, "
                          f"conical:CONE_DEG:PERIOD_S)")

@@ -13,11 +13,11 @@ from tentacle_control.pid import Pid
 from tentacle_control.references import ReferenceError
 from tentacle_control.schedule import axis_phase, control_slot
 from tentacle_control.tentacle_references import AXES, parse_tentacle_reference
-from tentacle_model.thermal import LumpedHeater
+from tentacle_control.thermal_guards import LumpedHeater
 
 
 def test_sway_and_incremental_references_drive_one_group_and_hold_the_other_at_zero():
-    sway = parse_tentacle_reference("steps:x:-25:25", lead_s=10.0, hold_s=20.0, switches=4)
+    sway = parse_tentacle_reference("sway:x:-25:25", lead_s=10.0, hold_s=20.0, switches=4)
     assert np.degrees(sway.values(5.0)).round(6).tolist() == [-25, 0, -25, 0, -25, 0]
     assert np.degrees(sway.values(15.0))[0] == pytest.approx(25.0)
     assert np.degrees(sway.values(35.0))[0] == pytest.approx(-25.0)
@@ -40,8 +40,8 @@ def test_conical_reference_is_eq_4_5_with_the_middle_section_in_opposite_phase()
         assert v[4] == 0.0 and v[5] == 0.0
 
 
-@pytest.mark.parametrize("spec,match", [("steps:z:-25:25", "x or y"), ("steps:x:-35:25", "beyond"),
-                                        ("conical:40:60", "beyond"), ("conical:20:0", "PERIOD"),
+@pytest.mark.parametrize("spec,match", [("sway:z:-25:25", "x or y"), ("sway:x:-35:25", "beyond"),
+                                        ("steps:x:-25:25", "sway:x:-25:25"), ("conical:40:60", "beyond"), ("conical:20:0", "PERIOD"),
                                         ("incremental:x:-30:30:-10", "STEP"), ("spiral:1", "unknown kind")])
 def test_bad_tentacle_references_are_refused_with_the_spec_quoted(spec, match):
     with pytest.raises(ReferenceError, match=match):
@@ -100,3 +100,18 @@ def test_the_six_axes_step_at_40_hz_each_but_never_all_on_one_sample():
     assert control_slot(int(stamps[-1]) + sample_ns // 2, period_ns, 0) == last  # same period: no step
     assert control_slot(int(stamps[-1]) + 2 * period_ns, period_ns, 0) != last
     assert control_slot(int(stamps[0]), period_ns, 0) != last
+
+
+def test_the_axis_loop_steps_once_per_period_at_its_phase_and_clamps_the_reference():
+    from tentacle_control.axis_loop import AxisLoop
+    loop = AxisLoop(AntagonisticPid(Pid(1.2, 0.0, 0.0, u_clamp_max=0.6, u_clamp_min=-0.6), 0.25, 0.6),
+                    rate_hz=40.0, phase=0.5, limit_rad=math.radians(30.0))
+    assert loop.step(0.0, 0) is None  # no reference yet
+    assert loop.set_reference(math.radians(50.0)) == pytest.approx(math.radians(30.0))
+    period = 25_000_000
+    stepped = [loop.step(0.0, k * 5_000_000) is not None for k in range(12)]  # 200 Hz samples, 60 ms
+    # Slots start at phase 12.5 ms: samples 0 (slot -1), 15 and 40 ms (slots 0 and 1) step.
+    assert stepped == [True, False, False, True, False, False, False, False, True, False, False, False]
+    command, _ = loop.step(0.0, 3 * period)
+    assert command.duty_a > command.duty_b  # positive error: spring A pulls
+    assert loop.step(math.nan, 4 * period) is None

@@ -22,12 +22,13 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float64
 from tentacle_msgs.msg import DutyCycle
 
-from tentacle_model import node_support as ns
+from tentacle_model import topics
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.hall import HallCalibration
 from tentacle_model.parameters import ParameterError, with_overrides
 from tentacle_model.tentacle import CHANNELS as TENTACLE_CHANNELS
 from tentacle_model.tentacle import HallReadout, TentaclePlant, load_tentacle_params
+from tentacle_ros import node_support as ns
 
 from .duty_guard import DutyGuard
 from .latency import LatencyHistogram
@@ -101,7 +102,7 @@ class MockDriver(Node):
         self.sample_period_s = 1.0 / params.sensors.sample_rate_hz
         self.bench_out = BenchPublishers(self, self.plant.geometry, params.sensors.thermocouple_noise_c ** 2)
         self.samples_out = self.bench_out.strain
-        self.create_subscription(Float64, ns.local(ns.BENCH_LOAD_TORQUE), self.on_load_torque, ns.COMMAND_QOS)
+        self.create_subscription(Float64, topics.local(topics.BENCH_LOAD_TORQUE), self.on_load_torque, ns.COMMAND_QOS)
         self._init_common()
         self.get_logger().info(
             f"bench plant at {params.load.force_n:.2f} N, ambient {params.environment.ambient_c:.1f} degC, "
@@ -154,7 +155,7 @@ class MockDriver(Node):
         self._subscribers_seen_s: float | None = None if self.wait_for_subscribers else 0.0
         self.pub_diagnostics = diagnostics_publisher(self)
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10) if self.fast else None
-        self.create_subscription(DutyCycle, ns.local(ns.DUTY_CYCLE), self.on_duty, ns.DUTY_QOS)
+        self.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE), self.on_duty, ns.DUTY_QOS)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._start_wall_ns = self._steady.now().nanoseconds
         self.timer = ns.steady_timer(self, self.sample_period_s / self.rate_factor, self.on_tick)

@@ -14,9 +14,10 @@ from rclpy.node import Node
 from sensor_msgs.msg import BatteryState, JointState, Temperature
 from tentacle_msgs.msg import DutyCycle, HallVoltages, Strain
 
-from tentacle_model import node_support as ns
+from tentacle_model import topics
 from tentacle_model.bench import BenchGeometry
 from tentacle_model.hall import JOINT_NAMES
+from tentacle_ros import node_support as ns
 
 
 STREAMING_MESSAGE = "streaming: first sample out"  # both drivers log it once; a runner waits for the line
@@ -36,11 +37,11 @@ class BenchPublishers:
     def __init__(self, node: Node, geometry: BenchGeometry, temperature_variance: float):
         self.geometry = geometry
         self.temperature_variance = temperature_variance
-        self.strain = node.create_publisher(Strain, ns.local(ns.BENCH_STRAIN), ns.SENSOR_QOS)
-        self.temperature = node.create_publisher(Temperature, ns.local(ns.BENCH_TEMPERATURE), ns.SENSOR_QOS)
-        self.power = node.create_publisher(BatteryState, ns.local(ns.BENCH_POWER), ns.SENSOR_QOS)
-        self.encoder = node.create_publisher(JointState, ns.local(ns.BENCH_ENCODER), ns.SENSOR_QOS)
-        self.applied = node.create_publisher(DutyCycle, ns.local(ns.DUTY_CYCLE_APPLIED), ns.SENSOR_QOS)
+        self.strain = node.create_publisher(Strain, topics.local(topics.BENCH_STRAIN), ns.SENSOR_QOS)
+        self.temperature = node.create_publisher(Temperature, topics.local(topics.BENCH_TEMPERATURE), ns.SENSOR_QOS)
+        self.power = node.create_publisher(BatteryState, topics.local(topics.BENCH_POWER), ns.SENSOR_QOS)
+        self.encoder = node.create_publisher(JointState, topics.local(topics.BENCH_ENCODER), ns.SENSOR_QOS)
+        self.applied = node.create_publisher(DutyCycle, topics.local(topics.DUTY_CYCLE_APPLIED), ns.SENSOR_QOS)
 
     def publish(self, stamp: Any, encoder_counts: int, temperature_c: float | None, battery_v: float,
                 current_a: float, duty: float, channel: int = 0) -> None:
@@ -90,9 +91,9 @@ class TentaclePublishers:
     /duty_cycle/applied (12 channels)."""
 
     def __init__(self, node: Node):
-        self.joint_states = node.create_publisher(JointState, ns.local(ns.JOINT_STATES), ns.SENSOR_QOS)
-        self.hall = node.create_publisher(HallVoltages, ns.local(ns.TENTACLE_HALL_VOLTAGE), ns.SENSOR_QOS)
-        self.applied = node.create_publisher(DutyCycle, ns.local(ns.DUTY_CYCLE_APPLIED), ns.SENSOR_QOS)
+        self.joint_states = node.create_publisher(JointState, topics.local(topics.JOINT_STATES), ns.SENSOR_QOS)
+        self.hall = node.create_publisher(HallVoltages, topics.local(topics.TENTACLE_HALL_VOLTAGE), ns.SENSOR_QOS)
+        self.applied = node.create_publisher(DutyCycle, topics.local(topics.DUTY_CYCLE_APPLIED), ns.SENSOR_QOS)
 
     def publish(self, stamp: Any, angles_rad: Sequence[float], duties: Sequence[float],
                 hall_volts: Sequence[float]) -> None:
@@ -112,4 +113,4 @@ class TentaclePublishers:
 
 
 def diagnostics_publisher(node: Node):
-    return node.create_publisher(DiagnosticArray, ns.local(ns.DIAGNOSTICS), 10)
+    return node.create_publisher(DiagnosticArray, topics.local(topics.DIAGNOSTICS), 10)

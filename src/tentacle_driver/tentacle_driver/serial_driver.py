@@ -28,10 +28,11 @@ from serial.tools.list_ports_common import ListPortInfo
 from std_msgs.msg import Float64
 from tentacle_msgs.msg import DutyCycle
 
-from tentacle_model import node_support as ns
+from tentacle_model import topics
 from tentacle_model.bench import BenchGeometry, load_bench_params
 from tentacle_model.hall import JOINT_NAMES, HallCalibration
 from tentacle_model.parameters import ParameterError
+from tentacle_ros import node_support as ns
 
 from .duty_guard import DutyGuard
 from .protocol import DUTY_FULL, DUTY_TIMEOUT_MAX_MS, EVENT_CODES, MAX_CHANNELS, MODES, STATE_BITS, duty_raw
@@ -122,12 +123,12 @@ class SerialDriver(Node):
         except ParameterError as error:
             raise ValueError(str(error)) from None
         self.pub_diagnostics = diagnostics_publisher(self)
-        self.create_subscription(DutyCycle, ns.local(ns.DUTY_CYCLE), self.on_duty, ns.DUTY_QOS)
+        self.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE), self.on_duty, ns.DUTY_QOS)
         if self.profile == "bench":
-            self.create_subscription(Float64, ns.local(ns.BENCH_LOAD_TORQUE), self.on_load_torque, ns.COMMAND_QOS)
-            self.create_subscription(Float64, ns.local(ns.BENCH_TEMPERATURE_SETPOINT),
+            self.create_subscription(Float64, topics.local(topics.BENCH_LOAD_TORQUE), self.on_load_torque, ns.COMMAND_QOS)
+            self.create_subscription(Float64, topics.local(topics.BENCH_TEMPERATURE_SETPOINT),
                                      lambda m: self.on_setpoint("temperature", m.data, 1e3), ns.COMMAND_QOS)
-            self.create_subscription(Float64, ns.local(ns.BENCH_CURRENT_SETPOINT),
+            self.create_subscription(Float64, topics.local(topics.BENCH_CURRENT_SETPOINT),
                                      lambda m: self.on_setpoint("current", m.data, 1e3), ns.COMMAND_QOS)
         self.samples = 0
         self.firmware_status: dict[str, Any] = {}

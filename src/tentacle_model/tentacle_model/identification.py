@@ -458,6 +458,22 @@ def history_rmse_pct(model: PreisachModel, d: LoadData) -> float:
     return float(100.0 * np.sqrt(np.mean((replay(model, d) - d.strain) ** 2)) / np.ptp(d.strain))
 
 
+def steady_states(data: LoadData, power_t: np.ndarray, voltage_v: np.ndarray, current_a: np.ndarray,
+                  min_hold_s: float = 30.0, tail_s: float = 8.0) -> np.ndarray:
+    """Rows (U, I, strain, T, duty): means over the last ``tail_s`` of every hold of constant duty
+    at least ``min_hold_s`` long (eq. E.8's steady states); U and I sampled at ``power_t``."""
+    t = data.t
+    rows = []
+    for a, b, duty in constant_holds(data.duty):
+        if t[b - 1] - t[a] < min_hold_s:
+            continue
+        window = (t >= t[b - 1] - tail_s) & (t <= t[b - 1])
+        p_window = (power_t >= t[b - 1] - tail_s) & (power_t <= t[b - 1])
+        rows.append((float(np.mean(voltage_v[p_window])), float(np.mean(current_a[p_window])),
+                     float(np.mean(data.strain[window])), float(np.mean(data.temperature_c[window])), duty))
+    return np.array(rows)
+
+
 def fit_thermal_model(voltage_v: np.ndarray, current_a: np.ndarray, length_m: np.ndarray,
                       temperature_c: np.ndarray, ambient_c: float) -> ThermalModel:
     """Least-squares fit of eq. E.8 (scipy curve_fit) to steady-state points."""

@@ -1,15 +1,13 @@
 """Thermal model file, dynamic fit, observer and heating cap (tentacle_model.thermal)."""
 
 import json
-import math
 
 import numpy as np
 import pytest
 
-from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.identification import ThermalRecord, fit_thermal_dynamics
-from tentacle_model.thermal import (DEFAULT_THERMAL_MODEL, HeatingCap, ThermalModel, ThermalModelError,
-                                    ThermalObserver, running_mean, simulate_temperature)
+from tentacle_model.thermal import (DEFAULT_THERMAL_MODEL, ThermalModel, ThermalModelError, running_mean,
+                                    simulate_temperature)
 
 TRUE = ThermalModel(a_w_per_k_m=0.1, b_w_per_k=0.03, ambient_c=22.0, rmse_c=0.0, points=0,
                     heat_capacity_j_k=0.5, sensor_time_constant_s=1.2, sensor_average_s=2.5,
@@ -59,63 +57,3 @@ def test_dynamic_fit_recovers_capacities_and_lag():
     assert fitted.latent_heat_capacity_j_k == pytest.approx(0.4, rel=0.2)
     assert fitted.sensor_time_constant_s == pytest.approx(1.2, rel=0.2)
     assert fitted.dynamic_rmse_c < 0.2
-
-
-def test_observer_leads_the_thermocouple_on_the_plant():
-    """On the virtual bench (a different model from the observer's), the estimate is closer to
-    the wire than the lagging thermocouple through heating pulses."""
-    plant = BenchPlant(load_bench_params(None, load_n=2.5))
-    model = ThermalModel.load(DEFAULT_THERMAL_MODEL)
-    observer = ThermalObserver(model)
-    dt = 0.025
-    observer_error, sensor_error = [], []
-    for k in range(int(120 / dt)):
-        plant.set_duty(0.4 if (k * dt) % 30 < 3 else 0.05)
-        plant.advance(dt)
-        s = plant.sample()
-        observer.predict(s.battery_v * s.current_a, float(model.length_m(plant.geometry.strain(s.encoder_counts))), dt)
-        observer.correct(s.thermocouple_c, dt)
-        observer_error.append(observer.estimate_c - plant.temperature_c)
-        sensor_error.append(s.thermocouple_c - plant.temperature_c)
-    rms = lambda e: float(np.sqrt(np.mean(np.square(e[200:]))))  # noqa: E731
-    assert rms(observer_error) < 0.5 * rms(sensor_error)
-
-
-def test_cap_holds_the_wire_near_the_limit_at_full_duty():
-    """The controller asks for 100 % for 15 s: without the cap the wire passes 80 degC."""
-    def run(capped: bool) -> float:
-        plant = BenchPlant(load_bench_params(None, load_n=2.5))
-        model = ThermalModel.load(DEFAULT_THERMAL_MODEL)
-        observer = ThermalObserver(model)
-        cap = HeatingCap(observer, limit_c=69.0)
-        peak, duty, dt = 0.0, 0.0, 0.025
-        for _ in range(int(15 / dt)):
-            plant.set_duty(duty)
-            plant.advance(dt)
-            s = plant.sample()
-            length = float(model.length_m(plant.geometry.strain(s.encoder_counts)))
-            observer.predict(s.battery_v * s.current_a, length, dt)
-            observer.correct(s.thermocouple_c, dt)
-            cap.observe_power(s.battery_v * s.current_a, s.duty)
-            duty = cap.apply(1.0, length) if capped else 1.0
-            peak = max(peak, plant.temperature_c)
-        assert not capped or cap.events >= 1
-        return peak
-
-    assert run(capped=False) > 80.0
-    assert run(capped=True) < 75.0
-
-
-def test_cap_is_open_until_it_knows_the_power_and_ignores_noisy_low_duty():
-    observer = ThermalObserver(ThermalModel.load(DEFAULT_THERMAL_MODEL))
-    observer.reset(30.0)
-    cap = HeatingCap(observer, 69.0)
-    assert cap.ceiling(0.06) == 1.0
-    cap.observe_power(0.5, 0.05)  # below MIN_LEARNING_DUTY
-    assert math.isnan(cap.full_power_w)
-    cap.observe_power(8.0, 0.5)
-    assert cap.full_power_w == pytest.approx(16.0)
-    observer.reset(69.0)
-    model = observer.model
-    hold = float(model.conductance_w_k(0.06)) * (69.0 - model.ambient_c) / 16.0
-    assert cap.ceiling(0.06) == pytest.approx(hold)  # at the limit: the duty that holds it there

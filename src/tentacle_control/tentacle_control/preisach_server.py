@@ -21,11 +21,12 @@ from std_msgs.msg import Float64
 from tentacle_msgs.msg import Strain
 from tentacle_msgs.srv import InverseHysteresis
 
-from . import node_support as ns
-from .hysteresis import ModelError, load_model
+from tentacle_model import topics
+from tentacle_model.hysteresis import ModelError, load_model
+from tentacle_ros import node_support as ns
 
-STRAIN_MODEL = ns.BENCH_STRAIN_MODEL
-INVERSE_SERVICE = ns.INVERSE_HYSTERESIS
+STRAIN_MODEL = topics.BENCH_STRAIN_MODEL
+INVERSE_SERVICE = topics.INVERSE_HYSTERESIS
 
 
 class PreisachServer(Node):
@@ -49,12 +50,12 @@ class PreisachServer(Node):
         self._check_load(self.load_n)
         self.samples = 0
         self.queries = 0
-        self.pub_strain = self.create_publisher(Strain, ns.local(STRAIN_MODEL), ns.SENSOR_QOS)
-        self.pub_diagnostics = self.create_publisher(DiagnosticArray, ns.local(ns.DIAGNOSTICS), 10)
-        self.create_subscription(Temperature, ns.local(ns.BENCH_TEMPERATURE), self.on_temperature, ns.EVERY_SAMPLE_QOS)
+        self.pub_strain = self.create_publisher(Strain, topics.local(STRAIN_MODEL), ns.SENSOR_QOS)
+        self.pub_diagnostics = self.create_publisher(DiagnosticArray, topics.local(topics.DIAGNOSTICS), 10)
+        self.create_subscription(Temperature, topics.local(topics.BENCH_TEMPERATURE), self.on_temperature, ns.EVERY_SAMPLE_QOS)
         if load_topic:
             self.create_subscription(Float64, load_topic, self.on_load, ns.COMMAND_QOS)
-        self.create_service(InverseHysteresis, ns.local(INVERSE_SERVICE), self.on_inverse)
+        self.create_service(InverseHysteresis, topics.local(INVERSE_SERVICE), self.on_inverse)
         ns.steady_timer(self, 1.0, self.publish_diagnostics)
         self.get_logger().info(f"{self.model.kind} model from {model_file} "
                                f"({self.model.provenance.method}, loads {finite_loads or 'none'})")

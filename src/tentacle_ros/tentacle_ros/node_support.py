@@ -1,7 +1,8 @@
-"""ROS adapter helpers shared by every tentacle node: topic names, QoS, parameters, time.
+"""ROS adapter helpers shared by every tentacle node: QoS profiles, the reference subscription,
+parameter declaration, diagnostics, stamps, timers and ``spin_node``.
 
-The only module outside the node files that imports rclpy; the numerical packages
-never import it.
+The topic names are plain strings in ``tentacle_model.topics``; this package is the ROS side
+the driver, control and bringup nodes share (the model package stays free of rclpy).
 """
 
 from __future__ import annotations
@@ -22,45 +23,7 @@ from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSPolicyKind, QoS
                        qos_policy_name_from_kind, qos_profile_sensor_data)
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from std_msgs.msg import Float64
-
-# The topic names of docs/architecture.md, as they are in a graph without a namespace and in
-# every bag reader (read_bag strips a bag's namespace). Nodes create their endpoints with
-# ``local(name)``, relative, so that pushing a namespace moves a whole bench; /clock stays global.
-JOINT_STATES = "/tentacle/joint_states"
-BENCH_STRAIN = "/bench/strain"
-BENCH_TEMPERATURE = "/bench/temperature"
-BENCH_POWER = "/bench/power"
-BENCH_ENCODER = "/bench/encoder"
-BENCH_STRAIN_REFERENCE = "/bench/strain_reference"
-BENCH_LOAD_TORQUE = "/bench/load_torque"
-DUTY_CYCLE = "/duty_cycle"
-DUTY_CYCLE_APPLIED = "/duty_cycle/applied"
-DIAGNOSTICS = "/diagnostics"
-# The model-based bench controllers' topics and service.
-BENCH_STRAIN_MODEL = "/bench/strain_model"  # preisach_server's predicted strain
-INVERSE_HYSTERESIS = "/bench/inverse_hysteresis"  # preisach_server's service
-BENCH_TEMPERATURE_ESTIMATE = "/bench/temperature_estimate"  # the thermal observer's wire temperature
-BENCH_CONTROLLER_STATUS = "/bench/controller_status"  # tentacle_msgs/BenchStatus, one per control step
-TENTACLE_HALL_VOLTAGE = "/tentacle/hall_voltage"  # tentacle_msgs/HallVoltages: filtered Hall outputs, V
-BENCH_TEMPERATURE_SETPOINT = "/bench/temperature_setpoint"  # std_msgs/Float64 degC: the firmware's PI/PID loop
-BENCH_CURRENT_SETPOINT = "/bench/current_setpoint"  # std_msgs/Float64 A: the firmware's current PI loop
-
-
-
-def local(topic: str) -> str:
-    """``topic`` relative to the node's namespace: /bench/strain in /lab1 is /lab1/bench/strain."""
-    return topic.lstrip("/")
-
-
-def axis_reference_topic(axis: str) -> str:
-    """/tentacle/<axis>/reference (std_msgs/Float64, rad)."""
-    return f"/tentacle/{axis}/reference"
-
-
-def axis_status_topic(axis: str) -> str:
-    """/tentacle/<axis>/status (tentacle_msgs/AxisStatus)."""
-    return f"/tentacle/{axis}/status"
-
+from tentacle_model.topics import local
 
 SENSOR_QOS = qos_profile_sensor_data
 # Sensor-data QoS for a subscriber whose state depends on every sample (preisach_server's

@@ -1,0 +1,242 @@
+"""The bench's closed loop without ROS: a control law, the thermal observer, the heating cap and
+the falling-reference coast, stepped on each strain sample (thesis §3.4–3.6, §4.4).
+
+The bench controller node is a thin adapter around ``BenchLoop``: it hands over each
+message's value and stamp (``observe_power``, ``observe_applied``, ``observe_thermocouple``,
+``set_reference``, ``step``) and publishes what comes back; an offline run can do the same
+with a plant and no DDS. The laws:
+
+- ``PidLaw``: the thesis's PID on the strain error (eq. 3.6);
+- ``GsLaw``: that PID with its loop gain scheduled on the model's dε/dT, and pre-heating
+  while the model says the wire is fully martensite (``gain_schedule``);
+- ``FfbLaw``: the feedforward–feedback cascade (``cascade``); its T_ff is offered from
+  outside (the node asks preisach_server), its temperature is the observer's estimate or the
+  thermocouple.
+
+Rules: the loop runs at most ``rate_hz`` on the samples' stamps (dt from them, never from
+arrival); the guards sit after the law, so no law can heat past them: the cap holds the
+observer's estimate at ``limit_c``, and a thermocouple that disagrees with the observer by
+more than ``disagreement_cut_c`` (frozen, detached) cuts the heat to 0 until they agree
+within half of it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from .cascade import FfFbCascade
+from .coasting import FallingReferenceCoast
+from .gain_schedule import GainScheduledPid
+from .pid import Pid
+from .thermal_guards import HeatingCap, ThermalObserver
+
+TEMPERATURE_SOURCES = ("observer", "thermocouple")
+
+
+class PidLaw:
+    """The thesis's PID (eq. 3.6) as a bench law."""
+
+    status_name = "pid"
+
+    def __init__(self, pid: Pid):
+        self.pid = pid
+
+    def compute(self, error: float, dt: float, error_dot: float) -> float:
+        return self.pid.compute(error, dt, error_dot=error_dot)
+
+    def reset(self) -> None:
+        self.pid.reset()
+
+    def coast(self) -> None:
+        """The heat is cut early: the integral goes."""
+        self.reset()
+
+    def set_reference(self, reference: float, interval_s: float) -> None:
+        """A law that needs the reference besides the error hooks in here."""
+
+    def observe_thermocouple(self, temperature_c: float) -> None:
+        """A law that tracks the material's state hooks in here."""
+
+    def observe_estimate(self, temperature_c: float) -> None:
+        """A law that uses the observer's estimate hooks in here."""
+
+    def duty_floor(self, estimate_c: float) -> float:
+        return 0.0
+
+    def status_extras(self) -> tuple[float, float, float]:
+        """(feedforward_c, setpoint_c, gain_factor); NaN where the law has none."""
+        return math.nan, math.nan, math.nan
+
+
+class GsLaw(PidLaw):
+    """The PID with the model's dε/dT schedule; the model's state follows the thermocouple."""
+
+    status_name = "gs"
+
+    def __init__(self, scheduled: GainScheduledPid):
+        super().__init__(scheduled.pid)
+        self.scheduled = scheduled
+
+    def compute(self, error: float, dt: float, error_dot: float) -> float:
+        return self.scheduled.compute(error, dt, error_dot=error_dot)
+
+    def observe_thermocouple(self, temperature_c: float) -> None:
+        self.scheduled.observe_temperature(temperature_c)
+
+    def duty_floor(self, estimate_c: float) -> float:
+        return self.scheduled.standby_duty(estimate_c)
+
+    def status_extras(self) -> tuple[float, float, float]:
+        return math.nan, math.nan, self.scheduled.factor
+
+
+class FfbLaw(PidLaw):
+    """The feedforward–feedback cascade on the observer's estimate or the thermocouple."""
+
+    status_name = "ffb"
+
+    def __init__(self, cascade: FfFbCascade, temperature_source: str = "observer"):
+        if temperature_source not in TEMPERATURE_SOURCES:
+            raise ValueError(f"temperature_source '{temperature_source}': use one of {', '.join(TEMPERATURE_SOURCES)}")
+        super().__init__(cascade.fallback)
+        self.cascade = cascade
+        self.temperature_source = temperature_source
+
+    def compute(self, error: float, dt: float, error_dot: float) -> float:
+        return self.cascade.compute(error, dt, error_dot=error_dot)
+
+    def reset(self) -> None:
+        self.cascade.reset()
+
+    def coast(self) -> None:
+        """The cascade holds its loops (resetting them measured worse: the temperature PI
+        restarting from 0 after the coast undershoots)."""
+        self.cascade.coast()
+
+    def set_reference(self, reference: float, interval_s: float) -> None:
+        self.cascade.set_reference(reference, interval_s)
+
+    def observe_thermocouple(self, temperature_c: float) -> None:
+        if self.temperature_source == "thermocouple":
+            self.cascade.observe_temperature(temperature_c)
+
+    def observe_estimate(self, temperature_c: float) -> None:
+        if self.temperature_source == "observer":
+            self.cascade.observe_temperature(temperature_c)
+
+    def status_extras(self) -> tuple[float, float, float]:
+        c = self.cascade
+        return (math.nan if c.feedforward_c is None else c.feedforward_c), c.setpoint_c, math.nan
+
+
+@dataclass(frozen=True)
+class LoopStep:
+    """One control step: what the law asked for, what the heater gets, and why."""
+
+    requested: float  # the law's duty (with its floor), before the guards
+    duty: float  # after the cap and the disagreement cut
+    coasting: bool
+    compute_time_s: float
+
+
+class BenchLoop:
+    """A law behind the thermal guards, stepped on strain samples; see the module docstring."""
+
+    def __init__(self, law: PidLaw, observer: ThermalObserver, cap: HeatingCap, coast: FallingReferenceCoast, *,
+                 rate_hz: float = 40.0, protect: bool = True, disagreement_cut_c: float = 10.0,
+                 on_cut: Callable[[float], None] | None = None):
+        if not rate_hz > 0.0 or not disagreement_cut_c > 0.0:
+            raise ValueError("rate_hz and disagreement_cut_c must be > 0")
+        self.law, self.observer, self.cap, self.coast = law, observer, cap, coast
+        self.rate_hz, self.protect, self.disagreement_cut_c = rate_hz, protect, disagreement_cut_c
+        self.on_cut = on_cut  # told the innovation each time the disagreement cut starts
+        self.reference: float | None = None
+        self.length_m = math.nan
+        self.last_stamp_s: float | None = None
+        self.last_strain: float | None = None
+        self.disagreement_cut = False
+        self.disagreement_cuts = 0
+        self._last_power_s: float | None = None
+        self._last_power_w = math.nan
+        self._last_tc_s: float | None = None
+
+    # --- inputs --------------------------------------------------------------------------------
+    def set_reference(self, reference: float, interval_s: float) -> None:
+        """A new strain reference, ``interval_s`` after the previous one (0 for the first)."""
+        self.reference = reference
+        self.coast.observe_reference(reference, interval_s)
+        self.law.set_reference(reference, interval_s)
+
+    def observe_power(self, stamp_s: float, power_w: float) -> None:
+        """The heater's U I in the sample stamped ``stamp_s``: advances the observer."""
+        if self._last_power_s is not None and stamp_s > self._last_power_s:
+            self.observer.predict(power_w, self.length_m, stamp_s - self._last_power_s)
+        self._last_power_s, self._last_power_w = stamp_s, power_w
+        if self.observer.initialised:
+            self.law.observe_estimate(self.observer.estimate_c)
+
+    def observe_applied(self, stamp_s: float, duty: float) -> None:
+        """The duty applied in the sample stamped ``stamp_s``: with that sample's power it teaches
+        the cap the power at full duty."""
+        if self._last_power_s is not None and stamp_s == self._last_power_s:
+            self.cap.observe_power(self._last_power_w, duty)
+
+    def observe_thermocouple(self, stamp_s: float, temperature_c: float) -> float | None:
+        """A thermocouple reading: corrects the observer; returns its estimate once it has one."""
+        dt = 0.0 if self._last_tc_s is None else max(stamp_s - self._last_tc_s, 0.0)
+        self._last_tc_s = stamp_s
+        self.law.observe_thermocouple(temperature_c)
+        self.observer.correct(temperature_c, dt)
+        return self.observer.estimate_c if self.observer.initialised else None
+
+    # --- the step --------------------------------------------------------------------------------
+    def step(self, strain: float, stamp_s: float) -> LoopStep | None:
+        """A strain sample: the duty to command, or None (no reference yet, the first sample, or
+        sooner than 1 / rate_hz after the last step on the stamps)."""
+        self.length_m = float(self.observer.model.length_m(strain))
+        if self.reference is None:
+            return None
+        if self.last_stamp_s is None:
+            self.last_stamp_s, self.last_strain = stamp_s, strain
+            return None
+        dt = stamp_s - self.last_stamp_s
+        if dt < 1.0 / self.rate_hz - 1e-6:
+            return None  # faster than the configured rate (or a duplicate/out-of-order sample)
+        strain_rate = (strain - self.last_strain) / dt
+        self.last_stamp_s, self.last_strain = stamp_s, strain
+        started = time.perf_counter()
+        error = self.reference - strain
+        coasting = self.coast.coasting(error, self.observer.estimate_c - self.observer.ambient_c)
+        if coasting:
+            self.law.coast()
+            requested = 0.0
+        else:
+            requested = max(self.law.compute(error, dt, -strain_rate), self.law.duty_floor(self.observer.estimate_c))
+        duty = self.limit_duty(requested)
+        return LoopStep(requested, duty, coasting, time.perf_counter() - started)
+
+    def limit_duty(self, duty: float) -> float:
+        """``duty`` under the heating cap, and 0 while the thermocouple and the observer disagree
+        beyond ``disagreement_cut_c`` (released below half of it)."""
+        if not self.protect:
+            return duty
+        disagreement = abs(self.observer.innovation_c)
+        if not self.disagreement_cut and disagreement > self.disagreement_cut_c:
+            self.disagreement_cut = True
+            self.disagreement_cuts += 1
+            if self.on_cut is not None:
+                self.on_cut(self.observer.innovation_c)
+        elif self.disagreement_cut and disagreement < 0.5 * self.disagreement_cut_c:
+            self.disagreement_cut = False
+        return 0.0 if self.disagreement_cut else self.cap.apply(duty, self.length_m)
+
+    def stale(self) -> None:
+        """No strain sample for too long: the law forgets, the next sample starts a new dt."""
+        self.law.reset()
+        self.last_stamp_s = None
+
+    def status_extras(self) -> tuple[float, float, float]:
+        return self.law.status_extras()

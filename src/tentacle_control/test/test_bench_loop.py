@@ -1,0 +1,110 @@
+"""The bench loop without ROS, closed on the virtual bench: it tracks, its guards hold, it gates on stamps."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tentacle_control.bench_loop import BenchLoop, FfbLaw, PidLaw
+from tentacle_control.cascade import CascadeConfig, FfFbCascade
+from tentacle_control.coasting import FallingReferenceCoast
+from tentacle_control.pid import Pid
+from tentacle_control.thermal_guards import HeatingCap, ThermalObserver
+from tentacle_model.bench import BenchPlant, load_bench_params
+from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel
+
+PERIOD_S = 0.025  # the firmware's 40 Hz
+
+
+def bench_pid(law=None, *, limit_c: float = 69.0, cut_c: float = 10.0, cuts: list | None = None) -> BenchLoop:
+    observer = ThermalObserver(ThermalModel.load(DEFAULT_THERMAL_MODEL))
+    pid = Pid(3.0, 0.5, 0.3, u_clamp_max=0.5, u_clamp_min=0.0, i_clamp_max=0.5, i_clamp_min=-0.5,
+              antiwindup_strategy="conditional_integration")
+    return BenchLoop(law or PidLaw(pid), observer, HeatingCap(observer, limit_c), FallingReferenceCoast(0.0),
+                     disagreement_cut_c=cut_c, on_cut=None if cuts is None else cuts.append)
+
+
+def close(loop: BenchLoop, plant: BenchPlant, seconds: float, *, frozen_thermocouple_c: float | None = None):
+    """The loop on the plant, one firmware sample per period: (strain, duty, wire temperature) per sample."""
+    rows = []
+    for _ in range(int(round(seconds / PERIOD_S))):
+        plant.advance(PERIOD_S)
+        s = plant.sample()
+        strain = plant.geometry.strain(s.encoder_counts)
+        loop.observe_power(s.time_s, s.battery_v * s.current_a)
+        loop.observe_applied(s.time_s, s.duty)
+        loop.observe_thermocouple(s.time_s, s.thermocouple_c if frozen_thermocouple_c is None
+                                  else frozen_thermocouple_c)
+        step = loop.step(strain, s.time_s)
+        if step is not None:
+            plant.set_duty(step.duty)
+        rows.append((strain, plant.duty, plant.temperature_c))
+    return np.array(rows)
+
+
+def test_the_pid_loop_on_the_virtual_bench_reaches_and_holds_a_step():
+    plant = BenchPlant(load_bench_params(None, load_n=2.5))
+    loop = bench_pid()
+    loop.set_reference(1.5, 0.0)
+    rows = close(loop, plant, 40.0)
+    tail = rows[-int(10.0 / PERIOD_S):, 0]
+    assert abs(np.mean(tail) - 1.5) < 0.02 and np.ptp(tail) < 0.08
+    assert rows[:, 2].max() < 75.0  # under the cap's 69 degC limit, give or take the estimate's error
+
+
+def test_the_cap_holds_a_law_that_asks_for_full_power():
+    plant = BenchPlant(load_bench_params(None, load_n=2.5))
+    greedy = PidLaw(Pid(1000.0, 0.0, 0.0, u_clamp_max=1.0, u_clamp_min=0.0))
+    loop = bench_pid(greedy, limit_c=60.0)
+    loop.set_reference(5.0, 0.0)  # unreachable: the law stays at 100 %
+    rows = close(loop, plant, 20.0)
+    assert loop.cap.events >= 1 and rows[-1, 1] < 0.5
+    # The cap learns the full-duty power from the first samples, so the wire passes the limit
+    # briefly (the observer's model is not the plant's); then it holds just under it.
+    assert rows[:, 2].max() < 70.0 and 55.0 < rows[-1, 2] < 61.0
+
+
+def test_a_frozen_thermocouple_cuts_the_heat_and_says_so():
+    plant = BenchPlant(load_bench_params(None, load_n=2.5))
+    cuts: list[float] = []
+    loop = bench_pid(cut_c=10.0, cuts=cuts)
+    loop.set_reference(1.5, 0.0)
+    close(loop, plant, 2.0)  # a good start: the observer is initialised on a live reading
+    duties_while_cut = []
+    for _ in range(int(5.0 / PERIOD_S)):  # detached: reads ambient while the wire heats
+        row = close(loop, plant, PERIOD_S, frozen_thermocouple_c=22.0)[-1]
+        if loop.disagreement_cut:
+            duties_while_cut.append(row[1])
+    assert len(cuts) == 1 and cuts[0] < -10.0  # reads colder than the observer expects
+    assert duties_while_cut and max(duties_while_cut) == 0.0
+
+
+def test_the_loop_steps_at_its_rate_on_the_stamps_and_only_with_a_reference():
+    loop = bench_pid()
+    assert loop.step(1.0, 0.0) is None  # no reference yet
+    loop.set_reference(1.2, 0.0)
+    assert loop.step(1.0, 0.000) is None  # the first sample starts dt
+    assert loop.step(1.0, 0.010) is None  # sooner than 1 / 40 Hz on the stamps
+    first = loop.step(1.0, 0.025)
+    assert first is not None and first.requested > 0.0 and not first.coasting
+    assert loop.step(1.0, 0.025) is None  # a duplicate stamp
+    loop.stale()
+    assert loop.step(1.0, 1.0) is None  # after a silence the next sample starts a new dt
+
+
+def test_an_ffb_law_runs_on_the_feedback_pid_until_a_feedforward_is_offered():
+    fallback = Pid(3.0, 0.5, 0.3, u_clamp_max=0.5, u_clamp_min=0.0)
+    cascade = FfFbCascade(Pid(30.0, 15.0, 0.0, u_clamp_max=15.0, u_clamp_min=-15.0),
+                          Pid(0.05, 0.02, 0.0, u_clamp_max=0.5, u_clamp_min=0.0), fallback, CascadeConfig())
+    with pytest.raises(ValueError, match="temperature_source 'wire'"):
+        FfbLaw(cascade, "wire")
+    loop = bench_pid(FfbLaw(cascade))
+    loop.set_reference(1.3, 0.0)
+    loop.observe_thermocouple(0.0, 30.0)
+    loop.step(1.0, 0.0)
+    step = loop.step(1.0, 0.025)
+    assert step is not None and step.requested == pytest.approx(fallback.gains.p * 0.3, rel=0.5)
+    assert math.isnan(loop.status_extras()[0])  # no T_ff yet
+    cascade.offer_feedforward(45.0, 1.3, 1.0)
+    loop.step(1.0, 0.050)
+    assert loop.status_extras()[0] == pytest.approx(45.0)

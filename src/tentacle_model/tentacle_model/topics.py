@@ -1,0 +1,44 @@
+"""The stack's topic and service names (docs/architecture.md), as plain strings every package
+can read, ROS or not: the nodes create their endpoints with them, the bag readers and reports
+key their series by them.
+"""
+
+from __future__ import annotations
+
+# The topic names of docs/architecture.md, as they are in a graph without a namespace and in
+# every bag reader (read_bag strips a bag's namespace). Nodes create their endpoints with
+# ``local(name)``, relative, so that pushing a namespace moves a whole bench; /clock stays global.
+JOINT_STATES = "/tentacle/joint_states"
+BENCH_STRAIN = "/bench/strain"
+BENCH_TEMPERATURE = "/bench/temperature"
+BENCH_POWER = "/bench/power"
+BENCH_ENCODER = "/bench/encoder"
+BENCH_STRAIN_REFERENCE = "/bench/strain_reference"
+BENCH_LOAD_TORQUE = "/bench/load_torque"
+DUTY_CYCLE = "/duty_cycle"
+DUTY_CYCLE_APPLIED = "/duty_cycle/applied"
+DIAGNOSTICS = "/diagnostics"
+# The model-based bench controllers' topics and service.
+BENCH_STRAIN_MODEL = "/bench/strain_model"  # preisach_server's predicted strain
+INVERSE_HYSTERESIS = "/bench/inverse_hysteresis"  # preisach_server's service
+BENCH_TEMPERATURE_ESTIMATE = "/bench/temperature_estimate"  # the thermal observer's wire temperature
+BENCH_CONTROLLER_STATUS = "/bench/controller_status"  # tentacle_msgs/BenchStatus, one per control step
+TENTACLE_HALL_VOLTAGE = "/tentacle/hall_voltage"  # tentacle_msgs/HallVoltages: filtered Hall outputs, V
+BENCH_TEMPERATURE_SETPOINT = "/bench/temperature_setpoint"  # std_msgs/Float64 degC: the firmware's PI/PID loop
+BENCH_CURRENT_SETPOINT = "/bench/current_setpoint"  # std_msgs/Float64 A: the firmware's current PI loop
+
+
+
+def local(topic: str) -> str:
+    """``topic`` relative to the node's namespace: /bench/strain in /lab1 is /lab1/bench/strain."""
+    return topic.lstrip("/")
+
+
+def axis_reference_topic(axis: str) -> str:
+    """/tentacle/<axis>/reference (std_msgs/Float64, rad)."""
+    return f"/tentacle/{axis}/reference"
+
+
+def axis_status_topic(axis: str) -> str:
+    """/tentacle/<axis>/status (tentacle_msgs/AxisStatus)."""
+    return f"/tentacle/{axis}/status"
