@@ -148,7 +148,7 @@ def test_ffb_without_its_model_service_falls_back_to_feedback_and_says_so(tmp_pa
         DiagnosticArray, "/diagnostics",
         lambda m: warnings.extend(s.message for s in m.status
                                   if s.name == "bench_ffb: cascade" and s.level == DiagnosticStatus.WARN), 10)
-    from tentacle_model.node_support import SENSOR_QOS
+    from tentacle_ros.node_support import SENSOR_QOS
     from tentacle_msgs.msg import Strain
     probe.node.create_subscription(Strain, "/bench/strain", lambda m: strains.append(m.strain), SENSOR_QOS)
     try:
@@ -160,3 +160,20 @@ def test_ffb_without_its_model_service_falls_back_to_feedback_and_says_so(tmp_pa
         graph.stop()
     assert "not available" in " ".join(warnings)
     assert max(strains) > 1.05  # the fallback PID heats toward the reference instead of hanging
+
+
+def test_the_in_process_loop_gives_the_graphs_metrics(experiment, tmp_path):
+    """The same run without DDS (bench_inprocess): same parameters, plant and sample order, so the
+    same step response; it leaves the same bag, metrics.json and plot."""
+    from tentacle_bringup.bench_inprocess import run_bench_inprocess
+
+    out, run, graph = experiment
+    local = run_bench_inprocess(run, tmp_path / "in-process")
+    assert local["settling_time_s"][0] == pytest.approx(graph["settling_time_s"][0], abs=0.2)
+    assert local["overshoot_pct"][0] == pytest.approx(graph["overshoot_pct"][0], abs=1.0)
+    assert local["rmse"] == pytest.approx(graph["rmse"], rel=0.05)
+    assert local["peak_temperature_c"] == pytest.approx(graph["peak_temperature_c"], abs=1.0)
+    assert local["bag_timeline"]["problem"] is None and local["strain_samples"] == pytest.approx(
+        graph["strain_samples"], abs=5)
+    assert json.loads((tmp_path / "in-process" / "metrics.json").read_text())["in_process"]["model_service"] is None
+    assert (tmp_path / "in-process" / "step-up.png").stat().st_size > 10_000

@@ -122,7 +122,11 @@ def command_bench_experiment(args: argparse.Namespace) -> int:
     run = BenchRun(out.name, reference, args.controller, args.load, args.ambient, args.rate_factor,
                    Path(args.params) if args.params else None, model_file=Path(args.model) if args.model else None,
                    load_profile=args.load_profile)
-    metrics = run_bench(run, out)
+    if args.in_process:
+        from .bench_inprocess import run_bench_inprocess
+        metrics = run_bench_inprocess(run, out)
+    else:
+        metrics = run_bench(run, out)
     if args.json:
         print(json.dumps(metrics, indent=2))
     else:
@@ -172,6 +176,10 @@ def command_experiment(args: argparse.Namespace) -> int:
 
     if args.kind == "bench":
         return command_bench_experiment(args)
+    if args.in_process:
+        raise UsageError(f"--in-process runs bench experiments only (not '{args.kind}': "
+                         + ("the tentacle runs through its graph)" if args.kind == "tentacle" else
+                            "the identification experiments need no graph anyway)"))
     if args.kind == "tentacle":
         args.rate_factor = 2.0 if args.rate_factor is None else args.rate_factor
         return command_tentacle_experiment(args)
@@ -376,10 +384,13 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--controller", default=None, help="bench: pid (default) | gs | ffb; tentacle: recommended "
                      "(default: the thesis's law with a thermal guard on every wire and MOSFET) | pid")
     exp.add_argument("--model", default=None, help="bench: hysteresis model file (gs needs one)")
-    exp.add_argument("--reference", default="step:1.0:1.5", help="bench: step:A:B | steps:A:B:STEP | levels:V1:V2:... | sine:C:AMP:PERIOD_S; tentacle (degrees): steps:x:-25:25 | incremental:x:-30:30:10 | conical:CONE_DEG:PERIOD_S")
+    exp.add_argument("--reference", default="step:1.0:1.5", help="bench: step:A:B | steps:A:B:STEP | levels:V1:V2:... | sine:C:AMP:PERIOD_S; tentacle (degrees): sway:x:-25:25 | incremental:x:-30:30:10 | conical:CONE_DEG:PERIOD_S")
     exp.add_argument("--duration", type=number(0.0, 86400.0, low_open=True), default=120.0, help="bench: experiment length, s")
     exp.add_argument("--rate-factor", type=RATE_FACTOR, default=None, help="sim seconds per wall second (bench: at most; default 30, ffb at most 10; tentacle: default 2)")
     exp.add_argument("--json", action="store_true", help="bench: print the metrics as JSON")
+    exp.add_argument("--in-process", action="store_true",
+                     help="bench: the plant, the driver's guard and the controller's loop in this process, no DDS "
+                          "(same parameters, bag and metrics; for tuning; ffb's model answers at once)")
     exp.add_argument("--load-profile", default=None,
                      help="bench: load in N over the run through the ODrive torque path, e.g. levels:2.5:3.0:2.5 "
                           "(the reference's lead, then equal holds)")

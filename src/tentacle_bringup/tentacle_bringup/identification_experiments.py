@@ -28,11 +28,12 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from tentacle_control.pid import Pid
-from tentacle_model.bench import BenchParams, BenchPlant
+from tentacle_model.bench import BenchParams, BenchPlant, BenchSample
 
 from .bags import BENCH_TOPICS, BagError, BagWriter, CdrTemplate, finish_bag, rosbags_qos, set_aside, typestore
 from .graph import progress
@@ -111,13 +112,18 @@ class ExperimentResult:
 class BagRecorder:
     """Writes the driver's topics of one plant sample into a bag (rosbags, CDR)."""
 
-    def __init__(self, bag: Path, info: dict, start_ns: int | None = None):
+    def __init__(self, bag: Path, info: dict, start_ns: int | None = None, extra_topics: dict | None = None,
+                 sender: str = "identification_experiment"):
         """``start_ns``: the ROS time of plant time 0 (default now: as a driver maps device time 0
-        to the time it started, so the bag's timeline is the day it was recorded, not 1970)."""
+        to the time it started, so the bag's timeline is the day it was recorded, not 1970).
+        ``extra_topics``: more topics (name -> (type, Qos)) that ``write`` fills; ``sender``: the
+        commands' DutyCycle.sender."""
         self.start_ns = time.time_ns() if start_ns is None else start_ns
         self.store = typestore()
         topics = {t: (BENCH_TOPICS[t], rosbags_qos(reliable=False, depth=5)) for t in RECORDED}
         topics["/duty_cycle"] = (BENCH_TOPICS["/duty_cycle"], rosbags_qos(reliable=True, depth=1))
+        topics.update(extra_topics or {})
+        self.types = {name: kind for name, (kind, _) in topics.items()}
         topics[INFO_TOPIC] = ("std_msgs/msg/String", rosbags_qos(reliable=True, depth=1, transient_local=True))
         self.writer = BagWriter(bag, topics)
         t = self.store.types
@@ -158,15 +164,28 @@ class BagRecorder:
                                                                   duty=np.array([duty], dtype=np.float32),
                                                                   sender=sender),
                                  {**stamp, "duty": "<f"})
-               for kind, sender in (("applied", ""), ("command", "identification_experiment"))},
+               for kind, sender in (("applied", ""), ("command", sender))},
         }
         self.writer.write(INFO_TOPIC, self.start_ns, self.store.serialize_cdr(t["std_msgs/msg/String"](data=json.dumps(info)),
                                                                   "std_msgs/msg/String"))
 
-    def sample(self, plant: BenchPlant, command: float | None) -> None:
-        s = plant.sample()
-        ns = self.start_ns + int(round(s.time_s * 1e9))
-        sec, nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+    def stamp(self, t_s: float) -> tuple[int, int, int]:
+        """Plant time -> (log time ns, sec, nanosec) on the bag's timeline."""
+        ns = self.start_ns + int(round(t_s * 1e9))
+        return ns, ns // 1_000_000_000, ns % 1_000_000_000
+
+    def write(self, topic: str, t_s: float, build: Callable[[Any, Any], Any]) -> None:
+        """One message on an extra topic at plant time ``t_s``: ``build(types, header)`` makes it."""
+        ns, sec, nanosec = self.stamp(t_s)
+        t = self.store.types
+        header = t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec),
+                                          frame_id="bench")
+        self.writer.write(topic, ns, self.store.serialize_cdr(build(t, header), self.types[topic]))
+
+    def sample(self, plant: BenchPlant, command: float | None, s: BenchSample | None = None) -> None:
+        """The driver's topics of ``s`` (default: a new ``plant.sample()``), and ``command`` if any."""
+        s = plant.sample() if s is None else s
+        ns, sec, nanosec = self.stamp(s.time_s)
         g, w, tpl = plant.geometry, self.writer.write, self.templates
         w("/bench/strain", ns, tpl["/bench/strain"].serialize(
             sec=sec, nanosec=nanosec, strain=g.strain(s.encoder_counts), m=g.displacement_m(s.encoder_counts)))

@@ -1,0 +1,183 @@
+"""A bench experiment in one process, without DDS: the virtual plant, the driver's duty guard and
+the bench controller's ``BenchLoop``, stepped sample by sample.
+
+The loop is built from the same parameter file section as the controller node
+(``bench_settings``), the guard from the mock driver's; the samples reach the loop in the
+order the driver publishes them (strain first: the step uses the thermal observer as it was
+after the previous sample), and a command computed on sample k is applied from sample k+1, as
+the mock driver's lockstep applies it. The reference ticks at the reference generator's rate.
+The bag holds the driver's topics, the reference, the commands and the controller's status,
+so ``bench_metrics``, the plots and every bag reader take it as they take a graph run's.
+
+What it leaves out: DDS and process scheduling (the loop latency is not measured), and for ffb
+the model service's round trip: the served model answers at once (it is updated on every
+thermocouple sample, as preisach_server does, and asked at ``feedforward_rate_hz``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import yaml
+
+from tentacle_control.bench_loop import BenchLoop, FfbLaw, PidLaw
+from tentacle_control.bench_settings import FFB, GS, LOOP, PID_DEFAULTS, bench_loop, ffb_law, gs_law, model_load, resolve
+from tentacle_control.pid import Pid
+from tentacle_control.pid_parameters import GAIN_NAMES, gains_from
+from tentacle_driver.duty_guard import DutyGuard
+from tentacle_model.bench import BenchPlant, load_bench_params
+from tentacle_model.hysteresis import PreisachModel, load_model
+
+from .bags import BENCH_TOPICS, rosbags_qos, timeline_check
+from .bench_experiment import (CONTROLLER_EXECUTABLES, END_MARGIN_S, NEEDS_MODEL, BenchRun, bench_metrics,
+                               bench_series, finish_partial, plot_bench, share_config, start_partial, step_bounds)
+from .graph import GraphError, progress
+from .identification_experiments import BagRecorder
+
+CONTROLLER_SENDER = "/{}"  # DutyCycle.sender: the node's fully qualified name in a graph
+OVERHEAT_RELEASE_K = 5.0  # the driver re-arms this far below its overheat cut
+
+
+def ros_parameters(path: Path, node: str) -> dict:
+    """The ``ros__parameters`` of ``node`` in a parameter file keyed ``/**/<node>``."""
+    sections = yaml.safe_load(path.read_text()) or {}
+    return dict((sections.get(f"/**/{node}") or {}).get("ros__parameters") or {})
+
+
+class ServedModel:
+    """What preisach_server does for ffb, answered at once: the model follows every thermocouple
+    sample; ``inverse`` is its temperature for a strain target."""
+
+    def __init__(self, model: PreisachModel, load_n: float):
+        self.model = model
+        self.load_n = model_load(model, load_n)
+
+    def observe(self, temperature_c: float) -> float:
+        """The model's strain after a thermocouple reading (from the state the file starts in)."""
+        return self.model.update(temperature_c, self.load_n)
+
+    def inverse(self, strain: float) -> float:
+        return self.model.inverse_detail(strain, self.load_n).temperature_c
+
+
+def build_loop(run: BenchRun, controller: dict) -> tuple[BenchLoop, ServedModel | None, float]:
+    """The controller's loop from its parameter file section (with the graph's overrides);
+    for ffb also the served model and its query period (s)."""
+    where = f"{run.controller}'s parameters"
+    loop_values = resolve(LOOP, controller, where)
+    gains = gains_from({name: controller.get(name, getattr(PID_DEFAULTS, name)) for name in GAIN_NAMES})
+    pid = Pid(**{name: getattr(gains, name) for name in GAIN_NAMES})
+    loop = bench_loop(PidLaw(pid), loop_values)
+    if run.controller == "gs":
+        loop.law = gs_law(pid, resolve(GS, controller, where), load_model(controller["model_file"]))
+    if run.controller == "ffb":
+        values = resolve(FFB, controller, where)
+        loop.law = ffb_law(pid, values)
+        return loop, ServedModel(load_model(controller["model_file"]), values["load_n"]), \
+            1.0 / values["feedforward_rate_hz"]
+    return loop, None, math.inf
+
+
+def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
+    """``run`` in one process into ``out_dir`` (must not exist): its bag, metrics.json and plot, as
+    ``bench_experiment.run_bench`` leaves them; returns the metrics."""
+    if run.controller not in CONTROLLER_EXECUTABLES:
+        raise GraphError(f"unknown controller '{run.controller}' (have {', '.join(CONTROLLER_EXECUTABLES)})")
+    if run.controller in NEEDS_MODEL and run.model_file is None:
+        raise GraphError(f"controller '{run.controller}' needs a model file (--model MODEL)")
+    if run.load_profile is not None:
+        raise GraphError(f"{run.name}: a load profile (the motor's torque path) runs through the graph only")
+    _, executable, config = CONTROLLER_EXECUTABLES[run.controller]
+    params_file = share_config(config)
+    controller = ros_parameters(params_file, executable)
+    if run.ambient_c is not None:
+        controller["ambient_c"] = float(run.ambient_c)
+    if run.controller in NEEDS_MODEL:
+        controller.update(model_file=str(run.model_file), load_n=float(run.load_n))
+    loop, served, query_period_s = build_loop(run, controller)
+    driver = ros_parameters(params_file, "mock_driver")
+    channel = int(controller.get("channel", LOOP["channel"].default))
+    guard = DutyGuard({channel: float(driver.get("duty_max", [1.0])[0])}, timeout_s=math.inf,
+                      overheat_c=run.overheat_c, overheat_release_c=run.overheat_c - OVERHEAT_RELEASE_K)
+    generator = ros_parameters(params_file, "reference_generator")
+    reference_period_s = 1.0 / float(generator.get("rate_hz", 40.0))
+    plant = BenchPlant(load_bench_params(run.plant_params, load_n=run.load_n, ambient_c=run.ambient_c))
+    period_s = 1.0 / plant.params.sensors.sample_rate_hz
+    sender = CONTROLLER_SENDER.format(executable)
+
+    partial = start_partial(out_dir)
+    bag_dir = partial / "bag"
+    info = {"experiment": f"bench {run.controller} (in process)", "load_n": run.load_n,
+            "ambient_c": plant.params.environment.ambient_c, "reference": run.reference.spec}
+    extra = {"/bench/strain_reference": (BENCH_TOPICS["/bench/strain_reference"],
+                                          rosbags_qos(reliable=True, depth=1, transient_local=True)),
+             "/bench/controller_status": (BENCH_TOPICS["/bench/controller_status"],
+                                          rosbags_qos(reliable=False, depth=5))}
+    recorder = BagRecorder(bag_dir, info, extra_topics=extra, sender=sender)
+    started = time.monotonic()
+    duration_s = run.reference.duration_s
+    samples = int(round((duration_s + END_MARGIN_S) / period_s))
+    t_reference = last_reference_s = next_reference_s = -math.inf
+    last_query_s = -math.inf
+    try:
+        for k in range(samples):
+            t = (k + 1) * period_s  # the driver's clock: one period per sample, as the mock driver counts
+            plant.set_duty(guard.applied(t - period_s)[channel])
+            plant.advance(period_s)
+            sample = replace(plant.sample(), time_s=t)
+            guard.observe_temperature(sample.thermocouple_c)
+            if k == 0:
+                t_reference = t  # the reference's clock starts with the first sample
+            command = None
+            if t + 1e-9 >= next_reference_s:  # the generator's tick: one period after the last
+                value = run.reference.value(t - t_reference)
+                loop.set_reference(value, 0.0 if k == 0 else t - last_reference_s)
+                last_reference_s, next_reference_s = t, t + reference_period_s
+                recorder.write("/bench/strain_reference", t, lambda types, _h, v=value:
+                               types["std_msgs/msg/Float64"](data=float(v)))
+            strain = plant.geometry.strain(sample.encoder_counts)
+            step = loop.step(strain, t)
+            if step is not None:
+                command = step.duty
+                guard.command([channel], [command], t, owner=sender)
+                extras = loop.status_extras()
+                recorder.write("/bench/controller_status", t, lambda types, header, s=step, e=extras, st=strain:
+                               types["tentacle_msgs/msg/BenchStatus"](
+                                   header=header, controller=loop.law.status_name, reference=float(loop.reference),
+                                   strain=float(st), duty_requested=float(s.requested), duty=float(s.duty),
+                                   capped=bool(s.duty < s.requested),
+                                   temperature_estimate_c=float(loop.observer.estimate_c if loop.protect else math.nan),
+                                   feedforward_c=float(e[0]), setpoint_c=float(e[1]), gain_factor=float(e[2]),
+                                   compute_time_s=float(s.compute_time_s)))
+            recorder.sample(plant, command, sample)
+            loop.observe_thermocouple(t, sample.thermocouple_c)
+            loop.observe_power(t, sample.battery_v * sample.current_a)
+            loop.observe_applied(t, sample.duty)
+            if served is not None:
+                modelled = served.observe(sample.thermocouple_c)
+                law: FfbLaw = loop.law  # type: ignore[assignment]
+                law.cascade.observe_model_strain(modelled, strain, period_s)
+                target = law.cascade.model_target()
+                if target is not None and t - last_query_s >= query_period_s - 1e-9:
+                    last_query_s = t
+                    law.cascade.offer_feedforward(served.inverse(target), loop.reference, strain)
+            if k % 400 == 0:
+                progress(run.name, k / samples)
+    finally:
+        recorder.close()
+    progress(run.name, 1.0)
+    series = bench_series(bag_dir)
+    metrics = bench_metrics(bag_dir, duration_s, run.overheat_c, series=series, lead_s=run.reference.lead_s)
+    metrics["bag_timeline"] = timeline_check(bag_dir, duration_s + END_MARGIN_S)
+    metrics["cooling_bound_s"], metrics["heating_bound_s"] = step_bounds(series, run)
+    metrics["in_process"] = {"wall_s": round(time.monotonic() - started, 2), "model_service": "answered at once"
+                             if served is not None else None}
+    (partial / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    plot_bench(series, partial / f"{run.name}.png", f"{run.name}: {run.controller} (in process), "
+               f"{run.reference.spec}, {run.load_n:g} N", duration_s)
+    finish_partial(partial, out_dir)
+    return metrics
