@@ -61,16 +61,18 @@ def test_bench_experiment_bad_input(tmp_path):
     assert not (tmp_path / "x").exists()
 
 
-@pytest.mark.parametrize("override, message", [
-    ("falling_lead_excess_k:=6", "expecting type 'DOUBLE'"),  # an integer where a float belongs
-    ("falling_lead_excess_k:=600.0", "out of range"),
-    ("temperature_source:=thermistor", "temperature_source 'thermistor'"),  # the node's own check
+@pytest.mark.parametrize("executable, override, message", [
+    ("bench_ffb", "falling_lead_excess_k:=6", "expecting type 'DOUBLE'"),  # an integer where a float belongs
+    ("bench_ffb", "falling_lead_excess_k:=600.0", "out of range"),
+    ("bench_ffb", "temperature_source:=thermistor", "temperature_source 'thermistor'"),  # the node's own check
+    ("bench_controller", "law:=bangbang", "law 'bangbang' is not one of pid, gs, ffb"),
+    ("bench_controller", "law:=gs", "parameter 'model_file' is required"),  # the law's own parameters
 ])
-def test_a_node_refuses_a_bad_parameter_in_one_line(override, message):
-    node = ROOT / "install" / "tentacle_control" / "lib" / "tentacle_control" / "bench_ffb"
+def test_a_node_refuses_a_bad_parameter_in_one_line(executable, override, message):
+    node = ROOT / "install" / "tentacle_control" / "lib" / "tentacle_control" / executable
     result = subprocess.run([str(node), "--ros-args", "-p", override], capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and message in result.stderr, result.stderr
-    assert result.stderr.startswith("[bench_ffb] error:") and "Traceback" not in result.stderr
+    assert result.stderr.startswith(f"[{executable}] error:") and "Traceback" not in result.stderr
 
 
 @pytest.mark.parametrize("args, option", [

@@ -67,7 +67,9 @@ def test_tentacle_launch_picks_an_existing_controller_section_for_six_axes():
     for controller in re.findall(r'chosen not in \(([^)]*)\)', text)[0].replace('"', "").split(","):
         section = config[controller.strip()]["ros__parameters"]
         assert section["controller"] == controller.strip()
-    assert '("x1", "y1", "x2", "y2", "x3", "y3")' in text
+    assert "AXES = TENTACLE_AXES" in text  # the six axes, named in one place
+    from tentacle_model.topics import TENTACLE_AXES
+    assert TENTACLE_AXES == ("x1", "y1", "x2", "y2", "x3", "y3")
     assert "/**/mock_driver" in config and "/**/serial_driver" in config
 
 

@@ -18,6 +18,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "bench_controller = tentacle_control.bench_controller:main",
             "bench_pid = tentacle_control.bench_pid:main",
             "bench_gs = tentacle_control.bench_gs:main",
             "bench_ffb = tentacle_control.bench_ffb:main",

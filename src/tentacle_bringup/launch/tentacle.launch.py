@@ -21,8 +21,9 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from tentacle_bringup.launch_support import graph_arguments, network_arguments, on_host
+from tentacle_model.topics import TENTACLE_AXES
 
-AXES = ("x1", "y1", "x2", "y2", "x3", "y3")
+AXES = TENTACLE_AXES
 
 
 def controllers(context):

@@ -23,6 +23,8 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
+from tentacle_model.topics import TENTACLE_AXES
+
 MSG_DIR_IN_SOURCE = Path(__file__).resolve().parents[2] / "tentacle_msgs" / "msg"
 
 # topic -> ROS type name, for every topic of the bench graph (docs/architecture.md).
@@ -42,7 +44,6 @@ BENCH_TOPICS: dict[str, str] = {
 }
 
 
-TENTACLE_AXES = ("x1", "y1", "x2", "y2", "x3", "y3")
 # topic -> ROS type name, for the tentacle's graph (docs/architecture.md, thesis ch. 4).
 TENTACLE_TOPICS: dict[str, str] = {
     "/tentacle/joint_states": "sensor_msgs/msg/JointState",

@@ -32,9 +32,10 @@ from rclpy.time import Time
 from rosbags.interfaces import Qos
 
 from tentacle_model import topics
+from tentacle_model.topics import TENTACLE_AXES
 from tentacle_ros import node_support as ns
 
-from .bags import (BENCH_TOPICS, FLUSH_PERIOD_S, KNOWN_TOPICS, TENTACLE_AXES, BagError, BagWriter, Gap,
+from .bags import (BENCH_TOPICS, FLUSH_PERIOD_S, KNOWN_TOPICS, BagError, BagWriter, Gap,
                    GapDetector, finish_bag, header_stamp_ns, rosbags_qos)
 from .link_report import GAP_STATUS_NAME
 

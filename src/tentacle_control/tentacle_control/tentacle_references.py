@@ -15,9 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tentacle_model.topics import TENTACLE_AXES
+
 from .references import ReferenceError, _numbers
 
-AXES = ("x1", "y1", "x2", "y2", "x3", "y3")
+AXES = TENTACLE_AXES
 JOINT_LIMIT_DEG = 30.0
 
 

@@ -30,7 +30,7 @@ from tentacle_msgs.msg import DutyCycle
 
 from tentacle_model import topics
 from tentacle_model.bench import BenchGeometry, load_bench_params
-from tentacle_model.hall import JOINT_NAMES, HallCalibration
+from tentacle_model.hall import ADC_VOLTS_PER_COUNT, HALL_COUNT_SUBDIVISIONS, JOINT_NAMES, HallCalibration
 from tentacle_model.parameters import ParameterError
 from tentacle_ros import node_support as ns
 
@@ -41,8 +41,6 @@ from .serial_link import Receipt, SerialLink
 
 TEENSY_BY_ID = "/dev/serial/by-id/usb-Teensyduino_*"
 TEENSY_USB_ID = (0x16C0, 0x0483)  # PJRC's vendor id, the Teensy's USB-serial product id
-ADC_VOLTS_PER_COUNT = 3.3 / 4095.0
-HALL_SCALE = 16.0  # the sample's Hall values are in 1/16 ADC count
 CHANNELS = {"bench": 1, "tentacle": MAX_CHANNELS}
 LATENCY_WINDOW = 4096
 
@@ -176,7 +174,7 @@ class SerialDriver(Node):
                                fields["battery_mv"] / 1000.0, fields["current_ma"] / 1000.0,
                                fields["duty"] / DUTY_FULL)
         elif name == "tentacle_sample" and self.profile == "tentacle":
-            volts = np.asarray(fields["hall"], float) / HALL_SCALE * ADC_VOLTS_PER_COUNT
+            volts = np.asarray(fields["hall"], float) / HALL_COUNT_SUBDIVISIONS * ADC_VOLTS_PER_COUNT
             angles = [float(self.calibration.angle_rad(joint, v)) for joint, v in zip(JOINT_NAMES, volts)]
             stamp = Time(nanoseconds=receipt.stamp_ns).to_msg()
             self.tentacle.publish(stamp, angles, [d / DUTY_FULL for d in fields["duty"]], volts)

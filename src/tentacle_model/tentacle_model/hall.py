@@ -18,10 +18,13 @@ from pathlib import Path
 import numpy as np
 
 from .parameters import ParameterError, bounded
+from .topics import TENTACLE_AXES
 
 DEFAULT_HALL_CALIBRATION = Path(__file__).with_name("config") / "hall_calibration.json"
 CALIBRATION_FORMAT = "tentacle-hall-calibration"
-JOINT_NAMES = ("x1", "y1", "x2", "y2", "x3", "y3")
+JOINT_NAMES = TENTACLE_AXES  # the joint_states names
+ADC_VOLTS_PER_COUNT = 3.3 / 4095  # the Teensy 4.0's 12-bit ADC on its 3.3 V reference
+HALL_COUNT_SUBDIVISIONS = 16  # a sample's Hall values are in 1/16 ADC count (firmware/PROTOCOL.md)
 
 
 @dataclass(frozen=True)

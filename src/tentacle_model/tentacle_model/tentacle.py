@@ -29,17 +29,19 @@ from pathlib import Path
 import numpy as np
 
 from .bench import GRAVITY_M_S2, EnvironmentParams
-from .hall import JOINT_NAMES, HallCalibration, HallParams, HallSensor
+from .hall import (ADC_VOLTS_PER_COUNT, HALL_COUNT_SUBDIVISIONS, JOINT_NAMES, HallCalibration, HallParams,
+                   HallSensor)
 from .parameters import ParameterError, bounded, from_mapping, read_yaml
 from .sma import SmaWire, SpringMechanics, SpringParams, ThermalParams, TransformationParams
+from .topics import TENTACLE_AXES
 
 DEFAULT_TENTACLE_PARAMETERS = Path(__file__).with_name("config") / "tentacle.yaml"
 CHANNELS = 12
-AXES = 6
+AXES = len(TENTACLE_AXES)  # joints, and twice as many channels
 STRESS_TIME_CONSTANT_S = 0.05
 HALL_AVERAGE_SAMPLES = 500        # the firmware's running average (thesis §4.2.2) ...
 HALL_WINDOW_S = 0.05              # ... spans ~50 ms of its fast loop
-HALL_VOLTS_PER_STEP = 3.3 / 4095 / 16  # the sample's resolution: 1/16 of a 12-bit count
+HALL_VOLTS_PER_STEP = ADC_VOLTS_PER_COUNT / HALL_COUNT_SUBDIVISIONS  # a sample's resolution
 
 
 @dataclass(frozen=True)

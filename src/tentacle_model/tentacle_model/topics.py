@@ -34,6 +34,11 @@ def local(topic: str) -> str:
     return topic.lstrip("/")
 
 
+# The tentacle's six joints, base to tip: the names of its axes, of /tentacle/joint_states and of
+# the per-axis topics (channels 2i and 2i+1 drive axis i).
+TENTACLE_AXES = ("x1", "y1", "x2", "y2", "x3", "y3")
+
+
 def axis_reference_topic(axis: str) -> str:
     """/tentacle/<axis>/reference (std_msgs/Float64, rad)."""
     return f"/tentacle/{axis}/reference"
