@@ -64,11 +64,10 @@ class ServedModel:
         return self.model.inverse_detail(strain, self.load_n).temperature_c
 
 
-def build_loop(run: BenchRun, controller: dict) -> tuple[BenchLoop, ServedModel | None, float]:
-    """The controller's loop from its parameter file section (with the graph's overrides);
-    for ffb also the served model and its query period (s)."""
+def build_loop(run: BenchRun, controller: dict, loop_values: dict) -> tuple[BenchLoop, ServedModel | None, float]:
+    """The controller's loop from its parameter file section (with the graph's overrides) and
+    that section's resolved ``LOOP`` values; for ffb also the served model and its query period (s)."""
     where = f"{run.controller}'s parameters"
-    loop_values = resolve(LOOP, controller, where)
     gains = gains_from({name: controller.get(name, getattr(PID_DEFAULTS, name)) for name in GAIN_NAMES})
     pid = Pid(**{name: getattr(gains, name) for name in GAIN_NAMES})
     loop = bench_loop(PidLaw(pid), loop_values)
@@ -98,9 +97,10 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
         controller["ambient_c"] = float(run.ambient_c)
     if run.controller in NEEDS_MODEL:
         controller.update(model_file=str(run.model_file), load_n=float(run.load_n))
-    loop, served, query_period_s = build_loop(run, controller)
+    loop_values = resolve(LOOP, controller, f"{run.controller}'s parameters")
+    loop, served, query_period_s = build_loop(run, controller, loop_values)
     driver = ros_parameters(params_file, "mock_driver")
-    channel = int(controller.get("channel", LOOP["channel"].default))
+    channel = loop_values["channel"]
     guard = DutyGuard({channel: float(driver.get("duty_max", [1.0])[0])}, timeout_s=math.inf,
                       overheat_c=run.overheat_c, overheat_release_c=run.overheat_c - OVERHEAT_RELEASE_K)
     generator = ros_parameters(params_file, "reference_generator")
