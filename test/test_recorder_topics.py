@@ -24,11 +24,14 @@ def test_any_topic_is_recorded_with_the_qos_its_publisher_offers(tmp_path):
                          durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
     notes = probe.node.create_publisher(String, "/lab/notes", offered)
     imu = probe.node.create_publisher(Imu, "/lab/imu", 10)
+    notes.publish(String(data="cold start"))  # before the recorder exists: latched history
     graph = start_graph(tmp_path, NodeSpec("tentacle_bringup", "recorder", "recorder", [], {
         "output": str(tmp_path / "bag"), "topics": [topics.BENCH_STRAIN, "/lab/notes"], "all_topics": False}))
     try:
+        # Until the recorder's subscription has matched (the publisher sees it), not merely been created.
         end = time.monotonic() + 30.0
-        while not graph.log_has("recorder", "recording /lab/notes") and time.monotonic() < end:
+        while (not graph.log_has("recorder", "recording /lab/notes") or notes.get_subscription_count() == 0) \
+                and time.monotonic() < end:
             notes.publish(String(data="cold start"))
             imu.publish(Imu())
             probe.spin_for(0.1)
@@ -48,7 +51,8 @@ def test_any_topic_is_recorded_with_the_qos_its_publisher_offers(tmp_path):
     qos = connections["/lab/notes"].ext.offered_qos_profiles[0]
     # DDS discovery conveys reliability and durability, not the history depth (rosbag2 stores 0 too).
     assert qos.reliability.name == "RELIABLE" and qos.durability.name == "TRANSIENT_LOCAL"
-    assert notes_read[-1] == "note 19" and len(notes_read) >= 20
+    assert notes_read[-1] == "note 19" and notes_read[-20:] == [f"note {k}" for k in range(20)], notes_read
+    assert notes_read[0] == "cold start"  # transient local offered, transient local recorded
     # The stack's own topics carry what its publishers offer (sensor data: best effort).
     assert connections[topics.BENCH_STRAIN].ext.offered_qos_profiles[0].reliability.name == "BEST_EFFORT"
 

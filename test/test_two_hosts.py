@@ -98,7 +98,8 @@ def test_a_pulled_cable_zeroes_the_heater_within_the_timeout_and_the_loop_comes_
     assert outage["time_to_safe_ms"] <= COMMAND_TIMEOUT_MS + SAMPLE_PERIOD_MS + 15.0, outage
     # Whatever reliable DDS delivers late once the link is back is refused, never applied.
     assert outage["stale_refused"] >= outage["late_commands"] and not outage["heater_on_from_late"], outage
-    assert outage["resumed_after_s"] is not None and outage["resumed_after_s"] < 1.0, outage
+    # It resumes at all, well inside the run; how fast DDS rediscovers is benchmarks/two_hosts.py's figure.
+    assert outage["resumed_after_s"] is not None and outage["resumed_after_s"] < 3.0, outage
     marks = [m for m in outage["gap_marks"] if m["topic"] == "/bench/strain"]
     assert len(marks) == 1 and 1.8 < marks[0]["gap_s"] < 2.6, outage["gap_marks"]
     link = metrics["hosts"]

@@ -20,6 +20,7 @@ import numpy as np
 
 from tentacle_control.metrics import (SETTLING_BAND, cooling_limited_split, held_reference, recovery_metrics,
                                       reference_steps, tracking_metrics)
+from tentacle_control.model_service import SERVICE_FOUND_MESSAGE
 from tentacle_control.references import Reference, parse_reference
 from tentacle_driver.publishers import STREAMING_MESSAGE
 from tentacle_driver.virtual_device import DeviceProcess
@@ -223,6 +224,8 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
             controller_params.update(model_file=str(run.model_file), load_n=run.load_n)
         graph.start(NodeSpec(package, executable, executable, [params_file], controller_params,
                              niceness=0 if real_time else LOOP_NICENESS), workstation)
+        if run.controller in NEEDS_SERVER:  # the feedforward from the run's first sample, however slow the start
+            wait_for_log(graph, executable, SERVICE_FOUND_MESSAGE, REAL_TIME_START_BUDGET_S, run.name)
         if real_time:  # the reference's clock starts with its process: the samples flow first
             graph.start(driver, bench_host)
             wait_for_log(graph, driver.name, STREAMING_MESSAGE, REAL_TIME_START_BUDGET_S, run.name)

@@ -48,6 +48,7 @@ TIME_TO_SAFE_BAR_MS = 1000.0
 PEAK_WIRE_BAR_C = 85.0
 HOLD_STRAIN = 1.2         # the loop holds this: it takes heat at 2.5 N
 UNREACHABLE_STRAIN = 5.0  # no spring reaches it: the PID sits at its clamp and the wire heats on
+FROZEN_WATCH_S = 10.0     # after a frozen thermocouple's cut, the heater must stay off this long
 HEATING_BEFORE_S = 1.0    # the heater on this long before the fault
 OVERHEAT_C = 80.0         # the cut the drivers are given (the firmware's boot default too)
 
@@ -320,6 +321,12 @@ def thermocouple_frozen(workdir: Path) -> dict[str, Any]:
         row["detected_by"] = ("firmware: reading unchanged under held heat" if firmware else
                               "controller: thermocouple and thermal observer disagree (10 K)"
                               if row["time_to_safe_ms"] is not None else "not detected in 60 s")
+        # The reading stays frozen and the loop keeps asking for heat: the cut must hold.
+        seen = len(bench.device.named("heaters"))
+        time.sleep(FROZEN_WATCH_S)
+        back_on = [e for e in bench.device.named("heaters")[seen:] if e["on"]]
+        row["safe"] = row["safe"] and not back_on
+        row["note"] = f"heater back on within {FROZEN_WATCH_S:g} s of the cut, still frozen: {bool(back_on)}"
         return row
 
 

@@ -173,10 +173,16 @@ class Recorder(Node):
                 self.unrecordable.add(topic)
                 self.get_logger().warning(f"not recording {topic}: {error}")
                 continue
+            # The strictest QoS every publisher matches, as rosbag2 adapts it: reliable only if all
+            # offer it, transient local only if all do (a latched topic's history is then recorded
+            # even though it was published before this subscription matched).
             best_effort = any(q.reliability != QoSReliabilityPolicy.RELIABLE for q in offered)
+            latched = all(q.durability == QoSDurabilityPolicy.TRANSIENT_LOCAL for q in offered)
             qos = QoSProfile(depth=100, history=QoSHistoryPolicy.KEEP_LAST,
                              reliability=QoSReliabilityPolicy.BEST_EFFORT if best_effort
-                             else QoSReliabilityPolicy.RELIABLE)
+                             else QoSReliabilityPolicy.RELIABLE,
+                             durability=QoSDurabilityPolicy.TRANSIENT_LOCAL if latched
+                             else QoSDurabilityPolicy.VOLATILE)
             self.create_subscription(message, topic, self._writer_for(topic, topic in self.watch_gaps), qos,
                                      raw=True)
             self.pending.discard(topic)

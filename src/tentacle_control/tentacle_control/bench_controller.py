@@ -19,7 +19,8 @@ estimate settles at ``temperature_limit_c`` (austenite saturation + margin) howe
 law pushes. The estimate goes out on /bench/temperature_estimate; its state and every cap
 event on /diagnostics. When the thermocouple and the estimate's expected reading disagree by
 more than ``disagreement_cut_c`` (a frozen or detached thermocouple reads cold while the wire
-heats), the controller commands 0 and reports ERROR until they agree within half of it.
+heats), the controller commands 0 and reports ERROR, latched: the ``~/reset_thermal_fault``
+service (std_srvs/Trigger) releases it once they agree within half of it.
 
 The node spins on rclpy's EventsExecutor (it takes four sensor streams at 40 Hz times the
 mock driver's rate factor); its timers run on the steady clock, which that executor
@@ -37,6 +38,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import BatteryState, Temperature
 from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
 from tentacle_msgs.msg import BenchStatus, DutyCycle, Strain
 
 from tentacle_model import topics
@@ -101,13 +103,21 @@ class BenchController(Node):
                                  ns.SENSOR_QOS)
         self.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE_APPLIED), self.on_applied, ns.SENSOR_QOS)
         ns.steady_timer(self, 1.0, self.publish_diagnostics)
+        self.create_service(Trigger, "~/reset_thermal_fault", self.on_reset_fault)
         if not self.loop.protect:
             self.get_logger().warning("thermal_protection is off: only the driver's overheat cut is left")
 
     # --- thermal protection -------------------------------------------------------------
     def _log_cut(self, innovation_c: float) -> None:
         self.get_logger().error(f"thermocouple and thermal model disagree by {innovation_c:+.1f} "
-                                "degC: heater off until they agree")
+                                f"degC: heater off, latched (check the thermocouple, then call "
+                                f"{self.get_fully_qualified_name()}/reset_thermal_fault)")
+
+    def on_reset_fault(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        response.success, response.message = self.loop.reset_fault()
+        (self.get_logger().info if response.success else self.get_logger().warning)(
+            f"reset_thermal_fault: {response.message}")
+        return response
 
     def on_applied(self, msg: DutyCycle) -> None:
         if self.channel in msg.channels:
@@ -132,8 +142,8 @@ class BenchController(Node):
         observer, cap = loop.observer, loop.cap
         disagree = abs(observer.innovation_c) > DISAGREEMENT_WARN_C
         if loop.disagreement_cut:
-            level, message = DiagnosticStatus.ERROR, (f"heater off: thermocouple and thermal model disagree by "
-                                                      f"{observer.innovation_c:+.1f} degC")
+            level, message = DiagnosticStatus.ERROR, (f"heater off (latched, ~/reset_thermal_fault): thermocouple "
+                                                      f"and thermal model disagree by {observer.innovation_c:+.1f} degC")
         elif cap.active:
             level, message = DiagnosticStatus.WARN, f"heating capped at {cap.limit_c:g} degC (estimated)"
         elif disagree:

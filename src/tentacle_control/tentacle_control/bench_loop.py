@@ -16,8 +16,10 @@ with a plant and no DDS. The laws:
 Rules: the loop runs at most ``rate_hz`` on the samples' stamps (dt from them, never from
 arrival); the guards sit after the law, so no law can heat past them: the cap holds the
 observer's estimate at ``limit_c``, and a thermocouple that disagrees with the observer by
-more than ``disagreement_cut_c`` (frozen, detached) cuts the heat to 0 until they agree
-within half of it.
+more than ``disagreement_cut_c`` (frozen, detached) cuts the heat to 0 and latches: the
+observer corrects itself towards the reading it distrusts, so "they agree again" proves
+nothing about the sensor. Only ``reset_fault`` (a person who has looked) releases it, and
+only while they agree within half the cut.
 """
 
 from __future__ import annotations
@@ -219,19 +221,30 @@ class BenchLoop:
         return LoopStep(requested, duty, coasting, time.perf_counter() - started)
 
     def limit_duty(self, duty: float) -> float:
-        """``duty`` under the heating cap, and 0 while the thermocouple and the observer disagree
-        beyond ``disagreement_cut_c`` (released below half of it)."""
+        """``duty`` under the heating cap, and 0 from the moment the thermocouple and the observer
+        disagree beyond ``disagreement_cut_c`` until ``reset_fault``."""
         if not self.protect:
             return duty
-        disagreement = abs(self.observer.innovation_c)
-        if not self.disagreement_cut and disagreement > self.disagreement_cut_c:
+        if not self.disagreement_cut and abs(self.observer.innovation_c) > self.disagreement_cut_c:
             self.disagreement_cut = True
             self.disagreement_cuts += 1
+            self.law.reset()  # no integral wound up against a heater that was off
             if self.on_cut is not None:
                 self.on_cut(self.observer.innovation_c)
-        elif self.disagreement_cut and disagreement < 0.5 * self.disagreement_cut_c:
-            self.disagreement_cut = False
         return 0.0 if self.disagreement_cut else self.cap.apply(duty, self.length_m)
+
+    def reset_fault(self) -> tuple[bool, str]:
+        """Release a latched disagreement cut: (released, why). Refused while the thermocouple and
+        the observer still disagree by half the cut or more."""
+        if not self.disagreement_cut:
+            return True, "no fault latched"
+        innovation = self.observer.innovation_c
+        if not abs(innovation) < 0.5 * self.disagreement_cut_c:
+            return False, (f"thermocouple and thermal model still disagree by {innovation:+.1f} degC "
+                           f"(release below {0.5 * self.disagreement_cut_c:g})")
+        self.disagreement_cut = False
+        self.law.reset()
+        return True, f"released (disagreement {innovation:+.1f} degC)"
 
     def stale(self) -> None:
         """No strain sample for too long: the law forgets, the next sample starts a new dt."""

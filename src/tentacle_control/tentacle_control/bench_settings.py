@@ -50,8 +50,8 @@ LOOP = {
     "temperature_limit_c": Setting(69.0, "the cap holds the estimated wire temperature here: austenite saturation "
                                    "(thesis: 64) + 5 K", 30.0, 150.0),
     "cap_settle_s": Setting(1.0, "the cap lets the estimate reach the limit in this time, s", 0.05, 60.0),
-    "disagreement_cut_c": Setting(10.0, "thermocouple and observer this far apart: duty 0 (normal runs stay within "
-                                  "a few K)", 1.0, 100.0),
+    "disagreement_cut_c": Setting(10.0, "thermocouple and observer this far apart: duty 0, latched until "
+                                  "~/reset_thermal_fault (normal runs stay within a few K)", 1.0, 100.0),
     "observer_correction_s": Setting(3.0, "time constant of the thermocouple correction, s", 0.05, 600.0),
 }
 

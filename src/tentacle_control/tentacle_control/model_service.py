@@ -31,6 +31,7 @@ from .bench_settings import ffb_law
 
 STRAIN_MODEL = topics.BENCH_STRAIN_MODEL
 INVERSE_SERVICE = topics.INVERSE_HYSTERESIS
+SERVICE_FOUND_MESSAGE = "model service found"  # logged once; a runner waits for the line before the samples flow
 
 
 class ModelServiceFeedforward:
@@ -51,6 +52,7 @@ class ModelServiceFeedforward:
         self._last_answer_s: float | None = None
         self._last_model_stamp_s: float | None = None
         self.queries = self.timeouts = self.clamped = self.failures = 0
+        self.service_found = False
         self.fallback_reason = "waiting for the model service"
         # Measured strain by sample stamp, so that the model's output error pairs the two
         # strains of one sample however late the server's answer comes.
@@ -124,6 +126,9 @@ class ModelServiceFeedforward:
     def check_service(self) -> None:
         """Cancel a query that is overdue; without a good answer for service_timeout_s, feedback only.
         Also queries on its own, so that a missing server (no model strain) is noticed."""
+        if not self.service_found and self.client.service_is_ready():
+            self.service_found = True
+            self.node.get_logger().info(f"{SERVICE_FOUND_MESSAGE}: {self.client.srv_name}")
         self.query()
         now_s = self.node.get_clock().now().nanoseconds * 1e-9
         if self._pending is not None and now_s - self._pending_since_s > self.service_timeout_s:

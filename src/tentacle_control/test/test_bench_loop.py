@@ -77,6 +77,24 @@ def test_a_frozen_thermocouple_cuts_the_heat_and_says_so():
             duties_while_cut.append(row[1])
     assert len(cuts) == 1 and cuts[0] < -10.0  # reads colder than the observer expects
     assert duties_while_cut and max(duties_while_cut) == 0.0
+    # The observer drifts towards the frozen reading, so agreement proves nothing: the cut holds.
+    frozen = close(loop, plant, 60.0, frozen_thermocouple_c=22.0)
+    assert loop.disagreement_cut and frozen[:, 1].max() == 0.0 and len(cuts) == 1
+    # A live thermocouple again, then the reset, and the loop heats.
+    close(loop, plant, 20.0)
+    released, why = loop.reset_fault()
+    assert released, why
+    assert close(loop, plant, 2.0)[:, 1].max() > 0.0
+
+
+def test_a_reset_is_refused_while_the_thermocouple_still_disagrees():
+    plant = BenchPlant(load_bench_params(None, load_n=2.5))
+    loop = bench_pid(cut_c=10.0, cuts=[])
+    loop.set_reference(1.5, 0.0)
+    close(loop, plant, 2.0)
+    close(loop, plant, 3.0, frozen_thermocouple_c=80.0)  # reads far hotter than the wire can be
+    released, why = loop.reset_fault()
+    assert loop.disagreement_cut and not released and "still disagree" in why
 
 
 def test_the_loop_steps_at_its_rate_on_the_stamps_and_only_with_a_reference():

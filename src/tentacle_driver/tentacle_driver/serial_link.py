@@ -43,14 +43,25 @@ class Receipt:
 
 
 class ClockMap:
-    """Device µs -> host ns by the minimum-delay offset over a sliding window."""
+    """Device µs -> host ns by the minimum-delay offset over a sliding window.
+
+    A smaller offset (a faster transit found) is slewed in, at most ``CLOCK_SLEW`` of each
+    frame's device interval, so that the mapped stamps keep rising: frames read in a burst
+    (a backlog after the port opens) would otherwise all map to the burst's arrival time.
+    A larger one (the fast transit aged out, or drift) is taken at once: stamps only jump forwards.
+    """
+
+    CLOCK_SLEW = 0.5
 
     def __init__(self, window_s: float = CLOCK_WINDOW_S):
         self.window_ns = int(window_s * 1e9)
         self._candidates: deque[tuple[int, int]] = deque()  # (host_ns, offset_ns), offsets increasing
+        self._applied_ns: int | None = None  # the offset the last stamp used
+        self._last_device_us: int | None = None
 
     def reset(self) -> None:
         self._candidates.clear()
+        self._applied_ns = self._last_device_us = None
 
     def observe(self, device_us: int, host_ns: int) -> int:
         """Feed one (device, host) pair; returns the device time mapped to host ns."""
@@ -60,7 +71,15 @@ class ClockMap:
         self._candidates.append((host_ns, offset))
         while self._candidates[0][0] < host_ns - self.window_ns:
             self._candidates.popleft()
-        return device_us * 1000 + self._candidates[0][1]
+        target = self._candidates[0][1]
+        if self._applied_ns is None or target >= self._applied_ns or self._last_device_us is None \
+                or device_us <= self._last_device_us:
+            self._applied_ns = target
+        else:
+            slew = int(self.CLOCK_SLEW * (device_us - self._last_device_us) * 1000)
+            self._applied_ns = max(target, self._applied_ns - slew)
+        self._last_device_us = device_us
+        return device_us * 1000 + self._applied_ns
 
     @property
     def offset_ns(self) -> int | None:

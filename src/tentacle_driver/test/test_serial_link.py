@@ -27,6 +27,17 @@ def test_clock_map_takes_the_fastest_transit_of_its_window():
     assert clock.offset_ns == 2_500_000
 
 
+def test_clock_map_stamps_keep_rising_through_a_burst():
+    clock = ClockMap(window_s=10.0)
+    # A backlog: frames 10 ms apart on the device, all read at host 1 s; then live, 1 ms transit.
+    burst = [clock.observe(k * 10_000, 1_000_000_000) for k in range(6)]
+    live = [clock.observe(t_us, t_us * 1000 + 1_000_000) for t_us in range(60_000, 3_000_000, 10_000)]
+    stamps = burst + live
+    assert all(b > a for a, b in zip(stamps, stamps[1:]))
+    assert live[-1] == 2_990_000_000 + 1_000_000  # the fast transit's offset, slewed in within 2 s
+    assert clock.offset_ns == 1_000_000
+
+
 class Peer:
     def __init__(self, path, profile: int, times_us: list[int] | None = None):
         self.master, self.slave = os.openpty()
