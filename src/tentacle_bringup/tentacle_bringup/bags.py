@@ -370,20 +370,25 @@ class CdrTemplate:
         template = self._serialize(**markers)
         self._fields = []
         for name, fmt in formats.items():
-            packed = struct.pack(fmt, markers[name])
-            offset = template.find(packed)
-            if offset < 0 or template.find(packed, offset + 1) >= 0:
+            # A float field may be stored negated by ``build`` (a message convention's sign).
+            placed = []
+            for sign in (1, -1) if fmt in ("<f", "<d") else (1,):
+                packed = struct.pack(fmt, sign * markers[name])
+                offset = template.find(packed)
+                if offset >= 0 and template.find(packed, offset + 1) < 0:
+                    placed.append((offset, sign))
+            if not placed:
                 raise BagError(f"{msgtype}: cannot place field '{name}' in its CDR template")
-            self._fields.append((name, struct.Struct(fmt), offset))
+            self._fields.append((name, struct.Struct(fmt), *placed[0]))
         self._template = template
-        probe = {name: (7 if fmt in ("<i", "<I") else 0.5) for name, fmt in formats.items()}
+        probe = {name: (7 + k if fmt in ("<i", "<I") else 0.5 + k) for k, (name, fmt) in enumerate(formats.items())}
         if self.serialize(**probe) != self._serialize(**probe):
             raise BagError(f"{msgtype}: its CDR layout depends on the values; no template")
 
     def serialize(self, **values) -> bytes:
         out = bytearray(self._template)
-        for name, packer, offset in self._fields:
-            packer.pack_into(out, offset, values[name])
+        for name, packer, offset, sign in self._fields:
+            packer.pack_into(out, offset, sign * values[name])
         return bytes(out)
 
 

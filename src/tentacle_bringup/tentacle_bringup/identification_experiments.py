@@ -35,6 +35,8 @@ import numpy as np
 from tentacle_control.pid import Pid
 from tentacle_model.bench import BenchParams, BenchPlant, BenchSample
 
+from tentacle_ros import messages
+
 from .bags import BENCH_TOPICS, BagError, BagWriter, CdrTemplate, finish_bag, rosbags_qos, set_aside, typestore
 from .graph import progress
 
@@ -126,48 +128,35 @@ class BagRecorder:
         self.types = {name: kind for name, (kind, _) in topics.items()}
         topics[INFO_TOPIC] = ("std_msgs/msg/String", rosbags_qos(reliable=True, depth=1, transient_local=True))
         self.writer = BagWriter(bag, topics)
-        t = self.store.types
-        header = t["std_msgs/msg/Header"]
-        time_ = t["builtin_interfaces/msg/Time"]
+        self.sender = sender
+        self.templates: dict[str, CdrTemplate] | None = None  # at the first sample: the variance is the plant's
+        self.writer.write(INFO_TOPIC, self.start_ns, self.store.serialize_cdr(
+            self.store.types["std_msgs/msg/String"](data=json.dumps(info)), "std_msgs/msg/String"))
 
-        def stamped(sec, nanosec):
-            return header(stamp=time_(sec=sec, nanosec=nanosec), frame_id="bench")
+    def _templates(self, temperature_variance: float) -> dict[str, CdrTemplate]:
+        """One CDR template per topic, from the trees the drivers publish (``tentacle_ros.messages``):
+        the fields a sample changes are patched in, everything else is as live."""
+        store = self.store
 
-        nan, empty32, empty64 = math.nan, np.array([], dtype=np.float32), np.array([], dtype=np.float64)
-        stamp = {"sec": "<i", "nanosec": "<I"}
-        # One template per topic: the fields a sample changes; everything else as the driver sends it.
-        self.templates = {
-            "/bench/strain": CdrTemplate(self.store, BENCH_TOPICS["/bench/strain"], lambda sec, nanosec, strain, m:
-                                         t["tentacle_msgs/msg/Strain"](header=stamped(sec, nanosec), strain=strain,
-                                                                       displacement_m=m),
-                                         {**stamp, "strain": "<d", "m": "<d"}),
-            "/bench/temperature": CdrTemplate(self.store, BENCH_TOPICS["/bench/temperature"],
-                                              lambda sec, nanosec, c: t["sensor_msgs/msg/Temperature"](
-                                                  header=stamped(sec, nanosec), temperature=c, variance=0.0625),
-                                              {**stamp, "c": "<d"}),
-            "/bench/power": CdrTemplate(self.store, BENCH_TOPICS["/bench/power"], lambda sec, nanosec, v, a:
-                                        t["sensor_msgs/msg/BatteryState"](
-                                            header=stamped(sec, nanosec), voltage=v, temperature=nan, current=a,
-                                            charge=nan, capacity=nan, design_capacity=nan, percentage=nan,
-                                            power_supply_status=0, power_supply_health=0, power_supply_technology=2,
-                                            present=True, cell_voltage=empty32, cell_temperature=empty32,
-                                            location="", serial_number=""),
-                                        {**stamp, "v": "<f", "a": "<f"}),
-            "/bench/encoder": CdrTemplate(self.store, BENCH_TOPICS["/bench/encoder"], lambda sec, nanosec, rad:
-                                          t["sensor_msgs/msg/JointState"](
-                                              header=stamped(sec, nanosec), name=["spool"], position=np.array([rad]),
-                                              velocity=empty64, effort=empty64),
-                                          {**stamp, "rad": "<d"}),
-            **{kind: CdrTemplate(self.store, BENCH_TOPICS["/duty_cycle"], lambda sec, nanosec, duty, sender=sender:
-                                 t["tentacle_msgs/msg/DutyCycle"](header=stamped(sec, nanosec),
-                                                                  channels=np.array([0], dtype=np.uint8),
-                                                                  duty=np.array([duty], dtype=np.float32),
-                                                                  sender=sender),
-                                 {**stamp, "duty": "<f"})
-               for kind, sender in (("applied", ""), ("command", sender))},
+        def template(topic: str, tree: Callable[..., dict], formats: dict[str, str]) -> CdrTemplate:
+            """``tree(header, **fields)``: the topic's message; ``formats``: its varying fields."""
+            msgtype = BENCH_TOPICS[topic]
+
+            def build(sec: int, nanosec: int, **fields: float) -> Any:
+                return messages.to_rosbags(store, msgtype, tree(messages.header(sec, nanosec), **fields))
+            return CdrTemplate(store, msgtype, build, {"sec": "<i", "nanosec": "<I", **formats})
+
+        return {
+            "/bench/strain": template("/bench/strain", messages.strain_message, {"strain": "<d", "displacement_m": "<d"}),
+            "/bench/temperature": template(
+                "/bench/temperature", lambda h, celsius: messages.temperature_message(h, celsius, temperature_variance),
+                {"celsius": "<d"}),
+            "/bench/power": template("/bench/power", messages.power_message, {"battery_v": "<f", "heater_a": "<f"}),
+            "/bench/encoder": template("/bench/encoder", messages.encoder_message, {"spool_rad": "<d"}),
+            **{kind: template("/duty_cycle", lambda h, duty, sender=sender: messages.duty_message(h, [0], [duty], sender),
+                              {"duty": "<f"})
+               for kind, sender in (("applied", ""), ("command", self.sender))},
         }
-        self.writer.write(INFO_TOPIC, self.start_ns, self.store.serialize_cdr(t["std_msgs/msg/String"](data=json.dumps(info)),
-                                                                  "std_msgs/msg/String"))
 
     def stamp(self, t_s: float) -> tuple[int, int, int]:
         """Plant time -> (log time ns, sec, nanosec) on the bag's timeline."""
@@ -185,14 +174,19 @@ class BagRecorder:
     def sample(self, plant: BenchPlant, command: float | None, s: BenchSample | None = None) -> None:
         """The driver's topics of ``s`` (default: a new ``plant.sample()``), and ``command`` if any."""
         s = plant.sample() if s is None else s
+        if self.templates is None:
+            self.templates = self._templates(plant.params.sensors.thermocouple_noise_c ** 2)
         ns, sec, nanosec = self.stamp(s.time_s)
         g, w, tpl = plant.geometry, self.writer.write, self.templates
         w("/bench/strain", ns, tpl["/bench/strain"].serialize(
-            sec=sec, nanosec=nanosec, strain=g.strain(s.encoder_counts), m=g.displacement_m(s.encoder_counts)))
-        w("/bench/temperature", ns, tpl["/bench/temperature"].serialize(sec=sec, nanosec=nanosec, c=s.thermocouple_c))
-        w("/bench/power", ns, tpl["/bench/power"].serialize(sec=sec, nanosec=nanosec, v=s.battery_v, a=-s.current_a))
+            sec=sec, nanosec=nanosec, strain=g.strain(s.encoder_counts),
+            displacement_m=g.displacement_m(s.encoder_counts)))
+        w("/bench/temperature", ns, tpl["/bench/temperature"].serialize(sec=sec, nanosec=nanosec,
+                                                                        celsius=s.thermocouple_c))
+        w("/bench/power", ns, tpl["/bench/power"].serialize(sec=sec, nanosec=nanosec, battery_v=s.battery_v,
+                                                            heater_a=s.current_a))
         w("/bench/encoder", ns, tpl["/bench/encoder"].serialize(sec=sec, nanosec=nanosec,
-                                                                rad=g.spool_angle_rad(s.encoder_counts)))
+                                                                spool_rad=g.spool_angle_rad(s.encoder_counts)))
         w("/duty_cycle/applied", ns, tpl["applied"].serialize(sec=sec, nanosec=nanosec, duty=s.duty))
         if command is not None:
             w("/duty_cycle", ns, tpl["command"].serialize(sec=sec, nanosec=nanosec, duty=command))

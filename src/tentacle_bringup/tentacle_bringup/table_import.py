@@ -20,11 +20,14 @@ reader of the bag find it.
 from __future__ import annotations
 
 import json
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from tentacle_ros import messages
 
 from .bags import BENCH_TOPICS, BagWriter, finish_bag, rosbags_qos, typestore
 
@@ -194,15 +197,13 @@ def _write_bag(out: Path, t: np.ndarray, temperature_c: np.ndarray, strain: np.n
     start_ns = time.time_ns()
     writer.write(INFO_TOPIC, start_ns, bytes(store.serialize_cdr(types["std_msgs/msg/String"](data=json.dumps(info)),
                                                                  "std_msgs/msg/String")))
-    header, stamp = types["std_msgs/msg/Header"], types["builtin_interfaces/msg/Time"]
     for seconds, celsius, value in zip(t, temperature_c, strain):
         ns = start_ns + int(round(float(seconds) * 1e9))
-        h = header(stamp=stamp(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id="")
-        writer.write("/bench/temperature", ns, bytes(store.serialize_cdr(
-            types["sensor_msgs/msg/Temperature"](header=h, temperature=float(celsius), variance=0.0),
-            "sensor_msgs/msg/Temperature")))
-        writer.write("/bench/strain", ns, bytes(store.serialize_cdr(
-            types["tentacle_msgs/msg/Strain"](header=h, strain=float(value), displacement_m=float("nan")),
-            "tentacle_msgs/msg/Strain")))
+        h = messages.header(ns // 1_000_000_000, ns % 1_000_000_000)
+        # The table's thermocouple noise is unknown (variance 0, the message's rule); no displacement.
+        for topic, tree in (("/bench/temperature", messages.temperature_message(h, float(celsius), 0.0)),
+                            ("/bench/strain", messages.strain_message(h, float(value), math.nan))):
+            writer.write(topic, ns, bytes(store.serialize_cdr(
+                messages.to_rosbags(store, BENCH_TOPICS[topic], tree), BENCH_TOPICS[topic])))
     writer.close()
     finish_bag(partial, out)

@@ -101,7 +101,7 @@ class MockDriver(Node):
                                self.require_owner)
         self.sample_period_s = 1.0 / params.sensors.sample_rate_hz
         self.bench_out = BenchPublishers(self, self.plant.geometry, params.sensors.thermocouple_noise_c ** 2)
-        self.samples_out = self.bench_out.strain
+        self.samples_out = self.bench_out.publishers[topics.BENCH_STRAIN]
         self.create_subscription(Float64, topics.local(topics.BENCH_LOAD_TORQUE), self.on_load_torque, ns.COMMAND_QOS)
         self._init_common()
         self.get_logger().info(

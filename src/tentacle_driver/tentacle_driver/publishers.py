@@ -6,7 +6,6 @@ QoS; these classes own those publishers and turn a sample into its messages.
 
 from __future__ import annotations
 
-import math
 from typing import Any, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -17,6 +16,7 @@ from tentacle_msgs.msg import DutyCycle, HallVoltages, Strain
 from tentacle_model import topics
 from tentacle_model.bench import BenchGeometry
 from tentacle_model.hall import JOINT_NAMES
+from tentacle_ros import messages
 from tentacle_ros import node_support as ns
 
 
@@ -24,56 +24,36 @@ STREAMING_MESSAGE = "streaming: first sample out"  # both drivers log it once; a
 
 
 def _applied(stamp: Any, channels: Sequence[int], duties: Sequence[float]) -> DutyCycle:
-    msg = DutyCycle()
-    msg.header.stamp = stamp
-    msg.channels = list(channels)
-    msg.duty = [float(d) for d in duties]
-    return msg
+    return messages.fill(DutyCycle(), messages.duty_message(messages.header(stamp.sec, stamp.nanosec),
+                                                            list(channels), list(duties)))
+
+
+BENCH_CLASSES = {topics.BENCH_STRAIN: Strain, topics.BENCH_TEMPERATURE: Temperature,
+                 topics.BENCH_POWER: BatteryState, topics.BENCH_ENCODER: JointState,
+                 topics.DUTY_CYCLE_APPLIED: DutyCycle}
 
 
 class BenchPublishers:
-    """/bench/strain, /bench/temperature, /bench/power, /bench/encoder, /duty_cycle/applied."""
+    """/bench/strain, /bench/temperature, /bench/power, /bench/encoder, /duty_cycle/applied, each
+    sample built by ``tentacle_ros.messages.bench_sample`` (the bag writers build theirs there too)."""
 
     def __init__(self, node: Node, geometry: BenchGeometry, temperature_variance: float):
         self.geometry = geometry
         self.temperature_variance = temperature_variance
-        self.strain = node.create_publisher(Strain, topics.local(topics.BENCH_STRAIN), ns.SENSOR_QOS)
-        self.temperature = node.create_publisher(Temperature, topics.local(topics.BENCH_TEMPERATURE), ns.SENSOR_QOS)
-        self.power = node.create_publisher(BatteryState, topics.local(topics.BENCH_POWER), ns.SENSOR_QOS)
-        self.encoder = node.create_publisher(JointState, topics.local(topics.BENCH_ENCODER), ns.SENSOR_QOS)
-        self.applied = node.create_publisher(DutyCycle, topics.local(topics.DUTY_CYCLE_APPLIED), ns.SENSOR_QOS)
+        self.publishers = {topic: node.create_publisher(kind, topics.local(topic), ns.SENSOR_QOS)
+                           for topic, kind in BENCH_CLASSES.items()}
 
     def publish(self, stamp: Any, encoder_counts: int, temperature_c: float | None, battery_v: float,
                 current_a: float, duty: float, channel: int = 0) -> None:
         """One sample's messages; ``temperature_c`` None: no valid thermocouple reading, none published."""
         g = self.geometry
-        strain = Strain()
-        strain.header.stamp = stamp
-        strain.header.frame_id = "bench"
-        strain.strain = g.strain(encoder_counts)
-        strain.displacement_m = g.displacement_m(encoder_counts)
-        self.strain.publish(strain)
-        if temperature_c is not None:
-            temperature = Temperature()
-            temperature.header.stamp = stamp
-            temperature.header.frame_id = "thermocouple"
-            temperature.temperature = float(temperature_c)
-            temperature.variance = self.temperature_variance
-            self.temperature.publish(temperature)
-        power = BatteryState()
-        power.header.stamp = stamp
-        power.voltage = float(battery_v)
-        power.current = -float(current_a)  # discharging: negative (sensor_msgs/BatteryState)
-        power.present = True
-        power.power_supply_technology = BatteryState.POWER_SUPPLY_TECHNOLOGY_LION
-        power.percentage = power.charge = power.capacity = power.design_capacity = power.temperature = math.nan
-        self.power.publish(power)
-        encoder = JointState()
-        encoder.header.stamp = stamp
-        encoder.name = ["spool"]
-        encoder.position = [g.spool_angle_rad(encoder_counts)]
-        self.encoder.publish(encoder)
-        self.applied.publish(_applied(stamp, [channel], [duty]))
+        sample = messages.bench_sample(
+            messages.header(stamp.sec, stamp.nanosec), strain=g.strain(encoder_counts),
+            displacement_m=g.displacement_m(encoder_counts), temperature_c=temperature_c,
+            temperature_variance=self.temperature_variance, battery_v=battery_v, heater_a=current_a,
+            spool_rad=g.spool_angle_rad(encoder_counts), duty=duty, channel=channel)
+        for topic, tree in sample.items():
+            self.publishers[topic].publish(messages.fill(BENCH_CLASSES[topic](), tree))
 
 
 def _joints(stamp: Any, frame_id: str, values: Sequence[float]) -> JointState:
