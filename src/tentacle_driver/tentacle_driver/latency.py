@@ -1,4 +1,5 @@
-"""A run's loop latencies, kept cheaply enough for the loop's own process. No ROS here."""
+"""A run's latencies, kept cheaply enough for the loop's own process: the mock driver's loop
+latency and the serial driver's read-to-publish latency both use it. No ROS here."""
 
 from __future__ import annotations
 
@@ -16,10 +17,12 @@ class LatencyHistogram:
     def __init__(self, top_s: float = 0.1) -> None:
         self.counts = np.zeros(int(round(top_s / self.BIN_S)) + 1, np.int64)
         self.samples = 0
+        self.max_s = 0.0  # exact, beyond the top bin too
 
     def add(self, latency_s: float) -> None:
         self.counts[min(max(int(latency_s / self.BIN_S), 0), len(self.counts) - 1)] += 1
         self.samples += 1
+        self.max_s = max(self.max_s, latency_s)
 
     def percentiles_ms(self, *percents: float) -> list[float]:
         cumulative = np.cumsum(self.counts)

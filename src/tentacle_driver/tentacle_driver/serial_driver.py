@@ -35,6 +35,7 @@ from tentacle_model.parameters import ParameterError
 from tentacle_ros import node_support as ns
 
 from .duty_guard import DutyGuard
+from .latency import LatencyHistogram
 from .protocol import DUTY_FULL, DUTY_TIMEOUT_MAX_MS, EVENT_CODES, MAX_CHANNELS, MODES, STATE_BITS, duty_raw
 from .publishers import STREAMING_MESSAGE, BenchPublishers, TentaclePublishers, diagnostics_publisher
 from .serial_link import Receipt, SerialLink
@@ -42,7 +43,6 @@ from .serial_link import Receipt, SerialLink
 TEENSY_BY_ID = "/dev/serial/by-id/usb-Teensyduino_*"
 TEENSY_USB_ID = (0x16C0, 0x0483)  # PJRC's vendor id, the Teensy's USB-serial product id
 CHANNELS = {"bench": 1, "tentacle": MAX_CHANNELS}
-LATENCY_WINDOW = 4096
 
 
 def resolve_port(port: str, ports: Iterable[ListPortInfo] | None = None) -> str:
@@ -131,8 +131,7 @@ class SerialDriver(Node):
         self.samples = 0
         self.firmware_status: dict[str, Any] = {}
         self.firmware_events: dict[str, int] = {}
-        self._latency_s = np.full(LATENCY_WINDOW, np.nan)
-        self._latency_index = 0
+        self.latency = LatencyHistogram()  # read -> published, the whole run
         self._last_forward_s = 0.0
         self._forward_pending = False
         self._torque_fields: dict[str, Any] | None = None  # the last torque commanded, resent on connect
@@ -190,8 +189,7 @@ class SerialDriver(Node):
             self.get_logger().info(STREAMING_MESSAGE)
         self.samples += 1
         self._last_sample_s = time.monotonic()
-        self._latency_s[self._latency_index % LATENCY_WINDOW] = time.monotonic() - receipt.read_monotonic_s
-        self._latency_index += 1
+        self.latency.add(time.monotonic() - receipt.read_monotonic_s)
 
     # --- supervision -------------------------------------------------------------------------
     def samples_silent_s(self) -> float:
@@ -305,12 +303,11 @@ class SerialDriver(Node):
 
     # --- health ----------------------------------------------------------------------------------
     def latency_ms(self) -> dict[str, float]:
-        window = self._latency_s[~np.isnan(self._latency_s)]
-        if window.size == 0:
+        if not self.latency.samples:
             return {}
-        p50, p99, worst = np.percentile(window, [50, 99, 100]) * 1e3
-        return {"driver_latency_ms_p50": round(float(p50), 4), "driver_latency_ms_p99": round(float(p99), 4),
-                "driver_latency_ms_max": round(float(worst), 4)}
+        p50, p99 = self.latency.percentiles_ms(50, 99)
+        return {"driver_latency_ms_p50": round(p50, 4), "driver_latency_ms_p99": round(p99, 4),
+                "driver_latency_ms_max": round(self.latency.max_s * 1e3, 4)}
 
     def publish_diagnostics(self) -> None:
         link = self.link

@@ -1,4 +1,4 @@
-"""The mock driver's whole-run loop-latency histogram against numpy's percentiles."""
+"""The drivers' whole-run latency histogram against numpy's percentiles."""
 
 from __future__ import annotations
 
@@ -21,3 +21,4 @@ def test_percentiles_are_within_one_bin_above_the_exact_ones_and_overflow_is_kep
     histogram.add(5.0)  # a 5 s stall lands in the last bin, counted, not dropped
     assert histogram.samples == len(latencies) + 1
     assert histogram.percentiles_ms(100)[0] == pytest.approx(100.01)
+    assert histogram.max_s == 5.0  # the maximum is exact
