@@ -33,8 +33,7 @@ from typing import Any
 import numpy as np
 
 from tentacle_control.pid import Pid
-from tentacle_model.bench import BenchParams, BenchPlant, BenchSample
-
+from tentacle_model.bench import SATURATION_DUTY, BenchParams, BenchPlant, BenchSample, DutyProgram, play_program
 from tentacle_ros import messages
 
 from .bags import BENCH_TOPICS, BagError, BagWriter, CdrTemplate, finish_bag, rosbags_qos, set_aside, typestore
@@ -42,20 +41,16 @@ from .graph import progress
 
 EXPERIMENTS = ("forc", "pwm-grid", "excitation", "forc-temperature", "thermal-pulses")
 INFO_TOPIC = "/experiment/info"
-SATURATION_DUTY = 0.15
 RECORDED = ["/bench/strain", "/bench/temperature", "/bench/power", "/bench/encoder", "/duty_cycle/applied"]
 
 
-Program = list[tuple[float, float]]
-
-
-def ramp(start: float, end: float, seconds: float, step_s: float = 5.0) -> Program:
+def ramp(start: float, end: float, seconds: float, step_s: float = 5.0) -> DutyProgram:
     """A duty ramp as short holds (the firmware takes one duty per command)."""
     count = max(1, int(round(seconds / step_s)))
     return [(start + (end - start) * (k + 1) / count, step_s) for k in range(count)]
 
 
-def forc_program(curves: int = 14, heating_ramp_s: float = 240.0) -> tuple[Program, Program]:
+def forc_program(curves: int = 14, heating_ramp_s: float = 240.0) -> tuple[DutyProgram, DutyProgram]:
     """(cooling FORCs, heating FORCs) as duty holds.
 
     Cooling curves step the duty to 0 as the thesis did (no PWM, so no thermocouple
@@ -64,28 +59,28 @@ def forc_program(curves: int = 14, heating_ramp_s: float = 240.0) -> tuple[Progr
     follow (measured: dual-model major-loop error 10 % with a step, 3 % with the ramp).
     """
     duties = [SATURATION_DUTY * (k + 1) / curves for k in range(curves)]
-    cooling: Program = [(0.0, 30.0)]
+    cooling: DutyProgram = [(0.0, 30.0)]
     for d in duties:
         cooling += [(d, 70.0), (0.0, 200.0)]
-    heating: Program = [(SATURATION_DUTY, 90.0)]
+    heating: DutyProgram = [(SATURATION_DUTY, 90.0)]
     for d in reversed([0.0] + duties[:-1]):
         up = ramp(d, SATURATION_DUTY, heating_ramp_s) if heating_ramp_s > 0 else [(SATURATION_DUTY, 1.0)]
         heating += [(d, 150.0)] + up[:-1] + [(SATURATION_DUTY, 60.0)]
     return cooling, heating
 
 
-def pwm_grid_program(step: float = 0.0075, dwell_s: float = 45.0) -> Program:
+def pwm_grid_program(step: float = 0.0075, dwell_s: float = 45.0) -> DutyProgram:
     levels = [round(k * step, 6) for k in range(int(round(SATURATION_DUTY / step)) + 1)]
-    program: Program = []
+    program: DutyProgram = []
     for i, alpha in enumerate(levels):
         program += [(0.0, 120.0), (alpha, dwell_s)]
         program += [(beta, dwell_s) for beta in reversed(levels[:i])]
     return program
 
 
-def thermal_pulses_program() -> Program:
+def thermal_pulses_program() -> DutyProgram:
     """Short high-duty pulses from cold, warm and hot holds: the fast heating the grid never shows."""
-    program: Program = [(0.0, 30.0)]
+    program: DutyProgram = [(0.0, 30.0)]
     for hold in (0.0, 0.06, 0.12):
         program.append((hold, 90.0))
         for duty, seconds in ((0.5, 1.0), (0.5, 2.0), (0.3, 3.0)):
@@ -93,9 +88,9 @@ def thermal_pulses_program() -> Program:
     return program + [(0.0, 120.0)]
 
 
-def excitation_program(seconds: float = 3000.0, seed: int = 7) -> Program:
+def excitation_program(seconds: float = 3000.0, seed: int = 7) -> DutyProgram:
     rng = np.random.default_rng(seed)
-    program: Program = [(0.0, 30.0), (SATURATION_DUTY, 90.0), (0.0, 200.0)]
+    program: DutyProgram = [(0.0, 30.0), (SATURATION_DUTY, 90.0), (0.0, 200.0)]
     total = sum(d for _, d in program)
     while total < seconds:
         hold = float(rng.uniform(8.0, 45.0))
@@ -195,21 +190,22 @@ class BagRecorder:
         self.writer.close()
 
 
-def run_program(plant: BenchPlant, program: Program, recorder: BagRecorder, label: str,
+def run_program(plant: BenchPlant, program: DutyProgram, recorder: BagRecorder, label: str,
                 on_sample: Callable[[BenchPlant], None] | None = None) -> None:
-    period = 1.0 / plant.params.sensors.sample_rate_hz
+    """``program`` on ``plant`` (``play_program``) into ``recorder``: each hold's command, then every sample."""
     total = sum(d for _, d in program)
-    elapsed = 0.0
-    for duty, seconds in program:
-        plant.set_duty(duty)
+    holds = iter(program)
+    elapsed = [0.0]
+
+    def hold(duty: float) -> None:
+        progress(label, elapsed[0] / total)
+        elapsed[0] += next(holds)[1]
         recorder.sample(plant, duty)
-        for _ in range(int(round(seconds / period))):
-            plant.advance(period)
-            recorder.sample(plant, None)
-            if on_sample is not None:
-                on_sample(plant)
-        elapsed += seconds
-        progress(label, elapsed / total)
+    for sample in play_program(plant, program, hold):
+        recorder.sample(plant, None, s=sample)
+        if on_sample is not None:
+            on_sample(plant)
+    progress(label, 1.0)
 
 
 def run_temperature_grid(plant: BenchPlant, recorder: BagRecorder, label: str, step_c: float = 3.0,

@@ -12,10 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from tentacle_model.bench import BenchParams, BenchPlant
+from tentacle_model.bench import SATURATION_DUTY, BenchParams, BenchPlant, play_program
 from tentacle_model.hysteresis import ModelError, PreisachModel
 
-SATURATION_DUTY = 0.16
 # Issue 3's accuracy bars at 2.5 N: RMSE in % of the major-loop stroke, per trajectory.
 ACCURACY_BARS_PCT = {"major": 2.0, "minor": 5.0}
 
@@ -65,18 +64,11 @@ class Trace:
 def run_trajectory(model: PreisachModel, params: BenchParams, program) -> Trace:
     plant = BenchPlant(params)
     probe = model.copy()
-    period = 1.0 / params.sensors.sample_rate_hz
     load = params.load.force_n
     first = plant.sample()
     probe.reset(first.thermocouple_c)
-    rows = []
-    for duty, seconds in program:
-        plant.set_duty(duty)
-        for _ in range(int(round(seconds / period))):
-            plant.advance(period)
-            s = plant.sample()
-            rows.append((s.time_s, s.thermocouple_c, plant.geometry.strain(s.encoder_counts),
-                         probe.update(s.thermocouple_c, load)))
+    rows = [(s.time_s, s.thermocouple_c, plant.geometry.strain(s.encoder_counts), probe.update(s.thermocouple_c, load))
+            for s in play_program(plant, program)]
     a = np.array(rows)
     return Trace(a[:, 0], a[:, 1], a[:, 2], a[:, 3])
 

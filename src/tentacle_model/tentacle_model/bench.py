@@ -26,6 +26,7 @@ import bisect
 import math
 import random
 from collections import deque
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -400,3 +401,24 @@ class BenchPlant:
         current = quantise(self.current_avg_a + self._rng.gauss(0.0, s.current_noise_a), s.current_resolution_a)
         battery = quantise(self.battery_terminal_v + self._rng.gauss(0.0, s.battery_noise_v), s.battery_resolution_v)
         return BenchSample(self.time_s, counts, self._tc_reported, current, battery, self.duty)
+
+
+# Duty that takes the wire to austenite saturation at the thesis's loads (Appendix E.2: the
+# strain stops rising at 15 % duty): the top of every designed duty program.
+SATURATION_DUTY = 0.15
+DutyProgram = list[tuple[float, float]]  # (duty, seconds) holds
+
+
+def play_program(plant: BenchPlant, program: DutyProgram,
+                 on_hold: Callable[[float], None] | None = None) -> Iterator[BenchSample]:
+    """Play ``program`` on ``plant`` at the firmware's sample rate: each hold sets the duty (then
+    ``on_hold(duty)``), and every period advances the plant and yields its sample, as a driver
+    reports it."""
+    period = 1.0 / plant.params.sensors.sample_rate_hz
+    for duty, seconds in program:
+        plant.set_duty(duty)
+        if on_hold is not None:
+            on_hold(duty)
+        for _ in range(int(round(seconds / period))):
+            plant.advance(period)
+            yield plant.sample()
