@@ -20,7 +20,8 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from tentacle_bringup.tentacle_experiment import (CONTROLLERS, LATENCY_BAR_P99_MS, LEAD_S, TentacleRun,
+from tentacle_bringup.graphs import TENTACLE_CONTROLLERS
+from tentacle_bringup.tentacle_experiment import (LATENCY_BAR_P99_MS, LEAD_S, TentacleRun,
                                                   run_tentacle)
 from tentacle_control.tentacle_references import parse_tentacle_reference
 
@@ -39,7 +40,7 @@ def main() -> int:
           f"(bar: p99 <= {LATENCY_BAR_P99_MS:g} ms)")
     worst = 0.0
     with tempfile.TemporaryDirectory() as scratch:
-        for controller in CONTROLLERS:
+        for controller in TENTACLE_CONTROLLERS:
             for run_index in range(args.runs):
                 name = f"latency-{controller}-{run_index}"
                 metrics = run_tentacle(TentacleRun(name, reference, controller, args.rate_factor),

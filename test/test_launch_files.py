@@ -1,6 +1,8 @@
-"""Every launch file names executables that the packages install and parameter files that exist.
+"""The graphs of ``tentacle_bringup.graphs`` name executables that the packages install and
+parameter sections that exist; the launch files start exactly those graphs.
 
-``launch`` is not installable here, so the files are read as Python source (AST) instead.
+``launch`` is not installable here, so the launch files (and launch_support) are read as
+Python source (AST); the graphs themselves are plain data and are checked directly.
 """
 
 import ast
@@ -10,7 +12,12 @@ from pathlib import Path
 import pytest
 import yaml
 
+from tentacle_bringup.graphs import BENCH_CONTROLLERS, DRIVERS, TENTACLE_CONFIG, TENTACLE_CONTROLLERS, bench_config, \
+    bench_graph, tentacle_graph
+from tentacle_model.topics import TENTACLE_AXES
+
 SRC = Path(__file__).resolve().parents[1] / "src"
+CONFIG = SRC / "tentacle_bringup" / "config"
 LAUNCH_FILES = sorted((SRC / "tentacle_bringup" / "launch").glob("*.launch.py"))
 
 
@@ -19,78 +26,72 @@ def entry_points(package: str) -> set[str]:
     return set(re.findall(r'"(\w+) = ' + package + r"\.", text))
 
 
-def launched_nodes(path: Path):
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "Node":
-            yield {kw.arg: kw.value for kw in node.keywords}
+def graphs():
+    tentacle = yaml.safe_load((CONFIG / TENTACLE_CONFIG).read_text())
+    for driver in DRIVERS:
+        for law in BENCH_CONTROLLERS:
+            yield f"bench {law} {driver}", CONFIG / bench_config(law), bench_graph(law, driver=driver)
+        for controller in TENTACLE_CONTROLLERS:
+            yield f"tentacle {controller} {driver}", CONFIG / TENTACLE_CONFIG, \
+                tentacle_graph(tentacle, controller, driver=driver)
 
 
-def test_there_are_launch_files():
-    assert LAUNCH_FILES
+@pytest.mark.parametrize("label, config, graph", list(graphs()), ids=lambda x: x if isinstance(x, str) else "")
+def test_every_graph_node_is_installed_configured_and_on_its_host(label, config, graph):
+    sections = yaml.safe_load(config.read_text())
+    for node in graph:
+        assert node.executable in entry_points(node.package), f"{label}: {node.package} has no {node.executable}"
+        if node.reads_file:
+            assert f"/**/{node.name}" in sections, f"{label}: no section /**/{node.name} in {config.name}"
+        assert node.host == ("bench" if node.package == "tentacle_driver" else "workstation"), \
+            f"{label}: {node.name} on {node.host}"
+    roles = [node.role for node in graph]
+    assert len(roles) == len(set(roles)) and roles.count("driver") == 1
 
 
-@pytest.mark.parametrize("path", LAUNCH_FILES, ids=lambda p: p.name)
-def test_launch_file_executables_and_parameters_exist(path):
-    yaml_names = {m for m in re.findall(r'"(\w+\.yaml)"', path.read_text())}
-    for name in yaml_names:
-        config = SRC / "tentacle_bringup" / "config" / name
-        assert config.is_file(), f"{path.name}: {name} missing"
-        assert isinstance(yaml.safe_load(config.read_text()), dict)
-    nodes = list(launched_nodes(path))
-    assert nodes
-    params = {}
-    for name in yaml_names:
-        params.update(yaml.safe_load((SRC / "tentacle_bringup" / "config" / name).read_text()))
-    for node in nodes:
-        package = node["package"].value
-        executable = node["executable"]
-        if isinstance(executable, ast.Constant):
-            assert executable.value in entry_points(package), f"{package} has no {executable.value}"
-        name_node = node["name"]
-        if isinstance(name_node, ast.Constant):
-            assert f"/**/{name_node.value}" in params, f"{path.name}: no parameters for node {name_node.value} " \
-                "in any namespace (a section /**/<name>)"
-        elif isinstance(name_node, ast.Name) and name_node.id == "driver":  # named after its executable
-            for driver in entry_points("tentacle_driver") & {"mock_driver", "serial_driver"}:
-                assert f"/**/{driver}" in params, f"{path.name}: no parameters for driver:={driver}"
-        else:  # a name built per instance (the six axis controllers): their shared sections are checked below
-            assert isinstance(name_node, ast.JoinedStr), f"{path.name}: unexpected node name"
-    # The driver argument's default is a real executable too.
-    default = re.search(r'"driver", default_value="(\w+)"', path.read_text())
-    if default:
-        assert default.group(1) in entry_points("tentacle_driver")
-
-
-def test_tentacle_launch_picks_an_existing_controller_section_for_six_axes():
-    text = (SRC / "tentacle_bringup" / "launch" / "tentacle.launch.py").read_text()
-    config = yaml.safe_load((SRC / "tentacle_bringup" / "config" / "tentacle.yaml").read_text())
-    for controller in re.findall(r'chosen not in \(([^)]*)\)', text)[0].replace('"', "").split(","):
-        section = config[controller.strip()]["ros__parameters"]
-        assert section["controller"] == controller.strip()
-    assert "AXES = TENTACLE_AXES" in text  # the six axes, named in one place
-    from tentacle_model.topics import TENTACLE_AXES
+def test_the_tentacle_graph_has_six_axis_controllers_with_merged_sections():
+    config = yaml.safe_load((CONFIG / TENTACLE_CONFIG).read_text())
+    config["x3_controller"] = {"ros__parameters": {"channel_a": 5, "channel_b": 4}}  # a board wired differently
+    for controller in TENTACLE_CONTROLLERS:
+        axes = [n for n in tentacle_graph(config, controller) if n.executable == "axis_controller"]
+        assert [n.parameters["axis"] for n in axes] == list(TENTACLE_AXES)
+        assert all(n.parameters["controller"] == controller and not n.reads_file for n in axes)
+        x3 = next(n for n in axes if n.parameters["axis"] == "x3")
+        assert (x3.parameters["channel_a"], x3.parameters["channel_b"]) == (5, 4)
+    with pytest.raises(ValueError, match="unknown tentacle controller"):
+        tentacle_graph(config, "magic")
     assert TENTACLE_AXES == ("x1", "y1", "x2", "y2", "x3", "y3")
-    assert "/**/mock_driver" in config and "/**/serial_driver" in config
+
+
+def test_the_ffb_graph_brings_its_model_server_and_gs_its_model():
+    assert "model_server" in {n.role for n in bench_graph("ffb")}
+    assert "model_server" not in {n.role for n in bench_graph("gs")}
+    gs = {n.role: n for n in bench_graph("gs", model_file="m.json")}
+    assert gs["controller"].parameters == {"model_file": "m.json"}
+    with pytest.raises(ValueError, match="unknown bench controller"):
+        bench_graph("magic")
 
 
 @pytest.mark.parametrize("path", LAUNCH_FILES, ids=lambda p: p.name)
-def test_every_node_runs_on_one_host_of_the_split_the_driver_beside_the_bench(path):
-    text = path.read_text()
-    assert "*network_arguments()" in text, f"{path.name}: no discovery / host arguments"
-    assert "*graph_arguments()" in text, f"{path.name}: no namespace / use_sim_time / port arguments"
-    for node in launched_nodes(path):
-        condition = node.get("condition")
-        assert isinstance(condition, ast.Call) and condition.func.id == "on_host", \
-            f"{path.name}: node {ast.unparse(node['executable'])} has no host"
-        role = condition.args[0].value
-        assert role == ("bench" if node["package"].value == "tentacle_driver" else "workstation"), \
-            f"{path.name}: {node['package'].value} on host {role}"
+def test_each_launch_file_is_one_graph(path):
+    calls = [ast.unparse(node) for node in ast.walk(ast.parse(path.read_text()))
+             if isinstance(node, ast.Call) and getattr(node.func, "id", "") in ("bench_launch", "tentacle_launch")]
+    expected = "tentacle_launch()" if path.name == "tentacle.launch.py" else \
+        f"bench_launch('{path.name.split('.')[0].removeprefix('bench_')}')"
+    assert calls == [expected], f"{path.name}: {calls}"
 
 
-def test_launch_support_defaults_to_localhost_discovery_and_the_whole_graph():
+def test_launch_support_starts_the_graph_nodes_on_their_hosts_and_defaults_to_localhost():
     tree = ast.parse((SRC / "tentacle_bringup" / "tentacle_bringup" / "launch_support.py").read_text())
-    defaults = {call.args[0].value: kw.value.value for call in ast.walk(tree)
+    defaults = {call.args[0].value: kw.value for call in ast.walk(tree)
                 if isinstance(call, ast.Call) and getattr(call.func, "id", "") == "DeclareLaunchArgument"
                 for kw in call.keywords if kw.arg == "default_value"}
-    assert defaults == {"discovery_range": "LOCALHOST", "static_peers": "", "host": "all",
-                        "namespace": "", "use_sim_time": "false", "port": ""}
+    constants = {name: value.value for name, value in defaults.items() if isinstance(value, ast.Constant)}
+    assert {k: constants[k] for k in ("discovery_range", "static_peers", "host", "namespace", "use_sim_time",
+                                      "port", "bag")} == \
+        {"discovery_range": "LOCALHOST", "static_peers": "", "host": "all", "namespace": "", "use_sim_time": "false",
+         "port": "", "bag": ""}
+    nodes = [call for call in ast.walk(tree) if isinstance(call, ast.Call) and getattr(call.func, "id", "") == "Node"]
+    assert len(nodes) == 1  # every node goes through launch_nodes
+    keywords = {kw.arg: ast.unparse(kw.value) for kw in nodes[0].keywords}
+    assert keywords["condition"] == "on_host(n.host)" and keywords["executable"] == "n.executable"

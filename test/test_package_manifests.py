@@ -19,7 +19,7 @@ ROSDEP_KEYS = {
     "hypothesis": "python3-hypothesis",
 }
 # ROS packages whose Python module has the package's name.
-ROS_MODULES = {"rclpy", "builtin_interfaces", "std_msgs", "sensor_msgs", "diagnostic_msgs", "rosgraph_msgs", "rcl_interfaces",
+ROS_MODULES = {"rclpy", "builtin_interfaces", "std_msgs", "std_srvs", "sensor_msgs", "diagnostic_msgs", "rosgraph_msgs", "rcl_interfaces",
                "ament_index_python", "launch", "launch_ros", "tentacle_msgs", *(p for p in PACKAGES)}
 
 

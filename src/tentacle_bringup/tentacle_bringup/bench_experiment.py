@@ -29,6 +29,7 @@ from tentacle_model.bench import BenchPlant, load_bench_params
 
 from .bags import read_bag, set_aside, timeline_check
 from .graph import Graph, GraphError, NodeSpec, free_domain_id, progress
+from .graphs import BENCH_CONTROLLERS, GraphNode, bench_config, bench_graph, by_role
 from .link_report import link_metrics, loop_latency, outage_metrics
 from .sim_clock import SimClock
 from .virtual_hosts import VirtualHosts
@@ -95,9 +96,6 @@ class BenchRun:
         return parse_reference(self.load_profile, lead_s=lead, hold_s=hold)
 
 
-CONTROLLER_EXECUTABLES = {"pid": ("tentacle_control", "bench_pid", "bench_pid.yaml"),
-                          "gs": ("tentacle_control", "bench_gs", "bench_gs.yaml"),
-                          "ffb": ("tentacle_control", "bench_ffb", "bench_ffb.yaml")}
 NEEDS_MODEL = {"gs", "ffb"}
 NEEDS_SERVER = {"ffb"}
 # The model service answers outside the lockstep, after a wall-time delay that faster than
@@ -149,9 +147,8 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     in ``metrics["hosts"]`` (default: with two hosts); on one host it gives the same figures
     for comparison. A ``rate_factor`` of 1 runs in real time without sim time, as on the hardware.
     """
-    if run.controller not in CONTROLLER_EXECUTABLES:
-        raise GraphError(f"unknown controller '{run.controller}' (have {', '.join(CONTROLLER_EXECUTABLES)})")
-    package, executable, config = CONTROLLER_EXECUTABLES[run.controller]
+    if run.controller not in BENCH_CONTROLLERS:
+        raise GraphError(f"unknown controller '{run.controller}' (have {', '.join(BENCH_CONTROLLERS)})")
     if run.controller in NEEDS_SERVER and run.rate_factor > SERVED_MODEL_MAX_RATE_FACTOR:
         run = replace(run, rate_factor=SERVED_MODEL_MAX_RATE_FACTOR)
     if run.controller in NEEDS_MODEL and run.model_file is None:
@@ -169,7 +166,8 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     workstation = hosts.workstation if hosts is not None else None
     bench_host = hosts.bench if hosts is not None else None
     driver_side_bag = hosts is not None if driver_side_bag is None else driver_side_bag
-    params_file = share_config(config)
+    nodes = by_role(bench_graph(run.controller, driver=f"{run.driver}_driver"))
+    params_file = share_config(bench_config(run.controller))
     partial = start_partial(out_dir)
     domain_id = free_domain_id() if domain_id is None else domain_id
     graph = Graph(partial / "logs", domain_id)
@@ -197,14 +195,12 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     clock = None if real_time else SimClock(domain_id)
     device = None
     if run.driver == "serial":
-        device, driver = serial_driver_spec(run, partial, driver_params)
+        device, driver = serial_driver_spec(run, partial, driver_params, nodes["driver"], params_file)
     else:
-        driver = NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [params_file], driver_params,
-                          niceness=0 if real_time else DRIVER_NICENESS)
+        driver = NodeSpec.of(nodes["driver"], params_file, driver_params, niceness=0 if real_time else DRIVER_NICENESS)
     outage_wall_ns: list[int] = []
     try:
-        graph.start(NodeSpec("tentacle_bringup", "recorder", "recorder", [params_file],
-                             {**sim, "output": str(bag_dir)}), workstation)
+        graph.start(NodeSpec.of(nodes["recorder"], params_file, {**sim, "output": str(bag_dir)}), workstation)
         if driver_side_bag:
             graph.start(NodeSpec("tentacle_bringup", "recorder", "bench_recorder", [],
                                  {"output": str(partial / "bag_bench"), "topics": BENCH_HOST_TOPICS}), bench_host)
@@ -216,23 +212,23 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
             # half a second of wall time. In sim time that is rate_factor / 2 s: a shorter one
             # (3 s at 30x, i.e. 0.1 s of wall time) let a busy machine's scheduling hiccup drop
             # the feedforward mid-run (seen in the demo's 3.0 N sine).
-            graph.start(NodeSpec("tentacle_control", "preisach_server", "preisach_server", [params_file],
-                                 {**sim, "model_file": str(run.model_file), "load_n": run.load_n}), workstation)
+            graph.start(NodeSpec.of(nodes["model_server"], params_file,
+                                    {**sim, "model_file": str(run.model_file), "load_n": run.load_n}), workstation)
             controller_params.update(load_n=run.load_n,
                                      service_timeout_s=min(60.0, max(0.5, 0.5 * run.rate_factor)))
         elif run.controller in NEEDS_MODEL:
             controller_params.update(model_file=str(run.model_file), load_n=run.load_n)
-        graph.start(NodeSpec(package, executable, executable, [params_file], controller_params,
-                             niceness=0 if real_time else LOOP_NICENESS), workstation)
+        graph.start(NodeSpec.of(nodes["controller"], params_file, controller_params,
+                                niceness=0 if real_time else LOOP_NICENESS), workstation)
         if run.controller in NEEDS_SERVER:  # the feedforward from the run's first sample, however slow the start
-            wait_for_log(graph, executable, SERVICE_FOUND_MESSAGE, REAL_TIME_START_BUDGET_S, run.name)
+            wait_for_log(graph, nodes["controller"].name, SERVICE_FOUND_MESSAGE, REAL_TIME_START_BUDGET_S, run.name)
         if real_time:  # the reference's clock starts with its process: the samples flow first
             graph.start(driver, bench_host)
             wait_for_log(graph, driver.name, STREAMING_MESSAGE, REAL_TIME_START_BUDGET_S, run.name)
         # In real time the reference's clock waits for the controller and the recorder to hear it.
-        graph.start(NodeSpec("tentacle_control", "reference_generator", "reference_generator", [params_file],
-                             {**sim, "reference": run.reference.spec, "lead_s": run.reference.lead_s,
-                              "hold_s": run.reference.hold_s, **({"wait_for_subscribers": 2} if real_time else {})}),
+        graph.start(NodeSpec.of(nodes["reference"], params_file,
+                                {**sim, "reference": run.reference.spec, "lead_s": run.reference.lead_s,
+                                 "hold_s": run.reference.hold_s, **({"wait_for_subscribers": 2} if real_time else {})}),
                     workstation)
         if load_reference is not None:
             graph.start(NodeSpec("tentacle_control", "reference_generator", "load_generator", [],
@@ -282,9 +278,10 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     return metrics
 
 
-def serial_driver_spec(run: BenchRun, partial: Path, driver_params: dict) -> tuple[DeviceProcess, NodeSpec]:
+def serial_driver_spec(run: BenchRun, partial: Path, driver_params: dict, node: GraphNode,
+                       params_file: Path) -> tuple[DeviceProcess, NodeSpec]:
     """A virtual Teensy (the firmware core, the plant of ``run``) on a pty in ``partial``, and the
-    serial_driver node for it, with the mock's limits."""
+    graph's serial_driver ``node`` for it, with the mock's limits."""
     link = partial / "ttyTeensy"
     args = ["--load-n", f"{run.load_n:g}"]
     if run.ambient_c is not None:
@@ -301,7 +298,7 @@ def serial_driver_spec(run: BenchRun, partial: Path, driver_params: dict) -> tup
               "command_timeout_s": driver_params["command_timeout_s"]}
     if run.plant_params is not None:
         params["bench_params_file"] = str(run.plant_params)
-    return device, NodeSpec("tentacle_driver", "serial_driver", "serial_driver", [], params)
+    return device, NodeSpec.of(node, params_file, params)
 
 
 def wait_for_log(graph: Graph, node: str, text: str, budget_s: float, run_name: str) -> None:

@@ -33,9 +33,10 @@ from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.hysteresis import PreisachModel, load_model
 
 from .bags import BENCH_TOPICS, rosbags_qos, timeline_check
-from .bench_experiment import (CONTROLLER_EXECUTABLES, END_MARGIN_S, NEEDS_MODEL, BenchRun, bench_metrics,
-                               bench_series, finish_partial, plot_bench, share_config, start_partial, step_bounds)
+from .bench_experiment import (END_MARGIN_S, NEEDS_MODEL, BenchRun, bench_metrics, bench_series, finish_partial,
+                               plot_bench, share_config, start_partial, step_bounds)
 from .graph import GraphError, progress
+from .graphs import BENCH_CONTROLLERS, bench_config, bench_graph, by_role
 from .identification_experiments import BagRecorder
 
 CONTROLLER_SENDER = "/{}"  # DutyCycle.sender: the node's fully qualified name in a graph
@@ -84,14 +85,14 @@ def build_loop(run: BenchRun, controller: dict, loop_values: dict) -> tuple[Benc
 def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
     """``run`` in one process into ``out_dir`` (must not exist): its bag, metrics.json and plot, as
     ``bench_experiment.run_bench`` leaves them; returns the metrics."""
-    if run.controller not in CONTROLLER_EXECUTABLES:
-        raise GraphError(f"unknown controller '{run.controller}' (have {', '.join(CONTROLLER_EXECUTABLES)})")
+    if run.controller not in BENCH_CONTROLLERS:
+        raise GraphError(f"unknown controller '{run.controller}' (have {', '.join(BENCH_CONTROLLERS)})")
     if run.controller in NEEDS_MODEL and run.model_file is None:
         raise GraphError(f"controller '{run.controller}' needs a model file (--model MODEL)")
     if run.load_profile is not None:
         raise GraphError(f"{run.name}: a load profile (the motor's torque path) runs through the graph only")
-    _, executable, config = CONTROLLER_EXECUTABLES[run.controller]
-    params_file = share_config(config)
+    executable = by_role(bench_graph(run.controller))["controller"].name
+    params_file = share_config(bench_config(run.controller))
     controller = ros_parameters(params_file, executable)
     if run.ambient_c is not None:
         controller["ambient_c"] = float(run.ambient_c)

@@ -40,17 +40,18 @@ def writable_output(path: Path) -> Path:
 
 
 def command_demo(args: argparse.Namespace) -> int:
-    from .controller_comparison import CONTROLLERS, EXPERIMENTS, run_demo
+    from .controller_comparison import EXPERIMENTS, run_demo
+    from .graphs import BENCH_CONTROLLERS
 
     known = {e.name: e for e in EXPERIMENTS}
     names = list(known) if not args.experiments else [n.strip() for n in args.experiments.split(",")]
     unknown = [n for n in names if n not in known]
     if unknown:
         raise UsageError(f"unknown experiment(s) {', '.join(unknown)} (known: {', '.join(known)})")
-    controllers = list(CONTROLLERS) if not args.controllers else [c.strip() for c in args.controllers.split(",")]
-    bad = [c for c in controllers if c not in CONTROLLERS]
+    controllers = list(BENCH_CONTROLLERS) if not args.controllers else [c.strip() for c in args.controllers.split(",")]
+    bad = [c for c in controllers if c not in BENCH_CONTROLLERS]
     if bad:
-        raise UsageError(f"unknown controller(s) {', '.join(bad)} (known: {', '.join(CONTROLLERS)})")
+        raise UsageError(f"unknown controller(s) {', '.join(bad)} (known: {', '.join(BENCH_CONTROLLERS)})")
     # Validate the inputs before anything starts.
     load_bench_params(args.params, load_n=2.5, ambient_c=args.ambient)
     if args.model is not None:
@@ -102,12 +103,12 @@ def command_demo(args: argparse.Namespace) -> int:
 
 
 def command_bench_experiment(args: argparse.Namespace) -> int:
-    from .bench_experiment import CONTROLLER_EXECUTABLES
+    from .graphs import BENCH_CONTROLLERS
 
     args.rate_factor = 30.0 if args.rate_factor is None else args.rate_factor
     args.controller = args.controller or "pid"
-    if args.controller not in CONTROLLER_EXECUTABLES:
-        raise UsageError(f"unknown controller '{args.controller}' (known: {', '.join(CONTROLLER_EXECUTABLES)})")
+    if args.controller not in BENCH_CONTROLLERS:
+        raise UsageError(f"unknown controller '{args.controller}' (known: {', '.join(BENCH_CONTROLLERS)})")
     if args.model is not None:
         load_model(args.model)  # refuse a bad model file before anything starts
     load_bench_params(args.params, load_n=args.load, ambient_c=args.ambient)
@@ -139,11 +140,12 @@ def command_tentacle_experiment(args: argparse.Namespace) -> int:
     from tentacle_control.references import ReferenceError
     from tentacle_control.tentacle_references import parse_tentacle_reference
 
-    from .tentacle_experiment import CONTROLLERS, LEAD_S, TentacleRun, run_tentacle
+    from .graphs import TENTACLE_CONTROLLERS
+    from .tentacle_experiment import LEAD_S, TentacleRun, run_tentacle
 
     args.controller = args.controller or "recommended"  # the default carries the thermal guard
-    if args.controller not in CONTROLLERS:
-        raise UsageError(f"unknown tentacle controller '{args.controller}' (known: {', '.join(CONTROLLERS)})")
+    if args.controller not in TENTACLE_CONTROLLERS:
+        raise UsageError(f"unknown tentacle controller '{args.controller}' (known: {', '.join(TENTACLE_CONTROLLERS)})")
     if not (math.isfinite(args.rate_factor) and 0.5 <= args.rate_factor <= 20.0):
         raise UsageError("--rate-factor: the tentacle runs at 0.5 .. 20x real time")
     lead = LEAD_S

@@ -29,6 +29,7 @@ from tentacle_model.bench import load_bench_params
 from .bags import set_aside, timeline_check
 from .bench_experiment import BenchRun, bench_series, run_bench
 from .graph import progress
+from .graphs import BENCH_CONTROLLERS
 from .model_evaluation import ACCURACY_BARS_PCT, evaluate
 
 IDENTIFICATION_LOADS = (2.0, 2.5, 3.0)
@@ -36,7 +37,6 @@ BENCH_LOAD_N = 2.5   # the experiments' load unless one says otherwise
 # The bench controllers' model: gs and ffb were tuned on the dual model; identify's default (least
 # squares, the better predictor) is identified and scored beside it, and the report says both.
 CONTROLLER_MODEL_METHOD = "dual"
-CONTROLLERS = ("pid", "gs", "ffb")
 SCORE = "rmse_after_lead"  # the comparison's RMSE: tracking, not the warm-up from cold (see metrics)
 # Every parameter a user tunes (the thesis's Table 3.1 counts them as effort).
 TUNING_PARAMETERS = {
@@ -247,7 +247,7 @@ def bar_checks(results: list[dict]) -> list[str]:
                              f"takes {gs['settling_time_s'][0] / heating[0]:.2f}x that)")
         else:
             lines.append(f"- incremental: gs did not settle on every step ({gs['settling_time_s']}); bar missed")
-    for controller in CONTROLLERS:
+    for controller in BENCH_CONTROLLERS:
         down = by.get(("step-down", controller))
         if down is None or not down.get("cooling_bound_s"):
             continue

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
+from .graphs import GraphNode
 from .virtual_hosts import Host
 
 
@@ -91,6 +92,13 @@ class NodeSpec:
     parameters: dict[str, Any] = field(default_factory=dict)
     niceness: int = 0  # > 0: yields the CPU to the graph's other nodes (os.nice)
     namespace: str = ""  # e.g. /lab1: the node and its topics there ('' = the root)
+
+    @classmethod
+    def of(cls, node: GraphNode, params_file: Path, parameters: dict[str, Any] | None = None,
+           niceness: int = 0) -> NodeSpec:
+        """``node`` of a ``graphs`` graph, as ``ros2 launch`` starts it, with ``parameters`` on top."""
+        return cls(node.package, node.executable, node.name, [params_file] if node.reads_file else [],
+                   {**node.parameters, **(parameters or {})}, niceness)
 
     def command(self) -> list[str]:
         cmd = [str(executable_path(self.package, self.executable)), "--ros-args", "-r", f"__node:={self.name}"]

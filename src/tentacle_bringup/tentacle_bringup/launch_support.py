@@ -1,6 +1,11 @@
-"""What every launch file of tentacle_bringup shares: DDS discovery and the split across two hosts.
+"""What every launch file of tentacle_bringup shares: the graphs of ``tentacle_bringup.graphs``
+as launch actions, DDS discovery and the split across two hosts.
 
 Only the launch files import this module (it needs ``launch``, which a ROS install has).
+
+- ``bench_launch(law)`` and ``tentacle_launch()`` are the launch files' whole content: the
+  arguments below, ``driver``, ``reference``, ``bag`` (and ``model`` for gs/ffb, ``controller``
+  for the tentacle), and the graph's nodes with the package's parameter file.
 
 - ``discovery_range`` (default LOCALHOST: nothing leaves this machine) and ``static_peers``
   set ROS_AUTOMATIC_DISCOVERY_RANGE and ROS_STATIC_PEERS for every node the file starts; a
@@ -12,10 +17,18 @@ Only the launch files import this module (it needs ``launch``, which a ROS insta
   sets that parameter of every node; ``port`` the serial driver's port (default: the YAML's).
 """
 
-from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
+import os
+
+import yaml
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PythonExpression
-from launch_ros.actions import PushROSNamespace, SetParameter
+from launch_ros.actions import Node, PushROSNamespace, SetParameter
+
+from .graphs import DRIVERS, TENTACLE_CONFIG, TENTACLE_CONTROLLERS, GraphNode, bench_config, bench_graph, \
+    tentacle_graph
 
 HOSTS = ("all", "bench", "workstation")
 DISCOVERY_RANGES = ("LOCALHOST", "SUBNET", "OFF", "SYSTEM_DEFAULT")
@@ -58,3 +71,55 @@ def graph_arguments() -> list:
         SetParameter(name="use_sim_time", value=LaunchConfiguration("use_sim_time")),
         SetParameter(name="port", value=LaunchConfiguration("port"), condition=given("port")),
     ]
+
+
+def config_path(name: str) -> str:
+    return os.path.join(get_package_share_directory("tentacle_bringup"), "config", name)
+
+
+def launch_nodes(graph: list[GraphNode], params_file: str) -> list:
+    """Each node of ``graph`` as a launch_ros Node on its host, with the parameter file (if it
+    reads it) and its own parameters on top."""
+    return [Node(package=n.package, executable=n.executable, name=n.name, condition=on_host(n.host),
+                 parameters=([params_file] if n.reads_file else []) + ([n.parameters] if n.parameters else []))
+            for n in graph]
+
+
+def _run_arguments(reference_default: str) -> list:
+    return [
+        DeclareLaunchArgument("driver", default_value=DRIVERS[0], choices=list(DRIVERS),
+                              description="mock_driver (the virtual plant) or serial_driver (the Teensy)"),
+        DeclareLaunchArgument("reference", default_value=reference_default, description="reference spec"),
+        DeclareLaunchArgument("bag", default_value="", description="bag directory to create "
+                              "(default: tentacle_<date>-<time>, as ros2 bag record names them)"),
+    ]
+
+
+def bench_launch(law: str) -> LaunchDescription:
+    """The bench under ``law`` (pid | gs | ffb) with config/bench_<law>.yaml."""
+    model = [] if law == "pid" else [DeclareLaunchArgument("model", description="hysteresis model file "
+                                                                                 "(./tentacle identify)")]
+    graph = bench_graph(law, driver=LaunchConfiguration("driver"),
+                        model_file=LaunchConfiguration("model") if model else None,
+                        reference=LaunchConfiguration("reference"), bag=LaunchConfiguration("bag"))
+    return LaunchDescription([*network_arguments(), *graph_arguments(), *_run_arguments("step:1.0:1.5"), *model,
+                              *launch_nodes(graph, config_path(bench_config(law)))])
+
+
+def tentacle_launch() -> LaunchDescription:
+    """The tentacle under six axis controllers (``controller``: recommended | pid) with config/tentacle.yaml."""
+    params = config_path(TENTACLE_CONFIG)
+
+    def nodes(context) -> list:
+        chosen = LaunchConfiguration("controller").perform(context)
+        with open(params) as f:
+            config = yaml.safe_load(f)
+        return launch_nodes(tentacle_graph(config, chosen, driver=LaunchConfiguration("driver"),
+                                           reference=LaunchConfiguration("reference"), bag=LaunchConfiguration("bag")),
+                            params)
+    return LaunchDescription([
+        *network_arguments(), *graph_arguments(), *_run_arguments("conical:20:60"),
+        DeclareLaunchArgument("controller", default_value="recommended", choices=list(TENTACLE_CONTROLLERS),
+                              description="recommended (thermal guard on every wire and MOSFET) or pid (the thesis's)"),
+        OpaqueFunction(function=nodes),
+    ])

@@ -23,19 +23,18 @@ from tentacle_control.tentacle_references import AXES, TentacleReference
 from tentacle_model import topics
 from tentacle_model.tentacle import load_tentacle_params, tip_positions_m
 
-from .bags import TENTACLE_TOPICS, read_bag, timeline_check
+from .bags import read_bag, timeline_check
 from .bench_experiment import (DRIVER_NICENESS, END_MARGIN_S, LOOP_NICENESS, finish_partial, share_config,
                                start_partial)
 from .graph import Graph, GraphError, NodeSpec, free_domain_id, progress
+from .graphs import TENTACLE_CONFIG, TENTACLE_CONTROLLERS, by_role, tentacle_graph
 from .sim_clock import SimClock
 
-CONTROLLERS = ("pid", "recommended")
 # Every tentacle run holds its first reference this long, not scored: the springs heat from
 # ambient to K_ff's steady temperature (a few of the wires' ~20 s time constants). Shorter,
 # the first step starts from springs still warming, its integrators wound against the stop.
 LEAD_S = 120.0
 LATENCY_BAR_P99_MS = 5.0
-CONFIG = "tentacle.yaml"
 
 
 @dataclass(frozen=True)
@@ -47,20 +46,13 @@ class TentacleRun:
     plant_params: Path | None = None
 
 
-def controller_parameters(controller: str, config: dict, axis: str) -> dict:
-    """``axis``'s parameters from the parsed bringup YAML: the shared set of ``controller``,
-    then the ``<axis>_controller`` section's overrides (per-axis gains, channel map), then the axis."""
-    if controller not in CONTROLLERS or controller not in config:
-        raise GraphError(f"unknown controller '{controller}' (have {', '.join(CONTROLLERS)})")
-    own = (config.get(f"{axis}_controller") or {}).get("ros__parameters", {})
-    return {**config[controller]["ros__parameters"], **own, "axis": axis}
-
-
 def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = None) -> dict:
     """Run ``run`` into ``out_dir``; returns the metrics dict."""
-    config = share_config(CONFIG)
-    sections = yaml.safe_load(config.read_text())
-    axis_params = {axis: controller_parameters(run.controller, sections, axis) for axis in AXES}
+    config = share_config(TENTACLE_CONFIG)
+    try:
+        nodes = by_role(tentacle_graph(yaml.safe_load(config.read_text()), run.controller))
+    except ValueError as error:
+        raise GraphError(str(error)) from None
     partial = start_partial(out_dir)
     domain_id = free_domain_id() if domain_id is None else domain_id
     graph = Graph(partial / "logs", domain_id)
@@ -74,18 +66,15 @@ def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = Non
     clock = SimClock(domain_id) if fast else None
     started = time.monotonic()
     try:
-        graph.start(NodeSpec("tentacle_bringup", "recorder", "recorder", [],
-                             {**sim, "output": str(bag_dir), "topics": list(TENTACLE_TOPICS)}))
+        graph.start(NodeSpec.of(nodes["recorder"], config, {**sim, "output": str(bag_dir)}))
         for axis in AXES:
-            graph.start(NodeSpec("tentacle_control", "axis_controller", f"{axis}_controller", [],
-                                 {**sim, **axis_params[axis]}, niceness=LOOP_NICENESS))
-        graph.start(NodeSpec("tentacle_control", "reference_generator", "reference_generator", [],
-                             {**sim, "target": "tentacle", "reference": run.reference.spec,
-                              "lead_s": run.reference.lead_s, "hold_s": run.reference.hold_s}))
+            graph.start(NodeSpec.of(nodes[axis], config, sim, niceness=LOOP_NICENESS))
+        graph.start(NodeSpec.of(nodes["reference"], config, {**sim, "reference": run.reference.spec,
+                                                            "lead_s": run.reference.lead_s,
+                                                            "hold_s": run.reference.hold_s}))
         # As on the bench: the reference generator and the recorder get the CPU first, so
         # that the references keep sim time; the loop (driver, controllers) yields to them.
-        graph.start(NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [config], driver,
-                             niceness=DRIVER_NICENESS))
+        graph.start(NodeSpec.of(nodes["driver"], config, driver, niceness=DRIVER_NICENESS))
         duration = run.reference.duration_s
         budget = 60.0 + 5.0 * duration / run.rate_factor
         while True:
@@ -220,7 +209,7 @@ def run_tentacle_demo(out: Path, rate_factor: float = 1.0) -> dict:
 
     reference = parse_tentacle_reference("conical:20:60", lead_s=LEAD_S, hold_s=60.0)
     results = {}
-    for controller in CONTROLLERS:
+    for controller in TENTACLE_CONTROLLERS:
         name = f"tentacle-cone-{controller}"
         results[controller] = run_tentacle(TentacleRun(name, reference, controller, rate_factor),
                                            out / "tentacle" / name)
@@ -244,7 +233,7 @@ def run_tentacle_demo(out: Path, rate_factor: float = 1.0) -> dict:
                      + f" | {m['latency_ms']['p50']:.2f} / {m['latency_ms']['p99']:.2f} | {m['overheat_events']} | "
                        f"{m['mosfet_limit_events']} |")
     lines.append("")
-    for controller in CONTROLLERS:
+    for controller in TENTACLE_CONTROLLERS:
         name = f"tentacle-cone-{controller}"
         lines += [f"![{name}](tentacle/{name}/{name}.png)", f"![{name} tip](tentacle/{name}/{name}_tip.png)", ""]
     with (out / "report.md").open("a") as report:

@@ -1,0 +1,100 @@
+"""The node graphs, described once as data: the launch files start them with ``ros2 launch``,
+the experiment runners (``run_bench``, ``run_tentacle``) with their run's parameters on top.
+
+Plain Python (neither ``launch`` nor rclpy): a value that a launch file only knows at launch
+time (the driver's name, the reference, the bag) is passed in as whatever the caller holds, a
+string or a launch substitution. Which node starts when is the runner's business, not the graph's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from tentacle_model.topics import TENTACLE_AXES
+
+from .bags import TENTACLE_TOPICS
+
+HOSTS = ("bench", "workstation")  # bench: the computer with the Teensy's USB port
+DRIVERS = ("mock_driver", "serial_driver")
+BENCH_CONTROLLERS = ("pid", "gs", "ffb")
+TENTACLE_CONTROLLERS = ("pid", "recommended")
+TENTACLE_CONFIG = "tentacle.yaml"
+
+
+@dataclass(frozen=True)
+class GraphNode:
+    """One node of a graph: ``role`` is what a runner knows it by (driver, controller,
+    model_server, reference, recorder, or an axis name); ``parameters`` go on top of the graph's
+    parameter file, which the node reads unless ``reads_file`` is False (its parameters are
+    then all in ``parameters``, as the axis controllers' merged sections are)."""
+
+    role: str
+    package: str
+    executable: Any
+    name: Any
+    host: str
+    parameters: dict = field(default_factory=dict)
+    reads_file: bool = True
+
+    def __post_init__(self) -> None:
+        if self.host not in HOSTS:
+            raise ValueError(f"{self.role}: host '{self.host}' is not one of {', '.join(HOSTS)}")
+
+
+def bench_config(controller: str) -> str:
+    """The parameter file of the bench graph under ``controller`` (config/bench_<law>.yaml)."""
+    if controller not in BENCH_CONTROLLERS:
+        raise ValueError(f"unknown bench controller '{controller}' (have {', '.join(BENCH_CONTROLLERS)})")
+    return f"bench_{controller}.yaml"
+
+
+def bench_graph(controller: str, *, driver: Any = "mock_driver", model_file: Any = None, reference: Any = None,
+                bag: Any = None) -> list[GraphNode]:
+    """The bench: the driver, bench_<law> (and preisach_server for ffb), the reference generator
+    and the recorder. ``model_file``: gs's and ffb's model (None: the parameter file's);
+    ``reference``, ``bag``: the reference spec and the bag directory (None: the file's)."""
+    bench_config(controller)
+    model = {} if model_file is None else {"model_file": model_file}
+    nodes = [GraphNode("driver", "tentacle_driver", driver, driver, "bench")]
+    if controller == "ffb":
+        nodes.append(GraphNode("model_server", "tentacle_control", "preisach_server", "preisach_server",
+                               "workstation", model))
+    executable = f"bench_{controller}"
+    nodes += [
+        GraphNode("controller", "tentacle_control", executable, executable, "workstation",
+                  model if controller == "gs" else {}),
+        GraphNode("reference", "tentacle_control", "reference_generator", "reference_generator", "workstation",
+                  {} if reference is None else {"reference": reference}),
+        GraphNode("recorder", "tentacle_bringup", "recorder", "recorder", "workstation",
+                  {} if bag is None else {"output": bag}),
+    ]
+    return nodes
+
+
+def axis_parameters(config: dict, controller: str, axis: str) -> dict:
+    """``axis``'s parameters from the parsed tentacle.yaml: the shared section of ``controller``,
+    then the ``<axis>_controller`` section's overrides (per-axis gains, channel map), then the axis."""
+    if controller not in TENTACLE_CONTROLLERS or controller not in config:
+        raise ValueError(f"unknown tentacle controller '{controller}' (have {', '.join(TENTACLE_CONTROLLERS)})")
+    own = (config.get(f"{axis}_controller") or {}).get("ros__parameters", {})
+    return {**config[controller]["ros__parameters"], **own, "axis": axis}
+
+
+def tentacle_graph(config: dict, controller: str, *, driver: Any = "mock_driver", reference: Any = None,
+                   bag: Any = None) -> list[GraphNode]:
+    """The tentacle: the driver, six axis controllers (``axis_parameters``), the reference
+    generator and the recorder of every tentacle topic; ``config``: the parsed tentacle.yaml."""
+    return [
+        GraphNode("driver", "tentacle_driver", driver, driver, "bench"),
+        *[GraphNode(axis, "tentacle_control", "axis_controller", f"{axis}_controller", "workstation",
+                    axis_parameters(config, controller, axis), reads_file=False) for axis in TENTACLE_AXES],
+        GraphNode("reference", "tentacle_control", "reference_generator", "reference_generator", "workstation",
+                  {} if reference is None else {"reference": reference}),
+        GraphNode("recorder", "tentacle_bringup", "recorder", "recorder", "workstation",
+                  {"topics": list(TENTACLE_TOPICS), **({} if bag is None else {"output": bag})}),
+    ]
+
+
+def by_role(nodes: list[GraphNode]) -> dict[str, GraphNode]:
+    return {node.role: node for node in nodes}
