@@ -14,7 +14,9 @@ with a plant and no DDS. The laws:
   thermocouple.
 
 Rules: the loop runs at most ``rate_hz`` on the samples' stamps (dt from them, never from
-arrival); the guards sit after the law, so no law can heat past them: the cap holds the
+arrival); stamps that jump back or ahead by more than ``STAMP_GAP_S`` (a clock step, a hole in
+the stream) restart the dt and the observer, which the next reading seeds again,
+instead of integrating across the gap; the guards sit after the law, so no law can heat past them: the cap holds the
 observer's estimate at ``limit_c``, and a thermocouple that disagrees with the observer by
 more than ``disagreement_cut_c`` (frozen, detached) cuts the heat to 0 and latches: the
 observer corrects itself towards the reading it distrusts, so "they agree again" proves
@@ -147,6 +149,8 @@ class LoopStep:
 class BenchLoop:
     """A law behind the thermal guards, stepped on strain samples; see the module docstring."""
 
+    STAMP_GAP_S = 1.0  # 40 firmware samples: longer is a hole or a clock step, not a sample period
+
     def __init__(self, law: PidLaw, observer: ThermalObserver, cap: HeatingCap, coast: FallingReferenceCoast, *,
                  rate_hz: float = 40.0, protect: bool = True, disagreement_cut_c: float = 10.0,
                  on_cut: Callable[[float], None] | None = None):
@@ -174,8 +178,13 @@ class BenchLoop:
 
     def observe_power(self, stamp_s: float, power_w: float) -> None:
         """The heater's U I in the sample stamped ``stamp_s``: advances the observer."""
-        if self._last_power_s is not None and stamp_s > self._last_power_s:
-            self.observer.predict(power_w, self.length_m, stamp_s - self._last_power_s)
+        if self._last_power_s is not None:
+            gap = stamp_s - self._last_power_s
+            if abs(gap) > self.STAMP_GAP_S:
+                self.observer.forget()
+                self._last_tc_s = None
+            elif gap > 0.0:
+                self.observer.predict(power_w, self.length_m, gap)
         self._last_power_s, self._last_power_w = stamp_s, power_w
         if self.observer.initialised:
             self.law.observe_estimate(self.observer.estimate_c)
@@ -205,6 +214,10 @@ class BenchLoop:
             self.last_stamp_s, self.last_strain = stamp_s, strain
             return None
         dt = stamp_s - self.last_stamp_s
+        if abs(dt) > self.STAMP_GAP_S:  # a clock step or a hole: a new first sample
+            self.stale()
+            self.last_stamp_s, self.last_strain = stamp_s, strain
+            return None
         if dt < 1.0 / self.rate_hz - 1e-6:
             return None  # faster than the configured rate (or a duplicate/out-of-order sample)
         strain_rate = (strain - self.last_strain) / dt

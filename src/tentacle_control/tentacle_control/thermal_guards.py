@@ -47,6 +47,11 @@ class ThermalObserver:
         self._window = None
         self.innovation_c = 0.0
 
+    def forget(self) -> None:
+        """No estimate until the next thermocouple reading seeds one (after a hole in the power
+        record, which no prediction can cross)."""
+        self.reset(math.nan)
+
     def predict(self, power_w: float, length_m: float, dt_s: float) -> None:
         """Advance by dt_s with power_w in the wire (the interval's mean U I)."""
         if not self.initialised or not (dt_s > 0.0 and math.isfinite(power_w) and math.isfinite(length_m)):

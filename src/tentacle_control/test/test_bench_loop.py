@@ -126,3 +126,35 @@ def test_an_ffb_law_runs_on_the_feedback_pid_until_a_feedforward_is_offered():
     cascade.offer_feedforward(45.0, 1.3, 1.0)
     loop.step(1.0, 0.050)
     assert loop.status_extras()[0] == pytest.approx(45.0)
+
+
+def test_a_clock_step_restarts_the_observer_instead_of_predicting_across_it():
+    """Stamps that jump (a driver's clock taking /clock late, an NTP step) must not be read as an
+    hour of heating or cooling: no disagreement cut, no integral wound over the gap."""
+    plant = BenchPlant(load_bench_params(None, load_n=2.5))
+    for jump_s in (3600.0, -3600.0):
+        loop = bench_pid(cut_c=10.0, cuts=(cuts := []))
+        loop.set_reference(1.5, 0.0)
+        close(loop, plant, 5.0)  # heating hard: a prediction across an hour would be far off
+        offset = [0.0]
+
+        def shifted(seconds: float) -> np.ndarray:
+            rows = []
+            for _ in range(int(round(seconds / PERIOD_S))):
+                plant.advance(PERIOD_S)
+                s = plant.sample()
+                t = s.time_s + offset[0]
+                strain = plant.geometry.strain(s.encoder_counts)
+                loop.observe_power(t, s.battery_v * s.current_a)
+                loop.observe_applied(t, s.duty)
+                loop.observe_thermocouple(t, s.thermocouple_c)
+                step = loop.step(strain, t)
+                if step is not None:
+                    plant.set_duty(step.duty)
+                rows.append(plant.duty)
+            return np.array(rows)
+        offset[0] = jump_s
+        after = shifted(3.0)
+        assert not cuts and not loop.disagreement_cut, (jump_s, cuts)
+        assert after[-20:].max() > 0.0  # the loop goes on heating
+        assert abs(loop.observer.estimate_c - plant.temperature_c) < 10.0
