@@ -184,9 +184,12 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
                      # Each sample waits (up to 50 ms) for the controller's answer to it, so
                      # a starved process slows the run instead of changing its result.
                      "lockstep_wait_s": run.lockstep_wait_s}
+    load_reference = run.load_reference()
+    if not real_time:  # every node on sim time, and this runner's own clock follower
+        driver_params["wait_for_clock_subscribers"] = \
+            4 + (run.controller in NEEDS_SERVER) + (load_reference is not None)
     if run.ambient_c is not None:
         driver_params["ambient_c"] = run.ambient_c
-    load_reference = run.load_reference()
     if load_reference is not None:
         driver_params["load_mode"] = "motor"
     if run.plant_params is not None:

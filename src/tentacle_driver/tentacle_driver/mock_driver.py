@@ -76,6 +76,11 @@ class MockDriver(Node):
             "start only once /bench/strain (tentacle: /tentacle/joint_states) has this many subscribers (then 0.5 s for their side of the "
             "match), so that a recorder or controller started just before does not miss the first samples",
             read_only=True, low=0, high=100)
+        self.wait_for_clock_subscribers = ns.declare(
+            self, "wait_for_clock_subscribers", 0,
+            "faster than real time: also wait until /clock has this many subscribers (the nodes on sim time), "
+            "so that a node that only reads /clock (a reference generator) has the run from its first sample",
+            read_only=True, low=0, high=100)
         calibration_file = ns.declare(self, "hall_calibration_file", "", "tentacle: Hall calibration JSON "
                                       "('' = the shipped one)", read_only=True)
         if profile not in ("bench", "tentacle"):
@@ -152,7 +157,8 @@ class MockDriver(Node):
         self.lockstep_misses = 0
         self._run_start_wall_s = 0.0
         self._schedule_origin_wall_s = 0.0  # lockstep: wall time the sample schedule counts from
-        self._subscribers_seen_s: float | None = None if self.wait_for_subscribers else 0.0
+        self._subscribers_seen_s: float | None = \
+            None if self.wait_for_subscribers or self.wait_for_clock_subscribers else 0.0
         self.pub_diagnostics = diagnostics_publisher(self)
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10) if self.fast else None
         self.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE), self.on_duty, ns.DUTY_QOS)
@@ -240,6 +246,11 @@ class MockDriver(Node):
                 self.get_logger().info(
                     f"waiting for {self.wait_for_subscribers} subscriber(s) on {self.samples_out.topic_name} "
                     f"(have {self.samples_out.get_subscription_count()})", throttle_duration_sec=5.0)
+                return False
+            clock_listeners = self.pub_clock.get_subscription_count() if self.pub_clock is not None else 0
+            if self.pub_clock is not None and clock_listeners < self.wait_for_clock_subscribers:
+                self.get_logger().info(f"waiting for {self.wait_for_clock_subscribers} subscriber(s) on /clock "
+                                       f"(have {clock_listeners})", throttle_duration_sec=5.0)
                 return False
             self._subscribers_seen_s = wall_s + self.SUBSCRIBER_SETTLE_S
         return wall_s >= max(self.start_delay_s, self._subscribers_seen_s)
