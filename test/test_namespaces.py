@@ -13,12 +13,13 @@ from graph_helpers import start_graph
 from tentacle_bringup.bags import read_bag
 from tentacle_bringup.bench_experiment import share_config
 from tentacle_bringup.graph import NodeSpec
+from tentacle_driver.publishers import STREAMING_MESSAGE
 from tentacle_model import topics
 
 pytestmark = pytest.mark.graph
 
 BENCHES = {"/lab1": 1.1, "/lab2": 1.4}  # namespace -> its reference after the lead
-RUN_S = 12.0
+RUN_S = 10.0  # of streaming on both benches
 
 
 def bench(namespace: str, level: float, out) -> list[NodeSpec]:
@@ -37,6 +38,13 @@ def test_two_benches_in_two_namespaces_share_a_domain_without_crosstalk(tmp_path
     specs = [spec for namespace, level in BENCHES.items() for spec in bench(namespace, level, tmp_path)]
     graph = start_graph(tmp_path, *specs)
     try:
+        # RUN_S of streaming on both benches, however long eight processes take to start here.
+        logs = [tmp_path / "logs" / f"{namespace.strip('/')}_mock_driver.log" for namespace in BENCHES]
+        end = time.monotonic() + 60.0
+        while not all(STREAMING_MESSAGE in log.read_text(errors="replace") for log in logs):
+            graph.check()
+            assert time.monotonic() < end, "the two mock drivers did not both stream within 60 s"
+            time.sleep(0.1)
         time.sleep(RUN_S)
         graph.check()
     finally:
