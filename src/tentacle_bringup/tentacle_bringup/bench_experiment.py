@@ -185,9 +185,6 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
                      # a starved process slows the run instead of changing its result.
                      "lockstep_wait_s": run.lockstep_wait_s}
     load_reference = run.load_reference()
-    if not real_time:  # every node on sim time, and this runner's own clock follower
-        driver_params["wait_for_clock_subscribers"] = \
-            4 + (run.controller in NEEDS_SERVER) + (load_reference is not None)
     if run.ambient_c is not None:
         driver_params["ambient_c"] = run.ambient_c
     if load_reference is not None:
@@ -239,6 +236,7 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
                                   "lead_s": load_reference.lead_s, "hold_s": load_reference.hold_s,
                                   "rate_hz": 10.0}), workstation)
         if not real_time:
+            driver.parameters["wait_for_clock_subscribers"] = graph.sim_time_nodes() + 1  # + this runner's clock
             graph.start(driver)
         duration = run.reference.duration_s
         if clock is not None:

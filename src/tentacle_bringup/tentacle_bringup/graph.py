@@ -142,6 +142,10 @@ class Graph:
                 raise GraphError(f"node {spec.name} exited with code {code}; its log {log_path} ends:\n  "
                                  + "\n  ".join(tail))
 
+    def sim_time_nodes(self) -> int:
+        """How many started nodes run on sim time (each subscribes to /clock)."""
+        return sum(bool(spec.parameters.get("use_sim_time")) for spec, _, _ in self.processes)
+
     def log_has(self, name: str, text: str) -> bool:
         """Whether node ``name``'s log holds ``text`` yet (a node's own word that it got somewhere)."""
         for spec, _, log_path in self.processes:

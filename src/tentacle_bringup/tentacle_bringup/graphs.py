@@ -11,13 +11,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from tentacle_control.bench_settings import LAWS
 from tentacle_model.topics import TENTACLE_AXES
 
 from .bags import TENTACLE_TOPICS
 
 HOSTS = ("bench", "workstation")  # bench: the computer with the Teensy's USB port
 DRIVERS = ("mock_driver", "serial_driver")
-BENCH_CONTROLLERS = ("pid", "gs", "ffb")
+BENCH_CONTROLLERS = LAWS
 TENTACLE_CONTROLLERS = ("pid", "recommended")
 TENTACLE_CONFIG = "tentacle.yaml"
 

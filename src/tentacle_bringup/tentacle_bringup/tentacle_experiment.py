@@ -60,8 +60,7 @@ def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = Non
     fast = run.rate_factor != 1.0
     sim = {"use_sim_time": True} if fast else {}
     driver = {"rate_factor": run.rate_factor, "start_delay_s": 1.0, "wait_for_subscribers": 1 + len(AXES),
-              # every node on sim time (recorder, axes, reference) and this runner's clock follower
-              **({"wait_for_clock_subscribers": 3 + len(AXES)} if fast else {}),
+
               "command_timeout_s": 0.5 * max(1.0, run.rate_factor / 2.0), "diagnostics_period_s": 1.0}
     if run.plant_params is not None:
         driver["params_file"] = str(run.plant_params)
@@ -76,6 +75,8 @@ def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = Non
                                                             "hold_s": run.reference.hold_s}))
         # As on the bench: the reference generator and the recorder get the CPU first, so
         # that the references keep sim time; the loop (driver, controllers) yields to them.
+        if fast:
+            driver["wait_for_clock_subscribers"] = graph.sim_time_nodes() + 1  # + this runner's clock
         graph.start(NodeSpec.of(nodes["driver"], config, driver, niceness=DRIVER_NICENESS))
         duration = run.reference.duration_s
         budget = 60.0 + 5.0 * duration / run.rate_factor

@@ -47,13 +47,12 @@ from tentacle_model.hysteresis import ModelError, load_model
 from tentacle_ros import node_support as ns
 
 from .bench_loop import LoopStep, PidLaw
-from .bench_settings import FFB, GS, LOOP, PID_DEFAULTS, Setting, bench_loop, gs_law
+from .bench_settings import FFB, GS, LAWS, LOOP, PID_DEFAULTS, Setting, bench_loop, gs_law
 from .model_service import ModelServiceFeedforward
 from .pid import Pid
 from .pid_parameters import GAIN_NAMES, declare_pid_parameters, update_gains
 
 DISAGREEMENT_WARN_C = 5.0  # |thermocouple - expected reading| that flags the thermal model as off
-LAWS = ("pid", "gs", "ffb")
 
 
 def declare_settings(node: Node, settings: Mapping[str, Setting]) -> dict[str, Any]:

@@ -23,6 +23,8 @@ from .gain_schedule import GainScheduledPid, Schedule
 from .pid import Pid, PidGains
 from .thermal_guards import HeatingCap, ThermalObserver
 
+LAWS = ("pid", "gs", "ffb")  # the bench controller's laws (bench_controller law:=...)
+
 
 @dataclass(frozen=True)
 class Setting:

@@ -247,10 +247,10 @@ class MockDriver(Node):
                     f"waiting for {self.wait_for_subscribers} subscriber(s) on {self.samples_out.topic_name} "
                     f"(have {self.samples_out.get_subscription_count()})", throttle_duration_sec=5.0)
                 return False
-            clock_listeners = self.pub_clock.get_subscription_count() if self.pub_clock is not None else 0
-            if self.pub_clock is not None and clock_listeners < self.wait_for_clock_subscribers:
+            listening = self.pub_clock.get_subscription_count() if self.pub_clock is not None else math.inf
+            if listening < self.wait_for_clock_subscribers:
                 self.get_logger().info(f"waiting for {self.wait_for_clock_subscribers} subscriber(s) on /clock "
-                                       f"(have {clock_listeners})", throttle_duration_sec=5.0)
+                                       f"(have {listening})", throttle_duration_sec=5.0)
                 return False
             self._subscribers_seen_s = wall_s + self.SUBSCRIBER_SETTLE_S
         return wall_s >= max(self.start_delay_s, self._subscribers_seen_s)
