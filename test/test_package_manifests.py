@@ -16,7 +16,7 @@ PACKAGES = sorted(p.parent.name for p in SRC.glob("*/package.xml") if (p.parent 
 ROSDEP_KEYS = {
     "numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml", "serial": "python3-serial",
     "matplotlib": "python3-matplotlib", "rosbags": "python3-rosbags-pip", "pytest": "python3-pytest",
-    "hypothesis": "python3-hypothesis",
+    "hypothesis": "python3-hypothesis", "tqdm": "python3-tqdm",
 }
 # ROS packages whose Python module has the package's name.
 ROS_MODULES = {"rclpy", "builtin_interfaces", "std_msgs", "std_srvs", "sensor_msgs", "diagnostic_msgs", "rosgraph_msgs", "rcl_interfaces",

@@ -28,7 +28,8 @@ from tentacle_model import topics
 from tentacle_model.bench import BenchPlant, load_bench_params
 
 from .bags import read_bag, set_aside, timeline_check
-from .graph import Graph, GraphError, NodeSpec, free_domain_id, progress
+from .graph import Graph, GraphError, NodeSpec, free_domain_id
+from .progress import progress
 from .graphs import BENCH_CONTROLLERS, GraphNode, bench_config, bench_graph, by_role
 from .link_report import link_metrics, loop_latency, outage_metrics
 from .sim_clock import SimClock

@@ -35,7 +35,8 @@ from tentacle_model.hysteresis import PreisachModel, load_model
 from .bags import BENCH_TOPICS, rosbags_qos, timeline_check
 from .bench_experiment import (END_MARGIN_S, NEEDS_MODEL, BenchRun, bench_metrics, bench_series, finish_partial,
                                plot_bench, share_config, start_partial, step_bounds)
-from .graph import GraphError, progress
+from .graph import GraphError
+from .progress import progress
 from .graphs import BENCH_CONTROLLERS, bench_config, bench_graph, by_role
 from .identification_experiments import BagRecorder
 

@@ -28,7 +28,7 @@ from tentacle_model.bench import load_bench_params
 
 from .bags import set_aside, timeline_check
 from .bench_experiment import BenchRun, bench_series, run_bench
-from .graph import progress
+from .progress import progress, run_of
 from .graphs import BENCH_CONTROLLERS
 from .model_evaluation import ACCURACY_BARS_PCT, evaluate
 
@@ -115,6 +115,7 @@ def run_all(out: Path, *, controllers: list[str], experiments: list[Experiment],
             lockstep_wait_s: float, series: dict | None = None) -> list[dict]:
     """Every controller on every experiment; ``series`` gets each run's series by (name, controller)."""
     results = []
+    runs = len(experiments) * len(controllers)
     for experiment in experiments:
         reference = parse_reference(experiment.spec, lead_s=experiment.lead_s, hold_s=experiment.hold_s)
         for controller in controllers:
@@ -124,7 +125,8 @@ def run_all(out: Path, *, controllers: list[str], experiments: list[Experiment],
                            lockstep_wait_s=lockstep_wait_s, load_profile=experiment.load_profile)
             started = time.monotonic()
             run_series: dict = {}
-            metrics = run_bench(run, out / experiment.name / controller, series_out=run_series)
+            with run_of(len(results) + 1, runs):
+                metrics = run_bench(run, out / experiment.name / controller, series_out=run_series)
             if series is not None:
                 series[(experiment.name, controller)] = run_series
             # The foundation's summary entry (name, dir, controller, reference, load_n, metrics) + more.

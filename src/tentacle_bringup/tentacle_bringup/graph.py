@@ -13,7 +13,6 @@ import fcntl
 import os
 import signal
 import subprocess
-import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -166,24 +165,3 @@ class Graph:
                     process.wait()
                     killed.append(spec.name)
         return killed
-
-
-_last_progress: dict[str, int] = {}
-
-
-def progress(label: str, fraction: float, width: int = 30) -> None:
-    """Progress bar on stderr: redrawn in place on a terminal, a line per 25 % in a log."""
-    fraction = min(max(fraction, 0.0), 1.0)
-    percent = int(100 * fraction)
-    if sys.stderr.isatty():
-        filled = int(round(width * fraction))
-        sys.stderr.write(f"\r  {label:<14} [{'#' * filled}{'.' * (width - filled)}] {percent:3d} %")
-        if fraction >= 1.0:
-            sys.stderr.write("\n")
-    else:
-        quarter = percent // 25
-        if _last_progress.get(label) == quarter:
-            return
-        _last_progress[label] = quarter
-        sys.stderr.write(f"  {label:<14} {25 * quarter:3d} %\n")
-    sys.stderr.flush()

@@ -24,7 +24,7 @@ from tentacle_model.identification import (IdentificationError, LoadData, Therma
 from tentacle_model.thermal import ThermalModel
 
 from .bags import BagError, read_bag
-from .graph import progress
+from .progress import progress
 
 METHODS = ("forc", "dual", "least-squares")
 # The best on evaluate-model's held-out loops from the same FORC bags

@@ -37,7 +37,7 @@ from tentacle_model.bench import SATURATION_DUTY, BenchParams, BenchPlant, Bench
 from tentacle_ros import messages
 
 from .bags import BENCH_TOPICS, BagError, BagWriter, CdrTemplate, finish_bag, rosbags_qos, set_aside, typestore
-from .graph import progress
+from .progress import progress
 
 EXPERIMENTS = ("forc", "pwm-grid", "excitation", "forc-temperature", "thermal-pulses")
 INFO_TOPIC = "/experiment/info"

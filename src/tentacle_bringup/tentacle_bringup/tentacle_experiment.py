@@ -26,7 +26,8 @@ from tentacle_model.tentacle import load_tentacle_params, tip_positions_m
 from .bags import read_bag, timeline_check
 from .bench_experiment import (DRIVER_NICENESS, END_MARGIN_S, LOOP_NICENESS, finish_partial, share_config,
                                start_partial)
-from .graph import Graph, GraphError, NodeSpec, free_domain_id, progress
+from .graph import Graph, GraphError, NodeSpec, free_domain_id
+from .progress import progress, run_of
 from .graphs import TENTACLE_CONFIG, TENTACLE_CONTROLLERS, by_role, tentacle_graph
 from .sim_clock import SimClock
 
@@ -212,10 +213,11 @@ def run_tentacle_demo(out: Path, rate_factor: float = 1.0) -> dict:
 
     reference = parse_tentacle_reference("conical:20:60", lead_s=LEAD_S, hold_s=60.0)
     results = {}
-    for controller in TENTACLE_CONTROLLERS:
+    for k, controller in enumerate(TENTACLE_CONTROLLERS, 1):
         name = f"tentacle-cone-{controller}"
-        results[controller] = run_tentacle(TentacleRun(name, reference, controller, rate_factor),
-                                           out / "tentacle" / name)
+        with run_of(k, len(TENTACLE_CONTROLLERS)):
+            results[controller] = run_tentacle(TentacleRun(name, reference, controller, rate_factor),
+                                               out / "tentacle" / name)
     pid, recommended = results["pid"], results["recommended"]
     ratio = recommended["mean_rmse_deg_x1y1x2y2"] / pid["mean_rmse_deg_x1y1x2y2"]
     worst_p99 = max(m["latency_ms"]["p99"] for m in results.values())
