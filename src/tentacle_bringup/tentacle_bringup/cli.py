@@ -202,7 +202,7 @@ def command_experiment(args: argparse.Namespace) -> int:
 
 
 def command_identify(args: argparse.Namespace) -> int:
-    from .identification import identify
+    from .identification import identify, load_interpolation_summary
 
     started = time.monotonic()
     model = identify(args.bags, args.method, load_n=args.load, grid_step_c=args.grid_step,
@@ -215,6 +215,8 @@ def command_identify(args: argparse.Namespace) -> int:
     print(f"{args.method} model from {len(model.provenance.bags)} bag(s) at {loads} on "
           f"{len(model.nodes)} nodes ({model.nodes[0]:g}..{model.nodes[-1]:g} degC) in "
           f"{time.monotonic() - started:.0f} s -> {out}", file=sys.stderr)
+    if len(model.loads_n) > 1 and args.method == "least-squares":
+        print(f"  between loads: {load_interpolation_summary(model)}", file=sys.stderr)
     return 0
 
 
@@ -412,9 +414,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="austenite saturation, degC (default: least squares the lowest of the histories' "
                             "maximum temperatures, forc/dual 64)")
     ident.add_argument("--interpolation", default=None, help="bicubic | density | bilinear (eq. 3.1)")
-    ident.add_argument("--load-interpolation", choices=LOAD_INTERPOLATIONS, default="blend",
-                       help="least squares, between loads: blend the strains (default), shift the loop by the "
-                            "Clausius-Clapeyron slope of the bags, or auto (the better on each interior load held out)")
+    ident.add_argument("--load-interpolation", choices=LOAD_INTERPOLATIONS, default=None,
+                       help="least squares, between loads: blend the strains, shift the loop by the "
+                            "Clausius-Clapeyron slope of the bags, or auto (the default: the better on each interior "
+                            "load held out; shift with two loads)")
     ident.add_argument("--reversible", action="store_true",
                        help="least squares: fit a strain linear in temperature besides the hysteresis (thermal "
                             "expansion, elastic stretch: a measured strain that falls while heating)")

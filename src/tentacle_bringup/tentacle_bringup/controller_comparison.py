@@ -89,7 +89,7 @@ def identify_model(out: Path, params_file: Path | None, ambient_c: float | None)
     -> out/model_<method>.json; both scored on evaluate-model's held-out loops."""
     from concurrent.futures import ProcessPoolExecutor
 
-    from .identification import DEFAULT_METHOD, identify_histories, read_histories
+    from .identification import DEFAULT_METHOD, identify_histories, load_interpolation_summary, read_histories
 
     started = time.monotonic()
     with ProcessPoolExecutor(max_workers=max(1, min(2, os.cpu_count() or 1))) as pool:
@@ -103,7 +103,8 @@ def identify_model(out: Path, params_file: Path | None, ambient_c: float | None)
         model = identify_histories(*histories, method)
         path = out / ("model.json" if method == CONTROLLER_MODEL_METHOD else f"model_{method.replace('-', '_')}.json")
         model.save(path)
-        models[method] = {"file": path.name, "held_out": evaluate(model, plant)[0]}
+        models[method] = {"file": path.name, "held_out": evaluate(model, plant)[0],
+                          "between_loads": load_interpolation_summary(model)}
     return out / "model.json", {"bags": list(bags), "bag_timelines": list(timelines),
                                 "loads_n": list(IDENTIFICATION_LOADS),
                                 "seconds": round(time.monotonic() - started, 1),
@@ -311,7 +312,8 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
                               for name, row in held_out["trajectories"].items())
             role = " (identify's default)" if method == identification["default_method"] else ""
             lines += [f"- `{entry['file']}`, {method}{role}, on `evaluate-model`'s held-out loops at "
-                      f"{held_out['load_n']:g} N (RMSE in % of the stroke; bars: {bars}): {cells}"]
+                      f"{held_out['load_n']:g} N (RMSE in % of the stroke; bars: {bars}): {cells}; between "
+                      f"loads: {entry.get('between_loads', '–')}"]
         lines += [""]
     lines += ["RMSE and max |e| are scored after each run's lead (the lead brings the plant from cold to the "
               "first level; metrics.json has the whole-run `rmse` too); settling is the time to stay within 2 % "

@@ -145,9 +145,25 @@ def identify(paths: list[str], method: str = DEFAULT_METHOD, *, load_n: float | 
 LOAD_INTERPOLATIONS = ("blend", "shift", "auto")
 
 
+def load_interpolation_summary(model: PreisachModel) -> str:
+    """How a multi-load least-squares model goes between its loads, and on what evidence."""
+    if len(model.loads_n) < 2:
+        return "one load"
+    choice = model.provenance.notes.get("held_out_rmse_pct")
+    how = (f"shift by {model.load_shift_k:.3g} K per unit of load" if model.load_shift_k
+           else "blend the neighbouring loads' strains")
+    if not choice:
+        return how
+    if not choice["loads"]:
+        return f"{how} ({choice['why']})"
+    held = ", ".join(f"{x:g}" for x in choice["loads"])
+    return (f"{how} (held out {held}: blend {sum(choice['blend']):.2f} %, "
+            f"shift {sum(choice['shift']):.2f} % of the stroke)")
+
+
 def identify_histories(by_load: dict[float, list[LoadData]], names: list[str], method: str = DEFAULT_METHOD, *,
                        grid_step_c: float = 3.0, beta0_c: float | None = None, alpha0_c: float | None = None,
-                       interpolation: str | None = None, load_interpolation: str = "blend",
+                       interpolation: str | None = None, load_interpolation: str | None = None,
                        reversible: bool = False) -> PreisachModel:
     """One (MISO) model from ``read_histories``' output on the grid beta0..alpha0.
 
@@ -156,8 +172,10 @@ def identify_histories(by_load: dict[float, list[LoadData]], names: list[str], m
 
     ``load_interpolation`` (least squares): ``blend`` mixes neighbouring loads' strains at one
     temperature; ``shift`` moves the loop by the Clausius-Clapeyron slope the histories show
-    (``clausius_clapeyron_shift``); ``auto`` fits both without each interior load in turn and
-    keeps the one that predicts it better (both scores in the model's provenance).
+    (``clausius_clapeyron_shift``); ``auto`` (least squares' default) fits both without each
+    interior load in turn and keeps the one that predicts it better (both scores in the model's
+    provenance), and shifts when there is no interior load to judge by: a held-out load favoured
+    the shift on the real wire and on the virtual bench alike. FORC and dual blend.
     ``reversible`` (least squares): a strain linear in temperature besides the hysteresis
     (``identify_least_squares``)."""
     check_method(method)
@@ -166,6 +184,8 @@ def identify_histories(by_load: dict[float, list[LoadData]], names: list[str], m
     default_low, default_high = data_grid(by_load, method)
     beta0_c = default_low if beta0_c is None else beta0_c
     alpha0_c = default_high if alpha0_c is None else alpha0_c
+    if load_interpolation is None:
+        load_interpolation = "auto" if method == "least-squares" else "blend"
     if load_interpolation not in LOAD_INTERPOLATIONS:
         raise IdentificationError(f"load interpolation '{load_interpolation}': one of {', '.join(LOAD_INTERPOLATIONS)}")
     if load_interpolation != "blend" and method != "least-squares":
@@ -238,10 +258,7 @@ def _least_squares_by_load_shift(data: list[LoadData], nodes: np.ndarray, step_c
 
     scores = None
     shifted = True
-    if mode == "auto":
-        if len(data) < 3:
-            raise IdentificationError("--load-interpolation auto holds each interior load out in turn: it needs "
-                                      f"three or more loads, the bags have {len(data)}")
+    if mode == "auto" and len(data) >= 3:
         scores = {"blend": [], "shift": []}
         for k in range(1, len(data) - 1):
             others = data[:k] + data[k + 1:]
@@ -255,6 +272,9 @@ def _least_squares_by_load_shift(data: list[LoadData], nodes: np.ndarray, step_c
     if scores is not None:
         model.provenance.notes["held_out_rmse_pct"] = {
             "loads": [d.load_n for d in data[1:-1]], **scores, "chosen": "shift" if shifted else "blend"}
+    elif mode == "auto":
+        model.provenance.notes["held_out_rmse_pct"] = {
+            "loads": [], "chosen": "shift", "why": "two loads: no interior load to hold out, so the physics' shift"}
     return model
 
 

@@ -153,7 +153,9 @@ def test_a_load_shift_interpolates_between_loads_where_blending_mixes_two_loops(
     target = low + 0.5 * (high - low)
     temperature = loaded.inverse(target, 125.0)
     assert loaded.update(temperature, 125.0) == pytest.approx(target, abs=1e-4 * (high - low))
-    with pytest.raises(IdentificationError, match="three or more loads"):
-        identify(train, "least-squares", load_interpolation="auto", **grid)
+    # The default, auto: with two loads nothing can be held out, so it shifts and says why.
+    two = identify(train, "least-squares", **grid)
+    assert two.load_shift_k == pytest.approx(shift.load_shift_k)
+    assert "no interior load" in two.provenance.notes["held_out_rmse_pct"]["why"]
     model = identify(train + [str(tmp_path / "b125")], "least-squares", load_interpolation="auto", **grid)
     assert model.provenance.notes["held_out_rmse_pct"]["chosen"] == "shift"
