@@ -7,18 +7,19 @@ too. No rclpy: recording nodes hand raw CDR bytes to ``BagWriter``.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import struct
 import sys
 import time
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import yaml
 from rosbags.highlevel import AnyReader
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.interfaces import Nodetype, Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
@@ -392,18 +393,152 @@ class CdrTemplate:
         return bytes(out)
 
 
+# Numbers a fixed layout reads as columns: their dtype and a marker unlikely elsewhere in a message.
+_MARKED = {"float64": ("<f8", 1234.5678901, 0.125), "float32": ("<f4", 4321.375, 0.125),
+           "int32": ("<i4", 0x13579BDF, 1), "uint32": ("<u4", 0x2468ACE1, 1),
+           "int64": ("<i8", 0x0123456789ABCDEF, 1), "uint64": ("<u8", 0x0FEDCBA987654321, 1)}
+
+
+class FixedLayout:
+    """The numbers of a topic whose messages share one CDR layout, read with numpy as columns.
+
+    rosbags deserialises a message in tens of microseconds of Python, and a 2-hour FORC bag
+    holds over a million. A bench topic's messages differ only in their numbers (frame ids,
+    sender names and sequence lengths stay), so the offset of every number is found once, by
+    serialising the first message with marker values, and every message is read at those
+    offsets. ``decode`` refuses (returns None) a topic whose messages differ anywhere else, in
+    length or in any other byte; rosbags then reads it as before."""
+
+    def __init__(self, store: Typestore, msgtype: str, first: bytes):
+        self._store = store
+        message = store.deserialize_cdr(first, msgtype)
+        self._count = 0
+        markers: dict[str, tuple[np.ndarray, bool]] = {}  # path -> (marker values, is a sequence)
+        marked = self._mark(message, msgtype, "", markers)
+        template = bytes(store.serialize_cdr(marked, msgtype))
+        if len(template) != len(first) or first[1] != 1:  # little-endian CDR only
+            raise BagError(f"{msgtype}: no fixed layout")
+        # path -> (offset, dtype, number of values, is a sequence)
+        self.fields: dict[str, tuple[int, np.dtype, int, bool]] = {}
+        for path, (values, sequence) in markers.items():
+            offsets = [template.find(v.tobytes()) for v in values.reshape(-1)]
+            if any(o < 0 or template.find(v.tobytes(), o + 1) >= 0 for v, o in zip(values.reshape(-1), offsets)):
+                raise BagError(f"{msgtype}: cannot place '{path}'")
+            if any(b - a != values.dtype.itemsize for a, b in zip(offsets, offsets[1:])):
+                raise BagError(f"{msgtype}: '{path}' is not contiguous")
+            self.fields[path] = (offsets[0] if offsets else 0, values.dtype, len(offsets), sequence)
+        self._fixed = np.ones(len(first), dtype=bool)
+        for offset, dtype, count, _ in self.fields.values():
+            self._fixed[offset:offset + dtype.itemsize * count] = False
+        # The layout must read the first message exactly as rosbags does.
+        for path, column in self.decode([first]).items():
+            expected = np.asarray(field_value(message, path), dtype=column.dtype)
+            if column[0].tobytes() != expected.tobytes():
+                raise BagError(f"{msgtype}: '{path}' reads {column[0]} at its offset, rosbags {expected}")
+
+    def _mark(self, message, msgtype: str, prefix: str, markers: dict) -> object:
+        """A copy of ``message`` with every readable number replaced by a distinct marker."""
+        changes = {}
+        for name, (node, spec) in self._store.fielddefs[msgtype][1]:
+            path = f"{prefix}{name}"
+            value = getattr(message, name)
+            if node == Nodetype.NAME:
+                changes[name] = self._mark(value, spec, path + ".", markers)
+            elif node == Nodetype.BASE and spec[0] in _MARKED:
+                marker = self._markers(spec[0], 1)
+                markers[path] = (marker, False)
+                changes[name] = marker[0].item()
+            elif node in (Nodetype.ARRAY, Nodetype.SEQUENCE) and spec[0][0] != Nodetype.BASE:
+                raise BagError(f"{msgtype}: '{path}' holds messages")
+            elif node in (Nodetype.ARRAY, Nodetype.SEQUENCE) and spec[0][1][0] in _MARKED:
+                marker = self._markers(spec[0][1][0], len(value))
+                markers[path] = (marker, True)
+                changes[name] = marker
+        return dataclasses.replace(message, **changes)
+
+    def _markers(self, kind: str, count: int) -> np.ndarray:
+        dtype, base, step = _MARKED[kind]
+        values = np.array([base + step * (self._count + k) for k in range(count)], dtype=dtype)
+        self._count += count
+        return values
+
+    def decode(self, payloads: list[bytes]) -> dict[str, np.ndarray] | None:
+        """Every number of every payload as columns (n values, or n x count for a sequence),
+        or None if a payload differs from the first anywhere but in its numbers."""
+        size = len(self._fixed)
+        if any(len(p) != size for p in payloads):
+            return None
+        table = np.frombuffer(b"".join(payloads), dtype=np.uint8).reshape(len(payloads), size)
+        if not (table[:, self._fixed] == table[0, self._fixed]).all():
+            return None
+        columns = {}
+        for path, (offset, dtype, count, sequence) in self.fields.items():
+            block = np.ascontiguousarray(table[:, offset:offset + dtype.itemsize * count]).view(dtype)
+            columns[path] = block.reshape(len(payloads), count) if sequence else block[:, 0]
+        return columns
+
+
+def field_value(message: object, path: str) -> object:
+    """A message's field by its dotted path (``header.stamp.sec``)."""
+    for name in path.split("."):
+        message = getattr(message, name)
+    return message
+
+
+class LazyMessages(Sequence):
+    """A topic's messages, deserialised by rosbags on first use (a fixed layout's columns
+    usually make that unnecessary)."""
+
+    def __init__(self, payloads: list[bytes], deserialize: Callable[[bytes], object]):
+        self._payloads = payloads
+        self._deserialize = deserialize
+        self._messages: list | None = None
+
+    def _all(self) -> list:
+        if self._messages is None:
+            self._messages = [self._deserialize(p) for p in self._payloads]
+        return self._messages
+
+    def __len__(self) -> int:
+        return len(self._payloads)
+
+    def __getitem__(self, index):
+        if self._messages is None and isinstance(index, int):
+            return self._deserialize(self._payloads[index])
+        return self._all()[index]
+
+    def __iter__(self):
+        return iter(self._all())
+
+
 @dataclass
 class Series:
-    """One topic's messages: log times (s), header stamps (s, NaN without header), messages."""
+    """One topic's messages: log times (s), header stamps (s, NaN without header), messages,
+    and, for a topic of one fixed layout, its numbers as columns by field path."""
 
     log_time_s: np.ndarray
     stamp_s: np.ndarray
-    messages: list
+    messages: Sequence
+    columns: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def time_s(self) -> np.ndarray:
         """Header stamps where the type has them, else log times."""
         return np.where(np.isfinite(self.stamp_s), self.stamp_s, self.log_time_s)
+
+    def values(self, path: str) -> np.ndarray:
+        """Field ``path`` (``strain``, ``header.stamp.sec``, ``duty``) of every message."""
+        if path in self.columns:
+            return self.columns[path]
+        return np.array([field_value(m, path) for m in self.messages])
+
+
+def first_duty(series: Series, empty: float) -> np.ndarray:
+    """Channel 0's duty in every message of a DutyCycle series; ``empty`` where one has none."""
+    if "duty" in series.columns:
+        duty = series.columns["duty"]
+        return duty[:, 0].astype(float) if duty.shape[1] else np.full(len(duty), empty)
+    return np.array([m.duty[0] if len(m.duty) else empty for m in series.messages], dtype=float)
 
 
 def bag_timeline(path: str | Path) -> tuple[float, float]:
@@ -481,18 +616,40 @@ def read_bag(path: str | Path, topics: list[str] | None = None, *, required: lis
         if missing:
             raise BagError(f"{path}: missing topic(s) {', '.join(missing)} (has {', '.join(sorted(available))})")
         wanted = [c for c in reader.connections if topics is None or key(c.topic) in topics]
-        raw: dict[str, tuple[list, list, list]] = {}
+        raw: dict[str, tuple[str, list, list]] = {}
         for connection, timestamp, data in reader.messages(connections=wanted):
-            try:
-                message = reader.deserialize(data, connection.msgtype)
-            except Exception as error:
-                raise BagError(f"{path}: topic {connection.topic}: a message does not decode ({error})") from None
-            header = getattr(message, "header", None)
-            stamp = header.stamp.sec + header.stamp.nanosec * 1e-9 if header is not None else np.nan
-            logs, stamps, msgs = raw.setdefault(key(connection.topic), ([], [], []))
-            logs.append(timestamp * 1e-9)
-            stamps.append(stamp)
-            msgs.append(message)
+            msgtype, logs, payloads = raw.setdefault(key(connection.topic), (connection.msgtype, [], []))
+            logs.append(timestamp)
+            payloads.append(bytes(data))
     finally:
         reader.close()
-    return {topic: Series(np.array(l), np.array(s), m) for topic, (l, s, m) in raw.items()}
+    return {topic: _series(path, topic, store, msgtype, np.array(logs) * 1e-9, payloads)
+            for topic, (msgtype, logs, payloads) in raw.items()}
+
+
+def _series(path: Path, topic: str, store: Typestore, msgtype: str, log_time_s: np.ndarray,
+            payloads: list[bytes]) -> Series:
+    """One topic's Series: numpy columns where the messages share a fixed layout (every stamp
+    from them), else every message deserialised now, so a bad one is named at once."""
+
+    def deserialize(data: bytes) -> object:
+        try:
+            return store.deserialize_cdr(data, msgtype)
+        except Exception as error:
+            raise BagError(f"{path}: topic {topic}: a message does not decode ({error})") from None
+
+    try:
+        columns = FixedLayout(store, msgtype, payloads[0]).decode(payloads)
+    except Exception:  # any reason for no fixed layout (a first message that does not decode, too): rosbags reads it
+        columns = None
+    if columns is not None:
+        messages: Sequence = LazyMessages(payloads, deserialize)
+    else:
+        messages = [deserialize(p) for p in payloads]
+        columns = {}
+    if "header.stamp.sec" in columns:
+        stamp_s = columns["header.stamp.sec"] + columns["header.stamp.nanosec"] * 1e-9
+    else:
+        stamp_s = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 if hasattr(m, "header") else np.nan
+                            for m in messages], dtype=float)
+    return Series(log_time_s, stamp_s, messages, columns)

@@ -27,7 +27,7 @@ from tentacle_driver.virtual_device import DeviceProcess
 from tentacle_model import topics
 from tentacle_model.bench import BenchPlant, load_bench_params
 
-from .bags import read_bag, set_aside, timeline_check
+from .bags import first_duty, read_bag, set_aside, timeline_check
 from .graph import Graph, GraphError, NodeSpec, free_domain_id
 from .progress import progress
 from .graphs import BENCH_CONTROLLERS, GraphNode, bench_config, bench_graph, by_role
@@ -388,25 +388,25 @@ def bench_series(bag_dir: Path) -> dict[str, np.ndarray]:
     status = series.get(STATUS_TOPIC)
     applied = series.get("/duty_cycle/applied")
     out = {
-        "strain_t": strain.time_s, "strain": np.array([m.strain for m in strain.messages]),
+        "strain_t": strain.time_s, "strain": strain.values("strain"),
         "temperature_t": temperature.time_s,
-        "temperature": np.array([m.temperature for m in temperature.messages]),
+        "temperature": temperature.values("temperature"),
     }
     if status is not None and status.messages:
         out["reference_t"] = status.time_s
-        out["reference"] = np.array([m.reference for m in status.messages])
+        out["reference"] = status.values("reference")
         out["estimate_t"] = status.time_s
-        out["estimate"] = np.array([m.temperature_estimate_c for m in status.messages])
-        out["setpoint"] = np.array([m.setpoint_c for m in status.messages])
-        out["capped"] = np.array([m.capped for m in status.messages])
-        out["compute_time_s"] = np.array([m.compute_time_s for m in status.messages])
+        out["estimate"] = status.values("temperature_estimate_c")
+        out["setpoint"] = status.values("setpoint_c")
+        out["capped"] = status.values("capped")
+        out["compute_time_s"] = status.values("compute_time_s")
     else:
         reference = series["/bench/strain_reference"]
         out["reference_t"] = reference.log_time_s
-        out["reference"] = np.array([m.data for m in reference.messages])
+        out["reference"] = reference.values("data")
     if applied is not None:
         out["duty_t"] = applied.time_s
-        out["duty"] = np.array([m.duty[0] if len(m.duty) else math.nan for m in applied.messages])
+        out["duty"] = first_duty(applied, math.nan)
     return out
 
 

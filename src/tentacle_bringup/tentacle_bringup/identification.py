@@ -23,7 +23,7 @@ from tentacle_model.identification import (IdentificationError, LoadData, Therma
                                            identify_least_squares, steady_states)
 from tentacle_model.thermal import ThermalModel
 
-from .bags import BagError, read_bag
+from .bags import BagError, first_duty, read_bag
 from .progress import progress
 
 METHODS = ("forc", "dual", "least-squares")
@@ -97,12 +97,12 @@ def load_data(bag: Path, load_n: float | None, extra: list[str] = ()) -> tuple[L
     t = strain.time_s
     order = np.argsort(t)
     t = t[order]
-    eps = np.array([m.strain for m in strain.messages])[order]
+    eps = strain.values("strain")[order]
     temp_series = series["/bench/temperature"]
-    temperature = np.interp(t, temp_series.time_s, [m.temperature for m in temp_series.messages])
+    temperature = np.interp(t, temp_series.time_s, temp_series.values("temperature"))
     if DUTY_TOPIC in series:
         duty_series = series[DUTY_TOPIC]
-        duty_values = np.array([m.duty[0] if len(m.duty) else 0.0 for m in duty_series.messages], dtype=float)
+        duty_values = first_duty(duty_series, 0.0)
         duty = duty_values[np.clip(np.searchsorted(duty_series.time_s, t, side="right") - 1, 0, None)]
     else:  # a measured table, say: no duty was recorded
         duty = np.full(t.shape, np.nan)
@@ -291,14 +291,14 @@ def identify_thermal(paths: list[str], *, ambient_c: float | None = None, l0_m: 
         if DUTY_TOPIC not in extra["series"]:
             raise BagError(f"{bag}: missing topic {DUTY_TOPIC} (the thermal model's steady states are its holds)")
         power = extra["series"]["/bench/power"]
-        states = steady_states(data, power.time_s, np.array([m.voltage for m in power.messages]),
-                               np.array([heater_current_a(m.current) for m in power.messages]))
+        volts, amps = power.values("voltage"), heater_current_a(power.values("current"))
+        states = steady_states(data, power.time_s, volts, amps)
         if states.size:
             rows.append(states)
         cold = data.duty == 0.0
         if cold.any():
             ambients.append(float(np.min(data.temperature_c[cold])))
-        watts = np.array([m.voltage * heater_current_a(m.current) for m in power.messages])
+        watts = volts * amps
         records.append(ThermalRecord(data.t, np.interp(data.t, power.time_s, watts),
                                      geometry.length_m(data.strain), data.temperature_c))
     if not rows:

@@ -87,3 +87,72 @@ def test_a_bag_of_two_benches_names_its_namespaces_and_reads_one_on_request(tmp_
         read_bag(tmp_path / "bag")
     series = read_bag(tmp_path / "bag", namespace="/lab2")
     assert set(series) == {"/bench/strain", "/lab1/bench/strain"}
+
+
+def test_fixed_layout_columns_read_every_number_as_rosbags_does_and_anything_else_falls_back(tmp_path):
+    """Strain, DutyCycle and BatteryState (float64, float32, int32, uint32, sequences, NaN,
+    negatives) as numpy columns, equal bit for bit to rosbags' messages; a topic whose frame id
+    changes mid-bag, or whose sequences change length, is deserialised message by message."""
+    import numpy as np
+
+    from tentacle_bringup.bags import BagWriter, field_value, read_bag, rosbags_qos
+
+    store = typestore()
+    T = store.types
+    qos = rosbags_qos(reliable=False, depth=10)
+    topics = {"/bench/strain": "tentacle_msgs/msg/Strain", "/duty_cycle/applied": "tentacle_msgs/msg/DutyCycle",
+              "/bench/power": "sensor_msgs/msg/BatteryState", "/frames": "tentacle_msgs/msg/Strain",
+              "/lengths": "tentacle_msgs/msg/DutyCycle"}
+    writer = BagWriter(tmp_path / "bag", {t: (m, qos) for t, m in topics.items()})
+    rng = np.random.default_rng(3)
+    for k in range(50):
+        header = T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=-5 + k, nanosec=999_999_000 - k),
+                                         frame_id="bench")
+        strain = np.nan if k == 7 else float(rng.normal())
+        messages = {
+            "/bench/strain": T["tentacle_msgs/msg/Strain"](header=header, strain=strain, displacement_m=-1e-3 * k),
+            "/duty_cycle/applied": T["tentacle_msgs/msg/DutyCycle"](
+                header=header, channels=np.array([0, 1], dtype=np.uint8),
+                duty=rng.random(2).astype(np.float32), sender="bench_pid"),
+            "/bench/power": T["sensor_msgs/msg/BatteryState"](
+                header=header, voltage=float(rng.random()), temperature=np.nan, current=-float(rng.random()),
+                charge=np.nan, capacity=np.nan, design_capacity=np.nan, percentage=np.nan, power_supply_status=2,
+                power_supply_health=0, power_supply_technology=3, present=True,
+                cell_voltage=np.array([3.7, 3.6], dtype=np.float32), cell_temperature=np.array([], dtype=np.float32),
+                location="pack", serial_number=""),
+            "/frames": T["tentacle_msgs/msg/Strain"](
+                header=T["std_msgs/msg/Header"](stamp=header.stamp, frame_id="bench" if k < 40 else "other"),
+                strain=0.5, displacement_m=0.0),
+            "/lengths": T["tentacle_msgs/msg/DutyCycle"](
+                header=header, channels=np.array([0] * (1 + k % 2), dtype=np.uint8),
+                duty=np.full(1 + k % 2, 0.25, dtype=np.float32), sender="x"),
+        }
+        for topic, message in messages.items():
+            writer.write(topic, 2_000_000_000 + k * 25_000_000, bytes(store.serialize_cdr(message, topics[topic])))
+    writer.close()
+    series = read_bag(tmp_path / "bag")
+    for topic in ("/bench/strain", "/duty_cycle/applied", "/bench/power"):
+        columns = series[topic].columns
+        assert {"header.stamp.sec", "header.stamp.nanosec"} <= set(columns), topic
+        for path, column in columns.items():
+            expected = np.array([np.asarray(field_value(m, path), dtype=column.dtype) for m in series[topic].messages])
+            assert column.tobytes() == expected.tobytes(), (topic, path)
+    assert set(series["/duty_cycle/applied"].columns) >= {"duty"} and "channels" not in series["/duty_cycle/applied"].columns
+    assert np.isnan(series["/bench/strain"].values("strain")[7])
+    assert series["/bench/strain"].stamp_s[0] == pytest.approx(-5 + 0.999999)
+    for topic in ("/frames", "/lengths"):  # not one layout: rosbags read every message
+        assert series[topic].columns == {} and len(series[topic].messages) == 50
+    assert series["/frames"].values("header.frame_id")[-1] == "other"
+
+
+def test_a_message_that_does_not_decode_is_named_even_among_fixed_layout_ones(tmp_path):
+    from tentacle_bringup.bags import BagError, BagWriter, read_bag, rosbags_qos
+
+    writer = BagWriter(tmp_path / "bag", {"/bench/strain": ("tentacle_msgs/msg/Strain",
+                                                            rosbags_qos(reliable=False, depth=10))})
+    for k in range(5):
+        data = serialised_strain(1, k)
+        writer.write("/bench/strain", 1_000_000_000 + k, data[:9] if k == 3 else data)
+    writer.close()
+    with pytest.raises(BagError, match="topic /bench/strain: a message does not decode"):
+        read_bag(tmp_path / "bag")
