@@ -22,6 +22,7 @@ BAR_FORMAT = "  {desc} {bar:30} {percentage:3.0f} % [{elapsed} elapsed, ETA {rem
 _bars: dict[str, tqdm] = {}
 _logged: dict[str, tuple[float, int]] = {}  # label -> (start, last quarter written)
 _prefix: list[str] = []
+_finished: set[str] = set()  # labels whose 1.0 was said
 
 
 @contextlib.contextmanager
@@ -35,9 +36,14 @@ def run_of(index: int, count: int) -> Iterator[None]:
 
 
 def progress(label: str, fraction: float) -> None:
-    """Report ``fraction`` (0..1) of ``label`` done; 1.0 ends that label's bar."""
+    """Report ``fraction`` (0..1) of ``label`` done. 1.0 ends that label's bar (said once, however
+    often it is reported); a smaller fraction after the end starts the label afresh."""
     fraction = min(max(fraction, 0.0), 1.0)
     title = f"{''.join(_prefix)}{label}"
+    if title in _finished:
+        if fraction >= 1.0:
+            return
+        _finished.discard(title)
     if sys.stderr.isatty():
         bar = _bars.get(title)
         if bar is None:
@@ -49,6 +55,7 @@ def progress(label: str, fraction: float) -> None:
         if fraction >= 1.0:
             bar.close()
             del _bars[title]
+            _finished.add(title)
         return
     now = time.monotonic()
     start, last = _logged.get(title, (now, -1))
@@ -63,3 +70,4 @@ def progress(label: str, fraction: float) -> None:
     sys.stderr.flush()
     if fraction >= 1.0:
         del _logged[title]
+        _finished.add(title)
