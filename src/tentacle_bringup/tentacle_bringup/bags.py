@@ -348,6 +348,13 @@ class GapDetector:
         return gap
 
 
+# The numbers whose offsets in a CDR message are found by marking them (CdrTemplate, FixedLayout):
+# their dtype, a marker value unlikely elsewhere in a message, and the step between markers.
+_MARKED = {"float64": ("<f8", 1234.5678901, 0.125), "float32": ("<f4", 4321.375, 0.125),
+           "int32": ("<i4", 0x13579BDF, 1), "uint32": ("<u4", 0x2468ACE1, 1),
+           "int64": ("<i8", 0x0123456789ABCDEF, 1), "uint64": ("<u8", 0x0FEDCBA987654321, 1)}
+
+
 class CdrTemplate:
     """Fast CDR for a message whose layout never changes: rosbags' bytes for a prototype,
     with the fields that vary patched in place.
@@ -360,7 +367,8 @@ class CdrTemplate:
     is most of an in-process experiment's time.
     """
 
-    _MARKERS = {"<i": 0x13579BDF, "<I": 0x2468ACE1, "<f": 4321.375, "<d": 1234.5678901}
+    _MARKERS = {fmt: _MARKED[kind][1] for fmt, kind in
+                (("<i", "int32"), ("<I", "uint32"), ("<f", "float32"), ("<d", "float64"))}
 
     def __init__(self, store: Typestore, msgtype: str, build: Callable[..., object], formats: dict[str, str]):
         self._serialize = lambda **v: bytes(store.serialize_cdr(build(**v), msgtype))
@@ -391,12 +399,6 @@ class CdrTemplate:
         for name, packer, offset, sign in self._fields:
             packer.pack_into(out, offset, sign * values[name])
         return bytes(out)
-
-
-# Numbers a fixed layout reads as columns: their dtype and a marker unlikely elsewhere in a message.
-_MARKED = {"float64": ("<f8", 1234.5678901, 0.125), "float32": ("<f4", 4321.375, 0.125),
-           "int32": ("<i4", 0x13579BDF, 1), "uint32": ("<u4", 0x2468ACE1, 1),
-           "int64": ("<i8", 0x0123456789ABCDEF, 1), "uint64": ("<u8", 0x0FEDCBA987654321, 1)}
 
 
 class FixedLayout:

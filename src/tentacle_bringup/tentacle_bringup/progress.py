@@ -20,9 +20,8 @@ LABEL_WIDTH = 34
 BAR_FORMAT = "  {desc} {bar:30} {percentage:3.0f} % [{elapsed} elapsed, ETA {remaining}]"
 
 _bars: dict[str, tqdm] = {}
-_logged: dict[str, tuple[float, int]] = {}  # label -> (start, last quarter written)
+_logged: dict[str, tuple[float, int]] = {}  # label -> (start, last quarter written; 4 = ended)
 _prefix: list[str] = []
-_finished: set[str] = set()  # labels whose 1.0 was said
 
 
 @contextlib.contextmanager
@@ -40,34 +39,31 @@ def progress(label: str, fraction: float) -> None:
     often it is reported); a smaller fraction after the end starts the label afresh."""
     fraction = min(max(fraction, 0.0), 1.0)
     title = f"{''.join(_prefix)}{label}"
-    if title in _finished:
-        if fraction >= 1.0:
-            return
-        _finished.discard(title)
+    percent = int(100 * fraction)
     if sys.stderr.isatty():
         bar = _bars.get(title)
-        if bar is None:
+        ended = bar is not None and bar.n >= 100
+        if ended and percent >= 100:
+            return
+        if bar is None or ended:
             # A pty that reports a 0 x 0 size would make tqdm draw nothing.
             columns, rows = shutil.get_terminal_size(fallback=(100, 24))
             bar = _bars[title] = tqdm(total=100, desc=f"{title:<{LABEL_WIDTH}}", bar_format=BAR_FORMAT,
                                       file=sys.stderr, leave=True, ncols=columns, nrows=rows)
-        bar.update(int(100 * fraction) - bar.n)
-        if fraction >= 1.0:
+        bar.update(percent - bar.n)
+        if percent >= 100:
             bar.close()
-            del _bars[title]
-            _finished.add(title)
         return
     now = time.monotonic()
     start, last = _logged.get(title, (now, -1))
-    quarter = int(100 * fraction) // 25
+    quarter = percent // 25
     if quarter == last:
         return
+    if last == 4:  # the label ended before: a new round
+        start = now
     _logged[title] = (start, quarter)
     elapsed = now - start
     eta = tqdm.format_interval(elapsed * (1.0 - fraction) / fraction) if fraction > 0 else "?"
     sys.stderr.write(f"  {title:<{LABEL_WIDTH}} {25 * quarter:3d} % "
                      f"[{tqdm.format_interval(elapsed)} elapsed, ETA {eta}]\n")
     sys.stderr.flush()
-    if fraction >= 1.0:
-        del _logged[title]
-        _finished.add(title)
