@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
+from .clock import SubstepClock
 from .parameters import ParameterError, bounded, from_mapping, read_yaml, with_overrides
 from .sma import SmaWire, SpringMechanics, SpringParams, ThermalParams, TransformationParams
 
@@ -225,6 +226,7 @@ class BenchPlant:
         self._rng = random.Random(p.simulation.seed)
         self.geometry = BenchGeometry.from_params(p)
         self._dt = p.simulation.substep_s
+        self._clock = SubstepClock(self._dt)
         self._ambient = p.environment.ambient_c
         e = p.electrical
         self._ocv_soc = [row[0] for row in e.open_circuit_voltage]
@@ -326,9 +328,9 @@ class BenchPlant:
 
     # --- dynamics -----------------------------------------------------------------
     def advance(self, duration_s: float) -> None:
-        """Integrate the physics over ``duration_s`` (whole substeps; the rest is carried)."""
-        steps = max(1, int(round(duration_s / self._dt)))
-        for _ in range(steps):
+        """Integrate the physics over ``duration_s`` of driver time: whole substeps now, the
+        rest owed to the next call (``clock.SubstepClock``), so plant time keeps driver time."""
+        for _ in range(self._clock.substeps(duration_s)):
             self._substep(self._dt)
             self._update_thermocouple()
 

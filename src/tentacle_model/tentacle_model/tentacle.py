@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from .bench import GRAVITY_M_S2, EnvironmentParams
+from .clock import SubstepClock
 from .hall import (ADC_VOLTS_PER_COUNT, HALL_COUNT_SUBDIVISIONS, JOINT_NAMES, HallCalibration, HallParams,
                    HallSensor)
 from .parameters import ParameterError, bounded, from_mapping, read_yaml
@@ -129,6 +130,7 @@ class TentaclePlant:
         self.mosfet_limit_events = 0
         self._mosfet_over = np.zeros(CHANNELS, bool)
         self.time_s = 0.0
+        self._clock = SubstepClock(p.simulation.thermal_step_s)
         self.hall = HallSensor(p.hall)
         # Inertia of joint i about its axis: the sections above it, straight (constant).
         n = 3
@@ -179,9 +181,10 @@ class TentaclePlant:
 
     # --- dynamics ---------------------------------------------------------------------
     def advance(self, duration_s: float) -> None:
-        """Integrate ``duration_s`` (whole thermal steps)."""
+        """Integrate ``duration_s`` of driver time in whole thermal steps, the rest owed to the
+        next call (``clock.SubstepClock``), so plant time keeps driver time."""
         sim = self.params.simulation
-        for _ in range(max(1, int(round(duration_s / sim.thermal_step_s)))):
+        for _ in range(self._clock.substeps(duration_s)):
             self._thermal_step(sim.thermal_step_s)
             h = sim.thermal_step_s / sim.mechanics_substeps
             for _ in range(sim.mechanics_substeps):

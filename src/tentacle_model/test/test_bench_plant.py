@@ -165,3 +165,32 @@ def test_overrides_replace_nested_values():
     params = with_overrides(load_bench_params(), **{"load.force_n": 3.0, "environment.ambient_c": 30})
     assert params.load.force_n == 3.0 and params.environment.ambient_c == 30.0
     assert dataclasses.is_dataclass(params)
+
+
+@pytest.mark.parametrize("rate_hz", [40.0, 100.0, 33.0])
+def test_plant_time_keeps_driver_time_at_any_sample_rate(rate_hz):
+    """40 Hz (2.5 substeps a period), 100 Hz (whole) and 33 Hz (an odd period): over 60 s of
+    periods the plant lives 60 s, within one substep, and its heat input follows."""
+    p = plant()
+    p.set_duty(0.05)
+    periods = int(60.0 * rate_hz)
+    for _ in range(periods):
+        p.advance(1.0 / rate_hz)
+    substep = p.params.simulation.substep_s
+    assert abs(p.time_s - periods / rate_hz) < substep
+    reference = plant()
+    reference.set_duty(0.05)
+    reference.advance(60.0)
+    assert p.energy_in_j == pytest.approx(reference.energy_in_j, rel=substep / 60.0 + 1e-6)
+
+
+def test_substep_clock_refuses_a_bad_duration():
+    from tentacle_model.clock import SubstepClock
+    clock = SubstepClock(0.01)
+    assert [clock.substeps(0.025) for _ in range(4)] == [2, 3, 2, 3]
+    assert clock.substeps(0.004) == 0 and clock.owed_s == pytest.approx(0.004)
+    for bad in (-0.01, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="non-negative duration"):
+            clock.substeps(bad)
+    with pytest.raises(ValueError, match="positive number"):
+        SubstepClock(0.0)

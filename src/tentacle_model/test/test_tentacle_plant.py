@@ -94,3 +94,10 @@ def test_tip_kinematics_straight_bent_and_opposite_sections():
     assert bent[0] == pytest.approx([0.18, 0.0, 0.0], abs=1e-12)
     opposite = tip_positions_m(np.radians([10, 0, -10, 0, 0, 0]), 0.06)[0]
     assert opposite[0] == pytest.approx(0.0, abs=1e-12) and opposite[2] < 0.18
+
+
+def test_tentacle_time_keeps_driver_time_at_an_odd_sample_rate():
+    plant = TentaclePlant()
+    for _ in range(330):
+        plant.advance(1.0 / 33.0)
+    assert abs(plant.time_s - 10.0) < plant.params.simulation.thermal_step_s
