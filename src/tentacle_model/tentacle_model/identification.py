@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -510,7 +511,7 @@ class ThermalRecord:
 def fit_thermal_dynamics(model: ThermalModel, records: list[ThermalRecord], sensor_average_s: float = 0.0,
                          transformation_c: tuple[float, float] = (25.0, 64.0)) -> ThermalModel:
     """Sensible and latent heat capacities and the sensor lag, by least squares on the thermocouple
-    series, with G(L) from E.8. ``sensor_average_s`` (the firmware's running mean) and the
+    series (each series weighted equally), with G(L) from E.8. ``sensor_average_s`` (the firmware's running mean) and the
     transformation range (the Preisach plane's, thesis: 25..64 degC) are known, not fitted."""
     if not records:
         raise IdentificationError("thermal dynamics: no series to fit")
@@ -536,11 +537,16 @@ def fit_thermal_dynamics(model: ThermalModel, records: list[ThermalRecord], sens
         return replace(base, heat_capacity_j_k=float(sensible), latent_heat_capacity_j_k=float(latent),
                        sensor_time_constant_s=float(lag))
 
+    def errors(trial: ThermalModel) -> list[np.ndarray]:
+        return [simulate_temperature(trial, r.power_w, r.length_m, dt, float(r.thermocouple_c[0]))[1]
+                - r.thermocouple_c for r, dt in prepared]
+
     def residuals(x):
-        trial = candidate(x)
-        return np.concatenate([simulate_temperature(trial, r.power_w, r.length_m, dt, float(r.thermocouple_c[0]))[1]
-                               - r.thermocouple_c for r, dt in prepared])
+        # Every series weighs the same: hours of PWM-grid holds, where E.8's static error is all
+        # there is to see, must not drown the short pulse series that carry the fast dynamics.
+        return np.concatenate([e / math.sqrt(e.size) for e in errors(candidate(x))])
 
     fit = least_squares(residuals, np.log([0.5, 0.3, 1.0]), bounds=(np.log([1e-3, 1e-4, 1e-3]),
                                                                        np.log([100.0, 100.0, 60.0])))
-    return replace(candidate(fit.x), dynamic_rmse_c=float(np.sqrt(np.mean(fit.fun ** 2))))
+    best = candidate(fit.x)
+    return replace(best, dynamic_rmse_c=float(np.sqrt(np.mean(np.concatenate(errors(best)) ** 2))))

@@ -3,7 +3,7 @@
 Eq. E.8 is the steady state: T = Te + U I / G(L), G(L) = a L + b. Its dynamic form,
 C dT/dt = U I - G(L) (T - Te), adds one heat capacity C, and the thermocouple (bead
 lag plus the firmware's running average) is modelled as one first-order lag tau_s.
-Both are fitted from the same PWM-grid bags (``fit_thermal_dynamics``). The controllers'
+Both are fitted from the PWM-grid and thermal-pulse bags (``fit_thermal_dynamics``). The controllers'
 guards built on it (observer, heating cap) live in ``tentacle_control.thermal_guards``.
 """
 
