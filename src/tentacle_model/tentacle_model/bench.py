@@ -8,10 +8,10 @@ encoder wheel to a hanging mass (``load.mode: mass``) or to the ODrive spool
 Per substep (``simulation.substep_s``):
 - electrical: I_on = V_oc(SOC) / (R_int + R_circuit + R_sma(xi)); P = D I_on^2 R_sma,
   the pack's terminal voltage sags by I R_int;
-- thermal (eq. E.5): (C + m dH |dxi/dT|) dT/dt = P - hA(L) (T - Te), the latent heat as
-  an apparent heat capacity along the current branch, hA(L) = hA0 (1 + k_L delta)
+- thermal (eq. E.5): C dT/dt = P - hA(L) (T - Te) + m dH dxi/dt, the latent heat taken
+  from or given to the wire as the grains transform (``sma.SmaWire``), hA(L) = hA0 (1 + k_L delta)
   (the coils open up as the spring extends, eq. E.7);
-- phase: ``sma.PhaseKinetics``; mechanics: m_eff x'' = F_load - F_spring(x, xi) - c x',
+- phase: ``sma.GrainEnsemble``; mechanics: m_eff x'' = F_load - F_spring(x, xi) - c x',
   backward Euler (stable at any step).
 
 Sensors, as the firmware reports them at its sample rate: the encoder's counts
@@ -113,7 +113,7 @@ class SimulationParams:
 class BenchParams:
     """Everything the bench plant needs; one YAML file (``config/bench.yaml``)."""
 
-    version: int = bounded(low=1, high=1, doc="parameter file format")
+    version: int = bounded(low=2, high=2, doc="parameter file format (2: grain-ensemble transformation)")
     environment: EnvironmentParams
     spring: SpringParams
     transformation: TransformationParams
@@ -239,7 +239,7 @@ class BenchPlant:
         self.duty = 0.0
         force = self.load_force_n
         self.wire = SmaWire(p.spring, p.transformation, p.thermal, self._ambient, p.spring.shear_stress_pa(force))
-        self.extension_m = self._spring.extension_m(force, self.wire.xi)
+        self.extension_m = self._spring.extension_m(force, self.martensite_fraction)
         self.velocity_m_s = 0.0
         self.spring_force_n = force
         # Encoder zero: saturated austenite at the calibration load (u = 0, eq. 2.18).
@@ -336,7 +336,7 @@ class BenchPlant:
 
     def _substep(self, dt: float) -> None:
         p = self.params
-        xi = self.wire.xi
+        xi = self.martensite_fraction
         # Electrical.
         r_sma = p.spring.resistance_ohm(xi)
         v_oc = self.open_circuit_v

@@ -1,16 +1,16 @@
 """Shape-memory-alloy spring physics shared by the bench and the tentacle plants.
 
-Phase kinetics: Liang–Rogers cosine kinetics [Liang & Rogers 1990] driven by a
-stress-shifted temperature ``T_eff = T - tau / C`` (Clausius–Clapeyron with one
-stress-rate C for both transformations, as in Brinson 1993), with the scaled-branch
-rule for reversals inside the loop (Bekker & Brinson 1997): after a reversal at
-(T_r, xi_r) the new branch is the major branch scaled so that it starts at xi_r and
-ends on the saturation of that direction. This gives continuous minor loops that stay
-inside the major loop and merge with it, and a load increase at constant temperature
-forms stress-induced martensite. Chosen over Müller–Achenbach–Seelecke because every
-constant is a transformation temperature or a stress rate that a user can read off
-their own spring's data sheet or DSC curve, and it costs a few float operations per
-step (the bench runs >1000x real time).
+Phase: a polycrystal as an ensemble of grains (``GrainEnsemble``), in the spirit of the
+Müller–Achenbach–Seelecke model [Müller & Achenbach 1985; Seelecke & Müller 2004]: each
+grain is a bistable unit with its own transformation temperatures A_i > M_i, shifted by the
+wire's stress through Clausius–Clapeyron (T_eff = T - tau / C), and changes phase by thermal
+activation over an energy barrier that vanishes at its threshold, so its rate is the attempt
+rate there and falls off exponentially with the remaining barrier below it. The grains'
+thresholds are spread so that the major branches are the datasheet's (As..Af on heating,
+Ms..Mf on cooling, cosine shapes as in Liang & Rogers 1990). Partial cycles then close on
+themselves and are wiped out by larger ones (return-point memory, Ortín 1992), because each
+grain remembers only its own last switch: there is no global anchor to drift. The
+activation makes the ensemble mildly rate-dependent, as real wire is.
 
 Spring: a close-coiled helical spring whose wire carries the shear stress
 ``tau = 8 F D / (pi d^3)``; the axial compliance follows the phase mix (Reuss average
@@ -24,6 +24,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from statistics import NormalDist
+
+import numpy as np
 
 from .parameters import bounded
 
@@ -86,7 +89,8 @@ class SpringParams:
 
 @dataclass(frozen=True)
 class TransformationParams:
-    """Zero-stress transformation temperatures (degC) and the stress rate."""
+    """Zero-stress major-branch temperatures (degC, as a DSC or datasheet gives them), the
+    stress rate, and the grain ensemble's microstructure and kinetics."""
 
     austenite_start_c: float = bounded(low=-100.0, high=200.0)
     austenite_finish_c: float = bounded(low=-100.0, high=200.0)
@@ -95,8 +99,11 @@ class TransformationParams:
     stress_rate_pa_per_k: float = bounded(low=1e5, high=1e9, doc="C (shear): dT/dtau = 1/C")
     heating_shape: float = bounded(low=0.2, high=5.0, doc="exponent q of the heating branch")
     cooling_shape: float = bounded(low=0.2, high=5.0, doc="exponent q of the cooling branch")
-    reversal_threshold_c: float = bounded(low=0.0, high=5.0,
-                                          doc="T_eff must retreat this far from its extreme to start a new branch")
+    grains: int = bounded(low=8, high=4096, doc="grains of the ensemble")
+    threshold_correlation: float = bounded(low=0.0, high=1.0, doc="of a grain's A and M quantiles")
+    grain_seed: int = bounded(low=0, high=2**31, doc="draws the microstructure, fixed per file")
+    grain_switch_time_s: float = bounded(low=1e-4, high=10.0, doc="1 / attempt rate at a grain's threshold")
+    activation_width_c: float = bounded(low=1e-3, high=5.0, doc="barrier per kT, in K of T_eff")
 
     def __post_init__(self) -> None:
         if not self.austenite_start_c < self.austenite_finish_c:
@@ -105,92 +112,108 @@ class TransformationParams:
             raise ValueError("transformation: martensite_finish_c must be < martensite_start_c")
 
 
-def _cosine_branch(s: float, shape: float) -> float:
-    """(1 + cos(pi s^q)) / 2 on s in [0, 1]: 1 at s = 0, 0 at s = 1."""
-    if s <= 0.0:
-        return 1.0
-    if s >= 1.0:
-        return 0.0
-    return 0.5 * (1.0 + math.cos(math.pi * s**shape))
+def _cosine_branch_inverse(remaining: np.ndarray, shape: float) -> np.ndarray:
+    """s in [0, 1] where (1 + cos(pi s^q)) / 2 equals ``remaining``."""
+    return (np.arccos(np.clip(2.0 * remaining - 1.0, -1.0, 1.0)) / np.pi) ** (1.0 / shape)
 
 
-class PhaseKinetics:
-    """Martensite fraction xi(T, tau) with reversal memory (see the module docstring)."""
+def grain_thresholds(params: TransformationParams) -> tuple[np.ndarray, np.ndarray]:
+    """(A_i, M_i) of every grain at zero stress.
 
-    __slots__ = ("_p", "xi", "_t_extreme", "_heating", "_anchor_t", "_anchor_xi")
+    Grain i of N takes the quantile r_i = (i + 1/2) / N of the heating branch, so that the
+    share of grains past their A_i on heating from martensite is exactly 1 - xi_heat(T), and
+    a cooling quantile drawn from a Gaussian copula with correlation ``threshold_correlation``
+    to r_i, re-ranked onto the same grid so that the share past M_i on cooling from austenite
+    is exactly xi_cool(T) (Liang–Rogers cosine branches). At correlation 1 a grain cold in
+    one direction is cold in the other and minor loops run flat to the far branch; below it
+    their inner branches curve, as measured first-order reversal curves of NiTi do.
+    """
+    p = params
+    n = p.grains
+    rank = (np.arange(n) + 0.5) / n
+    rng = np.random.default_rng(p.grain_seed)
+    gauss = np.array([NormalDist().inv_cdf(float(r)) for r in rank])
+    rho = p.threshold_correlation
+    jittered = rho * gauss + math.sqrt(max(0.0, 1.0 - rho * rho)) * rng.standard_normal(n)
+    cooling_rank = np.empty(n)
+    cooling_rank[np.argsort(jittered, kind="stable")] = rank
+    austenite = p.austenite_start_c + (p.austenite_finish_c - p.austenite_start_c) * _cosine_branch_inverse(
+        1.0 - rank, p.heating_shape)
+    martensite = p.martensite_finish_c + (p.martensite_start_c - p.martensite_finish_c) * _cosine_branch_inverse(
+        1.0 - cooling_rank, p.cooling_shape)
+    return austenite, martensite
 
-    def __init__(self, params: TransformationParams, temperature_c: float, shear_stress_pa: float):
+
+# Below this many activation widths under its threshold a grain's rate is floored: the
+# transition is frozen (e^-40 of the attempt rate) and exp() stays finite.
+_FROZEN_BARRIER = 40.0
+# The grains are integrated when T_eff has moved this far since they last were, or this long
+# has passed: each integration is exact for a constant T_eff, so between them only the
+# temperature's drift within the step is lost.
+_GRAIN_STEP_C = 0.02
+_GRAIN_STEP_MAX_S = 0.1
+
+
+class GrainEnsemble:
+    """Martensite fraction of ``count`` wires, each an ensemble of grains (module docstring).
+
+    ``update(T, tau, dt)`` integrates each grain's two-state rate equation exactly at the
+    given temperature and stress: x -> x_eq + (x - x_eq) exp(-(k_MA + k_AM) dt).
+    """
+
+    __slots__ = ("_p", "_austenite_w", "_martensite_w", "_attempt", "grain_martensite", "xi",
+                 "_pending_s", "_t_last_c")
+
+    def __init__(self, params: TransformationParams, temperature_c, shear_stress_pa, count: int = 1):
         self._p = params
-        t_eff = self._stress_shifted(temperature_c, shear_stress_pa)
-        # Start on the major cooling branch: the state after cooling to the bench's ambient.
-        self.xi = self.cooling_major(t_eff)
-        self._t_extreme = t_eff  # the furthest T_eff reached on the current branch
-        self._heating = False
-        self._anchor_t = t_eff
-        self._anchor_xi = self.xi
+        austenite, martensite = grain_thresholds(params)
+        # Thresholds in activation widths: the rates are exp of a difference of these.
+        self._austenite_w = austenite[np.newaxis, :] / params.activation_width_c
+        self._martensite_w = martensite[np.newaxis, :] / params.activation_width_c
+        self._attempt = 1.0 / params.grain_switch_time_s
+        t_eff = self._stress_shifted(temperature_c, shear_stress_pa, count)
+        # The state after cooling to the bench's ambient from above: grains whose martensite
+        # threshold lies above it have transformed, the rest are still austenite.
+        self.grain_martensite = (martensite[np.newaxis, :] > t_eff[:, np.newaxis]).astype(float)
+        self.xi = self.grain_martensite.mean(axis=1)
+        self._pending_s = 0.0
+        self._t_last_c = float(t_eff[0]) if count == 1 else t_eff.copy()
 
-    def _stress_shifted(self, temperature_c: float, shear_stress_pa: float) -> float:
-        return temperature_c - shear_stress_pa / self._p.stress_rate_pa_per_k
+    def _stress_shifted(self, temperature_c, shear_stress_pa, count: int) -> np.ndarray:
+        t = np.asarray(temperature_c, float) - np.asarray(shear_stress_pa, float) / self._p.stress_rate_pa_per_k
+        return np.broadcast_to(t, (count,)) if t.ndim == 0 else t
 
-    def heating_major(self, t_eff: float) -> float:
-        """Martensite left on the major heating branch at stress-shifted temperature t_eff."""
-        p = self._p
-        return _cosine_branch((t_eff - p.austenite_start_c)
-                              / (p.austenite_finish_c - p.austenite_start_c), p.heating_shape)
+    @property
+    def count(self) -> int:
+        return self.grain_martensite.shape[0]
 
-    def cooling_major(self, t_eff: float) -> float:
-        """Martensite formed on the major cooling branch at t_eff."""
-        p = self._p
-        return _cosine_branch((t_eff - p.martensite_finish_c)
-                              / (p.martensite_start_c - p.martensite_finish_c), p.cooling_shape)
-
-    def _branch(self, t_eff: float) -> tuple[bool, float, float, float]:
-        """(heating, anchor T_eff, anchor xi, extreme) of the branch that t_eff is on.
-
-        A retreat smaller than ``reversal_threshold_c`` from the branch's extreme keeps
-        the state (a play of that width): noise and mechanical ringing in T_eff then
-        cannot ratchet the fraction through a train of microscopic minor loops.
-        """
-        threshold = self._p.reversal_threshold_c
-        if self._heating:
-            if t_eff >= self._t_extreme:
-                return True, self._anchor_t, self._anchor_xi, t_eff
-            if t_eff < self._t_extreme - threshold:
-                return False, self._t_extreme, self.xi, t_eff
-        else:
-            if t_eff <= self._t_extreme:
-                return False, self._anchor_t, self._anchor_xi, t_eff
-            if t_eff > self._t_extreme + threshold:
-                return True, self._t_extreme, self.xi, t_eff
-        return self._heating, self._anchor_t, self._anchor_xi, self._t_extreme
-
-    def _on_branch(self, t_eff: float, heating: bool, anchor_t: float, anchor_xi: float) -> float:
-        if heating:
-            h_anchor = self.heating_major(anchor_t)
-            xi = anchor_xi * self.heating_major(t_eff) / h_anchor if h_anchor > 0.0 else 0.0
-            return min(xi, anchor_xi)
-        c_anchor = self.cooling_major(anchor_t)
-        if c_anchor >= 1.0:
-            return 1.0
-        xi = 1.0 - (1.0 - anchor_xi) * (1.0 - self.cooling_major(t_eff)) / (1.0 - c_anchor)
-        return max(xi, anchor_xi)
-
-    def fraction_at(self, temperature_c: float, shear_stress_pa: float) -> float:
-        """xi that ``update`` would return, without changing the state."""
-        t_eff = self._stress_shifted(temperature_c, shear_stress_pa)
-        heating, anchor_t, anchor_xi, extreme = self._branch(t_eff)
-        if extreme != t_eff:  # inside the play: held
+    def update(self, temperature_c, shear_stress_pa, dt: float) -> np.ndarray:
+        """Advance every grain ``dt`` s at (T, tau) (floats, or one per wire); returns xi."""
+        t_eff = temperature_c - shear_stress_pa / self._p.stress_rate_pa_per_k
+        self._pending_s += dt
+        moved = abs(t_eff - self._t_last_c)
+        if self._pending_s < _GRAIN_STEP_MAX_S and (moved if isinstance(moved, float) else moved.max()) < _GRAIN_STEP_C:
             return self.xi
-        return self._on_branch(t_eff, heating, anchor_t, anchor_xi)
-
-    def update(self, temperature_c: float, shear_stress_pa: float) -> float:
-        """Advance to (T, tau); a reversal beyond the play anchors the new branch."""
-        t_eff = self._stress_shifted(temperature_c, shear_stress_pa)
-        heating, anchor_t, anchor_xi, extreme = self._branch(t_eff)
-        if extreme == t_eff:
-            self.xi = self._on_branch(t_eff, heating, anchor_t, anchor_xi)
-        self._heating, self._anchor_t, self._anchor_xi, self._t_extreme = heating, anchor_t, anchor_xi, extreme
+        self._integrate(np.broadcast_to(np.asarray(t_eff, float), (self.count,)), self._pending_s)
+        self._pending_s = 0.0
+        self._t_last_c = t_eff if isinstance(t_eff, float) else np.array(t_eff, float)
         return self.xi
+
+    def _integrate(self, t_eff: np.ndarray, dt: float) -> None:
+        t_w = (t_eff / self._p.activation_width_c)[:, np.newaxis]
+        # Rates relative to the attempt rate: 1 past the threshold, e^-(barrier / kT) before it.
+        to_austenite = np.exp(_CLIP(t_w - self._austenite_w, -_FROZEN_BARRIER, 0.0))
+        to_martensite = np.exp(_CLIP(self._martensite_w - t_w, -_FROZEN_BARRIER, 0.0))
+        rate = to_austenite + to_martensite
+        equilibrium = to_martensite / rate
+        x = self.grain_martensite
+        x -= equilibrium
+        x *= np.exp(rate * (-self._attempt * dt))
+        x += equilibrium
+        self.xi = np.add.reduce(x, axis=1) / x.shape[1]
+
+
+_CLIP = np.clip if not hasattr(np, "_core") else np._core.umath.clip  # the ufunc, without np.clip's wrapper
 
 
 @dataclass(frozen=True)
@@ -203,57 +226,65 @@ class ThermalParams:
 
 
 class SmaWire:
-    """The heated wire of one spring: lumped temperature and martensite fraction.
+    """The heated wire of one spring (``count=None``: floats) or of ``count`` springs (arrays):
+    lumped temperature and martensite fraction.
 
     Joule power in, natural convection out (hA0 (1 + k_L delta) (|dT| / dT_ref)^n, eq. E.7),
-    latent heat as an apparent heat capacity along the branch being taken, then the phase
-    kinetics at the new temperature. The bench and the tentacle step their springs with it.
+    then the grains at the new temperature, and their latent heat taken from (M -> A) or
+    given to (A -> M) the wire in the same step, so energy is conserved step by step. The
+    bench steps one wire with it, the tentacle twelve at once; the arithmetic is written with
+    operators only so that both run it, the bench without numpy's per-call cost.
     """
 
     def __init__(self, spring: SpringParams, transformation: TransformationParams, thermal: ThermalParams,
-                 ambient_c: float, shear_stress_pa: float):
+                 ambient_c: float, shear_stress_pa, count: int | None = None):
         self.thermal = thermal
         self.ambient_c = ambient_c
         self.heat_capacity_j_k = spring.mass_kg * spring.specific_heat_j_kg_k + thermal.extra_heat_capacity_j_k
         self.latent_j = spring.mass_kg * spring.latent_heat_j_kg
         self._hA0 = thermal.convection_w_m2k * spring.surface_m2
-        self.temperature_c = ambient_c
-        self.kinetics = PhaseKinetics(transformation, ambient_c, shear_stress_pa)
-        self.energy_in_j = 0.0
-        self.energy_convected_j = 0.0
+        self._scalar = count is None
+        self.kinetics = GrainEnsemble(transformation, ambient_c, shear_stress_pa, 1 if count is None else count)
+        zero = 0.0 if count is None else np.zeros(count)
+        self.temperature_c = ambient_c + zero
+        self.xi = self._fractions(self.kinetics.xi)
+        self.energy_in_j = zero
+        self.energy_convected_j = zero
 
-    @property
-    def xi(self) -> float:
-        return self.kinetics.xi
+    def _fractions(self, xi: np.ndarray):
+        return float(xi[0]) if self._scalar else xi
 
-    def convection_w_per_k(self, extension_m: float) -> float:
+    def convection_w_per_k(self, extension_m):
         th = self.thermal
         rise = abs(self.temperature_c - self.ambient_c) / th.convection_reference_delta_k
         return self._hA0 * (1.0 + th.convection_extension_gain_per_m * extension_m) * rise**th.convection_exponent
 
-    def step(self, dt: float, power_w: float, shear_stress_pa: float, extension_m: float) -> float:
-        """Advance ``dt`` s with ``power_w`` W of Joule heat; returns the new martensite fraction."""
-        xi = self.kinetics.xi
-        hA = self.convection_w_per_k(extension_m)
-        net_w = power_w - hA * (self.temperature_c - self.ambient_c)
-        probe = 0.05 if net_w >= 0.0 else -0.05
-        slope = abs(self.kinetics.fraction_at(self.temperature_c + probe, shear_stress_pa) - xi) / 0.05
-        capacity = self.heat_capacity_j_k + self.latent_j * slope
-        self.temperature_c += dt * net_w / capacity
-        xi_new = self.kinetics.update(self.temperature_c, shear_stress_pa)
-        self.energy_in_j += power_w * dt
-        self.energy_convected_j += hA * (self.temperature_c - self.ambient_c) * dt
-        return xi_new
+    def step(self, dt: float, power_w, shear_stress_pa, extension_m):
+        """Advance ``dt`` s with ``power_w`` W of Joule heat per wire; returns the new fractions."""
+        xi = self.xi
+        convected_w = self.convection_w_per_k(extension_m) * (self.temperature_c - self.ambient_c)
+        heated = self.temperature_c + dt * (power_w - convected_w) / self.heat_capacity_j_k
+        self.xi = self._fractions(self.kinetics.update(heated, shear_stress_pa, dt))
+        self.temperature_c = heated + self.latent_j * (self.xi - xi) / self.heat_capacity_j_k
+        self.energy_in_j = self.energy_in_j + power_w * dt
+        self.energy_convected_j = self.energy_convected_j + convected_w * dt
+        return self.xi
 
 
-def detwinned_share(spring: SpringParams, shear_stress_pa: float) -> float:
-    """g(tau): 0 below the detwinning start stress, 1 above its finish, cosine between."""
+def detwinned_share(spring: SpringParams, shear_stress_pa):
+    """g(tau): 0 below the detwinning start stress, 1 above its finish, cosine between
+    (a float, or one per spring)."""
     start, finish = spring.detwinning_start_pa, spring.detwinning_finish_pa
-    if shear_stress_pa <= start:
-        return 0.0
-    if shear_stress_pa >= finish or finish == start:
-        return 1.0
-    return 0.5 * (1.0 - math.cos(math.pi * (shear_stress_pa - start) / (finish - start)))
+    if isinstance(shear_stress_pa, (float, int)):
+        if shear_stress_pa <= start:
+            return 0.0
+        if shear_stress_pa >= finish or finish == start:
+            return 1.0
+        return 0.5 * (1.0 - math.cos(math.pi * (shear_stress_pa - start) / (finish - start)))
+    if finish == start:
+        return np.where(np.asarray(shear_stress_pa) >= start, 1.0, 0.0)
+    progress = np.clip((np.asarray(shear_stress_pa, float) - start) / (finish - start), 0.0, 1.0)
+    return 0.5 * (1.0 - np.cos(np.pi * progress))
 
 
 class SpringMechanics:

@@ -80,7 +80,7 @@ class SimulationParams:
 
 @dataclass(frozen=True)
 class TentacleParams:
-    version: int = bounded(low=1, high=1, doc="parameter file format")
+    version: int = bounded(low=2, high=2, doc="parameter file format (2: grain-ensemble transformation)")
     sample_rate_hz: float = bounded(low=1.0, high=10000.0, doc="firmware report rate (tentacle)")
     environment: EnvironmentParams
     spring: SpringParams
@@ -115,8 +115,8 @@ class TentaclePlant:
         # Spring forces at the preload set the initial stress.
         force0 = max(0.0, self._mechanics.force_n(s.preload_extension_m, 1.0,
                                                   p.spring.shear_stress_pa(1.0)))
-        self.wires = [SmaWire(p.spring, p.transformation, p.thermal, self._ambient,
-                              p.spring.shear_stress_pa(force0)) for _ in range(CHANNELS)]
+        self.wires = SmaWire(p.spring, p.transformation, p.thermal, self._ambient,
+                             p.spring.shear_stress_pa(force0), count=CHANNELS)
         self.force_n = np.full(CHANNELS, force0)
         # The stress the phase and the detwinning see: the spring force low-passed over
         # STRESS_TIME_CONSTANT_S. Displacement-driven springs close a loop force -> stress ->
@@ -193,7 +193,7 @@ class TentaclePlant:
 
     def _thermal_step(self, dt: float) -> None:
         p = self.params
-        r_wire = np.array([p.spring.resistance_ohm(w.xi) for w in self.wires])
+        r_wire = p.spring.resistance_ohm(self.wires.xi)
         r_fixed = p.supply.circuit_resistance_ohm + p.mosfet.on_resistance_ohm
         # Shared supply: solve V = V_oc - R_int * sum(duty * I_on) with I_on = V / R_k.
         conductance = 1.0 / (r_wire + r_fixed)
@@ -201,9 +201,7 @@ class TentaclePlant:
         self.current_on_a = v * conductance
         power = self.duty * self.current_on_a**2 * r_wire
         extension = self.extensions_m()
-        for k, wire in enumerate(self.wires):
-            wire.step(dt, float(power[k]), p.spring.shear_stress_pa(float(self.stress_force_n[k])),
-                      float(extension[k]))
+        self.wires.step(dt, power, p.spring.shear_stress_pa(self.stress_force_n), extension)
         m = p.mosfet
         heat = self.duty * self.current_on_a**2 * m.on_resistance_ohm
         self.mosfet_c += dt * (heat - m.conductance_w_k * (self.mosfet_c - self._ambient)) / m.heat_capacity_j_k
@@ -215,11 +213,9 @@ class TentaclePlant:
         p = self.params
         s = p.sections
         extension = self.extensions_m()
-        xi = np.array([w.xi for w in self.wires])
-        force = np.empty(CHANNELS)
-        for k in range(CHANNELS):
-            tau = p.spring.shear_stress_pa(float(self.stress_force_n[k]))
-            force[k] = max(0.0, self._mechanics.force_n(float(extension[k]), float(xi[k]), tau))
+        xi = self.wires.xi
+        tau = p.spring.shear_stress_pa(self.stress_force_n)
+        force = np.maximum(0.0, self._mechanics.force_n(extension, xi, tau))
         self.force_n = force
         self.stress_force_n += (force - self.stress_force_n) * (h / (STRESS_TIME_CONSTANT_S + h))
         r = s.spring_arm_m
@@ -247,7 +243,7 @@ class TentaclePlant:
         return self.current_on_a.copy()
 
     def wire_temperatures_c(self) -> np.ndarray:
-        return np.array([w.temperature_c for w in self.wires])
+        return self.wires.temperature_c.copy()
 
     def calibration_points(self, count: int, rng: np.random.Generator | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(volts, angles rad) at ``count`` angles over the joint range, as a user would take

@@ -7,7 +7,7 @@ import pytest
 
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.parameters import ParameterError, with_overrides
-from tentacle_model.sma import PhaseKinetics
+from tentacle_model.sma import GrainEnsemble, grain_thresholds
 
 
 def plant(**kwargs):
@@ -64,23 +64,90 @@ def heating_then_cooling(p, duties, seconds=25.0):
     return np.array(out)
 
 
-def test_minor_loop_lies_inside_the_major_loop_and_strain_rises_with_temperature():
-    kinetics = PhaseKinetics(load_bench_params().transformation, 22.0, 150e6)
-    temps = np.linspace(22.0, 80.0, 300)
-    heating = [kinetics.update(t, 150e6) for t in temps]
-    cooling = [kinetics.update(t, 150e6) for t in temps[::-1]][::-1]
-    major_heat = np.interp(np.linspace(22, 80, 100), temps, heating)
-    major_cool = np.interp(np.linspace(22, 80, 100), temps, cooling)
-    assert np.all(major_heat >= major_cool - 1e-9)           # heating branch keeps more martensite
-    assert np.all(np.diff(heating) <= 1e-12)                  # monotone in each direction
-    minor = PhaseKinetics(load_bench_params().transformation, 22.0, 150e6)
-    path = np.concatenate([np.linspace(22, 40, 50), np.linspace(40, 30, 30), np.linspace(30, 45, 40)])
-    xi = np.array([minor.update(t, 150e6) for t in path])
-    grid = np.linspace(22, 80, 100)
-    upper = np.interp(path, grid, major_heat)
-    lower = np.interp(path, grid, major_cool)
-    assert np.all(xi <= upper + 1e-3) and np.all(xi >= lower - 1e-3)  # grid interpolation error
-    assert np.all(np.abs(np.diff(xi)) < 0.05)                  # continuous: no jump at reversals
+STRESS_2_5_N = load_bench_params().spring.shear_stress_pa(2.5)
+
+
+def ramp(grains: GrainEnsemble, start_c: float, end_c: float, dwell_s: float = 5.0) -> float:
+    """Take the grains from ``start_c`` to ``end_c`` at 0.5 K/s and hold; returns xi."""
+    dt = 0.01
+    steps = max(1, int(abs(end_c - start_c) / 0.5 / dt))
+    for temperature in np.linspace(start_c, end_c, steps + 1)[1:]:
+        grains.update(temperature, STRESS_2_5_N, dt)
+    for _ in range(int(dwell_s / dt)):
+        grains.update(end_c, STRESS_2_5_N, dt)
+    return float(grains.xi[0])
+
+
+def fresh_grains() -> GrainEnsemble:
+    return GrainEnsemble(load_bench_params().transformation, 22.0, STRESS_2_5_N)
+
+
+def test_major_branches_are_the_datasheet_branches_and_minor_loops_stay_inside():
+    params = load_bench_params().transformation
+    austenite, martensite = grain_thresholds(params)
+    assert austenite.min() >= params.austenite_start_c and austenite.max() <= params.austenite_finish_c
+    assert martensite.min() >= params.martensite_finish_c and martensite.max() <= params.martensite_start_c
+    grains = fresh_grains()
+    temps = np.arange(22.0, 80.0, 2.0)
+    heating = np.array([ramp(grains, t - 2.0, t, dwell_s=1.0) for t in temps])
+    cooling = np.array([ramp(grains, t + 2.0, t, dwell_s=1.0) for t in temps[::-1]])[::-1]
+    assert np.all(np.diff(heating) <= 1e-9) and np.all(np.diff(cooling) <= 1e-9)  # monotone
+    assert np.all(heating >= cooling - 1e-9)                # the heating branch keeps more martensite
+    assert heating[0] == pytest.approx(1.0) and cooling[-1] == pytest.approx(0.0, abs=1e-6)
+    # A partial cycle 22 -> 40 -> 30 -> 45 stays between the major branches.
+    grains = fresh_grains()
+    for start, end in ((22.0, 40.0), (40.0, 30.0), (30.0, 45.0)):
+        xi = ramp(grains, start, end, dwell_s=1.0)
+        upper, lower = np.interp(end, temps, heating), np.interp(end, temps, cooling)
+        assert lower - 1e-3 <= xi <= upper + 1e-3
+
+
+def assert_follows_the_outer_branch(grains: GrainEnsemble, at_c: float) -> None:
+    """Heated on from ``at_c`` to 50 degC, the grains do what grains heated straight from cold do."""
+    direct = fresh_grains()
+    ramp(direct, 22.0, at_c)
+    assert ramp(grains, at_c, 50.0) == pytest.approx(ramp(direct, at_c, 50.0), abs=1e-3)
+
+
+def test_return_point_memory():
+    """22 -> 40 -> 32 -> 40 degC returns to where it left, then follows the outer branch."""
+    grains = fresh_grains()
+    at_40 = ramp(grains, 22.0, 40.0)
+    at_32 = ramp(grains, 40.0, 32.0)
+    assert at_32 > at_40 + 0.01                             # the reversal did transform back
+    assert ramp(grains, 32.0, 40.0) == pytest.approx(at_40, abs=1e-3)
+    assert_follows_the_outer_branch(grains, 40.0)
+
+
+def test_a_nested_loop_is_wiped_out_by_its_outer_one():
+    grains = fresh_grains()
+    at_44 = ramp(grains, 22.0, 44.0)
+    for start, end in ((44.0, 30.0), (30.0, 40.0), (40.0, 34.0), (34.0, 40.0)):
+        ramp(grains, start, end)
+    assert ramp(grains, 40.0, 44.0) == pytest.approx(at_44, abs=1e-3)
+    assert_follows_the_outer_branch(grains, 44.0)
+
+
+def test_ten_cycles_between_two_temperatures_do_not_ratchet():
+    grains = fresh_grains()
+    ramp(grains, 22.0, 36.0)
+    first_hot = ramp(grains, 36.0, 44.0)
+    first_cold = ramp(grains, 44.0, 36.0)
+    for _ in range(10):
+        hot = ramp(grains, 36.0, 44.0)
+        cold = ramp(grains, 44.0, 36.0)
+    assert first_cold > first_hot + 2e-3                     # an open minor loop
+    assert hot == pytest.approx(first_hot, abs=1e-3) and cold == pytest.approx(first_cold, abs=1e-3)
+
+
+def test_grains_transform_at_a_finite_rate():
+    """Past its threshold a grain takes ~grain_switch_time_s: a step far above Af is not instant."""
+    grains = fresh_grains()
+    switch = load_bench_params().transformation.grain_switch_time_s
+    grains.update(120.0, STRESS_2_5_N, switch)
+    assert 0.2 < float(grains.xi[0]) < 0.5                   # e^-1 of the grains left
+    grains.update(120.0, STRESS_2_5_N, 20 * switch)
+    assert float(grains.xi[0]) < 1e-6
 
 
 def test_a_full_cycle_returns_to_the_start():
@@ -99,12 +166,12 @@ def test_higher_load_extends_the_spring_and_shifts_the_loop_to_higher_temperatur
     assert hot[1.5] >= 1.5 and hot[3.0] >= 1.5
     # At the same temperature, the loaded spring has transformed less.
     params = load_bench_params()
-    light = PhaseKinetics(params.transformation, 22.0, params.spring.shear_stress_pa(1.5))
-    heavy = PhaseKinetics(params.transformation, 22.0, params.spring.shear_stress_pa(3.0))
+    light = GrainEnsemble(params.transformation, 22.0, params.spring.shear_stress_pa(1.5))
+    heavy = GrainEnsemble(params.transformation, 22.0, params.spring.shear_stress_pa(3.0))
     for t in np.linspace(22, 45, 50):
-        light.update(t, params.spring.shear_stress_pa(1.5))
-        heavy.update(t, params.spring.shear_stress_pa(3.0))
-    assert heavy.xi > light.xi + 0.1
+        light.update(t, params.spring.shear_stress_pa(1.5), 0.5)
+        heavy.update(t, params.spring.shear_stress_pa(3.0), 0.5)
+    assert heavy.xi[0] > light.xi[0] + 0.1
 
 
 def test_fast_heating_reads_lower_on_the_thermocouple_than_slow_heating():

@@ -34,15 +34,16 @@ def test_zero_is_unstable_and_warmer_springs_resist_the_fall():
     cold.theta[0] = 0.01
     run(cold, np.zeros(12), 3.0)
     assert cold.angles_rad()[0] == pytest.approx(math.radians(30.0))  # falls onto its stop
-    # Released 0.6° off straight, a K_ff-warm pair still lets gravity win (the controller
-    # closes the loop, §4.2), and a warmer, stiffer pair lets the axis fall less far.
+    # Released 0.6° off straight, a pair warm at the controllers' K_ff (0.15-0.2, config/
+    # tentacle.yaml) still lets gravity win (the controller closes the loop, §4.2), and a
+    # warmer, stiffer pair lets the axis fall less far.
     falls = []
     for duty in (0.2, 0.3):
         warm = warmed_at(duty)
         warm.theta[0] = 0.01
         run(warm, np.full(12, duty), 30.0)
         falls.append(abs(math.degrees(warm.angles_rad()[0])))
-    assert falls[0] > 2.0 * falls[1] and falls[1] > 1.0
+    assert falls[0] > 5.0 and falls[1] < 0.5 * falls[0]
     assert 1.3 < 0.25 * warm.currents_on_a()[0] < 2.5  # ≈ 2 A at a quarter duty (§4.1)
 
 

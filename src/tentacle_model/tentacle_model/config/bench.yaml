@@ -3,7 +3,7 @@
 # SI units; temperatures in °C. Calibrated to the thesis's bench at 2.5 N:
 # saturation ≈ 25 °C / ≈ 64 °C, 0 % duty → martensite, ≈ 15 % → austenite,
 # ≈ 30 s thermal settling, strain ≈ 0.9–1.6 (eq. 2.18).
-version: 1
+version: 2
 
 environment:
   ambient_c: 22.0
@@ -32,7 +32,11 @@ transformation:                       # at zero stress; shifted by tau / stress_
   stress_rate_pa_per_k: 15.0e6        # Clausius–Clapeyron, wire shear stress per K
   heating_shape: 1.5                  # exponent of the cosine branches (1 = Liang–Rogers)
   cooling_shape: 1.0
-  reversal_threshold_c: 0.02          # play against microscopic reversals (noise, ringing)
+  grains: 256                         # ensemble size: 1/256 of the stroke per grain
+  threshold_correlation: 0.9          # a grain's A and M quantiles: < 1 curves the minor loops' inner branches
+  grain_seed: 7                       # draws the microstructure (fixed: the spring is the same spring)
+  grain_switch_time_s: 0.02           # a grain past its threshold transforms in ~20 ms: athermal, heat-limited
+  activation_width_c: 0.002           # barrier per kT under a threshold: frozen 0.08 K below it (athermal NiTi)
 
 thermal:
   convection_w_m2k: 150.0             # natural convection of the bare wire

@@ -2,7 +2,7 @@
 # Copy, edit for your own build, pass with --params. SI units; temperatures in °C.
 # The springs are the thesis's larger ones (≈ 8 mm coil, 1.25 mm wire, ≈ 2 A steady,
 # up to ≈ 6 A); their nitinol is the bench's (config/bench.yaml) unless you change it here.
-version: 1
+version: 2
 sample_rate_hz: 100.0                 # firmware report rate (tentacle)
 
 environment:
@@ -32,7 +32,11 @@ transformation:
   stress_rate_pa_per_k: 15.0e6
   heating_shape: 1.5
   cooling_shape: 1.0
-  reversal_threshold_c: 0.02
+  grains: 256                         # ensemble size: 1/256 of the stroke per grain
+  threshold_correlation: 0.9          # a grain's A and M quantiles: < 1 curves the minor loops' inner branches
+  grain_seed: 7                       # draws the microstructure (fixed: the spring is the same spring)
+  grain_switch_time_s: 0.02           # a grain past its threshold transforms in ~20 ms: athermal, heat-limited
+  activation_width_c: 0.002           # barrier per kT under a threshold: frozen 0.08 K below it (athermal NiTi)
 
 thermal:
   convection_w_m2k: 90.0              # natural convection of the thicker wire
