@@ -25,7 +25,7 @@ def test_missing_and_invalid_parameter_file(tmp_path):
     result = demo("--out", str(tmp_path / "o"), "--params", str(tmp_path / "nope.yaml"))
     assert result.returncode == 2 and "nope.yaml: parameter file not found" in result.stderr
     bad = tmp_path / "bad.yaml"
-    bad.write_text("version: 1\nenvironment: {ambient_c: 500}\n")
+    bad.write_text("version: 2\nenvironment: {ambient_c: 500}\n")
     result = demo("--out", str(tmp_path / "o"), "--params", str(bad))
     assert result.returncode == 2 and "ambient_c: 500.0 is above its maximum" in result.stderr
 

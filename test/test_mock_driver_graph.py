@@ -57,7 +57,9 @@ def test_topics_flow_clamp_and_timeout_hold(driver):
     # Heating for a while raises the strain.
     driver.spin_until(lambda: (pub.publish(command), False)[1], 1.0)
     assert received["strain"][-1].strain > first.strain + 0.05
-    assert received["power"][-1].current < -0.1  # BatteryState: negative while the pack discharges
+    # BatteryState: negative while the pack discharges (at some sample: by the last one the
+    # driver's overheat cut may already have opened the heater).
+    assert min(p.current for p in received["power"]) < -0.1
     # A bad channel and a NaN duty are rejected, not applied.
     pub.publish(DutyCycle(sender=SENDER, channels=[7], duty=[0.3]))
     driver.spin_for(0.3)  # depth-1 commands: the newest wins, so give each time to arrive

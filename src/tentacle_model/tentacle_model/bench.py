@@ -113,7 +113,7 @@ class SimulationParams:
 class BenchParams:
     """Everything the bench plant needs; one YAML file (``config/bench.yaml``)."""
 
-    version: int = bounded(low=2, high=2, doc="parameter file format (2: grain-ensemble transformation)")
+    version: int = bounded(low=2, high=2, doc="file format; 2: the grain-ensemble keys of config/bench.yaml")
     environment: EnvironmentParams
     spring: SpringParams
     transformation: TransformationParams

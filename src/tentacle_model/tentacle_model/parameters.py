@@ -44,10 +44,11 @@ def _check_number(value: Any, field: dataclasses.Field, where: str) -> float:
     if not math.isfinite(value):
         raise ParameterError(f"{where}: must be finite, got {value}")
     low, high = field.metadata.get("low"), field.metadata.get("high")
+    what = f" ({field.metadata['doc']})" if field.metadata.get("doc") else ""
     if low is not None and value < low:
-        raise ParameterError(f"{where}: {value} is below its minimum {low}")
+        raise ParameterError(f"{where}: {value} is below its minimum {low}{what}")
     if high is not None and value > high:
-        raise ParameterError(f"{where}: {value} is above its maximum {high}")
+        raise ParameterError(f"{where}: {value} is above its maximum {high}{what}")
     return value
 
 

@@ -80,7 +80,7 @@ class SimulationParams:
 
 @dataclass(frozen=True)
 class TentacleParams:
-    version: int = bounded(low=2, high=2, doc="parameter file format (2: grain-ensemble transformation)")
+    version: int = bounded(low=2, high=2, doc="file format; 2: the grain-ensemble keys of config/tentacle.yaml")
     sample_rate_hz: float = bounded(low=1.0, high=10000.0, doc="firmware report rate (tentacle)")
     environment: EnvironmentParams
     spring: SpringParams
