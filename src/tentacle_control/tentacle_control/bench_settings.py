@@ -21,7 +21,7 @@ from .cascade import CascadeConfig, FfFbCascade
 from .coasting import FallingReferenceCoast
 from .gain_schedule import GainScheduledPid, Schedule
 from .pid import Pid, PidGains
-from .thermal_guards import HeatingCap, ThermalObserver
+from .thermal_guards import CAP_SETTLE_S, HeatingCap, ThermalObserver
 
 LAWS = ("pid", "gs", "ffb")  # the bench controller's laws (bench_controller law:=...)
 
@@ -51,7 +51,7 @@ LOOP = {
     "ambient_c": Setting(math.nan, "ambient temperature, degC (NaN = the model's)"),
     "temperature_limit_c": Setting(69.0, "the cap holds the estimated wire temperature here: austenite saturation "
                                    "(thesis: 64) + 5 K", 30.0, 150.0),
-    "cap_settle_s": Setting(1.0, "the cap lets the estimate reach the limit in this time, s", 0.05, 60.0),
+    "cap_settle_s": Setting(CAP_SETTLE_S, "the cap lets the estimate reach the limit in this time, s", 0.05, 60.0),
     "disagreement_cut_c": Setting(10.0, "thermocouple and observer this far apart: duty 0, latched until "
                                   "~/reset_thermal_fault (normal runs stay within a few K)", 1.0, 100.0),
     "observer_correction_s": Setting(3.0, "time constant of the thermocouple correction, s", 0.05, 600.0),

@@ -93,10 +93,16 @@ class _BitingCap:
         return min(duty, ceiling)
 
 
+# The cap lets the estimate approach its limit over this time. A one-lump observer trails a
+# wire that heats at tens of K/s (the bench's 0.5 mm wire at full duty) by a share of the
+# rise; a slower approach keeps that share from carrying the wire far past the limit.
+CAP_SETTLE_S = 3.0
+
+
 class HeatingCap(_BitingCap):
     """Duty ceiling from the observer: reach ``limit_c`` in about ``settle_s`` and hold it there."""
 
-    def __init__(self, observer: ThermalObserver, limit_c: float, settle_s: float = 1.0):
+    def __init__(self, observer: ThermalObserver, limit_c: float, settle_s: float = CAP_SETTLE_S):
         if not settle_s > 0.0:
             raise ValueError(f"settle_s must be > 0, got {settle_s}")
         self.observer = observer

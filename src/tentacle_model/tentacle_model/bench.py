@@ -9,15 +9,15 @@ Per substep (``simulation.substep_s``):
 - electrical: I_on = V_oc(SOC) / (R_int + R_circuit + R_sma(xi)); P = D I_on^2 R_sma,
   the pack's terminal voltage sags by I R_int;
 - thermal (eq. E.5): C dT/dt = P - hA(L) (T - Te) + m dH dxi/dt, the latent heat taken
-  from or given to the wire as the grains transform (``sma.SmaWire``), hA(L) = hA0 (1 + k_L delta)
-  (the coils open up as the spring extends, eq. E.7);
+  from or given to the wire as the grains transform (``sma.SmaWire``), hA(L) = h A (1 + k_L delta)
+  with h from a still-air correlation (the coils open up as the spring extends, eq. E.7);
 - phase: ``sma.GrainEnsemble``; mechanics: m_eff x'' = F_load - F_spring(x, xi) - c x',
   backward Euler (stable at any step).
 
 Sensors, as the firmware reports them at its sample rate: the encoder's counts
 (quantised), the K-type thermocouple (junction lag, KMeter update rate, noise, drift
 while PWM is on, 0.25 degC steps, the firmware's running average), the ACS712 average
-current (noise, ADC steps) and the battery voltage through the divider.
+current (one reading's noise over the 2000-reading mean) and the battery voltage through the divider.
 """
 
 from __future__ import annotations
@@ -97,8 +97,8 @@ class SensorParams:
     thermocouple_drift_period_s: float = bounded(low=1.0, high=10000.0)
     thermocouple_drift_time_constant_s: float = bounded(low=0.01, high=10000.0)
     thermocouple_average_samples: int = bounded(low=1, high=10000, doc="firmware running average")
-    current_noise_a: float = bounded(low=0.0, high=10.0)
-    current_resolution_a: float = bounded(low=0.0, high=1.0)
+    current_noise_a: float = bounded(low=0.0, high=10.0, doc="sigma of one ADC reading")
+    current_average_samples: int = bounded(low=1, high=100000, doc="firmware running average")
     battery_noise_v: float = bounded(low=0.0, high=1.0)
     battery_resolution_v: float = bounded(low=0.0, high=1.0)
 
@@ -258,6 +258,9 @@ class BenchPlant:
         self._drift_gain = 1.0 - math.exp(-self._dt / s.thermocouple_drift_time_constant_s)
         self._tc_next = 0.0
         self._tc_average = RunningAverage(s.thermocouple_average_samples)
+        # The firmware averages current_average_samples ADC readings of independent noise (their
+        # own noise dithers the ADC's 4.4 mA step away: the mean reports finer than one step).
+        self._current_noise_a = s.current_noise_a / math.sqrt(s.current_average_samples)
         self.thermocouple_raw_c = self.temperature_c  # the KMeter's last reading, before any filter
         self._tc_reported = self._read_thermocouple()
 
@@ -322,9 +325,9 @@ class BenchPlant:
         """True strain (eq. 2.18), before encoder quantisation."""
         return (self.params.strain.max_extension_m - self.displacement_m) / self.params.strain.l0_m
 
-    def convection_w_per_k(self) -> float:
-        """hA of the wire now (eq. E.7 with natural convection)."""
-        return self.wire.convection_w_per_k(self.extension_m)
+    def conductance_w_k(self) -> float:
+        """hA of the wire to ambient now (eq. E.7 with the still-air correlation)."""
+        return self.wire.conductance_w_k(self.extension_m)
 
     # --- dynamics -----------------------------------------------------------------
     def advance(self, duration_s: float) -> None:
@@ -400,7 +403,7 @@ class BenchPlant:
         """The firmware's report now: sensor readings with their imperfections."""
         s = self.params.sensors
         counts = self.encoder_counts
-        current = quantise(self.current_avg_a + self._rng.gauss(0.0, s.current_noise_a), s.current_resolution_a)
+        current = self.current_avg_a + self._rng.gauss(0.0, self._current_noise_a)  # a mean: finer than one ADC step
         battery = quantise(self.battery_terminal_v + self._rng.gauss(0.0, s.battery_noise_v), s.battery_resolution_v)
         return BenchSample(self.time_s, counts, self._tc_reported, current, battery, self.duty)
 

@@ -218,31 +218,74 @@ _CLIP = np.clip if not hasattr(np, "_core") else np._core.umath.clip  # the ufun
 
 @dataclass(frozen=True)
 class ThermalParams:
-    convection_w_m2k: float = bounded(low=0.1, high=10000.0, doc="h of the bare wire")
-    convection_extension_gain_per_m: float = bounded(low=0.0, high=1000.0, doc="k_L in hA0 (1 + k_L delta)")
-    convection_exponent: float = bounded(low=0.0, high=1.0, doc="n: h ~ (dT / dT_ref)^n, 0.25 natural convection")
-    convection_reference_delta_k: float = bounded(low=0.1, high=500.0, doc="dT_ref at which h = convection_w_m2k")
-    extra_heat_capacity_j_k: float = bounded(low=0.0, high=100.0, doc="crimps, thermocouple bead")
+    convection_factor: float = bounded(low=0.01, high=100.0, doc="times the still-air convection correlation")
+    convection_extension_gain_per_m: float = bounded(low=0.0, high=1000.0, doc="k_L in hA (1 + k_L delta)")
+    emissivity: float = bounded(low=0.0, high=1.0, doc="of the wire's surface")
+    extra_heat_capacity_j_k: float = bounded(low=0.0, high=100.0, doc="what is heated besides the wire")
+
+
+# Dry air at 1 atm (Incropera & DeWitt, Table A.4): conductivity, kinematic viscosity and
+# diffusivity at 300 K, and their power-law exponents in T fitted between the table's 300 K
+# and 350 K rows, so that properties follow the film temperature.
+_AIR_REFERENCE_K = 300.0
+_AIR_CONDUCTIVITY_W_MK, _AIR_CONDUCTIVITY_EXPONENT = 0.0263, 0.85
+_AIR_VISCOSITY_M2_S, _AIR_VISCOSITY_EXPONENT = 15.89e-6, 1.78
+_AIR_DIFFUSIVITY_M2_S, _AIR_DIFFUSIVITY_EXPONENT = 22.5e-6, 1.84
+_GRAVITY_M_S2 = 9.80665
+_STEFAN_BOLTZMANN_W_M2K4 = 5.670374419e-8
+_KELVIN = 273.15
+
+
+def still_air_h_w_m2k(diameter_m: float, surface_c, ambient_c: float, emissivity: float,
+                      convection_factor: float = 1.0):
+    """h of a horizontal wire in still air: natural convection by Churchill & Chu (1975),
+    Nu = (0.60 + 0.387 Ra^(1/6) / (1 + (0.559 / Pr)^(9/16))^(8/27))^2 (valid 1e-5 < Ra < 1e12),
+    with the air's properties at the film temperature, plus linearised radiation
+    eps sigma (Ts^2 + Te^2)(Ts + Te) to surroundings at ambient. Floats or arrays (operators only).
+
+    A 0.5 mm wire 40 K above 22 degC air gets about 42 + 2 W/m^2K: its Rayleigh number is
+    below 1, where h grows only as dT^~0.1."""
+    surface_k = surface_c + _KELVIN
+    ambient_k = ambient_c + _KELVIN
+    film = 0.5 * (surface_k + ambient_k) / _AIR_REFERENCE_K
+    conductivity = _AIR_CONDUCTIVITY_W_MK * film**_AIR_CONDUCTIVITY_EXPONENT
+    viscosity = _AIR_VISCOSITY_M2_S * film**_AIR_VISCOSITY_EXPONENT
+    diffusivity = _AIR_DIFFUSIVITY_M2_S * film**_AIR_DIFFUSIVITY_EXPONENT
+    prandtl = viscosity / diffusivity
+    # beta = 1 / T_film (ideal gas); a floor keeps Ra^(1/6) finite at zero rise.
+    rayleigh = _GRAVITY_M_S2 * (abs(surface_k - ambient_k) + 1e-9) * diameter_m**3 / (
+        film * _AIR_REFERENCE_K * viscosity * diffusivity)
+    nusselt = (0.60 + 0.387 * rayleigh ** (1.0 / 6.0) / (1.0 + (0.559 / prandtl) ** (9.0 / 16.0)) ** (8.0 / 27.0)) ** 2
+    radiation = emissivity * _STEFAN_BOLTZMANN_W_M2K4 * (surface_k**2 + ambient_k**2) * (surface_k + ambient_k)
+    return convection_factor * nusselt * conductivity / diameter_m + radiation
+
+
+def wire_conductance_w_k(spring: SpringParams, thermal: ThermalParams, surface_c, ambient_c: float,
+                         extension_m=0.0):
+    """hA of a spring's wire to ambient: ``still_air_h_w_m2k`` (with the file's convection factor)
+    over its surface, growing as the coils open (hA (1 + k_L delta), eq. E.7)."""
+    h = still_air_h_w_m2k(spring.wire_diameter_m, surface_c, ambient_c, thermal.emissivity, thermal.convection_factor)
+    return h * spring.surface_m2 * (1.0 + thermal.convection_extension_gain_per_m * extension_m)
 
 
 class SmaWire:
     """The heated wire of one spring (``count=None``: floats) or of ``count`` springs (arrays):
     lumped temperature and martensite fraction.
 
-    Joule power in, natural convection out (hA0 (1 + k_L delta) (|dT| / dT_ref)^n, eq. E.7),
-    then the grains at the new temperature, and their latent heat taken from (M -> A) or
-    given to (A -> M) the wire in the same step, so energy is conserved step by step. The
-    bench steps one wire with it, the tentacle twelve at once; the arithmetic is written with
-    operators only so that both run it, the bench without numpy's per-call cost.
+    Joule power in, heat out through ``wire_conductance_w_k``, then the grains at the new temperature, and their
+    latent heat taken from (M -> A) or given to (A -> M) the wire in the same step, so energy is
+    conserved step by step. The bench steps one wire with it, the tentacle twelve at once; the
+    arithmetic is written with operators only so that both run it, the bench without numpy's
+    per-call cost.
     """
 
     def __init__(self, spring: SpringParams, transformation: TransformationParams, thermal: ThermalParams,
                  ambient_c: float, shear_stress_pa, count: int | None = None):
+        self.spring = spring
         self.thermal = thermal
         self.ambient_c = ambient_c
         self.heat_capacity_j_k = spring.mass_kg * spring.specific_heat_j_kg_k + thermal.extra_heat_capacity_j_k
         self.latent_j = spring.mass_kg * spring.latent_heat_j_kg
-        self._hA0 = thermal.convection_w_m2k * spring.surface_m2
         self._scalar = count is None
         self.kinetics = GrainEnsemble(transformation, ambient_c, shear_stress_pa, 1 if count is None else count)
         zero = 0.0 if count is None else np.zeros(count)
@@ -254,15 +297,14 @@ class SmaWire:
     def _fractions(self, xi: np.ndarray):
         return float(xi[0]) if self._scalar else xi
 
-    def convection_w_per_k(self, extension_m):
-        th = self.thermal
-        rise = abs(self.temperature_c - self.ambient_c) / th.convection_reference_delta_k
-        return self._hA0 * (1.0 + th.convection_extension_gain_per_m * extension_m) * rise**th.convection_exponent
+    def conductance_w_k(self, extension_m):
+        """hA to ambient now, W/K (``wire_conductance_w_k``)."""
+        return wire_conductance_w_k(self.spring, self.thermal, self.temperature_c, self.ambient_c, extension_m)
 
     def step(self, dt: float, power_w, shear_stress_pa, extension_m):
         """Advance ``dt`` s with ``power_w`` W of Joule heat per wire; returns the new fractions."""
         xi = self.xi
-        convected_w = self.convection_w_per_k(extension_m) * (self.temperature_c - self.ambient_c)
+        convected_w = self.conductance_w_k(extension_m) * (self.temperature_c - self.ambient_c)
         heated = self.temperature_c + dt * (power_w - convected_w) / self.heat_capacity_j_k
         self.xi = self._fractions(self.kinetics.update(heated, shear_stress_pa, dt))
         self.temperature_c = heated + self.latent_j * (self.xi - xi) / self.heat_capacity_j_k

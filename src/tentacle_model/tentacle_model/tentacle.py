@@ -33,13 +33,15 @@ from .clock import SubstepClock
 from .hall import (ADC_VOLTS_PER_COUNT, HALL_COUNT_SUBDIVISIONS, JOINT_NAMES, HallCalibration, HallParams,
                    HallSensor)
 from .parameters import ParameterError, bounded, from_mapping, read_yaml
-from .sma import SmaWire, SpringMechanics, SpringParams, ThermalParams, TransformationParams
+from .sma import SmaWire, SpringMechanics, SpringParams, ThermalParams, TransformationParams, wire_conductance_w_k
 from .topics import TENTACLE_AXES
 
 DEFAULT_TENTACLE_PARAMETERS = Path(__file__).with_name("config") / "tentacle.yaml"
 CHANNELS = 12
 AXES = len(TENTACLE_AXES)  # joints, and twice as many channels
 STRESS_TIME_CONSTANT_S = 0.05
+# The guards' lumped wire takes its conductance at this rise over ambient (mid transformation).
+NOMINAL_RISE_K = 30.0
 HALL_AVERAGE_SAMPLES = 500        # the firmware's running average (thesis §4.2.2) ...
 HALL_WINDOW_S = 0.05              # ... spans ~50 ms of its fast loop
 HALL_VOLTS_PER_STEP = ADC_VOLTS_PER_COUNT / HALL_COUNT_SUBDIVISIONS  # a sample's resolution
@@ -298,7 +300,8 @@ class ChannelThermalModel:
         current = p.supply.supply_v / (r_wire + p.supply.circuit_resistance_ohm + p.mosfet.on_resistance_ohm)
         return cls(p.environment.ambient_c, current**2 * r_wire,
                    p.spring.mass_kg * p.spring.specific_heat_j_kg_k + p.thermal.extra_heat_capacity_j_k,
-                   p.thermal.convection_w_m2k * p.spring.surface_m2,
+                   float(wire_conductance_w_k(p.spring, p.thermal, p.environment.ambient_c + NOMINAL_RISE_K,
+                                              p.environment.ambient_c)),
                    current**2 * p.mosfet.on_resistance_ohm, p.mosfet.heat_capacity_j_k, p.mosfet.conductance_w_k)
 
 

@@ -198,7 +198,8 @@ def test_sensor_imperfections():
         s = p.sample()
         currents.append(s.current_a)
         temps.append(s.thermocouple_c)
-    assert np.std(currents) == pytest.approx(0.047, rel=0.25)
+    # fig. 2.17b's 0.047 A per reading, averaged over the firmware's 2000 (§2.4.4): third decimal
+    assert np.std(currents) == pytest.approx(0.047 / np.sqrt(2000), rel=0.25)
     raw_step = load_bench_params().sensors.thermocouple_resolution_c
     assert raw_step == 0.25
     # encoder: 8192 counts on a 25 mm wheel -> 0.0192 mm per count

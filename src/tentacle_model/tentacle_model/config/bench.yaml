@@ -20,17 +20,23 @@ spring:                               # nitinol coil spring
   detwinning_finish_pa: 90.0e6
   density_kg_m3: 6450.0
   specific_heat_j_kg_k: 837.0
-  latent_heat_j_kg: 20000.0
+  latent_heat_j_kg: 24200.0            # NiTi datasheet: 5.78 cal/g
   resistivity_austenite_ohm_m: 1.0e-6
   resistivity_martensite_ohm_m: 0.8e-6
 
-transformation:                       # at zero stress; shifted by tau / stress_rate
-  austenite_start_c: 14.0
-  austenite_finish_c: 42.0
-  martensite_start_c: 31.0
-  martensite_finish_c: 14.0
-  stress_rate_pa_per_k: 15.0e6        # Clausius–Clapeyron, wire shear stress per K
-  heating_shape: 1.5                  # exponent of the cosine branches (1 = Liang–Rogers)
+transformation:                       # at zero stress; under load shifted up by tau / stress_rate (2.5 N: +10.2 K)
+  # Under 2.5 N the heating branch runs 26 -> 62 degC and the cooling branch 48 -> 26.5 degC: the thesis's
+  # Preisach domain 25..64 degC (§3.2.1) holds both, and E.2's 0 % duty gives martensite at 22 degC under
+  # every load from 1.5 N (Mf there: 22.4). Flexinol's measured loop, ~20 K wide at mid-stroke, cannot fit
+  # in that domain with those cold states; this one is ~7 K wide.
+  austenite_start_c: 15.8
+  austenite_finish_c: 51.8
+  martensite_start_c: 37.8
+  martensite_finish_c: 16.3
+  stress_rate_pa_per_k: 15.0e6        # Clausius–Clapeyron in shear: E.2's 0..15 % duty saturates the spring at every
+                                      # load 1.5..3.0 N, so the shift is <= ~4 K/N (Flexinol wire, 7.8 MPa/K tensile
+                                      # = 4.5 in shear, would shift 13.6 K/N)
+  heating_shape: 1.0                  # Liang–Rogers cosine branches
   cooling_shape: 1.0
   grains: 256                         # ensemble size: 1/256 of the stroke per grain
   threshold_correlation: 0.9          # a grain's A and M quantiles: < 1 curves the minor loops' inner branches
@@ -38,19 +44,20 @@ transformation:                       # at zero stress; shifted by tau / stress_
   grain_switch_time_s: 0.02           # a grain past its threshold transforms in ~20 ms: athermal, heat-limited
   activation_width_c: 0.002           # barrier per kT under a threshold: frozen 0.08 K below it (athermal NiTi)
 
-thermal:
-  convection_w_m2k: 150.0             # natural convection of the bare wire
+thermal:                              # heat leaves by still air: Churchill–Chu + radiation (sma.still_air_h_w_m2k)
+  convection_factor: 2.5              # calibrated to E.2 (settled ≈ 30 s after a 0.75 % step): the bench loses heat
+                                      # 2.5x faster than a lone straight wire in still air (≈ 42 W/m²K at +40 K) would;
+                                      # the correlation alone settles in ≈ 115 s. With it, fig. 3.15's 3.0 A is in reach
   convection_extension_gain_per_m: 3.0  # hA grows as the coils open (eq. E.7)
-  convection_exponent: 0.25           # natural convection: h ~ dT^0.25 (slow cooling tails)
-  convection_reference_delta_k: 40.0  # temperature rise at which h = convection_w_m2k
-  extra_heat_capacity_j_k: 0.27       # crimps, thermocouple bead
+  emissivity: 0.3                     # oxidised NiTi wire (measured NiTi: ≈ 0.1 polished … 0.6 rough): ≈ 2 W/m²K
+  extra_heat_capacity_j_k: 0.0        # only the wire is heated: the bead is ≈ 1 mg, the crimps stay near ambient
 
 electrical:                           # 3 x Samsung INR18650-30Q in parallel
   cells_parallel: 3
   cell_capacity_ah: 3.0
   cell_internal_resistance_ohm: 0.045
   state_of_charge: 0.8
-  circuit_resistance_ohm: 0.35        # wiring, contacts, MOSFET on-resistance
+  circuit_resistance_ohm: 0.60        # wiring, contacts, MOSFETs: calibrated to fig. 2.17a (6.1 % duty -> 40.7 degC)
   open_circuit_voltage:               # [state of charge, V]
     - [0.00, 3.00]
     - [0.05, 3.30]
@@ -91,8 +98,8 @@ sensors:
   thermocouple_drift_period_s: 90.0
   thermocouple_drift_time_constant_s: 10.0
   thermocouple_average_samples: 25    # firmware running average (eq. 2.27)
-  current_noise_a: 0.047              # ACS712 after the 2000-sample average
-  current_resolution_a: 0.0044        # 12-bit ADC at 185 mV/A
+  current_noise_a: 0.047              # one ACS712 reading (fig. 2.17b: sigma 0.0468 A at 0 A)
+  current_average_samples: 2000       # firmware running average (§2.4.4): reported sigma ≈ 1 mA
   battery_noise_v: 0.003
   battery_resolution_v: 0.001         # 12-bit ADC behind the 83.5k/309k divider
 

@@ -1,7 +1,8 @@
 # Virtual tentacle (thesis ch. 4, tentacle_model/tentacle.py): every constant.
 # Copy, edit for your own build, pass with --params. SI units; temperatures in °C.
 # The springs are the thesis's larger ones (≈ 8 mm coil, 1.25 mm wire, ≈ 2 A steady,
-# up to ≈ 6 A); their nitinol is the bench's (config/bench.yaml) unless you change it here.
+# up to ≈ 6 A): a different spring from the bench's (§4.1); its transformation constants are
+# the bench's earlier calibration until the tentacle's own are measured.
 version: 2
 sample_rate_hz: 100.0                 # firmware report rate (tentacle)
 
@@ -20,7 +21,7 @@ spring:
   detwinning_finish_pa: 90.0e6
   density_kg_m3: 6450.0
   specific_heat_j_kg_k: 837.0
-  latent_heat_j_kg: 20000.0
+  latent_heat_j_kg: 24200.0            # NiTi datasheet: 5.78 cal/g
   resistivity_austenite_ohm_m: 1.0e-6
   resistivity_martensite_ohm_m: 0.8e-6
 
@@ -39,10 +40,12 @@ transformation:
   activation_width_c: 0.002           # barrier per kT under a threshold: frozen 0.08 K below it (athermal NiTi)
 
 thermal:
-  convection_w_m2k: 90.0              # natural convection of the thicker wire
+  convection_factor: 3.7              # calibrated, not physical: the thesis's ≈ 2 A at a quarter duty (§4.3.2) keeps
+                                      # the springs transforming only with ≈ 3.7x the still-air h (≈ 24 W/m²K
+                                      # at +30 K for 1.25 mm wire); stands until the tentacle's wire lengths and
+                                      # currents are measured
   convection_extension_gain_per_m: 3.0
-  convection_exponent: 0.25
-  convection_reference_delta_k: 40.0
+  emissivity: 0.3
   extra_heat_capacity_j_k: 0.2        # crimps
 
 supply:
