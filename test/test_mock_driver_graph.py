@@ -71,8 +71,9 @@ def test_topics_flow_clamp_and_timeout_hold(driver):
     values = {kv.key: kv.value for kv in received["diag"][-1].status[0].values}
     assert int(values["clamped"]) >= 1 and int(values["rejected"]) >= 2 and int(values["timeouts"]) >= 1
     level = received["diag"][-1].status[0].level
-    # Heating at 50 % for seconds of sim time may reach the overheat cut: then ERROR, else WARN.
-    assert level == (b"\x02" if int(values["overheat_cuts"]) else b"\x01")
+    # Heating at 50 % for seconds of sim time may reach the overheat cut: ERROR while the cut
+    # holds, WARN once the wire has cooled below its release (the counter keeps the history).
+    assert level in ((b"\x01", b"\x02") if int(values["overheat_cuts"]) else (b"\x01",))
     assert max(t.temperature for t in received["temperature"]) < 90.0
 
 

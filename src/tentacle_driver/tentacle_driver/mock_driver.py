@@ -265,7 +265,9 @@ class MockDriver(Node):
         self.sim_time_s += self.sample_period_s
         self.samples += 1
         sample = self.plant.sample()
-        self.guard.observe_temperature(sample.thermocouple_c)
+        # The firmware cuts on the KMeter's raw reads (firmware/PROTOCOL.md), not on the 2.5 s
+        # running mean it reports: at full duty the wire outruns that mean by tens of K.
+        self.guard.observe_temperature(self.plant.thermocouple_raw_c)
         stamp = self.device_time().to_msg()
         self._publish_clock(stamp)
         self._note_sample_publish(stamp)
