@@ -124,9 +124,11 @@ def fit_curve(curve: ReversalCurve, degree: int = 5, monotone_tolerance: float =
               absolute_tolerance: float = 0.005) -> ReversalCurve:
     """Polynomial of the FORC increment vs temperature (fig. 3.2), through 0 at the reversal.
 
-    The increment must grow away from the reversal. A curve whose data (smoothed over 5
-    samples) runs back by more than ``monotone_tolerance`` of its range and more than
-    ``absolute_tolerance`` (a few encoder counts) is refused. The fit is then made
+    The increment must grow as the curve is traced. A curve whose data, in recording order
+    (smoothed over 5 samples), runs back by more than ``monotone_tolerance`` of its range and
+    more than ``absolute_tolerance`` (a few encoder counts) is refused. Recording order, not
+    temperature order: the thermocouple lags and drifts with the PWM by a kelvin or so (App. D),
+    which would interleave a heating ramp's last samples with its saturating hold's. The fit is then made
     monotone (running maximum) and kept as a table: a degree-5 fit of a curve that
     saturates early overshoots.
     """
@@ -134,8 +136,7 @@ def fit_curve(curve: ReversalCurve, degree: int = 5, monotone_tolerance: float =
     y = curve.increment
     if x.size < degree + 2:
         raise IdentificationError(f"{curve.where}: {x.size} samples are too few for a degree-{degree} fit")
-    outwards = y[np.argsort(np.abs(x), kind="stable")]
-    smooth = np.convolve(outwards, np.ones(5) / 5, mode="valid") if outwards.size >= 5 else outwards
+    smooth = np.convolve(y, np.ones(5) / 5, mode="valid") if y.size >= 5 else y
     back = _run_back(smooth)
     span = max(float(np.ptp(y)), 1e-12)
     if back > max(monotone_tolerance * span, absolute_tolerance):
