@@ -256,31 +256,27 @@ def tentacle_rows(k_ff: float = 0.2) -> list[Row]:
                 "not measured here: needs the closed loop (./tentacle experiment tentacle)", None)]
 
 
-def pid_step_rows(out_dir: Path) -> list[Row]:
-    """The bench PID (config/bench_pid.yaml) on the thesis's steps, in process."""
+def _pid_settling_s(spec: str, out_dir: Path, hold_s: float) -> list[float]:
+    """Settling time of each step of ``spec`` under the bench PID (config/bench_pid.yaml), in
+    process; inf for a step that never settles."""
     from .bench_experiment import BenchRun
     from .bench_inprocess import run_bench_inprocess
+    run = BenchRun(name=spec.replace(":", "_"), reference=parse_reference(spec, lead_s=60.0, hold_s=hold_s),
+                   controller="pid")
+    return [math.inf if t is None else float(t)
+            for t in run_bench_inprocess(run, out_dir / run.name)["settling_time_s"]]
 
-    def settle(spec: str) -> float:
-        run = BenchRun(name=spec.replace(":", "_"), reference=parse_reference(spec, lead_s=60.0, hold_s=120.0),
-                       controller="pid")
-        metrics = run_bench_inprocess(run, out_dir / run.name)
-        value = metrics["settling_time_s"][-1]
-        return math.nan if value is None else float(value)
 
-    up, down = settle("step:1.0:1.5"), settle("step:1.5:1.0")
+def pid_step_rows(out_dir: Path) -> list[Row]:
+    """The bench PID on the thesis's steps."""
+    up, down = (_pid_settling_s(spec, out_dir, 120.0)[-1] for spec in ("step:1.0:1.5", "step:1.5:1.0"))
     return [Row("PID step-up 1.0 -> 1.5 settles (2 %) in", "<= 4 s (§3.4.2: ~2 s)", f"{up:.1f} s", up <= 4.0),
             Row("PID step-down 1.5 -> 1.0 settles in", "35-70 s, cooling-limited (§3.4.2: ~50 s)", f"{down:.1f} s",
                 35.0 <= down <= 70.0)]
 
 
 def incremental_row(out_dir: Path) -> Row:
-    from .bench_experiment import BenchRun
-    from .bench_inprocess import run_bench_inprocess
-    spec = "steps:0.9:1.5:0.1"
-    run = BenchRun(name="incremental", reference=parse_reference(spec, lead_s=60.0, hold_s=60.0), controller="pid")
-    settling = run_bench_inprocess(run, out_dir / run.name)["settling_time_s"]
-    times = [math.inf if t is None else float(t) for t in settling]
+    times = _pid_settling_s("steps:0.9:1.5:0.1", out_dir, 60.0)
     slowest = int(np.argmax(times))
     return Row("PID incremental 0.9 -> 1.5 by 0.1: slowest step", "the first (fig. 3.12)",
                f"step {slowest + 1} of {len(times)} ({', '.join(f'{t:.1f}' for t in times)} s)", slowest == 0)

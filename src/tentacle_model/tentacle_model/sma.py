@@ -171,7 +171,7 @@ class GrainEnsemble:
         self._austenite_w = austenite[np.newaxis, :] / params.activation_width_c
         self._martensite_w = martensite[np.newaxis, :] / params.activation_width_c
         self._attempt = 1.0 / params.grain_switch_time_s
-        t_eff = self._stress_shifted(temperature_c, shear_stress_pa, count)
+        t_eff = np.broadcast_to(np.asarray(self._stress_shifted(temperature_c, shear_stress_pa), float), (count,))
         # The state after cooling to the bench's ambient from above: grains whose martensite
         # threshold lies above it have transformed, the rest are still austenite.
         self.grain_martensite = (martensite[np.newaxis, :] > t_eff[:, np.newaxis]).astype(float)
@@ -179,9 +179,9 @@ class GrainEnsemble:
         self._pending_s = 0.0
         self._t_last_c = float(t_eff[0]) if count == 1 else t_eff.copy()
 
-    def _stress_shifted(self, temperature_c, shear_stress_pa, count: int) -> np.ndarray:
-        t = np.asarray(temperature_c, float) - np.asarray(shear_stress_pa, float) / self._p.stress_rate_pa_per_k
-        return np.broadcast_to(t, (count,)) if t.ndim == 0 else t
+    def _stress_shifted(self, temperature_c, shear_stress_pa):
+        """T_eff = T - tau / C (Clausius–Clapeyron); floats or arrays (operators only)."""
+        return temperature_c - shear_stress_pa / self._p.stress_rate_pa_per_k
 
     @property
     def count(self) -> int:
@@ -189,7 +189,7 @@ class GrainEnsemble:
 
     def update(self, temperature_c, shear_stress_pa, dt: float) -> np.ndarray:
         """Advance every grain ``dt`` s at (T, tau) (floats, or one per wire); returns xi."""
-        t_eff = temperature_c - shear_stress_pa / self._p.stress_rate_pa_per_k
+        t_eff = self._stress_shifted(temperature_c, shear_stress_pa)
         self._pending_s += dt
         moved = abs(t_eff - self._t_last_c)
         if self._pending_s < _GRAIN_STEP_MAX_S and (moved if isinstance(moved, float) else moved.max()) < _GRAIN_STEP_C:
@@ -260,6 +260,11 @@ def still_air_h_w_m2k(diameter_m: float, surface_c, ambient_c: float, emissivity
     return convection_factor * nusselt * conductivity / diameter_m + radiation
 
 
+def wire_heat_capacity_j_k(spring: SpringParams, thermal: ThermalParams) -> float:
+    """Sensible heat capacity of what the current heats: the wire, plus the file's extra."""
+    return spring.mass_kg * spring.specific_heat_j_kg_k + thermal.extra_heat_capacity_j_k
+
+
 def wire_conductance_w_k(spring: SpringParams, thermal: ThermalParams, surface_c, ambient_c: float,
                          extension_m=0.0):
     """hA of a spring's wire to ambient: ``still_air_h_w_m2k`` (with the file's convection factor)
@@ -284,7 +289,7 @@ class SmaWire:
         self.spring = spring
         self.thermal = thermal
         self.ambient_c = ambient_c
-        self.heat_capacity_j_k = spring.mass_kg * spring.specific_heat_j_kg_k + thermal.extra_heat_capacity_j_k
+        self.heat_capacity_j_k = wire_heat_capacity_j_k(spring, thermal)
         self.latent_j = spring.mass_kg * spring.latent_heat_j_kg
         self._scalar = count is None
         self.kinetics = GrainEnsemble(transformation, ambient_c, shear_stress_pa, 1 if count is None else count)

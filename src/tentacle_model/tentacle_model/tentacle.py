@@ -33,7 +33,8 @@ from .clock import SubstepClock
 from .hall import (ADC_VOLTS_PER_COUNT, HALL_COUNT_SUBDIVISIONS, JOINT_NAMES, HallCalibration, HallParams,
                    HallSensor)
 from .parameters import ParameterError, bounded, from_mapping, read_yaml
-from .sma import SmaWire, SpringMechanics, SpringParams, ThermalParams, TransformationParams, wire_conductance_w_k
+from .sma import (SmaWire, SpringMechanics, SpringParams, ThermalParams, TransformationParams, wire_conductance_w_k,
+                  wire_heat_capacity_j_k)
 from .topics import TENTACLE_AXES
 
 DEFAULT_TENTACLE_PARAMETERS = Path(__file__).with_name("config") / "tentacle.yaml"
@@ -299,7 +300,7 @@ class ChannelThermalModel:
         r_wire = p.spring.resistance_ohm(1.0)
         current = p.supply.supply_v / (r_wire + p.supply.circuit_resistance_ohm + p.mosfet.on_resistance_ohm)
         return cls(p.environment.ambient_c, current**2 * r_wire,
-                   p.spring.mass_kg * p.spring.specific_heat_j_kg_k + p.thermal.extra_heat_capacity_j_k,
+                   wire_heat_capacity_j_k(p.spring, p.thermal),
                    float(wire_conductance_w_k(p.spring, p.thermal, p.environment.ambient_c + NOMINAL_RISE_K,
                                               p.environment.ambient_c)),
                    current**2 * p.mosfet.on_resistance_ohm, p.mosfet.heat_capacity_j_k, p.mosfet.conductance_w_k)
