@@ -6,6 +6,7 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
+    package_data={PACKAGE: ["config/*.yaml", "config/*.json"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/tentacle_control"]),
         ("share/tentacle_control", ["package.xml"]),

@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 from tentacle_control.references import ReferenceError, parse_reference
-from tentacle_model.bench import load_bench_params
+from tentacle_model.bench import SATURATION_DUTY, load_bench_params
 from tentacle_model.parameters import ParameterError
 
 from tentacle_model.hysteresis import ModelError, load_model
@@ -173,6 +173,18 @@ def command_tentacle_experiment(args: argparse.Namespace) -> int:
     return 0
 
 
+def mount_tentacle_spring(params, tentacle_yaml: str):
+    """The bench with a tentacle spring (``tentacle_yaml``'s spring, transformation and thermal
+    sections) in place of its own: how a user measures the springs of a build that has no
+    thermocouple, to identify the thermal model its controllers' guard runs on."""
+    from dataclasses import replace
+
+    from tentacle_model.tentacle import DEFAULT_TENTACLE_PARAMETERS, load_tentacle_params
+
+    tentacle = load_tentacle_params(tentacle_yaml or DEFAULT_TENTACLE_PARAMETERS)
+    return replace(params, spring=tentacle.spring, transformation=tentacle.transformation, thermal=tentacle.thermal)
+
+
 def command_experiment(args: argparse.Namespace) -> int:
     from .identification_experiments import EXPERIMENTS, run_experiment
 
@@ -188,12 +200,17 @@ def command_experiment(args: argparse.Namespace) -> int:
     if args.kind not in EXPERIMENTS:
         raise UsageError(f"unknown experiment '{args.kind}' (known: bench, tentacle, {', '.join(EXPERIMENTS)})")
     params = load_bench_params(args.params, load_n=args.load, ambient_c=args.ambient)
+    if args.spring_from is not None:
+        params = mount_tentacle_spring(params, args.spring_from)
     out = Path(args.out)
     if out.exists():
         raise UsageError(f"--out {out}: already exists; a bag is never overwritten")
     writable_output(out.parent if str(out.parent) else Path("."))
     started = time.monotonic()
-    result = run_experiment(args.kind, params, out)
+    try:
+        result = run_experiment(args.kind, params, out, args.saturation_duty, args.hold_scale)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
     print(f"{args.kind} at {params.load.force_n:g} N, ambient {params.environment.ambient_c:g} degC: "
           f"{result.duration_s:.0f} s of bench time in {time.monotonic() - started:.0f} s -> {out}", file=sys.stderr)
     for key, value in result.notes.items():
@@ -395,6 +412,15 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--in-process", action="store_true",
                      help="bench: the plant, the driver's guard and the controller's loop in this process, no DDS "
                           "(same parameters, bag and metrics; for tuning; ffb's model answers at once)")
+    exp.add_argument("--spring-from", default=None, metavar="TENTACLE_YAML",
+                     help="identification experiments: mount this tentacle parameter file's spring on the bench "
+                          "('' = the shipped config/tentacle.yaml), to measure a build without a thermocouple")
+    exp.add_argument("--saturation-duty", type=number(0.0, 1.0, low_open=True), default=SATURATION_DUTY,
+                     help=f"identification experiments: the duty that saturates the spring (default "
+                          f"{SATURATION_DUTY:g}, the thesis's bench spring, E.2); the programs scale to it")
+    exp.add_argument("--hold-scale", type=number(0.0, 100.0, low_open=True), default=1.0,
+                     help="identification experiments: every hold this many times longer, for a spring that "
+                          "settles slower than the thesis's (~7 s; the tentacle's 1.25 mm spring: ~4)")
     exp.add_argument("--load-profile", default=None,
                      help="bench: load in N over the run through the ODrive torque path, e.g. levels:2.5:3.0:2.5 "
                           "(the reference's lead, then equal holds)")

@@ -244,32 +244,49 @@ def run_temperature_grid(plant: BenchPlant, recorder: BagRecorder, label: str, s
             "true_temperature_reversals_while_holding": int(turns)}
 
 
-def run_experiment(name: str, params: BenchParams, out: Path) -> ExperimentResult:
-    """Run experiment ``name`` into the bag directory ``out`` (created; must not exist)."""
+def scaled(program: DutyProgram, duty_factor: float, hold_factor: float = 1.0) -> DutyProgram:
+    """``program`` with every duty times ``duty_factor`` (at most 1) and every hold times
+    ``hold_factor``: the same experiment for a spring that saturates at another duty and
+    settles at another pace."""
+    return [(min(duty * duty_factor, 1.0), seconds * hold_factor) for duty, seconds in program]
+
+
+def run_experiment(name: str, params: BenchParams, out: Path, saturation_duty: float = SATURATION_DUTY,
+                   hold_scale: float = 1.0) -> ExperimentResult:
+    """Run experiment ``name`` into the bag directory ``out`` (created; must not exist).
+    ``saturation_duty``: the duty that saturates this bench's spring, ``hold_scale``: how many
+    times slower than the thesis's spring it settles (the programs are written for that spring,
+    SATURATION_DUTY and its ~7 s time constant, and scaled to these)."""
     if name not in EXPERIMENTS:
         raise ValueError(f"unknown experiment '{name}' (known: {', '.join(EXPERIMENTS)})")
+    if not 0.0 < saturation_duty <= 1.0:
+        raise ValueError(f"saturation duty {saturation_duty:g} is not in (0, 1]")
+    if not hold_scale > 0.0:
+        raise ValueError(f"hold scale {hold_scale:g} is not > 0")
+    factor = saturation_duty / SATURATION_DUTY
     partial = out.with_name(out.name + ".partial")
     if partial.exists():
         set_aside(partial)
     info = {"experiment": name, "load_n": params.load.force_n, "ambient_c": params.environment.ambient_c,
-            "source": "virtual bench (tentacle_model.bench)"}
+            "saturation_duty": saturation_duty, "hold_scale": hold_scale, "source": "virtual bench (tentacle_model.bench)"}
     plant = BenchPlant(params)
     recorder = BagRecorder(partial, info)
     notes: dict = {}
     try:
         if name == "forc":
             cooling, heating = forc_program()
-            run_program(plant, cooling + heating, recorder, "forc")
+            run_program(plant, scaled(cooling + heating, factor, hold_scale), recorder, "forc")
         elif name == "pwm-grid":
-            run_program(plant, pwm_grid_program(), recorder, "pwm-grid")
+            run_program(plant, scaled(pwm_grid_program(), factor, hold_scale), recorder, "pwm-grid")
         elif name == "excitation":
-            run_program(plant, excitation_program(), recorder, "excitation")
+            run_program(plant, scaled(excitation_program(), factor, hold_scale), recorder, "excitation")
         elif name == "thermal-pulses":
             peak = [plant.temperature_c]
 
             def track_peak(p: BenchPlant) -> None:
                 peak[0] = max(peak[0], p.temperature_c)
-            run_program(plant, thermal_pulses_program(), recorder, "thermal-pulses", on_sample=track_peak)
+            run_program(plant, scaled(thermal_pulses_program(), factor, hold_scale), recorder, "thermal-pulses",
+                        on_sample=track_peak)
             notes = {"peak_true_temperature_c": round(peak[0], 2)}
         else:
             notes = run_temperature_grid(plant, recorder, "forc-temperature")

@@ -2,9 +2,11 @@
 
 ``controller: pid`` is the thesis's law. ``controller: recommended`` is the same law with a
 thermal guard on each of its springs' wire and MOSFET (``GuardedAntagonisticPid``, the
-thesis's §4.4 proposal): first-order estimates from the commanded duty and the build's
-thermal constants cap each duty before a wire or a MOSFET passes its limit, which is what
-lets its gains be several times the thesis's (config/tentacle.yaml).
+thesis's §4.4 proposal): first-order estimates from the commanded duty cap each duty before a
+wire or a MOSFET passes its limit, which is what lets its gains be several times the thesis's.
+The guard knows what a user could know: a thermal model identified from bench bags of one of
+the build's springs and the channel's measured electrics (``guard_file``,
+tentacle_control/config/tentacle_guard.yaml), never the virtual plant's constants.
 
 One executable, six instances (parameter ``axis``: x1 y1 x2 y2 x3 y3). Each runs on the
 arrival of /tentacle/joint_states samples, decimated to ``rate_hz`` on their stamps (no
@@ -27,7 +29,7 @@ from tentacle_msgs.msg import AxisStatus, DutyCycle
 
 from tentacle_model import topics
 from tentacle_model.parameters import ParameterError
-from tentacle_model.tentacle import ChannelThermalModel, load_tentacle_params
+from tentacle_model.thermal import ThermalModelError
 from tentacle_ros import node_support as ns
 
 from .antagonistic import AntagonisticPid, GuardedAntagonisticPid, PairCommand, PairThermals
@@ -36,7 +38,7 @@ from .pid import Pid, PidGains
 from .pid_parameters import GAIN_NAMES, declare_pid_parameters, update_gains
 from .schedule import axis_phase
 from .tentacle_references import AXES
-from .thermal_guards import LumpedHeater
+from .thermal_guards import ChannelGuardModel, LumpedHeater
 
 CONTROLLERS = ("pid", "recommended")
 
@@ -72,6 +74,10 @@ class AxisController(Node):
                            "where in each control period this axis steps, as a fraction of it "
                            "(default: axis i of 6 at i/6, spreading the six over the period)",
                            read_only=True, low=0.0, high=0.999)
+        start_ramp_s = ns.declare(self, "start_ramp_s", 20.0, "gentle start: K_ff rises from 0 over this long with "
+                                  "the reference on the measured angle, then the reference moves to the one given "
+                                  "over as long again (0: at once), s",
+                                  read_only=True, low=0.0, high=600.0)
         self.stale_after_s = ns.declare(self, "stale_after_s", 0.5, "no sample this long (wall time): both springs 0",
                                         read_only=True, low=0.01, high=60.0)
         defaults = PidGains(1.2, 0.6, 0.0, u_clamp_max=duty_max, u_clamp_min=-duty_max,
@@ -83,9 +89,9 @@ class AxisController(Node):
                 law = self._guarded(pid, k_ff, duty_max)
             else:
                 law = AntagonisticPid(pid, k_ff, duty_max)
-        except (ValueError, ParameterError) as error:
+        except (ValueError, ParameterError, ThermalModelError) as error:
             raise ValueError(f"{self.axis}: {error}") from None
-        self.loop = AxisLoop(law, rate_hz, phase, limit_rad)
+        self.loop = AxisLoop(law, rate_hz, phase, limit_rad, start_ramp_s)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.last_arrival_s = -math.inf
         self._names: list[str] | None = None
@@ -102,15 +108,15 @@ class AxisController(Node):
                                f"B={self.channel_b}, K_ff {k_ff:g}, duty_max {duty_max:g}")
 
     def _guarded(self, pid: Pid, k_ff: float, duty_max: float) -> GuardedAntagonisticPid:
-        params_file = ns.declare(self, "tentacle_params_file", "", "the build's constants for the thermal guard "
-                                 "('' = the shipped tentacle.yaml)", read_only=True)
+        guard_file = ns.declare(self, "guard_file", "", "the build's channel facts and its springs' identified "
+                                "thermal model ('' = the shipped config/tentacle_guard.yaml)", read_only=True)
         wire_limit_c = ns.declare(self, "wire_limit_c", 75.0, "guard: estimated wire temperature cap, degC",
                                   read_only=True, low=30.0, high=150.0)
         mosfet_limit_c = ns.declare(self, "mosfet_limit_c", 65.0, "guard: estimated MOSFET temperature cap, degC",
                                     read_only=True, low=30.0, high=150.0)
         settle_s = ns.declare(self, "guard_settle_s", 2.0, "guard: reach a cap no sooner than this, s",
                               read_only=True, low=0.05, high=60.0)
-        m = ChannelThermalModel.from_params(load_tentacle_params(params_file or None))
+        m = ChannelGuardModel.load(guard_file or None)
 
         def heater(capacity: float, conductance: float, limit: float) -> LumpedHeater:
             return LumpedHeater(capacity, conductance, m.ambient_c, limit, settle_s)

@@ -5,14 +5,18 @@ duty ceilings that keep it, or a tentacle spring and its MOSFET, under a limit.
 measured power and corrects it with the thermocouple through the modelled lag, so the
 estimate leads the reading by the sensor's lag; ``HeatingCap`` turns the estimate into a
 duty ceiling that brings the actuator to a temperature limit within ``settle_s`` and no
-further; ``LumpedHeater`` is the sensorless first-order guard of each tentacle channel.
+further; ``LumpedHeater`` is the sensorless first-order guard of each tentacle channel, and
+``ChannelGuardModel`` its constants, from a user's file and an identified thermal model.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
+from dataclasses import dataclass
+from pathlib import Path
 
+from tentacle_model.parameters import bounded, from_mapping, read_yaml
 from tentacle_model.thermal import ThermalModel, ThermalModelError
 
 
@@ -177,3 +181,61 @@ class LumpedHeater(_BitingCap):
     def apply(self, duty: float, full_power_w: float) -> float:
         """``duty`` under the ceiling; counts an event each time the cap starts biting."""
         return self._cap(duty, self.ceiling(full_power_w))
+
+
+DEFAULT_TENTACLE_GUARD = Path(__file__).with_name("config") / "tentacle_guard.yaml"
+
+
+@dataclass(frozen=True)
+class MosfetFacts:
+    on_resistance_ohm: float = bounded(low=0.0, high=10.0, doc="R_ds(on) at the gate drive used")
+    heat_capacity_j_k: float = bounded(low=1e-4, high=100.0)
+    conductance_w_k: float = bounded(low=1e-5, high=100.0, doc="to ambient")
+
+
+@dataclass(frozen=True)
+class ChannelFacts:
+    """What a user knows of one tentacle channel: a file of their own (config/tentacle_guard.yaml),
+    never the virtual plant's."""
+
+    version: int = bounded(low=1, high=1, doc="file format")
+    thermal_model: str = bounded(doc="identify-thermal's file for one spring on the bench, relative to this file")
+    bench_circuit_resistance_ohm: float = bounded(low=0.0, high=100.0, doc="the bench's wiring and MOSFET while "
+                                                  "that spring was measured: its U I heated both")
+    supply_v: float = bounded(low=0.5, high=48.0, doc="the tentacle's supply voltage, measured")
+    wire_resistance_ohm: float = bounded(low=1e-3, high=100.0, doc="one spring's, hot (austenite), measured")
+    circuit_resistance_ohm: float = bounded(low=0.0, high=100.0, doc="the tentacle's wiring per channel, measured")
+    mosfet: MosfetFacts = bounded(doc="the PWM module's MOSFET, from its datasheet")
+
+
+@dataclass(frozen=True)
+class ChannelGuardModel:
+    """One channel as the tentacle controllers' guard sees it: first-order lumps of the wire and
+    of the MOSFET, with the heat each gets at full on-time.
+
+    The wire's lump is the thermal model identified on the bench, which relates the bench's
+    U I (wire and bench circuit together, eq. E.8) to the wire's temperature: its sensible
+    capacity and its lowest conductance over the recorded lengths (the estimate errs hot). Full
+    on-time on the tentacle puts I² R_wire into the wire, which the bench would have needed
+    I² (R_wire + R_bench) of U I to match, so that is the full power in the model's terms."""
+
+    ambient_c: float
+    wire_full_power_w: float
+    wire_heat_capacity_j_k: float
+    wire_conductance_w_k: float
+    mosfet_full_power_w: float
+    mosfet_heat_capacity_j_k: float
+    mosfet_conductance_w_k: float
+
+    @classmethod
+    def load(cls, path: str | Path | None = None) -> "ChannelGuardModel":
+        path = Path(path) if path else DEFAULT_TENTACLE_GUARD
+        facts = from_mapping(ChannelFacts, read_yaml(path), f"{path}:")
+        model = ThermalModel.load(path.parent / facts.thermal_model)
+        lengths = (model.length_m(0.0), model.length_m(model.max_extension_m / model.l0_m + 1.0))
+        conductance = float(min(model.conductance_w_k(length) for length in lengths))
+        current = facts.supply_v / (facts.wire_resistance_ohm + facts.circuit_resistance_ohm
+                                    + facts.mosfet.on_resistance_ohm)
+        return cls(model.ambient_c, current**2 * (facts.wire_resistance_ohm + facts.bench_circuit_resistance_ohm),
+                   model.heat_capacity_j_k, conductance, current**2 * facts.mosfet.on_resistance_ohm,
+                   facts.mosfet.heat_capacity_j_k, facts.mosfet.conductance_w_k)

@@ -33,16 +33,13 @@ from .clock import SubstepClock
 from .hall import (ADC_VOLTS_PER_COUNT, HALL_COUNT_SUBDIVISIONS, JOINT_NAMES, HallCalibration, HallParams,
                    HallSensor)
 from .parameters import ParameterError, bounded, from_mapping, read_yaml
-from .sma import (SmaWire, SpringMechanics, SpringParams, ThermalParams, TransformationParams, wire_conductance_w_k,
-                  wire_heat_capacity_j_k)
+from .sma import SmaWire, SpringMechanics, SpringParams, ThermalParams, TransformationParams
 from .topics import TENTACLE_AXES
 
 DEFAULT_TENTACLE_PARAMETERS = Path(__file__).with_name("config") / "tentacle.yaml"
 CHANNELS = 12
 AXES = len(TENTACLE_AXES)  # joints, and twice as many channels
 STRESS_TIME_CONSTANT_S = 0.05
-# The guards' lumped wire takes its conductance at this rise over ambient (mid transformation).
-NOMINAL_RISE_K = 30.0
 HALL_AVERAGE_SAMPLES = 500        # the firmware's running average (thesis §4.2.2) ...
 HALL_WINDOW_S = 0.05              # ... spans ~50 ms of its fast loop
 HALL_VOLTS_PER_STEP = ADC_VOLTS_PER_COUNT / HALL_COUNT_SUBDIVISIONS  # a sample's resolution
@@ -279,31 +276,6 @@ class HallReadout:
         filtered = np.round(filtered / HALL_VOLTS_PER_STEP) * HALL_VOLTS_PER_STEP
         angles = np.array([float(self.calibration.angle_rad(joint, v)) for joint, v in zip(JOINT_NAMES, filtered)])
         return filtered, angles
-
-
-@dataclass(frozen=True)
-class ChannelThermalModel:
-    """One channel as a controller's thermal guard sees it: first-order lumps of the wire and
-    the MOSFET, and the heat each gets at full on-time (nominal: cold wire, full supply)."""
-
-    ambient_c: float
-    wire_full_power_w: float
-    wire_heat_capacity_j_k: float
-    wire_conductance_w_k: float
-    mosfet_full_power_w: float
-    mosfet_heat_capacity_j_k: float
-    mosfet_conductance_w_k: float
-
-    @classmethod
-    def from_params(cls, params: TentacleParams) -> "ChannelThermalModel":
-        p = params
-        r_wire = p.spring.resistance_ohm(1.0)
-        current = p.supply.supply_v / (r_wire + p.supply.circuit_resistance_ohm + p.mosfet.on_resistance_ohm)
-        return cls(p.environment.ambient_c, current**2 * r_wire,
-                   wire_heat_capacity_j_k(p.spring, p.thermal),
-                   float(wire_conductance_w_k(p.spring, p.thermal, p.environment.ambient_c + NOMINAL_RISE_K,
-                                              p.environment.ambient_c)),
-                   current**2 * p.mosfet.on_resistance_ohm, p.mosfet.heat_capacity_j_k, p.mosfet.conductance_w_k)
 
 
 def tip_positions_m(angles_rad: np.ndarray, section_length_m: float) -> np.ndarray:
