@@ -132,3 +132,17 @@ def test_the_recorder_writes_what_rosbags_would_and_reads_back(tmp_path):
     assert np.allclose([-m.current for m in power], e[:, 4], atol=1e-6)  # negative: the pack discharges
     assert np.allclose([m.duty[0] for m in series["/duty_cycle/applied"].messages], e[:, 5], atol=1e-7)
     assert {m.header.frame_id for m in series["/bench/strain"].messages} == {"bench"}
+
+
+def test_the_programs_scale_to_a_spring_that_saturates_elsewhere_and_settles_slower(tmp_path):
+    from tentacle_bringup.cli import mount_tentacle_spring
+    from tentacle_bringup.identification_experiments import run_experiment, scaled
+    from tentacle_model.bench import load_bench_params
+    from tentacle_model.tentacle import load_tentacle_params
+    assert scaled([(0.1, 5.0), (0.5, 1.0)], 3.0, 2.0) == [(pytest.approx(0.3), 10.0), (1.0, 2.0)]  # at most 1
+    bench = mount_tentacle_spring(load_bench_params(load_n=5.0), "")
+    assert bench.spring == load_tentacle_params().spring and bench.load.force_n == 5.0
+    for bad in ({"saturation_duty": 0.0}, {"hold_scale": -1.0}):
+        with pytest.raises(ValueError, match="saturation duty|hold scale"):
+            run_experiment("pwm-grid", bench, tmp_path / "grid", **bad)
+    assert not (tmp_path / "grid").exists()
