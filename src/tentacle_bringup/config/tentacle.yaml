@@ -35,16 +35,18 @@ pid:
     antiwindup_strategy: conditional_integration
     rate_hz: 40.0
 
-# Beyond the thesis: the same law with a thermal guard on every wire and MOSFET, which
-# lets P, I and D be higher (D 30x: the damping the thesis could not afford, §4.3.2) and
-# the duty reach 100 % without a MOSFET-limit event.
+# Beyond the thesis: the same law with a thermal guard on every wire and MOSFET (from
+# tentacle_control's config/tentacle_guard.yaml, never the plant's constants), which lets P, I
+# and D be higher (D 40x: the damping the thesis could not afford, §4.3.2), K_ff stiffen the
+# pairs and the duty reach 100 % without a MOSFET-limit event. Tuned in-process on conical:20:60
+# (tentacle_bringup.tentacle_inprocess).
 recommended:
   ros__parameters:
     controller: recommended
-    p: 8.0
-    i: 4.0
-    d: 1.5
-    k_ff: 0.2
+    p: 16.0
+    i: 8.0
+    d: 2.0
+    k_ff: 0.25
     error_deadband: 0.0087
     duty_max: 1.0
     u_clamp_max: 1.0

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tentacle_model.bench import heater_current_a
+from tentacle_model import topics
 from tentacle_model.hysteresis import PreisachModel
 from tentacle_model.identification import (IdentificationError, LoadData, ThermalRecord, clausius_clapeyron_shift,
                                            fit_thermal_dynamics, fit_thermal_model, history_rmse_pct, identify_forc,
@@ -291,7 +291,7 @@ def identify_thermal(paths: list[str], *, ambient_c: float | None = None, l0_m: 
         if DUTY_TOPIC not in extra["series"]:
             raise BagError(f"{bag}: missing topic {DUTY_TOPIC} (the thermal model's steady states are its holds)")
         power = extra["series"]["/bench/power"]
-        volts, amps = power.values("voltage"), heater_current_a(power.values("current"))
+        volts, amps = power.values("voltage"), topics.heater_current_a(power.values("current"))
         states = steady_states(data, power.time_s, volts, amps)
         if states.size:
             rows.append(states)

@@ -217,18 +217,42 @@ def memory_rows() -> list[Row]:
             Row("ten cycles 36 <-> 44 degC drift by at most", "1e-3", f"{drift:.1e}", drift <= 1e-3)]
 
 
-def _release(duties: np.ndarray, axis: int = 0, seconds: float = 20.0, warm_s: float = 60.0) -> float:
-    """|angle| in degrees ``seconds`` after releasing ``axis`` 0.6 deg off straight, the springs
-    first warmed at ``duties`` with the joints held (as K_ff does under control)."""
+def _warmed(duties: np.ndarray, warm_s: float = 60.0) -> TentaclePlant:
+    """The tentacle with its springs warmed at ``duties`` and the joints held straight (as K_ff
+    does under control)."""
     plant = TentaclePlant()
     plant.set_duties(duties)
     for _ in range(int(warm_s / 0.1)):
         plant.advance(0.1)
         plant.theta[:] = 0.0
         plant.omega[:] = 0.0
+    return plant
+
+
+def _release(duties: np.ndarray, axis: int = 0, seconds: float = 20.0) -> float:
+    """|angle| in degrees ``seconds`` after releasing ``axis`` 0.6 deg off straight, warmed first."""
+    plant = _warmed(duties)
     plant.theta[axis] = 0.01
     plant.advance(seconds)
     return abs(math.degrees(plant.angles_rad()[axis]))
+
+
+def _tilt_torque_slope(duties: np.ndarray, axis: int = 0, tilt_rad: float = 2e-3, hold_s: float = 0.5) -> float:
+    """d(torque)/d(angle) of ``axis`` at straight, N m/rad, at the warmed phase: each tilt held
+    ``hold_s`` (ten of the stress's time constants, so the detwinning plateau's low stiffness
+    shows): positive pushes a tilt further (an unstable equilibrium)."""
+    torques = []
+    for tilt in (tilt_rad, -tilt_rad):
+        plant = _warmed(duties)
+        for _ in range(int(round(hold_s / 0.01)) + 1):
+            plant.theta[:] = 0.0
+            plant.omega[:] = 0.0
+            plant.theta[axis] = tilt
+            plant.advance(0.01)
+        plant.theta[:] = 0.0
+        plant.theta[axis] = tilt
+        torques.append(plant.torque_nm()[0][axis])
+    return (torques[0] - torques[1]) / (2.0 * tilt_rad)
 
 
 def tentacle_rows(k_ff: float = 0.2) -> list[Row]:
@@ -236,9 +260,8 @@ def tentacle_rows(k_ff: float = 0.2) -> list[Row]:
     warm = _release(np.full(12, k_ff))
     orthogonal_warm = np.zeros(12)
     orthogonal_warm[2:4] = k_ff                         # y1's pair warm, x1's cold (§4.3.1's example)
-    # 0.5 s: before the cold axis reaches its 30 deg stop either way.
-    with_orthogonal = _release(orthogonal_warm, seconds=0.5)
-    alone = _release(np.zeros(12), seconds=0.5)
+    with_orthogonal = _tilt_torque_slope(orthogonal_warm)
+    alone = _tilt_torque_slope(np.zeros(12))
     plant = TentaclePlant()
     xi0 = plant.wires.xi.copy()
     plant.set_duties(np.full(12, 0.3))
@@ -248,12 +271,39 @@ def tentacle_rows(k_ff: float = 0.2) -> list[Row]:
     returned = float(np.max(np.abs(plant.wires.xi - xi0)))
     return [Row("0 deg released cold falls (after 20 s)", "unstable (§4.3.1)", f"{cold:.1f} deg", cold > 5.0),
             Row(f"0 deg released warm at K_ff {k_ff:g} falls", "unstable (§4.3.1)", f"{warm:.1f} deg", warm > 5.0),
-            Row("x1 cold, 0.5 s after release, with y1's pair warm vs cold", "warm orthogonal pair pushes it further "
-                "(§4.3.1)", f"{with_orthogonal:.2f} vs {alone:.2f} deg", with_orthogonal > alone),
+            Row("x1 cold at 0 deg, torque per rad of tilt (+: away), y1's pair warm vs cold",
+                "warm orthogonal pair pushes it further (§4.3.1)", f"{with_orthogonal:.3f} vs {alone:.3f} N m/rad",
+                bool(with_orthogonal > alone > 0.0)),
             Row("martensite after heating at 30 % for 60 s, then 180 s off", "the cold state returns (§4.3.1)",
                 f"max |Δxi| {returned:.3f}", returned <= 0.02),
-            Row("weight-carrying spring hotter at ±20 deg", "yes (fig. 4.6a)",
-                "not measured here: needs the closed loop (./tentacle experiment tentacle)", None)]
+            weight_row()]
+
+
+def weight_row(hold_s: float = 60.0) -> Row:
+    """x1 held at -20 then +20 deg by the thesis's PID (config/tentacle.yaml's ``pid``, in-process):
+    the spring holding the leaning tentacle up (B leaning +, A leaning -) against the other, over
+    each hold's last 10 s."""
+    import yaml
+
+    from tentacle_control.tentacle_references import parse_tentacle_reference
+
+    from .bench_experiment import share_config
+    from .graphs import TENTACLE_CONFIG, axis_parameters
+    from .tentacle_inprocess import run_tentacle_in_process
+
+    reference = parse_tentacle_reference("sway:x:-20:20", lead_s=hold_s, hold_s=hold_s, switches=2)
+    section = axis_parameters(yaml.safe_load(share_config(TENTACLE_CONFIG).read_text()), "pid", "x1")
+    series = run_tentacle_in_process(reference, section, label="fidelity: x1 at +-20 deg")
+    t, rises = series["t"], []
+    for k in (1, 2):
+        end = reference.lead_s + k * hold_s
+        window = (t > end - 10.0) & (t <= end)
+        leaning = float(np.mean(series["angles"][window, 0]))
+        wires = series["wire_c"][window][:, :2].mean(axis=0)  # x1's A and B
+        rises.append((math.degrees(leaning), wires[1] - wires[0] if leaning > 0 else wires[0] - wires[1]))
+    text = ", ".join(f"at {angle:+.0f} deg by {rise:.1f} K" for angle, rise in rises)
+    return Row("weight-carrying spring hotter at ±20 deg (PID, in-process)", "yes (fig. 4.6a)", text,
+               all(rise > 0.0 and abs(angle) > 15.0 for angle, rise in rises))
 
 
 def _pid_settling_s(spec: str, out_dir: Path, hold_s: float) -> list[float]:

@@ -40,12 +40,10 @@ class AntagonisticPid:
         duty_b = min(max(raw_b, 0.0), self.duty_max)
         return PairCommand(u, duty_a, duty_b, duty_a != raw_a or duty_b != raw_b)
 
-    def step(self, error_rad: float, dt: float, error_rate: float | None = None,
-             k_ff: float | None = None) -> PairCommand:
-        """One control step (Pid.compute semantics: dt = 0 repeats, non-finite error -> safe 0);
-        ``k_ff`` for this step only (a gentle start), else the law's."""
+    def step(self, error_rad: float, dt: float, error_rate: float | None = None) -> PairCommand:
+        """One control step (Pid.compute semantics: dt = 0 repeats, non-finite error -> safe 0)."""
         u = self.pid.compute(error_rad, dt, error_rate)
-        return self.map(u if math.isfinite(u) else 0.0, k_ff)
+        return self.map(u if math.isfinite(u) else 0.0)
 
 
 @dataclass(frozen=True)
@@ -69,13 +67,12 @@ class GuardedAntagonisticPid(AntagonisticPid):
         self.mosfets = mosfets  # (LumpedHeater A, LumpedHeater B)
         self._last = (0.0, 0.0)
 
-    def step(self, error_rad: float, dt: float, error_rate: float | None = None,
-             k_ff: float | None = None) -> PairCommand:
+    def step(self, error_rad: float, dt: float, error_rate: float | None = None) -> PairCommand:
         # The estimates advance with the duties that were applied over the last dt.
         for duty, wire, mosfet in zip(self._last, self.wires, self.mosfets):
             wire.predict(duty * self.full_power.wire_power_w, dt)
             mosfet.predict(duty * self.full_power.mosfet_power_w, dt)
-        command = super().step(error_rad, dt, error_rate, k_ff)
+        command = super().step(error_rad, dt, error_rate)
         duties = []
         for duty, wire, mosfet in zip((command.duty_a, command.duty_b), self.wires, self.mosfets):
             duty = wire.apply(duty, self.full_power.wire_power_w)

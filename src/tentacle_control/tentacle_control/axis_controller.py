@@ -29,18 +29,13 @@ from tentacle_msgs.msg import AxisStatus, DutyCycle
 
 from tentacle_model import topics
 from tentacle_model.parameters import ParameterError
-from tentacle_model.thermal import ThermalModelError
 from tentacle_ros import node_support as ns
 
-from .antagonistic import AntagonisticPid, GuardedAntagonisticPid, PairCommand, PairThermals
-from .axis_loop import AxisLoop
-from .pid import Pid, PidGains
-from .pid_parameters import GAIN_NAMES, declare_pid_parameters, update_gains
+from .antagonistic import PairCommand
+from .axis_law import CONTROLLERS, AxisSettings, build_loop, default_gains
+from .pid_parameters import declare_pid_parameters, update_gains
 from .schedule import axis_phase
 from .tentacle_references import AXES
-from .thermal_guards import ChannelGuardModel, LumpedHeater
-
-CONTROLLERS = ("pid", "recommended")
 
 
 class AxisController(Node):
@@ -57,41 +52,35 @@ class AxisController(Node):
                                     read_only=True, low=0, high=11)
         if self.channel_a == self.channel_b:
             raise ValueError(f"channel_a and channel_b are both {self.channel_a}")
-        self.controller_kind = ns.declare(self, "controller", "pid", f"control law: {', '.join(CONTROLLERS)}",
-                                          read_only=True)
-        if self.controller_kind not in CONTROLLERS:
-            raise ValueError(f"controller '{self.controller_kind}' is not one of {', '.join(CONTROLLERS)}")
-        k_ff = ns.declare(self, "k_ff", 0.25, "duty both springs get at zero error (stiffness)", read_only=True,
-                          low=0.0, high=1.0)
-        duty_max = ns.declare(self, "duty_max", 0.6, "ceiling of each spring's duty", read_only=True,
+        d = AxisSettings()
+        controller = ns.declare(self, "controller", d.controller, f"control law: {', '.join(CONTROLLERS)}",
+                                read_only=True)
+        if controller not in CONTROLLERS:
+            raise ValueError(f"controller '{controller}' is not one of {', '.join(CONTROLLERS)}")
+        duty_max = ns.declare(self, "duty_max", d.duty_max, "ceiling of each spring's duty", read_only=True,
                               low=0.0, high=1.0)
-        rate_hz = ns.declare(self, "rate_hz", 40.0, "control rate on the samples' stamps, Hz", read_only=True,
-                             low=0.1, high=1000.0)
-        limit_rad = math.radians(ns.declare(self, "reference_limit_deg", 30.0,
-                                            "references beyond +/- this are clamped, deg", read_only=True,
-                                            low=0.0, high=90.0))
+        settings = AxisSettings(
+            controller=controller, duty_max=duty_max,
+            k_ff=ns.declare(self, "k_ff", d.k_ff, "duty both springs get at zero error (stiffness)", read_only=True,
+                            low=0.0, high=1.0),
+            rate_hz=ns.declare(self, "rate_hz", d.rate_hz, "control rate on the samples' stamps, Hz", read_only=True,
+                               low=0.1, high=1000.0),
+            reference_limit_deg=ns.declare(self, "reference_limit_deg", d.reference_limit_deg,
+                                           "references beyond +/- this are clamped, deg", read_only=True,
+                                           low=0.0, high=90.0),
+            **(self._guard_settings(d) if controller == "recommended" else {}))
         phase = ns.declare(self, "schedule_phase", axis_phase(self.axis),
                            "where in each control period this axis steps, as a fraction of it "
                            "(default: axis i of 6 at i/6, spreading the six over the period)",
                            read_only=True, low=0.0, high=0.999)
-        start_ramp_s = ns.declare(self, "start_ramp_s", 20.0, "gentle start: K_ff rises from 0 over this long with "
-                                  "the reference on the measured angle, then the reference moves to the one given "
-                                  "over as long again (0: at once), s",
-                                  read_only=True, low=0.0, high=600.0)
         self.stale_after_s = ns.declare(self, "stale_after_s", 0.5, "no sample this long (wall time): both springs 0",
                                         read_only=True, low=0.01, high=60.0)
-        defaults = PidGains(1.2, 0.6, 0.0, u_clamp_max=duty_max, u_clamp_min=-duty_max,
-                            i_clamp_max=duty_max, i_clamp_min=-duty_max, antiwindup_strategy="conditional_integration")
-        gains = declare_pid_parameters(self, defaults, output_low=-1.0)
-        pid = Pid(**{name: getattr(gains, name) for name in GAIN_NAMES})
+        gains = declare_pid_parameters(self, default_gains(duty_max), output_low=-1.0)
         try:
-            if self.controller_kind == "recommended":
-                law = self._guarded(pid, k_ff, duty_max)
-            else:
-                law = AntagonisticPid(pid, k_ff, duty_max)
-        except (ValueError, ParameterError, ThermalModelError) as error:
+            self.loop = build_loop(settings, gains, phase)
+        except (ValueError, ParameterError) as error:
             raise ValueError(f"{self.axis}: {error}") from None
-        self.loop = AxisLoop(law, rate_hz, phase, limit_rad, start_ramp_s)
+        self.controller_kind = controller
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.last_arrival_s = -math.inf
         self._names: list[str] | None = None
@@ -105,25 +94,19 @@ class AxisController(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         ns.steady_timer(self, 0.1, self.check_stale)
         self.get_logger().info(f"{self.axis}: {self.controller_kind}, channels A={self.channel_a} "
-                               f"B={self.channel_b}, K_ff {k_ff:g}, duty_max {duty_max:g}")
+                               f"B={self.channel_b}, K_ff {settings.k_ff:g}, duty_max {duty_max:g}")
 
-    def _guarded(self, pid: Pid, k_ff: float, duty_max: float) -> GuardedAntagonisticPid:
-        guard_file = ns.declare(self, "guard_file", "", "the build's channel facts and its springs' identified "
-                                "thermal model ('' = the shipped config/tentacle_guard.yaml)", read_only=True)
-        wire_limit_c = ns.declare(self, "wire_limit_c", 75.0, "guard: estimated wire temperature cap, degC",
-                                  read_only=True, low=30.0, high=150.0)
-        mosfet_limit_c = ns.declare(self, "mosfet_limit_c", 65.0, "guard: estimated MOSFET temperature cap, degC",
-                                    read_only=True, low=30.0, high=150.0)
-        settle_s = ns.declare(self, "guard_settle_s", 2.0, "guard: reach a cap no sooner than this, s",
-                              read_only=True, low=0.05, high=60.0)
-        m = ChannelGuardModel.load(guard_file or None)
-
-        def heater(capacity: float, conductance: float, limit: float) -> LumpedHeater:
-            return LumpedHeater(capacity, conductance, m.ambient_c, limit, settle_s)
-        wires = tuple(heater(m.wire_heat_capacity_j_k, m.wire_conductance_w_k, wire_limit_c) for _ in range(2))
-        mosfets = tuple(heater(m.mosfet_heat_capacity_j_k, m.mosfet_conductance_w_k, mosfet_limit_c) for _ in range(2))
-        return GuardedAntagonisticPid(pid, k_ff, duty_max, PairThermals(m.wire_full_power_w, m.mosfet_full_power_w),
-                                      wires, mosfets)
+    def _guard_settings(self, d: AxisSettings) -> dict:
+        return {
+            "guard_file": ns.declare(self, "guard_file", d.guard_file, "the build's channel facts and its springs' "
+                                     "identified thermal model ('' = the shipped config/tentacle_guard.yaml)",
+                                     read_only=True),
+            "wire_limit_c": ns.declare(self, "wire_limit_c", d.wire_limit_c, "guard: estimated wire temperature cap, "
+                                       "degC", read_only=True, low=30.0, high=150.0),
+            "mosfet_limit_c": ns.declare(self, "mosfet_limit_c", d.mosfet_limit_c, "guard: estimated MOSFET "
+                                         "temperature cap, degC", read_only=True, low=30.0, high=150.0),
+            "guard_settle_s": ns.declare(self, "guard_settle_s", d.guard_settle_s, "guard: reach a cap no sooner than "
+                                         "this, s", read_only=True, low=0.05, high=60.0)}
 
     def on_set_parameters(self, params):
         return update_gains(self.loop.law.pid, params)

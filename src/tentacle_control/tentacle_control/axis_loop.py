@@ -1,11 +1,6 @@
 """One tentacle axis's loop without ROS: an antagonistic law (thesis eq. 4.1–4.2) stepped once per
 control period on the joint samples' stamps, at the axis's phase of the period (``schedule``).
 
-The loop starts gently, in two stages of ``start_ramp_s`` each: first K_ff rises from 0 while
-the reference follows the measured angle (no error, so no heating beyond K_ff: cold springs
-cannot hold the unstable 0°, and a PID pushing them there swings the axis from stop to stop
-while they warm); then the reference moves from where the axis is to the one given.
-
 The axis_controller node is a thin adapter around ``AxisLoop``; an offline run can step the
 six loops on a plant's samples the same way.
 """
@@ -22,12 +17,9 @@ from .schedule import control_slot
 class AxisLoop:
     """``step(angle_rad, stamp_ns)`` -> (PairCommand, compute time) once per period, else None."""
 
-    def __init__(self, law: AntagonisticPid, rate_hz: float, phase: float, limit_rad: float,
-                 start_ramp_s: float = 0.0):
-        if not (rate_hz > 0.0 and 0.0 <= phase < 1.0 and limit_rad >= 0.0 and start_ramp_s >= 0.0):
-            raise ValueError("need rate_hz > 0, 0 <= phase < 1, limit_rad >= 0 and start_ramp_s >= 0")
-        self.start_ramp_s = start_ramp_s
-        self.start: tuple[float, float] | None = None  # (first step's stamp s, the start's pose rad)
+    def __init__(self, law: AntagonisticPid, rate_hz: float, phase: float, limit_rad: float):
+        if not (rate_hz > 0.0 and 0.0 <= phase < 1.0 and limit_rad >= 0.0):
+            raise ValueError("need rate_hz > 0, 0 <= phase < 1 and limit_rad >= 0")
         self.law = law
         self.period_ns = round(1e9 / rate_hz)
         self.phase_ns = round(phase * self.period_ns)
@@ -56,26 +48,9 @@ class AxisLoop:
         self.last_slot = slot
         self.last_stamp_s, self.last_angle = stamp_s, angle_rad
         started = time.perf_counter()
-        reference, k_ff = self.gentle_start(stamp_s, angle_rad)
-        command = self.law.step(reference - angle_rad, dt, -rate, k_ff=k_ff)
+        command = self.law.step(self.reference - angle_rad, dt, -rate)
         return command, time.perf_counter() - started
 
-    def gentle_start(self, stamp_s: float, angle_rad: float) -> tuple[float, float]:
-        """(reference, K_ff) for this step of the start (the given ones once it is over)."""
-        ramp = self.start_ramp_s
-        if self.start is None:
-            self.start = (stamp_s, angle_rad)
-        elapsed = stamp_s - self.start[0]
-        if ramp == 0.0 or elapsed >= 2.0 * ramp:
-            return self.reference, self.law.k_ff
-        k_ff = self.law.k_ff * min(max(elapsed / ramp, 0.0), 1.0)
-        if elapsed < ramp:
-            self.start = (self.start[0], angle_rad)  # the pose the reference will leave from
-            return angle_rad, k_ff
-        share = (elapsed - ramp) / ramp
-        return self.start[1] + share * (self.reference - self.start[1]), k_ff
-
     def stale(self) -> None:
-        """No samples for too long: the PID forgets, and the next start is gentle again."""
+        """No samples for too long: the PID forgets."""
         self.law.pid.reset()
-        self.start = None

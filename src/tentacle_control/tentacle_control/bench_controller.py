@@ -42,7 +42,6 @@ from std_srvs.srv import Trigger
 from tentacle_msgs.msg import BenchStatus, DutyCycle, Strain
 
 from tentacle_model import topics
-from tentacle_model.bench import heater_current_a
 from tentacle_model.hysteresis import ModelError, load_model
 from tentacle_ros import node_support as ns
 
@@ -124,7 +123,7 @@ class BenchController(Node):
                                       float(msg.duty[list(msg.channels).index(self.channel)]))
 
     def on_power(self, msg: BatteryState) -> None:
-        self.loop.observe_power(ns.stamp_seconds(msg.header.stamp), msg.voltage * heater_current_a(msg.current))
+        self.loop.observe_power(ns.stamp_seconds(msg.header.stamp), msg.voltage * topics.heater_current_a(msg.current))
 
     def on_thermocouple(self, msg: Temperature) -> None:
         estimate = self.loop.observe_thermocouple(ns.stamp_seconds(msg.header.stamp), msg.temperature)

@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .tentacle_references import AXES, TentacleReference
+from .tentacle_references import AXES, JOINT_LIMIT_DEG, TentacleReference
 
 SETTLING_BAND = 0.02
 SETTLING_BAND_DEG = 2.0  # the tentacle's: an axis has settled once it stays this close to its step
@@ -183,6 +183,13 @@ def tracking_metrics(sample_t: np.ndarray, measured: np.ndarray, reference_t: np
     )
 
 
+def stop_to_stop_swings(angles_deg: np.ndarray, near_deg: float = 2.0) -> int:
+    """How often an axis went from one stop to the other (within ``near_deg`` of ±JOINT_LIMIT_DEG)."""
+    side = np.where(angles_deg > JOINT_LIMIT_DEG - near_deg, 1, np.where(angles_deg < near_deg - JOINT_LIMIT_DEG, -1, 0))
+    visits = side[side != 0]
+    return int(np.count_nonzero(np.diff(visits) != 0))
+
+
 def tentacle_metrics(series: dict, reference: TentacleReference) -> dict:
     """A tentacle run's metrics.json: per axis rmse/max error, settling (within
     ``SETTLING_BAND_DEG``) and overshoot per step (deg, s), from the end of the lead; the driver's
@@ -199,6 +206,7 @@ def tentacle_metrics(series: dict, reference: TentacleReference) -> dict:
         error_deg = np.degrees(held[window] - series["angles"][window, k])
         entry = {"rmse_deg": float(np.sqrt(np.mean(error_deg**2))) if error_deg.size else math.nan,
                  "max_abs_error_deg": float(np.max(np.abs(error_deg))) if error_deg.size else math.nan,
+                 "start_swings": stop_to_stop_swings(np.degrees(series["angles"][t < start, k])),
                  "settling_time_s": [], "overshoot_deg": []}
         levels = reference.levels_rad
         for j, t_step in enumerate(reference.step_times_s):

@@ -215,7 +215,7 @@ class ChannelGuardModel:
 
     The wire's lump is the thermal model identified on the bench, which relates the bench's
     U I (wire and bench circuit together, eq. E.8) to the wire's temperature: its sensible
-    capacity and its lowest conductance over the recorded lengths (the estimate errs hot). Full
+    capacity and its conductance at the contracted length (a wire is hot only there). Full
     on-time on the tentacle puts I² R_wire into the wire, which the bench would have needed
     I² (R_wire + R_bench) of U I to match, so that is the full power in the model's terms."""
 
@@ -232,8 +232,8 @@ class ChannelGuardModel:
         path = Path(path) if path else DEFAULT_TENTACLE_GUARD
         facts = from_mapping(ChannelFacts, read_yaml(path), f"{path}:")
         model = ThermalModel.load(path.parent / facts.thermal_model)
-        lengths = (model.length_m(0.0), model.length_m(model.max_extension_m / model.l0_m + 1.0))
-        conductance = float(min(model.conductance_w_k(length) for length in lengths))
+        # Contracted (austenite, L = l0): a wire is only hot enough for the cap to matter there.
+        conductance = float(model.conductance_w_k(model.l0_m))
         current = facts.supply_v / (facts.wire_resistance_ohm + facts.circuit_resistance_ohm
                                     + facts.mosfet.on_resistance_ohm)
         return cls(model.ambient_c, current**2 * (facts.wire_resistance_ohm + facts.bench_circuit_resistance_ohm),

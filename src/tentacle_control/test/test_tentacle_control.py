@@ -117,24 +117,6 @@ def test_the_axis_loop_steps_once_per_period_at_its_phase_and_clamps_the_referen
     assert loop.step(math.nan, 4 * period) is None
 
 
-def test_the_gentle_start_warms_on_the_measured_pose_then_moves_the_reference_to_the_given_one():
-    from tentacle_control.axis_loop import AxisLoop
-    loop = AxisLoop(AntagonisticPid(Pid(2.0, 0.0, 0.0, u_clamp_max=0.8, u_clamp_min=-0.8), 0.2, 0.8),
-                    rate_hz=40.0, phase=0.0, limit_rad=math.radians(30.0), start_ramp_s=10.0)
-    loop.set_reference(0.0)
-    on_stop = math.radians(30.0)
-    first, _ = loop.step(on_stop, 0)
-    assert first.duty_a == first.duty_b == 0.0  # K_ff from 0, no error on the pose it found
-    warming, _ = loop.step(on_stop, 5_000_000_000)
-    assert warming.duty_a == pytest.approx(0.1) and warming.duty_b == pytest.approx(0.1)  # half of K_ff
-    assert loop.gentle_start(15.0, on_stop) == (pytest.approx(on_stop / 2.0), pytest.approx(0.2))
-    moving, _ = loop.step(on_stop, 15_000_000_000)
-    assert moving.duty_b > moving.duty_a  # back toward 0 by half the way
-    assert loop.gentle_start(20.0, on_stop) == (0.0, 0.2)  # over: the reference and K_ff as given
-    loop.stale()
-    assert loop.gentle_start(30.0, 0.1) == (0.1, 0.0)  # after a silence it starts gently again
-
-
 def test_the_guard_reads_a_users_file_and_an_identified_model_and_refuses_a_bad_one(tmp_path):
     import shutil
 
@@ -146,7 +128,7 @@ def test_the_guard_reads_a_users_file_and_an_identified_model_and_refuses_a_bad_
     model = ChannelGuardModel.load()
     thermal = ThermalModel.load(DEFAULT_TENTACLE_GUARD.parent / "thermal_tentacle_spring.json")
     assert model.wire_heat_capacity_j_k == thermal.heat_capacity_j_k and model.ambient_c == thermal.ambient_c
-    assert 0.0 < model.wire_conductance_w_k <= thermal.conductance_w_k(thermal.length_m(0.0))
+    assert model.wire_conductance_w_k == pytest.approx(float(thermal.conductance_w_k(thermal.l0_m)))
     facts = yaml.safe_load(DEFAULT_TENTACLE_GUARD.read_text())
     current = facts["supply_v"] / (facts["wire_resistance_ohm"] + facts["circuit_resistance_ohm"]
                                    + facts["mosfet"]["on_resistance_ohm"])
@@ -167,8 +149,9 @@ def test_no_controller_module_reads_the_virtual_plants_configuration():
     from pathlib import Path
 
     import tentacle_control
-    plant_readers = ("load_tentacle_params", "load_bench_params", "tentacle.yaml", "bench.yaml",
-                     "TentaclePlant", "BenchPlant", "DEFAULT_TENTACLE_PARAMETERS", "DEFAULT_BENCH_PARAMETERS")
+    # The plants and their parameter files live in these two modules (tentacle_model/config/*.yaml).
+    plant_readers = ("tentacle_model.bench", "tentacle_model.tentacle", "tentacle_model/config",
+                     "load_tentacle_params", "load_bench_params", "TentaclePlant", "BenchPlant")
     sources = sorted(Path(tentacle_control.__file__).parent.glob("*.py"))
     assert len(sources) > 10
     for source in sources:

@@ -208,14 +208,6 @@ class BenchGeometry:
         return 2.0 * math.pi * counts / self.counts_per_rev
 
 
-def heater_current_a(battery_current: float) -> float:
-    """The heater's current from /bench/power's ``BatteryState.current``, which is negative while
-    the pack discharges (sensor_msgs' convention, as the drivers publish it). The pack only ever
-    discharges into the heater, so the magnitude is the current: bags recorded before the drivers
-    followed the convention read the same."""
-    return abs(battery_current)
-
-
 class BenchPlant:
     """Lumped physics of the bench; ``advance`` steps it, ``sample`` reads its sensors."""
 

@@ -1,22 +1,25 @@
 """The virtual tentacle (thesis ch. 4): three sections on Hooke joints, twelve SMA springs.
 
-Each section tilts about two axes (x and y) on a Hooke joint; each axis has an
-antagonistic pair of springs (channels 2i and 2i+1 for axis i of x1 y1 x2 y2 x3 y3)
-attached ``spring_arm_m`` off the joint. Every spring's wire is the bench's physics
-(``sma.SmaWire``: Joule heating, convection, latent heat, phase kinetics) and its force
-the bench's coil law (``sma.SpringMechanics``) at the extension the joint angle sets:
-x_A = x0 − r sin θ, x_B = x0 + r sin θ. The axis obeys
+Each section tilts about two axes (x and y) on a Hooke joint, R = R_x(θ_x) R_y(θ_y) relative
+to the section below; each axis has an antagonistic pair of springs (channels 2i and 2i+1 for
+axis i of x1 y1 x2 y2 x3 y3). A spring runs from the section below, ``spring_bottom_m`` under
+the joint, to the section above, ``spring_top_m`` over it, ``spring_arm_m`` off the joint's
+centre (the x pair at y = ∓r, the y pair at x = ±r). Its length is the exact distance between
+those points, so one geometry gives every mechanical coupling:
 
-    I θ'' = r cos θ (F_A − F_B) + τ_gravity − c θ' + τ_coupling,
+- its own axis's torque r (F_A − F_B) near 0°, less as the spring tilts;
+- the pair's geometric stiffness: the tensions pull the section down onto the joint, a torque
+  (F_A + F_B)(a ℓ − r²)/L sin θ that destabilises when a ℓ > r² (a, ℓ the heights, L the length);
+- the orthogonal pair (r = 0 about this axis) shortens as the axis bends and destabilises it by
+  (F_C + F_D) a ℓ / L sin θ, more when it is warm and pulls harder (§4.3.1).
 
-with the sections' weight on an upright chain (0° is an unstable equilibrium: near it
-gravity outweighs the pair's stiffness, cold on the detwinning plateau or warm at K_ff, so
-the side that carries the weight runs hotter, §4.3.2), the orthogonal pair's springs lengthened
-by r (1 − cos θ) and pulling the axis back (a cold pair loads it less than a hot one,
-§4.3.1), stops at ±joint_limit, and planar kinematics per bending plane (the x and y
-chains are coupled only through those springs). The PWM MOSFETs at a 3.3 V gate have a
-high on-resistance that heats them (§4.3.2): each has a thermal lump, and crossing its
-limit is counted as a MOSFET-limit event. Hall sensors per axis (``hall.HallSensor``).
+Every spring's wire is the bench's physics (``sma.SmaWire``: Joule heating, convection, latent
+heat, grain kinetics) and its force the bench's coil law (``sma.SpringMechanics``) at the
+extension that length sets. The torques are the tensions' virtual work, τ_j = −Σ F_k ∂L_k/∂θ_j,
+plus the sections' weight on an upright chain (planar per bending plane) and viscous damping,
+with stops at ±joint_limit. The PWM MOSFETs at a 3.3 V gate have a high on-resistance that
+heats them (§4.3.2): each has a thermal lump, and crossing its limit is counted as a MOSFET-limit
+event. Hall sensors per axis (``hall.HallSensor``).
 """
 
 from __future__ import annotations
@@ -63,12 +66,14 @@ class MosfetParams:
 @dataclass(frozen=True)
 class SectionParams:
     length_m: float = bounded(low=0.005, high=1.0, doc="joint to joint")
-    mass_kg: float = bounded(low=0.0, high=10.0, doc="each section, centre of mass at mid-length")
-    spring_arm_m: float = bounded(low=1e-3, high=0.2, doc="spring attachment radius about the joint")
+    body_mass_kg: float = bounded(low=0.0, high=10.0, doc="each section's printed parts, magnet and crimps "
+                                  "(the springs' own mass is added from their wire), centre at mid-length")
+    spring_arm_m: float = bounded(low=1e-3, high=0.2, doc="a spring's axis off the joint's centre")
+    spring_top_m: float = bounded(low=1e-3, high=0.5, doc="spring end on the section above, height over the joint")
+    spring_bottom_m: float = bounded(low=1e-3, high=0.5, doc="spring end on the section below, depth under the joint")
     preload_extension_m: float = bounded(low=0.0, high=0.2, doc="each spring's extension at 0 rad")
     joint_damping_nms: float = bounded(low=0.0, high=10.0, doc="viscous, N m s/rad")
     joint_limit_deg: float = bounded(low=1.0, high=90.0)
-    coupling_arm_m: float = bounded(low=0.0, high=0.2, doc="lever of the orthogonal pair's pull")
 
 
 @dataclass(frozen=True)
@@ -132,11 +137,18 @@ class TentaclePlant:
         self.time_s = 0.0
         self._clock = SubstepClock(p.simulation.thermal_step_s)
         self.hall = HallSensor(p.hall)
+        # Each spring's ends in its joint's frames: (x, y) off the centre, x pair at y = ∓r, y pair at x = ±r.
+        r = s.spring_arm_m
+        self._spring_xy = np.array([[0.0, -r], [0.0, r], [r, 0.0], [-r, 0.0]])
+        self._mounted_length_m = s.spring_top_m + s.spring_bottom_m
+        # Each section carries half the springs below it and half of those above it.
+        spring_kg = p.spring.mass_kg
+        self.section_mass_kg = s.body_mass_kg + spring_kg * np.array([4.0, 4.0, 2.0])
         # Inertia of joint i about its axis: the sections above it, straight (constant).
         n = 3
         lever = np.array([[(j - i) * s.length_m + s.length_m / 2 if j >= i else 0.0 for j in range(n)]
                           for i in range(n)])
-        self._inertia = (s.mass_kg * (lever**2).sum(axis=1) + n * s.mass_kg * s.length_m**2 / 12.0)
+        self._inertia = (lever**2 + s.length_m**2 / 12.0 * (lever > 0)) @ self.section_mass_kg
         self.inertia_kg_m2 = np.repeat(self._inertia, 2)  # x1 y1 x2 y2 x3 y3
         self._assemble()
 
@@ -155,27 +167,43 @@ class TentaclePlant:
         return self.duty
 
     # --- geometry ---------------------------------------------------------------------
-    def extensions_m(self) -> np.ndarray:
-        """Each spring's extension: its own axis's lever plus the orthogonal axis's bend."""
+    def spring_geometry(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lengths (12,), ∂length/∂θ (12, 2)): each spring's end-to-end distance and its
+        derivative by its joint's θ_x and θ_y, from the section above at R_x(θ_x) R_y(θ_y)."""
         s = self.params.sections
-        r = s.spring_arm_m
-        sin = np.sin(self.theta)
-        ortho = r * (1.0 - np.cos(self.theta.reshape(3, 2)[:, ::-1].reshape(AXES)))
-        ext = np.empty(CHANNELS)
-        ext[0::2] = s.preload_extension_m - r * sin + ortho
-        ext[1::2] = s.preload_extension_m + r * sin + ortho
-        return ext
+        a, bottom = s.spring_top_m, s.spring_bottom_m
+        tx = self.theta[0::2, None]
+        ty = self.theta[1::2, None]
+        cx, sx, cy, sy = np.cos(tx), np.sin(tx), np.cos(ty), np.sin(ty)
+        px, py = self._spring_xy[:, 0], self._spring_xy[:, 1]
+        # q = R_y p with p = (px, py, a); the upper end is R_x q.
+        qx, qz = px * cy + a * sy, -px * sy + a * cy
+        dx = qx - px
+        dy = py * cx - qz * sx - py
+        dz = py * sx + qz * cx + bottom
+        length = np.sqrt(dx**2 + dy**2 + dz**2)
+        # ∂/∂θ_x of the upper end: (0, −py sx − qz cx, py cx − qz sx); ∂/∂θ_y: ∂q/∂θ_y rotated by R_x.
+        d_theta_x = (dy * (-py * sx - qz * cx) + dz * (py * cx - qz * sx)) / length
+        dqx, dqz = -px * sy + a * cy, -px * cy - a * sy
+        d_theta_y = (dx * dqx + dy * (-dqz * sx) + dz * (dqz * cx)) / length
+        return length.reshape(CHANNELS), np.stack([d_theta_x, d_theta_y], axis=-1).reshape(CHANNELS, 2)
+
+    def extensions_m(self) -> np.ndarray:
+        """Each spring's extension: the preload plus its length's change from the mounted one."""
+        length, _ = self.spring_geometry()
+        return self.params.sections.preload_extension_m + length - self._mounted_length_m
 
     def gravity_torque_nm(self) -> np.ndarray:
         """Upright chain per bending plane: the weight of every section above joint i."""
         s = self.params.sections
+        m = self.section_mass_kg
         torque = np.zeros(AXES)
         for plane in (0, 1):
             phi = np.cumsum(self.theta[plane::2])
             for i in range(3):
                 acc = 0.0
                 for j in range(i, 3):
-                    acc += s.mass_kg * (s.length_m * np.sin(phi[i:j]).sum() + 0.5 * s.length_m * np.sin(phi[j]))
+                    acc += m[j] * (s.length_m * np.sin(phi[i:j]).sum() + 0.5 * s.length_m * np.sin(phi[j]))
                 torque[plane + 2 * i] = GRAVITY_M_S2 * acc
         return torque
 
@@ -209,22 +237,23 @@ class TentaclePlant:
         self.mosfet_limit_events += int(np.sum(over & ~self._mosfet_over))
         self._mosfet_over = over
 
-    def _mechanics_step(self, h: float) -> None:
+    def torque_nm(self) -> tuple[np.ndarray, np.ndarray]:
+        """(each joint's torque without damping, each spring's force) at the present angles,
+        phase and stress: the tensions' virtual work plus the weight."""
         p = self.params
-        s = p.sections
-        extension = self.extensions_m()
-        xi = self.wires.xi
+        length, d_length = self.spring_geometry()
+        extension = p.sections.preload_extension_m + length - self._mounted_length_m
         tau = p.spring.shear_stress_pa(self.stress_force_n)
-        force = np.maximum(0.0, self._mechanics.force_n(extension, xi, tau))
+        force = np.maximum(0.0, self._mechanics.force_n(extension, self.wires.xi, tau))
+        spring_torque = -(force[:, None] * d_length).reshape(3, 4, 2).sum(axis=1).reshape(AXES)
+        return spring_torque + self.gravity_torque_nm(), force
+
+    def _mechanics_step(self, h: float) -> None:
+        s = self.params.sections
+        torque, force = self.torque_nm()
         self.force_n = force
         self.stress_force_n += (force - self.stress_force_n) * (h / (STRESS_TIME_CONSTANT_S + h))
-        r = s.spring_arm_m
-        spring_torque = r * np.cos(self.theta) * (force[0::2] - force[1::2])
-        pair_pull = force[0::2] + force[1::2]
-        coupling = -s.coupling_arm_m * pair_pull.reshape(3, 2)[:, ::-1].reshape(AXES) * np.sin(self.theta)
-        torque = spring_torque + self.gravity_torque_nm() + coupling - s.joint_damping_nms * self.omega
         # Semi-implicit Euler (damping implicit); h * sqrt(k_rot / I) stays well below 1.
-        torque += s.joint_damping_nms * self.omega
         self.omega = (self.omega + h * torque / self.inertia_kg_m2) / (1.0 + h * s.joint_damping_nms / self.inertia_kg_m2)
         self.theta = self.theta + h * self.omega
         hit = np.abs(self.theta) > self._limit

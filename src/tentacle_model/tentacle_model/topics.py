@@ -47,3 +47,11 @@ def axis_reference_topic(axis: str) -> str:
 def axis_status_topic(axis: str) -> str:
     """/tentacle/<axis>/status (tentacle_msgs/AxisStatus)."""
     return f"/tentacle/{axis}/status"
+
+
+def heater_current_a(battery_current: float) -> float:
+    """The heater's current from /bench/power's ``BatteryState.current``, which is negative while
+    the pack discharges (sensor_msgs' convention, as the drivers publish it). The pack only ever
+    discharges into the heater, so the magnitude is the current: bags recorded before the drivers
+    followed the convention read the same."""
+    return abs(battery_current)

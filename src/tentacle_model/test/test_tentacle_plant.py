@@ -29,21 +29,17 @@ def warmed_at(duty: float, seconds: float = 60.0) -> TentaclePlant:
     return plant
 
 
-def test_zero_is_unstable_and_warmer_springs_resist_the_fall():
+def test_zero_is_unstable_cold_and_at_the_controllers_k_ff():
     cold = TentaclePlant()
     cold.theta[0] = 0.01
     run(cold, np.zeros(12), 3.0)
     assert cold.angles_rad()[0] == pytest.approx(math.radians(30.0))  # falls onto its stop
-    # Released 0.6° off straight, a pair warm at the controllers' K_ff (0.15-0.2, config/
-    # tentacle.yaml) still lets gravity win (the controller closes the loop, §4.2), and a
-    # warmer, stiffer pair lets the axis fall less far.
-    falls = []
-    for duty in (0.2, 0.3):
-        warm = warmed_at(duty)
-        warm.theta[0] = 0.01
-        run(warm, np.full(12, duty), 30.0)
-        falls.append(abs(math.degrees(warm.angles_rad()[0])))
-    assert falls[0] > 5.0 and falls[1] < 0.5 * falls[0]
+    # Released 0.6° off straight, a pair warm at the controllers' K_ff still lets gravity and the
+    # springs' pull onto the joint win (the controller closes the loop, §4.2).
+    warm = warmed_at(0.2)
+    warm.theta[0] = 0.01
+    run(warm, np.full(12, 0.2), 30.0)
+    assert abs(math.degrees(warm.angles_rad()[0])) > 5.0
     assert 1.3 < 0.25 * warm.currents_on_a()[0] < 2.5  # ≈ 2 A at a quarter duty (§4.1)
 
 
@@ -60,13 +56,37 @@ def test_differential_heating_bends_toward_the_heated_spring_and_stops_at_30_deg
     assert np.degrees(plant.angles_rad()[0]) == pytest.approx(30.0)
 
 
-def test_bending_one_axis_lengthens_the_orthogonal_pair():
+def test_bending_one_axis_shortens_the_orthogonal_pair_whose_pull_then_destabilises_it():
     plant = TentaclePlant()
     before = plant.extensions_m()
     plant.theta[1] = math.radians(20.0)  # y1
     after = plant.extensions_m()
-    assert after[0] > before[0] and after[1] > before[1]  # x1's springs
+    assert after[0] < before[0] and after[1] < before[1]  # x1's springs, at r = 0 about y1
     assert after[0] - before[0] == pytest.approx(after[1] - before[1])
+    # So at a small tilt of y1 the pull of x1's springs pushes it further: their lengths fall
+    # as y1 grows, and each tension F does work -F dL/dθ > 0 along the tilt.
+    plant.theta[1] = 1e-3
+    _, d_length = plant.spring_geometry()
+    assert d_length[0, 1] < 0.0 and d_length[1, 1] < 0.0
+
+
+def test_the_springs_torque_is_the_virtual_work_of_their_lengths():
+    plant = TentaclePlant()
+    plant.theta[:] = np.radians([7.0, -4.0, 3.0, 5.0, -6.0, 2.0])
+    length, d_length = plant.spring_geometry()
+    step = 1e-6
+    for axis in (0, 1, 4):
+        plant.theta[axis] += step
+        ahead, _ = plant.spring_geometry()
+        plant.theta[axis] -= step
+        channels = slice(4 * (axis // 2), 4 * (axis // 2) + 4)
+        numeric = (ahead - length)[channels] / step
+        assert d_length[channels, axis % 2] == pytest.approx(numeric, rel=1e-4, abs=1e-9)
+    # Straight, each spring's own lever is the attachment radius: r (F_A - F_B).
+    plant.theta[:] = 0.0
+    _, d_length = plant.spring_geometry()
+    assert d_length[0, 0] == pytest.approx(-plant.params.sections.spring_arm_m)
+    assert d_length[2, 1] == pytest.approx(-plant.params.sections.spring_arm_m)
 
 
 def test_mosfets_heat_and_their_limit_is_counted():

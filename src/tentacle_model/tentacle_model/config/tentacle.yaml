@@ -1,8 +1,8 @@
 # Virtual tentacle (thesis ch. 4, tentacle_model/tentacle.py): every constant.
 # Copy, edit for your own build, pass with --params. SI units; temperatures in °C.
 # The springs are the thesis's larger ones (≈ 8 mm coil, 1.25 mm wire, ≈ 2 A steady,
-# up to ≈ 6 A): a different spring from the bench's (§4.1); its transformation constants are
-# the bench's earlier calibration until the tentacle's own are measured.
+# up to ≈ 6 A): a different spring from the bench's (§4.1). Where the thesis gives no number
+# (dimensions, masses, transformation temperatures) the value is an estimate and says so.
 version: 2
 sample_rate_hz: 100.0                 # firmware report rate (tentacle)
 
@@ -25,13 +25,17 @@ spring:
   resistivity_austenite_ohm_m: 1.0e-6
   resistivity_martensite_ohm_m: 0.8e-6
 
-transformation:
-  austenite_start_c: 14.0
-  austenite_finish_c: 42.0
-  martensite_start_c: 31.0
-  martensite_finish_c: 14.0
+transformation:                       # at zero stress, shifted up by tau / stress_rate under load
+  # The tentacle's springs are another product (§4.1.1) whose temperatures the thesis does not give. The
+  # loop's shape, width and Clausius–Clapeyron slope are the bench's calibration (config/bench.yaml), placed
+  # 5 K higher so that the cold springs return to martensite at the lab's 22 degC under their preload
+  # (≈ 56 MPa: Mf 25 degC), as the thesis's tentacle did between its repeated sways (fig. 4.5, §4.3.1).
+  austenite_start_c: 20.8
+  austenite_finish_c: 56.8
+  martensite_start_c: 42.8
+  martensite_finish_c: 21.3
   stress_rate_pa_per_k: 15.0e6
-  heating_shape: 1.5
+  heating_shape: 1.0
   cooling_shape: 1.0
   grains: 256                         # ensemble size: 1/256 of the stroke per grain
   threshold_correlation: 0.9          # a grain's A and M quantiles: < 1 curves the minor loops' inner branches
@@ -39,11 +43,9 @@ transformation:
   grain_switch_time_s: 0.02           # a grain past its threshold transforms in ~20 ms: athermal, heat-limited
   activation_width_c: 0.002           # barrier per kT under a threshold: frozen 0.08 K below it (athermal NiTi)
 
-thermal:
-  convection_factor: 3.7              # calibrated, not physical: the thesis's ≈ 2 A at a quarter duty (§4.3.2) keeps
-                                      # the springs transforming only with ≈ 3.7x the still-air h (≈ 24 W/m²K
-                                      # at +30 K for 1.25 mm wire); stands until the tentacle's wire lengths and
-                                      # currents are measured
+thermal:                              # still air: Churchill–Chu + radiation (sma.still_air_h_w_m2k), as on the bench
+  convection_factor: 2.5              # the bench's measured factor on the same correlation (E.2's settling), carried
+                                      # over: the same lab air around coils of the same form
   convection_extension_gain_per_m: 3.0
   emissivity: 0.3
   extra_heat_capacity_j_k: 0.2        # crimps
@@ -59,16 +61,23 @@ mosfet:                               # logic-level MOSFET driven at 3.3 V: R_ds
   conductance_w_k: 0.025
   limit_c: 70.0                       # §4.3.2: the modules got this hot
 
-sections:
-  length_m: 0.06
-  mass_kg: 0.030                      # 3D-printed section with its magnet, crimps and spring ends
-  spring_arm_m: 0.008                 # small enough that the cold pair's stiffness stays below
-                                      # gravity's near 0° (0° unstable, §4.3.1), and that at K_ff
-                                      # the side holding the weight runs hotter (§4.3.2, fig. 4.6)
+sections:                             # the thesis gives no dimensions but the 8 mm coils, 1.25 mm wire, ±30°
+  length_m: 0.06                      # joints and a desktop scale (§4.1): estimates from fig. 4.1's CAD, said so
+  body_mass_kg: 0.020                 # estimated: ≈ 15 cm³ of printed PLA (1.24 g/cm³) in two caps and the
+                                      # cross, a magnet and crimps; each spring's 2.4 g is added from its wire
+  spring_arm_m: 0.014                 # the springs on a 28 mm pitch circle: the coil's 4 mm radius (§4.1.1) outside a
+                                      # ≈ 10 mm half-width cross (estimated). The thesis's PID held every axis against
+                                      # gravity (figs. 4.5–4.7); with these masses it can only from ≈ 14 mm (12 mm: the
+                                      # lower sections fall from stop to stop, measured in-process), so the arm is the
+                                      # least-known dimension, bounded by that observation
+  spring_top_m: 0.003                 # each spring hooks onto the section above just over its joint's pin: the
+                                      # design keeps the pairs independent (§4.1.1; an end on the pin's plane
+                                      # would not load the orthogonal axis at all), 3 mm is the hook's eye (estimated)
+  spring_bottom_m: 0.047              # and spans 50 mm down to the section below: free length ≈ 27 mm (12 coils of
+                                      # 1.25 mm wire and two hooks, estimated) + the preload
   preload_extension_m: 0.023          # cold springs sit on their detwinning plateau (≈ 5 N)
   joint_damping_nms: 0.004
-  joint_limit_deg: 30.0
-  coupling_arm_m: 0.002
+  joint_limit_deg: 30.0               # §4.1.1
 
 hall:                                 # SS49E-like ratiometric sensor, small NdFeB magnet
   quiescent_v: 1.65

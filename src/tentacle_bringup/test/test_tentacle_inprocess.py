@@ -1,0 +1,27 @@
+"""The tentacle's closed loop in one process: the six axis loops as the nodes build them."""
+
+from __future__ import annotations
+
+import numpy as np
+import yaml
+
+from tentacle_bringup.bench_experiment import share_config
+from tentacle_bringup.graphs import TENTACLE_CONFIG, axis_parameters
+from tentacle_bringup.tentacle_inprocess import run_tentacle_in_process
+from tentacle_control.metrics import tentacle_metrics
+from tentacle_control.tentacle_references import AXES, parse_tentacle_reference
+
+
+def test_the_recommended_loops_hold_a_cone_in_process_with_the_graphs_series_and_metrics():
+    config = yaml.safe_load(share_config(TENTACLE_CONFIG).read_text())
+    reference = parse_tentacle_reference("conical:15:60", lead_s=60.0, hold_s=30.0)
+    series = run_tentacle_in_process(reference, axis_parameters(config, "recommended", "x1"))
+    assert series["angles"].shape == (len(series["t"]), len(AXES)) and series["wire_c"].shape[1] == 12
+    # Each axis steps at 40 Hz on the 100 Hz samples.
+    steps = len(series["status"]["x1"]["t"])
+    assert abs(steps - 40 * reference.duration_s) <= 2
+    metrics = tentacle_metrics(series, reference)
+    for axis in ("x1", "y1", "x2", "y2"):
+        assert metrics["axes"][axis]["rmse_deg"] < 3.0, (axis, metrics["axes"][axis])
+    assert metrics["overheat_events"] == 0 and metrics["mosfet_limit_events"] == 0
+    assert np.all(np.isfinite(series["angles"]))
