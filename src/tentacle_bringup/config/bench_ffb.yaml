@@ -25,8 +25,8 @@
 /**/bench_ffb:
   ros__parameters:
     # strain loop -> T_fb (K)
-    strain_p: 30.0
-    strain_i: 15.0
+    strain_p: 100.0
+    strain_i: 50.0
     strain_d: 0.0
     strain_limit_c: 15.0
     strain_i_limit_c: 10.0
@@ -42,7 +42,7 @@
     bias_time_constant_s: 2.0
     preview_s: 2.0
     preview_max_rate: 0.05
-    falling_lead_s: 1.0      # heat off early on a falling reference (tentacle_control.coasting; 0 = off) ...
+    falling_lead_s: 0.0      # heat off early on a falling reference (tentacle_control.coasting; 0 = off) ...
     falling_lead_excess_k: 4.0   # ... the full lead within 4 K of ambient, shrinking as 1/excess above
     service_timeout_s: 0.5
     # fallback PID while the model service is missing (bench_pid's gains)

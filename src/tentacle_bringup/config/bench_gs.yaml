@@ -25,9 +25,10 @@
     gain_max: 4.0
     standby_margin_c: 2.0    # pre-heat below the heating onset while fully martensite (0 = off)
     standby_gain: 0.1
-    falling_lead_s: 0.65     # heat off early on a falling reference (tentacle_control.coasting; 0 = off)
-    p: 8.0
-    i: 1.0
+    falling_lead_s: 0.0      # heat off early on a falling reference (tentacle_control.coasting; 0 = off: on the
+                             # least-squares model the schedule tracks the falling sine closer without it)
+    p: 12.0
+    i: 1.5
     d: 0.5
     u_clamp_max: 1.0          # brief full duty: the thermal observer's cap keeps the wire below 69 degC
     u_clamp_min: 0.0

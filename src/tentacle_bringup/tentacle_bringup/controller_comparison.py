@@ -34,9 +34,9 @@ from .model_evaluation import ACCURACY_BARS_PCT, evaluate
 
 IDENTIFICATION_LOADS = (2.0, 2.5, 3.0)
 BENCH_LOAD_N = 2.5   # the experiments' load unless one says otherwise
-# The bench controllers' model: gs and ffb were tuned on the dual model; identify's default (least
-# squares, the better predictor) is identified and scored beside it, and the report says both.
-CONTROLLER_MODEL_METHOD = "dual"
+# The bench controllers' model: identify's default (least squares, the better predictor), on which
+# gs and ffb are tuned; were it another, identify's default would be identified and scored beside it.
+CONTROLLER_MODEL_METHOD = "least-squares"
 SCORE = "rmse_after_lead"  # the comparison's RMSE: tracking, not the warm-up from cold (see metrics)
 # Every parameter a user tunes (the thesis's Table 3.1 counts them as effort).
 TUNING_PARAMETERS = {
