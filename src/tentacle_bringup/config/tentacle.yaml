@@ -55,6 +55,7 @@ recommended:
     i_clamp_min: -1.0
     antiwindup_strategy: conditional_integration
     rate_hz: 40.0
+    start_warm_s: 90.0         # gentle start: three of the wires' ~30 s time constants at K_ff, PID held
     wire_limit_c: 75.0         # austenite saturation under the pair's load + margin
     mosfet_limit_c: 65.0       # the plant counts a MOSFET-limit event at 70
     guard_settle_s: 2.0

@@ -55,8 +55,6 @@ class AxisController(Node):
         d = AxisSettings()
         controller = ns.declare(self, "controller", d.controller, f"control law: {', '.join(CONTROLLERS)}",
                                 read_only=True)
-        if controller not in CONTROLLERS:
-            raise ValueError(f"controller '{controller}' is not one of {', '.join(CONTROLLERS)}")
         duty_max = ns.declare(self, "duty_max", d.duty_max, "ceiling of each spring's duty", read_only=True,
                               low=0.0, high=1.0)
         settings = AxisSettings(
@@ -68,6 +66,10 @@ class AxisController(Node):
             reference_limit_deg=ns.declare(self, "reference_limit_deg", d.reference_limit_deg,
                                            "references beyond +/- this are clamped, deg", read_only=True,
                                            low=0.0, high=90.0),
+            start_warm_s=ns.declare(self, "start_warm_s", d.start_warm_s, "gentle start: the springs warm at K_ff "
+                                    "this long with the PID held, then a leashed reference draws the axis to the given "
+                                    "one (axis_loop); 0: the PID at once, as the thesis's", read_only=True, low=0.0,
+                                    high=600.0),
             **(self._guard_settings(d) if controller == "recommended" else {}))
         phase = ns.declare(self, "schedule_phase", axis_phase(self.axis),
                            "where in each control period this axis steps, as a fraction of it "

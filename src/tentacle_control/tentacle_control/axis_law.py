@@ -26,6 +26,7 @@ class AxisSettings:
     duty_max: float = 0.6
     rate_hz: float = 40.0
     reference_limit_deg: float = 30.0
+    start_warm_s: float = 0.0
     wire_limit_c: float = 75.0
     mosfet_limit_c: float = 65.0
     guard_settle_s: float = 2.0
@@ -66,4 +67,5 @@ def build_law(settings: AxisSettings, gains: PidGains) -> AntagonisticPid:
 
 
 def build_loop(settings: AxisSettings, gains: PidGains, phase: float) -> AxisLoop:
-    return AxisLoop(build_law(settings, gains), settings.rate_hz, phase, math.radians(settings.reference_limit_deg))
+    return AxisLoop(build_law(settings, gains), settings.rate_hz, phase, math.radians(settings.reference_limit_deg),
+                    settings.start_warm_s)

@@ -117,6 +117,31 @@ def test_the_axis_loop_steps_once_per_period_at_its_phase_and_clamps_the_referen
     assert loop.step(math.nan, 4 * period) is None
 
 
+def test_the_gentle_start_warms_with_the_pid_held_then_leashes_the_reference_then_hands_over():
+    from tentacle_control.axis_loop import START_PULL_DUTY, AxisLoop
+    loop = AxisLoop(AntagonisticPid(Pid(3.0, 1.0, 0.5, u_clamp_max=0.8, u_clamp_min=-0.8), 0.2, 0.8),
+                    rate_hz=40.0, phase=0.0, limit_rad=math.radians(30.0), start_warm_s=10.0)
+    loop.set_reference(0.0)
+    on_stop = math.radians(30.0)
+    second = 1_000_000_000
+    warming, _ = loop.step(on_stop, 0)
+    assert warming.duty_a == warming.duty_b == pytest.approx(0.2)  # K_ff only: no error while warming
+    warming, _ = loop.step(on_stop - 0.01, 5 * second)  # a fall while warming: no derivative kick
+    assert warming.duty_a == warming.duty_b == pytest.approx(0.2)
+    pulling, _ = loop.step(on_stop, 11 * second)
+    assert pulling.duty_b - pulling.duty_a == pytest.approx(2.0 * START_PULL_DUTY)  # the leash's pull
+    still, _ = loop.step(on_stop, 12 * second)
+    assert still.duty_b - still.duty_a == pytest.approx(2.0 * START_PULL_DUTY)  # nothing wound up on the stop
+    near = loop.leash_rad / 2.0
+    loop.step(near, 13 * second)
+    assert loop.started  # near the reference: the PID takes over, integrating
+    first, _ = loop.step(near, 14 * second)
+    later, _ = loop.step(near, 15 * second)
+    assert later.duty_b - later.duty_a > first.duty_b - first.duty_a > 0.0
+    loop.stale()
+    assert not loop.started and loop.step(on_stop, 16 * second)[0].duty_a == pytest.approx(0.2)
+
+
 def test_the_guard_reads_a_users_file_and_an_identified_model_and_refuses_a_bad_one(tmp_path):
     import shutil
 

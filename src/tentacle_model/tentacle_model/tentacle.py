@@ -188,9 +188,10 @@ class TentaclePlant:
         d_theta_y = (dx * dqx + dy * (-dqz * sx) + dz * (dqz * cx)) / length
         return length.reshape(CHANNELS), np.stack([d_theta_x, d_theta_y], axis=-1).reshape(CHANNELS, 2)
 
-    def extensions_m(self) -> np.ndarray:
-        """Each spring's extension: the preload plus its length's change from the mounted one."""
-        length, _ = self.spring_geometry()
+    def extensions_m(self, length_m: np.ndarray | None = None) -> np.ndarray:
+        """Each spring's extension: the preload plus its length's change from the mounted one
+        (at ``length_m`` when given, else at the present angles)."""
+        length = self.spring_geometry()[0] if length_m is None else length_m
         return self.params.sections.preload_extension_m + length - self._mounted_length_m
 
     def gravity_torque_nm(self) -> np.ndarray:
@@ -242,9 +243,8 @@ class TentaclePlant:
         phase and stress: the tensions' virtual work plus the weight."""
         p = self.params
         length, d_length = self.spring_geometry()
-        extension = p.sections.preload_extension_m + length - self._mounted_length_m
         tau = p.spring.shear_stress_pa(self.stress_force_n)
-        force = np.maximum(0.0, self._mechanics.force_n(extension, self.wires.xi, tau))
+        force = np.maximum(0.0, self._mechanics.force_n(self.extensions_m(length), self.wires.xi, tau))
         spring_torque = -(force[:, None] * d_length).reshape(3, 4, 2).sum(axis=1).reshape(AXES)
         return spring_torque + self.gravity_torque_nm(), force
 
