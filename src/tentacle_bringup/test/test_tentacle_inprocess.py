@@ -7,6 +7,7 @@ import yaml
 
 from tentacle_bringup.bench_experiment import share_config
 from tentacle_bringup.graphs import TENTACLE_CONFIG, axis_parameters
+from tentacle_bringup.tentacle_experiment import LEAD_S
 from tentacle_bringup.tentacle_inprocess import run_tentacle_in_process
 from tentacle_control.metrics import tentacle_metrics
 from tentacle_control.tentacle_references import AXES, parse_tentacle_reference
@@ -14,7 +15,8 @@ from tentacle_control.tentacle_references import AXES, parse_tentacle_reference
 
 def test_the_recommended_loops_hold_a_cone_in_process_with_the_graphs_series_and_metrics():
     config = yaml.safe_load(share_config(TENTACLE_CONFIG).read_text())
-    reference = parse_tentacle_reference("conical:15:60", lead_s=60.0, hold_s=30.0)
+    # The experiments' lead: recommended's gentle start (start_warm_s) ends inside it.
+    reference = parse_tentacle_reference("conical:15:60", lead_s=LEAD_S, hold_s=30.0)
     series = run_tentacle_in_process(reference, axis_parameters(config, "recommended", "x1"))
     assert series["angles"].shape == (len(series["t"]), len(AXES)) and series["wire_c"].shape[1] == 12
     # Each axis steps at 40 Hz on the 100 Hz samples.
@@ -24,4 +26,5 @@ def test_the_recommended_loops_hold_a_cone_in_process_with_the_graphs_series_and
     for axis in ("x1", "y1", "x2", "y2"):
         assert metrics["axes"][axis]["rmse_deg"] < 3.0, (axis, metrics["axes"][axis])
     assert metrics["overheat_events"] == 0 and metrics["mosfet_limit_events"] == 0
+    assert all(metrics["axes"][axis]["start_swings"] == 0 for axis in AXES)  # the start is gentle
     assert np.all(np.isfinite(series["angles"]))
