@@ -92,7 +92,6 @@ class AxisLoop:
         return min(max(self.reference - angle_rad, -leash), leash)
 
     def stale(self) -> None:
-        """No samples for too long: the PID forgets, and the next start is gentle again."""
+        """No samples for too long: the PID forgets (a gentle start is the first start's only: a
+        gap of a second leaves the springs warm, and a held PID would let the axis fall)."""
         self.law.pid.reset()
-        self.start_s = None
-        self.started = self.start_warm_s == 0.0

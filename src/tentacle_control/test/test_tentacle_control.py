@@ -138,8 +138,8 @@ def test_the_gentle_start_warms_with_the_pid_held_then_leashes_the_reference_the
     first, _ = loop.step(near, 14 * second)
     later, _ = loop.step(near, 15 * second)
     assert later.duty_b - later.duty_a > first.duty_b - first.duty_a > 0.0
-    loop.stale()
-    assert not loop.started and loop.step(on_stop, 16 * second)[0].duty_a == pytest.approx(0.2)
+    loop.stale()  # a gap in the samples: the PID forgets, the start is not run again
+    assert loop.started and loop.law.pid.i_term == 0.0
 
 
 def test_the_guard_reads_a_users_file_and_an_identified_model_and_refuses_a_bad_one(tmp_path):
