@@ -127,6 +127,12 @@ def grain_thresholds(params: TransformationParams) -> tuple[np.ndarray, np.ndarr
     is exactly xi_cool(T) (Liang–Rogers cosine branches). At correlation 1 a grain cold in
     one direction is cold in the other and minor loops run flat to the far branch; below it
     their inner branches curve, as measured first-order reversal curves of NiTi do.
+
+    A bistable grain transforms back below where it transformed: M_i < A_i. The copula can
+    pair a low A with a high M, so such pairs are re-paired (``_repair_pairing``) by swapping
+    cooling thresholds, which keeps both branches exact. Where the datasheet's branches
+    overlap (Mf > As) the coldest grains cannot all be paired so; those keep M_i = A_i, a
+    grain without hysteresis, the least change to the cooling branch.
     """
     p = params
     n = p.grains
@@ -141,7 +147,29 @@ def grain_thresholds(params: TransformationParams) -> tuple[np.ndarray, np.ndarr
         1.0 - rank, p.heating_shape)
     martensite = p.martensite_finish_c + (p.martensite_start_c - p.martensite_finish_c) * _cosine_branch_inverse(
         1.0 - cooling_rank, p.cooling_shape)
-    return austenite, martensite
+    martensite = _repair_pairing(austenite, martensite, jittered)
+    return austenite, np.minimum(martensite, austenite)
+
+
+def _repair_pairing(austenite: np.ndarray, martensite: np.ndarray, closeness: np.ndarray) -> np.ndarray:
+    """``martensite`` permuted so that as few grains as possible have M_i >= A_i.
+
+    Each such grain swaps cooling thresholds with the grain nearest it in ``closeness`` (the
+    copula's draw) whose threshold lies below its A and which stays M < A after the swap (or
+    was not so before), so the copula's structure is kept where it is physical; a grain no
+    swap can fix is left as it is.
+    """
+    repaired = martensite.copy()
+    for i in np.flatnonzero(repaired >= austenite):
+        if repaired[i] < austenite[i]:
+            continue                      # fixed by an earlier swap
+        # j takes i's threshold: fine where j stays physical, or where j was not physical anyway.
+        fixes = (repaired < austenite[i]) & ((repaired[i] < austenite) | (repaired >= austenite))
+        candidates = np.flatnonzero(fixes)
+        if candidates.size:
+            j = candidates[np.argmin(np.abs(closeness[candidates] - closeness[i]))]
+            repaired[i], repaired[j] = repaired[j], repaired[i]
+    return repaired
 
 
 # Below this many activation widths under its threshold a grain's rate is floored: the

@@ -87,6 +87,10 @@ def test_major_branches_are_the_datasheet_branches_and_minor_loops_stay_inside()
     austenite, martensite = grain_thresholds(params)
     assert austenite.min() >= params.austenite_start_c and austenite.max() <= params.austenite_finish_c
     assert martensite.min() >= params.martensite_finish_c and martensite.max() <= params.martensite_start_c
+    # Every grain transforms back below where it transformed; only the cold tail, where the
+    # datasheet's branches overlap (Mf > As), holds grains without hysteresis.
+    assert np.all(martensite <= austenite)
+    assert np.all(austenite[martensite == austenite] < params.martensite_finish_c + 1.0)
     grains = fresh_grains()
     temps = np.arange(22.0, 80.0, 2.0)
     heating = np.array([ramp(grains, t - 2.0, t, dwell_s=1.0) for t in temps])
