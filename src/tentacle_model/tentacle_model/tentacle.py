@@ -144,6 +144,9 @@ class TentaclePlant:
         # Each section carries half the springs below it and half of those above it.
         spring_kg = p.spring.mass_kg
         self.section_mass_kg = s.body_mass_kg + spring_kg * np.array([4.0, 4.0, 2.0])
+        m = self.section_mass_kg
+        self._gravity_weight = 0.5 * m + (m.sum() - np.cumsum(m))     # w_k: half its own, all above
+        self._gravity_lever = GRAVITY_M_S2 * s.length_m * np.triu(np.ones((3, 3)))
         # Inertia of joint i about its axis: the sections above it, straight (constant).
         n = 3
         lever = np.array([[(j - i) * s.length_m + s.length_m / 2 if j >= i else 0.0 for j in range(n)]
@@ -195,18 +198,13 @@ class TentaclePlant:
         return self.params.sections.preload_extension_m + length - self._mounted_length_m
 
     def gravity_torque_nm(self) -> np.ndarray:
-        """Upright chain per bending plane: the weight of every section above joint i."""
-        s = self.params.sections
-        m = self.section_mass_kg
-        torque = np.zeros(AXES)
-        for plane in (0, 1):
-            phi = np.cumsum(self.theta[plane::2])
-            for i in range(3):
-                acc = 0.0
-                for j in range(i, 3):
-                    acc += m[j] * (s.length_m * np.sin(phi[i:j]).sum() + 0.5 * s.length_m * np.sin(phi[j]))
-                torque[plane + 2 * i] = GRAVITY_M_S2 * acc
-        return torque
+        """Upright chain per bending plane: the weight of every section above joint i.
+
+        Joint i carries, for each section k >= i, the sin of k's absolute angle times what
+        hangs on that segment: half of k's own mass (its centre) and the whole of every
+        section above it, so torque_i = g L sum_{k >= i} w_k sin(phi_k)."""
+        absolute = np.cumsum(self.theta.reshape(3, 2), axis=0)   # rows: sections, columns: planes
+        return (self._gravity_lever @ (self._gravity_weight[:, None] * np.sin(absolute))).reshape(AXES)
 
     # --- dynamics ---------------------------------------------------------------------
     def advance(self, duration_s: float) -> None:
