@@ -113,6 +113,11 @@ LOOP_NICENESS = 5
 DRIVER_NICENESS = 10
 
 
+def loop_niceness(real_time: bool) -> tuple[int, int]:
+    """(driver's, controllers') niceness for a run: yielding faster than real time, none in it."""
+    return (0, 0) if real_time else (DRIVER_NICENESS, LOOP_NICENESS)
+
+
 @dataclass(frozen=True)
 class LinkOutage:
     """The link between the two hosts pulled for ``length_s``, ``at_s`` after the reference generator starts (wall
@@ -198,7 +203,7 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     if run.driver == "serial":
         device, driver = serial_driver_spec(run, partial, driver_params, nodes["driver"], params_file)
     else:
-        driver = NodeSpec.of(nodes["driver"], params_file, driver_params, niceness=0 if real_time else DRIVER_NICENESS)
+        driver = NodeSpec.of(nodes["driver"], params_file, driver_params, niceness=loop_niceness(real_time)[0])
     outage_wall_ns: list[int] = []
     try:
         graph.start(NodeSpec.of(nodes["recorder"], params_file, {**sim, "output": str(bag_dir)}), workstation)
@@ -220,7 +225,7 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
         elif run.controller in NEEDS_MODEL:
             controller_params.update(model_file=str(run.model_file), load_n=run.load_n)
         graph.start(NodeSpec.of(nodes["controller"], params_file, controller_params,
-                                niceness=0 if real_time else LOOP_NICENESS), workstation)
+                                niceness=loop_niceness(real_time)[1]), workstation)
         if run.controller in NEEDS_SERVER:  # the feedforward from the run's first sample, however slow the start
             wait_for_log(graph, nodes["controller"].name, SERVICE_FOUND_MESSAGE, REAL_TIME_START_BUDGET_S, run.name)
         if real_time:  # the reference's clock starts with its process: the samples flow first

@@ -24,7 +24,7 @@ from tentacle_model import topics
 from tentacle_model.tentacle import load_tentacle_params, tip_positions_m
 
 from .bags import read_bag, timeline_check
-from .bench_experiment import (DRIVER_NICENESS, END_MARGIN_S, LOOP_NICENESS, finish_partial, share_config,
+from .bench_experiment import (END_MARGIN_S, finish_partial, loop_niceness, share_config,
                                start_partial)
 from .graph import Graph, GraphError, NodeSpec, free_domain_id
 from .progress import progress, run_of
@@ -60,8 +60,8 @@ def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = Non
     bag_dir = partial / "bag"
     fast = run.rate_factor != 1.0
     sim = {"use_sim_time": True} if fast else {}
+    driver_niceness, controller_niceness = loop_niceness(real_time=not fast)
     driver = {"rate_factor": run.rate_factor, "start_delay_s": 1.0, "wait_for_subscribers": 1 + len(AXES),
-
               "command_timeout_s": 0.5 * max(1.0, run.rate_factor / 2.0), "diagnostics_period_s": 1.0}
     if run.plant_params is not None:
         driver["params_file"] = str(run.plant_params)
@@ -70,15 +70,15 @@ def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = Non
     try:
         graph.start(NodeSpec.of(nodes["recorder"], config, {**sim, "output": str(bag_dir)}))
         for axis in AXES:
-            graph.start(NodeSpec.of(nodes[axis], config, sim, niceness=LOOP_NICENESS))
+            graph.start(NodeSpec.of(nodes[axis], config, sim, niceness=controller_niceness))
         graph.start(NodeSpec.of(nodes["reference"], config, {**sim, "reference": run.reference.spec,
                                                             "lead_s": run.reference.lead_s,
                                                             "hold_s": run.reference.hold_s}))
-        # As on the bench: the reference generator and the recorder get the CPU first, so
-        # that the references keep sim time; the loop (driver, controllers) yields to them.
+        # As on the bench: faster than real time the reference generator and the recorder get
+        # the CPU first, so that the references keep sim time; in real time nothing yields.
         if fast:
             driver["wait_for_clock_subscribers"] = graph.sim_time_nodes() + 1  # + this runner's clock
-        graph.start(NodeSpec.of(nodes["driver"], config, driver, niceness=DRIVER_NICENESS))
+        graph.start(NodeSpec.of(nodes["driver"], config, driver, niceness=driver_niceness))
         duration = run.reference.duration_s
         budget = 60.0 + 5.0 * duration / run.rate_factor
         while True:
@@ -202,8 +202,8 @@ def plot_tip(series: dict, section_m: float, lead_s: float, png: Path, title: st
 
 
 def run_tentacle_demo(out: Path, rate_factor: float = 1.0) -> dict:
-    """The demo's chapter-4 part: the cone of the bar (20°, 1/60 Hz, one period after a 30 s
-    lead) under pid and recommended; appends its section to ``out/report.md`` and returns
+    """The demo's chapter-4 part: the cone of the bar (20°, 1/60 Hz, one period after the
+    ``LEAD_S`` lead) under pid and recommended; appends its section to ``out/report.md`` and returns
     the results for summary.json.
 
     It runs in real time, as on the hardware: the loop latency is wall time, and faster than
