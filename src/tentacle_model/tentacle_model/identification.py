@@ -20,7 +20,7 @@ import numpy as np
 from scipy.optimize import curve_fit, least_squares, nnls
 
 from .hysteresis import DualPreisachModel, PreisachModel, Provenance
-from .thermal import ThermalModel, simulate_temperature
+from .thermal import ThermalModel, ThermalRecord, simulate_temperature
 
 
 class IdentificationError(ValueError):
@@ -499,16 +499,6 @@ def fit_thermal_model(voltage_v: np.ndarray, current_a: np.ndarray, length_m: np
                         int(power.size))
 
 
-@dataclass(frozen=True)
-class ThermalRecord:
-    """One bag's series for the dynamic fit, on the sample times t_s."""
-
-    t_s: np.ndarray
-    power_w: np.ndarray  # U I
-    length_m: np.ndarray
-    thermocouple_c: np.ndarray
-
-
 def fit_thermal_dynamics(model: ThermalModel, records: list[ThermalRecord], sensor_average_s: float = 0.0,
                          transformation_c: tuple[float, float] = (25.0, 64.0)) -> ThermalModel:
     """Sensible and latent heat capacities and the sensor lag, by least squares on the thermocouple
@@ -516,18 +506,7 @@ def fit_thermal_dynamics(model: ThermalModel, records: list[ThermalRecord], sens
     transformation range (the Preisach plane's, thesis: 25..64 degC) are known, not fitted."""
     if not records:
         raise IdentificationError("thermal dynamics: no series to fit")
-    prepared = []
-    for record in records:
-        # The thermocouple reports at 10 Hz: fit on 0.1 s blocks (mean power per block).
-        stride = max(1, int(round(0.1 / float(np.median(np.diff(record.t_s))))))
-        n = record.t_s.size // stride * stride
-        if n < 2 * stride:
-            continue
-        block = ThermalRecord(record.t_s[stride - 1:n:stride],
-                              record.power_w[:n].reshape(-1, stride).mean(axis=1),
-                              record.length_m[:n].reshape(-1, stride).mean(axis=1),
-                              record.thermocouple_c[stride - 1:n:stride])
-        prepared.append((block, np.diff(block.t_s, prepend=block.t_s[0] - (block.t_s[1] - block.t_s[0]))))
+    prepared = [(block, block.steps_s()) for block in (record.blocks() for record in records) if block is not None]
     if not prepared:
         raise IdentificationError("thermal dynamics: the series are too short")
     base = replace(model, sensor_average_s=sensor_average_s, transformation_low_c=transformation_c[0],

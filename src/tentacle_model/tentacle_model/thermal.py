@@ -5,6 +5,8 @@ C dT/dt = U I - G(L) (T - Te), adds one heat capacity C, and the thermocouple (b
 lag plus the firmware's running average) is modelled as one first-order lag tau_s.
 Both are fitted from the PWM-grid and thermal-pulse bags (``fit_thermal_dynamics``). The controllers'
 guards built on it (observer, heating cap) live in ``tentacle_control.thermal_guards``.
+``smooth_temperature`` reconstructs the wire's temperature along a whole recording from the
+thermocouple and the measured power (offline: it sees the future, the observer cannot).
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy import sparse
+from scipy.linalg import solveh_banded
 
 THERMAL_FORMAT = "tentacle-thermal"
 THERMAL_VERSION = 2
@@ -138,3 +142,126 @@ def simulate_temperature(model: ThermalModel, power_w: np.ndarray, length_m: np.
         actual[k], lagged[k] = t, s
     step = float(np.median(dt_s)) if dt_s.size else 1.0
     return actual, running_mean(lagged, max(1, int(round(model.sensor_average_s / step))))
+
+
+# The thermocouple reports at 10 Hz (the bench's MAX31855 read loop): the dynamic fit and the
+# smoother work on blocks of this length, the power and length averaged over each.
+THERMOCOUPLE_PERIOD_S = 0.1
+
+
+@dataclass(frozen=True)
+class ThermalRecord:
+    """One recording's series on the sample times t_s: U I (W), wire length (m), thermocouple."""
+
+    t_s: np.ndarray
+    power_w: np.ndarray
+    length_m: np.ndarray
+    thermocouple_c: np.ndarray
+
+    def blocks(self, period_s: float = THERMOCOUPLE_PERIOD_S) -> "ThermalRecord | None":
+        """The record on blocks of ``period_s``: mean power and length over each block, the
+        reading and time at its end; None when shorter than two blocks."""
+        stride = max(1, int(round(period_s / float(np.median(np.diff(self.t_s))))))
+        n = self.t_s.size // stride * stride
+        if n < 2 * stride:
+            return None
+        return ThermalRecord(self.t_s[stride - 1:n:stride], self.power_w[:n].reshape(-1, stride).mean(axis=1),
+                             self.length_m[:n].reshape(-1, stride).mean(axis=1),
+                             self.thermocouple_c[stride - 1:n:stride])
+
+    def steps_s(self) -> np.ndarray:
+        """Each sample's interval (the first one repeats the second)."""
+        return np.diff(self.t_s, prepend=self.t_s[0] - (self.t_s[1] - self.t_s[0]))
+
+
+# The smoother's defaults. The reading's noise: the MAX31855's 0.25 degC step as a uniform error
+# (0.25 / sqrt 12). The model's: a wire that departs from C dT/dt = U I - G (T - Te) by a random
+# walk of 0.5 K/sqrt(s), what the bench model's dynamic rmse (~0.7 degC over minutes) allows.
+SMOOTHER_SENSOR_NOISE_C = 0.072
+SMOOTHER_PROCESS_NOISE_K_PER_SQRT_S = 0.5
+SMOOTHER_PASSES = 3
+
+
+def smooth_temperature(model: ThermalModel, record: ThermalRecord, *, ambient_c: float | None = None,
+                       sensor_noise_c: float = SMOOTHER_SENSOR_NOISE_C,
+                       process_noise_k_per_sqrt_s: float = SMOOTHER_PROCESS_NOISE_K_PER_SQRT_S) -> np.ndarray:
+    """The wire's temperature at ``record.t_s``, from its thermocouple and power over the whole record.
+
+    A fixed-interval smoother: on the thermocouple's blocks it finds the junction temperatures s
+    whose firmware running mean matches the readings and whose wire temperatures
+    T_k = (s_k - b_k s_{k-1}) / (1 - b_k) (the lag, b = exp(-dt / tau)) follow the model's step
+    T_k = a_k T_{k-1} + (1 - a_k)(Te + P_k / G_k) with the least process noise, both weighted by their
+    variances: one banded least-squares solve. The heat capacity depends on T (latent heat), so the
+    solve is repeated on the last estimate (``SMOOTHER_PASSES``). Between block ends the model's own
+    step from the smoothed state gives the 40 Hz values.
+    """
+    if not model.has_dynamics:
+        raise ThermalModelError("the smoother needs a thermal model with heat_capacity_j_k and sensor_time_constant_s")
+    if not (sensor_noise_c > 0.0 and process_noise_k_per_sqrt_s > 0.0):
+        raise ValueError("sensor_noise_c and process_noise_k_per_sqrt_s must be > 0")
+    block = record.blocks()
+    if block is None:
+        raise ThermalModelError(f"the record is too short to smooth ({record.t_s.size} samples)")
+    te = model.ambient_c if ambient_c is None else ambient_c
+    dt = block.steps_s()
+    n = dt.size
+    g = model.conductance_w_k(block.length_m)
+    target = te + np.maximum(block.power_w, 0.0) / g
+    lag = np.exp(-dt / max(model.sensor_time_constant_s, 1e-6))
+    window = max(1, int(round(model.sensor_average_s / float(np.median(dt)))))
+    # T = B s: the lag undone (T_0 = s_0: the record starts at rest).
+    scale = 1.0 / (1.0 - lag)
+    scale[0], lag_0 = 1.0, lag.copy()
+    lag_0[0] = 0.0
+    to_wire = sparse.diags([scale, -(lag_0 * scale)[1:]], [0, -1], shape=(n, n), format="csr")
+    # R s: the running mean of the last ``window`` junction values (fewer at the start).
+    counts = np.minimum(np.arange(1, n + 1), window).astype(float)
+    reading = sparse.diags([1.0 / counts[j:] for j in range(min(window, n))], [-j for j in range(min(window, n))],
+                           shape=(n, n), format="csr")
+    readings = block.thermocouple_c
+    estimate = readings.copy()
+    for _ in range(SMOOTHER_PASSES):
+        capacity = np.where((estimate >= model.transformation_low_c) & (estimate <= model.transformation_high_c),
+                            model.heat_capacity_j_k + model.latent_heat_capacity_j_k, model.heat_capacity_j_k)
+        decay = np.exp(-g[1:] * dt[1:] / capacity[:-1])
+        # w = E T - c, k >= 1: the model's step residual.
+        step = sparse.diags([np.ones(n - 1), -decay], [1, 0], shape=(n - 1, n), format="csr")
+        forcing = (1.0 - decay) * target[1:]
+        dynamics = step @ to_wire
+        weight = sparse.diags(1.0 / (process_noise_k_per_sqrt_s ** 2 * dt[1:]))
+        normal = (reading.T @ reading) / sensor_noise_c ** 2 + dynamics.T @ weight @ dynamics
+        rhs = reading.T @ readings / sensor_noise_c ** 2 + dynamics.T @ (weight @ forcing)
+        junction = solveh_banded(_upper_bands(normal.tocsr(), window), rhs)
+        estimate = to_wire @ junction
+    return _between_blocks(model, record, block, estimate, te)
+
+
+def _upper_bands(matrix: sparse.csr_matrix, bandwidth: int) -> np.ndarray:
+    """A symmetric banded matrix in ``solveh_banded``'s upper form."""
+    n = matrix.shape[0]
+    bands = np.zeros((bandwidth, n))
+    for offset in range(bandwidth):
+        bands[bandwidth - 1 - offset, offset:] = matrix.diagonal(offset)
+    return bands
+
+
+def _between_blocks(model: ThermalModel, record: ThermalRecord, block: ThermalRecord, block_c: np.ndarray,
+                    ambient_c: float) -> np.ndarray:
+    """``block_c`` (at the block ends) carried onto every sample of ``record``: each sample steps the
+    model from the previous block's end under its own power, and the step's miss at the block's
+    end is spread linearly over the block, so the block ends keep the smoothed values."""
+    t = record.t_s
+    g = model.conductance_w_k(record.length_m)
+    dt = record.steps_s()
+    end = np.searchsorted(t, block.t_s)                  # index of each block end in the record
+    out = np.interp(t, block.t_s, block_c)                # before the first block end, and a fallback
+    for k in range(1, end.size):
+        first, last = end[k - 1] + 1, end[k]
+        temp = float(block_c[k - 1])
+        path = np.empty(last - first + 1)
+        for j, i in enumerate(range(first, last + 1)):
+            temp = model.relax_c(temp, max(float(record.power_w[i]), 0.0), float(g[i]), float(dt[i]), ambient_c)
+            path[j] = temp
+        share = np.arange(1, path.size + 1) / path.size
+        out[first:last + 1] = path + share * (float(block_c[k]) - path[-1])
+    return out

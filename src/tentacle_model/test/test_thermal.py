@@ -7,7 +7,7 @@ import pytest
 
 from tentacle_model.identification import ThermalRecord, fit_thermal_dynamics
 from tentacle_model.thermal import (DEFAULT_THERMAL_MODEL, ThermalModel, ThermalModelError, running_mean,
-                                    simulate_temperature)
+                                    simulate_temperature, smooth_temperature)
 
 TRUE = ThermalModel(a_w_per_k_m=0.1, b_w_per_k=0.03, ambient_c=22.0, rmse_c=0.0, points=0,
                     heat_capacity_j_k=0.5, sensor_time_constant_s=1.2, sensor_average_s=2.5,
@@ -57,3 +57,36 @@ def test_dynamic_fit_recovers_capacities_and_lag():
     assert fitted.latent_heat_capacity_j_k == pytest.approx(0.4, rel=0.2)
     assert fitted.sensor_time_constant_s == pytest.approx(1.2, rel=0.2)
     assert fitted.dynamic_rmse_c < 0.2
+
+
+def synthetic_pulses(seconds: float = 300.0, step_s: float = 0.025) -> tuple[ThermalRecord, np.ndarray]:
+    """40 Hz samples of TRUE's wire under short strong pulses, and its (noisy) thermocouple."""
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, seconds, step_s)
+    duty = np.repeat(rng.choice([0.0, 0.0, 0.1, 0.6], size=t.size // 120 + 1), 120)[: t.size]  # 3 s holds
+    power = duty * 15.0
+    length = np.full_like(t, 0.06)
+    wire, sensed = simulate_temperature(TRUE, power, length, np.full_like(t, step_s), 22.0)
+    return ThermalRecord(t, power, length, sensed + rng.normal(0.0, 0.05, t.size)), wire
+
+
+def test_the_smoother_recovers_the_wire_behind_a_lagging_averaged_thermocouple():
+    record, wire = synthetic_pulses()
+    estimate = smooth_temperature(TRUE, record)
+    assert estimate.shape == wire.shape
+    thermocouple_rmse = float(np.sqrt(np.mean((record.thermocouple_c - wire) ** 2)))
+    smoothed_rmse = float(np.sqrt(np.mean((estimate - wire) ** 2)))
+    assert thermocouple_rmse > 5.0  # the pulses outrun the sensor by far
+    assert smoothed_rmse < 0.1 * thermocouple_rmse
+    # A model that is wrong by 20 % in its capacity still beats the reading by far: the readings correct it.
+    off = ThermalModel(**{**TRUE.__dict__, "heat_capacity_j_k": 0.6})
+    assert float(np.sqrt(np.mean((smooth_temperature(off, record) - wire) ** 2))) < 0.3 * thermocouple_rmse
+
+
+def test_the_smoother_refuses_what_it_cannot_use():
+    record, _ = synthetic_pulses(seconds=10.0)
+    with pytest.raises(ThermalModelError, match="heat_capacity_j_k"):
+        smooth_temperature(ThermalModel(0.1, 0.03, 22.0, 0.0, 0), record)
+    short = ThermalRecord(record.t_s[:3], record.power_w[:3], record.length_m[:3], record.thermocouple_c[:3])
+    with pytest.raises(ThermalModelError, match="too short"):
+        smooth_temperature(TRUE, short)
