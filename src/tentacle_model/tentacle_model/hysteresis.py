@@ -406,10 +406,17 @@ class Provenance:
     notes: dict[str, Any] = field(default_factory=dict)
 
 
+# What a model's temperature input is: the thermocouple's reading, or the wire's temperature
+# reconstructed from it and the measured power (``thermal.smooth_temperature`` offline, the
+# controllers' thermal observer live). A model is fed what it was identified on.
+MODEL_INPUTS = ("thermocouple", "estimated")
+
+
 class PreisachModel:
     """Classical (MISO) discrete Preisach model; see the module docstring."""
 
     kind = "preisach"
+    input_kind = "thermocouple"  # MODEL_INPUTS; set per model by identification and load_model
 
     def __init__(self, surfaces: list[ForcSurface], loads_n: list[float] | None, offsets: list[float],
                  provenance: Provenance | None = None, measured_tops: list[float] | None = None):
@@ -637,6 +644,7 @@ class PreisachModel:
                                                    "reference_load": self.reference_load}),
             **({} if not any(self.reversible_per_k) else {"reversible_per_k": self.reversible_per_k,
                                                          "reversible_reference_c": self.reversible_reference_c}),
+            "input": self.input_kind,
             "provenance": {"method": self.provenance.method, "bags": self.provenance.bags,
                            "notes": self.provenance.notes},
         }
@@ -836,6 +844,9 @@ def load_model(path: str | Path) -> PreisachModel:
     tops = None if tops is None else _numbers(path, "measured_tops", tops)
     if not isinstance(data["interpolation"], str):
         raise ModelError(f"{path}: field 'interpolation' must be a name")
+    input_kind = data.get("input", "thermocouple")  # files written before the field: thermocouple
+    if input_kind not in MODEL_INPUTS:
+        raise ModelError(f"{path}: field 'input' must be one of {', '.join(MODEL_INPUTS)}, not {input_kind!r}")
     prov = data.get("provenance", {})
     if not isinstance(prov, dict) or not isinstance(prov.get("bags", []), list) \
             or not isinstance(prov.get("notes", {}), dict):
@@ -872,6 +883,7 @@ def load_model(path: str | Path) -> PreisachModel:
     except (ValueError, TypeError, IndexError) as error:  # numbers the surfaces cannot be built from
         raise ModelError(f"{path}: {error}") from None
     _check_predicts_finite(path, model)
+    model.input_kind = input_kind
     return model
 
 
