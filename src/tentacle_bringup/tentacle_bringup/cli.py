@@ -13,8 +13,9 @@ from tentacle_control.references import ReferenceError, parse_reference
 from tentacle_model.bench import SATURATION_DUTY, load_bench_params
 from tentacle_model.parameters import ParameterError
 
-from tentacle_model.hysteresis import ModelError, load_model
+from tentacle_model.hysteresis import MODEL_INPUTS, ModelError, load_model
 from tentacle_model.identification import IdentificationError
+from tentacle_model.thermal import ThermalModelError
 
 from .bags import BagError
 from .bench_experiment import BenchRun, run_bench
@@ -222,14 +223,15 @@ def command_identify(args: argparse.Namespace) -> int:
     from .identification import identify, load_interpolation_summary
 
     started = time.monotonic()
-    model = identify(args.bags, args.method, load_n=args.load, grid_step_c=args.grid_step,
+    model = identify(args.bags, args.method, load_n=args.load, input_kind=args.input,
+                     thermal_model=args.thermal_model, grid_step_c=args.grid_step,
                      beta0_c=args.beta0, alpha0_c=args.alpha0, interpolation=args.interpolation,
                      load_interpolation=args.load_interpolation, reversible=args.reversible)
     out = Path(args.out)
     writable_output(out.parent if str(out.parent) else Path("."))
     model.save(out)
     loads = ", ".join("-" if x != x else f"{x:g} N" for x in model.loads_n)
-    print(f"{args.method} model from {len(model.provenance.bags)} bag(s) at {loads} on "
+    print(f"{args.method} model ({model.input_kind} input) from {len(model.provenance.bags)} bag(s) at {loads} on "
           f"{len(model.nodes)} nodes ({model.nodes[0]:g}..{model.nodes[-1]:g} degC) in "
           f"{time.monotonic() - started:.0f} s -> {out}", file=sys.stderr)
     if len(model.loads_n) > 1 and args.method == "least-squares":
@@ -447,6 +449,13 @@ def build_parser() -> argparse.ArgumentParser:
     ident.add_argument("--reversible", action="store_true",
                        help="least squares: fit a strain linear in temperature besides the hysteresis (thermal "
                             "expansion, elastic stretch: a measured strain that falls while heating)")
+    ident.add_argument("--input", choices=MODEL_INPUTS, default="thermocouple",
+                       help="the model's temperature: the thermocouple's reading (default), or the wire's, "
+                            "estimated from the thermocouple and /bench/power over the whole bag with a thermal "
+                            "model (the thermocouple lags the wire by seconds: fast heating looks like rate "
+                            "dependence); controllers then feed it their thermal observer's estimate")
+    ident.add_argument("--thermal-model", default=None,
+                       help="--input estimated: the thermal model file (default: the shipped thermal_bench.json)")
     ident.add_argument("--out", required=True, help="model file to write (JSON)")
     ident.set_defaults(func=command_identify)
 
@@ -511,7 +520,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except (UsageError, ParameterError, ReferenceError, BagError, GraphError, ModelError,
-            IdentificationError, TableError) as error:
+            IdentificationError, TableError, ThermalModelError) as error:
         print(f"\n[tentacle] error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -17,11 +17,11 @@ from pathlib import Path
 import numpy as np
 
 from tentacle_model import topics
-from tentacle_model.hysteresis import PreisachModel
+from tentacle_model.hysteresis import MODEL_INPUTS, PreisachModel
 from tentacle_model.identification import (IdentificationError, LoadData, ThermalRecord, clausius_clapeyron_shift,
                                            fit_thermal_dynamics, fit_thermal_model, history_rmse_pct, identify_forc,
                                            identify_least_squares, steady_states)
-from tentacle_model.thermal import ThermalModel
+from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel, ThermalRecord, smooth_temperature
 
 from .bags import BagError, first_duty, read_bag
 from .progress import progress
@@ -110,9 +110,27 @@ def load_data(bag: Path, load_n: float | None, extra: list[str] = ()) -> tuple[L
     return data, {"series": series, "info": info}
 
 
-def _series_of(bag: Path, load_n: float | None) -> LoadData:
-    """load_data without the raw series (what a worker process sends back)."""
-    return load_data(bag, load_n)[0]
+def _series_of(bag: Path, load_n: float | None, thermal: ThermalModel | None = None) -> LoadData:
+    """load_data without the raw series (what a worker process sends back); with ``thermal``, its
+    temperature is the wire's, reconstructed (``estimated_input``)."""
+    if thermal is None:
+        return load_data(bag, load_n)[0]
+    data, extra = load_data(bag, load_n, extra=[topics.BENCH_POWER])
+    return estimated_input(data, extra["series"], thermal, bag)
+
+
+def estimated_input(data: LoadData, series: dict, thermal: ThermalModel, bag: Path) -> LoadData:
+    """``data`` with the thermocouple replaced by the wire's temperature, smoothed over the whole
+    recording from the thermocouple and the power the wire took (``thermal.smooth_temperature``)."""
+    power = series.get(topics.BENCH_POWER)
+    if power is None or not power.messages:
+        raise BagError(f"{bag}: --input estimated needs {topics.BENCH_POWER} (battery voltage and heater current), "
+                       "from which the wire's temperature is reconstructed; this bag has none: identify it with "
+                       "--input thermocouple")
+    watts = power.values("voltage") * topics.heater_current_a(power.values("current"))
+    record = ThermalRecord(data.t, np.interp(data.t, power.time_s, watts), thermal.length_m(data.strain),
+                           data.temperature_c)
+    return replace(data, temperature_c=smooth_temperature(thermal, record))
 
 
 def check_method(method: str) -> None:
@@ -120,8 +138,10 @@ def check_method(method: str) -> None:
         raise IdentificationError(f"unknown method '{method}' (known: {', '.join(METHODS)})")
 
 
-def read_histories(paths: list[str], load_n: float | None = None) -> tuple[dict[float, list[LoadData]], list[str]]:
-    """Every bag in ``paths`` as aligned series, by load; and the bags' names (provenance)."""
+def read_histories(paths: list[str], load_n: float | None = None, thermal: ThermalModel | None = None
+                   ) -> tuple[dict[float, list[LoadData]], list[str]]:
+    """Every bag in ``paths`` as aligned series, by load; and the bags' names (provenance).
+    With ``thermal`` the temperature is the wire's, reconstructed from each bag's power."""
     pairs = find_bags_with_loads(paths)
     bags = [bag for bag, _ in pairs]
     loads = [load_n if load is None else load for _, load in pairs]
@@ -129,17 +149,33 @@ def read_histories(paths: list[str], load_n: float | None = None) -> tuple[dict[
     progress("reading bags", 0.0)
     # Deserialising is most of the time (about 13 s for a 2-hour FORC bag): two at a time.
     with ProcessPoolExecutor(max_workers=max(1, min(2, len(bags), os.cpu_count() or 1))) as pool:
-        for k, data in enumerate(pool.map(_series_of, bags, loads)):
+        for k, data in enumerate(pool.map(_series_of, bags, loads, [thermal] * len(bags))):
             by_load.setdefault(data.load_n, []).append(data)
             progress("reading bags", (k + 1) / len(bags))
     return by_load, [str(b) for b in bags]
 
 
 def identify(paths: list[str], method: str = DEFAULT_METHOD, *, load_n: float | None = None,
-             **grid) -> PreisachModel:
-    """One (MISO) model from every bag in ``paths``; ``grid``: see ``identify_histories``."""
+             input_kind: str = "thermocouple", thermal_model: str | Path | None = None, **grid) -> PreisachModel:
+    """One (MISO) model from every bag in ``paths``; ``grid``: see ``identify_histories``.
+
+    ``input_kind`` ``estimated``: on the wire's temperature, reconstructed from each bag's
+    thermocouple and power with ``thermal_model`` (default: the shipped bench model)."""
     check_method(method)  # before reading any bag
-    return identify_histories(*read_histories(paths, load_n), method, **grid)
+    if input_kind not in MODEL_INPUTS:
+        raise IdentificationError(f"unknown input '{input_kind}' (known: {', '.join(MODEL_INPUTS)})")
+    thermal = None
+    if input_kind == "estimated":
+        thermal_path = Path(thermal_model) if thermal_model is not None else DEFAULT_THERMAL_MODEL
+        thermal = ThermalModel.load(thermal_path)
+    elif thermal_model is not None:
+        raise IdentificationError("--thermal-model is for --input estimated")
+    model = identify_histories(*read_histories(paths, load_n, thermal), method, **grid)
+    model.input_kind = input_kind
+    if thermal is not None:
+        model.provenance.notes["input_estimate"] = {"thermal_model": str(thermal_path),
+                                                    "smoother": "thermal.smooth_temperature"}
+    return model
 
 
 LOAD_INTERPOLATIONS = ("blend", "shift", "auto")

@@ -1,8 +1,11 @@
 """Held-out evaluation of a hysteresis model on the virtual bench (figs. 3.5, 3.7, 3.8, 3.15).
 
 Each trajectory is a duty program the identification experiments never played; the
-model is fed the thermocouple reading (what a controller has) and compared with the
-encoder's strain. Errors are in % of the plant's major-loop stroke at that load.
+model is fed what it was identified on (its ``input_kind``: the thermocouple's reading, or
+the wire's temperature smoothed from it and the power, as ``identify --input estimated``
+made it) and compared with the encoder's strain. Errors are in % of the plant's major-loop
+stroke at that load. ``wire`` feeds the plant's true wire temperature, which no sensor gives:
+benchmarks use it to show what is left of the rate dependence once the input is exact.
 """
 
 from __future__ import annotations
@@ -13,10 +16,12 @@ from pathlib import Path
 import numpy as np
 
 from tentacle_model.bench import SATURATION_DUTY, BenchParams, BenchPlant, play_program
-from tentacle_model.hysteresis import ModelError, PreisachModel
+from tentacle_model.hysteresis import MODEL_INPUTS, ModelError, PreisachModel
+from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel, ThermalRecord, smooth_temperature
 
 # Issue 3's accuracy bars at 2.5 N: RMSE in % of the major-loop stroke, per trajectory.
 ACCURACY_BARS_PCT = {"major": 2.0, "minor": 5.0}
+EVALUATION_INPUTS = MODEL_INPUTS + ("wire",)
 
 
 def _duty_for(plant_params: BenchParams, temperature_c: float) -> float:
@@ -61,21 +66,35 @@ class Trace:
     predicted: np.ndarray
 
 
-def run_trajectory(model: PreisachModel, params: BenchParams, program) -> Trace:
+def run_trajectory(model: PreisachModel, params: BenchParams, program, *, input_kind: str | None = None,
+                   thermal: ThermalModel | None = None) -> Trace:
+    """``program`` played on a fresh plant, ``model`` fed ``input_kind`` (default: the model's own;
+    ``estimated`` smooths with ``thermal``, default the shipped bench model)."""
+    kind = model.input_kind if input_kind is None else input_kind
+    if kind not in EVALUATION_INPUTS:
+        raise ModelError(f"unknown input '{kind}' (known: {', '.join(EVALUATION_INPUTS)})")
     plant = BenchPlant(params)
+    a = np.array([(s.time_s, s.thermocouple_c, plant.geometry.strain(s.encoder_counts), s.battery_v * s.current_a,
+                   plant.temperature_c) for s in play_program(plant, program)])
+    t, thermocouple, strain, power, wire = a.T
+    if kind == "thermocouple":
+        fed = thermocouple
+    elif kind == "wire":
+        fed = wire
+    else:
+        thermal = thermal if thermal is not None else ThermalModel.load(_thermal_model_of(model))
+        fed = smooth_temperature(thermal, ThermalRecord(t, power, thermal.length_m(strain), thermocouple))
     probe = model.copy()
+    probe.reset(float(fed[0]))
     load = params.load.force_n
-    first = plant.sample()
-    probe.reset(first.thermocouple_c)
-    rows = [(s.time_s, s.thermocouple_c, plant.geometry.strain(s.encoder_counts), probe.update(s.thermocouple_c, load))
-            for s in play_program(plant, program)]
-    a = np.array(rows)
-    return Trace(a[:, 0], a[:, 1], a[:, 2], a[:, 3])
+    return Trace(t, fed, strain, probe.predict(fed, np.full(fed.size, load)))
 
 
-def evaluate(model: PreisachModel, params: BenchParams) -> tuple[dict, dict[str, Trace]]:
+def evaluate(model: PreisachModel, params: BenchParams, *, input_kind: str | None = None,
+             thermal: ThermalModel | None = None) -> tuple[dict, dict[str, Trace]]:
     """RMSE and max error per trajectory in % of the plant's major-loop stroke."""
-    traces = {name: run_trajectory(model, params, program) for name, program in trajectories(params).items()}
+    traces = {name: run_trajectory(model, params, program, input_kind=input_kind, thermal=thermal)
+              for name, program in trajectories(params).items()}
     major = traces["major"].measured
     stroke = float(np.max(major) - np.min(major))
     if not stroke > 0.0:
@@ -87,7 +106,8 @@ def evaluate(model: PreisachModel, params: BenchParams) -> tuple[dict, dict[str,
         result[name] = {"rmse_pct": float(100 * np.sqrt(np.mean(error**2)) / stroke),
                         "max_pct": float(100 * np.max(np.abs(error)) / stroke)}
     return {"trajectories": result, "stroke": stroke, "load_n": params.load.force_n,
-            "ambient_c": params.environment.ambient_c, "model": model.provenance.method}, traces
+            "ambient_c": params.environment.ambient_c, "model": model.provenance.method,
+            "input": model.input_kind if input_kind is None else input_kind}, traces
 
 
 def coverage_warnings(model: PreisachModel, load: float, temperatures_c: np.ndarray) -> list[str]:
@@ -109,9 +129,13 @@ def evaluate_on_bag(model: PreisachModel, bag: Path, load: float | None = None) 
     assumes) and score it against the recorded strain, in % of that bag's measured stroke."""
     from tentacle_model.identification import replay
 
-    from .identification import load_data
+    from .identification import estimated_input, load_data
 
-    data, _ = load_data(bag, load)
+    if model.input_kind == "estimated":  # the bag's wire temperature, as identify made the model's
+        data, extra = load_data(bag, load, extra=["/bench/power"])
+        data = estimated_input(data, extra["series"], ThermalModel.load(_thermal_model_of(model)), bag)
+    else:
+        data, _ = load_data(bag, load)
     predicted = replay(model, data)
     stroke = float(np.ptp(data.strain))
     if not stroke > 0.0:
@@ -122,6 +146,12 @@ def evaluate_on_bag(model: PreisachModel, bag: Path, load: float | None = None) 
             "max_abs_pct": float(100.0 * np.max(np.abs(error)) / stroke),
             "bias_pct": float(100.0 * np.mean(error) / stroke),
             "warnings": coverage_warnings(model, data.load_n, data.temperature_c)}
+
+
+def _thermal_model_of(model: PreisachModel) -> Path:
+    """The thermal model an estimated-input model was identified with (its provenance), else the shipped one."""
+    named = model.provenance.notes.get("input_estimate", {}).get("thermal_model")
+    return Path(named) if named and Path(named).is_file() else DEFAULT_THERMAL_MODEL
 
 
 def plot_evaluation(model: PreisachModel, traces: dict[str, Trace], out_dir: Path) -> list[Path]:
@@ -136,7 +166,7 @@ def plot_evaluation(model: PreisachModel, traces: dict[str, Trace], out_dir: Pat
         fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
         left.plot(trace.temperature_c, trace.measured, color="black", lw=1, label="plant (encoder)")
         left.plot(trace.temperature_c, trace.predicted, color="tab:red", lw=1, label="model")
-        left.set_xlabel("thermocouple (°C)")
+        left.set_xlabel(f"model input: {model.input_kind} (°C)")
         left.set_ylabel("strain")
         left.legend()
         left.grid(alpha=0.3)
