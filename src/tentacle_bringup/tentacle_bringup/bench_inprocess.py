@@ -51,15 +51,15 @@ def ros_parameters(path: Path, node: str) -> dict:
 
 
 class ServedModel:
-    """What preisach_server does for ffb, answered at once: the model follows every thermocouple
-    sample; ``inverse`` is its temperature for a strain target."""
+    """What preisach_server does for ffb, answered at once: the model follows every sample of its
+    input (thermocouple or estimate); ``inverse`` is its temperature for a strain target."""
 
     def __init__(self, model: PreisachModel, load_n: float):
         self.model = model
         self.load_n = model_load(model, load_n)
 
     def observe(self, temperature_c: float) -> float:
-        """The model's strain after a thermocouple reading (from the state the file starts in)."""
+        """The model's strain after a reading of its input (from the state the file starts in)."""
         return self.model.update(temperature_c, self.load_n)
 
     def inverse(self, strain: float) -> float:
@@ -156,11 +156,13 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
                                    feedforward_c=float(e[0]), setpoint_c=float(e[1]), gain_factor=float(e[2]),
                                    compute_time_s=float(s.compute_time_s)))
             recorder.sample(plant, command, sample)
-            loop.observe_thermocouple(t, sample.thermocouple_c)
+            estimate = loop.observe_thermocouple(t, sample.thermocouple_c)
             loop.observe_power(t, sample.battery_v * sample.current_a)
             loop.observe_applied(t, sample.duty)
-            if served is not None:
-                modelled = served.observe(sample.thermocouple_c)
+            # The server's model follows its input: the reading, or the estimate the node publishes.
+            fed = estimate if served is not None and served.model.input_kind == "estimated" else sample.thermocouple_c
+            if served is not None and fed is not None:
+                modelled = served.observe(fed)
                 law: FfbLaw = loop.law  # type: ignore[assignment]
                 law.cascade.observe_model_strain(modelled, strain, period_s)
                 target = law.cascade.model_target()

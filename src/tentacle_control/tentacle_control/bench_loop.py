@@ -8,7 +8,8 @@ with a plant and no DDS. The laws:
 
 - ``PidLaw``: the thesis's PID on the strain error (eq. 3.6);
 - ``GsLaw``: that PID with its loop gain scheduled on the model's dε/dT, and pre-heating
-  while the model says the wire is fully martensite (``gain_schedule``);
+  while the model says the wire is fully martensite (``gain_schedule``); the model is fed
+  what it was identified on (its ``input_kind``: thermocouple, or the observer's estimate);
 - ``FfbLaw``: the feedforward–feedback cascade (``cascade``); its T_ff is offered from
   outside (the node asks preisach_server), its temperature is the observer's estimate or the
   thermocouple.
@@ -76,19 +77,27 @@ class PidLaw:
 
 
 class GsLaw(PidLaw):
-    """The PID with the model's dε/dT schedule; the model's state follows the thermocouple."""
+    """The PID with the model's dε/dT schedule; the model's state follows its input: the
+    thermocouple, or for a model identified on the estimated wire temperature the observer's
+    estimate."""
 
     status_name = "gs"
 
     def __init__(self, scheduled: GainScheduledPid):
         super().__init__(scheduled.pid)
         self.scheduled = scheduled
+        self._on_estimate = scheduled.model.input_kind == "estimated"
 
     def compute(self, error: float, dt: float, error_dot: float) -> float:
         return self.scheduled.compute(error, dt, error_dot=error_dot)
 
     def observe_thermocouple(self, temperature_c: float) -> None:
-        self.scheduled.observe_temperature(temperature_c)
+        if not self._on_estimate:
+            self.scheduled.observe_temperature(temperature_c)
+
+    def observe_estimate(self, temperature_c: float) -> None:
+        if self._on_estimate:
+            self.scheduled.observe_temperature(temperature_c)
 
     def duty_floor(self, estimate_c: float) -> float:
         return self.scheduled.standby_duty(estimate_c)

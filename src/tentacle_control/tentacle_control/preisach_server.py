@@ -1,6 +1,7 @@
 """preisach_server: tracks the hysteresis state from /bench/temperature and serves its inverse.
 
-Every thermocouple sample updates the model (``hysteresis.load_model`` file) and the
+Every thermocouple sample (for a model identified on the estimated wire temperature, every
+/bench/temperature_estimate of the bench controller's observer) updates the model (``hysteresis.load_model`` file) and the
 predicted strain goes out on /bench/strain_model. ``InverseHysteresis`` answers from the
 current state without changing it; the call costs tens of microseconds, so it never
 holds up the executor, and clients use ``call_async``. The load comes from the
@@ -52,13 +53,18 @@ class PreisachServer(Node):
         self.queries = 0
         self.pub_strain = self.create_publisher(Strain, topics.local(STRAIN_MODEL), ns.SENSOR_QOS)
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, topics.local(topics.DIAGNOSTICS), 10)
-        self.create_subscription(Temperature, topics.local(topics.BENCH_TEMPERATURE), self.on_temperature, ns.EVERY_SAMPLE_QOS)
+        # A model is fed what it was identified on: the thermocouple, or the wire temperature the
+        # bench controller's thermal observer estimates.
+        self.input_topic = (topics.BENCH_TEMPERATURE_ESTIMATE if self.model.input_kind == "estimated"
+                            else topics.BENCH_TEMPERATURE)
+        self.create_subscription(Temperature, topics.local(self.input_topic), self.on_temperature, ns.EVERY_SAMPLE_QOS)
         if load_topic:
             self.create_subscription(Float64, load_topic, self.on_load, ns.COMMAND_QOS)
         self.create_service(InverseHysteresis, topics.local(INVERSE_SERVICE), self.on_inverse)
         ns.steady_timer(self, 1.0, self.publish_diagnostics)
         self.get_logger().info(f"{self.model.kind} model from {model_file} "
-                               f"({self.model.provenance.method}, loads {finite_loads or 'none'})")
+                               f"({self.model.provenance.method}, loads {finite_loads or 'none'}, "
+                               f"input {self.input_topic})")
 
     def _check_load(self, load_n: float) -> None:
         finite = [x for x in self.model.loads_n if math.isfinite(x)]
