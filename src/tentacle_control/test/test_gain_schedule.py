@@ -63,3 +63,17 @@ def test_standby_preheats_only_while_the_wire_is_fully_martensite():
                            Schedule(0.02))
     off.observe_temperature(22.0)
     assert off.standby_duty(22.0) == 0.0
+
+
+def test_gs_feeds_its_model_what_the_model_was_identified_on():
+    from tentacle_control.bench_loop import GsLaw
+    for input_kind, follows in (("thermocouple", "observe_thermocouple"), ("estimated", "observe_estimate")):
+        model = PreisachModel.from_forc(NODES, NODES, FORC, offset=0.9)
+        model.input_kind = input_kind
+        model.reset(25.0)
+        law = GsLaw(GainScheduledPid(Pid(1.0, 0.0, 0.0), model, Schedule(0.02)))
+        ignored = "observe_estimate" if follows == "observe_thermocouple" else "observe_thermocouple"
+        getattr(law, ignored)(60.0)
+        assert model.last_temperature_c == pytest.approx(25.0)
+        getattr(law, follows)(60.0)
+        assert model.last_temperature_c == pytest.approx(60.0)
