@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import yaml
 
 from tentacle_bringup.bench_experiment import share_config
 from tentacle_bringup.graphs import TENTACLE_CONFIG, axis_parameters
 from tentacle_bringup.tentacle_experiment import LEAD_S
-from tentacle_bringup.tentacle_inprocess import run_tentacle_in_process
+from tentacle_bringup.tentacle_inprocess import LateCommands, run_tentacle_in_process
 from tentacle_control.metrics import tentacle_metrics
 from tentacle_control.tentacle_references import AXES, parse_tentacle_reference
 
@@ -28,3 +29,19 @@ def test_the_recommended_loops_hold_a_cone_in_process_with_the_graphs_series_and
     assert metrics["overheat_events"] == 0 and metrics["mosfet_limit_events"] == 0
     assert all(metrics["axes"][axis]["start_swings"] == 0 for axis in AXES)  # the start is gentle
     assert np.all(np.isfinite(series["angles"]))
+
+
+def test_late_commands_land_late_and_in_each_axis_order():
+    config = yaml.safe_load(share_config(TENTACLE_CONFIG).read_text())
+    section = axis_parameters(config, "pid", "x1")
+    reference = parse_tentacle_reference("conical:20:60", lead_s=3.0, hold_s=3.0)
+    on_time = run_tentacle_in_process(reference, section)
+    none_late = run_tentacle_in_process(reference, section, late=LateCommands(share=0.0))
+    assert np.array_equal(on_time["wire_c"], none_late["wire_c"])
+    late = run_tentacle_in_process(reference, section, late=LateCommands(share=1.0, max_late_s=0.05))
+    # Every command late: the heat comes later, so the wires lag the on-time run's while they warm.
+    warming = on_time["t"] < 2.0
+    assert np.all(late["wire_c"][warming].mean(axis=1) <= on_time["wire_c"][warming].mean(axis=1) + 1e-9)
+    assert not np.array_equal(late["wire_c"], on_time["wire_c"])
+    with pytest.raises(ValueError, match="share in"):
+        LateCommands(share=1.5)
