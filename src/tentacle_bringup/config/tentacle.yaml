@@ -37,15 +37,17 @@ pid:
 
 # Beyond the thesis: the same law with a thermal guard on every wire and MOSFET (from
 # tentacle_control's config/tentacle_guard.yaml, never the plant's constants), which lets P, I
-# and D be higher (D 40x: the damping the thesis could not afford, §4.3.2), K_ff stiffen the
+# and D be higher (D 60x: the damping the thesis could not afford, §4.3.2), K_ff stiffen the
 # pairs and the duty reach 100 % without a MOSFET-limit event. Tuned in-process on conical:20:60
-# (tentacle_bringup.tentacle_inprocess).
+# (tentacle_bringup.tentacle_inprocess), D with a share of the commands late, as a loaded
+# machine's graph delivers them: less D lets a late command snap a pair from stop to stop
+# (benchmarks/tentacle_robustness.py).
 recommended:
   ros__parameters:
     controller: recommended
     p: 16.0
     i: 8.0
-    d: 2.0
+    d: 3.0
     k_ff: 0.25
     error_deadband: 0.0087
     duty_max: 1.0
