@@ -176,7 +176,9 @@ class ThermalRecord:
 
 # The smoother's defaults. The reading's noise: the MAX31855's 0.25 degC step as a uniform error
 # (0.25 / sqrt 12). The model's: a wire that departs from C dT/dt = U I - G (T - Te) by a random
-# walk of 0.5 K/sqrt(s), what the bench model's dynamic rmse (~0.7 degC over minutes) allows.
+# walk of 0.5 K/sqrt(s), the size of the bench model's dynamic rmse over its time constant.
+# Neither is critical: on the identification programs the smoother's error moves by about
+# 0.1 K over 0.5..16 K/sqrt(s).
 SMOOTHER_SENSOR_NOISE_C = 0.072
 SMOOTHER_PROCESS_NOISE_K_PER_SQRT_S = 0.5
 SMOOTHER_PASSES = 3
@@ -211,9 +213,8 @@ def smooth_temperature(model: ThermalModel, record: ThermalRecord, *, ambient_c:
     window = max(1, int(round(model.sensor_average_s / float(np.median(dt)))))
     # T = B s: the lag undone (T_0 = s_0: the record starts at rest).
     scale = 1.0 / (1.0 - lag)
-    scale[0], lag_0 = 1.0, lag.copy()
-    lag_0[0] = 0.0
-    to_wire = sparse.diags([scale, -(lag_0 * scale)[1:]], [0, -1], shape=(n, n), format="csr")
+    scale[0] = 1.0
+    to_wire = sparse.diags([scale, -(lag * scale)[1:]], [0, -1], shape=(n, n), format="csr")
     # R s: the running mean of the last ``window`` junction values (fewer at the start).
     counts = np.minimum(np.arange(1, n + 1), window).astype(float)
     reading = sparse.diags([1.0 / counts[j:] for j in range(min(window, n))], [-j for j in range(min(window, n))],
