@@ -93,6 +93,8 @@ def run_trajectory(model: PreisachModel, params: BenchParams, program, *, input_
 def evaluate(model: PreisachModel, params: BenchParams, *, input_kind: str | None = None,
              thermal: ThermalModel | None = None) -> tuple[dict, dict[str, Trace]]:
     """RMSE and max error per trajectory in % of the plant's major-loop stroke."""
+    if thermal is None and (model.input_kind if input_kind is None else input_kind) == "estimated":
+        thermal = ThermalModel.load(_thermal_model_of(model))  # once for every trajectory
     traces = {name: run_trajectory(model, params, program, input_kind=input_kind, thermal=thermal)
               for name, program in trajectories(params).items()}
     major = traces["major"].measured

@@ -54,10 +54,10 @@ class ThermalModel:
     def length_m(self, strain):
         return self.l0_m + self.max_extension_m - np.asarray(strain) * self.l0_m
 
-    def capacity_j_k(self, temperature_c: float) -> float:
-        """C(T): sensible, plus the latent part inside the transformation range."""
-        inside = self.transformation_low_c <= temperature_c <= self.transformation_high_c
-        return self.heat_capacity_j_k + (self.latent_heat_capacity_j_k if inside else 0.0)
+    def capacity_j_k(self, temperature_c):
+        """C(T): sensible, plus the latent part inside the transformation range (float or array)."""
+        inside = (temperature_c >= self.transformation_low_c) & (temperature_c <= self.transformation_high_c)
+        return self.heat_capacity_j_k + self.latent_heat_capacity_j_k * inside
 
     def conductance_w_k(self, length_m):
         """G(L) = a L + b, floored so that a fit extrapolated off its range stays physical."""
@@ -222,9 +222,7 @@ def smooth_temperature(model: ThermalModel, record: ThermalRecord, *, ambient_c:
     readings = block.thermocouple_c
     estimate = readings.copy()
     for _ in range(SMOOTHER_PASSES):
-        capacity = np.where((estimate >= model.transformation_low_c) & (estimate <= model.transformation_high_c),
-                            model.heat_capacity_j_k + model.latent_heat_capacity_j_k, model.heat_capacity_j_k)
-        decay = np.exp(-g[1:] * dt[1:] / capacity[:-1])
+        decay = np.exp(-g[1:] * dt[1:] / model.capacity_j_k(estimate[:-1]))  # relax_c's decay, per block
         # w = E T - c, k >= 1: the model's step residual.
         step = sparse.diags([np.ones(n - 1), -decay], [1, 0], shape=(n - 1, n), format="csr")
         forcing = (1.0 - decay) * target[1:]
