@@ -57,3 +57,23 @@ def test_the_overlay_plot_draws_each_controller_with_its_error(tmp_path):
             "temperature_t": t, "temperature": 30.0 + 20.0 * (strain - 1.0)}
     name = overlay_plot(tmp_path, experiment, ["pid", "gs"], series)
     assert name is not None and (tmp_path / name).stat().st_size > 20_000
+
+
+def test_the_quick_demo_runs_what_the_graph_does_not_run_in_process_and_says_which(tmp_path):
+    """run_all: a declined experiment runs in process (its bag, metrics.json and plot as a graph
+    run leaves them), and the result and the report name the path each run took."""
+    from tentacle_bringup.bench_experiment import bench_metrics
+    from tentacle_bringup.controller_comparison import Experiment, run_all
+
+    short = Experiment("step-up", "step:1.0:1.2", 5.0, 5.0, title="short step")
+    results = run_all(tmp_path, controllers=["pid"], experiments=[short], model_file=None, rate_factor=30.0,
+                      params_file=None, ambient_c=None, lockstep_wait_s=0.05, through_graph=lambda e: False)
+    (result,) = results
+    assert result["path"] == "in-process" and result["dir"] == "step-up/pid"
+    run_dir = tmp_path / "step-up" / "pid"
+    assert json.loads((run_dir / "metrics.json").read_text())["rmse"] == result["metrics"]["rmse"]
+    again = bench_metrics(run_dir / "bag", 10.0, lead_s=5.0)
+    assert again["rmse"] == result["metrics"]["rmse"]
+    report = write_report(tmp_path, results, None, [short], ["pid"], 1.0).read_text()
+    assert "In process (`bench_inprocess`" in report and "step-up" in report.split("In process")[1].split(".")[0]
+    assert "Through the node graph" in report and "ffb): none." in report

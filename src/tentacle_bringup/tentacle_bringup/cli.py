@@ -63,28 +63,32 @@ def command_demo(args: argparse.Namespace) -> int:
             (out / stale).unlink()  # a stale report must not describe this run
     experiments = [known[n] for n in names]
     print(f"tentacle demo: {'the model from FORC experiments, then ' if args.model is None else ''}"
-          f"{len(controllers)} controller(s) x {len(experiments)} experiment(s), up to {args.rate_factor:g}x "
-          f"real time -> {out}", file=sys.stderr)
+          f"{len(controllers)} controller(s) x {len(experiments)} experiment(s), "
+          f"{'every run through the node graph' if args.full else 'the load step through the node graph, the rest in process'}"
+          f" -> {out}", file=sys.stderr)
     started = time.monotonic()
     report = run_demo(out, controllers=controllers, experiments=experiments,
                       model_file=Path(args.model) if args.model else None, rate_factor=args.rate_factor,
                       params_file=Path(args.params) if args.params else None, ambient_c=args.ambient,
-                      lockstep_wait_s=0.0 if args.free_running else 0.05)
+                      lockstep_wait_s=0.0 if args.free_running else 0.05, full=args.full)
     summary = json.loads((out / "summary.json").read_text())
     if not args.no_tentacle:
         from .tentacle_experiment import run_tentacle_demo
-        summary["tentacle"] = run_tentacle_demo(out)
+        summary["tentacle"] = run_tentacle_demo(out, in_process=not args.full)
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     for run in summary["experiments"]:
         m = run["metrics"]
         settle = ", ".join("-" if x is None else f"{x:.1f}" for x in m["settling_time_s"]) or "-"
         print(f"  {run['name']:<14} {run['controller']:<4} rmse {m['rmse']:.4f} (after the lead "
               f"{m['rmse_after_lead']:.4f})  settling [s] {settle}  "
-              f"peak {m['peak_temperature_c']:.1f} degC  overheat events {m['overheat_events']}", file=sys.stderr)
+              f"peak {m['peak_temperature_c']:.1f} degC  overheat events {m['overheat_events']}  "
+              f"({run.get('path', 'graph')})", file=sys.stderr)
     if "tentacle" in summary:
         for controller, m in summary["tentacle"]["runs"].items():
             rmse = ", ".join(f"{a} {v['rmse_deg']:.2f}" for a, v in m["axes"].items())
-            print(f"  tentacle cone  {controller:<11} rmse deg {rmse}  latency p99 {m['latency_ms']['p99']:.2f} ms  "
+            p99 = m["latency_ms"]["p99"]
+            latency = f"latency p99 {p99:.2f} ms" if math.isfinite(p99) else "in process"
+            print(f"  tentacle cone  {controller:<11} rmse deg {rmse}  {latency}  "
                   f"overheat {m['overheat_events']}  MOSFET limit {m['mosfet_limit_events']}", file=sys.stderr)
         print(f"  tentacle cone: recommended / pid = {summary['tentacle']['ratio_recommended_to_pid']:.2f}x",
               file=sys.stderr)
@@ -392,6 +396,10 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--rate-factor", type=RATE_FACTOR, default=30.0,
                       help="at most this many sim seconds per wall second (default 30; in lockstep with the "
                            "controller about 20 are reached on 2 cores)")
+    demo.add_argument("--full", action="store_true",
+                      help="every bench run through the node graph and the tentacle's in real time through it "
+                           "(about 20 minutes on 2 cores; the default runs the load step through the graph and "
+                           "the rest in process, about 5)")
     demo.add_argument("--no-tentacle", action="store_true",
                       help="skip the chapter-4 part (the tentacle's cone under pid and recommended)")
     demo.add_argument("--free-running", action="store_true",

@@ -5,7 +5,8 @@
 2. every controller (pid, gs, ffb) on the thesis's experiments (§3.4.2: step-up,
    step-down, incremental steps, sines of 120 s and 240 s at 2.5 N), the 120 s sine at
    the other loads with the same gains, and a load step through the ODrive torque path
-   while holding a strain, each through the node graph (``run_bench``);
+   while holding a strain: the load step through the node graph (``run_bench``), the rest in
+   process (``bench_inprocess``), or with ``full`` every run through the graph;
 3. ``report.md``: a table like Table 3.1 with numbers (RMSE, settling, overshoot,
    steady-state error, peak temperature, tuning parameters, compute time per step),
    the issue's bars checked, and one overlay plot per experiment.
@@ -17,6 +18,8 @@ import json
 import math
 import os
 import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -87,7 +90,6 @@ def identify_model(out: Path, params_file: Path | None, ambient_c: float | None)
     """FORC bags at every identification load (two at a time), then the controllers' model
     (``CONTROLLER_MODEL_METHOD``) -> out/model.json and, when it differs, identify's default
     -> out/model_<method>.json; both scored on evaluate-model's held-out loops."""
-    from concurrent.futures import ProcessPoolExecutor
 
     from .identification import DEFAULT_METHOD, identify_histories, load_interpolation_summary, read_histories
 
@@ -113,29 +115,52 @@ def identify_model(out: Path, params_file: Path | None, ambient_c: float | None)
 
 def run_all(out: Path, *, controllers: list[str], experiments: list[Experiment], model_file: Path,
             rate_factor: float, params_file: Path | None, ambient_c: float | None,
-            lockstep_wait_s: float, series: dict | None = None) -> list[dict]:
-    """Every controller on every experiment; ``series`` gets each run's series by (name, controller)."""
-    results = []
-    runs = len(experiments) * len(controllers)
+            lockstep_wait_s: float, series: dict | None = None,
+            through_graph: Callable[[Experiment], bool] = lambda experiment: True) -> list[dict]:
+    """Every controller on every experiment; ``series`` gets each graph run's series by (name,
+    controller). An experiment that ``through_graph`` declines runs in process
+    (``bench_inprocess``), two at a time, before the graph runs; each result's ``path`` says which."""
+    runs = []
     for experiment in experiments:
         reference = parse_reference(experiment.spec, lead_s=experiment.lead_s, hold_s=experiment.hold_s)
         for controller in controllers:
-            name = f"{experiment.name}_{controller}"
-            run = BenchRun(name, reference, controller, experiment.load_n, ambient_c, rate_factor, params_file,
-                           model_file=model_file if controller != "pid" else None,
+            run = BenchRun(f"{experiment.name}_{controller}", reference, controller, experiment.load_n, ambient_c,
+                           rate_factor, params_file, model_file=model_file if controller != "pid" else None,
                            lockstep_wait_s=lockstep_wait_s, load_profile=experiment.load_profile)
-            started = time.monotonic()
-            run_series: dict = {}
-            with run_of(len(results) + 1, runs):
-                metrics = run_bench(run, out / experiment.name / controller, series_out=run_series)
-            if series is not None:
-                series[(experiment.name, controller)] = run_series
-            # The foundation's summary entry (name, dir, controller, reference, load_n, metrics) + more.
-            results.append({"name": experiment.name, "dir": f"{experiment.name}/{controller}",
-                            "controller": controller, "reference": experiment.spec, "load_n": experiment.load_n,
-                            "load_profile": experiment.load_profile,
-                            "wall_s": round(time.monotonic() - started, 1), "metrics": metrics})
-    return results
+            runs.append((experiment, controller, run, through_graph(experiment)))
+    done: dict[tuple[str, str], dict] = {}
+    in_process = [(e, c, r) for e, c, r, graph in runs if not graph]
+    if in_process:
+        with ProcessPoolExecutor(max_workers=max(1, min(2, os.cpu_count() or 1))) as pool:
+            jobs = [(e, c, pool.submit(_timed_in_process, r, out / e.name / c)) for e, c, r in in_process]
+            for experiment, controller, job in jobs:
+                metrics, wall_s = job.result()
+                done[(experiment.name, controller)] = _result(experiment, controller, metrics, wall_s, "in-process")
+    graph_runs = [(e, c, r) for e, c, r, graph in runs if graph]
+    for k, (experiment, controller, run) in enumerate(graph_runs, 1):
+        started = time.monotonic()
+        run_series: dict = {}
+        with run_of(k, len(graph_runs)):
+            metrics = run_bench(run, out / experiment.name / controller, series_out=run_series)
+        if series is not None:
+            series[(experiment.name, controller)] = run_series
+        done[(experiment.name, controller)] = _result(experiment, controller, metrics,
+                                                      time.monotonic() - started, "graph")
+    return [done[(e.name, c)] for e, c, _, _ in runs]
+
+
+def _timed_in_process(run: BenchRun, out_dir: Path) -> tuple[dict, float]:
+    from .bench_inprocess import run_bench_inprocess
+
+    started = time.monotonic()
+    return run_bench_inprocess(run, out_dir), time.monotonic() - started
+
+
+def _result(experiment: Experiment, controller: str, metrics: dict, wall_s: float, path: str) -> dict:
+    """The foundation's summary entry (name, dir, controller, reference, load_n, metrics) + more."""
+    return {"name": experiment.name, "dir": f"{experiment.name}/{controller}", "controller": controller,
+            "reference": experiment.spec, "load_n": experiment.load_n, "load_profile": experiment.load_profile,
+            "path": path, "wall_s": round(wall_s, 1), "metrics": metrics}
 
 
 # --- the report -----------------------------------------------------------------------------
@@ -296,10 +321,14 @@ def timeline_lines(summary: dict) -> list[str]:
 
 def write_report(out: Path, results: list[dict], identification: dict | None, experiments: list[Experiment],
                  controllers: list[str], seconds: float, series: dict | None = None) -> Path:
+    def names(path: str) -> str:
+        return ", ".join(dict.fromkeys(r["name"] for r in results if r.get("path", "graph") == path)) or "none"
     lines = ["# Controller comparison on the virtual bench (thesis chapter 3, measured)", "",
-             f"Generated by `./tentacle demo` in {seconds:.0f} s. Every run went through the node graph "
-             "(mock_driver faster than real time in lockstep with the controller, recorder, reference "
-             "generator; preisach_server for ffb); every number below is recomputed from that run's bag.", ""]
+             f"Generated by `./tentacle demo` in {seconds:.0f} s. Through the node graph (mock_driver faster than "
+             f"real time in lockstep with the controller, recorder, reference generator; preisach_server for ffb): "
+             f"{names('graph')}. In process (`bench_inprocess`: the same plant, driver guard and controller loop "
+             f"without DDS; ffb's model answers at once): {names('in-process')}. Every number below is recomputed "
+             "from that run's bag.", ""]
     if identification is not None:
         loads = ", ".join(f"{x:g}" for x in identification["loads_n"])
         lines += [f"Models from FORC experiments at {loads} N ({identification['seconds']:.0f} s of experiments, "
@@ -396,8 +425,17 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
     return path
 
 
+# The quick demo's runs through the node graph: the load step needs the ODrive torque path (the mock
+# driver's), and its three controllers show the whole graph, preisach_server included; the rest run
+# in process (test_bench_experiment.py holds the two to the same metrics on one run).
+QUICK_GRAPH_EXPERIMENTS = ("disturbance",)
+
+
 def run_demo(out: Path, *, controllers: list[str], experiments: list[Experiment], model_file: Path | None,
-             rate_factor: float, params_file: Path | None, ambient_c: float | None, lockstep_wait_s: float) -> Path:
+             rate_factor: float, params_file: Path | None, ambient_c: float | None, lockstep_wait_s: float,
+             full: bool = False) -> Path:
+    """Identification (unless ``model_file``), every run, report.md; ``full``: every run through the
+    graph, else only ``QUICK_GRAPH_EXPERIMENTS``."""
     started = time.monotonic()
     identification = None
     if model_file is None and any(c != "pid" for c in controllers):
@@ -407,6 +445,7 @@ def run_demo(out: Path, *, controllers: list[str], experiments: list[Experiment]
     series: dict = {}
     results = run_all(out, controllers=controllers, experiments=experiments, model_file=model_file,
                       rate_factor=rate_factor, params_file=params_file, ambient_c=ambient_c,
-                      lockstep_wait_s=lockstep_wait_s, series=series)
+                      lockstep_wait_s=lockstep_wait_s, series=series,
+                      through_graph=lambda e: full or e.name in QUICK_GRAPH_EXPERIMENTS)
     return write_report(out, results, identification, experiments, controllers, time.monotonic() - started,
                         series)

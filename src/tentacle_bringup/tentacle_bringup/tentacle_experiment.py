@@ -98,17 +98,26 @@ def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = Non
             clock.close()
     if killed:
         raise GraphError(f"{run.name}: node(s) {', '.join(killed)} did not stop on SIGINT")
+    return finish_tentacle_run(run, partial, out_dir, duration + END_MARGIN_S)
+
+
+def finish_tentacle_run(run: TentacleRun, partial: Path, out_dir: Path, expected_s: float,
+                        extra: dict | None = None, how: str = "") -> dict:
+    """A recorded run's metrics (from ``partial/bag``, whose span should be ``expected_s``, plus
+    ``extra``), metrics.json and plots; ``partial`` becomes ``out_dir``. ``how`` tags the titles."""
+    bag_dir = partial / "bag"
     series = tentacle_series(bag_dir)
     metrics = tentacle_metrics(series, run.reference)
     metrics["controller"] = run.controller
     metrics["reference"] = run.reference.spec
-    metrics["bag_timeline"] = timeline_check(bag_dir, duration + END_MARGIN_S)
+    metrics["bag_timeline"] = timeline_check(bag_dir, expected_s)
+    metrics.update(extra or {})
     (partial / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     section_m = load_tentacle_params(run.plant_params).sections.length_m
     plot_tentacle(series, run.reference, partial / f"{run.name}.png",
-                  f"{run.name}: {run.controller}, {run.reference.spec}")
+                  f"{run.name}: {run.controller}{how}, {run.reference.spec}")
     plot_tip(series, section_m, run.reference.lead_s, partial / f"{run.name}_tip.png",
-             f"{run.name}: tip path ({run.controller})")
+             f"{run.name}: tip path ({run.controller}{how})")
     finish_partial(partial, out_dir)
     return metrics
 
@@ -201,33 +210,56 @@ def plot_tip(series: dict, section_m: float, lead_s: float, png: Path, title: st
     plt.close(fig)
 
 
-def run_tentacle_demo(out: Path, rate_factor: float = 1.0) -> dict:
+def run_tentacle_demo(out: Path, rate_factor: float = 1.0, *, in_process: bool = False) -> dict:
     """The demo's chapter-4 part: the cone of the bar (20°, 1/60 Hz, one period after the
     ``LEAD_S`` lead) under pid and recommended; appends its section to ``out/report.md`` and returns
     the results for summary.json.
 
-    It runs in real time, as on the hardware: the loop latency is wall time, and faster than
-    real time the 2 cores carry that many times the messages, which shows in the latency
-    (benchmarks/loop_latency.py measures both)."""
+    Through the graph it runs in real time, as on the hardware: the loop latency is wall time,
+    and faster than real time the 2 cores carry that many times the messages, which shows in the
+    latency (benchmarks/loop_latency.py measures both). ``in_process``: both runs at once in two
+    processes without DDS (``tentacle_inprocess``), the same bag, metrics and plots but no latency."""
     from tentacle_control.tentacle_references import parse_tentacle_reference
 
     reference = parse_tentacle_reference("conical:20:60", lead_s=LEAD_S, hold_s=60.0)
+    runs = {controller: (TentacleRun(f"tentacle-cone-{controller}", reference, controller, rate_factor),
+                         out / "tentacle" / f"tentacle-cone-{controller}") for controller in TENTACLE_CONTROLLERS}
     results = {}
-    for k, controller in enumerate(TENTACLE_CONTROLLERS, 1):
-        name = f"tentacle-cone-{controller}"
-        with run_of(k, len(TENTACLE_CONTROLLERS)):
-            results[controller] = run_tentacle(TentacleRun(name, reference, controller, rate_factor),
-                                               out / "tentacle" / name)
+    if in_process:
+        from concurrent.futures import ProcessPoolExecutor
+
+        from .tentacle_inprocess import run_tentacle_inprocess
+        with ProcessPoolExecutor(max_workers=2) as pool:
+            jobs = {controller: pool.submit(run_tentacle_inprocess, *job) for controller, job in runs.items()}
+            results = {controller: job.result() for controller, job in jobs.items()}
+    else:
+        for k, (controller, job) in enumerate(runs.items(), 1):
+            with run_of(k, len(runs)):
+                results[controller] = run_tentacle(*job)
+    return tentacle_section(out, reference, results, None if in_process else rate_factor)
+
+
+def _ms(value: float) -> str:
+    return f"{value:.2f}" if math.isfinite(value) else "–"
+
+
+def tentacle_section(out: Path, reference: TentacleReference, results: dict, rate_factor: float | None) -> dict:
+    """The tentacle's section of ``out/report.md`` (``rate_factor`` None: in process) and its summary entry."""
     pid, recommended = results["pid"], results["recommended"]
     ratio = recommended["mean_rmse_deg_x1y1x2y2"] / pid["mean_rmse_deg_x1y1x2y2"]
-    worst_p99 = max(m["latency_ms"]["p99"] for m in results.values())
+    how = ("in process (plant, Hall readout and the six axis loops of axis_controller, no DDS; "
+           "`--full` runs it through the graph in real time)" if rate_factor is None else
+           f"on the virtual tentacle: mock_driver, six axis_controller processes, reference generator and recorder "
+           f"over DDS, {rate_factor:g}x real time")
     lines = ["", "## The tentacle (thesis chapter 4)", "",
-             f"`conical:20:60` (eq. 4.5, one period after a {LEAD_S:g} s lead, scored after the lead) on the virtual "
-             f"tentacle: mock_driver, six axis_controller processes, reference generator and recorder over DDS, "
-             f"{rate_factor:g}x real time.", "",
-             f"- loop latency p99 (joint_states publish -> the first command answering it, back at the driver): "
-             f"worst {worst_p99:.2f} ms (bar <= {LATENCY_BAR_P99_MS:g} ms: {'met' if worst_p99 <= LATENCY_BAR_P99_MS else 'missed'}"
-             f"{'' if rate_factor == 1.0 else '; measured faster than real time'})",
+             f"`conical:20:60` (eq. 4.5, one period after a {LEAD_S:g} s lead, scored after the lead) {how}.", ""]
+    if rate_factor is not None:
+        worst_p99 = max(m["latency_ms"]["p99"] for m in results.values())
+        lines.append(f"- loop latency p99 (joint_states publish -> the first command answering it, back at the "
+                     f"driver): worst {worst_p99:.2f} ms (bar <= {LATENCY_BAR_P99_MS:g} ms: "
+                     f"{'met' if worst_p99 <= LATENCY_BAR_P99_MS else 'missed'}"
+                     f"{'' if rate_factor == 1.0 else '; measured faster than real time'})")
+    lines += [
              f"- recommended / pid mean RMSE over x1 y1 x2 y2: {recommended['mean_rmse_deg_x1y1x2y2']:.3f}° / "
              f"{pid['mean_rmse_deg_x1y1x2y2']:.3f}° = **{ratio:.2f}x** (bar <= 0.7x: {'met' if ratio <= 0.7 else 'missed'})",
              "", "| controller | " + " | ".join(f"RMSE {a} (°)" for a in AXES) +
@@ -235,7 +267,7 @@ def run_tentacle_demo(out: Path, rate_factor: float = 1.0) -> dict:
              "|---|" + "---|" * (len(AXES) + 3)]
     for controller, m in results.items():
         lines.append(f"| {controller} | " + " | ".join(f"{m['axes'][a]['rmse_deg']:.2f}" for a in AXES)
-                     + f" | {m['latency_ms']['p50']:.2f} / {m['latency_ms']['p99']:.2f} | {m['overheat_events']} | "
+                     + f" | {_ms(m['latency_ms']['p50'])} / {_ms(m['latency_ms']['p99'])} | {m['overheat_events']} | "
                        f"{m['mosfet_limit_events']} |")
     lines.append("")
     for controller in TENTACLE_CONTROLLERS:

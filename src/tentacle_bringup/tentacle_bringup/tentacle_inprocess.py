@@ -5,11 +5,13 @@ and for the checks that need a closed loop (the weight-carrying spring's tempera
 series have the layout of ``tentacle_experiment.tentacle_series``, so the same metrics apply.
 Commands reach the plant at the next sample (the graph's are a few ms late: within noise here),
 or, with ``LateCommands``, some of them later, as a loaded machine's graph delivers them: what a
-controller must survive in real time (benchmarks/tentacle_robustness.py).
+controller must survive in real time (benchmarks/tentacle_robustness.py). ``run_tentacle_inprocess``
+leaves what a graph run leaves (bag, metrics.json read back from it, plots): the quick demo's tentacle.
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,8 +22,10 @@ from tentacle_control.metrics import tentacle_metrics
 from tentacle_control.schedule import axis_phase
 from tentacle_control.tentacle_references import AXES, TentacleReference
 from tentacle_model.hall import HallCalibration
+from tentacle_model import topics
 from tentacle_model.tentacle import HallReadout, TentaclePlant, load_tentacle_params
 
+from .bags import KNOWN_TOPICS, BagWriter, rosbags_qos, typestore
 from .progress import progress
 
 
@@ -37,6 +41,9 @@ class LateCommands:
     def __post_init__(self) -> None:
         if not (0.0 <= self.share <= 1.0 and self.max_late_s >= 0.0):
             raise ValueError("LateCommands: share in [0, 1], max_late_s >= 0")
+
+
+STATUS_FIELDS = ("t", "reference", "measured", "u_pid", "duty_a", "duty_b", "saturated")  # AxisStatus's
 
 
 def run_tentacle_in_process(reference: TentacleReference, section: dict, *, plant_params: Path | None = None,
@@ -55,7 +62,7 @@ def run_tentacle_in_process(reference: TentacleReference, section: dict, *, plan
     t = np.arange(1, count + 1) * period
     angles = np.empty((count, len(AXES)))
     wire_c = np.empty((count, 2 * len(AXES)))
-    status = {axis: {"t": [], "reference": [], "duty_a": [], "duty_b": []} for axis in AXES}
+    status = {axis: {key: [] for key in STATUS_FIELDS} for axis in AXES}
     duties = np.zeros(2 * len(AXES))
     rng = np.random.default_rng(late.seed if late else 0)
     max_late = int(round(late.max_late_s / period)) if late else 0
@@ -73,8 +80,8 @@ def run_tentacle_in_process(reference: TentacleReference, section: dict, *, plan
                 delay = int(rng.integers(0, max_late + 1)) if late and rng.random() < late.share else 0
                 last_landing[j] = max(k + delay, last_landing[j])
                 pending.append((last_landing[j], j, command.duty_a, command.duty_b))
-                for key, value in (("t", t[k]), ("reference", loop.reference), ("duty_a", command.duty_a),
-                                   ("duty_b", command.duty_b)):
+                for key, value in zip(STATUS_FIELDS, (t[k], loop.reference, measured[j], command.u_pid,
+                                                      command.duty_a, command.duty_b, command.saturated)):
                     status[axis][key].append(value)
         landed = [c for c in pending if c[0] <= k]  # each axis's in the order it sent them
         pending = [c for c in pending if c[0] > k]
@@ -97,3 +104,84 @@ def run_tentacle_in_process(reference: TentacleReference, section: dict, *, plan
 def in_process_metrics(reference: TentacleReference, section: dict, **kwargs) -> dict:
     """``tentacle_metrics`` of an in-process run (no latency: there is no graph)."""
     return tentacle_metrics(run_tentacle_in_process(reference, section, **kwargs), reference)
+
+
+DRIVER_STATUS = "mock_driver (in process)"  # the name tentacle_series reads the driver's counts under
+
+
+def write_tentacle_bag(series: dict, bag_dir: Path, start_ns: int | None = None) -> None:
+    """An in-process run's ``series`` as the graph's recorder would leave it: joint states, each
+    axis's status and command, and the driver's counts on /diagnostics at the end, so that
+    ``tentacle_experiment.tentacle_series`` and every bag reader take it as a graph run's."""
+    store = typestore()
+    start_ns = time.time_ns() if start_ns is None else start_ns
+    types = store.types
+    status_topics = {axis: topics.axis_status_topic(axis) for axis in AXES}
+    sensor, reliable = rosbags_qos(reliable=False, depth=5), rosbags_qos(reliable=True, depth=10)
+    names = [topics.JOINT_STATES, topics.DUTY_CYCLE, topics.DIAGNOSTICS, *status_topics.values()]
+    writer = BagWriter(bag_dir, {name: (KNOWN_TOPICS[name], sensor if name == topics.JOINT_STATES else reliable)
+                                 for name in names})
+
+    def header(t_s: float, frame_id: str = ""):
+        ns = start_ns + int(round(t_s * 1e9))
+        return ns, types["std_msgs/msg/Header"](stamp=types["builtin_interfaces/msg/Time"](
+            sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id=frame_id)
+
+    def put(topic: str, ns: int, message) -> None:
+        writer.write(topic, ns, store.serialize_cdr(message, KNOWN_TOPICS[topic]))
+
+    try:
+        # Merged in time order, as a recorder receives them.
+        events = [(float(t), 0, k) for k, t in enumerate(series["t"])]
+        for j, axis in enumerate(AXES):
+            events += [(float(t), 1 + j, k) for k, t in enumerate(series["status"][axis]["t"])]
+        events.sort()
+        names_list = list(AXES)
+        for t_s, kind, k in events:
+            if kind == 0:
+                ns, h = header(t_s, "tentacle_base")
+                angles = series["angles"][k]
+                put(topics.JOINT_STATES, ns, types["sensor_msgs/msg/JointState"](
+                    header=h, name=names_list, position=np.asarray(angles, dtype=np.float64),
+                    velocity=np.zeros(0), effort=np.zeros(0)))
+                continue
+            j = kind - 1
+            axis, st = AXES[j], series["status"][AXES[j]]
+            ns, h = header(t_s)
+            measured = float(st["measured"][k])
+            put(status_topics[axis], ns, types["tentacle_msgs/msg/AxisStatus"](
+                header=h, axis=axis, reference=float(st["reference"][k]), measured=measured,
+                error=float(st["reference"][k]) - measured, u_pid=float(st["u_pid"][k]),
+                channel_a=2 * j, channel_b=2 * j + 1, duty_a=float(st["duty_a"][k]), duty_b=float(st["duty_b"][k]),
+                saturated=bool(st["saturated"][k])))
+            put(topics.DUTY_CYCLE, ns, types["tentacle_msgs/msg/DutyCycle"](
+                header=h, channels=np.array([2 * j, 2 * j + 1], dtype=np.uint8),
+                duty=np.array([st["duty_a"][k], st["duty_b"][k]], dtype=np.float32), sender=series["senders"][j]))
+        ns, h = header(float(series["t"][-1]) if len(series["t"]) else 0.0)
+        values = [types["diagnostic_msgs/msg/KeyValue"](key=key, value=value)
+                  for key, value in series["diagnostics"].items()]
+        put(topics.DIAGNOSTICS, ns, types["diagnostic_msgs/msg/DiagnosticArray"](header=h, status=[
+            types["diagnostic_msgs/msg/DiagnosticStatus"](level=0, name=DRIVER_STATUS,
+                                                          message="in-process plant", hardware_id="", values=values)]))
+    finally:
+        writer.close()
+
+
+def run_tentacle_inprocess(run, out_dir: Path) -> dict:
+    """``tentacle_experiment.TentacleRun`` in one process into ``out_dir`` (must not exist): its bag,
+    metrics.json and plots, as ``tentacle_experiment.run_tentacle`` leaves them, with the metrics read
+    back from the bag; no loop latency (there is no graph). Returns the metrics."""
+    import yaml
+
+    from .bench_experiment import share_config, start_partial
+    from .graphs import TENTACLE_CONFIG, axis_parameters
+    from .tentacle_experiment import finish_tentacle_run
+
+    section = axis_parameters(yaml.safe_load(share_config(TENTACLE_CONFIG).read_text()), run.controller, "x1")
+    partial = start_partial(out_dir)
+    bag_dir = partial / "bag"
+    started = time.monotonic()
+    series = run_tentacle_in_process(run.reference, section, plant_params=run.plant_params, label=run.name)
+    write_tentacle_bag(series, bag_dir)
+    return finish_tentacle_run(run, partial, out_dir, run.reference.duration_s,
+                               {"in_process": {"wall_s": round(time.monotonic() - started, 2)}}, " (in process)")
