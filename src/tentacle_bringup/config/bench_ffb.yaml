@@ -25,7 +25,8 @@
 /**/bench_ffb:
   ros__parameters:
     # strain loop -> T_fb (K)
-    strain_p: 100.0
+    strain_p: 300.0          # tuned in process on the least-squares model: the 120 s sine's RMSE falls as it rises to ~400,
+                             # incremental steps settle alike from 300 (100: the first step 6x the others)
     strain_i: 50.0
     strain_d: 0.0
     strain_limit_c: 15.0
