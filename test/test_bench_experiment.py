@@ -174,10 +174,11 @@ def test_the_in_process_loop_gives_the_graphs_metrics(experiment, tmp_path):
     assert local["rmse"] == pytest.approx(graph["rmse"], rel=0.05)
     assert local["peak_temperature_c"] == pytest.approx(graph["peak_temperature_c"], abs=1.0)
     # In process the reference starts with the first sample, so the scored window is the run's
-    # whole span; in the graph the reference generator starts when it hears /clock, at most a
-    # second (40 samples) late on a busy machine, and never early.
+    # whole span; in the graph the reference generator starts when it hears /clock, never early,
+    # and late by discovery: at 10x a tenth of a second of wall time is a second of the run, so
+    # on a busy machine up to two seconds (80 samples) of its end are not recorded.
     assert local["bag_timeline"]["problem"] is None
     assert local["strain_samples"] == round(run.reference.duration_s * 40.0) + 1
-    assert local["strain_samples"] - 40 <= graph["strain_samples"] <= local["strain_samples"]
+    assert local["strain_samples"] - 80 <= graph["strain_samples"] <= local["strain_samples"]
     assert json.loads((tmp_path / "in-process" / "metrics.json").read_text())["in_process"]["model_service"] is None
     assert (tmp_path / "in-process" / "step-up.png").stat().st_size > 10_000
