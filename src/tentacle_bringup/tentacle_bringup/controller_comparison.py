@@ -90,7 +90,6 @@ def identify_model(out: Path, params_file: Path | None, ambient_c: float | None)
     """FORC bags at every identification load (two at a time), then the controllers' model
     (``CONTROLLER_MODEL_METHOD``) -> out/model.json and, when it differs, identify's default
     -> out/model_<method>.json; both scored on evaluate-model's held-out loops."""
-
     from .identification import DEFAULT_METHOD, identify_histories, load_interpolation_summary, read_histories
 
     started = time.monotonic()
@@ -132,7 +131,8 @@ def run_all(out: Path, *, controllers: list[str], experiments: list[Experiment],
     in_process = [(e, c, r) for e, c, r, graph in runs if not graph]
     if in_process:
         with ProcessPoolExecutor(max_workers=max(1, min(2, os.cpu_count() or 1))) as pool:
-            jobs = [(e, c, pool.submit(_timed_in_process, r, out / e.name / c)) for e, c, r in in_process]
+            jobs = [(e, c, pool.submit(_timed_in_process, r, out / e.name / c, k, len(runs)))
+                    for k, (e, c, r) in enumerate(in_process, 1)]
             for experiment, controller, job in jobs:
                 metrics, wall_s = job.result()
                 done[(experiment.name, controller)] = _result(experiment, controller, metrics, wall_s, "in-process")
@@ -140,7 +140,7 @@ def run_all(out: Path, *, controllers: list[str], experiments: list[Experiment],
     for k, (experiment, controller, run) in enumerate(graph_runs, 1):
         started = time.monotonic()
         run_series: dict = {}
-        with run_of(k, len(graph_runs)):
+        with run_of(len(in_process) + k, len(runs)):
             metrics = run_bench(run, out / experiment.name / controller, series_out=run_series)
         if series is not None:
             series[(experiment.name, controller)] = run_series
@@ -149,11 +149,13 @@ def run_all(out: Path, *, controllers: list[str], experiments: list[Experiment],
     return [done[(e.name, c)] for e, c, _, _ in runs]
 
 
-def _timed_in_process(run: BenchRun, out_dir: Path) -> tuple[dict, float]:
+def _timed_in_process(run: BenchRun, out_dir: Path, index: int, count: int) -> tuple[dict, float]:
+    """One in-process run in a pool worker, labelled "run index of count": (metrics, wall s)."""
     from .bench_inprocess import run_bench_inprocess
 
     started = time.monotonic()
-    return run_bench_inprocess(run, out_dir), time.monotonic() - started
+    with run_of(index, count):
+        return run_bench_inprocess(run, out_dir), time.monotonic() - started
 
 
 def _result(experiment: Experiment, controller: str, metrics: dict, wall_s: float, path: str) -> dict:
