@@ -75,7 +75,9 @@ def test_metrics_recomputed_from_the_bag_agree_with_metrics_json(experiment):
     assert stored.pop("cooling_bound_s") == [None]  # an upward step has no cooling bound
     heating = stored.pop("heating_bound_s")  # but a heating one (full duty), which PID at 50 % cannot beat
     assert heating[0] is not None and 0.0 < heating[0] < stored["settling_time_s"][0]
-    assert bench_metrics(out / "bag", run.reference.duration_s, lead_s=run.reference.lead_s) == stored
+    start_s = stored.pop("reference_start_s")  # the generator's logged start, which the bag does not hold
+    stored.pop("reference_heard_after_s")
+    assert bench_metrics(out / "bag", run.reference.duration_s, lead_s=run.reference.lead_s, start_s=start_s) == stored
 
 
 def test_corrupt_bag_is_refused_with_its_path(tmp_path):
@@ -171,12 +173,16 @@ def test_the_in_process_loop_gives_the_graphs_metrics(experiment, tmp_path):
     local = run_bench_inprocess(run, tmp_path / "in-process")
     assert local["settling_time_s"][0] == pytest.approx(graph["settling_time_s"][0], abs=0.2)
     assert local["overshoot_pct"][0] == pytest.approx(graph["overshoot_pct"][0], abs=1.0)
-    assert local["rmse"] == pytest.approx(graph["rmse"], rel=0.05)
+    # Both scored from the reference's start (the generator's logged one in the graph, not when the
+    # recorder first heard it, seconds later at worst). The graph's controller can hear it late
+    # too and start its warm-up late, which the whole-run score counts; after the lead it cannot.
+    assert local["rmse"] == pytest.approx(graph["rmse"], rel=0.15)
+    assert local["rmse_after_lead"] == pytest.approx(graph["rmse_after_lead"], rel=0.05)
+    assert graph["reference_heard_after_s"] >= 0.0
     assert local["peak_temperature_c"] == pytest.approx(graph["peak_temperature_c"], abs=1.0)
-    # In process the reference starts with the first sample, so the scored window is the run's
-    # whole span; in the graph the reference generator starts when it hears /clock, never early,
-    # and late by discovery: at 10x a tenth of a second of wall time is a second of the run, so
-    # on a busy machine up to two seconds (80 samples) of its end are not recorded.
+    # In process the reference starts with the first sample; in the graph the reference generator
+    # starts when it hears /clock, never early, and late by discovery (at 10x a tenth of a second
+    # of wall time is a second of the run): up to two seconds (80 samples) of its end go unrecorded.
     assert local["bag_timeline"]["problem"] is None
     assert local["strain_samples"] == round(run.reference.duration_s * 40.0) + 1
     assert local["strain_samples"] - 80 <= graph["strain_samples"] <= local["strain_samples"]

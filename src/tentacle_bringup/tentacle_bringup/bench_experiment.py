@@ -21,7 +21,7 @@ import numpy as np
 from tentacle_control.metrics import (SETTLING_BAND, cooling_limited_split, held_reference, recovery_metrics,
                                       reference_steps, tracking_metrics)
 from tentacle_control.model_service import SERVICE_FOUND_MESSAGE
-from tentacle_control.references import Reference, parse_reference
+from tentacle_control.references import STARTED_MESSAGE, Reference, parse_reference
 from tentacle_driver.publishers import STREAMING_MESSAGE
 from tentacle_driver.virtual_device import DeviceProcess
 from tentacle_model import topics
@@ -264,13 +264,20 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     series = bench_series(bag_dir)
     if series_out is not None:
         series_out.update(series)
-    metrics = bench_metrics(bag_dir, duration, run.overheat_c, series=series, lead_s=run.reference.lead_s)
+    start_s = reference_start_s(graph, nodes["reference"].name)
+    metrics = bench_metrics(bag_dir, duration, run.overheat_c, series=series, lead_s=run.reference.lead_s,
+                            start_s=start_s)
+    if start_s is not None and len(series["reference_t"]):
+        # The bag alone knows only when the recorder first heard the reference: recompute with
+        # bench_metrics(..., start_s=metrics["reference_start_s"]).
+        metrics["reference_start_s"] = start_s
+        metrics["reference_heard_after_s"] = round(float(series["reference_t"][0]) - start_s, 3)
     # Faster than real time the graph stops END_MARGIN_S of sim time after the reference; in real
     # time start-up and discovery come first, so only the bag's start is checked.
     metrics["bag_timeline"] = timeline_check(bag_dir, None if real_time else duration + END_MARGIN_S)
     metrics["cooling_bound_s"], metrics["heating_bound_s"] = step_bounds(series, run)
     if load_reference is not None:
-        metrics["disturbance"] = disturbance_metrics(series, load_reference)
+        metrics["disturbance"] = disturbance_metrics(series, load_reference, reference_start_s(graph, "load_generator"))
     if driver_side_bag:
         outage_s = (outage_wall_ns[0] * 1e-9, outage_wall_ns[1] * 1e-9) if outage_wall_ns else None
         metrics["hosts"] = {"discovery": hosts.discovery if hosts is not None else "one host",
@@ -306,6 +313,15 @@ def serial_driver_spec(run: BenchRun, partial: Path, driver_params: dict, node: 
     if run.plant_params is not None:
         params["bench_params_file"] = str(run.plant_params)
     return device, NodeSpec.of(node, params_file, params)
+
+
+def reference_start_s(graph: Graph, node: str) -> float | None:
+    """The reference's time 0 (s, on the bag's clock) from the generator's log, None without the line."""
+    for line in graph.log_text(node).splitlines():
+        _, found, rest = line.partition(STARTED_MESSAGE)
+        if found and rest.split():
+            return int(rest.split()[0]) * 1e-9
+    return None
 
 
 def wait_for_log(graph: Graph, node: str, text: str, budget_s: float, run_name: str) -> None:
@@ -367,9 +383,10 @@ def torque_spec(load: Reference, run: BenchRun) -> str:
     return "levels:" + ":".join(f"{force * radius:.6g}" for force in load.levels)
 
 
-def disturbance_metrics(s: dict[str, np.ndarray], load: Reference) -> list[dict]:
-    """Peak error and recovery time after each load step (from the first reference on)."""
-    t0 = s["reference_t"][0]
+def disturbance_metrics(s: dict[str, np.ndarray], load: Reference, start_s: float | None = None) -> list[dict]:
+    """Peak error and recovery time after each load step, timed from the load generator's start
+    ``start_s`` (else the first strain reference in the bag)."""
+    t0 = s["reference_t"][0] if start_s is None else start_s
     held = held_reference(s["strain_t"], s["reference_t"], s["reference"])
     valid = np.isfinite(held)
     events = [t0 + t for t in load.step_times_s]
@@ -416,17 +433,23 @@ def bench_series(bag_dir: Path) -> dict[str, np.ndarray]:
 
 
 def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
-                  series: dict[str, np.ndarray] | None = None, lead_s: float = 0.0) -> dict:
+                  series: dict[str, np.ndarray] | None = None, lead_s: float = 0.0,
+                  start_s: float | None = None) -> dict:
     """Foundation metrics of a bench run, computed from its bag over the reference's span,
-    plus rmse / max_abs_error from ``lead_s`` after the first reference on.
+    plus rmse / max_abs_error from ``lead_s`` after the reference's start on.
 
-    ``series``: the bag's ``bench_series`` when the caller has already read it.
+    ``series``: the bag's ``bench_series`` when the caller has already read it; ``start_s``: the
+    reference's time 0 where the runner knows it (the generator's log), else the first
+    reference in the bag, which discovery can make later than the start.
     """
     s = bench_series(bag_dir) if series is None else series
-    t0 = s["reference_t"][0]
+    reference_t, reference = s["reference_t"], s["reference"]
+    t0 = reference_t[0] if start_s is None else start_s
+    if t0 < reference_t[0] < t0 + lead_s:  # heard late but inside the lead, whose value held from the start
+        reference_t, reference = np.concatenate(([t0], reference_t)), np.concatenate((reference[:1], reference))
     window = (s["strain_t"] >= t0) & (s["strain_t"] <= t0 + duration_s)
     t_window = (s["temperature_t"] >= t0) & (s["temperature_t"] <= t0 + duration_s)
-    metrics = tracking_metrics(s["strain_t"][window], s["strain"][window], s["reference_t"], s["reference"],
+    metrics = tracking_metrics(s["strain_t"][window], s["strain"][window], reference_t, reference,
                                temperature_t=s["temperature_t"][t_window],
                                temperature_c=s["temperature"][t_window], overheat_c=overheat_c,
                                lead_end=t0 + lead_s)
@@ -434,7 +457,7 @@ def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
     result["strain_samples"] = int(window.sum())
     if "duty_t" in s:
         result["rmse_split_after_lead"] = cooling_limited_split(
-            s["strain_t"][window], s["strain"][window], s["reference_t"], s["reference"], s["duty_t"], s["duty"],
+            s["strain_t"][window], s["strain"][window], reference_t, reference, s["duty_t"], s["duty"],
             t_from=t0 + lead_s)
     result["loop_latency"] = loop_latency(read_bag(bag_dir, ["/diagnostics"]))
     if "compute_time_s" in s:

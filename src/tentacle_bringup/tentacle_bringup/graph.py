@@ -145,12 +145,16 @@ class Graph:
         """How many started nodes run on sim time (each subscribes to /clock)."""
         return sum(bool(spec.parameters.get("use_sim_time")) for spec, _, _ in self.processes)
 
-    def log_has(self, name: str, text: str) -> bool:
-        """Whether node ``name``'s log holds ``text`` yet (a node's own word that it got somewhere)."""
+    def log_text(self, name: str) -> str:
+        """Node ``name``'s log so far."""
         for spec, _, log_path in self.processes:
             if spec.name == name:
-                return text in log_path.read_text(errors="replace")
+                return log_path.read_text(errors="replace")
         raise GraphError(f"no node '{name}' in this graph")
+
+    def log_has(self, name: str, text: str) -> bool:
+        """Whether node ``name``'s log holds ``text`` yet (a node's own word that it got somewhere)."""
+        return text in self.log_text(name)
 
     def stop(self, timeout_s: float = 10.0) -> list[str]:
         """SIGINT every node (last started first); returns the names that needed SIGKILL."""

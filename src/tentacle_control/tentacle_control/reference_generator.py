@@ -8,7 +8,8 @@ conical:CONE_DEG:PERIOD_S, degrees in the spec).
 Time starts at the first tick of the node's clock (with use_sim_time: once /clock has
 arrived) at which the output has ``wait_for_subscribers`` subscribers: a reference nobody
 hears yet (discovery can take seconds, across hosts or not) would lose its start. After the
-trajectory ends the last value is held and ``finished`` is logged.
+trajectory ends the last value is held and ``finished`` is logged; its start is logged too
+(``references.STARTED_MESSAGE``), for the runners' scoring.
 
 The node spins on rclpy's EventsExecutor. In real time it ticks on a steady-clock timer;
 with use_sim_time it ticks on /clock itself (a tick per ``1 / rate_hz`` of sim time), not
@@ -27,7 +28,7 @@ from std_msgs.msg import Float64
 from tentacle_model import topics
 from tentacle_ros import node_support as ns
 
-from .references import ReferenceError, parse_reference
+from .references import STARTED_MESSAGE, ReferenceError, parse_reference
 from .tentacle_references import AXES, parse_tentacle_reference
 
 
@@ -91,6 +92,7 @@ class ReferenceGenerator(Node):
             if listeners < self.wait_for_subscribers:
                 return
             self.start_ns = now
+            self.get_logger().info(f"{STARTED_MESSAGE} {now}")
         t = (now - self.start_ns) * 1e-9
         if self.target == "tentacle":
             for pub, value in zip(self.axis_pubs, self.reference.values(t)):

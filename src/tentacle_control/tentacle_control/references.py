@@ -16,6 +16,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# reference_generator logs this once, with the trajectory's time 0 (ns on the node's clock); a
+# runner reads it from its log: the first reference a recorder hears can come seconds later
+# (discovery), and scoring from it would skip the start of the run.
+STARTED_MESSAGE = "reference started at ns"
+
 
 class ReferenceError(ValueError):
     """A reference spec that cannot be parsed; the message quotes it."""
