@@ -35,6 +35,7 @@ from .link_report import link_metrics, loop_latency, outage_metrics
 from .sim_clock import SimClock
 from .virtual_hosts import VirtualHosts
 
+LOAD_GENERATOR = "load_generator"  # the second reference_generator: the ODrive's torque for a load profile
 REQUIRED_TOPICS = ["/bench/strain", "/bench/temperature", "/bench/strain_reference", "/duty_cycle"]
 STATUS_TOPIC = topics.BENCH_CONTROLLER_STATUS
 OPTIONAL_TOPICS = ["/duty_cycle/applied", STATUS_TOPIC]
@@ -237,7 +238,7 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
                                  "hold_s": run.reference.hold_s, **({"wait_for_subscribers": 2} if real_time else {})}),
                     workstation)
         if load_reference is not None:
-            graph.start(NodeSpec("tentacle_control", "reference_generator", "load_generator", [],
+            graph.start(NodeSpec("tentacle_control", "reference_generator", LOAD_GENERATOR, [],
                                  {**sim, "reference": torque_spec(load_reference, run), "topic": "/bench/load_torque",
                                   "lead_s": load_reference.lead_s, "hold_s": load_reference.hold_s,
                                   "rate_hz": 10.0}), workstation)
@@ -277,7 +278,7 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     metrics["bag_timeline"] = timeline_check(bag_dir, None if real_time else duration + END_MARGIN_S)
     metrics["cooling_bound_s"], metrics["heating_bound_s"] = step_bounds(series, run)
     if load_reference is not None:
-        metrics["disturbance"] = disturbance_metrics(series, load_reference, reference_start_s(graph, "load_generator"))
+        metrics["disturbance"] = disturbance_metrics(series, load_reference, reference_start_s(graph, LOAD_GENERATOR))
     if driver_side_bag:
         outage_s = (outage_wall_ns[0] * 1e-9, outage_wall_ns[1] * 1e-9) if outage_wall_ns else None
         metrics["hosts"] = {"discovery": hosts.discovery if hosts is not None else "one host",
