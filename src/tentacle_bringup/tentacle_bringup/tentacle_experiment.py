@@ -228,9 +228,9 @@ def run_tentacle_demo(out: Path, rate_factor: float = 1.0, *, in_process: bool =
     if in_process:
         from concurrent.futures import ProcessPoolExecutor
 
-        from .tentacle_inprocess import run_tentacle_inprocess
+        from .tentacle_inprocess import record_tentacle_in_process
         with ProcessPoolExecutor(max_workers=2) as pool:
-            jobs = {controller: pool.submit(run_tentacle_inprocess, *job) for controller, job in runs.items()}
+            jobs = {controller: pool.submit(record_tentacle_in_process, *job) for controller, job in runs.items()}
             results = {controller: job.result() for controller, job in jobs.items()}
     else:
         for k, (controller, job) in enumerate(runs.items(), 1):

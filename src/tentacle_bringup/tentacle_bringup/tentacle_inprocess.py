@@ -5,7 +5,7 @@ and for the checks that need a closed loop (the weight-carrying spring's tempera
 series have the layout of ``tentacle_experiment.tentacle_series``, so the same metrics apply.
 Commands reach the plant at the next sample (the graph's are a few ms late: within noise here),
 or, with ``LateCommands``, some of them later, as a loaded machine's graph delivers them: what a
-controller must survive in real time (benchmarks/tentacle_robustness.py). ``run_tentacle_inprocess``
+controller must survive in real time (benchmarks/tentacle_robustness.py). ``record_tentacle_in_process``
 leaves what a graph run leaves (bag, metrics.json read back from it, plots): the quick demo's tentacle.
 """
 
@@ -14,6 +14,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,8 +26,13 @@ from tentacle_model.hall import HallCalibration
 from tentacle_model import topics
 from tentacle_model.tentacle import HallReadout, TentaclePlant, load_tentacle_params
 
+from tentacle_ros import messages
+
 from .bags import KNOWN_TOPICS, BagWriter, rosbags_qos, typestore
 from .progress import progress
+
+if TYPE_CHECKING:
+    from .tentacle_experiment import TentacleRun
 
 
 @dataclass(frozen=True)
@@ -112,23 +118,23 @@ DRIVER_STATUS = "mock_driver (in process)"  # the name tentacle_series reads the
 def write_tentacle_bag(series: dict, bag_dir: Path, start_ns: int | None = None) -> None:
     """An in-process run's ``series`` as the graph's recorder would leave it: joint states, each
     axis's status and command, and the driver's counts on /diagnostics at the end, so that
-    ``tentacle_experiment.tentacle_series`` and every bag reader take it as a graph run's."""
+    ``tentacle_experiment.tentacle_series`` and every bag reader take it as a graph run's. The
+    messages are ``tentacle_ros.messages`` trees, as the drivers publish them."""
     store = typestore()
     start_ns = time.time_ns() if start_ns is None else start_ns
-    types = store.types
     status_topics = {axis: topics.axis_status_topic(axis) for axis in AXES}
     sensor, reliable = rosbags_qos(reliable=False, depth=5), rosbags_qos(reliable=True, depth=10)
     names = [topics.JOINT_STATES, topics.DUTY_CYCLE, topics.DIAGNOSTICS, *status_topics.values()]
     writer = BagWriter(bag_dir, {name: (KNOWN_TOPICS[name], sensor if name == topics.JOINT_STATES else reliable)
                                  for name in names})
 
-    def header(t_s: float, frame_id: str = ""):
+    def stamp(t_s: float) -> tuple[int, dict]:
         ns = start_ns + int(round(t_s * 1e9))
-        return ns, types["std_msgs/msg/Header"](stamp=types["builtin_interfaces/msg/Time"](
-            sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id=frame_id)
+        return ns, messages.header(ns // 1_000_000_000, ns % 1_000_000_000)
 
-    def put(topic: str, ns: int, message) -> None:
-        writer.write(topic, ns, store.serialize_cdr(message, KNOWN_TOPICS[topic]))
+    def put(topic: str, ns: int, tree: dict) -> None:
+        kind = KNOWN_TOPICS[topic]
+        writer.write(topic, ns, store.serialize_cdr(messages.to_rosbags(store, kind, tree), kind))
 
     try:
         # Merged in time order, as a recorder receives them.
@@ -136,38 +142,37 @@ def write_tentacle_bag(series: dict, bag_dir: Path, start_ns: int | None = None)
         for j, axis in enumerate(AXES):
             events += [(float(t), 1 + j, k) for k, t in enumerate(series["status"][axis]["t"])]
         events.sort()
-        names_list = list(AXES)
         for t_s, kind, k in events:
+            ns, h = stamp(t_s)
             if kind == 0:
-                ns, h = header(t_s, "tentacle_base")
-                angles = series["angles"][k]
-                put(topics.JOINT_STATES, ns, types["sensor_msgs/msg/JointState"](
-                    header=h, name=names_list, position=np.asarray(angles, dtype=np.float64),
-                    velocity=np.zeros(0), effort=np.zeros(0)))
+                put(topics.JOINT_STATES, ns, messages.joints_message(h, AXES, series["angles"][k]))
                 continue
             j = kind - 1
             axis, st = AXES[j], series["status"][AXES[j]]
-            ns, h = header(t_s)
-            measured = float(st["measured"][k])
-            put(status_topics[axis], ns, types["tentacle_msgs/msg/AxisStatus"](
-                header=h, axis=axis, reference=float(st["reference"][k]), measured=measured,
-                error=float(st["reference"][k]) - measured, u_pid=float(st["u_pid"][k]),
-                channel_a=2 * j, channel_b=2 * j + 1, duty_a=float(st["duty_a"][k]), duty_b=float(st["duty_b"][k]),
-                saturated=bool(st["saturated"][k])))
-            put(topics.DUTY_CYCLE, ns, types["tentacle_msgs/msg/DutyCycle"](
-                header=h, channels=np.array([2 * j, 2 * j + 1], dtype=np.uint8),
-                duty=np.array([st["duty_a"][k], st["duty_b"][k]], dtype=np.float32), sender=series["senders"][j]))
-        ns, h = header(float(series["t"][-1]) if len(series["t"]) else 0.0)
+            channels = [2 * j, 2 * j + 1]
+            put(status_topics[axis], ns, {
+                "header": h, "axis": axis, "reference": float(st["reference"][k]),
+                "measured": float(st["measured"][k]), "error": float(st["reference"][k] - st["measured"][k]),
+                "u_pid": float(st["u_pid"][k]), "channel_a": channels[0], "channel_b": channels[1],
+                "duty_a": float(st["duty_a"][k]), "duty_b": float(st["duty_b"][k]),
+                "saturated": bool(st["saturated"][k])})
+            put(topics.DUTY_CYCLE, ns, messages.duty_message(h, channels, [st["duty_a"][k], st["duty_b"][k]],
+                                                             series["senders"][j]))
+        # DiagnosticArray nests a sequence of messages, which the tree builder does not take.
+        ns, h = stamp(float(series["t"][-1]) if len(series["t"]) else 0.0)
+        types = store.types
         values = [types["diagnostic_msgs/msg/KeyValue"](key=key, value=value)
                   for key, value in series["diagnostics"].items()]
-        put(topics.DIAGNOSTICS, ns, types["diagnostic_msgs/msg/DiagnosticArray"](header=h, status=[
-            types["diagnostic_msgs/msg/DiagnosticStatus"](level=0, name=DRIVER_STATUS,
-                                                          message="in-process plant", hardware_id="", values=values)]))
+        array = types["diagnostic_msgs/msg/DiagnosticArray"](
+            header=messages.to_rosbags(store, "std_msgs/msg/Header", h), status=[
+                types["diagnostic_msgs/msg/DiagnosticStatus"](level=0, name=DRIVER_STATUS, message="in-process plant",
+                                                              hardware_id="", values=values)])
+        writer.write(topics.DIAGNOSTICS, ns, store.serialize_cdr(array, KNOWN_TOPICS[topics.DIAGNOSTICS]))
     finally:
         writer.close()
 
 
-def run_tentacle_inprocess(run, out_dir: Path) -> dict:
+def record_tentacle_in_process(run: TentacleRun, out_dir: Path) -> dict:
     """``tentacle_experiment.TentacleRun`` in one process into ``out_dir`` (must not exist): its bag,
     metrics.json and plots, as ``tentacle_experiment.run_tentacle`` leaves them, with the metrics read
     back from the bag; no loop latency (there is no graph). Returns the metrics."""

@@ -48,16 +48,16 @@ def test_late_commands_land_late_and_in_each_axis_order():
 
 
 def test_an_in_process_run_leaves_a_bag_that_reads_back_to_the_same_metrics(tmp_path):
-    """run_tentacle_inprocess: its bag, read as a graph run's (tentacle_series), scores what the
+    """record_tentacle_in_process: its bag, read as a graph run's (tentacle_series), scores what the
     series it was written from scores; metrics.json and both plots are left beside it."""
     from tentacle_bringup.tentacle_experiment import TentacleRun, tentacle_series
-    from tentacle_bringup.tentacle_inprocess import run_tentacle_inprocess
+    from tentacle_bringup.tentacle_inprocess import record_tentacle_in_process
 
     config = yaml.safe_load(share_config(TENTACLE_CONFIG).read_text())
     reference = parse_tentacle_reference("incremental:x:-10:10:10", lead_s=4.0, hold_s=3.0)
     direct = tentacle_metrics(run_tentacle_in_process(reference, axis_parameters(config, "pid", "x1")), reference)
     out = tmp_path / "run"
-    metrics = run_tentacle_inprocess(TentacleRun("short", reference, "pid"), out)
+    metrics = record_tentacle_in_process(TentacleRun("short", reference, "pid"), out)
     assert sorted(p.name for p in out.iterdir()) == ["bag", "metrics.json", "short.png", "short_tip.png"]
     for axis in AXES:
         assert metrics["axes"][axis]["rmse_deg"] == pytest.approx(direct["axes"][axis]["rmse_deg"], rel=1e-6)

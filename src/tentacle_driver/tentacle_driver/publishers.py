@@ -56,15 +56,6 @@ class BenchPublishers:
             self.publishers[topic].publish(messages.fill(BENCH_CLASSES[topic](), tree))
 
 
-def _joints(stamp: Any, frame_id: str, values: Sequence[float]) -> JointState:
-    msg = JointState()
-    msg.header.stamp = stamp
-    msg.header.frame_id = frame_id
-    msg.name = list(JOINT_NAMES)
-    msg.position = [float(v) for v in values]
-    return msg
-
-
 class TentaclePublishers:
     """/tentacle/joint_states (x1 y1 x2 y2 x3 y3, rad), /tentacle/hall_voltage (tentacle_msgs/
     HallVoltages: the filtered Hall outputs, V, what ./tentacle calibrate-hall needs) and
@@ -89,7 +80,8 @@ class TentaclePublishers:
         self.applied.publish(_applied(stamp, range(len(duties)), duties))
 
     def publish_joints(self, stamp: Any, angles_rad: Sequence[float]) -> None:
-        self.joint_states.publish(_joints(stamp, "tentacle_base", angles_rad))
+        self.joint_states.publish(messages.fill(JointState(), messages.joints_message(
+            messages.header(stamp.sec, stamp.nanosec), JOINT_NAMES, angles_rad)))
 
 
 def diagnostics_publisher(node: Node):

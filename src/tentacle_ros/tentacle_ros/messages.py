@@ -25,6 +25,7 @@ from tentacle_model import topics
 STRAIN_FRAME = "bench"
 THERMOCOUPLE_FRAME = "thermocouple"
 SPOOL_JOINT = "spool"
+TENTACLE_FRAME = "tentacle_base"  # the joint states' frame
 
 def header(sec: int, nanosec: int, frame_id: str = "") -> dict:
     return {"stamp": {"sec": int(sec), "nanosec": int(nanosec)}, "frame_id": frame_id}
@@ -50,6 +51,12 @@ def power_message(h: dict, battery_v: float, heater_a: float) -> dict:
 
 def encoder_message(h: dict, spool_rad: float) -> dict:
     return {"header": h, "name": [SPOOL_JOINT], "position": [float(spool_rad)]}
+
+
+def joints_message(h: dict, names, positions_rad) -> dict:
+    """The tentacle's joint states (rad) on ``TENTACLE_FRAME``."""
+    return {"header": {**h, "frame_id": TENTACLE_FRAME}, "name": list(names),
+            "position": [float(p) for p in positions_rad]}
 
 
 def duty_message(h: dict, channels: list[int], duties: list[float], sender: str = "") -> dict:
