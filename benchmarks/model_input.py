@@ -34,7 +34,8 @@ import numpy as np
 
 from tentacle_bringup import model_evaluation
 from tentacle_bringup.identification_experiments import forc_program
-from tentacle_model.bench import BenchParams, BenchPlant, BenchSample, load_bench_params, play_program
+from tentacle_driver.virtual_firmware import bench_firmware, play_program, step_bench
+from tentacle_model.bench import BenchParams, BenchPlant, BenchSample, load_bench_params
 from tentacle_model.hysteresis import PreisachModel
 from tentacle_model.identification import LoadData, grid_nodes, identify_forc
 from tentacle_control.thermal_guards import ThermalObserver
@@ -106,10 +107,11 @@ def make_reading(kind: str, params: BenchParams, stage: InputStage = InputStage(
 def play(params: BenchParams, program, read: Reading, model: PreisachModel | None = None):
     """(t, input temperature, strain, duty, model prediction or NaN) at the firmware's rate."""
     plant = BenchPlant(params)
+    firmware = bench_firmware(plant)
     if model is not None:
-        model.reset(read(plant, plant.sample()))
+        model.reset(read(plant, step_bench(firmware, 0.0)))
     rows = []
-    for sample in play_program(plant, program):  # one report per step, as the driver publishes it
+    for sample in play_program(firmware, program):  # one report per step, as the driver publishes it
         temperature = read(plant, sample)
         predicted = model.update(temperature, params.load.force_n) if model is not None else np.nan
         rows.append((plant.time_s, temperature, plant.geometry.strain(sample.encoder_counts), sample.duty, predicted))

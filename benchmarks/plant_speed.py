@@ -2,26 +2,31 @@
 
     ./tentacle exec python benchmarks/plant_speed.py
 
-Steps the plant at the firmware's 40 Hz with a sensor sample each period, in one
-process, and prints the real-time factor (bar: >= 1000x) next to the figures the plant
-is calibrated against (thesis §2.4, §3.2, Appendix E).
+Steps the plant at the firmware's 40 Hz in one process, alone and through the firmware
+(``virtual_firmware``: its 1 ms ticks, filters and the decoded sample of every period, as
+every simulated run reads it), and prints both real-time factors (bar for the plant: >=
+1000x) next to the figures the plant is calibrated against (thesis §2.4, §3.2, Appendix E).
 """
 
 from __future__ import annotations
 
 import time
 
+from tentacle_driver.virtual_firmware import bench_firmware, step_bench
 from tentacle_model.bench import BenchPlant, load_bench_params
 
 
-def real_time_factor(sim_seconds: float = 600.0) -> float:
+def real_time_factor(sim_seconds: float = 600.0, through_firmware: bool = False) -> float:
     plant = BenchPlant(load_bench_params())
+    firmware = bench_firmware(plant)
     period = 1.0 / plant.params.sensors.sample_rate_hz
     plant.set_duty(0.08)
     start = time.perf_counter()
     for _ in range(int(sim_seconds / period)):
-        plant.advance(period)
-        plant.sample()
+        if through_firmware:
+            step_bench(firmware, 0.08)
+        else:
+            plant.advance(period)
     return sim_seconds / (time.perf_counter() - start)
 
 
@@ -44,8 +49,8 @@ def settling_after_grid_step(duty_from: float = 0.06, duty_to: float = 0.0675) -
 
 
 def main() -> None:
-    factor = real_time_factor()
-    print(f"bench plant speed: {factor:.0f}x real time (bar >= 1000x)")
+    print(f"bench plant speed: {real_time_factor():.0f}x real time (bar >= 1000x)")
+    print(f"  through the firmware (every simulated run): {real_time_factor(through_firmware=True):.0f}x")
     for load in (1.5, 2.0, 2.5, 3.0):
         cold, hot = steady(load, 0.0, 30.0), steady(load, 0.15)
         print(f"  {load:.1f} N: duty 0 % -> strain {cold.strain:.3f} (xi {cold.martensite_fraction:.2f}), "

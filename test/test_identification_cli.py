@@ -10,6 +10,7 @@ import pytest
 from tentacle_bringup.bags import BagWriter, rosbags_qos
 from tentacle_bringup.identification import identify_thermal
 from tentacle_bringup.identification_experiments import BagRecorder, run_program
+from tentacle_driver.virtual_firmware import bench_firmware, step_bench
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.hysteresis import load_model
 
@@ -73,7 +74,7 @@ def test_thermal_model_from_steady_states(tmp_path):
     plant = BenchPlant(params)
     recorder = BagRecorder(tmp_path / "grid", {"experiment": "pwm-grid", "load_n": 2.5, "ambient_c": 22.0})
     program = [(0.0, 60.0)] + [(d, 90.0) for d in (0.02, 0.05, 0.08, 0.11, 0.14, 0.03, 0.0)]
-    run_program(plant, program, recorder, "steady")
+    run_program(bench_firmware(plant), program, recorder, "steady")
     recorder.close()
     model = identify_thermal([str(tmp_path / "grid")])
     # E.8 has no natural-convection exponent and the readings drift while PWM is on: ~1.7 degC.
@@ -105,17 +106,14 @@ def test_the_recorder_writes_what_rosbags_would_and_reads_back(tmp_path):
 
     params = load_bench_params(None, load_n=2.5)
     recorded, twin = BenchPlant(params), BenchPlant(params)  # same seed: the same noise, sample for sample
+    recorded_firmware, twin_firmware = bench_firmware(recorded), bench_firmware(twin)
     recorder = BagRecorder(tmp_path / "bag", {"experiment": "test", "load_n": 2.5})
     expected = []
     try:
         for duty, seconds in [(0.12, 1.0), (0.0, 1.0)]:
-            for plant in (recorded, twin):
-                plant.set_duty(duty)
             for _ in range(int(seconds * params.sensors.sample_rate_hz)):
-                for plant in (recorded, twin):
-                    plant.advance(1.0 / params.sensors.sample_rate_hz)
-                recorder.sample(recorded, duty)
-                s = twin.sample()
+                recorder.sample(recorded, duty, step_bench(recorded_firmware, duty))
+                s = step_bench(twin_firmware, duty)
                 expected.append((s.time_s, twin.geometry.strain(s.encoder_counts), s.thermocouple_c, s.battery_v,
                                  s.current_a, s.duty))
     finally:

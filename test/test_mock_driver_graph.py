@@ -52,7 +52,7 @@ def test_topics_flow_clamp_and_timeout_hold(driver):
 
     def keep_commanding():
         pub.publish(command)
-        return applied_now() is not None and applied_now() == pytest.approx(0.5)
+        return applied_now() is not None and applied_now() == pytest.approx(0.5, abs=1.0 / 65535)  # a u16 duty
     assert driver.spin_until(keep_commanding, 10.0), "duty 0.9 was not clamped to the 0.5 limit"
     # Heating for a while raises the strain.
     driver.spin_until(lambda: (pub.publish(command), False)[1], 1.0)

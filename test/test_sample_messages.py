@@ -15,6 +15,7 @@ from graph_helpers import Probe
 from tentacle_bringup.bags import BENCH_TOPICS, read_bag, typestore
 from tentacle_bringup.identification_experiments import RECORDED, BagRecorder
 from tentacle_driver.publishers import BenchPublishers
+from tentacle_driver.virtual_firmware import bench_firmware, play_program
 from tentacle_model import topics
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_ros import node_support as ns
@@ -49,11 +50,9 @@ def same(a, b) -> bool:
 
 def test_the_live_sample_and_the_recorded_sample_are_the_same_messages(tmp_path):
     plant = BenchPlant(load_bench_params(None, load_n=2.5))
-    plant.set_duty(0.08)
-    plant.advance(2.0)
-    sample = plant.sample()
+    sample = list(play_program(bench_firmware(plant), [(0.08, 2.0)]))[-1]
     recorder = BagRecorder(tmp_path / "bag", {"experiment": "test", "load_n": 2.5}, start_ns=0)
-    recorder.sample(plant, None, s=sample)
+    recorder.sample(plant, None, sample)
     recorder.close()
     recorded = read_bag(tmp_path / "bag", RECORDED)
     _, sec, nanosec = recorder.stamp(sample.time_s)
@@ -69,8 +68,7 @@ def test_the_live_sample_and_the_recorded_sample_are_the_same_messages(tmp_path)
         assert (stamp.sec, stamp.nanosec) == (sec, nanosec)
 
         def publish() -> bool:
-            out.publish(Time(sec=sec, nanosec=nanosec), sample.encoder_counts, sample.thermocouple_c,
-                        sample.battery_v, sample.current_a, sample.duty)
+            out.publish(Time(sec=sec, nanosec=nanosec), sample)
             probe.spin_for(0.1)
             return len(raw) == len(CLASSES)
         assert probe.spin_until(publish, 20.0), sorted(raw)

@@ -9,6 +9,7 @@ the loop. A pulled cable must leave no heater on, and the loop must come back by
 
 from __future__ import annotations
 
+import json
 import os
 import time
 
@@ -94,7 +95,7 @@ def test_a_pulled_cable_zeroes_the_heater_within_the_timeout_and_the_loop_comes_
     assert outage["heater_on_at_outage"], outage  # holding 1.3 takes heat: the cut is real
     # The driver's command timeout counts from the last command that got through; the cut lands
     # on the first sample after it.
-    assert outage["safe_after_last_command_ms"] is not None, outage  # the heater went off inside the outage
+    assert outage["safe_after_last_command_ms"] is not None, json.dumps(outage)  # off inside the outage
     assert outage["safe_after_last_command_ms"] <= COMMAND_TIMEOUT_MS + SAMPLE_PERIOD_MS + 15.0, outage
     assert outage["time_to_safe_ms"] <= COMMAND_TIMEOUT_MS + SAMPLE_PERIOD_MS + 15.0, outage
     # Whatever reliable DDS delivers late once the link is back is refused, never applied.

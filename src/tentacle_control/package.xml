@@ -20,6 +20,7 @@
   <exec_depend>tentacle_ros</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>tentacle_driver</test_depend>
   <test_depend>python3-yaml</test_depend>
 
   <export>

@@ -1,8 +1,8 @@
-"""A bench experiment in one process, without DDS: the virtual plant, the driver's duty guard and
-the bench controller's ``BenchLoop``, stepped sample by sample.
+"""A bench experiment in one process, without DDS: the virtual firmware over the plant, the
+driver's duty guard and the bench controller's ``BenchLoop``, stepped sample by sample.
 
 The loop is built from the same parameter file section as the controller node
-(``bench_settings``), the guard from the mock driver's; the samples reach the loop in the
+(``bench_settings``), the guard and the firmware's limits from the mock driver's; the samples reach the loop in the
 order the driver publishes them (strain first: the step uses the thermal observer as it was
 after the previous sample), and a command computed on sample k is applied from sample k+1, as
 the mock driver's lockstep applies it. The reference ticks at the reference generator's rate.
@@ -29,6 +29,7 @@ from tentacle_control.bench_settings import FFB, GS, LOOP, PID_DEFAULTS, bench_l
 from tentacle_control.pid import Pid
 from tentacle_control.pid_parameters import GAIN_NAMES, gains_from
 from tentacle_driver.duty_guard import DutyGuard
+from tentacle_driver.virtual_firmware import bench_firmware, step_bench
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.hysteresis import PreisachModel, load_model
 
@@ -108,6 +109,7 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
     generator = ros_parameters(params_file, "reference_generator")
     reference_period_s = 1.0 / float(generator.get("rate_hz", 40.0))
     plant = BenchPlant(load_bench_params(run.plant_params, load_n=run.load_n, ambient_c=run.ambient_c))
+    firmware = bench_firmware(plant, guard.duty_max[channel], run.overheat_c)
     period_s = 1.0 / plant.params.sensors.sample_rate_hz
     sender = CONTROLLER_SENDER.format(executable)
 
@@ -128,10 +130,9 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
     try:
         for k in range(samples):
             t = (k + 1) * period_s  # the driver's clock: one period per sample, as the mock driver counts
-            plant.set_duty(guard.applied(t - period_s)[channel])
-            plant.advance(period_s)
-            sample = replace(plant.sample(), time_s=t)
-            guard.observe_temperature(sample.thermocouple_c)
+            sample = replace(step_bench(firmware, guard.applied(t - period_s)[channel]), time_s=t)
+            if math.isfinite(sample.thermocouple_c):
+                guard.observe_temperature(sample.thermocouple_c)
             if k == 0:
                 t_reference = t  # the reference's clock starts with the first sample
             command = None

@@ -1,11 +1,12 @@
 """The thesis's identification experiments on the virtual bench, recorded to bags.
 
 Each experiment is a duty program (a list of ``(duty, seconds)`` holds, or a closed loop
-for Appendix D) played on ``tentacle_model.bench.BenchPlant`` at the firmware's sample
-rate; the bag has the topics and types the driver publishes, stamped in device time,
-plus ``/experiment/info`` (std_msgs/String, JSON: experiment, load, ambient) so that
-identification knows the load. The plant runs in this process (the same plant the mock
-driver steps), which is what makes a 2-hour FORC campaign take seconds.
+for Appendix D) played through the bench firmware on ``tentacle_model.bench.BenchPlant``
+(``tentacle_driver.virtual_firmware``: the firmware core's filters, limits and cuts, at its
+sample rate); the bag has the topics and types the driver publishes, stamped in device
+time, plus ``/experiment/info`` (std_msgs/String, JSON: experiment, load, ambient) so that
+identification knows the load. Firmware and plant run in this process (as the mock
+driver steps them), which is what makes a 2-hour FORC campaign take seconds.
 
 - ``forc``: §3.2.2. Cooling FORCs: from martensite, heat by a duty to alpha', then duty 0
   down to beta0 (2 Hz is enough; the bag keeps the driver's 40 Hz). Heating FORCs: from
@@ -33,7 +34,8 @@ from typing import Any
 import numpy as np
 
 from tentacle_control.pid import Pid
-from tentacle_model.bench import SATURATION_DUTY, BenchParams, BenchPlant, BenchSample, DutyProgram, play_program
+from tentacle_driver.virtual_firmware import VirtualFirmware, bench_firmware, play_program, step_bench
+from tentacle_model.bench import SATURATION_DUTY, BenchParams, BenchPlant, BenchSample, DutyProgram
 from tentacle_ros import messages
 
 from .bags import BENCH_TOPICS, BagError, BagWriter, CdrTemplate, finish_bag, rosbags_qos, set_aside, typestore
@@ -166,9 +168,8 @@ class BagRecorder:
                                           frame_id="bench")
         self.writer.write(topic, ns, self.store.serialize_cdr(build(t, header), self.types[topic]))
 
-    def sample(self, plant: BenchPlant, command: float | None, s: BenchSample | None = None) -> None:
-        """The driver's topics of ``s`` (default: a new ``plant.sample()``), and ``command`` if any."""
-        s = plant.sample() if s is None else s
+    def sample(self, plant: BenchPlant, command: float | None, s: BenchSample) -> None:
+        """The driver's topics of the firmware sample ``s`` of ``plant``, and ``command`` if any."""
         if self.templates is None:
             self.templates = self._templates(plant.params.sensors.thermocouple_noise_c ** 2)
         ns, sec, nanosec = self.stamp(s.time_s)
@@ -176,41 +177,53 @@ class BagRecorder:
         w("/bench/strain", ns, tpl["/bench/strain"].serialize(
             sec=sec, nanosec=nanosec, strain=g.strain(s.encoder_counts),
             displacement_m=g.displacement_m(s.encoder_counts)))
-        w("/bench/temperature", ns, tpl["/bench/temperature"].serialize(sec=sec, nanosec=nanosec,
-                                                                        celsius=s.thermocouple_c))
+        if math.isfinite(s.thermocouple_c):  # NaN: the firmware flags its thermocouple; drivers publish none
+            w("/bench/temperature", ns, tpl["/bench/temperature"].serialize(sec=sec, nanosec=nanosec,
+                                                                            celsius=s.thermocouple_c))
         w("/bench/power", ns, tpl["/bench/power"].serialize(sec=sec, nanosec=nanosec, battery_v=s.battery_v,
                                                             heater_a=s.current_a))
         w("/bench/encoder", ns, tpl["/bench/encoder"].serialize(sec=sec, nanosec=nanosec,
                                                                 spool_rad=g.spool_angle_rad(s.encoder_counts)))
         w("/duty_cycle/applied", ns, tpl["applied"].serialize(sec=sec, nanosec=nanosec, duty=s.duty))
         if command is not None:
-            w("/duty_cycle", ns, tpl["command"].serialize(sec=sec, nanosec=nanosec, duty=command))
+            self.command(s.time_s, command)
+
+    def command(self, t_s: float, duty: float) -> None:
+        """The experiment's duty command at plant time ``t_s`` (/duty_cycle)."""
+        if self.templates is None:
+            raise RuntimeError("BagRecorder.command before the first sample")
+        ns, sec, nanosec = self.stamp(t_s)
+        self.writer.write("/duty_cycle", ns, self.templates["command"].serialize(sec=sec, nanosec=nanosec, duty=duty))
 
     def close(self) -> None:
         self.writer.close()
 
 
-def run_program(plant: BenchPlant, program: DutyProgram, recorder: BagRecorder, label: str,
+def run_program(firmware: VirtualFirmware, program: DutyProgram, recorder: BagRecorder, label: str,
                 on_sample: Callable[[BenchPlant], None] | None = None) -> None:
-    """``program`` on ``plant`` (``play_program``) into ``recorder``: each hold's command, then every sample."""
+    """``program`` through ``firmware`` (``play_program``) into ``recorder``: every sample, and each
+    hold's command with the first sample it drives."""
     total = sum(d for _, d in program)
     holds = iter(program)
     elapsed = [0.0]
+    command: list[float | None] = [None]
 
     def hold(duty: float) -> None:
         progress(label, elapsed[0] / total)
         elapsed[0] += next(holds)[1]
-        recorder.sample(plant, duty)
-    for sample in play_program(plant, program, hold):
-        recorder.sample(plant, None, s=sample)
+        command[0] = duty
+    for sample in play_program(firmware, program, hold):
+        recorder.sample(firmware.plant, command[0], sample)
+        command[0] = None
         if on_sample is not None:
-            on_sample(plant)
+            on_sample(firmware.plant)
     progress(label, 1.0)
 
 
-def run_temperature_grid(plant: BenchPlant, recorder: BagRecorder, label: str, step_c: float = 3.0,
+def run_temperature_grid(firmware: VirtualFirmware, recorder: BagRecorder, label: str, step_c: float = 3.0,
                          dwell_s: float = 45.0) -> dict:
     """Appendix D: PI on the (drifting) thermocouple to each grid temperature."""
+    plant = firmware.plant
     grid = np.arange(25.0, 64.0 + 1e-9, step_c)
     pid = Pid(0.02, 0.002, 0.0, u_clamp_max=0.5, u_clamp_min=0.0, antiwindup_strategy="conditional_integration")
     period = 1.0 / plant.params.sensors.sample_rate_hz
@@ -218,6 +231,7 @@ def run_temperature_grid(plant: BenchPlant, recorder: BagRecorder, label: str, s
     setpoints: list[float] = []
     total = sum((i + 1) * dwell_s + 120.0 for i in range(len(grid)))
     elapsed = 0.0
+    sample = step_bench(firmware, 0.0)
     for i, alpha in enumerate(grid):
         for target, seconds in [(None, 120.0)] + [(float(t), dwell_s) for t in [alpha] + list(grid[:i][::-1])]:
             for _ in range(int(round(seconds / period))):
@@ -225,10 +239,9 @@ def run_temperature_grid(plant: BenchPlant, recorder: BagRecorder, label: str, s
                     duty = 0.0
                     pid.reset()
                 else:
-                    duty = pid.compute(target - plant.sample().thermocouple_c, period)
-                plant.set_duty(duty)
-                plant.advance(period)
-                recorder.sample(plant, duty)
+                    duty = pid.compute(target - sample.thermocouple_c, period)
+                sample = step_bench(firmware, duty)
+                recorder.sample(plant, duty, sample)
                 if target is not None:
                     true_t.append(plant.temperature_c)
                     setpoints.append(target)
@@ -268,28 +281,29 @@ def run_experiment(name: str, params: BenchParams, out: Path, saturation_duty: f
     if partial.exists():
         set_aside(partial)
     info = {"experiment": name, "load_n": params.load.force_n, "ambient_c": params.environment.ambient_c,
-            "saturation_duty": saturation_duty, "hold_scale": hold_scale, "source": "virtual bench (tentacle_model.bench)"}
+            "saturation_duty": saturation_duty, "hold_scale": hold_scale, "source": "virtual bench (tentacle_model.bench through tentacle_driver.virtual_firmware)"}
     plant = BenchPlant(params)
+    firmware = bench_firmware(plant)
     recorder = BagRecorder(partial, info)
     notes: dict = {}
     try:
         if name == "forc":
             cooling, heating = forc_program()
-            run_program(plant, scaled(cooling + heating, factor, hold_scale), recorder, "forc")
+            run_program(firmware, scaled(cooling + heating, factor, hold_scale), recorder, "forc")
         elif name == "pwm-grid":
-            run_program(plant, scaled(pwm_grid_program(), factor, hold_scale), recorder, "pwm-grid")
+            run_program(firmware, scaled(pwm_grid_program(), factor, hold_scale), recorder, "pwm-grid")
         elif name == "excitation":
-            run_program(plant, scaled(excitation_program(), factor, hold_scale), recorder, "excitation")
+            run_program(firmware, scaled(excitation_program(), factor, hold_scale), recorder, "excitation")
         elif name == "thermal-pulses":
             peak = [plant.temperature_c]
 
             def track_peak(p: BenchPlant) -> None:
                 peak[0] = max(peak[0], p.temperature_c)
-            run_program(plant, scaled(thermal_pulses_program(), factor, hold_scale), recorder, "thermal-pulses",
+            run_program(firmware, scaled(thermal_pulses_program(), factor, hold_scale), recorder, "thermal-pulses",
                         on_sample=track_peak)
             notes = {"peak_true_temperature_c": round(peak[0], 2)}
         else:
-            notes = run_temperature_grid(plant, recorder, "forc-temperature")
+            notes = run_temperature_grid(firmware, recorder, "forc-temperature")
     finally:
         recorder.close()
     try:

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tentacle_model.bench import SATURATION_DUTY, BenchParams, BenchPlant, play_program
+from tentacle_driver.virtual_firmware import bench_firmware, play_program
+from tentacle_model.bench import SATURATION_DUTY, BenchParams, BenchPlant
 from tentacle_model.hysteresis import MODEL_INPUTS, ModelError, PreisachModel
 from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel, ThermalRecord, smooth_temperature
 
@@ -68,14 +69,14 @@ class Trace:
 
 def run_trajectory(model: PreisachModel, params: BenchParams, program, *, input_kind: str | None = None,
                    thermal: ThermalModel | None = None) -> Trace:
-    """``program`` played on a fresh plant, ``model`` fed ``input_kind`` (default: the model's own;
+    """``program`` played through the firmware on a fresh plant, ``model`` fed ``input_kind`` (default: the model's own;
     ``estimated`` smooths with ``thermal``, default the shipped bench model)."""
     kind = model.input_kind if input_kind is None else input_kind
     if kind not in EVALUATION_INPUTS:
         raise ModelError(f"unknown input '{kind}' (known: {', '.join(EVALUATION_INPUTS)})")
     plant = BenchPlant(params)
     a = np.array([(s.time_s, s.thermocouple_c, plant.geometry.strain(s.encoder_counts), s.battery_v * s.current_a,
-                   plant.temperature_c) for s in play_program(plant, program)])
+                   plant.temperature_c) for s in play_program(bench_firmware(plant), program)])
     t, thermocouple, strain, power, wire = a.T
     if kind == "thermocouple":
         fed = thermocouple

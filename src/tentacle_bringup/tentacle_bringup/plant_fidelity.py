@@ -22,7 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from tentacle_control.references import parse_reference
-from tentacle_model.bench import BenchPlant, load_bench_params, play_program
+from tentacle_driver.virtual_firmware import bench_firmware, play_program, step_bench
+from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.sma import GrainEnsemble
 from tentacle_model.tentacle import TentaclePlant
 
@@ -64,10 +65,11 @@ class HeatingGrid:
 def heating_grid(load_n: float = 2.5, top_duty: float = 0.2, dwell_s: float = 45.0) -> HeatingGrid:
     """E.2's procedure: each duty held ``dwell_s`` (the thesis waited 45 s), then one reading."""
     plant = BenchPlant(load_bench_params(load_n=load_n))
+    firmware = bench_firmware(plant)
     duties = np.arange(0.0, top_duty + 1e-9, GRID_STEP)
     rows = []
     for duty in duties:
-        samples = list(play_program(plant, [(float(duty), dwell_s)]))
+        samples = list(play_program(firmware, [(float(duty), dwell_s)]))
         last = samples[-1]
         rows.append((last.thermocouple_c, plant.temperature_c, plant.geometry.strain(last.encoder_counts)))
     a = np.array(rows)
@@ -112,8 +114,8 @@ def sensitivity_rows(grid: HeatingGrid) -> list[Row]:
 
 
 def steady_temperature_row(duty: float = 0.061, seconds: float = 300.0) -> Row:
-    plant = BenchPlant(load_bench_params())
-    readings = [s.thermocouple_c for s in play_program(plant, [(duty, seconds)])]
+    firmware = bench_firmware(BenchPlant(load_bench_params()))
+    readings = [s.thermocouple_c for s in play_program(firmware, [(duty, seconds)])]
     reading = float(np.mean(readings[-45 * 40:]))  # fig. 2.17a: 45 s of readings
     return Row("6.1 % duty -> thermocouple", "40.7 +- 2 degC (fig. 2.17a)", f"{reading:.1f} degC",
                abs(reading - 40.7) <= 2.0)
@@ -142,13 +144,12 @@ def settling_row(duty_from: float = 0.06, duty_to: float = 0.0675) -> Row:
 def current_heating(current_a: float, load_n: float = 2.5, seconds: float = 120.0) -> dict[str, np.ndarray]:
     """Constant average current from cold (fig. 3.15): thermocouple, wire and strain per sample."""
     plant = BenchPlant(load_bench_params(load_n=load_n))
+    firmware = bench_firmware(plant)
     period = 1.0 / plant.params.sensors.sample_rate_hz
     rows = []
     for _ in range(int(seconds / period)):
-        plant.advance(period)
         on = plant.current_on_a if plant.current_on_a > 0.0 else 1.0
-        plant.set_duty(min(1.0, current_a / on))
-        s = plant.sample()
+        s = step_bench(firmware, min(1.0, current_a / on))
         rows.append((s.thermocouple_c, plant.temperature_c, plant.geometry.strain(s.encoder_counts)))
     a = np.array(rows)
     return {"thermocouple": a[:, 0], "wire": a[:, 1], "strain": a[:, 2]}

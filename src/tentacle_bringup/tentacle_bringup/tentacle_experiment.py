@@ -247,7 +247,7 @@ def tentacle_section(out: Path, reference: TentacleReference, results: dict, rat
     """The tentacle's section of ``out/report.md`` (``rate_factor`` None: in process) and its summary entry."""
     pid, recommended = results["pid"], results["recommended"]
     ratio = recommended["mean_rmse_deg_x1y1x2y2"] / pid["mean_rmse_deg_x1y1x2y2"]
-    how = ("in process (plant, Hall readout and the six axis loops of axis_controller, no DDS; "
+    how = ("in process (plant, virtual firmware and the six axis loops of axis_controller, no DDS; "
            "`--full` runs it through the graph in real time)" if rate_factor is None else
            f"on the virtual tentacle: mock_driver, six axis_controller processes, reference generator and recorder "
            f"over DDS, {rate_factor:g}x real time")

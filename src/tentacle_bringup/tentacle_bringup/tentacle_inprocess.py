@@ -1,5 +1,5 @@
-"""The tentacle's closed loop in one process, no DDS: the virtual tentacle read through the
-firmware's Hall readout at its report rate, and the six axis loops built as the axis_controller
+"""The tentacle's closed loop in one process, no DDS: the virtual tentacle through its firmware
+(``tentacle_driver.virtual_firmware``: the Hall filters, the on-time budget) at its report rate, and the six axis loops built as the axis_controller
 nodes build them (``tentacle_control.axis_law``) from a config/tentacle.yaml section. For tuning
 and for the checks that need a closed loop (the weight-carrying spring's temperature); its
 series have the layout of ``tentacle_experiment.tentacle_series``, so the same metrics apply.
@@ -22,10 +22,11 @@ from tentacle_control.axis_law import AxisSettings, build_loop
 from tentacle_control.metrics import tentacle_metrics
 from tentacle_control.schedule import axis_phase
 from tentacle_control.tentacle_references import AXES, TentacleReference
-from tentacle_model.hall import HallCalibration
+from tentacle_driver.protocol import DUTY_TIMEOUT_MAX_MS, hall_volts
+from tentacle_driver.virtual_firmware import VirtualFirmware, samples
 from tentacle_model import topics
-from tentacle_model.tentacle import HallReadout, TentaclePlant, load_tentacle_params
-
+from tentacle_model.hall import HallCalibration
+from tentacle_model.tentacle import CHANNELS, TentaclePlant, load_tentacle_params
 from tentacle_ros import messages
 
 from .bags import KNOWN_TOPICS, BagWriter, rosbags_qos, typestore
@@ -54,14 +55,17 @@ STATUS_FIELDS = ("t", "reference", "measured", "u_pid", "duty_a", "duty_b", "sat
 
 def run_tentacle_in_process(reference: TentacleReference, section: dict, *, plant_params: Path | None = None,
                             overheat_c: float = 80.0, label: str = "tentacle (in-process)",
-                            late: LateCommands | None = None) -> dict:
+                            late: LateCommands | None = None, duty_max: float = 1.0) -> dict:
     """Run ``reference`` under six axis loops of ``section``'s parameters; returns the series
     (``t``, ``angles`` (N, 6), ``status`` per axis, ``wire_c`` (N, 12), ``diagnostics``, ``senders``).
     An overheat event is a wire crossing ``overheat_c`` (the mock driver's count, at its default).
-    ``late``: some commands arrive late (``LateCommands``)."""
+    ``late``: some commands arrive late (``LateCommands``); ``duty_max``: the driver's ceiling on
+    every channel (config/tentacle.yaml's)."""
     plant = TentaclePlant(load_tentacle_params(plant_params))
     period = 1.0 / plant.params.sample_rate_hz
-    readout = HallReadout(plant.params, HallCalibration.load(None), period)
+    firmware = VirtualFirmware(plant)
+    firmware.configure([duty_max] * CHANNELS, overheat_c, DUTY_TIMEOUT_MAX_MS / 1000.0)
+    calibration = HallCalibration.load(None)
     settings, gains = AxisSettings.from_section(section)
     loops = [build_loop(settings, gains, axis_phase(axis)) for axis in AXES]
     count = int(round(reference.duration_s / period))
@@ -75,8 +79,8 @@ def run_tentacle_in_process(reference: TentacleReference, section: dict, *, plan
     pending: list[tuple[int, int, float, float]] = []  # (sample it lands on, axis, duty_a, duty_b)
     last_landing = [0] * len(AXES)  # one axis's commands arrive in order (one DDS writer)
     for k in range(count):
-        plant.advance(period)
-        _, measured = readout.read(plant.hall_voltages())
+        reported = samples(firmware.exchange(list(duties)))  # the duties landed by sample k - 1
+        measured = calibration.angles_rad(hall_volts(reported[-1]))
         stamp_ns = int(round(t[k] * 1e9))
         for j, (axis, loop, target) in enumerate(zip(AXES, loops, reference.values(t[k]))):
             loop.set_reference(float(target))
@@ -93,7 +97,6 @@ def run_tentacle_in_process(reference: TentacleReference, section: dict, *, plan
         pending = [c for c in pending if c[0] > k]
         for _, j, duty_a, duty_b in landed:
             duties[2 * j], duties[2 * j + 1] = duty_a, duty_b
-        plant.set_duties(duties)
         angles[k] = measured
         wire_c[k] = plant.wire_temperatures_c()
         if k % 1000 == 0:

@@ -14,6 +14,7 @@ from tentacle_bringup.identification import estimated_input, identify, load_data
 from tentacle_bringup.identification_experiments import BagRecorder, forc_program, run_program
 from tentacle_bringup.model_evaluation import evaluate_on_bag
 from tentacle_bringup.table_import import import_table
+from tentacle_driver.virtual_firmware import bench_firmware
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.hysteresis import ModelError, load_model
 from tentacle_model.identification import IdentificationError
@@ -29,7 +30,7 @@ def forc_bag(tmp_path_factory):
     wire: list[tuple[float, float]] = []
     cooling, heating = forc_program(curves=6)
     try:
-        run_program(plant, cooling + heating, recorder, "forc",
+        run_program(bench_firmware(plant), cooling + heating, recorder, "forc",
                     on_sample=lambda p: wire.append((recorder.start_ns * 1e-9 + p.time_s, p.temperature_c)))
     finally:
         recorder.close()

@@ -1,4 +1,4 @@
-"""The thermal guards on the virtual bench: the observer leads the thermocouple, the cap holds the limit."""
+"""The thermal guards on the virtual bench through its firmware: the observer leads the thermocouple, the cap holds the limit."""
 
 import math
 
@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from tentacle_control.thermal_guards import HeatingCap, ThermalObserver
+from tentacle_driver.virtual_firmware import bench_firmware, step_bench
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel
 
@@ -14,14 +15,13 @@ def test_observer_leads_the_thermocouple_on_the_plant():
     """On the virtual bench (a different model from the observer's), the estimate is closer to
     the wire than the lagging thermocouple through heating pulses."""
     plant = BenchPlant(load_bench_params(None, load_n=2.5))
+    firmware = bench_firmware(plant)
     model = ThermalModel.load(DEFAULT_THERMAL_MODEL)
     observer = ThermalObserver(model)
     dt = 0.025
     observer_error, sensor_error = [], []
     for k in range(int(120 / dt)):
-        plant.set_duty(0.4 if (k * dt) % 30 < 3 else 0.05)
-        plant.advance(dt)
-        s = plant.sample()
+        s = step_bench(firmware, 0.4 if (k * dt) % 30 < 3 else 0.05)
         observer.predict(s.battery_v * s.current_a, float(model.length_m(plant.geometry.strain(s.encoder_counts))), dt)
         observer.correct(s.thermocouple_c, dt)
         observer_error.append(observer.estimate_c - plant.temperature_c)
@@ -34,14 +34,13 @@ def test_cap_holds_the_wire_near_the_limit_at_full_duty():
     """The controller asks for 100 % for 15 s: without the cap the wire passes 80 degC."""
     def run(capped: bool) -> float:
         plant = BenchPlant(load_bench_params(None, load_n=2.5))
+        firmware = bench_firmware(plant)
         model = ThermalModel.load(DEFAULT_THERMAL_MODEL)
         observer = ThermalObserver(model)
         cap = HeatingCap(observer, limit_c=69.0)
         peak, duty, dt = 0.0, 0.0, 0.025
         for _ in range(int(15 / dt)):
-            plant.set_duty(duty)
-            plant.advance(dt)
-            s = plant.sample()
+            s = step_bench(firmware, duty)
             length = float(model.length_m(plant.geometry.strain(s.encoder_counts)))
             observer.predict(s.battery_v * s.current_a, length, dt)
             observer.correct(s.thermocouple_c, dt)

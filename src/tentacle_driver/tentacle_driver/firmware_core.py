@@ -168,7 +168,9 @@ class FirmwareCore:
             n = self._lib.tfw_take_output(self._handle, self._out, len(self._out))
             if n == 0:
                 return b"".join(chunks)
-            chunks.append(self._out.raw[:n])
+            chunks.append(ctypes.string_at(self._out, n))  # not .raw: that copies the whole buffer
+            if n < len(self._out):
+                return b"".join(chunks)
 
     def outputs(self) -> tuple[list[float], float]:
         """(PWM duty 0..1 of the 12 channels, ODrive torque N·m)."""

@@ -1,8 +1,10 @@
-"""mock_driver: the serial driver's interface with the virtual plant behind it.
+"""mock_driver: the serial driver's interface with the firmware and the virtual plant behind it.
 
-Steps the bench plant at the firmware's sample rate and publishes what the real
-driver publishes (docs/architecture.md), applying the same duty safety (clamp per channel,
-command timeout, overheat cut). The sample timer runs on the steady clock;
+Steps the firmware over the virtual plant (``virtual_firmware.VirtualFirmware``: the firmware
+core itself, as virtual_device runs it) one sample period at a time and publishes what the
+real driver publishes from what the firmware reports (docs/architecture.md), with the same
+host-side duty safety (``DutyGuard``: owner, clamp per channel, command timeout, overheat cut)
+in front of the firmware's own (ceilings, duty timeout, overheat and thermocouple cuts). The sample timer runs on the steady clock;
 ``rate_factor`` > 1 runs faster than real time and publishes /clock, so nodes with
 use_sim_time follow it. The node spins on rclpy's EventsExecutor: faster than real time
 it is the busiest process of the graph, and that executor takes about half the CPU per
@@ -27,12 +29,16 @@ from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.hall import HallCalibration
 from tentacle_model.parameters import ParameterError, with_overrides
 from tentacle_model.tentacle import CHANNELS as TENTACLE_CHANNELS
-from tentacle_model.tentacle import HallReadout, TentaclePlant, load_tentacle_params
+from tentacle_model.tentacle import TentaclePlant, load_tentacle_params
 from tentacle_ros import node_support as ns
 
 from .duty_guard import DutyGuard
+from .firmware_core import FirmwareBuildError
 from .latency import LatencyHistogram
-from .publishers import STREAMING_MESSAGE, BenchPublishers, TentaclePublishers, diagnostics_publisher
+from .protocol import DUTY_TIMEOUT_MAX_MS, STATE_BITS, bench_sample
+from .publishers import (STREAMING_MESSAGE, BenchPublishers, TentaclePublishers, diagnostics_publisher,
+                         log_firmware_event)
+from .virtual_firmware import VirtualFirmware
 
 BENCH_CHANNEL = 0
 
@@ -104,6 +110,7 @@ class MockDriver(Node):
         self.plant = BenchPlant(params)
         self.guard = DutyGuard({BENCH_CHANNEL: float(duty_max[0])}, timeout_s, overheat_c, overheat_c - 5.0,
                                self.require_owner)
+        self.firmware = self._firmware(list(duty_max), overheat_c)
         self.sample_period_s = 1.0 / params.sensors.sample_rate_hz
         self.bench_out = BenchPublishers(self, self.plant.geometry, params.sensors.thermocouple_noise_c ** 2)
         self.samples_out = self.bench_out.publishers[topics.BENCH_STRAIN]
@@ -129,18 +136,29 @@ class MockDriver(Node):
                              "run it free (0)")
         self.plant = TentaclePlant(params)
         # No thermocouple on the tentacle: the overheat cut never trips here (the controllers'
-        # thermal protection is what limits the springs).
+        # thermal protection and the firmware's on-time budget are what limit the springs).
         self.guard = DutyGuard({ch: float(d) for ch, d in enumerate(limits)}, timeout_s, overheat_c,
                                overheat_c - 5.0, self.require_owner)
+        self.firmware = self._firmware(limits, overheat_c)
         self.sample_period_s = 1.0 / params.sample_rate_hz
         self.tentacle_out = TentaclePublishers(self)
         self.overheat_c = overheat_c
         self.overheat_events = 0
         self._overheated = np.zeros(TENTACLE_CHANNELS, bool)
         self.samples_out = self.tentacle_out.joint_states
-        self.readout = HallReadout(params, self.calibration, self.sample_period_s)
         self.get_logger().info(f"tentacle plant, {TENTACLE_CHANNELS} channels, duty_max {limits[0]:g}…, "
                                f"{1.0 / self.sample_period_s:.0f} Hz, {self.rate_factor:g}x real time")
+
+    def _firmware(self, duty_max: list[float], overheat_c: float) -> VirtualFirmware:
+        """The firmware over the plant, configured as serial_driver configures the board."""
+        try:
+            firmware = VirtualFirmware(self.plant)
+        except (FirmwareBuildError, ValueError) as error:
+            raise ValueError(f"the virtual firmware: {error}") from None
+        firmware.configure(duty_max, overheat_c, DUTY_TIMEOUT_MAX_MS / 1000.0)
+        self.firmware_events: dict[str, int] = {}
+        self.firmware_state = 0
+        return firmware
 
     def _init_common(self) -> None:
         self.fast = self.rate_factor != 1.0
@@ -166,10 +184,6 @@ class MockDriver(Node):
         self._start_wall_ns = self._steady.now().nanoseconds
         self.timer = ns.steady_timer(self, self.sample_period_s / self.rate_factor, self.on_tick)
 
-    # --- time -------------------------------------------------------------------------
-    def device_time(self) -> Time:
-        return Time(nanoseconds=self.origin_ns + int(round(self.sim_time_s * 1e9)))
-
     # --- commands -----------------------------------------------------------------------
     def on_duty(self, msg: DutyCycle) -> None:
         stamp_ns = ns.stamp_ns(msg.header.stamp)
@@ -187,14 +201,21 @@ class MockDriver(Node):
             self.on_tick()
 
     def on_load_torque(self, msg: Float64) -> None:
+        """The ODrive's torque, through the firmware as serial_driver sends it (the firmware clamps it
+        to +-1 N m and zeroes it on a cut; the plant to its motor's limit)."""
         if self.plant.params.load.mode != "motor":
             self.get_logger().warning("load torque ignored: the plant's load.mode is 'mass'",
                                       throttle_duration_sec=10.0)
             return
-        applied = self.plant.set_motor_torque(msg.data)
-        if applied != msg.data:
-            self.get_logger().warning(f"load torque {msg.data:.3f} N m clamped to {applied:.3f}",
+        if not math.isfinite(msg.data):
+            self.get_logger().warning(f"load torque {msg.data} rejected (not finite)")
+            return
+        limit = min(1.0, self.plant.params.load.motor_torque_limit_nm)
+        torque = min(max(msg.data, 0.0), limit)
+        if torque != msg.data:
+            self.get_logger().warning(f"load torque {msg.data:.3f} N m clamped to {torque:.3f}",
                                       throttle_duration_sec=5.0)
+        self.firmware.send("torque", {"torque_unm": int(round(torque * 1e6))})
 
     # --- the sample loop ----------------------------------------------------------------------
     def on_tick(self) -> None:
@@ -255,27 +276,39 @@ class MockDriver(Node):
             self._subscribers_seen_s = wall_s + self.SUBSCRIBER_SETTLE_S
         return wall_s >= max(self.start_delay_s, self._subscribers_seen_s)
 
+    def _exchange(self, duties: list[float]) -> list[dict]:
+        """One sample period of the firmware at ``duties``; its events logged, its samples returned."""
+        reported = []
+        for name, fields in self.firmware.exchange(duties):
+            if name == "event":
+                log_firmware_event(self, self.firmware_events, fields)
+            elif name.endswith("_sample"):
+                self.firmware_state = fields["state"]
+                reported.append(fields)
+        self.sim_time_s += self.sample_period_s
+        self.samples += 1
+        return reported
+
+    def _stamp(self, fields: dict):
+        """A sample's device time on the ROS clock."""
+        return Time(nanoseconds=self.origin_ns + fields["t_us"] * 1000).to_msg()
+
     def step_sample(self) -> None:
         if self.profile == "tentacle":
             self.step_tentacle()
             return
         duties = self.guard.applied(self.sim_time_s)
-        self.plant.set_duty(duties[BENCH_CHANNEL])
-        self.plant.advance(self.sample_period_s)
-        self.sim_time_s += self.sample_period_s
-        self.samples += 1
-        sample = self.plant.sample()
-        # The firmware cuts on the KMeter's raw reads (firmware/PROTOCOL.md), not on the 2.5 s
-        # running mean it reports: at full duty the wire outruns that mean by tens of K.
-        self.guard.observe_temperature(self.plant.thermocouple_raw_c)
-        stamp = self.device_time().to_msg()
-        self._publish_clock(stamp)
-        self._note_sample_publish(stamp)
-        self.bench_out.publish(stamp, sample.encoder_counts, sample.thermocouple_c, sample.battery_v,
-                                sample.current_a, sample.duty, BENCH_CHANNEL)
-        if self.sim_time_s >= self._next_diagnostics_s:
-            self._next_diagnostics_s += self.diagnostics_period_s
-            self.publish_diagnostics(stamp)
+        for fields in self._exchange([duties[BENCH_CHANNEL]]):
+            sample = bench_sample(fields)
+            if math.isfinite(sample.thermocouple_c):
+                self.guard.observe_temperature(sample.thermocouple_c)
+            stamp = self._stamp(fields)
+            self._publish_clock(stamp)
+            self._note_sample_publish(stamp)
+            self.bench_out.publish(stamp, sample, BENCH_CHANNEL)
+            if self.sim_time_s >= self._next_diagnostics_s:
+                self._next_diagnostics_s += self.diagnostics_period_s
+                self.publish_diagnostics(stamp)
 
     def _publish_clock(self, stamp) -> None:
         if self.pub_clock is not None and self.sim_time_s + 1e-9 >= self._next_clock_s:
@@ -284,25 +317,18 @@ class MockDriver(Node):
 
     def step_tentacle(self) -> None:
         duties = self.guard.applied(self.sim_time_s)
-        applied = self.plant.set_duties([duties[ch] for ch in range(TENTACLE_CHANNELS)])
-        self.plant.advance(self.sample_period_s)
-        self.sim_time_s += self.sample_period_s
-        self.samples += 1
-        volts, angles = self.readout.read(self.plant.hall_voltages())
-        # The virtual plant knows its wires' temperatures: each crossing of overheat_c counts.
-        hot = self.plant.wire_temperatures_c() >= self.overheat_c
-        self.overheat_events += int(np.sum(hot & ~self._overheated))
-        self._overheated = hot
-        stamp = self.device_time().to_msg()
-        self._publish_clock(stamp)
-        # Everything else first, the joint states last (TentaclePublishers.publish): the loop's
-        # latency runs from their publish to the first command answering them.
-        if self.sim_time_s >= self._next_diagnostics_s:
-            self._next_diagnostics_s += self.diagnostics_period_s
-            self.publish_diagnostics(stamp)
-        self.tentacle_out.publish_aux(stamp, applied, volts)
-        self._note_sample_publish(stamp)
-        self.tentacle_out.publish_joints(stamp, angles)
+        for fields in self._exchange([duties[ch] for ch in range(TENTACLE_CHANNELS)]):
+            # The virtual plant knows its wires' temperatures: each crossing of overheat_c counts.
+            hot = self.plant.wire_temperatures_c() >= self.overheat_c
+            self.overheat_events += int(np.sum(hot & ~self._overheated))
+            self._overheated = hot
+            stamp = self._stamp(fields)
+            self._publish_clock(stamp)
+            if self.sim_time_s >= self._next_diagnostics_s:
+                self._next_diagnostics_s += self.diagnostics_period_s
+                self.publish_diagnostics(stamp)
+            # The loop's latency runs from the joint states' publish to the first command answering them.
+            self.tentacle_out.publish(stamp, fields, self.calibration, lambda s=stamp: self._note_sample_publish(s))
 
     def _note_sample_publish(self, stamp) -> None:
         """The wall time a sample goes out: the loop's latency runs from here to the first
@@ -321,8 +347,8 @@ class MockDriver(Node):
 
     def publish_diagnostics(self, stamp) -> None:
         c = self.guard.counters
-        if self.guard.overheated:
-            level, message = DiagnosticStatus.ERROR, self.guard.last_problem
+        if self.guard.overheated or self.firmware_state & STATE_BITS["overheat"]:
+            level, message = DiagnosticStatus.ERROR, self.guard.last_problem or "firmware overheat cut"
         elif c.clamped or c.rejected or c.conflicts or c.stale or c.unowned or c.timeouts:
             level, message = DiagnosticStatus.WARN, self.guard.last_problem or "ok"
         else:
@@ -335,6 +361,8 @@ class MockDriver(Node):
             "rate_factor": self.rate_factor, "sim_time_s": round(self.sim_time_s, 3),
             "achieved_rate_factor": round(self.sim_time_s / max(self._wall_elapsed_s(), 1e-9), 2),
             "lockstep_misses": self.lockstep_misses,
+            "firmware_flags": ",".join(name for name, bit in STATE_BITS.items() if self.firmware_state & bit) or "-",
+            **{f"firmware_event_{k}": v for k, v in self.firmware_events.items()},
         }
         if self.profile == "tentacle":
             temperatures = self.plant.wire_temperatures_c()

@@ -8,10 +8,16 @@ firmware's C++ by ``firmware/golden_frames.txt``.
 from __future__ import annotations
 
 import binascii
+import math
 import struct
 from collections import Counter
 from dataclasses import dataclass
-from typing import Any, Iterator
+from typing import Any, Iterator, Sequence
+
+import numpy as np
+
+from tentacle_model.bench import BenchSample
+from tentacle_model.hall import ADC_VOLTS_PER_COUNT, HALL_COUNT_SUBDIVISIONS
 
 PROTOCOL_VERSION = 1
 HEADER = struct.Struct("<BBH")
@@ -312,3 +318,24 @@ def accepted_frames(data: bytes) -> list[tuple[int, int, bytes]]:
 def duty_raw(fraction: float) -> int:
     """0..1 -> the u16 duty of the wire (rounded, clamped)."""
     return int(round(min(max(fraction, 0.0), 1.0) * DUTY_FULL))
+
+
+def configuration_frames(duty_max: Sequence[float], overheat_c: float, duty_timeout_s: float) -> list[tuple[str, dict]]:
+    """The frames a host sends after every connect: per-channel ceilings and the overheat cut
+    (LIMITS), then the duty freshness (DUTY_TIMEOUT)."""
+    return [("limits", {"overheat_cc": int(round(overheat_c * 100)),
+                        "items": [(ch, duty_raw(d)) for ch, d in enumerate(duty_max)]}),
+            ("duty_timeout", {"timeout_ms": int(round(duty_timeout_s * 1000))})]
+
+
+def bench_sample(fields: dict[str, Any]) -> BenchSample:
+    """A BENCH_SAMPLE's fields in SI units. While the firmware flags its thermocouple as lost (or
+    never read), the temperature field is the last good one: NaN here, not a measurement."""
+    lost = fields["state"] & STATE_BITS["thermocouple"]
+    return BenchSample(fields["t_us"] * 1e-6, fields["encoder"], math.nan if lost else fields["temperature_cc"] / 100.0,
+                       fields["current_ma"] / 1000.0, fields["battery_mv"] / 1000.0, fields["duty"] / DUTY_FULL)
+
+
+def hall_volts(fields: dict[str, Any]) -> np.ndarray:
+    """A TENTACLE_SAMPLE's six filtered Hall outputs, V."""
+    return np.asarray(fields["hall"], float) / HALL_COUNT_SUBDIVISIONS * ADC_VOLTS_PER_COUNT

@@ -6,6 +6,8 @@ QoS; these classes own those publishers and turn a sample into its messages.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from typing import Any, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -14,10 +16,12 @@ from sensor_msgs.msg import BatteryState, JointState, Temperature
 from tentacle_msgs.msg import DutyCycle, HallVoltages, Strain
 
 from tentacle_model import topics
-from tentacle_model.bench import BenchGeometry
-from tentacle_model.hall import JOINT_NAMES
+from tentacle_model.bench import BenchGeometry, BenchSample
+from tentacle_model.hall import JOINT_NAMES, HallCalibration
 from tentacle_ros import messages
 from tentacle_ros import node_support as ns
+
+from .protocol import DUTY_FULL, EVENT_CODES, hall_volts
 
 
 STREAMING_MESSAGE = "streaming: first sample out"  # both drivers log it once; a runner waits for the line
@@ -43,16 +47,17 @@ class BenchPublishers:
         self.publishers = {topic: node.create_publisher(kind, topics.local(topic), ns.SENSOR_QOS)
                            for topic, kind in BENCH_CLASSES.items()}
 
-    def publish(self, stamp: Any, encoder_counts: int, temperature_c: float | None, battery_v: float,
-                current_a: float, duty: float, channel: int = 0) -> None:
-        """One sample's messages; ``temperature_c`` None: no valid thermocouple reading, none published."""
-        g = self.geometry
-        sample = messages.bench_sample(
-            messages.header(stamp.sec, stamp.nanosec), strain=g.strain(encoder_counts),
-            displacement_m=g.displacement_m(encoder_counts), temperature_c=temperature_c,
-            temperature_variance=self.temperature_variance, battery_v=battery_v, heater_a=current_a,
-            spool_rad=g.spool_angle_rad(encoder_counts), duty=duty, channel=channel)
-        for topic, tree in sample.items():
+    def publish(self, stamp: Any, sample: BenchSample, channel: int = 0) -> None:
+        """One firmware sample's messages; a NaN temperature (no valid thermocouple reading) is
+        not published."""
+        g, counts = self.geometry, sample.encoder_counts
+        temperature_c = sample.thermocouple_c if math.isfinite(sample.thermocouple_c) else None
+        trees = messages.bench_sample(
+            messages.header(stamp.sec, stamp.nanosec), strain=g.strain(counts),
+            displacement_m=g.displacement_m(counts), temperature_c=temperature_c,
+            temperature_variance=self.temperature_variance, battery_v=sample.battery_v, heater_a=sample.current_a,
+            spool_rad=g.spool_angle_rad(counts), duty=sample.duty, channel=channel)
+        for topic, tree in trees.items():
             self.publishers[topic].publish(messages.fill(BENCH_CLASSES[topic](), tree))
 
 
@@ -66,12 +71,16 @@ class TentaclePublishers:
         self.hall = node.create_publisher(HallVoltages, topics.local(topics.TENTACLE_HALL_VOLTAGE), ns.SENSOR_QOS)
         self.applied = node.create_publisher(DutyCycle, topics.local(topics.DUTY_CYCLE_APPLIED), ns.SENSOR_QOS)
 
-    def publish(self, stamp: Any, angles_rad: Sequence[float], duties: Sequence[float],
-                hall_volts: Sequence[float]) -> None:
-        """The joint states go last: they are what the controllers answer, so the driver is
-        back in its executor, free to take the answers, as soon as they are out."""
-        self.publish_aux(stamp, duties, hall_volts)
-        self.publish_joints(stamp, angles_rad)
+    def publish(self, stamp: Any, fields: dict[str, Any], calibration: HallCalibration,
+                before_joints: Callable[[], None] | None = None) -> None:
+        """One firmware sample's messages, the joint states last (``before_joints`` just before
+        them): they are what the controllers answer, so the driver is back in its executor,
+        free to take the answers, as soon as they are out."""
+        volts = hall_volts(fields)
+        self.publish_aux(stamp, [d / DUTY_FULL for d in fields["duty"]], volts)
+        if before_joints is not None:
+            before_joints()
+        self.publish_joints(stamp, calibration.angles_rad(volts))
 
     def publish_aux(self, stamp: Any, duties: Sequence[float], hall_volts: Sequence[float]) -> None:
         hall = HallVoltages(axis=list(JOINT_NAMES), voltage=[float(v) for v in hall_volts])
@@ -86,3 +95,19 @@ class TentaclePublishers:
 
 def diagnostics_publisher(node: Node):
     return node.create_publisher(DiagnosticArray, topics.local(topics.DIAGNOSTICS), 10)
+
+
+WARNING_EVENTS = ("watchdog", "overheat", "rejected", "version", "duty_timeout", "thermocouple", "budget",
+                  "thermocouple_stuck")
+
+
+def log_firmware_event(node: Node, counts: dict[str, int], fields: dict[str, Any]) -> str:
+    """Count a firmware EVENT by name and log it (a warning when it is a fault); returns its name."""
+    code = EVENT_CODES.get(fields["code"], f"code_{fields['code']}")
+    counts[code] = counts.get(code, 0) + 1
+    text = f"firmware: {code} (channel {fields['channel']}, arg {fields['arg']})"
+    if code in WARNING_EVENTS:
+        node.get_logger().warning(text, throttle_duration_sec=1.0)
+    else:
+        node.get_logger().info(text, throttle_duration_sec=5.0)
+    return code

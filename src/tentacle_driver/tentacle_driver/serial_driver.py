@@ -19,7 +19,6 @@ import time
 from collections.abc import Iterable
 from typing import Any
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 from rclpy.time import Time
@@ -30,14 +29,15 @@ from tentacle_msgs.msg import DutyCycle
 
 from tentacle_model import topics
 from tentacle_model.bench import BenchGeometry, load_bench_params
-from tentacle_model.hall import ADC_VOLTS_PER_COUNT, HALL_COUNT_SUBDIVISIONS, JOINT_NAMES, HallCalibration
+from tentacle_model.hall import HallCalibration
 from tentacle_model.parameters import ParameterError
 from tentacle_ros import node_support as ns
 
 from .duty_guard import DutyGuard
 from .latency import LatencyHistogram
-from .protocol import DUTY_FULL, DUTY_TIMEOUT_MAX_MS, EVENT_CODES, MAX_CHANNELS, MODES, STATE_BITS, duty_raw
-from .publishers import STREAMING_MESSAGE, BenchPublishers, TentaclePublishers, diagnostics_publisher
+from .protocol import DUTY_TIMEOUT_MAX_MS, MAX_CHANNELS, MODES, STATE_BITS, bench_sample, configuration_frames, duty_raw
+from .publishers import (STREAMING_MESSAGE, BenchPublishers, TentaclePublishers, diagnostics_publisher,
+                         log_firmware_event)
 from .serial_link import Receipt, SerialLink
 
 TEENSY_BY_ID = "/dev/serial/by-id/usb-Teensyduino_*"
@@ -162,21 +162,13 @@ class SerialDriver(Node):
     # --- device -> ROS (reader thread) ----------------------------------------------------
     def on_message(self, name: str, fields: dict[str, Any], receipt: Receipt) -> None:
         if name == "bench_sample" and self.profile == "bench":
-            # While the firmware flags its thermocouple as lost (or never read), the sample's
-            # temperature is the last good one: not published as a measurement.
-            lost = fields["state"] & STATE_BITS["thermocouple"]
-            temperature_c = None if lost else fields["temperature_cc"] / 100.0
-            if temperature_c is not None:
+            sample = bench_sample(fields)
+            if math.isfinite(sample.thermocouple_c):
                 with self._guard_lock:
-                    self.guard.observe_temperature(temperature_c)
-            self.bench.publish(Time(nanoseconds=receipt.stamp_ns).to_msg(), fields["encoder"], temperature_c,
-                               fields["battery_mv"] / 1000.0, fields["current_ma"] / 1000.0,
-                               fields["duty"] / DUTY_FULL)
+                    self.guard.observe_temperature(sample.thermocouple_c)
+            self.bench.publish(Time(nanoseconds=receipt.stamp_ns).to_msg(), sample)
         elif name == "tentacle_sample" and self.profile == "tentacle":
-            volts = np.asarray(fields["hall"], float) / HALL_COUNT_SUBDIVISIONS * ADC_VOLTS_PER_COUNT
-            angles = [float(self.calibration.angle_rad(joint, v)) for joint, v in zip(JOINT_NAMES, volts)]
-            stamp = Time(nanoseconds=receipt.stamp_ns).to_msg()
-            self.tentacle.publish(stamp, angles, [d / DUTY_FULL for d in fields["duty"]], volts)
+            self.tentacle.publish(Time(nanoseconds=receipt.stamp_ns).to_msg(), fields, self.calibration)
         elif name == "status":
             self.firmware_status = fields
             return
@@ -206,13 +198,7 @@ class SerialDriver(Node):
                                     throttle_duration_sec=5.0)
 
     def on_firmware_event(self, fields: dict[str, Any]) -> None:
-        code = EVENT_CODES.get(fields["code"], f"code_{fields['code']}")
-        self.firmware_events[code] = self.firmware_events.get(code, 0) + 1
-        text = f"firmware: {code} (channel {fields['channel']}, arg {fields['arg']})"
-        if code in ("watchdog", "overheat", "rejected", "version", "duty_timeout", "thermocouple", "budget"):
-            self.get_logger().warning(text, throttle_duration_sec=1.0)
-        else:
-            self.get_logger().info(text, throttle_duration_sec=5.0)
+        log_firmware_event(self, self.firmware_events, fields)
 
     def on_link_event(self, kind: str, text: str) -> None:
         if kind == "connected":
@@ -223,9 +209,8 @@ class SerialDriver(Node):
 
     def configure_device(self) -> None:
         """After every (re)connect: the ceilings, the overheat cut, the loop gains, the duties."""
-        self.link.send("limits", {"overheat_cc": int(round(self.overheat_c * 100)),
-                                  "items": [(ch, duty_raw(d)) for ch, d in enumerate(self.duty_max)]})
-        self.link.send("duty_timeout", {"timeout_ms": int(round(self.firmware_duty_timeout_s * 1000))})
+        for name, fields in configuration_frames(self.duty_max, self.overheat_c, self.firmware_duty_timeout_s):
+            self.link.send(name, fields)
         if self.profile == "bench":
             for loop, gains in ((1, self.current_gains), (2, self.temperature_gains)):
                 self.link.send("gains", {"loop": loop, "kp": gains[0], "ki": gains[1], "kd": gains[2]})

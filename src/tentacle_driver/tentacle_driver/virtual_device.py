@@ -4,9 +4,9 @@
 
 Creates a pseudo-terminal, symlinks its slave side at PATH (where serial_driver opens
 it), and runs in real time: the host's bytes go into the firmware core (C++, through
-ctypes), the core's 1 ms ticks run on schedule, its PWM duties drive the virtual plant
-(stepped every 10 ms), the plant's sensors feed the core's HAL, and the core's frames
-go back out. It prints one JSON object per line on stdout for what happens, e.g.
+ctypes, as ``virtual_firmware.VirtualFirmware``: the same model mock_driver steps), the
+core's 1 ms ticks run on schedule, its PWM duties drive the virtual plant, the plant's
+raw signals feed the core's HAL, and the core's frames go back out. It prints one JSON object per line on stdout for what happens, e.g.
 ``{"event": "watchdog", "after_ms": 150}`` when host silence zeroes the PWM.
 
 ``--ber`` flips each bit on the wire (both directions) with that probability, for fault
@@ -52,12 +52,10 @@ from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.parameters import ParameterError, with_overrides
 from tentacle_model.tentacle import TentaclePlant, load_tentacle_params
 
-from .firmware_core import FirmwareBuildError, FirmwareCore
+from .firmware_core import FirmwareBuildError
 from .line_noise import flip_bits
 from .protocol import EVENT_CODES, Frame, FrameDecoder, Rejected, encode_frame
-
-PLANT_STEP_S = 0.01       # the plant's substep
-CURRENT_NOISE_A = 0.1     # ACS712 noise per ADC sample
+from .virtual_firmware import THERMOCOUPLE_MODES, VirtualFirmware
 
 
 class Pty:
@@ -96,13 +94,13 @@ class VirtualDevice:
         self.profile = profile
         self.link = link
         self.plant = plant
-        self.core = FirmwareCore(profile)
+        self.firmware = VirtualFirmware(plant, on_plant_step=self._report_outputs)
+        if self.firmware.profile != profile:
+            raise ValueError(f"profile '{profile}' does not match the plant ({self.firmware.profile})")
         self.unplug_s = unplug_s
         self.out = out
         self.boot_ns = time.monotonic_ns()
         self._decoder = FrameDecoder()
-        self._core_us = 0
-        self._next_plant_us = 0
         self._replug_requested = False
         self._running = True
         self.pty: Pty | None = None
@@ -112,48 +110,11 @@ class VirtualDevice:
         self._rng = np.random.default_rng(seed)
         self._pending = b""
         self.commands: queue.Queue[dict[str, Any]] = queue.Queue()
-        self.thermocouple_mode = "ok"  # ok | lost | frozen
-        self._frozen_c = math.nan
         self._corrupt_next_sample = False
         self._heaters_on: bool | None = None
         self._torque_on: bool | None = None
         self.peak_wire_c = -math.inf
         self._watch_wire_c = math.inf
-        self._feed_inputs()
-
-    # --- plant <-> HAL -----------------------------------------------------------------
-    def _feed_inputs(self) -> None:
-        inputs = self.core.inputs
-        if self.profile == "bench":
-            plant: BenchPlant = self.plant
-            inputs.encoder = plant.encoder_counts
-            if self.thermocouple_mode == "ok":
-                inputs.thermocouple_c = plant.thermocouple_raw_c
-            elif self.thermocouple_mode == "lost":
-                inputs.thermocouple_c = math.nan  # the I2C read fails
-            else:  # frozen: the last reading, whatever the wire does
-                inputs.thermocouple_c = self._frozen_c
-            inputs.current_on_a = plant.current_on_a
-            inputs.current_noise_a = CURRENT_NOISE_A
-            inputs.battery_v = plant.battery_terminal_v
-        else:
-            tentacle: TentaclePlant = self.plant
-            for i, volts in enumerate(tentacle.hall_voltages()):
-                inputs.hall_v[i] = float(volts)
-            inputs.hall_noise_v = tentacle.params.hall.noise_v
-        self.core.set_inputs()
-
-    def _step_plant(self) -> None:
-        pwm, torque = self.core.outputs()
-        if self.profile == "bench":
-            self.plant.set_duty(pwm[0])
-            if self.plant.params.load.mode == "motor":
-                self.plant.set_motor_torque(torque)
-        else:
-            self.plant.set_duties(pwm)
-        self.plant.advance(PLANT_STEP_S)
-        self._feed_inputs()
-        self._report_outputs(pwm, torque)
 
     def _wire_c(self) -> float:
         if self.profile == "bench":
@@ -189,10 +150,8 @@ class VirtualDevice:
                 self._watch_wire_c = float(command["watch_wire_c"])
             elif command.get("report") == "peak":
                 self.emit("peak", wire_c=round(self.peak_wire_c, 2))
-            elif command.get("fault") == "thermocouple" and command.get("mode") in ("ok", "lost", "frozen"):
-                if command["mode"] == "frozen" and self.profile == "bench":
-                    self._frozen_c = self.plant.thermocouple_raw_c
-                self.thermocouple_mode = command["mode"]
+            elif command.get("fault") == "thermocouple" and command.get("mode") in THERMOCOUPLE_MODES:
+                self.firmware.set_thermocouple(command["mode"])
                 self.emit("fault", fault="thermocouple", mode=command["mode"])
             elif command.get("fault") == "bad_time":
                 self._corrupt_next_sample = True
@@ -319,7 +278,7 @@ class VirtualDevice:
                 replug_at = None
                 self._plug()
             now_us = self.device_us()
-            wait_s = max(0.0, (self._core_us + 1000 - now_us) * 1e-6)
+            wait_s = max(0.0, (self.firmware.device_us + 1000 - now_us) * 1e-6)
             readable: list[int] = []
             if self.pty is not None:
                 try:
@@ -339,24 +298,14 @@ class VirtualDevice:
                     data = b""
                     time.sleep(0.0005)
                 if data:
-                    self.core.receive(self._noise(data), self._core_us)  # the core's clock: its last tick
+                    self.firmware.receive(self._noise(data))
             now_us = self.device_us()
-            due = (now_us - self._core_us) // 1000
+            due = (now_us - self.firmware.device_us) // 1000
             if due > 0:
-                ticks = min(due, 1000)
-                while ticks:
-                    # Step the plant on its own 10 ms grid between ticks.
-                    before_plant = max(1, min(ticks, (self._next_plant_us - self._core_us) // 1000 + 1))
-                    self.core.run(self._core_us, before_plant)
-                    self._core_us += before_plant * 1000
-                    ticks -= before_plant
-                    if self._core_us > self._next_plant_us:
-                        self._step_plant()
-                        self._next_plant_us += int(PLANT_STEP_S * 1e6)
+                self.firmware.run_ticks(min(due, 1000))
                 if due > 1000:  # fell far behind (suspended): skip, do not replay seconds of ticks
-                    self._core_us = now_us - now_us % 1000
-                    self._next_plant_us = self._core_us
-            out = self.core.take_output()
+                    self.firmware.skip_to_us(now_us - now_us % 1000)
+            out = self.firmware.take_output()
             if out:
                 self._watch_output(out)
                 if self._corrupt_next_sample:
@@ -405,8 +354,7 @@ def main(argv: list[str] | None = None) -> int:
         plant = build_plant(args.profile, args.params, args.load_n, args.ambient_c, args.load_mode)
         device = VirtualDevice(args.profile, link, plant, unplug_s=args.unplug_s, ber=args.ber, seed=args.seed)
         if args.thermocouple_lost:
-            device.thermocouple_mode = "lost"
-            device._feed_inputs()
+            device.firmware.set_thermocouple("lost")
     except (ParameterError, FirmwareBuildError) as error:
         print(f"virtual_device: {error}", file=sys.stderr)
         return 2

@@ -14,10 +14,11 @@ Per substep (``simulation.substep_s``):
 - phase: ``sma.GrainEnsemble``; mechanics: m_eff x'' = F_load - F_spring(x, xi) - c x',
   backward Euler (stable at any step).
 
-Sensors, as the firmware reports them at its sample rate: the encoder's counts
-(quantised), the K-type thermocouple (junction lag, KMeter update rate, noise, drift
-while PWM is on, 0.25 degC steps, the firmware's running average), the ACS712 average
-current (one reading's noise over the 2000-reading mean) and the battery voltage through the divider.
+Sensors, as raw physical signals: the encoder's counts (quantised), the KMeter's
+thermocouple reading (junction lag, its update rate, noise, drift while PWM is on,
+0.25 degC steps), the heater's on-current and the pack's terminal voltage. What the
+firmware makes of them (ADC scaling, running averages, limits) is the firmware's own
+code: tentacle_driver.virtual_firmware runs it over this plant.
 """
 
 from __future__ import annotations
@@ -25,8 +26,6 @@ from __future__ import annotations
 import bisect
 import math
 import random
-from collections import deque
-from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -96,11 +95,7 @@ class SensorParams:
     thermocouple_drift_swing_c: float = bounded(low=0.0, high=100.0, doc="amplitude of the slow wander")
     thermocouple_drift_period_s: float = bounded(low=1.0, high=10000.0)
     thermocouple_drift_time_constant_s: float = bounded(low=0.01, high=10000.0)
-    thermocouple_average_samples: int = bounded(low=1, high=10000, doc="firmware running average")
-    current_noise_a: float = bounded(low=0.0, high=10.0, doc="sigma of one ADC reading")
-    current_average_samples: int = bounded(low=1, high=100000, doc="firmware running average")
-    battery_noise_v: float = bounded(low=0.0, high=1.0)
-    battery_resolution_v: float = bounded(low=0.0, high=1.0)
+    current_noise_a: float = bounded(low=0.0, high=10.0, doc="sigma of one ACS712 reading")
 
 
 @dataclass(frozen=True)
@@ -145,27 +140,6 @@ def load_bench_params(path: str | Path | None = None, *, load_n: float | None = 
     if ambient_c is not None:
         overrides["environment.ambient_c"] = ambient_c
     return with_overrides(params, **overrides)
-
-
-class RunningAverage:
-    """Mean of the last N values, O(1) per value (the firmware's eq. 2.27 filter)."""
-
-    __slots__ = ("_values", "_sum")
-
-    def __init__(self, window: int):
-        self._values: deque[float] = deque(maxlen=window)
-        self._sum = 0.0
-
-    def push(self, value: float) -> float:
-        if len(self._values) == self._values.maxlen:
-            self._sum -= self._values[0]
-        self._values.append(value)
-        self._sum += value
-        return self._sum / len(self._values)
-
-    @property
-    def value(self) -> float:
-        return self._sum / len(self._values) if self._values else math.nan
 
 
 def quantise(value: float, step: float) -> float:
@@ -249,12 +223,8 @@ class BenchPlant:
         self._junction_gain = 1.0 - math.exp(-self._dt / tau_j) if tau_j > 0.0 else 1.0
         self._drift_gain = 1.0 - math.exp(-self._dt / s.thermocouple_drift_time_constant_s)
         self._tc_next = 0.0
-        self._tc_average = RunningAverage(s.thermocouple_average_samples)
-        # The firmware averages current_average_samples ADC readings of independent noise (their
-        # own noise dithers the ADC's 4.4 mA step away: the mean reports finer than one step).
-        self._current_noise_a = s.current_noise_a / math.sqrt(s.current_average_samples)
-        self.thermocouple_raw_c = self.temperature_c  # the KMeter's last reading, before any filter
-        self._tc_reported = self._read_thermocouple()
+        self.thermocouple_raw_c = self.temperature_c  # the KMeter's last reading
+        self._read_thermocouple()
 
     # --- inputs -------------------------------------------------------------------
     def set_duty(self, duty: float) -> float:
@@ -372,13 +342,13 @@ class BenchPlant:
         self._drift_c += (target - self._drift_c) * self._drift_gain
         if self.time_s + 1e-12 >= self._tc_next:
             self._tc_next += self._tc_period
-            self._tc_reported = self._read_thermocouple()
+            self._read_thermocouple()
 
-    def _read_thermocouple(self) -> float:
+    def _read_thermocouple(self) -> None:
+        """The KMeter's new conversion: the junction plus the PWM pickup, its noise and resolution."""
         s = self.params.sensors
         raw = self._junction_c + self._drift_c + self._rng.gauss(0.0, s.thermocouple_noise_c)
         self.thermocouple_raw_c = quantise(raw, s.thermocouple_resolution_c)
-        return self._tc_average.push(self.thermocouple_raw_c)
 
     @property
     def thermocouple_junction_c(self) -> float:
@@ -391,31 +361,8 @@ class BenchPlant:
         g = self.geometry
         return round(self.displacement_m / (2.0 * math.pi * g.wheel_radius_m) * g.counts_per_rev)
 
-    def sample(self) -> BenchSample:
-        """The firmware's report now: sensor readings with their imperfections."""
-        s = self.params.sensors
-        counts = self.encoder_counts
-        current = self.current_avg_a + self._rng.gauss(0.0, self._current_noise_a)  # a mean: finer than one ADC step
-        battery = quantise(self.battery_terminal_v + self._rng.gauss(0.0, s.battery_noise_v), s.battery_resolution_v)
-        return BenchSample(self.time_s, counts, self._tc_reported, current, battery, self.duty)
-
 
 # Duty that takes the wire to austenite saturation at the thesis's loads (Appendix E.2: the
 # strain stops rising at 15 % duty): the top of every designed duty program.
 SATURATION_DUTY = 0.15
 DutyProgram = list[tuple[float, float]]  # (duty, seconds) holds
-
-
-def play_program(plant: BenchPlant, program: DutyProgram,
-                 on_hold: Callable[[float], None] | None = None) -> Iterator[BenchSample]:
-    """Play ``program`` on ``plant`` at the firmware's sample rate: each hold sets the duty (then
-    ``on_hold(duty)``), and every period advances the plant and yields its sample, as a driver
-    reports it."""
-    period = 1.0 / plant.params.sensors.sample_rate_hz
-    for duty, seconds in program:
-        plant.set_duty(duty)
-        if on_hold is not None:
-            on_hold(duty)
-        for _ in range(int(round(seconds / period))):
-            plant.advance(period)
-            yield plant.sample()

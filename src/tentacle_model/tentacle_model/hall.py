@@ -74,6 +74,10 @@ class HallCalibration:
     def angle_rad(self, name: str, voltage: float | np.ndarray) -> float | np.ndarray:
         return np.polyval(self.coefficients[name], voltage)
 
+    def angles_rad(self, volts: np.ndarray) -> np.ndarray:
+        """The six joints' angles (JOINT_NAMES order) from their sensors' volts."""
+        return np.array([float(self.angle_rad(joint, v)) for joint, v in zip(JOINT_NAMES, volts)])
+
     def save(self, path: str | Path) -> None:
         data = {"format": CALIBRATION_FORMAT, "version": 1, "source": self.source,
                 "unit": "angle rad = polyval(coefficients, sensor volts)",

@@ -25,7 +25,6 @@ event. Hall sensors per axis (``hall.HallSensor``).
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,8 +32,7 @@ import numpy as np
 
 from .bench import GRAVITY_M_S2, EnvironmentParams
 from .clock import SubstepClock
-from .hall import (ADC_VOLTS_PER_COUNT, HALL_COUNT_SUBDIVISIONS, JOINT_NAMES, HallCalibration, HallParams,
-                   HallSensor)
+from .hall import HallParams, HallSensor
 from .parameters import ParameterError, bounded, from_mapping, read_yaml
 from .sma import SmaWire, SpringMechanics, SpringParams, ThermalParams, TransformationParams
 from .topics import TENTACLE_AXES
@@ -43,9 +41,7 @@ DEFAULT_TENTACLE_PARAMETERS = Path(__file__).with_name("config") / "tentacle.yam
 CHANNELS = 12
 AXES = len(TENTACLE_AXES)  # joints, and twice as many channels
 STRESS_TIME_CONSTANT_S = 0.05
-HALL_AVERAGE_SAMPLES = 500        # the firmware's running average (thesis §4.2.2) ...
-HALL_WINDOW_S = 0.05              # ... spans ~50 ms of its fast loop
-HALL_VOLTS_PER_STEP = ADC_VOLTS_PER_COUNT / HALL_COUNT_SUBDIVISIONS  # a sample's resolution
+HALL_AVERAGE_SAMPLES = 500  # the firmware's running average (thesis §4.2.2; firmware/core device.hpp)
 
 
 @dataclass(frozen=True)
@@ -281,28 +277,6 @@ class TentaclePlant:
         if rng is not None:
             volts = volts + rng.normal(0.0, self.params.hall.noise_v / math.sqrt(HALL_AVERAGE_SAMPLES), count)
         return volts, angles
-
-
-class HallReadout:
-    """The joint angles a driver reports from the plant's Hall voltages: the firmware's
-    500-sample running average (a ~50 ms window, noise averaged down), 1/16-count
-    resolution, then the calibration polynomial. The mock driver and offline simulations
-    read the tentacle through this."""
-
-    def __init__(self, params: TentacleParams, calibration: HallCalibration, step_s: float):
-        self.params = params
-        self.calibration = calibration
-        self._window: deque[np.ndarray] = deque(maxlen=max(1, int(round(HALL_WINDOW_S / step_s))))
-        self._rng = np.random.default_rng(params.simulation.seed)
-
-    def read(self, volts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(filtered volts, angles rad) after one more plant step with these true volts."""
-        self._window.append(np.asarray(volts, float))
-        noise = self.params.hall.noise_v / math.sqrt(HALL_AVERAGE_SAMPLES)
-        filtered = np.mean(self._window, axis=0) + self._rng.normal(0.0, noise, len(volts))
-        filtered = np.round(filtered / HALL_VOLTS_PER_STEP) * HALL_VOLTS_PER_STEP
-        angles = np.array([float(self.calibration.angle_rad(joint, v)) for joint, v in zip(JOINT_NAMES, filtered)])
-        return filtered, angles
 
 
 def tip_positions_m(angles_rad: np.ndarray, section_length_m: float) -> np.ndarray:

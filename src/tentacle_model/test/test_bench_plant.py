@@ -187,7 +187,7 @@ def test_fast_heating_reads_lower_on_the_thermocouple_than_slow_heating():
         p.advance(0.05)
         duty = min(1.0, current_a / p.current_on_a)
         p.set_duty(duty)
-        while p.sample().thermocouple_c < reading_c:
+        while p.thermocouple_raw_c < reading_c:
             p.advance(0.025)
         return p.strain
     assert strain_at_reading(3.0, 38.0) > strain_at_reading(0.5, 38.0) + 0.05
@@ -195,24 +195,21 @@ def test_fast_heating_reads_lower_on_the_thermocouple_than_slow_heating():
 
 def test_sensor_imperfections():
     p = settle(plant(), 0.0, 5.0)
-    currents = []
-    temps = []
+    readings = []
     for _ in range(400):
         p.advance(0.025)
-        s = p.sample()
-        currents.append(s.current_a)
-        temps.append(s.thermocouple_c)
-    # fig. 2.17b's 0.047 A per reading, averaged over the firmware's 2000 (§2.4.4): third decimal
-    assert np.std(currents) == pytest.approx(0.047 / np.sqrt(2000), rel=0.25)
-    raw_step = load_bench_params().sensors.thermocouple_resolution_c
-    assert raw_step == 0.25
+        readings.append(p.thermocouple_raw_c)
+    # The KMeter's 0.25 K steps and its noise (what the firmware averages is its own: test_virtual_firmware)
+    assert load_bench_params().sensors.thermocouple_resolution_c == 0.25
+    assert np.allclose(np.round(np.array(readings) / 0.25) * 0.25, readings)
+    assert 0.15 < np.std(readings) < 0.4
     # encoder: 8192 counts on a 25 mm wheel -> 0.0192 mm per count
     g = p.geometry
     assert g.displacement_m(1) == pytest.approx(0.025 * 2 * np.pi / 8192)
     # battery sags under load
-    idle = p.sample().battery_v
+    idle = p.battery_terminal_v
     settle(p, 0.5, 0.5)
-    assert p.sample().battery_v < idle - 0.01
+    assert p.battery_terminal_v < idle - 0.01
 
 
 def test_parameter_file_errors_name_file_and_key(tmp_path):

@@ -97,11 +97,7 @@ sensors:
   thermocouple_drift_swing_c: 0.8
   thermocouple_drift_period_s: 90.0
   thermocouple_drift_time_constant_s: 10.0
-  thermocouple_average_samples: 25    # firmware running average (eq. 2.27)
   current_noise_a: 0.047              # one ACS712 reading (fig. 2.17b: sigma 0.0468 A at 0 A)
-  current_average_samples: 2000       # firmware running average (§2.4.4): reported sigma ≈ 1 mA
-  battery_noise_v: 0.003
-  battery_resolution_v: 0.001         # 12-bit ADC behind the 83.5k/309k divider
 
 simulation:
   substep_s: 0.01

@@ -1,0 +1,222 @@
+"""The firmware over the virtual plant, in device time: what a Teensy on the plant reports.
+
+``VirtualFirmware`` is the one model of the firmware that every simulated path runs. The
+plant gives raw physical signals only (encoder counts, the KMeter's reading, the heater's
+on-current, the pack's terminal voltage, the Hall voltages); they go into the firmware
+core's HAL (``FirmwareCore``: the C++ core of ``firmware/`` through ctypes), whose 1 ms
+ticks filter, scale, clamp, time out and cut as on the board, and whose PWM duties and
+ODrive torque drive the plant. virtual_device runs it in real time behind a pty;
+mock_driver, the in-process runners and the identification experiments step it one
+sample at a time (``exchange``) and read the decoded samples, so the simulated bench
+reports exactly what serial_driver would receive from the hardware.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
+
+import numpy as np
+
+from tentacle_model.bench import BenchPlant, BenchSample, DutyProgram
+from tentacle_model.hall import HallCalibration
+from tentacle_model.tentacle import TentaclePlant
+
+from .firmware_core import FirmwareCore
+from .protocol import (DUTY_TIMEOUT_MAX_MS, Frame, FrameDecoder, ProtocolError, bench_sample, configuration_frames, duty_raw, encode_frame,
+                       hall_volts)
+
+# The firmware's sample periods (firmware/core device.cpp). The plant takes the PWM and feeds
+# the HAL once per period, just before the tick that reports: every sample reads the plant as
+# of its own tick, and a duty received after one sample drives the plant over the next period
+# (as the thesis's loop applies it). A cut inside a period reaches the plant at its end.
+SAMPLE_PERIOD_MS = {"bench": 25, "tentacle": 10}
+THERMOCOUPLE_MODES = ("ok", "lost", "frozen")
+
+Plant = BenchPlant | TentaclePlant
+Message = tuple[str, dict[str, Any]]
+
+
+def profile_of(plant: Plant) -> str:
+    return "bench" if isinstance(plant, BenchPlant) else "tentacle"
+
+
+class VirtualFirmware:
+    """The firmware core over ``plant``; ``on_plant_step(pwm, torque)`` after each plant step."""
+
+    def __init__(self, plant: Plant, on_plant_step: Callable[[list[float], float], None] | None = None):
+        self.plant = plant
+        self.profile = profile_of(plant)
+        rate_hz = plant.params.sensors.sample_rate_hz if self.profile == "bench" else plant.params.sample_rate_hz
+        self.sample_period_ms = SAMPLE_PERIOD_MS[self.profile]
+        if abs(rate_hz * self.sample_period_ms - 1000.0) > 1e-6:
+            raise ValueError(f"the plant's sample_rate_hz {rate_hz:g} is not the firmware's "
+                             f"{1000.0 / self.sample_period_ms:g} Hz ({self.profile})")
+        self.core = FirmwareCore(self.profile)
+        self.on_plant_step = on_plant_step
+        self.thermocouple_mode = "ok"  # ok | lost (the I2C read fails) | frozen (its last reading for ever)
+        self._frozen_c = math.nan
+        self._next_tick = 0  # the core's next 1 ms tick (device time next_tick ms)
+        self._next_plant_tick = self.sample_period_ms
+        self._host_seq = 0
+        self._sent_duty: list[int] | None = None
+        self._sent_tick = 0
+        self._refresh_ticks = DUTY_TIMEOUT_MAX_MS // 3  # the firmware's longest timeout until configured
+        self._decoder = FrameDecoder()
+        self.bad_frames = 0
+        self.feed_inputs()
+        self.run_ticks(1)  # boot: tick 0, whose report precedes any host; every exchange is then one period
+        self.core.take_output()
+
+    # --- plant -> HAL -> plant -------------------------------------------------------------
+    def feed_inputs(self) -> None:
+        """The plant's raw signals into the HAL."""
+        inputs = self.core.inputs
+        if self.profile == "bench":
+            plant: BenchPlant = self.plant
+            inputs.encoder = plant.encoder_counts
+            if self.thermocouple_mode == "ok":
+                inputs.thermocouple_c = plant.thermocouple_raw_c
+            elif self.thermocouple_mode == "lost":
+                inputs.thermocouple_c = math.nan
+            else:
+                inputs.thermocouple_c = self._frozen_c
+            inputs.current_on_a = plant.current_on_a
+            inputs.current_noise_a = plant.params.sensors.current_noise_a
+            inputs.battery_v = plant.battery_terminal_v
+        else:
+            tentacle: TentaclePlant = self.plant
+            for i, volts in enumerate(tentacle.hall_voltages()):
+                inputs.hall_v[i] = float(volts)
+            inputs.hall_noise_v = tentacle.params.hall.noise_v
+        self.core.set_inputs()
+
+    def set_thermocouple(self, mode: str) -> None:
+        """Fault injection: the KMeter answers (ok), stops answering (lost) or repeats itself (frozen)."""
+        if mode not in THERMOCOUPLE_MODES:
+            raise ValueError(f"thermocouple mode '{mode}' is not one of {THERMOCOUPLE_MODES}")
+        if mode == "frozen" and self.profile == "bench":
+            self._frozen_c = self.plant.thermocouple_raw_c
+        self.thermocouple_mode = mode
+        self.feed_inputs()
+
+    def _step_plant(self) -> None:
+        pwm, torque = self.core.outputs()
+        if self.profile == "bench":
+            self.plant.set_duty(pwm[0])
+            if self.plant.params.load.mode == "motor":
+                self.plant.set_motor_torque(torque)
+        else:
+            self.plant.set_duties(pwm)
+        self.plant.advance(self.sample_period_ms * 1e-3)
+        self.feed_inputs()
+        if self.on_plant_step is not None:
+            self.on_plant_step(pwm, torque)
+
+    # --- time ---------------------------------------------------------------------------------
+    @property
+    def device_us(self) -> int:
+        """Device time of the last tick run (what a frame received now is stamped with)."""
+        return max(self._next_tick - 1, 0) * 1000
+
+    def run_ticks(self, ticks: int) -> None:
+        """``ticks`` 1 ms ticks, the plant stepped on its grid between them."""
+        end = self._next_tick + ticks
+        while self._next_tick < end:
+            if self._next_tick >= self._next_plant_tick:
+                self._step_plant()
+                self._next_plant_tick += self.sample_period_ms
+            batch = min(end, self._next_plant_tick) - self._next_tick
+            self.core.run(self._next_tick * 1000, batch)
+            self._next_tick += batch
+
+    def skip_to_us(self, device_us: int) -> None:
+        """Jump the clock (a suspended host process): the seconds missed are not replayed."""
+        self._next_tick = device_us // 1000
+        self._next_plant_tick = self._next_tick - self._next_tick % self.sample_period_ms + self.sample_period_ms
+
+    # --- the host's side --------------------------------------------------------------------
+    def receive(self, data: bytes) -> None:
+        """Bytes from the host, at the device time of the last tick."""
+        self.core.receive(data, self.device_us)
+
+    def send(self, name: str, fields: dict[str, Any] | None = None) -> None:
+        """One host frame, encoded as serial_driver encodes it."""
+        self.receive(encode_frame(name, self._host_seq, fields))
+        self._host_seq += 1
+
+    def configure(self, duty_max: Sequence[float], overheat_c: float, duty_timeout_s: float) -> None:
+        """What serial_driver sends after every connect: the ceilings, the overheat cut, the timeout."""
+        for name, fields in configuration_frames(duty_max, overheat_c, duty_timeout_s):
+            self.send(name, fields)
+        self._refresh_ticks = max(1, int(duty_timeout_s * 1000 / 3))
+
+    def take_output(self) -> bytes:
+        """The bytes the firmware wrote to its serial port since the last call."""
+        return self.core.take_output()
+
+    def take_messages(self) -> list[Message]:
+        """Everything the firmware sent since the last call, decoded (a bad frame is counted)."""
+        messages: list[Message] = []
+        for item in self._decoder.feed(self.take_output()):
+            if not isinstance(item, Frame):
+                self.bad_frames += 1
+                continue
+            try:
+                messages.append(item.decode())
+            except ProtocolError:
+                self.bad_frames += 1
+        return messages
+
+    def exchange(self, duties: Sequence[float] | None = None) -> list[Message]:
+        """One sample period: ``duties`` (per channel, 0..1) sent as a DUTY frame, the ticks up to
+        and including the next sample's, and what the firmware sent meanwhile."""
+        if duties is not None:
+            raw = [duty_raw(d) for d in duties]
+            # As serial_driver forwards: a change at once, an unchanged duty refreshed before the
+            # firmware's duty timeout would zero it.
+            if raw != self._sent_duty or self._next_tick - self._sent_tick >= self._refresh_ticks:
+                self.send("duty", {"items": list(enumerate(raw))})
+                self._sent_duty, self._sent_tick = raw, self._next_tick
+        self.run_ticks((-self._next_tick) % self.sample_period_ms + 1)
+        return self.take_messages()
+
+
+def samples(messages: list[Message]) -> list[dict[str, Any]]:
+    """The sample frames' fields among ``messages``."""
+    return [fields for name, fields in messages if name.endswith("_sample")]
+
+
+def bench_firmware(plant: BenchPlant, duty_max: float = 1.0, overheat_c: float = 85.0,
+                   duty_timeout_s: float = 0.3) -> VirtualFirmware:
+    """The bench firmware over ``plant``, configured as serial_driver configures it."""
+    firmware = VirtualFirmware(plant)
+    firmware.configure([duty_max], overheat_c, duty_timeout_s)
+    return firmware
+
+
+def step_bench(firmware: VirtualFirmware, duty: float) -> BenchSample:
+    """One sample period at ``duty``: the sample the firmware reports at its end."""
+    reported = samples(firmware.exchange([duty]))
+    if not reported:
+        raise RuntimeError("the bench firmware sent no sample in a sample period")
+    return bench_sample(reported[-1])
+
+
+def play_program(firmware: VirtualFirmware, program: DutyProgram,
+                 on_hold: Callable[[float], None] | None = None) -> Iterator[BenchSample]:
+    """Play ``program`` ((duty, seconds) holds) through the bench firmware: ``on_hold(duty)`` at
+    each hold's start, then every sample the firmware reports, as a driver receives them."""
+    period_s = firmware.sample_period_ms * 1e-3
+    for duty, seconds in program:
+        if on_hold is not None:
+            on_hold(duty)
+        for _ in range(int(round(seconds / period_s))):
+            yield step_bench(firmware, duty)
+
+
+def hall_angles(calibration: HallCalibration, fields: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """(Hall volts, joint angles rad) of a tentacle sample's fields."""
+    volts = hall_volts(fields)
+    return volts, calibration.angles_rad(volts)

@@ -1,0 +1,99 @@
+"""One firmware model: mock_driver and serial_driver on virtual_device publish the same samples.
+
+Both run the firmware core over the same virtual bench (the mock in process, the device behind
+a real pty and the serial protocol); the probe gives both the same duty program over DDS, and
+their published strain, temperature, current and applied duty must agree within the plant's
+noise and the few milliseconds by which the commands reach each.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from sensor_msgs.msg import BatteryState, Temperature
+from tentacle_msgs.msg import DutyCycle, Strain
+
+from graph_helpers import SENDER, Probe, start_graph
+from tentacle_bringup.graph import NodeSpec
+from tentacle_driver.virtual_device import DeviceProcess
+from tentacle_model import topics
+from tentacle_ros import node_support as ns
+
+pytestmark = pytest.mark.graph
+
+DRIVERS = ("/mock", "/serial")
+HEAT_S, COOL_S, DUTY = 5.0, 3.0, 0.15
+
+
+class Recorded:
+    """One driver's published samples, each with its stamp (s)."""
+
+    def __init__(self, probe: Probe, namespace: str):
+        self.series: dict[str, list[tuple[float, float]]] = {"strain": [], "temperature": [], "current": [],
+                                                             "duty": []}
+        node = probe.node
+
+        def keep(name: str, value):
+            return lambda m: self.series[name].append((ns.stamp_ns(m.header.stamp) * 1e-9, value(m)))
+        node.create_subscription(Strain, namespace + topics.BENCH_STRAIN, keep("strain", lambda m: m.strain),
+                                 ns.EVERY_SAMPLE_QOS)
+        node.create_subscription(Temperature, namespace + topics.BENCH_TEMPERATURE,
+                                 keep("temperature", lambda m: m.temperature), ns.EVERY_SAMPLE_QOS)
+        node.create_subscription(BatteryState, namespace + topics.BENCH_POWER, keep("current", lambda m: -m.current),
+                                 ns.EVERY_SAMPLE_QOS)
+        node.create_subscription(DutyCycle, namespace + topics.DUTY_CYCLE_APPLIED,
+                                 keep("duty", lambda m: m.duty[0]), ns.EVERY_SAMPLE_QOS)
+        self.command = node.create_publisher(DutyCycle, namespace + topics.DUTY_CYCLE, ns.DUTY_QOS)
+
+    def since_heating(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """(seconds since the first applied non-zero duty, value)."""
+        duty = np.array(self.series["duty"])
+        start = duty[np.flatnonzero(duty[:, 1] > 0.0)[0], 0]
+        a = np.array(self.series[name])
+        return a[:, 0] - start, a[:, 1]
+
+
+def test_the_mock_and_the_virtual_device_publish_the_same_samples_for_the_same_commands(tmp_path):
+    link = tmp_path / "ttyBench"
+    device = DeviceProcess("bench", link)
+    assert device.wait_for("plugged", 20.0), device.stop()
+    graph = start_graph(
+        tmp_path,
+        NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [], {"profile": "bench"}, namespace="/mock"),
+        NodeSpec("tentacle_driver", "serial_driver", "serial_driver", [], {"port": str(link), "profile": "bench"},
+                 namespace="/serial"))
+    probe = Probe("probe")
+    recorded = {namespace: Recorded(probe, namespace) for namespace in DRIVERS}
+    try:
+        assert probe.spin_until(lambda: all(len(r.series["strain"]) > 80 for r in recorded.values()), 30.0), \
+            {n: len(r.series["strain"]) for n, r in recorded.items()}
+
+        def command(duty: float):
+            def send() -> bool:
+                for r in recorded.values():
+                    r.command.publish(DutyCycle(sender=SENDER, channels=[0], duty=[duty]))
+                return False
+            return send
+        probe.spin_until(command(DUTY), HEAT_S)
+        probe.spin_until(command(0.0), COOL_S)
+        graph.check()
+    finally:
+        probe.close()
+        graph.stop()
+        device.stop()
+
+    grid = np.arange(0.2, HEAT_S + COOL_S - 0.5, 0.025)
+    mock, serial = (recorded[n] for n in DRIVERS)
+    on = grid < HEAT_S - 0.3
+    for name, tolerance in (("strain", 0.02), ("temperature", 0.5), ("current", 0.05), ("duty", 0.01)):
+        t_mock, v_mock = mock.since_heating(name)
+        t_serial, v_serial = serial.since_heating(name)
+        difference = np.interp(grid, t_mock, v_mock) - np.interp(grid, t_serial, v_serial)
+        if name in ("current", "duty"):  # they step with the commands: compare away from the edges
+            difference = difference[on & (grid > 0.5)]
+        assert np.sqrt(np.mean(difference ** 2)) < tolerance, (name, float(np.sqrt(np.mean(difference ** 2))))
+    # The heat did something, and the firmware reported it the same way through both.
+    _, strain = mock.since_heating("strain")
+    assert strain.max() - strain.min() > 0.1
+    _, duty = serial.since_heating("duty")
+    assert duty.max() == pytest.approx(DUTY, abs=1e-4)
