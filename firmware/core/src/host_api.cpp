@@ -55,6 +55,12 @@ class SimHal : public Hal {
 
   Calibration cal;
 
+  // The noise generator's state from a seed (xorshift needs a non-zero state).
+  void seed(uint32_t value) {
+    rng_ = value * 2654435761u ^ 2463534242u;
+    if (rng_ == 0) rng_ = 2463534242u;
+  }
+
  private:
   uint16_t adc(float volts) const {
     const float counts = std::round(volts / cal.adc_volts_per_count);
@@ -95,6 +101,9 @@ void* tfw_create(uint8_t profile) {
 void tfw_destroy(void* handle) { delete static_cast<Instance*>(handle); }
 
 void tfw_set_inputs(void* handle, const tfw_inputs* inputs) { static_cast<Instance*>(handle)->hal.in = *inputs; }
+
+// Seeds the simulated ADC noise, so that a plant's seed draws its sensors' noise too.
+void tfw_seed(void* handle, uint32_t seed) { static_cast<Instance*>(handle)->hal.seed(seed); }
 
 void tfw_receive(void* handle, const uint8_t* data, size_t size, uint64_t now_us) {
   static_cast<Instance*>(handle)->device.receive(data, size, now_us);

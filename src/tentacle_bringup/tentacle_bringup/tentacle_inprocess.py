@@ -107,7 +107,8 @@ def run_tentacle_in_process(reference: TentacleReference, section: dict, *, plan
     return {"t": t, "angles": angles, "wire_c": wire_c, "senders": [f"/{axis}_loop" for axis in AXES],
             "status": {axis: {key: np.asarray(values) for key, values in s.items()} for axis, s in status.items()},
             "diagnostics": {"mosfet_limit_events": str(plant.mosfet_limit_events), "overheat_events": str(overheats),
-                            "max_wire_temperature_c": f"{float(wire_c.max()):.2f}"}}
+                            "max_wire_temperature_c": f"{float(wire_c.max()):.2f}",
+                            **{f"firmware_event_{k}": str(v) for k, v in firmware.event_counts.items()}}}
 
 
 def in_process_metrics(reference: TentacleReference, section: dict, **kwargs) -> dict:

@@ -86,6 +86,7 @@ def load_library() -> ctypes.CDLL:
     lib.tfw_create.argtypes = [ctypes.c_uint8]
     lib.tfw_destroy.argtypes = [ctypes.c_void_p]
     lib.tfw_set_inputs.argtypes = [ctypes.c_void_p, ctypes.POINTER(_Inputs)]
+    lib.tfw_seed.argtypes = [ctypes.c_void_p, ctypes.c_uint32]
     lib.tfw_receive.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_size_t, ctypes.c_uint64]
     lib.tfw_run.argtypes = [ctypes.c_void_p, ctypes.c_uint64, ctypes.c_uint32, ctypes.c_uint32]
     lib.tfw_take_output.restype = ctypes.c_size_t
@@ -154,6 +155,10 @@ class FirmwareCore:
     def set_inputs(self) -> None:
         """Hand ``self.inputs`` (edited in place) to the simulated HAL."""
         self._lib.tfw_set_inputs(self._handle, ctypes.byref(self.inputs))
+
+    def seed(self, seed: int) -> None:
+        """Seed the simulated ADC noise (the default state is fixed)."""
+        self._lib.tfw_seed(self._handle, seed & 0xFFFFFFFF)
 
     def receive(self, data: bytes, now_us: int) -> None:
         self._lib.tfw_receive(self._handle, data, len(data), now_us)

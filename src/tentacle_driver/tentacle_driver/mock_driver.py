@@ -156,7 +156,6 @@ class MockDriver(Node):
         except (FirmwareBuildError, ValueError) as error:
             raise ValueError(f"the virtual firmware: {error}") from None
         firmware.configure(duty_max, overheat_c, DUTY_TIMEOUT_MAX_MS / 1000.0)
-        self.firmware_events: dict[str, int] = {}
         self.firmware_state = 0
         return firmware
 
@@ -281,7 +280,7 @@ class MockDriver(Node):
         reported = []
         for name, fields in self.firmware.exchange(duties):
             if name == "event":
-                log_firmware_event(self, self.firmware_events, fields)
+                log_firmware_event(self, fields)
             elif name.endswith("_sample"):
                 self.firmware_state = fields["state"]
                 reported.append(fields)
@@ -362,7 +361,7 @@ class MockDriver(Node):
             "achieved_rate_factor": round(self.sim_time_s / max(self._wall_elapsed_s(), 1e-9), 2),
             "lockstep_misses": self.lockstep_misses,
             "firmware_flags": ",".join(name for name, bit in STATE_BITS.items() if self.firmware_state & bit) or "-",
-            **{f"firmware_event_{k}": v for k, v in self.firmware_events.items()},
+            **{f"firmware_event_{k}": v for k, v in self.firmware.event_counts.items()},
         }
         if self.profile == "tentacle":
             temperatures = self.plant.wire_temperatures_c()

@@ -320,6 +320,11 @@ def duty_raw(fraction: float) -> int:
     return int(round(min(max(fraction, 0.0), 1.0) * DUTY_FULL))
 
 
+def event_name(fields: dict[str, Any]) -> str:
+    """An EVENT frame's code by name (``code_N`` for one this host does not know)."""
+    return EVENT_CODES.get(fields["code"], f"code_{fields['code']}")
+
+
 def configuration_frames(duty_max: Sequence[float], overheat_c: float, duty_timeout_s: float) -> list[tuple[str, dict]]:
     """The frames a host sends after every connect: per-channel ceilings and the overheat cut
     (LIMITS), then the duty freshness (DUTY_TIMEOUT)."""

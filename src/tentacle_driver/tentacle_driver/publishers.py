@@ -21,7 +21,7 @@ from tentacle_model.hall import JOINT_NAMES, HallCalibration
 from tentacle_ros import messages
 from tentacle_ros import node_support as ns
 
-from .protocol import DUTY_FULL, EVENT_CODES, hall_volts
+from .protocol import DUTY_FULL, event_name, hall_volts
 
 
 STREAMING_MESSAGE = "streaming: first sample out"  # both drivers log it once; a runner waits for the line
@@ -101,10 +101,9 @@ WARNING_EVENTS = ("watchdog", "overheat", "rejected", "version", "duty_timeout",
                   "thermocouple_stuck")
 
 
-def log_firmware_event(node: Node, counts: dict[str, int], fields: dict[str, Any]) -> str:
-    """Count a firmware EVENT by name and log it (a warning when it is a fault); returns its name."""
-    code = EVENT_CODES.get(fields["code"], f"code_{fields['code']}")
-    counts[code] = counts.get(code, 0) + 1
+def log_firmware_event(node: Node, fields: dict[str, Any]) -> str:
+    """Log a firmware EVENT (a warning when it is a fault); returns its name."""
+    code = event_name(fields)
     text = f"firmware: {code} (channel {fields['channel']}, arg {fields['arg']})"
     if code in WARNING_EVENTS:
         node.get_logger().warning(text, throttle_duration_sec=1.0)

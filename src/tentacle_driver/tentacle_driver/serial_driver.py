@@ -198,7 +198,8 @@ class SerialDriver(Node):
                                     throttle_duration_sec=5.0)
 
     def on_firmware_event(self, fields: dict[str, Any]) -> None:
-        log_firmware_event(self, self.firmware_events, fields)
+        code = log_firmware_event(self, fields)
+        self.firmware_events[code] = self.firmware_events.get(code, 0) + 1
 
     def on_link_event(self, kind: str, text: str) -> None:
         if kind == "connected":

@@ -54,7 +54,7 @@ from tentacle_model.tentacle import TentaclePlant, load_tentacle_params
 
 from .firmware_core import FirmwareBuildError
 from .line_noise import flip_bits
-from .protocol import EVENT_CODES, Frame, FrameDecoder, Rejected, encode_frame
+from .protocol import Frame, FrameDecoder, Rejected, encode_frame, event_name
 from .virtual_firmware import THERMOCOUPLE_MODES, VirtualFirmware
 
 
@@ -190,7 +190,7 @@ class VirtualDevice:
                 continue
             name, fields = item.decode()
             if name == "event":
-                code = EVENT_CODES.get(fields["code"], f"code_{fields['code']}")
+                code = event_name(fields)
                 extra: dict[str, Any] = {"channel": fields["channel"]} if fields["channel"] != 0xFF else {}
                 if code == "watchdog":
                     extra["after_ms"] = fields["arg"]

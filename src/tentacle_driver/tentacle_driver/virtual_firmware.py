@@ -14,6 +14,7 @@ reports exactly what serial_driver would receive from the hardware.
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
@@ -24,8 +25,8 @@ from tentacle_model.hall import HallCalibration
 from tentacle_model.tentacle import TentaclePlant
 
 from .firmware_core import FirmwareCore
-from .protocol import (DUTY_TIMEOUT_MAX_MS, Frame, FrameDecoder, ProtocolError, bench_sample, configuration_frames, duty_raw, encode_frame,
-                       hall_volts)
+from .protocol import (DUTY_TIMEOUT_MAX_MS, Frame, FrameDecoder, ProtocolError, bench_sample, configuration_frames,
+                       duty_raw, encode_frame, event_name, hall_volts)
 
 # The firmware's sample periods (firmware/core device.cpp). The plant takes the PWM and feeds
 # the HAL once per period, just before the tick that reports: every sample reads the plant as
@@ -54,6 +55,7 @@ class VirtualFirmware:
             raise ValueError(f"the plant's sample_rate_hz {rate_hz:g} is not the firmware's "
                              f"{1000.0 / self.sample_period_ms:g} Hz ({self.profile})")
         self.core = FirmwareCore(self.profile)
+        self.core.seed(plant.params.simulation.seed)  # the plant's seed draws its ADC noise too
         self.on_plant_step = on_plant_step
         self.thermocouple_mode = "ok"  # ok | lost (the I2C read fails) | frozen (its last reading for ever)
         self._frozen_c = math.nan
@@ -65,6 +67,7 @@ class VirtualFirmware:
         self._refresh_ticks = DUTY_TIMEOUT_MAX_MS // 3  # the firmware's longest timeout until configured
         self._decoder = FrameDecoder()
         self.bad_frames = 0
+        self.event_counts: Counter[str] = Counter()  # the firmware's EVENT frames by name
         self.feed_inputs()
         self.run_ticks(1)  # boot: tick 0, whose report precedes any host; every exchange is then one period
         self.core.take_output()
@@ -164,9 +167,13 @@ class VirtualFirmware:
                 self.bad_frames += 1
                 continue
             try:
-                messages.append(item.decode())
+                name, fields = item.decode()
             except ProtocolError:
                 self.bad_frames += 1
+                continue
+            if name == "event":
+                self.event_counts[event_name(fields)] += 1
+            messages.append((name, fields))
         return messages
 
     def exchange(self, duties: Sequence[float] | None = None) -> list[Message]:
