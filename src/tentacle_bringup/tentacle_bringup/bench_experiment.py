@@ -21,7 +21,7 @@ import numpy as np
 from tentacle_control.metrics import (SETTLING_BAND, cooling_limited_split, held_reference, recovery_metrics,
                                       reference_steps, tracking_metrics)
 from tentacle_control.model_service import SERVICE_FOUND_MESSAGE
-from tentacle_control.references import STARTED_MESSAGE, Reference, parse_reference
+from tentacle_control.references import LISTENING_MESSAGE, STARTED_MESSAGE, Reference, parse_reference
 from tentacle_driver.publishers import STREAMING_MESSAGE
 from tentacle_driver.virtual_device import DeviceProcess
 from tentacle_model import topics
@@ -232,11 +232,14 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
         if real_time:  # the reference's clock starts with its process: the samples flow first
             graph.start(driver, bench_host)
             wait_for_log(graph, driver.name, STREAMING_MESSAGE, REAL_TIME_START_BUDGET_S, run.name)
-        # In real time the reference's clock waits for the controller and the recorder to hear it.
+        # The reference's clock waits for the controller and the recorder to hear it; under sim
+        # time the driver (whose /clock it is) starts only once they do, so the reference's time 0
+        # is the run's first sample and the recorder has the reference from there.
         graph.start(NodeSpec.of(nodes["reference"], params_file,
                                 {**sim, "reference": run.reference.spec, "lead_s": run.reference.lead_s,
-                                 "hold_s": run.reference.hold_s, **({"wait_for_subscribers": 2} if real_time else {})}),
-                    workstation)
+                                 "hold_s": run.reference.hold_s, "wait_for_subscribers": 2}), workstation)
+        if not real_time:
+            wait_for_log(graph, nodes["reference"].name, LISTENING_MESSAGE, REAL_TIME_START_BUDGET_S, run.name)
         if load_reference is not None:
             graph.start(NodeSpec("tentacle_control", "reference_generator", LOAD_GENERATOR, [],
                                  {**sim, "reference": torque_spec(load_reference, run), "topic": "/bench/load_torque",

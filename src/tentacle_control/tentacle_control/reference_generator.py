@@ -9,7 +9,9 @@ Time starts at the first tick of the node's clock (with use_sim_time: once /cloc
 arrived) at which the output has ``wait_for_subscribers`` subscribers: a reference nobody
 hears yet (discovery can take seconds, across hosts or not) would lose its start. After the
 trajectory ends the last value is held and ``finished`` is logged; its start is logged too
-(``references.STARTED_MESSAGE``), for the runners' scoring.
+(``references.STARTED_MESSAGE``), for the runners' scoring, and, on the wall clock, the moment
+its subscribers are all there (``references.LISTENING_MESSAGE``), which a runner under sim time
+awaits before it starts the clock.
 
 The node spins on rclpy's EventsExecutor. In real time it ticks on a steady-clock timer;
 with use_sim_time it ticks on /clock itself (a tick per ``1 / rate_hz`` of sim time), not
@@ -28,7 +30,7 @@ from std_msgs.msg import Float64
 from tentacle_model import topics
 from tentacle_ros import node_support as ns
 
-from .references import STARTED_MESSAGE, ReferenceError, parse_reference
+from .references import LISTENING_MESSAGE, STARTED_MESSAGE, ReferenceError, parse_reference
 from .tentacle_references import AXES, parse_tentacle_reference
 
 
@@ -69,11 +71,24 @@ class ReferenceGenerator(Node):
         self.finished = False
         self.period_ns = int(round(1e9 / rate_hz))
         self._next_tick_ns: int | None = None
+        self._heard = self.wait_for_subscribers == 0
+        if not self._heard:
+            self._listening_timer = ns.steady_timer(self, 0.05, self.check_listeners)
         if self.get_parameter("use_sim_time").value:
             self.create_subscription(ClockMsg, "/clock", self.on_clock, QoSProfile(depth=10))
         else:
             ns.steady_timer(self, 1.0 / rate_hz, lambda: self.tick(self.get_clock().now().nanoseconds))
         self.get_logger().info(f"reference {spec}: {self.reference.duration_s:.1f} s on {topic}")
+
+    def _listeners(self) -> int:
+        return (self.axis_pubs[0] if self.target == "tentacle" else self.pub).get_subscription_count()
+
+    def check_listeners(self) -> None:
+        """Log LISTENING_MESSAGE once the output has its subscribers (steady timer: no /clock needed)."""
+        if not self._heard and self._listeners() >= self.wait_for_subscribers:
+            self._heard = True
+            self._listening_timer.cancel()
+            self.get_logger().info(LISTENING_MESSAGE)
 
     def on_clock(self, msg: ClockMsg) -> None:
         """Sim time: tick when a period has passed since the last tick (late ticks are not replayed)."""
@@ -88,8 +103,7 @@ class ReferenceGenerator(Node):
         if now == 0:
             return  # use_sim_time and no /clock yet
         if self.start_ns is None:
-            listeners = (self.axis_pubs[0] if self.target == "tentacle" else self.pub).get_subscription_count()
-            if listeners < self.wait_for_subscribers:
+            if self._listeners() < self.wait_for_subscribers:
                 return
             self.start_ns = now
             self.get_logger().info(f"{STARTED_MESSAGE} {now}")

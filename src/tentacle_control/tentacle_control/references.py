@@ -20,6 +20,10 @@ import numpy as np
 # runner reads it from its log: the first reference a recorder hears can come seconds later
 # (discovery), and scoring from it would skip the start of the run.
 STARTED_MESSAGE = "reference started at ns"
+# ... and this once its output has ``wait_for_subscribers`` subscribers, on the wall clock: under
+# sim time a runner waits for it before the driver (and so the clock) starts, so that the
+# reference's time 0 is the run's first sample and every listener has it from there.
+LISTENING_MESSAGE = "reference heard by every listener"
 
 
 class ReferenceError(ValueError):
