@@ -4,11 +4,11 @@ Steps the firmware over the virtual plant (``virtual_firmware.VirtualFirmware``:
 core itself, as virtual_device runs it) one sample period at a time and publishes what the
 real driver publishes from what the firmware reports (docs/architecture.md), with the same
 host-side duty safety (``DutyGuard``: owner, clamp per channel, command timeout, overheat cut)
-in front of the firmware's own (ceilings, duty timeout, overheat and thermocouple cuts). The sample timer runs on the steady clock;
-``rate_factor`` > 1 runs faster than real time and publishes /clock, so nodes with
-use_sim_time follow it. The node spins on rclpy's EventsExecutor: faster than real time
-it is the busiest process of the graph, and that executor takes about half the CPU per
-message.
+in front of the firmware's own (ceilings, duty timeout, overheat and thermocouple cuts). The
+sample timer runs on the steady clock; ``rate_factor`` > 1 runs faster than real time and
+publishes /clock, so nodes with use_sim_time follow it. The node spins on rclpy's
+EventsExecutor: faster than real time it is the busiest process of the graph, and that
+executor takes about half the CPU per message.
 """
 
 from __future__ import annotations

@@ -18,15 +18,12 @@ from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
-import numpy as np
-
 from tentacle_model.bench import BenchPlant, BenchSample, DutyProgram
-from tentacle_model.hall import HallCalibration
 from tentacle_model.tentacle import TentaclePlant
 
 from .firmware_core import FirmwareCore
 from .protocol import (DUTY_TIMEOUT_MAX_MS, Frame, FrameDecoder, ProtocolError, bench_sample, configuration_frames,
-                       duty_raw, encode_frame, event_name, hall_volts)
+                       duty_raw, encode_frame, event_name)
 
 # The firmware's sample periods (firmware/core device.cpp). The plant takes the PWM and feeds
 # the HAL once per period, just before the tick that reports: every sample reads the plant as
@@ -221,9 +218,3 @@ def play_program(firmware: VirtualFirmware, program: DutyProgram,
             on_hold(duty)
         for _ in range(int(round(seconds / period_s))):
             yield step_bench(firmware, duty)
-
-
-def hall_angles(calibration: HallCalibration, fields: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
-    """(Hall volts, joint angles rad) of a tentacle sample's fields."""
-    volts = hall_volts(fields)
-    return volts, calibration.angles_rad(volts)
