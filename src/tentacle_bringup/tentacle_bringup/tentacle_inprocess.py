@@ -22,8 +22,8 @@ from tentacle_control.axis_law import AxisSettings, build_loop
 from tentacle_control.metrics import tentacle_metrics
 from tentacle_control.schedule import axis_phase
 from tentacle_control.tentacle_references import AXES, TentacleReference
-from tentacle_driver.protocol import DUTY_TIMEOUT_MAX_MS, hall_volts
-from tentacle_driver.virtual_firmware import VirtualFirmware, samples
+from tentacle_driver.protocol import hall_volts
+from tentacle_driver.virtual_firmware import configured_firmware, samples
 from tentacle_model import topics
 from tentacle_model.hall import HallCalibration
 from tentacle_model.tentacle import CHANNELS, TentaclePlant, load_tentacle_params
@@ -63,8 +63,7 @@ def run_tentacle_in_process(reference: TentacleReference, section: dict, *, plan
     every channel (config/tentacle.yaml's)."""
     plant = TentaclePlant(load_tentacle_params(plant_params))
     period = 1.0 / plant.params.sample_rate_hz
-    firmware = VirtualFirmware(plant)
-    firmware.configure([duty_max] * CHANNELS, overheat_c, DUTY_TIMEOUT_MAX_MS / 1000.0)
+    firmware = configured_firmware(plant, [duty_max] * CHANNELS, overheat_c)
     calibration = HallCalibration.load(None)
     settings, gains = AxisSettings.from_section(section)
     loops = [build_loop(settings, gains, axis_phase(axis)) for axis in AXES]

@@ -35,10 +35,10 @@ from tentacle_ros import node_support as ns
 from .duty_guard import DutyGuard
 from .firmware_core import FirmwareBuildError
 from .latency import LatencyHistogram
-from .protocol import DUTY_TIMEOUT_MAX_MS, STATE_BITS, bench_sample
+from .protocol import STATE_BITS, bench_sample
 from .publishers import (STREAMING_MESSAGE, BenchPublishers, TentaclePublishers, diagnostics_publisher,
                          log_firmware_event)
-from .virtual_firmware import VirtualFirmware
+from .virtual_firmware import VirtualFirmware, configured_firmware
 
 BENCH_CHANNEL = 0
 
@@ -152,10 +152,9 @@ class MockDriver(Node):
     def _firmware(self, duty_max: list[float], overheat_c: float) -> VirtualFirmware:
         """The firmware over the plant, configured as serial_driver configures the board."""
         try:
-            firmware = VirtualFirmware(self.plant)
+            firmware = configured_firmware(self.plant, duty_max, overheat_c)
         except (FirmwareBuildError, ValueError) as error:
             raise ValueError(f"the virtual firmware: {error}") from None
-        firmware.configure(duty_max, overheat_c, DUTY_TIMEOUT_MAX_MS / 1000.0)
         self.firmware_state = 0
         return firmware
 

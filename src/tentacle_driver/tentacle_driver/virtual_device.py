@@ -6,7 +6,8 @@ Creates a pseudo-terminal, symlinks its slave side at PATH (where serial_driver 
 it), and runs in real time: the host's bytes go into the firmware core (C++, through
 ctypes, as ``virtual_firmware.VirtualFirmware``: the same model mock_driver steps), the
 core's 1 ms ticks run on schedule, its PWM duties drive the virtual plant, the plant's
-raw signals feed the core's HAL, and the core's frames go back out. It prints one JSON object per line on stdout for what happens, e.g.
+raw signals feed the core's HAL, and the core's frames go back out. It prints one JSON
+object per line on stdout for what happens, e.g.
 ``{"event": "watchdog", "after_ms": 150}`` when host silence zeroes the PWM.
 
 ``--ber`` flips each bit on the wire (both directions) with that probability, for fault

@@ -192,12 +192,17 @@ def samples(messages: list[Message]) -> list[dict[str, Any]]:
     return [fields for name, fields in messages if name.endswith("_sample")]
 
 
-def bench_firmware(plant: BenchPlant, duty_max: float = 1.0, overheat_c: float = 85.0,
-                   duty_timeout_s: float = 0.3) -> VirtualFirmware:
-    """The bench firmware over ``plant``, configured as serial_driver configures it."""
+def configured_firmware(plant: Plant, duty_max: Sequence[float], overheat_c: float,
+                        duty_timeout_s: float = DUTY_TIMEOUT_MAX_MS / 1000.0) -> VirtualFirmware:
+    """The firmware over ``plant``, configured as serial_driver configures the board after a connect."""
     firmware = VirtualFirmware(plant)
-    firmware.configure([duty_max], overheat_c, duty_timeout_s)
+    firmware.configure(duty_max, overheat_c, duty_timeout_s)
     return firmware
+
+
+def bench_firmware(plant: BenchPlant, duty_max: float = 1.0, overheat_c: float = 85.0) -> VirtualFirmware:
+    """The bench firmware over ``plant`` (default: the firmware's own ceilings, 100 % and 85 degC)."""
+    return configured_firmware(plant, [duty_max], overheat_c)
 
 
 def step_bench(firmware: VirtualFirmware, duty: float) -> BenchSample:
