@@ -70,12 +70,9 @@ def command_demo(args: argparse.Namespace) -> int:
     report = run_demo(out, controllers=controllers, experiments=experiments,
                       model_file=Path(args.model) if args.model else None, rate_factor=args.rate_factor,
                       params_file=Path(args.params) if args.params else None, ambient_c=args.ambient,
-                      lockstep_wait_s=0.0 if args.free_running else 0.05, full=args.full)
+                      lockstep_wait_s=0.0 if args.free_running else 0.05, full=args.full,
+                      tentacle=not args.no_tentacle)
     summary = json.loads((out / "summary.json").read_text())
-    if not args.no_tentacle:
-        from .tentacle_experiment import run_tentacle_demo
-        summary["tentacle"] = run_tentacle_demo(out, in_process=not args.full)
-        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     for run in summary["experiments"]:
         m = run["metrics"]
         settle = ", ".join("-" if x is None else f"{x:.1f}" for x in m["settling_time_s"]) or "-"

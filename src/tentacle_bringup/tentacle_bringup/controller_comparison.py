@@ -19,7 +19,7 @@ import math
 import os
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,13 +27,14 @@ import numpy as np
 
 from tentacle_control.metrics import held_reference
 from tentacle_control.references import parse_reference
-from tentacle_model.bench import load_bench_params
+from tentacle_model.bench import BenchParams, load_bench_params
+from tentacle_model.hysteresis import PreisachModel
 
 from .bags import set_aside, timeline_check
 from .bench_experiment import BenchRun, bench_series, run_bench
 from .progress import progress, run_of
 from .graphs import BENCH_CONTROLLERS
-from .model_evaluation import ACCURACY_BARS_PCT, evaluate
+from .model_evaluation import ACCURACY_BARS_PCT, evaluate, trajectories
 
 IDENTIFICATION_LOADS = (2.0, 2.5, 3.0)
 BENCH_LOAD_N = 2.5   # the experiments' load unless one says otherwise
@@ -75,87 +76,150 @@ EXPERIMENTS = (
 )
 
 
-def record_forc_bag(bag: Path, params_file: Path | None, load: float, ambient_c: float | None) -> tuple[str, dict]:
-    """`./tentacle experiment forc` at ``load`` into ``bag`` (an older one set aside); returns its
-    path and its timeline check."""
+def record_forc_bag(bag: Path, params_file: Path | None, load: float, ambient_c: float | None
+                    ) -> tuple[str, dict, dict]:
+    """`./tentacle experiment forc` at ``load`` into ``bag`` (an older one set aside), then the bag
+    read back for identification; returns its path, its timeline check and ``read_histories``' by-load
+    series (a worker of the demo's pool reads the bag it has just recorded)."""
+    from .identification import read_histories
     from .identification_experiments import run_experiment
 
     if bag.exists():
         set_aside(bag)
     result = run_experiment("forc", load_bench_params(params_file, load_n=load, ambient_c=ambient_c), bag)
-    return str(bag), timeline_check(bag, result.duration_s)
+    by_load, _ = read_histories([str(bag)])
+    return str(bag), timeline_check(bag, result.duration_s), by_load
 
 
-def identify_model(out: Path, params_file: Path | None, ambient_c: float | None) -> tuple[Path, dict]:
-    """FORC bags at every identification load (two at a time), then the controllers' model
-    (``CONTROLLER_MODEL_METHOD``) -> out/model.json and, when it differs, identify's default
-    -> out/model_<method>.json; both scored on evaluate-model's held-out loops."""
-    from .identification import DEFAULT_METHOD, identify_histories, load_interpolation_summary, read_histories
+def pool_workers() -> int:
+    """The demo's worker processes: two, on the 2 cores it is written for."""
+    return max(1, min(2, os.cpu_count() or 1))
 
-    started = time.monotonic()
-    with ProcessPoolExecutor(max_workers=max(1, min(2, os.cpu_count() or 1))) as pool:
-        jobs = [pool.submit(record_forc_bag, out / f"forc_{load:g}N", params_file, load, ambient_c)
+
+@dataclass
+class Identification:
+    """The demo's identification under way in a pool: the FORC bags (recorded and read back in
+    workers), and the held-out trajectories (they need the plant, not the model)."""
+
+    out: Path
+    plant: BenchParams
+    forc: list[Future]
+    programs: Future
+    started: float
+
+    @classmethod
+    def start(cls, pool: Executor, out: Path, params_file: Path | None, ambient_c: float | None) -> Identification:
+        plant = load_bench_params(params_file, load_n=BENCH_LOAD_N, ambient_c=ambient_c)
+        forc = [pool.submit(record_forc_bag, out / f"forc_{load:g}N", params_file, load, ambient_c)
                 for load in IDENTIFICATION_LOADS]
-        bags, timelines = zip(*(job.result() for job in jobs))
-    plant = load_bench_params(params_file, load_n=BENCH_LOAD_N, ambient_c=ambient_c)
-    histories = read_histories(list(bags))  # once for both methods
-    models = {}
-    for method in dict.fromkeys((CONTROLLER_MODEL_METHOD, DEFAULT_METHOD)):
-        model = identify_histories(*histories, method)
-        path = out / ("model.json" if method == CONTROLLER_MODEL_METHOD else f"model_{method.replace('-', '_')}.json")
-        model.save(path)
-        models[method] = {"file": path.name, "held_out": evaluate(model, plant)[0],
-                          "between_loads": load_interpolation_summary(model)}
-    return out / "model.json", {"bags": list(bags), "bag_timelines": list(timelines),
-                                "loads_n": list(IDENTIFICATION_LOADS),
-                                "seconds": round(time.monotonic() - started, 1),
-                                "method": CONTROLLER_MODEL_METHOD, "default_method": DEFAULT_METHOD, "models": models}
+        return cls(out, plant, forc, pool.submit(trajectories, plant), time.monotonic())
+
+    def fit(self, pool: Executor) -> tuple[Path, Callable[[], dict]]:
+        """The controllers' model (``CONTROLLER_MODEL_METHOD``) -> out/model.json and, when it
+        differs, identify's default -> out/model_<method>.json, fitted here once every FORC bag is
+        read; their held-out scoring goes to ``pool``. Returns model.json and a call that waits
+        for the scores and gives the report's identification entry."""
+        from .identification import DEFAULT_METHOD, identify_histories, load_interpolation_summary
+
+        bags, timelines, by_load = [], [], {}
+        for job in self.forc:  # in IDENTIFICATION_LOADS order, as the bags were named
+            bag, timeline, histories = job.result()
+            bags.append(bag)
+            timelines.append(timeline)
+            for load, items in histories.items():
+                by_load.setdefault(load, []).extend(items)
+        programs = self.programs.result()
+        scoring = {}
+        for method in dict.fromkeys((CONTROLLER_MODEL_METHOD, DEFAULT_METHOD)):
+            model = identify_histories(by_load, bags, method)
+            path = self.out / ("model.json" if method == CONTROLLER_MODEL_METHOD
+                               else f"model_{method.replace('-', '_')}.json")
+            model.save(path)
+            scoring[method] = (path.name, load_interpolation_summary(model),
+                               pool.submit(_held_out, model, self.plant, programs))
+        fitted_s = time.monotonic() - self.started
+
+        def summary() -> dict:
+            models = {method: {"file": name, "held_out": job.result(), "between_loads": between}
+                      for method, (name, between, job) in scoring.items()}
+            return {"bags": bags, "bag_timelines": timelines, "loads_n": list(IDENTIFICATION_LOADS),
+                    "seconds": round(fitted_s, 1), "method": CONTROLLER_MODEL_METHOD,
+                    "default_method": DEFAULT_METHOD, "models": models}
+        return self.out / "model.json", summary
 
 
-def run_all(out: Path, *, controllers: list[str], experiments: list[Experiment], model_file: Path,
+def _held_out(model: PreisachModel, plant: BenchParams, programs: dict) -> dict:
+    """``evaluate``'s scores of ``model`` (a pool job: the traces stay in the worker)."""
+    return evaluate(model, plant, programs=programs)[0]
+
+
+def plan_runs(experiments: list[Experiment], controllers: list[str]) -> list[tuple[Experiment, str]]:
+    """Every (experiment, controller) in the order the report and "run k of N" number them."""
+    return [(experiment, controller) for experiment in experiments for controller in controllers]
+
+
+def bench_run(experiment: Experiment, controller: str, *, model_file: Path | None, rate_factor: float,
+              params_file: Path | None, ambient_c: float | None, lockstep_wait_s: float) -> BenchRun:
+    reference = parse_reference(experiment.spec, lead_s=experiment.lead_s, hold_s=experiment.hold_s)
+    return BenchRun(f"{experiment.name}_{controller}", reference, controller, experiment.load_n, ambient_c,
+                    rate_factor, params_file, model_file=model_file if controller != "pid" else None,
+                    lockstep_wait_s=lockstep_wait_s, load_profile=experiment.load_profile)
+
+
+def submit_in_process(pool: Executor, out: Path, plan: list[tuple[Experiment, str]],
+                      chosen: list[tuple[Experiment, str]], **run_options) -> dict[tuple[str, str], Future]:
+    """The ``chosen`` runs of ``plan`` into ``pool`` (``bench_inprocess``); each future gives its
+    summary entry."""
+    return {(experiment.name, controller): pool.submit(
+                _timed_in_process, experiment, controller, bench_run(experiment, controller, **run_options),
+                out / experiment.name / controller, plan.index((experiment, controller)) + 1, len(plan))
+            for experiment, controller in chosen}
+
+
+def run_through_graph(out: Path, plan: list[tuple[Experiment, str]], chosen: list[tuple[Experiment, str]],
+                      series: dict | None, **run_options) -> dict[tuple[str, str], dict]:
+    """The ``chosen`` runs of ``plan`` through the node graph, one after the other (each takes the
+    2 cores); ``series`` gets each run's series by (name, controller)."""
+    done = {}
+    for experiment, controller in chosen:
+        started = time.monotonic()
+        run_series: dict = {}
+        with run_of(plan.index((experiment, controller)) + 1, len(plan)):
+            metrics = run_bench(bench_run(experiment, controller, **run_options), out / experiment.name / controller,
+                                series_out=run_series)
+        if series is not None:
+            series[(experiment.name, controller)] = run_series
+        done[(experiment.name, controller)] = _result(experiment, controller, metrics,
+                                                      time.monotonic() - started, "graph")
+    return done
+
+
+def run_all(out: Path, *, controllers: list[str], experiments: list[Experiment], model_file: Path | None,
             rate_factor: float, params_file: Path | None, ambient_c: float | None,
             lockstep_wait_s: float, series: dict | None = None,
             through_graph: Callable[[Experiment], bool] = lambda experiment: True) -> list[dict]:
     """Every controller on every experiment; ``series`` gets each graph run's series by (name,
     controller). An experiment that ``through_graph`` declines runs in process
     (``bench_inprocess``), two at a time, before the graph runs; each result's ``path`` says which."""
-    runs = []
-    for experiment in experiments:
-        reference = parse_reference(experiment.spec, lead_s=experiment.lead_s, hold_s=experiment.hold_s)
-        for controller in controllers:
-            run = BenchRun(f"{experiment.name}_{controller}", reference, controller, experiment.load_n, ambient_c,
-                           rate_factor, params_file, model_file=model_file if controller != "pid" else None,
-                           lockstep_wait_s=lockstep_wait_s, load_profile=experiment.load_profile)
-            runs.append((experiment, controller, run, through_graph(experiment)))
-    done: dict[tuple[str, str], dict] = {}
-    in_process = [(e, c, r) for e, c, r, graph in runs if not graph]
-    if in_process:
-        with ProcessPoolExecutor(max_workers=max(1, min(2, os.cpu_count() or 1))) as pool:
-            jobs = [(e, c, pool.submit(_timed_in_process, r, out / e.name / c, k, len(runs)))
-                    for k, (e, c, r) in enumerate(in_process, 1)]
-            for experiment, controller, job in jobs:
-                metrics, wall_s = job.result()
-                done[(experiment.name, controller)] = _result(experiment, controller, metrics, wall_s, "in-process")
-    graph_runs = [(e, c, r) for e, c, r, graph in runs if graph]
-    for k, (experiment, controller, run) in enumerate(graph_runs, 1):
-        started = time.monotonic()
-        run_series: dict = {}
-        with run_of(len(in_process) + k, len(runs)):
-            metrics = run_bench(run, out / experiment.name / controller, series_out=run_series)
-        if series is not None:
-            series[(experiment.name, controller)] = run_series
-        done[(experiment.name, controller)] = _result(experiment, controller, metrics,
-                                                      time.monotonic() - started, "graph")
-    return [done[(e.name, c)] for e, c, _, _ in runs]
+    plan = plan_runs(experiments, controllers)
+    options = dict(model_file=model_file, rate_factor=rate_factor, params_file=params_file, ambient_c=ambient_c,
+                   lockstep_wait_s=lockstep_wait_s)
+    with ProcessPoolExecutor(max_workers=pool_workers()) as pool:
+        jobs = submit_in_process(pool, out, plan, [(e, c) for e, c in plan if not through_graph(e)], **options)
+        done = {key: job.result() for key, job in jobs.items()}
+    done.update(run_through_graph(out, plan, [(e, c) for e, c in plan if through_graph(e)], series, **options))
+    return [done[(e.name, c)] for e, c in plan]
 
 
-def _timed_in_process(run: BenchRun, out_dir: Path, index: int, count: int) -> tuple[dict, float]:
-    """One in-process run in a pool worker, labelled "run index of count": (metrics, wall s)."""
+def _timed_in_process(experiment: Experiment, controller: str, run: BenchRun, out_dir: Path, index: int,
+                      count: int) -> dict:
+    """One in-process run in a pool worker, labelled "run index of count": its summary entry."""
     from .bench_inprocess import run_bench_inprocess
 
     started = time.monotonic()
     with run_of(index, count):
-        return run_bench_inprocess(run, out_dir), time.monotonic() - started
+        metrics = run_bench_inprocess(run, out_dir)
+    return _result(experiment, controller, metrics, time.monotonic() - started, "in-process")
 
 
 def _result(experiment: Experiment, controller: str, metrics: dict, wall_s: float, path: str) -> dict:
@@ -333,8 +397,8 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
              "from that run's bag.", ""]
     if identification is not None:
         loads = ", ".join(f"{x:g}" for x in identification["loads_n"])
-        lines += [f"Models from FORC experiments at {loads} N ({identification['seconds']:.0f} s of experiments, "
-                  f"identification and held-out scoring). The controllers use the {identification['method']} model "
+        lines += [f"Models from FORC experiments at {loads} N ({identification['seconds']:.0f} s of experiments "
+                  f"and identification, beside the runs that need no model). The controllers use the {identification['method']} model "
                   f"(`model.json`): gs and ffb were tuned on it.", ""]
         bars = ", ".join(f"{name} <= {bar:g}" for name, bar in ACCURACY_BARS_PCT.items())
         for method, entry in identification["models"].items():
@@ -435,19 +499,50 @@ QUICK_GRAPH_EXPERIMENTS = ("disturbance",)
 
 def run_demo(out: Path, *, controllers: list[str], experiments: list[Experiment], model_file: Path | None,
              rate_factor: float, params_file: Path | None, ambient_c: float | None, lockstep_wait_s: float,
-             full: bool = False) -> Path:
+             full: bool = False, tentacle: bool = False) -> Path:
     """Identification (unless ``model_file``), every run, report.md; ``full``: every run through the
-    graph, else only ``QUICK_GRAPH_EXPERIMENTS``."""
+    graph, else only ``QUICK_GRAPH_EXPERIMENTS``. ``tentacle``: chapter 4's cone too
+    (``run_tentacle_demo``; summary.json's ``tentacle``).
+
+    One pool of two workers carries the in-process work in the order that keeps both cores busy:
+    the FORC experiments, then the runs that need no model (pid's, the tentacle's) while the third
+    FORC bag records and the model is fitted here, then gs and ffb and the model's scoring. The
+    graph runs come after, alone on the machine."""
+    from .tentacle_experiment import finish_tentacle_demo, submit_tentacle_demo
+
     started = time.monotonic()
     identification = None
-    if model_file is None and any(c != "pid" for c in controllers):
-        progress("identification", 0.0)
-        model_file, identification = identify_model(out, params_file, ambient_c)
-        progress("identification", 1.0)
+    plan = plan_runs(experiments, controllers)
+    graph = [(e, c) for e, c in plan if full or e.name in QUICK_GRAPH_EXPERIMENTS]
+    in_process = [run for run in plan if run not in graph]
+    options = dict(rate_factor=rate_factor, params_file=params_file, ambient_c=ambient_c,
+                   lockstep_wait_s=lockstep_wait_s)
+    with ProcessPoolExecutor(max_workers=pool_workers()) as pool:
+        identifying = None
+        if model_file is None and any(c != "pid" for c in controllers):
+            progress("identification", 0.0)
+            identifying = Identification.start(pool, out, params_file, ambient_c)
+        jobs = submit_in_process(pool, out, plan, [(e, c) for e, c in in_process if c == "pid"],
+                                 model_file=None, **options)
+        tentacle_jobs = submit_tentacle_demo(pool, out) if tentacle and not full else None
+        scores = None
+        if identifying is not None:
+            model_file, scores = identifying.fit(pool)
+            progress("identification", 1.0)
+        jobs.update(submit_in_process(pool, out, plan, [(e, c) for e, c in in_process if c != "pid"],
+                                      model_file=model_file, **options))
+        done = {key: job.result() for key, job in jobs.items()}
+        identification = scores() if scores is not None else None
+        tentacle_runs = finish_tentacle_demo(tentacle_jobs) if tentacle_jobs is not None else None
     series: dict = {}
-    results = run_all(out, controllers=controllers, experiments=experiments, model_file=model_file,
-                      rate_factor=rate_factor, params_file=params_file, ambient_c=ambient_c,
-                      lockstep_wait_s=lockstep_wait_s, series=series,
-                      through_graph=lambda e: full or e.name in QUICK_GRAPH_EXPERIMENTS)
-    return write_report(out, results, identification, experiments, controllers, time.monotonic() - started,
-                        series)
+    done.update(run_through_graph(out, plan, graph, series, model_file=model_file, **options))
+    results = [done[(e.name, c)] for e, c in plan]
+    report = write_report(out, results, identification, experiments, controllers, time.monotonic() - started,
+                          series)
+    if tentacle:
+        from .tentacle_experiment import run_tentacle_demo
+
+        summary = json.loads((out / "summary.json").read_text())
+        summary["tentacle"] = run_tentacle_demo(out, runs=tentacle_runs)
+        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return report

@@ -7,6 +7,7 @@ files, and folders holding several of them. The load of each bag comes from its
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -147,9 +148,12 @@ def read_histories(paths: list[str], load_n: float | None = None, thermal: Therm
     loads = [load_n if load is None else load for _, load in pairs]
     by_load: dict[float, list[LoadData]] = {}
     progress("reading bags", 0.0)
-    # Deserialising is most of the time (about 13 s for a 2-hour FORC bag): two at a time.
-    with ProcessPoolExecutor(max_workers=max(1, min(2, len(bags), os.cpu_count() or 1))) as pool:
-        for k, data in enumerate(pool.map(_series_of, bags, loads, [thermal] * len(bags))):
+    # Deserialising is most of the time (seconds for a 2-hour FORC bag): two at a time; one bag
+    # in this process (a pool worker, e.g. the demo's, reads the bag it has just recorded).
+    workers = max(1, min(2, len(bags), os.cpu_count() or 1))
+    with contextlib.ExitStack() as stack:
+        mapper = map if workers == 1 else stack.enter_context(ProcessPoolExecutor(max_workers=workers)).map
+        for k, data in enumerate(mapper(_series_of, bags, loads, [thermal] * len(bags))):
             by_load.setdefault(data.load_n, []).append(data)
             progress("reading bags", (k + 1) / len(bags))
     return by_load, [str(b) for b in bags]

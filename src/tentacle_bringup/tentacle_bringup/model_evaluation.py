@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.optimize import brentq
 
 from tentacle_driver.virtual_firmware import bench_firmware, play_program
 from tentacle_model.bench import SATURATION_DUTY, BenchParams, BenchPlant
@@ -26,18 +27,21 @@ EVALUATION_INPUTS = MODEL_INPUTS + ("wire",)
 
 
 def _duty_for(plant_params: BenchParams, temperature_c: float) -> float:
-    """Steady duty that holds ``temperature_c`` (bisection on a fresh plant's steady state)."""
-    lo, hi = 0.0, 0.3
-    for _ in range(14):
-        mid = 0.5 * (lo + hi)
+    """Steady duty that holds ``temperature_c``: Brent's method on a fresh plant's temperature after
+    200 s at a duty (monotone in it), to 1e-5 of duty; the ends of 0..0.3 when it lies beyond them."""
+
+    def excess_k(duty: float) -> float:
         plant = BenchPlant(plant_params)
-        plant.set_duty(mid)
+        plant.set_duty(duty)
         plant.advance(200.0)
-        if plant.temperature_c < temperature_c:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
+        return plant.temperature_c - temperature_c
+
+    lo, hi = 0.0, 0.3
+    if excess_k(lo) >= 0.0:
+        return lo
+    if excess_k(hi) <= 0.0:
+        return hi
+    return float(brentq(excess_k, lo, hi, xtol=1e-5))
 
 
 def trajectories(params: BenchParams, seed: int = 11) -> dict[str, list[tuple[float, float]]]:
@@ -92,12 +96,15 @@ def run_trajectory(model: PreisachModel, params: BenchParams, program, *, input_
 
 
 def evaluate(model: PreisachModel, params: BenchParams, *, input_kind: str | None = None,
-             thermal: ThermalModel | None = None) -> tuple[dict, dict[str, Trace]]:
-    """RMSE and max error per trajectory in % of the plant's major-loop stroke."""
+             thermal: ThermalModel | None = None,
+             programs: dict[str, list[tuple[float, float]]] | None = None) -> tuple[dict, dict[str, Trace]]:
+    """RMSE and max error per trajectory in % of the plant's major-loop stroke; ``programs``:
+    ``trajectories(params)`` when the caller has them already (they take a few seconds)."""
     if thermal is None and (model.input_kind if input_kind is None else input_kind) == "estimated":
         thermal = ThermalModel.load(_thermal_model_of(model))  # once for every trajectory
+    programs = trajectories(params) if programs is None else programs
     traces = {name: run_trajectory(model, params, program, input_kind=input_kind, thermal=thermal)
-              for name, program in trajectories(params).items()}
+              for name, program in programs.items()}
     major = traces["major"].measured
     stroke = float(np.max(major) - np.min(major))
     if not stroke > 0.0:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from concurrent.futures import Executor, Future
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -210,33 +211,46 @@ def plot_tip(series: dict, section_m: float, lead_s: float, png: Path, title: st
     plt.close(fig)
 
 
-def run_tentacle_demo(out: Path, rate_factor: float = 1.0, *, in_process: bool = False) -> dict:
-    """The demo's chapter-4 part: the cone of the bar (20°, 1/60 Hz, one period after the
-    ``LEAD_S`` lead) under pid and recommended; appends its section to ``out/report.md`` and returns
-    the results for summary.json.
-
-    Through the graph it runs in real time, as on the hardware: the loop latency is wall time,
-    and faster than real time the 2 cores carry that many times the messages, which shows in the
-    latency (benchmarks/loop_latency.py measures both). ``in_process``: both runs at once in two
-    processes without DDS (``tentacle_inprocess``), the same bag, metrics and plots but no latency."""
+def demo_runs(out: Path, rate_factor: float = 1.0) -> tuple[TentacleReference, dict[str, tuple[TentacleRun, Path]]]:
+    """The demo's chapter-4 runs: the cone of the bar (20°, 1/60 Hz, one period after the
+    ``LEAD_S`` lead) under each of ``TENTACLE_CONTROLLERS``, by controller: (run, its folder)."""
     from tentacle_control.tentacle_references import parse_tentacle_reference
 
     reference = parse_tentacle_reference("conical:20:60", lead_s=LEAD_S, hold_s=60.0)
-    runs = {controller: (TentacleRun(f"tentacle-cone-{controller}", reference, controller, rate_factor),
-                         out / "tentacle" / f"tentacle-cone-{controller}") for controller in TENTACLE_CONTROLLERS}
-    results = {}
-    if in_process:
-        from concurrent.futures import ProcessPoolExecutor
+    return reference, {controller: (TentacleRun(f"tentacle-cone-{controller}", reference, controller, rate_factor),
+                                    out / "tentacle" / f"tentacle-cone-{controller}")
+                       for controller in TENTACLE_CONTROLLERS}
 
-        from .tentacle_inprocess import record_tentacle_in_process
-        with ProcessPoolExecutor(max_workers=2) as pool:
-            jobs = {controller: pool.submit(record_tentacle_in_process, *job) for controller, job in runs.items()}
-            results = {controller: job.result() for controller, job in jobs.items()}
-    else:
-        for k, (controller, job) in enumerate(runs.items(), 1):
-            with run_of(k, len(runs)):
+
+def submit_tentacle_demo(pool: Executor, out: Path) -> dict[str, Future]:
+    """The demo's tentacle runs in process (``tentacle_inprocess``), into ``pool``: by controller."""
+    from .tentacle_inprocess import record_tentacle_in_process
+
+    return {controller: pool.submit(record_tentacle_in_process, *job)
+            for controller, job in demo_runs(out)[1].items()}
+
+
+def finish_tentacle_demo(jobs: dict[str, Future]) -> dict[str, dict]:
+    return {controller: job.result() for controller, job in jobs.items()}
+
+
+def run_tentacle_demo(out: Path, rate_factor: float = 1.0, *, runs: dict[str, dict] | None = None) -> dict:
+    """The demo's chapter-4 part (``demo_runs``); appends its section to ``out/report.md`` and
+    returns the results for summary.json. ``runs``: the in-process runs' metrics
+    (``submit_tentacle_demo``), else both run through the graph here.
+
+    Through the graph it runs in real time, as on the hardware: the loop latency is wall time,
+    and faster than real time the 2 cores carry that many times the messages, which shows in the
+    latency (benchmarks/loop_latency.py measures both). In process: the same bag, metrics and
+    plots, but no latency."""
+    reference, planned = demo_runs(out, rate_factor)
+    results = runs
+    if results is None:
+        results = {}
+        for k, (controller, job) in enumerate(planned.items(), 1):
+            with run_of(k, len(planned)):
                 results[controller] = run_tentacle(*job)
-    return tentacle_section(out, reference, results, None if in_process else rate_factor)
+    return tentacle_section(out, reference, results, None if runs is not None else rate_factor)
 
 
 def _ms(value: float) -> str:
