@@ -23,8 +23,10 @@ def cli(*args, timeout=300):
 @pytest.fixture(scope="module")
 def forc_bag(tmp_path_factory):
     bag = tmp_path_factory.mktemp("ident") / "forc_2.5"
-    result = cli("experiment", "forc", "--load", "2.5", "--out", str(bag))
+    # Six curves per branch (the full campaign's 14 take 2.3x as long; the demo records those).
+    result = cli("experiment", "forc", "--load", "2.5", "--curves", "6", "--out", str(bag))
     assert result.returncode == 0, result.stderr
+    assert "forc at 2.5 N" in result.stderr
     assert sorted(f.name for f in bag.iterdir()) == ["forc_2.5.mcap", "metadata.yaml"]  # named as finished
     return bag
 
@@ -43,7 +45,8 @@ def test_experiment_identify_evaluate(forc_bag, tmp_path):
     assert report["trajectories"]["major"]["rmse_pct"] < 5.0  # sanity bound; the note has the figures
     assert (tmp_path / "plots" / "major.png").is_file() and (tmp_path / "plots" / "forc_surface.png").is_file()
     dual_path = tmp_path / "dual.json"
-    result = cli("identify", str(forc_bag), "--method", "dual", "--out", str(dual_path))
+    # Six curves put the reversals up to 14 K apart: the FORC surfaces take a grid that coarse.
+    result = cli("identify", str(forc_bag), "--method", "dual", "--grid-step", "7", "--out", str(dual_path))
     assert result.returncode == 0, result.stderr
     assert load_model(dual_path).kind == "dual"
 
@@ -63,6 +66,9 @@ def test_other_bad_input(tmp_path, forc_bag):
     assert "unknown method" in cli("identify", str(forc_bag), "--method", "magic", "--out",
                                    str(tmp_path / "m.json")).stderr
     assert "unknown experiment" in cli("experiment", "juggle", "--out", str(tmp_path / "b")).stderr
+    assert "--curves is for the forc experiment" in cli("experiment", "pwm-grid", "--curves", "6", "--out",
+                                                         str(tmp_path / "b")).stderr
+    assert "outside [2, 50]" in cli("experiment", "forc", "--curves", "1", "--out", str(tmp_path / "b")).stderr
     old = tmp_path / "old.json"
     old.write_text(json.dumps({"format": "tentacle-preisach", "version": 0}))
     result = cli("evaluate-model", str(old))

@@ -21,6 +21,7 @@ from .bags import BagError
 from .bench_experiment import BenchRun, run_bench
 from .graph import GraphError
 from .identification import DEFAULT_METHOD, LOAD_INTERPOLATIONS
+from .identification_experiments import FORC_CURVES
 from .table_import import LOAD_UNITS, TableError
 
 
@@ -201,6 +202,8 @@ def command_experiment(args: argparse.Namespace) -> int:
         return command_tentacle_experiment(args)
     if args.kind not in EXPERIMENTS:
         raise UsageError(f"unknown experiment '{args.kind}' (known: bench, tentacle, {', '.join(EXPERIMENTS)})")
+    if args.curves is not None and args.kind != "forc":
+        raise UsageError(f"--curves is for the forc experiment (not '{args.kind}')")
     params = load_bench_params(args.params, load_n=args.load, ambient_c=args.ambient)
     if args.spring_from is not None:
         params = mount_tentacle_spring(params, args.spring_from)
@@ -210,7 +213,8 @@ def command_experiment(args: argparse.Namespace) -> int:
     writable_output(out.parent if str(out.parent) else Path("."))
     started = time.monotonic()
     try:
-        result = run_experiment(args.kind, params, out, args.saturation_duty, args.hold_scale)
+        result = run_experiment(args.kind, params, out, args.saturation_duty, args.hold_scale,
+                                curves=args.curves or FORC_CURVES)
     except ValueError as error:
         raise UsageError(str(error)) from None
     print(f"{args.kind} at {params.load.force_n:g} N, ambient {params.environment.ambient_c:g} degC: "
@@ -428,6 +432,8 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--hold-scale", type=number(0.0, 100.0, low_open=True), default=1.0,
                      help="identification experiments: every hold this many times longer, for a spring that "
                           "settles slower than the thesis's (~7 s; the tentacle's 1.25 mm spring: ~4)")
+    exp.add_argument("--curves", type=number(2, 50, integer=True), default=None,
+                     help=f"forc: reversal curves per branch (default {FORC_CURVES}); fewer is a quicker, coarser campaign")
     exp.add_argument("--load-profile", default=None,
                      help="bench: load in N over the run through the ODrive torque path, e.g. levels:2.5:3.0:2.5 "
                           "(the reference's lead, then equal holds)")

@@ -43,6 +43,7 @@ from .progress import progress
 
 EXPERIMENTS = ("forc", "pwm-grid", "excitation", "forc-temperature", "thermal-pulses")
 INFO_TOPIC = "/experiment/info"
+FORC_CURVES = 14  # reversal curves per branch: 14 steps of the saturation duty, about 2.8 h of bench time
 RECORDED = ["/bench/strain", "/bench/temperature", "/bench/power", "/bench/encoder", "/duty_cycle/applied"]
 
 
@@ -52,7 +53,7 @@ def ramp(start: float, end: float, seconds: float, step_s: float = 5.0) -> DutyP
     return [(start + (end - start) * (k + 1) / count, step_s) for k in range(count)]
 
 
-def forc_program(curves: int = 14, heating_ramp_s: float = 240.0) -> tuple[DutyProgram, DutyProgram]:
+def forc_program(curves: int = FORC_CURVES, heating_ramp_s: float = 240.0) -> tuple[DutyProgram, DutyProgram]:
     """(cooling FORCs, heating FORCs) as duty holds.
 
     Cooling curves step the duty to 0 as the thesis did (no PWM, so no thermocouple
@@ -265,30 +266,34 @@ def scaled(program: DutyProgram, duty_factor: float, hold_factor: float = 1.0) -
 
 
 def run_experiment(name: str, params: BenchParams, out: Path, saturation_duty: float = SATURATION_DUTY,
-                   hold_scale: float = 1.0) -> ExperimentResult:
+                   hold_scale: float = 1.0, *, curves: int = FORC_CURVES) -> ExperimentResult:
     """Run experiment ``name`` into the bag directory ``out`` (created; must not exist).
     ``saturation_duty``: the duty that saturates this bench's spring, ``hold_scale``: how many
     times slower than the thesis's spring it settles (the programs are written for that spring,
-    SATURATION_DUTY and its ~7 s time constant, and scaled to these)."""
+    SATURATION_DUTY and its ~7 s time constant, and scaled to these); ``curves``: forc's reversal
+    curves per branch."""
     if name not in EXPERIMENTS:
         raise ValueError(f"unknown experiment '{name}' (known: {', '.join(EXPERIMENTS)})")
     if not 0.0 < saturation_duty <= 1.0:
         raise ValueError(f"saturation duty {saturation_duty:g} is not in (0, 1]")
     if not hold_scale > 0.0:
         raise ValueError(f"hold scale {hold_scale:g} is not > 0")
+    if not 2 <= curves <= 50:
+        raise ValueError(f"{curves} FORC curves: 2 .. 50 per branch")
     factor = saturation_duty / SATURATION_DUTY
     partial = out.with_name(out.name + ".partial")
     if partial.exists():
         set_aside(partial)
     info = {"experiment": name, "load_n": params.load.force_n, "ambient_c": params.environment.ambient_c,
-            "saturation_duty": saturation_duty, "hold_scale": hold_scale, "source": "virtual bench (tentacle_model.bench through tentacle_driver.virtual_firmware)"}
+            "saturation_duty": saturation_duty, "hold_scale": hold_scale,
+            **({"curves": curves} if name == "forc" else {}), "source": "virtual bench (tentacle_model.bench through tentacle_driver.virtual_firmware)"}
     plant = BenchPlant(params)
     firmware = bench_firmware(plant)
     recorder = BagRecorder(partial, info)
     notes: dict = {}
     try:
         if name == "forc":
-            cooling, heating = forc_program()
+            cooling, heating = forc_program(curves)
             run_program(firmware, scaled(cooling + heating, factor, hold_scale), recorder, "forc")
         elif name == "pwm-grid":
             run_program(firmware, scaled(pwm_grid_program(), factor, hold_scale), recorder, "pwm-grid")

@@ -17,8 +17,6 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy import sparse
-from scipy.linalg import solveh_banded
 
 THERMAL_FORMAT = "tentacle-thermal"
 THERMAL_VERSION = 2
@@ -197,6 +195,11 @@ def smooth_temperature(model: ThermalModel, record: ThermalRecord, *, ambient_c:
     solve is repeated on the last estimate (``SMOOTHER_PASSES``). Between block ends the model's own
     step from the smoothed state gives the 40 Hz values.
     """
+    # scipy here, not at the top: the controllers' observer imports this module, and a node's start
+    # should not pay for the offline smoother's solver.
+    from scipy import sparse
+    from scipy.linalg import solveh_banded
+
     if not model.has_dynamics:
         raise ThermalModelError("the smoother needs a thermal model with heat_capacity_j_k and sensor_time_constant_s")
     if not (sensor_noise_c > 0.0 and process_noise_k_per_sqrt_s > 0.0):
@@ -235,8 +238,8 @@ def smooth_temperature(model: ThermalModel, record: ThermalRecord, *, ambient_c:
     return _between_blocks(model, record, block, estimate, te)
 
 
-def _upper_bands(matrix: sparse.csr_matrix, bandwidth: int) -> np.ndarray:
-    """A symmetric banded matrix in ``solveh_banded``'s upper form."""
+def _upper_bands(matrix, bandwidth: int) -> np.ndarray:
+    """A symmetric banded (scipy.sparse) matrix in ``solveh_banded``'s upper form."""
     n = matrix.shape[0]
     bands = np.zeros((bandwidth, n))
     for offset in range(bandwidth):
