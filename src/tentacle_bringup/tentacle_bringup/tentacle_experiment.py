@@ -231,6 +231,7 @@ def submit_tentacle_demo(pool: Executor, out: Path) -> dict[str, Future]:
 
 
 def finish_tentacle_demo(jobs: dict[str, Future]) -> dict[str, dict]:
+    """``submit_tentacle_demo``'s runs, waited for: their metrics by controller."""
     return {controller: job.result() for controller, job in jobs.items()}
 
 
