@@ -1,6 +1,6 @@
 """How much of the hysteresis model's rate dependence is the thermocouple's lag (thesis fig. 3.15, ch. 7)?
 
-    ./tentacle exec python benchmarks/rate_dependence.py [--bags DIR] [--method least-squares]
+    ./tentacle exec python benchmarks/rate_dependence.py [--bags DIR] [--method least-squares] [--grid-step K]
 
 Records the demo's FORC bags (2.0, 2.5 and 3.0 N at 22 degC; or reuses those in ``--bags``,
 e.g. a demo's output folder), identifies one MISO model from them twice, as
@@ -27,7 +27,7 @@ from tentacle_bringup.bench_inprocess import run_bench_inprocess
 from tentacle_bringup.controller_comparison import EXPERIMENTS, IDENTIFICATION_LOADS
 from tentacle_control.references import parse_reference
 from tentacle_bringup.identification import DEFAULT_METHOD, identify
-from tentacle_bringup.model_evaluation import evaluate
+from tentacle_bringup.model_evaluation import evaluate, trajectories
 from tentacle_model.bench import load_bench_params
 
 from identification_methods import forc_bags
@@ -46,22 +46,24 @@ def main() -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument("--bags", default=None, help="folder with forc_2N, forc_2.5N, forc_3N (recorded if missing)")
     parser.add_argument("--method", default=DEFAULT_METHOD)
+    parser.add_argument("--grid-step", type=float, default=3.0, help="identify's grid step, K (default 3, its own)")
     args = parser.parse_args()
     folder = Path(args.bags) if args.bags else Path(tempfile.mkdtemp(prefix="forc_bags_"))
     bags = forc_bags(folder)
     models = {}
     for input_kind in ("thermocouple", "estimated"):
         started = time.perf_counter()
-        models[input_kind] = identify(bags, args.method, input_kind=input_kind)
-        print(f"{args.method} on the {input_kind} input: identified in {time.perf_counter() - started:.0f} s",
-              flush=True)
+        models[input_kind] = identify(bags, args.method, input_kind=input_kind, grid_step_c=args.grid_step)
+        print(f"{args.method} on the {input_kind} input ({args.grid_step:g} K grid): identified in "
+              f"{time.perf_counter() - started:.0f} s", flush=True)
     print(f"\n{'load N':>6s} {'model input':>13s} {'fed':>13s} " + " ".join(f"{n:>12s}" for n in TRAJECTORIES)
           + f" {'fast - slow':>12s}")
     verdicts = []
     for load in IDENTIFICATION_LOADS:
         params = load_bench_params(load_n=load)
+        programs = trajectories(params)  # once per load, for the three rows
         for input_kind, fed in (("thermocouple", None), ("estimated", None), ("estimated", "wire")):
-            result, _ = evaluate(models[input_kind], params, input_kind=fed)
+            result, _ = evaluate(models[input_kind], params, input_kind=fed, programs=programs)
             rows = result["trajectories"]
             cells = " ".join(f"{rows[n]['rmse_pct']:12.2f}" for n in TRAJECTORIES)
             left = rows["fast_heating"]["rmse_pct"] - rows["slow_heating"]["rmse_pct"]
