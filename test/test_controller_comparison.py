@@ -60,14 +60,15 @@ def test_the_overlay_plot_draws_each_controller_with_its_error(tmp_path):
 
 
 def test_the_quick_demo_runs_what_the_graph_does_not_run_in_process_and_says_which(tmp_path):
-    """run_all: a declined experiment runs in process (its bag, metrics.json and plot as a graph
-    run leaves them), and the result and the report name the path each run took."""
+    """run_demo: an experiment outside QUICK_GRAPH_EXPERIMENTS runs in process (its bag, metrics.json
+    and plot as a graph run leaves them), and the result and the report name the path each run took."""
     from tentacle_bringup.bench_experiment import bench_metrics
-    from tentacle_bringup.controller_comparison import Experiment, run_all
+    from tentacle_bringup.controller_comparison import Experiment, run_demo
 
     short = Experiment("step-up", "step:1.0:1.2", 5.0, 5.0, title="short step")
-    results = run_all(tmp_path, controllers=["pid"], experiments=[short], model_file=None, rate_factor=30.0,
-                      params_file=None, ambient_c=None, lockstep_wait_s=0.05, through_graph=lambda e: False)
+    run_demo(tmp_path, controllers=["pid"], experiments=[short], model_file=None, rate_factor=30.0,
+             params_file=None, ambient_c=None, lockstep_wait_s=0.05)
+    results = json.loads((tmp_path / "summary.json").read_text())["experiments"]
     (result,) = results
     assert result["path"] == "in-process" and result["dir"] == "step-up/pid"
     run_dir = tmp_path / "step-up" / "pid"

@@ -194,23 +194,6 @@ def run_through_graph(out: Path, plan: list[tuple[Experiment, str]], chosen: lis
     return done
 
 
-def run_all(out: Path, *, controllers: list[str], experiments: list[Experiment], model_file: Path | None,
-            rate_factor: float, params_file: Path | None, ambient_c: float | None,
-            lockstep_wait_s: float, series: dict | None = None,
-            through_graph: Callable[[Experiment], bool] = lambda experiment: True) -> list[dict]:
-    """Every controller on every experiment; ``series`` gets each graph run's series by (name,
-    controller). An experiment that ``through_graph`` declines runs in process
-    (``bench_inprocess``), two at a time, before the graph runs; each result's ``path`` says which."""
-    plan = plan_runs(experiments, controllers)
-    options = dict(model_file=model_file, rate_factor=rate_factor, params_file=params_file, ambient_c=ambient_c,
-                   lockstep_wait_s=lockstep_wait_s)
-    with ProcessPoolExecutor(max_workers=pool_workers()) as pool:
-        jobs = submit_in_process(pool, out, plan, [(e, c) for e, c in plan if not through_graph(e)], **options)
-        done = {key: job.result() for key, job in jobs.items()}
-    done.update(run_through_graph(out, plan, [(e, c) for e, c in plan if through_graph(e)], series, **options))
-    return [done[(e.name, c)] for e, c in plan]
-
-
 def _timed_in_process(experiment: Experiment, controller: str, run: BenchRun, out_dir: Path, index: int,
                       count: int) -> dict:
     """One in-process run in a pool worker, labelled "run index of count": its summary entry."""

@@ -205,7 +205,7 @@ def plot_tip(series: dict, section_m: float, lead_s: float, png: Path, title: st
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    ax.set_title(title)
+    ax.set_title(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(png, dpi=100)
     plt.close(fig)

@@ -192,4 +192,4 @@ def record_tentacle_in_process(run: TentacleRun, out_dir: Path) -> dict:
     series = run_tentacle_in_process(run.reference, section, plant_params=run.plant_params, label=run.name)
     write_tentacle_bag(series, bag_dir)
     return finish_tentacle_run(run, partial, out_dir, run.reference.duration_s,
-                               {"in_process": {"wall_s": round(time.monotonic() - started, 2)}}, " (in process)")
+                               {"in_process": {"wall_s": round(time.monotonic() - started, 2)}}, ", in process")
