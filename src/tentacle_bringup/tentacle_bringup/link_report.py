@@ -104,7 +104,8 @@ def outage_metrics(bench_bag: Path, workstation_bag: Path, down_ns: int, up_ns: 
     ``late_commands``: commands that reached the bench host more than ``timeout_s`` (plus
     RECEIPT_MARGIN_S) after the sample they answer (reliable DDS redelivers what was in flight),
     and ``stale_refused``, the driver's count of the commands it refused as stale; ``heater_on_from_late``: applied duty
-    above zero while no fresh command had arrived since the link returned (must be False);
+    above zero, after the link returned, in a sample no fresh (not late) command could have
+    reached yet (must be False);
     ``resumed_after_s``: from the link's return to the first fresh command at the driver.
     """
     bench = read_bag(bench_bag, ["/duty_cycle", "/duty_cycle/applied", "/diagnostics"],
@@ -134,9 +135,13 @@ def outage_metrics(bench_bag: Path, workstation_bag: Path, down_ns: int, up_ns: 
     age = command_log - (commands.stamp_s if commands else np.array([]))
     after = command_log >= t_down
     late = after & (age > timeout_s + RECEIPT_MARGIN_S)
-    fresh_after_up = np.flatnonzero((command_log >= t_up) & (age <= timeout_s))
+    fresh_after_up = np.flatnonzero((command_log >= t_up) & ~late)
     first_fresh_s = command_log[fresh_after_up[0]] if fresh_after_up.size else None
-    before_fresh = (log >= t_up) & (log < (first_fresh_s if first_fresh_s is not None else np.inf))
+    # A command answering the sample stamped S acts from the period after S on, so a heater on in
+    # a sample stamped S or earlier was not this command's doing. Stamps, not the recorder's log
+    # times: a busy recorder may take a queued command after the applied report it caused.
+    first_fresh_stamp_s = commands.stamp_s[fresh_after_up[0]] if fresh_after_up.size else np.inf
+    before_fresh = (log >= t_up) & (applied.stamp_s <= first_fresh_stamp_s)
     values = driver_values(bench)
     return {"length_s": round(t_up - t_down, 3), "heater_on_at_outage": on_before,
             "time_to_safe_ms": time_to_safe_ms, "safe_after_last_command_ms": safe_after_last_command_ms,
