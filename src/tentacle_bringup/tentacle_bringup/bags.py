@@ -94,6 +94,11 @@ def rosbags_qos(*, reliable: bool, depth: int, transient_local: bool = False) ->
 # the open MCAP chunk is closed and handed to the OS this often. rosbags' own policy is 1 MiB
 # chunks, about 35 s of bench data.
 FLUSH_PERIOD_S = 1.0
+# MCAP's Message record (opcode 0x05): opcode, record length, then channel id, sequence, log time,
+# publish time and the data; rosbags' MCAP storage closes a chunk past 1 MiB.
+_MESSAGE_RECORD = struct.Struct("<BQHIQQ")
+_MESSAGE_RECORD_FIXED = 2 + 4 + 8 + 8
+_CHUNK_BYTES = 2**20
 
 
 class BagWriter:
@@ -129,7 +134,35 @@ class BagWriter:
         self.counts[topic] = 0
 
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
-        self._writer.write(self.connections[topic], timestamp_ns, data)
+        """One serialised message at log time ``timestamp_ns`` (its publish time too).
+
+        The MCAP Message record goes straight into rosbags' open chunk, with the bookkeeping its
+        ``Writer.write`` does: that path builds a BytesIO and six small writes per message, a
+        third of a FORC campaign's time. rosbags is pinned (tools/requirements.txt) and a test
+        holds the bytes equal to its own write's, so an upgrade that moves its internals fails
+        there, not in a bag."""
+        if not self._open:
+            raise BagError(f"{self.path}: the bag is closed")
+        connection = self.connections[topic]
+        writer, storage = self._writer, self._writer.storage
+        chunk = storage.chunk
+        cid = connection.id
+        chunk.msgs[cid].append((timestamp_ns, chunk.bio.tell()))
+        chunk.bio.write(_MESSAGE_RECORD.pack(0x05, _MESSAGE_RECORD_FIXED + len(data), cid, 0, timestamp_ns,
+                                             timestamp_ns))
+        chunk.bio.write(data)
+        if timestamp_ns < chunk.message_start_time:
+            chunk.message_start_time = timestamp_ns
+            storage.message_start_time = min(timestamp_ns, storage.message_start_time)
+            writer.min_timestamp = min(timestamp_ns, writer.min_timestamp)
+        if timestamp_ns > chunk.message_end_time:
+            chunk.message_end_time = timestamp_ns
+            storage.message_end_time = max(timestamp_ns, storage.message_end_time)
+            writer.max_timestamp = max(timestamp_ns, writer.max_timestamp)
+        storage.channel_stats[cid] += 1
+        writer.counts[cid] += 1
+        if chunk.bio.tell() > _CHUNK_BYTES:
+            storage.close_chunk()
         self.counts[topic] += 1
         if self._flushed_ns is None:
             self._flushed_ns = timestamp_ns

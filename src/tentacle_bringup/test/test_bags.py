@@ -156,3 +156,39 @@ def test_a_message_that_does_not_decode_is_named_even_among_fixed_layout_ones(tm
     writer.close()
     with pytest.raises(BagError, match="topic /bench/strain: a message does not decode"):
         read_bag(tmp_path / "bag")
+
+
+def test_the_fast_write_path_writes_the_bytes_rosbags_own_write_does(tmp_path, monkeypatch):
+    """BagWriter.write puts MCAP records into rosbags' open chunk itself; the bag (every chunk,
+    index and statistic, and metadata.yaml) is byte for byte what rosbags' Writer.write makes
+    of the same messages, across chunk boundaries and out-of-order log times. (The periodic
+    flush is BagWriter's own policy, not rosbags': off here, so the chunks close at rosbags' size.)"""
+    from tentacle_bringup import bags
+    from tentacle_bringup.bags import BagWriter, rosbags_qos
+
+    monkeypatch.setattr(bags, "FLUSH_PERIOD_S", 1e9)
+
+    topics = {"/a": ("tentacle_msgs/msg/Strain", rosbags_qos(reliable=False, depth=10)),
+              "/b": ("tentacle_msgs/msg/Strain", rosbags_qos(reliable=True, depth=1))}
+    store = typestore()
+    Strain, Header, Time = (store.types[f"{p}/msg/{n}"] for p, n in
+                            (("tentacle_msgs", "Strain"), ("std_msgs", "Header"), ("builtin_interfaces", "Time")))
+    messages = [("/a" if k % 3 else "/b", 5_000_000_000 + 25_000_000 * k - (40_000_000 if k % 7 == 0 else 0),
+                 bytes(store.serialize_cdr(Strain(header=Header(stamp=Time(sec=5 + k // 40, nanosec=k % 40),
+                                                                frame_id="bench"),
+                                                  strain=0.001 * k, displacement_m=0.0), "tentacle_msgs/msg/Strain")))
+                for k in range(60_000)]
+    for side in ("ours", "theirs"):
+        (tmp_path / side).mkdir()
+    ours, theirs = BagWriter(tmp_path / "ours" / "bag", topics), BagWriter(tmp_path / "theirs" / "bag", topics)
+    for topic, ns, data in messages:
+        ours.write(topic, ns, data)
+        theirs._writer.write(theirs.connections[topic], ns, data)  # rosbags' own path
+    ours.close()
+    theirs.close()
+    assert ours.counts == {"/a": 40_000, "/b": 20_000}
+    for name in ("bag.mcap", "metadata.yaml"):
+        mine, reference = ((tmp_path / side / "bag" / name).read_bytes() for side in ("ours", "theirs"))
+        identical = mine == reference  # a name, so that pytest does not diff megabytes on failure
+        assert identical, name
+    assert (tmp_path / "ours" / "bag" / "bag.mcap").stat().st_size > 3 * 2**20  # several chunks
