@@ -553,6 +553,7 @@ class Series:
 
     log_time_s: np.ndarray
     stamp_s: np.ndarray
+    time_ns: np.ndarray  # header stamps, else log times, as int64 ns: what time_s rounds
     messages: Sequence
     columns: dict[str, np.ndarray] = field(default_factory=dict)
 
@@ -560,6 +561,13 @@ class Series:
     def time_s(self) -> np.ndarray:
         """Header stamps where the type has them, else log times."""
         return np.where(np.isfinite(self.stamp_s), self.stamp_s, self.log_time_s)
+
+    def time_since_s(self, origin_ns: int) -> np.ndarray:
+        """``time_s`` as seconds after ``origin_ns``, from the integer nanoseconds. Seconds since the
+        epoch in float64 are rounded to 2.4e-7 s, differently for every start time, so the numerics
+        on them (interpolation weights, steps) came out different for the same recording made on
+        another day; after its own origin a recording gives the same numbers whenever it was made."""
+        return (self.time_ns - origin_ns) * 1e-9
 
     def values(self, path: str) -> np.ndarray:
         """Field ``path`` (``strain``, ``header.stamp.sec``, ``duty``) of every message."""
@@ -658,11 +666,11 @@ def read_bag(path: str | Path, topics: list[str] | None = None, *, required: lis
             payloads.append(bytes(data))
     finally:
         reader.close()
-    return {topic: _series(path, topic, store, msgtype, np.array(logs) * 1e-9, payloads)
+    return {topic: _series(path, topic, store, msgtype, np.array(logs, dtype=np.int64), payloads)
             for topic, (msgtype, logs, payloads) in raw.items()}
 
 
-def _series(path: Path, topic: str, store: Typestore, msgtype: str, log_time_s: np.ndarray,
+def _series(path: Path, topic: str, store: Typestore, msgtype: str, log_time_ns: np.ndarray,
             payloads: list[bytes]) -> Series:
     """One topic's Series: numpy columns where the messages share a fixed layout (every stamp
     from them), else every message deserialised now, so a bad one is named at once."""
@@ -683,8 +691,12 @@ def _series(path: Path, topic: str, store: Typestore, msgtype: str, log_time_s: 
         messages = [deserialize(p) for p in payloads]
         columns = {}
     if "header.stamp.sec" in columns:
-        stamp_s = columns["header.stamp.sec"] + columns["header.stamp.nanosec"] * 1e-9
+        sec, nanosec = columns["header.stamp.sec"].astype(np.int64), columns["header.stamp.nanosec"].astype(np.int64)
+        stamped = np.ones(sec.size, dtype=bool)
     else:
-        stamp_s = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 if hasattr(m, "header") else np.nan
-                            for m in messages], dtype=float)
-    return Series(log_time_s, stamp_s, messages, columns)
+        headers = [(m.header.stamp.sec, m.header.stamp.nanosec) if hasattr(m, "header") else None for m in messages]
+        stamped = np.array([h is not None for h in headers], dtype=bool)
+        sec, nanosec = (np.array([h[i] if h is not None else 0 for h in headers], dtype=np.int64) for i in (0, 1))
+    stamp_ns = sec * 1_000_000_000 + nanosec
+    stamp_s = np.where(stamped, sec + nanosec * 1e-9, np.nan)
+    return Series(log_time_ns * 1e-9, stamp_s, np.where(stamped, stamp_ns, log_time_ns), messages, columns)

@@ -95,19 +95,20 @@ def load_data(bag: Path, load_n: float | None, extra: list[str] = ()) -> tuple[L
     if load is None:
         raise BagError(f"{bag}: no /experiment/info with the load; pass --load N")
     strain = series["/bench/strain"]
-    t = strain.time_s
+    origin_ns = int(strain.time_ns.min())  # every series after the first sample: see Series.time_since_s
+    t = strain.time_since_s(origin_ns)
     order = np.argsort(t)
     t = t[order]
     eps = strain.values("strain")[order]
     temp_series = series["/bench/temperature"]
-    temperature = np.interp(t, temp_series.time_s, temp_series.values("temperature"))
+    temperature = np.interp(t, temp_series.time_since_s(origin_ns), temp_series.values("temperature"))
     if DUTY_TOPIC in series:
         duty_series = series[DUTY_TOPIC]
         duty_values = first_duty(duty_series, 0.0)
-        duty = duty_values[np.clip(np.searchsorted(duty_series.time_s, t, side="right") - 1, 0, None)]
+        duty = duty_values[np.clip(np.searchsorted(duty_series.time_since_s(origin_ns), t, side="right") - 1, 0, None)]
     else:  # a measured table, say: no duty was recorded
         duty = np.full(t.shape, np.nan)
-    data = LoadData(float(load), t, temperature, eps, duty, str(bag))
+    data = LoadData(float(load), t, temperature, eps, duty, str(bag), origin_ns)
     return data, {"series": series, "info": info}
 
 
@@ -129,8 +130,8 @@ def estimated_input(data: LoadData, series: dict, thermal: ThermalModel, bag: Pa
                        "from which the wire's temperature is reconstructed; this bag has none: identify it with "
                        "--input thermocouple")
     watts = power.values("voltage") * topics.heater_current_a(power.values("current"))
-    record = ThermalRecord(data.t, np.interp(data.t, power.time_s, watts), thermal.length_m(data.strain),
-                           data.temperature_c)
+    record = ThermalRecord(data.t, np.interp(data.t, power.time_since_s(data.origin_ns), watts),
+                           thermal.length_m(data.strain), data.temperature_c)
     return replace(data, temperature_c=smooth_temperature(thermal, record))
 
 
@@ -332,14 +333,15 @@ def identify_thermal(paths: list[str], *, ambient_c: float | None = None, l0_m: 
             raise BagError(f"{bag}: missing topic {DUTY_TOPIC} (the thermal model's steady states are its holds)")
         power = extra["series"]["/bench/power"]
         volts, amps = power.values("voltage"), topics.heater_current_a(power.values("current"))
-        states = steady_states(data, power.time_s, volts, amps)
+        power_t = power.time_since_s(data.origin_ns)
+        states = steady_states(data, power_t, volts, amps)
         if states.size:
             rows.append(states)
         cold = data.duty == 0.0
         if cold.any():
             ambients.append(float(np.min(data.temperature_c[cold])))
         watts = volts * amps
-        records.append(ThermalRecord(data.t, np.interp(data.t, power.time_s, watts),
+        records.append(ThermalRecord(data.t, np.interp(data.t, power_t, watts),
                                      geometry.length_m(data.strain), data.temperature_c))
     if not rows:
         raise IdentificationError("thermal model: no steady states (holds of constant duty >= 30 s) in the bags")

@@ -27,29 +27,30 @@ def forc_bag(tmp_path_factory):
     bag = tmp_path_factory.mktemp("estimated") / "forc"
     plant = BenchPlant(load_bench_params(load_n=2.5))
     recorder = BagRecorder(bag, {"experiment": "forc", "load_n": 2.5})
-    wire: list[tuple[float, float]] = []
+    wire: list[tuple[float, float]] = []  # (plant time, wire temperature)
     cooling, heating = forc_program(curves=6)
     try:
         run_program(bench_firmware(plant), cooling + heating, recorder, "forc",
-                    on_sample=lambda p: wire.append((recorder.start_ns * 1e-9 + p.time_s, p.temperature_c)))
+                    on_sample=lambda p: wire.append((p.time_s, p.temperature_c)))
     finally:
         recorder.close()
-    return bag, np.array(wire)
+    # plant time t is stamped start_ns + t: the wire on the bag's stamps, as seconds after its origin
+    return bag, recorder.start_ns, np.array(wire)
 
 
 def test_the_reconstructed_input_is_closer_to_the_wire_than_the_thermocouple(forc_bag):
-    bag, wire = forc_bag
+    bag, start_ns, wire = forc_bag
     data, extra = load_data(bag, None, extra=["/bench/power"])
     estimated = estimated_input(data, extra["series"], ThermalModel.load(DEFAULT_THERMAL_MODEL), bag)
     assert estimated.temperature_c.shape == data.temperature_c.shape
-    truth = np.interp(data.t, wire[:, 0], wire[:, 1])  # on the bag's stamps (plant time from its start)
+    truth = np.interp(data.t, (start_ns - data.origin_ns) * 1e-9 + wire[:, 0], wire[:, 1])
     reading_rmse = float(np.sqrt(np.mean((data.temperature_c - truth) ** 2)))
     estimated_rmse = float(np.sqrt(np.mean((estimated.temperature_c - truth) ** 2)))
     assert estimated_rmse < 0.8 * reading_rmse, (estimated_rmse, reading_rmse)
 
 
 def test_an_estimated_input_model_says_so_in_its_file_and_scores_on_its_bag(forc_bag, tmp_path, capsys):
-    bag, _ = forc_bag
+    bag = forc_bag[0]
     out = tmp_path / "m.json"
     assert main(["identify", str(bag), "--input", "estimated", "--out", str(out)]) == 0
     written = json.loads(out.read_text())

@@ -236,7 +236,7 @@ def consistent_surface(forc: np.ndarray) -> np.ndarray:
 
 @dataclass
 class LoadData:
-    """One load level's recording: times (s), thermocouple (degC), strain, applied duty."""
+    """One load level's recording: times (s after ``origin_ns``), thermocouple (degC), strain, applied duty."""
 
     load_n: float
     t: np.ndarray
@@ -244,6 +244,7 @@ class LoadData:
     strain: np.ndarray
     duty: np.ndarray
     where: str
+    origin_ns: int = 0  # the ROS time (ns since the epoch) that t counts from; 0 for a synthetic series
 
 
 def identify_forc(data: list[LoadData], nodes: np.ndarray, *, dual: bool, interpolation: str = "bicubic",
