@@ -4,8 +4,10 @@ Steps the firmware over the virtual plant (``virtual_firmware.VirtualFirmware``:
 core itself, as virtual_device runs it) one sample period at a time and publishes what the
 real driver publishes from what the firmware reports (docs/architecture.md), with the same
 host-side duty safety (``DutyGuard``: owner, clamp per channel, command timeout, overheat cut)
-in front of the firmware's own (ceilings, duty timeout, overheat and thermocouple cuts). The
-sample timer runs on the steady clock; ``rate_factor`` > 1 runs faster than real time and
+in front of the firmware's own (ceilings, duty timeout, overheat and thermocouple cuts). What
+differs between the bench and the tentacle (the plant, its channels, topics and diagnostics) is
+a profile (``BenchProfile``, ``TentacleProfile``); the sample loop, the guard and the firmware are
+one. The sample timer runs on the steady clock; ``rate_factor`` > 1 runs faster than real time and
 publishes /clock, so nodes with use_sim_time follow it. The node spins on rclpy's
 EventsExecutor: faster than real time it is the busiest process of the graph, and that
 executor takes about half the CPU per message.
@@ -14,6 +16,7 @@ executor takes about half the CPU per message.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -79,8 +82,9 @@ class MockDriver(Node):
                                         read_only=True, low=0.0, high=600.0)
         self.wait_for_subscribers = ns.declare(
             self, "wait_for_subscribers", 0,
-            "start only once /bench/strain (tentacle: /tentacle/joint_states) has this many subscribers (then 0.5 s for their side of the "
-            "match), so that a recorder or controller started just before does not miss the first samples",
+            "start only once /bench/strain (tentacle: /tentacle/joint_states) has this many subscribers (then "
+            "0.5 s for their side of the match), so that a recorder or controller started just before does not "
+            "miss the first samples",
             read_only=True, low=0, high=100)
         self.wait_for_clock_subscribers = ns.declare(
             self, "wait_for_clock_subscribers", 0,
@@ -89,65 +93,24 @@ class MockDriver(Node):
             read_only=True, low=0, high=100)
         calibration_file = ns.declare(self, "hall_calibration_file", "", "tentacle: Hall calibration JSON "
                                       "('' = the shipped one)", read_only=True)
-        if profile not in ("bench", "tentacle"):
-            raise ValueError(f"profile '{profile}' is not available (bench, tentacle)")
+        if profile not in PROFILES:
+            raise ValueError(f"profile '{profile}' is not available ({', '.join(PROFILES)})")
         self._sample_wall_ns: dict[int, int] = {}
         self.latency = LatencyHistogram()
-        if profile == "tentacle":
-            self._init_tentacle(params_file, duty_max, timeout_s, overheat_c, calibration_file)
-            self._init_common()
-            return
-        try:
-            params = load_bench_params(params_file or None,
-                                       load_n=None if math.isnan(load_n) else load_n,
-                                       ambient_c=None if math.isnan(ambient_c) else ambient_c)
-            if load_mode:
-                params = with_overrides(params, **{"load.mode": load_mode})
-        except ParameterError as error:
-            raise ValueError(str(error)) from None
-        if len(duty_max) != 1:
-            raise ValueError(f"duty_max: the bench has 1 channel, got {len(duty_max)} limits")
-        self.plant = BenchPlant(params)
-        self.guard = DutyGuard({BENCH_CHANNEL: float(duty_max[0])}, timeout_s, overheat_c, overheat_c - 5.0,
+        plant_options = PlantOptions(params_file or None, None if math.isnan(load_n) else load_n,
+                                     None if math.isnan(ambient_c) else ambient_c, load_mode, calibration_file or None)
+        # The profile owns what differs between the two plants: the plant, its channels, its topics.
+        self.plant_profile: BenchProfile | TentacleProfile = PROFILES[profile](self, plant_options, list(duty_max))
+        limits = self.plant_profile.limits
+        self.plant = self.plant_profile.plant
+        self.guard = DutyGuard({ch: d for ch, d in enumerate(limits)}, timeout_s, overheat_c, overheat_c - 5.0,
                                self.require_owner)
-        self.firmware = self._firmware(list(duty_max), overheat_c)
-        self.sample_period_s = 1.0 / params.sensors.sample_rate_hz
-        self.bench_out = BenchPublishers(self, self.plant.geometry, params.sensors.thermocouple_noise_c ** 2)
-        self.samples_out = self.bench_out.publishers[topics.BENCH_STRAIN]
-        self.create_subscription(Float64, topics.local(topics.BENCH_LOAD_TORQUE), self.on_load_torque, ns.COMMAND_QOS)
-        self._init_common()
-        self.get_logger().info(
-            f"bench plant at {params.load.force_n:.2f} N, ambient {params.environment.ambient_c:.1f} degC, "
-            f"{1.0 / self.sample_period_s:.0f} Hz, {self.rate_factor:g}x real time")
-
-    def _init_tentacle(self, params_file: str, duty_max: list[float], timeout_s: float, overheat_c: float,
-                       calibration_file: str) -> None:
-        try:
-            params = load_tentacle_params(params_file or None)
-            self.calibration = HallCalibration.load(calibration_file or None)
-        except ParameterError as error:
-            raise ValueError(str(error)) from None
-        if len(duty_max) not in (1, TENTACLE_CHANNELS):
-            raise ValueError(f"duty_max: the tentacle has {TENTACLE_CHANNELS} channels, give 1 or "
-                             f"{TENTACLE_CHANNELS} limits, got {len(duty_max)}")
-        limits = list(duty_max) * (TENTACLE_CHANNELS if len(duty_max) == 1 else 1)
-        if self.lockstep_wait_s > 0.0:
-            raise ValueError("lockstep_wait_s: the tentacle's six controllers do not answer every sample; "
-                             "run it free (0)")
-        self.plant = TentaclePlant(params)
-        # No thermocouple on the tentacle: the overheat cut never trips here (the controllers'
-        # thermal protection and the firmware's on-time budget are what limit the springs).
-        self.guard = DutyGuard({ch: float(d) for ch, d in enumerate(limits)}, timeout_s, overheat_c,
-                               overheat_c - 5.0, self.require_owner)
         self.firmware = self._firmware(limits, overheat_c)
-        self.sample_period_s = 1.0 / params.sample_rate_hz
-        self.tentacle_out = TentaclePublishers(self)
-        self.overheat_c = overheat_c
-        self.overheat_events = 0
-        self._overheated = np.zeros(TENTACLE_CHANNELS, bool)
-        self.samples_out = self.tentacle_out.joint_states
-        self.get_logger().info(f"tentacle plant, {TENTACLE_CHANNELS} channels, duty_max {limits[0]:g}…, "
-                               f"{1.0 / self.sample_period_s:.0f} Hz, {self.rate_factor:g}x real time")
+        self.sample_period_s = self.plant_profile.sample_period_s
+        self.samples_out = self.plant_profile.samples_out
+        self._init_common()
+        self.get_logger().info(f"{self.plant_profile.description}, {1.0 / self.sample_period_s:.0f} Hz, "
+                               f"{self.rate_factor:g}x real time")
 
     def _firmware(self, duty_max: list[float], overheat_c: float) -> VirtualFirmware:
         """The firmware over the plant, configured as serial_driver configures the board."""
@@ -292,18 +255,11 @@ class MockDriver(Node):
         return Time(nanoseconds=self.origin_ns + fields["t_us"] * 1000).to_msg()
 
     def step_sample(self) -> None:
-        if self.profile == "tentacle":
-            self.step_tentacle()
-            return
         duties = self.guard.applied(self.sim_time_s)
-        for fields in self._exchange([duties[BENCH_CHANNEL]]):
-            sample = bench_sample(fields)
-            if math.isfinite(sample.thermocouple_c):
-                self.guard.observe_temperature(sample.thermocouple_c)
+        for fields in self._exchange([duties[ch] for ch in range(len(self.plant_profile.limits))]):
             stamp = self._stamp(fields)
             self._publish_clock(stamp)
-            self._note_sample_publish(stamp)
-            self.bench_out.publish(stamp, sample, BENCH_CHANNEL)
+            self.plant_profile.publish(fields, stamp)
             if self.sim_time_s >= self._next_diagnostics_s:
                 self._next_diagnostics_s += self.diagnostics_period_s
                 self.publish_diagnostics(stamp)
@@ -312,21 +268,6 @@ class MockDriver(Node):
         if self.pub_clock is not None and self.sim_time_s + 1e-9 >= self._next_clock_s:
             self._next_clock_s += self.clock_period_s
             self.pub_clock.publish(ClockMsg(clock=stamp))
-
-    def step_tentacle(self) -> None:
-        duties = self.guard.applied(self.sim_time_s)
-        for fields in self._exchange([duties[ch] for ch in range(TENTACLE_CHANNELS)]):
-            # The virtual plant knows its wires' temperatures: each crossing of overheat_c counts.
-            hot = self.plant.wire_temperatures_c() >= self.overheat_c
-            self.overheat_events += int(np.sum(hot & ~self._overheated))
-            self._overheated = hot
-            stamp = self._stamp(fields)
-            self._publish_clock(stamp)
-            if self.sim_time_s >= self._next_diagnostics_s:
-                self._next_diagnostics_s += self.diagnostics_period_s
-                self.publish_diagnostics(stamp)
-            # The loop's latency runs from the joint states' publish to the first command answering them.
-            self.tentacle_out.publish(stamp, fields, self.calibration, lambda s=stamp: self._note_sample_publish(s))
 
     def _note_sample_publish(self, stamp) -> None:
         """The wall time a sample goes out: the loop's latency runs from here to the first
@@ -362,22 +303,116 @@ class MockDriver(Node):
             "firmware_flags": ",".join(name for name, bit in STATE_BITS.items() if self.firmware_state & bit) or "-",
             **{f"firmware_event_{k}": v for k, v in self.firmware.event_counts.items()},
         }
-        if self.profile == "tentacle":
-            temperatures = self.plant.wire_temperatures_c()
-            values.update(max_wire_temperature_c=round(float(temperatures.max()), 2),
-                          max_mosfet_temperature_c=round(float(self.plant.mosfet_c.max()), 2),
-                          mosfet_limit_events=self.plant.mosfet_limit_events, overheat_events=self.overheat_events)
-            if self.plant.mosfet_limit_events and level == DiagnosticStatus.OK:
-                level, message = DiagnosticStatus.WARN, "a MOSFET went past its limit"
-        else:
-            values.update(plant_temperature_c=round(self.plant.temperature_c, 2),
-                          martensite_fraction=round(self.plant.martensite_fraction, 4))
+        values.update(self.plant_profile.diagnostic_values())
+        warning = self.plant_profile.warning()
+        if warning and level == DiagnosticStatus.OK:
+            level, message = DiagnosticStatus.WARN, warning
         if self.latency.samples:
             p50, p99 = self.latency.percentiles_ms(50, 99)
             values.update(loop_latency_ms_p50=round(p50, 3), loop_latency_ms_p99=round(p99, 3),
                           loop_latency_samples=self.latency.samples)
         self.pub_diagnostics.publish(ns.diagnostic_array(stamp, f"mock_driver: {self.profile}", level, message,
                                                          values, f"virtual {self.profile}"))
+
+
+@dataclass(frozen=True)
+class PlantOptions:
+    """The node's plant parameters (None: the file's / the shipped one)."""
+
+    params_file: str | None
+    load_n: float | None
+    ambient_c: float | None
+    load_mode: str
+    calibration_file: str | None
+
+
+class BenchProfile:
+    """The bench: one spring on channel 0 (``BenchPlant``), the strain, temperature, power and
+    encoder topics, and the ODrive's torque input."""
+
+    def __init__(self, node: MockDriver, options: PlantOptions, duty_max: list[float]) -> None:
+        try:
+            params = load_bench_params(options.params_file, load_n=options.load_n, ambient_c=options.ambient_c)
+            if options.load_mode:
+                params = with_overrides(params, **{"load.mode": options.load_mode})
+        except ParameterError as error:
+            raise ValueError(str(error)) from None
+        if len(duty_max) != 1:
+            raise ValueError(f"duty_max: the bench has 1 channel, got {len(duty_max)} limits")
+        self.node = node
+        self.limits = [float(duty_max[0])]
+        self.plant = BenchPlant(params)
+        self.sample_period_s = 1.0 / params.sensors.sample_rate_hz
+        self.out = BenchPublishers(node, self.plant.geometry, params.sensors.thermocouple_noise_c ** 2)
+        self.samples_out = self.out.publishers[topics.BENCH_STRAIN]
+        node.create_subscription(Float64, topics.local(topics.BENCH_LOAD_TORQUE), node.on_load_torque,
+                                 ns.COMMAND_QOS)
+        self.description = (f"bench plant at {params.load.force_n:.2f} N, "
+                            f"ambient {params.environment.ambient_c:.1f} degC")
+
+    def publish(self, fields: dict, stamp) -> None:
+        """One firmware sample on the bench's topics; its thermocouple to the overheat cut."""
+        sample = bench_sample(fields)
+        if math.isfinite(sample.thermocouple_c):
+            self.node.guard.observe_temperature(sample.thermocouple_c)
+        self.node._note_sample_publish(stamp)
+        self.out.publish(stamp, sample, BENCH_CHANNEL)
+
+    def diagnostic_values(self) -> dict:
+        return {"plant_temperature_c": round(self.plant.temperature_c, 2),
+                "martensite_fraction": round(self.plant.martensite_fraction, 4)}
+
+    def warning(self) -> str:
+        return ""
+
+
+class TentacleProfile:
+    """The tentacle: twelve springs (``TentaclePlant``), joint states from the Hall sensors through
+    their calibration, and the wires' overheat crossings counted (it has no thermocouple, so the
+    driver's overheat cut never trips here: the controllers' thermal protection and the firmware's
+    on-time budget are what limit the springs)."""
+
+    def __init__(self, node: MockDriver, options: PlantOptions, duty_max: list[float]) -> None:
+        try:
+            params = load_tentacle_params(options.params_file)
+            self.calibration = HallCalibration.load(options.calibration_file)
+        except ParameterError as error:
+            raise ValueError(str(error)) from None
+        if len(duty_max) not in (1, TENTACLE_CHANNELS):
+            raise ValueError(f"duty_max: the tentacle has {TENTACLE_CHANNELS} channels, give 1 or "
+                             f"{TENTACLE_CHANNELS} limits, got {len(duty_max)}")
+        if node.lockstep_wait_s > 0.0:
+            raise ValueError("lockstep_wait_s: the tentacle's six controllers do not answer every sample; "
+                             "run it free (0)")
+        self.node = node
+        self.limits = [float(d) for d in duty_max] * (TENTACLE_CHANNELS if len(duty_max) == 1 else 1)
+        self.plant = TentaclePlant(params)
+        self.sample_period_s = 1.0 / params.sample_rate_hz
+        self.out = TentaclePublishers(node)
+        self.samples_out = self.out.joint_states
+        self.overheat_c = node.get_parameter("overheat_c").value
+        self.overheat_events = 0
+        self._overheated = np.zeros(TENTACLE_CHANNELS, bool)
+        self.description = f"tentacle plant, {TENTACLE_CHANNELS} channels, duty_max {self.limits[0]:g}…"
+
+    def publish(self, fields: dict, stamp) -> None:
+        """One firmware sample as joint states; the loop's latency runs from their publish."""
+        # The virtual plant knows its wires' temperatures: each crossing of overheat_c counts.
+        hot = self.plant.wire_temperatures_c() >= self.overheat_c
+        self.overheat_events += int(np.sum(hot & ~self._overheated))
+        self._overheated = hot
+        self.out.publish(stamp, fields, self.calibration, lambda s=stamp: self.node._note_sample_publish(s))
+
+    def diagnostic_values(self) -> dict:
+        return {"max_wire_temperature_c": round(float(self.plant.wire_temperatures_c().max()), 2),
+                "max_mosfet_temperature_c": round(float(self.plant.mosfet_c.max()), 2),
+                "mosfet_limit_events": self.plant.mosfet_limit_events, "overheat_events": self.overheat_events}
+
+    def warning(self) -> str:
+        return "a MOSFET went past its limit" if self.plant.mosfet_limit_events else ""
+
+
+PROFILES = {"bench": BenchProfile, "tentacle": TentacleProfile}
 
 
 def main(args: list[str] | None = None) -> int:
