@@ -256,8 +256,8 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
         progress(run.name, 1.0)
     finally:
         if hosts is not None and len(outage_wall_ns) == 1:  # never leave the link down, whatever failed
-            hosts.link_up()
             outage_wall_ns.append(time.time_ns())
+            hosts.link_up()
         killed = graph.stop()
         if clock is not None:
             clock.close()
@@ -358,7 +358,9 @@ def wait_for_sim_time(clock: SimClock, graph: Graph, run: BenchRun) -> None:
 def wait_in_real_time(graph: Graph, run: BenchRun, hosts: VirtualHosts | None, outage: LinkOutage | None,
                       outage_wall_ns: list[int]) -> None:
     """Until the reference has played out in wall time; pulls the link for ``outage`` on the way
-    (``outage_wall_ns`` gets the system-clock times it went down and came back up)."""
+    (``outage_wall_ns`` gets the system-clock times between which it was surely down: after
+    ``link_down`` returned, and before ``link_up`` began, whose four ``ip`` calls take tens of
+    milliseconds on a busy machine while the traffic already flows)."""
     duration = run.reference.duration_s
     started = time.monotonic()
     finished_s: float | None = None
@@ -374,8 +376,8 @@ def wait_in_real_time(graph: Graph, run: BenchRun, hosts: VirtualHosts | None, o
                 hosts.link_down()
                 outage_wall_ns.append(time.time_ns())
             elif len(outage_wall_ns) == 1 and elapsed >= outage.at_s + outage.length_s:
+                outage_wall_ns.append(time.time_ns())  # before: traffic may flow once link_up has begun
                 hosts.link_up()
-                outage_wall_ns.append(time.time_ns())
         time.sleep(0.05)
         graph.check()
         progress(run.name, elapsed / duration)
