@@ -137,8 +137,8 @@ class BagWriter:
         """One serialised message at log time ``timestamp_ns`` (its publish time too).
 
         The MCAP Message record goes straight into rosbags' open chunk, with the bookkeeping its
-        ``Writer.write`` does: that path builds a BytesIO and six small writes per message, a
-        third of a FORC campaign's time. rosbags is pinned (tools/requirements.txt) and a test
+        ``Writer.write`` does: that path builds a BytesIO and six small writes per message, the
+        largest single cost of recording a FORC campaign. rosbags is pinned (tools/requirements.txt) and a test
         holds the bytes equal to its own write's, so an upgrade that moves its internals fails
         there, not in a bag."""
         if not self._open:
@@ -548,8 +548,9 @@ class LazyMessages(Sequence):
 
 @dataclass
 class Series:
-    """One topic's messages: log times (s), header stamps (s, NaN without header), messages,
-    and, for a topic of one fixed layout, its numbers as columns by field path."""
+    """One topic's messages: log times (s), header stamps (s, NaN without header), the time of
+    each (its stamp, else its log time) in integer ns, messages, and, for a topic of one fixed
+    layout, its numbers as columns by field path."""
 
     log_time_s: np.ndarray
     stamp_s: np.ndarray

@@ -27,7 +27,8 @@ def _duty(store, stamp_s: float, duty: float, sender: str) -> bytes:
 
 def _write(path, messages: list[tuple[float, str, bytes]]) -> None:
     qos = rosbags_qos(reliable=True, depth=10)
-    writer = BagWriter(path, {t: ("tentacle_msgs/msg/DutyCycle", qos) for t in ("/duty_cycle", "/duty_cycle/applied")})
+    writer = BagWriter(path, {topic: ("tentacle_msgs/msg/DutyCycle", qos)
+                              for topic in ("/duty_cycle", "/duty_cycle/applied")})
     for log_s, topic, data in sorted(messages, key=lambda m: m[0]):
         writer.write(topic, int(round((BASE_S + log_s) * 1e9)), data)
     writer.close()
@@ -35,7 +36,8 @@ def _write(path, messages: list[tuple[float, str, bytes]]) -> None:
 
 def _run(tmp_path, *, accept_late: bool, fresh_logged_late_s: float) -> dict:
     """40 Hz samples from 10 s to 20 s, the link down 13..15 s, a command answering each sample
-    5 ms after it while the link is up (from RESUME_S after its return); one command answering the 12.99 s sample arrives at 15 s.
+    5 ms after it while the link is up (from RESUME_S after its return); one command answering
+    the 12.99 s sample arrives at 15 s.
     ``accept_late``: the driver applies that late command (the fault); ``fresh_logged_late_s``:
     how much later than the driver the recorder logs the first fresh command (and the
     ones queued behind it)."""
