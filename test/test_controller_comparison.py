@@ -60,8 +60,8 @@ def test_the_overlay_plot_draws_each_controller_with_its_error(tmp_path):
 
 
 def test_the_quick_demo_runs_what_the_graph_does_not_run_in_process_and_says_which(tmp_path):
-    """run_demo: an experiment outside QUICK_GRAPH_EXPERIMENTS runs in process (its bag, metrics.json
-    and plot as a graph run leaves them), and the result and the report name the path each run took."""
+    """run_demo: a run outside QUICK_GRAPH_RUNS runs in process only (its bag, metrics.json and plot
+    as a graph run leaves them), and the result and the report name the path each run took."""
     from tentacle_bringup.bench_experiment import bench_metrics
     from tentacle_bringup.controller_comparison import Experiment, run_demo
 

@@ -36,6 +36,7 @@ from .sim_clock import SimClock
 from .virtual_hosts import VirtualHosts
 
 LOAD_GENERATOR = "load_generator"  # the second reference_generator: the ODrive's torque for a load profile
+LOAD_GENERATOR_RATE_HZ = 10.0  # its rate: the ODrive's torque is a setpoint, not a loop
 REQUIRED_TOPICS = ["/bench/strain", "/bench/temperature", "/bench/strain_reference", "/duty_cycle"]
 STATUS_TOPIC = topics.BENCH_CONTROLLER_STATUS
 OPTIONAL_TOPICS = ["/duty_cycle/applied", STATUS_TOPIC]
@@ -244,7 +245,7 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
             graph.start(NodeSpec("tentacle_control", "reference_generator", LOAD_GENERATOR, [],
                                  {**sim, "reference": torque_spec(load_reference, run), "topic": "/bench/load_torque",
                                   "lead_s": load_reference.lead_s, "hold_s": load_reference.hold_s,
-                                  "rate_hz": 10.0}), workstation)
+                                  "rate_hz": LOAD_GENERATOR_RATE_HZ}), workstation)
         if not real_time:
             driver.parameters["wait_for_clock_subscribers"] = graph.sim_time_nodes() + 1  # + this runner's clock
             graph.start(driver)

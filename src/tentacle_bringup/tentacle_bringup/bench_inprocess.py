@@ -5,7 +5,8 @@ The loop is built from the same parameter file section as the controller node
 (``bench_settings``), the guard and the firmware's limits from the mock driver's; the samples reach the loop in the
 order the driver publishes them (strain first: the step uses the thermal observer as it was
 after the previous sample), and a command computed on sample k is applied from sample k+1, as
-the mock driver's lockstep applies it. The reference ticks at the reference generator's rate.
+the mock driver's lockstep applies it. The reference ticks at the reference generator's rate; a
+load profile's ODrive torque at the load generator's, as the mock driver hands it to the firmware.
 The bag holds the driver's topics, the reference, the commands and the controller's status,
 so ``bench_metrics``, the plots and every bag reader take it as they take a graph run's.
 
@@ -28,14 +29,17 @@ from tentacle_control.bench_loop import BenchLoop, FfbLaw, PidLaw
 from tentacle_control.bench_settings import FFB, GS, LOOP, PID_DEFAULTS, bench_loop, ffb_law, gs_law, model_load, resolve
 from tentacle_control.pid import Pid
 from tentacle_control.pid_parameters import GAIN_NAMES, gains_from
+from tentacle_control.references import parse_reference
 from tentacle_driver.duty_guard import DutyGuard
 from tentacle_driver.virtual_firmware import bench_firmware, step_bench
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.hysteresis import PreisachModel, load_model
+from tentacle_model.parameters import with_overrides
 
 from .bags import BENCH_TOPICS, rosbags_qos, timeline_check
-from .bench_experiment import (END_MARGIN_S, NEEDS_MODEL, BenchRun, bench_metrics, bench_series, finish_partial,
-                               plot_bench, share_config, start_partial, step_bounds)
+from .bench_experiment import (END_MARGIN_S, LOAD_GENERATOR_RATE_HZ, NEEDS_MODEL, BenchRun, bench_metrics,
+                               bench_series, disturbance_metrics, finish_partial, plot_bench, share_config,
+                               start_partial, step_bounds, torque_spec)
 from .graph import GraphError
 from .progress import progress
 from .graphs import BENCH_CONTROLLERS, bench_config, bench_graph, by_role
@@ -91,8 +95,6 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
         raise GraphError(f"unknown controller '{run.controller}' (have {', '.join(BENCH_CONTROLLERS)})")
     if run.controller in NEEDS_MODEL and run.model_file is None:
         raise GraphError(f"controller '{run.controller}' needs a model file (--model MODEL)")
-    if run.load_profile is not None:
-        raise GraphError(f"{run.name}: a load profile (the motor's torque path) runs through the graph only")
     executable = by_role(bench_graph(run.controller))["controller"].name
     params_file = share_config(bench_config(run.controller))
     controller = ros_parameters(params_file, executable)
@@ -108,7 +110,14 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
                       overheat_c=run.overheat_c, overheat_release_c=run.overheat_c - OVERHEAT_RELEASE_K)
     generator = ros_parameters(params_file, "reference_generator")
     reference_period_s = 1.0 / float(generator.get("rate_hz", 40.0))
-    plant = BenchPlant(load_bench_params(run.plant_params, load_n=run.load_n, ambient_c=run.ambient_c))
+    params = load_bench_params(run.plant_params, load_n=run.load_n, ambient_c=run.ambient_c)
+    load_reference = run.load_reference()
+    torque_reference = None
+    if load_reference is not None:  # the ODrive's torque, as the graph's load generator plays it
+        params = with_overrides(params, **{"load.mode": "motor"})
+        torque_reference = parse_reference(torque_spec(load_reference, run), lead_s=load_reference.lead_s,
+                                           hold_s=load_reference.hold_s)
+    plant = BenchPlant(params)
     firmware = bench_firmware(plant, guard.duty_max[channel], run.overheat_c)
     period_s = 1.0 / plant.params.sensors.sample_rate_hz
     sender = CONTROLLER_SENDER.format(executable)
@@ -125,7 +134,7 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
     started = time.monotonic()
     duration_s = run.reference.duration_s
     samples = int(round((duration_s + END_MARGIN_S) / period_s))
-    t_reference = last_reference_s = next_reference_s = -math.inf
+    t_reference = last_reference_s = next_reference_s = next_torque_s = -math.inf
     last_query_s = -math.inf
     try:
         for k in range(samples):
@@ -142,6 +151,9 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
                 last_reference_s, next_reference_s = t, t + reference_period_s
                 recorder.write("/bench/strain_reference", t, lambda types, _h, v=value:
                                types["std_msgs/msg/Float64"](data=float(v)))
+            if torque_reference is not None and t + 1e-9 >= next_torque_s:
+                firmware.send_load_torque(torque_reference.value(t - t_reference))
+                next_torque_s = t + 1.0 / LOAD_GENERATOR_RATE_HZ
             strain = plant.geometry.strain(sample.encoder_counts)
             step = loop.step(strain, t)
             if step is not None:
@@ -179,6 +191,8 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
     metrics = bench_metrics(bag_dir, duration_s, run.overheat_c, series=series, lead_s=run.reference.lead_s)
     metrics["bag_timeline"] = timeline_check(bag_dir, duration_s + END_MARGIN_S)
     metrics["cooling_bound_s"], metrics["heating_bound_s"] = step_bounds(series, run)
+    if load_reference is not None:  # the load generator starts with the first sample, as the reference does
+        metrics["disturbance"] = disturbance_metrics(series, load_reference, recorder.start_ns * 1e-9 + t_reference)
     metrics["in_process"] = {"wall_s": round(time.monotonic() - started, 2), "model_service": "answered at once"
                              if served is not None else None}
     (partial / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")

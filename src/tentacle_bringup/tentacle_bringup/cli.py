@@ -65,7 +65,7 @@ def command_demo(args: argparse.Namespace) -> int:
     experiments = [known[n] for n in names]
     print(f"tentacle demo: {'the model from FORC experiments, then ' if args.model is None else ''}"
           f"{len(controllers)} controller(s) x {len(experiments)} experiment(s), "
-          f"{'every run through the node graph' if args.full else 'the load step through the node graph, the rest in process'}"
+          f"{'every run through the node graph' if args.full else 'every run in process, ffb load step through the node graph as well'}"
           f" -> {out}", file=sys.stderr)
     started = time.monotonic()
     report = run_demo(out, controllers=controllers, experiments=experiments,

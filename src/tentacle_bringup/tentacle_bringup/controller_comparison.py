@@ -5,8 +5,8 @@
 2. every controller (pid, gs, ffb) on the thesis's experiments (§3.4.2: step-up,
    step-down, incremental steps, sines of 120 s and 240 s at 2.5 N), the 120 s sine at
    the other loads with the same gains, and a load step through the ODrive torque path
-   while holding a strain: the load step through the node graph (``run_bench``), the rest in
-   process (``bench_inprocess``), or with ``full`` every run through the graph;
+   while holding a strain: every run in process (``bench_inprocess``) and ffb's load step
+   through the node graph as well (``run_bench``), or with ``full`` every run through the graph;
 3. ``report.md``: a table like Table 3.1 with numbers (RMSE, settling, overshoot,
    steady-state error, peak temperature, tuning parameters, compute time per step),
    the issue's bars checked, and one overlay plot per experiment.
@@ -177,20 +177,22 @@ def submit_in_process(pool: Executor, out: Path, plan: list[tuple[Experiment, st
 
 
 def run_through_graph(out: Path, plan: list[tuple[Experiment, str]], chosen: list[tuple[Experiment, str]],
-                      series: dict | None, **run_options) -> dict[tuple[str, str], dict]:
+                      series: dict | None, suffix: str = "", **run_options) -> dict[tuple[str, str], dict]:
     """The ``chosen`` runs of ``plan`` through the node graph, one after the other (each takes the
-    2 cores); ``series`` gets each run's series by (name, controller)."""
+    2 cores), into ``<experiment>/<controller><suffix>``; ``series`` gets each run's series by
+    (name, controller)."""
     done = {}
-    for experiment, controller in chosen:
+    for k, (experiment, controller) in enumerate(chosen, 1):
         started = time.monotonic()
         run_series: dict = {}
-        with run_of(plan.index((experiment, controller)) + 1, len(plan)):
-            metrics = run_bench(bench_run(experiment, controller, **run_options), out / experiment.name / controller,
-                                series_out=run_series)
+        with run_of(k, len(chosen), "graph check") if suffix else run_of(plan.index((experiment, controller)) + 1,
+                                                                         len(plan)):
+            metrics = run_bench(bench_run(experiment, controller, **run_options),
+                                out / experiment.name / f"{controller}{suffix}", series_out=run_series)
         if series is not None:
             series[(experiment.name, controller)] = run_series
-        done[(experiment.name, controller)] = _result(experiment, controller, metrics,
-                                                      time.monotonic() - started, "graph")
+        result = _result(experiment, controller, metrics, time.monotonic() - started, "graph")
+        done[(experiment.name, controller)] = {**result, "dir": f"{result['dir']}{suffix}"}
     return done
 
 
@@ -213,6 +215,28 @@ def _result(experiment: Experiment, controller: str, metrics: dict, wall_s: floa
 
 
 # --- the report -----------------------------------------------------------------------------
+def graph_check_lines(checks: list[dict]) -> list[str]:
+    """The report's paragraph on the runs made both ways: the graph's figures beside the in-process
+    twin's (the loop latency only the graph has)."""
+    if not checks:
+        return []
+    lines = ["The same run through the node graph, beside its in-process twin (the in-process loop must "
+             "give the graph's metrics within noise):", "",
+             "| run | path | RMSE after lead | load step recoveries (s) | peak °C | loop latency p50 / p99 (ms) | "
+             "folder |", "|---|---|---|---|---|---|---|"]
+    for check in checks:
+        for path in ("graph", "in_process"):
+            r = check[path]
+            m = r["metrics"]
+            recoveries = ", ".join(_fmt(event["recovery_s"], 2) for event in m.get("disturbance", [])) or "–"
+            latency = m.get("loop_latency") or {}
+            latency_text = (f"{_fmt(latency.get('p50_ms'), 2)} / {_fmt(latency.get('p99_ms'), 2)}"
+                            if path == "graph" else "–")
+            lines.append(f"| {r['name']} {r['controller']} | {r['path']} | {_fmt(m[SCORE])} | {recoveries} | "
+                         f"{_fmt(m['peak_temperature_c'], 1)} | {latency_text} | `{r['dir']}` |")
+    return lines + [""]
+
+
 def _fmt(value, digits: int = 4) -> str:
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "–"
@@ -369,7 +393,10 @@ def timeline_lines(summary: dict) -> list[str]:
 
 
 def write_report(out: Path, results: list[dict], identification: dict | None, experiments: list[Experiment],
-                 controllers: list[str], seconds: float, series: dict | None = None) -> Path:
+                 controllers: list[str], seconds: float, series: dict | None = None,
+                 checks: list[dict] | None = None) -> Path:
+    """report.md (and summary.json) of ``results``; ``checks``: runs made again through the graph,
+    each ``{"graph": entry, "in_process": its twin's}``, reported side by side."""
     def names(path: str) -> str:
         return ", ".join(dict.fromkeys(r["name"] for r in results if r.get("path", "graph") == path)) or "none"
     lines = ["# Controller comparison on the virtual bench (thesis chapter 3, measured)", "",
@@ -378,6 +405,7 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
              f"{names('graph')}. In process (`bench_inprocess`: the same plant, driver guard and controller loop "
              f"without DDS; ffb's model answers at once): {names('in-process')}. Every number below is recomputed "
              "from that run's bag.", ""]
+    lines += graph_check_lines(checks or [])
     if identification is not None:
         loads = ", ".join(f"{x:g}" for x in identification["loads_n"])
         lines += [f"Models from FORC experiments at {loads} N ({identification['seconds']:.0f} s of experiments "
@@ -469,23 +497,26 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
     temporary = path.with_suffix(".md.partial")
     temporary.write_text("\n".join(lines) + "\n")
     os.replace(temporary, path)
-    summary = {"experiments": results, "identification": identification, "bag_timelines": timelines}
+    summary = {"experiments": results, "identification": identification, "bag_timelines": timelines,
+               "graph_checks": checks or []}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return path
 
 
-# The quick demo's runs through the node graph: the load step needs the ODrive torque path (the mock
-# driver's), and its three controllers show the whole graph, preisach_server included; the rest run
-# in process (test_bench_experiment.py holds the two to the same metrics on one run).
-QUICK_GRAPH_EXPERIMENTS = ("disturbance",)
+# The quick demo runs every experiment in process and these again through the node graph, beside
+# their in-process twins: ffb's load step is the fullest bench graph (mock_driver with the ODrive
+# torque path, the controller, preisach_server, both reference generators, the recorder).
+QUICK_GRAPH_RUNS = (("disturbance", "ffb"),)
+GRAPH_CHECK_SUFFIX = "-graph"  # a check run's folder: <experiment>/<controller>-graph
 
 
 def run_demo(out: Path, *, controllers: list[str], experiments: list[Experiment], model_file: Path | None,
              rate_factor: float, params_file: Path | None, ambient_c: float | None, lockstep_wait_s: float,
              full: bool = False, tentacle: bool = False) -> Path:
     """Identification (unless ``model_file``), every run, report.md; ``full``: every run through the
-    graph, else only ``QUICK_GRAPH_EXPERIMENTS``. ``tentacle``: chapter 4's cone too
-    (``run_tentacle_demo``; summary.json's ``tentacle``).
+    graph, else every run in process and ``QUICK_GRAPH_RUNS`` through the graph as well (the
+    report's graph check). ``tentacle``: chapter 4's cone too (``run_tentacle_demo``;
+    summary.json's ``tentacle``).
 
     One pool of two workers carries the in-process work in the order that keeps both cores busy:
     the FORC experiments, then the runs that need no model (pid's, the tentacle's) while the third
@@ -496,8 +527,8 @@ def run_demo(out: Path, *, controllers: list[str], experiments: list[Experiment]
     started = time.monotonic()
     identification = None
     plan = plan_runs(experiments, controllers)
-    graph = [(e, c) for e, c in plan if full or e.name in QUICK_GRAPH_EXPERIMENTS]
-    in_process = [run for run in plan if run not in graph]
+    graph = plan if full else [(e, c) for e, c in plan if (e.name, c) in QUICK_GRAPH_RUNS]
+    in_process = [] if full else plan
     options = dict(rate_factor=rate_factor, params_file=params_file, ambient_c=ambient_c,
                    lockstep_wait_s=lockstep_wait_s)
     with ProcessPoolExecutor(max_workers=pool_workers()) as pool:
@@ -518,10 +549,14 @@ def run_demo(out: Path, *, controllers: list[str], experiments: list[Experiment]
         identification = scores() if scores is not None else None
         tentacle_runs = finish_tentacle_demo(tentacle_jobs) if tentacle_jobs is not None else None
     series: dict = {}
-    done.update(run_through_graph(out, plan, graph, series, model_file=model_file, **options))
+    through_graph = run_through_graph(out, plan, graph, series if full else None,
+                                      suffix="" if full else GRAPH_CHECK_SUFFIX, model_file=model_file, **options)
+    if full:
+        done.update(through_graph)
     results = [done[(e.name, c)] for e, c in plan]
+    checks = [] if full else [{"graph": through_graph[key], "in_process": done[key]} for key in through_graph]
     report = write_report(out, results, identification, experiments, controllers, time.monotonic() - started,
-                          series)
+                          series, checks)
     if tentacle:
         from .tentacle_experiment import run_tentacle_demo
 

@@ -25,9 +25,9 @@ _prefix: list[str] = []
 
 
 @contextlib.contextmanager
-def run_of(index: int, count: int) -> Iterator[None]:
-    """Label every progress line inside with "run index of count" (1-based)."""
-    _prefix.append(f"run {index} of {count}: ")
+def run_of(index: int, count: int, kind: str = "run") -> Iterator[None]:
+    """Label every progress line inside with "<kind> index of count" (1-based)."""
+    _prefix.append(f"{kind} {index} of {count}: ")
     try:
         yield
     finally:

@@ -171,12 +171,10 @@ class MockDriver(Node):
         if not math.isfinite(msg.data):
             self.get_logger().warning(f"load torque {msg.data} rejected (not finite)")
             return
-        limit = min(1.0, self.plant.params.load.motor_torque_limit_nm)
-        torque = min(max(msg.data, 0.0), limit)
+        torque = self.firmware.send_load_torque(msg.data)
         if torque != msg.data:
             self.get_logger().warning(f"load torque {msg.data:.3f} N m clamped to {torque:.3f}",
                                       throttle_duration_sec=5.0)
-        self.firmware.send("torque", {"torque_unm": int(round(torque * 1e6))})
 
     # --- the sample loop ----------------------------------------------------------------------
     def on_tick(self) -> None:

@@ -146,6 +146,14 @@ class VirtualFirmware:
         self.receive(encode_frame(name, self._host_seq, fields))
         self._host_seq += 1
 
+    def send_load_torque(self, torque_nm: float) -> float:
+        """The ODrive's torque as the mock driver forwards /bench/load_torque: clamped to 0 .. the
+        smaller of the firmware's 1 N m and the plant's motor limit, in uN m; returns what it sent."""
+        limit = min(1.0, self.plant.params.load.motor_torque_limit_nm)
+        torque = min(max(torque_nm, 0.0), limit)
+        self.send("torque", {"torque_unm": int(round(torque * 1e6))})
+        return torque
+
     def configure(self, duty_max: Sequence[float], overheat_c: float, duty_timeout_s: float) -> None:
         """What serial_driver sends after every connect: the ceilings, the overheat cut, the timeout."""
         for name, fields in configuration_frames(duty_max, overheat_c, duty_timeout_s):
