@@ -66,10 +66,15 @@ def test_topics_flow_clamp_and_timeout_hold(driver):
     pub.publish(DutyCycle(sender=SENDER, channels=[0], duty=[math.nan]))
     # Silence: the timeout (0.5 s of sim time) drives the channel to 0.
     assert driver.spin_until(lambda: applied_now() == 0.0, 5.0)
+
+    def counts() -> dict[str, str]:
+        return {kv.key: kv.value for kv in received["diag"][-1].status[0].values} if received["diag"] else {}
+    # At 10x a diagnostics message goes out every 100 ms of wall time, so the one read here must be
+    # one that follows the NaN command's arrival, whenever a busy machine delivers it.
     received["diag"].clear()
-    assert driver.spin_until(lambda: len(received["diag"]) >= 2, 5.0)
-    values = {kv.key: kv.value for kv in received["diag"][-1].status[0].values}
-    assert int(values["clamped"]) >= 1 and int(values["rejected"]) >= 2 and int(values["timeouts"]) >= 1
+    assert driver.spin_until(lambda: int(counts().get("rejected", 0)) >= 2, 5.0), counts()
+    values = counts()
+    assert int(values["clamped"]) >= 1 and int(values["timeouts"]) >= 1
     level = received["diag"][-1].status[0].level
     # Heating at 50 % for seconds of sim time may reach the overheat cut: ERROR while the cut
     # holds, WARN once the wire has cooled below its release (the counter keeps the history).
