@@ -41,6 +41,23 @@ def test_report_checks_the_bars_with_their_numbers(tmp_path):
     assert entry["reference"] == "sine:1.25:0.25:120" and entry["dir"] == "sine-120/pid"
 
 
+def test_a_graph_check_is_reported_beside_its_in_process_twin(tmp_path):
+    """The quick demo's run made both ways: both rows, the graph's loop latency, the graph named
+    among what went through it, and summary.json keeps the pair."""
+    events = [{"time_s": 20.0, "peak_error": 0.03, "recovery_s": 0.25, "load_from_n": 2.5, "load_to_n": 3.0}]
+    twin = {**run("disturbance", "ffb", {**metrics(0.03, after=0.0035), "disturbance": events}), "path": "in-process"}
+    graph = {**run("disturbance", "ffb", {**metrics(0.03, after=0.0034), "disturbance": events,
+                                          "loop_latency": {"p50_ms": 1.2, "p99_ms": 3.6, "samples": 5000}}),
+             "path": "graph", "dir": "disturbance/ffb-graph"}
+    text = write_report(tmp_path, [twin], None, list(EXPERIMENTS), ["ffb"], 12.0,
+                        checks=[{"graph": graph, "in_process": twin}]).read_text()
+    assert "| disturbance ffb | graph | 0.0034 | 0.25 | 48.0 | 1.20 / 3.60 | `disturbance/ffb-graph` |" in text
+    assert "| disturbance ffb | in-process | 0.0035 | 0.25 | 48.0 | – | `disturbance/ffb` |" in text
+    assert "preisach_server for ffb): disturbance ffb (beside its in-process twin, below)." in text
+    checks = json.loads((tmp_path / "summary.json").read_text())["graph_checks"]
+    assert [c["graph"]["dir"] for c in checks] == ["disturbance/ffb-graph"]
+
+
 def test_the_overlay_plot_draws_each_controller_with_its_error(tmp_path):
     import numpy as np
 

@@ -95,7 +95,8 @@ def command_demo(args: argparse.Namespace) -> int:
     if "tentacle" in summary:  # every bag of the demo, the tentacle's too
         from .controller_comparison import timeline_checks, timeline_summary
         summary["bag_timelines"] = timeline_summary(timeline_checks(
-            summary["experiments"], summary["identification"], summary["tentacle"]["runs"]))
+            summary["experiments"] + [check["graph"] for check in summary.get("graph_checks", [])],
+            summary["identification"], summary["tentacle"]["runs"]))
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     timelines = summary["bag_timelines"]
     print(f"  bags: {timelines['bags']}, the largest duration deviation from its experiment's span "

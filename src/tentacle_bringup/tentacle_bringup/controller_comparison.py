@@ -431,7 +431,7 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
               "and heating bounds are how fast the plant itself gets there at duty 0 or 100 %; compute time is "
               "the controller's wall time per control step (control law + heating cap; ffb's model query runs "
               "in preisach_server).", ""]
-    timelines = timeline_summary(timeline_checks(results, identification))
+    timelines = timeline_summary(timeline_checks(results + [c["graph"] for c in checks or []], identification))
     lines += ["## The bars", ""] + bar_checks(results) + timeline_lines(timelines) + [""]
     lines += ["## Summary (like Table 3.1, with numbers)", "",
               "RMSE after the lead, at 2.5 N.", "",
