@@ -74,7 +74,8 @@ def command_demo(args: argparse.Namespace) -> int:
                       lockstep_wait_s=0.0 if args.free_running else 0.05, full=args.full,
                       tentacle=not args.no_tentacle)
     summary = json.loads((out / "summary.json").read_text())
-    for run in summary["experiments"] + [check["graph"] for check in summary.get("graph_checks", [])]:
+    bench_runs = summary["experiments"] + [check["graph"] for check in summary.get("graph_checks", [])]
+    for run in bench_runs:
         m = run["metrics"]
         settle = ", ".join("-" if x is None else f"{x:.1f}" for x in m["settling_time_s"]) or "-"
         latency = m.get("loop_latency") or {}
@@ -95,8 +96,7 @@ def command_demo(args: argparse.Namespace) -> int:
     if "tentacle" in summary:  # every bag of the demo, the tentacle's too
         from .controller_comparison import timeline_checks, timeline_summary
         summary["bag_timelines"] = timeline_summary(timeline_checks(
-            summary["experiments"] + [check["graph"] for check in summary.get("graph_checks", [])],
-            summary["identification"], summary["tentacle"]["runs"]))
+            bench_runs, summary["identification"], summary["tentacle"]["runs"]))
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     timelines = summary["bag_timelines"]
     print(f"  bags: {timelines['bags']}, the largest duration deviation from its experiment's span "

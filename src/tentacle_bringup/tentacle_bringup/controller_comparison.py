@@ -191,8 +191,8 @@ def run_through_graph(out: Path, plan: list[tuple[Experiment, str]], chosen: lis
                                 out / experiment.name / f"{controller}{suffix}", series_out=run_series)
         if series is not None:
             series[(experiment.name, controller)] = run_series
-        result = _result(experiment, controller, metrics, time.monotonic() - started, "graph")
-        done[(experiment.name, controller)] = {**result, "dir": f"{result['dir']}{suffix}"}
+        done[(experiment.name, controller)] = _result(experiment, controller, metrics, time.monotonic() - started,
+                                                      "graph", suffix)
     return done
 
 
@@ -207,9 +207,11 @@ def _timed_in_process(experiment: Experiment, controller: str, run: BenchRun, ou
     return _result(experiment, controller, metrics, time.monotonic() - started, "in-process")
 
 
-def _result(experiment: Experiment, controller: str, metrics: dict, wall_s: float, path: str) -> dict:
-    """The foundation's summary entry (name, dir, controller, reference, load_n, metrics) + more."""
-    return {"name": experiment.name, "dir": f"{experiment.name}/{controller}", "controller": controller,
+def _result(experiment: Experiment, controller: str, metrics: dict, wall_s: float, path: str,
+            suffix: str = "") -> dict:
+    """The foundation's summary entry (name, dir, controller, reference, load_n, metrics) + more;
+    ``suffix``: the run folder's (a graph check's)."""
+    return {"name": experiment.name, "dir": f"{experiment.name}/{controller}{suffix}", "controller": controller,
             "reference": experiment.spec, "load_n": experiment.load_n, "load_profile": experiment.load_profile,
             "path": path, "wall_s": round(wall_s, 1), "metrics": metrics}
 
