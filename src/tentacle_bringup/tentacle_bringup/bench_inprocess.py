@@ -170,7 +170,7 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
                                    compute_time_s=float(s.compute_time_s)))
             recorder.sample(plant, command, sample)
             estimate = loop.observe_thermocouple(t, sample.thermocouple_c)
-            loop.observe_power(t, sample.battery_v * sample.current_a)
+            loop.observe_power(t, sample.battery_v, sample.current_a)
             loop.observe_applied(t, sample.duty)
             # The server's model follows its input: the reading, or the estimate the node publishes.
             fed = estimate if served is not None and served.model.input_kind == "estimated" else sample.thermocouple_c

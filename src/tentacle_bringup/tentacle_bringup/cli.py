@@ -258,7 +258,9 @@ def command_identify_thermal(args: argparse.Namespace) -> int:
           f"C = {model.heat_capacity_j_k:.3f} J/K (+{model.latent_heat_capacity_j_k:.3f} latent in "
           f"{model.transformation_low_c:g}..{model.transformation_high_c:g} degC), "
           f"sensor lag {model.sensor_time_constant_s:.2f} s, "
-          f"dynamic rmse {model.dynamic_rmse_c:.2f} degC -> {out}", file=sys.stderr)
+          + (f"PWM pickup {model.pickup_c_per_a:.3f} degC/A over {model.pickup_time_constant_s:.1f} s, "
+             if model.pickup_c_per_a > 0.0 else "no PWM pickup (no probes in the bags: thermal-pulses records them), ")
+          + f"dynamic rmse {model.dynamic_rmse_c:.2f} degC -> {out}", file=sys.stderr)
     return 0
 
 

@@ -19,10 +19,12 @@ import numpy as np
 
 from tentacle_model import topics
 from tentacle_model.hysteresis import MODEL_INPUTS, PreisachModel
-from tentacle_model.identification import (IdentificationError, LoadData, ThermalRecord, clausius_clapeyron_shift,
-                                           fit_thermal_dynamics, fit_thermal_model, history_rmse_pct, identify_forc,
-                                           identify_least_squares, steady_states)
-from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel, ThermalRecord, smooth_temperature
+from tentacle_model.identification import (PICKUP_PROBE_HOLD_S, PICKUP_PROBE_TAIL_S, IdentificationError, LoadData,
+                                           ThermalRecord, clausius_clapeyron_shift, fit_thermal_dynamics,
+                                           fit_thermal_model, history_rmse_pct, identify_forc,
+                                           identify_least_squares, pickup_from_probes, steady_states)
+from tentacle_model.thermal import (DEFAULT_THERMAL_MODEL, ThermalModel, ThermalRecord, pickup_drive_a,
+                                    smooth_temperature)
 
 from .bags import BagError, first_duty, read_bag
 from .progress import progress
@@ -129,10 +131,20 @@ def estimated_input(data: LoadData, series: dict, thermal: ThermalModel, bag: Pa
         raise BagError(f"{bag}: --input estimated needs {topics.BENCH_POWER} (battery voltage and heater current), "
                        "from which the wire's temperature is reconstructed; this bag has none: identify it with "
                        "--input thermocouple")
-    watts = power.values("voltage") * topics.heater_current_a(power.values("current"))
-    record = ThermalRecord(data.t, np.interp(data.t, power.time_since_s(data.origin_ns), watts),
-                           thermal.length_m(data.strain), data.temperature_c)
-    return replace(data, temperature_c=smooth_temperature(thermal, record))
+    if thermal.pickup_c_per_a > 0.0 and np.isnan(data.duty).all():
+        raise BagError(f"{bag}: --input estimated takes the thermocouple's PWM pickup off its readings, which needs "
+                       f"{DUTY_TOPIC}; this bag has none: identify it with --input thermocouple")
+    return replace(data, temperature_c=smooth_temperature(thermal, thermal_record(data, power, thermal)))
+
+
+def thermal_record(data: LoadData, power, thermal: ThermalModel) -> ThermalRecord:
+    """One bag's series as the thermal model sees them: U I, length, thermocouple, pickup drive."""
+    power_t = power.time_since_s(data.origin_ns)
+    volts, amps = power.values("voltage"), topics.heater_current_a(power.values("current"))
+    current = np.interp(data.t, power_t, amps)
+    drive = None if np.isnan(data.duty).all() else pickup_drive_a(data.duty, current, data.t)
+    return ThermalRecord(data.t, np.interp(data.t, power_t, volts * amps), thermal.length_m(data.strain),
+                         data.temperature_c, drive)
 
 
 def check_method(method: str) -> None:
@@ -321,32 +333,43 @@ def _least_squares_by_load_shift(data: list[LoadData], nodes: np.ndarray, step_c
 
 def identify_thermal(paths: list[str], *, ambient_c: float | None = None, l0_m: float = 0.040,
                      max_extension_m: float = 0.064, sensor_average_s: float = 2.5) -> ThermalModel:
-    """Eq. E.8 from the steady states of PWM-grid bags (length L = L0 + u, u from the strain),
-    then its heat capacity and the thermocouple's lag from the same bags' whole series."""
-    rows, ambients, records = [], [], []
+    """Eq. E.8 from the steady states of PWM-grid bags (length L = L0 + u, u from the strain), the
+    thermocouple's PWM pickup from the thermal-pulses bag's probes (``pickup_from_probes``; none
+    without probes), then the heat capacities, the thermocouple's lag and the pickup's time
+    constant from the same bags' whole series."""
+    rows, probe_rows, ambients, records = [], [], [], []
     geometry = ThermalModel(math.nan, math.nan, math.nan, math.nan, 0, l0_m=l0_m, max_extension_m=max_extension_m)
     for bag in find_bags(paths):
-        data, extra = load_data(bag, 0.0, extra=["/bench/power"])
-        if "/bench/power" not in extra["series"]:
-            raise BagError(f"{bag}: missing topic /bench/power (battery voltage and current)")
+        data, extra = load_data(bag, 0.0, extra=[topics.BENCH_POWER])
+        if topics.BENCH_POWER not in extra["series"]:
+            raise BagError(f"{bag}: missing topic {topics.BENCH_POWER} (battery voltage and current)")
         if DUTY_TOPIC not in extra["series"]:
             raise BagError(f"{bag}: missing topic {DUTY_TOPIC} (the thermal model's steady states are its holds)")
-        power = extra["series"]["/bench/power"]
-        volts, amps = power.values("voltage"), topics.heater_current_a(power.values("current"))
-        power_t = power.time_since_s(data.origin_ns)
-        states = steady_states(data, power_t, volts, amps)
+        power = extra["series"][topics.BENCH_POWER]
+        signals = (power.time_since_s(data.origin_ns), power.values("voltage"),
+                   topics.heater_current_a(power.values("current")))
+        states = steady_states(data, *signals)
         if states.size:
             rows.append(states)
+        probe_rows.append(steady_states(data, *signals, min_hold_s=PICKUP_PROBE_HOLD_S, tail_s=PICKUP_PROBE_TAIL_S))
         cold = data.duty == 0.0
         if cold.any():
             ambients.append(float(np.min(data.temperature_c[cold])))
-        watts = volts * amps
-        records.append(ThermalRecord(data.t, np.interp(data.t, power_t, watts),
-                                     geometry.length_m(data.strain), data.temperature_c))
+        records.append(thermal_record(data, power, geometry))
     if not rows:
         raise IdentificationError("thermal model: no steady states (holds of constant duty >= 30 s) in the bags")
     states = np.vstack(rows)
     ambient = ambient_c if ambient_c is not None else float(np.median(ambients))
-    steady = fit_thermal_model(states[:, 0], states[:, 1], geometry.length_m(states[:, 2]), states[:, 3], ambient)
-    steady = replace(steady, l0_m=l0_m, max_extension_m=max_extension_m)
+    volts, amps, strain, temperature, duty = states.T
+    length = geometry.length_m(strain)
+    # A hold's on-current is its mean current over its duty: the pickup's drive there.
+    drive = np.where(duty > 0.0, amps / np.where(duty > 0.0, duty, 1.0), 0.0)
+    steady = replace(fit_thermal_model(volts, amps, length, temperature, ambient), l0_m=l0_m,
+                     max_extension_m=max_extension_m)
+    probes = [pickup_from_probes(r, steady) for r in probe_rows if r.size]
+    count = sum(n for _, n in probes)
+    if count:  # E.8 again on the readings without the pickup
+        pickup = sum(c * n for c, n in probes) / count
+        steady = replace(fit_thermal_model(volts, amps, length, temperature, ambient, pickup_c_per_a=pickup,
+                                           pickup_drive_a=drive), l0_m=l0_m, max_extension_m=max_extension_m)
     return fit_thermal_dynamics(steady, records, sensor_average_s)

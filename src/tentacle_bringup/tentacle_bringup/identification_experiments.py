@@ -14,8 +14,10 @@ driver steps them), which is what makes a 2-hour FORC campaign take seconds.
 - ``pwm-grid``: Appendix E. Steady states on the duty grid 0..15 % in 0.75 % steps,
   45 s each: from martensite to alpha', then down through every beta' < alpha'.
 - ``excitation``: random duty holds (for least squares) with a major loop first.
-- ``thermal-pulses``: 1-3 s pulses of 30-50 % duty from holds at 0, 6 and 12 %: the fast
-  heating that the thermal model's heat capacities and the sensor lag are fitted on.
+- ``thermal-pulses``: first three probes of 0.1 % duty (150 s, each after a 120 s rest): the
+  PWM runs, the wire barely warms, so the thermocouple shows its PWM pickup (App. D) nearly
+  alone; then 1-3 s pulses of 30-50 % duty from holds at 0, 6 and 12 %: the fast heating
+  that the thermal model's heat capacities and the sensor lag are fitted on.
 - ``forc-temperature``: Appendix D. A PI temperature loop on the thermocouple drives
   the grid 25..64 degC (3 K): with the PWM-induced drift it tracks a moving reading,
   so the wire's true temperature leaves the intended monotone path (reported).
@@ -81,9 +83,18 @@ def pwm_grid_program(step: float = 0.0075, dwell_s: float = 45.0) -> DutyProgram
     return program
 
 
+# The probes' duty: the PWM switches at the full on-current, while the wire takes 0.1 % of the
+# power (a few tenths of a kelvin at the bench's conductance); 150 s holds fit
+# identification.PICKUP_PROBE_HOLD_S and TAIL_S.
+PICKUP_PROBE_DUTY = 0.001
+
+
 def thermal_pulses_program() -> DutyProgram:
-    """Short high-duty pulses from cold, warm and hot holds: the fast heating the grid never shows."""
+    """Pickup probes, then short high-duty pulses from cold, warm and hot holds: the fast heating
+    the grid never shows."""
     program: DutyProgram = [(0.0, 30.0)]
+    for _ in range(3):
+        program += [(0.0, 120.0), (PICKUP_PROBE_DUTY, 150.0)]
     for hold in (0.0, 0.06, 0.12):
         program.append((hold, 90.0))
         for duty, seconds in ((0.5, 1.0), (0.5, 2.0), (0.3, 3.0)):

@@ -19,7 +19,8 @@ from scipy.optimize import brentq
 from tentacle_driver.virtual_firmware import bench_firmware, play_program
 from tentacle_model.bench import SATURATION_DUTY, BenchParams, BenchPlant
 from tentacle_model.hysteresis import MODEL_INPUTS, ModelError, PreisachModel
-from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel, ThermalRecord, smooth_temperature
+from tentacle_model.thermal import (DEFAULT_THERMAL_MODEL, ThermalModel, ThermalRecord, pickup_drive_a,
+                                    smooth_temperature)
 
 # Issue 3's accuracy bars at 2.5 N: RMSE in % of the major-loop stroke, per trajectory.
 ACCURACY_BARS_PCT = {"major": 2.0, "minor": 5.0}
@@ -79,16 +80,17 @@ def run_trajectory(model: PreisachModel, params: BenchParams, program, *, input_
     if kind not in EVALUATION_INPUTS:
         raise ModelError(f"unknown input '{kind}' (known: {', '.join(EVALUATION_INPUTS)})")
     plant = BenchPlant(params)
-    a = np.array([(s.time_s, s.thermocouple_c, plant.geometry.strain(s.encoder_counts), s.battery_v * s.current_a,
-                   plant.temperature_c) for s in play_program(bench_firmware(plant), program)])
-    t, thermocouple, strain, power, wire = a.T
+    a = np.array([(s.time_s, s.thermocouple_c, plant.geometry.strain(s.encoder_counts), s.battery_v, s.current_a,
+                   s.duty, plant.temperature_c) for s in play_program(bench_firmware(plant), program)])
+    t, thermocouple, strain, volts, amps, duty, wire = a.T
     if kind == "thermocouple":
         fed = thermocouple
     elif kind == "wire":
         fed = wire
     else:
         thermal = thermal if thermal is not None else ThermalModel.load(_thermal_model_of(model))
-        fed = smooth_temperature(thermal, ThermalRecord(t, power, thermal.length_m(strain), thermocouple))
+        fed = smooth_temperature(thermal, ThermalRecord(t, volts * amps, thermal.length_m(strain), thermocouple,
+                                                        pickup_drive_a(duty, amps, t)))
     probe = model.copy()
     probe.reset(float(fed[0]))
     load = params.load.force_n

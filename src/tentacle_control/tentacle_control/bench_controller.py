@@ -123,7 +123,7 @@ class BenchController(Node):
                                       float(msg.duty[list(msg.channels).index(self.channel)]))
 
     def on_power(self, msg: BatteryState) -> None:
-        self.loop.observe_power(ns.stamp_seconds(msg.header.stamp), msg.voltage * topics.heater_current_a(msg.current))
+        self.loop.observe_power(ns.stamp_seconds(msg.header.stamp), msg.voltage, topics.heater_current_a(msg.current))
 
     def on_thermocouple(self, msg: Temperature) -> None:
         estimate = self.loop.observe_thermocouple(ns.stamp_seconds(msg.header.stamp), msg.temperature)

@@ -32,6 +32,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from tentacle_model.thermal import PickupDrive
+
 from .cascade import FfFbCascade
 from .coasting import FallingReferenceCoast
 from .gain_schedule import GainScheduledPid
@@ -176,6 +178,10 @@ class BenchLoop:
         self.disagreement_cuts = 0
         self._last_power_s: float | None = None
         self._last_power_w = math.nan
+        self._last_current_a = math.nan
+        self._last_power_gap_s = 0.0
+        self._pickup = PickupDrive()  # the thermocouple pickup's drive, from the samples' duty and current
+        self._pickup_drive_a = 0.0
         self._last_tc_s: float | None = None
 
     # --- inputs --------------------------------------------------------------------------------
@@ -185,24 +191,29 @@ class BenchLoop:
         self.coast.observe_reference(reference, interval_s)
         self.law.set_reference(reference, interval_s)
 
-    def observe_power(self, stamp_s: float, power_w: float) -> None:
-        """The heater's U I in the sample stamped ``stamp_s``: advances the observer."""
+    def observe_power(self, stamp_s: float, voltage_v: float, current_a: float) -> None:
+        """The battery voltage and heater current in the sample stamped ``stamp_s``: advances the
+        observer on their U I."""
+        power_w = voltage_v * current_a
+        gap = 0.0
         if self._last_power_s is not None:
             gap = stamp_s - self._last_power_s
             if abs(gap) > self.STAMP_GAP_S:
                 self.observer.forget()
                 self._last_tc_s = None
             elif gap > 0.0:
-                self.observer.predict(power_w, self.length_m, gap)
-        self._last_power_s, self._last_power_w = stamp_s, power_w
+                self.observer.predict(power_w, self.length_m, gap, self._pickup_drive_a)
+        self._last_power_s, self._last_power_w, self._last_current_a = stamp_s, power_w, current_a
+        self._last_power_gap_s = gap if 0.0 < gap <= self.STAMP_GAP_S else 0.0
         if self.observer.initialised:
             self.law.observe_estimate(self.observer.estimate_c)
 
     def observe_applied(self, stamp_s: float, duty: float) -> None:
         """The duty applied in the sample stamped ``stamp_s``: with that sample's power it teaches
-        the cap the power at full duty."""
+        the cap the power at full duty, and with its current the pickup's drive."""
         if self._last_power_s is not None and stamp_s == self._last_power_s:
             self.cap.observe_power(self._last_power_w, duty)
+            self._pickup_drive_a = self._pickup.update(duty, self._last_current_a, self._last_power_gap_s)
 
     def observe_thermocouple(self, stamp_s: float, temperature_c: float) -> float | None:
         """A thermocouple reading: corrects the observer; returns its estimate once it has one."""

@@ -2,8 +2,8 @@
 duty ceilings that keep it, or a tentacle spring and its MOSFET, under a limit.
 
 ``ThermalObserver`` runs the identified thermal model (``tentacle_model.thermal``) on the
-measured power and corrects it with the thermocouple through the modelled lag, so the
-estimate leads the reading by the sensor's lag; ``HeatingCap`` turns the estimate into a
+measured power and corrects it with the thermocouple through the modelled lag and PWM pickup,
+so the estimate leads the reading by the sensor's lag and carries none of the pickup; ``HeatingCap`` turns the estimate into a
 duty ceiling that brings the actuator to a temperature limit within ``settle_s`` and no
 further; ``LumpedHeater`` is the sensorless first-order guard of each tentacle channel, and
 ``ChannelGuardModel`` its constants, from a user's file and an identified thermal model.
@@ -34,7 +34,8 @@ class ThermalObserver:
         self.ambient_c = model.ambient_c if ambient_c is None else ambient_c
         self.estimate_c = math.nan  # actuator
         self.lagged_c = math.nan  # the junction, behind the wire by sensor_time_constant_s
-        self._window: deque[float] | None = None  # the junction over the firmware's averaging window
+        self.pickup_c = 0.0  # the thermocouple's PWM pickup (model.pickup_c_per_a)
+        self._window: deque[float] | None = None  # junction plus pickup over the firmware's averaging window
         self.innovation_c = 0.0
 
     @property
@@ -44,7 +45,7 @@ class ThermalObserver:
     @property
     def sensor_estimate_c(self) -> float:
         """What the thermocouple should read now."""
-        return sum(self._window) / len(self._window) if self._window else self.lagged_c
+        return sum(self._window) / len(self._window) if self._window else self.lagged_c + self.pickup_c
 
     def reset(self, temperature_c: float) -> None:
         self.estimate_c = self.lagged_c = temperature_c
@@ -56,9 +57,13 @@ class ThermalObserver:
         record, which no prediction can cross)."""
         self.reset(math.nan)
 
-    def predict(self, power_w: float, length_m: float, dt_s: float) -> None:
-        """Advance by dt_s with power_w in the wire (the interval's mean U I)."""
-        if not self.initialised or not (dt_s > 0.0 and math.isfinite(power_w) and math.isfinite(length_m)):
+    def predict(self, power_w: float, length_m: float, dt_s: float, pickup_drive_a: float = 0.0) -> None:
+        """Advance by dt_s with power_w in the wire (the interval's mean U I) and the pickup's
+        drive (``thermal.PickupDrive``) over the interval."""
+        if not (dt_s > 0.0 and math.isfinite(pickup_drive_a)):
+            return
+        self.pickup_c = self.model.pickup_step_c(self.pickup_c, pickup_drive_a, dt_s)
+        if not self.initialised or not (math.isfinite(power_w) and math.isfinite(length_m)):
             return
         g = float(self.model.conductance_w_k(length_m))
         self.estimate_c = self.model.relax_c(self.estimate_c, max(power_w, 0.0), g, dt_s, self.ambient_c)
@@ -66,14 +71,14 @@ class ThermalObserver:
         self.lagged_c = self.estimate_c + (self.lagged_c - self.estimate_c) * math.exp(-dt_s / lag)
         if self._window is None:
             self._window = deque(maxlen=max(1, int(round(self.model.sensor_average_s / dt_s))))
-        self._window.append(self.lagged_c)
+        self._window.append(self.lagged_c + self.pickup_c)
 
     def correct(self, thermocouple_c: float, dt_s: float) -> None:
         """Shift every state toward the reading by the innovation, at correction_time_constant_s."""
         if not math.isfinite(thermocouple_c):
             return
         if not self.initialised:
-            self.reset(thermocouple_c)
+            self.reset(thermocouple_c - self.pickup_c)
             return
         self.innovation_c = thermocouple_c - self.sensor_estimate_c
         shift = (1.0 - math.exp(-max(dt_s, 0.0) / self.correction_time_constant_s)) * self.innovation_c

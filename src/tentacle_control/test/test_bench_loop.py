@@ -51,7 +51,7 @@ def close(loop: BenchLoop, bench: Bench, seconds: float, *, frozen_thermocouple_
         s = step_bench(bench.firmware, bench.duty)
         t = s.time_s + offset_s
         strain = bench.plant.geometry.strain(s.encoder_counts)
-        loop.observe_power(t, s.battery_v * s.current_a)
+        loop.observe_power(t, s.battery_v, s.current_a)
         loop.observe_applied(t, s.duty)
         loop.observe_thermocouple(t, s.thermocouple_c if frozen_thermocouple_c is None else frozen_thermocouple_c)
         step = loop.step(strain, t)

@@ -8,7 +8,7 @@ import pytest
 from tentacle_control.thermal_guards import HeatingCap, ThermalObserver
 from tentacle_driver.virtual_firmware import bench_firmware, step_bench
 from tentacle_model.bench import BenchPlant, load_bench_params
-from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel
+from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, PickupDrive, ThermalModel
 
 
 def test_observer_leads_the_thermocouple_on_the_plant():
@@ -28,6 +28,33 @@ def test_observer_leads_the_thermocouple_on_the_plant():
         sensor_error.append(s.thermocouple_c - plant.temperature_c)
     rms = lambda e: float(np.sqrt(np.mean(np.square(e[200:]))))  # noqa: E731
     assert rms(observer_error) < 0.5 * rms(sensor_error)
+
+
+def test_observer_takes_the_thermocouple_pwm_pickup_off_its_estimate():
+    """A low duty held for 3 minutes: the plant's thermocouple reads its pickup (App. D) on top of
+    the wire; an observer that drives the model's pickup is not misled by it, one that does not
+    (drive 0) takes it for heat."""
+    def mean_error(with_pickup: bool) -> float:
+        plant = BenchPlant(load_bench_params(None, load_n=2.5))
+        firmware = bench_firmware(plant)
+        model = ThermalModel.load(DEFAULT_THERMAL_MODEL)
+        observer, drive, dt = ThermalObserver(model), PickupDrive(), 0.025
+        errors, pickup_a = [], 0.0
+        for k in range(int(180 / dt)):
+            s = step_bench(firmware, 0.02 if k * dt > 10.0 else 0.0)
+            length = float(model.length_m(plant.geometry.strain(s.encoder_counts)))
+            observer.predict(s.battery_v * s.current_a, length, dt, pickup_a)
+            observer.correct(s.thermocouple_c, dt)
+            pickup_a = drive.update(s.duty, s.current_a, dt) if with_pickup else 0.0
+            if k * dt > 120.0:
+                errors.append(observer.estimate_c - plant.temperature_c)
+        return float(np.mean(errors))
+
+    blind, aware = mean_error(False), mean_error(True)
+    # The pickup (about 1 K) shifts the reading; the observer, pulled by its model too, follows
+    # the reading by a share of it.
+    assert blind - aware > 0.5
+    assert abs(aware) < 0.3
 
 
 def test_cap_holds_the_wire_near_the_limit_at_full_duty():

@@ -2,8 +2,11 @@
 
 Eq. E.8 is the steady state: T = Te + U I / G(L), G(L) = a L + b. Its dynamic form,
 C dT/dt = U I - G(L) (T - Te), adds one heat capacity C, and the thermocouple (bead
-lag plus the firmware's running average) is modelled as one first-order lag tau_s.
-Both are fitted from the PWM-grid and thermal-pulse bags (``fit_thermal_dynamics``). The controllers'
+lag plus the firmware's running average) is modelled as one first-order lag tau_s. The
+thermocouple also picks up the PWM (App. D, §3.3.2): an offset proportional to the heater's
+on-current while the PWM switches, relaxing to zero with its own time constant once it stops
+(``pickup_c_per_a``, ``pickup_time_constant_s``); the reading is the junction plus that offset.
+All are fitted from the PWM-grid and thermal-pulse bags (``fit_thermal_model``, ``fit_thermal_dynamics``). The controllers'
 guards built on it (observer, heating cap) live in ``tentacle_control.thermal_guards``.
 ``smooth_temperature`` reconstructs the wire's temperature along a whole recording from the
 thermocouple and the measured power (offline: it sees the future, the observer cannot).
@@ -13,13 +16,15 @@ from __future__ import annotations
 
 import json
 import math
+from collections import deque
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
 THERMAL_FORMAT = "tentacle-thermal"
-THERMAL_VERSION = 2
+THERMAL_VERSION = 3
+READABLE_VERSIONS = (2, 3)  # version 2 had no pickup term: read as none
 DEFAULT_THERMAL_MODEL = Path(__file__).with_name("config") / "thermal_bench.json"
 MIN_CONDUCTANCE_W_K = 1e-4
 
@@ -48,6 +53,9 @@ class ThermalModel:
     # L from the strain (eq. 2.18 solved for the displacement u): L = L0 + u_max - strain L0
     l0_m: float = 0.040
     max_extension_m: float = 0.064
+    # The thermocouple's PWM pickup (App. D): degC per A of on-current while the heater switches.
+    pickup_c_per_a: float = 0.0
+    pickup_time_constant_s: float = 1.0
 
     def length_m(self, strain):
         return self.l0_m + self.max_extension_m - np.asarray(strain) * self.l0_m
@@ -66,6 +74,22 @@ class ThermalModel:
         """One step of C(T) dT/dt = P - G (T - Te): exact for P, G and C constant over dt_s."""
         target = ambient_c + power_w / conductance_w_k
         return target + (temperature_c - target) * math.exp(-conductance_w_k * dt_s / self.capacity_j_k(temperature_c))
+
+    def pickup_step_c(self, pickup_c: float, drive_a: float, dt_s: float) -> float:
+        """The pickup offset after ``dt_s`` of ``drive_a`` (``PickupDrive``): exact for a constant drive."""
+        target = self.pickup_c_per_a * drive_a
+        return target + (pickup_c - target) * math.exp(-dt_s / max(self.pickup_time_constant_s, 1e-6))
+
+    def pickup_series_c(self, drive_a: np.ndarray, dt_s: np.ndarray) -> np.ndarray:
+        """The pickup offset along a record's drive (zero at its start, as after a rest)."""
+        out = np.zeros(drive_a.shape)
+        if self.pickup_c_per_a == 0.0:
+            return out
+        pickup = 0.0
+        for k in range(drive_a.size):
+            pickup = self.pickup_step_c(pickup, float(drive_a[k]), float(dt_s[k]))
+            out[k] = pickup
+        return out
 
     def temperature_c(self, voltage_v, current_a, length_m, ambient_c: float | None = None):
         """Steady-state temperature (eq. E.8)."""
@@ -91,16 +115,20 @@ class ThermalModel:
             raise ThermalModelError(f"{path}: cannot read a thermal model ({error})") from None
         if not isinstance(data, dict) or data.get("format") != THERMAL_FORMAT:
             raise ThermalModelError(f"{path}: not a {THERMAL_FORMAT} file")
-        if data.get("version") != THERMAL_VERSION:
-            raise ThermalModelError(f"{path}: version {data.get('version')} (this build reads {THERMAL_VERSION}; "
-                                    "re-run ./tentacle identify-thermal)")
+        version = data.get("version")
+        if version not in READABLE_VERSIONS:
+            raise ThermalModelError(f"{path}: version {version} (this build reads "
+                                    f"{', '.join(map(str, READABLE_VERSIONS))}; re-run ./tentacle identify-thermal)")
+        names = [("a_w_per_k_m", float), ("b_w_per_k", float), ("ambient_c", float),
+                 ("rmse_c", float), ("points", int), ("heat_capacity_j_k", float),
+                 ("sensor_time_constant_s", float), ("dynamic_rmse_c", float),
+                 ("sensor_average_s", float), ("latent_heat_capacity_j_k", float),
+                 ("transformation_low_c", float), ("transformation_high_c", float),
+                 ("l0_m", float), ("max_extension_m", float)]
+        if version >= 3:
+            names += [("pickup_c_per_a", float), ("pickup_time_constant_s", float)]
         fields = {}
-        for name, kind in (("a_w_per_k_m", float), ("b_w_per_k", float), ("ambient_c", float),
-                           ("rmse_c", float), ("points", int), ("heat_capacity_j_k", float),
-                           ("sensor_time_constant_s", float), ("dynamic_rmse_c", float),
-                           ("sensor_average_s", float), ("latent_heat_capacity_j_k", float),
-                           ("transformation_low_c", float), ("transformation_high_c", float),
-                           ("l0_m", float), ("max_extension_m", float)):
+        for name, kind in names:
             value = data.get(name)
             if value is None or isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ThermalModelError(f"{path}: field '{name}' is missing or not a number")
@@ -108,9 +136,11 @@ class ThermalModel:
         model = cls(**fields)
         if not model.has_dynamics or model.heat_capacity_j_k <= 0 or model.sensor_time_constant_s < 0 \
                 or model.sensor_average_s < 0 or model.latent_heat_capacity_j_k < 0 \
-                or not model.transformation_low_c < model.transformation_high_c:
+                or not model.transformation_low_c < model.transformation_high_c \
+                or model.pickup_c_per_a < 0 or not model.pickup_time_constant_s > 0:
             raise ThermalModelError(f"{path}: need heat_capacity_j_k > 0; sensor_time_constant_s, sensor_average_s, "
-                                    "latent_heat_capacity_j_k >= 0; transformation_low_c < transformation_high_c")
+                                    "latent_heat_capacity_j_k, pickup_c_per_a >= 0; pickup_time_constant_s > 0; "
+                                    "transformation_low_c < transformation_high_c")
         return model
 
 
@@ -125,9 +155,11 @@ def running_mean(values: np.ndarray, window: int) -> np.ndarray:
 
 
 def simulate_temperature(model: ThermalModel, power_w: np.ndarray, length_m: np.ndarray, dt_s: np.ndarray,
-                         start_c: float, ambient_c: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+                         start_c: float, ambient_c: float | None = None,
+                         pickup_drive_a: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(actuator, sensor) temperatures under ``model``'s dynamics, each step exact for constant input
-    and capacity; the sensor is a first-order lag, then the firmware's running mean."""
+    and capacity; the sensor is a first-order lag plus the PWM pickup (``pickup_drive_a``, none
+    when None), then the firmware's running mean."""
     te = model.ambient_c if ambient_c is None else ambient_c
     g = model.conductance_w_k(length_m)
     sensor_decay = np.exp(-dt_s / max(model.sensor_time_constant_s, 1e-6))
@@ -138,8 +170,55 @@ def simulate_temperature(model: ThermalModel, power_w: np.ndarray, length_m: np.
         t = model.relax_c(t, float(power_w[k]), float(g[k]), float(dt_s[k]), te)
         s = t + (s - t) * sensor_decay[k]
         actual[k], lagged[k] = t, s
+    if pickup_drive_a is not None:
+        lagged += model.pickup_series_c(pickup_drive_a, dt_s)
     step = float(np.median(dt_s)) if dt_s.size else 1.0
     return actual, running_mean(lagged, max(1, int(round(model.sensor_average_s / step))))
+
+
+# The on-current is learnt as a ratio of means over this trailing window: the firmware's current
+# is itself a 2 s mean of the PWM-modulated current, so a sample's current over its duty spikes
+# at every duty step, while over 10 s the 2 s lag is a small share; a window whose mean duty is
+# under MIN_WINDOW_DUTY (the current's mean is then mostly its noise) keeps the last value.
+ON_CURRENT_WINDOW_S = 10.0
+MIN_WINDOW_DUTY = 0.005
+
+
+class PickupDrive:
+    """What drives the thermocouple's PWM pickup (App. D): the heater's on-current while the PWM
+    switches (applied duty > 0), 0 A while it does not. The on-current is not reported, so it is
+    learnt from the mean current and the applied duty (``ON_CURRENT_WINDOW_S``); until it is
+    known, the drive is 0. The same rule runs live (the observer) and offline (the smoother)."""
+
+    def __init__(self, window_s: float = ON_CURRENT_WINDOW_S):
+        self.window_s = window_s
+        self._samples: deque[tuple[float, float, float]] = deque()  # (dt, duty dt, current dt)
+        self._span_s = self._duty_s = self._charge = 0.0
+        self.on_current_a = math.nan
+
+    def update(self, duty: float, current_a: float, dt_s: float) -> float:
+        """One sample's applied duty and mean current, ``dt_s`` after the last: the drive now (A)."""
+        if dt_s > 0.0 and math.isfinite(duty) and math.isfinite(current_a):
+            self._samples.append((dt_s, duty * dt_s, current_a * dt_s))
+            self._span_s += dt_s
+            self._duty_s += duty * dt_s
+            self._charge += current_a * dt_s
+            while self._span_s - self._samples[0][0] >= self.window_s:
+                old = self._samples.popleft()
+                self._span_s -= old[0]
+                self._duty_s -= old[1]
+                self._charge -= old[2]
+            if self._duty_s >= MIN_WINDOW_DUTY * self._span_s:
+                self.on_current_a = self._charge / self._duty_s
+        switching = math.isfinite(duty) and duty > 0.0
+        return self.on_current_a if switching and math.isfinite(self.on_current_a) else 0.0
+
+
+def pickup_drive_a(duty: np.ndarray, current_a: np.ndarray, t_s: np.ndarray) -> np.ndarray:
+    """``PickupDrive`` along a record: the drive at each sample."""
+    drive = PickupDrive()
+    dt = np.diff(t_s, prepend=t_s[0])
+    return np.array([drive.update(float(d), float(i), float(step)) for d, i, step in zip(duty, current_a, dt)])
 
 
 # The thermocouple reports at 10 Hz (the bench's MAX31855 read loop): the dynamic fit and the
@@ -149,12 +228,14 @@ THERMOCOUPLE_PERIOD_S = 0.1
 
 @dataclass(frozen=True)
 class ThermalRecord:
-    """One recording's series on the sample times t_s: U I (W), wire length (m), thermocouple."""
+    """One recording's series on the sample times t_s: U I (W), wire length (m), thermocouple, and
+    the pickup's drive (A, ``pickup_drive_a``; None: a record without duty and current)."""
 
     t_s: np.ndarray
     power_w: np.ndarray
     length_m: np.ndarray
     thermocouple_c: np.ndarray
+    pickup_drive_a: np.ndarray | None = None
 
     def blocks(self, period_s: float = THERMOCOUPLE_PERIOD_S) -> "ThermalRecord | None":
         """The record on blocks of ``period_s``: mean power and length over each block, the
@@ -163,9 +244,18 @@ class ThermalRecord:
         n = self.t_s.size // stride * stride
         if n < 2 * stride:
             return None
-        return ThermalRecord(self.t_s[stride - 1:n:stride], self.power_w[:n].reshape(-1, stride).mean(axis=1),
-                             self.length_m[:n].reshape(-1, stride).mean(axis=1),
-                             self.thermocouple_c[stride - 1:n:stride])
+        def mean(values: np.ndarray | None) -> np.ndarray | None:
+            return None if values is None else values[:n].reshape(-1, stride).mean(axis=1)
+        return ThermalRecord(self.t_s[stride - 1:n:stride], mean(self.power_w), mean(self.length_m),
+                             self.thermocouple_c[stride - 1:n:stride], mean(self.pickup_drive_a))
+
+    def sensor_pickup_c(self, model: ThermalModel) -> np.ndarray:
+        """The pickup in each reading (0 without a drive), as the firmware's running mean sees it."""
+        if self.pickup_drive_a is None or model.pickup_c_per_a == 0.0:
+            return np.zeros(self.t_s.shape)
+        dt = self.steps_s()
+        window = max(1, int(round(model.sensor_average_s / float(np.median(dt)))))
+        return running_mean(model.pickup_series_c(self.pickup_drive_a, dt), window)
 
     def steps_s(self) -> np.ndarray:
         """Each sample's interval (the first one repeats the second)."""
@@ -191,7 +281,8 @@ def smooth_temperature(model: ThermalModel, record: ThermalRecord, *, ambient_c:
     whose firmware running mean matches the readings and whose wire temperatures
     T_k = (s_k - b_k s_{k-1}) / (1 - b_k) (the lag, b = exp(-dt / tau)) follow the model's step
     T_k = a_k T_{k-1} + (1 - a_k)(Te + P_k / G_k) with the least process noise, both weighted by their
-    variances: one banded least-squares solve. The heat capacity depends on T (latent heat), so the
+    variances: one banded least-squares solve. The model's PWM pickup (from the record's drive) is
+    taken off the readings first; a record without a drive, for a model with a pickup, is refused. The heat capacity depends on T (latent heat), so the
     solve is repeated on the last estimate (``SMOOTHER_PASSES``). Between block ends the model's own
     step from the smoothed state gives the 40 Hz values.
     """
@@ -204,6 +295,8 @@ def smooth_temperature(model: ThermalModel, record: ThermalRecord, *, ambient_c:
         raise ThermalModelError("the smoother needs a thermal model with heat_capacity_j_k and sensor_time_constant_s")
     if not (sensor_noise_c > 0.0 and process_noise_k_per_sqrt_s > 0.0):
         raise ValueError("sensor_noise_c and process_noise_k_per_sqrt_s must be > 0")
+    if model.pickup_c_per_a > 0.0 and record.pickup_drive_a is None:
+        raise ThermalModelError("the thermal model has a PWM pickup, and the record no duty and current to drive it")
     block = record.blocks()
     if block is None:
         raise ThermalModelError(f"the record is too short to smooth ({record.t_s.size} samples)")
@@ -222,7 +315,7 @@ def smooth_temperature(model: ThermalModel, record: ThermalRecord, *, ambient_c:
     counts = np.minimum(np.arange(1, n + 1), window).astype(float)
     reading = sparse.diags([1.0 / counts[j:] for j in range(min(window, n))], [-j for j in range(min(window, n))],
                            shape=(n, n), format="csr")
-    readings = block.thermocouple_c
+    readings = block.thermocouple_c - block.sensor_pickup_c(model)
     estimate = readings.copy()
     for _ in range(SMOOTHER_PASSES):
         decay = np.exp(-g[1:] * dt[1:] / model.capacity_j_k(estimate[:-1]))  # relax_c's decay, per block

@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from tentacle_model.identification import ThermalRecord, fit_thermal_dynamics
-from tentacle_model.thermal import (DEFAULT_THERMAL_MODEL, ThermalModel, ThermalModelError, running_mean,
-                                    simulate_temperature, smooth_temperature)
+from tentacle_model.identification import ThermalRecord, fit_thermal_dynamics, pickup_from_probes
+from tentacle_model.thermal import (DEFAULT_THERMAL_MODEL, PickupDrive, ThermalModel, ThermalModelError,
+                                    pickup_drive_a, running_mean, simulate_temperature, smooth_temperature)
 
 TRUE = ThermalModel(a_w_per_k_m=0.1, b_w_per_k=0.03, ambient_c=22.0, rmse_c=0.0, points=0,
                     heat_capacity_j_k=0.5, sensor_time_constant_s=1.2, sensor_average_s=2.5,
@@ -26,6 +26,8 @@ def test_shipped_model_loads_and_round_trips(tmp_path):
     (lambda d: d.pop("heat_capacity_j_k"), "'heat_capacity_j_k' is missing"),
     (lambda d: d.update(heat_capacity_j_k=-1.0), "heat_capacity_j_k > 0"),
     (lambda d: d.update(format="other"), "not a tentacle-thermal file"),
+    (lambda d: d.pop("pickup_c_per_a"), "'pickup_c_per_a' is missing"),
+    (lambda d: d.update(pickup_time_constant_s=0.0), "pickup_time_constant_s > 0"),
 ])
 def test_bad_model_files_are_refused_with_file_and_field(tmp_path, edit, message):
     data = json.loads(DEFAULT_THERMAL_MODEL.read_text())
@@ -35,6 +37,17 @@ def test_bad_model_files_are_refused_with_file_and_field(tmp_path, edit, message
     with pytest.raises(ThermalModelError, match=message) as error:
         ThermalModel.load(path)
     assert "bad.json" in str(error.value)
+
+
+def test_a_version_2_file_reads_as_a_model_without_pickup(tmp_path):
+    data = json.loads(DEFAULT_THERMAL_MODEL.read_text())
+    assert data["pickup_c_per_a"] > 0.0  # the shipped bench model has one
+    data["version"] = 2
+    for name in ("pickup_c_per_a", "pickup_time_constant_s"):
+        data.pop(name)
+    path = tmp_path / "v2.json"
+    path.write_text(json.dumps(data))
+    assert ThermalModel.load(path).pickup_c_per_a == 0.0
 
 
 def test_running_mean_matches_a_window_average():
@@ -90,3 +103,50 @@ def test_the_smoother_refuses_what_it_cannot_use():
     short = ThermalRecord(record.t_s[:3], record.power_w[:3], record.length_m[:3], record.thermocouple_c[:3])
     with pytest.raises(ThermalModelError, match="too short"):
         smooth_temperature(TRUE, short)
+
+
+PICKUP = ThermalModel(**{**TRUE.__dict__, "pickup_c_per_a": 0.3, "pickup_time_constant_s": 10.0})
+
+
+def test_the_pickup_drive_is_the_on_current_while_the_pwm_switches():
+    t = np.arange(0.0, 60.0, 0.025)
+    duty = np.where((t > 5.0) & (t < 40.0), 0.2, 0.0)
+    current = duty * 3.3  # the firmware's mean of an on/off current
+    drive = pickup_drive_a(duty, current, t)
+    assert np.all(drive[duty == 0.0] == 0.0)
+    assert drive[(t > 6.0) & (t < 40.0)] == pytest.approx(3.3)
+    live = PickupDrive()
+    assert live.update(0.1, 0.0, 0.025) == 0.0  # no on-current known yet: no drive
+    assert live.update(0.1, float("nan"), 0.025) == 0.0
+
+
+def test_the_smoother_takes_the_pwm_pickup_off_the_readings():
+    rng = np.random.default_rng(5)
+    step = 0.025
+    t = np.arange(0.0, 400.0, step)
+    duty = np.repeat(rng.choice([0.0, 0.02, 0.1, 0.3], size=t.size // 800 + 1), 800)[: t.size]  # 20 s holds
+    on_current = 3.3
+    power, length = duty * 15.0, np.full_like(t, 0.06)
+    drive = pickup_drive_a(duty, duty * on_current, t)
+    wire, sensed = simulate_temperature(PICKUP, power, length, np.full_like(t, step), 22.0, pickup_drive_a=drive)
+    record = ThermalRecord(t, power, length, sensed + rng.normal(0.0, 0.05, t.size), drive)
+    switching = duty > 0.0
+    aware = smooth_temperature(PICKUP, record) - wire
+    blind = smooth_temperature(TRUE, record) - wire  # the same model, taking the pickup for heat
+    assert abs(float(np.mean(blind[switching]))) > 0.5  # 0.3 degC/A of 3.3 A is there to take off
+    assert abs(float(np.mean(aware[switching]))) < 0.15
+    assert float(np.sqrt(np.mean(aware ** 2))) < 0.5 * float(np.sqrt(np.mean(blind ** 2)))
+    with pytest.raises(ThermalModelError, match="no duty and current"):
+        smooth_temperature(PICKUP, ThermalRecord(t, power, length, record.thermocouple_c))
+
+
+def test_probes_measure_the_pickup_and_a_record_without_them_gives_none():
+    # steady_states rows (U, I, strain, T, duty): rest, probe at 0.1 %, rest, probe; the wire's
+    # warming at the probe is E.8's (0.1 % of 13 W over G), the pickup 0.3 degC/A of 3.3 A.
+    model = ThermalModel(0.0, 0.04, 22.0, 0.0, 0)
+    warming = 0.001 * 13.2 / 0.04
+    rows = np.array([(4.0, 0.0, 1.6, 22.0, 0.0), (4.0, 0.0033, 1.6, 22.0 + warming + 0.99, 0.001),
+                     (4.0, 0.0, 1.6, 22.1, 0.0), (4.0, 0.0033, 1.6, 22.1 + warming + 0.99, 0.001)])
+    pickup, probes = pickup_from_probes(rows, model)
+    assert probes == 2 and pickup == pytest.approx(0.3, rel=0.02)
+    assert pickup_from_probes(rows[[0, 2]], model) == (0.0, 0)  # rests only
