@@ -178,10 +178,12 @@ def simulate_temperature(model: ThermalModel, power_w: np.ndarray, length_m: np.
 
 # The on-current is learnt as a ratio of means over this trailing window: the firmware's current
 # is itself a 2 s mean of the PWM-modulated current, so a sample's current over its duty spikes
-# at every duty step, while over 10 s the 2 s lag is a small share; a window whose mean duty is
-# under MIN_WINDOW_DUTY (the current's mean is then mostly its noise) keeps the last value.
+# at every duty step, while over 10 s the 2 s lag is a small share. A window whose mean duty is
+# under MIN_WINDOW_DUTY keeps the last value: there the current's mean is mostly the sensor's
+# noise (about 1 mA after the firmware's mean, fig. 2.17b over 2000 readings); half the pickup
+# probes' 0.1 % duty still learns within about 15 %.
 ON_CURRENT_WINDOW_S = 10.0
-MIN_WINDOW_DUTY = 0.005
+MIN_WINDOW_DUTY = 0.0005
 
 
 class PickupDrive:
