@@ -6,13 +6,14 @@ Records the demo's FORC bags (2.0, 2.5 and 3.0 N at 22 degC; or reuses those in 
 e.g. a demo's output folder), identifies one MISO model from them twice, as
 ``./tentacle identify --input thermocouple`` and ``--input estimated`` do, and scores each on
 ``evaluate-model``'s held-out trajectories (major, minor, random, slow and fast heating) at
-each load, fed what it was identified on. A third row per load feeds the estimated-input model
-the plant's true wire temperature, which no sensor gives: what the model itself leaves.
+each load, fed what it was identified on (the estimate: the thermocouple without its lag and its
+modelled PWM pickup). A third row per load feeds the estimated-input model the plant's true wire
+temperature, which no sensor gives: what the model itself leaves.
 Prints RMSE in % of the major-loop stroke, the bars for the estimated input (fast heating
 <= 3 %, every other trajectory <= 2 %) and, per row, fast minus slow heating: the rate
 dependence that is left. Then gs and ffb on the demo's step-up (1.0 -> 1.5, fig. 3.14a) and
 120 s sine at 2.5 N, in process (``bench_inprocess``), with each model: the estimated-input
-model is fed the thermal observer's live estimate. About 8 minutes.
+model is fed the thermal observer's live estimate. About 6 minutes (bags given).
 """
 
 from __future__ import annotations
