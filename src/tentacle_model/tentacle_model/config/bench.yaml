@@ -93,6 +93,10 @@ sensors:
   thermocouple_rate_hz: 10.0          # KMeter
   thermocouple_resolution_c: 0.25
   thermocouple_noise_c: 0.25
+  # The PWM pickup: App. D (fig. D.3) shows a slow oscillatory drift at constant duty, and §3.3.2
+  # that it appears only while the PWM runs and disappears once it stops. The text gives no size,
+  # period or relaxation time: the four values below are assumptions of the figure's order, not
+  # measurements (the thermal model's probes measure the bias back: identify-thermal).
   thermocouple_drift_bias_c_per_a: 0.3
   thermocouple_drift_swing_c: 0.8
   thermocouple_drift_period_s: 90.0
