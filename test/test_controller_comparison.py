@@ -58,6 +58,25 @@ def test_a_graph_check_is_reported_beside_its_in_process_twin(tmp_path):
     assert [c["graph"]["dir"] for c in checks] == ["disturbance/ffb-graph"]
 
 
+def test_the_estimated_input_model_is_reported_beside_the_thermocouple_model(tmp_path):
+    """gs with the estimated-input model: its row beside the same run with model.json, the ratio
+    of their RMSEs, the model's held-out scores, and summary.json keeps both."""
+    twin = {**run("step-up", "gs", metrics(0.05, settling=[2.0], after=0.0600)), "path": "in-process"}
+    with_estimate = {**run("step-up", "gs", metrics(0.05, settling=[1.8], after=0.0540)), "path": "in-process",
+                     "dir": "step-up/gs-estimated"}
+    held_out = {"load_n": 2.5, "trajectories": {"major": {"rmse_pct": 1.7}, "fast_heating": {"rmse_pct": 2.9}}}
+    estimated = {"model": {"file": "model_estimated.json", "held_out": held_out}, "runs": [with_estimate]}
+    text = write_report(tmp_path, [twin], None, list(EXPERIMENTS), ["gs"], 12.0, estimated=estimated).read_text()
+    assert "## The estimated-input model" in text
+    assert "`model_estimated.json`" in text and "major 1.70 %, fast heating 2.90 %" in text
+    assert "| gs | step-up | thermocouple | in-process | 0.0600 |  | 2.00 | 1.0 | 48.0 | 0 |" in text
+    assert "| gs | step-up | estimated | in-process | 0.0540 | 0.900x | 1.80 | 1.0 | 48.0 | 0 |" in text
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["estimated_input"]["runs"][0]["dir"] == "step-up/gs-estimated"
+    assert "## The estimated-input model" not in write_report(tmp_path, [twin], None, list(EXPERIMENTS), ["gs"],
+                                                              12.0).read_text()
+
+
 def test_the_overlay_plot_draws_each_controller_with_its_error(tmp_path):
     import numpy as np
 

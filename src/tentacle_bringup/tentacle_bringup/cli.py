@@ -74,12 +74,14 @@ def command_demo(args: argparse.Namespace) -> int:
                       lockstep_wait_s=0.0 if args.free_running else 0.05, full=args.full,
                       tentacle=not args.no_tentacle)
     summary = json.loads((out / "summary.json").read_text())
-    bench_runs = summary["experiments"] + [check["graph"] for check in summary.get("graph_checks", [])]
+    estimated_runs = (summary.get("estimated_input") or {}).get("runs", [])
+    bench_runs = summary["experiments"] + [check["graph"] for check in summary.get("graph_checks", [])] + estimated_runs
     for run in bench_runs:
         m = run["metrics"]
         settle = ", ".join("-" if x is None else f"{x:.1f}" for x in m["settling_time_s"]) or "-"
         latency = m.get("loop_latency") or {}
         loop = f", loop latency p99 {latency['p99_ms']:.2f} ms" if latency.get("p99_ms") is not None else ""
+        loop += ", estimated-input model" if run in estimated_runs else ""
         print(f"  {run['name']:<14} {run['controller']:<4} rmse {m['rmse']:.4f} (after the lead "
               f"{m['rmse_after_lead']:.4f})  settling [s] {settle}  "
               f"peak {m['peak_temperature_c']:.1f} degC  overheat events {m['overheat_events']}  "

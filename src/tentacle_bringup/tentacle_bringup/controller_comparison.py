@@ -106,6 +106,7 @@ class Identification:
     forc: list[Future]
     programs: Future
     started: float
+    estimated: Future | None = None  # the estimated-input model's entry (``_identified_on_estimate``)
 
     @classmethod
     def start(cls, pool: Executor, out: Path, params_file: Path | None, ambient_c: float | None) -> Identification:
@@ -138,6 +139,9 @@ class Identification:
             scoring[method] = (path.name, load_interpolation_summary(model),
                                pool.submit(_held_out, model, self.plant, programs))
         fitted_s = time.monotonic() - self.started
+        # Before the runs that need a model: it fits in one worker while the other runs them.
+        self.estimated = pool.submit(_identified_on_estimate, bags, self.out / ESTIMATED_MODEL_FILE, self.plant,
+                                     programs)
 
         def summary() -> dict:
             models = {method: {"file": name, "held_out": job.result(), "between_loads": between}
@@ -151,6 +155,26 @@ class Identification:
 def _held_out(model: PreisachModel, plant: BenchParams, programs: dict) -> dict:
     """``evaluate``'s scores of ``model`` (a pool job: the traces stay in the worker)."""
     return evaluate(model, plant, programs=programs)[0]
+
+
+# Issue 21's comparison: the controllers' model identified again on the wire temperature the
+# thermal model estimates (identify --input estimated), and gs and ffb run with it, fed the
+# observer's estimate, on the thesis's overshoot case and the 120 s sine, beside their runs
+# with model.json. In process, in quick and full demos alike: it compares models, not paths.
+ESTIMATED_MODEL_FILE = "model_estimated.json"
+ESTIMATED_INPUT_RUNS = (("step-up", "gs"), ("step-up", "ffb"), ("sine-120", "gs"), ("sine-120", "ffb"))
+ESTIMATED_SUFFIX = "-estimated"  # a run's folder: <experiment>/<controller>-estimated
+
+
+def _identified_on_estimate(bags: list[str], path: Path, plant: BenchParams, programs: dict) -> dict:
+    """``CONTROLLER_MODEL_METHOD`` on the estimated input -> ``path``, and its held-out scores (fed
+    the same estimate); a pool job, so it reads the bags in its own process."""
+    from .identification import identify, load_interpolation_summary
+
+    model = identify(bags, CONTROLLER_MODEL_METHOD, input_kind="estimated", workers=1)
+    model.save(path)
+    return {"file": path.name, "held_out": _held_out(model, plant, programs),
+            "between_loads": load_interpolation_summary(model)}
 
 
 def plan_runs(experiments: list[Experiment], controllers: list[str]) -> list[tuple[Experiment, str]]:
@@ -167,12 +191,16 @@ def bench_run(experiment: Experiment, controller: str, *, model_file: Path | Non
 
 
 def submit_in_process(pool: Executor, out: Path, plan: list[tuple[Experiment, str]],
-                      chosen: list[tuple[Experiment, str]], **run_options) -> dict[tuple[str, str], Future]:
-    """The ``chosen`` runs of ``plan`` into ``pool`` (``bench_inprocess``); each future gives its
-    summary entry."""
+                      chosen: list[tuple[Experiment, str]], suffix: str = "", **run_options
+                      ) -> dict[tuple[str, str], Future]:
+    """The ``chosen`` runs of ``plan`` into ``pool`` (``bench_inprocess``), into
+    ``<experiment>/<controller><suffix>``; each future gives its summary entry. With a ``suffix``
+    the runs are numbered among ``chosen``, as extra runs."""
+    index = (lambda key: chosen.index(key) + 1) if suffix else (lambda key: plan.index(key) + 1)
+    count = len(chosen) if suffix else len(plan)
     return {(experiment.name, controller): pool.submit(
                 _timed_in_process, experiment, controller, bench_run(experiment, controller, **run_options),
-                out / experiment.name / controller, plan.index((experiment, controller)) + 1, len(plan))
+                out / experiment.name / f"{controller}{suffix}", index((experiment, controller)), count, suffix)
             for experiment, controller in chosen}
 
 
@@ -197,14 +225,15 @@ def run_through_graph(out: Path, plan: list[tuple[Experiment, str]], chosen: lis
 
 
 def _timed_in_process(experiment: Experiment, controller: str, run: BenchRun, out_dir: Path, index: int,
-                      count: int) -> dict:
-    """One in-process run in a pool worker, labelled "run index of count": its summary entry."""
+                      count: int, suffix: str = "") -> dict:
+    """One in-process run in a pool worker, labelled "run index of count" (an extra run, with a
+    ``suffix``, "<suffix> run ..."): its summary entry."""
     from .bench_inprocess import run_bench_inprocess
 
     started = time.monotonic()
-    with run_of(index, count):
+    with run_of(index, count, f"{suffix.strip('-')} run" if suffix else "run"):
         metrics = run_bench_inprocess(run, out_dir)
-    return _result(experiment, controller, metrics, time.monotonic() - started, "in-process")
+    return _result(experiment, controller, metrics, time.monotonic() - started, "in-process", suffix)
 
 
 def _result(experiment: Experiment, controller: str, metrics: dict, wall_s: float, path: str,
@@ -394,11 +423,45 @@ def timeline_lines(summary: dict) -> list[str]:
     return lines + [f"  - {problem}" for problem in summary["problems"]]
 
 
+def estimated_input_lines(results: list[dict], estimated: dict | None) -> list[str]:
+    """The report's section on the estimated-input model: its held-out scores, and gs and ffb with
+    it beside the same runs with model.json (``estimated``: ``{"model": entry, "runs": [...]}``)."""
+    if not estimated:
+        return []
+    held_out = estimated["model"]["held_out"]
+    cells = ", ".join(f"{name.replace('_', ' ')} {row['rmse_pct']:.2f} %" for name, row in held_out["trajectories"].items())
+    lines = ["## The estimated-input model (`identify --input estimated`)", "",
+             f"`{estimated['model']['file']}`: the controllers' method on the wire temperature reconstructed from "
+             "each FORC bag's thermocouple and /bench/power with the shipped thermal model (its lag and PWM pickup "
+             f"taken off), on the same held-out loops at {held_out['load_n']:g} N fed that estimate: {cells}. "
+             "gs and ffb run with it below, fed the thermal observer's live estimate, beside their runs with "
+             "`model.json` (in process; `benchmarks/rate_dependence.py` measures both inputs at every load).", "",
+             "| controller | experiment | model input | path | RMSE after lead | estimated / thermocouple | "
+             "settling (s) | overshoot max (%) | peak °C | overheat events |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    by = {(r["name"], r["controller"]): r for r in results}
+    for run in estimated["runs"]:
+        twin = by.get((run["name"], run["controller"]))
+        for entry, kind in ((twin, "thermocouple"), (run, "estimated")):
+            if entry is None:
+                continue
+            m = entry["metrics"]
+            ratio = (f"{run['metrics'][SCORE] / twin['metrics'][SCORE]:.3f}x"
+                     if kind == "estimated" and twin and twin["metrics"][SCORE] else "")
+            settling = [x for x in m["settling_time_s"] if x is not None]
+            overshoot = max(m["overshoot_pct"]) if m.get("overshoot_pct") else None
+            lines.append(f"| {entry['controller']} | {entry['name']} | {kind} | {entry.get('path', 'graph')} | "
+                         f"{_fmt(m[SCORE])} | {ratio} | {', '.join(f'{x:.2f}' for x in settling) or '–'} | "
+                         f"{_fmt(overshoot, 1)} | {_fmt(m['peak_temperature_c'], 1)} | {m['overheat_events']} |")
+    return lines + [""]
+
+
 def write_report(out: Path, results: list[dict], identification: dict | None, experiments: list[Experiment],
                  controllers: list[str], seconds: float, series: dict | None = None,
-                 checks: list[dict] | None = None) -> Path:
+                 checks: list[dict] | None = None, estimated: dict | None = None) -> Path:
     """report.md (and summary.json) of ``results``; ``checks``: runs made again through the graph,
-    each ``{"graph": entry, "in_process": its twin's}``, reported side by side."""
+    each ``{"graph": entry, "in_process": its twin's}``, reported side by side; ``estimated``: the
+    estimated-input model and its runs (``estimated_input_lines``)."""
     def names(path: str) -> str:
         ran = [r for r in results if r.get("path", "graph") == path]
         if path == "graph":  # the checks: a run made both ways, named with its controller
@@ -433,8 +496,10 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
               "and heating bounds are how fast the plant itself gets there at duty 0 or 100 %; compute time is "
               "the controller's wall time per control step (control law + heating cap; ffb's model query runs "
               "in preisach_server).", ""]
-    timelines = timeline_summary(timeline_checks(results + [c["graph"] for c in checks or []], identification))
+    timelines = timeline_summary(timeline_checks(results + [c["graph"] for c in checks or []]
+                                                 + (estimated or {}).get("runs", []), identification))
     lines += ["## The bars", ""] + bar_checks(results) + timeline_lines(timelines) + [""]
+    lines += estimated_input_lines(results, estimated)
     lines += ["## Summary (like Table 3.1, with numbers)", "",
               "RMSE after the lead, at 2.5 N.", "",
               "| controller | tuning parameters | RMSE step-up | RMSE incremental | RMSE sine 120 s | "
@@ -504,7 +569,7 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
     temporary.write_text("\n".join(lines) + "\n")
     os.replace(temporary, path)
     summary = {"experiments": results, "identification": identification, "bag_timelines": timelines,
-               "graph_checks": checks or []}
+               "graph_checks": checks or [], "estimated_input": estimated}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return path
 
@@ -526,8 +591,9 @@ def run_demo(out: Path, *, controllers: list[str], experiments: list[Experiment]
 
     One pool of two workers carries the in-process work in the order that keeps both cores busy:
     the FORC experiments, then the runs that need no model (pid's, the tentacle's) while the third
-    FORC bag records and the model is fitted here, then gs and ffb and the model's scoring. The
-    graph runs come after, alone on the machine."""
+    FORC bag records and the model is fitted here, then gs and ffb and the model's scoring, the
+    estimated-input model (``ESTIMATED_INPUT_RUNS``) fitted in one worker meanwhile, and its runs.
+    The graph runs come after, alone on the machine."""
     from .tentacle_experiment import finish_tentacle_demo, submit_tentacle_demo
 
     started = time.monotonic()
@@ -551,8 +617,17 @@ def run_demo(out: Path, *, controllers: list[str], experiments: list[Experiment]
             progress("identification", 1.0)
         jobs.update(submit_in_process(pool, out, plan, [(e, c) for e, c in in_process if c != "pid"],
                                       model_file=model_file, **options))
+        estimated_jobs = {}
+        if identifying is not None:
+            estimated_model = identifying.estimated.result()
+            estimated_jobs = submit_in_process(pool, out, plan, [(e, c) for e, c in plan
+                                                                 if (e.name, c) in ESTIMATED_INPUT_RUNS],
+                                               suffix=ESTIMATED_SUFFIX, model_file=out / ESTIMATED_MODEL_FILE,
+                                               **options)
         done = {key: job.result() for key, job in jobs.items()}
         identification = scores() if scores is not None else None
+        estimated = ({"model": estimated_model, "runs": [job.result() for job in estimated_jobs.values()]}
+                     if identifying is not None else None)
         tentacle_runs = finish_tentacle_demo(tentacle_jobs) if tentacle_jobs is not None else None
     series: dict = {}
     through_graph = run_through_graph(out, plan, graph, series if full else None,
@@ -562,7 +637,7 @@ def run_demo(out: Path, *, controllers: list[str], experiments: list[Experiment]
     results = [done[(e.name, c)] for e, c in plan]
     checks = [] if full else [{"graph": through_graph[key], "in_process": done[key]} for key in through_graph]
     report = write_report(out, results, identification, experiments, controllers, time.monotonic() - started,
-                          series, checks)
+                          series, checks, estimated)
     if tentacle:
         from .tentacle_experiment import run_tentacle_demo
 

@@ -152,10 +152,11 @@ def check_method(method: str) -> None:
         raise IdentificationError(f"unknown method '{method}' (known: {', '.join(METHODS)})")
 
 
-def read_histories(paths: list[str], load_n: float | None = None, thermal: ThermalModel | None = None
-                   ) -> tuple[dict[float, list[LoadData]], list[str]]:
+def read_histories(paths: list[str], load_n: float | None = None, thermal: ThermalModel | None = None,
+                   workers: int | None = None) -> tuple[dict[float, list[LoadData]], list[str]]:
     """Every bag in ``paths`` as aligned series, by load; and the bags' names (provenance).
-    With ``thermal`` the temperature is the wire's, reconstructed from each bag's power."""
+    With ``thermal`` the temperature is the wire's, reconstructed from each bag's power.
+    ``workers``: processes that read (1: this one, as a pool worker must)."""
     pairs = find_bags_with_loads(paths)
     bags = [bag for bag, _ in pairs]
     loads = [load_n if load is None else load for _, load in pairs]
@@ -163,7 +164,8 @@ def read_histories(paths: list[str], load_n: float | None = None, thermal: Therm
     progress("reading bags", 0.0)
     # Deserialising is most of the time (seconds for a 2-hour FORC bag): two at a time; one bag
     # in this process (a pool worker, e.g. the demo's, reads the bag it has just recorded).
-    workers = max(1, min(2, len(bags), os.cpu_count() or 1))
+    if workers is None:
+        workers = max(1, min(2, len(bags), os.cpu_count() or 1))
     with contextlib.ExitStack() as stack:
         mapper = map if workers == 1 else stack.enter_context(ProcessPoolExecutor(max_workers=workers)).map
         for k, data in enumerate(mapper(_series_of, bags, loads, [thermal] * len(bags))):
@@ -173,8 +175,10 @@ def read_histories(paths: list[str], load_n: float | None = None, thermal: Therm
 
 
 def identify(paths: list[str], method: str = DEFAULT_METHOD, *, load_n: float | None = None,
-             input_kind: str = "thermocouple", thermal_model: str | Path | None = None, **grid) -> PreisachModel:
-    """One (MISO) model from every bag in ``paths``; ``grid``: see ``identify_histories``.
+             input_kind: str = "thermocouple", thermal_model: str | Path | None = None, workers: int | None = None,
+             **grid) -> PreisachModel:
+    """One (MISO) model from every bag in ``paths``; ``grid``: see ``identify_histories``;
+    ``workers``: see ``read_histories``.
 
     ``input_kind`` ``estimated``: on the wire's temperature, reconstructed from each bag's
     thermocouple and power with ``thermal_model`` (default: the shipped bench model)."""
@@ -187,7 +191,7 @@ def identify(paths: list[str], method: str = DEFAULT_METHOD, *, load_n: float | 
         thermal = ThermalModel.load(thermal_path)
     elif thermal_model is not None:
         raise IdentificationError("--thermal-model is for --input estimated")
-    model = identify_histories(*read_histories(paths, load_n, thermal), method, **grid)
+    model = identify_histories(*read_histories(paths, load_n, thermal, workers), method, **grid)
     model.input_kind = input_kind
     if thermal is not None:
         model.provenance.notes["input_estimate"] = {"thermal_model": str(thermal_path),
