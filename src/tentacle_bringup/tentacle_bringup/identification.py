@@ -21,8 +21,9 @@ from tentacle_model import topics
 from tentacle_model.hysteresis import MODEL_INPUTS, PreisachModel
 from tentacle_model.identification import (PICKUP_PROBE_HOLD_S, PICKUP_PROBE_TAIL_S, IdentificationError, LoadData,
                                            ThermalRecord, clausius_clapeyron_shift, fit_thermal_dynamics,
-                                           fit_thermal_model, history_rmse_pct, identify_forc,
-                                           identify_least_squares, pickup_from_probes, steady_states)
+                                           fit_thermal_model, history_rmse_pct, hold_on_current_a,
+                                           identify_forc, identify_least_squares, pickup_from_probes,
+                                           steady_states)
 from tentacle_model.thermal import (DEFAULT_THERMAL_MODEL, ThermalModel, ThermalRecord, pickup_drive_a,
                                     smooth_temperature)
 
@@ -366,8 +367,7 @@ def identify_thermal(paths: list[str], *, ambient_c: float | None = None, l0_m: 
     ambient = ambient_c if ambient_c is not None else float(np.median(ambients))
     volts, amps, strain, temperature, duty = states.T
     length = geometry.length_m(strain)
-    # A hold's on-current is its mean current over its duty: the pickup's drive there.
-    drive = np.where(duty > 0.0, amps / np.where(duty > 0.0, duty, 1.0), 0.0)
+    drive = hold_on_current_a(amps, duty)
     steady = replace(fit_thermal_model(volts, amps, length, temperature, ambient), l0_m=l0_m,
                      max_extension_m=max_extension_m)
     probes = [pickup_from_probes(r, steady) for r in probe_rows if r.size]

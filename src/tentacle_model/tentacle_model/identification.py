@@ -514,6 +514,12 @@ PICKUP_PROBE_HOLD_S = 120.0
 PICKUP_PROBE_TAIL_S = 100.0
 
 
+def hold_on_current_a(current_a, duty):
+    """A hold's on-current (the pickup's drive there): its mean current over its duty; 0 A at rest."""
+    current_a, duty = np.asarray(current_a, float), np.asarray(duty, float)
+    return np.where(duty > 0.0, current_a / np.where(duty > 0.0, duty, 1.0), 0.0)
+
+
 def pickup_from_probes(states: np.ndarray, model: ThermalModel) -> tuple[float, int]:
     """The thermocouple's PWM pickup, degC per A of on-current, and the probes it rests on.
 
@@ -529,7 +535,7 @@ def pickup_from_probes(states: np.ndarray, model: ThermalModel) -> tuple[float, 
             continue
         volts, amps, strain, reading, duty = probe
         warming = float(model.temperature_c(volts, amps, model.length_m(strain), ambient_c=0.0))
-        estimates.append((reading - rest[3] - warming) / (amps / duty))
+        estimates.append((reading - rest[3] - warming) / float(hold_on_current_a(amps, duty)))
     if not estimates:
         return 0.0, 0
     return max(float(np.mean(estimates)), 0.0), len(estimates)
