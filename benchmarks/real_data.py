@@ -26,7 +26,7 @@ from pathlib import Path
 
 from tentacle_bringup.identification import identify
 from tentacle_bringup.model_evaluation import evaluate_on_bag
-from tentacle_bringup.table_import import import_table
+from tentacle_bag import import_table
 
 HELD_OUT_BAR_PCT = 2.0
 OWN_BAR_PCT = 1.0

@@ -12,7 +12,7 @@ import time
 import pytest
 
 from graph_helpers import start_graph
-from tentacle_bringup.bags import FLUSH_PERIOD_S, read_bag
+from tentacle_bag import FLUSH_PERIOD_S, read_bag
 from tentacle_bringup.graph import NodeSpec
 from tentacle_model import topics
 
@@ -23,7 +23,7 @@ def test_a_killed_recording_is_recovered_but_for_its_last_second(tmp_path):
     bag = tmp_path / "bag"
     graph = start_graph(tmp_path,
                         NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [], {"rate_factor": 1.0}),
-                        NodeSpec("tentacle_bringup", "recorder", "recorder", [], {"output": str(bag)}))
+                        NodeSpec("tentacle_bag", "recorder", "recorder", [], {"output": str(bag)}))
     try:
         end = time.monotonic() + 20.0
         while not graph.log_has("recorder", "recording") and time.monotonic() < end:
@@ -58,7 +58,7 @@ def test_a_full_disk_stops_the_recording_with_an_error_and_a_readable_prefix(tmp
     bag = tmp_path / "bag"
     graph = start_graph(tmp_path, NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [],
                                            {"rate_factor": 5.0}))
-    spec = NodeSpec("tentacle_bringup", "recorder", "recorder", [], {"output": str(bag)})
+    spec = NodeSpec("tentacle_bag", "recorder", "recorder", [], {"output": str(bag)})
     log_path = tmp_path / "recorder.log"
     probe = Probe("diagnostics_watch")
     errors: list[DiagnosticArray] = []

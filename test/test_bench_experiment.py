@@ -8,7 +8,7 @@ import pytest
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
-from tentacle_bringup.bags import read_bag
+from tentacle_bag import read_bag
 from tentacle_bringup.bench_experiment import BenchRun, bench_metrics, run_bench
 from tentacle_control.references import parse_reference
 
@@ -81,7 +81,7 @@ def test_metrics_recomputed_from_the_bag_agree_with_metrics_json(experiment):
 
 
 def test_corrupt_bag_is_refused_with_its_path(tmp_path):
-    from tentacle_bringup.bags import BagError
+    from tentacle_bag import BagError
     bad = tmp_path / "broken.mcap"
     bad.write_bytes(b"\x89MCAP0\r\n garbage")
     with pytest.raises(BagError, match="broken.mcap"):

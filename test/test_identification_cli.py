@@ -7,9 +7,10 @@ import sys
 import numpy as np
 import pytest
 
-from tentacle_bringup.bags import BagWriter, rosbags_qos
+from tentacle_bag import BagWriter, rosbags_qos
 from tentacle_bringup.identification import identify_thermal
-from tentacle_bringup.identification_experiments import BagRecorder, run_program
+from tentacle_bag import SampleWriter
+from tentacle_bringup.identification_experiments import run_program
 from tentacle_driver.virtual_firmware import bench_firmware, step_bench
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.hysteresis import load_model
@@ -78,7 +79,7 @@ def test_other_bad_input(tmp_path, forc_bag):
 def test_thermal_model_from_steady_states(tmp_path):
     params = load_bench_params()
     plant = BenchPlant(params)
-    recorder = BagRecorder(tmp_path / "grid", {"experiment": "pwm-grid", "load_n": 2.5, "ambient_c": 22.0})
+    recorder = SampleWriter(tmp_path / "grid", {"experiment": "pwm-grid", "load_n": 2.5, "ambient_c": 22.0})
     program = [(0.0, 60.0)] + [(d, 90.0) for d in (0.02, 0.05, 0.08, 0.11, 0.14, 0.03, 0.0)]
     run_program(bench_firmware(plant), program, recorder, "steady")
     recorder.close()
@@ -91,10 +92,11 @@ def test_thermal_model_from_steady_states(tmp_path):
 
 
 def test_the_recorder_writes_what_rosbags_would_and_reads_back(tmp_path):
-    """BagRecorder's CDR templates: byte for byte rosbags' serialisation, and a real bag back."""
+    """SampleWriter's CDR templates: byte for byte rosbags' serialisation, and a real bag back."""
     import math
 
-    from tentacle_bringup.bags import BENCH_TOPICS, CdrTemplate, read_bag, typestore
+    from tentacle_model.topics import BENCH_TOPICS
+    from tentacle_bag import CdrTemplate, read_bag, typestore
     store = typestore()
     strain_type = store.types["tentacle_msgs/msg/Strain"]
     header, stamp = store.types["std_msgs/msg/Header"], store.types["builtin_interfaces/msg/Time"]
@@ -113,7 +115,7 @@ def test_the_recorder_writes_what_rosbags_would_and_reads_back(tmp_path):
     params = load_bench_params(None, load_n=2.5)
     recorded, twin = BenchPlant(params), BenchPlant(params)  # same seed: the same noise, sample for sample
     recorded_firmware, twin_firmware = bench_firmware(recorded), bench_firmware(twin)
-    recorder = BagRecorder(tmp_path / "bag", {"experiment": "test", "load_n": 2.5})
+    recorder = SampleWriter(tmp_path / "bag", {"experiment": "test", "load_n": 2.5})
     expected = []
     try:
         for duty, seconds in [(0.12, 1.0), (0.0, 1.0)]:

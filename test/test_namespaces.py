@@ -10,7 +10,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 
 from graph_helpers import start_graph
-from tentacle_bringup.bags import read_bag
+from tentacle_bag import read_bag
 from tentacle_bringup.bench_experiment import share_config
 from tentacle_bringup.graph import NodeSpec
 from tentacle_driver.publishers import STREAMING_MESSAGE
@@ -25,7 +25,7 @@ RUN_S = 10.0  # of streaming on both benches
 def bench(namespace: str, level: float, out) -> list[NodeSpec]:
     config = [share_config("bench_pid.yaml")]
     return [
-        NodeSpec("tentacle_bringup", "recorder", "recorder", config,
+        NodeSpec("tentacle_bag", "recorder", "recorder", config,
                  {"output": str(out / namespace.strip("/"))}, namespace=namespace),
         NodeSpec("tentacle_driver", "mock_driver", "mock_driver", config, {}, namespace=namespace),
         NodeSpec("tentacle_control", "bench_pid", "bench_pid", config, {}, namespace=namespace),

@@ -25,7 +25,7 @@ def test_any_topic_is_recorded_with_the_qos_its_publisher_offers(tmp_path):
     notes = probe.node.create_publisher(String, "/lab/notes", offered)
     imu = probe.node.create_publisher(Imu, "/lab/imu", 10)
     notes.publish(String(data="cold start"))  # before the recorder exists: latched history
-    graph = start_graph(tmp_path, NodeSpec("tentacle_bringup", "recorder", "recorder", [], {
+    graph = start_graph(tmp_path, NodeSpec("tentacle_bag", "recorder", "recorder", [], {
         "output": str(tmp_path / "bag"), "topics": [topics.BENCH_STRAIN, "/lab/notes"], "all_topics": False}))
     try:
         # Until the recorder's subscription has matched (the publisher sees it), not merely been created.
@@ -65,7 +65,7 @@ def test_all_topics_and_a_timestamped_name(tmp_path):
     probe = Probe("user_node")
     imu = probe.node.create_publisher(Imu, "/lab/imu", 10)
     graph = Graph(tmp_path / "logs", int(os.environ["ROS_DOMAIN_ID"]))
-    graph.start(NodeSpec("tentacle_bringup", "recorder", "recorder", [],
+    graph.start(NodeSpec("tentacle_bag", "recorder", "recorder", [],
                          {"topics": [topics.BENCH_STRAIN], "all_topics": True}), cwd=tmp_path)
     try:
         end = time.monotonic() + 30.0

@@ -9,11 +9,12 @@ import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import BatteryState, JointState, Temperature
+from tentacle_bag import read_bag, typestore
+from tentacle_model.topics import BENCH_TOPICS
 from tentacle_msgs.msg import DutyCycle, Strain
 
 from graph_helpers import Probe
-from tentacle_bringup.bags import BENCH_TOPICS, read_bag, typestore
-from tentacle_bringup.identification_experiments import RECORDED, BagRecorder
+from tentacle_bag import SAMPLE_TOPICS, SampleWriter
 from tentacle_driver.publishers import BenchPublishers
 from tentacle_driver.virtual_firmware import bench_firmware, play_program
 from tentacle_model import topics
@@ -51,10 +52,10 @@ def same(a, b) -> bool:
 def test_the_live_sample_and_the_recorded_sample_are_the_same_messages(tmp_path):
     plant = BenchPlant(load_bench_params(None, load_n=2.5))
     sample = list(play_program(bench_firmware(plant), [(0.08, 2.0)]))[-1]
-    recorder = BagRecorder(tmp_path / "bag", {"experiment": "test", "load_n": 2.5}, start_ns=0)
+    recorder = SampleWriter(tmp_path / "bag", {"experiment": "test", "load_n": 2.5}, start_ns=0)
     recorder.sample(plant, None, sample)
     recorder.close()
-    recorded = read_bag(tmp_path / "bag", RECORDED)
+    recorded = read_bag(tmp_path / "bag", SAMPLE_TOPICS)
     _, sec, nanosec = recorder.stamp(sample.time_s)
 
     probe = Probe("sample_probe")

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from graph_helpers import start_graph
-from tentacle_bringup.bags import read_bag
+from tentacle_bag import read_bag
 from dataclasses import replace
 
 from tentacle_bringup.bench_experiment import BenchRun, LinkOutage, bench_series, run_bench
@@ -58,9 +58,9 @@ def samples_in_window(out, run: BenchRun) -> np.ndarray:
 def test_localhost_discovery_keeps_each_host_to_itself(tmp_path):
     with VirtualHosts("localhost") as hosts:
         graph = start_graph(tmp_path)
-        graph.start(NodeSpec("tentacle_bringup", "recorder", "bench_recorder", [],
+        graph.start(NodeSpec("tentacle_bag", "recorder", "bench_recorder", [],
                              {"output": str(tmp_path / "bench_bag"), "topics": ["/bench/strain"]}), hosts.bench)
-        graph.start(NodeSpec("tentacle_bringup", "recorder", "recorder", [],
+        graph.start(NodeSpec("tentacle_bag", "recorder", "recorder", [],
                              {"output": str(tmp_path / "workstation_bag"), "topics": ["/bench/strain"]}),
                     hosts.workstation)
         graph.start(NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [], {}), hosts.bench)

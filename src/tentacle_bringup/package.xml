@@ -3,7 +3,7 @@
 <package format="3">
   <name>tentacle_bringup</name>
   <version>0.1.0</version>
-  <description>Launch files, parameter files, experiment runner, MCAP recorder and reports of the tentacle SMA stack.</description>
+  <description>Launch files, parameter files, experiment runners and reports of the tentacle SMA stack.</description>
   <maintainer email="maintainers@tentacle.invalid">tentacle maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -16,6 +16,7 @@
   <exec_depend>tentacle_ros</exec_depend>
   <exec_depend>tentacle_control</exec_depend>
   <exec_depend>tentacle_driver</exec_depend>
+  <exec_depend>tentacle_bag</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

@@ -19,11 +19,10 @@ setup(
     zip_safe=True,
     maintainer="tentacle maintainers",
     maintainer_email="maintainers@tentacle.invalid",
-    description="Launch files, parameter files, experiment runner, MCAP recorder and reports of the tentacle SMA stack.",
+    description="Launch files, parameter files, experiment runners and reports of the tentacle SMA stack.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "recorder = tentacle_bringup.recorder:main",
             # The project's commands (identify, evaluate-model, experiment, bag recover, ...) on a ROS install.
             "tentacle = tentacle_bringup.cli:main",
         ],

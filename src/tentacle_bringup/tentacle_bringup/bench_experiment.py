@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tentacle_bag import first_duty, read_bag, set_aside, timeline_check
 from tentacle_control.metrics import (SETTLING_BAND, cooling_limited_split, held_reference, recovery_metrics,
                                       reference_steps, tracking_metrics)
 from tentacle_control.model_service import SERVICE_FOUND_MESSAGE
@@ -27,7 +28,6 @@ from tentacle_driver.virtual_device import DeviceProcess
 from tentacle_model import topics
 from tentacle_model.bench import BenchPlant, load_bench_params
 
-from .bags import first_duty, read_bag, set_aside, timeline_check
 from .graph import Graph, GraphError, NodeSpec, free_domain_id
 from .progress import progress
 from .graphs import BENCH_CONTROLLERS, GraphNode, bench_config, bench_graph, by_role
@@ -210,7 +210,7 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     try:
         graph.start(NodeSpec.of(nodes["recorder"], params_file, {**sim, "output": str(bag_dir)}), workstation)
         if driver_side_bag:
-            graph.start(NodeSpec("tentacle_bringup", "recorder", "bench_recorder", [],
+            graph.start(NodeSpec("tentacle_bag", "recorder", "bench_recorder", [],
                                  {"output": str(partial / "bag_bench"), "topics": BENCH_HOST_TOPICS}), bench_host)
         controller_params = dict(sim)
         if run.ambient_c is not None:

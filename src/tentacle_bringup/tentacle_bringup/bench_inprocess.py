@@ -25,6 +25,7 @@ from pathlib import Path
 
 import yaml
 
+from tentacle_bag import SampleWriter, rosbags_qos, timeline_check
 from tentacle_control.bench_loop import BenchLoop, FfbLaw, PidLaw
 from tentacle_control.bench_settings import FFB, GS, LOOP, PID_DEFAULTS, bench_loop, ffb_law, gs_law, model_load, resolve
 from tentacle_control.pid import Pid
@@ -35,15 +36,14 @@ from tentacle_driver.virtual_firmware import bench_firmware, step_bench
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.hysteresis import PreisachModel, load_model
 from tentacle_model.parameters import with_overrides
+from tentacle_model.topics import BENCH_TOPICS
 
-from .bags import BENCH_TOPICS, rosbags_qos, timeline_check
 from .bench_experiment import (END_MARGIN_S, LOAD_GENERATOR_RATE_HZ, NEEDS_MODEL, BenchRun, bench_metrics,
                                bench_series, disturbance_metrics, finish_partial, plot_bench, share_config,
                                start_partial, step_bounds, torque_spec)
 from .graph import GraphError
 from .progress import progress
 from .graphs import BENCH_CONTROLLERS, bench_config, bench_graph, by_role
-from .identification_experiments import BagRecorder
 
 CONTROLLER_SENDER = "/{}"  # DutyCycle.sender: the node's fully qualified name in a graph
 OVERHEAT_RELEASE_K = 5.0  # the driver re-arms this far below its overheat cut
@@ -130,7 +130,7 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
                                           rosbags_qos(reliable=True, depth=1, transient_local=True)),
              "/bench/controller_status": (BENCH_TOPICS["/bench/controller_status"],
                                           rosbags_qos(reliable=False, depth=5))}
-    recorder = BagRecorder(bag_dir, info, extra_topics=extra, sender=sender)
+    recorder = SampleWriter(bag_dir, info, extra_topics=extra, sender=sender)
     started = time.monotonic()
     duration_s = run.reference.duration_s
     samples = int(round((duration_s + END_MARGIN_S) / period_s))

@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+from tentacle_bag import LOAD_UNITS, BagError, TableError
 from tentacle_control.references import ReferenceError, parse_reference
 from tentacle_model.bench import SATURATION_DUTY, load_bench_params
 from tentacle_model.parameters import ParameterError
@@ -17,12 +18,10 @@ from tentacle_model.hysteresis import MODEL_INPUTS, ModelError, load_model
 from tentacle_model.identification import IdentificationError
 from tentacle_model.thermal import ThermalModelError
 
-from .bags import BagError
 from .bench_experiment import BenchRun, run_bench
 from .graph import GraphError
 from .identification import DEFAULT_METHOD, LOAD_INTERPOLATIONS
 from .identification_experiments import FORC_CURVES
-from .table_import import LOAD_UNITS, TableError
 
 
 class UsageError(Exception):
@@ -300,7 +299,7 @@ def command_evaluate_model(args: argparse.Namespace) -> int:
 
 def command_import_table(args: argparse.Namespace) -> int:
     """``import-table FILE ...``: a measured table as a bag that identify and evaluate-model read."""
-    from .table_import import import_table
+    from tentacle_bag import import_table
 
     info = import_table(args.file, args.out, temperature=args.temperature, strain=args.strain, time_column=args.time,
                         period_s=args.period, load=args.load, load_column=args.load_column,
@@ -314,7 +313,7 @@ def command_import_table(args: argparse.Namespace) -> int:
 
 def command_bag(args: argparse.Namespace) -> int:
     """``bag recover DIR``: a complete bag from an interrupted recording."""
-    from .bags import recover_bag
+    from tentacle_bag import recover_bag
 
     partial = Path(args.bag)
     name = partial.name[:-len(".partial")] if partial.name.endswith(".partial") else partial.name + ".recovered"

@@ -25,12 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
+from tentacle_bag import set_aside, timeline_check
 from tentacle_control.metrics import held_reference
 from tentacle_control.references import parse_reference
 from tentacle_model.bench import BenchParams, load_bench_params
 from tentacle_model.hysteresis import PreisachModel
 
-from .bags import set_aside, timeline_check
 from .bench_experiment import BenchRun, bench_series, run_bench
 from .progress import progress, run_of
 from .graphs import BENCH_CONTROLLERS

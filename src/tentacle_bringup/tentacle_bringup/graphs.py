@@ -12,9 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from tentacle_control.bench_settings import LAWS
-from tentacle_model.topics import TENTACLE_AXES
-
-from .bags import TENTACLE_TOPICS
+from tentacle_model.topics import TENTACLE_AXES, TENTACLE_TOPICS
 
 HOSTS = ("bench", "workstation")  # bench: the computer with the Teensy's USB port
 DRIVERS = ("mock_driver", "serial_driver")
@@ -67,7 +65,7 @@ def bench_graph(controller: str, *, driver: Any = "mock_driver", model_file: Any
                   model if controller == "gs" else {}),
         GraphNode("reference", "tentacle_control", "reference_generator", "reference_generator", "workstation",
                   {} if reference is None else {"reference": reference}),
-        GraphNode("recorder", "tentacle_bringup", "recorder", "recorder", "workstation",
+        GraphNode("recorder", "tentacle_bag", "recorder", "recorder", "workstation",
                   {} if bag is None else {"output": bag}),
     ]
     return nodes
@@ -92,7 +90,7 @@ def tentacle_graph(config: dict, controller: str, *, driver: Any = "mock_driver"
                     axis_parameters(config, controller, axis), reads_file=False) for axis in TENTACLE_AXES],
         GraphNode("reference", "tentacle_control", "reference_generator", "reference_generator", "workstation",
                   {} if reference is None else {"reference": reference}),
-        GraphNode("recorder", "tentacle_bringup", "recorder", "recorder", "workstation",
+        GraphNode("recorder", "tentacle_bag", "recorder", "recorder", "workstation",
                   {"topics": list(TENTACLE_TOPICS), **({} if bag is None else {"output": bag})}),
     ]
 

@@ -17,17 +17,17 @@ from pathlib import Path
 
 import numpy as np
 
+from tentacle_bag import BagError, first_duty, read_bag
 from tentacle_model import topics
 from tentacle_model.hysteresis import MODEL_INPUTS, PreisachModel
 from tentacle_model.identification import (PICKUP_PROBE_HOLD_S, PICKUP_PROBE_TAIL_S, IdentificationError, LoadData,
-                                           ThermalRecord, clausius_clapeyron_shift, fit_thermal_dynamics,
+                                           clausius_clapeyron_shift, fit_thermal_dynamics,
                                            fit_thermal_model, history_rmse_pct, hold_on_current_a,
                                            identify_forc, identify_least_squares, pickup_from_probes,
                                            steady_states)
 from tentacle_model.thermal import (DEFAULT_THERMAL_MODEL, ThermalModel, ThermalRecord, pickup_drive_a,
                                     smooth_temperature)
 
-from .bags import BagError, first_duty, read_bag
 from .progress import progress
 
 METHODS = ("forc", "dual", "least-squares")
@@ -36,7 +36,6 @@ METHODS = ("forc", "dual", "least-squares")
 # NNLS fits the recorded trajectories themselves, where the dual model carries the error of
 # every reversal curve's polynomial and of the interpolation between curves.
 DEFAULT_METHOD = "least-squares"
-INFO_TOPIC = "/experiment/info"
 NEEDED = ["/bench/strain", "/bench/temperature"]
 DUTY_TOPIC = "/duty_cycle/applied"  # FORC and dual cut their curves from its constant holds; least squares needs none
 
@@ -81,7 +80,7 @@ def find_bags(paths: list[str]) -> list[Path]:
 
 
 def bag_info(series: dict) -> dict:
-    info = series.get(INFO_TOPIC)
+    info = series.get(topics.EXPERIMENT_INFO)
     if info is None or not info.messages:
         return {}
     try:
@@ -92,7 +91,7 @@ def bag_info(series: dict) -> dict:
 
 def load_data(bag: Path, load_n: float | None, extra: list[str] = ()) -> tuple[LoadData, dict]:
     """The aligned series of one bag (on the strain samples' stamps)."""
-    series = read_bag(bag, NEEDED + [DUTY_TOPIC, INFO_TOPIC] + list(extra), required=NEEDED)
+    series = read_bag(bag, NEEDED + [DUTY_TOPIC, topics.EXPERIMENT_INFO] + list(extra), required=NEEDED)
     info = bag_info(series)
     load = load_n if load_n is not None else info.get("load_n", info.get("load"))
     if load is None:

@@ -25,28 +25,21 @@ driver steps them), which is what makes a 2-hour FORC campaign take seconds.
 
 from __future__ import annotations
 
-import json
-import math
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
+from tentacle_bag import BagError, SampleWriter, finish_bag, set_aside
 from tentacle_control.pid import Pid
 from tentacle_driver.virtual_firmware import VirtualFirmware, bench_firmware, play_program, step_bench
-from tentacle_model.bench import SATURATION_DUTY, BenchParams, BenchPlant, BenchSample, DutyProgram
-from tentacle_ros import messages
+from tentacle_model.bench import SATURATION_DUTY, BenchParams, BenchPlant, DutyProgram
 
-from .bags import BENCH_TOPICS, BagError, BagWriter, CdrTemplate, finish_bag, rosbags_qos, set_aside, typestore
 from .progress import progress
 
 EXPERIMENTS = ("forc", "pwm-grid", "excitation", "forc-temperature", "thermal-pulses")
-INFO_TOPIC = "/experiment/info"
 FORC_CURVES = 14  # reversal curves per branch: 14 steps of the saturation duty, about 2.8 h of bench time
-RECORDED = ["/bench/strain", "/bench/temperature", "/bench/power", "/bench/encoder", "/duty_cycle/applied"]
 
 
 def ramp(start: float, end: float, seconds: float, step_s: float = 5.0) -> DutyProgram:
@@ -120,98 +113,7 @@ class ExperimentResult:
     notes: dict
 
 
-class BagRecorder:
-    """Writes the driver's topics of one plant sample into a bag (rosbags, CDR)."""
-
-    def __init__(self, bag: Path, info: dict, start_ns: int | None = None, extra_topics: dict | None = None,
-                 sender: str = "identification_experiment"):
-        """``start_ns``: the ROS time of plant time 0 (default now: as a driver maps device time 0
-        to the time it started, so the bag's timeline is the day it was recorded, not 1970).
-        ``extra_topics``: more topics (name -> (type, Qos)) that ``write`` fills; ``sender``: the
-        commands' DutyCycle.sender."""
-        self.start_ns = time.time_ns() if start_ns is None else start_ns
-        self.store = typestore()
-        topics = {t: (BENCH_TOPICS[t], rosbags_qos(reliable=False, depth=5)) for t in RECORDED}
-        topics["/duty_cycle"] = (BENCH_TOPICS["/duty_cycle"], rosbags_qos(reliable=True, depth=1))
-        topics.update(extra_topics or {})
-        self.types = {name: kind for name, (kind, _) in topics.items()}
-        topics[INFO_TOPIC] = ("std_msgs/msg/String", rosbags_qos(reliable=True, depth=1, transient_local=True))
-        self.writer = BagWriter(bag, topics)
-        self.sender = sender
-        self.templates: dict[str, CdrTemplate] | None = None  # at the first sample: the variance is the plant's
-        self.writer.write(INFO_TOPIC, self.start_ns, self.store.serialize_cdr(
-            self.store.types["std_msgs/msg/String"](data=json.dumps(info)), "std_msgs/msg/String"))
-
-    def _templates(self, temperature_variance: float) -> dict[str, CdrTemplate]:
-        """One CDR template per topic, from the trees the drivers publish (``tentacle_ros.messages``):
-        the fields a sample changes are patched in, everything else is as live."""
-        store = self.store
-
-        def template(topic: str, tree: Callable[..., dict], formats: dict[str, str]) -> CdrTemplate:
-            """``tree(header, **fields)``: the topic's message; ``formats``: its varying fields."""
-            msgtype = BENCH_TOPICS[topic]
-
-            def build(sec: int, nanosec: int, **fields: float) -> Any:
-                return messages.to_rosbags(store, msgtype, tree(messages.header(sec, nanosec), **fields))
-            return CdrTemplate(store, msgtype, build, {"sec": "<i", "nanosec": "<I", **formats})
-
-        return {
-            "/bench/strain": template("/bench/strain", messages.strain_message, {"strain": "<d", "displacement_m": "<d"}),
-            "/bench/temperature": template(
-                "/bench/temperature", lambda h, celsius: messages.temperature_message(h, celsius, temperature_variance),
-                {"celsius": "<d"}),
-            "/bench/power": template("/bench/power", messages.power_message, {"battery_v": "<f", "heater_a": "<f"}),
-            "/bench/encoder": template("/bench/encoder", messages.encoder_message, {"spool_rad": "<d"}),
-            **{kind: template("/duty_cycle", lambda h, duty, sender=sender: messages.duty_message(h, [0], [duty], sender),
-                              {"duty": "<f"})
-               for kind, sender in (("applied", ""), ("command", self.sender))},
-        }
-
-    def stamp(self, t_s: float) -> tuple[int, int, int]:
-        """Plant time -> (log time ns, sec, nanosec) on the bag's timeline."""
-        ns = self.start_ns + int(round(t_s * 1e9))
-        return ns, ns // 1_000_000_000, ns % 1_000_000_000
-
-    def write(self, topic: str, t_s: float, build: Callable[[Any, Any], Any]) -> None:
-        """One message on an extra topic at plant time ``t_s``: ``build(types, header)`` makes it."""
-        ns, sec, nanosec = self.stamp(t_s)
-        t = self.store.types
-        header = t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec),
-                                          frame_id="bench")
-        self.writer.write(topic, ns, self.store.serialize_cdr(build(t, header), self.types[topic]))
-
-    def sample(self, plant: BenchPlant, command: float | None, s: BenchSample) -> None:
-        """The driver's topics of the firmware sample ``s`` of ``plant``, and ``command`` if any."""
-        if self.templates is None:
-            self.templates = self._templates(plant.params.sensors.thermocouple_noise_c ** 2)
-        ns, sec, nanosec = self.stamp(s.time_s)
-        g, w, tpl = plant.geometry, self.writer.write, self.templates
-        w("/bench/strain", ns, tpl["/bench/strain"].serialize(
-            sec=sec, nanosec=nanosec, strain=g.strain(s.encoder_counts),
-            displacement_m=g.displacement_m(s.encoder_counts)))
-        if math.isfinite(s.thermocouple_c):  # NaN: the firmware flags its thermocouple; drivers publish none
-            w("/bench/temperature", ns, tpl["/bench/temperature"].serialize(sec=sec, nanosec=nanosec,
-                                                                            celsius=s.thermocouple_c))
-        w("/bench/power", ns, tpl["/bench/power"].serialize(sec=sec, nanosec=nanosec, battery_v=s.battery_v,
-                                                            heater_a=s.current_a))
-        w("/bench/encoder", ns, tpl["/bench/encoder"].serialize(sec=sec, nanosec=nanosec,
-                                                                spool_rad=g.spool_angle_rad(s.encoder_counts)))
-        w("/duty_cycle/applied", ns, tpl["applied"].serialize(sec=sec, nanosec=nanosec, duty=s.duty))
-        if command is not None:
-            self.command(s.time_s, command)
-
-    def command(self, t_s: float, duty: float) -> None:
-        """The experiment's duty command at plant time ``t_s`` (/duty_cycle)."""
-        if self.templates is None:
-            raise RuntimeError("BagRecorder.command before the first sample")
-        ns, sec, nanosec = self.stamp(t_s)
-        self.writer.write("/duty_cycle", ns, self.templates["command"].serialize(sec=sec, nanosec=nanosec, duty=duty))
-
-    def close(self) -> None:
-        self.writer.close()
-
-
-def run_program(firmware: VirtualFirmware, program: DutyProgram, recorder: BagRecorder, label: str,
+def run_program(firmware: VirtualFirmware, program: DutyProgram, recorder: SampleWriter, label: str,
                 on_sample: Callable[[BenchPlant], None] | None = None) -> None:
     """``program`` through ``firmware`` (``play_program``) into ``recorder``: every sample, and each
     hold's command with the first sample it drives."""
@@ -232,7 +134,7 @@ def run_program(firmware: VirtualFirmware, program: DutyProgram, recorder: BagRe
     progress(label, 1.0)
 
 
-def run_temperature_grid(firmware: VirtualFirmware, recorder: BagRecorder, label: str, step_c: float = 3.0,
+def run_temperature_grid(firmware: VirtualFirmware, recorder: SampleWriter, label: str, step_c: float = 3.0,
                          dwell_s: float = 45.0) -> dict:
     """Appendix D: PI on the (drifting) thermocouple to each grid temperature."""
     plant = firmware.plant
@@ -300,7 +202,7 @@ def run_experiment(name: str, params: BenchParams, out: Path, saturation_duty: f
             **({"curves": curves} if name == "forc" else {}), "source": "virtual bench (tentacle_model.bench through tentacle_driver.virtual_firmware)"}
     plant = BenchPlant(params)
     firmware = bench_firmware(plant)
-    recorder = BagRecorder(partial, info)
+    recorder = SampleWriter(partial, info)
     notes: dict = {}
     try:
         if name == "forc":

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .bags import Series, read_bag
+from tentacle_bag import Series, read_bag
 
 DRIVER_STATUS_PREFIXES = ("mock_driver", "serial_driver")
 GAP_STATUS_NAME = "recorder: gaps"  # the recorder's gap marks (recorder.py)

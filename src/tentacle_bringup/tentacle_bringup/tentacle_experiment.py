@@ -19,12 +19,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from tentacle_bag import read_bag, timeline_check
 from tentacle_control.metrics import held_reference, tentacle_metrics
 from tentacle_control.tentacle_references import AXES, TentacleReference
 from tentacle_model import topics
 from tentacle_model.tentacle import load_tentacle_params, tip_positions_m
 
-from .bags import read_bag, timeline_check
 from .bench_experiment import (END_MARGIN_S, finish_partial, loop_niceness, share_config,
                                start_partial)
 from .graph import Graph, GraphError, NodeSpec, free_domain_id

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from tentacle_bag import BagWriter, rosbags_qos, typestore
 from tentacle_control.axis_law import AxisSettings, build_loop
 from tentacle_control.metrics import tentacle_metrics
 from tentacle_control.schedule import axis_phase
@@ -27,9 +28,9 @@ from tentacle_driver.virtual_firmware import configured_firmware, samples
 from tentacle_model import topics
 from tentacle_model.hall import HallCalibration
 from tentacle_model.tentacle import CHANNELS, TentaclePlant, load_tentacle_params
+from tentacle_model.topics import KNOWN_TOPICS
 from tentacle_ros import messages
 
-from .bags import KNOWN_TOPICS, BagWriter, rosbags_qos, typestore
 from .progress import progress
 
 if TYPE_CHECKING:

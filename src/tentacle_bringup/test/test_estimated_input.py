@@ -8,12 +8,13 @@ import json
 import numpy as np
 import pytest
 
-from tentacle_bringup.bags import BagError
+from tentacle_bag import BagError
 from tentacle_bringup.cli import main
 from tentacle_bringup.identification import estimated_input, identify, load_data
-from tentacle_bringup.identification_experiments import BagRecorder, forc_program, run_program
+from tentacle_bag import SampleWriter
+from tentacle_bringup.identification_experiments import forc_program, run_program
 from tentacle_bringup.model_evaluation import evaluate_on_bag
-from tentacle_bringup.table_import import import_table
+from tentacle_bag import import_table
 from tentacle_driver.virtual_firmware import bench_firmware
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.hysteresis import ModelError, load_model
@@ -26,7 +27,7 @@ def forc_bag(tmp_path_factory):
     """Six FORCs at 2.5 N (about 50 min of bench time), with the wire's true temperature beside."""
     bag = tmp_path_factory.mktemp("estimated") / "forc"
     plant = BenchPlant(load_bench_params(load_n=2.5))
-    recorder = BagRecorder(bag, {"experiment": "forc", "load_n": 2.5})
+    recorder = SampleWriter(bag, {"experiment": "forc", "load_n": 2.5})
     wire: list[tuple[float, float]] = []  # (plant time, wire temperature)
     cooling, heating = forc_program(curves=6)
     try:

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from tentacle_bringup.bags import KNOWN_TOPICS, typestore
+from tentacle_bag import typestore
+from tentacle_model.topics import KNOWN_TOPICS
 
 LAYOUTS = Path(__file__).resolve().parents[1] / "layouts"
 STORE = typestore()

@@ -5,7 +5,7 @@ command after the report of the duty it caused is not mistaken for one."""
 import numpy as np
 import pytest
 
-from tentacle_bringup.bags import BagWriter, rosbags_qos, typestore
+from tentacle_bag import BagWriter, rosbags_qos, typestore
 from tentacle_bringup.link_report import outage_metrics
 
 PERIOD_S = 0.025

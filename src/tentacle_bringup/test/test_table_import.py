@@ -1,5 +1,6 @@
 """import-table on synthetic isobaric loops (CI needs no outside data): the bag it writes, the
-identification and the bag scoring that read it, and the errors for a table that cannot be read."""
+identification and the bag scoring that read it, and the errors for a table that cannot be read.
+(tentacle_bag's import-table is tested here, beside the identification that reads its bags.)"""
 
 from __future__ import annotations
 
@@ -8,11 +9,10 @@ import json
 import numpy as np
 import pytest
 
-from tentacle_bringup.bags import read_bag
+from tentacle_bag import TableError, import_table, read_bag, read_table
 from tentacle_bringup.cli import main
 from tentacle_bringup.identification import identify
 from tentacle_bringup.model_evaluation import evaluate_on_bag
-from tentacle_bringup.table_import import TableError, import_table, read_table
 from tentacle_model.identification import IdentificationError
 
 

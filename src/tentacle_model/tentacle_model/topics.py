@@ -26,7 +26,8 @@ BENCH_CONTROLLER_STATUS = "/bench/controller_status"  # tentacle_msgs/BenchStatu
 TENTACLE_HALL_VOLTAGE = "/tentacle/hall_voltage"  # tentacle_msgs/HallVoltages: filtered Hall outputs, V
 BENCH_TEMPERATURE_SETPOINT = "/bench/temperature_setpoint"  # std_msgs/Float64 degC: the firmware's PI/PID loop
 BENCH_CURRENT_SETPOINT = "/bench/current_setpoint"  # std_msgs/Float64 A: the firmware's current PI loop
-
+# An experiment's description (std_msgs/String, JSON, transient local): what ran, at which load.
+EXPERIMENT_INFO = "/experiment/info"
 
 
 def local(topic: str) -> str:
@@ -47,6 +48,36 @@ def axis_reference_topic(axis: str) -> str:
 def axis_status_topic(axis: str) -> str:
     """/tentacle/<axis>/status (tentacle_msgs/AxisStatus)."""
     return f"/tentacle/{axis}/status"
+
+
+# topic -> ROS type name, for every topic of the bench graph (docs/architecture.md): what the
+# recorder records by default and what the bag writers declare.
+BENCH_TOPICS: dict[str, str] = {
+    BENCH_STRAIN: "tentacle_msgs/msg/Strain",
+    BENCH_TEMPERATURE: "sensor_msgs/msg/Temperature",
+    BENCH_POWER: "sensor_msgs/msg/BatteryState",
+    BENCH_ENCODER: "sensor_msgs/msg/JointState",
+    BENCH_STRAIN_REFERENCE: "std_msgs/msg/Float64",
+    BENCH_STRAIN_MODEL: "tentacle_msgs/msg/Strain",
+    BENCH_TEMPERATURE_ESTIMATE: "sensor_msgs/msg/Temperature",
+    BENCH_CONTROLLER_STATUS: "tentacle_msgs/msg/BenchStatus",
+    BENCH_LOAD_TORQUE: "std_msgs/msg/Float64",
+    DUTY_CYCLE: "tentacle_msgs/msg/DutyCycle",
+    DUTY_CYCLE_APPLIED: "tentacle_msgs/msg/DutyCycle",
+    DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+}
+
+# topic -> ROS type name, for the tentacle's graph (docs/architecture.md, thesis ch. 4).
+TENTACLE_TOPICS: dict[str, str] = {
+    JOINT_STATES: "sensor_msgs/msg/JointState",
+    TENTACLE_HALL_VOLTAGE: "tentacle_msgs/msg/HallVoltages",
+    **{axis_reference_topic(axis): "std_msgs/msg/Float64" for axis in TENTACLE_AXES},
+    **{axis_status_topic(axis): "tentacle_msgs/msg/AxisStatus" for axis in TENTACLE_AXES},
+    DUTY_CYCLE: "tentacle_msgs/msg/DutyCycle",
+    DUTY_CYCLE_APPLIED: "tentacle_msgs/msg/DutyCycle",
+    DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+}
+KNOWN_TOPICS: dict[str, str] = {**BENCH_TOPICS, **TENTACLE_TOPICS}
 
 
 def heater_current_a(battery_current: float) -> float:

@@ -27,11 +27,12 @@ from pathlib import Path
 
 import numpy as np
 
+from tentacle_model.topics import BENCH_TOPICS, EXPERIMENT_INFO
 from tentacle_ros import messages
 
-from .bags import BENCH_TOPICS, BagWriter, finish_bag, rosbags_qos, typestore
+from .store import rosbags_qos, typestore
+from .writer import BagWriter, finish_bag
 
-INFO_TOPIC = "/experiment/info"
 LOAD_UNITS = ("N", "MPa")
 
 
@@ -191,11 +192,11 @@ def _write_bag(out: Path, t: np.ndarray, temperature_c: np.ndarray, strain: np.n
     sensor = rosbags_qos(reliable=False, depth=5)
     topics = {"/bench/temperature": (BENCH_TOPICS["/bench/temperature"], sensor),
               "/bench/strain": (BENCH_TOPICS["/bench/strain"], sensor),
-              INFO_TOPIC: ("std_msgs/msg/String", rosbags_qos(reliable=True, depth=1, transient_local=True))}
+              EXPERIMENT_INFO: ("std_msgs/msg/String", rosbags_qos(reliable=True, depth=1, transient_local=True))}
     partial = out.with_name(out.name + ".partial")
     writer = BagWriter(partial, topics)
     start_ns = time.time_ns()
-    writer.write(INFO_TOPIC, start_ns, bytes(store.serialize_cdr(types["std_msgs/msg/String"](data=json.dumps(info)),
+    writer.write(EXPERIMENT_INFO, start_ns, bytes(store.serialize_cdr(types["std_msgs/msg/String"](data=json.dumps(info)),
                                                                  "std_msgs/msg/String")))
     for seconds, celsius, value in zip(t, temperature_c, strain):
         ns = start_ns + int(round(float(seconds) * 1e9))

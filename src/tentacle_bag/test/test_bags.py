@@ -3,7 +3,7 @@ recording in the way set aside rather than deleted."""
 
 import pytest
 
-from tentacle_bringup.bags import GapDetector, header_stamp_ns, typestore
+from tentacle_bag import GapDetector, header_stamp_ns, typestore
 
 
 def serialised_strain(sec: int, nanosec: int, *, big_endian: bool = False) -> bytes:
@@ -49,7 +49,7 @@ def test_a_threshold_that_is_not_positive_is_refused():
 
 
 def test_a_recording_in_the_way_is_set_aside_not_deleted(tmp_path, capsys):
-    from tentacle_bringup.bags import set_aside
+    from tentacle_bag import set_aside
     kept = []
     for n in range(2):
         stale = tmp_path / "run.partial"
@@ -62,7 +62,7 @@ def test_a_recording_in_the_way_is_set_aside_not_deleted(tmp_path, capsys):
 
 
 def write_strain_bag(path, topics):
-    from tentacle_bringup.bags import BagWriter, rosbags_qos
+    from tentacle_bag import BagWriter, rosbags_qos
     writer = BagWriter(path, {t: ("tentacle_msgs/msg/Strain", rosbags_qos(reliable=False, depth=10))
                               for t in topics})
     for k in range(3):
@@ -72,7 +72,7 @@ def write_strain_bag(path, topics):
 
 
 def test_a_bench_recorded_in_a_namespace_reads_by_the_stack_names(tmp_path):
-    from tentacle_bringup.bags import bag_namespace, read_bag
+    from tentacle_bag import bag_namespace, read_bag
     write_strain_bag(tmp_path / "bag", ["/lab1/bench/strain", "/lab1/bench/strain_model", "/lab/notes"])
     assert bag_namespace(["/lab1/bench/strain", "/lab1/duty_cycle/applied", "/lab/notes"]) == "/lab1"
     series = read_bag(tmp_path / "bag", ["/bench/strain"], required=["/bench/strain", "/bench/strain_model"])
@@ -81,7 +81,7 @@ def test_a_bench_recorded_in_a_namespace_reads_by_the_stack_names(tmp_path):
 
 
 def test_a_bag_of_two_benches_names_its_namespaces_and_reads_one_on_request(tmp_path):
-    from tentacle_bringup.bags import BagError, read_bag
+    from tentacle_bag import BagError, read_bag
     write_strain_bag(tmp_path / "bag", ["/lab1/bench/strain", "/lab2/bench/strain"])
     with pytest.raises(BagError, match=r"2 namespaces \('/lab1', '/lab2'\).*namespace="):
         read_bag(tmp_path / "bag")
@@ -95,7 +95,7 @@ def test_fixed_layout_columns_read_every_number_as_rosbags_does_and_anything_els
     changes mid-bag, or whose sequences change length, is deserialised message by message."""
     import numpy as np
 
-    from tentacle_bringup.bags import BagWriter, field_value, read_bag, rosbags_qos
+    from tentacle_bag import BagWriter, field_value, read_bag, rosbags_qos
 
     store = typestore()
     T = store.types
@@ -146,7 +146,7 @@ def test_fixed_layout_columns_read_every_number_as_rosbags_does_and_anything_els
 
 
 def test_a_message_that_does_not_decode_is_named_even_among_fixed_layout_ones(tmp_path):
-    from tentacle_bringup.bags import BagError, BagWriter, read_bag, rosbags_qos
+    from tentacle_bag import BagError, BagWriter, read_bag, rosbags_qos
 
     writer = BagWriter(tmp_path / "bag", {"/bench/strain": ("tentacle_msgs/msg/Strain",
                                                             rosbags_qos(reliable=False, depth=10))})
@@ -161,12 +161,13 @@ def test_a_message_that_does_not_decode_is_named_even_among_fixed_layout_ones(tm
 def test_the_fast_write_path_writes_the_bytes_rosbags_own_write_does(tmp_path, monkeypatch):
     """BagWriter.write puts MCAP records into rosbags' open chunk itself; the bag (every chunk,
     index and statistic, and metadata.yaml) is byte for byte what rosbags' Writer.write makes
-    of the same messages, across chunk boundaries and out-of-order log times. (The periodic
-    flush is BagWriter's own policy, not rosbags': off here, so the chunks close at rosbags' size.)"""
-    from tentacle_bringup import bags
-    from tentacle_bringup.bags import BagWriter, rosbags_qos
+    of the same messages, across chunk boundaries and out-of-order log times, but for the chunk
+    CRCs, which BagWriter computes and rosbags leaves 0. (The periodic flush is BagWriter's own
+    policy, not rosbags': off here, so the chunks close at rosbags' size.)"""
+    from tentacle_bag import BagWriter, rosbags_qos
+    from tentacle_bag import writer as bag_writer
 
-    monkeypatch.setattr(bags, "FLUSH_PERIOD_S", 1e9)
+    monkeypatch.setattr(bag_writer, "FLUSH_PERIOD_S", 1e9)
 
     topics = {"/a": ("tentacle_msgs/msg/Strain", rosbags_qos(reliable=False, depth=10)),
               "/b": ("tentacle_msgs/msg/Strain", rosbags_qos(reliable=True, depth=1))}
@@ -187,8 +188,41 @@ def test_the_fast_write_path_writes_the_bytes_rosbags_own_write_does(tmp_path, m
     ours.close()
     theirs.close()
     assert ours.counts == {"/a": 40_000, "/b": 20_000}
-    for name in ("bag.mcap", "metadata.yaml"):
-        mine, reference = ((tmp_path / side / "bag" / name).read_bytes() for side in ("ours", "theirs"))
-        identical = mine == reference  # a name, so that pytest does not diff megabytes on failure
-        assert identical, name
+    mine, reference = (bytearray((tmp_path / side / "bag" / "bag.mcap").read_bytes()) for side in ("ours", "theirs"))
+    crcs = chunk_crcs(mine)
+    assert len(crcs) >= 3 and all(stored == computed != 0 for stored, computed in crcs)
+    for data in (mine, reference):
+        for at in chunk_starts(data):
+            data[at + bag_writer.CHUNK_CRC_OFFSET:at + bag_writer.CHUNK_CRC_OFFSET + 4] = bytes(4)
+    identical = mine == reference  # a name, so that pytest does not diff megabytes on failure
+    assert identical
+    assert (tmp_path / "ours" / "bag" / "metadata.yaml").read_bytes() == \
+        (tmp_path / "theirs" / "bag" / "metadata.yaml").read_bytes()
     assert (tmp_path / "ours" / "bag" / "bag.mcap").stat().st_size > 3 * 2**20  # several chunks
+
+
+def chunk_starts(data: bytes) -> list[int]:
+    """The file offsets of an MCAP file's Chunk records, walking its top-level records."""
+    at, starts = 8, []
+    while at < len(data):
+        opcode, length = data[at], int.from_bytes(data[at + 1:at + 9], "little")
+        if opcode == 0x06:
+            starts.append(at)
+        if opcode == 0x02:  # footer
+            break
+        at += 9 + length
+    return starts
+
+
+def chunk_crcs(data: bytes) -> list[tuple[int, int]]:
+    """(stored CRC, CRC-32 of the uncompressed records) of every chunk of an uncompressed MCAP file."""
+    from binascii import crc32
+
+    out = []
+    for at in chunk_starts(data):
+        stored = int.from_bytes(data[at + 33:at + 37], "little")
+        compression_length = int.from_bytes(data[at + 37:at + 41], "little")
+        size_at = at + 41 + compression_length
+        size = int.from_bytes(data[size_at:size_at + 8], "little")
+        out.append((stored, crc32(data[size_at + 8:size_at + 8 + size])))
+    return out

@@ -32,12 +32,12 @@ from rclpy.time import Time
 from rosbags.interfaces import Qos
 
 from tentacle_model import topics
-from tentacle_model.topics import TENTACLE_AXES
+from tentacle_model.topics import BENCH_TOPICS, KNOWN_TOPICS, TENTACLE_AXES
 from tentacle_ros import node_support as ns
 
-from .bags import (BENCH_TOPICS, FLUSH_PERIOD_S, KNOWN_TOPICS, BagError, BagWriter, Gap,
-                   GapDetector, finish_bag, header_stamp_ns, rosbags_qos)
-from .link_report import GAP_STATUS_NAME
+from .gaps import GAP_STATUS_NAME, Gap, GapDetector, header_stamp_ns
+from .store import BagError, rosbags_qos
+from .writer import FLUSH_PERIOD_S, BagWriter, finish_bag
 
 REFERENCE_TOPICS = {topics.BENCH_STRAIN_REFERENCE, *(topics.axis_reference_topic(a) for a in TENTACLE_AXES)}
 RECORDER_SENSOR_QOS = QoSProfile(depth=500, reliability=QoSReliabilityPolicy.BEST_EFFORT,
