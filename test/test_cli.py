@@ -92,3 +92,25 @@ def test_a_numeric_option_out_of_range_is_refused_before_anything_runs(tmp_path,
     assert result.returncode == 2, result.stderr
     assert option in result.stderr and "Traceback" not in result.stderr, result.stderr
     assert not out.exists() and not out.with_name("x.partial").exists()
+
+
+@pytest.mark.parametrize("command", [("identify", "no_such_bag"), ("identify-thermal", "no_such_bag"),
+                                     ("calibrate-hall", "--virtual", "5")])
+def test_an_output_file_is_never_replaced_silently_nor_a_folder_taken_for_one(tmp_path, command):
+    """identify, identify-thermal and calibrate-hall check --out before any work: an existing file
+    needs --force, a folder is a one-line error; the old file is untouched either way."""
+    existing = tmp_path / "out.json"
+    existing.write_text('{"kept": true}\n')
+    result = run_cli(*command, "--out", str(existing))
+    assert result.returncode == 2 and "already exists; pass --force" in result.stderr, result.stderr
+    result = run_cli(*command, "--out", str(tmp_path))
+    assert result.returncode == 2 and "is a folder; --out names the file" in result.stderr, result.stderr
+    assert "Traceback" not in result.stderr and existing.read_text() == '{"kept": true}\n'
+
+
+def test_calibrate_hall_with_force_replaces_the_file_whole(tmp_path):
+    existing = tmp_path / "hall.json"
+    existing.write_text("old\n")
+    result = run_cli("calibrate-hall", "--virtual", "7", "--out", str(existing), "--force")
+    assert result.returncode == 0, result.stderr
+    assert existing.read_text().startswith("{") and sorted(p.name for p in tmp_path.iterdir()) == ["hall.json"]

@@ -27,6 +27,7 @@ from tentacle_driver.publishers import STREAMING_MESSAGE
 from tentacle_driver.virtual_device import DeviceProcess
 from tentacle_model import topics
 from tentacle_model.bench import BenchPlant, load_bench_params
+from tentacle_model.outputs import write_text
 
 from .graph import Graph, GraphError, NodeSpec, free_domain_id
 from .progress import progress
@@ -290,7 +291,7 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     if outage_wall_ns:
         metrics["outage"] = outage_metrics(partial / "bag_bench", bag_dir, *outage_wall_ns,
                                            driver_params["command_timeout_s"])
-    (partial / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    write_text(partial / "metrics.json", json.dumps(metrics, indent=2) + "\n")
     plot_bench(series, partial / f"{run.name}.png", f"{run.name}: {run.controller}, {run.reference.spec}, "
                f"{run.load_n:g} N", duration)
     finish_partial(partial, out_dir)

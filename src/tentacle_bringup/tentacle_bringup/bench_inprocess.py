@@ -35,6 +35,7 @@ from tentacle_driver.duty_guard import DutyGuard
 from tentacle_driver.virtual_firmware import bench_firmware, step_bench
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.hysteresis import PreisachModel, load_model
+from tentacle_model.outputs import write_text
 from tentacle_model.parameters import with_overrides
 from tentacle_model.topics import BENCH_TOPICS
 
@@ -195,7 +196,7 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
         metrics["disturbance"] = disturbance_metrics(series, load_reference, recorder.start_ns * 1e-9 + t_reference)
     metrics["in_process"] = {"wall_s": round(time.monotonic() - started, 2), "model_service": "answered at once"
                              if served is not None else None}
-    (partial / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    write_text(partial / "metrics.json", json.dumps(metrics, indent=2) + "\n")
     plot_bench(series, partial / f"{run.name}.png", f"{run.name}: {run.controller} (in process), "
                f"{run.reference.spec}, {run.load_n:g} N", duration_s)
     finish_partial(partial, out_dir)

@@ -12,6 +12,7 @@ from pathlib import Path
 from tentacle_bag import LOAD_UNITS, BagError, TableError
 from tentacle_control.references import ReferenceError, parse_reference
 from tentacle_model.bench import SATURATION_DUTY, load_bench_params
+from tentacle_model.outputs import OutputError, check_output, write_text
 from tentacle_model.parameters import ParameterError
 
 from tentacle_model.hysteresis import MODEL_INPUTS, ModelError, load_model
@@ -98,7 +99,7 @@ def command_demo(args: argparse.Namespace) -> int:
         from .controller_comparison import timeline_checks, timeline_summary
         summary["bag_timelines"] = timeline_summary(timeline_checks(
             bench_runs, summary["identification"], summary["tentacle"]["runs"]))
-        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     timelines = summary["bag_timelines"]
     print(f"  bags: {timelines['bags']}, the largest duration deviation from its experiment's span "
           f"{timelines['max_duration_deviation_pct']} %; "
@@ -231,13 +232,12 @@ def command_experiment(args: argparse.Namespace) -> int:
 def command_identify(args: argparse.Namespace) -> int:
     from .identification import identify, load_interpolation_summary
 
+    out = check_output(args.out, force=args.force)
     started = time.monotonic()
     model = identify(args.bags, args.method, load_n=args.load, input_kind=args.input,
                      thermal_model=args.thermal_model, grid_step_c=args.grid_step,
                      beta0_c=args.beta0, alpha0_c=args.alpha0, interpolation=args.interpolation,
                      load_interpolation=args.load_interpolation, reversible=args.reversible)
-    out = Path(args.out)
-    writable_output(out.parent if str(out.parent) else Path("."))
     model.save(out)
     loads = ", ".join("-" if x != x else f"{x:g} N" for x in model.loads_n)
     print(f"{args.method} model ({model.input_kind} input) from {len(model.provenance.bags)} bag(s) at {loads} on "
@@ -251,8 +251,8 @@ def command_identify(args: argparse.Namespace) -> int:
 def command_identify_thermal(args: argparse.Namespace) -> int:
     from .identification import find_bags, identify_thermal
 
+    out = check_output(args.out, force=args.force)
     model = identify_thermal(args.bags, ambient_c=args.ambient, l0_m=args.l0, sensor_average_s=args.sensor_average)
-    out = Path(args.out)
     model.save(out, [str(b) for b in find_bags(args.bags)])
     print(f"thermal model (eq. E.8): a = {model.a_w_per_k_m:.4f} W/(K m), b = {model.b_w_per_k:.5f} W/K, "
           f"Te = {model.ambient_c:.2f} degC, rmse {model.rmse_c:.2f} degC over {model.points} steady states; "
@@ -332,6 +332,7 @@ def command_calibrate_hall(args: argparse.Namespace) -> int:
     from tentacle_model.hall import JOINT_NAMES, HallCalibration, read_points
     from tentacle_model.tentacle import TentaclePlant, load_tentacle_params
 
+    out = check_output(args.out, force=args.force)
     plant = TentaclePlant(load_tentacle_params(args.params)) if args.virtual or args.check_virtual else None
     if args.virtual:
         rng = np.random.default_rng(args.seed)
@@ -349,8 +350,6 @@ def command_calibrate_hall(args: argparse.Namespace) -> int:
         raise UsageError(str(error)) from None
     source = (f"{args.points or f'virtual tentacle, {args.virtual} points'}, degree {args.degree} least squares")
     calibration = HallCalibration(coefficients, source)
-    out = Path(args.out)
-    writable_output(out.parent if str(out.parent) else Path("."))
     calibration.save(out)
     for axis in JOINT_NAMES:
         volts, angles = points[axis]
@@ -474,6 +473,7 @@ def build_parser() -> argparse.ArgumentParser:
     ident.add_argument("--thermal-model", default=None,
                        help="--input estimated: the thermal model file (default: the shipped thermal_bench.json)")
     ident.add_argument("--out", required=True, help="model file to write (JSON)")
+    ident.add_argument("--force", action="store_true", help="replace an existing --out file")
     ident.set_defaults(func=command_identify)
 
     thermal = sub.add_parser("identify-thermal", help="the thermal model of eq. E.8 from PWM-grid bags")
@@ -483,7 +483,8 @@ def build_parser() -> argparse.ArgumentParser:
     thermal.add_argument("--sensor-average", type=number(0.0, 60.0), default=2.5,
                          help="the firmware's running mean over the thermocouple, s (default 2.5: "
                               "25 readings of the 10 Hz KMeter, eq. 2.27)")
-    thermal.add_argument("--out", required=True)
+    thermal.add_argument("--out", required=True, help="thermal model file to write (JSON)")
+    thermal.add_argument("--force", action="store_true", help="replace an existing --out file")
     thermal.set_defaults(func=command_identify_thermal)
 
     hall = sub.add_parser("calibrate-hall", help="the Hall sensors' angle polynomials from calibration points")
@@ -495,6 +496,7 @@ def build_parser() -> argparse.ArgumentParser:
     hall.add_argument("--seed", type=number(0, 2**32 - 1, integer=True), default=1, help="--virtual: noise seed")
     hall.add_argument("--params", default=None, help="tentacle parameter YAML (--virtual, --check-virtual)")
     hall.add_argument("--out", required=True, help="calibration JSON to write")
+    hall.add_argument("--force", action="store_true", help="replace an existing --out file")
     hall.set_defaults(func=command_calibrate_hall)
 
     evaluate = sub.add_parser("evaluate-model", help="a model against held-out trajectories on the plant, "
@@ -537,7 +539,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except (UsageError, ParameterError, ReferenceError, BagError, GraphError, ModelError,
-            IdentificationError, TableError, ThermalModelError) as error:
+            IdentificationError, TableError, ThermalModelError, OutputError) as error:
         print(f"\n[tentacle] error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -30,6 +30,7 @@ from tentacle_control.metrics import held_reference
 from tentacle_control.references import parse_reference
 from tentacle_model.bench import BenchParams, load_bench_params
 from tentacle_model.hysteresis import PreisachModel
+from tentacle_model.outputs import write_text
 
 from .bench_experiment import BenchRun, bench_series, run_bench
 from .progress import progress, run_of
@@ -564,13 +565,10 @@ def write_report(out: Path, results: list[dict], identification: dict | None, ex
         if plot:
             lines += ["", f"![{experiment.name}]({plot})"]
         lines.append("")
-    path = out / "report.md"
-    temporary = path.with_suffix(".md.partial")
-    temporary.write_text("\n".join(lines) + "\n")
-    os.replace(temporary, path)
+    path = write_text(out / "report.md", "\n".join(lines) + "\n")
     summary = {"experiments": results, "identification": identification, "bag_timelines": timelines,
                "graph_checks": checks or [], "estimated_input": estimated}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return path
 
 
@@ -643,5 +641,5 @@ def run_demo(out: Path, *, controllers: list[str], experiments: list[Experiment]
 
         summary = json.loads((out / "summary.json").read_text())
         summary["tentacle"] = run_tentacle_demo(out, runs=tentacle_runs)
-        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return report

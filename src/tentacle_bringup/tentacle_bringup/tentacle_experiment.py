@@ -23,6 +23,7 @@ from tentacle_bag import read_bag, timeline_check
 from tentacle_control.metrics import held_reference, tentacle_metrics
 from tentacle_control.tentacle_references import AXES, TentacleReference
 from tentacle_model import topics
+from tentacle_model.outputs import write_text
 from tentacle_model.tentacle import load_tentacle_params, tip_positions_m
 
 from .bench_experiment import (END_MARGIN_S, finish_partial, loop_niceness, share_config,
@@ -113,7 +114,7 @@ def finish_tentacle_run(run: TentacleRun, partial: Path, out_dir: Path, expected
     metrics["reference"] = run.reference.spec
     metrics["bag_timeline"] = timeline_check(bag_dir, expected_s)
     metrics.update(extra or {})
-    (partial / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    write_text(partial / "metrics.json", json.dumps(metrics, indent=2) + "\n")
     section_m = load_tentacle_params(run.plant_params).sections.length_m
     plot_tentacle(series, run.reference, partial / f"{run.name}.png",
                   f"{run.name}: {run.controller}{how}, {run.reference.spec}")

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .outputs import write_text
 from .parameters import ParameterError, bounded
 from .topics import TENTACLE_AXES
 
@@ -82,7 +83,7 @@ class HallCalibration:
         data = {"format": CALIBRATION_FORMAT, "version": 1, "source": self.source,
                 "unit": "angle rad = polyval(coefficients, sensor volts)",
                 "sensors": {name: list(c) for name, c in self.coefficients.items()}}
-        Path(path).write_text(json.dumps(data, indent=2) + "\n")
+        write_text(path, json.dumps(data, indent=2) + "\n")
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> "HallCalibration":

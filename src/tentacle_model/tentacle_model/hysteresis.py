@@ -44,6 +44,8 @@ from typing import Any
 
 import numpy as np
 
+from .outputs import write_text
+
 FILE_FORMAT = "tentacle-preisach"
 FILE_VERSION = 1
 INTERPOLATIONS = ("bicubic", "density", "bilinear")
@@ -651,7 +653,7 @@ class PreisachModel:
 
     def save(self, path: str | Path) -> None:
         """Write the model file (JSON, format ``tentacle-preisach`` version 1; see docs)."""
-        Path(path).write_text(json.dumps(self.to_dict(), indent=1) + "\n")
+        write_text(path, json.dumps(self.to_dict(), indent=1) + "\n")
 
     @classmethod
     def load(cls, path: str | Path) -> "PreisachModel":

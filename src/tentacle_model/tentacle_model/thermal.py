@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .outputs import write_text
+
 THERMAL_FORMAT = "tentacle-thermal"
 THERMAL_VERSION = 3
 READABLE_VERSIONS = (2, 3)  # version 2 had no pickup term: read as none
@@ -104,7 +106,7 @@ class ThermalModel:
         data = {"format": THERMAL_FORMAT, "version": THERMAL_VERSION,
                 "equation": "E.8: T = Te + U I / (a L + b); C dT/dt = U I - (a L + b)(T - Te)",
                 **asdict(self), "bags": bags}
-        Path(path).write_text(json.dumps(data, indent=2) + "\n")
+        write_text(path, json.dumps(data, indent=2) + "\n")
 
     @classmethod
     def load(cls, path: str | Path) -> "ThermalModel":
