@@ -111,7 +111,7 @@ class AxisController(Node):
                                          "this, s", read_only=True, low=0.05, high=60.0)}
 
     def on_set_parameters(self, params):
-        return update_gains(self.loop.law.pid, params)
+        return update_gains(self.loop.law.pid, params, output_low=-1.0)
 
     def on_reference(self, msg: Float64) -> None:
         if not math.isfinite(msg.data):

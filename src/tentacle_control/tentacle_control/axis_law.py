@@ -39,7 +39,7 @@ class AxisSettings:
         names = {f.name for f in dataclasses.fields(cls)}
         settings = cls(**{k: v for k, v in section.items() if k in names})
         defaults = default_gains(settings.duty_max)
-        gains = gains_from({name: section.get(name, getattr(defaults, name)) for name in GAIN_NAMES})
+        gains = gains_from({name: section.get(name, getattr(defaults, name)) for name in GAIN_NAMES}, -1.0)
         return settings, gains
 
 

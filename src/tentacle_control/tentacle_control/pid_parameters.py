@@ -16,26 +16,53 @@ GAIN_NAMES = ("p", "i", "d", "u_clamp_max", "u_clamp_min", "i_clamp_max", "i_cla
               "antiwindup_strategy", "tracking_time_constant", "error_deadband")
 
 
-def gains_from(values: dict) -> PidGains:
-    """A validated PidGains from parameter values (numbers as float); raises ValueError."""
-    gains = PidGains(**{k: (v if k == "antiwindup_strategy" else float(v)) for k, v in values.items()})
-    gains.validate()
-    return gains
+# A gain above this saturates the duty on an error of 1e-3 (0.1 % strain, 0.06 degrees): no loop of
+# the stack's is tuned within two decades of it, so a larger one is a typo (1e308, an extra digit).
+GAIN_MAX = 1000.0
 
-
-# name -> (description, range): None, or (low, high) with "out" for the output's own low end.
+# name -> (description, range): None, or (low, high) with "out" for the output's own low end. Every
+# number is bounded, so a change through SetParameters meets the same ranges as the start-up file:
+# a negative gain heats on the wrong side of the error, and the integral term of a duty beyond
+# +/-1 clamps nothing.
 _DESCRIPTIONS = {
-    "p": ("proportional gain (duty per unit strain)", None),
-    "i": ("integral gain (duty per strain second)", None),
-    "d": ("derivative gain (duty per strain/s)", None),
+    "p": ("proportional gain (duty per unit error)", (0.0, GAIN_MAX)),
+    "i": ("integral gain (duty per unit error and second)", (0.0, GAIN_MAX)),
+    "d": ("derivative gain (duty per unit error per second)", (0.0, GAIN_MAX)),
     "u_clamp_max": ("output maximum", ("out", 1.0)),
     "u_clamp_min": ("output minimum", ("out", 1.0)),
-    "i_clamp_max": ("integral term maximum", None),
-    "i_clamp_min": ("integral term minimum", None),
+    "i_clamp_max": ("integral term maximum", (-1.0, 1.0)),
+    "i_clamp_min": ("integral term minimum", (-1.0, 1.0)),
     "antiwindup_strategy": (f"one of {', '.join(ANTIWINDUP_STRATEGIES)}", None),
-    "tracking_time_constant": ("back-calculation Tt, s (0 = automatic)", (0.0, None)),
-    "error_deadband": ("no integration while |error| <= this", (0.0, None)),
+    "tracking_time_constant": ("back-calculation Tt, s (0 = automatic)", (0.0, 3600.0)),
+    "error_deadband": ("no integration while |error| <= this", (0.0, 1.0)),
 }
+
+
+def bounds(name: str, output_low: float) -> tuple[float | None, float | None]:
+    """The range of gain parameter ``name`` for an output that spans ``output_low`` .. 1."""
+    _, limits = _DESCRIPTIONS[name]
+    if limits is None:
+        return None, None
+    low, high = limits
+    return (output_low if low == "out" else low), high
+
+
+def gains_from(values: dict, output_low: float = 0.0) -> PidGains:
+    """A validated PidGains from parameter values (numbers as float) for a duty output spanning
+    ``output_low`` .. 1: every number in its declared range (the same ranges the node's
+    descriptors give, so a file, a SetParameters call and an in-process run meet one rule), Pid's
+    own rules, and an output range that is a range (u_clamp_min < u_clamp_max: equal ones hold the
+    heater at one duty whatever the error). Raises ValueError."""
+    gains = PidGains(**{k: (v if k == "antiwindup_strategy" else float(v)) for k, v in values.items()})
+    gains.validate()
+    for name in GAIN_NAMES:
+        low, high = bounds(name, output_low)
+        value = getattr(gains, name)
+        if (low is not None and not value >= low) or (high is not None and not value <= high):
+            raise ValueError(f"PID parameter '{name}' = {value:g} is outside {low:g} .. {high:g}")
+    if not gains.u_clamp_min < gains.u_clamp_max:
+        raise ValueError(f"u_clamp_min ({gains.u_clamp_min:g}) must be below u_clamp_max ({gains.u_clamp_max:g})")
+    return gains
 
 
 def declare_pid_parameters(node: Node, defaults: PidGains, output_low: float = 0.0, prefix: str = "") -> PidGains:
@@ -43,14 +70,13 @@ def declare_pid_parameters(node: Node, defaults: PidGains, output_low: float = 0
     the output clamps range over ``output_low`` .. 1 (a heater: 0; an antagonistic pair: -1)."""
     values = {}
     for name in GAIN_NAMES:
-        description, bounds = _DESCRIPTIONS[name]
-        low, high = (None, None) if bounds is None else bounds
-        values[name] = ns.declare(node, prefix + name, getattr(defaults, name), description,
-                                  low=output_low if low == "out" else low, high=high)
-    return gains_from(values)
+        low, high = bounds(name, output_low)
+        values[name] = ns.declare(node, prefix + name, getattr(defaults, name), _DESCRIPTIONS[name][0],
+                                  low=low, high=high)
+    return gains_from(values, output_low)
 
 
-def update_gains(pid: Pid, params, prefix: str = "") -> SetParametersResult:
+def update_gains(pid: Pid, params, prefix: str = "", output_low: float = 0.0) -> SetParametersResult:
     """A set-parameters callback's body for a node's Pid: validate the whole new gain set
     (changed names merged over the current ones) before swapping it in; keep the old on error."""
     changes = {p.name[len(prefix):]: p.value for p in params
@@ -59,7 +85,7 @@ def update_gains(pid: Pid, params, prefix: str = "") -> SetParametersResult:
         return SetParametersResult(successful=True)
     merged = {name: changes.get(name, getattr(pid.gains, name)) for name in GAIN_NAMES}
     try:
-        candidate = gains_from(merged)
+        candidate = gains_from(merged, output_low)
     except (TypeError, ValueError) as error:
         return SetParametersResult(successful=False, reason=str(error))
     pid.set_gains(candidate)

@@ -14,7 +14,7 @@ from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
@@ -123,6 +123,25 @@ def steady_timer(node: Node, period_s: float, callback: Callable[[], None]):
     return node.create_timer(period_s, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
+def fix_clock_source(node: Node) -> None:
+    """Refuse a change of ``use_sim_time`` once ``node`` runs: its stamps, integrators, timeouts
+    and the samples it is answering would jump from one clock to the other mid-run. The node
+    starts on the clock its parameters give (``-p use_sim_time:=true``)."""
+    started_with = node.get_parameter("use_sim_time").value
+
+    def check(parameters: list) -> SetParametersResult:
+        for parameter in parameters:
+            if parameter.name == "use_sim_time" and parameter.value != started_with:
+                return SetParametersResult(successful=False, reason=(
+                    f"use_sim_time is fixed while {node.get_name()} runs (it started with {started_with}); "
+                    "restart the node with -p use_sim_time:=" + str(parameter.value).lower()))
+        return SetParametersResult(successful=True)
+
+    # rclpy calls the newest callback first, so this refusal comes before TimeSource's own one
+    # switches the clock.
+    node.add_on_set_parameters_callback(check)
+
+
 def spin_node(node_factory: Callable[[], Node], name: str, args: list[str] | None = None, *,
               events_executor: bool = False) -> int:
     """main() of every node: init, spin, clean exit on Ctrl-C, SIGTERM or a bad parameter
@@ -140,6 +159,7 @@ def spin_node(node_factory: Callable[[], Node], name: str, args: list[str] | Non
     node = None
     try:
         node = node_factory()
+        fix_clock_source(node)
         rclpy.spin(node)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
@@ -171,6 +191,7 @@ def _spin_events(node_factory: Callable[[], Node], name: str, args: list[str] | 
     node = executor = None
     try:
         node = node_factory()
+        fix_clock_source(node)
         executor = EventsExecutor()
         executor.add_node(node)
         while not stop:
