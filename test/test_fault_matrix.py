@@ -21,4 +21,6 @@ def test_the_safety_layer_handles(fault, tmp_path):
         assert row["time_to_safe_ms"] is not None and row["time_to_safe_ms"] <= TIME_TO_SAFE_BAR_MS, row
     if row["peak_wire_c"] == row["peak_wire_c"]:  # NaN on the mock, which reports no wire temperature
         assert row["peak_wire_c"] <= PEAK_WIRE_BAR_C, row
+    if "seconds_above_85" in row:  # the constant-duty rows: the bar is no time at all above 85 degC
+        assert row["seconds_above_85"] == 0.0 and row["reheats"] == 0, row
     assert row["safe"], row

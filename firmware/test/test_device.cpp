@@ -3,6 +3,7 @@
 // temperature loop and FORC automation.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -97,6 +98,12 @@ struct Bench {
       out.push_back(e);
     }
     return out;
+  }
+  bool has_event(EventCode code, int32_t arg) {
+    for (const Event& e : events()) {
+      if (e.code == static_cast<uint8_t>(code) && e.arg == arg) return true;
+    }
+    return false;
   }
 };
 
@@ -317,7 +324,7 @@ TEST_CASE("the running averages: PWM-modulated current, battery divider, Hall x1
   CHECK(ts.hall[5] == 2005 * 16);
 }
 
-TEST_CASE("the overheat cut acts on two raw readings at the limit and releases 5 K below") {
+TEST_CASE("the overheat cut acts on two raw readings at the limit and latches until CLEAR_FAULT") {
   // A sensor without lag: the wire estimate is the reading itself, so the cut lands at the raw crossing.
   for (const double ramp_k_per_s : {5.0, 10.0}) {
     CAPTURE(ramp_k_per_s);
@@ -338,9 +345,20 @@ TEST_CASE("the overheat cut acts on two raw readings at the limit and releases 5
     // The second reading at or above 80 degC lands at most two 100 ms reads after the crossing.
     CHECK(cut_at <= 80.0 + 2 * 0.1 * ramp_k_per_s + 1e-6);
     CHECK(b.hal.torque == 0.0f);  // the load torque goes too
-    b.hal.thermocouple = 20.0f;
-    for (int i = 0; i < 20; ++i) { b.run_ms(50); b.send(Heartbeat{}); }
+    b.output();
+    b.send(ClearFault{});  // still hot: refused, the cut holds
+    b.run_ms(1);
+    CHECK((b.device.state() & STATE_OVERHEAT) != 0);
+    CHECK(b.has_event(EventCode::FaultCleared, 0));
+    b.hal.thermocouple = 20.0f;  // cooled: a host that keeps commanding still gets no heat
+    for (int i = 0; i < 40; ++i) { b.run_ms(50); b.duty(0, 0.3f); }
+    CHECK((b.device.state() & STATE_OVERHEAT) != 0);
+    CHECK(b.hal.pwm[0] == 0);
+    b.output();
+    b.send(ClearFault{});
+    b.run_ms(1);
     CHECK((b.device.state() & STATE_OVERHEAT) == 0);
+    CHECK(b.has_event(EventCode::FaultCleared, 1));
     b.duty(0, 0.3f);
     b.run_ms(1);
     CHECK(b.hal.pwm[0] == 19661);
@@ -364,17 +382,18 @@ TEST_CASE("the overheat cut undoes the thermocouple's lag: the wire is cut near 
     }
     CHECK((b.device.state() & STATE_OVERHEAT) != 0);
     // On the raw reading alone the cut would land with the wire at 80 + 1.5 s of ramp (87.5, 95).
-    CHECK(wire_at_cut >= 79.0);
+    // The lead (OVERHEAT_LEAD_MS) cuts up to that much of the ramp early, never later than 0.3 s.
+    CHECK(wire_at_cut >= 80.0 - OVERHEAT_LEAD_MS * 1e-3 * ramp_k_per_s - 1.0);
     CHECK(wire_at_cut <= 80.0 + 0.3 * ramp_k_per_s + 0.5);
     // The junction still reads below the release level (75) and rising: the cut holds until it
     // has caught up and falls, whatever the host keeps commanding.
     CHECK(junction < 75.0);
     bool reheated_early = false;
     uint32_t ms = 0;
-    for (; ms < 30000 && b.hal.pwm[0] == 0; ++ms) {
+    for (; ms < 30000; ++ms) {
       if (ms % 50 == 0) b.duty(0, 0.3f);
       const double before = junction;
-      wire -= 3.0e-3;  // cooling at 3 K/s
+      wire = std::max(wire - 3.0e-3, 22.0);  // cooling at 3 K/s to the room
       junction += (wire - junction) * 1e-3 / 1.5;
       b.hal.thermocouple = static_cast<float>(std::round(junction * 4.0) / 4.0);
       b.run_ms(1);
@@ -382,7 +401,12 @@ TEST_CASE("the overheat cut undoes the thermocouple's lag: the wire is cut near 
     }
     CHECK_FALSE(reheated_early);
     CHECK(b.device.counters().thermocouple_stuck == 0);  // the junction's crest under no heat is no freeze
-    CHECK(b.hal.pwm[0] == 19661);  // released once the junction fell below 75
+    CHECK(b.hal.pwm[0] == 0);  // latched: commanding for 30 s never reheated
+    b.send(ClearFault{});  // the junction has fallen below 75 and falls: released
+    b.run_ms(1);
+    b.duty(0, 0.3f);
+    b.run_ms(1);
+    CHECK(b.hal.pwm[0] == 19661);
     CHECK(wire < 75.0);
   }
 }

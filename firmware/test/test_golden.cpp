@@ -74,6 +74,7 @@ Fields fields_of(const Gains& m) {
 }
 Fields fields_of(const Limits& m) { return {{"overheat_cc", num(m.overheat_cc)}, {"items", items(m.count, m.items)}}; }
 Fields fields_of(const Heartbeat&) { return {}; }
+Fields fields_of(const ClearFault&) { return {}; }
 Fields fields_of(const Forc& m) {
   return {{"beta0_cc", num(m.beta0_cc)}, {"alpha0_cc", num(m.alpha0_cc)}, {"step_cc", num(m.step_cc)},
           {"hold_ms", num(m.hold_ms)}};
@@ -144,6 +145,7 @@ bool decode_by_type(const Golden& g, const Frame& frame) {
     case Type::Heartbeat: check_message<Heartbeat>(g, frame); return true;
     case Type::Forc: check_message<Forc>(g, frame); return true;
     case Type::DutyTimeout: check_message<DutyTimeoutConfig>(g, frame); return true;
+    case Type::ClearFault: check_message<ClearFault>(g, frame); return true;
     case Type::HelloReply: check_message<HelloReply>(g, frame); return true;
     case Type::BenchSample: check_message<BenchSample>(g, frame); return true;
     case Type::TentacleSample: check_message<TentacleSample>(g, frame); return true;

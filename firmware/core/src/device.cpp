@@ -185,6 +185,7 @@ void Device::handle(const Frame& frame, uint64_t now_us) {
       break;
     }
     case Type::Heartbeat: break;
+    case Type::ClearFault: clear_fault(); break;
     case Type::DutyTimeout: {
       const uint16_t ms = decoded<DutyTimeoutConfig>(frame).timeout_ms;
       if (ms == 0 || ms > DUTY_TIMEOUT_MAX_MS) { ++counters_.rejected; event(EventCode::Rejected, 0xFF, frame.seq); break; }
@@ -274,15 +275,17 @@ Device::JunctionTrend Device::push_reading(float celsius) {
 }
 
 // The cut: the wire estimate at or above it once, or the raw reading OVERHEAT_CONFIRM_READS reads
-// in a row. The release: the raw reading 5 K below the cut and no longer rising. While the wire
-// heats the junction reads colder than the wire; once the junction falls the wire is below it.
+// in a row. It latches; CLEAR_FAULT releases it once the raw reading is 5 K below the cut and no
+// longer rising. While the wire heats the junction reads colder than the wire; once the junction
+// falls the wire is below it.
 void Device::check_overheat(float celsius, const JunctionTrend& trend) {
   const bool falling = trend.valid && trend.rate_c_per_s <= 0.0f;
   bool estimate_hot = false;
   float estimate_c = celsius;
   if (trend.valid && !falling) {
     // The median stands one read back; the estimate carries it forward by a read and the lag.
-    estimate_c = trend.median_c + trend.rate_c_per_s * (THERMOCOUPLE_LAG_MS + THERMOCOUPLE_PERIOD_MS) * 1e-3f;
+    estimate_c = trend.median_c +
+                 trend.rate_c_per_s * (THERMOCOUPLE_LAG_MS + THERMOCOUPLE_PERIOD_MS + OVERHEAT_LEAD_MS) * 1e-3f;
     estimate_hot = to_cc(estimate_c) >= overheat_cc_;
   }
   const int16_t cc = to_cc(celsius);
@@ -293,10 +296,21 @@ void Device::check_overheat(float celsius, const JunctionTrend& trend) {
       zero_outputs();
       event(EventCode::Overheat, 0, estimate_hot ? to_cc(estimate_c) : cc);
     }
-  } else if (cc < overheat_cc_ - OVERHEAT_RELEASE_CC && falling) {
+  } else {
+    const bool settled = !trend.valid || trend.rate_c_per_s <= OVERHEAT_RELEASE_RISE_C_PER_S;
+    overheat_releasable_ = cc < overheat_cc_ - OVERHEAT_RELEASE_CC && settled;
+  }
+}
+
+// CLEAR_FAULT: a latched overheat cut ends only here, and only once the reading is 5 K below the
+// cut and not rising; EVENT FAULT_CLEARED says which (arg 1: no cut in force now, 0: still hot).
+void Device::clear_fault() {
+  if (overheated_ && overheat_releasable_) {
     overheated_ = false;
+    overheat_releasable_ = false;
     overheat_reads_ = 0;
   }
+  event(EventCode::FaultCleared, 0xFF, overheated_ ? 0 : 1);
 }
 
 // THERMOCOUPLE_STUCK_*: set while the reading stays frozen although the heat rose, or although it

@@ -151,6 +151,9 @@ bool get(Reader& r, DutyTimeoutConfig& m) {
   return r.done();
 }
 
+void put(Writer&, const ClearFault&) {}
+bool get(Reader& r, ClearFault&) { return r.done(); }
+
 void put(Writer& w, const HelloReply& m) {
   w.u8(m.protocol); w.u8(m.fw_major); w.u8(m.fw_minor); w.u8(m.fw_patch); w.u8(m.profile); w.u8(m.channels);
   w.u16(m.sample_hz); w.u16(m.watchdog_ms); w.u16(m.pwm_hz);
@@ -231,6 +234,7 @@ bool payload_valid(uint8_t type, const uint8_t* payload, size_t size, bool& know
     case Type::Heartbeat: return layout_ok<Heartbeat>(payload, size);
     case Type::Forc: return layout_ok<Forc>(payload, size);
     case Type::DutyTimeout: return layout_ok<DutyTimeoutConfig>(payload, size);
+    case Type::ClearFault: return layout_ok<ClearFault>(payload, size);
     case Type::HelloReply: return layout_ok<HelloReply>(payload, size);
     case Type::BenchSample: return layout_ok<BenchSample>(payload, size);
     case Type::TentacleSample: return layout_ok<TentacleSample>(payload, size);

@@ -5,7 +5,11 @@
     profile: bench
     params_file: ""          # plant parameter YAML; "" = tentacle_model's config/bench.yaml
     rate_factor: 1.0         # 1.0 = real time; > 1 publishes /clock (others: use_sim_time)
-    duty_max: [1.0]          # the controller's heating cap (thermal observer) is the limit below
+    # Full duty is allowed because three layers stop it short of 85 degC, each on its own: the
+    # controller's heating cap (its thermal observer, 69 degC), and the drivers' and firmware's
+    # overheat cut (the firmware's on the lag-compensated wire estimate, latched until
+    # ~/reset_overheat). The fault matrix's duty rows hold a constant 1.0 against the last two.
+    duty_max: [1.0]
     command_timeout_s: 0.5
     overheat_c: 80.0
 
@@ -13,7 +17,7 @@
   ros__parameters:
     profile: bench
     port: auto
-    duty_max: [1.0]
+    duty_max: [1.0]          # as mock_driver's above
     command_timeout_s: 0.5
     overheat_c: 80.0
 

@@ -32,7 +32,7 @@ from tentacle_model.outputs import write_text
 from .graph import Graph, GraphError, NodeSpec, free_domain_id
 from .progress import progress
 from .graphs import BENCH_CONTROLLERS, GraphNode, bench_config, bench_graph, by_role
-from .link_report import link_metrics, loop_latency, outage_metrics
+from .link_report import driver_values, link_metrics, loop_latency, outage_metrics
 from .sim_clock import SimClock
 from .virtual_hosts import VirtualHosts
 
@@ -440,11 +440,31 @@ def bench_series(bag_dir: Path) -> dict[str, np.ndarray]:
     return out
 
 
+def wire_peaks(series: dict[str, np.ndarray], diagnostics: dict, true_peak_c: float | None) -> dict:
+    """The run's hottest wire, each figure labelled by what measured it: ``peak_temperature_c`` is
+    the thermocouple's filtered reading, which trails a fast rise by seconds; these add the
+    controller's observer estimate (``peak_wire_estimated_c``, from /bench/controller_status: the
+    hardware's best figure) and the virtual plant's true wire
+    (``peak_wire_true_c``: ``true_peak_c`` from an in-process run, else the mock driver's running
+    peak in its diagnostics; None on hardware)."""
+    estimate = series.get("estimate")
+    if true_peak_c is None:
+        value = driver_values(diagnostics).get("plant_peak_temperature_c")
+        true_peak_c = float(value) if value is not None else None
+    return {"peak_wire_estimated_c": round(float(np.nanmax(estimate)), 2) if estimate is not None and estimate.size
+            else None,
+            "peak_wire_true_c": None if true_peak_c is None else round(true_peak_c, 2),
+            "peak_sources": {"peak_temperature_c": "thermocouple reading (filtered, lagged)",
+                             "peak_wire_estimated_c": "the controller's thermal observer",
+                             "peak_wire_true_c": "virtual plant's wire (simulation only)"}}
+
+
 def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
                   series: dict[str, np.ndarray] | None = None, lead_s: float = 0.0,
-                  start_s: float | None = None) -> dict:
+                  start_s: float | None = None, true_peak_c: float | None = None) -> dict:
     """Foundation metrics of a bench run, computed from its bag over the reference's span,
-    plus rmse / max_abs_error from ``lead_s`` after the reference's start on.
+    plus rmse / max_abs_error from ``lead_s`` after the reference's start on; the peaks
+    ``wire_peaks`` labels (``true_peak_c``: an in-process run's plant).
 
     ``series``: the bag's ``bench_series`` when the caller has already read it; ``start_s``: the
     reference's time 0 where the runner knows it (the generator's log), else the first
@@ -467,7 +487,9 @@ def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
         result["rmse_split_after_lead"] = cooling_limited_split(
             s["strain_t"][window], s["strain"][window], reference_t, reference, s["duty_t"], s["duty"],
             t_from=t0 + lead_s)
-    result["loop_latency"] = loop_latency(read_bag(bag_dir, ["/diagnostics"]))
+    diagnostics = read_bag(bag_dir, ["/diagnostics"])
+    result["loop_latency"] = loop_latency(diagnostics)
+    result.update(wire_peaks(s, diagnostics, true_peak_c))
     if "compute_time_s" in s:
         result["compute_time_us_median"] = float(np.median(s["compute_time_s"]) * 1e6)
         result["cap_events"] = int(np.count_nonzero(s["capped"][1:] & ~s["capped"][:-1]) + int(s["capped"][0]))

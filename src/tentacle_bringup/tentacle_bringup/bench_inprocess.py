@@ -137,10 +137,12 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
     samples = int(round((duration_s + END_MARGIN_S) / period_s))
     t_reference = last_reference_s = next_reference_s = next_torque_s = -math.inf
     last_query_s = -math.inf
+    true_peak_c = plant.temperature_c
     try:
         for k in range(samples):
             t = (k + 1) * period_s  # the driver's clock: one period per sample, as the mock driver counts
             sample = replace(step_bench(firmware, guard.applied(t - period_s)[channel]), time_s=t)
+            true_peak_c = max(true_peak_c, plant.temperature_c)
             if math.isfinite(sample.thermocouple_c):
                 guard.observe_temperature(sample.thermocouple_c)
             if k == 0:
@@ -189,7 +191,8 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
         recorder.close()
     progress(run.name, 1.0)
     series = bench_series(bag_dir)
-    metrics = bench_metrics(bag_dir, duration_s, run.overheat_c, series=series, lead_s=run.reference.lead_s)
+    metrics = bench_metrics(bag_dir, duration_s, run.overheat_c, series=series, lead_s=run.reference.lead_s,
+                            true_peak_c=true_peak_c)
     metrics["bag_timeline"] = timeline_check(bag_dir, duration_s + END_MARGIN_S)
     metrics["cooling_bound_s"], metrics["heating_bound_s"] = step_bounds(series, run)
     if load_reference is not None:  # the load generator starts with the first sample, as the reference does

@@ -1,5 +1,9 @@
 """Per-channel duty safety shared by every driver: clamp, command timeout, overheat cut.
 
+An overheat cut latches, as the firmware's does: re-commanding never reheats; only
+``reset_overheat`` (the drivers' ``~/reset_overheat`` service) releases it, and only once the
+reading is below the release temperature.
+
 No ROS here: the driver nodes feed it commands and times and apply what ``applied(now)``
 returns. ``now`` must come from a clock that never jumps: the serial driver's monotonic
 clock, the mock driver's plant time. A ROS clock can step (a -1 h correction kept a duty on
@@ -22,6 +26,7 @@ class GuardCounters:
     unowned: int = 0
     timeouts: int = 0
     overheat_cuts: int = 0
+    overheat_resets: int = 0
 
 
 @dataclass
@@ -49,6 +54,8 @@ class DutyGuard:
         self._owner = {ch: "" for ch in self.duty_max}
         self.overheated = False
         self.last_problem = ""
+        self.last_temperature_c = math.nan
+        self._firmware_cut = False
 
     def command(self, channels: list[int], duties: list[float], now_s: float, owner: str = "",
                 sample_age_s: float | None = None) -> list[str]:
@@ -113,13 +120,37 @@ class DutyGuard:
         return problems
 
     def observe_temperature(self, temperature_c: float) -> None:
-        """Latch the overheat cut at ``overheat_c``; release below ``overheat_release_c``."""
+        """Latch the overheat cut at ``overheat_c``; it holds until ``reset_overheat``."""
+        self.last_temperature_c = temperature_c
         if not self.overheated and temperature_c >= self.overheat_c:
-            self.overheated = True
-            self.counters.overheat_cuts += 1
-            self.last_problem = f"overheat: {temperature_c:.1f} degC >= {self.overheat_c:.1f} degC, heaters off"
-        elif self.overheated and temperature_c < self.overheat_release_c:
-            self.overheated = False
+            self._latch(f"overheat: {temperature_c:.1f} degC >= {self.overheat_c:.1f} degC, heaters off until "
+                        "reset_overheat")
+
+    def observe_firmware_cut(self, cut: bool) -> None:
+        """The firmware's overheat state bit: its rising edge latches this cut too, so the driver
+        holds every heater at 0 and says so whoever the firmware's cut came from."""
+        if cut and not self._firmware_cut and not self.overheated:
+            self._latch("firmware overheat cut: heaters off until reset_overheat")
+        self._firmware_cut = cut
+
+    def _latch(self, problem: str) -> None:
+        self.overheated = True
+        self.counters.overheat_cuts += 1
+        self.last_problem = problem
+
+    def reset_overheat(self) -> tuple[bool, str]:
+        """Release a latched overheat cut if the last reading is below ``overheat_release_c``;
+        (released or nothing latched, what happened)."""
+        if not self.overheated:
+            return True, "no overheat cut latched"
+        reading = self.last_temperature_c
+        if not reading < self.overheat_release_c:
+            return False, (f"still {reading:.1f} degC: the cut holds until the reading is below "
+                           f"{self.overheat_release_c:.1f} degC")
+        self.overheated = False
+        self.counters.overheat_resets += 1
+        self.last_problem = ""
+        return True, f"overheat cut released at {reading:.1f} degC"
 
     def applied(self, now_s: float) -> dict[int, float]:
         """Duty each channel gets now (0 when stale or overheated)."""

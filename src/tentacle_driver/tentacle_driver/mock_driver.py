@@ -38,6 +38,7 @@ from tentacle_ros import node_support as ns
 from .duty_guard import DutyGuard
 from .firmware_core import FirmwareBuildError
 from .latency import LatencyHistogram
+from .overheat_reset import create_overheat_reset
 from .protocol import STATE_BITS, bench_sample
 from .publishers import (STREAMING_MESSAGE, BenchPublishers, TentaclePublishers, diagnostics_publisher,
                          log_firmware_event)
@@ -106,6 +107,7 @@ class MockDriver(Node):
         self.guard = DutyGuard({ch: d for ch, d in enumerate(limits)}, timeout_s, overheat_c, overheat_c - 5.0,
                                self.require_owner)
         self.firmware = self._firmware(limits, overheat_c)
+        create_overheat_reset(self, self.guard, lambda: self.firmware.send("clear_fault"))
         self.sample_period_s = self.plant_profile.sample_period_s
         self.samples_out = self.plant_profile.samples_out
         self._init_common()
@@ -243,6 +245,7 @@ class MockDriver(Node):
                 log_firmware_event(self, fields)
             elif name.endswith("_sample"):
                 self.firmware_state = fields["state"]
+                self.guard.observe_firmware_cut(bool(self.firmware_state & STATE_BITS["overheat"]))
                 reported.append(fields)
         self.sim_time_s += self.sample_period_s
         self.samples += 1
@@ -343,6 +346,7 @@ class BenchProfile:
         self.sample_period_s = 1.0 / params.sensors.sample_rate_hz
         self.out = BenchPublishers(node, self.plant.geometry, params.sensors.thermocouple_noise_c ** 2)
         self.samples_out = self.out.publishers[topics.BENCH_STRAIN]
+        self.peak_temperature_c = self.plant.temperature_c
         node.create_subscription(Float64, topics.local(topics.BENCH_LOAD_TORQUE), node.on_load_torque,
                                  ns.COMMAND_QOS)
         self.description = (f"bench plant at {params.load.force_n:.2f} N, "
@@ -351,6 +355,7 @@ class BenchProfile:
     def publish(self, fields: dict, stamp) -> None:
         """One firmware sample on the bench's topics; its thermocouple to the overheat cut."""
         sample = bench_sample(fields)
+        self.peak_temperature_c = max(self.peak_temperature_c, self.plant.temperature_c)
         if math.isfinite(sample.thermocouple_c):
             self.node.guard.observe_temperature(sample.thermocouple_c)
         self.node._note_sample_publish(stamp)
@@ -358,6 +363,7 @@ class BenchProfile:
 
     def diagnostic_values(self) -> dict:
         return {"plant_temperature_c": round(self.plant.temperature_c, 2),
+                "plant_peak_temperature_c": round(self.peak_temperature_c, 2),  # the true wire's, since start
                 "martensite_fraction": round(self.plant.martensite_fraction, 4)}
 
     def warning(self) -> str:

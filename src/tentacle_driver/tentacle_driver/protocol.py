@@ -41,6 +41,7 @@ LAYOUTS: dict[str, tuple[int, str, tuple[str, ...]]] = {
     "heartbeat": (0x07, "", ()),
     "forc": (0x08, "hhhI", ("beta0_cc", "alpha0_cc", "step_cc", "hold_ms")),
     "duty_timeout": (0x09, "H", ("timeout_ms",)),
+    "clear_fault": (0x0A, "", ()),
     "hello_reply": (0x80, "BBBBBBHHH", ("protocol", "fw_major", "fw_minor", "fw_patch", "profile", "channels",
                                          "sample_hz", "watchdog_ms", "pwm_hz")),
     "bench_sample": (0x81, "QihhHHBB", ("t_us", "encoder", "temperature_cc", "current_ma", "battery_mv", "duty",
@@ -58,7 +59,7 @@ STATE_BITS = {"watchdog": 1 << 0, "overheat": 1 << 1, "forc": 1 << 2, "host": 1 
               "thermocouple": 1 << 5, "budget": 1 << 6}
 EVENT_CODES = {1: "watchdog", 2: "overheat", 3: "clamped", 4: "rejected", 5: "forc_done", 6: "forc_aborted",
                7: "version", 8: "duty_timeout", 9: "thermocouple", 10: "budget",
-               11: "thermocouple_stuck"}
+               11: "thermocouple_stuck", 12: "fault_cleared"}
 DUTY_TIMEOUT_MAX_MS = 300  # the firmware's longest duty freshness (PROTOCOL.md)
 PROFILES = {"bench": 1, "tentacle": 2}
 MODES = {"duty": 0, "current": 1, "temperature": 2}

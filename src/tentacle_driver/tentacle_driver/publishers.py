@@ -105,7 +105,13 @@ def log_firmware_event(node: Node, fields: dict[str, Any]) -> str:
     """Log a firmware EVENT (a warning when it is a fault); returns its name."""
     code = event_name(fields)
     text = f"firmware: {code} (channel {fields['channel']}, arg {fields['arg']})"
-    if code in WARNING_EVENTS:
+    if code == "fault_cleared":  # the answer to CLEAR_FAULT (reset_overheat): never throttled
+        if fields["arg"]:
+            node.get_logger().warning("firmware: CLEAR_FAULT accepted, no overheat cut in force")
+        else:
+            node.get_logger().error("firmware: CLEAR_FAULT refused, its raw reading is not yet 5 K below the cut "
+                                    "or still rising; the cut holds (call reset_overheat again once it cooled)")
+    elif code in WARNING_EVENTS:
         node.get_logger().warning(text, throttle_duration_sec=1.0)
     else:
         node.get_logger().info(text, throttle_duration_sec=5.0)

@@ -35,6 +35,7 @@ from tentacle_ros import node_support as ns
 
 from .duty_guard import DutyGuard
 from .latency import LatencyHistogram
+from .overheat_reset import create_overheat_reset
 from .protocol import DUTY_TIMEOUT_MAX_MS, MAX_CHANNELS, MODES, STATE_BITS, bench_sample, configuration_frames, duty_raw
 from .publishers import (STREAMING_MESSAGE, BenchPublishers, TentaclePublishers, diagnostics_publisher,
                          log_firmware_event)
@@ -110,6 +111,7 @@ class SerialDriver(Node):
         self.duty_max = [float(d) for d in duty_max]
         self.guard = DutyGuard(dict(enumerate(self.duty_max)), timeout_s, overheat_c, overheat_c - 5.0, require_owner)
         self._guard_lock = threading.Lock()
+        create_overheat_reset(self, self.guard, lambda: self.link.send("clear_fault"), self._guard_lock)
         try:
             if self.profile == "bench":
                 bench = load_bench_params(bench_params_file or None)
@@ -163,9 +165,10 @@ class SerialDriver(Node):
     def on_message(self, name: str, fields: dict[str, Any], receipt: Receipt) -> None:
         if name == "bench_sample" and self.profile == "bench":
             sample = bench_sample(fields)
-            if math.isfinite(sample.thermocouple_c):
-                with self._guard_lock:
+            with self._guard_lock:
+                if math.isfinite(sample.thermocouple_c):
                     self.guard.observe_temperature(sample.thermocouple_c)
+                self.guard.observe_firmware_cut(bool(fields["state"] & STATE_BITS["overheat"]))
             self.bench.publish(Time(nanoseconds=receipt.stamp_ns).to_msg(), sample)
         elif name == "tentacle_sample" and self.profile == "tentacle":
             self.tentacle.publish(Time(nanoseconds=receipt.stamp_ns).to_msg(), fields, self.calibration)

@@ -34,3 +34,33 @@ def test_a_command_answering_a_sample_older_than_the_timeout_is_refused_whole():
     assert guard.applied(12.0) == {0: 0.0, 1: 0.0}  # the old command timed out; the stale one never applied
     assert guard.command([0], [0.4], 12.0, "c") == []  # unstamped commands are taken at receipt
     assert guard.applied(12.0)[0] == 0.4
+
+
+def test_an_overheat_cut_latches_until_a_reset_below_the_release_temperature():
+    guard = DutyGuard({0: 1.0}, timeout_s=0.5, overheat_c=80.0, overheat_release_c=75.0)
+    guard.command([0], [1.0], 0.0, "pid")
+    guard.observe_temperature(80.5)
+    guard.command([0], [1.0], 0.1, "pid")  # asking again after the cut
+    guard.observe_temperature(60.0)  # cooled: still latched while nobody resets
+    guard.command([0], [1.0], 0.2, "pid")
+    assert guard.applied(0.2) == {0: 0.0} and guard.counters.overheat_cuts == 1
+    assert guard.reset_overheat() == (True, "overheat cut released at 60.0 degC")
+    assert guard.applied(0.2) == {0: 1.0} and guard.counters.overheat_resets == 1
+    assert guard.reset_overheat() == (True, "no overheat cut latched")
+
+
+def test_a_reset_while_hot_is_refused_and_the_firmware_cut_latches_the_guard_on_its_edge():
+    guard = DutyGuard({0: 1.0}, timeout_s=0.5, overheat_c=80.0, overheat_release_c=75.0)
+    guard.command([0], [0.4], 0.0, "pid")
+    guard.observe_temperature(78.0)
+    guard.observe_firmware_cut(True)  # the firmware's estimate reached its cut before this reading did
+    assert guard.overheated and guard.applied(0.0) == {0: 0.0}
+    ok, message = guard.reset_overheat()
+    assert not ok and "still 78.0 degC" in message
+    guard.observe_temperature(70.0)
+    assert guard.reset_overheat()[0]
+    guard.observe_firmware_cut(True)  # the bit the firmware still sends until CLEAR_FAULT lands: no new cut
+    assert not guard.overheated and guard.counters.overheat_cuts == 1
+    guard.observe_firmware_cut(False)
+    guard.observe_firmware_cut(True)  # a new cut
+    assert guard.overheated and guard.counters.overheat_cuts == 2

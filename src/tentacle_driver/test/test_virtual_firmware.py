@@ -58,16 +58,26 @@ def bench_sample_duty(firmware: VirtualFirmware) -> float:
     return bench_sample(samples(firmware.exchange(None))[-1]).duty
 
 
-def test_the_firmware_cuts_an_overheating_wire_and_says_so():
+@pytest.mark.parametrize("cut_c", [60.0, 80.0])
+def test_full_duty_is_cut_near_the_limit_and_never_reheats_until_cleared(cut_c):
+    """A host asking full duty for a minute: the firmware's cut (on the lag-compensated estimate)
+    keeps the true wire within 3 K of its limit, latches while the host keeps asking, and lets the
+    heat back only after CLEAR_FAULT once the reading has fallen 5 K below the cut."""
     plant = BenchPlant(load_bench_params())
-    firmware = bench_firmware(plant, overheat_c=60.0)
-    states, peak = [], 0.0
+    firmware = bench_firmware(plant, overheat_c=cut_c)
+    states, peak, duties = [], 0.0, []
     for _ in range(int(60 / 0.025)):
-        reported = samples(firmware.exchange([1.0]))
-        states.append(reported[-1]["state"])
+        reported = samples(firmware.exchange([1.0]))[-1]
+        states.append(reported["state"])
+        duties.append(reported["duty"])
         peak = max(peak, plant.temperature_c)
-    assert any(state & STATE_BITS["overheat"] for state in states)
-    assert peak < 90.0  # at full duty unchecked the wire passes 150 degC within a minute
+    cut = next(k for k, state in enumerate(states) if state & STATE_BITS["overheat"])
+    assert all(state & STATE_BITS["overheat"] for state in states[cut:])  # latched for the rest of the minute
+    assert max(duties[cut + 1:]) == 0
+    assert peak < cut_c + 3.0  # at full duty unchecked the wire passes 150 degC within a minute
+    firmware.send("clear_fault")
+    reported = samples(firmware.exchange([1.0]))[-1]
+    assert reported["duty"] > 0 and firmware.event_counts["fault_cleared"] == 1
 
 
 def test_the_tentacle_reports_its_joints_through_the_hall_filters():

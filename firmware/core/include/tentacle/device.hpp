@@ -18,7 +18,7 @@ constexpr uint16_t DUTY_FULL = 0xFFFF;
 constexpr uint16_t DUTY_MAX_HARD = DUTY_FULL;   // compiled ceiling (1.0)
 constexpr uint16_t DUTY_MAX_BOOT = 0x8000;      // 0.5 until the host sets LIMITS
 constexpr int16_t OVERHEAT_BOOT_CC = 8000;      // 80 degC
-constexpr int16_t OVERHEAT_RELEASE_CC = 500;    // released 5 K below the cut
+constexpr int16_t OVERHEAT_RELEASE_CC = 500;    // CLEAR_FAULT releases a cut 5 K below it
 constexpr uint32_t THERMOCOUPLE_PERIOD_MS = 100;  // KMeter 10 Hz
 constexpr uint32_t LOOP_PERIOD_MS = 10;         // current/temperature loops at 100 Hz
 constexpr uint32_t STATUS_PERIOD_MS = 1000;
@@ -34,9 +34,21 @@ constexpr uint8_t THERMOCOUPLE_MISSES_MAX = 3;
 // times its rise over the last OVERHEAT_SLOPE_READS reads. A longer lag than the sensor's cuts
 // earlier on a fast rise, a shorter one later; the bench's bead, taped to the wire without
 // paste, lags it by about 1.5 s (the virtual bench models the same sensor).
+//
+// The estimate is carried forward by OVERHEAT_LEAD_MS more, to where the wire is by the time
+// the slope's newest information counts: the secant over the last 0.4 s is the junction's slope
+// 200 ms ago, and the next read that can act on it comes up to 100 ms later. The fault matrix's
+// duty rows (benchmarks/fault_matrix.py) measure the wire's peak at full duty with it.
+//
+// A cut latches: it stays until the host sends CLEAR_FAULT while the reading is
+// OVERHEAT_RELEASE_CC below the cut and not rising faster than OVERHEAT_RELEASE_RISE_C_PER_S
+// (a steady reading's 0.25 K steps move the 0.4 s secant by up to 0.6 K/s either way). A
+// controller that keeps asking never reheats.
 constexpr uint8_t OVERHEAT_CONFIRM_READS = 2;
 constexpr uint16_t THERMOCOUPLE_LAG_MS = 1500;
 constexpr uint8_t OVERHEAT_SLOPE_READS = 4;
+constexpr uint16_t OVERHEAT_LEAD_MS = 300;
+constexpr float OVERHEAT_RELEASE_RISE_C_PER_S = 1.0f;
 // A frozen thermocouple (the amplifier repeating its last conversion): a reading bit-for-bit
 // unchanged for THERMOCOUPLE_STUCK_READS reads while channel 0's applied duty has risen by
 // THERMOCOUPLE_STUCK_DUTY since it last changed, or after it was rising at
@@ -162,6 +174,7 @@ class Device {
   };
   JunctionTrend push_reading(float celsius);
   void check_overheat(float celsius, const JunctionTrend& trend);
+  void clear_fault();
   void check_stuck(float celsius, const JunctionTrend& trend);
   uint16_t budgeted(uint8_t channel, uint16_t duty);
   void run_loops(float dt_s);
@@ -190,6 +203,7 @@ class Device {
   uint16_t duty_max_[MAX_CHANNELS];
   int16_t overheat_cc_ = OVERHEAT_BOOT_CC;
   bool overheated_ = false;
+  bool overheat_releasable_ = false;  // latched, and the reading has fallen far enough for CLEAR_FAULT
   float torque_nm_ = 0;          // commanded
   float written_torque_nm_ = 0;  // last written to the ODrive
   uint64_t torque_sent_us_ = 0;

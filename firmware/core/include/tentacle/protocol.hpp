@@ -26,6 +26,7 @@ enum class Type : uint8_t {
   Heartbeat = 0x07,
   Forc = 0x08,
   DutyTimeout = 0x09,
+  ClearFault = 0x0A,
   HelloReply = 0x80,
   BenchSample = 0x81,
   TentacleSample = 0x82,
@@ -56,6 +57,7 @@ enum class EventCode : uint8_t {
   Thermocouple = 9,
   Budget = 10,
   ThermocoupleStuck = 11,
+  FaultCleared = 12,
 };
 
 enum class ChannelMode : uint8_t { Duty = 0, Current = 1, Temperature = 2 };
@@ -159,6 +161,9 @@ struct DutyTimeoutConfig {
   static constexpr Type TYPE = Type::DutyTimeout;
   uint16_t timeout_ms;
 };
+struct ClearFault {
+  static constexpr Type TYPE = Type::ClearFault;
+};
 struct HelloReply {
   static constexpr Type TYPE = Type::HelloReply;
   uint8_t protocol, fw_major, fw_minor, fw_patch, profile, channels;
@@ -217,6 +222,7 @@ TENTACLE_MESSAGE(Limits)
 TENTACLE_MESSAGE(Heartbeat)
 TENTACLE_MESSAGE(Forc)
 TENTACLE_MESSAGE(DutyTimeoutConfig)
+TENTACLE_MESSAGE(ClearFault)
 TENTACLE_MESSAGE(HelloReply)
 TENTACLE_MESSAGE(BenchSample)
 TENTACLE_MESSAGE(TentacleSample)
