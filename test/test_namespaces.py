@@ -65,6 +65,7 @@ def test_two_benches_in_two_namespaces_share_a_domain_without_crosstalk(tmp_path
         # One controller's commands: one per control step, not two benches' worth.
         commands, steps = len(data[topics.DUTY_CYCLE].messages), len(data[topics.BENCH_CONTROLLER_STATUS].messages)
         assert steps > 200 and abs(commands - steps) <= 0.05 * steps, (namespace, commands, steps)
-        strain = data[topics.BENCH_STRAIN]
-        rate_hz = (len(strain.messages) - 1) / float(np.ptp(strain.time_s))
-        assert 36.0 < rate_hz < 44.0, (namespace, rate_hz)  # one driver's 40 Hz, not two
+        # One driver's samples, 25 ms apart in its own stamps; two drivers' would interleave at 12.5 ms.
+        # (Stamps, not counts over wall time: a busy recorder may drop a best-effort sample.)
+        period_s = float(np.median(np.diff(np.sort(data[topics.BENCH_STRAIN].time_s))))
+        assert period_s == pytest.approx(0.025, abs=0.002), (namespace, period_s)

@@ -10,11 +10,14 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import json
+import math
+
 import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.typesys.store import Typestore
 
-from tentacle_model.topics import KNOWN_TOPICS
+from tentacle_model.topics import EXPERIMENT_INFO, KNOWN_TOPICS
 
 from .cdr import FixedLayout, field_value
 from .store import BagError, typestore
@@ -170,6 +173,11 @@ def read_bag(path: str | Path, topics: list[str] | None = None, *, required: lis
             last = f" after {sum(len(v[1]) for v in raw.values())} message(s)"
             raise BagError(f"{path}: damaged{last} ({type(error).__name__}: {error}); "
                            "`tentacle bag recover` keeps the chunks that hold") from None
+        for connection in wanted:  # a damaged index can hide whole chunks from the reader
+            read = len(raw.get(key(connection.topic), ("", [], []))[1])
+            if connection.msgcount and read != connection.msgcount:
+                raise BagError(f"{path}: damaged: topic {connection.topic} lists {connection.msgcount} message(s) "
+                               f"and {read} read; `tentacle bag recover` keeps the chunks that hold")
     finally:
         reader.close()
     return {topic: _series(path, topic, store, msgtype, np.array(logs, dtype=np.int64), payloads)
@@ -206,3 +214,29 @@ def _series(path: Path, topic: str, store: Typestore, msgtype: str, log_time_ns:
     stamp_ns = sec * 1_000_000_000 + nanosec
     stamp_s = np.where(stamped, sec + nanosec * 1e-9, np.nan)
     return Series(log_time_ns * 1e-9, stamp_s, np.where(stamped, stamp_ns, log_time_ns), messages, columns)
+
+
+# /experiment/info's fields that the stack reads as numbers (N, degC).
+INFO_NUMBERS = ("load_n", "load", "ambient_c")
+
+
+def experiment_info(series: dict[str, Series], path: str | Path) -> dict:
+    """The bag's /experiment/info (its last message) as a JSON object, {} without one. A message
+    that is not a JSON object, or a load or ambient that is not a finite number, is a BagError
+    naming the bag and the topic: the identification would read the wrong load from it."""
+    info = series.get(EXPERIMENT_INFO)
+    if info is None or not info.messages:
+        return {}
+    where = f"{path}: topic {EXPERIMENT_INFO}"
+    try:
+        data = json.loads(info.messages[-1].data, parse_constant=lambda name: math.nan)
+    except (ValueError, RecursionError) as error:
+        raise BagError(f"{where}: not JSON ({error})") from None
+    if not isinstance(data, dict):
+        raise BagError(f"{where}: a JSON {type(data).__name__}, not an object of fields")
+    for name in INFO_NUMBERS:
+        value = data.get(name)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))
+                                  or not math.isfinite(value)):
+            raise BagError(f"{where}: field '{name}' is {value!r}, not a finite number")
+    return data

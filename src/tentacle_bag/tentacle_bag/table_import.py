@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tentacle_model.documents import read_text
 from tentacle_model.topics import BENCH_TOPICS, EXPERIMENT_INFO
 from tentacle_ros import messages
 
@@ -75,7 +76,7 @@ def read_table(path: str | Path) -> Table:
 def _read_text(path: Path) -> Table:
     rows: list[list[float]] = []
     names: list[str] | None = None
-    for lineno, line in enumerate(path.read_text(errors="replace").splitlines(), start=1):
+    for lineno, line in enumerate(read_text(path, TableError)[0].splitlines(), start=1):
         stripped = line.strip()
         if not stripped or stripped.startswith("#"):
             continue

@@ -322,6 +322,8 @@ def command_bag(args: argparse.Namespace) -> int:
     span = (result.end_ns - result.start_ns) / 1e9
     print(f"recovered {result.messages} messages over {span:.3f} s -> {result.path}"
           + (f" (the torn end dropped: {result.lost_tail})" if result.lost_tail else ""), file=sys.stderr)
+    for dropped in result.dropped:
+        print(f"  dropped: {dropped}", file=sys.stderr)
     return 0
 
 

@@ -8,7 +8,6 @@ files, and folders holding several of them. The load of each bag comes from its
 from __future__ import annotations
 
 import contextlib
-import json
 import math
 import os
 from concurrent.futures import ProcessPoolExecutor
@@ -17,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tentacle_bag import BagError, first_duty, read_bag
+from tentacle_bag import BagError, experiment_info, first_duty, read_bag
 from tentacle_model import topics
 from tentacle_model.hysteresis import MODEL_INPUTS, PreisachModel
 from tentacle_model.identification import (PICKUP_PROBE_HOLD_S, PICKUP_PROBE_TAIL_S, IdentificationError, LoadData,
@@ -79,20 +78,10 @@ def find_bags(paths: list[str]) -> list[Path]:
     return found
 
 
-def bag_info(series: dict) -> dict:
-    info = series.get(topics.EXPERIMENT_INFO)
-    if info is None or not info.messages:
-        return {}
-    try:
-        return json.loads(info.messages[-1].data)
-    except json.JSONDecodeError:
-        return {}
-
-
 def load_data(bag: Path, load_n: float | None, extra: list[str] = ()) -> tuple[LoadData, dict]:
     """The aligned series of one bag (on the strain samples' stamps)."""
     series = read_bag(bag, NEEDED + [DUTY_TOPIC, topics.EXPERIMENT_INFO] + list(extra), required=NEEDED)
-    info = bag_info(series)
+    info = experiment_info(series, bag)
     load = load_n if load_n is not None else info.get("load_n", info.get("load"))
     if load is None:
         raise BagError(f"{bag}: no /experiment/info with the load; pass --load N")

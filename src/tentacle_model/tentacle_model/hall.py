@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .documents import read_json, read_text
 from .outputs import write_text
 from .parameters import ParameterError, bounded
 from .topics import TENTACLE_AXES
@@ -88,13 +89,12 @@ class HallCalibration:
     @classmethod
     def load(cls, path: str | Path | None = None) -> "HallCalibration":
         path = Path(path) if path else DEFAULT_HALL_CALIBRATION
-        try:
-            data = json.loads(Path(path).read_text())
-        except (OSError, json.JSONDecodeError) as error:
-            raise ParameterError(f"{path}: cannot read the Hall calibration ({error})") from None
+        data = read_json(path, ParameterError, "Hall calibration")
         if not isinstance(data, dict) or data.get("format") != CALIBRATION_FORMAT or data.get("version") != 1:
             raise ParameterError(f"{path}: not a {CALIBRATION_FORMAT} file of version 1")
         sensors = data.get("sensors", {})
+        if not isinstance(sensors, dict):
+            raise ParameterError(f"{path}: 'sensors' must be an object of axis -> coefficients")
         missing = [name for name in JOINT_NAMES if name not in sensors]
         if missing:
             raise ParameterError(f"{path}: no calibration for {', '.join(missing)}")
@@ -114,10 +114,7 @@ def read_points(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     import csv
     points: dict[str, tuple[list[float], list[float]]] = {}
     path = Path(path)
-    try:
-        rows = list(csv.reader(path.read_text().splitlines()))
-    except OSError as error:
-        raise ParameterError(f"{path}: {error}") from None
+    rows = list(csv.reader(read_text(path, ParameterError)[0].splitlines()))
     for number, row in enumerate(rows, 1):
         if not row or row[0].strip().startswith("#") or row[0].strip() == "axis":
             continue

@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from .documents import read_json
 from .outputs import write_text
 
 FILE_FORMAT = "tentacle-preisach"
@@ -811,17 +812,19 @@ def _surfaces(path: Path, field: str, value, count: int, size: int) -> list[list
     return grids
 
 
+# The provenance notes the stack reads back (evaluation, the estimated input), by their JSON shape.
+NOTE_SHAPES = {"input_estimate": dict, "held_out_rmse_pct": dict, "load_shift_by_branch": dict,
+               "reversible_per_k": list}
+
+
 def load_model(path: str | Path) -> PreisachModel:
     """Read a model file; refuses other formats and versions, and any field that is missing,
     mistyped, the wrong size or not finite, with a message naming the file and the field. A model
     that loads predicts finite strains over its whole input range."""
     path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise ModelError(f"{path}: model file not found") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise ModelError(f"{path}: not a model file ({error})") from None
+    if not path.exists():
+        raise ModelError(f"{path}: model file not found")
+    data = read_json(path, ModelError, "model file")
     if not isinstance(data, dict) or data.get("format") != FILE_FORMAT:
         raise ModelError(f"{path}: not a {FILE_FORMAT} file")
     if data.get("version") != FILE_VERSION:
@@ -853,6 +856,9 @@ def load_model(path: str | Path) -> PreisachModel:
     if not isinstance(prov, dict) or not isinstance(prov.get("bags", []), list) \
             or not isinstance(prov.get("notes", {}), dict):
         raise ModelError(f"{path}: field 'provenance' must be an object with a list 'bags' and an object 'notes'")
+    for note, shape in NOTE_SHAPES.items():
+        if note in prov.get("notes", {}) and not isinstance(prov["notes"][note], shape):
+            raise ModelError(f"{path}: provenance note '{note}' must be a JSON {shape.__name__}")
     provenance = Provenance(str(prov.get("method", "?")), list(prov.get("bags", [])), dict(prov.get("notes", {})))
     try:
         model = PreisachModel.from_forc(nodes, nodes, np.array(forc), None if len(loads) == 1 and math.isnan(loads[0])

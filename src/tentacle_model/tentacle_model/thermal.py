@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .documents import read_json
 from .outputs import write_text
 
 THERMAL_FORMAT = "tentacle-thermal"
@@ -111,10 +112,7 @@ class ThermalModel:
     @classmethod
     def load(cls, path: str | Path) -> "ThermalModel":
         path = Path(path)
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, ValueError) as error:
-            raise ThermalModelError(f"{path}: cannot read a thermal model ({error})") from None
+        data = read_json(path, ThermalModelError, "thermal model")
         if not isinstance(data, dict) or data.get("format") != THERMAL_FORMAT:
             raise ThermalModelError(f"{path}: not a {THERMAL_FORMAT} file")
         version = data.get("version")
