@@ -118,3 +118,36 @@ def test_motor_load_follows_the_torque_topic(tmp_path):
         probe.close()
         assert graph.stop() == []
     assert stretched, (light, heavy)
+
+
+def test_a_second_driver_on_the_bench_stops_both_until_one_is_gone(tmp_path):
+    """Two mock drivers on one domain and namespace would interleave /bench/strain: each sees the
+    other's publisher, stops its samples with every heater at 0, and says so; alone again, the
+    first resumes."""
+    graph = start_graph(tmp_path, NodeSpec("tentacle_driver", "mock_driver", "first_driver", [],
+                                           {"rate_factor": 10.0, "diagnostics_period_s": 0.25}))
+    probe = Probe("rival_probe")
+    strain, errors = [], []
+    probe.node.create_subscription(Strain, topics.BENCH_STRAIN, strain.append, ns.SENSOR_QOS)
+    probe.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, lambda msg: errors.extend(
+        status.message for status in msg.status if status.level == b"\x02"), 10)
+
+    def each_names_the_other() -> bool:
+        return any("(/second_driver)" in e for e in errors) and any("(/first_driver)" in e for e in errors)
+    try:
+        assert probe.spin_until(lambda: len(strain) > 20, 20.0)
+        graph.start(NodeSpec("tentacle_driver", "mock_driver", "second_driver", [],
+                             {"rate_factor": 10.0, "diagnostics_period_s": 0.25}))
+        assert probe.spin_until(each_names_the_other, 30.0), errors[-4:]
+        probe.spin_for(0.5)
+        before = len(strain)
+        probe.spin_for(1.0)  # 10 s of sim time: neither publishes a sample while both run
+        assert len(strain) == before, len(strain) - before
+        second = next(process for spec, process, _ in graph.processes if spec.name == "second_driver")
+        second.send_signal(2)
+        second.wait(timeout=20.0)
+        assert probe.spin_until(lambda: len(strain) > before + 20, 30.0), "the first driver did not resume"
+        assert graph.log_has("first_driver", "alone again, samples resume")
+    finally:
+        probe.close()
+        graph.stop()

@@ -83,3 +83,23 @@ def test_all_topics_and_a_timestamped_name(tmp_path):
     with AnyReader(bags) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
     assert counts.get("/lab/imu", 0) >= 10 and topics.BENCH_STRAIN in counts, counts
+
+
+def test_recorders_started_together_each_get_a_bag_and_none_crashes(tmp_path):
+    """Four recorders started in the same second, all on the default timestamped name in one folder:
+    each takes the first free name (``_2``, ``_3``, ...) and closes a complete bag."""
+    graph = start_graph(tmp_path)
+    for k in range(4):
+        graph.start(NodeSpec("tentacle_bag", "recorder", f"recorder{k}", [], {}), cwd=tmp_path)
+    try:
+        end = time.monotonic() + 30.0
+        while time.monotonic() < end and not all(graph.log_has(f"recorder{k}", "recording") for k in range(4)):
+            graph.check()
+            time.sleep(0.1)
+        graph.check()  # none exited
+    finally:
+        assert graph.stop() == []
+    bags = sorted(p for p in tmp_path.iterdir() if p.name.startswith("tentacle_"))
+    assert len(bags) == 4 and not any(p.name.endswith(".partial") for p in bags), bags
+    for bag in bags:
+        assert (bag / "metadata.yaml").is_file(), bag

@@ -102,10 +102,6 @@ class Recorder(Node):
                                 "sampled topics whose silences are marked on /diagnostics", read_only=True)
         gap_threshold_s = ns.declare(self, "gap_threshold_s", 0.5, "a silence in a gap topic's stamps longer "
                                      "than this is a gap, s", read_only=True, low=0.001, high=3600.0)
-        self.final_path = Path(output or bag_name())
-        if self.final_path.exists():
-            raise ValueError(f"recorder: {self.final_path} already exists; a bag is never overwritten")
-        partial = self.final_path.with_name(self.final_path.name + ".partial")
         plan = {}
         self.pending: set[str] = set()  # recorded once a publisher shows its type
         for name in wanted:
@@ -123,10 +119,7 @@ class Recorder(Node):
                 qos = RECORDER_SENSOR_QOS
             plan[resolved] = (KNOWN_TOPICS[canonical], qos, offered_qos(published_qos(canonical)))
         self.watch_gaps = {self.resolve(name)[0] for name in gap_topics}
-        try:
-            self.writer = BagWriter(partial, {t: (mt, stored) for t, (mt, _, stored) in plan.items()})
-        except BagError as error:
-            raise ValueError(str(error)) from None
+        self.writer = self._open_bag(output, {t: (mt, stored) for t, (mt, _, stored) in plan.items()})
         self.gaps = GapDetector(gap_threshold_s)
         self.early: list[tuple[str, bool, bytes]] = []  # received before the clock started
         self.early_dropped = 0
@@ -144,6 +137,29 @@ class Recorder(Node):
         self.get_logger().info(f"recording {len(plan)} topics to {self.final_path}"
                                + (f" (waiting for {', '.join(sorted(self.pending))})" if self.pending else "")
                                + (" and every other topic that appears" if self.all_topics else ""))
+
+    def _open_bag(self, output: str, declared: dict) -> BagWriter:
+        """The bag's writer under ``<name>.partial``. An explicit ``output`` that exists is refused; the
+        default timestamped name takes the first free ``_2``, ``_3``, ... suffix, so recorders started
+        in the same second each get a bag of their own (the check and the creation race: the
+        creation decides)."""
+        base = output or bag_name()
+        if not Path(base).parent.is_dir():
+            raise ValueError(f"recorder: {Path(base).parent}: no such folder for the bag")
+        names = [base] if output else [base] + [f"{base}_{k}" for k in range(2, 100)]
+        for name in names:
+            final = Path(name)
+            partial = final.with_name(final.name + ".partial")
+            if final.exists() or partial.exists():
+                continue
+            try:
+                writer = BagWriter(partial, declared)
+            except BagError:
+                continue
+            self.final_path = final
+            return writer
+        raise ValueError(f"recorder: {base} already exists (or another recorder is writing it); a bag is "
+                         "never overwritten")
 
     def resolve(self, name: str) -> tuple[str, str | None]:
         """``name`` as this node resolves it, and its docs/architecture.md name if it is one of the

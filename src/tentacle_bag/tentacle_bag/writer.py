@@ -16,7 +16,7 @@ from pathlib import Path
 
 import yaml
 from rosbags.interfaces import Qos
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 
 from .store import BagError, typestore
 
@@ -46,8 +46,11 @@ class BagWriter:
             raise BagError(f"{path.parent}: the bag's parent directory does not exist")
         self.path = path
         self._store = typestore()
-        self._writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
-        self._writer.open()
+        try:
+            self._writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+            self._writer.open()
+        except (WriterError, OSError) as error:  # another writer took the name since the check above
+            raise BagError(f"{path}: cannot be created ({error})") from None
         self.connections = {
             topic: self._writer.add_connection(topic, msgtype, typestore=self._store, offered_qos_profiles=[qos])
             for topic, (msgtype, qos) in topics.items()

@@ -56,6 +56,7 @@ class DutyGuard:
         self.last_problem = ""
         self.last_temperature_c = math.nan
         self._firmware_cut = False
+        self.held = ""  # why every channel is held at 0 (a second driver on the bench), "" when not
 
     def command(self, channels: list[int], duties: list[float], now_s: float, owner: str = "",
                 sample_age_s: float | None = None) -> list[str]:
@@ -152,8 +153,17 @@ class DutyGuard:
         self.last_problem = ""
         return True, f"overheat cut released at {reading:.1f} degC"
 
+    def hold(self, reason: str) -> None:
+        """Every channel at 0 until ``release_hold``, whatever is commanded (``reason`` says why)."""
+        self.held = reason
+        self.last_problem = reason
+
+    def release_hold(self) -> None:
+        self.held = ""
+        self.last_problem = ""
+
     def applied(self, now_s: float) -> dict[int, float]:
-        """Duty each channel gets now (0 when stale or overheated)."""
+        """Duty each channel gets now (0 when stale, overheated or held)."""
         out: dict[int, float] = {}
         for channel, duty in self._duty.items():
             if now_s - self._stamp[channel] > self.timeout_s:
@@ -162,5 +172,5 @@ class DutyGuard:
                     self.counters.timeouts += 1
                     self.last_problem = f"channel {channel}: no command for {self.timeout_s:.2f} s, duty 0"
                 duty = 0.0
-            out[channel] = 0.0 if self.overheated else duty
+            out[channel] = 0.0 if self.overheated or self.held else duty
         return out

@@ -42,6 +42,7 @@ from .overheat_reset import create_overheat_reset
 from .protocol import STATE_BITS, bench_sample
 from .publishers import (STREAMING_MESSAGE, BenchPublishers, TentaclePublishers, diagnostics_publisher,
                          log_firmware_event)
+from .rivals import RivalDrivers
 from .virtual_firmware import VirtualFirmware, configured_firmware
 
 BENCH_CHANNEL = 0
@@ -92,6 +93,9 @@ class MockDriver(Node):
             "faster than real time: also wait until /clock has this many subscribers (the nodes on sim time), "
             "so that a node that only reads /clock (a reference generator) has the run from its first sample",
             read_only=True, low=0, high=100)
+        allow_second_driver = ns.declare(self, "allow_second_driver", False, "keep publishing while another "
+                                         "node publishes this driver's sample topic (default: stop, heaters 0)",
+                                         read_only=True)
         calibration_file = ns.declare(self, "hall_calibration_file", "", "tentacle: Hall calibration JSON "
                                       "('' = the shipped one)", read_only=True)
         if profile not in PROFILES:
@@ -110,6 +114,7 @@ class MockDriver(Node):
         create_overheat_reset(self, self.guard, lambda: self.firmware.send("clear_fault"))
         self.sample_period_s = self.plant_profile.sample_period_s
         self.samples_out = self.plant_profile.samples_out
+        self.rivals = RivalDrivers(self, self.samples_out, allow_second_driver)
         self._init_common()
         self.get_logger().info(f"{self.plant_profile.description}, {1.0 / self.sample_period_s:.0f} Hz, "
                                f"{self.rate_factor:g}x real time")
@@ -260,7 +265,8 @@ class MockDriver(Node):
         for fields in self._exchange([duties[ch] for ch in range(len(self.plant_profile.limits))]):
             stamp = self._stamp(fields)
             self._publish_clock(stamp)
-            self.plant_profile.publish(fields, stamp)
+            if not self.guard.held:  # a second driver on the bench: no samples from either
+                self.plant_profile.publish(fields, stamp)
             if self.sim_time_s >= self._next_diagnostics_s:
                 self._next_diagnostics_s += self.diagnostics_period_s
                 self.publish_diagnostics(stamp)
@@ -286,8 +292,11 @@ class MockDriver(Node):
         return self._wall_s() - self._run_start_wall_s
 
     def publish_diagnostics(self, stamp) -> None:
+        self.rivals.check(self.guard)
         c = self.guard.counters
-        if self.guard.overheated or self.firmware_state & STATE_BITS["overheat"]:
+        if self.guard.held:
+            level, message = DiagnosticStatus.ERROR, self.guard.held
+        elif self.guard.overheated or self.firmware_state & STATE_BITS["overheat"]:
             level, message = DiagnosticStatus.ERROR, self.guard.last_problem or "firmware overheat cut"
         elif c.clamped or c.rejected or c.conflicts or c.stale or c.unowned or c.timeouts:
             level, message = DiagnosticStatus.WARN, self.guard.last_problem or "ok"

@@ -39,6 +39,7 @@ from .overheat_reset import create_overheat_reset
 from .protocol import DUTY_TIMEOUT_MAX_MS, MAX_CHANNELS, MODES, STATE_BITS, bench_sample, configuration_frames, duty_raw
 from .publishers import (STREAMING_MESSAGE, BenchPublishers, TentaclePublishers, diagnostics_publisher,
                          log_firmware_event)
+from .rivals import RivalDrivers
 from .serial_link import Receipt, SerialLink
 
 TEENSY_BY_ID = "/dev/serial/by-id/usb-Teensyduino_*"
@@ -91,6 +92,9 @@ class SerialDriver(Node):
         self.samples_timeout_s = ns.declare(
             self, "samples_timeout_s", 0.5, "no sample this long (wall time): every duty 0 and ERROR on /diagnostics",
             read_only=True, low=0.05, high=10.0)
+        allow_second_driver = ns.declare(self, "allow_second_driver", False, "keep publishing while another "
+                                         "node publishes this driver's sample topic (default: stop, heaters 0)",
+                                         read_only=True)
         calibration_file = ns.declare(self, "hall_calibration_file", "", "tentacle: Hall calibration JSON "
                                       "('' = the shipped one)", read_only=True)
         bench_params_file = ns.declare(self, "bench_params_file", "", "bench: geometry (wheel, encoder, L0) "
@@ -122,6 +126,9 @@ class SerialDriver(Node):
                 self.tentacle = TentaclePublishers(self)
         except ParameterError as error:
             raise ValueError(str(error)) from None
+        samples_out = (self.bench.publishers[topics.BENCH_STRAIN] if self.profile == "bench"
+                       else self.tentacle.joint_states)
+        self.rivals = RivalDrivers(self, samples_out, allow_second_driver)
         self.pub_diagnostics = diagnostics_publisher(self)
         self.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE), self.on_duty, ns.DUTY_QOS)
         if self.profile == "bench":
@@ -163,6 +170,8 @@ class SerialDriver(Node):
 
     # --- device -> ROS (reader thread) ----------------------------------------------------
     def on_message(self, name: str, fields: dict[str, Any], receipt: Receipt) -> None:
+        if name.endswith("_sample") and self.guard.held:  # a second driver on the bench: no samples
+            return
         if name == "bench_sample" and self.profile == "bench":
             sample = bench_sample(fields)
             with self._guard_lock:
@@ -299,12 +308,16 @@ class SerialDriver(Node):
                 "driver_latency_ms_max": round(self.latency.max_s * 1e3, 4)}
 
     def publish_diagnostics(self) -> None:
+        with self._guard_lock:
+            self.rivals.check(self.guard)
         link = self.link
         state_bits = self.firmware_status.get("state", 0)
         firmware_state = [name for name, bit in STATE_BITS.items() if state_bits & bit]
         c = self.guard.counters
         silent_s = self.samples_silent_s()
-        if link.state != "connected":
+        if self.guard.held:
+            level, message = DiagnosticStatus.ERROR, self.guard.held
+        elif link.state != "connected":
             level = DiagnosticStatus.WARN if link.state == "handshake" else DiagnosticStatus.ERROR
             message = f"{link.state}: {link.last_problem}" if link.last_problem else link.state
         elif silent_s > self.samples_timeout_s:

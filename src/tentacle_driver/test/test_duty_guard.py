@@ -64,3 +64,12 @@ def test_a_reset_while_hot_is_refused_and_the_firmware_cut_latches_the_guard_on_
     guard.observe_firmware_cut(False)
     guard.observe_firmware_cut(True)  # a new cut
     assert guard.overheated and guard.counters.overheat_cuts == 2
+
+
+def test_a_hold_zeroes_every_channel_until_released():
+    guard = DutyGuard({0: 1.0, 1: 1.0}, timeout_s=0.5, overheat_c=80.0, overheat_release_c=75.0)
+    guard.command([0, 1], [0.3, 0.4], 0.0, "pid")
+    guard.hold("another driver on the bench")
+    assert guard.applied(0.1) == {0: 0.0, 1: 0.0} and guard.last_problem == "another driver on the bench"
+    guard.release_hold()
+    assert guard.applied(0.1) == {0: 0.3, 1: 0.4}
