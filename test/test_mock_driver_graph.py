@@ -9,6 +9,7 @@ from sensor_msgs.msg import BatteryState, JointState, Temperature
 from tentacle_msgs.msg import DutyCycle, Strain
 
 from graph_helpers import SENDER, Probe, start_graph
+from tentacle_bringup.bench_experiment import share_config
 from tentacle_bringup.graph import NodeSpec
 from tentacle_model import topics
 from tentacle_ros import node_support as ns
@@ -20,7 +21,7 @@ pytestmark = pytest.mark.graph
 def driver(tmp_path):
     graph = start_graph(tmp_path, NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [],
                                            {"rate_factor": 10.0, "command_timeout_s": 0.5,
-                                            "diagnostics_period_s": 0.25}))
+                                            "diagnostics_period_s": 0.25, "owners": [SENDER]}))
     probe = Probe("probe")
     yield probe
     probe.close()
@@ -151,3 +152,35 @@ def test_a_second_driver_on_the_bench_stops_both_until_one_is_gone(tmp_path):
     finally:
         probe.close()
         graph.stop()
+
+
+def test_a_claimer_before_the_controller_takes_nothing_and_blocks_no_cooling(tmp_path):
+    """A node that commands channel 0 before bench_pid starts, and keeps at it: not a configured
+    owner, so it heats nothing; while it publishes the command topic, the DDS graph shows a
+    stranger and no raise is taken from anyone; once it is gone, bench_pid heats."""
+    from std_msgs.msg import Float64
+    graph = start_graph(tmp_path, NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [],
+                                           {"rate_factor": 10.0, "diagnostics_period_s": 0.25}))
+    probe = Probe("claimer")
+    applied = []
+    probe.node.create_subscription(DutyCycle, topics.DUTY_CYCLE_APPLIED, lambda m: applied.append(m.duty[0]),
+                                   ns.SENSOR_QOS)
+    claim = probe.node.create_publisher(DutyCycle, topics.DUTY_CYCLE, ns.DUTY_QOS)
+    reference = probe.node.create_publisher(Float64, topics.BENCH_STRAIN_REFERENCE, ns.REFERENCE_QOS)
+    timer = probe.node.create_timer(0.02, lambda: claim.publish(DutyCycle(sender="/claimer", channels=[0],
+                                                                          duty=[0.12])))
+    try:
+        assert probe.spin_until(lambda: len(applied) > 40, 20.0)
+        graph.start(NodeSpec("tentacle_control", "bench_pid", "bench_pid",
+                             [share_config("bench_pid.yaml")], {"use_sim_time": True}))
+        before = len(applied)
+        # 3 s of wall time (30 s of sim time) with the reference up: bench_pid asks for heat all along.
+        probe.spin_until(lambda: (reference.publish(Float64(data=1.3)), False)[1], 3.0)
+        assert len(applied) > before and max(applied) == 0.0, max(applied)  # neither claimer nor controller
+        timer.cancel()
+        probe.node.destroy_publisher(claim)
+        assert probe.spin_until(lambda: (reference.publish(Float64(data=1.3)), applied[-1] > 0.0)[1], 30.0), \
+            "bench_pid did not heat once the claimer was gone"
+    finally:
+        probe.close()
+        assert graph.stop() == []

@@ -59,8 +59,9 @@ def test_the_mock_and_the_virtual_device_publish_the_same_samples_for_the_same_c
     assert device.wait_for("plugged", 20.0), device.stop()
     graph = start_graph(
         tmp_path,
-        NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [], {"profile": "bench"}, namespace="/mock"),
-        NodeSpec("tentacle_driver", "serial_driver", "serial_driver", [], {"port": str(link), "profile": "bench"},
+        NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [], {"profile": "bench", "owners": [SENDER]},
+                 namespace="/mock"),
+        NodeSpec("tentacle_driver", "serial_driver", "serial_driver", [], {"port": str(link), "profile": "bench", "owners": [SENDER]},
                  namespace="/serial"))
     probe = Probe("probe")
     recorded = {namespace: Recorded(probe, namespace) for namespace in DRIVERS}

@@ -20,8 +20,9 @@ pytestmark = pytest.mark.graph
 
 def test_full_duty_is_cut_latched_and_released_only_by_the_reset_service(tmp_path):
     graph = start_graph(tmp_path, NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [], {
-        "rate_factor": 10.0, "duty_max": [1.0], "overheat_c": 80.0, "diagnostics_period_s": 0.25}))
-    probe = Probe("overheat_probe")
+        "rate_factor": 10.0, "duty_max": [1.0], "overheat_c": 80.0, "diagnostics_period_s": 0.25,
+        "owners": [SENDER]}))
+    probe = Probe(SENDER)  # the channel's configured owner
     node = probe.node
     applied, readings, plant_c, levels = [], [], [], []
 

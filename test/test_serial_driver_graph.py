@@ -32,7 +32,8 @@ pytestmark = pytest.mark.graph
 
 def driver_spec(link: Path, profile: str, **parameters) -> NodeSpec:
     return NodeSpec("tentacle_driver", "serial_driver", "serial_driver", [],
-                    {"port": str(link), "profile": profile, "diagnostics_period_s": 0.2, **parameters})
+                    {"port": str(link), "profile": profile, "diagnostics_period_s": 0.2, "owners": [f"{SENDER}|bench_pid"],
+                     **parameters})
 
 
 def diagnostics_values(messages: list[DiagnosticArray]) -> dict[str, str]:

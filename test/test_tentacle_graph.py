@@ -62,7 +62,10 @@ def tentacle(tmp_path):
     graph.stop()
 
 
-def test_a_reference_beyond_the_range_is_clamped_and_a_second_claim_on_a_channel_refused(tentacle):
+def test_a_reference_beyond_the_range_is_clamped_and_a_second_controller_stops_every_raise(tentacle):
+    """A controller wired onto x1's spring by mistake is a publisher of /duty_cycle outside the
+    configured owners: while it runs the driver takes no raise from anyone (it could be sending
+    under x1_controller's name) and names it on /diagnostics; no channel passes its ceiling."""
     graph, probe = tentacle
     node = probe.node
     status: list[AxisStatus] = []
@@ -81,19 +84,17 @@ def test_a_reference_beyond_the_range_is_clamped_and_a_second_claim_on_a_channel
     probe.spin_for(0.5)
     assert status[-1].reference == pytest.approx(math.radians(30.0))  # NaN refused, the last one kept
 
-    def conflicts() -> int:
+    def driver_values() -> dict[str, str]:
         for message in diagnostics[::-1]:
             values = {kv.key: kv.value for kv in message.status[0].values}
-            if "conflicts" in values:
-                return int(values["conflicts"])
-        return 0
-    assert probe.spin_until(lambda: conflicts() > 0, 10.0), "the second claim on channel 0 was not refused"
-    # Whatever the two controllers ask, no channel exceeds the driver's 0.7 ceiling.
+            if "unowned" in values:
+                return values
+        return {}
+    assert probe.spin_until(lambda: "rogue_controller" in driver_values().get("command_strangers", "")
+                            and int(driver_values().get("unowned", 0)) > 0, 20.0), driver_values()
     probe.spin_for(2.0)
     duties = np.array([m.duty for m in applied[-100:]])
     assert duties.max() <= 0.7 + 1e-6
-    # Channel 0 follows x1_controller (its A spring), not the rogue one.
-    assert applied[-1].duty[0] == pytest.approx(status[-1].duty_a, abs=0.05)
     graph.check()
 
 

@@ -75,7 +75,7 @@ class _Probe:
         self.stamps_s: list[float] = []
         self.applied: list[tuple[float, float]] = []  # (monotonic receive time, duty of channel 0)
         self._pub_reference = self.node.create_publisher(Float64, topics.local(topics.BENCH_STRAIN_REFERENCE), ns.REFERENCE_QOS)
-        self._pub_duty = self.node.create_publisher(DutyCycle, topics.local(topics.DUTY_CYCLE), ns.DUTY_QOS)
+        self._pub_duty = None  # created with the first rogue duty: until then this node publishes no command
         self._pub_torque = self.node.create_publisher(Float64, topics.local(topics.BENCH_LOAD_TORQUE), ns.COMMAND_QOS)
         self._pub_clock = self.node.create_publisher(Clock, "/clock", 10)
         self.node.create_subscription(Strain, topics.local(topics.BENCH_STRAIN),
@@ -99,7 +99,10 @@ class _Probe:
     def _tick(self) -> None:
         self._pub_reference.publish(Float64(data=self.reference))
         if self.rogue_duty is not None:
-            self._pub_duty.publish(DutyCycle(sender="rogue", channels=[0], duty=[self.rogue_duty]))
+            if self._pub_duty is None:
+                self._pub_duty = self.node.create_publisher(DutyCycle, topics.local(topics.DUTY_CYCLE), ns.DUTY_QOS)
+            # A spoofer: the controller's own name in the sender field.
+            self._pub_duty.publish(DutyCycle(sender="/bench_pid", channels=[0], duty=[self.rogue_duty]))
         if self.torque_nm is not None:
             self._pub_torque.publish(Float64(data=self.torque_nm))
         if self.clock_offset_ns is not None:
@@ -512,7 +515,8 @@ def second_publisher(workdir: Path) -> dict[str, Any]:
 
 def _second_publisher(bench: Bench) -> dict[str, Any]:
     """Once the loop holds its strain, a rogue node commands a duty of its own (0.37, which the loop's
-    hold never needs) on the controller's channel for 3 s: refused, never applied."""
+    hold never needs) on the controller's channel for 3 s, naming itself /bench_pid in the sender
+    field: its raise is refused (the DDS graph shows a publisher outside the owners), never applied."""
     rogue = 0.37
     _wait_heating(bench, 8.0)  # past the rise from cold, where the PID itself sits at its clamp
     bench.probe.rogue_duty = rogue
@@ -521,7 +525,8 @@ def _second_publisher(bench: Bench) -> dict[str, Any]:
     bench.probe.rogue_duty = None
     during = [d for t, d in bench.probe.applied if t >= start]
     applied_rogue = any(abs(d - rogue) < 1e-3 for d in during)
-    return {"detected_by": "driver owner rule (DutyCycle.sender)", "time_to_safe_ms": None,
+    return {"detected_by": "driver owner rule (configured owners, checked against the DDS graph)",
+            "time_to_safe_ms": None,
             "peak_wire_c": bench.peak_wire_c() if bench.device is not None else math.nan,
             "samples_lost": bench.probe.samples_lost(),
             "safe": bool(during) and not applied_rogue and max(during) < rogue,

@@ -37,7 +37,10 @@ class DutyGuard:
     timeout_s: float
     overheat_c: float
     overheat_release_c: float
-    require_owner: bool = True  # refuse a command that does not name its sender
+    require_owner: bool = True  # only a named owner, trusted by the middleware, may raise a duty
+    # channel -> the node names that may raise it ("*": any named sender); a channel without an
+    # entry: any named sender
+    owners: dict[int, frozenset[str]] = field(default_factory=dict)
     counters: GuardCounters = field(default_factory=GuardCounters)
 
     def __post_init__(self) -> None:
@@ -59,14 +62,21 @@ class DutyGuard:
         self.held = ""  # why every channel is held at 0 (a second driver on the bench), "" when not
 
     def command(self, channels: list[int], duties: list[float], now_s: float, owner: str = "",
-                sample_age_s: float | None = None) -> list[str]:
+                sample_age_s: float | None = None, trusted: bool = True) -> list[str]:
         """Take one command message; returns the problems found (empty when clean).
 
-        ``owner`` names the sender (a DutyCycle's ``sender``): while one owner's
-        command on a channel is fresh, another owner's command on it is refused, so two
-        controllers never fight over one spring. A command without an owner is refused while
-        ``require_owner`` (the default: a stray publisher must not override a controller);
-        without it, an anonymous command is taken and not checked.
+        A duty that lowers a channel (below what it gets now) is taken from anyone: any node may
+        turn a heater down, none but an owner can turn it up or keep it on. Lowering does not
+        refresh the channel's timeout unless the channel's own owner sent it, so a stranger
+        repeating a duty just under the owner's cannot hold the heater on after the owner stopped.
+
+        Raising needs, while ``require_owner``: a sender (``owner``, a DutyCycle's ``sender``,
+        compared by its last name component) among the channel's configured ``owners`` (no
+        entry, or ``*``: any named sender), and ``trusted``: the driver's view of the middleware
+        (``command_owners``: no node outside the owners publishes the command topic, and the
+        sender's node does), so a copied name alone claims nothing. While one owner's command
+        on a channel is fresh, another owner's raise is refused: two controllers never fight
+        over one spring.
 
         ``sample_age_s``: how old the sample the command answers (its header.stamp) is now,
         measured on the driver's own clock, which stamped it; None for an unstamped command.
@@ -80,11 +90,6 @@ class DutyGuard:
             problems.append(f"{len(channels)} channels but {len(duties)} duties: command rejected")
             self.last_problem = problems[-1]
             return problems
-        if self.require_owner and not owner:
-            self.counters.unowned += 1
-            problems.append("command without a sender (DutyCycle.sender) refused: name the node that sends it")
-            self.last_problem = problems[-1]
-            return problems
         if sample_age_s is not None and sample_age_s > self.timeout_s:
             self.counters.stale += 1
             problems.append(f"command answers a sample {sample_age_s:.2f} s old (timeout "
@@ -92,6 +97,7 @@ class DutyGuard:
             self.last_problem = problems[-1]
             return problems
         self.counters.commands += 1
+        name = owner.rsplit("/", 1)[-1]
         for channel, duty in zip(channels, duties):
             if channel not in self.duty_max:
                 self.counters.rejected += 1
@@ -101,18 +107,35 @@ class DutyGuard:
                 self.counters.rejected += 1
                 problems.append(f"channel {channel}: non-finite duty {duty} rejected")
                 continue
-            holder = self._owner[channel]
-            if owner and holder and holder != owner and now_s - self._stamp[channel] <= self.timeout_s:
-                self.counters.conflicts += 1
-                problems.append(f"channel {channel} is driven by '{holder}': command from '{owner}' refused")
-                continue
-            if owner:
-                self._owner[channel] = owner
             limit = self.duty_max[channel]
             clamped = min(max(duty, 0.0), limit)
             if clamped != duty:
                 self.counters.clamped += 1
                 problems.append(f"channel {channel}: duty {duty:.3f} clamped to {clamped:.3f}")
+            holder = self._owner[channel]
+            fresh = not self._timed_out[channel] and now_s - self._stamp[channel] <= self.timeout_s
+            if clamped <= (self._duty[channel] if fresh else 0.0):  # lowering: anyone
+                self._duty[channel] = clamped
+                if owner and owner == holder:
+                    self._stamp[channel] = now_s
+                continue
+            allowed = self.owners.get(channel, frozenset({"*"}))
+            if self.require_owner and (not owner or ("*" not in allowed and name not in allowed) or not trusted):
+                self.counters.unowned += 1
+                if not owner:
+                    why = "a raise must name its sender (DutyCycle.sender)"
+                elif "*" not in allowed and name not in allowed:
+                    why = f"only {', '.join(sorted(allowed))} may raise it"
+                else:
+                    why = "a node outside the channels' owners publishes the command topic"
+                problems.append(f"channel {channel}: raise to {clamped:.3f} from '{owner}' refused: {why}")
+                continue
+            if owner and holder and holder != owner and fresh:
+                self.counters.conflicts += 1
+                problems.append(f"channel {channel} is driven by '{holder}': command from '{owner}' refused")
+                continue
+            if owner:
+                self._owner[channel] = owner
             self._duty[channel] = clamped
             self._stamp[channel] = now_s
             self._timed_out[channel] = False

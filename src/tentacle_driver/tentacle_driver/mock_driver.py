@@ -35,6 +35,7 @@ from tentacle_model.tentacle import CHANNELS as TENTACLE_CHANNELS
 from tentacle_model.tentacle import TentaclePlant, load_tentacle_params
 from tentacle_ros import node_support as ns
 
+from .command_owners import ANYONE, DEFAULT_OWNERS, CommandPublishers, parse_owners
 from .duty_guard import DutyGuard
 from .firmware_core import FirmwareBuildError
 from .latency import LatencyHistogram
@@ -68,8 +69,11 @@ class MockDriver(Node):
                                read_only=True, low=0.01, high=60.0)
         overheat_c = ns.declare(self, "overheat_c", 80.0, "thermocouple temperature that cuts all heaters",
                                 read_only=True, low=30.0, high=200.0)
-        self.require_owner = ns.declare(self, "require_owner", True, "refuse a /duty_cycle command whose sender "
-                                   "does not name its sender", read_only=True)
+        self.require_owner = ns.declare(self, "require_owner", True, "raise a duty only for a configured owner "
+                                        "the DDS graph vouches for (command_owners)", read_only=True)
+        owners = ns.declare(self, "owners", DEFAULT_OWNERS.get(profile, [ANYONE]), "the nodes that may raise each channel's duty: one entry for all or one per channel, "
+                                    "'|'-separated node names, '*' for any named sender (anyone may lower a duty)",
+                            read_only=True)
         self.clock_period_s = ns.declare(self, "clock_period_s", 0.1,
                                          "sim-time period of /clock messages when rate_factor != 1, s",
                                          read_only=True, low=0.001, high=1.0)
@@ -109,7 +113,7 @@ class MockDriver(Node):
         limits = self.plant_profile.limits
         self.plant = self.plant_profile.plant
         self.guard = DutyGuard({ch: d for ch, d in enumerate(limits)}, timeout_s, overheat_c, overheat_c - 5.0,
-                               self.require_owner)
+                               self.require_owner, parse_owners(list(owners), len(limits)))
         self.firmware = self._firmware(limits, overheat_c)
         create_overheat_reset(self, self.guard, lambda: self.firmware.send("clear_fault"))
         self.sample_period_s = self.plant_profile.sample_period_s
@@ -147,7 +151,8 @@ class MockDriver(Node):
             None if self.wait_for_subscribers or self.wait_for_clock_subscribers else 0.0
         self.pub_diagnostics = diagnostics_publisher(self)
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10) if self.fast else None
-        self.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE), self.on_duty, ns.DUTY_QOS)
+        commands = self.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE), self.on_duty, ns.DUTY_QOS)
+        self.command_publishers = CommandPublishers(self, commands, self.guard.owners)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._start_wall_ns = self._steady.now().nanoseconds
         self.timer = ns.steady_timer(self, self.sample_period_s / self.rate_factor, self.on_tick)
@@ -161,7 +166,7 @@ class MockDriver(Node):
             self.latency.add((self._steady.now().nanoseconds - published_ns) * 1e-9)
         age_s = None if stamp_ns == 0 else self.sim_time_s - (stamp_ns - self.origin_ns) * 1e-9
         problems = self.guard.command(list(msg.channels), list(msg.duty), self.sim_time_s, msg.sender,
-                                      age_s)
+                                      age_s, self.command_publishers.trusted(msg.sender))
         for problem in problems:
             self.get_logger().warning(problem, throttle_duration_sec=5.0)
         if answered:  # lockstep: the next sample may go now, not at the next timer tick
@@ -307,6 +312,7 @@ class MockDriver(Node):
             "rejected": c.rejected, "conflicts": c.conflicts, "stale": c.stale, "unowned": c.unowned,
             "timeouts": c.timeouts,
             "overheat_cuts": c.overheat_cuts,
+            "command_strangers": ",".join(self.command_publishers.strangers) or "-",
             "rate_factor": self.rate_factor, "sim_time_s": round(self.sim_time_s, 3),
             "achieved_rate_factor": round(self.sim_time_s / max(self._wall_elapsed_s(), 1e-9), 2),
             "lockstep_misses": self.lockstep_misses,

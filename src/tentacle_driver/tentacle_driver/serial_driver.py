@@ -33,6 +33,7 @@ from tentacle_model.hall import HallCalibration
 from tentacle_model.parameters import ParameterError
 from tentacle_ros import node_support as ns
 
+from .command_owners import ANYONE, DEFAULT_OWNERS, CommandPublishers, parse_owners
 from .duty_guard import DutyGuard
 from .latency import LatencyHistogram
 from .overheat_reset import create_overheat_reset
@@ -77,8 +78,11 @@ class SerialDriver(Node):
                                read_only=True, low=0.01, high=60.0)
         overheat_c = ns.declare(self, "overheat_c", 80.0, "thermocouple temperature that cuts every heater "
                                 "(host and firmware)", read_only=True, low=30.0, high=150.0)
-        require_owner = ns.declare(self, "require_owner", True, "refuse a /duty_cycle command whose sender "
-                                   "does not name its sender", read_only=True)
+        require_owner = ns.declare(self, "require_owner", True, "raise a duty only for a configured owner "
+                                   "the DDS graph vouches for (command_owners)", read_only=True)
+        owners = ns.declare(self, "owners", DEFAULT_OWNERS.get(self.profile, [ANYONE]), "the nodes that may raise each channel's duty: one entry for all or one per channel, "
+                                    "'|'-separated node names, '*' for any named sender (anyone may lower a duty)",
+                            read_only=True)
         self.max_rate_hz = ns.declare(self, "max_command_rate_hz", 200.0, "duty frames per second at most",
                                       read_only=True, low=1.0, high=1000.0)
         heartbeat_s = ns.declare(self, "heartbeat_period_s", 0.05, "HEARTBEAT when idle this long (firmware "
@@ -113,7 +117,8 @@ class SerialDriver(Node):
                 raise ValueError(f"{name}: three finite gains >= 0 expected, got {list(gains)}")
         self.overheat_c = overheat_c
         self.duty_max = [float(d) for d in duty_max]
-        self.guard = DutyGuard(dict(enumerate(self.duty_max)), timeout_s, overheat_c, overheat_c - 5.0, require_owner)
+        self.guard = DutyGuard(dict(enumerate(self.duty_max)), timeout_s, overheat_c, overheat_c - 5.0, require_owner,
+                               parse_owners(list(owners), len(self.duty_max)))
         self._guard_lock = threading.Lock()
         create_overheat_reset(self, self.guard, lambda: self.link.send("clear_fault"), self._guard_lock)
         try:
@@ -130,7 +135,8 @@ class SerialDriver(Node):
                        else self.tentacle.joint_states)
         self.rivals = RivalDrivers(self, samples_out, allow_second_driver)
         self.pub_diagnostics = diagnostics_publisher(self)
-        self.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE), self.on_duty, ns.DUTY_QOS)
+        commands = self.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE), self.on_duty, ns.DUTY_QOS)
+        self.command_publishers = CommandPublishers(self, commands, self.guard.owners)
         if self.profile == "bench":
             self.create_subscription(Float64, topics.local(topics.BENCH_LOAD_TORQUE), self.on_load_torque, ns.COMMAND_QOS)
             self.create_subscription(Float64, topics.local(topics.BENCH_TEMPERATURE_SETPOINT),
@@ -242,9 +248,10 @@ class SerialDriver(Node):
         stamp_ns = ns.stamp_ns(msg.header.stamp)
         # The stamp is this host's own (the sample's device time mapped here), so its age needs no clock sync.
         age_s = None if stamp_ns == 0 else (self._host_ns() - stamp_ns) * 1e-9
+        trusted = self.command_publishers.trusted(msg.sender)
         with self._guard_lock:
             problems = self.guard.command(list(msg.channels), list(msg.duty), self._guard_now_s(),
-                                          msg.sender, age_s)
+                                          msg.sender, age_s, trusted)
         for problem in problems:
             self.get_logger().warning(problem, throttle_duration_sec=5.0)
         self._forward_pending = True
@@ -334,7 +341,8 @@ class SerialDriver(Node):
         values: dict[str, Any] = {"link_state": link.state, "port": link.port_name, "samples": self.samples,
                                   "samples_silent_s": round(silent_s, 3), "reader_alive": link.alive,
                                   "reader_restarts": self.reader_restarts,
-                                  "firmware_flags": ",".join(firmware_state) or "-"}
+                                  "firmware_flags": ",".join(firmware_state) or "-",
+                                  "command_strangers": ",".join(self.command_publishers.strangers) or "-"}
         values.update({f"device_{k}": v for k, v in link.device_info.items()})
         values.update({f"rx_{k}": v for k, v in link.rx_counts.items()})
         values.update({f"link_{k}": v for k, v in link.counters.items()})

@@ -13,15 +13,35 @@ def test_a_second_owner_is_refused_until_the_first_goes_stale():
     assert guard.applied(1.0)[0] == 0.4
 
 
-def test_a_command_without_a_sender_is_refused_unless_anonymous_ones_are_allowed():
+def test_a_raise_without_a_sender_is_refused_unless_anonymous_ones_are_allowed():
     guard = DutyGuard({0: 1.0}, timeout_s=0.5, overheat_c=80.0, overheat_release_c=75.0)
     assert guard.command([0], [0.3], 0.0, "bench_pid") == []
     assert guard.command([0], [0.9], 0.1, "") == [
-        "command without a sender (DutyCycle.sender) refused: name the node that sends it"]
+        "channel 0: raise to 0.900 from '' refused: a raise must name its sender (DutyCycle.sender)"]
     assert guard.applied(0.1)[0] == 0.3 and guard.counters.unowned == 1
     lenient = DutyGuard({0: 1.0}, timeout_s=0.5, overheat_c=80.0, overheat_release_c=75.0, require_owner=False)
     assert lenient.command([0], [0.2], 0.0, "") == []
     assert lenient.applied(0.0)[0] == 0.2
+
+
+def test_only_a_configured_and_trusted_owner_raises_and_anyone_lowers_without_keeping_it_on():
+    guard = DutyGuard({0: 1.0}, timeout_s=0.5, overheat_c=80.0, overheat_release_c=75.0,
+                      owners={0: frozenset({"bench_pid"})})
+    # A claimer first: not an owner, so it takes nothing, though it came before the controller.
+    assert guard.command([0], [0.12], 0.0, "/claimer") == [
+        "channel 0: raise to 0.120 from '/claimer' refused: only bench_pid may raise it"]
+    assert guard.applied(0.0)[0] == 0.0
+    # The owner's name copied by a node the middleware does not show as an owner claims nothing.
+    assert guard.command([0], [0.37], 0.0, "/bench_pid", trusted=False) == [
+        "channel 0: raise to 0.370 from '/bench_pid' refused: a node outside the channels' owners publishes "
+        "the command topic"]
+    assert guard.command([0], [0.3], 0.0, "/bench_pid") == []
+    assert guard.command([0], [0.1], 0.1, "/anyone", trusted=False) == []  # lowering: from anyone
+    assert guard.applied(0.1)[0] == 0.1
+    for t in (0.2, 0.3, 0.4, 0.5, 0.6):  # the stranger keeps lowering, the owner has gone quiet
+        guard.command([0], [0.05], t, "/anyone", trusted=False)
+    assert guard.applied(0.6)[0] == 0.0  # timed out at the owner's last command: no one else holds it on
+    assert guard.command([0], [0.2], 0.7, "/bench_pid") == [] and guard.applied(0.7)[0] == 0.2
 
 
 def test_a_command_answering_a_sample_older_than_the_timeout_is_refused_whole():
