@@ -71,3 +71,36 @@ def test_the_model_package_is_plain_python():
     assert not ros, f"tentacle_model imports {', '.join(ros)}; ROS belongs in tentacle_ros or the node packages"
     declared_ros = declared("tentacle_model", "depend", "exec_depend") & (ROS_MODULES - {"tentacle_model"})
     assert not declared_ros, f"src/tentacle_model/package.xml depends on {', '.join(sorted(declared_ros))}"
+
+
+def public_packages() -> list[str]:
+    """The packages whose ``__init__.py`` names what others may import (an ``__all__``)."""
+    found = []
+    for package in PACKAGES:
+        init = SRC / package / package / "__init__.py"
+        if init.is_file() and any(isinstance(node, ast.Assign) and any(getattr(t, "id", "") == "__all__"
+                                                                          for t in node.targets)
+                                  for node in ast.parse(init.read_text()).body):
+            found.append(package)
+    return found
+
+
+def test_a_package_with_public_names_is_imported_only_through_them():
+    """docs/architecture.md, "Public names": outside its own folder, a package that lists its
+    public names in ``__init__`` is imported as ``from pkg import name``, never ``pkg.module``."""
+    root = SRC.parent
+    public = public_packages()
+    assert "tentacle_bag" in public
+    files = [p for p in root.glob("*/**/*.py") if ".venv" not in p.parts and "build" not in p.parts[:2]
+             and "install" not in p.parts[:2]]
+    reaching = []
+    for path in files:
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            modules = ([alias.name for alias in node.names] if isinstance(node, ast.Import)
+                       else [node.module] if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module
+                       else [])
+            for module in modules:
+                head, _, rest = module.partition(".")
+                if head in public and rest and SRC / head not in path.parents:
+                    reaching.append(f"{path.relative_to(root)}: {module}")
+    assert not reaching, "import through the package's __init__ instead: " + "; ".join(reaching)
