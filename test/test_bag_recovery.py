@@ -13,7 +13,7 @@ import pytest
 
 from graph_helpers import start_graph
 from tentacle_bag import FLUSH_PERIOD_S, read_bag
-from tentacle_bringup.graph import NodeSpec
+from tentacle_bringup.processes import NodeSpec
 from tentacle_model import topics
 
 pytestmark = pytest.mark.graph

@@ -138,7 +138,7 @@ def test_ffb_without_its_model_service_falls_back_to_feedback_and_says_so(tmp_pa
     from graph_helpers import Probe, start_graph
 
     from tentacle_bringup.bench_experiment import share_config
-    from tentacle_bringup.graph import NodeSpec
+    from tentacle_bringup.processes import NodeSpec
 
     params = share_config("bench_ffb.yaml")
     graph = start_graph(

@@ -9,7 +9,7 @@ from tentacle_msgs.msg import Strain
 from tentacle_msgs.srv import InverseHysteresis
 
 from graph_helpers import Probe, start_graph
-from tentacle_bringup.graph import NodeSpec
+from tentacle_bringup.processes import NodeSpec
 from tentacle_model import topics
 from tentacle_model.hysteresis import PreisachModel, forc_from_density
 from tentacle_control.preisach_server import INVERSE_SERVICE, STRAIN_MODEL

@@ -12,7 +12,7 @@ from rcl_interfaces.srv import GetParameters, SetParameters
 
 from graph_helpers import Probe, start_graph
 from tentacle_bringup.bench_experiment import share_config
-from tentacle_bringup.graph import NodeSpec
+from tentacle_bringup.processes import NodeSpec
 
 pytestmark = pytest.mark.graph
 

@@ -29,10 +29,10 @@ from tentacle_model import topics
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.outputs import write_text
 
-from .graph import Graph, GraphError, NodeSpec, free_domain_id
-from .progress import progress
 from .graphs import BENCH_CONTROLLERS, GraphNode, bench_config, bench_graph, by_role
 from .link_report import driver_values, link_metrics, loop_latency, outage_metrics
+from .processes import Graph, GraphError, NodeSpec, free_domain_id
+from .progress import progress
 from .sim_clock import SimClock
 from .virtual_hosts import VirtualHosts
 

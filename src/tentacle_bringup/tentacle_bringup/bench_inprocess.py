@@ -42,9 +42,9 @@ from tentacle_model.topics import BENCH_TOPICS
 from .bench_experiment import (END_MARGIN_S, LOAD_GENERATOR_RATE_HZ, NEEDS_MODEL, BenchRun, bench_metrics,
                                bench_series, disturbance_metrics, finish_partial, plot_bench, share_config,
                                start_partial, step_bounds, torque_spec)
-from .graph import GraphError
-from .progress import progress
 from .graphs import BENCH_CONTROLLERS, bench_config, bench_graph, by_role
+from .processes import GraphError
+from .progress import progress
 
 CONTROLLER_SENDER = "/{}"  # DutyCycle.sender: the node's fully qualified name in a graph
 OVERHEAT_RELEASE_K = 5.0  # the driver re-arms this far below its overheat cut

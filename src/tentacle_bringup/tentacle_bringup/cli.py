@@ -20,9 +20,9 @@ from tentacle_model.identification import IdentificationError
 from tentacle_model.thermal import ThermalModelError
 
 from .bench_experiment import BenchRun, run_bench
-from .graph import GraphError
 from .identification import DEFAULT_METHOD, LOAD_INTERPOLATIONS
 from .identification_experiments import FORC_CURVES
+from .processes import GraphError
 
 
 class UsageError(Exception):

@@ -45,7 +45,7 @@ from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_ros import node_support as ns
 
 from .bench_experiment import share_config
-from .graph import Graph, GraphError, NodeSpec, free_domain_id, isolated_environment
+from .processes import Graph, GraphError, NodeSpec, free_domain_id, isolated_environment
 
 TIME_TO_SAFE_BAR_MS = 1000.0
 PEAK_WIRE_BAR_C = 85.0

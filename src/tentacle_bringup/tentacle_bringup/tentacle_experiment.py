@@ -28,9 +28,9 @@ from tentacle_model.tentacle import load_tentacle_params, tip_positions_m
 
 from .bench_experiment import (END_MARGIN_S, finish_partial, loop_niceness, share_config,
                                start_partial)
-from .graph import Graph, GraphError, NodeSpec, free_domain_id
-from .progress import progress, run_of
 from .graphs import TENTACLE_CONFIG, TENTACLE_CONTROLLERS, by_role, tentacle_graph
+from .processes import Graph, GraphError, NodeSpec, free_domain_id
+from .progress import progress, run_of
 from .sim_clock import SimClock
 
 # Every tentacle run holds its first reference this long, not scored: the springs heat from

@@ -1,4 +1,4 @@
-"""Run a node graph as separate processes, as ``ros2 launch`` would.
+"""The process starter: a node graph run as separate processes, as ``ros2 launch`` would.
 
 Each node is the installed executable (``install/PKG/lib/PKG/EXE``, the file
 ``ros2 run`` starts) with ``--ros-args`` parameters; its output goes to a log file.
