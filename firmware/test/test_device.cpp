@@ -411,6 +411,54 @@ TEST_CASE("the overheat cut undoes the thermocouple's lag: the wire is cut near 
   }
 }
 
+TEST_CASE("with a thermal model the cut sees a warm wire's step to full duty the thermocouple trails") {
+  // A lumped wire (C 0.3 J/K, G 0.04 W/K: the bench's order) heated by the PWM at 4 A and 3.9 V
+  // (about 45 K/s at full duty), read through a 1.5 s junction; settled warm at duty 0.06, then
+  // stepped to 1.0.
+  double wire_at_cut[2] = {0.0, 0.0};
+  for (const bool model : {false, true}) {
+    CAPTURE(model);
+    Bench b;
+    b.hal.current_on_a = 4.0f;
+    b.send(Hello{PROTOCOL_VERSION});
+    Limits limits{};
+    limits.overheat_cc = 8000;
+    limits.count = 1;
+    limits.items[0] = {0, 65535};
+    b.send(limits);
+    if (model) b.send(ThermalModelConfig{300000, 0, 0, 0, 40000, 2200});
+    double wire = 22.0, junction = 22.0;
+    for (uint32_t ms = 0; ms < 120000 && wire_at_cut[model] == 0.0; ++ms) {
+      const float duty = ms < 90000 ? 0.06f : 1.0f;
+      if (ms % 50 == 0) b.duty(0, duty);
+      const double power = 3.9 * b.hal.current_on_a * b.hal.pwm[0] / 65535.0;
+      wire += (power - 0.04 * (wire - 22.0)) / 0.3 * 1e-3;
+      junction += (wire - junction) * 1e-3 / 1.5;
+      b.hal.thermocouple = static_cast<float>(std::round(junction * 4.0) / 4.0);
+      b.run_ms(1);
+      if (ms > 90000 && b.hal.pwm[0] == 0) wire_at_cut[model] = wire;
+    }
+    CHECK((b.device.state() & STATE_OVERHEAT) != 0);
+  }
+  CAPTURE(wire_at_cut[0]);
+  CAPTURE(wire_at_cut[1]);
+  CHECK(wire_at_cut[1] > 70.0);  // not a cut at the step itself
+  CHECK(wire_at_cut[1] <= 82.0);  // the model saw the step: the cut lands near the limit
+  CHECK(wire_at_cut[1] < wire_at_cut[0]);  // and before the thermocouple alone does
+}
+
+TEST_CASE("THERMAL_MODEL outside its bounds is refused and the model in force kept") {
+  Bench b;
+  b.send(Hello{PROTOCOL_VERSION});
+  b.output();
+  b.send(ThermalModelConfig{10, 0, 0, 0, 40000, 2200});  // 10 uJ/K: no spring
+  CHECK(b.has_event(EventCode::Rejected, 1));
+  b.send(ThermalModelConfig{300000, 0, 0, 0, 40000, 20000});  // a 200 degC room
+  CHECK(b.has_event(EventCode::Rejected, 2));
+  b.send(ThermalModelConfig{0, 0, 0, 0, 0, 0});  // off
+  CHECK_FALSE(b.has_event(EventCode::Rejected, 3));
+}
+
 TEST_CASE("a steady reading at a steady duty is no overheat and no frozen thermocouple") {
   Bench b;
   b.send(Hello{PROTOCOL_VERSION});

@@ -75,6 +75,13 @@ Fields fields_of(const Gains& m) {
 Fields fields_of(const Limits& m) { return {{"overheat_cc", num(m.overheat_cc)}, {"items", items(m.count, m.items)}}; }
 Fields fields_of(const Heartbeat&) { return {}; }
 Fields fields_of(const ClearFault&) { return {}; }
+Fields fields_of(const ThermalModelConfig& m) {
+  return {{"heat_capacity_uj_per_k", num(m.heat_capacity_uj_per_k)},
+          {"latent_capacity_uj_per_k", num(m.latent_capacity_uj_per_k)},
+          {"transformation_low_cc", num(m.transformation_low_cc)},
+          {"transformation_high_cc", num(m.transformation_high_cc)},
+          {"conductance_uw_per_k", num(m.conductance_uw_per_k)}, {"ambient_cc", num(m.ambient_cc)}};
+}
 Fields fields_of(const Forc& m) {
   return {{"beta0_cc", num(m.beta0_cc)}, {"alpha0_cc", num(m.alpha0_cc)}, {"step_cc", num(m.step_cc)},
           {"hold_ms", num(m.hold_ms)}};
@@ -146,6 +153,7 @@ bool decode_by_type(const Golden& g, const Frame& frame) {
     case Type::Forc: check_message<Forc>(g, frame); return true;
     case Type::DutyTimeout: check_message<DutyTimeoutConfig>(g, frame); return true;
     case Type::ClearFault: check_message<ClearFault>(g, frame); return true;
+    case Type::ThermalModel: check_message<ThermalModelConfig>(g, frame); return true;
     case Type::HelloReply: check_message<HelloReply>(g, frame); return true;
     case Type::BenchSample: check_message<BenchSample>(g, frame); return true;
     case Type::TentacleSample: check_message<TentacleSample>(g, frame); return true;

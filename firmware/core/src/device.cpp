@@ -186,6 +186,7 @@ void Device::handle(const Frame& frame, uint64_t now_us) {
     }
     case Type::Heartbeat: break;
     case Type::ClearFault: clear_fault(); break;
+    case Type::ThermalModel: configure_thermal_model(decoded<ThermalModelConfig>(frame), frame.seq); break;
     case Type::DutyTimeout: {
       const uint16_t ms = decoded<DutyTimeoutConfig>(frame).timeout_ms;
       if (ms == 0 || ms > DUTY_TIMEOUT_MAX_MS) { ++counters_.rejected; event(EventCode::Rejected, 0xFF, frame.seq); break; }
@@ -288,6 +289,7 @@ void Device::check_overheat(float celsius, const JunctionTrend& trend) {
                  trend.rate_c_per_s * (THERMOCOUPLE_LAG_MS + THERMOCOUPLE_PERIOD_MS + OVERHEAT_LEAD_MS) * 1e-3f;
     estimate_hot = to_cc(estimate_c) >= overheat_cc_;
   }
+  correct_thermal_model(estimate_c > celsius ? estimate_c : celsius);
   const int16_t cc = to_cc(celsius);
   if (!overheated_) {
     overheat_reads_ = cc >= overheat_cc_ ? static_cast<uint8_t>(overheat_reads_ + 1) : 0;
@@ -302,10 +304,68 @@ void Device::check_overheat(float celsius, const JunctionTrend& trend) {
   }
 }
 
-// CLEAR_FAULT: a latched overheat cut ends only here, and only once the reading is 5 K below the
-// cut and not rising; EVENT FAULT_CLEARED says which (arg 1: no cut in force now, 0: still hot).
+// THERMAL_MODEL: the bench spring's lumped thermal constants; a heat capacity of 0 turns the
+// model off. Outside the bounds (device.hpp) the frame is refused and the model in force kept.
+void Device::configure_thermal_model(const ThermalModelConfig& m, uint16_t seq) {
+  const bool off = m.heat_capacity_uj_per_k == 0;
+  const bool valid = profile_ == Profile::Bench &&
+                     (off || (m.heat_capacity_uj_per_k >= THERMAL_CAPACITY_MIN_UJ_PER_K &&
+                              m.heat_capacity_uj_per_k <= THERMAL_CAPACITY_MAX_UJ_PER_K &&
+                              m.latent_capacity_uj_per_k <= THERMAL_CAPACITY_MAX_UJ_PER_K &&
+                              m.transformation_low_cc <= m.transformation_high_cc &&
+                              m.conductance_uw_per_k >= THERMAL_CONDUCTANCE_MIN_UW_PER_K &&
+                              m.conductance_uw_per_k <= THERMAL_CONDUCTANCE_MAX_UW_PER_K &&
+                              m.ambient_cc >= THERMAL_AMBIENT_MIN_CC && m.ambient_cc <= THERMAL_AMBIENT_MAX_CC));
+  if (!valid) {
+    ++counters_.rejected;
+    event(EventCode::Rejected, 0xFF, seq);
+    return;
+  }
+  model_capacity_j_per_k_ = static_cast<float>(m.heat_capacity_uj_per_k * 1e-6);
+  model_conductance_w_per_k_ = static_cast<float>(m.conductance_uw_per_k * 1e-6);
+  model_ambient_c_ = static_cast<float>(m.ambient_cc * 0.01);
+  model_latent_j_per_k_ = static_cast<float>(m.latent_capacity_uj_per_k * 1e-6);
+  model_latent_low_c_ = static_cast<float>(m.transformation_low_cc * 0.01);
+  model_latent_high_c_ = static_cast<float>(m.transformation_high_cc * 0.01);
+}
+
+// One 1 ms step of the power model, and the cut on its prediction.
+void Device::step_thermal_model() {
+  if (model_capacity_j_per_k_ <= 0.0f || !model_seeded_) return;
+  const float battery_v = static_cast<float>(battery_.mean() * cal_.adc_volts_per_count * cal_.battery_divider);
+  const float current_a = filtered_current_a();
+  const float power_w = current_a > 0.0f ? battery_v * current_a : 0.0f;
+  const bool transforming = model_c_ >= model_latent_low_c_ && model_c_ <= model_latent_high_c_;
+  const float capacity = model_capacity_j_per_k_ + (transforming ? model_latent_j_per_k_ : 0.0f);
+  const float rate = (power_w - model_conductance_w_per_k_ * (model_c_ - model_ambient_c_)) / capacity;
+  model_c_ += rate * 1e-3f;
+  // The mean current trails a duty step by half its window (2000 samples at this board's rate).
+  const float lag_s = 0.5f * 2000.0f / static_cast<float>(fast_per_tick_) * 1e-3f;
+  const float predicted_c = model_c_ + (rate > 0.0f ? rate * lag_s : 0.0f);
+  if (!overheated_ && to_cc(predicted_c) >= overheat_cc_) {
+    overheated_ = true;
+    zero_outputs();
+    event(EventCode::Overheat, 0, to_cc(predicted_c));
+  }
+}
+
+// A thermocouple read's lag-compensated estimate: the model never stands below it, and relaxes
+// down toward it over THERMAL_CORRECTION_S.
+void Device::correct_thermal_model(float estimate_c) {
+  if (!model_seeded_ || estimate_c > model_c_) {
+    model_c_ = estimate_c;
+    model_seeded_ = true;
+    return;
+  }
+  model_c_ += (estimate_c - model_c_) * (THERMOCOUPLE_PERIOD_MS * 1e-3f / THERMAL_CORRECTION_S);
+}
+
+// CLEAR_FAULT: a latched overheat cut ends only here, and only once the reading (and the power
+// model, if any) is 5 K below the cut and not rising; EVENT FAULT_CLEARED says which (arg 1: no cut in force now, 0: still hot).
 void Device::clear_fault() {
-  if (overheated_ && overheat_releasable_) {
+  const bool model_cool = model_capacity_j_per_k_ <= 0.0f || !model_seeded_ ||
+                          to_cc(model_c_) < overheat_cc_ - OVERHEAT_RELEASE_CC;
+  if (overheated_ && overheat_releasable_ && model_cool) {
     overheated_ = false;
     overheat_releasable_ = false;
     overheat_reads_ = 0;
@@ -360,6 +420,7 @@ uint16_t Device::budgeted(uint8_t channel, uint16_t duty) {
 void Device::sample_fast() {
   if (profile_ == Profile::Bench) {
     current_.push(hal_.read_current_adc());
+    ++fast_since_tick_;
   } else {
     for (uint8_t i = 0; i < HALL_SENSORS; ++i) hall_[i].push(hal_.read_hall_adc(i));
   }
@@ -442,8 +503,11 @@ void Device::tick(uint64_t now_us) {
   now_us_ = now_us;
   const uint64_t tick = tick_count_++;
   if (profile_ == Profile::Bench) {
+    if (fast_since_tick_) fast_per_tick_ = fast_since_tick_;
+    fast_since_tick_ = 0;
     if (tick % THERMOCOUPLE_PERIOD_MS == 0) read_thermocouple();
     battery_.push(hal_.read_battery_adc());
+    step_thermal_model();
   }
   // A frame may carry a receive time just after this tick's (bytes arrive between ticks).
   const uint64_t silent_us = now_us > last_host_us_ ? now_us - last_host_us_ : 0;

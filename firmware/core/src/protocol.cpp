@@ -153,6 +153,15 @@ bool get(Reader& r, DutyTimeoutConfig& m) {
 
 void put(Writer&, const ClearFault&) {}
 bool get(Reader& r, ClearFault&) { return r.done(); }
+void put(Writer& w, const ThermalModelConfig& m) {
+  w.u32(m.heat_capacity_uj_per_k); w.u32(m.latent_capacity_uj_per_k); w.i16(m.transformation_low_cc);
+  w.i16(m.transformation_high_cc); w.u32(m.conductance_uw_per_k); w.i16(m.ambient_cc);
+}
+bool get(Reader& r, ThermalModelConfig& m) {
+  m.heat_capacity_uj_per_k = r.u32(); m.latent_capacity_uj_per_k = r.u32(); m.transformation_low_cc = r.i16();
+  m.transformation_high_cc = r.i16(); m.conductance_uw_per_k = r.u32(); m.ambient_cc = r.i16();
+  return r.done();
+}
 
 void put(Writer& w, const HelloReply& m) {
   w.u8(m.protocol); w.u8(m.fw_major); w.u8(m.fw_minor); w.u8(m.fw_patch); w.u8(m.profile); w.u8(m.channels);
@@ -235,6 +244,7 @@ bool payload_valid(uint8_t type, const uint8_t* payload, size_t size, bool& know
     case Type::Forc: return layout_ok<Forc>(payload, size);
     case Type::DutyTimeout: return layout_ok<DutyTimeoutConfig>(payload, size);
     case Type::ClearFault: return layout_ok<ClearFault>(payload, size);
+    case Type::ThermalModel: return layout_ok<ThermalModelConfig>(payload, size);
     case Type::HelloReply: return layout_ok<HelloReply>(payload, size);
     case Type::BenchSample: return layout_ok<BenchSample>(payload, size);
     case Type::TentacleSample: return layout_ok<TentacleSample>(payload, size);

@@ -32,7 +32,7 @@ from tentacle_control.pid import Pid
 from tentacle_control.pid_parameters import GAIN_NAMES, gains_from
 from tentacle_control.references import parse_reference
 from tentacle_driver.duty_guard import DutyGuard
-from tentacle_driver.virtual_firmware import bench_firmware, step_bench
+from tentacle_driver.virtual_firmware import bench_firmware, driver_thermal_model, step_bench
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.hysteresis import PreisachModel, load_model
 from tentacle_model.outputs import write_text
@@ -47,7 +47,7 @@ from .processes import GraphError
 from .progress import progress
 
 CONTROLLER_SENDER = "/{}"  # DutyCycle.sender: the node's fully qualified name in a graph
-OVERHEAT_RELEASE_K = 5.0  # the driver re-arms this far below its overheat cut
+OVERHEAT_RELEASE_K = 5.0  # the drivers release a latched cut (reset_overheat) only this far below it
 
 
 def ros_parameters(path: Path, node: str) -> dict:
@@ -119,7 +119,8 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
         torque_reference = parse_reference(torque_spec(load_reference, run), lead_s=load_reference.lead_s,
                                            hold_s=load_reference.hold_s)
     plant = BenchPlant(params)
-    firmware = bench_firmware(plant, guard.duty_max[channel], run.overheat_c)
+    firmware = bench_firmware(plant, guard.duty_max[channel], run.overheat_c,
+                              thermal=driver_thermal_model(str(driver.get("thermal_model_file", "")), virtual_plant=True))
     period_s = 1.0 / plant.params.sensors.sample_rate_hz
     sender = CONTROLLER_SENDER.format(executable)
 

@@ -39,7 +39,7 @@ from tentacle_msgs.msg import DutyCycle, Strain
 from tentacle_driver.duty_guard import DutyGuard
 from tentacle_driver.protocol import STATE_BITS, bench_sample
 from tentacle_driver.virtual_device import DeviceProcess
-from tentacle_driver.virtual_firmware import bench_firmware, samples
+from tentacle_driver.virtual_firmware import bench_firmware, driver_thermal_model, samples
 from tentacle_model import topics
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_ros import node_support as ns
@@ -400,10 +400,9 @@ CONSTANT_DUTY_LOADS_N = (2.0, 2.5, 3.0)
 CONSTANT_DUTY_S = 60.0
 
 
-# A warm wire stepped to full duty: held at a duty that settles it near 55 degC, then 1.0. The
+# A warm wire stepped to full duty: held where it settles at 45-60 degC, then 1.0. The
 # thermocouple's lag-compensated estimate starts from a settled junction and trails a step from
-# there by more than from cold; benchmarks/fault_matrix.py prints these rows beside the matrix
-# (the gap the firmware's cut leaves without a power-based prediction), not among its bars.
+# there by more than from cold; the firmware's power model (THERMAL_MODEL) is what sees it.
 WARM_STEP_HOLDS = (0.08, 0.12)
 WARM_STEP_HOLD_S = 60.0
 
@@ -424,7 +423,9 @@ def duty_program_row(program: list[tuple[float, float]], load_n: float) -> dict[
     DDS), so the row reads the plant's true wire. The cut must come in time and never let the heat
     back."""
     plant = BenchPlant(load_bench_params(None, load_n=load_n))
-    firmware = bench_firmware(plant, duty_max=1.0, overheat_c=OVERHEAT_C)
+    # The mock driver's default: the thermal model identified on this virtual bench.
+    firmware = bench_firmware(plant, duty_max=1.0, overheat_c=OVERHEAT_C,
+                              thermal=driver_thermal_model("", virtual_plant=True))
     guard = DutyGuard({0: 1.0}, timeout_s=0.5, overheat_c=OVERHEAT_C, overheat_release_c=OVERHEAT_C - 5.0)
     period_s = firmware.sample_period_ms * 1e-3
     peak_c, above_s, reheats = plant.temperature_c, 0.0, 0
@@ -612,6 +613,8 @@ FAULTS: dict[str, Callable[[Path], dict[str, Any]]] = {
     "full duty through the driver": full_duty_through_the_driver,
     **{f"duty {duty:.1f} at {load:.1f} N (in process)": (lambda _workdir, d=duty, n=load: constant_duty_row(d, n))
        for duty in CONSTANT_DUTIES for load in CONSTANT_DUTY_LOADS_N},
+    **{f"warm at {hold:.2f} then 1.0 at {load:.1f} N (in process)":
+       (lambda _workdir, h=hold, n=load: warm_step_row(h, n)) for hold in WARM_STEP_HOLDS for load in CONSTANT_DUTY_LOADS_N},
 }
 
 

@@ -33,6 +33,7 @@ from tentacle_model.hall import HallCalibration
 from tentacle_model.parameters import ParameterError, with_overrides
 from tentacle_model.tentacle import CHANNELS as TENTACLE_CHANNELS
 from tentacle_model.tentacle import TentaclePlant, load_tentacle_params
+from tentacle_model.thermal import ThermalModelError
 from tentacle_ros import node_support as ns
 
 from .command_owners import ANYONE, DEFAULT_OWNERS, CommandPublishers, parse_owners
@@ -44,7 +45,7 @@ from .protocol import STATE_BITS, bench_sample
 from .publishers import (STREAMING_MESSAGE, BenchPublishers, TentaclePublishers, diagnostics_publisher,
                          log_firmware_event)
 from .rivals import RivalDrivers
-from .virtual_firmware import VirtualFirmware, configured_firmware
+from .virtual_firmware import VirtualFirmware, configured_firmware, driver_thermal_model
 
 BENCH_CHANNEL = 0
 
@@ -97,6 +98,10 @@ class MockDriver(Node):
             "faster than real time: also wait until /clock has this many subscribers (the nodes on sim time), "
             "so that a node that only reads /clock (a reference generator) has the run from its first sample",
             read_only=True, low=0, high=100)
+        thermal_model_file = ns.declare(
+            self, "thermal_model_file", "", "bench: the spring's thermal model that the firmware's overheat cut "
+            "predicts the wire with (identify-thermal's JSON; 'none': the thermocouple alone; '': the shipped one, "
+            "identified on this virtual bench)", read_only=True)
         allow_second_driver = ns.declare(self, "allow_second_driver", False, "keep publishing while another "
                                          "node publishes this driver's sample topic (default: stop, heaters 0)",
                                          read_only=True)
@@ -114,7 +119,7 @@ class MockDriver(Node):
         self.plant = self.plant_profile.plant
         self.guard = DutyGuard({ch: d for ch, d in enumerate(limits)}, timeout_s, overheat_c, overheat_c - 5.0,
                                self.require_owner, parse_owners(list(owners), len(limits)))
-        self.firmware = self._firmware(limits, overheat_c)
+        self.firmware = self._firmware(limits, overheat_c, thermal_model_file)
         create_overheat_reset(self, self.guard, lambda: self.firmware.send("clear_fault"))
         self.sample_period_s = self.plant_profile.sample_period_s
         self.samples_out = self.plant_profile.samples_out
@@ -123,10 +128,13 @@ class MockDriver(Node):
         self.get_logger().info(f"{self.plant_profile.description}, {1.0 / self.sample_period_s:.0f} Hz, "
                                f"{self.rate_factor:g}x real time")
 
-    def _firmware(self, duty_max: list[float], overheat_c: float) -> VirtualFirmware:
+    def _firmware(self, duty_max: list[float], overheat_c: float, thermal_model_file: str) -> VirtualFirmware:
         """The firmware over the plant, configured as serial_driver configures the board."""
         try:
-            firmware = configured_firmware(self.plant, duty_max, overheat_c)
+            thermal = driver_thermal_model(thermal_model_file, virtual_plant=True) if self.profile == "bench" else None
+            firmware = configured_firmware(self.plant, duty_max, overheat_c, thermal=thermal)
+        except ThermalModelError as error:
+            raise ValueError(str(error)) from None
         except (FirmwareBuildError, ValueError) as error:
             raise ValueError(f"the virtual firmware: {error}") from None
         self.firmware_state = 0

@@ -18,6 +18,7 @@ import numpy as np
 
 from tentacle_model.bench import BenchSample
 from tentacle_model.hall import ADC_VOLTS_PER_COUNT, HALL_COUNT_SUBDIVISIONS
+from tentacle_model.thermal import ThermalModel
 
 PROTOCOL_VERSION = 1
 HEADER = struct.Struct("<BBH")
@@ -42,6 +43,8 @@ LAYOUTS: dict[str, tuple[int, str, tuple[str, ...]]] = {
     "forc": (0x08, "hhhI", ("beta0_cc", "alpha0_cc", "step_cc", "hold_ms")),
     "duty_timeout": (0x09, "H", ("timeout_ms",)),
     "clear_fault": (0x0A, "", ()),
+    "thermal_model": (0x0B, "IIhhIh", ("heat_capacity_uj_per_k", "latent_capacity_uj_per_k", "transformation_low_cc",
+                                        "transformation_high_cc", "conductance_uw_per_k", "ambient_cc")),
     "hello_reply": (0x80, "BBBBBBHHH", ("protocol", "fw_major", "fw_minor", "fw_patch", "profile", "channels",
                                          "sample_hz", "watchdog_ms", "pwm_hz")),
     "bench_sample": (0x81, "QihhHHBB", ("t_us", "encoder", "temperature_cc", "current_ma", "battery_mv", "duty",
@@ -326,12 +329,41 @@ def event_name(fields: dict[str, Any]) -> str:
     return EVENT_CODES.get(fields["code"], f"code_{fields['code']}")
 
 
-def configuration_frames(duty_max: Sequence[float], overheat_c: float, duty_timeout_s: float) -> list[tuple[str, dict]]:
+# The latent window sent ends this far below the model's transformation_high_c: the range is
+# identified at one load, and Clausius–Clapeyron moves it down at a lighter one, where the wire
+# leaves its latent heat behind sooner and outruns a model still paying it. The bench's shift is
+# at most ~4 K/N (tentacle_model config/bench.yaml, stress_rate_pa_per_k) over the 1 N between its
+# 2.5 N identification and its lightest load, 1.5 N; a kelvin more for the window's edge.
+LATENT_TOP_MARGIN_K = 5.0
+
+
+def thermal_model_fields(model: ThermalModel | None) -> dict[str, int]:
+    """THERMAL_MODEL's fields for ``model`` (None: off): its heat capacity, sensible and the latent
+    part inside the transformation range (its top lowered by LATENT_TOP_MARGIN_K), its conductance
+    at the spring's contracted length (the smallest, so the hottest steady state) and its room
+    temperature."""
+    if model is None:
+        return dict.fromkeys(LAYOUTS["thermal_model"][2], 0)
+    return {"heat_capacity_uj_per_k": int(round(model.heat_capacity_j_k * 1e6)),
+            "latent_capacity_uj_per_k": int(round(model.latent_heat_capacity_j_k * 1e6)),
+            "transformation_low_cc": int(round(model.transformation_low_c * 100)),
+            "transformation_high_cc": int(round(max(model.transformation_low_c,
+                                                    model.transformation_high_c - LATENT_TOP_MARGIN_K) * 100)),
+            "conductance_uw_per_k": int(round(float(model.conductance_w_k(model.l0_m)) * 1e6)),
+            "ambient_cc": int(round(model.ambient_c * 100))}
+
+
+def configuration_frames(duty_max: Sequence[float], overheat_c: float, duty_timeout_s: float,
+                         thermal: ThermalModel | None = None, bench: bool = False) -> list[tuple[str, dict]]:
     """The frames a host sends after every connect: per-channel ceilings and the overheat cut
-    (LIMITS), then the duty freshness (DUTY_TIMEOUT)."""
-    return [("limits", {"overheat_cc": int(round(overheat_c * 100)),
-                        "items": [(ch, duty_raw(d)) for ch, d in enumerate(duty_max)]}),
-            ("duty_timeout", {"timeout_ms": int(round(duty_timeout_s * 1000))})]
+    (LIMITS), the duty freshness (DUTY_TIMEOUT) and, for the bench, the spring's thermal model
+    (THERMAL_MODEL; none: off) that the firmware's cut predicts the wire with."""
+    frames = [("limits", {"overheat_cc": int(round(overheat_c * 100)),
+                          "items": [(ch, duty_raw(d)) for ch, d in enumerate(duty_max)]}),
+              ("duty_timeout", {"timeout_ms": int(round(duty_timeout_s * 1000))})]
+    if bench:
+        frames.append(("thermal_model", thermal_model_fields(thermal)))
+    return frames
 
 
 def bench_sample(fields: dict[str, Any]) -> BenchSample:

@@ -31,6 +31,7 @@ from tentacle_model import topics
 from tentacle_model.bench import BenchGeometry, load_bench_params
 from tentacle_model.hall import HallCalibration
 from tentacle_model.parameters import ParameterError
+from tentacle_model.thermal import ThermalModelError
 from tentacle_ros import node_support as ns
 
 from .command_owners import ANYONE, DEFAULT_OWNERS, CommandPublishers, parse_owners
@@ -42,6 +43,7 @@ from .publishers import (STREAMING_MESSAGE, BenchPublishers, TentaclePublishers,
                          log_firmware_event)
 from .rivals import RivalDrivers
 from .serial_link import Receipt, SerialLink
+from .virtual_firmware import driver_thermal_model
 
 TEENSY_BY_ID = "/dev/serial/by-id/usb-Teensyduino_*"
 TEENSY_USB_ID = (0x16C0, 0x0483)  # PJRC's vendor id, the Teensy's USB-serial product id
@@ -96,6 +98,10 @@ class SerialDriver(Node):
         self.samples_timeout_s = ns.declare(
             self, "samples_timeout_s", 0.5, "no sample this long (wall time): every duty 0 and ERROR on /diagnostics",
             read_only=True, low=0.05, high=10.0)
+        thermal_model_file = ns.declare(
+            self, "thermal_model_file", "", "bench: the spring's thermal model that the firmware's overheat cut "
+            "predicts the wire with (identify-thermal's JSON; 'none' or '': none, since a model of the virtual "
+            "plant would mispredict a real spring)", read_only=True)
         allow_second_driver = ns.declare(self, "allow_second_driver", False, "keep publishing while another "
                                          "node publishes this driver's sample topic (default: stop, heaters 0)",
                                          read_only=True)
@@ -131,6 +137,15 @@ class SerialDriver(Node):
                 self.tentacle = TentaclePublishers(self)
         except ParameterError as error:
             raise ValueError(str(error)) from None
+        try:
+            self.thermal_model = (driver_thermal_model(thermal_model_file, virtual_plant=False)
+                                  if self.profile == "bench" else None)
+        except ThermalModelError as error:
+            raise ValueError(str(error)) from None
+        if self.profile == "bench" and self.thermal_model is None:
+            self.get_logger().warning("no thermal_model_file: the firmware's overheat cut reads the thermocouple "
+                                      "alone, which trails a warm wire stepped to full duty (identify-thermal, "
+                                      "then -p thermal_model_file:=FILE)")
         samples_out = (self.bench.publishers[topics.BENCH_STRAIN] if self.profile == "bench"
                        else self.tentacle.joint_states)
         self.rivals = RivalDrivers(self, samples_out, allow_second_driver)
@@ -228,7 +243,8 @@ class SerialDriver(Node):
 
     def configure_device(self) -> None:
         """After every (re)connect: the ceilings, the overheat cut, the loop gains, the duties."""
-        for name, fields in configuration_frames(self.duty_max, self.overheat_c, self.firmware_duty_timeout_s):
+        for name, fields in configuration_frames(self.duty_max, self.overheat_c, self.firmware_duty_timeout_s,
+                                                 self.thermal_model, bench=self.profile == "bench"):
             self.link.send(name, fields)
         if self.profile == "bench":
             for loop, gains in ((1, self.current_gains), (2, self.temperature_gains)):

@@ -20,6 +20,7 @@ from typing import Any
 
 from tentacle_model.bench import BenchPlant, BenchSample, DutyProgram
 from tentacle_model.tentacle import TentaclePlant
+from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel
 
 from .firmware_core import FirmwareCore
 from .protocol import (DUTY_TIMEOUT_MAX_MS, Frame, FrameDecoder, ProtocolError, bench_sample, configuration_frames,
@@ -154,9 +155,12 @@ class VirtualFirmware:
         self.send("torque", {"torque_unm": int(round(torque * 1e6))})
         return torque
 
-    def configure(self, duty_max: Sequence[float], overheat_c: float, duty_timeout_s: float) -> None:
-        """What serial_driver sends after every connect: the ceilings, the overheat cut, the timeout."""
-        for name, fields in configuration_frames(duty_max, overheat_c, duty_timeout_s):
+    def configure(self, duty_max: Sequence[float], overheat_c: float, duty_timeout_s: float,
+                  thermal: ThermalModel | None = None) -> None:
+        """What serial_driver sends after every connect: the ceilings, the overheat cut, the timeout
+        and (bench) the thermal model."""
+        for name, fields in configuration_frames(duty_max, overheat_c, duty_timeout_s, thermal,
+                                                 bench=self.profile == "bench"):
             self.send(name, fields)
         self._refresh_ticks = max(1, int(duty_timeout_s * 1000 / 3))
 
@@ -201,16 +205,34 @@ def samples(messages: list[Message]) -> list[dict[str, Any]]:
 
 
 def configured_firmware(plant: Plant, duty_max: Sequence[float], overheat_c: float,
-                        duty_timeout_s: float = DUTY_TIMEOUT_MAX_MS / 1000.0) -> VirtualFirmware:
+                        duty_timeout_s: float = DUTY_TIMEOUT_MAX_MS / 1000.0,
+                        thermal: ThermalModel | None = None) -> VirtualFirmware:
     """The firmware over ``plant``, configured as serial_driver configures the board after a connect."""
     firmware = VirtualFirmware(plant)
-    firmware.configure(duty_max, overheat_c, duty_timeout_s)
+    firmware.configure(duty_max, overheat_c, duty_timeout_s, thermal)
     return firmware
 
 
-def bench_firmware(plant: BenchPlant, duty_max: float = 1.0, overheat_c: float = 85.0) -> VirtualFirmware:
-    """The bench firmware over ``plant`` (default: the firmware's own ceilings, 100 % and 85 degC)."""
-    return configured_firmware(plant, [duty_max], overheat_c)
+def bench_firmware(plant: BenchPlant, duty_max: float = 1.0, overheat_c: float = 85.0,
+                   thermal: ThermalModel | None = None) -> VirtualFirmware:
+    """The bench firmware over ``plant`` (default: the firmware's own ceilings, 100 % and 85 degC,
+    and no thermal model)."""
+    return configured_firmware(plant, [duty_max], overheat_c, thermal=thermal)
+
+
+# The thermal_model_file parameter of both drivers: '' (the default) is each driver's own default,
+# 'none' sends none, anything else is the file.
+NO_THERMAL_MODEL = "none"
+
+
+def driver_thermal_model(value: str, virtual_plant: bool) -> ThermalModel | None:
+    """The thermal model a driver sends the bench firmware. By default the mock driver sends the
+    one identified on its own virtual plant (the shipped thermal_bench.json) and serial_driver
+    none: a model made on the virtual plant would mispredict a real spring, so on hardware it is
+    the user's identify-thermal output, named (README "Safety")."""
+    if value == NO_THERMAL_MODEL or (not value and not virtual_plant):
+        return None
+    return ThermalModel.load(value or DEFAULT_THERMAL_MODEL)
 
 
 def step_bench(firmware: VirtualFirmware, duty: float) -> BenchSample:

@@ -100,3 +100,24 @@ def test_a_plant_at_another_rate_than_the_firmware_is_refused():
     params = with_overrides(load_bench_params(), **{"sensors.sample_rate_hz": 50.0})
     with pytest.raises(ValueError, match="not the firmware's 40 Hz"):
         VirtualFirmware(BenchPlant(params))
+
+
+def test_the_drivers_thermal_model_defaults_and_a_warm_step_it_catches():
+    """mock_driver sends the model identified on its own virtual bench, serial_driver none unless
+    given one ('none' sends none on either); with it, a wire settled warm and stepped to full duty
+    is cut below 85 degC, where the thermocouple alone lets it past."""
+    from tentacle_driver.virtual_firmware import driver_thermal_model
+
+    assert driver_thermal_model("", virtual_plant=False) is None
+    assert driver_thermal_model("none", virtual_plant=True) is None
+    model = driver_thermal_model("", virtual_plant=True)
+    assert model is not None and model.heat_capacity_j_k > 0
+    peaks = {}
+    for name, thermal in (("thermocouple", None), ("model", model)):
+        plant = BenchPlant(load_bench_params())
+        firmware = bench_firmware(plant, overheat_c=80.0, thermal=thermal)
+        for duty, seconds in ((0.12, 60.0), (1.0, 10.0)):
+            for _ in range(int(seconds / 0.025)):
+                firmware.exchange([duty])
+                peaks[name] = max(peaks.get(name, 0.0), plant.temperature_c)
+    assert peaks["model"] < 85.0 < peaks["thermocouple"], peaks

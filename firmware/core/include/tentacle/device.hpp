@@ -49,6 +49,21 @@ constexpr uint16_t THERMOCOUPLE_LAG_MS = 1500;
 constexpr uint8_t OVERHEAT_SLOPE_READS = 4;
 constexpr uint16_t OVERHEAT_LEAD_MS = 300;
 constexpr float OVERHEAT_RELEASE_RISE_C_PER_S = 1.0f;
+// The wire's temperature from its power (bench, once the host sends THERMAL_MODEL: the spring's
+// heat capacity C (sensible, plus its latent part inside the transformation range), its
+// conductance G to the room and the room's temperature; eq. E.8's lumped balance
+// C(T) dT/dt = P - G (T - Ta) with P = battery voltage x mean current). It sees a heat step
+// at once, where the thermocouple's estimate trails a step from a settled junction; the reading
+// corrects it: the model never stands below the lag-compensated estimate, and relaxes down toward
+// it over THERMAL_CORRECTION_S (the host observer's correction time). The cut acts on whichever
+// of the two is hotter, the model led by its own rise over the current filter's half window (the
+// mean current trails a duty step by that much). The bounds refuse a model no spring has.
+constexpr float THERMAL_CORRECTION_S = 3.0f;
+constexpr uint32_t THERMAL_CAPACITY_MIN_UJ_PER_K = 1000;           // 1 mJ/K
+constexpr uint32_t THERMAL_CAPACITY_MAX_UJ_PER_K = 1000000000;     // 1 kJ/K
+constexpr uint32_t THERMAL_CONDUCTANCE_MIN_UW_PER_K = 100;         // 0.1 mW/K
+constexpr uint32_t THERMAL_CONDUCTANCE_MAX_UW_PER_K = 100000000;   // 100 W/K
+constexpr int16_t THERMAL_AMBIENT_MIN_CC = -4000, THERMAL_AMBIENT_MAX_CC = 8000;
 // A frozen thermocouple (the amplifier repeating its last conversion): a reading bit-for-bit
 // unchanged for THERMOCOUPLE_STUCK_READS reads while channel 0's applied duty has risen by
 // THERMOCOUPLE_STUCK_DUTY since it last changed, or after it was rising at
@@ -175,6 +190,9 @@ class Device {
   JunctionTrend push_reading(float celsius);
   void check_overheat(float celsius, const JunctionTrend& trend);
   void clear_fault();
+  void configure_thermal_model(const ThermalModelConfig& m, uint16_t seq);
+  void step_thermal_model();
+  void correct_thermal_model(float estimate_c);
   void check_stuck(float celsius, const JunctionTrend& trend);
   uint16_t budgeted(uint8_t channel, uint16_t duty);
   void run_loops(float dt_s);
@@ -204,6 +222,12 @@ class Device {
   int16_t overheat_cc_ = OVERHEAT_BOOT_CC;
   bool overheated_ = false;
   bool overheat_releasable_ = false;  // latched, and the reading has fallen far enough for CLEAR_FAULT
+  // The power model (THERMAL_MODEL); heat capacity 0: off.
+  float model_capacity_j_per_k_ = 0, model_conductance_w_per_k_ = 0, model_ambient_c_ = 0;
+  float model_latent_j_per_k_ = 0, model_latent_low_c_ = 0, model_latent_high_c_ = 0;
+  float model_c_ = 0;      // the wire, by its power
+  bool model_seeded_ = false;
+  uint32_t fast_since_tick_ = 0, fast_per_tick_ = 1;  // current ADC samples per 1 ms tick
   float torque_nm_ = 0;          // commanded
   float written_torque_nm_ = 0;  // last written to the ODrive
   uint64_t torque_sent_us_ = 0;

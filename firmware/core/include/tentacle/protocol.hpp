@@ -27,6 +27,7 @@ enum class Type : uint8_t {
   Forc = 0x08,
   DutyTimeout = 0x09,
   ClearFault = 0x0A,
+  ThermalModel = 0x0B,
   HelloReply = 0x80,
   BenchSample = 0x81,
   TentacleSample = 0x82,
@@ -164,6 +165,14 @@ struct DutyTimeoutConfig {
 struct ClearFault {
   static constexpr Type TYPE = Type::ClearFault;
 };
+struct ThermalModelConfig {
+  static constexpr Type TYPE = Type::ThermalModel;
+  uint32_t heat_capacity_uj_per_k;  // sensible; 0: no model, the overheat cut on the thermocouple alone
+  uint32_t latent_capacity_uj_per_k;  // added inside the transformation range
+  int16_t transformation_low_cc, transformation_high_cc;
+  uint32_t conductance_uw_per_k;
+  int16_t ambient_cc;
+};
 struct HelloReply {
   static constexpr Type TYPE = Type::HelloReply;
   uint8_t protocol, fw_major, fw_minor, fw_patch, profile, channels;
@@ -223,6 +232,7 @@ TENTACLE_MESSAGE(Heartbeat)
 TENTACLE_MESSAGE(Forc)
 TENTACLE_MESSAGE(DutyTimeoutConfig)
 TENTACLE_MESSAGE(ClearFault)
+TENTACLE_MESSAGE(ThermalModelConfig)
 TENTACLE_MESSAGE(HelloReply)
 TENTACLE_MESSAGE(BenchSample)
 TENTACLE_MESSAGE(TentacleSample)
