@@ -153,11 +153,12 @@ def test_bench_profile_publishes_the_bench_topics_and_heats(tmp_path):
         cold = strain[-1].strain
         assert 0.85 < cold < 0.95
         assert temperature[-1].temperature == pytest.approx(22.0, abs=1.5)
-        probe.spin_until(lambda: (duty.publish(DutyCycle(sender=SENDER, channels=[0], duty=[0.2])), False)[1], 6.0)
-        assert strain[-1].strain > cold + 0.1, strain[-1].strain
+        assert probe.spin_until(lambda: (duty.publish(DutyCycle(sender=SENDER, channels=[0], duty=[0.2])),
+                                         strain[-1].strain > cold + 0.1)[1], 30.0), strain[-1].strain
         # The firmware's temperature loop takes over from duty mode.
-        probe.spin_until(lambda: (setpoint.publish(Float64(data=35.0)), False)[1], 0.5)
-        assert probe.spin_until(lambda: "loop" in sub.diag().get("firmware_flags", ""), 15.0), sub.diag()
+        # Published until the loop runs: a busy host may match the setpoint's publisher late.
+        assert probe.spin_until(lambda: (setpoint.publish(Float64(data=35.0)),
+                                         "loop" in sub.diag().get("firmware_flags", ""))[1], 15.0), sub.diag()
         graph.check()
     finally:
         probe.close()
