@@ -13,7 +13,7 @@ from tentacle_bag import SampleWriter
 from tentacle_bringup.identification_experiments import run_program
 from tentacle_driver.virtual_firmware import bench_firmware, step_bench
 from tentacle_model.bench import BenchPlant, load_bench_params
-from tentacle_model.hysteresis import load_model
+from tentacle_model.model_files import load_model
 
 
 def cli(*args, timeout=300):

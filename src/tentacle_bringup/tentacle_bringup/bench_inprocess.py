@@ -34,7 +34,8 @@ from tentacle_control.references import parse_reference
 from tentacle_driver.duty_guard import DutyGuard
 from tentacle_driver.virtual_firmware import bench_firmware, driver_thermal_model, step_bench
 from tentacle_model.bench import BenchPlant, load_bench_params
-from tentacle_model.hysteresis import PreisachModel, load_model
+from tentacle_model.hysteresis import PreisachModel
+from tentacle_model.model_files import load_model
 from tentacle_model.outputs import write_text
 from tentacle_model.parameters import with_overrides
 from tentacle_model.topics import BENCH_TOPICS

@@ -15,7 +15,8 @@ from tentacle_model.bench import SATURATION_DUTY, load_bench_params
 from tentacle_model.outputs import OutputError, check_output, write_text
 from tentacle_model.parameters import ParameterError
 
-from tentacle_model.hysteresis import MODEL_INPUTS, ModelError, load_model
+from tentacle_model.hysteresis import MODEL_INPUTS, ModelError
+from tentacle_model.model_files import load_model
 from tentacle_model.identification import IdentificationError
 from tentacle_model.thermal import ThermalModelError
 

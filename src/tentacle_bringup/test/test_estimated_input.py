@@ -17,7 +17,8 @@ from tentacle_bringup.model_evaluation import evaluate_on_bag
 from tentacle_bag import import_table
 from tentacle_driver.virtual_firmware import bench_firmware
 from tentacle_model.bench import BenchPlant, load_bench_params
-from tentacle_model.hysteresis import ModelError, load_model
+from tentacle_model.hysteresis import ModelError
+from tentacle_model.model_files import load_model
 from tentacle_model.identification import IdentificationError
 from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel
 

@@ -120,7 +120,7 @@ def test_mat_files_as_one_matrix_or_as_vectors(tmp_path):
 
 
 def test_a_load_shift_interpolates_between_loads_where_blending_mixes_two_loops(tmp_path):
-    from tentacle_model.hysteresis import load_model
+    from tentacle_model.model_files import load_model
     from tentacle_model.identification import clausius_clapeyron_shift
     from tentacle_bringup.identification import read_histories
 

@@ -42,7 +42,8 @@ from std_srvs.srv import Trigger
 from tentacle_msgs.msg import BenchStatus, DutyCycle, Strain
 
 from tentacle_model import topics
-from tentacle_model.hysteresis import ModelError, load_model
+from tentacle_model.hysteresis import ModelError
+from tentacle_model.model_files import load_model
 from tentacle_ros import node_support as ns
 
 from .bench_loop import LoopStep, PidLaw

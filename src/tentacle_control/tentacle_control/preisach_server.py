@@ -1,7 +1,7 @@
 """preisach_server: tracks the hysteresis state from /bench/temperature and serves its inverse.
 
 Every thermocouple sample (for a model identified on the estimated wire temperature, every
-/bench/temperature_estimate of the bench controller's observer) updates the model (``hysteresis.load_model`` file) and the
+/bench/temperature_estimate of the bench controller's observer) updates the model (``model_files.load_model`` file) and the
 predicted strain goes out on /bench/strain_model. ``InverseHysteresis`` answers from the
 current state without changing it; the call costs tens of microseconds, so it never
 holds up the executor, and clients use ``call_async``. The load comes from the
@@ -23,7 +23,8 @@ from tentacle_msgs.msg import Strain
 from tentacle_msgs.srv import InverseHysteresis
 
 from tentacle_model import topics
-from tentacle_model.hysteresis import ModelError, load_model
+from tentacle_model.hysteresis import ModelError
+from tentacle_model.model_files import load_model
 from tentacle_ros import node_support as ns
 
 STRAIN_MODEL = topics.BENCH_STRAIN_MODEL

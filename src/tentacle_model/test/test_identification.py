@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from tentacle_model.model_files import load_model
 from tentacle_model.hysteresis import PreisachModel, forc_from_density
 from tentacle_model.identification import (
     IdentificationError, LoadData, fit_thermal_model, grid_nodes, identify_forc, identify_least_squares,
@@ -72,7 +73,7 @@ def test_an_identified_model_never_predicts_above_the_saturated_strain_it_measur
     assert clamped_strain.max() <= top + 1e-12
     np.testing.assert_allclose(clamped_strain, np.minimum(raw_strain, top))
     clamped.save(tmp_path / "m.json")
-    assert PreisachModel.load(tmp_path / "m.json").measured_tops == [top]
+    assert load_model(tmp_path / "m.json").measured_tops == [top]
     assert truth().measured_tops is None  # synthetic: the pure Preisach sum
 
 

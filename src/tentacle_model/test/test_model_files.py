@@ -11,7 +11,8 @@ import random
 import numpy as np
 import pytest
 
-from tentacle_model.hysteresis import DualPreisachModel, ModelError, PreisachModel, forc_from_density, load_model
+from tentacle_model.hysteresis import DualPreisachModel, ModelError, PreisachModel, forc_from_density
+from tentacle_model.model_files import load_model
 
 NODES = np.arange(25.0, 64.0 + 1e-9, 3.0)
 FORC = forc_from_density(NODES, lambda a, b: 0.004 * np.exp(-((a - 44.0) ** 2 + (b - 36.0) ** 2) / 60.0))
