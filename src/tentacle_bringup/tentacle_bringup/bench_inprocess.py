@@ -31,7 +31,7 @@ from tentacle_control.bench_settings import FFB, GS, LOOP, PID_DEFAULTS, bench_l
 from tentacle_control.pid import Pid
 from tentacle_control.pid_parameters import GAIN_NAMES, gains_from
 from tentacle_control.references import parse_reference
-from tentacle_driver.duty_guard import DutyGuard
+from tentacle_driver.duty_guard import OVERHEAT_RELEASE_K, DutyGuard
 from tentacle_driver.virtual_firmware import bench_firmware, driver_thermal_model, step_bench
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.hysteresis import PreisachModel
@@ -48,7 +48,6 @@ from .processes import GraphError
 from .progress import progress
 
 CONTROLLER_SENDER = "/{}"  # DutyCycle.sender: the node's fully qualified name in a graph
-OVERHEAT_RELEASE_K = 5.0  # the drivers release a latched cut (reset_overheat) only this far below it
 
 
 def ros_parameters(path: Path, node: str) -> dict:

@@ -36,7 +36,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 from tentacle_msgs.msg import DutyCycle, Strain
 
-from tentacle_driver.duty_guard import DutyGuard
+from tentacle_driver.duty_guard import OVERHEAT_RELEASE_K, DutyGuard
 from tentacle_driver.protocol import STATE_BITS, bench_sample
 from tentacle_driver.virtual_device import DeviceProcess
 from tentacle_driver.virtual_firmware import bench_firmware, driver_thermal_model, samples
@@ -426,7 +426,8 @@ def duty_program_row(program: list[tuple[float, float]], load_n: float) -> dict[
     # The mock driver's default: the thermal model identified on this virtual bench.
     firmware = bench_firmware(plant, duty_max=1.0, overheat_c=OVERHEAT_C,
                               thermal=driver_thermal_model("", virtual_plant=True))
-    guard = DutyGuard({0: 1.0}, timeout_s=0.5, overheat_c=OVERHEAT_C, overheat_release_c=OVERHEAT_C - 5.0)
+    guard = DutyGuard({0: 1.0}, timeout_s=0.5, overheat_c=OVERHEAT_C,
+                      overheat_release_c=OVERHEAT_C - OVERHEAT_RELEASE_K)
     period_s = firmware.sample_period_ms * 1e-3
     peak_c, above_s, reheats = plant.temperature_c, 0.0, 0
     crossed_s = off_s = None

@@ -15,6 +15,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+# A latched overheat cut is released only this far below it: the firmware's OVERHEAT_RELEASE_CC.
+OVERHEAT_RELEASE_K = 5.0
+
 
 @dataclass
 class GuardCounters:

@@ -37,7 +37,7 @@ from tentacle_model.thermal import ThermalModelError
 from tentacle_ros import node_support as ns
 
 from .command_owners import ANYONE, DEFAULT_OWNERS, CommandPublishers, parse_owners
-from .duty_guard import DutyGuard
+from .duty_guard import OVERHEAT_RELEASE_K, DutyGuard
 from .firmware_core import FirmwareBuildError
 from .latency import LatencyHistogram
 from .overheat_reset import create_overheat_reset
@@ -117,7 +117,8 @@ class MockDriver(Node):
         self.plant_profile: BenchProfile | TentacleProfile = PROFILES[profile](self, plant_options, list(duty_max))
         limits = self.plant_profile.limits
         self.plant = self.plant_profile.plant
-        self.guard = DutyGuard({ch: d for ch, d in enumerate(limits)}, timeout_s, overheat_c, overheat_c - 5.0,
+        self.guard = DutyGuard({ch: d for ch, d in enumerate(limits)}, timeout_s, overheat_c,
+                               overheat_c - OVERHEAT_RELEASE_K,
                                self.require_owner, parse_owners(list(owners), len(limits)))
         self.firmware = self._firmware(limits, overheat_c, thermal_model_file)
         create_overheat_reset(self, self.guard, lambda: self.firmware.send("clear_fault"))

@@ -25,7 +25,6 @@ class RivalDrivers:
         self.publisher = publisher
         self.allowed = allowed
         self.names: list[str] = []
-        self.seen = 0  # how often another publisher was found
 
     def _others(self) -> list[str]:
         topic = self.publisher.topic_name
@@ -42,7 +41,6 @@ class RivalDrivers:
             return
         names = self._others()
         if names and names != self.names:  # new, or its name now known (discovery names a node late)
-            self.seen += 0 if self.names else 1
             message = (f"another publisher on {self.publisher.topic_name} ({', '.join(names)}): two drivers "
                        "would mix their samples; samples stopped and every heater at 0 until it is gone "
                        "(allow_second_driver:=true to run beside it)")

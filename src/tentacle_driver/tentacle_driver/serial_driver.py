@@ -35,7 +35,7 @@ from tentacle_model.thermal import ThermalModelError
 from tentacle_ros import node_support as ns
 
 from .command_owners import ANYONE, DEFAULT_OWNERS, CommandPublishers, parse_owners
-from .duty_guard import DutyGuard
+from .duty_guard import OVERHEAT_RELEASE_K, DutyGuard
 from .latency import LatencyHistogram
 from .overheat_reset import create_overheat_reset
 from .protocol import DUTY_TIMEOUT_MAX_MS, MAX_CHANNELS, MODES, STATE_BITS, bench_sample, configuration_frames, duty_raw
@@ -123,7 +123,8 @@ class SerialDriver(Node):
                 raise ValueError(f"{name}: three finite gains >= 0 expected, got {list(gains)}")
         self.overheat_c = overheat_c
         self.duty_max = [float(d) for d in duty_max]
-        self.guard = DutyGuard(dict(enumerate(self.duty_max)), timeout_s, overheat_c, overheat_c - 5.0, require_owner,
+        self.guard = DutyGuard(dict(enumerate(self.duty_max)), timeout_s, overheat_c, overheat_c - OVERHEAT_RELEASE_K,
+                               require_owner,
                                parse_owners(list(owners), len(self.duty_max)))
         self._guard_lock = threading.Lock()
         create_overheat_reset(self, self.guard, lambda: self.link.send("clear_fault"), self._guard_lock)
