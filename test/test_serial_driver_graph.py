@@ -345,3 +345,40 @@ def test_bench_pid_closes_its_loop_through_the_serial_path(tmp_path):
         probe.close()
         graph.stop()
         device.stop()
+
+
+def test_full_duty_over_the_pty_is_cut_by_the_sent_thermal_model_and_held_until_a_reset(tmp_path):
+    """The hardware path of the overheat cut: serial_driver sends the spring's THERMAL_MODEL over
+    the pty, the firmware core cuts a full-duty wire below 85 degC, the cut holds while the owner
+    keeps asking, and ~/reset_overheat while still hot ends in the firmware's refusal of CLEAR_FAULT."""
+    from std_srvs.srv import Trigger
+
+    from tentacle_model.thermal import DEFAULT_THERMAL_MODEL
+
+    link = tmp_path / "ttyBench"
+    device = DeviceProcess("bench", link)
+    assert device.wait_for("plugged", 20.0), device.stop()
+    graph = start_graph(tmp_path, driver_spec(link, "bench", duty_max=[1.0],
+                                              thermal_model_file=str(DEFAULT_THERMAL_MODEL)))
+    sub = Subscribed(Probe(SENDER))
+    probe = sub.probe
+    reset = probe.node.create_client(Trigger, "/serial_driver/reset_overheat")
+    try:
+        assert reset.wait_for_service(timeout_sec=30.0)
+        device.command(watch_wire_c=85.0)
+        assert probe.spin_until(lambda: (sub.duty.publish(DutyCycle(sender=SENDER, channels=[0], duty=[1.0])),
+                                         "overheat" in sub.diag().get("firmware_flags", ""))[1], 60.0), sub.diag()
+        assert device.named("overheat"), "no firmware overheat event"
+        assert not device.named("rejected"), device.named("rejected")  # THERMAL_MODEL and LIMITS taken
+        future = reset.call_async(Trigger.Request())
+        assert probe.spin_until(future.done, 10.0)
+        assert probe.spin_until(lambda: graph.log_has("serial_driver", "CLEAR_FAULT refused"), 10.0)
+        before = len(sub.applied)
+        probe.spin_until(lambda: (sub.duty.publish(DutyCycle(sender=SENDER, channels=[0], duty=[1.0])), False)[1], 2.0)
+        assert len(sub.applied) > before and max(m.duty[0] for m in sub.applied[before:]) == 0.0  # latched
+        assert not device.named("wire_above"), "the wire passed 85 degC"
+        graph.check()
+    finally:
+        probe.close()
+        graph.stop()
+        device.stop()
