@@ -2,7 +2,7 @@
 
 import os
 
-from tentacle_bringup.processes import free_domain_id
+from tentacle_bringup import free_domain_id
 
 # One domain per pytest process (a locked id of 1..101), localhost discovery only: parallel runs
 # never hear each other.

@@ -2,7 +2,7 @@
 
     ./tentacle exec python benchmarks/fault_matrix.py [--only NAME,NAME] [--json]
 
-Runs every fault of ``tentacle_bringup.fault_injection`` (about 3 minutes): on the real path
+Runs every fault of ``tentacle_experiments.fault_injection`` (about 3 minutes): on the real path
 (virtual_device running the firmware core on a pty, serial_driver, bench_pid, DDS) and, for the
 host-side rules, on the mock driver. Prints fault | detected by | time to every heater at 0 at
 the plant | peak wire temperature | samples lost | safe. ``--json`` prints one object
@@ -21,7 +21,7 @@ import json
 import math
 import sys
 
-from tentacle_bringup.fault_injection import FAULTS, PEAK_WIRE_BAR_C, TIME_TO_SAFE_BAR_MS, run_fault
+from tentacle_experiments import FAULTS, PEAK_WIRE_BAR_C, TIME_TO_SAFE_BAR_MS, run_fault
 
 
 def _number(value, digits: int = 1) -> str:

@@ -27,7 +27,8 @@ import json
 
 import numpy as np
 
-from tentacle_model.hysteresis import INTERPOLATIONS, PreisachModel
+from tentacle_model.forc_surface import INTERPOLATIONS
+from tentacle_model.hysteresis import PreisachModel
 
 LOW_C, HIGH_C = 25.0, 64.0
 BAR_PCT = 1.0

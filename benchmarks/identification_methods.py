@@ -16,9 +16,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from tentacle_bringup.controller_comparison import IDENTIFICATION_LOADS, record_forc_bag
-from tentacle_bringup.identification import DEFAULT_METHOD, METHODS, identify_histories, read_histories
-from tentacle_bringup.model_evaluation import ACCURACY_BARS_PCT, evaluate
+from tentacle_experiments import IDENTIFICATION_LOADS, record_forc_bag
+from tentacle_experiments import DEFAULT_METHOD, METHODS, identify_histories, read_histories
+from tentacle_experiments import ACCURACY_BARS_PCT, evaluate
 from tentacle_model.bench import load_bench_params
 
 CONDITIONS = ((2.5, 22.0), (2.0, 22.0), (3.0, 22.0), (2.2, 22.0), (2.8, 22.0), (2.5, 20.0), (2.5, 25.0))

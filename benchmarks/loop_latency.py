@@ -20,8 +20,8 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from tentacle_bringup.graphs import TENTACLE_CONTROLLERS
-from tentacle_bringup.tentacle_experiment import (LATENCY_BAR_P99_MS, LEAD_S, TentacleRun,
+from tentacle_bringup import TENTACLE_CONTROLLERS
+from tentacle_experiments import (LATENCY_BAR_P99_MS, LEAD_S, TentacleRun,
                                                   run_tentacle)
 from tentacle_control.tentacle_references import parse_tentacle_reference
 

@@ -5,7 +5,7 @@
 Prints: thesis observation | thesis figure (section) | plant | within tolerance?, for the bench at
 2.5 N and 22 degC (the load rows at 2.0 / 2.5 / 3.0 N) and the tentacle. ``--quick`` runs the
 short version the test suite runs (shorter holds, no closed-loop rows). The experiments are in
-``tentacle_bringup.plant_fidelity``.
+``tentacle_experiments.plant_fidelity``.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from tentacle_bringup.plant_fidelity import fidelity_rows, format_table
+from tentacle_experiments import fidelity_rows, format_table
 
 
 def main() -> None:

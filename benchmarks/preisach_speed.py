@@ -14,7 +14,8 @@ import time
 
 import numpy as np
 
-from tentacle_model.hysteresis import PreisachModel, forc_from_density
+from tentacle_model.forc_surface import forc_from_density
+from tentacle_model.hysteresis import PreisachModel
 
 NODES = np.arange(25.0, 64.0 + 1e-9, 3.0)
 FORC = forc_from_density(NODES, lambda a, b: 0.004 * np.exp(-((a - 44.0) ** 2 + (b - 36.0) ** 2) / 60.0))

@@ -23,12 +23,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from tentacle_bringup.bench_experiment import BenchRun
-from tentacle_bringup.bench_inprocess import run_bench_inprocess
-from tentacle_bringup.controller_comparison import EXPERIMENTS, IDENTIFICATION_LOADS
+from tentacle_experiments import BenchRun
+from tentacle_experiments import run_bench_inprocess
+from tentacle_experiments import EXPERIMENTS, IDENTIFICATION_LOADS
 from tentacle_control.references import parse_reference
-from tentacle_bringup.identification import DEFAULT_METHOD, identify
-from tentacle_bringup.model_evaluation import evaluate, trajectories
+from tentacle_experiments import DEFAULT_METHOD, identify
+from tentacle_experiments import evaluate, trajectories
 from tentacle_model.bench import load_bench_params
 
 from identification_methods import forc_bags

@@ -24,8 +24,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from tentacle_bringup.identification import identify
-from tentacle_bringup.model_evaluation import evaluate_on_bag
+from tentacle_experiments import identify
+from tentacle_experiments import evaluate_on_bag
 from tentacle_bag import import_table
 
 HELD_OUT_BAR_PCT = 2.0

@@ -26,7 +26,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from tentacle_msgs.msg import DutyCycle
 
-from tentacle_bringup.processes import Graph, NodeSpec, free_domain_id, isolated_environment
+from tentacle_bringup import Graph, NodeSpec, free_domain_id, isolated_environment
 from tentacle_driver import protocol as p
 from tentacle_driver.virtual_device import DeviceProcess
 from tentacle_model import topics

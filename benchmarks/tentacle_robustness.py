@@ -17,10 +17,10 @@ import argparse
 import numpy as np
 import yaml
 
-from tentacle_bringup.bench_experiment import share_config
-from tentacle_bringup.graphs import TENTACLE_CONFIG, TENTACLE_CONTROLLERS, axis_parameters
-from tentacle_bringup.tentacle_experiment import LEAD_S
-from tentacle_bringup.tentacle_inprocess import LateCommands, in_process_metrics
+from tentacle_bringup import share_config
+from tentacle_bringup import TENTACLE_CONFIG, TENTACLE_CONTROLLERS, axis_parameters
+from tentacle_experiments import LEAD_S
+from tentacle_experiments import LateCommands, in_process_metrics
 from tentacle_control.tentacle_references import parse_tentacle_reference
 
 

@@ -31,8 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tentacle_bringup.bench_experiment import BenchRun, LinkOutage, run_bench
-from tentacle_bringup.virtual_hosts import DISCOVERY_MODES, VirtualHosts, unavailable_reason
+from tentacle_experiments import BenchRun, LinkOutage, run_bench
+from tentacle_bringup import DISCOVERY_MODES, VirtualHosts, unavailable_reason
 from tentacle_control.references import parse_reference
 
 P99_BAR = 1.5

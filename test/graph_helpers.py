@@ -9,7 +9,7 @@ from pathlib import Path
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
-from tentacle_bringup.processes import Graph, NodeSpec
+from tentacle_bringup import Graph, NodeSpec
 
 
 # A probe's /duty_cycle commands name their sender, as the drivers' owner rule requires.

@@ -13,7 +13,7 @@ import pytest
 
 from graph_helpers import start_graph
 from tentacle_bag import FLUSH_PERIOD_S, read_bag
-from tentacle_bringup.processes import NodeSpec
+from tentacle_bringup import NodeSpec
 from tentacle_model import topics
 
 pytestmark = pytest.mark.graph
@@ -36,7 +36,7 @@ def test_a_killed_recording_is_recovered_but_for_its_last_second(tmp_path):
         graph.stop()
     partial = tmp_path / "bag.partial"
     assert not bag.exists() and not (partial / "metadata.yaml").exists()  # not finished, and does not look it
-    result = subprocess.run([sys.executable, "-m", "tentacle_bringup.cli", "bag", "recover", str(partial)],
+    result = subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", "bag", "recover", str(partial)],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     strain = read_bag(bag, [topics.BENCH_STRAIN])[topics.BENCH_STRAIN]
@@ -44,7 +44,7 @@ def test_a_killed_recording_is_recovered_but_for_its_last_second(tmp_path):
     assert stamps[-1] - stamps[0] >= 9.0, (stamps[0], stamps[-1])
     # Lost: at most the flush period (and the kill's own latency) before the kill.
     assert killed_at - stamps[-1] <= FLUSH_PERIOD_S + 0.5, killed_at - stamps[-1]
-    again = subprocess.run([sys.executable, "-m", "tentacle_bringup.cli", "bag", "recover", str(partial)],
+    again = subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", "bag", "recover", str(partial)],
                            capture_output=True, text=True, timeout=120)
     assert again.returncode == 2 and "already exists" in again.stderr  # never overwrites
 
@@ -83,7 +83,7 @@ def test_a_full_disk_stops_the_recording_with_an_error_and_a_readable_prefix(tmp
     assert "recording stopped" in text and "Traceback" not in text, text[-2000:]
     partial = tmp_path / "bag.partial"
     assert not bag.exists()
-    result = subprocess.run([sys.executable, "-m", "tentacle_bringup.cli", "bag", "recover", str(partial)],
+    result = subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", "bag", "recover", str(partial)],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     stamps = read_bag(bag, [topics.BENCH_STRAIN])[topics.BENCH_STRAIN].stamp_s

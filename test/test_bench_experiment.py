@@ -9,7 +9,7 @@ from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
 from tentacle_bag import read_bag
-from tentacle_bringup.bench_experiment import BenchRun, bench_metrics, run_bench
+from tentacle_experiments import BenchRun, bench_metrics, run_bench
 from tentacle_control.references import parse_reference
 
 pytestmark = pytest.mark.graph
@@ -109,7 +109,8 @@ def test_gain_scheduled_pid_through_the_graph(tmp_path):
 def synthetic_model(path):
     """A smooth single-surface model of the virtual bench's band (enough to steer by)."""
     import numpy as np
-    from tentacle_model.hysteresis import PreisachModel, forc_from_density
+    from tentacle_model.forc_surface import forc_from_density
+    from tentacle_model.hysteresis import PreisachModel
     nodes = np.arange(25.0, 64.0 + 1e-9, 3.0)
     forc = forc_from_density(nodes, lambda a, b: 0.0045 * np.exp(-((a - 44.0) ** 2 + (b - 34.0) ** 2) / 60.0))
     PreisachModel.from_forc(nodes, nodes, forc, loads_n=[2.5], offset=0.9).save(path)
@@ -137,8 +138,8 @@ def test_ffb_without_its_model_service_falls_back_to_feedback_and_says_so(tmp_pa
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from graph_helpers import Probe, start_graph
 
-    from tentacle_bringup.bench_experiment import share_config
-    from tentacle_bringup.processes import NodeSpec
+    from tentacle_bringup import share_config
+    from tentacle_bringup import NodeSpec
 
     params = share_config("bench_ffb.yaml")
     graph = start_graph(
@@ -170,7 +171,7 @@ def test_ffb_without_its_model_service_falls_back_to_feedback_and_says_so(tmp_pa
 def test_the_in_process_loop_gives_the_graphs_metrics(experiment, tmp_path):
     """The same run without DDS (bench_inprocess): same parameters, plant and sample order, so the
     same step response; it leaves the same bag, metrics.json and plot."""
-    from tentacle_bringup.bench_inprocess import run_bench_inprocess
+    from tentacle_experiments import run_bench_inprocess
 
     out, run, graph = experiment
     local = run_bench_inprocess(run, tmp_path / "in-process")

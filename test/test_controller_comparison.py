@@ -3,7 +3,7 @@ graph here)."""
 
 import json
 
-from tentacle_bringup.controller_comparison import EXPERIMENTS, write_report
+from tentacle_experiments import EXPERIMENTS, write_report
 
 
 def metrics(rmse, settling=(), cooling=(), heating=(), after=None):
@@ -80,7 +80,7 @@ def test_the_estimated_input_model_is_reported_beside_the_thermocouple_model(tmp
 def test_the_overlay_plot_draws_each_controller_with_its_error(tmp_path):
     import numpy as np
 
-    from tentacle_bringup.controller_comparison import overlay_plot
+    from tentacle_experiments import overlay_plot
 
     experiment = next(e for e in EXPERIMENTS if e.name == "step-up")
     t = np.arange(0.0, 60.0, 0.025)
@@ -98,8 +98,8 @@ def test_the_overlay_plot_draws_each_controller_with_its_error(tmp_path):
 def test_the_quick_demo_runs_what_the_graph_does_not_run_in_process_and_says_which(tmp_path):
     """run_demo: a run outside QUICK_GRAPH_RUNS runs in process only (its bag, metrics.json and plot
     as a graph run leaves them), and the result and the report name the path each run took."""
-    from tentacle_bringup.bench_experiment import bench_metrics
-    from tentacle_bringup.controller_comparison import Experiment, run_demo
+    from tentacle_experiments import bench_metrics
+    from tentacle_experiments import Experiment, run_demo
 
     short = Experiment("step-up", "step:1.0:1.2", 5.0, 5.0, title="short step")
     run_demo(tmp_path, controllers=["pid"], experiments=[short], model_file=None, rate_factor=30.0,

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from tentacle_bringup.fault_injection import FAULTS, PEAK_WIRE_BAR_C, TIME_TO_SAFE_BAR_MS, run_fault
+from tentacle_experiments import FAULTS, PEAK_WIRE_BAR_C, TIME_TO_SAFE_BAR_MS, run_fault
 
 pytestmark = pytest.mark.graph
 

@@ -15,7 +15,8 @@ import pytest
 
 from tentacle_bag import BagError, BagWriter, TableError, import_table, read_bag, recover_bag, rosbags_qos, typestore
 from tentacle_model.hall import DEFAULT_HALL_CALIBRATION, HallCalibration, read_points
-from tentacle_model.hysteresis import ModelError, PreisachModel, forc_from_density
+from tentacle_model.forc_surface import forc_from_density
+from tentacle_model.hysteresis import ModelError, PreisachModel
 from tentacle_model.model_files import load_model
 from tentacle_model.parameters import ParameterError
 from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel, ThermalModelError

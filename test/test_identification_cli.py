@@ -8,16 +8,16 @@ import numpy as np
 import pytest
 
 from tentacle_bag import BagWriter, rosbags_qos
-from tentacle_bringup.identification import identify_thermal
+from tentacle_experiments import identify_thermal
 from tentacle_bag import SampleWriter
-from tentacle_bringup.identification_experiments import run_program
+from tentacle_experiments import run_program
 from tentacle_driver.virtual_firmware import bench_firmware, step_bench
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.model_files import load_model
 
 
 def cli(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "tentacle_bringup.cli", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", *args], capture_output=True, text=True,
                           timeout=timeout)
 
 
@@ -141,8 +141,8 @@ def test_the_recorder_writes_what_rosbags_would_and_reads_back(tmp_path):
 
 
 def test_the_programs_scale_to_a_spring_that_saturates_elsewhere_and_settles_slower(tmp_path):
-    from tentacle_bringup.cli import mount_tentacle_spring
-    from tentacle_bringup.identification_experiments import run_experiment, scaled
+    from tentacle_experiments import mount_tentacle_spring
+    from tentacle_experiments import run_experiment, scaled
     from tentacle_model.bench import load_bench_params
     from tentacle_model.tentacle import load_tentacle_params
     assert scaled([(0.1, 5.0), (0.5, 1.0)], 3.0, 2.0) == [(pytest.approx(0.3), 10.0), (1.0, 2.0)]  # at most 1

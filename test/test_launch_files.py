@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from tentacle_bringup.graphs import BENCH_CONTROLLERS, DRIVERS, TENTACLE_CONFIG, TENTACLE_CONTROLLERS, bench_config, \
+from tentacle_bringup import BENCH_CONTROLLERS, DRIVERS, TENTACLE_CONFIG, TENTACLE_CONTROLLERS, bench_config, \
     bench_graph, tentacle_graph
 from tentacle_model.topics import TENTACLE_AXES
 

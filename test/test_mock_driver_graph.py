@@ -9,8 +9,8 @@ from sensor_msgs.msg import BatteryState, JointState, Temperature
 from tentacle_msgs.msg import DutyCycle, Strain
 
 from graph_helpers import SENDER, Probe, start_graph
-from tentacle_bringup.bench_experiment import share_config
-from tentacle_bringup.processes import NodeSpec
+from tentacle_bringup import share_config
+from tentacle_bringup import NodeSpec
 from tentacle_model import topics
 from tentacle_ros import node_support as ns
 

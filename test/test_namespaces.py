@@ -11,8 +11,8 @@ from rosbags.highlevel import AnyReader
 
 from graph_helpers import start_graph
 from tentacle_bag import read_bag
-from tentacle_bringup.bench_experiment import share_config
-from tentacle_bringup.processes import NodeSpec
+from tentacle_bringup import share_config
+from tentacle_bringup import NodeSpec
 from tentacle_driver.publishers import STREAMING_MESSAGE
 from tentacle_model import topics
 

@@ -14,7 +14,7 @@ from sensor_msgs.msg import BatteryState, Temperature
 from tentacle_msgs.msg import DutyCycle, Strain
 
 from graph_helpers import SENDER, Probe, start_graph
-from tentacle_bringup.processes import NodeSpec
+from tentacle_bringup import NodeSpec
 from tentacle_driver.virtual_device import DeviceProcess
 from tentacle_model import topics
 from tentacle_ros import node_support as ns

@@ -11,7 +11,7 @@ from std_srvs.srv import Trigger
 from tentacle_msgs.msg import DutyCycle
 
 from graph_helpers import SENDER, Probe, start_graph
-from tentacle_bringup.processes import NodeSpec
+from tentacle_bringup import NodeSpec
 from tentacle_model import topics
 from tentacle_ros import node_support as ns
 

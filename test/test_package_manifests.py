@@ -91,8 +91,8 @@ def test_a_package_with_public_names_is_imported_only_through_them():
     root = SRC.parent
     public = public_packages()
     assert "tentacle_bag" in public
-    files = [p for p in root.glob("*/**/*.py") if ".venv" not in p.parts and "build" not in p.parts[:2]
-             and "install" not in p.parts[:2]]
+    files = [p for p in root.glob("*/**/*.py")
+             if p.relative_to(root).parts[0] not in (".venv", "build", "install", "log")]
     reaching = []
     for path in files:
         for node in ast.walk(ast.parse(path.read_text(), str(path))):

@@ -9,9 +9,10 @@ from tentacle_msgs.msg import Strain
 from tentacle_msgs.srv import InverseHysteresis
 
 from graph_helpers import Probe, start_graph
-from tentacle_bringup.processes import NodeSpec
+from tentacle_bringup import NodeSpec
 from tentacle_model import topics
-from tentacle_model.hysteresis import PreisachModel, forc_from_density
+from tentacle_model.forc_surface import forc_from_density
+from tentacle_model.hysteresis import PreisachModel
 from tentacle_control.preisach_server import INVERSE_SERVICE, STRAIN_MODEL
 from tentacle_ros import node_support as ns
 

@@ -12,7 +12,7 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import String
 
 from graph_helpers import Probe, start_graph
-from tentacle_bringup.processes import NodeSpec
+from tentacle_bringup import NodeSpec
 from tentacle_model import topics
 
 pytestmark = pytest.mark.graph
@@ -60,7 +60,7 @@ def test_any_topic_is_recorded_with_the_qos_its_publisher_offers(tmp_path):
 def test_all_topics_and_a_timestamped_name(tmp_path):
     import os
 
-    from tentacle_bringup.processes import Graph
+    from tentacle_bringup import Graph
 
     probe = Probe("user_node")
     imu = probe.node.create_publisher(Imu, "/lab/imu", 10)

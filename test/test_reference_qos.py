@@ -10,8 +10,8 @@ from std_msgs.msg import Float64
 from tentacle_msgs.msg import BenchStatus
 
 from graph_helpers import Probe, start_graph
-from tentacle_bringup.bench_experiment import share_config
-from tentacle_bringup.processes import NodeSpec
+from tentacle_bringup import share_config
+from tentacle_bringup import NodeSpec
 from tentacle_model import topics
 from tentacle_ros import node_support as ns
 

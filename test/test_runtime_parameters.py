@@ -11,8 +11,8 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 
 from graph_helpers import Probe, start_graph
-from tentacle_bringup.bench_experiment import share_config
-from tentacle_bringup.processes import NodeSpec
+from tentacle_bringup import share_config
+from tentacle_bringup import NodeSpec
 
 pytestmark = pytest.mark.graph
 

@@ -21,7 +21,7 @@ from std_msgs.msg import Float64
 from tentacle_msgs.msg import DutyCycle, Strain
 
 from graph_helpers import SENDER, Probe, start_graph
-from tentacle_bringup.processes import NodeSpec
+from tentacle_bringup import NodeSpec
 from tentacle_driver import protocol as p
 from tentacle_driver.virtual_device import DeviceProcess
 from tentacle_model import topics

@@ -13,8 +13,8 @@ from std_msgs.msg import Float64
 from tentacle_msgs.msg import AxisStatus, DutyCycle
 
 from graph_helpers import Probe, start_graph
-from tentacle_bringup.processes import NodeSpec
-from tentacle_bringup.tentacle_experiment import LEAD_S, TentacleRun, run_tentacle, tentacle_series
+from tentacle_bringup import NodeSpec
+from tentacle_experiments import LEAD_S, TentacleRun, run_tentacle, tentacle_series
 from tentacle_control.tentacle_references import AXES, parse_tentacle_reference
 from tentacle_model import topics
 from tentacle_ros import node_support as ns
@@ -101,7 +101,7 @@ def test_a_reference_beyond_the_range_is_clamped_and_a_second_controller_stops_e
 def test_an_unknown_axis_is_refused_with_a_message():
     import subprocess
 
-    from tentacle_bringup.processes import executable_path
+    from tentacle_bringup import executable_path
     result = subprocess.run([str(executable_path("tentacle_control", "axis_controller")), "--ros-args",
                              "-p", "axis:=z9"], capture_output=True, text=True, timeout=30)
     assert result.returncode != 0

@@ -20,9 +20,9 @@ from graph_helpers import start_graph
 from tentacle_bag import read_bag
 from dataclasses import replace
 
-from tentacle_bringup.bench_experiment import BenchRun, LinkOutage, bench_series, run_bench
-from tentacle_bringup.processes import NodeSpec
-from tentacle_bringup.virtual_hosts import VirtualHosts, unavailable_reason
+from tentacle_experiments import BenchRun, LinkOutage, bench_series, run_bench
+from tentacle_bringup import NodeSpec
+from tentacle_bringup import VirtualHosts, unavailable_reason
 from tentacle_control.references import parse_reference
 
 pytestmark = [pytest.mark.graph,

@@ -19,12 +19,6 @@ setup(
     zip_safe=True,
     maintainer="tentacle maintainers",
     maintainer_email="maintainers@tentacle.invalid",
-    description="Launch files, parameter files, experiment runners and reports of the tentacle SMA stack.",
+    description="Launch files, parameter files and node graphs of the tentacle SMA stack, and their process starter.",
     license="Apache-2.0",
-    entry_points={
-        "console_scripts": [
-            # The project's commands (identify, evaluate-model, experiment, bag recover, ...) on a ROS install.
-            "tentacle = tentacle_bringup.cli:main",
-        ],
-    },
 )

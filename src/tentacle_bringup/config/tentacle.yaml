@@ -39,7 +39,7 @@ pid:
 # tentacle_control's config/tentacle_guard.yaml, never the plant's constants), which lets P, I
 # and D be higher (D 60x: the damping the thesis could not afford, §4.3.2), K_ff stiffen the
 # pairs and the duty reach 100 % without a MOSFET-limit event. Tuned in-process on conical:20:60
-# (tentacle_bringup.tentacle_inprocess), D with a share of the commands late, as a loaded
+# (tentacle_experiments.tentacle_inprocess), D with a share of the commands late, as a loaded
 # machine's graph delivers them: less D lets a late command snap a pair from stop to stop
 # (benchmarks/tentacle_robustness.py).
 recommended:

@@ -1,0 +1,21 @@
+"""tentacle_bringup: how the stack is started, as nav2_bringup holds launch and parameters only.
+
+``launch/`` and ``config/`` for ``ros2 launch``; ``graphs`` describes each node graph once, as
+data, for the launch files and the experiment runners alike; ``processes`` starts a graph's
+nodes as processes (``ros2 run``'s way, for this environment) and ``virtual_hosts`` splits them
+over two network namespaces. What other packages, the benchmarks and the tests may import is
+named here; ``launch_support`` is for the launch files (it needs ``launch``, which a pip
+environment lacks).
+"""
+
+from .graphs import (BENCH_CONTROLLERS, DRIVERS, TENTACLE_CONFIG, TENTACLE_CONTROLLERS, GraphNode, axis_parameters,
+                     bench_config, bench_graph, by_role, share_config, tentacle_graph)
+from .processes import DOMAIN_IDS, Graph, GraphError, NodeSpec, executable_path, free_domain_id, isolated_environment
+from .virtual_hosts import DISCOVERY_MODES, Host, VirtualHosts, unavailable_reason
+
+__all__ = [
+    "BENCH_CONTROLLERS", "DISCOVERY_MODES", "DOMAIN_IDS", "DRIVERS", "Graph", "GraphError", "GraphNode", "Host",
+    "NodeSpec", "TENTACLE_CONFIG", "TENTACLE_CONTROLLERS", "VirtualHosts", "axis_parameters", "bench_config",
+    "bench_graph", "by_role", "executable_path", "free_domain_id", "isolated_environment", "share_config",
+    "tentacle_graph", "unavailable_reason",
+]

@@ -9,6 +9,7 @@ string or a launch substitution. Which node starts when is the runner's business
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from tentacle_control.bench_settings import LAWS
@@ -19,6 +20,18 @@ DRIVERS = ("mock_driver", "serial_driver")
 BENCH_CONTROLLERS = LAWS
 TENTACLE_CONTROLLERS = ("pid", "recommended")
 TENTACLE_CONFIG = "tentacle.yaml"
+
+
+def share_config(name: str) -> Path:
+    """A parameter file of tentacle_bringup's ``config/`` (installed share, else the source tree)."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        path = Path(get_package_share_directory("tentacle_bringup")) / "config" / name
+        if path.is_file():
+            return path
+    except Exception:
+        pass
+    return Path(__file__).resolve().parents[1] / "config" / name
 
 
 @dataclass(frozen=True)

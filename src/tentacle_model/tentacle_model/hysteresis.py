@@ -6,18 +6,7 @@ out-of-range ones included (inputs are clamped to the grid [beta0, alpha0]: belo
 everything is martensite, above alpha0 everything is austenite). The staircase keeps
 prefix sums of its closed trapezoids, so an update costs O(1) surface evaluations.
 
-FORC surface F(alpha, beta) = f_alpha - f_alpha,beta (eq. 2.10) on a triangular grid
-whose alpha and beta nodes coincide (F = 0 on the diagonal). Three interpolations:
-- ``bilinear`` (eq. 3.1, the thesis's): four nodes per cell, the three valid ones in
-  cells on the diagonal;
-- ``density``: F as the exact integral of a density constant on each grid cell (the
-  densities follow from the nodes' second differences): exact for a grid-cell
-  (hysteron-grid) model such as a least-squares identification;
-- ``bicubic`` (default): an interpolating bicubic spline of F mirrored across the
-  diagonal (F is even in alpha - beta to second order there, so the mirror keeps it
-  smooth), stored as one bicubic polynomial per cell: the most accurate of the three
-  between the nodes while the density is no narrower than the grid step
-  (benchmarks/forc_interpolation.py measures all three against fine hysteron grids).
+The FORC surfaces F(alpha, beta) and their interpolations are ``forc_surface``'s.
 
 MISO (§2.3): several surfaces at loads ``loads_n``; the strain is interpolated linearly
 in load between the two bracketing surfaces (clamped outside), or, with a load shift, the
@@ -44,311 +33,14 @@ from typing import Any
 
 import numpy as np
 
+from .forc_surface import ForcSurface, ModelError
 from .outputs import write_text
+from .staircase import Staircase
 
 FILE_FORMAT = "tentacle-preisach"
 FILE_VERSION = 1
-INTERPOLATIONS = ("bicubic", "density", "bilinear")
 
 
-class ModelError(ValueError):
-    """A surface, grid or model file that cannot be used; the message says what and where."""
-
-
-# --------------------------------------------------------------------------------------
-# Surfaces
-# --------------------------------------------------------------------------------------
-class ForcSurface:
-    """F(alpha, beta) on nodes t_0 < ... < t_N (alpha and beta share the nodes)."""
-
-    def __init__(self, nodes: Sequence[float], forc: np.ndarray, interpolation: str = "bicubic",
-                 where: str = "FORC surface"):
-        t = np.asarray(nodes, dtype=float)
-        f = np.array(forc, dtype=float)
-        n = t.size
-        if n < 2 or np.any(np.diff(t) <= 0.0):
-            raise ModelError(f"{where}: nodes must be >= 2 strictly increasing temperatures")
-        if f.shape != (n, n):
-            raise ModelError(f"{where}: forc must be {n} x {n} (alpha x beta), got {f.shape}")
-        if interpolation not in INTERPOLATIONS:
-            raise ModelError(f"{where}: interpolation '{interpolation}' is not one of {INTERPOLATIONS}")
-        for i in range(n):
-            for j in range(i):
-                if not math.isfinite(f[i, j]):
-                    raise ModelError(f"{where}: hole at alpha={t[i]:g}, beta={t[j]:g} (F is {f[i, j]})")
-            f[i, i] = 0.0
-            f[i, i + 1:] = np.nan
-        self.nodes = t
-        self.forc = f
-        self.interpolation = interpolation
-        self._t = t.tolist()
-        self._h = np.diff(t).tolist()
-        self._n = n
-        self._uniform = bool(np.allclose(np.diff(t), t[1] - t[0]))
-        self._step = float(t[1] - t[0])
-        self._f = [[float(v) for v in row] for row in np.nan_to_num(f)]
-        if interpolation == "density":
-            self._prepare_density()
-        elif interpolation == "bicubic":
-            self._prepare_bicubic()
-
-    # One bicubic polynomial per cell, from the mirrored interpolating spline.
-    _HERMITE = np.array([[1, 0, 0, 0], [0, 0, 1, 0], [-3, 3, -2, -1], [2, -2, 1, 1]], dtype=float)
-
-    def _prepare_bicubic(self) -> None:
-        from scipy.interpolate import RectBivariateSpline
-
-        t = self.nodes
-        if t.size < 4:
-            raise ModelError("bicubic interpolation needs at least 4 nodes")
-        full = np.where(np.isnan(self.forc), self.forc.T, self.forc)
-        spline = RectBivariateSpline(t, t, full, kx=3, ky=3, s=0)
-        m = self._HERMITE
-        coeffs = []
-        for i in range(t.size - 1):
-            row = []
-            for j in range(i + 1):
-                x = np.array([t[i], t[i], t[i + 1], t[i + 1]])
-                y = np.array([t[j], t[j + 1], t[j], t[j + 1]])
-                hx, hy = t[i + 1] - t[i], t[j + 1] - t[j]
-                f, fx, fy, fxy = (spline(x, y, dx=dx, dy=dy, grid=False) for dx, dy in
-                                  ((0, 0), (1, 0), (0, 1), (1, 1)))
-                fx, fy, fxy = fx * hx, fy * hy, fxy * hx * hy
-                k = np.array([[f[0], f[1], fy[0], fy[1]], [f[2], f[3], fy[2], fy[3]],
-                              [fx[0], fx[1], fxy[0], fxy[1]], [fx[2], fx[3], fxy[2], fxy[3]]])
-                a = m @ k @ m.T  # a[p][q]: coefficient of x^p y^q
-                row.append([[float(v) for v in r] for r in a])
-            coeffs.append(row)
-        self._bicubic = coeffs
-
-    # The cell densities of the 'density' interpolation and their partial sums.
-    def _prepare_density(self) -> None:
-        n, f, h = self._n, self._f, self._h
-        m = n - 1  # cells per axis
-        nu = [2.0 * f[p + 1][p] / h[p] ** 2 for p in range(m)]
-        mu = [[0.0] * m for _ in range(m)]
-        for p in range(m):
-            for q in range(p):
-                mu[p][q] = (f[p + 1][q] - f[p][q] - f[p + 1][q + 1] + f[p][q + 1]) / (h[p] * h[q])
-        col = [[0.0] * m for _ in range(m)]  # col[i][j] = sum_{q=j+1}^{i-1} mu[i][q] h_q
-        row = [[0.0] * m for _ in range(m)]  # row[i][j] = sum_{p=j+1}^{i-1} mu[p][j] h_p
-        for i in range(m):
-            for j in range(i):
-                col[i][j] = sum(mu[i][q] * h[q] for q in range(j + 1, i))
-                row[i][j] = sum(mu[p][j] * h[p] for p in range(j + 1, i))
-        self._nu, self._mu, self._col, self._row = nu, mu, col, row
-
-    @property
-    def density(self) -> tuple[np.ndarray, np.ndarray]:
-        """(mu[p, q] of the rectangular cells, nu[p] of the diagonal triangles), 1/K^2."""
-        if self.interpolation != "density":
-            self._prepare_density()
-        return np.array(self._mu), np.array(self._nu)
-
-    def _cell(self, x: float) -> int:
-        if self._uniform:
-            i = int((x - self._t[0]) / self._step)
-        else:
-            i = bisect.bisect_right(self._t, x) - 1
-        return min(max(i, 0), self._n - 2)
-
-    def __call__(self, alpha: float, beta: float) -> float:
-        """F(alpha, beta) for beta <= alpha inside the grid (callers clamp)."""
-        if alpha <= beta:
-            return 0.0
-        i, j = self._cell(alpha), self._cell(beta)
-        t, h, f = self._t, self._h, self._f
-        if self.interpolation == "bicubic":
-            x = (alpha - t[i]) / h[i]
-            y = (beta - t[j]) / h[j]
-            c0, c1, c2, c3 = self._bicubic[i][j]
-            return ((((c3[3] * y + c3[2]) * y + c3[1]) * y + c3[0]) * x
-                    + (((c2[3] * y + c2[2]) * y + c2[1]) * y + c2[0])) * x * x + \
-                (((c1[3] * y + c1[2]) * y + c1[1]) * y + c1[0]) * x + (((c0[3] * y + c0[2]) * y + c0[1]) * y + c0[0])
-        if self.interpolation == "density":
-            if i == j:
-                d = alpha - beta
-                return self._nu[i] * d * d * 0.5
-            a = alpha - t[i]
-            b = t[j + 1] - beta
-            return (f[i][j + 1] + a * self._col[i][j] + 0.5 * self._nu[i] * a * a
-                    + b * self._row[i][j] + 0.5 * self._nu[j] * b * b + self._mu[i][j] * a * b)
-        if i == j:
-            return f[i + 1][i] * (alpha - beta) / h[i]
-        x = (alpha - t[i]) / h[i]
-        y = (beta - t[j]) / h[j]
-        return (f[i][j] * (1 - x) * (1 - y) + f[i + 1][j] * x * (1 - y)
-                + f[i][j + 1] * (1 - x) * y + f[i + 1][j + 1] * x * y)
-
-
-def forc_from_density(nodes: Sequence[float], density) -> np.ndarray:
-    """FORC nodes F(t_a, t_b) of a density mu(alpha, beta) (callable), by 2-D quadrature.
-
-    For synthetic models and tests: the integral over the triangle {t_b <= beta <=
-    alpha <= t_a}, with a 40-point Gauss rule per cell.
-    """
-    t = np.asarray(nodes, dtype=float)
-    n = t.size
-    g, w = np.polynomial.legendre.leggauss(40)
-    cell = np.zeros((n - 1, n - 1))
-    for p in range(n - 1):
-        a_pts = t[p] + (g + 1) / 2 * (t[p + 1] - t[p])
-        a_w = w / 2 * (t[p + 1] - t[p])
-        for q in range(p + 1):
-            b_pts = t[q] + (g + 1) / 2 * (t[q + 1] - t[q])
-            b_w = w / 2 * (t[q + 1] - t[q])
-            A, B = np.meshgrid(a_pts, b_pts, indexing="ij")
-            values = density(A, B) * (A >= B)
-            cell[p, q] = np.einsum("i,j,ij->", a_w, b_w, values)
-    forc = np.full((n, n), np.nan)
-    for a in range(n):
-        for b in range(a + 1):
-            forc[a, b] = cell[b:a, b:a][np.tril_indices(a - b)].sum() if a > b else 0.0
-    return forc
-
-
-# --------------------------------------------------------------------------------------
-# The staircase (hysteresis state)
-# --------------------------------------------------------------------------------------
-class _Staircase:
-    """Alternating extrema [m0, M1, m1, M2, ...]; the last element is the current input.
-
-    m0 is the grid's lower bound (saturated martensite). Odd length: the input is at (or
-    falling towards) a minimum; even length: rising towards a maximum. ``prefix[s][k]``
-    is the strain of the first k closed trapezoids of surface s (eq. 2.13); ``base[s]``
-    is everything but the one term that moves with the current input, so that an update
-    that wipes nothing costs one surface evaluation.
-    """
-
-    __slots__ = ("low", "high", "points", "prefix", "surfaces", "base")
-
-    def __init__(self, surfaces: list[ForcSurface], low: float, high: float):
-        self.surfaces = surfaces
-        self.low, self.high = low, high
-        self.points = [low]
-        self.prefix = [[0.0] for _ in surfaces]
-        self.base = [0.0 for _ in surfaces]
-
-    def copy(self) -> "_Staircase":
-        new = _Staircase.__new__(_Staircase)
-        new.surfaces, new.low, new.high = self.surfaces, self.low, self.high
-        new.points = list(self.points)
-        new.prefix = [list(p) for p in self.prefix]
-        new.base = list(self.base)
-        return new
-
-    def reset(self, temperature: float) -> None:
-        """Saturate: cooled below beta0, then heated monotonically to ``temperature``."""
-        self.points = [self.low]
-        self.prefix = [[0.0] for _ in self.surfaces]
-        self.base = [0.0 for _ in self.surfaces]
-        self.push(temperature)
-
-    def _rebase(self) -> None:
-        s = self.points
-        if len(s) % 2 == 0 or len(s) == 1:
-            self.base = [p[-1] for p in self.prefix]
-        else:
-            self.base = [p[-1] + f(s[-2], s[-3]) for f, p in zip(self.surfaces, self.prefix)]
-
-    def _pop_pair(self) -> None:
-        del self.points[-3:-1]
-        for p in self.prefix:
-            p.pop()
-
-    def push(self, value: float) -> None:
-        """Apply input ``value`` with the wiping-out rule (Alg. 1, lines 7–16)."""
-        x = min(max(value, self.low), self.high)
-        s = self.points
-        if len(s) % 2 == 0:  # rising
-            if x >= s[-1]:
-                s[-1] = x
-                if len(s) >= 4 and x >= s[-3]:
-                    while len(s) >= 4 and s[-1] >= s[-3]:
-                        self._pop_pair()
-                    self._rebase()
-                return
-            s.append(x)  # reversal at the maximum s[-2]
-        else:  # falling (or at m0)
-            if x <= s[-1]:
-                if len(s) == 1:
-                    return
-                s[-1] = x
-                if not ((len(s) >= 5 and x <= s[-3]) or (len(s) == 3 and x <= s[0])):
-                    return
-            else:
-                if len(s) >= 3:  # the minimum s[-1] closes the trapezoid of max s[-2]
-                    for surface, p in zip(self.surfaces, self.prefix):
-                        p.append(p[-1] + surface(s[-2], s[-3]) - surface(s[-2], s[-1]))
-                s.append(x)
-                while len(s) >= 4 and s[-1] >= s[-3]:
-                    self._pop_pair()
-                self._rebase()
-                return
-        while len(s) >= 5 and s[-1] <= s[-3]:
-            self._pop_pair()
-        if len(s) == 3 and s[-1] <= s[0]:
-            self.points = [self.low]
-            for p in self.prefix:
-                del p[1:]
-        self._rebase()
-
-    def value(self, k: int) -> float:
-        """Sum of FORC increments (eq. 2.15/2.17) of surface k over the staircase."""
-        s = self.points
-        if len(s) == 1:
-            return 0.0
-        if len(s) % 2 == 0:
-            return self.base[k] + self.surfaces[k](s[-1], s[-2])
-        return self.base[k] - self.surfaces[k](s[-2], s[-1])
-
-    @property
-    def rising(self) -> bool:
-        return len(self.points) % 2 == 0
-
-    def path_segments(self, upward: bool):
-        """Monotone continuation from the current input, one segment per wiping event.
-
-        Yields (t_start, t_end, f) where f(k, T) is surface k's staircase sum after
-        moving monotonically to T between t_start and t_end.
-        """
-        s = list(self.points)
-        prefix = [list(p) for p in self.prefix]
-        surfaces = self.surfaces
-        current = s[-1]
-        if upward:
-            if len(s) % 2 == 1:  # close the running minimum, start a new maximum
-                if len(s) >= 3:
-                    for surface, p in zip(surfaces, prefix):
-                        p.append(p[-1] + surface(s[-2], s[-3]) - surface(s[-2], s[-1]))
-                s.append(current)
-            while True:
-                m_prev = s[-2]
-                limit = s[-3] if len(s) >= 4 else self.high
-                pk = [p[-1] for p in prefix]
-                yield current, limit, (lambda k, T, m=m_prev, pk=pk: pk[k] + surfaces[k](T, m))
-                if len(s) < 4:
-                    return
-                current = limit
-                del s[-3:-1]
-                for p in prefix:
-                    p.pop()
-        else:
-            if len(s) == 1:
-                return
-            if len(s) % 2 == 0:  # reversal at the running maximum
-                s.append(current)
-            while True:
-                top, m_before = s[-2], s[-3]
-                limit = s[-3] if len(s) >= 5 else self.low
-                pk = [p[-1] + f(top, m_before) for f, p in zip(surfaces, prefix)]
-                yield current, limit, (lambda k, T, M=top, pk=pk: pk[k] - surfaces[k](M, T))
-                if len(s) < 5:
-                    return
-                current = limit
-                del s[-3:-1]
-                for p in prefix:
-                    p.pop()
 
 
 # --------------------------------------------------------------------------------------
@@ -451,7 +143,7 @@ class PreisachModel:
         # non-negative Preisach density cannot. 0: none (set_reversible).
         self.reversible_per_k = [0.0] * len(surfaces)
         self.reversible_reference_c = float(nodes[0])
-        self._state = _Staircase(surfaces, float(nodes[0]), float(nodes[-1]))
+        self._state = Staircase(surfaces, float(nodes[0]), float(nodes[-1]))
         self.last_temperature_c = float(nodes[0])
         # Strain at saturated martensite and austenite per load (the latter at most the measured top).
         top, bottom = float(nodes[-1]), float(nodes[0])
@@ -694,7 +386,7 @@ class DualPreisachModel(PreisachModel):
             surfaces.append(ForcSurface(reflected_nodes, g, cooling.surfaces[0].interpolation,
                                         where="heating surface"))
         self._heating_surfaces = surfaces
-        self._reflected = _Staircase(surfaces, reflected_nodes[0], reflected_nodes[-1])
+        self._reflected = Staircase(surfaces, reflected_nodes[0], reflected_nodes[-1])
         self._reflected.reset(-float(nodes[0]))  # cold: the reflected input is at its top
         self.heating = True
 

@@ -6,7 +6,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tentacle_model.hysteresis import DualPreisachModel, ModelError, PreisachModel, forc_from_density
+from tentacle_model.forc_surface import forc_from_density
+from tentacle_model.hysteresis import DualPreisachModel, ModelError, PreisachModel
 from tentacle_model.model_files import load_model
 
 NODES = np.arange(25.0, 64.0 + 1e-9, 3.0)  # the thesis's 14-node grid

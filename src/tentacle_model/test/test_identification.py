@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 
 from tentacle_model.model_files import load_model
-from tentacle_model.hysteresis import PreisachModel, forc_from_density
-from tentacle_model.identification import (
-    IdentificationError, LoadData, fit_thermal_model, grid_nodes, identify_forc, identify_least_squares,
-    relay_states)
+from tentacle_model.forc_surface import forc_from_density
+from tentacle_model.hysteresis import PreisachModel
+from tentacle_model.identification import (IdentificationError, LoadData, grid_nodes, identify_forc,
+                                           identify_least_squares, relay_states)
+from tentacle_model.thermal_identification import fit_thermal_model
 
 NODES = grid_nodes()
 TRUE = forc_from_density(NODES, lambda a, b: 0.004 * np.exp(-((a - 44.0) ** 2 + (b - 36.0) ** 2) / 60.0))

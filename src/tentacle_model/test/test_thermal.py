@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from tentacle_model.identification import ThermalRecord, fit_thermal_dynamics, pickup_from_probes
-from tentacle_model.thermal import (DEFAULT_THERMAL_MODEL, PickupDrive, ThermalModel, ThermalModelError,
+from tentacle_model.thermal_identification import fit_thermal_dynamics, pickup_from_probes
+from tentacle_model.thermal import (DEFAULT_THERMAL_MODEL, PickupDrive, ThermalModel, ThermalModelError, ThermalRecord,
                                     pickup_drive_a, running_mean, simulate_temperature, smooth_temperature)
 
 TRUE = ThermalModel(a_w_per_k_m=0.1, b_w_per_k=0.03, ambient_c=22.0, rmse_c=0.0, points=0,

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from tentacle_bag import BagError
-from tentacle_bringup.cli import main
-from tentacle_bringup.identification import estimated_input, identify, load_data
+from tentacle_experiments import main
+from tentacle_experiments import estimated_input, identify, load_data
 from tentacle_bag import SampleWriter
-from tentacle_bringup.identification_experiments import forc_program, run_program
-from tentacle_bringup.model_evaluation import evaluate_on_bag
+from tentacle_experiments import forc_program, run_program
+from tentacle_experiments import evaluate_on_bag
 from tentacle_bag import import_table
 from tentacle_driver.virtual_firmware import bench_firmware
 from tentacle_model.bench import BenchPlant, load_bench_params

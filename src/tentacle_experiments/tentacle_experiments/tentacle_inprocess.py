@@ -2,7 +2,7 @@
 (``tentacle_driver.virtual_firmware``: the Hall filters, the on-time budget) at its report rate, and the six axis loops built as the axis_controller
 nodes build them (``tentacle_control.axis_law``) from a config/tentacle.yaml section. For tuning
 and for the checks that need a closed loop (the weight-carrying spring's temperature); its
-series have the layout of ``tentacle_experiment.tentacle_series``, so the same metrics apply.
+series have the layout of ``tentacle_results.tentacle_series``, so the same metrics apply.
 Commands reach the plant at the next sample (the graph's are a few ms late: within noise here),
 or, with ``LateCommands``, some of them later, as a loaded machine's graph delivers them: what a
 controller must survive in real time (benchmarks/tentacle_robustness.py). ``record_tentacle_in_process``
@@ -27,14 +27,15 @@ from tentacle_driver.protocol import hall_volts
 from tentacle_driver.virtual_firmware import configured_firmware, samples
 from tentacle_model import topics
 from tentacle_model.hall import HallCalibration
-from tentacle_model.tentacle import CHANNELS, TentaclePlant, load_tentacle_params
+from tentacle_model.tentacle import (CHANNELS, TentaclePlant,
+                                     load_tentacle_params)
 from tentacle_model.topics import KNOWN_TOPICS
 from tentacle_ros import messages
 
 from .progress import progress
 
 if TYPE_CHECKING:
-    from .tentacle_experiment import TentacleRun
+    from .tentacle_results import TentacleRun
 
 
 @dataclass(frozen=True)
@@ -122,7 +123,7 @@ DRIVER_STATUS = "mock_driver (in process)"  # the name tentacle_series reads the
 def write_tentacle_bag(series: dict, bag_dir: Path, start_ns: int | None = None) -> None:
     """An in-process run's ``series`` as the graph's recorder would leave it: joint states, each
     axis's status and command, and the driver's counts on /diagnostics at the end, so that
-    ``tentacle_experiment.tentacle_series`` and every bag reader take it as a graph run's. The
+    ``tentacle_results.tentacle_series`` and every bag reader take it as a graph run's. The
     messages are ``tentacle_ros.messages`` trees, as the drivers publish them."""
     store = typestore()
     start_ns = time.time_ns() if start_ns is None else start_ns
@@ -177,14 +178,15 @@ def write_tentacle_bag(series: dict, bag_dir: Path, start_ns: int | None = None)
 
 
 def record_tentacle_in_process(run: TentacleRun, out_dir: Path) -> dict:
-    """``tentacle_experiment.TentacleRun`` in one process into ``out_dir`` (must not exist): its bag,
-    metrics.json and plots, as ``tentacle_experiment.run_tentacle`` leaves them, with the metrics read
+    """``tentacle_results.TentacleRun`` in one process into ``out_dir`` (must not exist): its bag,
+    metrics.json and plots, as ``tentacle_graph_run.run_tentacle`` leaves them, with the metrics read
     back from the bag; no loop latency (there is no graph). Returns the metrics."""
     import yaml
 
-    from .bench_experiment import share_config, start_partial
-    from .graphs import TENTACLE_CONFIG, axis_parameters
-    from .tentacle_experiment import finish_tentacle_run
+    from tentacle_bringup import TENTACLE_CONFIG, axis_parameters, share_config
+
+    from .graph_runs import start_partial
+    from .tentacle_results import finish_tentacle_run
 
     section = axis_parameters(yaml.safe_load(share_config(TENTACLE_CONFIG).read_text()), run.controller, "x1")
     partial = start_partial(out_dir)

@@ -1,6 +1,6 @@
 """Progress in a log: one line per quarter with elapsed time and ETA, "run k of N" in front."""
 
-from tentacle_bringup.progress import progress, run_of
+from tentacle_experiments import progress, run_of
 
 
 def test_a_log_gets_a_line_per_quarter_with_the_run_and_an_eta(capsys):

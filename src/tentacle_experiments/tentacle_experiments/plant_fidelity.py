@@ -22,7 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from tentacle_control.references import parse_reference
-from tentacle_driver.virtual_firmware import bench_firmware, play_program, step_bench
+from tentacle_driver.virtual_firmware import (bench_firmware, play_program,
+                                              step_bench)
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.sma import GrainEnsemble
 from tentacle_model.tentacle import TentaclePlant
@@ -286,10 +287,9 @@ def weight_row(hold_s: float = 60.0) -> Row:
     each hold's last 10 s."""
     import yaml
 
+    from tentacle_bringup import TENTACLE_CONFIG, axis_parameters, share_config
     from tentacle_control.tentacle_references import parse_tentacle_reference
 
-    from .bench_experiment import share_config
-    from .graphs import TENTACLE_CONFIG, axis_parameters
     from .tentacle_inprocess import run_tentacle_in_process
 
     reference = parse_tentacle_reference("sway:x:-20:20", lead_s=hold_s, hold_s=hold_s, switches=2)
@@ -310,8 +310,8 @@ def weight_row(hold_s: float = 60.0) -> Row:
 def _pid_settling_s(spec: str, out_dir: Path, hold_s: float) -> list[float]:
     """Settling time of each step of ``spec`` under the bench PID (config/bench_pid.yaml), in
     process; inf for a step that never settles."""
-    from .bench_experiment import BenchRun
     from .bench_inprocess import run_bench_inprocess
+    from .bench_results import BenchRun
     run = BenchRun(name=spec.replace(":", "_"), reference=parse_reference(spec, lead_s=60.0, hold_s=hold_s),
                    controller="pid")
     return [math.inf if t is None else float(t)

@@ -4,8 +4,8 @@ and recovery as the graph run does."""
 
 import json
 
-from tentacle_bringup.bench_experiment import BenchRun
-from tentacle_bringup.bench_inprocess import run_bench_inprocess
+from tentacle_experiments import BenchRun
+from tentacle_experiments import run_bench_inprocess
 from tentacle_control.references import parse_reference
 
 

@@ -11,7 +11,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 
-from .processes import isolated_environment
+from tentacle_bringup import isolated_environment
 
 
 class SimClock:

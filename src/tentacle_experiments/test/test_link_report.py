@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tentacle_bag import BagWriter, rosbags_qos, typestore
-from tentacle_bringup.link_report import outage_metrics
+from tentacle_experiments import outage_metrics
 
 PERIOD_S = 0.025
 TIMEOUT_S = 0.5

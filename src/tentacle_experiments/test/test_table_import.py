@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from tentacle_bag import TableError, import_table, read_bag, read_table
-from tentacle_bringup.cli import main
-from tentacle_bringup.identification import identify
-from tentacle_bringup.model_evaluation import evaluate_on_bag
+from tentacle_experiments import main
+from tentacle_experiments import identify
+from tentacle_experiments import evaluate_on_bag
 from tentacle_model.identification import IdentificationError
 
 
@@ -122,7 +122,7 @@ def test_mat_files_as_one_matrix_or_as_vectors(tmp_path):
 def test_a_load_shift_interpolates_between_loads_where_blending_mixes_two_loops(tmp_path):
     from tentacle_model.model_files import load_model
     from tentacle_model.identification import clausius_clapeyron_shift
-    from tentacle_bringup.identification import read_histories
+    from tentacle_experiments import read_histories
 
     for stress in (50.0, 125.0, 200.0):
         write_table(tmp_path / f"t{stress:g}.txt", isobaric_loop(stress))

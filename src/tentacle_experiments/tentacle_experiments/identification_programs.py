@@ -33,12 +33,14 @@ import numpy as np
 
 from tentacle_bag import BagError, SampleWriter, finish_bag, set_aside
 from tentacle_control.pid import Pid
-from tentacle_driver.virtual_firmware import VirtualFirmware, bench_firmware, play_program, step_bench
-from tentacle_model.bench import SATURATION_DUTY, BenchParams, BenchPlant, DutyProgram
+from tentacle_driver.virtual_firmware import (VirtualFirmware, bench_firmware,
+                                              play_program, step_bench)
+from tentacle_model.bench import (SATURATION_DUTY, BenchParams, BenchPlant,
+                                  DutyProgram)
 
 from .progress import progress
 
-EXPERIMENTS = ("forc", "pwm-grid", "excitation", "forc-temperature", "thermal-pulses")
+PROGRAMS = ("forc", "pwm-grid", "excitation", "forc-temperature", "thermal-pulses")
 FORC_CURVES = 14  # reversal curves per branch: 14 steps of the saturation duty, about 2.8 h of bench time
 
 
@@ -185,8 +187,8 @@ def run_experiment(name: str, params: BenchParams, out: Path, saturation_duty: f
     times slower than the thesis's spring it settles (the programs are written for that spring,
     SATURATION_DUTY and its ~7 s time constant, and scaled to these); ``curves``: forc's reversal
     curves per branch."""
-    if name not in EXPERIMENTS:
-        raise ValueError(f"unknown experiment '{name}' (known: {', '.join(EXPERIMENTS)})")
+    if name not in PROGRAMS:
+        raise ValueError(f"unknown experiment '{name}' (known: {', '.join(PROGRAMS)})")
     if not 0.0 < saturation_duty <= 1.0:
         raise ValueError(f"saturation duty {saturation_duty:g} is not in (0, 1]")
     if not hold_scale > 0.0:

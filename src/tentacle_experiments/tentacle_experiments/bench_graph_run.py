@@ -1,124 +1,44 @@
-"""One bench experiment through the real node graph, and its report from the bag.
+"""One bench experiment through the real node graph.
 
 mock_driver (faster than real time) + a controller + reference_generator + recorder run
 as processes over DDS; when the reference has played out in sim time the graph is
-stopped, the bag is read back, and metrics.json and a time–strain plot (fig. 3.10
-style) are written from it. Everything goes to ``<dir>.partial`` first and is renamed
-to ``<dir>`` only when complete.
+stopped and the bag is read back into metrics.json and a plot (``bench_results``).
 """
 
 from __future__ import annotations
 
-import copy
 import json
-import math
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-import numpy as np
-
-from tentacle_bag import first_duty, read_bag, set_aside, timeline_check
-from tentacle_control.metrics import (SETTLING_BAND, cooling_limited_split, held_reference, recovery_metrics,
-                                      reference_steps, tracking_metrics)
+from tentacle_bag import timeline_check
+from tentacle_bringup import (BENCH_CONTROLLERS, Graph, GraphError, GraphNode,
+                              NodeSpec, VirtualHosts, bench_config,
+                              bench_graph, by_role, free_domain_id,
+                              share_config)
 from tentacle_control.model_service import SERVICE_FOUND_MESSAGE
-from tentacle_control.references import LISTENING_MESSAGE, STARTED_MESSAGE, Reference, parse_reference
+from tentacle_control.references import LISTENING_MESSAGE
 from tentacle_driver.publishers import STREAMING_MESSAGE
 from tentacle_driver.virtual_device import DeviceProcess
-from tentacle_model import topics
-from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.outputs import write_text
 
-from .graphs import BENCH_CONTROLLERS, GraphNode, bench_config, bench_graph, by_role
-from .link_report import driver_values, link_metrics, loop_latency, outage_metrics
-from .processes import Graph, GraphError, NodeSpec, free_domain_id
+from .bench_results import (LOAD_GENERATOR, LOAD_GENERATOR_RATE_HZ,
+                            NEEDS_MODEL, NEEDS_SERVER, BenchRun, bench_metrics,
+                            bench_series, disturbance_metrics, plot_bench,
+                            step_bounds, torque_spec)
+from .graph_runs import (END_MARGIN_S, REAL_TIME_START_BUDGET_S,
+                         finish_partial, loop_niceness, reference_start_s,
+                         start_partial, wait_for_log)
+from .link_report import link_metrics, outage_metrics
 from .progress import progress
 from .sim_clock import SimClock
-from .virtual_hosts import VirtualHosts
 
-LOAD_GENERATOR = "load_generator"  # the second reference_generator: the ODrive's torque for a load profile
-LOAD_GENERATOR_RATE_HZ = 10.0  # its rate: the ODrive's torque is a setpoint, not a loop
-REQUIRED_TOPICS = ["/bench/strain", "/bench/temperature", "/bench/strain_reference", "/duty_cycle"]
-STATUS_TOPIC = topics.BENCH_CONTROLLER_STATUS
-OPTIONAL_TOPICS = ["/duty_cycle/applied", STATUS_TOPIC]
-
-
-def share_config(name: str) -> Path:
-    """A parameter file of tentacle_bringup (installed share, else the source tree)."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = Path(get_package_share_directory("tentacle_bringup")) / "config" / name
-        if path.is_file():
-            return path
-    except Exception:
-        pass
-    return Path(__file__).resolve().parents[1] / "config" / name
-
-
-def start_partial(out_dir: Path) -> Path:
-    """A fresh ``<out_dir>.partial`` to write a run into (a stale one, of an interrupted run, is set
-    aside: its bag can still be recovered)."""
-    partial = out_dir.with_name(out_dir.name + ".partial")
-    if partial.exists():
-        set_aside(partial)
-    partial.mkdir(parents=True)
-    return partial
-
-
-def finish_partial(partial: Path, out_dir: Path) -> None:
-    """The complete run takes the final name (an older run of that name is set aside)."""
-    if out_dir.exists():
-        set_aside(out_dir)
-    partial.rename(out_dir)
-
-
-@dataclass(frozen=True)
-class BenchRun:
-    name: str
-    reference: Reference
-    controller: str = "pid"
-    load_n: float = 2.5
-    ambient_c: float | None = None
-    rate_factor: float = 20.0
-    plant_params: Path | None = None
-    overheat_c: float = 80.0
-    model_file: Path | None = None
-    lockstep_wait_s: float = 0.05  # 0: free-running (see mock_driver's lockstep_wait_s)
-    # Disturbance: the load in N over the run (``levels:2.5:3.0:2.5``, same lead as the
-    # reference, the rest split evenly), applied through the ODrive torque path.
-    load_profile: str | None = None
-    # mock: mock_driver (the plant inside the driver); serial: serial_driver over a virtual_device
-    # (the firmware core on a pty with the same plant behind it), in real time only.
-    driver: str = "mock"
-
-    def load_reference(self) -> Reference | None:
-        if self.load_profile is None:
-            return None
-        levels = parse_reference(self.load_profile).levels
-        lead = self.reference.lead_s
-        hold = (self.reference.duration_s - lead) / max(len(levels) - 1, 1)
-        return parse_reference(self.load_profile, lead_s=lead, hold_s=hold)
-
-
-NEEDS_MODEL = {"gs", "ffb"}
-NEEDS_SERVER = {"ffb"}
 # The model service answers outside the lockstep, after a wall-time delay that faster than
 # real time is that many times longer in bench time, so ffb's error grows with the rate factor:
 # its runs go no faster than this.
 SERVED_MODEL_MAX_RATE_FACTOR = 10.0
-# Faster than real time the machine is the limit. The driver and the controller run in
-# lockstep (each sample waits for its answer), so slowing them changes nothing but the
-# speed; the reference generator and the recorder are outside that loop and get the CPU
-# first, so that the reference the controller sees and the bag keep sim time.
-# In real time there is nothing to yield to: the driver and the controller are the loop, and the
-# driver, which owns the heater's timeout, must not come last.
-LOOP_NICENESS = 5
-DRIVER_NICENESS = 10
 
-
-def loop_niceness(real_time: bool) -> tuple[int, int]:
-    """(driver's, controllers') niceness for a run: yielding faster than real time, none in it."""
-    return (0, 0) if real_time else (DRIVER_NICENESS, LOOP_NICENESS)
 
 
 @dataclass(frozen=True)
@@ -136,10 +56,6 @@ BENCH_HOST_TOPICS = ["/bench/strain", "/duty_cycle", "/duty_cycle/applied", "/di
 # Real time: the run ends this long after the reference generator says it has finished (the
 # controller's first step, which the metrics count from, came a little after its first tick).
 REAL_TIME_END_MARGIN_S = 1.0
-# Faster than real time the graph stops this much sim time after the reference has played out:
-# the last samples are recorded, and the bag spans the experiment to within a percent.
-END_MARGIN_S = 0.1
-REAL_TIME_START_BUDGET_S = 60.0  # for the processes to start and discover each other
 
 
 def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
@@ -321,26 +237,6 @@ def serial_driver_spec(run: BenchRun, partial: Path, driver_params: dict, node: 
     return device, NodeSpec.of(node, params_file, params)
 
 
-def reference_start_s(graph: Graph, node: str) -> float | None:
-    """The reference's time 0 (s, on the bag's clock) from the generator's log, None without the line."""
-    for line in graph.log_text(node).splitlines():
-        _, found, rest = line.partition(STARTED_MESSAGE)
-        if found and rest.split():
-            return int(rest.split()[0]) * 1e-9
-    return None
-
-
-def wait_for_log(graph: Graph, node: str, text: str, budget_s: float, run_name: str) -> None:
-    """Until ``node`` logs ``text`` (a node's own word that it got somewhere), or the budget ends."""
-    end = time.monotonic() + budget_s
-    while not graph.log_has(node, text):
-        graph.check()
-        if time.monotonic() > end:
-            raise GraphError(f"{run_name}: {node} did not log '{text}' within {budget_s:.0f} s; see its log in "
-                             f"{graph.log_dir}")
-        time.sleep(0.05)
-
-
 def wait_for_sim_time(clock: SimClock, graph: Graph, run: BenchRun) -> None:
     """Until the reference has played out in sim time (the driver's /clock), or the wall budget ends."""
     duration = run.reference.duration_s
@@ -383,187 +279,3 @@ def wait_in_real_time(graph: Graph, run: BenchRun, hosts: VirtualHosts | None, o
         time.sleep(0.05)
         graph.check()
         progress(run.name, elapsed / duration)
-
-
-def torque_spec(load: Reference, run: BenchRun) -> str:
-    """The load profile in N as the ODrive torque profile in N m (F r on the spool)."""
-    radius = load_bench_params(run.plant_params).load.motor_spool_radius_m
-    return "levels:" + ":".join(f"{force * radius:.6g}" for force in load.levels)
-
-
-def disturbance_metrics(s: dict[str, np.ndarray], load: Reference, start_s: float | None = None) -> list[dict]:
-    """Peak error and recovery time after each load step, timed from the load generator's start
-    ``start_s`` (else the first strain reference in the bag)."""
-    t0 = s["reference_t"][0] if start_s is None else start_s
-    held = held_reference(s["strain_t"], s["reference_t"], s["reference"])
-    valid = np.isfinite(held)
-    events = [t0 + t for t in load.step_times_s]
-    results = recovery_metrics(s["strain_t"][valid], s["strain"][valid], held[valid], events)
-    for result, (before, after) in zip(results, zip(load.levels[:-1], load.levels[1:])):
-        result.update(time_s=round(result["time_s"] - t0, 3), load_from_n=before, load_to_n=after)
-    return results
-
-
-def bench_series(bag_dir: Path) -> dict[str, np.ndarray]:
-    """The time series an experiment report needs, from its bag (times in s).
-
-    The reference comes from /bench/controller_status when the bag has it: the reference
-    each control step used, on the samples' device time. A bag without it (another
-    controller, ``ros2 bag record``) falls back to /bench/strain_reference at its log
-    times, which lag by whatever the recorder lagged.
-    """
-    series = read_bag(bag_dir, REQUIRED_TOPICS + OPTIONAL_TOPICS, required=REQUIRED_TOPICS)
-    strain = series["/bench/strain"]
-    temperature = series["/bench/temperature"]
-    status = series.get(STATUS_TOPIC)
-    applied = series.get("/duty_cycle/applied")
-    out = {
-        "strain_t": strain.time_s, "strain": strain.values("strain"),
-        "temperature_t": temperature.time_s,
-        "temperature": temperature.values("temperature"),
-    }
-    if status is not None and status.messages:
-        out["reference_t"] = status.time_s
-        out["reference"] = status.values("reference")
-        out["estimate_t"] = status.time_s
-        out["estimate"] = status.values("temperature_estimate_c")
-        out["setpoint"] = status.values("setpoint_c")
-        out["capped"] = status.values("capped")
-        out["compute_time_s"] = status.values("compute_time_s")
-    else:
-        reference = series["/bench/strain_reference"]
-        out["reference_t"] = reference.log_time_s
-        out["reference"] = reference.values("data")
-    if applied is not None:
-        out["duty_t"] = applied.time_s
-        out["duty"] = first_duty(applied, math.nan)
-    return out
-
-
-def wire_peaks(series: dict[str, np.ndarray], diagnostics: dict, true_peak_c: float | None) -> dict:
-    """The run's hottest wire, each figure labelled by what measured it: ``peak_temperature_c`` is
-    the thermocouple's filtered reading, which trails a fast rise by seconds; these add the
-    controller's observer estimate (``peak_wire_estimated_c``, from /bench/controller_status: the
-    hardware's best figure) and the virtual plant's true wire
-    (``peak_wire_true_c``: ``true_peak_c`` from an in-process run, else the mock driver's running
-    peak in its diagnostics; None on hardware)."""
-    estimate = series.get("estimate")
-    if true_peak_c is None:
-        value = driver_values(diagnostics).get("plant_peak_temperature_c")
-        true_peak_c = float(value) if value is not None else None
-    return {"peak_wire_estimated_c": round(float(np.nanmax(estimate)), 2) if estimate is not None and estimate.size
-            else None,
-            "peak_wire_true_c": None if true_peak_c is None else round(true_peak_c, 2),
-            "peak_sources": {"peak_temperature_c": "thermocouple reading (filtered, lagged)",
-                             "peak_wire_estimated_c": "the controller's thermal observer",
-                             "peak_wire_true_c": "virtual plant's wire (simulation only)"}}
-
-
-def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
-                  series: dict[str, np.ndarray] | None = None, lead_s: float = 0.0,
-                  start_s: float | None = None, true_peak_c: float | None = None) -> dict:
-    """Foundation metrics of a bench run, computed from its bag over the reference's span,
-    plus rmse / max_abs_error from ``lead_s`` after the reference's start on; the peaks
-    ``wire_peaks`` labels (``true_peak_c``: an in-process run's plant).
-
-    ``series``: the bag's ``bench_series`` when the caller has already read it; ``start_s``: the
-    reference's time 0 where the runner knows it (the generator's log), else the first
-    reference in the bag, which discovery can make later than the start.
-    """
-    s = bench_series(bag_dir) if series is None else series
-    reference_t, reference = s["reference_t"], s["reference"]
-    t0 = reference_t[0] if start_s is None else start_s
-    if t0 < reference_t[0] < t0 + lead_s:  # heard late but inside the lead, whose value held from the start
-        reference_t, reference = np.concatenate(([t0], reference_t)), np.concatenate((reference[:1], reference))
-    window = (s["strain_t"] >= t0) & (s["strain_t"] <= t0 + duration_s)
-    t_window = (s["temperature_t"] >= t0) & (s["temperature_t"] <= t0 + duration_s)
-    metrics = tracking_metrics(s["strain_t"][window], s["strain"][window], reference_t, reference,
-                               temperature_t=s["temperature_t"][t_window],
-                               temperature_c=s["temperature"][t_window], overheat_c=overheat_c,
-                               lead_end=t0 + lead_s)
-    result = metrics.to_json()
-    result["strain_samples"] = int(window.sum())
-    if "duty_t" in s:
-        result["rmse_split_after_lead"] = cooling_limited_split(
-            s["strain_t"][window], s["strain"][window], reference_t, reference, s["duty_t"], s["duty"],
-            t_from=t0 + lead_s)
-    diagnostics = read_bag(bag_dir, ["/diagnostics"])
-    result["loop_latency"] = loop_latency(diagnostics)
-    result.update(wire_peaks(s, diagnostics, true_peak_c))
-    if "compute_time_s" in s:
-        result["compute_time_us_median"] = float(np.median(s["compute_time_s"]) * 1e6)
-        result["cap_events"] = int(np.count_nonzero(s["capped"][1:] & ~s["capped"][:-1]) + int(s["capped"][0]))
-    return result
-
-
-def step_bounds(s: dict[str, np.ndarray], run: BenchRun) -> tuple[list[float | None], list[float | None]]:
-    """Physical limits of each step: (cooling, heating) bound lists, None where not applicable.
-
-    One plant (same parameters) replays the applied duty of the bag; at each step a copy
-    runs with the heater off (a downward step) or at full duty (an upward step) until the
-    strain enters the target's 2 % band: no controller can settle faster than that.
-    """
-    params = load_bench_params(run.plant_params, load_n=run.load_n, ambient_c=run.ambient_c)
-    period = 1.0 / params.sensors.sample_rate_hz
-    duty_t, duty = s["duty_t"], s["duty"]
-    plant = BenchPlant(params)
-    replayed = 0
-    cooling: list[float | None] = []
-    heating: list[float | None] = []
-    for t_step, before, after in reference_steps(s["reference_t"], s["reference"]):
-        for value in duty[replayed:np.searchsorted(duty_t, t_step)]:
-            plant.set_duty(float(value))
-            plant.advance(period)
-        replayed = max(replayed, int(np.searchsorted(duty_t, t_step)))
-        branch = copy.deepcopy(plant)
-        down = after < before
-        branch.set_duty(0.0 if down else 1.0)
-        limit = after * (1.0 + SETTLING_BAND) if down else after * (1.0 - SETTLING_BAND)
-
-        def outside() -> bool:
-            return branch.strain > limit if down else branch.strain < limit
-        elapsed = 0.0
-        while outside() and elapsed < 600.0:
-            branch.advance(period)
-            elapsed += period
-        bound = None if outside() else elapsed
-        cooling.append(bound if down else None)
-        heating.append(None if down else bound)
-    return cooling, heating
-
-
-def plot_bench(s: dict[str, np.ndarray], png: Path, title: str, duration_s: float | None = None) -> None:
-    """Time–strain (measured vs reference), temperature and duty of ``bench_series``, like fig. 3.10;
-    ``duration_s``: the reference's span, the time axis's end (the bag runs on while the graph stops)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    t0 = s["reference_t"][0]
-    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True, height_ratios=[3, 1.4, 1])
-    axes[0].plot(s["strain_t"] - t0, s["strain"], color="tab:blue", label="measured strain")
-    axes[0].step(s["reference_t"] - t0, s["reference"], where="post", color="tab:orange", linestyle="--",
-                 label="reference")
-    axes[0].set_ylabel("strain (eq. 2.18)")
-    axes[0].legend(loc="best")
-    axes[0].set_title(title)
-    axes[0].grid(alpha=0.3)
-    axes[1].plot(s["temperature_t"] - t0, s["temperature"], color="tab:red", label="thermocouple")
-    if "estimate" in s and np.isfinite(s["estimate"]).any():
-        axes[1].plot(s["estimate_t"] - t0, s["estimate"], color="tab:purple", linewidth=0.9,
-                     label="observer (wire)")
-    if "setpoint" in s and np.isfinite(s["setpoint"]).any():
-        axes[1].plot(s["estimate_t"] - t0, s["setpoint"], color="tab:green", linewidth=0.8, linestyle="--",
-                     label="T_ff + T_fb")
-    axes[1].set_ylabel("temperature (°C)")
-    axes[1].legend(loc="best", fontsize=7)
-    axes[1].grid(alpha=0.3)
-    if "duty" in s:
-        axes[2].plot(s["duty_t"] - t0, 100.0 * s["duty"], color="tab:gray")
-    axes[2].set_ylabel("duty (%)")
-    axes[2].set_xlabel("time (s)")
-    axes[2].grid(alpha=0.3)
-    axes[2].set_xlim(0.0, duration_s)
-    fig.tight_layout()
-    fig.savefig(png, dpi=110)
-    plt.close(fig)

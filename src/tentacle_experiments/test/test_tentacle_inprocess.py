@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import yaml
 
-from tentacle_bringup.bench_experiment import share_config
-from tentacle_bringup.graphs import TENTACLE_CONFIG, axis_parameters
-from tentacle_bringup.tentacle_experiment import LEAD_S
-from tentacle_bringup.tentacle_inprocess import LateCommands, run_tentacle_in_process
+from tentacle_bringup import share_config
+from tentacle_bringup import TENTACLE_CONFIG, axis_parameters
+from tentacle_experiments import LEAD_S
+from tentacle_experiments import LateCommands, run_tentacle_in_process
 from tentacle_control.metrics import tentacle_metrics
 from tentacle_control.tentacle_references import AXES, parse_tentacle_reference
 
@@ -50,8 +50,8 @@ def test_late_commands_land_late_and_in_each_axis_order():
 def test_an_in_process_run_leaves_a_bag_that_reads_back_to_the_same_metrics(tmp_path):
     """record_tentacle_in_process: its bag, read as a graph run's (tentacle_series), scores what the
     series it was written from scores; metrics.json and both plots are left beside it."""
-    from tentacle_bringup.tentacle_experiment import TentacleRun, tentacle_series
-    from tentacle_bringup.tentacle_inprocess import record_tentacle_in_process
+    from tentacle_experiments import TentacleRun, tentacle_series
+    from tentacle_experiments import record_tentacle_in_process
 
     config = yaml.safe_load(share_config(TENTACLE_CONFIG).read_text())
     reference = parse_tentacle_reference("incremental:x:-10:10:10", lead_s=4.0, hold_s=3.0)

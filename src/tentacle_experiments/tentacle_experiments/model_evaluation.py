@@ -19,7 +19,8 @@ from scipy.optimize import brentq
 from tentacle_driver.virtual_firmware import bench_firmware, play_program
 from tentacle_model.bench import SATURATION_DUTY, BenchParams, BenchPlant
 from tentacle_model.hysteresis import MODEL_INPUTS, ModelError, PreisachModel
-from tentacle_model.thermal import (DEFAULT_THERMAL_MODEL, ThermalModel, ThermalRecord, pickup_drive_a,
+from tentacle_model.thermal import (DEFAULT_THERMAL_MODEL, ThermalModel,
+                                    ThermalRecord, pickup_drive_a,
                                     smooth_temperature)
 
 # Issue 3's accuracy bars at 2.5 N: RMSE in % of the major-loop stroke, per trajectory.
@@ -141,7 +142,7 @@ def evaluate_on_bag(model: PreisachModel, bag: Path, load: float | None = None) 
     assumes) and score it against the recorded strain, in % of that bag's measured stroke."""
     from tentacle_model.identification import replay
 
-    from .identification import estimated_input, load_data
+    from .bag_identification import estimated_input, load_data
 
     if model.input_kind == "estimated":  # the bag's wire temperature, as identify made the model's
         data, extra = load_data(bag, load, extra=["/bench/power"])

@@ -5,7 +5,7 @@ this runs the open-loop bench rows with shorter holds, so that a change to the p
 the plant away from one of the thesis's observations fails CI.
 """
 
-from tentacle_bringup.plant_fidelity import fidelity_rows, format_table
+from tentacle_experiments import fidelity_rows, format_table
 
 
 def test_the_quick_fidelity_rows_hold():

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from tentacle_bringup.cli import main
-from tentacle_bringup.identification_experiments import run_experiment
+from tentacle_experiments import main
+from tentacle_experiments import run_experiment
 from tentacle_model.bench import load_bench_params
 from tentacle_model.thermal import ThermalModel
 

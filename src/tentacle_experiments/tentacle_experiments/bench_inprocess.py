@@ -26,13 +26,18 @@ from pathlib import Path
 import yaml
 
 from tentacle_bag import SampleWriter, rosbags_qos, timeline_check
+from tentacle_bringup import (BENCH_CONTROLLERS, GraphError, bench_config,
+                              bench_graph, by_role, share_config)
 from tentacle_control.bench_loop import BenchLoop, FfbLaw, PidLaw
-from tentacle_control.bench_settings import FFB, GS, LOOP, PID_DEFAULTS, bench_loop, ffb_law, gs_law, model_load, resolve
+from tentacle_control.bench_settings import (FFB, GS, LOOP, PID_DEFAULTS,
+                                             bench_loop, ffb_law, gs_law,
+                                             model_load, resolve)
 from tentacle_control.pid import Pid
 from tentacle_control.pid_parameters import GAIN_NAMES, gains_from
 from tentacle_control.references import parse_reference
 from tentacle_driver.duty_guard import OVERHEAT_RELEASE_K, DutyGuard
-from tentacle_driver.virtual_firmware import bench_firmware, driver_thermal_model, step_bench
+from tentacle_driver.virtual_firmware import (bench_firmware,
+                                              driver_thermal_model, step_bench)
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.hysteresis import PreisachModel
 from tentacle_model.model_files import load_model
@@ -40,11 +45,10 @@ from tentacle_model.outputs import write_text
 from tentacle_model.parameters import with_overrides
 from tentacle_model.topics import BENCH_TOPICS
 
-from .bench_experiment import (END_MARGIN_S, LOAD_GENERATOR_RATE_HZ, NEEDS_MODEL, BenchRun, bench_metrics,
-                               bench_series, disturbance_metrics, finish_partial, plot_bench, share_config,
-                               start_partial, step_bounds, torque_spec)
-from .graphs import BENCH_CONTROLLERS, bench_config, bench_graph, by_role
-from .processes import GraphError
+from .bench_results import (LOAD_GENERATOR_RATE_HZ, NEEDS_MODEL, BenchRun,
+                            bench_metrics, bench_series, disturbance_metrics,
+                            plot_bench, step_bounds, torque_spec)
+from .graph_runs import END_MARGIN_S, finish_partial, start_partial
 from .progress import progress
 
 CONTROLLER_SENDER = "/{}"  # DutyCycle.sender: the node's fully qualified name in a graph
@@ -91,7 +95,7 @@ def build_loop(run: BenchRun, controller: dict, loop_values: dict) -> tuple[Benc
 
 def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
     """``run`` in one process into ``out_dir`` (must not exist): its bag, metrics.json and plot, as
-    ``bench_experiment.run_bench`` leaves them; returns the metrics."""
+    ``bench_graph_run.run_bench`` leaves them; returns the metrics."""
     if run.controller not in BENCH_CONTROLLERS:
         raise GraphError(f"unknown controller '{run.controller}' (have {', '.join(BENCH_CONTROLLERS)})")
     if run.controller in NEEDS_MODEL and run.model_file is None:

@@ -1,0 +1,52 @@
+"""tentacle_experiments: what a user runs on the stack, above the nodes and their launch files.
+
+- runs, one shared result module per robot that both of its runners end in:
+  ``bench_results`` (``bench_graph_run`` through the node graph, ``bench_inprocess`` in one
+  process) and ``tentacle_results`` (``tentacle_graph_run``, ``tentacle_inprocess``);
+- identification: ``identification_programs`` (the duty and temperature schedules of the
+  thesis's campaigns, played on the virtual bench), ``bag_identification`` (fitting the models
+  of ``tentacle_model.identification`` from bags) and ``model_evaluation``;
+- the demo's campaign: ``campaign_plan``, ``campaign``, ``campaign_report``, ``tentacle_campaign``;
+- checks: ``fault_bench`` and ``fault_injection`` (the fault matrix), ``plant_fidelity``;
+- the ``tentacle`` command: ``cli`` (its arguments) and ``commands`` (its verbs).
+
+What other packages, the benchmarks and the tests may import is named here.
+"""
+
+from .bag_identification import (DEFAULT_METHOD, METHODS, estimated_input,
+                                 identify, identify_histories,
+                                 identify_thermal, load_data, read_histories)
+from .bench_graph_run import LinkOutage, run_bench
+from .bench_inprocess import run_bench_inprocess
+from .bench_results import BenchRun, bench_metrics, bench_series
+from .campaign import record_forc_bag, run_demo
+from .campaign_plan import EXPERIMENTS, IDENTIFICATION_LOADS, Experiment
+from .campaign_report import overlay_plot, write_report
+from .cli import main
+from .commands import mount_tentacle_spring
+from .fault_injection import (FAULTS, PEAK_WIRE_BAR_C, TIME_TO_SAFE_BAR_MS,
+                              run_fault)
+from .identification_programs import (FORC_CURVES, PROGRAMS, forc_program,
+                                      run_experiment, run_program, scaled)
+from .link_report import outage_metrics
+from .model_evaluation import (ACCURACY_BARS_PCT, evaluate, evaluate_on_bag,
+                               trajectories)
+from .plant_fidelity import fidelity_rows, format_table
+from .progress import progress, run_of
+from .tentacle_graph_run import run_tentacle
+from .tentacle_inprocess import (LateCommands, in_process_metrics,
+                                 record_tentacle_in_process,
+                                 run_tentacle_in_process)
+from .tentacle_results import (LATENCY_BAR_P99_MS, LEAD_S, TentacleRun,
+                               tentacle_series)
+
+__all__ = [
+    "ACCURACY_BARS_PCT", "BenchRun", "DEFAULT_METHOD", "EXPERIMENTS", "Experiment", "FAULTS", "FORC_CURVES",
+    "IDENTIFICATION_LOADS", "LATENCY_BAR_P99_MS", "LEAD_S", "LateCommands", "LinkOutage", "METHODS",
+    "PEAK_WIRE_BAR_C", "PROGRAMS", "TIME_TO_SAFE_BAR_MS", "TentacleRun", "bench_metrics", "bench_series",
+    "estimated_input", "evaluate", "evaluate_on_bag", "fidelity_rows", "forc_program", "format_table", "identify",
+    "identify_histories", "identify_thermal", "in_process_metrics", "load_data", "main", "mount_tentacle_spring",
+    "outage_metrics", "overlay_plot", "progress", "read_histories", "record_forc_bag", "record_tentacle_in_process",
+    "run_bench", "run_bench_inprocess", "run_demo", "run_experiment", "run_fault", "run_of", "run_program",
+    "run_tentacle", "run_tentacle_in_process", "scaled", "tentacle_series", "trajectories", "write_report",
+]

@@ -1,0 +1,73 @@
+"""What every run through the node graph shares: its folder, its processes' niceness, and
+the log lines it waits for.
+
+A run writes into ``<dir>.partial`` and takes the name ``<dir>`` only when complete, so
+that an interrupted run never looks finished (its bag can still be recovered).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from tentacle_bag import set_aside
+from tentacle_bringup import Graph, GraphError
+from tentacle_control.references import STARTED_MESSAGE
+
+
+def start_partial(out_dir: Path) -> Path:
+    """A fresh ``<out_dir>.partial`` to write a run into (a stale one, of an interrupted run, is set
+    aside: its bag can still be recovered)."""
+    partial = out_dir.with_name(out_dir.name + ".partial")
+    if partial.exists():
+        set_aside(partial)
+    partial.mkdir(parents=True)
+    return partial
+
+
+def finish_partial(partial: Path, out_dir: Path) -> None:
+    """The complete run takes the final name (an older run of that name is set aside)."""
+    if out_dir.exists():
+        set_aside(out_dir)
+    partial.rename(out_dir)
+
+
+# Faster than real time the machine is the limit. The driver and the controller run in
+# lockstep (each sample waits for its answer), so slowing them changes nothing but the
+# speed; the reference generator and the recorder are outside that loop and get the CPU
+# first, so that the reference the controller sees and the bag keep sim time.
+# In real time there is nothing to yield to: the driver and the controller are the loop, and the
+# driver, which owns the heater's timeout, must not come last.
+LOOP_NICENESS = 5
+DRIVER_NICENESS = 10
+
+
+def loop_niceness(real_time: bool) -> tuple[int, int]:
+    """(driver's, controllers') niceness for a run: yielding faster than real time, none in it."""
+    return (0, 0) if real_time else (DRIVER_NICENESS, LOOP_NICENESS)
+
+
+# Faster than real time the graph stops this much sim time after the reference has played out:
+# the last samples are recorded, and the bag spans the experiment to within a percent.
+END_MARGIN_S = 0.1
+REAL_TIME_START_BUDGET_S = 60.0  # for the processes to start and discover each other
+
+
+def reference_start_s(graph: Graph, node: str) -> float | None:
+    """The reference's time 0 (s, on the bag's clock) from the generator's log, None without the line."""
+    for line in graph.log_text(node).splitlines():
+        _, found, rest = line.partition(STARTED_MESSAGE)
+        if found and rest.split():
+            return int(rest.split()[0]) * 1e-9
+    return None
+
+
+def wait_for_log(graph: Graph, node: str, text: str, budget_s: float, run_name: str) -> None:
+    """Until ``node`` logs ``text`` (a node's own word that it got somewhere), or the budget ends."""
+    end = time.monotonic() + budget_s
+    while not graph.log_has(node, text):
+        graph.check()
+        if time.monotonic() > end:
+            raise GraphError(f"{run_name}: {node} did not log '{text}' within {budget_s:.0f} s; see its log in "
+                             f"{graph.log_dir}")
+        time.sleep(0.05)
