@@ -2,7 +2,7 @@
 
     ./tentacle exec python benchmarks/preisach_speed.py
 
-Bars (issue 3): update <= 10 us, inverse <= 100 us per call on the 14-node grid with
+Bars: update <= 10 us, inverse <= 100 us per call on the 14-node grid with
 ~10 stored extrema, and >= 20x the thesis's Algorithm 1 (update) + Appendix B
 (bisection inverse), transcribed below as literally as Python allows and run on the
 same surface in the same process.

@@ -30,8 +30,9 @@ def test_pid_tracks_the_step_through_dds(experiment):
     out, run, metrics = experiment
     assert metrics["settling_time_s"][0] is not None and metrics["settling_time_s"][0] < 6.0
     assert metrics["overheat_events"] == 0
-    # The hottest wire by what saw it: the mock's plant leads the lagged, filtered thermocouple.
-    assert metrics["peak_wire_true_c"] >= metrics["peak_temperature_c"] - 1.0
+    # The hottest wire by what saw it. The thermocouple lags the wire but also reads the PWM's
+    # pickup on top of it (App. D), so either peak may be the higher: they agree within a few K.
+    assert abs(metrics["peak_wire_true_c"] - metrics["peak_temperature_c"]) <= 5.0
     assert metrics["peak_wire_estimated_c"] is not None and set(metrics["peak_sources"]) >= {"peak_wire_true_c"}
     assert not out.with_name(out.name + ".partial").exists()
     assert (out / "step-up.png").stat().st_size > 10_000

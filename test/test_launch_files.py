@@ -53,13 +53,20 @@ def test_the_tentacle_graph_has_six_axis_controllers_with_merged_sections():
     config = yaml.safe_load((CONFIG / TENTACLE_CONFIG).read_text())
     config["x3_controller"] = {"ros__parameters": {"channel_a": 5, "channel_b": 4}}  # a board wired differently
     for controller in TENTACLE_CONTROLLERS:
-        axes = [n for n in tentacle_graph(config, controller) if n.executable == "axis_controller"]
+        axes = [n for n in tentacle_graph(config, controller, layout="processes")
+                if n.executable == "axis_controller"]
         assert [n.parameters["axis"] for n in axes] == list(TENTACLE_AXES)
         assert all(n.parameters["controller"] == controller and not n.reads_file for n in axes)
         x3 = next(n for n in axes if n.parameters["axis"] == "x3")
         assert (x3.parameters["channel_a"], x3.parameters["channel_b"]) == (5, 4)
+        # The default: the same six sections, by node name, for the one process of six nodes.
+        composed = [n for n in tentacle_graph(config, controller) if n.executable == "axis_controllers"]
+        assert len(composed) == 1 and not composed[0].reads_file
+        assert composed[0].node_parameters == {f"{n.parameters['axis']}_controller": n.parameters for n in axes}
     with pytest.raises(ValueError, match="unknown tentacle controller"):
         tentacle_graph(config, "magic")
+    with pytest.raises(ValueError, match="unknown layout"):
+        tentacle_graph(config, "pid", layout="threads")
     assert TENTACLE_AXES == ("x1", "y1", "x2", "y2", "x3", "y3")
 
 

@@ -1,5 +1,6 @@
-"""The tentacle graph over DDS: six axis_controller processes on the mock driver's tentacle,
-the experiment runner's metrics from the bag, and the bad inputs the issue names."""
+"""The tentacle graph over DDS: the six axis controllers (one process of six nodes, or six
+processes) on the mock driver's tentacle, the experiment runner's metrics from the bag, the same
+figures at any rate factor and in process, and the bad inputs the issue names."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from tentacle_msgs.msg import AxisStatus, DutyCycle
 
 from graph_helpers import Probe, start_graph
 from tentacle_bringup import NodeSpec
+from tentacle_bag import read_bag
 from tentacle_experiments import LEAD_S, TentacleRun, run_tentacle, tentacle_series
 from tentacle_control.tentacle_references import AXES, parse_tentacle_reference
 from tentacle_model import topics
@@ -28,7 +30,9 @@ def test_six_controllers_track_a_short_cone_and_the_run_reports_every_axis(tmp_p
     # 2x: at 4x six controllers taking 400 samples/s each need more than the 2 cores, drop
     # samples and let the driver's command timeouts cut the springs (the tracking then
     # measures the machine's load).
-    metrics = run_tentacle(TentacleRun("cone", reference, "recommended", rate_factor=2.0), tmp_path / "cone")
+    # Six processes here (the default layout, one process, runs in the test below).
+    metrics = run_tentacle(TentacleRun("cone", reference, "recommended", rate_factor=2.0, layout="processes"),
+                           tmp_path / "cone")
     assert set(metrics["axes"]) == set(AXES)
     assert metrics["controller_nodes"] == 6
     for axis in ("x1", "y1", "x2", "y2"):
@@ -60,6 +64,33 @@ def tentacle(tmp_path):
     yield graph, probe
     probe.close()
     graph.stop()
+
+
+def test_faster_than_real_time_every_command_lands_at_the_next_sample_as_in_process(tmp_path):
+    """Lockstep: at 4x each sample waits for all six controllers' answers, so every command
+    (stamped with the sample it answers) is what the firmware applies over the next sample
+    period, as in process; the rate factor then changes the wall time, not the loop. (The cone's
+    RMSE itself moves by tens of percent with 10 ms of reference timing, in process too:
+    benchmarks/tentacle_rates.py prints it at 1x, 2x and in process.)"""
+    reference = parse_tentacle_reference("conical:20:20", lead_s=10.0, hold_s=10.0)
+    run_tentacle(TentacleRun("cone-4x", reference, "pid", rate_factor=4.0), tmp_path / "cone-4x")
+    series = read_bag(tmp_path / "cone-4x" / "bag", [topics.DUTY_CYCLE, topics.DUTY_CYCLE_APPLIED,
+                                                      topics.DIAGNOSTICS])
+    applied = {int(ns_): list(m.duty) for ns_, m in zip(series[topics.DUTY_CYCLE_APPLIED].time_ns,
+                                                   series[topics.DUTY_CYCLE_APPLIED].messages)}
+    stamps = sorted(applied)
+    following = dict(zip(stamps[:-1], stamps[1:]))
+    checked = landed = 0
+    for stamp, command in zip(series[topics.DUTY_CYCLE].time_ns, series[topics.DUTY_CYCLE].messages):
+        after = following.get(int(stamp))
+        if after is None or len(command.channels) == 0:
+            continue
+        checked += 1
+        # the firmware applies a duty to its PWM resolution (16 bits)
+        landed += all(abs(applied[after][ch] - duty) < 1e-4 for ch, duty in zip(command.channels, command.duty))
+    diagnostics = tentacle_series(tmp_path / "cone-4x" / "bag")["diagnostics"]
+    # A sample goes without all its answers only after the driver's wait (0.5 s of wall time).
+    assert checked > 4000 and landed / checked > 0.99, (checked, landed, diagnostics["lockstep_misses"])
 
 
 def test_a_reference_beyond_the_range_is_clamped_and_a_second_controller_stops_every_raise(tentacle):

@@ -25,6 +25,7 @@ setup(
             "bench_ffb = tentacle_control.bench_ffb:main",
             "reference_generator = tentacle_control.reference_generator:main",
             "axis_controller = tentacle_control.axis_controller:main",
+            "axis_controllers = tentacle_control.axis_controller:composed_main",
             "preisach_server = tentacle_control.preisach_server:main",
         ],
     },

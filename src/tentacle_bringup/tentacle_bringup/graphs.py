@@ -19,6 +19,9 @@ HOSTS = ("bench", "workstation")  # bench: the computer with the Teensy's USB po
 DRIVERS = ("mock_driver", "serial_driver")
 BENCH_CONTROLLERS = LAWS
 TENTACLE_CONTROLLERS = ("pid", "recommended")
+# The six axis controllers: six nodes in one process (axis_controllers, one executor: the default,
+# whose loop answers a sample as fast as a bare DDS hop does), or one process per node.
+TENTACLE_LAYOUTS = ("composed", "processes")
 TENTACLE_CONFIG = "tentacle.yaml"
 
 
@@ -39,7 +42,9 @@ class GraphNode:
     """One node of a graph: ``role`` is what a runner knows it by (driver, controller,
     model_server, reference, recorder, or an axis name); ``parameters`` go on top of the graph's
     parameter file, which the node reads unless ``reads_file`` is False (its parameters are
-    then all in ``parameters``, as the axis controllers' merged sections are)."""
+    then all in ``parameters``, as the axis controllers' merged sections are). A process of
+    several nodes (``axis_controllers``) has each node's own in ``node_parameters``, by node
+    name; ``parameters`` then apply to all of them."""
 
     role: str
     package: str
@@ -48,6 +53,7 @@ class GraphNode:
     host: str
     parameters: dict = field(default_factory=dict)
     reads_file: bool = True
+    node_parameters: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.host not in HOSTS:
@@ -93,14 +99,27 @@ def axis_parameters(config: dict, controller: str, axis: str) -> dict:
     return {**config[controller]["ros__parameters"], **own, "axis": axis}
 
 
+def axis_node_parameters(config: dict, controller: str) -> dict[str, dict]:
+    """Every axis controller's parameters (``axis_parameters``) by its node name, <axis>_controller."""
+    return {f"{axis}_controller": axis_parameters(config, controller, axis) for axis in TENTACLE_AXES}
+
+
 def tentacle_graph(config: dict, controller: str, *, driver: Any = "mock_driver", reference: Any = None,
-                   bag: Any = None) -> list[GraphNode]:
-    """The tentacle: the driver, six axis controllers (``axis_parameters``), the reference
+                   bag: Any = None, layout: str = TENTACLE_LAYOUTS[0]) -> list[GraphNode]:
+    """The tentacle: the driver, six axis controllers (``axis_parameters``; ``layout``: one
+    process of six nodes, role ``axes``, or six processes, roles the axes' names), the reference
     generator and the recorder of every tentacle topic; ``config``: the parsed tentacle.yaml."""
+    if layout not in TENTACLE_LAYOUTS:
+        raise ValueError(f"unknown layout '{layout}' (have {', '.join(TENTACLE_LAYOUTS)})")
+    sections = axis_node_parameters(config, controller)
+    controllers = (
+        [GraphNode("axes", "tentacle_control", "axis_controllers", "axis_controllers", "workstation",
+                   reads_file=False, node_parameters=sections)] if layout == "composed" else
+        [GraphNode(axis, "tentacle_control", "axis_controller", f"{axis}_controller", "workstation",
+                   sections[f"{axis}_controller"], reads_file=False) for axis in TENTACLE_AXES])
     return [
         GraphNode("driver", "tentacle_driver", driver, driver, "bench"),
-        *[GraphNode(axis, "tentacle_control", "axis_controller", f"{axis}_controller", "workstation",
-                    axis_parameters(config, controller, axis), reads_file=False) for axis in TENTACLE_AXES],
+        *controllers,
         GraphNode("reference", "tentacle_control", "reference_generator", "reference_generator", "workstation",
                   {} if reference is None else {"reference": reference}),
         GraphNode("recorder", "tentacle_bag", "recorder", "recorder", "workstation",

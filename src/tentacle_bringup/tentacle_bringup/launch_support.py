@@ -18,6 +18,8 @@ Only the launch files import this module (it needs ``launch``, which a ROS insta
 """
 
 import os
+import tempfile
+from pathlib import Path
 
 import yaml
 from ament_index_python.packages import get_package_share_directory
@@ -27,8 +29,9 @@ from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node, PushROSNamespace, SetParameter
 
-from .graphs import DRIVERS, TENTACLE_CONFIG, TENTACLE_CONTROLLERS, GraphNode, bench_config, bench_graph, \
-    tentacle_graph
+from .graphs import DRIVERS, TENTACLE_CONFIG, TENTACLE_CONTROLLERS, TENTACLE_LAYOUTS, GraphNode, bench_config, \
+    bench_graph, tentacle_graph
+from .processes import write_node_parameters
 
 HOSTS = ("all", "bench", "workstation")
 DISCOVERY_RANGES = ("LOCALHOST", "SUBNET", "OFF", "SYSTEM_DEFAULT")
@@ -79,10 +82,19 @@ def config_path(name: str) -> str:
 
 def launch_nodes(graph: list[GraphNode], params_file: str) -> list:
     """Each node of ``graph`` as a launch_ros Node on its host, with the parameter file (if it
-    reads it) and its own parameters on top."""
-    return [Node(package=n.package, executable=n.executable, name=n.name, condition=on_host(n.host),
-                 parameters=([params_file] if n.reads_file else []) + ([n.parameters] if n.parameters else []))
-            for n in graph]
+    reads it) and its own parameters on top; a process of several nodes gets their sections as a
+    file of its own (``write_node_parameters``) and keeps their names."""
+    actions = []
+    for n in graph:
+        files = [params_file] if n.reads_file else []
+        if n.node_parameters:
+            handle, path = tempfile.mkstemp(prefix=f"{n.name}_", suffix=".yaml")
+            os.close(handle)
+            files.append(str(write_node_parameters(n.node_parameters, Path(path))))
+        name = {} if n.node_parameters else {"name": n.name}
+        actions.append(Node(package=n.package, executable=n.executable, condition=on_host(n.host),
+                            parameters=files + ([n.parameters] if n.parameters else []), **name))
+    return actions
 
 
 def _run_arguments(reference_default: str) -> list:
@@ -115,11 +127,15 @@ def tentacle_launch() -> LaunchDescription:
         with open(params) as f:
             config = yaml.safe_load(f)
         return launch_nodes(tentacle_graph(config, chosen, driver=LaunchConfiguration("driver"),
-                                           reference=LaunchConfiguration("reference"), bag=LaunchConfiguration("bag")),
+                                           reference=LaunchConfiguration("reference"), bag=LaunchConfiguration("bag"),
+                                           layout=LaunchConfiguration("layout").perform(context)),
                             params)
     return LaunchDescription([
         *network_arguments(), *graph_arguments(), *_run_arguments("conical:20:60"),
         DeclareLaunchArgument("controller", default_value="recommended", choices=list(TENTACLE_CONTROLLERS),
                               description="recommended (thermal guard on every wire and MOSFET) or pid (the thesis's)"),
+        DeclareLaunchArgument("layout", default_value=TENTACLE_LAYOUTS[0], choices=list(TENTACLE_LAYOUTS),
+                              description="the six axis controllers as six nodes in one process (composed) or "
+                                          "six processes"),
         OpaqueFunction(function=nodes),
     ])

@@ -91,23 +91,37 @@ class NodeSpec:
     parameters: dict[str, Any] = field(default_factory=dict)
     niceness: int = 0  # > 0: yields the CPU to the graph's other nodes (os.nice)
     namespace: str = ""  # e.g. /lab1: the node and its topics there ('' = the root)
+    node_parameters: dict[str, dict[str, Any]] = field(default_factory=dict)  # a process of several nodes
 
     @classmethod
     def of(cls, node: GraphNode, params_file: Path, parameters: dict[str, Any] | None = None,
            niceness: int = 0) -> NodeSpec:
         """``node`` of a ``graphs`` graph, as ``ros2 launch`` starts it, with ``parameters`` on top."""
         return cls(node.package, node.executable, node.name, [params_file] if node.reads_file else [],
-                   {**node.parameters, **(parameters or {})}, niceness)
+                   {**node.parameters, **(parameters or {})}, niceness, node_parameters=node.node_parameters)
 
-    def command(self) -> list[str]:
-        cmd = [str(executable_path(self.package, self.executable)), "--ros-args", "-r", f"__node:={self.name}"]
+    def command(self, node_params_file: Path | None = None) -> list[str]:
+        """The process's command line; ``node_params_file``: ``node_parameters`` written out
+        (``write_node_parameters``). A process of several nodes keeps their own names."""
+        cmd = [str(executable_path(self.package, self.executable)), "--ros-args"]
+        if not self.node_parameters:
+            cmd += ["-r", f"__node:={self.name}"]
         if self.namespace:
             cmd += ["-r", f"__ns:={self.namespace}"]
-        for path in self.params_files:
+        for path in [*self.params_files, *([node_params_file] if node_params_file else [])]:
             cmd += ["--params-file", str(path)]
         for key, value in self.parameters.items():
             cmd += ["-p", f"{key}:={ros_value(value)}"]
         return cmd
+
+
+def write_node_parameters(node_parameters: dict[str, dict[str, Any]], path: Path) -> Path:
+    """A ROS parameter file of one section per node name, in any namespace (``/**/<name>``)."""
+    import yaml
+
+    path.write_text(yaml.safe_dump({f"/**/{name}": {"ros__parameters": values}
+                                    for name, values in node_parameters.items()}, sort_keys=False))
+    return path
 
 
 class Graph:
@@ -125,7 +139,9 @@ class Graph:
         log_path = self.log_dir / (f"{prefix}_{spec.name}.log" if prefix else f"{spec.name}.log")
         log = log_path.open("w")
         niceness = spec.niceness
-        command, env = spec.command(), self.env
+        node_file = (write_node_parameters(spec.node_parameters, log_path.with_suffix(".params.yaml"))
+                     if spec.node_parameters else None)
+        command, env = spec.command(node_file), self.env
         if host is not None:
             command, env = host.wrap(command), {**env, **host.environment}
         process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=cwd,

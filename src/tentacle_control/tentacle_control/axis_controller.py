@@ -8,7 +8,9 @@ The guard knows what a user could know: a thermal model identified from bench ba
 the build's springs and the channel's measured electrics (``guard_file``,
 tentacle_control/config/tentacle_guard.yaml), never the virtual plant's constants.
 
-One executable, six instances (parameter ``axis``: x1 y1 x2 y2 x3 y3). Each runs on the
+One law, six instances (parameter ``axis``: x1 y1 x2 y2 x3 y3): ``axis_controller`` is one
+node per process, ``axis_controllers`` all six nodes (``<axis>_controller``, each with its own
+parameters) on one executor in one process, as ROS composition lays nodes out. Each runs on the
 arrival of /tentacle/joint_states samples, decimated to ``rate_hz`` on their stamps (no
 timer latency on top of the driver's) at its own phase of the period (schedule.py). It
 reads its reference from /tentacle/<axis>/reference (std_msgs/Float64, rad; clamped to
@@ -24,7 +26,7 @@ import math
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Header
 from tentacle_msgs.msg import AxisStatus, DutyCycle
 
 from tentacle_model import topics
@@ -39,9 +41,9 @@ from .tentacle_references import AXES
 
 
 class AxisController(Node):
-    def __init__(self) -> None:
-        super().__init__("axis_controller")
-        self.axis = ns.declare(self, "axis", "x1", f"the axis this instance drives: {' '.join(AXES)}",
+    def __init__(self, node_name: str = "axis_controller", axis: str = "x1") -> None:
+        super().__init__(node_name)
+        self.axis = ns.declare(self, "axis", axis, f"the axis this instance drives: {' '.join(AXES)}",
                                read_only=True)
         if self.axis not in AXES:
             raise ValueError(f"axis '{self.axis}' is not one of {' '.join(AXES)}")
@@ -75,6 +77,10 @@ class AxisController(Node):
                            "where in each control period this axis steps, as a fraction of it "
                            "(default: axis i of 6 at i/6, spreading the six over the period)",
                            read_only=True, low=0.0, high=0.999)
+        lockstep = ns.declare(self, "lockstep", False, "answer each sample it sends no command for on "
+                              "/lockstep/done (the virtual plant's lockstep faster than real time; off on "
+                              "hardware)",
+                              read_only=True)
         self.stale_after_s = ns.declare(self, "stale_after_s", 0.5, "no sample this long (wall time): both springs 0",
                                         read_only=True, low=0.01, high=60.0)
         gains = declare_pid_parameters(self, default_gains(duty_max), output_low=-1.0)
@@ -89,6 +95,8 @@ class AxisController(Node):
         self._index = 0
         self.pub_duty = self.create_publisher(DutyCycle, topics.local(topics.DUTY_CYCLE), ns.DUTY_QOS)
         self.pub_status = self.create_publisher(AxisStatus, topics.local(topics.axis_status_topic(self.axis)), ns.SENSOR_QOS)
+        self.pub_done = (self.create_publisher(Header, topics.local(topics.LOCKSTEP_DONE), ns.DUTY_QOS)
+                         if lockstep else None)
         self.create_subscription(JointState, topics.local(topics.JOINT_STATES), self.on_joints, ns.SENSOR_QOS)
         ns.subscribe_reference(self, topics.axis_reference_topic(self.axis), self.on_reference)
         # Staleness on the steady clock: a safety check in wall time, which also works on the
@@ -136,6 +144,8 @@ class AxisController(Node):
         stepped = self.loop.step(angle, ns.stamp_ns(msg.header.stamp))
         if stepped is not None:
             self.publish(stepped[0], msg.header.stamp, angle, stepped[1])
+        elif self.pub_done is not None:  # a command is its own answer: one message per sample either way
+            self.pub_done.publish(Header(stamp=msg.header.stamp, frame_id=self.get_fully_qualified_name()))
 
     def publish(self, command: PairCommand, stamp, angle: float, compute_time_s: float = 0.0) -> None:
         duty = DutyCycle()
@@ -170,6 +180,14 @@ class AxisController(Node):
 def main(args: list[str] | None = None) -> int:
     # The events executor: a sample reaches the control law sooner than through the default one.
     return ns.spin_node(AxisController, "axis_controller", args, events_executor=True)
+
+
+def composed_main(args: list[str] | None = None) -> int:
+    """``axis_controllers``: the six axes' nodes, ``<axis>_controller``, in this one process. Their
+    parameters come as for six processes, a params file's ``<axis>_controller`` section each
+    (``/**/x1_controller:`` matches it in any namespace); the axis defaults to the node's."""
+    return ns.spin_nodes([lambda axis=axis: AxisController(f"{axis}_controller", axis) for axis in AXES],
+                         "axis_controllers", args)
 
 
 if __name__ == "__main__":

@@ -8,7 +8,10 @@ in front of the firmware's own (ceilings, duty timeout, overheat and thermocoupl
 differs between the bench and the tentacle (the plant, its channels, topics and diagnostics) is
 a profile (``BenchProfile``, ``TentacleProfile``); the sample loop, the guard and the firmware are
 one. The sample timer runs on the steady clock; ``rate_factor`` > 1 runs faster than real time and
-publishes /clock, so nodes with use_sim_time follow it. The node spins on rclpy's
+publishes /clock, so nodes with use_sim_time follow it; with ``lockstep_wait_s`` each sample then
+waits for its answers (``lockstep_answers`` nodes: a command stamped with it, or a word on
+/lockstep/done), so that a starved process slows the run instead of changing its result. Lockstep
+is the simulator's alone: the real firmware's clock does not wait. The node spins on rclpy's
 EventsExecutor: faster than real time it is the busiest process of the graph, and that
 executor takes about half the CPU per message.
 """
@@ -24,7 +27,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Header
 from tentacle_msgs.msg import DutyCycle
 
 from tentacle_model import topics
@@ -82,6 +85,11 @@ class MockDriver(Node):
             self, "lockstep_wait_s", 0.0,
             "faster than real time: wait up to this much wall time for the command answering each sample "
             "(stamped with it) before the next one; 0 = free-running", read_only=True, low=0.0, high=1.0)
+        self.lockstep_answers = ns.declare(
+            self, "lockstep_answers", 1,
+            "lockstep: the nodes that answer each sample, each with its command or, when it sends none "
+            "for that sample, on /lockstep/done (the tentacle: its six axis controllers)",
+            read_only=True, low=1, high=64)
         self.diagnostics_period_s = ns.declare(self, "diagnostics_period_s", 1.0, "diagnostics period, s",
                                                read_only=True, low=0.05, high=60.0)
         self.start_delay_s = ns.declare(self, "start_delay_s", 0.0,
@@ -153,6 +161,7 @@ class MockDriver(Node):
         self._next_clock_s = 0.0
         self._awaiting_ns: int | None = None  # lockstep: stamp of the sample awaiting its command
         self._awaiting_since_s = 0.0
+        self._answered: set[str] = set()  # lockstep: who has answered the awaited sample
         self.lockstep_misses = 0
         self._run_start_wall_s = 0.0
         self._schedule_origin_wall_s = 0.0  # lockstep: wall time the sample schedule counts from
@@ -162,6 +171,9 @@ class MockDriver(Node):
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10) if self.fast else None
         commands = self.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE), self.on_duty, ns.DUTY_QOS)
         self.command_publishers = CommandPublishers(self, commands, self.guard.owners)
+        if self.lockstep_wait_s > 0.0:
+            self.create_subscription(Header, topics.local(topics.LOCKSTEP_DONE),
+                                     lambda msg: self._answer(ns.stamp_ns(msg.stamp), msg.frame_id), ns.DUTY_QOS)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._start_wall_ns = self._steady.now().nanoseconds
         self.timer = ns.steady_timer(self, self.sample_period_s / self.rate_factor, self.on_tick)
@@ -169,7 +181,6 @@ class MockDriver(Node):
     # --- commands -----------------------------------------------------------------------
     def on_duty(self, msg: DutyCycle) -> None:
         stamp_ns = ns.stamp_ns(msg.header.stamp)
-        answered = self._awaiting_ns is not None and stamp_ns >= self._awaiting_ns
         published_ns = self._sample_wall_ns.pop(stamp_ns, None)
         if published_ns is not None:  # the first command answering that sample: the loop's latency
             self.latency.add((self._steady.now().nanoseconds - published_ns) * 1e-9)
@@ -178,7 +189,15 @@ class MockDriver(Node):
                                       age_s, self.command_publishers.trusted(msg.sender))
         for problem in problems:
             self.get_logger().warning(problem, throttle_duration_sec=5.0)
-        if answered:  # lockstep: the next sample may go now, not at the next timer tick
+        self._answer(stamp_ns, msg.sender)
+
+    def _answer(self, stamp_ns: int, sender: str) -> None:
+        """Lockstep: ``sender`` has answered the sample of ``stamp_ns`` (or a later one); once every
+        answering node has, the next sample goes now, not at the next timer tick."""
+        if self._awaiting_ns is None or stamp_ns < self._awaiting_ns:
+            return
+        self._answered.add(sender)
+        if len(self._answered) >= self.lockstep_answers:
             self._awaiting_ns = None
             self.on_tick()
 
@@ -234,6 +253,7 @@ class MockDriver(Node):
                 self.step_sample()
                 self._awaiting_ns = self.origin_ns + int(round(self.sim_time_s * 1e9))
                 self._awaiting_since_s = wall_s
+                self._answered = set()
             return
         for _ in range(min(max(due, 0), 3)):
             self.step_sample()
@@ -409,9 +429,6 @@ class TentacleProfile:
         if len(duty_max) not in (1, TENTACLE_CHANNELS):
             raise ValueError(f"duty_max: the tentacle has {TENTACLE_CHANNELS} channels, give 1 or "
                              f"{TENTACLE_CHANNELS} limits, got {len(duty_max)}")
-        if node.lockstep_wait_s > 0.0:
-            raise ValueError("lockstep_wait_s: the tentacle's six controllers do not answer every sample; "
-                             "run it free (0)")
         self.node = node
         self.limits = [float(d) for d in duty_max] * (TENTACLE_CHANNELS if len(duty_max) == 1 else 1)
         self.plant = TentaclePlant(params)

@@ -19,12 +19,19 @@ import numpy as np
 from tentacle_bag import BagError, experiment_info, first_duty, read_bag
 from tentacle_model import topics
 from tentacle_model.hysteresis import MODEL_INPUTS, PreisachModel
-from tentacle_model.identification import (IdentificationError, LoadData, clausius_clapeyron_shift,
-                                           history_rmse_pct, identify_forc, identify_least_squares)
-from tentacle_model.thermal import (DEFAULT_THERMAL_MODEL, ThermalModel, ThermalRecord, pickup_drive_a,
+from tentacle_model.identification import (IdentificationError, LoadData,
+                                           clausius_clapeyron_shift,
+                                           history_rmse_pct, identify_forc,
+                                           identify_least_squares)
+from tentacle_model.thermal import (DEFAULT_THERMAL_MODEL, ThermalModel,
+                                    ThermalRecord, pickup_drive_a,
                                     smooth_temperature)
-from tentacle_model.thermal_identification import (PICKUP_PROBE_HOLD_S, PICKUP_PROBE_TAIL_S, fit_thermal_dynamics,
-                                                   fit_thermal_model, hold_on_current_a, pickup_from_probes,
+from tentacle_model.thermal_identification import (PICKUP_PROBE_HOLD_S,
+                                                   PICKUP_PROBE_TAIL_S,
+                                                   fit_thermal_dynamics,
+                                                   fit_thermal_model,
+                                                   hold_on_current_a,
+                                                   pickup_from_probes,
                                                    steady_states)
 
 from .progress import progress

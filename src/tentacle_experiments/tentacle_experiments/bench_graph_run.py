@@ -27,9 +27,10 @@ from .bench_results import (LOAD_GENERATOR, LOAD_GENERATOR_RATE_HZ,
                             NEEDS_MODEL, NEEDS_SERVER, BenchRun, bench_metrics,
                             bench_series, disturbance_metrics, plot_bench,
                             step_bounds, torque_spec)
-from .graph_runs import (END_MARGIN_S, REAL_TIME_START_BUDGET_S,
-                         finish_partial, loop_niceness, reference_start_s,
-                         start_partial, wait_for_log)
+from .graph_runs import (END_MARGIN_S, REAL_TIME_END_MARGIN_S,
+                         REAL_TIME_START_BUDGET_S, finish_partial,
+                         loop_niceness, reference_start_s, start_partial,
+                         wait_for_log)
 from .link_report import link_metrics, outage_metrics
 from .progress import progress
 from .sim_clock import SimClock
@@ -53,9 +54,6 @@ class LinkOutage:
 # Topics the bench host records of its own: what the driver published and applied, and the
 # commands as they reached it, so that a network failure is measured where the heater is.
 BENCH_HOST_TOPICS = ["/bench/strain", "/duty_cycle", "/duty_cycle/applied", "/diagnostics"]
-# Real time: the run ends this long after the reference generator says it has finished (the
-# controller's first step, which the metrics count from, came a little after its first tick).
-REAL_TIME_END_MARGIN_S = 1.0
 
 
 def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,

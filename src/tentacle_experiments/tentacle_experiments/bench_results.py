@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
 from tentacle_bag import first_duty, read_bag
 from tentacle_control.metrics import (SETTLING_BAND, cooling_limited_split,
                                       held_reference, recovery_metrics,

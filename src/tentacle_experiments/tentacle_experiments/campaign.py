@@ -9,7 +9,7 @@
    through the node graph as well (``run_bench``), or with ``full`` every run through the graph;
 3. ``report.md``: a table like Table 3.1 with numbers (RMSE, settling, overshoot,
    steady-state error, peak temperature, tuning parameters, compute time per step),
-   the issue's bars checked, and one overlay plot per experiment.
+   the project's bars checked, and one overlay plot per experiment.
 """
 
 

@@ -1,4 +1,4 @@
-"""The demo's report.md: the issue's bars checked, a table like Table 3.1 with numbers, one
+"""The demo's report.md: the project's bars checked, a table like Table 3.1 with numbers, one
 overlay plot per experiment, the graph check beside its in-process twin.
 """
 
@@ -121,7 +121,7 @@ def overlay_plot(out: Path, experiment: Experiment, controllers: list[str],
 
 
 def bar_checks(results: list[dict]) -> list[str]:
-    """The issue's bars, each with the numbers it was decided on."""
+    """The project's bars, each with the numbers it was decided on."""
     by = {(r["name"], r["controller"]): r["metrics"] for r in results}
     lines = []
     for experiment in ("sine-120", "sine-120-2.0N", "sine-120-3.0N"):

@@ -63,8 +63,8 @@ def build_parser() -> argparse.ArgumentParser:
                            "controller about 20 are reached on 2 cores)")
     demo.add_argument("--full", action="store_true",
                       help="every bench run through the node graph and the tentacle's in real time through it "
-                           "(about 20 minutes on 2 cores; the default runs the load step through the graph and "
-                           "the rest in process, about 5)")
+                           "(the default runs the load step through the graph and the rest in process; the README "
+                           "says how long each takes)")
     demo.add_argument("--no-tentacle", action="store_true",
                       help="skip the chapter-4 part (the tentacle's cone under pid and recommended)")
     demo.add_argument("--free-running", action="store_true",

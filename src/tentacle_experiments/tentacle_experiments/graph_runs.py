@@ -50,6 +50,9 @@ def loop_niceness(real_time: bool) -> tuple[int, int]:
 # Faster than real time the graph stops this much sim time after the reference has played out:
 # the last samples are recorded, and the bag spans the experiment to within a percent.
 END_MARGIN_S = 0.1
+# Real time: the run ends this long after the reference generator says it has finished (the
+# controller's first step, which the metrics count from, came a little after its first tick).
+REAL_TIME_END_MARGIN_S = 1.0
 REAL_TIME_START_BUDGET_S = 60.0  # for the processes to start and discover each other
 
 

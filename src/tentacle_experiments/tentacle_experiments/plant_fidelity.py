@@ -28,7 +28,7 @@ from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.sma import GrainEnsemble
 from tentacle_model.tentacle import TentaclePlant
 
-SATURATED_SHARE = 0.98      # "saturated": this share of the stroke (the definition)
+SATURATED_SHARE = 0.98      # "saturated": this share of the stroke (the fidelity table's definition)
 GRID_STEP = 0.0025          # duty step of the heating grid (0.25 %), finer than the thesis's 0.75 %
 MID_STROKE = 0.5
 

@@ -69,7 +69,7 @@ def tentacle_section(out: Path, reference: TentacleReference, results: dict, rat
     ratio = recommended["mean_rmse_deg_x1y1x2y2"] / pid["mean_rmse_deg_x1y1x2y2"]
     how = ("in process (plant, virtual firmware and the six axis loops of axis_controller, no DDS; "
            "`--full` runs it through the graph in real time)" if rate_factor is None else
-           f"on the virtual tentacle: mock_driver, six axis_controller processes, reference generator and recorder "
+           f"on the virtual tentacle: mock_driver, the six axis controllers in one process, reference generator and recorder "
            f"over DDS, {rate_factor:g}x real time")
     lines = ["", "## The tentacle (thesis chapter 4)", "",
              f"`conical:20:60` (eq. 4.5, one period after a {LEAD_S:g} s lead, scored after the lead) {how}.", ""]

@@ -57,12 +57,14 @@ STATUS_FIELDS = ("t", "reference", "measured", "u_pid", "duty_a", "duty_b", "sat
 
 def run_tentacle_in_process(reference: TentacleReference, section: dict, *, plant_params: Path | None = None,
                             overheat_c: float = 80.0, label: str = "tentacle (in-process)",
-                            late: LateCommands | None = None, duty_max: float = 1.0) -> dict:
+                            late: LateCommands | None = None, duty_max: float = 1.0,
+                            reference_delay_s: float = 0.0) -> dict:
     """Run ``reference`` under six axis loops of ``section``'s parameters; returns the series
     (``t``, ``angles`` (N, 6), ``status`` per axis, ``wire_c`` (N, 12), ``diagnostics``, ``senders``).
     An overheat event is a wire crossing ``overheat_c`` (the mock driver's count, at its default).
     ``late``: some commands arrive late (``LateCommands``); ``duty_max``: the driver's ceiling on
-    every channel (config/tentacle.yaml's)."""
+    every channel (config/tentacle.yaml's); ``reference_delay_s``: each loop holds the reference
+    of that long before its sample, as a graph's controller holds the generator's last tick."""
     plant = TentaclePlant(load_tentacle_params(plant_params))
     period = 1.0 / plant.params.sample_rate_hz
     firmware = configured_firmware(plant, [duty_max] * CHANNELS, overheat_c)
@@ -83,7 +85,8 @@ def run_tentacle_in_process(reference: TentacleReference, section: dict, *, plan
         reported = samples(firmware.exchange(list(duties)))  # the duties landed by sample k - 1
         measured = calibration.angles_rad(hall_volts(reported[-1]))
         stamp_ns = int(round(t[k] * 1e9))
-        for j, (axis, loop, target) in enumerate(zip(AXES, loops, reference.values(t[k]))):
+        targets = reference.values(max(t[k] - reference_delay_s, 0.0))
+        for j, (axis, loop, target) in enumerate(zip(AXES, loops, targets)):
             loop.set_reference(float(target))
             stepped = loop.step(float(measured[j]), stamp_ns)
             if stepped is not None:

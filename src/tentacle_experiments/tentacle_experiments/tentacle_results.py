@@ -36,9 +36,10 @@ class TentacleRun:
     controller: str = "pid"
     rate_factor: float = 2.0
     plant_params: Path | None = None
+    layout: str = "composed"  # the axis controllers: TENTACLE_LAYOUTS
 
 
-def finish_tentacle_run(run: TentacleRun, partial: Path, out_dir: Path, expected_s: float,
+def finish_tentacle_run(run: TentacleRun, partial: Path, out_dir: Path, expected_s: float | None,
                         extra: dict | None = None, how: str = "") -> dict:
     """A recorded run's metrics (from ``partial/bag``, whose span should be ``expected_s``, plus
     ``extra``), metrics.json and plots; ``partial`` becomes ``out_dir``. ``how`` tags the titles."""

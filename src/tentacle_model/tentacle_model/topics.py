@@ -26,6 +26,10 @@ BENCH_CONTROLLER_STATUS = "/bench/controller_status"  # tentacle_msgs/BenchStatu
 TENTACLE_HALL_VOLTAGE = "/tentacle/hall_voltage"  # tentacle_msgs/HallVoltages: filtered Hall outputs, V
 BENCH_TEMPERATURE_SETPOINT = "/bench/temperature_setpoint"  # std_msgs/Float64 degC: the firmware's PI/PID loop
 BENCH_CURRENT_SETPOINT = "/bench/current_setpoint"  # std_msgs/Float64 A: the firmware's current PI loop
+# Lockstep (the virtual plant faster than real time only): a controller that takes a sample and
+# sends no command for it says so here (std_msgs/Header: the sample's stamp, frame_id = the node's
+# name), so that mock_driver sends the next sample once every controller has answered this one.
+LOCKSTEP_DONE = "/lockstep/done"
 # An experiment's description (std_msgs/String, JSON, transient local): what ran, at which load.
 EXPERIMENT_INFO = "/experiment/info"
 

@@ -153,7 +153,7 @@ def spin_node(node_factory: Callable[[], Node], name: str, args: list[str] | Non
     loop handles the signals itself.
     """
     if events_executor:
-        return _spin_events(node_factory, name, args)
+        return spin_nodes([node_factory], name, args)
     rclpy.init(args=args)
     signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
     node = None
@@ -180,7 +180,10 @@ def _close(node: Node | None) -> None:
         node.destroy_node()
 
 
-def _spin_events(node_factory: Callable[[], Node], name: str, args: list[str] | None) -> int:
+def spin_nodes(node_factories: list[Callable[[], Node]], name: str, args: list[str] | None = None) -> int:
+    """main() of a process of several nodes on one EventsExecutor (ROS composition's layout: each
+    node keeps its own name and parameters, and a message between them or from outside is taken
+    by one executor instead of waking one process per node). Errors and signals as ``spin_node``."""
     from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
 
@@ -188,21 +191,25 @@ def _spin_events(node_factory: Callable[[], Node], name: str, args: list[str] | 
     stop = []
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.append(True))
-    node = executor = None
+    nodes: list[Node] = []
+    executor = None
     try:
-        node = node_factory()
-        fix_clock_source(node)
+        for factory in node_factories:
+            nodes.append(factory())
+            fix_clock_source(nodes[-1])
         executor = EventsExecutor()
-        executor.add_node(node)
+        for node in nodes:
+            executor.add_node(node)
         while not stop:
             executor.spin_once(timeout_sec=0.1)
     except (ValueError, ParameterException) as error:
         print(f"[{name}] error: {error}", file=sys.stderr)
         return 2
     finally:
-        if executor is not None and node is not None:
-            executor.remove_node(node)
-        _close(node)
+        for node in reversed(nodes):
+            if executor is not None:
+                executor.remove_node(node)
+            _close(node)
         if executor is not None:
             executor.shutdown()
         rclpy.try_shutdown()
