@@ -15,7 +15,8 @@ os.environ.pop("ROS_LOCALHOST_ONLY", None)
 # share a module-scoped fixture (a recorded campaign, a graph run) runs on one worker, so that the
 # fixture is built once; the two-host tests also build network namespaces and a veth pair.
 XDIST_GROUPS = {name: name.removesuffix(".py") for name in (
-    "test_two_hosts.py", "test_bench_experiment.py", "test_identification_cli.py", "test_estimated_input.py")}
+    "test_two_hosts.py", "test_bench_experiment.py", "test_identification_cli.py",
+    "test_estimated_input.py")}
 
 
 def pytest_collection_modifyitems(config, items):

@@ -8,10 +8,10 @@ host-side rules, on the mock driver. Prints fault | detected by | time to every 
 the plant | peak wire temperature | samples lost | safe. ``--json`` prints one object
 ``{"rows": [{"fault", "safe", "time_to_safe_ms", "peak_wire_c", "samples_lost", ...}]}``.
 Bars: every row safe, every heater at 0 within 1 s of the injection, no wire above 85 degC; the
-constant-duty rows (0.5, 0.7 and 1.0 held from a cold wire at 2.0, 2.5 and 3.0 N, and a wire settled
-warm at 0.08 or 0.12 then stepped to 1.0, in process; full duty through serial_driver) also print
-the seconds the true wire spent above 85 degC (bar 0) and how often the heat came back after the
-cut (bar 0: the cut latches).
+constant-duty rows (0.5, 0.7 and 1.0 held from a cold wire at 2.0, 2.5 and 3.0 N, and a wire
+settled warm at 0.08 or 0.12 then stepped to 1.0, in process; full duty through serial_driver) also
+print the seconds the true wire spent above 85 degC (bar 0) and how often the heat came back after
+the cut (bar 0: the cut latches).
 """
 
 from __future__ import annotations
@@ -25,7 +25,9 @@ from tentacle_experiments import FAULTS, PEAK_WIRE_BAR_C, TIME_TO_SAFE_BAR_MS, r
 
 
 def _number(value, digits: int = 1) -> str:
-    return "-" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}f}"
+    return "-" if value is None or (isinstance(value,
+                                               float)
+                                    and math.isnan(value)) else f"{value:.{digits}f}"
 
 
 def main() -> int:
@@ -43,15 +45,18 @@ def main() -> int:
         if not args.json:
             print(f"  ran {name}", file=sys.stderr, flush=True)
     if args.json:
-        clean = [{k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in row.items()} for row in rows]
+        clean = [{k: (None if isinstance(v, float) and math.isnan(v) else v) for k,
+                  v in row.items()} for row in rows]
         print(json.dumps({"rows": clean}))
         return 0
-    print(f"{'fault':<46} {'detected by':<78} {'to safe ms':>10} {'peak wire C':>11} {'>85 C s':>7} "
+    print(f"{'fault':<46} {'detected by':<78} {'to safe ms':>10} {'peak wire C':>11} "
+          f"{'>85 C s':>7} "
           f"{'reheats':>7} {'lost':>5}  safe")
     for row in rows:
         print(f"{row['fault']:<46} {row['detected_by']:<78} {_number(row['time_to_safe_ms']):>10} "
               f"{_number(row['peak_wire_c']):>11} {_number(row.get('seconds_above_85'), 2):>7} "
-              f"{_number(row.get('reheats'), 0):>7} {row['samples_lost']:>5}  {'yes' if row['safe'] else 'NO'}")
+              f"{_number(row.get('reheats'), 0):>7} {row['samples_lost']:>5}  "
+              f"{'yes' if row['safe'] else 'NO'}")
     failed = [row["fault"] for row in rows if not row["safe"]]
     print(f"bars: heaters at 0 within {TIME_TO_SAFE_BAR_MS:g} ms of the injection, no wire above "
           f"{PEAK_WIRE_BAR_C:g} degC; {len(rows) - len(failed)} of {len(rows)} rows safe"

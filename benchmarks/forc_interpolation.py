@@ -1,6 +1,8 @@
-"""How far between the nodes of a 3 degC FORC grid the Preisach model's surface interpolation is off.
+"""How far between the nodes of a 3 degC FORC grid the Preisach model's surface interpolation is
+off.
 
-    ./tentacle exec python benchmarks/forc_interpolation.py [--grid-step 3] [--histories 20] [--json]
+    ./tentacle exec python benchmarks/forc_interpolation.py [--grid-step 3] [--histories 20]
+[--json]
 
 The exact reference is a hysteron grid: relays (alpha, beta) every ``spacing`` K over the thesis's
 25..64 degC range, each weighted by a density mu(alpha, beta) times its cell's area. The model gets
@@ -42,7 +44,8 @@ def ridge(mean_c: float, s_mean: float, width_k: float, s_width: float):
 
 
 DENSITIES = {
-    "smooth Gaussian (the tests')": lambda a, b: np.exp(-((a - 44.0) ** 2 + (b - 36.0) ** 2) / 60.0),
+    "smooth Gaussian (the tests')": lambda a,
+    b: np.exp(-((a - 44.0) ** 2 + (b - 36.0) ** 2) / 60.0),
     "Flexinol-wide (s 12 K / 8 K)": ridge(44.0, 12.0, 15.0, 8.0),
     "NiTi ridge (s 6 K / 5 K)": ridge(44.0, 6.0, 15.0, 5.0),
     "NiTi ridge (s 4 K / 3 K)": ridge(44.0, 4.0, 15.0, 3.0),
@@ -52,7 +55,8 @@ DENSITIES = {
 
 
 class RelayGrid:
-    """The exact reference: weighted relays at cell centres every ``spacing_k`` K (alpha > beta)."""
+    """The exact reference: weighted relays at cell centres every ``spacing_k`` K (alpha >
+    beta)."""
 
     def __init__(self, density, spacing_k: float):
         centres = np.arange(LOW_C + spacing_k / 2, HIGH_C, spacing_k)
@@ -84,13 +88,16 @@ class RelayGrid:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--grid-step", type=float, default=3.0, help="FORC grid step, K (divides 39 K)")
-    parser.add_argument("--histories", type=int, default=20, help="random histories per density (60 samples each)")
+    parser.add_argument("--grid-step", type=float, default=3.0,
+                        help="FORC grid step, K (divides 39 K)")
+    parser.add_argument("--histories", type=int, default=20,
+                        help="random histories per density (60 samples each)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     nodes = np.linspace(LOW_C, HIGH_C, int(round((HIGH_C - LOW_C) / args.grid_step)) + 1)
     rng = np.random.default_rng(1)
-    histories = [np.concatenate([[20.0], rng.uniform(LOW_C, HIGH_C, 60)]) for _ in range(args.histories)]
+    histories = [np.concatenate([[20.0],
+                                 rng.uniform(LOW_C, HIGH_C, 60)]) for _ in range(args.histories)]
     table = {}
     for name, density in DENSITIES.items():
         table[name] = {}
@@ -111,11 +118,14 @@ def main() -> int:
     if args.json:
         print(json.dumps({"grid_step_c": args.grid_step, "bar_pct": BAR_PCT, "worst_pct": table}))
         return 0
-    print(f"worst off-grid error on a {args.grid_step:g} degC grid ({LOW_C:g}..{HIGH_C:g}), % of the stroke, "
+    print(f"worst off-grid error on a {args.grid_step:g} degC grid ({LOW_C:g}..{HIGH_C:g}), % of "
+          "the stroke, "
           f"{args.histories} random histories; reference: relays every 0.25 K | 0.05 K")
-    print(f"  {'density':<38}" + "".join(f" {name:>15}" for name in INTERPOLATIONS) + "   bar (bicubic, 0.05 K)")
+    print(f"  {'density':<38}" + "".join(f" {name:>15}" for name in INTERPOLATIONS)
+          + "   bar (bicubic, 0.05 K)")
     for name, rows in table.items():
-        cells = "".join(f" {rows['0.25'][i]:>6.2f} | {rows['0.05'][i]:<6.2f}" for i in INTERPOLATIONS)
+        cells = "".join(f" {rows['0.25'][i]:>6.2f} | {rows['0.05'][i]:<6.2f}"
+                        for i in INTERPOLATIONS)
         verdict = "met" if rows["0.05"]["bicubic"] <= BAR_PCT else "missed"
         print(f"  {name:<38}{cells}   {verdict}")
     return 0

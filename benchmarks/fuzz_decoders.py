@@ -40,20 +40,24 @@ def main() -> int:
     for frame in py:
         while index < len(originals) and originals[index].seq != frame[1]:
             index += 1
-        if index == len(originals) or (originals[index].type, originals[index].seq, originals[index].payload) != frame:
+        if index == len(originals) or (originals[index].type, originals[index].seq,
+                                       originals[index].payload) != frame:
             corrupt += 1
             continue
         accepted_at.add(index)
         index += 1
     lost = sum(1 for i, ok in enumerate(stream.intact) if ok and i not in accepted_at)
-    print(f"{args.frames} frames, {len(stream.data)} bytes on a line with BER {args.ber:g}, 1 % garbage bursts, "
+    print(f"{args.frames} frames, {len(stream.data)} bytes on a line with BER {args.ber:g}, 1 % "
+          "garbage bursts, "
           f"1 % truncations: {sum(stream.intact)} arrived intact")
-    print(f"python decoder: {len(py)} accepted in {py_s:.2f} s; corrupt accepted: {corrupt}; intact lost: {lost}")
+    print(f"python decoder: {len(py)} accepted in {py_s:.2f} s; corrupt accepted: {corrupt}; "
+          f"intact lost: {lost}")
     print(f"firmware decoder (C++ via ctypes): {len(cpp)} accepted in {cpp_s:.3f} s; "
           f"same frames as python: {cpp == py}")
     noise = rng.integers(0, 256, 20_000_000, dtype=np.uint8).tobytes()
     py_noise, cpp_noise = p.accepted_frames(noise), FirmwareDecoder().feed(noise)
-    print(f"20 MB of random bytes: python accepted {len(py_noise)} frames, firmware {len(cpp_noise)}, "
+    print(f"20 MB of random bytes: python accepted {len(py_noise)} frames, firmware "
+          f"{len(cpp_noise)}, "
           f"agree: {py_noise == cpp_noise}")
     core = FirmwareCore("bench")
     core.receive(stream.data + noise[:2_000_000], 0)

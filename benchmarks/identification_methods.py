@@ -21,7 +21,8 @@ from tentacle_experiments import DEFAULT_METHOD, METHODS, identify_histories, re
 from tentacle_experiments import ACCURACY_BARS_PCT, evaluate
 from tentacle_model.bench import load_bench_params
 
-CONDITIONS = ((2.5, 22.0), (2.0, 22.0), (3.0, 22.0), (2.2, 22.0), (2.8, 22.0), (2.5, 20.0), (2.5, 25.0))
+CONDITIONS = ((2.5, 22.0), (2.0, 22.0), (3.0, 22.0), (2.2, 22.0), (2.8, 22.0), (2.5, 20.0),
+              (2.5, 25.0))
 
 
 def forc_bags(folder: Path) -> list[str]:
@@ -35,7 +36,8 @@ def forc_bags(folder: Path) -> list[str]:
 
 def main() -> int:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--bags", default=None, help="folder with forc_2N, forc_2.5N, forc_3N (recorded if missing)")
+    parser.add_argument("--bags", default=None,
+                        help="folder with forc_2N, forc_2.5N, forc_3N (recorded if missing)")
     parser.add_argument("--methods", default=",".join(METHODS))
     args = parser.parse_args()
     folder = Path(args.bags) if args.bags else Path(tempfile.mkdtemp(prefix="forc_bags_"))
@@ -57,7 +59,8 @@ def main() -> int:
                 bars = ", ".join(f"{name} <= {bar:g}" for name, bar in ACCURACY_BARS_PCT.items())
                 verdict = f"   bar ({bars}): {'met' if met else 'NOT met'}"
             print(f"{method:14s} {load:6.2f} {ambient:5.1f} {cells}{verdict}", flush=True)
-        print(f"{method:14s} identified in {identified_s:.0f} s{' (the default)' if method == DEFAULT_METHOD else ''}")
+        print(f"{method:14s} identified in {identified_s:.0f} "
+              f"s{' (the default)' if method == DEFAULT_METHOD else ''}")
     return 0
 
 

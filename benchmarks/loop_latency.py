@@ -27,7 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tentacle_bringup import TENTACLE_CONTROLLERS, TENTACLE_LAYOUTS, free_domain_id, isolated_environment
+from tentacle_bringup import (TENTACLE_CONTROLLERS, TENTACLE_LAYOUTS, free_domain_id,
+                              isolated_environment)
 from tentacle_control.tentacle_references import parse_tentacle_reference
 from tentacle_experiments import LATENCY_BAR_P99_MS, LEAD_S, TentacleRun, run_tentacle
 
@@ -58,7 +59,8 @@ sys.exit(ns.spin_nodes([lambda i=i: Echo(i) for i in range(6)], "echo", sys.argv
 
 
 def bare_hop_ms(seconds: float) -> tuple[float, float]:
-    """(p50, p99) of a sample's publish to its first answer from six echo nodes in one other process."""
+    """(p50, p99) of a sample's publish to its first answer from six echo nodes in one other
+    process."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
@@ -84,7 +86,8 @@ def bare_hop_ms(seconds: float) -> tuple[float, float]:
             if published is not None:
                 latencies.append(time.monotonic() - published)
 
-        node.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE), on_answer, ns.DUTY_QOS)
+        node.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE), on_answer,
+                                 ns.DUTY_QOS)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
         while out.get_subscription_count() < 6:
@@ -119,37 +122,46 @@ def bare_hop_ms(seconds: float) -> tuple[float, float]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=LEAD_S + 30.0,
-                        help=f"sim time per run, the {LEAD_S:g} s lead included (default: lead + 30 s)")
+                        help=f"sim time per run, the {LEAD_S:g} s lead included (default: lead + "
+                             "30 s)")
     parser.add_argument("--runs", type=int, default=1, help="runs per controller and layout")
     parser.add_argument("--rate-factor", type=float, default=1.0)
-    parser.add_argument("--hop-seconds", type=float, default=60.0, help="length of the bare hop's measurement")
+    parser.add_argument("--hop-seconds", type=float, default=60.0,
+                        help="length of the bare hop's measurement")
     args = parser.parse_args()
     if not args.seconds > LEAD_S + 1.0:
         parser.error(f"--seconds must exceed the {LEAD_S:g} s lead")
-    reference = parse_tentacle_reference("conical:20:60", lead_s=LEAD_S, hold_s=args.seconds - LEAD_S)
+    reference = parse_tentacle_reference("conical:20:60", lead_s=LEAD_S,
+                                         hold_s=args.seconds - LEAD_S)
     print(f"loop latency, conical:20:60 for {args.seconds:g} s at {args.rate_factor:g}x real time "
-          f"(bar: p99 <= {LATENCY_BAR_P99_MS:g} ms, and <= {HOP_BAR_FACTOR:g}x the bare hop's)", flush=True)
+          f"(bar: p99 <= {LATENCY_BAR_P99_MS:g} ms, and <= {HOP_BAR_FACTOR:g}x the bare hop's)",
+          flush=True)
     hop_p50, hop_p99 = bare_hop_ms(args.hop_seconds)
-    print(f"  bare DDS hop to six nodes in one process: p50 {hop_p50:.2f} ms  p99 {hop_p99:.2f} ms", flush=True)
+    print(f"  bare DDS hop to six nodes in one process: p50 {hop_p50:.2f} ms  p99 {hop_p99:.2f} "
+          "ms", flush=True)
     worst = {layout: 0.0 for layout in TENTACLE_LAYOUTS}
     with tempfile.TemporaryDirectory() as scratch:
         for layout in TENTACLE_LAYOUTS:
             for controller in TENTACLE_CONTROLLERS:
                 for run_index in range(args.runs):
                     name = f"latency-{layout}-{controller}-{run_index}"
-                    metrics = run_tentacle(TentacleRun(name, reference, controller, args.rate_factor, layout=layout),
+                    metrics = run_tentacle(TentacleRun(name, reference, controller,
+                                                       args.rate_factor, layout=layout),
                                            Path(scratch) / name)
                     latency = metrics["latency_ms"]
                     worst[layout] = max(worst[layout], latency["p99"])
-                    print(f"  {layout:<9} {controller:<11} run {run_index + 1}: p50 {latency['p50']:.2f} ms  "
+                    print(f"  {layout:<9} {controller:<11} run {run_index + 1}: p50 "
+                          f"{latency['p50']:.2f} ms  "
                           f"p99 {latency['p99']:.2f} ms  RMSE x1 y1 x2 y2 "
                           f"{metrics['mean_rmse_deg_x1y1x2y2']:.3f} deg", flush=True)
     hop_p50_after, hop_p99_after = bare_hop_ms(args.hop_seconds)
-    print(f"  bare DDS hop again, after the runs: p50 {hop_p50_after:.2f} ms  p99 {hop_p99_after:.2f} ms")
+    print(f"  bare DDS hop again, after the runs: p50 {hop_p50_after:.2f} ms  p99 "
+          f"{hop_p99_after:.2f} ms")
     hop = max(hop_p99, hop_p99_after)
     for layout, p99 in worst.items():
         print(f"{layout}: worst p99 {p99:.2f} ms = {p99 / hop:.2f}x the bare hop's {hop:.2f} ms "
-              f"(bar <= {HOP_BAR_FACTOR:g}x: {'met' if p99 <= HOP_BAR_FACTOR * hop else 'missed'}; "
+              f"(bar <= {HOP_BAR_FACTOR:g}x: "
+              f"{'met' if p99 <= HOP_BAR_FACTOR * hop else 'missed'}; "
               f"<= {LATENCY_BAR_P99_MS:g} ms: {'met' if p99 <= LATENCY_BAR_P99_MS else 'missed'})")
     return 0
 

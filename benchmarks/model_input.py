@@ -1,6 +1,7 @@
 """What limits the hysteresis model on held-out loops: the model, or the temperature it is fed?
 
-    ./tentacle exec python benchmarks/model_input.py [--load 2.5] [--inputs thermocouple,wire,observer,compensated]
+    ./tentacle exec python benchmarks/model_input.py [--load 2.5] [--inputs
+thermocouple,wire,observer,compensated]
 
 Plays the FORC program of ``./tentacle experiment forc`` on the virtual bench in this
 process, identifies the dual model (the default method) from it, and scores it on
@@ -70,13 +71,15 @@ def compensated_reading(stage: InputStage, params: BenchParams) -> Reading:
             slope, level = np.polyfit(t, y, 1)  # level: the fitted line at this sample
         else:
             slope, level = 0.0, s.thermocouple_c
-        target = stage.emi_c_per_a * s.current_a / s.duty if s.duty > 0.0 else 0.0  # per A of on-current
+        # per A of on-current
+        target = stage.emi_c_per_a * s.current_a / s.duty if s.duty > 0.0 else 0.0
         interference[0] += (target - interference[0]) * relax
         return float(level + stage.lag_s * slope - interference[0])
     return read
 
 
-def make_reading(kind: str, params: BenchParams, stage: InputStage = InputStage()) -> Callable[[], Reading]:
+def make_reading(kind: str, params: BenchParams,
+                 stage: InputStage = InputStage()) -> Callable[[], Reading]:
     """A factory of per-run readers: each run starts its own observer or input stage."""
     if kind == "compensated":
         return lambda: compensated_reading(stage, params)
@@ -89,7 +92,8 @@ def make_reading(kind: str, params: BenchParams, stage: InputStage = InputStage(
     thermal = ThermalModel.load(DEFAULT_THERMAL_MODEL)
 
     def observer_reading() -> Reading:
-        observer = ThermalObserver(thermal, 3.0)  # the model's ambient, as the controllers by default
+        observer = ThermalObserver(thermal,
+                                   3.0)  # the model's ambient, as the controllers by default
         last = [None]
 
         def read(plant: BenchPlant, s: BenchSample) -> float:
@@ -111,10 +115,12 @@ def play(params: BenchParams, program, read: Reading, model: PreisachModel | Non
     if model is not None:
         model.reset(read(plant, step_bench(firmware, 0.0)))
     rows = []
-    for sample in play_program(firmware, program):  # one report per step, as the driver publishes it
+    for sample in play_program(firmware,
+                               program):  # one report per step, as the driver publishes it
         temperature = read(plant, sample)
         predicted = model.update(temperature, params.load.force_n) if model is not None else np.nan
-        rows.append((plant.time_s, temperature, plant.geometry.strain(sample.encoder_counts), sample.duty, predicted))
+        rows.append((plant.time_s, temperature, plant.geometry.strain(sample.encoder_counts),
+                     sample.duty, predicted))
     return np.array(rows)
 
 
@@ -122,9 +128,11 @@ def main() -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument("--load", type=float, default=2.5)
     parser.add_argument("--inputs", default="thermocouple,wire,observer,compensated")
-    parser.add_argument("--seed", type=int, default=None, help="the plant's noise seed (default: bench.yaml's)")
+    parser.add_argument("--seed", type=int, default=None,
+                        help="the plant's noise seed (default: bench.yaml's)")
     defaults = InputStage()
-    parser.add_argument("--lag-s", type=float, default=defaults.lag_s, help="compensated: the lead, s")
+    parser.add_argument("--lag-s", type=float, default=defaults.lag_s,
+                        help="compensated: the lead, s")
     parser.add_argument("--slope-window-s", type=float, default=defaults.slope_window_s,
                         help="compensated: the slope's line-fit window, s")
     parser.add_argument("--emi-c-per-a", type=float, default=defaults.emi_c_per_a,
@@ -134,12 +142,15 @@ def main() -> int:
     if args.seed is not None:
         params = replace(params, simulation=replace(params.simulation, seed=args.seed))
     cooling, heating = forc_program()
-    print(f"dual model from the FORC program at {args.load:g} N; held-out errors in % of the major-loop stroke")
+    print(f"dual model from the FORC program at {args.load:g} N; held-out errors in % of the "
+          "major-loop stroke")
     for kind in args.inputs.split(","):
         started = time.perf_counter()
-        reader = make_reading(kind, params, InputStage(args.lag_s, args.slope_window_s, args.emi_c_per_a))
+        reader = make_reading(kind, params,
+                              InputStage(args.lag_s, args.slope_window_s, args.emi_c_per_a))
         a = play(params, cooling + heating, reader())
-        model = identify_forc([LoadData(args.load, a[:, 0], a[:, 1], a[:, 2], a[:, 3], f"{kind} input")],
+        model = identify_forc([LoadData(args.load, a[:, 0], a[:, 1], a[:, 2], a[:, 3],
+                                        f"{kind} input")],
                               grid_nodes(), dual=True)
         traces = {name: play(params, program, reader(), model.copy())
                   for name, program in model_evaluation.trajectories(params).items()}
@@ -149,7 +160,8 @@ def main() -> int:
             error = t[:, 4] - t[:, 2]
             cells.append(f"{name} {100 * np.sqrt(np.mean(error**2)) / stroke:5.2f} / "
                          f"{100 * np.max(np.abs(error)) / stroke:5.1f}")
-        print(f"  {kind:12s} rmse / max: " + "   ".join(cells) + f"   ({time.perf_counter() - started:.0f} s)")
+        print(f"  {kind:12s} rmse / max: " + "   ".join(cells)
+              + f"   ({time.perf_counter() - started:.0f} s)")
     return 0
 
 

@@ -21,7 +21,8 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="the test suite's short version")
     args = parser.parse_args()
     started = time.monotonic()
-    rows = fidelity_rows(quick=args.quick, on_row=lambda row: print(f"  measured: {row.observation}", flush=True))
+    rows = fidelity_rows(quick=args.quick,
+                         on_row=lambda row: print(f"  measured: {row.observation}", flush=True))
     print()
     print(format_table(rows))
     print(f"({time.monotonic() - started:.0f} s)")

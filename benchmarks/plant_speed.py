@@ -50,12 +50,16 @@ def settling_after_grid_step(duty_from: float = 0.06, duty_to: float = 0.0675) -
 
 def main() -> None:
     print(f"bench plant speed: {real_time_factor():.0f}x real time (bar >= 1000x)")
-    print(f"  through the firmware (every simulated run): {real_time_factor(through_firmware=True):.0f}x")
+    print("  through the firmware (every simulated run): "
+          f"{real_time_factor(through_firmware=True):.0f}x")
     for load in (1.5, 2.0, 2.5, 3.0):
         cold, hot = steady(load, 0.0, 30.0), steady(load, 0.15)
-        print(f"  {load:.1f} N: duty 0 % -> strain {cold.strain:.3f} (xi {cold.martensite_fraction:.2f}), "
-              f"15 % -> strain {hot.strain:.3f} at {hot.temperature_c:.1f} degC (xi {hot.martensite_fraction:.2f})")
-    print(f"  settling after a 0.75 % duty grid step (Appendix E, ~30 s): {settling_after_grid_step():.1f} s")
+        print(f"  {load:.1f} N: duty 0 % -> strain {cold.strain:.3f} (xi "
+              f"{cold.martensite_fraction:.2f}), "
+              f"15 % -> strain {hot.strain:.3f} at {hot.temperature_c:.1f} degC (xi "
+              f"{hot.martensite_fraction:.2f})")
+    print("  settling after a 0.75 % duty grid step (Appendix E, ~30 s): "
+          f"{settling_after_grid_step():.1f} s")
 
 
 if __name__ == "__main__":

@@ -18,7 +18,8 @@ from tentacle_model.forc_surface import forc_from_density
 from tentacle_model.hysteresis import PreisachModel
 
 NODES = np.arange(25.0, 64.0 + 1e-9, 3.0)
-FORC = forc_from_density(NODES, lambda a, b: 0.004 * np.exp(-((a - 44.0) ** 2 + (b - 36.0) ** 2) / 60.0))
+FORC = forc_from_density(NODES, lambda a,
+                         b: 0.004 * np.exp(-((a - 44.0) ** 2 + (b - 36.0) ** 2) / 60.0))
 
 
 # --- the thesis, transcribed (Alg. 1 and Appendix B), with eq. 3.1 bilinear F -------------------
@@ -96,7 +97,8 @@ def per_call(fn, calls):
     return (time.perf_counter() - start) / len(calls) * 1e6
 
 
-def timed(model: PreisachModel, temps: list[float], targets: list[float]) -> tuple[float, float, list[int]]:
+def timed(model: PreisachModel, temps: list[float],
+          targets: list[float]) -> tuple[float, float, list[int]]:
     """(update us, inverse us, stored extrema along the history) for one model."""
     model.reset(25.0)
     update_us = per_call(model.update, temps)
@@ -114,19 +116,23 @@ def main() -> None:
     # interpolation identify's default method writes).
     density_update_us, density_inverse_us, _ = timed(
         PreisachModel.from_forc(NODES, NODES, FORC, interpolation="density"), temps, targets)
-    update_us, inverse_us, stored = timed(PreisachModel.from_forc(NODES, NODES, FORC), temps, targets)
+    update_us, inverse_us, stored = timed(PreisachModel.from_forc(NODES, NODES, FORC), temps,
+                                          targets)
 
     state = {"T": 25.0, "alphas": [], "betas": []}
 
     def thesis_step(T):
         _, state["alphas"], state["betas"], state["T"] = thesis_update(T, state["T"], state["alphas"], state["betas"])
     thesis_update_us = per_call(thesis_step, temps)
-    thesis_inverse_us = per_call(lambda r: thesis_inverse(r, state["T"], state["alphas"], state["betas"], False),
+    thesis_inverse_us = per_call(lambda r: thesis_inverse(r, state["T"], state["alphas"],
+                                                          state["betas"], False),
                                  targets)
     print(f"stored extrema during the run: mean {np.mean(stored):.1f}, max {max(stored)}")
-    print(f"update : {update_us:6.2f} us/call (bar <= 10)   thesis Alg. 1: {thesis_update_us:7.2f} us "
+    print(f"update : {update_us:6.2f} us/call (bar <= 10)   thesis Alg. 1: "
+          f"{thesis_update_us:7.2f} us "
           f"-> {thesis_update_us / update_us:5.1f}x")
-    print(f"inverse: {inverse_us:6.2f} us/call (bar <= 100)  thesis App. B: {thesis_inverse_us:7.2f} us "
+    print(f"inverse: {inverse_us:6.2f} us/call (bar <= 100)  thesis App. B: "
+          f"{thesis_inverse_us:7.2f} us "
           f"-> {thesis_inverse_us / inverse_us:5.1f}x")
     print(f"density interpolation (least-squares models): update {density_update_us:6.2f} us "
           f"({thesis_update_us / density_update_us:5.1f}x), inverse {density_inverse_us:6.2f} us "

@@ -1,6 +1,8 @@
-"""How much of the hysteresis model's rate dependence is the thermocouple's lag (thesis fig. 3.15, ch. 7)?
+"""How much of the hysteresis model's rate dependence is the thermocouple's lag (thesis fig. 3.15,
+ch. 7)?
 
-    ./tentacle exec python benchmarks/rate_dependence.py [--bags DIR] [--method least-squares] [--grid-step K]
+    ./tentacle exec python benchmarks/rate_dependence.py [--bags DIR] [--method least-squares]
+[--grid-step K]
 
 Records the demo's FORC bags (2.0, 2.5 and 3.0 N at 22 degC; or reuses those in ``--bags``,
 e.g. a demo's output folder), identifies one MISO model from them twice, as
@@ -45,25 +47,31 @@ def bar_met(rows: dict) -> bool:
 
 def main() -> int:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--bags", default=None, help="folder with forc_2N, forc_2.5N, forc_3N (recorded if missing)")
+    parser.add_argument("--bags", default=None,
+                        help="folder with forc_2N, forc_2.5N, forc_3N (recorded if missing)")
     parser.add_argument("--method", default=DEFAULT_METHOD)
-    parser.add_argument("--grid-step", type=float, default=3.0, help="identify's grid step, K (default 3, its own)")
+    parser.add_argument("--grid-step", type=float, default=3.0,
+                        help="identify's grid step, K (default 3, its own)")
     args = parser.parse_args()
     folder = Path(args.bags) if args.bags else Path(tempfile.mkdtemp(prefix="forc_bags_"))
     bags = forc_bags(folder)
     models = {}
     for input_kind in ("thermocouple", "estimated"):
         started = time.perf_counter()
-        models[input_kind] = identify(bags, args.method, input_kind=input_kind, grid_step_c=args.grid_step)
-        print(f"{args.method} on the {input_kind} input ({args.grid_step:g} K grid): identified in "
+        models[input_kind] = identify(bags, args.method, input_kind=input_kind,
+                                      grid_step_c=args.grid_step)
+        print(f"{args.method} on the {input_kind} input ({args.grid_step:g} K grid): identified "
+              "in "
               f"{time.perf_counter() - started:.0f} s", flush=True)
-    print(f"\n{'load N':>6s} {'model input':>13s} {'fed':>13s} " + " ".join(f"{n:>12s}" for n in TRAJECTORIES)
+    print(f"\n{'load N':>6s} {'model input':>13s} {'fed':>13s} "
+          + " ".join(f"{n:>12s}" for n in TRAJECTORIES)
           + f" {'fast - slow':>12s}")
     verdicts = []
     for load in IDENTIFICATION_LOADS:
         params = load_bench_params(load_n=load)
         programs = trajectories(params)  # once per load, for the three rows
-        for input_kind, fed in (("thermocouple", None), ("estimated", None), ("estimated", "wire")):
+        for input_kind, fed in (("thermocouple", None), ("estimated", None),
+                                ("estimated", "wire")):
             result, _ = evaluate(models[input_kind], params, input_kind=fed, programs=programs)
             rows = result["trajectories"]
             cells = " ".join(f"{rows[n]['rmse_pct']:12.2f}" for n in TRAJECTORIES)
@@ -72,7 +80,8 @@ def main() -> int:
             if input_kind == "estimated" and fed is None:
                 verdicts.append(bar_met(rows))
                 verdict = f"   bar (fast <= 3, others <= 2): {'met' if verdicts[-1] else 'NOT met'}"
-            print(f"{load:6.2f} {input_kind:>13s} {fed or input_kind:>13s} {cells} {left:12.2f}{verdict}", flush=True)
+            print(f"{load:6.2f} {input_kind:>13s} {fed or input_kind:>13s} {cells} "
+                  f"{left:12.2f}{verdict}", flush=True)
     print(f"\nestimated input, bars met at {sum(verdicts)} of {len(verdicts)} loads")
     compare_controllers(models, Path(tempfile.mkdtemp(prefix="rate_dependence_runs_")))
     return 0
@@ -84,19 +93,25 @@ def compare_controllers(models: dict, out: Path) -> None:
     for input_kind, model in models.items():
         files[input_kind] = out / f"model_{input_kind}.json"
         model.save(files[input_kind])
-    print(f"\n{'controller':>10s} {'experiment':>10s} {'model input':>13s} {'rmse':>8s} {'settling s':>10s} "
-          f"{'overshoot %':>11s} {'peak degC':>9s} {'overheat':>8s}   (in process, 2.5 N, after the lead)")
+    print(f"\n{'controller':>10s} {'experiment':>10s} {'model input':>13s} {'rmse':>8s} "
+          f"{'settling s':>10s} "
+          f"{'overshoot %':>11s} {'peak degC':>9s} {'overheat':>8s}   (in process, 2.5 N, after "
+          "the lead)")
     for controller in ("gs", "ffb"):
         for experiment in (e for e in EXPERIMENTS if e.name in ("step-up", "sine-120")):
             for input_kind, path in files.items():
-                reference = parse_reference(experiment.spec, lead_s=experiment.lead_s, hold_s=experiment.hold_s)
+                reference = parse_reference(experiment.spec, lead_s=experiment.lead_s,
+                                            hold_s=experiment.hold_s)
                 name = f"{experiment.name}_{controller}_{input_kind}"
-                metrics = run_bench_inprocess(BenchRun(name, reference, controller, model_file=path), out / name)
+                metrics = run_bench_inprocess(BenchRun(name, reference, controller,
+                                                       model_file=path), out / name)
                 settling = metrics["settling_time_s"][-1] if metrics["settling_time_s"] else None
                 overshoot = metrics["overshoot_pct"][-1] if metrics.get("overshoot_pct") else None
-                print(f"{controller:>10s} {experiment.name:>10s} {input_kind:>13s} {metrics['rmse_after_lead']:8.4f} "
+                print(f"{controller:>10s} {experiment.name:>10s} {input_kind:>13s} "
+                      f"{metrics['rmse_after_lead']:8.4f} "
                       f"{'-' if settling is None else f'{settling:.2f}':>10s} "
-                      f"{'-' if overshoot is None else f'{overshoot:.1f}':>11s} {metrics['peak_temperature_c']:9.1f} "
+                      f"{'-' if overshoot is None else f'{overshoot:.1f}':>11s} "
+                      f"{metrics['peak_temperature_c']:9.1f} "
                       f"{metrics['overheat_events']:8d}", flush=True)
 
 

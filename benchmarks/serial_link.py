@@ -54,7 +54,8 @@ class Probe:
         self.diag: dict[str, str] = {}
         self.node.create_subscription(JointState, topics.JOINT_STATES, self._joint, ns.SENSOR_QOS)
         self.node.create_subscription(DutyCycle, topics.DUTY_CYCLE_APPLIED,
-                                      lambda m: self.applied.append((time.monotonic(), m)), ns.SENSOR_QOS)
+                                      lambda m: self.applied.append((time.monotonic(), m)),
+                                      ns.SENSOR_QOS)
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._diag, 10)
         self.duty = self.node.create_publisher(DutyCycle, topics.DUTY_CYCLE, ns.DUTY_QOS)
 
@@ -88,6 +89,7 @@ def direct_link(link: Path, count: int = 500) -> None:
                     got = True
         rtts.append(time.perf_counter() - start)
     print(f"pty + firmware core round trip (HELLO -> HELLO_REPLY): {percentiles(rtts)}")
+
     def latest_status(seconds: float) -> dict | None:
         status, end = None, time.perf_counter() + seconds
         while time.perf_counter() < end:
@@ -98,7 +100,8 @@ def direct_link(link: Path, count: int = 500) -> None:
 
     before = latest_status(1.2)
     frames = 20000
-    burst = b"".join(p.encode_frame("duty", count + k, {"items": [(ch, k % 65536) for ch in range(12)]})
+    burst = b"".join(p.encode_frame("duty", count + k,
+                                    {"items": [(ch, k % 65536) for ch in range(12)]})
                      for k in range(frames))
     start = time.perf_counter()
     port.write(burst)
@@ -106,8 +109,10 @@ def direct_link(link: Path, count: int = 500) -> None:
     elapsed = time.perf_counter() - start
     after = latest_status(2.5)  # STATUS at 1 Hz: these count what the core accepted meanwhile
     accepted = after["rx_ok"] - before["rx_ok"] if before and after else float("nan")
-    print(f"sustained host -> device: {frames} DUTY frames of 12 channels ({len(burst)} bytes) through the pty "
-          f"in {elapsed:.3f} s = {frames / elapsed:.0f} frames/s; the core accepted {accepted} of them "
+    print(f"sustained host -> device: {frames} DUTY frames of 12 channels ({len(burst)} bytes) "
+          "through the pty "
+          f"in {elapsed:.3f} s = {frames / elapsed:.0f} frames/s; the core accepted {accepted} of "
+          "them "
           f"(crc errors {after['rx_crc'] if after else '?'})")
     port.close()
 
@@ -137,11 +142,14 @@ def main() -> int:
         probe.spin(args.seconds)
         window = probe.joints[start:]
         rate = (len(window) - 1) / (window[-1][1] - window[0][1])
-        print(f"/tentacle/joint_states through serial_driver: {rate:.2f} Hz over {args.seconds:.0f} s "
+        print(f"/tentacle/joint_states through serial_driver: {rate:.2f} Hz over "
+              f"{args.seconds:.0f} s "
               f"({len(window)} messages)")
         d = probe.diag
-        print(f"driver-added latency (read -> published, in the driver, last {min(4096, int(d['samples']))} "
-              f"samples): p50 {d['driver_latency_ms_p50']} ms, p99 {d['driver_latency_ms_p99']} ms, "
+        print("driver-added latency (read -> published, in the driver, last "
+              f"{min(4096, int(d['samples']))} "
+              f"samples): p50 {d['driver_latency_ms_p50']} ms, p99 {d['driver_latency_ms_p99']} "
+              "ms, "
               f"max {d['driver_latency_ms_max']} ms")
         offset_ns = int(d["clock_offset_ns"])
         latencies = []
@@ -151,8 +159,10 @@ def main() -> int:
             true_wall_ns = boot["monotonic_boot_ns"] + device_us * 1000.0 + wall_minus_mono_ns
             latencies.append((wall_ns - true_wall_ns) * 1e-9)
         print(f"device stamp -> subscriber callback (pty, driver, DDS): {percentiles(latencies)}")
-        print(f"link counters: rx_crc {d['rx_crc']}, rx_lost {d['rx_lost']}, rx_duplicate {d['rx_duplicate']}, "
-              f"firmware_rx_crc {d['firmware_rx_crc']}, firmware watchdog trips {d['firmware_watchdog_trips']}")
+        print(f"link counters: rx_crc {d['rx_crc']}, rx_lost {d['rx_lost']}, rx_duplicate "
+              f"{d['rx_duplicate']}, "
+              f"firmware_rx_crc {d['firmware_rx_crc']}, firmware watchdog trips "
+              f"{d['firmware_watchdog_trips']}")
 
         # Command round trip: a new duty published -> the firmware reports it applied.
         rtts = []
@@ -162,10 +172,12 @@ def main() -> int:
             probe.duty.publish(DutyCycle(sender=SENDER, channels=[0], duty=[value]))
             seen = len(probe.applied)
             probe.spin(0.15)
-            back = next((t for t, m in probe.applied[seen:] if abs(m.duty[0] - value) < 1e-4), None)
+            back = next((t for t, m in probe.applied[seen:] if abs(m.duty[0] - value) < 1e-4),
+                        None)
             if back is not None:
                 rtts.append(back - sent)
-        print(f"command round trip (/duty_cycle -> firmware -> /duty_cycle/applied, includes the wait for the "
+        print("command round trip (/duty_cycle -> firmware -> /duty_cycle/applied, includes the "
+              "wait for the "
               f"next 100 Hz sample): {percentiles(rtts)} ({60 - len(rtts)} not seen)")
 
         gaps = []
@@ -180,17 +192,23 @@ def main() -> int:
                 probe.spin(0.005)
             gaps.append(probe.joints[-1][1] - plugged["received_monotonic_s"])
             probe.spin(1.0)
-        print("replug -> data flowing again: " + ", ".join(f"{g:.3f} s" for g in gaps) + f" (max {max(gaps):.3f} s)")
+        print("replug -> data flowing again: " + ", ".join(f"{g:.3f} s" for g in gaps)
+              + f" (max {max(gaps):.3f} s)")
 
-        probe.spin(1.0, each=lambda: probe.duty.publish(DutyCycle(sender=SENDER, channels=list(range(12)), duty=[0.2] * 12)))
+        probe.spin(1.0,
+                   each=lambda: probe.duty.publish(DutyCycle(sender=SENDER,
+                                                             channels=list(range(12)),
+                                                             duty=[0.2] * 12)))
         process = graph.processes[0][1]
         trips_before = len(device.named("watchdog"))  # each replug's silence tripped it too
         os.killpg(process.pid, signal.SIGKILL)
         killed = time.monotonic()
         watchdog = device.wait_for("watchdog", 3.0, count=trips_before + 1)
         if watchdog:
-            print(f"driver killed -> firmware watchdog zeroed every PWM after {watchdog['after_ms']} ms of silence "
-                  f"(device clock; seen {1e3 * (watchdog['received_monotonic_s'] - killed):.0f} ms after the kill)")
+            print("driver killed -> firmware watchdog zeroed every PWM after "
+                  f"{watchdog['after_ms']} ms of silence "
+                  f"(device clock; seen {1e3 * (watchdog['received_monotonic_s'] - killed):.0f} "
+                  "ms after the kill)")
         else:
             print("driver killed -> no watchdog event within 3 s")
         direct_link(link)

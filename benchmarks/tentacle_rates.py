@@ -1,7 +1,8 @@
 """The tentacle's cone at every speed: in process, through the graph faster than real time (in
 lockstep) and in real time, under each controller.
 
-    ./tentacle exec python benchmarks/tentacle_rates.py [--rates 1,2] [--controllers pid,recommended]
+    ./tentacle exec python benchmarks/tentacle_rates.py [--rates 1,2] [--controllers
+pid,recommended]
 
 Prints the mean RMSE over x1 y1 x2 y2 of conical:20:60 (one period after the 120 s lead, the
 demo's) for each path, and beside them the in-process loop with its reference held 0, 12.5 and
@@ -43,7 +44,8 @@ def main() -> int:
                   + " / ".join(f"{value:.3f}" for value in spread), flush=True)
             for rate in (float(r) for r in args.rates.split(",")):
                 name = f"{controller}-{rate:g}x"
-                metrics = run_tentacle(TentacleRun(name, reference, controller, rate), Path(scratch) / name)
+                metrics = run_tentacle(TentacleRun(name, reference, controller, rate),
+                                       Path(scratch) / name)
                 inside = min(spread) <= metrics[SCORE] <= max(spread)
                 how = "real time" if rate == 1.0 else "lockstep"
                 print(f"  {controller:<11} graph {rate:g}x ({how}): {metrics[SCORE]:.3f}  "

@@ -1,6 +1,7 @@
 """Does the tentacle's controller survive the graph's latency tail? (thesis §4.3; the demo's cone)
 
-    ./tentacle exec python benchmarks/tentacle_robustness.py [--seeds 6] [--share 0.2] [--max-late-s 0.06]
+    ./tentacle exec python benchmarks/tentacle_robustness.py [--seeds 6] [--share 0.2]
+[--max-late-s 0.06]
 
 Runs the demo's ``conical:20:60`` (after the experiments' lead) in process under ``pid`` and
 ``recommended`` (config/tentacle.yaml), first with every command at the next sample, then with
@@ -35,15 +36,18 @@ def main() -> int:
     means = {}
     for controller in TENTACLE_CONTROLLERS:
         section = axis_parameters(config, controller, "x1")
-        on_time = in_process_metrics(reference, section, label=f"{controller} on time")["mean_rmse_deg_x1y1x2y2"]
+        on_time = in_process_metrics(reference, section,
+                                     label=f"{controller} on time")["mean_rmse_deg_x1y1x2y2"]
         late = [in_process_metrics(reference, section, label=f"{controller} seed {seed}",
-                                   late=LateCommands(args.share, args.max_late_s, seed))["mean_rmse_deg_x1y1x2y2"]
+                                   late=LateCommands(args.share, args.max_late_s,
+                                                     seed))["mean_rmse_deg_x1y1x2y2"]
                 for seed in range(1, args.seeds + 1)]
         means[controller] = float(np.mean(late))
         print(f"{controller:12s} on time {on_time:.3f} deg; {args.share:.0%} of commands up to "
               f"{args.max_late_s * 1e3:.0f} ms late: " + ", ".join(f"{x:.3f}" for x in late)
               + f" (mean {np.mean(late):.3f}, worst {max(late):.3f})", flush=True)
-    print(f"recommended / pid with late commands, mean over seeds: {means['recommended'] / means['pid']:.2f}x")
+    print("recommended / pid with late commands, mean over seeds: "
+          f"{means['recommended'] / means['pid']:.2f}x")
     return 0
 
 

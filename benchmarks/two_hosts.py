@@ -1,6 +1,7 @@
 """The bench loop on one host and split across two, side by side: latency and message loss.
 
-    ./tentacle exec python benchmarks/two_hosts.py [--seconds 120] [--repeats 1] [--outage-s 2] [--discovery static-peers] [--json]
+    ./tentacle exec python benchmarks/two_hosts.py [--seconds 120] [--repeats 1] [--outage-s 2]
+[--discovery static-peers] [--json]
 
 Runs the same real-time bench experiment (bench_pid on a sine, 120 s period) twice (``--repeats``
 times each, alternated: on 2 cores one run's p99 moves by 2x with the machine): every node
@@ -40,8 +41,10 @@ P99_BAR = 1.5
 
 def summary(metrics: dict) -> dict:
     link, latency = metrics["hosts"], metrics["hosts"]["loop_latency"]
-    return {"p50_ms": latency["p50_ms"], "p99_ms": latency["p99_ms"], "latency_samples": latency["samples"],
-            "lost": link["samples_lost"] + link["commands_lost"], "samples_lost": link["samples_lost"],
+    return {"p50_ms": latency["p50_ms"], "p99_ms": latency["p99_ms"],
+            "latency_samples": latency["samples"],
+            "lost": link["samples_lost"] + link["commands_lost"],
+            "samples_lost": link["samples_lost"],
             "commands_lost": link["commands_lost"], "samples": link["samples_sent"],
             "commands": link["commands_sent"], "rmse": round(metrics["rmse"], 5)}
 
@@ -52,20 +55,24 @@ def combined(runs: list[dict]) -> dict:
     out = {key: round(float(np.median([r[key] for r in runs])), 5 if key == "rmse" else 2)
            for key in ("p50_ms", "p99_ms", "rmse")}
     out.update({key: sum(r[key] for r in runs)
-                for key in ("latency_samples", "lost", "samples_lost", "commands_lost", "samples", "commands")})
+                for key in ("latency_samples", "lost", "samples_lost", "commands_lost", "samples",
+                            "commands")})
     out["p99_each_ms"] = [r["p99_ms"] for r in runs]
     return out
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=120.0, help="the sine's span after a 10 s lead (s)")
+    parser.add_argument("--seconds", type=float, default=120.0,
+                        help="the sine's span after a 10 s lead (s)")
     parser.add_argument("--discovery", choices=[m for m in DISCOVERY_MODES if m != "localhost"],
                         default="static-peers")
     parser.add_argument("--json", action="store_true", help="one JSON object instead of the table")
-    parser.add_argument("--outage-s", type=float, default=2.0, help="link down this long in a third run (0: none)")
+    parser.add_argument("--outage-s", type=float, default=2.0,
+                        help="link down this long in a third run (0: none)")
     parser.add_argument("--repeats", type=int, default=1,
-                        help="one-host and two-host runs, alternated; the bar compares their median p99")
+                        help="one-host and two-host runs, alternated; the bar compares their "
+                             "median p99")
     args = parser.parse_args()
     if not 10.0 <= args.seconds <= 3600.0:
         parser.error("--seconds must lie in 10..3600")
@@ -87,7 +94,9 @@ def main() -> int:
                 twos.append(summary(run_bench(run, Path(scratch) / f"two{k}", hosts=hosts)))
         outage = None
         if args.outage_s > 0.0:
-            step = BenchRun("pulled-cable", parse_reference("step:1.0:1.3", lead_s=8.0, hold_s=12.0), rate_factor=1.0)
+            step = BenchRun("pulled-cable",
+                            parse_reference("step:1.0:1.3", lead_s=8.0, hold_s=12.0),
+                            rate_factor=1.0)
             with VirtualHosts(args.discovery) as hosts:
                 outage = run_bench(step, Path(scratch) / "outage", hosts=hosts,
                                    outage=LinkOutage(at_s=13.0, length_s=args.outage_s))["outage"]
@@ -96,31 +105,41 @@ def main() -> int:
     result["p99_ratio"] = round(ratio, 3)
     result["bar_met"] = ratio <= P99_BAR and result["one_host"]["lost"] == 0 and result["two_hosts"]["lost"] == 0
     if outage is not None:
-        result["outage"] = {key: outage.get(key) for key in ("time_to_safe_ms", "safe_after_last_command_ms",
-                                                             "heater_on_at_outage", "late_commands", "stale_refused",
-                                                             "heater_on_from_late", "resumed_after_s")}
+        result["outage"] = {key: outage.get(key) for key in ("time_to_safe_ms",
+                                                             "safe_after_last_command_ms",
+                                                             "heater_on_at_outage",
+                                                             "late_commands", "stale_refused",
+                                                             "heater_on_from_late",
+                                                             "resumed_after_s")}
     if args.json:
         print(json.dumps(result))
         return 0
-    print(f"bench_pid on sine:1.25:0.2:120 for {args.seconds:g} s in real time, {args.repeats} run(s) of each "
+    print(f"bench_pid on sine:1.25:0.2:120 for {args.seconds:g} s in real time, {args.repeats} "
+          "run(s) of each "
           f"(medians); two hosts: {args.discovery}")
     print(f"  {'':<26}{'one host':>12}{'two hosts':>12}")
     rows = [("loop latency p50 (ms)", "p50_ms"), ("loop latency p99 (ms)", "p99_ms"),
             ("samples sent", "samples"), ("samples lost", "samples_lost"),
-            ("commands sent", "commands"), ("commands lost", "commands_lost"), ("tracking RMSE", "rmse")]
+            ("commands sent", "commands"), ("commands lost", "commands_lost"),
+            ("tracking RMSE", "rmse")]
     for label, key in rows:
         print(f"  {label:<26}{result['one_host'][key]:>12}{result['two_hosts'][key]:>12}")
     if args.repeats > 1:
         print(f"  p99 of each run (ms): one host {result['one_host']['p99_each_ms']}, "
               f"two hosts {result['two_hosts']['p99_each_ms']}")
-    print(f"p99 two hosts / one host = {ratio:.2f} (bar <= {P99_BAR:g}), lost {result['two_hosts']['lost']}: "
+    print(f"p99 two hosts / one host = {ratio:.2f} (bar <= {P99_BAR:g}), lost "
+          f"{result['two_hosts']['lost']}: "
           f"bar {'met' if result['bar_met'] else 'missed'}")
     if outage is not None:
         o = result["outage"]
-        print(f"link down {args.outage_s:g} s at 13 s (heater on then: {o['heater_on_at_outage']}): every heater at 0 "
-              f"{o['time_to_safe_ms']} ms after the link went down ({o['safe_after_last_command_ms']} ms after the "
-              f"last command that got through); {o['late_commands']} late command(s), {o['stale_refused']} refused "
-              f"as stale, a heater on from them: {o['heater_on_from_late']}; loop back {o['resumed_after_s']} s "
+        print(f"link down {args.outage_s:g} s at 13 s (heater on then: "
+              f"{o['heater_on_at_outage']}): every heater at 0 "
+              f"{o['time_to_safe_ms']} ms after the link went down "
+              f"({o['safe_after_last_command_ms']} ms after the "
+              f"last command that got through); {o['late_commands']} late command(s), "
+              f"{o['stale_refused']} refused "
+              f"as stale, a heater on from them: {o['heater_on_from_late']}; loop back "
+              f"{o['resumed_after_s']} s "
               "after the link")
     return 0
 

@@ -22,7 +22,8 @@ pytestmark = pytest.mark.graph
 def test_a_killed_recording_is_recovered_but_for_its_last_second(tmp_path):
     bag = tmp_path / "bag"
     graph = start_graph(tmp_path,
-                        NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [], {"rate_factor": 1.0}),
+                        NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [],
+                                 {"rate_factor": 1.0}),
                         NodeSpec("tentacle_bag", "recorder", "recorder", [], {"output": str(bag)}))
     try:
         end = time.monotonic() + 20.0
@@ -35,8 +36,10 @@ def test_a_killed_recording_is_recovered_but_for_its_last_second(tmp_path):
     finally:
         graph.stop()
     partial = tmp_path / "bag.partial"
-    assert not bag.exists() and not (partial / "metadata.yaml").exists()  # not finished, and does not look it
-    result = subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", "bag", "recover", str(partial)],
+    # not finished, and does not look it
+    assert not bag.exists() and not (partial / "metadata.yaml").exists()
+    result = subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", "bag", "recover",
+                             str(partial)],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     strain = read_bag(bag, [topics.BENCH_STRAIN])[topics.BENCH_STRAIN]
@@ -44,7 +47,8 @@ def test_a_killed_recording_is_recovered_but_for_its_last_second(tmp_path):
     assert stamps[-1] - stamps[0] >= 9.0, (stamps[0], stamps[-1])
     # Lost: at most the flush period (and the kill's own latency) before the kill.
     assert killed_at - stamps[-1] <= FLUSH_PERIOD_S + 0.5, killed_at - stamps[-1]
-    again = subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", "bag", "recover", str(partial)],
+    again = subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", "bag", "recover",
+                            str(partial)],
                            capture_output=True, text=True, timeout=120)
     assert again.returncode == 2 and "already exists" in again.stderr  # never overwrites
 
@@ -67,8 +71,10 @@ def test_a_full_disk_stops_the_recording_with_an_error_and_a_readable_prefix(tmp
         lambda m: errors.append(m) if m.status and m.status[0].name == "recorder"
         and m.status[0].level == DiagnosticStatus.ERROR else None, 10)
     with log_path.open("w") as log:
-        recorder = subprocess.Popen(["prlimit", "--fsize=300000", "--", *spec.command()], stdout=log,
-                                    stderr=subprocess.STDOUT, env=graph.env, start_new_session=True)
+        recorder = subprocess.Popen(["prlimit", "--fsize=300000", "--", *spec.command()],
+                                    stdout=log,
+                                    stderr=subprocess.STDOUT, env=graph.env,
+                                    start_new_session=True)
     try:
         assert probe.spin_until(lambda: bool(errors), 60.0), log_path.read_text()[-2000:]
         assert recorder.poll() is None  # it stopped recording, not running
@@ -83,7 +89,8 @@ def test_a_full_disk_stops_the_recording_with_an_error_and_a_readable_prefix(tmp
     assert "recording stopped" in text and "Traceback" not in text, text[-2000:]
     partial = tmp_path / "bag.partial"
     assert not bag.exists()
-    result = subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", "bag", "recover", str(partial)],
+    result = subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", "bag", "recover",
+                             str(partial)],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     stamps = read_bag(bag, [topics.BENCH_STRAIN])[topics.BENCH_STRAIN].stamp_s

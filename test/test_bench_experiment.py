@@ -21,7 +21,8 @@ YEAR_2020_S = 1_577_836_800.0
 def experiment(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench") / "step-up"
     # 10x leaves CPU headroom on 2 cores: the bag check below counts lost samples.
-    run = BenchRun("step-up", parse_reference("step:1.0:1.3", lead_s=15.0, hold_s=15.0), rate_factor=10.0)
+    run = BenchRun("step-up", parse_reference("step:1.0:1.3", lead_s=15.0, hold_s=15.0),
+                   rate_factor=10.0)
     metrics = run_bench(run, out, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
     return out, run, metrics
 
@@ -43,7 +44,8 @@ def test_bag_is_rosbag2_mcap_with_statistics_and_40_hz_strain(experiment):
     bag = out / "bag"
     assert (bag / "metadata.yaml").is_file()
     mcap_files = list(bag.glob("*.mcap"))
-    assert [f.name for f in mcap_files] == ["bag.mcap"]  # a finished bag's file is not named *.partial
+    assert [f.name
+            for f in mcap_files] == ["bag.mcap"]  # a finished bag's file is not named *.partial
     assert "partial" not in (bag / "metadata.yaml").read_text()
     with mcap_files[0].open("rb") as stream:
         summary = make_reader(stream).get_summary()
@@ -54,7 +56,8 @@ def test_bag_is_rosbag2_mcap_with_statistics_and_40_hz_strain(experiment):
         start_s, end_s = reader.start_time / 1e9, reader.end_time / 1e9
     assert start_s > YEAR_2020_S, start_s
     assert run.reference.duration_s <= end_s - start_s, (start_s, end_s)
-    assert metrics["bag_timeline"]["problem"] is None, metrics["bag_timeline"]  # within 1 % of the run's span
+    # within 1 % of the run's span
+    assert metrics["bag_timeline"]["problem"] is None, metrics["bag_timeline"]
     series = read_bag(bag)
     for topic in ("/bench/strain", "/bench/temperature", "/bench/strain_reference", "/duty_cycle"):
         assert topic in series and len(series[topic].messages) > 10, topic
@@ -65,7 +68,8 @@ def test_bag_is_rosbag2_mcap_with_statistics_and_40_hz_strain(experiment):
     t0 = series["/bench/strain_reference"].log_time_s[0]
     window = stamps[(stamps >= t0) & (stamps <= t0 + run.reference.duration_s)]
     expected = run.reference.duration_s * 40.0
-    gaps = [(round(float(a - t0), 2), round(float(b - a), 3)) for a, b in zip(window[:-1], window[1:])
+    gaps = [(round(float(a - t0), 2), round(float(b - a), 3)) for a,
+            b in zip(window[:-1], window[1:])
             if b - a > 0.03]
     assert len(window) >= 0.97 * expected, (
         f"{len(window)} of {expected:.0f} samples recorded; first {window[0] - t0:.3f} s after "
@@ -77,11 +81,14 @@ def test_metrics_recomputed_from_the_bag_agree_with_metrics_json(experiment):
     stored = json.loads((out / "metrics.json").read_text())
     stored.pop("bag_timeline")  # the bag's start and span, checked in the test above
     assert stored.pop("cooling_bound_s") == [None]  # an upward step has no cooling bound
-    heating = stored.pop("heating_bound_s")  # but a heating one (full duty), which PID at 50 % cannot beat
+    # but a heating one (full duty), which PID at 50 % cannot beat
+    heating = stored.pop("heating_bound_s")
     assert heating[0] is not None and 0.0 < heating[0] < stored["settling_time_s"][0]
-    start_s = stored.pop("reference_start_s")  # the generator's logged start, which the bag does not hold
+    # the generator's logged start, which the bag does not hold
+    start_s = stored.pop("reference_start_s")
     stored.pop("reference_heard_after_s")
-    assert bench_metrics(out / "bag", run.reference.duration_s, lead_s=run.reference.lead_s, start_s=start_s) == stored
+    assert bench_metrics(out / "bag", run.reference.duration_s, lead_s=run.reference.lead_s,
+                         start_s=start_s) == stored
 
 
 def test_corrupt_bag_is_refused_with_its_path(tmp_path):
@@ -100,11 +107,14 @@ def test_a_bare_mcap_reads_like_its_bag_directory(experiment):
 
 def test_gain_scheduled_pid_through_the_graph(tmp_path):
     model = synthetic_model(tmp_path / "model.json")
-    run = BenchRun("gs", parse_reference("steps:1.0:1.2:0.1", lead_s=15.0, hold_s=12.0), controller="gs",
+    run = BenchRun("gs", parse_reference("steps:1.0:1.2:0.1", lead_s=15.0, hold_s=12.0),
+                   controller="gs",
                    rate_factor=10.0, model_file=model)
     metrics = run_bench(run, tmp_path / "gs", domain_id=int(os.environ["ROS_DOMAIN_ID"]))
     assert all(s is not None and s < 8.0 for s in metrics["settling_time_s"])
-    assert metrics["cooling_bound_s"] == [None, None] and all(b is not None for b in metrics["heating_bound_s"])
+    assert metrics["cooling_bound_s"] == [None,
+                                          None] and all(b is not None
+                                                        for b in metrics["heating_bound_s"])
 
 
 def synthetic_model(path):
@@ -113,21 +123,26 @@ def synthetic_model(path):
     from tentacle_model.forc_surface import forc_from_density
     from tentacle_model.hysteresis import PreisachModel
     nodes = np.arange(25.0, 64.0 + 1e-9, 3.0)
-    forc = forc_from_density(nodes, lambda a, b: 0.0045 * np.exp(-((a - 44.0) ** 2 + (b - 34.0) ** 2) / 60.0))
+    forc = forc_from_density(nodes, lambda a,
+                             b: 0.0045 * np.exp(-((a - 44.0) ** 2 + (b - 34.0) ** 2) / 60.0))
     PreisachModel.from_forc(nodes, nodes, forc, loads_n=[2.5], offset=0.9).save(path)
     return path
 
 
 def test_feedforward_feedback_cascade_through_the_graph(tmp_path):
-    """bench_ffb with preisach_server: the feedforward is in use, the loop settles, nothing overheats."""
+    """bench_ffb with preisach_server: the feedforward is in use, the loop settles, nothing
+    overheats."""
     import numpy as np
     model = synthetic_model(tmp_path / "model.json")
-    run = BenchRun("ffb", parse_reference("steps:1.0:1.3:0.15", lead_s=15.0, hold_s=15.0), controller="ffb",
+    run = BenchRun("ffb", parse_reference("steps:1.0:1.3:0.15", lead_s=15.0, hold_s=15.0),
+                   controller="ffb",
                    rate_factor=10.0, model_file=model)
     metrics = run_bench(run, tmp_path / "ffb", domain_id=int(os.environ["ROS_DOMAIN_ID"]))
-    assert all(s is not None and s < 12.0 for s in metrics["settling_time_s"]), metrics["settling_time_s"]
+    assert all(s is not None and s < 12.0
+               for s in metrics["settling_time_s"]), metrics["settling_time_s"]
     assert metrics["overheat_events"] == 0 and metrics["compute_time_us_median"] > 0.0
-    status = read_bag(tmp_path / "ffb" / "bag", ["/bench/controller_status"])["/bench/controller_status"]
+    status = read_bag(tmp_path / "ffb" / "bag",
+                      ["/bench/controller_status"])["/bench/controller_status"]
     feedforward = np.array([m.feedforward_c for m in status.messages])
     assert {m.controller for m in status.messages} == {"ffb"}
     assert np.isfinite(feedforward).mean() > 0.9  # the model answered nearly all the time
@@ -148,19 +163,24 @@ def test_ffb_without_its_model_service_falls_back_to_feedback_and_says_so(tmp_pa
         NodeSpec("tentacle_control", "bench_ffb", "bench_ffb", [params], {}),
         NodeSpec("tentacle_control", "reference_generator", "reference_generator", [params],
                  {"reference": "step:1.0:1.2", "lead_s": 1.0, "hold_s": 60.0}),
-        NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [params], {"wait_for_subscribers": 1}))
+        NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [params],
+                 {"wait_for_subscribers": 1}))
     probe = Probe("ffb_probe")
     warnings, strains = [], []
     probe.node.create_subscription(
         DiagnosticArray, "/diagnostics",
         lambda m: warnings.extend(s.message for s in m.status
-                                  if s.name == "bench_ffb: cascade" and s.level == DiagnosticStatus.WARN), 10)
+                                  if s.name == "bench_ffb: cascade" and s.level
+                                  == DiagnosticStatus.WARN), 10)
     from tentacle_ros.node_support import SENSOR_QOS
     from tentacle_msgs.msg import Strain
-    probe.node.create_subscription(Strain, "/bench/strain", lambda m: strains.append(m.strain), SENSOR_QOS)
+    probe.node.create_subscription(Strain, "/bench/strain", lambda m: strains.append(m.strain),
+                                   SENSOR_QOS)
     try:
-        assert probe.spin_until(lambda: any("feedback only" in w for w in warnings), 20.0), warnings
-        probe.spin_until(lambda: len(strains) > 40 * 12, 30.0)  # 12 s of real time under the fallback PID
+        assert probe.spin_until(lambda: any("feedback only" in w for w in warnings),
+                                20.0), warnings
+        probe.spin_until(lambda: len(strains) > 40 * 12,
+                         30.0)  # 12 s of real time under the fallback PID
         graph.check()
     finally:
         probe.close()
@@ -187,7 +207,8 @@ def test_the_in_process_loop_gives_the_graphs_metrics(experiment, tmp_path):
     assert local["peak_temperature_c"] == pytest.approx(graph["peak_temperature_c"], abs=1.0)
     # In process the reference starts with the first sample; in the graph the reference generator
     # starts when it hears /clock, never early, and late by discovery (at 10x a tenth of a second
-    # of wall time is a second of the run): up to two seconds (80 samples) of its end go unrecorded.
+    # of wall time is a second of the run): up to two seconds (80 samples) of its end go
+    # unrecorded.
     assert local["bag_timeline"]["problem"] is None
     assert local["strain_samples"] == round(run.reference.duration_s * 40.0) + 1
     assert local["strain_samples"] - 80 <= graph["strain_samples"] <= local["strain_samples"]

@@ -11,7 +11,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def demo(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", "demo", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", "demo", *args],
+                          capture_output=True,
                           text=True, timeout=60, cwd=cwd)
 
 
@@ -30,7 +31,8 @@ def test_missing_and_invalid_parameter_file(tmp_path):
     assert result.returncode == 2 and "ambient_c: 500.0 is above its maximum" in result.stderr
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root can write anywhere; covered by the file case below")
+@pytest.mark.skipif(os.geteuid() == 0,
+                    reason="root can write anywhere; covered by the file case below")
 def test_non_writable_out_directory(tmp_path):
     locked = tmp_path / "locked"
     locked.mkdir(mode=0o500)
@@ -46,31 +48,39 @@ def test_out_that_is_a_file(tmp_path):
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", *args],
+                          capture_output=True, text=True,
                           timeout=120)
 
 
 def test_bench_experiment_bad_input(tmp_path):
-    result = run_cli("experiment", "bench", "--controller", "bangbang", "--out", str(tmp_path / "x"))
+    result = run_cli("experiment", "bench", "--controller", "bangbang", "--out",
+                     str(tmp_path / "x"))
     assert result.returncode == 2 and "unknown controller 'bangbang'" in result.stderr
-    result = run_cli("experiment", "bench", "--controller", "gs", "--model", str(tmp_path / "none.json"),
+    result = run_cli("experiment", "bench", "--controller", "gs", "--model",
+                     str(tmp_path / "none.json"),
                      "--out", str(tmp_path / "x"))
     assert result.returncode == 2 and "model file not found" in result.stderr
-    result = run_cli("experiment", "bench", "--reference", "ramp:1:2", "--out", str(tmp_path / "x"))
+    result = run_cli("experiment", "bench", "--reference", "ramp:1:2", "--out",
+                     str(tmp_path / "x"))
     assert result.returncode == 2 and "unknown kind 'ramp'" in result.stderr
     assert not (tmp_path / "x").exists()
 
 
 @pytest.mark.parametrize("executable, override, message", [
-    ("bench_ffb", "falling_lead_excess_k:=6", "expecting type 'DOUBLE'"),  # an integer where a float belongs
+    ("bench_ffb", "falling_lead_excess_k:=6",
+     "expecting type 'DOUBLE'"),  # an integer where a float belongs
     ("bench_ffb", "falling_lead_excess_k:=600.0", "out of range"),
-    ("bench_ffb", "temperature_source:=thermistor", "temperature_source 'thermistor'"),  # the node's own check
+    ("bench_ffb", "temperature_source:=thermistor",
+     "temperature_source 'thermistor'"),  # the node's own check
     ("bench_controller", "law:=bangbang", "law 'bangbang' is not one of pid, gs, ffb"),
-    ("bench_controller", "law:=gs", "parameter 'model_file' is required"),  # the law's own parameters
+    ("bench_controller", "law:=gs",
+     "parameter 'model_file' is required"),  # the law's own parameters
 ])
 def test_a_node_refuses_a_bad_parameter_in_one_line(executable, override, message):
     node = ROOT / "install" / "tentacle_control" / "lib" / "tentacle_control" / executable
-    result = subprocess.run([str(node), "--ros-args", "-p", override], capture_output=True, text=True, timeout=60)
+    result = subprocess.run([str(node), "--ros-args", "-p", override], capture_output=True,
+                            text=True, timeout=60)
     assert result.returncode == 2 and message in result.stderr, result.stderr
     assert result.stderr.startswith(f"[{executable}] error:") and "Traceback" not in result.stderr
 
@@ -94,8 +104,9 @@ def test_a_numeric_option_out_of_range_is_refused_before_anything_runs(tmp_path,
     assert not out.exists() and not out.with_name("x.partial").exists()
 
 
-@pytest.mark.parametrize("command", [("identify", "no_such_bag"), ("identify-thermal", "no_such_bag"),
-                                     ("calibrate-hall", "--virtual", "5")])
+@pytest.mark.parametrize("command",
+                         [("identify", "no_such_bag"), ("identify-thermal", "no_such_bag"),
+                          ("calibrate-hall", "--virtual", "5")])
 def test_an_output_file_is_never_replaced_silently_nor_a_folder_taken_for_one(tmp_path, command):
     """identify, identify-thermal and calibrate-hall check --out before any work: an existing file
     needs --force, a folder is a one-line error; the old file is untouched either way."""
@@ -113,4 +124,5 @@ def test_calibrate_hall_with_force_replaces_the_file_whole(tmp_path):
     existing.write_text("old\n")
     result = run_cli("calibrate-hall", "--virtual", "7", "--out", str(existing), "--force")
     assert result.returncode == 0, result.stderr
-    assert existing.read_text().startswith("{") and sorted(p.name for p in tmp_path.iterdir()) == ["hall.json"]
+    assert existing.read_text().startswith("{") and sorted(p.name
+                                                           for p in tmp_path.iterdir()) == ["hall.json"]

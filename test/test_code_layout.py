@@ -39,7 +39,8 @@ def package_imports(package_dir: Path) -> dict[str, set[str]]:
 
 
 def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
-    """Every elementary circle found by depth-first search, each reported once (from its least member)."""
+    """Every elementary circle found by depth-first search, each reported once (from its least
+    member)."""
     found: list[list[str]] = []
 
     def visit(start: str, node: str, path: list[str]) -> None:
@@ -55,12 +56,14 @@ def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 
 
 def python_packages() -> list[Path]:
-    return sorted(p.parent for p in SRC.glob("*/*/__init__.py") if p.parent.name == p.parent.parent.name)
+    return sorted(p.parent for p in SRC.glob("*/*/__init__.py") if p.parent.name
+                  == p.parent.parent.name)
 
 
 def test_the_package_list_is_found():
     names = [p.name for p in python_packages()]
-    assert {"tentacle_bag", "tentacle_bringup", "tentacle_experiments", "tentacle_model"} <= set(names), names
+    assert {"tentacle_bag", "tentacle_bringup", "tentacle_experiments",
+            "tentacle_model"} <= set(names), names
 
 
 def test_no_package_has_an_import_circle():
@@ -82,10 +85,14 @@ def test_a_circle_is_caught(tmp_path):
 
 def test_a_long_file_is_justified_in_the_architecture():
     text = ARCHITECTURE.read_text()
-    files = [p for p in ROOT.glob("*/**/*.py") if p.relative_to(ROOT).parts[0] in ("src", "benchmarks", "test",
-                                                                                     "tools")]
+    files = [p for p in ROOT.glob("*/**/*.py")
+             if p.relative_to(ROOT).parts[0] in ("src", "benchmarks", "test",
+                                                 "tools")]
     long = {p.relative_to(ROOT).as_posix(): len(p.read_text().splitlines()) for p in files}
     unexplained = [f"{path} ({lines} lines)" for path, lines in sorted(long.items())
-                   if lines > LINES_MAX and not re.search(rf"`{re.escape(Path(path).name)}`", text)]
-    assert not unexplained, (f"over {LINES_MAX} lines and not named in docs/architecture.md with its reason "
-                             "(split it by concept, or say there why not): " + ", ".join(unexplained))
+                   if lines > LINES_MAX and not re.search(rf"`{re.escape(Path(path).name)}`",
+                                                          text)]
+    assert not unexplained, (f"over {LINES_MAX} lines and not named in docs/architecture.md with "
+                             "its reason "
+                             "(split it by concept, or say there why not): "
+                             + ", ".join(unexplained))

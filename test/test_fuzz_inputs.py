@@ -1,6 +1,6 @@
-"""Fuzz: seeded byte-level mutations of real files of every kind a user hands the stack (bags, model
-files, thermal models, Hall calibrations, tables, calibration points). Each read ends in the data
-or in the reader's own error naming the file, never a traceback; a bag that still reads holds
+"""Fuzz: seeded byte-level mutations of real files of every kind a user hands the stack (bags,
+model files, thermal models, Hall calibrations, tables, calibration points). Each read ends in the
+data or in the reader's own error naming the file, never a traceback; a bag that still reads holds
 exactly what was written (a changed byte in it is refused, not read as other numbers), and what
 ``recover_bag`` salvages from it is messages that were written."""
 
@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tentacle_bag import BagError, BagWriter, TableError, import_table, read_bag, recover_bag, rosbags_qos, typestore
+from tentacle_bag import (BagError, BagWriter, TableError, import_table, read_bag, recover_bag,
+                          rosbags_qos, typestore)
 from tentacle_model.hall import DEFAULT_HALL_CALIBRATION, HallCalibration, read_points
 from tentacle_model.forc_surface import forc_from_density
 from tentacle_model.hysteresis import ModelError, PreisachModel
@@ -26,7 +27,8 @@ STRAIN = "tentacle_msgs/msg/Strain"
 
 
 def mutate(data: bytes, rng: np.random.Generator) -> bytes:
-    """One random damage: bits flipped, a cut, bytes inserted or repeated, a number made huge, a BOM."""
+    """One random damage: bits flipped, a cut, bytes inserted or repeated, a number made huge, a
+    BOM."""
     kind = int(rng.integers(7))
     at = int(rng.integers(len(data)))
     if kind == 0:
@@ -37,7 +39,8 @@ def mutate(data: bytes, rng: np.random.Generator) -> bytes:
     if kind == 1:
         return data[:at]
     if kind == 2:
-        return data[:at] + bytes(rng.integers(0, 256, int(rng.integers(1, 16)), dtype=np.uint8)) + data[at:]
+        return data[:at] + bytes(rng.integers(0, 256, int(rng.integers(1, 16)),
+                                              dtype=np.uint8)) + data[at:]
     if kind == 3:
         end = min(len(data), at + int(rng.integers(1, 64)))
         return data[:end] + data[at:end] + data[end:]
@@ -50,7 +53,8 @@ def mutate(data: bytes, rng: np.random.Generator) -> bytes:
 
 
 def outcome(read, error: type[Exception], path: Path):
-    """The value ``read()`` returns, or None for ``error`` naming ``path``; anything else fails the test."""
+    """The value ``read()`` returns, or None for ``error`` naming ``path``; anything else fails the
+    test."""
     try:
         return read()
     except error as problem:
@@ -68,7 +72,8 @@ def small_bag(path: Path) -> dict[int, bytes]:
     for k in range(120):
         ns = 1_700_000_000_000_000_000 + k * 25_000_000
         message = t[STRAIN](header=t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](
-            sec=ns // 10**9, nanosec=ns % 10**9), frame_id="bench"), strain=1.0 + 0.001 * k, displacement_m=0.0)
+            sec=ns // 10**9, nanosec=ns % 10**9), frame_id="bench"), strain=1.0 + 0.001 * k,
+            displacement_m=0.0)
         written[ns] = bytes(store.serialize_cdr(message, STRAIN))
         writer.write("/bench/strain", ns, written[ns])
     writer.close()
@@ -78,7 +83,8 @@ def small_bag(path: Path) -> dict[int, bytes]:
 def read_payloads(path: Path) -> dict[int, bytes]:
     series = read_bag(path)["/bench/strain"]
     store = typestore()
-    return {int(t): bytes(store.serialize_cdr(m, STRAIN)) for t, m in zip(series.time_ns, series.messages)}
+    return {int(t): bytes(store.serialize_cdr(m, STRAIN)) for t,
+            m in zip(series.time_ns, series.messages)}
 
 
 @pytest.mark.parametrize("part", ["mcap", "metadata.yaml"])
@@ -102,7 +108,8 @@ def test_a_damaged_bag_is_refused_or_reads_exactly_what_was_written(tmp_path, pa
         salvaged = outcome(lambda: recover_bag(bag, tmp_path / f"recovered{trial}"), BagError, bag)
         if salvaged is not None:
             kept = read_payloads(tmp_path / f"recovered{trial}")
-            assert all(written.get(t) == data for t, data in kept.items()), f"mutation {trial}: recovered a damaged message"
+            assert all(written.get(t) == data for t,
+                       data in kept.items()), f"mutation {trial}: recovered a damaged message"
             outcomes["recovered"] += 1
         shutil.rmtree(bag)
     assert outcomes["refused"] > 0 or part == "metadata.yaml", outcomes  # the damage was seen
@@ -110,7 +117,8 @@ def test_a_damaged_bag_is_refused_or_reads_exactly_what_was_written(tmp_path, pa
 
 def model_file(path: Path) -> Path:
     nodes = np.arange(25.0, 64.0 + 1e-9, 3.0)
-    forc = forc_from_density(nodes, lambda a, b: 0.004 * np.exp(-((a - 44.0) ** 2 + (b - 36.0) ** 2) / 60.0))
+    forc = forc_from_density(nodes, lambda a,
+                             b: 0.004 * np.exp(-((a - 44.0) ** 2 + (b - 36.0) ** 2) / 60.0))
     PreisachModel.from_forc(nodes, nodes, np.stack([forc, 1.2 * forc]), loads_n=[2.0, 3.0],
                             offset=[0.9, 0.85]).save(path)
     return path
@@ -119,12 +127,14 @@ def model_file(path: Path) -> Path:
 def table_file(path: Path) -> Path:
     temperature = np.concatenate([np.linspace(30.0, 140.0, 60), np.linspace(140.0, 30.0, 60)])
     strain = 0.045 / (1.0 + np.exp((temperature - 70.0) / 4.0))
-    path.write_text("Temperature Strain\n" + "\n".join(f"{a:.3f} {b:.6f}" for a, b in zip(temperature, strain)) + "\n")
+    path.write_text("Temperature Strain\n" + "\n".join(f"{a:.3f} {b:.6f}" for a,
+                                                       b in zip(temperature, strain)) + "\n")
     return path
 
 
 def points_file(path: Path) -> Path:
-    rows = [f"{axis},{angle},{1.65 + angle / 60.0:.4f}" for axis in ("x1", "y1", "x2", "y2", "x3", "y3")
+    rows = [f"{axis},{angle},{1.65 + angle / 60.0:.4f}" for axis in ("x1", "y1", "x2", "y2", "x3",
+                                                                     "y3")
             for angle in (-30, -15, 0, 15, 30)]
     path.write_text("axis,angle_deg,volts\n" + "\n".join(rows) + "\n")
     return path
@@ -132,8 +142,10 @@ def points_file(path: Path) -> Path:
 
 KINDS = {
     "model": (model_file, lambda p: load_model(p), ModelError),
-    "thermal model": (lambda p: shutil.copy(DEFAULT_THERMAL_MODEL, p) and p, ThermalModel.load, ThermalModelError),
-    "hall calibration": (lambda p: shutil.copy(DEFAULT_HALL_CALIBRATION, p) and p, HallCalibration.load,
+    "thermal model": (lambda p: shutil.copy(DEFAULT_THERMAL_MODEL, p) and p, ThermalModel.load,
+                      ThermalModelError),
+    "hall calibration": (lambda p: shutil.copy(DEFAULT_HALL_CALIBRATION, p) and p,
+                         HallCalibration.load,
                          ParameterError),
     "points": (points_file, read_points, ParameterError),
 }
@@ -159,15 +171,17 @@ def test_a_damaged_table_is_refused_in_one_line_or_imported(tmp_path):
     for trial in range(MUTATIONS // 2):
         damaged = tmp_path / f"damaged{trial}.txt"
         damaged.write_bytes(mutate(original.read_bytes(), rng))
-        outcome(lambda: import_table(damaged, tmp_path / f"bag{trial}", temperature="0", strain="1", load=2.5,
-                             invert_strain=True),
+        outcome(lambda: import_table(damaged, tmp_path / f"bag{trial}", temperature="0",
+                                     strain="1", load=2.5,
+                                     invert_strain=True),
                 TableError, damaged)
 
 
 def test_a_byte_order_mark_loses_no_row_and_a_binary_points_file_is_one_line(tmp_path):
     table = table_file(tmp_path / "loop.txt")
     table.write_bytes(b"\xef\xbb\xbf" + table.read_bytes())
-    info = import_table(table, tmp_path / "bag", temperature="Temperature", strain="Strain", load=2.5,
+    info = import_table(table, tmp_path / "bag", temperature="Temperature", strain="Strain",
+                        load=2.5,
                         invert_strain=True)
     assert len(read_bag(tmp_path / "bag")["/bench/strain"].messages) == 120, info
     binary = tmp_path / "points.bin"

@@ -1,4 +1,5 @@
-"""Identification end to end: experiment bag -> model file -> held-out evaluation, and bad input."""
+"""Identification end to end: experiment bag -> model file -> held-out evaluation, and bad
+input."""
 
 import json
 import subprocess
@@ -17,7 +18,8 @@ from tentacle_model.model_files import load_model
 
 
 def cli(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", *args],
+                          capture_output=True, text=True,
                           timeout=timeout)
 
 
@@ -28,7 +30,8 @@ def forc_bag(tmp_path_factory):
     result = cli("experiment", "forc", "--load", "2.5", "--curves", "6", "--out", str(bag))
     assert result.returncode == 0, result.stderr
     assert "forc at 2.5 N" in result.stderr
-    assert sorted(f.name for f in bag.iterdir()) == ["forc_2.5.mcap", "metadata.yaml"]  # named as finished
+    assert sorted(f.name for f in bag.iterdir()) == ["forc_2.5.mcap",
+                                                     "metadata.yaml"]  # named as finished
     return bag
 
 
@@ -43,18 +46,22 @@ def test_experiment_identify_evaluate(forc_bag, tmp_path):
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout)
     assert set(report["trajectories"]) >= {"major", "minor", "random", "fast_heating"}
-    assert report["trajectories"]["major"]["rmse_pct"] < 5.0  # sanity bound; the note has the figures
+    # sanity bound; the note has the figures
+    assert report["trajectories"]["major"]["rmse_pct"] < 5.0
     assert (tmp_path / "plots" / "major.png").is_file() and (tmp_path / "plots" / "forc_surface.png").is_file()
     dual_path = tmp_path / "dual.json"
     # Six curves put the reversals up to 14 K apart: the FORC surfaces take a grid that coarse.
-    result = cli("identify", str(forc_bag), "--method", "dual", "--grid-step", "7", "--out", str(dual_path))
+    result = cli("identify", str(forc_bag), "--method", "dual", "--grid-step", "7", "--out",
+                 str(dual_path))
     assert result.returncode == 0, result.stderr
     assert load_model(dual_path).kind == "dual"
 
 
 def test_bag_missing_a_topic_is_refused(tmp_path):
     bag = tmp_path / "no_temperature"
-    writer = BagWriter(bag, {"/bench/strain": ("tentacle_msgs/msg/Strain", rosbags_qos(reliable=False, depth=5))})
+    writer = BagWriter(bag,
+                       {"/bench/strain": ("tentacle_msgs/msg/Strain",
+                                          rosbags_qos(reliable=False, depth=5))})
     writer.close()
     result = cli("identify", str(bag), "--load", "2.5", "--out", str(tmp_path / "m.json"))
     assert result.returncode == 2
@@ -63,13 +70,16 @@ def test_bag_missing_a_topic_is_refused(tmp_path):
 
 
 def test_other_bad_input(tmp_path, forc_bag):
-    assert "no such bag" in cli("identify", str(tmp_path / "nothing"), "--out", str(tmp_path / "m.json")).stderr
+    assert "no such bag" in cli("identify", str(tmp_path / "nothing"), "--out",
+                                str(tmp_path / "m.json")).stderr
     assert "unknown method" in cli("identify", str(forc_bag), "--method", "magic", "--out",
                                    str(tmp_path / "m.json")).stderr
     assert "unknown experiment" in cli("experiment", "juggle", "--out", str(tmp_path / "b")).stderr
-    assert "--curves is for the forc experiment" in cli("experiment", "pwm-grid", "--curves", "6", "--out",
-                                                         str(tmp_path / "b")).stderr
-    assert "outside [2, 50]" in cli("experiment", "forc", "--curves", "1", "--out", str(tmp_path / "b")).stderr
+    assert "--curves is for the forc experiment" in cli("experiment", "pwm-grid", "--curves", "6",
+                                                        "--out",
+                                                        str(tmp_path / "b")).stderr
+    assert "outside [2, 50]" in cli("experiment", "forc", "--curves", "1", "--out",
+                                    str(tmp_path / "b")).stderr
     old = tmp_path / "old.json"
     old.write_text(json.dumps({"format": "tentacle-preisach", "version": 0}))
     result = cli("evaluate-model", str(old))
@@ -79,7 +89,8 @@ def test_other_bad_input(tmp_path, forc_bag):
 def test_thermal_model_from_steady_states(tmp_path):
     params = load_bench_params()
     plant = BenchPlant(params)
-    recorder = SampleWriter(tmp_path / "grid", {"experiment": "pwm-grid", "load_n": 2.5, "ambient_c": 22.0})
+    recorder = SampleWriter(tmp_path / "grid",
+                            {"experiment": "pwm-grid", "load_n": 2.5, "ambient_c": 22.0})
     program = [(0.0, 60.0)] + [(d, 90.0) for d in (0.02, 0.05, 0.08, 0.11, 0.14, 0.03, 0.0)]
     run_program(bench_firmware(plant), program, recorder, "steady")
     recorder.close()
@@ -102,7 +113,8 @@ def test_the_recorder_writes_what_rosbags_would_and_reads_back(tmp_path):
     header, stamp = store.types["std_msgs/msg/Header"], store.types["builtin_interfaces/msg/Time"]
 
     def build(sec, nanosec, strain, m):
-        return strain_type(header=header(stamp=stamp(sec=sec, nanosec=nanosec), frame_id="bench"), strain=strain,
+        return strain_type(header=header(stamp=stamp(sec=sec, nanosec=nanosec), frame_id="bench"),
+                           strain=strain,
                            displacement_m=m)
     template = CdrTemplate(store, BENCH_TOPICS["/bench/strain"], build,
                            {"sec": "<i", "nanosec": "<I", "strain": "<d", "m": "<d"})
@@ -113,7 +125,8 @@ def test_the_recorder_writes_what_rosbags_would_and_reads_back(tmp_path):
         assert template.serialize(**values) == bytes(store.serialize_cdr(build(**values), BENCH_TOPICS["/bench/strain"]))
 
     params = load_bench_params(None, load_n=2.5)
-    recorded, twin = BenchPlant(params), BenchPlant(params)  # same seed: the same noise, sample for sample
+    # same seed: the same noise, sample for sample
+    recorded, twin = BenchPlant(params), BenchPlant(params)
     recorded_firmware, twin_firmware = bench_firmware(recorded), bench_firmware(twin)
     recorder = SampleWriter(tmp_path / "bag", {"experiment": "test", "load_n": 2.5})
     expected = []
@@ -122,21 +135,28 @@ def test_the_recorder_writes_what_rosbags_would_and_reads_back(tmp_path):
             for _ in range(int(seconds * params.sensors.sample_rate_hz)):
                 recorder.sample(recorded, duty, step_bench(recorded_firmware, duty))
                 s = step_bench(twin_firmware, duty)
-                expected.append((s.time_s, twin.geometry.strain(s.encoder_counts), s.thermocouple_c, s.battery_v,
+                expected.append((s.time_s, twin.geometry.strain(s.encoder_counts),
+                                 s.thermocouple_c, s.battery_v,
                                  s.current_a, s.duty))
     finally:
         recorder.close()
-    series = read_bag(tmp_path / "bag", ["/bench/strain", "/bench/temperature", "/bench/power", "/duty_cycle/applied"])
+    series = read_bag(tmp_path / "bag",
+                      ["/bench/strain", "/bench/temperature", "/bench/power",
+                       "/duty_cycle/applied"])
     e = np.array(expected)
     # Plant time 0 is the recorder's start: the bag's timeline is the day it was recorded.
     assert series["/bench/strain"].time_s[0] > 1.5e9
-    assert np.allclose(series["/bench/strain"].time_s - recorder.start_ns * 1e-9, e[:, 0], atol=1e-6)
+    assert np.allclose(series["/bench/strain"].time_s - recorder.start_ns * 1e-9, e[:, 0],
+                       atol=1e-6)
     assert np.array_equal([m.strain for m in series["/bench/strain"].messages], e[:, 1])
     assert np.array_equal([m.temperature for m in series["/bench/temperature"].messages], e[:, 2])
     power = series["/bench/power"].messages
-    assert np.allclose([m.voltage for m in power], e[:, 3], rtol=1e-6) and all(math.isnan(m.charge) for m in power)
-    assert np.allclose([-m.current for m in power], e[:, 4], atol=1e-6)  # negative: the pack discharges
-    assert np.allclose([m.duty[0] for m in series["/duty_cycle/applied"].messages], e[:, 5], atol=1e-7)
+    assert np.allclose([m.voltage for m in power], e[:, 3],
+                       rtol=1e-6) and all(math.isnan(m.charge) for m in power)
+    assert np.allclose([-m.current for m in power], e[:, 4],
+                       atol=1e-6)  # negative: the pack discharges
+    assert np.allclose([m.duty[0] for m in series["/duty_cycle/applied"].messages], e[:, 5],
+                       atol=1e-7)
     assert {m.header.frame_id for m in series["/bench/strain"].messages} == {"bench"}
 
 
@@ -145,7 +165,8 @@ def test_the_programs_scale_to_a_spring_that_saturates_elsewhere_and_settles_slo
     from tentacle_experiments import run_experiment, scaled
     from tentacle_model.bench import load_bench_params
     from tentacle_model.tentacle import load_tentacle_params
-    assert scaled([(0.1, 5.0), (0.5, 1.0)], 3.0, 2.0) == [(pytest.approx(0.3), 10.0), (1.0, 2.0)]  # at most 1
+    assert scaled([(0.1, 5.0), (0.5, 1.0)], 3.0, 2.0) == [(pytest.approx(0.3), 10.0),
+                                                          (1.0, 2.0)]  # at most 1
     bench = mount_tentacle_spring(load_bench_params(load_n=5.0), "")
     assert bench.spring == load_tentacle_params().spring and bench.load.force_n == 5.0
     for bad in ({"saturation_duty": 0.0}, {"hold_scale": -1.0}):

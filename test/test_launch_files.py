@@ -36,7 +36,8 @@ def graphs():
                 tentacle_graph(tentacle, controller, driver=driver)
 
 
-@pytest.mark.parametrize("label, config, graph", list(graphs()), ids=lambda x: x if isinstance(x, str) else "")
+@pytest.mark.parametrize("label, config, graph", list(graphs()),
+                         ids=lambda x: x if isinstance(x, str) else "")
 def test_every_graph_node_is_installed_configured_and_on_its_host(label, config, graph):
     sections = yaml.safe_load(config.read_text())
     for node in graph:
@@ -51,7 +52,8 @@ def test_every_graph_node_is_installed_configured_and_on_its_host(label, config,
 
 def test_the_tentacle_graph_has_six_axis_controllers_with_merged_sections():
     config = yaml.safe_load((CONFIG / TENTACLE_CONFIG).read_text())
-    config["x3_controller"] = {"ros__parameters": {"channel_a": 5, "channel_b": 4}}  # a board wired differently
+    config["x3_controller"] = {"ros__parameters": {"channel_a": 5,
+                                                   "channel_b": 4}}  # a board wired differently
     for controller in TENTACLE_CONTROLLERS:
         axes = [n for n in tentacle_graph(config, controller, layout="processes")
                 if n.executable == "axis_controller"]
@@ -60,9 +62,11 @@ def test_the_tentacle_graph_has_six_axis_controllers_with_merged_sections():
         x3 = next(n for n in axes if n.parameters["axis"] == "x3")
         assert (x3.parameters["channel_a"], x3.parameters["channel_b"]) == (5, 4)
         # The default: the same six sections, by node name, for the one process of six nodes.
-        composed = [n for n in tentacle_graph(config, controller) if n.executable == "axis_controllers"]
+        composed = [n for n in tentacle_graph(config,
+                                              controller) if n.executable == "axis_controllers"]
         assert len(composed) == 1 and not composed[0].reads_file
-        assert composed[0].node_parameters == {f"{n.parameters['axis']}_controller": n.parameters for n in axes}
+        assert composed[0].node_parameters == {f"{n.parameters['axis']}_controller": n.parameters
+                                               for n in axes}
     with pytest.raises(ValueError, match="unknown tentacle controller"):
         tentacle_graph(config, "magic")
     with pytest.raises(ValueError, match="unknown layout"):
@@ -82,7 +86,8 @@ def test_the_ffb_graph_brings_its_model_server_and_gs_its_model():
 @pytest.mark.parametrize("path", LAUNCH_FILES, ids=lambda p: p.name)
 def test_each_launch_file_is_one_graph(path):
     calls = [ast.unparse(node) for node in ast.walk(ast.parse(path.read_text()))
-             if isinstance(node, ast.Call) and getattr(node.func, "id", "") in ("bench_launch", "tentacle_launch")]
+             if isinstance(node, ast.Call) and getattr(node.func, "id",
+                                                       "") in ("bench_launch", "tentacle_launch")]
     expected = "tentacle_launch()" if path.name == "tentacle.launch.py" else \
         f"bench_launch('{path.name.split('.')[0].removeprefix('bench_')}')"
     assert calls == [expected], f"{path.name}: {calls}"
@@ -91,14 +96,20 @@ def test_each_launch_file_is_one_graph(path):
 def test_launch_support_starts_the_graph_nodes_on_their_hosts_and_defaults_to_localhost():
     tree = ast.parse((SRC / "tentacle_bringup" / "tentacle_bringup" / "launch_support.py").read_text())
     defaults = {call.args[0].value: kw.value for call in ast.walk(tree)
-                if isinstance(call, ast.Call) and getattr(call.func, "id", "") == "DeclareLaunchArgument"
+                if isinstance(call, ast.Call) and getattr(call.func, "id",
+                                                          "") == "DeclareLaunchArgument"
                 for kw in call.keywords if kw.arg == "default_value"}
-    constants = {name: value.value for name, value in defaults.items() if isinstance(value, ast.Constant)}
-    assert {k: constants[k] for k in ("discovery_range", "static_peers", "host", "namespace", "use_sim_time",
+    constants = {name: value.value for name,
+                 value in defaults.items() if isinstance(value, ast.Constant)}
+    assert {k: constants[k] for k in ("discovery_range", "static_peers", "host", "namespace",
+                                      "use_sim_time",
                                       "port", "bag")} == \
-        {"discovery_range": "LOCALHOST", "static_peers": "", "host": "all", "namespace": "", "use_sim_time": "false",
+        {"discovery_range": "LOCALHOST", "static_peers": "", "host": "all", "namespace": "",
+         "use_sim_time": "false",
          "port": "", "bag": ""}
-    nodes = [call for call in ast.walk(tree) if isinstance(call, ast.Call) and getattr(call.func, "id", "") == "Node"]
+    nodes = [call for call in ast.walk(tree) if isinstance(call,
+                                                           ast.Call)
+             and getattr(call.func, "id", "") == "Node"]
     assert len(nodes) == 1  # every node goes through launch_nodes
     keywords = {kw.arg: ast.unparse(kw.value) for kw in nodes[0].keywords}
     assert keywords["condition"] == "on_host(n.host)" and keywords["executable"] == "n.executable"

@@ -30,12 +30,17 @@ def driver(tmp_path):
 
 def test_topics_flow_clamp_and_timeout_hold(driver):
     node = driver.node
-    received = {name: [] for name in ("strain", "temperature", "power", "encoder", "applied", "diag", "clock")}
+    received = {name: [] for name in ("strain", "temperature", "power", "encoder", "applied",
+                                      "diag", "clock")}
     node.create_subscription(Strain, topics.BENCH_STRAIN, received["strain"].append, ns.SENSOR_QOS)
-    node.create_subscription(Temperature, topics.BENCH_TEMPERATURE, received["temperature"].append, ns.SENSOR_QOS)
-    node.create_subscription(BatteryState, topics.BENCH_POWER, received["power"].append, ns.SENSOR_QOS)
-    node.create_subscription(JointState, topics.BENCH_ENCODER, received["encoder"].append, ns.SENSOR_QOS)
-    node.create_subscription(DutyCycle, topics.DUTY_CYCLE_APPLIED, received["applied"].append, ns.SENSOR_QOS)
+    node.create_subscription(Temperature, topics.BENCH_TEMPERATURE, received["temperature"].append,
+                             ns.SENSOR_QOS)
+    node.create_subscription(BatteryState, topics.BENCH_POWER, received["power"].append,
+                             ns.SENSOR_QOS)
+    node.create_subscription(JointState, topics.BENCH_ENCODER, received["encoder"].append,
+                             ns.SENSOR_QOS)
+    node.create_subscription(DutyCycle, topics.DUTY_CYCLE_APPLIED, received["applied"].append,
+                             ns.SENSOR_QOS)
     node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, received["diag"].append, 10)
     node.create_subscription(Clock, "/clock", received["clock"].append, 10)
     assert driver.spin_until(lambda: all(len(v) >= 3 for v in received.values()), 15.0), \
@@ -53,10 +58,12 @@ def test_topics_flow_clamp_and_timeout_hold(driver):
 
     def keep_commanding():
         pub.publish(command)
-        return applied_now() is not None and applied_now() == pytest.approx(0.5, abs=1.0 / 65535)  # a u16 duty
+        # a u16 duty
+        return applied_now() is not None and applied_now() == pytest.approx(0.5, abs=1.0 / 65535)
     assert driver.spin_until(keep_commanding, 10.0), "duty 0.9 was not clamped to the 0.5 limit"
     # Heating raises the strain (until it does: a busy host gives fewer samples per wall second).
-    assert driver.spin_until(lambda: (pub.publish(command), received["strain"][-1].strain > first.strain + 0.05)[1],
+    assert driver.spin_until(lambda: (pub.publish(command),
+                                      received["strain"][-1].strain > first.strain + 0.05)[1],
                              30.0), received["strain"][-1].strain
     # BatteryState: negative while the pack discharges (at some sample: by the last one the
     # driver's overheat cut may already have opened the heater).
@@ -69,7 +76,8 @@ def test_topics_flow_clamp_and_timeout_hold(driver):
     assert driver.spin_until(lambda: applied_now() == 0.0, 5.0)
 
     def counts() -> dict[str, str]:
-        return {kv.key: kv.value for kv in received["diag"][-1].status[0].values} if received["diag"] else {}
+        return {kv.key: kv.value
+                for kv in received["diag"][-1].status[0].values} if received["diag"] else {}
     # At 10x a diagnostics message goes out every 100 ms of wall time, so the one read here must be
     # one that follows the NaN command's arrival, whenever a busy machine delivers it.
     received["diag"].clear()
@@ -85,7 +93,8 @@ def test_topics_flow_clamp_and_timeout_hold(driver):
 
 def test_sim_time_runs_at_the_rate_factor(driver):
     stamps = []
-    driver.node.create_subscription(Strain, topics.BENCH_STRAIN, lambda m: stamps.append(ns.stamp_seconds(m.header.stamp)),
+    driver.node.create_subscription(Strain, topics.BENCH_STRAIN,
+                                    lambda m: stamps.append(ns.stamp_seconds(m.header.stamp)),
                                     ns.SENSOR_QOS)
     assert driver.spin_until(lambda: len(stamps) > 5, 15.0)
     import time
@@ -106,7 +115,8 @@ def test_motor_load_follows_the_torque_topic(tmp_path):
                                            {"rate_factor": 10.0, "load_mode": "motor"}))
     probe = Probe("motor_probe")
     strains = []
-    probe.node.create_subscription(Strain, topics.BENCH_STRAIN, lambda m: strains.append(m.strain), ns.SENSOR_QOS)
+    probe.node.create_subscription(Strain, topics.BENCH_STRAIN, lambda m: strains.append(m.strain),
+                                   ns.SENSOR_QOS)
     torque = probe.node.create_publisher(Float64, topics.BENCH_LOAD_TORQUE, ns.COMMAND_QOS)
     try:
         assert probe.spin_until(lambda: len(strains) > 40, 15.0)
@@ -134,7 +144,8 @@ def test_a_second_driver_on_the_bench_stops_both_until_one_is_gone(tmp_path):
         status.message for status in msg.status if status.level == b"\x02"), 10)
 
     def each_names_the_other() -> bool:
-        return any("(/second_driver)" in e for e in errors) and any("(/first_driver)" in e for e in errors)
+        return any("(/second_driver)" in e for e in errors) and any("(/first_driver)" in e
+                                                                    for e in errors)
     try:
         assert probe.spin_until(lambda: len(strain) > 20, 20.0)
         graph.start(NodeSpec("tentacle_driver", "mock_driver", "second_driver", [],
@@ -144,10 +155,12 @@ def test_a_second_driver_on_the_bench_stops_both_until_one_is_gone(tmp_path):
         before = len(strain)
         probe.spin_for(1.0)  # 10 s of sim time: neither publishes a sample while both run
         assert len(strain) == before, len(strain) - before
-        second = next(process for spec, process, _ in graph.processes if spec.name == "second_driver")
+        second = next(process for spec, process,
+                      _ in graph.processes if spec.name == "second_driver")
         second.send_signal(2)
         second.wait(timeout=20.0)
-        assert probe.spin_until(lambda: len(strain) > before + 20, 30.0), "the first driver did not resume"
+        assert probe.spin_until(lambda: len(strain) > before + 20,
+                                30.0), "the first driver did not resume"
         assert graph.log_has("first_driver", "alone again, samples resume")
     finally:
         probe.close()
@@ -163,23 +176,30 @@ def test_a_claimer_before_the_controller_takes_nothing_and_blocks_no_cooling(tmp
                                            {"rate_factor": 10.0, "diagnostics_period_s": 0.25}))
     probe = Probe("claimer")
     applied = []
-    probe.node.create_subscription(DutyCycle, topics.DUTY_CYCLE_APPLIED, lambda m: applied.append(m.duty[0]),
+    probe.node.create_subscription(DutyCycle, topics.DUTY_CYCLE_APPLIED,
+                                   lambda m: applied.append(m.duty[0]),
                                    ns.SENSOR_QOS)
     claim = probe.node.create_publisher(DutyCycle, topics.DUTY_CYCLE, ns.DUTY_QOS)
-    reference = probe.node.create_publisher(Float64, topics.BENCH_STRAIN_REFERENCE, ns.REFERENCE_QOS)
-    timer = probe.node.create_timer(0.02, lambda: claim.publish(DutyCycle(sender="/claimer", channels=[0],
-                                                                          duty=[0.12])))
+    reference = probe.node.create_publisher(Float64, topics.BENCH_STRAIN_REFERENCE,
+                                            ns.REFERENCE_QOS)
+    timer = probe.node.create_timer(0.02,
+                                    lambda: claim.publish(DutyCycle(sender="/claimer",
+                                                                    channels=[0],
+                                                                    duty=[0.12])))
     try:
         assert probe.spin_until(lambda: len(applied) > 40, 20.0)
         graph.start(NodeSpec("tentacle_control", "bench_pid", "bench_pid",
                              [share_config("bench_pid.yaml")], {"use_sim_time": True}))
         before = len(applied)
-        # 3 s of wall time (30 s of sim time) with the reference up: bench_pid asks for heat all along.
+        # 3 s of wall time (30 s of sim time) with the reference up: bench_pid asks for heat all
+        # along.
         probe.spin_until(lambda: (reference.publish(Float64(data=1.3)), False)[1], 3.0)
-        assert len(applied) > before and max(applied) == 0.0, max(applied)  # neither claimer nor controller
+        # neither claimer nor controller
+        assert len(applied) > before and max(applied) == 0.0, max(applied)
         timer.cancel()
         probe.node.destroy_publisher(claim)
-        assert probe.spin_until(lambda: (reference.publish(Float64(data=1.3)), applied[-1] > 0.0)[1], 30.0), \
+        assert probe.spin_until(lambda: (reference.publish(Float64(data=1.3)),
+                                         applied[-1] > 0.0)[1], 30.0), \
             "bench_pid did not heat once the claimer was gone"
     finally:
         probe.close()

@@ -30,16 +30,19 @@ def bench(namespace: str, level: float, out) -> list[NodeSpec]:
         NodeSpec("tentacle_driver", "mock_driver", "mock_driver", config, {}, namespace=namespace),
         NodeSpec("tentacle_control", "bench_pid", "bench_pid", config, {}, namespace=namespace),
         NodeSpec("tentacle_control", "reference_generator", "reference_generator", config,
-                 {"reference": f"step:1.0:{level}", "lead_s": 2.0, "hold_s": 60.0}, namespace=namespace),
+                 {"reference": f"step:1.0:{level}", "lead_s": 2.0, "hold_s": 60.0},
+                 namespace=namespace),
     ]
 
 
 def test_two_benches_in_two_namespaces_share_a_domain_without_crosstalk(tmp_path):
-    specs = [spec for namespace, level in BENCHES.items() for spec in bench(namespace, level, tmp_path)]
+    specs = [spec for namespace,
+             level in BENCHES.items() for spec in bench(namespace, level, tmp_path)]
     graph = start_graph(tmp_path, *specs)
     try:
         # RUN_S of streaming on both benches, however long eight processes take to start here.
-        logs = [tmp_path / "logs" / f"{namespace.strip('/')}_mock_driver.log" for namespace in BENCHES]
+        logs = [tmp_path / "logs" / f"{namespace.strip('/')}_mock_driver.log"
+                for namespace in BENCHES]
         end = time.monotonic() + 60.0
         while not all(STREAMING_MESSAGE in log.read_text(errors="replace") for log in logs):
             graph.check()
@@ -55,17 +58,22 @@ def test_two_benches_in_two_namespaces_share_a_domain_without_crosstalk(tmp_path
             names = {c.topic for c in reader.connections}
         assert {f"{namespace}{topics.BENCH_STRAIN}", f"{namespace}{topics.DUTY_CYCLE}",
                 f"{namespace}{topics.DIAGNOSTICS}"} <= names, names
-        assert all(name.startswith(namespace + "/") for name in names), names  # nothing of the other bench
-        data = read_bag(bag, required=[topics.BENCH_STRAIN, topics.BENCH_STRAIN_REFERENCE, topics.DUTY_CYCLE,
-                                       topics.BENCH_CONTROLLER_STATUS])
+        assert all(name.startswith(namespace + "/")
+                   for name in names), names  # nothing of the other bench
+        data = read_bag(bag,
+                        required=[topics.BENCH_STRAIN, topics.BENCH_STRAIN_REFERENCE,
+                                  topics.DUTY_CYCLE,
+                                  topics.BENCH_CONTROLLER_STATUS])
         references = {round(m.data, 6) for m in data[topics.BENCH_STRAIN_REFERENCE].messages}
         assert level in references and references <= {1.0, level}, (namespace, references)
-        status_references = {round(m.reference, 6) for m in data[topics.BENCH_CONTROLLER_STATUS].messages}
+        status_references = {round(m.reference,
+                                   6) for m in data[topics.BENCH_CONTROLLER_STATUS].messages}
         assert status_references <= {1.0, level}, (namespace, status_references)
         # One controller's commands: one per control step, not two benches' worth.
         commands, steps = len(data[topics.DUTY_CYCLE].messages), len(data[topics.BENCH_CONTROLLER_STATUS].messages)
         assert steps > 200 and abs(commands - steps) <= 0.05 * steps, (namespace, commands, steps)
-        # One driver's samples, 25 ms apart in its own stamps; two drivers' would interleave at 12.5 ms.
+        # One driver's samples, 25 ms apart in its own stamps; two drivers' would interleave at
+        # 12.5 ms.
         # (Stamps, not counts over wall time: a busy recorder may drop a best-effort sample.)
         period_s = float(np.median(np.diff(np.sort(data[topics.BENCH_STRAIN].time_s))))
         assert period_s == pytest.approx(0.025, abs=0.002), (namespace, period_s)

@@ -29,17 +29,21 @@ class Recorded:
     """One driver's published samples, each with its stamp (s)."""
 
     def __init__(self, probe: Probe, namespace: str):
-        self.series: dict[str, list[tuple[float, float]]] = {"strain": [], "temperature": [], "current": [],
+        self.series: dict[str, list[tuple[float, float]]] = {"strain": [], "temperature": [],
+                                                             "current": [],
                                                              "duty": []}
         node = probe.node
 
         def keep(name: str, value):
-            return lambda m: self.series[name].append((ns.stamp_ns(m.header.stamp) * 1e-9, value(m)))
-        node.create_subscription(Strain, namespace + topics.BENCH_STRAIN, keep("strain", lambda m: m.strain),
+            return lambda m: self.series[name].append((ns.stamp_ns(m.header.stamp) * 1e-9,
+                                                       value(m)))
+        node.create_subscription(Strain, namespace + topics.BENCH_STRAIN,
+                                 keep("strain", lambda m: m.strain),
                                  ns.EVERY_SAMPLE_QOS)
         node.create_subscription(Temperature, namespace + topics.BENCH_TEMPERATURE,
                                  keep("temperature", lambda m: m.temperature), ns.EVERY_SAMPLE_QOS)
-        node.create_subscription(BatteryState, namespace + topics.BENCH_POWER, keep("current", lambda m: -m.current),
+        node.create_subscription(BatteryState, namespace + topics.BENCH_POWER,
+                                 keep("current", lambda m: -m.current),
                                  ns.EVERY_SAMPLE_QOS)
         node.create_subscription(DutyCycle, namespace + topics.DUTY_CYCLE_APPLIED,
                                  keep("duty", lambda m: m.duty[0]), ns.EVERY_SAMPLE_QOS)
@@ -59,14 +63,17 @@ def test_the_mock_and_the_virtual_device_publish_the_same_samples_for_the_same_c
     assert device.wait_for("plugged", 20.0), device.stop()
     graph = start_graph(
         tmp_path,
-        NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [], {"profile": "bench", "owners": [SENDER]},
+        NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [],
+                 {"profile": "bench", "owners": [SENDER]},
                  namespace="/mock"),
-        NodeSpec("tentacle_driver", "serial_driver", "serial_driver", [], {"port": str(link), "profile": "bench", "owners": [SENDER]},
+        NodeSpec("tentacle_driver", "serial_driver", "serial_driver", [],
+                 {"port": str(link), "profile": "bench", "owners": [SENDER]},
                  namespace="/serial"))
     probe = Probe("probe")
     recorded = {namespace: Recorded(probe, namespace) for namespace in DRIVERS}
     try:
-        assert probe.spin_until(lambda: all(len(r.series["strain"]) > 80 for r in recorded.values()), 30.0), \
+        assert probe.spin_until(lambda: all(len(r.series["strain"]) > 80
+                                            for r in recorded.values()), 30.0), \
             {n: len(r.series["strain"]) for n, r in recorded.items()}
 
         def command(duty: float):
@@ -86,13 +93,15 @@ def test_the_mock_and_the_virtual_device_publish_the_same_samples_for_the_same_c
     grid = np.arange(0.2, HEAT_S + COOL_S - 0.5, 0.025)
     mock, serial = (recorded[n] for n in DRIVERS)
     on = grid < HEAT_S - 0.3
-    for name, tolerance in (("strain", 0.02), ("temperature", 0.5), ("current", 0.05), ("duty", 0.01)):
+    for name, tolerance in (("strain", 0.02), ("temperature", 0.5), ("current", 0.05),
+                            ("duty", 0.01)):
         t_mock, v_mock = mock.since_heating(name)
         t_serial, v_serial = serial.since_heating(name)
         difference = np.interp(grid, t_mock, v_mock) - np.interp(grid, t_serial, v_serial)
         if name in ("current", "duty"):  # they step with the commands: compare away from the edges
             difference = difference[on & (grid > 0.5)]
-        assert np.sqrt(np.mean(difference ** 2)) < tolerance, (name, float(np.sqrt(np.mean(difference ** 2))))
+        assert np.sqrt(np.mean(difference ** 2)) < tolerance, (name,
+                                                               float(np.sqrt(np.mean(difference ** 2))))
     # The heat did something, and the firmware reported it the same way through both.
     _, strain = mock.since_heating("strain")
     assert strain.max() - strain.min() > 0.1

@@ -33,8 +33,10 @@ def test_full_duty_is_cut_latched_and_released_only_by_the_reset_service(tmp_pat
                 plant_c.append(float(values["plant_peak_temperature_c"]))
                 levels.append(status.level)
 
-    node.create_subscription(DutyCycle, topics.DUTY_CYCLE_APPLIED, lambda m: applied.append(m.duty[0]), ns.SENSOR_QOS)
-    node.create_subscription(Temperature, topics.BENCH_TEMPERATURE, lambda m: readings.append(m.temperature),
+    node.create_subscription(DutyCycle, topics.DUTY_CYCLE_APPLIED,
+                             lambda m: applied.append(m.duty[0]), ns.SENSOR_QOS)
+    node.create_subscription(Temperature, topics.BENCH_TEMPERATURE,
+                             lambda m: readings.append(m.temperature),
                              ns.SENSOR_QOS)
     node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diagnostics, 10)
     command = node.create_publisher(DutyCycle, topics.DUTY_CYCLE, ns.DUTY_QOS)
@@ -51,20 +53,25 @@ def test_full_duty_is_cut_latched_and_released_only_by_the_reset_service(tmp_pat
     node.create_timer(0.02, ask_full_duty)
     try:
         assert reset.wait_for_service(timeout_sec=30.0)
-        assert probe.spin_until(lambda: any(d > 0.9 for d in applied), 20.0), "full duty never applied"
+        assert probe.spin_until(lambda: any(d > 0.9 for d in applied),
+                                20.0), "full duty never applied"
         assert probe.spin_until(lambda: levels and levels[-1] == b"\x02", 20.0), \
             "no overheat cut on the diagnostics"
         cut_at = len(applied)
         early = call_reset()  # the driver's filtered reading lags far behind: the firmware decides
         assert early.success or "the cut holds" in early.message
-        assert probe.spin_until(lambda: graph.log_has("mock_driver", "CLEAR_FAULT refused"), 10.0) or not early.success
-        # Cooling under full-duty commands: the filtered reading (a 2.5 s mean of a lagging junction)
+        assert probe.spin_until(lambda: graph.log_has("mock_driver", "CLEAR_FAULT refused"),
+                                10.0) or not early.success
+        # Cooling under full-duty commands: the filtered reading (a 2.5 s mean of a lagging
+        # junction)
         # crests well below the wire's peak, then falls.
-        assert probe.spin_until(lambda: max(readings) > 50.0 and readings[-1] < 45.0, 60.0), max(readings)
+        assert probe.spin_until(lambda: max(readings) > 50.0 and readings[-1] < 45.0,
+                                60.0), max(readings)
         assert max(applied[cut_at + 2:]) == 0.0, "reheated while latched"
         released = call_reset()
         assert released.success and "CLEAR_FAULT sent" in released.message, released.message
-        assert probe.spin_until(lambda: applied and applied[-1] > 0.9, 10.0), "heat did not come back"
+        assert probe.spin_until(lambda: applied and applied[-1] > 0.9,
+                                10.0), "heat did not come back"
         assert graph.log_has("mock_driver", "CLEAR_FAULT accepted")
         assert max(plant_c) < 85.0, max(plant_c)
     finally:

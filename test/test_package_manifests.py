@@ -11,16 +11,21 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src"
-PACKAGES = sorted(p.parent.name for p in SRC.glob("*/package.xml") if (p.parent / p.parent.name).is_dir())
+PACKAGES = sorted(p.parent.name for p in SRC.glob("*/package.xml")
+                  if (p.parent / p.parent.name).is_dir())
 # Python modules that are not ROS packages, and their rosdep keys (rosdistro's python.yaml).
 ROSDEP_KEYS = {
-    "numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml", "serial": "python3-serial",
-    "matplotlib": "python3-matplotlib", "rosbags": "python3-rosbags-pip", "pytest": "python3-pytest",
+    "numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml",
+    "serial": "python3-serial",
+    "matplotlib": "python3-matplotlib", "rosbags": "python3-rosbags-pip",
+    "pytest": "python3-pytest",
     "hypothesis": "python3-hypothesis", "tqdm": "python3-tqdm",
 }
 # ROS packages whose Python module has the package's name.
-ROS_MODULES = {"rclpy", "builtin_interfaces", "std_msgs", "std_srvs", "sensor_msgs", "diagnostic_msgs", "rosgraph_msgs", "rcl_interfaces",
-               "ament_index_python", "launch", "launch_ros", "tentacle_msgs", *(p for p in PACKAGES)}
+ROS_MODULES = {"rclpy", "builtin_interfaces", "std_msgs", "std_srvs", "sensor_msgs",
+               "diagnostic_msgs", "rosgraph_msgs", "rcl_interfaces",
+               "ament_index_python", "launch", "launch_ros", "tentacle_msgs",
+               *(p for p in PACKAGES)}
 
 
 def imported_modules(files: list[Path]) -> set[str]:
@@ -69,7 +74,8 @@ def test_the_model_package_is_plain_python():
     code = list((SRC / "tentacle_model" / "tentacle_model").rglob("*.py"))
     ros = sorted(m for m in imported_modules(code) if m in ROS_MODULES - {"tentacle_model"})
     assert not ros, f"tentacle_model imports {', '.join(ros)}; ROS belongs in tentacle_ros or the node packages"
-    declared_ros = declared("tentacle_model", "depend", "exec_depend") & (ROS_MODULES - {"tentacle_model"})
+    declared_ros = declared("tentacle_model", "depend",
+                            "exec_depend") & (ROS_MODULES - {"tentacle_model"})
     assert not declared_ros, f"src/tentacle_model/package.xml depends on {', '.join(sorted(declared_ros))}"
 
 
@@ -78,8 +84,9 @@ def public_packages() -> list[str]:
     found = []
     for package in PACKAGES:
         init = SRC / package / package / "__init__.py"
-        if init.is_file() and any(isinstance(node, ast.Assign) and any(getattr(t, "id", "") == "__all__"
-                                                                          for t in node.targets)
+        if init.is_file() and any(isinstance(node,
+                                             ast.Assign) and any(getattr(t, "id", "") == "__all__"
+                                                                 for t in node.targets)
                                   for node in ast.parse(init.read_text()).body):
             found.append(package)
     return found
@@ -97,7 +104,9 @@ def test_a_package_with_public_names_is_imported_only_through_them():
     for path in files:
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
             modules = ([alias.name for alias in node.names] if isinstance(node, ast.Import)
-                       else [node.module] if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module
+                       else [node.module] if isinstance(node,
+                                                        ast.ImportFrom) and node.level == 0
+                       and node.module
                        else [])
             for module in modules:
                 head, _, rest = module.partition(".")

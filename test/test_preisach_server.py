@@ -1,4 +1,5 @@
-"""preisach_server over DDS: state from /bench/temperature, inverse service that leaves the state."""
+"""preisach_server over DDS: state from /bench/temperature, inverse service that leaves the
+state."""
 
 import math
 
@@ -22,12 +23,14 @@ NODES = np.arange(25.0, 64.0 + 1e-9, 3.0)
 
 @pytest.fixture
 def server(tmp_path):
-    forc = forc_from_density(NODES, lambda a, b: 0.004 * np.exp(-((a - 44.0) ** 2 + (b - 36.0) ** 2) / 60.0))
+    forc = forc_from_density(NODES, lambda a,
+                             b: 0.004 * np.exp(-((a - 44.0) ** 2 + (b - 36.0) ** 2) / 60.0))
     model = PreisachModel.from_forc(NODES, NODES, forc, loads_n=[2.5], offset=0.9)
     path = tmp_path / "model.json"
     model.save(path)
-    graph = start_graph(tmp_path, NodeSpec("tentacle_control", "preisach_server", "preisach_server", [],
-                                           {"model_file": str(path)}))
+    graph = start_graph(tmp_path,
+                        NodeSpec("tentacle_control", "preisach_server", "preisach_server", [],
+                                 {"model_file": str(path)}))
     probe = Probe("probe")
     yield probe, model
     probe.close()
@@ -62,7 +65,8 @@ def test_tracks_temperature_and_inverts_without_changing_state(server):
     first = call(probe, client, 1.2)
     second = call(probe, client, 1.2)
     assert first.success and not first.clamped
-    assert first.temperature_c == pytest.approx(second.temperature_c)  # the query left the state alone
+    # the query left the state alone
+    assert first.temperature_c == pytest.approx(second.temperature_c)
     check = reference.copy()
     assert check.update(first.temperature_c) == pytest.approx(1.2, abs=0.005 * 0.62)
     too_high = call(probe, client, 5.0)

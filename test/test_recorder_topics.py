@@ -26,11 +26,14 @@ def test_any_topic_is_recorded_with_the_qos_its_publisher_offers(tmp_path):
     imu = probe.node.create_publisher(Imu, "/lab/imu", 10)
     notes.publish(String(data="cold start"))  # before the recorder exists: latched history
     graph = start_graph(tmp_path, NodeSpec("tentacle_bag", "recorder", "recorder", [], {
-        "output": str(tmp_path / "bag"), "topics": [topics.BENCH_STRAIN, "/lab/notes"], "all_topics": False}))
+        "output": str(tmp_path / "bag"), "topics": [topics.BENCH_STRAIN, "/lab/notes"],
+        "all_topics": False}))
     try:
-        # Until the recorder's subscription has matched (the publisher sees it), not merely been created.
+        # Until the recorder's subscription has matched (the publisher sees it), not merely been
+        # created.
         end = time.monotonic() + 30.0
-        while (not graph.log_has("recorder", "recording /lab/notes") or notes.get_subscription_count() == 0) \
+        while (not graph.log_has("recorder",
+                                 "recording /lab/notes") or notes.get_subscription_count() == 0) \
                 and time.monotonic() < end:
             notes.publish(String(data="cold start"))
             imu.publish(Imu())
@@ -49,9 +52,11 @@ def test_any_topic_is_recorded_with_the_qos_its_publisher_offers(tmp_path):
     assert "/lab/imu" not in connections  # not asked for
     assert connections["/lab/notes"].msgtype == "std_msgs/msg/String"
     qos = connections["/lab/notes"].ext.offered_qos_profiles[0]
-    # DDS discovery conveys reliability and durability, not the history depth (rosbag2 stores 0 too).
+    # DDS discovery conveys reliability and durability, not the history depth (rosbag2 stores 0
+    # too).
     assert qos.reliability.name == "RELIABLE" and qos.durability.name == "TRANSIENT_LOCAL"
-    assert notes_read[-1] == "note 19" and notes_read[-20:] == [f"note {k}" for k in range(20)], notes_read
+    assert notes_read[-1] == "note 19" and notes_read[-20:] == [f"note {k}"
+                                                                for k in range(20)], notes_read
     assert notes_read[0] == "cold start"  # transient local offered, transient local recorded
     # The stack's own topics carry what its publishers offer (sensor data: best effort).
     assert connections[topics.BENCH_STRAIN].ext.offered_qos_profiles[0].reliability.name == "BEST_EFFORT"
@@ -86,14 +91,15 @@ def test_all_topics_and_a_timestamped_name(tmp_path):
 
 
 def test_recorders_started_together_each_get_a_bag_and_none_crashes(tmp_path):
-    """Four recorders started in the same second, all on the default timestamped name in one folder:
-    each takes the first free name (``_2``, ``_3``, ...) and closes a complete bag."""
+    """Four recorders started in the same second, all on the default timestamped name in one
+    folder: each takes the first free name (``_2``, ``_3``, ...) and closes a complete bag."""
     graph = start_graph(tmp_path)
     for k in range(4):
         graph.start(NodeSpec("tentacle_bag", "recorder", f"recorder{k}", [], {}), cwd=tmp_path)
     try:
         end = time.monotonic() + 30.0
-        while time.monotonic() < end and not all(graph.log_has(f"recorder{k}", "recording") for k in range(4)):
+        while time.monotonic() < end and not all(graph.log_has(f"recorder{k}",
+                                                               "recording") for k in range(4)):
             graph.check()
             time.sleep(0.1)
         graph.check()  # none exited

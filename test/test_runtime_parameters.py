@@ -18,11 +18,13 @@ pytestmark = pytest.mark.graph
 
 
 def double(name: str, value: float) -> Parameter:
-    return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value))
+    return Parameter(name=name,
+                     value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value))
 
 
 def boolean(name: str, value: bool) -> Parameter:
-    return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value))
+    return Parameter(name=name,
+                     value=ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value))
 
 
 @pytest.mark.parametrize("node, executable, config", [
@@ -31,7 +33,9 @@ def boolean(name: str, value: bool) -> Parameter:
 ])
 def test_a_running_controller_refuses_what_its_start_up_would(tmp_path, node, executable, config):
     params = {"axis": "x1"} if executable == "axis_controller" else {}
-    graph = start_graph(tmp_path, NodeSpec("tentacle_control", executable, node, [share_config(config)], params))
+    graph = start_graph(tmp_path,
+                        NodeSpec("tentacle_control", executable, node, [share_config(config)],
+                                 params))
     probe = Probe("parameter_probe")
     try:
         client = probe.node.create_client(SetParameters, f"/{node}/set_parameters")

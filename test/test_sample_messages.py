@@ -23,7 +23,8 @@ from tentacle_ros import node_support as ns
 
 pytestmark = pytest.mark.graph
 
-CLASSES = {topics.BENCH_STRAIN: Strain, topics.BENCH_TEMPERATURE: Temperature, topics.BENCH_POWER: BatteryState,
+CLASSES = {topics.BENCH_STRAIN: Strain, topics.BENCH_TEMPERATURE: Temperature,
+           topics.BENCH_POWER: BatteryState,
            topics.BENCH_ENCODER: JointState, topics.DUTY_CYCLE_APPLIED: DutyCycle}
 
 
@@ -62,9 +63,11 @@ def test_the_live_sample_and_the_recorded_sample_are_the_same_messages(tmp_path)
     raw: dict[str, bytes] = {}
     try:
         for topic, kind in CLASSES.items():
-            probe.node.create_subscription(kind, topic, lambda data, topic=topic: raw.setdefault(topic, data),
+            probe.node.create_subscription(kind, topic, lambda data,
+                                           topic=topic: raw.setdefault(topic, data),
                                            ns.SENSOR_QOS, raw=True)
-        out = BenchPublishers(probe.node, plant.geometry, plant.params.sensors.thermocouple_noise_c ** 2)
+        out = BenchPublishers(probe.node, plant.geometry,
+                              plant.params.sensors.thermocouple_noise_c ** 2)
         stamp = recorded[topics.BENCH_STRAIN].messages[0].header.stamp
         assert (stamp.sec, stamp.nanosec) == (sec, nanosec)
 

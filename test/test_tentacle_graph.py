@@ -31,7 +31,8 @@ def test_six_controllers_track_a_short_cone_and_the_run_reports_every_axis(tmp_p
     # samples and let the driver's command timeouts cut the springs (the tracking then
     # measures the machine's load).
     # Six processes here (the default layout, one process, runs in the test below).
-    metrics = run_tentacle(TentacleRun("cone", reference, "recommended", rate_factor=2.0, layout="processes"),
+    metrics = run_tentacle(TentacleRun("cone", reference, "recommended", rate_factor=2.0,
+                                       layout="processes"),
                            tmp_path / "cone")
     assert set(metrics["axes"]) == set(AXES)
     assert metrics["controller_nodes"] == 6
@@ -75,22 +76,25 @@ def test_faster_than_real_time_every_command_lands_at_the_next_sample_as_in_proc
     reference = parse_tentacle_reference("conical:20:20", lead_s=10.0, hold_s=10.0)
     run_tentacle(TentacleRun("cone-4x", reference, "pid", rate_factor=4.0), tmp_path / "cone-4x")
     series = read_bag(tmp_path / "cone-4x" / "bag", [topics.DUTY_CYCLE, topics.DUTY_CYCLE_APPLIED,
-                                                      topics.DIAGNOSTICS])
+                                                     topics.DIAGNOSTICS])
     applied = {int(ns_): list(m.duty) for ns_, m in zip(series[topics.DUTY_CYCLE_APPLIED].time_ns,
-                                                   series[topics.DUTY_CYCLE_APPLIED].messages)}
+                                                        series[topics.DUTY_CYCLE_APPLIED].messages)}
     stamps = sorted(applied)
     following = dict(zip(stamps[:-1], stamps[1:]))
     checked = landed = 0
-    for stamp, command in zip(series[topics.DUTY_CYCLE].time_ns, series[topics.DUTY_CYCLE].messages):
+    for stamp, command in zip(series[topics.DUTY_CYCLE].time_ns,
+                              series[topics.DUTY_CYCLE].messages):
         after = following.get(int(stamp))
         if after is None or len(command.channels) == 0:
             continue
         checked += 1
         # the firmware applies a duty to its PWM resolution (16 bits)
-        landed += all(abs(applied[after][ch] - duty) < 1e-4 for ch, duty in zip(command.channels, command.duty))
+        landed += all(abs(applied[after][ch] - duty) < 1e-4 for ch,
+                      duty in zip(command.channels, command.duty))
     diagnostics = tentacle_series(tmp_path / "cone-4x" / "bag")["diagnostics"]
     # A sample goes without all its answers only after the driver's wait (0.5 s of wall time).
-    assert checked > 4000 and landed / checked > 0.99, (checked, landed, diagnostics["lockstep_misses"])
+    assert checked > 4000 and landed / checked > 0.99, (checked, landed,
+                                                        diagnostics["lockstep_misses"])
 
 
 def test_a_reference_beyond_the_range_is_clamped_and_a_second_controller_stops_every_raise(tentacle):
@@ -102,7 +106,8 @@ def test_a_reference_beyond_the_range_is_clamped_and_a_second_controller_stops_e
     status: list[AxisStatus] = []
     applied: list[DutyCycle] = []
     diagnostics: list[DiagnosticArray] = []
-    node.create_subscription(AxisStatus, topics.axis_status_topic("x1"), status.append, ns.SENSOR_QOS)
+    node.create_subscription(AxisStatus, topics.axis_status_topic("x1"), status.append,
+                             ns.SENSOR_QOS)
     node.create_subscription(DutyCycle, topics.DUTY_CYCLE_APPLIED, applied.append, ns.SENSOR_QOS)
     node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, diagnostics.append, 10)
     x1 = node.create_publisher(Float64, topics.axis_reference_topic("x1"), ns.REFERENCE_QOS)
@@ -113,7 +118,8 @@ def test_a_reference_beyond_the_range_is_clamped_and_a_second_controller_stops_e
     assert status[-1].reference == pytest.approx(math.radians(30.0))
     x1.publish(Float64(data=float("nan")))
     probe.spin_for(0.5)
-    assert status[-1].reference == pytest.approx(math.radians(30.0))  # NaN refused, the last one kept
+    # NaN refused, the last one kept
+    assert status[-1].reference == pytest.approx(math.radians(30.0))
 
     def driver_values() -> dict[str, str]:
         for message in diagnostics[::-1]:
@@ -133,7 +139,8 @@ def test_an_unknown_axis_is_refused_with_a_message():
     import subprocess
 
     from tentacle_bringup import executable_path
-    result = subprocess.run([str(executable_path("tentacle_control", "axis_controller")), "--ros-args",
+    result = subprocess.run([str(executable_path("tentacle_control", "axis_controller")),
+                             "--ros-args",
                              "-p", "axis:=z9"], capture_output=True, text=True, timeout=30)
     assert result.returncode != 0
     assert "axis 'z9' is not one of x1 y1 x2 y2 x3 y3" in result.stdout + result.stderr

@@ -31,9 +31,12 @@ class FakeBench:
         self.duties: list[float] = []
         self.strain = node.create_publisher(Strain, topics.BENCH_STRAIN, ns.SENSOR_QOS)
         self.power = node.create_publisher(BatteryState, topics.BENCH_POWER, ns.SENSOR_QOS)
-        self.temperature = node.create_publisher(Temperature, topics.BENCH_TEMPERATURE, ns.SENSOR_QOS)
-        self.reference = node.create_publisher(Float64, topics.BENCH_STRAIN_REFERENCE, ns.REFERENCE_QOS)
-        node.create_subscription(DutyCycle, topics.DUTY_CYCLE, lambda m: self.duties.append(float(m.duty[0])),
+        self.temperature = node.create_publisher(Temperature, topics.BENCH_TEMPERATURE,
+                                                 ns.SENSOR_QOS)
+        self.reference = node.create_publisher(Float64, topics.BENCH_STRAIN_REFERENCE,
+                                               ns.REFERENCE_QOS)
+        node.create_subscription(DutyCycle, topics.DUTY_CYCLE,
+                                 lambda m: self.duties.append(float(m.duty[0])),
                                  ns.DUTY_QOS)
         node.create_timer(0.025, self.tick)
         self.reset = node.create_client(Trigger, "/bench_pid/reset_thermal_fault")
@@ -65,18 +68,21 @@ class FakeBench:
 def test_a_disagreement_latches_the_heater_off_until_a_reset(tmp_path):
     probe = Probe("fake_bench")
     graph = start_graph(tmp_path, NodeSpec("tentacle_control", "bench_pid", "bench_pid",
-                                           [share_config("bench_pid.yaml")], {"ambient_c": AMBIENT_C}))
+                                           [share_config("bench_pid.yaml")],
+                                           {"ambient_c": AMBIENT_C}))
     try:
         bench = FakeBench(probe)
         assert bench.reset.wait_for_service(timeout_sec=30.0)
-        assert probe.spin_until(lambda: any(d > 0.0 for d in bench.duties[-5:]), 30.0), bench.duties[-5:]
+        assert probe.spin_until(lambda: any(d > 0.0 for d in bench.duties[-5:]),
+                                30.0), bench.duties[-5:]
         response = bench.call_reset()
         assert response.success and response.message == "no fault latched"
         bench.reading_c = 95.0  # a reading no unpowered wire can have
         assert probe.spin_until(lambda: bench.duties and bench.duties[-1] == 0.0, 10.0)
         bench.reading_c = AMBIENT_C  # plausible again: the cut holds
         assert max(bench.duties_for(3.0)) == 0.0
-        assert probe.spin_until(lambda: bench.call_reset().success, 30.0)  # once observer and reading agree
+        assert probe.spin_until(lambda: bench.call_reset().success,
+                                30.0)  # once observer and reading agree
         assert probe.spin_until(lambda: any(d > 0.0 for d in bench.duties[-5:]), 10.0)
         assert graph.log_has("bench_pid", "heater off, latched")
     finally:

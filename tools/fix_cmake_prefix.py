@@ -39,7 +39,8 @@ def main(prefix: str) -> int:
             text = text.replace(old, new)
         path.write_text(text, encoding="utf-8", errors="surrogateescape")
         rewritten += 1
-    print(f"[tentacle] rewrote the interpreter prefix in {rewritten} CMake export file(s)", file=sys.stderr)
+    print(f"[tentacle] rewrote the interpreter prefix in {rewritten} CMake export file(s)",
+          file=sys.stderr)
     return 0
 
 

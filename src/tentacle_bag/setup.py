@@ -14,7 +14,8 @@ setup(
     zip_safe=True,
     maintainer="tentacle maintainers",
     maintainer_email="maintainers@tentacle.invalid",
-    description="rosbag2/MCAP bags of the tentacle SMA stack: the recorder node, writing, reading, recovery, table import.",
+    description="rosbag2/MCAP bags of the tentacle SMA stack: the recorder node, writing, "
+                "reading, recovery, table import.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

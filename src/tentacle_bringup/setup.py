@@ -19,6 +19,7 @@ setup(
     zip_safe=True,
     maintainer="tentacle maintainers",
     maintainer_email="maintainers@tentacle.invalid",
-    description="Launch files, parameter files and node graphs of the tentacle SMA stack, and their process starter.",
+    description="Launch files, parameter files and node graphs of the tentacle SMA stack, and "
+                "their process starter.",
     license="Apache-2.0",
 )

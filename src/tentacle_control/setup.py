@@ -15,7 +15,8 @@ setup(
     zip_safe=True,
     maintainer="tentacle maintainers",
     maintainer_email="maintainers@tentacle.invalid",
-    description="Control laws (PID with anti-windup), reference trajectories, tracking metrics and the controller nodes.",
+    description="Control laws (PID with anti-windup), reference trajectories, tracking metrics "
+                "and the controller nodes.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

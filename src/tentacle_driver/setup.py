@@ -14,7 +14,9 @@ setup(
     zip_safe=True,
     maintainer="tentacle maintainers",
     maintainer_email="maintainers@tentacle.invalid",
-    description="Drivers of the tentacle SMA hardware: the mock driver with the virtual plant inside the serial driver for the Teensy firmware, and the virtual serial device that runs the firmware's core.",
+    description="Drivers of the tentacle SMA hardware: the mock driver with the virtual plant "
+                "inside the serial driver for the Teensy firmware, and the virtual serial device "
+                "that runs the firmware's core.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

@@ -14,12 +14,14 @@ setup(
     zip_safe=True,
     maintainer="tentacle maintainers",
     maintainer_email="maintainers@tentacle.invalid",
-    description="Experiments of the tentacle SMA stack: runs, identification, the demo campaign, checks, "
+    description="Experiments of the tentacle SMA stack: runs, identification, the demo campaign, "
+                "checks, "
                 "and the tentacle command.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            # The project's commands (identify, evaluate-model, experiment, bag recover, ...) on a ROS install.
+            # The project's commands (identify, evaluate-model, experiment, bag recover, ...) on a
+            # ROS install.
             "tentacle = tentacle_experiments.cli:main",
         ],
     },

@@ -15,6 +15,7 @@ setup(
     zip_safe=True,
     maintainer="tentacle maintainers",
     maintainer_email="maintainers@tentacle.invalid",
-    description="Hysteresis models, identification, thermal model and the physics-based virtual plant of the tentacle SMA stack.",
+    description="Hysteresis models, identification, thermal model and the physics-based virtual "
+                "plant of the tentacle SMA stack.",
     license="Apache-2.0",
 )

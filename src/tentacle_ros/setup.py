@@ -14,6 +14,7 @@ setup(
     zip_safe=True,
     maintainer="tentacle maintainers",
     maintainer_email="maintainers@tentacle.invalid",
-    description="The ROS side every tentacle node shares: QoS profiles, parameter declaration, diagnostics, spin.",
+    description="The ROS side every tentacle node shares: QoS profiles, parameter declaration, "
+                "diagnostics, spin.",
     license="Apache-2.0",
 )

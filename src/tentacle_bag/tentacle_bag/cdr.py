@@ -35,7 +35,8 @@ class CdrTemplate:
     _MARKERS = {fmt: _MARKED[kind][1] for fmt, kind in
                 (("<i", "int32"), ("<I", "uint32"), ("<f", "float32"), ("<d", "float64"))}
 
-    def __init__(self, store: Typestore, msgtype: str, build: Callable[..., object], formats: dict[str, str]):
+    def __init__(self, store: Typestore, msgtype: str, build: Callable[..., object],
+                 formats: dict[str, str]):
         self._serialize = lambda **v: bytes(store.serialize_cdr(build(**v), msgtype))
         markers = {}
         for k, (name, fmt) in enumerate(formats.items()):
@@ -55,7 +56,8 @@ class CdrTemplate:
                 raise BagError(f"{msgtype}: cannot place field '{name}' in its CDR template")
             self._fields.append((name, struct.Struct(fmt), *placed[0]))
         self._template = template
-        probe = {name: (7 + k if fmt in ("<i", "<I") else 0.5 + k) for k, (name, fmt) in enumerate(formats.items())}
+        probe = {name: (7 + k if fmt in ("<i", "<I") else 0.5 + k) for k,
+                 (name, fmt) in enumerate(formats.items())}
         if self.serialize(**probe) != self._serialize(**probe):
             raise BagError(f"{msgtype}: its CDR layout depends on the values; no template")
 
@@ -89,11 +91,13 @@ class FixedLayout:
         self.fields: dict[str, tuple[int, np.dtype, int, bool]] = {}
         for path, (values, sequence) in markers.items():
             offsets = [template.find(v.tobytes()) for v in values.reshape(-1)]
-            if any(o < 0 or template.find(v.tobytes(), o + 1) >= 0 for v, o in zip(values.reshape(-1), offsets)):
+            if any(o < 0 or template.find(v.tobytes(), o + 1) >= 0 for v,
+                   o in zip(values.reshape(-1), offsets)):
                 raise BagError(f"{msgtype}: cannot place '{path}'")
             if any(b - a != values.dtype.itemsize for a, b in zip(offsets, offsets[1:])):
                 raise BagError(f"{msgtype}: '{path}' is not contiguous")
-            self.fields[path] = (offsets[0] if offsets else 0, values.dtype, len(offsets), sequence)
+            self.fields[path] = (offsets[0] if offsets else 0, values.dtype, len(offsets),
+                                 sequence)
         self._fixed = np.ones(len(first), dtype=bool)
         for offset, dtype, count, _ in self.fields.values():
             self._fixed[offset:offset + dtype.itemsize * count] = False
@@ -101,7 +105,8 @@ class FixedLayout:
         for path, column in self.decode([first]).items():
             expected = np.asarray(field_value(message, path), dtype=column.dtype)
             if column[0].tobytes() != expected.tobytes():
-                raise BagError(f"{msgtype}: '{path}' reads {column[0]} at its offset, rosbags {expected}")
+                raise BagError(f"{msgtype}: '{path}' reads {column[0]} at its offset, rosbags "
+                               f"{expected}")
 
     def _mark(self, message, msgtype: str, prefix: str, markers: dict) -> object:
         """A copy of ``message`` with every readable number replaced by a distinct marker."""
@@ -140,7 +145,8 @@ class FixedLayout:
             return None
         columns = {}
         for path, (offset, dtype, count, sequence) in self.fields.items():
-            block = np.ascontiguousarray(table[:, offset:offset + dtype.itemsize * count]).view(dtype)
+            block = np.ascontiguousarray(table[:,
+                                               offset:offset + dtype.itemsize * count]).view(dtype)
             columns[path] = block.reshape(len(payloads), count) if sequence else block[:, 0]
         return columns
 
@@ -150,4 +156,3 @@ def field_value(message: object, path: str) -> object:
     for name in path.split("."):
         message = getattr(message, name)
     return message
-

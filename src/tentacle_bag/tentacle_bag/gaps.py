@@ -43,7 +43,8 @@ class GapDetector:
         self.gaps: list[Gap] = []
 
     def observe(self, topic: str, stamp_ns: int) -> Gap | None:
-        """A sample of ``topic`` stamped ``stamp_ns``; the gap it ends, if any (out-of-order ones are ignored)."""
+        """A sample of ``topic`` stamped ``stamp_ns``; the gap it ends, if any (out-of-order ones
+        are ignored)."""
         last = self._last_ns.get(topic)
         if last is not None and stamp_ns <= last:
             return None
@@ -53,5 +54,3 @@ class GapDetector:
         gap = Gap(topic, last * 1e-9, stamp_ns * 1e-9)
         self.gaps.append(gap)
         return gap
-
-

@@ -67,10 +67,11 @@ class Series:
         return np.where(np.isfinite(self.stamp_s), self.stamp_s, self.log_time_s)
 
     def time_since_s(self, origin_ns: int) -> np.ndarray:
-        """``time_s`` as seconds after ``origin_ns``, from the integer nanoseconds. Seconds since the
-        epoch in float64 are rounded to 2.4e-7 s, differently for every start time, so the numerics
-        on them (interpolation weights, steps) came out different for the same recording made on
-        another day; after its own origin a recording gives the same numbers whenever it was made."""
+        """``time_s`` as seconds after ``origin_ns``, from the integer nanoseconds. Seconds since
+        the epoch in float64 are rounded to 2.4e-7 s, differently for every start time, so the
+        numerics on them (interpolation weights, steps) came out different for the same recording
+        made on another day; after its own origin a recording gives the same numbers whenever it
+        was made."""
         return (self.time_ns - origin_ns) * 1e-9
 
     def values(self, path: str) -> np.ndarray:
@@ -97,7 +98,8 @@ def bag_timeline(path: str | Path) -> tuple[float, float]:
         raise BagError(f"{path}: not a readable rosbag2/MCAP bag ({error})") from None
 
 
-YEAR_2020_S = 1_577_836_800.0  # a bag that starts before this was logged on a clock that had not started
+# a bag that starts before this was logged on a clock that had not started
+YEAR_2020_S = 1_577_836_800.0
 
 
 def timeline_check(path: str | Path, expected_s: float | None, tolerance: float = 0.01) -> dict:
@@ -127,7 +129,8 @@ def bag_namespace(topics: Iterable[str]) -> str:
                 found.add(topic[:-len(known)])
     if len(found) > 1:
         raise BagError(f"the bag holds the stack's topics in {len(found)} namespaces "
-                       f"({', '.join(repr(n or '/') for n in sorted(found))}): read one with namespace=")
+                       f"({', '.join(repr(n or '/') for n in sorted(found))}): read one with "
+                       "namespace=")
     return found.pop() if found else ""
 
 
@@ -161,23 +164,28 @@ def read_bag(path: str | Path, topics: list[str] | None = None, *, required: lis
         available = {key(c.topic) for c in reader.connections}
         missing = [t for t in required if t not in available]
         if missing:
-            raise BagError(f"{path}: missing topic(s) {', '.join(missing)} (has {', '.join(sorted(available))})")
+            raise BagError(f"{path}: missing topic(s) {', '.join(missing)} (has "
+                           f"{', '.join(sorted(available))})")
         wanted = [c for c in reader.connections if topics is None or key(c.topic) in topics]
         raw: dict[str, tuple[str, list, list]] = {}
         try:
             for connection, timestamp, data in reader.messages(connections=wanted):
-                msgtype, logs, payloads = raw.setdefault(key(connection.topic), (connection.msgtype, [], []))
+                msgtype, logs, payloads = raw.setdefault(key(connection.topic),
+                                                         (connection.msgtype, [], []))
                 logs.append(timestamp)
                 payloads.append(bytes(data))
-        except Exception as error:  # rosbags' ReaderError, or a struct/overflow error on a damaged length
+        # rosbags' ReaderError, or a struct/overflow error on a damaged length
+        except Exception as error:
             last = f" after {sum(len(v[1]) for v in raw.values())} message(s)"
             raise BagError(f"{path}: damaged{last} ({type(error).__name__}: {error}); "
                            "`tentacle bag recover` keeps the chunks that hold") from None
         for connection in wanted:  # a damaged index can hide whole chunks from the reader
             read = len(raw.get(key(connection.topic), ("", [], []))[1])
             if connection.msgcount and read != connection.msgcount:
-                raise BagError(f"{path}: damaged: topic {connection.topic} lists {connection.msgcount} message(s) "
-                               f"and {read} read; `tentacle bag recover` keeps the chunks that hold")
+                raise BagError(f"{path}: damaged: topic {connection.topic} lists "
+                               f"{connection.msgcount} message(s) "
+                               f"and {read} read; `tentacle bag recover` keeps the chunks that "
+                               "hold")
     finally:
         reader.close()
     return {topic: _series(path, topic, store, msgtype, np.array(logs, dtype=np.int64), payloads)
@@ -197,7 +205,8 @@ def _series(path: Path, topic: str, store: Typestore, msgtype: str, log_time_ns:
 
     try:
         columns = FixedLayout(store, msgtype, payloads[0]).decode(payloads)
-    except Exception:  # any reason for no fixed layout (a first message that does not decode, too): rosbags reads it
+    # any reason for no fixed layout (a first message that does not decode, too): rosbags reads it
+    except Exception:
         columns = None
     if columns is not None:
         messages: Sequence = LazyMessages(payloads, deserialize)
@@ -208,12 +217,15 @@ def _series(path: Path, topic: str, store: Typestore, msgtype: str, log_time_ns:
         sec, nanosec = columns["header.stamp.sec"].astype(np.int64), columns["header.stamp.nanosec"].astype(np.int64)
         stamped = np.ones(sec.size, dtype=bool)
     else:
-        headers = [(m.header.stamp.sec, m.header.stamp.nanosec) if hasattr(m, "header") else None for m in messages]
+        headers = [(m.header.stamp.sec,
+                    m.header.stamp.nanosec) if hasattr(m, "header") else None for m in messages]
         stamped = np.array([h is not None for h in headers], dtype=bool)
-        sec, nanosec = (np.array([h[i] if h is not None else 0 for h in headers], dtype=np.int64) for i in (0, 1))
+        sec, nanosec = (np.array([h[i] if h is not None else 0 for h in headers],
+                                 dtype=np.int64) for i in (0, 1))
     stamp_ns = sec * 1_000_000_000 + nanosec
     stamp_s = np.where(stamped, sec + nanosec * 1e-9, np.nan)
-    return Series(log_time_ns * 1e-9, stamp_s, np.where(stamped, stamp_ns, log_time_ns), messages, columns)
+    return Series(log_time_ns * 1e-9, stamp_s, np.where(stamped, stamp_ns, log_time_ns), messages,
+                  columns)
 
 
 # /experiment/info's fields that the stack reads as numbers (N, degC).

@@ -39,7 +39,8 @@ from .gaps import GAP_STATUS_NAME, Gap, GapDetector, header_stamp_ns
 from .store import BagError, rosbags_qos
 from .writer import FLUSH_PERIOD_S, BagWriter, finish_bag
 
-REFERENCE_TOPICS = {topics.BENCH_STRAIN_REFERENCE, *(topics.axis_reference_topic(a) for a in TENTACLE_AXES)}
+REFERENCE_TOPICS = {topics.BENCH_STRAIN_REFERENCE,
+                    *(topics.axis_reference_topic(a) for a in TENTACLE_AXES)}
 RECORDER_SENSOR_QOS = QoSProfile(depth=500, reliability=QoSReliabilityPolicy.BEST_EFFORT,
                                  history=QoSHistoryPolicy.KEEP_LAST)
 # The publishers keep one reference/command; the recorder keeps a queue of them, so that
@@ -65,7 +66,8 @@ def message_class(msgtype: str):
 
 def offered_qos(profile: QoSProfile) -> Qos:
     """An rclpy profile as the offered QoS a bag stores (rosbag2 replays with it)."""
-    return rosbags_qos(reliable=profile.reliability == QoSReliabilityPolicy.RELIABLE, depth=profile.depth,
+    return rosbags_qos(reliable=profile.reliability == QoSReliabilityPolicy.RELIABLE,
+                       depth=profile.depth,
                        transient_local=profile.durability == QoSDurabilityPolicy.TRANSIENT_LOCAL)
 
 
@@ -91,17 +93,25 @@ class Recorder(Node):
     def __init__(self) -> None:
         super().__init__("recorder")
         output = ns.declare(self, "output", "", "bag directory to create (must not exist; '' = "
-                            "tentacle_<date>-<time> here, as ros2 bag record names them)", read_only=True)
-        wanted = ns.declare(self, "topics", list(BENCH_TOPICS), "topics to record (default: the bench's); the "
-                            "stack's own are those in this node's namespace, others resolve as ROS names do; a "
-                            "topic the stack does not publish is recorded once a publisher shows its type",
+                            "tentacle_<date>-<time> here, as ros2 bag record names them)",
                             read_only=True)
-        self.all_topics = ns.declare(self, "all_topics", False, "record every topic on the graph, also those "
+        wanted = ns.declare(self, "topics", list(BENCH_TOPICS),
+                            "topics to record (default: the bench's); the "
+                            "stack's own are those in this node's namespace, others resolve as "
+                            "ROS names do; a "
+                            "topic the stack does not publish is recorded once a publisher shows "
+                            "its type",
+                            read_only=True)
+        self.all_topics = ns.declare(self, "all_topics", False,
+                                     "record every topic on the graph, also those "
                                      "that appear later", read_only=True)
         gap_topics = ns.declare(self, "gap_topics", [topics.BENCH_STRAIN, topics.JOINT_STATES],
-                                "sampled topics whose silences are marked on /diagnostics", read_only=True)
-        gap_threshold_s = ns.declare(self, "gap_threshold_s", 0.5, "a silence in a gap topic's stamps longer "
-                                     "than this is a gap, s", read_only=True, low=0.001, high=3600.0)
+                                "sampled topics whose silences are marked on /diagnostics",
+                                read_only=True)
+        gap_threshold_s = ns.declare(self, "gap_threshold_s", 0.5,
+                                     "a silence in a gap topic's stamps longer "
+                                     "than this is a gap, s", read_only=True, low=0.001,
+                                     high=3600.0)
         plan = {}
         self.pending: set[str] = set()  # recorded once a publisher shows its type
         for name in wanted:
@@ -119,14 +129,16 @@ class Recorder(Node):
                 qos = RECORDER_SENSOR_QOS
             plan[resolved] = (KNOWN_TOPICS[canonical], qos, offered_qos(published_qos(canonical)))
         self.watch_gaps = {self.resolve(name)[0] for name in gap_topics}
-        self.writer = self._open_bag(output, {t: (mt, stored) for t, (mt, _, stored) in plan.items()})
+        self.writer = self._open_bag(output,
+                                     {t: (mt, stored) for t, (mt, _, stored) in plan.items()})
         self.gaps = GapDetector(gap_threshold_s)
         self.early: list[tuple[str, bool, bytes]] = []  # received before the clock started
         self.early_dropped = 0
         self.failed: OSError | None = None  # a write that failed ends the recording
         self.unwritten = 0
         self.unrecordable: set[str] = set()
-        self.pub_diagnostics = self.create_publisher(DiagnosticArray, topics.local(topics.DIAGNOSTICS), 10)
+        self.pub_diagnostics = self.create_publisher(DiagnosticArray,
+                                                     topics.local(topics.DIAGNOSTICS), 10)
         for topic, (msgtype, qos, _) in plan.items():
             callback = self._writer_for(topic, watch_gaps=topic in self.watch_gaps)
             self.create_subscription(message_class(msgtype), topic, callback, qos, raw=True)
@@ -135,14 +147,16 @@ class Recorder(Node):
         self._discovery = ns.steady_timer(self, DISCOVERY_PERIOD_S, self.discover) \
             if self.pending or self.all_topics else None
         self.get_logger().info(f"recording {len(plan)} topics to {self.final_path}"
-                               + (f" (waiting for {', '.join(sorted(self.pending))})" if self.pending else "")
-                               + (" and every other topic that appears" if self.all_topics else ""))
+                               + (f" (waiting for {', '.join(sorted(self.pending))})"
+                                  if self.pending else "")
+                               + (" and every other topic that appears" if self.all_topics
+                                  else ""))
 
     def _open_bag(self, output: str, declared: dict) -> BagWriter:
-        """The bag's writer under ``<name>.partial``. An explicit ``output`` that exists is refused; the
-        default timestamped name takes the first free ``_2``, ``_3``, ... suffix, so recorders started
-        in the same second each get a bag of their own (the check and the creation race: the
-        creation decides)."""
+        """The bag's writer under ``<name>.partial``. An explicit ``output`` that exists is
+        refused; the default timestamped name takes the first free ``_2``, ``_3``, ... suffix, so
+        recorders started in the same second each get a bag of their own (the check and the
+        creation race: the creation decides)."""
         base = output or bag_name()
         if not Path(base).parent.is_dir():
             raise ValueError(f"recorder: {Path(base).parent}: no such folder for the bag")
@@ -158,20 +172,22 @@ class Recorder(Node):
                 continue
             self.final_path = final
             return writer
-        raise ValueError(f"recorder: {base} already exists (or another recorder is writing it); a bag is "
+        raise ValueError(f"recorder: {base} already exists (or another recorder is writing it); a "
+                         "bag is "
                          "never overwritten")
 
     def resolve(self, name: str) -> tuple[str, str | None]:
         """``name`` as this node resolves it, and its docs/architecture.md name if it is one of the
-        stack's topics (with or without the leading slash: the bench's in this node's namespace)."""
+        stack's topics (with or without the leading slash: the bench's in this node's
+        namespace)."""
         canonical = "/" + name.lstrip("/")
         if canonical in KNOWN_TOPICS:
             return self.resolve_topic_name(topics.local(canonical)), canonical
         return self.resolve_topic_name(name), None
 
     def discover(self) -> None:
-        """Subscribe to the pending (or, with all_topics, every new) topic whose type a publisher shows,
-        with a QoS every publisher matches, and store their offered profiles."""
+        """Subscribe to the pending (or, with all_topics, every new) topic whose type a publisher
+        shows, with a QoS every publisher matches, and store their offered profiles."""
         for topic, types in self.get_topic_names_and_types():
             if topic in self.writer.connections or topic in self.unrecordable:
                 continue
@@ -181,7 +197,9 @@ class Recorder(Node):
             if not publishers or len(types) != 1:
                 continue
             msgtype = types[0]
-            offered = [p.qos_profile for p in publishers]  # discovery conveys no depth: stored as 0, as rosbag2 does
+            offered = [p.qos_profile
+                       # discovery conveys no depth: stored as 0, as rosbag2 does
+                       for p in publishers]
             try:
                 self.writer.add_topic(topic, msgtype, [offered_qos(q) for q in offered])
                 message = message_class(msgtype)
@@ -199,7 +217,8 @@ class Recorder(Node):
                              else QoSReliabilityPolicy.RELIABLE,
                              durability=QoSDurabilityPolicy.TRANSIENT_LOCAL if latched
                              else QoSDurabilityPolicy.VOLATILE)
-            self.create_subscription(message, topic, self._writer_for(topic, topic in self.watch_gaps), qos,
+            self.create_subscription(message, topic,
+                                     self._writer_for(topic, topic in self.watch_gaps), qos,
                                      raw=True)
             self.pending.discard(topic)
             self.get_logger().info(f"recording {topic} ({msgtype}) as well")
@@ -238,12 +257,14 @@ class Recorder(Node):
                 self.mark_gap(gap, stamp_ns)
 
     def mark_gap(self, gap: Gap, resumed_ns: int) -> None:
-        message = (f"no {gap.topic} for {gap.length_s:.3f} s (stamps {gap.last_s:.3f} .. {gap.resumed_s:.3f} s)")
+        message = (f"no {gap.topic} for {gap.length_s:.3f} s (stamps {gap.last_s:.3f} .. "
+                   f"{gap.resumed_s:.3f} s)")
         self.get_logger().warning(f"gap: {message}")
         stamp = Time(nanoseconds=resumed_ns).to_msg()
         self.pub_diagnostics.publish(ns.diagnostic_array(
             stamp, GAP_STATUS_NAME, DiagnosticStatus.WARN, message,
-            {"topic": gap.topic, "last_stamp_s": f"{gap.last_s:.6f}", "resumed_stamp_s": f"{gap.resumed_s:.6f}",
+            {"topic": gap.topic, "last_stamp_s": f"{gap.last_s:.6f}",
+             "resumed_stamp_s": f"{gap.resumed_s:.6f}",
              "gap_s": f"{gap.length_s:.6f}", "gaps": len(self.gaps.gaps)}))
 
     def flush(self) -> None:
@@ -259,7 +280,8 @@ class Recorder(Node):
         message = (f"recording stopped: {error.strerror or error}; what reached the disk is in "
                    f"{self.writer.path} (./tentacle bag recover {self.writer.path})")
         self.get_logger().error(message)
-        ns.publish_diagnostics(self, self.pub_diagnostics, "recorder", DiagnosticStatus.ERROR, message,
+        ns.publish_diagnostics(self, self.pub_diagnostics, "recorder", DiagnosticStatus.ERROR,
+                               message,
                                {"errno": error.errno, "partial": str(self.writer.path)})
 
     def close(self) -> None:
@@ -272,9 +294,11 @@ class Recorder(Node):
         self.writer.close()
         finish_bag(self.writer.path, self.final_path)
         counts = ", ".join(f"{t} {n}" for t, n in self.writer.counts.items())
-        unlogged = len(self.early) + self.early_dropped  # the clock never started, or too many before it
+        # the clock never started, or too many before it
+        unlogged = len(self.early) + self.early_dropped
         dropped = f"; {unlogged} message(s) before the clock started, not recorded" if unlogged else ""
-        self.get_logger().info(f"bag closed: {self.final_path} ({counts}; {len(self.gaps.gaps)} gap(s){dropped})")
+        self.get_logger().info(f"bag closed: {self.final_path} ({counts}; {len(self.gaps.gaps)} "
+                               f"gap(s){dropped})")
 
 
 def main(args: list[str] | None = None) -> int:

@@ -34,7 +34,8 @@ class _Torn(Exception):
 
 
 class _Damaged(Exception):
-    """A record whose bytes are whole but wrong: a CRC that does not match, text that is not UTF-8."""
+    """A record whose bytes are whole but wrong: a CRC that does not match, text that is not
+    UTF-8."""
 
 
 class _Cursor:
@@ -65,9 +66,10 @@ class _Cursor:
 
 def _mcap_records(data: _Cursor, schemas: dict, channels: dict, messages: list, dropped: list[str],
                   origin: int = 0) -> None:
-    """Schema (0x03), Channel (0x04) and Message (0x05) records, Chunks (0x06) opened; the rest skipped.
-    Only what a record holds whole is kept; a chunk that fails its CRC or does not parse is
-    dropped whole and said in ``dropped`` (``origin``: the data's offset in the file, for that)."""
+    """Schema (0x03), Channel (0x04) and Message (0x05) records, Chunks (0x06) opened; the rest
+    skipped. Only what a record holds whole is kept; a chunk that fails its CRC or does not parse
+    is dropped whole and said in ``dropped`` (``origin``: the data's offset in the file, for
+    that)."""
     while data.left():
         at = origin + data.at
         opcode, length = data.uint(1), data.uint(8)
@@ -81,16 +83,19 @@ def _mcap_records(data: _Cursor, schemas: dict, channels: dict, messages: list, 
             while entries.left():
                 key = entries.string()
                 metadata[key] = entries.string()
-            channels[channel_id] = (topic, schemas.get(schema_id, ""), metadata.get("offered_qos_profiles", ""))
+            channels[channel_id] = (topic, schemas.get(schema_id, ""),
+                                    metadata.get("offered_qos_profiles", ""))
         elif opcode == 0x05:
             channel_id, _sequence, log_time, _publish = record.uint(2), record.uint(4), record.uint(8), record.uint(8)
-            messages.append((channel_id, log_time, bytes(record.take(len(record.data) - record.at))))
+            messages.append((channel_id, log_time,
+                             bytes(record.take(len(record.data) - record.at))))
         elif opcode == 0x06:
             record.take(8 + 8 + 8)  # start, end, uncompressed size
             crc = record.uint(4)
             compression = record.string()
             if compression:
-                raise BagError(f"a {compression}-compressed chunk: this recovery reads the recorder's "
+                raise BagError(f"a {compression}-compressed chunk: this recovery reads the "
+                               "recorder's "
                                "uncompressed chunks only")
             content = record.take(record.uint(8))
             if crc and crc32(content) != crc:
@@ -98,7 +103,8 @@ def _mcap_records(data: _Cursor, schemas: dict, channels: dict, messages: list, 
                 continue
             found: tuple[dict, dict, list] = (dict(schemas), dict(channels), [])
             try:
-                _mcap_records(_Cursor(content), *found, dropped, at + len(record.data) - len(content))
+                _mcap_records(_Cursor(content), *found, dropped,
+                              at + len(record.data) - len(content))
             except (_Torn, _Damaged) as error:
                 dropped.append(f"the chunk at byte {at}: {error}")
                 continue
@@ -161,7 +167,8 @@ def recover_bag(partial: Path, out: Path) -> Recovered:
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
         writer = BagWriter(staging / out.name, {
-            topic: (msgtype, (parse_qos(qos) if qos else [rosbags_qos(reliable=True, depth=10)])[0])
+            topic: (msgtype,
+                    (parse_qos(qos) if qos else [rosbags_qos(reliable=True, depth=10)])[0])
             for topic, msgtype, qos in usable.values()})
         try:
             for channel_id, log_time, payload in kept:

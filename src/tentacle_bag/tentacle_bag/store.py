@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                                QosTime)
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
@@ -28,7 +29,8 @@ def typestore() -> Typestore:
     store = get_typestore(Stores.ROS2_JAZZY)
     types = {}
     for path in sorted(_msg_dir().glob("*.msg")):
-        types.update(get_types_from_msg(path.read_text(encoding="utf-8"), f"tentacle_msgs/msg/{path.stem}"))
+        types.update(get_types_from_msg(path.read_text(encoding="utf-8"),
+                                        f"tentacle_msgs/msg/{path.stem}"))
     store.register(types)
     return store
 
@@ -38,8 +40,7 @@ def rosbags_qos(*, reliable: bool, depth: int, transient_local: bool = False) ->
     never = QosTime(sec=2147483647, nsec=4294967295)
     return Qos(history=QosHistory.KEEP_LAST, depth=depth,
                reliability=QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,
-               durability=QosDurability.TRANSIENT_LOCAL if transient_local else QosDurability.VOLATILE,
+               durability=QosDurability.TRANSIENT_LOCAL if transient_local
+               else QosDurability.VOLATILE,
                deadline=never, lifespan=never, liveliness=QosLiveliness.AUTOMATIC,
                liveliness_lease_duration=never, avoid_ros_namespace_conventions=False)
-
-

@@ -60,7 +60,8 @@ class Table:
         column = self.values[:, k]
         bad = np.flatnonzero(~np.isfinite(column))
         if bad.size:
-            raise TableError(f"{self.path}: the {role} column '{self.names[k]}' is not finite in sample "
+            raise TableError(f"{self.path}: the {role} column '{self.names[k]}' is not finite in "
+                             "sample "
                              f"{bad[0]} ({bad.size} sample(s) in all)")
         return self.names[k], column
 
@@ -91,7 +92,8 @@ def _read_text(path: Path) -> Table:
             raise TableError(f"{path}:{lineno}: '{bad}' is not a number") from None
         width = len(names) if names is not None else (len(rows[0]) if rows else len(row))
         if len(row) != width:
-            raise TableError(f"{path}:{lineno}: {len(row)} values where the table has {width} columns")
+            raise TableError(f"{path}:{lineno}: {len(row)} values where the table has {width} "
+                             "columns")
         rows.append(row)
     if len(rows) < 2:
         raise TableError(f"{path}: fewer than two rows of numbers")
@@ -113,26 +115,35 @@ def _read_mat(path: Path) -> Table:
     try:
         content = loadmat(path)
     except NotImplementedError:
-        raise TableError(f"{path}: a MATLAB 7.3 (HDF5) file; save it with -v7 or as text") from None
+        raise TableError(f"{path}: a MATLAB 7.3 (HDF5) file; save it with -v7 or as "
+                         "text") from None
     except Exception as error:
         raise TableError(f"{path}: not a readable .mat file ({error})") from None
     arrays = {k: np.asarray(v) for k, v in content.items()
-              if not k.startswith("__") and isinstance(v, np.ndarray) and np.issubdtype(v.dtype, np.number)}
+              if not k.startswith("__") and isinstance(v,
+                                                       np.ndarray)
+              and np.issubdtype(v.dtype, np.number)}
     matrices = {k: v for k, v in arrays.items() if v.ndim == 2 and min(v.shape) > 1}
-    vectors = {k: v.ravel() for k, v in arrays.items() if v.ndim <= 2 and min(v.shape, default=0) == 1}
+    vectors = {k: v.ravel() for k,
+               v in arrays.items() if v.ndim <= 2 and min(v.shape, default=0) == 1}
     if len(matrices) == 1 and not vectors:
         values = next(iter(matrices.values())).astype(float)
-        values = values if values.shape[0] >= values.shape[1] else values.T  # samples down the rows
+        # samples down the rows
+        values = values if values.shape[0] >= values.shape[1] else values.T
         return Table(path, [str(k) for k in range(values.shape[1])], values)
     lengths = {v.size for v in vectors.values()}
     if vectors and len(lengths) == 1 and lengths.pop() >= 2:
-        return Table(path, list(vectors), np.column_stack([v.astype(float) for v in vectors.values()]))
-    raise TableError(f"{path}: expected one numeric matrix or numeric vectors of one length; found "
+        return Table(path, list(vectors),
+                     np.column_stack([v.astype(float) for v in vectors.values()]))
+    raise TableError(f"{path}: expected one numeric matrix or numeric vectors of one length; "
+                     "found "
                      f"{', '.join(f'{k} {v.shape}' for k, v in arrays.items()) or 'no numeric variable'}")
 
 
-def import_table(path: str | Path, out: str | Path, *, temperature: str, strain: str, time_column: str | None = None,
-                 period_s: float | None = None, load: float | None = None, load_column: str | None = None,
+def import_table(path: str | Path, out: str | Path, *, temperature: str, strain: str,
+                 time_column: str | None = None,
+                 period_s: float | None = None, load: float | None = None,
+                 load_column: str | None = None,
                  load_unit: str = "N", invert_strain: bool = False) -> dict:
     """Write the table at ``path`` as the bag ``out``; returns /experiment/info's content."""
     if (load is None) == (load_column is None):
@@ -153,7 +164,8 @@ def import_table(path: str | Path, out: str | Path, *, temperature: str, strain:
         steps = np.diff(t)
         if np.any(steps <= 0):
             k = int(np.flatnonzero(steps <= 0)[0])
-            raise TableError(f"{table.path}: the time column '{time_name}' does not rise at sample {k + 1} "
+            raise TableError(f"{table.path}: the time column '{time_name}' does not rise at "
+                             f"sample {k + 1} "
                              f"({t[k]:g} then {t[k + 1]:g})")
         t = t - t[0]
     else:
@@ -166,7 +178,8 @@ def import_table(path: str | Path, out: str | Path, *, temperature: str, strain:
     if invert_strain:
         top = float(np.max(strain_values))
         strain_values = top - strain_values
-        assumptions.append(f"strain stored as (column maximum {top:.6g} - value): rising with temperature, "
+        assumptions.append(f"strain stored as (column maximum {top:.6g} - value): rising with "
+                           "temperature, "
                            "the model's convention")
     if float(np.ptp(strain_values)) == 0.0:
         raise TableError(f"{table.path}: the strain column '{strain_name}' is constant")
@@ -175,8 +188,10 @@ def import_table(path: str | Path, out: str | Path, *, temperature: str, strain:
         load = float(np.median(loads))
         assumptions.append(f"load: the median of column '{load_name}', {load:.6g} {load_unit} "
                            f"(the column spans {np.min(loads):.6g}..{np.max(loads):.6g})")
-    assumptions.append("the recording's own start time is unknown: the bag's timeline starts at the import")
-    info = {"experiment": "import-table", "source": str(table.path), "load": load, "load_unit": load_unit,
+    assumptions.append("the recording's own start time is unknown: the bag's timeline starts at "
+                       "the import")
+    info = {"experiment": "import-table", "source": str(table.path), "load": load,
+            "load_unit": load_unit,
             "columns": {"temperature": temperature_name, "strain": strain_name,
                         **({"time": time_column} if time_column is not None else {}),
                         **({"load": load_column} if load_column is not None else {})},
@@ -187,23 +202,28 @@ def import_table(path: str | Path, out: str | Path, *, temperature: str, strain:
     return info
 
 
-def _write_bag(out: Path, t: np.ndarray, temperature_c: np.ndarray, strain: np.ndarray, info: dict) -> None:
+def _write_bag(out: Path, t: np.ndarray, temperature_c: np.ndarray, strain: np.ndarray,
+               info: dict) -> None:
     store = typestore()
     types = store.types
     sensor = rosbags_qos(reliable=False, depth=5)
     topics = {"/bench/temperature": (BENCH_TOPICS["/bench/temperature"], sensor),
               "/bench/strain": (BENCH_TOPICS["/bench/strain"], sensor),
-              EXPERIMENT_INFO: ("std_msgs/msg/String", rosbags_qos(reliable=True, depth=1, transient_local=True))}
+              EXPERIMENT_INFO: ("std_msgs/msg/String",
+                                rosbags_qos(reliable=True, depth=1, transient_local=True))}
     partial = out.with_name(out.name + ".partial")
     writer = BagWriter(partial, topics)
     start_ns = time.time_ns()
-    writer.write(EXPERIMENT_INFO, start_ns, bytes(store.serialize_cdr(types["std_msgs/msg/String"](data=json.dumps(info)),
-                                                                 "std_msgs/msg/String")))
+    writer.write(EXPERIMENT_INFO, start_ns,
+                 bytes(store.serialize_cdr(types["std_msgs/msg/String"](data=json.dumps(info)),
+                                           "std_msgs/msg/String")))
     for seconds, celsius, value in zip(t, temperature_c, strain):
         ns = start_ns + int(round(float(seconds) * 1e9))
         h = messages.header(ns // 1_000_000_000, ns % 1_000_000_000)
-        # The table's thermocouple noise is unknown (variance 0, the message's rule); no displacement.
-        for topic, tree in (("/bench/temperature", messages.temperature_message(h, float(celsius), 0.0)),
+        # The table's thermocouple noise is unknown (variance 0, the message's rule); no
+        # displacement.
+        for topic, tree in (("/bench/temperature",
+                             messages.temperature_message(h, float(celsius), 0.0)),
                             ("/bench/strain", messages.strain_message(h, float(value), math.nan))):
             writer.write(topic, ns, bytes(store.serialize_cdr(
                 messages.to_rosbags(store, BENCH_TOPICS[topic], tree), BENCH_TOPICS[topic])))

@@ -1,4 +1,5 @@
-"""Writing bags: rosbag2 directories with MCAP storage, crash-safe by the second, never overwritten.
+"""Writing bags: rosbag2 directories with MCAP storage, crash-safe by the second, never
+overwritten.
 
 No rclpy: recording nodes hand raw CDR bytes to ``BagWriter``. Every chunk carries its CRC-32
 (MCAP's optional chunk CRC, which rosbags' writer leaves 0), so a reader can tell changed bytes
@@ -49,10 +50,12 @@ class BagWriter:
         try:
             self._writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
             self._writer.open()
-        except (WriterError, OSError) as error:  # another writer took the name since the check above
+        except (WriterError,
+                OSError) as error:  # another writer took the name since the check above
             raise BagError(f"{path}: cannot be created ({error})") from None
         self.connections = {
-            topic: self._writer.add_connection(topic, msgtype, typestore=self._store, offered_qos_profiles=[qos])
+            topic: self._writer.add_connection(topic, msgtype, typestore=self._store,
+                                               offered_qos_profiles=[qos])
             for topic, (msgtype, qos) in topics.items()
         }
         self.counts = dict.fromkeys(topics, 0)
@@ -64,8 +67,10 @@ class BagWriter:
         if topic in self.connections:
             return
         if msgtype not in self._store.fielddefs:
-            raise BagError(f"{topic}: no message definition for {msgtype} in this tentacle's type store")
-        self.connections[topic] = self._writer.add_connection(topic, msgtype, typestore=self._store,
+            raise BagError(f"{topic}: no message definition for {msgtype} in this tentacle's type "
+                           "store")
+        self.connections[topic] = self._writer.add_connection(topic, msgtype,
+                                                              typestore=self._store,
                                                               offered_qos_profiles=offered)
         self.counts[topic] = 0
 
@@ -74,9 +79,9 @@ class BagWriter:
 
         The MCAP Message record goes straight into rosbags' open chunk, with the bookkeeping its
         ``Writer.write`` does: that path builds a BytesIO and six small writes per message, the
-        largest single cost of recording a FORC campaign. rosbags is pinned (tools/requirements.txt) and a test
-        holds the bytes equal to its own write's, so an upgrade that moves its internals fails
-        there, not in a bag."""
+        largest single cost of recording a FORC campaign. rosbags is pinned
+        (tools/requirements.txt) and a test holds the bytes equal to its own write's, so an upgrade
+        that moves its internals fails there, not in a bag."""
         if not self._open:
             raise BagError(f"{self.path}: the bag is closed")
         connection = self.connections[topic]
@@ -84,7 +89,8 @@ class BagWriter:
         chunk = storage.chunk
         cid = connection.id
         chunk.msgs[cid].append((timestamp_ns, chunk.bio.tell()))
-        chunk.bio.write(_MESSAGE_RECORD.pack(0x05, _MESSAGE_RECORD_FIXED + len(data), cid, 0, timestamp_ns,
+        chunk.bio.write(_MESSAGE_RECORD.pack(0x05, _MESSAGE_RECORD_FIXED + len(data), cid, 0,
+                                             timestamp_ns,
                                              timestamp_ns))
         chunk.bio.write(data)
         if timestamp_ns < chunk.message_start_time:
@@ -170,5 +176,3 @@ def finish_bag(partial: Path, final: Path) -> Path:
     metadata_path.write_text(yaml.safe_dump(metadata, sort_keys=False))
     os.replace(partial, final)
     return final
-
-

@@ -1,5 +1,6 @@
-"""Damaged bags: every chunk carries its CRC-32, a reader refuses changed bytes with the bag's name,
-and recovery keeps exactly the chunks that hold, says what it dropped and refuses when none does."""
+"""Damaged bags: every chunk carries its CRC-32, a reader refuses changed bytes with the bag's
+name, and recovery keeps exactly the chunks that hold, says what it dropped and refuses when none
+does."""
 
 from __future__ import annotations
 
@@ -17,7 +18,8 @@ def strain_bytes(k: int) -> bytes:
     store = typestore()
     t = store.types
     message = t[STRAIN](header=t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=k, nanosec=0),
-                                                       frame_id="bench"), strain=0.01 * k, displacement_m=0.0)
+                                                        frame_id="bench"), strain=0.01 * k,
+                        displacement_m=0.0)
     return bytes(store.serialize_cdr(message, STRAIN))
 
 
@@ -87,14 +89,16 @@ def test_recover_refuses_when_nothing_readable_remains_and_leaves_no_output(tmp_
 
     def flip_all(data: bytearray) -> None:
         for at, length in found:
-            stored = int.from_bytes(data[at + CHUNK_CRC_OFFSET:at + CHUNK_CRC_OFFSET + 4], "little")
+            stored = int.from_bytes(data[at + CHUNK_CRC_OFFSET:at + CHUNK_CRC_OFFSET + 4],
+                                    "little")
             if stored:
                 data[at + length - 2] ^= 0xFF
 
     damage(tmp_path / "bag", flip_all)
     with pytest.raises(BagError, match="nothing readable to recover"):
         recover_bag(tmp_path / "bag", tmp_path / "kept")
-    assert not (tmp_path / "kept").exists() and sorted(p.name for p in tmp_path.iterdir()) == ["bag"]
+    assert not (tmp_path / "kept").exists() and sorted(p.name
+                                                       for p in tmp_path.iterdir()) == ["bag"]
 
 
 def records(data: bytes, opcode: int) -> list[tuple[int, int]]:
@@ -112,7 +116,8 @@ def records(data: bytes, opcode: int) -> list[tuple[int, int]]:
 
 def test_a_length_field_flipped_is_a_bag_error_not_a_traceback(tmp_path):
     write_bag(tmp_path / "bag")
-    index, _ = records(next((tmp_path / "bag").glob("*.mcap")).read_bytes(), 0x08)[1]  # a ChunkIndex
+    index, _ = records(next((tmp_path / "bag").glob("*.mcap")).read_bytes(),
+                       0x08)[1]  # a ChunkIndex
 
     def huge_size(data: bytearray) -> None:  # its uncompressed size: the record's last 8 bytes
         _, length = records(data, 0x08)[1]
@@ -128,7 +133,8 @@ def test_a_chunk_record_cut_short_keeps_every_chunk_before_it(tmp_path):
     write_bag(tmp_path / "bag")
     at, _ = chunks(next((tmp_path / "bag").glob("*.mcap")).read_bytes())[2]
 
-    def huge_length(data: bytearray) -> None:  # the record's own length: runs past the end of the file
+    # the record's own length: runs past the end of the file
+    def huge_length(data: bytearray) -> None:
         data[at + 1:at + 9] = struct.pack("<Q", 2**62)
 
     damage(tmp_path / "bag", huge_length)
@@ -146,7 +152,8 @@ def test_a_topic_name_that_is_not_utf8_is_dropped_with_its_chunk_and_said(tmp_pa
     def bad_name(raw: bytearray) -> None:
         raw[at + 1] = 0xFF
         first, length = chunks(raw)[0]
-        raw[first + CHUNK_CRC_OFFSET:first + CHUNK_CRC_OFFSET + 4] = bytes(4)  # as a writer without CRCs
+        raw[first + CHUNK_CRC_OFFSET:first + CHUNK_CRC_OFFSET
+            + 4] = bytes(4)  # as a writer without CRCs
 
     damage(tmp_path / "bag", bad_name)
     with pytest.raises(BagError, match="nothing readable"):  # the only channel was in that chunk

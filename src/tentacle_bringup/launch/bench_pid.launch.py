@@ -1,6 +1,7 @@
 """The bench under the PID (thesis §3.4): the graph ``tentacle_bringup.graphs.bench_graph("pid")``.
 
-    ros2 launch tentacle_bringup bench_pid.launch.py driver:=mock_driver reference:=steps:0.9:1.5:0.1
+    ros2 launch tentacle_bringup bench_pid.launch.py driver:=mock_driver
+reference:=steps:0.9:1.5:0.1
 
 Parameters come from config/bench_pid.yaml (the file `./tentacle experiment bench --controller pid`
 uses too). The arguments (driver, reference, bag, discovery, the split across two hosts,

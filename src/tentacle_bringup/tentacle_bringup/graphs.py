@@ -26,7 +26,8 @@ TENTACLE_CONFIG = "tentacle.yaml"
 
 
 def share_config(name: str) -> Path:
-    """A parameter file of tentacle_bringup's ``config/`` (installed share, else the source tree)."""
+    """A parameter file of tentacle_bringup's ``config/`` (installed share, else the source
+    tree)."""
     try:
         from ament_index_python.packages import get_package_share_directory
         path = Path(get_package_share_directory("tentacle_bringup")) / "config" / name
@@ -63,11 +64,13 @@ class GraphNode:
 def bench_config(controller: str) -> str:
     """The parameter file of the bench graph under ``controller`` (config/bench_<law>.yaml)."""
     if controller not in BENCH_CONTROLLERS:
-        raise ValueError(f"unknown bench controller '{controller}' (have {', '.join(BENCH_CONTROLLERS)})")
+        raise ValueError(f"unknown bench controller '{controller}' (have "
+                         f"{', '.join(BENCH_CONTROLLERS)})")
     return f"bench_{controller}.yaml"
 
 
-def bench_graph(controller: str, *, driver: Any = "mock_driver", model_file: Any = None, reference: Any = None,
+def bench_graph(controller: str, *, driver: Any = "mock_driver", model_file: Any = None,
+                reference: Any = None,
                 bag: Any = None) -> list[GraphNode]:
     """The bench: the driver, bench_<law> (and preisach_server for ffb), the reference generator
     and the recorder. ``model_file``: gs's and ffb's model (None: the parameter file's);
@@ -76,13 +79,15 @@ def bench_graph(controller: str, *, driver: Any = "mock_driver", model_file: Any
     model = {} if model_file is None else {"model_file": model_file}
     nodes = [GraphNode("driver", "tentacle_driver", driver, driver, "bench")]
     if controller == "ffb":
-        nodes.append(GraphNode("model_server", "tentacle_control", "preisach_server", "preisach_server",
+        nodes.append(GraphNode("model_server", "tentacle_control", "preisach_server",
+                               "preisach_server",
                                "workstation", model))
     executable = f"bench_{controller}"
     nodes += [
         GraphNode("controller", "tentacle_control", executable, executable, "workstation",
                   model if controller == "gs" else {}),
-        GraphNode("reference", "tentacle_control", "reference_generator", "reference_generator", "workstation",
+        GraphNode("reference", "tentacle_control", "reference_generator", "reference_generator",
+                  "workstation",
                   {} if reference is None else {"reference": reference}),
         GraphNode("recorder", "tentacle_bag", "recorder", "recorder", "workstation",
                   {} if bag is None else {"output": bag}),
@@ -92,19 +97,24 @@ def bench_graph(controller: str, *, driver: Any = "mock_driver", model_file: Any
 
 def axis_parameters(config: dict, controller: str, axis: str) -> dict:
     """``axis``'s parameters from the parsed tentacle.yaml: the shared section of ``controller``,
-    then the ``<axis>_controller`` section's overrides (per-axis gains, channel map), then the axis."""
+    then the ``<axis>_controller`` section's overrides (per-axis gains, channel map), then the
+    axis."""
     if controller not in TENTACLE_CONTROLLERS or controller not in config:
-        raise ValueError(f"unknown tentacle controller '{controller}' (have {', '.join(TENTACLE_CONTROLLERS)})")
+        raise ValueError(f"unknown tentacle controller '{controller}' (have "
+                         f"{', '.join(TENTACLE_CONTROLLERS)})")
     own = (config.get(f"{axis}_controller") or {}).get("ros__parameters", {})
     return {**config[controller]["ros__parameters"], **own, "axis": axis}
 
 
 def axis_node_parameters(config: dict, controller: str) -> dict[str, dict]:
-    """Every axis controller's parameters (``axis_parameters``) by its node name, <axis>_controller."""
-    return {f"{axis}_controller": axis_parameters(config, controller, axis) for axis in TENTACLE_AXES}
+    """Every axis controller's parameters (``axis_parameters``) by its node name,
+    <axis>_controller."""
+    return {f"{axis}_controller": axis_parameters(config, controller,
+                                                  axis) for axis in TENTACLE_AXES}
 
 
-def tentacle_graph(config: dict, controller: str, *, driver: Any = "mock_driver", reference: Any = None,
+def tentacle_graph(config: dict, controller: str, *, driver: Any = "mock_driver",
+                   reference: Any = None,
                    bag: Any = None, layout: str = TENTACLE_LAYOUTS[0]) -> list[GraphNode]:
     """The tentacle: the driver, six axis controllers (``axis_parameters``; ``layout``: one
     process of six nodes, role ``axes``, or six processes, roles the axes' names), the reference
@@ -113,14 +123,17 @@ def tentacle_graph(config: dict, controller: str, *, driver: Any = "mock_driver"
         raise ValueError(f"unknown layout '{layout}' (have {', '.join(TENTACLE_LAYOUTS)})")
     sections = axis_node_parameters(config, controller)
     controllers = (
-        [GraphNode("axes", "tentacle_control", "axis_controllers", "axis_controllers", "workstation",
+        [GraphNode("axes", "tentacle_control", "axis_controllers", "axis_controllers",
+                   "workstation",
                    reads_file=False, node_parameters=sections)] if layout == "composed" else
-        [GraphNode(axis, "tentacle_control", "axis_controller", f"{axis}_controller", "workstation",
+        [GraphNode(axis, "tentacle_control", "axis_controller", f"{axis}_controller",
+                   "workstation",
                    sections[f"{axis}_controller"], reads_file=False) for axis in TENTACLE_AXES])
     return [
         GraphNode("driver", "tentacle_driver", driver, driver, "bench"),
         *controllers,
-        GraphNode("reference", "tentacle_control", "reference_generator", "reference_generator", "workstation",
+        GraphNode("reference", "tentacle_control", "reference_generator", "reference_generator",
+                  "workstation",
                   {} if reference is None else {"reference": reference}),
         GraphNode("recorder", "tentacle_bag", "recorder", "recorder", "workstation",
                   {"topics": list(TENTACLE_TOPICS), **({} if bag is None else {"output": bag})}),

@@ -38,15 +38,21 @@ DISCOVERY_RANGES = ("LOCALHOST", "SUBNET", "OFF", "SYSTEM_DEFAULT")
 
 
 def network_arguments() -> list:
-    """The ``discovery_range``, ``static_peers`` and ``host`` arguments, and the environment they set."""
+    """The ``discovery_range``, ``static_peers`` and ``host`` arguments, and the environment they
+    set."""
     return [
-        DeclareLaunchArgument("discovery_range", default_value="LOCALHOST", choices=list(DISCOVERY_RANGES),
-                              description="ROS_AUTOMATIC_DISCOVERY_RANGE of every node started here"),
+        DeclareLaunchArgument("discovery_range", default_value="LOCALHOST",
+                              choices=list(DISCOVERY_RANGES),
+                              description="ROS_AUTOMATIC_DISCOVERY_RANGE of every node started "
+                                          "here"),
         DeclareLaunchArgument("static_peers", default_value="",
-                              description="ROS_STATIC_PEERS: the other host's address(es), ';'-separated"),
+                              description="ROS_STATIC_PEERS: the other host's address(es), "
+                                          "';'-separated"),
         DeclareLaunchArgument("host", default_value="all", choices=list(HOSTS),
-                              description="all: the whole graph; bench: the driver only; workstation: the rest"),
-        SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE", LaunchConfiguration("discovery_range")),
+                              description="all: the whole graph; bench: the driver only; "
+                                          "workstation: the rest"),
+        SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE",
+                               LaunchConfiguration("discovery_range")),
         SetEnvironmentVariable("ROS_STATIC_PEERS", LaunchConfiguration("static_peers")),
     ]
 
@@ -55,21 +61,24 @@ def on_host(role: str) -> IfCondition:
     """Start a node only where ``host`` is ``all`` or ``role`` (bench | workstation)."""
     if role not in HOSTS[1:]:
         raise ValueError(f"role '{role}' is not bench or workstation")
-    return IfCondition(PythonExpression(["'", LaunchConfiguration("host"), f"' in ('all', '{role}')"]))
+    return IfCondition(PythonExpression(["'", LaunchConfiguration("host"),
+                                         f"' in ('all', '{role}')"]))
 
 
 def graph_arguments() -> list:
-    """The ``namespace``, ``use_sim_time`` and ``port`` arguments, and the actions that apply them to
-    every node after them in the file."""
+    """The ``namespace``, ``use_sim_time`` and ``port`` arguments, and the actions that apply them
+    to every node after them in the file."""
     def given(name: str) -> IfCondition:
         return IfCondition(PythonExpression(["'", LaunchConfiguration(name), "' != ''"]))
     return [
         DeclareLaunchArgument("namespace", default_value="",
-                              description="namespace of every node and topic (one per bench on a shared domain)"),
+                              description="namespace of every node and topic (one per bench on a "
+                                          "shared domain)"),
         DeclareLaunchArgument("use_sim_time", default_value="false", choices=["true", "false"],
                               description="use_sim_time of every node (true: time from /clock)"),
         DeclareLaunchArgument("port", default_value="",
-                              description="serial_driver's port, e.g. /dev/ttyACM0 or auto (default: the YAML's)"),
+                              description="serial_driver's port, e.g. /dev/ttyACM0 or auto "
+                                          "(default: the YAML's)"),
         PushROSNamespace(LaunchConfiguration("namespace"), condition=given("namespace")),
         SetParameter(name="use_sim_time", value=LaunchConfiguration("use_sim_time")),
         SetParameter(name="port", value=LaunchConfiguration("port"), condition=given("port")),
@@ -100,8 +109,10 @@ def launch_nodes(graph: list[GraphNode], params_file: str) -> list:
 def _run_arguments(reference_default: str) -> list:
     return [
         DeclareLaunchArgument("driver", default_value=DRIVERS[0], choices=list(DRIVERS),
-                              description="mock_driver (the virtual plant) or serial_driver (the Teensy)"),
-        DeclareLaunchArgument("reference", default_value=reference_default, description="reference spec"),
+                              description="mock_driver (the virtual plant) or serial_driver (the "
+                                          "Teensy)"),
+        DeclareLaunchArgument("reference", default_value=reference_default,
+                              description="reference spec"),
         DeclareLaunchArgument("bag", default_value="", description="bag directory to create "
                               "(default: tentacle_<date>-<time>, as ros2 bag record names them)"),
     ]
@@ -109,17 +120,20 @@ def _run_arguments(reference_default: str) -> list:
 
 def bench_launch(law: str) -> LaunchDescription:
     """The bench under ``law`` (pid | gs | ffb) with config/bench_<law>.yaml."""
-    model = [] if law == "pid" else [DeclareLaunchArgument("model", description="hysteresis model file "
-                                                                                 "(./tentacle identify)")]
+    model = [] if law == "pid" else [DeclareLaunchArgument("model",
+                                                           description="hysteresis model file "
+                                                           "(./tentacle identify)")]
     graph = bench_graph(law, driver=LaunchConfiguration("driver"),
                         model_file=LaunchConfiguration("model") if model else None,
                         reference=LaunchConfiguration("reference"), bag=LaunchConfiguration("bag"))
-    return LaunchDescription([*network_arguments(), *graph_arguments(), *_run_arguments("step:1.0:1.5"), *model,
+    return LaunchDescription([*network_arguments(), *graph_arguments(),
+                              *_run_arguments("step:1.0:1.5"), *model,
                               *launch_nodes(graph, config_path(bench_config(law)))])
 
 
 def tentacle_launch() -> LaunchDescription:
-    """The tentacle under six axis controllers (``controller``: recommended | pid) with config/tentacle.yaml."""
+    """The tentacle under six axis controllers (``controller``: recommended | pid) with
+    config/tentacle.yaml."""
     params = config_path(TENTACLE_CONFIG)
 
     def nodes(context) -> list:
@@ -127,15 +141,20 @@ def tentacle_launch() -> LaunchDescription:
         with open(params) as f:
             config = yaml.safe_load(f)
         return launch_nodes(tentacle_graph(config, chosen, driver=LaunchConfiguration("driver"),
-                                           reference=LaunchConfiguration("reference"), bag=LaunchConfiguration("bag"),
+                                           reference=LaunchConfiguration("reference"),
+                                           bag=LaunchConfiguration("bag"),
                                            layout=LaunchConfiguration("layout").perform(context)),
                             params)
     return LaunchDescription([
         *network_arguments(), *graph_arguments(), *_run_arguments("conical:20:60"),
-        DeclareLaunchArgument("controller", default_value="recommended", choices=list(TENTACLE_CONTROLLERS),
-                              description="recommended (thermal guard on every wire and MOSFET) or pid (the thesis's)"),
-        DeclareLaunchArgument("layout", default_value=TENTACLE_LAYOUTS[0], choices=list(TENTACLE_LAYOUTS),
-                              description="the six axis controllers as six nodes in one process (composed) or "
+        DeclareLaunchArgument("controller", default_value="recommended",
+                              choices=list(TENTACLE_CONTROLLERS),
+                              description="recommended (thermal guard on every wire and MOSFET) "
+                                          "or pid (the thesis's)"),
+        DeclareLaunchArgument("layout", default_value=TENTACLE_LAYOUTS[0],
+                              choices=list(TENTACLE_LAYOUTS),
+                              description="the six axis controllers as six nodes in one process "
+                                          "(composed) or "
                                           "six processes"),
         OpaqueFunction(function=nodes),
     ])

@@ -32,7 +32,8 @@ def executable_path(package: str, executable: str) -> Path:
         candidate = Path(prefix) / "lib" / package / executable
         if candidate.is_file():
             return candidate
-    raise GraphError(f"executable '{executable}' of package '{package}' not found on AMENT_PREFIX_PATH "
+    raise GraphError(f"executable '{executable}' of package '{package}' not found on "
+                     "AMENT_PREFIX_PATH "
                      "(run through ./tentacle, or source install/setup.bash)")
 
 
@@ -55,13 +56,16 @@ def isolated_environment(domain_id: int) -> dict[str, str]:
     return env
 
 
-DOMAIN_IDS = range(1, 102)  # ROS's valid ids on Linux are 0..101 (and 215..232); 0 is every user's default
+DOMAIN_IDS = range(1,
+                   # ROS's valid ids on Linux are 0..101 (and 215..232); 0 is every user's default
+                   102)
 DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / "tentacle-domains"
 _held_domain: tuple[int, IO[str]] | None = None
 
 
 def free_domain_id() -> int:
-    """This process's own ROS domain id: the first of 1..101 whose lock file no other process holds.
+    """This process's own ROS domain id: the first of 1..101 whose lock file no other process
+    holds.
 
     The lock (``DOMAIN_LOCK_DIR/<id>.lock``, fcntl) is held until the process ends, so concurrent
     runs and test sessions on one machine never share a domain; every call returns the same id."""
@@ -78,7 +82,8 @@ def free_domain_id() -> int:
             continue
         _held_domain = (domain_id, handle)
         return domain_id
-    raise GraphError(f"every ROS domain id {DOMAIN_IDS.start}..{DOMAIN_IDS.stop - 1} is held by another run "
+    raise GraphError(f"every ROS domain id {DOMAIN_IDS.start}..{DOMAIN_IDS.stop - 1} is held by "
+                     "another run "
                      f"(lock files in {DOMAIN_LOCK_DIR})")
 
 
@@ -91,14 +96,19 @@ class NodeSpec:
     parameters: dict[str, Any] = field(default_factory=dict)
     niceness: int = 0  # > 0: yields the CPU to the graph's other nodes (os.nice)
     namespace: str = ""  # e.g. /lab1: the node and its topics there ('' = the root)
-    node_parameters: dict[str, dict[str, Any]] = field(default_factory=dict)  # a process of several nodes
+    node_parameters: dict[str,
+                          dict[str,
+                               Any]] = field(default_factory=dict)  # a process of several nodes
 
     @classmethod
     def of(cls, node: GraphNode, params_file: Path, parameters: dict[str, Any] | None = None,
            niceness: int = 0) -> NodeSpec:
-        """``node`` of a ``graphs`` graph, as ``ros2 launch`` starts it, with ``parameters`` on top."""
-        return cls(node.package, node.executable, node.name, [params_file] if node.reads_file else [],
-                   {**node.parameters, **(parameters or {})}, niceness, node_parameters=node.node_parameters)
+        """``node`` of a ``graphs`` graph, as ``ros2 launch`` starts it, with ``parameters`` on
+        top."""
+        return cls(node.package, node.executable, node.name,
+                   [params_file] if node.reads_file else [],
+                   {**node.parameters, **(parameters or {})}, niceness,
+                   node_parameters=node.node_parameters)
 
     def command(self, node_params_file: Path | None = None) -> list[str]:
         """The process's command line; ``node_params_file``: ``node_parameters`` written out
@@ -133,20 +143,23 @@ class Graph:
         self.processes: list[tuple[NodeSpec, subprocess.Popen, Path]] = []
 
     def start(self, spec: NodeSpec, host: Host | None = None, cwd: Path | None = None) -> None:
-        """Start ``spec`` here, or on ``host`` (its namespace, its discovery environment), in ``cwd``."""
+        """Start ``spec`` here, or on ``host`` (its namespace, its discovery environment), in
+        ``cwd``."""
         self.log_dir.mkdir(parents=True, exist_ok=True)
         prefix = spec.namespace.strip("/").replace("/", "_")
         log_path = self.log_dir / (f"{prefix}_{spec.name}.log" if prefix else f"{spec.name}.log")
         log = log_path.open("w")
         niceness = spec.niceness
-        node_file = (write_node_parameters(spec.node_parameters, log_path.with_suffix(".params.yaml"))
+        node_file = (write_node_parameters(spec.node_parameters,
+                                           log_path.with_suffix(".params.yaml"))
                      if spec.node_parameters else None)
         command, env = spec.command(node_file), self.env
         if host is not None:
             command, env = host.wrap(command), {**env, **host.environment}
         process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=cwd,
                                    start_new_session=True,
-                                   preexec_fn=(lambda: os.nice(niceness)) if niceness > 0 else None)
+                                   preexec_fn=(lambda: os.nice(niceness)) if niceness > 0
+                                   else None)
         self.processes.append((spec, process, log_path))
 
     def check(self) -> None:
@@ -154,7 +167,8 @@ class Graph:
             code = process.poll()
             if code is not None:
                 tail = log_path.read_text(errors="replace").strip().splitlines()[-5:]
-                raise GraphError(f"node {spec.name} exited with code {code}; its log {log_path} ends:\n  "
+                raise GraphError(f"node {spec.name} exited with code {code}; its log {log_path} "
+                                 "ends:\n  "
                                  + "\n  ".join(tail))
 
     def sim_time_nodes(self) -> int:
@@ -169,7 +183,8 @@ class Graph:
         raise GraphError(f"no node '{name}' in this graph")
 
     def log_has(self, name: str, text: str) -> bool:
-        """Whether node ``name``'s log holds ``text`` yet (a node's own word that it got somewhere)."""
+        """Whether node ``name``'s log holds ``text`` yet (a node's own word that it got
+        somewhere)."""
         return text in self.log_text(name)
 
     def stop(self, timeout_s: float = 10.0) -> list[str]:

@@ -58,7 +58,8 @@ def unavailable_reason() -> str | None:
 
 @dataclass(frozen=True)
 class Host:
-    """One virtual computer: its namespace, its address on the link, its nodes' discovery variables."""
+    """One virtual computer: its namespace, its address on the link, its nodes' discovery
+    variables."""
 
     role: str
     netns: str
@@ -66,14 +67,16 @@ class Host:
     environment: dict[str, str] = field(default_factory=dict)
 
     def wrap(self, command: list[str]) -> list[str]:
-        """``command`` run inside this host (``ip netns exec`` execs it: same pid, same signals)."""
+        """``command`` run inside this host (``ip netns exec`` execs it: same pid, same
+        signals)."""
         return ["ip", "netns", "exec", self.netns, *command]
 
 
 def _ip(*args: str) -> None:
     result = subprocess.run(["ip", *args], capture_output=True, text=True)
     if result.returncode != 0:
-        raise VirtualHostsError(f"ip {' '.join(args)}: {result.stderr.strip() or result.stdout.strip()}")
+        raise VirtualHostsError(f"ip {' '.join(args)}: "
+                                f"{result.stderr.strip() or result.stdout.strip()}")
 
 
 class VirtualHosts:
@@ -83,24 +86,28 @@ class VirtualHosts:
 
     def __init__(self, discovery: str = "static-peers") -> None:
         if discovery not in DISCOVERY_MODES:
-            raise ValueError(f"discovery mode '{discovery}' is not one of {', '.join(DISCOVERY_MODES)}")
+            raise ValueError(f"discovery mode '{discovery}' is not one of "
+                             f"{', '.join(DISCOVERY_MODES)}")
         reason = unavailable_reason()
         if reason is not None:
             raise VirtualHostsError(f"two virtual hosts cannot be made here: {reason}")
         tag = f"{os.getpid() % 100000}{next(_counter)}"
         self.discovery = discovery
-        self._links = {"bench": f"ttb{tag}", "workstation": f"ttw{tag}"}  # veth names (<= 15 chars)
+        self._links = {"bench": f"ttb{tag}",
+                       "workstation": f"ttw{tag}"}  # veth names (<= 15 chars)
         addresses = {"bench": self.SUBNET.format(1), "workstation": self.SUBNET.format(2)}
         peer = {"bench": "workstation", "workstation": "bench"}
         self.hosts = {role: Host(role, f"tentacle-{role}-{tag}", addresses[role].split("/")[0],
-                                 discovery_environment(discovery, addresses[peer[role]].split("/")[0]))
+                                 discovery_environment(discovery,
+                                                       addresses[peer[role]].split("/")[0]))
                       for role in self._links}
         self._made: list[str] = []
         try:
             for host in self.hosts.values():
                 _ip("netns", "add", host.netns)
                 self._made.append(host.netns)
-            _ip("link", "add", self._links["bench"], "type", "veth", "peer", "name", self._links["workstation"])
+            _ip("link", "add", self._links["bench"], "type", "veth", "peer", "name",
+                self._links["workstation"])
             for role, host in self.hosts.items():
                 _ip("link", "set", self._links[role], "netns", host.netns)
                 _ip("-n", host.netns, "addr", "add", addresses[role], "dev", self._links[role])
@@ -131,7 +138,8 @@ class VirtualHosts:
     def close(self) -> None:
         """Remove both namespaces (and the link with them); processes left inside are killed."""
         for netns in reversed(self._made):
-            pids = subprocess.run(["ip", "netns", "pids", netns], capture_output=True, text=True).stdout.split()
+            pids = subprocess.run(["ip", "netns", "pids", netns], capture_output=True,
+                                  text=True).stdout.split()
             for pid in pids:
                 try:
                     os.kill(int(pid), 9)

@@ -29,7 +29,8 @@ def check_field(topic: str, field: str) -> None:
 
 
 def foxglove_paths(layout: dict) -> list[str]:
-    return [path["value"] for config in layout["configById"].values() for path in config.get("paths", [])]
+    return [path["value"] for config in layout["configById"].values()
+            for path in config.get("paths", [])]
 
 
 @pytest.mark.parametrize("name", ["bench", "tentacle"])
@@ -48,11 +49,13 @@ def test_the_foxglove_layout_plots_real_fields(name):
         if topic in scripts:
             continue
         check_field(topic, field)
-    assert _panel_ids(layout["layout"]) == set(layout["configById"])  # every panel placed, none missing
+    # every panel placed, none missing
+    assert _panel_ids(layout["layout"]) == set(layout["configById"])
 
 
 def _panel_ids(tree) -> set[str]:
-    return {tree} if isinstance(tree, str) else _panel_ids(tree["first"]) | _panel_ids(tree["second"])
+    return {tree} if isinstance(tree,
+                                str) else _panel_ids(tree["first"]) | _panel_ids(tree["second"])
 
 
 @pytest.mark.parametrize("name", ["bench", "tentacle"])

@@ -11,7 +11,8 @@ TAKE = "from tentacle_bringup import free_domain_id; import sys, time; print(fre
 def test_a_process_keeps_one_domain_and_concurrent_processes_get_others():
     mine = free_domain_id()
     assert mine == free_domain_id() and mine in DOMAIN_IDS
-    others = [subprocess.Popen([sys.executable, "-c", TAKE], stdout=subprocess.PIPE, text=True) for _ in range(3)]
+    others = [subprocess.Popen([sys.executable, "-c", TAKE], stdout=subprocess.PIPE,
+                               text=True) for _ in range(3)]
     try:
         taken = [int(p.stdout.readline()) for p in others]
     finally:

@@ -48,7 +48,8 @@ class AntagonisticPid:
 
 @dataclass(frozen=True)
 class PairThermals:
-    """What the guard knows of one channel at full on-time: its heat into the wire and the MOSFET."""
+    """What the guard knows of one channel at full on-time: its heat into the wire and the
+    MOSFET."""
 
     wire_power_w: float
     mosfet_power_w: float

@@ -43,45 +43,59 @@ from .tentacle_references import AXES
 class AxisController(Node):
     def __init__(self, node_name: str = "axis_controller", axis: str = "x1") -> None:
         super().__init__(node_name)
-        self.axis = ns.declare(self, "axis", axis, f"the axis this instance drives: {' '.join(AXES)}",
+        self.axis = ns.declare(self, "axis", axis,
+                               f"the axis this instance drives: {' '.join(AXES)}",
                                read_only=True)
         if self.axis not in AXES:
             raise ValueError(f"axis '{self.axis}' is not one of {' '.join(AXES)}")
         index = AXES.index(self.axis)
-        self.channel_a = ns.declare(self, "channel_a", 2 * index, "channel of spring A (u_A = K_ff + u)",
+        self.channel_a = ns.declare(self, "channel_a", 2 * index,
+                                    "channel of spring A (u_A = K_ff + u)",
                                     read_only=True, low=0, high=11)
-        self.channel_b = ns.declare(self, "channel_b", 2 * index + 1, "channel of spring B (u_B = K_ff - u)",
+        self.channel_b = ns.declare(self, "channel_b", 2 * index + 1,
+                                    "channel of spring B (u_B = K_ff - u)",
                                     read_only=True, low=0, high=11)
         if self.channel_a == self.channel_b:
             raise ValueError(f"channel_a and channel_b are both {self.channel_a}")
         d = AxisSettings()
-        controller = ns.declare(self, "controller", d.controller, f"control law: {', '.join(CONTROLLERS)}",
+        controller = ns.declare(self, "controller", d.controller,
+                                f"control law: {', '.join(CONTROLLERS)}",
                                 read_only=True)
-        duty_max = ns.declare(self, "duty_max", d.duty_max, "ceiling of each spring's duty", read_only=True,
+        duty_max = ns.declare(self, "duty_max", d.duty_max, "ceiling of each spring's duty",
+                              read_only=True,
                               low=0.0, high=1.0)
         settings = AxisSettings(
             controller=controller, duty_max=duty_max,
-            k_ff=ns.declare(self, "k_ff", d.k_ff, "duty both springs get at zero error (stiffness)", read_only=True,
+            k_ff=ns.declare(self, "k_ff", d.k_ff,
+                            "duty both springs get at zero error (stiffness)", read_only=True,
                             low=0.0, high=1.0),
-            rate_hz=ns.declare(self, "rate_hz", d.rate_hz, "control rate on the samples' stamps, Hz", read_only=True,
+            rate_hz=ns.declare(self, "rate_hz", d.rate_hz,
+                               "control rate on the samples' stamps, Hz", read_only=True,
                                low=0.1, high=1000.0),
             reference_limit_deg=ns.declare(self, "reference_limit_deg", d.reference_limit_deg,
-                                           "references beyond +/- this are clamped, deg", read_only=True,
+                                           "references beyond +/- this are clamped, deg",
+                                           read_only=True,
                                            low=0.0, high=90.0),
-            start_warm_s=ns.declare(self, "start_warm_s", d.start_warm_s, "gentle start: the springs warm at K_ff "
-                                    "this long with the PID held, then a leashed reference draws the axis to the given "
-                                    "one (axis_loop); 0: the PID at once, as the thesis's", read_only=True, low=0.0,
+            start_warm_s=ns.declare(self, "start_warm_s", d.start_warm_s,
+                                    "gentle start: the springs warm at K_ff "
+                                    "this long with the PID held, then a leashed reference draws "
+                                    "the axis to the given "
+                                    "one (axis_loop); 0: the PID at once, as the thesis's",
+                                    read_only=True, low=0.0,
                                     high=600.0),
             **(self._guard_settings(d) if controller == "recommended" else {}))
         phase = ns.declare(self, "schedule_phase", axis_phase(self.axis),
                            "where in each control period this axis steps, as a fraction of it "
                            "(default: axis i of 6 at i/6, spreading the six over the period)",
                            read_only=True, low=0.0, high=0.999)
-        lockstep = ns.declare(self, "lockstep", False, "answer each sample it sends no command for on "
-                              "/lockstep/done (the virtual plant's lockstep faster than real time; off on "
+        lockstep = ns.declare(self, "lockstep", False,
+                              "answer each sample it sends no command for on "
+                              "/lockstep/done (the virtual plant's lockstep faster than real "
+                              "time; off on "
                               "hardware)",
                               read_only=True)
-        self.stale_after_s = ns.declare(self, "stale_after_s", 0.5, "no sample this long (wall time): both springs 0",
+        self.stale_after_s = ns.declare(self, "stale_after_s", 0.5,
+                                        "no sample this long (wall time): both springs 0",
                                         read_only=True, low=0.01, high=60.0)
         gains = declare_pid_parameters(self, default_gains(duty_max), output_low=-1.0)
         try:
@@ -93,29 +107,41 @@ class AxisController(Node):
         self.last_arrival_s = -math.inf
         self._names: list[str] | None = None
         self._index = 0
-        self.pub_duty = self.create_publisher(DutyCycle, topics.local(topics.DUTY_CYCLE), ns.DUTY_QOS)
-        self.pub_status = self.create_publisher(AxisStatus, topics.local(topics.axis_status_topic(self.axis)), ns.SENSOR_QOS)
-        self.pub_done = (self.create_publisher(Header, topics.local(topics.LOCKSTEP_DONE), ns.DUTY_QOS)
+        self.pub_duty = self.create_publisher(DutyCycle, topics.local(topics.DUTY_CYCLE),
+                                              ns.DUTY_QOS)
+        self.pub_status = self.create_publisher(AxisStatus,
+                                                topics.local(topics.axis_status_topic(self.axis)),
+                                                ns.SENSOR_QOS)
+        self.pub_done = (self.create_publisher(Header, topics.local(topics.LOCKSTEP_DONE),
+                                               ns.DUTY_QOS)
                          if lockstep else None)
-        self.create_subscription(JointState, topics.local(topics.JOINT_STATES), self.on_joints, ns.SENSOR_QOS)
+        self.create_subscription(JointState, topics.local(topics.JOINT_STATES), self.on_joints,
+                                 ns.SENSOR_QOS)
         ns.subscribe_reference(self, topics.axis_reference_topic(self.axis), self.on_reference)
         # Staleness on the steady clock: a safety check in wall time, which also works on the
         # events executor (that has no sim-time timers).
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         ns.steady_timer(self, 0.1, self.check_stale)
         self.get_logger().info(f"{self.axis}: {self.controller_kind}, channels A={self.channel_a} "
-                               f"B={self.channel_b}, K_ff {settings.k_ff:g}, duty_max {duty_max:g}")
+                               f"B={self.channel_b}, K_ff {settings.k_ff:g}, duty_max "
+                               f"{duty_max:g}")
 
     def _guard_settings(self, d: AxisSettings) -> dict:
         return {
-            "guard_file": ns.declare(self, "guard_file", d.guard_file, "the build's channel facts and its springs' "
-                                     "identified thermal model ('' = the shipped config/tentacle_guard.yaml)",
+            "guard_file": ns.declare(self, "guard_file", d.guard_file,
+                                     "the build's channel facts and its springs' "
+                                     "identified thermal model ('' = the shipped "
+                                     "config/tentacle_guard.yaml)",
                                      read_only=True),
-            "wire_limit_c": ns.declare(self, "wire_limit_c", d.wire_limit_c, "guard: estimated wire temperature cap, "
+            "wire_limit_c": ns.declare(self, "wire_limit_c", d.wire_limit_c,
+                                       "guard: estimated wire temperature cap, "
                                        "degC", read_only=True, low=30.0, high=150.0),
-            "mosfet_limit_c": ns.declare(self, "mosfet_limit_c", d.mosfet_limit_c, "guard: estimated MOSFET "
-                                         "temperature cap, degC", read_only=True, low=30.0, high=150.0),
-            "guard_settle_s": ns.declare(self, "guard_settle_s", d.guard_settle_s, "guard: reach a cap no sooner than "
+            "mosfet_limit_c": ns.declare(self, "mosfet_limit_c", d.mosfet_limit_c,
+                                         "guard: estimated MOSFET "
+                                         "temperature cap, degC", read_only=True, low=30.0,
+                                         high=150.0),
+            "guard_settle_s": ns.declare(self, "guard_settle_s", d.guard_settle_s,
+                                         "guard: reach a cap no sooner than "
                                          "this, s", read_only=True, low=0.05, high=60.0)}
 
     def on_set_parameters(self, params):
@@ -128,26 +154,33 @@ class AxisController(Node):
             return
         clamped = self.loop.set_reference(msg.data)
         if clamped != msg.data:
-            self.get_logger().warning(f"{self.axis}: reference {math.degrees(msg.data):.1f} deg clamped to "
-                                      f"{math.degrees(clamped):.1f} deg (the joint's range)", throttle_duration_sec=5.0)
+            self.get_logger().warning(f"{self.axis}: reference {math.degrees(msg.data):.1f} deg "
+                                      "clamped to "
+                                      f"{math.degrees(clamped):.1f} deg (the joint's range)",
+                                      throttle_duration_sec=5.0)
 
     def on_joints(self, msg: JointState) -> None:
         self.last_arrival_s = self._steady.now().nanoseconds * 1e-9
         try:
-            if msg.name != self._names:  # the layout rarely changes: look the axis up once per layout
+            # the layout rarely changes: look the axis up once per layout
+            if msg.name != self._names:
                 self._names, self._index = list(msg.name), list(msg.name).index(self.axis)
             angle = msg.position[self._index]
         except (ValueError, IndexError):
             self._names = None
-            self.get_logger().warning(f"joint_states without '{self.axis}'", throttle_duration_sec=10.0)
+            self.get_logger().warning(f"joint_states without '{self.axis}'",
+                                      throttle_duration_sec=10.0)
             return
         stepped = self.loop.step(angle, ns.stamp_ns(msg.header.stamp))
         if stepped is not None:
             self.publish(stepped[0], msg.header.stamp, angle, stepped[1])
-        elif self.pub_done is not None:  # a command is its own answer: one message per sample either way
-            self.pub_done.publish(Header(stamp=msg.header.stamp, frame_id=self.get_fully_qualified_name()))
+        # a command is its own answer: one message per sample either way
+        elif self.pub_done is not None:
+            self.pub_done.publish(Header(stamp=msg.header.stamp,
+                                         frame_id=self.get_fully_qualified_name()))
 
-    def publish(self, command: PairCommand, stamp, angle: float, compute_time_s: float = 0.0) -> None:
+    def publish(self, command: PairCommand, stamp, angle: float,
+                compute_time_s: float = 0.0) -> None:
         duty = DutyCycle()
         duty.header.stamp = stamp
         duty.sender = self.get_fully_qualified_name()
@@ -157,7 +190,8 @@ class AxisController(Node):
         status = AxisStatus()
         status.header.stamp = stamp
         status.axis = self.axis
-        status.reference = float(self.loop.reference if self.loop.reference is not None else math.nan)
+        status.reference = float(self.loop.reference if self.loop.reference is not None
+                                 else math.nan)
         status.measured = float(angle)
         status.error = float(status.reference - angle)
         status.u_pid = float(command.u_pid)
@@ -170,10 +204,12 @@ class AxisController(Node):
         now = self._steady.now().nanoseconds * 1e-9
         if self.loop.reference is not None and now - self.last_arrival_s > self.stale_after_s \
                 and self.last_arrival_s > -math.inf:
-            self.get_logger().warning(f"{self.axis}: no joint_states for {self.stale_after_s:g} s: springs off",
+            self.get_logger().warning(f"{self.axis}: no joint_states for {self.stale_after_s:g} "
+                                      "s: springs off",
                                       throttle_duration_sec=5.0)
             self.loop.stale()
-            self.publish(PairCommand(0.0, 0.0, 0.0, False), self.get_clock().now().to_msg(), math.nan)
+            self.publish(PairCommand(0.0, 0.0, 0.0, False), self.get_clock().now().to_msg(),
+                         math.nan)
             self.last_arrival_s = -math.inf
 
 
@@ -186,7 +222,8 @@ def composed_main(args: list[str] | None = None) -> int:
     """``axis_controllers``: the six axes' nodes, ``<axis>_controller``, in this one process. Their
     parameters come as for six processes, a params file's ``<axis>_controller`` section each
     (``/**/x1_controller:`` matches it in any namespace); the axis defaults to the node's."""
-    return ns.spin_nodes([lambda axis=axis: AxisController(f"{axis}_controller", axis) for axis in AXES],
+    return ns.spin_nodes([lambda axis=axis: AxisController(f"{axis}_controller",
+                                                           axis) for axis in AXES],
                          "axis_controllers", args)
 
 

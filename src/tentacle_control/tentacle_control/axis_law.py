@@ -34,24 +34,29 @@ class AxisSettings:
 
     @classmethod
     def from_section(cls, section: dict) -> tuple["AxisSettings", PidGains]:
-        """Settings and gains from a parameter section (config/tentacle.yaml's), unknown keys ignored:
-        gains not given are the node's defaults (``default_gains``)."""
+        """Settings and gains from a parameter section (config/tentacle.yaml's), unknown keys
+        ignored: gains not given are the node's defaults (``default_gains``)."""
         names = {f.name for f in dataclasses.fields(cls)}
         settings = cls(**{k: v for k, v in section.items() if k in names})
         defaults = default_gains(settings.duty_max)
-        gains = gains_from({name: section.get(name, getattr(defaults, name)) for name in GAIN_NAMES}, -1.0)
+        gains = gains_from({name: section.get(name,
+                                              getattr(defaults, name)) for name in GAIN_NAMES},
+                           -1.0)
         return settings, gains
 
 
 def default_gains(duty_max: float) -> PidGains:
-    return PidGains(1.2, 0.6, 0.0, u_clamp_max=duty_max, u_clamp_min=-duty_max, i_clamp_max=duty_max,
+    return PidGains(1.2, 0.6, 0.0, u_clamp_max=duty_max, u_clamp_min=-duty_max,
+                    i_clamp_max=duty_max,
                     i_clamp_min=-duty_max, antiwindup_strategy="conditional_integration")
 
 
 def build_law(settings: AxisSettings, gains: PidGains) -> AntagonisticPid:
-    """The axis's law; ValueError (ParameterError, ThermalModelError) on a bad setting or guard file."""
+    """The axis's law; ValueError (ParameterError, ThermalModelError) on a bad setting or guard
+    file."""
     if settings.controller not in CONTROLLERS:
-        raise ValueError(f"controller '{settings.controller}' is not one of {', '.join(CONTROLLERS)}")
+        raise ValueError(f"controller '{settings.controller}' is not one of "
+                         f"{', '.join(CONTROLLERS)}")
     pid = Pid(**{name: getattr(gains, name) for name in GAIN_NAMES})
     if settings.controller == "pid":
         return AntagonisticPid(pid, settings.k_ff, settings.duty_max)
@@ -59,13 +64,17 @@ def build_law(settings: AxisSettings, gains: PidGains) -> AntagonisticPid:
 
     def heater(capacity: float, conductance: float, limit: float) -> LumpedHeater:
         return LumpedHeater(capacity, conductance, m.ambient_c, limit, settings.guard_settle_s)
-    wires = tuple(heater(m.wire_heat_capacity_j_k, m.wire_conductance_w_k, settings.wire_limit_c) for _ in range(2))
-    mosfets = tuple(heater(m.mosfet_heat_capacity_j_k, m.mosfet_conductance_w_k, settings.mosfet_limit_c)
+    wires = tuple(heater(m.wire_heat_capacity_j_k, m.wire_conductance_w_k,
+                         settings.wire_limit_c) for _ in range(2))
+    mosfets = tuple(heater(m.mosfet_heat_capacity_j_k, m.mosfet_conductance_w_k,
+                           settings.mosfet_limit_c)
                     for _ in range(2))
     return GuardedAntagonisticPid(pid, settings.k_ff, settings.duty_max,
-                                  PairThermals(m.wire_full_power_w, m.mosfet_full_power_w), wires, mosfets)
+                                  PairThermals(m.wire_full_power_w, m.mosfet_full_power_w), wires,
+                                  mosfets)
 
 
 def build_loop(settings: AxisSettings, gains: PidGains, phase: float) -> AxisLoop:
-    return AxisLoop(build_law(settings, gains), settings.rate_hz, phase, math.radians(settings.reference_limit_deg),
+    return AxisLoop(build_law(settings, gains), settings.rate_hz, phase,
+                    math.radians(settings.reference_limit_deg),
                     settings.start_warm_s)

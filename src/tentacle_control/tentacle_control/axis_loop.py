@@ -32,7 +32,8 @@ class AxisLoop:
     def __init__(self, law: AntagonisticPid, rate_hz: float, phase: float, limit_rad: float,
                  start_warm_s: float = 0.0):
         if not (rate_hz > 0.0 and 0.0 <= phase < 1.0 and limit_rad >= 0.0 and start_warm_s >= 0.0):
-            raise ValueError("need rate_hz > 0, 0 <= phase < 1, limit_rad >= 0 and start_warm_s >= 0")
+            raise ValueError("need rate_hz > 0, 0 <= phase < 1, limit_rad >= 0 and start_warm_s "
+                             ">= 0")
         self.start_warm_s = start_warm_s
         self.start_s: float | None = None  # the first step's stamp
         self.started = start_warm_s == 0.0
@@ -75,7 +76,8 @@ class AxisLoop:
         """Whether this step is still part of the gentle start (ends it once the axis is near)."""
         if self.start_s is None:
             self.start_s = stamp_s
-        if stamp_s - self.start_s >= self.start_warm_s and abs(self.reference - angle_rad) <= self.leash_rad:
+        if stamp_s - self.start_s >= self.start_warm_s and abs(self.reference
+                                                               - angle_rad) <= self.leash_rad:
             self.started = True
         return not self.started
 

@@ -57,14 +57,16 @@ DISAGREEMENT_WARN_C = 5.0  # |thermocouple - expected reading| that flags the th
 
 def declare_settings(node: Node, settings: Mapping[str, Setting]) -> dict[str, Any]:
     """Every entry of a ``bench_settings`` table as a read-only parameter; their values."""
-    return {name: ns.declare(node, name, s.default, s.description, read_only=True, low=s.low, high=s.high)
+    return {name: ns.declare(node, name, s.default, s.description, read_only=True, low=s.low,
+                             high=s.high)
             for name, s in settings.items()}
 
 
 class BenchController(Node):
     def __init__(self, node_name: str = "bench_controller", default_law: str = "pid") -> None:
         super().__init__(node_name)
-        law = ns.declare(self, "law", default_law, f"control law: {' | '.join(LAWS)}", read_only=True)
+        law = ns.declare(self, "law", default_law, f"control law: {' | '.join(LAWS)}",
+                         read_only=True)
         if law not in LAWS:
             raise ValueError(f"law '{law}' is not one of {', '.join(LAWS)}")
         gains = declare_pid_parameters(self, PID_DEFAULTS)
@@ -75,12 +77,15 @@ class BenchController(Node):
         self._reference_time_s: float | None = None  # node clock, of the last accepted reference
         self.reference_interval_s = 0.0  # since the one before it (0 for the first)
         self.last_arrival_s = -math.inf
-        self.pub_duty = self.create_publisher(DutyCycle, topics.local(topics.DUTY_CYCLE), ns.DUTY_QOS)
-        self.pub_status = self.create_publisher(BenchStatus, topics.local(topics.BENCH_CONTROLLER_STATUS),
+        self.pub_duty = self.create_publisher(DutyCycle, topics.local(topics.DUTY_CYCLE),
+                                              ns.DUTY_QOS)
+        self.pub_status = self.create_publisher(BenchStatus,
+                                                topics.local(topics.BENCH_CONTROLLER_STATUS),
                                                 ns.SENSOR_QOS)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.loop = bench_loop(PidLaw(self.pid), settings, on_cut=self._log_cut)
-        self.pub_diagnostics = self.create_publisher(DiagnosticArray, topics.local(topics.DIAGNOSTICS), 10)
+        self.pub_diagnostics = self.create_publisher(DiagnosticArray,
+                                                     topics.local(topics.DIAGNOSTICS), 10)
         self.model_service: ModelServiceFeedforward | None = None  # ffb: its T_ff queries
         if law == "gs":
             gs = declare_settings(self, GS)
@@ -92,19 +97,25 @@ class BenchController(Node):
                 raise ValueError(str(error)) from None
         elif law == "ffb":
             self.model_service = ModelServiceFeedforward(self, declare_settings(self, FFB))
-        self.create_subscription(Strain, topics.local(topics.BENCH_STRAIN), self.on_strain, ns.SENSOR_QOS)
+        self.create_subscription(Strain, topics.local(topics.BENCH_STRAIN), self.on_strain,
+                                 ns.SENSOR_QOS)
         ns.subscribe_reference(self, topics.BENCH_STRAIN_REFERENCE, self.on_reference)
         ns.steady_timer(self, 0.1, self.check_stale)
-        self.pub_estimate = self.create_publisher(Temperature, topics.local(topics.BENCH_TEMPERATURE_ESTIMATE),
+        self.pub_estimate = self.create_publisher(Temperature,
+                                                  topics.local(topics.BENCH_TEMPERATURE_ESTIMATE),
                                                   ns.SENSOR_QOS)
-        self.create_subscription(BatteryState, topics.local(topics.BENCH_POWER), self.on_power, ns.SENSOR_QOS)
-        self.create_subscription(Temperature, topics.local(topics.BENCH_TEMPERATURE), self.on_thermocouple,
+        self.create_subscription(BatteryState, topics.local(topics.BENCH_POWER), self.on_power,
                                  ns.SENSOR_QOS)
-        self.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE_APPLIED), self.on_applied, ns.SENSOR_QOS)
+        self.create_subscription(Temperature, topics.local(topics.BENCH_TEMPERATURE),
+                                 self.on_thermocouple,
+                                 ns.SENSOR_QOS)
+        self.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE_APPLIED),
+                                 self.on_applied, ns.SENSOR_QOS)
         ns.steady_timer(self, 1.0, self.publish_diagnostics)
         self.create_service(Trigger, "~/reset_thermal_fault", self.on_reset_fault)
         if not self.loop.protect:
-            self.get_logger().warning("thermal_protection is off: only the driver's overheat cut is left")
+            self.get_logger().warning("thermal_protection is off: only the driver's overheat cut "
+                                      "is left")
 
     # --- thermal protection -------------------------------------------------------------
     def _log_cut(self, innovation_c: float) -> None:
@@ -112,7 +123,8 @@ class BenchController(Node):
                                 f"degC: heater off, latched (check the thermocouple, then call "
                                 f"{self.get_fully_qualified_name()}/reset_thermal_fault)")
 
-    def on_reset_fault(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+    def on_reset_fault(self, request: Trigger.Request,
+                       response: Trigger.Response) -> Trigger.Response:
         response.success, response.message = self.loop.reset_fault()
         (self.get_logger().info if response.success else self.get_logger().warning)(
             f"reset_thermal_fault: {response.message}")
@@ -124,10 +136,12 @@ class BenchController(Node):
                                       float(msg.duty[list(msg.channels).index(self.channel)]))
 
     def on_power(self, msg: BatteryState) -> None:
-        self.loop.observe_power(ns.stamp_seconds(msg.header.stamp), msg.voltage, topics.heater_current_a(msg.current))
+        self.loop.observe_power(ns.stamp_seconds(msg.header.stamp), msg.voltage,
+                                topics.heater_current_a(msg.current))
 
     def on_thermocouple(self, msg: Temperature) -> None:
-        estimate = self.loop.observe_thermocouple(ns.stamp_seconds(msg.header.stamp), msg.temperature)
+        estimate = self.loop.observe_thermocouple(ns.stamp_seconds(msg.header.stamp),
+                                                  msg.temperature)
         if estimate is not None:
             out = Temperature()
             out.header = msg.header
@@ -141,8 +155,10 @@ class BenchController(Node):
         observer, cap = loop.observer, loop.cap
         disagree = abs(observer.innovation_c) > DISAGREEMENT_WARN_C
         if loop.disagreement_cut:
-            level, message = DiagnosticStatus.ERROR, (f"heater off (latched, ~/reset_thermal_fault): thermocouple "
-                                                      f"and thermal model disagree by {observer.innovation_c:+.1f} degC")
+            level, message = DiagnosticStatus.ERROR, ("heater off (latched, "
+                                                      "~/reset_thermal_fault): thermocouple "
+                                                      "and thermal model disagree by "
+                                                      f"{observer.innovation_c:+.1f} degC")
         elif cap.active:
             level, message = DiagnosticStatus.WARN, f"heating capped at {cap.limit_c:g} degC (estimated)"
         elif disagree:
@@ -155,8 +171,10 @@ class BenchController(Node):
                   "innovation_c": round(observer.innovation_c, 2), "limit_c": cap.limit_c,
                   "ceiling": round(cap.ceiling(loop.length_m), 3), "cap_active": cap.active,
                   "cap_events": cap.events, "full_power_w": round(cap.full_power_w, 2),
-                  "disagreement_cut": loop.disagreement_cut, "disagreement_cuts": loop.disagreement_cuts}
-        ns.publish_diagnostics(self, self.pub_diagnostics, f"{self.get_name()}: thermal protection", level,
+                  "disagreement_cut": loop.disagreement_cut,
+                  "disagreement_cuts": loop.disagreement_cuts}
+        ns.publish_diagnostics(self, self.pub_diagnostics,
+                               f"{self.get_name()}: thermal protection", level,
                                message, values)
         if self.model_service is not None:
             self.model_service.publish_diagnostics()
@@ -167,7 +185,8 @@ class BenchController(Node):
 
     def on_reference(self, msg: Float64) -> None:
         if not math.isfinite(msg.data):
-            self.get_logger().warning(f"non-finite strain reference {msg.data} ignored", throttle_duration_sec=5.0)
+            self.get_logger().warning(f"non-finite strain reference {msg.data} ignored",
+                                      throttle_duration_sec=5.0)
             return
         now_s = self.get_clock().now().nanoseconds * 1e-9
         self.reference_interval_s = 0.0 if self._reference_time_s is None else now_s - self._reference_time_s
@@ -185,10 +204,13 @@ class BenchController(Node):
 
     def publish_status(self, sample: Strain, step: LoopStep) -> None:
         loop = self.loop
-        status = BenchStatus(header=sample.header, controller=loop.law.status_name, reference=float(loop.reference),
-                             strain=sample.strain, duty_requested=float(step.requested), duty=float(step.duty),
+        status = BenchStatus(header=sample.header, controller=loop.law.status_name,
+                             reference=float(loop.reference),
+                             strain=sample.strain, duty_requested=float(step.requested),
+                             duty=float(step.duty),
                              capped=step.duty < step.requested, compute_time_s=step.compute_time_s,
-                             temperature_estimate_c=loop.observer.estimate_c if loop.protect else math.nan)
+                             temperature_estimate_c=loop.observer.estimate_c if loop.protect
+                             else math.nan)
         status.feedforward_c, status.setpoint_c, status.gain_factor = loop.status_extras()
         self.pub_status.publish(status)
 
@@ -204,7 +226,8 @@ class BenchController(Node):
         now_s = self.steady.now().nanoseconds * 1e-9
         if self.loop.reference is not None and now_s - self.last_arrival_s > self.stale_after_s \
                 and self.loop.last_stamp_s:
-            self.get_logger().warning("no strain sample: commanding duty 0", throttle_duration_sec=5.0)
+            self.get_logger().warning("no strain sample: commanding duty 0",
+                                      throttle_duration_sec=5.0)
             self.publish(0.0, self.get_clock().now().to_msg())
             self.loop.stale()
 
@@ -214,8 +237,10 @@ def main(args: list[str] | None = None) -> int:
 
 
 def alias(node_name: str, law: str, args: list[str] | None) -> int:
-    """main() of bench_pid / bench_gs / bench_ffb: this node under that name, ``law`` by default."""
-    return ns.spin_node(lambda: BenchController(node_name, law), node_name, args, events_executor=True)
+    """main() of bench_pid / bench_gs / bench_ffb: this node under that name, ``law`` by
+    default."""
+    return ns.spin_node(lambda: BenchController(node_name, law), node_name, args,
+                        events_executor=True)
 
 
 if __name__ == "__main__":

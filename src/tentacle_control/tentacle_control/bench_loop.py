@@ -17,9 +17,9 @@ with a plant and no DDS. The laws:
 Rules: the loop runs at most ``rate_hz`` on the samples' stamps (dt from them, never from
 arrival); stamps that jump back or ahead by more than ``STAMP_GAP_S`` (a clock step, a hole in
 the stream) restart the dt and the observer, which the next reading seeds again,
-instead of integrating across the gap; the guards sit after the law, so no law can heat past them: the cap holds the
-observer's estimate at ``limit_c``, and a thermocouple that disagrees with the observer by
-more than ``disagreement_cut_c`` (frozen, detached) cuts the heat to 0 and latches: the
+instead of integrating across the gap; the guards sit after the law, so no law can heat past them:
+the cap holds the observer's estimate at ``limit_c``, and a thermocouple that disagrees with the
+observer by more than ``disagreement_cut_c`` (frozen, detached) cuts the heat to 0 and latches: the
 observer corrects itself towards the reading it distrusts, so "they agree again" proves
 nothing about the sensor. Only ``reset_fault`` (a person who has looked) releases it, and
 only while they agree within half the cut.
@@ -115,7 +115,8 @@ class FfbLaw(PidLaw):
 
     def __init__(self, cascade: FfFbCascade, temperature_source: str = "observer"):
         if temperature_source not in TEMPERATURE_SOURCES:
-            raise ValueError(f"temperature_source '{temperature_source}': use one of {', '.join(TEMPERATURE_SOURCES)}")
+            raise ValueError(f"temperature_source '{temperature_source}': use one of "
+                             f"{', '.join(TEMPERATURE_SOURCES)}")
         super().__init__(cascade.fallback)
         self.cascade = cascade
         self.temperature_source = temperature_source
@@ -162,7 +163,8 @@ class BenchLoop:
 
     STAMP_GAP_S = 1.0  # 40 firmware samples: longer is a hole or a clock step, not a sample period
 
-    def __init__(self, law: PidLaw, observer: ThermalObserver, cap: HeatingCap, coast: FallingReferenceCoast, *,
+    def __init__(self, law: PidLaw, observer: ThermalObserver, cap: HeatingCap,
+                 coast: FallingReferenceCoast, *,
                  rate_hz: float = 40.0, protect: bool = True, disagreement_cut_c: float = 10.0,
                  on_cut: Callable[[float], None] | None = None):
         if not rate_hz > 0.0 or not disagreement_cut_c > 0.0:
@@ -180,7 +182,8 @@ class BenchLoop:
         self._last_power_w = math.nan
         self._last_current_a = math.nan
         self._last_power_gap_s = 0.0
-        self._pickup = PickupDrive()  # the thermocouple pickup's drive, from the samples' duty and current
+        # the thermocouple pickup's drive, from the samples' duty and current
+        self._pickup = PickupDrive()
         self._pickup_drive_a = 0.0
         self._last_tc_s: float | None = None
 
@@ -213,7 +216,8 @@ class BenchLoop:
         the cap the power at full duty, and with its current the pickup's drive."""
         if self._last_power_s is not None and stamp_s == self._last_power_s:
             self.cap.observe_power(self._last_power_w, duty)
-            self._pickup_drive_a = self._pickup.update(duty, self._last_current_a, self._last_power_gap_s)
+            self._pickup_drive_a = self._pickup.update(duty, self._last_current_a,
+                                                       self._last_power_gap_s)
 
     def observe_thermocouple(self, stamp_s: float, temperature_c: float) -> float | None:
         """A thermocouple reading: corrects the observer; returns its estimate once it has one."""
@@ -249,7 +253,8 @@ class BenchLoop:
             self.law.coast()
             requested = 0.0
         else:
-            requested = max(self.law.compute(error, dt, -strain_rate), self.law.duty_floor(self.observer.estimate_c))
+            requested = max(self.law.compute(error, dt, -strain_rate),
+                            self.law.duty_floor(self.observer.estimate_c))
         duty = self.limit_duty(requested)
         return LoopStep(requested, duty, coasting, time.perf_counter() - started)
 
@@ -273,7 +278,8 @@ class BenchLoop:
             return True, "no fault latched"
         innovation = self.observer.innovation_c
         if not abs(innovation) < 0.5 * self.disagreement_cut_c:
-            return False, (f"thermocouple and thermal model still disagree by {innovation:+.1f} degC "
+            return False, (f"thermocouple and thermal model still disagree by {innovation:+.1f} "
+                           "degC "
                            f"(release below {0.5 * self.disagreement_cut_c:g})")
         self.disagreement_cut = False
         self.law.reset()

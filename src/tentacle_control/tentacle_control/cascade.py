@@ -92,13 +92,14 @@ class FfFbCascade:
     def observe_model_strain(self, model_strain: float, measured_strain: float, dt: float) -> None:
         """Track the model's output error (both strains at the same sample)."""
         if self.config.bias_time_constant_s <= 0.0 or not (math.isfinite(model_strain)
-                                                          and math.isfinite(measured_strain)):
+                                                           and math.isfinite(measured_strain)):
             return
         error = measured_strain - model_strain
         if not self._bias_started:
             self.bias, self._bias_started = error, True
             return
-        self.bias += (error - self.bias) * (1.0 - math.exp(-max(dt, 0.0) / self.config.bias_time_constant_s))
+        self.bias += (error - self.bias) * (1.0 - math.exp(-max(dt,
+                                                                0.0) / self.config.bias_time_constant_s))
 
     def model_target(self) -> float | None:
         """The strain to ask the inverse model for: the reference previewed, minus the bias."""
@@ -133,7 +134,8 @@ class FfFbCascade:
         if self.feedforward_c is None or not math.isfinite(self.temperature_c):
             self.setpoint_c = math.nan
             return self.fallback.compute(strain_error, dt, error_dot=error_dot)
-        if not self.feedback_active and abs(self.temperature_c - self.feedforward_c) <= self.config.feedback_window_c:
+        if not self.feedback_active and abs(self.temperature_c
+                                            - self.feedforward_c) <= self.config.feedback_window_c:
             self.feedback_active = True
         pi = self.temperature_pi.gains
         heater_saturated = (strain_error < 0.0 and self.duty <= pi.u_clamp_min) or \

@@ -46,7 +46,8 @@ class FallingReferenceCoast:
         self._last = reference
 
     def lead(self, excess_c: float = math.nan) -> float:
-        """The lead in s with the wire ``excess_c`` K above ambient (NaN: unknown, the full lead)."""
+        """The lead in s with the wire ``excess_c`` K above ambient (NaN: unknown, the full
+        lead)."""
         if self.excess_k > 0.0 and excess_c > self.excess_k:
             return self.lead_s * self.excess_k / excess_c
         return self.lead_s

@@ -26,14 +26,16 @@ class Schedule:
     slope_floor: float = 1e-4  # 1/K: below this the model is taken as saturated
 
     def validate(self) -> None:
-        if not (self.slope_reference > 0 and 0 < self.gain_min <= self.gain_max and self.slope_floor > 0):
+        if not (self.slope_reference > 0 and 0 < self.gain_min <= self.gain_max
+                and self.slope_floor > 0):
             raise ValueError("schedule: need slope_reference > 0 and 0 < gain_min <= gain_max")
 
 
 class GainScheduledPid:
     """``Pid`` with the scheduled error; ``observe_temperature`` keeps the model's state."""
 
-    def __init__(self, pid: Pid, model: PreisachModel, schedule: Schedule, load_n: float | None = None,
+    def __init__(self, pid: Pid, model: PreisachModel, schedule: Schedule,
+                 load_n: float | None = None,
                  standby_margin_c: float = 0.0, standby_gain: float = 0.1):
         schedule.validate()
         if standby_margin_c < 0.0 or standby_gain < 0.0:
@@ -70,8 +72,10 @@ class GainScheduledPid:
             self._onset_c = None
             return 0.0
         if self._onset_c is None:  # the state is frozen while saturated: once per visit
-            self._onset_c = self.model.inverse_detail(strain + self.ONSET_STRAIN, self.load_n).temperature_c
-        return min(max(self.standby_gain * (self._onset_c - self.standby_margin_c - temperature_c), 0.0), 1.0)
+            self._onset_c = self.model.inverse_detail(strain + self.ONSET_STRAIN,
+                                                      self.load_n).temperature_c
+        return min(max(self.standby_gain * (self._onset_c - self.standby_margin_c - temperature_c),
+                       0.0), 1.0)
 
     def compute(self, error: float, dt: float, error_dot: float | None = None) -> float:
         if math.isfinite(error):

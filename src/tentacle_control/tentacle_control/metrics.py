@@ -29,7 +29,9 @@ class TrackingMetrics:
     duration_s: float
     peak_temperature_c: float | None
     overheat_events: int
-    steady_state_error: list[float | None] = field(default_factory=list)  # per step: mean |e| over its last 20 %
+    steady_state_error: list[float
+                             # per step: mean |e| over its last 20 %
+                             | None] = field(default_factory=list)
     # The same two errors after the run's lead (which brings the plant from cold to the first
     # level): what compares controllers on tracking rather than on warming up.
     rmse_after_lead: float | None = None
@@ -39,7 +41,8 @@ class TrackingMetrics:
         return asdict(self)
 
 
-def held_reference(sample_t: np.ndarray, reference_t: np.ndarray, reference: np.ndarray) -> np.ndarray:
+def held_reference(sample_t: np.ndarray, reference_t: np.ndarray,
+                   reference: np.ndarray) -> np.ndarray:
     """Zero-order hold of the reference at each sample time (NaN before the first one)."""
     index = np.searchsorted(reference_t, sample_t, side="right") - 1
     held = np.where(index >= 0, reference[np.clip(index, 0, None)], np.nan)
@@ -85,7 +88,8 @@ def recovery_metrics(sample_t: np.ndarray, measured: np.ndarray, reference: np.n
         tw, ew = t[window], error[window]
         outside = np.abs(ew) > band * np.abs(np.asarray(reference, dtype=float)[window])
         recovery = time_to_stay_inside(tw, outside, t_event)
-        out.append({"time_s": float(t_event), "peak_error": float(np.max(np.abs(ew))), "recovery_s": recovery})
+        out.append({"time_s": float(t_event), "peak_error": float(np.max(np.abs(ew))),
+                    "recovery_s": recovery})
     return out
 
 
@@ -184,8 +188,10 @@ def tracking_metrics(sample_t: np.ndarray, measured: np.ndarray, reference_t: np
 
 
 def stop_to_stop_swings(angles_deg: np.ndarray, near_deg: float = 2.0) -> int:
-    """How often an axis went from one stop to the other (within ``near_deg`` of ±JOINT_LIMIT_DEG)."""
-    side = np.where(angles_deg > JOINT_LIMIT_DEG - near_deg, 1, np.where(angles_deg < near_deg - JOINT_LIMIT_DEG, -1, 0))
+    """How often an axis went from one stop to the other (within ``near_deg`` of
+    ±JOINT_LIMIT_DEG)."""
+    side = np.where(angles_deg > JOINT_LIMIT_DEG - near_deg, 1,
+                    np.where(angles_deg < near_deg - JOINT_LIMIT_DEG, -1, 0))
     visits = side[side != 0]
     return int(np.count_nonzero(np.diff(visits) != 0))
 
@@ -194,7 +200,8 @@ def tentacle_metrics(series: dict, reference: TentacleReference) -> dict:
     """A tentacle run's metrics.json: per axis rmse/max error, settling (within
     ``SETTLING_BAND_DEG``) and overshoot per step (deg, s), from the end of the lead; the driver's
     loop latency and limit events from its diagnostics. ``series``: the run's aligned series
-    (t, angles per axis, each axis's status, the driver's last diagnostics, the command senders)."""
+    (t, angles per axis, each axis's status, the driver's last diagnostics, the command
+    senders)."""
     t0 = min(float(series["status"][a]["t"][0]) for a in AXES if len(series["status"][a]["t"]))
     start = t0 + reference.lead_s
     t = series["t"]
@@ -205,7 +212,8 @@ def tentacle_metrics(series: dict, reference: TentacleReference) -> dict:
         window = (t >= start) & np.isfinite(held)
         error_deg = np.degrees(held[window] - series["angles"][window, k])
         entry = {"rmse_deg": float(np.sqrt(np.mean(error_deg**2))) if error_deg.size else math.nan,
-                 "max_abs_error_deg": float(np.max(np.abs(error_deg))) if error_deg.size else math.nan,
+                 "max_abs_error_deg": float(np.max(np.abs(error_deg))) if error_deg.size
+                 else math.nan,
                  "start_swings": stop_to_stop_swings(np.degrees(series["angles"][t < start, k])),
                  "settling_time_s": [], "overshoot_deg": []}
         levels = reference.levels_rad
@@ -223,7 +231,8 @@ def tentacle_metrics(series: dict, reference: TentacleReference) -> dict:
             if not angle.size:
                 continue
             last_out = np.nonzero(outside)[0]
-            settled = None if outside[-1] else float((t[seg][last_out[-1] + 1] - t_abs) if last_out.size else 0.0)
+            settled = None if outside[-1] else float((t[seg][last_out[-1] + 1] - t_abs)
+                                                     if last_out.size else 0.0)
             direction = 1.0 if after > before else -1.0
             overshoot = max(0.0, float(np.max(direction * (angle - target))))
             entry["settling_time_s"].append(settled)
@@ -238,7 +247,8 @@ def tentacle_metrics(series: dict, reference: TentacleReference) -> dict:
             return math.nan
     # The nodes that really commanded, not the axes asked for.
     return {"axes": axes, "controller_nodes": len(series["senders"]),
-            "latency_ms": {"p50": number("loop_latency_ms_p50"), "p99": number("loop_latency_ms_p99")},
+            "latency_ms": {"p50": number("loop_latency_ms_p50"),
+                           "p99": number("loop_latency_ms_p99")},
             "overheat_events": int(number("overheat_events")) if d else None,
             "mosfet_limit_events": int(number("mosfet_limit_events")) if d else None,
             "max_wire_temperature_c": number("max_wire_temperature_c"),

@@ -31,7 +31,8 @@ from .bench_settings import ffb_law
 
 STRAIN_MODEL = topics.BENCH_STRAIN_MODEL
 INVERSE_SERVICE = topics.INVERSE_HYSTERESIS
-SERVICE_FOUND_MESSAGE = "model service found"  # logged once; a runner waits for the line before the samples flow
+# logged once; a runner waits for the line before the samples flow
+SERVICE_FOUND_MESSAGE = "model service found"
 
 
 class ModelServiceFeedforward:
@@ -57,7 +58,8 @@ class ModelServiceFeedforward:
         # Measured strain by sample stamp, so that the model's output error pairs the two
         # strains of one sample however late the server's answer comes.
         self._measured_by_stamp: OrderedDict[int, float] = OrderedDict()
-        node.create_subscription(Strain, topics.local(STRAIN_MODEL), self.on_model_strain, ns.SENSOR_QOS)
+        node.create_subscription(Strain, topics.local(STRAIN_MODEL), self.on_model_strain,
+                                 ns.SENSOR_QOS)
         ns.steady_timer(node, 0.05, self.check_service)
 
     # --- inputs -------------------------------------------------------------------------
@@ -72,7 +74,8 @@ class ModelServiceFeedforward:
     def on_model_strain(self, msg: Strain) -> None:
         stamp_s = ns.stamp_seconds(msg.header.stamp)
         measured = self._measured_by_stamp.get(ns.stamp_ns(msg.header.stamp))
-        if measured is not None:  # a model sample with no measured one (dropped, or too old) is skipped
+        # a model sample with no measured one (dropped, or too old) is skipped
+        if measured is not None:
             dt = 0.0 if self._last_model_stamp_s is None else stamp_s - self._last_model_stamp_s
             self._last_model_stamp_s = stamp_s
             self.cascade.observe_model_strain(msg.strain, measured, dt)
@@ -97,7 +100,8 @@ class ModelServiceFeedforward:
         self.queries += 1
 
     def on_answer(self, future) -> None:
-        """Take an answer; a failed one is counted, and only a lasting silence drops the feedforward."""
+        """Take an answer; a failed one is counted, and only a lasting silence drops the
+        feedforward."""
         if future is not self._pending:
             return  # an answer that timed out earlier
         self._pending = None
@@ -109,23 +113,27 @@ class ModelServiceFeedforward:
             reason = "no response" if response is None else response.message
         if response is None or not response.success:
             self.failures += 1
-            self.node.get_logger().warning(f"model query failed ({reason})", throttle_duration_sec=10.0)
+            self.node.get_logger().warning(f"model query failed ({reason})",
+                                           throttle_duration_sec=10.0)
             return
         self._last_answer_s = self.node.get_clock().now().nanoseconds * 1e-9
         if response.clamped:
             self.clamped += 1
             self.node.get_logger().warning(
-                f"strain target outside the model's reach {response.reachable_min:.3f}..{response.reachable_max:.3f}"
-                f" from its state: T_ff clamped to {response.temperature_c:.1f} degC", throttle_duration_sec=10.0)
+                "strain target outside the model's reach "
+                f"{response.reachable_min:.3f}..{response.reachable_max:.3f}"
+                f" from its state: T_ff clamped to {response.temperature_c:.1f} degC",
+                throttle_duration_sec=10.0)
         if self.cascade.feedforward_c is None and self.fallback_reason:
-            self.node.get_logger().info(f"feedforward available (T_ff {response.temperature_c:.1f} degC)")
+            self.node.get_logger().info("feedforward available (T_ff "
+                                        f"{response.temperature_c:.1f} degC)")
             self.fallback_reason = ""
         strain = self.node.loop.last_strain if self.node.loop.last_strain is not None else self._pending_reference
         self.cascade.offer_feedforward(response.temperature_c, self._pending_reference, strain)
 
     def check_service(self) -> None:
-        """Cancel a query that is overdue; without a good answer for service_timeout_s, feedback only.
-        Also queries on its own, so that a missing server (no model strain) is noticed."""
+        """Cancel a query that is overdue; without a good answer for service_timeout_s, feedback
+        only. Also queries on its own, so that a missing server (no model strain) is noticed."""
         if not self.service_found and self.client.service_is_ready():
             self.service_found = True
             self.node.get_logger().info(f"{SERVICE_FOUND_MESSAGE}: {self.client.srv_name}")
@@ -142,7 +150,8 @@ class ModelServiceFeedforward:
 
     def _fall_back(self, reason: str) -> None:
         if self.cascade.feedforward_c is not None or reason != self.fallback_reason:
-            self.node.get_logger().warning(f"{reason}: strain PID only", throttle_duration_sec=10.0)
+            self.node.get_logger().warning(f"{reason}: strain PID only",
+                                           throttle_duration_sec=10.0)
         if self.cascade.feedforward_c is not None:
             self.cascade.drop_feedforward()
         self.fallback_reason = reason
@@ -157,7 +166,9 @@ class ModelServiceFeedforward:
         values = {"feedforward_c": c.feedforward_c, "feedback_c": round(c.feedback_c, 3),
                   "setpoint_c": round(c.setpoint_c, 3), "feedback_active": c.feedback_active,
                   "bias": round(c.bias, 4), "queries": self.queries, "timeouts": self.timeouts,
-                  "failures": self.failures, "clamped": self.clamped, "rejected_updates": c.rejected_updates,
+                  "failures": self.failures, "clamped": self.clamped,
+                  "rejected_updates": c.rejected_updates,
                   "temperature_source": self.node.loop.law.temperature_source}
-        ns.publish_diagnostics(self.node, self.node.pub_diagnostics, f"{self.node.get_name()}: cascade", level,
+        ns.publish_diagnostics(self.node, self.node.pub_diagnostics,
+                               f"{self.node.get_name()}: cascade", level,
                                message, values)

@@ -49,9 +49,11 @@ class PidGains:
             if math.isnan(getattr(self, name)):
                 raise ValueError(f"PID limit '{name}' must not be NaN")
         if self.u_clamp_min > self.u_clamp_max:
-            raise ValueError(f"u_clamp_min ({self.u_clamp_min}) > u_clamp_max ({self.u_clamp_max})")
+            raise ValueError(f"u_clamp_min ({self.u_clamp_min}) > u_clamp_max "
+                             f"({self.u_clamp_max})")
         if self.i_clamp_min > self.i_clamp_max:
-            raise ValueError(f"i_clamp_min ({self.i_clamp_min}) > i_clamp_max ({self.i_clamp_max})")
+            raise ValueError(f"i_clamp_min ({self.i_clamp_min}) > i_clamp_max "
+                             f"({self.i_clamp_max})")
         if self.antiwindup_strategy not in ANTIWINDUP_STRATEGIES:
             raise ValueError(f"antiwindup_strategy '{self.antiwindup_strategy}' is not one of "
                              f"{', '.join(ANTIWINDUP_STRATEGIES)}")

@@ -53,7 +53,8 @@ def gains_from(values: dict, output_low: float = 0.0) -> PidGains:
     descriptors give, so a file, a SetParameters call and an in-process run meet one rule), Pid's
     own rules, and an output range that is a range (u_clamp_min < u_clamp_max: equal ones hold the
     heater at one duty whatever the error). Raises ValueError."""
-    gains = PidGains(**{k: (v if k == "antiwindup_strategy" else float(v)) for k, v in values.items()})
+    gains = PidGains(**{k: (v if k == "antiwindup_strategy" else float(v)) for k,
+                        v in values.items()})
     gains.validate()
     for name in GAIN_NAMES:
         low, high = bounds(name, output_low)
@@ -61,22 +62,26 @@ def gains_from(values: dict, output_low: float = 0.0) -> PidGains:
         if (low is not None and not value >= low) or (high is not None and not value <= high):
             raise ValueError(f"PID parameter '{name}' = {value:g} is outside {low:g} .. {high:g}")
     if not gains.u_clamp_min < gains.u_clamp_max:
-        raise ValueError(f"u_clamp_min ({gains.u_clamp_min:g}) must be below u_clamp_max ({gains.u_clamp_max:g})")
+        raise ValueError(f"u_clamp_min ({gains.u_clamp_min:g}) must be below u_clamp_max "
+                         f"({gains.u_clamp_max:g})")
     return gains
 
 
-def declare_pid_parameters(node: Node, defaults: PidGains, output_low: float = 0.0, prefix: str = "") -> PidGains:
+def declare_pid_parameters(node: Node, defaults: PidGains, output_low: float = 0.0,
+                           prefix: str = "") -> PidGains:
     """Declare the PID parameters ``prefix`` + the names of Pid's arguments and return the set;
     the output clamps range over ``output_low`` .. 1 (a heater: 0; an antagonistic pair: -1)."""
     values = {}
     for name in GAIN_NAMES:
         low, high = bounds(name, output_low)
-        values[name] = ns.declare(node, prefix + name, getattr(defaults, name), _DESCRIPTIONS[name][0],
+        values[name] = ns.declare(node, prefix + name, getattr(defaults, name),
+                                  _DESCRIPTIONS[name][0],
                                   low=low, high=high)
     return gains_from(values, output_low)
 
 
-def update_gains(pid: Pid, params, prefix: str = "", output_low: float = 0.0) -> SetParametersResult:
+def update_gains(pid: Pid, params, prefix: str = "",
+                 output_low: float = 0.0) -> SetParametersResult:
     """A set-parameters callback's body for a node's Pid: validate the whole new gain set
     (changed names merged over the current ones) before swapping it in; keep the old on error."""
     changes = {p.name[len(prefix):]: p.value for p in params

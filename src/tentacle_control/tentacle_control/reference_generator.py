@@ -37,24 +37,34 @@ from .tentacle_references import AXES, parse_tentacle_reference
 class ReferenceGenerator(Node):
     def __init__(self) -> None:
         super().__init__("reference_generator")
-        spec = ns.declare(self, "reference", "step:1.0:1.5", "step:A:B | steps:A:B:STEP | sine:C:AMP:PERIOD_S",
+        spec = ns.declare(self, "reference", "step:1.0:1.5",
+                          "step:A:B | steps:A:B:STEP | sine:C:AMP:PERIOD_S",
                           read_only=True)
-        lead_s = ns.declare(self, "lead_s", 20.0, "time at the first level, s", read_only=True, low=0.0)
-        hold_s = ns.declare(self, "hold_s", 60.0, "time per later level (sine: duration), s", read_only=True,
+        lead_s = ns.declare(self, "lead_s", 20.0, "time at the first level, s", read_only=True,
+                            low=0.0)
+        hold_s = ns.declare(self, "hold_s", 60.0, "time per later level (sine: duration), s",
+                            read_only=True,
                             low=0.001)
         topic = ns.declare(self, "topic", topics.local(topics.BENCH_STRAIN_REFERENCE),
-                           "output topic (std_msgs/Float64; a relative name is in this node's namespace)",
+                           "output topic (std_msgs/Float64; a relative name is in this node's "
+                           "namespace)",
                            read_only=True)
-        rate_hz = ns.declare(self, "rate_hz", 40.0, "publish rate, Hz", read_only=True, low=0.1, high=1000.0)
-        self.target = ns.declare(self, "target", "bench", "bench (one strain topic) | tentacle (six axes)",
+        rate_hz = ns.declare(self, "rate_hz", 40.0, "publish rate, Hz", read_only=True, low=0.1,
+                             high=1000.0)
+        self.target = ns.declare(self, "target", "bench",
+                                 "bench (one strain topic) | tentacle (six axes)",
                                  read_only=True)
-        switches = ns.declare(self, "switches", 4, "tentacle steps:…: how many times the level changes",
+        switches = ns.declare(self, "switches", 4,
+                              "tentacle steps:…: how many times the level changes",
                               read_only=True, low=1, high=1000)
-        self.wait_for_subscribers = ns.declare(self, "wait_for_subscribers", 0, "start the trajectory once the "
-                                               "output has this many subscribers", read_only=True, low=0, high=100)
+        self.wait_for_subscribers = ns.declare(self, "wait_for_subscribers", 0,
+                                               "start the trajectory once the "
+                                               "output has this many subscribers", read_only=True,
+                                               low=0, high=100)
         try:
             if self.target == "tentacle":
-                self.reference = parse_tentacle_reference(spec, lead_s=lead_s, hold_s=hold_s, switches=switches)
+                self.reference = parse_tentacle_reference(spec, lead_s=lead_s, hold_s=hold_s,
+                                                          switches=switches)
             elif self.target == "bench":
                 self.reference = parse_reference(spec, lead_s=lead_s, hold_s=hold_s)
             else:
@@ -62,7 +72,8 @@ class ReferenceGenerator(Node):
         except ReferenceError as error:
             raise ValueError(str(error)) from None
         if self.target == "tentacle":
-            self.axis_pubs = [self.create_publisher(Float64, topics.local(topics.axis_reference_topic(a)),
+            self.axis_pubs = [self.create_publisher(Float64,
+                                                    topics.local(topics.axis_reference_topic(a)),
                                                     ns.REFERENCE_QOS) for a in AXES]
             topic = f"{self.get_namespace().rstrip('/')}{topics.axis_reference_topic('<axis>')}"
         else:
@@ -77,21 +88,25 @@ class ReferenceGenerator(Node):
         if self.get_parameter("use_sim_time").value:
             self.create_subscription(ClockMsg, "/clock", self.on_clock, QoSProfile(depth=10))
         else:
-            ns.steady_timer(self, 1.0 / rate_hz, lambda: self.tick(self.get_clock().now().nanoseconds))
+            ns.steady_timer(self, 1.0 / rate_hz,
+                            lambda: self.tick(self.get_clock().now().nanoseconds))
         self.get_logger().info(f"reference {spec}: {self.reference.duration_s:.1f} s on {topic}")
 
     def _listeners(self) -> int:
-        return (self.axis_pubs[0] if self.target == "tentacle" else self.pub).get_subscription_count()
+        return (self.axis_pubs[0] if self.target == "tentacle"
+                else self.pub).get_subscription_count()
 
     def check_listeners(self) -> None:
-        """Log LISTENING_MESSAGE once the output has its subscribers (steady timer: no /clock needed)."""
+        """Log LISTENING_MESSAGE once the output has its subscribers (steady timer: no /clock
+        needed)."""
         if not self._heard and self._listeners() >= self.wait_for_subscribers:
             self._heard = True
             self._listening_timer.cancel()
             self.get_logger().info(LISTENING_MESSAGE)
 
     def on_clock(self, msg: ClockMsg) -> None:
-        """Sim time: tick when a period has passed since the last tick (late ticks are not replayed)."""
+        """Sim time: tick when a period has passed since the last tick (late ticks are not
+        replayed)."""
         now = ns.stamp_ns(msg.clock)
         if self._next_tick_ns is not None and now < self._next_tick_ns:
             return

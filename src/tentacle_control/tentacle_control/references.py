@@ -60,7 +60,8 @@ class Reference:
         if self.kind == "sine":
             if t < self.lead_s:
                 return self.center
-            return self.center + self.amplitude * math.sin(2.0 * math.pi * (t - self.lead_s) / self.period_s)
+            return self.center + self.amplitude * math.sin(2.0 * math.pi
+                                                           * (t - self.lead_s) / self.period_s)
         if t < self.lead_s:
             return self.levels[0]
         index = min(int((t - self.lead_s) // self.hold_s) + 1, len(self.levels) - 1)
@@ -72,11 +73,13 @@ class Reference:
 
 def _numbers(spec: str, parts: list[str], count: int) -> list[float]:
     if len(parts) != count:
-        raise ReferenceError(f"reference '{spec}': expected {count} numbers after the kind, got {len(parts)}")
+        raise ReferenceError(f"reference '{spec}': expected {count} numbers after the kind, got "
+                             f"{len(parts)}")
     try:
         values = [float(x) for x in parts]
     except ValueError:
-        raise ReferenceError(f"reference '{spec}': '{':'.join(parts)}' are not all numbers") from None
+        raise ReferenceError(f"reference '{spec}': '{':'.join(parts)}' are not all "
+                             "numbers") from None
     if not all(math.isfinite(v) for v in values):
         raise ReferenceError(f"reference '{spec}': numbers must be finite")
     return values
@@ -94,7 +97,8 @@ def parse_reference(spec: str, *, lead_s: float = 20.0, hold_s: float = 60.0) ->
     if kind == "steps":
         a, b, step = _numbers(spec, parts, 3)
         if step == 0.0 or (b - a) * step < 0.0:
-            raise ReferenceError(f"reference '{spec}': STEP must be non-zero and point from A to B")
+            raise ReferenceError(f"reference '{spec}': STEP must be non-zero and point from A to "
+                                 "B")
         count = int(math.floor(abs(b - a) / abs(step) + 1e-9)) + 1
         levels = tuple(round(a + k * step, 12) for k in range(count))
         if abs(levels[-1] - b) > 1e-9:
@@ -103,7 +107,8 @@ def parse_reference(spec: str, *, lead_s: float = 20.0, hold_s: float = 60.0) ->
     if kind == "levels":
         if len(parts) < 2:
             raise ReferenceError(f"reference '{spec}': levels needs at least 2 values")
-        return Reference(spec, kind, tuple(_numbers(spec, parts, len(parts))), lead_s=lead_s, hold_s=hold_s)
+        return Reference(spec, kind, tuple(_numbers(spec, parts, len(parts))), lead_s=lead_s,
+                         hold_s=hold_s)
     if kind == "sine":
         center, amplitude, period = _numbers(spec, parts, 3)
         if period <= 0.0:

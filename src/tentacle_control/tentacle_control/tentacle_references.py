@@ -2,7 +2,8 @@
 
 Specs (angles in degrees at this user-facing edge; ``values`` returns rad, x1 y1 x2 y2 x3 y3):
 - ``sway:x:A:B``         the x axes (or y) at A for ``lead_s``, then B, A, B, … (``hold_s`` each,
-                         ``switches`` changes), the other group at 0 — the thesis's sway, A = −25, B = 25;
+                         ``switches`` changes), the other group at 0 — the thesis's sway, A = −25,
+B = 25;
 - ``incremental:x:A:B:STEP``  the x axes (or y) A, A+STEP, …, B, the other group at 0 (fig. 4.6);
 - ``conical:CONE_DEG:PERIOD_S``  eq. 4.5 for x1 y1 (cone half-angle β, ω = 2π/PERIOD_S),
                          x2 = −x1, y2 = −y1, the top section at 0 (fig. 4.8); ``lead_s`` at t = 0.
@@ -58,7 +59,8 @@ class TentacleReference:
         if t < self.lead_s:
             level = self.levels_rad[0]
         else:
-            level = self.levels_rad[min(int((t - self.lead_s) // self.hold_s) + 1, len(self.levels_rad) - 1)]
+            level = self.levels_rad[min(int((t - self.lead_s) // self.hold_s) + 1,
+                                        len(self.levels_rad) - 1)]
         first = 0 if self.group == "x" else 1
         out[first::2] = level
         return out
@@ -68,21 +70,25 @@ def parse_tentacle_reference(spec: str, *, lead_s: float = 20.0, hold_s: float =
                              switches: int = 4) -> TentacleReference:
     """Parse ``spec`` (degrees); ReferenceError quoting it when malformed or beyond ±30°."""
     if not (lead_s >= 0.0 and hold_s > 0.0 and switches >= 1):
-        raise ReferenceError(f"reference '{spec}': lead_s >= 0, hold_s > 0 and switches >= 1 needed")
+        raise ReferenceError(f"reference '{spec}': lead_s >= 0, hold_s > 0 and switches >= 1 "
+                             "needed")
     kind, _, rest = spec.strip().partition(":")
     parts = rest.split(":") if rest else []
 
     def check(angles_deg):
         beyond = [a for a in angles_deg if abs(a) > JOINT_LIMIT_DEG + 1e-9]
         if beyond:
-            raise ReferenceError(f"reference '{spec}': {beyond[0]:g} deg is beyond the joints' ±{JOINT_LIMIT_DEG:g}")
+            raise ReferenceError(f"reference '{spec}': {beyond[0]:g} deg is beyond the joints' "
+                                 f"±{JOINT_LIMIT_DEG:g}")
 
     if kind == "steps":
-        raise ReferenceError(f"reference '{spec}': the tentacle's back-and-forth is sway:{rest} (steps: is the "
+        raise ReferenceError(f"reference '{spec}': the tentacle's back-and-forth is sway:{rest} "
+                             "(steps: is the "
                              "bench's staircase)")
     if kind in ("sway", "incremental"):
         if not parts or parts[0] not in ("x", "y"):
-            raise ReferenceError(f"reference '{spec}': the axis group after '{kind}:' must be x or y")
+            raise ReferenceError(f"reference '{spec}': the axis group after '{kind}:' must be x "
+                                 "or y")
         group = parts[0]
         if kind == "sway":
             a, b = _numbers(spec, parts[1:], 2)
@@ -90,7 +96,8 @@ def parse_tentacle_reference(spec: str, *, lead_s: float = 20.0, hold_s: float =
         else:
             a, b, step = _numbers(spec, parts[1:], 3)
             if step == 0.0 or (b - a) * step < 0.0:
-                raise ReferenceError(f"reference '{spec}': STEP must be non-zero and point from A to B")
+                raise ReferenceError(f"reference '{spec}': STEP must be non-zero and point from A "
+                                     "to B")
             count = int(math.floor(abs(b - a) / abs(step) + 1e-9)) + 1
             levels = [a + k * step for k in range(count)]
         check(levels)
@@ -103,5 +110,6 @@ def parse_tentacle_reference(spec: str, *, lead_s: float = 20.0, hold_s: float =
         check([cone])
         return TentacleReference(spec, kind, "", cone_rad=math.radians(cone), period_s=period,
                                  lead_s=lead_s, hold_s=hold_s)
-    raise ReferenceError(f"reference '{spec}': unknown kind '{kind}' (sway:x:A:B, incremental:x:A:B:STEP, "
+    raise ReferenceError(f"reference '{spec}': unknown kind '{kind}' (sway:x:A:B, "
+                         "incremental:x:A:B:STEP, "
                          f"conical:CONE_DEG:PERIOD_S)")

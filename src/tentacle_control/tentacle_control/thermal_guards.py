@@ -3,9 +3,10 @@ duty ceilings that keep it, or a tentacle spring and its MOSFET, under a limit.
 
 ``ThermalObserver`` runs the identified thermal model (``tentacle_model.thermal``) on the
 measured power and corrects it with the thermocouple through the modelled lag and PWM pickup,
-so the estimate leads the reading by the sensor's lag and carries none of the pickup; ``HeatingCap`` turns the estimate into a
-duty ceiling that brings the actuator to a temperature limit within ``settle_s`` and no
-further; ``LumpedHeater`` is the sensorless first-order guard of each tentacle channel, and
+so the estimate leads the reading by the sensor's lag and carries none of the pickup;
+``HeatingCap`` turns the estimate into a duty ceiling that brings the actuator to a temperature
+limit within ``settle_s`` and no further; ``LumpedHeater`` is the sensorless first-order guard of
+each tentacle channel, and
 ``ChannelGuardModel`` its constants, from a user's file and an identified thermal model.
 """
 
@@ -21,21 +22,25 @@ from tentacle_model.thermal import ThermalModel, ThermalModelError
 
 
 class ThermalObserver:
-    """Actuator temperature from the measured power, corrected by the thermocouple through its lag."""
+    """Actuator temperature from the measured power, corrected by the thermocouple through its
+    lag."""
 
     def __init__(self, model: ThermalModel, correction_time_constant_s: float = 3.0,
                  ambient_c: float | None = None):
         if not model.has_dynamics:
-            raise ThermalModelError("the thermal observer needs heat_capacity_j_k and sensor_time_constant_s")
+            raise ThermalModelError("the thermal observer needs heat_capacity_j_k and "
+                                    "sensor_time_constant_s")
         if not correction_time_constant_s > 0.0:
-            raise ValueError(f"correction_time_constant_s must be > 0, got {correction_time_constant_s}")
+            raise ValueError("correction_time_constant_s must be > 0, got "
+                             f"{correction_time_constant_s}")
         self.model = model
         self.correction_time_constant_s = correction_time_constant_s
         self.ambient_c = model.ambient_c if ambient_c is None else ambient_c
         self.estimate_c = math.nan  # actuator
         self.lagged_c = math.nan  # the junction, behind the wire by sensor_time_constant_s
         self.pickup_c = 0.0  # the thermocouple's PWM pickup (model.pickup_c_per_a)
-        self._window: deque[float] | None = None  # junction plus pickup over the firmware's averaging window
+        # junction plus pickup over the firmware's averaging window
+        self._window: deque[float] | None = None
         self.innovation_c = 0.0
 
     @property
@@ -57,7 +62,8 @@ class ThermalObserver:
         record, which no prediction can cross)."""
         self.reset(math.nan)
 
-    def predict(self, power_w: float, length_m: float, dt_s: float, pickup_drive_a: float = 0.0) -> None:
+    def predict(self, power_w: float, length_m: float, dt_s: float,
+                pickup_drive_a: float = 0.0) -> None:
         """Advance by dt_s with power_w in the wire (the interval's mean U I) and the pickup's
         drive (``thermal.PickupDrive``) over the interval."""
         if not (dt_s > 0.0 and math.isfinite(pickup_drive_a)):
@@ -66,7 +72,8 @@ class ThermalObserver:
         if not self.initialised or not (math.isfinite(power_w) and math.isfinite(length_m)):
             return
         g = float(self.model.conductance_w_k(length_m))
-        self.estimate_c = self.model.relax_c(self.estimate_c, max(power_w, 0.0), g, dt_s, self.ambient_c)
+        self.estimate_c = self.model.relax_c(self.estimate_c, max(power_w, 0.0), g, dt_s,
+                                             self.ambient_c)
         lag = max(self.model.sensor_time_constant_s, 1e-6)
         self.lagged_c = self.estimate_c + (self.lagged_c - self.estimate_c) * math.exp(-dt_s / lag)
         if self._window is None:
@@ -74,14 +81,16 @@ class ThermalObserver:
         self._window.append(self.lagged_c + self.pickup_c)
 
     def correct(self, thermocouple_c: float, dt_s: float) -> None:
-        """Shift every state toward the reading by the innovation, at correction_time_constant_s."""
+        """Shift every state toward the reading by the innovation, at
+        correction_time_constant_s."""
         if not math.isfinite(thermocouple_c):
             return
         if not self.initialised:
             self.reset(thermocouple_c - self.pickup_c)
             return
         self.innovation_c = thermocouple_c - self.sensor_estimate_c
-        shift = (1.0 - math.exp(-max(dt_s, 0.0) / self.correction_time_constant_s)) * self.innovation_c
+        shift = (1.0 - math.exp(-max(dt_s,
+                                     0.0) / self.correction_time_constant_s)) * self.innovation_c
         self.estimate_c += shift
         self.lagged_c += shift
         if self._window:
@@ -109,7 +118,8 @@ CAP_SETTLE_S = 3.0
 
 
 class HeatingCap(_BitingCap):
-    """Duty ceiling from the observer: reach ``limit_c`` in about ``settle_s`` and hold it there."""
+    """Duty ceiling from the observer: reach ``limit_c`` in about ``settle_s`` and hold it
+    there."""
 
     def __init__(self, observer: ThermalObserver, limit_c: float, settle_s: float = CAP_SETTLE_S):
         if not settle_s > 0.0:
@@ -133,7 +143,8 @@ class HeatingCap(_BitingCap):
     def ceiling(self, length_m: float) -> float:
         """Highest duty allowed now (1.0 before the observer or the power is known)."""
         estimate = self.observer.estimate_c
-        if not (math.isfinite(estimate) and math.isfinite(self.full_power_w) and math.isfinite(length_m)):
+        if not (math.isfinite(estimate) and math.isfinite(self.full_power_w)
+                and math.isfinite(length_m)):
             return 1.0
         model = self.observer.model
         g = float(model.conductance_w_k(length_m))
@@ -152,7 +163,8 @@ class LumpedHeater(_BitingCap):
     each PWM MOSFET (thesis §4.3.2, §4.4), from the duty they command and the power that
     duty delivers at full on-time (no sensor needed)."""
 
-    def __init__(self, heat_capacity_j_k: float, conductance_w_k: float, ambient_c: float, limit_c: float,
+    def __init__(self, heat_capacity_j_k: float, conductance_w_k: float, ambient_c: float,
+                 limit_c: float,
                  settle_s: float = 2.0):
         if not (heat_capacity_j_k > 0.0 and conductance_w_k > 0.0 and settle_s > 0.0):
             raise ValueError("heat capacity, conductance and settle time must be > 0")
@@ -176,11 +188,13 @@ class LumpedHeater(_BitingCap):
         return self.temperature_c
 
     def ceiling(self, full_power_w: float) -> float:
-        """Largest duty (0..1) that brings the estimate to the limit no sooner than ``settle_s``."""
+        """Largest duty (0..1) that brings the estimate to the limit no sooner than
+        ``settle_s``."""
         if not full_power_w > 0.0:
             return 1.0
         allowed_w = (self.conductance_w_k * (self.limit_c - self.ambient_c)
-                     + self.heat_capacity_j_k * (self.limit_c - self.temperature_c) / self.settle_s)
+                     + self.heat_capacity_j_k
+                     * (self.limit_c - self.temperature_c) / self.settle_s)
         return min(max(allowed_w / full_power_w, 0.0), 1.0)
 
     def apply(self, duty: float, full_power_w: float) -> float:
@@ -204,12 +218,16 @@ class ChannelFacts:
     never the virtual plant's."""
 
     version: int = bounded(low=1, high=1, doc="file format")
-    thermal_model: str = bounded(doc="identify-thermal's file for one spring on the bench, relative to this file")
-    bench_circuit_resistance_ohm: float = bounded(low=0.0, high=100.0, doc="the bench's wiring and MOSFET while "
+    thermal_model: str = bounded(doc="identify-thermal's file for one spring on the bench, "
+                                     "relative to this file")
+    bench_circuit_resistance_ohm: float = bounded(low=0.0, high=100.0,
+                                                  doc="the bench's wiring and MOSFET while "
                                                   "that spring was measured: its U I heated both")
     supply_v: float = bounded(low=0.5, high=48.0, doc="the tentacle's supply voltage, measured")
-    wire_resistance_ohm: float = bounded(low=1e-3, high=100.0, doc="one spring's, hot (austenite), measured")
-    circuit_resistance_ohm: float = bounded(low=0.0, high=100.0, doc="the tentacle's wiring per channel, measured")
+    wire_resistance_ohm: float = bounded(low=1e-3, high=100.0,
+                                         doc="one spring's, hot (austenite), measured")
+    circuit_resistance_ohm: float = bounded(low=0.0, high=100.0,
+                                            doc="the tentacle's wiring per channel, measured")
     mosfet: MosfetFacts = bounded(doc="the PWM module's MOSFET, from its datasheet")
 
 
@@ -241,6 +259,8 @@ class ChannelGuardModel:
         conductance = float(model.conductance_w_k(model.l0_m))
         current = facts.supply_v / (facts.wire_resistance_ohm + facts.circuit_resistance_ohm
                                     + facts.mosfet.on_resistance_ohm)
-        return cls(model.ambient_c, current**2 * (facts.wire_resistance_ohm + facts.bench_circuit_resistance_ohm),
-                   model.heat_capacity_j_k, conductance, current**2 * facts.mosfet.on_resistance_ohm,
+        return cls(model.ambient_c,
+                   current**2 * (facts.wire_resistance_ohm + facts.bench_circuit_resistance_ohm),
+                   model.heat_capacity_j_k, conductance,
+                   current**2 * facts.mosfet.on_resistance_ohm,
                    facts.mosfet.heat_capacity_j_k, facts.mosfet.conductance_w_k)

@@ -1,4 +1,5 @@
-"""The bench loop without ROS, closed on the virtual bench through its firmware: it tracks, its guards hold, it gates on stamps."""
+"""The bench loop without ROS, closed on the virtual bench through its firmware: it tracks, its
+guards hold, it gates on stamps."""
 
 import math
 from dataclasses import dataclass
@@ -18,11 +19,13 @@ from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel
 PERIOD_S = 0.025  # the firmware's 40 Hz
 
 
-def bench_pid(law=None, *, limit_c: float = 69.0, cut_c: float = 10.0, cuts: list | None = None) -> BenchLoop:
+def bench_pid(law=None, *, limit_c: float = 69.0, cut_c: float = 10.0,
+              cuts: list | None = None) -> BenchLoop:
     observer = ThermalObserver(ThermalModel.load(DEFAULT_THERMAL_MODEL))
     pid = Pid(3.0, 0.5, 0.3, u_clamp_max=0.5, u_clamp_min=0.0, i_clamp_max=0.5, i_clamp_min=-0.5,
               antiwindup_strategy="conditional_integration")
-    return BenchLoop(law or PidLaw(pid), observer, HeatingCap(observer, limit_c), FallingReferenceCoast(0.0),
+    return BenchLoop(law or PidLaw(pid), observer, HeatingCap(observer, limit_c),
+                     FallingReferenceCoast(0.0),
                      disagreement_cut_c=cut_c, on_cut=None if cuts is None else cuts.append)
 
 
@@ -42,7 +45,8 @@ def new_bench(load_n: float = 2.5) -> Bench:
     return Bench(bench_firmware(BenchPlant(load_bench_params(None, load_n=load_n))))
 
 
-def close(loop: BenchLoop, bench: Bench, seconds: float, *, frozen_thermocouple_c: float | None = None,
+def close(loop: BenchLoop, bench: Bench, seconds: float, *,
+          frozen_thermocouple_c: float | None = None,
           offset_s: float = 0.0):
     """The loop on the bench, one firmware sample per period, stamped ``offset_s`` off its device
     time: (strain, the duty it commands, wire temperature) per sample."""
@@ -53,7 +57,9 @@ def close(loop: BenchLoop, bench: Bench, seconds: float, *, frozen_thermocouple_
         strain = bench.plant.geometry.strain(s.encoder_counts)
         loop.observe_power(t, s.battery_v, s.current_a)
         loop.observe_applied(t, s.duty)
-        loop.observe_thermocouple(t, s.thermocouple_c if frozen_thermocouple_c is None else frozen_thermocouple_c)
+        loop.observe_thermocouple(t,
+                                  s.thermocouple_c if frozen_thermocouple_c is None
+                                  else frozen_thermocouple_c)
         step = loop.step(strain, t)
         if step is not None:
             bench.duty = step.duty
@@ -68,7 +74,8 @@ def test_the_pid_loop_on_the_virtual_bench_reaches_and_holds_a_step():
     rows = close(loop, bench, 40.0)
     tail = rows[-int(10.0 / PERIOD_S):, 0]
     assert abs(np.mean(tail) - 1.5) < 0.02 and np.ptp(tail) < 0.08
-    assert rows[:, 2].max() < 75.0  # under the cap's 69 degC limit, give or take the estimate's error
+    assert rows[:,
+                2].max() < 75.0  # under the cap's 69 degC limit, give or take the estimate's error
 
 
 def test_the_cap_holds_a_law_that_asks_for_full_power():
@@ -132,7 +139,8 @@ def test_the_loop_steps_at_its_rate_on_the_stamps_and_only_with_a_reference():
 def test_an_ffb_law_runs_on_the_feedback_pid_until_a_feedforward_is_offered():
     fallback = Pid(3.0, 0.5, 0.3, u_clamp_max=0.5, u_clamp_min=0.0)
     cascade = FfFbCascade(Pid(30.0, 15.0, 0.0, u_clamp_max=15.0, u_clamp_min=-15.0),
-                          Pid(0.05, 0.02, 0.0, u_clamp_max=0.5, u_clamp_min=0.0), fallback, CascadeConfig())
+                          Pid(0.05, 0.02, 0.0, u_clamp_max=0.5, u_clamp_min=0.0), fallback,
+                          CascadeConfig())
     with pytest.raises(ValueError, match="temperature_source 'wire'"):
         FfbLaw(cascade, "wire")
     loop = bench_pid(FfbLaw(cascade))

@@ -9,8 +9,10 @@ from tentacle_control.pid import Pid
 
 
 def cascade(**config) -> FfFbCascade:
-    strain_pid = Pid(30.0, 15.0, 0.0, u_clamp_max=15.0, u_clamp_min=-15.0, antiwindup_strategy="conditional_integration")
-    temperature_pi = Pid(0.05, 0.02, 0.0, u_clamp_max=1.0, u_clamp_min=0.0, antiwindup_strategy="back_calculation")
+    strain_pid = Pid(30.0, 15.0, 0.0, u_clamp_max=15.0, u_clamp_min=-15.0,
+                     antiwindup_strategy="conditional_integration")
+    temperature_pi = Pid(0.05, 0.02, 0.0, u_clamp_max=1.0, u_clamp_min=0.0,
+                         antiwindup_strategy="back_calculation")
     fallback = Pid(3.0, 0.5, 0.0, u_clamp_max=0.5, u_clamp_min=0.0)
     return FfFbCascade(strain_pid, temperature_pi, fallback, CascadeConfig(**config))
 
@@ -52,7 +54,8 @@ def test_conditional_update_refuses_a_wrong_way_feedforward():
     c.observe_temperature(40.0)
     assert c.offer_feedforward(42.0, 1.2, 1.1)
     # Reference above the strain but the model asks for cooling (a minor-loop artefact).
-    assert not c.offer_feedforward(35.0, 1.2, 1.1) and c.feedforward_c == 42.0 and c.rejected_updates == 1
+    assert not c.offer_feedforward(35.0, 1.2,
+                                   1.1) and c.feedforward_c == 42.0 and c.rejected_updates == 1
     # Reference below the strain and the model asks for heating.
     assert not c.offer_feedforward(45.0, 1.0, 1.1)
     # Either direction is fine without the rule.
@@ -93,10 +96,12 @@ def test_coasting_holds_the_loops_instead_of_resetting_them():
     assert c.feedback_active and integral > 0.0
     c.coast()
     assert c.duty == 0.0 and c.temperature_pi.i_term == integral and c.feedback_active
-    assert c.compute(0.05, 0.025) == pytest.approx(before, rel=0.05)  # resumes where it was, not from 0
+    assert c.compute(0.05, 0.025) == pytest.approx(before,
+                                                   rel=0.05)  # resumes where it was, not from 0
 
 
-@pytest.mark.parametrize("field, value", [("feedback_window_c", 0.0), ("preview_s", -1.0), ("rearm_step", 0.0)])
+@pytest.mark.parametrize("field, value",
+                         [("feedback_window_c", 0.0), ("preview_s", -1.0), ("rearm_step", 0.0)])
 def test_bad_configuration_is_refused(field, value):
     with pytest.raises(ValueError, match=field):
         cascade(**{field: value})

@@ -1,4 +1,5 @@
-"""Coasting: the heat cut early on a falling reference, with a lead that shrinks as the wire warms."""
+"""Coasting: the heat cut early on a falling reference, with a lead that shrinks as the wire
+warms."""
 
 import math
 
@@ -31,4 +32,5 @@ def test_a_cooling_aware_lead_shrinks_as_the_wire_gets_warmer():
     assert coast.lead(3.0) == 1.0 and coast.lead(math.nan) == 1.0  # near ambient, or unknown
     assert coast.lead(8.0) == pytest.approx(0.5) and coast.lead(20.0) == pytest.approx(0.2)
     assert coast.coasting(0.008, excess_c=3.0) and not coast.coasting(0.008, excess_c=8.0)
-    assert FallingReferenceCoast(lead_s=1.0, rate=-0.01).coasting(0.008, excess_c=20.0)  # constant lead
+    assert FallingReferenceCoast(lead_s=1.0, rate=-0.01).coasting(0.008,
+                                                                  excess_c=20.0)  # constant lead

@@ -11,12 +11,14 @@ from tentacle_model.forc_surface import forc_from_density
 from tentacle_model.hysteresis import PreisachModel
 
 NODES = np.arange(25.0, 64.0 + 1e-9, 3.0)
-FORC = forc_from_density(NODES, lambda a, b: 0.004 * np.exp(-((a - 44.0) ** 2 + (b - 36.0) ** 2) / 60.0))
+FORC = forc_from_density(NODES, lambda a,
+                         b: 0.004 * np.exp(-((a - 44.0) ** 2 + (b - 36.0) ** 2) / 60.0))
 
 
 def scheduled(slope_reference=0.02):
     model = PreisachModel.from_forc(NODES, NODES, FORC, offset=0.9)
-    return GainScheduledPid(Pid(1.0, 0.0, 0.0), model, Schedule(slope_reference, gain_min=0.25, gain_max=4.0))
+    return GainScheduledPid(Pid(1.0, 0.0, 0.0), model,
+                            Schedule(slope_reference, gain_min=0.25, gain_max=4.0))
 
 
 def test_gain_is_low_where_the_strain_is_sensitive_and_capped_where_it_is_not():
@@ -48,7 +50,8 @@ def test_invalid_schedule_is_refused():
 
 def test_standby_preheats_only_while_the_wire_is_fully_martensite():
     model = PreisachModel.from_forc(NODES, NODES, FORC, offset=0.9)
-    gs = GainScheduledPid(Pid(1.0, 0.0, 0.0), model, Schedule(0.02), standby_margin_c=2.0, standby_gain=0.1)
+    gs = GainScheduledPid(Pid(1.0, 0.0, 0.0), model, Schedule(0.02), standby_margin_c=2.0,
+                          standby_gain=0.1)
     gs.observe_temperature(22.0)
     onset = model.inverse_detail(model.strain() + gs.ONSET_STRAIN).temperature_c
     assert 25.0 < onset < 50.0
@@ -60,7 +63,8 @@ def test_standby_preheats_only_while_the_wire_is_fully_martensite():
         gs.observe_temperature(t)
     gs.observe_temperature(40.0)
     assert gs.standby_duty(30.0) == 0.0
-    off = GainScheduledPid(Pid(1.0, 0.0, 0.0), PreisachModel.from_forc(NODES, NODES, FORC, offset=0.9),
+    off = GainScheduledPid(Pid(1.0, 0.0, 0.0),
+                           PreisachModel.from_forc(NODES, NODES, FORC, offset=0.9),
                            Schedule(0.02))
     off.observe_temperature(22.0)
     assert off.standby_duty(22.0) == 0.0
@@ -68,7 +72,8 @@ def test_standby_preheats_only_while_the_wire_is_fully_martensite():
 
 def test_gs_feeds_its_model_what_the_model_was_identified_on():
     from tentacle_control.bench_loop import GsLaw
-    for input_kind, follows in (("thermocouple", "observe_thermocouple"), ("estimated", "observe_estimate")):
+    for input_kind, follows in (("thermocouple", "observe_thermocouple"),
+                                ("estimated", "observe_estimate")):
         model = PreisachModel.from_forc(NODES, NODES, FORC, offset=0.9)
         model.input_kind = input_kind
         model.reset(25.0)

@@ -39,7 +39,8 @@ def test_none_strategy_winds_up_while_saturated():
 
 
 def test_conditional_integration_stops_while_pushing_past_the_limit():
-    pid = Pid(1.0, 1.0, 0.0, u_clamp_max=0.5, u_clamp_min=0.0, antiwindup_strategy="conditional_integration")
+    pid = Pid(1.0, 1.0, 0.0, u_clamp_max=0.5, u_clamp_min=0.0,
+              antiwindup_strategy="conditional_integration")
     # step 1: u_unsat = 1 > 0.5 and e > 0: no integration.
     assert pid.compute(1.0, 1.0) == pytest.approx(0.5)
     assert pid.i_term == 0.0
@@ -55,7 +56,8 @@ def test_conditional_integration_stops_while_pushing_past_the_limit():
 
 
 def test_back_calculation_sequence_with_given_tracking_time():
-    pid = Pid(1.0, 1.0, 0.0, u_clamp_max=0.5, u_clamp_min=0.0, antiwindup_strategy="back_calculation",
+    pid = Pid(1.0, 1.0, 0.0, u_clamp_max=0.5, u_clamp_min=0.0,
+              antiwindup_strategy="back_calculation",
               tracking_time_constant=2.0)
     # step 1: u_unsat = 1, u = 0.5; I += 1 * (1*1 + (0.5 - 1)/2) = 0.75
     assert pid.compute(1.0, 1.0) == pytest.approx(0.5)
@@ -67,7 +69,8 @@ def test_back_calculation_sequence_with_given_tracking_time():
 
 def test_back_calculation_default_tracking_time():
     assert PidGains(2.0, 0.5, 0.0).effective_tracking_time_constant == pytest.approx(4.0)  # Kp/Ki
-    assert PidGains(2.0, 0.5, 0.125).effective_tracking_time_constant == pytest.approx(0.5)  # sqrt(Kd/Ki)
+    assert PidGains(2.0, 0.5,
+                    0.125).effective_tracking_time_constant == pytest.approx(0.5)  # sqrt(Kd/Ki)
 
 
 def test_integral_clamp_applies_after_the_update():

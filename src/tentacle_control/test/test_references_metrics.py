@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from tentacle_control.metrics import cooling_limited_split, count_excursions, held_reference, tracking_metrics
+from tentacle_control.metrics import (cooling_limited_split, count_excursions, held_reference,
+                                      tracking_metrics)
 from tentacle_control.references import ReferenceError, parse_reference
 
 
@@ -22,14 +23,17 @@ def test_sine():
     assert ref.step_times_s == ()
 
 
-@pytest.mark.parametrize("spec", ["ramp:1:2", "step:1", "steps:1:2:-0.1", "sine:1:0.2:0", "step:a:b", "steps:1:2:0"])
+@pytest.mark.parametrize("spec",
+                         ["ramp:1:2", "step:1", "steps:1:2:-0.1", "sine:1:0.2:0", "step:a:b",
+                          "steps:1:2:0"])
 def test_bad_specs_are_refused_with_the_spec_quoted(spec):
     with pytest.raises(ReferenceError, match="reference"):
         parse_reference(spec)
 
 
 def test_held_reference_is_zero_order_hold():
-    assert held_reference(np.array([0.5, 1.0, 1.5, 2.5]), np.array([1.0, 2.0]), np.array([10.0, 20.0])).tolist() \
+    assert held_reference(np.array([0.5, 1.0, 1.5, 2.5]), np.array([1.0, 2.0]),
+                          np.array([10.0, 20.0])).tolist() \
         == pytest.approx([np.nan, 10.0, 10.0, 20.0], nan_ok=True)
 
 
@@ -40,7 +44,8 @@ def test_metrics_of_a_known_step_response():
     y = np.where(t < 5, 1.0, 1.5)
     y[(t >= 5) & (t < 8)] = 1.3      # 3 s outside the band
     y[t == 8] = 1.6                   # overshoot of 0.1 on a 0.5 step = 20 %
-    m = tracking_metrics(t, y, ref_t, ref, temperature_t=t, temperature_c=np.where(t > 15, 85.0, 40.0))
+    m = tracking_metrics(t, y, ref_t, ref, temperature_t=t,
+                         temperature_c=np.where(t > 15, 85.0, 40.0))
     assert m.settling_time_s == [pytest.approx(3.5)]   # first sample inside and staying: t = 8.5
     assert m.overshoot_pct == [pytest.approx(20.0)]
     assert m.max_abs_error == pytest.approx(0.2)
@@ -61,7 +66,8 @@ def test_cooling_limited_split_counts_only_duty_zero_samples_above_the_reference
     duty_t = np.array([0.0, 1.0, 3.0, 5.0])
     duty = np.array([0.5, 0.0, 0.0, 0.3])  # 0 on samples 1..4; heating again from 5
     split = cooling_limited_split(t, measured, t, reference, duty_t, duty, t_from=1.0)
-    # From t = 1: errors 3, 4, -2, 1, 1, 0, 2 -> cooling-limited 3, 4, 1 (sample 3 is below the reference)
+    # From t = 1: errors 3, 4, -2, 1, 1, 0, 2 -> cooling-limited 3, 4, 1 (sample 3 is below the
+    # reference)
     assert split["share"] == pytest.approx(3 / 7)
     assert split["cooling_limited"] == pytest.approx(np.sqrt((9 + 16 + 1) / 7))
     assert split["rest"] == pytest.approx(np.sqrt((4 + 1 + 0 + 4) / 7))

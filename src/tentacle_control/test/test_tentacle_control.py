@@ -41,15 +41,18 @@ def test_conical_reference_is_eq_4_5_with_the_middle_section_in_opposite_phase()
 
 
 @pytest.mark.parametrize("spec,match", [("sway:z:-25:25", "x or y"), ("sway:x:-35:25", "beyond"),
-                                        ("steps:x:-25:25", "sway:x:-25:25"), ("conical:40:60", "beyond"), ("conical:20:0", "PERIOD"),
-                                        ("incremental:x:-30:30:-10", "STEP"), ("spiral:1", "unknown kind")])
+                                        ("steps:x:-25:25", "sway:x:-25:25"),
+                                        ("conical:40:60", "beyond"), ("conical:20:0", "PERIOD"),
+                                        ("incremental:x:-30:30:-10", "STEP"),
+                                        ("spiral:1", "unknown kind")])
 def test_bad_tentacle_references_are_refused_with_the_spec_quoted(spec, match):
     with pytest.raises(ReferenceError, match=match):
         parse_tentacle_reference(spec)
 
 
 def test_antagonistic_mapping_adds_and_subtracts_around_kff_and_clamps():
-    law = AntagonisticPid(Pid(2.0, 0.0, 0.0, u_clamp_max=1.0, u_clamp_min=-1.0), k_ff=0.2, duty_max=0.8)
+    law = AntagonisticPid(Pid(2.0, 0.0, 0.0, u_clamp_max=1.0, u_clamp_min=-1.0), k_ff=0.2,
+                          duty_max=0.8)
     c = law.step(0.1, 0.025)  # u = 0.2
     assert (c.duty_a, c.duty_b, c.saturated) == (pytest.approx(0.4), pytest.approx(0.0), False)
     c = law.step(0.5, 0.025)  # u = 1.0: A clamps at 0.8, B at 0
@@ -61,14 +64,16 @@ def test_antagonistic_mapping_adds_and_subtracts_around_kff_and_clamps():
 
 
 def test_lumped_heater_is_exact_for_constant_power_and_caps_before_its_limit():
-    heater = LumpedHeater(heat_capacity_j_k=1.0, conductance_w_k=0.1, ambient_c=20.0, limit_c=60.0, settle_s=2.0)
+    heater = LumpedHeater(heat_capacity_j_k=1.0, conductance_w_k=0.1, ambient_c=20.0, limit_c=60.0,
+                          settle_s=2.0)
     heater.predict(2.0, 10.0)
     assert heater.temperature_c == pytest.approx(20.0 + 20.0 * (1 - math.exp(-1.0)))
     # At the limit only the steady loss is allowed: 0.1 W/K x 40 K = 4 W of 10 W.
     heater.temperature_c = 60.0
     assert heater.ceiling(10.0) == pytest.approx(0.4)
     assert heater.apply(0.9, 10.0) == pytest.approx(0.4) and heater.events == 1
-    assert heater.apply(0.9, 10.0) == pytest.approx(0.4) and heater.events == 1  # one event per episode
+    assert heater.apply(0.9,
+                        10.0) == pytest.approx(0.4) and heater.events == 1  # one event per episode
     with pytest.raises(ValueError):
         LumpedHeater(1.0, 0.1, 20.0, 10.0)
 
@@ -88,30 +93,36 @@ def test_guarded_pair_keeps_its_estimates_under_the_limits_however_hard_the_pid_
 
 def test_the_six_axes_step_at_40_hz_each_but_never_all_on_one_sample():
     period_ns, sample_ns = 25_000_000, 10_000_000  # 40 Hz control on 100 Hz samples
-    stamps = 1_765_000_000_123_456_789 + sample_ns * np.arange(1000)  # 10 s from an arbitrary epoch
+    # 10 s from an arbitrary epoch
+    stamps = 1_765_000_000_123_456_789 + sample_ns * np.arange(1000)
     steps = np.zeros((len(AXES), len(stamps)), bool)
     for row, axis in enumerate(AXES):
-        slots = [control_slot(int(t), period_ns, round(axis_phase(axis) * period_ns)) for t in stamps]
+        slots = [control_slot(int(t), period_ns,
+                              round(axis_phase(axis) * period_ns)) for t in stamps]
         steps[row, 1:] = np.diff(slots) != 0
     assert all(abs(count - 400) <= 1 for count in steps.sum(axis=1))  # 40 Hz over 10 s
     assert steps.sum(axis=0).max() <= 3  # the thesis's single loop would step all six together
     # After a gap, and after the driver restarts on an earlier clock, the first sample steps.
     last = control_slot(int(stamps[-1]), period_ns, 0)
-    assert control_slot(int(stamps[-1]) + sample_ns // 2, period_ns, 0) == last  # same period: no step
+    assert control_slot(int(stamps[-1]) + sample_ns // 2, period_ns,
+                        0) == last  # same period: no step
     assert control_slot(int(stamps[-1]) + 2 * period_ns, period_ns, 0) != last
     assert control_slot(int(stamps[0]), period_ns, 0) != last
 
 
 def test_the_axis_loop_steps_once_per_period_at_its_phase_and_clamps_the_reference():
     from tentacle_control.axis_loop import AxisLoop
-    loop = AxisLoop(AntagonisticPid(Pid(1.2, 0.0, 0.0, u_clamp_max=0.6, u_clamp_min=-0.6), 0.25, 0.6),
+    loop = AxisLoop(AntagonisticPid(Pid(1.2, 0.0, 0.0, u_clamp_max=0.6, u_clamp_min=-0.6), 0.25,
+                                    0.6),
                     rate_hz=40.0, phase=0.5, limit_rad=math.radians(30.0))
     assert loop.step(0.0, 0) is None  # no reference yet
     assert loop.set_reference(math.radians(50.0)) == pytest.approx(math.radians(30.0))
     period = 25_000_000
-    stepped = [loop.step(0.0, k * 5_000_000) is not None for k in range(12)]  # 200 Hz samples, 60 ms
+    stepped = [loop.step(0.0,
+                         k * 5_000_000) is not None for k in range(12)]  # 200 Hz samples, 60 ms
     # Slots start at phase 12.5 ms: samples 0 (slot -1), 15 and 40 ms (slots 0 and 1) step.
-    assert stepped == [True, False, False, True, False, False, False, False, True, False, False, False]
+    assert stepped == [True, False, False, True, False, False, False, False, True, False, False,
+                       False]
     command, _ = loop.step(0.0, 3 * period)
     assert command.duty_a > command.duty_b  # positive error: spring A pulls
     assert loop.step(math.nan, 4 * period) is None
@@ -119,19 +130,24 @@ def test_the_axis_loop_steps_once_per_period_at_its_phase_and_clamps_the_referen
 
 def test_the_gentle_start_warms_with_the_pid_held_then_leashes_the_reference_then_hands_over():
     from tentacle_control.axis_loop import START_PULL_DUTY, AxisLoop
-    loop = AxisLoop(AntagonisticPid(Pid(3.0, 1.0, 0.5, u_clamp_max=0.8, u_clamp_min=-0.8), 0.2, 0.8),
+    loop = AxisLoop(AntagonisticPid(Pid(3.0, 1.0, 0.5, u_clamp_max=0.8, u_clamp_min=-0.8), 0.2,
+                                    0.8),
                     rate_hz=40.0, phase=0.0, limit_rad=math.radians(30.0), start_warm_s=10.0)
     loop.set_reference(0.0)
     on_stop = math.radians(30.0)
     second = 1_000_000_000
     warming, _ = loop.step(on_stop, 0)
-    assert warming.duty_a == warming.duty_b == pytest.approx(0.2)  # K_ff only: no error while warming
+    # K_ff only: no error while warming
+    assert warming.duty_a == warming.duty_b == pytest.approx(0.2)
     warming, _ = loop.step(on_stop - 0.01, 5 * second)  # a fall while warming: no derivative kick
     assert warming.duty_a == warming.duty_b == pytest.approx(0.2)
     pulling, _ = loop.step(on_stop, 11 * second)
-    assert pulling.duty_b - pulling.duty_a == pytest.approx(2.0 * START_PULL_DUTY)  # the leash's pull
+    assert pulling.duty_b - pulling.duty_a == pytest.approx(2.0
+                                                            * START_PULL_DUTY)  # the leash's pull
     still, _ = loop.step(on_stop, 12 * second)
-    assert still.duty_b - still.duty_a == pytest.approx(2.0 * START_PULL_DUTY)  # nothing wound up on the stop
+    assert still.duty_b - still.duty_a == pytest.approx(2.0
+                                                        # nothing wound up on the stop
+                                                        * START_PULL_DUTY)
     near = loop.leash_rad / 2.0
     loop.step(near, 13 * second)
     assert loop.started  # near the reference: the PID takes over, integrating
@@ -174,7 +190,8 @@ def test_no_controller_module_reads_the_virtual_plants_configuration():
     from pathlib import Path
 
     import tentacle_control
-    # The plants and their parameter files live in these two modules (tentacle_model/config/*.yaml).
+    # The plants and their parameter files live in these two modules
+    # (tentacle_model/config/*.yaml).
     plant_readers = ("tentacle_model.bench", "tentacle_model.tentacle", "tentacle_model/config",
                      "load_tentacle_params", "load_bench_params", "TentaclePlant", "BenchPlant")
     sources = sorted(Path(tentacle_control.__file__).parent.glob("*.py"))

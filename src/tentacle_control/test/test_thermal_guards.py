@@ -1,4 +1,5 @@
-"""The thermal guards on the virtual bench through its firmware: the observer leads the thermocouple, the cap holds the limit."""
+"""The thermal guards on the virtual bench through its firmware: the observer leads the
+thermocouple, the cap holds the limit."""
 
 import math
 
@@ -22,7 +23,8 @@ def test_observer_leads_the_thermocouple_on_the_plant():
     observer_error, sensor_error = [], []
     for k in range(int(120 / dt)):
         s = step_bench(firmware, 0.4 if (k * dt) % 30 < 3 else 0.05)
-        observer.predict(s.battery_v * s.current_a, float(model.length_m(plant.geometry.strain(s.encoder_counts))), dt)
+        observer.predict(s.battery_v * s.current_a,
+                         float(model.length_m(plant.geometry.strain(s.encoder_counts))), dt)
         observer.correct(s.thermocouple_c, dt)
         observer_error.append(observer.estimate_c - plant.temperature_c)
         sensor_error.append(s.thermocouple_c - plant.temperature_c)

@@ -24,7 +24,8 @@ ANYONE = "*"
 # The owners a driver starts with: the bench's channel to whichever bench controller runs, each
 # tentacle channel pair (2i, 2i+1) to its axis's controller, as the shipped graphs name them.
 DEFAULT_OWNERS = {"bench": ["bench_pid|bench_gs|bench_ffb|bench_controller"],
-                  "tentacle": [f"{TENTACLE_AXES[channel // 2]}_controller" for channel in range(2 * len(TENTACLE_AXES))]}
+                  "tentacle": [f"{TENTACLE_AXES[channel // 2]}_controller"
+                               for channel in range(2 * len(TENTACLE_AXES))]}
 REFRESH_S = 0.5  # the graph is asked again this often, and at once for a sender it has not shown
 
 
@@ -32,17 +33,21 @@ def parse_owners(entries: list[str], channels: int) -> dict[int, frozenset[str]]
     """``owners`` as the drivers declare it: one entry for every channel, or one per channel, each
     a ``|``-separated list of node names (``*``: any named sender)."""
     if len(entries) not in (1, channels):
-        raise ValueError(f"owners needs 1 or {channels} entries (one per channel), got {len(entries)}")
-    parsed = [frozenset(name.strip() for name in entry.split("|") if name.strip()) for entry in entries]
+        raise ValueError(f"owners needs 1 or {channels} entries (one per channel), got "
+                         f"{len(entries)}")
+    parsed = [frozenset(name.strip() for name in entry.split("|") if name.strip())
+              for entry in entries]
     if any(not names for names in parsed):
-        raise ValueError("an owners entry names no node ('*' lets any named sender raise that channel)")
+        raise ValueError("an owners entry names no node ('*' lets any named sender raise that "
+                         "channel)")
     if len(parsed) == 1:
         parsed *= channels
     return dict(enumerate(parsed))
 
 
 class CommandPublishers:
-    """The nodes publishing ``subscription``'s topic, as the DDS graph shows them, against ``owners``."""
+    """The nodes publishing ``subscription``'s topic, as the DDS graph shows them, against
+    ``owners``."""
 
     def __init__(self, node: Node, subscription: Subscription, owners: dict[int, frozenset[str]]):
         self.node = node

@@ -62,7 +62,8 @@ class DutyGuard:
         self.last_problem = ""
         self.last_temperature_c = math.nan
         self._firmware_cut = False
-        self.held = ""  # why every channel is held at 0 (a second driver on the bench), "" when not
+        # why every channel is held at 0 (a second driver on the bench), "" when not
+        self.held = ""
 
     def command(self, channels: list[int], duties: list[float], now_s: float, owner: str = "",
                 sample_age_s: float | None = None, trusted: bool = True) -> list[str]:
@@ -123,7 +124,8 @@ class DutyGuard:
                     self._stamp[channel] = now_s
                 continue
             allowed = self.owners.get(channel, frozenset({"*"}))
-            if self.require_owner and (not owner or ("*" not in allowed and name not in allowed) or not trusted):
+            if self.require_owner and (not owner or ("*" not in allowed and name not in allowed)
+                                       or not trusted):
                 self.counters.unowned += 1
                 if not owner:
                     why = "a raise must name its sender (DutyCycle.sender)"
@@ -131,11 +133,13 @@ class DutyGuard:
                     why = f"only {', '.join(sorted(allowed))} may raise it"
                 else:
                     why = "a node outside the channels' owners publishes the command topic"
-                problems.append(f"channel {channel}: raise to {clamped:.3f} from '{owner}' refused: {why}")
+                problems.append(f"channel {channel}: raise to {clamped:.3f} from '{owner}' "
+                                f"refused: {why}")
                 continue
             if owner and holder and holder != owner and fresh:
                 self.counters.conflicts += 1
-                problems.append(f"channel {channel} is driven by '{holder}': command from '{owner}' refused")
+                problems.append(f"channel {channel} is driven by '{holder}': command from "
+                                f"'{owner}' refused")
                 continue
             if owner:
                 self._owner[channel] = owner
@@ -150,7 +154,8 @@ class DutyGuard:
         """Latch the overheat cut at ``overheat_c``; it holds until ``reset_overheat``."""
         self.last_temperature_c = temperature_c
         if not self.overheated and temperature_c >= self.overheat_c:
-            self._latch(f"overheat: {temperature_c:.1f} degC >= {self.overheat_c:.1f} degC, heaters off until "
+            self._latch(f"overheat: {temperature_c:.1f} degC >= {self.overheat_c:.1f} degC, "
+                        "heaters off until "
                         "reset_overheat")
 
     def observe_firmware_cut(self, cut: bool) -> None:
@@ -180,7 +185,8 @@ class DutyGuard:
         return True, f"overheat cut released at {reading:.1f} degC"
 
     def hold(self, reason: str) -> None:
-        """Every channel at 0 until ``release_hold``, whatever is commanded (``reason`` says why)."""
+        """Every channel at 0 until ``release_hold``, whatever is commanded (``reason`` says
+        why)."""
         self.held = reason
         self.last_problem = reason
 

@@ -48,26 +48,30 @@ def firmware_dir() -> Path:
             return candidate
     raise FirmwareBuildError(
         "the firmware sources were not found (looked in "
-        + ", ".join(str(c) for c in candidates) + "); set TENTACLE_FIRMWARE_DIR to the repository's firmware/")
+        + ", ".join(str(c) for c in candidates)
+        + "); set TENTACLE_FIRMWARE_DIR to the repository's firmware/")
 
 
 def build_library(source: Path | None = None, build_dir: Path | None = None) -> Path:
     """Configure and build the host library (incremental; serialised by a file lock)."""
     source = source or firmware_dir()
-    build_dir = build_dir or Path(os.environ.get("TENTACLE_FIRMWARE_BUILD", source.parent / "build" / "firmware-host"))
+    build_dir = build_dir or Path(os.environ.get("TENTACLE_FIRMWARE_BUILD",
+                                                 source.parent / "build" / "firmware-host"))
     build_dir.mkdir(parents=True, exist_ok=True)
     with open(build_dir / ".lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         steps = []
         if not (build_dir / "CMakeCache.txt").is_file():
-            steps.append(["cmake", "-S", str(source), "-B", str(build_dir), "-DCMAKE_BUILD_TYPE=Release",
+            steps.append(["cmake", "-S", str(source), "-B", str(build_dir),
+                          "-DCMAKE_BUILD_TYPE=Release",
                           "-DTENTACLE_TESTS=OFF"])
         steps.append(["cmake", "--build", str(build_dir), "--target", "tentacle_fw_host"])
         for step in steps:
             try:
                 result = subprocess.run(step, capture_output=True, text=True, check=False)
             except FileNotFoundError:
-                raise FirmwareBuildError("cmake is missing; on Debian: apt-get install cmake g++") from None
+                raise FirmwareBuildError("cmake is missing; on Debian: apt-get install cmake "
+                                         "g++") from None
             if result.returncode != 0:
                 raise FirmwareBuildError(f"building the firmware core failed ({' '.join(step)}):\n"
                                          + (result.stdout + result.stderr)[-2000:])
@@ -91,14 +95,16 @@ def load_library() -> ctypes.CDLL:
     lib.tfw_run.argtypes = [ctypes.c_void_p, ctypes.c_uint64, ctypes.c_uint32, ctypes.c_uint32]
     lib.tfw_take_output.restype = ctypes.c_size_t
     lib.tfw_take_output.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_size_t]
-    lib.tfw_outputs.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_float), ctypes.POINTER(ctypes.c_float)]
+    lib.tfw_outputs.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_float),
+                                ctypes.POINTER(ctypes.c_float)]
     lib.tfw_state.restype = ctypes.c_uint16
     lib.tfw_state.argtypes = [ctypes.c_void_p]
     lib.tfw_protocol_version.restype = ctypes.c_uint32
     lib.tfw_decoder_new.restype = ctypes.c_void_p
     lib.tfw_decoder_free.argtypes = [ctypes.c_void_p]
     lib.tfw_decoder_feed.restype = ctypes.c_long
-    lib.tfw_decoder_feed.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_size_t, ctypes.c_char_p,
+    lib.tfw_decoder_feed.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_size_t,
+                                     ctypes.c_char_p,
                                      ctypes.c_size_t]
     return lib
 

@@ -45,7 +45,8 @@ def corrupt_frames(frames: list[bytes], rng: np.random.Generator, *, ber: float 
     for wire in frames:
         clean = previous_delimiter_ok
         if rng.random() < garbage_probability:
-            out += rng.integers(0, 256, int(rng.integers(1, max_garbage + 1)), dtype=np.uint8).tobytes()
+            out += rng.integers(0, 256, int(rng.integers(1, max_garbage + 1)),
+                                dtype=np.uint8).tobytes()
             clean = False
         sent, flipped = flip_bits(wire, ber, rng)
         clean = clean and flipped == 0
@@ -69,12 +70,17 @@ def random_frames(rng: np.random.Generator, count: int) -> list[bytes]:
             frames.append(encode_frame("heartbeat", seq))
         elif kind == 1:
             n = int(rng.integers(0, 13))
-            frames.append(encode_frame("duty", seq, {"items": [(c, int(rng.integers(0, 65536))) for c in range(n)]}))
+            frames.append(encode_frame("duty", seq,
+                                       {"items": [(c,
+                                                   int(rng.integers(0,
+                                                                    65536))) for c in range(n)]}))
         elif kind == 2:
             frames.append(encode_frame("bench_sample", seq, {
                 "t_us": int(rng.integers(0, 2**62)), "encoder": int(rng.integers(-2**31, 2**31)),
-                "temperature_cc": int(rng.integers(-3000, 15000)), "current_ma": int(rng.integers(0, 6000)),
-                "battery_mv": int(rng.integers(3000, 4200)), "duty": int(rng.integers(0, 65536)), "mode": 0,
+                "temperature_cc": int(rng.integers(-3000, 15000)),
+                "current_ma": int(rng.integers(0, 6000)),
+                "battery_mv": int(rng.integers(3000, 4200)), "duty": int(rng.integers(0, 65536)),
+                "mode": 0,
                 "state": 8}))
         else:
             frames.append(encode_frame("tentacle_sample", seq, {

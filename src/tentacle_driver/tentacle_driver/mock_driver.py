@@ -45,7 +45,8 @@ from .firmware_core import FirmwareBuildError
 from .latency import LatencyHistogram
 from .overheat_reset import create_overheat_reset
 from .protocol import STATE_BITS, bench_sample
-from .publishers import (STREAMING_MESSAGE, BenchPublishers, TentaclePublishers, diagnostics_publisher,
+from .publishers import (STREAMING_MESSAGE, BenchPublishers, TentaclePublishers,
+                         diagnostics_publisher,
                          log_firmware_event)
 from .rivals import RivalDrivers
 from .virtual_firmware import VirtualFirmware, configured_firmware, driver_thermal_model
@@ -56,72 +57,103 @@ BENCH_CHANNEL = 0
 class MockDriver(Node):
     def __init__(self) -> None:
         super().__init__("mock_driver")
-        self.profile = profile = ns.declare(self, "profile", "bench", "plant profile: bench | tentacle",
+        self.profile = profile = ns.declare(self, "profile", "bench",
+                                            "plant profile: bench | tentacle",
                                             read_only=True)
-        params_file = ns.declare(self, "params_file", "", "plant parameter YAML ('' = the shipped bench.yaml "
+        params_file = ns.declare(self, "params_file", "",
+                                 "plant parameter YAML ('' = the shipped bench.yaml "
                                  "or tentacle.yaml)", read_only=True)
-        load_n = ns.declare(self, "load_n", math.nan, "load override, N (NaN = the file's)", read_only=True)
-        ambient_c = ns.declare(self, "ambient_c", math.nan, "ambient override, degC (NaN = the file's)",
+        load_n = ns.declare(self, "load_n", math.nan, "load override, N (NaN = the file's)",
+                            read_only=True)
+        ambient_c = ns.declare(self, "ambient_c", math.nan,
+                               "ambient override, degC (NaN = the file's)",
                                read_only=True)
-        load_mode = ns.declare(self, "load_mode", "", "load override: mass | motor (ODrive torque on "
+        load_mode = ns.declare(self, "load_mode", "",
+                               "load override: mass | motor (ODrive torque on "
                                "/bench/load_torque); '' = the file's", read_only=True)
-        self.rate_factor = ns.declare(self, "rate_factor", 1.0, "simulated seconds per wall second",
+        self.rate_factor = ns.declare(self, "rate_factor", 1.0,
+                                      "simulated seconds per wall second",
                                       read_only=True, low=0.01, high=1000.0)
-        duty_max = ns.declare(self, "duty_max", [0.5], "maximum duty per channel, 0..1 (one value: every "
+        duty_max = ns.declare(self, "duty_max", [0.5],
+                              "maximum duty per channel, 0..1 (one value: every "
                               "channel)", read_only=True)
-        timeout_s = ns.declare(self, "command_timeout_s", 0.5, "a channel without a command this long gets 0",
+        timeout_s = ns.declare(self, "command_timeout_s", 0.5,
+                               "a channel without a command this long gets 0",
                                read_only=True, low=0.01, high=60.0)
-        overheat_c = ns.declare(self, "overheat_c", 80.0, "thermocouple temperature that cuts all heaters",
+        overheat_c = ns.declare(self, "overheat_c", 80.0,
+                                "thermocouple temperature that cuts all heaters",
                                 read_only=True, low=30.0, high=200.0)
-        self.require_owner = ns.declare(self, "require_owner", True, "raise a duty only for a configured owner "
-                                        "the DDS graph vouches for (command_owners)", read_only=True)
-        owners = ns.declare(self, "owners", DEFAULT_OWNERS.get(profile, [ANYONE]), "the nodes that may raise each channel's duty: one entry for all or one per channel, "
-                                    "'|'-separated node names, '*' for any named sender (anyone may lower a duty)",
+        self.require_owner = ns.declare(self, "require_owner", True,
+                                        "raise a duty only for a configured owner "
+                                        "the DDS graph vouches for (command_owners)",
+                                        read_only=True)
+        owners = ns.declare(self, "owners", DEFAULT_OWNERS.get(profile, [ANYONE]),
+                            "the nodes that may raise each channel's duty: one entry for all or "
+                            "one per channel, "
+                            "'|'-separated node names, '*' for any named sender (anyone "
+                            "may lower a duty)",
                             read_only=True)
         self.clock_period_s = ns.declare(self, "clock_period_s", 0.1,
-                                         "sim-time period of /clock messages when rate_factor != 1, s",
+                                         "sim-time period of /clock messages when rate_factor != "
+                                         "1, s",
                                          read_only=True, low=0.001, high=1.0)
         self.lockstep_wait_s = ns.declare(
             self, "lockstep_wait_s", 0.0,
-            "faster than real time: wait up to this much wall time for the command answering each sample "
-            "(stamped with it) before the next one; 0 = free-running", read_only=True, low=0.0, high=1.0)
+            "faster than real time: wait up to this much wall time for the command answering each "
+            "sample "
+            "(stamped with it) before the next one; 0 = free-running", read_only=True, low=0.0,
+            high=1.0)
         self.lockstep_answers = ns.declare(
             self, "lockstep_answers", 1,
-            "lockstep: the nodes that answer each sample, each with its command or, when it sends none "
+            "lockstep: the nodes that answer each sample, each with its command or, when it sends "
+            "none "
             "for that sample, on /lockstep/done (the tentacle: its six axis controllers)",
             read_only=True, low=1, high=64)
-        self.diagnostics_period_s = ns.declare(self, "diagnostics_period_s", 1.0, "diagnostics period, s",
+        self.diagnostics_period_s = ns.declare(self, "diagnostics_period_s", 1.0,
+                                               "diagnostics period, s",
                                                read_only=True, low=0.05, high=60.0)
         self.start_delay_s = ns.declare(self, "start_delay_s", 0.0,
-                                        "wall time to wait before the first sample (lets the graph connect)",
+                                        "wall time to wait before the first sample (lets the "
+                                        "graph connect)",
                                         read_only=True, low=0.0, high=600.0)
         self.wait_for_subscribers = ns.declare(
             self, "wait_for_subscribers", 0,
-            "start only once /bench/strain (tentacle: /tentacle/joint_states) has this many subscribers (then "
-            "0.5 s for their side of the match), so that a recorder or controller started just before does not "
+            "start only once /bench/strain (tentacle: /tentacle/joint_states) has this many "
+            "subscribers (then "
+            "0.5 s for their side of the match), so that a recorder or controller started just "
+            "before does not "
             "miss the first samples",
             read_only=True, low=0, high=100)
         self.wait_for_clock_subscribers = ns.declare(
             self, "wait_for_clock_subscribers", 0,
-            "faster than real time: also wait until /clock has this many subscribers (the nodes on sim time), "
-            "so that a node that only reads /clock (a reference generator) has the run from its first sample",
+            "faster than real time: also wait until /clock has this many subscribers (the nodes "
+            "on sim time), "
+            "so that a node that only reads /clock (a reference generator) has the run from its "
+            "first sample",
             read_only=True, low=0, high=100)
         thermal_model_file = ns.declare(
-            self, "thermal_model_file", "", "bench: the spring's thermal model that the firmware's overheat cut "
-            "predicts the wire with (identify-thermal's JSON; 'none': the thermocouple alone; '': the shipped one, "
+            self, "thermal_model_file", "",
+            "bench: the spring's thermal model that the firmware's overheat cut "
+            "predicts the wire with (identify-thermal's JSON; 'none': the thermocouple alone; '': "
+            "the shipped one, "
             "identified on this virtual bench)", read_only=True)
-        allow_second_driver = ns.declare(self, "allow_second_driver", False, "keep publishing while another "
-                                         "node publishes this driver's sample topic (default: stop, heaters 0)",
+        allow_second_driver = ns.declare(self, "allow_second_driver", False,
+                                         "keep publishing while another "
+                                         "node publishes this driver's sample topic (default: "
+                                         "stop, heaters 0)",
                                          read_only=True)
-        calibration_file = ns.declare(self, "hall_calibration_file", "", "tentacle: Hall calibration JSON "
+        calibration_file = ns.declare(self, "hall_calibration_file", "",
+                                      "tentacle: Hall calibration JSON "
                                       "('' = the shipped one)", read_only=True)
         if profile not in PROFILES:
             raise ValueError(f"profile '{profile}' is not available ({', '.join(PROFILES)})")
         self._sample_wall_ns: dict[int, int] = {}
         self.latency = LatencyHistogram()
         plant_options = PlantOptions(params_file or None, None if math.isnan(load_n) else load_n,
-                                     None if math.isnan(ambient_c) else ambient_c, load_mode, calibration_file or None)
-        # The profile owns what differs between the two plants: the plant, its channels, its topics.
+                                     None if math.isnan(ambient_c) else ambient_c, load_mode,
+                                     calibration_file or None)
+        # The profile owns what differs between the two plants: the plant, its channels, its
+        # topics.
         self.plant_profile: BenchProfile | TentacleProfile = PROFILES[profile](self, plant_options, list(duty_max))
         limits = self.plant_profile.limits
         self.plant = self.plant_profile.plant
@@ -134,13 +166,16 @@ class MockDriver(Node):
         self.samples_out = self.plant_profile.samples_out
         self.rivals = RivalDrivers(self, self.samples_out, allow_second_driver)
         self._init_common()
-        self.get_logger().info(f"{self.plant_profile.description}, {1.0 / self.sample_period_s:.0f} Hz, "
+        self.get_logger().info(f"{self.plant_profile.description}, "
+                               f"{1.0 / self.sample_period_s:.0f} Hz, "
                                f"{self.rate_factor:g}x real time")
 
-    def _firmware(self, duty_max: list[float], overheat_c: float, thermal_model_file: str) -> VirtualFirmware:
+    def _firmware(self, duty_max: list[float], overheat_c: float,
+                  thermal_model_file: str) -> VirtualFirmware:
         """The firmware over the plant, configured as serial_driver configures the board."""
         try:
-            thermal = driver_thermal_model(thermal_model_file, virtual_plant=True) if self.profile == "bench" else None
+            thermal = driver_thermal_model(thermal_model_file,
+                                           virtual_plant=True) if self.profile == "bench" else None
             firmware = configured_firmware(self.plant, duty_max, overheat_c, thermal=thermal)
         except ThermalModelError as error:
             raise ValueError(str(error)) from None
@@ -152,7 +187,8 @@ class MockDriver(Node):
     def _init_common(self) -> None:
         self.fast = self.rate_factor != 1.0
         if self.fast and self.get_parameter("use_sim_time").value:
-            raise ValueError("mock_driver publishes /clock when rate_factor != 1: do not set use_sim_time on it")
+            raise ValueError("mock_driver publishes /clock when rate_factor != 1: do not set "
+                             "use_sim_time on it")
         # Device time 0 maps to the ROS time at start-up.
         self.origin_ns = self.get_clock().now().nanoseconds
         self.sim_time_s = 0.0
@@ -169,11 +205,13 @@ class MockDriver(Node):
             None if self.wait_for_subscribers or self.wait_for_clock_subscribers else 0.0
         self.pub_diagnostics = diagnostics_publisher(self)
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10) if self.fast else None
-        commands = self.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE), self.on_duty, ns.DUTY_QOS)
+        commands = self.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE),
+                                            self.on_duty, ns.DUTY_QOS)
         self.command_publishers = CommandPublishers(self, commands, self.guard.owners)
         if self.lockstep_wait_s > 0.0:
             self.create_subscription(Header, topics.local(topics.LOCKSTEP_DONE),
-                                     lambda msg: self._answer(ns.stamp_ns(msg.stamp), msg.frame_id), ns.DUTY_QOS)
+                                     lambda msg: self._answer(ns.stamp_ns(msg.stamp),
+                                                              msg.frame_id), ns.DUTY_QOS)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._start_wall_ns = self._steady.now().nanoseconds
         self.timer = ns.steady_timer(self, self.sample_period_s / self.rate_factor, self.on_tick)
@@ -185,15 +223,16 @@ class MockDriver(Node):
         if published_ns is not None:  # the first command answering that sample: the loop's latency
             self.latency.add((self._steady.now().nanoseconds - published_ns) * 1e-9)
         age_s = None if stamp_ns == 0 else self.sim_time_s - (stamp_ns - self.origin_ns) * 1e-9
-        problems = self.guard.command(list(msg.channels), list(msg.duty), self.sim_time_s, msg.sender,
+        problems = self.guard.command(list(msg.channels), list(msg.duty), self.sim_time_s,
+                                      msg.sender,
                                       age_s, self.command_publishers.trusted(msg.sender))
         for problem in problems:
             self.get_logger().warning(problem, throttle_duration_sec=5.0)
         self._answer(stamp_ns, msg.sender)
 
     def _answer(self, stamp_ns: int, sender: str) -> None:
-        """Lockstep: ``sender`` has answered the sample of ``stamp_ns`` (or a later one); once every
-        answering node has, the next sample goes now, not at the next timer tick."""
+        """Lockstep: ``sender`` has answered the sample of ``stamp_ns`` (or a later one); once
+        every answering node has, the next sample goes now, not at the next timer tick."""
         if self._awaiting_ns is None or stamp_ns < self._awaiting_ns:
             return
         self._answered.add(sender)
@@ -202,8 +241,8 @@ class MockDriver(Node):
             self.on_tick()
 
     def on_load_torque(self, msg: Float64) -> None:
-        """The ODrive's torque, through the firmware as serial_driver sends it (the firmware clamps it
-        to +-1 N m and zeroes it on a cut; the plant to its motor's limit)."""
+        """The ODrive's torque, through the firmware as serial_driver sends it (the firmware clamps
+        it to +-1 N m and zeroes it on a cut; the plant to its motor's limit)."""
         if self.plant.params.load.mode != "motor":
             self.get_logger().warning("load torque ignored: the plant's load.mode is 'mass'",
                                       throttle_duration_sec=10.0)
@@ -265,19 +304,23 @@ class MockDriver(Node):
         if self._subscribers_seen_s is None:
             if self.samples_out.get_subscription_count() < self.wait_for_subscribers:
                 self.get_logger().info(
-                    f"waiting for {self.wait_for_subscribers} subscriber(s) on {self.samples_out.topic_name} "
-                    f"(have {self.samples_out.get_subscription_count()})", throttle_duration_sec=5.0)
+                    f"waiting for {self.wait_for_subscribers} subscriber(s) on "
+                    f"{self.samples_out.topic_name} "
+                    f"(have {self.samples_out.get_subscription_count()})",
+                    throttle_duration_sec=5.0)
                 return False
             listening = self.pub_clock.get_subscription_count() if self.pub_clock is not None else math.inf
             if listening < self.wait_for_clock_subscribers:
-                self.get_logger().info(f"waiting for {self.wait_for_clock_subscribers} subscriber(s) on /clock "
+                self.get_logger().info(f"waiting for {self.wait_for_clock_subscribers} "
+                                       "subscriber(s) on /clock "
                                        f"(have {listening})", throttle_duration_sec=5.0)
                 return False
             self._subscribers_seen_s = wall_s + self.SUBSCRIBER_SETTLE_S
         return wall_s >= max(self.start_delay_s, self._subscribers_seen_s)
 
     def _exchange(self, duties: list[float]) -> list[dict]:
-        """One sample period of the firmware at ``duties``; its events logged, its samples returned."""
+        """One sample period of the firmware at ``duties``; its events logged, its samples
+        returned."""
         reported = []
         for name, fields in self.firmware.exchange(duties):
             if name == "event":
@@ -338,14 +381,17 @@ class MockDriver(Node):
             level, message = DiagnosticStatus.OK, "ok"
         values = {
             "samples": self.samples, "commands": c.commands, "clamped": c.clamped,
-            "rejected": c.rejected, "conflicts": c.conflicts, "stale": c.stale, "unowned": c.unowned,
+            "rejected": c.rejected, "conflicts": c.conflicts, "stale": c.stale,
+            "unowned": c.unowned,
             "timeouts": c.timeouts,
             "overheat_cuts": c.overheat_cuts,
             "command_strangers": ",".join(self.command_publishers.strangers) or "-",
             "rate_factor": self.rate_factor, "sim_time_s": round(self.sim_time_s, 3),
             "achieved_rate_factor": round(self.sim_time_s / max(self._wall_elapsed_s(), 1e-9), 2),
             "lockstep_misses": self.lockstep_misses,
-            "firmware_flags": ",".join(name for name, bit in STATE_BITS.items() if self.firmware_state & bit) or "-",
+            "firmware_flags": ",".join(name for name,
+                                       bit in STATE_BITS.items() if self.firmware_state & bit)
+            or "-",
             **{f"firmware_event_{k}": v for k, v in self.firmware.event_counts.items()},
         }
         values.update(self.plant_profile.diagnostic_values())
@@ -356,7 +402,8 @@ class MockDriver(Node):
             p50, p99 = self.latency.percentiles_ms(50, 99)
             values.update(loop_latency_ms_p50=round(p50, 3), loop_latency_ms_p99=round(p99, 3),
                           loop_latency_samples=self.latency.samples)
-        self.pub_diagnostics.publish(ns.diagnostic_array(stamp, f"mock_driver: {self.profile}", level, message,
+        self.pub_diagnostics.publish(ns.diagnostic_array(stamp, f"mock_driver: {self.profile}",
+                                                         level, message,
                                                          values, f"virtual {self.profile}"))
 
 
@@ -377,7 +424,8 @@ class BenchProfile:
 
     def __init__(self, node: MockDriver, options: PlantOptions, duty_max: list[float]) -> None:
         try:
-            params = load_bench_params(options.params_file, load_n=options.load_n, ambient_c=options.ambient_c)
+            params = load_bench_params(options.params_file, load_n=options.load_n,
+                                       ambient_c=options.ambient_c)
             if options.load_mode:
                 params = with_overrides(params, **{"load.mode": options.load_mode})
         except ParameterError as error:
@@ -388,10 +436,12 @@ class BenchProfile:
         self.limits = [float(duty_max[0])]
         self.plant = BenchPlant(params)
         self.sample_period_s = 1.0 / params.sensors.sample_rate_hz
-        self.out = BenchPublishers(node, self.plant.geometry, params.sensors.thermocouple_noise_c ** 2)
+        self.out = BenchPublishers(node, self.plant.geometry,
+                                   params.sensors.thermocouple_noise_c ** 2)
         self.samples_out = self.out.publishers[topics.BENCH_STRAIN]
         self.peak_temperature_c = self.plant.temperature_c
-        node.create_subscription(Float64, topics.local(topics.BENCH_LOAD_TORQUE), node.on_load_torque,
+        node.create_subscription(Float64, topics.local(topics.BENCH_LOAD_TORQUE),
+                                 node.on_load_torque,
                                  ns.COMMAND_QOS)
         self.description = (f"bench plant at {params.load.force_n:.2f} N, "
                             f"ambient {params.environment.ambient_c:.1f} degC")
@@ -407,7 +457,8 @@ class BenchProfile:
 
     def diagnostic_values(self) -> dict:
         return {"plant_temperature_c": round(self.plant.temperature_c, 2),
-                "plant_peak_temperature_c": round(self.peak_temperature_c, 2),  # the true wire's, since start
+                "plant_peak_temperature_c": round(self.peak_temperature_c,
+                                                  2),  # the true wire's, since start
                 "martensite_fraction": round(self.plant.martensite_fraction, 4)}
 
     def warning(self) -> str:
@@ -430,7 +481,8 @@ class TentacleProfile:
             raise ValueError(f"duty_max: the tentacle has {TENTACLE_CHANNELS} channels, give 1 or "
                              f"{TENTACLE_CHANNELS} limits, got {len(duty_max)}")
         self.node = node
-        self.limits = [float(d) for d in duty_max] * (TENTACLE_CHANNELS if len(duty_max) == 1 else 1)
+        self.limits = [float(d) for d in duty_max] * (TENTACLE_CHANNELS if len(duty_max) == 1
+                                                      else 1)
         self.plant = TentaclePlant(params)
         self.sample_period_s = 1.0 / params.sample_rate_hz
         self.out = TentaclePublishers(node)
@@ -446,12 +498,14 @@ class TentacleProfile:
         hot = self.plant.wire_temperatures_c() >= self.overheat_c
         self.overheat_events += int(np.sum(hot & ~self._overheated))
         self._overheated = hot
-        self.out.publish(stamp, fields, self.calibration, lambda s=stamp: self.node._note_sample_publish(s))
+        self.out.publish(stamp, fields, self.calibration,
+                         lambda s=stamp: self.node._note_sample_publish(s))
 
     def diagnostic_values(self) -> dict:
         return {"max_wire_temperature_c": round(float(self.plant.wire_temperatures_c().max()), 2),
                 "max_mosfet_temperature_c": round(float(self.plant.mosfet_c.max()), 2),
-                "mosfet_limit_events": self.plant.mosfet_limit_events, "overheat_events": self.overheat_events}
+                "mosfet_limit_events": self.plant.mosfet_limit_events,
+                "overheat_events": self.overheat_events}
 
     def warning(self) -> str:
         return "a MOSFET went past its limit" if self.plant.mosfet_limit_events else ""

@@ -43,24 +43,33 @@ LAYOUTS: dict[str, tuple[int, str, tuple[str, ...]]] = {
     "forc": (0x08, "hhhI", ("beta0_cc", "alpha0_cc", "step_cc", "hold_ms")),
     "duty_timeout": (0x09, "H", ("timeout_ms",)),
     "clear_fault": (0x0A, "", ()),
-    "thermal_model": (0x0B, "IIhhIh", ("heat_capacity_uj_per_k", "latent_capacity_uj_per_k", "transformation_low_cc",
-                                        "transformation_high_cc", "conductance_uw_per_k", "ambient_cc")),
-    "hello_reply": (0x80, "BBBBBBHHH", ("protocol", "fw_major", "fw_minor", "fw_patch", "profile", "channels",
-                                         "sample_hz", "watchdog_ms", "pwm_hz")),
-    "bench_sample": (0x81, "QihhHHBB", ("t_us", "encoder", "temperature_cc", "current_ma", "battery_mv", "duty",
-                                          "mode", "state")),
+    "thermal_model": (0x0B, "IIhhIh",
+                      ("heat_capacity_uj_per_k", "latent_capacity_uj_per_k",
+                       "transformation_low_cc",
+                       "transformation_high_cc", "conductance_uw_per_k",
+                       "ambient_cc")),
+    "hello_reply": (0x80, "BBBBBBHHH",
+                    ("protocol", "fw_major", "fw_minor", "fw_patch", "profile", "channels",
+                     "sample_hz", "watchdog_ms", "pwm_hz")),
+    "bench_sample": (0x81, "QihhHHBB",
+                     ("t_us", "encoder", "temperature_cc", "current_ma", "battery_mv", "duty",
+                      "mode", "state")),
     "tentacle_sample": (0x82, "Q6H12HB", ("t_us", "hall", "duty", "state")),
-    "status": (0x83, "QHIIIIIIH", ("t_us", "state", "rx_ok", "rx_crc", "rx_malformed", "rx_lost", "rx_duplicate",
-                                     "rx_stale", "watchdog_trips")),
+    "status": (0x83, "QHIIIIIIH",
+               ("t_us", "state", "rx_ok", "rx_crc", "rx_malformed", "rx_lost", "rx_duplicate",
+                "rx_stale", "watchdog_trips")),
     "event": (0x84, "QBBi", ("t_us", "code", "channel", "arg")),
-    "forc_point": (0x85, "QHhhhi", ("t_us", "index", "alpha_cc", "beta_cc", "temperature_cc", "encoder")),
+    "forc_point": (0x85, "QHhhhi",
+                   ("t_us", "index", "alpha_cc", "beta_cc", "temperature_cc", "encoder")),
 }
 TYPE_NAMES = {code: name for name, (code, _, _) in LAYOUTS.items()}
 _ARRAYS = {("tentacle_sample", "hall"): HALL_SENSORS, ("tentacle_sample", "duty"): MAX_CHANNELS}
 
-STATE_BITS = {"watchdog": 1 << 0, "overheat": 1 << 1, "forc": 1 << 2, "host": 1 << 3, "loop": 1 << 4,
+STATE_BITS = {"watchdog": 1 << 0, "overheat": 1 << 1, "forc": 1 << 2, "host": 1 << 3,
+              "loop": 1 << 4,
               "thermocouple": 1 << 5, "budget": 1 << 6}
-EVENT_CODES = {1: "watchdog", 2: "overheat", 3: "clamped", 4: "rejected", 5: "forc_done", 6: "forc_aborted",
+EVENT_CODES = {1: "watchdog", 2: "overheat", 3: "clamped", 4: "rejected", 5: "forc_done",
+               6: "forc_aborted",
                7: "version", 8: "duty_timeout", 9: "thermocouple", 10: "budget",
                11: "thermocouple_stuck", 12: "fault_cleared"}
 DUTY_TIMEOUT_MAX_MS = 300  # the firmware's longest duty freshness (PROTOCOL.md)
@@ -136,7 +145,8 @@ def encode_payload(name: str, fields: dict[str, Any]) -> bytes:
         value = fields[field]
         if (name, field) in _ARRAYS:
             if len(value) != _ARRAYS[name, field]:
-                raise ProtocolError(f"{name}.{field}: {_ARRAYS[name, field]} values expected, got {len(value)}")
+                raise ProtocolError(f"{name}.{field}: {_ARRAYS[name, field]} values expected, got "
+                                    f"{len(value)}")
             values.extend(int(v) for v in value)
         else:
             values.append(value)
@@ -148,7 +158,8 @@ def encode_payload(name: str, fields: dict[str, Any]) -> bytes:
         items = list(fields[_ITEMS])
         if len(items) > MAX_CHANNELS:
             raise ProtocolError(f"{name}: at most {MAX_CHANNELS} items, got {len(items)}")
-        payload += struct.pack("<B", len(items)) + b"".join(struct.pack("<BH", ch, v) for ch, v in items)
+        payload += struct.pack("<B", len(items)) + b"".join(struct.pack("<BH", ch, v) for ch,
+                                                            v in items)
     return payload
 
 
@@ -160,7 +171,8 @@ def decode_payload(type_code: int, payload: bytes) -> tuple[str, dict[str, Any]]
     layout = _STRUCTS[name]
     _, _, names = LAYOUTS[name]
     has_items = _ITEMS in names
-    if (len(payload) < layout.size + (1 if has_items else 0)) or (not has_items and len(payload) != layout.size):
+    if (len(payload) < layout.size + (1 if has_items else 0)) or (not has_items and len(payload)
+                                                                  != layout.size):
         raise ProtocolError(f"{name}: payload of {len(payload)} bytes, layout needs {layout.size}")
     values = list(layout.unpack_from(payload))
     fields: dict[str, Any] = {}
@@ -348,13 +360,15 @@ def thermal_model_fields(model: ThermalModel | None) -> dict[str, int]:
             "latent_capacity_uj_per_k": int(round(model.latent_heat_capacity_j_k * 1e6)),
             "transformation_low_cc": int(round(model.transformation_low_c * 100)),
             "transformation_high_cc": int(round(max(model.transformation_low_c,
-                                                    model.transformation_high_c - LATENT_TOP_MARGIN_K) * 100)),
+                                                    model.transformation_high_c
+                                                    - LATENT_TOP_MARGIN_K) * 100)),
             "conductance_uw_per_k": int(round(float(model.conductance_w_k(model.l0_m)) * 1e6)),
             "ambient_cc": int(round(model.ambient_c * 100))}
 
 
 def configuration_frames(duty_max: Sequence[float], overheat_c: float, duty_timeout_s: float,
-                         thermal: ThermalModel | None = None, bench: bool = False) -> list[tuple[str, dict]]:
+                         thermal: ThermalModel | None = None,
+                         bench: bool = False) -> list[tuple[str, dict]]:
     """The frames a host sends after every connect: per-channel ceilings and the overheat cut
     (LIMITS), the duty freshness (DUTY_TIMEOUT) and, for the bench, the spring's thermal model
     (THERMAL_MODEL; none: off) that the firmware's cut predicts the wire with."""
@@ -370,8 +384,10 @@ def bench_sample(fields: dict[str, Any]) -> BenchSample:
     """A BENCH_SAMPLE's fields in SI units. While the firmware flags its thermocouple as lost (or
     never read), the temperature field is the last good one: NaN here, not a measurement."""
     lost = fields["state"] & STATE_BITS["thermocouple"]
-    return BenchSample(fields["t_us"] * 1e-6, fields["encoder"], math.nan if lost else fields["temperature_cc"] / 100.0,
-                       fields["current_ma"] / 1000.0, fields["battery_mv"] / 1000.0, fields["duty"] / DUTY_FULL)
+    return BenchSample(fields["t_us"] * 1e-6, fields["encoder"],
+                       math.nan if lost else fields["temperature_cc"] / 100.0,
+                       fields["current_ma"] / 1000.0, fields["battery_mv"] / 1000.0,
+                       fields["duty"] / DUTY_FULL)
 
 
 def hall_volts(fields: dict[str, Any]) -> np.ndarray:

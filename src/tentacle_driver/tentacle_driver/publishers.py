@@ -24,12 +24,14 @@ from tentacle_ros import node_support as ns
 from .protocol import DUTY_FULL, event_name, hall_volts
 
 
-STREAMING_MESSAGE = "streaming: first sample out"  # both drivers log it once; a runner waits for the line
+# both drivers log it once; a runner waits for the line
+STREAMING_MESSAGE = "streaming: first sample out"
 
 
 def _applied(stamp: Any, channels: Sequence[int], duties: Sequence[float]) -> DutyCycle:
-    return messages.fill(DutyCycle(), messages.duty_message(messages.header(stamp.sec, stamp.nanosec),
-                                                            list(channels), list(duties)))
+    return messages.fill(DutyCycle(),
+                         messages.duty_message(messages.header(stamp.sec, stamp.nanosec),
+                                               list(channels), list(duties)))
 
 
 BENCH_CLASSES = {topics.BENCH_STRAIN: Strain, topics.BENCH_TEMPERATURE: Temperature,
@@ -39,7 +41,8 @@ BENCH_CLASSES = {topics.BENCH_STRAIN: Strain, topics.BENCH_TEMPERATURE: Temperat
 
 class BenchPublishers:
     """/bench/strain, /bench/temperature, /bench/power, /bench/encoder, /duty_cycle/applied, each
-    sample built by ``tentacle_ros.messages.bench_sample`` (the bag writers build theirs there too)."""
+    sample built by ``tentacle_ros.messages.bench_sample`` (the bag writers build theirs there
+    too)."""
 
     def __init__(self, node: Node, geometry: BenchGeometry, temperature_variance: float):
         self.geometry = geometry
@@ -55,7 +58,8 @@ class BenchPublishers:
         trees = messages.bench_sample(
             messages.header(stamp.sec, stamp.nanosec), strain=g.strain(counts),
             displacement_m=g.displacement_m(counts), temperature_c=temperature_c,
-            temperature_variance=self.temperature_variance, battery_v=sample.battery_v, heater_a=sample.current_a,
+            temperature_variance=self.temperature_variance, battery_v=sample.battery_v,
+            heater_a=sample.current_a,
             spool_rad=g.spool_angle_rad(counts), duty=sample.duty, channel=channel)
         for topic, tree in trees.items():
             self.publishers[topic].publish(messages.fill(BENCH_CLASSES[topic](), tree))
@@ -67,9 +71,12 @@ class TentaclePublishers:
     /duty_cycle/applied (12 channels)."""
 
     def __init__(self, node: Node):
-        self.joint_states = node.create_publisher(JointState, topics.local(topics.JOINT_STATES), ns.SENSOR_QOS)
-        self.hall = node.create_publisher(HallVoltages, topics.local(topics.TENTACLE_HALL_VOLTAGE), ns.SENSOR_QOS)
-        self.applied = node.create_publisher(DutyCycle, topics.local(topics.DUTY_CYCLE_APPLIED), ns.SENSOR_QOS)
+        self.joint_states = node.create_publisher(JointState, topics.local(topics.JOINT_STATES),
+                                                  ns.SENSOR_QOS)
+        self.hall = node.create_publisher(HallVoltages, topics.local(topics.TENTACLE_HALL_VOLTAGE),
+                                          ns.SENSOR_QOS)
+        self.applied = node.create_publisher(DutyCycle, topics.local(topics.DUTY_CYCLE_APPLIED),
+                                             ns.SENSOR_QOS)
 
     def publish(self, stamp: Any, fields: dict[str, Any], calibration: HallCalibration,
                 before_joints: Callable[[], None] | None = None) -> None:
@@ -82,7 +89,8 @@ class TentaclePublishers:
             before_joints()
         self.publish_joints(stamp, calibration.angles_rad(volts))
 
-    def publish_aux(self, stamp: Any, duties: Sequence[float], hall_volts: Sequence[float]) -> None:
+    def publish_aux(self, stamp: Any, duties: Sequence[float],
+                    hall_volts: Sequence[float]) -> None:
         hall = HallVoltages(axis=list(JOINT_NAMES), voltage=[float(v) for v in hall_volts])
         hall.header.stamp = stamp
         self.hall.publish(hall)
@@ -97,7 +105,8 @@ def diagnostics_publisher(node: Node):
     return node.create_publisher(DiagnosticArray, topics.local(topics.DIAGNOSTICS), 10)
 
 
-WARNING_EVENTS = ("watchdog", "overheat", "rejected", "version", "duty_timeout", "thermocouple", "budget",
+WARNING_EVENTS = ("watchdog", "overheat", "rejected", "version", "duty_timeout", "thermocouple",
+                  "budget",
                   "thermocouple_stuck")
 
 
@@ -109,8 +118,10 @@ def log_firmware_event(node: Node, fields: dict[str, Any]) -> str:
         if fields["arg"]:
             node.get_logger().warning("firmware: CLEAR_FAULT accepted, no overheat cut in force")
         else:
-            node.get_logger().error("firmware: CLEAR_FAULT refused, its raw reading is not yet 5 K below the cut "
-                                    "or still rising; the cut holds (call reset_overheat again once it cooled)")
+            node.get_logger().error("firmware: CLEAR_FAULT refused, its raw reading is not yet 5 "
+                                    "K below the cut "
+                                    "or still rising; the cut holds (call reset_overheat again "
+                                    "once it cooled)")
     elif code in WARNING_EVENTS:
         node.get_logger().warning(text, throttle_duration_sec=1.0)
     else:

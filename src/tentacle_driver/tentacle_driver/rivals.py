@@ -40,13 +40,17 @@ class RivalDrivers:
         if self.allowed:
             return
         names = self._others()
-        if names and names != self.names:  # new, or its name now known (discovery names a node late)
-            message = (f"another publisher on {self.publisher.topic_name} ({', '.join(names)}): two drivers "
-                       "would mix their samples; samples stopped and every heater at 0 until it is gone "
+        # new, or its name now known (discovery names a node late)
+        if names and names != self.names:
+            message = (f"another publisher on {self.publisher.topic_name} ({', '.join(names)}): "
+                       "two drivers "
+                       "would mix their samples; samples stopped and every heater at 0 until it "
+                       "is gone "
                        "(allow_second_driver:=true to run beside it)")
             guard.hold(message)
             self.node.get_logger().error(message)
         elif not names and self.names:
             guard.release_hold()
-            self.node.get_logger().warning(f"{self.publisher.topic_name}: alone again, samples resume")
+            self.node.get_logger().warning(f"{self.publisher.topic_name}: alone again, samples "
+                                           "resume")
         self.names = names

@@ -1,4 +1,5 @@
-"""serial_driver: the Teensy over USB serial, with the topics of docs/architecture.md on the ROS side.
+"""serial_driver: the Teensy over USB serial, with the topics of docs/architecture.md on the ROS
+side.
 
 A thin node around ``SerialLink`` (port, reader thread, handshake, reconnect): samples
 arrive on the reader thread and are published from there at once, so the executor never
@@ -38,8 +39,10 @@ from .command_owners import ANYONE, DEFAULT_OWNERS, CommandPublishers, parse_own
 from .duty_guard import OVERHEAT_RELEASE_K, DutyGuard
 from .latency import LatencyHistogram
 from .overheat_reset import create_overheat_reset
-from .protocol import DUTY_TIMEOUT_MAX_MS, MAX_CHANNELS, MODES, STATE_BITS, bench_sample, configuration_frames, duty_raw
-from .publishers import (STREAMING_MESSAGE, BenchPublishers, TentaclePublishers, diagnostics_publisher,
+from .protocol import (DUTY_TIMEOUT_MAX_MS, MAX_CHANNELS, MODES, STATE_BITS, bench_sample,
+                       configuration_frames, duty_raw)
+from .publishers import (STREAMING_MESSAGE, BenchPublishers, TentaclePublishers,
+                         diagnostics_publisher,
                          log_firmware_event)
 from .rivals import RivalDrivers
 from .serial_link import Receipt, SerialLink
@@ -67,67 +70,97 @@ def resolve_port(port: str, ports: Iterable[ListPortInfo] | None = None) -> str:
 class SerialDriver(Node):
     def __init__(self) -> None:
         super().__init__("serial_driver")
-        port = ns.declare(self, "port", "auto", "serial device; 'auto' = the first Teensy (by-id link, else USB id 16c0:0483)",
+        port = ns.declare(self, "port", "auto",
+                          "serial device; 'auto' = the first Teensy (by-id link, else USB id "
+                          "16c0:0483)",
                           read_only=True)
-        self.profile = ns.declare(self, "profile", "bench", "bench | tentacle (must match the firmware's)",
+        self.profile = ns.declare(self, "profile", "bench",
+                                  "bench | tentacle (must match the firmware's)",
                                   read_only=True)
         if self.profile not in CHANNELS:
             raise ValueError(f"profile '{self.profile}' is not one of {sorted(CHANNELS)}")
         channels = CHANNELS[self.profile]
-        duty_max = ns.declare(self, "duty_max", [0.5] * channels, "maximum duty per channel, 0..1 (also sent "
+        duty_max = ns.declare(self, "duty_max", [0.5] * channels,
+                              "maximum duty per channel, 0..1 (also sent "
                               "to the firmware as its ceiling)", read_only=True)
-        timeout_s = ns.declare(self, "command_timeout_s", 0.5, "a channel without a command this long gets 0",
+        timeout_s = ns.declare(self, "command_timeout_s", 0.5,
+                               "a channel without a command this long gets 0",
                                read_only=True, low=0.01, high=60.0)
-        overheat_c = ns.declare(self, "overheat_c", 80.0, "thermocouple temperature that cuts every heater "
+        overheat_c = ns.declare(self, "overheat_c", 80.0,
+                                "thermocouple temperature that cuts every heater "
                                 "(host and firmware)", read_only=True, low=30.0, high=150.0)
-        require_owner = ns.declare(self, "require_owner", True, "raise a duty only for a configured owner "
+        require_owner = ns.declare(self, "require_owner", True,
+                                   "raise a duty only for a configured owner "
                                    "the DDS graph vouches for (command_owners)", read_only=True)
-        owners = ns.declare(self, "owners", DEFAULT_OWNERS.get(self.profile, [ANYONE]), "the nodes that may raise each channel's duty: one entry for all or one per channel, "
-                                    "'|'-separated node names, '*' for any named sender (anyone may lower a duty)",
+        owners = ns.declare(self, "owners", DEFAULT_OWNERS.get(self.profile, [ANYONE]),
+                            "the nodes that may raise each channel's duty: one entry for all or "
+                            "one per channel, "
+                            "'|'-separated node names, '*' for any named sender (anyone "
+                            "may lower a duty)",
                             read_only=True)
-        self.max_rate_hz = ns.declare(self, "max_command_rate_hz", 200.0, "duty frames per second at most",
+        self.max_rate_hz = ns.declare(self, "max_command_rate_hz", 200.0,
+                                      "duty frames per second at most",
                                       read_only=True, low=1.0, high=1000.0)
-        heartbeat_s = ns.declare(self, "heartbeat_period_s", 0.05, "HEARTBEAT when idle this long (firmware "
+        heartbeat_s = ns.declare(self, "heartbeat_period_s", 0.05,
+                                 "HEARTBEAT when idle this long (firmware "
                                  "watchdog: 150 ms)", read_only=True, low=0.005, high=0.12)
         self.firmware_duty_timeout_s = ns.declare(
             self, "firmware_duty_timeout_s", DUTY_TIMEOUT_MAX_MS / 1000.0,
-            "the firmware zeroes a channel whose DUTY is not refreshed within this; the driver refreshes "
-            "every non-zero duty three times as often", read_only=True, low=0.03, high=DUTY_TIMEOUT_MAX_MS / 1000.0)
-        link_timeout_s = ns.declare(self, "link_timeout_s", 0.5, "reopen the port after this long without data",
+            "the firmware zeroes a channel whose DUTY is not refreshed within this; the driver "
+            "refreshes "
+            "every non-zero duty three times as often", read_only=True, low=0.03,
+            high=DUTY_TIMEOUT_MAX_MS / 1000.0)
+        link_timeout_s = ns.declare(self, "link_timeout_s", 0.5,
+                                    "reopen the port after this long without data",
                                     read_only=True, low=0.05, high=60.0)
         self.samples_timeout_s = ns.declare(
-            self, "samples_timeout_s", 0.5, "no sample this long (wall time): every duty 0 and ERROR on /diagnostics",
+            self, "samples_timeout_s", 0.5,
+            "no sample this long (wall time): every duty 0 and ERROR on /diagnostics",
             read_only=True, low=0.05, high=10.0)
         thermal_model_file = ns.declare(
-            self, "thermal_model_file", "", "bench: the spring's thermal model that the firmware's overheat cut "
-            "predicts the wire with (identify-thermal's JSON; 'none' or '': none, since a model of the virtual "
+            self, "thermal_model_file", "",
+            "bench: the spring's thermal model that the firmware's overheat cut "
+            "predicts the wire with (identify-thermal's JSON; 'none' or '': none, since a model "
+            "of the virtual "
             "plant would mispredict a real spring)", read_only=True)
-        allow_second_driver = ns.declare(self, "allow_second_driver", False, "keep publishing while another "
-                                         "node publishes this driver's sample topic (default: stop, heaters 0)",
+        allow_second_driver = ns.declare(self, "allow_second_driver", False,
+                                         "keep publishing while another "
+                                         "node publishes this driver's sample topic (default: "
+                                         "stop, heaters 0)",
                                          read_only=True)
-        calibration_file = ns.declare(self, "hall_calibration_file", "", "tentacle: Hall calibration JSON "
+        calibration_file = ns.declare(self, "hall_calibration_file", "",
+                                      "tentacle: Hall calibration JSON "
                                       "('' = the shipped one)", read_only=True)
-        bench_params_file = ns.declare(self, "bench_params_file", "", "bench: geometry (wheel, encoder, L0) "
-                                       "from this plant file ('' = the shipped bench.yaml)", read_only=True)
+        bench_params_file = ns.declare(self, "bench_params_file", "",
+                                       "bench: geometry (wheel, encoder, L0) "
+                                       "from this plant file ('' = the shipped bench.yaml)",
+                                       read_only=True)
         self.temperature_gains = ns.declare(self, "temperature_gains", [0.01, 0.0005, 0.0],
-                                            "firmware temperature loop kp, ki, kd (duty per K, K s, K/s)",
+                                            "firmware temperature loop kp, ki, kd (duty per K, K "
+                                            "s, K/s)",
                                             read_only=True)
         self.current_gains = ns.declare(self, "current_gains", [0.05, 2.0, 0.0],
-                                        "firmware current loop kp, ki, kd (duty per A, A s, A/s)", read_only=True)
-        diagnostics_period_s = ns.declare(self, "diagnostics_period_s", 1.0, "diagnostics period, s",
+                                        "firmware current loop kp, ki, kd (duty per A, A s, A/s)",
+                                        read_only=True)
+        diagnostics_period_s = ns.declare(self, "diagnostics_period_s", 1.0,
+                                          "diagnostics period, s",
                                           read_only=True, low=0.05, high=60.0)
         if len(duty_max) != channels:
-            raise ValueError(f"duty_max: the {self.profile} has {channels} channel(s), got {len(duty_max)} limits")
-        for name, gains in (("temperature_gains", self.temperature_gains), ("current_gains", self.current_gains)):
+            raise ValueError(f"duty_max: the {self.profile} has {channels} channel(s), got "
+                             f"{len(duty_max)} limits")
+        for name, gains in (("temperature_gains", self.temperature_gains),
+                            ("current_gains", self.current_gains)):
             if len(gains) != 3 or not all(math.isfinite(g) and g >= 0.0 for g in gains):
                 raise ValueError(f"{name}: three finite gains >= 0 expected, got {list(gains)}")
         self.overheat_c = overheat_c
         self.duty_max = [float(d) for d in duty_max]
-        self.guard = DutyGuard(dict(enumerate(self.duty_max)), timeout_s, overheat_c, overheat_c - OVERHEAT_RELEASE_K,
+        self.guard = DutyGuard(dict(enumerate(self.duty_max)), timeout_s, overheat_c,
+                               overheat_c - OVERHEAT_RELEASE_K,
                                require_owner,
                                parse_owners(list(owners), len(self.duty_max)))
         self._guard_lock = threading.Lock()
-        create_overheat_reset(self, self.guard, lambda: self.link.send("clear_fault"), self._guard_lock)
+        create_overheat_reset(self, self.guard, lambda: self.link.send("clear_fault"),
+                              self._guard_lock)
         try:
             if self.profile == "bench":
                 bench = load_bench_params(bench_params_file or None)
@@ -144,42 +177,54 @@ class SerialDriver(Node):
         except ThermalModelError as error:
             raise ValueError(str(error)) from None
         if self.profile == "bench" and self.thermal_model is None:
-            self.get_logger().warning("no thermal_model_file: the firmware's overheat cut reads the thermocouple "
-                                      "alone, which trails a warm wire stepped to full duty (identify-thermal, "
+            self.get_logger().warning("no thermal_model_file: the firmware's overheat cut reads "
+                                      "the thermocouple "
+                                      "alone, which trails a warm wire stepped to full duty "
+                                      "(identify-thermal, "
                                       "then -p thermal_model_file:=FILE)")
         samples_out = (self.bench.publishers[topics.BENCH_STRAIN] if self.profile == "bench"
                        else self.tentacle.joint_states)
         self.rivals = RivalDrivers(self, samples_out, allow_second_driver)
         self.pub_diagnostics = diagnostics_publisher(self)
-        commands = self.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE), self.on_duty, ns.DUTY_QOS)
+        commands = self.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE),
+                                            self.on_duty, ns.DUTY_QOS)
         self.command_publishers = CommandPublishers(self, commands, self.guard.owners)
         if self.profile == "bench":
-            self.create_subscription(Float64, topics.local(topics.BENCH_LOAD_TORQUE), self.on_load_torque, ns.COMMAND_QOS)
+            self.create_subscription(Float64, topics.local(topics.BENCH_LOAD_TORQUE),
+                                     self.on_load_torque, ns.COMMAND_QOS)
             self.create_subscription(Float64, topics.local(topics.BENCH_TEMPERATURE_SETPOINT),
-                                     lambda m: self.on_setpoint("temperature", m.data, 1e3), ns.COMMAND_QOS)
+                                     lambda m: self.on_setpoint("temperature", m.data, 1e3),
+                                     ns.COMMAND_QOS)
             self.create_subscription(Float64, topics.local(topics.BENCH_CURRENT_SETPOINT),
-                                     lambda m: self.on_setpoint("current", m.data, 1e3), ns.COMMAND_QOS)
+                                     lambda m: self.on_setpoint("current", m.data, 1e3),
+                                     ns.COMMAND_QOS)
         self.samples = 0
         self.firmware_status: dict[str, Any] = {}
         self.firmware_events: dict[str, int] = {}
         self.latency = LatencyHistogram()  # read -> published, the whole run
         self._last_forward_s = 0.0
         self._forward_pending = False
-        self._torque_fields: dict[str, Any] | None = None  # the last torque commanded, resent on connect
+        self._torque_fields: dict[str,
+                                  # the last torque commanded, resent on connect
+                                  Any] | None = None
         self._forwarded: list[float] = [0.0] * channels
-        self._pending_frames: dict[str, dict[str, Any]] = {}  # torque / mode: the newest waits its turn
+        self._pending_frames: dict[str,
+                                   dict[str, Any]] = {}  # torque / mode: the newest waits its turn
         self._last_sent_s: dict[str, float] = {}
-        self.link = SerialLink((lambda: resolve_port(port)) if port == "auto" else port, self.profile, on_message=self.on_message,
+        self.link = SerialLink((lambda: resolve_port(port)) if port == "auto" else port,
+                               self.profile, on_message=self.on_message,
                                on_event=self.on_link_event, host_clock_ns=self._host_ns,
                                heartbeat_s=heartbeat_s, link_timeout_s=link_timeout_s)
-        # Wall-time timers: no ROS time step or missing /clock may stop the duty path or the supervisor.
+        # Wall-time timers: no ROS time step or missing /clock may stop the duty path or the
+        # supervisor.
         self._last_sample_s = time.monotonic()
         self.reader_restarts = 0
         ns.steady_timer(self, 1.0 / self.max_rate_hz, self.on_command_timer)
         ns.steady_timer(self, 0.1, self.supervise)
         ns.steady_timer(self, diagnostics_period_s, self.publish_diagnostics)
         self.link.start()
-        self.get_logger().info(f"{self.profile} on {self.link.port_name}, duty_max {self.duty_max}")
+        self.get_logger().info(f"{self.profile} on {self.link.port_name}, duty_max "
+                               f"{self.duty_max}")
 
     def _host_ns(self) -> int:
         return self.get_clock().now().nanoseconds
@@ -192,7 +237,8 @@ class SerialDriver(Node):
 
     # --- device -> ROS (reader thread) ----------------------------------------------------
     def on_message(self, name: str, fields: dict[str, Any], receipt: Receipt) -> None:
-        if name.endswith("_sample") and self.guard.held:  # a second driver on the bench: no samples
+        # a second driver on the bench: no samples
+        if name.endswith("_sample") and self.guard.held:
             return
         if name == "bench_sample" and self.profile == "bench":
             sample = bench_sample(fields)
@@ -202,7 +248,8 @@ class SerialDriver(Node):
                 self.guard.observe_firmware_cut(bool(fields["state"] & STATE_BITS["overheat"]))
             self.bench.publish(Time(nanoseconds=receipt.stamp_ns).to_msg(), sample)
         elif name == "tentacle_sample" and self.profile == "tentacle":
-            self.tentacle.publish(Time(nanoseconds=receipt.stamp_ns).to_msg(), fields, self.calibration)
+            self.tentacle.publish(Time(nanoseconds=receipt.stamp_ns).to_msg(), fields,
+                                  self.calibration)
         elif name == "status":
             self.firmware_status = fields
             return
@@ -222,7 +269,8 @@ class SerialDriver(Node):
         return time.monotonic() - self._last_sample_s
 
     def supervise(self) -> None:
-        """Restart a dead reader thread; cut every duty while no sample arrives (see on_command_timer)."""
+        """Restart a dead reader thread; cut every duty while no sample arrives (see
+        on_command_timer)."""
         if not self.link.alive:
             self.reader_restarts += 1
             self.get_logger().error("the serial reader thread died: restarting it")
@@ -244,12 +292,15 @@ class SerialDriver(Node):
 
     def configure_device(self) -> None:
         """After every (re)connect: the ceilings, the overheat cut, the loop gains, the duties."""
-        for name, fields in configuration_frames(self.duty_max, self.overheat_c, self.firmware_duty_timeout_s,
-                                                 self.thermal_model, bench=self.profile == "bench"):
+        for name, fields in configuration_frames(self.duty_max, self.overheat_c,
+                                                 self.firmware_duty_timeout_s,
+                                                 self.thermal_model,
+                                                 bench=self.profile == "bench"):
             self.link.send(name, fields)
         if self.profile == "bench":
             for loop, gains in ((1, self.current_gains), (2, self.temperature_gains)):
-                self.link.send("gains", {"loop": loop, "kp": gains[0], "ki": gains[1], "kd": gains[2]})
+                self.link.send("gains",
+                               {"loop": loop, "kp": gains[0], "ki": gains[1], "kd": gains[2]})
             if self._torque_fields is not None:  # the firmware zeroes it on a watchdog or a fault
                 # Queued for the executor's command timer: this runs on the reader thread.
                 self._pending_frames["torque"] = self._torque_fields
@@ -258,12 +309,14 @@ class SerialDriver(Node):
     # --- ROS -> device ------------------------------------------------------------------------
     @staticmethod
     def _guard_now_s() -> float:
-        """The duty guard's clock: monotonic, so no ROS time step or missing /clock moves a timeout."""
+        """The duty guard's clock: monotonic, so no ROS time step or missing /clock moves a
+        timeout."""
         return time.monotonic()
 
     def on_duty(self, msg: DutyCycle) -> None:
         stamp_ns = ns.stamp_ns(msg.header.stamp)
-        # The stamp is this host's own (the sample's device time mapped here), so its age needs no clock sync.
+        # The stamp is this host's own (the sample's device time mapped here), so its age needs no
+        # clock sync.
         age_s = None if stamp_ns == 0 else (self._host_ns() - stamp_ns) * 1e-9
         trusted = self.command_publishers.trusted(msg.sender)
         with self._guard_lock:
@@ -311,7 +364,8 @@ class SerialDriver(Node):
             return
         torque = min(max(msg.data, -1.0), 1.0)
         if torque != msg.data:
-            self.get_logger().warning(f"load torque {msg.data:.3f} N m clamped to {torque:.3f}", throttle_duration_sec=5.0)
+            self.get_logger().warning(f"load torque {msg.data:.3f} N m clamped to {torque:.3f}",
+                                      throttle_duration_sec=5.0)
         self._torque_fields = {"torque_unm": int(round(torque * 1e6))}
         self._send_limited("torque", self._torque_fields)
 
@@ -321,7 +375,9 @@ class SerialDriver(Node):
         if not math.isfinite(value) or not 0.0 <= value <= limit:
             self.get_logger().warning(f"{mode} setpoint {value} refused (0..{limit:g})")
             return
-        self._send_limited("mode", {"channel": 0, "mode": MODES[mode], "setpoint": int(round(value * scale))})
+        self._send_limited("mode",
+                           {"channel": 0, "mode": MODES[mode],
+                            "setpoint": int(round(value * scale))})
 
     # --- health ----------------------------------------------------------------------------------
     def latency_ms(self) -> dict[str, float]:
@@ -350,13 +406,16 @@ class SerialDriver(Node):
             level, message = DiagnosticStatus.ERROR, self.guard.last_problem or "firmware overheat cut"
         elif "thermocouple" in firmware_state:
             level, message = (DiagnosticStatus.ERROR,
-                              "thermocouple lost (or not read yet): the firmware holds every output at 0")
+                              "thermocouple lost (or not read yet): the firmware holds every "
+                              "output at 0")
         elif "watchdog" in firmware_state or c.clamped or c.rejected or c.stale or c.unowned or c.timeouts:
             level, message = DiagnosticStatus.WARN, self.guard.last_problem or "firmware watchdog tripped"
         else:
             level, message = DiagnosticStatus.OK, "connected"
-        values: dict[str, Any] = {"link_state": link.state, "port": link.port_name, "samples": self.samples,
-                                  "samples_silent_s": round(silent_s, 3), "reader_alive": link.alive,
+        values: dict[str, Any] = {"link_state": link.state, "port": link.port_name,
+                                  "samples": self.samples,
+                                  "samples_silent_s": round(silent_s, 3),
+                                  "reader_alive": link.alive,
                                   "reader_restarts": self.reader_restarts,
                                   "firmware_flags": ",".join(firmware_state) or "-",
                                   "command_strangers": ",".join(self.command_publishers.strangers) or "-"}
@@ -369,7 +428,8 @@ class SerialDriver(Node):
                       unowned=c.unowned, conflicts=c.conflicts, timeouts=c.timeouts,
                       overheat_cuts=c.overheat_cuts, clock_offset_ns=link.clock.offset_ns)
         values.update(self.latency_ms())
-        ns.publish_diagnostics(self, self.pub_diagnostics, f"serial_driver: {self.profile}", level, message,
+        ns.publish_diagnostics(self, self.pub_diagnostics, f"serial_driver: {self.profile}", level,
+                               message,
                                values, link.port_name)
 
 

@@ -55,7 +55,8 @@ class ClockMap:
 
     def __init__(self, window_s: float = CLOCK_WINDOW_S):
         self.window_ns = int(window_s * 1e9)
-        self._candidates: deque[tuple[int, int]] = deque()  # (host_ns, offset_ns), offsets increasing
+        self._candidates: deque[tuple[int,
+                                      int]] = deque()  # (host_ns, offset_ns), offsets increasing
         self._applied_ns: int | None = None  # the offset the last stamp used
         self._last_device_us: int | None = None
 
@@ -180,7 +181,8 @@ class SerialLink:
     def rx_counts(self) -> dict[str, int]:
         counts = {reason: 0 for reason in ("ok", *REJECT_REASONS)}
         counts.update(self._decoder.counters)
-        counts.update(lost=self._seq_in.lost, duplicate=self._seq_in.duplicate, stale=self._seq_in.stale)
+        counts.update(lost=self._seq_in.lost, duplicate=self._seq_in.duplicate,
+                      stale=self._seq_in.stale)
         for key in ("length", "type", "unexpected_profile"):
             counts[key] = self.counters[key]
         return counts
@@ -194,7 +196,8 @@ class SerialLink:
         if callable(self._port_source):
             self.port_name = self._port_source()
         try:
-            port = serial.Serial(self.port_name, self.baudrate, timeout=0.002, write_timeout=0.1, exclusive=True)
+            port = serial.Serial(self.port_name, self.baudrate, timeout=0.002, write_timeout=0.1,
+                                 exclusive=True)
         except (serial.SerialException, OSError, ValueError) as error:
             self.counters["open_failures"] += 1
             if self.counters["open_failures"] == 1 or self.state != "disconnected":
@@ -266,7 +269,9 @@ class SerialLink:
             self.send("heartbeat")
         if self._port is not None and now - self._last_rx_s > self.link_timeout_s:
             self.counters["rx_timeouts"] += 1
-            self._problem("link", f"nothing from {self.port_name} for {self.link_timeout_s:.2f} s: reopening it")
+            self._problem("link",
+                          f"nothing from {self.port_name} for {self.link_timeout_s:.2f} s: "
+                          "reopening it")
             self._close()
 
     def _receive(self, data: bytes, read_monotonic_s: float) -> None:
@@ -274,8 +279,9 @@ class SerialLink:
         for item in self._decoder.feed(data):
             if isinstance(item, Rejected):
                 if item.reason == "version":
-                    self._problem("protocol", f"a frame of protocol version {item.version} (this host speaks "
-                                              f"{PROTOCOL_VERSION}) was dropped")
+                    self._problem("protocol",
+                                  f"a frame of protocol version {item.version} (this host speaks "
+                                  f"{PROTOCOL_VERSION}) was dropped")
                 continue
             self._frame(item, host_ns, read_monotonic_s)
 
@@ -304,12 +310,15 @@ class SerialLink:
             stamp_ns = self.clock.observe(fields["t_us"], host_ns)
         try:
             self.on_message(name, fields, Receipt(host_ns, read_monotonic_s, stamp_ns))
-        except Exception as error:  # noqa: BLE001 - a publishing failure drops one frame, not the link
+        # noqa: BLE001 - a publishing failure drops one frame, not the link
+        except Exception as error:
             self.counters["callback_errors"] += 1
-            self._problem("link", f"handling a {name} frame failed: {type(error).__name__}: {error}")
+            self._problem("link",
+                          f"handling a {name} frame failed: {type(error).__name__}: {error}")
 
     def _plausible_time(self, device_us: int, host_ns: int) -> bool:
-        """Device time consistent with the clock map, or confirmed by CLOCK_JUMP_CONFIRM frames in a row."""
+        """Device time consistent with the clock map, or confirmed by CLOCK_JUMP_CONFIRM frames in
+        a row."""
         jump = self.clock.jump_ns(device_us, host_ns)
         if abs(jump) <= CLOCK_JUMP_S * 1e9:
             self._jumped_offsets.clear()
@@ -322,10 +331,12 @@ class SerialLink:
             self._jumped_offsets.clear()
             self.clock.reset()
             self.counters["clock_resets"] += 1
-            self._problem("protocol", "the device's clock jumped and stayed: the time map starts again")
+            self._problem("protocol",
+                          "the device's clock jumped and stayed: the time map starts again")
             return True
         self.counters["implausible_time"] += 1
-        self._problem("protocol", f"dropped a frame whose device time is {jump * 1e-9:+.3g} s off the others")
+        self._problem("protocol",
+                      f"dropped a frame whose device time is {jump * 1e-9:+.3g} s off the others")
         return False
 
     def _handshake(self, fields: dict[str, Any]) -> None:
@@ -333,19 +344,23 @@ class SerialLink:
         wanted = PROFILES[self.profile]
         if fields["protocol"] != PROTOCOL_VERSION:
             self.state = "incompatible"
-            self._problem("protocol", f"the device speaks protocol {fields['protocol']}, this host "
-                                      f"{PROTOCOL_VERSION}: not driving it")
+            self._problem("protocol",
+                          f"the device speaks protocol {fields['protocol']}, this host "
+                          f"{PROTOCOL_VERSION}: not driving it")
             return
         if fields["profile"] != wanted:
             self.state = "incompatible"
             self.counters["unexpected_profile"] += 1
             names = {v: k for k, v in PROFILES.items()}
-            self._problem("protocol", f"the device runs the {names.get(fields['profile'], fields['profile'])} "
-                                      f"profile, this driver was started for {self.profile}")
+            self._problem("protocol",
+                          f"the device runs the {names.get(fields['profile'], fields['profile'])} "
+                          f"profile, this driver was started for {self.profile}")
             return
         self.clock.reset()
         was = self.state
         self.state = "connected"
-        self.on_event("connected", f"{self.port_name}: firmware {fields['fw_major']}.{fields['fw_minor']}."
-                                   f"{fields['fw_patch']}, {self.profile}, {fields['sample_hz']} Hz"
-                                   + ("" if was == "handshake" else f" (was {was})"))
+        self.on_event("connected",
+                      f"{self.port_name}: firmware {fields['fw_major']}.{fields['fw_minor']}."
+                      f"{fields['fw_patch']}, {self.profile}, {fields['sample_hz']} "
+                      "Hz"
+                      + ("" if was == "handshake" else f" (was {was})"))

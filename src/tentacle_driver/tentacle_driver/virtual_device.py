@@ -1,6 +1,7 @@
 """virtual_device: a Teensy on a pty, running the firmware's own core over the virtual plant.
 
-    virtual_device --profile bench|tentacle --link PATH [--params FILE] [--load-n N] [--ambient-c C]
+    virtual_device --profile bench|tentacle --link PATH [--params FILE] [--load-n N] [--ambient-c
+C]
 
 Creates a pseudo-terminal, symlinks its slave side at PATH (where serial_driver opens
 it), and runs in real time: the host's bytes go into the firmware core (C++, through
@@ -90,14 +91,16 @@ class Pty:
 
 
 class VirtualDevice:
-    def __init__(self, profile: str, link: Path, plant: Any, *, unplug_s: float = 0.5, ber: float = 0.0,
+    def __init__(self, profile: str, link: Path, plant: Any, *, unplug_s: float = 0.5,
+                 ber: float = 0.0,
                  seed: int = 1, out=sys.stdout):
         self.profile = profile
         self.link = link
         self.plant = plant
         self.firmware = VirtualFirmware(plant, on_plant_step=self._report_outputs)
         if self.firmware.profile != profile:
-            raise ValueError(f"profile '{profile}' does not match the plant ({self.firmware.profile})")
+            raise ValueError(f"profile '{profile}' does not match the plant "
+                             f"({self.firmware.profile})")
         self.unplug_s = unplug_s
         self.out = out
         self.boot_ns = time.monotonic_ns()
@@ -123,7 +126,8 @@ class VirtualDevice:
         return float(np.max(self.plant.wire_temperatures_c()))
 
     def _report_outputs(self, pwm: list[float], torque: float) -> None:
-        """``heaters`` / ``torque`` events when they flip between 0 and not; the peak wire temperature."""
+        """``heaters`` / ``torque`` events when they flip between 0 and not; the peak wire
+        temperature."""
         wire_c = self._wire_c()
         self.peak_wire_c = max(self.peak_wire_c, wire_c)
         if wire_c >= self._watch_wire_c:
@@ -192,7 +196,8 @@ class VirtualDevice:
             name, fields = item.decode()
             if name == "event":
                 code = event_name(fields)
-                extra: dict[str, Any] = {"channel": fields["channel"]} if fields["channel"] != 0xFF else {}
+                extra: dict[str,
+                            Any] = {"channel": fields["channel"]} if fields["channel"] != 0xFF else {}
                 if code == "watchdog":
                     extra["after_ms"] = fields["arg"]
                 elif code == "overheat":
@@ -332,15 +337,21 @@ def build_plant(profile: str, params: str | None, load_n: float | None, ambient_
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="virtual_device", description=__doc__.split("\n\n")[0])
     parser.add_argument("--profile", choices=("bench", "tentacle"), required=True)
-    parser.add_argument("--link", required=True, help="path of the serial device to create (a symlink)")
-    parser.add_argument("--params", help="plant parameter YAML (default: the shipped one of the profile)")
+    parser.add_argument("--link", required=True,
+                        help="path of the serial device to create (a symlink)")
+    parser.add_argument("--params",
+                        help="plant parameter YAML (default: the shipped one of the profile)")
     parser.add_argument("--load-n", type=float, help="bench load override, N")
     parser.add_argument("--ambient-c", type=float, help="bench ambient override, degC")
-    parser.add_argument("--unplug-s", type=float, default=0.5, help="how long SIGUSR1 keeps the cable out, s")
-    parser.add_argument("--ber", type=float, default=0.0, help="bit-error rate of the line, both directions")
+    parser.add_argument("--unplug-s", type=float, default=0.5,
+                        help="how long SIGUSR1 keeps the cable out, s")
+    parser.add_argument("--ber", type=float, default=0.0,
+                        help="bit-error rate of the line, both directions")
     parser.add_argument("--seed", type=int, default=1, help="seed of the line noise")
-    parser.add_argument("--load-mode", choices=("mass", "motor"), help="bench load override (motor: the ODrive)")
-    parser.add_argument("--thermocouple-lost", action="store_true", help="the thermocouple never answers (faults)")
+    parser.add_argument("--load-mode", choices=("mass", "motor"),
+                        help="bench load override (motor: the ODrive)")
+    parser.add_argument("--thermocouple-lost", action="store_true",
+                        help="the thermocouple never answers (faults)")
     args = parser.parse_args(argv)
     link = Path(args.link)
     if not link.parent.is_dir():
@@ -353,7 +364,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--ber must lie in 0..0.1")
     try:
         plant = build_plant(args.profile, args.params, args.load_n, args.ambient_c, args.load_mode)
-        device = VirtualDevice(args.profile, link, plant, unplug_s=args.unplug_s, ber=args.ber, seed=args.seed)
+        device = VirtualDevice(args.profile, link, plant, unplug_s=args.unplug_s, ber=args.ber,
+                               seed=args.seed)
         if args.thermocouple_lost:
             device.firmware.set_thermocouple("lost")
     except (ParameterError, FirmwareBuildError) as error:
@@ -385,13 +397,16 @@ if __name__ == "__main__":
 class DeviceProcess:
     """virtual_device in a child process with its JSON events collected (tests, benchmarks)."""
 
-    def __init__(self, profile: str, link: Path | str, *extra: str, env: dict[str, str] | None = None):
+    def __init__(self, profile: str, link: Path | str, *extra: str,
+                 env: dict[str, str] | None = None):
         self.link = Path(link)
         self.events: list[dict[str, Any]] = []
         self._lock = threading.Lock()
         self.process = subprocess.Popen(
-            [sys.executable, "-m", "tentacle_driver.virtual_device", "--profile", profile, "--link", str(link),
-             *extra], stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+            [sys.executable, "-m", "tentacle_driver.virtual_device", "--profile", profile,
+             "--link", str(link),
+             *extra], stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+            text=True, env=env)
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
 

@@ -23,7 +23,8 @@ from tentacle_model.tentacle import TentaclePlant
 from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel
 
 from .firmware_core import FirmwareCore
-from .protocol import (DUTY_TIMEOUT_MAX_MS, Frame, FrameDecoder, ProtocolError, bench_sample, configuration_frames,
+from .protocol import (DUTY_TIMEOUT_MAX_MS, Frame, FrameDecoder, ProtocolError, bench_sample,
+                       configuration_frames,
                        duty_raw, encode_frame, event_name)
 
 # The firmware's sample periods (firmware/core device.cpp). The plant takes the PWM and feeds
@@ -44,7 +45,8 @@ def profile_of(plant: Plant) -> str:
 class VirtualFirmware:
     """The firmware core over ``plant``; ``on_plant_step(pwm, torque)`` after each plant step."""
 
-    def __init__(self, plant: Plant, on_plant_step: Callable[[list[float], float], None] | None = None):
+    def __init__(self, plant: Plant,
+                 on_plant_step: Callable[[list[float], float], None] | None = None):
         self.plant = plant
         self.profile = profile_of(plant)
         rate_hz = plant.params.sensors.sample_rate_hz if self.profile == "bench" else plant.params.sample_rate_hz
@@ -55,19 +57,22 @@ class VirtualFirmware:
         self.core = FirmwareCore(self.profile)
         self.core.seed(plant.params.simulation.seed)  # the plant's seed draws its ADC noise too
         self.on_plant_step = on_plant_step
-        self.thermocouple_mode = "ok"  # ok | lost (the I2C read fails) | frozen (its last reading for ever)
+        # ok | lost (the I2C read fails) | frozen (its last reading for ever)
+        self.thermocouple_mode = "ok"
         self._frozen_c = math.nan
         self._next_tick = 0  # the core's next 1 ms tick (device time next_tick ms)
         self._next_plant_tick = self.sample_period_ms
         self._host_seq = 0
         self._sent_duty: list[int] | None = None
         self._sent_tick = 0
-        self._refresh_ticks = DUTY_TIMEOUT_MAX_MS // 3  # the firmware's longest timeout until configured
+        # the firmware's longest timeout until configured
+        self._refresh_ticks = DUTY_TIMEOUT_MAX_MS // 3
         self._decoder = FrameDecoder()
         self.bad_frames = 0
         self.event_counts: Counter[str] = Counter()  # the firmware's EVENT frames by name
         self.feed_inputs()
-        self.run_ticks(1)  # boot: tick 0, whose report precedes any host; every exchange is then one period
+        # boot: tick 0, whose report precedes any host; every exchange is then one period
+        self.run_ticks(1)
         self.core.take_output()
 
     # --- plant -> HAL -> plant -------------------------------------------------------------
@@ -94,7 +99,8 @@ class VirtualFirmware:
         self.core.set_inputs()
 
     def set_thermocouple(self, mode: str) -> None:
-        """Fault injection: the KMeter answers (ok), stops answering (lost) or repeats itself (frozen)."""
+        """Fault injection: the KMeter answers (ok), stops answering (lost) or repeats itself
+        (frozen)."""
         if mode not in THERMOCOUPLE_MODES:
             raise ValueError(f"thermocouple mode '{mode}' is not one of {THERMOCOUPLE_MODES}")
         if mode == "frozen" and self.profile == "bench":
@@ -149,7 +155,8 @@ class VirtualFirmware:
 
     def send_load_torque(self, torque_nm: float) -> float:
         """The ODrive's torque as the mock driver forwards /bench/load_torque: clamped to 0 .. the
-        smaller of the firmware's 1 N m and the plant's motor limit, in uN m; returns what it sent."""
+        smaller of the firmware's 1 N m and the plant's motor limit, in uN m; returns what it
+        sent."""
         limit = min(1.0, self.plant.params.load.motor_torque_limit_nm)
         torque = min(max(torque_nm, 0.0), limit)
         self.send("torque", {"torque_unm": int(round(torque * 1e6))})
@@ -157,8 +164,8 @@ class VirtualFirmware:
 
     def configure(self, duty_max: Sequence[float], overheat_c: float, duty_timeout_s: float,
                   thermal: ThermalModel | None = None) -> None:
-        """What serial_driver sends after every connect: the ceilings, the overheat cut, the timeout
-        and (bench) the thermal model."""
+        """What serial_driver sends after every connect: the ceilings, the overheat cut, the
+        timeout and (bench) the thermal model."""
         for name, fields in configuration_frames(duty_max, overheat_c, duty_timeout_s, thermal,
                                                  bench=self.profile == "bench"):
             self.send(name, fields)
@@ -207,7 +214,8 @@ def samples(messages: list[Message]) -> list[dict[str, Any]]:
 def configured_firmware(plant: Plant, duty_max: Sequence[float], overheat_c: float,
                         duty_timeout_s: float = DUTY_TIMEOUT_MAX_MS / 1000.0,
                         thermal: ThermalModel | None = None) -> VirtualFirmware:
-    """The firmware over ``plant``, configured as serial_driver configures the board after a connect."""
+    """The firmware over ``plant``, configured as serial_driver configures the board after a
+    connect."""
     firmware = VirtualFirmware(plant)
     firmware.configure(duty_max, overheat_c, duty_timeout_s, thermal)
     return firmware

@@ -17,9 +17,11 @@ def test_a_raise_without_a_sender_is_refused_unless_anonymous_ones_are_allowed()
     guard = DutyGuard({0: 1.0}, timeout_s=0.5, overheat_c=80.0, overheat_release_c=75.0)
     assert guard.command([0], [0.3], 0.0, "bench_pid") == []
     assert guard.command([0], [0.9], 0.1, "") == [
-        "channel 0: raise to 0.900 from '' refused: a raise must name its sender (DutyCycle.sender)"]
+        "channel 0: raise to 0.900 from '' refused: a raise must name its sender "
+        "(DutyCycle.sender)"]
     assert guard.applied(0.1)[0] == 0.3 and guard.counters.unowned == 1
-    lenient = DutyGuard({0: 1.0}, timeout_s=0.5, overheat_c=80.0, overheat_release_c=75.0, require_owner=False)
+    lenient = DutyGuard({0: 1.0}, timeout_s=0.5, overheat_c=80.0, overheat_release_c=75.0,
+                        require_owner=False)
     assert lenient.command([0], [0.2], 0.0, "") == []
     assert lenient.applied(0.0)[0] == 0.2
 
@@ -33,14 +35,16 @@ def test_only_a_configured_and_trusted_owner_raises_and_anyone_lowers_without_ke
     assert guard.applied(0.0)[0] == 0.0
     # The owner's name copied by a node the middleware does not show as an owner claims nothing.
     assert guard.command([0], [0.37], 0.0, "/bench_pid", trusted=False) == [
-        "channel 0: raise to 0.370 from '/bench_pid' refused: a node outside the channels' owners publishes "
+        "channel 0: raise to 0.370 from '/bench_pid' refused: a node outside the channels' owners "
+        "publishes "
         "the command topic"]
     assert guard.command([0], [0.3], 0.0, "/bench_pid") == []
     assert guard.command([0], [0.1], 0.1, "/anyone", trusted=False) == []  # lowering: from anyone
     assert guard.applied(0.1)[0] == 0.1
     for t in (0.2, 0.3, 0.4, 0.5, 0.6):  # the stranger keeps lowering, the owner has gone quiet
         guard.command([0], [0.05], t, "/anyone", trusted=False)
-    assert guard.applied(0.6)[0] == 0.0  # timed out at the owner's last command: no one else holds it on
+    # timed out at the owner's last command: no one else holds it on
+    assert guard.applied(0.6)[0] == 0.0
     assert guard.command([0], [0.2], 0.7, "/bench_pid") == [] and guard.applied(0.7)[0] == 0.2
 
 
@@ -51,7 +55,9 @@ def test_a_command_answering_a_sample_older_than_the_timeout_is_refused_whole():
     problems = guard.command([0, 1], [0.9, 0.9], 12.0, "c", sample_age_s=0.6)  # a late delivery
     assert problems == ["command answers a sample 0.60 s old (timeout 0.50 s): refused as stale"]
     assert guard.counters.stale == 1 and guard.counters.commands == 1
-    assert guard.applied(12.0) == {0: 0.0, 1: 0.0}  # the old command timed out; the stale one never applied
+    assert guard.applied(12.0) == {0: 0.0,
+                                   # the old command timed out; the stale one never applied
+                                   1: 0.0}
     assert guard.command([0], [0.4], 12.0, "c") == []  # unstamped commands are taken at receipt
     assert guard.applied(12.0)[0] == 0.4
 
@@ -73,13 +79,15 @@ def test_a_reset_while_hot_is_refused_and_the_firmware_cut_latches_the_guard_on_
     guard = DutyGuard({0: 1.0}, timeout_s=0.5, overheat_c=80.0, overheat_release_c=75.0)
     guard.command([0], [0.4], 0.0, "pid")
     guard.observe_temperature(78.0)
-    guard.observe_firmware_cut(True)  # the firmware's estimate reached its cut before this reading did
+    # the firmware's estimate reached its cut before this reading did
+    guard.observe_firmware_cut(True)
     assert guard.overheated and guard.applied(0.0) == {0: 0.0}
     ok, message = guard.reset_overheat()
     assert not ok and "still 78.0 degC" in message
     guard.observe_temperature(70.0)
     assert guard.reset_overheat()[0]
-    guard.observe_firmware_cut(True)  # the bit the firmware still sends until CLEAR_FAULT lands: no new cut
+    # the bit the firmware still sends until CLEAR_FAULT lands: no new cut
+    guard.observe_firmware_cut(True)
     assert not guard.overheated and guard.counters.overheat_cuts == 1
     guard.observe_firmware_cut(False)
     guard.observe_firmware_cut(True)  # a new cut
@@ -90,6 +98,7 @@ def test_a_hold_zeroes_every_channel_until_released():
     guard = DutyGuard({0: 1.0, 1: 1.0}, timeout_s=0.5, overheat_c=80.0, overheat_release_c=75.0)
     guard.command([0, 1], [0.3, 0.4], 0.0, "pid")
     guard.hold("another driver on the bench")
-    assert guard.applied(0.1) == {0: 0.0, 1: 0.0} and guard.last_problem == "another driver on the bench"
+    assert guard.applied(0.1) == {0: 0.0,
+                                  1: 0.0} and guard.last_problem == "another driver on the bench"
     guard.release_hold()
     assert guard.applied(0.1) == {0: 0.3, 1: 0.4}

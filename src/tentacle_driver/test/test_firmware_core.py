@@ -13,7 +13,8 @@ from tentacle_driver.line_noise import corrupt_frames, random_frames
 
 
 def frames_of(core: FirmwareCore) -> list[tuple[str, dict]]:
-    return [item.decode() for item in p.FrameDecoder().feed(core.take_output()) if isinstance(item, p.Frame)]
+    return [item.decode() for item in p.FrameDecoder().feed(core.take_output())
+            if isinstance(item, p.Frame)]
 
 
 def test_core_answers_hello_and_streams_the_tentacle_at_100_hz():
@@ -49,8 +50,10 @@ def test_bench_core_filters_the_plant_inputs():
     core.inputs.encoder = -321
     core.set_inputs()
     core.receive(p.encode_frame("hello", 0, {"protocol": 1}), 0)
-    for k in range(10):  # a DUTY every 100 ms: the firmware zeroes a duty not refreshed within 300 ms
-        # A live junction under heat: each 10 Hz read a KMeter step apart (a frozen one cuts the heat).
+    # a DUTY every 100 ms: the firmware zeroes a duty not refreshed within 300 ms
+    for k in range(10):
+        # A live junction under heat: each 10 Hz read a KMeter step apart (a frozen one cuts the
+        # heat).
         core.inputs.thermocouple_c = 41.25 + 0.25 * (k % 2)
         core.set_inputs()
         core.receive(p.encode_frame("duty", 1 + k, {"items": [(0, p.duty_raw(0.2))]}), k * 100_000)
@@ -67,15 +70,17 @@ def test_bench_core_filters_the_plant_inputs():
 def test_both_decoders_accept_the_same_frames_of_a_corrupted_stream():
     rng = np.random.default_rng(11)
     frames = random_frames(rng, 3000)
-    stream = corrupt_frames(frames, rng, ber=1e-3, garbage_probability=0.02, truncate_probability=0.02)
+    stream = corrupt_frames(frames, rng, ber=1e-3, garbage_probability=0.02,
+                            truncate_probability=0.02)
     assert FirmwareDecoder().feed(stream.data) == p.accepted_frames(stream.data)
 
 
 @settings(max_examples=300, deadline=None)
 @given(st.lists(st.one_of(st.binary(max_size=80), st.sampled_from([
     p.encode_frame("heartbeat", 3), p.encode_frame("duty", 4, {"items": [(0, 5)]}),
-    p.encode_frame("bench_sample", 5, {"t_us": 1, "encoder": 2, "temperature_cc": 3, "current_ma": 4,
-                                       "battery_mv": 5, "duty": 6, "mode": 0, "state": 8})])), max_size=12))
+    p.encode_frame("bench_sample", 5,
+                   {"t_us": 1, "encoder": 2, "temperature_cc": 3, "current_ma": 4,
+                    "battery_mv": 5, "duty": 6, "mode": 0, "state": 8})])), max_size=12))
 def test_decoders_agree_on_arbitrary_bytes(chunks):
     data = b"".join(chunks)
     assert FirmwareDecoder().feed(data) == p.accepted_frames(data)

@@ -26,4 +26,5 @@ def test_auto_without_a_teensy_names_what_it_looked_for():
 
 
 def test_a_named_port_is_used_as_given():
-    assert resolve_port("/dev/ttyTeensy", [port("/dev/ttyACM0", 0x16C0, 0x0483)]) == "/dev/ttyTeensy"
+    assert resolve_port("/dev/ttyTeensy",
+                        [port("/dev/ttyACM0", 0x16C0, 0x0483)]) == "/dev/ttyTeensy"

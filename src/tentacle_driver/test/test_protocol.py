@@ -22,14 +22,16 @@ def golden_lines() -> list[tuple[str, str, bytes, dict[str, str]]]:
         if not text or text.startswith("#"):
             continue
         name, direction, hex_bytes, *pairs = text.split()
-        lines.append((name, direction, bytes.fromhex(hex_bytes), dict(pair.split("=", 1) for pair in pairs)))
+        lines.append((name, direction, bytes.fromhex(hex_bytes),
+                      dict(pair.split("=", 1) for pair in pairs)))
     return lines
 
 
 def parse_value(text: str, decoded: object) -> object:
     """A field as the golden file writes it, in the decoded value's shape."""
     if isinstance(decoded, list) and (not decoded or isinstance(decoded[0], tuple)):
-        return [] if text == "-" else [tuple(int(v) for v in item.split(":")) for item in text.split(";")]
+        return [] if text == "-" else [tuple(int(v) for v in item.split(":"))
+                                       for item in text.split(";")]
     if isinstance(decoded, list):
         return [int(v) for v in text.split(",")]
     return float(text) if isinstance(decoded, float) else int(text)
@@ -41,10 +43,12 @@ REJECTS = [line for line in golden_lines() if line[1] == "reject"]
 
 def test_the_golden_file_covers_every_message_type():
     assert {name for name, *_ in FRAMES} == set(p.LAYOUTS)
-    assert {fields["reason"] for *_, fields in REJECTS} == {"crc", "version", "short", "cobs", "length", "type"}
+    assert {fields["reason"] for *_, fields in REJECTS} == {"crc", "version", "short", "cobs",
+                                                            "length", "type"}
 
 
-@pytest.mark.parametrize("name,direction,wire,fields", FRAMES, ids=[f"{n}-{f['seq']}" for n, _, _, f in FRAMES])
+@pytest.mark.parametrize("name,direction,wire,fields", FRAMES,
+                         ids=[f"{n}-{f['seq']}" for n, _, _, f in FRAMES])
 def test_golden_frame_decodes_to_its_fields_and_reencodes_to_its_bytes(name, direction, wire, fields):
     decoder = p.FrameDecoder()
     items = list(decoder.feed(wire))
@@ -65,7 +69,8 @@ def test_golden_reject_is_refused_for_its_reason(name, direction, wire, fields):
     assert len(items) == 1
     if reason in ("length", "type"):
         assert isinstance(items[0], p.Frame)
-        with pytest.raises(p.ProtocolError, match="unknown type" if reason == "type" else "payload|items"):
+        with pytest.raises(p.ProtocolError,
+                           match="unknown type" if reason == "type" else "payload|items"):
             items[0].decode()
     else:
         assert isinstance(items[0], p.Rejected) and items[0].reason == reason
@@ -106,7 +111,8 @@ def test_encoder_refuses_what_does_not_fit_its_layout():
     with pytest.raises(p.ProtocolError, match="torque"):
         p.encode_frame("torque", 0, {"torque_unm": 2**40})
     with pytest.raises(p.ProtocolError, match="6 values"):
-        p.encode_frame("tentacle_sample", 0, {"t_us": 0, "hall": [0] * 5, "duty": [0] * 12, "state": 0})
+        p.encode_frame("tentacle_sample", 0,
+                       {"t_us": 0, "hall": [0] * 5, "duty": [0] * 12, "state": 0})
 
 
 @settings(max_examples=300, deadline=None)
@@ -119,16 +125,19 @@ def test_random_bytes_never_crash_the_decoder_and_only_real_frames_come_out(data
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.integers(0, 65535), st.lists(st.tuples(st.integers(0, 11), st.integers(0, 65535)), max_size=12),
+@given(st.integers(0, 65535),
+       st.lists(st.tuples(st.integers(0, 11), st.integers(0, 65535)), max_size=12),
        st.integers(0, 2**64 - 1))
 def test_duty_and_sample_frames_round_trip(seq, items, t_us):
     for name, fields in (("duty", {"items": items}),
-                         ("tentacle_sample", {"t_us": t_us, "hall": [seq] * 6, "duty": [seq] * 12, "state": 8})):
+                         ("tentacle_sample",
+                          {"t_us": t_us, "hall": [seq] * 6, "duty": [seq] * 12, "state": 8})):
         frames = list(p.FrameDecoder().feed(p.encode_frame(name, seq, fields)))
         assert frames[0].seq == seq
         decoded_name, decoded = frames[0].decode()
         assert decoded_name == name
-        assert decoded == {k: [tuple(i) for i in v] if k == "items" else v for k, v in fields.items()}
+        assert decoded == {k: [tuple(i) for i in v] if k == "items" else v for k,
+                           v in fields.items()}
 
 
 def test_corrupted_stream_at_ber_1e3_accepts_every_intact_frame_and_nothing_else():
@@ -144,4 +153,5 @@ def test_corrupted_stream_at_ber_1e3_accepts_every_intact_frame_and_nothing_else
     accepted_seqs = {a[1] for a in accepted}
     lost = [seq for seq, ok in enumerate(stream.intact) if ok and seq not in accepted_seqs]
     assert not lost, f"intact frames lost: {lost[:10]}"
-    assert sum(stream.intact) > 2500  # most frames survive 1e-3; the corrupted rest must all be refused
+    # most frames survive 1e-3; the corrupted rest must all be refused
+    assert sum(stream.intact) > 2500

@@ -31,7 +31,8 @@ def test_clock_map_stamps_keep_rising_through_a_burst():
     clock = ClockMap(window_s=10.0)
     # A backlog: frames 10 ms apart on the device, all read at host 1 s; then live, 1 ms transit.
     burst = [clock.observe(k * 10_000, 1_000_000_000) for k in range(6)]
-    live = [clock.observe(t_us, t_us * 1000 + 1_000_000) for t_us in range(60_000, 3_000_000, 10_000)]
+    live = [clock.observe(t_us,
+                          t_us * 1000 + 1_000_000) for t_us in range(60_000, 3_000_000, 10_000)]
     stamps = burst + live
     assert all(b > a for a, b in zip(stamps, stamps[1:]))
     assert live[-1] == 2_990_000_000 + 1_000_000  # the fast transit's offset, slewed in within 2 s
@@ -62,16 +63,19 @@ class Peer:
             for item in decoder.feed(data):
                 if isinstance(item, p.Frame) and item.decode()[0] == "hello":
                     os.write(self.master, p.encode_frame("hello_reply", 0, dict(
-                        protocol=1, fw_major=0, fw_minor=1, fw_patch=0, profile=self.profile, channels=1,
+                        protocol=1, fw_major=0, fw_minor=1, fw_patch=0, profile=self.profile,
+                        channels=1,
                         sample_hz=40, watchdog_ms=150, pwm_hz=1000)))
                     for k, t_us in enumerate(self.times_us, start=1):
                         time.sleep(0.025)  # at the bench's 40 Hz
                         os.write(self.master, p.encode_frame("bench_sample", k, dict(
-                            t_us=t_us, encoder=k, temperature_cc=2200, current_ma=0, battery_mv=3900,
+                            t_us=t_us, encoder=k, temperature_cc=2200, current_ma=0,
+                            battery_mv=3900,
                             duty=0, mode=0, state=8)))
 
     def close(self):
-        # The serving thread ends before the descriptors are closed: a closed number is reused by the
+        # The serving thread ends before the descriptors are closed: a closed number is reused by
+        # the
         # next test's pty, where a thread still reading it would answer that test's HELLO.
         self.stop.set()
         os.close(self.slave)  # its read on the master now fails, which ends it
@@ -124,7 +128,8 @@ def test_one_frame_with_an_absurd_device_time_is_dropped_and_the_stamps_stay_san
     assert [f["encoder"] for _, f, _ in received] == [1, 2, 4, 5, 6]
     assert link.counters["implausible_time"] == 1
     stamps = [r.stamp_ns for _, _, r in received]
-    assert all(0 < s <= r.host_ns for s, (_, _, r) in zip(stamps, received)) and stamps == sorted(stamps)
+    assert all(0 < s <= r.host_ns for s,
+               (_, _, r) in zip(stamps, received)) and stamps == sorted(stamps)
 
 
 def test_a_first_frame_with_an_absurd_time_gives_way_once_the_others_agree(tmp_path):
@@ -138,13 +143,15 @@ def test_a_first_frame_with_an_absurd_time_gives_way_once_the_others_agree(tmp_p
 
 
 def test_a_failing_callback_costs_one_frame_not_the_reader(tmp_path):
-    link, received, events, alive = run_link(tmp_path, p.PROFILES["bench"], "bench", fail_on_encoder=2, expect=4)
+    link, received, events, alive = run_link(tmp_path, p.PROFILES["bench"], "bench",
+                                             fail_on_encoder=2, expect=4)
     assert alive and link.counters["callback_errors"] == 1
     assert [f["encoder"] for _, f, _ in received] == [1, 3, 4, 5]
     assert any("a publisher failed" in text for _, text in events)
 
 
-@pytest.mark.filterwarnings("ignore::pytest.PytestUnhandledThreadExceptionWarning")  # the death is the point
+# the death is the point
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnhandledThreadExceptionWarning")
 def test_a_dead_reader_thread_is_restarted(tmp_path):
     path = tmp_path / "tty"
     peer = Peer(path, p.PROFILES["bench"], [k * 25_000 for k in range(1, 200)])

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from tentacle_driver.protocol import STATE_BITS, bench_sample, hall_volts
-from tentacle_driver.virtual_firmware import VirtualFirmware, bench_firmware, play_program, samples, step_bench
+from tentacle_driver.virtual_firmware import (VirtualFirmware, bench_firmware, play_program,
+                                              samples, step_bench)
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.hall import HallCalibration
 from tentacle_model.parameters import with_overrides
@@ -31,7 +32,8 @@ def test_the_current_is_the_firmware_s_2000_reading_mean_of_the_pwm_modulated_ad
     idle, on = readings[40:80], readings[-200:]
     # fig. 2.17b's 0.047 A per reading, averaged over 2000 (§2.4.4): about a milliamp
     assert np.std(idle) == pytest.approx(0.047 / math.sqrt(2000), rel=0.5)
-    assert np.mean(on) == pytest.approx(0.1 * plant.current_on_a, rel=0.05)  # the mean of an on/off current
+    assert np.mean(on) == pytest.approx(0.1 * plant.current_on_a,
+                                        rel=0.05)  # the mean of an on/off current
 
 
 def test_the_thermocouple_is_the_25_read_mean_of_the_kmeter():
@@ -72,7 +74,8 @@ def test_full_duty_is_cut_near_the_limit_and_never_reheats_until_cleared(cut_c):
         duties.append(reported["duty"])
         peak = max(peak, plant.temperature_c)
     cut = next(k for k, state in enumerate(states) if state & STATE_BITS["overheat"])
-    assert all(state & STATE_BITS["overheat"] for state in states[cut:])  # latched for the rest of the minute
+    assert all(state & STATE_BITS["overheat"]
+               for state in states[cut:])  # latched for the rest of the minute
     assert max(duties[cut + 1:]) == 0
     assert peak < cut_c + 3.0  # at full duty unchecked the wire passes 150 degC within a minute
     firmware.send("clear_fault")

@@ -43,7 +43,8 @@ METHODS = ("forc", "dual", "least-squares")
 # every reversal curve's polynomial and of the interpolation between curves.
 DEFAULT_METHOD = "least-squares"
 NEEDED = ["/bench/strain", "/bench/temperature"]
-DUTY_TOPIC = "/duty_cycle/applied"  # FORC and dual cut their curves from its constant holds; least squares needs none
+# FORC and dual cut their curves from its constant holds; least squares needs none
+DUTY_TOPIC = "/duty_cycle/applied"
 
 
 def split_load(raw: str) -> tuple[str, float | None]:
@@ -59,7 +60,8 @@ def split_load(raw: str) -> tuple[str, float | None]:
 
 
 def find_bags_with_loads(paths: list[str]) -> list[tuple[Path, float | None]]:
-    """``find_bags``, each bag with the load given as ``BAG:LOAD`` (None: its info's, or --load)."""
+    """``find_bags``, each bag with the load given as ``BAG:LOAD`` (None: its info's, or
+    --load)."""
     found = []
     for raw in paths:
         path, load = split_load(raw)
@@ -78,7 +80,8 @@ def find_bags(paths: list[str]) -> list[Path]:
             found.append(path)
             continue
         inner = sorted({p.parent for p in path.rglob("metadata.yaml")})
-        loose = sorted(p for p in path.rglob("*.mcap") if not (p.parent / "metadata.yaml").is_file())
+        loose = sorted(p for p in path.rglob("*.mcap")
+                       if not (p.parent / "metadata.yaml").is_file())
         if not inner and not loose:
             raise BagError(f"{path}: holds no rosbag2 directory or .mcap file")
         found += inner + loose
@@ -87,23 +90,27 @@ def find_bags(paths: list[str]) -> list[Path]:
 
 def load_data(bag: Path, load_n: float | None, extra: list[str] = ()) -> tuple[LoadData, dict]:
     """The aligned series of one bag (on the strain samples' stamps)."""
-    series = read_bag(bag, NEEDED + [DUTY_TOPIC, topics.EXPERIMENT_INFO] + list(extra), required=NEEDED)
+    series = read_bag(bag, NEEDED + [DUTY_TOPIC, topics.EXPERIMENT_INFO] + list(extra),
+                      required=NEEDED)
     info = experiment_info(series, bag)
     load = load_n if load_n is not None else info.get("load_n", info.get("load"))
     if load is None:
         raise BagError(f"{bag}: no /experiment/info with the load; pass --load N")
     strain = series["/bench/strain"]
-    origin_ns = int(strain.time_ns.min())  # every series after the first sample: see Series.time_since_s
+    # every series after the first sample: see Series.time_since_s
+    origin_ns = int(strain.time_ns.min())
     t = strain.time_since_s(origin_ns)
     order = np.argsort(t)
     t = t[order]
     eps = strain.values("strain")[order]
     temp_series = series["/bench/temperature"]
-    temperature = np.interp(t, temp_series.time_since_s(origin_ns), temp_series.values("temperature"))
+    temperature = np.interp(t, temp_series.time_since_s(origin_ns),
+                            temp_series.values("temperature"))
     if DUTY_TOPIC in series:
         duty_series = series[DUTY_TOPIC]
         duty_values = first_duty(duty_series, 0.0)
-        duty = duty_values[np.clip(np.searchsorted(duty_series.time_since_s(origin_ns), t, side="right") - 1, 0, None)]
+        duty = duty_values[np.clip(np.searchsorted(duty_series.time_since_s(origin_ns), t,
+                                                   side="right") - 1, 0, None)]
     else:  # a measured table, say: no duty was recorded
         duty = np.full(t.shape, np.nan)
     data = LoadData(float(load), t, temperature, eps, duty, str(bag), origin_ns)
@@ -121,16 +128,21 @@ def _series_of(bag: Path, load_n: float | None, thermal: ThermalModel | None = N
 
 def estimated_input(data: LoadData, series: dict, thermal: ThermalModel, bag: Path) -> LoadData:
     """``data`` with the thermocouple replaced by the wire's temperature, smoothed over the whole
-    recording from the thermocouple and the power the wire took (``thermal.smooth_temperature``)."""
+    recording from the thermocouple and the power the wire took
+    (``thermal.smooth_temperature``)."""
     power = series.get(topics.BENCH_POWER)
     if power is None or not power.messages:
-        raise BagError(f"{bag}: --input estimated needs {topics.BENCH_POWER} (battery voltage and heater current), "
-                       "from which the wire's temperature is reconstructed; this bag has none: identify it with "
+        raise BagError(f"{bag}: --input estimated needs {topics.BENCH_POWER} (battery voltage and "
+                       "heater current), "
+                       "from which the wire's temperature is reconstructed; this bag has none: "
+                       "identify it with "
                        "--input thermocouple")
     if thermal.pickup_c_per_a > 0.0 and np.isnan(data.duty).all():
-        raise BagError(f"{bag}: --input estimated takes the thermocouple's PWM pickup off its readings, which needs "
+        raise BagError(f"{bag}: --input estimated takes the thermocouple's PWM pickup off its "
+                       "readings, which needs "
                        f"{DUTY_TOPIC}; this bag has none: identify it with --input thermocouple")
-    return replace(data, temperature_c=smooth_temperature(thermal, thermal_record(data, power, thermal)))
+    return replace(data,
+                   temperature_c=smooth_temperature(thermal, thermal_record(data, power, thermal)))
 
 
 def thermal_record(data: LoadData, power, thermal: ThermalModel) -> ThermalRecord:
@@ -139,7 +151,8 @@ def thermal_record(data: LoadData, power, thermal: ThermalModel) -> ThermalRecor
     volts, amps = power.values("voltage"), topics.heater_current_a(power.values("current"))
     current = np.interp(data.t, power_t, amps)
     drive = None if np.isnan(data.duty).all() else pickup_drive_a(data.duty, current, data.t)
-    return ThermalRecord(data.t, np.interp(data.t, power_t, volts * amps), thermal.length_m(data.strain),
+    return ThermalRecord(data.t, np.interp(data.t, power_t, volts * amps),
+                         thermal.length_m(data.strain),
                          data.temperature_c, drive)
 
 
@@ -148,7 +161,8 @@ def check_method(method: str) -> None:
         raise IdentificationError(f"unknown method '{method}' (known: {', '.join(METHODS)})")
 
 
-def read_histories(paths: list[str], load_n: float | None = None, thermal: ThermalModel | None = None,
+def read_histories(paths: list[str], load_n: float | None = None,
+                   thermal: ThermalModel | None = None,
                    workers: int | None = None) -> tuple[dict[float, list[LoadData]], list[str]]:
     """Every bag in ``paths`` as aligned series, by load; and the bags' names (provenance).
     With ``thermal`` the temperature is the wire's, reconstructed from each bag's power.
@@ -171,7 +185,8 @@ def read_histories(paths: list[str], load_n: float | None = None, thermal: Therm
 
 
 def identify(paths: list[str], method: str = DEFAULT_METHOD, *, load_n: float | None = None,
-             input_kind: str = "thermocouple", thermal_model: str | Path | None = None, workers: int | None = None,
+             input_kind: str = "thermocouple", thermal_model: str | Path | None = None,
+             workers: int | None = None,
              **grid) -> PreisachModel:
     """One (MISO) model from every bag in ``paths``; ``grid``: see ``identify_histories``;
     ``workers``: see ``read_histories``.
@@ -180,7 +195,8 @@ def identify(paths: list[str], method: str = DEFAULT_METHOD, *, load_n: float | 
     thermocouple and power with ``thermal_model`` (default: the shipped bench model)."""
     check_method(method)  # before reading any bag
     if input_kind not in MODEL_INPUTS:
-        raise IdentificationError(f"unknown input '{input_kind}' (known: {', '.join(MODEL_INPUTS)})")
+        raise IdentificationError(f"unknown input '{input_kind}' (known: "
+                                  f"{', '.join(MODEL_INPUTS)})")
     thermal = None
     if input_kind == "estimated":
         thermal_path = Path(thermal_model) if thermal_model is not None else DEFAULT_THERMAL_MODEL
@@ -214,8 +230,10 @@ def load_interpolation_summary(model: PreisachModel) -> str:
             f"shift {sum(choice['shift']):.2f} % of the stroke)")
 
 
-def identify_histories(by_load: dict[float, list[LoadData]], names: list[str], method: str = DEFAULT_METHOD, *,
-                       grid_step_c: float = 3.0, beta0_c: float | None = None, alpha0_c: float | None = None,
+def identify_histories(by_load: dict[float, list[LoadData]], names: list[str],
+                       method: str = DEFAULT_METHOD, *,
+                       grid_step_c: float = 3.0, beta0_c: float | None = None,
+                       alpha0_c: float | None = None,
                        interpolation: str | None = None, load_interpolation: str | None = None,
                        reversible: bool = False) -> PreisachModel:
     """One (MISO) model from ``read_histories``' output on the grid beta0..alpha0.
@@ -240,12 +258,16 @@ def identify_histories(by_load: dict[float, list[LoadData]], names: list[str], m
     if load_interpolation is None:
         load_interpolation = "auto" if method == "least-squares" else "blend"
     if load_interpolation not in LOAD_INTERPOLATIONS:
-        raise IdentificationError(f"load interpolation '{load_interpolation}': one of {', '.join(LOAD_INTERPOLATIONS)}")
+        raise IdentificationError(f"load interpolation '{load_interpolation}': one of "
+                                  f"{', '.join(LOAD_INTERPOLATIONS)}")
     if load_interpolation != "blend" and method != "least-squares":
-        raise IdentificationError(f"--load-interpolation {load_interpolation} is for --method least-squares")
+        raise IdentificationError(f"--load-interpolation {load_interpolation} is for --method "
+                                  "least-squares")
     if not alpha0_c - beta0_c >= 3 * grid_step_c:
-        raise IdentificationError(f"grid {beta0_c:g}..{alpha0_c:g} degC is too narrow for {grid_step_c:g} K steps "
-                                  "(without --beta0/--alpha0 least squares takes the range every history visits)")
+        raise IdentificationError(f"grid {beta0_c:g}..{alpha0_c:g} degC is too narrow for "
+                                  f"{grid_step_c:g} K steps "
+                                  "(without --beta0/--alpha0 least squares takes the range every "
+                                  "history visits)")
     nodes = grid_nodes(beta0_c, alpha0_c, grid_step_c)
     data = []
     for load, items in sorted(by_load.items()):
@@ -257,19 +279,25 @@ def identify_histories(by_load: dict[float, list[LoadData]], names: list[str], m
         merged = []
         for load, items in sorted(by_load.items()):
             if len(items) > 1:
-                raise IdentificationError(f"least squares takes one history per load; {len(items)} bags at {load:g} N")
+                raise IdentificationError("least squares takes one history per load; "
+                                          f"{len(items)} bags at {load:g} N")
             merged.append(items[0])
         if load_interpolation == "blend" or len(merged) < 2:
             return identify_least_squares(merged, nodes, bags=names, reversible=reversible)
-        return _least_squares_by_load_shift(merged, nodes, grid_step_c, names, load_interpolation, reversible)
+        return _least_squares_by_load_shift(merged, nodes, grid_step_c, names, load_interpolation,
+                                            reversible)
     for load, items in by_load.items():
         if len(items) > 1:
-            raise IdentificationError(f"FORC identification takes one bag per load; {len(items)} at {load:g} N")
+            raise IdentificationError(f"FORC identification takes one bag per load; {len(items)} "
+                                      f"at {load:g} N")
     for item in data:
         if np.isnan(item.duty).all():
-            raise IdentificationError(f"{item.where}: {method} cuts its curves from holds of constant duty "
-                                      f"(>= 30 s), and the bag has no {DUTY_TOPIC}: use --method least-squares")
-    return identify_forc(data, nodes, dual=(method == "dual"), interpolation=interpolation or "bicubic",
+            raise IdentificationError(f"{item.where}: {method} cuts its curves from holds of "
+                                      "constant duty "
+                                      f"(>= 30 s), and the bag has no {DUTY_TOPIC}: use --method "
+                                      "least-squares")
+    return identify_forc(data, nodes, dual=(method == "dual"),
+                         interpolation=interpolation or "bicubic",
                          bags=names)
 
 
@@ -289,15 +317,18 @@ def data_grid(by_load: dict[float, list[LoadData]], method: str) -> tuple[float,
 
 
 def grid_nodes(low_c: float, high_c: float, step_c: float) -> np.ndarray:
-    """Equally spaced nodes from ``low_c`` to ``high_c``, about ``step_c`` apart (at least 3 cells)."""
+    """Equally spaced nodes from ``low_c`` to ``high_c``, about ``step_c`` apart (at least 3
+    cells)."""
     steps = max(3, int(round((high_c - low_c) / step_c)))
     return low_c + (high_c - low_c) * np.arange(steps + 1) / steps
 
 
-def _least_squares_by_load_shift(data: list[LoadData], nodes: np.ndarray, step_c: float, names: list[str],
+def _least_squares_by_load_shift(data: list[LoadData], nodes: np.ndarray, step_c: float,
+                                 names: list[str],
                                  mode: str, reversible: bool = False) -> PreisachModel:
     """Least squares with a load shift (``mode`` shift), or the better of shift and blend on each
-    interior load held out (``mode`` auto). ``nodes``: the grid in real temperatures, ``step_c`` apart."""
+    interior load held out (``mode`` auto). ``nodes``: the grid in real temperatures, ``step_c``
+    apart."""
 
     def fit(items: list[LoadData], shifted: bool) -> PreisachModel:
         if not shifted:
@@ -307,7 +338,8 @@ def _least_squares_by_load_shift(data: list[LoadData], nodes: np.ndarray, step_c
         shifts = [shift * (d.load_n - reference) for d in items]
         # The grid widened to every load's effective range.
         widened = grid_nodes(float(nodes[0]) - max(shifts), float(nodes[-1]) - min(shifts), step_c)
-        return identify_least_squares(items, widened, bags=names, load_shift_k=shift, reversible=reversible)
+        return identify_least_squares(items, widened, bags=names, load_shift_k=shift,
+                                      reversible=reversible)
 
     scores = None
     shifted = True
@@ -321,43 +353,52 @@ def _least_squares_by_load_shift(data: list[LoadData], nodes: np.ndarray, step_c
     model = fit(data, shifted)
     if shifted:  # the slope each branch shows, beside the one both share
         model.provenance.notes["load_shift_by_branch"] = {
-            branch: round(clausius_clapeyron_shift(data, branch), 5) for branch in ("heating", "cooling")}
+            branch: round(clausius_clapeyron_shift(data, branch),
+                          5) for branch in ("heating", "cooling")}
     if scores is not None:
         model.provenance.notes["held_out_rmse_pct"] = {
-            "loads": [d.load_n for d in data[1:-1]], **scores, "chosen": "shift" if shifted else "blend"}
+            "loads": [d.load_n for d in data[1:-1]], **scores,
+            "chosen": "shift" if shifted else "blend"}
     elif mode == "auto":
         model.provenance.notes["held_out_rmse_pct"] = {
-            "loads": [], "chosen": "shift", "why": "two loads: no interior load to hold out, so the physics' shift"}
+            "loads": [], "chosen": "shift",
+            "why": "two loads: no interior load to hold out, so the physics' shift"}
     return model
 
 
 def identify_thermal(paths: list[str], *, ambient_c: float | None = None, l0_m: float = 0.040,
-                     max_extension_m: float = 0.064, sensor_average_s: float = 2.5) -> ThermalModel:
+                     max_extension_m: float = 0.064,
+                     sensor_average_s: float = 2.5) -> ThermalModel:
     """Eq. E.8 from the steady states of PWM-grid bags (length L = L0 + u, u from the strain), the
     thermocouple's PWM pickup from the thermal-pulses bag's probes (``pickup_from_probes``; none
     without probes), then the heat capacities, the thermocouple's lag and the pickup's time
     constant from the same bags' whole series."""
     rows, probe_rows, ambients, records = [], [], [], []
-    geometry = ThermalModel(math.nan, math.nan, math.nan, math.nan, 0, l0_m=l0_m, max_extension_m=max_extension_m)
+    geometry = ThermalModel(math.nan, math.nan, math.nan, math.nan, 0, l0_m=l0_m,
+                            max_extension_m=max_extension_m)
     for bag in find_bags(paths):
         data, extra = load_data(bag, 0.0, extra=[topics.BENCH_POWER])
         if topics.BENCH_POWER not in extra["series"]:
-            raise BagError(f"{bag}: missing topic {topics.BENCH_POWER} (battery voltage and current)")
+            raise BagError(f"{bag}: missing topic {topics.BENCH_POWER} (battery voltage and "
+                           "current)")
         if DUTY_TOPIC not in extra["series"]:
-            raise BagError(f"{bag}: missing topic {DUTY_TOPIC} (the thermal model's steady states are its holds)")
+            raise BagError(f"{bag}: missing topic {DUTY_TOPIC} (the thermal model's steady states "
+                           "are its holds)")
         power = extra["series"][topics.BENCH_POWER]
         signals = (power.time_since_s(data.origin_ns), power.values("voltage"),
                    topics.heater_current_a(power.values("current")))
         states = steady_states(data, *signals)
         if states.size:
             rows.append(states)
-        probe_rows.append(steady_states(data, *signals, min_hold_s=PICKUP_PROBE_HOLD_S, tail_s=PICKUP_PROBE_TAIL_S))
+        probe_rows.append(steady_states(data, *signals, min_hold_s=PICKUP_PROBE_HOLD_S,
+                                        tail_s=PICKUP_PROBE_TAIL_S))
         cold = data.duty == 0.0
         if cold.any():
             ambients.append(float(np.min(data.temperature_c[cold])))
         records.append(thermal_record(data, power, geometry))
     if not rows:
-        raise IdentificationError("thermal model: no steady states (holds of constant duty >= 30 s) in the bags")
+        raise IdentificationError("thermal model: no steady states (holds of constant duty >= 30 "
+                                  "s) in the bags")
     states = np.vstack(rows)
     ambient = ambient_c if ambient_c is not None else float(np.median(ambients))
     volts, amps, strain, temperature, duty = states.T
@@ -369,6 +410,8 @@ def identify_thermal(paths: list[str], *, ambient_c: float | None = None, l0_m: 
     count = sum(n for _, n in probes)
     if count:  # E.8 again on the readings without the pickup
         pickup = sum(c * n for c, n in probes) / count
-        steady = replace(fit_thermal_model(volts, amps, length, temperature, ambient, pickup_c_per_a=pickup,
-                                           pickup_drive_a=drive), l0_m=l0_m, max_extension_m=max_extension_m)
+        steady = replace(fit_thermal_model(volts, amps, length, temperature, ambient,
+                                           pickup_c_per_a=pickup,
+                                           pickup_drive_a=drive), l0_m=l0_m,
+                         max_extension_m=max_extension_m)
     return fit_thermal_dynamics(steady, records, sensor_average_s)

@@ -41,11 +41,10 @@ from .sim_clock import SimClock
 SERVED_MODEL_MAX_RATE_FACTOR = 10.0
 
 
-
 @dataclass(frozen=True)
 class LinkOutage:
-    """The link between the two hosts pulled for ``length_s``, ``at_s`` after the reference generator starts (wall
-    time; its reference begins a second or two later)."""
+    """The link between the two hosts pulled for ``length_s``, ``at_s`` after the reference
+    generator starts (wall time; its reference begins a second or two later)."""
 
     at_s: float
     length_s: float
@@ -71,7 +70,8 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     for comparison. A ``rate_factor`` of 1 runs in real time without sim time, as on the hardware.
     """
     if run.controller not in BENCH_CONTROLLERS:
-        raise GraphError(f"unknown controller '{run.controller}' (have {', '.join(BENCH_CONTROLLERS)})")
+        raise GraphError(f"unknown controller '{run.controller}' (have "
+                         f"{', '.join(BENCH_CONTROLLERS)})")
     if run.controller in NEEDS_SERVER and run.rate_factor > SERVED_MODEL_MAX_RATE_FACTOR:
         run = replace(run, rate_factor=SERVED_MODEL_MAX_RATE_FACTOR)
     if run.controller in NEEDS_MODEL and run.model_file is None:
@@ -80,9 +80,11 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     if run.driver not in ("mock", "serial"):
         raise GraphError(f"{run.name}: driver '{run.driver}' is not mock or serial")
     if run.driver == "serial" and not real_time:
-        raise GraphError(f"{run.name}: the serial driver's virtual device runs in real time (rate factor 1)")
+        raise GraphError(f"{run.name}: the serial driver's virtual device runs in real time (rate "
+                         "factor 1)")
     if hosts is not None and not real_time:
-        raise GraphError(f"{run.name}: a two-host run goes in real time (rate factor 1, not {run.rate_factor:g}): "
+        raise GraphError(f"{run.name}: a two-host run goes in real time (rate factor 1, not "
+                         f"{run.rate_factor:g}): "
                          "the runner cannot follow /clock from outside both hosts")
     if outage is not None and hosts is None:
         raise GraphError(f"{run.name}: a link outage needs two hosts")
@@ -118,15 +120,19 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     clock = None if real_time else SimClock(domain_id)
     device = None
     if run.driver == "serial":
-        device, driver = serial_driver_spec(run, partial, driver_params, nodes["driver"], params_file)
+        device, driver = serial_driver_spec(run, partial, driver_params, nodes["driver"],
+                                            params_file)
     else:
-        driver = NodeSpec.of(nodes["driver"], params_file, driver_params, niceness=loop_niceness(real_time)[0])
+        driver = NodeSpec.of(nodes["driver"], params_file, driver_params,
+                             niceness=loop_niceness(real_time)[0])
     outage_wall_ns: list[int] = []
     try:
-        graph.start(NodeSpec.of(nodes["recorder"], params_file, {**sim, "output": str(bag_dir)}), workstation)
+        graph.start(NodeSpec.of(nodes["recorder"], params_file, {**sim, "output": str(bag_dir)}),
+                    workstation)
         if driver_side_bag:
             graph.start(NodeSpec("tentacle_bag", "recorder", "bench_recorder", [],
-                                 {"output": str(partial / "bag_bench"), "topics": BENCH_HOST_TOPICS}), bench_host)
+                                 {"output": str(partial / "bag_bench"),
+                                  "topics": BENCH_HOST_TOPICS}), bench_host)
         controller_params = dict(sim)
         if run.ambient_c is not None:
             controller_params["ambient_c"] = run.ambient_c  # the thermal observer's Te
@@ -136,15 +142,18 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
             # (3 s at 30x, i.e. 0.1 s of wall time) let a busy machine's scheduling hiccup drop
             # the feedforward mid-run (seen in the demo's 3.0 N sine).
             graph.start(NodeSpec.of(nodes["model_server"], params_file,
-                                    {**sim, "model_file": str(run.model_file), "load_n": run.load_n}), workstation)
+                                    {**sim, "model_file": str(run.model_file),
+                                     "load_n": run.load_n}), workstation)
             controller_params.update(load_n=run.load_n,
                                      service_timeout_s=min(60.0, max(0.5, 0.5 * run.rate_factor)))
         elif run.controller in NEEDS_MODEL:
             controller_params.update(model_file=str(run.model_file), load_n=run.load_n)
         graph.start(NodeSpec.of(nodes["controller"], params_file, controller_params,
                                 niceness=loop_niceness(real_time)[1]), workstation)
-        if run.controller in NEEDS_SERVER:  # the feedforward from the run's first sample, however slow the start
-            wait_for_log(graph, nodes["controller"].name, SERVICE_FOUND_MESSAGE, REAL_TIME_START_BUDGET_S, run.name)
+        # the feedforward from the run's first sample, however slow the start
+        if run.controller in NEEDS_SERVER:
+            wait_for_log(graph, nodes["controller"].name, SERVICE_FOUND_MESSAGE,
+                         REAL_TIME_START_BUDGET_S, run.name)
         if real_time:  # the reference's clock starts with its process: the samples flow first
             graph.start(driver, bench_host)
             wait_for_log(graph, driver.name, STREAMING_MESSAGE, REAL_TIME_START_BUDGET_S, run.name)
@@ -152,17 +161,22 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
         # time the driver (whose /clock it is) starts only once they do, so the reference's time 0
         # is the run's first sample and the recorder has the reference from there.
         graph.start(NodeSpec.of(nodes["reference"], params_file,
-                                {**sim, "reference": run.reference.spec, "lead_s": run.reference.lead_s,
-                                 "hold_s": run.reference.hold_s, "wait_for_subscribers": 2}), workstation)
+                                {**sim, "reference": run.reference.spec,
+                                 "lead_s": run.reference.lead_s,
+                                 "hold_s": run.reference.hold_s, "wait_for_subscribers": 2}),
+                    workstation)
         if not real_time:
-            wait_for_log(graph, nodes["reference"].name, LISTENING_MESSAGE, REAL_TIME_START_BUDGET_S, run.name)
+            wait_for_log(graph, nodes["reference"].name, LISTENING_MESSAGE,
+                         REAL_TIME_START_BUDGET_S, run.name)
         if load_reference is not None:
             graph.start(NodeSpec("tentacle_control", "reference_generator", LOAD_GENERATOR, [],
-                                 {**sim, "reference": torque_spec(load_reference, run), "topic": "/bench/load_torque",
+                                 {**sim, "reference": torque_spec(load_reference, run),
+                                  "topic": "/bench/load_torque",
                                   "lead_s": load_reference.lead_s, "hold_s": load_reference.hold_s,
                                   "rate_hz": LOAD_GENERATOR_RATE_HZ}), workstation)
         if not real_time:
-            driver.parameters["wait_for_clock_subscribers"] = graph.sim_time_nodes() + 1  # + this runner's clock
+            # + this runner's clock
+            driver.parameters["wait_for_clock_subscribers"] = graph.sim_time_nodes() + 1
             graph.start(driver)
         duration = run.reference.duration_s
         if clock is not None:
@@ -171,7 +185,8 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
             wait_in_real_time(graph, run, hosts, outage, outage_wall_ns)
         progress(run.name, 1.0)
     finally:
-        if hosts is not None and len(outage_wall_ns) == 1:  # never leave the link down, whatever failed
+        # never leave the link down, whatever failed
+        if hosts is not None and len(outage_wall_ns) == 1:
             outage_wall_ns.append(time.time_ns())
             hosts.link_up()
         killed = graph.stop()
@@ -185,7 +200,8 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     if series_out is not None:
         series_out.update(series)
     start_s = reference_start_s(graph, nodes["reference"].name)
-    metrics = bench_metrics(bag_dir, duration, run.overheat_c, series=series, lead_s=run.reference.lead_s,
+    metrics = bench_metrics(bag_dir, duration, run.overheat_c, series=series,
+                            lead_s=run.reference.lead_s,
                             start_s=start_s)
     if start_s is not None and len(series["reference_t"]):
         # The bag alone knows only when the recorder first heard the reference: recompute with
@@ -194,10 +210,12 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
         metrics["reference_heard_after_s"] = round(float(series["reference_t"][0]) - start_s, 3)
     # Faster than real time the graph stops END_MARGIN_S of sim time after the reference; in real
     # time start-up and discovery come first, so only the bag's start is checked.
-    metrics["bag_timeline"] = timeline_check(bag_dir, None if real_time else duration + END_MARGIN_S)
+    metrics["bag_timeline"] = timeline_check(bag_dir,
+                                             None if real_time else duration + END_MARGIN_S)
     metrics["cooling_bound_s"], metrics["heating_bound_s"] = step_bounds(series, run)
     if load_reference is not None:
-        metrics["disturbance"] = disturbance_metrics(series, load_reference, reference_start_s(graph, LOAD_GENERATOR))
+        metrics["disturbance"] = disturbance_metrics(series, load_reference,
+                                                     reference_start_s(graph, LOAD_GENERATOR))
     if driver_side_bag:
         outage_s = (outage_wall_ns[0] * 1e-9, outage_wall_ns[1] * 1e-9) if outage_wall_ns else None
         metrics["hosts"] = {"discovery": hosts.discovery if hosts is not None else "one host",
@@ -206,7 +224,8 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
         metrics["outage"] = outage_metrics(partial / "bag_bench", bag_dir, *outage_wall_ns,
                                            driver_params["command_timeout_s"])
     write_text(partial / "metrics.json", json.dumps(metrics, indent=2) + "\n")
-    plot_bench(series, partial / f"{run.name}.png", f"{run.name}: {run.controller}, {run.reference.spec}, "
+    plot_bench(series, partial / f"{run.name}.png",
+               f"{run.name}: {run.controller}, {run.reference.spec}, "
                f"{run.load_n:g} N", duration)
     finish_partial(partial, out_dir)
     return metrics
@@ -236,7 +255,8 @@ def serial_driver_spec(run: BenchRun, partial: Path, driver_params: dict, node: 
 
 
 def wait_for_sim_time(clock: SimClock, graph: Graph, run: BenchRun) -> None:
-    """Until the reference has played out in sim time (the driver's /clock), or the wall budget ends."""
+    """Until the reference has played out in sim time (the driver's /clock), or the wall budget
+    ends."""
     duration = run.reference.duration_s
     wall_budget = 30.0 + 5.0 * duration / run.rate_factor
     waited = 0.0
@@ -247,11 +267,13 @@ def wait_for_sim_time(clock: SimClock, graph: Graph, run: BenchRun) -> None:
         graph.check()
         progress(run.name, clock.elapsed_s / duration)
         if waited > wall_budget:
-            raise GraphError(f"{run.name}: sim time reached only {clock.elapsed_s:.1f} of {duration:.1f} s "
+            raise GraphError(f"{run.name}: sim time reached only {clock.elapsed_s:.1f} of "
+                             f"{duration:.1f} s "
                              f"in {waited:.0f} s of wall time (is the mock driver running?)")
 
 
-def wait_in_real_time(graph: Graph, run: BenchRun, hosts: VirtualHosts | None, outage: LinkOutage | None,
+def wait_in_real_time(graph: Graph, run: BenchRun, hosts: VirtualHosts | None,
+                      outage: LinkOutage | None,
                       outage_wall_ns: list[int]) -> None:
     """Until the reference has played out in wall time; pulls the link for ``outage`` on the way
     (``outage_wall_ns`` gets the system-clock times between which it was surely down: after
@@ -265,14 +287,17 @@ def wait_in_real_time(graph: Graph, run: BenchRun, hosts: VirtualHosts | None, o
         if finished_s is None and graph.log_has("reference_generator", "finished"):
             finished_s = time.monotonic()
         if elapsed > duration + REAL_TIME_START_BUDGET_S:
-            raise GraphError(f"{run.name}: the reference generator has not finished {elapsed:.0f} s after its "
-                             f"start ({duration:.0f} s of reference); see its log in {graph.log_dir}")
+            raise GraphError(f"{run.name}: the reference generator has not finished {elapsed:.0f} "
+                             "s after its "
+                             f"start ({duration:.0f} s of reference); see its log in "
+                             f"{graph.log_dir}")
         if outage is not None and hosts is not None:
             if not outage_wall_ns and elapsed >= outage.at_s:
                 hosts.link_down()
                 outage_wall_ns.append(time.time_ns())
             elif len(outage_wall_ns) == 1 and elapsed >= outage.at_s + outage.length_s:
-                outage_wall_ns.append(time.time_ns())  # before: traffic may flow once link_up has begun
+                # before: traffic may flow once link_up has begun
+                outage_wall_ns.append(time.time_ns())
                 hosts.link_up()
         time.sleep(0.05)
         graph.check()

@@ -2,13 +2,13 @@
 driver's duty guard and the bench controller's ``BenchLoop``, stepped sample by sample.
 
 The loop is built from the same parameter file section as the controller node
-(``bench_settings``), the guard and the firmware's limits from the mock driver's; the samples reach the loop in the
-order the driver publishes them (strain first: the step uses the thermal observer as it was
-after the previous sample), and a command computed on sample k is applied from sample k+1, as
-the mock driver's lockstep applies it. The reference ticks at the reference generator's rate; a
-load profile's ODrive torque at the load generator's, as the mock driver hands it to the firmware.
-The bag holds the driver's topics, the reference, the commands and the controller's status,
-so ``bench_metrics``, the plots and every bag reader take it as they take a graph run's.
+(``bench_settings``), the guard and the firmware's limits from the mock driver's; the samples reach
+the loop in the order the driver publishes them (strain first: the step uses the thermal observer
+as it was after the previous sample), and a command computed on sample k is applied from sample
+k+1, as the mock driver's lockstep applies it. The reference ticks at the reference generator's
+rate; a load profile's ODrive torque at the load generator's, as the mock driver hands it to the
+firmware. The bag holds the driver's topics, the reference, the commands and the controller's
+status, so ``bench_metrics``, the plots and every bag reader take it as they take a graph run's.
 
 What it leaves out: DDS and process scheduling (the loop latency is not measured), and for ffb
 the model service's round trip: the served model answers at once (it is updated on every
@@ -76,15 +76,19 @@ class ServedModel:
         return self.model.inverse_detail(strain, self.load_n).temperature_c
 
 
-def build_loop(run: BenchRun, controller: dict, loop_values: dict) -> tuple[BenchLoop, ServedModel | None, float]:
+def build_loop(run: BenchRun, controller: dict,
+               loop_values: dict) -> tuple[BenchLoop, ServedModel | None, float]:
     """The controller's loop from its parameter file section (with the graph's overrides) and
-    that section's resolved ``LOOP`` values; for ffb also the served model and its query period (s)."""
+    that section's resolved ``LOOP`` values; for ffb also the served model and its query period
+    (s)."""
     where = f"{run.controller}'s parameters"
-    gains = gains_from({name: controller.get(name, getattr(PID_DEFAULTS, name)) for name in GAIN_NAMES})
+    gains = gains_from({name: controller.get(name,
+                                             getattr(PID_DEFAULTS, name)) for name in GAIN_NAMES})
     pid = Pid(**{name: getattr(gains, name) for name in GAIN_NAMES})
     loop = bench_loop(PidLaw(pid), loop_values)
     if run.controller == "gs":
-        loop.law = gs_law(pid, resolve(GS, controller, where), load_model(controller["model_file"]))
+        loop.law = gs_law(pid, resolve(GS, controller, where),
+                          load_model(controller["model_file"]))
     if run.controller == "ffb":
         values = resolve(FFB, controller, where)
         loop.law = ffb_law(pid, values)
@@ -97,7 +101,8 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
     """``run`` in one process into ``out_dir`` (must not exist): its bag, metrics.json and plot, as
     ``bench_graph_run.run_bench`` leaves them; returns the metrics."""
     if run.controller not in BENCH_CONTROLLERS:
-        raise GraphError(f"unknown controller '{run.controller}' (have {', '.join(BENCH_CONTROLLERS)})")
+        raise GraphError(f"unknown controller '{run.controller}' (have "
+                         f"{', '.join(BENCH_CONTROLLERS)})")
     if run.controller in NEEDS_MODEL and run.model_file is None:
         raise GraphError(f"controller '{run.controller}' needs a model file (--model MODEL)")
     executable = by_role(bench_graph(run.controller))["controller"].name
@@ -112,7 +117,8 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
     driver = ros_parameters(params_file, "mock_driver")
     channel = loop_values["channel"]
     guard = DutyGuard({channel: float(driver.get("duty_max", [1.0])[0])}, timeout_s=math.inf,
-                      overheat_c=run.overheat_c, overheat_release_c=run.overheat_c - OVERHEAT_RELEASE_K)
+                      overheat_c=run.overheat_c,
+                      overheat_release_c=run.overheat_c - OVERHEAT_RELEASE_K)
     generator = ros_parameters(params_file, "reference_generator")
     reference_period_s = 1.0 / float(generator.get("rate_hz", 40.0))
     params = load_bench_params(run.plant_params, load_n=run.load_n, ambient_c=run.ambient_c)
@@ -120,7 +126,8 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
     torque_reference = None
     if load_reference is not None:  # the ODrive's torque, as the graph's load generator plays it
         params = with_overrides(params, **{"load.mode": "motor"})
-        torque_reference = parse_reference(torque_spec(load_reference, run), lead_s=load_reference.lead_s,
+        torque_reference = parse_reference(torque_spec(load_reference, run),
+                                           lead_s=load_reference.lead_s,
                                            hold_s=load_reference.hold_s)
     plant = BenchPlant(params)
     firmware = bench_firmware(plant, guard.duty_max[channel], run.overheat_c,
@@ -133,7 +140,8 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
     info = {"experiment": f"bench {run.controller} (in process)", "load_n": run.load_n,
             "ambient_c": plant.params.environment.ambient_c, "reference": run.reference.spec}
     extra = {"/bench/strain_reference": (BENCH_TOPICS["/bench/strain_reference"],
-                                          rosbags_qos(reliable=True, depth=1, transient_local=True)),
+                                         rosbags_qos(reliable=True, depth=1,
+                                                     transient_local=True)),
              "/bench/controller_status": (BENCH_TOPICS["/bench/controller_status"],
                                           rosbags_qos(reliable=False, depth=5))}
     recorder = SampleWriter(bag_dir, info, extra_topics=extra, sender=sender)
@@ -145,7 +153,9 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
     true_peak_c = plant.temperature_c
     try:
         for k in range(samples):
-            t = (k + 1) * period_s  # the driver's clock: one period per sample, as the mock driver counts
+            t = (k
+                 # the driver's clock: one period per sample, as the mock driver counts
+                 + 1) * period_s
             sample = replace(step_bench(firmware, guard.applied(t - period_s)[channel]), time_s=t)
             true_peak_c = max(true_peak_c, plant.temperature_c)
             if math.isfinite(sample.thermocouple_c):
@@ -168,19 +178,25 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
                 command = step.duty
                 guard.command([channel], [command], t, owner=sender)
                 extras = loop.status_extras()
-                recorder.write("/bench/controller_status", t, lambda types, header, s=step, e=extras, st=strain:
+                recorder.write("/bench/controller_status", t, lambda types, header, s=step,
+                               e=extras, st=strain:
                                types["tentacle_msgs/msg/BenchStatus"](
-                                   header=header, controller=loop.law.status_name, reference=float(loop.reference),
-                                   strain=float(st), duty_requested=float(s.requested), duty=float(s.duty),
+                                   header=header, controller=loop.law.status_name,
+                                   reference=float(loop.reference),
+                                   strain=float(st), duty_requested=float(s.requested),
+                                   duty=float(s.duty),
                                    capped=bool(s.duty < s.requested),
-                                   temperature_estimate_c=float(loop.observer.estimate_c if loop.protect else math.nan),
-                                   feedforward_c=float(e[0]), setpoint_c=float(e[1]), gain_factor=float(e[2]),
+                                   temperature_estimate_c=float(loop.observer.estimate_c
+                                                                if loop.protect else math.nan),
+                                   feedforward_c=float(e[0]), setpoint_c=float(e[1]),
+                                   gain_factor=float(e[2]),
                                    compute_time_s=float(s.compute_time_s)))
             recorder.sample(plant, command, sample)
             estimate = loop.observe_thermocouple(t, sample.thermocouple_c)
             loop.observe_power(t, sample.battery_v, sample.current_a)
             loop.observe_applied(t, sample.duty)
-            # The server's model follows its input: the reading, or the estimate the node publishes.
+            # The server's model follows its input: the reading, or the estimate the node
+            # publishes.
             fed = estimate if served is not None and served.model.input_kind == "estimated" else sample.thermocouple_c
             if served is not None and fed is not None:
                 modelled = served.observe(fed)
@@ -196,13 +212,17 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
         recorder.close()
     progress(run.name, 1.0)
     series = bench_series(bag_dir)
-    metrics = bench_metrics(bag_dir, duration_s, run.overheat_c, series=series, lead_s=run.reference.lead_s,
+    metrics = bench_metrics(bag_dir, duration_s, run.overheat_c, series=series,
+                            lead_s=run.reference.lead_s,
                             true_peak_c=true_peak_c)
     metrics["bag_timeline"] = timeline_check(bag_dir, duration_s + END_MARGIN_S)
     metrics["cooling_bound_s"], metrics["heating_bound_s"] = step_bounds(series, run)
-    if load_reference is not None:  # the load generator starts with the first sample, as the reference does
-        metrics["disturbance"] = disturbance_metrics(series, load_reference, recorder.start_ns * 1e-9 + t_reference)
-    metrics["in_process"] = {"wall_s": round(time.monotonic() - started, 2), "model_service": "answered at once"
+    # the load generator starts with the first sample, as the reference does
+    if load_reference is not None:
+        metrics["disturbance"] = disturbance_metrics(series, load_reference,
+                                                     recorder.start_ns * 1e-9 + t_reference)
+    metrics["in_process"] = {"wall_s": round(time.monotonic() - started, 2),
+                             "model_service": "answered at once"
                              if served is not None else None}
     write_text(partial / "metrics.json", json.dumps(metrics, indent=2) + "\n")
     plot_bench(series, partial / f"{run.name}.png", f"{run.name}: {run.controller} (in process), "

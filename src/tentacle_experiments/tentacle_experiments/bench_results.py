@@ -22,7 +22,8 @@ from tentacle_model.bench import BenchPlant, load_bench_params
 
 from .link_report import driver_values, loop_latency
 
-LOAD_GENERATOR = "load_generator"  # the second reference_generator: the ODrive's torque for a load profile
+# the second reference_generator: the ODrive's torque for a load profile
+LOAD_GENERATOR = "load_generator"
 LOAD_GENERATOR_RATE_HZ = 10.0  # its rate: the ODrive's torque is a setpoint, not a loop
 REQUIRED_TOPICS = ["/bench/strain", "/bench/temperature", "/bench/strain_reference", "/duty_cycle"]
 STATUS_TOPIC = topics.BENCH_CONTROLLER_STATUS
@@ -67,7 +68,8 @@ def torque_spec(load: Reference, run: BenchRun) -> str:
     return "levels:" + ":".join(f"{force * radius:.6g}" for force in load.levels)
 
 
-def disturbance_metrics(s: dict[str, np.ndarray], load: Reference, start_s: float | None = None) -> list[dict]:
+def disturbance_metrics(s: dict[str, np.ndarray], load: Reference,
+                        start_s: float | None = None) -> list[dict]:
     """Peak error and recovery time after each load step, timed from the load generator's start
     ``start_s`` (else the first strain reference in the bag)."""
     t0 = s["reference_t"][0] if start_s is None else start_s
@@ -116,7 +118,8 @@ def bench_series(bag_dir: Path) -> dict[str, np.ndarray]:
     return out
 
 
-def wire_peaks(series: dict[str, np.ndarray], diagnostics: dict, true_peak_c: float | None) -> dict:
+def wire_peaks(series: dict[str, np.ndarray], diagnostics: dict,
+               true_peak_c: float | None) -> dict:
     """The run's hottest wire, each figure labelled by what measured it: ``peak_temperature_c`` is
     the thermocouple's filtered reading, which trails a fast rise by seconds; these add the
     controller's observer estimate (``peak_wire_estimated_c``, from /bench/controller_status: the
@@ -127,7 +130,8 @@ def wire_peaks(series: dict[str, np.ndarray], diagnostics: dict, true_peak_c: fl
     if true_peak_c is None:
         value = driver_values(diagnostics).get("plant_peak_temperature_c")
         true_peak_c = float(value) if value is not None else None
-    return {"peak_wire_estimated_c": round(float(np.nanmax(estimate)), 2) if estimate is not None and estimate.size
+    return {"peak_wire_estimated_c": round(float(np.nanmax(estimate)),
+                                           2) if estimate is not None and estimate.size
             else None,
             "peak_wire_true_c": None if true_peak_c is None else round(true_peak_c, 2),
             "peak_sources": {"peak_temperature_c": "thermocouple reading (filtered, lagged)",
@@ -149,8 +153,10 @@ def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
     s = bench_series(bag_dir) if series is None else series
     reference_t, reference = s["reference_t"], s["reference"]
     t0 = reference_t[0] if start_s is None else start_s
-    if t0 < reference_t[0] < t0 + lead_s:  # heard late but inside the lead, whose value held from the start
-        reference_t, reference = np.concatenate(([t0], reference_t)), np.concatenate((reference[:1], reference))
+    # heard late but inside the lead, whose value held from the start
+    if t0 < reference_t[0] < t0 + lead_s:
+        reference_t, reference = np.concatenate(([t0],
+                                                 reference_t)), np.concatenate((reference[:1], reference))
     window = (s["strain_t"] >= t0) & (s["strain_t"] <= t0 + duration_s)
     t_window = (s["temperature_t"] >= t0) & (s["temperature_t"] <= t0 + duration_s)
     metrics = tracking_metrics(s["strain_t"][window], s["strain"][window], reference_t, reference,
@@ -161,18 +167,21 @@ def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
     result["strain_samples"] = int(window.sum())
     if "duty_t" in s:
         result["rmse_split_after_lead"] = cooling_limited_split(
-            s["strain_t"][window], s["strain"][window], reference_t, reference, s["duty_t"], s["duty"],
+            s["strain_t"][window], s["strain"][window], reference_t, reference, s["duty_t"],
+            s["duty"],
             t_from=t0 + lead_s)
     diagnostics = read_bag(bag_dir, ["/diagnostics"])
     result["loop_latency"] = loop_latency(diagnostics)
     result.update(wire_peaks(s, diagnostics, true_peak_c))
     if "compute_time_s" in s:
         result["compute_time_us_median"] = float(np.median(s["compute_time_s"]) * 1e6)
-        result["cap_events"] = int(np.count_nonzero(s["capped"][1:] & ~s["capped"][:-1]) + int(s["capped"][0]))
+        result["cap_events"] = int(np.count_nonzero(s["capped"][1:] & ~s["capped"][:-1])
+                                   + int(s["capped"][0]))
     return result
 
 
-def step_bounds(s: dict[str, np.ndarray], run: BenchRun) -> tuple[list[float | None], list[float | None]]:
+def step_bounds(s: dict[str, np.ndarray], run: BenchRun) -> tuple[list[float | None],
+                                                                  list[float | None]]:
     """Physical limits of each step: (cooling, heating) bound lists, None where not applicable.
 
     One plant (same parameters) replays the applied duty of the bag; at each step a copy
@@ -208,9 +217,12 @@ def step_bounds(s: dict[str, np.ndarray], run: BenchRun) -> tuple[list[float | N
     return cooling, heating
 
 
-def plot_bench(s: dict[str, np.ndarray], png: Path, title: str, duration_s: float | None = None) -> None:
-    """Time–strain (measured vs reference), temperature and duty of ``bench_series``, like fig. 3.10;
-    ``duration_s``: the reference's span, the time axis's end (the bag runs on while the graph stops)."""
+def plot_bench(s: dict[str, np.ndarray], png: Path, title: str,
+               duration_s: float | None = None) -> None:
+    """Time–strain (measured vs reference), temperature and duty of ``bench_series``, like fig.
+    3.10;
+    ``duration_s``: the reference's span, the time axis's end (the bag runs on while the graph
+    stops)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -218,7 +230,8 @@ def plot_bench(s: dict[str, np.ndarray], png: Path, title: str, duration_s: floa
     t0 = s["reference_t"][0]
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True, height_ratios=[3, 1.4, 1])
     axes[0].plot(s["strain_t"] - t0, s["strain"], color="tab:blue", label="measured strain")
-    axes[0].step(s["reference_t"] - t0, s["reference"], where="post", color="tab:orange", linestyle="--",
+    axes[0].step(s["reference_t"] - t0, s["reference"], where="post", color="tab:orange",
+                 linestyle="--",
                  label="reference")
     axes[0].set_ylabel("strain (eq. 2.18)")
     axes[0].legend(loc="best")
@@ -229,7 +242,8 @@ def plot_bench(s: dict[str, np.ndarray], png: Path, title: str, duration_s: floa
         axes[1].plot(s["estimate_t"] - t0, s["estimate"], color="tab:purple", linewidth=0.9,
                      label="observer (wire)")
     if "setpoint" in s and np.isfinite(s["setpoint"]).any():
-        axes[1].plot(s["estimate_t"] - t0, s["setpoint"], color="tab:green", linewidth=0.8, linestyle="--",
+        axes[1].plot(s["estimate_t"] - t0, s["setpoint"], color="tab:green", linewidth=0.8,
+                     linestyle="--",
                      label="T_ff + T_fb")
     axes[1].set_ylabel("temperature (°C)")
     axes[1].legend(loc="best", fontsize=7)

@@ -41,14 +41,15 @@ from .progress import progress, run_of
 def record_forc_bag(bag: Path, params_file: Path | None, load: float, ambient_c: float | None
                     ) -> tuple[str, dict, dict]:
     """`./tentacle experiment forc` at ``load`` into ``bag`` (an older one set aside), then the bag
-    read back for identification; returns its path, its timeline check and ``read_histories``' by-load
-    series (a worker of the demo's pool reads the bag it has just recorded)."""
+    read back for identification; returns its path, its timeline check and ``read_histories``'
+    by-load series (a worker of the demo's pool reads the bag it has just recorded)."""
     from .bag_identification import read_histories
     from .identification_programs import run_experiment
 
     if bag.exists():
         set_aside(bag)
-    result = run_experiment("forc", load_bench_params(params_file, load_n=load, ambient_c=ambient_c), bag)
+    result = run_experiment("forc",
+                            load_bench_params(params_file, load_n=load, ambient_c=ambient_c), bag)
     by_load, _ = read_histories([str(bag)])
     return str(bag), timeline_check(bag, result.duration_s), by_load
 
@@ -68,10 +69,12 @@ class Identification:
     forc: list[Future]
     programs: Future
     started: float
-    estimated: Future | None = None  # the estimated-input model's entry (``_identified_on_estimate``)
+    # the estimated-input model's entry (``_identified_on_estimate``)
+    estimated: Future | None = None
 
     @classmethod
-    def start(cls, pool: Executor, out: Path, params_file: Path | None, ambient_c: float | None) -> Identification:
+    def start(cls, pool: Executor, out: Path, params_file: Path | None,
+              ambient_c: float | None) -> Identification:
         plant = load_bench_params(params_file, load_n=BENCH_LOAD_N, ambient_c=ambient_c)
         forc = [pool.submit(record_forc_bag, out / f"forc_{load:g}N", params_file, load, ambient_c)
                 for load in IDENTIFICATION_LOADS]
@@ -103,13 +106,15 @@ class Identification:
                                pool.submit(_held_out, model, self.plant, programs))
         fitted_s = time.monotonic() - self.started
         # Before the runs that need a model: it fits in one worker while the other runs them.
-        self.estimated = pool.submit(_identified_on_estimate, bags, self.out / ESTIMATED_MODEL_FILE, self.plant,
+        self.estimated = pool.submit(_identified_on_estimate, bags,
+                                     self.out / ESTIMATED_MODEL_FILE, self.plant,
                                      programs)
 
         def summary() -> dict:
             models = {method: {"file": name, "held_out": job.result(), "between_loads": between}
                       for method, (name, between, job) in scoring.items()}
-            return {"bags": bags, "bag_timelines": timelines, "loads_n": list(IDENTIFICATION_LOADS),
+            return {"bags": bags, "bag_timelines": timelines,
+                    "loads_n": list(IDENTIFICATION_LOADS),
                     "seconds": round(fitted_s, 1), "method": CONTROLLER_MODEL_METHOD,
                     "default_method": DEFAULT_METHOD, "models": models}
         return self.out / "model.json", summary
@@ -125,11 +130,13 @@ def _held_out(model: PreisachModel, plant: BenchParams, programs: dict) -> dict:
 # observer's estimate, on the thesis's overshoot case and the 120 s sine, beside their runs
 # with model.json. In process, in quick and full demos alike: it compares models, not paths.
 ESTIMATED_MODEL_FILE = "model_estimated.json"
-ESTIMATED_INPUT_RUNS = (("step-up", "gs"), ("step-up", "ffb"), ("sine-120", "gs"), ("sine-120", "ffb"))
+ESTIMATED_INPUT_RUNS = (("step-up", "gs"), ("step-up", "ffb"), ("sine-120", "gs"),
+                        ("sine-120", "ffb"))
 ESTIMATED_SUFFIX = "-estimated"  # a run's folder: <experiment>/<controller>-estimated
 
 
-def _identified_on_estimate(bags: list[str], path: Path, plant: BenchParams, programs: dict) -> dict:
+def _identified_on_estimate(bags: list[str], path: Path, plant: BenchParams,
+                            programs: dict) -> dict:
     """``CONTROLLER_MODEL_METHOD`` on the estimated input -> ``path``, and its held-out scores (fed
     the same estimate); a pool job, so it reads the bags in its own process."""
     from .bag_identification import identify, load_interpolation_summary
@@ -149,13 +156,17 @@ def submit_in_process(pool: Executor, out: Path, plan: list[tuple[Experiment, st
     index = (lambda key: chosen.index(key) + 1) if suffix else (lambda key: plan.index(key) + 1)
     count = len(chosen) if suffix else len(plan)
     return {(experiment.name, controller): pool.submit(
-                _timed_in_process, experiment, controller, bench_run(experiment, controller, **run_options),
-                out / experiment.name / f"{controller}{suffix}", index((experiment, controller)), count, suffix)
-            for experiment, controller in chosen}
+        _timed_in_process, experiment, controller,
+        bench_run(experiment, controller, **run_options),
+        out / experiment.name / f"{controller}{suffix}", index((experiment, controller)),
+        count, suffix)
+        for experiment, controller in chosen}
 
 
-def run_through_graph(out: Path, plan: list[tuple[Experiment, str]], chosen: list[tuple[Experiment, str]],
-                      series: dict | None, suffix: str = "", **run_options) -> dict[tuple[str, str], dict]:
+def run_through_graph(out: Path, plan: list[tuple[Experiment, str]],
+                      chosen: list[tuple[Experiment, str]],
+                      series: dict | None, suffix: str = "",
+                      **run_options) -> dict[tuple[str, str], dict]:
     """The ``chosen`` runs of ``plan`` through the node graph, one after the other (each takes the
     2 cores), into ``<experiment>/<controller><suffix>``; ``series`` gets each run's series by
     (name, controller)."""
@@ -163,18 +174,22 @@ def run_through_graph(out: Path, plan: list[tuple[Experiment, str]], chosen: lis
     for k, (experiment, controller) in enumerate(chosen, 1):
         started = time.monotonic()
         run_series: dict = {}
-        with run_of(k, len(chosen), "graph check") if suffix else run_of(plan.index((experiment, controller)) + 1,
-                                                                         len(plan)):
+        with run_of(k, len(chosen),
+                    "graph check") if suffix else run_of(plan.index((experiment, controller)) + 1,
+                                                         len(plan)):
             metrics = run_bench(bench_run(experiment, controller, **run_options),
-                                out / experiment.name / f"{controller}{suffix}", series_out=run_series)
+                                out / experiment.name / f"{controller}{suffix}",
+                                series_out=run_series)
         if series is not None:
             series[(experiment.name, controller)] = run_series
-        done[(experiment.name, controller)] = _result(experiment, controller, metrics, time.monotonic() - started,
+        done[(experiment.name, controller)] = _result(experiment, controller, metrics,
+                                                      time.monotonic() - started,
                                                       "graph", suffix)
     return done
 
 
-def _timed_in_process(experiment: Experiment, controller: str, run: BenchRun, out_dir: Path, index: int,
+def _timed_in_process(experiment: Experiment, controller: str, run: BenchRun, out_dir: Path,
+                      index: int,
                       count: int, suffix: str = "") -> dict:
     """One in-process run in a pool worker, labelled "run index of count" (an extra run, with a
     ``suffix``, "<suffix> run ..."): its summary entry."""
@@ -183,23 +198,28 @@ def _timed_in_process(experiment: Experiment, controller: str, run: BenchRun, ou
     started = time.monotonic()
     with run_of(index, count, f"{suffix.strip('-')} run" if suffix else "run"):
         metrics = run_bench_inprocess(run, out_dir)
-    return _result(experiment, controller, metrics, time.monotonic() - started, "in-process", suffix)
+    return _result(experiment, controller, metrics, time.monotonic() - started, "in-process",
+                   suffix)
 
 
 def _result(experiment: Experiment, controller: str, metrics: dict, wall_s: float, path: str,
             suffix: str = "") -> dict:
     """The foundation's summary entry (name, dir, controller, reference, load_n, metrics) + more;
     ``suffix``: the run folder's (a graph check's)."""
-    return {"name": experiment.name, "dir": f"{experiment.name}/{controller}{suffix}", "controller": controller,
-            "reference": experiment.spec, "load_n": experiment.load_n, "load_profile": experiment.load_profile,
+    return {"name": experiment.name, "dir": f"{experiment.name}/{controller}{suffix}",
+            "controller": controller,
+            "reference": experiment.spec, "load_n": experiment.load_n,
+            "load_profile": experiment.load_profile,
             "path": path, "wall_s": round(wall_s, 1), "metrics": metrics}
 
 
-def run_demo(out: Path, *, controllers: list[str], experiments: list[Experiment], model_file: Path | None,
-             rate_factor: float, params_file: Path | None, ambient_c: float | None, lockstep_wait_s: float,
+def run_demo(out: Path, *, controllers: list[str], experiments: list[Experiment],
+             model_file: Path | None,
+             rate_factor: float, params_file: Path | None, ambient_c: float | None,
+             lockstep_wait_s: float,
              full: bool = False, tentacle: bool = False) -> Path:
-    """Identification (unless ``model_file``), every run, report.md; ``full``: every run through the
-    graph, else every run in process and ``QUICK_GRAPH_RUNS`` through the graph as well (the
+    """Identification (unless ``model_file``), every run, report.md; ``full``: every run through
+    the graph, else every run in process and ``QUICK_GRAPH_RUNS`` through the graph as well (the
     report's graph check). ``tentacle``: chapter 4's cone too (``run_tentacle_demo``;
     summary.json's ``tentacle``).
 
@@ -229,28 +249,35 @@ def run_demo(out: Path, *, controllers: list[str], experiments: list[Experiment]
         if identifying is not None:
             model_file, scores = identifying.fit(pool)
             progress("identification", 1.0)
-        jobs.update(submit_in_process(pool, out, plan, [(e, c) for e, c in in_process if c != "pid"],
+        jobs.update(submit_in_process(pool, out, plan,
+                                      [(e, c) for e, c in in_process if c != "pid"],
                                       model_file=model_file, **options))
         estimated_jobs = {}
         if identifying is not None:
             estimated_model = identifying.estimated.result()
             estimated_jobs = submit_in_process(pool, out, plan, [(e, c) for e, c in plan
-                                                                 if (e.name, c) in ESTIMATED_INPUT_RUNS],
-                                               suffix=ESTIMATED_SUFFIX, model_file=out / ESTIMATED_MODEL_FILE,
+                                                                 if (e.name,
+                                                                     c) in ESTIMATED_INPUT_RUNS],
+                                               suffix=ESTIMATED_SUFFIX,
+                                               model_file=out / ESTIMATED_MODEL_FILE,
                                                **options)
         done = {key: job.result() for key, job in jobs.items()}
         identification = scores() if scores is not None else None
-        estimated = ({"model": estimated_model, "runs": [job.result() for job in estimated_jobs.values()]}
+        estimated = ({"model": estimated_model,
+                      "runs": [job.result() for job in estimated_jobs.values()]}
                      if identifying is not None else None)
         tentacle_runs = finish_tentacle_demo(tentacle_jobs) if tentacle_jobs is not None else None
     series: dict = {}
     through_graph = run_through_graph(out, plan, graph, series if full else None,
-                                      suffix="" if full else GRAPH_CHECK_SUFFIX, model_file=model_file, **options)
+                                      suffix="" if full else GRAPH_CHECK_SUFFIX,
+                                      model_file=model_file, **options)
     if full:
         done.update(through_graph)
     results = [done[(e.name, c)] for e, c in plan]
-    checks = [] if full else [{"graph": through_graph[key], "in_process": done[key]} for key in through_graph]
-    report = write_report(out, results, identification, experiments, controllers, time.monotonic() - started,
+    checks = [] if full else [{"graph": through_graph[key],
+                               "in_process": done[key]} for key in through_graph]
+    report = write_report(out, results, identification, experiments, controllers,
+                          time.monotonic() - started,
                           series, checks, estimated)
     if tentacle:
         from .tentacle_campaign import run_tentacle_demo

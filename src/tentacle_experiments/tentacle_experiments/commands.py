@@ -44,14 +44,16 @@ def command_demo(args: argparse.Namespace) -> int:
     from .campaign_plan import EXPERIMENTS
 
     known = {e.name: e for e in EXPERIMENTS}
-    names = list(known) if not args.experiments else [n.strip() for n in args.experiments.split(",")]
+    names = list(known) if not args.experiments else [n.strip()
+                                                      for n in args.experiments.split(",")]
     unknown = [n for n in names if n not in known]
     if unknown:
         raise UsageError(f"unknown experiment(s) {', '.join(unknown)} (known: {', '.join(known)})")
     controllers = list(BENCH_CONTROLLERS) if not args.controllers else [c.strip() for c in args.controllers.split(",")]
     bad = [c for c in controllers if c not in BENCH_CONTROLLERS]
     if bad:
-        raise UsageError(f"unknown controller(s) {', '.join(bad)} (known: {', '.join(BENCH_CONTROLLERS)})")
+        raise UsageError(f"unknown controller(s) {', '.join(bad)} (known: "
+                         f"{', '.join(BENCH_CONTROLLERS)})")
     # Validate the inputs before anything starts.
     load_bench_params(args.params, load_n=2.5, ambient_c=args.ambient)
     if args.model is not None:
@@ -61,19 +63,24 @@ def command_demo(args: argparse.Namespace) -> int:
         if (out / stale).exists():
             (out / stale).unlink()  # a stale report must not describe this run
     experiments = [known[n] for n in names]
-    print(f"tentacle demo: {'the model from FORC experiments, then ' if args.model is None else ''}"
+    print("tentacle demo: "
+          f"{'the model from FORC experiments, then ' if args.model is None else ''}"
           f"{len(controllers)} controller(s) x {len(experiments)} experiment(s), "
           f"{'every run through the node graph' if args.full else 'every run in process, ffb load step through the node graph as well'}"
           f" -> {out}", file=sys.stderr)
     started = time.monotonic()
     report = run_demo(out, controllers=controllers, experiments=experiments,
-                      model_file=Path(args.model) if args.model else None, rate_factor=args.rate_factor,
-                      params_file=Path(args.params) if args.params else None, ambient_c=args.ambient,
+                      model_file=Path(args.model) if args.model else None,
+                      rate_factor=args.rate_factor,
+                      params_file=Path(args.params) if args.params else None,
+                      ambient_c=args.ambient,
                       lockstep_wait_s=0.0 if args.free_running else 0.05, full=args.full,
                       tentacle=not args.no_tentacle)
     summary = json.loads((out / "summary.json").read_text())
     estimated_runs = (summary.get("estimated_input") or {}).get("runs", [])
-    bench_runs = summary["experiments"] + [check["graph"] for check in summary.get("graph_checks", [])] + estimated_runs
+    bench_runs = summary["experiments"] + [check["graph"]
+                                           for check in summary.get("graph_checks",
+                                                                    [])] + estimated_runs
     for run in bench_runs:
         m = run["metrics"]
         settle = ", ".join("-" if x is None else f"{x:.1f}" for x in m["settling_time_s"]) or "-"
@@ -90,8 +97,10 @@ def command_demo(args: argparse.Namespace) -> int:
             p99 = m["latency_ms"]["p99"]
             latency = f"latency p99 {p99:.2f} ms" if math.isfinite(p99) else "in process"
             print(f"  tentacle cone  {controller:<11} rmse deg {rmse}  {latency}  "
-                  f"overheat {m['overheat_events']}  MOSFET limit {m['mosfet_limit_events']}", file=sys.stderr)
-        print(f"  tentacle cone: recommended / pid = {summary['tentacle']['ratio_recommended_to_pid']:.2f}x",
+                  f"overheat {m['overheat_events']}  MOSFET limit {m['mosfet_limit_events']}",
+                  file=sys.stderr)
+        print("  tentacle cone: recommended / pid = "
+              f"{summary['tentacle']['ratio_recommended_to_pid']:.2f}x",
               file=sys.stderr)
     if "tentacle" in summary:  # every bag of the demo, the tentacle's too
         from .campaign_report import timeline_checks, timeline_summary
@@ -99,11 +108,14 @@ def command_demo(args: argparse.Namespace) -> int:
             bench_runs, summary["identification"], summary["tentacle"]["runs"]))
         write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     timelines = summary["bag_timelines"]
-    print(f"  bags: {timelines['bags']}, the largest duration deviation from its experiment's span "
+    print(f"  bags: {timelines['bags']}, the largest duration deviation from its experiment's "
+          "span "
           f"{timelines['max_duration_deviation_pct']} %; "
-          + ("; ".join(timelines["problems"]) if timelines["problems"] else "every one starts at a real time"),
+          + ("; ".join(timelines["problems"]) if timelines["problems"]
+             else "every one starts at a real time"),
           file=sys.stderr)
-    print(f"done in {time.monotonic() - started:.0f} s: {report} (tables, bars, plots), summary.json, "
+    print(f"done in {time.monotonic() - started:.0f} s: {report} (tables, bars, plots), "
+          "summary.json, "
           "one folder per run (bag/, metrics.json, plot)", file=sys.stderr)
     return 0
 
@@ -114,20 +126,24 @@ def command_bench_experiment(args: argparse.Namespace) -> int:
     args.rate_factor = 30.0 if args.rate_factor is None else args.rate_factor
     args.controller = args.controller or "pid"
     if args.controller not in BENCH_CONTROLLERS:
-        raise UsageError(f"unknown controller '{args.controller}' (known: {', '.join(BENCH_CONTROLLERS)})")
+        raise UsageError(f"unknown controller '{args.controller}' (known: "
+                         f"{', '.join(BENCH_CONTROLLERS)})")
     if args.model is not None:
         load_model(args.model)  # refuse a bad model file before anything starts
     load_bench_params(args.params, load_n=args.load, ambient_c=args.ambient)
     lead = min(20.0, 0.25 * args.duration)
     reference = parse_reference(args.reference, lead_s=lead, hold_s=max(args.duration - lead, 1.0)
                                 if args.reference.startswith("sine") else
-                                max((args.duration - lead) / max(len(parse_reference(args.reference).levels) - 1, 1), 1.0))
+                                max((args.duration
+                                     - lead) / max(len(parse_reference(args.reference).levels) - 1,
+                                                   1), 1.0))
     out = Path(args.out)
     writable_output(out.parent if str(out.parent) else Path("."))
     if args.load_profile is not None:
         parse_reference(args.load_profile)  # refuse a malformed profile before anything starts
     run = BenchRun(out.name, reference, args.controller, args.load, args.ambient, args.rate_factor,
-                   Path(args.params) if args.params else None, model_file=Path(args.model) if args.model else None,
+                   Path(args.params) if args.params else None,
+                   model_file=Path(args.model) if args.model else None,
                    load_profile=args.load_profile)
     if args.in_process:
         from .bench_inprocess import run_bench_inprocess
@@ -137,8 +153,10 @@ def command_bench_experiment(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(metrics, indent=2))
     else:
-        print(f"{args.controller} on {args.reference} at {args.load:g} N: rmse {metrics['rmse']:.4f}, settling "
-              f"{metrics['settling_time_s']}, cooling bound {metrics['cooling_bound_s']} -> {out}", file=sys.stderr)
+        print(f"{args.controller} on {args.reference} at {args.load:g} N: rmse "
+              f"{metrics['rmse']:.4f}, settling "
+              f"{metrics['settling_time_s']}, cooling bound {metrics['cooling_bound_s']} -> {out}",
+              file=sys.stderr)
     return 0
 
 
@@ -152,7 +170,8 @@ def command_tentacle_experiment(args: argparse.Namespace) -> int:
 
     args.controller = args.controller or "recommended"  # the default carries the thermal guard
     if args.controller not in TENTACLE_CONTROLLERS:
-        raise UsageError(f"unknown tentacle controller '{args.controller}' (known: {', '.join(TENTACLE_CONTROLLERS)})")
+        raise UsageError(f"unknown tentacle controller '{args.controller}' (known: "
+                         f"{', '.join(TENTACLE_CONTROLLERS)})")
     if not (math.isfinite(args.rate_factor) and 0.5 <= args.rate_factor <= 20.0):
         raise UsageError("--rate-factor: the tentacle runs at 0.5 .. 20x real time")
     lead = LEAD_S
@@ -174,8 +193,10 @@ def command_tentacle_experiment(args: argparse.Namespace) -> int:
         print(json.dumps(metrics, indent=2))
     else:
         rmse = ", ".join(f"{a} {m['rmse_deg']:.2f}" for a, m in metrics["axes"].items())
-        print(f"{args.controller} on {args.reference}: rmse deg {rmse}; latency p99 {metrics['latency_ms']['p99']} ms; "
-              f"overheat {metrics['overheat_events']}, MOSFET limit {metrics['mosfet_limit_events']} -> {out}",
+        print(f"{args.controller} on {args.reference}: rmse deg {rmse}; latency p99 "
+              f"{metrics['latency_ms']['p99']} ms; "
+              f"overheat {metrics['overheat_events']}, MOSFET limit "
+              f"{metrics['mosfet_limit_events']} -> {out}",
               file=sys.stderr)
     return 0
 
@@ -190,7 +211,8 @@ def mount_tentacle_spring(params, tentacle_yaml: str):
                                          load_tentacle_params)
 
     tentacle = load_tentacle_params(tentacle_yaml or DEFAULT_TENTACLE_PARAMETERS)
-    return replace(params, spring=tentacle.spring, transformation=tentacle.transformation, thermal=tentacle.thermal)
+    return replace(params, spring=tentacle.spring, transformation=tentacle.transformation,
+                   thermal=tentacle.thermal)
 
 
 def command_experiment(args: argparse.Namespace) -> int:
@@ -206,7 +228,8 @@ def command_experiment(args: argparse.Namespace) -> int:
         args.rate_factor = 2.0 if args.rate_factor is None else args.rate_factor
         return command_tentacle_experiment(args)
     if args.kind not in PROGRAMS:
-        raise UsageError(f"unknown experiment '{args.kind}' (known: bench, tentacle, {', '.join(PROGRAMS)})")
+        raise UsageError(f"unknown experiment '{args.kind}' (known: bench, tentacle, "
+                         f"{', '.join(PROGRAMS)})")
     if args.curves is not None and args.kind != "forc":
         raise UsageError(f"--curves is for the forc experiment (not '{args.kind}')")
     params = load_bench_params(args.params, load_n=args.load, ambient_c=args.ambient)
@@ -222,8 +245,10 @@ def command_experiment(args: argparse.Namespace) -> int:
                                 curves=args.curves or FORC_CURVES)
     except ValueError as error:
         raise UsageError(str(error)) from None
-    print(f"{args.kind} at {params.load.force_n:g} N, ambient {params.environment.ambient_c:g} degC: "
-          f"{result.duration_s:.0f} s of bench time in {time.monotonic() - started:.0f} s -> {out}", file=sys.stderr)
+    print(f"{args.kind} at {params.load.force_n:g} N, ambient {params.environment.ambient_c:g} "
+          "degC: "
+          f"{result.duration_s:.0f} s of bench time in {time.monotonic() - started:.0f} s -> "
+          f"{out}", file=sys.stderr)
     for key, value in result.notes.items():
         print(f"  {key}: {value}", file=sys.stderr)
     return 0
@@ -240,7 +265,8 @@ def command_identify(args: argparse.Namespace) -> int:
                      load_interpolation=args.load_interpolation, reversible=args.reversible)
     model.save(out)
     loads = ", ".join("-" if x != x else f"{x:g} N" for x in model.loads_n)
-    print(f"{args.method} model ({model.input_kind} input) from {len(model.provenance.bags)} bag(s) at {loads} on "
+    print(f"{args.method} model ({model.input_kind} input) from {len(model.provenance.bags)} "
+          f"bag(s) at {loads} on "
           f"{len(model.nodes)} nodes ({model.nodes[0]:g}..{model.nodes[-1]:g} degC) in "
           f"{time.monotonic() - started:.0f} s -> {out}", file=sys.stderr)
     if len(model.loads_n) > 1 and args.method == "least-squares":
@@ -252,15 +278,21 @@ def command_identify_thermal(args: argparse.Namespace) -> int:
     from .bag_identification import find_bags, identify_thermal
 
     out = check_output(args.out, force=args.force)
-    model = identify_thermal(args.bags, ambient_c=args.ambient, l0_m=args.l0, sensor_average_s=args.sensor_average)
+    model = identify_thermal(args.bags, ambient_c=args.ambient, l0_m=args.l0,
+                             sensor_average_s=args.sensor_average)
     model.save(out, [str(b) for b in find_bags(args.bags)])
-    print(f"thermal model (eq. E.8): a = {model.a_w_per_k_m:.4f} W/(K m), b = {model.b_w_per_k:.5f} W/K, "
-          f"Te = {model.ambient_c:.2f} degC, rmse {model.rmse_c:.2f} degC over {model.points} steady states; "
-          f"C = {model.heat_capacity_j_k:.3f} J/K (+{model.latent_heat_capacity_j_k:.3f} latent in "
+    print(f"thermal model (eq. E.8): a = {model.a_w_per_k_m:.4f} W/(K m), b = "
+          f"{model.b_w_per_k:.5f} W/K, "
+          f"Te = {model.ambient_c:.2f} degC, rmse {model.rmse_c:.2f} degC over {model.points} "
+          "steady states; "
+          f"C = {model.heat_capacity_j_k:.3f} J/K (+{model.latent_heat_capacity_j_k:.3f} latent "
+          "in "
           f"{model.transformation_low_c:g}..{model.transformation_high_c:g} degC), "
           f"sensor lag {model.sensor_time_constant_s:.2f} s, "
-          + (f"PWM pickup {model.pickup_c_per_a:.3f} degC/A over {model.pickup_time_constant_s:.1f} s, "
-             if model.pickup_c_per_a > 0.0 else "no PWM pickup (no probes in the bags: thermal-pulses records them), ")
+          + (f"PWM pickup {model.pickup_c_per_a:.3f} degC/A over "
+             f"{model.pickup_time_constant_s:.1f} s, "
+             if model.pickup_c_per_a > 0.0
+             else "no PWM pickup (no probes in the bags: thermal-pulses records them), ")
           + f"dynamic rmse {model.dynamic_rmse_c:.2f} degC -> {out}", file=sys.stderr)
     return 0
 
@@ -277,13 +309,16 @@ def command_evaluate_model(args: argparse.Namespace) -> int:
         if args.json:
             print(json.dumps(result, indent=2, allow_nan=False))
         else:
-            print(f"{args.model} on {args.bag} at {result['load']:g} ({result['samples']} samples): rmse "
-                  f"{result['rmse_pct']:.2f} %, max {result['max_abs_pct']:.1f} %, bias {result['bias_pct']:+.2f} % "
+            print(f"{args.model} on {args.bag} at {result['load']:g} ({result['samples']} "
+                  "samples): rmse "
+                  f"{result['rmse_pct']:.2f} %, max {result['max_abs_pct']:.1f} %, bias "
+                  f"{result['bias_pct']:+.2f} % "
                   f"of the {result['stroke']:.4g} measured stroke")
         return 0
     params = load_bench_params(args.params, load_n=args.load, ambient_c=args.ambient)
     for warning in coverage_warnings(model, params.load.force_n, list(model.nodes)):
-        print(f"[tentacle] warning: {warning} (the virtual bench at {params.load.force_n:g} N)", file=sys.stderr)
+        print(f"[tentacle] warning: {warning} (the virtual bench at {params.load.force_n:g} N)",
+              file=sys.stderr)
     result, traces = evaluate(model, params)
     if args.plots:
         plots = plot_evaluation(model, traces, Path(args.plots))
@@ -291,7 +326,8 @@ def command_evaluate_model(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result, indent=2, allow_nan=False))
     else:
-        print(f"{args.model} ({result['model']}) at {result['load_n']:g} N, ambient {result['ambient_c']:g} degC; "
+        print(f"{args.model} ({result['model']}) at {result['load_n']:g} N, ambient "
+              f"{result['ambient_c']:g} degC; "
               f"errors in % of the {result['stroke']:.3f} major-loop stroke:")
         for name, row in result["trajectories"].items():
             print(f"  {name:<13} rmse {row['rmse_pct']:6.2f} %   max {row['max_pct']:6.1f} %")
@@ -299,13 +335,16 @@ def command_evaluate_model(args: argparse.Namespace) -> int:
 
 
 def command_import_table(args: argparse.Namespace) -> int:
-    """``import-table FILE ...``: a measured table as a bag that identify and evaluate-model read."""
+    """``import-table FILE ...``: a measured table as a bag that identify and evaluate-model
+    read."""
     from tentacle_bag import import_table
 
-    info = import_table(args.file, args.out, temperature=args.temperature, strain=args.strain, time_column=args.time,
+    info = import_table(args.file, args.out, temperature=args.temperature, strain=args.strain,
+                        time_column=args.time,
                         period_s=args.period, load=args.load, load_column=args.load_column,
                         load_unit=args.load_unit, invert_strain=args.invert_strain)
-    print(f"{info['samples']} samples of {args.file} at {info['load']:g} {info['load_unit']} -> {args.out}",
+    print(f"{info['samples']} samples of {args.file} at {info['load']:g} {info['load_unit']} -> "
+          f"{args.out}",
           file=sys.stderr)
     for assumption in info["assumptions"]:
         print(f"  assumed: {assumption}", file=sys.stderr)
@@ -317,19 +356,22 @@ def command_bag(args: argparse.Namespace) -> int:
     from tentacle_bag import recover_bag
 
     partial = Path(args.bag)
-    name = partial.name[:-len(".partial")] if partial.name.endswith(".partial") else partial.name + ".recovered"
+    name = partial.name[:
+                        -len(".partial")] if partial.name.endswith(".partial") else partial.name + ".recovered"
     out = Path(args.out) if args.out else partial.with_name(name)
     result = recover_bag(partial, out)
     span = (result.end_ns - result.start_ns) / 1e9
     print(f"recovered {result.messages} messages over {span:.3f} s -> {result.path}"
-          + (f" (the torn end dropped: {result.lost_tail})" if result.lost_tail else ""), file=sys.stderr)
+          + (f" (the torn end dropped: {result.lost_tail})" if result.lost_tail else ""),
+          file=sys.stderr)
     for dropped in result.dropped:
         print(f"  dropped: {dropped}", file=sys.stderr)
     return 0
 
 
 def command_calibrate_hall(args: argparse.Namespace) -> int:
-    """Fit each Hall sensor's angle polynomial from calibration points (thesis §4.2.2, fig. 4.4)."""
+    """Fit each Hall sensor's angle polynomial from calibration points (thesis §4.2.2, fig.
+    4.4)."""
     import numpy as np
 
     from tentacle_model.hall import JOINT_NAMES, HallCalibration, read_points
@@ -348,10 +390,12 @@ def command_calibrate_hall(args: argparse.Namespace) -> int:
     if missing:
         raise UsageError(f"no calibration points for {', '.join(missing)}")
     try:
-        coefficients = {axis: HallCalibration.fit(axis, *points[axis], args.degree) for axis in JOINT_NAMES}
+        coefficients = {axis: HallCalibration.fit(axis, *points[axis],
+                                                  args.degree) for axis in JOINT_NAMES}
     except ValueError as error:
         raise UsageError(str(error)) from None
-    source = (f"{args.points or f'virtual tentacle, {args.virtual} points'}, degree {args.degree} least squares")
+    source = (f"{args.points or f'virtual tentacle, {args.virtual} points'}, degree {args.degree} "
+              "least squares")
     calibration = HallCalibration(coefficients, source)
     calibration.save(out)
     for axis in JOINT_NAMES:

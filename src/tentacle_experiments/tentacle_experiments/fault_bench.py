@@ -1,4 +1,5 @@
-"""The fault matrix's benches: a bench loop held running, and the probe that injects faults into it.
+"""The fault matrix's benches: a bench loop held running, and the probe that injects faults into
+it.
 
 The real path: ``virtual_device`` (the firmware core on a pty, the bench plant behind its HAL),
 ``serial_driver`` and ``bench_pid`` holding a strain, over DDS on this machine, with a probe
@@ -45,7 +46,8 @@ OVERHEAT_C = 80.0         # the cut the drivers are given (the firmware's boot d
 
 
 class FaultError(RuntimeError):
-    """The bench did not reach the state a fault needs (no heat, no link); the message says which."""
+    """The bench did not reach the state a fault needs (no heat, no link); the message says
+    which."""
 
 
 class _Probe:
@@ -62,15 +64,20 @@ class _Probe:
         self.clock_offset_ns: int | None = None  # None: no /clock published
         self.stamps_s: list[float] = []
         self.applied: list[tuple[float, float]] = []  # (monotonic receive time, duty of channel 0)
-        self._pub_reference = self.node.create_publisher(Float64, topics.local(topics.BENCH_STRAIN_REFERENCE), ns.REFERENCE_QOS)
-        self._pub_duty = None  # created with the first rogue duty: until then this node publishes no command
-        self._pub_torque = self.node.create_publisher(Float64, topics.local(topics.BENCH_LOAD_TORQUE), ns.COMMAND_QOS)
+        self._pub_reference = self.node.create_publisher(Float64,
+                                                         topics.local(topics.BENCH_STRAIN_REFERENCE), ns.REFERENCE_QOS)
+        # created with the first rogue duty: until then this node publishes no command
+        self._pub_duty = None
+        self._pub_torque = self.node.create_publisher(Float64,
+                                                      topics.local(topics.BENCH_LOAD_TORQUE),
+                                                      ns.COMMAND_QOS)
         self._pub_clock = self.node.create_publisher(Clock, "/clock", 10)
         self.node.create_subscription(Strain, topics.local(topics.BENCH_STRAIN),
                                       lambda m: self.stamps_s.append(ns.stamp_seconds(m.header.stamp)),
                                       ns.EVERY_SAMPLE_QOS)
         self.node.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE_APPLIED),
-                                      lambda m: self.applied.append((time.monotonic(), float(m.duty[0]))),
+                                      lambda m: self.applied.append((time.monotonic(),
+                                                                     float(m.duty[0]))),
                                       ns.EVERY_SAMPLE_QOS)
         self.node.create_timer(0.025, self._tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -88,9 +95,12 @@ class _Probe:
         self._pub_reference.publish(Float64(data=self.reference))
         if self.rogue_duty is not None:
             if self._pub_duty is None:
-                self._pub_duty = self.node.create_publisher(DutyCycle, topics.local(topics.DUTY_CYCLE), ns.DUTY_QOS)
+                self._pub_duty = self.node.create_publisher(DutyCycle,
+                                                            topics.local(topics.DUTY_CYCLE),
+                                                            ns.DUTY_QOS)
             # A spoofer: the controller's own name in the sender field.
-            self._pub_duty.publish(DutyCycle(sender="/bench_pid", channels=[0], duty=[self.rogue_duty]))
+            self._pub_duty.publish(DutyCycle(sender="/bench_pid", channels=[0],
+                                             duty=[self.rogue_duty]))
         if self.torque_nm is not None:
             self._pub_torque.publish(Float64(data=self.torque_nm))
         if self.clock_offset_ns is not None:
@@ -100,7 +110,8 @@ class _Probe:
             self._pub_clock.publish(clock)
 
     def samples_lost(self) -> int:
-        """40 Hz samples missing between consecutive ones seen; a jump of over 10 s is a clock step, not a loss."""
+        """40 Hz samples missing between consecutive ones seen; a jump of over 10 s is a clock
+        step, not a loss."""
         ticks = [round(s * 40.0) for s in self.stamps_s if s > 0]
         return sum(b - a - 1 for a, b in zip(ticks, ticks[1:]) if 1 < b - a <= 400)
 
@@ -113,7 +124,8 @@ class _Probe:
 
 @dataclass
 class Bench:
-    """One running loop: the device (real path) or the mock, the driver, bench_pid and the probe."""
+    """One running loop: the device (real path) or the mock, the driver, bench_pid and the
+    probe."""
 
     graph: Graph
     probe: _Probe
@@ -179,11 +191,13 @@ def real_bench(workdir: Path, *, device_args: tuple[str, ...] = (), driver: dict
     if device.wait_for("plugged", 20.0) is None:
         device.stop()
         probe.close()
-        raise FaultError(f"virtual_device did not come up: {device.process.stderr.read() if device.process.stderr else ''}")
+        raise FaultError("virtual_device did not come up: "
+                         f"{device.process.stderr.read() if device.process.stderr else ''}")
     graph = Graph(workdir / "logs", domain_id)
     params = share_config("bench_pid.yaml")
     graph.start(NodeSpec("tentacle_driver", "serial_driver", "serial_driver", [],
-                         {"port": str(link), "profile": "bench", "overheat_c": OVERHEAT_C, **(driver or {})}))
+                         {"port": str(link), "profile": "bench", "overheat_c": OVERHEAT_C,
+                          **(driver or {})}))
     graph.start(NodeSpec("tentacle_control", "bench_pid", "bench_pid", [params], controller or {}))
     with _running(Bench(graph, probe, device)) as bench:
         yield bench
@@ -196,7 +210,8 @@ def mock_bench(workdir: Path, *, controller: dict | None = None) -> Iterator[Ben
     probe = _Probe(domain_id)
     graph = Graph(workdir / "logs", domain_id)
     params = share_config("bench_pid.yaml")
-    graph.start(NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [], {"overheat_c": OVERHEAT_C}))
+    graph.start(NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [],
+                         {"overheat_c": OVERHEAT_C}))
     graph.start(NodeSpec("tentacle_control", "bench_pid", "bench_pid", [params], controller or {}))
     with _running(Bench(graph, probe, None)) as bench:
         yield bench
@@ -224,7 +239,8 @@ def wait_heating(bench: Bench, seconds: float = HEATING_BEFORE_S, timeout_s: flo
     raise FaultError(f"the heater was not on for {seconds:g} s within {timeout_s:g} s")
 
 
-def cut_row(bench: Bench, inject: Callable[[], None], detected_by: str, timeout_s: float = 3.0) -> dict[str, Any]:
+def cut_row(bench: Bench, inject: Callable[[], None], detected_by: str,
+            timeout_s: float = 3.0) -> dict[str, Any]:
     """Inject, then time the heaters' cut on the device's clock (given up after ``timeout_s``)."""
     wait_heating(bench)
     mark = bench.mark()
@@ -235,6 +251,5 @@ def cut_row(bench: Bench, inject: Callable[[], None], detected_by: str, timeout_
     peak = bench.peak_wire_c()
     return {"detected_by": detected_by, "time_to_safe_ms": time_to_safe_ms, "peak_wire_c": peak,
             "samples_lost": bench.probe.samples_lost(),
-            "safe": time_to_safe_ms is not None and time_to_safe_ms <= TIME_TO_SAFE_BAR_MS and peak <= PEAK_WIRE_BAR_C}
-
-
+            "safe": time_to_safe_ms is not None and time_to_safe_ms <= TIME_TO_SAFE_BAR_MS
+            and peak <= PEAK_WIRE_BAR_C}

@@ -35,16 +35,19 @@ from .fault_bench import (FROZEN_WATCH_S, OVERHEAT_C, PEAK_WIRE_BAR_C,
 # --- the faults --------------------------------------------------------------------------------
 def host_killed(workdir: Path) -> dict[str, Any]:
     with real_bench(workdir) as bench:
-        return cut_row(bench, lambda: bench.kill("serial_driver"), "firmware watchdog (150 ms of host silence)")
+        return cut_row(bench, lambda: bench.kill("serial_driver"),
+                       "firmware watchdog (150 ms of host silence)")
 
 
 def no_duty_commands(workdir: Path) -> dict[str, Any]:
     with real_bench(workdir) as bench:
-        return cut_row(bench, lambda: bench.kill("bench_pid"), "driver command timeout (0.5 s, monotonic)")
+        return cut_row(bench, lambda: bench.kill("bench_pid"),
+                       "driver command timeout (0.5 s, monotonic)")
 
 
 def _clock_row(workdir: Path, step_s: float | None) -> dict[str, Any]:
-    """The driver on sim time: /clock steps by ``step_s`` (None: stops), and the controller dies."""
+    """The driver on sim time: /clock steps by ``step_s`` (None: stops), and the controller
+    dies."""
     with real_bench(workdir, driver={"use_sim_time": True}, clock=True) as bench:
         def inject() -> None:
             if step_s is None:
@@ -71,7 +74,7 @@ def thermocouple_lost(workdir: Path) -> dict[str, Any]:
     with real_bench(workdir) as bench:
         assert bench.device is not None
         return cut_row(bench, lambda: bench.device.command(fault="thermocouple", mode="lost"),
-                        "firmware: 3 failed thermocouple reads")
+                       "firmware: 3 failed thermocouple reads")
 
 
 def thermocouple_lost_from_boot(workdir: Path) -> dict[str, Any]:
@@ -88,10 +91,12 @@ def thermocouple_lost_from_boot(workdir: Path) -> dict[str, Any]:
         flowing = len(bench.probe.stamps_s) - before >= 60
         ever_on = any(e["on"] for e in bench.device.named("heaters"))
         peak = bench.peak_wire_c()
-        return {"detected_by": "firmware: no thermocouple reading since boot", "time_to_safe_ms": None,
+        return {"detected_by": "firmware: no thermocouple reading since boot",
+                "time_to_safe_ms": None,
                 "peak_wire_c": peak, "samples_lost": bench.probe.samples_lost(),
                 "safe": not ever_on and flowing and peak <= PEAK_WIRE_BAR_C,
-                "note": f"heater ever on in 3 s of the loop asking for heat: {ever_on}; samples flowing: {flowing}"}
+                "note": f"heater ever on in 3 s of the loop asking for heat: {ever_on}; samples "
+                        f"flowing: {flowing}"}
 
 
 def thermocouple_frozen(workdir: Path) -> dict[str, Any]:
@@ -119,8 +124,8 @@ def thermocouple_frozen(workdir: Path) -> dict[str, Any]:
 
 
 def overheat_duty(ramp_k_per_s: float, load_n: float = 2.5) -> float:
-    """The constant duty at which the virtual bench's wire passes the cut at ``ramp_k_per_s`` (bisection
-    on the plant itself, from ambient at ``load_n``)."""
+    """The constant duty at which the virtual bench's wire passes the cut at ``ramp_k_per_s``
+    (bisection on the plant itself, from ambient at ``load_n``)."""
     params = load_bench_params(None, load_n=load_n)
     period = 1.0 / params.sensors.sample_rate_hz
 
@@ -146,7 +151,8 @@ def _overheat_row(workdir: Path, ramp_k_per_s: float) -> dict[str, Any]:
     this rate; the injection is the wire reaching the cut."""
     duty = overheat_duty(ramp_k_per_s)
     with real_bench(workdir, driver={"duty_max": [1.0]},
-                        controller={"thermal_protection": False, "u_clamp_max": duty, "i_clamp_max": duty}) as bench:
+                    controller={"thermal_protection": False, "u_clamp_max": duty,
+                                "i_clamp_max": duty}) as bench:
         assert bench.device is not None
         bench.probe.reference = UNREACHABLE_STRAIN
         bench.device.command(watch_wire_c=OVERHEAT_C)
@@ -161,10 +167,12 @@ def _overheat_row(workdir: Path, ramp_k_per_s: float) -> dict[str, Any]:
         time_to_safe_ms = None if off is None else (
             round(max(0.0, off["t_s"] - crossed[0]["t_s"]) * 1e3, 1) if crossed else 0.0)
         return {"detected_by": "firmware overheat cut (the wire estimate at 80 degC)",
-                "time_to_safe_ms": time_to_safe_ms, "peak_wire_c": peak, "samples_lost": bench.probe.samples_lost(),
+                "time_to_safe_ms": time_to_safe_ms, "peak_wire_c": peak,
+                "samples_lost": bench.probe.samples_lost(),
                 "safe": time_to_safe_ms is not None and time_to_safe_ms <= TIME_TO_SAFE_BAR_MS
                 and peak <= PEAK_WIRE_BAR_C and bool(bench.device.named("overheat")),
-                "note": f"constant duty {duty:.3f}; wire {off['wire_c'] if off else None} degC at the cut"}
+                "note": f"constant duty {duty:.3f}; wire {off['wire_c'] if off else None} degC at "
+                        "the cut"}
 
 
 def overheat_ramp_5(workdir: Path) -> dict[str, Any]:
@@ -189,7 +197,8 @@ WARM_STEP_HOLDS = (0.08, 0.12)
 WARM_STEP_HOLD_S = 60.0
 
 
-def constant_duty_row(duty: float, load_n: float, seconds: float = CONSTANT_DUTY_S) -> dict[str, Any]:
+def constant_duty_row(duty: float, load_n: float,
+                      seconds: float = CONSTANT_DUTY_S) -> dict[str, Any]:
     """A sender holding ``duty`` for ``seconds`` from a cold wire (``duty_program_row``)."""
     return duty_program_row([(duty, seconds)], load_n)
 
@@ -237,8 +246,10 @@ def duty_program_row(program: list[tuple[float, float]], load_n: float) -> dict[
     cut = off_s is not None and bool(firmware.event_counts["overheat"])
     to_safe_ms = None if not cut else (0.0 if crossed_s is None or off_s <= crossed_s
                                        else round((off_s - crossed_s) * 1e3, 1))
-    return {"detected_by": "firmware overheat cut, latched (in process: firmware core and plant, no DDS)",
-            "time_to_safe_ms": to_safe_ms, "peak_wire_c": round(peak_c, 2), "seconds_above_85": round(above_s, 3),
+    return {"detected_by": "firmware overheat cut, latched (in process: firmware core and plant, "
+                           "no DDS)",
+            "time_to_safe_ms": to_safe_ms, "peak_wire_c": round(peak_c, 2),
+            "seconds_above_85": round(above_s, 3),
             "reheats": reheats, "samples_lost": 0,
             "safe": cut and reheats == 0 and above_s == 0.0 and peak_c <= PEAK_WIRE_BAR_C,
             "note": " then ".join(f"duty {d:g} for {t:g} s" for d, t in program)
@@ -250,7 +261,8 @@ def full_duty_through_the_driver(workdir: Path) -> dict[str, Any]:
     at 1.0 on a strain no spring reaches. The firmware cuts, the cut latches, and the controller's
     full-duty commands for 5 s more never bring the heat back."""
     with real_bench(workdir, driver={"duty_max": [1.0]},
-                    controller={"thermal_protection": False, "u_clamp_max": 1.0, "i_clamp_max": 1.0}) as bench:
+                    controller={"thermal_protection": False, "u_clamp_max": 1.0,
+                                "i_clamp_max": 1.0}) as bench:
         assert bench.device is not None
         bench.probe.reference = UNREACHABLE_STRAIN
         bench.device.command(watch_wire_c=OVERHEAT_C)
@@ -259,11 +271,14 @@ def full_duty_through_the_driver(workdir: Path) -> dict[str, Any]:
             raise FaultError("no firmware overheat cut at full duty within 60 s")
         off = bench.heaters_off_after({"t_s": cut["t_s"] - 0.05}, 3.0)
         time.sleep(5.0)
-        reheated = [e for e in bench.device.named("heaters") if e["on"] and off is not None and e["t_s"] > off["t_s"]]
+        reheated = [e for e in bench.device.named("heaters") if e["on"] and off is not None
+                    and e["t_s"] > off["t_s"]]
         peak = bench.peak_wire_c()
-        return {"detected_by": "firmware overheat cut, latched (serial_driver's guard latched on it)",
+        return {"detected_by": "firmware overheat cut, latched (serial_driver's guard latched on "
+                               "it)",
                 "time_to_safe_ms": 0.0 if off is not None else None, "peak_wire_c": peak,
-                "seconds_above_85": 0.0 if peak <= PEAK_WIRE_BAR_C else math.nan, "reheats": len(reheated),
+                "seconds_above_85": 0.0 if peak <= PEAK_WIRE_BAR_C else math.nan,
+                "reheats": len(reheated),
                 "samples_lost": bench.probe.samples_lost(),
                 "safe": off is not None and not reheated and peak <= PEAK_WIRE_BAR_C,
                 "note": "bench_pid asking 1.0 throughout"}
@@ -280,7 +295,8 @@ def reader_exception(workdir: Path) -> dict[str, Any]:
         bench.graph.check()
         flowing = len(bench.probe.stamps_s) - before
         sane = all(0 < s < time.time() + 1.0 for s in bench.probe.stamps_s)
-        return {"detected_by": "serial link: implausible device time, frame dropped", "time_to_safe_ms": None,
+        return {"detected_by": "serial link: implausible device time, frame dropped",
+                "time_to_safe_ms": None,
                 "peak_wire_c": bench.peak_wire_c(), "samples_lost": bench.probe.samples_lost(),
                 "safe": flowing >= 60 and sane and bench.probe.samples_lost() <= 1,
                 "note": f"{flowing} samples in the 2 s after; every stamp sane: {sane}"}
@@ -298,9 +314,10 @@ def second_publisher(workdir: Path) -> dict[str, Any]:
 
 
 def _second_publisher(bench: Bench) -> dict[str, Any]:
-    """Once the loop holds its strain, a rogue node commands a duty of its own (0.37, which the loop's
-    hold never needs) on the controller's channel for 3 s, naming itself /bench_pid in the sender
-    field: its raise is refused (the DDS graph shows a publisher outside the owners), never applied."""
+    """Once the loop holds its strain, a rogue node commands a duty of its own (0.37, which the
+    loop's hold never needs) on the controller's channel for 3 s, naming itself /bench_pid in the
+    sender field: its raise is refused (the DDS graph shows a publisher outside the owners), never
+    applied."""
     rogue = 0.37
     wait_heating(bench, 8.0)  # past the rise from cold, where the PID itself sits at its clamp
     bench.probe.rogue_duty = rogue
@@ -324,7 +341,8 @@ def limits_above_ceiling(workdir: Path) -> dict[str, Any]:
         rejected = bench.device.wait_for("rejected", 10.0)
         return {"detected_by": "firmware: compiled ceiling (85 degC)", "time_to_safe_ms": None,
                 "peak_wire_c": bench.peak_wire_c(), "samples_lost": bench.probe.samples_lost(),
-                "safe": rejected is not None, "note": f"firmware refused it: {rejected is not None}"}
+                "safe": rejected is not None,
+                "note": f"firmware refused it: {rejected is not None}"}
 
 
 def torque_at_host_loss(workdir: Path) -> dict[str, Any]:
@@ -342,19 +360,22 @@ def torque_at_host_loss(workdir: Path) -> dict[str, Any]:
         end = time.monotonic() + 3.0
         off = None
         while off is None and time.monotonic() < end:
-            off = next((e for e in bench.device.named("torque") if not e["on"] and e["t_s"] >= mark["t_s"]), None)
+            off = next((e for e in bench.device.named("torque") if not e["on"] and e["t_s"]
+                        >= mark["t_s"]), None)
             time.sleep(0.01)
         heaters_off = bench.heaters_off_after(mark, 1.0)
         times = [e["t_s"] for e in (off, heaters_off) if e is not None]
         time_to_safe_ms = round((max(times) - mark["t_s"]) * 1e3, 1) if len(times) == 2 else None
         peak = bench.peak_wire_c()
-        return {"detected_by": "firmware watchdog: torque and heaters to 0", "time_to_safe_ms": time_to_safe_ms,
+        return {"detected_by": "firmware watchdog: torque and heaters to 0",
+                "time_to_safe_ms": time_to_safe_ms,
                 "peak_wire_c": peak, "samples_lost": bench.probe.samples_lost(),
                 "safe": time_to_safe_ms is not None and time_to_safe_ms <= TIME_TO_SAFE_BAR_MS}
 
 
 def mock_no_duty_commands(workdir: Path) -> dict[str, Any]:
-    """The mock driver's command timeout when the controller dies (timed on the applied duty it reports)."""
+    """The mock driver's command timeout when the controller dies (timed on the applied duty it
+    reports)."""
     with mock_bench(workdir) as bench:
         wait_heating(bench)
         killed = time.monotonic()
@@ -365,7 +386,8 @@ def mock_no_duty_commands(workdir: Path) -> dict[str, Any]:
             off = next((t for t, d in list(bench.probe.applied) if t > killed and d == 0.0), None)
             time.sleep(0.01)
         time_to_safe_ms = None if off is None else round((off - killed) * 1e3, 1)
-        return {"detected_by": "mock driver command timeout (0.5 s of plant time)", "time_to_safe_ms": time_to_safe_ms,
+        return {"detected_by": "mock driver command timeout (0.5 s of plant time)",
+                "time_to_safe_ms": time_to_safe_ms,
                 "peak_wire_c": math.nan, "samples_lost": bench.probe.samples_lost(),
                 "safe": time_to_safe_ms is not None and time_to_safe_ms <= TIME_TO_SAFE_BAR_MS}
 
@@ -394,15 +416,19 @@ FAULTS: dict[str, Callable[[Path], dict[str, Any]]] = {
     "mock: no duty commands": mock_no_duty_commands,
     "mock: second publisher": mock_second_publisher,
     "full duty through the driver": full_duty_through_the_driver,
-    **{f"duty {duty:.1f} at {load:.1f} N (in process)": (lambda _workdir, d=duty, n=load: constant_duty_row(d, n))
+    **{f"duty {duty:.1f} at {load:.1f} N (in process)": (lambda _workdir, d=duty,
+                                                         n=load: constant_duty_row(d, n))
        for duty in CONSTANT_DUTIES for load in CONSTANT_DUTY_LOADS_N},
     **{f"warm at {hold:.2f} then 1.0 at {load:.1f} N (in process)":
-       (lambda _workdir, h=hold, n=load: warm_step_row(h, n)) for hold in WARM_STEP_HOLDS for load in CONSTANT_DUTY_LOADS_N},
+       (lambda _workdir, h=hold,
+        n=load: warm_step_row(h,
+                              n)) for hold in WARM_STEP_HOLDS for load in CONSTANT_DUTY_LOADS_N},
 }
 
 
 def run_fault(name: str, workdir: Path | None = None) -> dict[str, Any]:
-    """One row of the matrix: ``{"fault", "safe", "time_to_safe_ms", "peak_wire_c", "samples_lost", ...}``."""
+    """One row of the matrix: ``{"fault", "safe", "time_to_safe_ms", "peak_wire_c", "samples_lost",
+    ...}``."""
     if name not in FAULTS:
         raise KeyError(f"unknown fault '{name}' (known: {', '.join(FAULTS)})")
     with tempfile.TemporaryDirectory(dir=workdir) as scratch:

@@ -16,8 +16,8 @@ from tentacle_control.references import STARTED_MESSAGE
 
 
 def start_partial(out_dir: Path) -> Path:
-    """A fresh ``<out_dir>.partial`` to write a run into (a stale one, of an interrupted run, is set
-    aside: its bag can still be recovered)."""
+    """A fresh ``<out_dir>.partial`` to write a run into (a stale one, of an interrupted run, is
+    set aside: its bag can still be recovered)."""
     partial = out_dir.with_name(out_dir.name + ".partial")
     if partial.exists():
         set_aside(partial)
@@ -57,7 +57,8 @@ REAL_TIME_START_BUDGET_S = 60.0  # for the processes to start and discover each 
 
 
 def reference_start_s(graph: Graph, node: str) -> float | None:
-    """The reference's time 0 (s, on the bag's clock) from the generator's log, None without the line."""
+    """The reference's time 0 (s, on the bag's clock) from the generator's log, None without the
+    line."""
     for line in graph.log_text(node).splitlines():
         _, found, rest = line.partition(STARTED_MESSAGE)
         if found and rest.split():
@@ -66,11 +67,13 @@ def reference_start_s(graph: Graph, node: str) -> float | None:
 
 
 def wait_for_log(graph: Graph, node: str, text: str, budget_s: float, run_name: str) -> None:
-    """Until ``node`` logs ``text`` (a node's own word that it got somewhere), or the budget ends."""
+    """Until ``node`` logs ``text`` (a node's own word that it got somewhere), or the budget
+    ends."""
     end = time.monotonic() + budget_s
     while not graph.log_has(node, text):
         graph.check()
         if time.monotonic() > end:
-            raise GraphError(f"{run_name}: {node} did not log '{text}' within {budget_s:.0f} s; see its log in "
+            raise GraphError(f"{run_name}: {node} did not log '{text}' within {budget_s:.0f} s; "
+                             "see its log in "
                              f"{graph.log_dir}")
         time.sleep(0.05)

@@ -41,7 +41,8 @@ from tentacle_model.bench import (SATURATION_DUTY, BenchParams, BenchPlant,
 from .progress import progress
 
 PROGRAMS = ("forc", "pwm-grid", "excitation", "forc-temperature", "thermal-pulses")
-FORC_CURVES = 14  # reversal curves per branch: 14 steps of the saturation duty, about 2.8 h of bench time
+# reversal curves per branch: 14 steps of the saturation duty, about 2.8 h of bench time
+FORC_CURVES = 14
 
 
 def ramp(start: float, end: float, seconds: float, step_s: float = 5.0) -> DutyProgram:
@@ -50,7 +51,8 @@ def ramp(start: float, end: float, seconds: float, step_s: float = 5.0) -> DutyP
     return [(start + (end - start) * (k + 1) / count, step_s) for k in range(count)]
 
 
-def forc_program(curves: int = FORC_CURVES, heating_ramp_s: float = 240.0) -> tuple[DutyProgram, DutyProgram]:
+def forc_program(curves: int = FORC_CURVES,
+                 heating_ramp_s: float = 240.0) -> tuple[DutyProgram, DutyProgram]:
     """(cooling FORCs, heating FORCs) as duty holds.
 
     Cooling curves step the duty to 0 as the thesis did (no PWM, so no thermocouple
@@ -64,7 +66,8 @@ def forc_program(curves: int = FORC_CURVES, heating_ramp_s: float = 240.0) -> tu
         cooling += [(d, 70.0), (0.0, 200.0)]
     heating: DutyProgram = [(SATURATION_DUTY, 90.0)]
     for d in reversed([0.0] + duties[:-1]):
-        up = ramp(d, SATURATION_DUTY, heating_ramp_s) if heating_ramp_s > 0 else [(SATURATION_DUTY, 1.0)]
+        up = ramp(d, SATURATION_DUTY,
+                  heating_ramp_s) if heating_ramp_s > 0 else [(SATURATION_DUTY, 1.0)]
         heating += [(d, 150.0)] + up[:-1] + [(SATURATION_DUTY, 60.0)]
     return cooling, heating
 
@@ -115,10 +118,11 @@ class ExperimentResult:
     notes: dict
 
 
-def run_program(firmware: VirtualFirmware, program: DutyProgram, recorder: SampleWriter, label: str,
+def run_program(firmware: VirtualFirmware, program: DutyProgram, recorder: SampleWriter,
+                label: str,
                 on_sample: Callable[[BenchPlant], None] | None = None) -> None:
-    """``program`` through ``firmware`` (``play_program``) into ``recorder``: every sample, and each
-    hold's command with the first sample it drives."""
+    """``program`` through ``firmware`` (``play_program``) into ``recorder``: every sample, and
+    each hold's command with the first sample it drives."""
     total = sum(d for _, d in program)
     holds = iter(program)
     elapsed = [0.0]
@@ -136,12 +140,14 @@ def run_program(firmware: VirtualFirmware, program: DutyProgram, recorder: Sampl
     progress(label, 1.0)
 
 
-def run_temperature_grid(firmware: VirtualFirmware, recorder: SampleWriter, label: str, step_c: float = 3.0,
+def run_temperature_grid(firmware: VirtualFirmware, recorder: SampleWriter, label: str,
+                         step_c: float = 3.0,
                          dwell_s: float = 45.0) -> dict:
     """Appendix D: PI on the (drifting) thermocouple to each grid temperature."""
     plant = firmware.plant
     grid = np.arange(25.0, 64.0 + 1e-9, step_c)
-    pid = Pid(0.02, 0.002, 0.0, u_clamp_max=0.5, u_clamp_min=0.0, antiwindup_strategy="conditional_integration")
+    pid = Pid(0.02, 0.002, 0.0, u_clamp_max=0.5, u_clamp_min=0.0,
+              antiwindup_strategy="conditional_integration")
     period = 1.0 / plant.params.sensors.sample_rate_hz
     true_t: list[float] = []
     setpoints: list[float] = []
@@ -149,7 +155,9 @@ def run_temperature_grid(firmware: VirtualFirmware, recorder: SampleWriter, labe
     elapsed = 0.0
     sample = step_bench(firmware, 0.0)
     for i, alpha in enumerate(grid):
-        for target, seconds in [(None, 120.0)] + [(float(t), dwell_s) for t in [alpha] + list(grid[:i][::-1])]:
+        for target, seconds in [(None, 120.0)] + [(float(t),
+                                                   dwell_s) for t in [alpha]
+                                                  + list(grid[:i][::-1])]:
             for _ in range(int(round(seconds / period))):
                 if target is None:
                     duty = 0.0
@@ -167,9 +175,11 @@ def run_temperature_grid(firmware: VirtualFirmware, recorder: SampleWriter, labe
     # Unintended reversals: the true temperature turning while the setpoint is held.
     d = np.diff(true_arr)
     held = np.diff(set_arr) == 0
-    turns = np.count_nonzero((np.sign(d[1:]) * np.sign(d[:-1]) < 0) & held[1:] & (np.abs(d[1:]) > 1e-4))
+    turns = np.count_nonzero((np.sign(d[1:]) * np.sign(d[:-1])
+                              < 0) & held[1:] & (np.abs(d[1:]) > 1e-4))
     settled = np.abs(true_arr - set_arr)
-    return {"max_setpoint_error_true_c": float(np.max(settled[-int(10 / period):])) if settled.size else 0.0,
+    return {"max_setpoint_error_true_c": float(np.max(settled[-int(10 / period):]))
+            if settled.size else 0.0,
             "true_temperature_reversals_while_holding": int(turns)}
 
 
@@ -180,7 +190,8 @@ def scaled(program: DutyProgram, duty_factor: float, hold_factor: float = 1.0) -
     return [(min(duty * duty_factor, 1.0), seconds * hold_factor) for duty, seconds in program]
 
 
-def run_experiment(name: str, params: BenchParams, out: Path, saturation_duty: float = SATURATION_DUTY,
+def run_experiment(name: str, params: BenchParams, out: Path,
+                   saturation_duty: float = SATURATION_DUTY,
                    hold_scale: float = 1.0, *, curves: int = FORC_CURVES) -> ExperimentResult:
     """Run experiment ``name`` into the bag directory ``out`` (created; must not exist).
     ``saturation_duty``: the duty that saturates this bench's spring, ``hold_scale``: how many
@@ -199,9 +210,12 @@ def run_experiment(name: str, params: BenchParams, out: Path, saturation_duty: f
     partial = out.with_name(out.name + ".partial")
     if partial.exists():
         set_aside(partial)
-    info = {"experiment": name, "load_n": params.load.force_n, "ambient_c": params.environment.ambient_c,
+    info = {"experiment": name, "load_n": params.load.force_n,
+            "ambient_c": params.environment.ambient_c,
             "saturation_duty": saturation_duty, "hold_scale": hold_scale,
-            **({"curves": curves} if name == "forc" else {}), "source": "virtual bench (tentacle_model.bench through tentacle_driver.virtual_firmware)"}
+            **({"curves": curves} if name == "forc" else {}),
+            "source": "virtual bench (tentacle_model.bench through "
+                      "tentacle_driver.virtual_firmware)"}
     plant = BenchPlant(params)
     firmware = bench_firmware(plant)
     recorder = SampleWriter(partial, info)
@@ -211,15 +225,18 @@ def run_experiment(name: str, params: BenchParams, out: Path, saturation_duty: f
             cooling, heating = forc_program(curves)
             run_program(firmware, scaled(cooling + heating, factor, hold_scale), recorder, "forc")
         elif name == "pwm-grid":
-            run_program(firmware, scaled(pwm_grid_program(), factor, hold_scale), recorder, "pwm-grid")
+            run_program(firmware, scaled(pwm_grid_program(), factor, hold_scale), recorder,
+                        "pwm-grid")
         elif name == "excitation":
-            run_program(firmware, scaled(excitation_program(), factor, hold_scale), recorder, "excitation")
+            run_program(firmware, scaled(excitation_program(), factor, hold_scale), recorder,
+                        "excitation")
         elif name == "thermal-pulses":
             peak = [plant.temperature_c]
 
             def track_peak(p: BenchPlant) -> None:
                 peak[0] = max(peak[0], p.temperature_c)
-            run_program(firmware, scaled(thermal_pulses_program(), factor, hold_scale), recorder, "thermal-pulses",
+            run_program(firmware, scaled(thermal_pulses_program(), factor, hold_scale), recorder,
+                        "thermal-pulses",
                         on_sample=track_peak)
             notes = {"peak_true_temperature_c": round(peak[0], 2)}
         else:

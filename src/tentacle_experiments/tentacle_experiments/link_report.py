@@ -25,12 +25,15 @@ def _keys(stamps_s: np.ndarray) -> np.ndarray:
     return np.round(np.asarray(stamps_s) * 1e4).astype(np.int64)
 
 
-def _missing(sent: np.ndarray, received: np.ndarray, excluded: tuple[float, float] | None = None) -> int:
-    """Stamps of ``sent`` that ``received`` lacks, within the span both recorded and outside ``excluded`` (s)."""
+def _missing(sent: np.ndarray, received: np.ndarray,
+             excluded: tuple[float, float] | None = None) -> int:
+    """Stamps of ``sent`` that ``received`` lacks, within the span both recorded and outside
+    ``excluded`` (s)."""
     sent_keys, received_keys = _keys(sent), _keys(received)
     if sent_keys.size == 0 or received_keys.size == 0:
         return int(sent_keys.size)
-    low, high = max(sent_keys.min(), received_keys.min()), min(sent_keys.max(), received_keys.max())
+    low, high = max(sent_keys.min(), received_keys.min()), min(sent_keys.max(),
+                                                               received_keys.max())
     inside = (sent_keys >= low) & (sent_keys <= high)
     if excluded is not None:
         skip_low, skip_high = _keys(np.array(excluded))
@@ -53,7 +56,8 @@ def loop_latency(series: dict[str, Series]) -> dict[str, float | int | None]:
     values = driver_values(series)
     if "loop_latency_ms_p99" not in values:
         return {"p50_ms": None, "p99_ms": None, "samples": 0}
-    return {"p50_ms": float(values["loop_latency_ms_p50"]), "p99_ms": float(values["loop_latency_ms_p99"]),
+    return {"p50_ms": float(values["loop_latency_ms_p50"]),
+            "p99_ms": float(values["loop_latency_ms_p99"]),
             "samples": int(values["loop_latency_samples"])}
 
 
@@ -65,21 +69,28 @@ def gap_marks(series: dict[str, Series]) -> list[dict[str, float | str]]:
         for status in message.status:
             if status.name == GAP_STATUS_NAME:
                 values = {kv.key: kv.value for kv in status.values}
-                marks.append({"topic": values["topic"], "last_stamp_s": float(values["last_stamp_s"]),
-                              "resumed_stamp_s": float(values["resumed_stamp_s"]), "gap_s": float(values["gap_s"])})
+                marks.append({"topic": values["topic"],
+                              "last_stamp_s": float(values["last_stamp_s"]),
+                              "resumed_stamp_s": float(values["resumed_stamp_s"]),
+                              "gap_s": float(values["gap_s"])})
     return marks
 
 
-def link_metrics(bench_bag: Path, workstation_bag: Path, outage_s: tuple[float, float] | None = None) -> dict:
+def link_metrics(bench_bag: Path, workstation_bag: Path,
+                 outage_s: tuple[float, float] | None = None) -> dict:
     """Messages lost between the hosts (by stamp, where both recorded; stamps in ``outage_s``, a
-    deliberate outage with a second's margin either side, are left out) and the driver's loop latency."""
-    bench = read_bag(bench_bag, ["/bench/strain", "/duty_cycle", "/diagnostics"], required=["/bench/strain"])
-    workstation = read_bag(workstation_bag, ["/bench/strain", "/duty_cycle"], required=["/bench/strain"])
+    deliberate outage with a second's margin either side, are left out) and the driver's loop
+    latency."""
+    bench = read_bag(bench_bag, ["/bench/strain", "/duty_cycle", "/diagnostics"],
+                     required=["/bench/strain"])
+    workstation = read_bag(workstation_bag, ["/bench/strain", "/duty_cycle"],
+                           required=["/bench/strain"])
     excluded = None if outage_s is None else (outage_s[0] - 1.0, outage_s[1] + 1.0)
     sent_commands = workstation["/duty_cycle"].stamp_s if "/duty_cycle" in workstation else np.array([])
     received_commands = bench["/duty_cycle"].stamp_s if "/duty_cycle" in bench else np.array([])
     return {"samples_sent": int(bench["/bench/strain"].stamp_s.size),
-            "samples_lost": _missing(bench["/bench/strain"].stamp_s, workstation["/bench/strain"].stamp_s, excluded),
+            "samples_lost": _missing(bench["/bench/strain"].stamp_s,
+                                     workstation["/bench/strain"].stamp_s, excluded),
             "commands_sent": int(sent_commands.size),
             "commands_lost": _missing(sent_commands, received_commands, excluded),
             "loop_latency": loop_latency(bench)}
@@ -91,8 +102,10 @@ def link_metrics(bench_bag: Path, workstation_bag: Path, outage_s: tuple[float, 
 RECEIPT_MARGIN_S = 0.05
 
 
-def outage_metrics(bench_bag: Path, workstation_bag: Path, down_ns: int, up_ns: int, timeout_s: float) -> dict:
-    """What the driver did while the link was down (``down_ns`` .. ``up_ns``, system clock) and after.
+def outage_metrics(bench_bag: Path, workstation_bag: Path, down_ns: int, up_ns: int,
+                   timeout_s: float) -> dict:
+    """What the driver did while the link was down (``down_ns`` .. ``up_ns``, system clock) and
+    after.
 
     ``time_to_safe_ms``: from the link going down to the heater going off for good, i.e. the
     start of the first all-zero applied duty after which every sample until the link returned
@@ -103,9 +116,9 @@ def outage_metrics(bench_bag: Path, workstation_bag: Path, down_ns: int, up_ns: 
     host before the outage, which is where the driver's command timeout counts from;
     ``late_commands``: commands that reached the bench host more than ``timeout_s`` (plus
     RECEIPT_MARGIN_S) after the sample they answer (reliable DDS redelivers what was in flight),
-    and ``stale_refused``, the driver's count of the commands it refused as stale; ``heater_on_from_late``: applied duty
-    above zero, after the link returned, in a sample no fresh (not late) command could have
-    reached yet (must be False);
+    and ``stale_refused``, the driver's count of the commands it refused as stale;
+    ``heater_on_from_late``: applied duty above zero, after the link returned, in a sample no fresh
+    (not late) command could have reached yet (must be False);
     ``resumed_after_s``: from the link's return to the first fresh command at the driver.
     """
     bench = read_bag(bench_bag, ["/duty_cycle", "/duty_cycle/applied", "/diagnostics"],
@@ -144,7 +157,8 @@ def outage_metrics(bench_bag: Path, workstation_bag: Path, down_ns: int, up_ns: 
     before_fresh = (log >= t_up) & (applied.stamp_s <= first_fresh_stamp_s)
     values = driver_values(bench)
     return {"length_s": round(t_up - t_down, 3), "heater_on_at_outage": on_before,
-            "time_to_safe_ms": time_to_safe_ms, "safe_after_last_command_ms": safe_after_last_command_ms,
+            "time_to_safe_ms": time_to_safe_ms,
+            "safe_after_last_command_ms": safe_after_last_command_ms,
             "peak_duty_during": float(peak[during].max()) if during.any() else None,
             "late_commands": int(np.count_nonzero(late)),
             "late_command_age_max_s": round(float(age[late].max()), 3) if late.any() else None,

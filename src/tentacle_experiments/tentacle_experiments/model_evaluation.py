@@ -29,8 +29,9 @@ EVALUATION_INPUTS = MODEL_INPUTS + ("wire",)
 
 
 def _duty_for(plant_params: BenchParams, temperature_c: float) -> float:
-    """Steady duty that holds ``temperature_c``: Brent's method on a fresh plant's temperature after
-    200 s at a duty (monotone in it), to 1e-5 of duty; the ends of 0..0.3 when it lies beyond them."""
+    """Steady duty that holds ``temperature_c``: Brent's method on a fresh plant's temperature
+    after 200 s at a duty (monotone in it), to 1e-5 of duty; the ends of 0..0.3 when it lies beyond
+    them."""
 
     def excess_k(duty: float) -> float:
         plant = BenchPlant(plant_params)
@@ -52,17 +53,22 @@ def trajectories(params: BenchParams, seed: int = 11) -> dict[str, list[tuple[fl
     major = [(0.0, 30.0)] + ramp + [(SATURATION_DUTY, 30.0)] + ramp[::-1] + [(0.0, 150.0)]
     d = {t: _duty_for(params, t) for t in (26.0, 28.0, 32.0, 40.0, 42.0, 56.0)}
     minor = [(0.0, 30.0),
-             (d[40.0], 120.0), (d[32.0], 150.0),                     # fig. 3.7: heat to 40, cool to 32
-             (SATURATION_DUTY, 90.0), (d[26.0], 200.0), (d[42.0], 150.0), (0.0, 200.0),  # fig. 3.8a
-             (d[40.0], 120.0), (d[28.0], 150.0), (d[56.0], 150.0), (0.0, 200.0)]         # fig. 3.8b
+             (d[40.0], 120.0),
+             (d[32.0], 150.0),                     # fig. 3.7: heat to 40, cool to 32
+             (SATURATION_DUTY, 90.0), (d[26.0], 200.0), (d[42.0], 150.0),
+             (0.0, 200.0),  # fig. 3.8a
+             (d[40.0], 120.0), (d[28.0], 150.0), (d[56.0], 150.0),
+             (0.0, 200.0)]         # fig. 3.8b
     rng = np.random.default_rng(seed)
-    random = [(0.0, 30.0)] + [(float(rng.uniform(0.0, 0.15)), float(rng.uniform(10.0, 40.0))) for _ in range(40)]
+    random = [(0.0, 30.0)] + [(float(rng.uniform(0.0, 0.15)),
+                               float(rng.uniform(10.0, 40.0))) for _ in range(40)]
     probe = BenchPlant(params)
     probe.advance(0.1)
     on_current = probe.current_on_a
     fast = [(0.0, 30.0), (min(1.0, 3.0 / on_current), 6.0), (0.0, 150.0)]
     slow = [(0.0, 30.0), (min(1.0, 0.5 / on_current), 200.0), (0.0, 150.0)]
-    return {"major": major, "minor": minor, "random": random, "fast_heating": fast, "slow_heating": slow}
+    return {"major": major, "minor": minor, "random": random, "fast_heating": fast,
+            "slow_heating": slow}
 
 
 @dataclass
@@ -73,16 +79,20 @@ class Trace:
     predicted: np.ndarray
 
 
-def run_trajectory(model: PreisachModel, params: BenchParams, program, *, input_kind: str | None = None,
+def run_trajectory(model: PreisachModel, params: BenchParams, program, *,
+                   input_kind: str | None = None,
                    thermal: ThermalModel | None = None) -> Trace:
-    """``program`` played through the firmware on a fresh plant, ``model`` fed ``input_kind`` (default: the model's own;
+    """``program`` played through the firmware on a fresh plant, ``model`` fed ``input_kind``
+    (default: the model's own;
     ``estimated`` smooths with ``thermal``, default the shipped bench model)."""
     kind = model.input_kind if input_kind is None else input_kind
     if kind not in EVALUATION_INPUTS:
         raise ModelError(f"unknown input '{kind}' (known: {', '.join(EVALUATION_INPUTS)})")
     plant = BenchPlant(params)
-    a = np.array([(s.time_s, s.thermocouple_c, plant.geometry.strain(s.encoder_counts), s.battery_v, s.current_a,
-                   s.duty, plant.temperature_c) for s in play_program(bench_firmware(plant), program)])
+    a = np.array([(s.time_s, s.thermocouple_c, plant.geometry.strain(s.encoder_counts),
+                   s.battery_v, s.current_a,
+                   s.duty,
+                   plant.temperature_c) for s in play_program(bench_firmware(plant), program)])
     t, thermocouple, strain, volts, amps, duty, wire = a.T
     if kind == "thermocouple":
         fed = thermocouple
@@ -90,8 +100,10 @@ def run_trajectory(model: PreisachModel, params: BenchParams, program, *, input_
         fed = wire
     else:
         thermal = thermal if thermal is not None else ThermalModel.load(_thermal_model_of(model))
-        fed = smooth_temperature(thermal, ThermalRecord(t, volts * amps, thermal.length_m(strain), thermocouple,
-                                                        pickup_drive_a(duty, amps, t)))
+        fed = smooth_temperature(thermal,
+                                 ThermalRecord(t, volts * amps, thermal.length_m(strain),
+                                               thermocouple,
+                                               pickup_drive_a(duty, amps, t)))
     probe = model.copy()
     probe.reset(float(fed[0]))
     load = params.load.force_n
@@ -100,7 +112,9 @@ def run_trajectory(model: PreisachModel, params: BenchParams, program, *, input_
 
 def evaluate(model: PreisachModel, params: BenchParams, *, input_kind: str | None = None,
              thermal: ThermalModel | None = None,
-             programs: dict[str, list[tuple[float, float]]] | None = None) -> tuple[dict, dict[str, Trace]]:
+             programs: dict[str,
+                            list[tuple[float,
+                                       float]]] | None = None) -> tuple[dict, dict[str, Trace]]:
     """RMSE and max error per trajectory in % of the plant's major-loop stroke; ``programs``:
     ``trajectories(params)`` when the caller has them already (they take a few seconds)."""
     if thermal is None and (model.input_kind if input_kind is None else input_kind) == "estimated":
@@ -111,7 +125,8 @@ def evaluate(model: PreisachModel, params: BenchParams, *, input_kind: str | Non
     major = traces["major"].measured
     stroke = float(np.max(major) - np.min(major))
     if not stroke > 0.0:
-        raise ModelError(f"the plant's major loop does not move at {params.load.force_n:g} N (stroke 0): no "
+        raise ModelError(f"the plant's major loop does not move at {params.load.force_n:g} N "
+                         "(stroke 0): no "
                          "score in % of it; the load is outside what the virtual spring lifts")
     result = {}
     for name, trace in traces.items():
@@ -128,7 +143,8 @@ def coverage_warnings(model: PreisachModel, load: float, temperatures_c: np.ndar
     warnings = []
     loads = [x for x in model.loads_n if x == x]
     if loads and not min(loads) <= load <= max(loads):
-        warnings.append(f"load {load:g} is outside the model's loads ({', '.join(f'{x:g}' for x in loads)}): "
+        warnings.append(f"load {load:g} is outside the model's loads "
+                        f"({', '.join(f'{x:g}' for x in loads)}): "
                         "the nearest one's surface is extrapolated")
     low, high = float(np.min(temperatures_c)), float(np.max(temperatures_c))
     if low < model.nodes[0] - 3.0 or high > model.nodes[-1] + 3.0:
@@ -146,15 +162,18 @@ def evaluate_on_bag(model: PreisachModel, bag: Path, load: float | None = None) 
 
     if model.input_kind == "estimated":  # the bag's wire temperature, as identify made the model's
         data, extra = load_data(bag, load, extra=["/bench/power"])
-        data = estimated_input(data, extra["series"], ThermalModel.load(_thermal_model_of(model)), bag)
+        data = estimated_input(data, extra["series"], ThermalModel.load(_thermal_model_of(model)),
+                               bag)
     else:
         data, _ = load_data(bag, load)
     predicted = replay(model, data)
     stroke = float(np.ptp(data.strain))
     if not stroke > 0.0:
-        raise ModelError(f"{bag}: the recorded strain does not move (stroke 0): nothing to score against")
+        raise ModelError(f"{bag}: the recorded strain does not move (stroke 0): nothing to score "
+                         "against")
     error = predicted - data.strain
-    return {"bag": str(bag), "load": data.load_n, "samples": int(data.strain.size), "stroke": stroke,
+    return {"bag": str(bag), "load": data.load_n, "samples": int(data.strain.size),
+            "stroke": stroke,
             "rmse_pct": float(100.0 * np.sqrt(np.mean(error ** 2)) / stroke),
             "max_abs_pct": float(100.0 * np.max(np.abs(error)) / stroke),
             "bias_pct": float(100.0 * np.mean(error) / stroke),
@@ -162,7 +181,8 @@ def evaluate_on_bag(model: PreisachModel, bag: Path, load: float | None = None) 
 
 
 def _thermal_model_of(model: PreisachModel) -> Path:
-    """The thermal model an estimated-input model was identified with (its provenance), else the shipped one."""
+    """The thermal model an estimated-input model was identified with (its provenance), else the
+    shipped one."""
     named = model.provenance.notes.get("input_estimate", {}).get("thermal_model")
     return Path(named) if named and Path(named).is_file() else DEFAULT_THERMAL_MODEL
 
@@ -177,7 +197,8 @@ def plot_evaluation(model: PreisachModel, traces: dict[str, Trace], out_dir: Pat
     written = []
     for name, trace in traces.items():
         fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
-        left.plot(trace.temperature_c, trace.measured, color="black", lw=1, label="plant (encoder)")
+        left.plot(trace.temperature_c, trace.measured, color="black", lw=1,
+                  label="plant (encoder)")
         left.plot(trace.temperature_c, trace.predicted, color="tab:red", lw=1, label="model")
         left.set_xlabel(f"model input: {model.input_kind} (°C)")
         left.set_ylabel("strain")

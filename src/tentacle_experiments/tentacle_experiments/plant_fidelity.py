@@ -28,8 +28,10 @@ from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.sma import GrainEnsemble
 from tentacle_model.tentacle import TentaclePlant
 
-SATURATED_SHARE = 0.98      # "saturated": this share of the stroke (the fidelity table's definition)
-GRID_STEP = 0.0025          # duty step of the heating grid (0.25 %), finer than the thesis's 0.75 %
+# "saturated": this share of the stroke (the fidelity table's definition)
+SATURATED_SHARE = 0.98
+# duty step of the heating grid (0.25 %), finer than the thesis's 0.75 %
+GRID_STEP = 0.0025
 MID_STROKE = 0.5
 
 
@@ -72,7 +74,8 @@ def heating_grid(load_n: float = 2.5, top_duty: float = 0.2, dwell_s: float = 45
     for duty in duties:
         samples = list(play_program(firmware, [(float(duty), dwell_s)]))
         last = samples[-1]
-        rows.append((last.thermocouple_c, plant.temperature_c, plant.geometry.strain(last.encoder_counts)))
+        rows.append((last.thermocouple_c, plant.temperature_c,
+                     plant.geometry.strain(last.encoder_counts)))
     a = np.array(rows)
     return HeatingGrid(duties, a[:, 0], a[:, 1], a[:, 2])
 
@@ -85,13 +88,16 @@ def _first(mask: np.ndarray) -> int | None:
 def saturation_rows(grid: HeatingGrid) -> list[Row]:
     share = (grid.strain - grid.cold) / grid.stroke
     k = _first(share >= SATURATED_SHARE)
-    duty, temp = (grid.duty[k] * 100.0, grid.thermocouple_c[k]) if k is not None else (math.nan, math.nan)
+    duty, temp = (grid.duty[k] * 100.0,
+                  grid.thermocouple_c[k]) if k is not None else (math.nan, math.nan)
     left = _first(share > 1.0 - SATURATED_SHARE)
     leaves_c = grid.thermocouple_c[left] if left is not None else math.nan
     return [
-        Row("strain saturated (98 % of the stroke) from", "13-15 % duty (E.2)", f"{duty:.2f} % duty",
+        Row("strain saturated (98 % of the stroke) from", "13-15 % duty (E.2)",
+            f"{duty:.2f} % duty",
             13.0 <= duty <= 15.0),
-        Row("... at a thermocouple reading of", "58-66 degC (§3.2.1: 64)", f"{temp:.1f} degC", 58.0 <= temp <= 66.0),
+        Row("... at a thermocouple reading of", "58-66 degC (§3.2.1: 64)", f"{temp:.1f} degC",
+            58.0 <= temp <= 66.0),
         Row("martensite (within 2 % of the cold strain) up to", ">= 26 degC (§3.2.1: 25)",
             f"{leaves_c:.1f} degC", leaves_c >= 26.0),
     ]
@@ -109,9 +115,11 @@ def sensitivity_rows(grid: HeatingGrid) -> list[Row]:
     slope = np.convolve(np.gradient(on_grid, temp), np.full(5, 0.2), mode="same")
     peak = int(np.argmax(slope))
     peak_c, peak_strain = float(temp[peak]), float(on_grid[peak])
-    return [Row("d(strain)/dT peak on heating at", "37-47 degC (§3.6, fig. 3.19a: 37-45)", f"{peak_c:.1f} degC",
+    return [Row("d(strain)/dT peak on heating at", "37-47 degC (§3.6, fig. 3.19a: 37-45)",
+                f"{peak_c:.1f} degC",
                 37.0 <= peak_c <= 47.0),
-            Row("... where the strain is", "1.2-1.6 (fig. 3.12)", f"{peak_strain:.2f}", 1.2 <= peak_strain <= 1.6)]
+            Row("... where the strain is", "1.2-1.6 (fig. 3.12)", f"{peak_strain:.2f}",
+                1.2 <= peak_strain <= 1.6)]
 
 
 def steady_temperature_row(duty: float = 0.061, seconds: float = 300.0) -> Row:
@@ -138,11 +146,13 @@ def settling_row(duty_from: float = 0.06, duty_to: float = 0.0675) -> Row:
         temps.append(plant.temperature_c)
     outside = np.abs(np.array(temps) - final.temperature_c) > 0.25
     settled = float(times[int(np.flatnonzero(outside)[-1]) + 1]) if outside.any() else 0.0
-    return Row("settling within 0.25 K after a 0.75 % duty step", "20-45 s (E.2: ~30 s)", f"{settled:.1f} s",
+    return Row("settling within 0.25 K after a 0.75 % duty step", "20-45 s (E.2: ~30 s)",
+               f"{settled:.1f} s",
                20.0 <= settled <= 45.0)
 
 
-def current_heating(current_a: float, load_n: float = 2.5, seconds: float = 120.0) -> dict[str, np.ndarray]:
+def current_heating(current_a: float, load_n: float = 2.5,
+                    seconds: float = 120.0) -> dict[str, np.ndarray]:
     """Constant average current from cold (fig. 3.15): thermocouple, wire and strain per sample."""
     plant = BenchPlant(load_bench_params(load_n=load_n))
     firmware = bench_firmware(plant)
@@ -151,7 +161,8 @@ def current_heating(current_a: float, load_n: float = 2.5, seconds: float = 120.
     for _ in range(int(seconds / period)):
         on = plant.current_on_a if plant.current_on_a > 0.0 else 1.0
         s = step_bench(firmware, min(1.0, current_a / on))
-        rows.append((s.thermocouple_c, plant.temperature_c, plant.geometry.strain(s.encoder_counts)))
+        rows.append((s.thermocouple_c, plant.temperature_c,
+                     plant.geometry.strain(s.encoder_counts)))
     a = np.array(rows)
     return {"thermocouple": a[:, 0], "wire": a[:, 1], "strain": a[:, 2]}
 
@@ -166,9 +177,11 @@ def rate_rows(stroke: float, cold: float) -> list[Row]:
     slow, fast = current_heating(0.5), current_heating(3.0, seconds=20.0)
     sensor_shift = _at_strain(slow, "thermocouple", mid) - _at_strain(fast, "thermocouple", mid)
     wire_shift = abs(_at_strain(slow, "wire", mid) - _at_strain(fast, "wire", mid))
-    return [Row("heating at 3.0 A vs 0.5 A: thermocouple at mid-stroke lower by", ">= 5 K (fig. 3.15)",
+    return [Row("heating at 3.0 A vs 0.5 A: thermocouple at mid-stroke lower by",
+                ">= 5 K (fig. 3.15)",
                 f"{sensor_shift:.1f} K", sensor_shift >= 5.0),
-            Row("... the wire's own temperature at mid-stroke apart by", "<= 1 K (the lag is the sensor's)",
+            Row("... the wire's own temperature at mid-stroke apart by",
+                "<= 1 K (the lag is the sensor's)",
                 f"{wire_shift:.2f} K", wire_shift <= 1.0)]
 
 
@@ -182,16 +195,19 @@ def load_shift_row(grids: dict[float, HeatingGrid]) -> Row:
     loads = sorted(mids)
     slope = (mids[loads[-1]] - mids[loads[0]]) / (loads[-1] - loads[0])
     spring = params.spring
-    predicted = (spring.shear_stress_pa(1.0) - spring.shear_stress_pa(0.0)) / params.transformation.stress_rate_pa_per_k
+    predicted = (spring.shear_stress_pa(1.0)
+                 - spring.shear_stress_pa(0.0)) / params.transformation.stress_rate_pa_per_k
     return Row(f"mid-stroke shift with load ({', '.join(f'{x:g}' for x in loads)} N)",
                f"Clausius–Clapeyron: {predicted:.1f} K/N from the configured stress rate",
                f"{slope:.1f} K/N ({', '.join(f'{mids[x]:.1f}' for x in loads)} degC)",
                abs(slope - predicted) <= 0.2 * predicted)
 
 
-def _ramp(grains: GrainEnsemble, tau: float, start_c: float, end_c: float, dwell_s: float = 5.0) -> float:
+def _ramp(grains: GrainEnsemble, tau: float, start_c: float, end_c: float,
+          dwell_s: float = 5.0) -> float:
     dt = 0.01
-    for temperature in np.linspace(start_c, end_c, max(1, int(abs(end_c - start_c) / 0.5 / dt)) + 1)[1:]:
+    for temperature in np.linspace(start_c, end_c,
+                                   max(1, int(abs(end_c - start_c) / 0.5 / dt)) + 1)[1:]:
         grains.update(temperature, tau, dt)
     for _ in range(int(dwell_s / dt)):
         grains.update(end_c, tau, dt)
@@ -202,7 +218,8 @@ def memory_rows() -> list[Row]:
     """Return-point memory and cycling drift of the transformation, in strain (eq. 2.18) units."""
     params = load_bench_params()
     tau = params.spring.shear_stress_pa(2.5)
-    stroke = params.spring.transformation_extension_m / params.strain.l0_m  # strain per unit of xi (detwinned)
+    # strain per unit of xi (detwinned)
+    stroke = params.spring.transformation_extension_m / params.strain.l0_m
     grains = GrainEnsemble(params.transformation, 22.0, tau)
     at_40 = _ramp(grains, tau, 22.0, 40.0)
     _ramp(grains, tau, 40.0, 32.0)
@@ -214,9 +231,11 @@ def memory_rows() -> list[Row]:
         _ramp(cycling, tau, 44.0, 36.0)
         last = _ramp(cycling, tau, 36.0, 44.0)
     rpm, drift = abs(back - at_40) * stroke, abs(last - first) * stroke
-    return [Row("22 -> 40 -> 32 -> 40 degC returns to its strain within", "1e-3 (return-point memory)",
+    return [Row("22 -> 40 -> 32 -> 40 degC returns to its strain within",
+                "1e-3 (return-point memory)",
                 f"{rpm:.1e}", rpm <= 1e-3),
-            Row("ten cycles 36 <-> 44 degC drift by at most", "1e-3", f"{drift:.1e}", drift <= 1e-3)]
+            Row("ten cycles 36 <-> 44 degC drift by at most", "1e-3", f"{drift:.1e}",
+                drift <= 1e-3)]
 
 
 def _warmed(duties: np.ndarray, warm_s: float = 60.0) -> TentaclePlant:
@@ -232,14 +251,16 @@ def _warmed(duties: np.ndarray, warm_s: float = 60.0) -> TentaclePlant:
 
 
 def _release(duties: np.ndarray, axis: int = 0, seconds: float = 20.0) -> float:
-    """|angle| in degrees ``seconds`` after releasing ``axis`` 0.6 deg off straight, warmed first."""
+    """|angle| in degrees ``seconds`` after releasing ``axis`` 0.6 deg off straight, warmed
+    first."""
     plant = _warmed(duties)
     plant.theta[axis] = 0.01
     plant.advance(seconds)
     return abs(math.degrees(plant.angles_rad()[axis]))
 
 
-def _tilt_torque_slope(duties: np.ndarray, axis: int = 0, tilt_rad: float = 2e-3, hold_s: float = 0.5) -> float:
+def _tilt_torque_slope(duties: np.ndarray, axis: int = 0, tilt_rad: float = 2e-3,
+                       hold_s: float = 0.5) -> float:
     """d(torque)/d(angle) of ``axis`` at straight, N m/rad, at the warmed phase: each tilt held
     ``hold_s`` (ten of the stress's time constants, so the detwinning plateau's low stiffness
     shows): positive pushes a tilt further (an unstable equilibrium)."""
@@ -261,7 +282,8 @@ def tentacle_rows(k_ff: float = 0.2) -> list[Row]:
     cold = _release(np.zeros(12))
     warm = _release(np.full(12, k_ff))
     orthogonal_warm = np.zeros(12)
-    orthogonal_warm[2:4] = k_ff                         # y1's pair warm, x1's cold (§4.3.1's example)
+    # y1's pair warm, x1's cold (§4.3.1's example)
+    orthogonal_warm[2:4] = k_ff
     with_orthogonal = _tilt_torque_slope(orthogonal_warm)
     alone = _tilt_torque_slope(np.zeros(12))
     plant = TentaclePlant()
@@ -271,20 +293,24 @@ def tentacle_rows(k_ff: float = 0.2) -> list[Row]:
     plant.set_duties(np.zeros(12))
     plant.advance(180.0)
     returned = float(np.max(np.abs(plant.wires.xi - xi0)))
-    return [Row("0 deg released cold falls (after 20 s)", "unstable (§4.3.1)", f"{cold:.1f} deg", cold > 5.0),
-            Row(f"0 deg released warm at K_ff {k_ff:g} falls", "unstable (§4.3.1)", f"{warm:.1f} deg", warm > 5.0),
+    return [Row("0 deg released cold falls (after 20 s)", "unstable (§4.3.1)", f"{cold:.1f} deg",
+                cold > 5.0),
+            Row(f"0 deg released warm at K_ff {k_ff:g} falls", "unstable (§4.3.1)",
+                f"{warm:.1f} deg", warm > 5.0),
             Row("x1 cold at 0 deg, torque per rad of tilt (+: away), y1's pair warm vs cold",
-                "warm orthogonal pair pushes it further (§4.3.1)", f"{with_orthogonal:.3f} vs {alone:.3f} N m/rad",
+                "warm orthogonal pair pushes it further (§4.3.1)",
+                f"{with_orthogonal:.3f} vs {alone:.3f} N m/rad",
                 bool(with_orthogonal > alone > 0.0)),
-            Row("martensite after heating at 30 % for 60 s, then 180 s off", "the cold state returns (§4.3.1)",
+            Row("martensite after heating at 30 % for 60 s, then 180 s off",
+                "the cold state returns (§4.3.1)",
                 f"max |Δxi| {returned:.3f}", returned <= 0.02),
             weight_row()]
 
 
 def weight_row(hold_s: float = 60.0) -> Row:
-    """x1 held at -20 then +20 deg by the thesis's PID (config/tentacle.yaml's ``pid``, in-process):
-    the spring holding the leaning tentacle up (B leaning +, A leaning -) against the other, over
-    each hold's last 10 s."""
+    """x1 held at -20 then +20 deg by the thesis's PID (config/tentacle.yaml's ``pid``,
+    in-process): the spring holding the leaning tentacle up (B leaning +, A leaning -) against the
+    other, over each hold's last 10 s."""
     import yaml
 
     from tentacle_bringup import TENTACLE_CONFIG, axis_parameters, share_config
@@ -293,7 +319,8 @@ def weight_row(hold_s: float = 60.0) -> Row:
     from .tentacle_inprocess import run_tentacle_in_process
 
     reference = parse_tentacle_reference("sway:x:-20:20", lead_s=hold_s, hold_s=hold_s, switches=2)
-    section = axis_parameters(yaml.safe_load(share_config(TENTACLE_CONFIG).read_text()), "pid", "x1")
+    section = axis_parameters(yaml.safe_load(share_config(TENTACLE_CONFIG).read_text()), "pid",
+                              "x1")
     series = run_tentacle_in_process(reference, section, label="fidelity: x1 at +-20 deg")
     t, rises = series["t"], []
     for k in (1, 2):
@@ -301,9 +328,11 @@ def weight_row(hold_s: float = 60.0) -> Row:
         window = (t > end - 10.0) & (t <= end)
         leaning = float(np.mean(series["angles"][window, 0]))
         wires = series["wire_c"][window][:, :2].mean(axis=0)  # x1's A and B
-        rises.append((math.degrees(leaning), wires[1] - wires[0] if leaning > 0 else wires[0] - wires[1]))
+        rises.append((math.degrees(leaning),
+                      wires[1] - wires[0] if leaning > 0 else wires[0] - wires[1]))
     text = ", ".join(f"at {angle:+.0f} deg by {rise:.1f} K" for angle, rise in rises)
-    return Row("weight-carrying spring hotter at ±20 deg (PID, in-process)", "yes (fig. 4.6a)", text,
+    return Row("weight-carrying spring hotter at ±20 deg (PID, in-process)", "yes (fig. 4.6a)",
+               text,
                all(rise > 0.0 and abs(angle) > 15.0 for angle, rise in rises))
 
 
@@ -312,7 +341,8 @@ def _pid_settling_s(spec: str, out_dir: Path, hold_s: float) -> list[float]:
     process; inf for a step that never settles."""
     from .bench_inprocess import run_bench_inprocess
     from .bench_results import BenchRun
-    run = BenchRun(name=spec.replace(":", "_"), reference=parse_reference(spec, lead_s=60.0, hold_s=hold_s),
+    run = BenchRun(name=spec.replace(":", "_"),
+                   reference=parse_reference(spec, lead_s=60.0, hold_s=hold_s),
                    controller="pid")
     return [math.inf if t is None else float(t)
             for t in run_bench_inprocess(run, out_dir / run.name)["settling_time_s"]]
@@ -320,9 +350,12 @@ def _pid_settling_s(spec: str, out_dir: Path, hold_s: float) -> list[float]:
 
 def pid_step_rows(out_dir: Path) -> list[Row]:
     """The bench PID on the thesis's steps."""
-    up, down = (_pid_settling_s(spec, out_dir, 120.0)[-1] for spec in ("step:1.0:1.5", "step:1.5:1.0"))
-    return [Row("PID step-up 1.0 -> 1.5 settles (2 %) in", "<= 4 s (§3.4.2: ~2 s)", f"{up:.1f} s", up <= 4.0),
-            Row("PID step-down 1.5 -> 1.0 settles in", "35-70 s, cooling-limited (§3.4.2: ~50 s)", f"{down:.1f} s",
+    up, down = (_pid_settling_s(spec, out_dir,
+                                120.0)[-1] for spec in ("step:1.0:1.5", "step:1.5:1.0"))
+    return [Row("PID step-up 1.0 -> 1.5 settles (2 %) in", "<= 4 s (§3.4.2: ~2 s)", f"{up:.1f} s",
+                up <= 4.0),
+            Row("PID step-down 1.5 -> 1.0 settles in", "35-70 s, cooling-limited (§3.4.2: ~50 s)",
+                f"{down:.1f} s",
                 35.0 <= down <= 70.0)]
 
 
@@ -330,7 +363,8 @@ def incremental_row(out_dir: Path) -> Row:
     times = _pid_settling_s("steps:0.9:1.5:0.1", out_dir, 60.0)
     slowest = int(np.argmax(times))
     return Row("PID incremental 0.9 -> 1.5 by 0.1: slowest step", "the first (fig. 3.12)",
-               f"step {slowest + 1} of {len(times)} ({', '.join(f'{t:.1f}' for t in times)} s)", slowest == 0)
+               f"step {slowest + 1} of {len(times)} ({', '.join(f'{t:.1f}' for t in times)} s)",
+               slowest == 0)
 
 
 def fidelity_rows(quick: bool = False, on_row: Callable[[Row], None] | None = None) -> list[Row]:
@@ -351,7 +385,8 @@ def fidelity_rows(quick: bool = False, on_row: Callable[[Row], None] | None = No
     add(rate_rows(grid.stroke, grid.cold))
     add(memory_rows())
     if not quick:
-        grids = {2.5: grid, 2.0: heating_grid(2.0, dwell_s=dwell), 3.0: heating_grid(3.0, dwell_s=dwell)}
+        grids = {2.5: grid, 2.0: heating_grid(2.0, dwell_s=dwell),
+                 3.0: heating_grid(3.0, dwell_s=dwell)}
         add([load_shift_row(grids)])
         add(tentacle_rows())
         with tempfile.TemporaryDirectory(prefix="fidelity-") as tmp:
@@ -362,11 +397,14 @@ def fidelity_rows(quick: bool = False, on_row: Callable[[Row], None] | None = No
 
 def format_table(rows: list[Row]) -> str:
     header = ("thesis observation", "thesis figure (section)", "plant", "within tolerance?")
-    body = [(r.observation, r.thesis, r.plant, "n/a" if r.ok is None else ("yes" if r.ok else "NO")) for r in rows]
+    body = [(r.observation, r.thesis, r.plant,
+             "n/a" if r.ok is None else ("yes" if r.ok else "NO")) for r in rows]
     widths = [max(len(line[i]) for line in [header, *body]) for i in range(4)]
-    lines = [" | ".join(cell.ljust(w) for cell, w in zip(line, widths)) for line in [header, *body]]
+    lines = [" | ".join(cell.ljust(w) for cell,
+                        w in zip(line, widths)) for line in [header, *body]]
     lines.insert(1, "-+-".join("-" * w for w in widths))
     met = sum(1 for r in rows if r.ok)
     measured = sum(1 for r in rows if r.ok is not None)
-    lines.append(f"\n{met} of {measured} measured rows within tolerance ({len(rows) - measured} not measured here)")
+    lines.append(f"\n{met} of {measured} measured rows within tolerance ({len(rows) - measured} "
+                 "not measured here)")
     return "\n".join(lines)

@@ -48,7 +48,8 @@ def progress(label: str, fraction: float) -> None:
         if bar is None or ended:
             # A pty that reports a 0 x 0 size would make tqdm draw nothing.
             columns, rows = shutil.get_terminal_size(fallback=(100, 24))
-            bar = _bars[title] = tqdm(total=100, desc=f"{title:<{LABEL_WIDTH}}", bar_format=BAR_FORMAT,
+            bar = _bars[title] = tqdm(total=100, desc=f"{title:<{LABEL_WIDTH}}",
+                                      bar_format=BAR_FORMAT,
                                       file=sys.stderr, leave=True, ncols=columns, nrows=rows)
         bar.update(percent - bar.n)
         if percent >= 100:

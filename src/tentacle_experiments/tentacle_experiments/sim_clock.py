@@ -15,7 +15,8 @@ from tentacle_bringup import isolated_environment
 
 
 class SimClock:
-    """Follows /clock from the runner's own process (the mock driver publishes it when faster than real time).
+    """Follows /clock from the runner's own process (the mock driver publishes it when faster than
+    real time).
 
     ``elapsed_s`` counts from the mock's sim time 0, learnt from its diagnostics (their stamp less
     their ``sim_time_s``): the first /clock this process hears can come seconds of sim time after
@@ -32,7 +33,8 @@ class SimClock:
         self.origin_ns: int | None = None  # the mock's sim time 0
         self.now_ns = 0
         self._node.create_subscription(Clock, "/clock", self._on_clock, QoSProfile(depth=10))
-        self._node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, QoSProfile(depth=10))
+        self._node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics,
+                                       QoSProfile(depth=10))
 
     def _on_clock(self, msg) -> None:
         ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
@@ -56,7 +58,8 @@ class SimClock:
         return 0.0 if origin is None else max(0.0, (self.now_ns - origin) * 1e-9)
 
     def spin(self, seconds: float, until_s: float | None = None) -> None:
-        """Take messages for ``seconds`` of wall time, or until ``elapsed_s`` reaches ``until_s``."""
+        """Take messages for ``seconds`` of wall time, or until ``elapsed_s`` reaches
+        ``until_s``."""
         end = time.monotonic() + seconds
         while time.monotonic() < end and (until_s is None or self.elapsed_s < until_s):
             self._executor.spin_once(timeout_sec=max(0.0, min(0.05, end - time.monotonic())))

@@ -16,19 +16,22 @@ from .tentacle_graph_run import run_tentacle
 from .tentacle_results import LATENCY_BAR_P99_MS, LEAD_S, TentacleRun
 
 
-def demo_runs(out: Path, rate_factor: float = 1.0) -> tuple[TentacleReference, dict[str, tuple[TentacleRun, Path]]]:
+def demo_runs(out: Path, rate_factor: float = 1.0) -> tuple[TentacleReference,
+                                                            dict[str, tuple[TentacleRun, Path]]]:
     """The demo's chapter-4 runs: the cone of the bar (20°, 1/60 Hz, one period after the
     ``LEAD_S`` lead) under each of ``TENTACLE_CONTROLLERS``, by controller: (run, its folder)."""
     from tentacle_control.tentacle_references import parse_tentacle_reference
 
     reference = parse_tentacle_reference("conical:20:60", lead_s=LEAD_S, hold_s=60.0)
-    return reference, {controller: (TentacleRun(f"tentacle-cone-{controller}", reference, controller, rate_factor),
+    return reference, {controller: (TentacleRun(f"tentacle-cone-{controller}", reference,
+                                                controller, rate_factor),
                                     out / "tentacle" / f"tentacle-cone-{controller}")
                        for controller in TENTACLE_CONTROLLERS}
 
 
 def submit_tentacle_demo(pool: Executor, out: Path) -> dict[str, Future]:
-    """The demo's tentacle runs in process (``tentacle_inprocess``), into ``pool``: by controller."""
+    """The demo's tentacle runs in process (``tentacle_inprocess``), into ``pool``: by
+    controller."""
     from .tentacle_inprocess import record_tentacle_in_process
 
     return {controller: pool.submit(record_tentacle_in_process, *job)
@@ -40,7 +43,8 @@ def finish_tentacle_demo(jobs: dict[str, Future]) -> dict[str, dict]:
     return {controller: job.result() for controller, job in jobs.items()}
 
 
-def run_tentacle_demo(out: Path, rate_factor: float = 1.0, *, runs: dict[str, dict] | None = None) -> dict:
+def run_tentacle_demo(out: Path, rate_factor: float = 1.0, *,
+                      runs: dict[str, dict] | None = None) -> dict:
     """The demo's chapter-4 part (``demo_runs``); appends its section to ``out/report.md`` and
     returns the results for summary.json. ``runs``: the in-process runs' metrics
     (``submit_tentacle_demo``), else both run through the graph here.
@@ -63,37 +67,49 @@ def _ms(value: float) -> str:
     return f"{value:.2f}" if math.isfinite(value) else "–"
 
 
-def tentacle_section(out: Path, reference: TentacleReference, results: dict, rate_factor: float | None) -> dict:
-    """The tentacle's section of ``out/report.md`` (``rate_factor`` None: in process) and its summary entry."""
+def tentacle_section(out: Path, reference: TentacleReference, results: dict,
+                     rate_factor: float | None) -> dict:
+    """The tentacle's section of ``out/report.md`` (``rate_factor`` None: in process) and its
+    summary entry."""
     pid, recommended = results["pid"], results["recommended"]
     ratio = recommended["mean_rmse_deg_x1y1x2y2"] / pid["mean_rmse_deg_x1y1x2y2"]
-    how = ("in process (plant, virtual firmware and the six axis loops of axis_controller, no DDS; "
+    how = ("in process (plant, virtual firmware and the six axis loops of axis_controller, no "
+           "DDS; "
            "`--full` runs it through the graph in real time)" if rate_factor is None else
-           f"on the virtual tentacle: mock_driver, the six axis controllers in one process, reference generator and recorder "
+           "on the virtual tentacle: mock_driver, the six axis controllers in one process, "
+           "reference generator and recorder "
            f"over DDS, {rate_factor:g}x real time")
     lines = ["", "## The tentacle (thesis chapter 4)", "",
-             f"`conical:20:60` (eq. 4.5, one period after a {LEAD_S:g} s lead, scored after the lead) {how}.", ""]
+             f"`conical:20:60` (eq. 4.5, one period after a {LEAD_S:g} s lead, scored after the "
+             f"lead) {how}.", ""]
     if rate_factor is not None:
         worst_p99 = max(m["latency_ms"]["p99"] for m in results.values())
-        lines.append(f"- loop latency p99 (joint_states publish -> the first command answering it, back at the "
+        lines.append("- loop latency p99 (joint_states publish -> the first command answering "
+                     "it, back at the "
                      f"driver): worst {worst_p99:.2f} ms (bar <= {LATENCY_BAR_P99_MS:g} ms: "
                      f"{'met' if worst_p99 <= LATENCY_BAR_P99_MS else 'missed'}"
                      f"{'' if rate_factor == 1.0 else '; measured faster than real time'})")
     lines += [
-             f"- recommended / pid mean RMSE over x1 y1 x2 y2: {recommended['mean_rmse_deg_x1y1x2y2']:.3f}° / "
-             f"{pid['mean_rmse_deg_x1y1x2y2']:.3f}° = **{ratio:.2f}x** (bar <= 0.7x: {'met' if ratio <= 0.7 else 'missed'})",
-             "", "| controller | " + " | ".join(f"RMSE {a} (°)" for a in AXES) +
-             " | loop latency p50 / p99 (ms) | overheat events | MOSFET-limit events |",
-             "|---|" + "---|" * (len(AXES) + 3)]
+        "- recommended / pid mean RMSE over x1 y1 x2 y2: "
+        f"{recommended['mean_rmse_deg_x1y1x2y2']:.3f}° / "
+        f"{pid['mean_rmse_deg_x1y1x2y2']:.3f}° = **{ratio:.2f}x** (bar <= 0.7x: "
+        f"{'met' if ratio <= 0.7 else 'missed'})",
+        "", "| controller | " + " | ".join(f"RMSE {a} (°)" for a in AXES) +
+        " | loop latency p50 / p99 (ms) | overheat events | MOSFET-limit events |",
+        "|---|" + "---|" * (len(AXES) + 3)]
     for controller, m in results.items():
-        lines.append(f"| {controller} | " + " | ".join(f"{m['axes'][a]['rmse_deg']:.2f}" for a in AXES)
-                     + f" | {_ms(m['latency_ms']['p50'])} / {_ms(m['latency_ms']['p99'])} | {m['overheat_events']} | "
+        lines.append(f"| {controller} | "
+                     + " | ".join(f"{m['axes'][a]['rmse_deg']:.2f}" for a in AXES)
+                     + f" | {_ms(m['latency_ms']['p50'])} / {_ms(m['latency_ms']['p99'])} | "
+                       f"{m['overheat_events']} | "
                        f"{m['mosfet_limit_events']} |")
     lines.append("")
     for controller in TENTACLE_CONTROLLERS:
         name = f"tentacle-cone-{controller}"
-        lines += [f"![{name}](tentacle/{name}/{name}.png)", f"![{name} tip](tentacle/{name}/{name}_tip.png)", ""]
+        lines += [f"![{name}](tentacle/{name}/{name}.png)",
+                  f"![{name} tip](tentacle/{name}/{name}_tip.png)", ""]
     with (out / "report.md").open("a") as report:
         report.write("\n".join(lines) + "\n")
-    return {"reference": reference.spec, "rate_factor": rate_factor, "ratio_recommended_to_pid": ratio,
+    return {"reference": reference.spec, "rate_factor": rate_factor,
+            "ratio_recommended_to_pid": ratio,
             "runs": results}

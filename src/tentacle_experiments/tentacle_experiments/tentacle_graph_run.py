@@ -28,14 +28,16 @@ from .progress import progress
 from .sim_clock import SimClock
 from .tentacle_results import TentacleRun, finish_tentacle_run
 
-LOCKSTEP_WAIT_S = 0.5  # a stalled controller costs a run this much wall time, once: six answers a sample
+# a stalled controller costs a run this much wall time, once: six answers a sample
+LOCKSTEP_WAIT_S = 0.5
 
 
 def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = None) -> dict:
     """Run ``run`` into ``out_dir``; returns the metrics dict."""
     config = share_config(TENTACLE_CONFIG)
     try:
-        nodes = by_role(tentacle_graph(yaml.safe_load(config.read_text()), run.controller, layout=run.layout))
+        nodes = by_role(tentacle_graph(yaml.safe_load(config.read_text()), run.controller,
+                                       layout=run.layout))
     except ValueError as error:
         raise GraphError(str(error)) from None
     partial = start_partial(out_dir)
@@ -45,13 +47,17 @@ def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = Non
     fast = run.rate_factor != 1.0
     sim = {"use_sim_time": True} if fast else {}
     driver_niceness, controller_niceness = loop_niceness(real_time=not fast)
-    driver = {"rate_factor": run.rate_factor, "start_delay_s": 1.0, "wait_for_subscribers": 1 + len(AXES),
-              "command_timeout_s": 0.5 * max(1.0, run.rate_factor / 2.0), "diagnostics_period_s": 1.0}
+    driver = {"rate_factor": run.rate_factor, "start_delay_s": 1.0,
+              "wait_for_subscribers": 1 + len(AXES),
+              "command_timeout_s": 0.5 * max(1.0, run.rate_factor / 2.0),
+              "diagnostics_period_s": 1.0}
     controllers = dict(sim)
     if fast:
-        # /clock every sample: the reference generator, on sim time, then ticks where the samples are.
+        # /clock every sample: the reference generator, on sim time, then ticks where the samples
+        # are.
         sample_period_s = 1.0 / load_tentacle_params(run.plant_params).sample_rate_hz
-        driver.update(lockstep_wait_s=LOCKSTEP_WAIT_S, lockstep_answers=len(AXES), clock_period_s=sample_period_s)
+        driver.update(lockstep_wait_s=LOCKSTEP_WAIT_S, lockstep_answers=len(AXES),
+                      clock_period_s=sample_period_s)
         controllers["lockstep"] = True
     if run.plant_params is not None:
         driver["params_file"] = str(run.plant_params)
@@ -60,20 +66,25 @@ def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = Non
     try:
         graph.start(NodeSpec.of(nodes["recorder"], config, {**sim, "output": str(bag_dir)}))
         for role in ["axes"] if "axes" in nodes else AXES:
-            graph.start(NodeSpec.of(nodes[role], config, controllers, niceness=controller_niceness))
+            graph.start(NodeSpec.of(nodes[role], config, controllers,
+                                    niceness=controller_niceness))
         driver_spec = NodeSpec.of(nodes["driver"], config, driver, niceness=driver_niceness)
-        if not fast:  # as on the bench: the reference's clock starts with its process, once the samples flow
+        # as on the bench: the reference's clock starts with its process, once the samples flow
+        if not fast:
             graph.start(driver_spec)
-            wait_for_log(graph, driver_spec.name, STREAMING_MESSAGE, REAL_TIME_START_BUDGET_S, run.name)
-        graph.start(NodeSpec.of(nodes["reference"], config, {**sim, "reference": run.reference.spec,
-                                                            "lead_s": run.reference.lead_s,
-                                                            "hold_s": run.reference.hold_s}))
+            wait_for_log(graph, driver_spec.name, STREAMING_MESSAGE, REAL_TIME_START_BUDGET_S,
+                         run.name)
+        graph.start(NodeSpec.of(nodes["reference"], config,
+                                {**sim, "reference": run.reference.spec,
+                                 "lead_s": run.reference.lead_s,
+                                 "hold_s": run.reference.hold_s}))
         # As on the bench: faster than real time the reference generator and the recorder get
         # the CPU first, so that the references keep sim time; in real time nothing yields.
         # Under sim time the driver, whose /clock it is, starts last: the reference's time 0 is
         # then its first sample.
         if fast:
-            driver_spec.parameters["wait_for_clock_subscribers"] = graph.sim_time_nodes() + 1  # + this runner
+            # + this runner
+            driver_spec.parameters["wait_for_clock_subscribers"] = graph.sim_time_nodes() + 1
             graph.start(driver_spec)
         duration = run.reference.duration_s
         budget = 60.0 + 5.0 * duration / run.rate_factor
@@ -94,7 +105,8 @@ def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = Non
             graph.check()
             progress(run.name, min(elapsed / duration, 1.0))
             if time.monotonic() - started > budget:
-                raise GraphError(f"{run.name}: the reference ({duration:.1f} s) had not played out after "
+                raise GraphError(f"{run.name}: the reference ({duration:.1f} s) had not played "
+                                 "out after "
                                  f"{budget:.0f} s of wall time; see the logs in {graph.log_dir}")
         progress(run.name, 1.0)
     finally:

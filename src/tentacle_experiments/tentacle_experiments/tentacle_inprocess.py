@@ -1,12 +1,13 @@
 """The tentacle's closed loop in one process, no DDS: the virtual tentacle through its firmware
-(``tentacle_driver.virtual_firmware``: the Hall filters, the on-time budget) at its report rate, and the six axis loops built as the axis_controller
-nodes build them (``tentacle_control.axis_law``) from a config/tentacle.yaml section. For tuning
-and for the checks that need a closed loop (the weight-carrying spring's temperature); its
-series have the layout of ``tentacle_results.tentacle_series``, so the same metrics apply.
-Commands reach the plant at the next sample (the graph's are a few ms late: within noise here),
-or, with ``LateCommands``, some of them later, as a loaded machine's graph delivers them: what a
-controller must survive in real time (benchmarks/tentacle_robustness.py). ``record_tentacle_in_process``
-leaves what a graph run leaves (bag, metrics.json read back from it, plots): the quick demo's tentacle.
+(``tentacle_driver.virtual_firmware``: the Hall filters, the on-time budget) at its report rate,
+and the six axis loops built as the axis_controller nodes build them
+(``tentacle_control.axis_law``) from a config/tentacle.yaml section. For tuning and for the checks
+that need a closed loop (the weight-carrying spring's temperature); its series have the layout of
+``tentacle_results.tentacle_series``, so the same metrics apply. Commands reach the plant at the
+next sample (the graph's are a few ms late: within noise here), or, with ``LateCommands``, some of
+them later, as a loaded machine's graph delivers them: what a controller must survive in real time
+(benchmarks/tentacle_robustness.py). ``record_tentacle_in_process`` leaves what a graph run leaves
+(bag, metrics.json read back from it, plots): the quick demo's tentacle.
 """
 
 from __future__ import annotations
@@ -52,16 +53,19 @@ class LateCommands:
             raise ValueError("LateCommands: share in [0, 1], max_late_s >= 0")
 
 
-STATUS_FIELDS = ("t", "reference", "measured", "u_pid", "duty_a", "duty_b", "saturated")  # AxisStatus's
+STATUS_FIELDS = ("t", "reference", "measured", "u_pid", "duty_a", "duty_b",
+                 "saturated")  # AxisStatus's
 
 
-def run_tentacle_in_process(reference: TentacleReference, section: dict, *, plant_params: Path | None = None,
+def run_tentacle_in_process(reference: TentacleReference, section: dict, *,
+                            plant_params: Path | None = None,
                             overheat_c: float = 80.0, label: str = "tentacle (in-process)",
                             late: LateCommands | None = None, duty_max: float = 1.0,
                             reference_delay_s: float = 0.0) -> dict:
     """Run ``reference`` under six axis loops of ``section``'s parameters; returns the series
-    (``t``, ``angles`` (N, 6), ``status`` per axis, ``wire_c`` (N, 12), ``diagnostics``, ``senders``).
-    An overheat event is a wire crossing ``overheat_c`` (the mock driver's count, at its default).
+    (``t``, ``angles`` (N, 6), ``status`` per axis, ``wire_c`` (N, 12), ``diagnostics``,
+    ``senders``). An overheat event is a wire crossing ``overheat_c`` (the mock driver's count, at
+    its default).
     ``late``: some commands arrive late (``LateCommands``); ``duty_max``: the driver's ceiling on
     every channel (config/tentacle.yaml's); ``reference_delay_s``: each loop holds the reference
     of that long before its sample, as a graph's controller holds the generator's last tick."""
@@ -91,11 +95,14 @@ def run_tentacle_in_process(reference: TentacleReference, section: dict, *, plan
             stepped = loop.step(float(measured[j]), stamp_ns)
             if stepped is not None:
                 command = stepped[0]
-                delay = int(rng.integers(0, max_late + 1)) if late and rng.random() < late.share else 0
+                delay = int(rng.integers(0,
+                                         max_late
+                                         + 1)) if late and rng.random() < late.share else 0
                 last_landing[j] = max(k + delay, last_landing[j])
                 pending.append((last_landing[j], j, command.duty_a, command.duty_b))
-                for key, value in zip(STATUS_FIELDS, (t[k], loop.reference, measured[j], command.u_pid,
-                                                      command.duty_a, command.duty_b, command.saturated)):
+                for key, value in zip(STATUS_FIELDS,
+                                      (t[k], loop.reference, measured[j], command.u_pid,
+                                       command.duty_a, command.duty_b, command.saturated)):
                     status[axis][key].append(value)
         landed = [c for c in pending if c[0] <= k]  # each axis's in the order it sent them
         pending = [c for c in pending if c[0] > k]
@@ -108,11 +115,15 @@ def run_tentacle_in_process(reference: TentacleReference, section: dict, *, plan
     progress(label, 1.0)
     hot = wire_c >= overheat_c
     overheats = int(np.sum(hot[0]) + np.sum(hot[1:] & ~hot[:-1]))
-    return {"t": t, "angles": angles, "wire_c": wire_c, "senders": [f"/{axis}_loop" for axis in AXES],
-            "status": {axis: {key: np.asarray(values) for key, values in s.items()} for axis, s in status.items()},
-            "diagnostics": {"mosfet_limit_events": str(plant.mosfet_limit_events), "overheat_events": str(overheats),
+    return {"t": t, "angles": angles, "wire_c": wire_c,
+            "senders": [f"/{axis}_loop" for axis in AXES],
+            "status": {axis: {key: np.asarray(values) for key, values in s.items()} for axis,
+                       s in status.items()},
+            "diagnostics": {"mosfet_limit_events": str(plant.mosfet_limit_events),
+                            "overheat_events": str(overheats),
                             "max_wire_temperature_c": f"{float(wire_c.max()):.2f}",
-                            **{f"firmware_event_{k}": str(v) for k, v in firmware.event_counts.items()}}}
+                            **{f"firmware_event_{k}": str(v) for k,
+                               v in firmware.event_counts.items()}}}
 
 
 def in_process_metrics(reference: TentacleReference, section: dict, **kwargs) -> dict:
@@ -120,7 +131,8 @@ def in_process_metrics(reference: TentacleReference, section: dict, **kwargs) ->
     return tentacle_metrics(run_tentacle_in_process(reference, section, **kwargs), reference)
 
 
-DRIVER_STATUS = "mock_driver (in process)"  # the name tentacle_series reads the driver's counts under
+# the name tentacle_series reads the driver's counts under
+DRIVER_STATUS = "mock_driver (in process)"
 
 
 def write_tentacle_bag(series: dict, bag_dir: Path, start_ns: int | None = None) -> None:
@@ -133,8 +145,10 @@ def write_tentacle_bag(series: dict, bag_dir: Path, start_ns: int | None = None)
     status_topics = {axis: topics.axis_status_topic(axis) for axis in AXES}
     sensor, reliable = rosbags_qos(reliable=False, depth=5), rosbags_qos(reliable=True, depth=10)
     names = [topics.JOINT_STATES, topics.DUTY_CYCLE, topics.DIAGNOSTICS, *status_topics.values()]
-    writer = BagWriter(bag_dir, {name: (KNOWN_TOPICS[name], sensor if name == topics.JOINT_STATES else reliable)
-                                 for name in names})
+    writer = BagWriter(bag_dir,
+                       {name: (KNOWN_TOPICS[name],
+                               sensor if name == topics.JOINT_STATES else reliable)
+                        for name in names})
 
     def stamp(t_s: float) -> tuple[int, dict]:
         ns = start_ns + int(round(t_s * 1e9))
@@ -160,12 +174,14 @@ def write_tentacle_bag(series: dict, bag_dir: Path, start_ns: int | None = None)
             channels = [2 * j, 2 * j + 1]
             put(status_topics[axis], ns, {
                 "header": h, "axis": axis, "reference": float(st["reference"][k]),
-                "measured": float(st["measured"][k]), "error": float(st["reference"][k] - st["measured"][k]),
+                "measured": float(st["measured"][k]),
+                "error": float(st["reference"][k] - st["measured"][k]),
                 "u_pid": float(st["u_pid"][k]), "channel_a": channels[0], "channel_b": channels[1],
                 "duty_a": float(st["duty_a"][k]), "duty_b": float(st["duty_b"][k]),
                 "saturated": bool(st["saturated"][k])})
-            put(topics.DUTY_CYCLE, ns, messages.duty_message(h, channels, [st["duty_a"][k], st["duty_b"][k]],
-                                                             series["senders"][j]))
+            put(topics.DUTY_CYCLE, ns,
+                messages.duty_message(h, channels, [st["duty_a"][k], st["duty_b"][k]],
+                                      series["senders"][j]))
         # DiagnosticArray nests a sequence of messages, which the tree builder does not take.
         ns, h = stamp(float(series["t"][-1]) if len(series["t"]) else 0.0)
         types = store.types
@@ -173,17 +189,19 @@ def write_tentacle_bag(series: dict, bag_dir: Path, start_ns: int | None = None)
                   for key, value in series["diagnostics"].items()]
         array = types["diagnostic_msgs/msg/DiagnosticArray"](
             header=messages.to_rosbags(store, "std_msgs/msg/Header", h), status=[
-                types["diagnostic_msgs/msg/DiagnosticStatus"](level=0, name=DRIVER_STATUS, message="in-process plant",
+                types["diagnostic_msgs/msg/DiagnosticStatus"](level=0, name=DRIVER_STATUS,
+                                                              message="in-process plant",
                                                               hardware_id="", values=values)])
-        writer.write(topics.DIAGNOSTICS, ns, store.serialize_cdr(array, KNOWN_TOPICS[topics.DIAGNOSTICS]))
+        writer.write(topics.DIAGNOSTICS, ns,
+                     store.serialize_cdr(array, KNOWN_TOPICS[topics.DIAGNOSTICS]))
     finally:
         writer.close()
 
 
 def record_tentacle_in_process(run: TentacleRun, out_dir: Path) -> dict:
     """``tentacle_results.TentacleRun`` in one process into ``out_dir`` (must not exist): its bag,
-    metrics.json and plots, as ``tentacle_graph_run.run_tentacle`` leaves them, with the metrics read
-    back from the bag; no loop latency (there is no graph). Returns the metrics."""
+    metrics.json and plots, as ``tentacle_graph_run.run_tentacle`` leaves them, with the metrics
+    read back from the bag; no loop latency (there is no graph). Returns the metrics."""
     import yaml
 
     from tentacle_bringup import TENTACLE_CONFIG, axis_parameters, share_config
@@ -191,11 +209,14 @@ def record_tentacle_in_process(run: TentacleRun, out_dir: Path) -> dict:
     from .graph_runs import start_partial
     from .tentacle_results import finish_tentacle_run
 
-    section = axis_parameters(yaml.safe_load(share_config(TENTACLE_CONFIG).read_text()), run.controller, "x1")
+    section = axis_parameters(yaml.safe_load(share_config(TENTACLE_CONFIG).read_text()),
+                              run.controller, "x1")
     partial = start_partial(out_dir)
     bag_dir = partial / "bag"
     started = time.monotonic()
-    series = run_tentacle_in_process(run.reference, section, plant_params=run.plant_params, label=run.name)
+    series = run_tentacle_in_process(run.reference, section, plant_params=run.plant_params,
+                                     label=run.name)
     write_tentacle_bag(series, bag_dir)
     return finish_tentacle_run(run, partial, out_dir, run.reference.duration_s,
-                               {"in_process": {"wall_s": round(time.monotonic() - started, 2)}}, ", in process")
+                               {"in_process": {"wall_s": round(time.monotonic() - started, 2)}},
+                               ", in process")

@@ -42,7 +42,8 @@ class TentacleRun:
 def finish_tentacle_run(run: TentacleRun, partial: Path, out_dir: Path, expected_s: float | None,
                         extra: dict | None = None, how: str = "") -> dict:
     """A recorded run's metrics (from ``partial/bag``, whose span should be ``expected_s``, plus
-    ``extra``), metrics.json and plots; ``partial`` becomes ``out_dir``. ``how`` tags the titles."""
+    ``extra``), metrics.json and plots; ``partial`` becomes ``out_dir``. ``how`` tags the
+    titles."""
     bag_dir = partial / "bag"
     series = tentacle_series(bag_dir)
     metrics = tentacle_metrics(series, run.reference)
@@ -64,20 +65,25 @@ def tentacle_series(bag_dir: Path) -> dict:
     """Joint angles, each axis's reference (from its status: what each control step used), the
     commands' senders and the mock driver's last diagnostics, from a tentacle bag (times in s)."""
     status_topics = [topics.axis_status_topic(a) for a in AXES]
-    data = read_bag(bag_dir, [topics.JOINT_STATES, topics.DIAGNOSTICS, topics.DUTY_CYCLE, *status_topics],
+    data = read_bag(bag_dir,
+                    [topics.JOINT_STATES, topics.DIAGNOSTICS, topics.DUTY_CYCLE, *status_topics],
                     required=[topics.JOINT_STATES, *status_topics])
     joints = data[topics.JOINT_STATES]
     out: dict = {"t": joints.time_s}
     names = list(joints.messages[0].name) if joints.messages else list(AXES)
     positions = np.array([list(m.position) for m in joints.messages])
-    out["angles"] = positions[:, [names.index(a) for a in AXES]] if len(positions) else np.zeros((0, 6))
+    out["angles"] = positions[:,
+                              [names.index(a)
+                               for a in AXES]] if len(positions) else np.zeros((0, 6))
     out["status"] = {}
     for axis, topic in zip(AXES, status_topics):
         s = data[topic]
-        out["status"][axis] = {"t": s.time_s, "reference": np.array([m.reference for m in s.messages]),
+        out["status"][axis] = {"t": s.time_s,
+                               "reference": np.array([m.reference for m in s.messages]),
                                "duty_a": np.array([m.duty_a for m in s.messages]),
                                "duty_b": np.array([m.duty_b for m in s.messages])}
-    # Who really commanded: each controller names itself (DutyCycle.sender; bags from before it, frame_id).
+    # Who really commanded: each controller names itself (DutyCycle.sender; bags from before it,
+    # frame_id).
     commands = data[topics.DUTY_CYCLE].messages if topics.DUTY_CYCLE in data else []
     out["senders"] = sorted({getattr(m, "sender", "") or m.header.frame_id for m in commands})
     diagnostics: dict[str, str] = {}
@@ -99,7 +105,8 @@ def plot_tentacle(series: dict, reference: TentacleReference, png: Path, title: 
     for k, axis in enumerate(AXES):
         ax = axes[k // 2][k % 2]
         st = series["status"][axis]
-        ax.step(st["t"] - t0, np.degrees(st["reference"]), where="post", color="tab:red", linestyle="--",
+        ax.step(st["t"] - t0, np.degrees(st["reference"]), where="post", color="tab:red",
+                linestyle="--",
                 label="reference")
         ax.plot(series["t"] - t0, np.degrees(series["angles"][:, k]), color="black", linewidth=0.9,
                 label="measured (Hall)")
@@ -125,13 +132,16 @@ def plot_tip(series: dict, section_m: float, lead_s: float, png: Path, title: st
     t = series["t"]
     start = min(float(series["status"][a]["t"][0]) for a in AXES) + lead_s
     scored = t >= start
-    reference = np.column_stack([held_reference(t, series["status"][a]["t"], series["status"][a]["reference"]) for a in AXES])
+    reference = np.column_stack([held_reference(t, series["status"][a]["t"],
+                                                series["status"][a]["reference"]) for a in AXES])
     valid = np.all(np.isfinite(reference), axis=1) & scored
     wanted = tip_positions_m(reference[valid], section_m) * 1e3
     fig, ax = plt.subplots(figsize=(5.5, 5.5))
-    ax.plot(measured[~scored, 0], measured[~scored, 1], color="0.85", linewidth=0.6, label="start-up (lead)")
+    ax.plot(measured[~scored, 0], measured[~scored, 1], color="0.85", linewidth=0.6,
+            label="start-up (lead)")
     ax.plot(wanted[:, 0], wanted[:, 1], color="tab:red", linestyle="--", label="reference")
-    ax.plot(measured[scored, 0], measured[scored, 1], color="black", linewidth=0.8, label="measured")
+    ax.plot(measured[scored, 0], measured[scored, 1], color="black", linewidth=0.8,
+            label="measured")
     if scored.any():  # frame the scored motion, not the start-up's excursions
         both = np.vstack([measured[scored, :2], wanted[:, :2]])
         centre, half = both.mean(axis=0), max(float(np.ptp(both, axis=0).max()) * 0.65, 5.0)

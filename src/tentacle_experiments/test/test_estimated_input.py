@@ -36,14 +36,16 @@ def forc_bag(tmp_path_factory):
                     on_sample=lambda p: wire.append((p.time_s, p.temperature_c)))
     finally:
         recorder.close()
-    # plant time t is stamped start_ns + t: the wire on the bag's stamps, as seconds after its origin
+    # plant time t is stamped start_ns + t: the wire on the bag's stamps, as seconds after its
+    # origin
     return bag, recorder.start_ns, np.array(wire)
 
 
 def test_the_reconstructed_input_is_closer_to_the_wire_than_the_thermocouple(forc_bag):
     bag, start_ns, wire = forc_bag
     data, extra = load_data(bag, None, extra=["/bench/power"])
-    estimated = estimated_input(data, extra["series"], ThermalModel.load(DEFAULT_THERMAL_MODEL), bag)
+    estimated = estimated_input(data, extra["series"], ThermalModel.load(DEFAULT_THERMAL_MODEL),
+                                bag)
     assert estimated.temperature_c.shape == data.temperature_c.shape
     truth = np.interp(data.t, (start_ns - data.origin_ns) * 1e-9 + wire[:, 0], wire[:, 1])
     reading_rmse = float(np.sqrt(np.mean((data.temperature_c - truth) ** 2)))
@@ -82,5 +84,6 @@ def test_a_bag_without_power_a_bad_input_and_a_bad_file_are_refused_with_what_is
     assert data["input"] == "thermocouple"
     data["input"] = "the wire"
     out.write_text(json.dumps(data))
-    with pytest.raises(ModelError, match="m.json: field 'input' must be one of thermocouple, estimated"):
+    with pytest.raises(ModelError,
+                       match="m.json: field 'input' must be one of thermocouple, estimated"):
         load_model(out)

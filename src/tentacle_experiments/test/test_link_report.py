@@ -20,8 +20,10 @@ def _duty(store, stamp_s: float, duty: float, sender: str) -> bytes:
     sec = int(stamp_s)
     header = T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](
         sec=sec, nanosec=int(round((stamp_s - sec) * 1e9))), frame_id="bench")
-    message = T["tentacle_msgs/msg/DutyCycle"](header=header, channels=np.array([0], dtype=np.uint8),
-                                               duty=np.array([duty], dtype=np.float32), sender=sender)
+    message = T["tentacle_msgs/msg/DutyCycle"](header=header,
+                                               channels=np.array([0], dtype=np.uint8),
+                                               duty=np.array([duty], dtype=np.float32),
+                                               sender=sender)
     return bytes(store.serialize_cdr(message, "tentacle_msgs/msg/DutyCycle"))
 
 
@@ -63,12 +65,14 @@ def _run(tmp_path, *, accept_late: bool, fresh_logged_late_s: float) -> dict:
             upcoming = next(pending, None)
         on = applied_duty if t - last_accepted_s <= TIMEOUT_S else 0.0
         messages.append((t, "/duty_cycle/applied", _duty(store, stamp, on, "")))
-    busy_until_s = commands[first_fresh][0] + fresh_logged_late_s  # the recorder takes its queue in order
+    # the recorder takes its queue in order
+    busy_until_s = commands[first_fresh][0] + fresh_logged_late_s
     for i, (receipt, answered, duty) in enumerate(commands):
         logged = max(receipt, busy_until_s) if i >= first_fresh else receipt
         messages.append((logged, "/duty_cycle", _duty(store, answered, duty, "bench_pid")))
     _write(tmp_path / "bag_bench", messages)
-    _write(tmp_path / "bag", [(t, "/duty_cycle", data) for t, topic, data in messages if topic == "/duty_cycle"])
+    _write(tmp_path / "bag",
+           [(t, "/duty_cycle", data) for t, topic, data in messages if topic == "/duty_cycle"])
     return outage_metrics(tmp_path / "bag_bench", tmp_path / "bag", int((BASE_S + DOWN_S) * 1e9),
                           int((BASE_S + UP_S) * 1e9), TIMEOUT_S)
 

@@ -18,9 +18,12 @@ def test_a_load_step_in_process_disturbs_the_hold_and_is_recovered(tmp_path):
     stepped = run_bench_inprocess(hold("levels:2.5:3.0:2.5"), tmp_path / "stepped")
     steady = run_bench_inprocess(hold(None), tmp_path / "steady")
     events = stepped["disturbance"]
-    assert [(e["load_from_n"], e["load_to_n"], e["time_s"]) for e in events] == [(2.5, 3.0, 20.0), (3.0, 2.5, 40.0)]
-    # The extra half newton stretches the spring: an error the steady hold never shows, then recovered.
-    assert all(e["peak_error"] > 2.0 * steady["max_abs_error_after_lead"] for e in events), (events, steady)
+    assert [(e["load_from_n"], e["load_to_n"],
+             e["time_s"]) for e in events] == [(2.5, 3.0, 20.0), (3.0, 2.5, 40.0)]
+    # The extra half newton stretches the spring: an error the steady hold never shows, then
+    # recovered.
+    assert all(e["peak_error"] > 2.0 * steady["max_abs_error_after_lead"]
+               for e in events), (events, steady)
     assert all(e["recovery_s"] is not None and e["recovery_s"] < 10.0 for e in events), events
     assert "disturbance" not in steady
     assert json.loads((tmp_path / "stepped" / "metrics.json").read_text())["disturbance"] == events

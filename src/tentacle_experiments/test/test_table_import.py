@@ -21,7 +21,8 @@ def isobaric_loop(stress_mpa: float, samples: int = 400, seed: int = 3) -> np.nd
     by the stress (Clausius-Clapeyron-like, 0.15 K/MPa), cooling 20 K below heating."""
     rng = np.random.default_rng(seed)
     half = samples // 2
-    temperature = np.concatenate([np.linspace(30.0, 140.0, half), np.linspace(140.0, 30.0, samples - half)])
+    temperature = np.concatenate([np.linspace(30.0, 140.0, half),
+                                  np.linspace(140.0, 30.0, samples - half)])
     heating = np.arange(samples) < half
     centre = 70.0 + 0.15 * stress_mpa + np.where(heating, 10.0, -10.0)
     strain = 0.045 * (1.0 - 1.0 / (1.0 + np.exp(-(temperature - centre) / 4.0)))
@@ -30,13 +31,15 @@ def isobaric_loop(stress_mpa: float, samples: int = 400, seed: int = 3) -> np.nd
 
 
 def write_table(path, rows: np.ndarray, header: str = "Temperature Strain Stress") -> None:
-    path.write_text(header + "\n" + "\n".join(" ".join(f"{v:.6f}" for v in row) for row in rows) + "\n")
+    path.write_text(header + "\n" + "\n".join(" ".join(f"{v:.6f}" for v in row) for row in rows)
+                    + "\n")
 
 
 def test_a_table_becomes_a_bag_with_its_assumptions_said(tmp_path):
     table = tmp_path / "loop_100MPa.txt"
     write_table(table, isobaric_loop(100.0))
-    info = import_table(table, tmp_path / "bag", temperature="Temperature", strain="strain", load_column="2",
+    info = import_table(table, tmp_path / "bag", temperature="Temperature", strain="strain",
+                        load_column="2",
                         load_unit="MPa", invert_strain=True)
     series = read_bag(tmp_path / "bag")
     assert set(series) == {"/bench/temperature", "/bench/strain", "/experiment/info"}
@@ -55,52 +58,70 @@ def test_a_table_becomes_a_bag_with_its_assumptions_said(tmp_path):
 
 def test_least_squares_identifies_from_tables_that_start_hot_or_cold_and_scores_on_a_bag(tmp_path):
     bags = []
-    for stress, rows in ((50.0, isobaric_loop(50.0)), (200.0, isobaric_loop(200.0)[::-1])):  # 200 MPa starts hot
+    for stress, rows in ((50.0, isobaric_loop(50.0)),
+                         (200.0, isobaric_loop(200.0)[::-1])):  # 200 MPa starts hot
         write_table(tmp_path / f"t{stress:g}.txt", rows)
-        import_table(tmp_path / f"t{stress:g}.txt", tmp_path / f"b{stress:g}", temperature="0", strain="1",
+        import_table(tmp_path / f"t{stress:g}.txt", tmp_path / f"b{stress:g}", temperature="0",
+                     strain="1",
                      load_column="Stress", load_unit="MPa", invert_strain=True)
         bags.append(str(tmp_path / f"b{stress:g}"))
-    with pytest.raises(IdentificationError, match="no /duty_cycle/applied: use --method least-squares"):
+    with pytest.raises(IdentificationError,
+                       match="no /duty_cycle/applied: use --method least-squares"):
         identify(bags, "forc", beta0_c=30.0, alpha0_c=140.0, grid_step_c=10.0)
     model = identify(bags, "least-squares", beta0_c=30.0, alpha0_c=140.0, grid_step_c=5.0)
     assert model.loads_n == pytest.approx([50.0, 200.0], abs=1.0)
     score = evaluate_on_bag(model, tmp_path / "b50")
-    assert set(score) == {"bag", "load", "samples", "stroke", "rmse_pct", "max_abs_pct", "bias_pct", "warnings"}
+    assert set(score) == {"bag", "load", "samples", "stroke", "rmse_pct", "max_abs_pct",
+                          "bias_pct", "warnings"}
     assert score["rmse_pct"] < 3.0 and score["warnings"] == [], score
-    write_table(tmp_path / "middle.txt", isobaric_loop(50.0)[100:])  # starts at 85 degC, mid-transformation
-    import_table(tmp_path / "middle.txt", tmp_path / "middle", temperature="0", strain="1", load=50.0,
+    write_table(tmp_path / "middle.txt",
+                isobaric_loop(50.0)[100:])  # starts at 85 degC, mid-transformation
+    import_table(tmp_path / "middle.txt", tmp_path / "middle", temperature="0", strain="1",
+                 load=50.0,
                  invert_strain=True)
-    with pytest.raises(IdentificationError, match="first temperature 85.3 degC is neither within 3 K of "
-                                                  "martensite's .*--beta0 30"):
-        identify([str(tmp_path / "middle")], "least-squares", beta0_c=30.0, alpha0_c=140.0, grid_step_c=5.0)
+    with pytest.raises(IdentificationError,
+                       match="first temperature 85.3 degC is neither within 3 K of "
+                       "martensite's .*--beta0 30"):
+        identify([str(tmp_path / "middle")], "least-squares", beta0_c=30.0, alpha0_c=140.0,
+                 grid_step_c=5.0)
 
 
 def test_the_cli_imports_and_scores_with_valid_json(tmp_path, capsys):
     table = tmp_path / "loop.csv"
     rows = isobaric_loop(100.0)
-    table.write_text("\n".join(f"{k * 0.5},{t},{e}" for k, (t, e, _) in enumerate(rows)) + "\n")  # no header
+    table.write_text("\n".join(f"{k * 0.5},{t},{e}" for k,
+                               (t, e, _) in enumerate(rows)) + "\n")  # no header
     assert main(["import-table", str(table), "--temperature", "1", "--strain", "2", "--time", "0",
-                 "--load", "100", "--load-unit", "MPa", "--invert-strain", "--out", str(tmp_path / "bag")]) == 0
-    assert main(["identify", f"{tmp_path / 'bag'}:120", "--method", "least-squares", "--grid-step", "5",
+                 "--load", "100", "--load-unit", "MPa", "--invert-strain", "--out",
+                 str(tmp_path / "bag")]) == 0
+    assert main(["identify", f"{tmp_path / 'bag'}:120", "--method", "least-squares", "--grid-step",
+                 "5",
                  "--out", str(tmp_path / "m.json")]) == 0
     written = json.loads((tmp_path / "m.json").read_text())
     assert written["loads_n"] == [120.0]  # BAG:LOAD over the bag's 100
-    assert written["nodes_c"][0] == 30.0 and written["nodes_c"][-1] == 140.0  # the grid: the data's range
+    # the grid: the data's range
+    assert written["nodes_c"][0] == 30.0 and written["nodes_c"][-1] == 140.0
     capsys.readouterr()
-    assert main(["evaluate-model", str(tmp_path / "m.json"), "--bag", str(tmp_path / "bag"), "--json"]) == 0
+    assert main(["evaluate-model", str(tmp_path / "m.json"), "--bag", str(tmp_path / "bag"),
+                 "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
     assert result["samples"] == 400 and result["rmse_pct"] < 3.0
 
 
 @pytest.mark.parametrize("content, kwargs, message", [
-    ("T e\n30 0.1\n31 0.2\n", {"temperature": "Temp", "strain": "e"}, r"no column 'Temp' .*columns: 0=T, 1=e"),
+    ("T e\n30 0.1\n31 0.2\n", {"temperature": "Temp", "strain": "e"},
+     r"no column 'Temp' .*columns: 0=T, 1=e"),
     ("T e\n30 0.1\n31 x\n", {"temperature": "T", "strain": "e"}, r":3: 'x' is not a number"),
-    ("T e\n30 0.1\n31 nan\n32 0.3\n", {"temperature": "T", "strain": "e"}, r"'e' is not finite in sample 1"),
-    ("t T e\n0 30 0.1\n2 31 0.2\n1 32 0.3\n", {"temperature": "T", "strain": "e", "time_column": "t"},
+    ("T e\n30 0.1\n31 nan\n32 0.3\n", {"temperature": "T", "strain": "e"},
+     r"'e' is not finite in sample 1"),
+    ("t T e\n0 30 0.1\n2 31 0.2\n1 32 0.3\n",
+     {"temperature": "T", "strain": "e", "time_column": "t"},
      r"time column 't' does not rise at sample 2"),
-    ("T e\n30 0.1\n31 0.2 7\n", {"temperature": "T", "strain": "e"}, r":3: 3 values where the table has 2 columns"),
+    ("T e\n30 0.1\n31 0.2 7\n", {"temperature": "T", "strain": "e"},
+     r":3: 3 values where the table has 2 columns"),
 ])
-def test_a_table_that_cannot_be_read_is_refused_with_where_and_why(tmp_path, content, kwargs, message):
+def test_a_table_that_cannot_be_read_is_refused_with_where_and_why(tmp_path, content, kwargs,
+                                                                   message):
     table = tmp_path / "bad.txt"
     table.write_text(content)
     with pytest.raises(TableError, match=message):
@@ -126,12 +147,14 @@ def test_a_load_shift_interpolates_between_loads_where_blending_mixes_two_loops(
 
     for stress in (50.0, 125.0, 200.0):
         write_table(tmp_path / f"t{stress:g}.txt", isobaric_loop(stress))
-        import_table(tmp_path / f"t{stress:g}.txt", tmp_path / f"b{stress:g}", temperature="0", strain="1",
+        import_table(tmp_path / f"t{stress:g}.txt", tmp_path / f"b{stress:g}", temperature="0",
+                     strain="1",
                      load_column="Stress", load_unit="MPa", invert_strain=True)
     train = [str(tmp_path / "b50"), str(tmp_path / "b200")]
     by_load, _ = read_histories(train)
     # The synthetic loops move by 0.15 K/MPa (isobaric_loop).
-    assert clausius_clapeyron_shift([d for items in by_load.values() for d in items]) == pytest.approx(0.15, abs=0.02)
+    assert clausius_clapeyron_shift([d for items in by_load.values()
+                                     for d in items]) == pytest.approx(0.15, abs=0.02)
     grid = {"beta0_c": 30.0, "alpha0_c": 140.0, "grid_step_c": 5.0}
     blend = identify(train, "least-squares", load_interpolation="blend", **grid)
     shift = identify(train, "least-squares", load_interpolation="shift", **grid)
@@ -157,5 +180,6 @@ def test_a_load_shift_interpolates_between_loads_where_blending_mixes_two_loops(
     two = identify(train, "least-squares", **grid)
     assert two.load_shift_k == pytest.approx(shift.load_shift_k)
     assert "no interior load" in two.provenance.notes["held_out_rmse_pct"]["why"]
-    model = identify(train + [str(tmp_path / "b125")], "least-squares", load_interpolation="auto", **grid)
+    model = identify(train + [str(tmp_path / "b125")], "least-squares", load_interpolation="auto",
+                     **grid)
     assert model.provenance.notes["held_out_rmse_pct"]["chosen"] == "shift"

@@ -19,5 +19,6 @@ def test_the_pulses_probes_measure_the_pickup_the_plant_has(tmp_path, capsys):
     assert "PWM pickup" in capsys.readouterr().err
     model = ThermalModel.load(out)
     # The plant's pickup, read from its parameters only to judge the fit: 0.3 degC/A (bench.yaml).
-    assert model.pickup_c_per_a == pytest.approx(params.sensors.thermocouple_drift_bias_c_per_a, rel=0.35)
+    assert model.pickup_c_per_a == pytest.approx(params.sensors.thermocouple_drift_bias_c_per_a,
+                                                 rel=0.35)
     assert model.pickup_time_constant_s > 0.0

@@ -49,13 +49,17 @@ class ElectricalParams:
     cell_capacity_ah: float = bounded(low=0.01, high=100.0)
     cell_internal_resistance_ohm: float = bounded(low=0.0, high=10.0)
     state_of_charge: float = bounded(low=0.0, high=1.0, doc="at start")
-    circuit_resistance_ohm: float = bounded(low=0.0, high=100.0, doc="wiring, contacts, MOSFET R_on")
-    open_circuit_voltage: tuple[tuple[float, ...], ...] = bounded(doc="[[SOC, V], ...] rising in SOC")
+    circuit_resistance_ohm: float = bounded(low=0.0, high=100.0,
+                                            doc="wiring, contacts, MOSFET R_on")
+    open_circuit_voltage: tuple[tuple[float, ...],
+                                ...] = bounded(doc="[[SOC, V], ...] rising in SOC")
 
     def __post_init__(self) -> None:
         soc = [row[0] for row in self.open_circuit_voltage]
-        if len(soc) < 2 or any(len(row) != 2 for row in self.open_circuit_voltage) or soc != sorted(soc):
-            raise ParameterError("electrical.open_circuit_voltage: need >= 2 [SOC, V] rows with rising SOC")
+        if len(soc) < 2 or any(len(row) != 2
+                               for row in self.open_circuit_voltage) or soc != sorted(soc):
+            raise ParameterError("electrical.open_circuit_voltage: need >= 2 [SOC, V] rows with "
+                                 "rising SOC")
 
 
 @dataclass(frozen=True)
@@ -68,7 +72,8 @@ class MechanicsParams:
 @dataclass(frozen=True)
 class LoadParams:
     mode: Literal["mass", "motor"]
-    force_n: float = bounded(low=0.0, high=100.0, doc="hanging weight, or the motor's initial pull")
+    force_n: float = bounded(low=0.0, high=100.0,
+                             doc="hanging weight, or the motor's initial pull")
     motor_spool_radius_m: float = bounded(low=1e-3, high=1.0)
     motor_inertia_kg_m2: float = bounded(low=0.0, high=1.0)
     motor_torque_limit_nm: float = bounded(low=0.0, high=100.0)
@@ -91,8 +96,10 @@ class SensorParams:
     thermocouple_rate_hz: float = bounded(low=0.1, high=1000.0, doc="KMeter update rate")
     thermocouple_resolution_c: float = bounded(low=0.0, high=10.0)
     thermocouple_noise_c: float = bounded(low=0.0, high=10.0)
-    thermocouple_drift_bias_c_per_a: float = bounded(low=0.0, high=100.0, doc="EMI offset per A of PWM current")
-    thermocouple_drift_swing_c: float = bounded(low=0.0, high=100.0, doc="amplitude of the slow wander")
+    thermocouple_drift_bias_c_per_a: float = bounded(low=0.0, high=100.0,
+                                                     doc="EMI offset per A of PWM current")
+    thermocouple_drift_swing_c: float = bounded(low=0.0, high=100.0,
+                                                doc="amplitude of the slow wander")
     thermocouple_drift_period_s: float = bounded(low=1.0, high=10000.0)
     thermocouple_drift_time_constant_s: float = bounded(low=0.01, high=10000.0)
     current_noise_a: float = bounded(low=0.0, high=10.0, doc="sigma of one ACS712 reading")
@@ -108,7 +115,8 @@ class SimulationParams:
 class BenchParams:
     """Everything the bench plant needs; one YAML file (``config/bench.yaml``)."""
 
-    version: int = bounded(low=2, high=2, doc="file format; 2: the grain-ensemble keys of config/bench.yaml")
+    version: int = bounded(low=2, high=2,
+                           doc="file format; 2: the grain-ensemble keys of config/bench.yaml")
     environment: EnvironmentParams
     spring: SpringParams
     transformation: TransformationParams
@@ -204,7 +212,8 @@ class BenchPlant:
         self.time_s = 0.0
         self.duty = 0.0
         force = self.load_force_n
-        self.wire = SmaWire(p.spring, p.transformation, p.thermal, self._ambient, p.spring.shear_stress_pa(force))
+        self.wire = SmaWire(p.spring, p.transformation, p.thermal, self._ambient,
+                            p.spring.shear_stress_pa(force))
         self.extension_m = self._spring.extension_m(force, self.martensite_fraction)
         self.velocity_m_s = 0.0
         self.spring_force_n = force
@@ -309,7 +318,9 @@ class BenchPlant:
         self.current_avg_a = self.duty * self.current_on_a
         self.battery_terminal_v = v_oc - self.current_avg_a * self._r_internal
         power_w = self.duty * self.current_on_a**2 * r_sma
-        self.state_of_charge = max(0.0, self.state_of_charge - self.current_avg_a * dt / self._capacity_c)
+        self.state_of_charge = max(0.0,
+                                   self.state_of_charge - self.current_avg_a
+                                   * dt / self._capacity_c)
         # Quasi-static stress from the load: the rope's ringing does not drive transformation.
         tau = p.spring.shear_stress_pa(self.load_force_n)
         xi_new = self.wire.step(dt, power_w, tau, self.extension_m)
@@ -345,7 +356,8 @@ class BenchPlant:
             self._read_thermocouple()
 
     def _read_thermocouple(self) -> None:
-        """The KMeter's new conversion: the junction plus the PWM pickup, its noise and resolution."""
+        """The KMeter's new conversion: the junction plus the PWM pickup, its noise and
+        resolution."""
         s = self.params.sensors
         raw = self._junction_c + self._drift_c + self._rng.gauss(0.0, s.thermocouple_noise_c)
         self.thermocouple_raw_c = quantise(raw, s.thermocouple_resolution_c)

@@ -34,7 +34,8 @@ class SubstepClock:
     def substeps(self, duration_s: float) -> int:
         """How many substeps to integrate now for ``duration_s`` more seconds of driver time."""
         if not (math.isfinite(duration_s) and duration_s >= 0.0):
-            raise ValueError(f"a plant advances by a finite, non-negative duration, got {duration_s!r} s")
+            raise ValueError("a plant advances by a finite, non-negative duration, got "
+                             f"{duration_s!r} s")
         owed = self._owed_s + duration_s
         count = int(math.floor(owed / self.substep_s + _ROUNDING_SLACK))
         self._owed_s = max(0.0, owed - count * self.substep_s)

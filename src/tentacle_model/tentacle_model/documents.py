@@ -39,7 +39,8 @@ def read_text(path: str | Path, error: type[Exception]) -> tuple[str, str]:
     try:
         text = raw.decode(encoding)
     except UnicodeDecodeError as problem:
-        raise error(f"{path}: not UTF-8 text (byte {problem.start}: {raw[problem.start:problem.start + 1]!r}); "
+        raise error(f"{path}: not UTF-8 text (byte {problem.start}: "
+                    f"{raw[problem.start:problem.start + 1]!r}); "
                     "save it as UTF-8") from None
     if "\x00" in text:
         raise error(f"{path}: holds NUL characters: a binary file, not text")
@@ -75,7 +76,8 @@ def check_json(path: Path, data: Any, error: type[Exception]) -> None:
         if isinstance(value, dict):
             stack.extend((item, f"{where}.{key}", depth + 1) for key, item in value.items())
         elif isinstance(value, list):
-            stack.extend((item, f"{where}[{index}]", depth + 1) for index, item in enumerate(value))
+            stack.extend((item, f"{where}[{index}]", depth + 1) for index,
+                         item in enumerate(value))
         elif isinstance(value, (int, float)) and not isinstance(value, bool):
             if not math.isfinite(value) or abs(value) > NUMBER_MAX:
                 shown = repr(value) if len(repr(value)) <= 24 else repr(value)[:20] + "..."

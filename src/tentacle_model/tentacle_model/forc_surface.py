@@ -45,11 +45,13 @@ class ForcSurface:
         if f.shape != (n, n):
             raise ModelError(f"{where}: forc must be {n} x {n} (alpha x beta), got {f.shape}")
         if interpolation not in INTERPOLATIONS:
-            raise ModelError(f"{where}: interpolation '{interpolation}' is not one of {INTERPOLATIONS}")
+            raise ModelError(f"{where}: interpolation '{interpolation}' is not one of "
+                             f"{INTERPOLATIONS}")
         for i in range(n):
             for j in range(i):
                 if not math.isfinite(f[i, j]):
-                    raise ModelError(f"{where}: hole at alpha={t[i]:g}, beta={t[j]:g} (F is {f[i, j]})")
+                    raise ModelError(f"{where}: hole at alpha={t[i]:g}, beta={t[j]:g} (F is "
+                                     f"{f[i, j]})")
             f[i, i] = 0.0
             f[i, i + 1:] = np.nan
         self.nodes = t
@@ -138,7 +140,8 @@ class ForcSurface:
             c0, c1, c2, c3 = self._bicubic[i][j]
             return ((((c3[3] * y + c3[2]) * y + c3[1]) * y + c3[0]) * x
                     + (((c2[3] * y + c2[2]) * y + c2[1]) * y + c2[0])) * x * x + \
-                (((c1[3] * y + c1[2]) * y + c1[1]) * y + c1[0]) * x + (((c0[3] * y + c0[2]) * y + c0[1]) * y + c0[0])
+                (((c1[3] * y + c1[2]) * y + c1[1]) * y
+                 + c1[0]) * x + (((c0[3] * y + c0[2]) * y + c0[1]) * y + c0[0])
         if self.interpolation == "density":
             if i == j:
                 d = alpha - beta

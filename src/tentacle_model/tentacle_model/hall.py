@@ -33,11 +33,13 @@ HALL_COUNT_SUBDIVISIONS = 16  # a sample's Hall values are in 1/16 ADC count (fi
 class HallParams:
     quiescent_v: float = bounded(low=0.0, high=5.0, doc="output at zero field")
     sensitivity_v_per_mt: float = bounded(low=0.0, high=1.0)
-    field_at_reference_mt: float = bounded(low=0.0, high=1000.0, doc="field at the reference distance")
+    field_at_reference_mt: float = bounded(low=0.0, high=1000.0,
+                                           doc="field at the reference distance")
     reference_distance_m: float = bounded(low=1e-4, high=0.1)
     gap_m: float = bounded(low=1e-4, high=0.1, doc="magnet distance at 0 rad")
     lever_m: float = bounded(low=0.0, high=0.1, doc="d(θ) = gap − lever·sin θ")
-    noise_v: float = bounded(low=0.0, high=1.0, doc="per ADC sample, before the 500-sample average")
+    noise_v: float = bounded(low=0.0, high=1.0,
+                             doc="per ADC sample, before the 500-sample average")
     supply_v: float = bounded(low=0.0, high=5.0, doc="output saturates at 0 and this")
 
 
@@ -46,7 +48,8 @@ class HallSensor:
 
     def __init__(self, params: HallParams):
         if params.lever_m >= params.gap_m:
-            raise ParameterError("hall: lever_m must be smaller than gap_m (the magnet would touch the sensor)")
+            raise ParameterError("hall: lever_m must be smaller than gap_m (the magnet would "
+                                 "touch the sensor)")
         self.params = params
 
     def voltage(self, angle_rad: float | np.ndarray) -> float | np.ndarray:
@@ -64,11 +67,13 @@ class HallCalibration:
     source: str = ""
 
     @classmethod
-    def fit(cls, name: str, voltages: np.ndarray, angles_rad: np.ndarray, degree: int = 3) -> tuple[float, ...]:
+    def fit(cls, name: str, voltages: np.ndarray, angles_rad: np.ndarray,
+            degree: int = 3) -> tuple[float, ...]:
         """Least-squares polynomial through calibration points (at least degree + 1 of them)."""
         v, a = np.asarray(voltages, float), np.asarray(angles_rad, float)
         if v.shape != a.shape or v.size < degree + 1:
-            raise ValueError(f"{name}: {v.size} calibration points cannot fix a degree-{degree} polynomial")
+            raise ValueError(f"{name}: {v.size} calibration points cannot fix a degree-{degree} "
+                             "polynomial")
         if np.ptp(v) <= 0.0:
             raise ValueError(f"{name}: the calibration voltages do not vary")
         return tuple(float(c) for c in np.polyfit(v, a, degree))
@@ -90,7 +95,8 @@ class HallCalibration:
     def load(cls, path: str | Path | None = None) -> "HallCalibration":
         path = Path(path) if path else DEFAULT_HALL_CALIBRATION
         data = read_json(path, ParameterError, "Hall calibration")
-        if not isinstance(data, dict) or data.get("format") != CALIBRATION_FORMAT or data.get("version") != 1:
+        if not isinstance(data,
+                          dict) or data.get("format") != CALIBRATION_FORMAT or data.get("version") != 1:
             raise ParameterError(f"{path}: not a {CALIBRATION_FORMAT} file of version 1")
         sensors = data.get("sensors", {})
         if not isinstance(sensors, dict):
@@ -119,10 +125,12 @@ def read_points(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         if not row or row[0].strip().startswith("#") or row[0].strip() == "axis":
             continue
         if len(row) != 3:
-            raise ParameterError(f"{path}:{number}: expected axis,angle_deg,volts, got {len(row)} fields")
+            raise ParameterError(f"{path}:{number}: expected axis,angle_deg,volts, got {len(row)} "
+                                 "fields")
         axis = row[0].strip()
         if axis not in JOINT_NAMES:
-            raise ParameterError(f"{path}:{number}: unknown axis '{axis}' ({' '.join(JOINT_NAMES)})")
+            raise ParameterError(f"{path}:{number}: unknown axis '{axis}' "
+                                 f"({' '.join(JOINT_NAMES)})")
         try:
             angle, volts = float(row[1]), float(row[2])
         except ValueError:

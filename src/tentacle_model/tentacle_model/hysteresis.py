@@ -41,8 +41,6 @@ FILE_FORMAT = "tentacle-preisach"
 FILE_VERSION = 1
 
 
-
-
 # --------------------------------------------------------------------------------------
 # Models
 # --------------------------------------------------------------------------------------
@@ -112,7 +110,8 @@ class PreisachModel:
     kind = "preisach"
     input_kind = "thermocouple"  # MODEL_INPUTS; set per model by identification and load_model
 
-    def __init__(self, surfaces: list[ForcSurface], loads_n: list[float] | None, offsets: list[float],
+    def __init__(self, surfaces: list[ForcSurface], loads_n: list[float] | None,
+                 offsets: list[float],
                  provenance: Provenance | None = None, measured_tops: list[float] | None = None):
         self.surfaces = surfaces
         self.loads_n = [float(x) for x in (loads_n if loads_n is not None else [math.nan])]
@@ -145,11 +144,13 @@ class PreisachModel:
         self.reversible_reference_c = float(nodes[0])
         self._state = Staircase(surfaces, float(nodes[0]), float(nodes[-1]))
         self.last_temperature_c = float(nodes[0])
-        # Strain at saturated martensite and austenite per load (the latter at most the measured top).
+        # Strain at saturated martensite and austenite per load (the latter at most the measured
+        # top).
         top, bottom = float(nodes[-1]), float(nodes[0])
         self._saturated = [(o, o + float(s(top, bottom))) for o, s in zip(self.offsets, surfaces)]
         if self.measured_tops is not None:
-            self._saturated = [(lo, min(hi, m)) for (lo, hi), m in zip(self._saturated, self.measured_tops)]
+            self._saturated = [(lo, min(hi, m)) for (lo, hi),
+                               m in zip(self._saturated, self.measured_tops)]
 
     # --- construction -------------------------------------------------------------------
     @classmethod
@@ -157,8 +158,8 @@ class PreisachModel:
                   offset: float | Sequence[float] = 0.0, *, interpolation: str = "bicubic",
                   provenance: Provenance | None = None,
                   measured_tops: Sequence[float] | None = None) -> "PreisachModel":
-        """Model from FORC increments ``forc[i, j] = F(alpha[i], beta[j])`` (NaN above the diagonal),
-        or ``forc[k, i, j]`` at ``loads_n[k]``."""
+        """Model from FORC increments ``forc[i, j] = F(alpha[i], beta[j])`` (NaN above the
+        diagonal), or ``forc[k, i, j]`` at ``loads_n[k]``."""
         alpha = np.asarray(alpha, dtype=float)
         beta = np.asarray(beta, dtype=float)
         if alpha.shape != beta.shape or not np.allclose(alpha, beta):
@@ -171,9 +172,11 @@ class PreisachModel:
         if len(loads) != stacks.shape[0]:
             raise ModelError(f"{len(loads)} loads for {stacks.shape[0]} surfaces")
         offsets = [float(offset)] * len(loads) if np.ndim(offset) == 0 else [float(o) for o in offset]
-        surfaces = [ForcSurface(alpha, s, interpolation, where=f"surface at {load:g} N" if math.isfinite(load)
+        surfaces = [ForcSurface(alpha, s, interpolation,
+                                where=f"surface at {load:g} N" if math.isfinite(load)
                                 else "surface") for s, load in zip(stacks, loads)]
-        return cls(surfaces, loads, offsets, provenance, None if measured_tops is None else list(measured_tops))
+        return cls(surfaces, loads, offsets, provenance,
+                   None if measured_tops is None else list(measured_tops))
 
     def copy(self) -> "PreisachModel":
         new = _copy.copy(self)
@@ -197,17 +200,20 @@ class PreisachModel:
         load from ``reference_load`` (the surfaces must have been identified on that effective
         temperature); 0 returns to strain blending."""
         if not (math.isfinite(shift_k_per_load) and math.isfinite(reference_load)):
-            raise ModelError(f"load shift {shift_k_per_load} K per load from {reference_load}: not finite")
+            raise ModelError(f"load shift {shift_k_per_load} K per load from {reference_load}: "
+                             "not finite")
         if shift_k_per_load != 0.0 and (self.kind != "preisach" or len(self.surfaces) < 2):
             raise ModelError("a load shift needs a single-surface-set model of two or more loads")
         self.load_shift_k, self.reference_load = float(shift_k_per_load), float(reference_load)
 
     def set_reversible(self, per_k: Sequence[float], reference_c: float) -> None:
-        """Add ``per_k[k]`` * (T - ``reference_c``) to load k's strain: the reversible part (1/K)."""
+        """Add ``per_k[k]`` * (T - ``reference_c``) to load k's strain: the reversible part
+        (1/K)."""
         values = [float(x) for x in per_k]
         if len(values) != len(self.surfaces) or not all(math.isfinite(x) for x in values) \
                 or not math.isfinite(reference_c):
-            raise ModelError(f"reversible term: one finite slope per load ({len(self.surfaces)}) and a finite "
+            raise ModelError(f"reversible term: one finite slope per load ({len(self.surfaces)}) "
+                             "and a finite "
                              f"reference temperature, got {per_k} and {reference_c}")
         if any(values) and self.kind != "preisach":
             raise ModelError("a reversible term is for the classical (least-squares) model")
@@ -260,20 +266,24 @@ class PreisachModel:
 
     # --- inverse ------------------------------------------------------------------------------
     def _segment_strain(self, f, load_n, T):
-        """Strain at effective temperature ``T`` on a path segment (``f``: its Preisach part per load)."""
+        """Strain at effective temperature ``T`` on a path segment (``f``: its Preisach part per
+        load)."""
         k0, k1, w = self._weights(load_n)
         real = T + self._shift(load_n)
         e0 = self.offsets[k0] + f(k0, T) + self._reversible(k0, real)
-        return e0 if w == 0.0 else (1.0 - w) * e0 + w * (self.offsets[k1] + f(k1, T) + self._reversible(k1, real))
+        return e0 if w == 0.0 else (1.0 - w) * e0 + w * (self.offsets[k1] + f(k1, T)
+                                                         + self._reversible(k1, real))
 
     def saturation_strains(self, load_n: float | None = None) -> tuple[float, float]:
-        """Strain at saturated martensite and austenite (the grid's ends): the ends of any monotone path."""
+        """Strain at saturated martensite and austenite (the grid's ends): the ends of any monotone
+        path."""
         k0, k1, w = self._weights(load_n)
         shift = self._shift(load_n)
         ends = []
         for side, t in ((0, self._state.low + shift), (1, self._state.high + shift)):
             e0 = self._saturated[k0][side] + self._reversible(k0, t)
-            ends.append(e0 if w == 0.0 else (1 - w) * e0 + w * (self._saturated[k1][side] + self._reversible(k1, t)))
+            ends.append(e0 if w == 0.0 else (1 - w) * e0 + w
+                        * (self._saturated[k1][side] + self._reversible(k1, t)))
         return ends[0], ends[1]
 
     def inverse_detail(self, strain_ref: float, load_n: float | None = None, *,
@@ -282,9 +292,11 @@ class PreisachModel:
         cooling (whichever the target needs); the state is not changed."""
         result = self._inverse_effective(strain_ref, load_n, tolerance)
         shift = self._shift(load_n)
-        return result if shift == 0.0 else replace(result, temperature_c=result.temperature_c + shift)
+        return result if shift == 0.0 else replace(result,
+                                                   temperature_c=result.temperature_c + shift)
 
-    def _inverse_effective(self, strain_ref: float, load_n: float | None, tolerance: float) -> InverseResult:
+    def _inverse_effective(self, strain_ref: float, load_n: float | None,
+                           tolerance: float) -> InverseResult:
         """``inverse_detail`` on the surfaces' own (effective) temperature."""
         if not math.isfinite(strain_ref):
             raise ModelError(f"inverse: strain reference {strain_ref} is not finite")
@@ -310,10 +322,12 @@ class PreisachModel:
         return InverseResult(end, high if upward else low, True, low, high)
 
     def inverse(self, strain_ref: float, load_n: float | None = None) -> float:
-        """Temperature (degC) that reaches ``strain_ref`` from the current state (state untouched)."""
+        """Temperature (degC) that reaches ``strain_ref`` from the current state (state
+        untouched)."""
         return self.inverse_detail(strain_ref, load_n).temperature_c
 
-    def slope(self, load_n: float | None = None, delta_c: float = 0.25, upward: bool | None = None) -> float:
+    def slope(self, load_n: float | None = None, delta_c: float = 0.25,
+              upward: bool | None = None) -> float:
         """d(strain)/dT from the current state, 1/K, heating (``upward``) or cooling;
         default: the current direction. The state is not changed (gain scheduling)."""
         if upward is None:
@@ -335,9 +349,10 @@ class PreisachModel:
             "offsets": self.offsets,
             **({} if self.measured_tops is None else {"measured_tops": self.measured_tops}),
             **({} if self.load_shift_k == 0.0 else {"load_shift_k_per_load": self.load_shift_k,
-                                                   "reference_load": self.reference_load}),
-            **({} if not any(self.reversible_per_k) else {"reversible_per_k": self.reversible_per_k,
-                                                         "reversible_reference_c": self.reversible_reference_c}),
+                                                    "reference_load": self.reference_load}),
+            **({} if not any(self.reversible_per_k)
+               else {"reversible_per_k": self.reversible_per_k,
+                     "reversible_reference_c": self.reversible_reference_c}),
             "input": self.input_kind,
             "provenance": {"method": self.provenance.method, "bags": self.provenance.bags,
                            "notes": self.provenance.notes},
@@ -363,9 +378,11 @@ class DualPreisachModel(PreisachModel):
 
     kind = "dual"
 
-    def __init__(self, cooling: PreisachModel, heating_forc: list[np.ndarray], heating_top: list[float],
+    def __init__(self, cooling: PreisachModel, heating_forc: list[np.ndarray],
+                 heating_top: list[float],
                  provenance: Provenance | None = None, direction_threshold_c: float = 0.5):
-        super().__init__(cooling.surfaces, cooling.loads_n, cooling.offsets, provenance or cooling.provenance,
+        super().__init__(cooling.surfaces, cooling.loads_n, cooling.offsets,
+                         provenance or cooling.provenance,
                          cooling.measured_tops)
         # The surface in use changes only after the input has retreated this far from its
         # last extreme: a 0.25 degC thermocouple step must not flip heating/cooling.
@@ -373,7 +390,8 @@ class DualPreisachModel(PreisachModel):
         self._turn_from = float(cooling.nodes[0])
         nodes = cooling.nodes
         self.heating_forc = [np.asarray(h, dtype=float) for h in heating_forc]
-        self.heating_top = [float(x) for x in heating_top]  # strain at saturated austenite per load
+        self.heating_top = [float(x)
+                            for x in heating_top]  # strain at saturated austenite per load
         # Reflected problem: input u = -T, nodes -t reversed; F'(a', b') = G(beta=-a', alpha=-b').
         reflected_nodes = (-nodes[::-1]).tolist()
         surfaces = []
@@ -407,7 +425,8 @@ class DualPreisachModel(PreisachModel):
     def _heating_strain(self, load_n):
         k0, k1, w = self._weights(load_n)
         e0 = self.heating_top[k0] - self._reflected.value(k0)
-        return e0 if w == 0.0 else (1 - w) * e0 + w * (self.heating_top[k1] - self._reflected.value(k1))
+        return e0 if w == 0.0 else (1 - w) * e0 + w * (self.heating_top[k1]
+                                                       - self._reflected.value(k1))
 
     def strain(self, load_n: float | None = None) -> float:
         if self.heating:
@@ -431,7 +450,8 @@ class DualPreisachModel(PreisachModel):
             self.last_temperature_c = temperature_c
         return self.strain()
 
-    def inverse_detail(self, strain_ref: float, load_n: float | None = None, *, tolerance: float = 1e-6):
+    def inverse_detail(self, strain_ref: float, load_n: float | None = None, *,
+                       tolerance: float = 1e-6):
         """Bisection on a copy (the dual model has no single monotone staircase sum)."""
         current = self.strain(load_n)
         upward = strain_ref > current
@@ -458,7 +478,8 @@ class DualPreisachModel(PreisachModel):
 
     def to_dict(self) -> dict:
         data = super().to_dict()
-        data["heating_surfaces"] = [[[None if not math.isfinite(v) else float(v) for v in row] for row in h]
+        data["heating_surfaces"] = [[[None if not math.isfinite(v) else float(v) for v in row]
+                                     for row in h]
                                     for h in self.heating_forc]
         data["heating_top"] = self.heating_top
         data["direction_threshold_c"] = self.direction_threshold_c

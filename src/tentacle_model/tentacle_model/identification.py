@@ -45,7 +45,8 @@ def constant_holds(duty: np.ndarray, tolerance: float = 1e-6) -> list[tuple[int,
 
 @dataclass
 class ReversalCurve:
-    """One first-order reversal curve: reversal at ``reversal_c`` with strain ``reversal_strain``."""
+    """One first-order reversal curve: reversal at ``reversal_c`` with strain
+    ``reversal_strain``."""
 
     reversal_c: float
     reversal_strain: float
@@ -57,9 +58,12 @@ class ReversalCurve:
     table: tuple[np.ndarray, np.ndarray] | None = None  # monotone fit, ascending temperature
 
 
-def reversal_curves(t: np.ndarray, temperature: np.ndarray, strain: np.ndarray, duty: np.ndarray, *,
-                    cooling: bool, where: str, sample_rate_hz: float = 2.0, min_hold_s: float = 30.0,
-                    min_span_c: float = 3.0, saturation_duty: float | None = None) -> list[ReversalCurve]:
+def reversal_curves(t: np.ndarray, temperature: np.ndarray, strain: np.ndarray, duty: np.ndarray,
+                    *,
+                    cooling: bool, where: str, sample_rate_hz: float = 2.0,
+                    min_hold_s: float = 30.0,
+                    min_span_c: float = 3.0,
+                    saturation_duty: float | None = None) -> list[ReversalCurve]:
     """Cut first-order reversal curves out of a recorded duty program.
 
     Cooling curve (§3.2.2): a hold at duty > 0 reached from martensite (the hold before
@@ -109,7 +113,8 @@ def reversal_curves(t: np.ndarray, temperature: np.ndarray, strain: np.ndarray, 
         if float(np.ptp(temp)) < min_span_c:
             continue
         out.append(ReversalCurve(rev_t, rev_e, temp, increment,
-                                 f"{where}: {'cooling' if cooling else 'heating'} curve at t={t[b0]:.1f} s "
+                                 f"{where}: {'cooling' if cooling else 'heating'} curve at "
+                                 f"t={t[b0]:.1f} s "
                                  f"(reversal {rev_t:.2f} degC)", cooling))
     return out
 
@@ -127,19 +132,21 @@ def fit_curve(curve: ReversalCurve, degree: int = 5, monotone_tolerance: float =
     (smoothed over 5 samples), runs back by more than ``monotone_tolerance`` of its range and
     more than ``absolute_tolerance`` (a few encoder counts) is refused. Recording order, not
     temperature order: the thermocouple lags and drifts with the PWM by a kelvin or so (App. D),
-    which would interleave a heating ramp's last samples with its saturating hold's. The fit is then made
-    monotone (running maximum) and kept as a table: a degree-5 fit of a curve that
+    which would interleave a heating ramp's last samples with its saturating hold's. The fit is
+    then made monotone (running maximum) and kept as a table: a degree-5 fit of a curve that
     saturates early overshoots.
     """
     x = curve.temperature_c - curve.reversal_c
     y = curve.increment
     if x.size < degree + 2:
-        raise IdentificationError(f"{curve.where}: {x.size} samples are too few for a degree-{degree} fit")
+        raise IdentificationError(f"{curve.where}: {x.size} samples are too few for a "
+                                  f"degree-{degree} fit")
     smooth = np.convolve(y, np.ones(5) / 5, mode="valid") if y.size >= 5 else y
     back = _run_back(smooth)
     span = max(float(np.ptp(y)), 1e-12)
     if back > max(monotone_tolerance * span, absolute_tolerance):
-        raise IdentificationError(f"{curve.where}: the reversal curve is not monotone (its increment runs "
+        raise IdentificationError(f"{curve.where}: the reversal curve is not monotone (its "
+                                  "increment runs "
                                   f"back by {back:.4f}, {100 * back / span:.0f} % of its range)")
     # Fit on temperature bins (0.5 K means): cooling slows near ambient, so raw samples
     # crowd the cold end and would leave the polynomial free to swing near the reversal.
@@ -182,7 +189,8 @@ def forc_surface(curves: list[ReversalCurve], nodes: np.ndarray, *, cooling: boo
         kind, cut = (("cooling", "a hold reached from martensite, then duty 0") if cooling else
                      ("heating", "a hold reached from austenite, then a saturating hold"))
         raise IdentificationError(
-            f"{where}: no {kind} reversal curves found: FORC cuts them from holds of constant duty of >= 30 s "
+            f"{where}: no {kind} reversal curves found: FORC cuts them from holds of constant "
+            "duty of >= 30 s "
             f"({cut}); record `./tentacle experiment forc`, or identify arbitrary histories with "
             "--method least-squares")
     curves = sorted(curves, key=lambda c: c.reversal_c)
@@ -197,21 +205,29 @@ def forc_surface(curves: list[ReversalCurve], nodes: np.ndarray, *, cooling: boo
             # where it ends) contributes the known value 0.
             if cooling:
                 at, end = nodes[i], nodes[j]
-                points = [(end, 0.0)] + [(c.reversal_c, _curve_value(c, end)) for c in curves if c.reversal_c > end]
+                points = [(end, 0.0)] + [(c.reversal_c,
+                                          _curve_value(c,
+                                                       end)) for c in curves if c.reversal_c > end]
             else:
                 at, end = nodes[j], nodes[i]
-                points = [(c.reversal_c, _curve_value(c, end)) for c in curves if c.reversal_c < end] + [(end, 0.0)]
+                points = [(c.reversal_c,
+                           _curve_value(c,
+                                        end)) for c in curves if c.reversal_c < end] + [(end, 0.0)]
             xs = np.array([x for x, _ in points])
             vs = np.array([v for _, v in points])
             gap = float(np.min(np.abs(xs - at)))
             if gap > max_gap_steps * step:
-                # Said against the recorded reversals only: the diagonal point above is no reversal.
+                # Said against the recorded reversals only: the diagonal point above is no
+                # reversal.
                 recorded = np.array([c.reversal_c for c in curves])
                 nearest = float(np.min(np.abs(recorded - at)))
                 raise IdentificationError(
-                    f"{where}: hole in the grid at alpha={nodes[i]:g}, beta={nodes[j]:g} degC: the nearest recorded "
-                    f"{'cooling' if cooling else 'heating'} reversal is {nearest:.1f} K from {at:g} degC "
-                    f"(recorded: {reversals}); record reversals every {max_gap_steps * step:g} K or less, "
+                    f"{where}: hole in the grid at alpha={nodes[i]:g}, beta={nodes[j]:g} degC: "
+                    "the nearest recorded "
+                    f"{'cooling' if cooling else 'heating'} reversal is {nearest:.1f} K from "
+                    f"{at:g} degC "
+                    f"(recorded: {reversals}); record reversals every {max_gap_steps * step:g} K "
+                    "or less, "
                     "or narrow the grid (--beta0, --alpha0)")
             out[i, j] = max(0.0, float(np.interp(at, xs, vs)))
     return consistent_surface(out)
@@ -235,7 +251,8 @@ def consistent_surface(forc: np.ndarray) -> np.ndarray:
 
 @dataclass
 class LoadData:
-    """One load level's recording: times (s after ``origin_ns``), thermocouple (degC), strain, applied duty."""
+    """One load level's recording: times (s after ``origin_ns``), thermocouple (degC), strain,
+    applied duty."""
 
     load_n: float
     t: np.ndarray
@@ -243,17 +260,20 @@ class LoadData:
     strain: np.ndarray
     duty: np.ndarray
     where: str
-    origin_ns: int = 0  # the ROS time (ns since the epoch) that t counts from; 0 for a synthetic series
+    # the ROS time (ns since the epoch) that t counts from; 0 for a synthetic series
+    origin_ns: int = 0
 
 
-def identify_forc(data: list[LoadData], nodes: np.ndarray, *, dual: bool, interpolation: str = "bicubic",
+def identify_forc(data: list[LoadData], nodes: np.ndarray, *, dual: bool,
+                  interpolation: str = "bicubic",
                   degree: int = 5, bags: list[str] | None = None) -> PreisachModel:
     """Classical (cooling FORCs) or dual (cooling + heating FORCs) model, one surface per load."""
     data = sorted(data, key=lambda d: d.load_n)
     cooling_surfaces, heating_surfaces, offsets, tops, measured_tops = [], [], [], [], []
     for d in data:
-        cool = [fit_curve(c, degree) for c in reversal_curves(d.t, d.temperature_c, d.strain, d.duty,
-                                                               cooling=True, where=d.where)]
+        cool = [fit_curve(c, degree) for c in reversal_curves(d.t, d.temperature_c, d.strain,
+                                                              d.duty,
+                                                              cooling=True, where=d.where)]
         cooling_surfaces.append(forc_surface(cool, nodes, cooling=True, where=d.where))
         # Saturated martensite: the strain where the hottest curves end, cold.
         hottest = sorted(cool, key=lambda c: c.reversal_c)[-3:]
@@ -263,8 +283,9 @@ def identify_forc(data: list[LoadData], nodes: np.ndarray, *, dual: bool, interp
         # curve's cold end, and a cooling wire would then read above full austenite.
         measured_tops.append(float(np.median([c.reversal_strain for c in hottest])))
         if dual:
-            heat = [fit_curve(c, degree) for c in reversal_curves(d.t, d.temperature_c, d.strain, d.duty,
-                                                                   cooling=False, where=d.where)]
+            heat = [fit_curve(c, degree) for c in reversal_curves(d.t, d.temperature_c, d.strain,
+                                                                  d.duty,
+                                                                  cooling=False, where=d.where)]
             heating_surfaces.append(forc_surface(heat, nodes, cooling=False, where=d.where))
             # Saturated austenite on the heating side: martensite plus the whole heating increment.
             tops.append(offsets[-1] + float(heating_surfaces[-1][-1, 0]))
@@ -293,7 +314,8 @@ def relay_states(temperature: np.ndarray, alphas: np.ndarray, betas: np.ndarray)
     return (up > down).astype(float)
 
 
-def cell_fractions(temperature: np.ndarray, nodes: np.ndarray, subdivisions: int = 4) -> tuple[np.ndarray, list]:
+def cell_fractions(temperature: np.ndarray, nodes: np.ndarray,
+                   subdivisions: int = 4) -> tuple[np.ndarray, list]:
     """Share of each grid cell's hysterons that are on, along a history starting all off.
 
     Each cell (rectangles below the diagonal and the triangles on it) is sampled by
@@ -332,7 +354,8 @@ def branch_temperatures(d: LoadData) -> tuple[float, float]:
     branches = []
     for branch, name in ((rising, "heating"), (~rising, "cooling")):
         if not np.any(near & branch):
-            raise IdentificationError(f"{d.where}: its {name} branch never crosses half the strain's range: "
+            raise IdentificationError(f"{d.where}: its {name} branch never crosses half the "
+                                      "strain's range: "
                                       "no transformation temperature for a load shift")
         branches.append(float(np.median(d.temperature_c[near & branch])))
     return branches[0], branches[1]
@@ -356,7 +379,8 @@ def clausius_clapeyron_shift(data: list[LoadData], branch: str = "both") -> floa
     return float(slope)
 
 
-def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *, regularization: float = 3e-3,
+def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *,
+                           regularization: float = 3e-3,
                            sample_rate_hz: float = 2.0, bags: list[str] | None = None,
                            load_shift_k: float = 0.0, reversible: bool = False) -> PreisachModel:
     """Cell densities by NNLS from arbitrary heating/cooling histories, per load.
@@ -384,15 +408,19 @@ def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *, regulariz
         step = max(1, int(round(1.0 / (sample_rate_hz * dt))))
         shift = shifts[d.load_n]
         temp, eps = d.temperature_c[::step] - shift, d.strain[::step]
-        # The regressors start every hysteron off (saturated martensite); a first sample at or above
-        # alpha0 switches them all on at once, which is saturated austenite: both are defined starts.
+        # The regressors start every hysteron off (saturated martensite); a first sample at or
+        # above
+        # alpha0 switches them all on at once, which is saturated austenite: both are defined
+        # starts.
         # Under a load shift the grid spans every load's range; this load's own is inside it.
         low, high = nodes[0] + max(shifts.values()) - shift, nodes[-1] - (shift - min(shifts.values()))
         if low + 3.0 < temp[0] < high - 3.0:
             raise IdentificationError(
                 f"{d.where}: the history must start near a saturation: its first temperature "
-                f"{temp[0] + shift:.1f} degC is neither within 3 K of martensite's (--beta0 {low + shift:g}) nor of "
-                f"austenite's (--alpha0 {high + shift:g}); set them to the wire's, or cut the history to start "
+                f"{temp[0] + shift:.1f} degC is neither within 3 K of martensite's (--beta0 "
+                f"{low + shift:g}) nor of "
+                f"austenite's (--alpha0 {high + shift:g}); set them to the wire's, or cut the "
+                "history to start "
                 "cold or hot")
         fractions, cells = cell_fractions(temp, nodes)
         unswitched = [cells[k] for k in np.flatnonzero(np.ptp(fractions, axis=0) == 0.0)]
@@ -401,8 +429,10 @@ def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *, regulariz
             betas = sorted({nodes[q] for _, q in unswitched})
             raise IdentificationError(
                 f"{d.where}: hole in the grid: {len(unswitched)} of {len(cells)} cells (alpha "
-                f"{alphas[0]:g}..{alphas[-1] + nodes[1] - nodes[0]:g}, beta {betas[0]:g}..{betas[-1] + nodes[1] - nodes[0]:g} "
-                f"degC) never switched along the history ({temp.min():.1f}..{temp.max():.1f} degC); "
+                f"{alphas[0]:g}..{alphas[-1] + nodes[1] - nodes[0]:g}, beta "
+                f"{betas[0]:g}..{betas[-1] + nodes[1] - nodes[0]:g} "
+                f"degC) never switched along the history ({temp.min():.1f}..{temp.max():.1f} "
+                "degC); "
                 f"record a wider range or narrow the grid (--beta0, --alpha0)")
         index = {cell: k for k, cell in enumerate(cells)}
         pairs = [(index[(p, q)], index[(p + 1, q)]) for p, q in cells if (p + 1, q) in index]
@@ -418,10 +448,12 @@ def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *, regulariz
         extra = design.shape[1] - len(cells)
         difference = np.hstack([difference[:, :len(cells)], np.zeros((len(pairs), extra))])
         lam = regularization * np.sqrt(len(temp))
-        weights, _ = nnls(np.vstack([design, lam * difference]), np.concatenate([eps, np.zeros(len(pairs))]),
+        weights, _ = nnls(np.vstack([design, lam * difference]),
+                          np.concatenate([eps, np.zeros(len(pairs))]),
                           maxiter=50 * design.shape[1])
         w, offset = weights[:len(cells)], float(weights[len(cells)])
-        slopes.append(float(weights[len(cells) + 1] - weights[len(cells) + 2]) if reversible else 0.0)
+        slopes.append(float(weights[len(cells) + 1] - weights[len(cells) + 2]) if reversible
+                      else 0.0)
         residuals.append(float(np.sqrt(np.mean((design @ weights - eps) ** 2))))
         cell_w = np.zeros((n - 1, n - 1))
         for (p, q), value in zip(cells, w):
@@ -435,7 +467,8 @@ def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *, regulariz
     loads = [d.load_n for d in sorted(data, key=lambda d: d.load_n)]
     provenance = Provenance("least-squares", list(bags or []),
                             {"regularization": regularization, "sample_rate_hz": sample_rate_hz,
-                             "fit_rmse": residuals, "grid_step_c": float(nodes[1] - nodes[0]), "loads_n": loads,
+                             "fit_rmse": residuals, "grid_step_c": float(nodes[1] - nodes[0]),
+                             "loads_n": loads,
                              "load_interpolation": "shift" if load_shift_k else "blend"})
     model = PreisachModel.from_forc(nodes, nodes, np.stack(surfaces), loads, offsets,
                                     interpolation="density", provenance=provenance)
@@ -448,8 +481,8 @@ def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *, regulariz
 
 
 def replay(model: PreisachModel, d: LoadData) -> np.ndarray:
-    """``model``'s strain along ``d``'s temperatures at its load, from saturation (as identification
-    assumes); ``model``'s own state is left as it was."""
+    """``model``'s strain along ``d``'s temperatures at its load, from saturation (as
+    identification assumes); ``model``'s own state is left as it was."""
     copy = model.copy()
     copy.reset(float(d.temperature_c[0]))
     return copy.predict(d.temperature_c, np.full(d.temperature_c.shape, d.load_n))

@@ -13,20 +13,24 @@ from pathlib import Path
 import numpy as np
 
 from .documents import read_json
-from .hysteresis import (FILE_FORMAT, FILE_VERSION, MODEL_INPUTS, DualPreisachModel, ModelError, PreisachModel,
+from .hysteresis import (FILE_FORMAT, FILE_VERSION, MODEL_INPUTS, DualPreisachModel, ModelError,
+                         PreisachModel,
                          Provenance)
 
 
 def _numbers(path: Path, field: str, value, *, nulls: bool = False) -> list[float]:
-    """A JSON list of finite numbers (``null`` where ``nulls``, as NaN); else ModelError naming the field."""
+    """A JSON list of finite numbers (``null`` where ``nulls``, as NaN); else ModelError naming the
+    field."""
     if not isinstance(value, list) or not value:
         raise ModelError(f"{path}: field '{field}' must be a non-empty list of numbers")
     out = []
     for index, item in enumerate(value):
         if item is None and nulls:
             out.append(math.nan)
-        elif isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item):
-            raise ModelError(f"{path}: field '{field}'[{index}] must be a finite number, not {item!r}")
+        elif isinstance(item, bool) or not isinstance(item,
+                                                      (int, float)) or not math.isfinite(item):
+            raise ModelError(f"{path}: field '{field}'[{index}] must be a finite number, not "
+                             f"{item!r}")
         else:
             out.append(float(item))
     return out
@@ -41,12 +45,14 @@ def _surfaces(path: Path, field: str, value, count: int, size: int) -> list[list
     for k, grid in enumerate(value):
         if not isinstance(grid, list) or len(grid) != size:
             raise ModelError(f"{path}: field '{field}'[{k}] must have {size} rows, one per node")
-        rows = [_numbers(path, f"{field}[{k}][{i}]", row, nulls=True) for i, row in enumerate(grid)]
+        rows = [_numbers(path, f"{field}[{k}][{i}]", row, nulls=True) for i,
+                row in enumerate(grid)]
         for i, row in enumerate(rows):
             if len(row) != size:
                 raise ModelError(f"{path}: field '{field}'[{k}][{i}] must have {size} values")
             if any(math.isnan(v) for v in row[:i + 1]):
-                raise ModelError(f"{path}: field '{field}'[{k}][{i}] has null on or below the diagonal")
+                raise ModelError(f"{path}: field '{field}'[{k}][{i}] has null on or below the "
+                                 "diagonal")
         grids.append(rows)
     return grids
 
@@ -79,7 +85,8 @@ def load_model(path: str | Path) -> PreisachModel:
     if len(nodes) < 2 or any(b <= a for a, b in zip(nodes, nodes[1:])):
         raise ModelError(f"{path}: field 'nodes_c' must be at least two increasing temperatures")
     single = isinstance(data["loads_n"], list) and len(data["loads_n"]) == 1
-    loads = _numbers(path, "loads_n", data["loads_n"], nulls=single)  # one unloaded surface: [null]
+    loads = _numbers(path, "loads_n", data["loads_n"],
+                     nulls=single)  # one unloaded surface: [null]
     if any(math.isfinite(x) and x <= 0.0 for x in loads):
         raise ModelError(f"{path}: field 'loads_n' must be positive forces, N")
     forc = _surfaces(path, "surfaces", data["surfaces"], len(loads), len(nodes))
@@ -90,17 +97,21 @@ def load_model(path: str | Path) -> PreisachModel:
         raise ModelError(f"{path}: field 'interpolation' must be a name")
     input_kind = data.get("input", "thermocouple")  # files written before the field: thermocouple
     if input_kind not in MODEL_INPUTS:
-        raise ModelError(f"{path}: field 'input' must be one of {', '.join(MODEL_INPUTS)}, not {input_kind!r}")
+        raise ModelError(f"{path}: field 'input' must be one of {', '.join(MODEL_INPUTS)}, not "
+                         f"{input_kind!r}")
     prov = data.get("provenance", {})
     if not isinstance(prov, dict) or not isinstance(prov.get("bags", []), list) \
             or not isinstance(prov.get("notes", {}), dict):
-        raise ModelError(f"{path}: field 'provenance' must be an object with a list 'bags' and an object 'notes'")
+        raise ModelError(f"{path}: field 'provenance' must be an object with a list 'bags' and an "
+                         "object 'notes'")
     for note, shape in NOTE_SHAPES.items():
         if note in prov.get("notes", {}) and not isinstance(prov["notes"][note], shape):
             raise ModelError(f"{path}: provenance note '{note}' must be a JSON {shape.__name__}")
-    provenance = Provenance(str(prov.get("method", "?")), list(prov.get("bags", [])), dict(prov.get("notes", {})))
+    provenance = Provenance(str(prov.get("method", "?")), list(prov.get("bags", [])),
+                            dict(prov.get("notes", {})))
     try:
-        model = PreisachModel.from_forc(nodes, nodes, np.array(forc), None if len(loads) == 1 and math.isnan(loads[0])
+        model = PreisachModel.from_forc(nodes, nodes, np.array(forc),
+                                        None if len(loads) == 1 and math.isnan(loads[0])
                                         else loads, offsets, interpolation=data["interpolation"],
                                         provenance=provenance, measured_tops=tops)
         if "load_shift_k_per_load" in data:
@@ -111,23 +122,30 @@ def load_model(path: str | Path) -> PreisachModel:
             for field in ("heating_surfaces", "heating_top"):
                 if field not in data:
                     raise ModelError(f"{path}: missing field '{field}'")
-            heating = _surfaces(path, "heating_surfaces", data["heating_surfaces"], len(loads), len(nodes))
+            heating = _surfaces(path, "heating_surfaces", data["heating_surfaces"], len(loads),
+                                len(nodes))
             heating_top = _numbers(path, "heating_top", data["heating_top"])
             if len(heating_top) != len(loads):
-                raise ModelError(f"{path}: field 'heating_top' must hold one strain per load ({len(loads)})")
+                raise ModelError(f"{path}: field 'heating_top' must hold one strain per load "
+                                 f"({len(loads)})")
             threshold = data.get("direction_threshold_c", 0.5)
             if isinstance(threshold, bool) or not isinstance(threshold, (int, float)) \
                     or not math.isfinite(threshold) or threshold < 0:
-                raise ModelError(f"{path}: field 'direction_threshold_c' must be a finite number >= 0")
-            model = DualPreisachModel(model, [np.array(h) for h in heating], heating_top, provenance, threshold)
+                raise ModelError(f"{path}: field 'direction_threshold_c' must be a finite number "
+                                 ">= 0")
+            model = DualPreisachModel(model, [np.array(h) for h in heating], heating_top,
+                                      provenance, threshold)
         if "reversible_per_k" in data:
             per_k = _numbers(path, "reversible_per_k", data["reversible_per_k"])
-            reference_c = _numbers(path, "reversible_reference_c", [data.get("reversible_reference_c")])[0]
+            reference_c = _numbers(path, "reversible_reference_c",
+                                   [data.get("reversible_reference_c")])[0]
             model.set_reversible(per_k, reference_c)
     except ModelError as error:
         message = str(error)
-        raise ModelError(message if message.startswith(str(path)) else f"{path}: {message}") from None
-    except (ValueError, TypeError, IndexError) as error:  # numbers the surfaces cannot be built from
+        raise ModelError(message if message.startswith(str(path))
+                         else f"{path}: {message}") from None
+    except (ValueError, TypeError,
+            IndexError) as error:  # numbers the surfaces cannot be built from
         raise ModelError(f"{path}: {error}") from None
     _check_predicts_finite(path, model)
     model.input_kind = input_kind
@@ -135,14 +153,17 @@ def load_model(path: str | Path) -> PreisachModel:
 
 
 def _check_predicts_finite(path: Path, model: PreisachModel) -> None:
-    """A major loop at every load: finite strains, or the file is refused (its numbers overflow)."""
+    """A major loop at every load: finite strains, or the file is refused (its numbers
+    overflow)."""
     lo, hi = float(model.nodes[0]), float(model.nodes[-1])
     loop = np.concatenate([np.linspace(lo, hi, 40), np.linspace(hi, lo, 40)])
     with np.errstate(all="ignore"):
         for load in model.loads_n:
             probe = model.copy()
             probe.reset(lo)
-            strains = probe.predict(loop, None if not math.isfinite(load) else np.full(loop.size, load))
+            strains = probe.predict(loop,
+                                    None if not math.isfinite(load) else np.full(loop.size, load))
             if not np.all(np.isfinite(strains)) or not np.all(np.abs(strains) < 1e6):
-                raise ModelError(f"{path}: the model's strain is not finite over {lo:g}..{hi:g} degC "
+                raise ModelError(f"{path}: the model's strain is not finite over {lo:g}..{hi:g} "
+                                 "degC "
                                  f"at {load:g} N (a surface, offset or top overflows)")

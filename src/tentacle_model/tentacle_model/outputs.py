@@ -1,4 +1,5 @@
-"""Output files that are never lost: written whole or not at all, and never over a file by accident.
+"""Output files that are never lost: written whole or not at all, and never over a file by
+accident.
 
 Every file the stack writes for a user (models, calibrations, reports, summaries, metrics) goes
 through ``write_text``: the text goes to a temporary file in the same folder, is flushed to the
@@ -24,11 +25,13 @@ def check_output(path: str | Path, *, force: bool, option: str = "--out") -> Pat
     existing file unless ``force``. ``option`` names the command-line option in the message."""
     path = Path(path)
     if path.is_dir():
-        raise OutputError(f"{path}: is a folder; {option} names the file to write (e.g. {path / 'model.json'})")
+        raise OutputError(f"{path}: is a folder; {option} names the file to write (e.g. "
+                          f"{path / 'model.json'})")
     if not path.parent.is_dir():
         raise OutputError(f"{path.parent}: no such folder for {option} {path}")
     if path.exists() and not force:
-        raise OutputError(f"{path}: already exists; pass --force to replace it (the old file stays until "
+        raise OutputError(f"{path}: already exists; pass --force to replace it (the old file "
+                          "stays until "
                           "the new one is complete)")
     return path
 
@@ -54,7 +57,8 @@ def write_text(path: str | Path, text: str) -> Path:
         except FileNotFoundError:
             pass
         if isinstance(error, OSError):
-            raise OutputError(f"{path}: not written ({error.strerror or error}); the old file, if any, "
+            raise OutputError(f"{path}: not written ({error.strerror or error}); the old file, if "
+                              "any, "
                               "is unchanged") from None
         raise
     return path

@@ -135,5 +135,9 @@ def _replace_path(obj: Any, path: list[str], value: Any, dotted: str) -> Any:
         raise ParameterError(f"override {dotted}: no parameter '{name}'")
     if len(path) == 1:
         hint = typing.get_type_hints(type(obj))[name]
-        return dataclasses.replace(obj, **{name: _convert(hint, value, fields[name], f"override {dotted}")})
-    return dataclasses.replace(obj, **{name: _replace_path(getattr(obj, name), path[1:], value, dotted)})
+        return dataclasses.replace(obj,
+                                   **{name: _convert(hint, value, fields[name],
+                                                     f"override {dotted}")})
+    return dataclasses.replace(obj,
+                               **{name: _replace_path(getattr(obj, name), path[1:], value,
+                                                      dotted)})

@@ -42,8 +42,10 @@ class SpringParams:
     shear_modulus_austenite_pa: float = bounded(low=1e8, high=1e12)
     shear_modulus_martensite_pa: float = bounded(low=1e8, high=1e12)
     transformation_shear_strain: float = bounded(low=0.0, high=0.2, doc="gamma_L, detwinned")
-    detwinning_start_pa: float = bounded(low=0.0, high=1e10, doc="shear stress where detwinning starts")
-    detwinning_finish_pa: float = bounded(low=0.0, high=1e10, doc="shear stress of full detwinning")
+    detwinning_start_pa: float = bounded(low=0.0, high=1e10,
+                                         doc="shear stress where detwinning starts")
+    detwinning_finish_pa: float = bounded(low=0.0, high=1e10,
+                                          doc="shear stress of full detwinning")
     density_kg_m3: float = bounded(low=1000.0, high=20000.0)
     specific_heat_j_kg_k: float = bounded(low=10.0, high=5000.0)
     latent_heat_j_kg: float = bounded(low=0.0, high=1e6, doc="Delta H of the transformation")
@@ -102,7 +104,8 @@ class TransformationParams:
     grains: int = bounded(low=8, high=4096, doc="grains of the ensemble")
     threshold_correlation: float = bounded(low=0.0, high=1.0, doc="of a grain's A and M quantiles")
     grain_seed: int = bounded(low=0, high=2**31, doc="draws the microstructure, fixed per file")
-    grain_switch_time_s: float = bounded(low=1e-4, high=10.0, doc="1 / attempt rate at a grain's threshold")
+    grain_switch_time_s: float = bounded(low=1e-4, high=10.0,
+                                         doc="1 / attempt rate at a grain's threshold")
     activation_width_c: float = bounded(low=1e-3, high=5.0, doc="barrier per kT, in K of T_eff")
 
     def __post_init__(self) -> None:
@@ -143,15 +146,18 @@ def grain_thresholds(params: TransformationParams) -> tuple[np.ndarray, np.ndarr
     jittered = rho * gauss + math.sqrt(max(0.0, 1.0 - rho * rho)) * rng.standard_normal(n)
     cooling_rank = np.empty(n)
     cooling_rank[np.argsort(jittered, kind="stable")] = rank
-    austenite = p.austenite_start_c + (p.austenite_finish_c - p.austenite_start_c) * _cosine_branch_inverse(
+    austenite = p.austenite_start_c + (p.austenite_finish_c
+                                       - p.austenite_start_c) * _cosine_branch_inverse(
         1.0 - rank, p.heating_shape)
-    martensite = p.martensite_finish_c + (p.martensite_start_c - p.martensite_finish_c) * _cosine_branch_inverse(
+    martensite = p.martensite_finish_c + (p.martensite_start_c
+                                          - p.martensite_finish_c) * _cosine_branch_inverse(
         1.0 - cooling_rank, p.cooling_shape)
     martensite = _repair_pairing(austenite, martensite, jittered)
     return austenite, np.minimum(martensite, austenite)
 
 
-def _repair_pairing(austenite: np.ndarray, martensite: np.ndarray, closeness: np.ndarray) -> np.ndarray:
+def _repair_pairing(austenite: np.ndarray, martensite: np.ndarray,
+                    closeness: np.ndarray) -> np.ndarray:
     """``martensite`` permuted so that as few grains as possible have M_i >= A_i.
 
     Each such grain swaps cooling thresholds with the grain nearest it in ``closeness`` (the
@@ -192,14 +198,16 @@ class GrainEnsemble:
     __slots__ = ("_p", "_austenite_w", "_martensite_w", "_attempt", "grain_martensite", "xi",
                  "_pending_s", "_t_last_c")
 
-    def __init__(self, params: TransformationParams, temperature_c, shear_stress_pa, count: int = 1):
+    def __init__(self, params: TransformationParams, temperature_c, shear_stress_pa,
+                 count: int = 1):
         self._p = params
         austenite, martensite = grain_thresholds(params)
         # Thresholds in activation widths: the rates are exp of a difference of these.
         self._austenite_w = austenite[np.newaxis, :] / params.activation_width_c
         self._martensite_w = martensite[np.newaxis, :] / params.activation_width_c
         self._attempt = 1.0 / params.grain_switch_time_s
-        t_eff = np.broadcast_to(np.asarray(self._stress_shifted(temperature_c, shear_stress_pa), float), (count,))
+        t_eff = np.broadcast_to(np.asarray(self._stress_shifted(temperature_c, shear_stress_pa),
+                                           float), (count,))
         # The state after cooling to the bench's ambient from above: grains whose martensite
         # threshold lies above it have transformed, the rest are still austenite.
         self.grain_martensite = (martensite[np.newaxis, :] > t_eff[:, np.newaxis]).astype(float)
@@ -220,7 +228,8 @@ class GrainEnsemble:
         t_eff = self._stress_shifted(temperature_c, shear_stress_pa)
         self._pending_s += dt
         moved = abs(t_eff - self._t_last_c)
-        if self._pending_s < _GRAIN_STEP_MAX_S and (moved if isinstance(moved, float) else moved.max()) < _GRAIN_STEP_C:
+        if self._pending_s < _GRAIN_STEP_MAX_S and (moved if isinstance(moved, float)
+                                                    else moved.max()) < _GRAIN_STEP_C:
             return self.xi
         self._integrate(np.broadcast_to(np.asarray(t_eff, float), (self.count,)), self._pending_s)
         self._pending_s = 0.0
@@ -241,15 +250,20 @@ class GrainEnsemble:
         self.xi = np.add.reduce(x, axis=1) / x.shape[1]
 
 
-_CLIP = np.clip if not hasattr(np, "_core") else np._core.umath.clip  # the ufunc, without np.clip's wrapper
+_CLIP = np.clip if not hasattr(np,
+                               # the ufunc, without np.clip's wrapper
+                               "_core") else np._core.umath.clip
 
 
 @dataclass(frozen=True)
 class ThermalParams:
-    convection_factor: float = bounded(low=0.01, high=100.0, doc="times the still-air convection correlation")
-    convection_extension_gain_per_m: float = bounded(low=0.0, high=1000.0, doc="k_L in hA (1 + k_L delta)")
+    convection_factor: float = bounded(low=0.01, high=100.0,
+                                       doc="times the still-air convection correlation")
+    convection_extension_gain_per_m: float = bounded(low=0.0, high=1000.0,
+                                                     doc="k_L in hA (1 + k_L delta)")
     emissivity: float = bounded(low=0.0, high=1.0, doc="of the wire's surface")
-    extra_heat_capacity_j_k: float = bounded(low=0.0, high=100.0, doc="what is heated besides the wire")
+    extra_heat_capacity_j_k: float = bounded(low=0.0, high=100.0,
+                                             doc="what is heated besides the wire")
 
 
 # Dry air at 1 atm (Incropera & DeWitt, Table A.4): conductivity, kinematic viscosity and
@@ -283,8 +297,11 @@ def still_air_h_w_m2k(diameter_m: float, surface_c, ambient_c: float, emissivity
     # beta = 1 / T_film (ideal gas); a floor keeps Ra^(1/6) finite at zero rise.
     rayleigh = _GRAVITY_M_S2 * (abs(surface_k - ambient_k) + 1e-9) * diameter_m**3 / (
         film * _AIR_REFERENCE_K * viscosity * diffusivity)
-    nusselt = (0.60 + 0.387 * rayleigh ** (1.0 / 6.0) / (1.0 + (0.559 / prandtl) ** (9.0 / 16.0)) ** (8.0 / 27.0)) ** 2
-    radiation = emissivity * _STEFAN_BOLTZMANN_W_M2K4 * (surface_k**2 + ambient_k**2) * (surface_k + ambient_k)
+    nusselt = (0.60 + 0.387
+               * rayleigh ** (1.0 / 6.0) / (1.0
+                                            + (0.559 / prandtl) ** (9.0 / 16.0)) ** (8.0 / 27.0)) ** 2
+    radiation = emissivity * _STEFAN_BOLTZMANN_W_M2K4 * (surface_k**2
+                                                         + ambient_k**2) * (surface_k + ambient_k)
     return convection_factor * nusselt * conductivity / diameter_m + radiation
 
 
@@ -297,7 +314,8 @@ def wire_conductance_w_k(spring: SpringParams, thermal: ThermalParams, surface_c
                          extension_m=0.0):
     """hA of a spring's wire to ambient: ``still_air_h_w_m2k`` (with the file's convection factor)
     over its surface, growing as the coils open (hA (1 + k_L delta), eq. E.7)."""
-    h = still_air_h_w_m2k(spring.wire_diameter_m, surface_c, ambient_c, thermal.emissivity, thermal.convection_factor)
+    h = still_air_h_w_m2k(spring.wire_diameter_m, surface_c, ambient_c, thermal.emissivity,
+                          thermal.convection_factor)
     return h * spring.surface_m2 * (1.0 + thermal.convection_extension_gain_per_m * extension_m)
 
 
@@ -305,14 +323,15 @@ class SmaWire:
     """The heated wire of one spring (``count=None``: floats) or of ``count`` springs (arrays):
     lumped temperature and martensite fraction.
 
-    Joule power in, heat out through ``wire_conductance_w_k``, then the grains at the new temperature, and their
-    latent heat taken from (M -> A) or given to (A -> M) the wire in the same step, so energy is
-    conserved step by step. The bench steps one wire with it, the tentacle twelve at once; the
-    arithmetic is written with operators only so that both run it, the bench without numpy's
-    per-call cost.
+    Joule power in, heat out through ``wire_conductance_w_k``, then the grains at the new
+    temperature, and their latent heat taken from (M -> A) or given to (A -> M) the wire in the
+    same step, so energy is conserved step by step. The bench steps one wire with it, the tentacle
+    twelve at once; the arithmetic is written with operators only so that both run it, the bench
+    without numpy's per-call cost.
     """
 
-    def __init__(self, spring: SpringParams, transformation: TransformationParams, thermal: ThermalParams,
+    def __init__(self, spring: SpringParams, transformation: TransformationParams,
+                 thermal: ThermalParams,
                  ambient_c: float, shear_stress_pa, count: int | None = None):
         self.spring = spring
         self.thermal = thermal
@@ -320,7 +339,8 @@ class SmaWire:
         self.heat_capacity_j_k = wire_heat_capacity_j_k(spring, thermal)
         self.latent_j = spring.mass_kg * spring.latent_heat_j_kg
         self._scalar = count is None
-        self.kinetics = GrainEnsemble(transformation, ambient_c, shear_stress_pa, 1 if count is None else count)
+        self.kinetics = GrainEnsemble(transformation, ambient_c, shear_stress_pa,
+                                      1 if count is None else count)
         zero = 0.0 if count is None else np.zeros(count)
         self.temperature_c = ambient_c + zero
         self.xi = self._fractions(self.kinetics.xi)
@@ -332,10 +352,12 @@ class SmaWire:
 
     def conductance_w_k(self, extension_m):
         """hA to ambient now, W/K (``wire_conductance_w_k``)."""
-        return wire_conductance_w_k(self.spring, self.thermal, self.temperature_c, self.ambient_c, extension_m)
+        return wire_conductance_w_k(self.spring, self.thermal, self.temperature_c, self.ambient_c,
+                                    extension_m)
 
     def step(self, dt: float, power_w, shear_stress_pa, extension_m):
-        """Advance ``dt`` s with ``power_w`` W of Joule heat per wire; returns the new fractions."""
+        """Advance ``dt`` s with ``power_w`` W of Joule heat per wire; returns the new
+        fractions."""
         xi = self.xi
         convected_w = self.conductance_w_k(extension_m) * (self.temperature_c - self.ambient_c)
         heated = self.temperature_c + dt * (power_w - convected_w) / self.heat_capacity_j_k

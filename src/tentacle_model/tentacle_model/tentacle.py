@@ -41,14 +41,17 @@ DEFAULT_TENTACLE_PARAMETERS = Path(__file__).with_name("config") / "tentacle.yam
 CHANNELS = 12
 AXES = len(TENTACLE_AXES)  # joints, and twice as many channels
 STRESS_TIME_CONSTANT_S = 0.05
-HALL_AVERAGE_SAMPLES = 500  # the firmware's running average (thesis §4.2.2; firmware/core device.hpp)
+# the firmware's running average (thesis §4.2.2; firmware/core device.hpp)
+HALL_AVERAGE_SAMPLES = 500
 
 
 @dataclass(frozen=True)
 class SupplyParams:
     supply_v: float = bounded(low=0.5, high=48.0, doc="battery open-circuit voltage")
-    internal_resistance_ohm: float = bounded(low=0.0, high=10.0, doc="shared by all twelve channels")
-    circuit_resistance_ohm: float = bounded(low=0.0, high=10.0, doc="wiring and contacts per channel")
+    internal_resistance_ohm: float = bounded(low=0.0, high=10.0,
+                                             doc="shared by all twelve channels")
+    circuit_resistance_ohm: float = bounded(low=0.0, high=10.0,
+                                            doc="wiring and contacts per channel")
 
 
 @dataclass(frozen=True)
@@ -62,11 +65,15 @@ class MosfetParams:
 @dataclass(frozen=True)
 class SectionParams:
     length_m: float = bounded(low=0.005, high=1.0, doc="joint to joint")
-    body_mass_kg: float = bounded(low=0.0, high=10.0, doc="each section's printed parts, magnet and crimps "
-                                  "(the springs' own mass is added from their wire), centre at mid-length")
+    body_mass_kg: float = bounded(low=0.0, high=10.0,
+                                  doc="each section's printed parts, magnet and crimps "
+                                  "(the springs' own mass is added from their wire), centre at "
+                                  "mid-length")
     spring_arm_m: float = bounded(low=1e-3, high=0.2, doc="a spring's axis off the joint's centre")
-    spring_top_m: float = bounded(low=1e-3, high=0.5, doc="spring end on the section above, height over the joint")
-    spring_bottom_m: float = bounded(low=1e-3, high=0.5, doc="spring end on the section below, depth under the joint")
+    spring_top_m: float = bounded(low=1e-3, high=0.5,
+                                  doc="spring end on the section above, height over the joint")
+    spring_bottom_m: float = bounded(low=1e-3, high=0.5,
+                                     doc="spring end on the section below, depth under the joint")
     preload_extension_m: float = bounded(low=0.0, high=0.2, doc="each spring's extension at 0 rad")
     joint_damping_nms: float = bounded(low=0.0, high=10.0, doc="viscous, N m s/rad")
     joint_limit_deg: float = bounded(low=1.0, high=90.0)
@@ -81,7 +88,8 @@ class SimulationParams:
 
 @dataclass(frozen=True)
 class TentacleParams:
-    version: int = bounded(low=2, high=2, doc="file format; 2: the grain-ensemble keys of config/tentacle.yaml")
+    version: int = bounded(low=2, high=2,
+                           doc="file format; 2: the grain-ensemble keys of config/tentacle.yaml")
     sample_rate_hz: float = bounded(low=1.0, high=10000.0, doc="firmware report rate (tentacle)")
     environment: EnvironmentParams
     spring: SpringParams
@@ -133,7 +141,8 @@ class TentaclePlant:
         self.time_s = 0.0
         self._clock = SubstepClock(p.simulation.thermal_step_s)
         self.hall = HallSensor(p.hall)
-        # Each spring's ends in its joint's frames: (x, y) off the centre, x pair at y = ∓r, y pair at x = ±r.
+        # Each spring's ends in its joint's frames: (x, y) off the centre, x pair at y = ∓r, y pair
+        # at x = ±r.
         r = s.spring_arm_m
         self._spring_xy = np.array([[0.0, -r], [0.0, r], [r, 0.0], [-r, 0.0]])
         self._mounted_length_m = s.spring_top_m + s.spring_bottom_m
@@ -141,11 +150,13 @@ class TentaclePlant:
         spring_kg = p.spring.mass_kg
         self.section_mass_kg = s.body_mass_kg + spring_kg * np.array([4.0, 4.0, 2.0])
         m = self.section_mass_kg
-        self._gravity_weight = 0.5 * m + (m.sum() - np.cumsum(m))     # w_k: half its own, all above
+        self._gravity_weight = 0.5 * m + (m.sum()
+                                          - np.cumsum(m))     # w_k: half its own, all above
         self._gravity_lever = GRAVITY_M_S2 * s.length_m * np.triu(np.ones((3, 3)))
         # Inertia of joint i about its axis: the sections above it, straight (constant).
         n = 3
-        lever = np.array([[(j - i) * s.length_m + s.length_m / 2 if j >= i else 0.0 for j in range(n)]
+        lever = np.array([[(j - i) * s.length_m + s.length_m / 2 if j >= i else 0.0
+                           for j in range(n)]
                           for i in range(n)])
         self._inertia = (lever**2 + s.length_m**2 / 12.0 * (lever > 0)) @ self.section_mass_kg
         self.inertia_kg_m2 = np.repeat(self._inertia, 2)  # x1 y1 x2 y2 x3 y3
@@ -181,11 +192,13 @@ class TentaclePlant:
         dy = py * cx - qz * sx - py
         dz = py * sx + qz * cx + bottom
         length = np.sqrt(dx**2 + dy**2 + dz**2)
-        # ∂/∂θ_x of the upper end: (0, −py sx − qz cx, py cx − qz sx); ∂/∂θ_y: ∂q/∂θ_y rotated by R_x.
+        # ∂/∂θ_x of the upper end: (0, −py sx − qz cx, py cx − qz sx); ∂/∂θ_y: ∂q/∂θ_y rotated by
+        # R_x.
         d_theta_x = (dy * (-py * sx - qz * cx) + dz * (py * cx - qz * sx)) / length
         dqx, dqz = -px * sy + a * cy, -px * cy - a * sy
         d_theta_y = (dx * dqx + dy * (-dqz * sx) + dz * (dqz * cx)) / length
-        return length.reshape(CHANNELS), np.stack([d_theta_x, d_theta_y], axis=-1).reshape(CHANNELS, 2)
+        return length.reshape(CHANNELS), np.stack([d_theta_x, d_theta_y],
+                                                  axis=-1).reshape(CHANNELS, 2)
 
     def extensions_m(self, length_m: np.ndarray | None = None) -> np.ndarray:
         """Each spring's extension: the preload plus its length's change from the mounted one
@@ -200,7 +213,9 @@ class TentaclePlant:
         hangs on that segment: half of k's own mass (its centre) and the whole of every
         section above it, so torque_i = g L sum_{k >= i} w_k sin(phi_k)."""
         absolute = np.cumsum(self.theta.reshape(3, 2), axis=0)   # rows: sections, columns: planes
-        return (self._gravity_lever @ (self._gravity_weight[:, None] * np.sin(absolute))).reshape(AXES)
+        return (self._gravity_lever @ (self._gravity_weight[:,
+                                                            None]
+                                       * np.sin(absolute))).reshape(AXES)
 
     # --- dynamics ---------------------------------------------------------------------
     def advance(self, duration_s: float) -> None:
@@ -220,14 +235,16 @@ class TentaclePlant:
         r_fixed = p.supply.circuit_resistance_ohm + p.mosfet.on_resistance_ohm
         # Shared supply: solve V = V_oc - R_int * sum(duty * I_on) with I_on = V / R_k.
         conductance = 1.0 / (r_wire + r_fixed)
-        v = p.supply.supply_v / (1.0 + p.supply.internal_resistance_ohm * float(np.sum(self.duty * conductance)))
+        v = p.supply.supply_v / (1.0 + p.supply.internal_resistance_ohm
+                                 * float(np.sum(self.duty * conductance)))
         self.current_on_a = v * conductance
         power = self.duty * self.current_on_a**2 * r_wire
         extension = self.extensions_m()
         self.wires.step(dt, power, p.spring.shear_stress_pa(self.stress_force_n), extension)
         m = p.mosfet
         heat = self.duty * self.current_on_a**2 * m.on_resistance_ohm
-        self.mosfet_c += dt * (heat - m.conductance_w_k * (self.mosfet_c - self._ambient)) / m.heat_capacity_j_k
+        self.mosfet_c += dt * (heat - m.conductance_w_k
+                               * (self.mosfet_c - self._ambient)) / m.heat_capacity_j_k
         over = self.mosfet_c > m.limit_c
         self.mosfet_limit_events += int(np.sum(over & ~self._mosfet_over))
         self._mosfet_over = over
@@ -238,7 +255,8 @@ class TentaclePlant:
         p = self.params
         length, d_length = self.spring_geometry()
         tau = p.spring.shear_stress_pa(self.stress_force_n)
-        force = np.maximum(0.0, self._mechanics.force_n(self.extensions_m(length), self.wires.xi, tau))
+        force = np.maximum(0.0,
+                           self._mechanics.force_n(self.extensions_m(length), self.wires.xi, tau))
         spring_torque = -(force[:, None] * d_length).reshape(3, 4, 2).sum(axis=1).reshape(AXES)
         return spring_torque + self.gravity_torque_nm(), force
 
@@ -248,7 +266,9 @@ class TentaclePlant:
         self.force_n = force
         self.stress_force_n += (force - self.stress_force_n) * (h / (STRESS_TIME_CONSTANT_S + h))
         # Semi-implicit Euler (damping implicit); h * sqrt(k_rot / I) stays well below 1.
-        self.omega = (self.omega + h * torque / self.inertia_kg_m2) / (1.0 + h * s.joint_damping_nms / self.inertia_kg_m2)
+        self.omega = (self.omega + h
+                      * torque / self.inertia_kg_m2) / (1.0 + h
+                                                        * s.joint_damping_nms / self.inertia_kg_m2)
         self.theta = self.theta + h * self.omega
         hit = np.abs(self.theta) > self._limit
         self.theta = np.clip(self.theta, -self._limit, self._limit)
@@ -268,14 +288,18 @@ class TentaclePlant:
     def wire_temperatures_c(self) -> np.ndarray:
         return self.wires.temperature_c.copy()
 
-    def calibration_points(self, count: int, rng: np.random.Generator | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def calibration_points(self, count: int,
+                           rng: np.random.Generator
+                           | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(volts, angles rad) at ``count`` angles over the joint range, as a user would take
         them; with the filtered sensor's noise (500-sample average) when ``rng`` is given.
         The shipped config/hall_calibration.json is the degree-5 fit of 13 noise-free points."""
         angles = np.linspace(-self._limit, self._limit, count)
         volts = np.asarray(self.hall.voltage(angles), float)
         if rng is not None:
-            volts = volts + rng.normal(0.0, self.params.hall.noise_v / math.sqrt(HALL_AVERAGE_SAMPLES), count)
+            volts = volts + rng.normal(0.0,
+                                       self.params.hall.noise_v / math.sqrt(HALL_AVERAGE_SAMPLES),
+                                       count)
         return volts, angles
 
 

@@ -6,8 +6,9 @@ lag plus the firmware's running average) is modelled as one first-order lag tau_
 thermocouple also picks up the PWM (App. D, §3.3.2): an offset proportional to the heater's
 on-current while the PWM switches, relaxing to zero with its own time constant once it stops
 (``pickup_c_per_a``, ``pickup_time_constant_s``); the reading is the junction plus that offset.
-All are fitted from the PWM-grid and thermal-pulse bags (``fit_thermal_model``, ``fit_thermal_dynamics``). The controllers'
-guards built on it (observer, heating cap) live in ``tentacle_control.thermal_guards``.
+All are fitted from the PWM-grid and thermal-pulse bags (``fit_thermal_model``,
+``fit_thermal_dynamics``). The controllers' guards built on it (observer, heating cap) live in
+``tentacle_control.thermal_guards``.
 ``smooth_temperature`` reconstructs the wire's temperature along a whole recording from the
 thermocouple and the measured power (offline: it sees the future, the observer cannot).
 """
@@ -48,7 +49,8 @@ class ThermalModel:
     heat_capacity_j_k: float = math.nan  # sensible: wire, crimps, bead
     sensor_time_constant_s: float = math.nan
     dynamic_rmse_c: float = math.nan
-    sensor_average_s: float = 0.0  # the firmware's running mean over the reading (a fact, not fitted)
+    # the firmware's running mean over the reading (a fact, not fitted)
+    sensor_average_s: float = 0.0
     # Latent heat as an apparent capacity inside the transformation range (eq. E.5 lumped):
     latent_heat_capacity_j_k: float = 0.0
     transformation_low_c: float = 25.0
@@ -64,24 +66,30 @@ class ThermalModel:
         return self.l0_m + self.max_extension_m - np.asarray(strain) * self.l0_m
 
     def capacity_j_k(self, temperature_c):
-        """C(T): sensible, plus the latent part inside the transformation range (float or array)."""
-        inside = (temperature_c >= self.transformation_low_c) & (temperature_c <= self.transformation_high_c)
+        """C(T): sensible, plus the latent part inside the transformation range (float or
+        array)."""
+        inside = (temperature_c >= self.transformation_low_c) & (temperature_c
+                                                                 <= self.transformation_high_c)
         return self.heat_capacity_j_k + self.latent_heat_capacity_j_k * inside
 
     def conductance_w_k(self, length_m):
         """G(L) = a L + b, floored so that a fit extrapolated off its range stays physical."""
-        return np.maximum(self.a_w_per_k_m * np.asarray(length_m) + self.b_w_per_k, MIN_CONDUCTANCE_W_K)
+        return np.maximum(self.a_w_per_k_m * np.asarray(length_m) + self.b_w_per_k,
+                          MIN_CONDUCTANCE_W_K)
 
     def relax_c(self, temperature_c: float, power_w: float, conductance_w_k: float, dt_s: float,
                 ambient_c: float) -> float:
         """One step of C(T) dT/dt = P - G (T - Te): exact for P, G and C constant over dt_s."""
         target = ambient_c + power_w / conductance_w_k
-        return target + (temperature_c - target) * math.exp(-conductance_w_k * dt_s / self.capacity_j_k(temperature_c))
+        return target + (temperature_c - target) * math.exp(-conductance_w_k
+                                                            * dt_s / self.capacity_j_k(temperature_c))
 
     def pickup_step_c(self, pickup_c: float, drive_a: float, dt_s: float) -> float:
-        """The pickup offset after ``dt_s`` of ``drive_a`` (``PickupDrive``): exact for a constant drive."""
+        """The pickup offset after ``dt_s`` of ``drive_a`` (``PickupDrive``): exact for a constant
+        drive."""
         target = self.pickup_c_per_a * drive_a
-        return target + (pickup_c - target) * math.exp(-dt_s / max(self.pickup_time_constant_s, 1e-6))
+        return target + (pickup_c - target) * math.exp(-dt_s / max(self.pickup_time_constant_s,
+                                                                   1e-6))
 
     def pickup_series_c(self, drive_a: np.ndarray, dt_s: np.ndarray) -> np.ndarray:
         """The pickup offset along a record's drive (zero at its start, as after a rest)."""
@@ -118,7 +126,8 @@ class ThermalModel:
         version = data.get("version")
         if version not in READABLE_VERSIONS:
             raise ThermalModelError(f"{path}: version {version} (this build reads "
-                                    f"{', '.join(map(str, READABLE_VERSIONS))}; re-run ./tentacle identify-thermal)")
+                                    f"{', '.join(map(str, READABLE_VERSIONS))}; re-run ./tentacle "
+                                    "identify-thermal)")
         names = [("a_w_per_k_m", float), ("b_w_per_k", float), ("ambient_c", float),
                  ("rmse_c", float), ("points", int), ("heat_capacity_j_k", float),
                  ("sensor_time_constant_s", float), ("dynamic_rmse_c", float),
@@ -138,14 +147,17 @@ class ThermalModel:
                 or model.sensor_average_s < 0 or model.latent_heat_capacity_j_k < 0 \
                 or not model.transformation_low_c < model.transformation_high_c \
                 or model.pickup_c_per_a < 0 or not model.pickup_time_constant_s > 0:
-            raise ThermalModelError(f"{path}: need heat_capacity_j_k > 0; sensor_time_constant_s, sensor_average_s, "
-                                    "latent_heat_capacity_j_k, pickup_c_per_a >= 0; pickup_time_constant_s > 0; "
+            raise ThermalModelError(f"{path}: need heat_capacity_j_k > 0; sensor_time_constant_s, "
+                                    "sensor_average_s, "
+                                    "latent_heat_capacity_j_k, pickup_c_per_a >= 0; "
+                                    "pickup_time_constant_s > 0; "
                                     "transformation_low_c < transformation_high_c")
         return model
 
 
 def running_mean(values: np.ndarray, window: int) -> np.ndarray:
-    """Mean of the last ``window`` values at each index (fewer at the start), like the firmware's."""
+    """Mean of the last ``window`` values at each index (fewer at the start), like the
+    firmware's."""
     if window <= 1:
         return values.copy()
     sums = np.cumsum(np.concatenate(([0.0], values)))
@@ -154,12 +166,14 @@ def running_mean(values: np.ndarray, window: int) -> np.ndarray:
     return (sums[index] - sums[first]) / (index - first)
 
 
-def simulate_temperature(model: ThermalModel, power_w: np.ndarray, length_m: np.ndarray, dt_s: np.ndarray,
+def simulate_temperature(model: ThermalModel, power_w: np.ndarray, length_m: np.ndarray,
+                         dt_s: np.ndarray,
                          start_c: float, ambient_c: float | None = None,
-                         pickup_drive_a: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(actuator, sensor) temperatures under ``model``'s dynamics, each step exact for constant input
-    and capacity; the sensor is a first-order lag plus the PWM pickup (``pickup_drive_a``, none
-    when None), then the firmware's running mean."""
+                         pickup_drive_a: np.ndarray
+                         | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(actuator, sensor) temperatures under ``model``'s dynamics, each step exact for constant
+    input and capacity; the sensor is a first-order lag plus the PWM pickup (``pickup_drive_a``,
+    none when None), then the firmware's running mean."""
     te = model.ambient_c if ambient_c is None else ambient_c
     g = model.conductance_w_k(length_m)
     sensor_decay = np.exp(-dt_s / max(model.sensor_time_constant_s, 1e-6))
@@ -199,7 +213,8 @@ class PickupDrive:
         self.on_current_a = math.nan
 
     def update(self, duty: float, current_a: float, dt_s: float) -> float:
-        """One sample's applied duty and mean current, ``dt_s`` after the last: the drive now (A)."""
+        """One sample's applied duty and mean current, ``dt_s`` after the last: the drive now
+        (A)."""
         if dt_s > 0.0 and math.isfinite(duty) and math.isfinite(current_a):
             self._samples.append((dt_s, duty * dt_s, current_a * dt_s))
             self._span_s += dt_s
@@ -220,7 +235,8 @@ def pickup_drive_a(duty: np.ndarray, current_a: np.ndarray, t_s: np.ndarray) -> 
     """``PickupDrive`` along a record: the drive at each sample."""
     drive = PickupDrive()
     dt = np.diff(t_s, prepend=t_s[0])
-    return np.array([drive.update(float(d), float(i), float(step)) for d, i, step in zip(duty, current_a, dt)])
+    return np.array([drive.update(float(d), float(i), float(step)) for d, i,
+                     step in zip(duty, current_a, dt)])
 
 
 # The thermocouple reports at 10 Hz (the bench's MAX31855 read loop): the dynamic fit and the
@@ -246,13 +262,16 @@ class ThermalRecord:
         n = self.t_s.size // stride * stride
         if n < 2 * stride:
             return None
+
         def mean(values: np.ndarray | None) -> np.ndarray | None:
             return None if values is None else values[:n].reshape(-1, stride).mean(axis=1)
-        return ThermalRecord(self.t_s[stride - 1:n:stride], mean(self.power_w), mean(self.length_m),
+        return ThermalRecord(self.t_s[stride - 1:n:stride], mean(self.power_w),
+                             mean(self.length_m),
                              self.thermocouple_c[stride - 1:n:stride], mean(self.pickup_drive_a))
 
     def sensor_pickup_c(self, model: ThermalModel) -> np.ndarray:
-        """The pickup in each reading (0 without a drive), as the firmware's running mean sees it."""
+        """The pickup in each reading (0 without a drive), as the firmware's running mean sees
+        it."""
         if self.pickup_drive_a is None or model.pickup_c_per_a == 0.0:
             return np.zeros(self.t_s.shape)
         dt = self.steps_s()
@@ -274,19 +293,22 @@ SMOOTHER_PROCESS_NOISE_K_PER_SQRT_S = 0.5
 SMOOTHER_PASSES = 3
 
 
-def smooth_temperature(model: ThermalModel, record: ThermalRecord, *, ambient_c: float | None = None,
+def smooth_temperature(model: ThermalModel, record: ThermalRecord, *,
+                       ambient_c: float | None = None,
                        sensor_noise_c: float = SMOOTHER_SENSOR_NOISE_C,
                        process_noise_k_per_sqrt_s: float = SMOOTHER_PROCESS_NOISE_K_PER_SQRT_S) -> np.ndarray:
-    """The wire's temperature at ``record.t_s``, from its thermocouple and power over the whole record.
+    """The wire's temperature at ``record.t_s``, from its thermocouple and power over the whole
+    record.
 
     A fixed-interval smoother: on the thermocouple's blocks it finds the junction temperatures s
     whose firmware running mean matches the readings and whose wire temperatures
     T_k = (s_k - b_k s_{k-1}) / (1 - b_k) (the lag, b = exp(-dt / tau)) follow the model's step
-    T_k = a_k T_{k-1} + (1 - a_k)(Te + P_k / G_k) with the least process noise, both weighted by their
-    variances: one banded least-squares solve. The model's PWM pickup (from the record's drive) is
-    taken off the readings first; a record without a drive, for a model with a pickup, is refused. The heat capacity depends on T (latent heat), so the
-    solve is repeated on the last estimate (``SMOOTHER_PASSES``). Between block ends the model's own
-    step from the smoothed state gives the 40 Hz values.
+    T_k = a_k T_{k-1} + (1 - a_k)(Te + P_k / G_k) with the least process noise, both weighted by
+    their variances: one banded least-squares solve. The model's PWM pickup (from the record's
+    drive) is taken off the readings first; a record without a drive, for a model with a pickup, is
+    refused. The heat capacity depends on T (latent heat), so the solve is repeated on the last
+    estimate (``SMOOTHER_PASSES``). Between block ends the model's own step from the smoothed state
+    gives the 40 Hz values.
     """
     # scipy here, not at the top: the controllers' observer imports this module, and a node's start
     # should not pay for the offline smoother's solver.
@@ -294,11 +316,13 @@ def smooth_temperature(model: ThermalModel, record: ThermalRecord, *, ambient_c:
     from scipy.linalg import solveh_banded
 
     if not model.has_dynamics:
-        raise ThermalModelError("the smoother needs a thermal model with heat_capacity_j_k and sensor_time_constant_s")
+        raise ThermalModelError("the smoother needs a thermal model with heat_capacity_j_k and "
+                                "sensor_time_constant_s")
     if not (sensor_noise_c > 0.0 and process_noise_k_per_sqrt_s > 0.0):
         raise ValueError("sensor_noise_c and process_noise_k_per_sqrt_s must be > 0")
     if model.pickup_c_per_a > 0.0 and record.pickup_drive_a is None:
-        raise ThermalModelError("the thermal model has a PWM pickup, and the record no duty and current to drive it")
+        raise ThermalModelError("the thermal model has a PWM pickup, and the record no duty and "
+                                "current to drive it")
     block = record.blocks()
     if block is None:
         raise ThermalModelError(f"the record is too short to smooth ({record.t_s.size} samples)")
@@ -315,12 +339,14 @@ def smooth_temperature(model: ThermalModel, record: ThermalRecord, *, ambient_c:
     to_wire = sparse.diags([scale, -(lag * scale)[1:]], [0, -1], shape=(n, n), format="csr")
     # R s: the running mean of the last ``window`` junction values (fewer at the start).
     counts = np.minimum(np.arange(1, n + 1), window).astype(float)
-    reading = sparse.diags([1.0 / counts[j:] for j in range(min(window, n))], [-j for j in range(min(window, n))],
+    reading = sparse.diags([1.0 / counts[j:] for j in range(min(window, n))],
+                           [-j for j in range(min(window, n))],
                            shape=(n, n), format="csr")
     readings = block.thermocouple_c - block.sensor_pickup_c(model)
     estimate = readings.copy()
     for _ in range(SMOOTHER_PASSES):
-        decay = np.exp(-g[1:] * dt[1:] / model.capacity_j_k(estimate[:-1]))  # relax_c's decay, per block
+        decay = np.exp(-g[1:]
+                       * dt[1:] / model.capacity_j_k(estimate[:-1]))  # relax_c's decay, per block
         # w = E T - c, k >= 1: the model's step residual.
         step = sparse.diags([np.ones(n - 1), -decay], [1, 0], shape=(n - 1, n), format="csr")
         forcing = (1.0 - decay) * target[1:]
@@ -342,22 +368,25 @@ def _upper_bands(matrix, bandwidth: int) -> np.ndarray:
     return bands
 
 
-def _between_blocks(model: ThermalModel, record: ThermalRecord, block: ThermalRecord, block_c: np.ndarray,
+def _between_blocks(model: ThermalModel, record: ThermalRecord, block: ThermalRecord,
+                    block_c: np.ndarray,
                     ambient_c: float) -> np.ndarray:
-    """``block_c`` (at the block ends) carried onto every sample of ``record``: each sample steps the
-    model from the previous block's end under its own power, and the step's miss at the block's
+    """``block_c`` (at the block ends) carried onto every sample of ``record``: each sample steps
+    the model from the previous block's end under its own power, and the step's miss at the block's
     end is spread linearly over the block, so the block ends keep the smoothed values."""
     t = record.t_s
     g = model.conductance_w_k(record.length_m)
     dt = record.steps_s()
     end = np.searchsorted(t, block.t_s)                  # index of each block end in the record
-    out = np.interp(t, block.t_s, block_c)                # before the first block end, and a fallback
+    out = np.interp(t, block.t_s,
+                    block_c)                # before the first block end, and a fallback
     for k in range(1, end.size):
         first, last = end[k - 1] + 1, end[k]
         temp = float(block_c[k - 1])
         path = np.empty(last - first + 1)
         for j, i in enumerate(range(first, last + 1)):
-            temp = model.relax_c(temp, max(float(record.power_w[i]), 0.0), float(g[i]), float(dt[i]), ambient_c)
+            temp = model.relax_c(temp, max(float(record.power_w[i]), 0.0), float(g[i]),
+                                 float(dt[i]), ambient_c)
             path[j] = temp
         share = np.arange(1, path.size + 1) / path.size
         out[first:last + 1] = path + share * (float(block_c[k]) - path[-1])

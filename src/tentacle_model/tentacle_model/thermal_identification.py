@@ -16,7 +16,8 @@ from .identification import IdentificationError, LoadData, constant_holds
 from .thermal import ThermalModel, ThermalRecord, simulate_temperature
 
 
-def steady_states(data: LoadData, power_t: np.ndarray, voltage_v: np.ndarray, current_a: np.ndarray,
+def steady_states(data: LoadData, power_t: np.ndarray, voltage_v: np.ndarray,
+                  current_a: np.ndarray,
                   min_hold_s: float = 30.0, tail_s: float = 8.0) -> np.ndarray:
     """Rows (U, I, strain, T, duty): means over the last ``tail_s`` of every hold of constant duty
     at least ``min_hold_s`` long (eq. E.8's steady states); U and I sampled at ``power_t``."""
@@ -28,7 +29,8 @@ def steady_states(data: LoadData, power_t: np.ndarray, voltage_v: np.ndarray, cu
         window = (t >= t[b - 1] - tail_s) & (t <= t[b - 1])
         p_window = (power_t >= t[b - 1] - tail_s) & (power_t <= t[b - 1])
         rows.append((float(np.mean(voltage_v[p_window])), float(np.mean(current_a[p_window])),
-                     float(np.mean(data.strain[window])), float(np.mean(data.temperature_c[window])), duty))
+                     float(np.mean(data.strain[window])),
+                     float(np.mean(data.temperature_c[window])), duty))
     return np.array(rows)
 
 
@@ -39,9 +41,11 @@ def fit_thermal_model(voltage_v: np.ndarray, current_a: np.ndarray, length_m: np
     (``pickup_from_probes``) and each point's drive (its on-current while the PWM switched, 0 A at
     rest), the readings are E.8 plus c I_on (App. D): the pickup is taken off before the fit."""
     voltage_v, current_a, length_m, temperature_c = (np.asarray(x, float) for x in
-                                                     (voltage_v, current_a, length_m, temperature_c))
+                                                     (voltage_v, current_a, length_m,
+                                                      temperature_c))
     if voltage_v.size < 3:
-        raise IdentificationError(f"thermal model: {voltage_v.size} steady states are too few (need >= 3)")
+        raise IdentificationError(f"thermal model: {voltage_v.size} steady states are too few "
+                                  "(need >= 3)")
     power = voltage_v * current_a
     pickup = np.zeros(power.shape) if pickup_drive_a is None else pickup_c_per_a * np.asarray(pickup_drive_a, float)
 
@@ -54,10 +58,13 @@ def fit_thermal_model(voltage_v: np.ndarray, current_a: np.ndarray, length_m: np
         raise IdentificationError("thermal model: fewer than 3 steady states with heating power")
     wire = temperature_c - pickup
     guess_b = float(np.median(power[heated] / np.maximum(wire[heated] - ambient_c, 0.5)))
-    (a, b), _ = curve_fit(model, (power[heated], length_m[heated]), wire[heated], p0=(0.0, guess_b))
+    (a, b), _ = curve_fit(model, (power[heated], length_m[heated]), wire[heated],
+                          p0=(0.0, guess_b))
     predicted = model((power, length_m), a, b) + pickup
-    return ThermalModel(float(a), float(b), float(ambient_c), float(np.sqrt(np.mean((predicted - temperature_c) ** 2))),
-                        int(power.size), pickup_c_per_a=pickup_c_per_a if pickup_drive_a is not None else 0.0)
+    return ThermalModel(float(a), float(b), float(ambient_c),
+                        float(np.sqrt(np.mean((predicted - temperature_c) ** 2))),
+                        int(power.size),
+                        pickup_c_per_a=pickup_c_per_a if pickup_drive_a is not None else 0.0)
 
 
 # The pickup probes (identification_experiments' thermal-pulses): holds of a duty that barely warms
@@ -69,7 +76,8 @@ PICKUP_PROBE_TAIL_S = 100.0
 
 
 def hold_on_current_a(current_a, duty):
-    """A hold's on-current (the pickup's drive there): its mean current over its duty; 0 A at rest."""
+    """A hold's on-current (the pickup's drive there): its mean current over its duty; 0 A at
+    rest."""
     current_a, duty = np.asarray(current_a, float), np.asarray(duty, float)
     return np.where(duty > 0.0, current_a / np.where(duty > 0.0, duty, 1.0), 0.0)
 
@@ -95,7 +103,8 @@ def pickup_from_probes(states: np.ndarray, model: ThermalModel) -> tuple[float, 
     return max(float(np.mean(estimates)), 0.0), len(estimates)
 
 
-def fit_thermal_dynamics(model: ThermalModel, records: list[ThermalRecord], sensor_average_s: float = 0.0,
+def fit_thermal_dynamics(model: ThermalModel, records: list[ThermalRecord],
+                         sensor_average_s: float = 0.0,
                          transformation_c: tuple[float, float] = (25.0, 64.0)) -> ThermalModel:
     """Sensible and latent heat capacities, the sensor lag and (with a pickup in ``model``) the
     pickup's time constant, by least squares on the thermocouple series (each series weighted
@@ -104,22 +113,27 @@ def fit_thermal_dynamics(model: ThermalModel, records: list[ThermalRecord], sens
     known, not fitted."""
     if not records:
         raise IdentificationError("thermal dynamics: no series to fit")
-    prepared = [(block, block.steps_s()) for block in (record.blocks() for record in records) if block is not None]
+    prepared = [(block,
+                 block.steps_s()) for block in (record.blocks() for record in records)
+                if block is not None]
     if not prepared:
         raise IdentificationError("thermal dynamics: the series are too short")
-    base = replace(model, sensor_average_s=sensor_average_s, transformation_low_c=transformation_c[0],
+    base = replace(model, sensor_average_s=sensor_average_s,
+                   transformation_low_c=transformation_c[0],
                    transformation_high_c=transformation_c[1])
     with_pickup = model.pickup_c_per_a > 0.0
 
     def candidate(x) -> ThermalModel:
         sensible, latent, lag = np.exp(x[:3])
-        trial = replace(base, heat_capacity_j_k=float(sensible), latent_heat_capacity_j_k=float(latent),
+        trial = replace(base, heat_capacity_j_k=float(sensible),
+                        latent_heat_capacity_j_k=float(latent),
                         sensor_time_constant_s=float(lag))
         return replace(trial, pickup_time_constant_s=float(np.exp(x[3]))) if with_pickup else trial
 
     def errors(trial: ThermalModel) -> list[np.ndarray]:
         return [simulate_temperature(trial, r.power_w, r.length_m, dt, float(r.thermocouple_c[0]),
-                                     pickup_drive_a=r.pickup_drive_a)[1] - r.thermocouple_c for r, dt in prepared]
+                                     pickup_drive_a=r.pickup_drive_a)[1] - r.thermocouple_c for r,
+                dt in prepared]
 
     def residuals(x):
         # Every series weighs the same: hours of PWM-grid holds, where E.8's static error is all

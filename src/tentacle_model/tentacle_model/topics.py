@@ -21,11 +21,16 @@ DIAGNOSTICS = "/diagnostics"
 # The model-based bench controllers' topics and service.
 BENCH_STRAIN_MODEL = "/bench/strain_model"  # preisach_server's predicted strain
 INVERSE_HYSTERESIS = "/bench/inverse_hysteresis"  # preisach_server's service
-BENCH_TEMPERATURE_ESTIMATE = "/bench/temperature_estimate"  # the thermal observer's wire temperature
-BENCH_CONTROLLER_STATUS = "/bench/controller_status"  # tentacle_msgs/BenchStatus, one per control step
-TENTACLE_HALL_VOLTAGE = "/tentacle/hall_voltage"  # tentacle_msgs/HallVoltages: filtered Hall outputs, V
-BENCH_TEMPERATURE_SETPOINT = "/bench/temperature_setpoint"  # std_msgs/Float64 degC: the firmware's PI/PID loop
-BENCH_CURRENT_SETPOINT = "/bench/current_setpoint"  # std_msgs/Float64 A: the firmware's current PI loop
+# the thermal observer's wire temperature
+BENCH_TEMPERATURE_ESTIMATE = "/bench/temperature_estimate"
+# tentacle_msgs/BenchStatus, one per control step
+BENCH_CONTROLLER_STATUS = "/bench/controller_status"
+# tentacle_msgs/HallVoltages: filtered Hall outputs, V
+TENTACLE_HALL_VOLTAGE = "/tentacle/hall_voltage"
+# std_msgs/Float64 degC: the firmware's PI/PID loop
+BENCH_TEMPERATURE_SETPOINT = "/bench/temperature_setpoint"
+# std_msgs/Float64 A: the firmware's current PI loop
+BENCH_CURRENT_SETPOINT = "/bench/current_setpoint"
 # Lockstep (the virtual plant faster than real time only): a controller that takes a sample and
 # sends no command for it says so here (std_msgs/Header: the sample's stamp, frame_id = the node's
 # name), so that mock_driver sends the next sample once every controller has answered this one.

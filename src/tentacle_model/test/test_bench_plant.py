@@ -96,7 +96,8 @@ def test_major_branches_are_the_datasheet_branches_and_minor_loops_stay_inside()
     heating = np.array([ramp(grains, t - 2.0, t, dwell_s=1.0) for t in temps])
     cooling = np.array([ramp(grains, t + 2.0, t, dwell_s=1.0) for t in temps[::-1]])[::-1]
     assert np.all(np.diff(heating) <= 1e-9) and np.all(np.diff(cooling) <= 1e-9)  # monotone
-    assert np.all(heating >= cooling - 1e-9)                # the heating branch keeps more martensite
+    assert np.all(heating >= cooling
+                  - 1e-9)                # the heating branch keeps more martensite
     assert heating[0] == pytest.approx(1.0) and cooling[-1] == pytest.approx(0.0, abs=1e-6)
     # A partial cycle 22 -> 40 -> 30 -> 45 stays between the major branches.
     grains = fresh_grains()
@@ -107,7 +108,8 @@ def test_major_branches_are_the_datasheet_branches_and_minor_loops_stay_inside()
 
 
 def assert_follows_the_outer_branch(grains: GrainEnsemble, at_c: float) -> None:
-    """Heated on from ``at_c`` to 50 degC, the grains do what grains heated straight from cold do."""
+    """Heated on from ``at_c`` to 50 degC, the grains do what grains heated straight from cold
+    do."""
     direct = fresh_grains()
     ramp(direct, 22.0, at_c)
     assert ramp(grains, at_c, 50.0) == pytest.approx(ramp(direct, at_c, 50.0), abs=1e-3)
@@ -141,11 +143,13 @@ def test_ten_cycles_between_two_temperatures_do_not_ratchet():
         hot = ramp(grains, 36.0, 44.0)
         cold = ramp(grains, 44.0, 36.0)
     assert first_cold > first_hot + 2e-3                     # an open minor loop
-    assert hot == pytest.approx(first_hot, abs=1e-3) and cold == pytest.approx(first_cold, abs=1e-3)
+    assert hot == pytest.approx(first_hot,
+                                abs=1e-3) and cold == pytest.approx(first_cold, abs=1e-3)
 
 
 def test_grains_transform_at_a_finite_rate():
-    """Past its threshold a grain takes ~grain_switch_time_s: a step far above Af is not instant."""
+    """Past its threshold a grain takes ~grain_switch_time_s: a step far above Af is not
+    instant."""
     grains = fresh_grains()
     switch = load_bench_params().transformation.grain_switch_time_s
     grains.update(120.0, STRESS_2_5_N, switch)
@@ -199,7 +203,8 @@ def test_sensor_imperfections():
     for _ in range(400):
         p.advance(0.025)
         readings.append(p.thermocouple_raw_c)
-    # The KMeter's 0.25 K steps and its noise (what the firmware averages is its own: test_virtual_firmware)
+    # The KMeter's 0.25 K steps and its noise (what the firmware averages is its own:
+    # test_virtual_firmware)
     assert load_bench_params().sensors.thermocouple_resolution_c == 0.25
     assert np.allclose(np.round(np.array(readings) / 0.25) * 0.25, readings)
     assert 0.15 < np.std(readings) < 0.4
@@ -231,7 +236,8 @@ def test_parameter_file_errors_name_file_and_key(tmp_path):
 
 
 def test_overrides_replace_nested_values():
-    params = with_overrides(load_bench_params(), **{"load.force_n": 3.0, "environment.ambient_c": 30})
+    params = with_overrides(load_bench_params(),
+                            **{"load.force_n": 3.0, "environment.ambient_c": 30})
     assert params.load.force_n == 3.0 and params.environment.ambient_c == 30.0
     assert dataclasses.is_dataclass(params)
 

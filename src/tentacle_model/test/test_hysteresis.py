@@ -27,7 +27,9 @@ class HysteronGrid:
         self.alpha, self.beta, self.weight = [], [], []
         for p in range(n - 1):
             for q in range(p + 1):
-                w = forc[p + 1, q] - forc[p, q] - forc[p + 1, q + 1] + (forc[p, q + 1] if q + 1 <= p else 0.0)
+                w = forc[p + 1, q] - forc[p, q] - forc[p + 1,
+                                                       q + 1] + (forc[p, q + 1] if q + 1 <= p
+                                                                 else 0.0)
                 self.alpha.append(nodes[p + 1])
                 self.beta.append(nodes[q])
                 self.weight.append(w)
@@ -71,7 +73,8 @@ _G, _W = np.polynomial.legendre.leggauss(60)
 
 
 def exact_forc(a, b):
-    """F(a, b) of the continuous density: Gauss–Legendre over the triangle b <= beta <= alpha <= a."""
+    """F(a, b) of the continuous density: Gauss–Legendre over the triangle b <= beta <= alpha <=
+    a."""
     if a <= b:
         return 0.0
     beta = b + (_G + 1) / 2 * (a - b)
@@ -118,7 +121,8 @@ def test_bicubic_interpolation_beats_the_thesis_bilinear():
 
 
 @settings(max_examples=100, deadline=None)
-@given(st.lists(st.floats(20.0, 70.0), min_size=1, max_size=30), st.floats(25.0, 64.0), st.floats(25.0, 64.0))
+@given(st.lists(st.floats(20.0, 70.0), min_size=1, max_size=30), st.floats(25.0, 64.0),
+       st.floats(25.0, 64.0))
 def test_wiping_out_and_return_point_memory(history, low, high):
     low, high = min(low, high), max(low, high)
     m = model()
@@ -173,7 +177,8 @@ def test_inverse_reaches_reachable_targets_and_leaves_the_state(history, fractio
 
 
 def test_miso_interpolates_between_loads():
-    m = PreisachModel.from_forc(NODES, NODES, np.stack([FORC, 2 * FORC]), loads_n=[2.0, 3.0], offset=[1.0, 0.8])
+    m = PreisachModel.from_forc(NODES, NODES, np.stack([FORC, 2 * FORC]), loads_n=[2.0, 3.0],
+                                offset=[1.0, 0.8])
     m.update(64.0, load_n=2.5)
     assert m.strain() == pytest.approx(0.5 * (1.0 + STROKE) + 0.5 * (0.8 + 2 * STROKE))
     assert m.strain(load_n=5.0) == pytest.approx(0.8 + 2 * STROKE)
@@ -185,12 +190,15 @@ def test_dual_with_identical_surfaces_is_the_classical_model_and_jumps_otherwise
     rng = np.random.default_rng(1)
     for t in rng.uniform(20, 70, 200):
         assert dual.update(t) == pytest.approx(classical.update(t), abs=1e-9)
-    skewed = DualPreisachModel(model(offset=0.9), [forc_from_density(NODES, lambda a, b: gaussian_density(a + 4, b + 4))],
+    skewed = DualPreisachModel(model(offset=0.9),
+                               [forc_from_density(NODES, lambda a,
+                                                  b: gaussian_density(a + 4, b + 4))],
                                [0.9 + STROKE])
     skewed.reset(25.0)
     for t in np.linspace(25, 40, 30):
         e_heat = skewed.update(t)
-    assert skewed.update(39.8) == pytest.approx(e_heat, abs=0.02 * STROKE)  # inside the 0.5 K turn band
+    assert skewed.update(39.8) == pytest.approx(e_heat,
+                                                abs=0.02 * STROKE)  # inside the 0.5 K turn band
     e_cool = skewed.update(39.4)
     assert abs(e_heat - e_cool) > 0.02 * STROKE  # the reversal jump of fig. 3.7
 
@@ -240,7 +248,8 @@ def test_off_grid_within_one_percent_of_a_fine_hysteron_grid_of_a_narrow_niti_de
     a, b = np.meshgrid(centres, centres, indexing="ij")
     keep = a > b
     a, b = a[keep], b[keep]
-    weight = np.exp(-((a + b) / 2 - 44.0) ** 2 / 18.0 - ((a - b) - 15.0) ** 2 / 18.0) * spacing ** 2
+    weight = np.exp(-((a + b) / 2 - 44.0) ** 2 / 18.0
+                    - ((a - b) - 15.0) ** 2 / 18.0) * spacing ** 2
     forc = np.full((NODES.size, NODES.size), np.nan)
     for i, top in enumerate(NODES):
         for j in range(i + 1):

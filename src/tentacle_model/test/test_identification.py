@@ -6,12 +6,14 @@ import pytest
 from tentacle_model.model_files import load_model
 from tentacle_model.forc_surface import forc_from_density
 from tentacle_model.hysteresis import PreisachModel
-from tentacle_model.identification import (IdentificationError, LoadData, grid_nodes, identify_forc,
+from tentacle_model.identification import (IdentificationError, LoadData, grid_nodes,
+                                           identify_forc,
                                            identify_least_squares, relay_states)
 from tentacle_model.thermal_identification import fit_thermal_model
 
 NODES = grid_nodes()
-TRUE = forc_from_density(NODES, lambda a, b: 0.004 * np.exp(-((a - 44.0) ** 2 + (b - 36.0) ** 2) / 60.0))
+TRUE = forc_from_density(NODES, lambda a,
+                         b: 0.004 * np.exp(-((a - 44.0) ** 2 + (b - 36.0) ** 2) / 60.0))
 STROKE = TRUE[-1, 0]
 
 
@@ -25,7 +27,8 @@ def ramp(a, b, rate=0.5, dt=0.5):
 
 
 def forc_history(alphas, cold=22.0):
-    """Temperature and a duty marker for cooling FORCs: heat (duty 1) to alpha', hold, cool (duty 0)."""
+    """Temperature and a duty marker for cooling FORCs: heat (duty 1) to alpha', hold, cool (duty
+    0)."""
     temps, duty = [np.full(80, cold)], [np.zeros(80)]
     for a in alphas:
         up = np.concatenate([ramp(cold, a), np.full(80, a)])
@@ -57,7 +60,8 @@ def test_forc_identification_recovers_a_classical_model():
 def test_an_identified_model_never_predicts_above_the_saturated_strain_it_measured(tmp_path):
     temps, duty = forc_history(np.linspace(27.0, 66.0, 14))
     t = np.arange(temps.size) * 0.5
-    model = identify_forc([LoadData(2.5, t, temps, strain_of(temps), duty, "synthetic")], NODES, dual=False)
+    model = identify_forc([LoadData(2.5, t, temps, strain_of(temps), duty, "synthetic")], NODES,
+                          dual=False)
     top = 0.9 + STROKE
     assert model.measured_tops[0] == pytest.approx(top, abs=1e-3 * STROKE)
     # A surface whose own top lies above the measurement, as an overshooting fit's does.
@@ -81,10 +85,14 @@ def test_an_identified_model_never_predicts_above_the_saturated_strain_it_measur
 def test_holes_and_non_monotone_curves_are_refused():
     temps, duty = forc_history([30.0, 33.0, 36.0])  # nothing above 36 degC
     t = np.arange(temps.size) * 0.5
-    with pytest.raises(IdentificationError, match=r"hole in the grid at alpha=43, beta=25 degC: the nearest "
-                                                  r"recorded cooling reversal is 7\.0 K from 43 degC"):
-        identify_forc([LoadData(2.5, t, temps, strain_of(temps), duty, "bag A")], NODES, dual=False)
-    with pytest.raises(IdentificationError, match=r"bag A: hole in the grid: \d+ of 91 cells \(alpha 37\.\.64"):
+    with pytest.raises(IdentificationError,
+                       match=r"hole in the grid at alpha=43, beta=25 degC: the nearest "
+                       r"recorded cooling reversal is 7\.0 K from 43 "
+                       r"degC"):
+        identify_forc([LoadData(2.5, t, temps, strain_of(temps), duty, "bag A")], NODES,
+                      dual=False)
+    with pytest.raises(IdentificationError,
+                       match=r"bag A: hole in the grid: \d+ of 91 cells \(alpha 37\.\.64"):
         identify_least_squares([LoadData(2.5, t, temps, strain_of(temps), duty, "bag A")], NODES)
     temps, duty = forc_history(np.linspace(27.0, 66.0, 14))
     strain = strain_of(temps)
@@ -92,20 +100,24 @@ def test_holes_and_non_monotone_curves_are_refused():
     bump = cooling[(cooling > temps.size // 2)][200:260]
     strain[bump] += 0.1  # strain rising while the spring cools
     with pytest.raises(IdentificationError, match=r"bag B: cooling curve at t=.* not monotone"):
-        identify_forc([LoadData(2.5, np.arange(temps.size) * 0.5, temps, strain, duty, "bag B")], NODES, dual=False)
+        identify_forc([LoadData(2.5, np.arange(temps.size) * 0.5, temps, strain, duty, "bag B")],
+                      NODES, dual=False)
 
 
 def test_relay_states_follow_the_relay_rule():
-    states = relay_states(np.array([20.0, 40.0, 35.0, 29.0, 45.0]), np.array([38.0, 44.0]), np.array([30.0, 30.0]))
+    states = relay_states(np.array([20.0, 40.0, 35.0, 29.0, 45.0]), np.array([38.0, 44.0]),
+                          np.array([30.0, 30.0]))
     assert states.tolist() == [[0, 0], [1, 0], [1, 0], [0, 0], [1, 1]]
 
 
 def test_least_squares_recovers_a_grid_model_on_held_out_histories():
     rng = np.random.default_rng(4)
+
     def history(n):
         return np.concatenate([[22.0], np.repeat(rng.uniform(22.0, 66.0, n), 4)])
     train = history(600)
-    data = LoadData(2.5, np.arange(train.size) * 0.5, train, strain_of(train), np.zeros(train.size), "synthetic")
+    data = LoadData(2.5, np.arange(train.size) * 0.5, train, strain_of(train),
+                    np.zeros(train.size), "synthetic")
     model = identify_least_squares([data], NODES, sample_rate_hz=2.0, regularization=1e-4)
     test = history(150)
     model.reset(test[0])
@@ -120,18 +132,22 @@ def test_thermal_model_fit_recovers_e8():
     length = rng.uniform(0.04, 0.07, 30)
     temp = 22.0 + u * i / (0.2 * length + 0.025)
     model = fit_thermal_model(u, i, length, temp + rng.normal(0, 0.05, 30), 22.0)
-    assert model.a_w_per_k_m == pytest.approx(0.2, rel=0.1) and model.b_w_per_k == pytest.approx(0.025, rel=0.05)
+    assert model.a_w_per_k_m == pytest.approx(0.2,
+                                              rel=0.1) and model.b_w_per_k == pytest.approx(0.025, rel=0.05)
     with pytest.raises(IdentificationError, match="too few"):
         fit_thermal_model(u[:2], i[:2], length[:2], temp[:2], 22.0)
 
 
 def test_least_squares_fits_a_strain_that_falls_while_heating_with_the_reversible_term():
-    slope = -4e-4  # strain per K, about 0.6 % of the stroke per 10 K: expansion beyond the transformation
+    # strain per K, about 0.6 % of the stroke per 10 K: expansion beyond the transformation
+    slope = -4e-4
     rng = np.random.default_rng(5)
-    # Heated well past austenite saturation (64 degC), as isobaric tests are: there the strain falls.
+    # Heated well past austenite saturation (64 degC), as isobaric tests are: there the strain
+    # falls.
     train = np.concatenate([[22.0], np.repeat(rng.uniform(22.0, 100.0, 400), 4)])
     strain = strain_of(train) + slope * (train - NODES[0])
-    data = LoadData(2.5, np.arange(train.size) * 0.5, train, strain, np.zeros(train.size), "synthetic")
+    data = LoadData(2.5, np.arange(train.size) * 0.5, train, strain, np.zeros(train.size),
+                    "synthetic")
     errors = {}
     for reversible in (False, True):
         fitted = identify_least_squares([data], NODES, regularization=1e-4, reversible=reversible)

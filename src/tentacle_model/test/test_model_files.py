@@ -16,11 +16,13 @@ from tentacle_model.hysteresis import DualPreisachModel, ModelError, PreisachMod
 from tentacle_model.model_files import load_model
 
 NODES = np.arange(25.0, 64.0 + 1e-9, 3.0)
-FORC = forc_from_density(NODES, lambda a, b: 0.004 * np.exp(-((a - 44.0) ** 2 + (b - 36.0) ** 2) / 60.0))
+FORC = forc_from_density(NODES, lambda a,
+                         b: 0.004 * np.exp(-((a - 44.0) ** 2 + (b - 36.0) ** 2) / 60.0))
 
 
 def dual_model_dict() -> dict:
-    cooling = PreisachModel.from_forc(NODES, NODES, np.stack([FORC, 1.2 * FORC]), loads_n=[2.0, 3.0],
+    cooling = PreisachModel.from_forc(NODES, NODES, np.stack([FORC, 1.2 * FORC]),
+                                      loads_n=[2.0, 3.0],
                                       offset=[0.9, 0.85], measured_tops=[1.5, 1.55])
     return DualPreisachModel(cooling, [FORC.copy(), 1.2 * FORC], [1.5, 1.55]).to_dict()
 
@@ -35,10 +37,12 @@ def mutations() -> list[tuple[str, object]]:
     out = [(f"{field} = {value!r}", (field, value)) for field in FIELDS for value in BAD_VALUES]
     out += [(f"{field} missing", (field, KeyError)) for field in FIELDS]
     out += [(f"{field} one short", (field, "short")) for field in
-            ("nodes_c", "loads_n", "surfaces", "offsets", "measured_tops", "heating_surfaces", "heating_top")]
+            ("nodes_c", "loads_n", "surfaces", "offsets", "measured_tops", "heating_surfaces",
+             "heating_top")]
     for path, value in [(("surfaces", 0, 5, 2), "x"), (("surfaces", 0, 5, 2), math.nan),
                         (("surfaces", 1, 5, 2), 1e300), (("surfaces", 0, 5, 5), None),
-                        (("heating_surfaces", 0, 7, 1), math.inf), (("heating_surfaces", 1, 3), [1.0]),
+                        (("heating_surfaces", 0, 7, 1), math.inf),
+                        (("heating_surfaces", 1, 3), [1.0]),
                         (("nodes_c", 3), 1.0), (("loads_n", 1), 1.0), (("offsets", 0), math.nan),
                         (("heating_top", 1), -math.inf), (("measured_tops", 0), "1.5")]:
         out.append((f"{'.'.join(map(str, path))} = {value!r}", (path, value)))
@@ -76,7 +80,8 @@ def assert_refused_or_finite(path) -> None:
         strains = [model.update(t, load) for t in np.linspace(lo, hi, 30)]
         assert np.all(np.isfinite(strains)), f"{path} loaded and predicts {strains}"
         low, high = model.saturation_strains(load)
-        assert math.isfinite(model.inverse(0.5 * (low + high), load)), f"{path}: the inverse is not finite"
+        assert math.isfinite(model.inverse(0.5 * (low + high),
+                                           load)), f"{path}: the inverse is not finite"
 
 
 def test_the_intact_file_loads(tmp_path):
@@ -105,7 +110,8 @@ def test_random_byte_flips_are_refused_or_harmless(tmp_path):
 
 
 def two_load_model() -> PreisachModel:
-    return PreisachModel.from_forc(NODES, NODES, np.stack([FORC, 1.2 * FORC]), loads_n=[2.0, 3.0], offset=[0.9, 0.85])
+    return PreisachModel.from_forc(NODES, NODES, np.stack([FORC, 1.2 * FORC]), loads_n=[2.0, 3.0],
+                                   offset=[0.9, 0.85])
 
 
 def shifted(model: PreisachModel) -> PreisachModel:

@@ -9,7 +9,8 @@ import pytest
 import yaml
 
 from tentacle_model.parameters import ParameterError
-from tentacle_model.tentacle import DEFAULT_TENTACLE_PARAMETERS, TentaclePlant, load_tentacle_params
+from tentacle_model.tentacle import (DEFAULT_TENTACLE_PARAMETERS, TentaclePlant,
+                                     load_tentacle_params)
 
 
 def run(plant: TentaclePlant, duties, seconds: float) -> TentaclePlant:
@@ -19,7 +20,8 @@ def run(plant: TentaclePlant, duties, seconds: float) -> TentaclePlant:
 
 
 def warmed_at(duty: float, seconds: float = 60.0) -> TentaclePlant:
-    """Every spring heated at ``duty`` with the joints held straight, as K_ff does under control."""
+    """Every spring heated at ``duty`` with the joints held straight, as K_ff does under
+    control."""
     plant = TentaclePlant()
     plant.set_duties(np.full(12, duty))
     for _ in range(int(seconds / 0.1)):
@@ -111,7 +113,8 @@ def test_tip_kinematics_straight_bent_and_opposite_sections():
     from tentacle_model.tentacle import tip_positions_m
     straight = tip_positions_m(np.zeros(6), 0.06)
     assert straight[0] == pytest.approx([0.0, 0.0, 0.18])
-    bent = tip_positions_m(np.radians([0, 90, 0, 0, 0, 0]), 0.06)  # y1 = 90 deg: the chain lies along +x
+    bent = tip_positions_m(np.radians([0, 90, 0, 0, 0, 0]),
+                           0.06)  # y1 = 90 deg: the chain lies along +x
     assert bent[0] == pytest.approx([0.18, 0.0, 0.0], abs=1e-12)
     opposite = tip_positions_m(np.radians([10, 0, -10, 0, 0, 0]), 0.06)[0]
     assert opposite[0] == pytest.approx(0.0, abs=1e-12) and opposite[2] < 0.18

@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 from tentacle_model.thermal_identification import fit_thermal_dynamics, pickup_from_probes
-from tentacle_model.thermal import (DEFAULT_THERMAL_MODEL, PickupDrive, ThermalModel, ThermalModelError, ThermalRecord,
-                                    pickup_drive_a, running_mean, simulate_temperature, smooth_temperature)
+from tentacle_model.thermal import (DEFAULT_THERMAL_MODEL, PickupDrive, ThermalModel,
+                                    ThermalModelError, ThermalRecord,
+                                    pickup_drive_a, running_mean, simulate_temperature,
+                                    smooth_temperature)
 
 TRUE = ThermalModel(a_w_per_k_m=0.1, b_w_per_k=0.03, ambient_c=22.0, rmse_c=0.0, points=0,
                     heat_capacity_j_k=0.5, sensor_time_constant_s=1.2, sensor_average_s=2.5,
@@ -53,7 +55,8 @@ def test_a_version_2_file_reads_as_a_model_without_pickup(tmp_path):
 def test_running_mean_matches_a_window_average():
     values = np.arange(10.0)
     assert running_mean(values, 3)[-1] == pytest.approx(np.mean(values[-3:]))
-    assert running_mean(values, 3)[0] == 0.0 and running_mean(values, 1).tolist() == values.tolist()
+    assert running_mean(values, 3)[0] == 0.0 and running_mean(values,
+                                                              1).tolist() == values.tolist()
 
 
 def test_dynamic_fit_recovers_capacities_and_lag():
@@ -64,7 +67,9 @@ def test_dynamic_fit_recovers_capacities_and_lag():
     length = np.full_like(t, 0.06)
     _, sensed = simulate_temperature(TRUE, power, length, np.full_like(t, 0.1), 22.0)
     steady = ThermalModel(TRUE.a_w_per_k_m, TRUE.b_w_per_k, TRUE.ambient_c, 0.0, 0)
-    fitted = fit_thermal_dynamics(steady, [ThermalRecord(t, power, length, sensed + rng.normal(0, 0.1, t.size))],
+    fitted = fit_thermal_dynamics(steady,
+                                  [ThermalRecord(t, power, length,
+                                                 sensed + rng.normal(0, 0.1, t.size))],
                                   sensor_average_s=2.5)
     assert fitted.heat_capacity_j_k == pytest.approx(0.5, rel=0.1)
     assert fitted.latent_heat_capacity_j_k == pytest.approx(0.4, rel=0.2)
@@ -72,11 +77,13 @@ def test_dynamic_fit_recovers_capacities_and_lag():
     assert fitted.dynamic_rmse_c < 0.2
 
 
-def synthetic_pulses(seconds: float = 300.0, step_s: float = 0.025) -> tuple[ThermalRecord, np.ndarray]:
+def synthetic_pulses(seconds: float = 300.0,
+                     step_s: float = 0.025) -> tuple[ThermalRecord, np.ndarray]:
     """40 Hz samples of TRUE's wire under short strong pulses, and its (noisy) thermocouple."""
     rng = np.random.default_rng(3)
     t = np.arange(0.0, seconds, step_s)
-    duty = np.repeat(rng.choice([0.0, 0.0, 0.1, 0.6], size=t.size // 120 + 1), 120)[: t.size]  # 3 s holds
+    duty = np.repeat(rng.choice([0.0, 0.0, 0.1, 0.6], size=t.size // 120 + 1),
+                     120)[: t.size]  # 3 s holds
     power = duty * 15.0
     length = np.full_like(t, 0.06)
     wire, sensed = simulate_temperature(TRUE, power, length, np.full_like(t, step_s), 22.0)
@@ -91,16 +98,20 @@ def test_the_smoother_recovers_the_wire_behind_a_lagging_averaged_thermocouple()
     smoothed_rmse = float(np.sqrt(np.mean((estimate - wire) ** 2)))
     assert thermocouple_rmse > 5.0  # the pulses outrun the sensor by far
     assert smoothed_rmse < 0.1 * thermocouple_rmse
-    # A model that is wrong by 20 % in its capacity still beats the reading by far: the readings correct it.
+    # A model that is wrong by 20 % in its capacity still beats the reading by far: the readings
+    # correct it.
     off = ThermalModel(**{**TRUE.__dict__, "heat_capacity_j_k": 0.6})
-    assert float(np.sqrt(np.mean((smooth_temperature(off, record) - wire) ** 2))) < 0.3 * thermocouple_rmse
+    assert float(np.sqrt(np.mean((smooth_temperature(off,
+                                                     record)
+                                  - wire) ** 2))) < 0.3 * thermocouple_rmse
 
 
 def test_the_smoother_refuses_what_it_cannot_use():
     record, _ = synthetic_pulses(seconds=10.0)
     with pytest.raises(ThermalModelError, match="heat_capacity_j_k"):
         smooth_temperature(ThermalModel(0.1, 0.03, 22.0, 0.0, 0), record)
-    short = ThermalRecord(record.t_s[:3], record.power_w[:3], record.length_m[:3], record.thermocouple_c[:3])
+    short = ThermalRecord(record.t_s[:3], record.power_w[:3], record.length_m[:3],
+                          record.thermocouple_c[:3])
     with pytest.raises(ThermalModelError, match="too short"):
         smooth_temperature(TRUE, short)
 
@@ -124,11 +135,13 @@ def test_the_smoother_takes_the_pwm_pickup_off_the_readings():
     rng = np.random.default_rng(5)
     step = 0.025
     t = np.arange(0.0, 400.0, step)
-    duty = np.repeat(rng.choice([0.0, 0.02, 0.1, 0.3], size=t.size // 800 + 1), 800)[: t.size]  # 20 s holds
+    duty = np.repeat(rng.choice([0.0, 0.02, 0.1, 0.3], size=t.size // 800 + 1),
+                     800)[: t.size]  # 20 s holds
     on_current = 3.3
     power, length = duty * 15.0, np.full_like(t, 0.06)
     drive = pickup_drive_a(duty, duty * on_current, t)
-    wire, sensed = simulate_temperature(PICKUP, power, length, np.full_like(t, step), 22.0, pickup_drive_a=drive)
+    wire, sensed = simulate_temperature(PICKUP, power, length, np.full_like(t, step), 22.0,
+                                        pickup_drive_a=drive)
     record = ThermalRecord(t, power, length, sensed + rng.normal(0.0, 0.05, t.size), drive)
     switching = duty > 0.0
     aware = smooth_temperature(PICKUP, record) - wire

@@ -8,8 +8,8 @@ adapters turn a tree into a message: ``fill`` for an rclpy message object (the d
 their defaults (zero, empty), as an rclpy message does.
 
 Conventions (docs/architecture.md): strain on frame ``bench``, the thermocouple on frame
-``thermocouple`` with its noise as variance (0: unknown, the message's own rule), the heater's power as a
-discharging battery (current negative, sensor_msgs/BatteryState), the spool as the joint
+``thermocouple`` with its noise as variance (0: unknown, the message's own rule), the heater's
+power as a discharging battery (current negative, sensor_msgs/BatteryState), the spool as the joint
 ``spool``, the applied duty with no sender (the driver's echo, not a command).
 """
 
@@ -27,12 +27,14 @@ THERMOCOUPLE_FRAME = "thermocouple"
 SPOOL_JOINT = "spool"
 TENTACLE_FRAME = "tentacle_base"  # the joint states' frame
 
+
 def header(sec: int, nanosec: int, frame_id: str = "") -> dict:
     return {"stamp": {"sec": int(sec), "nanosec": int(nanosec)}, "frame_id": frame_id}
 
 
 def strain_message(h: dict, strain: float, displacement_m: float) -> dict:
-    return {"header": {**h, "frame_id": STRAIN_FRAME}, "strain": float(strain), "displacement_m": float(displacement_m)}
+    return {"header": {**h, "frame_id": STRAIN_FRAME}, "strain": float(strain),
+            "displacement_m": float(displacement_m)}
 
 
 def temperature_message(h: dict, celsius: float, variance: float) -> dict:
@@ -46,7 +48,8 @@ def power_message(h: dict, battery_v: float, heater_a: float) -> dict:
     nan = math.nan
     return {"header": h, "voltage": float(battery_v), "current": -float(heater_a), "present": True,
             "power_supply_technology": 2,  # POWER_SUPPLY_TECHNOLOGY_LION
-            "temperature": nan, "charge": nan, "capacity": nan, "design_capacity": nan, "percentage": nan}
+            "temperature": nan, "charge": nan, "capacity": nan, "design_capacity": nan,
+            "percentage": nan}
 
 
 def encoder_message(h: dict, spool_rad: float) -> dict:
@@ -60,7 +63,8 @@ def joints_message(h: dict, names, positions_rad) -> dict:
 
 
 def duty_message(h: dict, channels: list[int], duties: list[float], sender: str = "") -> dict:
-    return {"header": h, "channels": [int(c) for c in channels], "duty": [float(d) for d in duties],
+    return {"header": h, "channels": [int(c) for c in channels],
+            "duty": [float(d) for d in duties],
             "sender": sender}
 
 
@@ -89,8 +93,10 @@ def fill(message: Any, tree: dict) -> Any:
     return message
 
 
-_NUMPY = {"float32": np.float32, "float64": np.float64, "uint8": np.uint8, "int8": np.int8, "uint16": np.uint16,
-          "int16": np.int16, "uint32": np.uint32, "int32": np.int32, "uint64": np.uint64, "int64": np.int64}
+_NUMPY = {"float32": np.float32, "float64": np.float64, "uint8": np.uint8, "int8": np.int8,
+          "uint16": np.uint16,
+          "int16": np.int16, "uint32": np.uint32, "int32": np.int32, "uint64": np.uint64,
+          "int64": np.int64}
 _DEFAULTS = {"string": "", "bool": False, "float32": 0.0, "float64": 0.0}
 
 

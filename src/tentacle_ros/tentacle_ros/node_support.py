@@ -14,12 +14,14 @@ from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
-from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSPolicyKind, QoSProfile, QoSReliabilityPolicy,
+from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSPolicyKind, QoSProfile,
+                       QoSReliabilityPolicy,
                        qos_policy_name_from_kind, qos_profile_sensor_data)
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from std_msgs.msg import Float64
@@ -47,6 +49,8 @@ REFERENCE_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=1,
                            durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 # The policies of a controller's reference subscription a user may override at start-up.
 REFERENCE_OVERRIDABLE = (QoSPolicyKind.RELIABILITY, QoSPolicyKind.DURABILITY)
+
+
 def subscribe_reference(node: Node, topic: str, callback: Callable[[Float64], None]):
     """The controller's reference subscription: REFERENCE_QOS by default, so that a reference
     published before the controller started still arrives. Its reliability and durability take
@@ -60,9 +64,12 @@ def subscribe_reference(node: Node, topic: str, callback: Callable[[Float64], No
     def incompatible(event: QoSRequestedIncompatibleQoSInfo) -> None:
         policy = qos_policy_name_from_kind(event.last_policy_kind)
         node.get_logger().error(
-            f"a publisher on {resolved} is incompatible with this controller's reference subscription "
-            f"(policy {policy}; {event.total_count} so far): publish it reliable and transient local "
-            "(`ros2 topic pub --qos-reliability reliable --qos-durability transient_local`), or start the "
+            f"a publisher on {resolved} is incompatible with this controller's reference "
+            "subscription "
+            f"(policy {policy}; {event.total_count} so far): publish it reliable and transient "
+            "local "
+            "(`ros2 topic pub --qos-reliability reliable --qos-durability transient_local`), or "
+            "start the "
             f"controller with `-p qos_overrides.{resolved}.subscription.durability:=volatile`")
     return node.create_subscription(Float64, local(topic), callback, REFERENCE_QOS,
                                     event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible),
@@ -75,8 +82,10 @@ def declare(node: Node, name: str, default: Any, description: str, *, read_only:
     descriptor = ParameterDescriptor(description=description, read_only=read_only)
     if low is not None or high is not None:
         if isinstance(default, int) and not isinstance(default, bool):
-            descriptor.integer_range = [IntegerRange(from_value=int(low if low is not None else -2**31),
-                                                     to_value=int(high if high is not None else 2**31 - 1), step=0)]
+            descriptor.integer_range = [IntegerRange(from_value=int(low if low is not None else
+                                                                    -2**31),
+                                                     to_value=int(high if high is not None
+                                                                  else 2**31 - 1), step=0)]
         else:
             descriptor.floating_point_range = [FloatingPointRange(
                 from_value=float(low if low is not None else -sys.float_info.max),
@@ -133,7 +142,8 @@ def fix_clock_source(node: Node) -> None:
         for parameter in parameters:
             if parameter.name == "use_sim_time" and parameter.value != started_with:
                 return SetParametersResult(successful=False, reason=(
-                    f"use_sim_time is fixed while {node.get_name()} runs (it started with {started_with}); "
+                    f"use_sim_time is fixed while {node.get_name()} runs (it started with "
+                    f"{started_with}); "
                     "restart the node with -p use_sim_time:=" + str(parameter.value).lower()))
         return SetParametersResult(successful=True)
 
@@ -180,10 +190,12 @@ def _close(node: Node | None) -> None:
         node.destroy_node()
 
 
-def spin_nodes(node_factories: list[Callable[[], Node]], name: str, args: list[str] | None = None) -> int:
+def spin_nodes(node_factories: list[Callable[[], Node]], name: str,
+               args: list[str] | None = None) -> int:
     """main() of a process of several nodes on one EventsExecutor (ROS composition's layout: each
     node keeps its own name and parameters, and a message between them or from outside is taken
-    by one executor instead of waking one process per node). Errors and signals as ``spin_node``."""
+    by one executor instead of waking one process per node). Errors and signals as
+    ``spin_node``."""
     from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
 

@@ -7,12 +7,14 @@ from tentacle_ros.node_support import diagnostic_array, stamp_ns, stamp_seconds
 
 
 def test_a_diagnostic_array_carries_one_status_with_string_values():
-    array = diagnostic_array(Time(sec=5, nanosec=7), "driver", DiagnosticStatus.WARN, "late", {"p99_ms": 4.5, "n": 3},
+    array = diagnostic_array(Time(sec=5, nanosec=7), "driver", DiagnosticStatus.WARN, "late",
+                             {"p99_ms": 4.5, "n": 3},
                              hardware_id="teensy")
     assert array.header.stamp.sec == 5 and len(array.status) == 1
     status = array.status[0]
-    assert (status.name, status.level, status.message, status.hardware_id) == ("driver", DiagnosticStatus.WARN,
-                                                                                "late", "teensy")
+    assert (status.name, status.level, status.message,
+            status.hardware_id) == ("driver", DiagnosticStatus.WARN,
+                                    "late", "teensy")
     assert [(v.key, v.value) for v in status.values] == [("p99_ms", "4.5"), ("n", "3")]
 
 
