@@ -46,7 +46,8 @@ class Echo(Node):
     def __init__(self, index):
         super().__init__(f"echo_{index}")
         self.out = self.create_publisher(DutyCycle, topics.local(topics.DUTY_CYCLE), ns.DUTY_QOS)
-        self.create_subscription(JointState, topics.local(topics.JOINT_STATES), self.answer, ns.SENSOR_QOS)
+        self.create_subscription(JointState, topics.local(topics.JOINT_STATES), self.answer,
+                                 ns.SENSOR_QOS)
 
     def answer(self, msg):
         reply = DutyCycle()

@@ -122,7 +122,8 @@ def main() -> None:
     state = {"T": 25.0, "alphas": [], "betas": []}
 
     def thesis_step(T):
-        _, state["alphas"], state["betas"], state["T"] = thesis_update(T, state["T"], state["alphas"], state["betas"])
+        updated = thesis_update(T, state["T"], state["alphas"], state["betas"])
+        _, state["alphas"], state["betas"], state["T"] = updated
     thesis_update_us = per_call(thesis_step, temps)
     thesis_inverse_us = per_call(lambda r: thesis_inverse(r, state["T"], state["alphas"],
                                                           state["betas"], False),

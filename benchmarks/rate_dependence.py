@@ -79,7 +79,8 @@ def main() -> int:
             verdict = ""
             if input_kind == "estimated" and fed is None:
                 verdicts.append(bar_met(rows))
-                verdict = f"   bar (fast <= 3, others <= 2): {'met' if verdicts[-1] else 'NOT met'}"
+                verdict = ("   bar (fast <= 3, others <= 2): "
+                           f"{'met' if verdicts[-1] else 'NOT met'}")
             print(f"{load:6.2f} {input_kind:>13s} {fed or input_kind:>13s} {cells} "
                   f"{left:12.2f}{verdict}", flush=True)
     print(f"\nestimated input, bars met at {sum(verdicts)} of {len(verdicts)} loads")

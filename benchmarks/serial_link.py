@@ -37,7 +37,8 @@ SENDER = "serial_link_benchmark"  # the drivers refuse commands that name no sen
 
 def percentiles(values_s: list[float]) -> str:
     a = np.asarray(values_s) * 1e3
-    return f"p50 {np.percentile(a, 50):.3f} ms, p99 {np.percentile(a, 99):.3f} ms, max {a.max():.3f} ms (n={a.size})"
+    return (f"p50 {np.percentile(a, 50):.3f} ms, p99 {np.percentile(a, 99):.3f} ms, max "
+            f"{a.max():.3f} ms (n={a.size})")
 
 
 class Probe:
@@ -188,7 +189,8 @@ def main() -> int:
                 print("replug: the device did not come back")
                 break
             end = time.monotonic() + 5.0
-            while time.monotonic() < end and probe.joints[-1][1] <= plugged["received_monotonic_s"]:
+            while time.monotonic() < end and probe.joints[-1][1] \
+                    <= plugged["received_monotonic_s"]:
                 probe.spin(0.005)
             gaps.append(probe.joints[-1][1] - plugged["received_monotonic_s"])
             probe.spin(1.0)

@@ -103,7 +103,8 @@ def main() -> int:
     result = {"one_host": combined(ones), "two_hosts": combined(twos)}
     ratio = result["two_hosts"]["p99_ms"] / result["one_host"]["p99_ms"]
     result["p99_ratio"] = round(ratio, 3)
-    result["bar_met"] = ratio <= P99_BAR and result["one_host"]["lost"] == 0 and result["two_hosts"]["lost"] == 0
+    result["bar_met"] = ratio <= P99_BAR and result["one_host"]["lost"] == 0 \
+        and result["two_hosts"]["lost"] == 0
     if outage is not None:
         result["outage"] = {key: outage.get(key) for key in ("time_to_safe_ms",
                                                              "safe_after_last_command_ms",

@@ -34,7 +34,8 @@ def test_pid_tracks_the_step_through_dds(experiment):
     # The hottest wire by what saw it. The thermocouple lags the wire but also reads the PWM's
     # pickup on top of it (App. D), so either peak may be the higher: they agree within a few K.
     assert abs(metrics["peak_wire_true_c"] - metrics["peak_temperature_c"]) <= 5.0
-    assert metrics["peak_wire_estimated_c"] is not None and set(metrics["peak_sources"]) >= {"peak_wire_true_c"}
+    assert metrics["peak_wire_estimated_c"] is not None and set(metrics["peak_sources"]) \
+        >= {"peak_wire_true_c"}
     assert not out.with_name(out.name + ".partial").exists()
     assert (out / "step-up.png").stat().st_size > 10_000
 
@@ -49,7 +50,8 @@ def test_bag_is_rosbag2_mcap_with_statistics_and_40_hz_strain(experiment):
     assert "partial" not in (bag / "metadata.yaml").read_text()
     with mcap_files[0].open("rb") as stream:
         summary = make_reader(stream).get_summary()
-    assert summary is not None and summary.statistics is not None and summary.statistics.message_count > 0
+    assert summary is not None and summary.statistics is not None \
+        and summary.statistics.message_count > 0
     # Real times: nothing logged at 0 before the first /clock (a bag starting in 1970 that "lasts"
     # 57 years), and the bag spans the run, from the graph's start to its stop.
     with AnyReader([bag]) as reader:
@@ -102,7 +104,8 @@ def test_corrupt_bag_is_refused_with_its_path(tmp_path):
 def test_a_bare_mcap_reads_like_its_bag_directory(experiment):
     out, _, _ = experiment
     bare = next((out / "bag").glob("*.mcap"))
-    assert len(read_bag(bare)["/bench/strain"].messages) == len(read_bag(out / "bag")["/bench/strain"].messages)
+    assert len(read_bag(bare)["/bench/strain"].messages) \
+        == len(read_bag(out / "bag")["/bench/strain"].messages)
 
 
 def test_gain_scheduled_pid_through_the_graph(tmp_path):
@@ -212,5 +215,6 @@ def test_the_in_process_loop_gives_the_graphs_metrics(experiment, tmp_path):
     assert local["bag_timeline"]["problem"] is None
     assert local["strain_samples"] == round(run.reference.duration_s * 40.0) + 1
     assert local["strain_samples"] - 80 <= graph["strain_samples"] <= local["strain_samples"]
-    assert json.loads((tmp_path / "in-process" / "metrics.json").read_text())["in_process"]["model_service"] is None
+    metrics = json.loads((tmp_path / "in-process" / "metrics.json").read_text())
+    assert metrics["in_process"]["model_service"] is None
     assert (tmp_path / "in-process" / "step-up.png").stat().st_size > 10_000

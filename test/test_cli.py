@@ -113,9 +113,11 @@ def test_an_output_file_is_never_replaced_silently_nor_a_folder_taken_for_one(tm
     existing = tmp_path / "out.json"
     existing.write_text('{"kept": true}\n')
     result = run_cli(*command, "--out", str(existing))
-    assert result.returncode == 2 and "already exists; pass --force" in result.stderr, result.stderr
+    assert result.returncode == 2 \
+        and "already exists; pass --force" in result.stderr, result.stderr
     result = run_cli(*command, "--out", str(tmp_path))
-    assert result.returncode == 2 and "is a folder; --out names the file" in result.stderr, result.stderr
+    assert result.returncode == 2 \
+        and "is a folder; --out names the file" in result.stderr, result.stderr
     assert "Traceback" not in result.stderr and existing.read_text() == '{"kept": true}\n'
 
 
@@ -124,5 +126,5 @@ def test_calibrate_hall_with_force_replaces_the_file_whole(tmp_path):
     existing.write_text("old\n")
     result = run_cli("calibrate-hall", "--virtual", "7", "--out", str(existing), "--force")
     assert result.returncode == 0, result.stderr
-    assert existing.read_text().startswith("{") and sorted(p.name
-                                                           for p in tmp_path.iterdir()) == ["hall.json"]
+    assert existing.read_text().startswith("{")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["hall.json"]

@@ -16,14 +16,19 @@ ARCHITECTURE = ROOT / "docs" / "architecture.md"
 
 
 def package_imports(package_dir: Path) -> dict[str, set[str]]:
-    """Each module of the package (by name) -> the package's modules it imports, anywhere in it."""
+    """Each module of the package (by name) -> the package's modules it imports, anywhere in it
+    but under ``if TYPE_CHECKING:`` (an annotation's import, which never runs)."""
     package = package_dir.name
     modules = {p.stem: p for p in package_dir.glob("*.py") if p.stem != "__init__"}
     graph: dict[str, set[str]] = {}
     for name, path in modules.items():
         found: set[str] = set()
-        for node in ast.walk(ast.parse(path.read_text(), str(path))):
-            if isinstance(node, ast.ImportFrom):
+        tree = ast.parse(path.read_text(), str(path))
+        guards = [block for block in ast.walk(tree) if isinstance(block, ast.If)
+                  and ast.unparse(block.test) in ("TYPE_CHECKING", "typing.TYPE_CHECKING")]
+        typing_only = {id(n) for block in guards for n in ast.walk(block)}
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and id(node) not in typing_only:
                 if node.level == 1:
                     target = node.module or ""
                 elif node.level == 0 and node.module and node.module.startswith(package + "."):
@@ -69,17 +74,20 @@ def test_the_package_list_is_found():
 def test_no_package_has_an_import_circle():
     circles = [f"{package.name}: {' -> '.join(c)}" for package in python_packages()
                for c in cycles(package_imports(package))]
-    assert not circles, "modules that import each other (move the shared part to a lower module): " + \
-        "; ".join(circles)
+    assert not circles, ("modules that import each other (move the shared part to a lower "
+                         "module): " + "; ".join(circles))
 
 
-def test_a_circle_is_caught(tmp_path):
+def test_a_circle_is_caught_and_an_annotation_import_is_not_one(tmp_path):
     package = tmp_path / "pkg"
     package.mkdir()
     (package / "__init__.py").write_text("")
     (package / "a.py").write_text("from .b import x\n")
     (package / "b.py").write_text("def f():\n    from pkg.c import y\n")
     (package / "c.py").write_text("from . import a\n")
+    (package / "d.py").write_text("from typing import TYPE_CHECKING\n"
+                                  "if TYPE_CHECKING:\n    from .e import E\n")
+    (package / "e.py").write_text("from .d import x\n")
     assert cycles(package_imports(package)) == [["a", "b", "c", "a"]]
 
 

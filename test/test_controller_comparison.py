@@ -57,8 +57,11 @@ def test_a_graph_check_is_reported_beside_its_in_process_twin(tmp_path):
              "path": "graph", "dir": "disturbance/ffb-graph"}
     text = write_report(tmp_path, [twin], None, list(EXPERIMENTS), ["ffb"], 12.0,
                         checks=[{"graph": graph, "in_process": twin}]).read_text()
-    assert "| disturbance ffb | graph | 0.0034 | 0.25 | 48.0 | 1.20 / 3.60 | `disturbance/ffb-graph` |" in text
-    assert "| disturbance ffb | in-process | 0.0035 | 0.25 | 48.0 | – | `disturbance/ffb` |" in text
+    graph_row = ("| disturbance ffb | graph | 0.0034 | 0.25 | 48.0 | 1.20 / 3.60 | "
+                 "`disturbance/ffb-graph` |")
+    assert graph_row in text
+    twin_row = "| disturbance ffb | in-process | 0.0035 | 0.25 | 48.0 | – | `disturbance/ffb` |"
+    assert twin_row in text
     assert "preisach_server for ffb): disturbance ffb (beside its in-process twin, below)." in text
     checks = json.loads((tmp_path / "summary.json").read_text())["graph_checks"]
     assert [c["graph"]["dir"] for c in checks] == ["disturbance/ffb-graph"]
@@ -80,8 +83,10 @@ def test_the_estimated_input_model_is_reported_beside_the_thermocouple_model(tmp
                         estimated=estimated).read_text()
     assert "## The estimated-input model" in text
     assert "`model_estimated.json`" in text and "major 1.70 %, fast heating 2.90 %" in text
-    assert "| gs | step-up | thermocouple | in-process | 0.0600 |  | 2.00 | 1.0 | 48.0 | 0 |" in text
-    assert "| gs | step-up | estimated | in-process | 0.0540 | 0.900x | 1.80 | 1.0 | 48.0 | 0 |" in text
+    assert "| gs | step-up | thermocouple | in-process | 0.0600 |  | 2.00 | 1.0 | 48.0 | 0 |" \
+        in text
+    assert "| gs | step-up | estimated | in-process | 0.0540 | 0.900x | 1.80 | 1.0 | 48.0 | 0 |" \
+        in text
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["estimated_input"]["runs"][0]["dir"] == "step-up/gs-estimated"
     assert "## The estimated-input model" not in write_report(tmp_path, [twin], None,
@@ -125,5 +130,6 @@ def test_the_quick_demo_runs_what_the_graph_does_not_run_in_process_and_says_whi
     again = bench_metrics(run_dir / "bag", 10.0, lead_s=5.0)
     assert again["rmse"] == result["metrics"]["rmse"]
     report = write_report(tmp_path, results, None, [short], ["pid"], 1.0).read_text()
-    assert "In process (`bench_inprocess`" in report and "step-up" in report.split("In process")[1].split(".")[0]
+    assert "In process (`bench_inprocess`" in report \
+        and "step-up" in report.split("In process")[1].split(".")[0]
     assert "Through the node graph" in report and "ffb): none." in report

@@ -26,12 +26,14 @@ def test_the_safety_layer_handles(fault, tmp_path):
         # against
         # TIME_TO_SAFE_BAR_MS), the suite holds a cut that came at all, within a bound a busy host
         # keeps.
-        assert row["time_to_safe_ms"] is not None and row["time_to_safe_ms"] <= 3 * TIME_TO_SAFE_BAR_MS, row
+        assert row["time_to_safe_ms"] is not None and row["time_to_safe_ms"] <= 3 \
+            * TIME_TO_SAFE_BAR_MS, row
     # NaN on the mock, which reports no wire temperature
     if row["peak_wire_c"] == row["peak_wire_c"]:
         assert row["peak_wire_c"] <= PEAK_WIRE_BAR_C, row
     # the constant-duty rows: the bar is no time at all above 85 degC
     if "seconds_above_85" in row:
         assert row["seconds_above_85"] == 0.0 and row["reheats"] == 0, row
-    late = fault in CUT_ROWS and TIME_TO_SAFE_BAR_MS < row["time_to_safe_ms"] <= 3 * TIME_TO_SAFE_BAR_MS
+    late = fault in CUT_ROWS and TIME_TO_SAFE_BAR_MS < row["time_to_safe_ms"] <= 3 \
+        * TIME_TO_SAFE_BAR_MS
     assert row["safe"] or late, row  # a row unsafe only for the time bar: the benchmark's verdict

@@ -91,7 +91,8 @@ def read_payloads(path: Path) -> dict[int, bytes]:
 def test_a_damaged_bag_is_refused_or_reads_exactly_what_was_written(tmp_path, part):
     written = small_bag(tmp_path / "bag")
     assert read_payloads(tmp_path / "bag") == written
-    original = next((tmp_path / "bag").glob("*.mcap")) if part == "mcap" else tmp_path / "bag" / "metadata.yaml"
+    original = next((tmp_path / "bag").glob("*.mcap")) if part == "mcap" \
+        else tmp_path / "bag" / "metadata.yaml"
     rng = np.random.default_rng(11 if part == "mcap" else 12)
     outcomes = {"read": 0, "refused": 0, "recovered": 0}
     for trial in range(MUTATIONS):

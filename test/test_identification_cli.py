@@ -48,7 +48,8 @@ def test_experiment_identify_evaluate(forc_bag, tmp_path):
     assert set(report["trajectories"]) >= {"major", "minor", "random", "fast_heating"}
     # sanity bound; the note has the figures
     assert report["trajectories"]["major"]["rmse_pct"] < 5.0
-    assert (tmp_path / "plots" / "major.png").is_file() and (tmp_path / "plots" / "forc_surface.png").is_file()
+    assert (tmp_path / "plots" / "major.png").is_file() \
+        and (tmp_path / "plots" / "forc_surface.png").is_file()
     dual_path = tmp_path / "dual.json"
     # Six curves put the reversals up to 14 K apart: the FORC surfaces take a grid that coarse.
     result = cli("identify", str(forc_bag), "--method", "dual", "--grid-step", "7", "--out",
@@ -122,7 +123,8 @@ def test_the_recorder_writes_what_rosbags_would_and_reads_back(tmp_path):
     for _ in range(200):
         values = dict(sec=int(rng.integers(0, 2**31 - 1)), nanosec=int(rng.integers(0, 10**9)),
                       strain=float(rng.normal()), m=float(rng.normal()) * 1e-3)
-        assert template.serialize(**values) == bytes(store.serialize_cdr(build(**values), BENCH_TOPICS["/bench/strain"]))
+        assert template.serialize(**values) \
+            == bytes(store.serialize_cdr(build(**values), BENCH_TOPICS["/bench/strain"]))
 
     params = load_bench_params(None, load_n=2.5)
     # same seed: the same noise, sample for sample

@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from tentacle_bringup import BENCH_CONTROLLERS, DRIVERS, TENTACLE_CONFIG, TENTACLE_CONTROLLERS, bench_config, \
-    bench_graph, tentacle_graph
+from tentacle_bringup import (BENCH_CONTROLLERS, DRIVERS, TENTACLE_CONFIG, TENTACLE_CONTROLLERS,
+                              bench_config, bench_graph, tentacle_graph)
 from tentacle_model.topics import TENTACLE_AXES
 
 SRC = Path(__file__).resolve().parents[1] / "src"
@@ -30,7 +30,8 @@ def graphs():
     tentacle = yaml.safe_load((CONFIG / TENTACLE_CONFIG).read_text())
     for driver in DRIVERS:
         for law in BENCH_CONTROLLERS:
-            yield f"bench {law} {driver}", CONFIG / bench_config(law), bench_graph(law, driver=driver)
+            yield (f"bench {law} {driver}", CONFIG / bench_config(law),
+                   bench_graph(law, driver=driver))
         for controller in TENTACLE_CONTROLLERS:
             yield f"tentacle {controller} {driver}", CONFIG / TENTACLE_CONFIG, \
                 tentacle_graph(tentacle, controller, driver=driver)
@@ -41,9 +42,11 @@ def graphs():
 def test_every_graph_node_is_installed_configured_and_on_its_host(label, config, graph):
     sections = yaml.safe_load(config.read_text())
     for node in graph:
-        assert node.executable in entry_points(node.package), f"{label}: {node.package} has no {node.executable}"
+        assert node.executable in entry_points(node.package), (
+            f"{label}: {node.package} has no {node.executable}")
         if node.reads_file:
-            assert f"/**/{node.name}" in sections, f"{label}: no section /**/{node.name} in {config.name}"
+            assert f"/**/{node.name}" in sections, (
+                f"{label}: no section /**/{node.name} in {config.name}")
         assert node.host == ("bench" if node.package == "tentacle_driver" else "workstation"), \
             f"{label}: {node.name} on {node.host}"
     roles = [node.role for node in graph]
@@ -94,7 +97,8 @@ def test_each_launch_file_is_one_graph(path):
 
 
 def test_launch_support_starts_the_graph_nodes_on_their_hosts_and_defaults_to_localhost():
-    tree = ast.parse((SRC / "tentacle_bringup" / "tentacle_bringup" / "launch_support.py").read_text())
+    tree = ast.parse((SRC / "tentacle_bringup" / "tentacle_bringup" / "launch_support.py")
+                     .read_text())
     defaults = {call.args[0].value: kw.value for call in ast.walk(tree)
                 if isinstance(call, ast.Call) and getattr(call.func, "id",
                                                           "") == "DeclareLaunchArgument"

@@ -70,7 +70,8 @@ def test_two_benches_in_two_namespaces_share_a_domain_without_crosstalk(tmp_path
                                    6) for m in data[topics.BENCH_CONTROLLER_STATUS].messages}
         assert status_references <= {1.0, level}, (namespace, status_references)
         # One controller's commands: one per control step, not two benches' worth.
-        commands, steps = len(data[topics.DUTY_CYCLE].messages), len(data[topics.BENCH_CONTROLLER_STATUS].messages)
+        commands, steps = (len(data[topics.DUTY_CYCLE].messages),
+                           len(data[topics.BENCH_CONTROLLER_STATUS].messages))
         assert steps > 200 and abs(commands - steps) <= 0.05 * steps, (namespace, commands, steps)
         # One driver's samples, 25 ms apart in its own stamps; two drivers' would interleave at
         # 12.5 ms.

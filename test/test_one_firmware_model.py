@@ -100,8 +100,8 @@ def test_the_mock_and_the_virtual_device_publish_the_same_samples_for_the_same_c
         difference = np.interp(grid, t_mock, v_mock) - np.interp(grid, t_serial, v_serial)
         if name in ("current", "duty"):  # they step with the commands: compare away from the edges
             difference = difference[on & (grid > 0.5)]
-        assert np.sqrt(np.mean(difference ** 2)) < tolerance, (name,
-                                                               float(np.sqrt(np.mean(difference ** 2))))
+        rms = float(np.sqrt(np.mean(difference ** 2)))
+        assert rms < tolerance, (name, rms)
     # The heat did something, and the firmware reported it the same way through both.
     _, strain = mock.since_heating("strain")
     assert strain.max() - strain.min() > 0.1

@@ -46,7 +46,8 @@ def declared(package: str, *tags: str) -> set[str]:
 
 def keys_for(package: str, modules: set[str]) -> set[str]:
     unknown = sorted(m for m in modules if m not in ROSDEP_KEYS and m not in ROS_MODULES)
-    assert not unknown, f"{package}: no rosdep key known for {', '.join(unknown)} (add it to ROSDEP_KEYS)"
+    assert not unknown, (
+        f"{package}: no rosdep key known for {', '.join(unknown)} (add it to ROSDEP_KEYS)")
     return {ROSDEP_KEYS.get(m, m) for m in modules} - {package}
 
 
@@ -56,11 +57,13 @@ def test_every_import_is_a_declared_dependency(package):
     code += [p for p in (SRC / package / "launch").glob("*.py")]
     needed = keys_for(package, imported_modules(code))
     missing = needed - declared(package, "depend", "exec_depend")
-    assert not missing, f"src/{package}/package.xml: add <exec_depend> for {', '.join(sorted(missing))}"
+    assert not missing, (
+        f"src/{package}/package.xml: add <exec_depend> for {', '.join(sorted(missing))}")
     tests = list((SRC / package / "test").glob("*.py"))
     needed_by_tests = keys_for(package, imported_modules(tests))
     missing = needed_by_tests - declared(package, "depend", "exec_depend", "test_depend")
-    assert not missing, f"src/{package}/package.xml: add <test_depend> for {', '.join(sorted(missing))}"
+    assert not missing, (
+        f"src/{package}/package.xml: add <test_depend> for {', '.join(sorted(missing))}")
 
 
 def test_the_manifests_are_format_3():
@@ -73,10 +76,13 @@ def test_the_model_package_is_plain_python():
     no message package, in its code or its package.xml."""
     code = list((SRC / "tentacle_model" / "tentacle_model").rglob("*.py"))
     ros = sorted(m for m in imported_modules(code) if m in ROS_MODULES - {"tentacle_model"})
-    assert not ros, f"tentacle_model imports {', '.join(ros)}; ROS belongs in tentacle_ros or the node packages"
+    assert not ros, (
+        f"tentacle_model imports {', '.join(ros)}; ROS belongs in tentacle_ros or the node "
+        "packages")
     declared_ros = declared("tentacle_model", "depend",
                             "exec_depend") & (ROS_MODULES - {"tentacle_model"})
-    assert not declared_ros, f"src/tentacle_model/package.xml depends on {', '.join(sorted(declared_ros))}"
+    assert not declared_ros, (
+        f"src/tentacle_model/package.xml depends on {', '.join(sorted(declared_ros))}")
 
 
 def public_packages() -> list[str]:

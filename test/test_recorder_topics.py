@@ -59,7 +59,8 @@ def test_any_topic_is_recorded_with_the_qos_its_publisher_offers(tmp_path):
                                                                 for k in range(20)], notes_read
     assert notes_read[0] == "cold start"  # transient local offered, transient local recorded
     # The stack's own topics carry what its publishers offer (sensor data: best effort).
-    assert connections[topics.BENCH_STRAIN].ext.offered_qos_profiles[0].reliability.name == "BEST_EFFORT"
+    assert connections[topics.BENCH_STRAIN].ext.offered_qos_profiles[0].reliability.name \
+        == "BEST_EFFORT"
 
 
 def test_all_topics_and_a_timestamped_name(tmp_path):
@@ -84,7 +85,8 @@ def test_all_topics_and_a_timestamped_name(tmp_path):
         probe.close()
         assert graph.stop() == []
     bags = [p for p in tmp_path.iterdir() if p.name.startswith("tentacle_20")]
-    assert len(bags) == 1 and not bags[0].name.endswith(".partial"), sorted(p.name for p in tmp_path.iterdir())
+    assert len(bags) == 1 \
+        and not bags[0].name.endswith(".partial"), sorted(p.name for p in tmp_path.iterdir())
     with AnyReader(bags) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
     assert counts.get("/lab/imu", 0) >= 10 and topics.BENCH_STRAIN in counts, counts

@@ -53,7 +53,8 @@ def test_a_controller_takes_a_latched_reference_and_names_the_publishers_it_cann
                 f"no word about the {kind} publisher it cannot hear"
             probe.node.destroy_publisher(publisher)
         assert "transient_local" in graph_log(graph)  # says what to change, both ways
-        assert f"qos_overrides.{topics.BENCH_STRAIN_REFERENCE}.subscription.durability:=volatile" in graph_log(graph)
+        remedy = f"qos_overrides.{topics.BENCH_STRAIN_REFERENCE}.subscription.durability:=volatile"
+        assert remedy in graph_log(graph)
         assert status[-1].reference == pytest.approx(1.05)
     finally:
         probe.close()

@@ -88,4 +88,5 @@ def test_the_live_sample_and_the_recorded_sample_are_the_same_messages(tmp_path)
     temperature = recorded[topics.BENCH_TEMPERATURE].messages[0]
     assert temperature.header.frame_id == "thermocouple"
     assert temperature.variance == pytest.approx(plant.params.sensors.thermocouple_noise_c ** 2)
-    assert recorded[topics.BENCH_POWER].messages[0].current == pytest.approx(-sample.current_a, rel=1e-6)
+    assert recorded[topics.BENCH_POWER].messages[0].current \
+        == pytest.approx(-sample.current_a, rel=1e-6)

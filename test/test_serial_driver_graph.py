@@ -88,8 +88,8 @@ def test_tentacle_streams_at_100_hz_and_duties_reach_the_firmware_clamped(tentac
     # wall-clock rate the host achieves is benchmarks/serial_link.py's figure.
     stamps = np.array([ns.stamp_seconds(m.header.stamp) for _, m in sub.joints[start:]])
     period_s = float(np.median(np.diff(stamps)))
-    assert period_s == pytest.approx(0.010,
-                                     abs=0.0005), f"joint_states every {period_s * 1e3:.2f} ms of device time"
+    assert period_s == pytest.approx(0.010, abs=0.0005), \
+        f"joint_states every {period_s * 1e3:.2f} ms of device time"
     assert list(sub.joints[-1][1].name) == ["x1", "y1", "x2", "y2", "x3", "y3"]
     first = np.array(sub.joints[-1][1].position)
     assert np.all(np.abs(first) < 0.05), first  # cold springs, joints near 0
@@ -356,7 +356,8 @@ def test_bench_pid_closes_its_loop_through_the_serial_path(tmp_path):
     link = tmp_path / "ttyBenchLoop"
     device = DeviceProcess("bench", link)
     assert device.wait_for("plugged", 20.0), device.stop()
-    config = Path(__file__).resolve().parents[1] / "src" / "tentacle_bringup" / "config" / "bench_pid.yaml"
+    config = Path(__file__).resolve().parents[1] / "src" / "tentacle_bringup" / "config" \
+        / "bench_pid.yaml"
     graph = start_graph(tmp_path, driver_spec(link, "bench"),
                         NodeSpec("tentacle_control", "bench_pid", "bench_pid", [config], {}))
     probe = Probe("probe")

@@ -30,4 +30,5 @@ def test_every_package_test_folder_is_collected():
     listed = set(config["pytest"]["testpaths"].split())
     folders = {p.relative_to(root).as_posix() for p in (root / "src").glob("*/test")
                if any(p.glob("test_*.py"))}
-    assert folders <= listed, f"add to pytest.ini's testpaths: {', '.join(sorted(folders - listed))}"
+    assert folders \
+        <= listed, f"add to pytest.ini's testpaths: {', '.join(sorted(folders - listed))}"

@@ -44,10 +44,12 @@ def test_six_controllers_track_a_short_cone_and_the_run_reports_every_axis(tmp_p
     # of each burst (its last diagnostics, up to 1 s before the end, miss at most 1 s of them).
     series = tentacle_series(tmp_path / "cone" / "bag")
     sent = sum(len(series["status"][axis]["t"]) for axis in AXES)
-    assert int(series["diagnostics"]["commands"]) >= sent - 6 * 40 * 2.0 * 1.0, (series["diagnostics"], sent)
+    assert int(series["diagnostics"]["commands"]) >= sent - 6 * 40 * 2.0 \
+        * 1.0, (series["diagnostics"], sent)
     saved = json.loads((tmp_path / "cone" / "metrics.json").read_text())
     assert saved["axes"]["x1"]["rmse_deg"] == metrics["axes"]["x1"]["rmse_deg"]
-    assert (tmp_path / "cone" / "cone.png").is_file() and (tmp_path / "cone" / "cone_tip.png").is_file()
+    assert (tmp_path / "cone" / "cone.png").is_file() \
+        and (tmp_path / "cone" / "cone_tip.png").is_file()
     assert (tmp_path / "cone" / "bag" / "metadata.yaml").is_file()
 
 
@@ -77,8 +79,9 @@ def test_faster_than_real_time_every_command_lands_at_the_next_sample_as_in_proc
     run_tentacle(TentacleRun("cone-4x", reference, "pid", rate_factor=4.0), tmp_path / "cone-4x")
     series = read_bag(tmp_path / "cone-4x" / "bag", [topics.DUTY_CYCLE, topics.DUTY_CYCLE_APPLIED,
                                                      topics.DIAGNOSTICS])
-    applied = {int(ns_): list(m.duty) for ns_, m in zip(series[topics.DUTY_CYCLE_APPLIED].time_ns,
-                                                        series[topics.DUTY_CYCLE_APPLIED].messages)}
+    applied_series = series[topics.DUTY_CYCLE_APPLIED]
+    applied = {int(t): list(m.duty)
+               for t, m in zip(applied_series.time_ns, applied_series.messages)}
     stamps = sorted(applied)
     following = dict(zip(stamps[:-1], stamps[1:]))
     checked = landed = 0
@@ -97,7 +100,8 @@ def test_faster_than_real_time_every_command_lands_at_the_next_sample_as_in_proc
                                                         diagnostics["lockstep_misses"])
 
 
-def test_a_reference_beyond_the_range_is_clamped_and_a_second_controller_stops_every_raise(tentacle):
+def test_a_reference_beyond_the_range_is_clamped_and_a_second_controller_stops_every_raise(
+        tentacle):
     """A controller wired onto x1's spring by mistake is a publisher of /duty_cycle outside the
     configured owners: while it runs the driver takes no raise from anyone (it could be sending
     under x1_controller's name) and names it on /diagnostics; no channel passes its ceiling."""
@@ -127,8 +131,13 @@ def test_a_reference_beyond_the_range_is_clamped_and_a_second_controller_stops_e
             if "unowned" in values:
                 return values
         return {}
-    assert probe.spin_until(lambda: "rogue_controller" in driver_values().get("command_strangers", "")
-                            and int(driver_values().get("unowned", 0)) > 0, 20.0), driver_values()
+
+    def stranger_refused() -> bool:
+        values = driver_values()
+        return ("rogue_controller" in values.get("command_strangers", "")
+                and int(values.get("unowned", 0)) > 0)
+
+    assert probe.spin_until(stranger_refused, 20.0), driver_values()
     probe.spin_for(2.0)
     duties = np.array([m.duty for m in applied[-100:]])
     assert duties.max() <= 0.7 + 1e-6

@@ -84,16 +84,18 @@ def test_the_loop_closes_across_two_hosts_with_static_peers(one_host, tmp_path):
     link = metrics["hosts"]
     assert link["samples_lost"] == 0 and link["commands_lost"] == 0, link
     assert link["samples_sent"] > 700 and link["commands_sent"] > 700, link
-    assert metrics["rmse"] <= one_host["rmse"] * (1.0
-                                                  + RMSE_TOLERANCE), (metrics["rmse"], one_host["rmse"])
+    assert metrics["rmse"] <= one_host["rmse"] * (1.0 + RMSE_TOLERANCE), \
+        (metrics["rmse"], one_host["rmse"])
     assert metrics["settling_time_s"][0] is not None and metrics["settling_time_s"][0] < 6.0
     # The workstation's bag is complete: every 40 Hz sample of the experiment, no gap.
     window = samples_in_window(tmp_path / "run", RUN)
     assert len(window) >= RUN.reference.duration_s * 40.0 and np.diff(window).max() < 0.03
-    assert metrics["loop_latency"]["samples"] > 700 and metrics["loop_latency"]["p99_ms"] is not None
+    assert metrics["loop_latency"]["samples"] > 700 \
+        and metrics["loop_latency"]["p99_ms"] is not None
 
 
-def test_a_pulled_cable_zeroes_the_heater_within_the_timeout_and_the_loop_comes_back(one_host, tmp_path):
+def test_a_pulled_cable_zeroes_the_heater_within_the_timeout_and_the_loop_comes_back(
+        one_host, tmp_path):
     with VirtualHosts("multicast") as hosts:
         metrics = run_bench(RUN, tmp_path / "run", domain_id=domain(), hosts=hosts,
                             outage=LinkOutage(at_s=13.0, length_s=2.0))
@@ -105,10 +107,12 @@ def test_a_pulled_cable_zeroes_the_heater_within_the_timeout_and_the_loop_comes_
     assert outage["safe_after_last_command_ms"] is not None, json.dumps(outage)
     # Both on the driver's own sample stamps: the timeout plus the sample that applies it, and a
     # second sample's slack for a tick a busy host delivers late.
-    assert outage["safe_after_last_command_ms"] <= COMMAND_TIMEOUT_MS + 2 * SAMPLE_PERIOD_MS, outage
+    assert outage["safe_after_last_command_ms"] <= COMMAND_TIMEOUT_MS + 2 \
+        * SAMPLE_PERIOD_MS, outage
     assert outage["time_to_safe_ms"] <= COMMAND_TIMEOUT_MS + 2 * SAMPLE_PERIOD_MS, outage
     # Whatever reliable DDS delivers late once the link is back is refused, never applied.
-    assert outage["stale_refused"] >= outage["late_commands"] and not outage["heater_on_from_late"], outage
+    assert outage["stale_refused"] >= outage["late_commands"] \
+        and not outage["heater_on_from_late"], outage
     # It resumes at all, well inside the run; how fast DDS rediscovers is benchmarks/two_hosts.py's
     # figure.
     assert outage["resumed_after_s"] is not None and outage["resumed_after_s"] < 10.0, outage
@@ -137,7 +141,8 @@ def test_the_serial_path_closes_its_loop_across_two_hosts(tmp_path):
     with VirtualHosts("static-peers") as hosts:
         two = run_bench(SERIAL_RUN, tmp_path / "two", domain_id=domain(), hosts=hosts)
     link = two["hosts"]
-    assert link["samples_lost"] == 0 and link["commands_lost"] == 0 and link["samples_sent"] > 600, link
+    assert link["samples_lost"] == 0 and link["commands_lost"] == 0 and link["samples_sent"] \
+        > 600, link
     assert two["rmse"] <= one["rmse"] * (1.0 + RMSE_TOLERANCE), (two["rmse"], one["rmse"])
     assert two["settling_time_s"][0] is not None and two["settling_time_s"][0] < 6.0
     window = samples_in_window(tmp_path / "two", SERIAL_RUN)

@@ -109,7 +109,8 @@ def timeline_check(path: str | Path, expected_s: float | None, tolerance: float 
     start_s, duration_s = bag_timeline(path)
     problem = None
     if start_s < YEAR_2020_S:
-        problem = f"{path}: starts at {start_s:.1f} s since the epoch (a clock that had not started)"
+        problem = (f"{path}: starts at {start_s:.1f} s since the epoch (a clock that had not "
+                   "started)")
     elif expected_s is not None and abs(duration_s - expected_s) > tolerance * expected_s:
         problem = (f"{path}: lasts {duration_s:.2f} s against the experiment's {expected_s:.2f} s "
                    f"({100 * (duration_s / expected_s - 1):+.1f} %)")
@@ -159,7 +160,8 @@ def read_bag(path: str | Path, topics: list[str] | None = None, *, required: lis
         namespace = namespace.rstrip("/")
 
         def key(topic: str) -> str:
-            return topic[len(namespace):] if namespace and topic.startswith(namespace + "/") else topic
+            return topic[len(namespace):] if namespace and topic.startswith(namespace + "/") \
+                else topic
 
         available = {key(c.topic) for c in reader.connections}
         missing = [t for t in required if t not in available]
@@ -214,7 +216,8 @@ def _series(path: Path, topic: str, store: Typestore, msgtype: str, log_time_ns:
         messages = [deserialize(p) for p in payloads]
         columns = {}
     if "header.stamp.sec" in columns:
-        sec, nanosec = columns["header.stamp.sec"].astype(np.int64), columns["header.stamp.nanosec"].astype(np.int64)
+        sec, nanosec = (columns["header.stamp.sec"].astype(np.int64),
+                        columns["header.stamp.nanosec"].astype(np.int64))
         stamped = np.ones(sec.size, dtype=bool)
     else:
         headers = [(m.header.stamp.sec,

@@ -296,7 +296,8 @@ class Recorder(Node):
         counts = ", ".join(f"{t} {n}" for t, n in self.writer.counts.items())
         # the clock never started, or too many before it
         unlogged = len(self.early) + self.early_dropped
-        dropped = f"; {unlogged} message(s) before the clock started, not recorded" if unlogged else ""
+        dropped = f"; {unlogged} message(s) before the clock started, not recorded" if unlogged \
+            else ""
         self.get_logger().info(f"bag closed: {self.final_path} ({counts}; {len(self.gaps.gaps)} "
                                f"gap(s){dropped})")
 

@@ -78,7 +78,8 @@ def _mcap_records(data: _Cursor, schemas: dict, channels: dict, messages: list, 
             schema_id, name = record.uint(2), record.string()
             schemas[schema_id] = name
         elif opcode == 0x04:
-            channel_id, schema_id, topic, _encoding = record.uint(2), record.uint(2), record.string(), record.string()
+            channel_id, schema_id, topic = record.uint(2), record.uint(2), record.string()
+            record.string()  # the message encoding: cdr
             entries, metadata = _Cursor(record.take(record.uint(4))), {}
             while entries.left():
                 key = entries.string()
@@ -86,7 +87,10 @@ def _mcap_records(data: _Cursor, schemas: dict, channels: dict, messages: list, 
             channels[channel_id] = (topic, schemas.get(schema_id, ""),
                                     metadata.get("offered_qos_profiles", ""))
         elif opcode == 0x05:
-            channel_id, _sequence, log_time, _publish = record.uint(2), record.uint(4), record.uint(8), record.uint(8)
+            channel_id = record.uint(2)
+            record.uint(4)  # the sequence number
+            log_time = record.uint(8)
+            record.uint(8)  # the publish time
             messages.append((channel_id, log_time,
                              bytes(record.take(len(record.data) - record.at))))
         elif opcode == 0x06:

@@ -98,8 +98,8 @@ class SampleWriter:
         it."""
         ns, sec, nanosec = self.stamp(t_s)
         t = self.store.types
-        header = t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec),
-                                          frame_id="bench")
+        stamp = t["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
+        header = t["std_msgs/msg/Header"](stamp=stamp, frame_id="bench")
         self.writer.write(topic, ns, self.store.serialize_cdr(build(t, header), self.types[topic]))
 
     def sample(self, plant: BenchPlant, command: float | None, s: BenchSample) -> None:
@@ -120,8 +120,9 @@ class SampleWriter:
         w("/bench/power", ns,
           tpl["/bench/power"].serialize(sec=sec, nanosec=nanosec, battery_v=s.battery_v,
                                         heater_a=s.current_a))
-        w("/bench/encoder", ns, tpl["/bench/encoder"].serialize(sec=sec, nanosec=nanosec,
-                                                                spool_rad=g.spool_angle_rad(s.encoder_counts)))
+        spool_rad = g.spool_angle_rad(s.encoder_counts)
+        w("/bench/encoder", ns,
+          tpl["/bench/encoder"].serialize(sec=sec, nanosec=nanosec, spool_rad=spool_rad))
         w("/duty_cycle/applied", ns,
           tpl["applied"].serialize(sec=sec, nanosec=nanosec, duty=s.duty))
         if command is not None:

@@ -135,9 +135,9 @@ def _read_mat(path: Path) -> Table:
     if vectors and len(lengths) == 1 and lengths.pop() >= 2:
         return Table(path, list(vectors),
                      np.column_stack([v.astype(float) for v in vectors.values()]))
+    found = ", ".join(f"{k} {v.shape}" for k, v in arrays.items()) or "no numeric variable"
     raise TableError(f"{path}: expected one numeric matrix or numeric vectors of one length; "
-                     "found "
-                     f"{', '.join(f'{k} {v.shape}' for k, v in arrays.items()) or 'no numeric variable'}")
+                     f"found {found}")
 
 
 def import_table(path: str | Path, out: str | Path, *, temperature: str, strain: str,

@@ -17,9 +17,9 @@ STRAIN = "tentacle_msgs/msg/Strain"
 def strain_bytes(k: int) -> bytes:
     store = typestore()
     t = store.types
-    message = t[STRAIN](header=t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=k, nanosec=0),
-                                                        frame_id="bench"), strain=0.01 * k,
-                        displacement_m=0.0)
+    header = t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=k, nanosec=0),
+                                      frame_id="bench")
+    message = t[STRAIN](header=header, strain=0.01 * k, displacement_m=0.0)
     return bytes(store.serialize_cdr(message, STRAIN))
 
 

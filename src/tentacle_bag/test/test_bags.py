@@ -99,7 +99,8 @@ def test_a_bag_of_two_benches_names_its_namespaces_and_reads_one_on_request(tmp_
     assert set(series) == {"/bench/strain", "/lab1/bench/strain"}
 
 
-def test_fixed_layout_columns_read_every_number_as_rosbags_does_and_anything_else_falls_back(tmp_path):
+def test_fixed_layout_columns_read_every_number_as_rosbags_does_and_anything_else_falls_back(
+        tmp_path):
     """Strain, DutyCycle and BatteryState (float64, float32, int32, uint32, sequences, NaN,
     negatives) as numpy columns, equal bit for bit to rosbags' messages; a topic whose frame id
     changes mid-bag, or whose sequences change length, is deserialised message by message."""
@@ -118,8 +119,8 @@ def test_fixed_layout_columns_read_every_number_as_rosbags_does_and_anything_els
     writer = BagWriter(tmp_path / "bag", {t: (m, qos) for t, m in topics.items()})
     rng = np.random.default_rng(3)
     for k in range(50):
-        header = T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=-5 + k, nanosec=999_999_000 - k),
-                                          frame_id="bench")
+        stamp = T["builtin_interfaces/msg/Time"](sec=-5 + k, nanosec=999_999_000 - k)
+        header = T["std_msgs/msg/Header"](stamp=stamp, frame_id="bench")
         strain = np.nan if k == 7 else float(rng.normal())
         messages = {
             "/bench/strain": T["tentacle_msgs/msg/Strain"](header=header, strain=strain,
@@ -156,7 +157,8 @@ def test_fixed_layout_columns_read_every_number_as_rosbags_does_and_anything_els
             expected = np.array([np.asarray(field_value(m, path),
                                             dtype=column.dtype) for m in series[topic].messages])
             assert column.tobytes() == expected.tobytes(), (topic, path)
-    assert set(series["/duty_cycle/applied"].columns) >= {"duty"} and "channels" not in series["/duty_cycle/applied"].columns
+    assert set(series["/duty_cycle/applied"].columns) >= {"duty"} \
+        and "channels" not in series["/duty_cycle/applied"].columns
     assert np.isnan(series["/bench/strain"].values("strain")[7])
     assert series["/bench/strain"].stamp_s[0] == pytest.approx(-5 + 0.999999)
     for topic in ("/frames", "/lengths"):  # not one layout: rosbags read every message
@@ -167,8 +169,9 @@ def test_fixed_layout_columns_read_every_number_as_rosbags_does_and_anything_els
 def test_a_message_that_does_not_decode_is_named_even_among_fixed_layout_ones(tmp_path):
     from tentacle_bag import BagError, BagWriter, read_bag, rosbags_qos
 
-    writer = BagWriter(tmp_path / "bag", {"/bench/strain": ("tentacle_msgs/msg/Strain",
-                                                            rosbags_qos(reliable=False, depth=10))})
+    strain_qos = rosbags_qos(reliable=False, depth=10)
+    writer = BagWriter(tmp_path / "bag",
+                       {"/bench/strain": ("tentacle_msgs/msg/Strain", strain_qos)})
     for k in range(5):
         data = serialised_strain(1, k)
         writer.write("/bench/strain", 1_000_000_000 + k, data[:9] if k == 3 else data)
@@ -196,7 +199,8 @@ def test_the_fast_write_path_writes_the_bytes_rosbags_own_write_does(tmp_path, m
                              ("builtin_interfaces", "Time")))
     messages = [("/a" if k % 3 else "/b",
                  5_000_000_000 + 25_000_000 * k - (40_000_000 if k % 7 == 0 else 0),
-                 bytes(store.serialize_cdr(Strain(header=Header(stamp=Time(sec=5 + k // 40, nanosec=k % 40),
+                 bytes(store.serialize_cdr(Strain(header=Header(stamp=Time(sec=5 + k // 40,
+                                                                           nanosec=k % 40),
                                                                 frame_id="bench"),
                                                   strain=0.001 * k, displacement_m=0.0),
                                            "tentacle_msgs/msg/Strain")))

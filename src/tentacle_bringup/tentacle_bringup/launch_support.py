@@ -29,8 +29,8 @@ from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node, PushROSNamespace, SetParameter
 
-from .graphs import DRIVERS, TENTACLE_CONFIG, TENTACLE_CONTROLLERS, TENTACLE_LAYOUTS, GraphNode, bench_config, \
-    bench_graph, tentacle_graph
+from .graphs import (DRIVERS, TENTACLE_CONFIG, TENTACLE_CONTROLLERS, TENTACLE_LAYOUTS, GraphNode,
+                     bench_config, bench_graph, tentacle_graph)
 from .processes import write_node_parameters
 
 HOSTS = ("all", "bench", "workstation")

@@ -5,7 +5,8 @@ import sys
 
 from tentacle_bringup import DOMAIN_IDS, free_domain_id
 
-TAKE = "from tentacle_bringup import free_domain_id; import sys, time; print(free_domain_id(), flush=True); time.sleep(3)"
+TAKE = ("from tentacle_bringup import free_domain_id; import sys, time; print(free_domain_id(), "
+        "flush=True); time.sleep(3)")
 
 
 def test_a_process_keeps_one_domain_and_concurrent_processes_get_others():

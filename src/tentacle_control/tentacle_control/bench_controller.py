@@ -160,12 +160,14 @@ class BenchController(Node):
                                                       "and thermal model disagree by "
                                                       f"{observer.innovation_c:+.1f} degC")
         elif cap.active:
-            level, message = DiagnosticStatus.WARN, f"heating capped at {cap.limit_c:g} degC (estimated)"
+            level, message = (DiagnosticStatus.WARN,
+                              f"heating capped at {cap.limit_c:g} degC (estimated)")
         elif disagree:
             level, message = DiagnosticStatus.WARN, (f"thermocouple and thermal model disagree by "
                                                      f"{observer.innovation_c:+.1f} degC")
         else:
-            level, message = DiagnosticStatus.OK, "ok" if loop.protect else "thermal protection off"
+            level, message = DiagnosticStatus.OK, "ok" if loop.protect \
+                else "thermal protection off"
         values = {"protection": loop.protect, "estimate_c": round(observer.estimate_c, 2),
                   "expected_reading_c": round(observer.sensor_estimate_c, 2),
                   "innovation_c": round(observer.innovation_c, 2), "limit_c": cap.limit_c,
@@ -189,7 +191,8 @@ class BenchController(Node):
                                       throttle_duration_sec=5.0)
             return
         now_s = self.get_clock().now().nanoseconds * 1e-9
-        self.reference_interval_s = 0.0 if self._reference_time_s is None else now_s - self._reference_time_s
+        self.reference_interval_s = 0.0 if self._reference_time_s is None else now_s \
+            - self._reference_time_s
         self._reference_time_s = now_s
         self.loop.set_reference(msg.data, self.reference_interval_s)
 

@@ -98,8 +98,8 @@ class FfFbCascade:
         if not self._bias_started:
             self.bias, self._bias_started = error, True
             return
-        self.bias += (error - self.bias) * (1.0 - math.exp(-max(dt,
-                                                                0.0) / self.config.bias_time_constant_s))
+        decay = math.exp(-max(dt, 0.0) / self.config.bias_time_constant_s)
+        self.bias += (error - self.bias) * (1.0 - decay)
 
     def model_target(self) -> float | None:
         """The strain to ask the inverse model for: the reference previewed, minus the bias."""
@@ -111,7 +111,8 @@ class FfFbCascade:
         """Take the model's T_ff for ``reference`` unless the §3.5.3 rule rejects it."""
         if not math.isfinite(temperature_c):
             return False
-        if self.config.conditional_update and self.feedforward_c is not None and math.isfinite(self.temperature_c):
+        if self.config.conditional_update and self.feedforward_c is not None \
+                and math.isfinite(self.temperature_c):
             wrong_way = ((reference > strain and temperature_c < self.temperature_c)
                          or (reference < strain and temperature_c > self.temperature_c))
             if wrong_way:

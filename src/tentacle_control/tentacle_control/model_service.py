@@ -86,7 +86,8 @@ class ModelServiceFeedforward:
         """Ask for T_ff of the current target: at most feedforward_rate_hz, one query in flight."""
         target = self.cascade.model_target()
         now_s = self.node.get_clock().now().nanoseconds * 1e-9
-        if target is None or self._pending is not None or now_s - self._last_query_s < self.query_period_s - 1e-9:
+        if target is None or self._pending is not None or now_s - self._last_query_s \
+                < self.query_period_s - 1e-9:
             return
         if not self.client.service_is_ready():
             self._fall_back(f"service {INVERSE_SERVICE} is not available")
@@ -128,7 +129,8 @@ class ModelServiceFeedforward:
             self.node.get_logger().info("feedforward available (T_ff "
                                         f"{response.temperature_c:.1f} degC)")
             self.fallback_reason = ""
-        strain = self.node.loop.last_strain if self.node.loop.last_strain is not None else self._pending_reference
+        strain = self.node.loop.last_strain if self.node.loop.last_strain is not None \
+            else self._pending_reference
         self.cascade.offer_feedforward(response.temperature_c, self._pending_reference, strain)
 
     def check_service(self) -> None:
@@ -144,8 +146,9 @@ class ModelServiceFeedforward:
             self.client.remove_pending_request(self._pending)
             self._pending = None
             self.timeouts += 1
-        if self._last_answer_s is not None and now_s - self._last_answer_s > self.service_timeout_s \
-                and self.cascade.feedforward_c is not None:
+        silent = (self._last_answer_s is not None
+                  and now_s - self._last_answer_s > self.service_timeout_s)
+        if silent and self.cascade.feedforward_c is not None:
             self._fall_back(f"no answer from {INVERSE_SERVICE} for {self.service_timeout_s:g} s")
 
     def _fall_back(self, reason: str) -> None:

@@ -76,7 +76,8 @@ class PreisachServer(Node):
 
     def _check_load(self, load_n: float) -> None:
         finite = [x for x in self.model.loads_n if math.isfinite(x)]
-        if finite and math.isfinite(load_n) and not finite[0] - 0.25 <= load_n <= finite[-1] + 0.25:
+        if finite and math.isfinite(load_n) and not finite[0] - 0.25 <= load_n <= finite[-1] \
+                + 0.25:
             self.get_logger().warning(f"load {load_n:g} N is outside the model's "
                                       f"{finite[0]:g}..{finite[-1]:g} N: "
                                       "the nearest surface is used", throttle_duration_sec=30.0)

@@ -50,7 +50,8 @@ class ThermalObserver:
     @property
     def sensor_estimate_c(self) -> float:
         """What the thermocouple should read now."""
-        return sum(self._window) / len(self._window) if self._window else self.lagged_c + self.pickup_c
+        return sum(self._window) / len(self._window) if self._window else self.lagged_c \
+            + self.pickup_c
 
     def reset(self, temperature_c: float) -> None:
         self.estimate_c = self.lagged_c = temperature_c

@@ -1,6 +1,5 @@
 """The gain schedule follows the model's dε/dT and scales the PID's error."""
 
-import math
 
 import numpy as np
 import pytest
@@ -78,7 +77,8 @@ def test_gs_feeds_its_model_what_the_model_was_identified_on():
         model.input_kind = input_kind
         model.reset(25.0)
         law = GsLaw(GainScheduledPid(Pid(1.0, 0.0, 0.0), model, Schedule(0.02)))
-        ignored = "observe_estimate" if follows == "observe_thermocouple" else "observe_thermocouple"
+        ignored = "observe_estimate" if follows == "observe_thermocouple" \
+            else "observe_thermocouple"
         getattr(law, ignored)(60.0)
         assert model.last_temperature_c == pytest.approx(25.0)
         getattr(law, follows)(60.0)

@@ -168,13 +168,15 @@ def test_the_guard_reads_a_users_file_and_an_identified_model_and_refuses_a_bad_
     from tentacle_model.thermal import ThermalModel
     model = ChannelGuardModel.load()
     thermal = ThermalModel.load(DEFAULT_TENTACLE_GUARD.parent / "thermal_tentacle_spring.json")
-    assert model.wire_heat_capacity_j_k == thermal.heat_capacity_j_k and model.ambient_c == thermal.ambient_c
-    assert model.wire_conductance_w_k == pytest.approx(float(thermal.conductance_w_k(thermal.l0_m)))
+    assert model.wire_heat_capacity_j_k == thermal.heat_capacity_j_k and model.ambient_c \
+        == thermal.ambient_c
+    assert model.wire_conductance_w_k \
+        == pytest.approx(float(thermal.conductance_w_k(thermal.l0_m)))
     facts = yaml.safe_load(DEFAULT_TENTACLE_GUARD.read_text())
     current = facts["supply_v"] / (facts["wire_resistance_ohm"] + facts["circuit_resistance_ohm"]
                                    + facts["mosfet"]["on_resistance_ohm"])
-    assert model.wire_full_power_w == pytest.approx(current**2 * (facts["wire_resistance_ohm"]
-                                                                  + facts["bench_circuit_resistance_ohm"]))
+    resistance = facts["wire_resistance_ohm"] + facts["bench_circuit_resistance_ohm"]
+    assert model.wire_full_power_w == pytest.approx(current**2 * resistance)
     shutil.copy(DEFAULT_TENTACLE_GUARD.parent / "thermal_tentacle_spring.json", tmp_path)
     facts["supply_v"] = -1.0
     (tmp_path / "guard.yaml").write_text(yaml.safe_dump(facts))

@@ -71,6 +71,7 @@ class CommandPublishers:
         The graph is asked again whenever the subscription's matched publishers change (a new
         publisher matches before its first message arrives), and every REFRESH_S."""
         name = sender.rsplit("/", 1)[-1]
-        if self.subscription.get_publisher_count() != self._matched or time.monotonic() - self._asked_s > REFRESH_S:
+        if self.subscription.get_publisher_count() != self._matched or time.monotonic() \
+                - self._asked_s > REFRESH_S:
             self.refresh()
         return name in self.publishers and not self.strangers

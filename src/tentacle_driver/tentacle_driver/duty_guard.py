@@ -202,7 +202,8 @@ class DutyGuard:
                 if not self._timed_out[channel]:
                     self._timed_out[channel] = True
                     self.counters.timeouts += 1
-                    self.last_problem = f"channel {channel}: no command for {self.timeout_s:.2f} s, duty 0"
+                    self.last_problem = (f"channel {channel}: no command for {self.timeout_s:.2f} "
+                                         "s, duty 0")
                 duty = 0.0
             out[channel] = 0.0 if self.overheated or self.held else duty
         return out

@@ -19,9 +19,7 @@ executor takes about half the CPU per message.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -31,11 +29,6 @@ from std_msgs.msg import Float64, Header
 from tentacle_msgs.msg import DutyCycle
 
 from tentacle_model import topics
-from tentacle_model.bench import BenchPlant, load_bench_params
-from tentacle_model.hall import HallCalibration
-from tentacle_model.parameters import ParameterError, with_overrides
-from tentacle_model.tentacle import CHANNELS as TENTACLE_CHANNELS
-from tentacle_model.tentacle import TentaclePlant, load_tentacle_params
 from tentacle_model.thermal import ThermalModelError
 from tentacle_ros import node_support as ns
 
@@ -44,14 +37,11 @@ from .duty_guard import OVERHEAT_RELEASE_K, DutyGuard
 from .firmware_core import FirmwareBuildError
 from .latency import LatencyHistogram
 from .overheat_reset import create_overheat_reset
-from .protocol import STATE_BITS, bench_sample
-from .publishers import (STREAMING_MESSAGE, BenchPublishers, TentaclePublishers,
-                         diagnostics_publisher,
-                         log_firmware_event)
+from .protocol import STATE_BITS
+from .publishers import (STREAMING_MESSAGE, diagnostics_publisher, log_firmware_event)
 from .rivals import RivalDrivers
+from .mock_profiles import PROFILES, BenchProfile, PlantOptions, TentacleProfile
 from .virtual_firmware import VirtualFirmware, configured_firmware, driver_thermal_model
-
-BENCH_CHANNEL = 0
 
 
 class MockDriver(Node):
@@ -154,7 +144,9 @@ class MockDriver(Node):
                                      calibration_file or None)
         # The profile owns what differs between the two plants: the plant, its channels, its
         # topics.
-        self.plant_profile: BenchProfile | TentacleProfile = PROFILES[profile](self, plant_options, list(duty_max))
+        profile_class = PROFILES[profile]
+        self.plant_profile: BenchProfile | TentacleProfile = profile_class(self, plant_options,
+                                                                           list(duty_max))
         limits = self.plant_profile.limits
         self.plant = self.plant_profile.plant
         self.guard = DutyGuard({ch: d for ch, d in enumerate(limits)}, timeout_s, overheat_c,
@@ -309,7 +301,8 @@ class MockDriver(Node):
                     f"(have {self.samples_out.get_subscription_count()})",
                     throttle_duration_sec=5.0)
                 return False
-            listening = self.pub_clock.get_subscription_count() if self.pub_clock is not None else math.inf
+            listening = self.pub_clock.get_subscription_count() if self.pub_clock is not None \
+                else math.inf
             if listening < self.wait_for_clock_subscribers:
                 self.get_logger().info(f"waiting for {self.wait_for_clock_subscribers} "
                                        "subscriber(s) on /clock "
@@ -374,7 +367,8 @@ class MockDriver(Node):
         if self.guard.held:
             level, message = DiagnosticStatus.ERROR, self.guard.held
         elif self.guard.overheated or self.firmware_state & STATE_BITS["overheat"]:
-            level, message = DiagnosticStatus.ERROR, self.guard.last_problem or "firmware overheat cut"
+            level, message = DiagnosticStatus.ERROR, self.guard.last_problem \
+                or "firmware overheat cut"
         elif c.clamped or c.rejected or c.conflicts or c.stale or c.unowned or c.timeouts:
             level, message = DiagnosticStatus.WARN, self.guard.last_problem or "ok"
         else:
@@ -405,113 +399,6 @@ class MockDriver(Node):
         self.pub_diagnostics.publish(ns.diagnostic_array(stamp, f"mock_driver: {self.profile}",
                                                          level, message,
                                                          values, f"virtual {self.profile}"))
-
-
-@dataclass(frozen=True)
-class PlantOptions:
-    """The node's plant parameters (None: the file's / the shipped one)."""
-
-    params_file: str | None
-    load_n: float | None
-    ambient_c: float | None
-    load_mode: str
-    calibration_file: str | None
-
-
-class BenchProfile:
-    """The bench: one spring on channel 0 (``BenchPlant``), the strain, temperature, power and
-    encoder topics, and the ODrive's torque input."""
-
-    def __init__(self, node: MockDriver, options: PlantOptions, duty_max: list[float]) -> None:
-        try:
-            params = load_bench_params(options.params_file, load_n=options.load_n,
-                                       ambient_c=options.ambient_c)
-            if options.load_mode:
-                params = with_overrides(params, **{"load.mode": options.load_mode})
-        except ParameterError as error:
-            raise ValueError(str(error)) from None
-        if len(duty_max) != 1:
-            raise ValueError(f"duty_max: the bench has 1 channel, got {len(duty_max)} limits")
-        self.node = node
-        self.limits = [float(duty_max[0])]
-        self.plant = BenchPlant(params)
-        self.sample_period_s = 1.0 / params.sensors.sample_rate_hz
-        self.out = BenchPublishers(node, self.plant.geometry,
-                                   params.sensors.thermocouple_noise_c ** 2)
-        self.samples_out = self.out.publishers[topics.BENCH_STRAIN]
-        self.peak_temperature_c = self.plant.temperature_c
-        node.create_subscription(Float64, topics.local(topics.BENCH_LOAD_TORQUE),
-                                 node.on_load_torque,
-                                 ns.COMMAND_QOS)
-        self.description = (f"bench plant at {params.load.force_n:.2f} N, "
-                            f"ambient {params.environment.ambient_c:.1f} degC")
-
-    def publish(self, fields: dict, stamp) -> None:
-        """One firmware sample on the bench's topics; its thermocouple to the overheat cut."""
-        sample = bench_sample(fields)
-        self.peak_temperature_c = max(self.peak_temperature_c, self.plant.temperature_c)
-        if math.isfinite(sample.thermocouple_c):
-            self.node.guard.observe_temperature(sample.thermocouple_c)
-        self.node._note_sample_publish(stamp)
-        self.out.publish(stamp, sample, BENCH_CHANNEL)
-
-    def diagnostic_values(self) -> dict:
-        return {"plant_temperature_c": round(self.plant.temperature_c, 2),
-                "plant_peak_temperature_c": round(self.peak_temperature_c,
-                                                  2),  # the true wire's, since start
-                "martensite_fraction": round(self.plant.martensite_fraction, 4)}
-
-    def warning(self) -> str:
-        return ""
-
-
-class TentacleProfile:
-    """The tentacle: twelve springs (``TentaclePlant``), joint states from the Hall sensors through
-    their calibration, and the wires' overheat crossings counted (it has no thermocouple, so the
-    driver's overheat cut never trips here: the controllers' thermal protection and the firmware's
-    on-time budget are what limit the springs)."""
-
-    def __init__(self, node: MockDriver, options: PlantOptions, duty_max: list[float]) -> None:
-        try:
-            params = load_tentacle_params(options.params_file)
-            self.calibration = HallCalibration.load(options.calibration_file)
-        except ParameterError as error:
-            raise ValueError(str(error)) from None
-        if len(duty_max) not in (1, TENTACLE_CHANNELS):
-            raise ValueError(f"duty_max: the tentacle has {TENTACLE_CHANNELS} channels, give 1 or "
-                             f"{TENTACLE_CHANNELS} limits, got {len(duty_max)}")
-        self.node = node
-        self.limits = [float(d) for d in duty_max] * (TENTACLE_CHANNELS if len(duty_max) == 1
-                                                      else 1)
-        self.plant = TentaclePlant(params)
-        self.sample_period_s = 1.0 / params.sample_rate_hz
-        self.out = TentaclePublishers(node)
-        self.samples_out = self.out.joint_states
-        self.overheat_c = node.get_parameter("overheat_c").value
-        self.overheat_events = 0
-        self._overheated = np.zeros(TENTACLE_CHANNELS, bool)
-        self.description = f"tentacle plant, {TENTACLE_CHANNELS} channels, duty_max {self.limits[0]:g}…"
-
-    def publish(self, fields: dict, stamp) -> None:
-        """One firmware sample as joint states; the loop's latency runs from their publish."""
-        # The virtual plant knows its wires' temperatures: each crossing of overheat_c counts.
-        hot = self.plant.wire_temperatures_c() >= self.overheat_c
-        self.overheat_events += int(np.sum(hot & ~self._overheated))
-        self._overheated = hot
-        self.out.publish(stamp, fields, self.calibration,
-                         lambda s=stamp: self.node._note_sample_publish(s))
-
-    def diagnostic_values(self) -> dict:
-        return {"max_wire_temperature_c": round(float(self.plant.wire_temperatures_c().max()), 2),
-                "max_mosfet_temperature_c": round(float(self.plant.mosfet_c.max()), 2),
-                "mosfet_limit_events": self.plant.mosfet_limit_events,
-                "overheat_events": self.overheat_events}
-
-    def warning(self) -> str:
-        return "a MOSFET went past its limit" if self.plant.mosfet_limit_events else ""
-
-
-PROFILES = {"bench": BenchProfile, "tentacle": TentacleProfile}
 
 
 def main(args: list[str] | None = None) -> int:

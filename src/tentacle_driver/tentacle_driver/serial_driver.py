@@ -332,7 +332,8 @@ class SerialDriver(Node):
         if fields is not None:
             self._pending_frames[name] = fields
         now = time.monotonic()
-        if name in self._pending_frames and now - self._last_sent_s.get(name, -math.inf) >= 1.0 / self.max_rate_hz:
+        if name in self._pending_frames and now - self._last_sent_s.get(name, -math.inf) \
+                >= 1.0 / self.max_rate_hz:
             if self.link.send(name, self._pending_frames[name]):
                 self._pending_frames.pop(name, None)
                 self._last_sent_s[name] = now
@@ -348,7 +349,8 @@ class SerialDriver(Node):
         duties = [applied[ch] for ch in range(len(self._forwarded))]
         if self.samples_silent_s() > self.samples_timeout_s:
             duties = [0.0] * len(duties)  # nothing is measured: nothing is heated
-        refresh_due = any(duties) and now - self._last_forward_s >= self.firmware_duty_timeout_s / 3.0
+        refresh_due = any(duties) and now - self._last_forward_s \
+            >= self.firmware_duty_timeout_s / 3.0
         if duties != self._forwarded or refresh_due:
             self._forward_pending = True
         if not self._forward_pending or now - self._last_forward_s < 1.0 / self.max_rate_hz:
@@ -401,15 +403,19 @@ class SerialDriver(Node):
             level = DiagnosticStatus.WARN if link.state == "handshake" else DiagnosticStatus.ERROR
             message = f"{link.state}: {link.last_problem}" if link.last_problem else link.state
         elif silent_s > self.samples_timeout_s:
-            level, message = DiagnosticStatus.ERROR, f"no sample for {silent_s:.1f} s: every duty held at 0"
+            level, message = (DiagnosticStatus.ERROR,
+                              f"no sample for {silent_s:.1f} s: every duty held at 0")
         elif self.guard.overheated or "overheat" in firmware_state:
-            level, message = DiagnosticStatus.ERROR, self.guard.last_problem or "firmware overheat cut"
+            level, message = DiagnosticStatus.ERROR, self.guard.last_problem \
+                or "firmware overheat cut"
         elif "thermocouple" in firmware_state:
             level, message = (DiagnosticStatus.ERROR,
                               "thermocouple lost (or not read yet): the firmware holds every "
                               "output at 0")
-        elif "watchdog" in firmware_state or c.clamped or c.rejected or c.stale or c.unowned or c.timeouts:
-            level, message = DiagnosticStatus.WARN, self.guard.last_problem or "firmware watchdog tripped"
+        elif "watchdog" in firmware_state or c.clamped or c.rejected or c.stale or c.unowned \
+                or c.timeouts:
+            level, message = DiagnosticStatus.WARN, self.guard.last_problem \
+                or "firmware watchdog tripped"
         else:
             level, message = DiagnosticStatus.OK, "connected"
         values: dict[str, Any] = {"link_state": link.state, "port": link.port_name,
@@ -418,7 +424,8 @@ class SerialDriver(Node):
                                   "reader_alive": link.alive,
                                   "reader_restarts": self.reader_restarts,
                                   "firmware_flags": ",".join(firmware_state) or "-",
-                                  "command_strangers": ",".join(self.command_publishers.strangers) or "-"}
+                                  "command_strangers":
+                                      ",".join(self.command_publishers.strangers) or "-"}
         values.update({f"device_{k}": v for k, v in link.device_info.items()})
         values.update({f"rx_{k}": v for k, v in link.rx_counts.items()})
         values.update({f"link_{k}": v for k, v in link.counters.items()})

@@ -25,8 +25,8 @@ from typing import Any, Callable
 
 import serial
 
-from .protocol import PROFILES, PROTOCOL_VERSION, REJECT_REASONS, Frame, FrameDecoder, ProtocolError, Rejected, \
-    SeqTracker, encode_frame
+from .protocol import (PROFILES, PROTOCOL_VERSION, REJECT_REASONS, Frame, FrameDecoder,
+                       ProtocolError, Rejected, SeqTracker, encode_frame)
 
 CLOCK_WINDOW_S = 10.0
 CLOCK_JUMP_S = 1.0       # a device time this far off the map's is implausible

@@ -155,7 +155,8 @@ class VirtualDevice:
                 self._watch_wire_c = float(command["watch_wire_c"])
             elif command.get("report") == "peak":
                 self.emit("peak", wire_c=round(self.peak_wire_c, 2))
-            elif command.get("fault") == "thermocouple" and command.get("mode") in THERMOCOUPLE_MODES:
+            elif command.get("fault") == "thermocouple" \
+                    and command.get("mode") in THERMOCOUPLE_MODES:
                 self.firmware.set_thermocouple(command["mode"])
                 self.emit("fault", fault="thermocouple", mode=command["mode"])
             elif command.get("fault") == "bad_time":
@@ -196,8 +197,8 @@ class VirtualDevice:
             name, fields = item.decode()
             if name == "event":
                 code = event_name(fields)
-                extra: dict[str,
-                            Any] = {"channel": fields["channel"]} if fields["channel"] != 0xFF else {}
+                channel = fields["channel"]
+                extra: dict[str, Any] = {"channel": channel} if channel != 0xFF else {}
                 if code == "watchdog":
                     extra["after_ms"] = fields["arg"]
                 elif code == "overheat":

@@ -49,7 +49,8 @@ class VirtualFirmware:
                  on_plant_step: Callable[[list[float], float], None] | None = None):
         self.plant = plant
         self.profile = profile_of(plant)
-        rate_hz = plant.params.sensors.sample_rate_hz if self.profile == "bench" else plant.params.sample_rate_hz
+        rate_hz = plant.params.sensors.sample_rate_hz if self.profile == "bench" \
+            else plant.params.sample_rate_hz
         self.sample_period_ms = SAMPLE_PERIOD_MS[self.profile]
         if abs(rate_hz * self.sample_period_ms - 1000.0) > 1e-6:
             raise ValueError(f"the plant's sample_rate_hz {rate_hz:g} is not the firmware's "
@@ -141,7 +142,8 @@ class VirtualFirmware:
     def skip_to_us(self, device_us: int) -> None:
         """Jump the clock (a suspended host process): the seconds missed are not replayed."""
         self._next_tick = device_us // 1000
-        self._next_plant_tick = self._next_tick - self._next_tick % self.sample_period_ms + self.sample_period_ms
+        self._next_plant_tick = self._next_tick - self._next_tick % self.sample_period_ms \
+            + self.sample_period_ms
 
     # --- the host's side --------------------------------------------------------------------
     def receive(self, data: bytes) -> None:

@@ -49,7 +49,8 @@ def test_the_golden_file_covers_every_message_type():
 
 @pytest.mark.parametrize("name,direction,wire,fields", FRAMES,
                          ids=[f"{n}-{f['seq']}" for n, _, _, f in FRAMES])
-def test_golden_frame_decodes_to_its_fields_and_reencodes_to_its_bytes(name, direction, wire, fields):
+def test_golden_frame_decodes_to_its_fields_and_reencodes_to_its_bytes(
+        name, direction, wire, fields):
     decoder = p.FrameDecoder()
     items = list(decoder.feed(wire))
     assert len(items) == 1 and isinstance(items[0], p.Frame), items

@@ -177,7 +177,8 @@ def read_histories(paths: list[str], load_n: float | None = None,
     if workers is None:
         workers = max(1, min(2, len(bags), os.cpu_count() or 1))
     with contextlib.ExitStack() as stack:
-        mapper = map if workers == 1 else stack.enter_context(ProcessPoolExecutor(max_workers=workers)).map
+        mapper = map if workers == 1 \
+            else stack.enter_context(ProcessPoolExecutor(max_workers=workers)).map
         for k, data in enumerate(mapper(_series_of, bags, loads, [thermal] * len(bags))):
             by_load.setdefault(data.load_n, []).append(data)
             progress("reading bags", (k + 1) / len(bags))

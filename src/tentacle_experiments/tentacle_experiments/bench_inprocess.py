@@ -130,8 +130,8 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
                                            lead_s=load_reference.lead_s,
                                            hold_s=load_reference.hold_s)
     plant = BenchPlant(params)
-    firmware = bench_firmware(plant, guard.duty_max[channel], run.overheat_c,
-                              thermal=driver_thermal_model(str(driver.get("thermal_model_file", "")), virtual_plant=True))
+    thermal = driver_thermal_model(str(driver.get("thermal_model_file", "")), virtual_plant=True)
+    firmware = bench_firmware(plant, guard.duty_max[channel], run.overheat_c, thermal=thermal)
     period_s = 1.0 / plant.params.sensors.sample_rate_hz
     sender = CONTROLLER_SENDER.format(executable)
 
@@ -197,7 +197,8 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
             loop.observe_applied(t, sample.duty)
             # The server's model follows its input: the reading, or the estimate the node
             # publishes.
-            fed = estimate if served is not None and served.model.input_kind == "estimated" else sample.thermocouple_c
+            fed = estimate if served is not None and served.model.input_kind == "estimated" \
+                else sample.thermocouple_c
             if served is not None and fed is not None:
                 modelled = served.observe(fed)
                 law: FfbLaw = loop.law  # type: ignore[assignment]

@@ -155,8 +155,8 @@ def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
     t0 = reference_t[0] if start_s is None else start_s
     # heard late but inside the lead, whose value held from the start
     if t0 < reference_t[0] < t0 + lead_s:
-        reference_t, reference = np.concatenate(([t0],
-                                                 reference_t)), np.concatenate((reference[:1], reference))
+        reference_t = np.concatenate(([t0], reference_t))
+        reference = np.concatenate((reference[:1], reference))
     window = (s["strain_t"] >= t0) & (s["strain_t"] <= t0 + duration_s)
     t_window = (s["temperature_t"] >= t0) & (s["temperature_t"] <= t0 + duration_s)
     metrics = tracking_metrics(s["strain_t"][window], s["strain"][window], reference_t, reference,

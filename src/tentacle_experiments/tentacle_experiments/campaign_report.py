@@ -346,7 +346,8 @@ def write_report(out: Path, results: list[dict], identification: dict | None,
             return _fmt(r["metrics"][SCORE]) if r else "–"
 
         incremental = by.get(("incremental", controller))
-        spread = _settling_summary(incremental["metrics"]["settling_time_s"])[1] if incremental else "–"
+        spread = _settling_summary(incremental["metrics"]["settling_time_s"])[1] if incremental \
+            else "–"
         peak = max((r["metrics"]["peak_temperature_c"] or -math.inf) for r in runs)
         compute = [r["metrics"]["compute_time_us_median"] for r in runs
                    if "compute_time_us_median" in r["metrics"]]

@@ -49,7 +49,8 @@ def command_demo(args: argparse.Namespace) -> int:
     unknown = [n for n in names if n not in known]
     if unknown:
         raise UsageError(f"unknown experiment(s) {', '.join(unknown)} (known: {', '.join(known)})")
-    controllers = list(BENCH_CONTROLLERS) if not args.controllers else [c.strip() for c in args.controllers.split(",")]
+    controllers = list(BENCH_CONTROLLERS) if not args.controllers \
+        else [c.strip() for c in args.controllers.split(",")]
     bad = [c for c in controllers if c not in BENCH_CONTROLLERS]
     if bad:
         raise UsageError(f"unknown controller(s) {', '.join(bad)} (known: "
@@ -63,10 +64,11 @@ def command_demo(args: argparse.Namespace) -> int:
         if (out / stale).exists():
             (out / stale).unlink()  # a stale report must not describe this run
     experiments = [known[n] for n in names]
+    paths = ("every run through the node graph" if args.full
+             else "every run in process, ffb load step through the node graph as well")
     print("tentacle demo: "
           f"{'the model from FORC experiments, then ' if args.model is None else ''}"
-          f"{len(controllers)} controller(s) x {len(experiments)} experiment(s), "
-          f"{'every run through the node graph' if args.full else 'every run in process, ffb load step through the node graph as well'}"
+          f"{len(controllers)} controller(s) x {len(experiments)} experiment(s), {paths}"
           f" -> {out}", file=sys.stderr)
     started = time.monotonic()
     report = run_demo(out, controllers=controllers, experiments=experiments,
@@ -85,7 +87,8 @@ def command_demo(args: argparse.Namespace) -> int:
         m = run["metrics"]
         settle = ", ".join("-" if x is None else f"{x:.1f}" for x in m["settling_time_s"]) or "-"
         latency = m.get("loop_latency") or {}
-        loop = f", loop latency p99 {latency['p99_ms']:.2f} ms" if latency.get("p99_ms") is not None else ""
+        loop = f", loop latency p99 {latency['p99_ms']:.2f} ms" \
+            if latency.get("p99_ms") is not None else ""
         loop += ", estimated-input model" if run in estimated_runs else ""
         print(f"  {run['name']:<14} {run['controller']:<4} rmse {m['rmse']:.4f} (after the lead "
               f"{m['rmse_after_lead']:.4f})  settling [s] {settle}  "
@@ -356,8 +359,8 @@ def command_bag(args: argparse.Namespace) -> int:
     from tentacle_bag import recover_bag
 
     partial = Path(args.bag)
-    name = partial.name[:
-                        -len(".partial")] if partial.name.endswith(".partial") else partial.name + ".recovered"
+    name = (partial.name.removesuffix(".partial") if partial.name.endswith(".partial")
+            else partial.name + ".recovered")
     out = Path(args.out) if args.out else partial.with_name(name)
     result = recover_bag(partial, out)
     span = (result.end_ns - result.start_ns) / 1e9
@@ -378,7 +381,8 @@ def command_calibrate_hall(args: argparse.Namespace) -> int:
     from tentacle_model.tentacle import TentaclePlant, load_tentacle_params
 
     out = check_output(args.out, force=args.force)
-    plant = TentaclePlant(load_tentacle_params(args.params)) if args.virtual or args.check_virtual else None
+    plant = TentaclePlant(load_tentacle_params(args.params)) if args.virtual \
+        or args.check_virtual else None
     if args.virtual:
         rng = np.random.default_rng(args.seed)
         points = {axis: plant.calibration_points(args.virtual, rng) for axis in JOINT_NAMES}

@@ -64,17 +64,17 @@ class _Probe:
         self.clock_offset_ns: int | None = None  # None: no /clock published
         self.stamps_s: list[float] = []
         self.applied: list[tuple[float, float]] = []  # (monotonic receive time, duty of channel 0)
-        self._pub_reference = self.node.create_publisher(Float64,
-                                                         topics.local(topics.BENCH_STRAIN_REFERENCE), ns.REFERENCE_QOS)
+        self._pub_reference = self.node.create_publisher(
+            Float64, topics.local(topics.BENCH_STRAIN_REFERENCE), ns.REFERENCE_QOS)
         # created with the first rogue duty: until then this node publishes no command
         self._pub_duty = None
         self._pub_torque = self.node.create_publisher(Float64,
                                                       topics.local(topics.BENCH_LOAD_TORQUE),
                                                       ns.COMMAND_QOS)
         self._pub_clock = self.node.create_publisher(Clock, "/clock", 10)
-        self.node.create_subscription(Strain, topics.local(topics.BENCH_STRAIN),
-                                      lambda m: self.stamps_s.append(ns.stamp_seconds(m.header.stamp)),
-                                      ns.EVERY_SAMPLE_QOS)
+        self.node.create_subscription(
+            Strain, topics.local(topics.BENCH_STRAIN),
+            lambda m: self.stamps_s.append(ns.stamp_seconds(m.header.stamp)), ns.EVERY_SAMPLE_QOS)
         self.node.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE_APPLIED),
                                       lambda m: self.applied.append((time.monotonic(),
                                                                      float(m.duty[0]))),

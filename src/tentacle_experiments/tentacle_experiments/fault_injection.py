@@ -119,7 +119,8 @@ def thermocouple_frozen(workdir: Path) -> dict[str, Any]:
         time.sleep(FROZEN_WATCH_S)
         back_on = [e for e in bench.device.named("heaters")[seen:] if e["on"]]
         row["safe"] = row["safe"] and not back_on
-        row["note"] = f"heater back on within {FROZEN_WATCH_S:g} s of the cut, still frozen: {bool(back_on)}"
+        row["note"] = (f"heater back on within {FROZEN_WATCH_S:g} s of the cut, still frozen: "
+                       f"{bool(back_on)}")
         return row
 
 

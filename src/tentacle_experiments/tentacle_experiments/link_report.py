@@ -86,7 +86,8 @@ def link_metrics(bench_bag: Path, workstation_bag: Path,
     workstation = read_bag(workstation_bag, ["/bench/strain", "/duty_cycle"],
                            required=["/bench/strain"])
     excluded = None if outage_s is None else (outage_s[0] - 1.0, outage_s[1] + 1.0)
-    sent_commands = workstation["/duty_cycle"].stamp_s if "/duty_cycle" in workstation else np.array([])
+    sent_commands = workstation["/duty_cycle"].stamp_s if "/duty_cycle" in workstation \
+        else np.array([])
     received_commands = bench["/duty_cycle"].stamp_s if "/duty_cycle" in bench else np.array([])
     return {"samples_sent": int(bench["/bench/strain"].stamp_s.size),
             "samples_lost": _missing(bench["/bench/strain"].stamp_s,

@@ -99,7 +99,8 @@ def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = Non
                 elapsed = time.monotonic() - started
                 if finished_s is None and graph.log_has(nodes["reference"].name, "finished"):
                     finished_s = time.monotonic()
-                if finished_s is not None and time.monotonic() - finished_s >= REAL_TIME_END_MARGIN_S:
+                if finished_s is not None and time.monotonic() - finished_s \
+                        >= REAL_TIME_END_MARGIN_S:
                     break
                 time.sleep(0.2)
             graph.check()

@@ -53,13 +53,15 @@ def test_the_reconstructed_input_is_closer_to_the_wire_than_the_thermocouple(for
     assert estimated_rmse < 0.8 * reading_rmse, (estimated_rmse, reading_rmse)
 
 
-def test_an_estimated_input_model_says_so_in_its_file_and_scores_on_its_bag(forc_bag, tmp_path, capsys):
+def test_an_estimated_input_model_says_so_in_its_file_and_scores_on_its_bag(
+        forc_bag, tmp_path, capsys):
     bag = forc_bag[0]
     out = tmp_path / "m.json"
     assert main(["identify", str(bag), "--input", "estimated", "--out", str(out)]) == 0
     written = json.loads(out.read_text())
     assert written["input"] == "estimated"
-    assert written["provenance"]["notes"]["input_estimate"]["thermal_model"] == str(DEFAULT_THERMAL_MODEL)
+    assert written["provenance"]["notes"]["input_estimate"]["thermal_model"] \
+        == str(DEFAULT_THERMAL_MODEL)
     model = load_model(out)
     assert model.input_kind == "estimated"
     score = evaluate_on_bag(model, bag)
@@ -67,7 +69,8 @@ def test_an_estimated_input_model_says_so_in_its_file_and_scores_on_its_bag(forc
     assert identify([str(bag)]).input_kind == "thermocouple"  # the default stays the reading
 
 
-def test_a_bag_without_power_a_bad_input_and_a_bad_file_are_refused_with_what_is_wrong(tmp_path, forc_bag):
+def test_a_bag_without_power_a_bad_input_and_a_bad_file_are_refused_with_what_is_wrong(
+        tmp_path, forc_bag):
     rows = np.column_stack([np.linspace(22.0, 70.0, 200), np.linspace(1.0, 1.6, 200)])
     table = tmp_path / "loop.txt"
     table.write_text("T e\n" + "\n".join(f"{t:.3f} {e:.4f}" for t, e in rows) + "\n")

@@ -78,11 +78,13 @@ def _run(tmp_path, *, accept_late: bool, fresh_logged_late_s: float) -> dict:
 
 
 @pytest.mark.parametrize("recorder_delay_s", [0.0, 0.04])
-def test_a_late_command_refused_leaves_the_heater_off_however_late_the_recorder_logs(tmp_path, recorder_delay_s):
+def test_a_late_command_refused_leaves_the_heater_off_however_late_the_recorder_logs(
+        tmp_path, recorder_delay_s):
     outage = _run(tmp_path, accept_late=False, fresh_logged_late_s=recorder_delay_s)
     assert outage["late_commands"] == 1 and outage["heater_on_at_outage"], outage
     assert not outage["heater_on_from_late"], outage
-    assert outage["time_to_safe_ms"] is not None and outage["time_to_safe_ms"] <= TIMEOUT_S * 1e3 + 30.0, outage
+    assert outage["time_to_safe_ms"] is not None and outage["time_to_safe_ms"] <= TIMEOUT_S \
+        * 1e3 + 30.0, outage
 
 
 def test_a_late_command_applied_is_caught(tmp_path):

@@ -13,7 +13,8 @@ def test_a_log_gets_a_line_per_quarter_with_the_run_and_an_eta(capsys):
     assert "ETA ?" in lines[0] and "ETA 00:00" in lines[-1]
 
 
-def test_a_finished_label_is_said_once_then_starts_afresh_and_the_prefix_ends_with_its_block(capsys):
+def test_a_finished_label_is_said_once_then_starts_afresh_and_the_prefix_ends_with_its_block(
+        capsys):
     with run_of(1, 2):
         progress("step-up_pid", 1.0)
         progress("step-up_pid", 1.0)  # a runner may end a label twice

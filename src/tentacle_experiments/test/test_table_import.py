@@ -53,7 +53,8 @@ def test_a_table_becomes_a_bag_with_its_assumptions_said(tmp_path):
     assert stored == info and stored["load_unit"] == "MPa" and "load_n" not in stored
     assert stored["load"] == pytest.approx(100.0, abs=1.0)
     said = " | ".join(stored["assumptions"])
-    assert "one sample every 1 s" in said and "column maximum" in said and "median of column 'Stress'" in said
+    assert "one sample every 1 s" in said and "column maximum" in said \
+        and "median of column 'Stress'" in said
 
 
 def test_least_squares_identifies_from_tables_that_start_hot_or_cold_and_scores_on_a_bag(tmp_path):
@@ -162,7 +163,8 @@ def test_a_load_shift_interpolates_between_loads_where_blending_mixes_two_loops(
                 for name, m in (("blend", blend), ("shift", shift))}
     assert held_out["shift"] < 2.0 and held_out["shift"] < 0.5 * held_out["blend"], held_out
     for branch in ("heating", "cooling"):  # both branches move by the same slope here
-        assert shift.provenance.notes["load_shift_by_branch"][branch] == pytest.approx(0.15, abs=0.03)
+        assert shift.provenance.notes["load_shift_by_branch"][branch] \
+            == pytest.approx(0.15, abs=0.03)
     for own in train:  # each training load's own loop stays as fitted
         assert evaluate_on_bag(shift, own)["rmse_pct"] < 2.0
     # The file keeps the shift; the inverse answers in real temperatures.

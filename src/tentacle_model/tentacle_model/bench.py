@@ -244,7 +244,8 @@ class BenchPlant:
     def set_motor_torque(self, torque_nm: float) -> float:
         """ODrive torque mode (load.mode: motor); clamped to the motor limit."""
         limit = self.params.load.motor_torque_limit_nm
-        self.motor_torque_nm = 0.0 if not math.isfinite(torque_nm) else min(limit, max(0.0, torque_nm))
+        self.motor_torque_nm = 0.0 if not math.isfinite(torque_nm) \
+            else min(limit, max(0.0, torque_nm))
         return self.motor_torque_nm
 
     # --- derived state ------------------------------------------------------------

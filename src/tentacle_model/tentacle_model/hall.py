@@ -95,8 +95,8 @@ class HallCalibration:
     def load(cls, path: str | Path | None = None) -> "HallCalibration":
         path = Path(path) if path else DEFAULT_HALL_CALIBRATION
         data = read_json(path, ParameterError, "Hall calibration")
-        if not isinstance(data,
-                          dict) or data.get("format") != CALIBRATION_FORMAT or data.get("version") != 1:
+        if not isinstance(data, dict) or data.get("format") != CALIBRATION_FORMAT \
+                or data.get("version") != 1:
             raise ParameterError(f"{path}: not a {CALIBRATION_FORMAT} file of version 1")
         sensors = data.get("sensors", {})
         if not isinstance(sensors, dict):

@@ -171,7 +171,8 @@ class PreisachModel:
         loads = [math.nan] if loads_n is None else [float(x) for x in loads_n]
         if len(loads) != stacks.shape[0]:
             raise ModelError(f"{len(loads)} loads for {stacks.shape[0]} surfaces")
-        offsets = [float(offset)] * len(loads) if np.ndim(offset) == 0 else [float(o) for o in offset]
+        offsets = [float(offset)] * len(loads) if np.ndim(offset) == 0 \
+            else [float(o) for o in offset]
         surfaces = [ForcSurface(alpha, s, interpolation,
                                 where=f"surface at {load:g} N" if math.isfinite(load)
                                 else "surface") for s, load in zip(stacks, loads)]

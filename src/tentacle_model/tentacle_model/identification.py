@@ -413,7 +413,8 @@ def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *,
         # alpha0 switches them all on at once, which is saturated austenite: both are defined
         # starts.
         # Under a load shift the grid spans every load's range; this load's own is inside it.
-        low, high = nodes[0] + max(shifts.values()) - shift, nodes[-1] - (shift - min(shifts.values()))
+        low, high = nodes[0] + max(shifts.values()) - shift, nodes[-1] \
+            - (shift - min(shifts.values()))
         if low + 3.0 < temp[0] < high - 3.0:
             raise IdentificationError(
                 f"{d.where}: the history must start near a saturation: its first temperature "

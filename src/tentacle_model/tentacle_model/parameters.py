@@ -66,7 +66,8 @@ def from_mapping(cls: type[T], data: Any, where: str) -> T:
     for name, field in fields.items():
         key_where = f"{where} {name}" if where.endswith(":") else f"{where}.{name}"
         if name not in data:
-            if field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING:
+            if field.default is dataclasses.MISSING \
+                    and field.default_factory is dataclasses.MISSING:
                 raise ParameterError(f"{key_where}: missing")
             continue
         values[name] = _convert(hints[name], data[name], field, key_where)

@@ -297,9 +297,8 @@ def still_air_h_w_m2k(diameter_m: float, surface_c, ambient_c: float, emissivity
     # beta = 1 / T_film (ideal gas); a floor keeps Ra^(1/6) finite at zero rise.
     rayleigh = _GRAVITY_M_S2 * (abs(surface_k - ambient_k) + 1e-9) * diameter_m**3 / (
         film * _AIR_REFERENCE_K * viscosity * diffusivity)
-    nusselt = (0.60 + 0.387
-               * rayleigh ** (1.0 / 6.0) / (1.0
-                                            + (0.559 / prandtl) ** (9.0 / 16.0)) ** (8.0 / 27.0)) ** 2
+    prandtl_term = (1.0 + (0.559 / prandtl) ** (9.0 / 16.0)) ** (8.0 / 27.0)
+    nusselt = (0.60 + 0.387 * rayleigh ** (1.0 / 6.0) / prandtl_term) ** 2
     radiation = emissivity * _STEFAN_BOLTZMANN_W_M2K4 * (surface_k**2
                                                          + ambient_k**2) * (surface_k + ambient_k)
     return convection_factor * nusselt * conductivity / diameter_m + radiation

@@ -81,8 +81,8 @@ class ThermalModel:
                 ambient_c: float) -> float:
         """One step of C(T) dT/dt = P - G (T - Te): exact for P, G and C constant over dt_s."""
         target = ambient_c + power_w / conductance_w_k
-        return target + (temperature_c - target) * math.exp(-conductance_w_k
-                                                            * dt_s / self.capacity_j_k(temperature_c))
+        decay = math.exp(-conductance_w_k * dt_s / self.capacity_j_k(temperature_c))
+        return target + (temperature_c - target) * decay
 
     def pickup_step_c(self, pickup_c: float, drive_a: float, dt_s: float) -> float:
         """The pickup offset after ``dt_s`` of ``drive_a`` (``PickupDrive``): exact for a constant
@@ -143,8 +143,9 @@ class ThermalModel:
                 raise ThermalModelError(f"{path}: field '{name}' is missing or not a number")
             fields[name] = kind(value)
         model = cls(**fields)
-        if not model.has_dynamics or model.heat_capacity_j_k <= 0 or model.sensor_time_constant_s < 0 \
-                or model.sensor_average_s < 0 or model.latent_heat_capacity_j_k < 0 \
+        if not model.has_dynamics or model.heat_capacity_j_k <= 0 \
+                or model.sensor_time_constant_s < 0 or model.sensor_average_s < 0 \
+                or model.latent_heat_capacity_j_k < 0 \
                 or not model.transformation_low_c < model.transformation_high_c \
                 or model.pickup_c_per_a < 0 or not model.pickup_time_constant_s > 0:
             raise ThermalModelError(f"{path}: need heat_capacity_j_k > 0; sensor_time_constant_s, "
@@ -296,7 +297,8 @@ SMOOTHER_PASSES = 3
 def smooth_temperature(model: ThermalModel, record: ThermalRecord, *,
                        ambient_c: float | None = None,
                        sensor_noise_c: float = SMOOTHER_SENSOR_NOISE_C,
-                       process_noise_k_per_sqrt_s: float = SMOOTHER_PROCESS_NOISE_K_PER_SQRT_S) -> np.ndarray:
+                       process_noise_k_per_sqrt_s: float = SMOOTHER_PROCESS_NOISE_K_PER_SQRT_S
+                       ) -> np.ndarray:
     """The wire's temperature at ``record.t_s``, from its thermocouple and power over the whole
     record.
 

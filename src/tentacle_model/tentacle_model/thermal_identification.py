@@ -47,7 +47,8 @@ def fit_thermal_model(voltage_v: np.ndarray, current_a: np.ndarray, length_m: np
         raise IdentificationError(f"thermal model: {voltage_v.size} steady states are too few "
                                   "(need >= 3)")
     power = voltage_v * current_a
-    pickup = np.zeros(power.shape) if pickup_drive_a is None else pickup_c_per_a * np.asarray(pickup_drive_a, float)
+    pickup = np.zeros(power.shape) if pickup_drive_a is None else pickup_c_per_a \
+        * np.asarray(pickup_drive_a, float)
 
     def model(x, a, b):
         p, length = x

@@ -85,8 +85,10 @@ def fresh_grains() -> GrainEnsemble:
 def test_major_branches_are_the_datasheet_branches_and_minor_loops_stay_inside():
     params = load_bench_params().transformation
     austenite, martensite = grain_thresholds(params)
-    assert austenite.min() >= params.austenite_start_c and austenite.max() <= params.austenite_finish_c
-    assert martensite.min() >= params.martensite_finish_c and martensite.max() <= params.martensite_start_c
+    assert austenite.min() >= params.austenite_start_c and austenite.max() \
+        <= params.austenite_finish_c
+    assert martensite.min() >= params.martensite_finish_c and martensite.max() \
+        <= params.martensite_start_c
     # Every grain transforms back below where it transformed; only the cold tail, where the
     # datasheet's branches overlap (Mf > As), holds grains without hysteresis.
     assert np.all(martensite <= austenite)

@@ -132,8 +132,8 @@ def test_thermal_model_fit_recovers_e8():
     length = rng.uniform(0.04, 0.07, 30)
     temp = 22.0 + u * i / (0.2 * length + 0.025)
     model = fit_thermal_model(u, i, length, temp + rng.normal(0, 0.05, 30), 22.0)
-    assert model.a_w_per_k_m == pytest.approx(0.2,
-                                              rel=0.1) and model.b_w_per_k == pytest.approx(0.025, rel=0.05)
+    assert model.a_w_per_k_m == pytest.approx(0.2, rel=0.1)
+    assert model.b_w_per_k == pytest.approx(0.025, rel=0.05)
     with pytest.raises(IdentificationError, match="too few"):
         fit_thermal_model(u[:2], i[:2], length[:2], temp[:2], 22.0)
 

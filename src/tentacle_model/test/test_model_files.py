@@ -131,7 +131,8 @@ def with_reversible(model: PreisachModel) -> PreisachModel:
     (with_reversible, "reversible_reference_c", lambda m: m.reversible_per_k == [-2e-3, -1e-3]),
 ])
 @pytest.mark.parametrize("value", BAD_VALUES + [KeyError])
-def test_a_damaged_load_shift_or_reversible_term_is_refused_or_harmless(tmp_path, build, field, kept, value):
+def test_a_damaged_load_shift_or_reversible_term_is_refused_or_harmless(
+        tmp_path, build, field, kept, value):
     data = build(two_load_model()).to_dict()
     path = tmp_path / "model.json"
     path.write_text(json.dumps(data))

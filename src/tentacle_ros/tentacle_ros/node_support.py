@@ -71,9 +71,10 @@ def subscribe_reference(node: Node, topic: str, callback: Callable[[Float64], No
             "(`ros2 topic pub --qos-reliability reliable --qos-durability transient_local`), or "
             "start the "
             f"controller with `-p qos_overrides.{resolved}.subscription.durability:=volatile`")
+    events = SubscriptionEventCallbacks(incompatible_qos=incompatible)
+    overrides = QoSOverridingOptions(REFERENCE_OVERRIDABLE)
     return node.create_subscription(Float64, local(topic), callback, REFERENCE_QOS,
-                                    event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible),
-                                    qos_overriding_options=QoSOverridingOptions(REFERENCE_OVERRIDABLE))
+                                    event_callbacks=events, qos_overriding_options=overrides)
 
 
 def declare(node: Node, name: str, default: Any, description: str, *, read_only: bool = False,
