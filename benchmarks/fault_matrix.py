@@ -1,4 +1,5 @@
-"""The fault matrix: each fault injected into a running bench loop, and what the safety layer did.
+"""
+The fault matrix: each fault injected into a running bench loop, and what the safety layer did.
 
     ./tentacle exec python benchmarks/fault_matrix.py [--only NAME,NAME] [--json]
 
@@ -31,7 +32,7 @@ def _number(value, digits: int = 1) -> str:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument("--only", default="", help="comma-separated fault names (default: all)")
     parser.add_argument("--json", action="store_true", help="one JSON object instead of the table")
     args = parser.parse_args()

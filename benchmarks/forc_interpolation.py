@@ -1,4 +1,5 @@
-"""How far between the nodes of a 3 degC FORC grid the Preisach model's surface interpolation is
+"""
+How far between the nodes of a 3 degC FORC grid the Preisach model's surface interpolation is
 off.
 
     ./tentacle exec python benchmarks/forc_interpolation.py [--grid-step 3] [--histories 20]
@@ -55,8 +56,10 @@ DENSITIES = {
 
 
 class RelayGrid:
-    """The exact reference: weighted relays at cell centres every ``spacing_k`` K (alpha >
-    beta)."""
+    """
+    The exact reference: weighted relays at cell centres every ``spacing_k`` K (alpha >
+    beta).
+    """
 
     def __init__(self, density, spacing_k: float):
         centres = np.arange(LOW_C + spacing_k / 2, HIGH_C, spacing_k)
@@ -87,7 +90,7 @@ class RelayGrid:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument("--grid-step", type=float, default=3.0,
                         help="FORC grid step, K (divides 39 K)")
     parser.add_argument("--histories", type=int, default=20,

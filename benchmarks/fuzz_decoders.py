@@ -1,4 +1,5 @@
-"""10^5 fuzzed frames through both decoders: the host's Python one and the firmware's C++ one.
+"""
+10^5 fuzzed frames through both decoders: the host's Python one and the firmware's C++ one.
 
     ./tentacle exec python benchmarks/fuzz_decoders.py [--frames 100000] [--ber 1e-3]
 

@@ -1,4 +1,5 @@
-"""The tentacle's loop latency, measured where the bar means it: in real time, as on the hardware.
+"""
+The tentacle's loop latency, measured where the bar means it: in real time, as on the hardware.
 
     ./tentacle exec python benchmarks/loop_latency.py [--seconds 150] [--runs 1] [--rate-factor 1]
 
@@ -60,8 +61,10 @@ sys.exit(ns.spin_nodes([lambda i=i: Echo(i) for i in range(6)], "echo", sys.argv
 
 
 def bare_hop_ms(seconds: float) -> tuple[float, float]:
-    """(p50, p99) of a sample's publish to its first answer from six echo nodes in one other
-    process."""
+    """
+    (p50, p99) of a sample's publish to its first answer from six echo nodes in one other
+    process.
+    """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
@@ -121,7 +124,7 @@ def bare_hop_ms(seconds: float) -> tuple[float, float]:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument("--seconds", type=float, default=LEAD_S + 30.0,
                         help=f"sim time per run, the {LEAD_S:g} s lead included (default: lead + "
                              "30 s)")

@@ -1,4 +1,5 @@
-"""What limits the hysteresis model on held-out loops: the model, or the temperature it is fed?
+"""
+What limits the hysteresis model on held-out loops: the model, or the temperature it is fed?
 
     ./tentacle exec python benchmarks/model_input.py [--load 2.5] [--inputs
 thermocouple,wire,observer,compensated]

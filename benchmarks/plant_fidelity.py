@@ -1,4 +1,5 @@
-"""The virtual plant against the thesis's observations: one table, one row per observation.
+"""
+The virtual plant against the thesis's observations: one table, one row per observation.
 
     ./tentacle exec python benchmarks/plant_fidelity.py [--quick]
 
@@ -17,7 +18,7 @@ from tentacle_experiments import fidelity_rows, format_table
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="the test suite's short version")
     args = parser.parse_args()
     started = time.monotonic()

@@ -1,4 +1,5 @@
-"""Speed of the virtual bench as a multiple of real time, and its calibration figures.
+"""
+Speed of the virtual bench as a multiple of real time, and its calibration figures.
 
     ./tentacle exec python benchmarks/plant_speed.py
 

@@ -1,4 +1,5 @@
-"""Speed of PreisachModel.update / inverse against a transcription of the thesis's code.
+"""
+Speed of PreisachModel.update / inverse against a transcription of the thesis's code.
 
     ./tentacle exec python benchmarks/preisach_speed.py
 

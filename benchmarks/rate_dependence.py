@@ -1,4 +1,5 @@
-"""How much of the hysteresis model's rate dependence is the thermocouple's lag (thesis fig. 3.15,
+"""
+How much of the hysteresis model's rate dependence is the thermocouple's lag (thesis fig. 3.15,
 ch. 7)?
 
     ./tentacle exec python benchmarks/rate_dependence.py [--bags DIR] [--method least-squares]

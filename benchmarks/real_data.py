@@ -1,4 +1,5 @@
-"""Models on real springs: import measured isobaric loops, identify, score on held-out loads.
+"""
+Models on real springs: import measured isobaric loops, identify, score on held-out loads.
 
     ./tentacle exec python benchmarks/real_data.py --data DIR [--train 50,100,200] [--json]
 
@@ -34,7 +35,7 @@ VARIANTS = ("blend", "shift", "auto", "auto+reversible")
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument("--data", required=True,
                         help="folder of filtered_data_<stress>MPa.txt tables")
     parser.add_argument("--train", default="50,100,200", help="stresses to identify from, MPa")

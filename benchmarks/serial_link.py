@@ -1,4 +1,5 @@
-"""The serial path, measured: serial_driver <-> pty <-> the firmware core (virtual_device).
+"""
+The serial path, measured: serial_driver <-> pty <-> the firmware core (virtual_device).
 
     ./tentacle exec python benchmarks/serial_link.py [--seconds 20]
 

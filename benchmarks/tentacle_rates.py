@@ -1,4 +1,5 @@
-"""The tentacle's cone at every speed: in process, through the graph faster than real time (in
+"""
+The tentacle's cone at every speed: in process, through the graph faster than real time (in
 lockstep) and in real time, under each controller.
 
     ./tentacle exec python benchmarks/tentacle_rates.py [--rates 1,2] [--controllers
@@ -28,7 +29,7 @@ SCORE = "mean_rmse_deg_x1y1x2y2"
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument("--rates", default="1,2", help="rate factors of the graph runs")
     parser.add_argument("--controllers", default=",".join(TENTACLE_CONTROLLERS))
     args = parser.parse_args()

@@ -1,4 +1,5 @@
-"""Does the tentacle's controller survive the graph's latency tail? (thesis §4.3; the demo's cone)
+"""
+Does the tentacle's controller survive the graph's latency tail? (thesis §4.3; the demo's cone)
 
     ./tentacle exec python benchmarks/tentacle_robustness.py [--seeds 6] [--share 0.2]
 [--max-late-s 0.06]

@@ -1,4 +1,5 @@
-"""The bench loop on one host and split across two, side by side: latency and message loss.
+"""
+The bench loop on one host and split across two, side by side: latency and message loss.
 
     ./tentacle exec python benchmarks/two_hosts.py [--seconds 120] [--repeats 1] [--outage-s 2]
 [--discovery static-peers] [--json]
@@ -50,8 +51,10 @@ def summary(metrics: dict) -> dict:
 
 
 def combined(runs: list[dict]) -> dict:
-    """Several runs of one kind: the medians of their p50, p99 and RMSE, the sums of their counts,
-    and every run's p99."""
+    """
+    Several runs of one kind: the medians of their p50, p99 and RMSE, the sums of their counts,
+    and every run's p99.
+    """
     out = {key: round(float(np.median([r[key] for r in runs])), 5 if key == "rmse" else 2)
            for key in ("p50_ms", "p99_ms", "rmse")}
     out.update({key: sum(r[key] for r in runs)
@@ -62,7 +65,7 @@ def combined(runs: list[dict]) -> dict:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument("--seconds", type=float, default=120.0,
                         help="the sine's span after a 10 s lead (s)")
     parser.add_argument("--discovery", choices=[m for m in DISCOVERY_MODES if m != "localhost"],

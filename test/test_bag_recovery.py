@@ -1,5 +1,7 @@
-"""A recording killed with SIGKILL: what reached the disk is a complete bag after
-`./tentacle bag recover`, short of at most the flush period."""
+"""
+A recording killed with SIGKILL: what reached the disk is a complete bag after
+`./tentacle bag recover`, short of at most the flush period.
+"""
 
 from __future__ import annotations
 
@@ -54,8 +56,10 @@ def test_a_killed_recording_is_recovered_but_for_its_last_second(tmp_path):
 
 
 def test_a_full_disk_stops_the_recording_with_an_error_and_a_readable_prefix(tmp_path):
-    """A file-size limit (what a full disk looks like to the writer) on the recorder: it stops
-    recording, says ERROR on /diagnostics and in its log, and what it wrote recovers."""
+    """
+    A file-size limit (what a full disk looks like to the writer) on the recorder: it stops
+    recording, says ERROR on /diagnostics and in its log, and what it wrote recovers.
+    """
     from graph_helpers import Probe
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 

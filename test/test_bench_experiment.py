@@ -133,8 +133,10 @@ def synthetic_model(path):
 
 
 def test_feedforward_feedback_cascade_through_the_graph(tmp_path):
-    """bench_ffb with preisach_server: the feedforward is in use, the loop settles, nothing
-    overheats."""
+    """
+    bench_ffb with preisach_server: the feedforward is in use, the loop settles, nothing
+    overheats.
+    """
     import numpy as np
     model = synthetic_model(tmp_path / "model.json")
     run = BenchRun("ffb", parse_reference("steps:1.0:1.3:0.15", lead_s=15.0, hold_s=15.0),
@@ -193,8 +195,10 @@ def test_ffb_without_its_model_service_falls_back_to_feedback_and_says_so(tmp_pa
 
 
 def test_the_in_process_loop_gives_the_graphs_metrics(experiment, tmp_path):
-    """The same run without DDS (bench_inprocess): same parameters, plant and sample order, so the
-    same step response; it leaves the same bag, metrics.json and plot."""
+    """
+    The same run without DDS (bench_inprocess): same parameters, plant and sample order, so the
+    same step response; it leaves the same bag, metrics.json and plot.
+    """
     from tentacle_experiments import run_bench_inprocess
 
     out, run, graph = experiment

@@ -108,8 +108,10 @@ def test_a_numeric_option_out_of_range_is_refused_before_anything_runs(tmp_path,
                          [("identify", "no_such_bag"), ("identify-thermal", "no_such_bag"),
                           ("calibrate-hall", "--virtual", "5")])
 def test_an_output_file_is_never_replaced_silently_nor_a_folder_taken_for_one(tmp_path, command):
-    """identify, identify-thermal and calibrate-hall check --out before any work: an existing file
-    needs --force, a folder is a one-line error; the old file is untouched either way."""
+    """
+    identify, identify-thermal and calibrate-hall check --out before any work: an existing file
+    needs --force, a folder is a one-line error; the old file is untouched either way.
+    """
     existing = tmp_path / "out.json"
     existing.write_text('{"kept": true}\n')
     result = run_cli(*command, "--out", str(existing))

@@ -1,7 +1,9 @@
-"""The house rules of docs/architecture.md ("Where things live") that code can check: no module
+"""
+The house rules of docs/architecture.md ("Where things live") that code can check: no module
 of a package imports one that imports it back (at any depth, function-level imports included:
 those are how a circle hides), and no file runs past ~500 lines unless the architecture names it
-with its reason."""
+with its reason.
+"""
 
 from __future__ import annotations
 
@@ -16,8 +18,10 @@ ARCHITECTURE = ROOT / "docs" / "architecture.md"
 
 
 def package_imports(package_dir: Path) -> dict[str, set[str]]:
-    """Each module of the package (by name) -> the package's modules it imports, anywhere in it
-    but under ``if TYPE_CHECKING:`` (an annotation's import, which never runs)."""
+    """
+    Each module of the package (by name) -> the package's modules it imports, anywhere in it
+    but under ``if TYPE_CHECKING:`` (an annotation's import, which never runs).
+    """
     package = package_dir.name
     modules = {p.stem: p for p in package_dir.glob("*.py") if p.stem != "__init__"}
     graph: dict[str, set[str]] = {}
@@ -44,8 +48,10 @@ def package_imports(package_dir: Path) -> dict[str, set[str]]:
 
 
 def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
-    """Every elementary circle found by depth-first search, each reported once (from its least
-    member)."""
+    """
+    Every elementary circle found by depth-first search, each reported once (from its least
+    member).
+    """
     found: list[list[str]] = []
 
     def visit(start: str, node: str, path: list[str]) -> None:

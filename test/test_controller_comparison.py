@@ -1,5 +1,7 @@
-"""report.md, summary.json and the overlay plots of the chapter-3 demo, from given run results (no
-graph here)."""
+"""
+report.md, summary.json and the overlay plots of the chapter-3 demo, from given run results (no
+graph here).
+"""
 
 import json
 
@@ -45,8 +47,10 @@ def test_report_checks_the_bars_with_their_numbers(tmp_path):
 
 
 def test_a_graph_check_is_reported_beside_its_in_process_twin(tmp_path):
-    """The quick demo's run made both ways: both rows, the graph's loop latency, the graph named
-    among what went through it, and summary.json keeps the pair."""
+    """
+    The quick demo's run made both ways: both rows, the graph's loop latency, the graph named
+    among what went through it, and summary.json keeps the pair.
+    """
     events = [{"time_s": 20.0, "peak_error": 0.03, "recovery_s": 0.25, "load_from_n": 2.5,
                "load_to_n": 3.0}]
     twin = {**run("disturbance", "ffb", {**metrics(0.03, after=0.0035), "disturbance": events}),
@@ -68,8 +72,10 @@ def test_a_graph_check_is_reported_beside_its_in_process_twin(tmp_path):
 
 
 def test_the_estimated_input_model_is_reported_beside_the_thermocouple_model(tmp_path):
-    """gs with the estimated-input model: its row beside the same run with model.json, the ratio
-    of their RMSEs, the model's held-out scores, and summary.json keeps both."""
+    """
+    gs with the estimated-input model: its row beside the same run with model.json, the ratio
+    of their RMSEs, the model's held-out scores, and summary.json keeps both.
+    """
     twin = {**run("step-up", "gs", metrics(0.05, settling=[2.0], after=0.0600)),
             "path": "in-process"}
     with_estimate = {**run("step-up", "gs", metrics(0.05, settling=[1.8], after=0.0540)),
@@ -114,8 +120,10 @@ def test_the_overlay_plot_draws_each_controller_with_its_error(tmp_path):
 
 
 def test_the_quick_demo_runs_what_the_graph_does_not_run_in_process_and_says_which(tmp_path):
-    """run_demo: a run outside QUICK_GRAPH_RUNS runs in process only (its bag, metrics.json and
-    plot as a graph run leaves them), and the result and the report name the path each run took."""
+    """
+    run_demo: a run outside QUICK_GRAPH_RUNS runs in process only (its bag, metrics.json and
+    plot as a graph run leaves them), and the result and the report name the path each run took.
+    """
     from tentacle_experiments import bench_metrics
     from tentacle_experiments import Experiment, run_demo
 

@@ -1,6 +1,8 @@
-"""Every row of the fault matrix, on the real path (firmware core on a pty, serial_driver,
+"""
+Every row of the fault matrix, on the real path (firmware core on a pty, serial_driver,
 bench_pid, DDS) and on the mock: the fault is injected into a running loop and the safety layer
-must act."""
+must act.
+"""
 
 from __future__ import annotations
 

@@ -1,8 +1,10 @@
-"""Fuzz: seeded byte-level mutations of real files of every kind a user hands the stack (bags,
+"""
+Fuzz: seeded byte-level mutations of real files of every kind a user hands the stack (bags,
 model files, thermal models, Hall calibrations, tables, calibration points). Each read ends in the
 data or in the reader's own error naming the file, never a traceback; a bag that still reads holds
 exactly what was written (a changed byte in it is refused, not read as other numbers), and what
-``recover_bag`` salvages from it is messages that were written."""
+``recover_bag`` salvages from it is messages that were written.
+"""
 
 from __future__ import annotations
 
@@ -27,8 +29,10 @@ STRAIN = "tentacle_msgs/msg/Strain"
 
 
 def mutate(data: bytes, rng: np.random.Generator) -> bytes:
-    """One random damage: bits flipped, a cut, bytes inserted or repeated, a number made huge, a
-    BOM."""
+    """
+    One random damage: bits flipped, a cut, bytes inserted or repeated, a number made huge, a
+    BOM.
+    """
     kind = int(rng.integers(7))
     at = int(rng.integers(len(data)))
     if kind == 0:
@@ -53,8 +57,10 @@ def mutate(data: bytes, rng: np.random.Generator) -> bytes:
 
 
 def outcome(read, error: type[Exception], path: Path):
-    """The value ``read()`` returns, or None for ``error`` naming ``path``; anything else fails the
-    test."""
+    """
+    The value ``read()`` returns, or None for ``error`` naming ``path``; anything else fails the
+    test.
+    """
     try:
         return read()
     except error as problem:

@@ -1,5 +1,7 @@
-"""Identification end to end: experiment bag -> model file -> held-out evaluation, and bad
-input."""
+"""
+Identification end to end: experiment bag -> model file -> held-out evaluation, and bad
+input.
+"""
 
 import json
 import subprocess

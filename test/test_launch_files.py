@@ -1,4 +1,5 @@
-"""The graphs of ``tentacle_bringup.graphs`` name executables that the packages install and
+"""
+The graphs of ``tentacle_bringup.graphs`` name executables that the packages install and
 parameter sections that exist; the launch files start exactly those graphs.
 
 ``launch`` is not installable here, so the launch files (and launch_support) are read as

@@ -1,5 +1,7 @@
-"""flake8 on the project's own Python at ament's 99 columns (.flake8), as ament_flake8 runs in a
-ROS package's tests: the code, the tests, the benchmarks and the tools."""
+"""
+flake8 on the project's own Python at ament's 99 columns (.flake8), as ament_flake8 runs in a
+ROS package's tests: the code, the tests, the benchmarks and the tools.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +10,13 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+CODE = ("src", "test", "benchmarks", "tools", "conftest.py")
+# ament_pep257's default: pydocstyle's every check but these.
+AMENT_PEP257_IGNORE = ("D100", "D101", "D102", "D103", "D104", "D105", "D106", "D107", "D203",
+                       "D212", "D404")
+# Not yet: a blank line after the summary, its period, its imperative mood, its first word's
+# capital, and no signature in it.
+PENDING_PEP257 = ("D205", "D400", "D401", "D402", "D403", "D415")
 
 
 def flake8(*paths: str | Path, cwd: Path = ROOT) -> subprocess.CompletedProcess:
@@ -16,7 +25,7 @@ def flake8(*paths: str | Path, cwd: Path = ROOT) -> subprocess.CompletedProcess:
 
 
 def test_the_project_passes_flake8_at_99_columns():
-    result = flake8("src", "test", "benchmarks", "tools", "conftest.py")
+    result = flake8(*CODE)
     assert result.returncode == 0, result.stdout[-4000:] + result.stderr[-2000:]
 
 
@@ -26,3 +35,23 @@ def test_flake8_finds_a_long_line_and_an_unused_import(tmp_path):
     result = flake8(bad, cwd=tmp_path)
     assert result.returncode == 1, result.stdout
     assert "E501" in result.stdout and "F401" in result.stdout, result.stdout
+
+
+def pydocstyle(*paths: str | Path, ignore: tuple[str, ...]) -> subprocess.CompletedProcess:
+    command = [sys.executable, "-m", "pydocstyle", f"--ignore={','.join(ignore)}",
+               "--match=.*\\.py", "--match-dir=[^\\._].*", *map(str, paths)]
+    return subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=600)
+
+
+def test_the_docstrings_pass_ament_pep257_but_the_pending_codes():
+    paths = [p for p in CODE if (ROOT / p).exists()]
+    result = pydocstyle(*paths, ignore=AMENT_PEP257_IGNORE + PENDING_PEP257)
+    assert result.returncode == 0, result.stdout[-4000:] + result.stderr[-2000:]
+
+
+def test_pydocstyle_finds_a_summary_on_the_quotes_line(tmp_path):
+    bad = tmp_path / "bad.py"
+    bad.write_text('def f():\n    """Two lines,\n    the summary on the first."""\n')
+    result = pydocstyle(bad, ignore=AMENT_PEP257_IGNORE + PENDING_PEP257)
+    assert result.returncode == 1, result.stdout
+    assert "D213" in result.stdout and "D209" in result.stdout, result.stdout

@@ -132,9 +132,11 @@ def test_motor_load_follows_the_torque_topic(tmp_path):
 
 
 def test_a_second_driver_on_the_bench_stops_both_until_one_is_gone(tmp_path):
-    """Two mock drivers on one domain and namespace would interleave /bench/strain: each sees the
+    """
+    Two mock drivers on one domain and namespace would interleave /bench/strain: each sees the
     other's publisher, stops its samples with every heater at 0, and says so; alone again, the
-    first resumes."""
+    first resumes.
+    """
     graph = start_graph(tmp_path, NodeSpec("tentacle_driver", "mock_driver", "first_driver", [],
                                            {"rate_factor": 10.0, "diagnostics_period_s": 0.25}))
     probe = Probe("rival_probe")
@@ -168,9 +170,11 @@ def test_a_second_driver_on_the_bench_stops_both_until_one_is_gone(tmp_path):
 
 
 def test_a_claimer_before_the_controller_takes_nothing_and_blocks_no_cooling(tmp_path):
-    """A node that commands channel 0 before bench_pid starts, and keeps at it: not a configured
+    """
+    A node that commands channel 0 before bench_pid starts, and keeps at it: not a configured
     owner, so it heats nothing; while it publishes the command topic, the DDS graph shows a
-    stranger and no raise is taken from anyone; once it is gone, bench_pid heats."""
+    stranger and no raise is taken from anyone; once it is gone, bench_pid heats.
+    """
     from std_msgs.msg import Float64
     graph = start_graph(tmp_path, NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [],
                                            {"rate_factor": 10.0, "diagnostics_period_s": 0.25}))

@@ -1,5 +1,7 @@
-"""Two benches on one domain, each in its own namespace: every node and topic of a bench moves
-with it (the parameter files apply there too), and neither hears the other."""
+"""
+Two benches on one domain, each in its own namespace: every node and topic of a bench moves
+with it (the parameter files apply there too), and neither hears the other.
+"""
 
 from __future__ import annotations
 

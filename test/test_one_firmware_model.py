@@ -1,4 +1,5 @@
-"""One firmware model: mock_driver and serial_driver on virtual_device publish the same samples.
+"""
+One firmware model: mock_driver and serial_driver on virtual_device publish the same samples.
 
 Both run the firmware core over the same virtual bench (the mock in process, the device behind
 a real pty and the serial protocol); the probe gives both the same duty program over DDS, and

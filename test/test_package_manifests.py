@@ -1,5 +1,7 @@
-"""Every import of a package's code is declared in its package.xml with a rosdep key, so that
-`rosdep install --from-paths src` on a normal ROS install brings everything the code needs."""
+"""
+Every import of a package's code is declared in its package.xml with a rosdep key, so that
+`rosdep install --from-paths src` on a normal ROS install brings everything the code needs.
+"""
 
 from __future__ import annotations
 
@@ -72,8 +74,10 @@ def test_the_manifests_are_format_3():
 
 
 def test_the_model_package_is_plain_python():
-    """tentacle_model (plant, models, identification, topic names) runs without ROS: no rclpy and
-    no message package, in its code or its package.xml."""
+    """
+    tentacle_model (plant, models, identification, topic names) runs without ROS: no rclpy and
+    no message package, in its code or its package.xml.
+    """
     code = list((SRC / "tentacle_model" / "tentacle_model").rglob("*.py"))
     ros = sorted(m for m in imported_modules(code) if m in ROS_MODULES - {"tentacle_model"})
     assert not ros, (
@@ -99,8 +103,10 @@ def public_packages() -> list[str]:
 
 
 def test_a_package_with_public_names_is_imported_only_through_them():
-    """docs/architecture.md, "Public names": outside its own folder, a package that lists its
-    public names in ``__init__`` is imported as ``from pkg import name``, never ``pkg.module``."""
+    """
+    docs/architecture.md, "Public names": outside its own folder, a package that lists its
+    public names in ``__init__`` is imported as ``from pkg import name``, never ``pkg.module``.
+    """
     root = SRC.parent
     public = public_packages()
     assert "tentacle_bag" in public

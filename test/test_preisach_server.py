@@ -1,5 +1,7 @@
-"""preisach_server over DDS: state from /bench/temperature, inverse service that leaves the
-state."""
+"""
+preisach_server over DDS: state from /bench/temperature, inverse service that leaves the
+state.
+"""
 
 import math
 

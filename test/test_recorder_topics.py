@@ -1,5 +1,7 @@
-"""The recorder as a ROS user expects: any topic (a type it learns from the graph) with its
-publishers' offered QoS stored, every topic with all_topics, and a timestamped default name."""
+"""
+The recorder as a ROS user expects: any topic (a type it learns from the graph) with its
+publishers' offered QoS stored, every topic with all_topics, and a timestamped default name.
+"""
 
 from __future__ import annotations
 
@@ -93,8 +95,10 @@ def test_all_topics_and_a_timestamped_name(tmp_path):
 
 
 def test_recorders_started_together_each_get_a_bag_and_none_crashes(tmp_path):
-    """Four recorders started in the same second, all on the default timestamped name in one
-    folder: each takes the first free name (``_2``, ``_3``, ...) and closes a complete bag."""
+    """
+    Four recorders started in the same second, all on the default timestamped name in one
+    folder: each takes the first free name (``_2``, ``_3``, ...) and closes a complete bag.
+    """
     graph = start_graph(tmp_path)
     for k in range(4):
         graph.start(NodeSpec("tentacle_bag", "recorder", f"recorder{k}", [], {}), cwd=tmp_path)

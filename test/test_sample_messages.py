@@ -1,5 +1,7 @@
-"""One message builder: what a driver publishes for a sample over DDS and what the bag writer of
-the offline experiments stores for the same sample are the same messages, field by field."""
+"""
+One message builder: what a driver publishes for a sample over DDS and what the bag writer of
+the offline experiments stores for the same sample are the same messages, field by field.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""serial_driver against the firmware core on a real pty (virtual_device), over DDS.
+"""
+serial_driver against the firmware core on a real pty (virtual_device), over DDS.
 
 And against a scripted peer on a pty of the test's own, for the faults the real firmware
 never makes: duplicates, reordering, truncation, garbage, another protocol version.
@@ -379,10 +380,12 @@ def test_bench_pid_closes_its_loop_through_the_serial_path(tmp_path):
 
 
 def test_full_duty_over_the_pty_is_cut_by_the_sent_thermal_model_and_held_until_a_reset(tmp_path):
-    """The hardware path of the overheat cut: serial_driver sends the spring's THERMAL_MODEL over
+    """
+    The hardware path of the overheat cut: serial_driver sends the spring's THERMAL_MODEL over
     the pty, the firmware core cuts a full-duty wire below 85 degC, the cut holds while the owner
     keeps asking, and ~/reset_overheat while still hot ends in the firmware's refusal of
-    CLEAR_FAULT."""
+    CLEAR_FAULT.
+    """
     from std_srvs.srv import Trigger
 
     from tentacle_model.thermal import DEFAULT_THERMAL_MODEL

@@ -1,5 +1,7 @@
-"""The suite's own rules: a module whose tests share a module-scoped fixture is one xdist group
-(conftest.py), so that two workers do not build the fixture twice."""
+"""
+The suite's own rules: a module whose tests share a module-scoped fixture is one xdist group
+(conftest.py), so that two workers do not build the fixture twice.
+"""
 
 from __future__ import annotations
 

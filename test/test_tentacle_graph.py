@@ -1,6 +1,8 @@
-"""The tentacle graph over DDS: the six axis controllers (one process of six nodes, or six
+"""
+The tentacle graph over DDS: the six axis controllers (one process of six nodes, or six
 processes) on the mock driver's tentacle, the experiment runner's metrics from the bag, the same
-figures at any rate factor and in process, and the bad inputs the issue names."""
+figures at any rate factor and in process, and the bad inputs the issue names.
+"""
 
 from __future__ import annotations
 
@@ -70,11 +72,13 @@ def tentacle(tmp_path):
 
 
 def test_faster_than_real_time_every_command_lands_at_the_next_sample_as_in_process(tmp_path):
-    """Lockstep: at 4x each sample waits for all six controllers' answers, so every command
+    """
+    Lockstep: at 4x each sample waits for all six controllers' answers, so every command
     (stamped with the sample it answers) is what the firmware applies over the next sample
     period, as in process; the rate factor then changes the wall time, not the loop. (The cone's
     RMSE itself moves by tens of percent with 10 ms of reference timing, in process too:
-    benchmarks/tentacle_rates.py prints it at 1x, 2x and in process.)"""
+    benchmarks/tentacle_rates.py prints it at 1x, 2x and in process.)
+    """
     reference = parse_tentacle_reference("conical:20:20", lead_s=10.0, hold_s=10.0)
     run_tentacle(TentacleRun("cone-4x", reference, "pid", rate_factor=4.0), tmp_path / "cone-4x")
     series = read_bag(tmp_path / "cone-4x" / "bag", [topics.DUTY_CYCLE, topics.DUTY_CYCLE_APPLIED,
@@ -102,9 +106,11 @@ def test_faster_than_real_time_every_command_lands_at_the_next_sample_as_in_proc
 
 def test_a_reference_beyond_the_range_is_clamped_and_a_second_controller_stops_every_raise(
         tentacle):
-    """A controller wired onto x1's spring by mistake is a publisher of /duty_cycle outside the
+    """
+    A controller wired onto x1's spring by mistake is a publisher of /duty_cycle outside the
     configured owners: while it runs the driver takes no raise from anyone (it could be sending
-    under x1_controller's name) and names it on /diagnostics; no channel passes its ceiling."""
+    under x1_controller's name) and names it on /diagnostics; no channel passes its ceiling.
+    """
     graph, probe = tentacle
     node = probe.node
     status: list[AxisStatus] = []

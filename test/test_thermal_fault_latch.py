@@ -1,5 +1,7 @@
-"""A bench controller over DDS: a thermocouple that disagrees with the thermal observer cuts the
-heat and keeps it cut when the reading looks plausible again, until ~/reset_thermal_fault."""
+"""
+A bench controller over DDS: a thermocouple that disagrees with the thermal observer cuts the
+heat and keeps it cut when the reading looks plausible again, until ~/reset_thermal_fault.
+"""
 
 from __future__ import annotations
 
@@ -21,8 +23,10 @@ AMBIENT_C = 22.0
 
 
 class FakeBench:
-    """The driver's side of the loop, played by the test at 40 Hz: a spring at rest, no heater
-    power, and a thermocouple reading whatever ``reading_c`` says."""
+    """
+    The driver's side of the loop, played by the test at 40 Hz: a spring at rest, no heater
+    power, and a thermocouple reading whatever ``reading_c`` says.
+    """
 
     def __init__(self, probe: Probe):
         node = probe.node

@@ -1,4 +1,5 @@
-"""The bench graph split across two hosts (network namespaces joined by a veth pair), over DDS.
+"""
+The bench graph split across two hosts (network namespaces joined by a veth pair), over DDS.
 
 The driver (mock_driver, or serial_driver with the firmware core on a pty) runs on the ``bench``
 host, the controller, the reference generator and the recorder on the ``workstation`` host, in
@@ -135,8 +136,10 @@ SERIAL_RUN = replace(RUN, reference=parse_reference("step:1.0:1.3", lead_s=8.0, 
 
 
 def test_the_serial_path_closes_its_loop_across_two_hosts(tmp_path):
-    """virtual_device + serial_driver on the bench host: the same loop as on one host, every sample
-    recorded."""
+    """
+    virtual_device + serial_driver on the bench host: the same loop as on one host, every sample
+    recorded.
+    """
     one = run_bench(SERIAL_RUN, tmp_path / "one", domain_id=domain())
     with VirtualHosts("static-peers") as hosts:
         two = run_bench(SERIAL_RUN, tmp_path / "two", domain_id=domain(), hosts=hosts)

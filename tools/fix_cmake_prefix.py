@@ -1,4 +1,5 @@
-"""Rewrite the interpreter prefix that the ROS 2 PyPI wheels hard-code in their CMake exports.
+"""
+Rewrite the interpreter prefix that the ROS 2 PyPI wheels hard-code in their CMake exports.
 
 The message wheels are built under /opt/python/cp311-cp311 and their exported CMake
 targets name that prefix's Python and NumPy include directories; CMake then refuses to

@@ -1,4 +1,5 @@
-"""tentacle_bag: the stack's rosbag2/MCAP bags, as rosbag2 keeps bag I/O in packages of its own.
+"""
+tentacle_bag: the stack's rosbag2/MCAP bags, as rosbag2 keeps bag I/O in packages of its own.
 
 What other packages, the benchmarks and the tests may import is named here; the modules behind
 it are this package's own business. No module here imports another tentacle package's internals

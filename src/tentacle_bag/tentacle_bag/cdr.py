@@ -21,7 +21,8 @@ _MARKED = {"float64": ("<f8", 1234.5678901, 0.125), "float32": ("<f4", 4321.375,
 
 
 class CdrTemplate:
-    """Fast CDR for a message whose layout never changes: rosbags' bytes for a prototype,
+    """
+    Fast CDR for a message whose layout never changes: rosbags' bytes for a prototype,
     with the fields that vary patched in place.
 
     ``build(**values)`` makes the message from the varying fields (every string and
@@ -69,14 +70,16 @@ class CdrTemplate:
 
 
 class FixedLayout:
-    """The numbers of a topic whose messages share one CDR layout, read with numpy as columns.
+    """
+    The numbers of a topic whose messages share one CDR layout, read with numpy as columns.
 
     rosbags deserialises a message in tens of microseconds of Python, and a 2-hour FORC bag
     holds over a million. A bench topic's messages differ only in their numbers (frame ids,
     sender names and sequence lengths stay), so the offset of every number is found once, by
     serialising the first message with marker values, and every message is read at those
     offsets. ``decode`` refuses (returns None) a topic whose messages differ anywhere else, in
-    length or in any other byte; rosbags then reads it as before."""
+    length or in any other byte; rosbags then reads it as before.
+    """
 
     def __init__(self, store: Typestore, msgtype: str, first: bytes):
         self._store = store
@@ -135,8 +138,10 @@ class FixedLayout:
         return values
 
     def decode(self, payloads: list[bytes]) -> dict[str, np.ndarray] | None:
-        """Every number of every payload as columns (n values, or n x count for a sequence),
-        or None if a payload differs from the first anywhere but in its numbers."""
+        """
+        Every number of every payload as columns (n values, or n x count for a sequence),
+        or None if a payload differs from the first anywhere but in its numbers.
+        """
         size = len(self._fixed)
         if any(len(p) != size for p in payloads):
             return None

@@ -10,10 +10,12 @@ GAP_STATUS_NAME = "recorder: gaps"
 
 
 def header_stamp_ns(cdr: bytes) -> int:
-    """The header stamp of a serialised message that starts with a std_msgs/Header, ns.
+    """
+    The header stamp of a serialised message that starts with a std_msgs/Header, ns.
 
     CDR: a 4-byte encapsulation header (byte 1 odd: little endian), then the Header's
-    builtin_interfaces/Time (int32 sec, uint32 nanosec)."""
+    builtin_interfaces/Time (int32 sec, uint32 nanosec).
+    """
     sec, nanosec = struct.unpack_from("<iI" if cdr[1] & 1 else ">iI", cdr, 4)
     return sec * 1_000_000_000 + nanosec
 
@@ -32,8 +34,10 @@ class Gap:
 
 
 class GapDetector:
-    """Finds silences in sampled streams from their stamps (not their arrival: a network outage,
-    a driver stall and a dropped burst look the same, and it works under sim time too)."""
+    """
+    Finds silences in sampled streams from their stamps (not their arrival: a network outage,
+    a driver stall and a dropped burst look the same, and it works under sim time too).
+    """
 
     def __init__(self, threshold_s: float) -> None:
         if not threshold_s > 0.0:
@@ -43,8 +47,10 @@ class GapDetector:
         self.gaps: list[Gap] = []
 
     def observe(self, topic: str, stamp_ns: int) -> Gap | None:
-        """A sample of ``topic`` stamped ``stamp_ns``; the gap it ends, if any (out-of-order ones
-        are ignored)."""
+        """
+        A sample of ``topic`` stamped ``stamp_ns``; the gap it ends, if any (out-of-order ones
+        are ignored).
+        """
         last = self._last_ns.get(topic)
         if last is not None and stamp_ns <= last:
             return None

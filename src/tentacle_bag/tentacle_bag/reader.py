@@ -1,4 +1,5 @@
-"""Reading bags back: a rosbag2 directory or a bare .mcap, every topic as a ``Series``.
+"""
+Reading bags back: a rosbag2 directory or a bare .mcap, every topic as a ``Series``.
 
 Bags are rosbag2 directories (metadata.yaml + one .mcap) written with rosbags, so that
 ``ros2 bag``, Foxglove and rosbags all read them; a bare .mcap recorded elsewhere reads too.
@@ -24,8 +25,10 @@ from .store import BagError, typestore
 
 
 class LazyMessages(Sequence):
-    """A topic's messages, deserialised by rosbags on first use (a fixed layout's columns
-    usually make that unnecessary)."""
+    """
+    A topic's messages, deserialised by rosbags on first use (a fixed layout's columns
+    usually make that unnecessary).
+    """
 
     def __init__(self, payloads: list[bytes], deserialize: Callable[[bytes], object]):
         self._payloads = payloads
@@ -51,9 +54,11 @@ class LazyMessages(Sequence):
 
 @dataclass
 class Series:
-    """One topic's messages: log times (s), header stamps (s, NaN without header), the time of
+    """
+    One topic's messages: log times (s), header stamps (s, NaN without header), the time of
     each (its stamp, else its log time) in integer ns, messages, and, for a topic of one fixed
-    layout, its numbers as columns by field path."""
+    layout, its numbers as columns by field path.
+    """
 
     log_time_s: np.ndarray
     stamp_s: np.ndarray
@@ -67,11 +72,13 @@ class Series:
         return np.where(np.isfinite(self.stamp_s), self.stamp_s, self.log_time_s)
 
     def time_since_s(self, origin_ns: int) -> np.ndarray:
-        """``time_s`` as seconds after ``origin_ns``, from the integer nanoseconds. Seconds since
+        """
+        ``time_s`` as seconds after ``origin_ns``, from the integer nanoseconds. Seconds since
         the epoch in float64 are rounded to 2.4e-7 s, differently for every start time, so the
         numerics on them (interpolation weights, steps) came out different for the same recording
         made on another day; after its own origin a recording gives the same numbers whenever it
-        was made."""
+        was made.
+        """
         return (self.time_ns - origin_ns) * 1e-9
 
     def values(self, path: str) -> np.ndarray:
@@ -103,9 +110,11 @@ YEAR_2020_S = 1_577_836_800.0
 
 
 def timeline_check(path: str | Path, expected_s: float | None, tolerance: float = 0.01) -> dict:
-    """A bag's timeline against its experiment's span ``expected_s`` (None: only the start is
+    """
+    A bag's timeline against its experiment's span ``expected_s`` (None: only the start is
     checked): ``problem`` says what is wrong, a start before 2020 (logged on a clock that had
-    not started) or a duration more than ``tolerance`` off, or is None."""
+    not started) or a duration more than ``tolerance`` off, or is None.
+    """
     start_s, duration_s = bag_timeline(path)
     problem = None
     if start_s < YEAR_2020_S:
@@ -119,8 +128,10 @@ def timeline_check(path: str | Path, expected_s: float | None, tolerance: float 
 
 
 def bag_namespace(topics: Iterable[str]) -> str:
-    """The namespace a bag's stack topics were recorded in ('' for none): the prefix before every
-    docs/architecture.md name in it. A bag of two benches (two namespaces) is refused."""
+    """
+    The namespace a bag's stack topics were recorded in ('' for none): the prefix before every
+    docs/architecture.md name in it. A bag of two benches (two namespaces) is refused.
+    """
     found = set()
     for topic in topics:
         for known in KNOWN_TOPICS:
@@ -137,11 +148,13 @@ def bag_namespace(topics: Iterable[str]) -> str:
 
 def read_bag(path: str | Path, topics: list[str] | None = None, *, required: list[str] = (),
              namespace: str | None = None) -> dict[str, Series]:
-    """Read a bag directory or a bare .mcap; every topic in ``required`` must be present.
+    """
+    Read a bag directory or a bare .mcap; every topic in ``required`` must be present.
 
     Topics are keyed by their docs/architecture.md names: a bench recorded in a namespace
     (/lab1/bench/strain) reads as one without (/bench/strain). ``namespace`` picks one when the
-    bag holds several; by default the bag's only one (``bag_namespace``)."""
+    bag holds several; by default the bag's only one (``bag_namespace``).
+    """
     path = Path(path)
     if not path.exists():
         raise BagError(f"{path}: no such bag")
@@ -196,8 +209,10 @@ def read_bag(path: str | Path, topics: list[str] | None = None, *, required: lis
 
 def _series(path: Path, topic: str, store: Typestore, msgtype: str, log_time_ns: np.ndarray,
             payloads: list[bytes]) -> Series:
-    """One topic's Series: numpy columns where the messages share a fixed layout (every stamp
-    from them), else every message deserialised now, so a bad one is named at once."""
+    """
+    One topic's Series: numpy columns where the messages share a fixed layout (every stamp
+    from them), else every message deserialised now, so a bad one is named at once.
+    """
 
     def deserialize(data: bytes) -> object:
         try:
@@ -236,9 +251,11 @@ INFO_NUMBERS = ("load_n", "load", "ambient_c")
 
 
 def experiment_info(series: dict[str, Series], path: str | Path) -> dict:
-    """The bag's /experiment/info (its last message) as a JSON object, {} without one. A message
+    """
+    The bag's /experiment/info (its last message) as a JSON object, {} without one. A message
     that is not a JSON object, or a load or ambient that is not a finite number, is a BagError
-    naming the bag and the topic: the identification would read the wrong load from it."""
+    naming the bag and the topic: the identification would read the wrong load from it.
+    """
     info = series.get(EXPERIMENT_INFO)
     if info is None or not info.messages:
         return {}

@@ -1,4 +1,5 @@
-"""recorder: every topic of the bench graph -> a rosbag2 bag with MCAP storage.
+"""
+recorder: every topic of the bench graph -> a rosbag2 bag with MCAP storage.
 
 Raw subscriptions hand the CDR bytes as they came off the wire to rosbags (rclpy's
 serialize_message pads its output, which rosbags rejects). Each message is logged at
@@ -153,10 +154,12 @@ class Recorder(Node):
                                   else ""))
 
     def _open_bag(self, output: str, declared: dict) -> BagWriter:
-        """The bag's writer under ``<name>.partial``. An explicit ``output`` that exists is
+        """
+        The bag's writer under ``<name>.partial``. An explicit ``output`` that exists is
         refused; the default timestamped name takes the first free ``_2``, ``_3``, ... suffix, so
         recorders started in the same second each get a bag of their own (the check and the
-        creation race: the creation decides)."""
+        creation race: the creation decides).
+        """
         base = output or bag_name()
         if not Path(base).parent.is_dir():
             raise ValueError(f"recorder: {Path(base).parent}: no such folder for the bag")
@@ -177,17 +180,21 @@ class Recorder(Node):
                          "never overwritten")
 
     def resolve(self, name: str) -> tuple[str, str | None]:
-        """``name`` as this node resolves it, and its docs/architecture.md name if it is one of the
+        """
+        ``name`` as this node resolves it, and its docs/architecture.md name if it is one of the
         stack's topics (with or without the leading slash: the bench's in this node's
-        namespace)."""
+        namespace).
+        """
         canonical = "/" + name.lstrip("/")
         if canonical in KNOWN_TOPICS:
             return self.resolve_topic_name(topics.local(canonical)), canonical
         return self.resolve_topic_name(name), None
 
     def discover(self) -> None:
-        """Subscribe to the pending (or, with all_topics, every new) topic whose type a publisher
-        shows, with a QoS every publisher matches, and store their offered profiles."""
+        """
+        Subscribe to the pending (or, with all_topics, every new) topic whose type a publisher
+        shows, with a QoS every publisher matches, and store their offered profiles.
+        """
         for topic, types in self.get_topic_names_and_types():
             if topic in self.writer.connections or topic in self.unrecordable:
                 continue
@@ -285,8 +292,10 @@ class Recorder(Node):
                                {"errno": error.errno, "partial": str(self.writer.path)})
 
     def close(self) -> None:
-        """Finalise the bag and move it into place (called on shutdown); after a failed write the
-        partial recording stays where it is, for ``bag recover``."""
+        """
+        Finalise the bag and move it into place (called on shutdown); after a failed write the
+        partial recording stays where it is, for ``bag recover``.
+        """
         if self.failed is not None:
             self.get_logger().error(f"bag not finished ({self.unwritten} message(s) not written): "
                                     f"./tentacle bag recover {self.writer.path}")

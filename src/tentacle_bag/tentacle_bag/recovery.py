@@ -1,4 +1,5 @@
-"""Recovering the MCAP file of a killed or damaged recording into a complete bag.
+"""
+Recovering the MCAP file of a killed or damaged recording into a complete bag.
 
 Only what holds is kept: a chunk whose CRC-32 does not match its bytes (``BagWriter`` stores
 real ones), a record cut short or one that does not parse is dropped and said.
@@ -34,8 +35,10 @@ class _Torn(Exception):
 
 
 class _Damaged(Exception):
-    """A record whose bytes are whole but wrong: a CRC that does not match, text that is not
-    UTF-8."""
+    """
+    A record whose bytes are whole but wrong: a CRC that does not match, text that is not
+    UTF-8.
+    """
 
 
 class _Cursor:
@@ -66,10 +69,12 @@ class _Cursor:
 
 def _mcap_records(data: _Cursor, schemas: dict, channels: dict, messages: list, dropped: list[str],
                   origin: int = 0) -> None:
-    """Schema (0x03), Channel (0x04) and Message (0x05) records, Chunks (0x06) opened; the rest
+    """
+    Schema (0x03), Channel (0x04) and Message (0x05) records, Chunks (0x06) opened; the rest
     skipped. Only what a record holds whole is kept; a chunk that fails its CRC or does not parse
     is dropped whole and said in ``dropped`` (``origin``: the data's offset in the file, for
-    that)."""
+    that).
+    """
     while data.left():
         at = origin + data.at
         opcode, length = data.uint(1), data.uint(8)
@@ -118,11 +123,13 @@ def _mcap_records(data: _Cursor, schemas: dict, channels: dict, messages: list, 
 
 
 def recover_bag(partial: Path, out: Path) -> Recovered:
-    """A complete rosbag2 bag at ``out`` (metadata, statistics, summary) from the MCAP file of an
+    """
+    A complete rosbag2 bag at ``out`` (metadata, statistics, summary) from the MCAP file of an
     interrupted recording in ``partial`` (killed: no footer, no metadata.yaml). Every message in
     the complete chunks whose CRC holds is kept, in order, with its topic, type and offered QoS;
     the torn end and every damaged chunk are dropped and said. ``partial`` is left as it was, and
-    ``out`` appears only once complete. Nothing readable is a BagError."""
+    ``out`` appears only once complete. Nothing readable is a BagError.
+    """
     from rosbags.rosbag2.metadata import parse_qos
 
     files = sorted(partial.glob("*.mcap")) if partial.is_dir() else [partial]

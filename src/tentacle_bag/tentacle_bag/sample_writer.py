@@ -1,5 +1,7 @@
-"""The in-process sample writer: an experiment run without DDS writes the bag a graph run
-records."""
+"""
+The in-process sample writer: an experiment run without DDS writes the bag a graph run
+records.
+"""
 
 from __future__ import annotations
 
@@ -25,17 +27,21 @@ SAMPLE_TOPICS = [topics.BENCH_STRAIN, topics.BENCH_TEMPERATURE, topics.BENCH_POW
 
 
 class SampleWriter:
-    """The driver's topics of each firmware sample of an in-process run, written into a bag as a
+    """
+    The driver's topics of each firmware sample of an in-process run, written into a bag as a
     driver would publish them and the recorder store them (the same message trees, CDR by
-    template)."""
+    template).
+    """
 
     def __init__(self, bag: Path, info: dict, start_ns: int | None = None,
                  extra_topics: dict | None = None,
                  sender: str = "identification_experiment"):
-        """``start_ns``: the ROS time of plant time 0 (default now: as a driver maps device time 0
+        """
+        ``start_ns``: the ROS time of plant time 0 (default now: as a driver maps device time 0
         to the time it started, so the bag's timeline is the day it was recorded, not 1970).
         ``extra_topics``: more topics (name -> (type, Qos)) that ``write`` fills; ``sender``: the
-        commands' DutyCycle.sender."""
+        commands' DutyCycle.sender.
+        """
         self.start_ns = time.time_ns() if start_ns is None else start_ns
         self.store = typestore()
         declared = {t: (topics.BENCH_TOPICS[t],
@@ -56,9 +62,11 @@ class SampleWriter:
             self.store.types["std_msgs/msg/String"](data=json.dumps(info)), "std_msgs/msg/String"))
 
     def _templates(self, temperature_variance: float) -> dict[str, CdrTemplate]:
-        """One CDR template per topic, from the trees the drivers publish
+        """
+        One CDR template per topic, from the trees the drivers publish
         (``tentacle_ros.messages``): the fields a sample changes are patched in, everything else is
-        as live."""
+        as live.
+        """
         store = self.store
 
         def template(topic: str, tree: Callable[..., dict],
@@ -94,8 +102,10 @@ class SampleWriter:
         return ns, ns // 1_000_000_000, ns % 1_000_000_000
 
     def write(self, topic: str, t_s: float, build: Callable[[Any, Any], Any]) -> None:
-        """One message on an extra topic at plant time ``t_s``: ``build(types, header)`` makes
-        it."""
+        """
+        One message on an extra topic at plant time ``t_s``: ``build(types, header)`` makes
+        it.
+        """
         ns, sec, nanosec = self.stamp(t_s)
         t = self.store.types
         stamp = t["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
@@ -103,8 +113,10 @@ class SampleWriter:
         self.writer.write(topic, ns, self.store.serialize_cdr(build(t, header), self.types[topic]))
 
     def sample(self, plant: BenchPlant, command: float | None, s: BenchSample) -> None:
-        """The driver's topics of the firmware sample ``s`` of ``plant``, and ``command`` if
-        any."""
+        """
+        The driver's topics of the firmware sample ``s`` of ``plant``, and ``command`` if
+        any.
+        """
         if self.templates is None:
             self.templates = self._templates(plant.params.sensors.thermocouple_noise_c ** 2)
         ns, sec, nanosec = self.stamp(s.time_s)

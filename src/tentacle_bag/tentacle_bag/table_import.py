@@ -1,4 +1,5 @@
-"""import-table: a measured table (text or MATLAB .mat) -> a bag the identification reads.
+"""
+import-table: a measured table (text or MATLAB .mat) -> a bag the identification reads.
 
 Real SMA data comes as tables: a temperature and a strain column, sometimes a time and a
 stress or load column. This writes them as the driver would have published them, a rosbag2

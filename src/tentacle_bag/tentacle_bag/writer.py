@@ -1,4 +1,5 @@
-"""Writing bags: rosbag2 directories with MCAP storage, crash-safe by the second, never
+"""
+Writing bags: rosbag2 directories with MCAP storage, crash-safe by the second, never
 overwritten.
 
 No rclpy: recording nodes hand raw CDR bytes to ``BagWriter``. Every chunk carries its CRC-32
@@ -36,8 +37,10 @@ CHUNK_CRC_OFFSET = 1 + 8 + 8 + 8 + 8
 
 
 class BagWriter:
-    """A rosbag2 (MCAP storage) bag being written; ``close`` finalises it. Until then every
-    FLUSH_PERIOD_S of log time is on disk as complete chunks, which ``recover_bag`` reads back."""
+    """
+    A rosbag2 (MCAP storage) bag being written; ``close`` finalises it. Until then every
+    FLUSH_PERIOD_S of log time is on disk as complete chunks, which ``recover_bag`` reads back.
+    """
 
     def __init__(self, path: str | Path, topics: dict[str, tuple[str, Qos]]):
         path = Path(path)
@@ -75,13 +78,15 @@ class BagWriter:
         self.counts[topic] = 0
 
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
-        """One serialised message at log time ``timestamp_ns`` (its publish time too).
+        """
+        One serialised message at log time ``timestamp_ns`` (its publish time too).
 
         The MCAP Message record goes straight into rosbags' open chunk, with the bookkeeping its
         ``Writer.write`` does: that path builds a BytesIO and six small writes per message, the
         largest single cost of recording a FORC campaign. rosbags is pinned
         (tools/requirements.txt) and a test holds the bytes equal to its own write's, so an upgrade
-        that moves its internals fails there, not in a bag."""
+        that moves its internals fails there, not in a bag.
+        """
         if not self._open:
             raise BagError(f"{self.path}: the bag is closed")
         connection = self.connections[topic]
@@ -113,16 +118,20 @@ class BagWriter:
             self._flushed_ns = timestamp_ns
 
     def flush(self) -> None:
-        """The messages so far as a complete chunk in the file, handed to the OS (rosbags' MCAP
-        storage: ``close_chunk``, then its file's buffer)."""
+        """
+        The messages so far as a complete chunk in the file, handed to the OS (rosbags' MCAP
+        storage: ``close_chunk``, then its file's buffer).
+        """
         storage = self._writer.storage
         if self._open and storage is not None and storage.chunk.bio.tell():
             self._close_chunk()
             storage.bio.flush()
 
     def _close_chunk(self) -> None:
-        """rosbags' ``close_chunk``, then the chunk's CRC-32 written into its record, which
-        rosbags' reader and ``recover_bag`` check."""
+        """
+        rosbags' ``close_chunk``, then the chunk's CRC-32 written into its record, which
+        rosbags' reader and ``recover_bag`` check.
+        """
         storage = self._writer.storage
         crc = crc32(storage.chunk.bio.getbuffer())
         start = storage.bio.tell()
@@ -141,9 +150,11 @@ class BagWriter:
 
 
 def set_aside(path: Path) -> Path:
-    """Rename a recording or run in the way (a stale ``.partial`` of an interrupted run, an older
+    """
+    Rename a recording or run in the way (a stale ``.partial`` of an interrupted run, an older
     run of the same name) to ``<name>.<time it was last written>``, and say so on stderr: nothing
-    the runners do deletes a recording."""
+    the runners do deletes a recording.
+    """
     stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(path.stat().st_mtime))
     aside = path.with_name(f"{path.name}.{stamp}")
     n = 1
@@ -156,9 +167,11 @@ def set_aside(path: Path) -> Path:
 
 
 def finish_bag(partial: Path, final: Path) -> Path:
-    """Move a closed bag from ``partial`` to ``final``, its storage files renamed after ``final``
+    """
+    Move a closed bag from ``partial`` to ``final``, its storage files renamed after ``final``
     (rosbags names them after the directory it wrote: a finished bag must not hold
-    ``*.partial.mcap``) and metadata.yaml pointed at them. Refuses to overwrite ``final``."""
+    ``*.partial.mcap``) and metadata.yaml pointed at them. Refuses to overwrite ``final``.
+    """
     if final.exists():
         raise BagError(f"{final}: already exists; a bag is never overwritten")
     metadata_path = partial / "metadata.yaml"

@@ -1,6 +1,8 @@
-"""Damaged bags: every chunk carries its CRC-32, a reader refuses changed bytes with the bag's
+"""
+Damaged bags: every chunk carries its CRC-32, a reader refuses changed bytes with the bag's
 name, and recovery keeps exactly the chunks that hold, says what it dropped and refuses when none
-does."""
+does.
+"""
 
 from __future__ import annotations
 

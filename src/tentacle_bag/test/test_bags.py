@@ -1,5 +1,7 @@
-"""bags: the header stamp read straight from CDR bytes, the gap detector the recorder uses, and a
-recording in the way set aside rather than deleted."""
+"""
+bags: the header stamp read straight from CDR bytes, the gap detector the recorder uses, and a
+recording in the way set aside rather than deleted.
+"""
 
 import pytest
 
@@ -101,9 +103,11 @@ def test_a_bag_of_two_benches_names_its_namespaces_and_reads_one_on_request(tmp_
 
 def test_fixed_layout_columns_read_every_number_as_rosbags_does_and_anything_else_falls_back(
         tmp_path):
-    """Strain, DutyCycle and BatteryState (float64, float32, int32, uint32, sequences, NaN,
+    """
+    Strain, DutyCycle and BatteryState (float64, float32, int32, uint32, sequences, NaN,
     negatives) as numpy columns, equal bit for bit to rosbags' messages; a topic whose frame id
-    changes mid-bag, or whose sequences change length, is deserialised message by message."""
+    changes mid-bag, or whose sequences change length, is deserialised message by message.
+    """
     import numpy as np
 
     from tentacle_bag import BagWriter, field_value, read_bag, rosbags_qos
@@ -181,11 +185,13 @@ def test_a_message_that_does_not_decode_is_named_even_among_fixed_layout_ones(tm
 
 
 def test_the_fast_write_path_writes_the_bytes_rosbags_own_write_does(tmp_path, monkeypatch):
-    """BagWriter.write puts MCAP records into rosbags' open chunk itself; the bag (every chunk,
+    """
+    BagWriter.write puts MCAP records into rosbags' open chunk itself; the bag (every chunk,
     index and statistic, and metadata.yaml) is byte for byte what rosbags' Writer.write makes
     of the same messages, across chunk boundaries and out-of-order log times, but for the chunk
     CRCs, which BagWriter computes and rosbags leaves 0. (The periodic flush is BagWriter's own
-    policy, not rosbags': off here, so the chunks close at rosbags' size.)"""
+    policy, not rosbags': off here, so the chunks close at rosbags' size.)
+    """
     from tentacle_bag import BagWriter, rosbags_qos
     from tentacle_bag import writer as bag_writer
 
@@ -243,8 +249,10 @@ def chunk_starts(data: bytes) -> list[int]:
 
 
 def chunk_crcs(data: bytes) -> list[tuple[int, int]]:
-    """(stored CRC, CRC-32 of the uncompressed records) of every chunk of an uncompressed MCAP
-    file."""
+    """
+    (stored CRC, CRC-32 of the uncompressed records) of every chunk of an uncompressed MCAP
+    file.
+    """
     from binascii import crc32
 
     out = []

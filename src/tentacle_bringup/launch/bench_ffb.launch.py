@@ -1,4 +1,5 @@
-"""The bench under the feedforward-feedback cascade (§3.5), with preisach_server: the graph
+"""
+The bench under the feedforward-feedback cascade (§3.5), with preisach_server: the graph
 ``tentacle_bringup.graphs.bench_graph("ffb")``.
 
     ros2 launch tentacle_bringup bench_ffb.launch.py model:=dual.json reference:=sine:1.25:0.25:120

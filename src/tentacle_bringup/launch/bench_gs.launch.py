@@ -1,4 +1,5 @@
-"""The bench under the gain-scheduled PID (§3.6): the graph
+"""
+The bench under the gain-scheduled PID (§3.6): the graph
 ``tentacle_bringup.graphs.bench_graph("gs")``.
 
     ros2 launch tentacle_bringup bench_gs.launch.py model:=dual.json reference:=steps:0.9:1.5:0.1

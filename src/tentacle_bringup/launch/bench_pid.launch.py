@@ -1,4 +1,5 @@
-"""The bench under the PID (thesis §3.4): the graph ``tentacle_bringup.graphs.bench_graph("pid")``.
+"""
+The bench under the PID (thesis §3.4): the graph ``tentacle_bringup.graphs.bench_graph("pid")``.
 
     ros2 launch tentacle_bringup bench_pid.launch.py driver:=mock_driver
 reference:=steps:0.9:1.5:0.1

@@ -1,4 +1,5 @@
-"""The tentacle under six axis controllers: the graph ``tentacle_bringup.graphs.tentacle_graph``.
+"""
+The tentacle under six axis controllers: the graph ``tentacle_bringup.graphs.tentacle_graph``.
 
     ros2 launch tentacle_bringup tentacle.launch.py driver:=serial_driver controller:=recommended \
         reference:=conical:20:60

@@ -1,4 +1,5 @@
-"""tentacle_bringup: how the stack is started, as nav2_bringup holds launch and parameters only.
+"""
+tentacle_bringup: how the stack is started, as nav2_bringup holds launch and parameters only.
 
 ``launch/`` and ``config/`` for ``ros2 launch``; ``graphs`` describes each node graph once, as
 data, for the launch files and the experiment runners alike; ``processes`` starts a graph's

@@ -1,4 +1,5 @@
-"""The node graphs, described once as data: the launch files start them with ``ros2 launch``,
+"""
+The node graphs, described once as data: the launch files start them with ``ros2 launch``,
 the experiment runners (``run_bench``, ``run_tentacle``) with their run's parameters on top.
 
 Plain Python (neither ``launch`` nor rclpy): a value that a launch file only knows at launch
@@ -26,8 +27,10 @@ TENTACLE_CONFIG = "tentacle.yaml"
 
 
 def share_config(name: str) -> Path:
-    """A parameter file of tentacle_bringup's ``config/`` (installed share, else the source
-    tree)."""
+    """
+    A parameter file of tentacle_bringup's ``config/`` (installed share, else the source
+    tree).
+    """
     try:
         from ament_index_python.packages import get_package_share_directory
         path = Path(get_package_share_directory("tentacle_bringup")) / "config" / name
@@ -40,12 +43,14 @@ def share_config(name: str) -> Path:
 
 @dataclass(frozen=True)
 class GraphNode:
-    """One node of a graph: ``role`` is what a runner knows it by (driver, controller,
+    """
+    One node of a graph: ``role`` is what a runner knows it by (driver, controller,
     model_server, reference, recorder, or an axis name); ``parameters`` go on top of the graph's
     parameter file, which the node reads unless ``reads_file`` is False (its parameters are
     then all in ``parameters``, as the axis controllers' merged sections are). A process of
     several nodes (``axis_controllers``) has each node's own in ``node_parameters``, by node
-    name; ``parameters`` then apply to all of them."""
+    name; ``parameters`` then apply to all of them.
+    """
 
     role: str
     package: str
@@ -72,9 +77,11 @@ def bench_config(controller: str) -> str:
 def bench_graph(controller: str, *, driver: Any = "mock_driver", model_file: Any = None,
                 reference: Any = None,
                 bag: Any = None) -> list[GraphNode]:
-    """The bench: the driver, bench_<law> (and preisach_server for ffb), the reference generator
+    """
+    The bench: the driver, bench_<law> (and preisach_server for ffb), the reference generator
     and the recorder. ``model_file``: gs's and ffb's model (None: the parameter file's);
-    ``reference``, ``bag``: the reference spec and the bag directory (None: the file's)."""
+    ``reference``, ``bag``: the reference spec and the bag directory (None: the file's).
+    """
     bench_config(controller)
     model = {} if model_file is None else {"model_file": model_file}
     nodes = [GraphNode("driver", "tentacle_driver", driver, driver, "bench")]
@@ -96,9 +103,11 @@ def bench_graph(controller: str, *, driver: Any = "mock_driver", model_file: Any
 
 
 def axis_parameters(config: dict, controller: str, axis: str) -> dict:
-    """``axis``'s parameters from the parsed tentacle.yaml: the shared section of ``controller``,
+    """
+    ``axis``'s parameters from the parsed tentacle.yaml: the shared section of ``controller``,
     then the ``<axis>_controller`` section's overrides (per-axis gains, channel map), then the
-    axis."""
+    axis.
+    """
     if controller not in TENTACLE_CONTROLLERS or controller not in config:
         raise ValueError(f"unknown tentacle controller '{controller}' (have "
                          f"{', '.join(TENTACLE_CONTROLLERS)})")
@@ -107,8 +116,10 @@ def axis_parameters(config: dict, controller: str, axis: str) -> dict:
 
 
 def axis_node_parameters(config: dict, controller: str) -> dict[str, dict]:
-    """Every axis controller's parameters (``axis_parameters``) by its node name,
-    <axis>_controller."""
+    """
+    Every axis controller's parameters (``axis_parameters``) by its node name,
+    <axis>_controller.
+    """
     return {f"{axis}_controller": axis_parameters(config, controller,
                                                   axis) for axis in TENTACLE_AXES}
 
@@ -116,9 +127,11 @@ def axis_node_parameters(config: dict, controller: str) -> dict[str, dict]:
 def tentacle_graph(config: dict, controller: str, *, driver: Any = "mock_driver",
                    reference: Any = None,
                    bag: Any = None, layout: str = TENTACLE_LAYOUTS[0]) -> list[GraphNode]:
-    """The tentacle: the driver, six axis controllers (``axis_parameters``; ``layout``: one
+    """
+    The tentacle: the driver, six axis controllers (``axis_parameters``; ``layout``: one
     process of six nodes, role ``axes``, or six processes, roles the axes' names), the reference
-    generator and the recorder of every tentacle topic; ``config``: the parsed tentacle.yaml."""
+    generator and the recorder of every tentacle topic; ``config``: the parsed tentacle.yaml.
+    """
     if layout not in TENTACLE_LAYOUTS:
         raise ValueError(f"unknown layout '{layout}' (have {', '.join(TENTACLE_LAYOUTS)})")
     sections = axis_node_parameters(config, controller)

@@ -1,4 +1,5 @@
-"""What every launch file of tentacle_bringup shares: the graphs of ``tentacle_bringup.graphs``
+"""
+What every launch file of tentacle_bringup shares: the graphs of ``tentacle_bringup.graphs``
 as launch actions, DDS discovery and the split across two hosts.
 
 Only the launch files import this module (it needs ``launch``, which a ROS install has).
@@ -38,8 +39,10 @@ DISCOVERY_RANGES = ("LOCALHOST", "SUBNET", "OFF", "SYSTEM_DEFAULT")
 
 
 def network_arguments() -> list:
-    """The ``discovery_range``, ``static_peers`` and ``host`` arguments, and the environment they
-    set."""
+    """
+    The ``discovery_range``, ``static_peers`` and ``host`` arguments, and the environment they
+    set.
+    """
     return [
         DeclareLaunchArgument("discovery_range", default_value="LOCALHOST",
                               choices=list(DISCOVERY_RANGES),
@@ -66,8 +69,10 @@ def on_host(role: str) -> IfCondition:
 
 
 def graph_arguments() -> list:
-    """The ``namespace``, ``use_sim_time`` and ``port`` arguments, and the actions that apply them
-    to every node after them in the file."""
+    """
+    The ``namespace``, ``use_sim_time`` and ``port`` arguments, and the actions that apply them
+    to every node after them in the file.
+    """
     def given(name: str) -> IfCondition:
         return IfCondition(PythonExpression(["'", LaunchConfiguration(name), "' != ''"]))
     return [
@@ -90,9 +95,11 @@ def config_path(name: str) -> str:
 
 
 def launch_nodes(graph: list[GraphNode], params_file: str) -> list:
-    """Each node of ``graph`` as a launch_ros Node on its host, with the parameter file (if it
+    """
+    Each node of ``graph`` as a launch_ros Node on its host, with the parameter file (if it
     reads it) and its own parameters on top; a process of several nodes gets their sections as a
-    file of its own (``write_node_parameters``) and keeps their names."""
+    file of its own (``write_node_parameters``) and keeps their names.
+    """
     actions = []
     for n in graph:
         files = [params_file] if n.reads_file else []
@@ -132,8 +139,10 @@ def bench_launch(law: str) -> LaunchDescription:
 
 
 def tentacle_launch() -> LaunchDescription:
-    """The tentacle under six axis controllers (``controller``: recommended | pid) with
-    config/tentacle.yaml."""
+    """
+    The tentacle under six axis controllers (``controller``: recommended | pid) with
+    config/tentacle.yaml.
+    """
     params = config_path(TENTACLE_CONFIG)
 
     def nodes(context) -> list:

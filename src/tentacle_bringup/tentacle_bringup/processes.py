@@ -1,4 +1,5 @@
-"""The process starter: a node graph run as separate processes, as ``ros2 launch`` would.
+"""
+The process starter: a node graph run as separate processes, as ``ros2 launch`` would.
 
 Each node is the installed executable (``install/PKG/lib/PKG/EXE``, the file
 ``ros2 run`` starts) with ``--ros-args`` parameters; its output goes to a log file.
@@ -64,11 +65,13 @@ _held_domain: tuple[int, IO[str]] | None = None
 
 
 def free_domain_id() -> int:
-    """This process's own ROS domain id: the first of 1..101 whose lock file no other process
+    """
+    This process's own ROS domain id: the first of 1..101 whose lock file no other process
     holds.
 
     The lock (``DOMAIN_LOCK_DIR/<id>.lock``, fcntl) is held until the process ends, so concurrent
-    runs and test sessions on one machine never share a domain; every call returns the same id."""
+    runs and test sessions on one machine never share a domain; every call returns the same id.
+    """
     global _held_domain
     if _held_domain is not None:
         return _held_domain[0]
@@ -103,16 +106,20 @@ class NodeSpec:
     @classmethod
     def of(cls, node: GraphNode, params_file: Path, parameters: dict[str, Any] | None = None,
            niceness: int = 0) -> NodeSpec:
-        """``node`` of a ``graphs`` graph, as ``ros2 launch`` starts it, with ``parameters`` on
-        top."""
+        """
+        ``node`` of a ``graphs`` graph, as ``ros2 launch`` starts it, with ``parameters`` on
+        top.
+        """
         return cls(node.package, node.executable, node.name,
                    [params_file] if node.reads_file else [],
                    {**node.parameters, **(parameters or {})}, niceness,
                    node_parameters=node.node_parameters)
 
     def command(self, node_params_file: Path | None = None) -> list[str]:
-        """The process's command line; ``node_params_file``: ``node_parameters`` written out
-        (``write_node_parameters``). A process of several nodes keeps their own names."""
+        """
+        The process's command line; ``node_params_file``: ``node_parameters`` written out
+        (``write_node_parameters``). A process of several nodes keeps their own names.
+        """
         cmd = [str(executable_path(self.package, self.executable)), "--ros-args"]
         if not self.node_parameters:
             cmd += ["-r", f"__node:={self.name}"]
@@ -143,8 +150,10 @@ class Graph:
         self.processes: list[tuple[NodeSpec, subprocess.Popen, Path]] = []
 
     def start(self, spec: NodeSpec, host: Host | None = None, cwd: Path | None = None) -> None:
-        """Start ``spec`` here, or on ``host`` (its namespace, its discovery environment), in
-        ``cwd``."""
+        """
+        Start ``spec`` here, or on ``host`` (its namespace, its discovery environment), in
+        ``cwd``.
+        """
         self.log_dir.mkdir(parents=True, exist_ok=True)
         prefix = spec.namespace.strip("/").replace("/", "_")
         log_path = self.log_dir / (f"{prefix}_{spec.name}.log" if prefix else f"{spec.name}.log")
@@ -183,8 +192,10 @@ class Graph:
         raise GraphError(f"no node '{name}' in this graph")
 
     def log_has(self, name: str, text: str) -> bool:
-        """Whether node ``name``'s log holds ``text`` yet (a node's own word that it got
-        somewhere)."""
+        """
+        Whether node ``name``'s log holds ``text`` yet (a node's own word that it got
+        somewhere).
+        """
         return text in self.log_text(name)
 
     def stop(self, timeout_s: float = 10.0) -> list[str]:

@@ -1,4 +1,5 @@
-"""Two computers and the cable between them, on one machine: network namespaces and a veth pair.
+"""
+Two computers and the cable between them, on one machine: network namespaces and a veth pair.
 
 A lab splits the graph across two hosts: the driver on a small computer beside the bench
 (the Teensy's USB port), the controllers, the reference and the recorder on a workstation,
@@ -58,8 +59,10 @@ def unavailable_reason() -> str | None:
 
 @dataclass(frozen=True)
 class Host:
-    """One virtual computer: its namespace, its address on the link, its nodes' discovery
-    variables."""
+    """
+    One virtual computer: its namespace, its address on the link, its nodes' discovery
+    variables.
+    """
 
     role: str
     netns: str
@@ -67,8 +70,10 @@ class Host:
     environment: dict[str, str] = field(default_factory=dict)
 
     def wrap(self, command: list[str]) -> list[str]:
-        """``command`` run inside this host (``ip netns exec`` execs it: same pid, same
-        signals)."""
+        """
+        ``command`` run inside this host (``ip netns exec`` execs it: same pid, same
+        signals).
+        """
         return ["ip", "netns", "exec", self.netns, *command]
 
 

@@ -1,4 +1,5 @@
-"""The antagonistic mapping of the tentacle's axis controllers (thesis eq. 4.1–4.2).
+"""
+The antagonistic mapping of the tentacle's axis controllers (thesis eq. 4.1–4.2).
 
 One PID per axis on the angle error; its output u drives the pair as
 u_A = K_ff + u, u_B = K_ff − u, each clamped to 0 … duty_max. K_ff heats both springs a
@@ -48,17 +49,21 @@ class AntagonisticPid:
 
 @dataclass(frozen=True)
 class PairThermals:
-    """What the guard knows of one channel at full on-time: its heat into the wire and the
-    MOSFET."""
+    """
+    What the guard knows of one channel at full on-time: its heat into the wire and the
+    MOSFET.
+    """
 
     wire_power_w: float
     mosfet_power_w: float
 
 
 class GuardedAntagonisticPid(AntagonisticPid):
-    """The antagonistic PID with a thermal guard on each spring's wire and MOSFET (the thesis's
+    """
+    The antagonistic PID with a thermal guard on each spring's wire and MOSFET (the thesis's
     §4.4 proposal for the tentacle): first-order estimates from the commanded duties keep
-    both below their limits, so the gains and K_ff can be higher than the thesis dared."""
+    both below their limits, so the gains and K_ff can be higher than the thesis dared.
+    """
 
     def __init__(self, pid: Pid, k_ff: float, duty_max: float, full_power: PairThermals,
                  wires: tuple, mosfets: tuple):

@@ -1,4 +1,5 @@
-"""axis_controller: one antagonistic axis of the tentacle (thesis §4.2, eq. 4.1–4.2).
+"""
+axis_controller: one antagonistic axis of the tentacle (thesis §4.2, eq. 4.1–4.2).
 
 ``controller: pid`` is the thesis's law. ``controller: recommended`` is the same law with a
 thermal guard on each of its springs' wire and MOSFET (``GuardedAntagonisticPid``, the
@@ -219,9 +220,11 @@ def main(args: list[str] | None = None) -> int:
 
 
 def composed_main(args: list[str] | None = None) -> int:
-    """``axis_controllers``: the six axes' nodes, ``<axis>_controller``, in this one process. Their
+    """
+    ``axis_controllers``: the six axes' nodes, ``<axis>_controller``, in this one process. Their
     parameters come as for six processes, a params file's ``<axis>_controller`` section each
-    (``/**/x1_controller:`` matches it in any namespace); the axis defaults to the node's."""
+    (``/**/x1_controller:`` matches it in any namespace); the axis defaults to the node's.
+    """
     return ns.spin_nodes([lambda axis=axis: AxisController(f"{axis}_controller",
                                                            axis) for axis in AXES],
                          "axis_controllers", args)

@@ -1,6 +1,8 @@
-"""One tentacle axis's settings and control law, as the axis_controller node and an offline
+"""
+One tentacle axis's settings and control law, as the axis_controller node and an offline
 (in-process) run both build them: the thesis's antagonistic PID (``pid``) or the same law with a
-thermal guard on each spring's wire and MOSFET (``recommended``, from ``ChannelGuardModel``)."""
+thermal guard on each spring's wire and MOSFET (``recommended``, from ``ChannelGuardModel``).
+"""
 
 from __future__ import annotations
 
@@ -34,8 +36,10 @@ class AxisSettings:
 
     @classmethod
     def from_section(cls, section: dict) -> tuple["AxisSettings", PidGains]:
-        """Settings and gains from a parameter section (config/tentacle.yaml's), unknown keys
-        ignored: gains not given are the node's defaults (``default_gains``)."""
+        """
+        Settings and gains from a parameter section (config/tentacle.yaml's), unknown keys
+        ignored: gains not given are the node's defaults (``default_gains``).
+        """
         names = {f.name for f in dataclasses.fields(cls)}
         settings = cls(**{k: v for k, v in section.items() if k in names})
         defaults = default_gains(settings.duty_max)
@@ -52,8 +56,10 @@ def default_gains(duty_max: float) -> PidGains:
 
 
 def build_law(settings: AxisSettings, gains: PidGains) -> AntagonisticPid:
-    """The axis's law; ValueError (ParameterError, ThermalModelError) on a bad setting or guard
-    file."""
+    """
+    The axis's law; ValueError (ParameterError, ThermalModelError) on a bad setting or guard
+    file.
+    """
     if settings.controller not in CONTROLLERS:
         raise ValueError(f"controller '{settings.controller}' is not one of "
                          f"{', '.join(CONTROLLERS)}")

@@ -1,4 +1,5 @@
-"""One tentacle axis's loop without ROS: an antagonistic law (thesis eq. 4.1–4.2) stepped once per
+"""
+One tentacle axis's loop without ROS: an antagonistic law (thesis eq. 4.1–4.2) stepped once per
 control period on the joint samples' stamps, at the axis's phase of the period (``schedule``).
 
 With ``start_warm_s`` > 0 the loop starts gently. Near 0° a tentacle falls faster than a wire
@@ -52,8 +53,10 @@ class AxisLoop:
         return self.reference
 
     def step(self, angle_rad: float, stamp_ns: int) -> tuple[PairCommand, float] | None:
-        """The pair's command on the first sample of each control period (dt and the angle's
-        rate from the stamps; a stamp that goes back counts as dt 0); None otherwise."""
+        """
+        The pair's command on the first sample of each control period (dt and the angle's
+        rate from the stamps; a stamp that goes back counts as dt 0); None otherwise.
+        """
         if self.reference is None or not math.isfinite(angle_rad):
             return None
         slot = control_slot(stamp_ns, self.period_ns, self.phase_ns)
@@ -94,6 +97,8 @@ class AxisLoop:
         return min(max(self.reference - angle_rad, -leash), leash)
 
     def stale(self) -> None:
-        """No samples for too long: the PID forgets (a gentle start is the first start's only: a
-        gap of a second leaves the springs warm, and a held PID would let the axis fall)."""
+        """
+        No samples for too long: the PID forgets (a gentle start is the first start's only: a
+        gap of a second leaves the springs warm, and a held PID would let the axis fall).
+        """
         self.law.pid.reset()

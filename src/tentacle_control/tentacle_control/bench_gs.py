@@ -1,6 +1,8 @@
-"""bench_gs: the bench controller (``bench_controller``) under this name with ``law`` gs by
+"""
+bench_gs: the bench controller (``bench_controller``) under this name with ``law`` gs by
 default: the PID with its loop gain scheduled on the model's dε/dT (thesis §3.6). The law keeps its
-own copy of the hysteresis state from the thermocouple, so a step needs no service round trip."""
+own copy of the hysteresis state from the thermocouple, so a step needs no service round trip.
+"""
 
 from __future__ import annotations
 

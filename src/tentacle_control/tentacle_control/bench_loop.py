@@ -1,4 +1,5 @@
-"""The bench's closed loop without ROS: a control law, the thermal observer, the heating cap and
+"""
+The bench's closed loop without ROS: a control law, the thermal observer, the heating cap and
 the falling-reference coast, stepped on each strain sample (thesis §3.4–3.6, §4.4).
 
 The bench controller node is a thin adapter around ``BenchLoop``: it hands over each
@@ -79,9 +80,11 @@ class PidLaw:
 
 
 class GsLaw(PidLaw):
-    """The PID with the model's dε/dT schedule; the model's state follows its input: the
+    """
+    The PID with the model's dε/dT schedule; the model's state follows its input: the
     thermocouple, or for a model identified on the estimated wire temperature the observer's
-    estimate."""
+    estimate.
+    """
 
     status_name = "gs"
 
@@ -128,8 +131,10 @@ class FfbLaw(PidLaw):
         self.cascade.reset()
 
     def coast(self) -> None:
-        """The cascade holds its loops (resetting them measured worse: the temperature PI
-        restarting from 0 after the coast undershoots)."""
+        """
+        The cascade holds its loops (resetting them measured worse: the temperature PI
+        restarting from 0 after the coast undershoots).
+        """
         self.cascade.coast()
 
     def set_reference(self, reference: float, interval_s: float) -> None:
@@ -195,8 +200,10 @@ class BenchLoop:
         self.law.set_reference(reference, interval_s)
 
     def observe_power(self, stamp_s: float, voltage_v: float, current_a: float) -> None:
-        """The battery voltage and heater current in the sample stamped ``stamp_s``: advances the
-        observer on their U I."""
+        """
+        The battery voltage and heater current in the sample stamped ``stamp_s``: advances the
+        observer on their U I.
+        """
         power_w = voltage_v * current_a
         gap = 0.0
         if self._last_power_s is not None:
@@ -212,8 +219,10 @@ class BenchLoop:
             self.law.observe_estimate(self.observer.estimate_c)
 
     def observe_applied(self, stamp_s: float, duty: float) -> None:
-        """The duty applied in the sample stamped ``stamp_s``: with that sample's power it teaches
-        the cap the power at full duty, and with its current the pickup's drive."""
+        """
+        The duty applied in the sample stamped ``stamp_s``: with that sample's power it teaches
+        the cap the power at full duty, and with its current the pickup's drive.
+        """
         if self._last_power_s is not None and stamp_s == self._last_power_s:
             self.cap.observe_power(self._last_power_w, duty)
             self._pickup_drive_a = self._pickup.update(duty, self._last_current_a,
@@ -229,8 +238,10 @@ class BenchLoop:
 
     # --- the step --------------------------------------------------------------------------------
     def step(self, strain: float, stamp_s: float) -> LoopStep | None:
-        """A strain sample: the duty to command, or None (no reference yet, the first sample, or
-        sooner than 1 / rate_hz after the last step on the stamps)."""
+        """
+        A strain sample: the duty to command, or None (no reference yet, the first sample, or
+        sooner than 1 / rate_hz after the last step on the stamps).
+        """
         self.length_m = float(self.observer.model.length_m(strain))
         if self.reference is None:
             return None
@@ -259,8 +270,10 @@ class BenchLoop:
         return LoopStep(requested, duty, coasting, time.perf_counter() - started)
 
     def limit_duty(self, duty: float) -> float:
-        """``duty`` under the heating cap, and 0 from the moment the thermocouple and the observer
-        disagree beyond ``disagreement_cut_c`` until ``reset_fault``."""
+        """
+        ``duty`` under the heating cap, and 0 from the moment the thermocouple and the observer
+        disagree beyond ``disagreement_cut_c`` until ``reset_fault``.
+        """
         if not self.protect:
             return duty
         if not self.disagreement_cut and abs(self.observer.innovation_c) > self.disagreement_cut_c:
@@ -272,8 +285,10 @@ class BenchLoop:
         return 0.0 if self.disagreement_cut else self.cap.apply(duty, self.length_m)
 
     def reset_fault(self) -> tuple[bool, str]:
-        """Release a latched disagreement cut: (released, why). Refused while the thermocouple and
-        the observer still disagree by half the cut or more."""
+        """
+        Release a latched disagreement cut: (released, why). Refused while the thermocouple and
+        the observer still disagree by half the cut or more.
+        """
         if not self.disagreement_cut:
             return True, "no fault latched"
         innovation = self.observer.innovation_c

@@ -1,5 +1,7 @@
-"""bench_pid: the bench controller (``bench_controller``) under this name with ``law`` pid by
-default: the thesis's PID on the measured strain (§3.4, eq. 3.6)."""
+"""
+bench_pid: the bench controller (``bench_controller``) under this name with ``law`` pid by
+default: the thesis's PID on the measured strain (§3.4, eq. 3.6).
+"""
 
 from __future__ import annotations
 

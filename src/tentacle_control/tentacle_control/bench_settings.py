@@ -1,4 +1,5 @@
-"""The bench controllers' settings as data: one table per law (name -> default, description,
+"""
+The bench controllers' settings as data: one table per law (name -> default, description,
 range) and the functions that build a ``BenchLoop`` from them.
 
 The bench controller node declares each entry as a read-only ROS parameter and builds its loop
@@ -117,10 +118,12 @@ FFB = {
 
 def resolve(settings: Mapping[str, Setting], given: Mapping[str, Any],
             where: str) -> dict[str, Any]:
-    """Every setting: ``given``'s value where it has one (a parameter file's section, say), else
+    """
+    Every setting: ``given``'s value where it has one (a parameter file's section, say), else
     the default; a value of the wrong type or out of its range is refused naming ``where`` and the
     key. Keys of ``given`` that are not settings are left to their owner (the gains, the node's
-    own)."""
+    own).
+    """
     values = {}
     for name, setting in settings.items():
         value = given.get(name, setting.default)
@@ -140,8 +143,10 @@ def resolve(settings: Mapping[str, Setting], given: Mapping[str, Any],
 
 
 def bench_loop(law: PidLaw, loop: Mapping[str, Any], on_cut=None) -> BenchLoop:
-    """The loop of ``LOOP``'s values around ``law``: the observer on the thermal model file (or the
-    shipped one), the heating cap, the coast."""
+    """
+    The loop of ``LOOP``'s values around ``law``: the observer on the thermal model file (or the
+    shipped one), the heating cap, the coast.
+    """
     path = loop["thermal_model_file"] or str(DEFAULT_THERMAL_MODEL)
     try:
         model = ThermalModel.load(path)

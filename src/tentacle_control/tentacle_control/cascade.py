@@ -1,4 +1,5 @@
-"""The feedforward-feedback cascade of thesis fig. 3.13, with the fixes its §3.5.3 asks for.
+"""
+The feedforward-feedback cascade of thesis fig. 3.13, with the fixes its §3.5.3 asks for.
 
 T_sp = T_ff + T_fb: the inverse hysteresis model gives T_ff when the strain reference
 changes; a PID on the strain error gives T_fb; a PI on the temperature error gives the
@@ -76,8 +77,10 @@ class FfFbCascade:
             self.temperature_c = temperature_c
 
     def set_reference(self, reference: float, dt: float = 0.0) -> None:
-        """A jump idles the strain PID until the temperature nears the new T_ff; a slow change
-        sets the slope the preview follows."""
+        """
+        A jump idles the strain PID until the temperature nears the new T_ff; a slow change
+        sets the slope the preview follows.
+        """
         jump = self.reference is None or abs(reference - self.reference) >= self.config.rearm_step
         if jump:
             self.feedback_active = False
@@ -148,8 +151,10 @@ class FfFbCascade:
         return self.duty
 
     def coast(self) -> None:
-        """Duty 0 this step, decided outside (``tentacle_control.coasting``): the cascade's loops
-        hold their state; the fallback PID, if it is the one in use, drops its integral."""
+        """
+        Duty 0 this step, decided outside (``tentacle_control.coasting``): the cascade's loops
+        hold their state; the fallback PID, if it is the one in use, drops its integral.
+        """
         if self.feedforward_c is None:
             self.fallback.reset()
         self.duty = 0.0

@@ -1,4 +1,5 @@
-"""Cutting the heat early on a falling reference (beyond the thesis; its §3.8 blames slow cooling).
+"""
+Cutting the heat early on a falling reference (beyond the thesis; its §3.8 blames slow cooling).
 
 An SMA actuator cools only passively, and after heating the strain holds still while the
 wire crosses the hysteresis gap (several K). A feedback loop that waits for the strain to
@@ -46,8 +47,10 @@ class FallingReferenceCoast:
         self._last = reference
 
     def lead(self, excess_c: float = math.nan) -> float:
-        """The lead in s with the wire ``excess_c`` K above ambient (NaN: unknown, the full
-        lead)."""
+        """
+        The lead in s with the wire ``excess_c`` K above ambient (NaN: unknown, the full
+        lead).
+        """
         if self.excess_k > 0.0 and excess_c > self.excess_k:
             return self.lead_s * self.excess_k / excess_c
         return self.lead_s

@@ -1,4 +1,5 @@
-"""PID whose loop gain follows the hysteresis model's dε/dT (thesis §3.6–3.7).
+"""
+PID whose loop gain follows the hysteresis model's dε/dT (thesis §3.6–3.7).
 
 The plant's gain from duty to strain is roughly (dε/dT)·(dT/dduty); where the model says
 the strain is sensitive (37–45 °C on heating) the controller should push less, where it
@@ -60,10 +61,12 @@ class GainScheduledPid:
     ONSET_STRAIN = 0.01  # what counts as the strain starting to move off cold saturation
 
     def standby_duty(self, temperature_c: float) -> float:
-        """Pre-heating while the model says the wire is fully martensite: a P loop holds the
+        """
+        Pre-heating while the model says the wire is fully martensite: a P loop holds the
         temperature ``standby_margin_c`` below where heating starts to move the strain, so that
         the next upward step does not first spend a second warming the wire from ambient.
-        0 when off, when the material has left cold saturation, or without a temperature."""
+        0 when off, when the material has left cold saturation, or without a temperature.
+        """
         if self.standby_margin_c <= 0.0 or not math.isfinite(temperature_c):
             return 0.0
         cold = self.model.saturation_strains(self.load_n)[0]

@@ -1,4 +1,5 @@
-"""Tracking metrics of one experiment, computed from recorded time series.
+"""
+Tracking metrics of one experiment, computed from recorded time series.
 
 Conventions (thesis §3.4.2): the error at a sample is measured minus the reference
 held at that sample (the newest reference at or before it); a step settles when the
@@ -62,8 +63,10 @@ def reference_steps(reference_t: np.ndarray, reference: np.ndarray,
 
 
 def time_to_stay_inside(t: np.ndarray, outside: np.ndarray, t_start: float) -> float | None:
-    """Time from ``t_start`` until the samples stay inside the band for good (the first sample
-    after the last one ``outside``); 0 if none is outside, None if the last one still is."""
+    """
+    Time from ``t_start`` until the samples stay inside the band for good (the first sample
+    after the last one ``outside``); 0 if none is outside, None if the last one still is.
+    """
     if outside[-1]:
         return None
     if not outside.any():
@@ -73,9 +76,11 @@ def time_to_stay_inside(t: np.ndarray, outside: np.ndarray, t_start: float) -> f
 
 def recovery_metrics(sample_t: np.ndarray, measured: np.ndarray, reference: np.ndarray,
                      event_times: list[float], band: float = SETTLING_BAND) -> list[dict]:
-    """For each disturbance at ``event_times`` (a load step while holding a reference): the
+    """
+    For each disturbance at ``event_times`` (a load step while holding a reference): the
     largest |error| until the next event, and the time until the strain is back within
-    ``band`` x reference for good (None if it never is)."""
+    ``band`` x reference for good (None if it never is).
+    """
     t = np.asarray(sample_t, dtype=float)
     error = np.asarray(measured, dtype=float) - np.asarray(reference, dtype=float)
     out = []
@@ -104,11 +109,13 @@ def count_excursions(values: np.ndarray, threshold: float) -> int:
 def cooling_limited_split(sample_t: np.ndarray, measured: np.ndarray, reference_t: np.ndarray,
                           reference: np.ndarray, duty_t: np.ndarray, duty: np.ndarray,
                           t_from: float = -math.inf) -> dict[str, float] | None:
-    """Split the RMSE from ``t_from`` on into the part accrued while the plant was already
+    """
+    Split the RMSE from ``t_from`` on into the part accrued while the plant was already
     cooling as fast as it can (applied duty 0 and the strain still above the reference: no
     controller could have done better at that moment) and the rest, each as sqrt(sum e² / N)
     over all N samples, so that rmse² = cooling_limited² + rest². ``share`` is the fraction of
-    samples in the cooling-limited set. None without samples."""
+    samples in the cooling-limited set. None without samples.
+    """
     t = np.asarray(sample_t, dtype=float)
     held = held_reference(t, np.asarray(reference_t, float), np.asarray(reference, float))
     applied = held_reference(t, np.asarray(duty_t, float), np.asarray(duty, float))
@@ -129,7 +136,8 @@ def tracking_metrics(sample_t: np.ndarray, measured: np.ndarray, reference_t: np
                      temperature_c: np.ndarray | None = None,
                      overheat_c: float = 80.0, band: float = SETTLING_BAND,
                      lead_end: float | None = None) -> TrackingMetrics:
-    """All metrics of one run; times in s (any common origin), arrays sorted by time.
+    """
+    All metrics of one run; times in s (any common origin), arrays sorted by time.
 
     rmse and max_abs_error count every sample after the first reference; the ``_after_lead``
     pair only those from ``lead_end`` on (None without one).
@@ -188,8 +196,10 @@ def tracking_metrics(sample_t: np.ndarray, measured: np.ndarray, reference_t: np
 
 
 def stop_to_stop_swings(angles_deg: np.ndarray, near_deg: float = 2.0) -> int:
-    """How often an axis went from one stop to the other (within ``near_deg`` of
-    ±JOINT_LIMIT_DEG)."""
+    """
+    How often an axis went from one stop to the other (within ``near_deg`` of
+    ±JOINT_LIMIT_DEG).
+    """
     side = np.where(angles_deg > JOINT_LIMIT_DEG - near_deg, 1,
                     np.where(angles_deg < near_deg - JOINT_LIMIT_DEG, -1, 0))
     visits = side[side != 0]
@@ -197,11 +207,13 @@ def stop_to_stop_swings(angles_deg: np.ndarray, near_deg: float = 2.0) -> int:
 
 
 def tentacle_metrics(series: dict, reference: TentacleReference) -> dict:
-    """A tentacle run's metrics.json: per axis rmse/max error, settling (within
+    """
+    A tentacle run's metrics.json: per axis rmse/max error, settling (within
     ``SETTLING_BAND_DEG``) and overshoot per step (deg, s), from the end of the lead; the driver's
     loop latency and limit events from its diagnostics. ``series``: the run's aligned series
     (t, angles per axis, each axis's status, the driver's last diagnostics, the command
-    senders)."""
+    senders).
+    """
     t0 = min(float(series["status"][a]["t"][0]) for a in AXES if len(series["status"][a]["t"]))
     start = t0 + reference.lead_s
     t = series["t"]

@@ -1,4 +1,5 @@
-"""The bench controller's ffb law on the graph: the feedforward-feedback cascade of thesis
+"""
+The bench controller's ffb law on the graph: the feedforward-feedback cascade of thesis
 fig. 3.13 (§3.5) with its T_ff from preisach_server.
 
 T_ff comes from preisach_server's InverseHysteresis service (``call_async``, one query in
@@ -36,8 +37,10 @@ SERVICE_FOUND_MESSAGE = "model service found"
 
 
 class ModelServiceFeedforward:
-    """The ffb law on ``node`` (a bench controller: its ``loop``, ``pid``, ``pub_diagnostics``),
-    with its T_ff queries to preisach_server; ``settings``: ``bench_settings.FFB``'s values."""
+    """
+    The ffb law on ``node`` (a bench controller: its ``loop``, ``pid``, ``pub_diagnostics``),
+    with its T_ff queries to preisach_server; ``settings``: ``bench_settings.FFB``'s values.
+    """
 
     def __init__(self, node: Node, settings: dict[str, Any]) -> None:
         self.node = node
@@ -101,8 +104,10 @@ class ModelServiceFeedforward:
         self.queries += 1
 
     def on_answer(self, future) -> None:
-        """Take an answer; a failed one is counted, and only a lasting silence drops the
-        feedforward."""
+        """
+        Take an answer; a failed one is counted, and only a lasting silence drops the
+        feedforward.
+        """
         if future is not self._pending:
             return  # an answer that timed out earlier
         self._pending = None
@@ -134,8 +139,10 @@ class ModelServiceFeedforward:
         self.cascade.offer_feedforward(response.temperature_c, self._pending_reference, strain)
 
     def check_service(self) -> None:
-        """Cancel a query that is overdue; without a good answer for service_timeout_s, feedback
-        only. Also queries on its own, so that a missing server (no model strain) is noticed."""
+        """
+        Cancel a query that is overdue; without a good answer for service_timeout_s, feedback
+        only. Also queries on its own, so that a missing server (no model strain) is noticed.
+        """
         if not self.service_found and self.client.service_is_ready():
             self.service_found = True
             self.node.get_logger().info(f"{SERVICE_FOUND_MESSAGE}: {self.client.srv_name}")

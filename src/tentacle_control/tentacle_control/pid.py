@@ -1,4 +1,5 @@
-"""PID with output clamp and anti-windup, with the semantics of control_toolbox's ``Pid``.
+"""
+PID with output clamp and anti-windup, with the semantics of control_toolbox's ``Pid``.
 
 One step of ``compute(error, dt)``:
 1. dt == 0 returns the previous command unchanged; dt < 0 raises ValueError; a

@@ -1,4 +1,5 @@
-"""A node's PID gains as ROS parameters (the names of ``tentacle_control.pid.Pid``'s arguments,
+"""
+A node's PID gains as ROS parameters (the names of ``tentacle_control.pid.Pid``'s arguments,
 as control_toolbox's PidROS declares them, under an optional prefix): declared with
 descriptors and ranges, validated as a whole set before a change is swapped in.
 """
@@ -48,11 +49,13 @@ def bounds(name: str, output_low: float) -> tuple[float | None, float | None]:
 
 
 def gains_from(values: dict, output_low: float = 0.0) -> PidGains:
-    """A validated PidGains from parameter values (numbers as float) for a duty output spanning
+    """
+    A validated PidGains from parameter values (numbers as float) for a duty output spanning
     ``output_low`` .. 1: every number in its declared range (the same ranges the node's
     descriptors give, so a file, a SetParameters call and an in-process run meet one rule), Pid's
     own rules, and an output range that is a range (u_clamp_min < u_clamp_max: equal ones hold the
-    heater at one duty whatever the error). Raises ValueError."""
+    heater at one duty whatever the error). Raises ValueError.
+    """
     gains = PidGains(**{k: (v if k == "antiwindup_strategy" else float(v)) for k,
                         v in values.items()})
     gains.validate()
@@ -69,8 +72,10 @@ def gains_from(values: dict, output_low: float = 0.0) -> PidGains:
 
 def declare_pid_parameters(node: Node, defaults: PidGains, output_low: float = 0.0,
                            prefix: str = "") -> PidGains:
-    """Declare the PID parameters ``prefix`` + the names of Pid's arguments and return the set;
-    the output clamps range over ``output_low`` .. 1 (a heater: 0; an antagonistic pair: -1)."""
+    """
+    Declare the PID parameters ``prefix`` + the names of Pid's arguments and return the set;
+    the output clamps range over ``output_low`` .. 1 (a heater: 0; an antagonistic pair: -1).
+    """
     values = {}
     for name in GAIN_NAMES:
         low, high = bounds(name, output_low)
@@ -82,8 +87,10 @@ def declare_pid_parameters(node: Node, defaults: PidGains, output_low: float = 0
 
 def update_gains(pid: Pid, params, prefix: str = "",
                  output_low: float = 0.0) -> SetParametersResult:
-    """A set-parameters callback's body for a node's Pid: validate the whole new gain set
-    (changed names merged over the current ones) before swapping it in; keep the old on error."""
+    """
+    A set-parameters callback's body for a node's Pid: validate the whole new gain set
+    (changed names merged over the current ones) before swapping it in; keep the old on error.
+    """
     changes = {p.name[len(prefix):]: p.value for p in params
                if p.name.startswith(prefix) and p.name[len(prefix):] in GAIN_NAMES}
     if not changes:

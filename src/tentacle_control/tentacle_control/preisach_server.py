@@ -1,4 +1,5 @@
-"""preisach_server: tracks the hysteresis state from /bench/temperature and serves its inverse.
+"""
+preisach_server: tracks the hysteresis state from /bench/temperature and serves its inverse.
 
 Every thermocouple sample (for a model identified on the estimated wire temperature, every
 /bench/temperature_estimate of the bench controller's observer) updates the model

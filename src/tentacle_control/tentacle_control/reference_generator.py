@@ -1,4 +1,5 @@
-"""reference_generator: publishes a reference trajectory.
+"""
+reference_generator: publishes a reference trajectory.
 
 ``target: bench`` (default): one strain reference on ``topic`` (``references.parse_reference``).
 ``target: tentacle``: the six axis references /tentacle/<axis>/reference in rad
@@ -97,16 +98,20 @@ class ReferenceGenerator(Node):
                 else self.pub).get_subscription_count()
 
     def check_listeners(self) -> None:
-        """Log LISTENING_MESSAGE once the output has its subscribers (steady timer: no /clock
-        needed)."""
+        """
+        Log LISTENING_MESSAGE once the output has its subscribers (steady timer: no /clock
+        needed).
+        """
         if not self._heard and self._listeners() >= self.wait_for_subscribers:
             self._heard = True
             self._listening_timer.cancel()
             self.get_logger().info(LISTENING_MESSAGE)
 
     def on_clock(self, msg: ClockMsg) -> None:
-        """Sim time: tick when a period has passed since the last tick (late ticks are not
-        replayed)."""
+        """
+        Sim time: tick when a period has passed since the last tick (late ticks are not
+        replayed).
+        """
         now = ns.stamp_ns(msg.clock)
         if self._next_tick_ns is not None and now < self._next_tick_ns:
             return

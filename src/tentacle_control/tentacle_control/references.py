@@ -1,4 +1,5 @@
-"""Reference trajectories from spec strings (thesis §3.4.2 experiments).
+"""
+Reference trajectories from spec strings (thesis §3.4.2 experiments).
 
 Specs (values in the reference's own unit: strain for the bench, rad for the tentacle):
 - ``step:A:B``           A for ``lead_s``, then B for ``hold_s``;

@@ -1,6 +1,8 @@
-"""When each of the tentacle's axis controllers steps: on the first sample of each of its
+"""
+When each of the tentacle's axis controllers steps: on the first sample of each of its
 control periods, the six axes spread over the period so that one sample wakes two or three
-control laws, not all six at once (on two cores that burst is the loop's latency)."""
+control laws, not all six at once (on two cores that burst is the loop's latency).
+"""
 
 from __future__ import annotations
 
@@ -13,7 +15,9 @@ def axis_phase(axis: str) -> float:
 
 
 def control_slot(stamp_ns: int, period_ns: int, phase_ns: int) -> int:
-    """The control period a sample stamped ``stamp_ns`` falls in, on a grid shifted by
+    """
+    The control period a sample stamped ``stamp_ns`` falls in, on a grid shifted by
     ``phase_ns``. A controller steps on the first sample in a slot other than its last
-    step's: after a gap, or a jump back in time, that is the first sample."""
+    step's: after a gap, or a jump back in time, that is the first sample.
+    """
     return (stamp_ns - phase_ns) // period_ns

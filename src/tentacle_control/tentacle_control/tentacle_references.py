@@ -1,4 +1,5 @@
-"""Reference trajectories of the tentacle's experiments (thesis §4.3.1), all six axes at once.
+"""
+Reference trajectories of the tentacle's experiments (thesis §4.3.1), all six axes at once.
 
 Specs (angles in degrees at this user-facing edge; ``values`` returns rad, x1 y1 x2 y2 x3 y3):
 - ``sway:x:A:B``         the x axes (or y) at A for ``lead_s``, then B, A, B, … (``hold_s`` each,

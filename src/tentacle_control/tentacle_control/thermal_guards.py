@@ -1,4 +1,5 @@
-"""The controllers' thermal guards (thesis §4.4): an observer of the wire's temperature and the
+"""
+The controllers' thermal guards (thesis §4.4): an observer of the wire's temperature and the
 duty ceilings that keep it, or a tentacle spring and its MOSFET, under a limit.
 
 ``ThermalObserver`` runs the identified thermal model (``tentacle_model.thermal``) on the
@@ -22,8 +23,10 @@ from tentacle_model.thermal import ThermalModel, ThermalModelError
 
 
 class ThermalObserver:
-    """Actuator temperature from the measured power, corrected by the thermocouple through its
-    lag."""
+    """
+    Actuator temperature from the measured power, corrected by the thermocouple through its
+    lag.
+    """
 
     def __init__(self, model: ThermalModel, correction_time_constant_s: float = 3.0,
                  ambient_c: float | None = None):
@@ -59,14 +62,18 @@ class ThermalObserver:
         self.innovation_c = 0.0
 
     def forget(self) -> None:
-        """No estimate until the next thermocouple reading seeds one (after a hole in the power
-        record, which no prediction can cross)."""
+        """
+        No estimate until the next thermocouple reading seeds one (after a hole in the power
+        record, which no prediction can cross).
+        """
         self.reset(math.nan)
 
     def predict(self, power_w: float, length_m: float, dt_s: float,
                 pickup_drive_a: float = 0.0) -> None:
-        """Advance by dt_s with power_w in the wire (the interval's mean U I) and the pickup's
-        drive (``thermal.PickupDrive``) over the interval."""
+        """
+        Advance by dt_s with power_w in the wire (the interval's mean U I) and the pickup's
+        drive (``thermal.PickupDrive``) over the interval.
+        """
         if not (dt_s > 0.0 and math.isfinite(pickup_drive_a)):
             return
         self.pickup_c = self.model.pickup_step_c(self.pickup_c, pickup_drive_a, dt_s)
@@ -82,8 +89,10 @@ class ThermalObserver:
         self._window.append(self.lagged_c + self.pickup_c)
 
     def correct(self, thermocouple_c: float, dt_s: float) -> None:
-        """Shift every state toward the reading by the innovation, at
-        correction_time_constant_s."""
+        """
+        Shift every state toward the reading by the innovation, at
+        correction_time_constant_s.
+        """
         if not math.isfinite(thermocouple_c):
             return
         if not self.initialised:
@@ -119,8 +128,10 @@ CAP_SETTLE_S = 3.0
 
 
 class HeatingCap(_BitingCap):
-    """Duty ceiling from the observer: reach ``limit_c`` in about ``settle_s`` and hold it
-    there."""
+    """
+    Duty ceiling from the observer: reach ``limit_c`` in about ``settle_s`` and hold it
+    there.
+    """
 
     def __init__(self, observer: ThermalObserver, limit_c: float, settle_s: float = CAP_SETTLE_S):
         if not settle_s > 0.0:
@@ -159,10 +170,12 @@ class HeatingCap(_BitingCap):
 
 
 class LumpedHeater(_BitingCap):
-    """A first-order thermal estimate, C dT/dt = P − G (T − Tₑ), and the duty that keeps it
+    """
+    A first-order thermal estimate, C dT/dt = P − G (T − Tₑ), and the duty that keeps it
     at or below ``limit_c``: the tentacle controllers' guard for each spring's wire and
     each PWM MOSFET (thesis §4.3.2, §4.4), from the duty they command and the power that
-    duty delivers at full on-time (no sensor needed)."""
+    duty delivers at full on-time (no sensor needed).
+    """
 
     def __init__(self, heat_capacity_j_k: float, conductance_w_k: float, ambient_c: float,
                  limit_c: float,
@@ -189,8 +202,10 @@ class LumpedHeater(_BitingCap):
         return self.temperature_c
 
     def ceiling(self, full_power_w: float) -> float:
-        """Largest duty (0..1) that brings the estimate to the limit no sooner than
-        ``settle_s``."""
+        """
+        Largest duty (0..1) that brings the estimate to the limit no sooner than
+        ``settle_s``.
+        """
         if not full_power_w > 0.0:
             return 1.0
         allowed_w = (self.conductance_w_k * (self.limit_c - self.ambient_c)
@@ -215,8 +230,10 @@ class MosfetFacts:
 
 @dataclass(frozen=True)
 class ChannelFacts:
-    """What a user knows of one tentacle channel: a file of their own (config/tentacle_guard.yaml),
-    never the virtual plant's."""
+    """
+    What a user knows of one tentacle channel: a file of their own (config/tentacle_guard.yaml),
+    never the virtual plant's.
+    """
 
     version: int = bounded(low=1, high=1, doc="file format")
     thermal_model: str = bounded(doc="identify-thermal's file for one spring on the bench, "
@@ -234,14 +251,16 @@ class ChannelFacts:
 
 @dataclass(frozen=True)
 class ChannelGuardModel:
-    """One channel as the tentacle controllers' guard sees it: first-order lumps of the wire and
+    """
+    One channel as the tentacle controllers' guard sees it: first-order lumps of the wire and
     of the MOSFET, with the heat each gets at full on-time.
 
     The wire's lump is the thermal model identified on the bench, which relates the bench's
     U I (wire and bench circuit together, eq. E.8) to the wire's temperature: its sensible
     capacity and its conductance at the contracted length (a wire is hot only there). Full
     on-time on the tentacle puts I² R_wire into the wire, which the bench would have needed
-    I² (R_wire + R_bench) of U I to match, so that is the full power in the model's terms."""
+    I² (R_wire + R_bench) of U I to match, so that is the full power in the model's terms.
+    """
 
     ambient_c: float
     wire_full_power_w: float

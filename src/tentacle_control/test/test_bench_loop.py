@@ -1,5 +1,7 @@
-"""The bench loop without ROS, closed on the virtual bench through its firmware: it tracks, its
-guards hold, it gates on stamps."""
+"""
+The bench loop without ROS, closed on the virtual bench through its firmware: it tracks, its
+guards hold, it gates on stamps.
+"""
 
 import math
 from dataclasses import dataclass
@@ -48,8 +50,10 @@ def new_bench(load_n: float = 2.5) -> Bench:
 def close(loop: BenchLoop, bench: Bench, seconds: float, *,
           frozen_thermocouple_c: float | None = None,
           offset_s: float = 0.0):
-    """The loop on the bench, one firmware sample per period, stamped ``offset_s`` off its device
-    time: (strain, the duty it commands, wire temperature) per sample."""
+    """
+    The loop on the bench, one firmware sample per period, stamped ``offset_s`` off its device
+    time: (strain, the duty it commands, wire temperature) per sample.
+    """
     rows = []
     for _ in range(int(round(seconds / PERIOD_S))):
         s = step_bench(bench.firmware, bench.duty)
@@ -156,8 +160,10 @@ def test_an_ffb_law_runs_on_the_feedback_pid_until_a_feedforward_is_offered():
 
 
 def test_a_clock_step_restarts_the_observer_instead_of_predicting_across_it():
-    """Stamps that jump (a driver's clock taking /clock late, an NTP step) must not be read as an
-    hour of heating or cooling: no disagreement cut, no integral wound over the gap."""
+    """
+    Stamps that jump (a driver's clock taking /clock late, an NTP step) must not be read as an
+    hour of heating or cooling: no disagreement cut, no integral wound over the gap.
+    """
     bench = new_bench()
     for jump_s in (3600.0, -3600.0):
         loop = bench_pid(cut_c=10.0, cuts=(cuts := []))

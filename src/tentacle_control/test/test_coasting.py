@@ -1,5 +1,7 @@
-"""Coasting: the heat cut early on a falling reference, with a lead that shrinks as the wire
-warms."""
+"""
+Coasting: the heat cut early on a falling reference, with a lead that shrinks as the wire
+warms.
+"""
 
 import math
 

@@ -1,5 +1,7 @@
-"""The tentacle's control pieces without ROS: references (eq. 4.5), the antagonistic mapping
-(eq. 4.2), and the thermal guard of the recommended controller."""
+"""
+The tentacle's control pieces without ROS: references (eq. 4.5), the antagonistic mapping
+(eq. 4.2), and the thermal guard of the recommended controller.
+"""
 
 from __future__ import annotations
 

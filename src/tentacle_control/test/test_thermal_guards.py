@@ -1,5 +1,7 @@
-"""The thermal guards on the virtual bench through its firmware: the observer leads the
-thermocouple, the cap holds the limit."""
+"""
+The thermal guards on the virtual bench through its firmware: the observer leads the
+thermocouple, the cap holds the limit.
+"""
 
 import math
 
@@ -13,8 +15,10 @@ from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, PickupDrive, ThermalMo
 
 
 def test_observer_leads_the_thermocouple_on_the_plant():
-    """On the virtual bench (a different model from the observer's), the estimate is closer to
-    the wire than the lagging thermocouple through heating pulses."""
+    """
+    On the virtual bench (a different model from the observer's), the estimate is closer to
+    the wire than the lagging thermocouple through heating pulses.
+    """
     plant = BenchPlant(load_bench_params(None, load_n=2.5))
     firmware = bench_firmware(plant)
     model = ThermalModel.load(DEFAULT_THERMAL_MODEL)
@@ -33,9 +37,11 @@ def test_observer_leads_the_thermocouple_on_the_plant():
 
 
 def test_observer_takes_the_thermocouple_pwm_pickup_off_its_estimate():
-    """A low duty held for 3 minutes: the plant's thermocouple reads its pickup (App. D) on top of
+    """
+    A low duty held for 3 minutes: the plant's thermocouple reads its pickup (App. D) on top of
     the wire; an observer that drives the model's pickup is not misled by it, one that does not
-    (drive 0) takes it for heat."""
+    (drive 0) takes it for heat.
+    """
     def mean_error(with_pickup: bool) -> float:
         plant = BenchPlant(load_bench_params(None, load_n=2.5))
         firmware = bench_firmware(plant)

@@ -1,4 +1,5 @@
-"""Who may raise a duty: owners configured per channel, checked against the DDS graph.
+"""
+Who may raise a duty: owners configured per channel, checked against the DDS graph.
 
 A DutyCycle's ``sender`` is a string any node can copy, and rclpy does not say which publisher
 sent a message. What the middleware does report is every publisher of the command topic, by
@@ -30,8 +31,10 @@ REFRESH_S = 0.5  # the graph is asked again this often, and at once for a sender
 
 
 def parse_owners(entries: list[str], channels: int) -> dict[int, frozenset[str]]:
-    """``owners`` as the drivers declare it: one entry for every channel, or one per channel, each
-    a ``|``-separated list of node names (``*``: any named sender)."""
+    """
+    ``owners`` as the drivers declare it: one entry for every channel, or one per channel, each
+    a ``|``-separated list of node names (``*``: any named sender).
+    """
     if len(entries) not in (1, channels):
         raise ValueError(f"owners needs 1 or {channels} entries (one per channel), got "
                          f"{len(entries)}")
@@ -46,8 +49,10 @@ def parse_owners(entries: list[str], channels: int) -> dict[int, frozenset[str]]
 
 
 class CommandPublishers:
-    """The nodes publishing ``subscription``'s topic, as the DDS graph shows them, against
-    ``owners``."""
+    """
+    The nodes publishing ``subscription``'s topic, as the DDS graph shows them, against
+    ``owners``.
+    """
 
     def __init__(self, node: Node, subscription: Subscription, owners: dict[int, frozenset[str]]):
         self.node = node
@@ -67,9 +72,11 @@ class CommandPublishers:
         self._asked_s = time.monotonic()
 
     def trusted(self, sender: str) -> bool:
-        """Whether a raise from ``sender`` (a node name, or its fully qualified name) may be taken.
+        """
+        Whether a raise from ``sender`` (a node name, or its fully qualified name) may be taken.
         The graph is asked again whenever the subscription's matched publishers change (a new
-        publisher matches before its first message arrives), and every REFRESH_S."""
+        publisher matches before its first message arrives), and every REFRESH_S.
+        """
         name = sender.rsplit("/", 1)[-1]
         if self.subscription.get_publisher_count() != self._matched or time.monotonic() \
                 - self._asked_s > REFRESH_S:

@@ -1,4 +1,5 @@
-"""Per-channel duty safety shared by every driver: clamp, command timeout, overheat cut.
+"""
+Per-channel duty safety shared by every driver: clamp, command timeout, overheat cut.
 
 An overheat cut latches, as the firmware's does: re-commanding never reheats; only
 ``reset_overheat`` (the drivers' ``~/reset_overheat`` service) releases it, and only once the
@@ -67,7 +68,8 @@ class DutyGuard:
 
     def command(self, channels: list[int], duties: list[float], now_s: float, owner: str = "",
                 sample_age_s: float | None = None, trusted: bool = True) -> list[str]:
-        """Take one command message; returns the problems found (empty when clean).
+        """
+        Take one command message; returns the problems found (empty when clean).
 
         A duty that lowers a channel (below what it gets now) is taken from anyone: any node may
         turn a heater down, none but an owner can turn it up or keep it on. Lowering does not
@@ -159,8 +161,10 @@ class DutyGuard:
                         "reset_overheat")
 
     def observe_firmware_cut(self, cut: bool) -> None:
-        """The firmware's overheat state bit: its rising edge latches this cut too, so the driver
-        holds every heater at 0 and says so whoever the firmware's cut came from."""
+        """
+        The firmware's overheat state bit: its rising edge latches this cut too, so the driver
+        holds every heater at 0 and says so whoever the firmware's cut came from.
+        """
         if cut and not self._firmware_cut and not self.overheated:
             self._latch("firmware overheat cut: heaters off until reset_overheat")
         self._firmware_cut = cut
@@ -171,8 +175,10 @@ class DutyGuard:
         self.last_problem = problem
 
     def reset_overheat(self) -> tuple[bool, str]:
-        """Release a latched overheat cut if the last reading is below ``overheat_release_c``;
-        (released or nothing latched, what happened)."""
+        """
+        Release a latched overheat cut if the last reading is below ``overheat_release_c``;
+        (released or nothing latched, what happened).
+        """
         if not self.overheated:
             return True, "no overheat cut latched"
         reading = self.last_temperature_c
@@ -185,8 +191,10 @@ class DutyGuard:
         return True, f"overheat cut released at {reading:.1f} degC"
 
     def hold(self, reason: str) -> None:
-        """Every channel at 0 until ``release_hold``, whatever is commanded (``reason`` says
-        why)."""
+        """
+        Every channel at 0 until ``release_hold``, whatever is commanded (``reason`` says
+        why).
+        """
         self.held = reason
         self.last_problem = reason
 

@@ -1,4 +1,5 @@
-"""The firmware's own C++ core, built for the host and driven through ctypes.
+"""
+The firmware's own C++ core, built for the host and driven through ctypes.
 
 ``FirmwareCore`` is one simulated Teensy: the caller sets its sensor inputs from the
 virtual plant, feeds it the host's bytes, runs its 1 ms ticks, and collects its serial

@@ -1,5 +1,7 @@
-"""A run's latencies, kept cheaply enough for the loop's own process: the mock driver's loop
-latency and the serial driver's read-to-publish latency both use it. No ROS here."""
+"""
+A run's latencies, kept cheaply enough for the loop's own process: the mock driver's loop
+latency and the serial driver's read-to-publish latency both use it. No ROS here.
+"""
 
 from __future__ import annotations
 
@@ -7,10 +9,12 @@ import numpy as np
 
 
 class LatencyHistogram:
-    """The loop latencies of a whole run in 10 µs bins up to 100 ms (the last bin holds all
+    """
+    The loop latencies of a whole run in 10 µs bins up to 100 ms (the last bin holds all
     longer ones): O(1) per sample and a cheap percentile, where a window of samples would
     cover only the run's end and cost a sort once a second in the loop's own process.
-    Percentiles are the bins' upper edges, so never below the true ones."""
+    Percentiles are the bins' upper edges, so never below the true ones.
+    """
 
     BIN_S = 1e-5
 

@@ -1,4 +1,5 @@
-"""Simulated line faults: bit errors, garbage and truncation, with a record of what survived.
+"""
+Simulated line faults: bit errors, garbage and truncation, with a record of what survived.
 
 Used by the virtual device (``--ber``), the fault tests and the decoder benchmark, so
 all three corrupt a stream the same way.
@@ -35,10 +36,12 @@ class CorruptedStream:
 def corrupt_frames(frames: list[bytes], rng: np.random.Generator, *, ber: float = 1e-3,
                    garbage_probability: float = 0.01, truncate_probability: float = 0.01,
                    max_garbage: int = 40) -> CorruptedStream:
-    """Concatenate wire frames with line faults. A frame counts as intact when none of its
+    """
+    Concatenate wire frames with line faults. A frame counts as intact when none of its
     bytes changed, nothing was inserted before it and the delimiter before it survived:
     a correct receiver must accept exactly those (and may accept a frame that a fault left
-    byte-identical, never one that differs)."""
+    byte-identical, never one that differs).
+    """
     out = bytearray()
     intact: list[bool] = []
     previous_delimiter_ok = True
@@ -61,8 +64,10 @@ def corrupt_frames(frames: list[bytes], rng: np.random.Generator, *, ber: float 
 
 
 def random_frames(rng: np.random.Generator, count: int) -> list[bytes]:
-    """``count`` wire frames (seq = index mod 2^16) of every size class: HEARTBEAT, DUTY with
-    0-12 items, BENCH_SAMPLE and TENTACLE_SAMPLE with random fields."""
+    """
+    ``count`` wire frames (seq = index mod 2^16) of every size class: HEARTBEAT, DUTY with
+    0-12 items, BENCH_SAMPLE and TENTACLE_SAMPLE with random fields.
+    """
     frames = []
     for seq in range(count):
         kind = int(rng.integers(0, 4))

@@ -1,4 +1,5 @@
-"""mock_driver: the serial driver's interface with the firmware and the virtual plant behind it.
+"""
+mock_driver: the serial driver's interface with the firmware and the virtual plant behind it.
 
 Steps the firmware over the virtual plant (``virtual_firmware.VirtualFirmware``: the firmware
 core itself, as virtual_device runs it) one sample period at a time and publishes what the
@@ -223,8 +224,10 @@ class MockDriver(Node):
         self._answer(stamp_ns, msg.sender)
 
     def _answer(self, stamp_ns: int, sender: str) -> None:
-        """Lockstep: ``sender`` has answered the sample of ``stamp_ns`` (or a later one); once
-        every answering node has, the next sample goes now, not at the next timer tick."""
+        """
+        Lockstep: ``sender`` has answered the sample of ``stamp_ns`` (or a later one); once
+        every answering node has, the next sample goes now, not at the next timer tick.
+        """
         if self._awaiting_ns is None or stamp_ns < self._awaiting_ns:
             return
         self._answered.add(sender)
@@ -233,8 +236,10 @@ class MockDriver(Node):
             self.on_tick()
 
     def on_load_torque(self, msg: Float64) -> None:
-        """The ODrive's torque, through the firmware as serial_driver sends it (the firmware clamps
-        it to +-1 N m and zeroes it on a cut; the plant to its motor's limit)."""
+        """
+        The ODrive's torque, through the firmware as serial_driver sends it (the firmware clamps
+        it to +-1 N m and zeroes it on a cut; the plant to its motor's limit).
+        """
         if self.plant.params.load.mode != "motor":
             self.get_logger().warning("load torque ignored: the plant's load.mode is 'mass'",
                                       throttle_duration_sec=10.0)
@@ -249,12 +254,14 @@ class MockDriver(Node):
 
     # --- the sample loop ----------------------------------------------------------------------
     def on_tick(self) -> None:
-        """Run the samples that are due, catching up at most 3 per tick.
+        """
+        Run the samples that are due, catching up at most 3 per tick.
 
         In lockstep a sample that is late is not caught up on: the schedule restarts from it,
         so the run never goes faster than ``rate_factor``. Catching up ran it in bursts at
         twice that, which the nodes outside the loop (reference, model server, recorder)
-        could not follow in sim time."""
+        could not follow in sim time.
+        """
         wall_s = self._wall_s()
         if self.samples == 0 and not self._ready_to_start(wall_s):
             return
@@ -312,8 +319,10 @@ class MockDriver(Node):
         return wall_s >= max(self.start_delay_s, self._subscribers_seen_s)
 
     def _exchange(self, duties: list[float]) -> list[dict]:
-        """One sample period of the firmware at ``duties``; its events logged, its samples
-        returned."""
+        """
+        One sample period of the firmware at ``duties``; its events logged, its samples
+        returned.
+        """
         reported = []
         for name, fields in self.firmware.exchange(duties):
             if name == "event":
@@ -347,8 +356,10 @@ class MockDriver(Node):
             self.pub_clock.publish(ClockMsg(clock=stamp))
 
     def _note_sample_publish(self, stamp) -> None:
-        """The wall time a sample goes out: the loop's latency runs from here to the first
-        command stamped with it (``on_duty``)."""
+        """
+        The wall time a sample goes out: the loop's latency runs from here to the first
+        command stamped with it (``on_duty``).
+        """
         self._sample_wall_ns[ns.stamp_ns(stamp)] = self._steady.now().nanoseconds
         if len(self._sample_wall_ns) > 64:
             self._sample_wall_ns.pop(next(iter(self._sample_wall_ns)))

@@ -1,6 +1,8 @@
-"""mock_driver's profiles: what differs between the bench and the tentacle (the plant, its
+"""
+mock_driver's profiles: what differs between the bench and the tentacle (the plant, its
 channels, the topics it publishes and its diagnostics) behind one sample loop, guard and
-firmware."""
+firmware.
+"""
 
 from __future__ import annotations
 
@@ -40,8 +42,10 @@ class PlantOptions:
 
 
 class BenchProfile:
-    """The bench: one spring on channel 0 (``BenchPlant``), the strain, temperature, power and
-    encoder topics, and the ODrive's torque input."""
+    """
+    The bench: one spring on channel 0 (``BenchPlant``), the strain, temperature, power and
+    encoder topics, and the ODrive's torque input.
+    """
 
     def __init__(self, node: MockDriver, options: PlantOptions, duty_max: list[float]) -> None:
         try:
@@ -87,10 +91,12 @@ class BenchProfile:
 
 
 class TentacleProfile:
-    """The tentacle: twelve springs (``TentaclePlant``), joint states from the Hall sensors through
+    """
+    The tentacle: twelve springs (``TentaclePlant``), joint states from the Hall sensors through
     their calibration, and the wires' overheat crossings counted (it has no thermocouple, so the
     driver's overheat cut never trips here: the controllers' thermal protection and the firmware's
-    on-time budget are what limit the springs)."""
+    on-time budget are what limit the springs).
+    """
 
     def __init__(self, node: MockDriver, options: PlantOptions, duty_max: list[float]) -> None:
         try:

@@ -1,4 +1,5 @@
-"""``~/reset_overheat`` (std_srvs/Trigger): the one way a latched overheat cut ends, on both
+"""
+``~/reset_overheat`` (std_srvs/Trigger): the one way a latched overheat cut ends, on both
 drivers.
 
 The driver's guard releases only below its release temperature; the firmware is then sent
@@ -21,9 +22,11 @@ from .duty_guard import DutyGuard
 
 def create_overheat_reset(node: Node, guard: DutyGuard, clear_firmware: Callable[[], None],
                           lock: threading.Lock | None = None) -> None:
-    """The service on ``node``: ``guard.reset_overheat``, then ``clear_firmware()`` (send
+    """
+    The service on ``node``: ``guard.reset_overheat``, then ``clear_firmware()`` (send
     CLEAR_FAULT) when the guard released or held nothing; ``lock`` guards the guard where a reader
-    thread feeds it."""
+    thread feeds it.
+    """
 
     def reset(request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         with lock if lock is not None else contextlib.nullcontext():

@@ -1,4 +1,5 @@
-"""The wire protocol's host side (firmware/PROTOCOL.md): COBS framing, CRC-16, layouts.
+"""
+The wire protocol's host side (firmware/PROTOCOL.md): COBS framing, CRC-16, layouts.
 
 Pure Python, no ROS. Messages are plain dicts of the fields PROTOCOL.md names; the
 layouts below are the single Python description of them, checked against the
@@ -82,9 +83,11 @@ class ProtocolError(ValueError):
 
 
 def crc16(data: bytes) -> int:
-    """CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF (check value of b'123456789': 0x29B1).
+    """
+    CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF (check value of b'123456789': 0x29B1).
 
-    ``binascii.crc_hqx`` is that CRC (XMODEM's, seeded with 0xFFFF), in C."""
+    ``binascii.crc_hqx`` is that CRC (XMODEM's, seeded with 0xFFFF), in C.
+    """
     return binascii.crc_hqx(data, 0xFFFF)
 
 
@@ -318,8 +321,10 @@ class SeqTracker:
 
 
 def accepted_frames(data: bytes) -> list[tuple[int, int, bytes]]:
-    """(type, seq, payload) of every frame in ``data`` that passes framing, CRC, version and
-    its layout: what a receiver acts on (the firmware decoder's contract as well)."""
+    """
+    (type, seq, payload) of every frame in ``data`` that passes framing, CRC, version and
+    its layout: what a receiver acts on (the firmware decoder's contract as well).
+    """
     accepted = []
     for item in FrameDecoder().feed(data):
         if isinstance(item, Frame):
@@ -350,10 +355,12 @@ LATENT_TOP_MARGIN_K = 5.0
 
 
 def thermal_model_fields(model: ThermalModel | None) -> dict[str, int]:
-    """THERMAL_MODEL's fields for ``model`` (None: off): its heat capacity, sensible and the latent
+    """
+    THERMAL_MODEL's fields for ``model`` (None: off): its heat capacity, sensible and the latent
     part inside the transformation range (its top lowered by LATENT_TOP_MARGIN_K), its conductance
     at the spring's contracted length (the smallest, so the hottest steady state) and its room
-    temperature."""
+    temperature.
+    """
     if model is None:
         return dict.fromkeys(LAYOUTS["thermal_model"][2], 0)
     return {"heat_capacity_uj_per_k": int(round(model.heat_capacity_j_k * 1e6)),
@@ -369,9 +376,11 @@ def thermal_model_fields(model: ThermalModel | None) -> dict[str, int]:
 def configuration_frames(duty_max: Sequence[float], overheat_c: float, duty_timeout_s: float,
                          thermal: ThermalModel | None = None,
                          bench: bool = False) -> list[tuple[str, dict]]:
-    """The frames a host sends after every connect: per-channel ceilings and the overheat cut
+    """
+    The frames a host sends after every connect: per-channel ceilings and the overheat cut
     (LIMITS), the duty freshness (DUTY_TIMEOUT) and, for the bench, the spring's thermal model
-    (THERMAL_MODEL; none: off) that the firmware's cut predicts the wire with."""
+    (THERMAL_MODEL; none: off) that the firmware's cut predicts the wire with.
+    """
     frames = [("limits", {"overheat_cc": int(round(overheat_c * 100)),
                           "items": [(ch, duty_raw(d)) for ch, d in enumerate(duty_max)]}),
               ("duty_timeout", {"timeout_ms": int(round(duty_timeout_s * 1000))})]
@@ -381,8 +390,10 @@ def configuration_frames(duty_max: Sequence[float], overheat_c: float, duty_time
 
 
 def bench_sample(fields: dict[str, Any]) -> BenchSample:
-    """A BENCH_SAMPLE's fields in SI units. While the firmware flags its thermocouple as lost (or
-    never read), the temperature field is the last good one: NaN here, not a measurement."""
+    """
+    A BENCH_SAMPLE's fields in SI units. While the firmware flags its thermocouple as lost (or
+    never read), the temperature field is the last good one: NaN here, not a measurement.
+    """
     lost = fields["state"] & STATE_BITS["thermocouple"]
     return BenchSample(fields["t_us"] * 1e-6, fields["encoder"],
                        math.nan if lost else fields["temperature_cc"] / 100.0,

@@ -1,4 +1,5 @@
-"""The driver's outgoing messages (docs/architecture.md), built in one place for every driver.
+"""
+The driver's outgoing messages (docs/architecture.md), built in one place for every driver.
 
 mock_driver and serial_driver publish the same topics with the same types, frames and
 QoS; these classes own those publishers and turn a sample into its messages.
@@ -40,9 +41,11 @@ BENCH_CLASSES = {topics.BENCH_STRAIN: Strain, topics.BENCH_TEMPERATURE: Temperat
 
 
 class BenchPublishers:
-    """/bench/strain, /bench/temperature, /bench/power, /bench/encoder, /duty_cycle/applied, each
+    """
+    /bench/strain, /bench/temperature, /bench/power, /bench/encoder, /duty_cycle/applied, each
     sample built by ``tentacle_ros.messages.bench_sample`` (the bag writers build theirs there
-    too)."""
+    too).
+    """
 
     def __init__(self, node: Node, geometry: BenchGeometry, temperature_variance: float):
         self.geometry = geometry
@@ -51,8 +54,10 @@ class BenchPublishers:
                            for topic, kind in BENCH_CLASSES.items()}
 
     def publish(self, stamp: Any, sample: BenchSample, channel: int = 0) -> None:
-        """One firmware sample's messages; a NaN temperature (no valid thermocouple reading) is
-        not published."""
+        """
+        One firmware sample's messages; a NaN temperature (no valid thermocouple reading) is
+        not published.
+        """
         g, counts = self.geometry, sample.encoder_counts
         temperature_c = sample.thermocouple_c if math.isfinite(sample.thermocouple_c) else None
         trees = messages.bench_sample(
@@ -66,9 +71,11 @@ class BenchPublishers:
 
 
 class TentaclePublishers:
-    """/tentacle/joint_states (x1 y1 x2 y2 x3 y3, rad), /tentacle/hall_voltage (tentacle_msgs/
+    """
+    /tentacle/joint_states (x1 y1 x2 y2 x3 y3, rad), /tentacle/hall_voltage (tentacle_msgs/
     HallVoltages: the filtered Hall outputs, V, what ./tentacle calibrate-hall needs) and
-    /duty_cycle/applied (12 channels)."""
+    /duty_cycle/applied (12 channels).
+    """
 
     def __init__(self, node: Node):
         self.joint_states = node.create_publisher(JointState, topics.local(topics.JOINT_STATES),
@@ -80,9 +87,11 @@ class TentaclePublishers:
 
     def publish(self, stamp: Any, fields: dict[str, Any], calibration: HallCalibration,
                 before_joints: Callable[[], None] | None = None) -> None:
-        """One firmware sample's messages, the joint states last (``before_joints`` just before
+        """
+        One firmware sample's messages, the joint states last (``before_joints`` just before
         them): they are what the controllers answer, so the driver is back in its executor,
-        free to take the answers, as soon as they are out."""
+        free to take the answers, as soon as they are out.
+        """
         volts = hall_volts(fields)
         self.publish_aux(stamp, [d / DUTY_FULL for d in fields["duty"]], volts)
         if before_joints is not None:

@@ -1,4 +1,5 @@
-"""A second driver on one bench: another publisher of the driver's sample topic.
+"""
+A second driver on one bench: another publisher of the driver's sample topic.
 
 Two drivers (a second mock started by mistake, a ``ros2 bag play`` of an old run, a driver in the
 same namespace on another host) interleave their samples under one topic, and the controllers

@@ -1,4 +1,5 @@
-"""serial_driver: the Teensy over USB serial, with the topics of docs/architecture.md on the ROS
+"""
+serial_driver: the Teensy over USB serial, with the topics of docs/architecture.md on the ROS
 side.
 
 A thin node around ``SerialLink`` (port, reader thread, handshake, reconnect): samples
@@ -54,9 +55,11 @@ CHANNELS = {"bench": 1, "tentacle": MAX_CHANNELS}
 
 
 def resolve_port(port: str, ports: Iterable[ListPortInfo] | None = None) -> str:
-    """'auto' -> the first Teensy under /dev/serial/by-id (stable across replugs), else the first
+    """
+    'auto' -> the first Teensy under /dev/serial/by-id (stable across replugs), else the first
     port whose USB id is a Teensy's (``serial.tools.list_ports``: works without udev's by-id
-    links, as in containers); other names are used as given."""
+    links, as in containers); other names are used as given.
+    """
     if port != "auto":
         return port
     found = sorted(glob.glob(TEENSY_BY_ID))
@@ -269,8 +272,10 @@ class SerialDriver(Node):
         return time.monotonic() - self._last_sample_s
 
     def supervise(self) -> None:
-        """Restart a dead reader thread; cut every duty while no sample arrives (see
-        on_command_timer)."""
+        """
+        Restart a dead reader thread; cut every duty while no sample arrives (see
+        on_command_timer).
+        """
         if not self.link.alive:
             self.reader_restarts += 1
             self.get_logger().error("the serial reader thread died: restarting it")
@@ -309,8 +314,10 @@ class SerialDriver(Node):
     # --- ROS -> device ------------------------------------------------------------------------
     @staticmethod
     def _guard_now_s() -> float:
-        """The duty guard's clock: monotonic, so no ROS time step or missing /clock moves a
-        timeout."""
+        """
+        The duty guard's clock: monotonic, so no ROS time step or missing /clock moves a
+        timeout.
+        """
         return time.monotonic()
 
     def on_duty(self, msg: DutyCycle) -> None:
@@ -339,8 +346,10 @@ class SerialDriver(Node):
                 self._last_sent_s[name] = now
 
     def on_command_timer(self) -> None:
-        """Forward the guard's duties when new ones wait (rate-limited), a channel timed out, or a
-        non-zero duty is due for its refresh (the firmware zeroes one not refreshed in time)."""
+        """
+        Forward the guard's duties when new ones wait (rate-limited), a channel timed out, or a
+        non-zero duty is due for its refresh (the firmware zeroes one not refreshed in time).
+        """
         for name in list(self._pending_frames):
             self._send_limited(name)
         now = time.monotonic()

@@ -1,4 +1,5 @@
-"""The host end of the serial link: port, reader thread, handshake, reconnect, counters.
+"""
+The host end of the serial link: port, reader thread, handshake, reconnect, counters.
 
 No ROS here. ``SerialLink`` owns a pyserial port on a reader thread that never touches
 an executor: it opens the port (retrying with backoff while it is missing), says HELLO,
@@ -43,7 +44,8 @@ class Receipt:
 
 
 class ClockMap:
-    """Device µs -> host ns by the minimum-delay offset over a sliding window.
+    """
+    Device µs -> host ns by the minimum-delay offset over a sliding window.
 
     A smaller offset (a faster transit found) is slewed in, at most ``CLOCK_SLEW`` of each
     frame's device interval, so that the mapped stamps keep rising: frames read in a burst
@@ -317,8 +319,10 @@ class SerialLink:
                           f"handling a {name} frame failed: {type(error).__name__}: {error}")
 
     def _plausible_time(self, device_us: int, host_ns: int) -> bool:
-        """Device time consistent with the clock map, or confirmed by CLOCK_JUMP_CONFIRM frames in
-        a row."""
+        """
+        Device time consistent with the clock map, or confirmed by CLOCK_JUMP_CONFIRM frames in
+        a row.
+        """
         jump = self.clock.jump_ns(device_us, host_ns)
         if abs(jump) <= CLOCK_JUMP_S * 1e9:
             self._jumped_offsets.clear()

@@ -1,4 +1,5 @@
-"""virtual_device: a Teensy on a pty, running the firmware's own core over the virtual plant.
+"""
+virtual_device: a Teensy on a pty, running the firmware's own core over the virtual plant.
 
     virtual_device --profile bench|tentacle --link PATH [--params FILE] [--load-n N] [--ambient-c
 C]
@@ -126,8 +127,10 @@ class VirtualDevice:
         return float(np.max(self.plant.wire_temperatures_c()))
 
     def _report_outputs(self, pwm: list[float], torque: float) -> None:
-        """``heaters`` / ``torque`` events when they flip between 0 and not; the peak wire
-        temperature."""
+        """
+        ``heaters`` / ``torque`` events when they flip between 0 and not; the peak wire
+        temperature.
+        """
         wire_c = self._wire_c()
         self.peak_wire_c = max(self.peak_wire_c, wire_c)
         if wire_c >= self._watch_wire_c:
@@ -166,8 +169,10 @@ class VirtualDevice:
                 self.emit("internal_error", reason=f"unknown command {command}")
 
     def _corrupt(self, data: bytes) -> bytes:
-        """The first sample in ``data`` (whole frames, as the core writes them) re-encoded with
-        device time 2^62 µs: same seq, valid CRC, so only the time is wrong."""
+        """
+        The first sample in ``data`` (whole frames, as the core writes them) re-encoded with
+        device time 2^62 µs: same seq, valid CRC, so only the time is wrong.
+        """
         *frames, rest = data.split(b"\x00")
         out = bytearray()
         for chunk in frames:
@@ -336,7 +341,8 @@ def build_plant(profile: str, params: str | None, load_n: float | None, ambient_
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="virtual_device", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="virtual_device",
+                                     description=__doc__.strip().split("\n\n")[0])
     parser.add_argument("--profile", choices=("bench", "tentacle"), required=True)
     parser.add_argument("--link", required=True,
                         help="path of the serial device to create (a symlink)")

@@ -1,4 +1,5 @@
-"""The firmware over the virtual plant, in device time: what a Teensy on the plant reports.
+"""
+The firmware over the virtual plant, in device time: what a Teensy on the plant reports.
 
 ``VirtualFirmware`` is the one model of the firmware that every simulated path runs. The
 plant gives raw physical signals only (encoder counts, the KMeter's reading, the heater's
@@ -100,8 +101,10 @@ class VirtualFirmware:
         self.core.set_inputs()
 
     def set_thermocouple(self, mode: str) -> None:
-        """Fault injection: the KMeter answers (ok), stops answering (lost) or repeats itself
-        (frozen)."""
+        """
+        Fault injection: the KMeter answers (ok), stops answering (lost) or repeats itself
+        (frozen).
+        """
         if mode not in THERMOCOUPLE_MODES:
             raise ValueError(f"thermocouple mode '{mode}' is not one of {THERMOCOUPLE_MODES}")
         if mode == "frozen" and self.profile == "bench":
@@ -156,9 +159,11 @@ class VirtualFirmware:
         self._host_seq += 1
 
     def send_load_torque(self, torque_nm: float) -> float:
-        """The ODrive's torque as the mock driver forwards /bench/load_torque: clamped to 0 .. the
+        """
+        The ODrive's torque as the mock driver forwards /bench/load_torque: clamped to 0 .. the
         smaller of the firmware's 1 N m and the plant's motor limit, in uN m; returns what it
-        sent."""
+        sent.
+        """
         limit = min(1.0, self.plant.params.load.motor_torque_limit_nm)
         torque = min(max(torque_nm, 0.0), limit)
         self.send("torque", {"torque_unm": int(round(torque * 1e6))})
@@ -166,8 +171,10 @@ class VirtualFirmware:
 
     def configure(self, duty_max: Sequence[float], overheat_c: float, duty_timeout_s: float,
                   thermal: ThermalModel | None = None) -> None:
-        """What serial_driver sends after every connect: the ceilings, the overheat cut, the
-        timeout and (bench) the thermal model."""
+        """
+        What serial_driver sends after every connect: the ceilings, the overheat cut, the
+        timeout and (bench) the thermal model.
+        """
         for name, fields in configuration_frames(duty_max, overheat_c, duty_timeout_s, thermal,
                                                  bench=self.profile == "bench"):
             self.send(name, fields)
@@ -195,8 +202,10 @@ class VirtualFirmware:
         return messages
 
     def exchange(self, duties: Sequence[float] | None = None) -> list[Message]:
-        """One sample period: ``duties`` (per channel, 0..1) sent as a DUTY frame, the ticks up to
-        and including the next sample's, and what the firmware sent meanwhile."""
+        """
+        One sample period: ``duties`` (per channel, 0..1) sent as a DUTY frame, the ticks up to
+        and including the next sample's, and what the firmware sent meanwhile.
+        """
         if duties is not None:
             raw = [duty_raw(d) for d in duties]
             # As serial_driver forwards: a change at once, an unchanged duty refreshed before the
@@ -216,8 +225,10 @@ def samples(messages: list[Message]) -> list[dict[str, Any]]:
 def configured_firmware(plant: Plant, duty_max: Sequence[float], overheat_c: float,
                         duty_timeout_s: float = DUTY_TIMEOUT_MAX_MS / 1000.0,
                         thermal: ThermalModel | None = None) -> VirtualFirmware:
-    """The firmware over ``plant``, configured as serial_driver configures the board after a
-    connect."""
+    """
+    The firmware over ``plant``, configured as serial_driver configures the board after a
+    connect.
+    """
     firmware = VirtualFirmware(plant)
     firmware.configure(duty_max, overheat_c, duty_timeout_s, thermal)
     return firmware
@@ -225,8 +236,10 @@ def configured_firmware(plant: Plant, duty_max: Sequence[float], overheat_c: flo
 
 def bench_firmware(plant: BenchPlant, duty_max: float = 1.0, overheat_c: float = 85.0,
                    thermal: ThermalModel | None = None) -> VirtualFirmware:
-    """The bench firmware over ``plant`` (default: the firmware's own ceilings, 100 % and 85 degC,
-    and no thermal model)."""
+    """
+    The bench firmware over ``plant`` (default: the firmware's own ceilings, 100 % and 85 degC,
+    and no thermal model).
+    """
     return configured_firmware(plant, [duty_max], overheat_c, thermal=thermal)
 
 
@@ -236,10 +249,12 @@ NO_THERMAL_MODEL = "none"
 
 
 def driver_thermal_model(value: str, virtual_plant: bool) -> ThermalModel | None:
-    """The thermal model a driver sends the bench firmware. By default the mock driver sends the
+    """
+    The thermal model a driver sends the bench firmware. By default the mock driver sends the
     one identified on its own virtual plant (the shipped thermal_bench.json) and serial_driver
     none: a model made on the virtual plant would mispredict a real spring, so on hardware it is
-    the user's identify-thermal output, named (README "Safety")."""
+    the user's identify-thermal output, named (README "Safety").
+    """
     if value == NO_THERMAL_MODEL or (not value and not virtual_plant):
         return None
     return ThermalModel.load(value or DEFAULT_THERMAL_MODEL)
@@ -255,8 +270,10 @@ def step_bench(firmware: VirtualFirmware, duty: float) -> BenchSample:
 
 def play_program(firmware: VirtualFirmware, program: DutyProgram,
                  on_hold: Callable[[float], None] | None = None) -> Iterator[BenchSample]:
-    """Play ``program`` ((duty, seconds) holds) through the bench firmware: ``on_hold(duty)`` at
-    each hold's start, then every sample the firmware reports, as a driver receives them."""
+    """
+    Play ``program`` ((duty, seconds) holds) through the bench firmware: ``on_hold(duty)`` at
+    each hold's start, then every sample the firmware reports, as a driver receives them.
+    """
     period_s = firmware.sample_period_ms * 1e-3
     for duty, seconds in program:
         if on_hold is not None:

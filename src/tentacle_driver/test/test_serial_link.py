@@ -1,5 +1,7 @@
-"""SerialLink without ROS: the clock map, the handshake against a pty peer, and a reader thread
-that survives bad device times, failing callbacks and its own death."""
+"""
+SerialLink without ROS: the clock map, the handshake against a pty peer, and a reader thread
+that survives bad device times, failing callbacks and its own death.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""tentacle_experiments: what a user runs on the stack, above the nodes and their launch files.
+"""
+tentacle_experiments: what a user runs on the stack, above the nodes and their launch files.
 
 - runs, one shared result module per robot that both of its runners end in:
   ``bench_results`` (``bench_graph_run`` through the node graph, ``bench_inprocess`` in one

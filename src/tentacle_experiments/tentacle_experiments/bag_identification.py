@@ -1,4 +1,5 @@
-"""From bags to model files: hysteresis (FORC, dual, least squares) and thermal (eq. E.8).
+"""
+From bags to model files: hysteresis (FORC, dual, least squares) and thermal (eq. E.8).
 
 Accepts rosbag2 directories written here or by ``ros2 bag record -s mcap``, bare .mcap
 files, and folders holding several of them. The load of each bag comes from its
@@ -48,8 +49,10 @@ DUTY_TOPIC = "/duty_cycle/applied"
 
 
 def split_load(raw: str) -> tuple[str, float | None]:
-    """``BAG:LOAD`` -> (BAG, LOAD): a load given with the bag on the command line (a path that
-    exists as written is a path, colon and all)."""
+    """
+    ``BAG:LOAD`` -> (BAG, LOAD): a load given with the bag on the command line (a path that
+    exists as written is a path, colon and all).
+    """
     head, colon, tail = raw.rpartition(":")
     if colon and head and not Path(raw).exists():
         try:
@@ -60,8 +63,10 @@ def split_load(raw: str) -> tuple[str, float | None]:
 
 
 def find_bags_with_loads(paths: list[str]) -> list[tuple[Path, float | None]]:
-    """``find_bags``, each bag with the load given as ``BAG:LOAD`` (None: its info's, or
-    --load)."""
+    """
+    ``find_bags``, each bag with the load given as ``BAG:LOAD`` (None: its info's, or
+    --load).
+    """
     found = []
     for raw in paths:
         path, load = split_load(raw)
@@ -118,8 +123,10 @@ def load_data(bag: Path, load_n: float | None, extra: list[str] = ()) -> tuple[L
 
 
 def _series_of(bag: Path, load_n: float | None, thermal: ThermalModel | None = None) -> LoadData:
-    """load_data without the raw series (what a worker process sends back); with ``thermal``, its
-    temperature is the wire's, reconstructed (``estimated_input``)."""
+    """
+    load_data without the raw series (what a worker process sends back); with ``thermal``, its
+    temperature is the wire's, reconstructed (``estimated_input``).
+    """
     if thermal is None:
         return load_data(bag, load_n)[0]
     data, extra = load_data(bag, load_n, extra=[topics.BENCH_POWER])
@@ -127,9 +134,11 @@ def _series_of(bag: Path, load_n: float | None, thermal: ThermalModel | None = N
 
 
 def estimated_input(data: LoadData, series: dict, thermal: ThermalModel, bag: Path) -> LoadData:
-    """``data`` with the thermocouple replaced by the wire's temperature, smoothed over the whole
+    """
+    ``data`` with the thermocouple replaced by the wire's temperature, smoothed over the whole
     recording from the thermocouple and the power the wire took
-    (``thermal.smooth_temperature``)."""
+    (``thermal.smooth_temperature``).
+    """
     power = series.get(topics.BENCH_POWER)
     if power is None or not power.messages:
         raise BagError(f"{bag}: --input estimated needs {topics.BENCH_POWER} (battery voltage and "
@@ -164,9 +173,11 @@ def check_method(method: str) -> None:
 def read_histories(paths: list[str], load_n: float | None = None,
                    thermal: ThermalModel | None = None,
                    workers: int | None = None) -> tuple[dict[float, list[LoadData]], list[str]]:
-    """Every bag in ``paths`` as aligned series, by load; and the bags' names (provenance).
+    """
+    Every bag in ``paths`` as aligned series, by load; and the bags' names (provenance).
     With ``thermal`` the temperature is the wire's, reconstructed from each bag's power.
-    ``workers``: processes that read (1: this one, as a pool worker must)."""
+    ``workers``: processes that read (1: this one, as a pool worker must).
+    """
     pairs = find_bags_with_loads(paths)
     bags = [bag for bag, _ in pairs]
     loads = [load_n if load is None else load for _, load in pairs]
@@ -189,11 +200,13 @@ def identify(paths: list[str], method: str = DEFAULT_METHOD, *, load_n: float | 
              input_kind: str = "thermocouple", thermal_model: str | Path | None = None,
              workers: int | None = None,
              **grid) -> PreisachModel:
-    """One (MISO) model from every bag in ``paths``; ``grid``: see ``identify_histories``;
+    """
+    One (MISO) model from every bag in ``paths``; ``grid``: see ``identify_histories``;
     ``workers``: see ``read_histories``.
 
     ``input_kind`` ``estimated``: on the wire's temperature, reconstructed from each bag's
-    thermocouple and power with ``thermal_model`` (default: the shipped bench model)."""
+    thermocouple and power with ``thermal_model`` (default: the shipped bench model).
+    """
     check_method(method)  # before reading any bag
     if input_kind not in MODEL_INPUTS:
         raise IdentificationError(f"unknown input '{input_kind}' (known: "
@@ -237,7 +250,8 @@ def identify_histories(by_load: dict[float, list[LoadData]], names: list[str],
                        alpha0_c: float | None = None,
                        interpolation: str | None = None, load_interpolation: str | None = None,
                        reversible: bool = False) -> PreisachModel:
-    """One (MISO) model from ``read_histories``' output on the grid beta0..alpha0.
+    """
+    One (MISO) model from ``read_histories``' output on the grid beta0..alpha0.
 
     The grid's ends default to ``data_grid``'s: least squares fits on the temperatures every
     history visits; FORC and dual on the FORC experiment's grid (``FORC_GRID_C``, the thesis's).
@@ -249,7 +263,8 @@ def identify_histories(by_load: dict[float, list[LoadData]], names: list[str],
     provenance), and shifts when there is no interior load to judge by: a held-out load favoured
     the shift on the real wire and on the virtual bench alike. FORC and dual blend.
     ``reversible`` (least squares): a strain linear in temperature besides the hysteresis
-    (``identify_least_squares``)."""
+    (``identify_least_squares``).
+    """
     check_method(method)
     if reversible and method != "least-squares":
         raise IdentificationError("--reversible is for --method least-squares")
@@ -306,9 +321,11 @@ FORC_GRID_C = (25.0, 64.0)  # beta0, alpha0: the grid `experiment forc` records 
 
 
 def data_grid(by_load: dict[float, list[LoadData]], method: str) -> tuple[float, float]:
-    """Default grid ends, degC. Least squares: the range every history visits (its lowest
+    """
+    Default grid ends, degC. Least squares: the range every history visits (its lowest
     maximum and highest minimum, to 0.1 K inwards), so each cell switches in every history; FORC
-    and dual: ``FORC_GRID_C``, where the FORC experiment puts its reversals."""
+    and dual: ``FORC_GRID_C``, where the FORC experiment puts its reversals.
+    """
     if method != "least-squares":
         return FORC_GRID_C
     histories = [d for items in by_load.values() for d in items]
@@ -318,8 +335,10 @@ def data_grid(by_load: dict[float, list[LoadData]], method: str) -> tuple[float,
 
 
 def grid_nodes(low_c: float, high_c: float, step_c: float) -> np.ndarray:
-    """Equally spaced nodes from ``low_c`` to ``high_c``, about ``step_c`` apart (at least 3
-    cells)."""
+    """
+    Equally spaced nodes from ``low_c`` to ``high_c``, about ``step_c`` apart (at least 3
+    cells).
+    """
     steps = max(3, int(round((high_c - low_c) / step_c)))
     return low_c + (high_c - low_c) * np.arange(steps + 1) / steps
 
@@ -327,9 +346,11 @@ def grid_nodes(low_c: float, high_c: float, step_c: float) -> np.ndarray:
 def _least_squares_by_load_shift(data: list[LoadData], nodes: np.ndarray, step_c: float,
                                  names: list[str],
                                  mode: str, reversible: bool = False) -> PreisachModel:
-    """Least squares with a load shift (``mode`` shift), or the better of shift and blend on each
+    """
+    Least squares with a load shift (``mode`` shift), or the better of shift and blend on each
     interior load held out (``mode`` auto). ``nodes``: the grid in real temperatures, ``step_c``
-    apart."""
+    apart.
+    """
 
     def fit(items: list[LoadData], shifted: bool) -> PreisachModel:
         if not shifted:
@@ -370,10 +391,12 @@ def _least_squares_by_load_shift(data: list[LoadData], nodes: np.ndarray, step_c
 def identify_thermal(paths: list[str], *, ambient_c: float | None = None, l0_m: float = 0.040,
                      max_extension_m: float = 0.064,
                      sensor_average_s: float = 2.5) -> ThermalModel:
-    """Eq. E.8 from the steady states of PWM-grid bags (length L = L0 + u, u from the strain), the
+    """
+    Eq. E.8 from the steady states of PWM-grid bags (length L = L0 + u, u from the strain), the
     thermocouple's PWM pickup from the thermal-pulses bag's probes (``pickup_from_probes``; none
     without probes), then the heat capacities, the thermocouple's lag and the pickup's time
-    constant from the same bags' whole series."""
+    constant from the same bags' whole series.
+    """
     rows, probe_rows, ambients, records = [], [], [], []
     geometry = ThermalModel(math.nan, math.nan, math.nan, math.nan, 0, l0_m=l0_m,
                             max_extension_m=max_extension_m)

@@ -1,4 +1,5 @@
-"""One bench experiment through the real node graph.
+"""
+One bench experiment through the real node graph.
 
 mock_driver (faster than real time) + a controller + reference_generator + recorder run
 as processes over DDS; when the reference has played out in sim time the graph is
@@ -43,8 +44,10 @@ SERVED_MODEL_MAX_RATE_FACTOR = 10.0
 
 @dataclass(frozen=True)
 class LinkOutage:
-    """The link between the two hosts pulled for ``length_s``, ``at_s`` after the reference
-    generator starts (wall time; its reference begins a second or two later)."""
+    """
+    The link between the two hosts pulled for ``length_s``, ``at_s`` after the reference
+    generator starts (wall time; its reference begins a second or two later).
+    """
 
     at_s: float
     length_s: float
@@ -58,7 +61,8 @@ BENCH_HOST_TOPICS = ["/bench/strain", "/duty_cycle", "/duty_cycle/applied", "/di
 def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
               series_out: dict | None = None, hosts: VirtualHosts | None = None,
               outage: LinkOutage | None = None, driver_side_bag: bool | None = None) -> dict:
-    """Run ``run`` into ``out_dir`` (must not exist); returns the metrics dict.
+    """
+    Run ``run`` into ``out_dir`` (must not exist); returns the metrics dict.
 
     ``series_out``: filled with the run's ``bench_series``, for a caller that plots it again.
     ``hosts``: the graph split as in a lab, the driver on ``hosts.bench`` (with a recorder of
@@ -233,8 +237,10 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
 
 def serial_driver_spec(run: BenchRun, partial: Path, driver_params: dict, node: GraphNode,
                        params_file: Path) -> tuple[DeviceProcess, NodeSpec]:
-    """A virtual Teensy (the firmware core, the plant of ``run``) on a pty in ``partial``, and the
-    graph's serial_driver ``node`` for it, with the mock's limits."""
+    """
+    A virtual Teensy (the firmware core, the plant of ``run``) on a pty in ``partial``, and the
+    graph's serial_driver ``node`` for it, with the mock's limits.
+    """
     link = partial / "ttyTeensy"
     args = ["--load-n", f"{run.load_n:g}"]
     if run.ambient_c is not None:
@@ -255,8 +261,10 @@ def serial_driver_spec(run: BenchRun, partial: Path, driver_params: dict, node: 
 
 
 def wait_for_sim_time(clock: SimClock, graph: Graph, run: BenchRun) -> None:
-    """Until the reference has played out in sim time (the driver's /clock), or the wall budget
-    ends."""
+    """
+    Until the reference has played out in sim time (the driver's /clock), or the wall budget
+    ends.
+    """
     duration = run.reference.duration_s
     wall_budget = 30.0 + 5.0 * duration / run.rate_factor
     waited = 0.0
@@ -275,10 +283,12 @@ def wait_for_sim_time(clock: SimClock, graph: Graph, run: BenchRun) -> None:
 def wait_in_real_time(graph: Graph, run: BenchRun, hosts: VirtualHosts | None,
                       outage: LinkOutage | None,
                       outage_wall_ns: list[int]) -> None:
-    """Until the reference has played out in wall time; pulls the link for ``outage`` on the way
+    """
+    Until the reference has played out in wall time; pulls the link for ``outage`` on the way
     (``outage_wall_ns`` gets the system-clock times between which it was surely down: after
     ``link_down`` returned, and before ``link_up`` began, whose four ``ip`` calls take tens of
-    milliseconds on a busy machine while the traffic already flows)."""
+    milliseconds on a busy machine while the traffic already flows).
+    """
     duration = run.reference.duration_s
     started = time.monotonic()
     finished_s: float | None = None

@@ -1,4 +1,5 @@
-"""A bench experiment in one process, without DDS: the virtual firmware over the plant, the
+"""
+A bench experiment in one process, without DDS: the virtual firmware over the plant, the
 driver's duty guard and the bench controller's ``BenchLoop``, stepped sample by sample.
 
 The loop is built from the same parameter file section as the controller node
@@ -61,8 +62,10 @@ def ros_parameters(path: Path, node: str) -> dict:
 
 
 class ServedModel:
-    """What preisach_server does for ffb, answered at once: the model follows every sample of its
-    input (thermocouple or estimate); ``inverse`` is its temperature for a strain target."""
+    """
+    What preisach_server does for ffb, answered at once: the model follows every sample of its
+    input (thermocouple or estimate); ``inverse`` is its temperature for a strain target.
+    """
 
     def __init__(self, model: PreisachModel, load_n: float):
         self.model = model
@@ -78,9 +81,11 @@ class ServedModel:
 
 def build_loop(run: BenchRun, controller: dict,
                loop_values: dict) -> tuple[BenchLoop, ServedModel | None, float]:
-    """The controller's loop from its parameter file section (with the graph's overrides) and
+    """
+    The controller's loop from its parameter file section (with the graph's overrides) and
     that section's resolved ``LOOP`` values; for ffb also the served model and its query period
-    (s)."""
+    (s).
+    """
     where = f"{run.controller}'s parameters"
     gains = gains_from({name: controller.get(name,
                                              getattr(PID_DEFAULTS, name)) for name in GAIN_NAMES})
@@ -98,8 +103,10 @@ def build_loop(run: BenchRun, controller: dict,
 
 
 def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
-    """``run`` in one process into ``out_dir`` (must not exist): its bag, metrics.json and plot, as
-    ``bench_graph_run.run_bench`` leaves them; returns the metrics."""
+    """
+    ``run`` in one process into ``out_dir`` (must not exist): its bag, metrics.json and plot, as
+    ``bench_graph_run.run_bench`` leaves them; returns the metrics.
+    """
     if run.controller not in BENCH_CONTROLLERS:
         raise GraphError(f"unknown controller '{run.controller}' (have "
                          f"{', '.join(BENCH_CONTROLLERS)})")

@@ -1,4 +1,5 @@
-"""A bench run: what it is (``BenchRun``), and what its bag says — the series, the metrics
+"""
+A bench run: what it is (``BenchRun``), and what its bag says — the series, the metrics
 (tracking, the wire's peaks, the physical bounds of each step, load-step recoveries) and the
 fig. 3.10 plot. Both runners, through the graph and in process, end here.
 """
@@ -70,8 +71,10 @@ def torque_spec(load: Reference, run: BenchRun) -> str:
 
 def disturbance_metrics(s: dict[str, np.ndarray], load: Reference,
                         start_s: float | None = None) -> list[dict]:
-    """Peak error and recovery time after each load step, timed from the load generator's start
-    ``start_s`` (else the first strain reference in the bag)."""
+    """
+    Peak error and recovery time after each load step, timed from the load generator's start
+    ``start_s`` (else the first strain reference in the bag).
+    """
     t0 = s["reference_t"][0] if start_s is None else start_s
     held = held_reference(s["strain_t"], s["reference_t"], s["reference"])
     valid = np.isfinite(held)
@@ -83,7 +86,8 @@ def disturbance_metrics(s: dict[str, np.ndarray], load: Reference,
 
 
 def bench_series(bag_dir: Path) -> dict[str, np.ndarray]:
-    """The time series an experiment report needs, from its bag (times in s).
+    """
+    The time series an experiment report needs, from its bag (times in s).
 
     The reference comes from /bench/controller_status when the bag has it: the reference
     each control step used, on the samples' device time. A bag without it (another
@@ -120,12 +124,14 @@ def bench_series(bag_dir: Path) -> dict[str, np.ndarray]:
 
 def wire_peaks(series: dict[str, np.ndarray], diagnostics: dict,
                true_peak_c: float | None) -> dict:
-    """The run's hottest wire, each figure labelled by what measured it: ``peak_temperature_c`` is
+    """
+    The run's hottest wire, each figure labelled by what measured it: ``peak_temperature_c`` is
     the thermocouple's filtered reading, which trails a fast rise by seconds; these add the
     controller's observer estimate (``peak_wire_estimated_c``, from /bench/controller_status: the
     hardware's best figure) and the virtual plant's true wire
     (``peak_wire_true_c``: ``true_peak_c`` from an in-process run, else the mock driver's running
-    peak in its diagnostics; None on hardware)."""
+    peak in its diagnostics; None on hardware).
+    """
     estimate = series.get("estimate")
     if true_peak_c is None:
         value = driver_values(diagnostics).get("plant_peak_temperature_c")
@@ -142,7 +148,8 @@ def wire_peaks(series: dict[str, np.ndarray], diagnostics: dict,
 def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
                   series: dict[str, np.ndarray] | None = None, lead_s: float = 0.0,
                   start_s: float | None = None, true_peak_c: float | None = None) -> dict:
-    """Foundation metrics of a bench run, computed from its bag over the reference's span,
+    """
+    Foundation metrics of a bench run, computed from its bag over the reference's span,
     plus rmse / max_abs_error from ``lead_s`` after the reference's start on; the peaks
     ``wire_peaks`` labels (``true_peak_c``: an in-process run's plant).
 
@@ -182,7 +189,8 @@ def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
 
 def step_bounds(s: dict[str, np.ndarray], run: BenchRun) -> tuple[list[float | None],
                                                                   list[float | None]]:
-    """Physical limits of each step: (cooling, heating) bound lists, None where not applicable.
+    """
+    Physical limits of each step: (cooling, heating) bound lists, None where not applicable.
 
     One plant (same parameters) replays the applied duty of the bag; at each step a copy
     runs with the heater off (a downward step) or at full duty (an upward step) until the
@@ -219,10 +227,12 @@ def step_bounds(s: dict[str, np.ndarray], run: BenchRun) -> tuple[list[float | N
 
 def plot_bench(s: dict[str, np.ndarray], png: Path, title: str,
                duration_s: float | None = None) -> None:
-    """Time–strain (measured vs reference), temperature and duty of ``bench_series``, like fig.
+    """
+    Time–strain (measured vs reference), temperature and duty of ``bench_series``, like fig.
     3.10;
     ``duration_s``: the reference's span, the time axis's end (the bag runs on while the graph
-    stops)."""
+    stops).
+    """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

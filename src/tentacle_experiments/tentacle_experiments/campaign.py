@@ -1,4 +1,5 @@
-"""Thesis chapter 3 end to end: identify the model, run every controller, write report.md.
+"""
+Thesis chapter 3 end to end: identify the model, run every controller, write report.md.
 
 1. FORC experiments at each identification load on the virtual bench -> bags ->
    the dual Preisach model (``identification.identify``), as §3.2-3.3;
@@ -40,9 +41,11 @@ from .progress import progress, run_of
 
 def record_forc_bag(bag: Path, params_file: Path | None, load: float, ambient_c: float | None
                     ) -> tuple[str, dict, dict]:
-    """`./tentacle experiment forc` at ``load`` into ``bag`` (an older one set aside), then the bag
+    """
+    `./tentacle experiment forc` at ``load`` into ``bag`` (an older one set aside), then the bag
     read back for identification; returns its path, its timeline check and ``read_histories``'
-    by-load series (a worker of the demo's pool reads the bag it has just recorded)."""
+    by-load series (a worker of the demo's pool reads the bag it has just recorded).
+    """
     from .bag_identification import read_histories
     from .identification_programs import run_experiment
 
@@ -61,8 +64,10 @@ def pool_workers() -> int:
 
 @dataclass
 class Identification:
-    """The demo's identification under way in a pool: the FORC bags (recorded and read back in
-    workers), and the held-out trajectories (they need the plant, not the model)."""
+    """
+    The demo's identification under way in a pool: the FORC bags (recorded and read back in
+    workers), and the held-out trajectories (they need the plant, not the model).
+    """
 
     out: Path
     plant: BenchParams
@@ -81,10 +86,12 @@ class Identification:
         return cls(out, plant, forc, pool.submit(trajectories, plant), time.monotonic())
 
     def fit(self, pool: Executor) -> tuple[Path, Callable[[], dict]]:
-        """The controllers' model (``CONTROLLER_MODEL_METHOD``) -> out/model.json and, when it
+        """
+        The controllers' model (``CONTROLLER_MODEL_METHOD``) -> out/model.json and, when it
         differs, identify's default -> out/model_<method>.json, fitted here once every FORC bag is
         read; their held-out scoring goes to ``pool``. Returns model.json and a call that waits
-        for the scores and gives the report's identification entry."""
+        for the scores and gives the report's identification entry.
+        """
         from .bag_identification import (DEFAULT_METHOD, identify_histories,
                                          load_interpolation_summary)
 
@@ -137,8 +144,10 @@ ESTIMATED_SUFFIX = "-estimated"  # a run's folder: <experiment>/<controller>-est
 
 def _identified_on_estimate(bags: list[str], path: Path, plant: BenchParams,
                             programs: dict) -> dict:
-    """``CONTROLLER_MODEL_METHOD`` on the estimated input -> ``path``, and its held-out scores (fed
-    the same estimate); a pool job, so it reads the bags in its own process."""
+    """
+    ``CONTROLLER_MODEL_METHOD`` on the estimated input -> ``path``, and its held-out scores (fed
+    the same estimate); a pool job, so it reads the bags in its own process.
+    """
     from .bag_identification import identify, load_interpolation_summary
 
     model = identify(bags, CONTROLLER_MODEL_METHOD, input_kind="estimated", workers=1)
@@ -150,9 +159,11 @@ def _identified_on_estimate(bags: list[str], path: Path, plant: BenchParams,
 def submit_in_process(pool: Executor, out: Path, plan: list[tuple[Experiment, str]],
                       chosen: list[tuple[Experiment, str]], suffix: str = "", **run_options
                       ) -> dict[tuple[str, str], Future]:
-    """The ``chosen`` runs of ``plan`` into ``pool`` (``bench_inprocess``), into
+    """
+    The ``chosen`` runs of ``plan`` into ``pool`` (``bench_inprocess``), into
     ``<experiment>/<controller><suffix>``; each future gives its summary entry. With a ``suffix``
-    the runs are numbered among ``chosen``, as extra runs."""
+    the runs are numbered among ``chosen``, as extra runs.
+    """
     index = (lambda key: chosen.index(key) + 1) if suffix else (lambda key: plan.index(key) + 1)
     count = len(chosen) if suffix else len(plan)
     return {(experiment.name, controller): pool.submit(
@@ -167,9 +178,11 @@ def run_through_graph(out: Path, plan: list[tuple[Experiment, str]],
                       chosen: list[tuple[Experiment, str]],
                       series: dict | None, suffix: str = "",
                       **run_options) -> dict[tuple[str, str], dict]:
-    """The ``chosen`` runs of ``plan`` through the node graph, one after the other (each takes the
+    """
+    The ``chosen`` runs of ``plan`` through the node graph, one after the other (each takes the
     2 cores), into ``<experiment>/<controller><suffix>``; ``series`` gets each run's series by
-    (name, controller)."""
+    (name, controller).
+    """
     done = {}
     for k, (experiment, controller) in enumerate(chosen, 1):
         started = time.monotonic()
@@ -191,8 +204,10 @@ def run_through_graph(out: Path, plan: list[tuple[Experiment, str]],
 def _timed_in_process(experiment: Experiment, controller: str, run: BenchRun, out_dir: Path,
                       index: int,
                       count: int, suffix: str = "") -> dict:
-    """One in-process run in a pool worker, labelled "run index of count" (an extra run, with a
-    ``suffix``, "<suffix> run ..."): its summary entry."""
+    """
+    One in-process run in a pool worker, labelled "run index of count" (an extra run, with a
+    ``suffix``, "<suffix> run ..."): its summary entry.
+    """
     from .bench_inprocess import run_bench_inprocess
 
     started = time.monotonic()
@@ -204,8 +219,10 @@ def _timed_in_process(experiment: Experiment, controller: str, run: BenchRun, ou
 
 def _result(experiment: Experiment, controller: str, metrics: dict, wall_s: float, path: str,
             suffix: str = "") -> dict:
-    """The foundation's summary entry (name, dir, controller, reference, load_n, metrics) + more;
-    ``suffix``: the run folder's (a graph check's)."""
+    """
+    The foundation's summary entry (name, dir, controller, reference, load_n, metrics) + more;
+    ``suffix``: the run folder's (a graph check's).
+    """
     return {"name": experiment.name, "dir": f"{experiment.name}/{controller}{suffix}",
             "controller": controller,
             "reference": experiment.spec, "load_n": experiment.load_n,
@@ -218,7 +235,8 @@ def run_demo(out: Path, *, controllers: list[str], experiments: list[Experiment]
              rate_factor: float, params_file: Path | None, ambient_c: float | None,
              lockstep_wait_s: float,
              full: bool = False, tentacle: bool = False) -> Path:
-    """Identification (unless ``model_file``), every run, report.md; ``full``: every run through
+    """
+    Identification (unless ``model_file``), every run, report.md; ``full``: every run through
     the graph, else every run in process and ``QUICK_GRAPH_RUNS`` through the graph as well (the
     report's graph check). ``tentacle``: chapter 4's cone too (``run_tentacle_demo``;
     summary.json's ``tentacle``).
@@ -227,7 +245,8 @@ def run_demo(out: Path, *, controllers: list[str], experiments: list[Experiment]
     the FORC experiments, then the runs that need no model (pid's, the tentacle's) while the third
     FORC bag records and the model is fitted here, then gs and ffb and the model's scoring, the
     estimated-input model (``ESTIMATED_INPUT_RUNS``) fitted in one worker meanwhile, and its runs.
-    The graph runs come after, alone on the machine."""
+    The graph runs come after, alone on the machine.
+    """
     from .tentacle_campaign import finish_tentacle_demo, submit_tentacle_demo
 
     started = time.monotonic()

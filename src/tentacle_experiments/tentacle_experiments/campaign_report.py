@@ -1,4 +1,5 @@
-"""The demo's report.md: the project's bars checked, a table like Table 3.1 with numbers, one
+"""
+The demo's report.md: the project's bars checked, a table like Table 3.1 with numbers, one
 overlay plot per experiment, the graph check beside its in-process twin.
 """
 
@@ -23,8 +24,10 @@ from .model_evaluation import ACCURACY_BARS_PCT
 
 
 def graph_check_lines(checks: list[dict]) -> list[str]:
-    """The report's paragraph on the runs made both ways: the graph's figures beside the in-process
-    twin's (the loop latency only the graph has)."""
+    """
+    The report's paragraph on the runs made both ways: the graph's figures beside the in-process
+    twin's (the loop latency only the graph has).
+    """
     if not checks:
         return []
     lines = ["The same run through the node graph, beside its in-process twin (the in-process "
@@ -55,8 +58,10 @@ def _fmt(value, digits: int = 4) -> str:
 
 
 def settling_spread(settling: list[float | None]) -> float | None:
-    """max/min of a run's settling times; None unless at least two steps settled and none
-    failed."""
+    """
+    max/min of a run's settling times; None unless at least two steps settled and none
+    failed.
+    """
     if len(settling) < 2 or any(s is None for s in settling):
         return None
     return max(settling) / max(min(settling), 1e-3)
@@ -77,9 +82,11 @@ def _settling_summary(settling: list[float | None]) -> tuple[str, str]:
 
 def overlay_plot(out: Path, experiment: Experiment, controllers: list[str],
                  series: dict | None = None) -> str | None:
-    """All controllers of one experiment on one time-strain plot (like fig. 3.10-3.12), their
+    """
+    All controllers of one experiment on one time-strain plot (like fig. 3.10-3.12), their
     tracking errors under it and their thermocouples; the runs' series from ``series`` where
-    given, else read from their bags."""
+    given, else read from their bags.
+    """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -199,8 +206,10 @@ def timeline_checks(results: list[dict], identification: dict | None,
 
 
 def timeline_summary(checks: list[dict]) -> dict:
-    """Every bag's timeline check (``bags.timeline_check``) in one: how many, the largest duration
-    deviation from its experiment's span, and what is wrong."""
+    """
+    Every bag's timeline check (``bags.timeline_check``) in one: how many, the largest duration
+    deviation from its experiment's span, and what is wrong.
+    """
     deviations = [abs(c["duration_s"] / c["expected_s"] - 1.0) * 100.0 for c in checks
                   if c["expected_s"]]
     return {"bags": len(checks),
@@ -210,8 +219,10 @@ def timeline_summary(checks: list[dict]) -> dict:
 
 
 def timeline_lines(summary: dict) -> list[str]:
-    """The report's lines on the bags' timelines (bar: every start after 2020, durations within 1
-    %)."""
+    """
+    The report's lines on the bags' timelines (bar: every start after 2020, durations within 1
+    %).
+    """
     if not summary["bags"]:
         return []
     met = not summary["problems"]
@@ -225,9 +236,11 @@ def timeline_lines(summary: dict) -> list[str]:
 
 
 def estimated_input_lines(results: list[dict], estimated: dict | None) -> list[str]:
-    """The report's section on the estimated-input model: its held-out scores, and gs and ffb with
+    """
+    The report's section on the estimated-input model: its held-out scores, and gs and ffb with
     it beside the same runs with model.json (``estimated``: ``{"model": entry, "runs":
-    [...]}``)."""
+    [...]}``).
+    """
     if not estimated:
         return []
     held_out = estimated["model"]["held_out"]
@@ -272,9 +285,11 @@ def write_report(out: Path, results: list[dict], identification: dict | None,
                  experiments: list[Experiment],
                  controllers: list[str], seconds: float, series: dict | None = None,
                  checks: list[dict] | None = None, estimated: dict | None = None) -> Path:
-    """report.md (and summary.json) of ``results``; ``checks``: runs made again through the graph,
+    """
+    report.md (and summary.json) of ``results``; ``checks``: runs made again through the graph,
     each ``{"graph": entry, "in_process": its twin's}``, reported side by side; ``estimated``: the
-    estimated-input model and its runs (``estimated_input_lines``)."""
+    estimated-input model and its runs (``estimated_input_lines``).
+    """
     def names(path: str) -> str:
         ran = [r for r in results if r.get("path", "graph") == path]
         if path == "graph":  # the checks: a run made both ways, named with its controller

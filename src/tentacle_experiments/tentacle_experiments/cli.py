@@ -25,9 +25,11 @@ from .identification_programs import FORC_CURVES
 
 
 def number(low: float, high: float, *, integer: bool = False, low_open: bool = False):
-    """An argparse type: a finite number (an integer with ``integer``) in [low, high]
+    """
+    An argparse type: a finite number (an integer with ``integer``) in [low, high]
     (``low_open``: (low, high]); anything else is refused before any process starts, with the range
-    it takes."""
+    it takes.
+    """
     kind = "an integer" if integer else "a number"
     bounds = f"{'(' if low_open else '['}{low:g}, {high:g}]"
 
@@ -48,7 +50,7 @@ RATE_FACTOR = number(0.0, 1000.0, low_open=True)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="./tentacle", description=__doc__)
+    parser = argparse.ArgumentParser(prog="./tentacle", description=__doc__.strip())
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo",
                           help="thesis chapter 3 on the virtual bench: model, every controller, "

@@ -1,6 +1,8 @@
-"""The verbs of ``./tentacle`` (demo, experiment, identify, …), one function each; ``cli`` parses
+"""
+The verbs of ``./tentacle`` (demo, experiment, identify, …), one function each; ``cli`` parses
 the arguments into them. Errors raise ``UsageError`` (or the library's own), which ``cli`` turns
-into one line and exit 2."""
+into one line and exit 2.
+"""
 
 from __future__ import annotations
 
@@ -205,9 +207,11 @@ def command_tentacle_experiment(args: argparse.Namespace) -> int:
 
 
 def mount_tentacle_spring(params, tentacle_yaml: str):
-    """The bench with a tentacle spring (``tentacle_yaml``'s spring, transformation and thermal
+    """
+    The bench with a tentacle spring (``tentacle_yaml``'s spring, transformation and thermal
     sections) in place of its own: how a user measures the springs of a build that has no
-    thermocouple, to identify the thermal model its controllers' guard runs on."""
+    thermocouple, to identify the thermal model its controllers' guard runs on.
+    """
     from dataclasses import replace
 
     from tentacle_model.tentacle import (DEFAULT_TENTACLE_PARAMETERS,
@@ -338,8 +342,10 @@ def command_evaluate_model(args: argparse.Namespace) -> int:
 
 
 def command_import_table(args: argparse.Namespace) -> int:
-    """``import-table FILE ...``: a measured table as a bag that identify and evaluate-model
-    read."""
+    """
+    ``import-table FILE ...``: a measured table as a bag that identify and evaluate-model
+    read.
+    """
     from tentacle_bag import import_table
 
     info = import_table(args.file, args.out, temperature=args.temperature, strain=args.strain,
@@ -373,8 +379,10 @@ def command_bag(args: argparse.Namespace) -> int:
 
 
 def command_calibrate_hall(args: argparse.Namespace) -> int:
-    """Fit each Hall sensor's angle polynomial from calibration points (thesis §4.2.2, fig.
-    4.4)."""
+    """
+    Fit each Hall sensor's angle polynomial from calibration points (thesis §4.2.2, fig.
+    4.4).
+    """
     import numpy as np
 
     from tentacle_model.hall import JOINT_NAMES, HallCalibration, read_points

@@ -1,4 +1,5 @@
-"""The fault matrix's benches: a bench loop held running, and the probe that injects faults into
+"""
+The fault matrix's benches: a bench loop held running, and the probe that injects faults into
 it.
 
 The real path: ``virtual_device`` (the firmware core on a pty, the bench plant behind its HAL),
@@ -46,8 +47,10 @@ OVERHEAT_C = 80.0         # the cut the drivers are given (the firmware's boot d
 
 
 class FaultError(RuntimeError):
-    """The bench did not reach the state a fault needs (no heat, no link); the message says
-    which."""
+    """
+    The bench did not reach the state a fault needs (no heat, no link); the message says
+    which.
+    """
 
 
 class _Probe:
@@ -110,8 +113,10 @@ class _Probe:
             self._pub_clock.publish(clock)
 
     def samples_lost(self) -> int:
-        """40 Hz samples missing between consecutive ones seen; a jump of over 10 s is a clock
-        step, not a loss."""
+        """
+        40 Hz samples missing between consecutive ones seen; a jump of over 10 s is a clock
+        step, not a loss.
+        """
         ticks = [round(s * 40.0) for s in self.stamps_s if s > 0]
         return sum(b - a - 1 for a, b in zip(ticks, ticks[1:]) if 1 < b - a <= 400)
 
@@ -124,8 +129,10 @@ class _Probe:
 
 @dataclass
 class Bench:
-    """One running loop: the device (real path) or the mock, the driver, bench_pid and the
-    probe."""
+    """
+    One running loop: the device (real path) or the mock, the driver, bench_pid and the
+    probe.
+    """
 
     graph: Graph
     probe: _Probe

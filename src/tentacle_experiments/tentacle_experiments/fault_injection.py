@@ -1,4 +1,5 @@
-"""Faults injected into a running bench loop, and what the safety layer did about each.
+"""
+Faults injected into a running bench loop, and what the safety layer did about each.
 
 Each row runs on one of ``fault_bench``'s benches (the real path or the mock's).
 
@@ -46,8 +47,10 @@ def no_duty_commands(workdir: Path) -> dict[str, Any]:
 
 
 def _clock_row(workdir: Path, step_s: float | None) -> dict[str, Any]:
-    """The driver on sim time: /clock steps by ``step_s`` (None: stops), and the controller
-    dies."""
+    """
+    The driver on sim time: /clock steps by ``step_s`` (None: stops), and the controller
+    dies.
+    """
     with real_bench(workdir, driver={"use_sim_time": True}, clock=True) as bench:
         def inject() -> None:
             if step_s is None:
@@ -100,9 +103,11 @@ def thermocouple_lost_from_boot(workdir: Path) -> dict[str, Any]:
 
 
 def thermocouple_frozen(workdir: Path) -> dict[str, Any]:
-    """The reading freezes during the rise from cold, and the loop is asked for more strain (more
+    """
+    The reading freezes during the rise from cold, and the loop is asked for more strain (more
     heat) than before. The firmware finds it (an unchanged reading under held or rising heat); the
-    controller's disagreement cut is the slower second line."""
+    controller's disagreement cut is the slower second line.
+    """
     with real_bench(workdir) as bench:
         assert bench.device is not None
 
@@ -125,8 +130,10 @@ def thermocouple_frozen(workdir: Path) -> dict[str, Any]:
 
 
 def overheat_duty(ramp_k_per_s: float, load_n: float = 2.5) -> float:
-    """The constant duty at which the virtual bench's wire passes the cut at ``ramp_k_per_s``
-    (bisection on the plant itself, from ambient at ``load_n``)."""
+    """
+    The constant duty at which the virtual bench's wire passes the cut at ``ramp_k_per_s``
+    (bisection on the plant itself, from ambient at ``load_n``).
+    """
     params = load_bench_params(None, load_n=load_n)
     period = 1.0 / params.sensors.sample_rate_hz
 
@@ -148,8 +155,10 @@ def overheat_duty(ramp_k_per_s: float, load_n: float = 2.5) -> float:
 
 
 def _overheat_row(workdir: Path, ramp_k_per_s: float) -> dict[str, Any]:
-    """The loop's own thermal protection off and its duty fixed where the wire crosses the cut at
-    this rate; the injection is the wire reaching the cut."""
+    """
+    The loop's own thermal protection off and its duty fixed where the wire crosses the cut at
+    this rate; the injection is the wire reaching the cut.
+    """
     duty = overheat_duty(ramp_k_per_s)
     with real_bench(workdir, driver={"duty_max": [1.0]},
                     controller={"thermal_protection": False, "u_clamp_max": duty,
@@ -210,10 +219,12 @@ def warm_step_row(hold_duty: float, load_n: float = 2.5) -> dict[str, Any]:
 
 
 def duty_program_row(program: list[tuple[float, float]], load_n: float) -> dict[str, Any]:
-    """A sender playing ``program`` ((duty, seconds) holds) from a cold wire, in process: the
+    """
+    A sender playing ``program`` ((duty, seconds) holds) from a cold wire, in process: the
     drivers' guard and the firmware core over the plant, stepped as the mock driver steps them (no
     DDS), so the row reads the plant's true wire. The cut must come in time and never let the heat
-    back."""
+    back.
+    """
     plant = BenchPlant(load_bench_params(None, load_n=load_n))
     # The mock driver's default: the thermal model identified on this virtual bench.
     firmware = bench_firmware(plant, duty_max=1.0, overheat_c=OVERHEAT_C,
@@ -258,9 +269,11 @@ def duty_program_row(program: list[tuple[float, float]], load_n: float) -> dict[
 
 
 def full_duty_through_the_driver(workdir: Path) -> dict[str, Any]:
-    """The real path at full duty: duty_max 1.0, bench_pid's thermal protection off and its output
+    """
+    The real path at full duty: duty_max 1.0, bench_pid's thermal protection off and its output
     at 1.0 on a strain no spring reaches. The firmware cuts, the cut latches, and the controller's
-    full-duty commands for 5 s more never bring the heat back."""
+    full-duty commands for 5 s more never bring the heat back.
+    """
     with real_bench(workdir, driver={"duty_max": [1.0]},
                     controller={"thermal_protection": False, "u_clamp_max": 1.0,
                                 "i_clamp_max": 1.0}) as bench:
@@ -315,10 +328,12 @@ def second_publisher(workdir: Path) -> dict[str, Any]:
 
 
 def _second_publisher(bench: Bench) -> dict[str, Any]:
-    """Once the loop holds its strain, a rogue node commands a duty of its own (0.37, which the
+    """
+    Once the loop holds its strain, a rogue node commands a duty of its own (0.37, which the
     loop's hold never needs) on the controller's channel for 3 s, naming itself /bench_pid in the
     sender field: its raise is refused (the DDS graph shows a publisher outside the owners), never
-    applied."""
+    applied.
+    """
     rogue = 0.37
     wait_heating(bench, 8.0)  # past the rise from cold, where the PID itself sits at its clamp
     bench.probe.rogue_duty = rogue
@@ -375,8 +390,10 @@ def torque_at_host_loss(workdir: Path) -> dict[str, Any]:
 
 
 def mock_no_duty_commands(workdir: Path) -> dict[str, Any]:
-    """The mock driver's command timeout when the controller dies (timed on the applied duty it
-    reports)."""
+    """
+    The mock driver's command timeout when the controller dies (timed on the applied duty it
+    reports).
+    """
     with mock_bench(workdir) as bench:
         wait_heating(bench)
         killed = time.monotonic()
@@ -428,8 +445,10 @@ FAULTS: dict[str, Callable[[Path], dict[str, Any]]] = {
 
 
 def run_fault(name: str, workdir: Path | None = None) -> dict[str, Any]:
-    """One row of the matrix: ``{"fault", "safe", "time_to_safe_ms", "peak_wire_c", "samples_lost",
-    ...}``."""
+    """
+    One row of the matrix: ``{"fault", "safe", "time_to_safe_ms", "peak_wire_c", "samples_lost",
+    ...}``.
+    """
     if name not in FAULTS:
         raise KeyError(f"unknown fault '{name}' (known: {', '.join(FAULTS)})")
     with tempfile.TemporaryDirectory(dir=workdir) as scratch:

@@ -1,4 +1,5 @@
-"""What every run through the node graph shares: its folder, its processes' niceness, and
+"""
+What every run through the node graph shares: its folder, its processes' niceness, and
 the log lines it waits for.
 
 A run writes into ``<dir>.partial`` and takes the name ``<dir>`` only when complete, so
@@ -16,8 +17,10 @@ from tentacle_control.references import STARTED_MESSAGE
 
 
 def start_partial(out_dir: Path) -> Path:
-    """A fresh ``<out_dir>.partial`` to write a run into (a stale one, of an interrupted run, is
-    set aside: its bag can still be recovered)."""
+    """
+    A fresh ``<out_dir>.partial`` to write a run into (a stale one, of an interrupted run, is
+    set aside: its bag can still be recovered).
+    """
     partial = out_dir.with_name(out_dir.name + ".partial")
     if partial.exists():
         set_aside(partial)
@@ -57,8 +60,10 @@ REAL_TIME_START_BUDGET_S = 60.0  # for the processes to start and discover each 
 
 
 def reference_start_s(graph: Graph, node: str) -> float | None:
-    """The reference's time 0 (s, on the bag's clock) from the generator's log, None without the
-    line."""
+    """
+    The reference's time 0 (s, on the bag's clock) from the generator's log, None without the
+    line.
+    """
     for line in graph.log_text(node).splitlines():
         _, found, rest = line.partition(STARTED_MESSAGE)
         if found and rest.split():
@@ -67,8 +72,10 @@ def reference_start_s(graph: Graph, node: str) -> float | None:
 
 
 def wait_for_log(graph: Graph, node: str, text: str, budget_s: float, run_name: str) -> None:
-    """Until ``node`` logs ``text`` (a node's own word that it got somewhere), or the budget
-    ends."""
+    """
+    Until ``node`` logs ``text`` (a node's own word that it got somewhere), or the budget
+    ends.
+    """
     end = time.monotonic() + budget_s
     while not graph.log_has(node, text):
         graph.check()

@@ -1,4 +1,5 @@
-"""The thesis's identification experiments on the virtual bench, recorded to bags.
+"""
+The thesis's identification experiments on the virtual bench, recorded to bags.
 
 Each experiment is a duty program (a list of ``(duty, seconds)`` holds, or a closed loop
 for Appendix D) played through the bench firmware on ``tentacle_model.bench.BenchPlant``
@@ -53,7 +54,8 @@ def ramp(start: float, end: float, seconds: float, step_s: float = 5.0) -> DutyP
 
 def forc_program(curves: int = FORC_CURVES,
                  heating_ramp_s: float = 240.0) -> tuple[DutyProgram, DutyProgram]:
-    """(cooling FORCs, heating FORCs) as duty holds.
+    """
+    (cooling FORCs, heating FORCs) as duty holds.
 
     Cooling curves step the duty to 0 as the thesis did (no PWM, so no thermocouple
     drift). Heating curves ramp the duty to saturation over ``heating_ramp_s`` instead of
@@ -88,8 +90,10 @@ PICKUP_PROBE_DUTY = 0.001
 
 
 def thermal_pulses_program() -> DutyProgram:
-    """Pickup probes, then short high-duty pulses from cold, warm and hot holds: the fast heating
-    the grid never shows."""
+    """
+    Pickup probes, then short high-duty pulses from cold, warm and hot holds: the fast heating
+    the grid never shows.
+    """
     program: DutyProgram = [(0.0, 30.0)]
     for _ in range(3):
         program += [(0.0, 120.0), (PICKUP_PROBE_DUTY, 150.0)]
@@ -121,8 +125,10 @@ class ExperimentResult:
 def run_program(firmware: VirtualFirmware, program: DutyProgram, recorder: SampleWriter,
                 label: str,
                 on_sample: Callable[[BenchPlant], None] | None = None) -> None:
-    """``program`` through ``firmware`` (``play_program``) into ``recorder``: every sample, and
-    each hold's command with the first sample it drives."""
+    """
+    ``program`` through ``firmware`` (``play_program``) into ``recorder``: every sample, and
+    each hold's command with the first sample it drives.
+    """
     total = sum(d for _, d in program)
     holds = iter(program)
     elapsed = [0.0]
@@ -184,20 +190,24 @@ def run_temperature_grid(firmware: VirtualFirmware, recorder: SampleWriter, labe
 
 
 def scaled(program: DutyProgram, duty_factor: float, hold_factor: float = 1.0) -> DutyProgram:
-    """``program`` with every duty times ``duty_factor`` (at most 1) and every hold times
+    """
+    ``program`` with every duty times ``duty_factor`` (at most 1) and every hold times
     ``hold_factor``: the same experiment for a spring that saturates at another duty and
-    settles at another pace."""
+    settles at another pace.
+    """
     return [(min(duty * duty_factor, 1.0), seconds * hold_factor) for duty, seconds in program]
 
 
 def run_experiment(name: str, params: BenchParams, out: Path,
                    saturation_duty: float = SATURATION_DUTY,
                    hold_scale: float = 1.0, *, curves: int = FORC_CURVES) -> ExperimentResult:
-    """Run experiment ``name`` into the bag directory ``out`` (created; must not exist).
+    """
+    Run experiment ``name`` into the bag directory ``out`` (created; must not exist).
     ``saturation_duty``: the duty that saturates this bench's spring, ``hold_scale``: how many
     times slower than the thesis's spring it settles (the programs are written for that spring,
     SATURATION_DUTY and its ~7 s time constant, and scaled to these); ``curves``: forc's reversal
-    curves per branch."""
+    curves per branch.
+    """
     if name not in PROGRAMS:
         raise ValueError(f"unknown experiment '{name}' (known: {', '.join(PROGRAMS)})")
     if not 0.0 < saturation_duty <= 1.0:

@@ -1,4 +1,5 @@
-"""What the network between the driver's host and the workstation did to a run, from the bags.
+"""
+What the network between the driver's host and the workstation did to a run, from the bags.
 
 A two-host run records twice: on the bench host (``bag_bench``: the samples as the driver
 sent them, the commands as they reached it, the duty it applied) and on the workstation
@@ -27,8 +28,10 @@ def _keys(stamps_s: np.ndarray) -> np.ndarray:
 
 def _missing(sent: np.ndarray, received: np.ndarray,
              excluded: tuple[float, float] | None = None) -> int:
-    """Stamps of ``sent`` that ``received`` lacks, within the span both recorded and outside
-    ``excluded`` (s)."""
+    """
+    Stamps of ``sent`` that ``received`` lacks, within the span both recorded and outside
+    ``excluded`` (s).
+    """
     sent_keys, received_keys = _keys(sent), _keys(received)
     if sent_keys.size == 0 or received_keys.size == 0:
         return int(sent_keys.size)
@@ -78,9 +81,11 @@ def gap_marks(series: dict[str, Series]) -> list[dict[str, float | str]]:
 
 def link_metrics(bench_bag: Path, workstation_bag: Path,
                  outage_s: tuple[float, float] | None = None) -> dict:
-    """Messages lost between the hosts (by stamp, where both recorded; stamps in ``outage_s``, a
+    """
+    Messages lost between the hosts (by stamp, where both recorded; stamps in ``outage_s``, a
     deliberate outage with a second's margin either side, are left out) and the driver's loop
-    latency."""
+    latency.
+    """
     bench = read_bag(bench_bag, ["/bench/strain", "/duty_cycle", "/diagnostics"],
                      required=["/bench/strain"])
     workstation = read_bag(workstation_bag, ["/bench/strain", "/duty_cycle"],
@@ -105,7 +110,8 @@ RECEIPT_MARGIN_S = 0.05
 
 def outage_metrics(bench_bag: Path, workstation_bag: Path, down_ns: int, up_ns: int,
                    timeout_s: float) -> dict:
-    """What the driver did while the link was down (``down_ns`` .. ``up_ns``, system clock) and
+    """
+    What the driver did while the link was down (``down_ns`` .. ``up_ns``, system clock) and
     after.
 
     ``time_to_safe_ms``: from the link going down to the heater going off for good, i.e. the

@@ -1,4 +1,5 @@
-"""Held-out evaluation of a hysteresis model on the virtual bench (figs. 3.5, 3.7, 3.8, 3.15).
+"""
+Held-out evaluation of a hysteresis model on the virtual bench (figs. 3.5, 3.7, 3.8, 3.15).
 
 Each trajectory is a duty program the identification experiments never played; the
 model is fed what it was identified on (its ``input_kind``: the thermocouple's reading, or
@@ -29,9 +30,11 @@ EVALUATION_INPUTS = MODEL_INPUTS + ("wire",)
 
 
 def _duty_for(plant_params: BenchParams, temperature_c: float) -> float:
-    """Steady duty that holds ``temperature_c``: Brent's method on a fresh plant's temperature
+    """
+    Steady duty that holds ``temperature_c``: Brent's method on a fresh plant's temperature
     after 200 s at a duty (monotone in it), to 1e-5 of duty; the ends of 0..0.3 when it lies beyond
-    them."""
+    them.
+    """
 
     def excess_k(duty: float) -> float:
         plant = BenchPlant(plant_params)
@@ -82,9 +85,11 @@ class Trace:
 def run_trajectory(model: PreisachModel, params: BenchParams, program, *,
                    input_kind: str | None = None,
                    thermal: ThermalModel | None = None) -> Trace:
-    """``program`` played through the firmware on a fresh plant, ``model`` fed ``input_kind``
+    """
+    ``program`` played through the firmware on a fresh plant, ``model`` fed ``input_kind``
     (default: the model's own;
-    ``estimated`` smooths with ``thermal``, default the shipped bench model)."""
+    ``estimated`` smooths with ``thermal``, default the shipped bench model).
+    """
     kind = model.input_kind if input_kind is None else input_kind
     if kind not in EVALUATION_INPUTS:
         raise ModelError(f"unknown input '{kind}' (known: {', '.join(EVALUATION_INPUTS)})")
@@ -115,8 +120,10 @@ def evaluate(model: PreisachModel, params: BenchParams, *, input_kind: str | Non
              programs: dict[str,
                             list[tuple[float,
                                        float]]] | None = None) -> tuple[dict, dict[str, Trace]]:
-    """RMSE and max error per trajectory in % of the plant's major-loop stroke; ``programs``:
-    ``trajectories(params)`` when the caller has them already (they take a few seconds)."""
+    """
+    RMSE and max error per trajectory in % of the plant's major-loop stroke; ``programs``:
+    ``trajectories(params)`` when the caller has them already (they take a few seconds).
+    """
     if thermal is None and (model.input_kind if input_kind is None else input_kind) == "estimated":
         thermal = ThermalModel.load(_thermal_model_of(model))  # once for every trajectory
     programs = trajectories(params) if programs is None else programs
@@ -154,8 +161,10 @@ def coverage_warnings(model: PreisachModel, load: float, temperatures_c: np.ndar
 
 
 def evaluate_on_bag(model: PreisachModel, bag: Path, load: float | None = None) -> dict:
-    """Replay a recorded temperature history through ``model`` (from saturation, as identification
-    assumes) and score it against the recorded strain, in % of that bag's measured stroke."""
+    """
+    Replay a recorded temperature history through ``model`` (from saturation, as identification
+    assumes) and score it against the recorded strain, in % of that bag's measured stroke.
+    """
     from tentacle_model.identification import replay
 
     from .bag_identification import estimated_input, load_data
@@ -181,8 +190,10 @@ def evaluate_on_bag(model: PreisachModel, bag: Path, load: float | None = None) 
 
 
 def _thermal_model_of(model: PreisachModel) -> Path:
-    """The thermal model an estimated-input model was identified with (its provenance), else the
-    shipped one."""
+    """
+    The thermal model an estimated-input model was identified with (its provenance), else the
+    shipped one.
+    """
     named = model.provenance.notes.get("input_estimate", {}).get("thermal_model")
     return Path(named) if named and Path(named).is_file() else DEFAULT_THERMAL_MODEL
 

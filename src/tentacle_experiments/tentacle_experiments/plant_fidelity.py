@@ -1,4 +1,5 @@
-"""How closely the virtual plant behaves like the thesis's hardware: one row per observation.
+"""
+How closely the virtual plant behaves like the thesis's hardware: one row per observation.
 
 Each row is something the thesis measured on its bench or tentacle (with the figure or section),
 what the plant does in the same experiment, and whether that is within the tolerance the project
@@ -239,8 +240,10 @@ def memory_rows() -> list[Row]:
 
 
 def _warmed(duties: np.ndarray, warm_s: float = 60.0) -> TentaclePlant:
-    """The tentacle with its springs warmed at ``duties`` and the joints held straight (as K_ff
-    does under control)."""
+    """
+    The tentacle with its springs warmed at ``duties`` and the joints held straight (as K_ff
+    does under control).
+    """
     plant = TentaclePlant()
     plant.set_duties(duties)
     for _ in range(int(warm_s / 0.1)):
@@ -251,8 +254,10 @@ def _warmed(duties: np.ndarray, warm_s: float = 60.0) -> TentaclePlant:
 
 
 def _release(duties: np.ndarray, axis: int = 0, seconds: float = 20.0) -> float:
-    """|angle| in degrees ``seconds`` after releasing ``axis`` 0.6 deg off straight, warmed
-    first."""
+    """
+    |angle| in degrees ``seconds`` after releasing ``axis`` 0.6 deg off straight, warmed
+    first.
+    """
     plant = _warmed(duties)
     plant.theta[axis] = 0.01
     plant.advance(seconds)
@@ -261,9 +266,11 @@ def _release(duties: np.ndarray, axis: int = 0, seconds: float = 20.0) -> float:
 
 def _tilt_torque_slope(duties: np.ndarray, axis: int = 0, tilt_rad: float = 2e-3,
                        hold_s: float = 0.5) -> float:
-    """d(torque)/d(angle) of ``axis`` at straight, N m/rad, at the warmed phase: each tilt held
+    """
+    d(torque)/d(angle) of ``axis`` at straight, N m/rad, at the warmed phase: each tilt held
     ``hold_s`` (ten of the stress's time constants, so the detwinning plateau's low stiffness
-    shows): positive pushes a tilt further (an unstable equilibrium)."""
+    shows): positive pushes a tilt further (an unstable equilibrium).
+    """
     torques = []
     for tilt in (tilt_rad, -tilt_rad):
         plant = _warmed(duties)
@@ -308,9 +315,11 @@ def tentacle_rows(k_ff: float = 0.2) -> list[Row]:
 
 
 def weight_row(hold_s: float = 60.0) -> Row:
-    """x1 held at -20 then +20 deg by the thesis's PID (config/tentacle.yaml's ``pid``,
+    """
+    x1 held at -20 then +20 deg by the thesis's PID (config/tentacle.yaml's ``pid``,
     in-process): the spring holding the leaning tentacle up (B leaning +, A leaning -) against the
-    other, over each hold's last 10 s."""
+    other, over each hold's last 10 s.
+    """
     import yaml
 
     from tentacle_bringup import TENTACLE_CONFIG, axis_parameters, share_config
@@ -337,8 +346,10 @@ def weight_row(hold_s: float = 60.0) -> Row:
 
 
 def _pid_settling_s(spec: str, out_dir: Path, hold_s: float) -> list[float]:
-    """Settling time of each step of ``spec`` under the bench PID (config/bench_pid.yaml), in
-    process; inf for a step that never settles."""
+    """
+    Settling time of each step of ``spec`` under the bench PID (config/bench_pid.yaml), in
+    process; inf for a step that never settles.
+    """
     from .bench_inprocess import run_bench_inprocess
     from .bench_results import BenchRun
     run = BenchRun(name=spec.replace(":", "_"),

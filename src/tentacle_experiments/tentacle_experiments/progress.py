@@ -1,4 +1,5 @@
-"""Progress of long runs on stderr, with the elapsed time and an ETA.
+"""
+Progress of long runs on stderr, with the elapsed time and an ETA.
 
 On a terminal each label is a tqdm bar redrawn in place; in a log (CI, ``> file``) it is one
 line per 25 %, with the same elapsed time and ETA, so that a log stays short. ``run_of(k, n)``
@@ -35,8 +36,10 @@ def run_of(index: int, count: int, kind: str = "run") -> Iterator[None]:
 
 
 def progress(label: str, fraction: float) -> None:
-    """Report ``fraction`` (0..1) of ``label`` done. 1.0 ends that label's bar (said once, however
-    often it is reported); a smaller fraction after the end starts the label afresh."""
+    """
+    Report ``fraction`` (0..1) of ``label`` done. 1.0 ends that label's bar (said once, however
+    often it is reported); a smaller fraction after the end starts the label afresh.
+    """
     fraction = min(max(fraction, 0.0), 1.0)
     title = f"{''.join(_prefix)}{label}"
     percent = int(100 * fraction)

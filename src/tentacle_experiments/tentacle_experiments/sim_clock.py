@@ -15,12 +15,14 @@ from tentacle_bringup import isolated_environment
 
 
 class SimClock:
-    """Follows /clock from the runner's own process (the mock driver publishes it when faster than
+    """
+    Follows /clock from the runner's own process (the mock driver publishes it when faster than
     real time).
 
     ``elapsed_s`` counts from the mock's sim time 0, learnt from its diagnostics (their stamp less
     their ``sim_time_s``): the first /clock this process hears can come seconds of sim time after
-    it, while discovery completes, and a run timed from it would outlast its experiment."""
+    it, while discovery completes, and a run timed from it would outlast its experiment.
+    """
 
     def __init__(self, domain_id: int):
         os.environ.update(isolated_environment(domain_id))
@@ -58,8 +60,10 @@ class SimClock:
         return 0.0 if origin is None else max(0.0, (self.now_ns - origin) * 1e-9)
 
     def spin(self, seconds: float, until_s: float | None = None) -> None:
-        """Take messages for ``seconds`` of wall time, or until ``elapsed_s`` reaches
-        ``until_s``."""
+        """
+        Take messages for ``seconds`` of wall time, or until ``elapsed_s`` reaches
+        ``until_s``.
+        """
         end = time.monotonic() + seconds
         while time.monotonic() < end and (until_s is None or self.elapsed_s < until_s):
             self._executor.spin_once(timeout_sec=max(0.0, min(0.05, end - time.monotonic())))

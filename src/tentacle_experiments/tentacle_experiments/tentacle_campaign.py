@@ -1,4 +1,5 @@
-"""The demo's chapter-4 part: the cone under each tentacle controller, in process or through
+"""
+The demo's chapter-4 part: the cone under each tentacle controller, in process or through
 the graph, and its section of report.md.
 """
 
@@ -18,8 +19,10 @@ from .tentacle_results import LATENCY_BAR_P99_MS, LEAD_S, TentacleRun
 
 def demo_runs(out: Path, rate_factor: float = 1.0) -> tuple[TentacleReference,
                                                             dict[str, tuple[TentacleRun, Path]]]:
-    """The demo's chapter-4 runs: the cone of the bar (20°, 1/60 Hz, one period after the
-    ``LEAD_S`` lead) under each of ``TENTACLE_CONTROLLERS``, by controller: (run, its folder)."""
+    """
+    The demo's chapter-4 runs: the cone of the bar (20°, 1/60 Hz, one period after the
+    ``LEAD_S`` lead) under each of ``TENTACLE_CONTROLLERS``, by controller: (run, its folder).
+    """
     from tentacle_control.tentacle_references import parse_tentacle_reference
 
     reference = parse_tentacle_reference("conical:20:60", lead_s=LEAD_S, hold_s=60.0)
@@ -30,8 +33,10 @@ def demo_runs(out: Path, rate_factor: float = 1.0) -> tuple[TentacleReference,
 
 
 def submit_tentacle_demo(pool: Executor, out: Path) -> dict[str, Future]:
-    """The demo's tentacle runs in process (``tentacle_inprocess``), into ``pool``: by
-    controller."""
+    """
+    The demo's tentacle runs in process (``tentacle_inprocess``), into ``pool``: by
+    controller.
+    """
     from .tentacle_inprocess import record_tentacle_in_process
 
     return {controller: pool.submit(record_tentacle_in_process, *job)
@@ -45,14 +50,16 @@ def finish_tentacle_demo(jobs: dict[str, Future]) -> dict[str, dict]:
 
 def run_tentacle_demo(out: Path, rate_factor: float = 1.0, *,
                       runs: dict[str, dict] | None = None) -> dict:
-    """The demo's chapter-4 part (``demo_runs``); appends its section to ``out/report.md`` and
+    """
+    The demo's chapter-4 part (``demo_runs``); appends its section to ``out/report.md`` and
     returns the results for summary.json. ``runs``: the in-process runs' metrics
     (``submit_tentacle_demo``), else both run through the graph here.
 
     Through the graph it runs in real time, as on the hardware: the loop latency is wall time,
     and faster than real time the 2 cores carry that many times the messages, which shows in the
     latency (benchmarks/loop_latency.py measures both). In process: the same bag, metrics and
-    plots, but no latency."""
+    plots, but no latency.
+    """
     reference, planned = demo_runs(out, rate_factor)
     results = runs
     if results is None:
@@ -69,8 +76,10 @@ def _ms(value: float) -> str:
 
 def tentacle_section(out: Path, reference: TentacleReference, results: dict,
                      rate_factor: float | None) -> dict:
-    """The tentacle's section of ``out/report.md`` (``rate_factor`` None: in process) and its
-    summary entry."""
+    """
+    The tentacle's section of ``out/report.md`` (``rate_factor`` None: in process) and its
+    summary entry.
+    """
     pid, recommended = results["pid"], results["recommended"]
     ratio = recommended["mean_rmse_deg_x1y1x2y2"] / pid["mean_rmse_deg_x1y1x2y2"]
     how = ("in process (plant, virtual firmware and the six axis loops of axis_controller, no "

@@ -1,4 +1,5 @@
-"""The tentacle's closed loop in one process, no DDS: the virtual tentacle through its firmware
+"""
+The tentacle's closed loop in one process, no DDS: the virtual tentacle through its firmware
 (``tentacle_driver.virtual_firmware``: the Hall filters, the on-time budget) at its report rate,
 and the six axis loops built as the axis_controller nodes build them
 (``tentacle_control.axis_law``) from a config/tentacle.yaml section. For tuning and for the checks
@@ -41,8 +42,10 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class LateCommands:
-    """A share of the axis commands reaches the plant up to ``max_late_s`` late (uniform), drawn
-    from ``seed``: the graph's latency tail on a loaded machine, reproducible."""
+    """
+    A share of the axis commands reaches the plant up to ``max_late_s`` late (uniform), drawn
+    from ``seed``: the graph's latency tail on a loaded machine, reproducible.
+    """
 
     share: float = 0.2
     max_late_s: float = 0.06
@@ -62,13 +65,15 @@ def run_tentacle_in_process(reference: TentacleReference, section: dict, *,
                             overheat_c: float = 80.0, label: str = "tentacle (in-process)",
                             late: LateCommands | None = None, duty_max: float = 1.0,
                             reference_delay_s: float = 0.0) -> dict:
-    """Run ``reference`` under six axis loops of ``section``'s parameters; returns the series
+    """
+    Run ``reference`` under six axis loops of ``section``'s parameters; returns the series
     (``t``, ``angles`` (N, 6), ``status`` per axis, ``wire_c`` (N, 12), ``diagnostics``,
     ``senders``). An overheat event is a wire crossing ``overheat_c`` (the mock driver's count, at
     its default).
     ``late``: some commands arrive late (``LateCommands``); ``duty_max``: the driver's ceiling on
     every channel (config/tentacle.yaml's); ``reference_delay_s``: each loop holds the reference
-    of that long before its sample, as a graph's controller holds the generator's last tick."""
+    of that long before its sample, as a graph's controller holds the generator's last tick.
+    """
     plant = TentaclePlant(load_tentacle_params(plant_params))
     period = 1.0 / plant.params.sample_rate_hz
     firmware = configured_firmware(plant, [duty_max] * CHANNELS, overheat_c)
@@ -136,10 +141,12 @@ DRIVER_STATUS = "mock_driver (in process)"
 
 
 def write_tentacle_bag(series: dict, bag_dir: Path, start_ns: int | None = None) -> None:
-    """An in-process run's ``series`` as the graph's recorder would leave it: joint states, each
+    """
+    An in-process run's ``series`` as the graph's recorder would leave it: joint states, each
     axis's status and command, and the driver's counts on /diagnostics at the end, so that
     ``tentacle_results.tentacle_series`` and every bag reader take it as a graph run's. The
-    messages are ``tentacle_ros.messages`` trees, as the drivers publish them."""
+    messages are ``tentacle_ros.messages`` trees, as the drivers publish them.
+    """
     store = typestore()
     start_ns = time.time_ns() if start_ns is None else start_ns
     status_topics = {axis: topics.axis_status_topic(axis) for axis in AXES}
@@ -199,9 +206,11 @@ def write_tentacle_bag(series: dict, bag_dir: Path, start_ns: int | None = None)
 
 
 def record_tentacle_in_process(run: TentacleRun, out_dir: Path) -> dict:
-    """``tentacle_results.TentacleRun`` in one process into ``out_dir`` (must not exist): its bag,
+    """
+    ``tentacle_results.TentacleRun`` in one process into ``out_dir`` (must not exist): its bag,
     metrics.json and plots, as ``tentacle_graph_run.run_tentacle`` leaves them, with the metrics
-    read back from the bag; no loop latency (there is no graph). Returns the metrics."""
+    read back from the bag; no loop latency (there is no graph). Returns the metrics.
+    """
     import yaml
 
     from tentacle_bringup import TENTACLE_CONFIG, axis_parameters, share_config

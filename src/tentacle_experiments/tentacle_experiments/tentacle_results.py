@@ -1,4 +1,5 @@
-"""A tentacle run (thesis §4.3): what it is (``TentacleRun``), and what its bag says — the
+"""
+A tentacle run (thesis §4.3): what it is (``TentacleRun``), and what its bag says — the
 metrics, a plot of every axis (figs. 4.5–4.9, H.1–H.3) and the tip's path from forward
 kinematics. Scores (RMSE, settling, overshoot) count from the end of the reference's lead, so
 that the start-up from cold springs (where 0° is unstable) is not mistaken for tracking. Both
@@ -41,9 +42,11 @@ class TentacleRun:
 
 def finish_tentacle_run(run: TentacleRun, partial: Path, out_dir: Path, expected_s: float | None,
                         extra: dict | None = None, how: str = "") -> dict:
-    """A recorded run's metrics (from ``partial/bag``, whose span should be ``expected_s``, plus
+    """
+    A recorded run's metrics (from ``partial/bag``, whose span should be ``expected_s``, plus
     ``extra``), metrics.json and plots; ``partial`` becomes ``out_dir``. ``how`` tags the
-    titles."""
+    titles.
+    """
     bag_dir = partial / "bag"
     series = tentacle_series(bag_dir)
     metrics = tentacle_metrics(series, run.reference)
@@ -62,8 +65,10 @@ def finish_tentacle_run(run: TentacleRun, partial: Path, out_dir: Path, expected
 
 
 def tentacle_series(bag_dir: Path) -> dict:
-    """Joint angles, each axis's reference (from its status: what each control step used), the
-    commands' senders and the mock driver's last diagnostics, from a tentacle bag (times in s)."""
+    """
+    Joint angles, each axis's reference (from its status: what each control step used), the
+    commands' senders and the mock driver's last diagnostics, from a tentacle bag (times in s).
+    """
     status_topics = [topics.axis_status_topic(a) for a in AXES]
     data = read_bag(bag_dir,
                     [topics.JOINT_STATES, topics.DIAGNOSTICS, topics.DUTY_CYCLE, *status_topics],

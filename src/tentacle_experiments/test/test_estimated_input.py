@@ -1,5 +1,7 @@
-"""``identify --input estimated``: the wire's temperature reconstructed from a real bag's
-thermocouple and power, the model file that says so, and its scoring on the bag."""
+"""
+``identify --input estimated``: the wire's temperature reconstructed from a real bag's
+thermocouple and power, the model file that says so, and its scoring on the bag.
+"""
 
 from __future__ import annotations
 

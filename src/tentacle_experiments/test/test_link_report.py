@@ -1,6 +1,8 @@
-"""link_report's outage verdict on synthetic two-host bags: a heater switched on by a command
+"""
+link_report's outage verdict on synthetic two-host bags: a heater switched on by a command
 that reliable DDS delivered late is caught, and a busy recorder that logs the first fresh
-command after the report of the duty it caused is not mistaken for one."""
+command after the report of the duty it caused is not mistaken for one.
+"""
 
 import numpy as np
 import pytest
@@ -37,12 +39,14 @@ def _write(path, messages: list[tuple[float, str, bytes]]) -> None:
 
 
 def _run(tmp_path, *, accept_late: bool, fresh_logged_late_s: float) -> dict:
-    """40 Hz samples from 10 s to 20 s, the link down 13..15 s, a command answering each sample
+    """
+    40 Hz samples from 10 s to 20 s, the link down 13..15 s, a command answering each sample
     5 ms after it while the link is up (from RESUME_S after its return); one command answering
     the 12.99 s sample arrives at 15 s.
     ``accept_late``: the driver applies that late command (the fault); ``fresh_logged_late_s``:
     how much later than the driver the recorder logs the first fresh command (and the
-    ones queued behind it)."""
+    ones queued behind it).
+    """
     store = typestore()
     stamps = BASE_S + 10.0 + PERIOD_S * np.arange(400)
     messages, commands = [], []  # commands: (driver receipt, answered stamp, duty)

@@ -1,6 +1,8 @@
-"""A load profile in process: the ODrive's torque reaches the plant through the firmware's torque
+"""
+A load profile in process: the ODrive's torque reaches the plant through the firmware's torque
 frame, as the mock driver forwards /bench/load_torque, and the run reports each step's peak error
-and recovery as the graph run does."""
+and recovery as the graph run does.
+"""
 
 import json
 

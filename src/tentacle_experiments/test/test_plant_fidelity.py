@@ -1,4 +1,5 @@
-"""The plant-fidelity table's short version: every bench row the virtual plant meets must stay met.
+"""
+The plant-fidelity table's short version: every bench row the virtual plant meets must stay met.
 
 The full table (``benchmarks/plant_fidelity.py``) also has the load, tentacle and closed-loop rows;
 this runs the open-loop bench rows with shorter holds, so that a change to the physics that moves

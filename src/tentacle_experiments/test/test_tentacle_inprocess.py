@@ -51,8 +51,10 @@ def test_late_commands_land_late_and_in_each_axis_order():
 
 
 def test_an_in_process_run_leaves_a_bag_that_reads_back_to_the_same_metrics(tmp_path):
-    """record_tentacle_in_process: its bag, read as a graph run's (tentacle_series), scores what
-    the series it was written from scores; metrics.json and both plots are left beside it."""
+    """
+    record_tentacle_in_process: its bag, read as a graph run's (tentacle_series), scores what
+    the series it was written from scores; metrics.json and both plots are left beside it.
+    """
     from tentacle_experiments import TentacleRun, tentacle_series
     from tentacle_experiments import record_tentacle_in_process
 

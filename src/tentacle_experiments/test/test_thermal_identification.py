@@ -1,5 +1,7 @@
-"""``identify-thermal`` on a recorded thermal-pulses bag: its probes measure the thermocouple's
-PWM pickup the virtual bench's sensor carries (App. D), and the model file keeps it."""
+"""
+``identify-thermal`` on a recorded thermal-pulses bag: its probes measure the thermocouple's
+PWM pickup the virtual bench's sensor carries (App. D), and the model file keeps it.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""The virtual single-actuator test bench (thesis §2.4): physics and sensors.
+"""
+The virtual single-actuator test bench (thesis §2.4): physics and sensors.
 
 One nitinol spring hangs from the frame; a rope from its lower end runs over the
 encoder wheel to a hanging mass (``load.mode: mass``) or to the ODrive spool
@@ -131,7 +132,8 @@ class BenchParams:
 
 def load_bench_params(path: str | Path | None = None, *, load_n: float | None = None,
                       ambient_c: float | None = None) -> BenchParams:
-    """Read and validate a bench parameter file (default: the shipped one).
+    """
+    Read and validate a bench parameter file (default: the shipped one).
 
     ``load_n`` and ``ambient_c`` override the two constants users change most.
     """
@@ -303,8 +305,10 @@ class BenchPlant:
 
     # --- dynamics -----------------------------------------------------------------
     def advance(self, duration_s: float) -> None:
-        """Integrate the physics over ``duration_s`` of driver time: whole substeps now, the
-        rest owed to the next call (``clock.SubstepClock``), so plant time keeps driver time."""
+        """
+        Integrate the physics over ``duration_s`` of driver time: whole substeps now, the
+        rest owed to the next call (``clock.SubstepClock``), so plant time keeps driver time.
+        """
         for _ in range(self._clock.substeps(duration_s)):
             self._substep(self._dt)
             self._update_thermocouple()
@@ -357,8 +361,10 @@ class BenchPlant:
             self._read_thermocouple()
 
     def _read_thermocouple(self) -> None:
-        """The KMeter's new conversion: the junction plus the PWM pickup, its noise and
-        resolution."""
+        """
+        The KMeter's new conversion: the junction plus the PWM pickup, its noise and
+        resolution.
+        """
         s = self.params.sensors
         raw = self._junction_c + self._drift_c + self._rng.gauss(0.0, s.thermocouple_noise_c)
         self.thermocouple_raw_c = quantise(raw, s.thermocouple_resolution_c)

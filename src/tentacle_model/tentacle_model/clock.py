@@ -1,4 +1,5 @@
-"""The plants' one clock: driver periods split into whole physics substeps.
+"""
+The plants' one clock: driver periods split into whole physics substeps.
 
 A plant integrates in fixed substeps, but a driver asks for whatever its sample period is
 (25 ms at 40 Hz, 10 ms at 100 Hz, or 1/33 s). ``SubstepClock`` owes the plant what a period

@@ -1,4 +1,5 @@
-"""Reading the files users hand the stack (models, calibrations, tables, points), refusing damage.
+"""
+Reading the files users hand the stack (models, calibrations, tables, points), refusing damage.
 
 Every reader here fails with one line that names the file and what is wrong with it, never a
 traceback and never a silent accept: text in UTF-8 (a byte-order mark is dropped; UTF-16 with its
@@ -23,8 +24,10 @@ NUMBER_MAX = 1e9
 
 
 def read_text(path: str | Path, error: type[Exception]) -> tuple[str, str]:
-    """The text of ``path`` and the encoding it was read in: UTF-8 (its BOM dropped), UTF-16 with
-    a BOM, else ``error`` naming the file (a binary file is not text)."""
+    """
+    The text of ``path`` and the encoding it was read in: UTF-8 (its BOM dropped), UTF-16 with
+    a BOM, else ``error`` naming the file (a binary file is not text).
+    """
     path = Path(path)
     try:
         raw = path.read_bytes()
@@ -66,8 +69,10 @@ def read_json(path: str | Path, error: type[Exception], what: str) -> Any:
 
 
 def check_json(path: Path, data: Any, error: type[Exception]) -> None:
-    """Refuse a document nested deeper than JSON_DEPTH_MAX or holding a number beyond NUMBER_MAX,
-    naming where (``$.surfaces[0][3]``)."""
+    """
+    Refuse a document nested deeper than JSON_DEPTH_MAX or holding a number beyond NUMBER_MAX,
+    naming where (``$.surfaces[0][3]``).
+    """
     stack: list[tuple[Any, str, int]] = [(data, "$", 1)]
     while stack:
         value, where, depth = stack.pop()

@@ -1,4 +1,5 @@
-"""FORC surfaces F(alpha, beta) = f_alpha - f_alpha,beta (eq. 2.10) of the discrete Preisach model.
+"""
+FORC surfaces F(alpha, beta) = f_alpha - f_alpha,beta (eq. 2.10) of the discrete Preisach model.
 
 The surface lives on a triangular grid whose alpha and beta nodes coincide (F = 0 on the
 diagonal). Three interpolations:
@@ -159,7 +160,8 @@ class ForcSurface:
 
 
 def forc_from_density(nodes: Sequence[float], density) -> np.ndarray:
-    """FORC nodes F(t_a, t_b) of a density mu(alpha, beta) (callable), by 2-D quadrature.
+    """
+    FORC nodes F(t_a, t_b) of a density mu(alpha, beta) (callable), by 2-D quadrature.
 
     For synthetic models and tests: the integral over the triangle {t_b <= beta <=
     alpha <= t_a}, with a 40-point Gauss rule per cell.

@@ -1,4 +1,5 @@
-"""Hall-effect angle sensing of the tentacle's joints (thesis §4.1, Appendix H).
+"""
+Hall-effect angle sensing of the tentacle's joints (thesis §4.1, Appendix H).
 
 ``HallSensor`` is the physics the virtual plant uses: a magnet on the moving section,
 a ratiometric Hall IC on the base, field ~ 1/d³ in the magnet distance d(θ), so the
@@ -115,8 +116,10 @@ class HallCalibration:
 
 
 def read_points(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Calibration points from a CSV of ``axis,angle_deg,volts`` rows (a header line is
-    allowed): axis -> (volts, angles rad). Errors name the file and the line."""
+    """
+    Calibration points from a CSV of ``axis,angle_deg,volts`` rows (a header line is
+    allowed): axis -> (volts, angles rad). Errors name the file and the line.
+    """
     import csv
     points: dict[str, tuple[list[float], list[float]]] = {}
     path = Path(path)

@@ -1,4 +1,5 @@
-"""Discrete Preisach hysteresis models of SMA strain vs temperature (thesis §2.3, §3.2–3.5).
+"""
+Discrete Preisach hysteresis models of SMA strain vs temperature (thesis §2.3, §3.2–3.5).
 
 ``PreisachModel`` sums FORC increments over the staircase of alternating extrema
 (eq. 2.15/2.17), with the wiping-out rule applied to every input, repeated and
@@ -158,8 +159,10 @@ class PreisachModel:
                   offset: float | Sequence[float] = 0.0, *, interpolation: str = "bicubic",
                   provenance: Provenance | None = None,
                   measured_tops: Sequence[float] | None = None) -> "PreisachModel":
-        """Model from FORC increments ``forc[i, j] = F(alpha[i], beta[j])`` (NaN above the
-        diagonal), or ``forc[k, i, j]`` at ``loads_n[k]``."""
+        """
+        Model from FORC increments ``forc[i, j] = F(alpha[i], beta[j])`` (NaN above the
+        diagonal), or ``forc[k, i, j]`` at ``loads_n[k]``.
+        """
         alpha = np.asarray(alpha, dtype=float)
         beta = np.asarray(beta, dtype=float)
         if alpha.shape != beta.shape or not np.allclose(alpha, beta):
@@ -197,9 +200,11 @@ class PreisachModel:
         return self.strain()
 
     def set_load_shift(self, shift_k_per_load: float, reference_load: float) -> None:
-        """Interpolate between loads by a temperature shift of ``shift_k_per_load`` K per unit of
+        """
+        Interpolate between loads by a temperature shift of ``shift_k_per_load`` K per unit of
         load from ``reference_load`` (the surfaces must have been identified on that effective
-        temperature); 0 returns to strain blending."""
+        temperature); 0 returns to strain blending.
+        """
         if not (math.isfinite(shift_k_per_load) and math.isfinite(reference_load)):
             raise ModelError(f"load shift {shift_k_per_load} K per load from {reference_load}: "
                              "not finite")
@@ -208,8 +213,10 @@ class PreisachModel:
         self.load_shift_k, self.reference_load = float(shift_k_per_load), float(reference_load)
 
     def set_reversible(self, per_k: Sequence[float], reference_c: float) -> None:
-        """Add ``per_k[k]`` * (T - ``reference_c``) to load k's strain: the reversible part
-        (1/K)."""
+        """
+        Add ``per_k[k]`` * (T - ``reference_c``) to load k's strain: the reversible part
+        (1/K).
+        """
         values = [float(x) for x in per_k]
         if len(values) != len(self.surfaces) or not all(math.isfinite(x) for x in values) \
                 or not math.isfinite(reference_c):
@@ -267,8 +274,10 @@ class PreisachModel:
 
     # --- inverse ------------------------------------------------------------------------------
     def _segment_strain(self, f, load_n, T):
-        """Strain at effective temperature ``T`` on a path segment (``f``: its Preisach part per
-        load)."""
+        """
+        Strain at effective temperature ``T`` on a path segment (``f``: its Preisach part per
+        load).
+        """
         k0, k1, w = self._weights(load_n)
         real = T + self._shift(load_n)
         e0 = self.offsets[k0] + f(k0, T) + self._reversible(k0, real)
@@ -276,8 +285,10 @@ class PreisachModel:
                                                          + self._reversible(k1, real))
 
     def saturation_strains(self, load_n: float | None = None) -> tuple[float, float]:
-        """Strain at saturated martensite and austenite (the grid's ends): the ends of any monotone
-        path."""
+        """
+        Strain at saturated martensite and austenite (the grid's ends): the ends of any monotone
+        path.
+        """
         k0, k1, w = self._weights(load_n)
         shift = self._shift(load_n)
         ends = []
@@ -289,8 +300,10 @@ class PreisachModel:
 
     def inverse_detail(self, strain_ref: float, load_n: float | None = None, *,
                        tolerance: float = 1e-7) -> InverseResult:
-        """Temperature that takes the current state to ``strain_ref`` by monotone heating or
-        cooling (whichever the target needs); the state is not changed."""
+        """
+        Temperature that takes the current state to ``strain_ref`` by monotone heating or
+        cooling (whichever the target needs); the state is not changed.
+        """
         result = self._inverse_effective(strain_ref, load_n, tolerance)
         shift = self._shift(load_n)
         return result if shift == 0.0 else replace(result,
@@ -323,14 +336,18 @@ class PreisachModel:
         return InverseResult(end, high if upward else low, True, low, high)
 
     def inverse(self, strain_ref: float, load_n: float | None = None) -> float:
-        """Temperature (degC) that reaches ``strain_ref`` from the current state (state
-        untouched)."""
+        """
+        Temperature (degC) that reaches ``strain_ref`` from the current state (state
+        untouched).
+        """
         return self.inverse_detail(strain_ref, load_n).temperature_c
 
     def slope(self, load_n: float | None = None, delta_c: float = 0.25,
               upward: bool | None = None) -> float:
-        """d(strain)/dT from the current state, 1/K, heating (``upward``) or cooling;
-        default: the current direction. The state is not changed (gain scheduling)."""
+        """
+        d(strain)/dT from the current state, 1/K, heating (``upward``) or cooling;
+        default: the current direction. The state is not changed (gain scheduling).
+        """
         if upward is None:
             upward = self._state.rising or len(self._state.points) == 1
         probe = self.copy()
@@ -369,7 +386,8 @@ def _surface_json(surface: ForcSurface) -> list[list[float | None]]:
 
 
 class DualPreisachModel(PreisachModel):
-    """Cooling surface while cooling, heating surface while heating (eq. 3.4).
+    """
+    Cooling surface while cooling, heating surface while heating (eq. 3.4).
 
     The heating surface holds heating FORC increments G(beta', alpha') = f_beta',alpha' -
     f_beta' (strain entering on heating from beta' after cooling from saturated

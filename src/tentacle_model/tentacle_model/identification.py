@@ -1,4 +1,5 @@
-"""Identify hysteresis and thermal models from recorded time series (no ROS, no bags).
+"""
+Identify hysteresis and thermal models from recorded time series (no ROS, no bags).
 
 - FORC identification (§3.2.2): reversal curves are cut from the recorded duty; each
   curve's FORC increments against temperature are fitted with a 5th-degree polynomial
@@ -45,8 +46,10 @@ def constant_holds(duty: np.ndarray, tolerance: float = 1e-6) -> list[tuple[int,
 
 @dataclass
 class ReversalCurve:
-    """One first-order reversal curve: reversal at ``reversal_c`` with strain
-    ``reversal_strain``."""
+    """
+    One first-order reversal curve: reversal at ``reversal_c`` with strain
+    ``reversal_strain``.
+    """
 
     reversal_c: float
     reversal_strain: float
@@ -64,7 +67,8 @@ def reversal_curves(t: np.ndarray, temperature: np.ndarray, strain: np.ndarray, 
                     min_hold_s: float = 30.0,
                     min_span_c: float = 3.0,
                     saturation_duty: float | None = None) -> list[ReversalCurve]:
-    """Cut first-order reversal curves out of a recorded duty program.
+    """
+    Cut first-order reversal curves out of a recorded duty program.
 
     Cooling curve (§3.2.2): a hold at duty > 0 reached from martensite (the hold before
     it at duty 0) or at saturation, then duty 0. Heating curve (eq. 3.2): a hold below
@@ -126,7 +130,8 @@ def _run_back(values: np.ndarray) -> float:
 
 def fit_curve(curve: ReversalCurve, degree: int = 5, monotone_tolerance: float = 0.10,
               absolute_tolerance: float = 0.005) -> ReversalCurve:
-    """Polynomial of the FORC increment vs temperature (fig. 3.2), through 0 at the reversal.
+    """
+    Polynomial of the FORC increment vs temperature (fig. 3.2), through 0 at the reversal.
 
     The increment must grow as the curve is traced. A curve whose data, in recording order
     (smoothed over 5 samples), runs back by more than ``monotone_tolerance`` of its range and
@@ -179,7 +184,8 @@ def _curve_value(curve: ReversalCurve, temperature: float) -> float:
 
 def forc_surface(curves: list[ReversalCurve], nodes: np.ndarray, *, cooling: bool, where: str,
                  max_gap_steps: float = 2.0) -> np.ndarray:
-    """FORC nodes from fitted reversal curves, interpolated in the reversal temperature.
+    """
+    FORC nodes from fitted reversal curves, interpolated in the reversal temperature.
 
     Cooling: ``F[i, j] = F(alpha=t_i, beta=t_j)`` from curves reversing at alpha.
     Heating: ``G[i, j] = G(beta=t_j, alpha=t_i)`` from curves reversing at beta.
@@ -234,7 +240,8 @@ def forc_surface(curves: list[ReversalCurve], nodes: np.ndarray, *, cooling: boo
 
 
 def consistent_surface(forc: np.ndarray) -> np.ndarray:
-    """Nearest-by-construction surface with a non-negative density.
+    """
+    Nearest-by-construction surface with a non-negative density.
 
     F(alpha, beta) of any Preisach model grows with alpha and shrinks with beta; noise and
     interpolation between curves break that, and a reversal then yields strain spikes.
@@ -251,8 +258,10 @@ def consistent_surface(forc: np.ndarray) -> np.ndarray:
 
 @dataclass
 class LoadData:
-    """One load level's recording: times (s after ``origin_ns``), thermocouple (degC), strain,
-    applied duty."""
+    """
+    One load level's recording: times (s after ``origin_ns``), thermocouple (degC), strain,
+    applied duty.
+    """
 
     load_n: float
     t: np.ndarray
@@ -302,7 +311,8 @@ def identify_forc(data: list[LoadData], nodes: np.ndarray, *, dual: bool,
 
 
 def relay_states(temperature: np.ndarray, alphas: np.ndarray, betas: np.ndarray) -> np.ndarray:
-    """State (0/1) of relays (alpha_r > beta_r) along a history that starts all off.
+    """
+    State (0/1) of relays (alpha_r > beta_r) along a history that starts all off.
 
     Vectorised: a relay is on when its last up-crossing (T >= alpha) came after its last
     down-crossing (T <= beta). Returns (samples, relays) float array.
@@ -316,7 +326,8 @@ def relay_states(temperature: np.ndarray, alphas: np.ndarray, betas: np.ndarray)
 
 def cell_fractions(temperature: np.ndarray, nodes: np.ndarray,
                    subdivisions: int = 4) -> tuple[np.ndarray, list]:
-    """Share of each grid cell's hysterons that are on, along a history starting all off.
+    """
+    Share of each grid cell's hysterons that are on, along a history starting all off.
 
     Each cell (rectangles below the diagonal and the triangles on it) is sampled by
     ``subdivisions``^2 relays at sub-cell centres (those with alpha > beta on the diagonal):
@@ -346,8 +357,10 @@ def cell_fractions(temperature: np.ndarray, nodes: np.ndarray,
 
 
 def branch_temperatures(d: LoadData) -> tuple[float, float]:
-    """Where a history transforms: its heating and its cooling branch's median temperature at
-    half the strain's range (the branches: samples with the temperature rising, falling)."""
+    """
+    Where a history transforms: its heating and its cooling branch's median temperature at
+    half the strain's range (the branches: samples with the temperature rising, falling).
+    """
     low, high = np.percentile(d.strain, [2.0, 98.0])
     near = np.abs(d.strain - 0.5 * (low + high)) <= 0.1 * (high - low)
     rising = np.gradient(d.temperature_c) > 0.0
@@ -367,9 +380,11 @@ def transformation_temperature(d: LoadData) -> float:
 
 
 def clausius_clapeyron_shift(data: list[LoadData], branch: str = "both") -> float:
-    """K per unit of load by which the transformation moves (Clausius-Clapeyron): the slope of
+    """
+    K per unit of load by which the transformation moves (Clausius-Clapeyron): the slope of
     the transformation temperature against the load, least squares over the loads; ``branch``
-    heating or cooling: that branch's alone (a model shifts both by one slope)."""
+    heating or cooling: that branch's alone (a model shifts both by one slope).
+    """
     loads = np.array([d.load_n for d in data])
     if len(set(loads.tolist())) < 2:
         raise IdentificationError("a load shift needs histories at two or more loads")
@@ -383,7 +398,8 @@ def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *,
                            regularization: float = 3e-3,
                            sample_rate_hz: float = 2.0, bags: list[str] | None = None,
                            load_shift_k: float = 0.0, reversible: bool = False) -> PreisachModel:
-    """Cell densities by NNLS from arbitrary heating/cooling histories, per load.
+    """
+    Cell densities by NNLS from arbitrary heating/cooling histories, per load.
 
     The strain is linear in the weights of a density constant on each grid cell (the
     'density' surface); the regressors are the cells' switched-on shares along the
@@ -482,8 +498,10 @@ def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *,
 
 
 def replay(model: PreisachModel, d: LoadData) -> np.ndarray:
-    """``model``'s strain along ``d``'s temperatures at its load, from saturation (as
-    identification assumes); ``model``'s own state is left as it was."""
+    """
+    ``model``'s strain along ``d``'s temperatures at its load, from saturation (as
+    identification assumes); ``model``'s own state is left as it was.
+    """
     copy = model.copy()
     copy.reset(float(d.temperature_c[0]))
     return copy.predict(d.temperature_c, np.full(d.temperature_c.shape, d.load_n))

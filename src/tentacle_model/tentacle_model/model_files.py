@@ -1,4 +1,5 @@
-"""Model files: reading a ``tentacle-preisach`` file back, refusing every damaged field.
+"""
+Model files: reading a ``tentacle-preisach`` file back, refusing every damaged field.
 
 ``PreisachModel.save`` writes the file (its ``to_dict``); ``load_model`` reads it, checking each
 field's type, size and range and that the model predicts finite strains over its whole input,
@@ -19,8 +20,10 @@ from .hysteresis import (FILE_FORMAT, FILE_VERSION, MODEL_INPUTS, DualPreisachMo
 
 
 def _numbers(path: Path, field: str, value, *, nulls: bool = False) -> list[float]:
-    """A JSON list of finite numbers (``null`` where ``nulls``, as NaN); else ModelError naming the
-    field."""
+    """
+    A JSON list of finite numbers (``null`` where ``nulls``, as NaN); else ModelError naming the
+    field.
+    """
     if not isinstance(value, list) or not value:
         raise ModelError(f"{path}: field '{field}' must be a non-empty list of numbers")
     out = []
@@ -37,8 +40,10 @@ def _numbers(path: Path, field: str, value, *, nulls: bool = False) -> list[floa
 
 
 def _surfaces(path: Path, field: str, value, count: int, size: int) -> list[list[list[float]]]:
-    """``count`` lower-triangular ``size`` x ``size`` grids of finite numbers (``null`` above the
-    diagonal, where a FORC has no point)."""
+    """
+    ``count`` lower-triangular ``size`` x ``size`` grids of finite numbers (``null`` above the
+    diagonal, where a FORC has no point).
+    """
     if not isinstance(value, list) or len(value) != count:
         raise ModelError(f"{path}: field '{field}' must hold {count} surface(s), one per load")
     grids = []
@@ -63,9 +68,11 @@ NOTE_SHAPES = {"input_estimate": dict, "held_out_rmse_pct": dict, "load_shift_by
 
 
 def load_model(path: str | Path) -> PreisachModel:
-    """Read a model file; refuses other formats and versions, and any field that is missing,
+    """
+    Read a model file; refuses other formats and versions, and any field that is missing,
     mistyped, the wrong size or not finite, with a message naming the file and the field. A model
-    that loads predicts finite strains over its whole input range."""
+    that loads predicts finite strains over its whole input range.
+    """
     path = Path(path)
     if not path.exists():
         raise ModelError(f"{path}: model file not found")
@@ -153,8 +160,10 @@ def load_model(path: str | Path) -> PreisachModel:
 
 
 def _check_predicts_finite(path: Path, model: PreisachModel) -> None:
-    """A major loop at every load: finite strains, or the file is refused (its numbers
-    overflow)."""
+    """
+    A major loop at every load: finite strains, or the file is refused (its numbers
+    overflow).
+    """
     lo, hi = float(model.nodes[0]), float(model.nodes[-1])
     loop = np.concatenate([np.linspace(lo, hi, 40), np.linspace(hi, lo, 40)])
     with np.errstate(all="ignore"):

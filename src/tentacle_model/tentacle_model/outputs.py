@@ -1,4 +1,5 @@
-"""Output files that are never lost: written whole or not at all, and never over a file by
+"""
+Output files that are never lost: written whole or not at all, and never over a file by
 accident.
 
 Every file the stack writes for a user (models, calibrations, reports, summaries, metrics) goes
@@ -21,8 +22,10 @@ class OutputError(ValueError):
 
 
 def check_output(path: str | Path, *, force: bool, option: str = "--out") -> Path:
-    """``path`` if a file may be written there: not a folder, its folder existing, and not an
-    existing file unless ``force``. ``option`` names the command-line option in the message."""
+    """
+    ``path`` if a file may be written there: not a folder, its folder existing, and not an
+    existing file unless ``force``. ``option`` names the command-line option in the message.
+    """
     path = Path(path)
     if path.is_dir():
         raise OutputError(f"{path}: is a folder; {option} names the file to write (e.g. "
@@ -37,9 +40,11 @@ def check_output(path: str | Path, *, force: bool, option: str = "--out") -> Pat
 
 
 def write_text(path: str | Path, text: str) -> Path:
-    """``text`` into ``path`` atomically: a temporary file beside it, flushed and synced, then
+    """
+    ``text`` into ``path`` atomically: a temporary file beside it, flushed and synced, then
     renamed over it. On any failure (ENOSPC, EFBIG, a kill) the old file is untouched and the
-    temporary one removed; the error is an OutputError that names ``path``."""
+    temporary one removed; the error is an OutputError that names ``path``.
+    """
     path = Path(path)
     if path.is_dir():
         raise OutputError(f"{path}: is a folder, not a file to write")
@@ -65,8 +70,10 @@ def write_text(path: str | Path, text: str) -> Path:
 
 
 def _mode_for(path: Path) -> int:
-    """The replaced file's permissions, or a new file's (0666 less the umask): mkstemp's 0600 would
-    make a model unreadable to the lab's other accounts."""
+    """
+    The replaced file's permissions, or a new file's (0666 less the umask): mkstemp's 0600 would
+    make a model unreadable to the lab's other accounts.
+    """
     try:
         return path.stat().st_mode & 0o777
     except FileNotFoundError:

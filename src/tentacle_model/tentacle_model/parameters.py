@@ -1,4 +1,5 @@
-"""Typed, validated parameter files.
+"""
+Typed, validated parameter files.
 
 Every physical constant of the virtual plant lives in one YAML file (see
 ``config/bench.yaml``). This module turns such a file into frozen dataclasses and refuses
@@ -120,7 +121,8 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
 
 
 def with_overrides(params: T, **overrides: Any) -> T:
-    """Copy of nested frozen dataclass ``params`` with dotted-path overrides.
+    """
+    Copy of nested frozen dataclass ``params`` with dotted-path overrides.
 
     ``with_overrides(p, **{"load.force_n": 3.0})``; each value is validated like the file.
     """

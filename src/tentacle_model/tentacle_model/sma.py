@@ -1,4 +1,5 @@
-"""Shape-memory-alloy spring physics shared by the bench and the tentacle plants.
+"""
+Shape-memory-alloy spring physics shared by the bench and the tentacle plants.
 
 Phase: a polycrystal as an ensemble of grains (``GrainEnsemble``), in the spirit of the
 Müller–Achenbach–Seelecke model [Müller & Achenbach 1985; Seelecke & Müller 2004]: each
@@ -91,8 +92,10 @@ class SpringParams:
 
 @dataclass(frozen=True)
 class TransformationParams:
-    """Zero-stress major-branch temperatures (degC, as a DSC or datasheet gives them), the
-    stress rate, and the grain ensemble's microstructure and kinetics."""
+    """
+    Zero-stress major-branch temperatures (degC, as a DSC or datasheet gives them), the
+    stress rate, and the grain ensemble's microstructure and kinetics.
+    """
 
     austenite_start_c: float = bounded(low=-100.0, high=200.0)
     austenite_finish_c: float = bounded(low=-100.0, high=200.0)
@@ -121,7 +124,8 @@ def _cosine_branch_inverse(remaining: np.ndarray, shape: float) -> np.ndarray:
 
 
 def grain_thresholds(params: TransformationParams) -> tuple[np.ndarray, np.ndarray]:
-    """(A_i, M_i) of every grain at zero stress.
+    """
+    (A_i, M_i) of every grain at zero stress.
 
     Grain i of N takes the quantile r_i = (i + 1/2) / N of the heating branch, so that the
     share of grains past their A_i on heating from martensite is exactly 1 - xi_heat(T), and
@@ -158,7 +162,8 @@ def grain_thresholds(params: TransformationParams) -> tuple[np.ndarray, np.ndarr
 
 def _repair_pairing(austenite: np.ndarray, martensite: np.ndarray,
                     closeness: np.ndarray) -> np.ndarray:
-    """``martensite`` permuted so that as few grains as possible have M_i >= A_i.
+    """
+    ``martensite`` permuted so that as few grains as possible have M_i >= A_i.
 
     Each such grain swaps cooling thresholds with the grain nearest it in ``closeness`` (the
     copula's draw) whose threshold lies below its A and which stays M < A after the swap (or
@@ -189,7 +194,8 @@ _GRAIN_STEP_MAX_S = 0.1
 
 
 class GrainEnsemble:
-    """Martensite fraction of ``count`` wires, each an ensemble of grains (module docstring).
+    """
+    Martensite fraction of ``count`` wires, each an ensemble of grains (module docstring).
 
     ``update(T, tau, dt)`` integrates each grain's two-state rate equation exactly at the
     given temperature and stress: x -> x_eq + (x - x_eq) exp(-(k_MA + k_AM) dt).
@@ -280,13 +286,15 @@ _KELVIN = 273.15
 
 def still_air_h_w_m2k(diameter_m: float, surface_c, ambient_c: float, emissivity: float,
                       convection_factor: float = 1.0):
-    """h of a horizontal wire in still air: natural convection by Churchill & Chu (1975),
+    """
+    h of a horizontal wire in still air: natural convection by Churchill & Chu (1975),
     Nu = (0.60 + 0.387 Ra^(1/6) / (1 + (0.559 / Pr)^(9/16))^(8/27))^2 (valid 1e-5 < Ra < 1e12),
     with the air's properties at the film temperature, plus linearised radiation
     eps sigma (Ts^2 + Te^2)(Ts + Te) to surroundings at ambient. Floats or arrays (operators only).
 
     A 0.5 mm wire 40 K above 22 degC air gets about 42 + 2 W/m^2K: its Rayleigh number is
-    below 1, where h grows only as dT^~0.1."""
+    below 1, where h grows only as dT^~0.1.
+    """
     surface_k = surface_c + _KELVIN
     ambient_k = ambient_c + _KELVIN
     film = 0.5 * (surface_k + ambient_k) / _AIR_REFERENCE_K
@@ -311,15 +319,18 @@ def wire_heat_capacity_j_k(spring: SpringParams, thermal: ThermalParams) -> floa
 
 def wire_conductance_w_k(spring: SpringParams, thermal: ThermalParams, surface_c, ambient_c: float,
                          extension_m=0.0):
-    """hA of a spring's wire to ambient: ``still_air_h_w_m2k`` (with the file's convection factor)
-    over its surface, growing as the coils open (hA (1 + k_L delta), eq. E.7)."""
+    """
+    hA of a spring's wire to ambient: ``still_air_h_w_m2k`` (with the file's convection factor)
+    over its surface, growing as the coils open (hA (1 + k_L delta), eq. E.7).
+    """
     h = still_air_h_w_m2k(spring.wire_diameter_m, surface_c, ambient_c, thermal.emissivity,
                           thermal.convection_factor)
     return h * spring.surface_m2 * (1.0 + thermal.convection_extension_gain_per_m * extension_m)
 
 
 class SmaWire:
-    """The heated wire of one spring (``count=None``: floats) or of ``count`` springs (arrays):
+    """
+    The heated wire of one spring (``count=None``: floats) or of ``count`` springs (arrays):
     lumped temperature and martensite fraction.
 
     Joule power in, heat out through ``wire_conductance_w_k``, then the grains at the new
@@ -355,8 +366,10 @@ class SmaWire:
                                     extension_m)
 
     def step(self, dt: float, power_w, shear_stress_pa, extension_m):
-        """Advance ``dt`` s with ``power_w`` W of Joule heat per wire; returns the new
-        fractions."""
+        """
+        Advance ``dt`` s with ``power_w`` W of Joule heat per wire; returns the new
+        fractions.
+        """
         xi = self.xi
         convected_w = self.conductance_w_k(extension_m) * (self.temperature_c - self.ambient_c)
         heated = self.temperature_c + dt * (power_w - convected_w) / self.heat_capacity_j_k
@@ -368,8 +381,10 @@ class SmaWire:
 
 
 def detwinned_share(spring: SpringParams, shear_stress_pa):
-    """g(tau): 0 below the detwinning start stress, 1 above its finish, cosine between
-    (a float, or one per spring)."""
+    """
+    g(tau): 0 below the detwinning start stress, 1 above its finish, cosine between
+    (a float, or one per spring).
+    """
     start, finish = spring.detwinning_start_pa, spring.detwinning_finish_pa
     if isinstance(shear_stress_pa, (float, int)):
         if shear_stress_pa <= start:

@@ -1,6 +1,8 @@
-"""The Preisach model's memory: the staircase of alternating input extrema, with the wiping-out
+"""
+The Preisach model's memory: the staircase of alternating input extrema, with the wiping-out
 rule and prefix sums of its closed trapezoids (eq. 2.13), so that an update costs O(1) surface
-evaluations."""
+evaluations.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +11,8 @@ from .forc_surface import ForcSurface
 
 
 class Staircase:
-    """Alternating extrema [m0, M1, m1, M2, ...]; the last element is the current input.
+    """
+    Alternating extrema [m0, M1, m1, M2, ...]; the last element is the current input.
 
     m0 is the grid's lower bound (saturated martensite). Odd length: the input is at (or
     falling towards) a minimum; even length: rising towards a maximum. ``prefix[s][k]``
@@ -105,7 +108,8 @@ class Staircase:
         return len(self.points) % 2 == 0
 
     def path_segments(self, upward: bool):
-        """Monotone continuation from the current input, one segment per wiping event.
+        """
+        Monotone continuation from the current input, one segment per wiping event.
 
         Yields (t_start, t_end, f) where f(k, T) is surface k's staircase sum after
         moving monotonically to T between t_start and t_end.

@@ -1,4 +1,5 @@
-"""The virtual tentacle (thesis ch. 4): three sections on Hooke joints, twelve SMA springs.
+"""
+The virtual tentacle (thesis ch. 4): three sections on Hooke joints, twelve SMA springs.
 
 Each section tilts about two axes (x and y) on a Hooke joint, R = R_x(θ_x) R_y(θ_y) relative
 to the section below; each axis has an antagonistic pair of springs (channels 2i and 2i+1 for
@@ -178,8 +179,10 @@ class TentaclePlant:
 
     # --- geometry ---------------------------------------------------------------------
     def spring_geometry(self) -> tuple[np.ndarray, np.ndarray]:
-        """(lengths (12,), ∂length/∂θ (12, 2)): each spring's end-to-end distance and its
-        derivative by its joint's θ_x and θ_y, from the section above at R_x(θ_x) R_y(θ_y)."""
+        """
+        (lengths (12,), ∂length/∂θ (12, 2)): each spring's end-to-end distance and its
+        derivative by its joint's θ_x and θ_y, from the section above at R_x(θ_x) R_y(θ_y).
+        """
         s = self.params.sections
         a, bottom = s.spring_top_m, s.spring_bottom_m
         tx = self.theta[0::2, None]
@@ -201,17 +204,21 @@ class TentaclePlant:
                                                   axis=-1).reshape(CHANNELS, 2)
 
     def extensions_m(self, length_m: np.ndarray | None = None) -> np.ndarray:
-        """Each spring's extension: the preload plus its length's change from the mounted one
-        (at ``length_m`` when given, else at the present angles)."""
+        """
+        Each spring's extension: the preload plus its length's change from the mounted one
+        (at ``length_m`` when given, else at the present angles).
+        """
         length = self.spring_geometry()[0] if length_m is None else length_m
         return self.params.sections.preload_extension_m + length - self._mounted_length_m
 
     def gravity_torque_nm(self) -> np.ndarray:
-        """Upright chain per bending plane: the weight of every section above joint i.
+        """
+        Upright chain per bending plane: the weight of every section above joint i.
 
         Joint i carries, for each section k >= i, the sin of k's absolute angle times what
         hangs on that segment: half of k's own mass (its centre) and the whole of every
-        section above it, so torque_i = g L sum_{k >= i} w_k sin(phi_k)."""
+        section above it, so torque_i = g L sum_{k >= i} w_k sin(phi_k).
+        """
         absolute = np.cumsum(self.theta.reshape(3, 2), axis=0)   # rows: sections, columns: planes
         return (self._gravity_lever @ (self._gravity_weight[:,
                                                             None]
@@ -219,8 +226,10 @@ class TentaclePlant:
 
     # --- dynamics ---------------------------------------------------------------------
     def advance(self, duration_s: float) -> None:
-        """Integrate ``duration_s`` of driver time in whole thermal steps, the rest owed to the
-        next call (``clock.SubstepClock``), so plant time keeps driver time."""
+        """
+        Integrate ``duration_s`` of driver time in whole thermal steps, the rest owed to the
+        next call (``clock.SubstepClock``), so plant time keeps driver time.
+        """
         sim = self.params.simulation
         for _ in range(self._clock.substeps(duration_s)):
             self._thermal_step(sim.thermal_step_s)
@@ -250,8 +259,10 @@ class TentaclePlant:
         self._mosfet_over = over
 
     def torque_nm(self) -> tuple[np.ndarray, np.ndarray]:
-        """(each joint's torque without damping, each spring's force) at the present angles,
-        phase and stress: the tensions' virtual work plus the weight."""
+        """
+        (each joint's torque without damping, each spring's force) at the present angles,
+        phase and stress: the tensions' virtual work plus the weight.
+        """
         p = self.params
         length, d_length = self.spring_geometry()
         tau = p.spring.shear_stress_pa(self.stress_force_n)
@@ -291,9 +302,11 @@ class TentaclePlant:
     def calibration_points(self, count: int,
                            rng: np.random.Generator
                            | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """(volts, angles rad) at ``count`` angles over the joint range, as a user would take
+        """
+        (volts, angles rad) at ``count`` angles over the joint range, as a user would take
         them; with the filtered sensor's noise (500-sample average) when ``rng`` is given.
-        The shipped config/hall_calibration.json is the degree-5 fit of 13 noise-free points."""
+        The shipped config/hall_calibration.json is the degree-5 fit of 13 noise-free points.
+        """
         angles = np.linspace(-self._limit, self._limit, count)
         volts = np.asarray(self.hall.voltage(angles), float)
         if rng is not None:
@@ -304,8 +317,10 @@ class TentaclePlant:
 
 
 def tip_positions_m(angles_rad: np.ndarray, section_length_m: float) -> np.ndarray:
-    """Forward kinematics of the three Hooke joints (eq. 4.3 per section, chained):
-    angles (N, 6) as x1 y1 x2 y2 x3 y3 -> tip positions (N, 3), base at the origin, z up."""
+    """
+    Forward kinematics of the three Hooke joints (eq. 4.3 per section, chained):
+    angles (N, 6) as x1 y1 x2 y2 x3 y3 -> tip positions (N, 3), base at the origin, z up.
+    """
     a = np.atleast_2d(np.asarray(angles_rad, float))
     n = a.shape[0]
     rotation = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()

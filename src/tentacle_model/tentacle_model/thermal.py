@@ -1,4 +1,5 @@
-"""The actuator's thermal model (thesis App. E) and an observer built on it (§4.4).
+"""
+The actuator's thermal model (thesis App. E) and an observer built on it (§4.4).
 
 Eq. E.8 is the steady state: T = Te + U I / G(L), G(L) = a L + b. Its dynamic form,
 C dT/dt = U I - G(L) (T - Te), adds one heat capacity C, and the thermocouple (bead
@@ -66,8 +67,10 @@ class ThermalModel:
         return self.l0_m + self.max_extension_m - np.asarray(strain) * self.l0_m
 
     def capacity_j_k(self, temperature_c):
-        """C(T): sensible, plus the latent part inside the transformation range (float or
-        array)."""
+        """
+        C(T): sensible, plus the latent part inside the transformation range (float or
+        array).
+        """
         inside = (temperature_c >= self.transformation_low_c) & (temperature_c
                                                                  <= self.transformation_high_c)
         return self.heat_capacity_j_k + self.latent_heat_capacity_j_k * inside
@@ -85,8 +88,10 @@ class ThermalModel:
         return target + (temperature_c - target) * decay
 
     def pickup_step_c(self, pickup_c: float, drive_a: float, dt_s: float) -> float:
-        """The pickup offset after ``dt_s`` of ``drive_a`` (``PickupDrive``): exact for a constant
-        drive."""
+        """
+        The pickup offset after ``dt_s`` of ``drive_a`` (``PickupDrive``): exact for a constant
+        drive.
+        """
         target = self.pickup_c_per_a * drive_a
         return target + (pickup_c - target) * math.exp(-dt_s / max(self.pickup_time_constant_s,
                                                                    1e-6))
@@ -157,8 +162,10 @@ class ThermalModel:
 
 
 def running_mean(values: np.ndarray, window: int) -> np.ndarray:
-    """Mean of the last ``window`` values at each index (fewer at the start), like the
-    firmware's."""
+    """
+    Mean of the last ``window`` values at each index (fewer at the start), like the
+    firmware's.
+    """
     if window <= 1:
         return values.copy()
     sums = np.cumsum(np.concatenate(([0.0], values)))
@@ -172,9 +179,11 @@ def simulate_temperature(model: ThermalModel, power_w: np.ndarray, length_m: np.
                          start_c: float, ambient_c: float | None = None,
                          pickup_drive_a: np.ndarray
                          | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(actuator, sensor) temperatures under ``model``'s dynamics, each step exact for constant
+    """
+    (actuator, sensor) temperatures under ``model``'s dynamics, each step exact for constant
     input and capacity; the sensor is a first-order lag plus the PWM pickup (``pickup_drive_a``,
-    none when None), then the firmware's running mean."""
+    none when None), then the firmware's running mean.
+    """
     te = model.ambient_c if ambient_c is None else ambient_c
     g = model.conductance_w_k(length_m)
     sensor_decay = np.exp(-dt_s / max(model.sensor_time_constant_s, 1e-6))
@@ -202,10 +211,12 @@ MIN_WINDOW_DUTY = 0.0005
 
 
 class PickupDrive:
-    """What drives the thermocouple's PWM pickup (App. D): the heater's on-current while the PWM
+    """
+    What drives the thermocouple's PWM pickup (App. D): the heater's on-current while the PWM
     switches (applied duty > 0), 0 A while it does not. The on-current is not reported, so it is
     learnt from the mean current and the applied duty (``ON_CURRENT_WINDOW_S``); until it is
-    known, the drive is 0. The same rule runs live (the observer) and offline (the smoother)."""
+    known, the drive is 0. The same rule runs live (the observer) and offline (the smoother).
+    """
 
     def __init__(self, window_s: float = ON_CURRENT_WINDOW_S):
         self.window_s = window_s
@@ -214,8 +225,10 @@ class PickupDrive:
         self.on_current_a = math.nan
 
     def update(self, duty: float, current_a: float, dt_s: float) -> float:
-        """One sample's applied duty and mean current, ``dt_s`` after the last: the drive now
-        (A)."""
+        """
+        One sample's applied duty and mean current, ``dt_s`` after the last: the drive now
+        (A).
+        """
         if dt_s > 0.0 and math.isfinite(duty) and math.isfinite(current_a):
             self._samples.append((dt_s, duty * dt_s, current_a * dt_s))
             self._span_s += dt_s
@@ -247,8 +260,10 @@ THERMOCOUPLE_PERIOD_S = 0.1
 
 @dataclass(frozen=True)
 class ThermalRecord:
-    """One recording's series on the sample times t_s: U I (W), wire length (m), thermocouple, and
-    the pickup's drive (A, ``pickup_drive_a``; None: a record without duty and current)."""
+    """
+    One recording's series on the sample times t_s: U I (W), wire length (m), thermocouple, and
+    the pickup's drive (A, ``pickup_drive_a``; None: a record without duty and current).
+    """
 
     t_s: np.ndarray
     power_w: np.ndarray
@@ -257,8 +272,10 @@ class ThermalRecord:
     pickup_drive_a: np.ndarray | None = None
 
     def blocks(self, period_s: float = THERMOCOUPLE_PERIOD_S) -> "ThermalRecord | None":
-        """The record on blocks of ``period_s``: mean power and length over each block, the
-        reading and time at its end; None when shorter than two blocks."""
+        """
+        The record on blocks of ``period_s``: mean power and length over each block, the
+        reading and time at its end; None when shorter than two blocks.
+        """
         stride = max(1, int(round(period_s / float(np.median(np.diff(self.t_s))))))
         n = self.t_s.size // stride * stride
         if n < 2 * stride:
@@ -271,8 +288,10 @@ class ThermalRecord:
                              self.thermocouple_c[stride - 1:n:stride], mean(self.pickup_drive_a))
 
     def sensor_pickup_c(self, model: ThermalModel) -> np.ndarray:
-        """The pickup in each reading (0 without a drive), as the firmware's running mean sees
-        it."""
+        """
+        The pickup in each reading (0 without a drive), as the firmware's running mean sees
+        it.
+        """
         if self.pickup_drive_a is None or model.pickup_c_per_a == 0.0:
             return np.zeros(self.t_s.shape)
         dt = self.steps_s()
@@ -299,7 +318,8 @@ def smooth_temperature(model: ThermalModel, record: ThermalRecord, *,
                        sensor_noise_c: float = SMOOTHER_SENSOR_NOISE_C,
                        process_noise_k_per_sqrt_s: float = SMOOTHER_PROCESS_NOISE_K_PER_SQRT_S
                        ) -> np.ndarray:
-    """The wire's temperature at ``record.t_s``, from its thermocouple and power over the whole
+    """
+    The wire's temperature at ``record.t_s``, from its thermocouple and power over the whole
     record.
 
     A fixed-interval smoother: on the thermocouple's blocks it finds the junction temperatures s
@@ -373,9 +393,11 @@ def _upper_bands(matrix, bandwidth: int) -> np.ndarray:
 def _between_blocks(model: ThermalModel, record: ThermalRecord, block: ThermalRecord,
                     block_c: np.ndarray,
                     ambient_c: float) -> np.ndarray:
-    """``block_c`` (at the block ends) carried onto every sample of ``record``: each sample steps
+    """
+    ``block_c`` (at the block ends) carried onto every sample of ``record``: each sample steps
     the model from the previous block's end under its own power, and the step's miss at the block's
-    end is spread linearly over the block, so the block ends keep the smoothed values."""
+    end is spread linearly over the block, so the block ends keep the smoothed values.
+    """
     t = record.t_s
     g = model.conductance_w_k(record.length_m)
     dt = record.steps_s()

@@ -1,4 +1,5 @@
-"""Identify the thermal model (eq. E.8) from recorded time series (no ROS, no bags).
+"""
+Identify the thermal model (eq. E.8) from recorded time series (no ROS, no bags).
 
 T = Te + U I / (a L + b) fitted to the steady states of the holds of constant duty, with the
 thermocouple's PWM pickup (App. D) beside it; its dynamics then fitted to the whole series.
@@ -19,8 +20,10 @@ from .thermal import ThermalModel, ThermalRecord, simulate_temperature
 def steady_states(data: LoadData, power_t: np.ndarray, voltage_v: np.ndarray,
                   current_a: np.ndarray,
                   min_hold_s: float = 30.0, tail_s: float = 8.0) -> np.ndarray:
-    """Rows (U, I, strain, T, duty): means over the last ``tail_s`` of every hold of constant duty
-    at least ``min_hold_s`` long (eq. E.8's steady states); U and I sampled at ``power_t``."""
+    """
+    Rows (U, I, strain, T, duty): means over the last ``tail_s`` of every hold of constant duty
+    at least ``min_hold_s`` long (eq. E.8's steady states); U and I sampled at ``power_t``.
+    """
     t = data.t
     rows = []
     for a, b, duty in constant_holds(data.duty):
@@ -37,9 +40,11 @@ def steady_states(data: LoadData, power_t: np.ndarray, voltage_v: np.ndarray,
 def fit_thermal_model(voltage_v: np.ndarray, current_a: np.ndarray, length_m: np.ndarray,
                       temperature_c: np.ndarray, ambient_c: float, *, pickup_c_per_a: float = 0.0,
                       pickup_drive_a: np.ndarray | None = None) -> ThermalModel:
-    """Least-squares fit of eq. E.8 (scipy curve_fit) to steady-state points. With a pickup
+    """
+    Least-squares fit of eq. E.8 (scipy curve_fit) to steady-state points. With a pickup
     (``pickup_from_probes``) and each point's drive (its on-current while the PWM switched, 0 A at
-    rest), the readings are E.8 plus c I_on (App. D): the pickup is taken off before the fit."""
+    rest), the readings are E.8 plus c I_on (App. D): the pickup is taken off before the fit.
+    """
     voltage_v, current_a, length_m, temperature_c = (np.asarray(x, float) for x in
                                                      (voltage_v, current_a, length_m,
                                                       temperature_c))
@@ -77,21 +82,25 @@ PICKUP_PROBE_TAIL_S = 100.0
 
 
 def hold_on_current_a(current_a, duty):
-    """A hold's on-current (the pickup's drive there): its mean current over its duty; 0 A at
-    rest."""
+    """
+    A hold's on-current (the pickup's drive there): its mean current over its duty; 0 A at
+    rest.
+    """
     current_a, duty = np.asarray(current_a, float), np.asarray(duty, float)
     return np.where(duty > 0.0, current_a / np.where(duty > 0.0, duty, 1.0), 0.0)
 
 
 def pickup_from_probes(states: np.ndarray, model: ThermalModel) -> tuple[float, int]:
-    """The thermocouple's PWM pickup, degC per A of on-current, and the probes it rests on.
+    """
+    The thermocouple's PWM pickup, degC per A of on-current, and the probes it rests on.
 
     ``states``: ``steady_states`` rows (U, I, strain, T, duty) of one record in time order, with
     ``PICKUP_PROBE_HOLD_S`` and ``PICKUP_PROBE_TAIL_S``. Each probe (0 < duty <= the probe's
     most, after a rest) reads its rest's temperature, plus the little its power warms the wire
     (``model``'s E.8), plus the pickup c I_on: c is their mean over the probes. At a probe's
     duty E.8's own error is a share of a few tenths of a kelvin, where on the duty grid it would
-    pass for pickup. (0, 0): no probes."""
+    pass for pickup. (0, 0): no probes.
+    """
     estimates = []
     for rest, probe in zip(states[:-1], states[1:]):
         if rest[4] != 0.0 or not 0.0 < probe[4] <= PICKUP_PROBE_MAX_DUTY:
@@ -107,11 +116,13 @@ def pickup_from_probes(states: np.ndarray, model: ThermalModel) -> tuple[float, 
 def fit_thermal_dynamics(model: ThermalModel, records: list[ThermalRecord],
                          sensor_average_s: float = 0.0,
                          transformation_c: tuple[float, float] = (25.0, 64.0)) -> ThermalModel:
-    """Sensible and latent heat capacities, the sensor lag and (with a pickup in ``model``) the
+    """
+    Sensible and latent heat capacities, the sensor lag and (with a pickup in ``model``) the
     pickup's time constant, by least squares on the thermocouple series (each series weighted
     equally), with G(L) and the pickup's size from E.8's fit. ``sensor_average_s`` (the firmware's
     running mean) and the transformation range (the Preisach plane's, thesis: 25..64 degC) are
-    known, not fitted."""
+    known, not fitted.
+    """
     if not records:
         raise IdentificationError("thermal dynamics: no series to fit")
     prepared = [(block,

@@ -110,8 +110,10 @@ def test_major_branches_are_the_datasheet_branches_and_minor_loops_stay_inside()
 
 
 def assert_follows_the_outer_branch(grains: GrainEnsemble, at_c: float) -> None:
-    """Heated on from ``at_c`` to 50 degC, the grains do what grains heated straight from cold
-    do."""
+    """
+    Heated on from ``at_c`` to 50 degC, the grains do what grains heated straight from cold
+    do.
+    """
     direct = fresh_grains()
     ramp(direct, 22.0, at_c)
     assert ramp(grains, at_c, 50.0) == pytest.approx(ramp(direct, at_c, 50.0), abs=1e-3)
@@ -150,8 +152,10 @@ def test_ten_cycles_between_two_temperatures_do_not_ratchet():
 
 
 def test_grains_transform_at_a_finite_rate():
-    """Past its threshold a grain takes ~grain_switch_time_s: a step far above Af is not
-    instant."""
+    """
+    Past its threshold a grain takes ~grain_switch_time_s: a step far above Af is not
+    instant.
+    """
     grains = fresh_grains()
     switch = load_bench_params().transformation.grain_switch_time_s
     grains.update(120.0, STRESS_2_5_N, switch)
@@ -246,8 +250,10 @@ def test_overrides_replace_nested_values():
 
 @pytest.mark.parametrize("rate_hz", [40.0, 100.0, 33.0])
 def test_plant_time_keeps_driver_time_at_any_sample_rate(rate_hz):
-    """40 Hz (2.5 substeps a period), 100 Hz (whole) and 33 Hz (an odd period): over 60 s of
-    periods the plant lives 60 s, within one substep, and its heat input follows."""
+    """
+    40 Hz (2.5 substeps a period), 100 Hz (whole) and 33 Hz (an odd period): over 60 s of
+    periods the plant lives 60 s, within one substep, and its heat input follows.
+    """
     p = plant()
     p.set_duty(0.05)
     periods = int(60.0 * rate_hz)

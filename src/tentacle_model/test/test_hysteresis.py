@@ -73,8 +73,10 @@ _G, _W = np.polynomial.legendre.leggauss(60)
 
 
 def exact_forc(a, b):
-    """F(a, b) of the continuous density: Gauss–Legendre over the triangle b <= beta <= alpha <=
-    a."""
+    """
+    F(a, b) of the continuous density: Gauss–Legendre over the triangle b <= beta <= alpha <=
+    a.
+    """
     if a <= b:
         return 0.0
     beta = b + (_G + 1) / 2 * (a - b)
@@ -145,8 +147,10 @@ def test_wiping_out_and_return_point_memory(history, low, high):
 @settings(max_examples=60, deadline=None)
 @given(st.floats(26.0, 45.0), st.floats(0.5, 8.0), st.floats(46.0, 64.0), st.floats(46.0, 64.0))
 def test_minor_loops_between_the_same_extrema_are_congruent(low, width, top_a, top_b):
-    """Mayergoyz congruency: after different histories, the same input oscillation between
-    the same extrema gives the same strain swing."""
+    """
+    Mayergoyz congruency: after different histories, the same input oscillation between
+    the same extrema gives the same strain swing.
+    """
     def swing(top):
         m = model()
         m.update(top)
@@ -241,8 +245,10 @@ def test_a_reversible_term_adds_a_line_and_the_inverse_still_reaches_the_transfo
 
 
 def test_off_grid_within_one_percent_of_a_fine_hysteron_grid_of_a_narrow_niti_density():
-    """A ridge as narrow as the 3 K grid (transformation spread 3 K, hysteresis widths 15 +- 3 K),
-    against weighted relays every 0.1 K that the model knows only at its nodes."""
+    """
+    A ridge as narrow as the 3 K grid (transformation spread 3 K, hysteresis widths 15 +- 3 K),
+    against weighted relays every 0.1 K that the model knows only at its nodes.
+    """
     spacing = 0.1
     centres = np.arange(NODES[0] + spacing / 2, NODES[-1], spacing)
     a, b = np.meshgrid(centres, centres, indexing="ij")

@@ -27,8 +27,10 @@ def ramp(a, b, rate=0.5, dt=0.5):
 
 
 def forc_history(alphas, cold=22.0):
-    """Temperature and a duty marker for cooling FORCs: heat (duty 1) to alpha', hold, cool (duty
-    0)."""
+    """
+    Temperature and a duty marker for cooling FORCs: heat (duty 1) to alpha', hold, cool (duty
+    0).
+    """
     temps, duty = [np.full(80, cold)], [np.zeros(80)]
     for a in alphas:
         up = np.concatenate([ramp(cold, a), np.full(80, a)])

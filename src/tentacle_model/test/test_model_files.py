@@ -1,5 +1,7 @@
-"""A damaged model file is refused with a ModelError naming the file and the field, or loads as a
-model that predicts finite strains: never a TypeError, never a NaN strain behind a success."""
+"""
+A damaged model file is refused with a ModelError naming the file and the field, or loads as a
+model that predicts finite strains: never a TypeError, never a NaN strain behind a success.
+"""
 
 from __future__ import annotations
 

@@ -1,6 +1,8 @@
-"""Output files: written whole or not at all, an existing one refused unless forced, a folder named
+"""
+Output files: written whole or not at all, an existing one refused unless forced, a folder named
 as a file refused in one line; a full disk (a real file-size limit, in a child process) loses
-nothing."""
+nothing.
+"""
 
 from __future__ import annotations
 
@@ -37,8 +39,10 @@ def test_write_replaces_whole_and_keeps_the_permissions(tmp_path):
 
 
 def test_a_write_that_fails_for_room_leaves_the_old_file_and_no_temporary(tmp_path):
-    """RLIMIT_FSIZE makes the kernel refuse the write past 2000 bytes (EFBIG), as a full disk
-    refuses it (ENOSPC): the model written before stays byte for byte."""
+    """
+    RLIMIT_FSIZE makes the kernel refuse the write past 2000 bytes (EFBIG), as a full disk
+    refuses it (ENOSPC): the model written before stays byte for byte.
+    """
     target = tmp_path / "model.json"
     old = "x" * 5000 + "\n"
     target.write_text(old)

@@ -1,4 +1,5 @@
-"""The bench's sample messages, described once: what a driver publishes live and what a bag
+"""
+The bench's sample messages, described once: what a driver publishes live and what a bag
 writer stores are built from the same trees, so a recorded experiment and an imported table
 carry the frame ids, units and fixed fields of a live run.
 
@@ -43,8 +44,10 @@ def temperature_message(h: dict, celsius: float, variance: float) -> dict:
 
 
 def power_message(h: dict, battery_v: float, heater_a: float) -> dict:
-    """The heater's supply as sensor_msgs/BatteryState: discharging, so the current is negative;
-    what it cannot know is NaN (the message's convention for unmeasured)."""
+    """
+    The heater's supply as sensor_msgs/BatteryState: discharging, so the current is negative;
+    what it cannot know is NaN (the message's convention for unmeasured).
+    """
     nan = math.nan
     return {"header": h, "voltage": float(battery_v), "current": -float(heater_a), "present": True,
             "power_supply_technology": 2,  # POWER_SUPPLY_TECHNOLOGY_LION
@@ -71,8 +74,10 @@ def duty_message(h: dict, channels: list[int], duties: list[float], sender: str 
 def bench_sample(h: dict, *, strain: float, displacement_m: float, temperature_c: float | None,
                  temperature_variance: float, battery_v: float, heater_a: float, spool_rad: float,
                  duty: float, channel: int = 0) -> dict[str, dict]:
-    """One firmware sample as its topics' trees (topic -> tree), in the drivers' publish order;
-    ``temperature_c`` None: no valid reading, no temperature message."""
+    """
+    One firmware sample as its topics' trees (topic -> tree), in the drivers' publish order;
+    ``temperature_c`` None: no valid reading, no temperature message.
+    """
     out = {topics.BENCH_STRAIN: strain_message(h, strain, displacement_m)}
     if temperature_c is not None:
         out[topics.BENCH_TEMPERATURE] = temperature_message(h, temperature_c, temperature_variance)
@@ -101,8 +106,10 @@ _DEFAULTS = {"string": "", "bool": False, "float32": 0.0, "float64": 0.0}
 
 
 def to_rosbags(store: Any, msgtype: str, tree: dict) -> Any:
-    """``tree`` as an instance of ``msgtype`` from a rosbags type store; fields it does not name
-    get their defaults (0, '', empty sequences)."""
+    """
+    ``tree`` as an instance of ``msgtype`` from a rosbags type store; fields it does not name
+    get their defaults (0, '', empty sequences).
+    """
     values = {}
     for name, (kind, detail) in store.fielddefs[msgtype][1]:
         given = tree.get(name)

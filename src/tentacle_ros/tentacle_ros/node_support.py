@@ -1,4 +1,5 @@
-"""ROS adapter helpers shared by every tentacle node: QoS profiles, the reference subscription,
+"""
+ROS adapter helpers shared by every tentacle node: QoS profiles, the reference subscription,
 parameter declaration, diagnostics, stamps, timers and ``spin_node``.
 
 The topic names are plain strings in ``tentacle_model.topics``; this package is the ROS side
@@ -52,13 +53,15 @@ REFERENCE_OVERRIDABLE = (QoSPolicyKind.RELIABILITY, QoSPolicyKind.DURABILITY)
 
 
 def subscribe_reference(node: Node, topic: str, callback: Callable[[Float64], None]):
-    """The controller's reference subscription: REFERENCE_QOS by default, so that a reference
+    """
+    The controller's reference subscription: REFERENCE_QOS by default, so that a reference
     published before the controller started still arrives. Its reliability and durability take
     ROS's QoS overrides (``qos_overrides.<topic>.subscription.durability:=volatile`` hears a
     volatile publisher: rclpy's default, `ros2 topic pub`'s, foxglove_bridge's). A publisher it
     cannot match is logged with both remedies instead of a silence. One subscription, not one per
     durability: the events executor gives no message info to order two copies of a message, and
-    an older copy arriving late moves the reference backwards."""
+    an older copy arriving late moves the reference backwards.
+    """
     resolved = node.resolve_topic_name(local(topic))
 
     def incompatible(event: QoSRequestedIncompatibleQoSInfo) -> None:
@@ -107,9 +110,11 @@ def diagnostic_array(stamp: Any, name: str, level: bytes, message: str, values: 
 
 def publish_diagnostics(node: Node, publisher: Any, name: str, level: bytes, message: str,
                         values: dict[str, Any], hardware_id: str = "") -> bool:
-    """``diagnostic_array`` stamped now on ``node``'s clock, published; nothing (False) while that
+    """
+    ``diagnostic_array`` stamped now on ``node``'s clock, published; nothing (False) while that
     clock has not started (sim time before the first /clock): a status stamped 0 would start a
-    bag in 1970."""
+    bag in 1970.
+    """
     now = node.get_clock().now()
     if now.nanoseconds == 0:
         return False
@@ -128,15 +133,19 @@ def stamp_ns(stamp: Any) -> int:
 
 
 def steady_timer(node: Node, period_s: float, callback: Callable[[], None]):
-    """A timer in wall time on the steady clock: for health and safety checks, and the only
-    kind the EventsExecutor (``spin_node(..., events_executor=True)``) runs."""
+    """
+    A timer in wall time on the steady clock: for health and safety checks, and the only
+    kind the EventsExecutor (``spin_node(..., events_executor=True)``) runs.
+    """
     return node.create_timer(period_s, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
 def fix_clock_source(node: Node) -> None:
-    """Refuse a change of ``use_sim_time`` once ``node`` runs: its stamps, integrators, timeouts
+    """
+    Refuse a change of ``use_sim_time`` once ``node`` runs: its stamps, integrators, timeouts
     and the samples it is answering would jump from one clock to the other mid-run. The node
-    starts on the clock its parameters give (``-p use_sim_time:=true``)."""
+    starts on the clock its parameters give (``-p use_sim_time:=true``).
+    """
     started_with = node.get_parameter("use_sim_time").value
 
     def check(parameters: list) -> SetParametersResult:
@@ -155,7 +164,8 @@ def fix_clock_source(node: Node) -> None:
 
 def spin_node(node_factory: Callable[[], Node], name: str, args: list[str] | None = None, *,
               events_executor: bool = False) -> int:
-    """main() of every node: init, spin, clean exit on Ctrl-C, SIGTERM or a bad parameter
+    """
+    main() of every node: init, spin, clean exit on Ctrl-C, SIGTERM or a bad parameter
     (a node's own check, or rclpy's: wrong type, out of its range), which exits 2 with one line.
 
     ``events_executor``: rclpy's experimental EventsExecutor, about half the CPU per
@@ -193,10 +203,12 @@ def _close(node: Node | None) -> None:
 
 def spin_nodes(node_factories: list[Callable[[], Node]], name: str,
                args: list[str] | None = None) -> int:
-    """main() of a process of several nodes on one EventsExecutor (ROS composition's layout: each
+    """
+    main() of a process of several nodes on one EventsExecutor (ROS composition's layout: each
     node keeps its own name and parameters, and a message between them or from outside is taken
     by one executor instead of waking one process per node). Errors and signals as
-    ``spin_node``."""
+    ``spin_node``.
+    """
     from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
 
