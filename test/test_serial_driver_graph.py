@@ -16,13 +16,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import Float64
 from tentacle_msgs.msg import DutyCycle, Strain
 
 from graph_helpers import SENDER, Probe, start_graph
-from tentacle_bringup import NodeSpec
+from tentacle_bringup import TENTACLE_CONFIG, NodeSpec, by_role, share_config, tentacle_graph
 from tentacle_driver import protocol as p
 from tentacle_driver.virtual_device import DeviceProcess
 from tentacle_model import topics
@@ -418,6 +419,49 @@ def test_full_duty_over_the_pty_is_cut_by_the_sent_thermal_model_and_held_until_
         assert len(sub.applied) > before and max(m.duty[0]
                                                  for m in sub.applied[before:]) == 0.0  # latched
         assert not device.named("wire_above"), "the wire passed 85 degC"
+        graph.check()
+    finally:
+        probe.close()
+        graph.stop()
+        device.stop()
+
+
+def test_the_six_axis_controllers_in_one_process_drive_every_spring_of_the_device(tmp_path):
+    """Hardware parity of the default tentacle layout: the composed axis_controllers process on
+    serial_driver over the firmware core behind a pty, with the driver's default owners (each
+    pair's <axis>_controller) heats all twelve springs, and the driver sees no stranger."""
+    link = tmp_path / "ttyTeensy"
+    device = DeviceProcess("tentacle", link)
+    assert device.wait_for("plugged", 20.0), device.stop()
+    config = share_config(TENTACLE_CONFIG)
+    nodes = by_role(tentacle_graph(yaml.safe_load(config.read_text()), "pid",
+                                   driver="serial_driver"))
+    driver = NodeSpec.of(nodes["driver"], config, {"port": str(link), "diagnostics_period_s": 0.2})
+    graph = start_graph(tmp_path, driver, NodeSpec.of(nodes["axes"], config))
+    probe = Probe("probe")
+    # No Subscribed here: its /duty_cycle publisher would be a stranger that blocks every raise.
+    applied: list[DutyCycle] = []
+    diagnostics: list[DiagnosticArray] = []
+    probe.node.create_subscription(DutyCycle, topics.DUTY_CYCLE_APPLIED, applied.append,
+                                   ns.SENSOR_QOS)
+    probe.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, diagnostics.append, 10)
+    references = [probe.node.create_publisher(Float64, topics.axis_reference_topic(axis),
+                                              ns.REFERENCE_QOS) for axis in topics.TENTACLE_AXES]
+    try:
+        for publisher in references:
+            publisher.publish(Float64(data=0.0))
+
+        def every_spring_heated() -> bool:
+            return bool(applied) and all(d > 0.0 for d in applied[-1].duty)
+        assert probe.spin_until(every_spring_heated, 40.0), \
+            (applied[-1].duty if applied else None, diagnostics_values(diagnostics),
+             graph.log_text("axis_controllers")[-2000:])
+
+        # Every publisher of /duty_cycle is an owner (raises refused while discovery was still
+        # matching them are counted in "unowned" and harmless: a denial, never heat).
+        def no_stranger() -> bool:
+            return diagnostics_values(diagnostics).get("command_strangers") == "-"
+        assert probe.spin_until(no_stranger, 10.0), diagnostics_values(diagnostics)
         graph.check()
     finally:
         probe.close()
