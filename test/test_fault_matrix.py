@@ -25,9 +25,8 @@ def test_the_safety_layer_handles(fault, tmp_path):
     if fault in CUT_ROWS:
         # The virtual device keeps real time on this host's clock, so a starved process stretches
         # the measured time: the bar is the benchmark's (benchmarks/fault_matrix.py prints it
-        # against
-        # TIME_TO_SAFE_BAR_MS), the suite holds a cut that came at all, within a bound a busy host
-        # keeps.
+        # against TIME_TO_SAFE_BAR_MS), the suite holds a cut that came at all, within a bound a
+        # busy host keeps.
         assert row["time_to_safe_ms"] is not None and row["time_to_safe_ms"] <= 3 \
             * TIME_TO_SAFE_BAR_MS, row
     # NaN on the mock, which reports no wire temperature

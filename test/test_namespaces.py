@@ -76,7 +76,7 @@ def test_two_benches_in_two_namespaces_share_a_domain_without_crosstalk(tmp_path
                            len(data[topics.BENCH_CONTROLLER_STATUS].messages))
         assert steps > 200 and abs(commands - steps) <= 0.05 * steps, (namespace, commands, steps)
         # One driver's samples, 25 ms apart in its own stamps; two drivers' would interleave at
-        # 12.5 ms.
-        # (Stamps, not counts over wall time: a busy recorder may drop a best-effort sample.)
+        # 12.5 ms. (Stamps, not counts over wall time: a busy recorder may drop a best-effort
+        # sample.)
         period_s = float(np.median(np.diff(np.sort(data[topics.BENCH_STRAIN].time_s))))
         assert period_s == pytest.approx(0.025, abs=0.002), (namespace, period_s)

@@ -65,8 +65,7 @@ def test_full_duty_is_cut_latched_and_released_only_by_the_reset_service(tmp_pat
         assert probe.spin_until(lambda: graph.log_has("mock_driver", "CLEAR_FAULT refused"),
                                 10.0) or not early.success
         # Cooling under full-duty commands: the filtered reading (a 2.5 s mean of a lagging
-        # junction)
-        # crests well below the wire's peak, then falls.
+        # junction) crests well below the wire's peak, then falls.
         assert probe.spin_until(lambda: max(readings) > 50.0 and readings[-1] < 45.0,
                                 60.0), max(readings)
         assert max(applied[cut_at + 2:]) == 0.0, "reheated while latched"

@@ -86,8 +86,7 @@ def test_tentacle_streams_at_100_hz_and_duties_reach_the_firmware_clamped(tentac
     start = len(sub.joints)
     assert sub.probe.spin_until(lambda: len(sub.joints) - start > 100, 30.0)
     # The rate from the samples' own stamps (the device's clock), which a busy host cannot bend;
-    # the
-    # wall-clock rate the host achieves is benchmarks/serial_link.py's figure.
+    # the wall-clock rate the host achieves is benchmarks/serial_link.py's figure.
     stamps = np.array([ns.stamp_seconds(m.header.stamp) for _, m in sub.joints[start:]])
     period_s = float(np.median(np.diff(stamps)))
     assert period_s == pytest.approx(0.010, abs=0.0005), \

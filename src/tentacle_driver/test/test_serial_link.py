@@ -77,8 +77,7 @@ class Peer:
 
     def close(self):
         # The serving thread ends before the descriptors are closed: a closed number is reused by
-        # the
-        # next test's pty, where a thread still reading it would answer that test's HELLO.
+        # the next test's pty, where a thread still reading it would answer that test's HELLO.
         self.stop.set()
         os.close(self.slave)  # its read on the master now fails, which ends it
         self.thread.join(2.0)

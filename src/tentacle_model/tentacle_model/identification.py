@@ -425,10 +425,9 @@ def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *,
         shift = shifts[d.load_n]
         temp, eps = d.temperature_c[::step] - shift, d.strain[::step]
         # The regressors start every hysteron off (saturated martensite); a first sample at or
-        # above
-        # alpha0 switches them all on at once, which is saturated austenite: both are defined
-        # starts.
-        # Under a load shift the grid spans every load's range; this load's own is inside it.
+        # above alpha0 switches them all on at once, which is saturated austenite: both are defined
+        # starts. Under a load shift the grid spans every load's range; this load's own is inside
+        # it.
         low, high = nodes[0] + max(shifts.values()) - shift, nodes[-1] \
             - (shift - min(shifts.values()))
         if low + 3.0 < temp[0] < high - 3.0:
