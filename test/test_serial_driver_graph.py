@@ -426,9 +426,11 @@ def test_full_duty_over_the_pty_is_cut_by_the_sent_thermal_model_and_held_until_
 
 
 def test_the_six_axis_controllers_in_one_process_drive_every_spring_of_the_device(tmp_path):
-    """Hardware parity of the default tentacle layout: the composed axis_controllers process on
+    """
+    Hardware parity of the default tentacle layout: the composed axis_controllers process on
     serial_driver over the firmware core behind a pty, with the driver's default owners (each
-    pair's <axis>_controller) heats all twelve springs, and the driver sees no stranger."""
+    pair's <axis>_controller) heats all twelve springs, and the driver sees no stranger.
+    """
     link = tmp_path / "ttyTeensy"
     device = DeviceProcess("tentacle", link)
     assert device.wait_for("plugged", 20.0), device.stop()
