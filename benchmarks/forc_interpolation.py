@@ -1,4 +1,6 @@
 """
+The Preisach surface's interpolation error between the nodes of a 3 degC FORC grid.
+
 How far between the nodes of a 3 degC FORC grid the Preisach model's surface interpolation is
 off.
 
@@ -39,7 +41,7 @@ SPACINGS_K = (0.25, 0.05)
 
 
 def ridge(mean_c: float, s_mean: float, width_k: float, s_width: float):
-    """A density concentrated around alpha + beta = 2 mean_c and alpha - beta = width_k."""
+    """Return a density concentrated at alpha + beta = 2 mean_c and alpha - beta = width_k."""
     return lambda a, b: np.exp(-((a + b) / 2 - mean_c) ** 2 / (2 * s_mean ** 2)
                                - ((a - b) - width_k) ** 2 / (2 * s_width ** 2))
 
@@ -56,10 +58,7 @@ DENSITIES = {
 
 
 class RelayGrid:
-    """
-    The exact reference: weighted relays at cell centres every ``spacing_k`` K (alpha >
-    beta).
-    """
+    """The exact reference: weighted relays at cell centres every ``spacing_k`` K."""
 
     def __init__(self, density, spacing_k: float):
         centres = np.arange(LOW_C + spacing_k / 2, HIGH_C, spacing_k)

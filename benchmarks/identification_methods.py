@@ -1,5 +1,5 @@
 """
-Which identification method predicts held-out loops best (the accuracy bar)?
+Which identification method predicts held-out loops best (the accuracy bar).
 
     ./tentacle exec python benchmarks/identification_methods.py [--bags DIR] [--methods ...]
 

@@ -61,10 +61,7 @@ sys.exit(ns.spin_nodes([lambda i=i: Echo(i) for i in range(6)], "echo", sys.argv
 
 
 def bare_hop_ms(seconds: float) -> tuple[float, float]:
-    """
-    (p50, p99) of a sample's publish to its first answer from six echo nodes in one other
-    process.
-    """
+    """Return (p50, p99) of a sample's hop to the first of six echo nodes in another process."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState

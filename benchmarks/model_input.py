@@ -1,5 +1,5 @@
 """
-What limits the hysteresis model on held-out loops: the model, or the temperature it is fed?
+What limits the hysteresis model on held-out loops: the model or its input temperature.
 
     ./tentacle exec python benchmarks/model_input.py [--load 2.5] [--inputs
 thermocouple,wire,observer,compensated]
@@ -54,7 +54,7 @@ class InputStage:
 
 
 def compensated_reading(stage: InputStage, params: BenchParams) -> Reading:
-    """The thermocouple reading, its lag and PWM interference undone (see the module doc)."""
+    """Undo the thermocouple's lag and PWM interference (see the module doc)."""
     rate = params.sensors.sample_rate_hz
     size = max(3, int(round(stage.slope_window_s * rate)))
     times, values = np.zeros(size), np.zeros(size)
@@ -81,7 +81,7 @@ def compensated_reading(stage: InputStage, params: BenchParams) -> Reading:
 
 def make_reading(kind: str, params: BenchParams,
                  stage: InputStage = InputStage()) -> Callable[[], Reading]:
-    """A factory of per-run readers: each run starts its own observer or input stage."""
+    """Return a factory of per-run readers: each run starts its own observer or input stage."""
     if kind == "compensated":
         return lambda: compensated_reading(stage, params)
     if kind == "thermocouple":

@@ -85,7 +85,7 @@ def thesis_inverse(strain_ref, last_T, alphas, betas, cooling, max_iter=30, tol=
 
 
 def history(n=4000):
-    """A damped oscillation that keeps ~10 extrema stored."""
+    """Return a damped oscillation that keeps ~10 extrema stored."""
     t = np.arange(n)
     phase = t % 200
     return (44.5 + 19.0 * np.exp(-phase / 60.0) * np.cos(phase * 0.2)).tolist()

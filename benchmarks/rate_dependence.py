@@ -1,4 +1,6 @@
 """
+How much of the model's rate dependence is the thermocouple's lag.
+
 How much of the hysteresis model's rate dependence is the thermocouple's lag (thesis fig. 3.15,
 ch. 7)?
 
@@ -90,7 +92,7 @@ def main() -> int:
 
 
 def compare_controllers(models: dict, out: Path) -> None:
-    """gs and ffb in process on the demo's step-up and 120 s sine, with each model."""
+    """Run gs and ffb in process on the demo's step-up and 120 s sine, with each model."""
     files = {}
     for input_kind, model in models.items():
         files[input_kind] = out / f"model_{input_kind}.json"

@@ -77,7 +77,7 @@ class Probe:
 
 
 def direct_link(link: Path, count: int = 500) -> None:
-    """pty + firmware core without ROS: HELLO round trips and a burst of DUTY frames."""
+    """Time HELLO round trips and a DUTY burst over a pty + firmware core, without ROS."""
     port = serial.Serial(str(link), timeout=0.5)
     decoder = p.FrameDecoder()
     rtts = []

@@ -1,4 +1,6 @@
 """
+The tentacle's cone at every speed, under each controller.
+
 The tentacle's cone at every speed: in process, through the graph faster than real time (in
 lockstep) and in real time, under each controller.
 

@@ -1,5 +1,5 @@
 """
-Does the tentacle's controller survive the graph's latency tail? (thesis §4.3; the demo's cone)
+Whether the tentacle's controller survives the graph's latency tail (thesis §4.3).
 
     ./tentacle exec python benchmarks/tentacle_robustness.py [--seeds 6] [--share 0.2]
 [--max-late-s 0.06]

@@ -52,6 +52,8 @@ def summary(metrics: dict) -> dict:
 
 def combined(runs: list[dict]) -> dict:
     """
+    Combine several runs of one kind.
+
     Several runs of one kind: the medians of their p50, p99 and RMSE, the sums of their counts,
     and every run's p99.
     """

@@ -1,4 +1,6 @@
 """
+A recording killed with SIGKILL recovers to a complete bag.
+
 A recording killed with SIGKILL: what reached the disk is a complete bag after
 `./tentacle bag recover`, short of at most the flush period.
 """
@@ -57,6 +59,8 @@ def test_a_killed_recording_is_recovered_but_for_its_last_second(tmp_path):
 
 def test_a_full_disk_stops_the_recording_with_an_error_and_a_readable_prefix(tmp_path):
     """
+    A full disk stops the recording with an error and a readable prefix.
+
     A file-size limit (what a full disk looks like to the writer) on the recorder: it stops
     recording, says ERROR on /diagnostics and in its log, and what it wrote recovers.
     """

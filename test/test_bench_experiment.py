@@ -121,7 +121,7 @@ def test_gain_scheduled_pid_through_the_graph(tmp_path):
 
 
 def synthetic_model(path):
-    """A smooth single-surface model of the virtual bench's band (enough to steer by)."""
+    """Return a smooth single-surface model of the virtual bench's band (enough to steer by)."""
     import numpy as np
     from tentacle_model.forc_surface import forc_from_density
     from tentacle_model.hysteresis import PreisachModel
@@ -134,6 +134,8 @@ def synthetic_model(path):
 
 def test_feedforward_feedback_cascade_through_the_graph(tmp_path):
     """
+    The feedforward-feedback cascade through the graph.
+
     bench_ffb with preisach_server: the feedforward is in use, the loop settles, nothing
     overheats.
     """
@@ -196,6 +198,8 @@ def test_ffb_without_its_model_service_falls_back_to_feedback_and_says_so(tmp_pa
 
 def test_the_in_process_loop_gives_the_graphs_metrics(experiment, tmp_path):
     """
+    The in-process loop gives the graph's metrics.
+
     The same run without DDS (bench_inprocess): same parameters, plant and sample order, so the
     same step response; it leaves the same bag, metrics.json and plot.
     """

@@ -109,6 +109,8 @@ def test_a_numeric_option_out_of_range_is_refused_before_anything_runs(tmp_path,
                           ("calibrate-hall", "--virtual", "5")])
 def test_an_output_file_is_never_replaced_silently_nor_a_folder_taken_for_one(tmp_path, command):
     """
+    An output file is never replaced silently, nor a folder taken for one.
+
     identify, identify-thermal and calibrate-hall check --out before any work: an existing file
     needs --force, a folder is a one-line error; the old file is untouched either way.
     """

@@ -1,4 +1,6 @@
 """
+The house rules of docs/architecture.md that code can check.
+
 The house rules of docs/architecture.md ("Where things live") that code can check: no module
 of a package imports one that imports it back (at any depth, function-level imports included:
 those are how a circle hides), and no file runs past ~500 lines unless the architecture names it
@@ -19,6 +21,8 @@ ARCHITECTURE = ROOT / "docs" / "architecture.md"
 
 def package_imports(package_dir: Path) -> dict[str, set[str]]:
     """
+    Map each module of the package to the package's modules it imports.
+
     Each module of the package (by name) -> the package's modules it imports, anywhere in it
     but under ``if TYPE_CHECKING:`` (an annotation's import, which never runs).
     """
@@ -48,10 +52,7 @@ def package_imports(package_dir: Path) -> dict[str, set[str]]:
 
 
 def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
-    """
-    Every elementary circle found by depth-first search, each reported once (from its least
-    member).
-    """
+    """Return every elementary circle by depth-first search, each once (from its least member)."""
     found: list[list[str]] = []
 
     def visit(start: str, node: str, path: list[str]) -> None:

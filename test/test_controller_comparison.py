@@ -1,7 +1,4 @@
-"""
-report.md, summary.json and the overlay plots of the chapter-3 demo, from given run results (no
-graph here).
-"""
+"""The chapter-3 demo's report.md, summary.json and overlay plots, from given run results."""
 
 import json
 
@@ -48,6 +45,8 @@ def test_report_checks_the_bars_with_their_numbers(tmp_path):
 
 def test_a_graph_check_is_reported_beside_its_in_process_twin(tmp_path):
     """
+    A graph check is reported beside its in-process twin.
+
     The quick demo's run made both ways: both rows, the graph's loop latency, the graph named
     among what went through it, and summary.json keeps the pair.
     """
@@ -73,6 +72,8 @@ def test_a_graph_check_is_reported_beside_its_in_process_twin(tmp_path):
 
 def test_the_estimated_input_model_is_reported_beside_the_thermocouple_model(tmp_path):
     """
+    The estimated-input model is reported beside the thermocouple model.
+
     gs with the estimated-input model: its row beside the same run with model.json, the ratio
     of their RMSEs, the model's held-out scores, and summary.json keeps both.
     """
@@ -121,6 +122,8 @@ def test_the_overlay_plot_draws_each_controller_with_its_error(tmp_path):
 
 def test_the_quick_demo_runs_what_the_graph_does_not_run_in_process_and_says_which(tmp_path):
     """
+    The quick demo runs in process what the graph does not run, and says which.
+
     run_demo: a run outside QUICK_GRAPH_RUNS runs in process only (its bag, metrics.json and
     plot as a graph run leaves them), and the result and the report name the path each run took.
     """

@@ -1,4 +1,6 @@
 """
+Every row of the fault matrix, on the real path and on the mock.
+
 Every row of the fault matrix, on the real path (firmware core on a pty, serial_driver,
 bench_pid, DDS) and on the mock: the fault is injected into a running loop and the safety layer
 must act.

@@ -1,4 +1,6 @@
 """
+Fuzz: seeded byte-level mutations of real files of every kind a user hands the stack.
+
 Fuzz: seeded byte-level mutations of real files of every kind a user hands the stack (bags,
 model files, thermal models, Hall calibrations, tables, calibration points). Each read ends in the
 data or in the reader's own error naming the file, never a traceback; a bag that still reads holds
@@ -29,10 +31,7 @@ STRAIN = "tentacle_msgs/msg/Strain"
 
 
 def mutate(data: bytes, rng: np.random.Generator) -> bytes:
-    """
-    One random damage: bits flipped, a cut, bytes inserted or repeated, a number made huge, a
-    BOM.
-    """
+    """Damage data once at random: bits flipped, a cut, bytes inserted or repeated, a BOM."""
     kind = int(rng.integers(7))
     at = int(rng.integers(len(data)))
     if kind == 0:
@@ -57,10 +56,7 @@ def mutate(data: bytes, rng: np.random.Generator) -> bytes:
 
 
 def outcome(read, error: type[Exception], path: Path):
-    """
-    The value ``read()`` returns, or None for ``error`` naming ``path``; anything else fails the
-    test.
-    """
+    """Return what ``read()`` returns, or None for ``error`` naming ``path``; else fail."""
     try:
         return read()
     except error as problem:

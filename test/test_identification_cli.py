@@ -1,7 +1,4 @@
-"""
-Identification end to end: experiment bag -> model file -> held-out evaluation, and bad
-input.
-"""
+"""Identification end to end: experiment bag -> model file -> held-out evaluation, bad input."""
 
 import json
 import subprocess
@@ -106,7 +103,7 @@ def test_thermal_model_from_steady_states(tmp_path):
 
 
 def test_the_recorder_writes_what_rosbags_would_and_reads_back(tmp_path):
-    """SampleWriter's CDR templates: byte for byte rosbags' serialisation, and a real bag back."""
+    """The SampleWriter's CDR templates are rosbags' serialisation byte for byte, and read back."""
     import math
 
     from tentacle_model.topics import BENCH_TOPICS

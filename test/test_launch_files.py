@@ -1,4 +1,6 @@
 """
+The graphs name installed executables and existing parameter sections.
+
 The graphs of ``tentacle_bringup.graphs`` name executables that the packages install and
 parameter sections that exist; the launch files start exactly those graphs.
 

@@ -1,7 +1,4 @@
-"""
-flake8 on the project's own Python at ament's 99 columns (.flake8), as ament_flake8 runs in a
-ROS package's tests: the code, the tests, the benchmarks and the tools.
-"""
+"""flake8 at ament's 99 columns and ament_pep257 on the project's own Python, as tests."""
 
 from __future__ import annotations
 
@@ -14,9 +11,6 @@ CODE = ("src", "test", "benchmarks", "tools", "conftest.py")
 # ament_pep257's default: pydocstyle's every check but these.
 AMENT_PEP257_IGNORE = ("D100", "D101", "D102", "D103", "D104", "D105", "D106", "D107", "D203",
                        "D212", "D404")
-# Not yet: a blank line after the summary, its period, its imperative mood, its first word's
-# capital, and no signature in it.
-PENDING_PEP257 = ("D205", "D400", "D401", "D402", "D403", "D415")
 
 
 def flake8(*paths: str | Path, cwd: Path = ROOT) -> subprocess.CompletedProcess:
@@ -43,15 +37,25 @@ def pydocstyle(*paths: str | Path, ignore: tuple[str, ...]) -> subprocess.Comple
     return subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=600)
 
 
-def test_the_docstrings_pass_ament_pep257_but_the_pending_codes():
+def test_the_docstrings_pass_ament_pep257():
     paths = [p for p in CODE if (ROOT / p).exists()]
-    result = pydocstyle(*paths, ignore=AMENT_PEP257_IGNORE + PENDING_PEP257)
+    result = pydocstyle(*paths, ignore=AMENT_PEP257_IGNORE)
     assert result.returncode == 0, result.stdout[-4000:] + result.stderr[-2000:]
 
 
 def test_pydocstyle_finds_a_summary_on_the_quotes_line(tmp_path):
     bad = tmp_path / "bad.py"
     bad.write_text('def f():\n    """Two lines,\n    the summary on the first."""\n')
-    result = pydocstyle(bad, ignore=AMENT_PEP257_IGNORE + PENDING_PEP257)
+    result = pydocstyle(bad, ignore=AMENT_PEP257_IGNORE)
     assert result.returncode == 1, result.stdout
     assert "D213" in result.stdout and "D209" in result.stdout, result.stdout
+
+
+def test_pydocstyle_finds_a_summary_that_runs_on_and_one_not_imperative(tmp_path):
+    bad = tmp_path / "bad.py"
+    bad.write_text('def f():\n    """\n    Returns a value that a summary\n    carries onto its'
+                   ' next line.\n    """\n')
+    result = pydocstyle(bad, ignore=AMENT_PEP257_IGNORE)
+    assert result.returncode == 1, result.stdout
+    for code in ("D205", "D400", "D401"):
+        assert code in result.stdout, result.stdout

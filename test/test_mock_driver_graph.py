@@ -133,6 +133,8 @@ def test_motor_load_follows_the_torque_topic(tmp_path):
 
 def test_a_second_driver_on_the_bench_stops_both_until_one_is_gone(tmp_path):
     """
+    A second driver on the bench stops both until one is gone.
+
     Two mock drivers on one domain and namespace would interleave /bench/strain: each sees the
     other's publisher, stops its samples with every heater at 0, and says so; alone again, the
     first resumes.
@@ -171,6 +173,8 @@ def test_a_second_driver_on_the_bench_stops_both_until_one_is_gone(tmp_path):
 
 def test_a_claimer_before_the_controller_takes_nothing_and_blocks_no_cooling(tmp_path):
     """
+    A claimer before the controller takes nothing and blocks no cooling.
+
     A node that commands channel 0 before bench_pid starts, and keeps at it: not a configured
     owner, so it heats nothing; while it publishes the command topic, the DDS graph shows a
     stranger and no raise is taken from anyone; once it is gone, bench_pid heats.

@@ -1,4 +1,6 @@
 """
+Two benches on one domain, each in its own namespace.
+
 Two benches on one domain, each in its own namespace: every node and topic of a bench moves
 with it (the parameter files apply there too), and neither hears the other.
 """

@@ -1,4 +1,6 @@
 """
+Full duty through the mock driver over DDS is cut, held and released.
+
 Full duty through the mock driver over DDS: the cut comes before the wire passes 85 degC, holds
 while the sender keeps asking, refuses a reset while hot, and ~/reset_overheat releases it once
 both the driver's reading and the firmware's raw one allow it (the guard, then CLEAR_FAULT).

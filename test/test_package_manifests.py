@@ -1,4 +1,6 @@
 """
+Every import of a package's code is declared in its package.xml.
+
 Every import of a package's code is declared in its package.xml with a rosdep key, so that
 `rosdep install --from-paths src` on a normal ROS install brings everything the code needs.
 """
@@ -75,6 +77,8 @@ def test_the_manifests_are_format_3():
 
 def test_the_model_package_is_plain_python():
     """
+    The model package is plain Python.
+
     tentacle_model (plant, models, identification, topic names) runs without ROS: no rclpy and
     no message package, in its code or its package.xml.
     """
@@ -90,7 +94,7 @@ def test_the_model_package_is_plain_python():
 
 
 def public_packages() -> list[str]:
-    """The packages whose ``__init__.py`` names what others may import (an ``__all__``)."""
+    """Return the packages whose ``__init__.py`` names what others may import (``__all__``)."""
     found = []
     for package in PACKAGES:
         init = SRC / package / package / "__init__.py"
@@ -104,6 +108,8 @@ def public_packages() -> list[str]:
 
 def test_a_package_with_public_names_is_imported_only_through_them():
     """
+    A package with public names is imported only through them.
+
     docs/architecture.md, "Public names": outside its own folder, a package that lists its
     public names in ``__init__`` is imported as ``from pkg import name``, never ``pkg.module``.
     """

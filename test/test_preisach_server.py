@@ -1,7 +1,4 @@
-"""
-preisach_server over DDS: state from /bench/temperature, inverse service that leaves the
-state.
-"""
+"""preisach_server over DDS: state from /bench/temperature, an inverse that keeps the state."""
 
 import math
 

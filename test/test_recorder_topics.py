@@ -1,4 +1,6 @@
 """
+The recorder as a ROS user expects it.
+
 The recorder as a ROS user expects: any topic (a type it learns from the graph) with its
 publishers' offered QoS stored, every topic with all_topics, and a timestamped default name.
 """
@@ -96,6 +98,8 @@ def test_all_topics_and_a_timestamped_name(tmp_path):
 
 def test_recorders_started_together_each_get_a_bag_and_none_crashes(tmp_path):
     """
+    Recorders started together each get a bag, and none crashes.
+
     Four recorders started in the same second, all on the default timestamped name in one
     folder: each takes the first free name (``_2``, ``_3``, ...) and closes a complete bag.
     """

@@ -1,4 +1,6 @@
 """
+A controller hears a transient-local reference, and says what to change otherwise.
+
 A controller hears a transient-local reference, also one published before it started, and says
 what to change for a publisher it cannot match (rclpy's default volatile QoS, best effort),
 instead of going silent; with ROS's QoS override for durability it hears a default publisher.

@@ -1,4 +1,6 @@
 """
+Runtime parameter changes over DDS meet the start-up rules.
+
 Runtime parameter changes over DDS meet the start-up rules: a controller refuses a gain set out
 of range, non-finite or with an empty output range, and any node refuses a switch of use_sim_time,
 each with its reason; a valid change still goes through.

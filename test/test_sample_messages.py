@@ -1,4 +1,6 @@
 """
+One message builder for the drivers and the bag writer.
+
 One message builder: what a driver publishes for a sample over DDS and what the bag writer of
 the offline experiments stores for the same sample are the same messages, field by field.
 """
@@ -31,7 +33,7 @@ CLASSES = {topics.BENCH_STRAIN: Strain, topics.BENCH_TEMPERATURE: Temperature,
 
 
 def as_tree(message) -> object:
-    """A rosbags message as plain values (sequences as lists), for comparison."""
+    """Return a rosbags message as plain values (sequences as lists), for comparison."""
     if isinstance(message, np.ndarray):
         return [float(x) for x in message]
     if isinstance(message, (list, tuple)):

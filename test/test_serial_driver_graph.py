@@ -381,6 +381,8 @@ def test_bench_pid_closes_its_loop_through_the_serial_path(tmp_path):
 
 def test_full_duty_over_the_pty_is_cut_by_the_sent_thermal_model_and_held_until_a_reset(tmp_path):
     """
+    The overheat cut's hardware path, over the pty.
+
     The hardware path of the overheat cut: serial_driver sends the spring's THERMAL_MODEL over
     the pty, the firmware core cuts a full-duty wire below 85 degC, the cut holds while the owner
     keeps asking, and ~/reset_overheat while still hot ends in the firmware's refusal of
@@ -427,6 +429,8 @@ def test_full_duty_over_the_pty_is_cut_by_the_sent_thermal_model_and_held_until_
 
 def test_the_six_axis_controllers_in_one_process_drive_every_spring_of_the_device(tmp_path):
     """
+    The composed six axis controllers drive every spring of the device.
+
     Hardware parity of the default tentacle layout: the composed axis_controllers process on
     serial_driver over the firmware core behind a pty, with the driver's default owners (each
     pair's <axis>_controller) heats all twelve springs, and the driver sees no stranger.

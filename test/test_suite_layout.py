@@ -1,4 +1,6 @@
 """
+The suite's own rules.
+
 The suite's own rules: a module whose tests share a module-scoped fixture is one xdist group
 (conftest.py), so that two workers do not build the fixture twice.
 """

@@ -1,4 +1,6 @@
 """
+The tentacle graph over DDS.
+
 The tentacle graph over DDS: the six axis controllers (one process of six nodes, or six
 processes) on the mock driver's tentacle, the experiment runner's metrics from the bag, the same
 figures at any rate factor and in process, and the bad inputs the issue names.
@@ -73,6 +75,8 @@ def tentacle(tmp_path):
 
 def test_faster_than_real_time_every_command_lands_at_the_next_sample_as_in_process(tmp_path):
     """
+    Lockstep: faster than real time, each command lands at the next sample.
+
     Lockstep: at 4x each sample waits for all six controllers' answers, so every command
     (stamped with the sample it answers) is what the firmware applies over the next sample
     period, as in process; the rate factor then changes the wall time, not the loop. (The cone's
@@ -107,6 +111,8 @@ def test_faster_than_real_time_every_command_lands_at_the_next_sample_as_in_proc
 def test_a_reference_beyond_the_range_is_clamped_and_a_second_controller_stops_every_raise(
         tentacle):
     """
+    A reference beyond the range is clamped, and a second controller stops every raise.
+
     A controller wired onto x1's spring by mistake is a publisher of /duty_cycle outside the
     configured owners: while it runs the driver takes no raise from anyone (it could be sending
     under x1_controller's name) and names it on /diagnostics; no channel passes its ceiling.

@@ -1,4 +1,6 @@
 """
+A bench controller's thermal fault latch over DDS.
+
 A bench controller over DDS: a thermocouple that disagrees with the thermal observer cuts the
 heat and keeps it cut when the reading looks plausible again, until ~/reset_thermal_fault.
 """
@@ -24,6 +26,8 @@ AMBIENT_C = 22.0
 
 class FakeBench:
     """
+    The driver's side of the loop, played by the test at 40 Hz.
+
     The driver's side of the loop, played by the test at 40 Hz: a spring at rest, no heater
     power, and a thermocouple reading whatever ``reading_c`` says.
     """

@@ -137,6 +137,8 @@ SERIAL_RUN = replace(RUN, reference=parse_reference("step:1.0:1.3", lead_s=8.0, 
 
 def test_the_serial_path_closes_its_loop_across_two_hosts(tmp_path):
     """
+    The serial path closes its loop across two hosts.
+
     virtual_device + serial_driver on the bench host: the same loop as on one host, every sample
     recorded.
     """

@@ -22,6 +22,8 @@ _MARKED = {"float64": ("<f8", 1234.5678901, 0.125), "float32": ("<f4", 4321.375,
 
 class CdrTemplate:
     """
+    Fast CDR for a message whose layout never changes.
+
     Fast CDR for a message whose layout never changes: rosbags' bytes for a prototype,
     with the fields that vary patched in place.
 
@@ -112,7 +114,7 @@ class FixedLayout:
                                f"{expected}")
 
     def _mark(self, message, msgtype: str, prefix: str, markers: dict) -> object:
-        """A copy of ``message`` with every readable number replaced by a distinct marker."""
+        """Return a copy of ``message`` with every readable number a distinct marker."""
         changes = {}
         for name, (node, spec) in self._store.fielddefs[msgtype][1]:
             path = f"{prefix}{name}"
@@ -139,6 +141,8 @@ class FixedLayout:
 
     def decode(self, payloads: list[bytes]) -> dict[str, np.ndarray] | None:
         """
+        Decode every number of every payload as columns.
+
         Every number of every payload as columns (n values, or n x count for a sequence),
         or None if a payload differs from the first anywhere but in its numbers.
         """
@@ -157,7 +161,7 @@ class FixedLayout:
 
 
 def field_value(message: object, path: str) -> object:
-    """A message's field by its dotted path (``header.stamp.sec``)."""
+    """Return a message's field by its dotted path (``header.stamp.sec``)."""
     for name in path.split("."):
         message = getattr(message, name)
     return message

@@ -11,7 +11,7 @@ GAP_STATUS_NAME = "recorder: gaps"
 
 def header_stamp_ns(cdr: bytes) -> int:
     """
-    The header stamp of a serialised message that starts with a std_msgs/Header, ns.
+    Return the header stamp (ns) of a serialised message that starts with a std_msgs/Header.
 
     CDR: a 4-byte encapsulation header (byte 1 odd: little endian), then the Header's
     builtin_interfaces/Time (int32 sec, uint32 nanosec).
@@ -35,6 +35,8 @@ class Gap:
 
 class GapDetector:
     """
+    Silences in sampled streams, found from their stamps.
+
     Finds silences in sampled streams from their stamps (not their arrival: a network outage,
     a driver stall and a dropped burst look the same, and it works under sim time too).
     """
@@ -48,6 +50,8 @@ class GapDetector:
 
     def observe(self, topic: str, stamp_ns: int) -> Gap | None:
         """
+        Observe a sample of ``topic`` stamped ``stamp_ns``; return the gap it ends, if any.
+
         A sample of ``topic`` stamped ``stamp_ns``; the gap it ends, if any (out-of-order ones
         are ignored).
         """

@@ -26,6 +26,8 @@ from .store import BagError, typestore
 
 class LazyMessages(Sequence):
     """
+    A topic's messages, deserialised on first use.
+
     A topic's messages, deserialised by rosbags on first use (a fixed layout's columns
     usually make that unnecessary).
     """
@@ -55,6 +57,8 @@ class LazyMessages(Sequence):
 @dataclass
 class Series:
     """
+    One topic's messages, stamps and numeric columns.
+
     One topic's messages: log times (s), header stamps (s, NaN without header), the time of
     each (its stamp, else its log time) in integer ns, messages, and, for a topic of one fixed
     layout, its numbers as columns by field path.
@@ -73,11 +77,12 @@ class Series:
 
     def time_since_s(self, origin_ns: int) -> np.ndarray:
         """
-        ``time_s`` as seconds after ``origin_ns``, from the integer nanoseconds. Seconds since
-        the epoch in float64 are rounded to 2.4e-7 s, differently for every start time, so the
-        numerics on them (interpolation weights, steps) came out different for the same recording
-        made on another day; after its own origin a recording gives the same numbers whenever it
-        was made.
+        Return ``time_s`` as seconds after ``origin_ns``, from the integer nanoseconds.
+
+        Seconds since the epoch in float64 are rounded to 2.4e-7 s, differently for every start
+        time, so the numerics on them (interpolation weights, steps) came out different for the
+        same recording made on another day; after its own origin a recording gives the same numbers
+        whenever it was made.
         """
         return (self.time_ns - origin_ns) * 1e-9
 
@@ -97,7 +102,7 @@ def first_duty(series: Series, empty: float) -> np.ndarray:
 
 
 def bag_timeline(path: str | Path) -> tuple[float, float]:
-    """A bag's start (s since the epoch) and duration (s), from its first to its last log time."""
+    """Return a bag's start (s since the epoch) and duration (s), first to last log time."""
     try:
         with AnyReader([Path(path)], default_typestore=typestore()) as reader:
             return reader.start_time * 1e-9, (reader.end_time - reader.start_time) * 1e-9
@@ -111,6 +116,8 @@ YEAR_2020_S = 1_577_836_800.0
 
 def timeline_check(path: str | Path, expected_s: float | None, tolerance: float = 0.01) -> dict:
     """
+    Check a bag's timeline against its experiment's span ``expected_s``.
+
     A bag's timeline against its experiment's span ``expected_s`` (None: only the start is
     checked): ``problem`` says what is wrong, a start before 2020 (logged on a clock that had
     not started) or a duration more than ``tolerance`` off, or is None.
@@ -129,6 +136,8 @@ def timeline_check(path: str | Path, expected_s: float | None, tolerance: float 
 
 def bag_namespace(topics: Iterable[str]) -> str:
     """
+    Return the namespace a bag's stack topics were recorded in ('' for none).
+
     The namespace a bag's stack topics were recorded in ('' for none): the prefix before every
     docs/architecture.md name in it. A bag of two benches (two namespaces) is refused.
     """
@@ -210,6 +219,8 @@ def read_bag(path: str | Path, topics: list[str] | None = None, *, required: lis
 def _series(path: Path, topic: str, store: Typestore, msgtype: str, log_time_ns: np.ndarray,
             payloads: list[bytes]) -> Series:
     """
+    Read one topic's Series, as columns where the messages share a fixed layout.
+
     One topic's Series: numpy columns where the messages share a fixed layout (every stamp
     from them), else every message deserialised now, so a bad one is named at once.
     """
@@ -252,6 +263,8 @@ INFO_NUMBERS = ("load_n", "load", "ambient_c")
 
 def experiment_info(series: dict[str, Series], path: str | Path) -> dict:
     """
+    Return the bag's /experiment/info (its last message) as a JSON object.
+
     The bag's /experiment/info (its last message) as a JSON object, {} without one. A message
     that is not a JSON object, or a load or ambient that is not a finite number, is a BagError
     naming the bag and the topic: the identification would read the wrong load from it.

@@ -66,14 +66,14 @@ def message_class(msgtype: str):
 
 
 def offered_qos(profile: QoSProfile) -> Qos:
-    """An rclpy profile as the offered QoS a bag stores (rosbag2 replays with it)."""
+    """Return an rclpy profile as the offered QoS a bag stores (rosbag2 replays with it)."""
     return rosbags_qos(reliable=profile.reliability == QoSReliabilityPolicy.RELIABLE,
                        depth=profile.depth,
                        transient_local=profile.durability == QoSDurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def published_qos(topic: str) -> QoSProfile:
-    """The profile the stack's own publishers offer on ``topic`` (node_support's constants)."""
+    """Return the profile the stack's own publishers offer on ``topic``."""
     if topic in REFERENCE_TOPICS:
         return ns.REFERENCE_QOS
     if topic == topics.DUTY_CYCLE:
@@ -86,7 +86,7 @@ def published_qos(topic: str) -> QoSProfile:
 
 
 def bag_name(now: float | None = None) -> str:
-    """A new bag's default name, timestamped as ``ros2 bag record`` names them."""
+    """Return a new bag's default name, timestamped as ``ros2 bag record`` names them."""
     return time.strftime("tentacle_%Y_%m_%d-%H_%M_%S", time.localtime(now))
 
 
@@ -155,6 +155,8 @@ class Recorder(Node):
 
     def _open_bag(self, output: str, declared: dict) -> BagWriter:
         """
+        Open the bag's writer under ``<name>.partial``.
+
         The bag's writer under ``<name>.partial``. An explicit ``output`` that exists is
         refused; the default timestamped name takes the first free ``_2``, ``_3``, ... suffix, so
         recorders started in the same second each get a bag of their own (the check and the
@@ -181,6 +183,8 @@ class Recorder(Node):
 
     def resolve(self, name: str) -> tuple[str, str | None]:
         """
+        Resolve ``name`` as this node does, with its docs/architecture.md name if it has one.
+
         ``name`` as this node resolves it, and its docs/architecture.md name if it is one of the
         stack's topics (with or without the leading slash: the bench's in this node's
         namespace).
@@ -192,6 +196,8 @@ class Recorder(Node):
 
     def discover(self) -> None:
         """
+        Subscribe to newly published topics with a QoS every publisher matches.
+
         Subscribe to the pending (or, with all_topics, every new) topic whose type a publisher
         shows, with a QoS every publisher matches, and store their offered profiles.
         """
@@ -282,7 +288,7 @@ class Recorder(Node):
                 self.stop_recording(error)
 
     def stop_recording(self, error: OSError) -> None:
-        """Writing failed: record nothing more, keep what is on disk, and say so as an ERROR."""
+        """Stop after a failed write: keep what is on disk and say so as an ERROR."""
         self.failed = error
         message = (f"recording stopped: {error.strerror or error}; what reached the disk is in "
                    f"{self.writer.path} (./tentacle bag recover {self.writer.path})")
@@ -293,6 +299,8 @@ class Recorder(Node):
 
     def close(self) -> None:
         """
+        Finalise the bag and move it into place (called on shutdown).
+
         Finalise the bag and move it into place (called on shutdown); after a failed write the
         partial recording stays where it is, for ``bag recover``.
         """

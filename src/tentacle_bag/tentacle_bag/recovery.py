@@ -35,10 +35,7 @@ class _Torn(Exception):
 
 
 class _Damaged(Exception):
-    """
-    A record whose bytes are whole but wrong: a CRC that does not match, text that is not
-    UTF-8.
-    """
+    """A record whose bytes are whole but wrong: a CRC that does not match, text not UTF-8."""
 
 
 class _Cursor:
@@ -70,6 +67,8 @@ class _Cursor:
 def _mcap_records(data: _Cursor, schemas: dict, channels: dict, messages: list, dropped: list[str],
                   origin: int = 0) -> None:
     """
+    Yield the Schema, Channel and Message records of an MCAP file, chunks opened.
+
     Schema (0x03), Channel (0x04) and Message (0x05) records, Chunks (0x06) opened; the rest
     skipped. Only what a record holds whole is kept; a chunk that fails its CRC or does not parse
     is dropped whole and said in ``dropped`` (``origin``: the data's offset in the file, for
@@ -124,6 +123,8 @@ def _mcap_records(data: _Cursor, schemas: dict, channels: dict, messages: list, 
 
 def recover_bag(partial: Path, out: Path) -> Recovered:
     """
+    Recover a complete rosbag2 bag from an interrupted recording's MCAP file.
+
     A complete rosbag2 bag at ``out`` (metadata, statistics, summary) from the MCAP file of an
     interrupted recording in ``partial`` (killed: no footer, no metadata.yaml). Every message in
     the complete chunks whose CRC holds is kept, in order, with its topic, type and offered QoS;

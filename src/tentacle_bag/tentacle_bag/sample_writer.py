@@ -1,7 +1,4 @@
-"""
-The in-process sample writer: an experiment run without DDS writes the bag a graph run
-records.
-"""
+"""The in-process sample writer: a run without DDS writes the bag a graph run records."""
 
 from __future__ import annotations
 
@@ -28,6 +25,8 @@ SAMPLE_TOPICS = [topics.BENCH_STRAIN, topics.BENCH_TEMPERATURE, topics.BENCH_POW
 
 class SampleWriter:
     """
+    The driver's topics of each firmware sample of an in-process run, written into a bag.
+
     The driver's topics of each firmware sample of an in-process run, written into a bag as a
     driver would publish them and the recorder store them (the same message trees, CDR by
     template).
@@ -37,6 +36,8 @@ class SampleWriter:
                  extra_topics: dict | None = None,
                  sender: str = "identification_experiment"):
         """
+        Start a bag of an in-process run.
+
         ``start_ns``: the ROS time of plant time 0 (default now: as a driver maps device time 0
         to the time it started, so the bag's timeline is the day it was recorded, not 1970).
         ``extra_topics``: more topics (name -> (type, Qos)) that ``write`` fills; ``sender``: the
@@ -63,6 +64,8 @@ class SampleWriter:
 
     def _templates(self, temperature_variance: float) -> dict[str, CdrTemplate]:
         """
+        Build one CDR template per topic, from the trees the drivers publish.
+
         One CDR template per topic, from the trees the drivers publish
         (``tentacle_ros.messages``): the fields a sample changes are patched in, everything else is
         as live.
@@ -102,10 +105,7 @@ class SampleWriter:
         return ns, ns // 1_000_000_000, ns % 1_000_000_000
 
     def write(self, topic: str, t_s: float, build: Callable[[Any, Any], Any]) -> None:
-        """
-        One message on an extra topic at plant time ``t_s``: ``build(types, header)`` makes
-        it.
-        """
+        """Write one message on an extra topic at plant time ``t_s``; ``build(types, header)``."""
         ns, sec, nanosec = self.stamp(t_s)
         t = self.store.types
         stamp = t["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
@@ -113,10 +113,7 @@ class SampleWriter:
         self.writer.write(topic, ns, self.store.serialize_cdr(build(t, header), self.types[topic]))
 
     def sample(self, plant: BenchPlant, command: float | None, s: BenchSample) -> None:
-        """
-        The driver's topics of the firmware sample ``s`` of ``plant``, and ``command`` if
-        any.
-        """
+        """Write the driver's topics of the firmware sample ``s`` of ``plant``, and ``command``."""
         if self.templates is None:
             self.templates = self._templates(plant.params.sensors.thermocouple_noise_c ** 2)
         ns, sec, nanosec = self.stamp(s.time_s)
@@ -141,7 +138,7 @@ class SampleWriter:
             self.command(s.time_s, command)
 
     def command(self, t_s: float, duty: float) -> None:
-        """The experiment's duty command at plant time ``t_s`` (/duty_cycle)."""
+        """Write the experiment's duty command at plant time ``t_s`` (/duty_cycle)."""
         if self.templates is None:
             raise RuntimeError("SampleWriter.command before the first sample")
         ns, sec, nanosec = self.stamp(t_s)

@@ -36,7 +36,7 @@ def typestore() -> Typestore:
 
 
 def rosbags_qos(*, reliable: bool, depth: int, transient_local: bool = False) -> Qos:
-    """The offered QoS a recorder stores for a topic (rosbag2 replays with it)."""
+    """Return the offered QoS a recorder stores for a topic (rosbag2 replays with it)."""
     never = QosTime(sec=2147483647, nsec=4294967295)
     return Qos(history=QosHistory.KEEP_LAST, depth=depth,
                reliability=QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,

@@ -49,7 +49,7 @@ class Table:
     values: np.ndarray  # samples x columns
 
     def column(self, spec: str, role: str) -> tuple[str, np.ndarray]:
-        """The column named ``spec`` (a header name, case-insensitive, or a 0-based index)."""
+        """Return the column ``spec``: a header name (any case) or a 0-based index."""
         lowered = [n.lower() for n in self.names]
         if spec.lower() in lowered:
             k = lowered.index(spec.lower())

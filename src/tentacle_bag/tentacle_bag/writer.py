@@ -1,6 +1,5 @@
 """
-Writing bags: rosbag2 directories with MCAP storage, crash-safe by the second, never
-overwritten.
+Writing bags: rosbag2 directories with MCAP storage, crash-safe, never overwritten.
 
 No rclpy: recording nodes hand raw CDR bytes to ``BagWriter``. Every chunk carries its CRC-32
 (MCAP's optional chunk CRC, which rosbags' writer leaves 0), so a reader can tell changed bytes
@@ -38,6 +37,8 @@ CHUNK_CRC_OFFSET = 1 + 8 + 8 + 8 + 8
 
 class BagWriter:
     """
+    A rosbag2 bag (MCAP storage) being written, crash-safe by the second.
+
     A rosbag2 (MCAP storage) bag being written; ``close`` finalises it. Until then every
     FLUSH_PERIOD_S of log time is on disk as complete chunks, which ``recover_bag`` reads back.
     """
@@ -119,6 +120,8 @@ class BagWriter:
 
     def flush(self) -> None:
         """
+        Flush the messages so far to the OS as a complete chunk.
+
         The messages so far as a complete chunk in the file, handed to the OS (rosbags' MCAP
         storage: ``close_chunk``, then its file's buffer).
         """
@@ -129,6 +132,8 @@ class BagWriter:
 
     def _close_chunk(self) -> None:
         """
+        Close the chunk and write its CRC-32 into its record.
+
         rosbags' ``close_chunk``, then the chunk's CRC-32 written into its record, which
         rosbags' reader and ``recover_bag`` check.
         """
@@ -142,7 +147,7 @@ class BagWriter:
         storage.bio.seek(end)
 
     def close(self) -> None:
-        """The last chunk (with its CRC), the summary and metadata.yaml: a finished bag."""
+        """Write the last chunk (with its CRC), the summary and metadata.yaml: a finished bag."""
         if self._open:
             self.flush()
             self._open = False
@@ -151,6 +156,8 @@ class BagWriter:
 
 def set_aside(path: Path) -> Path:
     """
+    Rename a recording or run in the way to ``<name>.<time it was last written>``.
+
     Rename a recording or run in the way (a stale ``.partial`` of an interrupted run, an older
     run of the same name) to ``<name>.<time it was last written>``, and say so on stderr: nothing
     the runners do deletes a recording.
@@ -168,6 +175,8 @@ def set_aside(path: Path) -> Path:
 
 def finish_bag(partial: Path, final: Path) -> Path:
     """
+    Move a closed bag from ``partial`` to ``final``, its storage files renamed.
+
     Move a closed bag from ``partial`` to ``final``, its storage files renamed after ``final``
     (rosbags names them after the directory it wrote: a finished bag must not hold
     ``*.partial.mcap``) and metadata.yaml pointed at them. Refuses to overwrite ``final``.

@@ -1,4 +1,6 @@
 """
+Damaged bags: CRCs checked, damage refused by name, recovery keeps what holds.
+
 Damaged bags: every chunk carries its CRC-32, a reader refuses changed bytes with the bag's
 name, and recovery keeps exactly the chunks that hold, says what it dropped and refuses when none
 does.

@@ -1,7 +1,4 @@
-"""
-bags: the header stamp read straight from CDR bytes, the gap detector the recorder uses, and a
-recording in the way set aside rather than deleted.
-"""
+"""bags: header stamps from CDR bytes, the gap detector, a recording in the way set aside."""
 
 import pytest
 
@@ -104,6 +101,8 @@ def test_a_bag_of_two_benches_names_its_namespaces_and_reads_one_on_request(tmp_
 def test_fixed_layout_columns_read_every_number_as_rosbags_does_and_anything_else_falls_back(
         tmp_path):
     """
+    Fixed-layout columns equal rosbags' messages; anything else falls back.
+
     Strain, DutyCycle and BatteryState (float64, float32, int32, uint32, sequences, NaN,
     negatives) as numpy columns, equal bit for bit to rosbags' messages; a topic whose frame id
     changes mid-bag, or whose sequences change length, is deserialised message by message.
@@ -186,6 +185,8 @@ def test_a_message_that_does_not_decode_is_named_even_among_fixed_layout_ones(tm
 
 def test_the_fast_write_path_writes_the_bytes_rosbags_own_write_does(tmp_path, monkeypatch):
     """
+    The fast path of BagWriter writes the bytes rosbags' own Writer.write does.
+
     BagWriter.write puts MCAP records into rosbags' open chunk itself; the bag (every chunk,
     index and statistic, and metadata.yaml) is byte for byte what rosbags' Writer.write makes
     of the same messages, across chunk boundaries and out-of-order log times, but for the chunk
@@ -236,7 +237,7 @@ def test_the_fast_write_path_writes_the_bytes_rosbags_own_write_does(tmp_path, m
 
 
 def chunk_starts(data: bytes) -> list[int]:
-    """The file offsets of an MCAP file's Chunk records, walking its top-level records."""
+    """Return the file offsets of an MCAP file's Chunk records, walking its top-level records."""
     at, starts = 8, []
     while at < len(data):
         opcode, length = data[at], int.from_bytes(data[at + 1:at + 9], "little")
@@ -249,10 +250,7 @@ def chunk_starts(data: bytes) -> list[int]:
 
 
 def chunk_crcs(data: bytes) -> list[tuple[int, int]]:
-    """
-    (stored CRC, CRC-32 of the uncompressed records) of every chunk of an uncompressed MCAP
-    file.
-    """
+    """Return (stored CRC, CRC-32 of the records) of every chunk of an uncompressed MCAP file."""
     from binascii import crc32
 
     out = []

@@ -1,4 +1,6 @@
 """
+The bench under the feedforward-feedback cascade (§3.5), with preisach_server.
+
 The bench under the feedforward-feedback cascade (§3.5), with preisach_server: the graph
 ``tentacle_bringup.graphs.bench_graph("ffb")``.
 

@@ -1,4 +1,6 @@
 """
+The bench under the gain-scheduled PID (§3.6).
+
 The bench under the gain-scheduled PID (§3.6): the graph
 ``tentacle_bringup.graphs.bench_graph("gs")``.
 

@@ -1,4 +1,6 @@
 """
+The node graphs, described once as data.
+
 The node graphs, described once as data: the launch files start them with ``ros2 launch``,
 the experiment runners (``run_bench``, ``run_tentacle``) with their run's parameters on top.
 
@@ -27,10 +29,7 @@ TENTACLE_CONFIG = "tentacle.yaml"
 
 
 def share_config(name: str) -> Path:
-    """
-    A parameter file of tentacle_bringup's ``config/`` (installed share, else the source
-    tree).
-    """
+    """Return a parameter file of tentacle_bringup's ``config/`` (installed, else the source)."""
     try:
         from ament_index_python.packages import get_package_share_directory
         path = Path(get_package_share_directory("tentacle_bringup")) / "config" / name
@@ -44,6 +43,8 @@ def share_config(name: str) -> Path:
 @dataclass(frozen=True)
 class GraphNode:
     """
+    One node of a graph: its role, executable and parameters.
+
     One node of a graph: ``role`` is what a runner knows it by (driver, controller,
     model_server, reference, recorder, or an axis name); ``parameters`` go on top of the graph's
     parameter file, which the node reads unless ``reads_file`` is False (its parameters are
@@ -67,7 +68,7 @@ class GraphNode:
 
 
 def bench_config(controller: str) -> str:
-    """The parameter file of the bench graph under ``controller`` (config/bench_<law>.yaml)."""
+    """Return the bench graph's parameter file under ``controller`` (config/bench_<law>.yaml)."""
     if controller not in BENCH_CONTROLLERS:
         raise ValueError(f"unknown bench controller '{controller}' (have "
                          f"{', '.join(BENCH_CONTROLLERS)})")
@@ -78,6 +79,8 @@ def bench_graph(controller: str, *, driver: Any = "mock_driver", model_file: Any
                 reference: Any = None,
                 bag: Any = None) -> list[GraphNode]:
     """
+    Describe the bench graph under ``controller``.
+
     The bench: the driver, bench_<law> (and preisach_server for ffb), the reference generator
     and the recorder. ``model_file``: gs's and ffb's model (None: the parameter file's);
     ``reference``, ``bag``: the reference spec and the bag directory (None: the file's).
@@ -104,6 +107,8 @@ def bench_graph(controller: str, *, driver: Any = "mock_driver", model_file: Any
 
 def axis_parameters(config: dict, controller: str, axis: str) -> dict:
     """
+    Return ``axis``'s parameters from the parsed tentacle.yaml.
+
     ``axis``'s parameters from the parsed tentacle.yaml: the shared section of ``controller``,
     then the ``<axis>_controller`` section's overrides (per-axis gains, channel map), then the
     axis.
@@ -116,10 +121,7 @@ def axis_parameters(config: dict, controller: str, axis: str) -> dict:
 
 
 def axis_node_parameters(config: dict, controller: str) -> dict[str, dict]:
-    """
-    Every axis controller's parameters (``axis_parameters``) by its node name,
-    <axis>_controller.
-    """
+    """Return every axis controller's parameters (``axis_parameters``) by its node name."""
     return {f"{axis}_controller": axis_parameters(config, controller,
                                                   axis) for axis in TENTACLE_AXES}
 
@@ -128,6 +130,8 @@ def tentacle_graph(config: dict, controller: str, *, driver: Any = "mock_driver"
                    reference: Any = None,
                    bag: Any = None, layout: str = TENTACLE_LAYOUTS[0]) -> list[GraphNode]:
     """
+    Describe the tentacle graph under ``controller``.
+
     The tentacle: the driver, six axis controllers (``axis_parameters``; ``layout``: one
     process of six nodes, role ``axes``, or six processes, roles the axes' names), the reference
     generator and the recorder of every tentacle topic; ``config``: the parsed tentacle.yaml.

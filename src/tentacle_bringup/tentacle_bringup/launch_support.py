@@ -1,4 +1,6 @@
 """
+What every launch file of tentacle_bringup shares.
+
 What every launch file of tentacle_bringup shares: the graphs of ``tentacle_bringup.graphs``
 as launch actions, DDS discovery and the split across two hosts.
 
@@ -39,10 +41,7 @@ DISCOVERY_RANGES = ("LOCALHOST", "SUBNET", "OFF", "SYSTEM_DEFAULT")
 
 
 def network_arguments() -> list:
-    """
-    The ``discovery_range``, ``static_peers`` and ``host`` arguments, and the environment they
-    set.
-    """
+    """Declare the ``discovery_range``, ``static_peers`` and ``host`` arguments and their env."""
     return [
         DeclareLaunchArgument("discovery_range", default_value="LOCALHOST",
                               choices=list(DISCOVERY_RANGES),
@@ -70,6 +69,8 @@ def on_host(role: str) -> IfCondition:
 
 def graph_arguments() -> list:
     """
+    Declare the ``namespace``, ``use_sim_time`` and ``port`` arguments.
+
     The ``namespace``, ``use_sim_time`` and ``port`` arguments, and the actions that apply them
     to every node after them in the file.
     """
@@ -96,6 +97,8 @@ def config_path(name: str) -> str:
 
 def launch_nodes(graph: list[GraphNode], params_file: str) -> list:
     """
+    Return each node of ``graph`` as a launch_ros Node on its host.
+
     Each node of ``graph`` as a launch_ros Node on its host, with the parameter file (if it
     reads it) and its own parameters on top; a process of several nodes gets their sections as a
     file of its own (``write_node_parameters``) and keeps their names.
@@ -126,7 +129,7 @@ def _run_arguments(reference_default: str) -> list:
 
 
 def bench_launch(law: str) -> LaunchDescription:
-    """The bench under ``law`` (pid | gs | ffb) with config/bench_<law>.yaml."""
+    """Launch the bench under ``law`` (pid | gs | ffb) with config/bench_<law>.yaml."""
     model = [] if law == "pid" else [DeclareLaunchArgument("model",
                                                            description="hysteresis model file "
                                                            "(./tentacle identify)")]
@@ -139,10 +142,7 @@ def bench_launch(law: str) -> LaunchDescription:
 
 
 def tentacle_launch() -> LaunchDescription:
-    """
-    The tentacle under six axis controllers (``controller``: recommended | pid) with
-    config/tentacle.yaml.
-    """
+    """Launch the tentacle under ``controller`` (recommended | pid) with config/tentacle.yaml."""
     params = config_path(TENTACLE_CONFIG)
 
     def nodes(context) -> list:

@@ -66,8 +66,7 @@ _held_domain: tuple[int, IO[str]] | None = None
 
 def free_domain_id() -> int:
     """
-    This process's own ROS domain id: the first of 1..101 whose lock file no other process
-    holds.
+    Claim this process's own ROS domain id: the first of 1..101 no other process holds.
 
     The lock (``DOMAIN_LOCK_DIR/<id>.lock``, fcntl) is held until the process ends, so concurrent
     runs and test sessions on one machine never share a domain; every call returns the same id.
@@ -106,10 +105,7 @@ class NodeSpec:
     @classmethod
     def of(cls, node: GraphNode, params_file: Path, parameters: dict[str, Any] | None = None,
            niceness: int = 0) -> NodeSpec:
-        """
-        ``node`` of a ``graphs`` graph, as ``ros2 launch`` starts it, with ``parameters`` on
-        top.
-        """
+        """Return ``node`` of a graph as ``ros2 launch`` starts it, ``parameters`` on top."""
         return cls(node.package, node.executable, node.name,
                    [params_file] if node.reads_file else [],
                    {**node.parameters, **(parameters or {})}, niceness,
@@ -117,6 +113,8 @@ class NodeSpec:
 
     def command(self, node_params_file: Path | None = None) -> list[str]:
         """
+        Return the process's command line.
+
         The process's command line; ``node_params_file``: ``node_parameters`` written out
         (``write_node_parameters``). A process of several nodes keeps their own names.
         """
@@ -133,7 +131,7 @@ class NodeSpec:
 
 
 def write_node_parameters(node_parameters: dict[str, dict[str, Any]], path: Path) -> Path:
-    """A ROS parameter file of one section per node name, in any namespace (``/**/<name>``)."""
+    """Write a ROS parameter file of one section per node name, any namespace (``/**/<name>``)."""
     import yaml
 
     path.write_text(yaml.safe_dump({f"/**/{name}": {"ros__parameters": values}
@@ -150,10 +148,7 @@ class Graph:
         self.processes: list[tuple[NodeSpec, subprocess.Popen, Path]] = []
 
     def start(self, spec: NodeSpec, host: Host | None = None, cwd: Path | None = None) -> None:
-        """
-        Start ``spec`` here, or on ``host`` (its namespace, its discovery environment), in
-        ``cwd``.
-        """
+        """Start ``spec`` here, or on ``host`` (its namespace and discovery), in ``cwd``."""
         self.log_dir.mkdir(parents=True, exist_ok=True)
         prefix = spec.namespace.strip("/").replace("/", "_")
         log_path = self.log_dir / (f"{prefix}_{spec.name}.log" if prefix else f"{spec.name}.log")
@@ -192,10 +187,7 @@ class Graph:
         raise GraphError(f"no node '{name}' in this graph")
 
     def log_has(self, name: str, text: str) -> bool:
-        """
-        Whether node ``name``'s log holds ``text`` yet (a node's own word that it got
-        somewhere).
-        """
+        """Tell whether node ``name``'s log holds ``text`` yet."""
         return text in self.log_text(name)
 
     def stop(self, timeout_s: float = 10.0) -> list[str]:

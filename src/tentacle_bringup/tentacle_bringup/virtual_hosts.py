@@ -38,7 +38,7 @@ class VirtualHostsError(RuntimeError):
 
 
 def discovery_environment(mode: str, peer_address: str) -> dict[str, str]:
-    """The ROS discovery variables a node on one host gets, for ``mode`` (see the module doc)."""
+    """Return the ROS discovery variables a node on one host gets, for ``mode``."""
     if mode == "static-peers":
         return {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_STATIC_PEERS": peer_address}
     if mode == "multicast":
@@ -59,10 +59,7 @@ def unavailable_reason() -> str | None:
 
 @dataclass(frozen=True)
 class Host:
-    """
-    One virtual computer: its namespace, its address on the link, its nodes' discovery
-    variables.
-    """
+    """One virtual computer: its namespace, its address on the link, its discovery variables."""
 
     role: str
     netns: str
@@ -70,10 +67,7 @@ class Host:
     environment: dict[str, str] = field(default_factory=dict)
 
     def wrap(self, command: list[str]) -> list[str]:
-        """
-        ``command`` run inside this host (``ip netns exec`` execs it: same pid, same
-        signals).
-        """
+        """Wrap ``command`` to run inside this host (``ip netns exec``: same pid, signals)."""
         return ["ip", "netns", "exec", self.netns, *command]
 
 

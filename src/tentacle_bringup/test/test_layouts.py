@@ -1,4 +1,6 @@
 """
+The shipped Foxglove and PlotJuggler layouts plot fields that exist.
+
 The shipped Foxglove and PlotJuggler layouts plot fields that exist: every path names a topic
 the stack publishes and a field of its message type (an array index within a known array).
 """

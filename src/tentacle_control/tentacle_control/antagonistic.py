@@ -42,17 +42,14 @@ class AntagonisticPid:
         return PairCommand(u, duty_a, duty_b, duty_a != raw_a or duty_b != raw_b)
 
     def step(self, error_rad: float, dt: float, error_rate: float | None = None) -> PairCommand:
-        """One control step (Pid.compute semantics: dt = 0 repeats, non-finite error -> safe 0)."""
+        """Take one control step as Pid.compute does: dt = 0 repeats, a non-finite error is 0."""
         u = self.pid.compute(error_rad, dt, error_rate)
         return self.map(u if math.isfinite(u) else 0.0)
 
 
 @dataclass(frozen=True)
 class PairThermals:
-    """
-    What the guard knows of one channel at full on-time: its heat into the wire and the
-    MOSFET.
-    """
+    """What the guard knows of one channel at full on-time: its heat into wire and MOSFET."""
 
     wire_power_w: float
     mosfet_power_w: float
@@ -60,6 +57,8 @@ class PairThermals:
 
 class GuardedAntagonisticPid(AntagonisticPid):
     """
+    The antagonistic PID with a thermal guard on each spring's wire and MOSFET.
+
     The antagonistic PID with a thermal guard on each spring's wire and MOSFET (the thesis's
     §4.4 proposal for the tentacle): first-order estimates from the commanded duties keep
     both below their limits, so the gains and K_ff can be higher than the thesis dared.

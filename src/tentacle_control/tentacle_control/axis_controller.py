@@ -221,6 +221,8 @@ def main(args: list[str] | None = None) -> int:
 
 def composed_main(args: list[str] | None = None) -> int:
     """
+    Run the six axes' nodes, ``<axis>_controller``, in this one process.
+
     ``axis_controllers``: the six axes' nodes, ``<axis>_controller``, in this one process. Their
     parameters come as for six processes, a params file's ``<axis>_controller`` section each
     (``/**/x1_controller:`` matches it in any namespace); the axis defaults to the node's.

@@ -1,4 +1,6 @@
 """
+One tentacle axis's settings and control law.
+
 One tentacle axis's settings and control law, as the axis_controller node and an offline
 (in-process) run both build them: the thesis's antagonistic PID (``pid``) or the same law with a
 thermal guard on each spring's wire and MOSFET (``recommended``, from ``ChannelGuardModel``).
@@ -37,6 +39,8 @@ class AxisSettings:
     @classmethod
     def from_section(cls, section: dict) -> tuple["AxisSettings", PidGains]:
         """
+        Read settings and gains from a parameter section, unknown keys ignored.
+
         Settings and gains from a parameter section (config/tentacle.yaml's), unknown keys
         ignored: gains not given are the node's defaults (``default_gains``).
         """
@@ -56,10 +60,7 @@ def default_gains(duty_max: float) -> PidGains:
 
 
 def build_law(settings: AxisSettings, gains: PidGains) -> AntagonisticPid:
-    """
-    The axis's law; ValueError (ParameterError, ThermalModelError) on a bad setting or guard
-    file.
-    """
+    """Build the axis's law; ValueError (ParameterError, ThermalModelError) on a bad setting."""
     if settings.controller not in CONTROLLERS:
         raise ValueError(f"controller '{settings.controller}' is not one of "
                          f"{', '.join(CONTROLLERS)}")

@@ -1,4 +1,6 @@
 """
+One tentacle axis's loop without ROS.
+
 One tentacle axis's loop without ROS: an antagonistic law (thesis eq. 4.1–4.2) stepped once per
 control period on the joint samples' stamps, at the axis's phase of the period (``schedule``).
 
@@ -54,6 +56,8 @@ class AxisLoop:
 
     def step(self, angle_rad: float, stamp_ns: int) -> tuple[PairCommand, float] | None:
         """
+        Return the pair's command on the first sample of each control period, else None.
+
         The pair's command on the first sample of each control period (dt and the angle's
         rate from the stamps; a stamp that goes back counts as dt 0); None otherwise.
         """
@@ -90,7 +94,7 @@ class AxisLoop:
         return START_PULL_DUTY / p if p > 0.0 else math.inf
 
     def start_error(self, stamp_s: float, angle_rad: float) -> float:
-        """The start's error: none while the springs warm, then the leashed gap."""
+        """Return the start's error: none while the springs warm, then the leashed gap."""
         if stamp_s - self.start_s < self.start_warm_s:
             return 0.0
         leash = self.leash_rad
@@ -98,6 +102,8 @@ class AxisLoop:
 
     def stale(self) -> None:
         """
+        Forget the PID after too long without samples.
+
         No samples for too long: the PID forgets (a gentle start is the first start's only: a
         gap of a second leaves the springs warm, and a held PID would let the axis fall).
         """

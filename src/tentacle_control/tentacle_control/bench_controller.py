@@ -1,4 +1,6 @@
 """
+bench_controller: the bench's controller node, one law from strain to heater duty.
+
 bench_controller: the bench's controller node, one law on the measured strain -> heater duty:
 ``law`` pid (the thesis's PID, §3.4, eq. 3.6), gs (its gain scheduled on the model's dε/dT, §3.6)
 or ffb (the feedforward-feedback cascade, §3.5, its T_ff from preisach_server). bench_pid,
@@ -241,10 +243,7 @@ def main(args: list[str] | None = None) -> int:
 
 
 def alias(node_name: str, law: str, args: list[str] | None) -> int:
-    """
-    main() of bench_pid / bench_gs / bench_ffb: this node under that name, ``law`` by
-    default.
-    """
+    """Run bench_pid / bench_gs / bench_ffb: this node under that name, ``law`` by default."""
     return ns.spin_node(lambda: BenchController(node_name, law), node_name, args,
                         events_executor=True)
 

@@ -1,4 +1,6 @@
 """
+bench_ffb: the bench controller with ``law`` ffb by default.
+
 bench_ffb: the bench controller (``bench_controller``) under this name with ``law`` ffb by
 default: the feedforward-feedback cascade of thesis fig. 3.13 (§3.5), T_ff from preisach_server
 (``model_service``).

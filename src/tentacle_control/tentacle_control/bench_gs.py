@@ -1,4 +1,6 @@
 """
+bench_gs: the bench controller with ``law`` gs by default.
+
 bench_gs: the bench controller (``bench_controller``) under this name with ``law`` gs by
 default: the PID with its loop gain scheduled on the model's dε/dT (thesis §3.6). The law keeps its
 own copy of the hysteresis state from the thermocouple, so a step needs no service round trip.

@@ -1,4 +1,6 @@
 """
+The bench's closed loop without ROS.
+
 The bench's closed loop without ROS: a control law, the thermal observer, the heating cap and
 the falling-reference coast, stepped on each strain sample (thesis §3.4–3.6, §4.4).
 
@@ -59,17 +61,17 @@ class PidLaw:
         self.pid.reset()
 
     def coast(self) -> None:
-        """The heat is cut early: the integral goes."""
+        """Cut the heat early: the integral goes."""
         self.reset()
 
     def set_reference(self, reference: float, interval_s: float) -> None:
-        """A law that needs the reference besides the error hooks in here."""
+        """Take the reference, for a law that needs it besides the error."""
 
     def observe_thermocouple(self, temperature_c: float) -> None:
-        """A law that tracks the material's state hooks in here."""
+        """Take the thermocouple, for a law that tracks the material's state."""
 
     def observe_estimate(self, temperature_c: float) -> None:
-        """A law that uses the observer's estimate hooks in here."""
+        """Take the observer's estimate, for a law that uses it."""
 
     def duty_floor(self, estimate_c: float) -> float:
         return 0.0
@@ -81,6 +83,8 @@ class PidLaw:
 
 class GsLaw(PidLaw):
     """
+    The PID with the model's dε/dT schedule.
+
     The PID with the model's dε/dT schedule; the model's state follows its input: the
     thermocouple, or for a model identified on the estimated wire temperature the observer's
     estimate.
@@ -131,10 +135,7 @@ class FfbLaw(PidLaw):
         self.cascade.reset()
 
     def coast(self) -> None:
-        """
-        The cascade holds its loops (resetting them measured worse: the temperature PI
-        restarting from 0 after the coast undershoots).
-        """
+        """Hold the cascade's loops (resetting them was worse: the temperature PI undershoots)."""
         self.cascade.coast()
 
     def set_reference(self, reference: float, interval_s: float) -> None:
@@ -194,13 +195,15 @@ class BenchLoop:
 
     # --- inputs --------------------------------------------------------------------------------
     def set_reference(self, reference: float, interval_s: float) -> None:
-        """A new strain reference, ``interval_s`` after the previous one (0 for the first)."""
+        """Set a new strain reference, ``interval_s`` after the previous one (0 for the first)."""
         self.reference = reference
         self.coast.observe_reference(reference, interval_s)
         self.law.set_reference(reference, interval_s)
 
     def observe_power(self, stamp_s: float, voltage_v: float, current_a: float) -> None:
         """
+        Advance the observer on the sample's battery voltage and heater current.
+
         The battery voltage and heater current in the sample stamped ``stamp_s``: advances the
         observer on their U I.
         """
@@ -220,6 +223,8 @@ class BenchLoop:
 
     def observe_applied(self, stamp_s: float, duty: float) -> None:
         """
+        Learn from the duty applied in the sample stamped ``stamp_s``.
+
         The duty applied in the sample stamped ``stamp_s``: with that sample's power it teaches
         the cap the power at full duty, and with its current the pickup's drive.
         """
@@ -229,7 +234,7 @@ class BenchLoop:
                                                        self._last_power_gap_s)
 
     def observe_thermocouple(self, stamp_s: float, temperature_c: float) -> float | None:
-        """A thermocouple reading: corrects the observer; returns its estimate once it has one."""
+        """Correct the observer by a thermocouple reading; return its estimate once it has one."""
         dt = 0.0 if self._last_tc_s is None else max(stamp_s - self._last_tc_s, 0.0)
         self._last_tc_s = stamp_s
         self.law.observe_thermocouple(temperature_c)
@@ -239,6 +244,8 @@ class BenchLoop:
     # --- the step --------------------------------------------------------------------------------
     def step(self, strain: float, stamp_s: float) -> LoopStep | None:
         """
+        Return the duty to command on a strain sample, or None.
+
         A strain sample: the duty to command, or None (no reference yet, the first sample, or
         sooner than 1 / rate_hz after the last step on the stamps).
         """
@@ -271,6 +278,8 @@ class BenchLoop:
 
     def limit_duty(self, duty: float) -> float:
         """
+        Return ``duty`` under the heating cap, or 0 while a disagreement cut holds.
+
         ``duty`` under the heating cap, and 0 from the moment the thermocouple and the observer
         disagree beyond ``disagreement_cut_c`` until ``reset_fault``.
         """
@@ -286,6 +295,8 @@ class BenchLoop:
 
     def reset_fault(self) -> tuple[bool, str]:
         """
+        Release a latched disagreement cut: return (released, why).
+
         Release a latched disagreement cut: (released, why). Refused while the thermocouple and
         the observer still disagree by half the cut or more.
         """

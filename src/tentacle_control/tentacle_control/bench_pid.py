@@ -1,4 +1,6 @@
 """
+bench_pid: the bench controller with ``law`` pid by default.
+
 bench_pid: the bench controller (``bench_controller``) under this name with ``law`` pid by
 default: the thesis's PID on the measured strain (§3.4, eq. 3.6).
 """

@@ -1,4 +1,6 @@
 """
+The bench controllers' settings as data.
+
 The bench controllers' settings as data: one table per law (name -> default, description,
 range) and the functions that build a ``BenchLoop`` from them.
 
@@ -119,6 +121,8 @@ FFB = {
 def resolve(settings: Mapping[str, Setting], given: Mapping[str, Any],
             where: str) -> dict[str, Any]:
     """
+    Resolve every setting from ``given``, else its default.
+
     Every setting: ``given``'s value where it has one (a parameter file's section, say), else
     the default; a value of the wrong type or out of its range is refused naming ``where`` and the
     key. Keys of ``given`` that are not settings are left to their owner (the gains, the node's
@@ -144,6 +148,8 @@ def resolve(settings: Mapping[str, Setting], given: Mapping[str, Any],
 
 def bench_loop(law: PidLaw, loop: Mapping[str, Any], on_cut=None) -> BenchLoop:
     """
+    Build the loop of ``LOOP``'s values around ``law``.
+
     The loop of ``LOOP``'s values around ``law``: the observer on the thermal model file (or the
     shipped one), the heating cap, the coast.
     """
@@ -163,7 +169,7 @@ def bench_loop(law: PidLaw, loop: Mapping[str, Any], on_cut=None) -> BenchLoop:
 
 
 def model_load(model: PreisachModel, load_n: float) -> float | None:
-    """The load a law evaluates ``model`` at: ``load_n``, or (NaN) the model's first."""
+    """Return the load a law evaluates ``model`` at: ``load_n``, or (NaN) the model's first."""
     return load_n if math.isfinite(load_n) else next((x for x in model.loads_n
                                                       if math.isfinite(x)), None)
 
@@ -178,7 +184,7 @@ def gs_law(pid: Pid, gs: Mapping[str, Any], model: PreisachModel) -> GsLaw:
 
 
 def ffb_law(fallback: Pid, ffb: Mapping[str, Any]) -> FfbLaw:
-    """The cascade of ``FFB``'s values, falling back to ``fallback`` without a feedforward."""
+    """Build the cascade of ``FFB``'s values, falling back to ``fallback`` without feedforward."""
     limit, i_limit = ffb["strain_limit_c"], ffb["strain_i_limit_c"]
     strain_pid = Pid(ffb["strain_p"], ffb["strain_i"], ffb["strain_d"], u_clamp_max=limit,
                      u_clamp_min=-limit,

@@ -78,6 +78,8 @@ class FfFbCascade:
 
     def set_reference(self, reference: float, dt: float = 0.0) -> None:
         """
+        Take a new strain reference.
+
         A jump idles the strain PID until the temperature nears the new T_ff; a slow change
         sets the slope the preview follows.
         """
@@ -105,7 +107,7 @@ class FfFbCascade:
         self.bias += (error - self.bias) * (1.0 - decay)
 
     def model_target(self) -> float | None:
-        """The strain to ask the inverse model for: the reference previewed, minus the bias."""
+        """Return the strain for the inverse model: the previewed reference less the bias."""
         if self.reference is None:
             return None
         return self.reference + self.config.preview_s * self.reference_rate - self.bias
@@ -127,7 +129,7 @@ class FfFbCascade:
         return True
 
     def drop_feedforward(self) -> None:
-        """The model is gone (service down): feedback only from here on."""
+        """Drop the feedforward (the model's service is down): feedback only from here on."""
         self.feedforward_c = None
         self.feedback_active = False
         self.feedback_c = 0.0
@@ -152,6 +154,8 @@ class FfFbCascade:
 
     def coast(self) -> None:
         """
+        Coast: duty 0 this step, decided outside (``tentacle_control.coasting``).
+
         Duty 0 this step, decided outside (``tentacle_control.coasting``): the cascade's loops
         hold their state; the fallback PID, if it is the one in use, drops its integral.
         """

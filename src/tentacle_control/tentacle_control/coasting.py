@@ -40,17 +40,14 @@ class FallingReferenceCoast:
             raise ValueError(f"falling_lead_excess_k must be >= 0, got {self.excess_k}")
 
     def observe_reference(self, reference: float, interval_s: float) -> None:
-        """A reference arrived ``interval_s`` after the previous one (the node's clock)."""
+        """Note a reference that arrived ``interval_s`` after the previous one."""
         if self._last is not None and interval_s > 0.0:
             rate = (reference - self._last) / interval_s
             self.rate = rate if abs(rate) <= STEP_RATE else 0.0
         self._last = reference
 
     def lead(self, excess_c: float = math.nan) -> float:
-        """
-        The lead in s with the wire ``excess_c`` K above ambient (NaN: unknown, the full
-        lead).
-        """
+        """Return the lead in s with the wire ``excess_c`` K above ambient (NaN: the full lead)."""
         if self.excess_k > 0.0 and excess_c > self.excess_k:
             return self.lead_s * self.excess_k / excess_c
         return self.lead_s

@@ -62,6 +62,8 @@ class GainScheduledPid:
 
     def standby_duty(self, temperature_c: float) -> float:
         """
+        Return the pre-heating duty while the model says the wire is fully martensite.
+
         Pre-heating while the model says the wire is fully martensite: a P loop holds the
         temperature ``standby_margin_c`` below where heating starts to move the strain, so that
         the next upward step does not first spend a second warming the wire from ambient.

@@ -64,6 +64,8 @@ def reference_steps(reference_t: np.ndarray, reference: np.ndarray,
 
 def time_to_stay_inside(t: np.ndarray, outside: np.ndarray, t_start: float) -> float | None:
     """
+    Return the time from ``t_start`` until the samples stay inside the band for good.
+
     Time from ``t_start`` until the samples stay inside the band for good (the first sample
     after the last one ``outside``); 0 if none is outside, None if the last one still is.
     """
@@ -77,6 +79,8 @@ def time_to_stay_inside(t: np.ndarray, outside: np.ndarray, t_start: float) -> f
 def recovery_metrics(sample_t: np.ndarray, measured: np.ndarray, reference: np.ndarray,
                      event_times: list[float], band: float = SETTLING_BAND) -> list[dict]:
     """
+    Measure the recovery from each disturbance at ``event_times``.
+
     For each disturbance at ``event_times`` (a load step while holding a reference): the
     largest |error| until the next event, and the time until the strain is back within
     ``band`` x reference for good (None if it never is).
@@ -99,7 +103,7 @@ def recovery_metrics(sample_t: np.ndarray, measured: np.ndarray, reference: np.n
 
 
 def count_excursions(values: np.ndarray, threshold: float) -> int:
-    """Number of separate intervals in which ``values`` reach ``threshold``."""
+    """Count the separate intervals in which ``values`` reach ``threshold``."""
     above = np.asarray(values) >= threshold
     if above.size == 0:
         return 0
@@ -110,6 +114,8 @@ def cooling_limited_split(sample_t: np.ndarray, measured: np.ndarray, reference_
                           reference: np.ndarray, duty_t: np.ndarray, duty: np.ndarray,
                           t_from: float = -math.inf) -> dict[str, float] | None:
     """
+    Split the RMSE into its cooling-limited part and the rest.
+
     Split the RMSE from ``t_from`` on into the part accrued while the plant was already
     cooling as fast as it can (applied duty 0 and the strain still above the reference: no
     controller could have done better at that moment) and the rest, each as sqrt(sum e² / N)
@@ -196,10 +202,7 @@ def tracking_metrics(sample_t: np.ndarray, measured: np.ndarray, reference_t: np
 
 
 def stop_to_stop_swings(angles_deg: np.ndarray, near_deg: float = 2.0) -> int:
-    """
-    How often an axis went from one stop to the other (within ``near_deg`` of
-    ±JOINT_LIMIT_DEG).
-    """
+    """Count an axis's swings from one stop to the other (within ``near_deg`` of the limit)."""
     side = np.where(angles_deg > JOINT_LIMIT_DEG - near_deg, 1,
                     np.where(angles_deg < near_deg - JOINT_LIMIT_DEG, -1, 0))
     visits = side[side != 0]
@@ -208,6 +211,8 @@ def stop_to_stop_swings(angles_deg: np.ndarray, near_deg: float = 2.0) -> int:
 
 def tentacle_metrics(series: dict, reference: TentacleReference) -> dict:
     """
+    Compute a tentacle run's metrics.json.
+
     A tentacle run's metrics.json: per axis rmse/max error, settling (within
     ``SETTLING_BAND_DEG``) and overshoot per step (deg, s), from the end of the lead; the driver's
     loop latency and limit events from its diagnostics. ``series``: the run's aligned series

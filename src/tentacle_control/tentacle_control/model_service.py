@@ -1,4 +1,6 @@
 """
+The bench controller's ffb law on the graph, its T_ff from preisach_server.
+
 The bench controller's ffb law on the graph: the feedforward-feedback cascade of thesis
 fig. 3.13 (§3.5) with its T_ff from preisach_server.
 
@@ -38,6 +40,8 @@ SERVICE_FOUND_MESSAGE = "model service found"
 
 class ModelServiceFeedforward:
     """
+    The ffb law on a node, with its T_ff queries to preisach_server.
+
     The ffb law on ``node`` (a bench controller: its ``loop``, ``pid``, ``pub_diagnostics``),
     with its T_ff queries to preisach_server; ``settings``: ``bench_settings.FFB``'s values.
     """
@@ -69,7 +73,7 @@ class ModelServiceFeedforward:
     MEASURED_KEPT = 400  # samples of measured strain kept for the pairing: 10 s at 40 Hz
 
     def observe_measured(self, msg: Strain) -> None:
-        """A measured strain sample, kept by stamp for the pairing with the model's."""
+        """Keep a measured strain sample by stamp, for the pairing with the model's."""
         self._measured_by_stamp[ns.stamp_ns(msg.header.stamp)] = msg.strain
         while len(self._measured_by_stamp) > self.MEASURED_KEPT:
             self._measured_by_stamp.popitem(last=False)
@@ -104,10 +108,7 @@ class ModelServiceFeedforward:
         self.queries += 1
 
     def on_answer(self, future) -> None:
-        """
-        Take an answer; a failed one is counted, and only a lasting silence drops the
-        feedforward.
-        """
+        """Take an answer: a failed one is counted; a lasting silence drops the feedforward."""
         if future is not self._pending:
             return  # an answer that timed out earlier
         self._pending = None
@@ -140,6 +141,8 @@ class ModelServiceFeedforward:
 
     def check_service(self) -> None:
         """
+        Cancel an overdue query; without a good answer for service_timeout_s, feedback only.
+
         Cancel a query that is overdue; without a good answer for service_timeout_s, feedback
         only. Also queries on its own, so that a missing server (no model strain) is noticed.
         """

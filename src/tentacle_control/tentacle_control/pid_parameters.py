@@ -1,4 +1,6 @@
 """
+A node's PID gains as ROS parameters.
+
 A node's PID gains as ROS parameters (the names of ``tentacle_control.pid.Pid``'s arguments,
 as control_toolbox's PidROS declares them, under an optional prefix): declared with
 descriptors and ranges, validated as a whole set before a change is swapped in.
@@ -40,7 +42,7 @@ _DESCRIPTIONS = {
 
 
 def bounds(name: str, output_low: float) -> tuple[float | None, float | None]:
-    """The range of gain parameter ``name`` for an output that spans ``output_low`` .. 1."""
+    """Return the range of gain parameter ``name`` for an output spanning ``output_low`` .. 1."""
     _, limits = _DESCRIPTIONS[name]
     if limits is None:
         return None, None
@@ -50,6 +52,8 @@ def bounds(name: str, output_low: float) -> tuple[float | None, float | None]:
 
 def gains_from(values: dict, output_low: float = 0.0) -> PidGains:
     """
+    Return a validated PidGains from parameter values; raise ValueError.
+
     A validated PidGains from parameter values (numbers as float) for a duty output spanning
     ``output_low`` .. 1: every number in its declared range (the same ranges the node's
     descriptors give, so a file, a SetParameters call and an in-process run meet one rule), Pid's
@@ -73,6 +77,8 @@ def gains_from(values: dict, output_low: float = 0.0) -> PidGains:
 def declare_pid_parameters(node: Node, defaults: PidGains, output_low: float = 0.0,
                            prefix: str = "") -> PidGains:
     """
+    Declare the PID parameters ``prefix`` + the names of Pid's arguments; return the set.
+
     Declare the PID parameters ``prefix`` + the names of Pid's arguments and return the set;
     the output clamps range over ``output_low`` .. 1 (a heater: 0; an antagonistic pair: -1).
     """
@@ -88,6 +94,8 @@ def declare_pid_parameters(node: Node, defaults: PidGains, output_low: float = 0
 def update_gains(pid: Pid, params, prefix: str = "",
                  output_low: float = 0.0) -> SetParametersResult:
     """
+    Validate and swap in a node's new PID gains (a set-parameters callback's body).
+
     A set-parameters callback's body for a node's Pid: validate the whole new gain set
     (changed names merged over the current ones) before swapping it in; keep the old on error.
     """

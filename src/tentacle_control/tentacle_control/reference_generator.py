@@ -98,20 +98,14 @@ class ReferenceGenerator(Node):
                 else self.pub).get_subscription_count()
 
     def check_listeners(self) -> None:
-        """
-        Log LISTENING_MESSAGE once the output has its subscribers (steady timer: no /clock
-        needed).
-        """
+        """Log LISTENING_MESSAGE once the output has subscribers (no /clock needed)."""
         if not self._heard and self._listeners() >= self.wait_for_subscribers:
             self._heard = True
             self._listening_timer.cancel()
             self.get_logger().info(LISTENING_MESSAGE)
 
     def on_clock(self, msg: ClockMsg) -> None:
-        """
-        Sim time: tick when a period has passed since the last tick (late ticks are not
-        replayed).
-        """
+        """Tick on sim time once a period has passed since the last tick (none replayed)."""
         now = ns.stamp_ns(msg.clock)
         if self._next_tick_ns is not None and now < self._next_tick_ns:
             return

@@ -49,7 +49,7 @@ class TentacleReference:
         return tuple(self.lead_s + k * self.hold_s for k in range(len(self.levels_rad) - 1))
 
     def values(self, t: float) -> np.ndarray:
-        """The six references (rad) at ``t`` s."""
+        """Return the six references (rad) at ``t`` s."""
         out = np.zeros(len(AXES))
         if self.kind == "conical":
             phase = 2.0 * math.pi * max(t - self.lead_s, 0.0) / self.period_s

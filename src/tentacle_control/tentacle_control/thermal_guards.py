@@ -1,4 +1,6 @@
 """
+The controllers' thermal guards (thesis §4.4).
+
 The controllers' thermal guards (thesis §4.4): an observer of the wire's temperature and the
 duty ceilings that keep it, or a tentacle spring and its MOSFET, under a limit.
 
@@ -23,10 +25,7 @@ from tentacle_model.thermal import ThermalModel, ThermalModelError
 
 
 class ThermalObserver:
-    """
-    Actuator temperature from the measured power, corrected by the thermocouple through its
-    lag.
-    """
+    """Actuator temperature from the measured power, corrected by the thermocouple's reading."""
 
     def __init__(self, model: ThermalModel, correction_time_constant_s: float = 3.0,
                  ambient_c: float | None = None):
@@ -63,6 +62,8 @@ class ThermalObserver:
 
     def forget(self) -> None:
         """
+        Forget the estimate until the next thermocouple reading seeds one.
+
         No estimate until the next thermocouple reading seeds one (after a hole in the power
         record, which no prediction can cross).
         """
@@ -71,6 +72,8 @@ class ThermalObserver:
     def predict(self, power_w: float, length_m: float, dt_s: float,
                 pickup_drive_a: float = 0.0) -> None:
         """
+        Advance the estimate by ``dt_s``.
+
         Advance by dt_s with power_w in the wire (the interval's mean U I) and the pickup's
         drive (``thermal.PickupDrive``) over the interval.
         """
@@ -89,10 +92,7 @@ class ThermalObserver:
         self._window.append(self.lagged_c + self.pickup_c)
 
     def correct(self, thermocouple_c: float, dt_s: float) -> None:
-        """
-        Shift every state toward the reading by the innovation, at
-        correction_time_constant_s.
-        """
+        """Shift every state toward the reading, at correction_time_constant_s."""
         if not math.isfinite(thermocouple_c):
             return
         if not self.initialised:
@@ -128,10 +128,7 @@ CAP_SETTLE_S = 3.0
 
 
 class HeatingCap(_BitingCap):
-    """
-    Duty ceiling from the observer: reach ``limit_c`` in about ``settle_s`` and hold it
-    there.
-    """
+    """Duty ceiling from the observer: reach ``limit_c`` in about ``settle_s`` and hold it."""
 
     def __init__(self, observer: ThermalObserver, limit_c: float, settle_s: float = CAP_SETTLE_S):
         if not settle_s > 0.0:
@@ -171,6 +168,8 @@ class HeatingCap(_BitingCap):
 
 class LumpedHeater(_BitingCap):
     """
+    A first-order thermal estimate and the duty that keeps it at or below ``limit_c``.
+
     A first-order thermal estimate, C dT/dt = P − G (T − Tₑ), and the duty that keeps it
     at or below ``limit_c``: the tentacle controllers' guard for each spring's wire and
     each PWM MOSFET (thesis §4.3.2, §4.4), from the duty they command and the power that
@@ -202,10 +201,7 @@ class LumpedHeater(_BitingCap):
         return self.temperature_c
 
     def ceiling(self, full_power_w: float) -> float:
-        """
-        Largest duty (0..1) that brings the estimate to the limit no sooner than
-        ``settle_s``.
-        """
+        """Return the largest duty (0..1) that reaches the limit no sooner than ``settle_s``."""
         if not full_power_w > 0.0:
             return 1.0
         allowed_w = (self.conductance_w_k * (self.limit_c - self.ambient_c)
@@ -231,6 +227,8 @@ class MosfetFacts:
 @dataclass(frozen=True)
 class ChannelFacts:
     """
+    What a user knows of one tentacle channel, from a file of their own.
+
     What a user knows of one tentacle channel: a file of their own (config/tentacle_guard.yaml),
     never the virtual plant's.
     """
@@ -252,6 +250,8 @@ class ChannelFacts:
 @dataclass(frozen=True)
 class ChannelGuardModel:
     """
+    One channel as the tentacle controllers' guard sees it.
+
     One channel as the tentacle controllers' guard sees it: first-order lumps of the wire and
     of the MOSFET, with the heat each gets at full on-time.
 

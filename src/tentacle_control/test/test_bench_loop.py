@@ -1,4 +1,6 @@
 """
+The bench loop without ROS, closed on the virtual bench through its firmware.
+
 The bench loop without ROS, closed on the virtual bench through its firmware: it tracks, its
 guards hold, it gates on stamps.
 """
@@ -51,6 +53,8 @@ def close(loop: BenchLoop, bench: Bench, seconds: float, *,
           frozen_thermocouple_c: float | None = None,
           offset_s: float = 0.0):
     """
+    Run the loop on the bench, stamped ``offset_s`` off its device time.
+
     The loop on the bench, one firmware sample per period, stamped ``offset_s`` off its device
     time: (strain, the duty it commands, wire temperature) per sample.
     """
@@ -161,6 +165,8 @@ def test_an_ffb_law_runs_on_the_feedback_pid_until_a_feedforward_is_offered():
 
 def test_a_clock_step_restarts_the_observer_instead_of_predicting_across_it():
     """
+    A clock step restarts the observer instead of predicting across it.
+
     Stamps that jump (a driver's clock taking /clock late, an NTP step) must not be read as an
     hour of heating or cooling: no disagreement cut, no integral wound over the gap.
     """

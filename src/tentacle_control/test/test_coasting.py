@@ -1,7 +1,4 @@
-"""
-Coasting: the heat cut early on a falling reference, with a lead that shrinks as the wire
-warms.
-"""
+"""Coasting: the heat cut early on a falling reference, its lead shrinking as the wire warms."""
 
 import math
 

@@ -1,4 +1,6 @@
 """
+The tentacle's control pieces without ROS.
+
 The tentacle's control pieces without ROS: references (eq. 4.5), the antagonistic mapping
 (eq. 4.2), and the thermal guard of the recommended controller.
 """

@@ -1,4 +1,6 @@
 """
+The thermal guards on the virtual bench through its firmware.
+
 The thermal guards on the virtual bench through its firmware: the observer leads the
 thermocouple, the cap holds the limit.
 """
@@ -16,6 +18,8 @@ from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, PickupDrive, ThermalMo
 
 def test_observer_leads_the_thermocouple_on_the_plant():
     """
+    The observer leads the thermocouple on the virtual bench.
+
     On the virtual bench (a different model from the observer's), the estimate is closer to
     the wire than the lagging thermocouple through heating pulses.
     """
@@ -38,6 +42,8 @@ def test_observer_leads_the_thermocouple_on_the_plant():
 
 def test_observer_takes_the_thermocouple_pwm_pickup_off_its_estimate():
     """
+    The observer takes the thermocouple's PWM pickup off its estimate.
+
     A low duty held for 3 minutes: the plant's thermocouple reads its pickup (App. D) on top of
     the wire; an observer that drives the model's pickup is not misled by it, one that does not
     (drive 0) takes it for heat.

@@ -32,6 +32,8 @@ REFRESH_S = 0.5  # the graph is asked again this often, and at once for a sender
 
 def parse_owners(entries: list[str], channels: int) -> dict[int, frozenset[str]]:
     """
+    Parse ``owners`` as the drivers declare it.
+
     ``owners`` as the drivers declare it: one entry for every channel, or one per channel, each
     a ``|``-separated list of node names (``*``: any named sender).
     """
@@ -50,6 +52,8 @@ def parse_owners(entries: list[str], channels: int) -> dict[int, frozenset[str]]
 
 class CommandPublishers:
     """
+    The nodes publishing a subscription's topic, checked against ``owners``.
+
     The nodes publishing ``subscription``'s topic, as the DDS graph shows them, against
     ``owners``.
     """
@@ -73,6 +77,8 @@ class CommandPublishers:
 
     def trusted(self, sender: str) -> bool:
         """
+        Tell whether a raise from ``sender`` may be taken.
+
         Whether a raise from ``sender`` (a node name, or its fully qualified name) may be taken.
         The graph is asked again whenever the subscription's matched publishers change (a new
         publisher matches before its first message arrives), and every REFRESH_S.

@@ -162,6 +162,8 @@ class DutyGuard:
 
     def observe_firmware_cut(self, cut: bool) -> None:
         """
+        Latch this cut on the firmware's overheat state bit's rising edge.
+
         The firmware's overheat state bit: its rising edge latches this cut too, so the driver
         holds every heater at 0 and says so whoever the firmware's cut came from.
         """
@@ -176,6 +178,8 @@ class DutyGuard:
 
     def reset_overheat(self) -> tuple[bool, str]:
         """
+        Release a latched overheat cut if the last reading is below ``overheat_release_c``.
+
         Release a latched overheat cut if the last reading is below ``overheat_release_c``;
         (released or nothing latched, what happened).
         """
@@ -191,10 +195,7 @@ class DutyGuard:
         return True, f"overheat cut released at {reading:.1f} degC"
 
     def hold(self, reason: str) -> None:
-        """
-        Every channel at 0 until ``release_hold``, whatever is commanded (``reason`` says
-        why).
-        """
+        """Hold every channel at 0 until ``release_hold``, whatever is commanded."""
         self.held = reason
         self.last_problem = reason
 

@@ -84,7 +84,7 @@ def build_library(source: Path | None = None, build_dir: Path | None = None) -> 
 
 @functools.lru_cache(maxsize=1)
 def load_library() -> ctypes.CDLL:
-    """The host library, built (or brought up to date) once per process."""
+    """Return the host library, built (or brought up to date) once per process."""
     path = os.environ.get("TENTACLE_FIRMWARE_LIB") or str(build_library())
     lib = ctypes.CDLL(path)
     lib.tfw_create.restype = ctypes.c_void_p

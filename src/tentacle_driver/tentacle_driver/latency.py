@@ -1,4 +1,6 @@
 """
+A run's latencies, kept cheaply enough for the loop's own process.
+
 A run's latencies, kept cheaply enough for the loop's own process: the mock driver's loop
 latency and the serial driver's read-to-publish latency both use it. No ROS here.
 """
@@ -10,6 +12,8 @@ import numpy as np
 
 class LatencyHistogram:
     """
+    The loop latencies of a whole run in 10 µs bins up to 100 ms.
+
     The loop latencies of a whole run in 10 µs bins up to 100 ms (the last bin holds all
     longer ones): O(1) per sample and a cheap percentile, where a window of samples would
     cover only the run's end and cost a sort once a second in the loop's own process.

@@ -15,7 +15,7 @@ from .protocol import encode_frame
 
 
 def flip_bits(data: bytes, ber: float, rng: np.random.Generator) -> tuple[bytes, int]:
-    """``data`` with each bit flipped with probability ``ber``; (bytes, bits flipped)."""
+    """Flip each bit of ``data`` with probability ``ber``; return (bytes, bits flipped)."""
     if ber <= 0.0 or not data:
         return data, 0
     flips = rng.random(len(data) * 8) < ber
@@ -37,10 +37,11 @@ def corrupt_frames(frames: list[bytes], rng: np.random.Generator, *, ber: float 
                    garbage_probability: float = 0.01, truncate_probability: float = 0.01,
                    max_garbage: int = 40) -> CorruptedStream:
     """
-    Concatenate wire frames with line faults. A frame counts as intact when none of its
-    bytes changed, nothing was inserted before it and the delimiter before it survived:
-    a correct receiver must accept exactly those (and may accept a frame that a fault left
-    byte-identical, never one that differs).
+    Concatenate wire frames with line faults.
+
+    A frame counts as intact when none of its bytes changed, nothing was inserted before it and the
+    delimiter before it survived: a correct receiver must accept exactly those (and may accept a
+    frame that a fault left byte-identical, never one that differs).
     """
     out = bytearray()
     intact: list[bool] = []
@@ -64,10 +65,7 @@ def corrupt_frames(frames: list[bytes], rng: np.random.Generator, *, ber: float 
 
 
 def random_frames(rng: np.random.Generator, count: int) -> list[bytes]:
-    """
-    ``count`` wire frames (seq = index mod 2^16) of every size class: HEARTBEAT, DUTY with
-    0-12 items, BENCH_SAMPLE and TENTACLE_SAMPLE with random fields.
-    """
+    """Return ``count`` random wire frames (seq = index mod 2^16) of every size class."""
     frames = []
     for seq in range(count):
         kind = int(rng.integers(0, 4))

@@ -165,7 +165,7 @@ class MockDriver(Node):
 
     def _firmware(self, duty_max: list[float], overheat_c: float,
                   thermal_model_file: str) -> VirtualFirmware:
-        """The firmware over the plant, configured as serial_driver configures the board."""
+        """Build the firmware over the plant, configured as serial_driver configures the board."""
         try:
             thermal = driver_thermal_model(thermal_model_file,
                                            virtual_plant=True) if self.profile == "bench" else None
@@ -225,6 +225,8 @@ class MockDriver(Node):
 
     def _answer(self, stamp_ns: int, sender: str) -> None:
         """
+        Lockstep: note that ``sender`` has answered the sample of ``stamp_ns``.
+
         Lockstep: ``sender`` has answered the sample of ``stamp_ns`` (or a later one); once
         every answering node has, the next sample goes now, not at the next timer tick.
         """
@@ -237,6 +239,8 @@ class MockDriver(Node):
 
     def on_load_torque(self, msg: Float64) -> None:
         """
+        Forward the ODrive's torque through the firmware, as serial_driver sends it.
+
         The ODrive's torque, through the firmware as serial_driver sends it (the firmware clamps
         it to +-1 N m and zeroes it on a cut; the plant to its motor's limit).
         """
@@ -319,10 +323,7 @@ class MockDriver(Node):
         return wall_s >= max(self.start_delay_s, self._subscribers_seen_s)
 
     def _exchange(self, duties: list[float]) -> list[dict]:
-        """
-        One sample period of the firmware at ``duties``; its events logged, its samples
-        returned.
-        """
+        """Run one sample period of the firmware at ``duties``; return its samples."""
         reported = []
         for name, fields in self.firmware.exchange(duties):
             if name == "event":
@@ -336,7 +337,7 @@ class MockDriver(Node):
         return reported
 
     def _stamp(self, fields: dict):
-        """A sample's device time on the ROS clock."""
+        """Return a sample's device time on the ROS clock."""
         return Time(nanoseconds=self.origin_ns + fields["t_us"] * 1000).to_msg()
 
     def step_sample(self) -> None:
@@ -357,6 +358,8 @@ class MockDriver(Node):
 
     def _note_sample_publish(self, stamp) -> None:
         """
+        Note the wall time a sample goes out.
+
         The wall time a sample goes out: the loop's latency runs from here to the first
         command stamped with it (``on_duty``).
         """

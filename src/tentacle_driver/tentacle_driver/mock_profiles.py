@@ -1,4 +1,6 @@
 """
+mock_driver's profiles: what differs between the bench and the tentacle.
+
 mock_driver's profiles: what differs between the bench and the tentacle (the plant, its
 channels, the topics it publishes and its diagnostics) behind one sample loop, guard and
 firmware.
@@ -43,6 +45,8 @@ class PlantOptions:
 
 class BenchProfile:
     """
+    The bench: one spring on channel 0 and the ODrive's torque input.
+
     The bench: one spring on channel 0 (``BenchPlant``), the strain, temperature, power and
     encoder topics, and the ODrive's torque input.
     """
@@ -92,6 +96,8 @@ class BenchProfile:
 
 class TentacleProfile:
     """
+    The tentacle: twelve springs and joint states from the Hall sensors.
+
     The tentacle: twelve springs (``TentaclePlant``), joint states from the Hall sensors through
     their calibration, and the wires' overheat crossings counted (it has no thermocouple, so the
     driver's overheat cut never trips here: the controllers' thermal protection and the firmware's

@@ -1,4 +1,6 @@
 """
+``~/reset_overheat`` (std_srvs/Trigger), on both drivers.
+
 ``~/reset_overheat`` (std_srvs/Trigger): the one way a latched overheat cut ends, on both
 drivers.
 
@@ -23,6 +25,8 @@ from .duty_guard import DutyGuard
 def create_overheat_reset(node: Node, guard: DutyGuard, clear_firmware: Callable[[], None],
                           lock: threading.Lock | None = None) -> None:
     """
+    Create the reset_overheat service on ``node``.
+
     The service on ``node``: ``guard.reset_overheat``, then ``clear_firmware()`` (send
     CLEAR_FAULT) when the guard released or held nothing; ``lock`` guards the guard where a reader
     thread feeds it.

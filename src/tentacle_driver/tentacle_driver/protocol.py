@@ -111,7 +111,7 @@ def cobs_encode(data: bytes) -> bytes:
 
 
 def cobs_decode(data: bytes) -> bytes | None:
-    """The decoded block, or None when ``data`` is not valid COBS."""
+    """Return the decoded block, or None when ``data`` is not valid COBS."""
     out = bytearray()
     i, n = 0, len(data)
     while i < n:
@@ -137,7 +137,7 @@ _STRUCTS = {name: _fixed(name) for name in LAYOUTS}
 
 
 def encode_payload(name: str, fields: dict[str, Any]) -> bytes:
-    """The payload bytes of message ``name`` from its fields."""
+    """Encode the payload bytes of message ``name`` from its fields."""
     if name not in LAYOUTS:
         raise ProtocolError(f"unknown message '{name}'")
     _, _, names = LAYOUTS[name]
@@ -322,6 +322,8 @@ class SeqTracker:
 
 def accepted_frames(data: bytes) -> list[tuple[int, int, bytes]]:
     """
+    Return (type, seq, payload) of every frame in ``data`` a receiver acts on.
+
     (type, seq, payload) of every frame in ``data`` that passes framing, CRC, version and
     its layout: what a receiver acts on (the firmware decoder's contract as well).
     """
@@ -342,7 +344,7 @@ def duty_raw(fraction: float) -> int:
 
 
 def event_name(fields: dict[str, Any]) -> str:
-    """An EVENT frame's code by name (``code_N`` for one this host does not know)."""
+    """Return an EVENT frame's code by name (``code_N`` for one this host does not know)."""
     return EVENT_CODES.get(fields["code"], f"code_{fields['code']}")
 
 
@@ -356,6 +358,8 @@ LATENT_TOP_MARGIN_K = 5.0
 
 def thermal_model_fields(model: ThermalModel | None) -> dict[str, int]:
     """
+    Return THERMAL_MODEL's fields for ``model`` (None: off).
+
     THERMAL_MODEL's fields for ``model`` (None: off): its heat capacity, sensible and the latent
     part inside the transformation range (its top lowered by LATENT_TOP_MARGIN_K), its conductance
     at the spring's contracted length (the smallest, so the hottest steady state) and its room
@@ -377,6 +381,8 @@ def configuration_frames(duty_max: Sequence[float], overheat_c: float, duty_time
                          thermal: ThermalModel | None = None,
                          bench: bool = False) -> list[tuple[str, dict]]:
     """
+    Return the frames a host sends after every connect.
+
     The frames a host sends after every connect: per-channel ceilings and the overheat cut
     (LIMITS), the duty freshness (DUTY_TIMEOUT) and, for the bench, the spring's thermal model
     (THERMAL_MODEL; none: off) that the firmware's cut predicts the wire with.
@@ -391,8 +397,10 @@ def configuration_frames(duty_max: Sequence[float], overheat_c: float, duty_time
 
 def bench_sample(fields: dict[str, Any]) -> BenchSample:
     """
-    A BENCH_SAMPLE's fields in SI units. While the firmware flags its thermocouple as lost (or
-    never read), the temperature field is the last good one: NaN here, not a measurement.
+    Return a BENCH_SAMPLE's fields in SI units.
+
+    While the firmware flags its thermocouple as lost (or never read), the temperature field is the
+    last good one: NaN here, not a measurement.
     """
     lost = fields["state"] & STATE_BITS["thermocouple"]
     return BenchSample(fields["t_us"] * 1e-6, fields["encoder"],
@@ -402,5 +410,5 @@ def bench_sample(fields: dict[str, Any]) -> BenchSample:
 
 
 def hall_volts(fields: dict[str, Any]) -> np.ndarray:
-    """A TENTACLE_SAMPLE's six filtered Hall outputs, V."""
+    """Return a TENTACLE_SAMPLE's six filtered Hall outputs, V."""
     return np.asarray(fields["hall"], float) / HALL_COUNT_SUBDIVISIONS * ADC_VOLTS_PER_COUNT

@@ -42,6 +42,8 @@ BENCH_CLASSES = {topics.BENCH_STRAIN: Strain, topics.BENCH_TEMPERATURE: Temperat
 
 class BenchPublishers:
     """
+    The bench's sample publishers.
+
     /bench/strain, /bench/temperature, /bench/power, /bench/encoder, /duty_cycle/applied, each
     sample built by ``tentacle_ros.messages.bench_sample`` (the bag writers build theirs there
     too).
@@ -55,6 +57,8 @@ class BenchPublishers:
 
     def publish(self, stamp: Any, sample: BenchSample, channel: int = 0) -> None:
         """
+        Publish one firmware sample's messages.
+
         One firmware sample's messages; a NaN temperature (no valid thermocouple reading) is
         not published.
         """
@@ -72,6 +76,8 @@ class BenchPublishers:
 
 class TentaclePublishers:
     """
+    The tentacle's sample publishers.
+
     /tentacle/joint_states (x1 y1 x2 y2 x3 y3, rad), /tentacle/hall_voltage (tentacle_msgs/
     HallVoltages: the filtered Hall outputs, V, what ./tentacle calibrate-hall needs) and
     /duty_cycle/applied (12 channels).
@@ -88,6 +94,8 @@ class TentaclePublishers:
     def publish(self, stamp: Any, fields: dict[str, Any], calibration: HallCalibration,
                 before_joints: Callable[[], None] | None = None) -> None:
         """
+        Publish one firmware sample's messages, the joint states last.
+
         One firmware sample's messages, the joint states last (``before_joints`` just before
         them): they are what the controllers answer, so the driver is back in its executor,
         free to take the answers, as soon as they are out.

@@ -1,4 +1,6 @@
 """
+serial_driver: the Teensy over USB serial.
+
 serial_driver: the Teensy over USB serial, with the topics of docs/architecture.md on the ROS
 side.
 
@@ -56,6 +58,8 @@ CHANNELS = {"bench": 1, "tentacle": MAX_CHANNELS}
 
 def resolve_port(port: str, ports: Iterable[ListPortInfo] | None = None) -> str:
     """
+    Resolve a serial port name; 'auto' finds the first Teensy.
+
     'auto' -> the first Teensy under /dev/serial/by-id (stable across replugs), else the first
     port whose USB id is a Teensy's (``serial.tools.list_ports``: works without udev's by-id
     links, as in containers); other names are used as given.
@@ -272,10 +276,7 @@ class SerialDriver(Node):
         return time.monotonic() - self._last_sample_s
 
     def supervise(self) -> None:
-        """
-        Restart a dead reader thread; cut every duty while no sample arrives (see
-        on_command_timer).
-        """
+        """Restart a dead reader thread; cut every duty while no sample arrives."""
         if not self.link.alive:
             self.reader_restarts += 1
             self.get_logger().error("the serial reader thread died: restarting it")
@@ -314,10 +315,7 @@ class SerialDriver(Node):
     # --- ROS -> device ------------------------------------------------------------------------
     @staticmethod
     def _guard_now_s() -> float:
-        """
-        The duty guard's clock: monotonic, so no ROS time step or missing /clock moves a
-        timeout.
-        """
+        """Return the duty guard's clock: monotonic, so no ROS time step moves a timeout."""
         return time.monotonic()
 
     def on_duty(self, msg: DutyCycle) -> None:
@@ -347,6 +345,8 @@ class SerialDriver(Node):
 
     def on_command_timer(self) -> None:
         """
+        Forward the guard's duties when they are due.
+
         Forward the guard's duties when new ones wait (rate-limited), a channel timed out, or a
         non-zero duty is due for its refresh (the firmware zeroes one not refreshed in time).
         """

@@ -146,7 +146,7 @@ class SerialLink:
         return self._thread.is_alive()
 
     def restart(self) -> None:
-        """A new reader thread (the supervisor's remedy for a dead one); the port is reopened."""
+        """Start a new reader thread on a reopened port (the remedy for a dead one)."""
         if self._thread.is_alive() or self._stop.is_set():
             return
         self._close()
@@ -320,6 +320,8 @@ class SerialLink:
 
     def _plausible_time(self, device_us: int, host_ns: int) -> bool:
         """
+        Check a device time against the clock map.
+
         Device time consistent with the clock map, or confirmed by CLOCK_JUMP_CONFIRM frames in
         a row.
         """

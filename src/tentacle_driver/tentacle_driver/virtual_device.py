@@ -128,6 +128,8 @@ class VirtualDevice:
 
     def _report_outputs(self, pwm: list[float], torque: float) -> None:
         """
+        Report ``heaters`` / ``torque`` events and the peak wire temperature.
+
         ``heaters`` / ``torque`` events when they flip between 0 and not; the peak wire
         temperature.
         """
@@ -170,6 +172,8 @@ class VirtualDevice:
 
     def _corrupt(self, data: bytes) -> bytes:
         """
+        Corrupt the first sample in ``data`` with device time 2^62 µs.
+
         The first sample in ``data`` (whole frames, as the core writes them) re-encoded with
         device time 2^62 µs: same seq, valid CRC, so only the time is wrong.
         """
@@ -250,7 +254,7 @@ class VirtualDevice:
         self.emit("unplugged", link=str(self.link))
 
     def _noise(self, data: bytes) -> bytes:
-        """The line's bit errors (``--ber``)."""
+        """Return the line's bit errors (``--ber``)."""
         noisy, flipped = flip_bits(data, self.ber, self._rng)
         self.bits_flipped += flipped
         return noisy
@@ -387,7 +391,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def read_commands(device: VirtualDevice) -> None:
-    """stdin's JSON commands into the device's queue (the main loop carries them out)."""
+    """Read stdin's JSON commands into the device's queue (the main loop carries them out)."""
     for line in sys.stdin:
         try:
             command = json.loads(line)
@@ -433,7 +437,7 @@ class DeviceProcess:
             return [e for e in self.events if e["event"] == name]
 
     def wait_for(self, name: str, timeout_s: float, count: int = 1) -> dict[str, Any] | None:
-        """The ``count``-th event called ``name``, waiting up to ``timeout_s``."""
+        """Wait up to ``timeout_s`` for the ``count``-th event called ``name``; return it."""
         end = time.monotonic() + timeout_s
         while time.monotonic() < end:
             found = self.named(name)

@@ -79,7 +79,7 @@ class VirtualFirmware:
 
     # --- plant -> HAL -> plant -------------------------------------------------------------
     def feed_inputs(self) -> None:
-        """The plant's raw signals into the HAL."""
+        """Feed the plant's raw signals into the HAL."""
         inputs = self.core.inputs
         if self.profile == "bench":
             plant: BenchPlant = self.plant
@@ -101,10 +101,7 @@ class VirtualFirmware:
         self.core.set_inputs()
 
     def set_thermocouple(self, mode: str) -> None:
-        """
-        Fault injection: the KMeter answers (ok), stops answering (lost) or repeats itself
-        (frozen).
-        """
+        """Fault injection: make the KMeter answer (ok), stop (lost) or repeat itself (frozen)."""
         if mode not in THERMOCOUPLE_MODES:
             raise ValueError(f"thermocouple mode '{mode}' is not one of {THERMOCOUPLE_MODES}")
         if mode == "frozen" and self.profile == "bench":
@@ -160,6 +157,8 @@ class VirtualFirmware:
 
     def send_load_torque(self, torque_nm: float) -> float:
         """
+        Send the ODrive's torque as the mock driver forwards /bench/load_torque.
+
         The ODrive's torque as the mock driver forwards /bench/load_torque: clamped to 0 .. the
         smaller of the firmware's 1 N m and the plant's motor limit, in uN m; returns what it
         sent.
@@ -172,6 +171,8 @@ class VirtualFirmware:
     def configure(self, duty_max: Sequence[float], overheat_c: float, duty_timeout_s: float,
                   thermal: ThermalModel | None = None) -> None:
         """
+        Configure the firmware as serial_driver does after every connect.
+
         What serial_driver sends after every connect: the ceilings, the overheat cut, the
         timeout and (bench) the thermal model.
         """
@@ -181,7 +182,7 @@ class VirtualFirmware:
         self._refresh_ticks = max(1, int(duty_timeout_s * 1000 / 3))
 
     def take_output(self) -> bytes:
-        """The bytes the firmware wrote to its serial port since the last call."""
+        """Return the bytes the firmware wrote to its serial port since the last call."""
         return self.core.take_output()
 
     def take_messages(self) -> list[Message]:
@@ -203,6 +204,8 @@ class VirtualFirmware:
 
     def exchange(self, duties: Sequence[float] | None = None) -> list[Message]:
         """
+        Run one sample period of the firmware.
+
         One sample period: ``duties`` (per channel, 0..1) sent as a DUTY frame, the ticks up to
         and including the next sample's, and what the firmware sent meanwhile.
         """
@@ -218,17 +221,14 @@ class VirtualFirmware:
 
 
 def samples(messages: list[Message]) -> list[dict[str, Any]]:
-    """The sample frames' fields among ``messages``."""
+    """Return the sample frames' fields among ``messages``."""
     return [fields for name, fields in messages if name.endswith("_sample")]
 
 
 def configured_firmware(plant: Plant, duty_max: Sequence[float], overheat_c: float,
                         duty_timeout_s: float = DUTY_TIMEOUT_MAX_MS / 1000.0,
                         thermal: ThermalModel | None = None) -> VirtualFirmware:
-    """
-    The firmware over ``plant``, configured as serial_driver configures the board after a
-    connect.
-    """
+    """Return the firmware over ``plant``, configured as serial_driver configures the board."""
     firmware = VirtualFirmware(plant)
     firmware.configure(duty_max, overheat_c, duty_timeout_s, thermal)
     return firmware
@@ -237,6 +237,8 @@ def configured_firmware(plant: Plant, duty_max: Sequence[float], overheat_c: flo
 def bench_firmware(plant: BenchPlant, duty_max: float = 1.0, overheat_c: float = 85.0,
                    thermal: ThermalModel | None = None) -> VirtualFirmware:
     """
+    Return the bench firmware over ``plant``.
+
     The bench firmware over ``plant`` (default: the firmware's own ceilings, 100 % and 85 degC,
     and no thermal model).
     """
@@ -250,10 +252,12 @@ NO_THERMAL_MODEL = "none"
 
 def driver_thermal_model(value: str, virtual_plant: bool) -> ThermalModel | None:
     """
-    The thermal model a driver sends the bench firmware. By default the mock driver sends the
-    one identified on its own virtual plant (the shipped thermal_bench.json) and serial_driver
-    none: a model made on the virtual plant would mispredict a real spring, so on hardware it is
-    the user's identify-thermal output, named (README "Safety").
+    Return the thermal model a driver sends the bench firmware.
+
+    By default the mock driver sends the one identified on its own virtual plant (the shipped
+    thermal_bench.json) and serial_driver none: a model made on the virtual plant would mispredict
+    a real spring, so on hardware it is the user's identify-thermal output, named (README
+    "Safety").
     """
     if value == NO_THERMAL_MODEL or (not value and not virtual_plant):
         return None
@@ -271,6 +275,8 @@ def step_bench(firmware: VirtualFirmware, duty: float) -> BenchSample:
 def play_program(firmware: VirtualFirmware, program: DutyProgram,
                  on_hold: Callable[[float], None] | None = None) -> Iterator[BenchSample]:
     """
+    Play ``program`` ((duty, seconds) holds) through the bench firmware.
+
     Play ``program`` ((duty, seconds) holds) through the bench firmware: ``on_hold(duty)`` at
     each hold's start, then every sample the firmware reports, as a driver receives them.
     """

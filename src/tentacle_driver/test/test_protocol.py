@@ -28,7 +28,7 @@ def golden_lines() -> list[tuple[str, str, bytes, dict[str, str]]]:
 
 
 def parse_value(text: str, decoded: object) -> object:
-    """A field as the golden file writes it, in the decoded value's shape."""
+    """Return a field as the golden file writes it, in the decoded value's shape."""
     if isinstance(decoded, list) and (not decoded or isinstance(decoded[0], tuple)):
         return [] if text == "-" else [tuple(int(v) for v in item.split(":"))
                                        for item in text.split(";")]

@@ -1,4 +1,6 @@
 """
+SerialLink without ROS.
+
 SerialLink without ROS: the clock map, the handshake against a pty peer, and a reader thread
 that survives bad device times, failing callbacks and its own death.
 """

@@ -1,4 +1,6 @@
 """
+The firmware core over the virtual plant, stepped in device time.
+
 The firmware core over the virtual plant, stepped in device time: what it reports is what the
 board's filters, scaling and limits make of the plant's raw signals.
 """
@@ -65,6 +67,8 @@ def bench_sample_duty(firmware: VirtualFirmware) -> float:
 @pytest.mark.parametrize("cut_c", [60.0, 80.0])
 def test_full_duty_is_cut_near_the_limit_and_never_reheats_until_cleared(cut_c):
     """
+    Full duty is cut near the limit and never reheats until cleared.
+
     A host asking full duty for a minute: the firmware's cut (on the lag-compensated estimate)
     keeps the true wire within 3 K of its limit, latches while the host keeps asking, and lets the
     heat back only after CLEAR_FAULT once the reading has fallen 5 K below the cut.
@@ -111,6 +115,8 @@ def test_a_plant_at_another_rate_than_the_firmware_is_refused():
 
 def test_the_drivers_thermal_model_defaults_and_a_warm_step_it_catches():
     """
+    The drivers' default thermal models, and a warm step the model catches.
+
     mock_driver sends the model identified on its own virtual bench, serial_driver none unless
     given one ('none' sends none on either); with it, a wire settled warm and stepped to full duty
     is cut below 85 degC, where the thermocouple alone lets it past.

@@ -50,6 +50,8 @@ DUTY_TOPIC = "/duty_cycle/applied"
 
 def split_load(raw: str) -> tuple[str, float | None]:
     """
+    Split ``BAG:LOAD`` into (BAG, LOAD).
+
     ``BAG:LOAD`` -> (BAG, LOAD): a load given with the bag on the command line (a path that
     exists as written is a path, colon and all).
     """
@@ -63,10 +65,7 @@ def split_load(raw: str) -> tuple[str, float | None]:
 
 
 def find_bags_with_loads(paths: list[str]) -> list[tuple[Path, float | None]]:
-    """
-    ``find_bags``, each bag with the load given as ``BAG:LOAD`` (None: its info's, or
-    --load).
-    """
+    """Find bags, each with its load given as ``BAG:LOAD`` (None: its info's, or --load)."""
     found = []
     for raw in paths:
         path, load = split_load(raw)
@@ -94,7 +93,7 @@ def find_bags(paths: list[str]) -> list[Path]:
 
 
 def load_data(bag: Path, load_n: float | None, extra: list[str] = ()) -> tuple[LoadData, dict]:
-    """The aligned series of one bag (on the strain samples' stamps)."""
+    """Read the aligned series of one bag (on the strain samples' stamps)."""
     series = read_bag(bag, NEEDED + [DUTY_TOPIC, topics.EXPERIMENT_INFO] + list(extra),
                       required=NEEDED)
     info = experiment_info(series, bag)
@@ -124,6 +123,8 @@ def load_data(bag: Path, load_n: float | None, extra: list[str] = ()) -> tuple[L
 
 def _series_of(bag: Path, load_n: float | None, thermal: ThermalModel | None = None) -> LoadData:
     """
+    Read load_data without the raw series (what a worker process sends back).
+
     load_data without the raw series (what a worker process sends back); with ``thermal``, its
     temperature is the wire's, reconstructed (``estimated_input``).
     """
@@ -135,6 +136,8 @@ def _series_of(bag: Path, load_n: float | None, thermal: ThermalModel | None = N
 
 def estimated_input(data: LoadData, series: dict, thermal: ThermalModel, bag: Path) -> LoadData:
     """
+    Replace ``data``'s thermocouple with the wire's reconstructed temperature.
+
     ``data`` with the thermocouple replaced by the wire's temperature, smoothed over the whole
     recording from the thermocouple and the power the wire took
     (``thermal.smooth_temperature``).
@@ -174,6 +177,8 @@ def read_histories(paths: list[str], load_n: float | None = None,
                    thermal: ThermalModel | None = None,
                    workers: int | None = None) -> tuple[dict[float, list[LoadData]], list[str]]:
     """
+    Read every bag in ``paths`` as aligned series, by load; and the bags' names.
+
     Every bag in ``paths`` as aligned series, by load; and the bags' names (provenance).
     With ``thermal`` the temperature is the wire's, reconstructed from each bag's power.
     ``workers``: processes that read (1: this one, as a pool worker must).
@@ -201,8 +206,7 @@ def identify(paths: list[str], method: str = DEFAULT_METHOD, *, load_n: float | 
              workers: int | None = None,
              **grid) -> PreisachModel:
     """
-    One (MISO) model from every bag in ``paths``; ``grid``: see ``identify_histories``;
-    ``workers``: see ``read_histories``.
+    Identify one (MISO) model from every bag in ``paths`` (``grid``, ``workers``: see below).
 
     ``input_kind`` ``estimated``: on the wire's temperature, reconstructed from each bag's
     thermocouple and power with ``thermal_model`` (default: the shipped bench model).
@@ -322,6 +326,8 @@ FORC_GRID_C = (25.0, 64.0)  # beta0, alpha0: the grid `experiment forc` records 
 
 def data_grid(by_load: dict[float, list[LoadData]], method: str) -> tuple[float, float]:
     """
+    Return the default grid ends, degC.
+
     Default grid ends, degC. Least squares: the range every history visits (its lowest
     maximum and highest minimum, to 0.1 K inwards), so each cell switches in every history; FORC
     and dual: ``FORC_GRID_C``, where the FORC experiment puts its reversals.
@@ -335,10 +341,7 @@ def data_grid(by_load: dict[float, list[LoadData]], method: str) -> tuple[float,
 
 
 def grid_nodes(low_c: float, high_c: float, step_c: float) -> np.ndarray:
-    """
-    Equally spaced nodes from ``low_c`` to ``high_c``, about ``step_c`` apart (at least 3
-    cells).
-    """
+    """Return equally spaced nodes from ``low_c`` to ``high_c``, ``step_c`` apart (3+ cells)."""
     steps = max(3, int(round((high_c - low_c) / step_c)))
     return low_c + (high_c - low_c) * np.arange(steps + 1) / steps
 
@@ -347,6 +350,8 @@ def _least_squares_by_load_shift(data: list[LoadData], nodes: np.ndarray, step_c
                                  names: list[str],
                                  mode: str, reversible: bool = False) -> PreisachModel:
     """
+    Fit least squares with a load shift, or the better of shift and blend.
+
     Least squares with a load shift (``mode`` shift), or the better of shift and blend on each
     interior load held out (``mode`` auto). ``nodes``: the grid in real temperatures, ``step_c``
     apart.
@@ -392,6 +397,8 @@ def identify_thermal(paths: list[str], *, ambient_c: float | None = None, l0_m: 
                      max_extension_m: float = 0.064,
                      sensor_average_s: float = 2.5) -> ThermalModel:
     """
+    Identify the thermal model (eq. E.8 and its dynamics) from PWM-grid and pulse bags.
+
     Eq. E.8 from the steady states of PWM-grid bags (length L = L0 + u, u from the strain), the
     thermocouple's PWM pickup from the thermal-pulses bag's probes (``pickup_from_probes``; none
     without probes), then the heat capacities, the thermocouple's lag and the pickup's time

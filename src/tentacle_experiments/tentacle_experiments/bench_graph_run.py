@@ -45,6 +45,8 @@ SERVED_MODEL_MAX_RATE_FACTOR = 10.0
 @dataclass(frozen=True)
 class LinkOutage:
     """
+    The link between the two hosts pulled for ``length_s``.
+
     The link between the two hosts pulled for ``length_s``, ``at_s`` after the reference
     generator starts (wall time; its reference begins a second or two later).
     """
@@ -238,6 +240,8 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
 def serial_driver_spec(run: BenchRun, partial: Path, driver_params: dict, node: GraphNode,
                        params_file: Path) -> tuple[DeviceProcess, NodeSpec]:
     """
+    Return a virtual Teensy on a pty and the graph's serial_driver node for it.
+
     A virtual Teensy (the firmware core, the plant of ``run``) on a pty in ``partial``, and the
     graph's serial_driver ``node`` for it, with the mock's limits.
     """
@@ -261,10 +265,7 @@ def serial_driver_spec(run: BenchRun, partial: Path, driver_params: dict, node: 
 
 
 def wait_for_sim_time(clock: SimClock, graph: Graph, run: BenchRun) -> None:
-    """
-    Until the reference has played out in sim time (the driver's /clock), or the wall budget
-    ends.
-    """
+    """Wait until the reference has played out in sim time, or the wall budget ends."""
     duration = run.reference.duration_s
     wall_budget = 30.0 + 5.0 * duration / run.rate_factor
     waited = 0.0
@@ -284,6 +285,8 @@ def wait_in_real_time(graph: Graph, run: BenchRun, hosts: VirtualHosts | None,
                       outage: LinkOutage | None,
                       outage_wall_ns: list[int]) -> None:
     """
+    Wait until the reference has played out in wall time, pulling the link on the way.
+
     Until the reference has played out in wall time; pulls the link for ``outage`` on the way
     (``outage_wall_ns`` gets the system-clock times between which it was surely down: after
     ``link_down`` returned, and before ``link_up`` began, whose four ``ip`` calls take tens of

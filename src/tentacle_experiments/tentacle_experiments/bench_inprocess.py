@@ -1,4 +1,6 @@
 """
+A bench experiment in one process, without DDS.
+
 A bench experiment in one process, without DDS: the virtual firmware over the plant, the
 driver's duty guard and the bench controller's ``BenchLoop``, stepped sample by sample.
 
@@ -56,13 +58,15 @@ CONTROLLER_SENDER = "/{}"  # DutyCycle.sender: the node's fully qualified name i
 
 
 def ros_parameters(path: Path, node: str) -> dict:
-    """The ``ros__parameters`` of ``node`` in a parameter file keyed ``/**/<node>``."""
+    """Return the ``ros__parameters`` of ``node`` in a parameter file keyed ``/**/<node>``."""
     sections = yaml.safe_load(path.read_text()) or {}
     return dict((sections.get(f"/**/{node}") or {}).get("ros__parameters") or {})
 
 
 class ServedModel:
     """
+    What preisach_server does for ffb, answered at once.
+
     What preisach_server does for ffb, answered at once: the model follows every sample of its
     input (thermocouple or estimate); ``inverse`` is its temperature for a strain target.
     """
@@ -72,7 +76,7 @@ class ServedModel:
         self.load_n = model_load(model, load_n)
 
     def observe(self, temperature_c: float) -> float:
-        """The model's strain after a reading of its input (from the state the file starts in)."""
+        """Return the model's strain after a reading of its input (from the file's start state)."""
         return self.model.update(temperature_c, self.load_n)
 
     def inverse(self, strain: float) -> float:
@@ -82,6 +86,8 @@ class ServedModel:
 def build_loop(run: BenchRun, controller: dict,
                loop_values: dict) -> tuple[BenchLoop, ServedModel | None, float]:
     """
+    Build the controller's loop from its parameter file section.
+
     The controller's loop from its parameter file section (with the graph's overrides) and
     that section's resolved ``LOOP`` values; for ffb also the served model and its query period
     (s).
@@ -104,6 +110,8 @@ def build_loop(run: BenchRun, controller: dict,
 
 def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
     """
+    Run ``run`` in one process into ``out_dir`` (must not exist); return the metrics.
+
     ``run`` in one process into ``out_dir`` (must not exist): its bag, metrics.json and plot, as
     ``bench_graph_run.run_bench`` leaves them; returns the metrics.
     """

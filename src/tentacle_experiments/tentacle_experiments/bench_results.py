@@ -1,4 +1,6 @@
 """
+A bench run: what it is, and what its bag says.
+
 A bench run: what it is (``BenchRun``), and what its bag says — the series, the metrics
 (tracking, the wire's peaks, the physical bounds of each step, load-step recoveries) and the
 fig. 3.10 plot. Both runners, through the graph and in process, end here.
@@ -64,7 +66,7 @@ NEEDS_SERVER = {"ffb"}
 
 
 def torque_spec(load: Reference, run: BenchRun) -> str:
-    """The load profile in N as the ODrive torque profile in N m (F r on the spool)."""
+    """Return the load profile in N as the ODrive torque profile in N m (F r on the spool)."""
     radius = load_bench_params(run.plant_params).load.motor_spool_radius_m
     return "levels:" + ":".join(f"{force * radius:.6g}" for force in load.levels)
 
@@ -72,6 +74,8 @@ def torque_spec(load: Reference, run: BenchRun) -> str:
 def disturbance_metrics(s: dict[str, np.ndarray], load: Reference,
                         start_s: float | None = None) -> list[dict]:
     """
+    Measure the peak error and recovery time after each load step.
+
     Peak error and recovery time after each load step, timed from the load generator's start
     ``start_s`` (else the first strain reference in the bag).
     """
@@ -87,7 +91,7 @@ def disturbance_metrics(s: dict[str, np.ndarray], load: Reference,
 
 def bench_series(bag_dir: Path) -> dict[str, np.ndarray]:
     """
-    The time series an experiment report needs, from its bag (times in s).
+    Read the time series an experiment report needs from its bag (times in s).
 
     The reference comes from /bench/controller_status when the bag has it: the reference
     each control step used, on the samples' device time. A bag without it (another
@@ -125,6 +129,8 @@ def bench_series(bag_dir: Path) -> dict[str, np.ndarray]:
 def wire_peaks(series: dict[str, np.ndarray], diagnostics: dict,
                true_peak_c: float | None) -> dict:
     """
+    Return the run's hottest wire, each figure labelled by what measured it.
+
     The run's hottest wire, each figure labelled by what measured it: ``peak_temperature_c`` is
     the thermocouple's filtered reading, which trails a fast rise by seconds; these add the
     controller's observer estimate (``peak_wire_estimated_c``, from /bench/controller_status: the
@@ -149,6 +155,8 @@ def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
                   series: dict[str, np.ndarray] | None = None, lead_s: float = 0.0,
                   start_s: float | None = None, true_peak_c: float | None = None) -> dict:
     """
+    Compute the foundation metrics of a bench run from its bag.
+
     Foundation metrics of a bench run, computed from its bag over the reference's span,
     plus rmse / max_abs_error from ``lead_s`` after the reference's start on; the peaks
     ``wire_peaks`` labels (``true_peak_c``: an in-process run's plant).
@@ -228,6 +236,8 @@ def step_bounds(s: dict[str, np.ndarray], run: BenchRun) -> tuple[list[float | N
 def plot_bench(s: dict[str, np.ndarray], png: Path, title: str,
                duration_s: float | None = None) -> None:
     """
+    Plot time–strain, temperature and duty of ``bench_series``, like fig. 3.10.
+
     Time–strain (measured vs reference), temperature and duty of ``bench_series``, like fig.
     3.10;
     ``duration_s``: the reference's span, the time axis's end (the bag runs on while the graph

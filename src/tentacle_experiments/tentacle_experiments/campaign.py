@@ -42,6 +42,8 @@ from .progress import progress, run_of
 def record_forc_bag(bag: Path, params_file: Path | None, load: float, ambient_c: float | None
                     ) -> tuple[str, dict, dict]:
     """
+    Record ``./tentacle experiment forc`` at ``load`` into ``bag`` and read it back.
+
     `./tentacle experiment forc` at ``load`` into ``bag`` (an older one set aside), then the bag
     read back for identification; returns its path, its timeline check and ``read_histories``'
     by-load series (a worker of the demo's pool reads the bag it has just recorded).
@@ -58,13 +60,15 @@ def record_forc_bag(bag: Path, params_file: Path | None, load: float, ambient_c:
 
 
 def pool_workers() -> int:
-    """The demo's worker processes: two, on the 2 cores it is written for."""
+    """Return the demo's worker processes: two, on the 2 cores it is written for."""
     return max(1, min(2, os.cpu_count() or 1))
 
 
 @dataclass
 class Identification:
     """
+    The demo's identification under way in a pool.
+
     The demo's identification under way in a pool: the FORC bags (recorded and read back in
     workers), and the held-out trajectories (they need the plant, not the model).
     """
@@ -87,6 +91,8 @@ class Identification:
 
     def fit(self, pool: Executor) -> tuple[Path, Callable[[], dict]]:
         """
+        Fit the controllers' model once every FORC bag is read.
+
         The controllers' model (``CONTROLLER_MODEL_METHOD``) -> out/model.json and, when it
         differs, identify's default -> out/model_<method>.json, fitted here once every FORC bag is
         read; their held-out scoring goes to ``pool``. Returns model.json and a call that waits
@@ -128,7 +134,7 @@ class Identification:
 
 
 def _held_out(model: PreisachModel, plant: BenchParams, programs: dict) -> dict:
-    """``evaluate``'s scores of ``model`` (a pool job: the traces stay in the worker)."""
+    """Score ``model`` with ``evaluate`` (a pool job: the traces stay in the worker)."""
     return evaluate(model, plant, programs=programs)[0]
 
 
@@ -145,6 +151,8 @@ ESTIMATED_SUFFIX = "-estimated"  # a run's folder: <experiment>/<controller>-est
 def _identified_on_estimate(bags: list[str], path: Path, plant: BenchParams,
                             programs: dict) -> dict:
     """
+    Identify ``CONTROLLER_MODEL_METHOD`` on the estimated input and score it held out.
+
     ``CONTROLLER_MODEL_METHOD`` on the estimated input -> ``path``, and its held-out scores (fed
     the same estimate); a pool job, so it reads the bags in its own process.
     """
@@ -160,6 +168,8 @@ def submit_in_process(pool: Executor, out: Path, plan: list[tuple[Experiment, st
                       chosen: list[tuple[Experiment, str]], suffix: str = "", **run_options
                       ) -> dict[tuple[str, str], Future]:
     """
+    Submit the ``chosen`` runs of ``plan`` into ``pool``, in process.
+
     The ``chosen`` runs of ``plan`` into ``pool`` (``bench_inprocess``), into
     ``<experiment>/<controller><suffix>``; each future gives its summary entry. With a ``suffix``
     the runs are numbered among ``chosen``, as extra runs.
@@ -179,6 +189,8 @@ def run_through_graph(out: Path, plan: list[tuple[Experiment, str]],
                       series: dict | None, suffix: str = "",
                       **run_options) -> dict[tuple[str, str], dict]:
     """
+    Run the ``chosen`` runs of ``plan`` through the node graph, one after the other.
+
     The ``chosen`` runs of ``plan`` through the node graph, one after the other (each takes the
     2 cores), into ``<experiment>/<controller><suffix>``; ``series`` gets each run's series by
     (name, controller).
@@ -205,6 +217,8 @@ def _timed_in_process(experiment: Experiment, controller: str, run: BenchRun, ou
                       index: int,
                       count: int, suffix: str = "") -> dict:
     """
+    Run one in-process run in a pool worker; return its summary entry.
+
     One in-process run in a pool worker, labelled "run index of count" (an extra run, with a
     ``suffix``, "<suffix> run ..."): its summary entry.
     """
@@ -220,6 +234,8 @@ def _timed_in_process(experiment: Experiment, controller: str, run: BenchRun, ou
 def _result(experiment: Experiment, controller: str, metrics: dict, wall_s: float, path: str,
             suffix: str = "") -> dict:
     """
+    Return the foundation's summary entry of a run.
+
     The foundation's summary entry (name, dir, controller, reference, load_n, metrics) + more;
     ``suffix``: the run folder's (a graph check's).
     """
@@ -236,6 +252,8 @@ def run_demo(out: Path, *, controllers: list[str], experiments: list[Experiment]
              lockstep_wait_s: float,
              full: bool = False, tentacle: bool = False) -> Path:
     """
+    Run the demo: identification, every run, report.md.
+
     Identification (unless ``model_file``), every run, report.md; ``full``: every run through
     the graph, else every run in process and ``QUICK_GRAPH_RUNS`` through the graph as well (the
     report's graph check). ``tentacle``: chapter 4's cone too (``run_tentacle_demo``;

@@ -1,4 +1,6 @@
 """
+The demo's campaign, as data.
+
 The demo's campaign, as data: the identification loads, the thesis's bench experiments
 (§3.4.2) and which controller runs which, and the parameters each controller asks a user to tune.
 """

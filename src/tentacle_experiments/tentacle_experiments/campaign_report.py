@@ -1,4 +1,6 @@
 """
+The demo's report.md.
+
 The demo's report.md: the project's bars checked, a table like Table 3.1 with numbers, one
 overlay plot per experiment, the graph check beside its in-process twin.
 """
@@ -25,6 +27,8 @@ from .model_evaluation import ACCURACY_BARS_PCT
 
 def graph_check_lines(checks: list[dict]) -> list[str]:
     """
+    Write the report's paragraph on the runs made both ways.
+
     The report's paragraph on the runs made both ways: the graph's figures beside the in-process
     twin's (the loop latency only the graph has).
     """
@@ -58,10 +62,7 @@ def _fmt(value, digits: int = 4) -> str:
 
 
 def settling_spread(settling: list[float | None]) -> float | None:
-    """
-    max/min of a run's settling times; None unless at least two steps settled and none
-    failed.
-    """
+    """Return max/min of a run's settling times; None unless two steps settled, none failed."""
     if len(settling) < 2 or any(s is None for s in settling):
         return None
     return max(settling) / max(min(settling), 1e-3)
@@ -83,6 +84,8 @@ def _settling_summary(settling: list[float | None]) -> tuple[str, str]:
 def overlay_plot(out: Path, experiment: Experiment, controllers: list[str],
                  series: dict | None = None) -> str | None:
     """
+    Plot all controllers of one experiment on one time-strain plot.
+
     All controllers of one experiment on one time-strain plot (like fig. 3.10-3.12), their
     tracking errors under it and their thermocouples; the runs' series from ``series`` where
     given, else read from their bags.
@@ -136,7 +139,7 @@ def overlay_plot(out: Path, experiment: Experiment, controllers: list[str],
 
 
 def bar_checks(results: list[dict]) -> list[str]:
-    """The project's bars, each with the numbers it was decided on."""
+    """Return the project's bars, each with the numbers it was decided on."""
     by = {(r["name"], r["controller"]): r["metrics"] for r in results}
     lines = []
     for experiment in ("sine-120", "sine-120-2.0N", "sine-120-3.0N"):
@@ -207,6 +210,8 @@ def timeline_checks(results: list[dict], identification: dict | None,
 
 def timeline_summary(checks: list[dict]) -> dict:
     """
+    Sum up every bag's timeline check in one.
+
     Every bag's timeline check (``bags.timeline_check``) in one: how many, the largest duration
     deviation from its experiment's span, and what is wrong.
     """
@@ -219,10 +224,7 @@ def timeline_summary(checks: list[dict]) -> dict:
 
 
 def timeline_lines(summary: dict) -> list[str]:
-    """
-    The report's lines on the bags' timelines (bar: every start after 2020, durations within 1
-    %).
-    """
+    """Write the report's lines on the bags' timelines (every start after 2020, durations 1 %)."""
     if not summary["bags"]:
         return []
     met = not summary["problems"]
@@ -237,6 +239,8 @@ def timeline_lines(summary: dict) -> list[str]:
 
 def estimated_input_lines(results: list[dict], estimated: dict | None) -> list[str]:
     """
+    Write the report's section on the estimated-input model.
+
     The report's section on the estimated-input model: its held-out scores, and gs and ffb with
     it beside the same runs with model.json (``estimated``: ``{"model": entry, "runs":
     [...]}``).
@@ -286,6 +290,8 @@ def write_report(out: Path, results: list[dict], identification: dict | None,
                  controllers: list[str], seconds: float, series: dict | None = None,
                  checks: list[dict] | None = None, estimated: dict | None = None) -> Path:
     """
+    Write report.md (and summary.json) of ``results``.
+
     report.md (and summary.json) of ``results``; ``checks``: runs made again through the graph,
     each ``{"graph": entry, "in_process": its twin's}``, reported side by side; ``estimated``: the
     estimated-input model and its runs (``estimated_input_lines``).

@@ -26,6 +26,8 @@ from .identification_programs import FORC_CURVES
 
 def number(low: float, high: float, *, integer: bool = False, low_open: bool = False):
     """
+    Return an argparse type: a finite number in [low, high].
+
     An argparse type: a finite number (an integer with ``integer``) in [low, high]
     (``low_open``: (low, high]); anything else is refused before any process starts, with the range
     it takes.

@@ -1,4 +1,6 @@
 """
+The verbs of ``./tentacle``, one function each.
+
 The verbs of ``./tentacle`` (demo, experiment, identify, …), one function each; ``cli`` parses
 the arguments into them. Errors raise ``UsageError`` (or the library's own), which ``cli`` turns
 into one line and exit 2.
@@ -208,6 +210,8 @@ def command_tentacle_experiment(args: argparse.Namespace) -> int:
 
 def mount_tentacle_spring(params, tentacle_yaml: str):
     """
+    Return the bench with a tentacle spring in place of its own.
+
     The bench with a tentacle spring (``tentacle_yaml``'s spring, transformation and thermal
     sections) in place of its own: how a user measures the springs of a build that has no
     thermocouple, to identify the thermal model its controllers' guard runs on.
@@ -342,10 +346,7 @@ def command_evaluate_model(args: argparse.Namespace) -> int:
 
 
 def command_import_table(args: argparse.Namespace) -> int:
-    """
-    ``import-table FILE ...``: a measured table as a bag that identify and evaluate-model
-    read.
-    """
+    """Run ``import-table FILE ...``: a measured table as a bag identify can read."""
     from tentacle_bag import import_table
 
     info = import_table(args.file, args.out, temperature=args.temperature, strain=args.strain,
@@ -380,6 +381,8 @@ def command_bag(args: argparse.Namespace) -> int:
 
 def command_calibrate_hall(args: argparse.Namespace) -> int:
     """
+    Fit each Hall sensor's angle polynomial from calibration points.
+
     Fit each Hall sensor's angle polynomial from calibration points (thesis §4.2.2, fig.
     4.4).
     """

@@ -1,4 +1,6 @@
 """
+The fault matrix's benches.
+
 The fault matrix's benches: a bench loop held running, and the probe that injects faults into
 it.
 
@@ -47,10 +49,7 @@ OVERHEAT_C = 80.0         # the cut the drivers are given (the firmware's boot d
 
 
 class FaultError(RuntimeError):
-    """
-    The bench did not reach the state a fault needs (no heat, no link); the message says
-    which.
-    """
+    """The bench did not reach the state a fault needs; the message says which."""
 
 
 class _Probe:
@@ -114,6 +113,8 @@ class _Probe:
 
     def samples_lost(self) -> int:
         """
+        Count the 40 Hz samples missing between consecutive ones seen.
+
         40 Hz samples missing between consecutive ones seen; a jump of over 10 s is a clock
         step, not a loss.
         """
@@ -129,10 +130,7 @@ class _Probe:
 
 @dataclass
 class Bench:
-    """
-    One running loop: the device (real path) or the mock, the driver, bench_pid and the
-    probe.
-    """
+    """One running loop: the device (real path) or the mock, the driver, bench_pid, the probe."""
 
     graph: Graph
     probe: _Probe
@@ -148,7 +146,7 @@ class Bench:
         os.killpg(self.process(name).pid, signal.SIGKILL)
 
     def mark(self) -> dict[str, Any]:
-        """The injection instant on the device's clock."""
+        """Mark the injection instant on the device's clock."""
         assert self.device is not None
         count = len(self.device.named("mark")) + 1
         self.device.command(mark="inject")
@@ -158,7 +156,7 @@ class Bench:
         return event
 
     def heaters_off_after(self, mark: dict[str, Any], timeout_s: float) -> dict[str, Any] | None:
-        """The first 'every heater at 0' report after ``mark``, waiting up to ``timeout_s``."""
+        """Wait up to ``timeout_s`` for the first 'every heater at 0' report after ``mark``."""
         assert self.device is not None
         end = time.monotonic() + timeout_s
         while time.monotonic() < end:
@@ -188,7 +186,7 @@ def _running(bench: Bench) -> Iterator[Bench]:
 @contextmanager
 def real_bench(workdir: Path, *, device_args: tuple[str, ...] = (), driver: dict | None = None,
                controller: dict | None = None, clock: bool = False) -> Iterator[Bench]:
-    """The real path, running until the block ends."""
+    """Run the real path until the block ends."""
     domain_id = free_domain_id()
     probe = _Probe(domain_id)
     if clock:
@@ -212,7 +210,7 @@ def real_bench(workdir: Path, *, device_args: tuple[str, ...] = (), driver: dict
 
 @contextmanager
 def mock_bench(workdir: Path, *, controller: dict | None = None) -> Iterator[Bench]:
-    """The mock path, running until the block ends."""
+    """Run the mock path until the block ends."""
     domain_id = free_domain_id()
     probe = _Probe(domain_id)
     graph = Graph(workdir / "logs", domain_id)

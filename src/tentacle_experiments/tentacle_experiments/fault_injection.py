@@ -48,6 +48,8 @@ def no_duty_commands(workdir: Path) -> dict[str, Any]:
 
 def _clock_row(workdir: Path, step_s: float | None) -> dict[str, Any]:
     """
+    Run the driver on sim time with /clock stepping by ``step_s``; the controller dies.
+
     The driver on sim time: /clock steps by ``step_s`` (None: stops), and the controller
     dies.
     """
@@ -104,6 +106,8 @@ def thermocouple_lost_from_boot(workdir: Path) -> dict[str, Any]:
 
 def thermocouple_frozen(workdir: Path) -> dict[str, Any]:
     """
+    Freeze the thermocouple's reading during the rise from cold.
+
     The reading freezes during the rise from cold, and the loop is asked for more strain (more
     heat) than before. The firmware finds it (an unchanged reading under held or rising heat); the
     controller's disagreement cut is the slower second line.
@@ -131,6 +135,8 @@ def thermocouple_frozen(workdir: Path) -> dict[str, Any]:
 
 def overheat_duty(ramp_k_per_s: float, load_n: float = 2.5) -> float:
     """
+    Return the constant duty at which the virtual bench's wire passes the cut.
+
     The constant duty at which the virtual bench's wire passes the cut at ``ramp_k_per_s``
     (bisection on the plant itself, from ambient at ``load_n``).
     """
@@ -156,6 +162,8 @@ def overheat_duty(ramp_k_per_s: float, load_n: float = 2.5) -> float:
 
 def _overheat_row(workdir: Path, ramp_k_per_s: float) -> dict[str, Any]:
     """
+    Run the loop without its thermal protection until the wire reaches the cut.
+
     The loop's own thermal protection off and its duty fixed where the wire crosses the cut at
     this rate; the injection is the wire reaching the cut.
     """
@@ -209,17 +217,19 @@ WARM_STEP_HOLD_S = 60.0
 
 def constant_duty_row(duty: float, load_n: float,
                       seconds: float = CONSTANT_DUTY_S) -> dict[str, Any]:
-    """A sender holding ``duty`` for ``seconds`` from a cold wire (``duty_program_row``)."""
+    """Hold ``duty`` for ``seconds`` from a cold wire (``duty_program_row``)."""
     return duty_program_row([(duty, seconds)], load_n)
 
 
 def warm_step_row(hold_duty: float, load_n: float = 2.5) -> dict[str, Any]:
-    """A wire settled at ``hold_duty``, then held at full duty for 20 s (``duty_program_row``)."""
+    """Settle a wire at ``hold_duty``, then hold full duty for 20 s (``duty_program_row``)."""
     return duty_program_row([(hold_duty, WARM_STEP_HOLD_S), (1.0, 20.0)], load_n)
 
 
 def duty_program_row(program: list[tuple[float, float]], load_n: float) -> dict[str, Any]:
     """
+    Play ``program`` ((duty, seconds) holds) from a cold wire, in process.
+
     A sender playing ``program`` ((duty, seconds) holds) from a cold wire, in process: the
     drivers' guard and the firmware core over the plant, stepped as the mock driver steps them (no
     DDS), so the row reads the plant's true wire. The cut must come in time and never let the heat
@@ -270,6 +280,8 @@ def duty_program_row(program: list[tuple[float, float]], load_n: float) -> dict[
 
 def full_duty_through_the_driver(workdir: Path) -> dict[str, Any]:
     """
+    Drive the real path at full duty.
+
     The real path at full duty: duty_max 1.0, bench_pid's thermal protection off and its output
     at 1.0 on a strain no spring reaches. The firmware cuts, the cut latches, and the controller's
     full-duty commands for 5 s more never bring the heat back.
@@ -299,7 +311,7 @@ def full_duty_through_the_driver(workdir: Path) -> dict[str, Any]:
 
 
 def reader_exception(workdir: Path) -> dict[str, Any]:
-    """A sample with an absurd device time (the one that used to end the reader thread)."""
+    """Send a sample with an absurd device time (the one that used to end the reader thread)."""
     with real_bench(workdir) as bench:
         assert bench.device is not None
         wait_heating(bench, 1.0)
@@ -329,6 +341,8 @@ def second_publisher(workdir: Path) -> dict[str, Any]:
 
 def _second_publisher(bench: Bench) -> dict[str, Any]:
     """
+    Command a rogue duty from a second node once the loop holds its strain.
+
     Once the loop holds its strain, a rogue node commands a duty of its own (0.37, which the
     loop's hold never needs) on the controller's channel for 3 s, naming itself /bench_pid in the
     sender field: its raise is refused (the DDS graph shows a publisher outside the owners), never
@@ -351,7 +365,7 @@ def _second_publisher(bench: Bench) -> dict[str, Any]:
 
 
 def limits_above_ceiling(workdir: Path) -> dict[str, Any]:
-    """The driver asks the firmware for a 150 degC cut: the whole LIMITS frame is refused."""
+    """Ask the firmware for a 150 degC cut: the whole LIMITS frame is refused."""
     with real_bench(workdir, driver={"overheat_c": 150.0}) as bench:
         assert bench.device is not None
         rejected = bench.device.wait_for("rejected", 10.0)
@@ -391,6 +405,8 @@ def torque_at_host_loss(workdir: Path) -> dict[str, Any]:
 
 def mock_no_duty_commands(workdir: Path) -> dict[str, Any]:
     """
+    Time the mock driver's command timeout when the controller dies.
+
     The mock driver's command timeout when the controller dies (timed on the applied duty it
     reports).
     """
@@ -446,6 +462,8 @@ FAULTS: dict[str, Callable[[Path], dict[str, Any]]] = {
 
 def run_fault(name: str, workdir: Path | None = None) -> dict[str, Any]:
     """
+    Run one row of the matrix.
+
     One row of the matrix: ``{"fault", "safe", "time_to_safe_ms", "peak_wire_c", "samples_lost",
     ...}``.
     """

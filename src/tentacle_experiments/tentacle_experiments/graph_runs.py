@@ -1,4 +1,6 @@
 """
+What every run through the node graph shares.
+
 What every run through the node graph shares: its folder, its processes' niceness, and
 the log lines it waits for.
 
@@ -18,6 +20,8 @@ from tentacle_control.references import STARTED_MESSAGE
 
 def start_partial(out_dir: Path) -> Path:
     """
+    Start a fresh ``<out_dir>.partial`` to write a run into.
+
     A fresh ``<out_dir>.partial`` to write a run into (a stale one, of an interrupted run, is
     set aside: its bag can still be recovered).
     """
@@ -29,7 +33,7 @@ def start_partial(out_dir: Path) -> Path:
 
 
 def finish_partial(partial: Path, out_dir: Path) -> None:
-    """The complete run takes the final name (an older run of that name is set aside)."""
+    """Give the complete run its final name (an older run of that name is set aside)."""
     if out_dir.exists():
         set_aside(out_dir)
     partial.rename(out_dir)
@@ -60,10 +64,7 @@ REAL_TIME_START_BUDGET_S = 60.0  # for the processes to start and discover each 
 
 
 def reference_start_s(graph: Graph, node: str) -> float | None:
-    """
-    The reference's time 0 (s, on the bag's clock) from the generator's log, None without the
-    line.
-    """
+    """Return the reference's time 0 (s, bag clock) from the generator's log, else None."""
     for line in graph.log_text(node).splitlines():
         _, found, rest = line.partition(STARTED_MESSAGE)
         if found and rest.split():
@@ -72,10 +73,7 @@ def reference_start_s(graph: Graph, node: str) -> float | None:
 
 
 def wait_for_log(graph: Graph, node: str, text: str, budget_s: float, run_name: str) -> None:
-    """
-    Until ``node`` logs ``text`` (a node's own word that it got somewhere), or the budget
-    ends.
-    """
+    """Wait until ``node`` logs ``text`` (its word that it got somewhere), or the budget ends."""
     end = time.monotonic() + budget_s
     while not graph.log_has(node, text):
         graph.check()

@@ -47,7 +47,7 @@ FORC_CURVES = 14
 
 
 def ramp(start: float, end: float, seconds: float, step_s: float = 5.0) -> DutyProgram:
-    """A duty ramp as short holds (the firmware takes one duty per command)."""
+    """Return a duty ramp as short holds (the firmware takes one duty per command)."""
     count = max(1, int(round(seconds / step_s)))
     return [(start + (end - start) * (k + 1) / count, step_s) for k in range(count)]
 
@@ -91,6 +91,8 @@ PICKUP_PROBE_DUTY = 0.001
 
 def thermal_pulses_program() -> DutyProgram:
     """
+    Return the thermal-pulses program.
+
     Pickup probes, then short high-duty pulses from cold, warm and hot holds: the fast heating
     the grid never shows.
     """
@@ -126,6 +128,8 @@ def run_program(firmware: VirtualFirmware, program: DutyProgram, recorder: Sampl
                 label: str,
                 on_sample: Callable[[BenchPlant], None] | None = None) -> None:
     """
+    Play ``program`` through ``firmware`` into ``recorder``.
+
     ``program`` through ``firmware`` (``play_program``) into ``recorder``: every sample, and
     each hold's command with the first sample it drives.
     """
@@ -191,6 +195,8 @@ def run_temperature_grid(firmware: VirtualFirmware, recorder: SampleWriter, labe
 
 def scaled(program: DutyProgram, duty_factor: float, hold_factor: float = 1.0) -> DutyProgram:
     """
+    Scale ``program``'s duties by ``duty_factor`` and its holds by ``hold_factor``.
+
     ``program`` with every duty times ``duty_factor`` (at most 1) and every hold times
     ``hold_factor``: the same experiment for a spring that saturates at another duty and
     settles at another pace.
@@ -202,6 +208,8 @@ def run_experiment(name: str, params: BenchParams, out: Path,
                    saturation_duty: float = SATURATION_DUTY,
                    hold_scale: float = 1.0, *, curves: int = FORC_CURVES) -> ExperimentResult:
     """
+    Run experiment ``name`` into the bag directory ``out`` (created; must not exist).
+
     Run experiment ``name`` into the bag directory ``out`` (created; must not exist).
     ``saturation_duty``: the duty that saturates this bench's spring, ``hold_scale``: how many
     times slower than the thesis's spring it settles (the programs are written for that spring,

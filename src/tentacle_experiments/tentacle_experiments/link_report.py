@@ -29,6 +29,8 @@ def _keys(stamps_s: np.ndarray) -> np.ndarray:
 def _missing(sent: np.ndarray, received: np.ndarray,
              excluded: tuple[float, float] | None = None) -> int:
     """
+    Return the stamps of ``sent`` that ``received`` lacks.
+
     Stamps of ``sent`` that ``received`` lacks, within the span both recorded and outside
     ``excluded`` (s).
     """
@@ -45,7 +47,7 @@ def _missing(sent: np.ndarray, received: np.ndarray,
 
 
 def driver_values(series: dict[str, Series]) -> dict[str, str]:
-    """The key/values of the driver's last /diagnostics status in a bag ({} without one)."""
+    """Return the key/values of the driver's last /diagnostics status in a bag ({} without)."""
     diagnostics = series.get("/diagnostics")
     for message in reversed(diagnostics.messages if diagnostics else []):
         for status in message.status:
@@ -55,7 +57,7 @@ def driver_values(series: dict[str, Series]) -> dict[str, str]:
 
 
 def loop_latency(series: dict[str, Series]) -> dict[str, float | int | None]:
-    """The driver's whole-run loop latency (p50 / p99 ms, samples) from its last diagnostics."""
+    """Return the driver's whole-run loop latency (p50 / p99 ms, samples) from its diagnostics."""
     values = driver_values(series)
     if "loop_latency_ms_p99" not in values:
         return {"p50_ms": None, "p99_ms": None, "samples": 0}
@@ -65,7 +67,7 @@ def loop_latency(series: dict[str, Series]) -> dict[str, float | int | None]:
 
 
 def gap_marks(series: dict[str, Series]) -> list[dict[str, float | str]]:
-    """The recorder's gap marks in a bag: topic, last stamp before, first after, length (s)."""
+    """Return the recorder's gap marks in a bag: topic, last stamp before, first after, length."""
     marks = []
     diagnostics = series.get("/diagnostics")
     for message in diagnostics.messages if diagnostics else []:
@@ -82,6 +84,8 @@ def gap_marks(series: dict[str, Series]) -> list[dict[str, float | str]]:
 def link_metrics(bench_bag: Path, workstation_bag: Path,
                  outage_s: tuple[float, float] | None = None) -> dict:
     """
+    Count the messages lost between the hosts, with the driver's loop latency.
+
     Messages lost between the hosts (by stamp, where both recorded; stamps in ``outage_s``, a
     deliberate outage with a second's margin either side, are left out) and the driver's loop
     latency.
@@ -111,6 +115,8 @@ RECEIPT_MARGIN_S = 0.05
 def outage_metrics(bench_bag: Path, workstation_bag: Path, down_ns: int, up_ns: int,
                    timeout_s: float) -> dict:
     """
+    Report what the driver did while the link was down and after.
+
     What the driver did while the link was down (``down_ns`` .. ``up_ns``, system clock) and
     after.
 

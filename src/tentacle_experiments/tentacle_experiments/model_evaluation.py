@@ -31,6 +31,8 @@ EVALUATION_INPUTS = MODEL_INPUTS + ("wire",)
 
 def _duty_for(plant_params: BenchParams, temperature_c: float) -> float:
     """
+    Return the steady duty that holds ``temperature_c``.
+
     Steady duty that holds ``temperature_c``: Brent's method on a fresh plant's temperature
     after 200 s at a duty (monotone in it), to 1e-5 of duty; the ends of 0..0.3 when it lies beyond
     them.
@@ -86,6 +88,8 @@ def run_trajectory(model: PreisachModel, params: BenchParams, program, *,
                    input_kind: str | None = None,
                    thermal: ThermalModel | None = None) -> Trace:
     """
+    Play ``program`` through the firmware on a fresh plant, ``model`` fed ``input_kind``.
+
     ``program`` played through the firmware on a fresh plant, ``model`` fed ``input_kind``
     (default: the model's own;
     ``estimated`` smooths with ``thermal``, default the shipped bench model).
@@ -121,6 +125,8 @@ def evaluate(model: PreisachModel, params: BenchParams, *, input_kind: str | Non
                             list[tuple[float,
                                        float]]] | None = None) -> tuple[dict, dict[str, Trace]]:
     """
+    Score ``model``'s RMSE and max error per trajectory in % of the stroke.
+
     RMSE and max error per trajectory in % of the plant's major-loop stroke; ``programs``:
     ``trajectories(params)`` when the caller has them already (they take a few seconds).
     """
@@ -146,7 +152,7 @@ def evaluate(model: PreisachModel, params: BenchParams, *, input_kind: str | Non
 
 
 def coverage_warnings(model: PreisachModel, load: float, temperatures_c: np.ndarray) -> list[str]:
-    """What of a scoring lies outside what ``model`` was identified on: its loads, its grid."""
+    """Say what of a scoring lies outside what ``model`` was identified on: loads, grid."""
     warnings = []
     loads = [x for x in model.loads_n if x == x]
     if loads and not min(loads) <= load <= max(loads):
@@ -162,6 +168,8 @@ def coverage_warnings(model: PreisachModel, load: float, temperatures_c: np.ndar
 
 def evaluate_on_bag(model: PreisachModel, bag: Path, load: float | None = None) -> dict:
     """
+    Replay a recorded temperature history through ``model`` and score it.
+
     Replay a recorded temperature history through ``model`` (from saturation, as identification
     assumes) and score it against the recorded strain, in % of that bag's measured stroke.
     """
@@ -190,10 +198,7 @@ def evaluate_on_bag(model: PreisachModel, bag: Path, load: float | None = None) 
 
 
 def _thermal_model_of(model: PreisachModel) -> Path:
-    """
-    The thermal model an estimated-input model was identified with (its provenance), else the
-    shipped one.
-    """
+    """Return the thermal model an estimated-input model was identified with, else the shipped."""
     named = model.provenance.notes.get("input_estimate", {}).get("thermal_model")
     return Path(named) if named and Path(named).is_file() else DEFAULT_THERMAL_MODEL
 

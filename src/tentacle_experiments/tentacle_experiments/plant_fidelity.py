@@ -240,10 +240,7 @@ def memory_rows() -> list[Row]:
 
 
 def _warmed(duties: np.ndarray, warm_s: float = 60.0) -> TentaclePlant:
-    """
-    The tentacle with its springs warmed at ``duties`` and the joints held straight (as K_ff
-    does under control).
-    """
+    """Warm the tentacle's springs at ``duties``, the joints held straight (as K_ff does)."""
     plant = TentaclePlant()
     plant.set_duties(duties)
     for _ in range(int(warm_s / 0.1)):
@@ -255,6 +252,8 @@ def _warmed(duties: np.ndarray, warm_s: float = 60.0) -> TentaclePlant:
 
 def _release(duties: np.ndarray, axis: int = 0, seconds: float = 20.0) -> float:
     """
+    Return |angle| in degrees ``seconds`` after releasing ``axis`` 0.6 deg off straight.
+
     |angle| in degrees ``seconds`` after releasing ``axis`` 0.6 deg off straight, warmed
     first.
     """
@@ -267,6 +266,8 @@ def _release(duties: np.ndarray, axis: int = 0, seconds: float = 20.0) -> float:
 def _tilt_torque_slope(duties: np.ndarray, axis: int = 0, tilt_rad: float = 2e-3,
                        hold_s: float = 0.5) -> float:
     """
+    Return d(torque)/d(angle) of ``axis`` at straight, N m/rad, at the warmed phase.
+
     d(torque)/d(angle) of ``axis`` at straight, N m/rad, at the warmed phase: each tilt held
     ``hold_s`` (ten of the stress's time constants, so the detwinning plateau's low stiffness
     shows): positive pushes a tilt further (an unstable equilibrium).
@@ -316,6 +317,8 @@ def tentacle_rows(k_ff: float = 0.2) -> list[Row]:
 
 def weight_row(hold_s: float = 60.0) -> Row:
     """
+    Hold x1 at -20 then +20 deg by the thesis's PID and compare the springs.
+
     x1 held at -20 then +20 deg by the thesis's PID (config/tentacle.yaml's ``pid``,
     in-process): the spring holding the leaning tentacle up (B leaning +, A leaning -) against the
     other, over each hold's last 10 s.
@@ -347,6 +350,8 @@ def weight_row(hold_s: float = 60.0) -> Row:
 
 def _pid_settling_s(spec: str, out_dir: Path, hold_s: float) -> list[float]:
     """
+    Return the settling time of each step of ``spec`` under the bench PID, in process.
+
     Settling time of each step of ``spec`` under the bench PID (config/bench_pid.yaml), in
     process; inf for a step that never settles.
     """
@@ -360,7 +365,7 @@ def _pid_settling_s(spec: str, out_dir: Path, hold_s: float) -> list[float]:
 
 
 def pid_step_rows(out_dir: Path) -> list[Row]:
-    """The bench PID on the thesis's steps."""
+    """Run the bench PID on the thesis's steps."""
     up, down = (_pid_settling_s(spec, out_dir,
                                 120.0)[-1] for spec in ("step:1.0:1.5", "step:1.5:1.0"))
     return [Row("PID step-up 1.0 -> 1.5 settles (2 %) in", "<= 4 s (§3.4.2: ~2 s)", f"{up:.1f} s",

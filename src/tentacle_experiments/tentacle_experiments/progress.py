@@ -37,8 +37,10 @@ def run_of(index: int, count: int, kind: str = "run") -> Iterator[None]:
 
 def progress(label: str, fraction: float) -> None:
     """
-    Report ``fraction`` (0..1) of ``label`` done. 1.0 ends that label's bar (said once, however
-    often it is reported); a smaller fraction after the end starts the label afresh.
+    Report ``fraction`` (0..1) of ``label`` done.
+
+    1.0 ends that label's bar (said once, however often it is reported); a smaller fraction after
+    the end starts the label afresh.
     """
     fraction = min(max(fraction, 0.0), 1.0)
     title = f"{''.join(_prefix)}{label}"

@@ -16,6 +16,8 @@ from tentacle_bringup import isolated_environment
 
 class SimClock:
     """
+    /clock, followed from the runner's own process.
+
     Follows /clock from the runner's own process (the mock driver publishes it when faster than
     real time).
 
@@ -60,10 +62,7 @@ class SimClock:
         return 0.0 if origin is None else max(0.0, (self.now_ns - origin) * 1e-9)
 
     def spin(self, seconds: float, until_s: float | None = None) -> None:
-        """
-        Take messages for ``seconds`` of wall time, or until ``elapsed_s`` reaches
-        ``until_s``.
-        """
+        """Take messages for ``seconds`` of wall time, or until ``elapsed_s`` is ``until_s``."""
         end = time.monotonic() + seconds
         while time.monotonic() < end and (until_s is None or self.elapsed_s < until_s):
             self._executor.spin_once(timeout_sec=max(0.0, min(0.05, end - time.monotonic())))

@@ -1,7 +1,4 @@
-"""
-The demo's chapter-4 part: the cone under each tentacle controller, in process or through
-the graph, and its section of report.md.
-"""
+"""The demo's chapter-4 part: the cone under each tentacle controller, and its report."""
 
 from __future__ import annotations
 
@@ -20,6 +17,8 @@ from .tentacle_results import LATENCY_BAR_P99_MS, LEAD_S, TentacleRun
 def demo_runs(out: Path, rate_factor: float = 1.0) -> tuple[TentacleReference,
                                                             dict[str, tuple[TentacleRun, Path]]]:
     """
+    Return the demo's chapter-4 runs by controller: (run, its folder).
+
     The demo's chapter-4 runs: the cone of the bar (20°, 1/60 Hz, one period after the
     ``LEAD_S`` lead) under each of ``TENTACLE_CONTROLLERS``, by controller: (run, its folder).
     """
@@ -33,10 +32,7 @@ def demo_runs(out: Path, rate_factor: float = 1.0) -> tuple[TentacleReference,
 
 
 def submit_tentacle_demo(pool: Executor, out: Path) -> dict[str, Future]:
-    """
-    The demo's tentacle runs in process (``tentacle_inprocess``), into ``pool``: by
-    controller.
-    """
+    """Submit the demo's tentacle runs in process (``tentacle_inprocess``) into ``pool``."""
     from .tentacle_inprocess import record_tentacle_in_process
 
     return {controller: pool.submit(record_tentacle_in_process, *job)
@@ -51,6 +47,8 @@ def finish_tentacle_demo(jobs: dict[str, Future]) -> dict[str, dict]:
 def run_tentacle_demo(out: Path, rate_factor: float = 1.0, *,
                       runs: dict[str, dict] | None = None) -> dict:
     """
+    Run the demo's chapter-4 part (``demo_runs``) and append its section to the report.
+
     The demo's chapter-4 part (``demo_runs``); appends its section to ``out/report.md`` and
     returns the results for summary.json. ``runs``: the in-process runs' metrics
     (``submit_tentacle_demo``), else both run through the graph here.
@@ -76,10 +74,7 @@ def _ms(value: float) -> str:
 
 def tentacle_section(out: Path, reference: TentacleReference, results: dict,
                      rate_factor: float | None) -> dict:
-    """
-    The tentacle's section of ``out/report.md`` (``rate_factor`` None: in process) and its
-    summary entry.
-    """
+    """Write the tentacle's section of ``out/report.md``; return its summary entry."""
     pid, recommended = results["pid"], results["recommended"]
     ratio = recommended["mean_rmse_deg_x1y1x2y2"] / pid["mean_rmse_deg_x1y1x2y2"]
     how = ("in process (plant, virtual firmware and the six axis loops of axis_controller, no "

@@ -1,4 +1,6 @@
 """
+One tentacle experiment through the real node graph.
+
 One tentacle experiment through the real node graph: mock_driver (tentacle profile), the six
 axis controllers (one process of six nodes, or six processes), reference_generator and recorder
 over DDS; the bag then goes to ``tentacle_results``.

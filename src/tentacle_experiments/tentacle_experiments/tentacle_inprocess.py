@@ -1,4 +1,6 @@
 """
+The tentacle's closed loop in one process, no DDS.
+
 The tentacle's closed loop in one process, no DDS: the virtual tentacle through its firmware
 (``tentacle_driver.virtual_firmware``: the Hall filters, the on-time budget) at its report rate,
 and the six axis loops built as the axis_controller nodes build them
@@ -43,6 +45,8 @@ if TYPE_CHECKING:
 @dataclass(frozen=True)
 class LateCommands:
     """
+    Late axis commands: the graph's latency tail on a loaded machine, reproducible.
+
     A share of the axis commands reaches the plant up to ``max_late_s`` late (uniform), drawn
     from ``seed``: the graph's latency tail on a loaded machine, reproducible.
     """
@@ -66,6 +70,8 @@ def run_tentacle_in_process(reference: TentacleReference, section: dict, *,
                             late: LateCommands | None = None, duty_max: float = 1.0,
                             reference_delay_s: float = 0.0) -> dict:
     """
+    Run ``reference`` under six axis loops of ``section``'s parameters; return the series.
+
     Run ``reference`` under six axis loops of ``section``'s parameters; returns the series
     (``t``, ``angles`` (N, 6), ``status`` per axis, ``wire_c`` (N, 12), ``diagnostics``,
     ``senders``). An overheat event is a wire crossing ``overheat_c`` (the mock driver's count, at
@@ -142,6 +148,8 @@ DRIVER_STATUS = "mock_driver (in process)"
 
 def write_tentacle_bag(series: dict, bag_dir: Path, start_ns: int | None = None) -> None:
     """
+    Write an in-process run's ``series`` as the graph's recorder would leave it.
+
     An in-process run's ``series`` as the graph's recorder would leave it: joint states, each
     axis's status and command, and the driver's counts on /diagnostics at the end, so that
     ``tentacle_results.tentacle_series`` and every bag reader take it as a graph run's. The
@@ -207,6 +215,8 @@ def write_tentacle_bag(series: dict, bag_dir: Path, start_ns: int | None = None)
 
 def record_tentacle_in_process(run: TentacleRun, out_dir: Path) -> dict:
     """
+    Run a ``TentacleRun`` in one process into ``out_dir`` (must not exist).
+
     ``tentacle_results.TentacleRun`` in one process into ``out_dir`` (must not exist): its bag,
     metrics.json and plots, as ``tentacle_graph_run.run_tentacle`` leaves them, with the metrics
     read back from the bag; no loop latency (there is no graph). Returns the metrics.

@@ -1,4 +1,6 @@
 """
+A tentacle run (thesis §4.3): what it is, and what its bag says.
+
 A tentacle run (thesis §4.3): what it is (``TentacleRun``), and what its bag says — the
 metrics, a plot of every axis (figs. 4.5–4.9, H.1–H.3) and the tip's path from forward
 kinematics. Scores (RMSE, settling, overshoot) count from the end of the reference's lead, so
@@ -43,6 +45,8 @@ class TentacleRun:
 def finish_tentacle_run(run: TentacleRun, partial: Path, out_dir: Path, expected_s: float | None,
                         extra: dict | None = None, how: str = "") -> dict:
     """
+    Finish a recorded run: its metrics, metrics.json and plots.
+
     A recorded run's metrics (from ``partial/bag``, whose span should be ``expected_s``, plus
     ``extra``), metrics.json and plots; ``partial`` becomes ``out_dir``. ``how`` tags the
     titles.
@@ -66,6 +70,8 @@ def finish_tentacle_run(run: TentacleRun, partial: Path, out_dir: Path, expected
 
 def tentacle_series(bag_dir: Path) -> dict:
     """
+    Read a tentacle bag's series (times in s).
+
     Joint angles, each axis's reference (from its status: what each control step used), the
     commands' senders and the mock driver's last diagnostics, from a tentacle bag (times in s).
     """

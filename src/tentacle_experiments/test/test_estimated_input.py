@@ -1,4 +1,6 @@
 """
+``identify --input estimated`` on a real bag.
+
 ``identify --input estimated``: the wire's temperature reconstructed from a real bag's
 thermocouple and power, the model file that says so, and its scoring on the bag.
 """

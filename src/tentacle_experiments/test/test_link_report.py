@@ -1,4 +1,6 @@
 """
+link_report's outage verdict on synthetic two-host bags.
+
 link_report's outage verdict on synthetic two-host bags: a heater switched on by a command
 that reliable DDS delivered late is caught, and a busy recorder that logs the first fresh
 command after the report of the duty it caused is not mistaken for one.
@@ -40,6 +42,8 @@ def _write(path, messages: list[tuple[float, str, bytes]]) -> None:
 
 def _run(tmp_path, *, accept_late: bool, fresh_logged_late_s: float) -> dict:
     """
+    Return a synthetic two-host run with a link outage.
+
     40 Hz samples from 10 s to 20 s, the link down 13..15 s, a command answering each sample
     5 ms after it while the link is up (from RESUME_S after its return); one command answering
     the 12.99 s sample arrives at 15 s.

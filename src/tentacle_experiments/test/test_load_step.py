@@ -1,4 +1,6 @@
 """
+A load profile in process, through the firmware's torque frame.
+
 A load profile in process: the ODrive's torque reaches the plant through the firmware's torque
 frame, as the mock driver forwards /bench/load_torque, and the run reports each step's peak error
 and recovery as the graph run does.

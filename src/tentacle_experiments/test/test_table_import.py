@@ -1,4 +1,6 @@
 """
+import-table on synthetic isobaric loops.
+
 import-table on synthetic isobaric loops (CI needs no outside data): the bag it writes, the
 identification and the bag scoring that read it, and the errors for a table that cannot be read.
 (tentacle_bag's import-table is tested here, beside the identification that reads its bags.)
@@ -20,6 +22,8 @@ from tentacle_model.identification import IdentificationError
 
 def isobaric_loop(stress_mpa: float, samples: int = 400, seed: int = 3) -> np.ndarray:
     """
+    Return a synthetic isobaric loop, 30 -> 140 -> 30 degC.
+
     30 -> 140 -> 30 degC; a tensile strain that falls on heating, its transformation shifted up
     by the stress (Clausius-Clapeyron-like, 0.15 K/MPa), cooling 20 K below heating.
     """

@@ -52,6 +52,8 @@ def test_late_commands_land_late_and_in_each_axis_order():
 
 def test_an_in_process_run_leaves_a_bag_that_reads_back_to_the_same_metrics(tmp_path):
     """
+    An in-process run's bag reads back to the same metrics.
+
     record_tentacle_in_process: its bag, read as a graph run's (tentacle_series), scores what
     the series it was written from scores; metrics.json and both plots are left beside it.
     """

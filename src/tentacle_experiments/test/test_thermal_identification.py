@@ -1,4 +1,6 @@
 """
+``identify-thermal`` on a recorded thermal-pulses bag.
+
 ``identify-thermal`` on a recorded thermal-pulses bag: its probes measure the thermocouple's
 PWM pickup the virtual bench's sensor carries (App. D), and the model file keeps it.
 """

@@ -244,7 +244,7 @@ class BenchPlant:
         return self.duty
 
     def set_motor_torque(self, torque_nm: float) -> float:
-        """ODrive torque mode (load.mode: motor); clamped to the motor limit."""
+        """Set the motor's torque in torque mode (load.mode: motor), clamped to its limit."""
         limit = self.params.load.motor_torque_limit_nm
         self.motor_torque_nm = 0.0 if not math.isfinite(torque_nm) \
             else min(limit, max(0.0, torque_nm))
@@ -296,16 +296,18 @@ class BenchPlant:
 
     @property
     def strain(self) -> float:
-        """True strain (eq. 2.18), before encoder quantisation."""
+        """Return the true strain by eq. 2.18, before encoder quantisation."""
         return (self.params.strain.max_extension_m - self.displacement_m) / self.params.strain.l0_m
 
     def conductance_w_k(self) -> float:
-        """hA of the wire to ambient now (eq. E.7 with the still-air correlation)."""
+        """Return the wire's hA to ambient now (eq. E.7 with the still-air correlation)."""
         return self.wire.conductance_w_k(self.extension_m)
 
     # --- dynamics -----------------------------------------------------------------
     def advance(self, duration_s: float) -> None:
         """
+        Integrate the physics over ``duration_s`` of driver time.
+
         Integrate the physics over ``duration_s`` of driver time: whole substeps now, the
         rest owed to the next call (``clock.SubstepClock``), so plant time keeps driver time.
         """
@@ -361,10 +363,7 @@ class BenchPlant:
             self._read_thermocouple()
 
     def _read_thermocouple(self) -> None:
-        """
-        The KMeter's new conversion: the junction plus the PWM pickup, its noise and
-        resolution.
-        """
+        """Return the KMeter's new conversion: the junction plus pickup, noise and resolution."""
         s = self.params.sensors
         raw = self._junction_c + self._drift_c + self._rng.gauss(0.0, s.thermocouple_noise_c)
         self.thermocouple_raw_c = quantise(raw, s.thermocouple_resolution_c)

@@ -25,6 +25,8 @@ NUMBER_MAX = 1e9
 
 def read_text(path: str | Path, error: type[Exception]) -> tuple[str, str]:
     """
+    Read the text of ``path``; return it and the encoding it was read in.
+
     The text of ``path`` and the encoding it was read in: UTF-8 (its BOM dropped), UTF-16 with
     a BOM, else ``error`` naming the file (a binary file is not text).
     """
@@ -55,7 +57,7 @@ def _no_constant(name: str) -> float:
 
 
 def read_json(path: str | Path, error: type[Exception], what: str) -> Any:
-    """The JSON document of ``path`` (``what`` names it in messages), checked by ``check_json``."""
+    """Read the JSON document of ``path`` (``what`` names it in messages), with ``check_json``."""
     path = Path(path)
     text, _ = read_text(path, error)
     try:
@@ -70,6 +72,8 @@ def read_json(path: str | Path, error: type[Exception], what: str) -> Any:
 
 def check_json(path: Path, data: Any, error: type[Exception]) -> None:
     """
+    Refuse a document nested too deep or holding too large a number.
+
     Refuse a document nested deeper than JSON_DEPTH_MAX or holding a number beyond NUMBER_MAX,
     naming where (``$.surfaces[0][3]``).
     """

@@ -161,7 +161,7 @@ class ForcSurface:
 
 def forc_from_density(nodes: Sequence[float], density) -> np.ndarray:
     """
-    FORC nodes F(t_a, t_b) of a density mu(alpha, beta) (callable), by 2-D quadrature.
+    Return the FORC nodes F(t_a, t_b) of a density mu(alpha, beta) by 2-D quadrature.
 
     For synthetic models and tests: the integral over the triangle {t_b <= beta <=
     alpha <= t_a}, with a 40-point Gauss rule per cell.

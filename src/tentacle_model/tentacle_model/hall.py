@@ -83,7 +83,7 @@ class HallCalibration:
         return np.polyval(self.coefficients[name], voltage)
 
     def angles_rad(self, volts: np.ndarray) -> np.ndarray:
-        """The six joints' angles (JOINT_NAMES order) from their sensors' volts."""
+        """Return the six joints' angles (JOINT_NAMES order) from their sensors' volts."""
         return np.array([float(self.angle_rad(joint, v)) for joint, v in zip(JOINT_NAMES, volts)])
 
     def save(self, path: str | Path) -> None:
@@ -117,6 +117,8 @@ class HallCalibration:
 
 def read_points(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """
+    Read calibration points from a CSV of ``axis,angle_deg,volts`` rows.
+
     Calibration points from a CSV of ``axis,angle_deg,volts`` rows (a header line is
     allowed): axis -> (volts, angles rad). Errors name the file and the line.
     """

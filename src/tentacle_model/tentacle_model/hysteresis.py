@@ -78,7 +78,7 @@ def _illinois(g, a: float, ga: float, b: float, gb: float, tolerance: float) -> 
 
 
 def _load_weights(loads: list[float], load_n: float | None) -> tuple[int, int, float]:
-    """Indices and weight of the two surfaces bracketing ``load_n`` (clamped)."""
+    """Return the indices and weight of the two surfaces bracketing ``load_n`` (clamped)."""
     if len(loads) == 1 or load_n is None or not math.isfinite(load_n):
         return 0, 0, 0.0
     if load_n <= loads[0]:
@@ -160,6 +160,8 @@ class PreisachModel:
                   provenance: Provenance | None = None,
                   measured_tops: Sequence[float] | None = None) -> "PreisachModel":
         """
+        Build a model from FORC increments.
+
         Model from FORC increments ``forc[i, j] = F(alpha[i], beta[j])`` (NaN above the
         diagonal), or ``forc[k, i, j]`` at ``loads_n[k]``.
         """
@@ -190,7 +192,7 @@ class PreisachModel:
     # --- state -----------------------------------------------------------------------------
     @property
     def extrema(self) -> list[float]:
-        """The stored alternating extrema (temperatures, degC), the current input last."""
+        """Return the stored alternating extrema in degC, the current input last."""
         return list(self._state.points)
 
     def reset(self, temperature_c: float) -> float:
@@ -201,6 +203,8 @@ class PreisachModel:
 
     def set_load_shift(self, shift_k_per_load: float, reference_load: float) -> None:
         """
+        Interpolate between loads by a temperature shift of ``shift_k_per_load``.
+
         Interpolate between loads by a temperature shift of ``shift_k_per_load`` K per unit of
         load from ``reference_load`` (the surfaces must have been identified on that effective
         temperature); 0 returns to strain blending.
@@ -213,10 +217,7 @@ class PreisachModel:
         self.load_shift_k, self.reference_load = float(shift_k_per_load), float(reference_load)
 
     def set_reversible(self, per_k: Sequence[float], reference_c: float) -> None:
-        """
-        Add ``per_k[k]`` * (T - ``reference_c``) to load k's strain: the reversible part
-        (1/K).
-        """
+        """Add ``per_k[k]`` * (T - ``reference_c``) to load k's strain: its reversible part."""
         values = [float(x) for x in per_k]
         if len(values) != len(self.surfaces) or not all(math.isfinite(x) for x in values) \
                 or not math.isfinite(reference_c):
@@ -274,10 +275,7 @@ class PreisachModel:
 
     # --- inverse ------------------------------------------------------------------------------
     def _segment_strain(self, f, load_n, T):
-        """
-        Strain at effective temperature ``T`` on a path segment (``f``: its Preisach part per
-        load).
-        """
+        """Return the strain at effective temperature ``T`` on a path segment."""
         k0, k1, w = self._weights(load_n)
         real = T + self._shift(load_n)
         e0 = self.offsets[k0] + f(k0, T) + self._reversible(k0, real)
@@ -285,10 +283,7 @@ class PreisachModel:
                                                          + self._reversible(k1, real))
 
     def saturation_strains(self, load_n: float | None = None) -> tuple[float, float]:
-        """
-        Strain at saturated martensite and austenite (the grid's ends): the ends of any monotone
-        path.
-        """
+        """Return the strains at saturated martensite and austenite: any monotone path's ends."""
         k0, k1, w = self._weights(load_n)
         shift = self._shift(load_n)
         ends = []
@@ -301,6 +296,8 @@ class PreisachModel:
     def inverse_detail(self, strain_ref: float, load_n: float | None = None, *,
                        tolerance: float = 1e-7) -> InverseResult:
         """
+        Return the temperature that takes the current state to ``strain_ref``, with detail.
+
         Temperature that takes the current state to ``strain_ref`` by monotone heating or
         cooling (whichever the target needs); the state is not changed.
         """
@@ -336,15 +333,14 @@ class PreisachModel:
         return InverseResult(end, high if upward else low, True, low, high)
 
     def inverse(self, strain_ref: float, load_n: float | None = None) -> float:
-        """
-        Temperature (degC) that reaches ``strain_ref`` from the current state (state
-        untouched).
-        """
+        """Return the temperature (degC) that reaches ``strain_ref`` from the current state."""
         return self.inverse_detail(strain_ref, load_n).temperature_c
 
     def slope(self, load_n: float | None = None, delta_c: float = 0.25,
               upward: bool | None = None) -> float:
         """
+        Return d(strain)/dT from the current state, 1/K.
+
         d(strain)/dT from the current state, 1/K, heating (``upward``) or cooling;
         default: the current direction. The state is not changed (gain scheduling).
         """

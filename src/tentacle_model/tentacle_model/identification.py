@@ -28,7 +28,7 @@ class IdentificationError(ValueError):
 
 
 def grid_nodes(beta0: float = 25.0, alpha0: float = 64.0, step: float = 3.0) -> np.ndarray:
-    """The thesis's Preisach grid: beta0..alpha0 in ``step`` (14 nodes by default)."""
+    """Return the thesis's Preisach grid: beta0..alpha0 in ``step`` (14 nodes by default)."""
     count = int(round((alpha0 - beta0) / step)) + 1
     return beta0 + step * np.arange(count)
 
@@ -46,10 +46,7 @@ def constant_holds(duty: np.ndarray, tolerance: float = 1e-6) -> list[tuple[int,
 
 @dataclass
 class ReversalCurve:
-    """
-    One first-order reversal curve: reversal at ``reversal_c`` with strain
-    ``reversal_strain``.
-    """
+    """One first-order reversal curve: reversal at ``reversal_c``, strain ``reversal_strain``."""
 
     reversal_c: float
     reversal_strain: float
@@ -185,7 +182,7 @@ def _curve_value(curve: ReversalCurve, temperature: float) -> float:
 def forc_surface(curves: list[ReversalCurve], nodes: np.ndarray, *, cooling: bool, where: str,
                  max_gap_steps: float = 2.0) -> np.ndarray:
     """
-    FORC nodes from fitted reversal curves, interpolated in the reversal temperature.
+    Return the FORC nodes from fitted reversal curves, interpolated in reversal temperature.
 
     Cooling: ``F[i, j] = F(alpha=t_i, beta=t_j)`` from curves reversing at alpha.
     Heating: ``G[i, j] = G(beta=t_j, alpha=t_i)`` from curves reversing at beta.
@@ -259,6 +256,8 @@ def consistent_surface(forc: np.ndarray) -> np.ndarray:
 @dataclass
 class LoadData:
     """
+    One load level's recording.
+
     One load level's recording: times (s after ``origin_ns``), thermocouple (degC), strain,
     applied duty.
     """
@@ -358,6 +357,8 @@ def cell_fractions(temperature: np.ndarray, nodes: np.ndarray,
 
 def branch_temperatures(d: LoadData) -> tuple[float, float]:
     """
+    Return where a history transforms: its heating and cooling branch's temperatures.
+
     Where a history transforms: its heating and its cooling branch's median temperature at
     half the strain's range (the branches: samples with the temperature rising, falling).
     """
@@ -375,12 +376,14 @@ def branch_temperatures(d: LoadData) -> tuple[float, float]:
 
 
 def transformation_temperature(d: LoadData) -> float:
-    """The mean of ``branch_temperatures``."""
+    """Return the mean of ``branch_temperatures``."""
     return float(np.mean(branch_temperatures(d)))
 
 
 def clausius_clapeyron_shift(data: list[LoadData], branch: str = "both") -> float:
     """
+    Return the Clausius-Clapeyron shift: K per unit of load.
+
     K per unit of load by which the transformation moves (Clausius-Clapeyron): the slope of
     the transformation temperature against the load, least squares over the loads; ``branch``
     heating or cooling: that branch's alone (a model shifts both by one slope).
@@ -498,6 +501,8 @@ def identify_least_squares(data: list[LoadData], nodes: np.ndarray, *,
 
 def replay(model: PreisachModel, d: LoadData) -> np.ndarray:
     """
+    Replay ``model``'s strain along ``d``'s temperatures at its load.
+
     ``model``'s strain along ``d``'s temperatures at its load, from saturation (as
     identification assumes); ``model``'s own state is left as it was.
     """

@@ -21,6 +21,8 @@ from .hysteresis import (FILE_FORMAT, FILE_VERSION, MODEL_INPUTS, DualPreisachMo
 
 def _numbers(path: Path, field: str, value, *, nulls: bool = False) -> list[float]:
     """
+    Read a JSON list of finite numbers; else ModelError naming the field.
+
     A JSON list of finite numbers (``null`` where ``nulls``, as NaN); else ModelError naming the
     field.
     """
@@ -41,6 +43,8 @@ def _numbers(path: Path, field: str, value, *, nulls: bool = False) -> list[floa
 
 def _surfaces(path: Path, field: str, value, count: int, size: int) -> list[list[list[float]]]:
     """
+    Read ``count`` lower-triangular ``size`` x ``size`` grids of finite numbers.
+
     ``count`` lower-triangular ``size`` x ``size`` grids of finite numbers (``null`` above the
     diagonal, where a FORC has no point).
     """
@@ -69,6 +73,8 @@ NOTE_SHAPES = {"input_estimate": dict, "held_out_rmse_pct": dict, "load_shift_by
 
 def load_model(path: str | Path) -> PreisachModel:
     """
+    Read a model file, refusing anything malformed with the file and field named.
+
     Read a model file; refuses other formats and versions, and any field that is missing,
     mistyped, the wrong size or not finite, with a message naming the file and the field. A model
     that loads predicts finite strains over its whole input range.
@@ -160,10 +166,7 @@ def load_model(path: str | Path) -> PreisachModel:
 
 
 def _check_predicts_finite(path: Path, model: PreisachModel) -> None:
-    """
-    A major loop at every load: finite strains, or the file is refused (its numbers
-    overflow).
-    """
+    """Check a major loop at every load: finite strains, or the file is refused."""
     lo, hi = float(model.nodes[0]), float(model.nodes[-1])
     loop = np.concatenate([np.linspace(lo, hi, 40), np.linspace(hi, lo, 40)])
     with np.errstate(all="ignore"):

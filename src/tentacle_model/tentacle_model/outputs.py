@@ -1,6 +1,5 @@
 """
-Output files that are never lost: written whole or not at all, and never over a file by
-accident.
+Output files that are never lost: written whole or not at all, never over one by accident.
 
 Every file the stack writes for a user (models, calibrations, reports, summaries, metrics) goes
 through ``write_text``: the text goes to a temporary file in the same folder, is flushed to the
@@ -23,6 +22,8 @@ class OutputError(ValueError):
 
 def check_output(path: str | Path, *, force: bool, option: str = "--out") -> Path:
     """
+    Return ``path`` if a file may be written there.
+
     ``path`` if a file may be written there: not a folder, its folder existing, and not an
     existing file unless ``force``. ``option`` names the command-line option in the message.
     """
@@ -41,6 +42,8 @@ def check_output(path: str | Path, *, force: bool, option: str = "--out") -> Pat
 
 def write_text(path: str | Path, text: str) -> Path:
     """
+    Write ``text`` into ``path`` atomically.
+
     ``text`` into ``path`` atomically: a temporary file beside it, flushed and synced, then
     renamed over it. On any failure (ENOSPC, EFBIG, a kill) the old file is untouched and the
     temporary one removed; the error is an OutputError that names ``path``.
@@ -71,6 +74,8 @@ def write_text(path: str | Path, text: str) -> Path:
 
 def _mode_for(path: Path) -> int:
     """
+    Return the replaced file's permissions, or a new file's.
+
     The replaced file's permissions, or a new file's (0666 less the umask): mkstemp's 0600 would
     make a model unreadable to the lab's other accounts.
     """

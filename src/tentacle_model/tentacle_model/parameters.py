@@ -26,7 +26,7 @@ class ParameterError(ValueError):
 
 def bounded(*, low: float | None = None, high: float | None = None, doc: str = "",
             default: Any = dataclasses.MISSING) -> Any:
-    """A dataclass field with an inclusive numeric range checked on load."""
+    """Return a dataclass field with an inclusive numeric range checked on load."""
     metadata = {"low": low, "high": high, "doc": doc}
     if default is dataclasses.MISSING:
         return dataclasses.field(metadata=metadata)

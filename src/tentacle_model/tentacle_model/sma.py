@@ -93,6 +93,8 @@ class SpringParams:
 @dataclass(frozen=True)
 class TransformationParams:
     """
+    Zero-stress major-branch temperatures, the stress rate and the grains' kinetics.
+
     Zero-stress major-branch temperatures (degC, as a DSC or datasheet gives them), the
     stress rate, and the grain ensemble's microstructure and kinetics.
     """
@@ -119,7 +121,7 @@ class TransformationParams:
 
 
 def _cosine_branch_inverse(remaining: np.ndarray, shape: float) -> np.ndarray:
-    """s in [0, 1] where (1 + cos(pi s^q)) / 2 equals ``remaining``."""
+    """Return the fraction in [0, 1] at which (1 + cos(pi s^q)) / 2 equals ``remaining``."""
     return (np.arccos(np.clip(2.0 * remaining - 1.0, -1.0, 1.0)) / np.pi) ** (1.0 / shape)
 
 
@@ -287,6 +289,8 @@ _KELVIN = 273.15
 def still_air_h_w_m2k(diameter_m: float, surface_c, ambient_c: float, emissivity: float,
                       convection_factor: float = 1.0):
     """
+    Return h of a horizontal wire in still air: convection plus radiation.
+
     h of a horizontal wire in still air: natural convection by Churchill & Chu (1975),
     Nu = (0.60 + 0.387 Ra^(1/6) / (1 + (0.559 / Pr)^(9/16))^(8/27))^2 (valid 1e-5 < Ra < 1e12),
     with the air's properties at the film temperature, plus linearised radiation
@@ -320,6 +324,8 @@ def wire_heat_capacity_j_k(spring: SpringParams, thermal: ThermalParams) -> floa
 def wire_conductance_w_k(spring: SpringParams, thermal: ThermalParams, surface_c, ambient_c: float,
                          extension_m=0.0):
     """
+    Return the hA of a spring's wire to ambient.
+
     hA of a spring's wire to ambient: ``still_air_h_w_m2k`` (with the file's convection factor)
     over its surface, growing as the coils open (hA (1 + k_L delta), eq. E.7).
     """
@@ -330,6 +336,8 @@ def wire_conductance_w_k(spring: SpringParams, thermal: ThermalParams, surface_c
 
 class SmaWire:
     """
+    The heated wire of one spring or of ``count`` springs.
+
     The heated wire of one spring (``count=None``: floats) or of ``count`` springs (arrays):
     lumped temperature and martensite fraction.
 
@@ -361,15 +369,12 @@ class SmaWire:
         return float(xi[0]) if self._scalar else xi
 
     def conductance_w_k(self, extension_m):
-        """hA to ambient now, W/K (``wire_conductance_w_k``)."""
+        """Return the wire's hA to ambient now, W/K (``wire_conductance_w_k``)."""
         return wire_conductance_w_k(self.spring, self.thermal, self.temperature_c, self.ambient_c,
                                     extension_m)
 
     def step(self, dt: float, power_w, shear_stress_pa, extension_m):
-        """
-        Advance ``dt`` s with ``power_w`` W of Joule heat per wire; returns the new
-        fractions.
-        """
+        """Advance ``dt`` s with ``power_w`` W of Joule heat per wire; return the new fractions."""
         xi = self.xi
         convected_w = self.conductance_w_k(extension_m) * (self.temperature_c - self.ambient_c)
         heated = self.temperature_c + dt * (power_w - convected_w) / self.heat_capacity_j_k
@@ -382,6 +387,8 @@ class SmaWire:
 
 def detwinned_share(spring: SpringParams, shear_stress_pa):
     """
+    Return g(tau), the detwinned share.
+
     g(tau): 0 below the detwinning start stress, 1 above its finish, cosine between
     (a float, or one per spring).
     """
@@ -418,7 +425,7 @@ class SpringMechanics:
         return self._delta_l * xi * detwinned_share(self.spring, shear_stress_pa)
 
     def extension_m(self, force_n: float, xi: float) -> float:
-        """Static extension under ``force_n``."""
+        """Return the static extension under ``force_n``."""
         tau = self.spring.shear_stress_pa(force_n)
         return force_n * self.compliance_m_n(xi) + self.free_extension_m(xi, tau)
 

@@ -1,4 +1,6 @@
 """
+The Preisach model's memory: the staircase of alternating input extrema.
+
 The Preisach model's memory: the staircase of alternating input extrema, with the wiping-out
 rule and prefix sums of its closed trapezoids (eq. 2.13), so that an update costs O(1) surface
 evaluations.

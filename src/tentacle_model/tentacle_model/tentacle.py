@@ -180,6 +180,8 @@ class TentaclePlant:
     # --- geometry ---------------------------------------------------------------------
     def spring_geometry(self) -> tuple[np.ndarray, np.ndarray]:
         """
+        Return each spring's length and its derivative by its joint's angles.
+
         (lengths (12,), ∂length/∂θ (12, 2)): each spring's end-to-end distance and its
         derivative by its joint's θ_x and θ_y, from the section above at R_x(θ_x) R_y(θ_y).
         """
@@ -205,6 +207,8 @@ class TentaclePlant:
 
     def extensions_m(self, length_m: np.ndarray | None = None) -> np.ndarray:
         """
+        Return each spring's extension.
+
         Each spring's extension: the preload plus its length's change from the mounted one
         (at ``length_m`` when given, else at the present angles).
         """
@@ -227,6 +231,8 @@ class TentaclePlant:
     # --- dynamics ---------------------------------------------------------------------
     def advance(self, duration_s: float) -> None:
         """
+        Integrate ``duration_s`` of driver time in whole thermal steps.
+
         Integrate ``duration_s`` of driver time in whole thermal steps, the rest owed to the
         next call (``clock.SubstepClock``), so plant time keeps driver time.
         """
@@ -260,6 +266,8 @@ class TentaclePlant:
 
     def torque_nm(self) -> tuple[np.ndarray, np.ndarray]:
         """
+        Return each joint's torque without damping and each spring's force.
+
         (each joint's torque without damping, each spring's force) at the present angles,
         phase and stress: the tensions' virtual work plus the weight.
         """
@@ -303,6 +311,8 @@ class TentaclePlant:
                            rng: np.random.Generator
                            | None = None) -> tuple[np.ndarray, np.ndarray]:
         """
+        Return calibration points at ``count`` angles over the joint range.
+
         (volts, angles rad) at ``count`` angles over the joint range, as a user would take
         them; with the filtered sensor's noise (500-sample average) when ``rng`` is given.
         The shipped config/hall_calibration.json is the degree-5 fit of 13 noise-free points.
@@ -318,6 +328,8 @@ class TentaclePlant:
 
 def tip_positions_m(angles_rad: np.ndarray, section_length_m: float) -> np.ndarray:
     """
+    Return the tip positions of the three Hooke joints (forward kinematics).
+
     Forward kinematics of the three Hooke joints (eq. 4.3 per section, chained):
     angles (N, 6) as x1 y1 x2 y2 x3 y3 -> tip positions (N, 3), base at the origin, z up.
     """

@@ -67,10 +67,7 @@ class ThermalModel:
         return self.l0_m + self.max_extension_m - np.asarray(strain) * self.l0_m
 
     def capacity_j_k(self, temperature_c):
-        """
-        C(T): sensible, plus the latent part inside the transformation range (float or
-        array).
-        """
+        """Return C(T): sensible, plus the latent part inside the transformation range."""
         inside = (temperature_c >= self.transformation_low_c) & (temperature_c
                                                                  <= self.transformation_high_c)
         return self.heat_capacity_j_k + self.latent_heat_capacity_j_k * inside
@@ -88,16 +85,13 @@ class ThermalModel:
         return target + (temperature_c - target) * decay
 
     def pickup_step_c(self, pickup_c: float, drive_a: float, dt_s: float) -> float:
-        """
-        The pickup offset after ``dt_s`` of ``drive_a`` (``PickupDrive``): exact for a constant
-        drive.
-        """
+        """Return the pickup offset after ``dt_s`` of ``drive_a``: exact for a constant drive."""
         target = self.pickup_c_per_a * drive_a
         return target + (pickup_c - target) * math.exp(-dt_s / max(self.pickup_time_constant_s,
                                                                    1e-6))
 
     def pickup_series_c(self, drive_a: np.ndarray, dt_s: np.ndarray) -> np.ndarray:
-        """The pickup offset along a record's drive (zero at its start, as after a rest)."""
+        """Return the pickup offset along a record's drive (zero at its start, as after a rest)."""
         out = np.zeros(drive_a.shape)
         if self.pickup_c_per_a == 0.0:
             return out
@@ -162,10 +156,7 @@ class ThermalModel:
 
 
 def running_mean(values: np.ndarray, window: int) -> np.ndarray:
-    """
-    Mean of the last ``window`` values at each index (fewer at the start), like the
-    firmware's.
-    """
+    """Return the mean of the last ``window`` values at each index, like the firmware's."""
     if window <= 1:
         return values.copy()
     sums = np.cumsum(np.concatenate(([0.0], values)))
@@ -180,6 +171,8 @@ def simulate_temperature(model: ThermalModel, power_w: np.ndarray, length_m: np.
                          pickup_drive_a: np.ndarray
                          | None = None) -> tuple[np.ndarray, np.ndarray]:
     """
+    Simulate the (actuator, sensor) temperatures under ``model``'s dynamics.
+
     (actuator, sensor) temperatures under ``model``'s dynamics, each step exact for constant
     input and capacity; the sensor is a first-order lag plus the PWM pickup (``pickup_drive_a``,
     none when None), then the firmware's running mean.
@@ -212,6 +205,8 @@ MIN_WINDOW_DUTY = 0.0005
 
 class PickupDrive:
     """
+    What drives the thermocouple's PWM pickup (App. D).
+
     What drives the thermocouple's PWM pickup (App. D): the heater's on-current while the PWM
     switches (applied duty > 0), 0 A while it does not. The on-current is not reported, so it is
     learnt from the mean current and the applied duty (``ON_CURRENT_WINDOW_S``); until it is
@@ -225,10 +220,7 @@ class PickupDrive:
         self.on_current_a = math.nan
 
     def update(self, duty: float, current_a: float, dt_s: float) -> float:
-        """
-        One sample's applied duty and mean current, ``dt_s`` after the last: the drive now
-        (A).
-        """
+        """Take one sample's applied duty and mean current, ``dt_s`` on; return the drive (A)."""
         if dt_s > 0.0 and math.isfinite(duty) and math.isfinite(current_a):
             self._samples.append((dt_s, duty * dt_s, current_a * dt_s))
             self._span_s += dt_s
@@ -261,6 +253,8 @@ THERMOCOUPLE_PERIOD_S = 0.1
 @dataclass(frozen=True)
 class ThermalRecord:
     """
+    One recording's series on the sample times t_s.
+
     One recording's series on the sample times t_s: U I (W), wire length (m), thermocouple, and
     the pickup's drive (A, ``pickup_drive_a``; None: a record without duty and current).
     """
@@ -273,6 +267,8 @@ class ThermalRecord:
 
     def blocks(self, period_s: float = THERMOCOUPLE_PERIOD_S) -> "ThermalRecord | None":
         """
+        Return the record on blocks of ``period_s``.
+
         The record on blocks of ``period_s``: mean power and length over each block, the
         reading and time at its end; None when shorter than two blocks.
         """
@@ -288,10 +284,7 @@ class ThermalRecord:
                              self.thermocouple_c[stride - 1:n:stride], mean(self.pickup_drive_a))
 
     def sensor_pickup_c(self, model: ThermalModel) -> np.ndarray:
-        """
-        The pickup in each reading (0 without a drive), as the firmware's running mean sees
-        it.
-        """
+        """Return the pickup in each reading (0 without a drive), as the running mean sees it."""
         if self.pickup_drive_a is None or model.pickup_c_per_a == 0.0:
             return np.zeros(self.t_s.shape)
         dt = self.steps_s()
@@ -319,8 +312,7 @@ def smooth_temperature(model: ThermalModel, record: ThermalRecord, *,
                        process_noise_k_per_sqrt_s: float = SMOOTHER_PROCESS_NOISE_K_PER_SQRT_S
                        ) -> np.ndarray:
     """
-    The wire's temperature at ``record.t_s``, from its thermocouple and power over the whole
-    record.
+    Return the wire's temperature at ``record.t_s``, from thermocouple and power.
 
     A fixed-interval smoother: on the thermocouple's blocks it finds the junction temperatures s
     whose firmware running mean matches the readings and whose wire temperatures
@@ -382,7 +374,7 @@ def smooth_temperature(model: ThermalModel, record: ThermalRecord, *,
 
 
 def _upper_bands(matrix, bandwidth: int) -> np.ndarray:
-    """A symmetric banded (scipy.sparse) matrix in ``solveh_banded``'s upper form."""
+    """Return a symmetric banded (scipy.sparse) matrix in ``solveh_banded``'s upper form."""
     n = matrix.shape[0]
     bands = np.zeros((bandwidth, n))
     for offset in range(bandwidth):
@@ -394,6 +386,8 @@ def _between_blocks(model: ThermalModel, record: ThermalRecord, block: ThermalRe
                     block_c: np.ndarray,
                     ambient_c: float) -> np.ndarray:
     """
+    Carry ``block_c`` (at the block ends) onto every sample of ``record``.
+
     ``block_c`` (at the block ends) carried onto every sample of ``record``: each sample steps
     the model from the previous block's end under its own power, and the step's miss at the block's
     end is spread linearly over the block, so the block ends keep the smoothed values.

@@ -21,6 +21,8 @@ def steady_states(data: LoadData, power_t: np.ndarray, voltage_v: np.ndarray,
                   current_a: np.ndarray,
                   min_hold_s: float = 30.0, tail_s: float = 8.0) -> np.ndarray:
     """
+    Return the steady states of a recording's holds.
+
     Rows (U, I, strain, T, duty): means over the last ``tail_s`` of every hold of constant duty
     at least ``min_hold_s`` long (eq. E.8's steady states); U and I sampled at ``power_t``.
     """
@@ -41,6 +43,8 @@ def fit_thermal_model(voltage_v: np.ndarray, current_a: np.ndarray, length_m: np
                       temperature_c: np.ndarray, ambient_c: float, *, pickup_c_per_a: float = 0.0,
                       pickup_drive_a: np.ndarray | None = None) -> ThermalModel:
     """
+    Fit eq. E.8 to steady-state points by least squares.
+
     Least-squares fit of eq. E.8 (scipy curve_fit) to steady-state points. With a pickup
     (``pickup_from_probes``) and each point's drive (its on-current while the PWM switched, 0 A at
     rest), the readings are E.8 plus c I_on (App. D): the pickup is taken off before the fit.
@@ -82,17 +86,14 @@ PICKUP_PROBE_TAIL_S = 100.0
 
 
 def hold_on_current_a(current_a, duty):
-    """
-    A hold's on-current (the pickup's drive there): its mean current over its duty; 0 A at
-    rest.
-    """
+    """Return a hold's on-current (the pickup's drive): mean current over duty; 0 A at rest."""
     current_a, duty = np.asarray(current_a, float), np.asarray(duty, float)
     return np.where(duty > 0.0, current_a / np.where(duty > 0.0, duty, 1.0), 0.0)
 
 
 def pickup_from_probes(states: np.ndarray, model: ThermalModel) -> tuple[float, int]:
     """
-    The thermocouple's PWM pickup, degC per A of on-current, and the probes it rests on.
+    Return the thermocouple's PWM pickup (degC per A of on-current) and its probes.
 
     ``states``: ``steady_states`` rows (U, I, strain, T, duty) of one record in time order, with
     ``PICKUP_PROBE_HOLD_S`` and ``PICKUP_PROBE_TAIL_S``. Each probe (0 < duty <= the probe's
@@ -117,6 +118,8 @@ def fit_thermal_dynamics(model: ThermalModel, records: list[ThermalRecord],
                          sensor_average_s: float = 0.0,
                          transformation_c: tuple[float, float] = (25.0, 64.0)) -> ThermalModel:
     """
+    Fit the heat capacities, the sensor lag and the pickup's time constant.
+
     Sensible and latent heat capacities, the sensor lag and (with a pickup in ``model``) the
     pickup's time constant, by least squares on the thermocouple series (each series weighted
     equally), with G(L) and the pickup's size from E.8's fit. ``sensor_average_s`` (the firmware's

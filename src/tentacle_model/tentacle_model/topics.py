@@ -1,4 +1,6 @@
 """
+The stack's topic and service names (docs/architecture.md).
+
 The stack's topic and service names (docs/architecture.md), as plain strings every package
 can read, ROS or not: the nodes create their endpoints with them, the bag readers and reports
 key their series by them.
@@ -92,6 +94,8 @@ KNOWN_TOPICS: dict[str, str] = {**BENCH_TOPICS, **TENTACLE_TOPICS}
 
 def heater_current_a(battery_current: float) -> float:
     """
+    Return the heater's current from /bench/power's ``BatteryState.current``.
+
     The heater's current from /bench/power's ``BatteryState.current``, which is negative while
     the pack discharges (sensor_msgs' convention, as the drivers publish it). The pack only ever
     discharges into the heater, so the magnitude is the current: bags recorded before the drivers

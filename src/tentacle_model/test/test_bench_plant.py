@@ -111,6 +111,8 @@ def test_major_branches_are_the_datasheet_branches_and_minor_loops_stay_inside()
 
 def assert_follows_the_outer_branch(grains: GrainEnsemble, at_c: float) -> None:
     """
+    Check that heated grains follow the outer branch.
+
     Heated on from ``at_c`` to 50 degC, the grains do what grains heated straight from cold
     do.
     """
@@ -153,6 +155,8 @@ def test_ten_cycles_between_two_temperatures_do_not_ratchet():
 
 def test_grains_transform_at_a_finite_rate():
     """
+    Grains transform at a finite rate.
+
     Past its threshold a grain takes ~grain_switch_time_s: a step far above Af is not
     instant.
     """
@@ -251,6 +255,8 @@ def test_overrides_replace_nested_values():
 @pytest.mark.parametrize("rate_hz", [40.0, 100.0, 33.0])
 def test_plant_time_keeps_driver_time_at_any_sample_rate(rate_hz):
     """
+    Plant time keeps driver time at any sample rate.
+
     40 Hz (2.5 substeps a period), 100 Hz (whole) and 33 Hz (an odd period): over 60 s of
     periods the plant lives 60 s, within one substep, and its heat input follows.
     """

@@ -14,7 +14,7 @@ NODES = np.arange(25.0, 64.0 + 1e-9, 3.0)  # the thesis's 14-node grid
 
 
 def gaussian_density(a, b):
-    """A smooth synthetic Preisach density (1/K^2), peaked near alpha 44, beta 36."""
+    """Return a smooth synthetic Preisach density (1/K^2), peaked near alpha 44, beta 36."""
     return 0.004 * np.exp(-((a - 44.0) ** 2 + (b - 36.0) ** 2) / 60.0)
 
 
@@ -74,6 +74,8 @@ _G, _W = np.polynomial.legendre.leggauss(60)
 
 def exact_forc(a, b):
     """
+    Return F(a, b) of the continuous density.
+
     F(a, b) of the continuous density: Gauss–Legendre over the triangle b <= beta <= alpha <=
     a.
     """
@@ -148,6 +150,8 @@ def test_wiping_out_and_return_point_memory(history, low, high):
 @given(st.floats(26.0, 45.0), st.floats(0.5, 8.0), st.floats(46.0, 64.0), st.floats(46.0, 64.0))
 def test_minor_loops_between_the_same_extrema_are_congruent(low, width, top_a, top_b):
     """
+    Minor loops between the same extrema are congruent.
+
     Mayergoyz congruency: after different histories, the same input oscillation between
     the same extrema gives the same strain swing.
     """
@@ -246,6 +250,8 @@ def test_a_reversible_term_adds_a_line_and_the_inverse_still_reaches_the_transfo
 
 def test_off_grid_within_one_percent_of_a_fine_hysteron_grid_of_a_narrow_niti_density():
     """
+    Off the grid, within 1 % of a fine hysteron grid of a narrow NiTi density.
+
     A ridge as narrow as the 3 K grid (transformation spread 3 K, hysteresis widths 15 +- 3 K),
     against weighted relays every 0.1 K that the model knows only at its nodes.
     """

@@ -28,6 +28,8 @@ def ramp(a, b, rate=0.5, dt=0.5):
 
 def forc_history(alphas, cold=22.0):
     """
+    Return a cooling FORC's temperature and duty marker.
+
     Temperature and a duty marker for cooling FORCs: heat (duty 1) to alpha', hold, cool (duty
     0).
     """

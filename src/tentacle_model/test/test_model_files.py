@@ -1,4 +1,6 @@
 """
+A damaged model file is refused with a ModelError naming the file and the field.
+
 A damaged model file is refused with a ModelError naming the file and the field, or loads as a
 model that predicts finite strains: never a TypeError, never a NaN strain behind a success.
 """
@@ -35,7 +37,7 @@ FIELDS = ["kind", "interpolation", "nodes_c", "loads_n", "surfaces", "offsets", 
 
 
 def mutations() -> list[tuple[str, object]]:
-    """(what, how) pairs: a field replaced, shortened or with one element spoiled."""
+    """Return (what, how) pairs: a field replaced, shortened or with one element spoiled."""
     out = [(f"{field} = {value!r}", (field, value)) for field in FIELDS for value in BAD_VALUES]
     out += [(f"{field} missing", (field, KeyError)) for field in FIELDS]
     out += [(f"{field} one short", (field, "short")) for field in

@@ -1,4 +1,6 @@
 """
+Output files: written whole or not at all.
+
 Output files: written whole or not at all, an existing one refused unless forced, a folder named
 as a file refused in one line; a full disk (a real file-size limit, in a child process) loses
 nothing.
@@ -40,6 +42,8 @@ def test_write_replaces_whole_and_keeps_the_permissions(tmp_path):
 
 def test_a_write_that_fails_for_room_leaves_the_old_file_and_no_temporary(tmp_path):
     """
+    A write that fails for room leaves the old file and no temporary.
+
     RLIMIT_FSIZE makes the kernel refuse the write past 2000 bytes (EFBIG), as a full disk
     refuses it (ENOSPC): the model written before stays byte for byte.
     """

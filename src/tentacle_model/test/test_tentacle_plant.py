@@ -20,10 +20,7 @@ def run(plant: TentaclePlant, duties, seconds: float) -> TentaclePlant:
 
 
 def warmed_at(duty: float, seconds: float = 60.0) -> TentaclePlant:
-    """
-    Every spring heated at ``duty`` with the joints held straight, as K_ff does under
-    control.
-    """
+    """Heat every spring at ``duty`` with the joints held straight, as K_ff does under control."""
     plant = TentaclePlant()
     plant.set_duties(np.full(12, duty))
     for _ in range(int(seconds / 0.1)):

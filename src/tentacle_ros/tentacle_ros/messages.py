@@ -1,4 +1,6 @@
 """
+The bench's sample messages, described once.
+
 The bench's sample messages, described once: what a driver publishes live and what a bag
 writer stores are built from the same trees, so a recorded experiment and an imported table
 carry the frame ids, units and fixed fields of a live run.
@@ -45,6 +47,8 @@ def temperature_message(h: dict, celsius: float, variance: float) -> dict:
 
 def power_message(h: dict, battery_v: float, heater_a: float) -> dict:
     """
+    Build the heater's supply as sensor_msgs/BatteryState.
+
     The heater's supply as sensor_msgs/BatteryState: discharging, so the current is negative;
     what it cannot know is NaN (the message's convention for unmeasured).
     """
@@ -60,7 +64,7 @@ def encoder_message(h: dict, spool_rad: float) -> dict:
 
 
 def joints_message(h: dict, names, positions_rad) -> dict:
-    """The tentacle's joint states (rad) on ``TENTACLE_FRAME``."""
+    """Build the tentacle's joint states (rad) on ``TENTACLE_FRAME``."""
     return {"header": {**h, "frame_id": TENTACLE_FRAME}, "name": list(names),
             "position": [float(p) for p in positions_rad]}
 
@@ -75,6 +79,8 @@ def bench_sample(h: dict, *, strain: float, displacement_m: float, temperature_c
                  temperature_variance: float, battery_v: float, heater_a: float, spool_rad: float,
                  duty: float, channel: int = 0) -> dict[str, dict]:
     """
+    Build one firmware sample as its topics' trees (topic -> tree).
+
     One firmware sample as its topics' trees (topic -> tree), in the drivers' publish order;
     ``temperature_c`` None: no valid reading, no temperature message.
     """
@@ -107,6 +113,8 @@ _DEFAULTS = {"string": "", "bool": False, "float32": 0.0, "float64": 0.0}
 
 def to_rosbags(store: Any, msgtype: str, tree: dict) -> Any:
     """
+    Build ``tree`` as an instance of ``msgtype`` from a rosbags type store.
+
     ``tree`` as an instance of ``msgtype`` from a rosbags type store; fields it does not name
     get their defaults (0, '', empty sequences).
     """

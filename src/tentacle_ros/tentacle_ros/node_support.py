@@ -1,4 +1,6 @@
 """
+ROS adapter helpers shared by every tentacle node.
+
 ROS adapter helpers shared by every tentacle node: QoS profiles, the reference subscription,
 parameter declaration, diagnostics, stamps, timers and ``spin_node``.
 
@@ -54,6 +56,8 @@ REFERENCE_OVERRIDABLE = (QoSPolicyKind.RELIABILITY, QoSPolicyKind.DURABILITY)
 
 def subscribe_reference(node: Node, topic: str, callback: Callable[[Float64], None]):
     """
+    Subscribe to the controller's reference.
+
     The controller's reference subscription: REFERENCE_QOS by default, so that a reference
     published before the controller started still arrives. Its reliability and durability take
     ROS's QoS overrides (``qos_overrides.<topic>.subscription.durability:=volatile`` hears a
@@ -111,6 +115,8 @@ def diagnostic_array(stamp: Any, name: str, level: bytes, message: str, values: 
 def publish_diagnostics(node: Node, publisher: Any, name: str, level: bytes, message: str,
                         values: dict[str, Any], hardware_id: str = "") -> bool:
     """
+    Publish ``diagnostic_array`` stamped now on ``node``'s clock.
+
     ``diagnostic_array`` stamped now on ``node``'s clock, published; nothing (False) while that
     clock has not started (sim time before the first /clock): a status stamped 0 would start a
     bag in 1970.
@@ -134,6 +140,8 @@ def stamp_ns(stamp: Any) -> int:
 
 def steady_timer(node: Node, period_s: float, callback: Callable[[], None]):
     """
+    Create a timer in wall time on the steady clock.
+
     A timer in wall time on the steady clock: for health and safety checks, and the only
     kind the EventsExecutor (``spin_node(..., events_executor=True)``) runs.
     """
@@ -142,6 +150,8 @@ def steady_timer(node: Node, period_s: float, callback: Callable[[], None]):
 
 def fix_clock_source(node: Node) -> None:
     """
+    Refuse a change of ``use_sim_time`` once ``node`` runs.
+
     Refuse a change of ``use_sim_time`` once ``node`` runs: its stamps, integrators, timeouts
     and the samples it is answering would jump from one clock to the other mid-run. The node
     starts on the clock its parameters give (``-p use_sim_time:=true``).
@@ -165,6 +175,8 @@ def fix_clock_source(node: Node) -> None:
 def spin_node(node_factory: Callable[[], Node], name: str, args: list[str] | None = None, *,
               events_executor: bool = False) -> int:
     """
+    Run a node: init, spin, clean exit on Ctrl-C, SIGTERM or a bad parameter.
+
     main() of every node: init, spin, clean exit on Ctrl-C, SIGTERM or a bad parameter
     (a node's own check, or rclpy's: wrong type, out of its range), which exits 2 with one line.
 
@@ -204,6 +216,8 @@ def _close(node: Node | None) -> None:
 def spin_nodes(node_factories: list[Callable[[], Node]], name: str,
                args: list[str] | None = None) -> int:
     """
+    Run a process of several nodes on one EventsExecutor.
+
     main() of a process of several nodes on one EventsExecutor (ROS composition's layout: each
     node keeps its own name and parameters, and a message between them or from outside is taken
     by one executor instead of waking one process per node). Errors and signals as
