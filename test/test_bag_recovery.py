@@ -42,7 +42,7 @@ def test_a_killed_recording_is_recovered_but_for_its_last_second(tmp_path):
     partial = tmp_path / "bag.partial"
     # not finished, and does not look it
     assert not bag.exists() and not (partial / "metadata.yaml").exists()
-    result = subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", "bag", "recover",
+    result = subprocess.run([sys.executable, "-m", "tentacle_experiments", "bag", "recover",
                              str(partial)],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
@@ -51,7 +51,7 @@ def test_a_killed_recording_is_recovered_but_for_its_last_second(tmp_path):
     assert stamps[-1] - stamps[0] >= 9.0, (stamps[0], stamps[-1])
     # Lost: at most the flush period (and the kill's own latency) before the kill.
     assert killed_at - stamps[-1] <= FLUSH_PERIOD_S + 0.5, killed_at - stamps[-1]
-    again = subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", "bag", "recover",
+    again = subprocess.run([sys.executable, "-m", "tentacle_experiments", "bag", "recover",
                             str(partial)],
                            capture_output=True, text=True, timeout=120)
     assert again.returncode == 2 and "already exists" in again.stderr  # never overwrites
@@ -97,7 +97,7 @@ def test_a_full_disk_stops_the_recording_with_an_error_and_a_readable_prefix(tmp
     assert "recording stopped" in text and "Traceback" not in text, text[-2000:]
     partial = tmp_path / "bag.partial"
     assert not bag.exists()
-    result = subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", "bag", "recover",
+    result = subprocess.run([sys.executable, "-m", "tentacle_experiments", "bag", "recover",
                              str(partial)],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr

@@ -11,7 +11,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def demo(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", "demo", *args],
+    return subprocess.run([sys.executable, "-m", "tentacle_experiments", "demo", *args],
                           capture_output=True,
                           text=True, timeout=60, cwd=cwd)
 
@@ -48,7 +48,7 @@ def test_out_that_is_a_file(tmp_path):
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", *args],
+    return subprocess.run([sys.executable, "-m", "tentacle_experiments", *args],
                           capture_output=True, text=True,
                           timeout=120)
 

@@ -17,7 +17,7 @@ from tentacle_model.model_files import load_model
 
 
 def cli(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "tentacle_experiments.cli", *args],
+    return subprocess.run([sys.executable, "-m", "tentacle_experiments", *args],
                           capture_output=True, text=True,
                           timeout=timeout)
 
