@@ -26,8 +26,10 @@ from pathlib import Path
 
 from tentacle_bag import set_aside, timeline_check
 from tentacle_model.bench import BenchParams, load_bench_params
-from tentacle_model.hysteresis import PreisachModel
+from tentacle_model.hysteresis import ModelError, PreisachModel
+from tentacle_model.identification import IdentificationError
 from tentacle_model.outputs import write_text
+from tentacle_model.thermal import ThermalModelError
 
 from .bench_graph_run import run_bench
 from .bench_results import BenchRun
@@ -290,8 +292,14 @@ def run_demo(out: Path, *, controllers: list[str], experiments: list[Experiment]
                                       [(e, c) for e, c in in_process if c != "pid"],
                                       model_file=model_file, **options))
         estimated_jobs = {}
+        estimated_model: dict | None = None
         if identifying is not None:
-            estimated_model = identifying.estimated.result()
+            try:
+                estimated_model = identifying.estimated.result()
+            except (ThermalModelError, IdentificationError, ModelError) as error:
+                # one comparison lost, not the demo: the report says why
+                estimated_model = {"error": str(error)}
+        if estimated_model is not None and "error" not in estimated_model:
             estimated_jobs = submit_in_process(pool, out, plan, [(e, c) for e, c in plan
                                                                  if (e.name,
                                                                      c) in ESTIMATED_INPUT_RUNS],
@@ -302,7 +310,7 @@ def run_demo(out: Path, *, controllers: list[str], experiments: list[Experiment]
         identification = scores() if scores is not None else None
         estimated = ({"model": estimated_model,
                       "runs": [job.result() for job in estimated_jobs.values()]}
-                     if identifying is not None else None)
+                     if estimated_model is not None else None)
         tentacle_runs = finish_tentacle_demo(tentacle_jobs) if tentacle_jobs is not None else None
     series: dict = {}
     through_graph = run_through_graph(out, plan, graph, series if full else None,

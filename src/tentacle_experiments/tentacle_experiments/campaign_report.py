@@ -247,6 +247,9 @@ def estimated_input_lines(results: list[dict], estimated: dict | None) -> list[s
     """
     if not estimated:
         return []
+    if "error" in estimated["model"]:
+        return ["## The estimated-input model (`identify --input estimated`)", "",
+                f"Not made: {estimated['model']['error']}.", ""]
     held_out = estimated["model"]["held_out"]
     cells = ", ".join(f"{name.replace('_', ' ')} {row['rmse_pct']:.2f} %" for name,
                       row in held_out["trajectories"].items())

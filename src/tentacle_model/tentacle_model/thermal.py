@@ -337,6 +337,12 @@ def smooth_temperature(model: ThermalModel, record: ThermalRecord, *,
     if model.pickup_c_per_a > 0.0 and record.pickup_drive_a is None:
         raise ThermalModelError("the thermal model has a PWM pickup, and the record no duty and "
                                 "current to drive it")
+    missing = ~np.isfinite(record.thermocouple_c)
+    if missing.any():
+        raise ThermalModelError(
+            f"{np.count_nonzero(missing)} of {missing.size} samples have no valid thermocouple "
+            f"reading (the firmware's lost or frozen flag), the first at "
+            f"{record.t_s[missing][0]:.1f} s: the smoother needs one at every sample")
     block = record.blocks()
     if block is None:
         raise ThermalModelError(f"the record is too short to smooth ({record.t_s.size} samples)")

@@ -114,6 +114,12 @@ def test_the_smoother_refuses_what_it_cannot_use():
                           record.thermocouple_c[:3])
     with pytest.raises(ThermalModelError, match="too short"):
         smooth_temperature(TRUE, short)
+    # the firmware's lost or frozen flag: a NaN temperature in the bag
+    flagged = record.thermocouple_c.copy()
+    flagged[100:140] = np.nan
+    lost = ThermalRecord(record.t_s, record.power_w, record.length_m, flagged)
+    with pytest.raises(ThermalModelError, match=r"40 of \d+ samples have no valid thermocouple"):
+        smooth_temperature(TRUE, lost)
 
 
 PICKUP = ThermalModel(**{**TRUE.__dict__, "pickup_c_per_a": 0.3, "pickup_time_constant_s": 10.0})
