@@ -137,6 +137,31 @@ def cooling_limited_split(sample_t: np.ndarray, measured: np.ndarray, reference_
             "share": float(np.mean(limited))}
 
 
+def direction_split(sample_t: np.ndarray, measured: np.ndarray, reference_t: np.ndarray,
+                    reference: np.ndarray, t_from: float = -math.inf) -> dict[str, float] | None:
+    """
+    Return the RMS error while the reference falls and while it rises, from ``t_from`` on.
+
+    Each is sqrt(mean e²) over its own samples (the reference's slope on the samples' times;
+    samples where it holds still count in neither), and ``ratio`` is falling / rising: on a
+    sine it says how much worse the loop tracks by cooling than by heating (thesis fig. 3.11a).
+    None unless both directions have samples.
+    """
+    t = np.asarray(sample_t, dtype=float)
+    held = held_reference(t, np.asarray(reference_t, float), np.asarray(reference, float))
+    keep = (t >= t_from) & np.isfinite(held) & np.isfinite(measured)
+    if np.count_nonzero(keep) < 3:
+        return None
+    slope = np.gradient(held[keep], t[keep])
+    error = np.asarray(measured, float)[keep] - held[keep]
+    falling, rising = slope < 0.0, slope > 0.0
+    if not falling.any() or not rising.any():
+        return None
+    fall = float(np.sqrt(np.mean(error[falling] ** 2)))
+    rise = float(np.sqrt(np.mean(error[rising] ** 2)))
+    return {"falling": fall, "rising": rise, "ratio": fall / rise if rise > 0.0 else math.inf}
+
+
 def tracking_metrics(sample_t: np.ndarray, measured: np.ndarray, reference_t: np.ndarray,
                      reference: np.ndarray, *, temperature_t: np.ndarray | None = None,
                      temperature_c: np.ndarray | None = None,

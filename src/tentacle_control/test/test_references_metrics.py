@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from tentacle_control.metrics import (cooling_limited_split, count_excursions, held_reference,
+from tentacle_control.metrics import (cooling_limited_split, count_excursions, direction_split,
+                                      held_reference,
                                       tracking_metrics)
 from tentacle_control.references import ReferenceError, parse_reference
 
@@ -73,3 +74,17 @@ def test_cooling_limited_split_counts_only_duty_zero_samples_above_the_reference
     assert split["rest"] == pytest.approx(np.sqrt((4 + 1 + 0 + 4) / 7))
     assert split["rmse"] ** 2 == pytest.approx(split["cooling_limited"] ** 2 + split["rest"] ** 2)
     assert cooling_limited_split(t, measured, t, reference, duty_t, duty, t_from=100.0) is None
+
+
+def test_direction_split_weighs_the_falling_and_the_rising_samples_on_their_own():
+    t = np.linspace(0.0, 20.0, 2001)
+    reference = np.sin(2 * np.pi * t / 10.0)
+    falling = np.gradient(reference, t) < 0.0
+    # 3x the error while the reference falls, as a cooling-limited loop would
+    measured = reference + np.where(falling, 0.03, 0.01)
+    split = direction_split(t, measured, t, reference, t_from=2.0)
+    assert split["falling"] == pytest.approx(0.03, rel=1e-6)
+    assert split["rising"] == pytest.approx(0.01, rel=1e-6)
+    assert split["ratio"] == pytest.approx(3.0, rel=1e-6)
+    steps = np.where(t < 10.0, 1.0, 1.5)
+    assert direction_split(t, steps, t, np.where(t < 10.0, 1.0, 1.5), t_from=11.0) is None

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from tentacle_bag import first_duty, read_bag
-from tentacle_control.metrics import (SETTLING_BAND, cooling_limited_split,
+from tentacle_control.metrics import (SETTLING_BAND, cooling_limited_split, direction_split,
                                       held_reference, recovery_metrics,
                                       reference_steps, tracking_metrics)
 from tentacle_control.references import Reference, parse_reference
@@ -185,6 +185,8 @@ def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
             s["strain_t"][window], s["strain"][window], reference_t, reference, s["duty_t"],
             s["duty"],
             t_from=t0 + lead_s)
+    result["rmse_by_direction_after_lead"] = direction_split(
+        s["strain_t"][window], s["strain"][window], reference_t, reference, t_from=t0 + lead_s)
     diagnostics = read_bag(bag_dir, ["/diagnostics"])
     result["loop_latency"] = loop_latency(diagnostics)
     result.update(wire_peaks(s, diagnostics, true_peak_c))

@@ -66,9 +66,10 @@ class HeatingGrid:
         return float(self.strain.max() - self.strain[0])
 
 
-def heating_grid(load_n: float = 2.5, top_duty: float = 0.2, dwell_s: float = 45.0) -> HeatingGrid:
+def heating_grid(load_n: float = 2.5, top_duty: float = 0.2, dwell_s: float = 45.0,
+                 params: Path | None = None) -> HeatingGrid:
     """E.2's procedure: each duty held ``dwell_s`` (the thesis waited 45 s), then one reading."""
-    plant = BenchPlant(load_bench_params(load_n=load_n))
+    plant = BenchPlant(load_bench_params(params, load_n=load_n))
     firmware = bench_firmware(plant)
     duties = np.arange(0.0, top_duty + 1e-9, GRID_STEP)
     rows = []
@@ -123,20 +124,27 @@ def sensitivity_rows(grid: HeatingGrid) -> list[Row]:
                 1.2 <= peak_strain <= 1.6)]
 
 
-def steady_temperature_row(duty: float = 0.061, seconds: float = 300.0) -> Row:
-    firmware = bench_firmware(BenchPlant(load_bench_params()))
+def steady_temperature_c(params: Path | None = None, duty: float = 0.061,
+                         seconds: float = 300.0) -> float:
+    """Return the thermocouple's mean over the last 45 s of a long hold at ``duty``."""
+    firmware = bench_firmware(BenchPlant(load_bench_params(params)))
     readings = [s.thermocouple_c for s in play_program(firmware, [(duty, seconds)])]
-    reading = float(np.mean(readings[-45 * 40:]))  # fig. 2.17a: 45 s of readings
+    return float(np.mean(readings[-45 * 40:]))  # fig. 2.17a: 45 s of readings
+
+
+def steady_temperature_row(params: Path | None = None) -> Row:
+    reading = steady_temperature_c(params)
     return Row("6.1 % duty -> thermocouple", "40.7 +- 2 degC (fig. 2.17a)", f"{reading:.1f} degC",
                abs(reading - 40.7) <= 2.0)
 
 
-def settling_row(duty_from: float = 0.06, duty_to: float = 0.0675) -> Row:
-    """Time to come and stay within 0.25 K (the thermocouple's step) after a 0.75 % grid step."""
-    final = BenchPlant(load_bench_params())
+def grid_step_settling_s(params: Path | None = None, duty_from: float = 0.06,
+                         duty_to: float = 0.0675) -> float:
+    """Return the time to come and stay within 0.25 K (a reading's step) after a grid step."""
+    final = BenchPlant(load_bench_params(params))
     final.set_duty(duty_to)
     final.advance(400.0)
-    plant = BenchPlant(load_bench_params())
+    plant = BenchPlant(load_bench_params(params))
     plant.set_duty(duty_from)
     plant.advance(400.0)
     plant.set_duty(duty_to)
@@ -146,16 +154,20 @@ def settling_row(duty_from: float = 0.06, duty_to: float = 0.0675) -> Row:
         times.append((k + 1) * 0.1)
         temps.append(plant.temperature_c)
     outside = np.abs(np.array(temps) - final.temperature_c) > 0.25
-    settled = float(times[int(np.flatnonzero(outside)[-1]) + 1]) if outside.any() else 0.0
+    return float(times[int(np.flatnonzero(outside)[-1]) + 1]) if outside.any() else 0.0
+
+
+def settling_row(params: Path | None = None) -> Row:
+    settled = grid_step_settling_s(params)
     return Row("settling within 0.25 K after a 0.75 % duty step", "20-45 s (E.2: ~30 s)",
                f"{settled:.1f} s",
                20.0 <= settled <= 45.0)
 
 
-def current_heating(current_a: float, load_n: float = 2.5,
-                    seconds: float = 120.0) -> dict[str, np.ndarray]:
+def current_heating(current_a: float, load_n: float = 2.5, seconds: float = 120.0,
+                    params: Path | None = None) -> dict[str, np.ndarray]:
     """Constant average current from cold (fig. 3.15): thermocouple, wire and strain per sample."""
-    plant = BenchPlant(load_bench_params(load_n=load_n))
+    plant = BenchPlant(load_bench_params(params, load_n=load_n))
     firmware = bench_firmware(plant)
     period = 1.0 / plant.params.sensors.sample_rate_hz
     rows = []
@@ -173,9 +185,10 @@ def _at_strain(trace: dict[str, np.ndarray], key: str, strain: float) -> float:
     return float(trace[key][k]) if k is not None else math.nan
 
 
-def rate_rows(stroke: float, cold: float) -> list[Row]:
+def rate_rows(stroke: float, cold: float, params: Path | None = None) -> list[Row]:
     mid = cold + MID_STROKE * stroke
-    slow, fast = current_heating(0.5), current_heating(3.0, seconds=20.0)
+    slow = current_heating(0.5, params=params)
+    fast = current_heating(3.0, seconds=20.0, params=params)
     sensor_shift = _at_strain(slow, "thermocouple", mid) - _at_strain(fast, "thermocouple", mid)
     wire_shift = abs(_at_strain(slow, "wire", mid) - _at_strain(fast, "wire", mid))
     return [Row("heating at 3.0 A vs 0.5 A: thermocouple at mid-stroke lower by",
@@ -186,9 +199,9 @@ def rate_rows(stroke: float, cold: float) -> list[Row]:
                 f"{wire_shift:.2f} K", wire_shift <= 1.0)]
 
 
-def load_shift_row(grids: dict[float, HeatingGrid]) -> Row:
+def load_shift_row(grids: dict[float, HeatingGrid], params_file: Path | None = None) -> Row:
     """Mid-stroke wire temperature against load, next to the Clausius–Clapeyron prediction."""
-    params = load_bench_params()
+    params = load_bench_params(params_file)
     mids = {}
     for load, grid in grids.items():
         share = (grid.strain - grid.cold) / grid.stroke
@@ -215,9 +228,9 @@ def _ramp(grains: GrainEnsemble, tau: float, start_c: float, end_c: float,
     return float(grains.xi[0])
 
 
-def memory_rows() -> list[Row]:
+def memory_rows(params_file: Path | None = None) -> list[Row]:
     """Return-point memory and cycling drift of the transformation, in strain (eq. 2.18) units."""
-    params = load_bench_params()
+    params = load_bench_params(params_file)
     tau = params.spring.shear_stress_pa(2.5)
     # strain per unit of xi (detwinned)
     stroke = params.spring.transformation_extension_m / params.strain.l0_m
@@ -348,26 +361,32 @@ def weight_row(hold_s: float = 60.0) -> Row:
                all(rise > 0.0 and abs(angle) > 15.0 for angle, rise in rises))
 
 
-def _pid_settling_s(spec: str, out_dir: Path, hold_s: float) -> list[float]:
+def pid_run(spec: str, out_dir: Path, lead_s: float, hold_s: float,
+            params: Path | None = None) -> dict:
     """
-    Return the settling time of each step of ``spec`` under the bench PID, in process.
+    Run the bench PID (config/bench_pid.yaml) on ``spec`` in process; return its metrics.
 
-    Settling time of each step of ``spec`` under the bench PID (config/bench_pid.yaml), in
-    process; inf for a step that never settles.
+    ``params``: the plant's parameter file (None: the shipped bench.yaml).
     """
     from .bench_inprocess import run_bench_inprocess
     from .bench_results import BenchRun
     run = BenchRun(name=spec.replace(":", "_"),
-                   reference=parse_reference(spec, lead_s=60.0, hold_s=hold_s),
-                   controller="pid")
-    return [math.inf if t is None else float(t)
-            for t in run_bench_inprocess(run, out_dir / run.name)["settling_time_s"]]
+                   reference=parse_reference(spec, lead_s=lead_s, hold_s=hold_s),
+                   controller="pid", plant_params=params)
+    return run_bench_inprocess(run, out_dir / run.name)
 
 
-def pid_step_rows(out_dir: Path) -> list[Row]:
+def _pid_settling_s(spec: str, out_dir: Path, hold_s: float,
+                    params: Path | None = None) -> list[float]:
+    """Return each step's settling time under the bench PID; inf for one that never settles."""
+    metrics = pid_run(spec, out_dir, 60.0, hold_s, params)
+    return [math.inf if t is None else float(t) for t in metrics["settling_time_s"]]
+
+
+def pid_step_rows(out_dir: Path, params: Path | None = None) -> list[Row]:
     """Run the bench PID on the thesis's steps."""
-    up, down = (_pid_settling_s(spec, out_dir,
-                                120.0)[-1] for spec in ("step:1.0:1.5", "step:1.5:1.0"))
+    up, down = (_pid_settling_s(spec, out_dir, 120.0, params)[-1]
+                for spec in ("step:1.0:1.5", "step:1.5:1.0"))
     return [Row("PID step-up 1.0 -> 1.5 settles (2 %) in", "<= 4 s (§3.4.2: ~2 s)", f"{up:.1f} s",
                 up <= 4.0),
             Row("PID step-down 1.5 -> 1.0 settles in", "35-70 s, cooling-limited (§3.4.2: ~50 s)",
@@ -375,16 +394,40 @@ def pid_step_rows(out_dir: Path) -> list[Row]:
                 35.0 <= down <= 70.0)]
 
 
-def incremental_row(out_dir: Path) -> Row:
-    times = _pid_settling_s("steps:0.9:1.5:0.1", out_dir, 60.0)
+# The demo's sine-120: 1.0 .. 1.5 over 120 s, its lead, two periods.
+SINE_SPEC, SINE_LEAD_S, SINE_HOLD_S = "sine:1.25:0.25:120", 20.0, 240.0
+
+
+def pid_sine_split(out_dir: Path, params: Path | None = None) -> dict[str, float]:
+    """Return the PID's RMS error on the 1/120 Hz sine while it falls and while it rises."""
+    metrics = pid_run(SINE_SPEC, out_dir, SINE_LEAD_S, SINE_HOLD_S, params)
+    return metrics["rmse_by_direction_after_lead"]
+
+
+def sine_direction_row(out_dir: Path, params: Path | None = None) -> Row:
+    split = pid_sine_split(out_dir, params)
+    return Row("PID on the 1/120 Hz sine: RMS error falling / rising",
+               ">= 2 (fig. 3.11a: the falling error is the slow cooling's)",
+               f"{split['ratio']:.2f} ({split['falling']:.4f} / {split['rising']:.4f})",
+               split["ratio"] >= 2.0)
+
+
+def incremental_row(out_dir: Path, params: Path | None = None) -> Row:
+    times = _pid_settling_s("steps:0.9:1.5:0.1", out_dir, 60.0, params)
     slowest = int(np.argmax(times))
     return Row("PID incremental 0.9 -> 1.5 by 0.1: slowest step", "the first (fig. 3.12)",
                f"step {slowest + 1} of {len(times)} ({', '.join(f'{t:.1f}' for t in times)} s)",
                slowest == 0)
 
 
-def fidelity_rows(quick: bool = False, on_row: Callable[[Row], None] | None = None) -> list[Row]:
-    """Every row; ``quick``: shorter holds and no closed-loop rows (what the test suite runs)."""
+def fidelity_rows(quick: bool = False, on_row: Callable[[Row], None] | None = None,
+                  params: Path | None = None) -> list[Row]:
+    """
+    Return every row; ``quick``: shorter holds and no closed-loop rows (the test suite's).
+
+    ``params``: a bench parameter file to hold to the thesis (None: the shipped bench.yaml);
+    the tentacle's rows are the shipped tentacle's either way.
+    """
     rows: list[Row] = []
 
     def add(new: list[Row]) -> None:
@@ -394,20 +437,21 @@ def fidelity_rows(quick: bool = False, on_row: Callable[[Row], None] | None = No
                 on_row(row)
 
     dwell = 25.0 if quick else 45.0
-    grid = heating_grid(dwell_s=dwell)
+    grid = heating_grid(dwell_s=dwell, params=params)
     add(saturation_rows(grid))
     add(sensitivity_rows(grid))
-    add([steady_temperature_row(), settling_row()])
-    add(rate_rows(grid.stroke, grid.cold))
-    add(memory_rows())
+    add([steady_temperature_row(params), settling_row(params)])
+    add(rate_rows(grid.stroke, grid.cold, params))
+    add(memory_rows(params))
     if not quick:
-        grids = {2.5: grid, 2.0: heating_grid(2.0, dwell_s=dwell),
-                 3.0: heating_grid(3.0, dwell_s=dwell)}
-        add([load_shift_row(grids)])
+        grids = {2.5: grid, 2.0: heating_grid(2.0, dwell_s=dwell, params=params),
+                 3.0: heating_grid(3.0, dwell_s=dwell, params=params)}
+        add([load_shift_row(grids, params)])
         add(tentacle_rows())
         with tempfile.TemporaryDirectory(prefix="fidelity-") as tmp:
-            add(pid_step_rows(Path(tmp)))
-            add([incremental_row(Path(tmp))])
+            add(pid_step_rows(Path(tmp), params))
+            add([sine_direction_row(Path(tmp), params)])
+            add([incremental_row(Path(tmp), params)])
     return rows
 
 
