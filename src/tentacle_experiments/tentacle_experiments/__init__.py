@@ -8,7 +8,8 @@ tentacle_experiments: what a user runs on the stack, above the nodes and their l
   thesis's campaigns, played on the virtual bench), ``bag_identification`` (fitting the models
   of ``tentacle_model.identification`` from bags) and ``model_evaluation``;
 - the demo's campaign: ``campaign_plan``, ``campaign``, ``campaign_report``, ``tentacle_campaign``;
-- checks: ``fault_bench`` and ``fault_injection`` (the fault matrix), ``plant_fidelity``;
+- checks: ``fault_bench`` and ``fault_injection`` (the fault matrix), ``plant_fidelity`` and
+  ``cooling_study`` (why the plant cools faster than the thesis's bench);
 - the ``tentacle`` command: ``cli`` (its arguments) and ``commands`` (its verbs).
 
 What other packages, the benchmarks and the tests may import is named here.
@@ -25,6 +26,9 @@ from .campaign_plan import EXPERIMENTS, IDENTIFICATION_LOADS, Experiment
 from .campaign_report import overlay_plot, write_report
 from .cli import main
 from .commands import mount_tentacle_spring
+from .cooling_study import (conflict_table, convection_rows, crossing_rows, friction_row,
+                            latent_rows, lumped_time_constants, major_loop, measure_variant,
+                            variant)
 from .fault_injection import (FAULTS, PEAK_WIRE_BAR_C, TIME_TO_SAFE_BAR_MS,
                               run_fault)
 from .identification_programs import (FORC_CURVES, PROGRAMS, forc_program,
@@ -57,5 +61,6 @@ __all__ = [
     "run_bench", "run_bench_inprocess", "run_demo", "run_experiment", "run_fault", "run_of",
     "run_program",
     "run_tentacle", "run_tentacle_in_process", "scaled", "tentacle_series", "trajectories",
-    "write_report",
+    "write_report", "conflict_table", "convection_rows", "crossing_rows", "friction_row",
+    "latent_rows", "lumped_time_constants", "major_loop", "measure_variant", "variant",
 ]

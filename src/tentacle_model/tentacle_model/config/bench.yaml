@@ -46,8 +46,9 @@ transformation:                       # at zero stress; under load shifted up by
 
 thermal:                              # heat leaves by still air: Churchill–Chu + radiation (sma.still_air_h_w_m2k)
   convection_factor: 2.5              # calibrated to E.2 (settled ≈ 30 s after a 0.75 % step): the bench loses heat
-                                      # 2.5x faster than a lone straight wire in still air (≈ 42 W/m²K at +40 K) would;
-                                      # the correlation alone settles in ≈ 115 s. With it, fig. 3.15's 3.0 A is in reach
+                                      # 2.5x faster than a lone straight wire in still air (≈ 42 W/m²K at +40 K) would,
+                                      # and with it fig. 3.15's 3.0 A is in reach; the thesis's step-down and falling sine
+                                      # ask for less (benchmarks/cooling_fidelity.py holds each loss against the figures)
   convection_extension_gain_per_m: 3.0  # hA grows as the coils open (eq. E.7)
   emissivity: 0.3                     # oxidised NiTi wire (measured NiTi: ≈ 0.1 polished … 0.6 rough): ≈ 2 W/m²K
   extra_heat_capacity_j_k: 0.0        # only the wire is heated: the bead is ≈ 1 mg, the crimps stay near ambient
