@@ -41,7 +41,7 @@ class TeensyHal : public Hal {
     if (Wire.requestFrom(KMETER_ADDRESS, static_cast<uint8_t>(4)) != 4) return false;
     uint32_t raw = 0;
     for (int i = 0; i < 4; ++i) raw |= static_cast<uint32_t>(Wire.read()) << (8 * i);
-    celsius = static_cast<int32_t>(raw) * 0.01f;
+    celsius = static_cast<float>(static_cast<int32_t>(raw)) * 0.01f;  // exact below 2^24
     return true;
   }
 
