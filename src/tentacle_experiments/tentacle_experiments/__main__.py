@@ -1,6 +1,8 @@
 """``python -m tentacle_experiments``: the ``tentacle`` command (``cli.main``)."""
 
+import sys
+
 from .cli import main
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
