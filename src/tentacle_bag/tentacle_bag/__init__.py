@@ -9,7 +9,8 @@ message trees the drivers publish), so every reader and writer stores what a liv
 
 from .cdr import CdrTemplate, FixedLayout, field_value
 from .gaps import GAP_STATUS_NAME, Gap, GapDetector, header_stamp_ns
-from .reader import (Series, bag_namespace, bag_timeline, experiment_info, first_duty, read_bag,
+from .reader import (Series, bag_namespace, bag_timeline, bag_topics, experiment_info, first_duty,
+                     read_bag,
                      timeline_check)
 from .recovery import Recovered, recover_bag
 from .sample_writer import SAMPLE_TOPICS, SampleWriter
@@ -19,10 +20,8 @@ from .writer import FLUSH_PERIOD_S, BagWriter, finish_bag, set_aside
 
 __all__ = [
     "BagError", "BagWriter", "CdrTemplate", "FLUSH_PERIOD_S", "FixedLayout", "GAP_STATUS_NAME",
-    "Gap",
-    "GapDetector", "LOAD_UNITS", "Recovered", "SAMPLE_TOPICS", "SampleWriter", "Series", "Table",
-    "TableError", "bag_namespace", "bag_timeline", "field_value", "finish_bag", "first_duty",
-    "experiment_info", "header_stamp_ns", "import_table", "read_bag", "read_table", "recover_bag",
-    "rosbags_qos",
-    "set_aside", "timeline_check", "typestore",
+    "Gap", "GapDetector", "LOAD_UNITS", "Recovered", "SAMPLE_TOPICS", "SampleWriter", "Series",
+    "Table", "TableError", "bag_namespace", "bag_timeline", "bag_topics", "experiment_info",
+    "field_value", "finish_bag", "first_duty", "header_stamp_ns", "import_table", "read_bag",
+    "read_table", "recover_bag", "rosbags_qos", "set_aside", "timeline_check", "typestore",
 ]

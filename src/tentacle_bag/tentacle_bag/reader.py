@@ -155,6 +155,27 @@ def bag_namespace(topics: Iterable[str]) -> str:
     return found.pop() if found else ""
 
 
+def bag_topics(path: str | Path) -> set[str]:
+    """Return the topics a bag holds, by their docs/architecture.md names (``read_bag``'s keys)."""
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f"{path}: no such bag")
+    try:
+        with AnyReader([path], default_typestore=typestore()) as reader:
+            names = [c.topic for c in reader.connections]
+    except Exception as error:
+        raise BagError(f"{path}: not a readable rosbag2/MCAP bag ({error})") from None
+    try:
+        namespace = bag_namespace(names).rstrip("/")
+    except BagError as error:
+        raise BagError(f"{path}: {error}") from None
+    return {_without_namespace(name, namespace) for name in names}
+
+
+def _without_namespace(topic: str, namespace: str) -> str:
+    return topic[len(namespace):] if namespace and topic.startswith(namespace + "/") else topic
+
+
 def read_bag(path: str | Path, topics: list[str] | None = None, *, required: list[str] = (),
              namespace: str | None = None) -> dict[str, Series]:
     """
@@ -182,8 +203,7 @@ def read_bag(path: str | Path, topics: list[str] | None = None, *, required: lis
         namespace = namespace.rstrip("/")
 
         def key(topic: str) -> str:
-            return topic[len(namespace):] if namespace and topic.startswith(namespace + "/") \
-                else topic
+            return _without_namespace(topic, namespace)
 
         available = {key(c.topic) for c in reader.connections}
         missing = [t for t in required if t not in available]

@@ -20,7 +20,7 @@ from .bag_identification import DEFAULT_METHOD, LOAD_INTERPOLATIONS
 from .commands import (UsageError, command_bag, command_calibrate_hall,
                        command_demo, command_evaluate_model,
                        command_experiment, command_identify,
-                       command_identify_thermal, command_import_table)
+                       command_identify_thermal, command_import_table, command_metrics)
 from .identification_programs import FORC_CURVES
 
 
@@ -267,6 +267,26 @@ def build_parser() -> argparse.ArgumentParser:
     bag.add_argument("--out", default=None,
                      help="bag directory to create (default: the name without .partial)")
     bag.set_defaults(func=command_bag)
+
+    metrics = sub.add_parser("metrics",
+                             help="a run's metrics.json and plots from any bag of its topics (a "
+                                  "launch-file run, a ros2 bag record)")
+    metrics.add_argument("bag", help="the bag directory (or .mcap file)")
+    metrics.add_argument("--out", default=None,
+                         help="folder for metrics.json and the plots (default: <bag>_metrics "
+                              "beside the bag)")
+    metrics.add_argument("--lead", type=number(0.0, 86400.0), default=None,
+                         help="the reference's lead, s (bench: default read from the bag; "
+                              "tentacle: default config/tentacle.yaml's)")
+    metrics.add_argument("--reference", default=None,
+                         help="a tentacle bag's reference spec (default config/tentacle.yaml's, "
+                              "what tentacle.launch.py runs unless given reference:=)")
+    metrics.add_argument("--hold", type=number(0.0, 86400.0, low_open=True), default=None,
+                         help="a tentacle reference's hold, s (default config/tentacle.yaml's)")
+    metrics.add_argument("--switches", type=number(1, 1000, integer=True), default=None,
+                         help="a tentacle sway's switches (default config/tentacle.yaml's)")
+    metrics.add_argument("--force", action="store_true", help="replace an earlier metrics.json")
+    metrics.set_defaults(func=command_metrics)
     return parser
 
 

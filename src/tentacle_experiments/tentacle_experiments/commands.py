@@ -379,6 +379,28 @@ def command_bag(args: argparse.Namespace) -> int:
     return 0
 
 
+def command_metrics(args: argparse.Namespace) -> int:
+    """Run ``metrics BAG``: the metrics.json and plots a runner leaves, from any run's bag."""
+    from .bag_metrics import (bag_robot, bench_bag_metrics, default_out,
+                              launch_reference, tentacle_bag_metrics)
+
+    bag = Path(args.bag)
+    out = Path(args.out) if args.out else default_out(bag)
+    if bag_robot(bag) == "bench":
+        metrics = bench_bag_metrics(bag, out, lead_s=args.lead, force=args.force)
+        print(f"bench run of {metrics['duration_s']:.1f} s (lead {metrics['lead_s']:.1f} s): "
+              f"rmse after the lead {metrics['rmse_after_lead']:.4f}, settling "
+              f"{metrics['settling_time_s']} s -> {out}", file=sys.stderr)
+        return 0
+    reference = launch_reference(args.reference, lead_s=args.lead, hold_s=args.hold,
+                                 switches=args.switches)
+    metrics = tentacle_bag_metrics(bag, out, reference, force=args.force)
+    rmse = ", ".join(f"{axis} {row['rmse_deg']:.2f}" for axis, row in metrics["axes"].items())
+    print(f"tentacle run under {reference.spec} (lead {reference.lead_s:g} s), rmse (deg) "
+          f"{rmse} -> {out}", file=sys.stderr)
+    return 0
+
+
 def command_calibrate_hall(args: argparse.Namespace) -> int:
     """
     Fit each Hall sensor's angle polynomial from calibration points.
