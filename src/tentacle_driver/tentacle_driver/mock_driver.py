@@ -33,8 +33,8 @@ from tentacle_model import topics
 from tentacle_model.thermal import ThermalModelError
 from tentacle_ros import node_support as ns
 
-from .command_owners import ANYONE, DEFAULT_OWNERS, CommandPublishers, parse_owners
-from .duty_guard import OVERHEAT_RELEASE_K, DutyGuard
+from .command_owners import CommandPublishers
+from .driver_parameters import declare_driver_parameters
 from .firmware_core import FirmwareBuildError
 from .latency import LatencyHistogram
 from .overheat_reset import create_overheat_reset
@@ -65,25 +65,8 @@ class MockDriver(Node):
         self.rate_factor = ns.declare(self, "rate_factor", 1.0,
                                       "simulated seconds per wall second",
                                       read_only=True, low=0.01, high=1000.0)
-        duty_max = ns.declare(self, "duty_max", [0.5],
-                              "maximum duty per channel, 0..1 (one value: every "
-                              "channel)", read_only=True)
-        timeout_s = ns.declare(self, "command_timeout_s", 0.5,
-                               "a channel without a command this long gets 0",
-                               read_only=True, low=0.01, high=60.0)
-        overheat_c = ns.declare(self, "overheat_c", 80.0,
-                                "thermocouple temperature that cuts all heaters",
-                                read_only=True, low=30.0, high=200.0)
-        self.require_owner = ns.declare(self, "require_owner", True,
-                                        "raise a duty only for a configured owner "
-                                        "the DDS graph vouches for (command_owners)",
-                                        read_only=True)
-        owners = ns.declare(self, "owners", DEFAULT_OWNERS.get(profile, [ANYONE]),
-                            "the nodes that may raise each channel's duty: one entry for all or "
-                            "one per channel, "
-                            "'|'-separated node names, '*' for any named sender (anyone "
-                            "may lower a duty)",
-                            read_only=True)
+        shared = declare_driver_parameters(self, profile, [0.5], overheat_high_c=200.0)
+        self.require_owner = shared.require_owner
         self.clock_period_s = ns.declare(self, "clock_period_s", 0.1,
                                          "sim-time period of /clock messages when rate_factor != "
                                          "1, s",
@@ -100,9 +83,7 @@ class MockDriver(Node):
             "none "
             "for that sample, on /lockstep/done (the tentacle: its six axis controllers)",
             read_only=True, low=1, high=64)
-        self.diagnostics_period_s = ns.declare(self, "diagnostics_period_s", 1.0,
-                                               "diagnostics period, s",
-                                               read_only=True, low=0.05, high=60.0)
+        self.diagnostics_period_s = shared.diagnostics_period_s
         self.start_delay_s = ns.declare(self, "start_delay_s", 0.0,
                                         "wall time to wait before the first sample (lets the "
                                         "graph connect)",
@@ -128,36 +109,26 @@ class MockDriver(Node):
             "predicts the wire with (identify-thermal's JSON; 'none': the thermocouple alone; '': "
             "the shipped one, "
             "identified on this virtual bench)", read_only=True)
-        allow_second_driver = ns.declare(self, "allow_second_driver", False,
-                                         "keep publishing while another "
-                                         "node publishes this driver's sample topic (default: "
-                                         "stop, heaters 0)",
-                                         read_only=True)
-        calibration_file = ns.declare(self, "hall_calibration_file", "",
-                                      "tentacle: Hall calibration JSON "
-                                      "('' = the shipped one)", read_only=True)
         if profile not in PROFILES:
             raise ValueError(f"profile '{profile}' is not available ({', '.join(PROFILES)})")
         self._sample_wall_ns: dict[int, int] = {}
         self.latency = LatencyHistogram()
         plant_options = PlantOptions(params_file or None, None if math.isnan(load_n) else load_n,
                                      None if math.isnan(ambient_c) else ambient_c, load_mode,
-                                     calibration_file or None)
+                                     shared.hall_calibration_file or None)
         # The profile owns what differs between the two plants: the plant, its channels, its
         # topics.
         profile_class = PROFILES[profile]
         self.plant_profile: BenchProfile | TentacleProfile = profile_class(self, plant_options,
-                                                                           list(duty_max))
+                                                                           shared.duty_max)
         limits = self.plant_profile.limits
         self.plant = self.plant_profile.plant
-        self.guard = DutyGuard({ch: d for ch, d in enumerate(limits)}, timeout_s, overheat_c,
-                               overheat_c - OVERHEAT_RELEASE_K,
-                               self.require_owner, parse_owners(list(owners), len(limits)))
-        self.firmware = self._firmware(limits, overheat_c, thermal_model_file)
+        self.guard = shared.duty_guard(limits)
+        self.firmware = self._firmware(limits, shared.overheat_c, thermal_model_file)
         create_overheat_reset(self, self.guard, lambda: self.firmware.send("clear_fault"))
         self.sample_period_s = self.plant_profile.sample_period_s
         self.samples_out = self.plant_profile.samples_out
-        self.rivals = RivalDrivers(self, self.samples_out, allow_second_driver)
+        self.rivals = RivalDrivers(self, self.samples_out, shared.allow_second_driver)
         self._init_common()
         self.get_logger().info(f"{self.plant_profile.description}, "
                                f"{1.0 / self.sample_period_s:.0f} Hz, "

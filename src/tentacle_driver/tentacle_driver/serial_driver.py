@@ -38,8 +38,8 @@ from tentacle_model.parameters import ParameterError
 from tentacle_model.thermal import ThermalModelError
 from tentacle_ros import node_support as ns
 
-from .command_owners import ANYONE, DEFAULT_OWNERS, CommandPublishers, parse_owners
-from .duty_guard import OVERHEAT_RELEASE_K, DutyGuard
+from .command_owners import CommandPublishers
+from .driver_parameters import declare_driver_parameters
 from .latency import LatencyHistogram
 from .overheat_reset import create_overheat_reset
 from .protocol import (DUTY_TIMEOUT_MAX_MS, MAX_CHANNELS, MODES, STATE_BITS, bench_sample,
@@ -87,24 +87,8 @@ class SerialDriver(Node):
         if self.profile not in CHANNELS:
             raise ValueError(f"profile '{self.profile}' is not one of {sorted(CHANNELS)}")
         channels = CHANNELS[self.profile]
-        duty_max = ns.declare(self, "duty_max", [0.5] * channels,
-                              "maximum duty per channel, 0..1 (also sent "
-                              "to the firmware as its ceiling)", read_only=True)
-        timeout_s = ns.declare(self, "command_timeout_s", 0.5,
-                               "a channel without a command this long gets 0",
-                               read_only=True, low=0.01, high=60.0)
-        overheat_c = ns.declare(self, "overheat_c", 80.0,
-                                "thermocouple temperature that cuts every heater "
-                                "(host and firmware)", read_only=True, low=30.0, high=150.0)
-        require_owner = ns.declare(self, "require_owner", True,
-                                   "raise a duty only for a configured owner "
-                                   "the DDS graph vouches for (command_owners)", read_only=True)
-        owners = ns.declare(self, "owners", DEFAULT_OWNERS.get(self.profile, [ANYONE]),
-                            "the nodes that may raise each channel's duty: one entry for all or "
-                            "one per channel, "
-                            "'|'-separated node names, '*' for any named sender (anyone "
-                            "may lower a duty)",
-                            read_only=True)
+        shared = declare_driver_parameters(self, self.profile, [0.5] * channels,
+                                           overheat_high_c=150.0)
         self.max_rate_hz = ns.declare(self, "max_command_rate_hz", 200.0,
                                       "duty frames per second at most",
                                       read_only=True, low=1.0, high=1000.0)
@@ -130,14 +114,6 @@ class SerialDriver(Node):
             "predicts the wire with (identify-thermal's JSON; 'none' or '': none, since a model "
             "of the virtual "
             "plant would mispredict a real spring)", read_only=True)
-        allow_second_driver = ns.declare(self, "allow_second_driver", False,
-                                         "keep publishing while another "
-                                         "node publishes this driver's sample topic (default: "
-                                         "stop, heaters 0)",
-                                         read_only=True)
-        calibration_file = ns.declare(self, "hall_calibration_file", "",
-                                      "tentacle: Hall calibration JSON "
-                                      "('' = the shipped one)", read_only=True)
         bench_params_file = ns.declare(self, "bench_params_file", "",
                                        "bench: geometry (wheel, encoder, L0) "
                                        "from this plant file ('' = the shipped bench.yaml)",
@@ -149,22 +125,16 @@ class SerialDriver(Node):
         self.current_gains = ns.declare(self, "current_gains", [0.05, 2.0, 0.0],
                                         "firmware current loop kp, ki, kd (duty per A, A s, A/s)",
                                         read_only=True)
-        diagnostics_period_s = ns.declare(self, "diagnostics_period_s", 1.0,
-                                          "diagnostics period, s",
-                                          read_only=True, low=0.05, high=60.0)
-        if len(duty_max) != channels:
+        if len(shared.duty_max) != channels:
             raise ValueError(f"duty_max: the {self.profile} has {channels} channel(s), got "
-                             f"{len(duty_max)} limits")
+                             f"{len(shared.duty_max)} limits")
         for name, gains in (("temperature_gains", self.temperature_gains),
                             ("current_gains", self.current_gains)):
             if len(gains) != 3 or not all(math.isfinite(g) and g >= 0.0 for g in gains):
                 raise ValueError(f"{name}: three finite gains >= 0 expected, got {list(gains)}")
-        self.overheat_c = overheat_c
-        self.duty_max = [float(d) for d in duty_max]
-        self.guard = DutyGuard(dict(enumerate(self.duty_max)), timeout_s, overheat_c,
-                               overheat_c - OVERHEAT_RELEASE_K,
-                               require_owner,
-                               parse_owners(list(owners), len(self.duty_max)))
+        self.overheat_c = shared.overheat_c
+        self.duty_max = shared.duty_max
+        self.guard = shared.duty_guard(self.duty_max)
         self._guard_lock = threading.Lock()
         create_overheat_reset(self, self.guard, lambda: self.link.send("clear_fault"),
                               self._guard_lock)
@@ -174,7 +144,7 @@ class SerialDriver(Node):
                 self.bench = BenchPublishers(self, BenchGeometry.from_params(bench),
                                              bench.sensors.thermocouple_noise_c ** 2)
             else:
-                self.calibration = HallCalibration.load(calibration_file or None)
+                self.calibration = HallCalibration.load(shared.hall_calibration_file or None)
                 self.tentacle = TentaclePublishers(self)
         except ParameterError as error:
             raise ValueError(str(error)) from None
@@ -191,7 +161,7 @@ class SerialDriver(Node):
                                       "then -p thermal_model_file:=FILE)")
         samples_out = (self.bench.publishers[topics.BENCH_STRAIN] if self.profile == "bench"
                        else self.tentacle.joint_states)
-        self.rivals = RivalDrivers(self, samples_out, allow_second_driver)
+        self.rivals = RivalDrivers(self, samples_out, shared.allow_second_driver)
         self.pub_diagnostics = diagnostics_publisher(self)
         commands = self.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE),
                                             self.on_duty, ns.DUTY_QOS)
@@ -228,7 +198,7 @@ class SerialDriver(Node):
         self.reader_restarts = 0
         ns.steady_timer(self, 1.0 / self.max_rate_hz, self.on_command_timer)
         ns.steady_timer(self, 0.1, self.supervise)
-        ns.steady_timer(self, diagnostics_period_s, self.publish_diagnostics)
+        ns.steady_timer(self, shared.diagnostics_period_s, self.publish_diagnostics)
         self.link.start()
         self.get_logger().info(f"{self.profile} on {self.link.port_name}, duty_max "
                                f"{self.duty_max}")
