@@ -519,6 +519,26 @@ TEST_CASE("a reading that froze while it was rising under the same heat cuts wit
   CHECK(b.device.counters().thermocouple_stuck == 1);
 }
 
+TEST_CASE("noise that fakes a short rise before a run of equal reads is no frozen thermocouple") {
+  // A live sensor one 0.25 K step noisy on a slowly warming wire: 0.5 K up within 0.4 s (1.25 K/s
+  // over the overheat cut's slope window, 0.5 K/s over a second), then the same reading for a
+  // while, as happened on a virtual bench with a third of the shipped heat loss.
+  Bench b;
+  b.send(Hello{PROTOCOL_VERSION});
+  b.hal.thermocouple = 40.0f;
+  for (int ms = 0; ms < 1000; ms += 50) { b.duty(0, 0.06f); b.run_ms(50); }  // live, at the hold
+  b.hal.thermocouple_live = false;  // every value set here, read as given
+  const float readings[] = {40.0f, 40.0f, 40.0f, 40.0f, 40.0f, 40.0f, 40.0f, 40.0f, 40.0f, 40.0f,
+                            40.0f, 40.0f, 40.0f, 40.5f, 40.75f, 40.5f};
+  for (float reading : readings) {
+    b.hal.thermocouple = reading;
+    for (int ms = 0; ms < 100; ms += 50) { b.duty(0, 0.06f); b.run_ms(50); }
+  }
+  for (int ms = 0; ms < 1500; ms += 50) { b.duty(0, 0.06f); b.run_ms(50); }  // 40.5 held
+  CHECK(b.device.counters().thermocouple_stuck == 0);
+  CHECK(b.hal.pwm[0] != 0);
+}
+
 TEST_CASE("one hot reading between cool ones does not cut") {
   Bench b;
   b.send(Hello{PROTOCOL_VERSION});

@@ -261,18 +261,32 @@ float median3(float a, float b, float c) {
 }  // namespace
 
 // The median of the last three readings (one spike is no rise) and its rate over the last
-// OVERHEAT_SLOPE_READS reads; not valid until that many consecutive reads.
+// OVERHEAT_SLOPE_READS reads, and over the last THERMOCOUPLE_STUCK_RISE_READS; each not valid
+// until that many consecutive reads.
 Device::JunctionTrend Device::push_reading(float celsius) {
-  constexpr uint8_t window = OVERHEAT_SLOPE_READS + 3;
-  if (recent_count_ == window) {
-    for (uint8_t i = 1; i < window; ++i) recent_c_[i - 1] = recent_c_[i];
+  if (recent_count_ == TREND_READS) {
+    for (uint8_t i = 1; i < TREND_READS; ++i) recent_c_[i - 1] = recent_c_[i];
     --recent_count_;
   }
   recent_c_[recent_count_++] = celsius;
-  if (recent_count_ < window) return {};
-  const float now_c = median3(recent_c_[window - 3], recent_c_[window - 2], recent_c_[window - 1]);
-  const float then_c = median3(recent_c_[0], recent_c_[1], recent_c_[2]);
-  return {true, now_c, (now_c - then_c) / (OVERHEAT_SLOPE_READS * THERMOCOUPLE_PERIOD_MS * 1e-3f)};
+  const uint8_t n = recent_count_;
+  // the median of the three readings ``back`` reads before the newest three
+  auto median_before = [this, n](uint8_t back) {
+    return median3(recent_c_[n - 3 - back], recent_c_[n - 2 - back], recent_c_[n - 1 - back]);
+  };
+  JunctionTrend trend;
+  if (n < OVERHEAT_SLOPE_READS + 3) return trend;
+  const float seconds_per_read = THERMOCOUPLE_PERIOD_MS * 1e-3f;
+  trend.valid = true;
+  trend.median_c = median_before(0);
+  trend.rate_c_per_s = (trend.median_c - median_before(OVERHEAT_SLOPE_READS)) /
+                       (OVERHEAT_SLOPE_READS * seconds_per_read);
+  if (n >= THERMOCOUPLE_STUCK_RISE_READS + 3) {
+    trend.rise_valid = true;
+    trend.rise_c_per_s = (trend.median_c - median_before(THERMOCOUPLE_STUCK_RISE_READS)) /
+                         (THERMOCOUPLE_STUCK_RISE_READS * seconds_per_read);
+  }
+  return trend;
 }
 
 // The cut: the wire estimate at or above it once, or the raw reading OVERHEAT_CONFIRM_READS reads
@@ -380,7 +394,7 @@ void Device::check_stuck(float celsius, const JunctionTrend& trend) {
     stuck_reading_c_ = celsius;
     stuck_reads_ = 1;
     stuck_duty_start_ = stuck_duty_min_ = applied_[0];
-    stuck_rise_c_per_s_ = trend.valid ? trend.rate_c_per_s : 0.0f;
+    stuck_rise_c_per_s_ = trend.rise_valid ? trend.rise_c_per_s : 0.0f;
     thermocouple_stuck_ = false;
     return;
   }

@@ -70,9 +70,13 @@ constexpr int16_t THERMAL_AMBIENT_MIN_CC = -4000, THERMAL_AMBIENT_MAX_CC = 8000;
 // THERMOCOUPLE_STUCK_RISE_C_PER_S with the duty not cut back by as much. A live junction under
 // more heat, or still rising under the same heat (the wire settles over seconds: thesis E.2,
 // about 30 s), moves by more than the 0.25 K resolution within that time; a steady reading at a
-// steady duty is no fault.
+// steady duty is no fault. The rise is measured over THERMOCOUPLE_STUCK_RISE_READS reads: a live
+// sensor's noise (fig. 2.17a: one 0.25 K step) repeats a reading for as many reads as the
+// freeze rule counts now and then, and over the overheat cut's short slope window it also
+// fakes a rise of 1 K/s often enough that the two met within hours on a slowly warming wire.
 constexpr uint8_t THERMOCOUPLE_STUCK_READS = 7;
 constexpr float THERMOCOUPLE_STUCK_RISE_C_PER_S = 1.0f;
+constexpr uint8_t THERMOCOUPLE_STUCK_RISE_READS = 10;
 constexpr uint16_t THERMOCOUPLE_STUCK_DUTY = 0x0CCD;  // 0.05
 // While commanded non-zero, the ODrive torque is resent this often, so the ODrive's own
 // watchdog (set longer than this) stops the motor if the Teensy goes quiet.
@@ -184,8 +188,10 @@ class Device {
   void read_thermocouple();
   bool thermocouple_fault() const;
   struct JunctionTrend {
-    bool valid = false;
+    bool valid = false;       // OVERHEAT_SLOPE_READS consecutive reads: median_c, rate_c_per_s
     float median_c = 0, rate_c_per_s = 0;
+    bool rise_valid = false;  // THERMOCOUPLE_STUCK_RISE_READS of them: rise_c_per_s
+    float rise_c_per_s = 0;
   };
   JunctionTrend push_reading(float celsius);
   void check_overheat(float celsius, const JunctionTrend& trend);
@@ -241,7 +247,10 @@ class Device {
   bool thermocouple_valid_ = false;  // a valid reading since boot
   uint8_t thermocouple_misses_ = 0;
   uint8_t overheat_reads_ = 0;
-  float recent_c_[OVERHEAT_SLOPE_READS + 3] = {};  // the last valid readings, newest last
+  static constexpr uint8_t TREND_READS =
+      (THERMOCOUPLE_STUCK_RISE_READS > OVERHEAT_SLOPE_READS ? THERMOCOUPLE_STUCK_RISE_READS
+                                                            : OVERHEAT_SLOPE_READS) + 3;
+  float recent_c_[TREND_READS] = {};  // the last valid readings, newest last
   uint8_t recent_count_ = 0;
   float stuck_reading_c_ = 0;     // the reading the stuck check compares against
   uint8_t stuck_reads_ = 0;       // reads it has stayed bit-for-bit the same
