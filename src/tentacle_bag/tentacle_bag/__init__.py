@@ -10,8 +10,7 @@ message trees the drivers publish), so every reader and writer stores what a liv
 from .cdr import CdrTemplate, FixedLayout, field_value
 from .gaps import GAP_STATUS_NAME, Gap, GapDetector, header_stamp_ns
 from .reader import (Series, bag_namespace, bag_timeline, bag_topics, experiment_info, first_duty,
-                     read_bag,
-                     timeline_check)
+                     read_bag, run_finished, timeline_check)
 from .recovery import Recovered, recover_bag
 from .sample_writer import SAMPLE_TOPICS, SampleWriter
 from .store import BagError, rosbags_qos, typestore
@@ -23,5 +22,6 @@ __all__ = [
     "Gap", "GapDetector", "LOAD_UNITS", "Recovered", "SAMPLE_TOPICS", "SampleWriter", "Series",
     "Table", "TableError", "bag_namespace", "bag_timeline", "bag_topics", "experiment_info",
     "field_value", "finish_bag", "first_duty", "header_stamp_ns", "import_table", "read_bag",
-    "read_table", "recover_bag", "rosbags_qos", "set_aside", "timeline_check", "typestore",
+    "read_table", "recover_bag", "rosbags_qos", "run_finished", "set_aside", "timeline_check",
+    "typestore",
 ]

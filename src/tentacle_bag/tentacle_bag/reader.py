@@ -305,3 +305,15 @@ def experiment_info(series: dict[str, Series], path: str | Path) -> dict:
                                   or not math.isfinite(value)):
             raise BagError(f"{where}: field '{name}' is {value!r}, not a finite number")
     return data
+
+
+def run_finished(path: str | Path) -> bool | None:
+    """
+    Return whether the run recorded in a bag played to its end, from its /experiment/info.
+
+    True or False as the reference generator (or an in-process run) last said it; None for a bag
+    without it (one recorded before the generator said so, or without the topic).
+    """
+    info = experiment_info(read_bag(path, [EXPERIMENT_INFO]), path)
+    finished = info.get("finished")
+    return finished if isinstance(finished, bool) else None

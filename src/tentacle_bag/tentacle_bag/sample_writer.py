@@ -59,8 +59,15 @@ class SampleWriter:
         self.templates: dict[str,
                              # at the first sample: the variance is the plant's
                              CdrTemplate] | None = None
-        self.writer.write(topics.EXPERIMENT_INFO, self.start_ns, self.store.serialize_cdr(
-            self.store.types["std_msgs/msg/String"](data=json.dumps(info)), "std_msgs/msg/String"))
+        self.info = dict(info)
+        self.write_info(0.0)
+
+    def write_info(self, t_s: float, **changes: Any) -> None:
+        """Write the run's /experiment/info at plant time ``t_s``, with ``changes`` on top."""
+        self.info.update(changes)
+        self.writer.write(topics.EXPERIMENT_INFO, self.stamp(t_s)[0], self.store.serialize_cdr(
+            self.store.types["std_msgs/msg/String"](data=json.dumps(self.info)),
+            "std_msgs/msg/String"))
 
     def _templates(self, temperature_variance: float) -> dict[str, CdrTemplate]:
         """

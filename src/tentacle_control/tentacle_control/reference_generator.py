@@ -9,7 +9,9 @@ conical:CONE_DEG:PERIOD_S, degrees in the spec).
 Time starts at the first tick of the node's clock (with use_sim_time: once /clock has
 arrived) at which the output has ``wait_for_subscribers`` subscribers: a reference nobody
 hears yet (discovery can take seconds, across hosts or not) would lose its start. After the
-trajectory ends the last value is held and ``finished`` is logged; its start is logged too
+trajectory ends the last value is held and ``finished`` is logged and said on /experiment/info
+(transient local: what ran, and ``finished`` false from its start, true at its end, so that a
+bag of a run cut short says so); its start is logged too
 (``references.STARTED_MESSAGE``), for the runners' scoring, and, on the wall clock, the moment
 its subscribers are all there (``references.LISTENING_MESSAGE``), which a runner under sim time
 awaits before it starts the clock.
@@ -23,10 +25,12 @@ controllers saw as a stalled, then jumping, reference.
 
 from __future__ import annotations
 
+import json
+
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, String
 
 from tentacle_model import topics
 from tentacle_ros import node_support as ns
@@ -79,6 +83,10 @@ class ReferenceGenerator(Node):
             topic = f"{self.get_namespace().rstrip('/')}{topics.axis_reference_topic('<axis>')}"
         else:
             self.pub = self.create_publisher(Float64, topic, ns.REFERENCE_QOS)
+        self.pub_info = self.create_publisher(String, topics.local(topics.EXPERIMENT_INFO),
+                                              ns.REFERENCE_QOS)
+        self.info = {"target": self.target, "reference": spec, "lead_s": lead_s,
+                     "hold_s": hold_s, "duration_s": self.reference.duration_s}
         self.start_ns: int | None = None
         self.finished = False
         self.period_ns = int(round(1e9 / rate_hz))
@@ -121,6 +129,7 @@ class ReferenceGenerator(Node):
                 return
             self.start_ns = now
             self.get_logger().info(f"{STARTED_MESSAGE} {now}")
+            self.publish_info(finished=False)
         t = (now - self.start_ns) * 1e-9
         if self.target == "tentacle":
             for pub, value in zip(self.axis_pubs, self.reference.values(t)):
@@ -129,7 +138,13 @@ class ReferenceGenerator(Node):
             self.pub.publish(Float64(data=self.reference.value(t)))
         if not self.finished and t >= self.reference.duration_s:
             self.finished = True
+            self.publish_info(finished=True)
             self.get_logger().info("finished")
+
+    def publish_info(self, finished: bool) -> None:
+        """Say on /experiment/info what runs, and, at its end, that it ran to its end."""
+        info = {**self.info, "start_ns": self.start_ns, "finished": finished}
+        self.pub_info.publish(String(data=json.dumps(info)))
 
 
 def main(args: list[str] | None = None) -> int:

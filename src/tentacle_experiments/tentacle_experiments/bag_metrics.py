@@ -8,7 +8,8 @@ bag only; ``./tentacle metrics BAG`` gives it the same metrics.json and plot. Th
 the reference each control step used (/bench/controller_status), so its span and lead are read
 from the bag; a tentacle bag's statuses hold each axis's reference values but not the steps they
 make up, so its reference comes from the command line, by default the one tentacle.launch.py
-plays (config/tentacle.yaml).
+plays (config/tentacle.yaml). Whether the run played to its end is the bag's /experiment/info's
+``finished``, which the reference generator sets when its reference is over.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from tentacle_bag import BagError, bag_topics, timeline_check
+from tentacle_bag import BagError, bag_topics, run_finished, timeline_check
 from tentacle_bringup import TENTACLE_CONFIG, share_config
 from tentacle_control.metrics import tentacle_metrics
 from tentacle_control.tentacle_references import TentacleReference, parse_tentacle_reference
@@ -100,7 +101,7 @@ def tentacle_bag_metrics(bag: Path, out: Path, reference: TentacleReference, *,
              for name in ("metrics.json", "plot.png", "tip.png")]
     series = tentacle_series(bag)
     metrics = tentacle_metrics(series, reference)
-    metrics.update({"bag": str(bag), "reference": reference.spec,
+    metrics.update({"bag": str(bag), "reference": reference.spec, "finished": run_finished(bag),
                     "bag_timeline": timeline_check(bag, None)})
     write_text(files[0], json.dumps(metrics, indent=2) + "\n")
     plot_tentacle(series, reference, files[1], f"{bag.name}: {reference.spec}")

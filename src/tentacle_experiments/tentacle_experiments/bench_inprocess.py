@@ -153,7 +153,8 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
     partial = start_partial(out_dir)
     bag_dir = partial / "bag"
     info = {"experiment": f"bench {run.controller} (in process)", "load_n": run.load_n,
-            "ambient_c": plant.params.environment.ambient_c, "reference": run.reference.spec}
+            "ambient_c": plant.params.environment.ambient_c, "reference": run.reference.spec,
+            "finished": False}
     extra = {"/bench/strain_reference": (BENCH_TOPICS["/bench/strain_reference"],
                                          rosbags_qos(reliable=True, depth=1,
                                                      transient_local=True)),
@@ -224,6 +225,7 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
                     law.cascade.offer_feedforward(served.inverse(target), loop.reference, strain)
             if k % 400 == 0:
                 progress(run.name, k / samples)
+        recorder.write_info(samples * period_s, finished=True)
     finally:
         recorder.close()
     progress(run.name, 1.0)

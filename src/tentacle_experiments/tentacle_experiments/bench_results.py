@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tentacle_bag import first_duty, read_bag
+from tentacle_bag import first_duty, read_bag, run_finished
 from tentacle_control.metrics import (SETTLING_BAND, cooling_limited_split, direction_split,
                                       held_reference, recovery_metrics,
                                       reference_steps, tracking_metrics)
@@ -180,6 +180,7 @@ def bench_metrics(bag_dir: Path, duration_s: float, overheat_c: float = 80.0, *,
                                lead_end=t0 + lead_s)
     result = metrics.to_json()
     result["strain_samples"] = int(window.sum())
+    result["finished"] = run_finished(bag_dir)  # None: a bag from before the reference said
     if "duty_t" in s:
         result["rmse_split_after_lead"] = cooling_limited_split(
             s["strain_t"][window], s["strain"][window], reference_t, reference, s["duty_t"],

@@ -386,11 +386,15 @@ def command_metrics(args: argparse.Namespace) -> int:
 
     bag = Path(args.bag)
     out = Path(args.out) if args.out else default_out(bag)
+    cut_short = ("  the run was cut short: its reference had not played out when the recording "
+                 "stopped (its /experiment/info says finished: false)")
     if bag_robot(bag) == "bench":
         metrics = bench_bag_metrics(bag, out, lead_s=args.lead, force=args.force)
         print(f"bench run of {metrics['duration_s']:.1f} s (lead {metrics['lead_s']:.1f} s): "
               f"rmse after the lead {metrics['rmse_after_lead']:.4f}, settling "
               f"{metrics['settling_time_s']} s -> {out}", file=sys.stderr)
+        if metrics["finished"] is False:
+            print(cut_short, file=sys.stderr)
         return 0
     reference = launch_reference(args.reference, lead_s=args.lead, hold_s=args.hold,
                                  switches=args.switches)
@@ -398,6 +402,8 @@ def command_metrics(args: argparse.Namespace) -> int:
     rmse = ", ".join(f"{axis} {row['rmse_deg']:.2f}" for axis, row in metrics["axes"].items())
     print(f"tentacle run under {reference.spec} (lead {reference.lead_s:g} s), rmse (deg) "
           f"{rmse} -> {out}", file=sys.stderr)
+    if metrics["finished"] is False:
+        print(cut_short, file=sys.stderr)
     return 0
 
 

@@ -233,7 +233,8 @@ def run_experiment(name: str, params: BenchParams, out: Path,
             "saturation_duty": saturation_duty, "hold_scale": hold_scale,
             **({"curves": curves} if name == "forc" else {}),
             "source": "virtual bench (tentacle_model.bench through "
-                      "tentacle_driver.virtual_firmware)"}
+                      "tentacle_driver.virtual_firmware)",
+            "finished": False}
     plant = BenchPlant(params)
     firmware = bench_firmware(plant)
     recorder = SampleWriter(partial, info)
@@ -259,6 +260,7 @@ def run_experiment(name: str, params: BenchParams, out: Path,
             notes = {"peak_true_temperature_c": round(peak[0], 2)}
         else:
             notes = run_temperature_grid(firmware, recorder, "forc-temperature")
+        recorder.write_info(plant.time_s, finished=True)
     finally:
         recorder.close()
     try:

@@ -15,6 +15,7 @@ them later, as a loaded machine's graph delivers them: what a controller must su
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -146,20 +147,25 @@ def in_process_metrics(reference: TentacleReference, section: dict, **kwargs) ->
 DRIVER_STATUS = "mock_driver (in process)"
 
 
-def write_tentacle_bag(series: dict, bag_dir: Path, start_ns: int | None = None) -> None:
+def write_tentacle_bag(series: dict, bag_dir: Path, start_ns: int | None = None,
+                       info: dict | None = None) -> None:
     """
     Write an in-process run's ``series`` as the graph's recorder would leave it.
 
     An in-process run's ``series`` as the graph's recorder would leave it: joint states, each
     axis's status and command, and the driver's counts on /diagnostics at the end, so that
     ``tentacle_results.tentacle_series`` and every bag reader take it as a graph run's. The
-    messages are ``tentacle_ros.messages`` trees, as the drivers publish them.
+    messages are ``tentacle_ros.messages`` trees, as the drivers publish them. ``info``: the
+    run's /experiment/info, said at its start and, ``finished``, at its end, as the reference
+    generator says it.
     """
     store = typestore()
     start_ns = time.time_ns() if start_ns is None else start_ns
     status_topics = {axis: topics.axis_status_topic(axis) for axis in AXES}
     sensor, reliable = rosbags_qos(reliable=False, depth=5), rosbags_qos(reliable=True, depth=10)
     names = [topics.JOINT_STATES, topics.DUTY_CYCLE, topics.DIAGNOSTICS, *status_topics.values()]
+    if info is not None:
+        names.append(topics.EXPERIMENT_INFO)
     writer = BagWriter(bag_dir,
                        {name: (KNOWN_TOPICS[name],
                                sensor if name == topics.JOINT_STATES else reliable)
@@ -173,7 +179,14 @@ def write_tentacle_bag(series: dict, bag_dir: Path, start_ns: int | None = None)
         kind = KNOWN_TOPICS[topic]
         writer.write(topic, ns, store.serialize_cdr(messages.to_rosbags(store, kind, tree), kind))
 
+    def say(t_s: float, finished: bool) -> None:
+        text = json.dumps({**info, "finished": finished})
+        writer.write(topics.EXPERIMENT_INFO, stamp(t_s)[0], store.serialize_cdr(
+            store.types["std_msgs/msg/String"](data=text), "std_msgs/msg/String"))
+
     try:
+        if info is not None:
+            say(0.0, False)
         # Merged in time order, as a recorder receives them.
         events = [(float(t), 0, k) for k, t in enumerate(series["t"])]
         for j, axis in enumerate(AXES):
@@ -209,6 +222,8 @@ def write_tentacle_bag(series: dict, bag_dir: Path, start_ns: int | None = None)
                                                               hardware_id="", values=values)])
         writer.write(topics.DIAGNOSTICS, ns,
                      store.serialize_cdr(array, KNOWN_TOPICS[topics.DIAGNOSTICS]))
+        if info is not None:
+            say(float(series["t"][-1]) if len(series["t"]) else 0.0, True)
     finally:
         writer.close()
 
@@ -235,7 +250,11 @@ def record_tentacle_in_process(run: TentacleRun, out_dir: Path) -> dict:
     started = time.monotonic()
     series = run_tentacle_in_process(run.reference, section, plant_params=run.plant_params,
                                      label=run.name)
-    write_tentacle_bag(series, bag_dir)
+    reference = run.reference
+    write_tentacle_bag(series, bag_dir, info={
+        "target": "tentacle", "reference": reference.spec, "lead_s": reference.lead_s,
+        "hold_s": reference.hold_s, "duration_s": reference.duration_s,
+        "controller": run.controller, "source": "in process"})
     return finish_tentacle_run(run, partial, out_dir, run.reference.duration_s,
                                {"in_process": {"wall_s": round(time.monotonic() - started, 2)}},
                                ", in process")

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tentacle_bag import read_bag, timeline_check
+from tentacle_bag import read_bag, run_finished, timeline_check
 from tentacle_control.metrics import held_reference, tentacle_metrics
 from tentacle_control.tentacle_references import AXES, TentacleReference
 from tentacle_model import topics
@@ -57,6 +57,7 @@ def finish_tentacle_run(run: TentacleRun, partial: Path, out_dir: Path, expected
     metrics["controller"] = run.controller
     metrics["reference"] = run.reference.spec
     metrics["bag_timeline"] = timeline_check(bag_dir, expected_s)
+    metrics["finished"] = run_finished(bag_dir)
     metrics.update(extra or {})
     write_text(partial / "metrics.json", json.dumps(metrics, indent=2) + "\n")
     section_m = load_tentacle_params(run.plant_params).sections.length_m

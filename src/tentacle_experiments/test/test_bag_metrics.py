@@ -39,6 +39,7 @@ def test_a_bench_bag_scores_as_its_runner_scored_it(tmp_path):
     assert metrics["settling_time_s"][-1] == pytest.approx(runner["settling_time_s"][-1],
                                                            abs=0.05)
     assert metrics["overheat_events"] == runner["overheat_events"]
+    assert metrics["finished"] is True and runner["finished"] is True  # /experiment/info said so
     # Once written, kept: a second call is refused until --force.
     again = metrics_command(str(tmp_path / "down" / "bag"))
     assert again.returncode == 2 and "metrics.json" in again.stderr, again.stderr
@@ -56,6 +57,7 @@ def test_a_tentacle_bag_scores_under_the_reference_its_launch_named(tmp_path):
     for axis in AXES:
         assert metrics["axes"][axis]["rmse_deg"] == pytest.approx(runner["axes"][axis]["rmse_deg"],
                                                                   rel=1e-6)
+    assert metrics["finished"] is True and runner["finished"] is True
     assert (tmp_path / "scored" / "plot.png").exists() and (tmp_path / "scored" /
                                                             "tip.png").exists()
 

@@ -38,7 +38,9 @@ BENCH_CURRENT_SETPOINT = "/bench/current_setpoint"
 # sends no command for it says so here (std_msgs/Header: the sample's stamp, frame_id = the node's
 # name), so that mock_driver sends the next sample once every controller has answered this one.
 LOCKSTEP_DONE = "/lockstep/done"
-# An experiment's description (std_msgs/String, JSON, transient local): what ran, at which load.
+# An experiment's description (std_msgs/String, JSON, transient local): what ran, at which load,
+# and whether it ran to its end (``finished``: the reference generator says so when its reference
+# has played out, an in-process run when its program has).
 EXPERIMENT_INFO = "/experiment/info"
 
 
@@ -77,6 +79,7 @@ BENCH_TOPICS: dict[str, str] = {
     DUTY_CYCLE: "tentacle_msgs/msg/DutyCycle",
     DUTY_CYCLE_APPLIED: "tentacle_msgs/msg/DutyCycle",
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+    EXPERIMENT_INFO: "std_msgs/msg/String",
 }
 
 # topic -> ROS type name, for the tentacle's graph (docs/architecture.md, thesis ch. 4).
@@ -88,6 +91,7 @@ TENTACLE_TOPICS: dict[str, str] = {
     DUTY_CYCLE: "tentacle_msgs/msg/DutyCycle",
     DUTY_CYCLE_APPLIED: "tentacle_msgs/msg/DutyCycle",
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+    EXPERIMENT_INFO: "std_msgs/msg/String",
 }
 KNOWN_TOPICS: dict[str, str] = {**BENCH_TOPICS, **TENTACLE_TOPICS}
 
