@@ -86,8 +86,11 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     if run.driver not in ("mock", "serial"):
         raise GraphError(f"{run.name}: driver '{run.driver}' is not mock or serial")
     if run.driver == "serial" and not real_time:
-        raise GraphError(f"{run.name}: the serial driver's virtual device runs in real time (rate "
-                         "factor 1)")
+        raise GraphError(f"{run.name}: the serial driver runs in real time (rate factor 1, not "
+                         f"{run.rate_factor:g}): a Teensy, or the virtual device standing in for "
+                         "one, keeps the wall clock")
+    if run.port is not None and run.driver != "serial":
+        raise GraphError(f"{run.name}: a port ({run.port}) is for the serial driver")
     if hosts is not None and not real_time:
         raise GraphError(f"{run.name}: a two-host run goes in real time (rate factor 1, not "
                          f"{run.rate_factor:g}): "
@@ -238,13 +241,19 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
 
 
 def serial_driver_spec(run: BenchRun, partial: Path, driver_params: dict, node: GraphNode,
-                       params_file: Path) -> tuple[DeviceProcess, NodeSpec]:
+                       params_file: Path) -> tuple[DeviceProcess | None, NodeSpec]:
     """
-    Return a virtual Teensy on a pty and the graph's serial_driver node for it.
+    Return the device and the graph's serial_driver node for it, with the mock's limits.
 
-    A virtual Teensy (the firmware core, the plant of ``run``) on a pty in ``partial``, and the
-    graph's serial_driver ``node`` for it, with the mock's limits.
+    On ``run.port`` (a Teensy) there is no device to start; without one, a virtual Teensy (the
+    firmware core, the plant of ``run``) on a pty in ``partial`` stands in for it.
     """
+    params = {"profile": "bench", "overheat_c": driver_params["overheat_c"],
+              "command_timeout_s": driver_params["command_timeout_s"]}
+    if run.plant_params is not None:
+        params["bench_params_file"] = str(run.plant_params)
+    if run.port is not None:
+        return None, NodeSpec.of(node, params_file, {**params, "port": run.port})
     link = partial / "ttyTeensy"
     args = ["--load-n", f"{run.load_n:g}"]
     if run.ambient_c is not None:
@@ -257,11 +266,7 @@ def serial_driver_spec(run: BenchRun, partial: Path, driver_params: dict, node: 
     if device.wait_for("plugged", 20.0) is None:
         error = device.stop()
         raise GraphError(f"{run.name}: the virtual device did not come up: {error.strip()[-500:]}")
-    params = {"port": str(link), "profile": "bench", "overheat_c": driver_params["overheat_c"],
-              "command_timeout_s": driver_params["command_timeout_s"]}
-    if run.plant_params is not None:
-        params["bench_params_file"] = str(run.plant_params)
-    return device, NodeSpec.of(node, params_file, params)
+    return device, NodeSpec.of(node, params_file, {**params, "port": str(link)})
 
 
 def wait_for_sim_time(clock: SimClock, graph: Graph, run: BenchRun) -> None:

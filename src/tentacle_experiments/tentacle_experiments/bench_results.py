@@ -48,9 +48,11 @@ class BenchRun:
     # Disturbance: the load in N over the run (``levels:2.5:3.0:2.5``, same lead as the
     # reference, the rest split evenly), applied through the ODrive torque path.
     load_profile: str | None = None
-    # mock: mock_driver (the plant inside the driver); serial: serial_driver over a virtual_device
-    # (the firmware core on a pty with the same plant behind it), in real time only.
+    # mock: mock_driver (the plant inside the driver); serial: serial_driver, in real time only,
+    # on ``port`` (the Teensy) or, without one, over a virtual_device (the firmware core on a pty
+    # with the same plant behind it).
     driver: str = "mock"
+    port: str | None = None
 
     def load_reference(self) -> Reference | None:
         if self.load_profile is None:

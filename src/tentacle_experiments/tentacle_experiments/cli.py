@@ -110,6 +110,13 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--rate-factor", type=RATE_FACTOR, default=None,
                      help="sim seconds per wall second (bench: at most; default 30, ffb at most "
                           "10; tentacle: default 2)")
+    exp.add_argument("--driver", choices=("mock", "serial"), default="mock",
+                     help="bench: mock (the virtual plant inside the driver, default) | serial "
+                          "(serial_driver in real time: on --port, else over a virtual device on "
+                          "a pty)")
+    exp.add_argument("--port", default=None,
+                     help="bench, --driver serial: the Teensy's serial port (e.g. /dev/ttyACM0; "
+                          "'auto': the first Teensy)")
     exp.add_argument("--json", action="store_true", help="bench: print the metrics as JSON")
     exp.add_argument("--in-process", action="store_true",
                      help="bench: the plant, the driver's guard and the controller's loop in this "

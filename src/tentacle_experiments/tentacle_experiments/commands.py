@@ -130,6 +130,15 @@ def command_demo(args: argparse.Namespace) -> int:
 def command_bench_experiment(args: argparse.Namespace) -> int:
     from tentacle_bringup import BENCH_CONTROLLERS
 
+    if args.port is not None and args.driver != "serial":
+        raise UsageError(f"--port {args.port} is for --driver serial")
+    if args.driver == "serial":
+        if args.in_process:
+            raise UsageError("--in-process runs the virtual plant, not a serial device")
+        if args.rate_factor not in (None, 1.0):
+            raise UsageError(f"--driver serial runs in real time (--rate-factor 1, not "
+                             f"{args.rate_factor:g})")
+        args.rate_factor = 1.0
     args.rate_factor = 30.0 if args.rate_factor is None else args.rate_factor
     args.controller = args.controller or "pid"
     if args.controller not in BENCH_CONTROLLERS:
@@ -151,7 +160,11 @@ def command_bench_experiment(args: argparse.Namespace) -> int:
     run = BenchRun(out.name, reference, args.controller, args.load, args.ambient, args.rate_factor,
                    Path(args.params) if args.params else None,
                    model_file=Path(args.model) if args.model else None,
-                   load_profile=args.load_profile)
+                   load_profile=args.load_profile, driver=args.driver, port=args.port)
+    if args.driver == "serial":
+        where = f"the device on {args.port}" if args.port else "a virtual device on a pty"
+        print(f"{reference.duration_s:.0f} s in real time on {where}; Ctrl-C stops it, every "
+              "heater at 0 (the firmware's watchdog), the bag kept", file=sys.stderr)
     if args.in_process:
         from .bench_inprocess import run_bench_inprocess
         metrics = run_bench_inprocess(run, out)
