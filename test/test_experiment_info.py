@@ -59,10 +59,11 @@ def test_a_recorded_run_says_whether_it_was_cut_short(tmp_path, hold_s, finished
                                    lambda msg: said.append(json.loads(msg.data)),
                                    ns.REFERENCE_QOS)
     try:
-        # what the recorder has heard, this listener has heard too (one domain, one publisher)
+        # The recorder takes the info transient local: the start's message reaches it however
+        # late its subscription matched.
         assert probe.spin_until(lambda: any(info["finished"] is finished for info in said)
-                                and (finished or graph.log_has("recorder", "recording")), 30.0)
-        probe.spin_for(1.0)  # the recorder's subscription takes the same samples
+                                and graph.log_has("recorder", "recording"), 30.0), said
+        probe.spin_for(1.0)
     finally:
         probe.close()
         graph.stop()

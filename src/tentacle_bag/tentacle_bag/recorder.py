@@ -54,6 +54,13 @@ RECORDER_REFERENCE_QOS = QoSProfile(depth=200, reliability=QoSReliabilityPolicy.
 RECORDER_COMMAND_QOS = QoSProfile(depth=200, reliability=QoSReliabilityPolicy.RELIABLE,
                                   history=QoSHistoryPolicy.KEEP_LAST)
 COMMAND_TOPICS = {topics.DUTY_CYCLE, topics.BENCH_LOAD_TORQUE}
+# The stack's latched description of a run: said once at its start, maybe before this
+# subscription matched, so taken transient local (its one publisher, the reference generator,
+# offers that).
+RECORDER_LATCHED_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE,
+                                  history=QoSHistoryPolicy.KEEP_LAST,
+                                  durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED_TOPICS = {topics.EXPERIMENT_INFO}
 DISCOVERY_PERIOD_S = 0.5  # how often the graph is looked at for the topics still to record
 # Messages that arrive before the node's clock has started (sim time, no /clock yet) are held
 # and logged at its first valid time, up to this many; beyond it they are counted and dropped.
@@ -74,7 +81,7 @@ def offered_qos(profile: QoSProfile) -> Qos:
 
 def published_qos(topic: str) -> QoSProfile:
     """Return the profile the stack's own publishers offer on ``topic``."""
-    if topic in REFERENCE_TOPICS:
+    if topic in REFERENCE_TOPICS or topic in LATCHED_TOPICS:
         return ns.REFERENCE_QOS
     if topic == topics.DUTY_CYCLE:
         return ns.DUTY_QOS
@@ -124,6 +131,8 @@ class Recorder(Node):
                 qos = RECORDER_REFERENCE_QOS
             elif canonical in COMMAND_TOPICS:
                 qos = RECORDER_COMMAND_QOS
+            elif canonical in LATCHED_TOPICS:
+                qos = RECORDER_LATCHED_QOS
             elif canonical == topics.DIAGNOSTICS:
                 qos = 10
             else:  # a deep queue: faster than real time, samples arrive in bursts
