@@ -1,13 +1,14 @@
 """Identification end to end: experiment bag -> model file -> held-out evaluation, bad input."""
 
 import json
+import re
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
-from tentacle_bag import BagWriter, rosbags_qos
+from tentacle_bag import BagWriter, rosbags_qos, run_finished
 from tentacle_experiments import identify_thermal
 from tentacle_bag import SampleWriter
 from tentacle_experiments import run_program
@@ -31,6 +32,14 @@ def forc_bag(tmp_path_factory):
     assert "forc at 2.5 N" in result.stderr
     assert sorted(f.name for f in bag.iterdir()) == ["forc_2.5.mcap",
                                                      "metadata.yaml"]  # named as finished
+    # Said before it starts: how long the program runs on a real bench, which is what it ran.
+    announced = re.search(r"forc: (\d+):(\d\d)(?::(\d\d))? \(h:mm:ss\)", result.stderr)
+    ran = re.search(r"(\d+) s of bench time", result.stderr)
+    assert announced and ran, result.stderr
+    parts = [int(x) for x in announced.groups() if x is not None]
+    seconds = sum(value * 60 ** (len(parts) - 1 - k) for k, value in enumerate(parts))
+    assert abs(seconds - int(ran.group(1))) <= 1
+    assert run_finished(bag) is True
     return bag
 
 

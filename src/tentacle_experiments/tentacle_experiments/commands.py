@@ -240,7 +240,7 @@ def mount_tentacle_spring(params, tentacle_yaml: str):
 
 
 def command_experiment(args: argparse.Namespace) -> int:
-    from .identification_programs import PROGRAMS, run_experiment
+    from .identification_programs import PROGRAMS, duty_program, run_experiment
 
     if args.kind == "bench":
         return command_bench_experiment(args)
@@ -263,6 +263,13 @@ def command_experiment(args: argparse.Namespace) -> int:
     if out.exists():
         raise UsageError(f"--out {out}: already exists; a bag is never overwritten")
     writable_output(out.parent if str(out.parent) else Path("."))
+    program = duty_program(args.kind, args.saturation_duty, args.hold_scale,
+                           curves=args.curves or FORC_CURVES)
+    if program is not None:
+        from tqdm import tqdm
+        length = tqdm.format_interval(sum(seconds for _, seconds in program))
+        print(f"{args.kind}: {length} (h:mm:ss) of bench time, what it takes on a real bench at "
+              "1x; the virtual one here runs it faster", file=sys.stderr)
     started = time.monotonic()
     try:
         result = run_experiment(args.kind, params, out, args.saturation_duty, args.hold_scale,

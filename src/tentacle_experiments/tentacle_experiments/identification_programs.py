@@ -204,6 +204,22 @@ def scaled(program: DutyProgram, duty_factor: float, hold_factor: float = 1.0) -
     return [(min(duty * duty_factor, 1.0), seconds * hold_factor) for duty, seconds in program]
 
 
+def duty_program(name: str, saturation_duty: float = SATURATION_DUTY, hold_scale: float = 1.0,
+                 *, curves: int = FORC_CURVES) -> DutyProgram | None:
+    """
+    Return experiment ``name``'s duty schedule, scaled to the spring; None for forc-temperature.
+
+    forc-temperature holds each temperature until it settles, so it has no schedule ahead.
+    """
+    factor = saturation_duty / SATURATION_DUTY
+    if name == "forc":
+        cooling, heating = forc_program(curves)
+        return scaled(cooling + heating, factor, hold_scale)
+    builders = {"pwm-grid": pwm_grid_program, "excitation": excitation_program,
+                "thermal-pulses": thermal_pulses_program}
+    return scaled(builders[name](), factor, hold_scale) if name in builders else None
+
+
 def run_experiment(name: str, params: BenchParams, out: Path,
                    saturation_duty: float = SATURATION_DUTY,
                    hold_scale: float = 1.0, *, curves: int = FORC_CURVES) -> ExperimentResult:
@@ -224,7 +240,6 @@ def run_experiment(name: str, params: BenchParams, out: Path,
         raise ValueError(f"hold scale {hold_scale:g} is not > 0")
     if not 2 <= curves <= 50:
         raise ValueError(f"{curves} FORC curves: 2 .. 50 per branch")
-    factor = saturation_duty / SATURATION_DUTY
     partial = out.with_name(out.name + ".partial")
     if partial.exists():
         set_aside(partial)
@@ -240,24 +255,16 @@ def run_experiment(name: str, params: BenchParams, out: Path,
     recorder = SampleWriter(partial, info)
     notes: dict = {}
     try:
-        if name == "forc":
-            cooling, heating = forc_program(curves)
-            run_program(firmware, scaled(cooling + heating, factor, hold_scale), recorder, "forc")
-        elif name == "pwm-grid":
-            run_program(firmware, scaled(pwm_grid_program(), factor, hold_scale), recorder,
-                        "pwm-grid")
-        elif name == "excitation":
-            run_program(firmware, scaled(excitation_program(), factor, hold_scale), recorder,
-                        "excitation")
-        elif name == "thermal-pulses":
+        program = duty_program(name, saturation_duty, hold_scale, curves=curves)
+        if name == "thermal-pulses":
             peak = [plant.temperature_c]
 
             def track_peak(p: BenchPlant) -> None:
                 peak[0] = max(peak[0], p.temperature_c)
-            run_program(firmware, scaled(thermal_pulses_program(), factor, hold_scale), recorder,
-                        "thermal-pulses",
-                        on_sample=track_peak)
+            run_program(firmware, program, recorder, name, on_sample=track_peak)
             notes = {"peak_true_temperature_c": round(peak[0], 2)}
+        elif program is not None:
+            run_program(firmware, program, recorder, name)
         else:
             notes = run_temperature_grid(firmware, recorder, "forc-temperature")
         recorder.write_info(plant.time_s, finished=True)
