@@ -35,7 +35,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from tentacle_bringup import model_evaluation
-from tentacle_experiments import forc_program
+from tentacle_control.identification_schedules import forc_program
 from tentacle_driver.virtual_firmware import bench_firmware, play_program, step_bench
 from tentacle_model.bench import BenchParams, BenchPlant, BenchSample, load_bench_params
 from tentacle_model.hysteresis import PreisachModel

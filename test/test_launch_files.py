@@ -15,8 +15,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from tentacle_bringup import (BENCH_CONTROLLERS, DRIVERS, TENTACLE_CONFIG, TENTACLE_CONTROLLERS,
-                              bench_config, bench_graph, tentacle_graph)
+from tentacle_bringup import (BENCH_CONTROLLERS, DRIVERS, IDENTIFICATION_CONFIG, TENTACLE_CONFIG,
+                              TENTACLE_CONTROLLERS, bench_config, bench_graph,
+                              identification_graph, tentacle_graph)
 from tentacle_model.topics import TENTACLE_AXES
 
 SRC = Path(__file__).resolve().parents[1] / "src"
@@ -38,6 +39,8 @@ def graphs():
         for controller in TENTACLE_CONTROLLERS:
             yield f"tentacle {controller} {driver}", CONFIG / TENTACLE_CONFIG, \
                 tentacle_graph(tentacle, controller, driver=driver)
+        yield (f"identification {driver}", CONFIG / IDENTIFICATION_CONFIG,
+               identification_graph(driver=driver))
 
 
 @pytest.mark.parametrize("label, config, graph", list(graphs()),
@@ -93,9 +96,11 @@ def test_the_ffb_graph_brings_its_model_server_and_gs_its_model():
 def test_each_launch_file_is_one_graph(path):
     calls = [ast.unparse(node) for node in ast.walk(ast.parse(path.read_text()))
              if isinstance(node, ast.Call) and getattr(node.func, "id",
-                                                       "") in ("bench_launch", "tentacle_launch")]
-    expected = "tentacle_launch()" if path.name == "tentacle.launch.py" else \
-        f"bench_launch('{path.name.split('.')[0].removeprefix('bench_')}')"
+                                                       "") in ("bench_launch", "tentacle_launch",
+                                                               "identification_launch")]
+    expected = {"tentacle.launch.py": "tentacle_launch()",
+                "bench_identification.launch.py": "identification_launch()"}.get(
+        path.name, f"bench_launch('{path.name.split('.')[0].removeprefix('bench_')}')")
     assert calls == [expected], f"{path.name}: {calls}"
 
 

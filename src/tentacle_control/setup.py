@@ -28,6 +28,7 @@ setup(
             "axis_controller = tentacle_control.axis_controller:main",
             "axis_controllers = tentacle_control.axis_controller:composed_main",
             "preisach_server = tentacle_control.preisach_server:main",
+            "program_player = tentacle_control.program_player:main",
         ],
     },
 )

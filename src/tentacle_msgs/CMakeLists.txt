@@ -4,6 +4,7 @@ project(tentacle_msgs)
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
+find_package(action_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DutyCycle.msg"
@@ -12,7 +13,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/BenchStatus.msg"
   "msg/HallVoltages.msg"
   "srv/InverseHysteresis.srv"
-  DEPENDENCIES std_msgs
+  "action/RunProgram.action"
+  DEPENDENCIES std_msgs action_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

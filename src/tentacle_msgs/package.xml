@@ -3,7 +3,7 @@
 <package format="3">
   <name>tentacle_msgs</name>
   <version>0.1.0</version>
-  <description>Messages and services of the tentacle SMA stack: duty-cycle commands, strain samples, axis status, inverse-hysteresis queries.</description>
+  <description>Messages and services of the tentacle SMA stack: duty-cycle commands, strain samples, axis status, inverse-hysteresis queries, the identification program action.</description>
   <maintainer email="maintainers@tentacle.invalid">tentacle maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -11,6 +11,7 @@
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
 
   <depend>std_msgs</depend>
+  <depend>action_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
 

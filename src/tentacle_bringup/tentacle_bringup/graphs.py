@@ -26,6 +26,7 @@ TENTACLE_CONTROLLERS = ("pid", "recommended")
 # whose loop answers a sample as fast as a bare DDS hop does), or one process per node.
 TENTACLE_LAYOUTS = ("composed", "processes")
 TENTACLE_CONFIG = "tentacle.yaml"
+IDENTIFICATION_CONFIG = "bench_identification.yaml"
 
 
 def share_config(name: str) -> Path:
@@ -103,6 +104,22 @@ def bench_graph(controller: str, *, driver: Any = "mock_driver", model_file: Any
                   {} if bag is None else {"output": bag}),
     ]
     return nodes
+
+
+def identification_graph(*, driver: Any = "mock_driver", bag: Any = None) -> list[GraphNode]:
+    """
+    Describe the bench's identification graph: the driver, program_player and the recorder.
+
+    program_player plays the thesis's identification programs (its RunProgram action) through
+    the driver; its parameters, and the drivers', are in config/bench_identification.yaml.
+    """
+    return [
+        GraphNode("driver", "tentacle_driver", driver, driver, "bench"),
+        GraphNode("player", "tentacle_control", "program_player", "program_player",
+                  "workstation"),
+        GraphNode("recorder", "tentacle_bag", "recorder", "recorder", "workstation",
+                  {} if bag is None else {"output": bag}),
+    ]
 
 
 def axis_parameters(config: dict, controller: str, axis: str) -> dict:

@@ -6,9 +6,10 @@ as launch actions, DDS discovery and the split across two hosts.
 
 Only the launch files import this module (it needs ``launch``, which a ROS install has).
 
-- ``bench_launch(law)`` and ``tentacle_launch()`` are the launch files' whole content: the
-  arguments below, ``driver``, ``reference``, ``bag`` (and ``model`` for gs/ffb, ``controller``
-  for the tentacle), and the graph's nodes with the package's parameter file.
+- ``bench_launch(law)``, ``identification_launch()`` and ``tentacle_launch()`` are the launch
+  files' whole content: the arguments below, ``driver``, ``bag``, ``reference`` (not for
+  identification: its programs come as action goals), ``model`` for gs/ffb, ``controller`` for
+  the tentacle, and the graph's nodes with the package's parameter file.
 
 - ``discovery_range`` (default LOCALHOST: nothing leaves this machine) and ``static_peers``
   set ROS_AUTOMATIC_DISCOVERY_RANGE and ROS_STATIC_PEERS for every node the file starts; a
@@ -32,8 +33,9 @@ from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node, PushROSNamespace, SetParameter
 
-from .graphs import (DRIVERS, TENTACLE_CONFIG, TENTACLE_CONTROLLERS, TENTACLE_LAYOUTS, GraphNode,
-                     bench_config, bench_graph, tentacle_graph)
+from .graphs import (DRIVERS, IDENTIFICATION_CONFIG, TENTACLE_CONFIG, TENTACLE_CONTROLLERS,
+                     TENTACLE_LAYOUTS, GraphNode, bench_config, bench_graph, identification_graph,
+                     tentacle_graph)
 from .processes import write_node_parameters
 
 HOSTS = ("all", "bench", "workstation")
@@ -116,16 +118,20 @@ def launch_nodes(graph: list[GraphNode], params_file: str) -> list:
     return actions
 
 
-def _run_arguments(reference_default: str) -> list:
+def _driver_and_bag_arguments() -> list:
     return [
         DeclareLaunchArgument("driver", default_value=DRIVERS[0], choices=list(DRIVERS),
                               description="mock_driver (the virtual plant) or serial_driver (the "
                                           "Teensy)"),
-        DeclareLaunchArgument("reference", default_value=reference_default,
-                              description="reference spec"),
         DeclareLaunchArgument("bag", default_value="", description="bag directory to create "
                               "(default: tentacle_<date>-<time>, as ros2 bag record names them)"),
     ]
+
+
+def _run_arguments(reference_default: str) -> list:
+    return [*_driver_and_bag_arguments(),
+            DeclareLaunchArgument("reference", default_value=reference_default,
+                                  description="reference spec")]
 
 
 def bench_launch(law: str) -> LaunchDescription:
@@ -139,6 +145,15 @@ def bench_launch(law: str) -> LaunchDescription:
     return LaunchDescription([*network_arguments(), *graph_arguments(),
                               *_run_arguments("step:1.0:1.5"), *model,
                               *launch_nodes(graph, config_path(bench_config(law)))])
+
+
+def identification_launch() -> LaunchDescription:
+    """Launch the identification graph (driver, program_player, recorder); goals start programs."""
+    graph = identification_graph(driver=LaunchConfiguration("driver"),
+                                 bag=LaunchConfiguration("bag"))
+    return LaunchDescription([*network_arguments(), *graph_arguments(),
+                              *_driver_and_bag_arguments(),
+                              *launch_nodes(graph, config_path(IDENTIFICATION_CONFIG))])
 
 
 def tentacle_launch() -> LaunchDescription:

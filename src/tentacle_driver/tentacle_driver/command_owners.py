@@ -22,9 +22,10 @@ from rclpy.subscription import Subscription
 from tentacle_model.topics import TENTACLE_AXES
 
 ANYONE = "*"
-# The owners a driver starts with: the bench's channel to whichever bench controller runs, each
+# The owners a driver starts with: the bench's channel to whichever bench controller runs (or the
+# identification programs' player), each
 # tentacle channel pair (2i, 2i+1) to its axis's controller, as the shipped graphs name them.
-DEFAULT_OWNERS = {"bench": ["bench_pid|bench_gs|bench_ffb|bench_controller"],
+DEFAULT_OWNERS = {"bench": ["bench_pid|bench_gs|bench_ffb|bench_controller|program_player"],
                   "tentacle": [f"{TENTACLE_AXES[channel // 2]}_controller"
                                for channel in range(2 * len(TENTACLE_AXES))]}
 REFRESH_S = 0.5  # the graph is asked again this often, and at once for a sender it has not shown

@@ -160,6 +160,7 @@ class MockDriver(Node):
         self._next_diagnostics_s = 0.0
         self._next_clock_s = 0.0
         self._awaiting_ns: int | None = None  # lockstep: stamp of the sample awaiting its command
+        self._last_stamp_ns = 0  # stamp of the last sample published
         self._awaiting_since_s = 0.0
         self._answered: set[str] = set()  # lockstep: who has answered the awaited sample
         self.lockstep_misses = 0
@@ -264,7 +265,7 @@ class MockDriver(Node):
                 if due > 1:  # late: this sample goes now, the next one sample_wall_s after it
                     self._schedule_origin_wall_s += (due - 1) * sample_wall_s
                 self.step_sample()
-                self._awaiting_ns = self.origin_ns + int(round(self.sim_time_s * 1e9))
+                self._awaiting_ns = self._last_stamp_ns
                 self._awaiting_since_s = wall_s
                 self._answered = set()
             return
@@ -315,6 +316,9 @@ class MockDriver(Node):
         duties = self.guard.applied(self.sim_time_s)
         for fields in self._exchange([duties[ch] for ch in range(len(self.plant_profile.limits))]):
             stamp = self._stamp(fields)
+            # Lockstep awaits an answer stamped exactly so: the device's integer microseconds,
+            # not the float sum of periods, which drifts by a nanosecond within half an hour.
+            self._last_stamp_ns = ns.stamp_ns(stamp)
             self._publish_clock(stamp)
             if not self.guard.held:  # a second driver on the bench: no samples from either
                 self.plant_profile.publish(fields, stamp)

@@ -4,9 +4,11 @@ tentacle_experiments: what a user runs on the stack, above the nodes and their l
 - runs, one shared result module per robot that both of its runners end in:
   ``bench_results`` (``bench_graph_run`` through the node graph, ``bench_inprocess`` in one
   process) and ``tentacle_results`` (``tentacle_graph_run``, ``tentacle_inprocess``);
-- identification: ``identification_programs`` (the duty and temperature schedules of the
-  thesis's campaigns, played on the virtual bench), ``bag_identification`` (fitting the models
-  of ``tentacle_model.identification`` from bags) and ``model_evaluation``;
+- identification: ``identification_programs`` (the thesis's campaigns, defined in
+  ``tentacle_control.identification_schedules``, played on the virtual bench in process),
+  ``program_graph_run`` (the same through the graph, on the mock driver or a device),
+  ``bag_identification`` (fitting the models of ``tentacle_model.identification`` from bags) and
+  ``model_evaluation``;
 - the demo's campaign: ``campaign_plan``, ``campaign``, ``campaign_report``, ``tentacle_campaign``;
 - checks: ``fault_bench`` and ``fault_injection`` (the fault matrix), ``plant_fidelity`` and
   ``cooling_study`` (why the plant cools faster than the thesis's bench);
@@ -31,12 +33,12 @@ from .cooling_study import (conflict_table, convection_rows, crossing_rows, fric
                             variant)
 from .fault_injection import (FAULTS, PEAK_WIRE_BAR_C, TIME_TO_SAFE_BAR_MS,
                               run_fault)
-from .identification_programs import (FORC_CURVES, PROGRAMS, forc_program,
-                                      run_experiment, run_program, scaled)
+from .identification_programs import run_experiment, run_program
 from .link_report import outage_metrics
 from .model_evaluation import (ACCURACY_BARS_PCT, evaluate, evaluate_on_bag,
                                trajectories)
 from .plant_fidelity import fidelity_rows, format_table
+from .program_graph_run import ProgramResult, ProgramRun, run_program_graph
 from .progress import progress, run_of
 from .tentacle_graph_run import run_tentacle
 from .tentacle_inprocess import (LateCommands, in_process_metrics,
@@ -47,12 +49,12 @@ from .tentacle_results import (LATENCY_BAR_P99_MS, LEAD_S, TentacleRun,
 
 __all__ = [
     "ACCURACY_BARS_PCT", "BenchRun", "DEFAULT_METHOD", "EXPERIMENTS", "Experiment", "FAULTS",
-    "FORC_CURVES",
-    "IDENTIFICATION_LOADS", "LATENCY_BAR_P99_MS", "LEAD_S", "LateCommands", "LinkOutage",
+    "IDENTIFICATION_LOADS", "ProgramResult", "ProgramRun", "run_program_graph",
+    "LATENCY_BAR_P99_MS", "LEAD_S", "LateCommands", "LinkOutage",
     "METHODS",
-    "PEAK_WIRE_BAR_C", "PROGRAMS", "TIME_TO_SAFE_BAR_MS", "TentacleRun", "bench_metrics",
+    "PEAK_WIRE_BAR_C", "TIME_TO_SAFE_BAR_MS", "TentacleRun", "bench_metrics",
     "bench_series",
-    "estimated_input", "evaluate", "evaluate_on_bag", "fidelity_rows", "forc_program",
+    "estimated_input", "evaluate", "evaluate_on_bag", "fidelity_rows",
     "format_table", "identify",
     "identify_histories", "identify_thermal", "in_process_metrics", "load_data", "main",
     "mount_tentacle_spring",
@@ -60,7 +62,7 @@ __all__ = [
     "record_tentacle_in_process",
     "run_bench", "run_bench_inprocess", "run_demo", "run_experiment", "run_fault", "run_of",
     "run_program",
-    "run_tentacle", "run_tentacle_in_process", "scaled", "tentacle_series", "trajectories",
+    "run_tentacle", "run_tentacle_in_process", "tentacle_series", "trajectories",
     "write_report", "conflict_table", "convection_rows", "crossing_rows", "friction_row",
     "latent_rows", "lumped_time_constants", "major_loop", "measure_variant", "variant",
 ]

@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from tentacle_bag import BagError, bag_topics, run_finished, timeline_check
+from tentacle_bag import (BagError, bag_topics, experiment_info, read_bag, run_finished,
+                          timeline_check)
 from tentacle_bringup import TENTACLE_CONFIG, share_config
 from tentacle_control.metrics import tentacle_metrics
 from tentacle_control.tentacle_references import TentacleReference, parse_tentacle_reference
@@ -57,6 +58,12 @@ def default_out(bag: Path) -> Path:
 def bench_bag_metrics(bag: Path, out: Path, *, lead_s: float | None = None,
                       overheat_c: float = 80.0, force: bool = False) -> dict:
     """Write metrics.json and plot.png of a bench bag into ``out``; return the metrics."""
+    held = read_bag(bag, [topics.BENCH_STRAIN_REFERENCE, topics.EXPERIMENT_INFO])
+    if topics.BENCH_STRAIN_REFERENCE not in held:
+        kind = experiment_info(held, bag).get("experiment")
+        raise BagError(f"{bag}: no {topics.BENCH_STRAIN_REFERENCE}, so no tracking to score"
+                       + (f" (a '{kind}' identification bag: `./tentacle identify` or "
+                          "`identify-thermal` takes it)" if kind else ""))
     series = bench_series(bag)
     reference_t, reference = series["reference_t"], series["reference"]
     if reference_t.size < 2:

@@ -127,13 +127,7 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
         driver_params["params_file"] = str(run.plant_params)
     sim = {} if real_time else {"use_sim_time": True}
     clock = None if real_time else SimClock(domain_id)
-    device = None
-    if run.driver == "serial":
-        device, driver = serial_driver_spec(run, partial, driver_params, nodes["driver"],
-                                            params_file)
-    else:
-        driver = NodeSpec.of(nodes["driver"], params_file, driver_params,
-                             niceness=loop_niceness(real_time)[0])
+    device, driver = driver_spec(run, partial, driver_params, nodes["driver"], params_file)
     outage_wall_ns: list[int] = []
     try:
         graph.start(NodeSpec.of(nodes["recorder"], params_file, {**sim, "output": str(bag_dir)}),
@@ -240,14 +234,26 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     return metrics
 
 
+def driver_spec(run: BenchRun, partial: Path, driver_params: dict, node: GraphNode,
+                params_file: Path) -> tuple[DeviceProcess | None, NodeSpec]:
+    """Return the run's device (None but a virtual one) and its driver node, mock or serial."""
+    if run.driver == "serial":
+        return serial_driver_spec(run, partial, driver_params, node, params_file)
+    return None, NodeSpec.of(node, params_file, driver_params,
+                             niceness=loop_niceness(run.rate_factor == 1.0)[0])
+
+
 def serial_driver_spec(run: BenchRun, partial: Path, driver_params: dict, node: GraphNode,
                        params_file: Path) -> tuple[DeviceProcess | None, NodeSpec]:
     """
     Return the device and the graph's serial_driver node for it, with the mock's limits.
 
     On ``run.port`` (a Teensy) there is no device to start; without one, a virtual Teensy (the
-    firmware core, the plant of ``run``) on a pty in ``partial`` stands in for it.
+    firmware core, the plant of ``run``) on a pty in ``partial`` stands in for it. ``run``: a
+    BenchRun, or any run with its ``name``, ``port``, ``load_n``, ``ambient_c``,
+    ``plant_params`` and ``load_profile`` (an identification program's ``ProgramRun``).
     """
+    partial.mkdir(parents=True, exist_ok=True)
     params = {"profile": "bench", "overheat_c": driver_params["overheat_c"],
               "command_timeout_s": driver_params["command_timeout_s"]}
     if run.plant_params is not None:

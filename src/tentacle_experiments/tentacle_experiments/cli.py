@@ -8,6 +8,7 @@ import sys
 
 from tentacle_bag import LOAD_UNITS, BagError, TableError
 from tentacle_bringup import GraphError
+from tentacle_control.identification_schedules import FORC_CURVES
 from tentacle_control.references import ReferenceError
 from tentacle_model.bench import SATURATION_DUTY
 from tentacle_model.hysteresis import MODEL_INPUTS, ModelError
@@ -21,7 +22,6 @@ from .commands import (UsageError, command_bag, command_calibrate_hall,
                        command_demo, command_evaluate_model,
                        command_experiment, command_identify,
                        command_identify_thermal, command_import_table, command_metrics)
-from .identification_programs import FORC_CURVES
 
 
 def number(low: float, high: float, *, integer: bool = False, low_open: bool = False):
@@ -87,7 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=command_demo)
 
     exp = sub.add_parser("experiment",
-                         help="an identification experiment on the virtual bench, to a bag")
+                         help="an experiment to a bag: the bench's or the tentacle's control "
+                              "run, or an identification program")
     exp.add_argument("kind",
                      help="bench | tentacle | forc | pwm-grid | excitation | forc-temperature | "
                           "thermal-pulses")
@@ -110,12 +111,13 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--rate-factor", type=RATE_FACTOR, default=None,
                      help="sim seconds per wall second (bench: at most; default 30, ffb at most "
                           "10; tentacle: default 2)")
-    exp.add_argument("--driver", choices=("mock", "serial"), default="mock",
-                     help="bench: mock (the virtual plant inside the driver, default) | serial "
-                          "(serial_driver in real time: on --port, else over a virtual device on "
-                          "a pty)")
+    exp.add_argument("--driver", choices=("mock", "serial"), default=None,
+                     help="mock (the virtual plant inside mock_driver; the bench's default) | "
+                          "serial (serial_driver in real time: on --port, else over a virtual "
+                          "device on a pty); identification experiments without it play in this "
+                          "process, with it through the graph (program_player)")
     exp.add_argument("--port", default=None,
-                     help="bench, --driver serial: the Teensy's serial port (e.g. /dev/ttyACM0; "
+                     help="--driver serial: the Teensy's serial port (e.g. /dev/ttyACM0; "
                           "'auto': the first Teensy)")
     exp.add_argument("--json", action="store_true", help="bench: print the metrics as JSON")
     exp.add_argument("--in-process", action="store_true",

@@ -16,7 +16,8 @@ from tentacle_bag import BagError
 from tentacle_experiments import main
 from tentacle_experiments import estimated_input, identify, load_data
 from tentacle_bag import SampleWriter
-from tentacle_experiments import forc_program, run_program
+from tentacle_control.identification_schedules import forc_program
+from tentacle_experiments import run_program
 from tentacle_experiments import evaluate_on_bag
 from tentacle_bag import import_table
 from tentacle_driver.virtual_firmware import bench_firmware

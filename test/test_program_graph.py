@@ -1,0 +1,133 @@
+"""
+The identification programs through the node graph: program_player's RunProgram action.
+
+The same program the in-process path plays, played by program_player through mock_driver (faster
+than real time, in lockstep) and through serial_driver over a virtual device's pty (real time, as
+on a Teensy): the applied duty follows the program's holds sample by sample, the bag says it
+finished, and a cancelled goal leaves the heater at 0 and its bag marked unfinished.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from graph_helpers import Probe, start_graph
+from tentacle_bag import read_bag, run_finished
+from tentacle_bringup import (IDENTIFICATION_CONFIG, NodeSpec, by_role, identification_graph,
+                              share_config)
+from tentacle_control.identification_schedules import Playback, program_holds
+from tentacle_control.program_player import ACTION_NAME, PLAYING_MESSAGE
+from tentacle_experiments import ProgramRun, run_program_graph
+from tentacle_model import topics
+from tentacle_model.bench import SATURATION_DUTY
+from tentacle_msgs.action import RunProgram
+
+pytestmark = pytest.mark.graph
+
+# Two counts of the firmware's 16-bit duty (protocol.DUTY_FULL): the applied duty is rounded
+# to one.
+DUTY_TOLERANCE = 2.0 / 65535
+
+
+def program_agreement(bag, holds, lags: tuple[int, ...] = (1,)) -> tuple[float, int]:
+    """
+    Return the share of applied samples whose duty is the program's, and their number.
+
+    The duty a sample reports was applied while it was taken: the player's answer to sample k
+    drives sample k + 1 (``lags`` (1,)), later over a real-time link that delays it.
+    """
+    series = read_bag(bag, [topics.DUTY_CYCLE_APPLIED, topics.EXPERIMENT_INFO])
+    info = json.loads(series[topics.EXPERIMENT_INFO].messages[-1].data)
+    applied = series[topics.DUTY_CYCLE_APPLIED]
+    stamps = np.asarray(applied.time_ns)
+    duty = np.array([m.duty[0] for m in applied.messages])
+    playing = stamps >= info["start_ns"]
+    playback = Playback(holds)
+    expected = []
+    for stamp in stamps[playing]:
+        value = playback.step((stamp - info["start_ns"]) * 1e-9, 25.0)
+        expected.append(np.nan if value is None else value)
+    expected = np.array(expected)
+    inside = np.isfinite(expected)
+    reported, wanted = duty[playing][inside], expected[inside]
+    last = max(lags)
+    hit = np.zeros(reported.size - last, dtype=bool)
+    for lag in lags:
+        hit |= np.abs(reported[lag:reported.size - last + lag] - wanted[:reported.size - last]) \
+            <= DUTY_TOLERANCE
+    return float(np.mean(hit)), int(hit.size)
+
+
+def test_a_program_plays_through_mock_driver_hold_by_hold_and_its_bag_says_finished(tmp_path):
+    run = ProgramRun("forc", curves=2, hold_scale=0.05, rate_factor=30.0)
+    result = run_program_graph(run, tmp_path / "forc",
+                               domain_id=int(os.environ["ROS_DOMAIN_ID"]))
+    assert result.finished, result.message
+    assert run_finished(tmp_path / "forc") is True
+    holds = program_holds("forc", hold_scale=0.05, curves=2)
+    share, samples = program_agreement(tmp_path / "forc", holds)
+    assert samples >= 0.98 * run.duration_s() * 40  # every sample of the program, at 40 Hz
+    assert share > 0.995, share
+    info = json.loads(read_bag(tmp_path / "forc", [topics.EXPERIMENT_INFO])
+                      [topics.EXPERIMENT_INFO].messages[-1].data)
+    assert info["experiment"] == "forc" and info["load_n"] == 2.5 and info["curves"] == 2
+
+
+def test_a_cancelled_program_leaves_the_heater_at_zero_and_its_bag_unfinished(tmp_path):
+    nodes = by_role(identification_graph())
+    config = share_config(IDENTIFICATION_CONFIG)
+    graph = start_graph(tmp_path,
+                        NodeSpec.of(nodes["recorder"], config, {"output": str(tmp_path / "bag")}),
+                        NodeSpec.of(nodes["player"], config),
+                        NodeSpec.of(nodes["driver"], config, {"wait_for_subscribers": 1}))
+    probe = Probe("canceller")
+    from rclpy.action import ActionClient
+    client = ActionClient(probe.node, RunProgram, ACTION_NAME)
+    try:
+        assert probe.spin_until(client.server_is_ready, 60.0)
+        # excitation: 30 s at 0, then 90 s at saturation; scaled, the heater is on from 1.5 s
+        sent = client.send_goal_async(RunProgram.Goal(program="excitation", load_n=2.5,
+                                                      hold_scale=0.05))
+        assert probe.spin_until(sent.done, 30.0) and sent.result().accepted
+        handle = sent.result()
+        assert probe.spin_until(lambda: graph.log_has("program_player", PLAYING_MESSAGE), 60.0)
+        probe.spin_for(3.5)
+        handle.cancel_goal_async()
+        result = handle.get_result_async()
+        assert probe.spin_until(result.done, 10.0)
+        assert not result.result().result.finished
+        assert "cancelled" in result.result().result.message
+        probe.spin_for(1.0)
+    finally:
+        probe.close()
+        graph.stop()
+    series = read_bag(tmp_path / "bag", [topics.DUTY_CYCLE_APPLIED])[topics.DUTY_CYCLE_APPLIED]
+    duty = np.array([m.duty[0] for m in series.messages])
+    on = np.flatnonzero(np.abs(duty - SATURATION_DUTY) <= DUTY_TOLERANCE)
+    assert on.size > 40, "the heater never reached the program's saturation hold"
+    assert np.all(duty[on[-1] + 3:] == 0.0), "the heater stayed on after the cancel"
+    assert run_finished(tmp_path / "bag") is False
+
+
+def test_a_program_plays_over_a_virtual_device_in_real_time_from_the_command_line(tmp_path):
+    """``./tentacle experiment excitation --driver serial``: the Teensy's path, on a pty."""
+    command = [sys.executable, "-m", "tentacle_experiments", "experiment", "excitation",
+               "--driver", "serial", "--hold-scale", "0.01", "--out", str(tmp_path / "exc")]
+    result = subprocess.run(command, capture_output=True, text=True, timeout=240)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "through the graph on a virtual device on a pty" in result.stderr
+    assert run_finished(tmp_path / "exc") is True
+    share, samples = program_agreement(tmp_path / "exc", program_holds("excitation",
+                                                                       hold_scale=0.01),
+                                       lags=(1, 2, 3))
+    assert samples > 1000 and share > 0.97, (share, samples)
+    refused = subprocess.run(command[:-2] + ["--rate-factor", "20", "--out",
+                                             str(tmp_path / "fast")],
+                             capture_output=True, text=True, timeout=120)
+    assert refused.returncode == 2 and "real time" in refused.stderr, refused.stderr
