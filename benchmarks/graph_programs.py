@@ -20,12 +20,12 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 from tqdm import tqdm
 
 from tentacle_control.identification_schedules import PROGRAMS, program_holds
-from tentacle_experiments import (DEFAULT_METHOD, ProgramRun, evaluate, identify, run_experiment,
-                                  run_program_graph, trajectories)
+from tentacle_experiments import (DEFAULT_METHOD, ProgramRun, evaluate, identify,
+                                  prediction_differences, run_experiment, run_program_graph,
+                                  trajectories)
 from tentacle_model.bench import load_bench_params
 
 BAR_PCT = 0.3
@@ -67,21 +67,15 @@ def main() -> int:
     models = {label: identify([str(bag)], DEFAULT_METHOD)
               for label, bag in (("in process", in_process), ("graph", graph))}
     programs = trajectories(params)
-    scores = {}
-    traces = {}
-    for label, model in models.items():
-        scores[label], traces[label] = evaluate(model, params, programs=programs)
-    stroke = scores["graph"]["stroke"]
+    scored = {label: evaluate(model, params, programs=programs) for label, model in models.items()}
+    differences = prediction_differences(scored["in process"], scored["graph"])
     print(f"\n{'trajectory':14s} {'in-process rmse %':>18s} {'graph rmse %':>13s} "
           f"{'difference %':>13s} {'bar %':>6s}")
-    met = True
     for name in programs:
-        difference = traces["graph"][name].predicted - traces["in process"][name].predicted
-        rms = float(100 * np.sqrt(np.mean(difference**2)) / stroke)
-        met &= rms <= BAR_PCT
-        print(f"{name:14s} {scores['in process']['trajectories'][name]['rmse_pct']:18.3f} "
-              f"{scores['graph']['trajectories'][name]['rmse_pct']:13.3f} {rms:13.3f} "
-              f"{BAR_PCT:6.1f}")
+        print(f"{name:14s} {scored['in process'][0]['trajectories'][name]['rmse_pct']:18.3f} "
+              f"{scored['graph'][0]['trajectories'][name]['rmse_pct']:13.3f} "
+              f"{differences[name]:13.3f} {BAR_PCT:6.1f}")
+    met = all(value <= BAR_PCT for value in differences.values())
     print(f"\nmodel from the graph's bag within {BAR_PCT} % of the stroke of the in-process "
           f"one on every trajectory: {'MET' if met else 'NOT MET'}")
     return 0 if met else 1

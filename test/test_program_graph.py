@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -21,9 +23,10 @@ from graph_helpers import Probe, start_graph
 from tentacle_bag import read_bag, run_finished
 from tentacle_bringup import (IDENTIFICATION_CONFIG, NodeSpec, by_role, identification_graph,
                               share_config)
-from tentacle_control.identification_schedules import Playback, program_holds
+from tentacle_control.identification_schedules import (Playback, program_holds, program_slice,
+                                                       resume_point)
 from tentacle_control.program_player import ACTION_NAME, PLAYING_MESSAGE
-from tentacle_experiments import ProgramRun, run_program_graph
+from tentacle_experiments import ProgramRun, read_histories, run_program_graph
 from tentacle_model import topics
 from tentacle_model.bench import SATURATION_DUTY
 from tentacle_msgs.action import RunProgram
@@ -131,3 +134,46 @@ def test_a_program_plays_over_a_virtual_device_in_real_time_from_the_command_lin
                                              str(tmp_path / "fast")],
                              capture_output=True, text=True, timeout=120)
     assert refused.returncode == 2 and "real time" in refused.stderr, refused.stderr
+
+
+def test_ctrl_c_keeps_a_readable_unfinished_bag_and_resume_completes_the_campaign(tmp_path):
+    """Ctrl-C mid-campaign, then ``--resume BAG``: two bags that identification joins as one."""
+    command = [sys.executable, "-m", "tentacle_experiments", "experiment", "forc", "--driver",
+               "mock", "--curves", "2", "--hold-scale", "0.2", "--rate-factor", "20"]
+    cut = subprocess.Popen(command + ["--out", str(tmp_path / "piece1")], stderr=subprocess.PIPE,
+                           text=True)
+    try:
+        deadline = time.monotonic() + 120.0
+        log = tmp_path / "piece1.logs" / "program_player.log"
+        while not log.exists() or PLAYING_MESSAGE not in log.read_text():
+            assert time.monotonic() < deadline and cut.poll() is None
+            time.sleep(0.2)
+        time.sleep(10.0)  # 200 s of the program at 20x: past the first curve's rest
+        cut.send_signal(signal.SIGINT)
+        _, stderr = cut.communicate(timeout=60)
+    finally:
+        cut.kill()
+    assert cut.returncode == 130, stderr[-2000:]
+    assert "heater is off" in stderr and run_finished(tmp_path / "piece1") is False
+    resumed = subprocess.run(command + ["--resume", str(tmp_path / "piece1"),
+                                        "--out", str(tmp_path / "piece2")],
+                             capture_output=True, text=True, timeout=240)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert "resuming from" in resumed.stderr
+    infos = [json.loads(read_bag(tmp_path / name, [topics.EXPERIMENT_INFO])
+                        [topics.EXPERIMENT_INFO].messages[-1].data)
+             for name in ("piece1", "piece2")]
+    assert infos[1]["campaign"] == infos[0]["campaign"] and infos[1]["finished"] is True
+    holds = program_holds("forc", hold_scale=0.2, curves=2)
+    start = infos[1]["start_at_s"]
+    assert start > 0.0
+    assert resume_point(holds, infos[1]["counts_from_s"], hold_scale=0.2) == start
+    replayed = program_slice(holds, start)[0]
+    assert replayed.duty in (0.0, SATURATION_DUTY) and replayed.seconds >= 0.2 * 60.0
+    by_load, _ = read_histories([str(tmp_path / "piece1"), str(tmp_path / "piece2")])
+    [record] = by_load[2.5]  # one campaign, one record
+    assert record.t[-1] == pytest.approx(sum(h.seconds for h in holds), abs=5.0)
+    refused = subprocess.run(command + ["--resume", str(tmp_path / "piece2"),
+                                        "--out", str(tmp_path / "piece3")],
+                             capture_output=True, text=True, timeout=120)
+    assert refused.returncode == 2 and "nothing to resume" in refused.stderr, refused.stderr

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import bisect
 import itertools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -190,6 +190,71 @@ def program_holds(name: str, saturation_duty: float = SATURATION_DUTY, hold_scal
     if program is None:
         return temperature_holds(hold_scale)
     return [Hold(seconds, duty) for duty, seconds in program]
+
+
+# A hold that erases the hysteresis memory, whatever came before: duty 0 (martensite) or the
+# saturation duty and above (austenite), this long at the thesis spring's pace (7 s time
+# constant: the forc heating branch's 60 s at saturation, the grid's 120 s rests).
+SATURATING_HOLD_S = 60.0
+
+
+def saturating(hold: Hold, saturation_duty: float, hold_scale: float) -> bool:
+    """Tell whether ``hold`` leaves the spring saturated, its history erased (a resume point)."""
+    return (hold.target_c is None and hold.seconds >= SATURATING_HOLD_S * hold_scale - 1e-9
+            and (hold.duty == 0.0 or hold.duty >= saturation_duty - 1e-9))
+
+
+def resume_point(holds: list[Hold], played_s: float, saturation_duty: float = SATURATION_DUTY,
+                 hold_scale: float = 1.0) -> float:
+    """
+    Return the program time a campaign cut at ``played_s`` resumes from (a hold's start).
+
+    The start of the last saturating hold that finished before the cut. After a break the spring
+    is cold, not where the program left it: the resumed piece plays that hold again, which
+    erases the break from the spring's state, and its record counts from the hold's end
+    (``counts_from_s``), where the cut piece's stops. 0 when none has finished (start again).
+    """
+    start = 0.0
+    best = 0.0
+    for hold in holds:
+        end = start + hold.seconds
+        if end > played_s + BOUNDARY_TOLERANCE_S:
+            break
+        if saturating(hold, saturation_duty, hold_scale):
+            best = start
+        start = end
+    return best
+
+
+def counts_from_s(holds: list[Hold], start_s: float) -> float:
+    """Return where a piece that starts at ``start_s`` counts from: its first hold's end (0: 0)."""
+    if start_s <= 0.0:
+        return 0.0
+    return start_s + program_slice(holds, start_s)[0].seconds
+
+
+def program_slice(holds: list[Hold], start_s: float = 0.0,
+                  stop_s: float | None = None) -> list[Hold]:
+    """
+    Return the holds from program time ``start_s`` (a hold's start) to ``stop_s``.
+
+    ``stop_s`` None: to the end; a hold it cuts is shortened. ValueError for a ``start_s`` that is
+    not a hold's start (a resume starts a hold from its beginning, ``resume_point``).
+    """
+    ends = list(itertools.accumulate(hold.seconds for hold in holds))
+    starts = [0.0] + ends[:-1]
+    first = next((k for k, t in enumerate(starts) if abs(t - start_s) <= 1e-6), None)
+    if first is None:
+        raise ValueError(f"program time {start_s:g} s is not the start of a hold")
+    sliced = []
+    for hold, begin in zip(holds[first:], starts[first:]):
+        if stop_s is not None and begin >= stop_s - BOUNDARY_TOLERANCE_S:
+            break
+        seconds = hold.seconds if stop_s is None else min(hold.seconds, stop_s - begin)
+        sliced.append(replace(hold, seconds=seconds))
+    if not sliced:
+        raise ValueError(f"nothing of the program lies between {start_s:g} and {stop_s:g} s")
+    return sliced
 
 
 class Playback:

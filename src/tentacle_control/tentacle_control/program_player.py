@@ -37,7 +37,8 @@ from tentacle_model import topics
 from tentacle_model.bench import SATURATION_DUTY
 from tentacle_ros import node_support as ns
 
-from .identification_schedules import FORC_CURVES, Playback, program_holds
+from .identification_schedules import (FORC_CURVES, Playback, counts_from_s, program_holds,
+                                       program_slice)
 
 ACTION_NAME = "bench/run_program"
 FEEDBACK_PERIOD_S = 1.0
@@ -88,8 +89,7 @@ class ProgramPlayer(Node):
                                       f"{self.goal.info['experiment']} is playing")
             return GoalResponse.REJECT
         try:
-            name, saturation, hold_scale, curves = self._arguments(request)
-            program_holds(name, saturation, hold_scale, curves=curves)
+            self._holds(request)
         except ValueError as error:
             self.get_logger().error(f"refused goal: {error}")
             return GoalResponse.REJECT
@@ -103,18 +103,29 @@ class ProgramPlayer(Node):
         return (request.program, request.saturation_duty or SATURATION_DUTY,
                 request.hold_scale or 1.0, request.curves or FORC_CURVES)
 
+    def _holds(self, request: RunProgram.Goal):
+        """Return (the whole program's holds, this goal's piece of them); ValueError if bad."""
+        name, saturation, hold_scale, curves = self._arguments(request)
+        holds = program_holds(name, saturation, hold_scale, curves=curves)
+        return holds, program_slice(holds, request.start_s)
+
     async def execute(self, handle: ServerGoalHandle) -> RunProgram.Result:
         """Play the goal's program until it ends, is cancelled or its samples stop."""
         request = handle.request
         name, saturation, hold_scale, curves = self._arguments(request)
-        playback = Playback(program_holds(name, saturation, hold_scale, curves=curves))
+        holds, piece = self._holds(request)
+        playback = Playback(piece)
         info = {"experiment": name, "load_n": request.load_n, "saturation_duty": saturation,
                 "hold_scale": hold_scale, **({"curves": curves} if name == "forc" else {}),
-                "duration_s": playback.duration_s,
+                "duration_s": sum(hold.seconds for hold in holds),
+                "start_at_s": request.start_s,
+                "counts_from_s": counts_from_s(holds, request.start_s),
+                "campaign": request.campaign,
                 "source": f"{self.sender} through the running driver"}
         self.goal = Goal(handle, playback, info)
-        self.get_logger().info(f"{name}: {playback.duration_s:.0f} s of program time, "
-                               f"{len(playback.holds)} holds, at {request.load_n:g} N")
+        self.get_logger().info(f"{name}: {playback.duration_s:.0f} s of program time from "
+                               f"{request.start_s:.0f} s, {len(piece)} holds, at "
+                               f"{request.load_n:g} N")
         try:
             finished, message = await self.goal.done
         finally:
@@ -144,6 +155,8 @@ class ProgramPlayer(Node):
             return
         if goal.origin_ns is None:
             goal.origin_ns = stamp_ns
+            goal.info["campaign"] = (goal.info["campaign"]
+                                     or f"{goal.info['experiment']}-{stamp_ns}")
             self.publish_info(goal, finished=False)
             self.get_logger().info(PLAYING_MESSAGE)
         goal.elapsed_s = (stamp_ns - goal.origin_ns) * 1e-9
@@ -157,9 +170,10 @@ class ProgramPlayer(Node):
         if goal.last_sample_wall_s - goal.last_feedback_wall_s >= FEEDBACK_PERIOD_S:
             goal.last_feedback_wall_s = goal.last_sample_wall_s
             playback = goal.playback
+            played_s = goal.info["start_at_s"] + goal.elapsed_s
             goal.handle.publish_feedback(RunProgram.Feedback(
                 hold=playback.hold_index, holds=len(playback.holds), duty=duty,
-                progress=min(1.0, goal.elapsed_s / playback.duration_s),
+                progress=min(1.0, played_s / goal.info["duration_s"]),
                 remaining_s=max(0.0, playback.duration_s - goal.elapsed_s)))
 
     def check_stale(self) -> None:

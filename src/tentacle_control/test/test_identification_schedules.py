@@ -5,8 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tentacle_control.identification_schedules import (PROGRAMS, Hold, Playback, duty_program,
-                                                       program_holds, temperature_holds)
+from tentacle_control.identification_schedules import (PROGRAMS, Hold, Playback, counts_from_s,
+                                                       duty_program, program_holds,
+                                                       program_slice, resume_point,
+                                                       temperature_holds)
 
 PERIOD_S = 0.025  # the bench firmware's 40 Hz
 
@@ -62,3 +64,19 @@ def test_a_bad_program_argument_is_refused_saying_which(name, kwargs, message):
 def test_every_program_has_holds():
     for name in PROGRAMS:
         assert len(program_holds(name)) > 10
+
+
+def test_a_cut_campaign_resumes_with_the_last_saturating_hold_that_finished():
+    holds = [Hold(30.0), Hold(70.0, 0.05), Hold(200.0), Hold(70.0, 0.1), Hold(200.0)]
+    assert resume_point(holds, 250.0) == 0.0  # the 200 s rest has not finished: the first one
+    assert resume_point(holds, 310.0) == 100.0  # it has: played again from its start
+    assert counts_from_s(holds, 100.0) == 300.0 and counts_from_s(holds, 0.0) == 0.0
+    assert [h.seconds for h in program_slice(holds, 100.0, 330.0)] == [200.0, 30.0]
+    with pytest.raises(ValueError, match="not the start of a hold"):
+        program_slice(holds, 150.0)
+    # a forc campaign cut anywhere resumes where the spring is saturated, never mid-curve
+    forc = program_holds("forc")
+    for cut in np.linspace(500.0, 10000.0, 25):
+        start = resume_point(forc, cut)
+        first = program_slice(forc, start)[0]
+        assert first.duty in (0.0, 0.15) and first.seconds >= 60.0 and start <= cut

@@ -36,7 +36,7 @@ from .fault_injection import (FAULTS, PEAK_WIRE_BAR_C, TIME_TO_SAFE_BAR_MS,
 from .identification_programs import run_experiment, run_program
 from .link_report import outage_metrics
 from .model_evaluation import (ACCURACY_BARS_PCT, evaluate, evaluate_on_bag,
-                               trajectories)
+                               prediction_differences, trajectories)
 from .plant_fidelity import fidelity_rows, format_table
 from .program_graph_run import ProgramResult, ProgramRun, run_program_graph
 from .progress import progress, run_of
@@ -58,7 +58,8 @@ __all__ = [
     "format_table", "identify",
     "identify_histories", "identify_thermal", "in_process_metrics", "load_data", "main",
     "mount_tentacle_spring",
-    "outage_metrics", "overlay_plot", "progress", "read_histories", "record_forc_bag",
+    "outage_metrics", "overlay_plot",
+    "prediction_differences", "progress", "read_histories", "record_forc_bag",
     "record_tentacle_in_process",
     "run_bench", "run_bench_inprocess", "run_demo", "run_experiment", "run_fault", "run_of",
     "run_program",

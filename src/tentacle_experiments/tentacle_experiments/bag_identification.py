@@ -35,6 +35,7 @@ from tentacle_model.thermal_identification import (PICKUP_PROBE_HOLD_S,
                                                    pickup_from_probes,
                                                    steady_states)
 
+from .campaign_pieces import join_campaigns, piece_info
 from .progress import progress
 
 METHODS = ("forc", "dual", "least-squares")
@@ -181,12 +182,13 @@ def read_histories(paths: list[str], load_n: float | None = None,
 
     Every bag in ``paths`` as aligned series, by load; and the bags' names (provenance).
     With ``thermal`` the temperature is the wire's, reconstructed from each bag's power.
-    ``workers``: processes that read (1: this one, as a pool worker must).
+    ``workers``: processes that read (1: this one, as a pool worker must). The pieces of a
+    campaign cut and resumed are joined into one record (``campaign_pieces``).
     """
     pairs = find_bags_with_loads(paths)
     bags = [bag for bag, _ in pairs]
     loads = [load_n if load is None else load for _, load in pairs]
-    by_load: dict[float, list[LoadData]] = {}
+    records: list[LoadData] = []
     progress("reading bags", 0.0)
     # Deserialising is most of the time (seconds for a 2-hour FORC bag): two at a time; one bag
     # in this process (a pool worker, e.g. the demo's, reads the bag it has just recorded).
@@ -196,8 +198,11 @@ def read_histories(paths: list[str], load_n: float | None = None,
         mapper = map if workers == 1 \
             else stack.enter_context(ProcessPoolExecutor(max_workers=workers)).map
         for k, data in enumerate(mapper(_series_of, bags, loads, [thermal] * len(bags))):
-            by_load.setdefault(data.load_n, []).append(data)
+            records.append(data)
             progress("reading bags", (k + 1) / len(bags))
+    by_load: dict[float, list[LoadData]] = {}
+    for data in join_campaigns(records, [piece_info(bag) for bag in bags]):
+        by_load.setdefault(data.load_n, []).append(data)
     return by_load, [str(b) for b in bags]
 
 

@@ -19,9 +19,9 @@ from tentacle_model.thermal import ThermalModelError
 
 from .bag_identification import DEFAULT_METHOD, LOAD_INTERPOLATIONS
 from .commands import (UsageError, command_bag, command_calibrate_hall,
-                       command_demo, command_evaluate_model,
-                       command_experiment, command_identify,
+                       command_demo, command_evaluate_model, command_identify,
                        command_identify_thermal, command_import_table, command_metrics)
+from .experiment_commands import command_experiment
 
 
 def number(low: float, high: float, *, integer: bool = False, low_open: bool = False):
@@ -144,6 +144,10 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--curves", type=number(2, 50, integer=True), default=None,
                      help=f"forc: reversal curves per branch (default {FORC_CURVES}); fewer is a "
                           "quicker, coarser campaign")
+    exp.add_argument("--resume", default=None, metavar="BAG",
+                     help="identification experiments through the graph: continue the campaign "
+                          "cut short in BAG into --out (its program's arguments; identify takes "
+                          "both bags as one campaign)")
     exp.add_argument("--load-profile", default=None,
                      help="bench: load in N over the run through the ODrive torque path, e.g. "
                           "levels:2.5:3.0:2.5 "

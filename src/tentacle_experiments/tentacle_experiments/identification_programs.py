@@ -13,6 +13,7 @@ play through the node graph, on the mock driver or a real bench, by ``program_gr
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,9 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from tentacle_bag import BagError, SampleWriter, finish_bag, set_aside
-from tentacle_control.identification_schedules import (FORC_CURVES, Playback,
-                                                       check_program_arguments, duty_program,
-                                                       temperature_holds)
+from tentacle_control.identification_schedules import (FORC_CURVES, Hold, Playback,
+                                                       counts_from_s, program_holds,
+                                                       program_slice, temperature_holds)
 from tentacle_driver.virtual_firmware import (VirtualFirmware, bench_firmware,
                                               play_program, step_bench)
 from tentacle_model.bench import (SATURATION_DUTY, BenchParams, BenchPlant,
@@ -65,10 +66,10 @@ def run_program(firmware: VirtualFirmware, program: DutyProgram, recorder: Sampl
 
 
 def run_temperature_grid(firmware: VirtualFirmware, recorder: SampleWriter, label: str,
-                         hold_scale: float = 1.0) -> dict:
-    """Appendix D: PI on the (drifting) thermocouple to each grid temperature."""
+                         holds: list[Hold] | None = None) -> dict:
+    """Appendix D: PI on the (drifting) thermocouple to each grid temperature (``holds``)."""
     plant = firmware.plant
-    playback = Playback(temperature_holds(hold_scale))
+    playback = Playback(temperature_holds() if holds is None else holds)
     period = 1.0 / plant.params.sensors.sample_rate_hz
     true_t: list[float] = []
     setpoints: list[float] = []
@@ -104,17 +105,23 @@ def temperature_grid_notes(true_c: np.ndarray, setpoints_c: np.ndarray, period_s
 
 def run_experiment(name: str, params: BenchParams, out: Path,
                    saturation_duty: float = SATURATION_DUTY,
-                   hold_scale: float = 1.0, *, curves: int = FORC_CURVES) -> ExperimentResult:
+                   hold_scale: float = 1.0, *, curves: int = FORC_CURVES,
+                   start_at_s: float = 0.0, stop_at_s: float | None = None,
+                   campaign: str = "", plant: BenchPlant | None = None) -> ExperimentResult:
     """
     Run experiment ``name`` into the bag directory ``out`` (created; must not exist).
 
-    Run experiment ``name`` into the bag directory ``out`` (created; must not exist).
     ``saturation_duty``: the duty that saturates this bench's spring, ``hold_scale``: how many
     times slower than the thesis's spring it settles (the programs are written for that spring,
     SATURATION_DUTY and its ~7 s time constant, and scaled to these); ``curves``: forc's reversal
-    curves per branch.
+    curves per branch. ``start_at_s`` (a hold's start) and ``stop_at_s``: one piece of the
+    program, as a campaign cut and resumed records it; ``campaign`` names the campaign it belongs
+    to (default: a new one); ``plant``: the plant to play it on (default: a fresh one of
+    ``params``), so that a resumed piece continues on the spring and battery the cut one left.
+    A piece that stops early is marked unfinished.
     """
-    check_program_arguments(name, saturation_duty, hold_scale, curves)
+    holds = program_holds(name, saturation_duty, hold_scale, curves=curves)
+    piece = program_slice(holds, start_at_s, stop_at_s)
     partial = out.with_name(out.name + ".partial")
     if partial.exists():
         set_aside(partial)
@@ -122,15 +129,18 @@ def run_experiment(name: str, params: BenchParams, out: Path,
             "ambient_c": params.environment.ambient_c,
             "saturation_duty": saturation_duty, "hold_scale": hold_scale,
             **({"curves": curves} if name == "forc" else {}),
+            "duration_s": sum(hold.seconds for hold in holds), "start_at_s": start_at_s,
+            "counts_from_s": counts_from_s(holds, start_at_s),
+            "campaign": campaign or f"{name}-in-process-{time.time_ns()}",
             "source": "virtual bench (tentacle_model.bench through "
                       "tentacle_driver.virtual_firmware)",
             "finished": False}
-    plant = BenchPlant(params)
+    plant = BenchPlant(params) if plant is None else plant
     firmware = bench_firmware(plant)
     recorder = SampleWriter(partial, info)
     notes: dict = {}
     try:
-        program = duty_program(name, saturation_duty, hold_scale, curves=curves)
+        program = None if name == "forc-temperature" else [(h.duty, h.seconds) for h in piece]
         if name == "thermal-pulses":
             peak = [plant.temperature_c]
 
@@ -141,8 +151,10 @@ def run_experiment(name: str, params: BenchParams, out: Path,
         elif program is not None:
             run_program(firmware, program, recorder, name)
         else:
-            notes = run_temperature_grid(firmware, recorder, "forc-temperature", hold_scale)
-        recorder.write_info(plant.time_s, finished=True)
+            notes = run_temperature_grid(firmware, recorder, "forc-temperature", piece)
+        played = start_at_s + sum(hold.seconds for hold in piece)
+        recorder.write_info(plant.time_s,
+                            finished=played >= info["duration_s"] - 1e-6)
     finally:
         recorder.close()
     try:

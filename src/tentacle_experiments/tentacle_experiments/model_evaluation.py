@@ -151,6 +151,21 @@ def evaluate(model: PreisachModel, params: BenchParams, *, input_kind: str | Non
             "input": model.input_kind if input_kind is None else input_kind}, traces
 
 
+def prediction_differences(reference: tuple[dict, dict[str, Trace]],
+                           other: tuple[dict, dict[str, Trace]]) -> dict[str, float]:
+    """
+    Return two models' RMS prediction difference per trajectory, % of the reference's stroke.
+
+    ``reference`` and ``other``: ``evaluate``'s results on the same trajectories; how far apart
+    two identifications of one spring predict (a campaign's pieces, a graph run's bag).
+    """
+    stroke = reference[0]["stroke"]
+
+    def rms(name: str, trace: Trace) -> float:
+        return float(np.sqrt(np.mean((other[1][name].predicted - trace.predicted) ** 2)))
+    return {name: 100 * rms(name, trace) / stroke for name, trace in reference[1].items()}
+
+
 def coverage_warnings(model: PreisachModel, load: float, temperatures_c: np.ndarray) -> list[str]:
     """Say what of a scoring lies outside what ``model`` was identified on: loads, grid."""
     warnings = []

@@ -28,7 +28,7 @@ from tentacle_bag import run_finished
 from tentacle_bringup import (IDENTIFICATION_CONFIG, Graph, GraphError, NodeSpec, by_role,
                               free_domain_id, identification_graph, isolated_environment,
                               share_config)
-from tentacle_control.identification_schedules import FORC_CURVES, program_holds
+from tentacle_control.identification_schedules import FORC_CURVES, program_holds, program_slice
 from tentacle_control.program_player import ACTION_NAME, PLAYING_MESSAGE
 from tentacle_driver.publishers import STREAMING_MESSAGE
 from tentacle_model.bench import SATURATION_DUTY
@@ -64,15 +64,19 @@ class ProgramRun:
     overheat_c: float = 80.0
     lockstep_wait_s: float = 0.05
     load_profile: str | None = None  # serial_driver_spec's: a program holds its load
+    # a resumed campaign (campaign_pieces.resume_of): where this piece starts, and whose it is
+    start_s: float = 0.0
+    campaign: str = ""
 
     @property
     def name(self) -> str:
         return self.program
 
     def duration_s(self) -> float:
-        """Return the program's length in bench time (checks its arguments)."""
-        return sum(hold.seconds for hold in program_holds(
-            self.program, self.saturation_duty, self.hold_scale, curves=self.curves))
+        """Return this piece's length in bench time: the program's from ``start_s``."""
+        holds = program_holds(self.program, self.saturation_duty, self.hold_scale,
+                              curves=self.curves)
+        return sum(hold.seconds for hold in program_slice(holds, self.start_s))
 
 
 @dataclass
@@ -112,7 +116,8 @@ class ProgramClient:
             self.spin(0.1)
         goal = RunProgram.Goal(program=run.program, load_n=float(run.load_n),
                                saturation_duty=float(run.saturation_duty),
-                               hold_scale=float(run.hold_scale), curves=int(run.curves))
+                               hold_scale=float(run.hold_scale), curves=int(run.curves),
+                               start_s=float(run.start_s), campaign=run.campaign)
         sent = self._client.send_goal_async(goal, feedback_callback=self._on_feedback)
         handle = self._wait(sent, end, run)
         if not handle.accepted:
