@@ -34,13 +34,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from tentacle_bringup import model_evaluation
 from tentacle_control.identification_schedules import forc_program
+from tentacle_control.thermal_guards import ThermalObserver
 from tentacle_driver.virtual_firmware import bench_firmware, play_program, step_bench
 from tentacle_model.bench import BenchParams, BenchPlant, BenchSample, load_bench_params
 from tentacle_model.hysteresis import PreisachModel
+from tentacle_experiments import trajectories
 from tentacle_model.identification import LoadData, grid_nodes, identify_forc
-from tentacle_control.thermal_guards import ThermalObserver
 from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel
 
 Reading = Callable[[BenchPlant, BenchSample], float]
@@ -154,7 +154,7 @@ def main() -> int:
                                         f"{kind} input")],
                               grid_nodes(), dual=True)
         traces = {name: play(params, program, reader(), model.copy())
-                  for name, program in model_evaluation.trajectories(params).items()}
+                  for name, program in trajectories(params).items()}
         stroke = float(np.ptp(traces["major"][:, 2]))
         cells = []
         for name, t in traces.items():

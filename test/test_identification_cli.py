@@ -171,8 +171,8 @@ def test_the_recorder_writes_what_rosbags_would_and_reads_back(tmp_path):
 
 
 def test_the_programs_scale_to_a_spring_that_saturates_elsewhere_and_settles_slower(tmp_path):
-    from tentacle_experiments import mount_tentacle_spring
-    from tentacle_experiments import run_experiment, scaled
+    from tentacle_control.identification_schedules import scaled
+    from tentacle_experiments import mount_tentacle_spring, run_experiment
     from tentacle_model.bench import load_bench_params
     from tentacle_model.tentacle import load_tentacle_params
     assert scaled([(0.1, 5.0), (0.5, 1.0)], 3.0, 2.0) == [(pytest.approx(0.3), 10.0),

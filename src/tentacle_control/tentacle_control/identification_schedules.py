@@ -29,7 +29,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from tentacle_model.bench import SATURATION_DUTY, DutyProgram
+from tentacle_model.duty_programs import SATURATION_DUTY, DutyProgram
 
 from .pid import Pid
 

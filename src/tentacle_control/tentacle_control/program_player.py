@@ -34,7 +34,7 @@ from tentacle_msgs.action import RunProgram
 from tentacle_msgs.msg import DutyCycle
 
 from tentacle_model import topics
-from tentacle_model.bench import SATURATION_DUTY
+from tentacle_model.duty_programs import SATURATION_DUTY
 from tentacle_ros import node_support as ns
 
 from .identification_schedules import (FORC_CURVES, Playback, counts_from_s, program_holds,

@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Literal
 
 from .clock import SubstepClock
+from .duty_programs import SATURATION_DUTY, DutyProgram  # noqa: F401 (the plant's users)
 from .parameters import ParameterError, bounded, from_mapping, read_yaml, with_overrides
 from .sma import SmaWire, SpringMechanics, SpringParams, ThermalParams, TransformationParams
 
@@ -378,9 +379,3 @@ class BenchPlant:
         """What the quadrature encoder counts now (quantised displacement, eq. 2.25)."""
         g = self.geometry
         return round(self.displacement_m / (2.0 * math.pi * g.wheel_radius_m) * g.counts_per_rev)
-
-
-# Duty that takes the wire to austenite saturation at the thesis's loads (Appendix E.2: the
-# strain stops rising at 15 % duty): the top of every designed duty program.
-SATURATION_DUTY = 0.15
-DutyProgram = list[tuple[float, float]]  # (duty, seconds) holds
