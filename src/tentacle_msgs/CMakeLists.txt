@@ -12,8 +12,10 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/AxisStatus.msg"
   "msg/BenchStatus.msg"
   "msg/HallVoltages.msg"
+  "msg/ForcPoint.msg"
   "srv/InverseHysteresis.srv"
   "action/RunProgram.action"
+  "action/FirmwareForc.action"
   DEPENDENCIES std_msgs action_msgs
 )
 

@@ -131,14 +131,7 @@ class ProgramPlayer(Node):
         finally:
             goal, self.goal = self.goal, None
             self.command(0.0, None)
-        if finished:
-            handle.succeed()
-        elif handle.is_cancel_requested:
-            handle.canceled()
-        else:
-            handle.abort()
-        (self.get_logger().info if finished else self.get_logger().warning)(
-            f"{name}: {message}")
+        ns.end_goal(self, handle, finished, f"{name}: {message}")
         return RunProgram.Result(finished=finished, message=message,
                                  played_s=goal.elapsed_s, hold=goal.playback.hold_index,
                                  holds=len(goal.playback.holds))

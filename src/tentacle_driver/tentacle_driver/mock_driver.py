@@ -36,6 +36,7 @@ from tentacle_ros import node_support as ns
 from .command_owners import CommandPublishers
 from .driver_parameters import declare_driver_parameters
 from .firmware_core import FirmwareBuildError
+from .firmware_forc import FirmwareForcServer
 from .latency import LatencyHistogram
 from .overheat_reset import create_overheat_reset
 from .protocol import STATE_BITS
@@ -126,6 +127,10 @@ class MockDriver(Node):
         self.guard = shared.duty_guard(limits)
         self.firmware = self._firmware(limits, shared.overheat_c, thermal_model_file)
         create_overheat_reset(self, self.guard, lambda: self.firmware.send("clear_fault"))
+        # The firmware's FORC automation, as serial_driver serves it (the core runs it here too).
+        self.forc = (FirmwareForcServer(self, self._send_to_firmware, self.plant.geometry.strain,
+                                        shared.overheat_c) if self.profile == "bench" else None)
+        self._forwarded_duties: list[float] | None = None
         self.sample_period_s = self.plant_profile.sample_period_s
         self.samples_out = self.plant_profile.samples_out
         self.rivals = RivalDrivers(self, self.samples_out, shared.allow_second_driver)
@@ -294,14 +299,30 @@ class MockDriver(Node):
             self._subscribers_seen_s = wall_s + self.SUBSCRIBER_SETTLE_S
         return wall_s >= max(self.start_delay_s, self._subscribers_seen_s)
 
+    def _send_to_firmware(self, name: str, fields: dict) -> bool:
+        self.firmware.send(name, fields)
+        return True
+
     def _exchange(self, duties: list[float]) -> list[dict]:
         """Run one sample period of the firmware at ``duties``; return its samples."""
         reported = []
-        for name, fields in self.firmware.exchange(duties):
+        # While the firmware's FORC runs, an unchanged duty is not re-sent (it would abort it); a
+        # HEARTBEAT keeps the firmware's watchdog fed instead, as serial_link's does.
+        held = self.forc is not None and self.forc.running and duties == self._forwarded_duties
+        self._forwarded_duties = duties
+        if held:
+            self.firmware.send("heartbeat")
+        for name, fields in self.firmware.exchange(None if held else duties):
             if name == "event":
-                log_firmware_event(self, fields)
+                code = log_firmware_event(self, fields)
+                if self.forc is not None:
+                    self.forc.on_event(code, int(fields["arg"]))
+            elif name == "forc_point" and self.forc is not None:
+                self.forc.on_point(fields, self._stamp(fields))
             elif name.endswith("_sample"):
                 self.firmware_state = fields["state"]
+                if self.forc is not None:
+                    self.forc.on_state(fields["state"])
                 self.guard.observe_firmware_cut(bool(self.firmware_state & STATE_BITS["overheat"]))
                 reported.append(fields)
         self.sim_time_s += self.sample_period_s

@@ -40,6 +40,7 @@ from tentacle_ros import node_support as ns
 
 from .command_owners import CommandPublishers
 from .driver_parameters import declare_driver_parameters
+from .firmware_forc import FirmwareForcServer
 from .latency import LatencyHistogram
 from .overheat_reset import create_overheat_reset
 from .protocol import (DUTY_TIMEOUT_MAX_MS, MAX_CHANNELS, MODES, STATE_BITS, bench_sample,
@@ -199,6 +200,9 @@ class SerialDriver(Node):
         ns.steady_timer(self, 1.0 / self.max_rate_hz, self.on_command_timer)
         ns.steady_timer(self, 0.1, self.supervise)
         ns.steady_timer(self, shared.diagnostics_period_s, self.publish_diagnostics)
+        self.forc = (FirmwareForcServer(self, lambda name, fields: self.link.send(name, fields),
+                                        self.bench.geometry.strain, self.overheat_c)
+                     if self.profile == "bench" else None)
         self.link.start()
         self.get_logger().info(f"{self.profile} on {self.link.port_name}, duty_max "
                                f"{self.duty_max}")
@@ -224,6 +228,7 @@ class SerialDriver(Node):
                     self.guard.observe_temperature(sample.thermocouple_c)
                 self.guard.observe_firmware_cut(bool(fields["state"] & STATE_BITS["overheat"]))
             self.bench.publish(Time(nanoseconds=receipt.stamp_ns).to_msg(), sample)
+            self.forc.on_state(fields["state"])
         elif name == "tentacle_sample" and self.profile == "tentacle":
             self.tentacle.publish(Time(nanoseconds=receipt.stamp_ns).to_msg(), fields,
                                   self.calibration)
@@ -232,6 +237,9 @@ class SerialDriver(Node):
             return
         elif name == "event":
             self.on_firmware_event(fields)
+            return
+        elif name == "forc_point" and self.forc is not None:
+            self.forc.on_point(fields, Time(nanoseconds=receipt.stamp_ns).to_msg())
             return
         else:
             return
@@ -258,6 +266,8 @@ class SerialDriver(Node):
     def on_firmware_event(self, fields: dict[str, Any]) -> None:
         code = log_firmware_event(self, fields)
         self.firmware_events[code] = self.firmware_events.get(code, 0) + 1
+        if self.forc is not None:
+            self.forc.on_event(code, int(fields["arg"]))
 
     def on_link_event(self, kind: str, text: str) -> None:
         if kind == "connected":
@@ -334,6 +344,8 @@ class SerialDriver(Node):
             self._forward_pending = True
         if not self._forward_pending or now - self._last_forward_s < 1.0 / self.max_rate_hz:
             return
+        if self.forc is not None and self.forc.running and duties == self._forwarded:
+            return  # a reconnect's or refresh's DUTY would abort the firmware's FORC
         if self.link.send("duty", {"items": [(ch, duty_raw(d)) for ch, d in enumerate(duties)]}):
             self._forwarded = duties
             self._forward_pending = False

@@ -34,6 +34,8 @@ TENTACLE_HALL_VOLTAGE = "/tentacle/hall_voltage"
 BENCH_TEMPERATURE_SETPOINT = "/bench/temperature_setpoint"
 # std_msgs/Float64 A: the firmware's current PI loop
 BENCH_CURRENT_SETPOINT = "/bench/current_setpoint"
+# tentacle_msgs/ForcPoint: the firmware's FORC automation, one per hold (reliable: each counts)
+BENCH_FORC_POINT = "/bench/forc_point"
 # Lockstep (the virtual plant faster than real time only): a controller that takes a sample and
 # sends no command for it says so here (std_msgs/Header: the sample's stamp, frame_id = the node's
 # name), so that mock_driver sends the next sample once every controller has answered this one.
@@ -76,6 +78,7 @@ BENCH_TOPICS: dict[str, str] = {
     BENCH_TEMPERATURE_ESTIMATE: "sensor_msgs/msg/Temperature",
     BENCH_CONTROLLER_STATUS: "tentacle_msgs/msg/BenchStatus",
     BENCH_LOAD_TORQUE: "std_msgs/msg/Float64",
+    BENCH_FORC_POINT: "tentacle_msgs/msg/ForcPoint",
     DUTY_CYCLE: "tentacle_msgs/msg/DutyCycle",
     DUTY_CYCLE_APPLIED: "tentacle_msgs/msg/DutyCycle",
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",

@@ -172,6 +172,22 @@ def fix_clock_source(node: Node) -> None:
     node.add_on_set_parameters_callback(check)
 
 
+def end_goal(node: Node, handle: Any, finished: bool, message: str) -> None:
+    """
+    End an action goal by its outcome, and log it.
+
+    Succeeded when ``finished``, else canceled if a cancel was asked for, else aborted; the
+    message as info or, when not finished, as a warning.
+    """
+    if finished:
+        handle.succeed()
+    elif handle.is_cancel_requested:
+        handle.canceled()
+    else:
+        handle.abort()
+    (node.get_logger().info if finished else node.get_logger().warning)(message)
+
+
 def spin_node(node_factory: Callable[[], Node], name: str, args: list[str] | None = None, *,
               events_executor: bool = False) -> int:
     """
