@@ -133,7 +133,8 @@ def main() -> int:
     wall_minus_mono_ns = time.time_ns() - time.monotonic_ns()
     graph = Graph(folder / "logs", domain)
     graph.start(NodeSpec("tentacle_driver", "serial_driver", "serial_driver", [],
-                         {"port": str(link), "profile": "tentacle", "diagnostics_period_s": 0.5}))
+                         {"port": str(link), "profile": "tentacle", "diagnostics_period_s": 0.5,
+                          "hall_calibration_file": "virtual"}))
     probe = Probe()
     try:
         probe.spin(5.0)

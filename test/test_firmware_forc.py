@@ -122,6 +122,7 @@ def test_mock_driver_serves_the_same_action_on_its_virtual_firmware(tmp_path):
     client = ActionClient(probe.node, FirmwareForc, ACTION_NAME)
     try:
         assert probe.spin_until(client.server_is_ready, 60.0)
+        assert probe.spin_until(lambda: graph.log_has("mock_driver", "streaming"), 60.0)
         handle = start(probe, client, hold_s=10.0)
         assert handle.accepted
         result = result_of(probe, handle, 60.0)
@@ -145,6 +146,7 @@ def test_identify_fits_a_model_from_a_bag_of_the_firmwares_forc(tmp_path):
     client = ActionClient(probe.node, FirmwareForc, ACTION_NAME)
     try:
         assert probe.spin_until(client.server_is_ready, 60.0)
+        assert probe.spin_until(lambda: graph.log_has("mock_driver", "streaming"), 60.0)
         handle = start(probe, client, beta0_c=25.0, alpha0_c=55.0, step_c=10.0, hold_s=30.0)
         result = result_of(probe, handle, 120.0)
         assert result.finished and result.points >= 9, result.message

@@ -33,9 +33,11 @@ pytestmark = pytest.mark.graph
 
 
 def driver_spec(link: Path, profile: str, **parameters) -> NodeSpec:
+    # The virtual device's tentacle is the virtual one: its calibration, named.
+    hall = {"hall_calibration_file": "virtual"} if profile == "tentacle" else {}
     return NodeSpec("tentacle_driver", "serial_driver", "serial_driver", [],
                     {"port": str(link), "profile": profile, "diagnostics_period_s": 0.2,
-                     "owners": [f"{SENDER}|bench_pid"],
+                     "owners": [f"{SENDER}|bench_pid"], **hall,
                      **parameters})
 
 
@@ -441,7 +443,8 @@ def test_the_six_axis_controllers_in_one_process_drive_every_spring_of_the_devic
     config = share_config(TENTACLE_CONFIG)
     nodes = by_role(tentacle_graph(yaml.safe_load(config.read_text()), "pid",
                                    driver="serial_driver"))
-    driver = NodeSpec.of(nodes["driver"], config, {"port": str(link), "diagnostics_period_s": 0.2})
+    driver = NodeSpec.of(nodes["driver"], config, {"port": str(link), "diagnostics_period_s": 0.2,
+                                                   "hall_calibration_file": "virtual"})
     graph = start_graph(tmp_path, driver, NodeSpec.of(nodes["axes"], config))
     probe = Probe("probe")
     # No Subscribed here: its /duty_cycle publisher would be a stranger that blocks every raise.

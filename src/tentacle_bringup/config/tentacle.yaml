@@ -14,6 +14,7 @@
   ros__parameters:
     profile: tentacle
     port: auto
+    hall_calibration_file: ""  # yours (./tentacle calibrate-hall); 'virtual': the virtual tentacle's
     duty_max: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
 
 # The thesis's PID (§4.2): gains tuned like the thesis's (P and I fairly high for the

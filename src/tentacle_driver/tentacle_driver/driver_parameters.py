@@ -66,7 +66,9 @@ def declare_driver_parameters(node: Node, profile: str, duty_max_default: list[f
                                      "driver's sample topic (default: stop, heaters 0)",
                                      read_only=True)
     calibration_file = ns.declare(node, "hall_calibration_file", "",
-                                  "tentacle: Hall calibration JSON ('' = the shipped one)",
+                                  "tentacle: Hall calibration JSON ('virtual' = the shipped one, "
+                                  "made on the virtual tentacle; '' = that one on mock_driver, "
+                                  "refused by serial_driver)",
                                   read_only=True)
     diagnostics_period_s = ns.declare(node, "diagnostics_period_s", 1.0, "diagnostics period, s",
                                       read_only=True, low=0.05, high=60.0)

@@ -67,13 +67,17 @@ class FirmwareForcServer:
     The FirmwareForc action of a driver node.
 
     ``send(name, fields)`` writes a frame to the device; ``strain_of_counts`` turns an encoder
-    count into eq. 2.18's strain; ``overheat_c`` is the driver's cut, which alpha0 stays below.
+    count into eq. 2.18's strain; ``overheat_c`` is the driver's cut, which alpha0 stays below;
+    ``streaming()`` tells whether the device's samples flow (a goal before that is refused: the
+    driver's first frames would abort the sequence, and nothing would be recorded).
     """
 
     def __init__(self, node: Node, send: Callable[[str, dict], Any],
-                 strain_of_counts: Callable[[int], float], overheat_c: float):
+                 strain_of_counts: Callable[[int], float], overheat_c: float,
+                 streaming: Callable[[], bool]):
         self.node = node
         self.send = send
+        self.streaming = streaming
         self.strain_of_counts = strain_of_counts
         self.overheat_c = overheat_c
         self.pub_point = node.create_publisher(ForcPoint, topics.local(topics.BENCH_FORC_POINT),
@@ -110,6 +114,10 @@ class FirmwareForcServer:
             return GoalResponse.REJECT
         if self.running or self._done is not None:
             self.node.get_logger().warning("firmware FORC refused: one runs already")
+            return GoalResponse.REJECT
+        if not self.streaming():
+            self.node.get_logger().warning("firmware FORC refused: the device's samples do not "
+                                           "flow yet")
             return GoalResponse.REJECT
         return GoalResponse.ACCEPT
 

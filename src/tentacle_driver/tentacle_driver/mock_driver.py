@@ -129,7 +129,8 @@ class MockDriver(Node):
         create_overheat_reset(self, self.guard, lambda: self.firmware.send("clear_fault"))
         # The firmware's FORC automation, as serial_driver serves it (the core runs it here too).
         self.forc = (FirmwareForcServer(self, self._send_to_firmware, self.plant.geometry.strain,
-                                        shared.overheat_c) if self.profile == "bench" else None)
+                                        shared.overheat_c, lambda: self.samples > 0)
+                     if self.profile == "bench" else None)
         self._forwarded_duties: list[float] | None = None
         self.sample_period_s = self.plant_profile.sample_period_s
         self.samples_out = self.plant_profile.samples_out

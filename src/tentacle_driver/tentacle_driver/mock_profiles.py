@@ -107,7 +107,8 @@ class TentacleProfile:
     def __init__(self, node: MockDriver, options: PlantOptions, duty_max: list[float]) -> None:
         try:
             params = load_tentacle_params(options.params_file)
-            self.calibration = HallCalibration.load(options.calibration_file)
+            self.calibration = HallCalibration.for_driver(options.calibration_file or "",
+                                                          virtual_plant=True)
         except ParameterError as error:
             raise ValueError(str(error)) from None
         if len(duty_max) not in (1, TENTACLE_CHANNELS):

@@ -145,7 +145,8 @@ class SerialDriver(Node):
                 self.bench = BenchPublishers(self, BenchGeometry.from_params(bench),
                                              bench.sensors.thermocouple_noise_c ** 2)
             else:
-                self.calibration = HallCalibration.load(shared.hall_calibration_file or None)
+                self.calibration = HallCalibration.for_driver(shared.hall_calibration_file,
+                                                              virtual_plant=False)
                 self.tentacle = TentaclePublishers(self)
         except ParameterError as error:
             raise ValueError(str(error)) from None
@@ -201,7 +202,9 @@ class SerialDriver(Node):
         ns.steady_timer(self, 0.1, self.supervise)
         ns.steady_timer(self, shared.diagnostics_period_s, self.publish_diagnostics)
         self.forc = (FirmwareForcServer(self, lambda name, fields: self.link.send(name, fields),
-                                        self.bench.geometry.strain, self.overheat_c)
+                                        self.bench.geometry.strain, self.overheat_c,
+                                        lambda: self.samples > 0
+                                        and self.samples_silent_s() < self.samples_timeout_s)
                      if self.profile == "bench" else None)
         self.link.start()
         self.get_logger().info(f"{self.profile} on {self.link.port_name}, duty_max "

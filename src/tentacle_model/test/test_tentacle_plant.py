@@ -124,3 +124,15 @@ def test_tentacle_time_keeps_driver_time_at_an_odd_sample_rate():
     for _ in range(330):
         plant.advance(1.0 / 33.0)
     assert abs(plant.time_s - 10.0) < plant.params.simulation.thermal_step_s
+
+
+def test_a_real_tentacle_gets_the_virtual_hall_calibration_only_by_name(tmp_path):
+    from tentacle_model.hall import VIRTUAL_CALIBRATION, HallCalibration
+
+    shipped = HallCalibration.load(None)
+    assert HallCalibration.for_driver("", virtual_plant=True) == shipped  # the mock's default
+    assert HallCalibration.for_driver(VIRTUAL_CALIBRATION, virtual_plant=False) == shipped
+    with pytest.raises(ParameterError, match="calibrate-hall.*hall_calibration_file:=virtual"):
+        HallCalibration.for_driver("", virtual_plant=False)
+    with pytest.raises(ParameterError, match="missing.json"):
+        HallCalibration.for_driver(str(tmp_path / "missing.json"), virtual_plant=False)
