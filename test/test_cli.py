@@ -132,3 +132,16 @@ def test_calibrate_hall_with_force_replaces_the_file_whole(tmp_path):
     assert result.returncode == 0, result.stderr
     assert existing.read_text().startswith("{")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["hall.json"]
+
+
+def test_the_identification_grid_reaches_a_high_temperature_alloys_range(tmp_path, capsys):
+    """--alpha0 / --beta0 take a grid near 300 degC (NiTiHf); beyond 400 degC is refused."""
+    from tentacle_experiments import main
+
+    missing = str(tmp_path / "no_bag")
+    common = ["identify", missing, "--out", str(tmp_path / "m.json")]
+    assert main(common + ["--beta0", "250", "--alpha0", "330"]) != 0  # no bag there ...
+    assert "no_bag" in capsys.readouterr().err  # ... which is all it says
+    with pytest.raises(SystemExit) as refused:
+        main(common + ["--alpha0", "450"])
+    assert refused.value.code == 2 and "--alpha0" in capsys.readouterr().err

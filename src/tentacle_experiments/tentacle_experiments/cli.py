@@ -165,11 +165,12 @@ def build_parser() -> argparse.ArgumentParser:
                        help="load of bags without /experiment/info, N")
     ident.add_argument("--grid-step", type=number(0.0, 40.0, low_open=True), default=3.0,
                        help="grid step, K (default 3)")
-    ident.add_argument("--beta0", type=number(-40.0, 200.0), default=None,
+    # high-temperature alloys (NiTiHf, NiTiPd) transform near 300 degC: the grid may reach 400
+    ident.add_argument("--beta0", type=number(-100.0, 400.0), default=None,
                        help="martensite saturation, degC (default: least squares the highest of "
                             "the histories' "
                             "minimum temperatures, forc/dual 25)")
-    ident.add_argument("--alpha0", type=number(-40.0, 200.0), default=None,
+    ident.add_argument("--alpha0", type=number(-100.0, 400.0), default=None,
                        help="austenite saturation, degC (default: least squares the lowest of the "
                             "histories' "
                             "maximum temperatures, forc/dual 64)")
