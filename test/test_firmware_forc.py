@@ -157,7 +157,7 @@ def test_identify_fits_a_model_from_a_bag_of_the_firmwares_forc(tmp_path):
     series = read_bag(tmp_path / "bag", [topics.BENCH_FORC_POINT, topics.EXPERIMENT_INFO])
     assert len(series[topics.BENCH_FORC_POINT].messages) == result.points
     assert run_finished(tmp_path / "bag") is True
-    model = identify([str(tmp_path / "bag")])
+    model = identify([str(tmp_path / "bag")], workers=1)  # no fork of a process that ran DDS
     assert model.loads_n == [2.5]
     cold, hot = model.predict(np.array([25.0, 55.0]), np.full(2, 2.5))
     assert 0.5 < cold < hot < 2.5  # the spring contracts as it heats through the grid

@@ -170,7 +170,9 @@ def test_ctrl_c_keeps_a_readable_unfinished_bag_and_resume_completes_the_campaig
     assert resume_point(holds, infos[1]["counts_from_s"], hold_scale=0.2) == start
     replayed = program_slice(holds, start)[0]
     assert replayed.duty in (0.0, SATURATION_DUTY) and replayed.seconds >= 0.2 * 60.0
-    by_load, _ = read_histories([str(tmp_path / "piece1"), str(tmp_path / "piece2")])
+    # in this process (workers=1): forking one that has run DDS nodes can crash the child
+    by_load, _ = read_histories([str(tmp_path / "piece1"), str(tmp_path / "piece2")],
+                                workers=1)
     [record] = by_load[2.5]  # one campaign, one record
     assert record.t[-1] == pytest.approx(sum(h.seconds for h in holds), abs=5.0)
     refused = subprocess.run(command + ["--resume", str(tmp_path / "piece2"),
