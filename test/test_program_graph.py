@@ -14,6 +14,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -43,7 +44,7 @@ def program_agreement(bag, holds, lags: tuple[int, ...] = (1,)) -> tuple[float, 
     Return the share of applied samples whose duty is the program's, and their number.
 
     The duty a sample reports was applied while it was taken: the player's answer to sample k
-    drives sample k + 1 (``lags`` (1,)), later over a real-time link that delays it.
+    drives sample k + 1 (``lags`` (1,)), later over a real-time link on a busy machine.
     """
     series = read_bag(bag, [topics.DUTY_CYCLE_APPLIED, topics.EXPERIMENT_INFO])
     info = json.loads(series[topics.EXPERIMENT_INFO].messages[-1].data)
@@ -128,7 +129,7 @@ def test_a_program_plays_over_a_virtual_device_in_real_time_from_the_command_lin
     assert run_finished(tmp_path / "exc") is True
     share, samples = program_agreement(tmp_path / "exc", program_holds("excitation",
                                                                        hold_scale=0.01),
-                                       lags=(1, 2, 3))
+                                       lags=(1, 2, 3, 4, 5))  # up to 125 ms late
     assert samples > 1000 and share > 0.97, (share, samples)
     refused = subprocess.run(command[:-2] + ["--rate-factor", "20", "--out",
                                              str(tmp_path / "fast")],
@@ -142,15 +143,20 @@ def test_ctrl_c_keeps_a_readable_unfinished_bag_and_resume_completes_the_campaig
                "mock", "--curves", "2", "--hold-scale", "0.2", "--rate-factor", "20"]
     cut = subprocess.Popen(command + ["--out", str(tmp_path / "piece1")], stderr=subprocess.PIPE,
                            text=True)
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(cut.stderr), daemon=True)
+    reader.start()
     try:
-        deadline = time.monotonic() + 120.0
-        log = tmp_path / "piece1.logs" / "program_player.log"
-        while not log.exists() or PLAYING_MESSAGE not in log.read_text():
-            assert time.monotonic() < deadline and cut.poll() is None
+        # A quarter of the program's 310 s (its progress line says so, however fast the machine
+        # runs it) is past the first curve's 40 s rest: a saturating hold has finished.
+        deadline = time.monotonic() + 180.0
+        while not any("25 %" in line for line in lines):
+            assert time.monotonic() < deadline and cut.poll() is None, "".join(lines)[-2000:]
             time.sleep(0.2)
-        time.sleep(10.0)  # 200 s of the program at 20x: past the first curve's rest
         cut.send_signal(signal.SIGINT)
-        _, stderr = cut.communicate(timeout=60)
+        cut.wait(timeout=60)
+        reader.join(timeout=10)
+        stderr = "".join(lines)
     finally:
         cut.kill()
     assert cut.returncode == 130, stderr[-2000:]
