@@ -131,7 +131,6 @@ class MockDriver(Node):
         self.forc = (FirmwareForcServer(self, self._send_to_firmware, self.plant.geometry.strain,
                                         shared.overheat_c, lambda: self.samples > 0)
                      if self.profile == "bench" else None)
-        self._forwarded_duties: list[float] | None = None
         self.sample_period_s = self.plant_profile.sample_period_s
         self.samples_out = self.plant_profile.samples_out
         self.rivals = RivalDrivers(self, self.samples_out, shared.allow_second_driver)
@@ -307,13 +306,9 @@ class MockDriver(Node):
     def _exchange(self, duties: list[float]) -> list[dict]:
         """Run one sample period of the firmware at ``duties``; return its samples."""
         reported = []
-        # While the firmware's FORC runs, an unchanged duty is not re-sent (it would abort it); a
-        # HEARTBEAT keeps the firmware's watchdog fed instead, as serial_link's does.
-        held = self.forc is not None and self.forc.running and duties == self._forwarded_duties
-        self._forwarded_duties = duties
-        if held:
-            self.firmware.send("heartbeat")
-        for name, fields in self.firmware.exchange(None if held else duties):
+        # While the firmware's FORC runs an unchanged duty is not refreshed: it would abort it.
+        forc_running = self.forc is not None and self.forc.running
+        for name, fields in self.firmware.exchange(duties, refresh=not forc_running):
             if name == "event":
                 code = log_firmware_event(self, fields)
                 if self.forc is not None:

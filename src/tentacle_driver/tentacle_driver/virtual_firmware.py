@@ -202,20 +202,26 @@ class VirtualFirmware:
             messages.append((name, fields))
         return messages
 
-    def exchange(self, duties: Sequence[float] | None = None) -> list[Message]:
+    def exchange(self, duties: Sequence[float] | None = None, *,
+                 refresh: bool = True) -> list[Message]:
         """
         Run one sample period of the firmware.
 
         One sample period: ``duties`` (per channel, 0..1) sent as a DUTY frame, the ticks up to
-        and including the next sample's, and what the firmware sent meanwhile.
+        and including the next sample's, and what the firmware sent meanwhile. ``refresh``
+        False: an unchanged duty is not re-sent, a HEARTBEAT keeps the watchdog fed instead (as
+        serial_driver does while the firmware's FORC runs, which any DUTY would abort).
         """
         if duties is not None:
             raw = [duty_raw(d) for d in duties]
             # As serial_driver forwards: a change at once, an unchanged duty refreshed before the
             # firmware's duty timeout would zero it.
-            if raw != self._sent_duty or self._next_tick - self._sent_tick >= self._refresh_ticks:
+            if raw != self._sent_duty or (refresh and self._next_tick - self._sent_tick
+                                          >= self._refresh_ticks):
                 self.send("duty", {"items": list(enumerate(raw))})
                 self._sent_duty, self._sent_tick = raw, self._next_tick
+            elif not refresh:
+                self.send("heartbeat")
         self.run_ticks((-self._next_tick) % self.sample_period_ms + 1)
         return self.take_messages()
 

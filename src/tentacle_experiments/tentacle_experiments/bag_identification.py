@@ -35,7 +35,7 @@ from tentacle_model.thermal_identification import (PICKUP_PROBE_HOLD_S,
                                                    pickup_from_probes,
                                                    steady_states)
 
-from .campaign_pieces import join_campaigns, piece_info
+from .campaign_pieces import join_campaigns
 from .progress import progress
 
 METHODS = ("forc", "dual", "least-squares")
@@ -122,17 +122,19 @@ def load_data(bag: Path, load_n: float | None, extra: list[str] = ()) -> tuple[L
     return data, {"series": series, "info": info}
 
 
-def _series_of(bag: Path, load_n: float | None, thermal: ThermalModel | None = None) -> LoadData:
+def _series_of(bag: Path, load_n: float | None,
+               thermal: ThermalModel | None = None) -> tuple[LoadData, dict]:
     """
-    Read load_data without the raw series (what a worker process sends back).
+    Read load_data without the raw series (what a worker process sends back), and the info.
 
-    load_data without the raw series (what a worker process sends back); with ``thermal``, its
-    temperature is the wire's, reconstructed (``estimated_input``).
+    With ``thermal``, its temperature is the wire's, reconstructed (``estimated_input``); the
+    bag's /experiment/info comes along for ``join_campaigns``.
     """
     if thermal is None:
-        return load_data(bag, load_n)[0]
+        data, extra = load_data(bag, load_n)
+        return data, extra["info"]
     data, extra = load_data(bag, load_n, extra=[topics.BENCH_POWER])
-    return estimated_input(data, extra["series"], thermal, bag)
+    return estimated_input(data, extra["series"], thermal, bag), extra["info"]
 
 
 def estimated_input(data: LoadData, series: dict, thermal: ThermalModel, bag: Path) -> LoadData:
@@ -189,6 +191,7 @@ def read_histories(paths: list[str], load_n: float | None = None,
     bags = [bag for bag, _ in pairs]
     loads = [load_n if load is None else load for _, load in pairs]
     records: list[LoadData] = []
+    infos: list[dict] = []
     progress("reading bags", 0.0)
     # Deserialising is most of the time (seconds for a 2-hour FORC bag): two at a time; one bag
     # in this process (a pool worker, e.g. the demo's, reads the bag it has just recorded).
@@ -197,11 +200,13 @@ def read_histories(paths: list[str], load_n: float | None = None,
     with contextlib.ExitStack() as stack:
         mapper = map if workers == 1 \
             else stack.enter_context(ProcessPoolExecutor(max_workers=workers)).map
-        for k, data in enumerate(mapper(_series_of, bags, loads, [thermal] * len(bags))):
+        for k, (data, info) in enumerate(mapper(_series_of, bags, loads,
+                                                [thermal] * len(bags))):
             records.append(data)
+            infos.append(info)
             progress("reading bags", (k + 1) / len(bags))
     by_load: dict[float, list[LoadData]] = {}
-    for data in join_campaigns(records, [piece_info(bag) for bag in bags]):
+    for data in join_campaigns(records, infos):
         by_load.setdefault(data.load_n, []).append(data)
     return by_load, [str(b) for b in bags]
 

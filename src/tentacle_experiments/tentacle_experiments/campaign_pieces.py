@@ -25,11 +25,6 @@ from tentacle_model.bench import SATURATION_DUTY
 from tentacle_model.identification import LoadData
 
 
-def piece_info(bag: str | Path) -> dict:
-    """Return a bag's /experiment/info (``experiment_info``: {} without one)."""
-    return experiment_info(read_bag(bag, [topics.EXPERIMENT_INFO]), bag)
-
-
 def program_time_s(data: LoadData, info: dict) -> np.ndarray:
     """Return each sample's program time: since the piece's first program sample + its start."""
     start_ns = info.get("start_ns")

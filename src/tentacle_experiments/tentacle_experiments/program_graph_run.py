@@ -13,21 +13,17 @@ the same topics, the same /experiment/info fields, so ``identify`` takes either.
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-import rclpy
 from rclpy.action import ActionClient
-from rclpy.executors import SingleThreadedExecutor
 from tentacle_msgs.action import RunProgram
 
 from tentacle_bag import run_finished
 from tentacle_bringup import (IDENTIFICATION_CONFIG, Graph, GraphError, NodeSpec, by_role,
-                              free_domain_id, identification_graph, isolated_environment,
-                              share_config)
+                              free_domain_id, identification_graph, share_config)
 from tentacle_control.identification_schedules import FORC_CURVES, program_holds, program_slice
 from tentacle_control.program_player import ACTION_NAME, PLAYING_MESSAGE
 from tentacle_driver.publishers import STREAMING_MESSAGE
@@ -36,6 +32,7 @@ from tentacle_model.bench import SATURATION_DUTY
 from .bench_graph_run import driver_spec
 from .graph_runs import REAL_TIME_START_BUDGET_S, loop_niceness, wait_for_log
 from .progress import progress
+from .sim_clock import RunnerNode
 
 CANCEL_BUDGET_S = 10.0  # wall time for a cancelled goal's result before the graph is stopped
 
@@ -87,18 +84,13 @@ class ProgramResult:
     played_s: float
 
 
-class ProgramClient:
-    """The RunProgram action's client, in this process (its own rclpy context)."""
+class ProgramClient(RunnerNode):
+    """The RunProgram action's client, in this process (a runner node of its own)."""
 
     def __init__(self, domain_id: int, check: Callable[[], None]):
         """``check()`` runs between spins: it raises if the graph's processes have failed."""
+        super().__init__(domain_id, "program_runner")
         self.check = check
-        os.environ.update(isolated_environment(domain_id))
-        self._context = rclpy.Context()
-        rclpy.init(context=self._context)
-        self._node = rclpy.create_node("program_runner", context=self._context)
-        self._executor = SingleThreadedExecutor(context=self._context)
-        self._executor.add_node(self._node)
         self._client = ActionClient(self._node, RunProgram, ACTION_NAME)
         self.feedback: RunProgram.Feedback | None = None
 
@@ -153,11 +145,6 @@ class ProgramClient:
             return self.result(handle, CANCEL_BUDGET_S, run)
         except GraphError:
             return None
-
-    def close(self) -> None:
-        self._executor.shutdown()
-        self._node.destroy_node()
-        rclpy.shutdown(context=self._context)
 
 
 def run_program_graph(run: ProgramRun, out: Path, *,

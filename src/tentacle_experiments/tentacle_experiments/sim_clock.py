@@ -1,4 +1,10 @@
-"""SimClock: the experiment runner's view of /clock (the one ROS adapter of the runner)."""
+"""
+The experiment runner's own rclpy node: ``RunnerNode``, and ``SimClock``, its view of /clock.
+
+The runner's ROS adapters (``SimClock`` here, ``program_graph_run.ProgramClient``) each take a
+context of their own in the graph's domain, so that they never share rclpy's global one with a
+caller that has its own.
+"""
 
 from __future__ import annotations
 
@@ -14,7 +20,24 @@ from rosgraph_msgs.msg import Clock
 from tentacle_bringup import isolated_environment
 
 
-class SimClock:
+class RunnerNode:
+    """An rclpy node of the runner's, on a context and executor of its own in ``domain_id``."""
+
+    def __init__(self, domain_id: int, name: str):
+        os.environ.update(isolated_environment(domain_id))
+        self._context = rclpy.Context()
+        rclpy.init(context=self._context)
+        self._node = rclpy.create_node(name, context=self._context)
+        self._executor = SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self._node)
+
+    def close(self) -> None:
+        self._executor.shutdown()
+        self._node.destroy_node()
+        rclpy.shutdown(context=self._context)
+
+
+class SimClock(RunnerNode):
     """
     /clock, followed from the runner's own process.
 
@@ -27,12 +50,7 @@ class SimClock:
     """
 
     def __init__(self, domain_id: int):
-        os.environ.update(isolated_environment(domain_id))
-        self._context = rclpy.Context()
-        rclpy.init(context=self._context)
-        self._node = rclpy.create_node("experiment_runner", context=self._context)
-        self._executor = SingleThreadedExecutor(context=self._context)
-        self._executor.add_node(self._node)
+        super().__init__(domain_id, "experiment_runner")
         self.first_ns: int | None = None
         self.origin_ns: int | None = None  # the mock's sim time 0
         self.now_ns = 0
@@ -66,8 +84,3 @@ class SimClock:
         end = time.monotonic() + seconds
         while time.monotonic() < end and (until_s is None or self.elapsed_s < until_s):
             self._executor.spin_once(timeout_sec=max(0.0, min(0.05, end - time.monotonic())))
-
-    def close(self) -> None:
-        self._executor.shutdown()
-        self._node.destroy_node()
-        rclpy.shutdown(context=self._context)
