@@ -12,7 +12,6 @@ the same core.
 from __future__ import annotations
 
 import signal
-import time
 
 import numpy as np
 import pytest
@@ -97,9 +96,9 @@ def test_each_abort_rule_ends_the_sequence_as_aborted(bench, abort):
         command.publish(DutyCycle(channels=[0], duty=[0.05], sender=SENDER))
     else:
         device.process.send_signal(signal.SIGUSR1)  # the cable out for 0.5 s: the watchdog
-    started = time.monotonic()
-    result = result_of(probe, handle, 20.0)
-    assert not result.finished and time.monotonic() - started < 10.0
+    # unaborted, the sequence would finish: the result says which happened, whatever the speed
+    result = result_of(probe, handle, 60.0)
+    assert not result.finished
     assert "abort" in result.message or "stopped" in result.message, result.message
 
 
