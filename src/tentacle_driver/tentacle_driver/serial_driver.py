@@ -12,22 +12,25 @@ then forwarded at most ``max_command_rate_hz``), /bench/load_torque (ODrive), an
 firmware's current and temperature loops through /bench/current_setpoint and
 /bench/temperature_setpoint (a duty command returns the channel to duty mode).
 /diagnostics carries the link state and every counter of both ends.
+
+A lifecycle node, as a ros2_control hardware interface is: *configure* opens the port and
+waits for the firmware's HELLO (protocol version and profile checked), *activate* arms the
+outputs and starts the sample topics, *deactivate* sends every duty and the load torque to 0
+(which also ends a firmware FORC) and stops the samples, *cleanup* closes the port. Until it
+is active every output the device sees is 0. With ``autostart`` (the default) the node walks
+itself to active and retries configure until a device answers; without it, ``ros2 lifecycle
+set /serial_driver configure`` and then ``activate``.
 """
 
 from __future__ import annotations
 
-import glob
 import math
 import threading
 import time
-from collections.abc import Iterable
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticStatus
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.time import Time
-from serial.tools import list_ports
-from serial.tools.list_ports_common import ListPortInfo
 from std_msgs.msg import Float64
 from tentacle_msgs.msg import DutyCycle
 
@@ -49,33 +52,14 @@ from .publishers import (STREAMING_MESSAGE, BenchPublishers, TentaclePublishers,
                          diagnostics_publisher,
                          log_firmware_event)
 from .rivals import RivalDrivers
-from .serial_link import Receipt, SerialLink
+from .serial_health import driver_status
+from .serial_link import Receipt, SerialLink, resolve_port
 from .virtual_firmware import driver_thermal_model
 
-TEENSY_BY_ID = "/dev/serial/by-id/usb-Teensyduino_*"
-TEENSY_USB_ID = (0x16C0, 0x0483)  # PJRC's vendor id, the Teensy's USB-serial product id
 CHANNELS = {"bench": 1, "tentacle": MAX_CHANNELS}
 
 
-def resolve_port(port: str, ports: Iterable[ListPortInfo] | None = None) -> str:
-    """
-    Resolve a serial port name; 'auto' finds the first Teensy.
-
-    'auto' -> the first Teensy under /dev/serial/by-id (stable across replugs), else the first
-    port whose USB id is a Teensy's (``serial.tools.list_ports``: works without udev's by-id
-    links, as in containers); other names are used as given.
-    """
-    if port != "auto":
-        return port
-    found = sorted(glob.glob(TEENSY_BY_ID))
-    if found:
-        return found[0]
-    listed = list_ports.comports() if ports is None else ports
-    teensies = sorted(p.device for p in listed if (p.vid, p.pid) == TEENSY_USB_ID)
-    return teensies[0] if teensies else TEENSY_BY_ID
-
-
-class SerialDriver(Node):
+class SerialDriver(LifecycleNode):
     def __init__(self) -> None:
         super().__init__("serial_driver")
         port = ns.declare(self, "port", "auto",
@@ -102,6 +86,14 @@ class SerialDriver(Node):
             "refreshes "
             "every non-zero duty three times as often", read_only=True, low=0.03,
             high=DUTY_TIMEOUT_MAX_MS / 1000.0)
+        self.autostart = ns.declare(self, "autostart", True,
+                                    "configure and activate by itself (retrying configure until "
+                                    "a device answers); false: wait for `ros2 lifecycle set`",
+                                    read_only=True)
+        self.configure_timeout_s = ns.declare(
+            self, "configure_timeout_s", 3.0,
+            "configure fails when no compatible firmware answers HELLO within this",
+            read_only=True, low=0.1, high=60.0)
         link_timeout_s = ns.declare(self, "link_timeout_s", 0.5,
                                     "reopen the port after this long without data",
                                     read_only=True, low=0.05, high=60.0)
@@ -178,6 +170,10 @@ class SerialDriver(Node):
                                      lambda m: self.on_setpoint("current", m.data, 1e3),
                                      ns.COMMAND_QOS)
         self.samples = 0
+        self.active = False  # the outputs are armed and the samples published
+        self.lifecycle_state = "unconfigured"
+        self.configure_problem = ""
+        self._connected = threading.Event()
         self.firmware_status: dict[str, Any] = {}
         self.firmware_events: dict[str, int] = {}
         self.latency = LatencyHistogram()  # read -> published, the whole run
@@ -203,19 +199,83 @@ class SerialDriver(Node):
         ns.steady_timer(self, shared.diagnostics_period_s, self.publish_diagnostics)
         self.forc = (FirmwareForcServer(self, lambda name, fields: self.link.send(name, fields),
                                         self.bench.geometry.strain, self.overheat_c,
-                                        lambda: self.samples > 0
+                                        lambda: self.active and self.samples > 0
                                         and self.samples_silent_s() < self.samples_timeout_s)
                      if self.profile == "bench" else None)
-        self.link.start()
         self.get_logger().info(f"{self.profile} on {self.link.port_name}, duty_max "
                                f"{self.duty_max}")
+        if self.autostart:
+            self._autostart_timer = ns.steady_timer(self, 1.0, self.autostart_step)
+            self.autostart_step()
+
+    # --- lifecycle ---------------------------------------------------------------------------
+    def autostart_step(self) -> None:
+        """Walk to active; a configure that failed is tried again on the next tick."""
+        if self.lifecycle_state == "unconfigured":
+            self.trigger_configure()
+        if self.lifecycle_state == "inactive":
+            self.trigger_activate()
+        if self.lifecycle_state == "active":
+            self._autostart_timer.cancel()
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Open the port and wait for a HELLO of this protocol and profile."""
+        self._connected.clear()
+        self.link.start()
+        if not self._connected.wait(self.configure_timeout_s):
+            self.configure_problem = (
+                f"no compatible firmware answered on {self.link.port_name} within "
+                f"{self.configure_timeout_s:g} s"
+                + (f": {self.link.last_problem}" if self.link.last_problem else ""))
+            self.get_logger().error(f"configure failed: {self.configure_problem}",
+                                    throttle_duration_sec=10.0)
+            self.link.stop()
+            return TransitionCallbackReturn.FAILURE
+        self.configure_problem = ""
+        self.lifecycle_state = "inactive"
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = True
+        self.lifecycle_state = "active"
+        self._forward_pending = True
+        self.get_logger().info("active: outputs armed")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False
+        self.lifecycle_state = "inactive"
+        self.outputs_off()
+        self.get_logger().info("inactive: every output 0, samples stopped")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.link.stop()
+        self.lifecycle_state = "unconfigured"
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False
+        self.outputs_off()
+        self.link.stop()
+        self.lifecycle_state = "finalized"
+        return TransitionCallbackReturn.SUCCESS
+
+    def outputs_off(self) -> None:
+        """Every duty 0 (a DUTY on channel 0 also aborts a firmware FORC), the load torque 0."""
+        self.link.send("duty", {"items": [(ch, 0) for ch in range(len(self._forwarded))]})
+        self._forwarded = [0.0] * len(self._forwarded)
+        if self._torque_fields is not None:
+            self._torque_fields = {"torque_unm": 0}
+            self._pending_frames.pop("torque", None)
+            self.link.send("torque", self._torque_fields)
 
     def _host_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
     def destroy_node(self) -> None:
         # Heaters off before letting go (the firmware's watchdog would do it 150 ms later).
-        self.link.send("duty", {"items": [(ch, 0) for ch in range(len(self._forwarded))]})
+        self.outputs_off()
         self.link.stop()
         super().destroy_node()
 
@@ -223,6 +283,9 @@ class SerialDriver(Node):
     def on_message(self, name: str, fields: dict[str, Any], receipt: Receipt) -> None:
         # a second driver on the bench: no samples
         if name.endswith("_sample") and self.guard.held:
+            return
+        if name.endswith("_sample") and not self.active:
+            self._last_sample_s = time.monotonic()  # the device lives; nothing is published
             return
         if name == "bench_sample" and self.profile == "bench":
             sample = bench_sample(fields)
@@ -258,6 +321,8 @@ class SerialDriver(Node):
 
     def supervise(self) -> None:
         """Restart a dead reader thread; cut every duty while no sample arrives."""
+        if self.lifecycle_state not in ("inactive", "active"):
+            return  # the port is closed on purpose
         if not self.link.alive:
             self.reader_restarts += 1
             self.get_logger().error("the serial reader thread died: restarting it")
@@ -276,6 +341,7 @@ class SerialDriver(Node):
         if kind == "connected":
             self.get_logger().info(text)
             self.configure_device()
+            self._connected.set()
         else:
             self.get_logger().warning(text, throttle_duration_sec=2.0)
 
@@ -339,8 +405,8 @@ class SerialDriver(Node):
         with self._guard_lock:
             applied = self.guard.applied(self._guard_now_s())
         duties = [applied[ch] for ch in range(len(self._forwarded))]
-        if self.samples_silent_s() > self.samples_timeout_s:
-            duties = [0.0] * len(duties)  # nothing is measured: nothing is heated
+        if self.samples_silent_s() > self.samples_timeout_s or not self.active:
+            duties = [0.0] * len(duties)  # nothing is measured, or not armed: nothing is heated
         refresh_due = any(duties) and now - self._last_forward_s \
             >= self.firmware_duty_timeout_s / 3.0
         if duties != self._forwarded or refresh_due:
@@ -355,6 +421,10 @@ class SerialDriver(Node):
             self._last_forward_s = now
 
     def on_load_torque(self, msg: Float64) -> None:
+        if not self.active:
+            self.get_logger().warning(f"load torque refused: the driver is "
+                                      f"{self.lifecycle_state}", throttle_duration_sec=5.0)
+            return
         if not math.isfinite(msg.data):
             self.get_logger().warning(f"load torque {msg.data} rejected (not finite)")
             return
@@ -368,6 +438,10 @@ class SerialDriver(Node):
     def on_setpoint(self, mode: str, value: float, scale: float) -> None:
         """Hand channel 0 to the firmware's current (A) or temperature (degC) loop."""
         limit = self.overheat_c - 5.0 if mode == "temperature" else 10.0
+        if not self.active:
+            self.get_logger().warning(f"{mode} setpoint refused: the driver is "
+                                      f"{self.lifecycle_state}")
+            return
         if not math.isfinite(value) or not 0.0 <= value <= limit:
             self.get_logger().warning(f"{mode} setpoint {value} refused (0..{limit:g})")
             return
@@ -376,62 +450,12 @@ class SerialDriver(Node):
                             "setpoint": int(round(value * scale))})
 
     # --- health ----------------------------------------------------------------------------------
-    def latency_ms(self) -> dict[str, float]:
-        if not self.latency.samples:
-            return {}
-        p50, p99 = self.latency.percentiles_ms(50, 99)
-        return {"driver_latency_ms_p50": round(p50, 4), "driver_latency_ms_p99": round(p99, 4),
-                "driver_latency_ms_max": round(self.latency.max_s * 1e3, 4)}
-
     def publish_diagnostics(self) -> None:
         with self._guard_lock:
             self.rivals.check(self.guard)
-        link = self.link
-        state_bits = self.firmware_status.get("state", 0)
-        firmware_state = [name for name, bit in STATE_BITS.items() if state_bits & bit]
-        c = self.guard.counters
-        silent_s = self.samples_silent_s()
-        if self.guard.held:
-            level, message = DiagnosticStatus.ERROR, self.guard.held
-        elif link.state != "connected":
-            level = DiagnosticStatus.WARN if link.state == "handshake" else DiagnosticStatus.ERROR
-            message = f"{link.state}: {link.last_problem}" if link.last_problem else link.state
-        elif silent_s > self.samples_timeout_s:
-            level, message = (DiagnosticStatus.ERROR,
-                              f"no sample for {silent_s:.1f} s: every duty held at 0")
-        elif self.guard.overheated or "overheat" in firmware_state:
-            level, message = DiagnosticStatus.ERROR, self.guard.last_problem \
-                or "firmware overheat cut"
-        elif "thermocouple" in firmware_state:
-            level, message = (DiagnosticStatus.ERROR,
-                              "thermocouple lost (or not read yet): the firmware holds every "
-                              "output at 0")
-        elif "watchdog" in firmware_state or c.clamped or c.rejected or c.stale or c.unowned \
-                or c.timeouts:
-            level, message = DiagnosticStatus.WARN, self.guard.last_problem \
-                or "firmware watchdog tripped"
-        else:
-            level, message = DiagnosticStatus.OK, "connected"
-        values: dict[str, Any] = {"link_state": link.state, "port": link.port_name,
-                                  "samples": self.samples,
-                                  "samples_silent_s": round(silent_s, 3),
-                                  "reader_alive": link.alive,
-                                  "reader_restarts": self.reader_restarts,
-                                  "firmware_flags": ",".join(firmware_state) or "-",
-                                  "command_strangers":
-                                      ",".join(self.command_publishers.strangers) or "-"}
-        values.update({f"device_{k}": v for k, v in link.device_info.items()})
-        values.update({f"rx_{k}": v for k, v in link.rx_counts.items()})
-        values.update({f"link_{k}": v for k, v in link.counters.items()})
-        values.update({f"firmware_{k}": v for k, v in self.firmware_status.items() if k != "t_us"})
-        values.update({f"firmware_event_{k}": v for k, v in self.firmware_events.items()})
-        values.update(commands=c.commands, clamped=c.clamped, rejected=c.rejected, stale=c.stale,
-                      unowned=c.unowned, conflicts=c.conflicts, timeouts=c.timeouts,
-                      overheat_cuts=c.overheat_cuts, clock_offset_ns=link.clock.offset_ns)
-        values.update(self.latency_ms())
+        level, message, values = driver_status(self)
         ns.publish_diagnostics(self, self.pub_diagnostics, f"serial_driver: {self.profile}", level,
-                               message,
-                               values, link.port_name)
+                               message, values, self.link.port_name)
 
 
 def main(args: list[str] | None = None) -> int:

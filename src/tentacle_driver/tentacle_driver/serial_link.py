@@ -13,18 +13,22 @@ The thread survives whatever one frame does: an exception while decoding or in
 a device time that jumps by more than ``CLOCK_JUMP_S`` from the clock map's is dropped
 (``implausible_time``) unless ``CLOCK_JUMP_CONFIRM`` frames in a row agree on the new time
 (the device really restarted its clock). ``alive`` says whether the thread runs, and
-``restart`` starts a new one, for a supervisor.
+``restart`` starts a new one, for a supervisor. ``resolve_port('auto')`` finds the Teensy.
 """
 
 from __future__ import annotations
 
+import glob
 import threading
 import time
 from collections import Counter, deque
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any, Callable
 
 import serial
+from serial.tools import list_ports
+from serial.tools.list_ports_common import ListPortInfo
 
 from .protocol import (PROFILES, PROTOCOL_VERSION, REJECT_REASONS, Frame, FrameDecoder,
                        ProtocolError, Rejected, SeqTracker, encode_frame)
@@ -32,6 +36,28 @@ from .protocol import (PROFILES, PROTOCOL_VERSION, REJECT_REASONS, Frame, FrameD
 CLOCK_WINDOW_S = 10.0
 CLOCK_JUMP_S = 1.0       # a device time this far off the map's is implausible
 CLOCK_JUMP_CONFIRM = 5   # ...unless this many frames in a row agree on it
+
+
+TEENSY_BY_ID = "/dev/serial/by-id/usb-Teensyduino_*"
+TEENSY_USB_ID = (0x16C0, 0x0483)  # PJRC's vendor id, the Teensy's USB-serial product id
+
+
+def resolve_port(port: str, ports: Iterable[ListPortInfo] | None = None) -> str:
+    """
+    Resolve a serial port name; 'auto' finds the first Teensy.
+
+    'auto' -> the first Teensy under /dev/serial/by-id (stable across replugs), else the first
+    port whose USB id is a Teensy's (``serial.tools.list_ports``: works without udev's by-id
+    links, as in containers); other names are used as given.
+    """
+    if port != "auto":
+        return port
+    found = sorted(glob.glob(TEENSY_BY_ID))
+    if found:
+        return found[0]
+    listed = list_ports.comports() if ports is None else ports
+    teensies = sorted(p.device for p in listed if (p.vid, p.pid) == TEENSY_USB_ID)
+    return teensies[0] if teensies else TEENSY_BY_ID
 
 
 @dataclass(frozen=True)
@@ -139,6 +165,12 @@ class SerialLink:
         return threading.Thread(target=self._run, name=f"serial:{self.port_name}", daemon=True)
 
     def start(self) -> None:
+        """Open the port and start the reader (again after a ``stop``: a lifecycle's configure)."""
+        if self._thread.is_alive():
+            return
+        self._stop.clear()
+        if self._thread.ident is not None:
+            self._thread = self._new_thread()
         self._thread.start()
 
     @property

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from serial.tools.list_ports_common import ListPortInfo
 
-from tentacle_driver.serial_driver import TEENSY_BY_ID, resolve_port
+from tentacle_driver.serial_link import TEENSY_BY_ID, resolve_port
 
 
 def port(device: str, vid: int | None, pid: int | None) -> ListPortInfo:
