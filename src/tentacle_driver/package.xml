@@ -14,6 +14,7 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>tentacle_msgs</exec_depend>
   <exec_depend>tentacle_model</exec_depend>
   <exec_depend>tentacle_ros</exec_depend>

@@ -13,14 +13,15 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+from rcl_interfaces.msg import SetParametersResult
 from std_msgs.msg import Float64
 
 from tentacle_model import topics
 from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.hall import HallCalibration
 from tentacle_model.parameters import ParameterError, with_overrides
+from tentacle_model.tentacle import AXES, TentaclePlant, load_tentacle_params
 from tentacle_model.tentacle import CHANNELS as TENTACLE_CHANNELS
-from tentacle_model.tentacle import TentaclePlant, load_tentacle_params
 from tentacle_ros import node_support as ns
 
 from .protocol import bench_sample
@@ -126,6 +127,22 @@ class TentacleProfile:
         self._overheated = np.zeros(TENTACLE_CHANNELS, bool)
         self.description = (f"tentacle plant, {TENTACLE_CHANNELS} channels, duty_max "
                             f"{self.limits[0]:g}…")
+        hand = ns.declare(node, "operator_hand_deg", [math.nan] * AXES,
+                          "the virtual tentacle only: an operator's hand holds each joint (x1 y1 "
+                          "x2 y2 x3 y3) at this angle, deg, NaN = free; what calibrate-hall "
+                          "--live asks a person to do")
+        self.plant.hold_joints(np.radians(hand))
+        node.add_on_set_parameters_callback(self.on_set_parameters)
+
+    def on_set_parameters(self, parameters: list) -> SetParametersResult:
+        """Take a new ``operator_hand_deg`` (the plant refuses a pose past the joint limits)."""
+        for parameter in parameters:
+            if parameter.name == "operator_hand_deg":
+                try:
+                    self.plant.hold_joints(np.radians(np.asarray(parameter.value, float)))
+                except ValueError as error:
+                    return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
 
     def publish(self, fields: dict, stamp) -> None:
         """One firmware sample as joint states; the loop's latency runs from their publish."""

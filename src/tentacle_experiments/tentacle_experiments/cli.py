@@ -18,10 +18,34 @@ from tentacle_model.parameters import ParameterError
 from tentacle_model.thermal import ThermalModelError
 
 from .bag_identification import DEFAULT_METHOD, LOAD_INTERPOLATIONS
-from .commands import (UsageError, command_bag, command_calibrate_hall,
+from .commands import (UsageError, command_bag,
                        command_demo, command_evaluate_model, command_identify,
                        command_identify_thermal, command_import_table, command_metrics)
 from .experiment_commands import command_experiment
+from .hall_commands import command_calibrate_hall
+
+
+def angle_list(text: str) -> list[float]:
+    """Return comma-separated calibration angles, deg, within the joints' ±30 deg."""
+    try:
+        angles = [float(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}': comma-separated angles in deg expected")
+    if not angles or any(not -30.0 <= a <= 30.0 for a in angles) or len(set(angles)) != len(
+            angles):
+        raise argparse.ArgumentTypeError(f"'{text}': distinct angles within -30..30 deg expected")
+    return angles
+
+
+def axis_list(text: str) -> list[str]:
+    """Return comma-separated tentacle axes (x1 y1 x2 y2 x3 y3)."""
+    from tentacle_model.hall import JOINT_NAMES
+
+    axes = [part.strip() for part in text.split(",") if part.strip()]
+    unknown = [a for a in axes if a not in JOINT_NAMES]
+    if not axes or unknown:
+        raise argparse.ArgumentTypeError(f"'{text}': axes among {', '.join(JOINT_NAMES)} expected")
+    return axes
 
 
 def number(low: float, high: float, *, integer: bool = False, low_open: bool = False):
@@ -219,6 +243,25 @@ def build_parser() -> argparse.ArgumentParser:
 
     hall = sub.add_parser("calibrate-hall",
                           help="the Hall sensors' angle polynomials from calibration points")
+    hall.add_argument("--live", action="store_true",
+                      help="with the tentacle's driver running: set each axis to each of "
+                           "--angles by hand when asked, Enter, and its Hall output is averaged")
+    hall.add_argument("--bag", default=None,
+                      help="fit the holds of a --live session's --record bag again")
+    hall.add_argument("--angles", type=angle_list, default=[-30.0, -20.0, -10.0, 0.0, 10.0, 20.0,
+                                                            30.0],
+                      help="--live: the calibration angles, deg, comma-separated "
+                           "(default -30,-20,-10,0,10,20,30)")
+    hall.add_argument("--axes", type=axis_list, default=None,
+                      help="--live: the axes to take, comma-separated (default all six)")
+    hall.add_argument("--average-s", type=number(0.2, 60.0), default=2.0,
+                      help="--live: average each reading over this much sample time, s")
+    hall.add_argument("--still-v", type=number(1e-5, 1.0), default=0.002,
+                      help="--live, --bag: refuse a reading whose average drifts more than "
+                           "this over its window, V")
+    hall.add_argument("--record", default=None,
+                      help="--live: write the session's Hall messages and holds to this bag "
+                           "(what --bag reads)")
     hall.add_argument("--points", default=None, help="CSV of axis,angle_deg,volts rows")
     hall.add_argument("--virtual", type=number(0, 100_000, integer=True), default=0,
                       help="take N points from the virtual tentacle instead")

@@ -44,6 +44,9 @@ AXES = len(TENTACLE_AXES)  # joints, and twice as many channels
 STRESS_TIME_CONSTANT_S = 0.05
 # the firmware's running average (thesis §4.2.2; firmware/core device.hpp)
 HALL_AVERAGE_SAMPLES = 500
+# A calibrating operator's hand (thesis §4.2.2: each axis set to an angle and read): not the
+# plant's physics but a person posing a 60 mm section, taken as a quarter turn in about 3 s.
+HAND_SPEED_RAD_S = math.radians(30.0)
 
 
 @dataclass(frozen=True)
@@ -134,6 +137,7 @@ class TentaclePlant:
         self.stress_force_n = self.force_n.copy()
         self.theta = np.zeros(AXES)
         self.omega = np.zeros(AXES)
+        self.hand_rad = np.full(AXES, np.nan)  # an operator holds these joints (NaN: free)
         self.duty = np.zeros(CHANNELS)
         self.mosfet_c = np.full(CHANNELS, self._ambient)
         self.current_on_a = np.zeros(CHANNELS)
@@ -288,10 +292,27 @@ class TentaclePlant:
         self.omega = (self.omega + h
                       * torque / self.inertia_kg_m2) / (1.0 + h
                                                         * s.joint_damping_nms / self.inertia_kg_m2)
+        before = self.theta
         self.theta = self.theta + h * self.omega
+        held = ~np.isnan(self.hand_rad)
+        if held.any():  # the hand, not the torques, moves a held joint to its angle and holds it
+            step = np.clip(self.hand_rad[held] - before[held], -HAND_SPEED_RAD_S * h,
+                           HAND_SPEED_RAD_S * h)
+            self.theta[held] = before[held] + step
+            self.omega[held] = 0.0
         hit = np.abs(self.theta) > self._limit
         self.theta = np.clip(self.theta, -self._limit, self._limit)
         self.omega[hit] = 0.0
+
+    def hold_joints(self, angles_rad) -> None:
+        """Pose joints by hand, as the Hall calibration does: NaN lets a joint go."""
+        angles = np.asarray(angles_rad, float)
+        if angles.shape != (AXES,):
+            raise ValueError(f"hold_joints: {AXES} angles (NaN = free) expected, got "
+                             f"{angles.shape}")
+        if np.any(np.abs(angles[~np.isnan(angles)]) > self._limit):
+            raise ValueError(f"hold_joints: beyond the joints' ±{math.degrees(self._limit):g} deg")
+        self.hand_rad = angles.copy()
 
     # --- sensors ------------------------------------------------------------------------
     def angles_rad(self) -> np.ndarray:

@@ -30,6 +30,8 @@ BENCH_TEMPERATURE_ESTIMATE = "/bench/temperature_estimate"
 BENCH_CONTROLLER_STATUS = "/bench/controller_status"
 # tentacle_msgs/HallVoltages: filtered Hall outputs, V
 TENTACLE_HALL_VOLTAGE = "/tentacle/hall_voltage"
+# std_msgs/String JSON: a hold of calibrate-hall --live (axis, angle_deg, start_ns, end_ns)
+TENTACLE_HALL_HOLD = "/tentacle/hall_calibration/hold"
 # std_msgs/Float64 degC: the firmware's PI/PID loop
 BENCH_TEMPERATURE_SETPOINT = "/bench/temperature_setpoint"
 # std_msgs/Float64 A: the firmware's current PI loop
@@ -89,6 +91,7 @@ BENCH_TOPICS: dict[str, str] = {
 TENTACLE_TOPICS: dict[str, str] = {
     JOINT_STATES: "sensor_msgs/msg/JointState",
     TENTACLE_HALL_VOLTAGE: "tentacle_msgs/msg/HallVoltages",
+    TENTACLE_HALL_HOLD: "std_msgs/msg/String",
     **{axis_reference_topic(axis): "std_msgs/msg/Float64" for axis in TENTACLE_AXES},
     **{axis_status_topic(axis): "tentacle_msgs/msg/AxisStatus" for axis in TENTACLE_AXES},
     DUTY_CYCLE: "tentacle_msgs/msg/DutyCycle",

@@ -1,0 +1,176 @@
+"""
+``calibrate-hall --live`` on the mock driver's virtual tentacle, with a scripted operator.
+
+The operator answers each prompt as a person would: poses the asked axis by hand (the mock's
+``operator_hand_deg``, a hand that moves at a person's pace) and presses Enter once the section
+is still. On the first prompt it presses Enter at once, while the section still moves, and the
+reading is refused. The calibration it writes is checked against the virtual sensor's true curve,
+and ``--bag`` fits the recorded holds to the same polynomials.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+from pathlib import Path
+import pytest
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+from graph_helpers import Probe, start_graph
+from tentacle_bringup import NodeSpec
+from tentacle_model import topics
+from tentacle_model.hall import JOINT_NAMES
+from tentacle_model.tentacle import TentaclePlant
+from tentacle_ros import node_support as ns
+
+pytestmark = pytest.mark.graph
+
+ANGLES = "-30,-15,0,15,30"
+PROMPT = re.compile(r"set (\w+) to ([+-]?[\d.]+) deg and hold it still")
+
+
+class Operator:
+    """Reads the command's prompts from its stderr and answers them with the mock's hand."""
+
+    def __init__(self, process: subprocess.Popen, probe: Probe):
+        self.process = process
+        self.probe = probe
+        self.text = ""
+        self._lock = threading.Lock()
+        threading.Thread(target=self._read, daemon=True).start()
+        self.set_parameters = probe.node.create_client(SetParameters,
+                                                       "/mock_driver/set_parameters")
+        self.joints: list[JointState] = []
+        probe.node.create_subscription(JointState, topics.JOINT_STATES, self.joints.append,
+                                       ns.SENSOR_QOS)
+        assert probe.spin_until(self.set_parameters.service_is_ready, 60.0)
+
+    def _read(self) -> None:
+        while chunk := os.read(self.process.stderr.fileno(), 4096):
+            with self._lock:
+                self.text += chunk.decode(errors="replace")
+
+    def prompts(self) -> list[tuple[str, float]]:
+        with self._lock:
+            return [(axis, float(angle)) for axis, angle in PROMPT.findall(self.text)]
+
+    def hold(self, axis: str, angle_deg: float) -> None:
+        pose = [math.nan] * len(JOINT_NAMES)
+        pose[JOINT_NAMES.index(axis)] = angle_deg
+        request = SetParameters.Request(parameters=[
+            Parameter("operator_hand_deg", value=pose).to_parameter_msg()])
+        future = self.set_parameters.call_async(request)
+        assert self.probe.spin_until(future.done, 20.0)
+        assert future.result().results[0].successful, future.result().results[0].reason
+
+    def settled(self, axis: str, angle_deg: float) -> bool:
+        """Tell whether the joint sat at the angle for the last second of samples."""
+        index = JOINT_NAMES.index(axis)
+        recent = self.joints[-120:]
+        if len(recent) < 120:
+            return False
+        last_s = ns.stamp_seconds(recent[-1].header.stamp)
+        window = [m.position[index] for m in recent
+                  if ns.stamp_seconds(m.header.stamp) > last_s - 1.0]
+        return max(abs(math.degrees(p) - angle_deg) for p in window) < 0.3
+
+    def answer_all(self, timeout_s: float) -> None:
+        answered = 0
+        deadline = time.monotonic() + timeout_s  # a hang budget, not a bound on the speed
+        while self.process.poll() is None:
+            assert time.monotonic() < deadline, self.text[-2000:]
+            prompts = self.prompts()
+            if len(prompts) == answered:
+                self.probe.spin_for(0.05)
+                continue
+            axis, angle = prompts[answered]
+            self.hold(axis, angle)
+            if answered > 0:  # the first answer comes at once, with the section moving
+                self.joints.clear()
+                assert self.probe.spin_until(lambda: self.settled(axis, angle), 60.0), \
+                    (axis, angle)
+            self.process.stdin.write("\n")
+            self.process.stdin.flush()
+            answered += 1
+
+
+def calibrate(*arguments: str, **popen) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "tentacle_experiments", "calibrate-hall",
+                             *arguments], stderr=subprocess.PIPE, text=True, **popen)
+
+
+def coefficients(path) -> dict[str, list[float]]:
+    return json.loads(path.read_text())["sensors"]
+
+
+def test_a_scripted_operator_calibrates_the_virtual_tentacle_live_and_the_bag_fits_again(
+        tmp_path):
+    graph = start_graph(tmp_path, NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [],
+                                           {"profile": "tentacle", "rate_factor": 4.0}))
+    probe = Probe("operator")
+    process = calibrate("--live", f"--angles={ANGLES}", "--degree", "4", "--average-s", "1.0",
+                        "--record", str(tmp_path / "holds"), "--check-virtual", "--out",
+                        str(tmp_path / "hall.json"), stdin=subprocess.PIPE)
+    try:
+        operator = Operator(process, probe)
+        operator.answer_all(timeout_s=600.0)
+        process.wait(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+        probe.close()
+        graph.stop()
+    text = operator.text
+    Path('/tmp/operator.txt').write_text(text)  # DEBUG
+    assert process.returncode == 0, text[-3000:]
+    assert "still moving" in text, text[:2000]
+    first = operator.prompts()[:2]
+    assert first[0] == first[1], "the moving reading was not asked again"
+    # Each reading is the virtual sensor's true output at the posed angle (the firmware's ADC and
+    # running average in between), and so the fit is as good as five exact points allow.
+    readings = re.findall(r"(\w+) at ([+-][\d.]+) deg: ([\d.]+) V", text)
+    assert len(readings) == 5 * len(JOINT_NAMES), readings
+    plant = TentaclePlant()
+    for axis, angle, volts in readings:
+        true_v = float(plant.hall.voltage(math.radians(float(angle))))
+        assert float(volts) == pytest.approx(true_v, abs=0.002), (axis, angle)
+    exact = [float(plant.hall.voltage(math.radians(float(a)))) for a in ANGLES.split(",")]
+    grid = np.radians(np.linspace(-30.0, 30.0, 241))
+    exact_fit = np.polyfit(exact, np.radians([float(a) for a in ANGLES.split(",")]), 4)
+    exact_error = np.max(np.abs(np.degrees(np.polyval(exact_fit, plant.hall.voltage(grid))
+                                           - grid)))
+    errors = [float(e) for e in re.findall(r"max error over the range ([\d.]+) deg", text)]
+    assert len(errors) == 6 and max(errors) < exact_error + 0.3, (errors, exact_error)
+    assert (tmp_path / "holds").is_dir()
+
+    again = calibrate("--bag", str(tmp_path / "holds"), f"--angles={ANGLES}", "--degree", "4",
+                      "--out", str(tmp_path / "from_bag.json"))
+    _, stderr = again.communicate(timeout=120)
+    assert again.returncode == 0, stderr
+    live, from_bag = coefficients(tmp_path / "hall.json"), coefficients(tmp_path / "from_bag.json")
+    for axis in JOINT_NAMES:
+        np.testing.assert_allclose(from_bag[axis], live[axis], rtol=1e-9, atol=1e-12)
+
+    strict = calibrate("--bag", str(tmp_path / "holds"), f"--angles={ANGLES}", "--degree", "4",
+                       "--still-v", "0.00001", "--out", str(tmp_path / "strict.json"))
+    _, stderr = strict.communicate(timeout=120)
+    assert strict.returncode == 2 and "left out" in stderr, stderr
+    assert not (tmp_path / "strict.json").exists()
+
+
+def test_live_without_a_driver_says_so_and_writes_nothing(tmp_path):
+    process = calibrate("--live", "--out", str(tmp_path / "hall.json"), stdin=subprocess.PIPE)
+    _, stderr = process.communicate("\n" * 3, timeout=60)
+    assert process.returncode == 2, stderr
+    assert "/tentacle/hall_voltage" in stderr and "driver running" in stderr, stderr
+    assert not (tmp_path / "hall.json").exists()
