@@ -24,17 +24,21 @@ def test_a_bench_experiment_runs_on_a_given_port_as_on_a_users_teensy(tmp_path):
 
     ``./tentacle experiment bench --driver serial --port P`` starts no device of its own: the
     graph's serial_driver opens P, as it opens the Teensy's, and the run ends in its bag and
-    metrics as any other.
+    metrics as any other. A port is a real spring: the shipped thermal model (made on the virtual
+    bench) is taken only by name, which this one, a virtual device, may do.
     """
     link = tmp_path / "ttyACM0"
     device = DeviceProcess("bench", link)
     assert device.wait_for("plugged", 20.0), device.stop()
+    command = [sys.executable, "-m", "tentacle_experiments", "experiment", "bench", "--driver",
+               "serial", "--port", str(link), "--reference", "step:1.0:1.3", "--duration", "12",
+               "--json", "--out", str(tmp_path / "run")]
     try:
-        result = subprocess.run([sys.executable, "-m", "tentacle_experiments", "experiment",
-                                 "bench", "--driver", "serial", "--port", str(link),
-                                 "--reference", "step:1.0:1.3", "--duration", "12", "--json",
-                                 "--out", str(tmp_path / "run")],
-                                capture_output=True, text=True, timeout=240)
+        refused = subprocess.run(command, capture_output=True, text=True, timeout=120)
+        assert refused.returncode == 2 and "--thermal-model FILE" in refused.stderr, \
+            refused.stderr
+        result = subprocess.run(command + ["--thermal-model", "virtual"], capture_output=True,
+                                text=True, timeout=240)
         assert result.returncode == 0, result.stderr[-3000:]
         assert f"on the device on {link}" in result.stderr, result.stderr[-2000:]
         metrics = json.loads(result.stdout)

@@ -76,15 +76,27 @@ def bench_config(controller: str) -> str:
     return f"bench_{controller}.yaml"
 
 
+def plant_parameters(virtual_plant: bool | None) -> dict:
+    """
+    Return the controllers' ``virtual_plant`` parameter (None: leave it to the launch file).
+
+    True where the driver runs the virtual plant (the mock, or serial_driver on a virtual device):
+    the shipped thermal model and guard, made on that plant, are then the controllers' default;
+    on a real device they load only by name.
+    """
+    return {} if virtual_plant is None else {"virtual_plant": virtual_plant}
+
+
 def bench_graph(controller: str, *, driver: Any = "mock_driver", model_file: Any = None,
                 reference: Any = None,
-                bag: Any = None) -> list[GraphNode]:
+                bag: Any = None, virtual_plant: bool | None = None) -> list[GraphNode]:
     """
     Describe the bench graph under ``controller``.
 
     The bench: the driver, bench_<law> (and preisach_server for ffb), the reference generator
     and the recorder. ``model_file``: gs's and ffb's model (None: the parameter file's);
-    ``reference``, ``bag``: the reference spec and the bag directory (None: the file's).
+    ``reference``, ``bag``: the reference spec and the bag directory (None: the file's);
+    ``virtual_plant``: ``plant_parameters``.
     """
     bench_config(controller)
     model = {} if model_file is None else {"model_file": model_file}
@@ -96,7 +108,7 @@ def bench_graph(controller: str, *, driver: Any = "mock_driver", model_file: Any
     executable = f"bench_{controller}"
     nodes += [
         GraphNode("controller", "tentacle_control", executable, executable, "workstation",
-                  model if controller == "gs" else {}),
+                  {**(model if controller == "gs" else {}), **plant_parameters(virtual_plant)}),
         GraphNode("reference", "tentacle_control", "reference_generator", "reference_generator",
                   "workstation",
                   {} if reference is None else {"reference": reference}),
@@ -137,25 +149,28 @@ def axis_parameters(config: dict, controller: str, axis: str) -> dict:
     return {**config[controller]["ros__parameters"], **own, "axis": axis}
 
 
-def axis_node_parameters(config: dict, controller: str) -> dict[str, dict]:
+def axis_node_parameters(config: dict, controller: str,
+                         virtual_plant: bool | None = None) -> dict[str, dict]:
     """Return every axis controller's parameters (``axis_parameters``) by its node name."""
-    return {f"{axis}_controller": axis_parameters(config, controller,
-                                                  axis) for axis in TENTACLE_AXES}
+    return {f"{axis}_controller": {**axis_parameters(config, controller, axis),
+                                   **plant_parameters(virtual_plant)} for axis in TENTACLE_AXES}
 
 
 def tentacle_graph(config: dict, controller: str, *, driver: Any = "mock_driver",
                    reference: Any = None,
-                   bag: Any = None, layout: str = TENTACLE_LAYOUTS[0]) -> list[GraphNode]:
+                   bag: Any = None, layout: str = TENTACLE_LAYOUTS[0],
+                   virtual_plant: bool | None = None) -> list[GraphNode]:
     """
     Describe the tentacle graph under ``controller``.
 
     The tentacle: the driver, six axis controllers (``axis_parameters``; ``layout``: one
     process of six nodes, role ``axes``, or six processes, roles the axes' names), the reference
-    generator and the recorder of every tentacle topic; ``config``: the parsed tentacle.yaml.
+    generator and the recorder of every tentacle topic; ``config``: the parsed tentacle.yaml;
+    ``virtual_plant``: ``plant_parameters``.
     """
     if layout not in TENTACLE_LAYOUTS:
         raise ValueError(f"unknown layout '{layout}' (have {', '.join(TENTACLE_LAYOUTS)})")
-    sections = axis_node_parameters(config, controller)
+    sections = axis_node_parameters(config, controller, virtual_plant)
     controllers = (
         [GraphNode("axes", "tentacle_control", "axis_controllers", "axis_controllers",
                    "workstation",

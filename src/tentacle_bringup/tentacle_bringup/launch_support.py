@@ -18,7 +18,9 @@ Only the launch files import this module (it needs ``launch``, which a ROS insta
   computer with the Teensy's USB port); ``workstation`` everything else.
 - ``namespace`` (default none) moves every node and topic of the graph into it, so that two
   benches share a domain (``namespace:=/lab1`` and ``namespace:=/lab2``); ``use_sim_time``
-  sets that parameter of every node; ``port`` the serial driver's port (default: the YAML's).
+  sets that parameter of every node; ``port`` the serial driver's port (default: the YAML's);
+  ``virtual_plant`` (default: true for mock_driver, false for serial_driver) the controllers'
+  parameter of that name, which lets the shipped files made on the virtual plant load unnamed.
 """
 
 import os
@@ -125,6 +127,15 @@ def _driver_and_bag_arguments() -> list:
                                           "Teensy)"),
         DeclareLaunchArgument("bag", default_value="", description="bag directory to create "
                               "(default: tentacle_<date>-<time>, as ros2 bag record names them)"),
+        # After ``driver``: its default is read from it.
+        DeclareLaunchArgument("virtual_plant", default_value=PythonExpression(
+                                  ["'true' if '", LaunchConfiguration("driver"),
+                                   "' == 'mock_driver' else 'false'"]),
+                              description="the driver runs the virtual plant (default: true for "
+                                          "mock_driver): the shipped thermal model and guard, "
+                                          "made on it, are the controllers' default; on a real "
+                                          "device they load only by name ('virtual')"),
+        SetParameter(name="virtual_plant", value=LaunchConfiguration("virtual_plant")),
     ]
 
 

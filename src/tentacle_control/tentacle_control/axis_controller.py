@@ -131,9 +131,13 @@ class AxisController(Node):
         return {
             "guard_file": ns.declare(self, "guard_file", d.guard_file,
                                      "the build's channel facts and its springs' "
-                                     "identified thermal model ('' = the shipped "
-                                     "config/tentacle_guard.yaml)",
+                                     "identified thermal model ('virtual', or '' with "
+                                     "virtual_plant: the shipped config/tentacle_guard.yaml)",
                                      read_only=True),
+            "virtual_plant": ns.declare(self, "virtual_plant", d.virtual_plant,
+                                        "the driver runs the virtual tentacle: '' files take the "
+                                        "shipped ones; false on a real device (the launch files "
+                                        "set it from the driver)", read_only=True),
             "wire_limit_c": ns.declare(self, "wire_limit_c", d.wire_limit_c,
                                        "guard: estimated wire temperature cap, "
                                        "degC", read_only=True, low=30.0, high=150.0),

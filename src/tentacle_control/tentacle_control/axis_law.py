@@ -12,11 +12,14 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from tentacle_model.documents import virtual_or_named
+from tentacle_model.parameters import ParameterError
+
 from .antagonistic import AntagonisticPid, GuardedAntagonisticPid, PairThermals
 from .axis_loop import AxisLoop
 from .pid import Pid, PidGains
 from .pid_parameters import GAIN_NAMES, gains_from
-from .thermal_guards import ChannelGuardModel, LumpedHeater
+from .thermal_guards import DEFAULT_TENTACLE_GUARD, ChannelGuardModel, LumpedHeater
 
 CONTROLLERS = ("pid", "recommended")
 
@@ -35,6 +38,7 @@ class AxisSettings:
     mosfet_limit_c: float = 65.0
     guard_settle_s: float = 2.0
     guard_file: str = ""
+    virtual_plant: bool = True  # '' takes the shipped guard (made on the virtual tentacle)
 
     @classmethod
     def from_section(cls, section: dict) -> tuple["AxisSettings", PidGains]:
@@ -67,7 +71,11 @@ def build_law(settings: AxisSettings, gains: PidGains) -> AntagonisticPid:
     pid = Pid(**{name: getattr(gains, name) for name in GAIN_NAMES})
     if settings.controller == "pid":
         return AntagonisticPid(pid, settings.k_ff, settings.duty_max)
-    m = ChannelGuardModel.load(settings.guard_file or None)
+    m = ChannelGuardModel.load(virtual_or_named(
+        settings.guard_file, DEFAULT_TENTACLE_GUARD, virtual_plant=settings.virtual_plant,
+        what="guard (channel electrics and spring thermal model)",
+        make_yours="measure your channels, identify your springs (README \"The tentacle\")",
+        parameter="guard_file", error=ParameterError))
 
     def heater(capacity: float, conductance: float, limit: float) -> LumpedHeater:
         return LumpedHeater(capacity, conductance, m.ambient_c, limit, settings.guard_settle_s)

@@ -16,6 +16,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from tentacle_model.documents import virtual_or_named
 from tentacle_model.hysteresis import PreisachModel
 from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel, ThermalModelError
 
@@ -58,8 +59,11 @@ LOOP = {
     "thermal_protection": Setting(True,
                                   "cap the duty on the thermal observer's estimate (leave on)"),
     "thermal_model_file": Setting("",
-                                  "./tentacle identify-thermal output ('' = the shipped "
-                                  "virtual-bench model)"),
+                                  "./tentacle identify-thermal output ('virtual', or '' with "
+                                  "virtual_plant: the shipped virtual-bench model)"),
+    "virtual_plant": Setting(True,
+                             "the driver runs the virtual bench: '' files take the shipped ones; "
+                             "false on a real device (the launch files set it from the driver)"),
     "ambient_c": Setting(math.nan, "ambient temperature, degC (NaN = the model's)"),
     "temperature_limit_c": Setting(69.0,
                                    "the cap holds the estimated wire temperature here: austenite "
@@ -153,9 +157,12 @@ def bench_loop(law: PidLaw, loop: Mapping[str, Any], on_cut=None) -> BenchLoop:
     The loop of ``LOOP``'s values around ``law``: the observer on the thermal model file (or the
     shipped one), the heating cap, the coast.
     """
-    path = loop["thermal_model_file"] or str(DEFAULT_THERMAL_MODEL)
     try:
-        model = ThermalModel.load(path)
+        model = ThermalModel.load(virtual_or_named(
+            loop["thermal_model_file"], DEFAULT_THERMAL_MODEL,
+            virtual_plant=loop["virtual_plant"], what="thermal model",
+            make_yours="identify your spring's with `./tentacle identify-thermal` (README)",
+            parameter="thermal_model_file", error=ThermalModelError))
     except ThermalModelError as error:
         raise ValueError(str(error)) from None
     ambient = loop["ambient_c"]

@@ -20,6 +20,7 @@ from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from tentacle_model.bench import BenchPlant, BenchSample, DutyProgram
+from tentacle_model.documents import VIRTUAL_FILE
 from tentacle_model.tentacle import TentaclePlant
 from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel
 
@@ -263,11 +264,11 @@ def driver_thermal_model(value: str, virtual_plant: bool) -> ThermalModel | None
     By default the mock driver sends the one identified on its own virtual plant (the shipped
     thermal_bench.json) and serial_driver none: a model made on the virtual plant would mispredict
     a real spring, so on hardware it is the user's identify-thermal output, named (README
-    "Safety").
+    "Safety"), or the shipped one by name (``virtual``).
     """
     if value == NO_THERMAL_MODEL or (not value and not virtual_plant):
         return None
-    return ThermalModel.load(value or DEFAULT_THERMAL_MODEL)
+    return ThermalModel.load(DEFAULT_THERMAL_MODEL if value in ("", VIRTUAL_FILE) else value)
 
 
 def step_bench(firmware: VirtualFirmware, duty: float) -> BenchSample:

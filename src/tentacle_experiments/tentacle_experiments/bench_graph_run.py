@@ -31,7 +31,7 @@ from .bench_results import (LOAD_GENERATOR, LOAD_GENERATOR_RATE_HZ,
 from .graph_runs import (END_MARGIN_S, REAL_TIME_END_MARGIN_S,
                          REAL_TIME_START_BUDGET_S, finish_partial,
                          loop_niceness, reference_start_s, start_partial,
-                         wait_for_log)
+                         start_virtual_device, wait_for_log)
 from .link_report import link_metrics, outage_metrics
 from .progress import progress
 from .sim_clock import SimClock
@@ -100,7 +100,10 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
     workstation = hosts.workstation if hosts is not None else None
     bench_host = hosts.bench if hosts is not None else None
     driver_side_bag = hosts is not None if driver_side_bag is None else driver_side_bag
-    nodes = by_role(bench_graph(run.controller, driver=f"{run.driver}_driver"))
+    # A Teensy on run.port is a real spring: the controller takes no file made on the virtual one
+    # unless it is named.
+    nodes = by_role(bench_graph(run.controller, driver=f"{run.driver}_driver",
+                                virtual_plant=run.port is None))
     params_file = share_config(bench_config(run.controller))
     partial = start_partial(out_dir)
     domain_id = free_domain_id() if domain_id is None else domain_id
@@ -137,6 +140,8 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
                                  {"output": str(partial / "bag_bench"),
                                   "topics": BENCH_HOST_TOPICS}), bench_host)
         controller_params = dict(sim)
+        if run.thermal_model_file:
+            controller_params["thermal_model_file"] = run.thermal_model_file
         if run.ambient_c is not None:
             controller_params["ambient_c"] = run.ambient_c  # the thermal observer's Te
         if run.controller in NEEDS_SERVER:
@@ -256,11 +261,13 @@ def serial_driver_spec(run: BenchRun, partial: Path, driver_params: dict, node: 
     partial.mkdir(parents=True, exist_ok=True)
     params = {"profile": "bench", "overheat_c": driver_params["overheat_c"],
               "command_timeout_s": driver_params["command_timeout_s"]}
+    thermal_model_file = getattr(run, "thermal_model_file", "")
+    if thermal_model_file:  # the firmware's overheat cut predicts the wire with it
+        params["thermal_model_file"] = thermal_model_file
     if run.plant_params is not None:
         params["bench_params_file"] = str(run.plant_params)
     if run.port is not None:
         return None, NodeSpec.of(node, params_file, {**params, "port": run.port})
-    link = partial / "ttyTeensy"
     args = ["--load-n", f"{run.load_n:g}"]
     if run.ambient_c is not None:
         args += ["--ambient-c", f"{run.ambient_c:g}"]
@@ -268,10 +275,7 @@ def serial_driver_spec(run: BenchRun, partial: Path, driver_params: dict, node: 
         args += ["--params", str(run.plant_params)]
     if run.load_profile is not None:
         args += ["--load-mode", "motor"]
-    device = DeviceProcess("bench", link, *args)
-    if device.wait_for("plugged", 20.0) is None:
-        error = device.stop()
-        raise GraphError(f"{run.name}: the virtual device did not come up: {error.strip()[-500:]}")
+    device, link = start_virtual_device("bench", partial, run.name, *args)
     return device, NodeSpec.of(node, params_file, {**params, "port": str(link)})
 
 

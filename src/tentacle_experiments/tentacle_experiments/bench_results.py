@@ -53,6 +53,9 @@ class BenchRun:
     # with the same plant behind it).
     driver: str = "mock"
     port: str | None = None
+    # The controller's thermal observer (and serial_driver's firmware cut): identify-thermal's
+    # file, 'virtual' for the shipped one ('' = the shipped one on the virtual plant only).
+    thermal_model_file: str = ""
 
     def load_reference(self) -> Reference | None:
         if self.load_profile is None:

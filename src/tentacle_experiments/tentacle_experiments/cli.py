@@ -143,6 +143,16 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--port", default=None,
                      help="--driver serial: the Teensy's serial port (e.g. /dev/ttyACM0; "
                           "'auto': the first Teensy)")
+    exp.add_argument("--thermal-model", default=None, metavar="FILE",
+                     help="bench: your spring's identify-thermal model for the controller's "
+                          "thermal observer and the firmware's overheat cut ('virtual': the "
+                          "shipped one; needed with --port: it was made on the virtual bench)")
+    exp.add_argument("--hall-calibration", default=None, metavar="FILE",
+                     help="tentacle, --driver serial --port: your calibrate-hall output "
+                          "('virtual': the shipped one, made on the virtual tentacle)")
+    exp.add_argument("--guard", default=None, metavar="FILE",
+                     help="tentacle, recommended: your build's guard file (channel electrics and "
+                          "spring thermal model; 'virtual': the shipped one; needed with --port)")
     exp.add_argument("--json", action="store_true", help="bench: print the metrics as JSON")
     exp.add_argument("--in-process", action="store_true",
                      help="bench: the plant, the driver's guard and the controller's loop in this "

@@ -126,19 +126,39 @@ def command_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def command_bench_experiment(args: argparse.Namespace) -> int:
-    from tentacle_bringup import BENCH_CONTROLLERS
+def serial_arguments(args: argparse.Namespace, robot: str, files: dict[str, str]) -> None:
+    """
+    Check --driver / --port / --rate-factor, and a real device's files, before anything starts.
 
+    ``files``: the option of each file a real device needs (a shipped one was made on the
+    virtual plant and is taken there only by name); None in ``args`` when not given.
+    """
     args.driver = args.driver or "mock"
     if args.port is not None and args.driver != "serial":
         raise UsageError(f"--port {args.port} is for --driver serial")
-    if args.driver == "serial":
-        if args.in_process:
-            raise UsageError("--in-process runs the virtual plant, not a serial device")
-        if args.rate_factor not in (None, 1.0):
-            raise UsageError(f"--driver serial runs in real time (--rate-factor 1, not "
-                             f"{args.rate_factor:g})")
-        args.rate_factor = 1.0
+    if args.driver != "serial":
+        return
+    if args.rate_factor not in (None, 1.0):
+        raise UsageError(f"--driver serial runs in real time (--rate-factor 1, not "
+                         f"{args.rate_factor:g})")
+    args.rate_factor = 1.0
+    if args.port is None:
+        return
+    missing = [option for option, attribute in files.items() if getattr(args, attribute) is None]
+    if missing:
+        raise UsageError(f"--port {args.port}: a real {robot} needs {' and '.join(missing)} "
+                         "(the shipped files were made on the virtual plant; 'virtual' takes "
+                         "them by name)")
+
+
+def command_bench_experiment(args: argparse.Namespace) -> int:
+    from tentacle_bringup import BENCH_CONTROLLERS
+
+    if args.driver == "serial" and args.in_process:
+        raise UsageError("--in-process runs the virtual plant, not a serial device")
+    serial_arguments(args, "bench", {"--thermal-model FILE": "thermal_model"})
+    if args.hall_calibration is not None or args.guard is not None:
+        raise UsageError("--hall-calibration and --guard are the tentacle's")
     args.rate_factor = 30.0 if args.rate_factor is None else args.rate_factor
     args.controller = args.controller or "pid"
     if args.controller not in BENCH_CONTROLLERS:
@@ -160,7 +180,8 @@ def command_bench_experiment(args: argparse.Namespace) -> int:
     run = BenchRun(out.name, reference, args.controller, args.load, args.ambient, args.rate_factor,
                    Path(args.params) if args.params else None,
                    model_file=Path(args.model) if args.model else None,
-                   load_profile=args.load_profile, driver=args.driver, port=args.port)
+                   load_profile=args.load_profile, driver=args.driver, port=args.port,
+                   thermal_model_file=args.thermal_model or "")
     if args.driver == "serial":
         where = f"the device on {args.port}" if args.port else "a virtual device on a pty"
         print(f"{reference.duration_s:.0f} s in real time on {where}; Ctrl-C stops it, every "
@@ -192,6 +213,13 @@ def command_tentacle_experiment(args: argparse.Namespace) -> int:
     if args.controller not in TENTACLE_CONTROLLERS:
         raise UsageError(f"unknown tentacle controller '{args.controller}' (known: "
                          f"{', '.join(TENTACLE_CONTROLLERS)})")
+    if args.thermal_model is not None:
+        raise UsageError("--thermal-model is the bench's (the tentacle's law reads --guard)")
+    files = {"--hall-calibration FILE": "hall_calibration"}
+    if args.controller == "recommended":
+        files["--guard FILE"] = "guard"
+    serial_arguments(args, "tentacle", files)
+    args.rate_factor = 2.0 if args.rate_factor is None else args.rate_factor
     if not (math.isfinite(args.rate_factor) and 0.5 <= args.rate_factor <= 20.0):
         raise UsageError("--rate-factor: the tentacle runs at 0.5 .. 20x real time")
     lead = LEAD_S
@@ -207,16 +235,25 @@ def command_tentacle_experiment(args: argparse.Namespace) -> int:
     out = Path(args.out)
     writable_output(out.parent if str(out.parent) else Path("."))
     run = TentacleRun(out.name, reference, args.controller, args.rate_factor,
-                      Path(args.params) if args.params else None)
+                      Path(args.params) if args.params else None, driver=args.driver,
+                      port=args.port, hall_calibration_file=args.hall_calibration or "",
+                      guard_file=args.guard or "")
+    if args.driver == "serial":
+        where = f"the device on {args.port}" if args.port else "a virtual device on a pty"
+        print(f"{reference.duration_s:.0f} s in real time on {where}; Ctrl-C stops it, every "
+              "heater at 0 (the firmware's watchdog), the bag kept", file=sys.stderr)
     metrics = run_tentacle(run, out)
     if args.json:
         print(json.dumps(metrics, indent=2))
     else:
         rmse = ", ".join(f"{a} {m['rmse_deg']:.2f}" for a, m in metrics["axes"].items())
+
+        def known(value) -> str:  # the virtual plant's own counts; a device has none
+            return "n/a" if value is None or value != value else str(value)
         print(f"{args.controller} on {args.reference}: rmse deg {rmse}; latency p99 "
-              f"{metrics['latency_ms']['p99']} ms; "
-              f"overheat {metrics['overheat_events']}, MOSFET limit "
-              f"{metrics['mosfet_limit_events']} -> {out}",
+              f"{known(metrics['latency_ms']['p99'])} ms; "
+              f"overheat {known(metrics['overheat_events'])}, MOSFET limit "
+              f"{known(metrics['mosfet_limit_events'])} -> {out}",
               file=sys.stderr)
     return 0
 

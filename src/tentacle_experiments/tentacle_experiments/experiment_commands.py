@@ -33,11 +33,16 @@ def command_experiment(args: argparse.Namespace) -> int:
                          + ("the tentacle runs through its graph)" if args.kind == "tentacle" else
                             "the identification experiments need no graph anyway)"))
     if args.kind == "tentacle":
-        args.rate_factor = 2.0 if args.rate_factor is None else args.rate_factor
         return command_tentacle_experiment(args)
     if args.kind not in PROGRAMS:
         raise UsageError(f"unknown experiment '{args.kind}' (known: bench, tentacle, "
                          f"{', '.join(PROGRAMS)})")
+    given = [option for option, value in (("--thermal-model", args.thermal_model),
+                                          ("--hall-calibration", args.hall_calibration),
+                                          ("--guard", args.guard)) if value is not None]
+    if given:
+        raise UsageError(f"{', '.join(given)}: for the control experiments (bench, tentacle); "
+                         "an identification program plays duties, which no model guards")
     if args.curves is not None and args.kind != "forc":
         raise UsageError(f"--curves is for the forc experiment (not '{args.kind}')")
     params = load_bench_params(args.params, load_n=args.load, ambient_c=args.ambient)

@@ -82,3 +82,21 @@ def wait_for_log(graph: Graph, node: str, text: str, budget_s: float, run_name: 
                              "see its log in "
                              f"{graph.log_dir}")
         time.sleep(0.05)
+
+
+def start_virtual_device(profile: str, partial: Path, run_name: str, *args: str):
+    """
+    Start a virtual Teensy (the firmware core and the plant) on a pty in ``partial``.
+
+    Return the device and its link path, for a serial_driver run without a port.
+    """
+    from tentacle_driver.virtual_device import DeviceProcess
+
+    partial.mkdir(parents=True, exist_ok=True)
+    link = partial / "ttyTeensy"
+    device = DeviceProcess(profile, link, *args)
+    if device.wait_for("plugged", 20.0) is None:
+        error = device.stop()
+        raise GraphError(f"{run_name}: the virtual device did not come up: "
+                         f"{error.strip()[-500:]}")
+    return device, link

@@ -1,9 +1,10 @@
 """
 One tentacle experiment through the real node graph.
 
-One tentacle experiment through the real node graph: mock_driver (tentacle profile), the six
-axis controllers (one process of six nodes, or six processes), reference_generator and recorder
-over DDS; the bag then goes to ``tentacle_results``.
+One tentacle experiment through the real node graph: mock_driver (tentacle profile) or
+serial_driver (a Teensy, or a virtual device on a pty), the six axis controllers (one process of
+six nodes, or six processes), reference_generator and recorder over DDS; the bag then goes to
+``tentacle_results``.
 
 Faster than real time the loop runs in lockstep, as the bench's does: each sample waits (up to
 ``LOCKSTEP_WAIT_S`` of wall time) until all six controllers have answered it, so the rate factor
@@ -22,11 +23,12 @@ from tentacle_bringup import (TENTACLE_CONFIG, Graph, GraphError, NodeSpec,
                               tentacle_graph)
 from tentacle_control.tentacle_references import AXES
 from tentacle_driver.publishers import STREAMING_MESSAGE
+from tentacle_model.documents import VIRTUAL_FILE
 from tentacle_model.tentacle import load_tentacle_params
 
 from .graph_runs import (END_MARGIN_S, REAL_TIME_END_MARGIN_S,
                          REAL_TIME_START_BUDGET_S, loop_niceness,
-                         start_partial, wait_for_log)
+                         start_partial, start_virtual_device, wait_for_log)
 from .progress import progress
 from .sim_clock import SimClock
 from .tentacle_results import TentacleRun, finish_tentacle_run
@@ -35,12 +37,45 @@ from .tentacle_results import TentacleRun, finish_tentacle_run
 LOCKSTEP_WAIT_S = 0.5
 
 
+def check_run(run: TentacleRun) -> None:
+    """Refuse a run the graph cannot make: a serial run off real time, a port for the mock."""
+    if run.driver not in ("mock", "serial"):
+        raise GraphError(f"{run.name}: driver '{run.driver}' is not mock or serial")
+    if run.driver == "serial" and run.rate_factor != 1.0:
+        raise GraphError(f"{run.name}: the serial driver runs in real time (rate factor 1, not "
+                         f"{run.rate_factor:g})")
+    if run.port is not None and run.driver != "serial":
+        raise GraphError(f"{run.name}: a port ({run.port}) is for the serial driver")
+
+
+def driver_parameters(run: TentacleRun, partial: Path, mock: dict):
+    """
+    Return the run's device (None but a virtual one) and its driver's parameters.
+
+    The mock takes ``mock``; serial_driver a Teensy's ``run.port`` with the run's Hall
+    calibration, or a virtual device on a pty in ``partial`` with the virtual tentacle's.
+    """
+    if run.driver == "mock":
+        return None, mock
+    common = {"command_timeout_s": mock["command_timeout_s"],
+              "diagnostics_period_s": mock["diagnostics_period_s"]}
+    if run.port is not None:
+        return None, {**common, "port": run.port,
+                      "hall_calibration_file": run.hall_calibration_file}
+    args = ["--params", str(run.plant_params)] if run.plant_params is not None else []
+    device, link = start_virtual_device("tentacle", partial, run.name, *args)
+    return device, {**common, "port": str(link),
+                    "hall_calibration_file": run.hall_calibration_file or VIRTUAL_FILE}
+
+
 def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = None) -> dict:
     """Run ``run`` into ``out_dir``; returns the metrics dict."""
+    check_run(run)
     config = share_config(TENTACLE_CONFIG)
     try:
         nodes = by_role(tentacle_graph(yaml.safe_load(config.read_text()), run.controller,
-                                       layout=run.layout))
+                                       driver=f"{run.driver}_driver", layout=run.layout,
+                                       virtual_plant=run.port is None))
     except ValueError as error:
         raise GraphError(str(error)) from None
     partial = start_partial(out_dir)
@@ -64,6 +99,9 @@ def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = Non
         controllers["lockstep"] = True
     if run.plant_params is not None:
         driver["params_file"] = str(run.plant_params)
+    if run.guard_file:
+        controllers["guard_file"] = run.guard_file
+    device, driver = driver_parameters(run, partial, driver)
     clock = SimClock(domain_id) if fast else None
     started = time.monotonic()
     try:
@@ -117,6 +155,8 @@ def run_tentacle(run: TentacleRun, out_dir: Path, *, domain_id: int | None = Non
         killed = graph.stop()
         if clock:
             clock.close()
+        if device is not None:
+            device.stop()
     if killed:
         raise GraphError(f"{run.name}: node(s) {', '.join(killed)} did not stop on SIGINT")
     # In real time the samples flow before the reference starts: only the bag's start is checked.

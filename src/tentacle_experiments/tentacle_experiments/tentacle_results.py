@@ -40,6 +40,14 @@ class TentacleRun:
     rate_factor: float = 2.0
     plant_params: Path | None = None
     layout: str = "composed"  # the axis controllers: TENTACLE_LAYOUTS
+    # mock: mock_driver; serial: serial_driver in real time, on ``port`` (a Teensy) or, without
+    # one, on a virtual device's pty.
+    driver: str = "mock"
+    port: str | None = None
+    # A real tentacle's files ('virtual' names the shipped ones, made on the virtual tentacle):
+    # serial_driver's Hall calibration, the recommended law's guard.
+    hall_calibration_file: str = ""
+    guard_file: str = ""
 
 
 def finish_tentacle_run(run: TentacleRun, partial: Path, out_dir: Path, expected_s: float | None,

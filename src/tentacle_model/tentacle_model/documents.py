@@ -21,6 +21,27 @@ JSON_DEPTH_MAX = 16
 # No quantity of these files in SI (degC, N, J/K, W/K, s, V, a strain, a polynomial coefficient
 # in rad per volt power) comes near this; a larger one overflows the arithmetic that uses it.
 NUMBER_MAX = 1e9
+# Names a shipped file made on the virtual plant (a calibration, a thermal model, a guard) where a
+# node takes a user's file: on a real device the shipped one loads only by this name.
+VIRTUAL_FILE = "virtual"
+
+
+def virtual_or_named(value: str, shipped: Path, *, virtual_plant: bool, what: str,
+                     make_yours: str, parameter: str, error: type[Exception]) -> Path:
+    """
+    Return the file a node loads for ``value``: the user's, or the shipped one made on the plant.
+
+    ``VIRTUAL_FILE`` names the shipped one anywhere; '' takes it on the virtual plant only. On a
+    real device '' is refused (``error``): the shipped file describes the virtual plant's springs
+    or sensors, and would be used there without anyone having asked for it.
+    """
+    if value == VIRTUAL_FILE or (not value and virtual_plant):
+        return shipped
+    if not value:
+        raise error(f"no {parameter} on a real device: the shipped {what} was made on the virtual "
+                    f"plant, not on this one; {make_yours} and pass {parameter}:=FILE, or "
+                    f"{parameter}:={VIRTUAL_FILE} to use the virtual one by name")
+    return Path(value)
 
 
 def read_text(path: str | Path, error: type[Exception]) -> tuple[str, str]:

@@ -18,13 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .documents import read_json, read_text
+from .documents import read_json, read_text, virtual_or_named
 from .outputs import write_text
 from .parameters import ParameterError, bounded
 from .topics import TENTACLE_AXES
 
 DEFAULT_HALL_CALIBRATION = Path(__file__).with_name("config") / "hall_calibration.json"
-VIRTUAL_CALIBRATION = "virtual"  # names DEFAULT_HALL_CALIBRATION, made on the virtual tentacle
 CALIBRATION_FORMAT = "tentacle-hall-calibration"
 JOINT_NAMES = TENTACLE_AXES  # the joint_states names
 ADC_VOLTS_PER_COUNT = 3.3 / 4095  # the Teensy 4.0's 12-bit ADC on its 3.3 V reference
@@ -99,18 +98,15 @@ class HallCalibration:
         Return the calibration a driver publishes its joint angles with.
 
         ``value``: a calibration file, ``virtual`` (the shipped one, made on the virtual
-        tentacle) or '' (that one for the mock driver; refused on a real device, whose magnets
-        and sensors it was not made on, so that it is never used there without being named).
+        tentacle) or '' (that one for the mock driver, refused on a real device:
+        ``documents.virtual_or_named``).
         """
-        if value == VIRTUAL_CALIBRATION or (not value and virtual_plant):
-            return cls.load(None)
-        if not value:
-            raise ParameterError("no hall_calibration_file for this tentacle: the shipped one was "
-                                 "made on the virtual tentacle, not on these magnets and sensors; "
-                                 "make yours with `./tentacle calibrate-hall` (README) and pass "
-                                 "hall_calibration_file:=FILE, or hall_calibration_file:="
-                                 f"{VIRTUAL_CALIBRATION} to use the virtual one by name")
-        return cls.load(value)
+        return cls.load(virtual_or_named(value, DEFAULT_HALL_CALIBRATION,
+                                         virtual_plant=virtual_plant, what="Hall calibration",
+                                         make_yours="make yours with `./tentacle calibrate-hall "
+                                                    "--live` (README)",
+                                         parameter="hall_calibration_file",
+                                         error=ParameterError))
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> "HallCalibration":

@@ -127,7 +127,8 @@ def test_tentacle_time_keeps_driver_time_at_an_odd_sample_rate():
 
 
 def test_a_real_tentacle_gets_the_virtual_hall_calibration_only_by_name(tmp_path):
-    from tentacle_model.hall import VIRTUAL_CALIBRATION, HallCalibration
+    from tentacle_model.documents import VIRTUAL_FILE as VIRTUAL_CALIBRATION
+    from tentacle_model.hall import HallCalibration
 
     shipped = HallCalibration.load(None)
     assert HallCalibration.for_driver("", virtual_plant=True) == shipped  # the mock's default
