@@ -17,6 +17,7 @@ struct tfw_inputs {
   float thermocouple_c;    // NaN: the I2C read fails
   float current_on_a;      // actuator current while the PWM is high
   float current_noise_a;   // std of the ADC noise per fast sample
+  float current_offset_a;  // the sensor's reading at 0 A (ACS712 zero-current offset)
   float battery_v;
   float hall_v[HALL_SENSORS];
   float hall_noise_v;
@@ -43,7 +44,8 @@ class SimHal : public Hal {
     phase_ += 0.6180339887498949;
     phase_ -= std::floor(phase_);
     const float amps = phase_ < pwm[0] ? in.current_on_a : 0.0f;
-    return adc(cal.current_zero_v + cal.current_v_per_a * (amps + in.current_noise_a * gauss()));
+    return adc(cal.current_zero_v
+               + cal.current_v_per_a * (amps + in.current_offset_a + in.current_noise_a * gauss()));
   }
   uint16_t read_battery_adc() override { return adc(in.battery_v / cal.battery_divider); }
   uint16_t read_hall_adc(uint8_t sensor) override { return adc(in.hall_v[sensor] + in.hall_noise_v * gauss()); }

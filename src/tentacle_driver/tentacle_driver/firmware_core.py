@@ -33,6 +33,7 @@ class _Inputs(ctypes.Structure):
         ("thermocouple_c", ctypes.c_float),
         ("current_on_a", ctypes.c_float),
         ("current_noise_a", ctypes.c_float),
+        ("current_offset_a", ctypes.c_float),
         ("battery_v", ctypes.c_float),
         ("hall_v", ctypes.c_float * HALL_SENSORS),
         ("hall_noise_v", ctypes.c_float),

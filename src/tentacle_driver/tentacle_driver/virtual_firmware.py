@@ -93,6 +93,7 @@ class VirtualFirmware:
                 inputs.thermocouple_c = self._frozen_c
             inputs.current_on_a = plant.current_on_a
             inputs.current_noise_a = plant.params.sensors.current_noise_a
+            inputs.current_offset_a = plant.params.sensors.current_offset_a
             inputs.battery_v = plant.battery_terminal_v
         else:
             tentacle: TentaclePlant = self.plant

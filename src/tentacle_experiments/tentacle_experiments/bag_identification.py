@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
@@ -33,7 +34,8 @@ from tentacle_model.thermal_identification import (PICKUP_PROBE_HOLD_S,
                                                    fit_thermal_model,
                                                    hold_on_current_a,
                                                    pickup_from_probes,
-                                                   steady_states)
+                                                   ZERO_MIN_S, steady_states,
+                                                   zero_current_offset_a)
 
 from .campaign_pieces import join_campaigns
 from .progress import progress
@@ -160,10 +162,24 @@ def estimated_input(data: LoadData, series: dict, thermal: ThermalModel, bag: Pa
                    temperature_c=smooth_temperature(thermal, thermal_record(data, power, thermal)))
 
 
-def thermal_record(data: LoadData, power, thermal: ThermalModel) -> ThermalRecord:
-    """One bag's series as the thermal model sees them: U I, length, thermocouple, pickup drive."""
+def heater_power_signals(data: LoadData,
+                         power) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
+    """
+    Return /bench/power's times, voltages and heater currents, the sensor's zero taken off.
+
+    The zero (``zero_current_offset_a``, with the seconds at duty 0 it was measured over) is the
+    recording's own: a current sensor's offset differs from one power-up to the next.
+    """
     power_t = power.time_since_s(data.origin_ns)
     volts, amps = power.values("voltage"), topics.heater_current_a(power.values("current"))
+    offset, seconds = (zero_current_offset_a(data.t, data.duty, power_t, amps)
+                       if not np.isnan(data.duty).all() else (0.0, 0.0))
+    return power_t, volts, amps - offset, offset, seconds
+
+
+def thermal_record(data: LoadData, power, thermal: ThermalModel) -> ThermalRecord:
+    """One bag's series as the thermal model sees them: U I, length, thermocouple, pickup drive."""
+    power_t, volts, amps, _, _ = heater_power_signals(data, power)
     current = np.interp(data.t, power_t, amps)
     drive = None if np.isnan(data.duty).all() else pickup_drive_a(data.duty, current, data.t)
     return ThermalRecord(data.t, np.interp(data.t, power_t, volts * amps),
@@ -405,14 +421,16 @@ def _least_squares_by_load_shift(data: list[LoadData], nodes: np.ndarray, step_c
 
 def identify_thermal(paths: list[str], *, ambient_c: float | None = None, l0_m: float = 0.040,
                      max_extension_m: float = 0.064,
-                     sensor_average_s: float = 2.5) -> ThermalModel:
+                     sensor_average_s: float = 2.5,
+                     report: Callable[[str], None] = lambda line: None) -> ThermalModel:
     """
     Identify the thermal model (eq. E.8 and its dynamics) from PWM-grid and pulse bags.
 
     Eq. E.8 from the steady states of PWM-grid bags (length L = L0 + u, u from the strain), the
     thermocouple's PWM pickup from the thermal-pulses bag's probes (``pickup_from_probes``; none
     without probes), then the heat capacities, the thermocouple's lag and the pickup's time
-    constant from the same bags' whole series.
+    constant from the same bags' whole series. Each bag's current-sensor zero is measured on its
+    holds at duty 0 and taken off first (``heater_power_signals``); ``report`` hears it.
     """
     rows, probe_rows, ambients, records = [], [], [], []
     geometry = ThermalModel(math.nan, math.nan, math.nan, math.nan, 0, l0_m=l0_m,
@@ -426,8 +444,12 @@ def identify_thermal(paths: list[str], *, ambient_c: float | None = None, l0_m: 
             raise BagError(f"{bag}: missing topic {DUTY_TOPIC} (the thermal model's steady states "
                            "are its holds)")
         power = extra["series"][topics.BENCH_POWER]
-        signals = (power.time_since_s(data.origin_ns), power.values("voltage"),
-                   topics.heater_current_a(power.values("current")))
+        power_t, volts, amps, offset, seconds = heater_power_signals(data, power)
+        report(f"{bag.name}: the current sensor reads {offset * 1e3:+.2f} mA at 0 A "
+               f"({seconds:.0f} s at duty 0), taken off its readings" if seconds >= ZERO_MIN_S
+               else f"{bag.name}: under {ZERO_MIN_S:g} s at duty 0: the current sensor's zero is "
+                    "not measured (taken as 0 mA)")
+        signals = (power_t, volts, amps)
         states = steady_states(data, *signals)
         if states.size:
             rows.append(states)

@@ -301,7 +301,8 @@ def command_identify_thermal(args: argparse.Namespace) -> int:
 
     out = check_output(args.out, force=args.force)
     model = identify_thermal(args.bags, ambient_c=args.ambient, l0_m=args.l0,
-                             sensor_average_s=args.sensor_average)
+                             sensor_average_s=args.sensor_average,
+                             report=lambda line: print(line, file=sys.stderr))
     model.save(out, [str(b) for b in find_bags(args.bags)])
     print(f"thermal model (eq. E.8): a = {model.a_w_per_k_m:.4f} W/(K m), b = "
           f"{model.b_w_per_k:.5f} W/K, "

@@ -105,6 +105,8 @@ class SensorParams:
     thermocouple_drift_period_s: float = bounded(low=1.0, high=10000.0)
     thermocouple_drift_time_constant_s: float = bounded(low=0.01, high=10000.0)
     current_noise_a: float = bounded(low=0.0, high=10.0, doc="sigma of one ACS712 reading")
+    current_offset_a: float = bounded(low=-1.0, high=1.0, default=0.0,
+                                      doc="the ACS712's mean reading at 0 A")
 
 
 @dataclass(frozen=True)

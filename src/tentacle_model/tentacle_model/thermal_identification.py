@@ -39,6 +39,34 @@ def steady_states(data: LoadData, power_t: np.ndarray, voltage_v: np.ndarray,
     return np.array(rows)
 
 
+# The current sensor's zero (``zero_current_offset_a``): a hold at duty 0 is read once the heater's
+# last pulse has left the firmware's running average, and only if the holds give this much.
+ZERO_SETTLE_S = 5.0
+ZERO_MIN_S = 10.0
+
+
+def zero_current_offset_a(t: np.ndarray, duty: np.ndarray, power_t: np.ndarray,
+                          current_a: np.ndarray) -> tuple[float, float]:
+    """
+    Return the current sensor's mean reading at duty 0, and the seconds it is the mean over.
+
+    An ACS712 reads a few mA at 0 A (thesis fig. 2.17b: 5.44 mA); beside a 0.1 % probe's
+    on-current times its duty that is most of the reading, so it is measured on the recording's
+    own holds at duty 0 (``t``, ``duty``: the samples; ``power_t``, ``current_a``: /bench/power)
+    and taken off. (0, seconds) when the holds at 0 give less than ``ZERO_MIN_S``.
+    """
+    inside = np.zeros(np.shape(power_t), bool)
+    seconds = 0.0
+    for a, b, hold_duty in constant_holds(duty):
+        start, end = t[a] + ZERO_SETTLE_S, t[b - 1]
+        if hold_duty == 0.0 and end > start:
+            inside |= (power_t >= start) & (power_t <= end)
+            seconds += end - start
+    if seconds < ZERO_MIN_S or not inside.any():
+        return 0.0, seconds
+    return float(np.mean(np.asarray(current_a, float)[inside])), seconds
+
+
 def fit_thermal_model(voltage_v: np.ndarray, current_a: np.ndarray, length_m: np.ndarray,
                       temperature_c: np.ndarray, ambient_c: float, *, pickup_c_per_a: float = 0.0,
                       pickup_drive_a: np.ndarray | None = None) -> ThermalModel:

@@ -103,6 +103,9 @@ sensors:
   thermocouple_drift_period_s: 90.0
   thermocouple_drift_time_constant_s: 10.0
   current_noise_a: 0.047              # one ACS712 reading (fig. 2.17b: sigma 0.0468 A at 0 A)
+  # Its zero-current offset: fig. 2.17b's mean of 100 readings at 0 A, 5.44 mA (± 4.7 mA, the
+  # mean's standard error). Beside a 0.1 % probe's 3.4 mA it is the larger part of the reading.
+  current_offset_a: 0.00544
 
 simulation:
   substep_s: 0.01
