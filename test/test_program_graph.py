@@ -46,16 +46,22 @@ def program_agreement(bag, holds, lags: tuple[int, ...] = (1,)) -> tuple[float, 
     The duty a sample reports was applied while it was taken: the player's answer to sample k
     drives sample k + 1 (``lags`` (1,)), later over a real-time link on a busy machine.
     """
-    series = read_bag(bag, [topics.DUTY_CYCLE_APPLIED, topics.EXPERIMENT_INFO])
+    series = read_bag(bag, [topics.DUTY_CYCLE_APPLIED, topics.EXPERIMENT_INFO,
+                            topics.BENCH_TEMPERATURE])
     info = json.loads(series[topics.EXPERIMENT_INFO].messages[-1].data)
     applied = series[topics.DUTY_CYCLE_APPLIED]
     stamps = np.asarray(applied.time_ns)
     duty = np.array([m.duty[0] for m in applied.messages])
     playing = stamps >= info["start_ns"]
+    # A temperature hold answers each sample from its thermocouple: replayed on the recorded one.
+    thermocouple = series[topics.BENCH_TEMPERATURE]
+    readings = np.array([m.temperature for m in thermocouple.messages])
+    reading_at = np.clip(np.searchsorted(np.asarray(thermocouple.time_ns), stamps, side="right")
+                         - 1, 0, readings.size - 1)
     playback = Playback(holds)
     expected = []
-    for stamp in stamps[playing]:
-        value = playback.step((stamp - info["start_ns"]) * 1e-9, 25.0)
+    for stamp, index in zip(stamps[playing], reading_at[playing]):
+        value = playback.step((stamp - info["start_ns"]) * 1e-9, float(readings[index]))
         expected.append(np.nan if value is None else value)
     expected = np.array(expected)
     inside = np.isfinite(expected)
@@ -81,6 +87,25 @@ def test_a_program_plays_through_mock_driver_hold_by_hold_and_its_bag_says_finis
     info = json.loads(read_bag(tmp_path / "forc", [topics.EXPERIMENT_INFO])
                       [topics.EXPERIMENT_INFO].messages[-1].data)
     assert info["experiment"] == "forc" and info["load_n"] == 2.5 and info["curves"] == 2
+
+
+# Each scaled to about 2 to 4 min of bench time: holds of a second or more at 40 Hz.
+OTHER_PROGRAMS = {"pwm-grid": 0.015, "thermal-pulses": 0.1, "forc-temperature": 0.03,
+                  "excitation": 0.05}
+
+
+@pytest.mark.parametrize("program", sorted(OTHER_PROGRAMS))
+def test_every_other_program_plays_through_mock_driver_as_defined(tmp_path, program):
+    """The rest of the campaign's programs, forc-temperature's PI on the thermocouple included."""
+    hold_scale = OTHER_PROGRAMS[program]
+    run = ProgramRun(program, hold_scale=hold_scale, rate_factor=30.0)
+    result = run_program_graph(run, tmp_path / program,
+                               domain_id=int(os.environ["ROS_DOMAIN_ID"]))
+    assert result.finished, result.message
+    share, samples = program_agreement(tmp_path / program,
+                                       program_holds(program, hold_scale=hold_scale))
+    assert samples >= 0.98 * run.duration_s() * 40
+    assert share > 0.995, share
 
 
 def test_a_cancelled_program_leaves_the_heater_at_zero_and_its_bag_unfinished(tmp_path):
@@ -119,18 +144,28 @@ def test_a_cancelled_program_leaves_the_heater_at_zero_and_its_bag_unfinished(tm
     assert run_finished(tmp_path / "bag") is False
 
 
-def test_a_program_plays_over_a_virtual_device_in_real_time_from_the_command_line(tmp_path):
-    """``./tentacle experiment excitation --driver serial``: the Teensy's path, on a pty."""
-    command = [sys.executable, "-m", "tentacle_experiments", "experiment", "excitation",
-               "--driver", "serial", "--hold-scale", "0.01", "--out", str(tmp_path / "exc")]
+# Over the pty in real time: about 30 and 16 s; the second closes its PI loop through the link.
+PTY_PROGRAMS = {"excitation": 0.01, "forc-temperature": 0.0025}
+
+
+@pytest.mark.parametrize("program", sorted(PTY_PROGRAMS))
+def test_a_program_plays_over_a_virtual_device_in_real_time_from_the_command_line(tmp_path,
+                                                                                  program):
+    """``./tentacle experiment PROGRAM --driver serial``: the Teensy's path, on a pty."""
+    hold_scale = PTY_PROGRAMS[program]
+    command = [sys.executable, "-m", "tentacle_experiments", "experiment", program,
+               "--driver", "serial", "--hold-scale", str(hold_scale), "--out",
+               str(tmp_path / "run")]
     result = subprocess.run(command, capture_output=True, text=True, timeout=240)
     assert result.returncode == 0, result.stderr[-3000:]
     assert "through the graph on a virtual device on a pty" in result.stderr
-    assert run_finished(tmp_path / "exc") is True
-    share, samples = program_agreement(tmp_path / "exc", program_holds("excitation",
-                                                                       hold_scale=0.01),
+    assert run_finished(tmp_path / "run") is True
+    share, samples = program_agreement(tmp_path / "run", program_holds(program,
+                                                                       hold_scale=hold_scale),
                                        lags=(1, 2, 3, 4, 5))  # up to 125 ms late
-    assert samples > 1000 and share > 0.97, (share, samples)
+    assert samples > 500 and share > 0.97, (share, samples)
+    if program != "excitation":
+        return
     refused = subprocess.run(command[:-2] + ["--rate-factor", "20", "--out",
                                              str(tmp_path / "fast")],
                              capture_output=True, text=True, timeout=120)
