@@ -108,27 +108,50 @@ def test_sim_time_runs_at_the_rate_factor(driver):
     assert min(steps) == pytest.approx(0.025, abs=1e-6)  # 40 Hz device stamps
 
 
-def test_motor_load_follows_the_torque_topic(tmp_path):
-    """load_mode motor: a higher ODrive torque pulls the cold spring longer (lower strain)."""
+@pytest.mark.parametrize("topic", [topics.BENCH_LOAD_TORQUE, topics.BENCH_LOAD_FORCE])
+def test_motor_load_follows_the_torque_or_force_topic_and_refuses_a_bad_one(tmp_path, topic):
+    """
+    load_mode motor: a higher ODrive torque pulls the cold spring longer (lower strain).
+
+    In N·m on /bench/load_torque, or in N on /bench/load_force (the driver multiplies by the
+    bench's spool radius); a negative or over-limit torque is refused and counted, and the load
+    in force stays.
+    """
     from std_msgs.msg import Float64
     graph = start_graph(tmp_path, NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [],
-                                           {"rate_factor": 10.0, "load_mode": "motor"}))
+                                           {"rate_factor": 10.0, "load_mode": "motor",
+                                            "diagnostics_period_s": 0.25}))
     probe = Probe("motor_probe")
-    strains = []
+    strains, diagnostics = [], []
     probe.node.create_subscription(Strain, topics.BENCH_STRAIN, lambda m: strains.append(m.strain),
                                    ns.SENSOR_QOS)
-    torque = probe.node.create_publisher(Float64, topics.BENCH_LOAD_TORQUE, ns.COMMAND_QOS)
+    probe.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, lambda m: diagnostics.
+                                   append({kv.key: kv.value for kv in m.status[0].values}), 10)
+    load = probe.node.create_publisher(Float64, topic, ns.COMMAND_QOS)
+    # 3.5 N on the 20 mm spool (the shipped bench.yaml)
+    heavy_load = 3.5 * 0.02 if topic == topics.BENCH_LOAD_TORQUE else 3.5
     try:
         assert probe.spin_until(lambda: len(strains) > 40, 15.0)
         light = strains[-1]
-        # 3.5 N on the 20 mm spool (the shipped bench.yaml), held until the spring has stretched.
-        stretched = probe.spin_until(lambda: (torque.publish(Float64(data=3.5 * 0.02)),
+        # held until the spring has stretched
+        stretched = probe.spin_until(lambda: (load.publish(Float64(data=heavy_load)),
                                               strains[-1] < light - 0.02)[1], 30.0)
         heavy = strains[-1]
+        refused = True
+        # the spool only pulls; far beyond the motor's limit. One at a time: a command topic keeps
+        # only the newest.
+        for count, bad in enumerate((-0.1, 1000.0), start=1):
+            load.publish(Float64(data=bad))
+            refused &= probe.spin_until(lambda: diagnostics and int(
+                diagnostics[-1].get("load_refused", 0)) == count, 15.0)
+        probe.spin_for(1.0)  # 10 s of sim time at the load still in force
+        still = strains[-1]
     finally:
         probe.close()
         assert graph.stop() == []
     assert stretched, (light, heavy)
+    assert refused, diagnostics[-1:]
+    assert still < light - 0.02, (light, still)
 
 
 def test_a_second_driver_on_the_bench_stops_both_until_one_is_gone(tmp_path):

@@ -113,6 +113,8 @@ def test_outputs_reach_the_device_only_between_activate_and_deactivate(tmp_path)
         assert probe.spin_until(lambda: switched_on(device, "heaters")
                                 and switched_on(device, "torque"), 10.0), device.events[-5:]
         heaters, torques = len(device.named("heaters")), len(device.named("torque"))
+        life.torque.publish(Float64(data=-0.1))  # the spool only pulls: refused, counted
+        assert probe.spin_until(lambda: life.diag().get("load_refused") == "1", 15.0), life.diag()
 
         assert life.transition(Transition.TRANSITION_DEACTIVATE)
         off = device.wait_for("heaters", 5.0, count=heaters + 1)

@@ -53,7 +53,7 @@ RECORDER_REFERENCE_QOS = QoSProfile(depth=200, reliability=QoSReliabilityPolicy.
                                     durability=QoSDurabilityPolicy.VOLATILE)
 RECORDER_COMMAND_QOS = QoSProfile(depth=200, reliability=QoSReliabilityPolicy.RELIABLE,
                                   history=QoSHistoryPolicy.KEEP_LAST)
-COMMAND_TOPICS = {topics.DUTY_CYCLE, topics.BENCH_LOAD_TORQUE}
+COMMAND_TOPICS = {topics.DUTY_CYCLE, topics.BENCH_LOAD_TORQUE, topics.BENCH_LOAD_FORCE}
 # The stack's latched description of a run: said once at its start, maybe before this
 # subscription matched, so taken transient local (its one publisher, the reference generator,
 # offers that).

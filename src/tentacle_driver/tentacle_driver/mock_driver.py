@@ -26,7 +26,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
-from std_msgs.msg import Float64, Header
+from std_msgs.msg import Header
 from tentacle_msgs.msg import DutyCycle
 
 from tentacle_model import topics
@@ -214,24 +214,21 @@ class MockDriver(Node):
             self._awaiting_ns = None
             self.on_tick()
 
-    def on_load_torque(self, msg: Float64) -> None:
+    def on_load(self, checked: tuple[float | None, str]) -> None:
         """
-        Forward the ODrive's torque through the firmware, as serial_driver sends it.
+        Forward a checked load command (``LoadCommands``) through the firmware.
 
-        The ODrive's torque, through the firmware as serial_driver sends it (the firmware clamps
-        it to +-1 N m and zeroes it on a cut; the plant to its motor's limit).
+        As serial_driver sends it; the firmware zeroes it on a cut.
         """
+        torque, problem = checked
         if self.plant.params.load.mode != "motor":
             self.get_logger().warning("load torque ignored: the plant's load.mode is 'mass'",
                                       throttle_duration_sec=10.0)
             return
-        if not math.isfinite(msg.data):
-            self.get_logger().warning(f"load torque {msg.data} rejected (not finite)")
+        if torque is None:
+            self.get_logger().warning(problem, throttle_duration_sec=5.0)
             return
-        torque = self.firmware.send_load_torque(msg.data)
-        if torque != msg.data:
-            self.get_logger().warning(f"load torque {msg.data:.3f} N m clamped to {torque:.3f}",
-                                      throttle_duration_sec=5.0)
+        self.firmware.send_load_torque(torque)
 
     # --- the sample loop ----------------------------------------------------------------------
     def on_tick(self) -> None:

@@ -24,6 +24,7 @@ from tentacle_model.tentacle import AXES, TentaclePlant, load_tentacle_params
 from tentacle_model.tentacle import CHANNELS as TENTACLE_CHANNELS
 from tentacle_ros import node_support as ns
 
+from .load_command import FIRMWARE_TORQUE_LIMIT_NM, LoadCommands
 from .protocol import bench_sample
 from .publishers import BenchPublishers, TentaclePublishers
 
@@ -70,8 +71,13 @@ class BenchProfile:
                                    params.sensors.thermocouple_noise_c ** 2)
         self.samples_out = self.out.publishers[topics.BENCH_STRAIN]
         self.peak_temperature_c = self.plant.temperature_c
+        self.load = LoadCommands(min(FIRMWARE_TORQUE_LIMIT_NM, params.load.motor_torque_limit_nm),
+                                 params.load.motor_spool_radius_m)
         node.create_subscription(Float64, topics.local(topics.BENCH_LOAD_TORQUE),
-                                 node.on_load_torque,
+                                 lambda m: node.on_load(self.load.torque(m.data)),
+                                 ns.COMMAND_QOS)
+        node.create_subscription(Float64, topics.local(topics.BENCH_LOAD_FORCE),
+                                 lambda m: node.on_load(self.load.force(m.data)),
                                  ns.COMMAND_QOS)
         self.description = (f"bench plant at {params.load.force_n:.2f} N, "
                             f"ambient {params.environment.ambient_c:.1f} degC")
@@ -86,7 +92,8 @@ class BenchProfile:
         self.out.publish(stamp, sample, BENCH_CHANNEL)
 
     def diagnostic_values(self) -> dict:
-        return {"plant_temperature_c": round(self.plant.temperature_c, 2),
+        return {"load_refused": self.load.refused,
+                "plant_temperature_c": round(self.plant.temperature_c, 2),
                 "plant_peak_temperature_c": round(self.peak_temperature_c,
                                                   2),  # the true wire's, since start
                 "martensite_fraction": round(self.plant.martensite_fraction, 4)}

@@ -45,6 +45,7 @@ from .command_owners import CommandPublishers
 from .driver_parameters import declare_driver_parameters
 from .firmware_forc import FirmwareForcServer
 from .latency import LatencyHistogram
+from .load_command import FIRMWARE_TORQUE_LIMIT_NM, LoadCommands
 from .overheat_reset import create_overheat_reset
 from .protocol import (DUTY_TIMEOUT_MAX_MS, MAX_CHANNELS, MODES, STATE_BITS, bench_sample,
                        configuration_frames, duty_raw)
@@ -115,6 +116,10 @@ class SerialDriver(LifecycleNode):
                                             "firmware temperature loop kp, ki, kd (duty per K, K "
                                             "s, K/s)",
                                             read_only=True)
+        self.max_load_torque_nm = ns.declare(
+            self, "max_load_torque_nm", FIRMWARE_TORQUE_LIMIT_NM,
+            "bench: a load torque above this (or a force above it over the spool radius) is "
+            "refused, N m", read_only=True, low=0.001, high=FIRMWARE_TORQUE_LIMIT_NM)
         self.current_gains = ns.declare(self, "current_gains", [0.05, 2.0, 0.0],
                                         "firmware current loop kp, ki, kd (duty per A, A s, A/s)",
                                         read_only=True)
@@ -161,8 +166,14 @@ class SerialDriver(LifecycleNode):
                                             self.on_duty, ns.DUTY_QOS)
         self.command_publishers = CommandPublishers(self, commands, self.guard.owners)
         if self.profile == "bench":
+            self.load = LoadCommands(self.max_load_torque_nm,
+                                     bench.load.motor_spool_radius_m)
             self.create_subscription(Float64, topics.local(topics.BENCH_LOAD_TORQUE),
-                                     self.on_load_torque, ns.COMMAND_QOS)
+                                     lambda m: self.on_load(self.load.torque(m.data)),
+                                     ns.COMMAND_QOS)
+            self.create_subscription(Float64, topics.local(topics.BENCH_LOAD_FORCE),
+                                     lambda m: self.on_load(self.load.force(m.data)),
+                                     ns.COMMAND_QOS)
             self.create_subscription(Float64, topics.local(topics.BENCH_TEMPERATURE_SETPOINT),
                                      lambda m: self.on_setpoint("temperature", m.data, 1e3),
                                      ns.COMMAND_QOS)
@@ -420,18 +431,16 @@ class SerialDriver(LifecycleNode):
             self._forward_pending = False
             self._last_forward_s = now
 
-    def on_load_torque(self, msg: Float64) -> None:
+    def on_load(self, checked: tuple[float | None, str]) -> None:
+        """Send a checked load command (``LoadCommands``) to the ODrive through the firmware."""
+        torque, problem = checked
         if not self.active:
             self.get_logger().warning(f"load torque refused: the driver is "
                                       f"{self.lifecycle_state}", throttle_duration_sec=5.0)
             return
-        if not math.isfinite(msg.data):
-            self.get_logger().warning(f"load torque {msg.data} rejected (not finite)")
+        if torque is None:
+            self.get_logger().warning(problem, throttle_duration_sec=5.0)
             return
-        torque = min(max(msg.data, -1.0), 1.0)
-        if torque != msg.data:
-            self.get_logger().warning(f"load torque {msg.data:.3f} N m clamped to {torque:.3f}",
-                                      throttle_duration_sec=5.0)
         self._torque_fields = {"torque_unm": int(round(torque * 1e6))}
         self._send_limited("torque", self._torque_fields)
 

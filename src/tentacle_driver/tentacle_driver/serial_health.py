@@ -82,5 +82,7 @@ def driver_status(driver: SerialDriver) -> tuple[int, str, dict[str, Any]]:
     values.update(commands=c.commands, clamped=c.clamped, rejected=c.rejected, stale=c.stale,
                   unowned=c.unowned, conflicts=c.conflicts, timeouts=c.timeouts,
                   overheat_cuts=c.overheat_cuts, clock_offset_ns=link.clock.offset_ns)
+    if driver.profile == "bench":
+        values["load_refused"] = driver.load.refused
     values.update(latency_ms(driver))
     return level, message, values

@@ -18,6 +18,8 @@ BENCH_POWER = "/bench/power"
 BENCH_ENCODER = "/bench/encoder"
 BENCH_STRAIN_REFERENCE = "/bench/strain_reference"
 BENCH_LOAD_TORQUE = "/bench/load_torque"
+# std_msgs/Float64 N: the load on the ODrive's spool, which the driver turns into its torque
+BENCH_LOAD_FORCE = "/bench/load_force"
 DUTY_CYCLE = "/duty_cycle"
 DUTY_CYCLE_APPLIED = "/duty_cycle/applied"
 DIAGNOSTICS = "/diagnostics"
@@ -80,6 +82,7 @@ BENCH_TOPICS: dict[str, str] = {
     BENCH_TEMPERATURE_ESTIMATE: "sensor_msgs/msg/Temperature",
     BENCH_CONTROLLER_STATUS: "tentacle_msgs/msg/BenchStatus",
     BENCH_LOAD_TORQUE: "std_msgs/msg/Float64",
+    BENCH_LOAD_FORCE: "std_msgs/msg/Float64",
     BENCH_FORC_POINT: "tentacle_msgs/msg/ForcPoint",
     DUTY_CYCLE: "tentacle_msgs/msg/DutyCycle",
     DUTY_CYCLE_APPLIED: "tentacle_msgs/msg/DutyCycle",
