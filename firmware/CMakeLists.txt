@@ -15,7 +15,7 @@ endif()
 option(TENTACLE_TESTS "build the core's unit tests" ON)
 option(TENTACLE_SANITIZE "build the unit tests with AddressSanitizer and UBSan" ON)
 
-set(CORE_SOURCES core/src/protocol.cpp core/src/device.cpp)
+set(CORE_SOURCES core/src/protocol.cpp core/src/device.cpp core/src/odrive.cpp)
 set(WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 
 # The library for ctypes: no sanitizer runtime (it is loaded into a plain Python).

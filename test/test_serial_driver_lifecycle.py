@@ -158,3 +158,31 @@ def test_configure_without_firmware_fails_and_says_what_it_waited_for(tmp_path):
     finally:
         probe.close()
         graph.stop()
+
+
+@pytest.mark.parametrize("odrive", [True, False])
+def test_the_odrive_is_armed_or_said_to_be_silent(tmp_path, odrive):
+    """The firmware arms the ODrive before a torque reaches it, or says that none answers."""
+    link = tmp_path / "ttyTeensy"
+    device = DeviceProcess("bench", link, "--load-mode", "motor",
+                           *([] if odrive else ["--no-odrive"]))
+    assert device.wait_for("plugged", 20.0), device.stop()
+    graph = start_graph(tmp_path, manual_driver(str(link), autostart=True))
+    probe = Probe(SENDER)
+    try:
+        life = Lifecycle(probe)
+        assert life.wait_diag("lifecycle_state", "active"), life.diag()
+        expected = "armed" if odrive else "silent (no ODrive answers)"
+        assert probe.spin_until(lambda: (life.torque.publish(Float64(data=0.05)),
+                                         life.diag().get("odrive") == expected)[1],
+                                20.0), life.diag()
+        probe.spin_for(1.0)
+        assert bool(switched_on(device, "torque")) == odrive, device.events[-5:]
+        if not odrive:
+            assert life.diagnostics[-1].status[0].message.startswith("ODrive silent")
+            assert graph.log_has("serial_driver", "no ODrive answers")
+        graph.check()
+    finally:
+        probe.close()
+        graph.stop()
+        device.stop()

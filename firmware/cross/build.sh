@@ -28,7 +28,7 @@ for profile in bench tentacle; do
   elf="$out/$profile.elf"
   arm-none-eabi-g++ "${cpu[@]}" "${cxx[@]}" "-DTENTACLE_PROFILE_${profile^^}" \
     -I"$firmware/core/include" -I"$here/stubs" \
-    "$firmware/src/main.cpp" "$firmware/core/src/device.cpp" "$firmware/core/src/protocol.cpp" \
+    "$firmware/src/main.cpp" "$firmware/core/src/device.cpp" "$firmware/core/src/odrive.cpp" "$firmware/core/src/protocol.cpp" \
     "$here/stubs/stubs.cpp" "${cpu[@]}" "${ld[@]}" -Wl,-Map="$out/$profile.map" -o "$elf"
   read -r code data bss < <(arm-none-eabi-size -A "$elf" | awk '
     $1 == ".text" || $1 == ".ARM.exidx" { code += $2 }

@@ -60,6 +60,28 @@ class TeensyHal : public Hal {
   }
 
   void write_serial(const uint8_t* data, size_t size) override { Serial.write(data, size); }
+
+  // The ODrive's ASCII lines: commands out, replies gathered up to their newline.
+  void write_line(const char* line) override { Serial1.println(line); }
+  bool read_line(char* line, size_t size) override {
+    while (Serial1.available() > 0) {
+      const char c = static_cast<char>(Serial1.read());
+      if (c == '\r') continue;
+      if (c == '\n') {
+        const size_t n = reply_size_ < size - 1 ? reply_size_ : size - 1;
+        for (size_t i = 0; i < n; ++i) line[i] = reply_[i];
+        line[n] = '\0';
+        reply_size_ = 0;
+        return true;
+      }
+      if (reply_size_ < sizeof reply_) reply_[reply_size_++] = c;
+    }
+    return false;
+  }
+
+ private:
+  char reply_[ODRIVE_LINE_MAX] = {};
+  size_t reply_size_ = 0;
 };
 
 TeensyHal hal;

@@ -138,6 +138,7 @@ void Device::handle(const Frame& frame, uint64_t now_us) {
       if (profile_ != Profile::Bench) { ++counters_.rejected; event(EventCode::Rejected, 0xFF, frame.seq); break; }
       float nm = static_cast<float>(decoded<Torque>(frame).torque_unm * 1e-6);
       torque_nm_ = nm > 1.0f ? 1.0f : (nm < -1.0f ? -1.0f : nm);  // written (and resent) by tick()
+      if (torque_nm_ != 0.0f) odrive_.retry();  // after a silence or a fault: arm again
       break;
     }
     case Type::Mode: {
@@ -554,7 +555,13 @@ void Device::tick(uint64_t now_us) {
     }
   }
   if (profile_ == Profile::Bench) {
-    const float torque = cut ? 0.0f : torque_nm_;
+    const OdriveNews news = odrive_.step(!cut && torque_nm_ != 0.0f, now_us);
+    if (news.armed) event(EventCode::OdriveArmed, 0, 0);
+    if (news.silent || news.fault) {
+      torque_nm_ = 0.0f;  // forgotten, as after a cut: the host commands it again
+      event(news.silent ? EventCode::OdriveSilent : EventCode::OdriveError, 0, news.arg);
+    }
+    const float torque = cut || !odrive_.armed() ? 0.0f : torque_nm_;
     const uint64_t since_us = now_us > torque_sent_us_ ? now_us - torque_sent_us_ : 0;
     if (torque != written_torque_nm_ || (torque != 0.0f && since_us >= TORQUE_RESEND_MS * 1000ull)) {
       written_torque_nm_ = torque;

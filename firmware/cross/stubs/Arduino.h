@@ -22,10 +22,12 @@ class Stream {
  public:
   void begin(uint32_t baud);
   int available();
+  int read();
   size_t readBytes(char* buffer, size_t length);
   size_t write(const uint8_t* data, size_t size);
   size_t print(const char* text);
   size_t println(double value, int digits);
+  size_t println(const char* text);
 };
 
 extern Stream Serial;   // USB CDC

@@ -21,6 +21,8 @@ size_t Stream::readBytes(char*, size_t) { return 0; }
 size_t Stream::write(const uint8_t*, size_t size) { return size; }
 size_t Stream::print(const char*) { return 0; }
 size_t Stream::println(double, int) { return 0; }
+size_t Stream::println(const char*) { return 0; }
+int Stream::read() { return -1; }
 Stream Serial;
 Stream Serial1;
 

@@ -37,6 +37,8 @@ class _Inputs(ctypes.Structure):
         ("battery_v", ctypes.c_float),
         ("hall_v", ctypes.c_float * HALL_SENSORS),
         ("hall_noise_v", ctypes.c_float),
+        ("odrive_present", ctypes.c_int32),
+        ("odrive_errors", ctypes.c_int32),
     ]
 
 

@@ -72,7 +72,8 @@ STATE_BITS = {"watchdog": 1 << 0, "overheat": 1 << 1, "forc": 1 << 2, "host": 1 
 EVENT_CODES = {1: "watchdog", 2: "overheat", 3: "clamped", 4: "rejected", 5: "forc_done",
                6: "forc_aborted",
                7: "version", 8: "duty_timeout", 9: "thermocouple", 10: "budget",
-               11: "thermocouple_stuck", 12: "fault_cleared"}
+               11: "thermocouple_stuck", 12: "fault_cleared", 13: "odrive_armed",
+               14: "odrive_error", 15: "odrive_silent"}
 DUTY_TIMEOUT_MAX_MS = 300  # the firmware's longest duty freshness (PROTOCOL.md)
 PROFILES = {"bench": 1, "tentacle": 2}
 MODES = {"duty": 0, "current": 1, "temperature": 2}

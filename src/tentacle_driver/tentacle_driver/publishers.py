@@ -139,6 +139,17 @@ def log_firmware_event(node: Node, fields: dict[str, Any]) -> str:
                                     "K below the cut "
                                     "or still rising; the cut holds (call reset_overheat again "
                                     "once it cooled)")
+    elif code == "odrive_silent":
+        node.get_logger().error("firmware: no ODrive answers on the Teensy's Serial1: the load "
+                                "torque is off. Check the ODrive's power, its UART wiring (its TX "
+                                "to the Teensy's RX1 pin 0, RX to TX1 pin 1, a common GND) and "
+                                "115200 baud; a new torque command tries again",
+                                throttle_duration_sec=5.0)
+    elif code == "odrive_error":
+        node.get_logger().error(f"firmware: the ODrive reports active_errors 0x{fields['arg']:x}: "
+                                "the load torque is off (odrivetool's dump_errors says which); a "
+                                "new torque command clears them and arms it again",
+                                throttle_duration_sec=5.0)
     elif code in WARNING_EVENTS:
         node.get_logger().warning(text, throttle_duration_sec=1.0)
     else:

@@ -187,6 +187,7 @@ class SerialDriver(LifecycleNode):
         self._connected = threading.Event()
         self.firmware_status: dict[str, Any] = {}
         self.firmware_events: dict[str, int] = {}
+        self.odrive = "-"  # bench: not asked for a torque yet | armed | silent | error 0x..
         self.latency = LatencyHistogram()  # read -> published, the whole run
         self._last_forward_s = 0.0
         self._forward_pending = False
@@ -345,6 +346,8 @@ class SerialDriver(LifecycleNode):
     def on_firmware_event(self, fields: dict[str, Any]) -> None:
         code = log_firmware_event(self, fields)
         self.firmware_events[code] = self.firmware_events.get(code, 0) + 1
+        self.odrive = {"odrive_armed": "armed", "odrive_silent": "silent (no ODrive answers)",
+                       "odrive_error": f"error 0x{int(fields['arg']):x}"}.get(code, self.odrive)
         if self.forc is not None:
             self.forc.on_event(code, int(fields["arg"]))
 

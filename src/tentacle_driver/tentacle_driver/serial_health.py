@@ -52,6 +52,8 @@ def _level_and_message(driver: SerialDriver, firmware_state: list[str]) -> tuple
     if "thermocouple" in firmware_state:
         return (DiagnosticStatus.ERROR,
                 "thermocouple lost (or not read yet): the firmware holds every output at 0")
+    if driver.odrive not in ("-", "armed"):
+        return DiagnosticStatus.WARN, f"ODrive {driver.odrive}: the load torque is off"
     if "watchdog" in firmware_state or c.clamped or c.rejected or c.stale or c.unowned \
             or c.timeouts:
         return DiagnosticStatus.WARN, guard.last_problem or "firmware watchdog tripped"
@@ -83,6 +85,6 @@ def driver_status(driver: SerialDriver) -> tuple[int, str, dict[str, Any]]:
                   unowned=c.unowned, conflicts=c.conflicts, timeouts=c.timeouts,
                   overheat_cuts=c.overheat_cuts, clock_offset_ns=link.clock.offset_ns)
     if driver.profile == "bench":
-        values["load_refused"] = driver.load.refused
+        values.update(load_refused=driver.load.refused, odrive=driver.odrive)
     values.update(latency_ms(driver))
     return level, message, values

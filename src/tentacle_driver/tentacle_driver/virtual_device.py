@@ -363,6 +363,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="bench load override (motor: the ODrive)")
     parser.add_argument("--thermocouple-lost", action="store_true",
                         help="the thermocouple never answers (faults)")
+    parser.add_argument("--no-odrive", action="store_true",
+                        help="bench: no ODrive answers on the firmware's Serial1 (faults)")
     args = parser.parse_args(argv)
     link = Path(args.link)
     if not link.parent.is_dir():
@@ -379,6 +381,7 @@ def main(argv: list[str] | None = None) -> int:
                                seed=args.seed)
         if args.thermocouple_lost:
             device.firmware.set_thermocouple("lost")
+        device.firmware.odrive_present = not args.no_odrive
     except (ParameterError, FirmwareBuildError) as error:
         print(f"virtual_device: {error}", file=sys.stderr)
         return 2

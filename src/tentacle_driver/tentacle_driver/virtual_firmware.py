@@ -63,6 +63,9 @@ class VirtualFirmware:
         # ok | lost (the I2C read fails) | frozen (its last reading for ever)
         self.thermocouple_mode = "ok"
         self._frozen_c = math.nan
+        # The bench's ODrive on the firmware's Serial1: answering (or not), with these errors.
+        self.odrive_present = True
+        self.odrive_errors = 0
         self._next_tick = 0  # the core's next 1 ms tick (device time next_tick ms)
         self._next_plant_tick = self.sample_period_ms
         self._host_seq = 0
@@ -94,6 +97,8 @@ class VirtualFirmware:
             inputs.current_on_a = plant.current_on_a
             inputs.current_noise_a = plant.params.sensors.current_noise_a
             inputs.current_offset_a = plant.params.sensors.current_offset_a
+            inputs.odrive_present = int(self.odrive_present)
+            inputs.odrive_errors = int(self.odrive_errors)
             inputs.battery_v = plant.battery_terminal_v
         else:
             tentacle: TentaclePlant = self.plant

@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "tentacle/odrive.hpp"
 #include "tentacle/protocol.hpp"
 
 namespace tentacle {
@@ -135,9 +136,9 @@ struct Calibration {
   float battery_divider = (83.5f + 309.0f) / 83.5f;
 };
 
-class Hal {
+// The board; its ODrive port (write_line, read_line) is the bench's Serial1.
+class Hal : public OdrivePort {
  public:
-  virtual ~Hal() = default;
   virtual int32_t read_encoder() = 0;               // quadrature counts
   virtual bool read_thermocouple(float& celsius) = 0;  // false: I2C error, no reading
   virtual uint16_t read_current_adc() = 0;          // instantaneous (PWM-modulated)
@@ -235,6 +236,7 @@ class Device {
   bool model_seeded_ = false;
   uint32_t fast_since_tick_ = 0, fast_per_tick_ = 1;  // current ADC samples per 1 ms tick
   float torque_nm_ = 0;          // commanded
+  OdriveLink odrive_{hal_};      // arms the ODrive before the torque reaches it
   float written_torque_nm_ = 0;  // last written to the ODrive
   uint64_t torque_sent_us_ = 0;
   const ProfileCeilings& ceilings_;

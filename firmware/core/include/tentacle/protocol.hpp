@@ -59,6 +59,9 @@ enum class EventCode : uint8_t {
   Budget = 10,
   ThermocoupleStuck = 11,
   FaultCleared = 12,
+  OdriveArmed = 13,
+  OdriveError = 14,
+  OdriveSilent = 15,
 };
 
 enum class ChannelMode : uint8_t { Duty = 0, Current = 1, Temperature = 2 };
