@@ -89,9 +89,9 @@ def test_a_program_plays_through_mock_driver_hold_by_hold_and_its_bag_says_finis
     assert info["experiment"] == "forc" and info["load_n"] == 2.5 and info["curves"] == 2
 
 
-# Each scaled to about 2 to 4 min of bench time: holds of a second or more at 40 Hz.
-OTHER_PROGRAMS = {"pwm-grid": 0.015, "thermal-pulses": 0.1, "forc-temperature": 0.03,
-                  "excitation": 0.05}
+# Each scaled to about 2 min of bench time: holds of half a second or more at 40 Hz.
+OTHER_PROGRAMS = {"pwm-grid": 0.01, "thermal-pulses": 0.1, "forc-temperature": 0.02,
+                  "excitation": 0.03}
 
 
 @pytest.mark.parametrize("program", sorted(OTHER_PROGRAMS))
@@ -144,8 +144,10 @@ def test_a_cancelled_program_leaves_the_heater_at_zero_and_its_bag_unfinished(tm
     assert run_finished(tmp_path / "bag") is False
 
 
-# Over the pty in real time: about 30 and 16 s; the second closes its PI loop through the link.
-PTY_PROGRAMS = {"excitation": 0.01, "forc-temperature": 0.0025}
+# Over the pty in real time, about 16 s: its PI loop closes through the link, so the player
+# answers each sample of the device from that sample's thermocouple (the duty programs' holds
+# take the same path without reading it).
+PTY_PROGRAMS = {"forc-temperature": 0.0025}
 
 
 @pytest.mark.parametrize("program", sorted(PTY_PROGRAMS))
@@ -164,8 +166,6 @@ def test_a_program_plays_over_a_virtual_device_in_real_time_from_the_command_lin
                                                                        hold_scale=hold_scale),
                                        lags=(1, 2, 3, 4, 5))  # up to 125 ms late
     assert samples > 500 and share > 0.97, (share, samples)
-    if program != "excitation":
-        return
     refused = subprocess.run(command[:-2] + ["--rate-factor", "20", "--out",
                                              str(tmp_path / "fast")],
                              capture_output=True, text=True, timeout=120)

@@ -3,7 +3,7 @@ The tentacle experiment on serial_driver: the runner's path to a Teensy, over a 
 
 ``run_tentacle`` with ``driver="serial"`` and no port starts a virtual device (the firmware core
 and the virtual tentacle on a pty) and serial_driver on it, in real time, with the virtual
-tentacle's Hall calibration named; the six axis controllers then close their loops through the
+tentacle's Hall calibration named; the six axis controllers then drive their springs through the
 same firmware a Teensy runs. With a port, the CLI refuses to start without the real tentacle's
 own files.
 """
@@ -24,10 +24,15 @@ from tentacle_model import topics
 pytestmark = pytest.mark.graph
 
 
-def test_six_axes_track_a_sway_through_serial_driver_and_a_virtual_device(tmp_path):
-    # A short lead (the experiments' 120 s warm-up is for scoring), and the thesis's PID, which
-    # has no warm-up hold of its own: x sways to -10 deg and back; y holds 0.
-    reference = parse_tentacle_reference("sway:x:-10:10", lead_s=10.0, hold_s=15.0)
+def test_the_runner_drives_the_six_axes_through_serial_driver_and_a_virtual_device(tmp_path):
+    """
+    The runner's serial path: a virtual device, serial_driver on it, the axes' commands applied.
+
+    The loop's tracking through this same firmware is test_serial_driver_graph's; here the run
+    is a short one (a warm-up hold and one switch, the thesis's PID), and what is checked is the
+    path: the device's samples at its 100 Hz in the bag, every spring heated through it.
+    """
+    reference = parse_tentacle_reference("sway:x:-10:10", lead_s=3.0, hold_s=4.0, switches=1)
     metrics = run_tentacle(TentacleRun("serial_sway", reference, "pid", rate_factor=1.0,
                                        driver="serial"), tmp_path / "sway")
     assert set(metrics["axes"]) == set(AXES)
@@ -35,20 +40,11 @@ def test_six_axes_track_a_sway_through_serial_driver_and_a_virtual_device(tmp_pa
     # The virtual plant's own counts (wire and MOSFET temperatures) are the mock's; a device's
     # driver does not know them, and the run says so rather than 0.
     assert metrics["overheat_events"] is None and metrics["mosfet_limit_events"] is None
-    # Cold, the thesis's PID first bangs x between its stops; once the springs are warm it
-    # follows the sway. A loop that never closed leaves x where it was or at a stop, 10 deg or
-    # more from the sway's last level.
-    bag = read_bag(tmp_path / "sway" / "bag", [topics.JOINT_STATES, topics.axis_reference_topic(
-        "x1")])
-    joints = bag[topics.JOINT_STATES]
-    references = bag[topics.axis_reference_topic("x1")]
-    t_s = joints.time_s
-    x1 = np.degrees([m.position[0] for m in joints.messages])
-    level = np.degrees([m.data for m in references.messages])
-    at = np.searchsorted(references.time_s, t_s, side="right") - 1
-    last = (t_s > t_s[-1] - 10.0) & (at >= 0)
-    error = np.abs(x1[last] - level[at[last]])
-    assert float(np.mean(error)) < 5.0, (float(np.mean(error)), level[at[last]][-1])
+    bag = read_bag(tmp_path / "sway" / "bag", [topics.JOINT_STATES, topics.DUTY_CYCLE_APPLIED])
+    stamps = bag[topics.JOINT_STATES].time_s
+    assert np.median(np.diff(stamps)) == pytest.approx(0.010, abs=0.0005)  # device time
+    applied = np.array([list(m.duty) for m in bag[topics.DUTY_CYCLE_APPLIED].messages])
+    assert applied.shape[1] == 12 and np.all(applied.max(axis=0) > 0.0), applied.max(axis=0)
     assert (tmp_path / "sway" / "bag" / "metadata.yaml").is_file()
 
 
