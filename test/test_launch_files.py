@@ -110,7 +110,16 @@ def test_launch_support_starts_the_graph_nodes_on_their_hosts_and_defaults_to_lo
     defaults = {call.args[0].value: kw.value for call in ast.walk(tree)
                 if isinstance(call, ast.Call) and getattr(call.func, "id",
                                                           "") == "DeclareLaunchArgument"
+                and isinstance(call.args[0], ast.Constant)
                 for kw in call.keywords if kw.arg == "default_value"}
+    # The arguments that set a parameter on every node that has it: each is one a node declares.
+    run_parameters = next(node.value for node in ast.walk(tree) if isinstance(node, ast.Assign)
+                          and getattr(node.targets[0], "id", "") == "RUN_PARAMETERS")
+    names = {element.elts[0].value for element in run_parameters.elts}
+    assert names == {"load_n", "thermal_model_file", "hall_calibration_file", "lead_s", "hold_s"}
+    declared = set(re.findall(r'"(\w+)"', "".join(
+        path.read_text() for path in SRC.glob("tentacle_*/tentacle_*/*.py"))))
+    assert names <= declared
     constants = {name: value.value for name,
                  value in defaults.items() if isinstance(value, ast.Constant)}
     assert {k: constants[k] for k in ("discovery_range", "static_peers", "host", "namespace",

@@ -20,7 +20,9 @@ Only the launch files import this module (it needs ``launch``, which a ROS insta
   benches share a domain (``namespace:=/lab1`` and ``namespace:=/lab2``); ``use_sim_time``
   sets that parameter of every node; ``port`` the serial driver's port (default: the YAML's);
   ``virtual_plant`` (default: true for mock_driver, false for serial_driver) the controllers'
-  parameter of that name, which lets the shipped files made on the virtual plant load unnamed.
+  parameter of that name, which lets the shipped files made on the virtual plant load unnamed;
+  ``load_n``, ``thermal_model_file``, ``hall_calibration_file``, ``lead_s``, ``hold_s``
+  (``RUN_PARAMETERS``) the parameter of that name on every node that has one.
 """
 
 import os
@@ -71,6 +73,19 @@ def on_host(role: str) -> IfCondition:
                                          f"' in ('all', '{role}')"]))
 
 
+# Arguments that set the parameter of that name on every node that has it (a bench's one spring
+# and load are the same for its driver, controller and model server).
+RUN_PARAMETERS = (
+    ("load_n", "the load, N: the mock's plant, the model-based controllers' and preisach_server's "
+               "model load"),
+    ("thermal_model_file", "your spring's identify-thermal model: the controller's observer and "
+                           "the driver's firmware cut ('virtual': the shipped one)"),
+    ("hall_calibration_file", "the tentacle's calibrate-hall output ('virtual': the shipped one)"),
+    ("lead_s", "the reference generator's lead, s"),
+    ("hold_s", "the reference generator's hold per level, s"),
+)
+
+
 def graph_arguments() -> list:
     """
     Declare the ``namespace``, ``use_sim_time`` and ``port`` arguments.
@@ -92,6 +107,10 @@ def graph_arguments() -> list:
         PushROSNamespace(LaunchConfiguration("namespace"), condition=given("namespace")),
         SetParameter(name="use_sim_time", value=LaunchConfiguration("use_sim_time")),
         SetParameter(name="port", value=LaunchConfiguration("port"), condition=given("port")),
+        *[action for name, description in RUN_PARAMETERS for action in (
+            DeclareLaunchArgument(name, default_value="",
+                                  description=f"{description} (default: the YAML's)"),
+            SetParameter(name=name, value=LaunchConfiguration(name), condition=given(name)))],
     ]
 
 
