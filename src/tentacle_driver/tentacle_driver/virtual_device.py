@@ -27,8 +27,10 @@ temperature restarts from there), ``{"report": "peak"}`` (a ``peak`` event: the 
 since the last mark), ``{"fault": "thermocouple", "mode": "lost" | "frozen" | "ok"}`` (the
 KMeter stops answering, or answers its last reading for ever), ``{"fault": "bad_time"}`` (the
 next sample goes out with an absurd device time, 2^62 µs), ``{"watch_wire_c": C}`` (a
-``wire_above`` event the first time the wire reaches C). ``--thermocouple-lost`` starts
-with the thermocouple lost; ``--load-mode motor`` puts the bench's load on the ODrive.
+``wire_above`` event the first time the wire reaches C), ``{"hand_deg": [x1, …, y3]}`` (the
+tentacle: an operator's hand holds each joint at that angle, null = free; a ``hand`` event).
+``--thermocouple-lost`` starts with the thermocouple lost; ``--load-mode motor`` puts the
+bench's load on the ODrive.
 """
 
 from __future__ import annotations
@@ -164,6 +166,15 @@ class VirtualDevice:
                     and command.get("mode") in THERMOCOUPLE_MODES:
                 self.firmware.set_thermocouple(command["mode"])
                 self.emit("fault", fault="thermocouple", mode=command["mode"])
+            elif "hand_deg" in command and self.profile == "tentacle":
+                # an operator's hand on the joints (calibrate-hall), as mock_driver's
+                # operator_hand_deg; null lets a joint go
+                try:
+                    self.plant.hold_joints(np.radians([math.nan if a is None else float(a)
+                                                       for a in command["hand_deg"]]))
+                    self.emit("hand", hand_deg=command["hand_deg"])
+                except (TypeError, ValueError) as error:
+                    self.emit("internal_error", reason=f"hand_deg: {error}")
             elif command.get("fault") == "bad_time":
                 self._corrupt_next_sample = True
                 self.emit("fault", fault="bad_time")
