@@ -5,12 +5,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
-#include <deque>
 #include <string>
 #include <vector>
 
 #include "tentacle/device.hpp"
+#include "tentacle/odrive_emulator.hpp"
 
 using namespace tentacle;
 
@@ -53,28 +52,11 @@ struct TestHal : Hal {
   void write_torque(float nm) override { torque = nm; ++torque_writes; }
   void write_serial(const uint8_t* data, size_t n) override { tx.insert(tx.end(), data, data + n); }
 
-  // An ODrive on Serial1: closed loop once asked for it, its errors as set; silent if absent.
-  bool odrive_present = true;
-  int32_t odrive_state = 1;  // IDLE
-  int32_t odrive_errors = 0;
-  std::vector<std::string> odrive_sent;
-  std::deque<std::string> odrive_replies;
-  void write_line(const char* line) override {
-    const std::string command(line);
-    odrive_sent.push_back(command);
-    if (!odrive_present) return;
-    if (command == "w axis0.requested_state 8") odrive_state = 8;
-    if (command == "sc") odrive_errors = 0;
-    if (command == "r axis0.current_state") odrive_replies.push_back(std::to_string(odrive_state));
-    if (command == "r axis0.active_errors") odrive_replies.push_back(std::to_string(odrive_errors));
-  }
-  bool read_line(char* line, size_t size) override {
-    if (odrive_replies.empty()) return false;
-    std::strncpy(line, odrive_replies.front().c_str(), size - 1);
-    line[size - 1] = '\0';
-    odrive_replies.pop_front();
-    return true;
-  }
+  // An ODrive on Serial1, every line it was sent kept.
+  OdriveEmulator odrive;
+  TestHal() { odrive.keep_sent = true; }
+  void write_line(const char* line) override { odrive.write_line(line); }
+  bool read_line(char* line, size_t size) override { return odrive.read_line(line, size); }
 };
 
 struct Bench {
@@ -688,12 +670,12 @@ TEST_CASE("the ODrive is armed in torque mode before the first torque reaches it
   Bench b;
   b.send(Hello{PROTOCOL_VERSION});
   b.run_ms(50);
-  CHECK(b.hal.odrive_sent.empty());  // nothing is armed before a torque is asked for
+  CHECK(b.hal.odrive.sent.empty());  // nothing is armed before a torque is asked for
   b.send(Torque{300000});
   b.run_ms(1);
   CHECK(b.hal.torque == 0.0f);  // not armed yet: the torque waits
   b.run_ms(5);
-  const std::vector<std::string> arm(b.hal.odrive_sent.begin(), b.hal.odrive_sent.begin() + 5);
+  const std::vector<std::string> arm(b.hal.odrive.sent.begin(), b.hal.odrive.sent.begin() + 5);
   CHECK(arm == std::vector<std::string>{"w axis0.controller.config.control_mode 1",
                                         "w axis0.config.watchdog_timeout 0.5",
                                         "w axis0.config.enable_watchdog 1",
@@ -701,7 +683,7 @@ TEST_CASE("the ODrive is armed in torque mode before the first torque reaches it
   CHECK(b.has_event(EventCode::OdriveArmed, 0));
   CHECK(b.hal.torque == doctest::Approx(0.3f));
   b.run_ms(ODRIVE_POLL_MS + 5);  // armed: its errors are read back
-  CHECK(b.hal.odrive_sent.back() == "r axis0.active_errors");
+  CHECK(b.hal.odrive.sent.back() == "r axis0.active_errors");
 }
 
 TEST_CASE("an ODrive error or silence forgets the torque and says so; a new torque re-arms") {
@@ -710,18 +692,18 @@ TEST_CASE("an ODrive error or silence forgets the torque and says so; a new torq
   b.send(Torque{300000});
   b.run_ms(10);
   REQUIRE(b.hal.torque == doctest::Approx(0.3f));
-  b.hal.odrive_errors = 0x400;  // e.g. a motor fault
+  b.hal.odrive.errors = 0x400;  // e.g. a motor fault
   for (int i = 0; i < 6; ++i) { b.run_ms(100); b.send(Heartbeat{}); }
   CHECK(b.has_event(EventCode::OdriveError, 0x400));
   CHECK(b.hal.torque == 0.0f);
   CHECK(b.device.torque_nm() == 0.0f);
   b.send(Torque{300000});  // clears the errors ("sc") and arms again
   b.run_ms(10);
-  CHECK(std::find(b.hal.odrive_sent.begin(), b.hal.odrive_sent.end(), "sc") != b.hal.odrive_sent.end());
+  CHECK(std::find(b.hal.odrive.sent.begin(), b.hal.odrive.sent.end(), "sc") != b.hal.odrive.sent.end());
   CHECK(b.hal.torque == doctest::Approx(0.3f));
 
   Bench silent;
-  silent.hal.odrive_present = false;  // unpowered, or TX/RX swapped
+  silent.hal.odrive.present = false;  // unpowered, or TX/RX swapped
   silent.send(Hello{PROTOCOL_VERSION});
   silent.send(Torque{300000});
   silent.run_ms(ODRIVE_REPLY_MS + 5);

@@ -4,12 +4,11 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <deque>
 #include <new>
-#include <string>
 #include <vector>
 
 #include "tentacle/device.hpp"
+#include "tentacle/odrive_emulator.hpp"
 
 using namespace tentacle;
 
@@ -57,21 +56,13 @@ class SimHal : public Hal {
     if (channel < MAX_CHANNELS) pwm[channel] = duty / static_cast<float>(DUTY_FULL);
   }
   void write_torque(float newton_metres) override { torque = newton_metres; }
-  // The ODrive S1's ASCII replies: closed loop once asked for it, active_errors from the inputs.
+  // The ODrive on Serial1: present and faulted as the inputs say.
   void write_line(const char* line) override {
-    if (!in.odrive_present) return;
-    const std::string command(line);
-    if (command == "w axis0.requested_state 8") odrive_state_ = 8;
-    if (command == "r axis0.current_state") odrive_replies_.push_back(std::to_string(odrive_state_));
-    if (command == "r axis0.active_errors") odrive_replies_.push_back(std::to_string(in.odrive_errors));
+    odrive_.present = in.odrive_present != 0;
+    odrive_.errors = in.odrive_errors;
+    odrive_.write_line(line);
   }
-  bool read_line(char* line, size_t size) override {
-    if (odrive_replies_.empty()) return false;
-    std::strncpy(line, odrive_replies_.front().c_str(), size - 1);
-    line[size - 1] = '\0';
-    odrive_replies_.pop_front();
-    return true;
-  }
+  bool read_line(char* line, size_t size) override { return odrive_.read_line(line, size); }
   void write_serial(const uint8_t* data, size_t size) override { tx.insert(tx.end(), data, data + size); }
 
   Calibration cal;
@@ -100,8 +91,7 @@ class SimHal : public Hal {
   }
   double phase_ = 0.0;
   uint32_t rng_ = 2463534242u;
-  int32_t odrive_state_ = 1;  // IDLE until closed loop is asked for
-  std::deque<std::string> odrive_replies_;
+  OdriveEmulator odrive_;
 };
 
 struct Instance {

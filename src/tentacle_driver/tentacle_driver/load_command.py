@@ -16,6 +16,11 @@ import math
 FIRMWARE_TORQUE_LIMIT_NM = 1.0  # PROTOCOL.md TORQUE: the firmware clamps to +-1 N m
 
 
+def plant_torque_limit_nm(motor_torque_limit_nm: float) -> float:
+    """Return the virtual bench's limit: the firmware's, or its motor's if that is lower."""
+    return min(FIRMWARE_TORQUE_LIMIT_NM, motor_torque_limit_nm)
+
+
 class LoadCommands:
     """Check load commands against ``limit_nm``; ``spool_radius_m`` turns a force into torque."""
 

@@ -24,7 +24,7 @@ from tentacle_model.tentacle import AXES, TentaclePlant, load_tentacle_params
 from tentacle_model.tentacle import CHANNELS as TENTACLE_CHANNELS
 from tentacle_ros import node_support as ns
 
-from .load_command import FIRMWARE_TORQUE_LIMIT_NM, LoadCommands
+from .load_command import LoadCommands, plant_torque_limit_nm
 from .protocol import bench_sample
 from .publishers import BenchPublishers, TentaclePublishers
 
@@ -71,7 +71,7 @@ class BenchProfile:
                                    params.sensors.thermocouple_noise_c ** 2)
         self.samples_out = self.out.publishers[topics.BENCH_STRAIN]
         self.peak_temperature_c = self.plant.temperature_c
-        self.load = LoadCommands(min(FIRMWARE_TORQUE_LIMIT_NM, params.load.motor_torque_limit_nm),
+        self.load = LoadCommands(plant_torque_limit_nm(params.load.motor_torque_limit_nm),
                                  params.load.motor_spool_radius_m)
         node.create_subscription(Float64, topics.local(topics.BENCH_LOAD_TORQUE),
                                  lambda m: node.on_load(self.load.torque(m.data)),

@@ -181,8 +181,7 @@ class SerialDriver(LifecycleNode):
                                      lambda m: self.on_setpoint("current", m.data, 1e3),
                                      ns.COMMAND_QOS)
         self.samples = 0
-        self.active = False  # the outputs are armed and the samples published
-        self.lifecycle_state = "unconfigured"
+        self.lifecycle_state = "unconfigured"  # | inactive | active | finalized
         self.configure_problem = ""
         self._connected = threading.Event()
         self.firmware_status: dict[str, Any] = {}
@@ -221,6 +220,11 @@ class SerialDriver(LifecycleNode):
             self.autostart_step()
 
     # --- lifecycle ---------------------------------------------------------------------------
+    @property
+    def active(self) -> bool:
+        """Tell whether the outputs are armed and the samples published."""
+        return self.lifecycle_state == "active"
+
     def autostart_step(self) -> None:
         """Walk to active; a configure that failed is tried again on the next tick."""
         if self.lifecycle_state == "unconfigured":
@@ -248,14 +252,12 @@ class SerialDriver(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.active = True
         self.lifecycle_state = "active"
         self._forward_pending = True
         self.get_logger().info("active: outputs armed")
         return TransitionCallbackReturn.SUCCESS
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.active = False
         self.lifecycle_state = "inactive"
         self.outputs_off()
         self.get_logger().info("inactive: every output 0, samples stopped")
@@ -267,10 +269,9 @@ class SerialDriver(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.active = False
+        self.lifecycle_state = "finalized"
         self.outputs_off()
         self.link.stop()
-        self.lifecycle_state = "finalized"
         return TransitionCallbackReturn.SUCCESS
 
     def outputs_off(self) -> None:

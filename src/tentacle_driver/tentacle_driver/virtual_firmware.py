@@ -25,6 +25,7 @@ from tentacle_model.tentacle import TentaclePlant
 from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel
 
 from .firmware_core import FirmwareCore
+from .load_command import plant_torque_limit_nm
 from .protocol import (DUTY_TIMEOUT_MAX_MS, Frame, FrameDecoder, ProtocolError, bench_sample,
                        configuration_frames,
                        duty_raw, encode_frame, event_name)
@@ -170,7 +171,7 @@ class VirtualFirmware:
         smaller of the firmware's 1 N m and the plant's motor limit, in uN m; returns what it
         sent.
         """
-        limit = min(1.0, self.plant.params.load.motor_torque_limit_nm)
+        limit = plant_torque_limit_nm(self.plant.params.load.motor_torque_limit_nm)
         torque = min(max(torque_nm, 0.0), limit)
         self.send("torque", {"torque_unm": int(round(torque * 1e6))})
         return torque

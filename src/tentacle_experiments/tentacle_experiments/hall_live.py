@@ -130,13 +130,17 @@ class HallListener:
 
         from tentacle_ros import node_support as ns
 
+        from rclpy.serialization import serialize_message
+
         self._rclpy = rclpy
         self._string = String
+        self._serialize = serialize_message
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node("calibrate_hall", context=self.context)
         self._lock = threading.Lock()
         self.messages: list = []
+        self.last_stamp_ns = -1  # the newest Hall message's stamp
         self.last_wall_s = time.monotonic()
         self.node.create_subscription(HallVoltages, topics.TENTACLE_HALL_VOLTAGE, self._on_hall,
                                       ns.SENSOR_QOS)
@@ -165,18 +169,16 @@ class HallListener:
                 return
 
     def _write(self, topic: str, stamp_ns: int, message) -> None:
-        from rclpy.serialization import serialize_message
-
         if self.writer is not None:
-            self.writer.write(topic, stamp_ns, serialize_message(message))
+            self.writer.write(topic, stamp_ns, self._serialize(message))
 
     def _on_hall(self, message) -> None:
+        stamp_ns = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
         with self._lock:
             self.messages.append(message)
+            self.last_stamp_ns = stamp_ns
             self.last_wall_s = time.monotonic()
-            self._write(topics.TENTACLE_HALL_VOLTAGE,
-                        message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec,
-                        message)
+            self._write(topics.TENTACLE_HALL_VOLTAGE, stamp_ns, message)
 
     def columns(self) -> tuple[np.ndarray, np.ndarray]:
         with self._lock:
@@ -185,8 +187,7 @@ class HallListener:
     def wait_until(self, stamp_ns: int) -> None:
         """Wait for a Hall message stamped at or after ``stamp_ns``; refuse a silent driver."""
         while True:
-            stamps, _ = self.columns()
-            if stamps.size and stamps[-1] >= stamp_ns:
+            if self.last_stamp_ns >= stamp_ns:
                 return
             if time.monotonic() - self.last_wall_s > NO_SAMPLES_S:
                 raise HallCalibrationError(
@@ -238,8 +239,7 @@ def run_live(angles_deg: list[float], axes: list[str], average_s: float, still_v
                         raise HallCalibrationError(
                             f"stopped by the operator after {len(holds)} point(s); nothing "
                             "written")
-                    stamps, _ = listener.columns()
-                    start_ns = int(stamps[-1]) if stamps.size else 0
+                    start_ns = max(listener.last_stamp_ns, 0)
                     hold = Hold(axis, float(angle), start_ns, start_ns + int(average_s * 1e9))
                     listener.wait_until(hold.end_ns)
                     stamps, volts = listener.columns()
