@@ -4,7 +4,8 @@ One firmware model: mock_driver and serial_driver on virtual_device publish the 
 Both run the firmware core over the same virtual bench (the mock in process, the device behind
 a real pty and the serial protocol); the probe gives both the same duty program over DDS, and
 their published strain, temperature, current and applied duty must agree within the plant's
-noise and the few milliseconds by which the commands reach each.
+noise and the few milliseconds by which the commands reach each. Both run with self_sensing, so
+the heater's resistance (on-phase samples while heating, sensing pulses while cooling) agrees too.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from sensor_msgs.msg import BatteryState, Temperature
-from tentacle_msgs.msg import DutyCycle, Strain
+from tentacle_msgs.msg import DutyCycle, Strain, WireResistance
 
 from graph_helpers import SENDER, Probe, start_graph
 from tentacle_bringup import NodeSpec
@@ -32,7 +33,7 @@ class Recorded:
     def __init__(self, probe: Probe, namespace: str):
         self.series: dict[str, list[tuple[float, float]]] = {"strain": [], "temperature": [],
                                                              "current": [],
-                                                             "duty": []}
+                                                             "duty": [], "resistance": []}
         node = probe.node
 
         def keep(name: str, value):
@@ -48,6 +49,8 @@ class Recorded:
                                  ns.EVERY_SAMPLE_QOS)
         node.create_subscription(DutyCycle, namespace + topics.DUTY_CYCLE_APPLIED,
                                  keep("duty", lambda m: m.duty[0]), ns.EVERY_SAMPLE_QOS)
+        node.create_subscription(WireResistance, namespace + topics.BENCH_RESISTANCE,
+                                 keep("resistance", lambda m: m.resistance), ns.EVERY_SAMPLE_QOS)
         self.command = node.create_publisher(DutyCycle, namespace + topics.DUTY_CYCLE, ns.DUTY_QOS)
 
     def since_heating(self, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -65,10 +68,11 @@ def test_the_mock_and_the_virtual_device_publish_the_same_samples_for_the_same_c
     graph = start_graph(
         tmp_path,
         NodeSpec("tentacle_driver", "mock_driver", "mock_driver", [],
-                 {"profile": "bench", "owners": [SENDER]},
+                 {"profile": "bench", "owners": [SENDER], "self_sensing": True},
                  namespace="/mock"),
         NodeSpec("tentacle_driver", "serial_driver", "serial_driver", [],
-                 {"port": str(link), "profile": "bench", "owners": [SENDER]},
+                 {"port": str(link), "profile": "bench", "owners": [SENDER],
+                  "self_sensing": True},
                  namespace="/serial"))
     probe = Probe("probe")
     recorded = {namespace: Recorded(probe, namespace) for namespace in DRIVERS}
@@ -108,3 +112,18 @@ def test_the_mock_and_the_virtual_device_publish_the_same_samples_for_the_same_c
     assert strain.max() - strain.min() > 0.1
     _, duty = serial.since_heating("duty")
     assert duty.max() == pytest.approx(DUTY, abs=1e-4)
+    # The resistance: every sample period while heating, one sensing pulse per 0.5 s while cooling
+    # (it falls back as the spring cools to martensite), the same through both.
+    for recorded_driver in (mock, serial):
+        t, ohms = recorded_driver.since_heating("resistance")
+        heating = (t > 0.5) & (t < HEAT_S - 0.3)
+        cooling = t > HEAT_S + 0.2
+        assert np.median(np.diff(t[heating])) == pytest.approx(0.025, abs=0.002)
+        assert np.median(np.diff(t[cooling])) == pytest.approx(0.5, abs=0.05)
+        assert np.all((ohms > 1.0) & (ohms < 1.5)), ohms  # the wire's 0.6 ohm and its circuit's
+    for window in ((1.0, HEAT_S - 0.3), (HEAT_S + 0.2, HEAT_S + COOL_S)):
+        means = []
+        for recorded_driver in (mock, serial):
+            t, ohms = recorded_driver.since_heating("resistance")
+            means.append(float(np.mean(ohms[(t > window[0]) & (t < window[1])])))
+        assert means[0] == pytest.approx(means[1], abs=0.01), (window, means)

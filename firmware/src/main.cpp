@@ -47,6 +47,21 @@ class TeensyHal : public Hal {
 
   uint16_t read_current_adc() override { return static_cast<uint16_t>(analogRead(CURRENT_PIN)); }
   uint16_t read_battery_adc() override { return static_cast<uint16_t>(analogRead(BATTERY_PIN)); }
+
+  // Channel 0's pin 2 is FlexPWM4 submodule 2, output A (Teensy 4.0 pinout): Teensyduino's
+  // analogWrite sets it high at count 0 and low at VAL3, counting up to VAL1. The pair counts
+  // when the counter stood inside [0, VAL3) before and after both conversions and did not wrap
+  // (it only rises within one period). Checked against the i.MX RT1060 reference manual's
+  // register map, not yet on a board: the first thing to scope on real hardware. The divider's
+  // 65 kOhm source needs the ADC's longest sampling time (or a buffer) to settle.
+  bool read_on_phase(uint16_t& current_counts, uint16_t& battery_counts) override {
+    const uint16_t before = IMXRT_FLEXPWM4.SM[2].CNT;
+    current_counts = static_cast<uint16_t>(analogRead(CURRENT_PIN));
+    battery_counts = static_cast<uint16_t>(analogRead(BATTERY_PIN));
+    const uint16_t after = IMXRT_FLEXPWM4.SM[2].CNT;
+    const uint16_t off_at = IMXRT_FLEXPWM4.SM[2].VAL3;
+    return after >= before && after < off_at;
+  }
   uint16_t read_hall_adc(uint8_t sensor) override { return static_cast<uint16_t>(analogRead(HALL_PINS[sensor])); }
 
   void write_pwm(uint8_t channel, uint16_t duty) override {

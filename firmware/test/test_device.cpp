@@ -47,8 +47,22 @@ struct TestHal : Hal {
   uint16_t read_battery_adc() override {
     return static_cast<uint16_t>(std::lround(battery_v / cal.battery_divider / cal.adc_volts_per_count));
   }
+  float battery_on_v = 3.8f;  // the pack's sag under the on-current
+  bool read_on_phase(uint16_t& current_counts, uint16_t& battery_counts) override {
+    phase += 0.6180339887498949;
+    phase -= std::floor(phase);
+    if (!(phase < pwm[0] / 65535.0)) return false;
+    current_counts = static_cast<uint16_t>(
+        std::lround((cal.current_zero_v + cal.current_v_per_a * current_on_a) / cal.adc_volts_per_count));
+    battery_counts = static_cast<uint16_t>(std::lround(battery_on_v / cal.battery_divider / cal.adc_volts_per_count));
+    return true;
+  }
   uint16_t read_hall_adc(uint8_t sensor) override { return static_cast<uint16_t>(hall + sensor); }
-  void write_pwm(uint8_t ch, uint16_t duty) override { pwm[ch] = duty; }
+  void write_pwm(uint8_t ch, uint16_t duty) override {
+    pwm[ch] = duty;
+    if (ch == 0) pwm0_writes.push_back(duty);
+  }
+  std::vector<uint16_t> pwm0_writes;
   void write_torque(float nm) override { torque = nm; ++torque_writes; }
   void write_serial(const uint8_t* data, size_t n) override { tx.insert(tx.end(), data, data + n); }
 
@@ -827,4 +841,114 @@ TEST_CASE("a frame received just after a tick's timestamp does not trip the watc
   b.run_ms(20);
   CHECK(b.device.counters().watchdog_trips == 0);
   CHECK(b.hal.pwm[0] == 6554);
+}
+
+namespace {
+std::vector<Resistance> resistances(const std::vector<Frame>& frames) {
+  std::vector<Resistance> out;
+  for (const Frame& f : frames) {
+    if (f.type != static_cast<uint8_t>(Type::Resistance)) continue;
+    Resistance m{};
+    Reader r(f.payload, f.size);
+    REQUIRE(get(r, m));
+    out.push_back(m);
+  }
+  return out;
+}
+}  // namespace
+
+TEST_CASE("SENSE off: no RESISTANCE frames, and the heater's output is only its duty") {
+  Bench b;
+  b.send(Hello{PROTOCOL_VERSION});
+  b.duty(0, 0.3f);
+  b.run_ms(200);
+  CHECK(resistances(b.output()).empty());
+}
+
+TEST_CASE("SENSE measures the wire in the PWM's on-phase: battery over current, per sample") {
+  Bench b;
+  b.send(Hello{PROTOCOL_VERSION});
+  b.send(SenseConfig{1, 0});
+  b.output();
+  for (float duty : {0.05f, 0.3f, 0.5f}) {  // the boot ceiling is 0.5
+    b.duty(0, duty);
+    b.run_ms(100);
+    b.output();
+    b.duty(0, duty);
+    b.run_ms(100);  // four 25 ms sample periods, 250 fast samples each
+    const std::vector<Resistance> rs = resistances(b.output());
+    REQUIRE(rs.size() == 4);
+    for (const Resistance& r : rs) {
+      // 3.8 V over 2 A, to the ADC's counts (the current's count is 6.6 mA).
+      CHECK(r.resistance_uohm / 1e6 == doctest::Approx(1.9).epsilon(0.005));
+      CHECK(r.samples == doctest::Approx(250.0 * duty).epsilon(0.2));
+      CHECK(r.channel == 0);
+    }
+  }
+  // The 2000-sample mean current is the duty's share of the on-current, which R is not.
+  CHECK(b.device.filtered_current_a() == doctest::Approx(0.5 * 2.0).epsilon(0.05));
+}
+
+TEST_CASE("SENSE pulses a channel at duty 0 once per period, and never in a cut") {
+  Bench b;
+  b.send(Hello{PROTOCOL_VERSION});
+  b.send(SenseConfig{1, 500});
+  b.duty(0, 0.0f);
+  b.hal.pwm0_writes.clear();
+  b.output();
+  for (int i = 0; i < 20; ++i) {  // heartbeats keep the host alive for 2 s
+    b.send(Heartbeat{});
+    b.run_ms(100);
+  }
+  const size_t pulses = std::count(b.hal.pwm0_writes.begin(), b.hal.pwm0_writes.end(), DUTY_FULL);
+  CHECK(pulses == 4);
+  CHECK(b.device.applied_duty(0) == 0);  // the pulse is not the channel's duty
+  // Each pulse is measured: one RESISTANCE frame per period, from its 1 ms of samples.
+  const std::vector<Resistance> rs = resistances(b.output());
+  CHECK(rs.size() == 4);
+  for (const Resistance& r : rs) CHECK(r.resistance_uohm / 1e6 == doctest::Approx(1.9).epsilon(0.005));
+  // The watchdog: silent host, no more pulses (one may fall inside its 150 ms).
+  b.run_ms(200);
+  b.hal.pwm0_writes.clear();
+  b.run_ms(2000);
+  CHECK(std::count(b.hal.pwm0_writes.begin(), b.hal.pwm0_writes.end(), DUTY_FULL) == 0);
+  // A DUTY re-arms the outputs and the pulses with them ...
+  b.duty(0, 0.0f);
+  for (int i = 0; i < 10; ++i) {
+    b.send(Heartbeat{});
+    b.run_ms(100);
+  }
+  CHECK(std::count(b.hal.pwm0_writes.begin(), b.hal.pwm0_writes.end(), DUTY_FULL) == 2);
+  // ... and a lost thermocouple cuts them again (detected within 300 ms).
+  b.hal.thermocouple_ok = false;
+  for (int i = 0; i < 4; ++i) {
+    b.send(Heartbeat{});
+    b.run_ms(100);
+  }
+  b.hal.pwm0_writes.clear();
+  for (int i = 0; i < 20; ++i) {
+    b.send(Heartbeat{});
+    b.run_ms(100);
+  }
+  CHECK(std::count(b.hal.pwm0_writes.begin(), b.hal.pwm0_writes.end(), DUTY_FULL) == 0);
+}
+
+TEST_CASE("SENSE out of bounds, or on the tentacle, is refused and what is in force kept") {
+  Bench b;
+  b.send(Hello{PROTOCOL_VERSION});
+  b.send(SenseConfig{1, 0});
+  b.output();
+  b.send(SenseConfig{1, 100});   // a pulse period under 250 ms: too much heat
+  b.send(SenseConfig{2, 500});   // no such enable
+  b.send(SenseConfig{1, 20000}); // over 10 s
+  size_t rejected = 0;
+  for (const Event& e : b.events()) rejected += e.code == static_cast<uint8_t>(EventCode::Rejected);
+  CHECK(rejected == 3);
+  b.duty(0, 0.5f);
+  b.run_ms(100);
+  CHECK(resistances(b.output()).size() >= 3);  // still sensing, without pulses
+  Bench t(Profile::Tentacle);
+  t.send(Hello{PROTOCOL_VERSION});
+  t.send(SenseConfig{1, 0});
+  CHECK(t.has_event(EventCode::Rejected, 1));
 }

@@ -82,6 +82,13 @@ Fields fields_of(const ThermalModelConfig& m) {
           {"transformation_high_cc", num(m.transformation_high_cc)},
           {"conductance_uw_per_k", num(m.conductance_uw_per_k)}, {"ambient_cc", num(m.ambient_cc)}};
 }
+Fields fields_of(const SenseConfig& m) {
+  return {{"enable", num(m.enable)}, {"pulse_period_ms", num(m.pulse_period_ms)}};
+}
+Fields fields_of(const Resistance& m) {
+  return {{"t_us", num(m.t_us)}, {"channel", num(m.channel)}, {"samples", num(m.samples)},
+          {"resistance_uohm", num(m.resistance_uohm)}, {"std_uohm", num(m.std_uohm)}};
+}
 Fields fields_of(const Forc& m) {
   return {{"beta0_cc", num(m.beta0_cc)}, {"alpha0_cc", num(m.alpha0_cc)}, {"step_cc", num(m.step_cc)},
           {"hold_ms", num(m.hold_ms)}};
@@ -154,12 +161,14 @@ bool decode_by_type(const Golden& g, const Frame& frame) {
     case Type::DutyTimeout: check_message<DutyTimeoutConfig>(g, frame); return true;
     case Type::ClearFault: check_message<ClearFault>(g, frame); return true;
     case Type::ThermalModel: check_message<ThermalModelConfig>(g, frame); return true;
+    case Type::Sense: check_message<SenseConfig>(g, frame); return true;
     case Type::HelloReply: check_message<HelloReply>(g, frame); return true;
     case Type::BenchSample: check_message<BenchSample>(g, frame); return true;
     case Type::TentacleSample: check_message<TentacleSample>(g, frame); return true;
     case Type::Status: check_message<Status>(g, frame); return true;
     case Type::Event: check_message<Event>(g, frame); return true;
     case Type::ForcPoint: check_message<ForcPoint>(g, frame); return true;
+    case Type::Resistance: check_message<Resistance>(g, frame); return true;
   }
   return false;
 }

@@ -13,6 +13,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/BenchStatus.msg"
   "msg/HallVoltages.msg"
   "msg/ForcPoint.msg"
+  "msg/WireResistance.msg"
   "srv/InverseHysteresis.srv"
   "action/RunProgram.action"
   "action/FirmwareForc.action"

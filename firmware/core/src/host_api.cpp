@@ -24,6 +24,7 @@ struct tfw_inputs {
   float hall_noise_v;
   int32_t odrive_present;  // 0: no ODrive answers on Serial1
   int32_t odrive_errors;   // its active_errors
+  float battery_on_v;      // the pack's terminals while the PWM is high (the on-current's sag)
 };
 }
 
@@ -51,6 +52,16 @@ class SimHal : public Hal {
                + cal.current_v_per_a * (amps + in.current_offset_a + in.current_noise_a * gauss()));
   }
   uint16_t read_battery_adc() override { return adc(in.battery_v / cal.battery_divider); }
+  // A sensing pair lands at its own phase step, as a current sample does; it counts when high.
+  bool read_on_phase(uint16_t& current_counts, uint16_t& battery_counts) override {
+    phase_ += 0.6180339887498949;
+    phase_ -= std::floor(phase_);
+    if (!(phase_ < pwm[0])) return false;
+    current_counts = adc(cal.current_zero_v
+                         + cal.current_v_per_a * (in.current_on_a + in.current_offset_a + in.current_noise_a * gauss()));
+    battery_counts = adc(in.battery_on_v / cal.battery_divider);
+    return true;
+  }
   uint16_t read_hall_adc(uint8_t sensor) override { return adc(in.hall_v[sensor] + in.hall_noise_v * gauss()); }
   void write_pwm(uint8_t channel, uint16_t duty) override {
     if (channel < MAX_CHANNELS) pwm[channel] = duty / static_cast<float>(DUTY_FULL);

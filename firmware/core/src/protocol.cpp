@@ -163,6 +163,12 @@ bool get(Reader& r, ThermalModelConfig& m) {
   return r.done();
 }
 
+void put(Writer& w, const SenseConfig& m) { w.u8(m.enable); w.u16(m.pulse_period_ms); }
+bool get(Reader& r, SenseConfig& m) {
+  m.enable = r.u8(); m.pulse_period_ms = r.u16();
+  return r.done();
+}
+
 void put(Writer& w, const HelloReply& m) {
   w.u8(m.protocol); w.u8(m.fw_major); w.u8(m.fw_minor); w.u8(m.fw_patch); w.u8(m.profile); w.u8(m.channels);
   w.u16(m.sample_hz); w.u16(m.watchdog_ms); w.u16(m.pwm_hz);
@@ -222,6 +228,15 @@ bool get(Reader& r, ForcPoint& m) {
   return r.done();
 }
 
+void put(Writer& w, const Resistance& m) {
+  w.u64(m.t_us); w.u8(m.channel); w.u16(m.samples); w.u32(m.resistance_uohm); w.u32(m.std_uohm);
+}
+bool get(Reader& r, Resistance& m) {
+  m.t_us = r.u64(); m.channel = r.u8(); m.samples = r.u16(); m.resistance_uohm = r.u32();
+  m.std_uohm = r.u32();
+  return r.done();
+}
+
 namespace {
 template <typename Message>
 bool layout_ok(const uint8_t* payload, size_t size) {
@@ -245,12 +260,14 @@ bool payload_valid(uint8_t type, const uint8_t* payload, size_t size, bool& know
     case Type::DutyTimeout: return layout_ok<DutyTimeoutConfig>(payload, size);
     case Type::ClearFault: return layout_ok<ClearFault>(payload, size);
     case Type::ThermalModel: return layout_ok<ThermalModelConfig>(payload, size);
+    case Type::Sense: return layout_ok<SenseConfig>(payload, size);
     case Type::HelloReply: return layout_ok<HelloReply>(payload, size);
     case Type::BenchSample: return layout_ok<BenchSample>(payload, size);
     case Type::TentacleSample: return layout_ok<TentacleSample>(payload, size);
     case Type::Status: return layout_ok<Status>(payload, size);
     case Type::Event: return layout_ok<Event>(payload, size);
     case Type::ForcPoint: return layout_ok<ForcPoint>(payload, size);
+    case Type::Resistance: return layout_ok<Resistance>(payload, size);
   }
   known = false;
   return false;

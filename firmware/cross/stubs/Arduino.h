@@ -18,6 +18,16 @@ void analogWriteResolution(uint32_t bits);
 void analogWriteFrequency(uint8_t pin, float frequency);
 void pinMode(uint8_t pin, uint8_t mode);
 
+// imxrt.h: a FlexPWM module's submodules, as far as main.cpp reads them (the real struct holds
+// every register of the module at its hardware offset; IMXRT_FLEXPWM4 is a fixed address there).
+struct IMXRT_FLEXPWM_SUBMODULE_t {
+  volatile uint16_t CNT, VAL1, VAL3;
+};
+struct IMXRT_FLEXPWM_t {
+  IMXRT_FLEXPWM_SUBMODULE_t SM[4];
+};
+extern IMXRT_FLEXPWM_t IMXRT_FLEXPWM4;
+
 class Stream {
  public:
   void begin(uint32_t baud);

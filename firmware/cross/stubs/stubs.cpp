@@ -25,6 +25,7 @@ size_t Stream::println(const char*) { return 0; }
 int Stream::read() { return -1; }
 Stream Serial;
 Stream Serial1;
+IMXRT_FLEXPWM_t IMXRT_FLEXPWM4;
 
 void TwoWire::begin() {}
 void TwoWire::setClock(uint32_t) {}

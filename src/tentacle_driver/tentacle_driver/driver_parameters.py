@@ -17,6 +17,7 @@ from tentacle_ros import node_support as ns
 
 from .command_owners import ANYONE, DEFAULT_OWNERS, parse_owners
 from .duty_guard import OVERHEAT_RELEASE_K, DutyGuard
+from .protocol import SENSE_PERIOD_MAX_S, SENSE_PERIOD_MIN_S, SenseSettings
 
 
 @dataclass(frozen=True)
@@ -29,6 +30,7 @@ class DriverParameters:
     allow_second_driver: bool
     hall_calibration_file: str
     diagnostics_period_s: float
+    sense: SenseSettings
 
     def duty_guard(self, limits: list[float]) -> DutyGuard:
         """Return the guard these parameters configure, ``limits``: each channel's ceiling."""
@@ -72,6 +74,19 @@ def declare_driver_parameters(node: Node, profile: str, duty_max_default: list[f
                                   read_only=True)
     diagnostics_period_s = ns.declare(node, "diagnostics_period_s", 1.0, "diagnostics period, s",
                                       read_only=True, low=0.05, high=60.0)
+    self_sensing = ns.declare(node, "self_sensing", False,
+                              "bench: the firmware measures the heater's resistance in the PWM's "
+                              "on-phase, published on /bench/resistance (SENSE)", read_only=True)
+    pulse_period_s = ns.declare(node, "sense_pulse_period_s", 0.5,
+                                "with self_sensing: one 1 ms sensing pulse this often while the "
+                                "duty is 0, so a cooling spring is measured too (0: none; else "
+                                f"{SENSE_PERIOD_MIN_S:g}..{SENSE_PERIOD_MAX_S:g} s: its heat is "
+                                "1 ms per period)", read_only=True, low=0.0,
+                                high=SENSE_PERIOD_MAX_S)
+    sense = SenseSettings(self_sensing, pulse_period_s)
+    if self_sensing and profile != "bench":
+        raise ValueError("self_sensing: only the bench has a current sensor on its heater (the "
+                         "tentacle's channels have none; README 'Self-sensing')")
     return DriverParameters([float(d) for d in duty_max], timeout_s, overheat_c, require_owner,
                             list(owners), allow_second_driver, calibration_file,
-                            diagnostics_period_s)
+                            diagnostics_period_s, sense)

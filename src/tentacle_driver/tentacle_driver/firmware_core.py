@@ -39,6 +39,7 @@ class _Inputs(ctypes.Structure):
         ("hall_noise_v", ctypes.c_float),
         ("odrive_present", ctypes.c_int32),
         ("odrive_errors", ctypes.c_int32),
+        ("battery_on_v", ctypes.c_float),
     ]
 
 

@@ -39,8 +39,9 @@ from .firmware_core import FirmwareBuildError
 from .firmware_forc import FirmwareForcServer
 from .latency import LatencyHistogram
 from .overheat_reset import create_overheat_reset
-from .protocol import STATE_BITS
-from .publishers import (STREAMING_MESSAGE, diagnostics_publisher, log_firmware_event)
+from .protocol import STATE_BITS, SenseSettings
+from .publishers import (STREAMING_MESSAGE, ResistancePublisher, diagnostics_publisher,
+                         log_firmware_event)
 from .rivals import RivalDrivers
 from .mock_profiles import PROFILES, BenchProfile, PlantOptions, TentacleProfile
 from .virtual_firmware import VirtualFirmware, configured_firmware, driver_thermal_model
@@ -125,7 +126,8 @@ class MockDriver(Node):
         limits = self.plant_profile.limits
         self.plant = self.plant_profile.plant
         self.guard = shared.duty_guard(limits)
-        self.firmware = self._firmware(limits, shared.overheat_c, thermal_model_file)
+        self.firmware = self._firmware(limits, shared.overheat_c, thermal_model_file, shared.sense)
+        self.resistance = ResistancePublisher(self) if shared.sense.enabled else None
         create_overheat_reset(self, self.guard, lambda: self.firmware.send("clear_fault"))
         # The firmware's FORC automation, as serial_driver serves it (the core runs it here too).
         self.forc = (FirmwareForcServer(self, self._send_to_firmware, self.plant.geometry.strain,
@@ -140,12 +142,13 @@ class MockDriver(Node):
                                f"{self.rate_factor:g}x real time")
 
     def _firmware(self, duty_max: list[float], overheat_c: float,
-                  thermal_model_file: str) -> VirtualFirmware:
+                  thermal_model_file: str, sense: SenseSettings) -> VirtualFirmware:
         """Build the firmware over the plant, configured as serial_driver configures the board."""
         try:
             thermal = driver_thermal_model(thermal_model_file,
                                            virtual_plant=True) if self.profile == "bench" else None
-            firmware = configured_firmware(self.plant, duty_max, overheat_c, thermal=thermal)
+            firmware = configured_firmware(self.plant, duty_max, overheat_c, thermal=thermal,
+                                           sense=sense)
         except ThermalModelError as error:
             raise ValueError(str(error)) from None
         except (FirmwareBuildError, ValueError) as error:
@@ -312,6 +315,8 @@ class MockDriver(Node):
                     self.forc.on_event(code, int(fields["arg"]))
             elif name == "forc_point" and self.forc is not None:
                 self.forc.on_point(fields, self._stamp(fields))
+            elif name == "resistance" and self.resistance is not None:
+                self.resistance.publish(self._stamp(fields), fields)
             elif name.endswith("_sample"):
                 self.firmware_state = fields["state"]
                 if self.forc is not None:

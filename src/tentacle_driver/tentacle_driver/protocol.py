@@ -49,6 +49,7 @@ LAYOUTS: dict[str, tuple[int, str, tuple[str, ...]]] = {
                        "transformation_low_cc",
                        "transformation_high_cc", "conductance_uw_per_k",
                        "ambient_cc")),
+    "sense": (0x0C, "BH", ("enable", "pulse_period_ms")),
     "hello_reply": (0x80, "BBBBBBHHH",
                     ("protocol", "fw_major", "fw_minor", "fw_patch", "profile", "channels",
                      "sample_hz", "watchdog_ms", "pwm_hz")),
@@ -62,6 +63,8 @@ LAYOUTS: dict[str, tuple[int, str, tuple[str, ...]]] = {
     "event": (0x84, "QBBi", ("t_us", "code", "channel", "arg")),
     "forc_point": (0x85, "QHhhhi",
                    ("t_us", "index", "alpha_cc", "beta_cc", "temperature_cc", "encoder")),
+    "resistance": (0x86, "QBHII",
+                   ("t_us", "channel", "samples", "resistance_uohm", "std_uohm")),
 }
 TYPE_NAMES = {code: name for name, (code, _, _) in LAYOUTS.items()}
 _ARRAYS = {("tentacle_sample", "hall"): HALL_SENSORS, ("tentacle_sample", "duty"): MAX_CHANNELS}
@@ -378,21 +381,48 @@ def thermal_model_fields(model: ThermalModel | None) -> dict[str, int]:
             "ambient_cc": int(round(model.ambient_c * 100))}
 
 
+# SENSE's pulse period bounds (firmware device.hpp SENSE_PERIOD_MIN_MS / _MAX_MS).
+SENSE_PERIOD_MIN_S = 0.25
+SENSE_PERIOD_MAX_S = 10.0
+
+
+@dataclass(frozen=True)
+class SenseSettings:
+    """The bench firmware's self-sensing (SENSE): on or off, and its pulse period at duty 0."""
+
+    enabled: bool = False
+    pulse_period_s: float = 0.0  # 0: no pulses
+
+    def __post_init__(self) -> None:
+        if self.pulse_period_s and not (SENSE_PERIOD_MIN_S <= self.pulse_period_s
+                                        <= SENSE_PERIOD_MAX_S):
+            raise ValueError(f"sense_pulse_period_s {self.pulse_period_s:g} is neither 0 nor in "
+                             f"{SENSE_PERIOD_MIN_S:g}..{SENSE_PERIOD_MAX_S:g} s (the firmware "
+                             "refuses it: a shorter period heats the wire)")
+
+    def fields(self) -> dict[str, int]:
+        return {"enable": int(self.enabled),
+                "pulse_period_ms": int(round(self.pulse_period_s * 1000)) if self.enabled else 0}
+
+
 def configuration_frames(duty_max: Sequence[float], overheat_c: float, duty_timeout_s: float,
                          thermal: ThermalModel | None = None,
-                         bench: bool = False) -> list[tuple[str, dict]]:
+                         bench: bool = False,
+                         sense: SenseSettings = SenseSettings()) -> list[tuple[str, dict]]:
     """
     Return the frames a host sends after every connect.
 
     The frames a host sends after every connect: per-channel ceilings and the overheat cut
     (LIMITS), the duty freshness (DUTY_TIMEOUT) and, for the bench, the spring's thermal model
-    (THERMAL_MODEL; none: off) that the firmware's cut predicts the wire with.
+    (THERMAL_MODEL; none: off) that the firmware's cut predicts the wire with, and its
+    self-sensing (SENSE).
     """
     frames = [("limits", {"overheat_cc": int(round(overheat_c * 100)),
                           "items": [(ch, duty_raw(d)) for ch, d in enumerate(duty_max)]}),
               ("duty_timeout", {"timeout_ms": int(round(duty_timeout_s * 1000))})]
     if bench:
         frames.append(("thermal_model", thermal_model_fields(thermal)))
+        frames.append(("sense", sense.fields()))
     return frames
 
 
@@ -408,6 +438,12 @@ def bench_sample(fields: dict[str, Any]) -> BenchSample:
                        math.nan if lost else fields["temperature_cc"] / 100.0,
                        fields["current_ma"] / 1000.0, fields["battery_mv"] / 1000.0,
                        fields["duty"] / DUTY_FULL)
+
+
+def wire_resistance(fields: dict[str, Any]) -> tuple[int, float, float, int]:
+    """Return a RESISTANCE frame's channel, resistance (ohm), its variance (ohm^2) and pairs."""
+    std = fields["std_uohm"] * 1e-6
+    return fields["channel"], fields["resistance_uohm"] * 1e-6, std * std, fields["samples"]
 
 
 def hall_volts(fields: dict[str, Any]) -> np.ndarray:

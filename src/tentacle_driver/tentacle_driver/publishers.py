@@ -14,7 +14,7 @@ from typing import Any, Sequence
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from sensor_msgs.msg import BatteryState, JointState, Temperature
-from tentacle_msgs.msg import DutyCycle, HallVoltages, Strain
+from tentacle_msgs.msg import DutyCycle, HallVoltages, Strain, WireResistance
 
 from tentacle_model import topics
 from tentacle_model.bench import BenchGeometry, BenchSample
@@ -22,7 +22,7 @@ from tentacle_model.hall import JOINT_NAMES, HallCalibration
 from tentacle_ros import messages
 from tentacle_ros import node_support as ns
 
-from .protocol import DUTY_FULL, event_name, hall_volts
+from .protocol import DUTY_FULL, event_name, hall_volts, wire_resistance
 
 
 # both drivers log it once; a runner waits for the line
@@ -72,6 +72,24 @@ class BenchPublishers:
             spool_rad=g.spool_angle_rad(counts), duty=sample.duty, channel=channel)
         for topic, tree in trees.items():
             self.publishers[topic].publish(messages.fill(BENCH_CLASSES[topic](), tree))
+
+
+class ResistancePublisher:
+    """/bench/resistance: the firmware's RESISTANCE frames (self_sensing), as they come."""
+
+    def __init__(self, node: Node):
+        self.publisher = node.create_publisher(WireResistance,
+                                               topics.local(topics.BENCH_RESISTANCE),
+                                               ns.SENSOR_QOS)
+        self.count = 0
+
+    def publish(self, stamp: Any, fields: dict[str, Any]) -> None:
+        channel, ohms, variance, pairs = wire_resistance(fields)
+        message = WireResistance(channel=channel, resistance=ohms, variance=variance,
+                                 samples=pairs)
+        message.header.stamp = stamp
+        self.publisher.publish(message)
+        self.count += 1
 
 
 class TentaclePublishers:

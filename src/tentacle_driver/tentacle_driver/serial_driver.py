@@ -49,7 +49,8 @@ from .load_command import FIRMWARE_TORQUE_LIMIT_NM, LoadCommands
 from .overheat_reset import create_overheat_reset
 from .protocol import (DUTY_TIMEOUT_MAX_MS, MAX_CHANNELS, MODES, STATE_BITS, bench_sample,
                        configuration_frames, duty_raw)
-from .publishers import (STREAMING_MESSAGE, BenchPublishers, TentaclePublishers,
+from .publishers import (STREAMING_MESSAGE, BenchPublishers, ResistancePublisher,
+                         TentaclePublishers,
                          diagnostics_publisher,
                          log_firmware_event)
 from .rivals import RivalDrivers
@@ -131,6 +132,8 @@ class SerialDriver(LifecycleNode):
             if len(gains) != 3 or not all(math.isfinite(g) and g >= 0.0 for g in gains):
                 raise ValueError(f"{name}: three finite gains >= 0 expected, got {list(gains)}")
         self.overheat_c = shared.overheat_c
+        self.sense = shared.sense
+        self.resistance: ResistancePublisher | None = None
         self.duty_max = shared.duty_max
         self.guard = shared.duty_guard(self.duty_max)
         self._guard_lock = threading.Lock()
@@ -141,6 +144,7 @@ class SerialDriver(LifecycleNode):
                 bench = load_bench_params(bench_params_file or None)
                 self.bench = BenchPublishers(self, BenchGeometry.from_params(bench),
                                              bench.sensors.thermocouple_noise_c ** 2)
+                self.resistance = ResistancePublisher(self) if shared.sense.enabled else None
             else:
                 self.calibration = HallCalibration.for_driver(shared.hall_calibration_file,
                                                               virtual_plant=False)
@@ -320,6 +324,9 @@ class SerialDriver(LifecycleNode):
         elif name == "forc_point" and self.forc is not None:
             self.forc.on_point(fields, Time(nanoseconds=receipt.stamp_ns).to_msg())
             return
+        elif name == "resistance" and self.resistance is not None and self.active:
+            self.resistance.publish(Time(nanoseconds=receipt.stamp_ns).to_msg(), fields)
+            return
         else:
             return
         if self.samples == 0:
@@ -365,7 +372,8 @@ class SerialDriver(LifecycleNode):
         for name, fields in configuration_frames(self.duty_max, self.overheat_c,
                                                  self.firmware_duty_timeout_s,
                                                  self.thermal_model,
-                                                 bench=self.profile == "bench"):
+                                                 bench=self.profile == "bench",
+                                                 sense=self.sense):
             self.link.send(name, fields)
         if self.profile == "bench":
             for loop, gains in ((1, self.current_gains), (2, self.temperature_gains)):

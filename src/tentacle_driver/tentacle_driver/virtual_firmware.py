@@ -3,10 +3,10 @@ The firmware over the virtual plant, in device time: what a Teensy on the plant 
 
 ``VirtualFirmware`` is the one model of the firmware that every simulated path runs. The
 plant gives raw physical signals only (encoder counts, the KMeter's reading, the heater's
-on-current, the pack's terminal voltage, the Hall voltages); they go into the firmware
-core's HAL (``FirmwareCore``: the C++ core of ``firmware/`` through ctypes), whose 1 ms
-ticks filter, scale, clamp, time out and cut as on the board, and whose PWM duties and
-ODrive torque drive the plant. virtual_device runs it in real time behind a pty;
+on-current, the pack's terminal voltage, mean and in the on-phase, the Hall voltages); they go
+into the firmware core's HAL (``FirmwareCore``: the C++ core of ``firmware/`` through ctypes),
+whose 1 ms ticks filter, scale, clamp, time out and cut as on the board, and whose PWM duties
+and ODrive torque drive the plant. virtual_device runs it in real time behind a pty;
 mock_driver, the in-process runners and the identification experiments step it one
 sample at a time (``exchange``) and read the decoded samples, so the simulated bench
 reports exactly what serial_driver would receive from the hardware.
@@ -26,8 +26,8 @@ from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel
 
 from .firmware_core import FirmwareCore
 from .load_command import plant_torque_limit_nm
-from .protocol import (DUTY_TIMEOUT_MAX_MS, Frame, FrameDecoder, ProtocolError, bench_sample,
-                       configuration_frames,
+from .protocol import (DUTY_TIMEOUT_MAX_MS, Frame, FrameDecoder, ProtocolError, SenseSettings,
+                       bench_sample, configuration_frames,
                        duty_raw, encode_frame, event_name)
 
 # The firmware's sample periods (firmware/core device.cpp). The plant takes the PWM and feeds
@@ -101,6 +101,7 @@ class VirtualFirmware:
             inputs.odrive_present = int(self.odrive_present)
             inputs.odrive_errors = int(self.odrive_errors)
             inputs.battery_v = plant.battery_terminal_v
+            inputs.battery_on_v = plant.battery_on_v
         else:
             tentacle: TentaclePlant = self.plant
             for i, volts in enumerate(tentacle.hall_voltages()):
@@ -177,7 +178,8 @@ class VirtualFirmware:
         return torque
 
     def configure(self, duty_max: Sequence[float], overheat_c: float, duty_timeout_s: float,
-                  thermal: ThermalModel | None = None) -> None:
+                  thermal: ThermalModel | None = None,
+                  sense: SenseSettings = SenseSettings()) -> None:
         """
         Configure the firmware as serial_driver does after every connect.
 
@@ -185,7 +187,7 @@ class VirtualFirmware:
         timeout and (bench) the thermal model.
         """
         for name, fields in configuration_frames(duty_max, overheat_c, duty_timeout_s, thermal,
-                                                 bench=self.profile == "bench"):
+                                                 bench=self.profile == "bench", sense=sense):
             self.send(name, fields)
         self._refresh_ticks = max(1, int(duty_timeout_s * 1000 / 3))
 
@@ -241,22 +243,24 @@ def samples(messages: list[Message]) -> list[dict[str, Any]]:
 
 def configured_firmware(plant: Plant, duty_max: Sequence[float], overheat_c: float,
                         duty_timeout_s: float = DUTY_TIMEOUT_MAX_MS / 1000.0,
-                        thermal: ThermalModel | None = None) -> VirtualFirmware:
+                        thermal: ThermalModel | None = None,
+                        sense: SenseSettings = SenseSettings()) -> VirtualFirmware:
     """Return the firmware over ``plant``, configured as serial_driver configures the board."""
     firmware = VirtualFirmware(plant)
-    firmware.configure(duty_max, overheat_c, duty_timeout_s, thermal)
+    firmware.configure(duty_max, overheat_c, duty_timeout_s, thermal, sense)
     return firmware
 
 
 def bench_firmware(plant: BenchPlant, duty_max: float = 1.0, overheat_c: float = 85.0,
-                   thermal: ThermalModel | None = None) -> VirtualFirmware:
+                   thermal: ThermalModel | None = None,
+                   sense: SenseSettings = SenseSettings()) -> VirtualFirmware:
     """
     Return the bench firmware over ``plant``.
 
     The bench firmware over ``plant`` (default: the firmware's own ceilings, 100 % and 85 degC,
-    and no thermal model).
+    no thermal model, no self-sensing).
     """
-    return configured_firmware(plant, [duty_max], overheat_c, thermal=thermal)
+    return configured_firmware(plant, [duty_max], overheat_c, thermal=thermal, sense=sense)
 
 
 # The thermal_model_file parameter of both drivers: '' (the default) is each driver's own default,

@@ -53,6 +53,10 @@ class ElectricalParams:
     state_of_charge: float = bounded(low=0.0, high=1.0, doc="at start")
     circuit_resistance_ohm: float = bounded(low=0.0, high=100.0,
                                             doc="wiring, contacts, MOSFET R_on")
+    circuit_temperature_coefficient_per_k: float = bounded(
+        low=-0.01, high=0.01, doc="of circuit_resistance_ohm, which sits at room temperature")
+    circuit_reference_c: float = bounded(low=-40.0, high=80.0,
+                                         doc="the room where circuit_resistance_ohm holds")
     open_circuit_voltage: tuple[tuple[float, ...],
                                 ...] = bounded(doc="[[SOC, V], ...] rising in SOC")
 
@@ -227,6 +231,7 @@ class BenchPlant:
         self.current_on_a = 0.0
         self.current_avg_a = 0.0
         self.battery_terminal_v = self.open_circuit_v
+        self.battery_on_v = self.open_circuit_v  # the terminals while the PWM is high
         # Sensor states.
         self._junction_c = self.temperature_c
         self._drift_c = 0.0
@@ -302,6 +307,19 @@ class BenchPlant:
         """Return the true strain by eq. 2.18, before encoder quantisation."""
         return (self.params.strain.max_extension_m - self.displacement_m) / self.params.strain.l0_m
 
+    @property
+    def wire_resistance_ohm(self) -> float:
+        """Return the spring's resistance now (its phase mix at its temperature)."""
+        return float(self.params.spring.resistance_ohm(self.martensite_fraction,
+                                                       self.temperature_c))
+
+    @property
+    def circuit_resistance_ohm(self) -> float:
+        """Return the wiring's, contacts' and MOSFET's resistance at the room's temperature."""
+        e = self.params.electrical
+        return e.circuit_resistance_ohm * (1.0 + e.circuit_temperature_coefficient_per_k
+                                           * (self._ambient - e.circuit_reference_c))
+
     def conductance_w_k(self) -> float:
         """Return the wire's hA to ambient now (eq. E.7 with the still-air correlation)."""
         return self.wire.conductance_w_k(self.extension_m)
@@ -322,11 +340,12 @@ class BenchPlant:
         p = self.params
         xi = self.martensite_fraction
         # Electrical.
-        r_sma = p.spring.resistance_ohm(xi)
+        r_sma = float(p.spring.resistance_ohm(xi, self.temperature_c))
         v_oc = self.open_circuit_v
-        self.current_on_a = v_oc / (self._r_internal + p.electrical.circuit_resistance_ohm + r_sma)
+        self.current_on_a = v_oc / (self._r_internal + self.circuit_resistance_ohm + r_sma)
         self.current_avg_a = self.duty * self.current_on_a
         self.battery_terminal_v = v_oc - self.current_avg_a * self._r_internal
+        self.battery_on_v = v_oc - self.current_on_a * self._r_internal
         power_w = self.duty * self.current_on_a**2 * r_sma
         self.state_of_charge = max(0.0,
                                    self.state_of_charge - self.current_avg_a

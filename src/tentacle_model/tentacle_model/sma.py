@@ -50,8 +50,15 @@ class SpringParams:
     density_kg_m3: float = bounded(low=1000.0, high=20000.0)
     specific_heat_j_kg_k: float = bounded(low=10.0, high=5000.0)
     latent_heat_j_kg: float = bounded(low=0.0, high=1e6, doc="Delta H of the transformation")
-    resistivity_austenite_ohm_m: float = bounded(low=1e-9, high=1e-3)
-    resistivity_martensite_ohm_m: float = bounded(low=1e-9, high=1e-3)
+    resistivity_austenite_ohm_m: float = bounded(low=1e-9, high=1e-3,
+                                                 doc="rho_A at resistivity_reference_c")
+    resistivity_martensite_ohm_m: float = bounded(low=1e-9, high=1e-3,
+                                                  doc="rho_M at resistivity_reference_c")
+    resistivity_coefficient_austenite_per_k: float = bounded(
+        low=-0.01, high=0.01, doc="alpha_A: rho_A(T) = rho_A (1 + alpha_A (T - T_ref))")
+    resistivity_coefficient_martensite_per_k: float = bounded(
+        low=-0.01, high=0.01, doc="alpha_M, the same for martensite")
+    resistivity_reference_c: float = bounded(low=-100.0, high=200.0, doc="T_ref")
 
     def __post_init__(self) -> None:
         if self.detwinning_finish_pa < self.detwinning_start_pa:
@@ -84,10 +91,26 @@ class SpringParams:
         return (self.transformation_shear_strain * math.pi * self.active_coils
                 * self.coil_diameter_m**2 / self.wire_diameter_m)
 
-    def resistance_ohm(self, martensite_fraction: float) -> float:
-        rho = (martensite_fraction * self.resistivity_martensite_ohm_m
-               + (1.0 - martensite_fraction) * self.resistivity_austenite_ohm_m)
-        return rho * self.wire_length_m / self.wire_area_m2
+    def resistance_ohm(self, martensite_fraction, temperature_c):
+        """
+        The wire's resistance R = rho L / A (thesis eq. 2.1), elementwise.
+
+        For a coil spring L and A are the wire's own and stay put: the coil extends by twisting
+        its wire, whose length does not change (the axial strain of eq. 2.1's L is a straight
+        wire's), so the geometry term is a constant and everything R says is resistivity. That is
+        each phase's, linear in temperature, mixed by the martensite fraction (phases in series
+        along the wire, as the Müller–Achenbach–Seelecke model's resistance law mixes them): the
+        mix is hysteretic in temperature because the fraction is, and load-dependent because
+        the fraction's temperatures move with the stress (Clausius–Clapeyron), which is fig.
+        2.5's loop for a spring. No R-phase: the plant's alloy has none (see the config).
+        """
+        dt = np.asarray(temperature_c, float) - self.resistivity_reference_c
+        rho_m = self.resistivity_martensite_ohm_m * (
+            1.0 + self.resistivity_coefficient_martensite_per_k * dt)
+        rho_a = self.resistivity_austenite_ohm_m * (
+            1.0 + self.resistivity_coefficient_austenite_per_k * dt)
+        xi = np.asarray(martensite_fraction, float)
+        return (xi * rho_m + (1.0 - xi) * rho_a) * self.wire_length_m / self.wire_area_m2
 
 
 @dataclass(frozen=True)

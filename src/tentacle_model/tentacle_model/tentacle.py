@@ -250,7 +250,7 @@ class TentaclePlant:
 
     def _thermal_step(self, dt: float) -> None:
         p = self.params
-        r_wire = p.spring.resistance_ohm(self.wires.xi)
+        r_wire = p.spring.resistance_ohm(self.wires.xi, self.wires.temperature_c)
         r_fixed = p.supply.circuit_resistance_ohm + p.mosfet.on_resistance_ohm
         # Shared supply: solve V = V_oc - R_int * sum(duty * I_on) with I_on = V / R_k.
         conductance = 1.0 / (r_wire + r_fixed)

@@ -40,6 +40,9 @@ BENCH_TEMPERATURE_SETPOINT = "/bench/temperature_setpoint"
 BENCH_CURRENT_SETPOINT = "/bench/current_setpoint"
 # tentacle_msgs/ForcPoint: the firmware's FORC automation, one per hold (reliable: each counts)
 BENCH_FORC_POINT = "/bench/forc_point"
+# tentacle_msgs/WireResistance: the heater's resistance in the PWM's on-phase (driver parameter
+# self_sensing), one per sample period that had enough on-phase samples (sensor-data QoS)
+BENCH_RESISTANCE = "/bench/resistance"
 # Lockstep (the virtual plant faster than real time only): a controller that takes a sample and
 # sends no command for it says so here (std_msgs/Header: the sample's stamp, frame_id = the node's
 # name), so that mock_driver sends the next sample once every controller has answered this one.
@@ -84,6 +87,7 @@ BENCH_TOPICS: dict[str, str] = {
     BENCH_LOAD_TORQUE: "std_msgs/msg/Float64",
     BENCH_LOAD_FORCE: "std_msgs/msg/Float64",
     BENCH_FORC_POINT: "tentacle_msgs/msg/ForcPoint",
+    BENCH_RESISTANCE: "tentacle_msgs/msg/WireResistance",
     DUTY_CYCLE: "tentacle_msgs/msg/DutyCycle",
     DUTY_CYCLE_APPLIED: "tentacle_msgs/msg/DutyCycle",
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",

@@ -283,3 +283,58 @@ def test_substep_clock_refuses_a_bad_duration():
             clock.substeps(bad)
     with pytest.raises(ValueError, match="positive number"):
         SubstepClock(0.0)
+
+
+def test_the_wires_resistance_is_its_phase_mix_at_its_temperature():
+    spring = load_bench_params().spring
+    geometry = spring.wire_length_m / spring.wire_area_m2
+    at_reference = spring.resistivity_reference_c
+    assert spring.resistance_ohm(1.0, at_reference) == pytest.approx(
+        spring.resistivity_martensite_ohm_m * geometry)
+    assert spring.resistance_ohm(0.0, at_reference) == pytest.approx(
+        spring.resistivity_austenite_ohm_m * geometry)
+    # Each phase's own coefficient, elementwise over a tentacle's wires.
+    hot = spring.resistance_ohm(np.array([0.0, 1.0]), at_reference + 50.0)
+    cold = spring.resistance_ohm(np.array([0.0, 1.0]), at_reference)
+    assert hot / cold - 1.0 == pytest.approx(
+        [50.0 * spring.resistivity_coefficient_austenite_per_k,
+         50.0 * spring.resistivity_coefficient_martensite_per_k])
+
+
+def test_resistance_against_strain_is_a_loop_that_moves_with_the_load():
+    """Fig. 2.5 for a spring: a hysteresis loop, not a line, and another one under another load."""
+    def loop(load):
+        p = plant(load_n=load)
+        points = []
+        for duty in list(np.linspace(0.0, 0.15, 16)) + list(np.linspace(0.15, 0.0, 16)):
+            settle(p, duty, 25.0)
+            points.append((p.strain, p.wire_resistance_ohm, p.temperature_c))
+        return np.array(points)
+    light, heavy = loop(2.0), loop(3.0)
+    for points in (light, heavy):
+        rising, falling = points[:16], points[16:][::-1]
+        mid = 0.5 * (points[:, 0].min() + points[:, 0].max())
+        # At mid-stroke the heating branch is hotter than the cooling one, so its resistance
+        # differs at the same strain: the temperature coefficients open the loop.
+        r_up = np.interp(mid, rising[:, 0], rising[:, 1])
+        r_down = np.interp(mid, falling[:, 0], falling[:, 1])
+        assert abs(r_up - r_down) > 1e-4
+    # The same resistance means another strain under another load.
+    r_mid = 0.5 * (light[:, 1].min() + light[:, 1].max())
+    order = np.argsort(light[:16, 1])
+    strain_light = np.interp(r_mid, light[:16, 1][order], light[:16, 0][order])
+    order = np.argsort(heavy[:16, 1])
+    strain_heavy = np.interp(r_mid, heavy[:16, 1][order], heavy[:16, 0][order])
+    assert abs(strain_light - strain_heavy) > 0.02
+
+
+def test_the_measured_loop_resistance_is_the_wire_and_its_circuit():
+    p = settle(plant(), 0.1, 30.0)
+    # The pack's terminals in the on-phase over the on-current: what the firmware's SENSE sees.
+    assert p.battery_on_v / p.current_on_a == pytest.approx(
+        p.circuit_resistance_ohm + p.wire_resistance_ohm, rel=1e-5)  # one substep apart
+    warm_room = plant(ambient_c=27.0)
+    e = warm_room.params.electrical
+    assert warm_room.circuit_resistance_ohm == pytest.approx(
+        e.circuit_resistance_ohm * (1.0 + e.circuit_temperature_coefficient_per_k
+                                    * (27.0 - e.circuit_reference_c)))

@@ -83,6 +83,19 @@ constexpr uint16_t THERMOCOUPLE_STUCK_DUTY = 0x0CCD;  // 0.05
 // watchdog (set longer than this) stops the motor if the Teensy goes quiet.
 constexpr uint32_t TORQUE_RESEND_MS = 100;
 
+// Self-sensing (bench, once the host sends SENSE): the wire's resistance from the current and
+// the battery voltage sampled together inside the PWM's on-phase (the running averages mix the
+// on- and off-phases, thesis §2.4.4), reported per sample period when at least
+// SENSE_MIN_SAMPLES pairs came in and the mean current is at least SENSE_MIN_CURRENT_A. With a
+// pulse period, a channel at duty 0 gets one SENSE_PULSE_MS full-duty pulse per period so that it
+// is measured while it cools: at the shortest period a 0.4 % duty, whose heat raises the bench's
+// wire by about 1 K (fig. 2.17a: 6.1 % duty holds it 18.7 K above the room, linear in power).
+// Pulses stop with every cut (the watchdog, an overheat, a lost thermocouple).
+constexpr uint16_t SENSE_PULSE_MS = 1;
+constexpr uint16_t SENSE_PERIOD_MIN_MS = 250, SENSE_PERIOD_MAX_MS = 10000;
+constexpr uint16_t SENSE_MIN_SAMPLES = 4;
+constexpr float SENSE_MIN_CURRENT_A = 0.1f;
+
 // Limits compiled per profile that no LIMITS frame can exceed.
 struct ProfileCeilings {
   uint16_t duty_max;        // per-channel ceiling
@@ -143,6 +156,9 @@ class Hal : public OdrivePort {
   virtual bool read_thermocouple(float& celsius) = 0;  // false: I2C error, no reading
   virtual uint16_t read_current_adc() = 0;          // instantaneous (PWM-modulated)
   virtual uint16_t read_battery_adc() = 0;
+  // One current and one battery conversion, back to back; true when both lay inside one on-phase
+  // of channel 0's PWM (the bench's heater), so that they see the same on-current.
+  virtual bool read_on_phase(uint16_t& current_counts, uint16_t& battery_counts) = 0;
   virtual uint16_t read_hall_adc(uint8_t sensor) = 0;
   virtual void write_pwm(uint8_t channel, uint16_t duty) = 0;
   virtual void write_torque(float newton_metres) = 0;
@@ -198,6 +214,8 @@ class Device {
   void check_overheat(float celsius, const JunctionTrend& trend);
   void clear_fault();
   void configure_thermal_model(const ThermalModelConfig& m, uint16_t seq);
+  void configure_sense(const SenseConfig& m, uint16_t seq);
+  void report_resistance(uint64_t now_us);
   void step_thermal_model();
   void correct_thermal_model(float estimate_c);
   void check_stuck(float celsius, const JunctionTrend& trend);
@@ -265,6 +283,17 @@ class Device {
   bool watchdog_tripped_ = false;
   uint64_t last_host_us_ = 0;
   uint16_t reported_state_ = 0;
+
+  // Self-sensing: on-phase pairs since the last report, in ADC counts.
+  struct OnPhaseSums {
+    uint32_t n = 0;
+    double current = 0, current_sq = 0, battery = 0, battery_sq = 0;
+  };
+  bool sense_enabled_ = false;
+  uint16_t sense_period_ms_ = 0;
+  bool sense_pulse_ = false;    // this tick's output on channel 0 is a sensing pulse
+  uint16_t written0_ = 0;       // channel 0's output as last written (a pulse is not applied_)
+  OnPhaseSums on_phase_;
 
   // Sensors.
   RunningAverage<float, 25> temperature_;

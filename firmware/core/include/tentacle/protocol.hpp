@@ -28,12 +28,14 @@ enum class Type : uint8_t {
   DutyTimeout = 0x09,
   ClearFault = 0x0A,
   ThermalModel = 0x0B,
+  Sense = 0x0C,
   HelloReply = 0x80,
   BenchSample = 0x81,
   TentacleSample = 0x82,
   Status = 0x83,
   Event = 0x84,
   ForcPoint = 0x85,
+  Resistance = 0x86,
 };
 
 enum StateBit : uint16_t {
@@ -176,6 +178,11 @@ struct ThermalModelConfig {
   uint32_t conductance_uw_per_k;
   int16_t ambient_cc;
 };
+struct SenseConfig {
+  static constexpr Type TYPE = Type::Sense;
+  uint8_t enable;            // 0: off (the boot state), 1: measure the wire's resistance
+  uint16_t pulse_period_ms;  // 0: no sensing pulses; else one 1 ms pulse per period at duty 0
+};
 struct HelloReply {
   static constexpr Type TYPE = Type::HelloReply;
   uint8_t protocol, fw_major, fw_minor, fw_patch, profile, channels;
@@ -220,6 +227,14 @@ struct ForcPoint {
   int16_t alpha_cc, beta_cc, temperature_cc;
   int32_t encoder;
 };
+struct Resistance {
+  static constexpr Type TYPE = Type::Resistance;
+  uint64_t t_us;
+  uint8_t channel;
+  uint16_t samples;          // on-phase (current, battery) pairs behind it
+  uint32_t resistance_uohm;  // battery voltage / current, both in the PWM's on-phase
+  uint32_t std_uohm;         // standard error of that estimate
+};
 
 // put(): writes the payload; get(): reads it, false unless the length is exact and valid.
 #define TENTACLE_MESSAGE(T)   \
@@ -236,12 +251,14 @@ TENTACLE_MESSAGE(Forc)
 TENTACLE_MESSAGE(DutyTimeoutConfig)
 TENTACLE_MESSAGE(ClearFault)
 TENTACLE_MESSAGE(ThermalModelConfig)
+TENTACLE_MESSAGE(SenseConfig)
 TENTACLE_MESSAGE(HelloReply)
 TENTACLE_MESSAGE(BenchSample)
 TENTACLE_MESSAGE(TentacleSample)
 TENTACLE_MESSAGE(Status)
 TENTACLE_MESSAGE(Event)
 TENTACLE_MESSAGE(ForcPoint)
+TENTACLE_MESSAGE(Resistance)
 #undef TENTACLE_MESSAGE
 
 // --- frames ------------------------------------------------------------------------

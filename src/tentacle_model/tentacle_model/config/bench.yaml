@@ -23,6 +23,18 @@ spring:                               # nitinol coil spring
   latent_heat_j_kg: 24200.0            # NiTi datasheet: 5.78 cal/g
   resistivity_austenite_ohm_m: 1.0e-6     # Dynalloy, Technical Characteristics of Flexinol (F1140 Rev I.2): 100 uOhm cm
   resistivity_martensite_ohm_m: 0.8e-6    # the same datasheet: 80 uOhm cm
+  # Each phase's resistivity rises linearly with temperature. Dynalloy gives no coefficient; these
+  # are the Müller–Achenbach–Seelecke wire model's, as Saarland University's chair of
+  # unconventional actuators parameterised it for a 76 um Flexinol wire (public Simulink model,
+  # 2014; the resistance law of Furst & Seelecke, J. Intell. Mater. Syst. Struct. 23, 2012), the
+  # only per-phase values found. That model puts martensite above austenite (1.02 vs 0.89 uOhm m),
+  # the reverse of the datasheet's pair kept above: the sign of the phase step is not settled by
+  # the sources, its size (10..25 %) is.
+  resistivity_coefficient_austenite_per_k: 2.0e-4
+  resistivity_coefficient_martensite_per_k: 3.0e-4
+  resistivity_reference_c: 20.0           # that model's reference, 293 K
+  # No R-phase: Flexinol's datasheet lists none, and no source found gives its resistivity for this
+  # alloy (in NiTi that has one, the R-phase raises rho on cooling before martensite forms).
 
 transformation:                       # at zero stress; under load shifted up by tau / stress_rate (2.5 N: +10.2 K)
   # Under 2.5 N the heating branch runs 26 -> 62 degC and the cooling branch 48 -> 26.5 degC: the thesis's
@@ -59,6 +71,8 @@ electrical:                           # 3 x Samsung INR18650-30Q in parallel
   cell_internal_resistance_ohm: 0.045
   state_of_charge: 0.8
   circuit_resistance_ohm: 0.60        # wiring, contacts, MOSFETs: calibrated to fig. 2.17a (6.1 % duty -> 40.7 degC)
+  circuit_temperature_coefficient_per_k: 0.00393  # annealed copper (IEC 60028); contacts and the MOSFET's R_on taken as it
+  circuit_reference_c: 22.0           # the room of that calibration
   open_circuit_voltage:               # [state of charge, V]
     - [0.00, 3.00]
     - [0.05, 3.30]
