@@ -38,6 +38,8 @@ def graphs():
                    bench_graph(law, driver=driver))
             yield (f"bench {law} {driver} load profile", CONFIG / bench_config(law),
                    bench_graph(law, driver=driver, load_profile="levels:2.5:3.0"))
+            yield (f"bench {law} {driver} self-sensing", CONFIG / bench_config(law),
+                   bench_graph(law, driver=driver, self_sensing_model="ss.json"))
         for controller in TENTACLE_CONTROLLERS:
             yield f"tentacle {controller} {driver}", CONFIG / TENTACLE_CONFIG, \
                 tentacle_graph(tentacle, controller, driver=driver)
@@ -103,6 +105,23 @@ def test_a_load_profile_adds_a_load_generator_on_the_load_force_topic():
     assert load.only_with == "load_profile" and not load.reads_file
 
 
+def test_a_self_sensing_model_adds_the_estimator_and_the_launch_turns_its_feedback_on():
+    assert "estimator" not in {n.role for n in bench_graph("pid")}
+    estimator = {n.role: n for n in bench_graph("gs", self_sensing_model="ss.json")}["estimator"]
+    assert estimator.executable == "self_sensing_estimator"
+    assert estimator.parameters == {"model_file": "ss.json"}
+    assert estimator.only_with == "self_sensing_model" and not estimator.reads_file
+    source = ast.unparse(ast.parse((SRC / "tentacle_bringup" / "tentacle_bringup"
+                                    / "launch_support.py").read_text()))
+    # With the argument the driver measures the resistance and the controller closes on it.
+    for name, value in (("self_sensing", "True"), ("feedback", "'self_sensing'")):
+        assert (f"SetParameter(name='{name}', value={value}, "
+                "condition=given('self_sensing_model'))") in source
+    declared = "".join(path.read_text() for path in SRC.glob("tentacle_*/tentacle_*/*.py"))
+    names = ("self_sensing", "feedback", "follow_load_force")
+    assert all(f'"{name}"' in declared for name in names)
+
+
 @pytest.mark.parametrize("path", LAUNCH_FILES, ids=lambda p: p.name)
 def test_each_launch_file_is_one_graph(path):
     calls = [ast.unparse(node) for node in ast.walk(ast.parse(path.read_text()))
@@ -147,3 +166,4 @@ def test_launch_support_starts_the_graph_nodes_on_their_hosts_and_defaults_to_lo
     assert keywords["condition"] == "condition" and keywords["executable"] == "n.executable"
     assert "condition = on_host(n.host, n.only_with)" in ast.unparse(tree)
     assert constants["load_profile"] == ""  # no load generator unless asked
+    assert constants["self_sensing_model"] == ""  # the encoder's feedback unless asked

@@ -29,6 +29,7 @@ setup(
             "axis_controllers = tentacle_control.axis_controller:composed_main",
             "preisach_server = tentacle_control.preisach_server:main",
             "program_player = tentacle_control.program_player:main",
+            "self_sensing_estimator = tentacle_control.self_sensing_estimator:main",
         ],
     },
 )

@@ -34,14 +34,14 @@ class SampleWriter:
 
     def __init__(self, bag: Path, info: dict, start_ns: int | None = None,
                  extra_topics: dict | None = None,
-                 sender: str = "identification_experiment"):
+                 sender: str = "identification_experiment", self_sensing: bool = False):
         """
         Start a bag of an in-process run.
 
         ``start_ns``: the ROS time of plant time 0 (default now: as a driver maps device time 0
         to the time it started, so the bag's timeline is the day it was recorded, not 1970).
         ``extra_topics``: more topics (name -> (type, Qos)) that ``write`` fills; ``sender``: the
-        commands' DutyCycle.sender.
+        commands' DutyCycle.sender; ``self_sensing``: /bench/resistance too (``resistance``).
         """
         self.start_ns = time.time_ns() if start_ns is None else start_ns
         self.store = typestore()
@@ -49,6 +49,9 @@ class SampleWriter:
                         rosbags_qos(reliable=False, depth=5)) for t in SAMPLE_TOPICS}
         declared[topics.DUTY_CYCLE] = (topics.BENCH_TOPICS[topics.DUTY_CYCLE],
                                        rosbags_qos(reliable=True, depth=1))
+        if self_sensing:
+            declared[topics.BENCH_RESISTANCE] = (topics.BENCH_TOPICS[topics.BENCH_RESISTANCE],
+                                                 rosbags_qos(reliable=False, depth=5))
         declared.update(extra_topics or {})
         self.types = {name: kind for name, (kind, _) in declared.items()}
         declared[topics.EXPERIMENT_INFO] = ("std_msgs/msg/String",
@@ -143,6 +146,13 @@ class SampleWriter:
           tpl["applied"].serialize(sec=sec, nanosec=nanosec, duty=s.duty))
         if command is not None:
             self.command(s.time_s, command)
+
+    def resistance(self, t_s: float, channel: int, ohms: float, variance_ohm2: float,
+                   pairs: int) -> None:
+        """Write one RESISTANCE frame's /bench/resistance at device time ``t_s``."""
+        self.write(topics.BENCH_RESISTANCE, t_s, lambda t, header: t[
+            "tentacle_msgs/msg/WireResistance"](header=header, channel=channel, resistance=ohms,
+                                                variance=variance_ohm2, samples=pairs))
 
     def command(self, t_s: float, duty: float) -> None:
         """Write the experiment's duty command at plant time ``t_s`` (/duty_cycle)."""

@@ -95,7 +95,7 @@ def plant_parameters(virtual_plant: bool | None) -> dict:
 
 def bench_graph(controller: str, *, driver: Any = "mock_driver", model_file: Any = None,
                 reference: Any = None, bag: Any = None, virtual_plant: bool | None = None,
-                load_profile: Any = None) -> list[GraphNode]:
+                load_profile: Any = None, self_sensing_model: Any = None) -> list[GraphNode]:
     """
     Describe the bench graph under ``controller``.
 
@@ -104,7 +104,9 @@ def bench_graph(controller: str, *, driver: Any = "mock_driver", model_file: Any
     ``reference``, ``bag``: the reference spec and the bag directory (None: the file's);
     ``virtual_plant``: ``plant_parameters``; ``load_profile``: a reference spec of the load in
     newtons (``levels:2.5:3.0:2.5``), which a second reference_generator (``LOAD_GENERATOR``)
-    plays on /bench/load_force for the ODrive (a launch file's ``load_profile`` argument).
+    plays on /bench/load_force for the ODrive (a launch file's ``load_profile`` argument);
+    ``self_sensing_model``: the controller's feedback from the heater's resistance instead of the
+    encoder, through self_sensing_estimator with this model (the driver's self_sensing on).
     """
     bench_config(controller)
     model = {} if model_file is None else {"model_file": model_file}
@@ -129,6 +131,11 @@ def bench_graph(controller: str, *, driver: Any = "mock_driver", model_file: Any
                                                "topic": BENCH_LOAD_FORCE,
                                                "rate_hz": LOAD_GENERATOR_RATE_HZ},
                                reads_file=False, only_with="load_profile"))
+    if self_sensing_model is not None:
+        nodes.append(GraphNode("estimator", "tentacle_control", "self_sensing_estimator",
+                               "self_sensing_estimator", "workstation",
+                               {"model_file": self_sensing_model}, reads_file=False,
+                               only_with="self_sensing_model"))
     return nodes
 
 

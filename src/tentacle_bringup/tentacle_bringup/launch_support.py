@@ -181,7 +181,18 @@ def bench_launch(law: str) -> LaunchDescription:
     graph = bench_graph(law, driver=LaunchConfiguration("driver"),
                         model_file=LaunchConfiguration("model") if model else None,
                         reference=LaunchConfiguration("reference"), bag=LaunchConfiguration("bag"),
-                        load_profile=LaunchConfiguration("load_profile"))
+                        load_profile=LaunchConfiguration("load_profile"),
+                        self_sensing_model=LaunchConfiguration("self_sensing_model"))
+    self_sensing = [
+        DeclareLaunchArgument("self_sensing_model", default_value="",
+                              description="close the loop on the strain from the heater's "
+                                          "resistance (./tentacle identify-self-sensing's model) "
+                                          "instead of the encoder, which then only scores"),
+        SetParameter(name="self_sensing", value=True, condition=given("self_sensing_model")),
+        SetParameter(name="feedback", value="self_sensing",
+                     condition=given("self_sensing_model")),
+        SetParameter(name="follow_load_force", value=True,
+                     condition=given("load_profile"))]
     load_profile = [
         DeclareLaunchArgument("load_profile", default_value="",
                               description="the load in newtons over the run, on the ODrive "
@@ -190,6 +201,7 @@ def bench_launch(law: str) -> LaunchDescription:
         SetParameter(name="load_mode", value="motor", condition=given("load_profile"))]
     return LaunchDescription([*network_arguments(), *graph_arguments(),
                               *_run_arguments("step:1.0:1.5"), *model, *load_profile,
+                              *self_sensing,
                               *launch_nodes(graph, config_path(bench_config(law)))])
 
 

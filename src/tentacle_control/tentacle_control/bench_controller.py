@@ -13,7 +13,9 @@ latency), at most ``rate_hz`` on the samples' stamps. Gains are parameters with 
 ``tentacle_control.pid.Pid``; a new gain set is validated whole before it is swapped in.
 Without a fresh sample for ``stale_after_s`` of wall time the node commands 0.
 ``falling_lead_s`` (0 here, the thesis's PID; bench_gs's and bench_ffb's configs set it) cuts
-the heat early on a falling reference (``tentacle_control.coasting``).
+the heat early on a falling reference (``tentacle_control.coasting``). ``feedback`` picks the
+strain: the encoder's (/bench/strain, default) or self_sensing_estimator's from the heater's
+resistance (/bench/strain_self_sensed).
 
 Thermal protection (on by default, every bench controller has it, thesis §4.4): the observer
 estimates the wire's temperature from the measured power (/bench/power), the strain and the
@@ -55,6 +57,8 @@ from .model_service import ModelServiceFeedforward
 from .pid import Pid
 from .pid_parameters import GAIN_NAMES, declare_pid_parameters, update_gains
 
+# The strain each ``feedback`` closes the loop on; the encoder's /bench/strain scores either.
+FEEDBACK_TOPICS = {"encoder": topics.BENCH_STRAIN, "self_sensing": topics.BENCH_STRAIN_SELF_SENSED}
 DISAGREEMENT_WARN_C = 5.0  # |thermocouple - expected reading| that flags the thermal model as off
 
 
@@ -72,6 +76,13 @@ class BenchController(Node):
                          read_only=True)
         if law not in LAWS:
             raise ValueError(f"law '{law}' is not one of {', '.join(LAWS)}")
+        feedback = ns.declare(self, "feedback", "encoder",
+                              f"the strain it closes the loop on: {' | '.join(FEEDBACK_TOPICS)} "
+                              "(self_sensing: self_sensing_estimator's, from the heater's "
+                              "resistance)", read_only=True)
+        if feedback not in FEEDBACK_TOPICS:
+            raise ValueError(f"feedback '{feedback}' is not one of "
+                             f"{', '.join(FEEDBACK_TOPICS)}")
         gains = declare_pid_parameters(self, PID_DEFAULTS)
         settings = declare_settings(self, LOOP)
         self.channel, self.stale_after_s = settings["channel"], settings["stale_after_s"]
@@ -100,7 +111,7 @@ class BenchController(Node):
                 raise ValueError(str(error)) from None
         elif law == "ffb":
             self.model_service = ModelServiceFeedforward(self, declare_settings(self, FFB))
-        self.create_subscription(Strain, topics.local(topics.BENCH_STRAIN), self.on_strain,
+        self.create_subscription(Strain, topics.local(FEEDBACK_TOPICS[feedback]), self.on_strain,
                                  ns.SENSOR_QOS)
         ns.subscribe_reference(self, topics.BENCH_STRAIN_REFERENCE, self.on_reference)
         ns.steady_timer(self, 0.1, self.check_stale)

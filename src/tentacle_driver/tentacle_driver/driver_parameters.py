@@ -17,7 +17,7 @@ from tentacle_ros import node_support as ns
 
 from .command_owners import ANYONE, DEFAULT_OWNERS, parse_owners
 from .duty_guard import OVERHEAT_RELEASE_K, DutyGuard
-from .protocol import SENSE_PERIOD_MAX_S, SENSE_PERIOD_MIN_S, SenseSettings
+from .protocol import SENSE_PERIOD_MAX_S, SENSE_PERIOD_MIN_S, SENSE_PULSE_PERIOD_S, SenseSettings
 
 
 @dataclass(frozen=True)
@@ -77,7 +77,7 @@ def declare_driver_parameters(node: Node, profile: str, duty_max_default: list[f
     self_sensing = ns.declare(node, "self_sensing", False,
                               "bench: the firmware measures the heater's resistance in the PWM's "
                               "on-phase, published on /bench/resistance (SENSE)", read_only=True)
-    pulse_period_s = ns.declare(node, "sense_pulse_period_s", 0.5,
+    pulse_period_s = ns.declare(node, "sense_pulse_period_s", SENSE_PULSE_PERIOD_S,
                                 "with self_sensing: one 1 ms sensing pulse this often while the "
                                 "duty is 0, so a cooling spring is measured too (0: none; else "
                                 f"{SENSE_PERIOD_MIN_S:g}..{SENSE_PERIOD_MAX_S:g} s: its heat is "

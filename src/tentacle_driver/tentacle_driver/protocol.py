@@ -384,6 +384,8 @@ def thermal_model_fields(model: ThermalModel | None) -> dict[str, int]:
 # SENSE's pulse period bounds (firmware device.hpp SENSE_PERIOD_MIN_MS / _MAX_MS).
 SENSE_PERIOD_MIN_S = 0.25
 SENSE_PERIOD_MAX_S = 10.0
+# The drivers' default pulse period (sense_pulse_period_s): 2 Hz estimates at duty 0, 0.1 % duty.
+SENSE_PULSE_PERIOD_S = 0.5
 
 
 @dataclass(frozen=True)

@@ -282,25 +282,38 @@ def driver_thermal_model(value: str, virtual_plant: bool) -> ThermalModel | None
     return ThermalModel.load(DEFAULT_THERMAL_MODEL if value in ("", VIRTUAL_FILE) else value)
 
 
-def step_bench(firmware: VirtualFirmware, duty: float) -> BenchSample:
-    """One sample period at ``duty``: the sample the firmware reports at its end."""
-    reported = samples(firmware.exchange([duty]))
+def step_bench(firmware: VirtualFirmware, duty: float,
+               on_message: Callable[[str, dict[str, Any]], None] | None = None) -> BenchSample:
+    """
+    Run one sample period at ``duty``: the sample the firmware reports at its end.
+
+    ``on_message(name, fields)``: every other frame of the period (RESISTANCE, EVENT, ...).
+    """
+    messages = firmware.exchange([duty])
+    reported = samples(messages)
     if not reported:
         raise RuntimeError("the bench firmware sent no sample in a sample period")
+    if on_message is not None:
+        for name, fields in messages:
+            if not name.endswith("_sample"):
+                on_message(name, fields)
     return bench_sample(reported[-1])
 
 
 def play_program(firmware: VirtualFirmware, program: DutyProgram,
-                 on_hold: Callable[[float], None] | None = None) -> Iterator[BenchSample]:
+                 on_hold: Callable[[float], None] | None = None,
+                 on_message: Callable[[str, dict[str, Any]], None] | None = None
+                 ) -> Iterator[BenchSample]:
     """
     Play ``program`` ((duty, seconds) holds) through the bench firmware.
 
     Play ``program`` ((duty, seconds) holds) through the bench firmware: ``on_hold(duty)`` at
-    each hold's start, then every sample the firmware reports, as a driver receives them.
+    each hold's start, then every sample the firmware reports, as a driver receives them (its
+    other frames to ``on_message``, before the sample).
     """
     period_s = firmware.sample_period_ms * 1e-3
     for duty, seconds in program:
         if on_hold is not None:
             on_hold(duty)
         for _ in range(int(round(seconds / period_s))):
-            yield step_bench(firmware, duty)
+            yield step_bench(firmware, duty, on_message)

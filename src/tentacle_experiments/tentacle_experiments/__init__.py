@@ -8,7 +8,7 @@ tentacle_experiments: what a user runs on the stack, above the nodes and their l
   ``tentacle_control.identification_schedules``, played on the virtual bench in process),
   ``program_graph_run`` (the same through the graph, on the mock driver or a device),
   ``bag_identification`` (fitting the models of ``tentacle_model.identification`` from bags) and
-  ``model_evaluation``;
+  ``model_evaluation``; ``bag_self_sensing`` (strain from the heater's resistance, from bags);
 - the demo's campaign: ``campaign_plan``, ``campaign``, ``campaign_report``, ``tentacle_campaign``;
 - checks: ``fault_bench`` and ``fault_injection`` (the fault matrix), ``plant_fidelity`` and
   ``cooling_study`` (why the plant cools faster than the thesis's bench);
@@ -19,6 +19,7 @@ What other packages, the benchmarks and the tests may import is named here.
 
 from .bag_identification import (DEFAULT_METHOD, METHODS, estimated_input,
                                  identify, identify_histories, load_data, read_histories)
+from .bag_self_sensing import ResistanceSeries, identify_self_sensing, read_resistance, score
 from .bag_thermal import identify_thermal
 from .bench_graph_run import LinkOutage, run_bench
 from .bench_inprocess import run_bench_inprocess
@@ -48,7 +49,8 @@ from .tentacle_results import (LATENCY_BAR_P99_MS, LEAD_S, TentacleRun,
                                tentacle_series)
 
 __all__ = [
-    "ACCURACY_BARS_PCT", "BenchRun", "DEFAULT_METHOD", "EXPERIMENTS", "Experiment", "FAULTS",
+    "ACCURACY_BARS_PCT", "BenchRun", "ResistanceSeries", "identify_self_sensing",
+    "read_resistance", "score", "DEFAULT_METHOD", "EXPERIMENTS", "Experiment", "FAULTS",
     "IDENTIFICATION_LOADS", "ProgramResult", "ProgramRun", "run_program_graph",
     "LATENCY_BAR_P99_MS", "LEAD_S", "LateCommands", "LinkOutage",
     "METHODS",

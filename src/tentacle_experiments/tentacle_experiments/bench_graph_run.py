@@ -20,6 +20,7 @@ from tentacle_bringup import (BENCH_CONTROLLERS, LOAD_GENERATOR, LOAD_GENERATOR_
                               share_config)
 from tentacle_control.model_service import SERVICE_FOUND_MESSAGE
 from tentacle_control.references import LISTENING_MESSAGE
+from tentacle_control.self_sensing_estimator import ESTIMATOR_READY_MESSAGE
 from tentacle_driver.publishers import STREAMING_MESSAGE
 from tentacle_driver.virtual_device import DeviceProcess
 from tentacle_model.outputs import write_text
@@ -121,6 +122,15 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
                      # a starved process slows the run instead of changing its result.
                      "lockstep_wait_s": run.lockstep_wait_s}
     load_reference = run.load_reference()
+    if run.self_sensing_model is not None:
+        if load_reference is not None:
+            raise GraphError(f"{run.name}: self-sensing with a load profile runs in process "
+                             "(--in-process) or from the launch file: this runner's load "
+                             "generator plays the ODrive's torque, which the estimator does not "
+                             "take")
+        driver_params["self_sensing"] = True
+        # the controller listens to the estimator, not to /bench/strain: the recorder(s) do
+        driver_params["wait_for_subscribers"] -= 1
     if run.ambient_c is not None:
         driver_params["ambient_c"] = run.ambient_c
     if load_reference is not None:
@@ -143,6 +153,15 @@ def run_bench(run: BenchRun, out_dir: Path, *, domain_id: int | None = None,
             controller_params["thermal_model_file"] = run.thermal_model_file
         if run.ambient_c is not None:
             controller_params["ambient_c"] = run.ambient_c  # the thermal observer's Te
+        if run.self_sensing_model is not None:
+            # Before the controller: it closes on this node's strain from the first sample.
+            graph.start(NodeSpec("tentacle_control", "self_sensing_estimator",
+                                 "self_sensing_estimator", [],
+                                 {**sim, "model_file": str(run.self_sensing_model),
+                                  "load_n": run.load_n}), workstation)
+            wait_for_log(graph, "self_sensing_estimator", ESTIMATOR_READY_MESSAGE,
+                         REAL_TIME_START_BUDGET_S, run.name)
+            controller_params["feedback"] = "self_sensing"
         if run.controller in NEEDS_SERVER:
             # Outside the lockstep (queried asynchronously): full priority, and a timeout of
             # half a second of wall time. In sim time that is rate_factor / 2 s: a shorter one
@@ -259,7 +278,8 @@ def serial_driver_spec(run: BenchRun, partial: Path, driver_params: dict, node: 
     """
     partial.mkdir(parents=True, exist_ok=True)
     params = {"profile": "bench", "overheat_c": driver_params["overheat_c"],
-              "command_timeout_s": driver_params["command_timeout_s"]}
+              "command_timeout_s": driver_params["command_timeout_s"],
+              "self_sensing": bool(driver_params.get("self_sensing", False))}
     thermal_model_file = getattr(run, "thermal_model_file", "")
     if thermal_model_file:  # the firmware's overheat cut predicts the wire with it
         params["thermal_model_file"] = thermal_model_file

@@ -13,6 +13,11 @@ rate; a load profile's ODrive torque at the load generator's, as the mock driver
 firmware. The bag holds the driver's topics, the reference, the commands and the controller's
 status, so ``bench_metrics``, the plots and every bag reader take it as they take a graph run's.
 
+With a self-sensing model the driver's self_sensing is on (its sensing pulses at the default
+period) and the loop closes on ``SelfSensingEstimator``'s strain, as self_sensing_estimator
+publishes it for each sample (its resistance frames first, then the sample's temperature), into
+/bench/strain_self_sensed; the encoder's /bench/strain scores the run.
+
 What it leaves out: DDS and process scheduling (the loop latency is not measured), and for ffb
 the model service's round trip: the served model answers at once (it is updated on every
 thermocouple sample, as preisach_server does, and asked at ``feedforward_rate_hz``).
@@ -39,6 +44,7 @@ from tentacle_control.pid import Pid
 from tentacle_control.pid_parameters import GAIN_NAMES, gains_from
 from tentacle_control.references import parse_reference
 from tentacle_driver.duty_guard import OVERHEAT_RELEASE_K, DutyGuard
+from tentacle_driver.protocol import SENSE_PULSE_PERIOD_S, SenseSettings, wire_resistance
 from tentacle_driver.virtual_firmware import (bench_firmware,
                                               driver_thermal_model, step_bench)
 from tentacle_bringup import LOAD_GENERATOR_RATE_HZ
@@ -47,7 +53,9 @@ from tentacle_model.hysteresis import PreisachModel
 from tentacle_model.model_files import load_model
 from tentacle_model.outputs import write_text
 from tentacle_model.parameters import with_overrides
-from tentacle_model.topics import BENCH_TOPICS
+from tentacle_model.self_sensing import (ESTIMATOR_TIME_CONSTANT_S, SelfSensingEstimator,
+                                         SelfSensingModel)
+from tentacle_model.topics import BENCH_STRAIN_SELF_SENSED, BENCH_TOPICS
 
 from .bench_results import (NEEDS_MODEL, BenchRun,
                             bench_metrics, bench_series, disturbance_metrics,
@@ -147,7 +155,12 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
                                            hold_s=load_reference.hold_s)
     plant = BenchPlant(params)
     thermal = driver_thermal_model(str(driver.get("thermal_model_file", "")), virtual_plant=True)
-    firmware = bench_firmware(plant, guard.duty_max[channel], run.overheat_c, thermal=thermal)
+    estimator = None if run.self_sensing_model is None else SelfSensingEstimator(
+        SelfSensingModel.load(run.self_sensing_model), run.load_n, ESTIMATOR_TIME_CONSTANT_S)
+    sense = SenseSettings(True, float(driver.get("sense_pulse_period_s", SENSE_PULSE_PERIOD_S))) \
+        if estimator is not None else SenseSettings()
+    firmware = bench_firmware(plant, guard.duty_max[channel], run.overheat_c, thermal=thermal,
+                              sense=sense)
     period_s = 1.0 / plant.params.sensors.sample_rate_hz
     sender = CONTROLLER_SENDER.format(executable)
 
@@ -161,7 +174,21 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
                                                      transient_local=True)),
              "/bench/controller_status": (BENCH_TOPICS["/bench/controller_status"],
                                           rosbags_qos(reliable=False, depth=5))}
-    recorder = SampleWriter(bag_dir, info, extra_topics=extra, sender=sender)
+    if estimator is not None:
+        extra[BENCH_STRAIN_SELF_SENSED] = (BENCH_TOPICS[BENCH_STRAIN_SELF_SENSED],
+                                           rosbags_qos(reliable=False, depth=5))
+    recorder = SampleWriter(bag_dir, info, extra_topics=extra, sender=sender,
+                            self_sensing=estimator is not None)
+    applied, now = [0.0], [0.0]
+
+    def on_frame(name: str, fields: dict) -> None:
+        """Take a RESISTANCE frame into the bag and the estimator, as the driver publishes it."""
+        if name != "resistance" or estimator is None:
+            return
+        _, ohms, variance, pairs = wire_resistance(fields)
+        # stamped on the driver's clock, as its sample is (the firmware sends both from one tick)
+        recorder.resistance(now[0], 0, ohms, variance, pairs)
+        estimator.observe_resistance(now[0], ohms, variance, applied[0])
     started = time.monotonic()
     duration_s = run.reference.duration_s
     samples = int(round((duration_s + END_MARGIN_S) / period_s))
@@ -173,7 +200,9 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
             t = (k
                  # the driver's clock: one period per sample, as the mock driver counts
                  + 1) * period_s
-            sample = replace(step_bench(firmware, guard.applied(t - period_s)[channel]), time_s=t)
+            now[0] = t
+            sample = replace(step_bench(firmware, guard.applied(t - period_s)[channel],
+                                        on_frame), time_s=t)
             true_peak_c = max(true_peak_c, plant.temperature_c)
             if math.isfinite(sample.thermocouple_c):
                 guard.observe_temperature(sample.thermocouple_c)
@@ -188,9 +217,22 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
                                types["std_msgs/msg/Float64"](data=float(v)))
             if torque_reference is not None and t + 1e-9 >= next_torque_s:
                 firmware.send_load_torque(torque_reference.value(t - t_reference))
+                if estimator is not None:
+                    estimator.set_load(load_reference.value(t - t_reference))
                 next_torque_s = t + 1.0 / LOAD_GENERATOR_RATE_HZ
             strain = plant.geometry.strain(sample.encoder_counts)
-            step = loop.step(strain, t)
+            if estimator is not None:
+                applied[0] = sample.duty
+                if math.isfinite(sample.thermocouple_c):
+                    estimator.observe_temperature(sample.thermocouple_c)
+                sensed = estimator.strain()
+                if sensed is not None:
+                    recorder.write(BENCH_STRAIN_SELF_SENSED, t, lambda types, header, v=sensed:
+                                   types["tentacle_msgs/msg/Strain"](
+                                       header=header, strain=float(v), displacement_m=math.nan))
+                step = None if sensed is None else loop.step(sensed, t)
+            else:
+                step = loop.step(strain, t)
             if step is not None:
                 command = step.duty
                 guard.command([channel], [command], t, owner=sender)

@@ -53,6 +53,9 @@ class BenchRun:
     # The controller's thermal observer (and serial_driver's firmware cut): identify-thermal's
     # file, 'virtual' for the shipped one ('' = the shipped one on the virtual plant only).
     thermal_model_file: str = ""
+    # Close the loop on self_sensing_estimator's strain from the heater's resistance with this
+    # model (identify-self-sensing); the encoder then only scores. None: on the encoder.
+    self_sensing_model: Path | None = None
 
     def load_reference(self) -> Reference | None:
         if self.load_profile is None:

@@ -15,6 +15,7 @@ from tentacle_model.hysteresis import MODEL_INPUTS, ModelError
 from tentacle_model.identification import IdentificationError
 from tentacle_model.outputs import OutputError
 from tentacle_model.parameters import ParameterError
+from tentacle_model.self_sensing import SelfSensingError
 from tentacle_model.thermal import ThermalModelError
 
 from .bag_identification import DEFAULT_METHOD, LOAD_INTERPOLATIONS
@@ -23,6 +24,7 @@ from .commands import (UsageError, command_bag,
                        command_identify_thermal, command_import_table, command_metrics)
 from .experiment_commands import command_experiment
 from .hall_commands import command_calibrate_hall
+from .self_sensing_commands import command_evaluate_self_sensing, command_identify_self_sensing
 
 
 def angle_list(text: str) -> list[float]:
@@ -186,6 +188,12 @@ def build_parser() -> argparse.ArgumentParser:
                      help="bench: load in N over the run through the ODrive torque path, e.g. "
                           "levels:2.5:3.0:2.5 "
                           "(the reference's lead, then equal holds)")
+    exp.add_argument("--self-sensing", action="store_true",
+                     help="identification experiments: the driver measures the heater's "
+                          "resistance too (/bench/resistance), for identify-self-sensing")
+    exp.add_argument("--self-sensing-model", default=None, metavar="FILE",
+                     help="bench: close the loop on the strain from the heater's resistance "
+                          "(identify-self-sensing's model), the encoder only scoring")
     exp.set_defaults(func=command_experiment)
 
     ident = sub.add_parser("identify", help="a hysteresis model from bags")
@@ -250,6 +258,23 @@ def build_parser() -> argparse.ArgumentParser:
     thermal.add_argument("--out", required=True, help="thermal model file to write (JSON)")
     thermal.add_argument("--force", action="store_true", help="replace an existing --out file")
     thermal.set_defaults(func=command_identify_thermal)
+
+    sensing = sub.add_parser("identify-self-sensing",
+                             help="strain from the heater's resistance, from bags recorded with "
+                                  "--self-sensing")
+    sensing.add_argument("bags", nargs="+",
+                         help="bag directories or folders of them (BAG:LOAD gives a load)")
+    sensing.add_argument("--no-temperature", action="store_true",
+                         help="fit on the resistance alone (a bench without a thermocouple)")
+    sensing.add_argument("--out", required=True, help="model file to write (JSON)")
+    sensing.add_argument("--force", action="store_true", help="replace an existing --out file")
+    sensing.set_defaults(func=command_identify_self_sensing)
+    held_out = sub.add_parser("evaluate-self-sensing",
+                              help="a self-sensing model against the encoder of held-out bags")
+    held_out.add_argument("model")
+    held_out.add_argument("bags", nargs="+")
+    held_out.add_argument("--json", action="store_true", help="print the result as JSON")
+    held_out.set_defaults(func=command_evaluate_self_sensing)
 
     hall = sub.add_parser("calibrate-hall",
                           help="the Hall sensors' angle polynomials from calibration points")
@@ -363,7 +388,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except (UsageError, ParameterError, ReferenceError, BagError, GraphError, ModelError,
-            IdentificationError, TableError, ThermalModelError, OutputError) as error:
+            IdentificationError, TableError, ThermalModelError, OutputError,
+            SelfSensingError) as error:
         print(f"\n[tentacle] error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -166,6 +166,9 @@ def command_bench_experiment(args: argparse.Namespace) -> int:
                          f"{', '.join(BENCH_CONTROLLERS)})")
     if args.model is not None:
         load_model(args.model)  # refuse a bad model file before anything starts
+    if args.self_sensing_model is not None:
+        from tentacle_model.self_sensing import SelfSensingModel
+        SelfSensingModel.load(args.self_sensing_model)  # the same for the self-sensing model
     load_bench_params(args.params, load_n=args.load, ambient_c=args.ambient)
     lead = min(20.0, 0.25 * args.duration)
     reference = parse_reference(args.reference, lead_s=lead, hold_s=max(args.duration - lead, 1.0)
@@ -181,7 +184,9 @@ def command_bench_experiment(args: argparse.Namespace) -> int:
                    Path(args.params) if args.params else None,
                    model_file=Path(args.model) if args.model else None,
                    load_profile=args.load_profile, driver=args.driver, port=args.port,
-                   thermal_model_file=args.thermal_model or "")
+                   thermal_model_file=args.thermal_model or "",
+                   self_sensing_model=Path(args.self_sensing_model)
+                   if args.self_sensing_model else None)
     if args.driver == "serial":
         where = f"the device on {args.port}" if args.port else "a virtual device on a pty"
         print(f"{reference.duration_s:.0f} s in real time on {where}; Ctrl-C stops it, every "

@@ -15,6 +15,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from tentacle_control.identification_schedules import FORC_CURVES
+from tentacle_driver.protocol import SENSE_PULSE_PERIOD_S, SenseSettings
 from tentacle_model.bench import load_bench_params
 
 from .commands import (UsageError, command_bench_experiment, command_tentacle_experiment,
@@ -27,7 +28,13 @@ def command_experiment(args: argparse.Namespace) -> int:
     from .identification_programs import run_experiment
 
     if args.kind == "bench":
+        if args.self_sensing:
+            raise UsageError("--self-sensing records an identification program's resistance; "
+                             "a bench run closes on it with --self-sensing-model FILE")
         return command_bench_experiment(args)
+    if args.self_sensing_model is not None:
+        raise UsageError("--self-sensing-model is for experiment bench (the tentacle has no "
+                         "current sensor on its channels)")
     if args.in_process:
         raise UsageError(f"--in-process runs bench experiments only (not '{args.kind}': "
                          + ("the tentacle runs through its graph)" if args.kind == "tentacle" else
@@ -69,7 +76,9 @@ def command_experiment(args: argparse.Namespace) -> int:
     started = time.monotonic()
     try:
         result = run_experiment(args.kind, params, out, args.saturation_duty, args.hold_scale,
-                                curves=args.curves or FORC_CURVES)
+                                curves=args.curves or FORC_CURVES,
+                                sense=SenseSettings(True, SENSE_PULSE_PERIOD_S)
+                                if args.self_sensing else SenseSettings())
     except ValueError as error:
         raise UsageError(str(error)) from None
     print(f"{args.kind} at {params.load.force_n:g} N, ambient {params.environment.ambient_c:g} "
@@ -100,7 +109,8 @@ def command_program_graph(args: argparse.Namespace, out: Path) -> int:
     run = ProgramRun(args.kind, args.load, args.saturation_duty, args.hold_scale,
                      args.curves or FORC_CURVES, args.driver, args.port,
                      30.0 if args.rate_factor is None else args.rate_factor, args.ambient,
-                     Path(args.params) if args.params else None)
+                     Path(args.params) if args.params else None,
+                     self_sensing=args.self_sensing)
     if args.resume is not None:
         run = resumed_run(run, Path(args.resume))
     try:

@@ -24,6 +24,7 @@ from tentacle_bag import BagError, SampleWriter, finish_bag, set_aside
 from tentacle_control.identification_schedules import (FORC_CURVES, Hold, Playback,
                                                        counts_from_s, program_holds,
                                                        program_slice, temperature_holds)
+from tentacle_driver.protocol import SenseSettings, wire_resistance
 from tentacle_driver.virtual_firmware import (VirtualFirmware, bench_firmware,
                                               play_program, step_bench)
 from tentacle_model.bench import (SATURATION_DUTY, BenchParams, BenchPlant,
@@ -57,12 +58,19 @@ def run_program(firmware: VirtualFirmware, program: DutyProgram, recorder: Sampl
         progress(label, elapsed[0] / total)
         elapsed[0] += next(holds)[1]
         command[0] = duty
-    for sample in play_program(firmware, program, hold):
+    for sample in play_program(firmware, program, hold, lambda name, fields: record_frame(
+            recorder, name, fields)):
         recorder.sample(firmware.plant, command[0], sample)
         command[0] = None
         if on_sample is not None:
             on_sample(firmware.plant)
     progress(label, 1.0)
+
+
+def record_frame(recorder: SampleWriter, name: str, fields: dict) -> None:
+    """Write a firmware frame that a driver publishes besides the samples (RESISTANCE)."""
+    if name == "resistance":
+        recorder.resistance(fields["t_us"] * 1e-6, *wire_resistance(fields))
 
 
 def run_temperature_grid(firmware: VirtualFirmware, recorder: SampleWriter, label: str,
@@ -78,7 +86,8 @@ def run_temperature_grid(firmware: VirtualFirmware, recorder: SampleWriter, labe
         duty = playback.step(n * period, sample.thermocouple_c)
         if duty is None:
             break
-        sample = step_bench(firmware, duty)
+        sample = step_bench(firmware, duty, lambda name, fields: record_frame(
+            recorder, name, fields))
         recorder.sample(plant, duty, sample)
         target = playback.holds[playback.hold_index].target_c
         if target is not None:
@@ -107,7 +116,8 @@ def run_experiment(name: str, params: BenchParams, out: Path,
                    saturation_duty: float = SATURATION_DUTY,
                    hold_scale: float = 1.0, *, curves: int = FORC_CURVES,
                    start_at_s: float = 0.0, stop_at_s: float | None = None,
-                   campaign: str = "", plant: BenchPlant | None = None) -> ExperimentResult:
+                   campaign: str = "", plant: BenchPlant | None = None,
+                   sense: SenseSettings = SenseSettings()) -> ExperimentResult:
     """
     Run experiment ``name`` into the bag directory ``out`` (created; must not exist).
 
@@ -118,7 +128,8 @@ def run_experiment(name: str, params: BenchParams, out: Path,
     program, as a campaign cut and resumed records it; ``campaign`` names the campaign it belongs
     to (default: a new one); ``plant``: the plant to play it on (default: a fresh one of
     ``params``), so that a resumed piece continues on the spring and battery the cut one left.
-    A piece that stops early is marked unfinished.
+    A piece that stops early is marked unfinished. ``sense``: the firmware's self-sensing, as the
+    drivers' self_sensing sets it (the bag then has /bench/resistance).
     """
     holds = program_holds(name, saturation_duty, hold_scale, curves=curves)
     piece = program_slice(holds, start_at_s, stop_at_s)
@@ -136,8 +147,8 @@ def run_experiment(name: str, params: BenchParams, out: Path,
                       "tentacle_driver.virtual_firmware)",
             "finished": False}
     plant = BenchPlant(params) if plant is None else plant
-    firmware = bench_firmware(plant)
-    recorder = SampleWriter(partial, info)
+    firmware = bench_firmware(plant, sense=sense)
+    recorder = SampleWriter(partial, info, self_sensing=sense.enabled)
     notes: dict = {}
     try:
         program = None if name == "forc-temperature" else [(h.duty, h.seconds) for h in piece]

@@ -61,6 +61,7 @@ class ProgramRun:
     overheat_c: float = 80.0
     lockstep_wait_s: float = 0.05
     load_profile: str | None = None  # serial_driver_spec's: a program holds its load
+    self_sensing: bool = False  # the driver's: /bench/resistance recorded too
     # a resumed campaign (campaign_pieces.resume_of): where this piece starts, and whose it is
     start_s: float = 0.0
     campaign: str = ""
@@ -180,6 +181,8 @@ def run_program_graph(run: ProgramRun, out: Path, *,
         driver_params["ambient_c"] = run.ambient_c
     if run.plant_params is not None:
         driver_params["params_file"] = str(run.plant_params)
+    if run.self_sensing:
+        driver_params["self_sensing"] = True
     device = None
     client: ProgramClient | None = None
     handle = None

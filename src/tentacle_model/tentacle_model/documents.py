@@ -91,6 +91,24 @@ def read_json(path: str | Path, error: type[Exception], what: str) -> Any:
     return data
 
 
+def read_document(path: str | Path, error: type[Exception], what: str, file_format: str,
+                  versions: tuple[int, ...], remedy: str) -> dict:
+    """
+    Read a JSON document of ``file_format`` in one of ``versions``; else ``error`` saying so.
+
+    The one check of every file the stack writes (models, calibrations): that it is an object of
+    its format, in a version this build reads; ``remedy`` says how to make a current one.
+    """
+    path = Path(path)
+    data = read_json(path, error, what)
+    if not isinstance(data, dict) or data.get("format") != file_format:
+        raise error(f"{path}: not a {file_format} file")
+    if data.get("version") not in versions:
+        raise error(f"{path}: {what} version {data.get('version')} is not supported (this build "
+                    f"reads {', '.join(map(str, versions))}; {remedy})")
+    return data
+
+
 def check_json(path: Path, data: Any, error: type[Exception]) -> None:
     """
     Refuse a document nested too deep or holding too large a number.

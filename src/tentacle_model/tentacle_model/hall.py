@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .documents import read_json, read_text, virtual_or_named
+from .documents import read_document, read_text, virtual_or_named
 from .outputs import write_text
 from .parameters import ParameterError, bounded
 from .topics import TENTACLE_AXES
@@ -111,10 +111,8 @@ class HallCalibration:
     @classmethod
     def load(cls, path: str | Path | None = None) -> "HallCalibration":
         path = Path(path) if path else DEFAULT_HALL_CALIBRATION
-        data = read_json(path, ParameterError, "Hall calibration")
-        if not isinstance(data, dict) or data.get("format") != CALIBRATION_FORMAT \
-                or data.get("version") != 1:
-            raise ParameterError(f"{path}: not a {CALIBRATION_FORMAT} file of version 1")
+        data = read_document(path, ParameterError, "Hall calibration", CALIBRATION_FORMAT, (1,),
+                             "re-run ./tentacle calibrate-hall")
         sensors = data.get("sensors", {})
         if not isinstance(sensors, dict):
             raise ParameterError(f"{path}: 'sensors' must be an object of axis -> coefficients")

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .documents import read_json
+from .documents import read_document
 from .hysteresis import (FILE_FORMAT, FILE_VERSION, MODEL_INPUTS, DualPreisachModel, ModelError,
                          PreisachModel,
                          Provenance)
@@ -82,12 +82,8 @@ def load_model(path: str | Path) -> PreisachModel:
     path = Path(path)
     if not path.exists():
         raise ModelError(f"{path}: model file not found")
-    data = read_json(path, ModelError, "model file")
-    if not isinstance(data, dict) or data.get("format") != FILE_FORMAT:
-        raise ModelError(f"{path}: not a {FILE_FORMAT} file")
-    if data.get("version") != FILE_VERSION:
-        raise ModelError(f"{path}: model file version {data.get('version')} is not supported "
-                         f"(this tentacle reads version {FILE_VERSION})")
+    data = read_document(path, ModelError, "model file", FILE_FORMAT, (FILE_VERSION,),
+                         "re-run ./tentacle identify")
     kind = data.get("kind")
     if kind not in ("preisach", "dual"):
         raise ModelError(f"{path}: unknown model kind {kind!r}")

@@ -93,7 +93,7 @@ class SpringParams:
 
     def resistance_ohm(self, martensite_fraction, temperature_c):
         """
-        The wire's resistance R = rho L / A (thesis eq. 2.1), elementwise.
+        Return the wire's resistance R = rho L / A (thesis eq. 2.1), elementwise.
 
         For a coil spring L and A are the wire's own and stay put: the coil extends by twisting
         its wire, whose length does not change (the axial strain of eq. 2.1's L is a straight

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .documents import read_json
+from .documents import read_document
 from .outputs import write_text
 
 THERMAL_FORMAT = "tentacle-thermal"
@@ -119,14 +119,9 @@ class ThermalModel:
     @classmethod
     def load(cls, path: str | Path) -> "ThermalModel":
         path = Path(path)
-        data = read_json(path, ThermalModelError, "thermal model")
-        if not isinstance(data, dict) or data.get("format") != THERMAL_FORMAT:
-            raise ThermalModelError(f"{path}: not a {THERMAL_FORMAT} file")
-        version = data.get("version")
-        if version not in READABLE_VERSIONS:
-            raise ThermalModelError(f"{path}: version {version} (this build reads "
-                                    f"{', '.join(map(str, READABLE_VERSIONS))}; re-run ./tentacle "
-                                    "identify-thermal)")
+        data = read_document(path, ThermalModelError, "thermal model", THERMAL_FORMAT,
+                             READABLE_VERSIONS, "re-run ./tentacle identify-thermal")
+        version = data["version"]
         names = [("a_w_per_k_m", float), ("b_w_per_k", float), ("ambient_c", float),
                  ("rmse_c", float), ("points", int), ("heat_capacity_j_k", float),
                  ("sensor_time_constant_s", float), ("dynamic_rmse_c", float),

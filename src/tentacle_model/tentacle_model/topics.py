@@ -43,6 +43,8 @@ BENCH_FORC_POINT = "/bench/forc_point"
 # tentacle_msgs/WireResistance: the heater's resistance in the PWM's on-phase (driver parameter
 # self_sensing), one per sample period that had enough on-phase samples (sensor-data QoS)
 BENCH_RESISTANCE = "/bench/resistance"
+# tentacle_msgs/Strain: self_sensing_estimator's strain from that resistance (no encoder in it)
+BENCH_STRAIN_SELF_SENSED = "/bench/strain_self_sensed"
 # Lockstep (the virtual plant faster than real time only): a controller that takes a sample and
 # sends no command for it says so here (std_msgs/Header: the sample's stamp, frame_id = the node's
 # name), so that mock_driver sends the next sample once every controller has answered this one.
@@ -88,6 +90,7 @@ BENCH_TOPICS: dict[str, str] = {
     BENCH_LOAD_FORCE: "std_msgs/msg/Float64",
     BENCH_FORC_POINT: "tentacle_msgs/msg/ForcPoint",
     BENCH_RESISTANCE: "tentacle_msgs/msg/WireResistance",
+    BENCH_STRAIN_SELF_SENSED: "tentacle_msgs/msg/Strain",
     DUTY_CYCLE: "tentacle_msgs/msg/DutyCycle",
     DUTY_CYCLE_APPLIED: "tentacle_msgs/msg/DutyCycle",
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",

@@ -1,0 +1,124 @@
+"""
+self_sensing_estimator: the bench spring's strain from its own resistance, no encoder in it.
+
+Takes the driver's /bench/resistance (its ``self_sensing`` on), the thermocouple
+(/bench/temperature) and the applied duty (/duty_cycle/applied, one per firmware sample), and
+publishes, at every sample and with its stamp, the strain that ``model_file``
+(``./tentacle identify-self-sensing``) gives for the filtered resistance at the load
+(``load_n``, or the ODrive profile's /bench/load_force when ``follow_load_force``) on
+/bench/strain_self_sensed: the type of the encoder's /bench/strain, so a bench controller takes
+either (its ``feedback`` parameter), and the encoder is left to score the run. A thin adapter
+around ``tentacle_model.self_sensing.SelfSensingEstimator``; the circuit's drift is learnt on
+cold rests (``circuit_zero``) and reported on /diagnostics with the estimator's state.
+"""
+
+from __future__ import annotations
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.node import Node
+from sensor_msgs.msg import Temperature
+from std_msgs.msg import Float64
+from tentacle_msgs.msg import DutyCycle, Strain, WireResistance
+
+from tentacle_model import topics
+from tentacle_model.self_sensing import (ESTIMATOR_TIME_CONSTANT_S, SelfSensingError,
+                                         SelfSensingEstimator, SelfSensingModel)
+from tentacle_ros import node_support as ns
+
+
+# logged once its subscriptions exist; a runner waits for the line
+ESTIMATOR_READY_MESSAGE = "self_sensing_estimator: listening"
+
+
+class SelfSensingEstimatorNode(Node):
+    def __init__(self) -> None:
+        super().__init__("self_sensing_estimator")
+        model_file = ns.declare(self, "model_file", "",
+                                "the self-sensing model (identify-self-sensing's JSON); required",
+                                read_only=True)
+        load_n = ns.declare(self, "load_n", 2.5, "the spring's load, N", read_only=True,
+                            low=0.01, high=100.0)
+        follow = ns.declare(self, "follow_load_force", False,
+                            "take the load from /bench/load_force (an ODrive load profile) "
+                            "instead of load_n", read_only=True)
+        time_constant_s = ns.declare(self, "filter_time_constant_s", ESTIMATOR_TIME_CONSTANT_S,
+                                     "smoothing of the per-sample resistance (inverse-variance "
+                                     "weights), s", read_only=True, low=0.001, high=10.0)
+        circuit_zero = ns.declare(self, "circuit_zero", True,
+                                  "learn the circuit's resistance drift on cold rests (duty 0 "
+                                  "for 30 s, the spring cold)", read_only=True)
+        if not model_file:
+            raise ValueError("parameter 'model_file' is required (./tentacle "
+                             "identify-self-sensing writes one)")
+        try:
+            model = SelfSensingModel.load(model_file)
+        except SelfSensingError as error:
+            raise ValueError(str(error)) from None
+        self.estimator = SelfSensingEstimator(model, load_n, time_constant_s, circuit_zero)
+        self.duty = 0.0
+        self.published = 0
+        self.pub_strain = self.create_publisher(Strain,
+                                                topics.local(topics.BENCH_STRAIN_SELF_SENSED),
+                                                ns.SENSOR_QOS)
+        self.pub_diagnostics = self.create_publisher(DiagnosticArray,
+                                                     topics.local(topics.DIAGNOSTICS), 10)
+        self.create_subscription(WireResistance, topics.local(topics.BENCH_RESISTANCE),
+                                 self.on_resistance, ns.EVERY_SAMPLE_QOS)
+        self.create_subscription(Temperature, topics.local(topics.BENCH_TEMPERATURE),
+                                 self.on_temperature, ns.SENSOR_QOS)
+        self.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE_APPLIED),
+                                 self.on_applied, ns.EVERY_SAMPLE_QOS)
+        if follow:
+            self.create_subscription(Float64, topics.local(topics.BENCH_LOAD_FORCE),
+                                     self.on_load, ns.REFERENCE_QOS)
+        ns.steady_timer(self, 1.0, self.publish_diagnostics)
+        self.get_logger().info(f"{ESTIMATOR_READY_MESSAGE} ({model_file}, {load_n:g} N"
+                               f"{', following /bench/load_force' if follow else ''})")
+
+    def on_resistance(self, msg: WireResistance) -> None:
+        self.estimator.observe_resistance(ns.stamp_seconds(msg.header.stamp), msg.resistance,
+                                          msg.variance, self.duty)
+
+    def on_temperature(self, msg: Temperature) -> None:
+        self.estimator.observe_temperature(msg.temperature)
+
+    def on_load(self, msg: Float64) -> None:
+        if math.isfinite(msg.data) and msg.data > 0.0:
+            self.estimator.set_load(msg.data)
+
+    def on_applied(self, msg: DutyCycle) -> None:
+        """One firmware sample: publish its strain, stamped as the sample."""
+        if msg.duty:
+            self.duty = float(msg.duty[0])
+        strain = self.estimator.strain()
+        if strain is None:
+            return
+        out = Strain(strain=strain, displacement_m=math.nan)  # the resistance gives no u(x)
+        out.header.stamp = msg.header.stamp
+        out.header.frame_id = "self_sensing"
+        self.pub_strain.publish(out)
+        self.published += 1
+
+    def publish_diagnostics(self) -> None:
+        e = self.estimator
+        zero = e.zero
+        level = DiagnosticStatus.OK if e.resistances else DiagnosticStatus.WARN
+        message = "estimating" if e.resistances else \
+            "no /bench/resistance yet (is the driver's self_sensing on?)"
+        ns.publish_diagnostics(self, self.pub_diagnostics, "self_sensing_estimator", level,
+                               message,
+                               {"resistance_ohm": f"{e.filter.value:.5f}",
+                                "load_n": f"{e.load_n:g}",
+                                "circuit_offset_ohm": f"{e.offset_ohm:+.5f}",
+                                "circuit_zero_learnt": bool(zero is not None and zero.learnt),
+                                "estimates_published": self.published})
+
+
+def main(args: list[str] | None = None) -> int:
+    return ns.spin_node(SelfSensingEstimatorNode, "self_sensing_estimator", args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
