@@ -2,7 +2,8 @@
 self_sensing_estimator: the bench spring's strain from its own resistance, no encoder in it.
 
 Takes the driver's /bench/resistance (its ``self_sensing`` on), the thermocouple
-(/bench/temperature) and the applied duty (/duty_cycle/applied, one per firmware sample), and
+(/bench/temperature), the heater's power (/bench/power: how fast the phase may move, which opens
+the resistance filter) and the applied duty (/duty_cycle/applied, one per firmware sample), and
 publishes, at every sample and with its stamp, the strain that ``model_file``
 (``./tentacle identify-self-sensing``) gives for the filtered resistance at the load
 (``load_n``, or the ODrive profile's /bench/load_force when ``follow_load_force``) on
@@ -18,13 +19,12 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
-from sensor_msgs.msg import Temperature
+from sensor_msgs.msg import BatteryState, Temperature
 from std_msgs.msg import Float64
 from tentacle_msgs.msg import DutyCycle, Strain, WireResistance
 
 from tentacle_model import topics
-from tentacle_model.self_sensing import (ESTIMATOR_TIME_CONSTANT_S, SelfSensingError,
-                                         SelfSensingEstimator, SelfSensingModel)
+from tentacle_model.self_sensing import SelfSensingError, SelfSensingEstimator, SelfSensingModel
 from tentacle_ros import node_support as ns
 
 
@@ -43,9 +43,10 @@ class SelfSensingEstimatorNode(Node):
         follow = ns.declare(self, "follow_load_force", False,
                             "take the load from /bench/load_force (an ODrive load profile) "
                             "instead of load_n", read_only=True)
-        time_constant_s = ns.declare(self, "filter_time_constant_s", ESTIMATOR_TIME_CONSTANT_S,
-                                     "smoothing of the per-sample resistance (inverse-variance "
-                                     "weights), s", read_only=True, low=0.001, high=10.0)
+        process_noise = ns.declare(self, "process_noise_ohm2_per_s", 0.0,
+                                   "the resistance filter's random walk, ohm^2/s (0: the "
+                                   "model's, which its identification chose)", read_only=True,
+                                   low=0.0, high=1.0)
         circuit_zero = ns.declare(self, "circuit_zero", True,
                                   "learn the circuit's resistance drift on cold rests (duty 0 "
                                   "for 30 s, the spring cold)", read_only=True)
@@ -56,7 +57,8 @@ class SelfSensingEstimatorNode(Node):
             model = SelfSensingModel.load(model_file)
         except SelfSensingError as error:
             raise ValueError(str(error)) from None
-        self.estimator = SelfSensingEstimator(model, load_n, time_constant_s, circuit_zero)
+        self.estimator = SelfSensingEstimator(model, load_n, circuit_zero,
+                                              process_noise or None)
         self.duty = 0.0
         self.published = 0
         self.pub_strain = self.create_publisher(Strain,
@@ -68,6 +70,8 @@ class SelfSensingEstimatorNode(Node):
                                  self.on_resistance, ns.EVERY_SAMPLE_QOS)
         self.create_subscription(Temperature, topics.local(topics.BENCH_TEMPERATURE),
                                  self.on_temperature, ns.SENSOR_QOS)
+        self.create_subscription(BatteryState, topics.local(topics.BENCH_POWER), self.on_power,
+                                 ns.SENSOR_QOS)
         self.create_subscription(DutyCycle, topics.local(topics.DUTY_CYCLE_APPLIED),
                                  self.on_applied, ns.EVERY_SAMPLE_QOS)
         if follow:
@@ -83,6 +87,9 @@ class SelfSensingEstimatorNode(Node):
 
     def on_temperature(self, msg: Temperature) -> None:
         self.estimator.observe_temperature(msg.temperature)
+
+    def on_power(self, msg: BatteryState) -> None:
+        self.estimator.observe_power(msg.voltage * topics.heater_current_a(msg.current))
 
     def on_load(self, msg: Float64) -> None:
         if math.isfinite(msg.data) and msg.data > 0.0:

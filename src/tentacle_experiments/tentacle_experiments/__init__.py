@@ -19,7 +19,8 @@ What other packages, the benchmarks and the tests may import is named here.
 
 from .bag_identification import (DEFAULT_METHOD, METHODS, estimated_input,
                                  identify, identify_histories, load_data, read_histories)
-from .bag_self_sensing import ResistanceSeries, identify_self_sensing, read_resistance, score
+from .bag_self_sensing import (ResistanceSeries, estimate, identify_self_sensing,
+                               read_resistance, score)
 from .bag_thermal import identify_thermal
 from .bench_graph_run import LinkOutage, run_bench
 from .bench_inprocess import run_bench_inprocess
@@ -50,7 +51,8 @@ from .tentacle_results import (LATENCY_BAR_P99_MS, LEAD_S, TentacleRun,
 
 __all__ = [
     "ACCURACY_BARS_PCT", "BenchRun", "ResistanceSeries", "identify_self_sensing",
-    "read_resistance", "score", "DEFAULT_METHOD", "EXPERIMENTS", "Experiment", "FAULTS",
+    "read_resistance", "score", "estimate", "DEFAULT_METHOD", "EXPERIMENTS", "Experiment",
+    "FAULTS",
     "IDENTIFICATION_LOADS", "ProgramResult", "ProgramRun", "run_program_graph",
     "LATENCY_BAR_P99_MS", "LEAD_S", "LateCommands", "LinkOutage",
     "METHODS",

@@ -18,9 +18,11 @@ import numpy as np
 
 from tentacle_bag import BagError
 from tentacle_model import topics
-from tentacle_model.self_sensing import (ESTIMATOR_TIME_CONSTANT_S, ResistanceFilter,
-                                         SelfSensingError, SelfSensingModel, cold_rest_mask,
-                                         fit_load)
+from tentacle_model.self_sensing import (PROCESS_NOISE_GRID_OHM2_PER_S, PhaseRate,
+                                         SelfSensingError, SelfSensingEstimator,
+                                         SelfSensingModel, cold_rest_mask, filtered, fit_load,
+                                         phase_rate_of)
+from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel, ThermalModelError
 
 from .bag_identification import find_bags_with_loads, load_data
 
@@ -37,17 +39,25 @@ class ResistanceSeries:
     strain: np.ndarray
     temperature_c: np.ndarray
     duty: np.ndarray
+    power_w: np.ndarray  # the bench's battery voltage times its current (NaN: not recorded)
 
-    def filtered_ohm(self, time_constant_s: float = ESTIMATOR_TIME_CONSTANT_S) -> np.ndarray:
-        """Return the resistance as the estimator node sees it (``ResistanceFilter``)."""
-        f = ResistanceFilter(time_constant_s)
-        return np.array([f.add(t, r, v) for t, r, v in zip(self.time_s, self.resistance_ohm,
-                                                           self.variance_ohm2)])
+    def rates(self, model_rate: PhaseRate | None) -> np.ndarray:
+        """Return how fast R may move at each estimate (``PhaseRate``; 0 without one)."""
+        if model_rate is None:
+            return np.zeros(self.time_s.shape)
+        pairs = zip(self.power_w, self.temperature_c)
+        return np.array([model_rate.ohm_per_s(p, t) for p, t in pairs])
+
+    def filtered_ohm(self, process_noise_ohm2_per_s: float,
+                     rate: PhaseRate | None = None) -> np.ndarray:
+        """Return the resistance as the estimator node filters it (``ResistanceFilter``)."""
+        return filtered(self.time_s, self.resistance_ohm, self.variance_ohm2,
+                        process_noise_ohm2_per_s, self.rates(rate))
 
 
 def read_resistance(bag: Path, load_n: float | None = None) -> ResistanceSeries:
     """Read one bag's /bench/resistance on its samples; refused with the bag named."""
-    data, extra = load_data(bag, load_n, [topics.BENCH_RESISTANCE])
+    data, extra = load_data(bag, load_n, [topics.BENCH_RESISTANCE, topics.BENCH_POWER])
     series = extra["series"].get(topics.BENCH_RESISTANCE)
     if series is None or not series.messages:
         raise SelfSensingError(f"{bag}: no /bench/resistance (record with the driver's "
@@ -60,10 +70,16 @@ def read_resistance(bag: Path, load_n: float | None = None) -> ResistanceSeries:
     if not on_sample.any():
         raise SelfSensingError(f"{bag}: no /bench/resistance stamp falls on a sample's")
     pick = nearest[on_sample]
+    power = extra["series"].get(topics.BENCH_POWER)
+    if power is not None and power.messages:
+        watts = power.values("voltage") * np.abs(power.values("current"))
+        power_w = np.interp(t[on_sample], power.time_since_s(data.origin_ns), watts)
+    else:
+        power_w = np.full(pick.shape, np.nan)
     return ResistanceSeries(str(bag), data.load_n, t[on_sample],
                             series.values("resistance")[on_sample],
                             series.values("variance")[on_sample], data.strain[pick],
-                            data.temperature_c[pick], data.duty[pick])
+                            data.temperature_c[pick], data.duty[pick], power_w)
 
 
 def read_all(paths: list[str]) -> list[ResistanceSeries]:
@@ -75,34 +91,74 @@ def read_all(paths: list[str]) -> list[ResistanceSeries]:
 
 
 def identify_self_sensing(paths: list[str], *, temperature_input: bool = True,
-                          filtered: bool = True) -> SelfSensingModel:
+                          thermal_model: str | Path | None = None) -> SelfSensingModel:
     """
     Fit one strain-from-resistance per load over the bags under ``paths``.
 
-    ``filtered``: fit on the resistance as the estimator filters it (what it will see), else on
-    the firmware's raw estimates.
+    The fit is on the resistance as the estimator will filter it: opened by the phase's rate
+    (``PhaseRate`` from ``thermal_model``, the spring's identify-thermal file, default the shipped
+    one) and otherwise a random walk whose process noise is the one of
+    ``PROCESS_NOISE_GRID_OHM2_PER_S`` under which these bags fit best (summed squared residual over
+    every load): the same bags choose it, none held out.
     """
     runs = read_all(paths)
+    try:
+        thermal = ThermalModel.load(thermal_model or DEFAULT_THERMAL_MODEL)
+    except ThermalModelError as error:
+        raise SelfSensingError(str(error)) from None
+    everything = np.concatenate([run.resistance_ohm for run in runs])
+    rate = phase_rate_of(thermal, float(np.percentile(everything, 99.5)
+                                        - np.percentile(everything, 0.5)))
     by_load: dict[float, list[ResistanceSeries]] = {}
     for run in runs:
         by_load.setdefault(run.load_n, []).append(run)
-    fits = []
-    for load, group in sorted(by_load.items()):
-        def joined(values) -> np.ndarray:
-            return np.concatenate([values(run) for run in group])
-        resistance = joined(lambda run: run.filtered_ohm() if filtered else run.resistance_ohm)
-        rest = joined(lambda run: cold_rest_mask(run.time_s, run.duty, run.temperature_c))
-        fits.append(fit_load(load, resistance, joined(lambda run: run.temperature_c),
-                             joined(lambda run: run.strain), rest,
-                             temperature_input=temperature_input,
-                             where=", ".join(run.bag for run in group)))
-    return SelfSensingModel(tuple(fits), temperature_input, tuple(run.bag for run in runs))
+
+    def fits_under(noise: float) -> list:
+        fits = []
+        for load, group in sorted(by_load.items()):
+            def joined(values) -> np.ndarray:
+                return np.concatenate([values(run) for run in group])
+            rest = joined(lambda run: cold_rest_mask(run.time_s, run.duty, run.temperature_c))
+            fits.append(fit_load(load, joined(lambda run: run.filtered_ohm(noise, rate)),
+                                 joined(lambda run: run.temperature_c),
+                                 joined(lambda run: run.strain), rest,
+                                 temperature_input=temperature_input,
+                                 where=", ".join(run.bag for run in group)))
+        return fits
+    trials = {noise: fits_under(noise) for noise in PROCESS_NOISE_GRID_OHM2_PER_S}
+    best = min(trials, key=lambda noise: sum(f.rmse ** 2 * f.samples for f in trials[noise]))
+    return SelfSensingModel(tuple(trials[best]), temperature_input, best, rate,
+                            tuple(run.bag for run in runs))
 
 
-def score(model: SelfSensingModel, run: ResistanceSeries, stroke: float,
-          offset_ohm: float = 0.0) -> dict[str, float]:
-    """RMSE and max error of ``model`` on ``run`` against its encoder, in % of ``stroke``."""
-    estimate = model.strain(run.filtered_ohm(), run.temperature_c, run.load_n, offset_ohm)
-    error = estimate - run.strain
+def estimate(model: SelfSensingModel, run: ResistanceSeries, *,
+             circuit_zero: bool = True) -> np.ndarray:
+    """
+    Return the strain self_sensing_estimator publishes along ``run``, estimate by estimate.
+
+    The node's own ``SelfSensingEstimator`` replayed: each estimate's sample temperature, then
+    its resistance, then the strain; ``circuit_zero``: the circuit's drift learnt on cold rests.
+    """
+    estimator = SelfSensingEstimator(model, run.load_n, circuit_zero)
+    out = np.empty(run.time_s.shape)
+    for k in range(run.time_s.size):
+        estimator.observe_temperature(float(run.temperature_c[k]))
+        estimator.observe_power(float(run.power_w[k]))
+        estimator.observe_resistance(float(run.time_s[k]), float(run.resistance_ohm[k]),
+                                     float(run.variance_ohm2[k]), float(run.duty[k]))
+        value = estimator.strain()
+        out[k] = np.nan if value is None else value
+    return out
+
+
+def score(model: SelfSensingModel, run: ResistanceSeries, stroke: float, *,
+          circuit_zero: bool = True, after_s: float = 0.0) -> dict[str, float]:
+    """
+    Return ``model``'s RMSE and max error on ``run`` against its encoder, in % of ``stroke``.
+
+    As the estimator node would have published it (``estimate``), from ``after_s`` into the run.
+    """
+    error = estimate(model, run, circuit_zero=circuit_zero) - run.strain
+    error = error[(run.time_s - run.time_s[0] >= after_s) & np.isfinite(error)]
     return {"rmse_pct": float(100.0 * np.sqrt(np.mean(error ** 2)) / stroke),
             "max_pct": float(100.0 * np.max(np.abs(error)) / stroke)}

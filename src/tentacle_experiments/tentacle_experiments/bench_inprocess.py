@@ -53,8 +53,7 @@ from tentacle_model.hysteresis import PreisachModel
 from tentacle_model.model_files import load_model
 from tentacle_model.outputs import write_text
 from tentacle_model.parameters import with_overrides
-from tentacle_model.self_sensing import (ESTIMATOR_TIME_CONSTANT_S, SelfSensingEstimator,
-                                         SelfSensingModel)
+from tentacle_model.self_sensing import SelfSensingEstimator, SelfSensingModel
 from tentacle_model.topics import BENCH_STRAIN_SELF_SENSED, BENCH_TOPICS
 
 from .bench_results import (NEEDS_MODEL, BenchRun,
@@ -156,7 +155,7 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
     plant = BenchPlant(params)
     thermal = driver_thermal_model(str(driver.get("thermal_model_file", "")), virtual_plant=True)
     estimator = None if run.self_sensing_model is None else SelfSensingEstimator(
-        SelfSensingModel.load(run.self_sensing_model), run.load_n, ESTIMATOR_TIME_CONSTANT_S)
+        SelfSensingModel.load(run.self_sensing_model), run.load_n)
     sense = SenseSettings(True, float(driver.get("sense_pulse_period_s", SENSE_PULSE_PERIOD_S))) \
         if estimator is not None else SenseSettings()
     firmware = bench_firmware(plant, guard.duty_max[channel], run.overheat_c, thermal=thermal,
@@ -223,6 +222,7 @@ def run_bench_inprocess(run: BenchRun, out_dir: Path) -> dict:
             strain = plant.geometry.strain(sample.encoder_counts)
             if estimator is not None:
                 applied[0] = sample.duty
+                estimator.observe_power(sample.battery_v * sample.current_a)
                 if math.isfinite(sample.thermocouple_c):
                     estimator.observe_temperature(sample.thermocouple_c)
                 sensed = estimator.strain()

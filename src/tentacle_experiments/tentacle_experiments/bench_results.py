@@ -27,7 +27,7 @@ from .link_report import driver_values, loop_latency
 
 REQUIRED_TOPICS = ["/bench/strain", "/bench/temperature", "/bench/strain_reference", "/duty_cycle"]
 STATUS_TOPIC = topics.BENCH_CONTROLLER_STATUS
-OPTIONAL_TOPICS = ["/duty_cycle/applied", STATUS_TOPIC]
+OPTIONAL_TOPICS = ["/duty_cycle/applied", STATUS_TOPIC, topics.BENCH_STRAIN_SELF_SENSED]
 
 
 @dataclass(frozen=True)
@@ -128,6 +128,10 @@ def bench_series(bag_dir: Path) -> dict[str, np.ndarray]:
     if applied is not None:
         out["duty_t"] = applied.time_s
         out["duty"] = first_duty(applied, math.nan)
+    sensed = series.get(topics.BENCH_STRAIN_SELF_SENSED)
+    if sensed is not None and sensed.messages:  # a run closed on the resistance
+        out["sensed_t"] = sensed.time_s
+        out["sensed"] = sensed.values("strain")
     return out
 
 
@@ -257,7 +261,11 @@ def plot_bench(s: dict[str, np.ndarray], png: Path, title: str,
 
     t0 = s["reference_t"][0]
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True, height_ratios=[3, 1.4, 1])
-    axes[0].plot(s["strain_t"] - t0, s["strain"], color="tab:blue", label="measured strain")
+    if "sensed" in s:  # under the encoder's line, which scores the run
+        axes[0].plot(s["sensed_t"] - t0, s["sensed"], color="tab:green", linewidth=0.8,
+                     label="self-sensed (from R), the feedback")
+    axes[0].plot(s["strain_t"] - t0, s["strain"], color="tab:blue",
+                 label="measured strain" + (" (encoder)" if "sensed" in s else ""))
     axes[0].step(s["reference_t"] - t0, s["reference"], where="post", color="tab:orange",
                  linestyle="--",
                  label="reference")

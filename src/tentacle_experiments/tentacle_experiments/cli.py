@@ -266,6 +266,9 @@ def build_parser() -> argparse.ArgumentParser:
                          help="bag directories or folders of them (BAG:LOAD gives a load)")
     sensing.add_argument("--no-temperature", action="store_true",
                          help="fit on the resistance alone (a bench without a thermocouple)")
+    sensing.add_argument("--thermal-model", default=None, metavar="FILE",
+                         help="the spring's identify-thermal model: how fast its phase can move "
+                              "(default: the shipped one, made on the virtual bench)")
     sensing.add_argument("--out", required=True, help="model file to write (JSON)")
     sensing.add_argument("--force", action="store_true", help="replace an existing --out file")
     sensing.set_defaults(func=command_identify_self_sensing)

@@ -32,12 +32,18 @@ def model_stroke(model: SelfSensingModel, load_n: float) -> float:
 def command_identify_self_sensing(args: argparse.Namespace) -> int:
     out = check_output(args.out, force=args.force)
     try:
-        model = identify_self_sensing(args.bags, temperature_input=not args.no_temperature)
+        model = identify_self_sensing(args.bags, temperature_input=not args.no_temperature,
+                                      thermal_model=args.thermal_model)
     except SelfSensingError as error:
         raise UsageError(str(error)) from None
     model.save(out)
+    rate = model.phase_rate
     print(f"self-sensing model from {len(model.bags)} bag(s): strain = c0 + c1 R"
-          + (" + c2 T" if model.temperature_input else "") + f" -> {out}", file=sys.stderr)
+          + (" + c2 T" if model.temperature_input else "") + "; resistance filter: random walk "
+          f"{model.process_noise_ohm2_per_s:g} ohm^2/s"
+          + (f", opened by the phase's rate ({rate.span_ohm * 1e3:.0f} mOhm over "
+             f"{rate.latent_energy_j:.1f} J of latent heat)" if rate else "")
+          + f" -> {out}", file=sys.stderr)
     for fit in model.fits:
         stroke = model_stroke(model, fit.load_n)
         c0, c1, c2 = fit.coefficients

@@ -13,7 +13,9 @@ temperature, so to first order
 with T the thermocouple's reading: the temperature term takes out the phases' coefficients (a
 fit without it, ``temperature_input`` False, is what a bench without a thermocouple has).
 ``SelfSensingModel`` keeps one such least-squares fit per load, interpolated linearly in the load
-between them, and each load's cold reference: saturated martensite at rest, R against T. The
+between them, each load's cold reference (saturated martensite at rest, R against T) and the
+process noise of ``ResistanceFilter``, the Kalman filter that the estimator runs on the firmware's
+per-period estimates. The
 circuit's resistance drifts (contacts, the room's temperature: copper's 0.39 %/K) and shifts R
 whole; ``CircuitZero`` learns that offset against the cold reference whenever the spring has
 rested cold, as ``thermal_identification.CurrentZero`` learns the current sensor's zero.
@@ -35,6 +37,7 @@ import numpy as np
 
 from .documents import read_document
 from .outputs import write_text
+from .thermal import ThermalModel
 
 SELF_SENSING_FORMAT = "tentacle-self-sensing"
 SELF_SENSING_VERSION = 1
@@ -46,9 +49,10 @@ MIN_VARIANCE_OHM2 = 1e-8
 # estimates come from the sensing pulses (2 Hz at the drivers' default period), so
 # REST_ESTIMATES of them are 10 s of rest, and CircuitZero averages the last REST_AVERAGED.
 REST_S = 30.0
-# The estimator's default smoothing: about ten sample periods, so that a low duty's few on-phase
-# pairs per period average out, against the spring's seconds of thermal time.
-ESTIMATOR_TIME_CONSTANT_S = 0.25
+# The resistance filter's process noise (a random walk, ohm^2/s): identify-self-sensing picks
+# the one of these whose filtered resistance fits its own bags' strain best (a heating that
+# crosses the stroke in 2 s asks for a fast filter, a low duty's few on-phase pairs a slow one).
+PROCESS_NOISE_GRID_OHM2_PER_S = (1e-6, 3e-6, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3)
 REST_ESTIMATES = 20
 REST_AVERAGED = 60
 
@@ -75,11 +79,38 @@ class LoadFit:
 
 
 @dataclass(frozen=True)
+class PhaseRate:
+    """
+    How fast the phase, and with it R, can move: the heat over the latent energy (eq. E.8).
+
+    Transforming the whole stroke takes the latent energy ``latent_energy_j`` (the thermal
+    model's latent capacity times its transformation range); heating can bring no more than the
+    electrical power P, cooling takes no more than the convection G (T - Ta). So R moves at most
+    by span (P + G max(T - Ta, 0)) / E per second, which ``ResistanceFilter`` adds to its
+    uncertainty: the filter opens while the heater drives a fast transformation and stays
+    narrow (smoothing a low duty's few on-phase pairs) while nothing moves.
+    """
+
+    span_ohm: float
+    latent_energy_j: float
+    conductance_w_k: float
+    ambient_c: float
+
+    def ohm_per_s(self, power_w: float, temperature_c: float) -> float:
+        heat = max(power_w, 0.0) if math.isfinite(power_w) else 0.0
+        if math.isfinite(temperature_c):
+            heat += self.conductance_w_k * max(temperature_c - self.ambient_c, 0.0)
+        return self.span_ohm * heat / self.latent_energy_j
+
+
+@dataclass(frozen=True)
 class SelfSensingModel:
     """Strain from the heater's resistance (and the thermocouple), per load."""
 
     fits: tuple[LoadFit, ...]
     temperature_input: bool
+    process_noise_ohm2_per_s: float
+    phase_rate: PhaseRate | None = None
     bags: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
@@ -88,6 +119,9 @@ class SelfSensingModel:
         loads = [fit.load_n for fit in self.fits]
         if loads != sorted(loads) or len(set(loads)) != len(loads):
             raise SelfSensingError(f"the loads {loads} must rise strictly")
+        if not self.process_noise_ohm2_per_s > 0.0:
+            raise SelfSensingError(f"process_noise_ohm2_per_s {self.process_noise_ohm2_per_s} "
+                                   "must be > 0")
 
     def _at(self, load_n: float, values: list[float]) -> float:
         return float(np.interp(load_n, [f.load_n for f in self.fits], values))
@@ -117,6 +151,8 @@ class SelfSensingModel:
         data = {"format": SELF_SENSING_FORMAT, "version": SELF_SENSING_VERSION,
                 "equation": "strain = c0 + c1 (R - offset) + c2 T, per load, linear between",
                 "temperature_input": self.temperature_input,
+                "process_noise_ohm2_per_s": self.process_noise_ohm2_per_s,
+                "phase_rate": None if self.phase_rate is None else asdict(self.phase_rate),
                 "fits": [asdict(fit) for fit in self.fits], "bags": list(self.bags)}
         write_text(path, json.dumps(data, indent=2) + "\n")
 
@@ -135,8 +171,19 @@ class SelfSensingModel:
         bags = data.get("bags", [])
         if not isinstance(bags, list) or not all(isinstance(b, str) for b in bags):
             raise SelfSensingError(f"{path}: field 'bags' must be a list of paths")
+        noise = _number(path, "process_noise_ohm2_per_s", data.get("process_noise_ohm2_per_s"))
+        rate = data.get("phase_rate")
+        if rate is not None:
+            if not isinstance(rate, dict):
+                raise SelfSensingError(f"{path}: field 'phase_rate' must be an object or null")
+            rate = PhaseRate(**{name: _number(path, f"phase_rate.{name}", rate.get(name))
+                                for name in PhaseRate.__dataclass_fields__})
+            if not (rate.span_ohm > 0.0 and rate.latent_energy_j > 0.0
+                    and rate.conductance_w_k >= 0.0):
+                raise SelfSensingError(f"{path}: field 'phase_rate' needs span_ohm > 0, "
+                                       "latent_energy_j > 0 and conductance_w_k >= 0")
         try:
-            return cls(tuple(fits), data["temperature_input"], tuple(bags))
+            return cls(tuple(fits), data["temperature_input"], noise, rate, tuple(bags))
         except SelfSensingError as error:
             raise SelfSensingError(f"{path}: {error}") from None
 
@@ -167,6 +214,22 @@ def _load_fit(path: Path, index: int, item) -> LoadFit:
         raise SelfSensingError(f"{path}: field 'fits[{index}]' needs load_n > 0 and c1 != 0 "
                                "(a strain that moves with R)")
     return LoadFit(**fields)
+
+
+def phase_rate_of(thermal: ThermalModel, span_ohm: float) -> PhaseRate | None:
+    """
+    Return the ``PhaseRate`` of a spring that ``thermal`` describes, R spanning ``span_ohm``.
+
+    None for a thermal model without latent heat (nothing bounds the rate then). Its cooling
+    takes the conductance at the spring's longest (the largest), so it bounds from above.
+    """
+    energy = thermal.latent_heat_capacity_j_k * (thermal.transformation_high_c
+                                                 - thermal.transformation_low_c)
+    if not energy > 0.0 or not span_ohm > 0.0:
+        return None
+    longest = thermal.l0_m + thermal.max_extension_m
+    return PhaseRate(float(span_ohm), float(energy), float(thermal.conductance_w_k(longest)),
+                     float(thermal.ambient_c))
 
 
 def fit_load(load_n: float, resistance_ohm: np.ndarray, temperature_c: np.ndarray,
@@ -237,36 +300,53 @@ def cold_rest_mask(time_s: np.ndarray, duty: np.ndarray, temperature_c: np.ndarr
 
 class ResistanceFilter:
     """
-    Inverse-variance smoothing of the firmware's per-period resistance estimates.
+    A Kalman filter on the firmware's per-period resistance estimates: R as a random walk.
 
-    Each estimate's weight is 1 / its variance, forgotten with ``time_constant_s``: a period with
-    few on-phase pairs (a low duty) counts little, a sensing pulse at duty 0 counts as what it is.
+    Each estimate comes with its variance (few on-phase pairs at a low duty: large; a sensing
+    pulse: its own), the state's uncertainty grows by ``process_noise_ohm2_per_s`` per second
+    between them, so a precise estimate moves it at once and a noisy one a little; the first
+    estimate starts it.
     """
 
-    def __init__(self, time_constant_s: float):
-        if not time_constant_s > 0.0:
-            raise SelfSensingError(f"the resistance filter's time constant {time_constant_s} "
-                                   "must be > 0 s")
-        self.time_constant_s = time_constant_s
-        self._weight = 0.0
-        self._sum = 0.0
+    def __init__(self, process_noise_ohm2_per_s: float):
+        if not process_noise_ohm2_per_s > 0.0:
+            raise SelfSensingError(f"the resistance filter's process noise "
+                                   f"{process_noise_ohm2_per_s} must be > 0 ohm^2/s")
+        self.process_noise_ohm2_per_s = process_noise_ohm2_per_s
+        self.value = math.nan
+        self.variance_ohm2 = math.inf
         self._stamp_s: float | None = None
 
-    def add(self, stamp_s: float, resistance_ohm: float, variance_ohm2: float) -> float:
-        """Take one estimate at ``stamp_s``; return the filtered resistance."""
-        if self._stamp_s is not None:
-            keep = math.exp(-max(stamp_s - self._stamp_s, 0.0) / self.time_constant_s)
-            self._weight *= keep
-            self._sum *= keep
+    def add(self, stamp_s: float, resistance_ohm: float, variance_ohm2: float,
+            rate_ohm_per_s: float = 0.0) -> float:
+        """
+        Take one estimate at ``stamp_s``; return the filtered resistance.
+
+        ``rate_ohm_per_s``: how fast R may have moved since the last one (``PhaseRate``), whose
+        whole step counts as one standard deviation more of the state's.
+        """
+        measured = max(variance_ohm2, MIN_VARIANCE_OHM2)
+        if self._stamp_s is None:
+            self.value, self.variance_ohm2 = resistance_ohm, measured
+        else:
+            dt = max(stamp_s - self._stamp_s, 0.0)
+            prior = self.variance_ohm2 + self.process_noise_ohm2_per_s * dt \
+                + (rate_ohm_per_s * dt) ** 2
+            gain = prior / (prior + measured)
+            self.value += gain * (resistance_ohm - self.value)
+            self.variance_ohm2 = (1.0 - gain) * prior
         self._stamp_s = stamp_s
-        w = 1.0 / max(variance_ohm2, MIN_VARIANCE_OHM2)
-        self._weight += w
-        self._sum += w * resistance_ohm
         return self.value
 
-    @property
-    def value(self) -> float:
-        return self._sum / self._weight if self._weight > 0.0 else math.nan
+
+def filtered(time_s: np.ndarray, resistance_ohm: np.ndarray, variance_ohm2: np.ndarray,
+             process_noise_ohm2_per_s: float, rate_ohm_per_s: np.ndarray | None = None
+             ) -> np.ndarray:
+    """Return ``ResistanceFilter``'s output along a record of estimates (and their rates)."""
+    f = ResistanceFilter(process_noise_ohm2_per_s)
+    rates = np.zeros(np.shape(time_s)) if rate_ohm_per_s is None else rate_ohm_per_s
+    return np.array([f.add(float(t), float(r), float(v), float(q))
+                     for t, r, v, q in zip(time_s, resistance_ohm, variance_ohm2, rates)])
 
 
 class CircuitZero:
@@ -311,16 +391,18 @@ class SelfSensingEstimator:
     What the estimator node and the in-process runs both step: the firmware's resistance
     estimates into the filter, the thermocouple's latest reading, and at each sample (its applied
     duty) the strain, with the circuit's drift taken out once a cold rest has shown it
-    (``circuit_zero``). Between sensing pulses at duty 0 the last filtered resistance holds.
+    (``circuit_zero``). Between sensing pulses at duty 0 the last filtered resistance holds;
+    ``process_noise_ohm2_per_s`` replaces the model's for the filter.
     """
 
-    def __init__(self, model: SelfSensingModel, load_n: float, time_constant_s: float,
-                 circuit_zero: bool = True):
+    def __init__(self, model: SelfSensingModel, load_n: float, circuit_zero: bool = True,
+                 process_noise_ohm2_per_s: float | None = None):
         self.model = model
         self.load_n = load_n
-        self.filter = ResistanceFilter(time_constant_s)
+        self.filter = ResistanceFilter(process_noise_ohm2_per_s or model.process_noise_ohm2_per_s)
         self.zero = CircuitZero(model, load_n) if circuit_zero else None
         self.temperature_c = math.nan
+        self.power_w = math.nan
         self.resistances = 0
 
     def set_load(self, load_n: float) -> None:
@@ -331,13 +413,19 @@ class SelfSensingEstimator:
 
     def observe_resistance(self, stamp_s: float, ohms: float, variance_ohm2: float,
                            duty: float) -> None:
-        self.filter.add(stamp_s, ohms, variance_ohm2)
+        rate = self.model.phase_rate
+        self.filter.add(stamp_s, ohms, variance_ohm2, 0.0 if rate is None else
+                        rate.ohm_per_s(self.power_w, self.temperature_c))
         self.resistances += 1
         if self.zero is not None:
             self.zero.observe(stamp_s, duty, ohms, self.temperature_c)
 
     def observe_temperature(self, celsius: float) -> None:
         self.temperature_c = celsius
+
+    def observe_power(self, watts: float) -> None:
+        """Take the heater's electrical power (the bench's battery voltage times its current)."""
+        self.power_w = watts
 
     @property
     def offset_ohm(self) -> float:

@@ -6,9 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from tentacle_model.self_sensing import (REST_ESTIMATES, REST_S, CircuitZero, ResistanceFilter,
-                                         SelfSensingError, SelfSensingEstimator,
-                                         SelfSensingModel, cold_rest_mask, fit_load)
+from tentacle_model.self_sensing import (REST_ESTIMATES, REST_S, CircuitZero, PhaseRate,
+                                         ResistanceFilter, SelfSensingError,
+                                         SelfSensingEstimator, SelfSensingModel, cold_rest_mask,
+                                         fit_load, phase_rate_of)
+from tentacle_model.thermal import DEFAULT_THERMAL_MODEL, ThermalModel
 
 RATE_HZ = 40.0
 
@@ -44,7 +46,8 @@ def test_loads_interpolate_and_the_file_round_trips(tmp_path):
         t, duty, temperature, resistance, strain = synthetic(load)
         fits.append(fit_load(load, resistance, temperature, strain,
                              cold_rest_mask(t, duty, temperature)))
-    model = SelfSensingModel(tuple(fits), True, ("a", "b"))
+    rate = PhaseRate(span_ohm=0.15, latent_energy_j=11.5, conductance_w_k=0.045, ambient_c=22.0)
+    model = SelfSensingModel(tuple(fits), True, 1e-5, rate, ("a", "b"))
     assert model.strain(1.2, 40.0, 2.5) == pytest.approx(-4.0 + 4.5 * 1.2 - 0.016, abs=1e-6)
     assert model.strain(1.2, 40.0, 2.5, offset_ohm=0.01) == pytest.approx(
         model.strain(1.19, 40.0, 2.5))
@@ -62,11 +65,15 @@ def test_loads_interpolate_and_the_file_round_trips(tmp_path):
     (lambda d: d["fits"][0]["coefficients"].__setitem__(1, 0.0), "c1 != 0"),
     (lambda d: d.update(fits=[d["fits"][0], d["fits"][0]]), "must rise strictly"),
     (lambda d: d.update(temperature_input="yes"), "'temperature_input' must be true or false"),
+    (lambda d: d.update(process_noise_ohm2_per_s=0.0), "must be > 0"),
+    (lambda d: d.update(phase_rate={"span_ohm": 0.1}), r"'phase_rate.latent_energy_j' must be"),
+    (lambda d: d.update(phase_rate={"span_ohm": -0.1, "latent_energy_j": 1.0,
+                                    "conductance_w_k": 0.0, "ambient_c": 20.0}), "span_ohm > 0"),
 ])
 def test_a_damaged_model_file_is_refused_saying_where(tmp_path, change, message):
     t, duty, temperature, resistance, strain = synthetic(2.5)
     model = SelfSensingModel((fit_load(2.5, resistance, temperature, strain,
-                                       cold_rest_mask(t, duty, temperature)),), True)
+                                       cold_rest_mask(t, duty, temperature)),), True, 1e-5)
     path = tmp_path / "ss.json"
     model.save(path)
     data = json.loads(path.read_text())
@@ -88,18 +95,35 @@ def test_too_little_data_or_no_transformation_is_refused():
         fit_load(2.5, resistance, temperature, strain, np.zeros(t.size, bool), where="bag")
 
 
-def test_the_filter_weighs_each_estimate_by_its_variance():
-    f = ResistanceFilter(time_constant_s=1.0)
+def test_the_filter_follows_a_precise_estimate_at_once_and_a_noisy_one_slowly():
+    f = ResistanceFilter(process_noise_ohm2_per_s=1e-5)
     f.add(0.0, 1.0, 1e-6)
-    # A noisy period (few pairs) barely moves it; a precise one moves it most of the way.
-    assert f.add(0.025, 2.0, 1e-4) == pytest.approx(1.0 + 1.0 / 101.0 * 1.0, rel=1e-2)
-    assert f.add(0.05, 2.0, 1e-7) > 1.8
-    # Old estimates are forgotten with the time constant.
-    late = ResistanceFilter(time_constant_s=0.1)
-    late.add(0.0, 1.0, 1e-6)
-    assert late.add(2.0, 2.0, 1e-6) == pytest.approx(2.0, abs=1e-6)
+    # 25 ms later the state is uncertain by 1e-6 + 2.5e-7: a noisy period (few pairs) barely
+    # moves it, a precise one (a high duty's many pairs) most of the way.
+    assert f.add(0.025, 2.0, 1e-3) == pytest.approx(1.0 + 1.25e-6 / (1.25e-6 + 1e-3), rel=1e-6)
+    assert f.add(0.05, 2.0, 1e-8) > 1.99
+    # After a long gap (a sensing pulse's 0.5 s at duty 0) the next estimate counts more.
+    slow, gap = ResistanceFilter(1e-5), ResistanceFilter(1e-5)
+    for filt, dt in ((slow, 0.025), (gap, 0.5)):
+        filt.add(0.0, 1.0, 1e-6)
+        filt.add(dt, 2.0, 1e-5)
+    assert gap.value > slow.value
     with pytest.raises(SelfSensingError):
         ResistanceFilter(0.0)
+
+
+def test_the_phase_rate_opens_the_filter_while_heat_drives_a_transformation():
+    rate = phase_rate_of(ThermalModel.load(DEFAULT_THERMAL_MODEL), span_ohm=0.15)
+    # All of 6 W into latent heat moves R by its span over E / 6 W; at rest in the room, nothing.
+    assert rate.ohm_per_s(6.0, rate.ambient_c) == pytest.approx(0.15 * 6.0 / rate.latent_energy_j)
+    assert rate.ohm_per_s(0.0, rate.ambient_c) == 0.0
+    assert rate.ohm_per_s(0.0, rate.ambient_c + 40.0) > 0.0  # cooling by convection
+    assert rate.ohm_per_s(math.nan, math.nan) == 0.0
+    driven, idle = ResistanceFilter(1e-6), ResistanceFilter(1e-6)
+    for f, q in ((driven, rate.ohm_per_s(6.0, 40.0)), (idle, 0.0)):
+        f.add(0.0, 1.20, 1e-6)
+        f.add(0.025, 1.25, 1e-5, q)
+    assert driven.value > idle.value + 0.01
 
 
 def test_the_circuit_zero_is_learnt_on_a_cold_rest_only():
@@ -108,7 +132,7 @@ def test_the_circuit_zero_is_learnt_on_a_cold_rest_only():
         t, duty, temperature, resistance, strain = synthetic(load)
         fits.append(fit_load(load, resistance, temperature, strain,
                              cold_rest_mask(t, duty, temperature)))
-    model = SelfSensingModel(tuple(fits), True)
+    model = SelfSensingModel(tuple(fits), True, 1e-5)
     zero = CircuitZero(model, 2.5)
     stamps = np.arange(0.0, 60.0, 0.5)  # sensing pulses at 2 Hz
     for s in stamps:  # heating: nothing learnt
@@ -128,8 +152,8 @@ def test_the_circuit_zero_is_learnt_on_a_cold_rest_only():
 def test_the_estimator_waits_for_its_inputs_then_gives_the_model_strain():
     t, duty, temperature, resistance, strain = synthetic(2.5)
     model = SelfSensingModel((fit_load(2.5, resistance, temperature, strain,
-                                       cold_rest_mask(t, duty, temperature)),), True)
-    estimator = SelfSensingEstimator(model, 2.5, 0.25, circuit_zero=False)
+                                       cold_rest_mask(t, duty, temperature)),), True, 1e-5)
+    estimator = SelfSensingEstimator(model, 2.5, circuit_zero=False)
     assert estimator.strain() is None
     estimator.observe_resistance(0.0, 1.2, 1e-6, 0.1)
     assert estimator.strain() is None  # no temperature yet
