@@ -156,7 +156,7 @@ def test_a_program_plays_over_a_virtual_device_in_real_time_from_the_command_lin
     """``./tentacle experiment PROGRAM --driver serial``: the Teensy's path, on a pty."""
     hold_scale = PTY_PROGRAMS[program]
     command = [sys.executable, "-m", "tentacle_experiments", "experiment", program,
-               "--driver", "serial", "--hold-scale", str(hold_scale), "--out",
+               "--driver", "serial", "--hold-scale", str(hold_scale), "--self-sensing", "--out",
                str(tmp_path / "run")]
     result = subprocess.run(command, capture_output=True, text=True, timeout=240)
     assert result.returncode == 0, result.stderr[-3000:]
@@ -166,6 +166,11 @@ def test_a_program_plays_over_a_virtual_device_in_real_time_from_the_command_lin
                                                                        hold_scale=hold_scale),
                                        lags=(1, 2, 3, 4, 5))  # up to 125 ms late
     assert samples > 500 and share > 0.97, (share, samples)
+    # --self-sensing: the device's RESISTANCE frames reached the bag through serial_driver.
+    resistance = read_bag(tmp_path / "run", [topics.BENCH_RESISTANCE])[topics.BENCH_RESISTANCE]
+    assert len(resistance.messages) > 0.3 * samples
+    assert np.all((resistance.values("resistance") > 1.0)
+                  & (resistance.values("resistance") < 1.5))
     refused = subprocess.run(command[:-2] + ["--rate-factor", "20", "--out",
                                              str(tmp_path / "fast")],
                              capture_output=True, text=True, timeout=120)
