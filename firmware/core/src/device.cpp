@@ -584,9 +584,9 @@ void Device::tick(uint64_t now_us) {
   }
   // Channel 0, with the sensing pulse: at duty 0, one full-duty tick per period, never in a cut
   // nor without a live host.
-  sense_pulse_ = sense_period_ms_ != 0 && applied_[0] == 0 && !cut && host_alive_ &&
-                 tick % sense_period_ms_ == 0;
-  const uint16_t out0 = sense_pulse_ ? DUTY_FULL : applied_[0];
+  const bool sense_pulse = sense_period_ms_ != 0 && applied_[0] == 0 && !cut && host_alive_ &&
+                          tick % sense_period_ms_ == 0;
+  const uint16_t out0 = sense_pulse ? DUTY_FULL : applied_[0];
   if (out0 != written0_) {
     written0_ = out0;
     hal_.write_pwm(0, out0);

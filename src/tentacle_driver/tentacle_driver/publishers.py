@@ -81,7 +81,6 @@ class ResistancePublisher:
         self.publisher = node.create_publisher(WireResistance,
                                                topics.local(topics.BENCH_RESISTANCE),
                                                ns.SENSOR_QOS)
-        self.count = 0
 
     def publish(self, stamp: Any, fields: dict[str, Any]) -> None:
         channel, ohms, variance, pairs = wire_resistance(fields)
@@ -89,7 +88,6 @@ class ResistancePublisher:
                                  samples=pairs)
         message.header.stamp = stamp
         self.publisher.publish(message)
-        self.count += 1
 
 
 class TentaclePublishers:

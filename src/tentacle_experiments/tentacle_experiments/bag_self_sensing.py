@@ -48,12 +48,6 @@ class ResistanceSeries:
         pairs = zip(self.power_w, self.temperature_c)
         return np.array([model_rate.ohm_per_s(p, t) for p, t in pairs])
 
-    def filtered_ohm(self, process_noise_ohm2_per_s: float,
-                     rate: PhaseRate | None = None) -> np.ndarray:
-        """Return the resistance as the estimator node filters it (``ResistanceFilter``)."""
-        return filtered(self.time_s, self.resistance_ohm, self.variance_ohm2,
-                        process_noise_ohm2_per_s, self.rates(rate))
-
 
 def read_resistance(bag: Path, load_n: float | None = None) -> ResistanceSeries:
     """Read one bag's /bench/resistance on its samples; refused with the bag named."""
@@ -109,19 +103,24 @@ def identify_self_sensing(paths: list[str], *, temperature_input: bool = True,
     everything = np.concatenate([run.resistance_ohm for run in runs])
     rate = phase_rate_of(thermal, float(np.percentile(everything, 99.5)
                                         - np.percentile(everything, 0.5)))
+    rates = {id(run): run.rates(rate) for run in runs}  # what no process noise changes, once
     by_load: dict[float, list[ResistanceSeries]] = {}
     for run in runs:
         by_load.setdefault(run.load_n, []).append(run)
+    fixed = {load: (np.concatenate([r.temperature_c for r in group]),
+                    np.concatenate([r.strain for r in group]),
+                    np.concatenate([cold_rest_mask(r.time_s, r.duty, r.temperature_c)
+                                    for r in group]))
+             for load, group in by_load.items()}
 
     def fits_under(noise: float) -> list:
         fits = []
         for load, group in sorted(by_load.items()):
-            def joined(values) -> np.ndarray:
-                return np.concatenate([values(run) for run in group])
-            rest = joined(lambda run: cold_rest_mask(run.time_s, run.duty, run.temperature_c))
-            fits.append(fit_load(load, joined(lambda run: run.filtered_ohm(noise, rate)),
-                                 joined(lambda run: run.temperature_c),
-                                 joined(lambda run: run.strain), rest,
+            resistance = np.concatenate([
+                filtered(r.time_s, r.resistance_ohm, r.variance_ohm2, noise, rates[id(r)])
+                for r in group])
+            temperature, strain, rest = fixed[load]
+            fits.append(fit_load(load, resistance, temperature, strain, rest,
                                  temperature_input=temperature_input,
                                  where=", ".join(run.bag for run in group)))
         return fits

@@ -24,8 +24,8 @@ from tentacle_model.bench import (DEFAULT_BENCH_PARAMETERS, BenchGeometry, Bench
 from tentacle_model.sma import SpringMechanics, still_air_h_w_m2k
 from tentacle_model.sma import wire_conductance_w_k, wire_heat_capacity_j_k
 
-from .plant_fidelity import (Row, grid_step_settling_s, pid_run, pid_sine_split,
-                             steady_temperature_c)
+from .fidelity_row import Row
+from .plant_fidelity import grid_step_settling_s, pid_run, pid_sine_split, steady_temperature_c
 
 # The step-down's target and band (thesis §3.4.2: ±2 % of the setpoint).
 TARGET_STRAIN = 1.0

@@ -29,23 +29,14 @@ from tentacle_model.bench import BenchPlant, load_bench_params
 from tentacle_model.sma import GrainEnsemble
 from tentacle_model.tentacle import TentaclePlant
 
+from .fidelity_row import Row
+from .resistance_fidelity import resistance_rows
+
 # "saturated": this share of the stroke (the fidelity table's definition)
 SATURATED_SHARE = 0.98
 # duty step of the heating grid (0.25 %), finer than the thesis's 0.75 %
 GRID_STEP = 0.0025
 MID_STROKE = 0.5
-
-
-@dataclass(frozen=True)
-class Row:
-    observation: str
-    thesis: str          # the thesis's value and where it is
-    plant: str           # what the plant did
-    ok: bool | None      # None: not measured here (said why in ``plant``)
-
-    @property
-    def failed(self) -> bool:
-        return self.ok is not None and not self.ok
 
 
 @dataclass(frozen=True)
@@ -215,41 +206,6 @@ def load_shift_row(grids: dict[float, HeatingGrid], params_file: Path | None = N
                f"Clausius–Clapeyron: {predicted:.1f} K/N from the configured stress rate",
                f"{slope:.1f} K/N ({', '.join(f'{mids[x]:.1f}' for x in loads)} degC)",
                abs(slope - predicted) <= 0.2 * predicted)
-
-
-def resistance_loop(load_n: float, params_file: Path | None = None,
-                    dwell_s: float = 25.0) -> np.ndarray:
-    """Return (strain, wire resistance) at the end of each hold of a duty staircase up and down."""
-    plant = BenchPlant(load_bench_params(params_file, load_n=load_n))
-    points = []
-    for duty in list(np.linspace(0.0, 0.15, 16)) + list(np.linspace(0.15, 0.0, 16)):
-        plant.set_duty(float(duty))
-        plant.advance(dwell_s)
-        points.append((plant.strain, plant.wire_resistance_ohm))
-    return np.array(points)
-
-
-def resistance_rows(params_file: Path | None = None) -> list[Row]:
-    """
-    Fig. 2.5 and §2.1.2 for the spring: strain against resistance is a loop, one per load.
-
-    The loop's width is the resistance apart on the two branches at mid-stroke; the load's mark
-    is the heating branch's resistance at mid-stroke moving between 2.0 and 3.0 N.
-    """
-    def at_mid(points: np.ndarray) -> tuple[float, float]:
-        mid = 0.5 * (points[:, 0].min() + points[:, 0].max())
-        up, down = points[:16], points[16:][::-1]
-        return (float(np.interp(mid, up[:, 0], up[:, 1])),
-                float(np.interp(mid, down[:, 0], down[:, 1])))
-    loops = {load: at_mid(resistance_loop(load, params_file)) for load in (2.0, 2.5, 3.0)}
-    width_mohm = 1e3 * abs(loops[2.5][0] - loops[2.5][1])
-    shift_mohm = 1e3 * abs(loops[3.0][0] - loops[2.0][0])
-    return [Row("strain against resistance, heating vs cooling at mid-stroke",
-                "a hysteresis loop (fig. 2.5, a wire)", f"{width_mohm:.2f} mOhm apart",
-                width_mohm > 0.05),
-            Row("... its heating branch at mid-stroke, 2.0 vs 3.0 N",
-                "a distinct loop per load (§2.1.2)", f"{shift_mohm:.2f} mOhm apart",
-                shift_mohm > 0.05)]
 
 
 def _ramp(grains: GrainEnsemble, tau: float, start_c: float, end_c: float,
@@ -482,7 +438,7 @@ def fidelity_rows(quick: bool = False, on_row: Callable[[Row], None] | None = No
         grids = {2.5: grid, 2.0: heating_grid(2.0, dwell_s=dwell, params=params),
                  3.0: heating_grid(3.0, dwell_s=dwell, params=params)}
         add([load_shift_row(grids, params)])
-        add(resistance_rows(params))
+        add(resistance_rows(params))  # resistance_fidelity: fig. 2.5 for the spring
         add(tentacle_rows())
         with tempfile.TemporaryDirectory(prefix="fidelity-") as tmp:
             add(pid_step_rows(Path(tmp), params))

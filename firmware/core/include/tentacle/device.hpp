@@ -291,7 +291,6 @@ class Device {
   };
   bool sense_enabled_ = false;
   uint16_t sense_period_ms_ = 0;
-  bool sense_pulse_ = false;    // this tick's output on channel 0 is a sensing pulse
   uint16_t written0_ = 0;       // channel 0's output as last written (a pulse is not applied_)
   OnPhaseSums on_phase_;
 
